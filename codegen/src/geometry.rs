@@ -1,0 +1,207 @@
+//! The geometry file: a vehicle's inertia and the body-frame points where forces act.
+//!
+//! Schema (conventions.md, "Geometry file"): `name`, `vehicle.mass` (kg),
+//! `vehicle.inertia` (3x3 tensor about O, body axes, kg m^2), `points[]` with `name`, `kind`
+//! and body-frame `position` (m). Optional: `options.small_angle` (the paper's
+//! sin a = a, cos a = 1 for alpha and beta, section III.A; default false).
+
+use std::path::Path;
+
+use crate::input::{Document, InputError, Node};
+
+/// What sits at a point of the vehicle. The kind decides how the simulation uses the point;
+/// the dynamics treat every point alike (a place where a body-frame force may act).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PointKind {
+    /// Working point of a support (levitation) magnet.
+    SupportMagnet,
+    /// Working point of a linear-motor head (propulsion and normal force).
+    Motor,
+    /// A light barrier of the position encoder (paper III.E).
+    LightBarrier,
+    /// Any other sensor location (e.g. an eddy-current gap sensor).
+    Sensor,
+}
+
+impl PointKind {
+    /// All kinds, in the order of their file names.
+    pub const ALL: [PointKind; 4] =
+        [PointKind::SupportMagnet, PointKind::Motor, PointKind::LightBarrier, PointKind::Sensor];
+
+    /// The name used in geometry files.
+    pub fn file_name(self) -> &'static str {
+        match self {
+            PointKind::SupportMagnet => "support_magnet",
+            PointKind::Motor => "motor",
+            PointKind::LightBarrier => "light_barrier",
+            PointKind::Sensor => "sensor",
+        }
+    }
+
+    /// Parses a kind from its file name.
+    pub fn from_file_name(name: &str) -> Option<PointKind> {
+        PointKind::ALL.into_iter().find(|k| k.file_name() == name)
+    }
+}
+
+/// A named point of the vehicle, fixed in the body frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point {
+    /// Unique name, e.g. `magnet_front_left`.
+    pub name: String,
+    /// What the point is.
+    pub kind: PointKind,
+    /// Body-frame position relative to O, the unloaded vehicle's mass centre [m].
+    pub position: [f64; 3],
+}
+
+/// Options of the derivation, chosen in the geometry file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct DerivationOptions {
+    /// Apply sin a = a, cos a = 1 for a = alpha, beta (paper III.A). Off by default.
+    pub small_angle: bool,
+}
+
+/// A vehicle geometry: the input of the generator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Geometry {
+    /// Name of the vehicle; the generated engine checks it against the geometry it is given.
+    pub name: String,
+    /// Mass of the unloaded vehicle m_v [kg].
+    pub mass: f64,
+    /// Inertia tensor of the unloaded vehicle about O in body axes, I_v [kg m^2].
+    pub inertia: [[f64; 3]; 3],
+    /// The points, in file order; force inputs are indexed in this order.
+    pub points: Vec<Point>,
+    /// Derivation options.
+    pub options: DerivationOptions,
+}
+
+impl Geometry {
+    /// Reads and validates a geometry file.
+    pub fn read(path: &Path) -> Result<Geometry, InputError> {
+        Geometry::from_document(&Document::read(path)?)
+    }
+
+    /// Parses and validates geometry JSON text; `file` names it in errors.
+    pub fn parse(file: &Path, text: &str) -> Result<Geometry, InputError> {
+        Geometry::from_document(&Document::parse(file, text)?)
+    }
+
+    /// Validates a parsed document.
+    pub fn from_document(doc: &Document) -> Result<Geometry, InputError> {
+        let top = doc.top();
+        top.only(&["name", "vehicle", "points", "options", "description"])?;
+        let name = top.get("name")?.str()?.to_string();
+        if name.is_empty() {
+            return Err(top.get("name")?.error("must not be empty"));
+        }
+        let vehicle = top.get("vehicle")?;
+        vehicle.only(&["mass", "inertia"])?;
+        let mass = vehicle.get("mass")?.positive()?;
+        let inertia_node = vehicle.get("inertia")?;
+        let inertia = inertia_node.matrix3()?;
+        check_inertia(&inertia_node, &inertia)?;
+
+        let mut points: Vec<Point> = Vec::new();
+        for node in top.get("points")?.elements()? {
+            node.only(&["name", "kind", "position"])?;
+            let name_node = node.get("name")?;
+            let name = name_node.str()?.to_string();
+            if !is_identifier_like(&name) {
+                return Err(name_node.error(format!(
+                    "point name `{name}` must be non-empty and use only letters, digits and `_`"
+                )));
+            }
+            if points.iter().any(|p| p.name == name) {
+                return Err(name_node.error(format!("duplicate point name `{name}`")));
+            }
+            let kind_node = node.get("kind")?;
+            let kind_name = kind_node.str()?;
+            let kind = PointKind::from_file_name(kind_name).ok_or_else(|| {
+                let known: Vec<_> = PointKind::ALL.iter().map(|k| k.file_name()).collect();
+                kind_node.error(format!(
+                    "unknown point kind `{kind_name}` (known: {})",
+                    known.join(", ")
+                ))
+            })?;
+            let position = node.get("position")?.array::<3>()?;
+            points.push(Point { name, kind, position });
+        }
+
+        let mut options = DerivationOptions::default();
+        if let Some(opt) = top.get_opt("options")? {
+            opt.only(&["small_angle"])?;
+            if let Some(sa) = opt.get_opt("small_angle")? {
+                options.small_angle = sa.bool()?;
+            }
+        }
+        Ok(Geometry { name, mass, inertia, points, options })
+    }
+
+    /// Index of the point called `name`.
+    pub fn point_index(&self, name: &str) -> Option<usize> {
+        self.points.iter().position(|p| p.name == name)
+    }
+}
+
+fn is_identifier_like(name: &str) -> bool {
+    !name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+/// Checks that an inertia tensor is physically possible: symmetric, positive definite, and its
+/// principal moments satisfy the triangle inequality (I_a + I_b >= I_c), which holds for every
+/// real mass distribution.
+pub fn check_inertia(node: &Node<'_>, inertia: &[[f64; 3]; 3]) -> Result<(), InputError> {
+    let scale = inertia.iter().flatten().fold(0.0f64, |a, &b| a.max(b.abs()));
+    for i in 0..3 {
+        for j in 0..i {
+            if (inertia[i][j] - inertia[j][i]).abs() > 1e-12 * scale.max(1e-300) {
+                return Err(node.error(format!(
+                    "inertia tensor is not symmetric: entry [{i}][{j}] = {} but [{j}][{i}] = {}",
+                    inertia[i][j], inertia[j][i]
+                )));
+            }
+        }
+    }
+    let moments = symmetric_eigenvalues(inertia);
+    if moments.iter().any(|&l| l <= 0.0) {
+        return Err(node.error(format!(
+            "inertia tensor is not positive definite (principal moments {:.6e}, {:.6e}, {:.6e} kg m^2)",
+            moments[0], moments[1], moments[2]
+        )));
+    }
+    let tolerance = 1e-9 * moments[2];
+    if moments[0] + moments[1] < moments[2] - tolerance {
+        return Err(node.error(format!(
+            "principal moments {:.6e}, {:.6e}, {:.6e} kg m^2 violate the triangle inequality \
+             (no mass distribution has I_a + I_b < I_c)",
+            moments[0], moments[1], moments[2]
+        )));
+    }
+    Ok(())
+}
+
+/// Eigenvalues of a symmetric 3x3 matrix in ascending order (closed form, trigonometric
+/// solution of the characteristic cubic).
+pub fn symmetric_eigenvalues(a: &[[f64; 3]; 3]) -> [f64; 3] {
+    let p1 = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
+    let q = (a[0][0] + a[1][1] + a[2][2]) / 3.0;
+    if p1 == 0.0 {
+        let mut d = [a[0][0], a[1][1], a[2][2]];
+        d.sort_by(f64::total_cmp);
+        return d;
+    }
+    let p2 = (a[0][0] - q).powi(2) + (a[1][1] - q).powi(2) + (a[2][2] - q).powi(2) + 2.0 * p1;
+    let p = (p2 / 6.0).sqrt();
+    let b = |i: usize, j: usize| (a[i][j] - if i == j { q } else { 0.0 }) / p;
+    let det_b = b(0, 0) * (b(1, 1) * b(2, 2) - b(1, 2) * b(2, 1))
+        - b(0, 1) * (b(1, 0) * b(2, 2) - b(1, 2) * b(2, 0))
+        + b(0, 2) * (b(1, 0) * b(2, 1) - b(1, 1) * b(2, 0));
+    let r = (det_b / 2.0).clamp(-1.0, 1.0);
+    let phi = r.acos() / 3.0;
+    let largest = q + 2.0 * p * phi.cos();
+    let smallest = q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos();
+    let middle = 3.0 * q - largest - smallest;
+    [smallest, middle, largest]
+}

@@ -1,0 +1,1 @@
+//! Hand-written Newton-Euler dynamics with nalgebra (to be written).

@@ -1,0 +1,5 @@
+//! Simulation of the magnetic levitation conveyor vehicle of the paper: magnets, levitation
+//! controllers, linear drive, guideway, sensors and encoder, integrator, scenarios, output.
+#![warn(missing_docs)]
+
+pub use maglev_dynamics as dynamics;
