@@ -3,3 +3,5 @@
 #![warn(missing_docs)]
 
 pub use maglev_dynamics as dynamics;
+
+pub mod magnet;

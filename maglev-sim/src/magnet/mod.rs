@@ -1,0 +1,76 @@
+//! Support magnets: the force and flux-linkage models that feed the voltage equation (paper
+//! eq. 3) and the equations of motion.
+//!
+//! A model maps (current linkage theta [A], air gap delta [m], lateral offset eps [m]) to the
+//! lift force F [N] (positive: attracts the vehicle toward the rail, i.e. along body axis 3),
+//! the guidance force [N] (along body axis 2, restoring: opposite in sign to eps), the flux
+//! linkage psi [Wb] and the partial derivatives needed by eq. 3 and by the controller design.
+
+/// Inputs of a magnet model.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MagnetInput {
+    /// Current linkage theta = N i [A].
+    pub current_linkage: f64,
+    /// Air gap delta [m] (conventions.md: rail underside minus working point height).
+    pub air_gap: f64,
+    /// Lateral offset eps [m] (positive toward the vehicle's left).
+    pub lateral_offset: f64,
+}
+
+/// Outputs of a magnet model at one input.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MagnetOutput {
+    /// Lift force F(theta, delta, eps) [N], > 0 attracts toward the rail.
+    pub lift_force: f64,
+    /// Guidance force along body axis 2 [N], restoring.
+    pub guidance_force: f64,
+    /// Flux linkage psi [Wb].
+    pub flux_linkage: f64,
+    /// dF/dtheta [N/A].
+    pub dforce_dcurrent_linkage: f64,
+    /// dF/ddelta [N/m].
+    pub dforce_dair_gap: f64,
+    /// dpsi/dtheta [Wb/A].
+    pub dflux_dcurrent_linkage: f64,
+    /// dpsi/ddelta [Wb/m].
+    pub dflux_dair_gap: f64,
+    /// dpsi/deps [Wb/m] (zero for models without lateral dependence of psi).
+    pub dflux_dlateral_offset: f64,
+    /// True if an input was outside the model's valid range and was clamped to it.
+    pub clamped: bool,
+}
+
+/// An input outside a model's valid range, under the "error" policy.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutOfRange {
+    /// Which input: `current_linkage`, `air_gap` or `lateral_offset`.
+    pub input: &'static str,
+    /// The value given.
+    pub value: f64,
+    /// The valid interval.
+    pub min: f64,
+    /// The valid interval.
+    pub max: f64,
+}
+
+impl std::fmt::Display for OutOfRange {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "magnet {} = {:e} outside the model's range [{:e}, {:e}]",
+            self.input, self.value, self.min, self.max
+        )
+    }
+}
+
+impl std::error::Error for OutOfRange {}
+
+/// A support-magnet model (hybrid magnet from look-up tables, or the analytic electromagnet).
+pub trait MagnetModel: Send + Sync {
+    /// Evaluates forces, flux linkage and partial derivatives.
+    fn evaluate(&self, input: MagnetInput) -> Result<MagnetOutput, OutOfRange>;
+    /// Number of turns N of the coil.
+    fn turns(&self) -> f64;
+    /// Coil resistance R [ohm].
+    fn resistance(&self) -> f64;
+}
