@@ -3,5 +3,10 @@
 #![warn(missing_docs)]
 
 pub mod build;
+pub mod coef;
+pub mod derive;
+pub mod diff;
+pub mod expr;
 pub mod geometry;
 pub mod input;
+pub mod simplify;
