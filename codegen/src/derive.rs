@@ -89,9 +89,7 @@ type Mat3 = [[Expr; 3]; 3];
 
 fn mat_mul(a: &Mat3, b: &Mat3) -> Mat3 {
     std::array::from_fn(|i| {
-        std::array::from_fn(|j| {
-            (0..3).fold(Expr::zero(), |acc, k| acc.add(&a[i][k].mul(&b[k][j])))
-        })
+        std::array::from_fn(|j| (0..3).fold(Expr::zero(), |acc, k| acc.add(&a[i][k].mul(&b[k][j]))))
     })
 }
 
@@ -108,21 +106,13 @@ fn rotation(axis: usize, q: u8) -> Mat3 {
     let (s, c) = (sym(Symbol::Sin(q)), sym(Symbol::Cos(q)));
     let (one, zero) = (Expr::int(1), Expr::zero());
     match axis {
-        0 => [
-            [one, zero.clone(), zero.clone()],
-            [zero.clone(), c.clone(), s.neg()],
-            [zero, s, c],
-        ],
+        0 => [[one, zero.clone(), zero.clone()], [zero.clone(), c.clone(), s.neg()], [zero, s, c]],
         1 => [
             [c.clone(), zero.clone(), s.clone()],
             [zero.clone(), one, zero.clone()],
             [s.neg(), zero, c],
         ],
-        _ => [
-            [c.clone(), s.neg(), zero.clone()],
-            [s, c, zero.clone()],
-            [zero.clone(), zero, one],
-        ],
+        _ => [[c.clone(), s.neg(), zero.clone()], [s, c, zero.clone()], [zero.clone(), zero, one]],
     }
 }
 
@@ -205,9 +195,8 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
     // Inertial parameters (run-time symbols).
     let mass = sym(Symbol::Mass);
     let first_moment: Vec3 = std::array::from_fn(|i| sym(Symbol::FirstMoment(i as u8)));
-    let inertia: Mat3 = std::array::from_fn(|i| {
-        std::array::from_fn(|j| sym(Symbol::Inertia(inertia_index(i, j))))
-    });
+    let inertia: Mat3 =
+        std::array::from_fn(|i| std::array::from_fn(|j| sym(Symbol::Inertia(inertia_index(i, j)))));
 
     // Momentum equation (inertial frame).
     let moment_arm = define3(&mut ctx, "h_i", mat_vec(&rotation_matrix, &first_moment));

@@ -198,24 +198,23 @@ impl<'a> Node<'a> {
 
     /// A non-negative integer.
     pub fn usize(&self) -> Result<usize, InputError> {
-        self.value
-            .as_u64()
-            .map(|x| x as usize)
-            .ok_or_else(|| self.error(format!("expected a non-negative integer, found {}", self.value)))
+        self.value.as_u64().map(|x| x as usize).ok_or_else(|| {
+            self.error(format!("expected a non-negative integer, found {}", self.value))
+        })
     }
 
     /// A boolean.
     pub fn bool(&self) -> Result<bool, InputError> {
-        self.value
-            .as_bool()
-            .ok_or_else(|| self.error(format!("expected true or false, found {}", type_name(self.value))))
+        self.value.as_bool().ok_or_else(|| {
+            self.error(format!("expected true or false, found {}", type_name(self.value)))
+        })
     }
 
     /// A string.
     pub fn str(&self) -> Result<&'a str, InputError> {
-        self.value
-            .as_str()
-            .ok_or_else(|| self.error(format!("expected a string, found {}", type_name(self.value))))
+        self.value.as_str().ok_or_else(|| {
+            self.error(format!("expected a string, found {}", type_name(self.value)))
+        })
     }
 
     /// An array of exactly `N` finite numbers.
@@ -240,7 +239,9 @@ impl<'a> Node<'a> {
     pub fn matrix3(&self) -> Result<[[f64; 3]; 3], InputError> {
         let rows = self.elements()?;
         if rows.len() != 3 {
-            return Err(self.error(format!("expected 3 rows of 3 numbers, found {} rows", rows.len())));
+            return Err(
+                self.error(format!("expected 3 rows of 3 numbers, found {} rows", rows.len()))
+            );
         }
         let mut out = [[0.0; 3]; 3];
         for (o, r) in out.iter_mut().zip(&rows) {
@@ -254,10 +255,9 @@ impl<'a> Node<'a> {
     pub fn only(&self, allowed: &[&str]) -> Result<(), InputError> {
         for (key, node) in self.entries()? {
             if !allowed.contains(&key.as_str()) {
-                return Err(node.error(format!(
-                    "unknown field (expected one of: {})",
-                    allowed.join(", ")
-                )));
+                return Err(
+                    node.error(format!("unknown field (expected one of: {})", allowed.join(", ")))
+                );
             }
         }
         Ok(())

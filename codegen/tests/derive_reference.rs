@@ -2,7 +2,7 @@
 use std::path::Path;
 
 use codegen::derive::derive;
-use codegen::expr::{Symbol, inertia_index};
+use codegen::expr::{inertia_index, Symbol};
 use codegen::geometry::Geometry;
 
 fn main_dir() -> &'static Path {
@@ -16,8 +16,10 @@ fn derivation_matches_reference_cases() {
     let t = std::time::Instant::now();
     let d = derive(&geometry).unwrap();
     eprintln!("derive: {:?}, {} definitions", t.elapsed(), d.context.definitions().len());
-    let cases: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("test-vehicle-cases.json")).unwrap()).unwrap();
+    let cases: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("test-vehicle-cases.json")).unwrap(),
+    )
+    .unwrap();
     for (n, case) in cases["cases"].as_array().unwrap().iter().enumerate() {
         let st = &case["state"];
         let v = |k: &str, i: usize| st[k][i].as_f64().unwrap();
@@ -57,7 +59,10 @@ fn derivation_matches_reference_cases() {
             Symbol::Mass => m,
             Symbol::FirstMoment(i) => h[i as usize],
             Symbol::Inertia(k) => {
-                let (i, j) = (0..3).flat_map(|i| (0..3).map(move |j| (i, j))).find(|&(i, j)| inertia_index(i, j) == k).unwrap();
+                let (i, j) = (0..3)
+                    .flat_map(|i| (0..3).map(move |j| (i, j)))
+                    .find(|&(i, j)| inertia_index(i, j) == k)
+                    .unwrap();
                 inertia[i][j]
             }
             Symbol::Force(p, a) => forces[p as usize][a as usize],
@@ -66,24 +71,52 @@ fn derivation_matches_reference_cases() {
         };
         let e = &case["expected"];
         let close = |got: f64, want: f64, scale: f64, what: &str| {
-            assert!((got - want).abs() <= 1e-9 * scale.max(1.0), "case {n} {what}: got {got}, want {want}");
+            assert!(
+                (got - want).abs() <= 1e-9 * scale.max(1.0),
+                "case {n} {what}: got {got}, want {want}"
+            );
         };
-        let mscale = (0..6).flat_map(|i| (0..6).map(move |j| (i, j))).map(|(i, j)| e["mass_matrix"][i][j].as_f64().unwrap().abs()).fold(0.0, f64::max);
+        let mscale = (0..6)
+            .flat_map(|i| (0..6).map(move |j| (i, j)))
+            .map(|(i, j)| e["mass_matrix"][i][j].as_f64().unwrap().abs())
+            .fold(0.0, f64::max);
         for i in 0..6 {
             for j in 0..6 {
-                close(d.context.eval(&d.mass_matrix[i][j], &value), e["mass_matrix"][i][j].as_f64().unwrap(), mscale, &format!("M[{i}][{j}]"));
+                close(
+                    d.context.eval(&d.mass_matrix[i][j], &value),
+                    e["mass_matrix"][i][j].as_f64().unwrap(),
+                    mscale,
+                    &format!("M[{i}][{j}]"),
+                );
             }
         }
-        for (key, exprs) in [("gyroscopic", &d.gyroscopic), ("generalized_forces", &d.generalized_forces)] {
+        for (key, exprs) in
+            [("gyroscopic", &d.gyroscopic), ("generalized_forces", &d.generalized_forces)]
+        {
             let scale = (0..6).map(|i| e[key][i].as_f64().unwrap().abs()).fold(0.0, f64::max);
             for i in 0..6 {
-                close(d.context.eval(&exprs[i], &value), e[key][i].as_f64().unwrap(), scale, &format!("{key}[{i}]"));
+                close(
+                    d.context.eval(&exprs[i], &value),
+                    e[key][i].as_f64().unwrap(),
+                    scale,
+                    &format!("{key}[{i}]"),
+                );
             }
         }
         for (p, point) in geometry.points.iter().enumerate() {
             for a in 0..3 {
-                close(d.context.eval(&d.positions[p][a], &value), e["points"][&point.name]["position"][a].as_f64().unwrap(), 3.0, "position");
-                close(d.context.eval(&d.velocities[p][a], &value), e["points"][&point.name]["velocity"][a].as_f64().unwrap(), 3.0, "velocity");
+                close(
+                    d.context.eval(&d.positions[p][a], &value),
+                    e["points"][&point.name]["position"][a].as_f64().unwrap(),
+                    3.0,
+                    "position",
+                );
+                close(
+                    d.context.eval(&d.velocities[p][a], &value),
+                    e["points"][&point.name]["velocity"][a].as_f64().unwrap(),
+                    3.0,
+                    "velocity",
+                );
             }
         }
     }

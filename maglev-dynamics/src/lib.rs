@@ -138,8 +138,8 @@ impl Equations {
         if !rhs.iter().all(|x| x.is_finite()) {
             return Err(DynamicsError::NonFinite("generalised force"));
         }
-        let chol = nalgebra::Cholesky::new(self.mass_matrix)
-            .ok_or(DynamicsError::SingularMassMatrix)?;
+        let chol =
+            nalgebra::Cholesky::new(self.mass_matrix).ok_or(DynamicsError::SingularMassMatrix)?;
         Ok(chol.solve(&rhs))
     }
 }

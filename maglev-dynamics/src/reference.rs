@@ -44,11 +44,7 @@ impl ReferenceDynamics {
         ReferenceDynamics {
             name: geometry.name.clone(),
             points: geometry.points.clone(),
-            positions: geometry
-                .points
-                .iter()
-                .map(|p| Vector3::from(p.position))
-                .collect(),
+            positions: geometry.points.iter().map(|p| Vector3::from(p.position)).collect(),
         }
     }
 }
@@ -102,11 +98,7 @@ impl Attitude {
             RowVector3::new(0.0, -sa * ad, ca * cb * ad - sa * sb * bd),
             RowVector3::new(0.0, -ca * ad, -sa * cb * ad - ca * sb * bd),
         ]);
-        Attitude {
-            rotation: rz * ry * rx,
-            h_matrix,
-            h_dot,
-        }
+        Attitude { rotation: rz * ry * rx, h_matrix, h_dot }
     }
 }
 
@@ -151,11 +143,7 @@ impl VehicleDynamics for ReferenceDynamics {
         let m = parameters.mass;
         let h = parameters.first_moment;
         let inertia = parameters.inertia;
-        let Attitude {
-            rotation: r,
-            h_matrix: hm,
-            h_dot,
-        } = Attitude::new(state);
+        let Attitude { rotation: r, h_matrix: hm, h_dot } = Attitude::new(state);
         let qd_rot = angle_rates(state);
         let omega = hm * qd_rot;
         // The part of omegad_B that does not depend on the angle accelerations.
@@ -165,22 +153,17 @@ impl VehicleDynamics for ReferenceDynamics {
         let h_cross = h.cross_matrix();
         let coupling = -(r * h_cross * hm);
         let mm = &mut out.mass_matrix;
-        mm.fixed_view_mut::<3, 3>(0, 0)
-            .copy_from(&(Matrix3::identity() * m));
+        mm.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * m));
         mm.fixed_view_mut::<3, 3>(0, 3).copy_from(&coupling);
         // The lower-left block is H^T [h]x R^T, the transpose of the upper-right one, because
         // both come from the one kinetic-energy term v . R (omega x h).
-        mm.fixed_view_mut::<3, 3>(3, 0)
-            .copy_from(&coupling.transpose());
-        mm.fixed_view_mut::<3, 3>(3, 3)
-            .copy_from(&(hm.transpose() * inertia * hm));
+        mm.fixed_view_mut::<3, 3>(3, 0).copy_from(&coupling.transpose());
+        mm.fixed_view_mut::<3, 3>(3, 3).copy_from(&(hm.transpose() * inertia * hm));
 
         let k_translation = r * (omega_dot_rates.cross(&h) + omega.cross(&omega.cross(&h)));
         let k_rotation =
             hm.transpose() * (inertia * omega_dot_rates + omega.cross(&(inertia * omega)));
-        out.gyroscopic
-            .fixed_rows_mut::<3>(0)
-            .copy_from(&k_translation);
+        out.gyroscopic.fixed_rows_mut::<3>(0).copy_from(&k_translation);
         out.gyroscopic.fixed_rows_mut::<3>(3).copy_from(&k_rotation);
 
         // Gravity acts at c = h / m, so about O its moment is c x (m g_B) = h x g_B.
@@ -194,12 +177,8 @@ impl VehicleDynamics for ReferenceDynamics {
         }
         let g_translation = r * force_body + gravity_inertial * m;
         let g_rotation = hm.transpose() * moment_body;
-        out.generalized_forces
-            .fixed_rows_mut::<3>(0)
-            .copy_from(&g_translation);
-        out.generalized_forces
-            .fixed_rows_mut::<3>(3)
-            .copy_from(&g_rotation);
+        out.generalized_forces.fixed_rows_mut::<3>(0).copy_from(&g_translation);
+        out.generalized_forces.fixed_rows_mut::<3>(3).copy_from(&g_rotation);
     }
 
     /// Position r + R p and velocity v + R (omega_B x p) of every point (paper III.E).

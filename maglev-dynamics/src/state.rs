@@ -33,7 +33,11 @@ impl StateFile {
     }
 
     /// Parses state JSON text; `file` names it in errors.
-    pub fn parse(file: &Path, text: &str, points: &[crate::Point]) -> Result<StateFile, InputError> {
+    pub fn parse(
+        file: &Path,
+        text: &str,
+        points: &[crate::Point],
+    ) -> Result<StateFile, InputError> {
         Self::from_document(&Document::parse(file, text)?, points)
     }
 
@@ -65,7 +69,9 @@ impl StateFile {
         if let Some(node) = top.get_opt("forces")? {
             for (name, f) in node.entries()? {
                 let index = points.iter().position(|p| p.name == name).ok_or_else(|| {
-                    f.error(format!("force given for point `{name}`, which the geometry does not have"))
+                    f.error(format!(
+                        "force given for point `{name}`, which the geometry does not have"
+                    ))
                 })?;
                 forces[index] = Vector3::from(f.array::<3>()?);
             }

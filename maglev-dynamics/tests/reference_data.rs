@@ -48,9 +48,7 @@ fn engine_keeps_geometry_name_and_points() {
 fn accelerations_solve_equations_of_motion() {
     let engine = engine();
     for (parameters, input) in common::sample_states() {
-        let ydd = engine
-            .accelerations(&parameters, &input.state, &input.forces, input.g0)
-            .unwrap();
+        let ydd = engine.accelerations(&parameters, &input.state, &input.forces, input.g0).unwrap();
         let mut eq = Equations::default();
         engine.equations(&parameters, &input.state, &input.forces, input.g0, &mut eq);
         let residual = eq.mass_matrix * ydd + eq.gyroscopic - eq.generalized_forces;
@@ -64,13 +62,7 @@ fn wrong_number_of_forces_panics() {
     let engine = engine();
     let parameters = InertialParameters::of_geometry(&common::reference_geometry());
     let mut eq = Equations::default();
-    engine.equations(
-        &parameters,
-        &State::default(),
-        &[Vector3::zeros()],
-        9.81,
-        &mut eq,
-    );
+    engine.equations(&parameters, &State::default(), &[Vector3::zeros()], 9.81, &mut eq);
 }
 
 // The comparison helper must be able to fail: an engine that is off by a little more than the
@@ -148,14 +140,8 @@ fn comparison_reports_every_kind_of_output_error() {
         (Fault::Position, "motor_rear_right.position[1]"),
         (Fault::Velocity, "motor_rear_right.velocity[2]"),
     ] {
-        let mismatches = common::reference_mismatches(&Perturbed {
-            inner: engine(),
-            fault,
-        });
+        let mismatches = common::reference_mismatches(&Perturbed { inner: engine(), fault });
         assert_eq!(mismatches.len(), cases, "{fault:?}: {mismatches:#?}");
-        assert!(
-            mismatches.iter().all(|m| m.contains(label)),
-            "{fault:?}: {mismatches:#?}"
-        );
+        assert!(mismatches.iter().all(|m| m.contains(label)), "{fault:?}: {mismatches:#?}");
     }
 }

@@ -41,10 +41,7 @@ pub fn reference_cases(geometry: &Geometry) -> Vec<ReferenceCase> {
     let path = reference_data_dir().join("test-vehicle-cases.json");
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let file: Value = serde_json::from_str(&text).expect("reference cases are JSON");
-    assert_eq!(
-        file["geometry"], "test-vehicle.json",
-        "cases belong to test-vehicle.json"
-    );
+    assert_eq!(file["geometry"], "test-vehicle.json", "cases belong to test-vehicle.json");
     let cases = file["cases"].as_array().expect("`cases` is an array");
     cases
         .iter()
@@ -54,10 +51,7 @@ pub fn reference_cases(geometry: &Geometry) -> Vec<ReferenceCase> {
             let name = PathBuf::from(format!("{}#case{i}", path.display()));
             let input = StateFile::parse(&name, &state_text, &geometry.points)
                 .unwrap_or_else(|e| panic!("{e}"));
-            ReferenceCase {
-                input,
-                expected: case["expected"].clone(),
-            }
+            ReferenceCase { input, expected: case["expected"].clone() }
         })
         .collect()
 }
@@ -72,20 +66,12 @@ pub fn reference_mismatches(engine: &dyn VehicleDynamics) -> Vec<String> {
     let geometry = reference_geometry();
     let names: Vec<&str> = engine.points().iter().map(|p| p.name.as_str()).collect();
     let expected_names: Vec<&str> = geometry.points.iter().map(|p| p.name.as_str()).collect();
-    assert_eq!(
-        names, expected_names,
-        "engine must have the reference geometry's points"
-    );
+    assert_eq!(names, expected_names, "engine must have the reference geometry's points");
     let vehicle = InertialParameters::of_geometry(&geometry);
     let mut mismatches = Vec::new();
     for (i, case) in reference_cases(&geometry).iter().enumerate() {
         let actual = dynamics_json(engine, vehicle, &case.input);
-        compare_outputs(
-            &format!("case {i}"),
-            &actual,
-            &case.expected,
-            &mut mismatches,
-        );
+        compare_outputs(&format!("case {i}"), &actual, &case.expected, &mut mismatches);
     }
     mismatches
 }
@@ -156,11 +142,7 @@ fn compare_numbers(what: &str, actual: &Value, expected: &Value, out: &mut Vec<S
         return;
     }
     if got.len() != want.len() || shape(actual) != shape(expected) {
-        out.push(format!(
-            "{what}: shape {:?}, expected {:?}",
-            shape(actual),
-            shape(expected)
-        ));
+        out.push(format!("{what}: shape {:?}, expected {:?}", shape(actual), shape(expected)));
         return;
     }
     let scale = want.iter().fold(1.0f64, |s, x| s.max(x.abs()));
@@ -210,11 +192,7 @@ pub fn rotation(y: &Vector6<f64>) -> Matrix3<f64> {
 pub fn body_angular_velocity(y: &Vector6<f64>, yd: &Vector6<f64>) -> Vector3<f64> {
     let (sa, ca) = y[3].sin_cos();
     let (sb, cb) = y[4].sin_cos();
-    Vector3::new(
-        yd[3] - yd[5] * sb,
-        yd[4] * ca + yd[5] * sa * cb,
-        -yd[4] * sa + yd[5] * ca * cb,
-    )
+    Vector3::new(yd[3] - yd[5] * sb, yd[4] * ca + yd[5] * sa * cb, -yd[4] * sa + yd[5] * ca * cb)
 }
 
 /// T = 1/2 m |v|^2 + v . R (omega x h) + 1/2 omega . I_O omega.
@@ -283,10 +261,7 @@ pub fn check_point_kinematics_by_differences(engine: &dyn VehicleDynamics) {
         let state = input.state;
         let y = state.coordinates;
         let kin = kinematics(engine, &state);
-        let shifted = |sign: f64| State {
-            coordinates: y + state.rates * (sign * STEP),
-            ..state
-        };
+        let shifted = |sign: f64| State { coordinates: y + state.rates * (sign * STEP), ..state };
         let ahead = kinematics(engine, &shifted(1.0));
         let behind = kinematics(engine, &shifted(-1.0));
         let r = rotation(&y);
@@ -337,12 +312,7 @@ pub fn check_mass_matrix_is_hessian_of_kinetic_energy(engine: &dyn VehicleDynami
         }
         // And T = 1/2 Yd^T M Yd at the state itself.
         let energy = 0.5 * yd.dot(&(mm * yd));
-        assert_close(
-            &format!("state {i}, T"),
-            energy,
-            t(Vector6::zeros()),
-            1e-11 * scale,
-        );
+        assert_close(&format!("state {i}, T"), energy, t(Vector6::zeros()), 1e-11 * scale);
     }
 }
 
