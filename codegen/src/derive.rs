@@ -189,7 +189,6 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
     let alpha_i_bias = bias(&ctx, &omega_i);
     let alpha_i_bias = define3(&mut ctx, "alpha_i_bias", alpha_i_bias);
     let angle_acc: Vec3 = std::array::from_fn(|j| sym(Symbol::Acceleration(3 + j as u8)));
-    let alpha_b = add3(&mat_vec(&h_jac, &angle_acc), &alpha_b_bias);
     let alpha_i = add3(&mat_vec(&g_jac, &angle_acc), &alpha_i_bias);
 
     // Inertial parameters (run-time symbols).
@@ -208,10 +207,21 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
     }
 
     // Moment equation about O (body frame).
+    // I_O omega_B' = (I_O H) q'' + (I_O alpha_bias + omega_B x I_O omega_B): the inertia
+    // times the angular-velocity Jacobian, and the velocity-dependent part, are named so that
+    // the projection with H^T does not multiply them out.
     let spin_momentum = define3(&mut ctx, "i_omega", mat_vec(&inertia, &omega_b));
+    let inertia_jacobian = mat_mul(&inertia, &h_jac);
+    let inertia_jacobian: Mat3 = std::array::from_fn(|i| {
+        std::array::from_fn(|j| {
+            ctx.define(format!("i_h_{}{}", i + 1, j + 1), inertia_jacobian[i][j].clone())
+        })
+    });
+    let moment_bias = add3(&mat_vec(&inertia, &alpha_b_bias), &cross(&omega_b, &spin_momentum));
+    let moment_bias = define3(&mut ctx, "moment_bias", moment_bias);
     let body_acceleration = mat_vec(&rt, &accelerations);
     let moment_rate = add3(
-        &add3(&mat_vec(&inertia, &alpha_b), &cross(&omega_b, &spin_momentum)),
+        &add3(&mat_vec(&inertia_jacobian, &angle_acc), &moment_bias),
         &cross(&first_moment, &body_acceleration),
     );
 

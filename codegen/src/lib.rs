@@ -4,9 +4,12 @@
 
 pub mod build;
 pub mod coef;
+pub mod cse;
 pub mod derive;
 pub mod diff;
 pub mod expr;
+pub mod generate;
 pub mod geometry;
 pub mod input;
+pub mod program;
 pub mod simplify;

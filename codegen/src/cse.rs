@@ -1,0 +1,345 @@
+//! Common-subexpression elimination: from canonical expressions to a straight-line program.
+//!
+//! Each polynomial is turned into a small computation by greedy multivariate Horner
+//! factoring (take out the symbol that occurs in the most terms, recurse on quotient and
+//! remainder; group equal coefficients of otherwise unrelated terms). Every sub-polynomial
+//! and every instruction is hash-consed, so a subexpression that occurs anywhere in the
+//! outputs (or in their named intermediates) is computed once. Sign is carried alongside a
+//! value so that `a + (-b)` becomes one subtraction and `p` and `-p` share their code.
+
+use std::collections::HashMap;
+
+use crate::coef::Coef;
+use crate::expr::{Context, Expr, Monomial, Symbol};
+use crate::program::{Instruction, Output, Program};
+
+#[derive(Clone, Copy, Debug)]
+struct Signed {
+    node: u32,
+    negative: bool,
+}
+
+/// Builds one program from many outputs, sharing all common subexpressions.
+pub struct Builder<'a> {
+    context: &'a Context,
+    program: Program,
+    index: HashMap<Instruction, u32>,
+    memo: HashMap<Expr, Signed>,
+    aux: HashMap<u32, Signed>,
+}
+
+impl<'a> Builder<'a> {
+    /// A builder for expressions that may use the named quantities of `context`.
+    pub fn new(context: &'a Context) -> Builder<'a> {
+        Builder {
+            context,
+            program: Program::default(),
+            index: HashMap::new(),
+            memo: HashMap::new(),
+            aux: HashMap::new(),
+        }
+    }
+
+    /// Adds an output.
+    pub fn output(&mut self, output: Output, value: &Expr) {
+        let s = self.expr(value);
+        let node = if s.negative { self.push(Instruction::Neg(s.node)) } else { s.node };
+        self.program.outputs.push((output, node));
+    }
+
+    /// The finished program, without instructions that no output needs.
+    pub fn finish(self) -> Program {
+        let Program { mut instructions, mut outputs } = self.program;
+        fold_output_negations(&mut instructions, &mut outputs);
+        let mut live = vec![false; instructions.len()];
+        for &(_, n) in &outputs {
+            live[n as usize] = true;
+        }
+        for i in (0..instructions.len()).rev() {
+            if live[i] {
+                for operand in operands(&instructions[i]) {
+                    live[operand as usize] = true;
+                }
+            }
+        }
+        let mut renumber = vec![u32::MAX; instructions.len()];
+        let mut kept = Vec::with_capacity(instructions.len());
+        for (i, ins) in instructions.into_iter().enumerate() {
+            if live[i] {
+                renumber[i] = kept.len() as u32;
+                let r = |n: u32| renumber[n as usize];
+                kept.push(match ins {
+                    Instruction::Add(a, b) => Instruction::Add(r(a), r(b)),
+                    Instruction::Sub(a, b) => Instruction::Sub(r(a), r(b)),
+                    Instruction::Mul(a, b) => Instruction::Mul(r(a), r(b)),
+                    Instruction::Neg(a) => Instruction::Neg(r(a)),
+                    other => other,
+                });
+            }
+        }
+        let outputs = outputs.into_iter().map(|(o, n)| (o, renumber[n as usize])).collect();
+        Program { instructions: kept, outputs }
+    }
+
+    fn push(&mut self, ins: Instruction) -> u32 {
+        let ins = match ins {
+            Instruction::Add(a, b) if a > b => Instruction::Add(b, a),
+            Instruction::Mul(a, b) if a > b => Instruction::Mul(b, a),
+            other => other,
+        };
+        if let Some(&n) = self.index.get(&ins) {
+            return n;
+        }
+        let n = self.program.instructions.len() as u32;
+        self.program.instructions.push(ins);
+        self.index.insert(ins, n);
+        n
+    }
+
+    fn constant(&mut self, c: &Coef) -> Signed {
+        let v = c.abs().to_f64();
+        Signed { node: self.push(Instruction::Constant(v.to_bits())), negative: c.is_negative() }
+    }
+
+    fn symbol(&mut self, s: Symbol) -> Signed {
+        match s {
+            Symbol::Aux(n) => {
+                if let Some(&v) = self.aux.get(&n) {
+                    return v;
+                }
+                let def = self.context.definition(n).clone();
+                let v = self.expr(&def);
+                self.aux.insert(n, v);
+                v
+            }
+            other => Signed { node: self.push(Instruction::Input(other)), negative: false },
+        }
+    }
+
+    fn mul(&mut self, a: Signed, b: Signed) -> Signed {
+        Signed {
+            node: self.push(Instruction::Mul(a.node, b.node)),
+            negative: a.negative != b.negative,
+        }
+    }
+
+    fn add(&mut self, a: Signed, b: Signed) -> Signed {
+        match (a.negative, b.negative) {
+            (false, false) => {
+                Signed { node: self.push(Instruction::Add(a.node, b.node)), negative: false }
+            }
+            (false, true) => {
+                Signed { node: self.push(Instruction::Sub(a.node, b.node)), negative: false }
+            }
+            (true, false) => {
+                Signed { node: self.push(Instruction::Sub(b.node, a.node)), negative: false }
+            }
+            (true, true) => {
+                Signed { node: self.push(Instruction::Add(a.node, b.node)), negative: true }
+            }
+        }
+    }
+
+    fn power(&mut self, s: Symbol, e: u32) -> Signed {
+        let base = self.symbol(s);
+        let mut acc = base;
+        for _ in 1..e {
+            acc = self.mul(acc, base);
+        }
+        acc
+    }
+
+    /// A product of factors. Pairs whose product the program already computes are taken
+    /// first, so that `a*b*c` reuses an existing `a*c`.
+    fn monomial(&mut self, m: &Monomial) -> Option<Signed> {
+        let mut factors: Vec<Signed> = m.0.iter().map(|&(s, e)| self.power(s, e)).collect();
+        while factors.len() > 1 {
+            let mut pair = (0, 1);
+            'search: for i in 0..factors.len() {
+                for j in i + 1..factors.len() {
+                    let (a, b) = (
+                        factors[i].node.min(factors[j].node),
+                        factors[i].node.max(factors[j].node),
+                    );
+                    if self.index.contains_key(&Instruction::Mul(a, b)) {
+                        pair = (i, j);
+                        break 'search;
+                    }
+                }
+            }
+            let b = factors.remove(pair.1);
+            let a = factors.remove(pair.0);
+            let p = self.mul(a, b);
+            factors.insert(pair.0, p);
+        }
+        factors.pop()
+    }
+
+    fn term(&mut self, m: &Monomial, c: &Coef) -> Signed {
+        let Some(product) = self.monomial(m) else {
+            return self.constant(c);
+        };
+        if c.abs().is_one() {
+            Signed { node: product.node, negative: product.negative != c.is_negative() }
+        } else {
+            let k = self.constant(c);
+            self.mul(k, product)
+        }
+    }
+
+    fn expr(&mut self, e: &Expr) -> Signed {
+        let terms = e.terms();
+        if terms.is_empty() {
+            return self.constant(&Coef::zero());
+        }
+        if terms[0].1.is_negative() {
+            let s = self.expr(&e.neg());
+            return Signed { node: s.node, negative: !s.negative };
+        }
+        if let Some(&s) = self.memo.get(e) {
+            return s;
+        }
+        let result = if terms.len() == 1 {
+            self.term(&terms[0].0, &terms[0].1)
+        } else if let Some(x) = most_frequent_symbol(e) {
+            let (mut quotient, mut rest) = (Vec::new(), Vec::new());
+            for (m, c) in terms {
+                match m.divide(x) {
+                    Some(q) => quotient.push((q, c.clone())),
+                    None => rest.push((m.clone(), c.clone())),
+                }
+            }
+            let q = self.expr(&Expr::from_terms(quotient));
+            let xs = self.symbol(x);
+            let product = self.mul(xs, q);
+            if rest.is_empty() {
+                product
+            } else {
+                let r = self.expr(&Expr::from_terms(rest));
+                self.add(product, r)
+            }
+        } else {
+            self.sum_by_coefficient(e)
+        };
+        self.memo.insert(e.clone(), result);
+        result
+    }
+
+    /// A sum of terms with no symbol in common: terms whose coefficients agree in magnitude
+    /// are summed first and multiplied once.
+    fn sum_by_coefficient(&mut self, e: &Expr) -> Signed {
+        let mut groups: Vec<(Coef, Vec<(Monomial, Coef)>)> = Vec::new();
+        for (m, c) in e.terms() {
+            let mag = c.abs();
+            let sign = if c.is_negative() { Coef::int(-1) } else { Coef::one() };
+            match groups.iter_mut().find(|(g, _)| *g == mag) {
+                Some((_, members)) => members.push((m.clone(), sign)),
+                None => groups.push((mag, vec![(m.clone(), sign)])),
+            }
+        }
+        let mut acc: Option<Signed> = None;
+        for (mag, members) in groups {
+            let part = if members.len() > 1 && !mag.is_one() {
+                let inner = self.expr(&Expr::from_terms(members));
+                let k = self.constant(&mag);
+                self.mul(k, inner)
+            } else {
+                let mut sum: Option<Signed> = None;
+                for (m, sign) in members {
+                    let t = self.term(&m, &(&sign * &mag));
+                    sum = Some(match sum {
+                        None => t,
+                        Some(s) => self.add(s, t),
+                    });
+                }
+                sum.expect("group is not empty")
+            };
+            acc = Some(match acc {
+                None => part,
+                Some(a) => self.add(a, part),
+            });
+        }
+        acc.expect("expression is not empty")
+    }
+}
+
+/// The symbol occurring in the most terms (at least two); ties go to the first in symbol
+/// order, which keeps the output deterministic.
+fn most_frequent_symbol(e: &Expr) -> Option<Symbol> {
+    let mut counts: HashMap<Symbol, usize> = HashMap::new();
+    for (m, _) in e.terms() {
+        for &(s, _) in &m.0 {
+            *counts.entry(s).or_insert(0) += 1;
+        }
+    }
+    counts
+        .into_iter()
+        .filter(|&(_, n)| n >= 2)
+        .max_by(|a, b| a.1.cmp(&b.1).then(b.0.cmp(&a.0)))
+        .map(|(s, _)| s)
+}
+
+fn operands(ins: &Instruction) -> Vec<u32> {
+    match *ins {
+        Instruction::Add(a, b) | Instruction::Sub(a, b) | Instruction::Mul(a, b) => vec![a, b],
+        Instruction::Neg(a) => vec![a],
+        _ => Vec::new(),
+    }
+}
+
+/// Removes a negation at an output where the negated value is used nowhere else and its sign
+/// can be absorbed: `-(a - b)` is `b - a`, `-(c x)` is `(-c) x`, `-(a + b)` is `(-a) - b`
+/// when `a` can itself absorb a sign.
+fn fold_output_negations(instructions: &mut [Instruction], outputs: &mut [(Output, u32)]) {
+    let mut uses = vec![0u32; instructions.len()];
+    for ins in instructions.iter() {
+        for o in operands(ins) {
+            uses[o as usize] += 1;
+        }
+    }
+    for &(_, n) in outputs.iter() {
+        uses[n as usize] += 1;
+    }
+    for out in outputs.iter_mut() {
+        if let Instruction::Neg(x) = instructions[out.1 as usize] {
+            if uses[out.1 as usize] == 1
+                && uses[x as usize] == 1
+                && absorb_sign(instructions, &uses, x)
+            {
+                out.1 = x;
+            }
+        }
+    }
+}
+
+/// Rewrites instruction `x` (used once) in place so that it computes its own negation;
+/// false if that is not possible without a new instruction.
+fn absorb_sign(instructions: &mut [Instruction], uses: &[u32], x: u32) -> bool {
+    let single = |n: u32| uses[n as usize] == 1;
+    match instructions[x as usize] {
+        Instruction::Sub(a, b) => {
+            instructions[x as usize] = Instruction::Sub(b, a);
+            true
+        }
+        Instruction::Constant(bits) => {
+            instructions[x as usize] = Instruction::Constant((-f64::from_bits(bits)).to_bits());
+            true
+        }
+        Instruction::Mul(a, b) => {
+            (single(a) && absorb_sign(instructions, uses, a))
+                || (single(b) && absorb_sign(instructions, uses, b))
+        }
+        Instruction::Add(a, b) => {
+            if single(a) && absorb_sign(instructions, uses, a) {
+                instructions[x as usize] = Instruction::Sub(a, b);
+                true
+            } else if single(b) && absorb_sign(instructions, uses, b) {
+                instructions[x as usize] = Instruction::Sub(b, a);
+                true
+            } else {
+                false
+            }
+        }
+        _ => false,
+    }
+}
