@@ -1,9 +1,19 @@
-//! Generates the dynamics of `geometry/conveyor.json` into `$OUT_DIR/conveyor.rs`.
+//! Generates the dynamics of the shipped geometries into `$OUT_DIR`, which `src/generated.rs`
+//! includes: `geometry/conveyor.json` as `Conveyor` (the paper's vehicle) and
+//! `geometry/test-vehicle.json` as `TestVehicle` (the reference-data vehicle).
 fn main() {
     let manifest = std::path::PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());
-    let geometry = manifest.join("../geometry/conveyor.json");
-    let out = std::path::PathBuf::from(std::env::var("OUT_DIR").unwrap()).join("conveyor.rs");
-    if let Err(e) = codegen::build::generate_vehicle(&geometry, "Conveyor", &out) {
-        panic!("{e}");
+    let out_dir = std::path::PathBuf::from(std::env::var("OUT_DIR").unwrap());
+    for (file, type_name) in [("conveyor", "Conveyor"), ("test-vehicle", "TestVehicle")] {
+        let geometry = manifest.join(format!("../geometry/{file}.json"));
+        let out = out_dir.join(format!("{file}.rs"));
+        let options = codegen::emit::EmitOptions {
+            type_name: type_name.into(),
+            dynamics_crate: "crate".into(),
+        };
+        if let Err(e) = codegen::build::generate_vehicle_with(&geometry, &out, &options) {
+            eprintln!("error: {e}");
+            std::process::exit(1);
+        }
     }
 }

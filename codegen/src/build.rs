@@ -1,11 +1,64 @@
-//! Build-script entry point (placeholder until the generator lands).
+//! Entry point for build scripts: turn a geometry file into a Rust module implementing
+//! `maglev_dynamics::VehicleDynamics`.
+//!
+//! ```no_run
+//! // build.rs of a crate with `maglev-codegen` as a build-dependency and
+//! // `maglev-dynamics` as a dependency:
+//! fn main() {
+//!     let out = std::path::PathBuf::from(std::env::var("OUT_DIR").unwrap()).join("vehicle.rs");
+//!     codegen::build::generate_vehicle("vehicle.json".as_ref(), "MyVehicle", &out).unwrap();
+//! }
+//! // and in the crate: `include!(concat!(env!("OUT_DIR"), "/vehicle.rs"));`
+//! ```
+
 use std::path::Path;
 
-/// Generates Rust for the geometry at `geometry` into `out`, as type `type_name`.
-pub fn generate_vehicle(geometry: &Path, type_name: &str, out: &Path) -> Result<(), String> {
+use crate::emit::EmitOptions;
+use crate::generate::{generate, Summary};
+use crate::geometry::Geometry;
+
+/// Why a build-script generation failed; the message names the geometry file.
+#[derive(Debug)]
+pub struct BuildError(pub String);
+
+impl std::fmt::Display for BuildError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for BuildError {}
+
+/// Generates the dynamics of the geometry file at `geometry` as type `type_name` into the
+/// file `out`, and tells Cargo to rerun when the geometry file changes. The generated code
+/// refers to `::maglev_dynamics`.
+pub fn generate_vehicle(
+    geometry: &Path,
+    type_name: &str,
+    out: &Path,
+) -> Result<Summary, BuildError> {
+    generate_vehicle_with(
+        geometry,
+        out,
+        &EmitOptions { type_name: type_name.into(), ..EmitOptions::default() },
+    )
+}
+
+/// As [`generate_vehicle`], with all emission options.
+pub fn generate_vehicle_with(
+    geometry: &Path,
+    out: &Path,
+    options: &EmitOptions,
+) -> Result<Summary, BuildError> {
     println!("cargo:rerun-if-changed={}", geometry.display());
-    let g = crate::geometry::Geometry::read(geometry).map_err(|e| e.to_string())?;
-    let code =
-        format!("/// Placeholder.\npub struct {type_name};\nconst _NAME: &str = {:?};\n", g.name);
-    std::fs::write(out, code).map_err(|e| e.to_string())
+    let g = Geometry::read(geometry).map_err(|e| BuildError(e.to_string()))?;
+    let generated =
+        generate(&g, options).map_err(|e| BuildError(format!("{}: {e}", geometry.display())))?;
+    // Write only on change, so that an unchanged geometry does not trigger a recompile.
+    let unchanged = std::fs::read_to_string(out).is_ok_and(|old| old == generated.code);
+    if !unchanged {
+        std::fs::write(out, &generated.code)
+            .map_err(|e| BuildError(format!("cannot write {}: {e}", out.display())))?;
+    }
+    Ok(generated.summary)
 }

@@ -114,3 +114,51 @@ pub fn timed<T>(f: impl FnOnce() -> T) -> (T, Duration) {
     let v = f();
     (v, t.elapsed())
 }
+
+/// The generator's result for one geometry.
+#[derive(Clone, Debug)]
+pub struct Generated {
+    /// The formatted Rust module.
+    pub code: String,
+    /// Operation counts and timing.
+    pub summary: Summary,
+    /// The programs (also evaluated by the tape engine).
+    pub programs: VehiclePrograms,
+}
+
+/// Why generation failed.
+#[derive(Debug, Clone)]
+pub enum GenerateError {
+    /// A self-check of the derivation failed.
+    Check(CheckFailed),
+    /// Emission failed.
+    Emit(crate::emit::EmitError),
+}
+
+impl std::fmt::Display for GenerateError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            GenerateError::Check(e) => e.fmt(f),
+            GenerateError::Emit(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for GenerateError {}
+
+/// Derivation, CSE and emission of a geometry (the whole generator, no IO).
+pub fn generate(
+    geometry: &Geometry,
+    options: &crate::emit::EmitOptions,
+) -> Result<Generated, GenerateError> {
+    let start = Instant::now();
+    let (d, programs) = programs(geometry).map_err(GenerateError::Check)?;
+    let code = crate::emit::emit(geometry, &programs, options).map_err(GenerateError::Emit)?;
+    let elapsed = start.elapsed();
+    let (mass_and_gyroscopic, equations, everything) = counts(&d);
+    Ok(Generated {
+        code,
+        summary: Summary { mass_and_gyroscopic, equations, everything, elapsed },
+        programs,
+    })
+}

@@ -7,6 +7,7 @@ pub mod coef;
 pub mod cse;
 pub mod derive;
 pub mod diff;
+pub mod emit;
 pub mod expr;
 pub mod generate;
 pub mod geometry;

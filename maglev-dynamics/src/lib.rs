@@ -18,8 +18,6 @@
 
 #![warn(missing_docs)]
 
-extern crate self as maglev_dynamics;
-
 pub use codegen::geometry::{Geometry, Point, PointKind};
 pub use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
@@ -30,9 +28,7 @@ pub mod tape;
 
 pub use body::{InertialParameters, Load};
 
-mod generated {
-    include!(concat!(env!("OUT_DIR"), "/conveyor.rs"));
-}
+pub mod generated;
 pub use generated::Conveyor;
 
 /// Position and rates of the vehicle: Y (paper eq. 1) and Yd.
