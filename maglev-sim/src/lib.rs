@@ -4,4 +4,6 @@
 
 pub use maglev_dynamics as dynamics;
 
+pub mod encoder;
+pub mod guideway;
 pub mod magnet;
