@@ -1,15 +1,15 @@
 //! Entry point for build scripts: turn a geometry file into a Rust module implementing
 //! `maglev_dynamics::VehicleDynamics`.
 //!
+//! In the `build.rs` of a crate with `maglev-codegen` as a build-dependency and
+//! `maglev-dynamics` as a dependency:
+//!
 //! ```no_run
-//! // build.rs of a crate with `maglev-codegen` as a build-dependency and
-//! // `maglev-dynamics` as a dependency:
-//! fn main() {
-//!     let out = std::path::PathBuf::from(std::env::var("OUT_DIR").unwrap()).join("vehicle.rs");
-//!     codegen::build::generate_vehicle("vehicle.json".as_ref(), "MyVehicle", &out).unwrap();
-//! }
-//! // and in the crate: `include!(concat!(env!("OUT_DIR"), "/vehicle.rs"));`
+//! let out = std::path::PathBuf::from(std::env::var("OUT_DIR").unwrap()).join("vehicle.rs");
+//! codegen::build::generate_vehicle("vehicle.json".as_ref(), "MyVehicle", &out).unwrap();
 //! ```
+//!
+//! and in the crate: `include!(concat!(env!("OUT_DIR"), "/vehicle.rs"));`.
 
 use std::path::Path;
 

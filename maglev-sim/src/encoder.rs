@@ -212,11 +212,7 @@ impl PieceLayout {
                 reason: format!("must be finite and non-negative, found {rail_length}"),
             });
         }
-        let mut layout = PieceLayout {
-            params,
-            end: rail_length,
-            pieces: 0,
-        };
+        let mut layout = PieceLayout { params, end: rail_length, pieces: 0 };
         if rail_length > params.start_offset {
             let mut n = ((rail_length - params.start_offset) / params.pitch).ceil() as usize;
             // Make the count agree exactly with piece_start (a piece exists iff it starts before
@@ -265,11 +261,7 @@ impl PieceLayout {
             return None;
         }
         let start = self.piece_start(j);
-        Some(if k % 2 == 1 {
-            (start + self.params.piece_length).min(self.end)
-        } else {
-            start
-        })
+        Some(if k % 2 == 1 { (start + self.params.piece_length).min(self.end) } else { start })
     }
 
     /// Number of edges at or before arc length s (the zone of s).
@@ -318,9 +310,7 @@ impl PieceLayout {
     /// Nominal resolution of one barrier: the largest spacing of consecutive edges,
     /// max(l, p - l) \[m\] (10 mm for the defaults). Counting errs by less than this.
     pub fn resolution(&self) -> f64 {
-        self.params
-            .piece_length
-            .max(self.params.pitch - self.params.piece_length)
+        self.params.piece_length.max(self.params.pitch - self.params.piece_length)
     }
 }
 
@@ -465,11 +455,7 @@ impl EdgeCounter {
         let arc_length = arc_length.unwrap_or(self.estimate);
         self.count += self.direction as i64;
         self.estimate = arc_length;
-        let event = EdgeEvent {
-            time,
-            direction: self.direction,
-            arc_length,
-        };
+        let event = EdgeEvent { time, direction: self.direction, arc_length };
         self.prev = self.last;
         self.last = Some(event);
         Some(event)
@@ -575,11 +561,7 @@ impl QuadratureCounter {
     /// One step of A's (`a` = true) or B's signal in direction `dir`: moves the zone and
     /// returns the arc length of A at the edge crossed.
     fn step(&mut self, a: bool, dir: i8) -> f64 {
-        let zone = if a {
-            &mut self.zone_a
-        } else {
-            &mut self.zone_b
-        };
+        let zone = if a { &mut self.zone_a } else { &mut self.zone_b };
         let edge = if dir > 0 {
             *zone += 1;
             self.layout.edge(*zone - 1)
@@ -625,11 +607,7 @@ impl QuadratureCounter {
         self.level_b = level_b;
         self.count += self.direction as i64 * if ca && cb { 2 } else { 1 };
         self.estimate = arc_length;
-        let event = EdgeEvent {
-            time,
-            direction: self.direction,
-            arc_length,
-        };
+        let event = EdgeEvent { time, direction: self.direction, arc_length };
         self.prev = self.last;
         self.last = Some(event);
         Some(event)
@@ -745,21 +723,15 @@ impl Encoder {
                 ),
             });
         }
-        let readings: Vec<BarrierReading> = barriers
-            .iter()
-            .zip(initial_positions)
-            .map(|(b, p)| rail.read(b.rail, p))
-            .collect();
+        let readings: Vec<BarrierReading> =
+            barriers.iter().zip(initial_positions).map(|(b, p)| rail.read(b.rail, p)).collect();
         let check = |i: usize| {
             if i < barriers.len() {
                 Ok(())
             } else {
                 Err(InvalidEncoder {
                     field: "channels",
-                    reason: format!(
-                        "barrier index {i} out of range ({} barriers)",
-                        barriers.len()
-                    ),
+                    reason: format!("barrier index {i} out of range ({} barriers)", barriers.len()),
                 })
             }
         };
@@ -794,30 +766,15 @@ impl Encoder {
                 }
             });
         }
-        Ok(Encoder {
-            rail,
-            barriers,
-            kinds: channels,
-            counters,
-            readings,
-            time: f64::NAN,
-        })
+        Ok(Encoder { rail, barriers, kinds: channels, counters, readings, time: f64::NAN })
     }
 
     /// Samples all barriers at `time` \[s\]: `positions` and `velocities` are the barriers'
     /// inertial positions r + R p \[m\] and velocities [m/s] (velocities only give the direction
     /// of single-barrier channels: the sign of v . t along the rail).
     pub fn update(&mut self, time: f64, positions: &[Vector3<f64>], velocities: &[Vector3<f64>]) {
-        assert_eq!(
-            positions.len(),
-            self.barriers.len(),
-            "one position per light barrier"
-        );
-        assert_eq!(
-            velocities.len(),
-            self.barriers.len(),
-            "one velocity per light barrier"
-        );
+        assert_eq!(positions.len(), self.barriers.len(), "one position per light barrier");
+        assert_eq!(velocities.len(), self.barriers.len(), "one velocity per light barrier");
         self.time = time;
         for (i, b) in self.barriers.iter().enumerate() {
             self.readings[i] = self.rail.read(b.rail, &positions[i]);
@@ -936,10 +893,7 @@ mod tests {
             assert_eq!(l.level(e), after);
         }
         // Start offset 3 mm.
-        let p = ReactionRailParams {
-            start_offset: 0.003,
-            ..Default::default()
-        };
+        let p = ReactionRailParams { start_offset: 0.003, ..Default::default() };
         let l = PieceLayout::new(p, 1.0).unwrap();
         assert_eq!(l.edge(0), Some(0.003));
         assert_eq!(l.level(0.002), Level::High);
@@ -953,10 +907,7 @@ mod tests {
         assert_eq!(l.level(0.026), Level::High);
         assert_eq!(default_layout(0.04).piece_count(), 2);
         // Unequal piece and slot: pitch 20 mm, piece 6 mm: edges 0, 6, 20, 26 mm.
-        let p = ReactionRailParams {
-            piece_length: 0.006,
-            ..Default::default()
-        };
+        let p = ReactionRailParams { piece_length: 0.006, ..Default::default() };
         let l = PieceLayout::new(p, 1.0).unwrap();
         assert!((l.edge(3).unwrap() - 0.026).abs() < 1e-15);
         assert_eq!(l.resolution(), 0.014);
@@ -978,20 +929,8 @@ mod tests {
         let bad = |p: ReactionRailParams| PieceLayout::new(p, 1.0).unwrap_err().field;
         let d = ReactionRailParams::default();
         assert_eq!(bad(ReactionRailParams { pitch: 0.0, ..d }), "pitch");
-        assert_eq!(
-            bad(ReactionRailParams {
-                piece_length: 0.02,
-                ..d
-            }),
-            "piece_length"
-        );
-        assert_eq!(
-            bad(ReactionRailParams {
-                start_offset: -0.1,
-                ..d
-            }),
-            "start_offset"
-        );
+        assert_eq!(bad(ReactionRailParams { piece_length: 0.02, ..d }), "piece_length");
+        assert_eq!(bad(ReactionRailParams { start_offset: -0.1, ..d }), "start_offset");
         let l = default_layout(1.0);
         for lead in [0.0, 0.01, 0.015, 0.02, -0.005] {
             assert!(QuadratureCounter::new(l, 0.1, lead).is_err(), "lead {lead}");
@@ -1010,23 +949,11 @@ mod tests {
         };
         assert_eq!(top("{}").unwrap(), ReactionRailParams::default());
         let p = top(r#"{"pitch": 0.03, "piece_length": 0.012, "start_offset": 0.5}"#).unwrap();
-        assert_eq!(
-            (p.pitch, p.piece_length, p.start_offset),
-            (0.03, 0.012, 0.5)
-        );
-        assert_eq!(
-            top(r#"{"pitch": 0.005}"#).unwrap_err().field,
-            "piece_length"
-        );
-        assert_eq!(
-            top(r#"{"piece_length": 0.02}"#).unwrap_err().field,
-            "piece_length"
-        );
+        assert_eq!((p.pitch, p.piece_length, p.start_offset), (0.03, 0.012, 0.5));
+        assert_eq!(top(r#"{"pitch": 0.005}"#).unwrap_err().field, "piece_length");
+        assert_eq!(top(r#"{"piece_length": 0.02}"#).unwrap_err().field, "piece_length");
         assert_eq!(top(r#"{"pich": 0.02}"#).unwrap_err().field, "pich");
-        assert_eq!(
-            top(r#"{"start_offset": -1}"#).unwrap_err().field,
-            "start_offset"
-        );
+        assert_eq!(top(r#"{"start_offset": -1}"#).unwrap_err().field, "start_offset");
     }
 
     /// Finds where the level along a path changes in (a, b), by bisection to 1e-15.
@@ -1080,10 +1007,7 @@ mod tests {
                     let s = rr.read(rail, &path(u)).arc_length;
                     let k = layout.zone(s + 1e-9) - 1;
                     let e = layout.edge(k).unwrap();
-                    assert!(
-                        (s - e).abs() < 1e-11,
-                        "{rail} transition at s = {s}, edge {e}"
-                    );
+                    assert!((s - e).abs() < 1e-11, "{rail} transition at s = {s}, edge {e}");
                     found += 1;
                 }
             }
@@ -1126,10 +1050,7 @@ mod tests {
         let barriers: Vec<LightBarrier> = body
             .iter()
             .zip(names)
-            .map(|(p, n)| LightBarrier {
-                name: n.into(),
-                rail: Rail::for_body_point(p).unwrap(),
-            })
+            .map(|(p, n)| LightBarrier { name: n.into(), rail: Rail::for_body_point(p).unwrap() })
             .collect();
         let channels = (0..4).map(ChannelKind::Single).collect();
         // From the entry straight (O at s_c = 0.8) through the bend to the exit (s_c = 7.0),
@@ -1152,10 +1073,7 @@ mod tests {
                 // Moving forward: the estimate is the last edge crossed, at most one edge
                 // spacing (10 mm) behind the truth and never ahead of it.
                 let err = r.arc_length - est.position;
-                assert!(
-                    (-1e-12..0.01 + 1e-9).contains(&err),
-                    "error {err} at t = {t}"
-                );
+                assert!((-1e-12..0.01 + 1e-9).contains(&err), "error {err} at t = {t}");
                 worst = worst.max(err);
             }
             if (s_c - (2.0 + 2.5 * std::f64::consts::FRAC_PI_4)).abs() < 0.25 * speed * dt {
@@ -1163,22 +1081,14 @@ mod tests {
             }
             prev = p;
         }
-        assert!(
-            worst > 0.009,
-            "the estimate should lag by up to one edge spacing: {worst}"
-        );
+        assert!(worst > 0.009, "the estimate should lag by up to one edge spacing: {worst}");
         let layouts = [Rail::Outer, Rail::Inner, Rail::Outer, Rail::Inner]
             .map(|r| *enc.reaction_rail().layout(r));
         for (i, est) in enc.estimates().iter().enumerate() {
             let r = enc.readings()[i];
             // Distance travelled along the barrier's rail, within one pitch.
             let travelled = r.arc_length - initial[i];
-            assert!(
-                (est.distance - travelled).abs() < 0.02,
-                "{} {}",
-                est.distance,
-                travelled
-            );
+            assert!((est.distance - travelled).abs() < 0.02, "{} {}", est.distance, travelled);
             // Edges counted = edges between the initial and final true positions.
             let expected =
                 layouts[i].zone(r.arc_length) as i64 - layouts[i].zone(initial[i]) as i64;
@@ -1275,11 +1185,7 @@ mod tests {
                     assert_eq!(q.direction(), dir);
                 }
                 // Four edges per pitch: the estimate is within 5 mm.
-                assert!(
-                    (q.position() - s).abs() <= 0.005 + 1e-9,
-                    "{} vs {s}",
-                    q.position()
-                );
+                assert!((q.position() - s).abs() <= 0.005 + 1e-9, "{} vs {s}", q.position());
             }
             // Net count: 4 edges per pitch = 200 per metre.
         }
@@ -1299,50 +1205,22 @@ mod tests {
     fn encoder_quadrature_channel_and_errors() {
         let g = Guideway::default();
         let rr = ReactionRail::new(&g, ReactionRailParams::default()).unwrap();
-        let b = |n: &str, rail| LightBarrier {
-            name: n.into(),
-            rail,
-        };
-        let barriers = vec![
-            b("a", Rail::Outer),
-            b("b", Rail::Outer),
-            b("c", Rail::Inner),
-        ];
-        let p = [
-            v(-1.0, 3.0, -0.08),
-            v(-0.995, 3.0, -0.08),
-            v(-1.0, 2.0, -0.08),
-        ];
-        let enc = Encoder::new(
-            rr,
-            barriers.clone(),
-            vec![ChannelKind::Quadrature(0, 1)],
-            &p,
-        )
-        .unwrap();
+        let b = |n: &str, rail| LightBarrier { name: n.into(), rail };
+        let barriers = vec![b("a", Rail::Outer), b("b", Rail::Outer), b("c", Rail::Inner)];
+        let p = [v(-1.0, 3.0, -0.08), v(-0.995, 3.0, -0.08), v(-1.0, 2.0, -0.08)];
+        let enc =
+            Encoder::new(rr, barriers.clone(), vec![ChannelKind::Quadrature(0, 1)], &p).unwrap();
         assert_eq!(enc.estimate(0).position, 1.0);
-        let err = Encoder::new(
-            rr,
-            barriers.clone(),
-            vec![ChannelKind::Quadrature(0, 2)],
-            &p,
-        )
-        .unwrap_err();
+        let err = Encoder::new(rr, barriers.clone(), vec![ChannelKind::Quadrature(0, 2)], &p)
+            .unwrap_err();
         assert_eq!(err.field, "channels");
         let err = Encoder::new(rr, barriers.clone(), vec![ChannelKind::Single(3)], &p).unwrap_err();
         assert_eq!(err.field, "channels");
         let err = Encoder::new(rr, barriers, vec![], &p[..2]).unwrap_err();
         assert_eq!(err.field, "initial_positions");
         // Other guideway: straight (bend angle 0), start offset 0.5 m.
-        let g = Guideway::new(GuidewayParams {
-            bend_angle: 0.0,
-            ..Default::default()
-        })
-        .unwrap();
-        let params = ReactionRailParams {
-            start_offset: 0.5,
-            ..Default::default()
-        };
+        let g = Guideway::new(GuidewayParams { bend_angle: 0.0, ..Default::default() }).unwrap();
+        let params = ReactionRailParams { start_offset: 0.5, ..Default::default() };
         let rr = ReactionRail::new(&g, params).unwrap();
         assert_eq!(rr.read(Rail::Inner, &v(-1.6, 2.0, 0.0)).level, Level::High);
         assert_eq!(rr.read(Rail::Inner, &v(-1.495, 2.0, 0.0)).level, Level::Low);

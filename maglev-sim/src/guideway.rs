@@ -224,10 +224,7 @@ impl GuidewayParams {
             );
         }
         if self.inner_radius <= 0.0 {
-            return fail(
-                "inner_radius",
-                format!("must be positive, found {}", self.inner_radius),
-            );
+            return fail("inner_radius", format!("must be positive, found {}", self.inner_radius));
         }
         if self.outer_radius <= self.inner_radius {
             return fail(
@@ -370,12 +367,7 @@ impl TrackLine {
         } else if s <= self.bend_end() {
             let phi = (s - self.entry_length) / self.radius;
             let (sn, cs) = phi.sin_cos();
-            self.make_point(
-                s,
-                [self.radius * sn, self.radius * cs],
-                [cs, -sn],
-                Segment::Bend,
-            )
+            self.make_point(s, [self.radius * sn, self.radius * cs], [cs, -sn], Segment::Bend)
         } else {
             let v = s - self.bend_end();
             let (e, t) = self.exit_frame();
@@ -415,10 +407,7 @@ impl TrackLine {
             let d = (rho - r).abs();
             if d < best.0 {
                 let s = self.entry_length + r * phi;
-                best = (
-                    d,
-                    self.make_point(s, [r * sn, r * cs], [cs, -sn], Segment::Bend),
-                );
+                best = (d, self.make_point(s, [r * sn, r * cs], [cs, -sn], Segment::Bend));
             }
         }
         // Exit straight, extended forwards: foot E + v t, v >= 0.
@@ -427,31 +416,19 @@ impl TrackLine {
         let foot = [e[0] + v * t[0], e[1] + v * t[1]];
         let d = (px - foot[0]).hypot(py - foot[1]);
         if d < best.0 {
-            best = (
-                d,
-                self.make_point(self.bend_end() + v, foot, t, Segment::Exit),
-            );
+            best = (d, self.make_point(self.bend_end() + v, foot, t, Segment::Exit));
         }
         let (distance, foot) = best;
         let lateral_offset =
             (px - foot.position.x) * foot.normal.x + (py - foot.position.y) * foot.normal.y;
-        LineLocation {
-            foot,
-            lateral_offset,
-            distance,
-            line_length: self.length(),
-        }
+        LineLocation { foot, lateral_offset, distance, line_length: self.length() }
     }
 
     /// Samples the line as a polyline from s = 0 to its length, with points at most `step`
     /// apart in arc length and a point exactly at each end and at both joints.
     /// Each entry is (s, position).
     pub fn sample(&self, step: f64) -> Vec<(f64, Vector3<f64>)> {
-        let step = if step > 0.0 && step.is_finite() {
-            step
-        } else {
-            0.01
-        };
+        let step = if step > 0.0 && step.is_finite() { step } else { 0.01 };
         let knots = [0.0, self.bend_start(), self.bend_end(), self.length()];
         let mut out = vec![(0.0, self.point(0.0).position)];
         for w in knots.windows(2) {
@@ -461,11 +438,7 @@ impl TrackLine {
             }
             let n = ((b - a) / step).ceil().max(1.0) as usize;
             for i in 1..=n {
-                let s = if i == n {
-                    b
-                } else {
-                    a + (b - a) * i as f64 / n as f64
-                };
+                let s = if i == n { b } else { a + (b - a) * i as f64 / n as f64 };
                 out.push((s, self.point(s).position));
             }
         }
@@ -638,11 +611,7 @@ impl Guideway {
     /// Where the inertial point p is relative to a rail: arc length along the rail, signed
     /// lateral offset (positive toward the vehicle's left) and air gap.
     pub fn locate(&self, rail: Rail, p: &Vector3<f64>) -> RailLocation {
-        RailLocation {
-            rail,
-            location: self.rail(rail).locate(p),
-            air_gap: self.air_gap(p),
-        }
+        RailLocation { rail, location: self.rail(rail).locate(p), air_gap: self.air_gap(p) }
     }
 
     /// Signed lateral offset eps \[m\] of the inertial point p from a rail's centre line.
@@ -674,23 +643,13 @@ impl Guideway {
     /// The guideway's centre line as a polyline (points at most `step` apart in arc length, plus
     /// the ends and joints), at z = z_rail.
     pub fn sample_centre_line(&self, step: f64) -> Vec<Vector3<f64>> {
-        self.centre_line()
-            .sample(step)
-            .into_iter()
-            .map(|(_, p)| p)
-            .collect()
+        self.centre_line().sample(step).into_iter().map(|(_, p)| p).collect()
     }
 
     /// The guideway's limits as two polylines, (inner rail, outer rail) centre lines: the solid
     /// traces of paper Fig. 16 (inner radius 2 m, width 1 m).
     pub fn sample_limits(&self, step: f64) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
-        let poly = |rail| {
-            self.rail(rail)
-                .sample(step)
-                .into_iter()
-                .map(|(_, p)| p)
-                .collect()
-        };
+        let poly = |rail| self.rail(rail).sample(step).into_iter().map(|(_, p)| p).collect();
         (poly(Rail::Inner), poly(Rail::Outer))
     }
 
@@ -703,13 +662,8 @@ impl Guideway {
         step: f64,
     ) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
         let r = self.rail_radius(rail);
-        let poly = |radius| {
-            self.line_at_radius(radius)
-                .sample(step)
-                .into_iter()
-                .map(|(_, p)| p)
-                .collect()
-        };
+        let poly =
+            |radius| self.line_at_radius(radius).sample(step).into_iter().map(|(_, p)| p).collect();
         (poly(r - 0.5 * width), poly(r + 0.5 * width))
     }
 }
@@ -735,12 +689,7 @@ mod tests {
         };
         ($a:expr, $b:expr, $tol:expr) => {{
             let (a, b) = ($a, $b);
-            assert!(
-                close(a, b, $tol),
-                "{} = {a} but expected {b} (tol {})",
-                stringify!($a),
-                $tol
-            );
+            assert!(close(a, b, $tol), "{} = {a} but expected {b} (tol {})", stringify!($a), $tol);
         }};
     }
 
@@ -849,11 +798,8 @@ mod tests {
         assert_close!(c.arc_length(), -0.5);
         assert_close!(c.lateral_offset, -0.1);
         // Another bend angle: 60 degrees, exit from R (sin 60, cos 60) along (cos 60, -sin 60).
-        let g = Guideway::new(GuidewayParams {
-            bend_angle: PI / 3.0,
-            ..Default::default()
-        })
-        .unwrap();
+        let g =
+            Guideway::new(GuidewayParams { bend_angle: PI / 3.0, ..Default::default() }).unwrap();
         let (sn, cs) = (PI / 3.0).sin_cos();
         let e = v(3.0 * sn, 3.0 * cs, 0.0);
         let t = v(cs, -sn, 0.0);
@@ -881,10 +827,7 @@ mod tests {
         let o = outer.locate(&v(0.01, 3.05, 0.0));
         assert_eq!(o.foot.segment, Segment::Bend);
         assert_close!(o.arc_length(), 2.0 + 3.0 * 0.01f64.atan2(3.05));
-        assert_close!(
-            o.lateral_offset,
-            (0.01f64.powi(2) + 3.05f64.powi(2)).sqrt() - 3.0
-        );
+        assert_close!(o.lateral_offset, (0.01f64.powi(2) + 3.05f64.powi(2)).sqrt() - 3.0);
         // Exactly at the bend-exit joint (3, 0) and around it.
         let o = outer.locate(&v(3.05, 0.0, 0.0));
         assert_close!(o.arc_length(), 2.0 + 1.5 * PI);
@@ -945,16 +888,9 @@ mod tests {
     fn round_trip_point_and_locate() {
         // locate(point(s) + eps n) = (s, eps) along all lines, through both joints.
         for angle in [0.0, 0.3, PI / 2.0, 2.0, PI] {
-            let g = Guideway::new(GuidewayParams {
-                bend_angle: angle,
-                ..Default::default()
-            })
-            .unwrap();
-            for line in [
-                Line::Centre,
-                Line::Rail(Rail::Inner),
-                Line::Rail(Rail::Outer),
-            ] {
+            let g =
+                Guideway::new(GuidewayParams { bend_angle: angle, ..Default::default() }).unwrap();
+            for line in [Line::Centre, Line::Rail(Rail::Inner), Line::Rail(Rail::Outer)] {
                 let tl = g.line(line);
                 let n = 997;
                 for i in 0..=n {
@@ -984,10 +920,7 @@ mod tests {
         let o = Line::Rail(Rail::Outer);
         assert_close!(g.convert_arc_length(1.0, c, o), 1.0);
         assert_close!(g.convert_arc_length(2.0 + 2.5 * 0.4, c, o), 2.0 + 3.0 * 0.4);
-        assert_close!(
-            g.convert_arc_length(2.0 + 1.25 * PI + 0.5, c, o),
-            2.0 + 1.5 * PI + 0.5
-        );
+        assert_close!(g.convert_arc_length(2.0 + 1.25 * PI + 0.5, c, o), 2.0 + 1.5 * PI + 0.5);
         assert_close!(g.convert_arc_length(2.0 + 3.0 * 0.4, o, c), 2.0 + 2.5 * 0.4);
     }
 
@@ -1005,12 +938,8 @@ mod tests {
             }
             // Both joints are vertices.
             let r = g.rail_radius(rail);
-            assert!(poly
-                .iter()
-                .any(|p| close(p.x, 0.0, 1e-15) && close(p.y, r, 1e-15)));
-            assert!(poly
-                .iter()
-                .any(|p| close(p.x, r, 1e-12) && close(p.y, 0.0, 1e-12)));
+            assert!(poly.iter().any(|p| close(p.x, 0.0, 1e-15) && close(p.y, r, 1e-15)));
+            assert!(poly.iter().any(|p| close(p.x, r, 1e-12) && close(p.y, 0.0, 1e-12)));
         }
         assert_close!(inner.last().unwrap().y, -2.0, 1e-12);
         assert_close!(outer.last().unwrap().x, 3.0, 1e-12);
@@ -1022,10 +951,7 @@ mod tests {
     #[test]
     fn rail_for_body_point() {
         assert_eq!(Rail::for_body_point(&v(0.5, 0.5, -0.08)), Some(Rail::Outer));
-        assert_eq!(
-            Rail::for_body_point(&v(0.5, -0.5, -0.08)),
-            Some(Rail::Inner)
-        );
+        assert_eq!(Rail::for_body_point(&v(0.5, -0.5, -0.08)), Some(Rail::Inner));
         assert_eq!(Rail::for_body_point(&v(0.5, 0.0, -0.08)), None);
     }
 
@@ -1051,10 +977,7 @@ mod tests {
         assert!(err.reason.contains("unknown field"), "{err}");
         let err = Guideway::parse(f, r#"{"inner_radius": 3.5}"#).unwrap_err();
         assert_eq!(err.field, "outer_radius");
-        assert!(
-            err.to_string().starts_with("g.json: field `outer_radius`"),
-            "{err}"
-        );
+        assert!(err.to_string().starts_with("g.json: field `outer_radius`"), "{err}");
         let err = Guideway::parse(f, r#"{"outer_radius": 1.0}"#).unwrap_err();
         assert_eq!(err.field, "outer_radius");
         let err = Guideway::parse(f, r#"{"bend_angle_deg": 200}"#).unwrap_err();
