@@ -4,6 +4,7 @@
 
 pub use maglev_dynamics as dynamics;
 
+pub mod cli;
 pub mod encoder;
 pub mod guideway;
 pub mod magnet;

@@ -1,0 +1,167 @@
+//! `maglev dynamics` and `maglev codegen` as a user runs them: output format of
+//! conventions.md, agreement with the reference data for every engine, clear errors.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use serde_json::Value;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+fn maglev(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_maglev")).args(args).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn temp_file(name: &str, content: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("maglev-cli-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, content).unwrap();
+    p
+}
+
+fn flatten(v: &Value, out: &mut Vec<f64>) {
+    match v {
+        Value::Number(n) => out.push(n.as_f64().unwrap()),
+        Value::Array(a) => a.iter().for_each(|x| flatten(x, out)),
+        _ => panic!("expected numbers, found {v}"),
+    }
+}
+
+#[test]
+fn every_engine_prints_the_reference_values() {
+    let data = root().join("tests/reference-data");
+    let geometry = data.join("test-vehicle.json");
+    let cases: Value = serde_json::from_str(
+        &std::fs::read_to_string(data.join("test-vehicle-cases.json")).unwrap(),
+    )
+    .unwrap();
+    for engine in ["generated", "tape", "reference"] {
+        for (n, case) in cases["cases"].as_array().unwrap().iter().enumerate() {
+            let state = temp_file(&format!("state-{engine}-{n}.json"), &case["state"].to_string());
+            let (code, stdout, stderr) = maglev(&[
+                "dynamics",
+                "--geometry",
+                geometry.to_str().unwrap(),
+                "--state",
+                state.to_str().unwrap(),
+                "--engine",
+                engine,
+            ]);
+            assert_eq!(code, 0, "{engine} case {n}: {stderr}");
+            let got: Value = serde_json::from_str(&stdout).unwrap();
+            let want = &case["expected"];
+            let mut keys: Vec<&String> = got.as_object().unwrap().keys().collect();
+            keys.sort();
+            assert_eq!(keys, ["generalized_forces", "gyroscopic", "mass_matrix", "points"]);
+            let mut outputs: Vec<(String, &Value, &Value)> =
+                ["mass_matrix", "gyroscopic", "generalized_forces"]
+                    .iter()
+                    .map(|k| (k.to_string(), &got[*k], &want[*k]))
+                    .collect();
+            for (name, p) in want["points"].as_object().unwrap() {
+                for q in ["position", "velocity"] {
+                    outputs.push((format!("{name}.{q}"), &got["points"][name][q], &p[q]));
+                }
+            }
+            for (what, g, w) in outputs {
+                let (mut gv, mut wv) = (Vec::new(), Vec::new());
+                flatten(g, &mut gv);
+                flatten(w, &mut wv);
+                assert_eq!(gv.len(), wv.len(), "{engine} case {n} {what}");
+                let scale = wv.iter().fold(1.0f64, |a, x| a.max(x.abs()));
+                for (a, b) in gv.iter().zip(&wv) {
+                    assert!((a - b).abs() <= 1e-9 * scale, "{engine} case {n} {what}: {a} vs {b}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn generated_engine_refuses_a_geometry_it_was_not_generated_from() {
+    let mut g: Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("geometry/conveyor.json")).unwrap(),
+    )
+    .unwrap();
+    g["points"][0]["position"][0] = serde_json::json!(0.51);
+    let geometry = temp_file("moved.json", &g.to_string());
+    let state = temp_file("zero.json", r#"{"Y":[0,0,0,0,0,0],"Yd":[0,0,0,0,0,0]}"#);
+    let args =
+        ["dynamics", "--geometry", geometry.to_str().unwrap(), "--state", state.to_str().unwrap()];
+    let (code, _, stderr) = maglev(&args);
+    assert_eq!(code, 1);
+    assert!(stderr.contains("moved.json") && stderr.contains("generated engine"), "{stderr}");
+    let (code, stdout, stderr) = maglev(&[&args[..], &["--engine", "tape"]].concat());
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("mass_matrix"));
+}
+
+#[test]
+fn bad_state_files_name_file_field_and_reason() {
+    let geometry = root().join("geometry/conveyor.json");
+    let cases = [
+        (r#"{"Y":[0,0,0,0,0],"Yd":[0,0,0,0,0,0]}"#, "`Y`", "expected 6 numbers"),
+        (r#"{"Y":[0,0,0,0,0,0]}"#, "`Yd`", "missing"),
+        (r#"{"Y":[0,0,0,0,0,0],"Yd":[0,0,0,0,0,"a"]}"#, "`Yd[5]`", "expected a number"),
+        (
+            r#"{"Y":[0,0,0,0,0,0],"Yd":[0,0,0,0,0,0],"forces":{"wheel":[1,2,3]}}"#,
+            "`forces.wheel`",
+            "does not have",
+        ),
+        (
+            r#"{"Y":[0,0,0,0,0,0],"Yd":[0,0,0,0,0,0],"load":{"mass":-1,"position":[0,0,0]}}"#,
+            "`load.mass`",
+            "negative",
+        ),
+        (r#"{"Y":[0,0,0,0,0,0],"Yd":[0,0,0,0,0,0],"g0":1e999}"#, "", "JSON"),
+        ("{not json", "", "not valid JSON"),
+    ];
+    for (n, (content, field, reason)) in cases.iter().enumerate() {
+        let state = temp_file(&format!("bad-{n}.json"), content);
+        let (code, stdout, stderr) = maglev(&[
+            "dynamics",
+            "--geometry",
+            geometry.to_str().unwrap(),
+            "--state",
+            state.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 1, "case {n}: {stdout}");
+        assert!(stderr.contains(&format!("bad-{n}.json")), "case {n}: {stderr}");
+        assert!(stderr.contains(field), "case {n}: {stderr}");
+        assert!(stderr.contains(reason), "case {n}: {stderr}");
+        assert!(!stderr.contains("panicked"), "case {n}: {stderr}");
+    }
+}
+
+#[test]
+fn codegen_writes_parsable_rust_and_a_summary() {
+    let out = std::env::temp_dir().join(format!("maglev-codegen-{}.rs", std::process::id()));
+    let geometry = root().join("geometry/conveyor.json");
+    let (code, stdout, stderr) = maglev(&[
+        "codegen",
+        "--geometry",
+        geometry.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--type-name",
+        "MyConveyor",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("operations") && stdout.contains("sin/cos") && stdout.contains(" ms"));
+    let code = std::fs::read_to_string(&out).unwrap();
+    assert!(code.contains("pub struct MyConveyor"));
+    assert!(code.contains("impl dynamics::VehicleDynamics for MyConveyor"));
+    let (code, _, stderr) = maglev(&["codegen", "--geometry", "/nonexistent/g.json"]);
+    assert_eq!(code, 1);
+    assert!(stderr.contains("/nonexistent/g.json") && stderr.contains("cannot read"), "{stderr}");
+    let (code, _, stderr) = maglev(&["codegen"]);
+    assert_eq!(code, 2, "{stderr}");
+}
