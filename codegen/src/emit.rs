@@ -109,7 +109,7 @@ fn body(program: &Program) -> (Vec<TokenStream>, Vec<TokenStream>) {
         let angle = q as usize;
         match (has(sin), has(cos)) {
             (true, true) => {
-                statements.push(quote!(let (#s, #c) = state.coordinates[#angle].sin_cos();))
+                statements.push(quote!(let (#s, #c) = dynamics::trig::sin_cos(state.coordinates[#angle]);))
             }
             (true, false) => statements.push(quote!(let #s = state.coordinates[#angle].sin();)),
             (false, true) => statements.push(quote!(let #c = state.coordinates[#angle].cos();)),

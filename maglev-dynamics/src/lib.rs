@@ -25,6 +25,7 @@ mod body;
 pub mod reference;
 pub mod state;
 pub mod tape;
+pub mod trig;
 
 pub use body::{InertialParameters, Load};
 

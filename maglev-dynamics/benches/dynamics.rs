@@ -1,0 +1,66 @@
+//! Criterion group `dynamics`: the three engines evaluate M, k and g (paper eq. 2) of the
+//! conveyor at the same 64 states, with a load and with a force at every point.
+//!
+//! Run: `cargo bench -p maglev-dynamics --bench dynamics`
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use maglev_dynamics::reference::ReferenceDynamics;
+use maglev_dynamics::tape::TapeDynamics;
+use maglev_dynamics::{
+    Conveyor, Equations, Geometry, InertialParameters, Load, Matrix3, State, Vector3, Vector6,
+    VehicleDynamics,
+};
+
+const STATES: usize = 64;
+
+fn states(seed: u64) -> Vec<State> {
+    let mut x = seed;
+    let mut next = move || {
+        x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((x >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    };
+    (0..STATES)
+        .map(|_| State {
+            coordinates: Vector6::from_fn(|i, _| next() * if i < 3 { 2.0 } else { 0.05 }),
+            rates: Vector6::from_fn(|_, _| next()),
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry/conveyor.json");
+    let geometry = Geometry::read(&path).unwrap();
+    let parameters = InertialParameters::of_geometry(&geometry).with_load(&Load {
+        mass: 25.0,
+        position: Vector3::new(0.0, 0.0, 0.25),
+        inertia: Matrix3::from_diagonal(&Vector3::new(0.552, 1.151, 1.443)),
+    });
+    let forces: Vec<Vector3<f64>> = (0..geometry.points.len())
+        .map(|i| Vector3::new(1.0 + i as f64, -2.0, 200.0 - i as f64))
+        .collect();
+    let states = states(1);
+    let engines: [(&str, Box<dyn VehicleDynamics>); 3] = [
+        ("generated", Box::new(Conveyor::new())),
+        ("hand_written", Box::new(ReferenceDynamics::new(&geometry))),
+        ("tape", Box::new(TapeDynamics::new(&geometry).unwrap())),
+    ];
+    let mut group = c.benchmark_group("dynamics");
+    group.throughput(Throughput::Elements(STATES as u64));
+    for (id, engine) in &engines {
+        group.bench_function(*id, |b| {
+            let mut out = Equations::default();
+            b.iter(|| {
+                for s in &states {
+                    engine.equations(&parameters, black_box(s), &forces, 9.81, &mut out);
+                    black_box(&out);
+                }
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
