@@ -4,4 +4,5 @@
 
 pub use maglev_dynamics as dynamics;
 
+pub mod controller;
 pub mod magnet;

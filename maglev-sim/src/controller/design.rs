@@ -1,0 +1,663 @@
+//! Operating point, linearised plant and gains of one levitation controller (paper III.B-C).
+//!
+//! # Plant
+//! One support magnet carries a quarter of the vehicle (paper III.B.1): a one-degree-of-freedom
+//! system with states gap delta [m], gap velocity delta' [m/s] and current linkage theta [A],
+//! driven by the coil voltage u [V]:
+//!
+//! ```text
+//! m delta''  = -F(theta, delta) - f_h (delta_A - delta) + m g                      (eq. 4)
+//! u          = R theta / N + dpsi/dtheta theta' + dpsi/ddelta delta'               (eq. 3)
+//! ```
+//!
+//! F > 0 attracts the magnet toward the rail, so it shrinks the gap; the gap grows when the
+//! vehicle falls (conventions.md). The motor normal-force term -f_h (delta_A - delta) is the
+//! deviation of an attractive force that weakens with the gap (slope f_h = 130 N/mm about
+//! delta_A = 2.5 mm); set f_h = 0 to leave it out.
+//!
+//! # Controller (Fig. 7)
+//! With the integral element T_i x_I' = w - delta the controller's state is
+//! z = [delta, delta', theta, x_I] and its law
+//!
+//! ```text
+//! u = u_ff + k_w w_f - k_s^T x_s + k_r x_I,   x_s = [delta, delta', theta]
+//! ```
+//!
+//! * k_s (3 entries) and k_r come from eigenvalue assignment on the linearised, augmented
+//!   4-state system (Ackermann's formula, [`super::placement::ackermann`]): with
+//!   z' = A z + b u and u = -K z, K = [k_s1, k_s2, k_s3, -k_r].
+//! * k_w = k_s1, so that the proportional path acts on the error: k_w w_f - k_s1 delta =
+//!   k_s1 (w_f - delta). k_w does not move the poles (w_f is an input).
+//! * u_ff = u0 + k_s3 theta0 is a constant feed-forward (this program's choice, not drawn in
+//!   Fig. 7): with it the design operating point (delta0, 0, theta0) is an equilibrium with
+//!   x_I = 0, so the integrator starts from zero at switch-on and only has to take up what the
+//!   model does not know (load, normal force, model error). Without it the integrator would
+//!   have to wind up to x_I = u_ff / k_r first; the closed-loop poles are the same either way.
+//!
+//! The eigenvalue assignment is done on a scaled system (states, input and time scaled to
+//! order one, see [`design`]) so that Ackermann's formula stays well conditioned for any
+//! magnet; the closed-loop poles reported are the eigenvalues of the unscaled closed-loop
+//! matrix A - b K computed afresh ([`super::placement::eigenvalues`]).
+
+use nalgebra::{Complex, DMatrix, DVector};
+use serde_json::{json, Value};
+
+use super::placement::{self, PlacementError};
+use crate::magnet::{MagnetInput, MagnetModel, MagnetOutput, OutOfRange};
+
+/// Standard gravity used by default [m/s^2] (conventions.md).
+pub const STANDARD_GRAVITY: f64 = 9.81;
+
+/// Mechanical parameters of the 1-DOF plant of eq. 4.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantParameters {
+    /// Mass m carried by this magnet [kg] (paper: a quarter of the vehicle's total mass).
+    pub mass: f64,
+    /// Gravitational acceleration g [m/s^2].
+    pub gravity: f64,
+    /// Slope f_h of the motor normal force [N/m] (paper: 130 N/mm = 1.3e5 N/m); 0 leaves the
+    /// term out.
+    pub normal_force_slope: f64,
+    /// Gap delta_A about which the normal force is linearised [m] (paper: 2.5 mm).
+    pub normal_force_gap: f64,
+}
+
+impl PlantParameters {
+    /// A quarter of `total_mass` [kg] with the paper's motor normal force (f_h = 130 N/mm,
+    /// delta_A = 2.5 mm) and g = 9.81 m/s^2.
+    pub fn quarter_vehicle(total_mass: f64) -> Self {
+        PlantParameters {
+            mass: total_mass / 4.0,
+            gravity: STANDARD_GRAVITY,
+            normal_force_slope: 130.0e3,
+            normal_force_gap: 2.5e-3,
+        }
+    }
+
+    /// `mass` [kg] per magnet without the motor normal-force term (f_h = 0).
+    pub fn without_motor(mass: f64) -> Self {
+        PlantParameters {
+            mass,
+            gravity: STANDARD_GRAVITY,
+            normal_force_slope: 0.0,
+            normal_force_gap: 2.5e-3,
+        }
+    }
+
+    /// The lift force F [N] that holds the magnet in equilibrium at gap `air_gap` [m]:
+    /// F = m g - f_h (delta_A - delta) (eq. 4 with delta'' = 0).
+    pub fn required_lift(&self, air_gap: f64) -> f64 {
+        self.mass * self.gravity - self.normal_force_slope * (self.normal_force_gap - air_gap)
+    }
+
+    /// Gap acceleration delta'' [m/s^2] of eq. 4 for lift force `lift_force` [N] at gap
+    /// `air_gap` [m].
+    pub fn gap_acceleration(&self, lift_force: f64, air_gap: f64) -> f64 {
+        (-lift_force - self.normal_force_slope * (self.normal_force_gap - air_gap)
+            + self.mass * self.gravity)
+            / self.mass
+    }
+
+    fn validate(&self) -> Result<(), DesignError> {
+        let ok = self.mass > 0.0
+            && self.mass.is_finite()
+            && self.gravity.is_finite()
+            && self.normal_force_slope.is_finite()
+            && self.normal_force_gap.is_finite();
+        if ok {
+            Ok(())
+        } else {
+            Err(DesignError::InvalidParameter(format!(
+                "plant parameters must be finite with a positive mass: {self:?}"
+            )))
+        }
+    }
+}
+
+/// What the design is asked for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignSpec {
+    /// Set-point gap delta0 of the operating point [m] (paper: 2.5 mm).
+    pub set_point: f64,
+    /// The four closed-loop poles [rad/s] of the augmented system (default
+    /// {-60, -120, -150, -250}); complex poles in conjugate pairs.
+    pub poles: Vec<Complex<f64>>,
+    /// Integral time T_i of the integral element [s] (default 1 s).
+    pub integral_time: f64,
+}
+
+impl DesignSpec {
+    /// The default closed-loop poles {-60, -120, -150, -250} rad/s.
+    pub fn default_poles() -> Vec<Complex<f64>> {
+        [-60.0, -120.0, -150.0, -250.0]
+            .iter()
+            .map(|&re| Complex::new(re, 0.0))
+            .collect()
+    }
+}
+
+impl Default for DesignSpec {
+    fn default() -> Self {
+        DesignSpec {
+            set_point: 2.5e-3,
+            poles: DesignSpec::default_poles(),
+            integral_time: 1.0,
+        }
+    }
+}
+
+/// Why no controller could be designed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DesignError {
+    /// The magnet model rejected an input.
+    Magnet(OutOfRange),
+    /// F(theta, delta0) = required lift has no solution on the rising branch of F in theta
+    /// within the model's range.
+    NoOperatingPoint {
+        /// The set-point gap [m].
+        air_gap: f64,
+        /// The lift force needed there [N].
+        required_lift: f64,
+        /// Details.
+        reason: String,
+    },
+    /// Pole assignment failed (invalid poles or uncontrollable plant).
+    Placement(PlacementError),
+    /// A parameter is out of its domain.
+    InvalidParameter(String),
+}
+
+impl std::fmt::Display for DesignError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DesignError::Magnet(e) => write!(f, "controller design: {e}"),
+            DesignError::NoOperatingPoint {
+                air_gap,
+                required_lift,
+                reason,
+            } => write!(
+                f,
+                "controller design: no operating point at gap {:.4} mm (lift force needed \
+                 {required_lift:.3} N): {reason}",
+                air_gap * 1e3
+            ),
+            DesignError::Placement(e) => write!(f, "controller design: {e}"),
+            DesignError::InvalidParameter(why) => write!(f, "controller design: {why}"),
+        }
+    }
+}
+
+impl std::error::Error for DesignError {}
+
+impl From<PlacementError> for DesignError {
+    fn from(e: PlacementError) -> Self {
+        DesignError::Placement(e)
+    }
+}
+
+/// The operating point of one magnet (eq. 4 and eq. 3 in equilibrium).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OperatingPoint {
+    /// Gap delta0 [m].
+    pub air_gap: f64,
+    /// Current linkage theta0 [A] with F(theta0, delta0) = m g - f_h (delta_A - delta0).
+    pub current_linkage: f64,
+    /// Coil current i0 = theta0 / N [A].
+    pub current: f64,
+    /// Voltage u0 = R theta0 / N [V].
+    pub voltage: f64,
+    /// Lift force F(theta0, delta0) [N].
+    pub lift_force: f64,
+}
+
+/// The plant linearised at the operating point, augmented with the integral element.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Linearisation {
+    /// dF/dtheta at the operating point [N/A].
+    pub dforce_dcurrent_linkage: f64,
+    /// dF/ddelta [N/m].
+    pub dforce_dair_gap: f64,
+    /// dpsi/dtheta [Wb/A].
+    pub dflux_dcurrent_linkage: f64,
+    /// dpsi/ddelta [Wb/m].
+    pub dflux_dair_gap: f64,
+    /// A of z' = A z + b u for z = [delta, delta', theta, x_I] (x_I' = (w - delta) / T_i with
+    /// w as an external input):
+    /// ```text
+    /// [ 0                  1                     0                 0 ]
+    /// [ (f_h - F_d)/m      0                     -F_t/m            0 ]
+    /// [ 0                  -psi_d/psi_t          -R/(N psi_t)      0 ]
+    /// [ -1/T_i             0                     0                 0 ]
+    /// ```
+    /// (F_t = dF/dtheta, F_d = dF/ddelta, psi_t = dpsi/dtheta, psi_d = dpsi/ddelta). The
+    /// upper-left 3 x 3 block is the plant alone.
+    pub state_matrix: [[f64; 4]; 4],
+    /// b = [0, 0, 1/psi_t, 0] [A/(V s)].
+    pub input_vector: [f64; 4],
+}
+
+impl Linearisation {
+    /// A as a matrix (4 x 4, augmented) or, with `plant_only`, its 3 x 3 plant block.
+    pub fn a_matrix(&self, plant_only: bool) -> DMatrix<f64> {
+        let n = if plant_only { 3 } else { 4 };
+        DMatrix::from_fn(n, n, |i, j| self.state_matrix[i][j])
+    }
+
+    /// b as a vector (4 entries, or 3 with `plant_only`).
+    pub fn b_vector(&self, plant_only: bool) -> DVector<f64> {
+        let n = if plant_only { 3 } else { 4 };
+        DVector::from_fn(n, |i, _| self.input_vector[i])
+    }
+}
+
+/// Gains of the state controller of Fig. 7.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gains {
+    /// k_s = [k_delta [V/m], k_velocity [V s/m], k_theta [V/A]] on x_s = [delta, delta', theta].
+    pub k_s: [f64; 3],
+    /// k_r, gain of the integral state x_I [V/m].
+    pub k_r: f64,
+    /// k_w, gain of the filtered set point w_f [V/m]; k_w = k_s[0].
+    pub k_w: f64,
+    /// Integral time T_i the gains were designed for [s].
+    pub integral_time: f64,
+    /// Constant feed-forward u_ff = u0 + k_s3 theta0 [V] (see the module documentation).
+    pub feed_forward: f64,
+}
+
+impl Gains {
+    /// The continuous control law u = u_ff + k_w w_f - k_s^T x_s + k_r x_I [V], before the
+    /// amplifier's limits. `filtered_set_point` w_f [m]; `state` x_s = [delta [m], delta'
+    /// [m/s], theta [A]]; `integral` x_I [m].
+    pub fn voltage(&self, filtered_set_point: f64, state: [f64; 3], integral: f64) -> f64 {
+        self.feed_forward + self.k_w * filtered_set_point
+            - self.k_s[0] * state[0]
+            - self.k_s[1] * state[1]
+            - self.k_s[2] * state[2]
+            + self.k_r * integral
+    }
+
+    /// The feedback row K of u = -K z on z = [delta, delta', theta, x_I]: [k_s, -k_r].
+    pub fn feedback_row(&self) -> [f64; 4] {
+        [self.k_s[0], self.k_s[1], self.k_s[2], -self.k_r]
+    }
+}
+
+/// A complete levitation-controller design for one magnet, mass and operating point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerDesign {
+    /// The operating point.
+    pub operating_point: OperatingPoint,
+    /// The plant the design was made for.
+    pub plant: PlantParameters,
+    /// Coil turns N.
+    pub turns: f64,
+    /// Coil resistance R [ohm].
+    pub resistance: f64,
+    /// The linearised plant.
+    pub linearisation: Linearisation,
+    /// The closed-loop poles asked for [rad/s], sorted (see [`placement::sort_poles`]).
+    pub requested_poles: Vec<Complex<f64>>,
+    /// Eigenvalues of the 3-state plant alone (without the integrator, whose open-loop pole is
+    /// s = 0) [rad/s].
+    pub open_loop_poles: Vec<Complex<f64>>,
+    /// The gains.
+    pub gains: Gains,
+    /// Eigenvalues of the closed-loop matrix A - b K [rad/s], computed by the eigenvalue solver
+    /// (not copied from the request).
+    pub closed_loop_poles: Vec<Complex<f64>>,
+}
+
+impl ControllerDesign {
+    /// The closed-loop matrix A - b K of z = [delta, delta', theta, x_I] (w held constant).
+    pub fn closed_loop_matrix(&self) -> DMatrix<f64> {
+        let a = self.linearisation.a_matrix(false);
+        let b = self.linearisation.b_vector(false);
+        let k = DVector::from_row_slice(&self.gains.feedback_row());
+        a - b * k.transpose()
+    }
+
+    /// Largest distance between a requested pole and the closest computed closed-loop pole,
+    /// relative to the requested pole's magnitude.
+    pub fn pole_placement_error(&self) -> f64 {
+        let mut free: Vec<Complex<f64>> = self.closed_loop_poles.clone();
+        let mut worst: f64 = 0.0;
+        for p in &self.requested_poles {
+            let (idx, d) = free
+                .iter()
+                .enumerate()
+                .map(|(i, q)| (i, (q - p).norm()))
+                .min_by(|x, y| x.1.total_cmp(&y.1))
+                .expect("as many computed poles as requested");
+            free.swap_remove(idx);
+            worst = worst.max(d / p.norm().max(f64::MIN_POSITIVE));
+        }
+        worst
+    }
+
+    /// Slope d(theta)/d(delta) [A/m] of the equilibrium current linkage along the equilibrium
+    /// gap, at the operating point: (f_h - dF/ddelta) / (dF/dtheta). Used to scale the
+    /// zero-power outer loop.
+    pub fn equilibrium_slope(&self) -> f64 {
+        let l = &self.linearisation;
+        (self.plant.normal_force_slope - l.dforce_dair_gap) / l.dforce_dcurrent_linkage
+    }
+
+    /// Incremental inductance N dpsi/dtheta at the operating point [H].
+    pub fn inductance(&self) -> f64 {
+        self.turns * self.linearisation.dflux_dcurrent_linkage
+    }
+
+    /// The design as JSON, for `maglev design`: keys `operating_point`, `open_loop_poles`,
+    /// `gains`, `closed_loop_poles` (pole lists as `[[re, im], ...]` in rad/s) and, in
+    /// addition, `requested_poles`, `pole_placement_error`, `plant` and `linearisation`.
+    pub fn to_json(&self) -> Value {
+        let poles = |ps: &[Complex<f64>]| -> Value {
+            Value::Array(ps.iter().map(|p| json!([p.re, p.im])).collect())
+        };
+        let op = &self.operating_point;
+        let g = &self.gains;
+        let l = &self.linearisation;
+        json!({
+            "operating_point": {
+                "air_gap": op.air_gap,
+                "current_linkage": op.current_linkage,
+                "current": op.current,
+                "voltage": op.voltage,
+                "lift_force": op.lift_force,
+            },
+            "open_loop_poles": poles(&self.open_loop_poles),
+            "gains": {
+                "k_s": g.k_s,
+                "k_r": g.k_r,
+                "k_w": g.k_w,
+                "integral_time": g.integral_time,
+                "feed_forward": g.feed_forward,
+            },
+            "closed_loop_poles": poles(&self.closed_loop_poles),
+            "requested_poles": poles(&self.requested_poles),
+            "pole_placement_error": self.pole_placement_error(),
+            "plant": {
+                "mass": self.plant.mass,
+                "gravity": self.plant.gravity,
+                "normal_force_slope": self.plant.normal_force_slope,
+                "normal_force_gap": self.plant.normal_force_gap,
+                "turns": self.turns,
+                "resistance": self.resistance,
+            },
+            "linearisation": {
+                "dforce_dcurrent_linkage": l.dforce_dcurrent_linkage,
+                "dforce_dair_gap": l.dforce_dair_gap,
+                "dflux_dcurrent_linkage": l.dflux_dcurrent_linkage,
+                "dflux_dair_gap": l.dflux_dair_gap,
+                "state_matrix": l.state_matrix,
+                "input_vector": l.input_vector,
+            },
+        })
+    }
+}
+
+fn evaluate(
+    magnet: &dyn MagnetModel,
+    current_linkage: f64,
+    air_gap: f64,
+) -> Result<MagnetOutput, OutOfRange> {
+    magnet.evaluate(MagnetInput {
+        current_linkage,
+        air_gap,
+        lateral_offset: 0.0,
+    })
+}
+
+/// Solves F(theta0, delta0) = m g - f_h (delta_A - delta0) for theta0 at zero lateral offset,
+/// on the branch where F rises with theta (the branch a controller can work on), and returns
+/// the operating point with u0 = R theta0 / N.
+///
+/// Method: from theta = 0, steps of 1, 2, 4, ... A in the direction that brings F toward the
+/// required value until the residual changes sign (bracketing; a model's current-linkage range
+/// from an [`OutOfRange`] error is respected by trying its bound); if dF/dtheta turns
+/// non-positive first, the extremum of F is located by bisection on dF/dtheta and used as the
+/// far end of the bracket if it reaches the required force. The root is then found by
+/// bisection to a relative width of 1e-13.
+pub fn operating_point(
+    magnet: &dyn MagnetModel,
+    plant: &PlantParameters,
+    air_gap: f64,
+) -> Result<OperatingPoint, DesignError> {
+    plant.validate()?;
+    if !(air_gap > 0.0 && air_gap.is_finite()) {
+        return Err(DesignError::InvalidParameter(format!(
+            "set-point gap must be positive, found {air_gap}"
+        )));
+    }
+    let target = plant.required_lift(air_gap);
+    let fail = |reason: String| DesignError::NoOperatingPoint {
+        air_gap,
+        required_lift: target,
+        reason,
+    };
+    if target <= 0.0 {
+        return Err(fail(
+            "an attracting magnet cannot supply a negative lift".into(),
+        ));
+    }
+    let eval = |theta: f64| evaluate(magnet, theta, air_gap).map_err(DesignError::Magnet);
+    let out0 = eval(0.0)?;
+    let r0 = out0.lift_force - target;
+    let theta0 = if r0 == 0.0 {
+        0.0
+    } else {
+        let dir = if r0 < 0.0 { 1.0 } else { -1.0 };
+        let same_side = |r: f64| (r < 0.0) == (r0 < 0.0) && r != 0.0;
+        // Find the bracket [near, far]: r(near) on the side of r0, r(far) across (or zero).
+        let mut near = 0.0;
+        let mut far = None;
+        let mut step = 1.0;
+        for _ in 0..80 {
+            let theta = dir * step;
+            let (theta, out, at_bound) = match evaluate(magnet, theta, air_gap) {
+                Ok(o) => (theta, o, o.clamped),
+                Err(e) if e.input == "current_linkage" => {
+                    let bound = if dir > 0.0 { e.max } else { e.min };
+                    if (bound - near) * dir <= 0.0 {
+                        return Err(fail(format!(
+                            "the magnet model's current-linkage range [{}, {}] A ends before \
+                             the required force is reached",
+                            e.min, e.max
+                        )));
+                    }
+                    (bound, eval(bound)?, true)
+                }
+                Err(e) => return Err(DesignError::Magnet(e)),
+            };
+            let r = out.lift_force - target;
+            if out.dforce_dcurrent_linkage <= 0.0 {
+                // Past an extremum of F: find it and see whether it reaches the target.
+                let (mut lo, mut hi) = (near, theta);
+                for _ in 0..200 {
+                    let mid = 0.5 * (lo + hi);
+                    if mid == lo || mid == hi {
+                        break;
+                    }
+                    if eval(mid)?.dforce_dcurrent_linkage > 0.0 {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                let r_ext = eval(lo)?.lift_force - target;
+                if same_side(r_ext) {
+                    return Err(fail(format!(
+                        "the lift force has an extremum of {:.3} N at theta = {lo:.1} A",
+                        r_ext + target
+                    )));
+                }
+                far = Some(lo);
+                break;
+            }
+            if !same_side(r) {
+                far = Some(theta);
+                break;
+            }
+            if at_bound {
+                return Err(fail(format!(
+                    "the lift force at the model's current-linkage limit {theta} A is only \
+                     {:.3} N",
+                    out.lift_force
+                )));
+            }
+            near = theta;
+            step *= 2.0;
+        }
+        let mut far = far.ok_or_else(|| fail("no bracket found".into()))?;
+        for _ in 0..300 {
+            let mid = 0.5 * (near + far);
+            if (far - near).abs() <= 1e-13 * near.abs().max(far.abs()).max(1.0)
+                || mid == near
+                || mid == far
+            {
+                break;
+            }
+            if same_side(eval(mid)?.lift_force - target) {
+                near = mid;
+            } else {
+                far = mid;
+            }
+        }
+        // The end with the smaller residual.
+        let rn = (eval(near)?.lift_force - target).abs();
+        let rf = (eval(far)?.lift_force - target).abs();
+        if rn <= rf {
+            near
+        } else {
+            far
+        }
+    };
+    let out = eval(theta0)?;
+    let n = magnet.turns();
+    let r = magnet.resistance();
+    Ok(OperatingPoint {
+        air_gap,
+        current_linkage: theta0,
+        current: theta0 / n,
+        voltage: r * theta0 / n,
+        lift_force: out.lift_force,
+    })
+}
+
+/// Linearises eq. 3 and 4 at `op` and augments the integral element with time `integral_time`.
+pub fn linearise(
+    magnet: &dyn MagnetModel,
+    plant: &PlantParameters,
+    op: &OperatingPoint,
+    integral_time: f64,
+) -> Result<Linearisation, DesignError> {
+    let out = evaluate(magnet, op.current_linkage, op.air_gap).map_err(DesignError::Magnet)?;
+    let n = magnet.turns();
+    let r = magnet.resistance();
+    let m = plant.mass;
+    let (ft, fd) = (out.dforce_dcurrent_linkage, out.dforce_dair_gap);
+    let (pt, pd) = (out.dflux_dcurrent_linkage, out.dflux_dair_gap);
+    if !(pt > 0.0 && pt.is_finite()) {
+        return Err(DesignError::InvalidParameter(format!(
+            "dpsi/dtheta at the operating point must be positive, found {pt:e} Wb/A"
+        )));
+    }
+    if !(integral_time > 0.0 && integral_time.is_finite()) {
+        return Err(DesignError::InvalidParameter(format!(
+            "integral time must be positive, found {integral_time}"
+        )));
+    }
+    // The theta' row: theta' = (u - R theta / N - psi_d delta') / psi_t. At the operating point
+    // u0 = R theta0 / N and delta' = 0, so the derivatives of 1/psi_t multiply zero and only
+    // the first partials of psi enter.
+    let a = [
+        [0.0, 1.0, 0.0, 0.0],
+        [(plant.normal_force_slope - fd) / m, 0.0, -ft / m, 0.0],
+        [0.0, -pd / pt, -r / (n * pt), 0.0],
+        [-1.0 / integral_time, 0.0, 0.0, 0.0],
+    ];
+    Ok(Linearisation {
+        dforce_dcurrent_linkage: ft,
+        dforce_dair_gap: fd,
+        dflux_dcurrent_linkage: pt,
+        dflux_dair_gap: pd,
+        state_matrix: a,
+        input_vector: [0.0, 0.0, 1.0 / pt, 0.0],
+    })
+}
+
+/// Designs the levitation controller of one magnet: operating point ([`operating_point`]),
+/// linearisation ([`linearise`]), gains by eigenvalue assignment and a check of the result by
+/// an eigenvalue computation.
+///
+/// Scaling: with the pole magnitude scale w0 (geometric mean of |p_i|), the state scales
+/// S = diag(delta0, delta0 w0, theta_s, delta0 / (w0 T_i)) where theta_s = m delta0 w0^2 / |F_t|,
+/// and the input scale u_s = w0 theta_s psi_t, Ackermann's formula is applied to
+/// A' = S^-1 A S / w0, b' = S^-1 b u_s / w0 with poles p_i / w0, whose entries are all of
+/// order one; then K = u_s K' S^-1.
+pub fn design(
+    magnet: &dyn MagnetModel,
+    plant: &PlantParameters,
+    spec: &DesignSpec,
+) -> Result<ControllerDesign, DesignError> {
+    if spec.poles.len() != 4 {
+        return Err(PlacementError::InvalidPoles(format!(
+            "the augmented plant has 4 states; {} poles given",
+            spec.poles.len()
+        ))
+        .into());
+    }
+    // Validates the pole set (conjugate pairs, finite) before any magnet evaluation.
+    placement::characteristic_polynomial(&spec.poles)?;
+    let op = operating_point(magnet, plant, spec.set_point)?;
+    let lin = linearise(magnet, plant, &op, spec.integral_time)?;
+    let a = lin.a_matrix(false);
+    let b = lin.b_vector(false);
+
+    let w0 = spec.poles.iter().map(|p| p.norm().ln()).sum::<f64>() / spec.poles.len() as f64;
+    let w0 = w0.exp();
+    if !(w0 > 0.0 && w0.is_finite()) {
+        return Err(PlacementError::InvalidPoles("poles must not be zero".into()).into());
+    }
+    let d0 = op.air_gap;
+    let ft = lin.dforce_dcurrent_linkage;
+    if ft == 0.0 || !ft.is_finite() {
+        return Err(PlacementError::Uncontrollable {
+            reciprocal_condition: 0.0,
+        }
+        .into());
+    }
+    let theta_s = plant.mass * d0 * w0 * w0 / ft.abs();
+    let u_s = w0 * theta_s * lin.dflux_dcurrent_linkage;
+    let s = [d0, d0 * w0, theta_s, d0 / (w0 * spec.integral_time)];
+    let a_s = DMatrix::from_fn(4, 4, |i, j| a[(i, j)] * s[j] / s[i] / w0);
+    let b_s = DVector::from_fn(4, |i, _| b[i] * u_s / s[i] / w0);
+    let poles_s: Vec<Complex<f64>> = spec.poles.iter().map(|p| p / w0).collect();
+    let k_s = placement::ackermann(&a_s, &b_s, &poles_s)?;
+    let k: Vec<f64> = (0..4).map(|j| u_s * k_s[j] / s[j]).collect();
+
+    let gains = Gains {
+        k_s: [k[0], k[1], k[2]],
+        k_r: -k[3],
+        k_w: k[0],
+        integral_time: spec.integral_time,
+        feed_forward: op.voltage + k[2] * op.current_linkage,
+    };
+    let mut requested = spec.poles.clone();
+    placement::sort_poles(&mut requested);
+    let open_loop_poles = placement::eigenvalues(&lin.a_matrix(true));
+    let mut d = ControllerDesign {
+        operating_point: op,
+        plant: *plant,
+        turns: magnet.turns(),
+        resistance: magnet.resistance(),
+        linearisation: lin,
+        requested_poles: requested,
+        open_loop_poles,
+        gains,
+        closed_loop_poles: Vec::new(),
+    };
+    d.closed_loop_poles = placement::eigenvalues(&d.closed_loop_matrix());
+    Ok(d)
+}

@@ -1,0 +1,30 @@
+//! Levitation control (paper III.C, Fig. 7): one state controller with an integral element per
+//! support magnet.
+//!
+//! - [`design`]: operating point, linearised 1-DOF plant (eqs. 3 and 4) and gains by
+//!   eigenvalue assignment, for any [`crate::magnet::MagnetModel`], mass and operating point;
+//! - [`placement`]: Ackermann's formula and an eigenvalue solver with balancing;
+//! - [`levitation`]: the discrete controller as it runs in the simulation (5 kHz, one-sample
+//!   delay, zero-order hold, P-T1 set-point filter, DT1 velocity estimate, amplifier limits,
+//!   anti-windup, sensor noise, optional zero-power mode);
+//! - [`settings`]: all controller settings with defaults and their JSON loader;
+//! - [`noise`]: the deterministic pseudo-random sensor noise.
+//!
+//! # Sign conventions
+//! The gap delta grows when the vehicle falls (conventions.md) and u = k_w w_f - k_s^T x_s +
+//! k_r x_I (Fig. 7) with T_i x_I' = w_f - delta. A larger gap needs a larger voltage, so for
+//! the usual magnet k_s1 = k_w < 0, k_s2 < 0 and k_r < 0 while k_s3 > 0: the signs of Fig. 7's
+//! summing points are kept and the gains carry the signs that stability demands.
+
+pub mod design;
+pub mod levitation;
+pub mod noise;
+pub mod placement;
+pub mod settings;
+
+pub use design::{
+    design, ControllerDesign, DesignError, DesignSpec, Gains, Linearisation, OperatingPoint,
+    PlantParameters,
+};
+pub use levitation::{ControllerError, ControllerState, LevitationController, Limit};
+pub use settings::{ControllerSettings, ZeroPowerSettings};

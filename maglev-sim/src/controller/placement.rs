@@ -1,0 +1,280 @@
+//! Eigenvalue assignment for single-input systems (Ackermann's formula) and an eigenvalue
+//! solver with diagonal balancing.
+//!
+//! Both work on any order n. The caller is expected to hand in a reasonably scaled system
+//! (see [`super::design`], which scales states, input and time before calling [`ackermann`]);
+//! [`eigenvalues`] balances its matrix itself.
+
+use nalgebra::{Complex, DMatrix, DVector};
+
+/// Why a set of poles could not be assigned.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlacementError {
+    /// The requested poles are not a valid set: wrong number, not finite, or a complex pole
+    /// without its conjugate.
+    InvalidPoles(String),
+    /// The pair (A, b) is not controllable (numerically): the controllability matrix is
+    /// singular to working precision.
+    Uncontrollable {
+        /// Reciprocal condition number (smallest over largest singular value) found.
+        reciprocal_condition: f64,
+    },
+}
+
+impl std::fmt::Display for PlacementError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PlacementError::InvalidPoles(why) => write!(f, "invalid closed-loop poles: {why}"),
+            PlacementError::Uncontrollable {
+                reciprocal_condition,
+            } => write!(
+                f,
+                "the linearised plant is not controllable (controllability matrix reciprocal \
+                 condition {reciprocal_condition:e})"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for PlacementError {}
+
+/// Relative tolerance used to pair complex poles with their conjugates.
+const CONJUGATE_TOLERANCE: f64 = 1e-9;
+
+/// Coefficients of the monic polynomial prod (s - p_i) with real coefficients, lowest order
+/// first: `[c_0, c_1, ..., c_{n-1}]` for s^n + c_{n-1} s^{n-1} + ... + c_0.
+///
+/// Complex poles must come in conjugate pairs (relative tolerance 1e-9); each pair is
+/// multiplied as the exact real quadratic s^2 - 2 Re(p) s + |p|^2.
+pub fn characteristic_polynomial(poles: &[Complex<f64>]) -> Result<Vec<f64>, PlacementError> {
+    if let Some(p) = poles
+        .iter()
+        .find(|p| !(p.re.is_finite() && p.im.is_finite()))
+    {
+        return Err(PlacementError::InvalidPoles(format!(
+            "pole {p} is not finite"
+        )));
+    }
+    let mut used = vec![false; poles.len()];
+    // Polynomial coefficients, lowest order first, starting from the constant 1.
+    let mut poly = vec![1.0];
+    let mul = |poly: &mut Vec<f64>, factor: &[f64]| {
+        let mut out = vec![0.0; poly.len() + factor.len() - 1];
+        for (i, a) in poly.iter().enumerate() {
+            for (j, b) in factor.iter().enumerate() {
+                out[i + j] += a * b;
+            }
+        }
+        *poly = out;
+    };
+    for i in 0..poles.len() {
+        if used[i] {
+            continue;
+        }
+        used[i] = true;
+        let p = poles[i];
+        let scale = p.norm().max(f64::MIN_POSITIVE);
+        if p.im.abs() <= CONJUGATE_TOLERANCE * scale {
+            mul(&mut poly, &[-p.re, 1.0]);
+            continue;
+        }
+        let partner = (0..poles.len())
+            .filter(|&j| !used[j])
+            .find(|&j| (poles[j] - p.conj()).norm() <= CONJUGATE_TOLERANCE * scale);
+        match partner {
+            Some(j) => {
+                used[j] = true;
+                // Average the pair so that the quadratic is exactly real.
+                let re = 0.5 * (p.re + poles[j].re);
+                let im = 0.5 * (p.im.abs() + poles[j].im.abs());
+                mul(&mut poly, &[re * re + im * im, -2.0 * re, 1.0]);
+            }
+            None => {
+                return Err(PlacementError::InvalidPoles(format!(
+                    "complex pole {} has no conjugate partner {} in the list",
+                    fmt_complex(p),
+                    fmt_complex(p.conj())
+                )))
+            }
+        }
+    }
+    // Drop the leading 1.
+    poly.pop();
+    Ok(poly)
+}
+
+fn fmt_complex(p: Complex<f64>) -> String {
+    if p.im >= 0.0 {
+        format!("{}+{}i", p.re, p.im)
+    } else {
+        format!("{}-{}i", p.re, -p.im)
+    }
+}
+
+/// Ackermann's formula: the gain row k such that A - b k has the eigenvalues `poles`
+/// (state feedback u = -k x).
+///
+/// k = e_n^T C^{-1} p(A), with the controllability matrix C = [b, A b, ..., A^{n-1} b] and the
+/// desired characteristic polynomial p. Instead of inverting C, the row q^T = e_n^T C^{-1} is
+/// found by solving C^T q = e_n (LU with partial pivoting). Fails if C is numerically singular.
+pub fn ackermann(
+    a: &DMatrix<f64>,
+    b: &DVector<f64>,
+    poles: &[Complex<f64>],
+) -> Result<DVector<f64>, PlacementError> {
+    let n = a.nrows();
+    assert!(
+        a.is_square() && b.len() == n,
+        "ackermann: A must be n x n and b of length n"
+    );
+    if poles.len() != n {
+        return Err(PlacementError::InvalidPoles(format!(
+            "{} poles given for a system of order {n}",
+            poles.len()
+        )));
+    }
+    let coeffs = characteristic_polynomial(poles)?;
+    // Controllability matrix.
+    let mut c = DMatrix::<f64>::zeros(n, n);
+    let mut col = b.clone();
+    for j in 0..n {
+        c.set_column(j, &col);
+        col = a * &col;
+    }
+    let sv = c.clone().svd(false, false).singular_values;
+    let smax = sv.max();
+    let smin = sv.min();
+    let rcond = if smax > 0.0 { smin / smax } else { 0.0 };
+    if rcond.is_nan() || rcond <= 1e-13 {
+        return Err(PlacementError::Uncontrollable {
+            reciprocal_condition: rcond,
+        });
+    }
+    // p(A) by Horner's scheme: (((A + c_{n-1}) A + c_{n-2}) A + ...) + c_0.
+    let id = DMatrix::<f64>::identity(n, n);
+    let mut p = a.clone() + &id * coeffs[n - 1];
+    for k in (0..n - 1).rev() {
+        p = &p * a + &id * coeffs[k];
+    }
+    let mut e_n = DVector::<f64>::zeros(n);
+    e_n[n - 1] = 1.0;
+    let q = c
+        .transpose()
+        .lu()
+        .solve(&e_n)
+        .ok_or(PlacementError::Uncontrollable {
+            reciprocal_condition: rcond,
+        })?;
+    Ok(p.transpose() * q)
+}
+
+/// Diagonal balancing (Parlett and Reinsch; the scaling step of LAPACK's `dgebal`, without
+/// permutations): returns D^{-1} A D with D a diagonal of powers of two chosen so that each
+/// row and its column have comparable norms. The eigenvalues are unchanged, but a badly
+/// scaled matrix (states in m, m/s and A together) is made fit for the QR algorithm.
+pub fn balance(a: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = a.nrows();
+    let mut m = a.clone();
+    let radix = 2.0_f64;
+    let sqrdx = radix * radix;
+    loop {
+        let mut done = true;
+        for i in 0..n {
+            let mut c = 0.0;
+            let mut r = 0.0;
+            for j in 0..n {
+                if j != i {
+                    c += m[(j, i)].abs();
+                    r += m[(i, j)].abs();
+                }
+            }
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            let s = c + r;
+            let mut f = 1.0;
+            let mut g = r / radix;
+            while c < g {
+                f *= radix;
+                c *= sqrdx;
+            }
+            g = r * radix;
+            while c > g {
+                f /= radix;
+                c /= sqrdx;
+            }
+            if (c + r) / f < 0.95 * s {
+                done = false;
+                // Row i scaled by 1/f, column i by f.
+                for j in 0..n {
+                    m[(i, j)] /= f;
+                    m[(j, i)] *= f;
+                }
+            }
+        }
+        if done {
+            return m;
+        }
+    }
+}
+
+/// Eigenvalues of a real square matrix (balanced, then the real Schur form), sorted by
+/// [`sort_poles`].
+pub fn eigenvalues(a: &DMatrix<f64>) -> Vec<Complex<f64>> {
+    let balanced = balance(a);
+    let mut ev: Vec<Complex<f64>> = balanced.complex_eigenvalues().iter().copied().collect();
+    sort_poles(&mut ev);
+    ev
+}
+
+/// Sorts poles by decreasing real part (the slowest stable pole first), then by increasing
+/// imaginary part, and makes the imaginary part of numerically real poles exactly zero.
+pub fn sort_poles(poles: &mut [Complex<f64>]) {
+    for p in poles.iter_mut() {
+        if p.im.abs() <= 1e-12 * p.norm() {
+            p.im = 0.0;
+        }
+    }
+    poles.sort_by(|x, y| y.re.total_cmp(&x.re).then(x.im.total_cmp(&y.im)));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn c(re: f64, im: f64) -> Complex<f64> {
+        Complex::new(re, im)
+    }
+
+    #[test]
+    fn polynomial_of_real_and_complex_poles() {
+        // (s + 1)(s^2 + 2 s + 5) = s^3 + 3 s^2 + 7 s + 5
+        let p = characteristic_polynomial(&[c(-1.0, 2.0), c(-1.0, 0.0), c(-1.0, -2.0)]).unwrap();
+        assert_eq!(p, vec![5.0, 7.0, 3.0]);
+        assert!(characteristic_polynomial(&[c(-1.0, 2.0), c(-1.0, 0.0)]).is_err());
+    }
+
+    #[test]
+    fn ackermann_places_poles_of_a_badly_scaled_chain() {
+        // Triple integrator with very different state scales.
+        let a = DMatrix::from_row_slice(3, 3, &[0.0, 1e3, 0.0, 0.0, 0.0, 1e-4, 0.0, 0.0, -5.0]);
+        let b = DVector::from_vec(vec![0.0, 0.0, 2.0]);
+        let poles = [c(-3.0, 4.0), c(-3.0, -4.0), c(-10.0, 0.0)];
+        let k = ackermann(&a, &b, &poles).unwrap();
+        let cl = &a - &b * k.transpose();
+        let ev = eigenvalues(&cl);
+        let mut want = poles.to_vec();
+        sort_poles(&mut want);
+        for (x, y) in ev.iter().zip(&want) {
+            assert!((x - y).norm() < 1e-9 * y.norm(), "{x} vs {y}");
+        }
+    }
+
+    #[test]
+    fn uncontrollable_pair_is_reported() {
+        let a = DMatrix::from_row_slice(2, 2, &[-1.0, 0.0, 0.0, -2.0]);
+        let b = DVector::from_vec(vec![1.0, 0.0]);
+        let err = ackermann(&a, &b, &[c(-3.0, 0.0), c(-4.0, 0.0)]).unwrap_err();
+        assert!(matches!(err, PlacementError::Uncontrollable { .. }));
+    }
+}
