@@ -5,6 +5,7 @@
 pub use maglev_dynamics as dynamics;
 
 pub mod cli;
+pub mod controller;
 pub mod encoder;
 pub mod guideway;
 pub mod magnet;
