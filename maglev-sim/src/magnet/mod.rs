@@ -5,6 +5,38 @@
 //! lift force F [N] (positive: attracts the vehicle toward the rail, i.e. along body axis 3),
 //! the guidance force [N] (along body axis 2, restoring: opposite in sign to eps), the flux
 //! linkage psi [Wb] and the partial derivatives needed by eq. 3 and by the controller design.
+//!
+//! Models:
+//! - [`table::TableMagnet`]: the hybrid-excited support magnet (paper section III.B.1) from
+//!   look-up tables F(theta, delta), psi(theta, delta) ([`table::MagnetTable`]: JSON table
+//!   files, CSV grids from FE tools, or generated from the magnetic equivalent circuit of
+//!   [`circuit`]), bicubic spline interpolation (C2, derivatives of the interpolant), linear
+//!   guidance law; [`default_table`] tabulates the default circuit.
+//! - [`electromagnet::Electromagnet`]: the analytic electromagnet of paper eqs. 5, 6
+//!   (section III.B.2), for the curve ride.
+
+mod bicubic;
+pub mod circuit;
+pub mod electromagnet;
+pub mod table;
+
+pub use circuit::{CircuitParameters, CircuitSolution};
+pub use electromagnet::Electromagnet;
+pub use table::{MagnetTable, OutOfRangePolicy, TableGrid, TableInfo, TableMagnet};
+
+/// The look-up table of the default hybrid magnet: the magnetic equivalent circuit with the
+/// defaults of vehicle-defaults.md ([`CircuitParameters::default`]) on the default grid
+/// ([`TableGrid::default`]: theta in [-4000, 6000] A step 100, delta in [0.5, 6.0] mm step
+/// 0.1 mm), out-of-range policy "clamp" (the amplifier's +-8 A = +-4800 A reaches beyond the
+/// grid's lower end).
+pub fn default_table() -> MagnetTable {
+    MagnetTable::from_circuit(
+        &CircuitParameters::default(),
+        &TableGrid::default(),
+        OutOfRangePolicy::Clamp,
+    )
+    .expect("the default circuit and grid are valid")
+}
 
 /// Inputs of a magnet model.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -22,7 +54,7 @@ pub struct MagnetInput {
 pub struct MagnetOutput {
     /// Lift force F(theta, delta, eps) [N], > 0 attracts toward the rail.
     pub lift_force: f64,
-    /// Guidance force along body axis 2 [N], restoring.
+    /// Guidance force f_y along body axis 2 [N], restoring (opposite in sign to eps).
     pub guidance_force: f64,
     /// Flux linkage psi [Wb].
     pub flux_linkage: f64,
@@ -30,6 +62,14 @@ pub struct MagnetOutput {
     pub dforce_dcurrent_linkage: f64,
     /// dF/ddelta [N/m].
     pub dforce_dair_gap: f64,
+    /// dF/deps [N/m] (zero for models without lateral dependence of F).
+    pub dforce_dlateral_offset: f64,
+    /// df_y/dtheta [N/A].
+    pub dguidance_dcurrent_linkage: f64,
+    /// df_y/ddelta [N/m].
+    pub dguidance_dair_gap: f64,
+    /// df_y/deps [N/m] (minus the guidance stiffness).
+    pub dguidance_dlateral_offset: f64,
     /// dpsi/dtheta [Wb/A].
     pub dflux_dcurrent_linkage: f64,
     /// dpsi/ddelta [Wb/m].
