@@ -129,20 +129,13 @@ pub struct DesignSpec {
 impl DesignSpec {
     /// The default closed-loop poles {-60, -120, -150, -250} rad/s.
     pub fn default_poles() -> Vec<Complex<f64>> {
-        [-60.0, -120.0, -150.0, -250.0]
-            .iter()
-            .map(|&re| Complex::new(re, 0.0))
-            .collect()
+        [-60.0, -120.0, -150.0, -250.0].iter().map(|&re| Complex::new(re, 0.0)).collect()
     }
 }
 
 impl Default for DesignSpec {
     fn default() -> Self {
-        DesignSpec {
-            set_point: 2.5e-3,
-            poles: DesignSpec::default_poles(),
-            integral_time: 1.0,
-        }
+        DesignSpec { set_point: 2.5e-3, poles: DesignSpec::default_poles(), integral_time: 1.0 }
     }
 }
 
@@ -171,11 +164,7 @@ impl std::fmt::Display for DesignError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             DesignError::Magnet(e) => write!(f, "controller design: {e}"),
-            DesignError::NoOperatingPoint {
-                air_gap,
-                required_lift,
-                reason,
-            } => write!(
+            DesignError::NoOperatingPoint { air_gap, required_lift, reason } => write!(
                 f,
                 "controller design: no operating point at gap {:.4} mm (lift force needed \
                  {required_lift:.3} N): {reason}",
@@ -402,11 +391,7 @@ fn evaluate(
     current_linkage: f64,
     air_gap: f64,
 ) -> Result<MagnetOutput, OutOfRange> {
-    magnet.evaluate(MagnetInput {
-        current_linkage,
-        air_gap,
-        lateral_offset: 0.0,
-    })
+    magnet.evaluate(MagnetInput { current_linkage, air_gap, lateral_offset: 0.0 })
 }
 
 /// Solves F(theta0, delta0) = m g - f_h (delta_A - delta0) for theta0 at zero lateral offset,
@@ -431,15 +416,10 @@ pub fn operating_point(
         )));
     }
     let target = plant.required_lift(air_gap);
-    let fail = |reason: String| DesignError::NoOperatingPoint {
-        air_gap,
-        required_lift: target,
-        reason,
-    };
+    let fail =
+        |reason: String| DesignError::NoOperatingPoint { air_gap, required_lift: target, reason };
     if target <= 0.0 {
-        return Err(fail(
-            "an attracting magnet cannot supply a negative lift".into(),
-        ));
+        return Err(fail("an attracting magnet cannot supply a negative lift".into()));
     }
     let eval = |theta: f64| evaluate(magnet, theta, air_gap).map_err(DesignError::Magnet);
     let out0 = eval(0.0)?;
@@ -623,10 +603,7 @@ pub fn design(
     let d0 = op.air_gap;
     let ft = lin.dforce_dcurrent_linkage;
     if ft == 0.0 || !ft.is_finite() {
-        return Err(PlacementError::Uncontrollable {
-            reciprocal_condition: 0.0,
-        }
-        .into());
+        return Err(PlacementError::Uncontrollable { reciprocal_condition: 0.0 }.into());
     }
     let theta_s = plant.mass * d0 * w0 * w0 / ft.abs();
     let u_s = w0 * theta_s * lin.dflux_dcurrent_linkage;

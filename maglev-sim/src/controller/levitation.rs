@@ -151,19 +151,14 @@ impl LevitationController {
         ];
         for (name, v) in positive {
             if !(v > 0.0 && v.is_finite()) {
-                return Err(ControllerError(format!(
-                    "{name} must be positive, found {v}"
-                )));
+                return Err(ControllerError(format!("{name} must be positive, found {v}")));
             }
         }
-        for (name, v) in [
-            ("gap_noise_rms", s.gap_noise_rms),
-            ("current_noise_rms", s.current_noise_rms),
-        ] {
+        for (name, v) in
+            [("gap_noise_rms", s.gap_noise_rms), ("current_noise_rms", s.current_noise_rms)]
+        {
             if !(v >= 0.0 && v.is_finite()) {
-                return Err(ControllerError(format!(
-                    "{name} must not be negative, found {v}"
-                )));
+                return Err(ControllerError(format!("{name} must not be negative, found {v}")));
             }
         }
         let inductance = design.inductance();
@@ -309,23 +304,9 @@ impl LevitationController {
             let hi = hi_i.clamp(-u_max, u_max);
             let lo = lo_i.clamp(-u_max, u_max);
             let (u, limit) = if u_star > hi {
-                (
-                    hi,
-                    if hi_i < u_max {
-                        Limit::Current
-                    } else {
-                        Limit::Voltage
-                    },
-                )
+                (hi, if hi_i < u_max { Limit::Current } else { Limit::Voltage })
             } else if u_star < lo {
-                (
-                    lo,
-                    if lo_i > -u_max {
-                        Limit::Current
-                    } else {
-                        Limit::Voltage
-                    },
-                )
+                (lo, if lo_i > -u_max { Limit::Current } else { Limit::Voltage })
             } else {
                 (u_star, Limit::None)
             };

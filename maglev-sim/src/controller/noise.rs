@@ -76,10 +76,7 @@ pub struct GaussianNoise {
 impl GaussianNoise {
     /// A noise source whose sequence is fixed by `seed`.
     pub fn new(seed: u64) -> Self {
-        GaussianNoise {
-            rng: Xoshiro256StarStar::seed_from_u64(seed),
-            spare: None,
-        }
+        GaussianNoise { rng: Xoshiro256StarStar::seed_from_u64(seed), spare: None }
     }
 
     /// The next standard normal deviate.
@@ -154,9 +151,7 @@ mod tests {
         assert!(mean.abs() < 0.01, "mean {mean}");
         assert!((var - 1.0).abs() < 0.01, "variance {var}");
         let mut h = GaussianNoise::new(7);
-        assert!(xs
-            .iter()
-            .all(|x| x.to_bits() == h.standard_normal().to_bits()));
+        assert!(xs.iter().all(|x| x.to_bits() == h.standard_normal().to_bits()));
         let mut other = GaussianNoise::new(8);
         assert_ne!(xs[0].to_bits(), other.standard_normal().to_bits());
     }

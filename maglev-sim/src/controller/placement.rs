@@ -25,9 +25,7 @@ impl std::fmt::Display for PlacementError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             PlacementError::InvalidPoles(why) => write!(f, "invalid closed-loop poles: {why}"),
-            PlacementError::Uncontrollable {
-                reciprocal_condition,
-            } => write!(
+            PlacementError::Uncontrollable { reciprocal_condition } => write!(
                 f,
                 "the linearised plant is not controllable (controllability matrix reciprocal \
                  condition {reciprocal_condition:e})"
@@ -47,13 +45,8 @@ const CONJUGATE_TOLERANCE: f64 = 1e-9;
 /// Complex poles must come in conjugate pairs (relative tolerance 1e-9); each pair is
 /// multiplied as the exact real quadratic s^2 - 2 Re(p) s + |p|^2.
 pub fn characteristic_polynomial(poles: &[Complex<f64>]) -> Result<Vec<f64>, PlacementError> {
-    if let Some(p) = poles
-        .iter()
-        .find(|p| !(p.re.is_finite() && p.im.is_finite()))
-    {
-        return Err(PlacementError::InvalidPoles(format!(
-            "pole {p} is not finite"
-        )));
+    if let Some(p) = poles.iter().find(|p| !(p.re.is_finite() && p.im.is_finite())) {
+        return Err(PlacementError::InvalidPoles(format!("pole {p} is not finite")));
     }
     let mut used = vec![false; poles.len()];
     // Polynomial coefficients, lowest order first, starting from the constant 1.
@@ -123,10 +116,7 @@ pub fn ackermann(
     poles: &[Complex<f64>],
 ) -> Result<DVector<f64>, PlacementError> {
     let n = a.nrows();
-    assert!(
-        a.is_square() && b.len() == n,
-        "ackermann: A must be n x n and b of length n"
-    );
+    assert!(a.is_square() && b.len() == n, "ackermann: A must be n x n and b of length n");
     if poles.len() != n {
         return Err(PlacementError::InvalidPoles(format!(
             "{} poles given for a system of order {n}",
@@ -146,9 +136,7 @@ pub fn ackermann(
     let smin = sv.min();
     let rcond = if smax > 0.0 { smin / smax } else { 0.0 };
     if rcond.is_nan() || rcond <= 1e-13 {
-        return Err(PlacementError::Uncontrollable {
-            reciprocal_condition: rcond,
-        });
+        return Err(PlacementError::Uncontrollable { reciprocal_condition: rcond });
     }
     // p(A) by Horner's scheme: (((A + c_{n-1}) A + c_{n-2}) A + ...) + c_0.
     let id = DMatrix::<f64>::identity(n, n);
@@ -162,9 +150,7 @@ pub fn ackermann(
         .transpose()
         .lu()
         .solve(&e_n)
-        .ok_or(PlacementError::Uncontrollable {
-            reciprocal_condition: rcond,
-        })?;
+        .ok_or(PlacementError::Uncontrollable { reciprocal_condition: rcond })?;
     Ok(p.transpose() * q)
 }
 

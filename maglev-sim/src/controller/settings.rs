@@ -141,14 +141,8 @@ const FIELDS: &[&str] = &[
     "zero_power",
 ];
 
-const ZERO_POWER_FIELDS: &[&str] = &[
-    "enabled",
-    "gain",
-    "rate",
-    "delay",
-    "min_set_point",
-    "max_set_point",
-];
+const ZERO_POWER_FIELDS: &[&str] =
+    &["enabled", "gain", "rate", "delay", "min_set_point", "max_set_point"];
 
 impl ControllerSettings {
     /// The sampling period T_s = 1 / `sample_frequency` [s].
@@ -297,10 +291,7 @@ mod tests {
     #[test]
     fn errors_name_file_field_and_reason() {
         let e = parse(r#"{"filter_time": -1}"#).unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "ctl.json: field `filter_time`: must be positive, found -1"
-        );
+        assert_eq!(e.to_string(), "ctl.json: field `filter_time`: must be positive, found -1");
         let e = parse(r#"{"zero_power": {"rat": 1}}"#).unwrap_err();
         assert_eq!(e.field, "zero_power.rat");
         assert!(e.reason.starts_with("unknown field"));
