@@ -6,6 +6,12 @@ pub use maglev_dynamics as dynamics;
 
 pub mod cli;
 pub mod controller;
+pub mod drive;
 pub mod encoder;
 pub mod guideway;
+pub mod integrator;
 pub mod magnet;
+pub mod output;
+pub mod scenario;
+pub mod simulation;
+pub mod stops;

@@ -87,6 +87,7 @@ impl MagnetModel for TestMagnet {
             dflux_dair_gap: self.turns * phi_d,
             dflux_dlateral_offset: 0.0,
             clamped: false,
+            ..MagnetOutput::default()
         })
     }
     fn turns(&self) -> f64 {

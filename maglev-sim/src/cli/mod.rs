@@ -5,6 +5,7 @@
 
 mod codegen_cmd;
 mod dynamics_cmd;
+mod run_cmd;
 
 use std::fmt;
 
@@ -50,7 +51,10 @@ commands:
   dynamics --geometry G --state S [--engine generated|tape|reference]
       evaluate M, k, g (paper eq. 2) and the point kinematics at one state; prints JSON
   codegen --geometry G [--out FILE] [--type-name NAME]
-      generate the Rust dynamics of a geometry; prints a summary";
+      generate the Rust dynamics of a geometry; prints a summary
+  run SCENARIO [--out DIR] [--quiet]
+      simulate a scenario; writes timeseries.csv, summary.json and figures into DIR
+      (default out/<scenario name>)";
 
 /// Parsed `--flag value` options and positional arguments.
 pub struct Args {
@@ -122,6 +126,7 @@ pub fn run(raw: &[String]) -> Result<(), CliError> {
     match args.command.as_str() {
         "dynamics" => dynamics_cmd::run(&args),
         "codegen" => codegen_cmd::run(&args),
+        "run" => run_cmd::run(&args),
         "help" | "--help" | "-h" => {
             println!("{USAGE}");
             Ok(())

@@ -1,0 +1,479 @@
+//! Scenario files: everything a run needs, validated like geometry files (errors name the
+//! file, the field and the reason).
+//!
+//! ```text
+//! {
+//!   "description": "free text",
+//!   "geometry": "../geometry/conveyor.json",        path, relative to the scenario file
+//!   "engine": "generated" | "tape" | "reference",   default: generated if built for the
+//!                                                    geometry, else tape
+//!   "magnet": { "model": "hybrid" [, "table": "file.json" | "file.csv"] }   default table:
+//!                                                    the magnetic circuit of vehicle-defaults.md
+//!           | { "model": "electromagnet" [, "pole_width", "length", "turns", "resistance"] },
+//!   "controller": { ControllerSettings fields, all optional },
+//!   "normal_force": { "law", "slope", "reference_gap" },
+//!   "stops": { "upper_gap", "lower_gap", "stiffness", "damping" },
+//!   "guideway": { Guideway fields },
+//!   "start": { "position": [x, y], "yaw": rad, "speed": m/s,
+//!              "levitating": false (rest on the lower stops) | true (at the set point),
+//!              "load": { "mass", "position", "inertia" } },
+//!   "gravity": 9.81,
+//!   "timeline": [ { "time": s, "event": NAME, ...parameters }, ... ],
+//!   "duration": s, "output_rate": Hz, "seed": integer,
+//!   "integrator": { "method": "rk4", "steps_per_sample": 1 }
+//! }
+//! ```
+//!
+//! Events: `levitation_on`, `levitation_off`, `load_on` (`mass`, `position`, optional
+//! `inertia`), `load_off`, `accelerate` (`acceleration` m/s^2 > 0, `until_speed` m/s),
+//! `decelerate` (`acceleration` > 0, `until_speed`, default 0), `speed_control` (`speed`,
+//! optional `gain` N s/m, `integral_time` s, `force_limit` N), `propulsion_off`,
+//! `set_point` (`air_gap` m).
+
+use std::path::{Path, PathBuf};
+
+use codegen::input::{Document, InputError, Node};
+use maglev_dynamics::{Geometry, Load, Matrix3, Vector3};
+
+use crate::controller::ControllerSettings;
+use crate::drive::NormalForce;
+use crate::guideway::Guideway;
+use crate::magnet::{default_table, Electromagnet, MagnetModel, MagnetTable, TableInfo};
+use crate::stops::Stops;
+
+/// Which dynamics engine runs the rigid body.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Engine {
+    /// Code generated at build time (only for the geometries it was generated from).
+    Generated,
+    /// The generator's program, interpreted (any geometry).
+    Tape,
+    /// The hand-written implementation.
+    Reference,
+}
+
+/// A magnet model chosen in the scenario.
+#[derive(Debug, Clone)]
+pub enum MagnetChoice {
+    /// Hybrid magnet from a look-up table.
+    Hybrid(MagnetTable),
+    /// Analytic electromagnet (eqs. 5, 6).
+    Electromagnet(Electromagnet),
+}
+
+impl MagnetChoice {
+    /// The model, ready to evaluate.
+    pub fn model(&self) -> Box<dyn MagnetModel> {
+        match self {
+            MagnetChoice::Hybrid(t) => Box::new(t.model()),
+            MagnetChoice::Electromagnet(e) => Box::new(*e),
+        }
+    }
+
+    /// Short name for summaries.
+    pub fn name(&self) -> &'static str {
+        match self {
+            MagnetChoice::Hybrid(_) => "hybrid (look-up table)",
+            MagnetChoice::Electromagnet(_) => "electromagnet (eqs. 5, 6)",
+        }
+    }
+}
+
+/// What happens at an event.
+#[derive(Debug, Clone, PartialEq)]
+pub enum EventKind {
+    /// Levitation controllers on (set-point filter starts at the measured gap).
+    LevitationOn,
+    /// Levitation controllers off (zero voltage).
+    LevitationOff,
+    /// A load is put on the vehicle.
+    LoadOn(Load),
+    /// The load is taken off.
+    LoadOff,
+    /// Constant propulsion force m a until the speed reaches `until_speed` (a > 0 speeds up,
+    /// a < 0 brakes).
+    Propel {
+        /// Signed acceleration [m/s^2].
+        acceleration: f64,
+        /// Speed at which the force stops [m/s].
+        until_speed: f64,
+    },
+    /// The speed controller holds `speed`.
+    SpeedControl {
+        /// Set point [m/s].
+        speed: f64,
+        /// Proportional gain [N s/m].
+        gain: f64,
+        /// Integral time [s].
+        integral_time: f64,
+        /// Force limit [N].
+        force_limit: f64,
+    },
+    /// Propulsion off.
+    PropulsionOff,
+    /// New air-gap set point for every controller [m].
+    SetPoint(f64),
+}
+
+/// A timeline event.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Event {
+    /// Time [s].
+    pub time: f64,
+    /// What happens.
+    pub kind: EventKind,
+}
+
+/// Initial state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Start {
+    /// Horizontal position (x, y) of O [m].
+    pub position: [f64; 2],
+    /// Yaw gamma [rad].
+    pub yaw: f64,
+    /// Forward speed [m/s].
+    pub speed: f64,
+    /// True: levitating at the set point with the equilibrium current; false: at rest on the
+    /// lower stops with the coils off.
+    pub levitating: bool,
+    /// Load on board at the start.
+    pub load: Option<Load>,
+}
+
+/// A validated scenario.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// The scenario file.
+    pub file: PathBuf,
+    /// Free text.
+    pub description: String,
+    /// Path of the geometry file.
+    pub geometry_file: PathBuf,
+    /// The vehicle geometry.
+    pub geometry: Geometry,
+    /// Requested engine (`None`: generated if available, else tape).
+    pub engine: Option<Engine>,
+    /// Magnet model.
+    pub magnet: MagnetChoice,
+    /// Levitation controller settings (also the design's set point and poles).
+    pub controller: ControllerSettings,
+    /// Motor normal force.
+    pub normal_force: NormalForce,
+    /// Mechanical stops.
+    pub stops: Stops,
+    /// Guideway.
+    pub guideway: Guideway,
+    /// Initial state.
+    pub start: Start,
+    /// g0 [m/s^2].
+    pub gravity: f64,
+    /// Events in time order.
+    pub timeline: Vec<Event>,
+    /// End time [s].
+    pub duration: f64,
+    /// Rows per second in the CSV [Hz].
+    pub output_rate: f64,
+    /// Seed of the sensor noise.
+    pub seed: u64,
+    /// RK4 steps per controller sample.
+    pub steps_per_sample: usize,
+}
+
+const FIELDS: &[&str] = &[
+    "description",
+    "geometry",
+    "engine",
+    "magnet",
+    "controller",
+    "normal_force",
+    "stops",
+    "guideway",
+    "start",
+    "gravity",
+    "timeline",
+    "duration",
+    "output_rate",
+    "seed",
+    "integrator",
+];
+
+/// Reads a load object `{ mass, position, inertia? }`.
+pub fn read_load(node: &Node<'_>) -> Result<Load, InputError> {
+    node.only(&["mass", "position", "inertia"])?;
+    load_fields(node)
+}
+
+fn load_fields(node: &Node<'_>) -> Result<Load, InputError> {
+    let mass = node.get("mass")?.non_negative()?;
+    let position = Vector3::from(node.get("position")?.array::<3>()?);
+    let inertia = match node.get_opt("inertia")? {
+        None => Matrix3::zeros(),
+        Some(n) => {
+            let rows = n.matrix3()?;
+            if rows.iter().flatten().any(|&x| x != 0.0) {
+                codegen::geometry::check_inertia(&n, &rows)?;
+            }
+            Matrix3::from_fn(|i, j| rows[i][j])
+        }
+    };
+    Ok(Load { mass, position, inertia })
+}
+
+fn relative(base: &Path, file: &str) -> PathBuf {
+    let p = Path::new(file);
+    if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        base.parent().unwrap_or(Path::new(".")).join(p)
+    }
+}
+
+fn read_event(node: &Node<'_>) -> Result<Event, InputError> {
+    let time = node.get("time")?.non_negative()?;
+    let name_node = node.get("event")?;
+    let name = name_node.str()?;
+    let allow = |extra: &[&str]| {
+        let mut all = vec!["time", "event"];
+        all.extend_from_slice(extra);
+        node.only(&all)
+    };
+    let kind = match name {
+        "levitation_on" => {
+            allow(&[])?;
+            EventKind::LevitationOn
+        }
+        "levitation_off" => {
+            allow(&[])?;
+            EventKind::LevitationOff
+        }
+        "load_on" => {
+            allow(&["mass", "position", "inertia"])?;
+            EventKind::LoadOn(load_fields(node)?)
+        }
+        "load_off" => {
+            allow(&[])?;
+            EventKind::LoadOff
+        }
+        "accelerate" | "decelerate" => {
+            allow(&["acceleration", "until_speed"])?;
+            let a = node.get("acceleration")?.positive()?;
+            let until_speed = match node.get_opt("until_speed")? {
+                Some(n) => n.f64()?,
+                None if name == "decelerate" => 0.0,
+                None => return Err(node.get("until_speed").unwrap_err()),
+            };
+            let acceleration = if name == "accelerate" { a } else { -a };
+            EventKind::Propel { acceleration, until_speed }
+        }
+        "speed_control" => {
+            allow(&["speed", "gain", "integral_time", "force_limit"])?;
+            let opt = |k: &str, d: f64| -> Result<f64, InputError> {
+                node.get_opt(k)?.map_or(Ok(d), |n| n.positive())
+            };
+            EventKind::SpeedControl {
+                speed: node.get("speed")?.f64()?,
+                gain: opt("gain", 400.0)?,
+                integral_time: opt("integral_time", 0.5)?,
+                force_limit: opt("force_limit", 200.0)?,
+            }
+        }
+        "propulsion_off" => {
+            allow(&[])?;
+            EventKind::PropulsionOff
+        }
+        "set_point" => {
+            allow(&["air_gap"])?;
+            EventKind::SetPoint(node.get("air_gap")?.positive()?)
+        }
+        other => {
+            return Err(name_node.error(format!(
+                "unknown event `{other}` (known: levitation_on, levitation_off, load_on, \
+                 load_off, accelerate, decelerate, speed_control, propulsion_off, set_point)"
+            )))
+        }
+    };
+    Ok(Event { time, kind })
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file and the files it names.
+    pub fn read(path: &Path) -> Result<Scenario, InputError> {
+        let doc = Document::read(path)?;
+        Scenario::from_document(&doc)
+    }
+
+    /// Validates a parsed scenario; relative paths are resolved against the document's file.
+    pub fn from_document(doc: &Document) -> Result<Scenario, InputError> {
+        let top = doc.top();
+        top.only(FIELDS)?;
+        let file = doc.file().to_path_buf();
+        let description = match top.get_opt("description")? {
+            Some(n) => n.str()?.to_string(),
+            None => String::new(),
+        };
+        let geometry_file = relative(&file, top.get("geometry")?.str()?);
+        let geometry = Geometry::read(&geometry_file)?;
+        let engine = match top.get_opt("engine")? {
+            None => None,
+            Some(n) => Some(match n.str()? {
+                "generated" => Engine::Generated,
+                "tape" => Engine::Tape,
+                "reference" => Engine::Reference,
+                other => {
+                    return Err(n.error(format!(
+                        "unknown engine `{other}` (expected generated, tape or reference)"
+                    )))
+                }
+            }),
+        };
+        let magnet = match top.get_opt("magnet")? {
+            None => MagnetChoice::Hybrid(default_table()),
+            Some(m) => match m.get("model")?.str()? {
+                "hybrid" => {
+                    m.only(&["model", "table"])?;
+                    match m.get_opt("table")? {
+                        None => MagnetChoice::Hybrid(default_table()),
+                        Some(t) => {
+                            let path = relative(&file, t.str()?);
+                            let table = if path.extension().is_some_and(|e| e == "csv") {
+                                MagnetTable::read_csv(&path, TableInfo::default())?
+                            } else {
+                                MagnetTable::read(&path)?
+                            };
+                            MagnetChoice::Hybrid(table)
+                        }
+                    }
+                }
+                "electromagnet" => {
+                    let mut params = serde_json::Map::new();
+                    for (k, v) in m.entries()? {
+                        if k != "model" {
+                            params.insert(k, v.value().clone());
+                        }
+                    }
+                    let sub =
+                        Document::parse(&file, &serde_json::Value::Object(params).to_string())?;
+                    let e = Electromagnet::from_node(&sub.top()).map_err(|mut e| {
+                        e.field = format!("magnet.{}", e.field);
+                        e
+                    })?;
+                    MagnetChoice::Electromagnet(e)
+                }
+                other => {
+                    return Err(m.get("model")?.error(format!(
+                        "unknown magnet model `{other}` (expected hybrid or electromagnet)"
+                    )))
+                }
+            },
+        };
+        let controller = match top.get_opt("controller")? {
+            None => ControllerSettings::default(),
+            Some(n) => ControllerSettings::from_node(&n)?,
+        };
+        let normal_force = match top.get_opt("normal_force")? {
+            None => NormalForce::default(),
+            Some(n) => NormalForce::from_node(&n)?,
+        };
+        let stops = match top.get_opt("stops")? {
+            None => Stops::default(),
+            Some(n) => Stops::from_node(&n)?,
+        };
+        if !(stops.upper_gap < controller.set_point && controller.set_point < stops.lower_gap) {
+            return Err(doc.error(
+                "controller.set_point",
+                format!(
+                    "set point {} m must lie between the stops ({} m and {} m)",
+                    controller.set_point, stops.upper_gap, stops.lower_gap
+                ),
+            ));
+        }
+        let guideway = match top.get_opt("guideway")? {
+            None => Guideway::new(Default::default()).expect("default guideway is valid"),
+            Some(n) => Guideway::from_node(&n)?,
+        };
+        let start = match top.get_opt("start")? {
+            None => {
+                Start { position: [0.0, 0.0], yaw: 0.0, speed: 0.0, levitating: false, load: None }
+            }
+            Some(n) => {
+                n.only(&["position", "yaw", "speed", "levitating", "load"])?;
+                Start {
+                    position: n.get("position")?.array::<2>()?,
+                    yaw: n.get_opt("yaw")?.map_or(Ok(0.0), |v| v.f64())?,
+                    speed: n.get_opt("speed")?.map_or(Ok(0.0), |v| v.f64())?,
+                    levitating: n.get_opt("levitating")?.map_or(Ok(false), |v| v.bool())?,
+                    load: n.get_opt("load")?.map(|l| read_load(&l)).transpose()?,
+                }
+            }
+        };
+        let gravity = top.get_opt("gravity")?.map_or(Ok(9.81), |n| n.positive())?;
+        let duration = top.get("duration")?.positive()?;
+        let output_rate = top.get_opt("output_rate")?.map_or(Ok(1000.0), |n| n.positive())?;
+        let seed = top.get_opt("seed")?.map_or(Ok(1), |n| n.usize())? as u64;
+        let mut steps_per_sample = 1;
+        if let Some(n) = top.get_opt("integrator")? {
+            n.only(&["method", "steps_per_sample"])?;
+            if let Some(m) = n.get_opt("method")? {
+                if m.str()? != "rk4" {
+                    return Err(m.error(
+                        "runs use fixed-step RK4 (method \"rk4\"); the adaptive \
+                                        Dormand-Prince method is for accuracy checks",
+                    ));
+                }
+            }
+            if let Some(s) = n.get_opt("steps_per_sample")? {
+                steps_per_sample = s.usize()?;
+                if steps_per_sample == 0 {
+                    return Err(s.error("must be at least 1"));
+                }
+            }
+        }
+        let mut timeline = Vec::new();
+        if let Some(t) = top.get_opt("timeline")? {
+            let mut last = 0.0;
+            for e in t.elements()? {
+                let ev = read_event(&e)?;
+                if ev.time < last {
+                    return Err(e.get("time")?.error(format!(
+                        "events must be in time order ({} s comes after {} s)",
+                        ev.time, last
+                    )));
+                }
+                if ev.time > duration {
+                    return Err(e.get("time")?.error(format!(
+                        "event at {} s is after the end of the run ({duration} s)",
+                        ev.time
+                    )));
+                }
+                last = ev.time;
+                timeline.push(ev);
+            }
+        }
+        let magnets = geometry
+            .points
+            .iter()
+            .filter(|p| p.kind == codegen::geometry::PointKind::SupportMagnet);
+        if magnets.count() == 0 {
+            return Err(doc.error("geometry", "the geometry has no support_magnet points"));
+        }
+        Ok(Scenario {
+            file,
+            description,
+            geometry_file,
+            geometry,
+            engine,
+            magnet,
+            controller,
+            normal_force,
+            stops,
+            guideway,
+            start,
+            gravity,
+            timeline,
+            duration,
+            output_rate,
+            seed,
+            steps_per_sample,
+        })
+    }
+}

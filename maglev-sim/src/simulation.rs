@@ -1,0 +1,766 @@
+//! The vehicle simulation (paper Fig. 9): rigid body (any [`VehicleDynamics`]), support
+//! magnets with their voltage equations (eq. 3), levitation controllers (Fig. 7), linear drive
+//! (eq. 4 normal force, propulsion), mechanical stops, guideway, integrator.
+//!
+//! Continuous state x = [Y (6), Yd (6), theta_i (one per support magnet), speed-error
+//! integral]. Discrete state: the held controller voltages, the contact state of every stop,
+//! the propulsion phase, the load. The run steps from controller sample to controller sample
+//! (and to every timeline event in between) with RK4; contact changes and the end of a
+//! constant-force drive phase are located by bisection so that they fall between steps.
+
+use std::fmt;
+
+use codegen::geometry::PointKind;
+use maglev_dynamics::{
+    generated, reference::ReferenceDynamics, tape::TapeDynamics, InertialParameters,
+    PointKinematics, State, Vector3, Vector6, VehicleDynamics,
+};
+
+use crate::controller::{
+    design, ControllerDesign, DesignSpec, LevitationController, PlantParameters,
+};
+use crate::drive::{NormalForce, Propulsion};
+use crate::guideway::{Guideway, Rail};
+use crate::integrator::{locate_crossing, rk4_step, Rk4Workspace, System};
+use crate::magnet::{MagnetInput, MagnetModel, MagnetOutput};
+use crate::scenario::{Engine, EventKind, Scenario};
+use crate::stops::{Contact, Stops};
+
+/// Why a run stopped early: when and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimError {
+    /// Simulated time at which the run stopped [s].
+    pub time: f64,
+    /// What happened.
+    pub cause: String,
+}
+
+impl fmt::Display for SimError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "simulation stopped at t = {:.6} s: {}", self.time, self.cause)
+    }
+}
+
+impl std::error::Error for SimError {}
+
+/// A support magnet and where it runs.
+#[derive(Debug, Clone)]
+pub struct Head {
+    /// Point name in the geometry.
+    pub name: String,
+    /// Index of the working point in the geometry.
+    pub point: usize,
+    /// The rail above it.
+    pub rail: Rail,
+}
+
+/// A motor point and where it runs.
+#[derive(Debug, Clone)]
+struct Motor {
+    point: usize,
+    rail: Rail,
+}
+
+/// What the plant computes at one state besides x': the signals a run records.
+#[derive(Debug, Clone, Default)]
+pub struct Observation {
+    /// Air gap per head [m].
+    pub air_gap: Vec<f64>,
+    /// Lateral offset per head [m].
+    pub lateral_offset: Vec<f64>,
+    /// Lift force per head [N].
+    pub lift_force: Vec<f64>,
+    /// Guidance force per head [N].
+    pub guidance_force: Vec<f64>,
+    /// Stop contact force per head [N].
+    pub stop_force: Vec<f64>,
+    /// Forward speed along body axis 1 [m/s].
+    pub speed: f64,
+    /// Forward acceleration along body axis 1 [m/s^2].
+    pub acceleration: f64,
+    /// Total propulsion force [N].
+    pub propulsion_force: f64,
+    /// Inertial position of the mass centre (vehicle + load) [m].
+    pub mass_centre: Vector3<f64>,
+    /// Inertial position of every point [m].
+    pub points: Vec<Vector3<f64>>,
+}
+
+/// The continuous plant: everything between the controllers' voltages and x'.
+pub struct Plant {
+    engine: Box<dyn VehicleDynamics>,
+    magnet: Box<dyn MagnetModel>,
+    heads: Vec<Head>,
+    motors: Vec<Motor>,
+    normal_force: NormalForce,
+    stops: Stops,
+    guideway: Guideway,
+    gravity: f64,
+    /// Inertial parameters of vehicle + load now.
+    pub parameters: InertialParameters,
+    /// Voltage held on each coil [V].
+    pub voltages: Vec<f64>,
+    /// Contact state of each head's stops.
+    pub contacts: Vec<Contact>,
+    /// Propulsion now.
+    pub propulsion: Propulsion,
+    /// Magnet evaluations outside the model's range that were clamped.
+    pub clamped_evaluations: u64,
+    forces: Vec<Vector3<f64>>,
+    kinematics: Vec<PointKinematics>,
+}
+
+/// Index of the first magnet current linkage in x.
+const THETA: usize = 12;
+
+fn state_of(x: &[f64]) -> State {
+    State {
+        coordinates: Vector6::from_column_slice(&x[..6]),
+        rates: Vector6::from_column_slice(&x[6..12]),
+    }
+}
+
+/// Body axis 1 in the inertial frame: the first column of R = Rz Ry Rx.
+fn forward_axis(y: &Vector6<f64>) -> Vector3<f64> {
+    let (sb, cb) = y[4].sin_cos();
+    let (sg, cg) = y[5].sin_cos();
+    Vector3::new(cg * cb, sg * cb, -sb)
+}
+
+impl Plant {
+    /// Number of heads (support magnets).
+    pub fn heads(&self) -> &[Head] {
+        &self.heads
+    }
+
+    /// Dimension of the continuous state.
+    pub fn dimension(&self) -> usize {
+        THETA + self.heads.len() + 1
+    }
+
+    /// The dynamics engine in use.
+    pub fn engine(&self) -> &dyn VehicleDynamics {
+        self.engine.as_ref()
+    }
+
+    fn magnet_at(&self, t: f64, head: usize, input: MagnetInput) -> Result<MagnetOutput, SimError> {
+        self.magnet.evaluate(input).map_err(|e| SimError {
+            time: t,
+            cause: format!(
+                "support magnet `{}` left its model's valid range: {e}",
+                self.heads[head].name
+            ),
+        })
+    }
+
+    /// x' = f(t, x); fills `obs` if given.
+    fn evaluate(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        dx: &mut [f64],
+        mut obs: Option<&mut Observation>,
+    ) -> Result<(), SimError> {
+        let state = state_of(x);
+        self.engine.point_kinematics(&state, &mut self.kinematics);
+        for f in &mut self.forces {
+            *f = Vector3::zeros();
+        }
+        let forward = forward_axis(&state.coordinates);
+        let velocity = Vector3::new(x[6], x[7], x[8]);
+        let speed = forward.dot(&velocity);
+        let speed_integral = x[THETA + self.heads.len()];
+        if let Some(o) = obs.as_deref_mut() {
+            let n = self.heads.len();
+            for v in [
+                &mut o.air_gap,
+                &mut o.lateral_offset,
+                &mut o.lift_force,
+                &mut o.guidance_force,
+                &mut o.stop_force,
+            ] {
+                v.resize(n, 0.0);
+            }
+        }
+        let (turns, resistance) = (self.magnet.turns(), self.magnet.resistance());
+        for i in 0..self.heads.len() {
+            let (point, rail) = (self.heads[i].point, self.heads[i].rail);
+            let k = self.kinematics[point];
+            let location = self.guideway.locate(rail, &k.position);
+            let gap = location.air_gap;
+            let gap_rate = -k.velocity.z;
+            let eps = location.lateral_offset();
+            let eps_rate = k.velocity.dot(&location.location.foot.normal);
+            let theta = x[THETA + i];
+            if !(gap > 0.0) {
+                return Err(SimError {
+                    time: t,
+                    cause: format!(
+                        "support magnet `{}` touches the rail (air gap {gap:e} m)",
+                        self.heads[i].name
+                    ),
+                });
+            }
+            let m = self.magnet_at(
+                t,
+                i,
+                MagnetInput { current_linkage: theta, air_gap: gap, lateral_offset: eps },
+            )?;
+            if m.clamped {
+                self.clamped_evaluations += 1;
+            }
+            if !(m.dflux_dcurrent_linkage > 0.0) {
+                return Err(SimError {
+                    time: t,
+                    cause: format!(
+                        "support magnet `{}`: dpsi/dtheta = {} is not positive (singular voltage \
+                         equation)",
+                        self.heads[i].name, m.dflux_dcurrent_linkage
+                    ),
+                });
+            }
+            // Voltage equation (paper eq. 3) solved for theta'.
+            dx[THETA + i] = (self.voltages[i]
+                - resistance * theta / turns
+                - m.dflux_dair_gap * gap_rate
+                - m.dflux_dlateral_offset * eps_rate)
+                / m.dflux_dcurrent_linkage;
+            let stop = self.stops.force(self.contacts[i], gap, gap_rate);
+            self.forces[point] += Vector3::new(0.0, m.guidance_force, m.lift_force + stop);
+            if let Some(o) = obs.as_deref_mut() {
+                o.air_gap[i] = gap;
+                o.lateral_offset[i] = eps;
+                o.lift_force[i] = m.lift_force;
+                o.guidance_force[i] = m.guidance_force;
+                o.stop_force[i] = stop;
+            }
+        }
+        let propulsion = self.propulsion.force(speed, speed_integral);
+        let share =
+            if self.motors.is_empty() { 0.0 } else { propulsion / self.motors.len() as f64 };
+        for motor in &self.motors {
+            let k = self.kinematics[motor.point];
+            let gap = self.guideway.air_gap(&k.position);
+            let _ = motor.rail;
+            self.forces[motor.point] += Vector3::new(share, 0.0, self.normal_force.force(gap));
+        }
+        let ydd = self
+            .engine
+            .accelerations(&self.parameters, &state, &self.forces, self.gravity)
+            .map_err(|e| SimError { time: t, cause: format!("rigid-body dynamics: {e}") })?;
+        dx[..6].copy_from_slice(&x[6..12]);
+        dx[6..12].copy_from_slice(ydd.as_slice());
+        dx[THETA + self.heads.len()] = match self.propulsion {
+            Propulsion::SpeedControl { speed: set, .. } => set - speed,
+            _ => 0.0,
+        };
+        if let Some(o) = obs {
+            o.speed = speed;
+            o.acceleration = forward.dot(&Vector3::new(ydd[0], ydd[1], ydd[2]));
+            o.propulsion_force = propulsion;
+            let r = nalgebra::Rotation3::from_euler_angles(x[3], x[4], x[5]);
+            o.mass_centre = Vector3::new(x[0], x[1], x[2]) + r * self.parameters.mass_centre();
+            o.points = self.kinematics.iter().map(|k| k.position).collect();
+        }
+        Ok(())
+    }
+
+    /// Signals at a state (x' is computed and discarded).
+    pub fn observe(&mut self, t: f64, x: &[f64]) -> Result<Observation, SimError> {
+        let mut dx = vec![0.0; x.len()];
+        let mut obs = Observation::default();
+        self.evaluate(t, x, &mut dx, Some(&mut obs))?;
+        Ok(obs)
+    }
+
+    /// Gap and gap rate of every head at a state.
+    fn gaps(&mut self, x: &[f64]) -> Vec<(f64, f64)> {
+        let state = state_of(x);
+        self.engine.point_kinematics(&state, &mut self.kinematics);
+        self.heads
+            .iter()
+            .map(|h| {
+                let k = self.kinematics[h.point];
+                (self.guideway.air_gap(&k.position), -k.velocity.z)
+            })
+            .collect()
+    }
+
+    fn speed(x: &[f64]) -> f64 {
+        let y = Vector6::from_column_slice(&x[..6]);
+        forward_axis(&y).dot(&Vector3::new(x[6], x[7], x[8]))
+    }
+
+    /// True if some discrete state is wrong for x: a stop contact begins or ends, or a
+    /// constant-force phase reached its speed.
+    fn needs_switch(&mut self, x: &[f64]) -> bool {
+        let gaps = self.gaps(x);
+        let contact_change =
+            gaps.iter().zip(&self.contacts).any(|(&(g, r), &c)| self.stops.changes(c, g, r));
+        let drive_end = self.propulsion.end_guard(Self::speed(x)).is_some_and(|g| g >= 0.0);
+        contact_change || drive_end
+    }
+
+    /// Applies the discrete switches that x calls for.
+    fn switch(&mut self, x: &[f64]) {
+        let gaps = self.gaps(x);
+        for (c, &(g, r)) in self.contacts.iter_mut().zip(&gaps) {
+            *c = self.stops.next_contact(*c, g, r);
+        }
+        if self.propulsion.end_guard(Self::speed(x)).is_some_and(|g| g >= 0.0) {
+            self.propulsion = Propulsion::Off;
+        }
+    }
+}
+
+impl System for Plant {
+    type Error = SimError;
+    fn derivative(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SimError> {
+        self.evaluate(t, x, dx, None)
+    }
+}
+
+/// Builds the dynamics engine a scenario asks for.
+pub fn engine_for(scenario: &Scenario) -> Result<Box<dyn VehicleDynamics>, String> {
+    let g = &scenario.geometry;
+    let file = scenario.geometry_file.display();
+    match scenario.engine {
+        Some(Engine::Generated) => generated::for_geometry(g).ok_or_else(|| {
+            format!(
+                "{file}: engine \"generated\" was requested but code was generated only for \
+                 {:?}; use \"tape\"",
+                generated::GEOMETRIES
+            )
+        }),
+        None => Ok(match generated::for_geometry(g) {
+            Some(e) => e,
+            None => Box::new(TapeDynamics::new(g).map_err(|e| e.to_string())?),
+        }),
+        Some(Engine::Tape) => Ok(Box::new(TapeDynamics::new(g).map_err(|e| e.to_string())?)),
+        Some(Engine::Reference) => Ok(Box::new(ReferenceDynamics::new(g))),
+    }
+}
+
+/// The controller design for a scenario's magnet, mass (vehicle plus initial load, shared by
+/// the heads) and set point.
+pub fn controller_design(scenario: &Scenario) -> Result<ControllerDesign, String> {
+    let magnet = scenario.magnet.model();
+    let heads =
+        scenario.geometry.points.iter().filter(|p| p.kind == PointKind::SupportMagnet).count();
+    let load = scenario.start.load.map_or(0.0, |l| l.mass);
+    let plant = PlantParameters {
+        mass: (scenario.geometry.mass + load) / heads as f64,
+        gravity: scenario.gravity,
+        normal_force_slope: scenario.normal_force.design_slope(),
+        normal_force_gap: scenario.normal_force.reference_gap,
+    };
+    let spec = DesignSpec {
+        set_point: scenario.controller.set_point,
+        poles: scenario.controller.poles.clone(),
+        integral_time: scenario.controller.integral_time,
+    };
+    design(magnet.as_ref(), &plant, &spec).map_err(|e| format!("controller design: {e}"))
+}
+
+/// A simulation in progress.
+pub struct Simulation {
+    /// The plant.
+    pub plant: Plant,
+    /// One controller per head.
+    pub controllers: Vec<LevitationController>,
+    /// The design the controllers run.
+    pub design: ControllerDesign,
+    /// Continuous state.
+    pub x: Vec<f64>,
+    /// Time [s].
+    pub time: f64,
+    base_parameters: InertialParameters,
+    sample_period: f64,
+    steps_per_sample: usize,
+    workspace: Rk4Workspace,
+    /// Number of located state events (contact changes, drive-phase ends).
+    pub state_events: usize,
+}
+
+impl Simulation {
+    /// Sets up a scenario's plant, controllers and initial state.
+    pub fn new(scenario: &Scenario) -> Result<Simulation, String> {
+        let engine = engine_for(scenario)?;
+        let design = controller_design(scenario)?;
+        let g = &scenario.geometry;
+        let heads: Vec<Head> = g
+            .points
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.kind == PointKind::SupportMagnet)
+            .map(|(i, p)| Head {
+                name: p.name.clone(),
+                point: i,
+                rail: if p.position[1] >= 0.0 { Rail::Outer } else { Rail::Inner },
+            })
+            .collect();
+        let motors: Vec<Motor> = g
+            .points
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.kind == PointKind::Motor)
+            .map(|(i, p)| Motor {
+                point: i,
+                rail: if p.position[1] >= 0.0 { Rail::Outer } else { Rail::Inner },
+            })
+            .collect();
+        let base_parameters = InertialParameters::of_geometry(g);
+        let parameters = match &scenario.start.load {
+            Some(l) => base_parameters.with_load(l),
+            None => base_parameters,
+        };
+        let n = heads.len();
+        let magnet = scenario.magnet.model();
+        let mut controllers = Vec::with_capacity(n);
+        for i in 0..n {
+            let seed = scenario.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(i as u64);
+            controllers.push(
+                LevitationController::new(&design, &scenario.controller, seed)
+                    .map_err(|e| format!("controller: {e}"))?,
+            );
+        }
+        let mut plant = Plant {
+            engine,
+            magnet,
+            heads,
+            motors,
+            normal_force: scenario.normal_force,
+            stops: scenario.stops,
+            guideway: scenario.guideway,
+            gravity: scenario.gravity,
+            parameters,
+            voltages: vec![0.0; n],
+            contacts: vec![Contact::None; n],
+            propulsion: Propulsion::Off,
+            clamped_evaluations: 0,
+            forces: vec![Vector3::zeros(); g.points.len()],
+            kinematics: vec![PointKinematics::default(); g.points.len()],
+        };
+        let x = initial_state(scenario, &mut plant, &design, &mut controllers)?;
+        let sample_period = 1.0 / scenario.controller.sample_frequency;
+        Ok(Simulation {
+            plant,
+            controllers,
+            design,
+            x,
+            time: 0.0,
+            base_parameters,
+            sample_period,
+            steps_per_sample: scenario.steps_per_sample,
+            workspace: Rk4Workspace::default(),
+            state_events: 0,
+        })
+    }
+
+    /// The controller sampling period [s].
+    pub fn sample_period(&self) -> f64 {
+        self.sample_period
+    }
+
+    /// Applies a timeline event now.
+    pub fn apply(&mut self, event: &EventKind) {
+        match event {
+            EventKind::LevitationOn => {
+                let gaps = self.plant.gaps(&self.x);
+                for (c, (g, _)) in self.controllers.iter_mut().zip(gaps) {
+                    c.switch_on(self.time, g);
+                }
+            }
+            EventKind::LevitationOff => self.controllers.iter_mut().for_each(|c| c.switch_off()),
+            EventKind::LoadOn(load) => self.plant.parameters = self.base_parameters.with_load(load),
+            EventKind::LoadOff => self.plant.parameters = self.base_parameters,
+            EventKind::Propel { acceleration, until_speed } => {
+                self.plant.propulsion = Propulsion::ConstantForce {
+                    force: self.plant.parameters.mass * acceleration,
+                    until_speed: *until_speed,
+                }
+            }
+            EventKind::SpeedControl { speed, gain, integral_time, force_limit } => {
+                self.x[THETA + self.plant.heads.len()] = 0.0;
+                self.plant.propulsion = Propulsion::SpeedControl {
+                    speed: *speed,
+                    gain: *gain,
+                    integral_time: *integral_time,
+                    force_limit: *force_limit,
+                }
+            }
+            EventKind::PropulsionOff => self.plant.propulsion = Propulsion::Off,
+            EventKind::SetPoint(w) => self.controllers.iter_mut().for_each(|c| c.set_set_point(*w)),
+        }
+    }
+
+    /// One controller sample at the current time: every controller reads its sensors and
+    /// the voltage to hold until the next sample is set.
+    pub fn sample_controllers(&mut self) {
+        let gaps = self.plant.gaps(&self.x);
+        for (i, c) in self.controllers.iter_mut().enumerate() {
+            self.plant.voltages[i] = c.sample(self.time, gaps[i].0, self.x[THETA + i]);
+        }
+    }
+
+    /// Integrates to `t_end` (no timeline event or sample may lie strictly inside), in RK4
+    /// steps of at most one sample period / steps_per_sample, locating state events.
+    pub fn advance(&mut self, t_end: f64) -> Result<(), SimError> {
+        let h_max = self.sample_period / self.steps_per_sample as f64;
+        while self.time < t_end - 1e-12 * t_end.max(1.0) {
+            let remaining = t_end - self.time;
+            let steps = (remaining / h_max - 1e-9).ceil().max(1.0);
+            let h = remaining / steps;
+            let x0 = self.x.clone();
+            rk4_step(&mut self.plant, self.time, &mut self.x, h, &mut self.workspace)?;
+            if self.plant.needs_switch(&self.x) {
+                // Find the first moment the discrete state must change, step there, switch.
+                let t0 = self.time;
+                let resolution = (1e-9 * h).max(1e-12);
+                let plant = &mut self.plant;
+                let ws = &mut self.workspace;
+                let mut trial = x0.clone();
+                let hit = locate_crossing(h, resolution, |dt| {
+                    trial.copy_from_slice(&x0);
+                    rk4_step(plant, t0, &mut trial, dt, ws)?;
+                    Ok::<bool, SimError>(plant.needs_switch(&trial))
+                })?;
+                self.x.copy_from_slice(&x0);
+                rk4_step(&mut self.plant, t0, &mut self.x, hit, &mut self.workspace)?;
+                self.plant.switch(&self.x);
+                self.state_events += 1;
+                self.time = t0 + hit;
+            } else {
+                self.time += h;
+            }
+            if let Some(i) = self.x.iter().position(|v| !v.is_finite()) {
+                return Err(SimError {
+                    time: self.time,
+                    cause: format!("the state diverged (component {i} is not finite)"),
+                });
+            }
+        }
+        self.time = t_end;
+        Ok(())
+    }
+}
+
+/// The initial state: at rest on the lower stops with the coils off, or levitating at the set
+/// point with the operating-point current (controllers switched on at t = 0).
+fn initial_state(
+    scenario: &Scenario,
+    plant: &mut Plant,
+    design: &ControllerDesign,
+    controllers: &mut [LevitationController],
+) -> Result<Vec<f64>, String> {
+    let n = plant.heads.len();
+    let mut x = vec![0.0; plant.dimension()];
+    let s = &scenario.start;
+    x[0] = s.position[0];
+    x[1] = s.position[1];
+    x[5] = s.yaw;
+    x[6] = s.speed * s.yaw.cos();
+    x[7] = s.speed * s.yaw.sin();
+    let mean_z: f64 =
+        plant.heads.iter().map(|h| scenario.geometry.points[h.point].position[2]).sum::<f64>()
+            / n as f64;
+    let rail = scenario.guideway.params().rail_height;
+    let gap = if s.levitating {
+        scenario.controller.set_point
+    } else {
+        // Resting on the lower stops: the stops carry what the magnets (coils off) and motors
+        // do not, shared equally by the heads.
+        let lower = scenario.stops.lower_gap;
+        let magnet = plant
+            .magnet
+            .evaluate(MagnetInput { current_linkage: 0.0, air_gap: lower, lateral_offset: 0.0 })
+            .map_err(|e| format!("magnet at the lower stop: {e}"))?;
+        let per_head = plant.parameters.mass * scenario.gravity / n as f64
+            - magnet.lift_force
+            - plant.normal_force.force(lower) * plant.motors.len() as f64 / n as f64;
+        if per_head <= 0.0 {
+            return Err(format!(
+                "the vehicle cannot rest on its lower stops: with the coils off the magnets \
+                 already lift {:.1} N per head",
+                magnet.lift_force
+            ));
+        }
+        lower + per_head / scenario.stops.stiffness
+    };
+    x[2] = rail - mean_z - gap;
+    if s.levitating {
+        for i in 0..n {
+            x[THETA + i] = design.operating_point.current_linkage;
+        }
+        for c in controllers.iter_mut() {
+            c.switch_on(0.0, gap);
+        }
+    } else {
+        plant.contacts = vec![Contact::Lower; n];
+    }
+    Ok(x)
+}
+
+/// The recorded time series of a run: one row per output instant.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Record {
+    /// Column names (conventions.md "Time series output", then extra columns).
+    pub columns: Vec<String>,
+    /// Rows of values, SI units.
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl Record {
+    /// The values of column `name`, if present.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let k = self.columns.iter().position(|c| c == name)?;
+        Some(self.rows.iter().map(|r| r[k]).collect())
+    }
+}
+
+/// Extremes per head, tracked at every controller sample.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct HeadPeaks {
+    /// Largest |u| applied [V].
+    pub peak_voltage: f64,
+    /// Largest |i| = |theta| / N [A].
+    pub peak_current: f64,
+    /// Samples at which the amplifier limited the voltage.
+    pub limited_samples: u64,
+}
+
+/// Everything a run produced, also when it stopped early.
+#[derive(Debug, Clone)]
+pub struct RunOutput {
+    /// The time series.
+    pub record: Record,
+    /// Names of the support magnets, in column order.
+    pub heads: Vec<String>,
+    /// Peaks per head.
+    pub peaks: Vec<HeadPeaks>,
+    /// The controller design.
+    pub design: ControllerDesign,
+    /// Clamped magnet evaluations (out-of-range policy "clamp").
+    pub clamped_evaluations: u64,
+    /// Located state events.
+    pub state_events: usize,
+    /// Why the run stopped early, if it did.
+    pub error: Option<SimError>,
+}
+
+fn columns(heads: &[Head]) -> Vec<String> {
+    let mut c: Vec<String> =
+        ["time", "x", "y", "z", "alpha", "beta", "gamma", "speed", "acceleration"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+    for h in heads {
+        for q in ["air_gap", "lateral_offset", "current_linkage", "voltage", "lift_force"] {
+            c.push(format!("{q}.{}", h.name));
+        }
+    }
+    for h in heads {
+        c.push(format!("guidance_force.{}", h.name));
+        c.push(format!("point_x.{}", h.name));
+        c.push(format!("point_y.{}", h.name));
+    }
+    c.extend(["propulsion_force", "cm_x", "cm_y", "cm_radius"].iter().map(|s| s.to_string()));
+    c
+}
+
+impl Simulation {
+    fn row(&mut self) -> Result<Vec<f64>, SimError> {
+        let obs = self.plant.observe(self.time, &self.x)?;
+        let mut r = Vec::with_capacity(9 + 8 * self.plant.heads.len() + 4);
+        r.push(self.time);
+        r.extend_from_slice(&self.x[..6]);
+        r.push(obs.speed);
+        r.push(obs.acceleration);
+        for i in 0..self.plant.heads.len() {
+            r.push(obs.air_gap[i]);
+            r.push(obs.lateral_offset[i]);
+            r.push(self.x[THETA + i]);
+            r.push(self.plant.voltages[i]);
+            r.push(obs.lift_force[i]);
+        }
+        for (i, h) in self.plant.heads.iter().enumerate() {
+            r.push(obs.guidance_force[i]);
+            r.push(obs.points[h.point].x);
+            r.push(obs.points[h.point].y);
+        }
+        r.push(obs.propulsion_force);
+        r.push(obs.mass_centre.x);
+        r.push(obs.mass_centre.y);
+        r.push(obs.mass_centre.xy().norm());
+        Ok(r)
+    }
+}
+
+/// Runs a scenario to its end or to the first failure. `progress(fraction)` is called now and
+/// then (for a progress bar).
+pub fn run(scenario: &Scenario, progress: &mut dyn FnMut(f64)) -> Result<RunOutput, String> {
+    let mut sim = Simulation::new(scenario)?;
+    let heads = sim.plant.heads.clone();
+    let mut record = Record { columns: columns(&heads), rows: Vec::new() };
+    let mut peaks = vec![HeadPeaks::default(); heads.len()];
+    let ts = sim.sample_period;
+    let samples = (scenario.duration / ts).round() as u64;
+    let every = ((1.0 / scenario.output_rate) / ts).round().max(1.0) as u64;
+    let turns = sim.plant.magnet.turns();
+    let mut next_event = 0;
+    let mut error = None;
+    let report = (samples / 100).max(1);
+    let result: Result<(), SimError> = (|| {
+        for k in 0..samples {
+            let t_k = k as f64 * ts;
+            sim.time = t_k;
+            let t_next = (k + 1) as f64 * ts;
+            while next_event < scenario.timeline.len()
+                && scenario.timeline[next_event].time <= t_k + 1e-12
+            {
+                sim.apply(&scenario.timeline[next_event].kind);
+                next_event += 1;
+            }
+            if k % every == 0 {
+                record.rows.push(sim.row()?);
+            }
+            sim.sample_controllers();
+            for (i, c) in sim.controllers.iter().enumerate() {
+                let p = &mut peaks[i];
+                p.peak_voltage = p.peak_voltage.max(sim.plant.voltages[i].abs());
+                p.peak_current = p.peak_current.max((sim.x[THETA + i] / turns).abs());
+                if c.state().limit != crate::controller::Limit::None {
+                    p.limited_samples += 1;
+                }
+            }
+            // Events strictly inside this sample interval get their own step boundary.
+            while next_event < scenario.timeline.len()
+                && scenario.timeline[next_event].time < t_next - 1e-12
+            {
+                sim.advance(scenario.timeline[next_event].time)?;
+                sim.apply(&scenario.timeline[next_event].kind);
+                next_event += 1;
+            }
+            sim.advance(t_next)?;
+            if k % report == 0 {
+                progress(k as f64 / samples as f64);
+            }
+        }
+        sim.time = samples as f64 * ts;
+        record.rows.push(sim.row()?);
+        Ok(())
+    })();
+    if let Err(e) = result {
+        error = Some(e);
+    }
+    progress(1.0);
+    Ok(RunOutput {
+        record,
+        heads: heads.iter().map(|h| h.name.clone()).collect(),
+        peaks,
+        design: sim.design.clone(),
+        clamped_evaluations: sim.plant.clamped_evaluations,
+        state_events: sim.state_events,
+        error,
+    })
+}
