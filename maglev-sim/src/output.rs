@@ -46,7 +46,7 @@ fn event_name(e: &EventKind) -> &'static str {
 
 /// The summary of a run (per magnet: extreme gaps, overshoot after lift-off, settling time
 /// after every event, peak voltage and current; warnings; where it stopped).
-pub fn summary(scenario: &Scenario, out: &RunOutput, engine: &str) -> Value {
+pub fn summary(scenario: &Scenario, out: &RunOutput) -> Value {
     let time = out.record.column("time").unwrap_or_default();
     let set_point = scenario.controller.set_point;
     let lift_off = scenario
@@ -138,7 +138,7 @@ pub fn summary(scenario: &Scenario, out: &RunOutput, engine: &str) -> Value {
         "scenario": scenario.file.display().to_string(),
         "description": scenario.description,
         "geometry": scenario.geometry.name,
-        "engine": engine,
+        "engine": out.engine,
         "magnet": scenario.magnet.name(),
         "completed": out.error.is_none(),
         "stopped": out.error.as_ref().map(|e| json!({ "time": e.time, "cause": e.cause })),
@@ -158,14 +158,13 @@ pub fn write_run(
     dir: &Path,
     scenario: &Scenario,
     out: &RunOutput,
-    engine: &str,
 ) -> std::io::Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir)?;
     let csv_path = dir.join("timeseries.csv");
     std::fs::write(&csv_path, csv(&out.record))?;
     let summary_path = dir.join("summary.json");
-    let text = serde_json::to_string_pretty(&summary(scenario, out, engine))
-        .expect("summary is valid JSON");
+    let text =
+        serde_json::to_string_pretty(&summary(scenario, out)).expect("summary is valid JSON");
     std::fs::write(&summary_path, text + "\n")?;
     Ok(vec![csv_path, summary_path])
 }

@@ -320,24 +320,30 @@ impl System for Plant {
     }
 }
 
-/// Builds the dynamics engine a scenario asks for.
-pub fn engine_for(scenario: &Scenario) -> Result<Box<dyn VehicleDynamics>, String> {
+/// Builds the dynamics engine a scenario asks for; returns it with its name (`generated`,
+/// `tape` or `reference`).
+pub fn engine_for(scenario: &Scenario) -> Result<(Box<dyn VehicleDynamics>, &'static str), String> {
     let g = &scenario.geometry;
     let file = scenario.geometry_file.display();
+    let tape = || -> Result<Box<dyn VehicleDynamics>, String> {
+        Ok(Box::new(TapeDynamics::new(g).map_err(|e| e.to_string())?))
+    };
     match scenario.engine {
-        Some(Engine::Generated) => generated::for_geometry(g).ok_or_else(|| {
-            format!(
-                "{file}: engine \"generated\" was requested but code was generated only for \
+        Some(Engine::Generated) => {
+            generated::for_geometry(g).map(|e| (e, "generated")).ok_or_else(|| {
+                format!(
+                    "{file}: engine \"generated\" was requested but code was generated only for \
                  {:?}; use \"tape\"",
-                generated::GEOMETRIES
-            )
-        }),
-        None => Ok(match generated::for_geometry(g) {
-            Some(e) => e,
-            None => Box::new(TapeDynamics::new(g).map_err(|e| e.to_string())?),
-        }),
-        Some(Engine::Tape) => Ok(Box::new(TapeDynamics::new(g).map_err(|e| e.to_string())?)),
-        Some(Engine::Reference) => Ok(Box::new(ReferenceDynamics::new(g))),
+                    generated::GEOMETRIES
+                )
+            })
+        }
+        None => match generated::for_geometry(g) {
+            Some(e) => Ok((e, "generated")),
+            None => Ok((tape()?, "tape")),
+        },
+        Some(Engine::Tape) => Ok((tape()?, "tape")),
+        Some(Engine::Reference) => Ok((Box::new(ReferenceDynamics::new(g)), "reference")),
     }
 }
 
@@ -380,12 +386,14 @@ pub struct Simulation {
     workspace: Rk4Workspace,
     /// Number of located state events (contact changes, drive-phase ends).
     pub state_events: usize,
+    /// Name of the dynamics engine.
+    pub engine_name: &'static str,
 }
 
 impl Simulation {
     /// Sets up a scenario's plant, controllers and initial state.
     pub fn new(scenario: &Scenario) -> Result<Simulation, String> {
-        let engine = engine_for(scenario)?;
+        let (engine, engine_name) = engine_for(scenario)?;
         let design = controller_design(scenario)?;
         let g = &scenario.geometry;
         let heads: Vec<Head> = g
@@ -454,6 +462,7 @@ impl Simulation {
             steps_per_sample: scenario.steps_per_sample,
             workspace: Rk4Workspace::default(),
             state_events: 0,
+            engine_name,
         })
     }
 
@@ -646,6 +655,8 @@ pub struct RunOutput {
     pub state_events: usize,
     /// Why the run stopped early, if it did.
     pub error: Option<SimError>,
+    /// Name of the dynamics engine that ran.
+    pub engine: &'static str,
 }
 
 fn columns(heads: &[Head]) -> Vec<String> {
@@ -762,5 +773,6 @@ pub fn run(scenario: &Scenario, progress: &mut dyn FnMut(f64)) -> Result<RunOutp
         clamped_evaluations: sim.plant.clamped_evaluations,
         state_events: sim.state_events,
         error,
+        engine: sim.engine_name,
     })
 }

@@ -4,7 +4,9 @@
 //! ([`CliError`]) that `main` prints, so no subcommand panics on bad input.
 
 mod codegen_cmd;
+mod design_cmd;
 mod dynamics_cmd;
+mod magnet_table_cmd;
 mod run_cmd;
 
 use std::fmt;
@@ -54,7 +56,12 @@ commands:
       generate the Rust dynamics of a geometry; prints a summary
   run SCENARIO [--out DIR] [--quiet]
       simulate a scenario; writes timeseries.csv, summary.json and figures into DIR
-      (default out/<scenario name>)";
+      (default out/<scenario name>)
+  design SCENARIO [--json]
+      levitation controller design: operating point, open-loop poles, gains, closed-loop poles
+  magnet-table [--circuit CIRCUIT.json] [--out FILE]
+      look-up table of the hybrid magnet from the magnetic circuit
+      (default geometry/hybrid-magnet.json)";
 
 /// Parsed `--flag value` options and positional arguments.
 pub struct Args {
@@ -127,6 +134,8 @@ pub fn run(raw: &[String]) -> Result<(), CliError> {
         "dynamics" => dynamics_cmd::run(&args),
         "codegen" => codegen_cmd::run(&args),
         "run" => run_cmd::run(&args),
+        "design" => design_cmd::run(&args),
+        "magnet-table" => magnet_table_cmd::run(&args),
         "help" | "--help" | "-h" => {
             println!("{USAGE}");
             Ok(())

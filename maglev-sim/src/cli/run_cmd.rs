@@ -41,10 +41,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let output = simulate(&scenario, &mut progress)
         .map_err(|e| CliError::Failed(format!("{scenario_path}: {e}")))?;
     let elapsed = started.elapsed();
-    let engine = crate::simulation::engine_for(&scenario)
-        .map(|e| engine_name(e.as_ref()))
-        .unwrap_or_default();
-    let written = write_run(&out_dir, &scenario, &output, &engine)
+    let written = write_run(&out_dir, &scenario, &output)
         .map_err(|e| CliError::Failed(format!("cannot write to {}: {e}", out_dir.display())))?;
     let mut lines = vec![format!(
         "{}: simulated {:.3} s in {:.3} s ({} rows)",
@@ -64,9 +61,4 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         ))),
         None => Ok(()),
     }
-}
-
-fn engine_name(e: &dyn maglev_dynamics::VehicleDynamics) -> String {
-    let t = std::any::type_name_of_val(e);
-    t.rsplit("::").next().unwrap_or(t).to_string()
 }
