@@ -65,7 +65,7 @@ pub fn rk4_step<S: System>(
 }
 
 /// Tolerances and limits of [`dormand_prince`].
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tolerance {
     /// Relative tolerance per component.
     pub relative: f64,

@@ -21,6 +21,8 @@
 //!   "timeline": [ { "time": s, "event": NAME, ...parameters }, ... ],
 //!   "duration": s, "output_rate": Hz, "seed": integer,
 //!   "integrator": { "method": "rk4", "steps_per_sample": 1 }
+//!               | { "method": "dormand_prince", "relative_tolerance": 1e-10,
+//!                   "absolute_tolerance": 1e-13 }   (adaptive, for accuracy checks)
 //! }
 //! ```
 //!
@@ -175,8 +177,20 @@ pub struct Scenario {
     pub output_rate: f64,
     /// Seed of the sensor noise.
     pub seed: u64,
-    /// RK4 steps per controller sample.
-    pub steps_per_sample: usize,
+    /// How the continuous state is integrated between samples and events.
+    pub integration: Integration,
+}
+
+/// The integration method of a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Integration {
+    /// Classical RK4 with `steps_per_sample` equal steps per controller sample (default 1).
+    Rk4 {
+        /// Steps per controller sample.
+        steps_per_sample: usize,
+    },
+    /// Adaptive Dormand-Prince 5(4) with error control (slower; for accuracy checks).
+    DormandPrince(crate::integrator::Tolerance),
 }
 
 const FIELDS: &[&str] = &[
@@ -410,21 +424,39 @@ impl Scenario {
         let duration = top.get("duration")?.positive()?;
         let output_rate = top.get_opt("output_rate")?.map_or(Ok(1000.0), |n| n.positive())?;
         let seed = top.get_opt("seed")?.map_or(Ok(1), |n| n.usize())? as u64;
-        let mut steps_per_sample = 1;
+        let mut integration = Integration::Rk4 { steps_per_sample: 1 };
         if let Some(n) = top.get_opt("integrator")? {
-            n.only(&["method", "steps_per_sample"])?;
-            if let Some(m) = n.get_opt("method")? {
-                if m.str()? != "rk4" {
-                    return Err(m.error(
-                        "runs use fixed-step RK4 (method \"rk4\"); the adaptive \
-                                        Dormand-Prince method is for accuracy checks",
-                    ));
+            let method = n.get_opt("method")?.map_or(Ok("rk4"), |m| m.str())?;
+            match method {
+                "rk4" => {
+                    n.only(&["method", "steps_per_sample"])?;
+                    if let Some(s) = n.get_opt("steps_per_sample")? {
+                        let steps_per_sample = s.usize()?;
+                        if steps_per_sample == 0 {
+                            return Err(s.error("must be at least 1"));
+                        }
+                        integration = Integration::Rk4 { steps_per_sample };
+                    }
                 }
-            }
-            if let Some(s) = n.get_opt("steps_per_sample")? {
-                steps_per_sample = s.usize()?;
-                if steps_per_sample == 0 {
-                    return Err(s.error("must be at least 1"));
+                "dormand_prince" => {
+                    n.only(&["method", "relative_tolerance", "absolute_tolerance"])?;
+                    let mut tol = crate::integrator::Tolerance {
+                        relative: 1e-10,
+                        absolute: 1e-13,
+                        ..Default::default()
+                    };
+                    if let Some(r) = n.get_opt("relative_tolerance")? {
+                        tol.relative = r.positive()?;
+                    }
+                    if let Some(a) = n.get_opt("absolute_tolerance")? {
+                        tol.absolute = a.positive()?;
+                    }
+                    integration = Integration::DormandPrince(tol);
+                }
+                other => {
+                    return Err(n.get("method")?.error(format!(
+                        "unknown integrator `{other}` (expected rk4 or dormand_prince)"
+                    )))
                 }
             }
         }
@@ -473,7 +505,7 @@ impl Scenario {
             duration,
             output_rate,
             seed,
-            steps_per_sample,
+            integration,
         })
     }
 }

@@ -21,9 +21,9 @@ use crate::controller::{
 };
 use crate::drive::{NormalForce, Propulsion};
 use crate::guideway::{Guideway, Rail};
-use crate::integrator::{locate_crossing, rk4_step, Rk4Workspace, System};
+use crate::integrator::{dormand_prince, locate_crossing, rk4_step, Rk4Workspace, System};
 use crate::magnet::{MagnetInput, MagnetModel, MagnetOutput};
-use crate::scenario::{Engine, EventKind, Scenario};
+use crate::scenario::{Engine, EventKind, Integration, Scenario};
 use crate::stops::{Contact, Stops};
 
 /// Why a run stopped early: when and why.
@@ -382,8 +382,9 @@ pub struct Simulation {
     pub time: f64,
     base_parameters: InertialParameters,
     sample_period: f64,
-    steps_per_sample: usize,
+    integration: Integration,
     workspace: Rk4Workspace,
+    x0: Vec<f64>,
     /// Number of located state events (contact changes, drive-phase ends).
     pub state_events: usize,
     /// Name of the dynamics engine.
@@ -459,8 +460,9 @@ impl Simulation {
             time: 0.0,
             base_parameters,
             sample_period,
-            steps_per_sample: scenario.steps_per_sample,
+            integration: scenario.integration,
             workspace: Rk4Workspace::default(),
+            x0: Vec::new(),
             state_events: 0,
             engine_name,
         })
@@ -512,30 +514,48 @@ impl Simulation {
         }
     }
 
-    /// Integrates to `t_end` (no timeline event or sample may lie strictly inside), in RK4
-    /// steps of at most one sample period / steps_per_sample, locating state events.
+    /// Integrates to `t_end` (no timeline event or sample may lie strictly inside), locating
+    /// state events: RK4 in steps of at most one sample period / steps_per_sample, or one
+    /// adaptive Dormand-Prince integration per interval.
     pub fn advance(&mut self, t_end: f64) -> Result<(), SimError> {
-        let h_max = self.sample_period / self.steps_per_sample as f64;
+        let integration = self.integration;
+        let h_max = match integration {
+            Integration::Rk4 { steps_per_sample } => self.sample_period / steps_per_sample as f64,
+            Integration::DormandPrince(_) => f64::INFINITY,
+        };
+        let step = |plant: &mut Plant, ws: &mut Rk4Workspace, t: f64, x: &mut [f64], h: f64| {
+            match integration {
+                Integration::Rk4 { .. } => rk4_step(plant, t, x, h, ws),
+                Integration::DormandPrince(tol) => {
+                    dormand_prince(plant, t, t + h, x, &tol).map(|_| ()).map_err(|e| match e {
+                        crate::integrator::AdaptiveError::System(e) => e,
+                        crate::integrator::AdaptiveError::StepTooSmall(t) => SimError {
+                            time: t,
+                            cause: "adaptive step size fell below its minimum".into(),
+                        },
+                    })
+                }
+            }
+        };
         while self.time < t_end - 1e-12 * t_end.max(1.0) {
             let remaining = t_end - self.time;
             let steps = (remaining / h_max - 1e-9).ceil().max(1.0);
             let h = remaining / steps;
-            let x0 = self.x.clone();
-            rk4_step(&mut self.plant, self.time, &mut self.x, h, &mut self.workspace)?;
+            self.x0.clone_from(&self.x);
+            step(&mut self.plant, &mut self.workspace, self.time, &mut self.x, h)?;
             if self.plant.needs_switch(&self.x) {
                 // Find the first moment the discrete state must change, step there, switch.
                 let t0 = self.time;
                 let resolution = (1e-9 * h).max(1e-12);
-                let plant = &mut self.plant;
-                let ws = &mut self.workspace;
-                let mut trial = x0.clone();
+                let (plant, ws, x0, trial) =
+                    (&mut self.plant, &mut self.workspace, &self.x0, &mut self.x);
                 let hit = locate_crossing(h, resolution, |dt| {
-                    trial.copy_from_slice(&x0);
-                    rk4_step(plant, t0, &mut trial, dt, ws)?;
-                    Ok::<bool, SimError>(plant.needs_switch(&trial))
+                    trial.copy_from_slice(x0);
+                    step(plant, ws, t0, trial, dt)?;
+                    Ok::<bool, SimError>(plant.needs_switch(trial))
                 })?;
-                self.x.copy_from_slice(&x0);
-                rk4_step(&mut self.plant, t0, &mut self.x, hit, &mut self.workspace)?;
+                self.x.copy_from_slice(&self.x0);
+                step(&mut self.plant, &mut self.workspace, t0, &mut self.x, hit)?;
                 self.plant.switch(&self.x);
                 self.state_events += 1;
                 self.time = t0 + hit;
