@@ -9,3 +9,4 @@ pub mod controller;
 pub mod encoder;
 pub mod guideway;
 pub mod magnet;
+pub mod plot;
