@@ -12,6 +12,7 @@ pub mod guideway;
 pub mod integrator;
 pub mod magnet;
 pub mod output;
+pub mod plot;
 pub mod scenario;
 pub mod simulation;
 pub mod stops;
