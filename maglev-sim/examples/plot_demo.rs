@@ -6,15 +6,16 @@ use std::path::PathBuf;
 use maglev_sim::guideway::Guideway;
 use maglev_sim::plot::{
     curve_ride_figures_with, default_closeups, guideway_polylines, straight_ride_figures_with,
-    CurveRideOptions, StraightRideOptions, Table,
+    CurveRideOptions, StraightRideOptions,
 };
+use maglev_sim::timeseries::TimeSeries;
 
 const MAGNETS: [&str; 4] =
     ["magnet_front_left", "magnet_front_right", "magnet_rear_left", "magnet_rear_right"];
 
 /// A straight ride shaped like the paper's: lift at 1 s, load at 1.5 s, accelerate from 2 s,
 /// decelerate from 3 s, unload at 4.2 s.
-fn straight_table() -> Table {
+fn straight_table() -> TimeSeries {
     let mut columns: Vec<String> =
         ["time", "x", "y", "z", "alpha", "beta", "gamma", "speed", "acceleration"]
             .iter()
@@ -25,7 +26,7 @@ fn straight_table() -> Table {
             columns.push(format!("{q}.{m}"));
         }
     }
-    let mut table = Table::new(columns);
+    let mut table = TimeSeries::new(columns);
     for i in 0..=5000 {
         let t = i as f64 * 1e-3;
         let acc = if (2.0..3.0).contains(&t) {
@@ -66,7 +67,7 @@ fn straight_table() -> Table {
 }
 
 /// A curve ride at 0.25 m/s through the default bend, with a made-up yaw lag and offset.
-fn curve_table(g: &Guideway) -> Table {
+fn curve_table(g: &Guideway) -> TimeSeries {
     let line = g.centre_line();
     let mut columns: Vec<String> =
         ["time", "x", "y", "z", "alpha", "beta", "gamma", "speed", "acceleration"]
@@ -78,7 +79,7 @@ fn curve_table(g: &Guideway) -> Table {
     for m in MAGNETS {
         columns.push(format!("lateral_offset.{m}"));
     }
-    let mut table = Table::new(columns);
+    let mut table = TimeSeries::new(columns);
     let n = (line.length() / 0.25 / 0.01) as usize;
     for i in 0..=n {
         let t = i as f64 * 0.01;

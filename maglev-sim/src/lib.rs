@@ -16,3 +16,4 @@ pub mod plot;
 pub mod scenario;
 pub mod simulation;
 pub mod stops;
+pub mod timeseries;

@@ -8,14 +8,16 @@ use std::path::{Path, PathBuf};
 
 use serde_json::{json, Value};
 
-use crate::scenario::{EventKind, Scenario};
-use crate::simulation::{Record, RunOutput};
+use crate::plot;
+use crate::scenario::{EventKind, Figures, Scenario};
+use crate::simulation::RunOutput;
+use crate::timeseries::TimeSeries;
 
 /// Half-width of the band around the set point used for settling times [m].
 pub const SETTLING_BAND: f64 = 10e-6;
 
 /// The CSV text of a record.
-pub fn csv(record: &Record) -> String {
+pub fn csv(record: &TimeSeries) -> String {
     let mut s = record.columns.join(",");
     s.push('\n');
     for row in &record.rows {
@@ -152,8 +154,8 @@ pub fn summary(scenario: &Scenario, out: &RunOutput) -> Value {
     })
 }
 
-/// Writes `timeseries.csv` and `summary.json` into `dir` (created if needed); returns the
-/// paths written.
+/// Writes `timeseries.csv`, `summary.json` and the scenario's figures (SVG and PNG) into
+/// `dir` (created if needed); returns the paths written.
 pub fn write_run(
     dir: &Path,
     scenario: &Scenario,
@@ -166,5 +168,24 @@ pub fn write_run(
     let text =
         serde_json::to_string_pretty(&summary(scenario, out)).expect("summary is valid JSON");
     std::fs::write(&summary_path, text + "\n")?;
-    Ok(vec![csv_path, summary_path])
+    let mut written = vec![csv_path, summary_path];
+    let record = &out.record;
+    match scenario.figures {
+        Figures::None => {}
+        Figures::StraightRide => {
+            let options = plot::StraightRideOptions { png: true, ..Default::default() };
+            written.extend(plot::straight_ride_figures_with(record, dir, &options)?);
+        }
+        Figures::CurveRide => {
+            let lines = plot::guideway_polylines(&scenario.guideway, 0.02);
+            let options = plot::CurveRideOptions {
+                closeups: plot::default_closeups(&scenario.guideway),
+                png: true,
+            };
+            written.extend(plot::curve_ride_figures_with(record, &lines, dir, &options)?);
+            let series = plot::StraightRideOptions { png: true, ..Default::default() };
+            written.extend(plot::straight_ride_figures_with(record, dir, &series)?);
+        }
+    }
+    Ok(written)
 }

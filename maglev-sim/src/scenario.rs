@@ -20,6 +20,8 @@
 //!   "gravity": 9.81,
 //!   "timeline": [ { "time": s, "event": NAME, ...parameters }, ... ],
 //!   "duration": s, "output_rate": Hz, "seed": integer,
+//!   "figures": "straight_ride" (time series, paper Figs. 10-15; default) | "curve_ride"
+//!              (paths in the bend, Figs. 16-17, plus time series) | "none",
 //!   "integrator": { "method": "rk4", "steps_per_sample": 1 }
 //!               | { "method": "dormand_prince", "relative_tolerance": 1e-10,
 //!                   "absolute_tolerance": 1e-13 }   (adaptive, for accuracy checks)
@@ -179,6 +181,19 @@ pub struct Scenario {
     pub seed: u64,
     /// How the continuous state is integrated between samples and events.
     pub integration: Integration,
+    /// Which figures `maglev run` draws.
+    pub figures: Figures,
+}
+
+/// The figure set of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Figures {
+    /// No figures.
+    None,
+    /// Time series of the straight ride (paper Figs. 10-15).
+    StraightRide,
+    /// Paths through the bend (Figs. 16, 17), yaw and lateral offsets, and the time series.
+    CurveRide,
 }
 
 /// The integration method of a run.
@@ -209,6 +224,7 @@ const FIELDS: &[&str] = &[
     "output_rate",
     "seed",
     "integrator",
+    "figures",
 ];
 
 /// Reads a load object `{ mass, position, inertia? }`.
@@ -460,6 +476,19 @@ impl Scenario {
                 }
             }
         }
+        let figures = match top.get_opt("figures")? {
+            None => Figures::StraightRide,
+            Some(n) => match n.str()? {
+                "straight_ride" => Figures::StraightRide,
+                "curve_ride" => Figures::CurveRide,
+                "none" => Figures::None,
+                other => {
+                    return Err(n.error(format!(
+                        "unknown figure set `{other}` (expected straight_ride, curve_ride or none)"
+                    )))
+                }
+            },
+        };
         let mut timeline = Vec::new();
         if let Some(t) = top.get_opt("timeline")? {
             let mut last = 0.0;
@@ -506,6 +535,7 @@ impl Scenario {
             output_rate,
             seed,
             integration,
+            figures,
         })
     }
 }

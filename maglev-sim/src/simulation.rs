@@ -630,22 +630,7 @@ fn initial_state(
     Ok(x)
 }
 
-/// The recorded time series of a run: one row per output instant.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Record {
-    /// Column names (conventions.md "Time series output", then extra columns).
-    pub columns: Vec<String>,
-    /// Rows of values, SI units.
-    pub rows: Vec<Vec<f64>>,
-}
-
-impl Record {
-    /// The values of column `name`, if present.
-    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
-        let k = self.columns.iter().position(|c| c == name)?;
-        Some(self.rows.iter().map(|r| r[k]).collect())
-    }
-}
+use crate::timeseries::TimeSeries;
 
 /// Extremes per head, tracked at every controller sample.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -662,7 +647,7 @@ pub struct HeadPeaks {
 #[derive(Debug, Clone)]
 pub struct RunOutput {
     /// The time series.
-    pub record: Record,
+    pub record: TimeSeries,
     /// Names of the support magnets, in column order.
     pub heads: Vec<String>,
     /// Peaks per head.
@@ -732,7 +717,7 @@ impl Simulation {
 pub fn run(scenario: &Scenario, progress: &mut dyn FnMut(f64)) -> Result<RunOutput, String> {
     let mut sim = Simulation::new(scenario)?;
     let heads = sim.plant.heads.clone();
-    let mut record = Record { columns: columns(&heads), rows: Vec::new() };
+    let mut record = TimeSeries { columns: columns(&heads), rows: Vec::new() };
     let mut peaks = vec![HeadPeaks::default(); heads.len()];
     let ts = sim.sample_period;
     let samples = (scenario.duration / ts).round() as u64;

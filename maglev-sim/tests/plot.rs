@@ -8,8 +8,9 @@ use maglev_sim::plot::{
     curve_ride_figures, curve_ride_figures_with, default_closeups, downsample_min_max, format_tick,
     guideway_polylines, nice_axis, nice_range, nice_ticks, straight_ride_figures,
     straight_ride_figures_with, tick_step, Color, CurveRideOptions, Figure, FigureGrid, Legend,
-    RectMark, Series, StraightRideOptions, Style, Table,
+    RectMark, Series, StraightRideOptions, Style,
 };
+use maglev_sim::timeseries::TimeSeries;
 
 /// Parses an SVG document (panics if it is not well-formed XML with an `svg` root).
 fn parse(svg: &str) -> roxmltree::Document<'_> {
@@ -561,7 +562,7 @@ fn png_decodes_and_shows_the_lines() {
 const MAGNETS: [&str; 4] =
     ["magnet_front_left", "magnet_front_right", "magnet_rear_left", "magnet_rear_right"];
 
-fn straight_table(n: usize) -> Table {
+fn straight_table(n: usize) -> TimeSeries {
     let mut columns: Vec<String> =
         ["time", "x", "y", "z", "alpha", "beta", "gamma", "speed", "acceleration"]
             .iter()
@@ -574,7 +575,7 @@ fn straight_table(n: usize) -> Table {
             columns.push(format!("{q}.{m}"));
         }
     }
-    let mut t = Table::new(columns);
+    let mut t = TimeSeries::new(columns);
     for i in 0..n {
         let time = i as f64 * 5.0 / (n - 1) as f64;
         let a: f64 = if (2.0..3.0).contains(&time) {
@@ -656,14 +657,14 @@ fn straight_ride_figure_set() {
     let e = straight_ride_figures(&bad, &dir).unwrap_err();
     assert_eq!(e.kind(), std::io::ErrorKind::InvalidData);
     // Only a time column: nothing to draw, no error.
-    let only = Table { columns: vec!["time".into()], rows: vec![vec![0.0], vec![1.0]] };
+    let only = TimeSeries { columns: vec!["time".into()], rows: vec![vec![0.0], vec![1.0]] };
     assert!(straight_ride_figures(&only, &dir.join("only")).unwrap().is_empty());
     // An empty table with all columns.
-    let empty = Table::new(straight_table(2).columns);
+    let empty = TimeSeries::new(straight_table(2).columns);
     assert_eq!(straight_ride_figures(&empty, &dir.join("empty")).unwrap().len(), 10);
 }
 
-fn curve_table() -> Table {
+fn curve_table() -> TimeSeries {
     let g = Guideway::default();
     let line = g.centre_line();
     let mut columns: Vec<String> =
@@ -674,7 +675,7 @@ fn curve_table() -> Table {
         columns.push(format!("lateral_offset.{m}"));
         columns.push(format!("air_gap.{m}"));
     }
-    let mut t = Table::new(columns);
+    let mut t = TimeSeries::new(columns);
     let n = 2000;
     for i in 0..=n {
         let s = line.length() * i as f64 / n as f64;
@@ -739,7 +740,7 @@ fn curve_ride_figure_set() {
             !table.columns[j].starts_with("cm_") && !table.columns[j].starts_with("point_")
         })
         .collect();
-    let reduced = Table {
+    let reduced = TimeSeries {
         columns: keep.iter().map(|&j| table.columns[j].clone()).collect(),
         rows: table.rows.iter().map(|r| keep.iter().map(|&j| r[j]).collect()).collect(),
     };
@@ -747,16 +748,16 @@ fn curve_ride_figure_set() {
     let svg = read_svg(&files[0]);
     assert_eq!(series_paths(&parse(&svg)).len(), 4);
     // Missing path columns: an error.
-    let none = Table { columns: vec!["time".into()], rows: vec![] };
+    let none = TimeSeries { columns: vec!["time".into()], rows: vec![] };
     assert!(curve_ride_figures(&none, &lines, &dir.join("none")).is_err());
     // No guideway lines, empty table with the path columns: no panic.
-    let empty = Table::new(vec!["time".into(), "x".into(), "y".into()]);
+    let empty = TimeSeries::new(vec!["time".into(), "x".into(), "y".into()]);
     assert_eq!(curve_ride_figures(&empty, &[], &dir.join("empty")).unwrap().len(), 2);
 }
 
 #[test]
 fn table_reads_csv() {
-    let t = Table::parse_csv("time, \"air_gap.a\",b\n0,1e-3,\n\n1, NaN ,2\n2,3\n").unwrap();
+    let t = TimeSeries::parse_csv("time, \"air_gap.a\",b\n0,1e-3,\n\n1, NaN ,2\n2,3\n").unwrap();
     assert_eq!(t.columns, ["time", "air_gap.a", "b"]);
     assert_eq!(t.rows.len(), 3);
     assert_eq!(t.column("time"), Some(vec![0.0, 1.0, 2.0]));
@@ -767,16 +768,16 @@ fn table_reads_csv() {
     assert!(b[0].is_nan() && b[1] == 2.0 && b[2].is_nan());
     assert_eq!(t.column("c"), None);
     assert_eq!(t.magnets(), ["a"]);
-    let e = Table::parse_csv("time,x\n0,zz\n").unwrap_err();
+    let e = TimeSeries::parse_csv("time,x\n0,zz\n").unwrap_err();
     assert_eq!(e.kind(), std::io::ErrorKind::InvalidData);
     assert!(e.to_string().contains("line 2") && e.to_string().contains("column x"), "{e}");
-    assert!(Table::parse_csv("").is_err());
+    assert!(TimeSeries::parse_csv("").is_err());
     let m = straight_table(2).magnets();
     assert_eq!(m, MAGNETS);
     // Round trip through a file.
     let dir = tempdir("csv");
     let p = dir.join("run.csv");
     std::fs::write(&p, "time,x\n0,1\n").unwrap();
-    assert_eq!(Table::read_csv(&p).unwrap().column("x"), Some(vec![1.0]));
-    assert!(Table::read_csv(&dir.join("missing.csv")).is_err());
+    assert_eq!(TimeSeries::read_csv(&p).unwrap().column("x"), Some(vec![1.0]));
+    assert!(TimeSeries::read_csv(&dir.join("missing.csv")).is_err());
 }

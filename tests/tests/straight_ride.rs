@@ -5,7 +5,8 @@ use std::path::Path;
 use std::sync::OnceLock;
 
 use maglev_sim::scenario::Scenario;
-use maglev_sim::simulation::{run, Record, RunOutput};
+use maglev_sim::simulation::{run, RunOutput};
+use maglev_sim::timeseries::TimeSeries;
 
 const MAGNETS: [&str; 4] =
     ["magnet_front_left", "magnet_front_right", "magnet_rear_left", "magnet_rear_right"];
@@ -26,7 +27,7 @@ fn ride() -> &'static RunOutput {
 }
 
 /// Values of `column` for t in [from, to).
-fn window(record: &Record, column: &str, from: f64, to: f64) -> Vec<f64> {
+fn window(record: &TimeSeries, column: &str, from: f64, to: f64) -> Vec<f64> {
     let t = record.column("time").unwrap();
     let v = record.column(column).unwrap_or_else(|| panic!("no column {column}"));
     t.iter().zip(v).filter(|(&t, _)| t >= from && t < to).map(|(_, v)| v).collect()

@@ -6,116 +6,7 @@ use std::path::{Path, PathBuf};
 use super::{Color, Figure, FigureGrid, Legend, LineStyle, RectMark, Series, Style};
 use crate::guideway::{Guideway, Rail};
 
-/// A run's time series, row-major, as `maglev run` writes them to CSV: `columns` are the
-/// header names (conventions.md, "Time series output": `time`, `x`, ..., `air_gap.NAME`, ...),
-/// `rows[i][j]` is the value of column j at output step i, in SI units. A row shorter than the
-/// header reads as NaN in the missing columns. If a name occurs twice, the first column counts.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Table {
-    /// Column names.
-    pub columns: Vec<String>,
-    /// Rows of values.
-    pub rows: Vec<Vec<f64>>,
-}
-
-impl Table {
-    /// An empty table with these columns.
-    pub fn new(columns: Vec<String>) -> Table {
-        Table { columns, rows: Vec::new() }
-    }
-
-    /// Appends a row.
-    pub fn push_row(&mut self, row: Vec<f64>) {
-        self.rows.push(row);
-    }
-
-    /// Index of the first column called `name`.
-    pub fn index(&self, name: &str) -> Option<usize> {
-        self.columns.iter().position(|c| c == name)
-    }
-
-    /// Whether a column called `name` exists.
-    pub fn has(&self, name: &str) -> bool {
-        self.index(name).is_some()
-    }
-
-    /// The values of column `name`, one per row (NaN where a row is too short).
-    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
-        let j = self.index(name)?;
-        Some(self.rows.iter().map(|r| r.get(j).copied().unwrap_or(f64::NAN)).collect())
-    }
-
-    /// Parses CSV text: a header row of names, then rows of numbers separated by commas
-    /// (surrounding blanks and quotes around names are ignored; an empty cell, `nan` or `NaN` is
-    /// NaN). Blank lines are skipped. Errors (kind `InvalidData`) name the line and the cell.
-    pub fn parse_csv(text: &str) -> io::Result<Table> {
-        let bad = |msg: String| io::Error::new(io::ErrorKind::InvalidData, msg);
-        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-        let Some((_, header)) = lines.next() else {
-            return Err(bad("CSV: no header row".to_string()));
-        };
-        let columns: Vec<String> =
-            header.split(',').map(|c| c.trim().trim_matches('"').to_string()).collect();
-        let mut table = Table::new(columns);
-        for (n, line) in lines {
-            let mut row = Vec::with_capacity(table.columns.len());
-            for (j, cell) in line.split(',').enumerate() {
-                let cell = cell.trim();
-                let v = if cell.is_empty() || cell.eq_ignore_ascii_case("nan") {
-                    f64::NAN
-                } else {
-                    cell.parse::<f64>().map_err(|_| {
-                        let col = table.columns.get(j).map(String::as_str).unwrap_or("?");
-                        bad(format!("CSV line {}: column {col}: not a number: {cell:?}", n + 1))
-                    })?
-                };
-                row.push(v);
-            }
-            table.rows.push(row);
-        }
-        Ok(table)
-    }
-
-    /// Reads a CSV file (see [`Table::parse_csv`]).
-    pub fn read_csv(path: &Path) -> io::Result<Table> {
-        let text = std::fs::read_to_string(path)?;
-        Table::parse_csv(&text)
-            .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))
-    }
-
-    /// Names of the support magnets: NAME of every `air_gap.NAME` column, front before rear and
-    /// left before right where the names say so (`front`, `rear`, `left`, `right`), otherwise in
-    /// column order.
-    pub fn magnets(&self) -> Vec<String> {
-        let mut names: Vec<String> = Vec::new();
-        for c in &self.columns {
-            if let Some(name) = c.strip_prefix("air_gap.") {
-                if !names.iter().any(|n| n == name) {
-                    names.push(name.to_string());
-                }
-            }
-        }
-        let rank = |n: &String| {
-            let fr = if n.contains("front") {
-                0
-            } else if n.contains("rear") {
-                1
-            } else {
-                2
-            };
-            let lr = if n.contains("left") {
-                0
-            } else if n.contains("right") {
-                1
-            } else {
-                2
-            };
-            (fr, lr)
-        };
-        names.sort_by_key(rank); // stable: column order among equals
-        names
-    }
-}
+use crate::timeseries::TimeSeries;
 
 /// A guideway line for the path plots: (legend label, points (x, y) \[m\], style).
 pub type Polyline = (String, Vec<(f64, f64)>, Style);
@@ -222,7 +113,7 @@ pub struct CurveRideOptions {
 
 /// Straight ride (paper Figs. 10-15) with the default options; see
 /// [`straight_ride_figures_with`].
-pub fn straight_ride_figures(table: &Table, out_dir: &Path) -> io::Result<Vec<PathBuf>> {
+pub fn straight_ride_figures(table: &TimeSeries, out_dir: &Path) -> io::Result<Vec<PathBuf>> {
     straight_ride_figures_with(table, out_dir, &StraightRideOptions::default())
 }
 
@@ -240,7 +131,7 @@ pub fn straight_ride_figures(table: &Table, out_dir: &Path) -> io::Result<Vec<Pa
 ///
 /// Errors: no `time` column (`InvalidData`), or the file system.
 pub fn straight_ride_figures_with(
-    table: &Table,
+    table: &TimeSeries,
     out_dir: &Path,
     options: &StraightRideOptions,
 ) -> io::Result<Vec<PathBuf>> {
@@ -319,7 +210,7 @@ pub fn straight_ride_figures_with(
 
 /// Curve ride (paper Figs. 16-17) with the default options; see [`curve_ride_figures_with`].
 pub fn curve_ride_figures(
-    table: &Table,
+    table: &TimeSeries,
     guideway: &[Polyline],
     out_dir: &Path,
 ) -> io::Result<Vec<PathBuf>> {
@@ -340,7 +231,7 @@ pub fn curve_ride_figures(
 ///
 /// Errors: no `time` column or no path columns (`InvalidData`), or the file system.
 pub fn curve_ride_figures_with(
-    table: &Table,
+    table: &TimeSeries,
     guideway: &[Polyline],
     out_dir: &Path,
     options: &CurveRideOptions,
@@ -527,7 +418,7 @@ fn segment_distance(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
 
 /// Bend angle from the run: the yaw lost between the first and the last finite `gamma`
 /// (the bend is right-handed, so gamma falls); 90 degrees without usable data.
-fn estimated_bend_angle(table: &Table) -> f64 {
+fn estimated_bend_angle(table: &TimeSeries) -> f64 {
     let g: Vec<f64> =
         table.column("gamma").unwrap_or_default().into_iter().filter(|v| v.is_finite()).collect();
     match (g.first(), g.last()) {
@@ -548,7 +439,7 @@ fn estimated_centre_radius(lines: &[Polyline]) -> f64 {
         .unwrap_or(2.5)
 }
 
-fn time_column(table: &Table) -> io::Result<Vec<f64>> {
+fn time_column(table: &TimeSeries) -> io::Result<Vec<f64>> {
     table.column("time").ok_or_else(|| {
         io::Error::new(io::ErrorKind::InvalidData, "the table has no column \"time\"")
     })
@@ -598,7 +489,7 @@ impl Out<'_> {
     #[allow(clippy::too_many_arguments)]
     fn per_magnet(
         &mut self,
-        table: &Table,
+        table: &TimeSeries,
         time: &[f64],
         magnets: &[String],
         stem: &str,
