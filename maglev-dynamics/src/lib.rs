@@ -135,8 +135,50 @@ impl Equations {
         if !rhs.iter().all(|x| x.is_finite()) {
             return Err(DynamicsError::NonFinite("generalised force"));
         }
-        let chol =
-            nalgebra::Cholesky::new(self.mass_matrix).ok_or(DynamicsError::SingularMassMatrix)?;
-        Ok(chol.solve(&rhs))
+        cholesky_solve(&self.mass_matrix, &rhs).ok_or(DynamicsError::SingularMassMatrix)
     }
+}
+
+/// Solves M x = b for symmetric positive-definite 6x6 M by Cholesky factorisation
+/// M = L L^T; `None` if M is not positive definite. Written out for the fixed size because
+/// the simulation solves eq. 2 at every integration stage and nalgebra's general
+/// factorisation cost more than the generated dynamics themselves.
+fn cholesky_solve(m: &Matrix6<f64>, b: &Vector6<f64>) -> Option<Vector6<f64>> {
+    let mut l = [[0.0f64; 6]; 6];
+    let mut inv_diag = [0.0f64; 6];
+    for j in 0..6 {
+        let mut d = m[(j, j)];
+        for k in 0..j {
+            d -= l[j][k] * l[j][k];
+        }
+        if !(d > 0.0) {
+            return None;
+        }
+        let inv = 1.0 / d.sqrt();
+        inv_diag[j] = inv;
+        for i in j + 1..6 {
+            let mut s = m[(i, j)];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            l[i][j] = s * inv;
+        }
+    }
+    let mut y = [0.0f64; 6];
+    for i in 0..6 {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[i][k] * y[k];
+        }
+        y[i] = s * inv_diag[i];
+    }
+    let mut x = Vector6::zeros();
+    for i in (0..6).rev() {
+        let mut s = y[i];
+        for k in i + 1..6 {
+            s -= l[k][i] * x[k];
+        }
+        x[i] = s * inv_diag[i];
+    }
+    Some(x)
 }

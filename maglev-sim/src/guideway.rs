@@ -319,6 +319,9 @@ pub struct TrackLine {
     pub exit_length: f64,
     /// Height z of the line's points \[m\].
     pub height: f64,
+    /// (sin, cos) of the bend angle, kept because `locate` runs for every head at every
+    /// integration stage.
+    bend_sin_cos: (f64, f64),
 }
 
 impl TrackLine {
@@ -344,7 +347,7 @@ impl TrackLine {
 
     /// Start of the exit straight E = R (sin Theta, cos Theta) and its tangent.
     fn exit_frame(&self) -> ([f64; 2], [f64; 2]) {
-        let (sn, cs) = self.bend_angle.sin_cos();
+        let (sn, cs) = self.bend_sin_cos;
         ([self.radius * sn, self.radius * cs], [cs, -sn])
     }
 
@@ -399,10 +402,11 @@ impl TrackLine {
             self.make_point(self.entry_length + u, [u, r], [1.0, 0.0], Segment::Entry),
         );
         let mut best = entry;
-        // Bend, if p lies in its angular sector (angle measured clockwise from +y).
-        let phi = px.atan2(py);
+        // Bend, if p lies in its angular sector (angle measured clockwise from +y); with a
+        // bend angle of at most pi the sector has px >= 0, which spares the atan2 elsewhere.
+        let phi = if px >= 0.0 { px.atan2(py) } else { -1.0 };
         if self.bend_angle > 0.0 && (0.0..=self.bend_angle).contains(&phi) {
-            let rho = px.hypot(py);
+            let rho = (px * px + py * py).sqrt();
             let (sn, cs) = phi.sin_cos();
             let d = (rho - r).abs();
             if d < best.0 {
@@ -414,7 +418,7 @@ impl TrackLine {
         let (e, t) = self.exit_frame();
         let v = ((px - e[0]) * t[0] + (py - e[1]) * t[1]).max(0.0);
         let foot = [e[0] + v * t[0], e[1] + v * t[1]];
-        let d = (px - foot[0]).hypot(py - foot[1]);
+        let d = ((px - foot[0]).powi(2) + (py - foot[1]).powi(2)).sqrt();
         if d < best.0 {
             best = (d, self.make_point(self.bend_end() + v, foot, t, Segment::Exit));
         }
@@ -590,6 +594,7 @@ impl Guideway {
             bend_angle: self.params.bend_angle,
             exit_length: self.params.exit_length,
             height: self.params.rail_height,
+            bend_sin_cos: self.params.bend_angle.sin_cos(),
         }
     }
 
