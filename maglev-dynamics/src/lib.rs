@@ -135,14 +135,80 @@ impl Equations {
         if !rhs.iter().all(|x| x.is_finite()) {
             return Err(DynamicsError::NonFinite("generalised force"));
         }
-        cholesky_solve(&self.mass_matrix, &rhs).ok_or(DynamicsError::SingularMassMatrix)
+        block_solve(&self.mass_matrix, &rhs)
+            .or_else(|| cholesky_solve(&self.mass_matrix, &rhs))
+            .ok_or(DynamicsError::SingularMassMatrix)
     }
+}
+
+/// Solves M x = b when M = [[m E, A], [A^T, B]] (the translational block is m times the
+/// identity, as for every rigid body whose first three coordinates are the inertial position
+/// of a body point): x_r = S^-1 (b_r - A^T b_t / m) with the Schur complement
+/// S = B - A^T A / m, then x_t = (b_t - A x_r) / m. A 3x3 factorisation instead of a 6x6 one.
+/// `None` if M has another structure or S is not positive definite.
+fn block_solve(m: &Matrix6<f64>, b: &Vector6<f64>) -> Option<Vector6<f64>> {
+    let mass = m[(0, 0)];
+    let identity_block = m[(1, 1)] == mass
+        && m[(2, 2)] == mass
+        && m[(0, 1)] == 0.0
+        && m[(0, 2)] == 0.0
+        && m[(1, 2)] == 0.0
+        && m[(1, 0)] == 0.0
+        && m[(2, 0)] == 0.0
+        && m[(2, 1)] == 0.0;
+    if !(identity_block && mass > 0.0) {
+        return None;
+    }
+    let inv_mass = 1.0 / mass;
+    let a = |i: usize, j: usize| m[(i, 3 + j)];
+    let mut schur = [[0.0f64; 3]; 3];
+    let mut rhs = [0.0f64; 3];
+    for i in 0..3 {
+        for j in i..3 {
+            let ata = a(0, i) * a(0, j) + a(1, i) * a(1, j) + a(2, i) * a(2, j);
+            schur[i][j] = m[(3 + i, 3 + j)] - ata * inv_mass;
+            schur[j][i] = schur[i][j];
+        }
+        rhs[i] = b[3 + i] - (a(0, i) * b[0] + a(1, i) * b[1] + a(2, i) * b[2]) * inv_mass;
+    }
+    // Cholesky of the 3x3 Schur complement, written out.
+    let l00 = schur[0][0];
+    if !(l00 > 0.0) {
+        return None;
+    }
+    let l00 = l00.sqrt();
+    let l10 = schur[1][0] / l00;
+    let l20 = schur[2][0] / l00;
+    let d1 = schur[1][1] - l10 * l10;
+    if !(d1 > 0.0) {
+        return None;
+    }
+    let l11 = d1.sqrt();
+    let l21 = (schur[2][1] - l20 * l10) / l11;
+    let d2 = schur[2][2] - l20 * l20 - l21 * l21;
+    if !(d2 > 0.0) {
+        return None;
+    }
+    let l22 = d2.sqrt();
+    let y0 = rhs[0] / l00;
+    let y1 = (rhs[1] - l10 * y0) / l11;
+    let y2 = (rhs[2] - l20 * y0 - l21 * y1) / l22;
+    let x5 = y2 / l22;
+    let x4 = (y1 - l21 * x5) / l11;
+    let x3 = (y0 - l10 * x4 - l20 * x5) / l00;
+    let mut x = Vector6::zeros();
+    x[3] = x3;
+    x[4] = x4;
+    x[5] = x5;
+    for i in 0..3 {
+        x[i] = (b[i] - (a(i, 0) * x3 + a(i, 1) * x4 + a(i, 2) * x5)) * inv_mass;
+    }
+    Some(x)
 }
 
 /// Solves M x = b for symmetric positive-definite 6x6 M by Cholesky factorisation
 /// M = L L^T; `None` if M is not positive definite. Written out for the fixed size because
-/// the simulation solves eq. 2 at every integration stage and nalgebra's general
-/// factorisation cost more than the generated dynamics themselves.
+/// the simulation solves eq. 2 at every integration stage.
 fn cholesky_solve(m: &Matrix6<f64>, b: &Vector6<f64>) -> Option<Vector6<f64>> {
     let mut l = [[0.0f64; 6]; 6];
     let mut inv_diag = [0.0f64; 6];

@@ -118,3 +118,33 @@ fn generated_engine_refuses_other_geometries() {
     renamed.name = "other".into();
     assert!(maglev_dynamics::generated::for_geometry(&renamed).is_none());
 }
+
+#[test]
+fn accelerations_solve_eq2_with_and_without_the_block_structure() {
+    // The conveyor's M has the m E translational block (block elimination); a perturbed copy
+    // does not (general Cholesky). Both must satisfy M Ydd = g - k.
+    let engine = Conveyor::new();
+    let parameters = InertialParameters {
+        mass: 105.0,
+        first_moment: Vector3::new(0.3, -0.2, 6.25),
+        inertia: Matrix3::new(15.0, 0.2, -0.1, 0.2, 16.0, 0.05, -0.1, 0.05, 27.0),
+    };
+    let state = State {
+        coordinates: Vector6::new(0.1, 2.4, -0.001, 0.02, -0.03, 0.7),
+        rates: Vector6::new(0.9, -0.1, 0.01, 0.2, -0.3, 0.5),
+    };
+    let forces = vec![Vector3::new(10.0, -5.0, 200.0); 12];
+    let mut eq = Equations::default();
+    engine.equations(&parameters, &state, &forces, 9.81, &mut eq);
+    let mut general = eq;
+    general.mass_matrix[(0, 1)] = 1e-3;
+    general.mass_matrix[(1, 0)] = 1e-3;
+    for e in [eq, general] {
+        let ydd = e.accelerations().unwrap();
+        let residual = e.mass_matrix * ydd + e.gyroscopic - e.generalized_forces;
+        assert!(residual.abs().max() < 1e-10 * e.generalized_forces.abs().max());
+    }
+    let mut singular = eq;
+    singular.mass_matrix[(3, 3)] = -1.0;
+    assert!(singular.accelerations().is_err());
+}
