@@ -128,16 +128,19 @@ pub trait VehicleDynamics {
 impl Equations {
     /// Solves M Ydd = g - k for Ydd (Cholesky factorisation of the symmetric M).
     pub fn accelerations(&self) -> Result<Vector6<f64>, DynamicsError> {
-        if !self.mass_matrix.iter().all(|x| x.is_finite()) {
-            return Err(DynamicsError::NonFinite("mass matrix"));
-        }
         let rhs = self.generalized_forces - self.gyroscopic;
-        if !rhs.iter().all(|x| x.is_finite()) {
-            return Err(DynamicsError::NonFinite("generalised force"));
-        }
-        block_solve(&self.mass_matrix, &rhs)
+        let ydd = block_solve(&self.mass_matrix, &rhs)
             .or_else(|| cholesky_solve(&self.mass_matrix, &rhs))
-            .ok_or(DynamicsError::SingularMassMatrix)
+            .ok_or(DynamicsError::SingularMassMatrix)?;
+        // NaN or infinity anywhere in M, k or g reaches the solution (or fails the
+        // factorisation), so checking the result is enough.
+        if ydd.iter().all(|x| x.is_finite()) {
+            Ok(ydd)
+        } else if self.mass_matrix.iter().all(|x| x.is_finite()) {
+            Err(DynamicsError::NonFinite("generalised force"))
+        } else {
+            Err(DynamicsError::NonFinite("mass matrix"))
+        }
     }
 }
 

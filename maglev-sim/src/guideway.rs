@@ -455,6 +455,7 @@ impl TrackLine {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Guideway {
     params: GuidewayParams,
+    bend_sin_cos: (f64, f64),
 }
 
 /// JSON fields of a guideway object (all optional).
@@ -472,7 +473,7 @@ impl Guideway {
     /// A guideway with checked parameters.
     pub fn new(params: GuidewayParams) -> Result<Guideway, InvalidGuideway> {
         params.validate()?;
-        Ok(Guideway { params })
+        Ok(Guideway { params, bend_sin_cos: params.bend_angle.sin_cos() })
     }
 
     /// Reads a guideway from a JSON object whose fields are all optional (defaults in
@@ -594,7 +595,7 @@ impl Guideway {
             bend_angle: self.params.bend_angle,
             exit_length: self.params.exit_length,
             height: self.params.rail_height,
-            bend_sin_cos: self.params.bend_angle.sin_cos(),
+            bend_sin_cos: self.bend_sin_cos,
         }
     }
 

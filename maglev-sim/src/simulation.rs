@@ -108,6 +108,9 @@ pub struct Plant {
     pub clamped_evaluations: u64,
     forces: Vec<Vector3<f64>>,
     kinematics: Vec<PointKinematics>,
+    head_gaps: Vec<(f64, f64)>,
+    gaps_state: [f64; 12],
+    gaps_valid: bool,
 }
 
 /// Index of the first magnet current linkage in x.
@@ -122,8 +125,8 @@ fn state_of(x: &[f64]) -> State {
 
 /// Body axis 1 in the inertial frame: the first column of R = Rz Ry Rx.
 fn forward_axis(y: &Vector6<f64>) -> Vector3<f64> {
-    let (sb, cb) = y[4].sin_cos();
-    let (sg, cg) = y[5].sin_cos();
+    let (sb, cb) = maglev_dynamics::trig::sin_cos(y[4]);
+    let (sg, cg) = maglev_dynamics::trig::sin_cos(y[5]);
     Vector3::new(cg * cb, sg * cb, -sb)
 }
 
@@ -273,17 +276,28 @@ impl Plant {
         Ok(obs)
     }
 
-    /// Gap and gap rate of every head at a state.
-    fn gaps(&mut self, x: &[f64]) -> Vec<(f64, f64)> {
+    /// Gap and gap rate of every head at a state, into `self.head_gaps`. The result is kept
+    /// for the state it was computed at: the end-of-step event check and the next controller
+    /// sample look at the same state.
+    fn update_gaps(&mut self, x: &[f64]) {
+        if self.gaps_valid && self.gaps_state[..] == x[..12] {
+            return;
+        }
         let state = state_of(x);
         self.engine.point_kinematics(&state, &mut self.kinematics);
-        self.heads
-            .iter()
-            .map(|h| {
-                let k = self.kinematics[h.point];
-                (self.guideway.air_gap(&k.position), -k.velocity.z)
-            })
-            .collect()
+        self.head_gaps.clear();
+        for h in &self.heads {
+            let k = self.kinematics[h.point];
+            self.head_gaps.push((self.guideway.air_gap(&k.position), -k.velocity.z));
+        }
+        self.gaps_state.copy_from_slice(&x[..12]);
+        self.gaps_valid = true;
+    }
+
+    /// Gap and gap rate of every head at a state.
+    fn gaps(&mut self, x: &[f64]) -> &[(f64, f64)] {
+        self.update_gaps(x);
+        &self.head_gaps
     }
 
     fn speed(x: &[f64]) -> f64 {
@@ -294,17 +308,20 @@ impl Plant {
     /// True if some discrete state is wrong for x: a stop contact begins or ends, or a
     /// constant-force phase reached its speed.
     fn needs_switch(&mut self, x: &[f64]) -> bool {
-        let gaps = self.gaps(x);
-        let contact_change =
-            gaps.iter().zip(&self.contacts).any(|(&(g, r), &c)| self.stops.changes(c, g, r));
+        self.update_gaps(x);
+        let contact_change = self
+            .head_gaps
+            .iter()
+            .zip(&self.contacts)
+            .any(|(&(g, r), &c)| self.stops.changes(c, g, r));
         let drive_end = self.propulsion.end_guard(Self::speed(x)).is_some_and(|g| g >= 0.0);
         contact_change || drive_end
     }
 
     /// Applies the discrete switches that x calls for.
     fn switch(&mut self, x: &[f64]) {
-        let gaps = self.gaps(x);
-        for (c, &(g, r)) in self.contacts.iter_mut().zip(&gaps) {
+        self.update_gaps(x);
+        for (c, &(g, r)) in self.contacts.iter_mut().zip(&self.head_gaps) {
             *c = self.stops.next_contact(*c, g, r);
         }
         if self.propulsion.end_guard(Self::speed(x)).is_some_and(|g| g >= 0.0) {
@@ -449,6 +466,9 @@ impl Simulation {
             clamped_evaluations: 0,
             forces: vec![Vector3::zeros(); g.points.len()],
             kinematics: vec![PointKinematics::default(); g.points.len()],
+            head_gaps: Vec::with_capacity(n),
+            gaps_state: [0.0; 12],
+            gaps_valid: false,
         };
         let x = initial_state(scenario, &mut plant, &design, &mut controllers)?;
         let sample_period = 1.0 / scenario.controller.sample_frequency;
@@ -478,7 +498,7 @@ impl Simulation {
         match event {
             EventKind::LevitationOn => {
                 let gaps = self.plant.gaps(&self.x);
-                for (c, (g, _)) in self.controllers.iter_mut().zip(gaps) {
+                for (c, &(g, _)) in self.controllers.iter_mut().zip(gaps) {
                     c.switch_on(self.time, g);
                 }
             }
@@ -508,9 +528,10 @@ impl Simulation {
     /// One controller sample at the current time: every controller reads its sensors and
     /// the voltage to hold until the next sample is set.
     pub fn sample_controllers(&mut self) {
-        let gaps = self.plant.gaps(&self.x);
+        self.plant.update_gaps(&self.x);
         for (i, c) in self.controllers.iter_mut().enumerate() {
-            self.plant.voltages[i] = c.sample(self.time, gaps[i].0, self.x[THETA + i]);
+            let gap = self.plant.head_gaps[i].0;
+            self.plant.voltages[i] = c.sample(self.time, gap, self.x[THETA + i]);
         }
     }
 
