@@ -14,6 +14,7 @@
 //!   "normal_force": { "law", "slope", "reference_gap" },
 //!   "stops": { "upper_gap", "lower_gap", "stiffness", "damping" },
 //!   "guideway": { Guideway fields },
+//!   "encoder": { "pitch", "piece_length", "start_offset" }   (reaction-rail pieces, m),
 //!   "start": { "position": [x, y], "yaw": rad, "speed": m/s,
 //!              "levitating": false (rest on the lower stops) | true (at the set point),
 //!              "load": { "mass", "position", "inertia" } },
@@ -167,6 +168,8 @@ pub struct Scenario {
     pub stops: Stops,
     /// Guideway.
     pub guideway: Guideway,
+    /// Flux-concentrating pieces of the reaction rails, read by the light barriers.
+    pub encoder: crate::encoder::ReactionRailParams,
     /// Initial state.
     pub start: Start,
     /// g0 [m/s^2].
@@ -217,6 +220,7 @@ const FIELDS: &[&str] = &[
     "normal_force",
     "stops",
     "guideway",
+    "encoder",
     "start",
     "gravity",
     "timeline",
@@ -421,6 +425,10 @@ impl Scenario {
             None => Guideway::new(Default::default()).expect("default guideway is valid"),
             Some(n) => Guideway::from_node(&n)?,
         };
+        let encoder = match top.get_opt("encoder")? {
+            None => crate::encoder::ReactionRailParams::default(),
+            Some(n) => crate::encoder::ReactionRailParams::from_node(&n)?,
+        };
         let start = match top.get_opt("start")? {
             None => {
                 Start { position: [0.0, 0.0], yaw: 0.0, speed: 0.0, levitating: false, load: None }
@@ -528,6 +536,7 @@ impl Scenario {
             normal_force,
             stops,
             guideway,
+            encoder,
             start,
             gravity,
             timeline,

@@ -20,7 +20,8 @@ use crate::controller::{
     design, ControllerDesign, DesignSpec, LevitationController, PlantParameters,
 };
 use crate::drive::{NormalForce, Propulsion};
-use crate::guideway::{Guideway, Rail};
+use crate::encoder::{ChannelKind, Encoder, LightBarrier, ReactionRail};
+use crate::guideway::{Guideway, Line, Rail};
 use crate::integrator::{dormand_prince, locate_crossing, rk4_step, Rk4Workspace, System};
 use crate::magnet::{MagnetInput, MagnetModel, MagnetOutput};
 use crate::scenario::{Engine, EventKind, Integration, Scenario};
@@ -111,6 +112,8 @@ pub struct Plant {
     head_gaps: Vec<(f64, f64)>,
     gaps_state: [f64; 12],
     gaps_valid: bool,
+    /// Point kinematics at the state of `head_gaps` (the last sampled state).
+    sampled_kinematics: Vec<PointKinematics>,
 }
 
 /// Index of the first magnet current linkage in x.
@@ -284,10 +287,10 @@ impl Plant {
             return;
         }
         let state = state_of(x);
-        self.engine.point_kinematics(&state, &mut self.kinematics);
+        self.engine.point_kinematics(&state, &mut self.sampled_kinematics);
         self.head_gaps.clear();
         for h in &self.heads {
-            let k = self.kinematics[h.point];
+            let k = self.sampled_kinematics[h.point];
             self.head_gaps.push((self.guideway.air_gap(&k.position), -k.velocity.z));
         }
         self.gaps_state.copy_from_slice(&x[..12]);
@@ -406,6 +409,15 @@ pub struct Simulation {
     pub state_events: usize,
     /// Name of the dynamics engine.
     pub engine_name: &'static str,
+    /// The position encoder (paper III.E), if the geometry has light barriers.
+    pub encoder: Option<Encoder>,
+    /// Geometry indices of the light barriers, in encoder order.
+    barrier_points: Vec<usize>,
+    barrier_positions: Vec<Vector3<f64>>,
+    barrier_velocities: Vec<Vector3<f64>>,
+    /// Centre-line position of O at the start, and the mean centre-line equivalent of the
+    /// barriers' homed arc lengths.
+    encoder_home: (f64, f64),
 }
 
 impl Simulation {
@@ -467,11 +479,58 @@ impl Simulation {
             forces: vec![Vector3::zeros(); g.points.len()],
             kinematics: vec![PointKinematics::default(); g.points.len()],
             head_gaps: Vec::with_capacity(n),
+            sampled_kinematics: vec![PointKinematics::default(); g.points.len()],
             gaps_state: [0.0; 12],
             gaps_valid: false,
         };
         let x = initial_state(scenario, &mut plant, &design, &mut controllers)?;
         let sample_period = 1.0 / scenario.controller.sample_frequency;
+        let barrier_points: Vec<usize> = g
+            .points
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.kind == PointKind::LightBarrier)
+            .map(|(i, _)| i)
+            .collect();
+        let encoder = if barrier_points.is_empty() {
+            None
+        } else {
+            let rail = ReactionRail::new(&scenario.guideway, scenario.encoder)
+                .map_err(|e| format!("encoder: {e}"))?;
+            let barriers = barrier_points
+                .iter()
+                .map(|&i| LightBarrier {
+                    name: g.points[i].name.clone(),
+                    rail: if g.points[i].position[1] >= 0.0 { Rail::Outer } else { Rail::Inner },
+                })
+                .collect();
+            let channels = (0..barrier_points.len()).map(ChannelKind::Single).collect();
+            plant.update_gaps(&x);
+            let positions: Vec<Vector3<f64>> =
+                barrier_points.iter().map(|&i| plant.sampled_kinematics[i].position).collect();
+            Some(
+                Encoder::new(rail, barriers, channels, &positions)
+                    .map_err(|e| format!("encoder: {e}"))?,
+            )
+        };
+        let nb = barrier_points.len();
+        let origin = Vector3::new(x[0], x[1], x[2]);
+        let encoder_home = match &encoder {
+            None => (0.0, 0.0),
+            Some(e) => {
+                let gw = &scenario.guideway;
+                let mean = e
+                    .barriers()
+                    .iter()
+                    .zip(e.readings())
+                    .map(|(b, r)| {
+                        gw.convert_arc_length(r.arc_length, Line::Rail(b.rail), Line::Centre)
+                    })
+                    .sum::<f64>()
+                    / nb as f64;
+                (gw.centre_line_arc_length(&origin), mean)
+            }
+        };
         Ok(Simulation {
             plant,
             controllers,
@@ -485,6 +544,11 @@ impl Simulation {
             x0: Vec::new(),
             state_events: 0,
             engine_name,
+            encoder,
+            barrier_points,
+            barrier_positions: vec![Vector3::zeros(); nb],
+            barrier_velocities: vec![Vector3::zeros(); nb],
+            encoder_home,
         })
     }
 
@@ -532,6 +596,13 @@ impl Simulation {
         for (i, c) in self.controllers.iter_mut().enumerate() {
             let gap = self.plant.head_gaps[i].0;
             self.plant.voltages[i] = c.sample(self.time, gap, self.x[THETA + i]);
+        }
+        if let Some(encoder) = &mut self.encoder {
+            for (k, &i) in self.barrier_points.iter().enumerate() {
+                self.barrier_positions[k] = self.plant.sampled_kinematics[i].position;
+                self.barrier_velocities[k] = self.plant.sampled_kinematics[i].velocity;
+            }
+            encoder.update(self.time, &self.barrier_positions, &self.barrier_velocities);
         }
     }
 
@@ -685,7 +756,7 @@ pub struct RunOutput {
     pub engine: &'static str,
 }
 
-fn columns(heads: &[Head]) -> Vec<String> {
+fn columns(heads: &[Head], barriers: &[String]) -> Vec<String> {
     let mut c: Vec<String> =
         ["time", "x", "y", "z", "alpha", "beta", "gamma", "speed", "acceleration"]
             .iter()
@@ -701,11 +772,44 @@ fn columns(heads: &[Head]) -> Vec<String> {
         c.push(format!("point_x.{}", h.name));
         c.push(format!("point_y.{}", h.name));
     }
-    c.extend(["propulsion_force", "cm_x", "cm_y", "cm_radius"].iter().map(|s| s.to_string()));
+    c.extend(
+        ["propulsion_force", "cm_x", "cm_y", "cm_radius", "track_position"]
+            .iter()
+            .map(|s| s.to_string()),
+    );
+    if !barriers.is_empty() {
+        for b in barriers {
+            c.push(format!("encoder.{b}"));
+        }
+        for b in barriers {
+            c.push(format!("encoder_arc_length.{b}"));
+            c.push(format!("barrier_arc_length.{b}"));
+        }
+        c.push("encoder_position".into());
+    }
     c
 }
 
 impl Simulation {
+    /// The vehicle's position along the guideway's centre line from the encoder alone: the
+    /// homed start position plus the mean distance the light barriers counted, each mapped
+    /// from its rail's arc length to the centre line's [m]. NaN without light barriers.
+    pub fn encoder_position(&self) -> f64 {
+        let Some(encoder) = &self.encoder else { return f64::NAN };
+        let g = &self.plant.guideway;
+        let n = encoder.barriers().len() as f64;
+        let moved: f64 = encoder
+            .barriers()
+            .iter()
+            .enumerate()
+            .map(|(k, b)| {
+                g.convert_arc_length(encoder.estimate(k).position, Line::Rail(b.rail), Line::Centre)
+            })
+            .sum::<f64>()
+            / n;
+        self.encoder_home.0 + moved - self.encoder_home.1
+    }
+
     fn row(&mut self) -> Result<Vec<f64>, SimError> {
         let obs = self.plant.observe(self.time, &self.x)?;
         let mut r = Vec::with_capacity(9 + 8 * self.plant.heads.len() + 4);
@@ -729,6 +833,18 @@ impl Simulation {
         r.push(obs.mass_centre.x);
         r.push(obs.mass_centre.y);
         r.push(obs.mass_centre.xy().norm());
+        let origin = Vector3::new(self.x[0], self.x[1], self.x[2]);
+        r.push(self.plant.guideway.centre_line_arc_length(&origin));
+        if let Some(encoder) = &self.encoder {
+            for reading in encoder.readings() {
+                r.push(f64::from(reading.level.bit()));
+            }
+            for (k, reading) in encoder.readings().iter().enumerate() {
+                r.push(encoder.estimate(k).position);
+                r.push(reading.arc_length);
+            }
+            r.push(self.encoder_position());
+        }
         Ok(r)
     }
 }
@@ -738,7 +854,12 @@ impl Simulation {
 pub fn run(scenario: &Scenario, progress: &mut dyn FnMut(f64)) -> Result<RunOutput, String> {
     let mut sim = Simulation::new(scenario)?;
     let heads = sim.plant.heads.clone();
-    let mut record = TimeSeries { columns: columns(&heads), rows: Vec::new() };
+    let barrier_names: Vec<String> = sim
+        .encoder
+        .as_ref()
+        .map(|e| e.barriers().iter().map(|b| b.name.clone()).collect())
+        .unwrap_or_default();
+    let mut record = TimeSeries { columns: columns(&heads, &barrier_names), rows: Vec::new() };
     let mut peaks = vec![HeadPeaks::default(); heads.len()];
     let ts = sim.sample_period;
     let samples = (scenario.duration / ts).round() as u64;
