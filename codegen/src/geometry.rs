@@ -164,15 +164,23 @@ pub fn check_inertia(node: &Node<'_>, inertia: &[[f64; 3]; 3]) -> Result<(), Inp
             }
         }
     }
-    let moments = symmetric_eigenvalues(inertia);
-    if moments.iter().any(|&l| l <= 0.0) {
+    // The tests run on the tensor divided by its largest entry, so that neither the
+    // eigenvalue formula (squares and products of entries) nor the tolerance overflows or
+    // underflows: at 1e308 or 1e-170 the unscaled formula gave NaN or dropped the
+    // off-diagonal entries. `!(l > 0.0)` also rejects a NaN moment.
+    let unit: [[f64; 3]; 3] = std::array::from_fn(|i| {
+        std::array::from_fn(|j| if scale > 0.0 { inertia[i][j] / scale } else { 0.0 })
+    });
+    let unit_moments = symmetric_eigenvalues(&unit);
+    let moments = unit_moments.map(|l| l * scale);
+    if unit_moments.iter().any(|&l| !(l > 0.0)) {
         return Err(node.error(format!(
             "inertia tensor is not positive definite (principal moments {:.6e}, {:.6e}, {:.6e} kg m^2)",
             moments[0], moments[1], moments[2]
         )));
     }
-    let tolerance = 1e-9 * moments[2];
-    if moments[0] + moments[1] < moments[2] - tolerance {
+    let tolerance = 1e-9 * unit_moments[2];
+    if unit_moments[0] + unit_moments[1] < unit_moments[2] - tolerance {
         return Err(node.error(format!(
             "principal moments {:.6e}, {:.6e}, {:.6e} kg m^2 violate the triangle inequality \
              (no mass distribution has I_a + I_b < I_c)",
@@ -184,7 +192,20 @@ pub fn check_inertia(node: &Node<'_>, inertia: &[[f64; 3]; 3]) -> Result<(), Inp
 
 /// Eigenvalues of a symmetric 3x3 matrix in ascending order (closed form, trigonometric
 /// solution of the characteristic cubic).
+///
+/// The matrix is scaled by its largest entry first, so that the formula neither overflows nor
+/// underflows for any finite input.
 pub fn symmetric_eigenvalues(a: &[[f64; 3]; 3]) -> [f64; 3] {
+    let scale = a.iter().flatten().fold(0.0f64, |m, &x| m.max(x.abs()));
+    if scale == 0.0 || !scale.is_finite() {
+        return unit_symmetric_eigenvalues(a);
+    }
+    let unit: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| a[i][j] / scale));
+    unit_symmetric_eigenvalues(&unit).map(|l| l * scale)
+}
+
+/// The closed form for a matrix with entries of order one.
+fn unit_symmetric_eigenvalues(a: &[[f64; 3]; 3]) -> [f64; 3] {
     let p1 = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
     let q = (a[0][0] + a[1][1] + a[2][2]) / 3.0;
     if p1 == 0.0 {

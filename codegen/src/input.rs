@@ -52,10 +52,19 @@ impl Document {
 
     /// Parses JSON text; `file` is used in error messages only.
     pub fn parse(file: &Path, text: &str) -> Result<Document, InputError> {
-        let root = serde_json::from_str(text).map_err(|e| InputError {
-            file: file.to_path_buf(),
-            field: String::new(),
-            reason: format!("not valid JSON: {e}"),
+        let root = serde_json::from_str(text).map_err(|e| {
+            // serde_json rejects a literal such as 1e999 (JSON has no infinities) with a bare
+            // "number out of range"; say what the limit is.
+            let hint = if e.to_string().starts_with("number out of range") {
+                " (numbers must be finite 64-bit floats, of magnitude below 1.8e308)"
+            } else {
+                ""
+            };
+            InputError {
+                file: file.to_path_buf(),
+                field: String::new(),
+                reason: format!("not valid JSON: {e}{hint}"),
+            }
         })?;
         Ok(Document { file: file.to_path_buf(), root })
     }
