@@ -167,13 +167,13 @@ pub fn check_inertia(node: &Node<'_>, inertia: &[[f64; 3]; 3]) -> Result<(), Inp
     // The tests run on the tensor divided by its largest entry, so that neither the
     // eigenvalue formula (squares and products of entries) nor the tolerance overflows or
     // underflows: at 1e308 or 1e-170 the unscaled formula gave NaN or dropped the
-    // off-diagonal entries. `!(l > 0.0)` also rejects a NaN moment.
+    // off-diagonal entries. A NaN moment is rejected too.
     let unit: [[f64; 3]; 3] = std::array::from_fn(|i| {
         std::array::from_fn(|j| if scale > 0.0 { inertia[i][j] / scale } else { 0.0 })
     });
     let unit_moments = symmetric_eigenvalues(&unit);
     let moments = unit_moments.map(|l| l * scale);
-    if unit_moments.iter().any(|&l| !(l > 0.0)) {
+    if unit_moments.iter().any(|&l| l <= 0.0 || l.is_nan()) {
         return Err(node.error(format!(
             "inertia tensor is not positive definite (principal moments {:.6e}, {:.6e}, {:.6e} kg m^2)",
             moments[0], moments[1], moments[2]

@@ -105,9 +105,12 @@ fn top_level_is_not_an_object() {
     expect_error(parse("42"), "", &["expected an object", "a number"]);
 }
 
+/// A change to the valid geometry.
+type Edit = fn(&mut Value);
+
 #[test]
 fn missing_fields() {
-    let cases: [(&str, fn(&mut Value)); 7] = [
+    let cases: [(&str, Edit); 7] = [
         ("name", |v| drop(v.as_object_mut().unwrap().remove("name"))),
         ("vehicle", |v| drop(v.as_object_mut().unwrap().remove("vehicle"))),
         ("points", |v| drop(v.as_object_mut().unwrap().remove("points"))),
@@ -123,7 +126,7 @@ fn missing_fields() {
 
 #[test]
 fn mistyped_fields() {
-    let cases: [(&str, fn(&mut Value), &str); 9] = [
+    let cases: [(&str, Edit, &str); 9] = [
         ("vehicle.mass", |v| v["vehicle"]["mass"] = json!("80"), "found a string"),
         ("name", |v| v["name"] = json!(5), "expected a string"),
         ("points", |v| v["points"] = json!({}), "expected an array"),
