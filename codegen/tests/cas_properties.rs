@@ -488,8 +488,8 @@ fn assert_close(what: &str, got: f64, want: f64, scale: f64, rel: f64) {
 // Properties.
 
 proptest! {
+    // 256 cases unless PROPTEST_CASES says otherwise (about 45 s in a debug build).
     #![proptest_config(ProptestConfig {
-        cases: 256,
         // Relative to the package directory, where `cargo test` runs.
         failure_persistence: Some(Box::new(FileFailurePersistence::Direct(
             "tests/cas_properties.proptest-regressions",
