@@ -72,9 +72,9 @@ impl dynamics::VehicleDynamics for Conveyor {
         out: &mut dynamics::Equations,
     ) {
         assert_eq!(forces.len(), 12usize, "one force per point of the geometry");
-        let (sin_alpha, cos_alpha) = state.coordinates[3usize].sin_cos();
-        let (sin_beta, cos_beta) = state.coordinates[4usize].sin_cos();
-        let (sin_gamma, cos_gamma) = state.coordinates[5usize].sin_cos();
+        let (sin_alpha, cos_alpha) = dynamics::trig::sin_cos(state.coordinates[3usize]);
+        let (sin_beta, cos_beta) = dynamics::trig::sin_cos(state.coordinates[4usize]);
+        let (sin_gamma, cos_gamma) = dynamics::trig::sin_cos(state.coordinates[5usize]);
         let mass = parameters.mass;
         let h2 = parameters.first_moment[1usize];
         let t0 = sin_alpha * h2;
@@ -497,9 +497,9 @@ impl dynamics::VehicleDynamics for Conveyor {
         out: &mut [dynamics::PointKinematics],
     ) {
         assert_eq!(out.len(), 12usize, "one output per point of the geometry");
-        let (sin_alpha, cos_alpha) = state.coordinates[3usize].sin_cos();
-        let (sin_beta, cos_beta) = state.coordinates[4usize].sin_cos();
-        let (sin_gamma, cos_gamma) = state.coordinates[5usize].sin_cos();
+        let (sin_alpha, cos_alpha) = dynamics::trig::sin_cos(state.coordinates[3usize]);
+        let (sin_beta, cos_beta) = dynamics::trig::sin_cos(state.coordinates[4usize]);
+        let (sin_gamma, cos_gamma) = dynamics::trig::sin_cos(state.coordinates[5usize]);
         let t0 = sin_alpha * 0.5;
         let t1 = cos_alpha * 0.08;
         let t2 = t0 - t1;
