@@ -217,10 +217,10 @@ fn small_angle_code_has_no_sin_or_cos_of_alpha_and_beta() {
     for name in ["sin_alpha", "cos_alpha", "sin_beta", "cos_beta"] {
         assert!(!code.contains(name), "small-angle code contains {name}");
     }
-    let trig_calls = code.matches(".sin_cos()").count()
+    let trig_calls = code.matches("sin_cos(").count()
         + code.matches(".sin()").count()
         + code.matches(".cos()").count();
-    let gamma_calls = code.matches("state.coordinates[5usize].sin_cos()").count();
+    let gamma_calls = code.matches("sin_cos(state.coordinates[5usize])").count();
     assert_eq!(trig_calls, gamma_calls, "every sin/cos call is of gamma");
     assert_eq!(gamma_calls, 2, "one sin_cos in equations, one in point_kinematics");
     let exact_code = generate(&exact_geometry, &options).unwrap().code;

@@ -452,10 +452,16 @@ impl TrackLine {
 
 /// The guideway: the two rails and the centre line (see the module documentation).
 /// `Guideway::default()` has the default parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Guideway {
     params: GuidewayParams,
     bend_sin_cos: (f64, f64),
+}
+
+impl Default for Guideway {
+    fn default() -> Self {
+        Guideway::new(GuidewayParams::default()).expect("the default parameters are valid")
+    }
 }
 
 /// JSON fields of a guideway object (all optional).

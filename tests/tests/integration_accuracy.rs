@@ -10,12 +10,13 @@ use maglev_sim::simulation::run;
 /// (no stop contact, no drive phase that ends on a state event). The analytic electromagnet
 /// is used because a spline table's knots would cap the observed order, and the load is
 /// centred laterally so the lateral offsets stay at zero, where the electromagnet's
-/// guidance law has its kink.
+/// guidance law has its kink. The controller samples at 1 kHz so that the integration
+/// errors stand well above rounding.
 fn smooth(integration: Integration) -> Scenario {
     let text = r#"{
         "geometry": "../geometry/conveyor.json",
         "magnet": { "model": "electromagnet" },
-        "controller": { "gap_noise_rms": 0.0, "current_noise_rms": 0.0 },
+        "controller": { "gap_noise_rms": 0.0, "current_noise_rms": 0.0, "sample_frequency": 1000.0 },
         "guideway": { "entry_length": 10.0 },
         "start": { "position": [-6.0, 2.5], "levitating": true, "speed": 0.3 },
         "timeline": [
@@ -61,7 +62,7 @@ fn difference(a: &[f64], b: &[f64], columns: &[String]) -> f64 {
 fn rk4_converges_at_fourth_order_and_agrees_with_dormand_prince() {
     let columns =
         run(&smooth(Integration::Rk4 { steps_per_sample: 1 }), &mut |_| {}).unwrap().record.columns;
-    let reference = final_state(Integration::Rk4 { steps_per_sample: 16 });
+    let reference = final_state(Integration::Rk4 { steps_per_sample: 32 });
     let e1 =
         difference(&final_state(Integration::Rk4 { steps_per_sample: 1 }), &reference, &columns);
     let e2 =
@@ -81,7 +82,7 @@ fn rk4_converges_at_fourth_order_and_agrees_with_dormand_prince() {
     };
     let adaptive = final_state(Integration::DormandPrince(tolerance));
     let d = difference(&adaptive, &reference, &columns);
-    eprintln!("RK4 (16 steps per sample) vs Dormand-Prince: {d:e}");
+    eprintln!("RK4 (32 steps per sample) vs Dormand-Prince: {d:e}");
     assert!(d < 1e-6, "RK4 and Dormand-Prince disagree by {d}");
     let d1 =
         difference(&adaptive, &final_state(Integration::Rk4 { steps_per_sample: 1 }), &columns);
