@@ -27,9 +27,9 @@ pub enum NormalForceLaw {
 pub struct NormalForce {
     /// The law.
     pub law: NormalForceLaw,
-    /// Slope f_h [N/m] (paper: 130 N/mm).
+    /// Slope f_h \[N/m\] (paper: 130 N/mm).
     pub slope: f64,
-    /// Reference gap delta_A [m] (paper: 2.5 mm).
+    /// Reference gap delta_A \[m\] (paper: 2.5 mm).
     pub reference_gap: f64,
 }
 
@@ -40,8 +40,8 @@ impl Default for NormalForce {
 }
 
 impl NormalForce {
-    /// Normal force on the vehicle along body axis 3 [N] (positive: toward the rail) at motor
-    /// air gap `air_gap` [m]. Eq. 4's term -f_h (delta_A - delta) on the gap acceleration is
+    /// Normal force on the vehicle along body axis 3 \[N\] (positive: toward the rail) at motor
+    /// air gap `air_gap` \[m\]. Eq. 4's term -f_h (delta_A - delta) on the gap acceleration is
     /// this force pulling the gap closed.
     pub fn force(&self, air_gap: f64) -> f64 {
         match self.law {
@@ -54,7 +54,7 @@ impl NormalForce {
         }
     }
 
-    /// Slope of the attraction with the gap closing, -dF_n/d delta at delta_A [N/m], as the
+    /// Slope of the attraction with the gap closing, -dF_n/d delta at delta_A \[N/m\], as the
     /// controller design's plant model uses it.
     pub fn design_slope(&self) -> f64 {
         match self.law {
@@ -96,30 +96,30 @@ impl NormalForce {
 pub enum Propulsion {
     /// No propulsion force.
     Off,
-    /// A constant total force [N] until the forward speed reaches `until_speed` [m/s]
+    /// A constant total force \[N\] until the forward speed reaches `until_speed` \[m/s\]
     /// (from below if the force is positive, from above if negative).
     ConstantForce {
-        /// Total force along body axis 1 [N].
+        /// Total force along body axis 1 \[N\].
         force: f64,
-        /// Speed at which the phase ends [m/s].
+        /// Speed at which the phase ends \[m/s\].
         until_speed: f64,
     },
-    /// A PI speed controller holding `speed` [m/s].
+    /// A PI speed controller holding `speed` \[m/s\].
     SpeedControl {
-        /// Set point [m/s].
+        /// Set point \[m/s\].
         speed: f64,
-        /// Proportional gain [N s/m].
+        /// Proportional gain \[N s/m\].
         gain: f64,
-        /// Integral time [s].
+        /// Integral time \[s\].
         integral_time: f64,
-        /// Force limit [N].
+        /// Force limit \[N\].
         force_limit: f64,
     },
 }
 
 impl Propulsion {
-    /// Total propulsion force [N] at forward speed `speed` with the speed controller's
-    /// integral state `integral` [m] (the integrated speed error).
+    /// Total propulsion force \[N\] at forward speed `speed` with the speed controller's
+    /// integral state `integral` \[m\] (the integrated speed error).
     pub fn force(&self, speed: f64, integral: f64) -> f64 {
         match *self {
             Propulsion::Off => 0.0,

@@ -487,7 +487,7 @@ impl EdgeCounter {
         self.last
     }
 
-    /// Speed estimate along the rail from the last two edges [m/s].
+    /// Speed estimate along the rail from the last two edges \[m/s\].
     pub fn speed(&self) -> Option<f64> {
         speed_from(self.prev, self.last)
     }
@@ -644,7 +644,7 @@ impl QuadratureCounter {
         self.lead
     }
 
-    /// Speed estimate along the rail from the last two edges [m/s].
+    /// Speed estimate along the rail from the last two edges \[m/s\].
     pub fn speed(&self) -> Option<f64> {
         speed_from(self.prev, self.last)
     }
@@ -685,7 +685,7 @@ pub struct ChannelEstimate {
     pub distance: f64,
     /// Signed number of edges counted.
     pub edges: i64,
-    /// Speed estimate from the last two edges [m/s].
+    /// Speed estimate from the last two edges \[m/s\].
     pub speed: Option<f64>,
     /// Lateral deflection of the channel's (first) barrier at the last sample \[m\].
     pub lateral_deflection: f64,
@@ -770,7 +770,7 @@ impl Encoder {
     }
 
     /// Samples all barriers at `time` \[s\]: `positions` and `velocities` are the barriers'
-    /// inertial positions r + R p \[m\] and velocities [m/s] (velocities only give the direction
+    /// inertial positions r + R p \[m\] and velocities \[m/s\] (velocities only give the direction
     /// of single-barrier channels: the sign of v . t along the rail).
     pub fn update(&mut self, time: f64, positions: &[Vector3<f64>], velocities: &[Vector3<f64>]) {
         assert_eq!(positions.len(), self.barriers.len(), "one position per light barrier");

@@ -9,7 +9,7 @@
 //! family of concentric lines, fixed by its bend radius R:
 //! - entry straight: from (-L_entry, R) to (0, R), heading +x;
 //! - bend: clockwise seen from above about the origin, from the +y axis through the bend angle
-//!   Theta; the point at bend angle phi in [0, Theta] is R (sin phi, cos phi), its tangent
+//!   Theta; the point at bend angle phi in \[0, Theta\] is R (sin phi, cos phi), its tangent
 //!   (cos phi, -sin phi);
 //! - exit straight: from E = R (sin Theta, cos Theta) along (cos Theta, -sin Theta), length
 //!   L_exit.
@@ -145,7 +145,7 @@ pub struct GuidewayParams {
     pub entry_length: f64,
     /// Length of the exit straight L_exit \[m\], >= 0.
     pub exit_length: f64,
-    /// Bend angle Theta \[rad\], in [0, pi]; 0 gives a straight guideway.
+    /// Bend angle Theta \[rad\], in \[0, pi\]; 0 gives a straight guideway.
     pub bend_angle: f64,
     /// Radius of the inner rail's centre line in the bend R_inner \[m\], > 0.
     pub inner_radius: f64,
@@ -361,7 +361,7 @@ impl TrackLine {
         }
     }
 
-    /// The line's point, tangent and normal at arc length s \[m\]. Outside [0, length] the
+    /// The line's point, tangent and normal at arc length s \[m\]. Outside \[0, length\] the
     /// straights are extended.
     pub fn point(&self, s: f64) -> LinePoint {
         if s <= self.bend_start() {

@@ -71,9 +71,9 @@ pub struct Tolerance {
     pub relative: f64,
     /// Absolute tolerance per component.
     pub absolute: f64,
-    /// Largest step [s].
+    /// Largest step \[s\].
     pub max_step: f64,
-    /// Smallest step before giving up [s].
+    /// Smallest step before giving up \[s\].
     pub min_step: f64,
 }
 
@@ -167,7 +167,7 @@ pub fn dormand_prince<S: System>(
 ///
 /// `guard_after(h)` integrates a trial step of length `h` from the step's start and returns
 /// whether the guard's sign has already changed at its end. Returns a step length `h` in
-/// (0, `step`] at which the sign has just changed, to within `resolution` [s].
+/// (0, `step`] at which the sign has just changed, to within `resolution` \[s\].
 pub fn locate_crossing<E>(
     step: f64,
     resolution: f64,

@@ -13,7 +13,7 @@ use crate::scenario::{EventKind, Figures, Scenario};
 use crate::simulation::RunOutput;
 use crate::timeseries::TimeSeries;
 
-/// Half-width of the band around the set point used for settling times [m].
+/// Half-width of the band around the set point used for settling times \[m\].
 pub const SETTLING_BAND: f64 = 10e-6;
 
 /// The CSV text of a record.

@@ -98,32 +98,32 @@ pub enum EventKind {
     /// Constant propulsion force m a until the speed reaches `until_speed` (a > 0 speeds up,
     /// a < 0 brakes).
     Propel {
-        /// Signed acceleration [m/s^2].
+        /// Signed acceleration \[m/s^2\].
         acceleration: f64,
-        /// Speed at which the force stops [m/s].
+        /// Speed at which the force stops \[m/s\].
         until_speed: f64,
     },
     /// The speed controller holds `speed`.
     SpeedControl {
-        /// Set point [m/s].
+        /// Set point \[m/s\].
         speed: f64,
-        /// Proportional gain [N s/m].
+        /// Proportional gain \[N s/m\].
         gain: f64,
-        /// Integral time [s].
+        /// Integral time \[s\].
         integral_time: f64,
-        /// Force limit [N].
+        /// Force limit \[N\].
         force_limit: f64,
     },
     /// Propulsion off.
     PropulsionOff,
-    /// New air-gap set point for every controller [m].
+    /// New air-gap set point for every controller \[m\].
     SetPoint(f64),
 }
 
 /// A timeline event.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Event {
-    /// Time [s].
+    /// Time \[s\].
     pub time: f64,
     /// What happens.
     pub kind: EventKind,
@@ -132,11 +132,11 @@ pub struct Event {
 /// Initial state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Start {
-    /// Horizontal position (x, y) of O [m].
+    /// Horizontal position (x, y) of O \[m\].
     pub position: [f64; 2],
-    /// Yaw gamma [rad].
+    /// Yaw gamma \[rad\].
     pub yaw: f64,
-    /// Forward speed [m/s].
+    /// Forward speed \[m/s\].
     pub speed: f64,
     /// True: levitating at the set point with the equilibrium current; false: at rest on the
     /// lower stops with the coils off.
@@ -172,13 +172,13 @@ pub struct Scenario {
     pub encoder: crate::encoder::ReactionRailParams,
     /// Initial state.
     pub start: Start,
-    /// g0 [m/s^2].
+    /// g0 \[m/s^2\].
     pub gravity: f64,
     /// Events in time order.
     pub timeline: Vec<Event>,
-    /// End time [s].
+    /// End time \[s\].
     pub duration: f64,
-    /// Rows per second in the CSV [Hz].
+    /// Rows per second in the CSV \[Hz\].
     pub output_rate: f64,
     /// Seed of the sensor noise.
     pub seed: u64,

@@ -30,7 +30,7 @@ use crate::stops::{Contact, Stops};
 /// Why a run stopped early: when and why.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimError {
-    /// Simulated time at which the run stopped [s].
+    /// Simulated time at which the run stopped \[s\].
     pub time: f64,
     /// What happened.
     pub cause: String,
@@ -65,25 +65,25 @@ struct Motor {
 /// What the plant computes at one state besides x': the signals a run records.
 #[derive(Debug, Clone, Default)]
 pub struct Observation {
-    /// Air gap per head [m].
+    /// Air gap per head \[m\].
     pub air_gap: Vec<f64>,
-    /// Lateral offset per head [m].
+    /// Lateral offset per head \[m\].
     pub lateral_offset: Vec<f64>,
-    /// Lift force per head [N].
+    /// Lift force per head \[N\].
     pub lift_force: Vec<f64>,
-    /// Guidance force per head [N].
+    /// Guidance force per head \[N\].
     pub guidance_force: Vec<f64>,
-    /// Stop contact force per head [N].
+    /// Stop contact force per head \[N\].
     pub stop_force: Vec<f64>,
-    /// Forward speed along body axis 1 [m/s].
+    /// Forward speed along body axis 1 \[m/s\].
     pub speed: f64,
-    /// Forward acceleration along body axis 1 [m/s^2].
+    /// Forward acceleration along body axis 1 \[m/s^2\].
     pub acceleration: f64,
-    /// Total propulsion force [N].
+    /// Total propulsion force \[N\].
     pub propulsion_force: f64,
-    /// Inertial position of the mass centre (vehicle + load) [m].
+    /// Inertial position of the mass centre (vehicle + load) \[m\].
     pub mass_centre: Vector3<f64>,
-    /// Inertial position of every point [m].
+    /// Inertial position of every point \[m\].
     pub points: Vec<Vector3<f64>>,
 }
 
@@ -99,7 +99,7 @@ pub struct Plant {
     gravity: f64,
     /// Inertial parameters of vehicle + load now.
     pub parameters: InertialParameters,
-    /// Voltage held on each coil [V].
+    /// Voltage held on each coil \[V\].
     pub voltages: Vec<f64>,
     /// Contact state of each head's stops.
     pub contacts: Vec<Contact>,
@@ -398,7 +398,7 @@ pub struct Simulation {
     pub design: ControllerDesign,
     /// Continuous state.
     pub x: Vec<f64>,
-    /// Time [s].
+    /// Time \[s\].
     pub time: f64,
     base_parameters: InertialParameters,
     sample_period: f64,
@@ -552,7 +552,7 @@ impl Simulation {
         })
     }
 
-    /// The controller sampling period [s].
+    /// The controller sampling period \[s\].
     pub fn sample_period(&self) -> f64 {
         self.sample_period
     }
@@ -727,9 +727,9 @@ use crate::timeseries::TimeSeries;
 /// Extremes per head, tracked at every controller sample.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct HeadPeaks {
-    /// Largest |u| applied [V].
+    /// Largest |u| applied \[V\].
     pub peak_voltage: f64,
-    /// Largest |i| = |theta| / N [A].
+    /// Largest |i| = |theta| / N \[A\].
     pub peak_current: f64,
     /// Samples at which the amplifier limited the voltage.
     pub limited_samples: u64,
@@ -793,7 +793,7 @@ fn columns(heads: &[Head], barriers: &[String]) -> Vec<String> {
 impl Simulation {
     /// The vehicle's position along the guideway's centre line from the encoder alone: the
     /// homed start position plus the mean distance the light barriers counted, each mapped
-    /// from its rail's arc length to the centre line's [m]. NaN without light barriers.
+    /// from its rail's arc length to the centre line's \[m\]. NaN without light barriers.
     pub fn encoder_position(&self) -> f64 {
         let Some(encoder) = &self.encoder else { return f64::NAN };
         let g = &self.plant.guideway;

@@ -11,13 +11,13 @@ use codegen::input::{InputError, Node};
 /// Stop geometry and contact law.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Stops {
-    /// Gap at the upper stop [m] (vehicle-defaults.md: 1.5 mm).
+    /// Gap at the upper stop \[m\] (vehicle-defaults.md: 1.5 mm).
     pub upper_gap: f64,
-    /// Gap at the lower stop [m] (4.0 mm; the vehicle rests there).
+    /// Gap at the lower stop \[m\] (4.0 mm; the vehicle rests there).
     pub lower_gap: f64,
-    /// Contact stiffness per head [N/m].
+    /// Contact stiffness per head \[N/m\].
     pub stiffness: f64,
-    /// Contact damping per head [N s/m].
+    /// Contact damping per head \[N s/m\].
     pub damping: f64,
 }
 
@@ -42,8 +42,8 @@ pub enum Contact {
 }
 
 impl Stops {
-    /// Contact force along body axis 3 [N] (positive up, toward the rail) for gap `gap` [m]
-    /// and gap rate `gap_rate` [m/s] in contact state `contact`.
+    /// Contact force along body axis 3 \[N\] (positive up, toward the rail) for gap `gap` \[m\]
+    /// and gap rate `gap_rate` \[m/s\] in contact state `contact`.
     pub fn force(&self, contact: Contact, gap: f64, gap_rate: f64) -> f64 {
         match contact {
             Contact::None => 0.0,

@@ -438,7 +438,7 @@ struct Scenario {
     seed: u64,
     switch_on: f64,
     end: f64,
-    /// (time, extra mass per magnet [kg])
+    /// (time, extra mass per magnet \[kg\])
     load_step: Option<(f64, f64)>,
     blocked: bool,
 }
@@ -504,15 +504,15 @@ impl Scenario {
 /// Gap statistics of a run with the set point 2.5 mm, switched on at 0.1 s, a quarter of the
 /// 25 kg load added at 1.5 s, run to 4 s.
 struct LiftReport {
-    /// Smallest gap between switch-on and the load step [m].
+    /// Smallest gap between switch-on and the load step \[m\].
     min_before_load: f64,
-    /// Mean gap over [1.2, 1.5) s [m].
+    /// Mean gap over [1.2, 1.5) s \[m\].
     settled: f64,
-    /// Standard deviation of the gap over [1.2, 1.5) s [m].
+    /// Standard deviation of the gap over [1.2, 1.5) s \[m\].
     jitter: f64,
-    /// Largest gap after the load step [m].
+    /// Largest gap after the load step \[m\].
     dip: f64,
-    /// Mean gap over [3.5, 4.0) s [m].
+    /// Mean gap over [3.5, 4.0) s \[m\].
     end: f64,
 }
 

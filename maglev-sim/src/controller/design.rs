@@ -2,8 +2,8 @@
 //!
 //! # Plant
 //! One support magnet carries a quarter of the vehicle (paper III.B.1): a one-degree-of-freedom
-//! system with states gap delta [m], gap velocity delta' [m/s] and current linkage theta [A],
-//! driven by the coil voltage u [V]:
+//! system with states gap delta \[m\], gap velocity delta' \[m/s\] and current linkage theta \[A\],
+//! driven by the coil voltage u \[V\]:
 //!
 //! ```text
 //! m delta''  = -F(theta, delta) - f_h (delta_A - delta) + m g                      (eq. 4)
@@ -17,7 +17,7 @@
 //!
 //! # Controller (Fig. 7)
 //! With the integral element T_i x_I' = w - delta the controller's state is
-//! z = [delta, delta', theta, x_I] and its law
+//! z = \[delta, delta', theta, x_I\] and its law
 //!
 //! ```text
 //! u = u_ff + k_w w_f - k_s^T x_s + k_r x_I,   x_s = [delta, delta', theta]
@@ -25,7 +25,7 @@
 //!
 //! * k_s (3 entries) and k_r come from eigenvalue assignment on the linearised, augmented
 //!   4-state system (Ackermann's formula, [`super::placement::ackermann`]): with
-//!   z' = A z + b u and u = -K z, K = [k_s1, k_s2, k_s3, -k_r].
+//!   z' = A z + b u and u = -K z, K = \[k_s1, k_s2, k_s3, -k_r\].
 //! * k_w = k_s1, so that the proportional path acts on the error: k_w w_f - k_s1 delta =
 //!   k_s1 (w_f - delta). k_w does not move the poles (w_f is an input).
 //! * u_ff = u0 + k_s3 theta0 is a constant feed-forward (this program's choice, not drawn in
@@ -45,25 +45,25 @@ use serde_json::{json, Value};
 use super::placement::{self, PlacementError};
 use crate::magnet::{MagnetInput, MagnetModel, MagnetOutput, OutOfRange};
 
-/// Standard gravity used by default [m/s^2] (conventions.md).
+/// Standard gravity used by default \[m/s^2\] (conventions.md).
 pub const STANDARD_GRAVITY: f64 = 9.81;
 
 /// Mechanical parameters of the 1-DOF plant of eq. 4.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlantParameters {
-    /// Mass m carried by this magnet [kg] (paper: a quarter of the vehicle's total mass).
+    /// Mass m carried by this magnet \[kg\] (paper: a quarter of the vehicle's total mass).
     pub mass: f64,
-    /// Gravitational acceleration g [m/s^2].
+    /// Gravitational acceleration g \[m/s^2\].
     pub gravity: f64,
-    /// Slope f_h of the motor normal force [N/m] (paper: 130 N/mm = 1.3e5 N/m); 0 leaves the
+    /// Slope f_h of the motor normal force \[N/m\] (paper: 130 N/mm = 1.3e5 N/m); 0 leaves the
     /// term out.
     pub normal_force_slope: f64,
-    /// Gap delta_A about which the normal force is linearised [m] (paper: 2.5 mm).
+    /// Gap delta_A about which the normal force is linearised \[m\] (paper: 2.5 mm).
     pub normal_force_gap: f64,
 }
 
 impl PlantParameters {
-    /// A quarter of `total_mass` [kg] with the paper's motor normal force (f_h = 130 N/mm,
+    /// A quarter of `total_mass` \[kg\] with the paper's motor normal force (f_h = 130 N/mm,
     /// delta_A = 2.5 mm) and g = 9.81 m/s^2.
     pub fn quarter_vehicle(total_mass: f64) -> Self {
         PlantParameters {
@@ -74,7 +74,7 @@ impl PlantParameters {
         }
     }
 
-    /// `mass` [kg] per magnet without the motor normal-force term (f_h = 0).
+    /// `mass` \[kg\] per magnet without the motor normal-force term (f_h = 0).
     pub fn without_motor(mass: f64) -> Self {
         PlantParameters {
             mass,
@@ -84,14 +84,14 @@ impl PlantParameters {
         }
     }
 
-    /// The lift force F [N] that holds the magnet in equilibrium at gap `air_gap` [m]:
+    /// The lift force F \[N\] that holds the magnet in equilibrium at gap `air_gap` \[m\]:
     /// F = m g - f_h (delta_A - delta) (eq. 4 with delta'' = 0).
     pub fn required_lift(&self, air_gap: f64) -> f64 {
         self.mass * self.gravity - self.normal_force_slope * (self.normal_force_gap - air_gap)
     }
 
-    /// Gap acceleration delta'' [m/s^2] of eq. 4 for lift force `lift_force` [N] at gap
-    /// `air_gap` [m].
+    /// Gap acceleration delta'' \[m/s^2\] of eq. 4 for lift force `lift_force` \[N\] at gap
+    /// `air_gap` \[m\].
     pub fn gap_acceleration(&self, lift_force: f64, air_gap: f64) -> f64 {
         (-lift_force - self.normal_force_slope * (self.normal_force_gap - air_gap)
             + self.mass * self.gravity)
@@ -117,12 +117,12 @@ impl PlantParameters {
 /// What the design is asked for.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DesignSpec {
-    /// Set-point gap delta0 of the operating point [m] (paper: 2.5 mm).
+    /// Set-point gap delta0 of the operating point \[m\] (paper: 2.5 mm).
     pub set_point: f64,
-    /// The four closed-loop poles [rad/s] of the augmented system (default
+    /// The four closed-loop poles \[rad/s\] of the augmented system (default
     /// {-60, -120, -150, -250}); complex poles in conjugate pairs.
     pub poles: Vec<Complex<f64>>,
-    /// Integral time T_i of the integral element [s] (default 1 s).
+    /// Integral time T_i of the integral element \[s\] (default 1 s).
     pub integral_time: f64,
 }
 
@@ -147,9 +147,9 @@ pub enum DesignError {
     /// F(theta, delta0) = required lift has no solution on the rising branch of F in theta
     /// within the model's range.
     NoOperatingPoint {
-        /// The set-point gap [m].
+        /// The set-point gap \[m\].
         air_gap: f64,
-        /// The lift force needed there [N].
+        /// The lift force needed there \[N\].
         required_lift: f64,
         /// Details.
         reason: String,
@@ -187,30 +187,30 @@ impl From<PlacementError> for DesignError {
 /// The operating point of one magnet (eq. 4 and eq. 3 in equilibrium).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OperatingPoint {
-    /// Gap delta0 [m].
+    /// Gap delta0 \[m\].
     pub air_gap: f64,
-    /// Current linkage theta0 [A] with F(theta0, delta0) = m g - f_h (delta_A - delta0).
+    /// Current linkage theta0 \[A\] with F(theta0, delta0) = m g - f_h (delta_A - delta0).
     pub current_linkage: f64,
-    /// Coil current i0 = theta0 / N [A].
+    /// Coil current i0 = theta0 / N \[A\].
     pub current: f64,
-    /// Voltage u0 = R theta0 / N [V].
+    /// Voltage u0 = R theta0 / N \[V\].
     pub voltage: f64,
-    /// Lift force F(theta0, delta0) [N].
+    /// Lift force F(theta0, delta0) \[N\].
     pub lift_force: f64,
 }
 
 /// The plant linearised at the operating point, augmented with the integral element.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Linearisation {
-    /// dF/dtheta at the operating point [N/A].
+    /// dF/dtheta at the operating point \[N/A\].
     pub dforce_dcurrent_linkage: f64,
-    /// dF/ddelta [N/m].
+    /// dF/ddelta \[N/m\].
     pub dforce_dair_gap: f64,
-    /// dpsi/dtheta [Wb/A].
+    /// dpsi/dtheta \[Wb/A\].
     pub dflux_dcurrent_linkage: f64,
-    /// dpsi/ddelta [Wb/m].
+    /// dpsi/ddelta \[Wb/m\].
     pub dflux_dair_gap: f64,
-    /// A of z' = A z + b u for z = [delta, delta', theta, x_I] (x_I' = (w - delta) / T_i with
+    /// A of z' = A z + b u for z = \[delta, delta', theta, x_I\] (x_I' = (w - delta) / T_i with
     /// w as an external input):
     /// ```text
     /// [ 0                  1                     0                 0 ]
@@ -221,7 +221,7 @@ pub struct Linearisation {
     /// (F_t = dF/dtheta, F_d = dF/ddelta, psi_t = dpsi/dtheta, psi_d = dpsi/ddelta). The
     /// upper-left 3 x 3 block is the plant alone.
     pub state_matrix: [[f64; 4]; 4],
-    /// b = [0, 0, 1/psi_t, 0] [A/(V s)].
+    /// b = \[0, 0, 1/psi_t, 0\] \[A/(V s)\].
     pub input_vector: [f64; 4],
 }
 
@@ -242,22 +242,22 @@ impl Linearisation {
 /// Gains of the state controller of Fig. 7.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gains {
-    /// k_s = [k_delta [V/m], k_velocity [V s/m], k_theta [V/A]] on x_s = [delta, delta', theta].
+    /// k_s = [k_delta \[V/m\], k_velocity \[V s/m\], k_theta \[V/A\]] on x_s = \[delta, delta', theta\].
     pub k_s: [f64; 3],
-    /// k_r, gain of the integral state x_I [V/m].
+    /// k_r, gain of the integral state x_I \[V/m\].
     pub k_r: f64,
-    /// k_w, gain of the filtered set point w_f [V/m]; k_w = k_s[0].
+    /// k_w, gain of the filtered set point w_f \[V/m\]; k_w = k_s\[0\].
     pub k_w: f64,
-    /// Integral time T_i the gains were designed for [s].
+    /// Integral time T_i the gains were designed for \[s\].
     pub integral_time: f64,
-    /// Constant feed-forward u_ff = u0 + k_s3 theta0 [V] (see the module documentation).
+    /// Constant feed-forward u_ff = u0 + k_s3 theta0 \[V\] (see the module documentation).
     pub feed_forward: f64,
 }
 
 impl Gains {
-    /// The continuous control law u = u_ff + k_w w_f - k_s^T x_s + k_r x_I [V], before the
-    /// amplifier's limits. `filtered_set_point` w_f [m]; `state` x_s = [delta [m], delta'
-    /// [m/s], theta [A]]; `integral` x_I [m].
+    /// The continuous control law u = u_ff + k_w w_f - k_s^T x_s + k_r x_I \[V\], before the
+    /// amplifier's limits. `filtered_set_point` w_f \[m\]; `state` x_s = [delta \[m\], delta'
+    /// \[m/s\], theta \[A\]]; `integral` x_I \[m\].
     pub fn voltage(&self, filtered_set_point: f64, state: [f64; 3], integral: f64) -> f64 {
         self.feed_forward + self.k_w * filtered_set_point
             - self.k_s[0] * state[0]
@@ -266,7 +266,7 @@ impl Gains {
             + self.k_r * integral
     }
 
-    /// The feedback row K of u = -K z on z = [delta, delta', theta, x_I]: [k_s, -k_r].
+    /// The feedback row K of u = -K z on z = \[delta, delta', theta, x_I\]: \[k_s, -k_r\].
     pub fn feedback_row(&self) -> [f64; 4] {
         [self.k_s[0], self.k_s[1], self.k_s[2], -self.k_r]
     }
@@ -281,24 +281,24 @@ pub struct ControllerDesign {
     pub plant: PlantParameters,
     /// Coil turns N.
     pub turns: f64,
-    /// Coil resistance R [ohm].
+    /// Coil resistance R \[ohm\].
     pub resistance: f64,
     /// The linearised plant.
     pub linearisation: Linearisation,
-    /// The closed-loop poles asked for [rad/s], sorted (see [`placement::sort_poles`]).
+    /// The closed-loop poles asked for \[rad/s\], sorted (see [`placement::sort_poles`]).
     pub requested_poles: Vec<Complex<f64>>,
     /// Eigenvalues of the 3-state plant alone (without the integrator, whose open-loop pole is
-    /// s = 0) [rad/s].
+    /// s = 0) \[rad/s\].
     pub open_loop_poles: Vec<Complex<f64>>,
     /// The gains.
     pub gains: Gains,
-    /// Eigenvalues of the closed-loop matrix A - b K [rad/s], computed by the eigenvalue solver
+    /// Eigenvalues of the closed-loop matrix A - b K \[rad/s\], computed by the eigenvalue solver
     /// (not copied from the request).
     pub closed_loop_poles: Vec<Complex<f64>>,
 }
 
 impl ControllerDesign {
-    /// The closed-loop matrix A - b K of z = [delta, delta', theta, x_I] (w held constant).
+    /// The closed-loop matrix A - b K of z = \[delta, delta', theta, x_I\] (w held constant).
     pub fn closed_loop_matrix(&self) -> DMatrix<f64> {
         let a = self.linearisation.a_matrix(false);
         let b = self.linearisation.b_vector(false);
@@ -324,7 +324,7 @@ impl ControllerDesign {
         worst
     }
 
-    /// Slope d(theta)/d(delta) [A/m] of the equilibrium current linkage along the equilibrium
+    /// Slope d(theta)/d(delta) \[A/m\] of the equilibrium current linkage along the equilibrium
     /// gap, at the operating point: (f_h - dF/ddelta) / (dF/dtheta). Used to scale the
     /// zero-power outer loop.
     pub fn equilibrium_slope(&self) -> f64 {
@@ -332,7 +332,7 @@ impl ControllerDesign {
         (self.plant.normal_force_slope - l.dforce_dair_gap) / l.dforce_dcurrent_linkage
     }
 
-    /// Incremental inductance N dpsi/dtheta at the operating point [H].
+    /// Incremental inductance N dpsi/dtheta at the operating point \[H\].
     pub fn inductance(&self) -> f64 {
         self.turns * self.linearisation.dflux_dcurrent_linkage
     }

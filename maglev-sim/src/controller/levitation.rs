@@ -82,29 +82,29 @@ pub enum Limit {
 /// A snapshot of the controller's internal signals after a sample, for logging.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ControllerState {
-    /// Time of the last sample [s].
+    /// Time of the last sample \[s\].
     pub time: f64,
     /// Levitation on.
     pub on: bool,
     /// Zero-power outer loop running.
     pub zero_power_active: bool,
-    /// Set point w [m] (changed by the zero-power loop when that runs).
+    /// Set point w \[m\] (changed by the zero-power loop when that runs).
     pub set_point: f64,
-    /// Filtered set point w_f [m], the value that will be used at the next sample.
+    /// Filtered set point w_f \[m\], the value that will be used at the next sample.
     pub filtered_set_point: f64,
-    /// Integral state x_I [m], the value that will be used at the next sample.
+    /// Integral state x_I \[m\], the value that will be used at the next sample.
     pub integral: f64,
-    /// Gap velocity estimate v [m/s] of the last sample.
+    /// Gap velocity estimate v \[m/s\] of the last sample.
     pub velocity_estimate: f64,
-    /// Measured gap delta_m of the last sample (with noise) [m].
+    /// Measured gap delta_m of the last sample (with noise) \[m\].
     pub measured_gap: f64,
-    /// Measured current linkage theta_m of the last sample (with noise) [A].
+    /// Measured current linkage theta_m of the last sample (with noise) \[A\].
     pub measured_current_linkage: f64,
-    /// The control law's output u* before the amplifier's limits [V].
+    /// The control law's output u* before the amplifier's limits \[V\].
     pub unlimited_voltage: f64,
-    /// The voltage computed at the last sample, applied from the next sample on [V].
+    /// The voltage computed at the last sample, applied from the next sample on \[V\].
     pub computed_voltage: f64,
-    /// The voltage returned by the last sample, held until the next one [V].
+    /// The voltage returned by the last sample, held until the next one \[V\].
     pub applied_voltage: f64,
     /// The limit active in the last computation.
     pub limit: Limit,
@@ -207,12 +207,12 @@ impl LevitationController {
         })
     }
 
-    /// The sampling period T_s [s] at which [`Self::sample`] must be called.
+    /// The sampling period T_s \[s\] at which [`Self::sample`] must be called.
     pub fn sample_period(&self) -> f64 {
         self.sample_period
     }
 
-    /// The zero-power gain k_zp in use [m/(A s)] (0 when the mode is disabled).
+    /// The zero-power gain k_zp in use \[m/(A s)\] (0 when the mode is disabled).
     pub fn zero_power_gain(&self) -> f64 {
         self.zero_power_gain
     }
@@ -237,8 +237,8 @@ impl LevitationController {
         self.state.on
     }
 
-    /// Switches levitation on at time `time` [s]: the set-point filter starts at `measured_gap`
-    /// [m] (taken as given, no noise added), the integrator at zero and the set point at its
+    /// Switches levitation on at time `time` \[s\]: the set-point filter starts at `measured_gap`
+    /// \[m\] (taken as given, no noise added), the integrator at zero and the set point at its
     /// nominal value. The next [`Self::sample`] computes the first non-zero voltage, which
     /// acts one sample later. Calling it while on restarts the transition.
     pub fn switch_on(&mut self, time: f64, measured_gap: f64) {
@@ -258,15 +258,15 @@ impl LevitationController {
         self.state.integral = 0.0;
     }
 
-    /// Changes the nominal set point w [m] (takes effect through the set-point filter; the
+    /// Changes the nominal set point w \[m\] (takes effect through the set-point filter; the
     /// zero-power loop, if running, continues from it).
     pub fn set_set_point(&mut self, set_point: f64) {
         self.nominal_set_point = set_point;
         self.state.set_point = set_point;
     }
 
-    /// One controller sample at time `t` [s] with the true gap `gap` [m] and current linkage
-    /// `current_linkage` [A] at the sensors (noise is added here). Returns the voltage [V] to
+    /// One controller sample at time `t` \[s\] with the true gap `gap` \[m\] and current linkage
+    /// `current_linkage` \[A\] at the sensors (noise is added here). Returns the voltage \[V\] to
     /// hold on [t, t + T_s): the value computed at the previous sample (module documentation).
     pub fn sample(&mut self, t: f64, gap: f64, current_linkage: f64) -> f64 {
         let s = &self.settings;

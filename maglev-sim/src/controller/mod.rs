@@ -1,7 +1,7 @@
 //! Levitation control (paper III.C, Fig. 7): one state controller with an integral element per
 //! support magnet.
 //!
-//! - [`design`]: operating point, linearised 1-DOF plant (eqs. 3 and 4) and gains by
+//! - [`design`](mod@design): operating point, linearised 1-DOF plant (eqs. 3 and 4) and gains by
 //!   eigenvalue assignment, for any [`crate::magnet::MagnetModel`], mass and operating point;
 //! - [`placement`]: Ackermann's formula and an eigenvalue solver with balancing;
 //! - [`levitation`]: the discrete controller as it runs in the simulation (5 kHz, one-sample

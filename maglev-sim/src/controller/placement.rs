@@ -2,7 +2,7 @@
 //! solver with diagonal balancing.
 //!
 //! Both work on any order n. The caller is expected to hand in a reasonably scaled system
-//! (see [`super::design`], which scales states, input and time before calling [`ackermann`]);
+//! (see [`super::design()`], which scales states, input and time before calling [`ackermann`]);
 //! [`eigenvalues`] balances its matrix itself.
 
 use nalgebra::{Complex, DMatrix, DVector};
@@ -107,7 +107,7 @@ fn fmt_complex(p: Complex<f64>) -> String {
 /// Ackermann's formula: the gain row k such that A - b k has the eigenvalues `poles`
 /// (state feedback u = -k x).
 ///
-/// k = e_n^T C^{-1} p(A), with the controllability matrix C = [b, A b, ..., A^{n-1} b] and the
+/// k = e_n^T C^{-1} p(A), with the controllability matrix C = \[b, A b, ..., A^{n-1} b\] and the
 /// desired characteristic polynomial p. Instead of inverting C, the row q^T = e_n^T C^{-1} is
 /// found by solving C^T q = e_n (LU with partial pivoting). Fails if C is numerically singular.
 pub fn ackermann(

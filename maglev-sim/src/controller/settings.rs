@@ -41,19 +41,19 @@ use super::placement;
 pub struct ZeroPowerSettings {
     /// Whether the mode is used at all (default false).
     pub enabled: bool,
-    /// k_zp [m/(A s)]; `None` (default): derived from `rate` as k_zp = rate / (d theta /
+    /// k_zp \[m/(A s)\]; `None` (default): derived from `rate` as k_zp = rate / (d theta /
     /// d delta) with the equilibrium slope of the design
     /// ([`super::design::ControllerDesign::equilibrium_slope`]).
     pub gain: Option<f64>,
-    /// Desired bandwidth of the outer loop [rad/s] when `gain` is not given (default 1 rad/s,
+    /// Desired bandwidth of the outer loop \[rad/s\] when `gain` is not given (default 1 rad/s,
     /// well below the 1/T_w = 10 rad/s of the set-point filter).
     pub rate: f64,
-    /// Time after switch-on when the mode starts [s] (default 0.5 s: after lift-off, once the
+    /// Time after switch-on when the mode starts \[s\] (default 0.5 s: after lift-off, once the
     /// set-point filter has settled, 5 T_w).
     pub delay: f64,
-    /// Lower limit of the set point w [m] (default 1.5 mm).
+    /// Lower limit of the set point w \[m\] (default 1.5 mm).
     pub min_set_point: f64,
-    /// Upper limit of the set point w [m] (default 3.5 mm).
+    /// Upper limit of the set point w \[m\] (default 3.5 mm).
     pub max_set_point: f64,
 }
 
@@ -73,30 +73,30 @@ impl Default for ZeroPowerSettings {
 /// All settings of one levitation controller (paper Fig. 7; vehicle-defaults.md).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerSettings {
-    /// Set point w [m], also the operating-point gap of the design (default 2.5 mm).
+    /// Set point w \[m\], also the operating-point gap of the design (default 2.5 mm).
     pub set_point: f64,
-    /// Closed-loop poles of the design [rad/s] (default {-60, -120, -150, -250}).
+    /// Closed-loop poles of the design \[rad/s\] (default {-60, -120, -150, -250}).
     pub poles: Vec<Complex<f64>>,
-    /// Integral time T_i [s] (default 1 s). Used by the design; the running controller takes
+    /// Integral time T_i \[s\] (default 1 s). Used by the design; the running controller takes
     /// T_i from the design's gains, so that k_r and T_i always belong together.
     pub integral_time: f64,
-    /// Time constant T_w of the P-T1 set-point filter [s] (default 0.1 s).
+    /// Time constant T_w of the P-T1 set-point filter \[s\] (default 0.1 s).
     pub filter_time: f64,
-    /// Time constant T_d of the DT1 velocity estimate [s] (default 0.5 ms).
+    /// Time constant T_d of the DT1 velocity estimate \[s\] (default 0.5 ms).
     pub derivative_time: f64,
-    /// Sampling frequency of the discrete controller [Hz] (default 5 kHz).
+    /// Sampling frequency of the discrete controller \[Hz\] (default 5 kHz).
     pub sample_frequency: f64,
-    /// Amplifier voltage limit, |u| <= this [V] (default 48 V).
+    /// Amplifier voltage limit, |u| <= this \[V\] (default 48 V).
     pub voltage_limit: f64,
-    /// Amplifier current limit, |theta / N| <= this [A] (default 8 A).
+    /// Amplifier current limit, |theta / N| <= this \[A\] (default 8 A).
     pub current_limit: f64,
-    /// Time constant of the current limiter [s] (default 1 ms): near the limit the voltage is
+    /// Time constant of the current limiter \[s\] (default 1 ms): near the limit the voltage is
     /// clamped so that the current returns to the limit within about this time (see
     /// [`super::levitation`]).
     pub current_limit_time: f64,
-    /// Gap sensor noise, standard deviation per sample [m] (default 1 um).
+    /// Gap sensor noise, standard deviation per sample \[m\] (default 1 um).
     pub gap_noise_rms: f64,
-    /// Current sensor noise, standard deviation per sample of the coil current [A] (default
+    /// Current sensor noise, standard deviation per sample of the coil current \[A\] (default
     /// 10 mA; on theta it is N times this).
     pub current_noise_rms: f64,
     /// Anti-windup of the integrator while the voltage is limited (default true).
@@ -145,7 +145,7 @@ const ZERO_POWER_FIELDS: &[&str] =
     &["enabled", "gain", "rate", "delay", "min_set_point", "max_set_point"];
 
 impl ControllerSettings {
-    /// The sampling period T_s = 1 / `sample_frequency` [s].
+    /// The sampling period T_s = 1 / `sample_frequency` \[s\].
     pub fn sample_period(&self) -> f64 {
         1.0 / self.sample_frequency
     }

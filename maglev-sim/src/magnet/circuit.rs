@@ -44,16 +44,16 @@ use codegen::input::{Document, InputError, Node};
 
 use super::OutOfRange;
 
-/// Permeability of free space mu0 [H/m].
+/// Permeability of free space mu0 \[H/m\].
 pub const MU0: f64 = 4.0e-7 * PI;
 
 /// Permeance of the two air gaps in series, `P_g(delta, eps) = 1/2 mu0 l G(delta, |eps|)` with
 /// `G = (a - |eps|)/delta + (4/pi) ln(1 + pi |eps| / (4 delta))` (vehicle-defaults.md; the
 /// bracket of the co-energy behind paper eqs. 5, 6).
 ///
-/// `a` pole width [m], `l` length [m], `delta` air gap [m] (> 0), `eps` lateral offset [m]
-/// (`|eps| <= a` for the formula to be meaningful). Returns `(P_g [H], dP_g/ddelta [H/m],
-/// dP_g/deps [H/m])`; the last is odd in `eps` and zero at `eps = 0`.
+/// `a` pole width \[m\], `l` length \[m\], `delta` air gap \[m\] (> 0), `eps` lateral offset \[m\]
+/// (`|eps| <= a` for the formula to be meaningful). Returns `(P_g \[H\], dP_g/ddelta \[H/m\],
+/// dP_g/deps \[H/m\])`; the last is odd in `eps` and zero at `eps = 0`.
 pub fn gap_permeance(a: f64, l: f64, delta: f64, eps: f64) -> (f64, f64, f64) {
     let g = GapShape::new(a, delta, eps);
     let k = 0.5 * MU0 * l;
@@ -65,17 +65,17 @@ pub fn gap_permeance(a: f64, l: f64, delta: f64, eps: f64) -> (f64, f64, f64) {
 /// of `eps` (derivatives with respect to the signed offset).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct GapShape {
-    /// G [1/1 ... m/m]: (a - e)/delta + (4/pi) ln(1 + pi e/(4 delta)), e = |eps|.
+    /// G \[1/1 ... m/m\]: (a - e)/delta + (4/pi) ln(1 + pi e/(4 delta)), e = |eps|.
     pub g: f64,
-    /// dG/ddelta [1/m].
+    /// dG/ddelta \[1/m\].
     pub g_d: f64,
-    /// dG/deps [1/m].
+    /// dG/deps \[1/m\].
     pub g_e: f64,
-    /// d2G/ddelta2 [1/m^2].
+    /// d2G/ddelta2 \[1/m^2\].
     pub g_dd: f64,
-    /// d2G/(ddelta deps) [1/m^2].
+    /// d2G/(ddelta deps) \[1/m^2\].
     pub g_de: f64,
-    /// d2G/deps2 [1/m^2].
+    /// d2G/deps2 \[1/m^2\].
     pub g_ee: f64,
 }
 
@@ -100,9 +100,9 @@ impl GapShape {
 /// polarisation `Js`. Odd, strictly increasing, concave for H > 0.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BhCurve {
-    /// Saturation polarisation Js [T].
+    /// Saturation polarisation Js \[T\].
     pub saturation_polarisation: f64,
-    /// Initial relative permeability mu_ri [-] (> 1).
+    /// Initial relative permeability mu_ri \[-\] (> 1).
     pub initial_permeability: f64,
 }
 
@@ -111,18 +111,18 @@ impl BhCurve {
         PI * MU0 * (self.initial_permeability - 1.0) / (2.0 * self.saturation_polarisation)
     }
 
-    /// Flux density B [T] at field strength `h` [A/m].
+    /// Flux density B \[T\] at field strength `h` \[A/m\].
     pub fn b(&self, h: f64) -> f64 {
         MU0 * h + 2.0 * self.saturation_polarisation / PI * (self.k() * h).atan()
     }
 
-    /// Differential permeability dB/dH [H/m] at `h` [A/m].
+    /// Differential permeability dB/dH \[H/m\] at `h` \[A/m\].
     pub fn db_dh(&self, h: f64) -> f64 {
         let kh = self.k() * h;
         MU0 + MU0 * (self.initial_permeability - 1.0) / (1.0 + kh * kh)
     }
 
-    /// Field strength H [A/m] for flux density `b` [T] (inverse of [`BhCurve::b`]), by a
+    /// Field strength H \[A/m\] for flux density `b` \[T\] (inverse of [`BhCurve::b`]), by a
     /// bracketed Newton iteration to machine precision.
     pub fn h(&self, b: f64) -> f64 {
         let t = b.abs();
@@ -171,30 +171,30 @@ fn solve_increasing(mut lo: f64, mut hi: f64, x0: f64, f: impl Fn(f64) -> (f64, 
 /// ([`Default`]). SI units.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CircuitParameters {
-    /// Pole width a (lateral) [m]; default 0.020.
+    /// Pole width a (lateral) \[m\]; default 0.020.
     pub pole_width: f64,
-    /// Pole length l (along travel) [m]; default 0.060.
+    /// Pole length l (along travel) \[m\]; default 0.060.
     pub length: f64,
-    /// Remanence Br of the permanent magnet [T]; default 1.20.
+    /// Remanence Br of the permanent magnet \[T\]; default 1.20.
     pub remanence: f64,
-    /// Relative recoil permeability mu_rec of the permanent magnet [-]; default 1.05.
+    /// Relative recoil permeability mu_rec of the permanent magnet \[-\]; default 1.05.
     pub recoil_permeability: f64,
-    /// Thickness h_m of the permanent magnet (along its magnetisation) [m]; default 0.0036.
+    /// Thickness h_m of the permanent magnet (along its magnetisation) \[m\]; default 0.0036.
     /// Its area is the pole area a l.
     pub magnet_thickness: f64,
-    /// Number of turns N of the coil [-]; default 600.
+    /// Number of turns N of the coil \[-\]; default 600.
     pub turns: f64,
-    /// Coil resistance R [ohm]; default 6.5.
+    /// Coil resistance R \[ohm\]; default 6.5.
     pub resistance: f64,
-    /// Iron path length l_core in the U-core [m]; default 0.12.
+    /// Iron path length l_core in the U-core \[m\]; default 0.12.
     pub core_length: f64,
-    /// Iron path length l_rail in the rail [m]; default 0.06.
+    /// Iron path length l_rail in the rail \[m\]; default 0.06.
     pub rail_length: f64,
-    /// Saturation polarisation Js of the B-H curve [T]; default 1.8.
+    /// Saturation polarisation Js of the B-H curve \[T\]; default 1.8.
     pub saturation_polarisation: f64,
-    /// Initial relative permeability mu_ri of the B-H curve [-]; default 2000.
+    /// Initial relative permeability mu_ri of the B-H curve \[-\]; default 2000.
     pub initial_permeability: f64,
-    /// Pole-to-pole leakage permeance per mu0 l: `P_sigma = mu0 l leakage_factor` [-];
+    /// Pole-to-pole leakage permeance per mu0 l: `P_sigma = mu0 l leakage_factor` \[-\];
     /// default 0.6.
     pub leakage_factor: f64,
     /// Whether the permanent magnet is present; `false` replaces it by ideal iron (no MMF, no
@@ -251,37 +251,37 @@ const FIELDS: [&str; 15] = [
 /// The solved state of the circuit at one (theta, delta, eps). SI units.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct CircuitSolution {
-    /// Flux Phi_S of the source branch (coil, PM, core) [Wb].
+    /// Flux Phi_S of the source branch (coil, PM, core) \[Wb\].
     pub source_flux: f64,
-    /// Flux Phi_G through the air gaps and the rail [Wb].
+    /// Flux Phi_G through the air gaps and the rail \[Wb\].
     pub gap_flux: f64,
-    /// Leakage flux Phi_sigma between the pole legs [Wb].
+    /// Leakage flux Phi_sigma between the pole legs \[Wb\].
     pub leakage_flux: f64,
-    /// Magnetic voltage V across the pole legs [A].
+    /// Magnetic voltage V across the pole legs \[A\].
     pub pole_mmf: f64,
-    /// Magnetic voltage V_g = Phi_G / P_g across the two air gaps [A].
+    /// Magnetic voltage V_g = Phi_G / P_g across the two air gaps \[A\].
     pub gap_mmf: f64,
-    /// Field strength in the core [A/m].
+    /// Field strength in the core \[A/m\].
     pub core_field: f64,
-    /// Field strength in the rail [A/m].
+    /// Field strength in the rail \[A/m\].
     pub rail_field: f64,
-    /// Gap permeance P_g(delta, eps) [H].
+    /// Gap permeance P_g(delta, eps) \[H\].
     pub gap_permeance: f64,
-    /// Flux linkage psi = N Phi_S [Wb].
+    /// Flux linkage psi = N Phi_S \[Wb\].
     pub flux_linkage: f64,
-    /// Lift force F = -1/2 V_g^2 dP_g/ddelta [N] (> 0: attracts toward the rail).
+    /// Lift force F = -1/2 V_g^2 dP_g/ddelta \[N\] (> 0: attracts toward the rail).
     pub lift_force: f64,
-    /// Guidance force 1/2 V_g^2 dP_g/deps [N] along +eps (restoring).
+    /// Guidance force 1/2 V_g^2 dP_g/deps \[N\] along +eps (restoring).
     pub guidance_force: f64,
 }
 
 impl CircuitParameters {
-    /// Pole cross-section A = a l [m^2] (also the PM's and the iron path's cross-section).
+    /// Pole cross-section A = a l \[m^2\] (also the PM's and the iron path's cross-section).
     pub fn area(&self) -> f64 {
         self.pole_width * self.length
     }
 
-    /// The MMF theta_pm = Hc h_m of the permanent magnet [A] (`Hc = Br / (mu0 mu_rec)`); zero
+    /// The MMF theta_pm = Hc h_m of the permanent magnet \[A\] (`Hc = Br / (mu0 mu_rec)`); zero
     /// with the PM switched off.
     pub fn magnet_mmf(&self) -> f64 {
         if self.permanent_magnet {
@@ -291,7 +291,7 @@ impl CircuitParameters {
         }
     }
 
-    /// The internal reluctance R_m = h_m / (mu0 mu_rec A) of the permanent magnet [1/H]; zero
+    /// The internal reluctance R_m = h_m / (mu0 mu_rec A) of the permanent magnet \[1/H\]; zero
     /// with the PM switched off.
     pub fn magnet_reluctance(&self) -> f64 {
         if self.permanent_magnet {
@@ -301,7 +301,7 @@ impl CircuitParameters {
         }
     }
 
-    /// Leakage permeance P_sigma = mu0 l leakage_factor [H]; zero with leakage switched off.
+    /// Leakage permeance P_sigma = mu0 l leakage_factor \[H\]; zero with leakage switched off.
     pub fn leakage_permeance(&self) -> f64 {
         if self.leakage {
             MU0 * self.length * self.leakage_factor
@@ -329,8 +329,8 @@ impl CircuitParameters {
         (length * h, length / (area * bh.db_dh(h)), h)
     }
 
-    /// Solves the circuit at current linkage `theta` [A], air gap `delta` [m] (> 0) and
-    /// lateral offset `eps` [m] (`|eps| < a`).
+    /// Solves the circuit at current linkage `theta` \[A\], air gap `delta` \[m\] (> 0) and
+    /// lateral offset `eps` \[m\] (`|eps| < a`).
     pub fn solve(&self, theta: f64, delta: f64, eps: f64) -> Result<CircuitSolution, OutOfRange> {
         let a = self.pole_width;
         if !theta.is_finite() {

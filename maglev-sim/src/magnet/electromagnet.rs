@@ -1,5 +1,5 @@
 //! The analytic model of a conventional electromagnet (paper section III.B.2, eqs. 5 and 6,
-//! after the paper's reference [4]); the magnet of the curve ride.
+//! after the paper's reference \[4\]); the magnet of the curve ride.
 //!
 //! # Model
 //! Co-energy of the U-core magnet with pole width `a` and length `l` over a rail offset
@@ -53,13 +53,13 @@ use super::{MagnetInput, MagnetModel, MagnetOutput, OutOfRange};
 /// The analytic electromagnet of paper eqs. 5, 6 (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Electromagnet {
-    /// Pole (yoke) width a [m]; default 0.020.
+    /// Pole (yoke) width a \[m\]; default 0.020.
     pub pole_width: f64,
-    /// Pole (yoke) length l [m]; default 0.060.
+    /// Pole (yoke) length l \[m\]; default 0.060.
     pub length: f64,
-    /// Number of turns N [-]; default 600.
+    /// Number of turns N \[-\]; default 600.
     pub turns: f64,
-    /// Coil resistance R [ohm]; default 6.5.
+    /// Coil resistance R \[ohm\]; default 6.5.
     pub resistance: f64,
 }
 
@@ -82,14 +82,14 @@ impl Electromagnet {
         }
     }
 
-    /// Co-energy W'(theta, delta, eps) [J] (`theta` [A], `delta` [m] > 0, `eps` [m],
+    /// Co-energy W'(theta, delta, eps) \[J\] (`theta` \[A\], `delta` \[m\] > 0, `eps` \[m\],
     /// `|eps| <= a`; no clamping here).
     pub fn coenergy(&self, theta: f64, delta: f64, eps: f64) -> f64 {
         0.25 * theta * theta * MU0 * self.length * GapShape::new(self.pole_width, delta, eps).g
     }
 
-    /// Current linkage theta [A] at which the lift at `eps = 0` and gap `delta` [m] equals
-    /// `force` [N] (the bias current linkage that carries a given weight):
+    /// Current linkage theta \[A\] at which the lift at `eps = 0` and gap `delta` \[m\] equals
+    /// `force` \[N\] (the bias current linkage that carries a given weight):
     /// `theta = delta sqrt(4 F / (mu0 l a))`.
     pub fn current_linkage_for(&self, force: f64, delta: f64) -> f64 {
         delta * (4.0 * force / (MU0 * self.length * self.pole_width)).sqrt()

@@ -1,10 +1,10 @@
 //! Support magnets: the force and flux-linkage models that feed the voltage equation (paper
 //! eq. 3) and the equations of motion.
 //!
-//! A model maps (current linkage theta [A], air gap delta [m], lateral offset eps [m]) to the
-//! lift force F [N] (positive: attracts the vehicle toward the rail, i.e. along body axis 3),
-//! the guidance force [N] (along body axis 2, restoring: opposite in sign to eps), the flux
-//! linkage psi [Wb] and the partial derivatives needed by eq. 3 and by the controller design.
+//! A model maps (current linkage theta \[A\], air gap delta \[m\], lateral offset eps \[m\]) to the
+//! lift force F \[N\] (positive: attracts the vehicle toward the rail, i.e. along body axis 3),
+//! the guidance force \[N\] (along body axis 2, restoring: opposite in sign to eps), the flux
+//! linkage psi \[Wb\] and the partial derivatives needed by eq. 3 and by the controller design.
 //!
 //! Models:
 //! - [`table::TableMagnet`]: the hybrid-excited support magnet (paper section III.B.1) from
@@ -26,7 +26,7 @@ pub use table::{MagnetTable, OutOfRangePolicy, TableGrid, TableInfo, TableMagnet
 
 /// The look-up table of the default hybrid magnet: the magnetic equivalent circuit with the
 /// defaults of vehicle-defaults.md ([`CircuitParameters::default`]) on the default grid
-/// ([`TableGrid::default`]: theta in [-4000, 6000] A step 100, delta in [0.5, 6.0] mm step
+/// ([`TableGrid::default`]: theta in \[-4000, 6000\] A step 100, delta in \[0.5, 6.0\] mm step
 /// 0.1 mm), out-of-range policy "clamp" (the amplifier's +-8 A = +-4800 A reaches beyond the
 /// grid's lower end).
 pub fn default_table() -> MagnetTable {
@@ -41,40 +41,40 @@ pub fn default_table() -> MagnetTable {
 /// Inputs of a magnet model.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct MagnetInput {
-    /// Current linkage theta = N i [A].
+    /// Current linkage theta = N i \[A\].
     pub current_linkage: f64,
-    /// Air gap delta [m] (conventions.md: rail underside minus working point height).
+    /// Air gap delta \[m\] (conventions.md: rail underside minus working point height).
     pub air_gap: f64,
-    /// Lateral offset eps [m] (positive toward the vehicle's left).
+    /// Lateral offset eps \[m\] (positive toward the vehicle's left).
     pub lateral_offset: f64,
 }
 
 /// Outputs of a magnet model at one input.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct MagnetOutput {
-    /// Lift force F(theta, delta, eps) [N], > 0 attracts toward the rail.
+    /// Lift force F(theta, delta, eps) \[N\], > 0 attracts toward the rail.
     pub lift_force: f64,
-    /// Guidance force f_y along body axis 2 [N], restoring (opposite in sign to eps).
+    /// Guidance force f_y along body axis 2 \[N\], restoring (opposite in sign to eps).
     pub guidance_force: f64,
-    /// Flux linkage psi [Wb].
+    /// Flux linkage psi \[Wb\].
     pub flux_linkage: f64,
-    /// dF/dtheta [N/A].
+    /// dF/dtheta \[N/A\].
     pub dforce_dcurrent_linkage: f64,
-    /// dF/ddelta [N/m].
+    /// dF/ddelta \[N/m\].
     pub dforce_dair_gap: f64,
-    /// dF/deps [N/m] (zero for models without lateral dependence of F).
+    /// dF/deps \[N/m\] (zero for models without lateral dependence of F).
     pub dforce_dlateral_offset: f64,
-    /// df_y/dtheta [N/A].
+    /// df_y/dtheta \[N/A\].
     pub dguidance_dcurrent_linkage: f64,
-    /// df_y/ddelta [N/m].
+    /// df_y/ddelta \[N/m\].
     pub dguidance_dair_gap: f64,
-    /// df_y/deps [N/m] (minus the guidance stiffness).
+    /// df_y/deps \[N/m\] (minus the guidance stiffness).
     pub dguidance_dlateral_offset: f64,
-    /// dpsi/dtheta [Wb/A].
+    /// dpsi/dtheta \[Wb/A\].
     pub dflux_dcurrent_linkage: f64,
-    /// dpsi/ddelta [Wb/m].
+    /// dpsi/ddelta \[Wb/m\].
     pub dflux_dair_gap: f64,
-    /// dpsi/deps [Wb/m] (zero for models without lateral dependence of psi).
+    /// dpsi/deps \[Wb/m\] (zero for models without lateral dependence of psi).
     pub dflux_dlateral_offset: f64,
     /// True if an input was outside the model's valid range and was clamped to it.
     pub clamped: bool,
@@ -111,6 +111,6 @@ pub trait MagnetModel: Send + Sync {
     fn evaluate(&self, input: MagnetInput) -> Result<MagnetOutput, OutOfRange>;
     /// Number of turns N of the coil.
     fn turns(&self) -> f64;
-    /// Coil resistance R [ohm].
+    /// Coil resistance R \[ohm\].
     fn resistance(&self) -> f64;
 }
