@@ -9,6 +9,8 @@
 //!                                                    geometry, else tape
 //!   "magnet": { "model": "hybrid" [, "table": "file.json" | "file.csv"] }   default table:
 //!                                                    the magnetic circuit of vehicle-defaults.md
+//!           | { "model": "hybrid", "circuit": { CircuitParameters }, "grid": { TableGrid } }
+//!                                                    (table computed from the circuit at load)
 //!           | { "model": "electromagnet" [, "pole_width", "length", "turns", "resistance"] },
 //!   "controller": { ControllerSettings fields, all optional },
 //!   "normal_force": { "law", "slope", "reference_gap" },
@@ -43,7 +45,10 @@ use maglev_dynamics::{Geometry, Load, Matrix3, Vector3};
 use crate::controller::ControllerSettings;
 use crate::drive::NormalForce;
 use crate::guideway::Guideway;
-use crate::magnet::{default_table, Electromagnet, MagnetModel, MagnetTable, TableInfo};
+use crate::magnet::{
+    default_table, CircuitParameters, Electromagnet, MagnetModel, MagnetTable, OutOfRangePolicy,
+    TableGrid, TableInfo,
+};
 use crate::stops::Stops;
 
 /// Which dynamics engine runs the rigid body.
@@ -364,8 +369,25 @@ impl Scenario {
             None => MagnetChoice::Hybrid(default_table()),
             Some(m) => match m.get("model")?.str()? {
                 "hybrid" => {
-                    m.only(&["model", "table"])?;
+                    m.only(&["model", "table", "circuit", "grid"])?;
+                    if m.has("table") && (m.has("circuit") || m.has("grid")) {
+                        return Err(m.error("give either a table file or circuit/grid, not both"));
+                    }
                     match m.get_opt("table")? {
+                        None if m.has("circuit") || m.has("grid") => {
+                            let circuit = match m.get_opt("circuit")? {
+                                Some(c) => CircuitParameters::from_node(&c)?,
+                                None => CircuitParameters::default(),
+                            };
+                            let grid = match m.get_opt("grid")? {
+                                Some(g) => TableGrid::from_node(&g)?,
+                                None => TableGrid::default(),
+                            };
+                            let table =
+                                MagnetTable::from_circuit(&circuit, &grid, OutOfRangePolicy::Clamp)
+                                    .map_err(|e| m.error(format!("magnet table: {e}")))?;
+                            MagnetChoice::Hybrid(table)
+                        }
                         None => MagnetChoice::Hybrid(default_table()),
                         Some(t) => {
                             let path = relative(&file, t.str()?);
