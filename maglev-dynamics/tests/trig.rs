@@ -33,3 +33,35 @@ fn kernel_falls_back_for_huge_and_non_finite_arguments() {
     let (s, c) = sin_cos(f64::INFINITY);
     assert!(s.is_nan() && c.is_nan());
 }
+
+/// Distance in units of the last place of `b` itself (no absolute floor near zero).
+fn relative_ulps(a: f64, b: f64) -> f64 {
+    if a == b {
+        return 0.0;
+    }
+    let m = b.abs();
+    (a - b).abs() / (f64::from_bits(m.to_bits() + 1) - m)
+}
+
+#[test]
+fn kernel_matches_std_on_random_arguments_of_every_range() {
+    // A xorshift generator: deterministic, no dependency.
+    let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    for (lo, hi) in [(0.0, 0.8), (0.7, 4.0), (4.0, 100.0), (100.0, 1e4), (1e4, 8.2e5)] {
+        let mut worst: f64 = 0.0;
+        for _ in 0..200_000 {
+            let u = (next() >> 11) as f64 / (1u64 << 53) as f64;
+            let x = if next() & 1 == 1 { -(lo + (hi - lo) * u) } else { lo + (hi - lo) * u };
+            let (s, c) = sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            worst = worst.max(relative_ulps(s, s0)).max(relative_ulps(c, c0));
+        }
+        assert!(worst <= 2.0, "worst error {worst} ulp on [{lo}, {hi}]");
+    }
+}
