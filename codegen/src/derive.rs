@@ -25,8 +25,8 @@
 use std::fmt;
 
 use crate::coef::Coef;
-use crate::diff::{partial, time_derivative};
-use crate::expr::{inertia_index, Context, Expr, Symbol};
+use crate::diff::{Partial, TimeDerivative};
+use crate::expr::{inertia_index, Context, Expander, Expr, Symbol};
 use crate::geometry::Geometry;
 use crate::simplify::small_angle;
 
@@ -154,9 +154,9 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
 
     // Kinematics of the rotation, by differentiation.
     let rotation_matrix = mat_mul(&mat_mul(&rotation(2, 5), &rotation(1, 4)), &rotation(0, 3));
-    let rotation_rate: Mat3 = std::array::from_fn(|i| {
-        std::array::from_fn(|j| time_derivative(&ctx, &rotation_matrix[i][j]))
-    });
+    let mut d_dt = TimeDerivative::new(&ctx);
+    let rotation_rate: Mat3 =
+        std::array::from_fn(|i| std::array::from_fn(|j| d_dt.of(&rotation_matrix[i][j])));
     let rt = transpose(&rotation_matrix);
     let check_orthogonal = mat_mul(&rt, &rotation_matrix);
     for (i, row) in check_orthogonal.iter().enumerate() {
@@ -174,15 +174,14 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
     let omega_b = define3(&mut ctx, "omega_b", vee(&body_spin));
     let omega_i = define3(&mut ctx, "omega_i", vee(&inertial_spin));
     // Jacobians of the angular velocities with respect to the angle rates.
-    let h_jac: Mat3 = std::array::from_fn(|k| {
-        std::array::from_fn(|j| partial(&ctx, &omega_b[k], Symbol::Rate(3 + j as u8)))
-    });
-    let g_jac: Mat3 = std::array::from_fn(|k| {
-        std::array::from_fn(|j| partial(&ctx, &omega_i[k], Symbol::Rate(3 + j as u8)))
-    });
+    let mut d_drate: [Partial; 3] =
+        std::array::from_fn(|j| Partial::new(&ctx, Symbol::Rate(3 + j as u8)));
+    let h_jac: Mat3 = std::array::from_fn(|k| std::array::from_fn(|j| d_drate[j].of(&omega_b[k])));
+    let g_jac: Mat3 = std::array::from_fn(|k| std::array::from_fn(|j| d_drate[j].of(&omega_i[k])));
     // Velocity-dependent part of the angular accelerations (omega' at Ydd = 0).
     let bias = |ctx: &Context, w: &Vec3| -> Vec3 {
-        std::array::from_fn(|k| without_accelerations(&time_derivative(ctx, &w[k])))
+        let mut d_dt = TimeDerivative::new(ctx);
+        std::array::from_fn(|k| without_accelerations(&d_dt.of(&w[k])))
     };
     let alpha_b_bias = bias(&ctx, &omega_b);
     let alpha_b_bias = define3(&mut ctx, "alpha_b_bias", alpha_b_bias);
@@ -233,9 +232,10 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
             (0..3).fold(Expr::zero(), |acc, k| acc.add(&h_jac[k][j - 3].mul(&moment_rate[k])))
         }
     });
-    let mass_matrix: [[Expr; 6]; 6] = std::array::from_fn(|i| {
-        std::array::from_fn(|j| partial(&ctx, &rows[i], Symbol::Acceleration(j as u8)))
-    });
+    let mut d_dacc: [Partial; 6] =
+        std::array::from_fn(|j| Partial::new(&ctx, Symbol::Acceleration(j as u8)));
+    let mass_matrix: [[Expr; 6]; 6] =
+        std::array::from_fn(|i| std::array::from_fn(|j| d_dacc[j].of(&rows[i])));
     let gyroscopic: [Expr; 6] = std::array::from_fn(|i| without_accelerations(&rows[i]));
 
     // Generalised forces from the virtual power of gravity and the point forces.
@@ -260,7 +260,7 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
         std::array::from_fn(|k| total_moment[k].sub(&gravity.mul(&gravity_moment[k])));
     let power = dot(&rates, &applied_force).add(&dot(&omega_b, &applied_moment));
     let generalized_forces: [Expr; 6] =
-        std::array::from_fn(|j| partial(&ctx, &power, Symbol::Rate(j as u8)));
+        std::array::from_fn(|j| Partial::new(&ctx, Symbol::Rate(j as u8)).of(&power));
 
     // Point kinematics: r + R p and r' + omega_I x (R p).
     let mut positions = Vec::with_capacity(n);
@@ -319,8 +319,9 @@ fn constant_vector(p: [f64; 3]) -> Vec3 {
 /// positions). Runs on the exact (not small-angle) result.
 pub fn check(d: &Derivation) -> Result<(), CheckFailed> {
     let ctx = &d.context;
+    let mut expander = Expander::new(ctx);
     let expanded_m: Vec<Vec<Expr>> =
-        d.mass_matrix.iter().map(|row| row.iter().map(|x| ctx.expand(x)).collect()).collect();
+        d.mass_matrix.iter().map(|row| row.iter().map(|x| expander.expand(x)).collect()).collect();
     for i in 0..6 {
         for j in 0..6 {
             let x = &expanded_m[i][j];
@@ -333,7 +334,7 @@ pub fn check(d: &Derivation) -> Result<(), CheckFailed> {
         }
     }
     for (i, k) in d.gyroscopic.iter().enumerate() {
-        let k = ctx.expand(k);
+        let k = expander.expand(k);
         if k.contains(|s| matches!(s, Symbol::Acceleration(_))) {
             return Err(CheckFailed(format!("k[{i}] depends on accelerations")));
         }
@@ -341,10 +342,11 @@ pub fn check(d: &Derivation) -> Result<(), CheckFailed> {
             return Err(CheckFailed(format!("k[{i}] is not zero at Yd = 0")));
         }
     }
+    let mut d_dt = TimeDerivative::new(ctx);
     for (p, (pos, vel)) in d.positions.iter().zip(&d.velocities).enumerate() {
         for k in 0..3 {
-            let from_derivative = ctx.expand(&time_derivative(ctx, &pos[k]));
-            if from_derivative != ctx.expand(&vel[k]) {
+            let from_derivative = expander.expand(&d_dt.of(&pos[k]));
+            if from_derivative != expander.expand(&vel[k]) {
                 return Err(CheckFailed(format!(
                     "velocity of point {p} is not the derivative of its position (axis {k})"
                 )));

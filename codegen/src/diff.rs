@@ -2,17 +2,54 @@
 //!
 //! The chain rule runs through named quantities ([`Symbol::Aux`]): their derivatives are
 //! computed from their definitions once and cached, so a derivation can name what it likes
-//! and still differentiate.
+//! and still differentiate. To differentiate many expressions, keep one [`Partial`] or
+//! [`TimeDerivative`] and its cache.
 
-use std::collections::HashMap;
-
+use crate::coef::Coef;
 use crate::expr::{Context, Expr, Monomial, Symbol};
+
+/// The derivative of one factor: zero, another expression, or (for a named quantity) the
+/// cached derivative of its definition.
+enum Factor<'e> {
+    Zero,
+    Owned(Expr),
+    Cached(&'e Expr),
+}
+
+/// Adds the terms of d(c * m)/dx to `out`, with `derivative(s)` the derivative of each
+/// symbol (the product rule: one term per factor whose derivative is not zero).
+fn product_rule<'e>(
+    m: &Monomial,
+    c: &Coef,
+    out: &mut Vec<(Monomial, Coef)>,
+    derivative: &mut impl FnMut(Symbol) -> Factor<'e>,
+) {
+    for (k, &(s, exp)) in m.0.iter().enumerate() {
+        let ds = match derivative(s) {
+            Factor::Zero => continue,
+            Factor::Owned(e) => std::borrow::Cow::Owned(e),
+            Factor::Cached(e) => std::borrow::Cow::Borrowed(e),
+        };
+        // d(s^exp * rest) = exp s^(exp-1) ds * rest
+        let mut rest = m.0.clone();
+        if exp == 1 {
+            rest.remove(k);
+        } else {
+            rest[k].1 = exp - 1;
+        }
+        let rest = Monomial(rest);
+        let scaled = c.scale(exp as i64);
+        for (dm, dc) in ds.terms() {
+            out.push((rest.mul(dm), &scaled * dc));
+        }
+    }
+}
 
 /// Partial derivatives with respect to a fixed symbol, with a cache for named quantities.
 pub struct Partial<'a> {
     context: &'a Context,
     with_respect_to: Symbol,
-    aux_cache: HashMap<u32, Expr>,
+    aux_cache: Vec<Option<Expr>>,
 }
 
 impl<'a> Partial<'a> {
@@ -21,50 +58,45 @@ impl<'a> Partial<'a> {
     /// For a coordinate q_i, sin(q_i) and cos(q_i) are differentiated too
     /// (d sin q = cos q, d cos q = -sin q).
     pub fn new(context: &'a Context, with_respect_to: Symbol) -> Partial<'a> {
-        Partial { context, with_respect_to, aux_cache: HashMap::new() }
+        Partial { context, with_respect_to, aux_cache: vec![None; context.definitions().len()] }
     }
 
-    /// Derivative of one symbol (not through names).
-    fn symbol(&mut self, s: Symbol) -> Expr {
-        let w = self.with_respect_to;
-        match s {
-            _ if s == w => Expr::int(1),
-            Symbol::Sin(q) if w == Symbol::Coordinate(q) => Expr::symbol(Symbol::Cos(q)),
-            Symbol::Cos(q) if w == Symbol::Coordinate(q) => Expr::symbol(Symbol::Sin(q)).neg(),
-            Symbol::Aux(n) => {
-                if let Some(d) = self.aux_cache.get(&n) {
-                    return d.clone();
+    /// Makes sure the derivatives of the named quantities in `e` are cached.
+    fn prepare(&mut self, e: &Expr) {
+        for s in e.symbols() {
+            if let Symbol::Aux(n) = s {
+                if self.aux_cache[n as usize].is_none() {
+                    let d = self.of(&self.context.definition(n).clone());
+                    self.aux_cache[n as usize] = Some(d);
                 }
-                let def = self.context.definition(n).clone();
-                let d = self.of(&def);
-                self.aux_cache.insert(n, d.clone());
-                d
             }
-            _ => Expr::zero(),
         }
     }
 
     /// d e / d(with_respect_to).
     pub fn of(&mut self, e: &Expr) -> Expr {
-        let mut acc = Expr::zero();
-        for (m, c) in e.terms() {
-            for (k, &(s, exp)) in m.0.iter().enumerate() {
-                let ds = self.symbol(s);
-                if ds.is_zero() {
-                    continue;
-                }
-                // d(s^exp * rest) = exp s^(exp-1) ds * rest
-                let mut rest = m.0.clone();
-                if exp == 1 {
-                    rest.remove(k);
-                } else {
-                    rest[k].1 = exp - 1;
-                }
-                let factor = Expr::from_terms(vec![(Monomial(rest), c.scale(exp as i64))]);
-                acc = acc.add(&factor.mul(&ds));
+        self.prepare(e);
+        let w = self.with_respect_to;
+        let cache = &self.aux_cache;
+        let mut derivative = |s: Symbol| match s {
+            _ if s == w => Factor::Owned(Expr::int(1)),
+            Symbol::Sin(q) if w == Symbol::Coordinate(q) => {
+                Factor::Owned(Expr::symbol(Symbol::Cos(q)))
             }
+            Symbol::Cos(q) if w == Symbol::Coordinate(q) => {
+                Factor::Owned(Expr::symbol(Symbol::Sin(q)).neg())
+            }
+            Symbol::Aux(n) => match &cache[n as usize] {
+                Some(d) if !d.is_zero() => Factor::Cached(d),
+                _ => Factor::Zero,
+            },
+            _ => Factor::Zero,
+        };
+        let mut out = Vec::new();
+        for (m, c) in e.terms() {
+            product_rule(m, c, &mut out, &mut derivative);
         }
-        acc
+        Expr::from_terms(out)
     }
 }
 
@@ -73,19 +105,63 @@ pub fn partial(context: &Context, e: &Expr, s: Symbol) -> Expr {
     Partial::new(context, s).of(e)
 }
 
+/// Total time derivatives, with a cache for named quantities.
+///
+/// d/dt = sum over coordinates of q_i' d/dq_i + q_i'' d/dq_i', computed in one pass over
+/// each expression: d q_i = q_i', d sin q_i = cos q_i q_i', d cos q_i = -sin q_i q_i',
+/// d q_i' = q_i''. Parameters and forces are constant in time (forces never need
+/// differentiating), and so are accelerations (no d/dq_i'' term).
+pub struct TimeDerivative<'a> {
+    context: &'a Context,
+    aux_cache: Vec<Option<Expr>>,
+}
+
+impl<'a> TimeDerivative<'a> {
+    /// Prepares d/dt in `context`.
+    pub fn new(context: &'a Context) -> TimeDerivative<'a> {
+        TimeDerivative { context, aux_cache: vec![None; context.definitions().len()] }
+    }
+
+    fn prepare(&mut self, e: &Expr) {
+        for s in e.symbols() {
+            if let Symbol::Aux(n) = s {
+                if self.aux_cache[n as usize].is_none() {
+                    let d = self.of(&self.context.definition(n).clone());
+                    self.aux_cache[n as usize] = Some(d);
+                }
+            }
+        }
+    }
+
+    /// d e / dt.
+    pub fn of(&mut self, e: &Expr) -> Expr {
+        self.prepare(e);
+        let cache = &self.aux_cache;
+        let product = |a: Symbol, b: Symbol| {
+            let (a, b) = if a <= b { (a, b) } else { (b, a) };
+            Expr::from_terms(vec![(Monomial(vec![(a, 1), (b, 1)]), Coef::one())])
+        };
+        let mut derivative = |s: Symbol| match s {
+            Symbol::Coordinate(q) => Factor::Owned(Expr::symbol(Symbol::Rate(q))),
+            Symbol::Sin(q) => Factor::Owned(product(Symbol::Cos(q), Symbol::Rate(q))),
+            Symbol::Cos(q) => Factor::Owned(product(Symbol::Sin(q), Symbol::Rate(q)).neg()),
+            Symbol::Rate(q) => Factor::Owned(Expr::symbol(Symbol::Acceleration(q))),
+            Symbol::Aux(n) => match &cache[n as usize] {
+                Some(d) if !d.is_zero() => Factor::Cached(d),
+                _ => Factor::Zero,
+            },
+            _ => Factor::Zero,
+        };
+        let mut out = Vec::new();
+        for (m, c) in e.terms() {
+            product_rule(m, c, &mut out, &mut derivative);
+        }
+        Expr::from_terms(out)
+    }
+}
+
 /// Total time derivative: sum over coordinates of (d e/d q_i) q_i' + (d e/d q_i') q_i''.
 /// Parameters and forces are constant in time; forces never need differentiating.
 pub fn time_derivative(context: &Context, e: &Expr) -> Expr {
-    let mut acc = Expr::zero();
-    for i in 0..6u8 {
-        let dq = partial(context, e, Symbol::Coordinate(i));
-        if !dq.is_zero() {
-            acc = acc.add(&dq.mul(&Expr::symbol(Symbol::Rate(i))));
-        }
-        let dr = partial(context, e, Symbol::Rate(i));
-        if !dr.is_zero() {
-            acc = acc.add(&dr.mul(&Expr::symbol(Symbol::Acceleration(i))));
-        }
-    }
-    acc
+    TimeDerivative::new(context).of(e)
 }

@@ -12,7 +12,6 @@
 //! name is a symbol ([`Symbol::Aux`]) whose definition is kept in the [`Context`]. Derivatives
 //! see through names by the chain rule, and [`Context::expand`] substitutes them back.
 
-use std::collections::BTreeMap;
 use std::fmt;
 
 use crate::coef::Coef;
@@ -185,14 +184,28 @@ impl Expr {
     /// Builds the canonical form of an arbitrary list of terms (duplicates are merged,
     /// zeros dropped, the trigonometric identity applied).
     pub fn from_terms(terms: Vec<(Monomial, Coef)>) -> Expr {
-        let mut map: BTreeMap<Monomial, Coef> = BTreeMap::new();
+        let mut reduced = Vec::with_capacity(terms.len());
         for (m, c) in terms {
-            crate::simplify::reduce_term(m, c, &mut |m, c| {
-                let slot = map.entry(m).or_insert_with(Coef::zero);
-                *slot = &*slot + &c;
-            });
+            if !c.is_zero() {
+                crate::simplify::reduce_term(m, c, &mut |m, c| reduced.push((m, c)));
+            }
         }
-        Expr { terms: map.into_iter().filter(|(_, c)| !c.is_zero()).collect() }
+        Expr::from_reduced_terms(reduced)
+    }
+
+    /// The canonical form of terms that are already reduced modulo the trigonometric
+    /// identity (no `Cos` with an exponent above 1), in any order, possibly repeated.
+    fn from_reduced_terms(mut terms: Vec<(Monomial, Coef)>) -> Expr {
+        terms.sort_unstable_by(|a, b| a.0.cmp(&b.0));
+        let mut out: Vec<(Monomial, Coef)> = Vec::with_capacity(terms.len());
+        for (m, c) in terms {
+            match out.last_mut() {
+                Some((last, sum)) if *last == m => *sum = &*sum + &c,
+                _ => out.push((m, c)),
+            }
+        }
+        out.retain(|(_, c)| !c.is_zero());
+        Expr { terms: out }
     }
 
     /// The terms, sorted by monomial.
@@ -277,6 +290,9 @@ impl Expr {
 
     /// Integer power, by repeated squaring.
     pub fn pow(&self, mut n: u32) -> Expr {
+        if n == 1 {
+            return self.clone();
+        }
         let mut base = self.clone();
         let mut acc = Expr::int(1);
         while n > 0 {
@@ -305,21 +321,53 @@ impl Expr {
         self.terms.iter().any(|(m, _)| m.0.iter().any(|(x, _)| pred(*x)))
     }
 
-    /// Replaces every symbol for which `f` returns `Some` by that expression.
+    /// Replaces every symbol for which `f` returns `Some` by that expression (`f` is asked
+    /// once per symbol).
     pub fn substitute(&self, f: &impl Fn(Symbol) -> Option<Expr>) -> Expr {
-        let mut acc = Expr::zero();
-        for (m, c) in &self.terms {
-            let mut term = Expr::constant(c.clone());
-            let mut kept = Monomial::one();
-            for &(s, e) in &m.0 {
-                match f(s) {
-                    Some(v) => term = term.mul(&v.pow(e)),
-                    None => kept = kept.mul(&Monomial(vec![(s, e)])),
-                }
-            }
-            acc = acc.add(&term.mul(&Expr::from_terms(vec![(kept, Coef::one())])));
+        let replacements: Vec<(Symbol, Option<Expr>)> =
+            self.symbols().into_iter().map(|s| (s, f(s))).collect();
+        if replacements.iter().all(|(_, r)| r.is_none()) {
+            return self.clone();
         }
-        acc
+        let replacement = |s: Symbol| -> Option<&Expr> {
+            let k = replacements.binary_search_by(|(x, _)| x.cmp(&s)).ok()?;
+            replacements[k].1.as_ref()
+        };
+        let mut powers: Vec<((Symbol, u32), Expr)> = Vec::new();
+        let mut out: Vec<(Monomial, Coef)> = Vec::with_capacity(self.terms.len());
+        'terms: for (m, c) in &self.terms {
+            if !m.0.iter().any(|&(s, _)| replacement(s).is_some()) {
+                out.push((m.clone(), c.clone()));
+                continue;
+            }
+            let mut kept = Vec::with_capacity(m.0.len());
+            let mut term: Option<Expr> = None;
+            for &(s, e) in &m.0 {
+                let Some(v) = replacement(s) else {
+                    kept.push((s, e));
+                    continue;
+                };
+                if v.is_zero() {
+                    continue 'terms;
+                }
+                let power = match powers.iter().find(|(k, _)| *k == (s, e)) {
+                    Some((_, p)) => p,
+                    None => {
+                        powers.push(((s, e), v.pow(e)));
+                        &powers.last().expect("just pushed").1
+                    }
+                };
+                term = Some(match term {
+                    None => power.clone(),
+                    Some(t) => t.mul(power),
+                });
+            }
+            let kept = Monomial(kept);
+            for (tm, tc) in term.expect("a factor was replaced").terms() {
+                out.push((tm.mul(&kept), tc * c));
+            }
+        }
+        Expr::from_terms(out)
     }
 
     /// Numeric value, with `value(s)` giving each symbol's value.
@@ -425,32 +473,9 @@ impl Context {
     }
 
     /// Substitutes all auxiliary symbols recursively: the fully expanded canonical form.
+    /// (To expand many expressions, an [`Expander`] shares the expanded definitions.)
     pub fn expand(&self, e: &Expr) -> Expr {
-        let mut cache: Vec<Option<Expr>> = vec![None; self.definitions.len()];
-        self.expand_cached(e, &mut cache)
-    }
-
-    fn expand_cached(&self, e: &Expr, cache: &mut Vec<Option<Expr>>) -> Expr {
-        if !e.contains(|s| matches!(s, Symbol::Aux(_))) {
-            return e.clone();
-        }
-        let mut needed: Vec<u32> = e
-            .symbols()
-            .into_iter()
-            .filter_map(|s| if let Symbol::Aux(n) = s { Some(n) } else { None })
-            .collect();
-        needed.sort();
-        for &n in &needed {
-            if cache[n as usize].is_none() {
-                let d = self.definitions[n as usize].1.clone();
-                let x = self.expand_cached(&d, cache);
-                cache[n as usize] = Some(x);
-            }
-        }
-        e.substitute(&|s| match s {
-            Symbol::Aux(n) => cache[n as usize].clone(),
-            _ => None,
-        })
+        Expander::new(self).expand(e)
     }
 
     /// Numeric value of an expression that may contain auxiliary symbols.
@@ -472,4 +497,42 @@ impl Context {
 
 fn aux_value(values: &[f64], n: u32) -> f64 {
     values[n as usize]
+}
+
+/// Expansion of many expressions in one context, with each definition expanded once.
+#[derive(Debug)]
+pub struct Expander<'a> {
+    context: &'a Context,
+    cache: Vec<Option<Expr>>,
+}
+
+impl<'a> Expander<'a> {
+    /// An expander for `context` (whose definitions must not change while it is used).
+    pub fn new(context: &'a Context) -> Expander<'a> {
+        Expander { context, cache: vec![None; context.definitions.len()] }
+    }
+
+    /// The fully expanded canonical form of `e` (see [`Context::expand`]).
+    pub fn expand(&mut self, e: &Expr) -> Expr {
+        if !e.contains(|s| matches!(s, Symbol::Aux(_))) {
+            return e.clone();
+        }
+        for s in e.symbols() {
+            if let Symbol::Aux(n) = s {
+                self.definition(n);
+            }
+        }
+        let cache = &self.cache;
+        e.substitute(&|s| match s {
+            Symbol::Aux(n) => cache[n as usize].clone(),
+            _ => None,
+        })
+    }
+
+    fn definition(&mut self, n: u32) {
+        if self.cache[n as usize].is_none() {
+            let x = self.expand(&self.context.definitions[n as usize].1);
+            self.cache[n as usize] = Some(x);
+        }
+    }
 }
