@@ -101,19 +101,23 @@ fn float(x: f64) -> TokenStream {
 fn body(program: &Program) -> (Vec<TokenStream>, Vec<TokenStream>) {
     let mut statements = Vec::new();
     let mut value: Vec<TokenStream> = Vec::with_capacity(program.instructions.len());
-    // sin and cos of one angle come from one sin_cos call.
+    // sin and cos of all angles come from one sin_cos_all call.
     let has = |s: Symbol| program.instructions.contains(&Instruction::Input(s));
+    let (mut patterns, mut angles) = (Vec::new(), Vec::new());
     for q in 0..6u8 {
         let (sin, cos) = (Symbol::Sin(q), Symbol::Cos(q));
-        let (s, c) = (input_name(sin), input_name(cos));
-        let angle = q as usize;
-        match (has(sin), has(cos)) {
-            (true, true) => statements
-                .push(quote!(let (#s, #c) = dynamics::trig::sin_cos(state.coordinates[#angle]);)),
-            (true, false) => statements.push(quote!(let #s = state.coordinates[#angle].sin();)),
-            (false, true) => statements.push(quote!(let #c = state.coordinates[#angle].cos();)),
-            (false, false) => {}
+        if !has(sin) && !has(cos) {
+            continue;
         }
+        let name = |s: Symbol| if has(s) { input_name(s) } else { format_ident!("_") };
+        let (s, c) = (name(sin), name(cos));
+        let angle = q as usize;
+        patterns.push(quote!((#s, #c)));
+        angles.push(quote!(state.coordinates[#angle]));
+    }
+    if !angles.is_empty() {
+        statements
+            .push(quote!(let [#(#patterns),*] = dynamics::trig::sin_cos_all([#(#angles),*]);));
     }
     let mut temp = 0usize;
     for ins in &program.instructions {

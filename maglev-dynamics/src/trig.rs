@@ -1,22 +1,26 @@
-//! sin and cos of one angle at once, for the generated code.
+//! sin and cos of the attitude angles, for the generated code.
 //!
 //! The equations of motion need sin and cos of the three angles at every evaluation; with
 //! the arithmetic reduced to about 300 operations by CSE, the C library's `sin_cos` became
-//! a large part of the cost. This kernel computes both with one range reduction and two
-//! short polynomials that the compiler can interleave, without a call, and stays within
-//! 2 ulp of `f64::sin_cos` (tested in `tests/trig.rs`).
+//! a large part of the cost. These kernels compute both with short polynomials that the
+//! compiler can interleave, without a call in the common case, and stay within 2 ulp of
+//! `f64::sin_cos` (1 ulp in tests, `tests/trig.rs`).
 //!
-//! Method (after fdlibm's `__kernel_sin`/`__kernel_cos`):
+//! [`sin_cos_all`] takes all the angles of one evaluation at once: when every one is at
+//! most 1/8 rad (roll, pitch and yaw of a levitating vehicle on a straight guideway), one
+//! test selects the short Taylor kernel for all of them and nothing else is inlined;
+//! otherwise an out-of-line call evaluates each with [`sin_cos`]:
 //!
-//! - |x| <= pi/4 (every attitude angle of a levitating vehicle): no reduction at all.
+//! - |x| <= 1/8: the Taylor series to x^9 and x^10 (the first omitted terms are below
+//!   2^-55 relative), evaluated in two halves to shorten the dependency chain.
+//! - |x| <= pi/4: the minimax polynomials of fdlibm's `__kernel_sin`/`__kernel_cos`
+//!   (degree 13 for sin, 14 for cos, error below 2^-58 relative), the cosine as
+//!   1 - x^2/2 + ... with the rounding error of 1 - x^2/2 added back.
 //! - otherwise, Cody-Waite reduction r + r_tail = x - k pi/2 with pi/2 split into three
 //!   parts (the first two with 33 significant bits, so that k times them is exact for
 //!   |k| < 2^20) and k rounded to the nearest integer by adding and subtracting 1.5 * 2^52
 //!   (no call to `round`, which is a library call on baseline x86-64); the rounding error of
-//!   the subtraction is kept as a tail and corrects the result to first order.
-//! - the minimax polynomials of fdlibm on |r| <= pi/4 (degree 13 for sin, 14 for cos,
-//!   error below 2^-58 relative), evaluated in two halves to shorten the dependency chain,
-//!   and the cosine as 1 - r^2/2 + ... with the rounding error of 1 - r^2/2 added back.
+//!   the subtraction is kept as a tail and corrects the fdlibm polynomials to first order.
 //!
 //! Arguments with |x| >= 2^19 pi/2 (and NaN, infinities) go to `f64::sin_cos`.
 
@@ -28,21 +32,21 @@ const LIMIT: f64 = 823549.6654744197; // 2^19 pi/2
 /// 1.5 * 2^52: adding and subtracting it rounds a double below 2^51 to an integer.
 const SHIFT: f64 = 6755399441055744.0;
 
-/// fdlibm's `__kernel_sin` coefficients (sin r = r + r^3 (S1 + r^2 S2 + ...)).
-const S1: f64 = -1.66666666666666324348e-01;
-const S2: f64 = 8.33333333332248946124e-03;
-const S3: f64 = -1.98412698298579493134e-04;
-const S4: f64 = 2.75573137070700676789e-06;
-const S5: f64 = -2.50507602534068634195e-08;
-const S6: f64 = 1.58969099521155010221e-10;
+/// fdlibm's `__kernel_sin` coefficients (shortest decimal forms of its doubles) (sin r = r + r^3 (S1 + r^2 S2 + ...)).
+const S1: f64 = -0.16666666666666632;
+const S2: f64 = 0.00833333333332249;
+const S3: f64 = -0.0001984126982985795;
+const S4: f64 = 2.7557313707070068e-06;
+const S5: f64 = -2.5050760253406863e-08;
+const S6: f64 = 1.58969099521155e-10;
 
-/// fdlibm's `__kernel_cos` coefficients (cos r = 1 - r^2/2 + r^4 (C1 + r^2 C2 + ...)).
-const C1: f64 = 4.16666666666666019037e-02;
-const C2: f64 = -1.38888888888741095749e-03;
-const C3: f64 = 2.48015872894767294178e-05;
-const C4: f64 = -2.75573143513906633035e-07;
-const C5: f64 = 2.08757232129817482790e-09;
-const C6: f64 = -1.13596475577881948265e-11;
+/// fdlibm's `__kernel_cos` coefficients (shortest decimal forms of its doubles) (cos r = 1 - r^2/2 + r^4 (C1 + r^2 C2 + ...)).
+const C1: f64 = 0.0416666666666666;
+const C2: f64 = -0.001388888888887411;
+const C3: f64 = 2.480158728947673e-05;
+const C4: f64 = -2.7557314351390663e-07;
+const C5: f64 = 2.087572321298175e-09;
+const C6: f64 = -1.1359647557788195e-11;
 
 /// The two polynomials: sin r = r + r^3 (S1 + z S2 + ... + z^5 S6), cos r = 1 - z/2 +
 /// z^2 (C1 + ... + z^5 C6) with z = r^2; returns z, r^3, the S2.. part and the C1.. part.
@@ -79,14 +83,55 @@ fn kernel_with_tail(r: f64, tail: f64) -> (f64, f64) {
     (s, c)
 }
 
+/// sin and cos of r for |r| <= 1/8: the Taylor series to r^9 and r^10.
+#[inline(always)]
+fn small_kernel(r: f64) -> (f64, f64) {
+    const T3: f64 = -1.0 / 6.0;
+    const T5: f64 = 1.0 / 120.0;
+    const T7: f64 = -1.0 / 5040.0;
+    const T9: f64 = 1.0 / 362880.0;
+    const T4: f64 = 1.0 / 24.0;
+    const T6: f64 = -1.0 / 720.0;
+    const T8: f64 = 1.0 / 40320.0;
+    const T10: f64 = -1.0 / 3628800.0;
+    let z = r * r;
+    let w = z * z;
+    let s = r + (r * z) * ((T3 + z * T5) + w * (T7 + z * T9));
+    // z/2 - z^2 (...) is far below 1, so 1 minus it is rounded once.
+    let c = 1.0 - (0.5 * z - w * ((T4 + z * T6) + w * (T8 + z * T10)));
+    (s, c)
+}
+
+/// Largest |x| for [`small_kernel`].
+const SMALL: f64 = 0.125;
+
+/// [(sin x, cos x) for each angle x] [rad]: the short kernel for all when all are small,
+/// else [`sin_cos`] for each, out of line.
+#[inline(always)]
+pub fn sin_cos_all<const N: usize>(angles: [f64; N]) -> [(f64, f64); N] {
+    if angles.iter().all(|x| x.abs() <= SMALL) {
+        angles.map(small_kernel)
+    } else {
+        sin_cos_each(angles)
+    }
+}
+
+#[inline(never)]
+fn sin_cos_each<const N: usize>(angles: [f64; N]) -> [(f64, f64); N] {
+    angles.map(sin_cos)
+}
+
 /// (sin x, cos x) [x in rad].
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
     let ax = x.abs();
+    if ax <= SMALL {
+        return small_kernel(x);
+    }
     if ax <= std::f64::consts::FRAC_PI_4 {
         return kernel(x);
     }
-    if !(ax < LIMIT) {
+    if ax >= LIMIT || ax.is_nan() {
         return x.sin_cos();
     }
     let shifted = x * std::f64::consts::FRAC_2_PI + SHIFT;

@@ -1,5 +1,5 @@
 //! The generated code's sin/cos kernel against the standard library.
-use maglev_dynamics::trig::sin_cos;
+use maglev_dynamics::trig::{sin_cos, sin_cos_all};
 
 fn ulps(a: f64, b: f64) -> f64 {
     // Distance in units of the last place of the larger magnitude (at least of 2^-53, so
@@ -53,7 +53,8 @@ fn kernel_matches_std_on_random_arguments_of_every_range() {
         state ^= state << 17;
         state
     };
-    for (lo, hi) in [(0.0, 0.8), (0.7, 4.0), (4.0, 100.0), (100.0, 1e4), (1e4, 8.2e5)] {
+    for (lo, hi) in [(0.0, 0.125), (0.1, 0.8), (0.7, 4.0), (4.0, 100.0), (100.0, 1e4), (1e4, 8.2e5)]
+    {
         let mut worst: f64 = 0.0;
         for _ in 0..200_000 {
             let u = (next() >> 11) as f64 / (1u64 << 53) as f64;
@@ -64,4 +65,25 @@ fn kernel_matches_std_on_random_arguments_of_every_range() {
         }
         assert!(worst <= 2.0, "worst error {worst} ulp on [{lo}, {hi}]");
     }
+}
+
+#[test]
+fn all_angles_at_once_equal_one_at_a_time() {
+    let cases: [[f64; 3]; 5] = [
+        [0.01, -0.02, 0.05],
+        [0.125, -0.125, 0.0],
+        [0.01, -0.02, 1.3],
+        [2.0, -7.0, 1e6],
+        [f64::NAN, 0.1, -0.1],
+    ];
+    for angles in cases {
+        let all = sin_cos_all(angles);
+        for (x, (s, c)) in angles.iter().zip(all) {
+            let (s0, c0) = sin_cos(*x);
+            assert!(s.to_bits() == s0.to_bits() || (s.is_nan() && s0.is_nan()), "sin {x}");
+            assert!(c.to_bits() == c0.to_bits() || (c.is_nan() && c0.is_nan()), "cos {x}");
+        }
+    }
+    assert_eq!(sin_cos_all([0.5]), [sin_cos(0.5)]);
+    assert_eq!(sin_cos_all::<0>([]), []);
 }
