@@ -21,7 +21,7 @@ struct Signed {
 
 /// Builds one program from many outputs, sharing all common subexpressions.
 pub struct Builder<'a> {
-    context: &'a Context,
+    context: std::borrow::Cow<'a, Context>,
     program: Program,
     index: HashMap<Instruction, u32>,
     memo: HashMap<Expr, Signed>,
@@ -31,6 +31,10 @@ pub struct Builder<'a> {
 impl<'a> Builder<'a> {
     /// A builder for expressions that may use the named quantities of `context`.
     pub fn new(context: &'a Context) -> Builder<'a> {
+        let context = match share_partial_sums(context) {
+            Some(c) => std::borrow::Cow::Owned(c),
+            None => std::borrow::Cow::Borrowed(context),
+        };
         Builder {
             context,
             program: Program::default(),
@@ -261,6 +265,75 @@ impl<'a> Builder<'a> {
         }
         acc.expect("expression is not empty")
     }
+}
+
+/// Shares partial sums between the named linear forms of a context (the resultant force and
+/// moment of the point forces, whose terms are the force components with geometry
+/// coefficients): repeatedly names the sum or difference of two symbols that occurs, up to a
+/// common factor, in the most forms (at least two), and rewrites those forms with it. Points
+/// at the same place, or symmetric ones, make many such pairs. Returns `None` if nothing is
+/// shared.
+fn share_partial_sums(context: &Context) -> Option<Context> {
+    let is_linear =
+        |e: &Expr| e.len() >= 2 && e.terms().iter().all(|(m, _)| m.0.len() == 1 && m.0[0].1 == 1);
+    let mut forms: Vec<(u32, Vec<(Symbol, Coef)>)> = context
+        .definitions()
+        .iter()
+        .enumerate()
+        .filter(|(_, (_, e))| is_linear(e))
+        .map(|(id, (_, e))| {
+            (id as u32, e.terms().iter().map(|(m, c)| (m.0[0].0, c.clone())).collect())
+        })
+        .collect();
+    if forms.len() < 2 {
+        return None;
+    }
+    let mut ctx: Option<Context> = None;
+    loop {
+        // (a, b, opposite signs) -> number of forms with c a +- c b.
+        let mut counts: HashMap<(Symbol, Symbol, bool), usize> = HashMap::new();
+        for (_, f) in &forms {
+            for i in 0..f.len() {
+                for j in i + 1..f.len() {
+                    let ((a, ca), (b, cb)) = (&f[i], &f[j]);
+                    if ca.abs() == cb.abs() {
+                        let key =
+                            ((*a).min(*b), (*a).max(*b), ca.is_negative() != cb.is_negative());
+                        *counts.entry(key).or_insert(0) += 1;
+                    }
+                }
+            }
+        }
+        let best = counts
+            .into_iter()
+            .filter(|&(_, n)| n >= 2)
+            .max_by(|x, y| x.1.cmp(&y.1).then(y.0.cmp(&x.0)))
+            .map(|(k, _)| k);
+        let Some((a, b, opposite)) = best else { break };
+        let c = ctx.get_or_insert_with(|| context.clone());
+        let sign = Coef::int(if opposite { -1 } else { 1 });
+        let id = c.definitions().len() as u32;
+        let sum = Expr::symbol(a).add(&Expr::symbol(b).scale(&sign));
+        c.define(format!("partial_sum_{id}"), sum);
+        let named = Symbol::Aux(id);
+        for (_, f) in &mut forms {
+            let i = f.iter().position(|(s, _)| *s == a);
+            let j = f.iter().position(|(s, _)| *s == b);
+            if let (Some(i), Some(j)) = (i, j) {
+                if f[j].1 == &f[i].1 * &sign {
+                    let k = f[i].1.clone();
+                    f.retain(|(s, _)| *s != a && *s != b);
+                    f.push((named, k));
+                }
+            }
+        }
+    }
+    let mut ctx = ctx?;
+    for (id, f) in forms {
+        let terms = f.into_iter().map(|(s, c)| (Monomial(vec![(s, 1)]), c)).collect();
+        ctx.redefine(id, Expr::from_terms(terms));
+    }
+    Some(ctx)
 }
 
 /// The symbol occurring in the most terms (at least two); ties go to the first in symbol
