@@ -7,11 +7,53 @@
 //! outputs (or in their named intermediates) is computed once. Sign is carried alongside a
 //! value so that `a + (-b)` becomes one subtraction and `p` and `-p` share their code.
 
-use std::collections::HashMap;
+use std::collections::HashMap as StdHashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 use crate::coef::Coef;
 use crate::expr::{Context, Expr, Monomial, Symbol};
 use crate::program::{Instruction, Output, Program};
+
+/// The multiplicative hash of rustc (FxHash): the keys here are small, trusted and hashed
+/// very often, so SipHash's protection is not needed and its cost is.
+#[derive(Default, Clone, Copy)]
+struct FxHasher(u64);
+
+impl FxHasher {
+    fn add(&mut self, word: u64) {
+        self.0 = (self.0.rotate_left(5) ^ word).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+impl Hasher for FxHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for chunk in bytes.chunks(8) {
+            let mut word = [0u8; 8];
+            word[..chunk.len()].copy_from_slice(chunk);
+            self.add(u64::from_le_bytes(word));
+        }
+    }
+    fn write_u8(&mut self, n: u8) {
+        self.add(n.into());
+    }
+    fn write_u16(&mut self, n: u16) {
+        self.add(n.into());
+    }
+    fn write_u32(&mut self, n: u32) {
+        self.add(n.into());
+    }
+    fn write_u64(&mut self, n: u64) {
+        self.add(n);
+    }
+    fn write_usize(&mut self, n: usize) {
+        self.add(n as u64);
+    }
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+type HashMap<K, V> = StdHashMap<K, V, BuildHasherDefault<FxHasher>>;
 
 #[derive(Clone, Copy, Debug)]
 struct Signed {
@@ -38,9 +80,9 @@ impl<'a> Builder<'a> {
         Builder {
             context,
             program: Program::default(),
-            index: HashMap::new(),
-            memo: HashMap::new(),
-            aux: HashMap::new(),
+            index: HashMap::default(),
+            memo: HashMap::default(),
+            aux: HashMap::default(),
         }
     }
 
@@ -205,21 +247,15 @@ impl<'a> Builder<'a> {
         }
         let result = if terms.len() == 1 {
             self.term(&terms[0].0, &terms[0].1)
-        } else if let Some(x) = most_frequent_symbol(e) {
-            let (mut quotient, mut rest) = (Vec::new(), Vec::new());
-            for (m, c) in terms {
-                match m.divide(x) {
-                    Some(q) => quotient.push((q, c.clone())),
-                    None => rest.push((m.clone(), c.clone())),
-                }
-            }
-            let q = self.expr(&Expr::from_terms(quotient));
+        } else if let Some(x) = self.best_split(e) {
+            let (quotient, rest) = split(e, x);
+            let q = self.expr(&quotient);
             let xs = self.symbol(x);
             let product = self.mul(xs, q);
             if rest.is_empty() {
                 product
             } else {
-                let r = self.expr(&Expr::from_terms(rest));
+                let r = self.expr(&rest);
                 self.add(product, r)
             }
         } else {
@@ -227,6 +263,84 @@ impl<'a> Builder<'a> {
         };
         self.memo.insert(e.clone(), result);
         result
+    }
+
+    /// The symbol to factor out of `e`: of the most frequent ones (see
+    /// [`candidate_symbols`]), the one whose factoring is estimated cheapest.
+    fn best_split(&self, e: &Expr) -> Option<Symbol> {
+        let candidates = candidate_symbols(e, SEARCH_WIDTH);
+        if candidates.len() <= 1 {
+            return candidates.first().copied();
+        }
+        let mut estimates = HashMap::default();
+        let mut best: Option<(usize, Symbol)> = None;
+        for x in candidates {
+            let (q, r) = split(e, x);
+            let cost = 1
+                + self.estimate(&q, &mut estimates, SEARCH_DEPTH)
+                + if r.is_empty() {
+                    0
+                } else {
+                    1 + self.estimate(&r, &mut estimates, SEARCH_DEPTH)
+                };
+            if best.is_none_or(|(c, _)| cost < c) {
+                best = Some((cost, x));
+            }
+        }
+        best.map(|(_, x)| x)
+    }
+
+    /// Estimated number of new operations to compute `e` (what the program already has is
+    /// free; shared subexpressions within `e` are not noticed).
+    fn estimate(&self, e: &Expr, estimates: &mut HashMap<Expr, usize>, depth: u32) -> usize {
+        let terms = e.terms();
+        if terms.is_empty() {
+            return 0;
+        }
+        if terms[0].1.is_negative() {
+            return self.estimate(&e.neg(), estimates, depth);
+        }
+        if self.memo.contains_key(e) {
+            return 0;
+        }
+        if let Some(&c) = estimates.get(e) {
+            return c;
+        }
+        let cost = if terms.len() == 1 {
+            let (m, c) = &terms[0];
+            (m.degree() as usize).saturating_sub(1)
+                + usize::from(!c.abs().is_one() && m.degree() > 0)
+        } else {
+            let width = if depth > 0 { SEARCH_WIDTH } else { 1 };
+            let candidates = candidate_symbols(e, width);
+            if candidates.is_empty() {
+                // A sum of unrelated terms.
+                terms.len() - 1
+                    + terms
+                        .iter()
+                        .map(|(m, c)| {
+                            (m.degree() as usize).saturating_sub(1)
+                                + usize::from(!c.abs().is_one() && m.degree() > 0)
+                        })
+                        .sum::<usize>()
+            } else {
+                candidates
+                    .into_iter()
+                    .map(|x| {
+                        let (q, r) = split(e, x);
+                        1 + self.estimate(&q, estimates, depth.saturating_sub(1))
+                            + if r.is_empty() {
+                                0
+                            } else {
+                                1 + self.estimate(&r, estimates, depth.saturating_sub(1))
+                            }
+                    })
+                    .min()
+                    .expect("candidates are not empty")
+            }
+        };
+        estimates.insert(e.clone(), cost);
+        cost
     }
 
     /// A sum of terms with no symbol in common: terms whose coefficients agree in magnitude
@@ -276,7 +390,7 @@ impl<'a> Builder<'a> {
 fn share_partial_sums(context: &Context) -> Option<Context> {
     let is_linear =
         |e: &Expr| e.len() >= 2 && e.terms().iter().all(|(m, _)| m.0.len() == 1 && m.0[0].1 == 1);
-    let mut forms: Vec<(u32, Vec<(Symbol, Coef)>)> = context
+    let forms: Vec<(u32, Vec<(Symbol, Coef)>)> = context
         .definitions()
         .iter()
         .enumerate()
@@ -288,34 +402,50 @@ fn share_partial_sums(context: &Context) -> Option<Context> {
     if forms.len() < 2 {
         return None;
     }
+    // Symbols by dense index, so that pairs can be counted in a table.
+    let mut symbols: Vec<Symbol> =
+        forms.iter().flat_map(|(_, f)| f.iter().map(|(s, _)| *s)).collect();
+    symbols.sort();
+    symbols.dedup();
+    let index_of = |symbols: &[Symbol], s: Symbol| symbols.binary_search(&s).expect("known");
+    let mut forms: Vec<(u32, Vec<(usize, Coef)>)> = forms
+        .into_iter()
+        .map(|(id, f)| (id, f.into_iter().map(|(s, c)| (index_of(&symbols, s), c)).collect()))
+        .collect();
     let mut ctx: Option<Context> = None;
     loop {
-        // (a, b, opposite signs) -> number of forms with c a +- c b.
-        let mut counts: HashMap<(Symbol, Symbol, bool), usize> = HashMap::new();
+        // counts[(a * n + b) * 2 + opposite]: forms with c x_a +- c x_b, for a < b.
+        let n = symbols.len();
+        let mut counts = vec![0u32; n * n * 2];
         for (_, f) in &forms {
             for i in 0..f.len() {
                 for j in i + 1..f.len() {
                     let ((a, ca), (b, cb)) = (&f[i], &f[j]);
                     if ca.abs() == cb.abs() {
-                        let key =
-                            ((*a).min(*b), (*a).max(*b), ca.is_negative() != cb.is_negative());
-                        *counts.entry(key).or_insert(0) += 1;
+                        let (a, b) = ((*a).min(*b), (*a).max(*b));
+                        counts[(a * n + b) * 2
+                            + usize::from(ca.is_negative() != cb.is_negative())] += 1;
                     }
                 }
             }
         }
-        let best = counts
-            .into_iter()
-            .filter(|&(_, n)| n >= 2)
-            .max_by(|x, y| x.1.cmp(&y.1).then(y.0.cmp(&x.0)))
-            .map(|(k, _)| k);
-        let Some((a, b, opposite)) = best else { break };
+        // The most frequent pair; ties go to the first (in symbol order, sum before
+        // difference), which keeps the output deterministic.
+        let mut best: Option<(usize, u32)> = None;
+        for (k, &count) in counts.iter().enumerate() {
+            if count >= 2 && best.is_none_or(|(_, c)| count > c) {
+                best = Some((k, count));
+            }
+        }
+        let Some((k, _)) = best else { break };
+        let (a, b, opposite) = (k / 2 / n, k / 2 % n, k % 2 == 1);
         let c = ctx.get_or_insert_with(|| context.clone());
         let sign = Coef::int(if opposite { -1 } else { 1 });
         let id = c.definitions().len() as u32;
-        let sum = Expr::symbol(a).add(&Expr::symbol(b).scale(&sign));
+        let sum = Expr::symbol(symbols[a]).add(&Expr::symbol(symbols[b]).scale(&sign));
         c.define(format!("partial_sum_{id}"), sum);
-        let named = Symbol::Aux(id);
+        let named = symbols.len();
+        symbols.push(Symbol::Aux(id));
         for (_, f) in &mut forms {
             let i = f.iter().position(|(s, _)| *s == a);
             let j = f.iter().position(|(s, _)| *s == b);
@@ -330,26 +460,41 @@ fn share_partial_sums(context: &Context) -> Option<Context> {
     }
     let mut ctx = ctx?;
     for (id, f) in forms {
-        let terms = f.into_iter().map(|(s, c)| (Monomial(vec![(s, 1)]), c)).collect();
+        let terms = f.into_iter().map(|(s, c)| (Monomial(vec![(symbols[s], 1)]), c)).collect();
         ctx.redefine(id, Expr::from_terms(terms));
     }
     Some(ctx)
 }
 
-/// The symbol occurring in the most terms (at least two); ties go to the first in symbol
-/// order, which keeps the output deterministic.
-fn most_frequent_symbol(e: &Expr) -> Option<Symbol> {
-    let mut counts: HashMap<Symbol, usize> = HashMap::new();
+/// How many candidate symbols the factoring compares at each step.
+const SEARCH_WIDTH: usize = 4;
+/// How many levels below a decision the estimate still compares candidates.
+const SEARCH_DEPTH: u32 = 0;
+
+/// Up to `width` symbols occurring in the most terms (at least two), most frequent first;
+/// ties go to the first in symbol order, which keeps the output deterministic.
+fn candidate_symbols(e: &Expr, width: usize) -> Vec<Symbol> {
+    let mut counts: HashMap<Symbol, usize> = HashMap::default();
     for (m, _) in e.terms() {
         for &(s, _) in &m.0 {
             *counts.entry(s).or_insert(0) += 1;
         }
     }
-    counts
-        .into_iter()
-        .filter(|&(_, n)| n >= 2)
-        .max_by(|a, b| a.1.cmp(&b.1).then(b.0.cmp(&a.0)))
-        .map(|(s, _)| s)
+    let mut counts: Vec<(Symbol, usize)> = counts.into_iter().filter(|&(_, n)| n >= 2).collect();
+    counts.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+    counts.into_iter().take(width).map(|(s, _)| s).collect()
+}
+
+/// e = x * quotient + rest, with no `x` in `rest`.
+fn split(e: &Expr, x: Symbol) -> (Expr, Expr) {
+    let (mut quotient, mut rest) = (Vec::new(), Vec::new());
+    for (m, c) in e.terms() {
+        match m.divide(x) {
+            Some(q) => quotient.push((q, c.clone())),
+            None => rest.push((m.clone(), c.clone())),
+        }
+    }
+    (Expr::from_terms(quotient), Expr::from_terms(rest))
 }
 
 fn operands(ins: &Instruction) -> Vec<u32> {
