@@ -1,8 +1,10 @@
 //! Emission: a vehicle's straight-line programs as a Rust module implementing
 //! `maglev_dynamics::VehicleDynamics`.
 //!
-//! Tokens are built with `quote`, parsed back with `syn` (so that malformed code is caught
-//! here, not in a user's build) and formatted with `prettyplease`.
+//! The module's frame is built with `quote` and parsed with `syn` (so that malformed code is
+//! caught here, not in a user's build); the two function bodies, nearly all of the code, are
+//! built directly as `syn` syntax trees, which cannot be malformed. The file is formatted
+//! with `prettyplease`.
 
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
@@ -59,30 +61,208 @@ fn input_name(s: Symbol) -> Ident {
     Ident::new(&name, Span::call_site())
 }
 
-fn input_source(s: Symbol) -> TokenStream {
+/// Builders for the few kinds of syntax tree that the function bodies consist of. The
+/// bodies are most of the module, and building their trees directly instead of quoting and
+/// parsing tokens makes emission several times faster; the printed code is the same.
+mod ast {
+    use proc_macro2::{Ident, Literal, Span};
+    use syn::punctuated::Punctuated;
+    use syn::{BinOp, Expr, Local, LocalInit, Member, Pat, PatIdent, Path, Stmt, UnOp};
+
+    fn span() -> Span {
+        Span::call_site()
+    }
+
+    pub fn ident(name: &str) -> Ident {
+        Ident::new(name, span())
+    }
+
+    pub fn path(segments: &[&str]) -> Expr {
+        let mut p = Path { leading_colon: None, segments: Punctuated::new() };
+        for s in segments {
+            p.segments.push(syn::PathSegment::from(ident(s)));
+        }
+        Expr::Path(syn::ExprPath { attrs: Vec::new(), qself: None, path: p })
+    }
+
+    pub fn var(id: &Ident) -> Expr {
+        Expr::Path(syn::ExprPath { attrs: Vec::new(), qself: None, path: Path::from(id.clone()) })
+    }
+
+    /// A float literal; negative numbers in parentheses, as `(-0.5)`.
+    pub fn float(x: f64) -> Expr {
+        let lit = Expr::Lit(syn::ExprLit {
+            attrs: Vec::new(),
+            lit: syn::Lit::Float(syn::LitFloat::from(Literal::f64_unsuffixed(x.abs()))),
+        });
+        if x.is_sign_negative() {
+            paren(neg(lit))
+        } else {
+            lit
+        }
+    }
+
+    /// A `usize` literal, as `3usize`.
+    pub fn index_literal(i: usize) -> Expr {
+        Expr::Lit(syn::ExprLit {
+            attrs: Vec::new(),
+            lit: syn::Lit::Int(syn::LitInt::from(Literal::usize_suffixed(i))),
+        })
+    }
+
+    fn paren(e: Expr) -> Expr {
+        Expr::Paren(syn::ExprParen {
+            attrs: Vec::new(),
+            paren_token: Default::default(),
+            expr: Box::new(e),
+        })
+    }
+
+    pub fn neg(e: Expr) -> Expr {
+        Expr::Unary(syn::ExprUnary {
+            attrs: Vec::new(),
+            op: UnOp::Neg(Default::default()),
+            expr: Box::new(e),
+        })
+    }
+
+    pub fn binary(left: Expr, op: BinOp, right: Expr) -> Expr {
+        Expr::Binary(syn::ExprBinary {
+            attrs: Vec::new(),
+            left: Box::new(left),
+            op,
+            right: Box::new(right),
+        })
+    }
+
+    /// `base.name`.
+    pub fn field(base: Expr, name: &str) -> Expr {
+        Expr::Field(syn::ExprField {
+            attrs: Vec::new(),
+            base: Box::new(base),
+            dot_token: Default::default(),
+            member: Member::Named(ident(name)),
+        })
+    }
+
+    /// `base[i]`.
+    pub fn index(base: Expr, i: Expr) -> Expr {
+        Expr::Index(syn::ExprIndex {
+            attrs: Vec::new(),
+            expr: Box::new(base),
+            bracket_token: Default::default(),
+            index: Box::new(i),
+        })
+    }
+
+    /// `base[(i, j)]`.
+    pub fn index2(base: Expr, i: usize, j: usize) -> Expr {
+        let mut elems = Punctuated::new();
+        elems.push(index_literal(i));
+        elems.push(index_literal(j));
+        let pair = Expr::Tuple(syn::ExprTuple {
+            attrs: Vec::new(),
+            paren_token: Default::default(),
+            elems,
+        });
+        index(base, pair)
+    }
+
+    /// `f([args, ...])`.
+    pub fn call_with_array(f: Expr, args: Vec<Expr>) -> Expr {
+        let array = Expr::Array(syn::ExprArray {
+            attrs: Vec::new(),
+            bracket_token: Default::default(),
+            elems: args.into_iter().collect(),
+        });
+        Expr::Call(syn::ExprCall {
+            attrs: Vec::new(),
+            func: Box::new(f),
+            paren_token: Default::default(),
+            args: std::iter::once(array).collect(),
+        })
+    }
+
+    pub fn pat_ident(id: Ident) -> Pat {
+        if id == "_" {
+            return Pat::Wild(syn::PatWild {
+                attrs: Vec::new(),
+                underscore_token: Default::default(),
+            });
+        }
+        Pat::Ident(PatIdent {
+            attrs: Vec::new(),
+            by_ref: None,
+            mutability: None,
+            ident: id,
+            subpat: None,
+        })
+    }
+
+    /// `[(a, b), ...]`.
+    pub fn pat_pairs(pairs: Vec<(Ident, Ident)>) -> Pat {
+        let elems = pairs
+            .into_iter()
+            .map(|(a, b)| {
+                let mut elems = Punctuated::new();
+                elems.push(pat_ident(a));
+                elems.push(pat_ident(b));
+                Pat::Tuple(syn::PatTuple {
+                    attrs: Vec::new(),
+                    paren_token: Default::default(),
+                    elems,
+                })
+            })
+            .collect();
+        Pat::Slice(syn::PatSlice { attrs: Vec::new(), bracket_token: Default::default(), elems })
+    }
+
+    /// `let pat = value;`.
+    pub fn let_stmt(pat: Pat, value: Expr) -> Stmt {
+        Stmt::Local(Local {
+            attrs: Vec::new(),
+            let_token: Default::default(),
+            pat,
+            init: Some(LocalInit {
+                eq_token: Default::default(),
+                expr: Box::new(value),
+                diverge: None,
+            }),
+            semi_token: Default::default(),
+        })
+    }
+
+    /// `place = value;`.
+    pub fn assign(place: Expr, value: Expr) -> Stmt {
+        Stmt::Expr(
+            Expr::Assign(syn::ExprAssign {
+                attrs: Vec::new(),
+                left: Box::new(place),
+                eq_token: Default::default(),
+                right: Box::new(value),
+            }),
+            Some(Default::default()),
+        )
+    }
+}
+
+fn input_source(s: Symbol) -> syn::Expr {
+    use ast::{field, index, index2, index_literal, path};
+    let state = |name: &str| field(path(&["state"]), name);
+    let parameters = |name: &str| field(path(&["parameters"]), name);
     match s {
-        Symbol::Coordinate(i) => {
-            let i = i as usize;
-            quote!(state.coordinates[#i])
-        }
-        Symbol::Rate(i) => {
-            let i = i as usize;
-            quote!(state.rates[#i])
-        }
-        Symbol::Mass => quote!(parameters.mass),
-        Symbol::FirstMoment(i) => {
-            let i = i as usize;
-            quote!(parameters.first_moment[#i])
-        }
+        Symbol::Coordinate(i) => index(state("coordinates"), index_literal(i as usize)),
+        Symbol::Rate(i) => index(state("rates"), index_literal(i as usize)),
+        Symbol::Mass => parameters("mass"),
+        Symbol::FirstMoment(i) => index(parameters("first_moment"), index_literal(i as usize)),
         Symbol::Inertia(k) => {
             let (i, j) = [(0usize, 0usize), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)][k as usize];
-            quote!(parameters.inertia[(#i, #j)])
+            index2(parameters("inertia"), i, j)
         }
         Symbol::Force(p, a) => {
-            let (p, a) = (p as usize, a as usize);
-            quote!(forces[#p][#a])
+            index(index(path(&["forces"]), index_literal(p as usize)), index_literal(a as usize))
         }
-        Symbol::Gravity => quote!(g0),
+        Symbol::Gravity => path(&["g0"]),
         other => panic!("symbol {other} is not an input of the generated code"),
     }
 }
@@ -96,11 +276,11 @@ fn float(x: f64) -> TokenStream {
     }
 }
 
-/// Statements computing a program's instructions; returns the statements and a function
-/// giving the token expression for any instruction's value.
-fn body(program: &Program) -> (Vec<TokenStream>, Vec<TokenStream>) {
+/// Statements computing a program's instructions; returns the statements and the
+/// expression for each instruction's value.
+fn body(program: &Program) -> (Vec<syn::Stmt>, Vec<syn::Expr>) {
     let mut statements = Vec::new();
-    let mut value: Vec<TokenStream> = Vec::with_capacity(program.instructions.len());
+    let mut value: Vec<syn::Expr> = Vec::with_capacity(program.instructions.len());
     // sin and cos of all angles come from one sin_cos_all call.
     let has = |s: Symbol| program.instructions.contains(&Instruction::Input(s));
     let (mut patterns, mut angles) = (Vec::new(), Vec::new());
@@ -109,86 +289,95 @@ fn body(program: &Program) -> (Vec<TokenStream>, Vec<TokenStream>) {
         if !has(sin) && !has(cos) {
             continue;
         }
-        let name = |s: Symbol| if has(s) { input_name(s) } else { format_ident!("_") };
-        let (s, c) = (name(sin), name(cos));
-        let angle = q as usize;
-        patterns.push(quote!((#s, #c)));
-        angles.push(quote!(state.coordinates[#angle]));
+        let name = |s: Symbol| if has(s) { input_name(s) } else { ast::ident("_") };
+        patterns.push((name(sin), name(cos)));
+        angles.push(input_source(Symbol::Coordinate(q)));
     }
     if !angles.is_empty() {
-        statements
-            .push(quote!(let [#(#patterns),*] = dynamics::trig::sin_cos_all([#(#angles),*]);));
+        let call = ast::call_with_array(ast::path(&["dynamics", "trig", "sin_cos_all"]), angles);
+        statements.push(ast::let_stmt(ast::pat_pairs(patterns), call));
     }
     let mut temp = 0usize;
     for ins in &program.instructions {
         let v = |n: &u32| value[*n as usize].clone();
-        let tokens = match ins {
-            Instruction::Input(s @ (Symbol::Sin(_) | Symbol::Cos(_))) => {
-                let id = input_name(*s);
-                quote!(#id)
-            }
+        let expr = match ins {
+            Instruction::Input(s @ (Symbol::Sin(_) | Symbol::Cos(_))) => ast::var(&input_name(*s)),
             Instruction::Input(s) => {
                 let id = input_name(*s);
-                let src = input_source(*s);
-                statements.push(quote!(let #id = #src;));
-                quote!(#id)
+                statements.push(ast::let_stmt(ast::pat_ident(id.clone()), input_source(*s)));
+                ast::var(&id)
             }
-            Instruction::Constant(bits) => float(f64::from_bits(*bits)),
+            Instruction::Constant(bits) => ast::float(f64::from_bits(*bits)),
             op => {
                 let rhs = match op {
                     Instruction::Add(a, b) => {
-                        let (a, b) = (v(a), v(b));
-                        quote!(#a + #b)
+                        ast::binary(v(a), syn::BinOp::Add(Default::default()), v(b))
                     }
                     Instruction::Sub(a, b) => {
-                        let (a, b) = (v(a), v(b));
-                        quote!(#a - #b)
+                        ast::binary(v(a), syn::BinOp::Sub(Default::default()), v(b))
                     }
                     Instruction::Mul(a, b) => {
-                        let (a, b) = (v(a), v(b));
-                        quote!(#a * #b)
+                        ast::binary(v(a), syn::BinOp::Mul(Default::default()), v(b))
                     }
-                    Instruction::Neg(a) => {
-                        let a = v(a);
-                        quote!(-#a)
-                    }
+                    Instruction::Neg(a) => ast::neg(v(a)),
                     _ => unreachable!(),
                 };
                 let id = format_ident!("t{}", temp);
                 temp += 1;
-                statements.push(quote!(let #id = #rhs;));
-                quote!(#id)
+                statements.push(ast::let_stmt(ast::pat_ident(id.clone()), rhs));
+                ast::var(&id)
             }
         };
-        value.push(tokens);
+        value.push(expr);
     }
     (statements, value)
 }
 
-fn equations_fn(program: &Program, n_points: usize) -> TokenStream {
+/// The statements of `equations` after its length check.
+fn equations_body(program: &Program) -> Vec<syn::Stmt> {
+    use ast::{assign, field, index, index2, index_literal, path};
     let (mut statements, value) = body(program);
-    for &(out, n) in &program.outputs {
+    let out = |name: &str| field(path(&["out"]), name);
+    for &(o, n) in &program.outputs {
         let v = &value[n as usize];
-        statements.push(match out {
+        match o {
             Output::MassMatrix(i, j) => {
                 let (i, j) = (i as usize, j as usize);
-                if i == j {
-                    quote!(out.mass_matrix[(#i, #j)] = #v;)
-                } else {
-                    quote!(out.mass_matrix[(#i, #j)] = #v; out.mass_matrix[(#j, #i)] = #v;)
+                statements.push(assign(index2(out("mass_matrix"), i, j), v.clone()));
+                if i != j {
+                    statements.push(assign(index2(out("mass_matrix"), j, i), v.clone()));
                 }
             }
-            Output::Gyroscopic(i) => {
-                let i = i as usize;
-                quote!(out.gyroscopic[#i] = #v;)
-            }
-            Output::GeneralizedForce(i) => {
-                let i = i as usize;
-                quote!(out.generalized_forces[#i] = #v;)
-            }
+            Output::Gyroscopic(i) => statements
+                .push(assign(index(out("gyroscopic"), index_literal(i as usize)), v.clone())),
+            Output::GeneralizedForce(i) => statements.push(assign(
+                index(out("generalized_forces"), index_literal(i as usize)),
+                v.clone(),
+            )),
             _ => panic!("kinematic output in the equations program"),
-        });
+        }
     }
+    statements
+}
+
+/// The statements of `point_kinematics` after its length check.
+fn kinematics_body(program: &Program) -> Vec<syn::Stmt> {
+    use ast::{assign, field, index, index_literal, path};
+    let (mut statements, value) = body(program);
+    for &(o, n) in &program.outputs {
+        let v = &value[n as usize];
+        let (p, k, name) = match o {
+            Output::Position(p, k) => (p, k, "position"),
+            Output::Velocity(p, k) => (p, k, "velocity"),
+            _ => panic!("dynamic output in the kinematics program"),
+        };
+        let point = index(path(&["out"]), index_literal(p as usize));
+        statements.push(assign(index(field(point, name), index_literal(k as usize)), v.clone()));
+    }
+    statements
+}
+
+fn equations_fn(n_points: usize) -> TokenStream {
     quote! {
         #[allow(unused_variables, clippy::all)]
         fn equations(
@@ -200,34 +389,34 @@ fn equations_fn(program: &Program, n_points: usize) -> TokenStream {
             out: &mut dynamics::Equations,
         ) {
             assert_eq!(forces.len(), #n_points, "one force per point of the geometry");
-            #(#statements)*
         }
     }
 }
 
-fn kinematics_fn(program: &Program, n_points: usize) -> TokenStream {
-    let (mut statements, value) = body(program);
-    for &(out, n) in &program.outputs {
-        let v = &value[n as usize];
-        statements.push(match out {
-            Output::Position(p, k) => {
-                let (p, k) = (p as usize, k as usize);
-                quote!(out[#p].position[#k] = #v;)
-            }
-            Output::Velocity(p, k) => {
-                let (p, k) = (p as usize, k as usize);
-                quote!(out[#p].velocity[#k] = #v;)
-            }
-            _ => panic!("dynamic output in the kinematics program"),
-        });
-    }
+fn kinematics_fn(n_points: usize) -> TokenStream {
     quote! {
         #[allow(unused_variables, clippy::all)]
         fn point_kinematics(&self, state: &dynamics::State, out: &mut [dynamics::PointKinematics]) {
             assert_eq!(out.len(), #n_points, "one output per point of the geometry");
-            #(#statements)*
         }
     }
+}
+
+/// Appends `statements` to the body of method `name` of the trait impl in `file`.
+fn extend_method(file: &mut syn::File, name: &str, statements: Vec<syn::Stmt>) {
+    for item in &mut file.items {
+        if let syn::Item::Impl(imp) = item {
+            for member in &mut imp.items {
+                if let syn::ImplItem::Fn(f) = member {
+                    if f.sig.ident == name {
+                        f.block.stmts.extend(statements);
+                        return;
+                    }
+                }
+            }
+        }
+    }
+    panic!("method {name} not in the emitted module");
 }
 
 /// Emits the Rust module for a geometry's programs, formatted.
@@ -259,8 +448,8 @@ pub fn emit(
             dynamics::Point { name: #pname.to_string(), kind: dynamics::PointKind::#kind, position: [#x, #y, #z] }
         }
     });
-    let equations = equations_fn(&programs.equations, n);
-    let kinematics = kinematics_fn(&programs.kinematics, n);
+    let equations = equations_fn(n);
+    let kinematics = kinematics_fn(n);
     let counts = programs.equations.counts();
     let doc = format!(
         " Dynamics of geometry `{name}` ({n} points{}), generated by maglev-codegen: \
@@ -320,6 +509,8 @@ pub fn emit(
             #kinematics
         }
     };
-    let file: syn::File = syn::parse2(tokens).map_err(|e| EmitError(e.to_string()))?;
+    let mut file: syn::File = syn::parse2(tokens).map_err(|e| EmitError(e.to_string()))?;
+    extend_method(&mut file, "equations", equations_body(&programs.equations));
+    extend_method(&mut file, "point_kinematics", kinematics_body(&programs.kinematics));
     Ok(prettyplease::unparse(&file))
 }
