@@ -95,36 +95,14 @@ impl<'a> Builder<'a> {
 
     /// The finished program, without instructions that no output needs.
     pub fn finish(self) -> Program {
-        let Program { mut instructions, mut outputs } = self.program;
-        fold_output_negations(&mut instructions, &mut outputs);
-        let mut live = vec![false; instructions.len()];
-        for &(_, n) in &outputs {
-            live[n as usize] = true;
-        }
-        for i in (0..instructions.len()).rev() {
-            if live[i] {
-                for operand in operands(&instructions[i]) {
-                    live[operand as usize] = true;
-                }
-            }
-        }
-        let mut renumber = vec![u32::MAX; instructions.len()];
-        let mut kept = Vec::with_capacity(instructions.len());
-        for (i, ins) in instructions.into_iter().enumerate() {
-            if live[i] {
-                renumber[i] = kept.len() as u32;
-                let r = |n: u32| renumber[n as usize];
-                kept.push(match ins {
-                    Instruction::Add(a, b) => Instruction::Add(r(a), r(b)),
-                    Instruction::Sub(a, b) => Instruction::Sub(r(a), r(b)),
-                    Instruction::Mul(a, b) => Instruction::Mul(r(a), r(b)),
-                    Instruction::Neg(a) => Instruction::Neg(r(a)),
-                    other => other,
-                });
-            }
-        }
-        let outputs = outputs.into_iter().map(|(o, n)| (o, renumber[n as usize])).collect();
-        Program { instructions: kept, outputs }
+        finished(self.program)
+    }
+
+    /// The program of the outputs added so far, as [`Builder::finish`] would give it; more
+    /// outputs can still be added. (A builder is deterministic, so this is the program that
+    /// a builder given only these outputs would produce.)
+    pub fn snapshot(&self) -> Program {
+        finished(self.program.clone())
     }
 
     fn push(&mut self, ins: Instruction) -> u32 {
@@ -379,6 +357,41 @@ impl<'a> Builder<'a> {
         }
         acc.expect("expression is not empty")
     }
+}
+
+/// A builder's program without the instructions that no output needs, with output
+/// negations folded where possible.
+fn finished(program: Program) -> Program {
+    let Program { mut instructions, mut outputs } = program;
+    fold_output_negations(&mut instructions, &mut outputs);
+    let mut live = vec![false; instructions.len()];
+    for &(_, n) in &outputs {
+        live[n as usize] = true;
+    }
+    for i in (0..instructions.len()).rev() {
+        if live[i] {
+            for operand in operands(&instructions[i]) {
+                live[operand as usize] = true;
+            }
+        }
+    }
+    let mut renumber = vec![u32::MAX; instructions.len()];
+    let mut kept = Vec::with_capacity(instructions.len());
+    for (i, ins) in instructions.into_iter().enumerate() {
+        if live[i] {
+            renumber[i] = kept.len() as u32;
+            let r = |n: u32| renumber[n as usize];
+            kept.push(match ins {
+                Instruction::Add(a, b) => Instruction::Add(r(a), r(b)),
+                Instruction::Sub(a, b) => Instruction::Sub(r(a), r(b)),
+                Instruction::Mul(a, b) => Instruction::Mul(r(a), r(b)),
+                Instruction::Neg(a) => Instruction::Neg(r(a)),
+                other => other,
+            });
+        }
+    }
+    let outputs = outputs.into_iter().map(|(o, n)| (o, renumber[n as usize])).collect();
+    Program { instructions: kept, outputs }
 }
 
 /// Shares partial sums between the named linear forms of a context (the resultant force and

@@ -40,6 +40,12 @@ impl Selection {
 /// Builds one program for the selected outputs of a derivation, with shared subexpressions.
 pub fn program(d: &Derivation, selection: Selection) -> Program {
     let mut b = Builder::new(&d.context);
+    add_outputs(&mut b, d, selection);
+    b.finish()
+}
+
+/// Adds the selected outputs, in the order M (upper triangle), k, g, kinematics.
+fn add_outputs(b: &mut Builder, d: &Derivation, selection: Selection) {
     if selection.mass_matrix {
         for i in 0..6 {
             for j in i..6 {
@@ -67,7 +73,6 @@ pub fn program(d: &Derivation, selection: Selection) -> Program {
             }
         }
     }
-    b.finish()
 }
 
 /// The two programs of a vehicle: `equations` (M upper triangle, k, g) and `kinematics`.
@@ -89,7 +94,8 @@ pub struct Summary {
     pub equations: Counts,
     /// M + k + g + point kinematics in one program.
     pub everything: Counts,
-    /// Time to derive, eliminate common subexpressions and emit.
+    /// Time to derive, eliminate common subexpressions (with the comparison programs) and
+    /// emit.
     pub elapsed: Duration,
 }
 
@@ -103,9 +109,26 @@ pub fn programs(geometry: &Geometry) -> Result<(Derivation, VehiclePrograms), Ch
 
 /// Counts of the three comparison programs of a derivation.
 pub fn counts(d: &Derivation) -> (Counts, Counts, Counts) {
+    counts_and_equations(d).0
+}
+
+/// The counts of [`counts`] and the equations program, from one builder: outputs are added
+/// in the order M, k, g, kinematics, so the programs of M + k and of M + k + g are snapshots
+/// of the one for everything (the same programs as built separately).
+fn counts_and_equations(d: &Derivation) -> ((Counts, Counts, Counts), Program) {
+    let mut b = Builder::new(&d.context);
     let mk = Selection { generalized_forces: false, ..Selection::EQUATIONS };
-    let all = Selection { kinematics: true, ..Selection::EQUATIONS };
-    (program(d, mk).counts(), program(d, Selection::EQUATIONS).counts(), program(d, all).counts())
+    add_outputs(&mut b, d, mk);
+    let mass_and_gyroscopic = b.snapshot().counts();
+    add_outputs(
+        &mut b,
+        d,
+        Selection { mass_matrix: false, gyroscopic: false, ..Selection::EQUATIONS },
+    );
+    let equations = b.snapshot();
+    add_outputs(&mut b, d, Selection::KINEMATICS);
+    let everything = b.finish().counts();
+    ((mass_and_gyroscopic, equations.counts(), everything), equations)
 }
 
 /// Times a closure (used for the summary of `maglev codegen`).
@@ -152,13 +175,15 @@ pub fn generate(
     options: &crate::emit::EmitOptions,
 ) -> Result<Generated, GenerateError> {
     let start = Instant::now();
-    let (d, programs) = programs(geometry).map_err(GenerateError::Check)?;
+    let d = derive(geometry).map_err(GenerateError::Check)?;
+    let ((mass_and_gyroscopic, equations_counts, everything), equations) = counts_and_equations(&d);
+    let kinematics = program(&d, Selection::KINEMATICS);
+    let programs = VehiclePrograms { equations, kinematics };
     let code = crate::emit::emit(geometry, &programs, options).map_err(GenerateError::Emit)?;
     let elapsed = start.elapsed();
-    let (mass_and_gyroscopic, equations, everything) = counts(&d);
     Ok(Generated {
         code,
-        summary: Summary { mass_and_gyroscopic, equations, everything, elapsed },
+        summary: Summary { mass_and_gyroscopic, equations: equations_counts, everything, elapsed },
         programs,
     })
 }
