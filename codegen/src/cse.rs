@@ -63,7 +63,9 @@ struct Signed {
 
 /// Builds one program from many outputs, sharing all common subexpressions.
 pub struct Builder<'a> {
-    context: std::borrow::Cow<'a, Context>,
+    context: &'a Context,
+    /// Definitions that replace or extend the context's (see [`share_partial_sums`]).
+    rewritten: HashMap<u32, Expr>,
     program: Program,
     index: HashMap<Instruction, u32>,
     memo: HashMap<Expr, Signed>,
@@ -73,12 +75,9 @@ pub struct Builder<'a> {
 impl<'a> Builder<'a> {
     /// A builder for expressions that may use the named quantities of `context`.
     pub fn new(context: &'a Context) -> Builder<'a> {
-        let context = match share_partial_sums(context) {
-            Some(c) => std::borrow::Cow::Owned(c),
-            None => std::borrow::Cow::Borrowed(context),
-        };
         Builder {
             context,
+            rewritten: share_partial_sums(context),
             program: Program::default(),
             index: HashMap::default(),
             memo: HashMap::default(),
@@ -131,7 +130,10 @@ impl<'a> Builder<'a> {
                 if let Some(&v) = self.aux.get(&n) {
                     return v;
                 }
-                let def = self.context.definition(n).clone();
+                let def = match self.rewritten.get(&n) {
+                    Some(d) => d.clone(),
+                    None => self.context.definition(n).clone(),
+                };
                 let v = self.expr(&def);
                 self.aux.insert(n, v);
                 v
@@ -398,9 +400,9 @@ fn finished(program: Program) -> Program {
 /// moment of the point forces, whose terms are the force components with geometry
 /// coefficients): repeatedly names the sum or difference of two symbols that occurs, up to a
 /// common factor, in the most forms (at least two), and rewrites those forms with it. Points
-/// at the same place, or symmetric ones, make many such pairs. Returns `None` if nothing is
-/// shared.
-fn share_partial_sums(context: &Context) -> Option<Context> {
+/// at the same place, or symmetric ones, make many such pairs. Returns the new definitions
+/// (named `Aux` ids from the context's count on) and the rewritten ones.
+fn share_partial_sums(context: &Context) -> HashMap<u32, Expr> {
     let is_linear =
         |e: &Expr| e.len() >= 2 && e.terms().iter().all(|(m, _)| m.0.len() == 1 && m.0[0].1 == 1);
     let forms: Vec<(u32, Vec<(Symbol, Coef)>)> = context
@@ -412,8 +414,9 @@ fn share_partial_sums(context: &Context) -> Option<Context> {
             (id as u32, e.terms().iter().map(|(m, c)| (m.0[0].0, c.clone())).collect())
         })
         .collect();
+    let mut rewritten = HashMap::default();
     if forms.len() < 2 {
-        return None;
+        return rewritten;
     }
     // Symbols by dense index, so that pairs can be counted in a table.
     let mut symbols: Vec<Symbol> =
@@ -425,7 +428,7 @@ fn share_partial_sums(context: &Context) -> Option<Context> {
         .into_iter()
         .map(|(id, f)| (id, f.into_iter().map(|(s, c)| (index_of(&symbols, s), c)).collect()))
         .collect();
-    let mut ctx: Option<Context> = None;
+    let mut next_id = context.definitions().len() as u32;
     loop {
         // counts[(a * n + b) * 2 + opposite]: forms with c x_a +- c x_b, for a < b.
         let n = symbols.len();
@@ -452,11 +455,10 @@ fn share_partial_sums(context: &Context) -> Option<Context> {
         }
         let Some((k, _)) = best else { break };
         let (a, b, opposite) = (k / 2 / n, k / 2 % n, k % 2 == 1);
-        let c = ctx.get_or_insert_with(|| context.clone());
         let sign = Coef::int(if opposite { -1 } else { 1 });
-        let id = c.definitions().len() as u32;
-        let sum = Expr::symbol(symbols[a]).add(&Expr::symbol(symbols[b]).scale(&sign));
-        c.define(format!("partial_sum_{id}"), sum);
+        let id = next_id;
+        next_id += 1;
+        rewritten.insert(id, Expr::symbol(symbols[a]).add(&Expr::symbol(symbols[b]).scale(&sign)));
         let named = symbols.len();
         symbols.push(Symbol::Aux(id));
         for (_, f) in &mut forms {
@@ -471,12 +473,13 @@ fn share_partial_sums(context: &Context) -> Option<Context> {
             }
         }
     }
-    let mut ctx = ctx?;
-    for (id, f) in forms {
-        let terms = f.into_iter().map(|(s, c)| (Monomial(vec![(symbols[s], 1)]), c)).collect();
-        ctx.redefine(id, Expr::from_terms(terms));
+    if next_id > context.definitions().len() as u32 {
+        for (id, f) in forms {
+            let terms = f.into_iter().map(|(s, c)| (Monomial(vec![(symbols[s], 1)]), c)).collect();
+            rewritten.insert(id, Expr::from_terms(terms));
+        }
     }
-    Some(ctx)
+    rewritten
 }
 
 /// How many candidate symbols the factoring compares at each step.

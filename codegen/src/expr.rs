@@ -472,12 +472,6 @@ impl Context {
         }
     }
 
-    /// Replaces the definition of `id` by an expression of the same value (for rewritings
-    /// such as the sharing of partial sums in [`crate::cse`]).
-    pub fn redefine(&mut self, id: u32, value: Expr) {
-        self.definitions[id as usize].1 = value;
-    }
-
     /// Substitutes all auxiliary symbols recursively: the fully expanded canonical form.
     /// (To expand many expressions, an [`Expander`] shares the expanded definitions.)
     pub fn expand(&self, e: &Expr) -> Expr {
