@@ -429,6 +429,7 @@ fn share_partial_sums(context: &Context) -> HashMap<u32, Expr> {
         .map(|(id, f)| (id, f.into_iter().map(|(s, c)| (index_of(&symbols, s), c)).collect()))
         .collect();
     let mut next_id = context.definitions().len() as u32;
+    let original = symbols.len();
     loop {
         // counts[(a * n + b) * 2 + opposite]: forms with c x_a +- c x_b, for a < b.
         let n = symbols.len();
@@ -445,15 +446,22 @@ fn share_partial_sums(context: &Context) -> HashMap<u32, Expr> {
                 }
             }
         }
-        // The most frequent pair; ties go to the first (in symbol order, sum before
-        // difference), which keeps the output deterministic.
-        let mut best: Option<(usize, u32)> = None;
+        // The most frequent pair. Ties go to pairs of partial sums first (oldest first), so that
+        // sums become balanced trees rather than chains, then to the first symbols in symbol
+        // order, sums before differences; this also keeps the output deterministic.
+        let rank = |i: usize| if i >= original { i - original } else { (1 << 20) + i };
+        let mut best: Option<(u32, (usize, usize, usize), usize)> = None;
         for (k, &count) in counts.iter().enumerate() {
-            if count >= 2 && best.is_none_or(|(_, c)| count > c) {
-                best = Some((k, count));
+            if count < 2 {
+                continue;
+            }
+            let (a, b) = (rank(k / 2 / n), rank(k / 2 % n));
+            let key = (a.min(b), a.max(b), k % 2);
+            if best.is_none_or(|(c, bk, _)| count > c || (count == c && key < bk)) {
+                best = Some((count, key, k));
             }
         }
-        let Some((k, _)) = best else { break };
+        let Some((_, _, k)) = best else { break };
         let (a, b, opposite) = (k / 2 / n, k / 2 % n, k % 2 == 1);
         let sign = Coef::int(if opposite { -1 } else { 1 });
         let id = next_id;
