@@ -23,19 +23,34 @@ const GRAVITY: usize = 22;
 const TRIG: usize = 23; // sin q, cos q for q = 0..6
 const FORCES: usize = 35;
 
-#[derive(Clone, Copy, Debug)]
-enum Op {
-    Load(u32),
-    Constant(f64),
-    Add(u32, u32),
-    Sub(u32, u32),
-    Mul(u32, u32),
-    Neg(u32),
+/// The arithmetic operations of a tape.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Kind {
+    Add,
+    Sub,
+    Mul,
+    Neg,
 }
 
+/// Operations of one kind that do not depend on each other: `[destination, a, b]`
+/// register indices (`b` unused for negation).
+#[derive(Clone, Debug)]
+struct Batch {
+    kind: Kind,
+    ops: Vec<[u32; 3]>,
+}
+
+/// A program prepared for interpretation. Every instruction has its own register;
+/// constants are stored in the registers once, inputs are copied in at each run, and the
+/// arithmetic runs in batches: by depth in the dependency graph, then by kind, so that the
+/// interpreter's loop dispatches once per batch rather than once per operation.
 #[derive(Clone, Debug)]
 struct Tape {
-    ops: Vec<Op>,
+    /// Registers holding the constants (and zeros elsewhere) before a run.
+    initial_registers: Vec<f64>,
+    /// (register, input slot).
+    loads: Vec<(u32, u32)>,
+    batches: Vec<Batch>,
     outputs: Vec<(Output, u32)>,
     trig: Vec<u8>,
 }
@@ -57,47 +72,83 @@ fn slot(s: Symbol) -> u32 {
 
 impl Tape {
     fn new(program: &Program) -> Tape {
+        let n = program.instructions.len();
         let mut trig = Vec::new();
-        let ops = program
-            .instructions
-            .iter()
-            .map(|ins| match *ins {
+        let mut initial_registers = vec![0.0; n];
+        let mut loads = Vec::new();
+        let mut depth = vec![0usize; n];
+        let mut ops: Vec<(usize, Kind, [u32; 3])> = Vec::new();
+        for (i, ins) in program.instructions.iter().enumerate() {
+            let (kind, a, b) = match *ins {
                 Instruction::Input(s) => {
                     if let Symbol::Sin(q) | Symbol::Cos(q) = s {
                         if !trig.contains(&q) {
                             trig.push(q);
                         }
                     }
-                    Op::Load(slot(s))
+                    loads.push((i as u32, slot(s)));
+                    continue;
                 }
-                Instruction::Constant(bits) => Op::Constant(f64::from_bits(bits)),
-                Instruction::Add(a, b) => Op::Add(a, b),
-                Instruction::Sub(a, b) => Op::Sub(a, b),
-                Instruction::Mul(a, b) => Op::Mul(a, b),
-                Instruction::Neg(a) => Op::Neg(a),
-            })
-            .collect();
-        Tape { ops, outputs: program.outputs.clone(), trig }
+                Instruction::Constant(bits) => {
+                    initial_registers[i] = f64::from_bits(bits);
+                    continue;
+                }
+                Instruction::Add(a, b) => (Kind::Add, a, b),
+                Instruction::Sub(a, b) => (Kind::Sub, a, b),
+                Instruction::Mul(a, b) => (Kind::Mul, a, b),
+                Instruction::Neg(a) => (Kind::Neg, a, a),
+            };
+            depth[i] = 1 + depth[a as usize].max(depth[b as usize]);
+            ops.push((depth[i], kind, [i as u32, a, b]));
+        }
+        // Stable, so that each batch keeps program order.
+        ops.sort_by_key(|&(d, kind, _)| (d, kind));
+        let mut batches: Vec<Batch> = Vec::new();
+        let mut last = None;
+        for (d, kind, op) in ops {
+            if last != Some((d, kind)) {
+                batches.push(Batch { kind, ops: Vec::new() });
+                last = Some((d, kind));
+            }
+            batches.last_mut().expect("just pushed").ops.push(op);
+        }
+        Tape { initial_registers, loads, batches, outputs: program.outputs.clone(), trig }
     }
 
-    fn run(&self, inputs: &mut [f64], registers: &mut Vec<f64>) {
+    /// Runs the tape on `inputs` (sin and cos are filled in first); `registers` must have
+    /// come from `initial_registers` (runs write only the other registers).
+    fn run(&self, inputs: &mut [f64], registers: &mut [f64]) {
         for &q in &self.trig {
-            let (s, c) = inputs[q as usize].sin_cos();
+            let (s, c) = crate::trig::sin_cos(inputs[q as usize]);
             inputs[TRIG + 2 * q as usize] = s;
             inputs[TRIG + 2 * q as usize + 1] = c;
         }
-        registers.clear();
-        for op in &self.ops {
-            let r = &registers[..];
-            let v = match *op {
-                Op::Load(i) => inputs[i as usize],
-                Op::Constant(c) => c,
-                Op::Add(a, b) => r[a as usize] + r[b as usize],
-                Op::Sub(a, b) => r[a as usize] - r[b as usize],
-                Op::Mul(a, b) => r[a as usize] * r[b as usize],
-                Op::Neg(a) => -r[a as usize],
-            };
-            registers.push(v);
+        for &(r, i) in &self.loads {
+            registers[r as usize] = inputs[i as usize];
+        }
+        for batch in &self.batches {
+            match batch.kind {
+                Kind::Add => {
+                    for &[d, a, b] in &batch.ops {
+                        registers[d as usize] = registers[a as usize] + registers[b as usize];
+                    }
+                }
+                Kind::Sub => {
+                    for &[d, a, b] in &batch.ops {
+                        registers[d as usize] = registers[a as usize] - registers[b as usize];
+                    }
+                }
+                Kind::Mul => {
+                    for &[d, a, b] in &batch.ops {
+                        registers[d as usize] = registers[a as usize] * registers[b as usize];
+                    }
+                }
+                Kind::Neg => {
+                    for &[d, a, _] in &batch.ops {
+                        registers[d as usize] = -registers[a as usize];
+                    }
+                }
+            }
         }
     }
 }
@@ -109,7 +160,8 @@ pub struct TapeDynamics {
     points: Vec<Point>,
     equations: Tape,
     kinematics: Tape,
-    scratch: RefCell<(Vec<f64>, Vec<f64>)>,
+    /// Inputs, and the registers of the equations and of the kinematics tape.
+    scratch: RefCell<(Vec<f64>, Vec<f64>, Vec<f64>)>,
 }
 
 impl TapeDynamics {
@@ -122,12 +174,19 @@ impl TapeDynamics {
 
     /// Wraps programs that were already generated for `geometry`.
     pub fn from_programs(geometry: &Geometry, programs: &VehiclePrograms) -> TapeDynamics {
+        let equations = Tape::new(&programs.equations);
+        let kinematics = Tape::new(&programs.kinematics);
+        let scratch = (
+            vec![0.0; FORCES + 3 * geometry.points.len()],
+            equations.initial_registers.clone(),
+            kinematics.initial_registers.clone(),
+        );
         TapeDynamics {
             name: geometry.name.clone(),
             points: geometry.points.clone(),
-            equations: Tape::new(&programs.equations),
-            kinematics: Tape::new(&programs.kinematics),
-            scratch: RefCell::new((vec![0.0; FORCES + 3 * geometry.points.len()], Vec::new())),
+            equations,
+            kinematics,
+            scratch: RefCell::new(scratch),
         }
     }
 
@@ -156,7 +215,7 @@ impl VehicleDynamics for TapeDynamics {
     ) {
         assert_eq!(forces.len(), self.points.len(), "one force per point of the geometry");
         let mut scratch = self.scratch.borrow_mut();
-        let (inputs, registers) = &mut *scratch;
+        let (inputs, registers, _) = &mut *scratch;
         Self::load_state(inputs, state);
         inputs[MASS] = parameters.mass;
         inputs[FIRST_MOMENT..FIRST_MOMENT + 3].copy_from_slice(parameters.first_moment.as_slice());
@@ -186,7 +245,7 @@ impl VehicleDynamics for TapeDynamics {
     fn point_kinematics(&self, state: &State, out: &mut [PointKinematics]) {
         assert_eq!(out.len(), self.points.len(), "one output per point of the geometry");
         let mut scratch = self.scratch.borrow_mut();
-        let (inputs, registers) = &mut *scratch;
+        let (inputs, _, registers) = &mut *scratch;
         Self::load_state(inputs, state);
         self.kinematics.run(inputs, registers);
         for &(o, n) in &self.kinematics.outputs {
