@@ -7,11 +7,53 @@
 //! outputs (or in their named intermediates) is computed once. Sign is carried alongside a
 //! value so that `a + (-b)` becomes one subtraction and `p` and `-p` share their code.
 
-use std::collections::HashMap;
+use std::collections::HashMap as StdHashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 use crate::coef::Coef;
 use crate::expr::{Context, Expr, Monomial, Symbol};
 use crate::program::{Instruction, Output, Program};
+
+/// The multiplicative hash of rustc (FxHash): the keys here are small, trusted and hashed
+/// very often, so SipHash's protection is not needed and its cost is.
+#[derive(Default, Clone, Copy)]
+struct FxHasher(u64);
+
+impl FxHasher {
+    fn add(&mut self, word: u64) {
+        self.0 = (self.0.rotate_left(5) ^ word).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+impl Hasher for FxHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for chunk in bytes.chunks(8) {
+            let mut word = [0u8; 8];
+            word[..chunk.len()].copy_from_slice(chunk);
+            self.add(u64::from_le_bytes(word));
+        }
+    }
+    fn write_u8(&mut self, n: u8) {
+        self.add(n.into());
+    }
+    fn write_u16(&mut self, n: u16) {
+        self.add(n.into());
+    }
+    fn write_u32(&mut self, n: u32) {
+        self.add(n.into());
+    }
+    fn write_u64(&mut self, n: u64) {
+        self.add(n);
+    }
+    fn write_usize(&mut self, n: usize) {
+        self.add(n as u64);
+    }
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+type HashMap<K, V> = StdHashMap<K, V, BuildHasherDefault<FxHasher>>;
 
 #[derive(Clone, Copy, Debug)]
 struct Signed {
@@ -22,6 +64,8 @@ struct Signed {
 /// Builds one program from many outputs, sharing all common subexpressions.
 pub struct Builder<'a> {
     context: &'a Context,
+    /// Definitions that replace or extend the context's (see [`share_partial_sums`]).
+    rewritten: HashMap<u32, Expr>,
     program: Program,
     index: HashMap<Instruction, u32>,
     memo: HashMap<Expr, Signed>,
@@ -33,10 +77,11 @@ impl<'a> Builder<'a> {
     pub fn new(context: &'a Context) -> Builder<'a> {
         Builder {
             context,
+            rewritten: share_partial_sums(context),
             program: Program::default(),
-            index: HashMap::new(),
-            memo: HashMap::new(),
-            aux: HashMap::new(),
+            index: HashMap::default(),
+            memo: HashMap::default(),
+            aux: HashMap::default(),
         }
     }
 
@@ -49,36 +94,14 @@ impl<'a> Builder<'a> {
 
     /// The finished program, without instructions that no output needs.
     pub fn finish(self) -> Program {
-        let Program { mut instructions, mut outputs } = self.program;
-        fold_output_negations(&mut instructions, &mut outputs);
-        let mut live = vec![false; instructions.len()];
-        for &(_, n) in &outputs {
-            live[n as usize] = true;
-        }
-        for i in (0..instructions.len()).rev() {
-            if live[i] {
-                for operand in operands(&instructions[i]) {
-                    live[operand as usize] = true;
-                }
-            }
-        }
-        let mut renumber = vec![u32::MAX; instructions.len()];
-        let mut kept = Vec::with_capacity(instructions.len());
-        for (i, ins) in instructions.into_iter().enumerate() {
-            if live[i] {
-                renumber[i] = kept.len() as u32;
-                let r = |n: u32| renumber[n as usize];
-                kept.push(match ins {
-                    Instruction::Add(a, b) => Instruction::Add(r(a), r(b)),
-                    Instruction::Sub(a, b) => Instruction::Sub(r(a), r(b)),
-                    Instruction::Mul(a, b) => Instruction::Mul(r(a), r(b)),
-                    Instruction::Neg(a) => Instruction::Neg(r(a)),
-                    other => other,
-                });
-            }
-        }
-        let outputs = outputs.into_iter().map(|(o, n)| (o, renumber[n as usize])).collect();
-        Program { instructions: kept, outputs }
+        finished(self.program)
+    }
+
+    /// The program of the outputs added so far, as [`Builder::finish`] would give it; more
+    /// outputs can still be added. (A builder is deterministic, so this is the program that
+    /// a builder given only these outputs would produce.)
+    pub fn snapshot(&self) -> Program {
+        finished(self.program.clone())
     }
 
     fn push(&mut self, ins: Instruction) -> u32 {
@@ -107,7 +130,10 @@ impl<'a> Builder<'a> {
                 if let Some(&v) = self.aux.get(&n) {
                     return v;
                 }
-                let def = self.context.definition(n).clone();
+                let def = match self.rewritten.get(&n) {
+                    Some(d) => d.clone(),
+                    None => self.context.definition(n).clone(),
+                };
                 let v = self.expr(&def);
                 self.aux.insert(n, v);
                 v
@@ -201,21 +227,15 @@ impl<'a> Builder<'a> {
         }
         let result = if terms.len() == 1 {
             self.term(&terms[0].0, &terms[0].1)
-        } else if let Some(x) = most_frequent_symbol(e) {
-            let (mut quotient, mut rest) = (Vec::new(), Vec::new());
-            for (m, c) in terms {
-                match m.divide(x) {
-                    Some(q) => quotient.push((q, c.clone())),
-                    None => rest.push((m.clone(), c.clone())),
-                }
-            }
-            let q = self.expr(&Expr::from_terms(quotient));
+        } else if let Some(x) = self.best_split(e) {
+            let (quotient, rest) = split(e, x);
+            let q = self.expr(&quotient);
             let xs = self.symbol(x);
             let product = self.mul(xs, q);
             if rest.is_empty() {
                 product
             } else {
-                let r = self.expr(&Expr::from_terms(rest));
+                let r = self.expr(&rest);
                 self.add(product, r)
             }
         } else {
@@ -223,6 +243,84 @@ impl<'a> Builder<'a> {
         };
         self.memo.insert(e.clone(), result);
         result
+    }
+
+    /// The symbol to factor out of `e`: of the most frequent ones (see
+    /// [`candidate_symbols`]), the one whose factoring is estimated cheapest.
+    fn best_split(&self, e: &Expr) -> Option<Symbol> {
+        let candidates = candidate_symbols(e, SEARCH_WIDTH);
+        if candidates.len() <= 1 {
+            return candidates.first().copied();
+        }
+        let mut estimates = HashMap::default();
+        let mut best: Option<(usize, Symbol)> = None;
+        for x in candidates {
+            let (q, r) = split(e, x);
+            let cost = 1
+                + self.estimate(&q, &mut estimates, SEARCH_DEPTH)
+                + if r.is_empty() {
+                    0
+                } else {
+                    1 + self.estimate(&r, &mut estimates, SEARCH_DEPTH)
+                };
+            if best.is_none_or(|(c, _)| cost < c) {
+                best = Some((cost, x));
+            }
+        }
+        best.map(|(_, x)| x)
+    }
+
+    /// Estimated number of new operations to compute `e` (what the program already has is
+    /// free; shared subexpressions within `e` are not noticed).
+    fn estimate(&self, e: &Expr, estimates: &mut HashMap<Expr, usize>, depth: u32) -> usize {
+        let terms = e.terms();
+        if terms.is_empty() {
+            return 0;
+        }
+        if terms[0].1.is_negative() {
+            return self.estimate(&e.neg(), estimates, depth);
+        }
+        if self.memo.contains_key(e) {
+            return 0;
+        }
+        if let Some(&c) = estimates.get(e) {
+            return c;
+        }
+        let cost = if terms.len() == 1 {
+            let (m, c) = &terms[0];
+            (m.degree() as usize).saturating_sub(1)
+                + usize::from(!c.abs().is_one() && m.degree() > 0)
+        } else {
+            let width = if depth > 0 { SEARCH_WIDTH } else { 1 };
+            let candidates = candidate_symbols(e, width);
+            if candidates.is_empty() {
+                // A sum of unrelated terms.
+                terms.len() - 1
+                    + terms
+                        .iter()
+                        .map(|(m, c)| {
+                            (m.degree() as usize).saturating_sub(1)
+                                + usize::from(!c.abs().is_one() && m.degree() > 0)
+                        })
+                        .sum::<usize>()
+            } else {
+                candidates
+                    .into_iter()
+                    .map(|x| {
+                        let (q, r) = split(e, x);
+                        1 + self.estimate(&q, estimates, depth.saturating_sub(1))
+                            + if r.is_empty() {
+                                0
+                            } else {
+                                1 + self.estimate(&r, estimates, depth.saturating_sub(1))
+                            }
+                    })
+                    .min()
+                    .expect("candidates are not empty")
+            }
+        };
+        estimates.insert(e.clone(), cost);
+        cost
     }
 
     /// A sum of terms with no symbol in common: terms whose coefficients agree in magnitude
@@ -263,20 +361,164 @@ impl<'a> Builder<'a> {
     }
 }
 
-/// The symbol occurring in the most terms (at least two); ties go to the first in symbol
-/// order, which keeps the output deterministic.
-fn most_frequent_symbol(e: &Expr) -> Option<Symbol> {
-    let mut counts: HashMap<Symbol, usize> = HashMap::new();
+/// A builder's program without the instructions that no output needs, with output
+/// negations folded where possible.
+fn finished(program: Program) -> Program {
+    let Program { mut instructions, mut outputs } = program;
+    fold_output_negations(&mut instructions, &mut outputs);
+    let mut live = vec![false; instructions.len()];
+    for &(_, n) in &outputs {
+        live[n as usize] = true;
+    }
+    for i in (0..instructions.len()).rev() {
+        if live[i] {
+            for operand in operands(&instructions[i]) {
+                live[operand as usize] = true;
+            }
+        }
+    }
+    let mut renumber = vec![u32::MAX; instructions.len()];
+    let mut kept = Vec::with_capacity(instructions.len());
+    for (i, ins) in instructions.into_iter().enumerate() {
+        if live[i] {
+            renumber[i] = kept.len() as u32;
+            let r = |n: u32| renumber[n as usize];
+            kept.push(match ins {
+                Instruction::Add(a, b) => Instruction::Add(r(a), r(b)),
+                Instruction::Sub(a, b) => Instruction::Sub(r(a), r(b)),
+                Instruction::Mul(a, b) => Instruction::Mul(r(a), r(b)),
+                Instruction::Neg(a) => Instruction::Neg(r(a)),
+                other => other,
+            });
+        }
+    }
+    let outputs = outputs.into_iter().map(|(o, n)| (o, renumber[n as usize])).collect();
+    Program { instructions: kept, outputs }
+}
+
+/// Shares partial sums between the named linear forms of a context (the resultant force and
+/// moment of the point forces, whose terms are the force components with geometry
+/// coefficients): repeatedly names the sum or difference of two symbols that occurs, up to a
+/// common factor, in the most forms (at least two), and rewrites those forms with it. Points
+/// at the same place, or symmetric ones, make many such pairs. Returns the new definitions
+/// (named `Aux` ids from the context's count on) and the rewritten ones.
+fn share_partial_sums(context: &Context) -> HashMap<u32, Expr> {
+    let is_linear =
+        |e: &Expr| e.len() >= 2 && e.terms().iter().all(|(m, _)| m.0.len() == 1 && m.0[0].1 == 1);
+    let forms: Vec<(u32, Vec<(Symbol, Coef)>)> = context
+        .definitions()
+        .iter()
+        .enumerate()
+        .filter(|(_, (_, e))| is_linear(e))
+        .map(|(id, (_, e))| {
+            (id as u32, e.terms().iter().map(|(m, c)| (m.0[0].0, c.clone())).collect())
+        })
+        .collect();
+    let mut rewritten = HashMap::default();
+    if forms.len() < 2 {
+        return rewritten;
+    }
+    // Symbols by dense index, so that pairs can be counted in a table.
+    let mut symbols: Vec<Symbol> =
+        forms.iter().flat_map(|(_, f)| f.iter().map(|(s, _)| *s)).collect();
+    symbols.sort();
+    symbols.dedup();
+    let index_of = |symbols: &[Symbol], s: Symbol| symbols.binary_search(&s).expect("known");
+    let mut forms: Vec<(u32, Vec<(usize, Coef)>)> = forms
+        .into_iter()
+        .map(|(id, f)| (id, f.into_iter().map(|(s, c)| (index_of(&symbols, s), c)).collect()))
+        .collect();
+    let mut next_id = context.definitions().len() as u32;
+    let original = symbols.len();
+    loop {
+        // counts[(a * n + b) * 2 + opposite]: forms with c x_a +- c x_b, for a < b.
+        let n = symbols.len();
+        let mut counts = vec![0u32; n * n * 2];
+        for (_, f) in &forms {
+            for i in 0..f.len() {
+                for j in i + 1..f.len() {
+                    let ((a, ca), (b, cb)) = (&f[i], &f[j]);
+                    if ca.abs() == cb.abs() {
+                        let (a, b) = ((*a).min(*b), (*a).max(*b));
+                        counts[(a * n + b) * 2
+                            + usize::from(ca.is_negative() != cb.is_negative())] += 1;
+                    }
+                }
+            }
+        }
+        // The most frequent pair. Ties go to pairs of partial sums first (oldest first), so that
+        // sums become balanced trees rather than chains, then to the first symbols in symbol
+        // order, sums before differences; this also keeps the output deterministic.
+        let rank = |i: usize| if i >= original { i - original } else { (1 << 20) + i };
+        let mut best: Option<(u32, (usize, usize, usize), usize)> = None;
+        for (k, &count) in counts.iter().enumerate() {
+            if count < 2 {
+                continue;
+            }
+            let (a, b) = (rank(k / 2 / n), rank(k / 2 % n));
+            let key = (a.min(b), a.max(b), k % 2);
+            if best.is_none_or(|(c, bk, _)| count > c || (count == c && key < bk)) {
+                best = Some((count, key, k));
+            }
+        }
+        let Some((_, _, k)) = best else { break };
+        let (a, b, opposite) = (k / 2 / n, k / 2 % n, k % 2 == 1);
+        let sign = Coef::int(if opposite { -1 } else { 1 });
+        let id = next_id;
+        next_id += 1;
+        rewritten.insert(id, Expr::symbol(symbols[a]).add(&Expr::symbol(symbols[b]).scale(&sign)));
+        let named = symbols.len();
+        symbols.push(Symbol::Aux(id));
+        for (_, f) in &mut forms {
+            let i = f.iter().position(|(s, _)| *s == a);
+            let j = f.iter().position(|(s, _)| *s == b);
+            if let (Some(i), Some(j)) = (i, j) {
+                if f[j].1 == &f[i].1 * &sign {
+                    let k = f[i].1.clone();
+                    f.retain(|(s, _)| *s != a && *s != b);
+                    f.push((named, k));
+                }
+            }
+        }
+    }
+    if next_id > context.definitions().len() as u32 {
+        for (id, f) in forms {
+            let terms = f.into_iter().map(|(s, c)| (Monomial(vec![(symbols[s], 1)]), c)).collect();
+            rewritten.insert(id, Expr::from_terms(terms));
+        }
+    }
+    rewritten
+}
+
+/// How many candidate symbols the factoring compares at each step.
+const SEARCH_WIDTH: usize = 4;
+/// How many levels below a decision the estimate still compares candidates.
+const SEARCH_DEPTH: u32 = 0;
+
+/// Up to `width` symbols occurring in the most terms (at least two), most frequent first;
+/// ties go to the first in symbol order, which keeps the output deterministic.
+fn candidate_symbols(e: &Expr, width: usize) -> Vec<Symbol> {
+    let mut counts: HashMap<Symbol, usize> = HashMap::default();
     for (m, _) in e.terms() {
         for &(s, _) in &m.0 {
             *counts.entry(s).or_insert(0) += 1;
         }
     }
-    counts
-        .into_iter()
-        .filter(|&(_, n)| n >= 2)
-        .max_by(|a, b| a.1.cmp(&b.1).then(b.0.cmp(&a.0)))
-        .map(|(s, _)| s)
+    let mut counts: Vec<(Symbol, usize)> = counts.into_iter().filter(|&(_, n)| n >= 2).collect();
+    counts.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+    counts.into_iter().take(width).map(|(s, _)| s).collect()
+}
+
+/// e = x * quotient + rest, with no `x` in `rest`.
+fn split(e: &Expr, x: Symbol) -> (Expr, Expr) {
+    let (mut quotient, mut rest) = (Vec::new(), Vec::new());
+    for (m, c) in e.terms() {
+        match m.divide(x) {
+            Some(q) => quotient.push((q, c.clone())),
+            None => rest.push((m.clone(), c.clone())),
+        }
+    }
+    (Expr::from_terms(quotient), Expr::from_terms(rest))
 }
 
 fn operands(ins: &Instruction) -> Vec<u32> {

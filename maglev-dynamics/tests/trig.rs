@@ -1,5 +1,5 @@
 //! The generated code's sin/cos kernel against the standard library.
-use maglev_dynamics::trig::sin_cos;
+use maglev_dynamics::trig::{sin_cos, sin_cos_all};
 
 fn ulps(a: f64, b: f64) -> f64 {
     // Distance in units of the last place of the larger magnitude (at least of 2^-53, so
@@ -32,4 +32,58 @@ fn kernel_falls_back_for_huge_and_non_finite_arguments() {
     assert!(s.is_nan() && c.is_nan());
     let (s, c) = sin_cos(f64::INFINITY);
     assert!(s.is_nan() && c.is_nan());
+}
+
+/// Distance in units of the last place of `b` itself (no absolute floor near zero).
+fn relative_ulps(a: f64, b: f64) -> f64 {
+    if a == b {
+        return 0.0;
+    }
+    let m = b.abs();
+    (a - b).abs() / (f64::from_bits(m.to_bits() + 1) - m)
+}
+
+#[test]
+fn kernel_matches_std_on_random_arguments_of_every_range() {
+    // A xorshift generator: deterministic, no dependency.
+    let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    for (lo, hi) in [(0.0, 0.125), (0.1, 0.8), (0.7, 4.0), (4.0, 100.0), (100.0, 1e4), (1e4, 8.2e5)]
+    {
+        let mut worst: f64 = 0.0;
+        for _ in 0..200_000 {
+            let u = (next() >> 11) as f64 / (1u64 << 53) as f64;
+            let x = if next() & 1 == 1 { -(lo + (hi - lo) * u) } else { lo + (hi - lo) * u };
+            let (s, c) = sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            worst = worst.max(relative_ulps(s, s0)).max(relative_ulps(c, c0));
+        }
+        assert!(worst <= 2.0, "worst error {worst} ulp on [{lo}, {hi}]");
+    }
+}
+
+#[test]
+fn all_angles_at_once_equal_one_at_a_time() {
+    let cases: [[f64; 3]; 5] = [
+        [0.01, -0.02, 0.05],
+        [0.125, -0.125, 0.0],
+        [0.01, -0.02, 1.3],
+        [2.0, -7.0, 1e6],
+        [f64::NAN, 0.1, -0.1],
+    ];
+    for angles in cases {
+        let all = sin_cos_all(angles);
+        for (x, (s, c)) in angles.iter().zip(all) {
+            let (s0, c0) = sin_cos(*x);
+            assert!(s.to_bits() == s0.to_bits() || (s.is_nan() && s0.is_nan()), "sin {x}");
+            assert!(c.to_bits() == c0.to_bits() || (c.is_nan() && c0.is_nan()), "cos {x}");
+        }
+    }
+    assert_eq!(sin_cos_all([0.5]), [sin_cos(0.5)]);
+    assert_eq!(sin_cos_all::<0>([]), []);
 }
