@@ -13,14 +13,13 @@
 //!
 //! - |x| <= 1/8: the Taylor series to x^9 and x^10 (the first omitted terms are below
 //!   2^-55 relative), evaluated in two halves to shorten the dependency chain.
-//! - |x| <= pi/4: the minimax polynomials of fdlibm's `__kernel_sin`/`__kernel_cos`
-//!   (degree 13 for sin, 14 for cos, error below 2^-58 relative), the cosine as
-//!   1 - x^2/2 + ... with the rounding error of 1 - x^2/2 added back.
+//! - |x| <= pi/4: the Taylor series to x^17 and x^18 (the first omitted terms are below
+//!   1e-19), the cosine as 1 - x^2/2 + ... with the rounding error of 1 - x^2/2 added back.
 //! - otherwise, Cody-Waite reduction r + r_tail = x - k pi/2 with pi/2 split into three
 //!   parts (the first two with 33 significant bits, so that k times them is exact for
 //!   |k| < 2^20) and k rounded to the nearest integer by adding and subtracting 1.5 * 2^52
 //!   (no call to `round`, which is a library call on baseline x86-64); the rounding error of
-//!   the subtraction is kept as a tail and corrects the fdlibm polynomials to first order.
+//!   the subtraction is kept as a tail and corrects the polynomials to first order.
 //!
 //! Arguments with |x| >= 2^19 pi/2 (and NaN, infinities) go to `f64::sin_cos`.
 
@@ -32,30 +31,36 @@ const LIMIT: f64 = 823549.6654744197; // 2^19 pi/2
 /// 1.5 * 2^52: adding and subtracting it rounds a double below 2^51 to an integer.
 const SHIFT: f64 = 6755399441055744.0;
 
-/// fdlibm's `__kernel_sin` coefficients (shortest decimal forms of its doubles) (sin r = r + r^3 (S1 + r^2 S2 + ...)).
-const S1: f64 = -0.16666666666666632;
-const S2: f64 = 0.00833333333332249;
-const S3: f64 = -0.0001984126982985795;
-const S4: f64 = 2.7557313707070068e-06;
-const S5: f64 = -2.5050760253406863e-08;
-const S6: f64 = 1.58969099521155e-10;
+/// Taylor coefficients of sin: S_k = (-1)^k / (2k+1)! (sin r = r + r^3 (S1 + r^2 S2 + ...)).
+/// Truncated after r^17: on |r| <= pi/4 the first omitted term is below 1e-19.
+const S1: f64 = -1.0 / 6.0;
+const S2: f64 = 1.0 / 120.0;
+const S3: f64 = -1.0 / 5040.0;
+const S4: f64 = 1.0 / 362880.0;
+const S5: f64 = -1.0 / 39916800.0;
+const S6: f64 = 1.0 / 6227020800.0;
+const S7: f64 = -1.0 / 1307674368000.0;
+const S8: f64 = 1.0 / 355687428096000.0;
 
-/// fdlibm's `__kernel_cos` coefficients (shortest decimal forms of its doubles) (cos r = 1 - r^2/2 + r^4 (C1 + r^2 C2 + ...)).
-const C1: f64 = 0.0416666666666666;
-const C2: f64 = -0.001388888888887411;
-const C3: f64 = 2.480158728947673e-05;
-const C4: f64 = -2.7557314351390663e-07;
-const C5: f64 = 2.087572321298175e-09;
-const C6: f64 = -1.1359647557788195e-11;
+/// Taylor coefficients of cos: C_k = (-1)^(k+1) / (2k+2)!
+/// (cos r = 1 - r^2/2 + r^4 (C1 + r^2 C2 + ...)), truncated after r^18.
+const C1: f64 = 1.0 / 24.0;
+const C2: f64 = -1.0 / 720.0;
+const C3: f64 = 1.0 / 40320.0;
+const C4: f64 = -1.0 / 3628800.0;
+const C5: f64 = 1.0 / 479001600.0;
+const C6: f64 = -1.0 / 87178291200.0;
+const C7: f64 = 1.0 / 20922789888000.0;
+const C8: f64 = -1.0 / 6402373705728000.0;
 
-/// The two polynomials: sin r = r + r^3 (S1 + z S2 + ... + z^5 S6), cos r = 1 - z/2 +
-/// z^2 (C1 + ... + z^5 C6) with z = r^2; returns z, r^3, the S2.. part and the C1.. part.
+/// The two polynomials: sin r = r + r^3 (S1 + z S2 + ... + z^7 S8), cos r = 1 - z/2 +
+/// z^2 (C1 + ... + z^7 C8) with z = r^2; returns z, r^3, the S2.. part and the C1.. part.
 #[inline(always)]
 fn polynomials(r: f64) -> (f64, f64, f64, f64) {
     let z = r * r;
     let w = z * z;
-    let ps = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
-    let pc = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let ps = S2 + z * (S3 + z * S4) + z * w * (S5 + z * (S6 + z * (S7 + z * S8)));
+    let pc = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * (C6 + z * (C7 + z * C8))));
     (z, z * r, ps, pc)
 }
 
