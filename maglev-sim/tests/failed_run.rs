@@ -76,7 +76,7 @@ fn bad_scenarios_name_file_field_and_reason() {
         (r#"{"duration": 1.0}"#.to_string(), "`geometry`", "missing"),
         (format!(r#"{{"geometry": "{g}"}}"#), "`duration`", "missing"),
         (
-            format!(r#"{{"geometry": "/nonexistent.json", "duration": 1}}"#),
+            r#"{"geometry": "/nonexistent.json", "duration": 1}"#.to_string(),
             "nonexistent.json",
             "cannot read",
         ),
