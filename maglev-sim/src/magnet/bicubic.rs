@@ -10,62 +10,103 @@
 //! It is built as a piecewise bicubic Hermite interpolant whose node slopes are the spline
 //! slopes: `f_x` from splines along x through every grid column, `f_y` along y, and the twist
 //! `f_xy` from splines along y through `f_x` (the 1-D spline operators act on different
-//! indices and commute, so this is the tensor-product spline). Each cell stores its 16
-//! monomial coefficients in local coordinates `u, v` in [0, 1], so an evaluation is a cell
-//! look-up (O(1) on uniform axes) and a Horner scheme, without allocation.
+//! indices and commute, so this is the tensor-product spline). [`cell_coefficients`] gives
+//! each cell's 16 monomial coefficients in local coordinates `u, v` in [0, 1].
+//!
+//! # Evaluation
+//! For evaluation ([`CellPair`]) the coefficients are rescaled to the offsets `x - x_k`,
+//! `y - y_l` from the cell's lower nodes (exact node values, so the offset is exactly 0 at a
+//! node), so that the polynomial's partial derivatives are those of the interpolant without
+//! scaling, and those of two functions on the same grid (F and psi) are interleaved into one
+//! 256-byte block and evaluated together, two lanes at a time. An evaluation is a cell
+//! look-up ([`Axis::guess`]: O(1) on uniform axes; binary search otherwise) and a Horner
+//! scheme in both directions that gets the value and both partial derivatives from shared
+//! partial sums, without allocation.
+
+/// One cell `[x_k, x_{k+1})` of an axis, as the look-up needs it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(16))]
+struct AxisCell {
+    /// Lower node x_k (exact: the offset `x - x_k` is 0 at the node).
+    node: f64,
+    /// Upper node x_{k+1}.
+    to: f64,
+}
 
 /// One axis of the grid: strictly increasing nodes.
 #[derive(Debug, Clone)]
 pub(crate) struct Axis {
-    nodes: Vec<f64>,
-    inv_steps: Vec<f64>,
-    /// `Some(1/h)` if the nodes are uniformly spaced (to 1e-9 relative).
-    uniform: Option<f64>,
+    cells: Vec<AxisCell>,
+    min: f64,
+    max: f64,
+    /// `1/h` if the nodes are uniformly spaced (to 1e-9 relative), else 0. The cell of `x` is
+    /// first guessed as `floor((x - min) / h)` (cell 0 on a non-uniform axis); if rounding
+    /// (near a node) or the non-uniform spacing make the guess wrong, a binary search finds it.
+    inv_spacing: f64,
 }
 
 impl Axis {
     /// At least 2 strictly increasing finite nodes (the caller checks).
     pub(crate) fn new(nodes: &[f64]) -> Axis {
         debug_assert!(nodes.len() >= 2 && nodes.windows(2).all(|w| w[1] > w[0]));
-        let inv_steps: Vec<f64> = nodes.windows(2).map(|w| 1.0 / (w[1] - w[0])).collect();
         let n = nodes.len();
+        let cells = nodes.windows(2).map(|w| AxisCell { node: w[0], to: w[1] }).collect();
         let mean = (nodes[n - 1] - nodes[0]) / (n - 1) as f64;
-        let uniform = nodes
-            .windows(2)
-            .all(|w| ((w[1] - w[0]) - mean).abs() <= 1e-9 * mean)
-            .then_some(1.0 / mean);
-        Axis { nodes: nodes.to_vec(), inv_steps, uniform }
+        let uniform = nodes.windows(2).all(|w| ((w[1] - w[0]) - mean).abs() <= 1e-9 * mean);
+        Axis {
+            cells,
+            min: nodes[0],
+            max: nodes[n - 1],
+            inv_spacing: if uniform { 1.0 / mean } else { 0.0 },
+        }
     }
 
+    #[inline]
     pub(crate) fn min(&self) -> f64 {
-        self.nodes[0]
+        self.min
     }
 
+    #[inline]
     pub(crate) fn max(&self) -> f64 {
-        self.nodes[self.nodes.len() - 1]
+        self.max
     }
 
-    /// Cell index `k` and local coordinate `u = (x - x_k) / h_k` for `x` in `[min, max]`;
-    /// `u = 0` exactly at every node but the last.
+    /// Whether the nodes are uniformly spaced (O(1) look-up).
+    #[cfg(test)]
+    pub(crate) fn is_uniform(&self) -> bool {
+        self.inv_spacing > 0.0
+    }
+
+    /// Cell index `k` and offset `x - x_k` for `x` in `[min, max]`: `x_k <= x < x_{k+1}` (the
+    /// last cell also takes `x = max`), so the offset is 0 exactly at every node but the last.
+    /// Outside `[min, max]` the first or the last cell (extrapolation); NaN gives a NaN offset.
     #[inline]
     pub(crate) fn locate(&self, x: f64) -> (usize, f64) {
-        let last = self.nodes.len() - 2;
-        let mut k = match self.uniform {
-            Some(inv) => (((x - self.nodes[0]) * inv) as usize).min(last),
-            None => self.nodes[1..=last].partition_point(|&n| n <= x),
-        };
-        if k < last && x >= self.nodes[k + 1] {
-            k += 1;
-        } else if k > 0 && x < self.nodes[k] {
-            k -= 1;
+        match self.guess(x) {
+            Some(found) => found,
+            None => self.search(x),
         }
-        (k, (x - self.nodes[k]) * self.inv_steps[k])
     }
 
-    /// 1/h_k of cell `k`.
-    #[inline]
-    pub(crate) fn inv_step(&self, k: usize) -> f64 {
-        self.inv_steps[k]
+    /// [`Axis::locate`] in O(1) for `x` in `[min, max)` if the guessed cell is that of `x`, else
+    /// `None`: always for `x` outside `[min, max)` or NaN, so `Some` also says that `x` is
+    /// inside; on a uniform axis within rounding of a node; on a non-uniform axis outside the
+    /// first cell.
+    #[inline(always)]
+    pub(crate) fn guess(&self, x: f64) -> Option<(usize, f64)> {
+        let k = lanes::truncate((x - self.min) * self.inv_spacing);
+        let c = self.cells.get(k)?;
+        // `x - x_k >= 0` exactly if `x >= x_k` (gradual underflow); false for NaN.
+        let s = x - c.node;
+        (s >= 0.0 && x < c.to).then_some((k, s))
+    }
+
+    /// [`Axis::locate`] by binary search.
+    #[cold]
+    #[inline(never)]
+    fn search(&self, x: f64) -> (usize, f64) {
+        let k = self.cells[1..].partition_point(|c| c.node <= x);
+        (k, x - self.cells[k].node)
     }
 }
 
@@ -180,24 +221,159 @@ pub(crate) fn cell_coefficients(x: &[f64], y: &[f64], values: &[f64]) -> Vec<[f6
     cells
 }
 
-/// Value and local partial derivatives `(p, dp/du, dp/dv)` of one cell's bicubic at `(u, v)`.
-#[inline]
-pub(crate) fn eval_cell(c: &[f64; 16], u: f64, v: f64) -> (f64, f64, f64) {
-    let mut a = [0.0; 4];
-    let mut av = [0.0; 4];
-    for i in 0..4 {
-        let r = &c[4 * i..4 * i + 4];
-        a[i] = ((r[3] * v + r[2]) * v + r[1]) * v + r[0];
-        av[i] = (3.0 * r[3] * v + 2.0 * r[2]) * v + r[1];
+pub(crate) use lanes::Pair;
+
+/// Two numbers, one per interpolated function (F and psi of the table magnet), computed
+/// together. On x86_64 a `Pair` is an SSE2 register and every operation one two-lane
+/// instruction (a compiler left to itself pairs the scalar operations differently); elsewhere
+/// two scalars. The arithmetic is the same IEEE arithmetic either way: no fused multiply-add,
+/// so the results are those of the scalar code, bit for bit.
+#[cfg(target_arch = "x86_64")]
+#[allow(unused_unsafe)] // the intrinsics are safe functions since Rust 1.87, unsafe before
+mod lanes {
+    use std::arch::x86_64::{
+        __m128d, _mm_add_pd, _mm_cvtsd_f64, _mm_cvttsd_si64, _mm_mul_pd, _mm_set1_pd, _mm_set_sd,
+        _mm_setr_pd, _mm_unpackhi_pd,
+    };
+
+    /// `t` rounded toward zero for `-1 < t < 2^63`; `t <= -1` and NaN give values `>= 2^63`.
+    /// One instruction, without the saturation logic of `as usize`.
+    #[inline(always)]
+    pub(crate) fn truncate(t: f64) -> usize {
+        unsafe { _mm_cvttsd_si64(_mm_set_sd(t)) as usize }
     }
-    let p = ((a[3] * u + a[2]) * u + a[1]) * u + a[0];
-    let pu = (3.0 * a[3] * u + 2.0 * a[2]) * u + a[1];
-    let pv = ((av[3] * u + av[2]) * u + av[1]) * u + av[0];
-    (p, pu, pv)
+
+    #[derive(Debug, Clone, Copy)]
+    pub(crate) struct Pair(__m128d);
+
+    // SAFETY (all `unsafe` blocks): SSE2 is part of the x86_64 baseline, so its intrinsics
+    // are always available; they take and return values only.
+    impl Pair {
+        #[inline(always)]
+        pub(crate) fn new(a: f64, b: f64) -> Pair {
+            Pair(unsafe { _mm_setr_pd(a, b) })
+        }
+
+        /// `(a, b)`.
+        #[inline(always)]
+        pub(crate) fn lanes(self) -> (f64, f64) {
+            unsafe { (_mm_cvtsd_f64(self.0), _mm_cvtsd_f64(_mm_unpackhi_pd(self.0, self.0))) }
+        }
+
+        /// `self * s + b`, element-wise.
+        #[inline(always)]
+        pub(crate) fn mul_add(self, s: f64, b: Pair) -> Pair {
+            Pair(unsafe { _mm_add_pd(_mm_mul_pd(self.0, _mm_set1_pd(s)), b.0) })
+        }
+
+        #[inline(always)]
+        pub(crate) fn add(self, b: Pair) -> Pair {
+            Pair(unsafe { _mm_add_pd(self.0, b.0) })
+        }
+
+        #[inline(always)]
+        pub(crate) fn scale(self, s: f64) -> Pair {
+            Pair(unsafe { _mm_mul_pd(self.0, _mm_set1_pd(s)) })
+        }
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+mod lanes {
+    /// `t` rounded toward zero for `-1 < t < 2^64`; `t <= -1` and NaN give 0.
+    #[inline(always)]
+    pub(crate) fn truncate(t: f64) -> usize {
+        t as usize
+    }
+
+    #[derive(Debug, Clone, Copy)]
+    #[repr(C, align(16))]
+    pub(crate) struct Pair([f64; 2]);
+
+    impl Pair {
+        #[inline(always)]
+        pub(crate) fn new(a: f64, b: f64) -> Pair {
+            Pair([a, b])
+        }
+
+        /// `(a, b)`.
+        #[inline(always)]
+        pub(crate) fn lanes(self) -> (f64, f64) {
+            (self.0[0], self.0[1])
+        }
+
+        /// `self * s + b`, element-wise.
+        #[inline(always)]
+        pub(crate) fn mul_add(self, s: f64, b: Pair) -> Pair {
+            Pair([self.0[0] * s + b.0[0], self.0[1] * s + b.0[1]])
+        }
+
+        #[inline(always)]
+        pub(crate) fn add(self, b: Pair) -> Pair {
+            Pair([self.0[0] + b.0[0], self.0[1] + b.0[1]])
+        }
+
+        #[inline(always)]
+        pub(crate) fn scale(self, s: f64) -> Pair {
+            Pair([self.0[0] * s, self.0[1] * s])
+        }
+    }
+}
+
+/// Cubic `((r3 t + r2) t + r1) t + r0` and its derivative `(3 r3 t + 2 r2) t + r1` by Horner's
+/// scheme with the derivative from the same partial sums: `b1 = r3 t + r2`, `b0 = b1 t + r1`,
+/// value `b0 t + r0`, derivative `(r3 t + b1) t + b0`.
+#[inline(always)]
+fn cubic_and_slope(r: &[Pair; 4], t: f64) -> (Pair, Pair) {
+    let r3t = r[3].scale(t);
+    let b1 = r3t.add(r[2]);
+    let b0 = b1.mul_add(t, r[1]);
+    (b0.mul_add(t, r[0]), r3t.add(b1).mul_add(t, b0))
+}
+
+/// The bicubics of two functions in one cell `[x_k, x_{k+1}] x [y_l, y_{l+1}]`, in the
+/// offsets `s = x - x_k`, `t = y - y_l`: `c[i][j] = [a_ij, b_ij]` multiplies `s^i t^j`, so the
+/// partial derivatives of the polynomial are those of the interpolant. 256 bytes, four cache
+/// lines.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+pub(crate) struct CellPair {
+    c: [[Pair; 4]; 4],
+}
+
+impl CellPair {
+    /// Interleaves two cells of [`cell_coefficients`] (coefficients of `u^i v^j`, `u = s / hx`,
+    /// `v = t / hy`) of a cell of size `hx` by `hy`.
+    pub(crate) fn new(a: &[f64; 16], b: &[f64; 16], hx: f64, hy: f64) -> CellPair {
+        let (ix, iy) = (1.0 / hx, 1.0 / hy);
+        let (px, py) = ([1.0, ix, ix * ix, ix * ix * ix], [1.0, iy, iy * iy, iy * iy * iy]);
+        CellPair {
+            c: std::array::from_fn(|i| {
+                std::array::from_fn(|j| {
+                    let k = 4 * i + j;
+                    let scale = px[i] * py[j];
+                    Pair::new(a[k] * scale, b[k] * scale)
+                })
+            }),
+        }
+    }
+
+    /// Values and partial derivatives `(p, dp/ds, dp/dt)` of both bicubics at offsets
+    /// `(s, t)`: Horner in t for the four rows (value and slope), then in s.
+    #[inline(always)]
+    pub(crate) fn eval(&self, s: f64, t: f64) -> (Pair, Pair, Pair) {
+        let (a0, d0) = cubic_and_slope(&self.c[0], t);
+        let (a1, d1) = cubic_and_slope(&self.c[1], t);
+        let (a2, d2) = cubic_and_slope(&self.c[2], t);
+        let (a3, d3) = cubic_and_slope(&self.c[3], t);
+        let (p, ps) = cubic_and_slope(&[a0, a1, a2, a3], s);
+        let pt = d3.mul_add(s, d2).mul_add(s, d1).mul_add(s, d0);
+        (p, ps, pt)
+    }
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// A bicubic polynomial and its partial derivatives.
@@ -211,38 +387,209 @@ mod tests {
         (f, fx, fy)
     }
 
-    fn evaluate(
-        xa: &Axis,
-        ya: &Axis,
-        ny: usize,
+    /// The straightforward evaluation of one cell's bicubic in the local coordinates `u, v`
+    /// (the coefficients of [`cell_coefficients`]): Horner in v for every row and its
+    /// v-derivative `(3 r3 v + 2 r2) v + r1`, then in u. Returns `(p, dp/du, dp/dv)`.
+    pub(crate) fn eval_cell(c: &[f64; 16], u: f64, v: f64) -> (f64, f64, f64) {
+        let mut a = [0.0; 4];
+        let mut av = [0.0; 4];
+        for i in 0..4 {
+            let r = &c[4 * i..4 * i + 4];
+            a[i] = ((r[3] * v + r[2]) * v + r[1]) * v + r[0];
+            av[i] = (3.0 * r[3] * v + 2.0 * r[2]) * v + r[1];
+        }
+        let p = ((a[3] * u + a[2]) * u + a[1]) * u + a[0];
+        let pu = (3.0 * a[3] * u + 2.0 * a[2]) * u + a[1];
+        let pv = ((av[3] * u + av[2]) * u + av[1]) * u + av[0];
+        (p, pu, pv)
+    }
+
+    /// The cell `k` of `x` by binary search over the nodes (`x_k <= x < x_{k+1}`, the first
+    /// cell below the nodes, the last one from `x_{n-2}` on), `u = (x - x_k) / h_k` and `1/h_k`.
+    pub(crate) fn locate_by_search(nodes: &[f64], x: f64) -> (usize, f64, f64) {
+        let last = nodes.len() - 2;
+        let k = nodes[1..=last].partition_point(|&n| n <= x);
+        let inv = 1.0 / (nodes[k + 1] - nodes[k]);
+        (k, (x - nodes[k]) * inv, inv)
+    }
+
+    /// The straightforward evaluation of the spline of [`cell_coefficients`] `cells` on the
+    /// grid `x`, `y` at `(px, py)`: `(f, df/dx, df/dy)`.
+    pub(crate) fn reference_eval(
+        x: &[f64],
+        y: &[f64],
         cells: &[[f64; 16]],
-        x: f64,
-        y: f64,
+        px: f64,
+        py: f64,
     ) -> (f64, f64, f64) {
-        let (kx, u) = xa.locate(x);
-        let (ky, v) = ya.locate(y);
-        let (p, pu, pv) = eval_cell(&cells[kx * (ny - 1) + ky], u, v);
-        (p, pu * xa.inv_step(kx), pv * ya.inv_step(ky))
+        let (kx, u, ix) = locate_by_search(x, px);
+        let (ky, v, iy) = locate_by_search(y, py);
+        let (p, pu, pv) = eval_cell(&cells[kx * (y.len() - 1) + ky], u, v);
+        (p, pu * ix, pv * iy)
+    }
+
+    /// The neighbouring double of finite `x` above or below.
+    pub(crate) fn next_float(x: f64, up: bool) -> f64 {
+        assert!(x.is_finite());
+        if x == 0.0 {
+            let tiny = f64::from_bits(1);
+            return if up { tiny } else { -tiny };
+        }
+        let b = x.to_bits();
+        f64::from_bits(if (x > 0.0) == up { b + 1 } else { b - 1 })
+    }
+
+    /// Deterministic pseudo-random numbers in [0, 1) (xorshift64).
+    pub(crate) fn uniform_numbers(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed;
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// Points on an axis for tests: the ends, every node and its neighbours within a few ulps
+    /// and 1e-12 of the span, and `random` uniformly distributed ones; all in `[min, max]`.
+    pub(crate) fn test_points(
+        nodes: &[f64],
+        random: usize,
+        next: &mut impl FnMut() -> f64,
+    ) -> Vec<f64> {
+        let (lo, hi) = (nodes[0], nodes[nodes.len() - 1]);
+        let mut xs = vec![lo, hi];
+        for &n in nodes {
+            let (mut below, mut above) = (n, n);
+            for _ in 0..3 {
+                below = next_float(below, false);
+                above = next_float(above, true);
+                xs.extend([below, above]);
+            }
+            xs.extend([n, n - 1e-12 * (hi - lo), n + 1e-12 * (hi - lo)]);
+        }
+        xs.extend((0..random).map(|_| lo + next() * (hi - lo)));
+        xs.retain(|x| (lo..=hi).contains(x));
+        xs
     }
 
     #[test]
     fn reproduces_bicubic_polynomials_on_non_uniform_grids() {
         let x = [-1.0, -0.6, 0.1, 0.3, 1.0, 1.7];
         let y = [0.0, 0.25, 0.5, 1.1, 1.3, 2.0, 2.2];
-        let vals: Vec<f64> =
-            x.iter().flat_map(|&xi| y.iter().map(move |&yj| poly(xi, yj).0)).collect();
-        let cells = cell_coefficients(&x, &y, &vals);
+        // The second function: the polynomial with its arguments swapped.
+        let swapped = |x: f64, y: f64| {
+            let (f, fy, fx) = poly(y, x);
+            (f, fx, fy)
+        };
+        let table = |f: &dyn Fn(f64, f64) -> (f64, f64, f64)| -> Vec<f64> {
+            x.iter().flat_map(|&xi| y.iter().map(move |&yj| f(xi, yj).0)).collect()
+        };
+        let a = cell_coefficients(&x, &y, &table(&poly));
+        let b = cell_coefficients(&x, &y, &table(&swapped));
+        let ny = y.len();
+        let cells: Vec<CellPair> = (0..a.len())
+            .map(|k| {
+                let (kx, ky) = (k / (ny - 1), k % (ny - 1));
+                CellPair::new(&a[k], &b[k], x[kx + 1] - x[kx], y[ky + 1] - y[ky])
+            })
+            .collect();
         let (xa, ya) = (Axis::new(&x), Axis::new(&y));
-        assert!(xa.uniform.is_none());
+        assert!(!xa.is_uniform() && !ya.is_uniform());
         for i in 0..=40 {
             for j in 0..=40 {
                 let (px, py) = (-1.0 + 2.7 * i as f64 / 40.0, 2.2 * j as f64 / 40.0);
-                let (f, fx, fy) = evaluate(&xa, &ya, y.len(), &cells, px, py);
-                let (ef, efx, efy) = poly(px, py);
-                assert!((f - ef).abs() < 1e-12, "f at {px} {py}: {f} vs {ef}");
-                assert!((fx - efx).abs() < 1e-11, "fx at {px} {py}: {fx} vs {efx}");
-                assert!((fy - efy).abs() < 1e-11, "fy at {px} {py}: {fy} vs {efy}");
+                let (kx, s) = xa.locate(px);
+                let (ky, t) = ya.locate(py);
+                let (p, ps, pt) = cells[kx * (ny - 1) + ky].eval(s, t);
+                let got = [
+                    (p.lanes().0, ps.lanes().0, pt.lanes().0),
+                    (p.lanes().1, ps.lanes().1, pt.lanes().1),
+                ];
+                for ((f, fx, fy), (ef, efx, efy)) in
+                    got.into_iter().zip([poly, swapped].map(|g| g(px, py)))
+                {
+                    assert!((f - ef).abs() < 1e-12, "f at {px} {py}: {f} vs {ef}");
+                    assert!((fx - efx).abs() < 1e-11, "fx at {px} {py}: {fx} vs {efx}");
+                    assert!((fy - efy).abs() < 1e-11, "fy at {px} {py}: {fy} vs {efy}");
+                }
             }
+        }
+    }
+
+    #[test]
+    fn pair_evaluation_agrees_with_the_straightforward_one() {
+        let mut next = uniform_numbers(0x9e37_79b9_7f4a_7c15);
+        for n in 0..3000 {
+            // Coefficients over several orders of magnitude and of both signs, cells of the
+            // sizes of the default grid and of 1.
+            let mut coefficients = || -> [f64; 16] {
+                std::array::from_fn(|_| (next() - 0.5) * 10f64.powi((next() * 12.0) as i32 - 6))
+            };
+            let (a, b) = (coefficients(), coefficients());
+            let (hx, hy) = [(100.0, 1e-4), (1.0, 1.0), (0.3, 7.0)][n % 3];
+            let cell = CellPair::new(&a, &b, hx, hy);
+            let (u, v) = match (next() * 4.0) as u32 {
+                0 => (0.0, next()),
+                1 => (1.0, 1.0 - next() * 1e-15),
+                _ => (next(), next()),
+            };
+            let (s, t) = (u * hx, v * hy);
+            let (p, ps, pt) = cell.eval(s, t);
+            let lane = |x: Pair, l: usize| if l == 0 { x.lanes().0 } else { x.lanes().1 };
+            for (l, c) in [a, b].iter().enumerate() {
+                let (p, ps, pt) = (lane(p, l), lane(ps, l), lane(pt, l));
+                let (ix, iy) = (1.0 / hx, 1.0 / hy);
+                let (ep, epu, epv) = eval_cell(c, s * ix, t * iy);
+                // Bounds of the rounding errors: sums of the terms' magnitudes.
+                let sum: f64 = c.iter().map(|x| x.abs()).sum();
+                let what = format!("u = {u}, v = {v}, h = {hx} {hy}, {c:?}");
+                assert!((p - ep).abs() <= 1e-14 * sum, "{what}");
+                assert!((ps - epu * ix).abs() <= 3e-14 * sum * ix, "{what}");
+                assert!((pt - epv * iy).abs() <= 3e-14 * sum * iy, "{what}");
+            }
+        }
+    }
+
+    #[test]
+    fn locate_agrees_with_binary_search() {
+        let decimal: Vec<f64> = (0..56).map(|j| (0.5 + 0.1 * j as f64) * 1e-3).collect();
+        let coarse: Vec<f64> = (0..101).map(|i| -4000.0 + 100.0 * i as f64).collect();
+        let odd: Vec<f64> = (0..30).map(|i| 0.3 * i as f64 - 1.7).collect();
+        // Spacing uniform to 6e-10 relative: within the tolerance of 1e-9.
+        let wobbly: Vec<f64> = (0..30).map(|i| i as f64 + 3e-10 * (i % 3) as f64).collect();
+        let non_uniform = vec![-1.0, -0.6, 0.1, 0.3, 1.0, 1.7];
+        let mut next = uniform_numbers(0x2545_f491_4f6c_dd1d);
+        for (nodes, uniform) in
+            [(decimal, true), (coarse, true), (odd, true), (wobbly, true), (non_uniform, false)]
+        {
+            let axis = Axis::new(&nodes);
+            assert_eq!(axis.is_uniform(), uniform, "{nodes:?}");
+            let (lo, hi) = (nodes[0], nodes[nodes.len() - 1]);
+            let mut guessed = 0;
+            for x in test_points(&nodes, 1000, &mut next) {
+                let (k, _, _) = locate_by_search(&nodes, x);
+                let expected = (k, x - nodes[k]);
+                assert_eq!(axis.locate(x), expected, "x = {x:e}, {nodes:?}");
+                if let Some(found) = axis.guess(x) {
+                    assert_eq!(found, expected, "x = {x:e}, {nodes:?}");
+                    guessed += 1;
+                }
+            }
+            assert!(!uniform || guessed > 1000, "the O(1) look-up serves the most points");
+            // Outside [min, max) and NaN: never guessed; located in the first and last cells
+            // (extrapolation), NaN stays NaN.
+            let outside = [lo - 1.0, next_float(lo, false), hi, hi + 1.0];
+            for x in outside.into_iter().chain([f64::NEG_INFINITY, f64::INFINITY, f64::NAN]) {
+                assert_eq!(axis.guess(x), None, "x = {x:e}, {nodes:?}");
+            }
+            let last = nodes.len() - 2;
+            assert_eq!(axis.locate(hi), (last, hi - nodes[last]));
+            assert_eq!(axis.locate(lo - 1.0), (0, (lo - 1.0) - lo));
+            assert_eq!(axis.locate(f64::NEG_INFINITY).0, 0);
+            assert_eq!(axis.locate(hi + 1.0), (last, hi + 1.0 - nodes[last]));
+            assert_eq!(axis.locate(f64::INFINITY).0, last);
+            assert!(axis.locate(f64::NAN).1.is_nan());
         }
     }
 
@@ -270,14 +617,13 @@ mod tests {
     fn locate_hits_nodes_exactly() {
         let nodes: Vec<f64> = (0..56).map(|j| (0.5 + 0.1 * j as f64) * 1e-3).collect();
         let ax = Axis::new(&nodes);
-        assert!(ax.uniform.is_some());
+        assert!(ax.is_uniform());
         for (j, &n) in nodes.iter().enumerate() {
-            let (k, u) = ax.locate(n);
+            let (k, s) = ax.locate(n);
             if j < nodes.len() - 1 {
-                assert_eq!((k, u), (j, 0.0));
+                assert_eq!((k, s), (j, 0.0));
             } else {
-                assert_eq!(k, j - 1);
-                assert!((u - 1.0).abs() < 1e-12);
+                assert_eq!((k, s), (j - 1, n - nodes[j - 1]));
             }
         }
     }

@@ -61,7 +61,7 @@ use std::path::Path;
 
 use codegen::input::{Document, InputError, Node};
 
-use super::bicubic::{cell_coefficients, eval_cell, Axis};
+use super::bicubic::{cell_coefficients, Axis, CellPair};
 use super::circuit::CircuitParameters;
 use super::{MagnetInput, MagnetModel, MagnetOutput, OutOfRange};
 
@@ -689,14 +689,6 @@ fn index_of(axis: &[f64], x: f64) -> usize {
     axis.partition_point(|&a| a <= x).saturating_sub(1)
 }
 
-/// Bicubic spline coefficients of F and psi in one cell (kept together: one evaluation reads
-/// one contiguous 256-byte block).
-#[derive(Debug, Clone)]
-struct Cell {
-    force: [f64; 16],
-    psi: [f64; 16],
-}
-
 /// The hybrid-excited support magnet from a look-up table: bicubic spline interpolation of
 /// F(theta, delta) and psi(theta, delta) with consistent partial derivatives, and the linear
 /// guidance law `f_y = -k_y eps`, `k_y = pi F / (4 a)` (module documentation).
@@ -705,10 +697,14 @@ pub struct TableMagnet {
     theta: Axis,
     delta: Axis,
     delta_cells: usize,
-    cells: Vec<Cell>,
+    /// Coefficients of F and psi per cell (kept together: one evaluation reads one contiguous
+    /// 256-byte block), cell `(kt, kd)` at `kt * delta_cells + kd`.
+    cells: Vec<CellPair>,
     turns: f64,
     resistance: f64,
     pole_width: f64,
+    /// `-pi / (4 a)`: `f_y = guidance * F * eps`.
+    guidance: f64,
     policy: OutOfRangePolicy,
 }
 
@@ -723,14 +719,27 @@ impl TableMagnet {
     pub fn new(table: &MagnetTable) -> TableMagnet {
         let f = cell_coefficients(&table.theta, &table.delta, &table.force);
         let p = cell_coefficients(&table.theta, &table.delta, &table.flux_linkage);
+        let a = table.info.pole_width;
+        let nd = table.delta.len();
         TableMagnet {
             theta: Axis::new(&table.theta),
             delta: Axis::new(&table.delta),
             delta_cells: table.delta.len() - 1,
-            cells: f.into_iter().zip(p).map(|(force, psi)| Cell { force, psi }).collect(),
+            cells: f
+                .iter()
+                .zip(&p)
+                .enumerate()
+                .map(|(k, (f, p))| {
+                    let (kt, kd) = (k / (nd - 1), k % (nd - 1));
+                    let ht = table.theta[kt + 1] - table.theta[kt];
+                    let hd = table.delta[kd + 1] - table.delta[kd];
+                    CellPair::new(f, p, ht, hd)
+                })
+                .collect(),
             turns: table.info.turns,
             resistance: table.info.resistance,
-            pole_width: table.info.pole_width,
+            pole_width: a,
+            guidance: -PI / (4.0 * a),
             policy: table.info.out_of_range,
         }
     }
@@ -750,7 +759,6 @@ impl TableMagnet {
         self.pole_width
     }
 
-    #[inline]
     fn limit(
         &self,
         input: &'static str,
@@ -768,46 +776,71 @@ impl TableMagnet {
         *clamped = true;
         Ok(x.clamp(min, max))
     }
+
+    /// [`MagnetModel::evaluate`] by the out-of-range policy (the inputs checked in this order)
+    /// and binary search, for the inputs the O(1) look-up does not take: outside the grid or
+    /// `|eps| > a`, NaN, at the upper end of an axis, within rounding of a node, on
+    /// non-uniform axes.
+    #[cold]
+    #[inline(never)]
+    fn evaluate_general(&self, input: &MagnetInput) -> Result<MagnetOutput, OutOfRange> {
+        let mut clamped = false;
+        let ((t0, t1), (d0, d1)) = self.range();
+        let a = self.pole_width;
+        let theta = self.limit("current_linkage", input.current_linkage, t0, t1, &mut clamped)?;
+        let delta = self.limit("air_gap", input.air_gap, d0, d1, &mut clamped)?;
+        let eps = self.limit("lateral_offset", input.lateral_offset, -a, a, &mut clamped)?;
+        Ok(self.output(self.theta.locate(theta), self.delta.locate(delta), eps, clamped))
+    }
+
+    /// The outputs at offset `s` in theta cell `kt` and offset `w` in delta cell `kd`.
+    #[inline(always)]
+    fn output(
+        &self,
+        (kt, s): (usize, f64),
+        (kd, w): (usize, f64),
+        eps: f64,
+        clamped: bool,
+    ) -> MagnetOutput {
+        let (p, p_t, p_d) = self.cells[kt * self.delta_cells + kd].eval(s, w);
+        let (f, psi) = p.lanes();
+        let (f_t, psi_t) = p_t.lanes();
+        let (f_d, psi_d) = p_d.lanes();
+        // Guidance f_y = -k_y eps, k_y = pi F / (4 a).
+        let c = self.guidance;
+        let ce = c * eps;
+        MagnetOutput {
+            lift_force: f,
+            guidance_force: f * ce,
+            flux_linkage: psi,
+            dforce_dcurrent_linkage: f_t,
+            dforce_dair_gap: f_d,
+            dforce_dlateral_offset: 0.0,
+            dguidance_dcurrent_linkage: f_t * ce,
+            dguidance_dair_gap: f_d * ce,
+            dguidance_dlateral_offset: c * f,
+            dflux_dcurrent_linkage: psi_t,
+            dflux_dair_gap: psi_d,
+            dflux_dlateral_offset: 0.0,
+            clamped,
+        }
+    }
 }
 
 impl MagnetModel for TableMagnet {
     fn evaluate(&self, input: MagnetInput) -> Result<MagnetOutput, OutOfRange> {
-        let mut clamped = false;
-        let a = self.pole_width;
-        let theta = self.limit(
-            "current_linkage",
-            input.current_linkage,
-            self.theta.min(),
-            self.theta.max(),
-            &mut clamped,
-        )?;
-        let delta =
-            self.limit("air_gap", input.air_gap, self.delta.min(), self.delta.max(), &mut clamped)?;
-        let eps = self.limit("lateral_offset", input.lateral_offset, -a, a, &mut clamped)?;
-        let (kt, u) = self.theta.locate(theta);
-        let (kd, v) = self.delta.locate(delta);
-        let (it, id) = (self.theta.inv_step(kt), self.delta.inv_step(kd));
-        let cell = &self.cells[kt * self.delta_cells + kd];
-        let (f, fu, fv) = eval_cell(&cell.force, u, v);
-        let (p, pu, pv) = eval_cell(&cell.psi, u, v);
-        let (f_t, f_d) = (fu * it, fv * id);
-        // Guidance f_y = -k_y eps, k_y = pi F / (4 a).
-        let c = -PI / (4.0 * a);
-        Ok(MagnetOutput {
-            lift_force: f,
-            guidance_force: c * f * eps,
-            flux_linkage: p,
-            dforce_dcurrent_linkage: f_t,
-            dforce_dair_gap: f_d,
-            dforce_dlateral_offset: 0.0,
-            dguidance_dcurrent_linkage: c * f_t * eps,
-            dguidance_dair_gap: c * f_d * eps,
-            dguidance_dlateral_offset: c * f,
-            dflux_dcurrent_linkage: pu * it,
-            dflux_dair_gap: pv * id,
-            dflux_dlateral_offset: 0.0,
-            clamped,
-        })
+        // The O(1) look-ups succeed only for inputs inside the grid.
+        let Some(t) = self.theta.guess(input.current_linkage) else {
+            return self.evaluate_general(&input);
+        };
+        let Some(d) = self.delta.guess(input.air_gap) else {
+            return self.evaluate_general(&input);
+        };
+        let eps = input.lateral_offset;
+        if !(eps.abs() <= self.pole_width) {
+            return self.evaluate_general(&input);
+        }
+        Ok(self.output(t, d, eps, false))
     }
 
     fn turns(&self) -> f64 {
@@ -822,6 +855,8 @@ impl MagnetModel for TableMagnet {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::magnet::bicubic::tests::{reference_eval, test_points, uniform_numbers};
+    use crate::magnet::default_table;
     use std::path::PathBuf;
 
     /// A coarse table of the default circuit (fast to generate in debug builds).
@@ -1111,6 +1146,180 @@ mod tests {
             assert_eq!(e.field, field, "{e}");
             assert!(e.reason.contains(reason), "{e}");
             assert!(e.to_string().starts_with("fe.csv: "), "{e}");
+        }
+    }
+
+    /// The straightforward table magnet that the fast [`TableMagnet::evaluate`] replaced:
+    /// separate coefficients of F and psi in local cell coordinates, binary-search look-up,
+    /// derivatives scaled by 1/h afterwards.
+    struct Reference {
+        theta: Vec<f64>,
+        delta: Vec<f64>,
+        force: Vec<[f64; 16]>,
+        psi: Vec<[f64; 16]>,
+        pole_width: f64,
+        policy: OutOfRangePolicy,
+    }
+
+    impl Reference {
+        fn new(t: &MagnetTable) -> Reference {
+            Reference {
+                theta: t.theta.clone(),
+                delta: t.delta.clone(),
+                force: cell_coefficients(&t.theta, &t.delta, &t.force),
+                psi: cell_coefficients(&t.theta, &t.delta, &t.flux_linkage),
+                pole_width: t.info.pole_width,
+                policy: t.info.out_of_range,
+            }
+        }
+
+        fn evaluate(&self, input: MagnetInput) -> Result<MagnetOutput, OutOfRange> {
+            let mut clamped = false;
+            let mut limit = |input: &'static str, x: f64, min: f64, max: f64| {
+                if x >= min && x <= max {
+                    Ok(x)
+                } else if x.is_nan() || self.policy == OutOfRangePolicy::Error {
+                    Err(OutOfRange { input, value: x, min, max })
+                } else {
+                    clamped = true;
+                    Ok(x.clamp(min, max))
+                }
+            };
+            let (t, d, a) = (&self.theta, &self.delta, self.pole_width);
+            let theta = limit("current_linkage", input.current_linkage, t[0], t[t.len() - 1])?;
+            let delta = limit("air_gap", input.air_gap, d[0], d[d.len() - 1])?;
+            let eps = limit("lateral_offset", input.lateral_offset, -a, a)?;
+            let (f, f_t, f_d) = reference_eval(t, d, &self.force, theta, delta);
+            let (p, p_t, p_d) = reference_eval(t, d, &self.psi, theta, delta);
+            let c = -PI / (4.0 * a);
+            Ok(MagnetOutput {
+                lift_force: f,
+                guidance_force: c * f * eps,
+                flux_linkage: p,
+                dforce_dcurrent_linkage: f_t,
+                dforce_dair_gap: f_d,
+                dforce_dlateral_offset: 0.0,
+                dguidance_dcurrent_linkage: c * f_t * eps,
+                dguidance_dair_gap: c * f_d * eps,
+                dguidance_dlateral_offset: c * f,
+                dflux_dcurrent_linkage: p_t,
+                dflux_dair_gap: p_d,
+                dflux_dlateral_offset: 0.0,
+                clamped,
+            })
+        }
+    }
+
+    fn output_values(o: &MagnetOutput) -> [f64; 12] {
+        [
+            o.lift_force,
+            o.guidance_force,
+            o.flux_linkage,
+            o.dforce_dcurrent_linkage,
+            o.dforce_dair_gap,
+            o.dforce_dlateral_offset,
+            o.dguidance_dcurrent_linkage,
+            o.dguidance_dair_gap,
+            o.dguidance_dlateral_offset,
+            o.dflux_dcurrent_linkage,
+            o.dflux_dair_gap,
+            o.dflux_dlateral_offset,
+        ]
+    }
+
+    #[test]
+    fn fast_evaluation_agrees_with_the_straightforward_one() {
+        let mut next = uniform_numbers(0x5851_f42d_4c95_7f2d);
+        // A non-uniform grid (O(1) look-up impossible) with smooth data.
+        let theta: Vec<f64> =
+            (0..25).map(|i| -3000.0 + 8000.0 * (i as f64 / 24.0).powf(1.3)).collect();
+        let delta: Vec<f64> = (0..20).map(|j| 0.5e-3 * 1.12f64.powi(j)).collect();
+        let (mut force, mut psi) = (Vec::new(), Vec::new());
+        for &t in &theta {
+            for &d in &delta {
+                let m = (t + 3300.0) / (d + 1e-3);
+                force.push(1e-6 * m * m);
+                psi.push(1e-4 * m / (1.0 + 1e-7 * m * m).sqrt());
+            }
+        }
+        let non_uniform = MagnetTable::new(TableInfo::default(), theta, delta, force, psi).unwrap();
+        for base in [default_table(), small_table(OutOfRangePolicy::Error), non_uniform] {
+            let (t, d, a) = (base.theta().to_vec(), base.delta().to_vec(), base.info().pole_width);
+            let ts = test_points(&t, 3000, &mut next);
+            let ds = test_points(&d, 3000, &mut next);
+            let mut pick = |v: &[f64]| v[(next() * v.len() as f64) as usize];
+            let mut points: Vec<(f64, f64)> = Vec::new();
+            points.extend(ts.iter().map(|&x| (x, pick(&ds))));
+            points.extend(ds.iter().map(|&y| (pick(&ts), y)));
+            points.extend(t.iter().flat_map(|&x| d.iter().map(move |&y| (x, y))));
+            // Off the grid, by little and by much, and not numbers.
+            let (t0, t1, d0, d1) = (t[0], t[t.len() - 1], d[0], d[d.len() - 1]);
+            for x in [t0 - 1e-9, t0 - 800.0, t1 + 1e-9, t1 + 800.0, f64::NAN, f64::INFINITY] {
+                points.extend([(x, pick(&ds)), (pick(&ts), 0.5 * (d0 + d1))]);
+            }
+            for y in [d0 - 1e-12, 0.0, -1e-3, d1 + 1e-12, d1 + 1e-3, f64::NAN, -f64::INFINITY] {
+                points.extend([(pick(&ts), y), (t1 + 10.0, y)]);
+            }
+            let mut inputs: Vec<MagnetInput> = Vec::new();
+            for (k, &(x, y)) in points.iter().enumerate() {
+                let eps = match k % 16 {
+                    0 => 0.0,
+                    1 => a,
+                    2 => -a,
+                    3 => a * (1.0 + 1e-15 + next()),
+                    4 if k % 64 == 4 => f64::NAN,
+                    _ => a * (2.0 * next() - 1.0),
+                };
+                inputs.push(input(x, y, eps));
+            }
+            for policy in [OutOfRangePolicy::Error, OutOfRangePolicy::Clamp] {
+                let mut table = base.clone();
+                table.set_out_of_range(policy);
+                let (fast, reference) = (table.model(), Reference::new(&table));
+                let results: Vec<_> =
+                    inputs.iter().map(|&x| (x, fast.evaluate(x), reference.evaluate(x))).collect();
+                // Scale of each output over the table, for values near zero.
+                let mut scale = [0.0f64; 12];
+                for (_, _, r) in &results {
+                    if let Ok(r) = r {
+                        for (s, v) in scale.iter_mut().zip(output_values(r)) {
+                            *s = s.max(v.abs());
+                        }
+                    }
+                }
+                let (mut inside, mut worst) = (0, 0.0f64);
+                for (x, fast, reference) in &results {
+                    match (fast, reference) {
+                        (Ok(f), Ok(r)) => {
+                            assert_eq!(f.clamped, r.clamped, "{x:?}");
+                            inside += usize::from(!r.clamped);
+                            let (fv, rv) = (output_values(f), output_values(r));
+                            for q in 0..12 {
+                                let size = rv[q].abs().max(1e-3 * scale[q]);
+                                worst = worst.max((fv[q] - rv[q]).abs() / size);
+                                assert!(
+                                    (fv[q] - rv[q]).abs() <= 1e-12 * size,
+                                    "output {q} at {x:?}: {:e} vs {:e}",
+                                    fv[q],
+                                    rv[q]
+                                );
+                            }
+                        }
+                        (Err(f), Err(r)) => {
+                            assert_eq!((f.input, f.min, f.max), (r.input, r.min, r.max), "{x:?}");
+                            assert!(f.value.to_bits() == r.value.to_bits(), "{x:?}");
+                        }
+                        _ => panic!("{x:?}: {fast:?} vs {reference:?}"),
+                    }
+                }
+                assert!(inside > 4000, "{inside} points inside the grid");
+                eprintln!(
+                    "{} x {} grid, {policy:?}: {} inputs, largest relative difference {worst:.1e}",
+                    t.len(),
+                    d.len(),
+                    inputs.len()
+                );
+            }
         }
     }
 
