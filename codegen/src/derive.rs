@@ -1,10 +1,10 @@
 //! The derivation: Newton-Euler equations of a rigid body projected onto the generalised
-//! coordinates with Jacobians (Popp and Schiehlen, the paper's ref. [3]), giving the terms of
+//! coordinates with Jacobians (Popp and Schiehlen, the paper's ref. \[3\]), giving the terms of
 //! eq. 2, M(Y) Ydd + k(Y, Yd) = g(Y, Yd), and the inertial kinematics of every point.
 //!
 //! Reference point is O, the unloaded vehicle's mass centre, so a load moves the mass centre
 //! away from O: the first moment h appears in M and k and the ten inertial parameters
-//! (m, h, I_O) stay run-time inputs. With Y = [r; q], q = (alpha, beta, gamma):
+//! (m, h, I_O) stay run-time inputs. With Y = \[r; q\], q = (alpha, beta, gamma):
 //!
 //! ```text
 //! R = Rz(gamma) Ry(beta) Rx(alpha)            omega_B = vee(R^T R'),  omega_I = vee(R' R^T)

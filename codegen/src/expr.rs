@@ -27,21 +27,21 @@ pub enum Symbol {
     Sin(u8),
     /// cos of generalised coordinate `i`.
     Cos(u8),
-    /// Generalised coordinate Y_i (paper eq. 1) [m or rad].
+    /// Generalised coordinate Y_i (paper eq. 1) \[m or rad\].
     Coordinate(u8),
-    /// Rate Yd_i [m/s or rad/s].
+    /// Rate Yd_i \[m/s or rad/s\].
     Rate(u8),
-    /// Acceleration Ydd_i [m/s^2 or rad/s^2].
+    /// Acceleration Ydd_i \[m/s^2 or rad/s^2\].
     Acceleration(u8),
-    /// Total mass m [kg].
+    /// Total mass m \[kg\].
     Mass,
-    /// First moment h_i about O, body axes [kg m].
+    /// First moment h_i about O, body axes \[kg m\].
     FirstMoment(u8),
-    /// Inertia tensor entry about O, body axes [kg m^2]: 0..6 = xx, yy, zz, xy, xz, yz.
+    /// Inertia tensor entry about O, body axes \[kg m^2\]: 0..6 = xx, yy, zz, xy, xz, yz.
     Inertia(u8),
-    /// Body-frame force component `axis` on point `point` [N].
+    /// Body-frame force component `axis` on point `point` \[N\].
     Force(u16, u8),
-    /// Gravitational acceleration g0 [m/s^2].
+    /// Gravitational acceleration g0 \[m/s^2\].
     Gravity,
 }
 

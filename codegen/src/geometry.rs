@@ -51,7 +51,7 @@ pub struct Point {
     pub name: String,
     /// What the point is.
     pub kind: PointKind,
-    /// Body-frame position relative to O, the unloaded vehicle's mass centre [m].
+    /// Body-frame position relative to O, the unloaded vehicle's mass centre \[m\].
     pub position: [f64; 3],
 }
 
@@ -67,9 +67,9 @@ pub struct DerivationOptions {
 pub struct Geometry {
     /// Name of the vehicle; the generated engine checks it against the geometry it is given.
     pub name: String,
-    /// Mass of the unloaded vehicle m_v [kg].
+    /// Mass of the unloaded vehicle m_v \[kg\].
     pub mass: f64,
-    /// Inertia tensor of the unloaded vehicle about O in body axes, I_v [kg m^2].
+    /// Inertia tensor of the unloaded vehicle about O in body axes, I_v \[kg m^2\].
     pub inertia: [[f64; 3]; 3],
     /// The points, in file order; force inputs are indexed in this order.
     pub points: Vec<Point>,

@@ -24,11 +24,11 @@ pub enum Instruction {
 /// What an output of a program means.
 #[derive(Clone, Copy, PartialEq, Eq, Hash, Debug, PartialOrd, Ord)]
 pub enum Output {
-    /// M[i][j] (emitted for i <= j and mirrored).
+    /// M\[i\]\[j\] (emitted for i <= j and mirrored).
     MassMatrix(u8, u8),
-    /// k[i].
+    /// k\[i\].
     Gyroscopic(u8),
-    /// g[i].
+    /// g\[i\].
     GeneralizedForce(u8),
     /// Inertial position of point `p`, axis `k`.
     Position(u16, u8),

@@ -6,22 +6,22 @@ use nalgebra::{Matrix3, Vector3};
 /// and inertia I_O about O, all in body axes. Changing the load changes these, not the code.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InertialParameters {
-    /// Total mass m = m_v + m_L [kg].
+    /// Total mass m = m_v + m_L \[kg\].
     pub mass: f64,
-    /// First moment h = m_L p_L about O [kg m]; the mass centre is c = h / m.
+    /// First moment h = m_L p_L about O \[kg m\]; the mass centre is c = h / m.
     pub first_moment: Vector3<f64>,
-    /// Inertia tensor about O, body axes [kg m^2].
+    /// Inertia tensor about O, body axes \[kg m^2\].
     pub inertia: Matrix3<f64>,
 }
 
 /// A rigid load carried by the vehicle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Load {
-    /// m_L [kg], >= 0.
+    /// m_L \[kg\], >= 0.
     pub mass: f64,
-    /// Body-frame position of the load's mass centre p_L [m].
+    /// Body-frame position of the load's mass centre p_L \[m\].
     pub position: Vector3<f64>,
-    /// Inertia of the load about its own mass centre, body axes, I_L [kg m^2].
+    /// Inertia of the load about its own mass centre, body axes, I_L \[kg m^2\].
     pub inertia: Matrix3<f64>,
 }
 
@@ -48,7 +48,7 @@ impl InertialParameters {
         }
     }
 
-    /// Mass centre c = h / m in body coordinates [m].
+    /// Mass centre c = h / m in body coordinates \[m\].
     pub fn mass_centre(&self) -> Vector3<f64> {
         self.first_moment / self.mass
     }

@@ -4,7 +4,7 @@
 //! M(Y) Ydd + k(Y, Yd) = g(Y, Yd)
 //! ```
 //!
-//! with Y = [x, y, z, alpha, beta, gamma] (paper eq. 1; conventions.md). Three engines implement
+//! with Y = \[x, y, z, alpha, beta, gamma\] (paper eq. 1; conventions.md). Three engines implement
 //! the one interface [`VehicleDynamics`]:
 //!
 //! - [`Conveyor`]: straight-line Rust generated at build time by `codegen` from
@@ -15,6 +15,32 @@
 //!
 //! The ten inertial parameters ([`InertialParameters`]: m, h, I_O) are run-time inputs, so a
 //! load change needs no regeneration; the geometry (point positions) is folded in as constants.
+//!
+//! ```
+//! use maglev_dynamics::{
+//!     Conveyor, InertialParameters, Load, Matrix3, State, Vector3, VehicleDynamics,
+//! };
+//!
+//! let vehicle = Conveyor::new();
+//! let empty = InertialParameters::vehicle(80.0, Matrix3::from_diagonal(&Vector3::new(13.91, 14.06, 26.49)));
+//! let loaded = empty.with_load(&Load {
+//!     mass: 25.0,
+//!     position: Vector3::new(0.0, 0.0, 0.25),
+//!     inertia: Matrix3::from_diagonal(&Vector3::new(0.552, 1.151, 1.443)),
+//! });
+//! // Each support magnet carries a quarter of the weight: the vehicle hovers (Ydd = 0).
+//! let forces: Vec<Vector3<f64>> = vehicle
+//!     .points()
+//!     .iter()
+//!     .map(|p| match p.kind {
+//!         maglev_dynamics::PointKind::SupportMagnet => Vector3::new(0.0, 0.0, 105.0 * 9.81 / 4.0),
+//!         _ => Vector3::zeros(),
+//!     })
+//!     .collect();
+//! let ydd = vehicle.accelerations(&loaded, &State::default(), &forces, 9.81)?;
+//! assert!(ydd.abs().max() < 1e-12);
+//! # Ok::<(), maglev_dynamics::DynamicsError>(())
+//! ```
 
 #![warn(missing_docs)]
 
@@ -35,31 +61,31 @@ pub use generated::Conveyor;
 /// Position and rates of the vehicle: Y (paper eq. 1) and Yd.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct State {
-    /// Y = [x, y, z, alpha, beta, gamma]: position of O in the inertial frame [m] and the
-    /// Cardan angles [rad] of R = Rz(gamma) Ry(beta) Rx(alpha).
+    /// Y = \[x, y, z, alpha, beta, gamma\]: position of O in the inertial frame \[m\] and the
+    /// Cardan angles \[rad\] of R = Rz(gamma) Ry(beta) Rx(alpha).
     pub coordinates: Vector6<f64>,
-    /// Yd, the time derivative of Y [m/s, rad/s].
+    /// Yd, the time derivative of Y \[m/s, rad/s\].
     pub rates: Vector6<f64>,
 }
 
 /// The three terms of eq. 2 at one state.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Equations {
-    /// M(Y), symmetric positive definite [kg, kg m, kg m^2].
+    /// M(Y), symmetric positive definite \[kg, kg m, kg m^2\].
     pub mass_matrix: Matrix6<f64>,
-    /// k(Y, Yd), generalised gyroscopic forces [N, N m].
+    /// k(Y, Yd), generalised gyroscopic forces \[N, N m\].
     pub gyroscopic: Vector6<f64>,
     /// g(Y, Yd), generalised applied forces: gravity at the mass centre plus
-    /// J_p^T (R F_B) for every point force [N, N m].
+    /// J_p^T (R F_B) for every point force \[N, N m\].
     pub generalized_forces: Vector6<f64>,
 }
 
 /// Inertial position and velocity of one body point, p_I = r + R p (paper III.E, Fig. 8).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PointKinematics {
-    /// Inertial position [m].
+    /// Inertial position \[m\].
     pub position: Vector3<f64>,
-    /// Inertial velocity [m/s].
+    /// Inertial velocity \[m/s\].
     pub velocity: Vector3<f64>,
 }
 
@@ -96,7 +122,7 @@ pub trait VehicleDynamics {
 
     /// Evaluates M, k and g of eq. 2.
     ///
-    /// `forces[i]` is the body-frame force on point `i` [N]; gravity `(0, 0, -g0)` acts at
+    /// `forces[i]` is the body-frame force on point `i` \[N\]; gravity `(0, 0, -g0)` acts at
     /// the mass centre c = h / m. Panics if `forces.len() != self.points().len()`.
     fn equations(
         &self,
@@ -111,7 +137,7 @@ pub trait VehicleDynamics {
     /// Panics if `out.len() != self.points().len()`.
     fn point_kinematics(&self, state: &State, out: &mut [PointKinematics]);
 
-    /// Ydd from eq. 2, M Ydd = g - k, by a Cholesky solve [m/s^2, rad/s^2].
+    /// Ydd from eq. 2, M Ydd = g - k, by a Cholesky solve \[m/s^2, rad/s^2\].
     fn accelerations(
         &self,
         parameters: &InertialParameters,
@@ -144,7 +170,7 @@ impl Equations {
     }
 }
 
-/// Solves M x = b when M = [[m E, A], [A^T, B]] (the translational block is m times the
+/// Solves M x = b when M = [\[m E, A\], \[A^T, B\]] (the translational block is m times the
 /// identity, as for every rigid body whose first three coordinates are the inertial position
 /// of a body point): x_r = S^-1 (b_r - A^T b_t / m) with the Schur complement
 /// S = B - A^T A / m, then x_t = (b_t - A x_r) / m. A 3x3 factorisation instead of a 6x6 one.

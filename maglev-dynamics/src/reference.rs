@@ -13,7 +13,7 @@
 //! Substituting a = (xdd, ydd, zdd) and omegad_B = H qdd_rot + Hd qd_rot and projecting the
 //! rotational equation with H^T (the Jacobian of omega_B with respect to the angle rates) gives
 //! the generalised form of paper eq. 2, M(Y) Ydd + k(Y, Yd) = g(Y, Yd). The projection is
-//! Kane's method with partial velocities [E, 0] for O and [0, H] for omega_B, so the result is
+//! Kane's method with partial velocities \[E, 0\] for O and \[0, H\] for omega_B, so the result is
 //! identical to Lagrange's equations in Y.
 //!
 //! The exact trigonometric functions are always used: the geometry option `small_angle`
@@ -32,7 +32,7 @@ use crate::{
 pub struct ReferenceDynamics {
     name: String,
     points: Vec<Point>,
-    /// Body-frame positions p_i of the points relative to O [m], in point order.
+    /// Body-frame positions p_i of the points relative to O \[m\], in point order.
     positions: Vec<Vector3<f64>>,
 }
 

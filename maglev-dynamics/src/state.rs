@@ -9,7 +9,7 @@ use serde_json::{json, Value};
 
 use crate::{Equations, InertialParameters, Load, PointKinematics, State, VehicleDynamics};
 
-/// Standard gravity used when a file gives none [m/s^2].
+/// Standard gravity used when a file gives none \[m/s^2\].
 pub const STANDARD_GRAVITY: f64 = 9.81;
 
 /// Everything a state file holds.
@@ -19,9 +19,9 @@ pub struct StateFile {
     pub state: State,
     /// The load, if any.
     pub load: Option<Load>,
-    /// Body-frame force per point, in the geometry's point order (zero where not given) [N].
+    /// Body-frame force per point, in the geometry's point order (zero where not given) \[N\].
     pub forces: Vec<Vector3<f64>>,
-    /// Gravitational acceleration g0 [m/s^2].
+    /// Gravitational acceleration g0 \[m/s^2\].
     pub g0: f64,
 }
 

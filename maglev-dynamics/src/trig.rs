@@ -110,7 +110,7 @@ fn small_kernel(r: f64) -> (f64, f64) {
 /// Largest |x| for [`small_kernel`].
 const SMALL: f64 = 0.125;
 
-/// [(sin x, cos x) for each angle x] [rad]: the short kernel for all when all are small,
+/// \[(sin x, cos x) for each angle x\] \[rad\]: the short kernel for all when all are small,
 /// else [`sin_cos`] for each, out of line.
 #[inline(always)]
 pub fn sin_cos_all<const N: usize>(angles: [f64; N]) -> [(f64, f64); N] {
@@ -126,7 +126,7 @@ fn sin_cos_each<const N: usize>(angles: [f64; N]) -> [(f64, f64); N] {
     angles.map(sin_cos)
 }
 
-/// (sin x, cos x) [x in rad].
+/// (sin x, cos x) \[x in rad\].
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
     let ax = x.abs();

@@ -121,7 +121,7 @@ fn initial_state() -> X {
 const DURATION: f64 = 4.0;
 
 /// Largest drift of each invariant along a trajectory, relative to its size at the start:
-/// (energy, linear momentum, angular momentum, mass centre off its straight line [m]).
+/// (energy, linear momentum, angular momentum, mass centre off its straight line \[m\]).
 fn drifts(p: &InertialParameters, trajectory: &[X], dt: f64) -> [f64; 4] {
     let start = invariants(p, &trajectory[0]);
     let mut d = [0.0f64; 4];

@@ -11,7 +11,7 @@
 //! slopes: `f_x` from splines along x through every grid column, `f_y` along y, and the twist
 //! `f_xy` from splines along y through `f_x` (the 1-D spline operators act on different
 //! indices and commute, so this is the tensor-product spline). [`cell_coefficients`] gives
-//! each cell's 16 monomial coefficients in local coordinates `u, v` in [0, 1].
+//! each cell's 16 monomial coefficients in local coordinates `u, v` in \[0, 1\].
 //!
 //! # Evaluation
 //! For evaluation ([`CellPair`]) the coefficients are rescaled to the offsets `x - x_k`,

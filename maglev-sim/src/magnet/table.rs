@@ -1,8 +1,8 @@
 //! Look-up tables F(theta, delta) and psi(theta, delta) of the hybrid-excited support magnet
 //! (paper section III.B.1, Figs. 3-6) and the magnet model that interpolates them.
 //!
-//! A [`MagnetTable`] holds the lift force F [N] and the flux linkage psi [Wb] on a rectilinear
-//! grid of current linkage theta [A] and air gap delta [m]. It comes from the magnetic
+//! A [`MagnetTable`] holds the lift force F \[N\] and the flux linkage psi \[Wb\] on a rectilinear
+//! grid of current linkage theta \[A\] and air gap delta \[m\]. It comes from the magnetic
 //! equivalent circuit ([`MagnetTable::from_circuit`]), from a JSON table file or from a CSV
 //! grid as FE tools export it. [`TableMagnet`] interpolates it with a bicubic spline
 //! (tensor product of not-a-knot cubic splines, C2; module `bicubic`) and returns F, psi
@@ -30,15 +30,15 @@
 //! ```
 //! - `format`, `version` (optional; if given they must be `"maglev-magnet-table"` and `1`),
 //!   `description` (optional text).
-//! - `turns` N [-] (> 0), `resistance` R [ohm] (>= 0), `pole_width` a [m] (> 0; used by the
+//! - `turns` N \[-\] (> 0), `resistance` R \[ohm\] (>= 0), `pole_width` a \[m\] (> 0; used by the
 //!   guidance law): required.
 //! - `out_of_range` (required): `"error"`: an input outside the grid (or `|eps| > a`) makes
 //!   [`MagnetModel::evaluate`] return [`OutOfRange`]; `"clamp"`: the input is clamped to the
 //!   grid (`|eps|` to `a`), the outputs and partial derivatives are those of the interpolant at
 //!   the clamped point, and [`MagnetOutput::clamped`] is set so the caller can count warnings.
-//! - `theta` [A], `delta` [m]: the grid axes, strictly increasing, at least 4 nodes each,
+//! - `theta` \[A\], `delta` \[m\]: the grid axes, strictly increasing, at least 4 nodes each,
 //!   `delta > 0`; need not be uniform (uniform axes make the cell look-up O(1)).
-//! - `F` [N] and `psi` [Wb]: one row per theta node, each row one value per delta node:
+//! - `F` \[N\] and `psi` \[Wb\]: one row per theta node, each row one value per delta node:
 //!   `F[i][j] = F(theta[i], delta[j])`. Finite numbers.
 //! - Instead of `theta`, `delta`, `F`, `psi` the file may give `"csv": "grid.csv"`, a CSV grid
 //!   (below) whose path is relative to the JSON file's directory.
@@ -109,11 +109,11 @@ impl OutOfRangePolicy {
 pub struct TableInfo {
     /// Free-text description (origin of the data).
     pub description: String,
-    /// Number of turns N [-].
+    /// Number of turns N \[-\].
     pub turns: f64,
-    /// Coil resistance R [ohm].
+    /// Coil resistance R \[ohm\].
     pub resistance: f64,
-    /// Pole width a [m], for the guidance law `k_y = pi F / (4 a)`.
+    /// Pole width a \[m\], for the guidance law `k_y = pi F / (4 a)`.
     pub pole_width: f64,
     /// Out-of-range policy.
     pub out_of_range: OutOfRangePolicy,
@@ -134,26 +134,26 @@ impl Default for TableInfo {
 }
 
 /// A regular grid for generating a table: `theta_min..=theta_max` in steps of `theta_step`
-/// [A], `delta_min..=delta_max` in steps of `delta_step` [m].
+/// \[A\], `delta_min..=delta_max` in steps of `delta_step` \[m\].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TableGrid {
-    /// First theta node [A]; default -4000.
+    /// First theta node \[A\]; default -4000.
     pub theta_min: f64,
-    /// Last theta node [A]; default 6000.
+    /// Last theta node \[A\]; default 6000.
     pub theta_max: f64,
-    /// theta spacing [A]; default 100.
+    /// theta spacing \[A\]; default 100.
     pub theta_step: f64,
-    /// First delta node [m]; default 0.5e-3.
+    /// First delta node \[m\]; default 0.5e-3.
     pub delta_min: f64,
-    /// Last delta node [m]; default 6.0e-3.
+    /// Last delta node \[m\]; default 6.0e-3.
     pub delta_max: f64,
-    /// delta spacing [m]; default 0.1e-3.
+    /// delta spacing \[m\]; default 0.1e-3.
     pub delta_step: f64,
 }
 
 impl Default for TableGrid {
-    /// The default grid of vehicle-defaults.md: theta in [-4000, 6000] A step 100, delta in
-    /// [0.5, 6.0] mm step 0.1 mm (101 x 56 nodes).
+    /// The default grid of vehicle-defaults.md: theta in \[-4000, 6000\] A step 100, delta in
+    /// \[0.5, 6.0\] mm step 0.1 mm (101 x 56 nodes).
     fn default() -> Self {
         TableGrid {
             theta_min: -4000.0,
@@ -197,7 +197,7 @@ impl TableGrid {
     }
 
     /// Reads a grid from a JSON object with the optional fields `theta_min`, `theta_max`,
-    /// `theta_step` [A], `delta_min`, `delta_max`, `delta_step` [m] (defaults of
+    /// `theta_step` \[A\], `delta_min`, `delta_max`, `delta_step` \[m\] (defaults of
     /// [`TableGrid::default`]).
     pub fn from_node(node: &Node) -> Result<TableGrid, InputError> {
         let keys = ["theta_min", "theta_max", "theta_step", "delta_min", "delta_max", "delta_step"];
@@ -274,8 +274,8 @@ fn check_info(info: &TableInfo) -> Result<(), Invalid> {
 }
 
 impl MagnetTable {
-    /// A table from its parts: `force[i * delta.len() + j] = F(theta[i], delta[j])` [N],
-    /// `flux_linkage` [Wb] likewise; `theta` [A] and `delta` [m] strictly increasing with at
+    /// A table from its parts: `force[i * delta.len() + j] = F(theta[i], delta[j])` \[N\],
+    /// `flux_linkage` \[Wb\] likewise; `theta` \[A\] and `delta` \[m\] strictly increasing with at
     /// least 4 nodes, `delta > 0`, all values finite.
     pub fn new(
         info: TableInfo,
@@ -348,22 +348,22 @@ impl MagnetTable {
         self.info.out_of_range = policy;
     }
 
-    /// theta nodes [A].
+    /// theta nodes \[A\].
     pub fn theta(&self) -> &[f64] {
         &self.theta
     }
 
-    /// delta nodes [m].
+    /// delta nodes \[m\].
     pub fn delta(&self) -> &[f64] {
         &self.delta
     }
 
-    /// Lift forces [N], `force()[i * delta().len() + j] = F(theta[i], delta[j])`.
+    /// Lift forces \[N\], `force()[i * delta().len() + j] = F(theta[i], delta[j])`.
     pub fn force(&self) -> &[f64] {
         &self.force
     }
 
-    /// Flux linkages [Wb], laid out like [`MagnetTable::force`].
+    /// Flux linkages \[Wb\], laid out like [`MagnetTable::force`].
     pub fn flux_linkage(&self) -> &[f64] {
         &self.flux_linkage
     }
@@ -754,7 +754,7 @@ impl TableMagnet {
         self.policy
     }
 
-    /// Pole width a [m] of the guidance law.
+    /// Pole width a \[m\] of the guidance law.
     pub fn pole_width(&self) -> f64 {
         self.pole_width
     }
