@@ -3,7 +3,7 @@
 //!
 //! The core is pure and deterministic: [`expr`] (canonical polynomials in the derivation's
 //! symbols), [`simplify`] (sin^2 + cos^2 = 1, small angles), [`diff`] (partial and total time
-//! derivatives), [`derive`] (Newton-Euler projection: M, k, g, point kinematics, self-checks),
+//! derivatives), [`derive`](mod@derive) (Newton-Euler projection: M, k, g, point kinematics, self-checks),
 //! [`cse`] and [`program`] (straight-line code), [`emit`] (Rust). [`build`] is the entry
 //! point for build scripts; [`geometry`] and [`input`] read files.
 //!
