@@ -396,6 +396,17 @@ fn finished(program: Program) -> Program {
     Program { instructions: kept, outputs }
 }
 
+/// A term of a linear form in [`share_partial_sums`].
+#[derive(Clone)]
+struct LinearTerm {
+    /// The variable's rank (see there).
+    var: u32,
+    /// Which magnitude the coefficient has.
+    class: u32,
+    negative: bool,
+    coef: Coef,
+}
+
 /// Shares partial sums between the named linear forms of a context (the resultant force and
 /// moment of the point forces, whose terms are the force components with geometry
 /// coefficients): repeatedly names the sum or difference of two symbols that occurs, up to a
@@ -418,72 +429,97 @@ fn share_partial_sums(context: &Context) -> HashMap<u32, Expr> {
     if forms.len() < 2 {
         return rewritten;
     }
-    // Symbols by dense index, so that pairs can be counted in a table.
+    // Each term as (variable, magnitude class, negative). A variable's number is its rank in
+    // the order of ties: partial sums first (oldest first), so that sums become balanced
+    // trees rather than chains, then the original symbols in symbol order.
+    const ORIGINAL: u32 = 1 << 20;
     let mut symbols: Vec<Symbol> =
         forms.iter().flat_map(|(_, f)| f.iter().map(|(s, _)| *s)).collect();
     symbols.sort();
     symbols.dedup();
-    let index_of = |symbols: &[Symbol], s: Symbol| symbols.binary_search(&s).expect("known");
-    let mut forms: Vec<(u32, Vec<(usize, Coef)>)> = forms
+    let mut sums: Vec<Symbol> = Vec::new();
+    let mut magnitudes: Vec<Coef> = Vec::new();
+    let mut class = |c: &Coef| -> u32 {
+        let m = c.abs();
+        match magnitudes.iter().position(|x| *x == m) {
+            Some(k) => k as u32,
+            None => {
+                magnitudes.push(m);
+                (magnitudes.len() - 1) as u32
+            }
+        }
+    };
+    let mut forms: Vec<(u32, Vec<LinearTerm>)> = forms
         .into_iter()
-        .map(|(id, f)| (id, f.into_iter().map(|(s, c)| (index_of(&symbols, s), c)).collect()))
+        .map(|(id, f)| {
+            let terms = f
+                .into_iter()
+                .map(|(s, c)| {
+                    let v = ORIGINAL + symbols.binary_search(&s).expect("known") as u32;
+                    LinearTerm { var: v, class: class(&c), negative: c.is_negative(), coef: c }
+                })
+                .collect();
+            (id, terms)
+        })
         .collect();
+    let symbol = |v: u32, sums: &[Symbol]| {
+        if v >= ORIGINAL {
+            symbols[(v - ORIGINAL) as usize]
+        } else {
+            sums[v as usize]
+        }
+    };
     let mut next_id = context.definitions().len() as u32;
-    let original = symbols.len();
+    let mut keys: Vec<u64> = Vec::new();
     loop {
-        // counts[(a * n + b) * 2 + opposite]: forms with c x_a +- c x_b, for a < b.
-        let n = symbols.len();
-        let mut counts = vec![0u32; n * n * 2];
+        // One key (a, b, opposite signs), a < b, for each form with c x_a +- c x_b.
+        keys.clear();
         for (_, f) in &forms {
-            for i in 0..f.len() {
-                for j in i + 1..f.len() {
-                    let ((a, ca), (b, cb)) = (&f[i], &f[j]);
-                    if ca.abs() == cb.abs() {
-                        let (a, b) = ((*a).min(*b), (*a).max(*b));
-                        counts[(a * n + b) * 2
-                            + usize::from(ca.is_negative() != cb.is_negative())] += 1;
+            for (i, x) in f.iter().enumerate() {
+                for y in &f[i + 1..] {
+                    if x.class == y.class {
+                        let (a, b) = (x.var.min(y.var) as u64, x.var.max(y.var) as u64);
+                        keys.push((a << 33) | (b << 1) | u64::from(x.negative != y.negative));
                     }
                 }
             }
         }
-        // The most frequent pair. Ties go to pairs of partial sums first (oldest first), so that
-        // sums become balanced trees rather than chains, then to the first symbols in symbol
-        // order, sums before differences; this also keeps the output deterministic.
-        let rank = |i: usize| if i >= original { i - original } else { (1 << 20) + i };
-        let mut best: Option<(u32, (usize, usize, usize), usize)> = None;
-        for (k, &count) in counts.iter().enumerate() {
-            if count < 2 {
-                continue;
-            }
-            let (a, b) = (rank(k / 2 / n), rank(k / 2 % n));
-            let key = (a.min(b), a.max(b), k % 2);
-            if best.is_none_or(|(c, bk, _)| count > c || (count == c && key < bk)) {
-                best = Some((count, key, k));
+        keys.sort_unstable();
+        // The most frequent pair (at least twice); of equally frequent ones the first key.
+        let mut best: Option<(usize, u64)> = None;
+        for run in keys.chunk_by(|x, y| x == y) {
+            if run.len() >= 2 && best.is_none_or(|(n, _)| run.len() > n) {
+                best = Some((run.len(), run[0]));
             }
         }
-        let Some((_, _, k)) = best else { break };
-        let (a, b, opposite) = (k / 2 / n, k / 2 % n, k % 2 == 1);
+        let Some((_, key)) = best else { break };
+        let (a, b, opposite) =
+            ((key >> 33) as u32, ((key >> 1) & 0xffff_ffff) as u32, key & 1 == 1);
         let sign = Coef::int(if opposite { -1 } else { 1 });
         let id = next_id;
         next_id += 1;
-        rewritten.insert(id, Expr::symbol(symbols[a]).add(&Expr::symbol(symbols[b]).scale(&sign)));
-        let named = symbols.len();
-        symbols.push(Symbol::Aux(id));
+        let sum = Expr::symbol(symbol(a, &sums)).add(&Expr::symbol(symbol(b, &sums)).scale(&sign));
+        rewritten.insert(id, sum);
+        let named = sums.len() as u32;
+        sums.push(Symbol::Aux(id));
         for (_, f) in &mut forms {
-            let i = f.iter().position(|(s, _)| *s == a);
-            let j = f.iter().position(|(s, _)| *s == b);
+            let i = f.iter().position(|t| t.var == a);
+            let j = f.iter().position(|t| t.var == b);
             if let (Some(i), Some(j)) = (i, j) {
-                if f[j].1 == &f[i].1 * &sign {
-                    let k = f[i].1.clone();
-                    f.retain(|(s, _)| *s != a && *s != b);
-                    f.push((named, k));
+                if f[i].class == f[j].class && (f[i].negative != f[j].negative) == opposite {
+                    let t = LinearTerm { var: named, ..f[i].clone() };
+                    f.retain(|t| t.var != a && t.var != b);
+                    f.push(t);
                 }
             }
         }
     }
     if next_id > context.definitions().len() as u32 {
         for (id, f) in forms {
-            let terms = f.into_iter().map(|(s, c)| (Monomial(vec![(symbols[s], 1)]), c)).collect();
+            let terms = f
+                .into_iter()
+                .map(|t| (Monomial(vec![(symbol(t.var, &sums), 1)]), t.coef))
+                .collect();
             rewritten.insert(id, Expr::from_terms(terms));
         }
     }
