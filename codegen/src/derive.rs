@@ -343,7 +343,13 @@ pub fn check(d: &Derivation) -> Result<(), CheckFailed> {
         }
     }
     let mut d_dt = TimeDerivative::new(ctx);
+    let mut checked: Vec<(&Vec3, &Vec3)> = Vec::new();
     for (p, (pos, vel)) in d.positions.iter().zip(&d.velocities).enumerate() {
+        // Points at the same place have the same kinematics: check it once.
+        if checked.contains(&(pos, vel)) {
+            continue;
+        }
+        checked.push((pos, vel));
         for k in 0..3 {
             let from_derivative = expander.expand(&d_dt.of(&pos[k]));
             if from_derivative != expander.expand(&vel[k]) {
