@@ -1,11 +1,17 @@
 //! Common-subexpression elimination: from canonical expressions to a straight-line program.
 //!
-//! Each polynomial is turned into a small computation by greedy multivariate Horner
-//! factoring (take out the symbol that occurs in the most terms, recurse on quotient and
-//! remainder; group equal coefficients of otherwise unrelated terms). Every sub-polynomial
-//! and every instruction is hash-consed, so a subexpression that occurs anywhere in the
-//! outputs (or in their named intermediates) is computed once. Sign is carried alongside a
-//! value so that `a + (-b)` becomes one subtraction and `p` and `-p` share their code.
+//! Each polynomial is turned into a small computation by multivariate Horner factoring: take
+//! out a symbol, recurse on quotient and remainder; group equal coefficients of otherwise
+//! unrelated terms. The symbol is one of the four that occur in the most terms, the one for
+//! which greedy factoring of the quotient and remainder (always the most frequent symbol)
+//! needs the fewest new operations. Every sub-polynomial and every instruction is
+//! hash-consed, so a subexpression that occurs anywhere in the outputs (or in their named
+//! intermediates) is computed once. Sign is carried alongside a value so that `a + (-b)`
+//! becomes one subtraction and `p` and `-p` share their code.
+//!
+//! Before that, the named linear forms (the resultant force and moment of the point forces)
+//! share their partial sums (`share_partial_sums`), which hash-consing alone would not
+//! find because each form is summed in its own order.
 
 use std::collections::HashMap as StdHashMap;
 use std::hash::{BuildHasherDefault, Hasher};

@@ -105,8 +105,8 @@ fn small_kernel(r: f64) -> (f64, f64) {
 /// Largest |x| for [`small_kernel`].
 const SMALL: f64 = 0.125;
 
-/// [(sin x, cos x) for each angle x] [rad]: the short kernel for all when all are small,
-/// else [`sin_cos`] for each, out of line.
+/// (sin x, cos x) for each angle x of `angles` (in rad), in order: the short kernel for all
+/// when all are at most 1/8, else [`sin_cos`] for each, out of line.
 #[inline(always)]
 pub fn sin_cos_all<const N: usize>(angles: [f64; N]) -> [(f64, f64); N] {
     if angles.iter().all(|x| x.abs() <= SMALL) {
