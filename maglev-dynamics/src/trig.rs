@@ -8,8 +8,9 @@
 //!
 //! [`sin_cos_all`] takes all the angles of one evaluation at once: when every one is at
 //! most 1/8 rad (roll, pitch and yaw of a levitating vehicle on a straight guideway), one
-//! test selects the short Taylor kernel for all of them and nothing else is inlined;
-//! otherwise an out-of-line call evaluates each with [`sin_cos`]:
+//! test selects the short Taylor kernel for all of them; otherwise each angle goes through
+//! [`sin_cos`], whose tests are well predicted while the angles change slowly (a turning
+//! vehicle's yaw). [`sin_cos`]:
 //!
 //! - |x| <= 1/8: the Taylor series to x^9 and x^10 (the first omitted terms are below
 //!   2^-55 relative), evaluated in two halves to shorten the dependency chain.
@@ -20,7 +21,8 @@
 //!   parts (the first two with 33 significant bits, so that k times them is exact for
 //!   |k| < 2^20) and k rounded to the nearest integer by adding and subtracting 1.5 * 2^52
 //!   (no call to `round`, which is a library call on baseline x86-64); the rounding error of
-//!   the subtraction is kept as a tail and corrects the fdlibm polynomials to first order.
+//!   the subtraction is kept as a tail and corrects the fdlibm polynomials to first order;
+//!   the quadrant k mod 4 is applied with bit masks.
 //!
 //! Arguments with |x| >= 2^19 pi/2 (and NaN, infinities) go to `f64::sin_cos`.
 
@@ -32,7 +34,8 @@ const LIMIT: f64 = 823549.6654744197; // 2^19 pi/2
 /// 1.5 * 2^52: adding and subtracting it rounds a double below 2^51 to an integer.
 const SHIFT: f64 = 6755399441055744.0;
 
-/// fdlibm's `__kernel_sin` coefficients (shortest decimal forms of its doubles) (sin r = r + r^3 (S1 + r^2 S2 + ...)).
+/// fdlibm's `__kernel_sin` coefficients, sin r = r + r^3 (S1 + r^2 S2 + ...) (the shortest
+/// decimal forms of its doubles).
 const S1: f64 = -0.16666666666666632;
 const S2: f64 = 0.00833333333332249;
 const S3: f64 = -0.0001984126982985795;
@@ -40,7 +43,8 @@ const S4: f64 = 2.7557313707070068e-06;
 const S5: f64 = -2.5050760253406863e-08;
 const S6: f64 = 1.58969099521155e-10;
 
-/// fdlibm's `__kernel_cos` coefficients (shortest decimal forms of its doubles) (cos r = 1 - r^2/2 + r^4 (C1 + r^2 C2 + ...)).
+/// fdlibm's `__kernel_cos` coefficients, cos r = 1 - r^2/2 + r^4 (C1 + r^2 C2 + ...) (the
+/// shortest decimal forms of its doubles).
 const C1: f64 = 0.0416666666666666;
 const C2: f64 = -0.001388888888887411;
 const C3: f64 = 2.480158728947673e-05;
@@ -106,47 +110,49 @@ fn small_kernel(r: f64) -> (f64, f64) {
 const SMALL: f64 = 0.125;
 
 /// (sin x, cos x) for each angle x of `angles` (in rad), in order: the short kernel for all
-/// when all are at most 1/8, else [`sin_cos`] for each, out of line.
+/// when all are at most 1/8, else [`sin_cos`] for each.
 #[inline(always)]
 pub fn sin_cos_all<const N: usize>(angles: [f64; N]) -> [(f64, f64); N] {
     if angles.iter().all(|x| x.abs() <= SMALL) {
         angles.map(small_kernel)
     } else {
-        sin_cos_each(angles)
+        angles.map(sin_cos)
     }
-}
-
-#[inline(never)]
-fn sin_cos_each<const N: usize>(angles: [f64; N]) -> [(f64, f64); N] {
-    angles.map(sin_cos)
 }
 
 /// (sin x, cos x) [x in rad].
-#[inline]
+#[inline(always)]
 pub fn sin_cos(x: f64) -> (f64, f64) {
     let ax = x.abs();
     if ax <= SMALL {
-        return small_kernel(x);
+        small_kernel(x)
+    } else if ax <= std::f64::consts::FRAC_PI_4 {
+        kernel(x)
+    } else if ax < LIMIT {
+        reduced(x)
+    } else {
+        x.sin_cos()
     }
-    if ax <= std::f64::consts::FRAC_PI_4 {
-        return kernel(x);
-    }
-    if ax >= LIMIT || ax.is_nan() {
-        return x.sin_cos();
-    }
+}
+
+/// (sin x, cos x) for |x| < 2^19 pi/2, by the reduction and the fdlibm polynomials.
+#[inline(always)]
+fn reduced(x: f64) -> (f64, f64) {
     let shifted = x * std::f64::consts::FRAC_2_PI + SHIFT;
     let k = shifted - SHIFT;
     // The last mantissa bits of `shifted` hold k + 2^51, so these are k mod 4.
-    let quadrant = shifted.to_bits() & 3;
+    let quadrant = shifted.to_bits();
     let exact = x - k * PIO2_HI;
     let mid = k * PIO2_MID;
     let r = exact - mid;
     let tail = ((exact - r) - mid) - k * PIO2_LO;
     let (s, c) = kernel_with_tail(r, tail);
-    match quadrant {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
+    // By quadrant 0, 1, 2, 3: (s, c), (c, -s), (-s, -c), (-c, s); selected with bit masks.
+    let odd = (quadrant & 1).wrapping_neg();
+    let (s, c) = (s.to_bits(), c.to_bits());
+    let sin = (s & !odd) | (c & odd);
+    let cos = (c & !odd) | (s & odd);
+    let sin = f64::from_bits(sin ^ ((quadrant & 2) << 62));
+    let cos = f64::from_bits(cos ^ ((quadrant.wrapping_add(1) & 2) << 62));
+    (sin, cos)
 }

@@ -68,20 +68,39 @@ fn kernel_matches_std_on_random_arguments_of_every_range() {
 }
 
 #[test]
-fn all_angles_at_once_equal_one_at_a_time() {
-    let cases: [[f64; 3]; 5] = [
+fn all_angles_at_once_match_std() {
+    let cases: [[f64; 3]; 7] = [
         [0.01, -0.02, 0.05],
         [0.125, -0.125, 0.0],
         [0.01, -0.02, 1.3],
-        [2.0, -7.0, 1e6],
+        [-0.0, std::f64::consts::FRAC_PI_4, -3.0],
+        [2.0, -7.0, 1e5],
+        [0.3, -0.2, 1e6],
         [f64::NAN, 0.1, -0.1],
     ];
     for angles in cases {
-        let all = sin_cos_all(angles);
-        for (x, (s, c)) in angles.iter().zip(all) {
-            let (s0, c0) = sin_cos(*x);
-            assert!(s.to_bits() == s0.to_bits() || (s.is_nan() && s0.is_nan()), "sin {x}");
-            assert!(c.to_bits() == c0.to_bits() || (c.is_nan() && c0.is_nan()), "cos {x}");
+        for (x, (s, c)) in angles.iter().zip(sin_cos_all(angles)) {
+            let (s0, c0) = x.sin_cos();
+            if x.is_nan() {
+                assert!(s.is_nan() && c.is_nan());
+                continue;
+            }
+            assert!(relative_ulps(s, s0) <= 2.0 && relative_ulps(c, c0) <= 2.0, "{x}");
+        }
+    }
+    // Random angles, the yaw often large: the general path for all three.
+    let mut state: u64 = 12345;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    for _ in 0..100_000 {
+        let angles = [next() * 0.2, next() * 0.2, next() * 10.0];
+        for (x, (s, c)) in angles.iter().zip(sin_cos_all(angles)) {
+            let (s0, c0) = x.sin_cos();
+            assert!(relative_ulps(s, s0) <= 2.0 && relative_ulps(c, c0) <= 2.0, "{x}");
         }
     }
     assert_eq!(sin_cos_all([0.5]), [sin_cos(0.5)]);
