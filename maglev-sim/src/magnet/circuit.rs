@@ -333,22 +333,7 @@ impl CircuitParameters {
     /// lateral offset `eps` \[m\] (`|eps| < a`).
     pub fn solve(&self, theta: f64, delta: f64, eps: f64) -> Result<CircuitSolution, OutOfRange> {
         let a = self.pole_width;
-        if !theta.is_finite() {
-            return Err(OutOfRange {
-                input: "current_linkage",
-                value: theta,
-                min: f64::NEG_INFINITY,
-                max: f64::INFINITY,
-            });
-        }
-        if !(delta > 0.0 && delta.is_finite()) {
-            return Err(OutOfRange {
-                input: "air_gap",
-                value: delta,
-                min: 0.0,
-                max: f64::INFINITY,
-            });
-        }
+        super::check_current_and_gap(theta, delta)?;
         if eps.is_nan() || eps.abs() >= a {
             return Err(OutOfRange { input: "lateral_offset", value: eps, min: -a, max: a });
         }

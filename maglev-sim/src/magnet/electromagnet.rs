@@ -123,22 +123,7 @@ impl MagnetModel for Electromagnet {
     fn evaluate(&self, input: MagnetInput) -> Result<MagnetOutput, OutOfRange> {
         let MagnetInput { current_linkage: theta, air_gap: delta, lateral_offset: eps } = input;
         let a = self.pole_width;
-        if !theta.is_finite() {
-            return Err(OutOfRange {
-                input: "current_linkage",
-                value: theta,
-                min: f64::NEG_INFINITY,
-                max: f64::INFINITY,
-            });
-        }
-        if !(delta > 0.0 && delta.is_finite()) {
-            return Err(OutOfRange {
-                input: "air_gap",
-                value: delta,
-                min: 0.0,
-                max: f64::INFINITY,
-            });
-        }
+        super::check_current_and_gap(theta, delta)?;
         if eps.is_nan() {
             return Err(OutOfRange { input: "lateral_offset", value: eps, min: -a, max: a });
         }

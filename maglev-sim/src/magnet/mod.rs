@@ -105,6 +105,23 @@ impl std::fmt::Display for OutOfRange {
 
 impl std::error::Error for OutOfRange {}
 
+/// Rejects a non-finite current linkage \[A\] and a non-positive or non-finite air gap \[m\]:
+/// no model is defined there (the analytic ones divide by the gap).
+pub fn check_current_and_gap(current_linkage: f64, air_gap: f64) -> Result<(), OutOfRange> {
+    if !current_linkage.is_finite() {
+        return Err(OutOfRange {
+            input: "current_linkage",
+            value: current_linkage,
+            min: f64::NEG_INFINITY,
+            max: f64::INFINITY,
+        });
+    }
+    if !(air_gap > 0.0 && air_gap.is_finite()) {
+        return Err(OutOfRange { input: "air_gap", value: air_gap, min: 0.0, max: f64::INFINITY });
+    }
+    Ok(())
+}
+
 /// A support-magnet model (hybrid magnet from look-up tables, or the analytic electromagnet).
 pub trait MagnetModel: Send + Sync {
     /// Evaluates forces, flux linkage and partial derivatives.
