@@ -340,6 +340,9 @@ impl System for Plant {
     }
 }
 
+/// Engine name of runs on a caller-supplied engine ([`Simulation::with_engine`]).
+pub const CUSTOM_ENGINE: &str = "custom";
+
 /// Builds the dynamics engine a scenario asks for; returns it with its name (`generated`,
 /// `tape` or `reference`).
 pub fn engine_for(scenario: &Scenario) -> Result<(Box<dyn VehicleDynamics>, &'static str), String> {
@@ -407,7 +410,8 @@ pub struct Simulation {
     x0: Vec<f64>,
     /// Number of located state events (contact changes, drive-phase ends).
     pub state_events: usize,
-    /// Name of the dynamics engine.
+    /// Name of the dynamics engine (`generated`, `tape`, `reference`, or [`CUSTOM_ENGINE`]
+    /// for a caller-supplied one).
     pub engine_name: &'static str,
     /// The position encoder (paper III.E), if the geometry has light barriers.
     pub encoder: Option<Encoder>,
@@ -420,10 +424,104 @@ pub struct Simulation {
     encoder_home: (f64, f64),
 }
 
+/// Checks that an engine was built for a scenario's geometry: the same points (names, kinds
+/// and positions, in the same order), so that forces and kinematics are indexed alike. Mass
+/// and inertia are run-time inputs (taken from the scenario's geometry) and are not compared.
+/// The error names the scenario's geometry file, the engine and the first difference.
+pub fn check_engine(scenario: &Scenario, engine: &dyn VehicleDynamics) -> Result<(), String> {
+    let expected = &scenario.geometry.points;
+    let actual = engine.points();
+    let what = || {
+        format!(
+            "the dynamics engine `{}` does not fit the geometry `{}` of {}",
+            engine.name(),
+            scenario.geometry.name,
+            scenario.geometry_file.display()
+        )
+    };
+    for (i, (e, a)) in expected.iter().zip(actual).enumerate() {
+        if e.name != a.name {
+            return Err(format!(
+                "{}: point {i} is `{}` in the geometry but `{}` in the engine",
+                what(),
+                e.name,
+                a.name
+            ));
+        }
+        if e.kind != a.kind {
+            return Err(format!(
+                "{}: point `{}` is a {:?} in the geometry but a {:?} in the engine",
+                what(),
+                e.name,
+                e.kind,
+                a.kind
+            ));
+        }
+        if e.position != a.position {
+            return Err(format!(
+                "{}: point `{}` is at {:?} in the geometry but at {:?} in the engine",
+                what(),
+                e.name,
+                e.position,
+                a.position
+            ));
+        }
+    }
+    if expected.len() != actual.len() {
+        let extra = |longer: &[maglev_dynamics::Point]| {
+            longer[expected.len().min(actual.len())..]
+                .iter()
+                .map(|p| format!("`{}`", p.name))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        return Err(if expected.len() > actual.len() {
+            format!(
+                "{}: the geometry has {} points, the engine {}; the engine lacks {}",
+                what(),
+                expected.len(),
+                actual.len(),
+                extra(expected)
+            )
+        } else {
+            format!(
+                "{}: the geometry has {} points, the engine {}; the geometry lacks {}",
+                what(),
+                expected.len(),
+                actual.len(),
+                extra(actual)
+            )
+        });
+    }
+    Ok(())
+}
+
 impl Simulation {
-    /// Sets up a scenario's plant, controllers and initial state.
+    /// Sets up a scenario's plant, controllers and initial state, with the engine the
+    /// scenario asks for ([`engine_for`]).
     pub fn new(scenario: &Scenario) -> Result<Simulation, String> {
         let (engine, engine_name) = engine_for(scenario)?;
+        Self::setup(scenario, engine, engine_name)
+    }
+
+    /// As [`Simulation::new`], but the rigid body runs on `engine`, e.g. dynamics that another
+    /// crate generated at build time for its own geometry (`codegen::build`). The scenario's
+    /// `engine` field is ignored; the engine's points must equal the scenario geometry's
+    /// ([`check_engine`]), mass and inertia come from the scenario's geometry. The run reports
+    /// the engine as `custom`.
+    pub fn with_engine(
+        scenario: &Scenario,
+        engine: Box<dyn VehicleDynamics>,
+    ) -> Result<Simulation, String> {
+        check_engine(scenario, engine.as_ref())?;
+        Self::setup(scenario, engine, CUSTOM_ENGINE)
+    }
+
+    fn setup(
+        scenario: &Scenario,
+        engine: Box<dyn VehicleDynamics>,
+        engine_name: &'static str,
+    ) -> Result<Simulation, String> {
         let design = controller_design(scenario)?;
         let g = &scenario.geometry;
         let heads: Vec<Head> = g
@@ -752,7 +850,8 @@ pub struct RunOutput {
     pub state_events: usize,
     /// Why the run stopped early, if it did.
     pub error: Option<SimError>,
-    /// Name of the dynamics engine that ran.
+    /// Name of the dynamics engine that ran (`generated`, `tape`, `reference`, or
+    /// [`CUSTOM_ENGINE`] for a caller-supplied one).
     pub engine: &'static str,
 }
 
@@ -849,10 +948,27 @@ impl Simulation {
     }
 }
 
-/// Runs a scenario to its end or to the first failure. `progress(fraction)` is called now and
-/// then (for a progress bar).
+/// Runs a scenario to its end or to the first failure, with the engine the scenario asks for
+/// ([`engine_for`]). `progress(fraction)` is called now and then (for a progress bar).
 pub fn run(scenario: &Scenario, progress: &mut dyn FnMut(f64)) -> Result<RunOutput, String> {
-    let mut sim = Simulation::new(scenario)?;
+    run_simulation(scenario, Simulation::new(scenario)?, progress)
+}
+
+/// As [`run`], but the rigid body runs on `engine` (see [`Simulation::with_engine`]: its points
+/// must equal the scenario geometry's). [`RunOutput::engine`] is `custom`.
+pub fn run_with_engine(
+    scenario: &Scenario,
+    engine: Box<dyn VehicleDynamics>,
+    progress: &mut dyn FnMut(f64),
+) -> Result<RunOutput, String> {
+    run_simulation(scenario, Simulation::with_engine(scenario, engine)?, progress)
+}
+
+fn run_simulation(
+    scenario: &Scenario,
+    mut sim: Simulation,
+    progress: &mut dyn FnMut(f64),
+) -> Result<RunOutput, String> {
     let heads = sim.plant.heads.clone();
     let barrier_names: Vec<String> = sim
         .encoder

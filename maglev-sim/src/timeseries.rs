@@ -81,9 +81,9 @@ impl TimeSeries {
             .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))
     }
 
-    /// Names of the support magnets: NAME of every `air_gap.NAME` column, front before rear and
-    /// left before right where the names say so (`front`, `rear`, `left`, `right`), otherwise in
-    /// column order.
+    /// Names of the support magnets: NAME of every `air_gap.NAME` column, front before middle
+    /// before rear and left before right where the names say so (`front`, `middle`/`centre`,
+    /// `rear`, `left`, `right`), otherwise in column order.
     pub fn magnets(&self) -> Vec<String> {
         let mut names: Vec<String> = Vec::new();
         for c in &self.columns {
@@ -96,10 +96,12 @@ impl TimeSeries {
         let rank = |n: &String| {
             let fr = if n.contains("front") {
                 0
-            } else if n.contains("rear") {
+            } else if n.contains("middle") || n.contains("centre") || n.contains("center") {
                 1
-            } else {
+            } else if n.contains("rear") {
                 2
+            } else {
+                3
             };
             let lr = if n.contains("left") {
                 0

@@ -159,7 +159,7 @@ fn encoder_follows_the_distance_travelled_and_its_edges_fall_on_piece_edges() {
             let expected = if truth[i] >= s0 && phase >= l { 1.0 } else { 0.0 };
             assert_eq!(level[i], expected, "{b} at arc length {}", truth[i]);
         }
-        assert!(level.iter().any(|&v| v == 0.0) && level.iter().any(|&v| v == 1.0));
+        assert!(level.contains(&0.0) && level.contains(&1.0));
     }
     let pos = col(r, "encoder_position");
     let track = col(r, "track_position");

@@ -121,13 +121,14 @@ pub fn straight_ride_figures(table: &TimeSeries, out_dir: &Path) -> io::Result<V
 /// written, in this order; a figure whose columns are missing is skipped:
 /// - `fig10_acceleration.svg`: `acceleration` \[m/s²\] vs `time`;
 /// - `fig13_velocity.svg`: `speed` \[m/s\] vs time;
-/// - `air_gaps.svg`: the four air gaps \[mm\] as a 2x2 panel (front left, front right / rear
-///   left, rear right; any number of magnets works);
+/// - `air_gaps.svg`: the air gaps \[mm\], one panel per magnet, two per row (for the paper's
+///   four: front left, front right / rear left, rear right; six heads give three rows);
 /// - `fig11_air_gap_front_left_zoom.svg`, `fig12_air_gap_rear_left_zoom.svg`: the front-left and
 ///   rear-left gaps in the zoom window, y range fitted to the data inside it;
 /// - `fig14_air_gap_front_right.svg`, `fig15_air_gap_rear_right.svg`: the front-right and
 ///   rear-right gaps over the whole run (the four only for the default magnet names);
-/// - `current_linkage.svg` \[A\], `voltage.svg` \[V\], `lift_force.svg` \[N\]: per magnet, 2x2.
+/// - `current_linkage.svg` \[A\], `voltage.svg` \[V\], `lift_force.svg` \[N\]: per magnet, two
+///   panels per row.
 ///
 /// Errors: no `time` column (`InvalidData`), or the file system.
 pub fn straight_ride_figures_with(
@@ -227,7 +228,7 @@ pub fn curve_ride_figures(
 /// - `fig17_closeups.svg`: the close-ups side by side;
 /// - `yaw.svg`: `gamma` \[deg\] vs time;
 /// - `lateral_offsets.svg`: `lateral_offset.NAME` \[mm\] of every magnet vs time;
-/// - `air_gaps.svg`: the air gaps \[mm\], 2x2, if present.
+/// - `air_gaps.svg`: the air gaps \[mm\], one panel per magnet, two per row, if present.
 ///
 /// Errors: no `time` column or no path columns (`InvalidData`), or the file system.
 pub fn curve_ride_figures_with(
