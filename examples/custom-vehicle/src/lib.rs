@@ -57,7 +57,7 @@ pub fn simulate(scenario_file: &Path) -> Result<(Scenario, RunOutput), String> {
 }
 
 /// The summary of a run: `maglev run`'s `summary.json` (per magnet: extreme gaps, overshoot,
-/// settling times, peaks) with each magnet's final air gap [m] and current [A] added, and
+/// settling times, peaks) with each magnet's final air gap \[m\] and current \[A\] added, and
 /// the number of heads that end within the settling band of the set point.
 pub fn summary(scenario: &Scenario, output: &RunOutput) -> Value {
     let mut s = maglev_sim::output::summary(scenario, output);
