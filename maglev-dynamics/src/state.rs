@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use codegen::input::{Document, InputError};
+use codegen::input::{Document, InputError, Node};
 use nalgebra::{Matrix3, Vector3, Vector6};
 use serde_json::{json, Value};
 
@@ -50,19 +50,7 @@ impl StateFile {
             None => None,
             Some(node) => {
                 node.only(&["mass", "position", "inertia"])?;
-                let mass = node.get("mass")?.non_negative()?;
-                let position = Vector3::from(node.get("position")?.array::<3>()?);
-                let inertia = match node.get_opt("inertia")? {
-                    None => Matrix3::zeros(),
-                    Some(inode) => {
-                        let rows = inode.matrix3()?;
-                        if rows.iter().flatten().any(|&x| x != 0.0) {
-                            codegen::geometry::check_inertia(&inode, &rows)?;
-                        }
-                        Matrix3::from_fn(|i, j| rows[i][j])
-                    }
-                };
-                Some(Load { mass, position, inertia })
+                Some(load_fields(&node)?)
             }
         };
         let mut forces = vec![Vector3::zeros(); points.len()];
@@ -82,6 +70,25 @@ impl StateFile {
         };
         Ok(StateFile { state: State { coordinates, rates }, load, forces, g0 })
     }
+}
+
+/// Reads the fields `mass` \[kg\] (>= 0), `position` \[m\] (body frame) and optional `inertia`
+/// \[kg m^2\] (about the load's own centre; all zeros, or symmetric positive definite and
+/// physically possible) of a load object; other members are the caller's to check.
+pub fn load_fields(node: &Node<'_>) -> Result<Load, InputError> {
+    let mass = node.get("mass")?.non_negative()?;
+    let position = Vector3::from(node.get("position")?.array::<3>()?);
+    let inertia = match node.get_opt("inertia")? {
+        None => Matrix3::zeros(),
+        Some(inode) => {
+            let rows = inode.matrix3()?;
+            if rows.iter().flatten().any(|&x| x != 0.0) {
+                codegen::geometry::check_inertia(&inode, &rows)?;
+            }
+            Matrix3::from_fn(|i, j| rows[i][j])
+        }
+    };
+    Ok(Load { mass, position, inertia })
 }
 
 /// Evaluates an engine at a state file's state and builds the JSON that `maglev dynamics`

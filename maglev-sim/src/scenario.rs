@@ -40,7 +40,7 @@
 use std::path::{Path, PathBuf};
 
 use codegen::input::{Document, InputError, Node};
-use maglev_dynamics::{Geometry, Load, Matrix3, Vector3};
+use maglev_dynamics::{Geometry, Load};
 
 use crate::controller::ControllerSettings;
 use crate::drive::NormalForce;
@@ -239,23 +239,7 @@ const FIELDS: &[&str] = &[
 /// Reads a load object `{ mass, position, inertia? }`.
 pub fn read_load(node: &Node<'_>) -> Result<Load, InputError> {
     node.only(&["mass", "position", "inertia"])?;
-    load_fields(node)
-}
-
-fn load_fields(node: &Node<'_>) -> Result<Load, InputError> {
-    let mass = node.get("mass")?.non_negative()?;
-    let position = Vector3::from(node.get("position")?.array::<3>()?);
-    let inertia = match node.get_opt("inertia")? {
-        None => Matrix3::zeros(),
-        Some(n) => {
-            let rows = n.matrix3()?;
-            if rows.iter().flatten().any(|&x| x != 0.0) {
-                codegen::geometry::check_inertia(&n, &rows)?;
-            }
-            Matrix3::from_fn(|i, j| rows[i][j])
-        }
-    };
-    Ok(Load { mass, position, inertia })
+    maglev_dynamics::state::load_fields(node)
 }
 
 fn relative(base: &Path, file: &str) -> PathBuf {
@@ -287,7 +271,7 @@ fn read_event(node: &Node<'_>) -> Result<Event, InputError> {
         }
         "load_on" => {
             allow(&["mass", "position", "inertia"])?;
-            EventKind::LoadOn(load_fields(node)?)
+            EventKind::LoadOn(maglev_dynamics::state::load_fields(node)?)
         }
         "load_off" => {
             allow(&[])?;
