@@ -416,11 +416,17 @@ impl TrackLine {
         }
         // Exit straight, extended forwards: foot E + v t, v >= 0.
         let (e, t) = self.exit_frame();
-        let v = ((px - e[0]) * t[0] + (py - e[1]) * t[1]).max(0.0);
-        let foot = [e[0] + v * t[0], e[1] + v * t[1]];
-        let d = ((px - foot[0]).powi(2) + (py - foot[1]).powi(2)).sqrt();
-        if d < best.0 {
-            best = (d, self.make_point(self.bend_end() + v, foot, t, Segment::Exit));
+        // With a bend angle of at most pi/2 the exit straight has x >= 0 (E_x, t_x >= 0, so
+        // also after rounding), hence lies at least -px away from a point with px < 0: if the
+        // entry foot is clearly nearer, the exit cannot win and is not computed.
+        let exit_beyond = px < 0.0 && e[0] >= 0.0 && t[0] >= 0.0 && best.0 * (1.0 + 1e-9) < -px;
+        if !exit_beyond {
+            let v = ((px - e[0]) * t[0] + (py - e[1]) * t[1]).max(0.0);
+            let foot = [e[0] + v * t[0], e[1] + v * t[1]];
+            let d = ((px - foot[0]).powi(2) + (py - foot[1]).powi(2)).sqrt();
+            if d < best.0 {
+                best = (d, self.make_point(self.bend_end() + v, foot, t, Segment::Exit));
+            }
         }
         let (distance, foot) = best;
         let lateral_offset =
