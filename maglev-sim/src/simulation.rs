@@ -114,6 +114,8 @@ pub struct Plant {
     gaps_valid: bool,
     /// Point kinematics at the state of `head_gaps` (the last sampled state).
     sampled_kinematics: Vec<PointKinematics>,
+    observation: Observation,
+    observe_dx: Vec<f64>,
 }
 
 /// Index of the first magnet current linkage in x.
@@ -168,7 +170,12 @@ impl Plant {
         mut obs: Option<&mut Observation>,
     ) -> Result<(), SimError> {
         let state = state_of(x);
-        self.engine.point_kinematics(&state, &mut self.kinematics);
+        if self.gaps_valid && self.gaps_state[..] == x[..12] {
+            // The first stage of a step is at the state the last sample looked at.
+            self.kinematics.copy_from_slice(&self.sampled_kinematics);
+        } else {
+            self.engine.point_kinematics(&state, &mut self.kinematics);
+        }
         for f in &mut self.forces {
             *f = Vector3::zeros();
         }
@@ -266,7 +273,8 @@ impl Plant {
             o.propulsion_force = propulsion;
             let r = nalgebra::Rotation3::from_euler_angles(x[3], x[4], x[5]);
             o.mass_centre = Vector3::new(x[0], x[1], x[2]) + r * self.parameters.mass_centre();
-            o.points = self.kinematics.iter().map(|k| k.position).collect();
+            o.points.clear();
+            o.points.extend(self.kinematics.iter().map(|k| k.position));
         }
         Ok(())
     }
@@ -277,6 +285,17 @@ impl Plant {
         let mut obs = Observation::default();
         self.evaluate(t, x, &mut dx, Some(&mut obs))?;
         Ok(obs)
+    }
+
+    /// Like [`Plant::observe`], into `self.observation` (buffers kept between recorded rows).
+    fn observe_buffered(&mut self, t: f64, x: &[f64]) -> Result<(), SimError> {
+        let mut dx = std::mem::take(&mut self.observe_dx);
+        let mut obs = std::mem::take(&mut self.observation);
+        dx.resize(x.len(), 0.0);
+        let result = self.evaluate(t, x, &mut dx, Some(&mut obs));
+        self.observe_dx = dx;
+        self.observation = obs;
+        result
     }
 
     /// Gap and gap rate of every head at a state, into `self.head_gaps`. The result is kept
@@ -580,6 +599,8 @@ impl Simulation {
             sampled_kinematics: vec![PointKinematics::default(); g.points.len()],
             gaps_state: [0.0; 12],
             gaps_valid: false,
+            observation: Observation::default(),
+            observe_dx: Vec::new(),
         };
         let x = initial_state(scenario, &mut plant, &design, &mut controllers)?;
         let sample_period = 1.0 / scenario.controller.sample_frequency;
@@ -910,7 +931,8 @@ impl Simulation {
     }
 
     fn row(&mut self) -> Result<Vec<f64>, SimError> {
-        let obs = self.plant.observe(self.time, &self.x)?;
+        self.plant.observe_buffered(self.time, &self.x)?;
+        let obs = &self.plant.observation;
         let mut r = Vec::with_capacity(9 + 8 * self.plant.heads.len() + 4);
         r.push(self.time);
         r.extend_from_slice(&self.x[..6]);
