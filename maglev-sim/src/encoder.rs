@@ -269,12 +269,13 @@ impl PieceLayout {
         if self.pieces == 0 || s < self.params.start_offset || s.is_nan() {
             return 0;
         }
-        let j = ((s - self.params.start_offset) / self.params.pitch).floor();
-        if j >= self.pieces as f64 {
+        // q >= 0 here, so floor(q) >= n iff q >= n for an integer n, and truncation is floor.
+        let q = (s - self.params.start_offset) / self.params.pitch;
+        if q >= self.pieces as f64 {
             return self.edge_count();
         }
         // Agree exactly with `edge` at the piece starts, whatever the rounding of the division.
-        let mut j = j.max(0.0) as usize;
+        let mut j = q as usize;
         while j > 0 && s < self.piece_start(j) {
             j -= 1;
         }
