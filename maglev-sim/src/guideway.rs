@@ -392,6 +392,7 @@ impl TrackLine {
     }
 
     /// The nearest location on the line to the point p (only its horizontal position is used).
+    #[inline]
     pub fn locate(&self, p: &Vector3<f64>) -> LineLocation {
         let (px, py) = (p.x, p.y);
         let r = self.radius;
@@ -628,6 +629,7 @@ impl Guideway {
 
     /// Where the inertial point p is relative to a rail: arc length along the rail, signed
     /// lateral offset (positive toward the vehicle's left) and air gap.
+    #[inline]
     pub fn locate(&self, rail: Rail, p: &Vector3<f64>) -> RailLocation {
         RailLocation { rail, location: self.rail(rail).locate(p), air_gap: self.air_gap(p) }
     }
