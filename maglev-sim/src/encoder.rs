@@ -264,6 +264,20 @@ impl PieceLayout {
         Some(if k % 2 == 1 { (start + self.params.piece_length).min(self.end) } else { start })
     }
 
+    /// The piece j whose start is at or before s and the next one's after (s >= s0), searched
+    /// from a guess off by rounding; out of line, since the guess is nearly always right.
+    #[cold]
+    #[inline(never)]
+    fn correct_piece(&self, mut j: usize, s: f64) -> usize {
+        while j > 0 && s < self.piece_start(j) {
+            j -= 1;
+        }
+        while j + 1 < self.pieces && s >= self.piece_start(j + 1) {
+            j += 1;
+        }
+        j
+    }
+
     /// Number of edges at or before arc length s (the zone of s).
     pub fn zone(&self, s: f64) -> usize {
         if self.pieces == 0 || s < self.params.start_offset || s.is_nan() {
@@ -276,11 +290,10 @@ impl PieceLayout {
         }
         // Agree exactly with `edge` at the piece starts, whatever the rounding of the division.
         let mut j = q as usize;
-        while j > 0 && s < self.piece_start(j) {
-            j -= 1;
-        }
-        while j + 1 < self.pieces && s >= self.piece_start(j + 1) {
-            j += 1;
+        if (j > 0 && s < self.piece_start(j))
+            || (j + 1 < self.pieces && s >= self.piece_start(j + 1))
+        {
+            j = self.correct_piece(j, s);
         }
         let end = self.edge(2 * j + 1).unwrap_or(self.end);
         if s < end {
