@@ -392,7 +392,11 @@ pub fn engine_for(scenario: &Scenario) -> Result<(Box<dyn VehicleDynamics>, &'st
 /// The controller design for a scenario's magnet, mass (vehicle plus initial load, shared by
 /// the heads) and set point.
 pub fn controller_design(scenario: &Scenario) -> Result<ControllerDesign, String> {
-    let magnet = scenario.magnet.model();
+    design_for(scenario, scenario.magnet.model().as_ref())
+}
+
+/// [`controller_design`] with the scenario's magnet model already built.
+fn design_for(scenario: &Scenario, magnet: &dyn MagnetModel) -> Result<ControllerDesign, String> {
     let heads =
         scenario.geometry.points.iter().filter(|p| p.kind == PointKind::SupportMagnet).count();
     let load = scenario.start.load.map_or(0.0, |l| l.mass);
@@ -407,7 +411,7 @@ pub fn controller_design(scenario: &Scenario) -> Result<ControllerDesign, String
         poles: scenario.controller.poles.clone(),
         integral_time: scenario.controller.integral_time,
     };
-    design(magnet.as_ref(), &plant, &spec).map_err(|e| format!("controller design: {e}"))
+    design(magnet, &plant, &spec).map_err(|e| format!("controller design: {e}"))
 }
 
 /// A simulation in progress.
@@ -541,7 +545,9 @@ impl Simulation {
         engine: Box<dyn VehicleDynamics>,
         engine_name: &'static str,
     ) -> Result<Simulation, String> {
-        let design = controller_design(scenario)?;
+        // Building a table magnet computes its spline coefficients: once for design and run.
+        let magnet = scenario.magnet.model();
+        let design = design_for(scenario, magnet.as_ref())?;
         let g = &scenario.geometry;
         let heads: Vec<Head> = g
             .points
@@ -570,7 +576,6 @@ impl Simulation {
             None => base_parameters,
         };
         let n = heads.len();
-        let magnet = scenario.magnet.model();
         let mut controllers = Vec::with_capacity(n);
         for i in 0..n {
             let seed = scenario.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(i as u64);
