@@ -12,7 +12,7 @@ use std::fmt;
 
 use codegen::geometry::PointKind;
 use maglev_dynamics::{
-    generated, reference::ReferenceDynamics, tape::TapeDynamics, InertialParameters,
+    generated, reference::ReferenceDynamics, tape::TapeDynamics, Equations, InertialParameters,
     PointKinematics, State, Vector3, Vector6, VehicleDynamics,
 };
 
@@ -116,6 +116,7 @@ pub struct Plant {
     sampled_kinematics: Vec<PointKinematics>,
     observation: Observation,
     observe_dx: Vec<f64>,
+    equations: Equations,
 }
 
 /// Index of the first magnet current linkage in x.
@@ -257,9 +258,17 @@ impl Plant {
             let _ = motor.rail;
             self.forces[motor.point] += Vector3::new(share, 0.0, self.normal_force.force(gap));
         }
+        // What the trait's `accelerations` does, into an `Equations` kept in the plant.
+        self.engine.equations(
+            &self.parameters,
+            &state,
+            &self.forces,
+            self.gravity,
+            &mut self.equations,
+        );
         let ydd = self
-            .engine
-            .accelerations(&self.parameters, &state, &self.forces, self.gravity)
+            .equations
+            .accelerations()
             .map_err(|e| SimError { time: t, cause: format!("rigid-body dynamics: {e}") })?;
         dx[..6].copy_from_slice(&x[6..12]);
         dx[6..12].copy_from_slice(ydd.as_slice());
@@ -606,6 +615,7 @@ impl Simulation {
             gaps_valid: false,
             observation: Observation::default(),
             observe_dx: Vec::new(),
+            equations: Equations::default(),
         };
         let x = initial_state(scenario, &mut plant, &design, &mut controllers)?;
         let sample_period = 1.0 / scenario.controller.sample_frequency;
