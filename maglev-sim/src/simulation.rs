@@ -948,7 +948,8 @@ impl Simulation {
     fn row(&mut self) -> Result<Vec<f64>, SimError> {
         self.plant.observe_buffered(self.time, &self.x)?;
         let obs = &self.plant.observation;
-        let mut r = Vec::with_capacity(9 + 8 * self.plant.heads.len() + 4);
+        let encoder_columns = self.encoder.as_ref().map_or(0, |e| 3 * e.readings().len() + 1);
+        let mut r = Vec::with_capacity(9 + 8 * self.plant.heads.len() + 5 + encoder_columns);
         r.push(self.time);
         r.extend_from_slice(&self.x[..6]);
         r.push(obs.speed);
