@@ -345,7 +345,9 @@ impl Plant {
             .iter()
             .zip(&self.contacts)
             .any(|(&(g, r), &c)| self.stops.changes(c, g, r));
-        let drive_end = self.propulsion.end_guard(Self::speed(x)).is_some_and(|g| g >= 0.0);
+        // Only a constant-force phase has an end guard: the speed only for it.
+        let drive_end = matches!(self.propulsion, Propulsion::ConstantForce { .. })
+            && self.propulsion.end_guard(Self::speed(x)).is_some_and(|g| g >= 0.0);
         contact_change || drive_end
     }
 
