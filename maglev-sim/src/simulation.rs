@@ -12,7 +12,7 @@ use std::fmt;
 
 use codegen::geometry::PointKind;
 use maglev_dynamics::{
-    generated, reference::ReferenceDynamics, tape::TapeDynamics, InertialParameters,
+    generated, reference::ReferenceDynamics, tape::TapeDynamics, Equations, InertialParameters,
     PointKinematics, State, Vector3, Vector6, VehicleDynamics,
 };
 
@@ -114,6 +114,9 @@ pub struct Plant {
     gaps_valid: bool,
     /// Point kinematics at the state of `head_gaps` (the last sampled state).
     sampled_kinematics: Vec<PointKinematics>,
+    observation: Observation,
+    observe_dx: Vec<f64>,
+    equations: Equations,
 }
 
 /// Index of the first magnet current linkage in x.
@@ -168,7 +171,12 @@ impl Plant {
         mut obs: Option<&mut Observation>,
     ) -> Result<(), SimError> {
         let state = state_of(x);
-        self.engine.point_kinematics(&state, &mut self.kinematics);
+        if self.gaps_valid && self.gaps_state[..] == x[..12] {
+            // The first stage of a step is at the state the last sample looked at.
+            self.kinematics.copy_from_slice(&self.sampled_kinematics);
+        } else {
+            self.engine.point_kinematics(&state, &mut self.kinematics);
+        }
         for f in &mut self.forces {
             *f = Vector3::zeros();
         }
@@ -250,9 +258,17 @@ impl Plant {
             let _ = motor.rail;
             self.forces[motor.point] += Vector3::new(share, 0.0, self.normal_force.force(gap));
         }
+        // What the trait's `accelerations` does, into an `Equations` kept in the plant.
+        self.engine.equations(
+            &self.parameters,
+            &state,
+            &self.forces,
+            self.gravity,
+            &mut self.equations,
+        );
         let ydd = self
-            .engine
-            .accelerations(&self.parameters, &state, &self.forces, self.gravity)
+            .equations
+            .accelerations()
             .map_err(|e| SimError { time: t, cause: format!("rigid-body dynamics: {e}") })?;
         dx[..6].copy_from_slice(&x[6..12]);
         dx[6..12].copy_from_slice(ydd.as_slice());
@@ -266,7 +282,8 @@ impl Plant {
             o.propulsion_force = propulsion;
             let r = nalgebra::Rotation3::from_euler_angles(x[3], x[4], x[5]);
             o.mass_centre = Vector3::new(x[0], x[1], x[2]) + r * self.parameters.mass_centre();
-            o.points = self.kinematics.iter().map(|k| k.position).collect();
+            o.points.clear();
+            o.points.extend(self.kinematics.iter().map(|k| k.position));
         }
         Ok(())
     }
@@ -277,6 +294,17 @@ impl Plant {
         let mut obs = Observation::default();
         self.evaluate(t, x, &mut dx, Some(&mut obs))?;
         Ok(obs)
+    }
+
+    /// Like [`Plant::observe`], into `self.observation` (buffers kept between recorded rows).
+    fn observe_buffered(&mut self, t: f64, x: &[f64]) -> Result<(), SimError> {
+        let mut dx = std::mem::take(&mut self.observe_dx);
+        let mut obs = std::mem::take(&mut self.observation);
+        dx.resize(x.len(), 0.0);
+        let result = self.evaluate(t, x, &mut dx, Some(&mut obs));
+        self.observe_dx = dx;
+        self.observation = obs;
+        result
     }
 
     /// Gap and gap rate of every head at a state, into `self.head_gaps`. The result is kept
@@ -317,7 +345,9 @@ impl Plant {
             .iter()
             .zip(&self.contacts)
             .any(|(&(g, r), &c)| self.stops.changes(c, g, r));
-        let drive_end = self.propulsion.end_guard(Self::speed(x)).is_some_and(|g| g >= 0.0);
+        // Only a constant-force phase has an end guard: the speed only for it.
+        let drive_end = matches!(self.propulsion, Propulsion::ConstantForce { .. })
+            && self.propulsion.end_guard(Self::speed(x)).is_some_and(|g| g >= 0.0);
         contact_change || drive_end
     }
 
@@ -373,7 +403,11 @@ pub fn engine_for(scenario: &Scenario) -> Result<(Box<dyn VehicleDynamics>, &'st
 /// The controller design for a scenario's magnet, mass (vehicle plus initial load, shared by
 /// the heads) and set point.
 pub fn controller_design(scenario: &Scenario) -> Result<ControllerDesign, String> {
-    let magnet = scenario.magnet.model();
+    design_for(scenario, scenario.magnet.model().as_ref())
+}
+
+/// [`controller_design`] with the scenario's magnet model already built.
+fn design_for(scenario: &Scenario, magnet: &dyn MagnetModel) -> Result<ControllerDesign, String> {
     let heads =
         scenario.geometry.points.iter().filter(|p| p.kind == PointKind::SupportMagnet).count();
     let load = scenario.start.load.map_or(0.0, |l| l.mass);
@@ -388,7 +422,7 @@ pub fn controller_design(scenario: &Scenario) -> Result<ControllerDesign, String
         poles: scenario.controller.poles.clone(),
         integral_time: scenario.controller.integral_time,
     };
-    design(magnet.as_ref(), &plant, &spec).map_err(|e| format!("controller design: {e}"))
+    design(magnet, &plant, &spec).map_err(|e| format!("controller design: {e}"))
 }
 
 /// A simulation in progress.
@@ -522,7 +556,9 @@ impl Simulation {
         engine: Box<dyn VehicleDynamics>,
         engine_name: &'static str,
     ) -> Result<Simulation, String> {
-        let design = controller_design(scenario)?;
+        // Building a table magnet computes its spline coefficients: once for design and run.
+        let magnet = scenario.magnet.model();
+        let design = design_for(scenario, magnet.as_ref())?;
         let g = &scenario.geometry;
         let heads: Vec<Head> = g
             .points
@@ -551,7 +587,6 @@ impl Simulation {
             None => base_parameters,
         };
         let n = heads.len();
-        let magnet = scenario.magnet.model();
         let mut controllers = Vec::with_capacity(n);
         for i in 0..n {
             let seed = scenario.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(i as u64);
@@ -580,6 +615,9 @@ impl Simulation {
             sampled_kinematics: vec![PointKinematics::default(); g.points.len()],
             gaps_state: [0.0; 12],
             gaps_valid: false,
+            observation: Observation::default(),
+            observe_dx: Vec::new(),
+            equations: Equations::default(),
         };
         let x = initial_state(scenario, &mut plant, &design, &mut controllers)?;
         let sample_period = 1.0 / scenario.controller.sample_frequency;
@@ -910,8 +948,10 @@ impl Simulation {
     }
 
     fn row(&mut self) -> Result<Vec<f64>, SimError> {
-        let obs = self.plant.observe(self.time, &self.x)?;
-        let mut r = Vec::with_capacity(9 + 8 * self.plant.heads.len() + 4);
+        self.plant.observe_buffered(self.time, &self.x)?;
+        let obs = &self.plant.observation;
+        let encoder_columns = self.encoder.as_ref().map_or(0, |e| 3 * e.readings().len() + 1);
+        let mut r = Vec::with_capacity(9 + 8 * self.plant.heads.len() + 5 + encoder_columns);
         r.push(self.time);
         r.extend_from_slice(&self.x[..6]);
         r.push(obs.speed);
