@@ -123,7 +123,8 @@ pub trait VehicleDynamics {
     /// Evaluates M, k and g of eq. 2.
     ///
     /// `forces[i]` is the body-frame force on point `i` \[N\]; gravity `(0, 0, -g0)` acts at
-    /// the mass centre c = h / m. Panics if `forces.len() != self.points().len()`.
+    /// the mass centre c = h / m. Every entry of `out` is written (callers reuse one
+    /// `Equations` across calls). Panics if `forces.len() != self.points().len()`.
     fn equations(
         &self,
         parameters: &InertialParameters,
