@@ -55,11 +55,11 @@ pub struct Head {
     pub rail: Rail,
 }
 
-/// A motor point and where it runs.
+/// A motor point (its gap to the reaction rail, at the support rail's height, sets the normal
+/// force).
 #[derive(Debug, Clone)]
 struct Motor {
     point: usize,
-    rail: Rail,
 }
 
 /// What the plant computes at one state besides x': the signals a run records.
@@ -255,7 +255,6 @@ impl Plant {
         for motor in &self.motors {
             let k = self.kinematics[motor.point];
             let gap = self.guideway.air_gap(&k.position);
-            let _ = motor.rail;
             self.forces[motor.point] += Vector3::new(share, 0.0, self.normal_force.force(gap));
         }
         // What the trait's `accelerations` does, into an `Equations` kept in the plant.
@@ -576,10 +575,7 @@ impl Simulation {
             .iter()
             .enumerate()
             .filter(|(_, p)| p.kind == PointKind::Motor)
-            .map(|(i, p)| Motor {
-                point: i,
-                rail: if p.position[1] >= 0.0 { Rail::Outer } else { Rail::Inner },
-            })
+            .map(|(i, _)| Motor { point: i })
             .collect();
         let base_parameters = InertialParameters::of_geometry(g);
         let parameters = match &scenario.start.load {
