@@ -184,7 +184,12 @@ pub fn write_run(
             };
             written.extend(plot::curve_ride_figures_with(record, &lines, dir, &options)?);
             let series = plot::StraightRideOptions { png: true, ..Default::default() };
-            written.extend(plot::straight_ride_figures_with(record, dir, &series)?);
+            // Both sets draw the air-gap panel (the same file); list each file once.
+            for path in plot::straight_ride_figures_with(record, dir, &series)? {
+                if !written.contains(&path) {
+                    written.push(path);
+                }
+            }
         }
     }
     Ok(written)
