@@ -130,6 +130,11 @@ impl Propulsion {
         }
     }
 
+    /// Whether [`Self::force`] depends on the speed (only the speed controller's does).
+    pub fn depends_on_speed(&self) -> bool {
+        matches!(self, Propulsion::SpeedControl { .. })
+    }
+
     /// Guard of the constant-force phase: >= 0 once the speed set point is reached.
     pub fn end_guard(&self, speed: f64) -> Option<f64> {
         match *self {

@@ -22,12 +22,34 @@ pub trait System {
 pub struct Rk4Workspace {
     k: [Vec<f64>; 4],
     stage: Vec<f64>,
+    /// `k[0]` already holds f(t, x) of the next step.
+    first_stage_known: bool,
 }
 
 impl Rk4Workspace {
     /// Workspace for systems of dimension `n`.
     pub fn new(n: usize) -> Self {
-        Rk4Workspace { k: std::array::from_fn(|_| vec![0.0; n]), stage: vec![0.0; n] }
+        Rk4Workspace {
+            k: std::array::from_fn(|_| vec![0.0; n]),
+            stage: vec![0.0; n],
+            first_stage_known: false,
+        }
+    }
+
+    /// Supplies f(t, x) for the first stage of the next [`rk4_step`], which must start at the
+    /// same t and x with the system unchanged; that step then skips one evaluation. For a
+    /// caller that has just evaluated f there anyway (the simulation, when it records a row).
+    pub fn provide_first_stage(&mut self, derivative: &[f64]) {
+        if self.stage.len() != derivative.len() {
+            *self = Rk4Workspace::new(derivative.len());
+        }
+        self.k[0].copy_from_slice(derivative);
+        self.first_stage_known = true;
+    }
+
+    /// Forgets a first stage supplied by [`Self::provide_first_stage`] (the system changed).
+    pub fn forget_first_stage(&mut self) {
+        self.first_stage_known = false;
     }
 }
 
@@ -45,7 +67,9 @@ pub fn rk4_step<S: System>(
     }
     let [k1, k2, k3, k4] = &mut w.k;
     let stage = &mut w.stage;
-    system.derivative(t, x, k1)?;
+    if !std::mem::take(&mut w.first_stage_known) {
+        system.derivative(t, x, k1)?;
+    }
     for i in 0..n {
         stage[i] = x[i] + 0.5 * h * k1[i];
     }

@@ -180,9 +180,11 @@ impl Plant {
         for f in &mut self.forces {
             *f = Vector3::zeros();
         }
-        let forward = forward_axis(&state.coordinates);
-        let velocity = Vector3::new(x[6], x[7], x[8]);
-        let speed = forward.dot(&velocity);
+        // The forward axis costs two sin/cos: only the speed controller and the observation
+        // use the speed (a constant-force phase ends by a state event, `needs_switch`).
+        let needs_speed = obs.is_some() || self.propulsion.depends_on_speed();
+        let forward = if needs_speed { forward_axis(&state.coordinates) } else { Vector3::zeros() };
+        let speed = forward.dot(&Vector3::new(x[6], x[7], x[8]));
         let speed_integral = x[THETA + self.heads.len()];
         if let Some(o) = obs.as_deref_mut() {
             let n = self.heads.len();
@@ -691,6 +693,7 @@ impl Simulation {
 
     /// Applies a timeline event now.
     pub fn apply(&mut self, event: &EventKind) {
+        self.workspace.forget_first_stage();
         match event {
             EventKind::LevitationOn => {
                 let gaps = self.plant.gaps(&self.x);
@@ -724,6 +727,7 @@ impl Simulation {
     /// One controller sample at the current time: every controller reads its sensors and
     /// the voltage to hold until the next sample is set.
     pub fn sample_controllers(&mut self) {
+        self.workspace.forget_first_stage();
         self.plant.update_gaps(&self.x);
         for (i, c) in self.controllers.iter_mut().enumerate() {
             let gap = self.plant.head_gaps[i].0;
@@ -945,6 +949,9 @@ impl Simulation {
 
     fn row(&mut self) -> Result<Vec<f64>, SimError> {
         self.plant.observe_buffered(self.time, &self.x)?;
+        if matches!(self.integration, Integration::Rk4 { .. }) {
+            self.workspace.provide_first_stage(&self.plant.observe_dx);
+        }
         let obs = &self.plant.observation;
         let encoder_columns = self.encoder.as_ref().map_or(0, |e| 3 * e.readings().len() + 1);
         let mut r = Vec::with_capacity(9 + 8 * self.plant.heads.len() + 5 + encoder_columns);
@@ -1031,9 +1038,6 @@ fn run_simulation(
                 sim.apply(&scenario.timeline[next_event].kind);
                 next_event += 1;
             }
-            if k % every == 0 {
-                record.rows.push(sim.row()?);
-            }
             sim.sample_controllers();
             for (i, c) in sim.controllers.iter().enumerate() {
                 let p = &mut peaks[i];
@@ -1042,6 +1046,12 @@ fn run_simulation(
                 if c.state().limit != crate::controller::Limit::None {
                     p.limited_samples += 1;
                 }
+            }
+            // After the sample: a row shows the voltage held from t_k on (a zero-order hold
+            // is right-continuous) and the encoder as sampled at t_k, and its evaluation of
+            // the plant at (t_k, x_k) is the first stage of the next step.
+            if k % every == 0 {
+                record.rows.push(sim.row()?);
             }
             // Events strictly inside this sample interval get their own step boundary.
             while next_event < scenario.timeline.len()

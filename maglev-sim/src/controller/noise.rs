@@ -1,10 +1,14 @@
-//! Deterministic sensor noise: xoshiro256** seeded by splitmix64, Gaussian deviates by the
-//! Box-Muller transform.
+//! Deterministic sensor noise: xoshiro256** seeded by splitmix64, Gaussian deviates by
+//! Marsaglia's polar method.
 //!
 //! Written here (rather than taken from a crate) so that a seed fixes the whole noise sequence
 //! independently of any dependency's version: the same seed gives byte-identical runs of the
 //! same build. The transcendental functions (`ln`, `sqrt`, `sin`, `cos`) come from the platform's
 //! math library, so bit-identity across different platforms is not promised.
+//!
+//! The polar method rather than the Box-Muller transform: it needs no sine and cosine (one
+//! logarithm and one square root per pair), which matters at two deviates per controller and
+//! sample (200 000 per simulated 5 s ride).
 
 /// One step of splitmix64 (Steele, Lea, Flood; Vigna's reference `splitmix64.c`): advances
 /// `state` and returns the next output. Used to expand a 64-bit seed into a xoshiro state.
@@ -65,8 +69,10 @@ impl Xoshiro256StarStar {
     }
 }
 
-/// Standard normal deviates (mean 0, variance 1) by the Box-Muller transform. Each pair of
-/// uniforms gives two deviates; the second is kept for the next call.
+/// Standard normal deviates (mean 0, variance 1) by Marsaglia's polar method: a point (u, v)
+/// uniform in the unit disc (by rejection from the square, accepted with probability pi/4)
+/// gives the two independent deviates u f and v f with f = sqrt(-2 ln s / s), s = u^2 + v^2.
+/// The second is kept for the next call.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GaussianNoise {
     rng: Xoshiro256StarStar,
@@ -84,13 +90,17 @@ impl GaussianNoise {
         if let Some(z) = self.spare.take() {
             return z;
         }
-        // u1 in (0, 1] so that ln(u1) is finite.
-        let u1 = 1.0 - self.rng.next_f64();
-        let u2 = self.rng.next_f64();
-        let r = (-2.0 * u1.ln()).sqrt();
-        let phi = 2.0 * std::f64::consts::PI * u2;
-        self.spare = Some(r * phi.sin());
-        r * phi.cos()
+        loop {
+            let u = 2.0 * self.rng.next_f64() - 1.0;
+            let v = 2.0 * self.rng.next_f64() - 1.0;
+            let s = u * u + v * v;
+            // s = 0 would make ln(s) / s undefined; s >= 1 lies outside the disc.
+            if s > 0.0 && s < 1.0 {
+                let f = (-2.0 * s.ln() / s).sqrt();
+                self.spare = Some(v * f);
+                return u * f;
+            }
+        }
     }
 
     /// A normal deviate with standard deviation `rms` (mean 0).
@@ -150,6 +160,16 @@ mod tests {
         let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
         assert!(mean.abs() < 0.01, "mean {mean}");
         assert!((var - 1.0).abs() < 0.01, "variance {var}");
+        // The shape, not just two moments: the probabilities of |z| < 1 and |z| < 2 and the
+        // fourth moment (kurtosis 3) of the standard normal distribution.
+        let within = |k: f64| xs.iter().filter(|x| x.abs() < k).count() as f64 / n as f64;
+        assert!((within(1.0) - 0.682_689).abs() < 0.005, "P(|z| < 1) = {}", within(1.0));
+        assert!((within(2.0) - 0.954_500).abs() < 0.003, "P(|z| < 2) = {}", within(2.0));
+        let kurtosis = xs.iter().map(|x| (x - mean).powi(4)).sum::<f64>() / n as f64 / var.powi(2);
+        assert!((kurtosis - 3.0).abs() < 0.05, "kurtosis {kurtosis}");
+        // Consecutive deviates (the two of a pair) are uncorrelated.
+        let lag1 = xs.windows(2).map(|w| w[0] * w[1]).sum::<f64>() / (n - 1) as f64;
+        assert!(lag1.abs() < 0.01, "lag-1 correlation {lag1}");
         let mut h = GaussianNoise::new(7);
         assert!(xs.iter().all(|x| x.to_bits() == h.standard_normal().to_bits()));
         let mut other = GaussianNoise::new(8);
