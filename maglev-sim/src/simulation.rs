@@ -110,6 +110,10 @@ pub struct Plant {
     forces: Vec<Vector3<f64>>,
     kinematics: Vec<PointKinematics>,
     head_gaps: Vec<(f64, f64)>,
+    magnet_inputs: Vec<MagnetInput>,
+    magnet_outputs: Vec<MagnetOutput>,
+    /// Gap rate and lateral-offset rate per head at the state being evaluated \[m/s\].
+    head_rates: Vec<(f64, f64)>,
     gaps_state: [f64; 12],
     gaps_valid: bool,
     /// Point kinematics at the state of `head_gaps` (the last sampled state).
@@ -152,16 +156,6 @@ impl Plant {
         self.engine.as_ref()
     }
 
-    fn magnet_at(&self, t: f64, head: usize, input: MagnetInput) -> Result<MagnetOutput, SimError> {
-        self.magnet.evaluate(input).map_err(|e| SimError {
-            time: t,
-            cause: format!(
-                "support magnet `{}` left its model's valid range: {e}",
-                self.heads[head].name
-            ),
-        })
-    }
-
     /// x' = f(t, x); fills `obs` if given.
     fn evaluate(
         &mut self,
@@ -198,30 +192,42 @@ impl Plant {
                 v.resize(n, 0.0);
             }
         }
-        let (turns, resistance) = (self.magnet.turns(), self.magnet.resistance());
-        for i in 0..self.heads.len() {
-            let (point, rail) = (self.heads[i].point, self.heads[i].rail);
-            let k = self.kinematics[point];
-            let location = self.guideway.locate(rail, &k.position);
+        // Gaps, offsets and their rates at every head, then all magnets in one call.
+        for (i, (head, input)) in self.heads.iter().zip(&mut self.magnet_inputs).enumerate() {
+            let k = &self.kinematics[head.point];
+            let location = self.guideway.locate(head.rail, &k.position);
             let gap = location.air_gap;
-            let gap_rate = -k.velocity.z;
-            let eps = location.lateral_offset();
-            let eps_rate = k.velocity.dot(&location.location.foot.normal);
-            let theta = x[THETA + i];
             if !(gap > 0.0) {
                 return Err(SimError {
                     time: t,
                     cause: format!(
                         "support magnet `{}` touches the rail (air gap {gap:e} m)",
-                        self.heads[i].name
+                        head.name
                     ),
                 });
             }
-            let m = self.magnet_at(
-                t,
-                i,
-                MagnetInput { current_linkage: theta, air_gap: gap, lateral_offset: eps },
-            )?;
+            *input = MagnetInput {
+                current_linkage: x[THETA + i],
+                air_gap: gap,
+                lateral_offset: location.lateral_offset(),
+            };
+            self.head_rates[i] = (-k.velocity.z, k.velocity.dot(&location.location.foot.normal));
+        }
+        if let Err((i, e)) = self.magnet.evaluate_all(&self.magnet_inputs, &mut self.magnet_outputs)
+        {
+            return Err(SimError {
+                time: t,
+                cause: format!(
+                    "support magnet `{}` left its model's valid range: {e}",
+                    self.heads[i].name
+                ),
+            });
+        }
+        let (turns, resistance) = (self.magnet.turns(), self.magnet.resistance());
+        let theta_rates = &mut dx[THETA..THETA + self.heads.len()];
+        for (i, (head, theta_rate)) in self.heads.iter().zip(theta_rates).enumerate() {
+            let (input, m) = (&self.magnet_inputs[i], &self.magnet_outputs[i]);
+            let (gap_rate, eps_rate) = self.head_rates[i];
             if m.clamped {
                 self.clamped_evaluations += 1;
             }
@@ -231,21 +237,21 @@ impl Plant {
                     cause: format!(
                         "support magnet `{}`: dpsi/dtheta = {} is not positive (singular voltage \
                          equation)",
-                        self.heads[i].name, m.dflux_dcurrent_linkage
+                        head.name, m.dflux_dcurrent_linkage
                     ),
                 });
             }
             // Voltage equation (paper eq. 3) solved for theta'.
-            dx[THETA + i] = (self.voltages[i]
-                - resistance * theta / turns
+            *theta_rate = (self.voltages[i]
+                - resistance * input.current_linkage / turns
                 - m.dflux_dair_gap * gap_rate
                 - m.dflux_dlateral_offset * eps_rate)
                 / m.dflux_dcurrent_linkage;
-            let stop = self.stops.force(self.contacts[i], gap, gap_rate);
-            self.forces[point] += Vector3::new(0.0, m.guidance_force, m.lift_force + stop);
+            let stop = self.stops.force(self.contacts[i], input.air_gap, gap_rate);
+            self.forces[head.point] += Vector3::new(0.0, m.guidance_force, m.lift_force + stop);
             if let Some(o) = obs.as_deref_mut() {
-                o.air_gap[i] = gap;
-                o.lateral_offset[i] = eps;
+                o.air_gap[i] = input.air_gap;
+                o.lateral_offset[i] = input.lateral_offset;
                 o.lift_force[i] = m.lift_force;
                 o.guidance_force[i] = m.guidance_force;
                 o.stop_force[i] = stop;
@@ -610,6 +616,9 @@ impl Simulation {
             forces: vec![Vector3::zeros(); g.points.len()],
             kinematics: vec![PointKinematics::default(); g.points.len()],
             head_gaps: Vec::with_capacity(n),
+            magnet_inputs: vec![MagnetInput::default(); n],
+            magnet_outputs: vec![MagnetOutput::default(); n],
+            head_rates: vec![(0.0, 0.0); n],
             sampled_kinematics: vec![PointKinematics::default(); g.points.len()],
             gaps_state: [0.0; 12],
             gaps_valid: false,

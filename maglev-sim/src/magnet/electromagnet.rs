@@ -150,6 +150,14 @@ impl MagnetModel for Electromagnet {
         })
     }
 
+    fn evaluate_all(
+        &self,
+        inputs: &[MagnetInput],
+        outputs: &mut [MagnetOutput],
+    ) -> Result<(), (usize, OutOfRange)> {
+        super::evaluate_each(self, inputs, outputs)
+    }
+
     fn turns(&self) -> f64 {
         self.turns
     }

@@ -105,6 +105,20 @@ impl std::fmt::Display for OutOfRange {
 
 impl std::error::Error for OutOfRange {}
 
+/// The loop behind [`MagnetModel::evaluate_all`]; a model overrides `evaluate_all` with a call
+/// to this so that its own `evaluate` is dispatched statically (and can be inlined).
+pub fn evaluate_each<M: MagnetModel + ?Sized>(
+    model: &M,
+    inputs: &[MagnetInput],
+    outputs: &mut [MagnetOutput],
+) -> Result<(), (usize, OutOfRange)> {
+    assert_eq!(inputs.len(), outputs.len(), "one output per magnet input");
+    for (i, (input, output)) in inputs.iter().zip(outputs.iter_mut()).enumerate() {
+        *output = model.evaluate(*input).map_err(|e| (i, e))?;
+    }
+    Ok(())
+}
+
 /// Rejects a non-finite current linkage \[A\] and a non-positive or non-finite air gap \[m\]:
 /// no model is defined there (the analytic ones divide by the gap).
 pub fn check_current_and_gap(current_linkage: f64, air_gap: f64) -> Result<(), OutOfRange> {
@@ -126,6 +140,18 @@ pub fn check_current_and_gap(current_linkage: f64, air_gap: f64) -> Result<(), O
 pub trait MagnetModel: Send + Sync {
     /// Evaluates forces, flux linkage and partial derivatives.
     fn evaluate(&self, input: MagnetInput) -> Result<MagnetOutput, OutOfRange>;
+
+    /// [`Self::evaluate`] at every input, `outputs[i]` for `inputs[i]`; on failure the index
+    /// of the first input outside the range, with the reason. The simulation evaluates all its
+    /// magnets at every integration stage through this: one dynamic call, and the outputs
+    /// written in place instead of returned one by one. Panics if the lengths differ.
+    fn evaluate_all(
+        &self,
+        inputs: &[MagnetInput],
+        outputs: &mut [MagnetOutput],
+    ) -> Result<(), (usize, OutOfRange)> {
+        evaluate_each(self, inputs, outputs)
+    }
     /// Number of turns N of the coil.
     fn turns(&self) -> f64;
     /// Coil resistance R \[ohm\].

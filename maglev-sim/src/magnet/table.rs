@@ -827,20 +827,47 @@ impl TableMagnet {
     }
 }
 
-impl MagnetModel for TableMagnet {
-    fn evaluate(&self, input: MagnetInput) -> Result<MagnetOutput, OutOfRange> {
-        // The O(1) look-ups succeed only for inputs inside the grid.
-        let Some(t) = self.theta.guess(input.current_linkage) else {
-            return self.evaluate_general(&input);
-        };
-        let Some(d) = self.delta.guess(input.air_gap) else {
-            return self.evaluate_general(&input);
+impl TableMagnet {
+    /// The fast path: writes the outputs at an input inside the grid and the guidance law's
+    /// range (O(1) cell look-ups) and returns true; false, writing nothing, otherwise.
+    #[inline(always)]
+    fn evaluate_inside(&self, input: &MagnetInput, output: &mut MagnetOutput) -> bool {
+        let (Some(t), Some(d)) =
+            (self.theta.guess(input.current_linkage), self.delta.guess(input.air_gap))
+        else {
+            return false;
         };
         let eps = input.lateral_offset;
         if !(eps.abs() <= self.pole_width) {
-            return self.evaluate_general(&input);
+            return false;
         }
-        Ok(self.output(t, d, eps, false))
+        *output = self.output(t, d, eps, false);
+        true
+    }
+}
+
+impl MagnetModel for TableMagnet {
+    fn evaluate(&self, input: MagnetInput) -> Result<MagnetOutput, OutOfRange> {
+        let mut output = MagnetOutput::default();
+        if self.evaluate_inside(&input, &mut output) {
+            Ok(output)
+        } else {
+            self.evaluate_general(&input)
+        }
+    }
+
+    fn evaluate_all(
+        &self,
+        inputs: &[MagnetInput],
+        outputs: &mut [MagnetOutput],
+    ) -> Result<(), (usize, OutOfRange)> {
+        assert_eq!(inputs.len(), outputs.len(), "one output per magnet input");
+        for (i, (input, output)) in inputs.iter().zip(outputs.iter_mut()).enumerate() {
+            if !self.evaluate_inside(input, output) {
+                *output = self.evaluate_general(input).map_err(|e| (i, e))?;
+            }
+        }
+        Ok(())
     }
 
     fn turns(&self) -> f64 {
@@ -921,6 +948,40 @@ mod tests {
             }
         }
         v.to_string()
+    }
+
+    #[test]
+    fn evaluate_all_equals_evaluate_one_by_one_and_names_the_first_bad_input() {
+        for policy in [OutOfRangePolicy::Error, OutOfRangePolicy::Clamp] {
+            let table = small_table(policy);
+            let m = table.model();
+            // Inside the grid, on its edges and outside it (clamped or rejected).
+            let mut inputs: Vec<MagnetInput> =
+                points(&table, 40).into_iter().map(|(t, d)| input(t, d, 1e-3)).collect();
+            inputs.push(input(table.theta()[0], table.delta()[0], 0.0));
+            inputs.push(input(5000.0, 6.0e-3, -2e-3));
+            inputs.push(input(7000.0, 3.0e-3, 0.0));
+            inputs.push(input(0.0, 8.0e-3, 0.0));
+            let mut outputs = vec![MagnetOutput::default(); inputs.len()];
+            let result = m.evaluate_all(&inputs, &mut outputs);
+            let first_bad = inputs.iter().position(|i| m.evaluate(*i).is_err());
+            match (result, first_bad) {
+                (Ok(()), None) => {
+                    for (i, o) in inputs.iter().zip(&outputs) {
+                        assert_eq!(*o, m.evaluate(*i).unwrap());
+                    }
+                }
+                (Err((k, e)), Some(j)) => {
+                    assert_eq!(k, j);
+                    assert_eq!(e, m.evaluate(inputs[j]).unwrap_err());
+                    for (i, o) in inputs[..j].iter().zip(&outputs) {
+                        assert_eq!(*o, m.evaluate(*i).unwrap());
+                    }
+                }
+                (r, j) => panic!("{policy:?}: evaluate_all gave {r:?}, one by one fails at {j:?}"),
+            }
+            assert_eq!(first_bad.is_some(), policy == OutOfRangePolicy::Error);
+        }
     }
 
     #[test]
