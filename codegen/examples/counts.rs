@@ -21,6 +21,22 @@ fn main() {
         p.equations.counts().operations(),
         p.kinematics.counts().operations()
     );
+    // What selected_point_kinematics evaluates: the shared prefix, then one arm per point.
+    let split = p.kinematics.split_by_point(g.points.len());
+    println!("selected kinematics: prefix {} ops", split.prefix_counts.operations());
+    for arm in &split.arms {
+        let names: Vec<&str> =
+            arm.points.iter().map(|&q| g.points[q as usize].name.as_str()).collect();
+        println!("  arm {:?} ({}): {} ops", arm.points, names.join(", "), arm.counts.operations());
+    }
+    let magnets: Vec<usize> = (0..g.points.len())
+        .filter(|&i| g.points[i].kind == codegen::geometry::PointKind::SupportMagnet)
+        .collect();
+    println!(
+        "support magnets {magnets:?}: {} ops (all points: {})",
+        split.cost(&magnets).operations(),
+        p.kinematics.counts().operations()
+    );
 }
 
 #[allow(dead_code)]

@@ -2,9 +2,11 @@
 //! `maglev_dynamics::VehicleDynamics`.
 //!
 //! The module's frame is built with `quote` and parsed with `syn` (so that malformed code is
-//! caught here, not in a user's build); the two function bodies, nearly all of the code, are
-//! built directly as `syn` syntax trees, which cannot be malformed. The file is formatted
-//! with `prettyplease`.
+//! caught here, not in a user's build); the bodies of `equations` and `point_kinematics`,
+//! nearly all of the code, are built directly as `syn` syntax trees, which cannot be
+//! malformed. `selected_point_kinematics` (the kinematics statements regrouped into a shared
+//! prefix and one `match` arm per class of coincident points) is quoted around the same
+//! statements and parsed with the frame. The file is formatted with `prettyplease`.
 
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
@@ -276,60 +278,89 @@ fn float(x: f64) -> TokenStream {
     }
 }
 
+/// The statements computing a program's instructions, one instruction at a time.
+struct Statements {
+    /// The `sin_cos_all` call computing sin and cos of every angle the program uses.
+    trig: Option<syn::Stmt>,
+    /// The statement computing each instruction (`let` of a temporary or of an input), or
+    /// `None` if its value needs none (a constant, sin or cos).
+    instruction: Vec<Option<syn::Stmt>>,
+    /// The expression for each instruction's value.
+    value: Vec<syn::Expr>,
+}
+
+impl Statements {
+    fn new(program: &Program) -> Statements {
+        // sin and cos of all angles come from one sin_cos_all call.
+        let has = |s: Symbol| program.instructions.contains(&Instruction::Input(s));
+        let (mut patterns, mut angles) = (Vec::new(), Vec::new());
+        for q in 0..6u8 {
+            let (sin, cos) = (Symbol::Sin(q), Symbol::Cos(q));
+            if !has(sin) && !has(cos) {
+                continue;
+            }
+            let name = |s: Symbol| if has(s) { input_name(s) } else { ast::ident("_") };
+            patterns.push((name(sin), name(cos)));
+            angles.push(input_source(Symbol::Coordinate(q)));
+        }
+        let trig = (!angles.is_empty()).then(|| {
+            let call =
+                ast::call_with_array(ast::path(&["dynamics", "trig", "sin_cos_all"]), angles);
+            ast::let_stmt(ast::pat_pairs(patterns), call)
+        });
+        let mut instruction = Vec::with_capacity(program.instructions.len());
+        let mut value: Vec<syn::Expr> = Vec::with_capacity(program.instructions.len());
+        let mut temp = 0usize;
+        for ins in &program.instructions {
+            let v = |n: &u32| value[*n as usize].clone();
+            let (statement, expr) = match ins {
+                Instruction::Input(s @ (Symbol::Sin(_) | Symbol::Cos(_))) => {
+                    (None, ast::var(&input_name(*s)))
+                }
+                Instruction::Input(s) => {
+                    let id = input_name(*s);
+                    (
+                        Some(ast::let_stmt(ast::pat_ident(id.clone()), input_source(*s))),
+                        ast::var(&id),
+                    )
+                }
+                Instruction::Constant(bits) => (None, ast::float(f64::from_bits(*bits))),
+                op => {
+                    let rhs = match op {
+                        Instruction::Add(a, b) => {
+                            ast::binary(v(a), syn::BinOp::Add(Default::default()), v(b))
+                        }
+                        Instruction::Sub(a, b) => {
+                            ast::binary(v(a), syn::BinOp::Sub(Default::default()), v(b))
+                        }
+                        Instruction::Mul(a, b) => {
+                            ast::binary(v(a), syn::BinOp::Mul(Default::default()), v(b))
+                        }
+                        Instruction::Neg(a) => ast::neg(v(a)),
+                        _ => unreachable!(),
+                    };
+                    let id = format_ident!("t{}", temp);
+                    temp += 1;
+                    (Some(ast::let_stmt(ast::pat_ident(id.clone()), rhs)), ast::var(&id))
+                }
+            };
+            instruction.push(statement);
+            value.push(expr);
+        }
+        Statements { trig, instruction, value }
+    }
+
+    /// The statements of the instructions at `indices`, in that order.
+    fn of(&self, indices: &[u32]) -> Vec<syn::Stmt> {
+        indices.iter().filter_map(|&i| self.instruction[i as usize].clone()).collect()
+    }
+}
+
 /// Statements computing a program's instructions; returns the statements and the
 /// expression for each instruction's value.
 fn body(program: &Program) -> (Vec<syn::Stmt>, Vec<syn::Expr>) {
-    let mut statements = Vec::new();
-    let mut value: Vec<syn::Expr> = Vec::with_capacity(program.instructions.len());
-    // sin and cos of all angles come from one sin_cos_all call.
-    let has = |s: Symbol| program.instructions.contains(&Instruction::Input(s));
-    let (mut patterns, mut angles) = (Vec::new(), Vec::new());
-    for q in 0..6u8 {
-        let (sin, cos) = (Symbol::Sin(q), Symbol::Cos(q));
-        if !has(sin) && !has(cos) {
-            continue;
-        }
-        let name = |s: Symbol| if has(s) { input_name(s) } else { ast::ident("_") };
-        patterns.push((name(sin), name(cos)));
-        angles.push(input_source(Symbol::Coordinate(q)));
-    }
-    if !angles.is_empty() {
-        let call = ast::call_with_array(ast::path(&["dynamics", "trig", "sin_cos_all"]), angles);
-        statements.push(ast::let_stmt(ast::pat_pairs(patterns), call));
-    }
-    let mut temp = 0usize;
-    for ins in &program.instructions {
-        let v = |n: &u32| value[*n as usize].clone();
-        let expr = match ins {
-            Instruction::Input(s @ (Symbol::Sin(_) | Symbol::Cos(_))) => ast::var(&input_name(*s)),
-            Instruction::Input(s) => {
-                let id = input_name(*s);
-                statements.push(ast::let_stmt(ast::pat_ident(id.clone()), input_source(*s)));
-                ast::var(&id)
-            }
-            Instruction::Constant(bits) => ast::float(f64::from_bits(*bits)),
-            op => {
-                let rhs = match op {
-                    Instruction::Add(a, b) => {
-                        ast::binary(v(a), syn::BinOp::Add(Default::default()), v(b))
-                    }
-                    Instruction::Sub(a, b) => {
-                        ast::binary(v(a), syn::BinOp::Sub(Default::default()), v(b))
-                    }
-                    Instruction::Mul(a, b) => {
-                        ast::binary(v(a), syn::BinOp::Mul(Default::default()), v(b))
-                    }
-                    Instruction::Neg(a) => ast::neg(v(a)),
-                    _ => unreachable!(),
-                };
-                let id = format_ident!("t{}", temp);
-                temp += 1;
-                statements.push(ast::let_stmt(ast::pat_ident(id.clone()), rhs));
-                ast::var(&id)
-            }
-        };
-        value.push(expr);
-    }
+    let Statements { trig, instruction, value } = Statements::new(program);
+    let statements = trig.into_iter().chain(instruction.into_iter().flatten()).collect();
     (statements, value)
 }
 
@@ -402,6 +433,48 @@ fn kinematics_fn(n_points: usize) -> TokenStream {
     }
 }
 
+/// `selected_point_kinematics`: the instructions shared by two or more classes of
+/// coincident points first, then per selected point a `match` arm with only the
+/// instructions its class alone needs (see [`Program::split_by_point`]). Each value is
+/// computed by the same operations on the same operands as in `point_kinematics`, so both
+/// give the same bits.
+fn selected_kinematics_fn(program: &Program, n_points: usize) -> TokenStream {
+    use ast::{assign, field, index, index_literal, path};
+    let split = program.split_by_point(n_points);
+    let statements = Statements::new(program);
+    let trig = &statements.trig;
+    let prefix = statements.of(&split.prefix);
+    let arms = split.arms.iter().map(|arm| {
+        let patterns = arm.points.iter().map(|&p| index_literal(p as usize));
+        let mut body = statements.of(&arm.instructions);
+        for (slot, &n) in arm.outputs.iter().enumerate() {
+            let (name, k) = if slot < 3 { ("position", slot) } else { ("velocity", slot - 3) };
+            let place = index(field(path(&["kinematics"]), name), index_literal(k));
+            body.push(assign(place, statements.value[n as usize].clone()));
+        }
+        quote! { #(#patterns)|* => { #(#body)* } }
+    });
+    quote! {
+        #[allow(unused_variables, clippy::all)]
+        fn selected_point_kinematics(
+            &self,
+            state: &dynamics::State,
+            points: &[usize],
+            out: &mut [dynamics::PointKinematics],
+        ) {
+            assert_eq!(points.len(), out.len(), "one output per selected point");
+            #trig
+            #(#prefix)*
+            for (&point, kinematics) in points.iter().zip(out.iter_mut()) {
+                match point {
+                    #(#arms)*
+                    p => panic!("point index {} out of range: the geometry has {} points", p, #n_points),
+                }
+            }
+        }
+    }
+}
+
 /// Appends `statements` to the body of method `name` of the trait impl in `file`.
 fn extend_method(file: &mut syn::File, name: &str, statements: Vec<syn::Stmt>) {
     for item in &mut file.items {
@@ -450,6 +523,7 @@ pub fn emit(
     });
     let equations = equations_fn(n);
     let kinematics = kinematics_fn(n);
+    let selected_kinematics = selected_kinematics_fn(&programs.kinematics, n);
     let counts = programs.equations.counts();
     let doc = format!(
         " Dynamics of geometry `{name}` ({n} points{}), generated by maglev-codegen: \
@@ -507,6 +581,8 @@ pub fn emit(
             #equations
 
             #kinematics
+
+            #selected_kinematics
         }
     };
     let mut file: syn::File = syn::parse2(tokens).map_err(|e| EmitError(e.to_string()))?;

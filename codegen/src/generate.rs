@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 use crate::cse::Builder;
 use crate::derive::{derive, CheckFailed, Derivation};
 use crate::geometry::Geometry;
-use crate::program::{Counts, Output, Program};
+use crate::program::{Counts, Output, PointSplit, Program};
 
 /// Which outputs go into a program.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -94,6 +94,10 @@ pub struct Summary {
     pub equations: Counts,
     /// M + k + g + point kinematics in one program.
     pub everything: Counts,
+    /// The point kinematics alone: `point_kinematics` of the generated code. How much of it
+    /// `selected_point_kinematics` evaluates for chosen points is [`Generated::point_split`]
+    /// ([`PointSplit::cost`]).
+    pub kinematics: Counts,
     /// Time to derive, eliminate common subexpressions (with the comparison programs) and
     /// emit.
     pub elapsed: Duration,
@@ -147,6 +151,9 @@ pub struct Generated {
     pub summary: Summary,
     /// The programs (also evaluated by the tape engine).
     pub programs: VehiclePrograms,
+    /// The kinematics program split by point, as `selected_point_kinematics` evaluates it:
+    /// the shared prefix and one arm per class of coincident points, with their counts.
+    pub point_split: PointSplit,
 }
 
 /// Why generation failed.
@@ -178,12 +185,16 @@ pub fn generate(
     let d = derive(geometry).map_err(GenerateError::Check)?;
     let ((mass_and_gyroscopic, equations_counts, everything), equations) = counts_and_equations(&d);
     let kinematics = program(&d, Selection::KINEMATICS);
+    let point_split = kinematics.split_by_point(geometry.points.len());
     let programs = VehiclePrograms { equations, kinematics };
     let code = crate::emit::emit(geometry, &programs, options).map_err(GenerateError::Emit)?;
     let elapsed = start.elapsed();
-    Ok(Generated {
-        code,
-        summary: Summary { mass_and_gyroscopic, equations: equations_counts, everything, elapsed },
-        programs,
-    })
+    let summary = Summary {
+        mass_and_gyroscopic,
+        equations: equations_counts,
+        everything,
+        kinematics: programs.kinematics.counts(),
+        elapsed,
+    };
+    Ok(Generated { code, summary, programs, point_split })
 }

@@ -102,3 +102,150 @@ impl Program {
         }
     }
 }
+
+/// A kinematics program split by point, for computing only chosen points: what
+/// `selected_point_kinematics` of the generated code is emitted from.
+///
+/// Points whose six outputs are the same instructions (coincident points: a motor at a
+/// magnet's position) form one class and share one arm. An instruction belongs to the
+/// `prefix` if the outputs of two or more classes use it (directly or through other
+/// instructions), to the arm of a class if only that class's outputs use it, and to neither if
+/// no output uses it. The sin/cos inputs are always in the prefix (the emitted code computes
+/// them with one call). Every instruction keeps its place in program order, so the prefix and
+/// each arm can be evaluated in order, the arm after the prefix.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct PointSplit {
+    /// Instructions evaluated before any point's arm, in program order.
+    pub prefix: Vec<u32>,
+    /// Operation counts of the prefix.
+    pub prefix_counts: Counts,
+    /// One arm per class of coincident points, in the order of each class's first point.
+    pub arms: Vec<PointArm>,
+}
+
+/// The instructions that only one class of coincident points needs.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct PointArm {
+    /// The points of the class, ascending.
+    pub points: Vec<u16>,
+    /// Instructions only this class uses, in program order.
+    pub instructions: Vec<u32>,
+    /// Operation counts of `instructions`.
+    pub counts: Counts,
+    /// The instructions holding the class's position (axes 0, 1, 2) and velocity (axes 0, 1,
+    /// 2), in that order.
+    pub outputs: [u32; 6],
+}
+
+impl Counts {
+    fn add(self, other: Counts) -> Counts {
+        Counts {
+            additions: self.additions + other.additions,
+            multiplications: self.multiplications + other.multiplications,
+            negations: self.negations + other.negations,
+            trig: self.trig + other.trig,
+        }
+    }
+}
+
+impl Program {
+    /// Counts the operations of the instructions at `indices`.
+    pub fn counts_of(&self, indices: &[u32]) -> Counts {
+        let instructions = indices.iter().map(|&i| self.instructions[i as usize]).collect();
+        Program { instructions, outputs: Vec::new() }.counts()
+    }
+
+    /// Splits a kinematics program (outputs [`Output::Position`] and [`Output::Velocity`]
+    /// of points `0..n_points`) by point; see [`PointSplit`].
+    ///
+    /// Panics if some point lacks one of its six outputs or another output is present.
+    pub fn split_by_point(&self, n_points: usize) -> PointSplit {
+        const MISSING: u32 = u32::MAX;
+        let mut point_outputs = vec![[MISSING; 6]; n_points];
+        for &(o, n) in &self.outputs {
+            let (p, slot) = match o {
+                Output::Position(p, k) => (p as usize, k as usize),
+                Output::Velocity(p, k) => (p as usize, 3 + k as usize),
+                other => panic!("output {other:?} in a kinematics program"),
+            };
+            assert!(p < n_points && slot < 6, "output {o:?} of a point out of range");
+            point_outputs[p][slot] = n;
+        }
+        // Classes of coincident points, in the order of their first points.
+        let mut arms: Vec<PointArm> = Vec::new();
+        for (p, outputs) in point_outputs.iter().enumerate() {
+            assert!(!outputs.contains(&MISSING), "point {p} lacks an output");
+            match arms.iter_mut().find(|a| a.outputs == *outputs) {
+                Some(arm) => arm.points.push(p as u16),
+                None => arms.push(PointArm {
+                    points: vec![p as u16],
+                    outputs: *outputs,
+                    ..PointArm::default()
+                }),
+            }
+        }
+        // The owner of each instruction: no class, one class, or shared.
+        #[derive(Clone, Copy, PartialEq)]
+        enum Owner {
+            Unused,
+            Class(usize),
+            Shared,
+        }
+        let n = self.instructions.len();
+        let mut owner = vec![Owner::Unused; n];
+        let mut visited = vec![usize::MAX; n];
+        let mut stack = Vec::new();
+        for (c, arm) in arms.iter().enumerate() {
+            stack.extend_from_slice(&arm.outputs);
+            while let Some(i) = stack.pop() {
+                let i = i as usize;
+                if visited[i] == c {
+                    continue;
+                }
+                visited[i] = c;
+                owner[i] = match owner[i] {
+                    Owner::Unused => Owner::Class(c),
+                    _ => Owner::Shared,
+                };
+                match self.instructions[i] {
+                    Instruction::Add(a, b) | Instruction::Sub(a, b) | Instruction::Mul(a, b) => {
+                        stack.push(a);
+                        stack.push(b);
+                    }
+                    Instruction::Neg(a) => stack.push(a),
+                    Instruction::Input(_) | Instruction::Constant(_) => {}
+                }
+            }
+        }
+        let mut prefix = Vec::new();
+        for (i, ins) in self.instructions.iter().enumerate() {
+            let trig = matches!(ins, Instruction::Input(Symbol::Sin(_) | Symbol::Cos(_)));
+            match owner[i] {
+                Owner::Unused => {}
+                Owner::Shared => prefix.push(i as u32),
+                Owner::Class(_) if trig => prefix.push(i as u32),
+                Owner::Class(c) => arms[c].instructions.push(i as u32),
+            }
+        }
+        for arm in &mut arms {
+            arm.counts = self.counts_of(&arm.instructions);
+        }
+        PointSplit { prefix_counts: self.counts_of(&prefix), prefix, arms }
+    }
+}
+
+impl PointSplit {
+    /// The arm that computes point `p`, if `p` is a point of the program.
+    pub fn arm_of(&self, p: usize) -> Option<&PointArm> {
+        self.arms.iter().find(|a| a.points.iter().any(|&q| q as usize == p))
+    }
+
+    /// Operations of computing the points `points` (each occurrence evaluates its arm):
+    /// the prefix plus one arm per entry. Panics if a point is out of range.
+    pub fn cost(&self, points: &[usize]) -> Counts {
+        points.iter().fold(self.prefix_counts, |c, &p| {
+            let arm = self.arm_of(p).unwrap_or_else(|| panic!("point {p} out of range"));
+            c.add(arm.counts)
+        })
+    }
+}

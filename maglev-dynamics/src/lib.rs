@@ -138,6 +138,37 @@ pub trait VehicleDynamics {
     /// Panics if `out.len() != self.points().len()`.
     fn point_kinematics(&self, state: &State, out: &mut [PointKinematics]);
 
+    /// Inertial position and velocity of chosen points: `out[j]` for point `points[j]`.
+    /// `points` may be in any order and repeat points. Panics if
+    /// `points.len() != out.len()` or an index is not below `self.points().len()`.
+    ///
+    /// This exists for speed: a caller that needs only some points (the simulation needs
+    /// the support magnets at most integration stages) should not pay for the others.
+    /// Each result equals the corresponding one of [`point_kinematics`] bit for bit.
+    /// The default implementation computes every point with [`point_kinematics`] (into a
+    /// temporary `Vec`) and copies the chosen ones, so it saves nothing; the generated
+    /// engines override it with code that computes the temporaries shared by several points
+    /// once and then only what each chosen point needs, and the hand-written engine
+    /// computes the rotation once and then only the chosen points.
+    ///
+    /// [`point_kinematics`]: VehicleDynamics::point_kinematics
+    fn selected_point_kinematics(
+        &self,
+        state: &State,
+        points: &[usize],
+        out: &mut [PointKinematics],
+    ) {
+        assert_eq!(points.len(), out.len(), "one output per selected point");
+        let n = self.points().len();
+        let mut all = vec![PointKinematics::default(); n];
+        self.point_kinematics(state, &mut all);
+        for (o, &p) in out.iter_mut().zip(points) {
+            *o = *all.get(p).unwrap_or_else(|| {
+                panic!("point index {p} out of range: the geometry has {n} points")
+            });
+        }
+    }
+
     /// Ydd from eq. 2, M Ydd = g - k, by a Cholesky solve \[m/s^2, rad/s^2\].
     fn accelerations(
         &self,

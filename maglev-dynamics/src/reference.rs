@@ -199,4 +199,28 @@ impl VehicleDynamics for ReferenceDynamics {
             k.velocity = velocity + r * omega.cross(p);
         }
     }
+
+    /// As [`point_kinematics`](Self::point_kinematics) for the chosen points only (the same
+    /// operations per point, so the same bits).
+    fn selected_point_kinematics(
+        &self,
+        state: &State,
+        points: &[usize],
+        out: &mut [PointKinematics],
+    ) {
+        assert_eq!(points.len(), out.len(), "one output per selected point");
+        let n = self.positions.len();
+        let attitude = Attitude::new(state);
+        let r = attitude.rotation;
+        let omega = attitude.h_matrix * angle_rates(state);
+        let origin = state.coordinates.fixed_rows::<3>(0).into_owned();
+        let velocity = state.rates.fixed_rows::<3>(0).into_owned();
+        for (&i, k) in points.iter().zip(out.iter_mut()) {
+            let p = self.positions.get(i).unwrap_or_else(|| {
+                panic!("point index {i} out of range: the geometry has {n} points")
+            });
+            k.position = origin + r * p;
+            k.velocity = velocity + r * omega.cross(p);
+        }
+    }
 }

@@ -755,4 +755,303 @@ impl dynamics::VehicleDynamics for Conveyor {
         out[11usize].velocity[1usize] = t197;
         out[11usize].velocity[2usize] = t201;
     }
+    #[allow(unused_variables, clippy::all)]
+    fn selected_point_kinematics(
+        &self,
+        state: &dynamics::State,
+        points: &[usize],
+        out: &mut [dynamics::PointKinematics],
+    ) {
+        assert_eq!(points.len(), out.len(), "one output per selected point");
+        let [(sin_alpha, cos_alpha), (sin_beta, cos_beta), (sin_gamma, cos_gamma)] = dynamics::trig::sin_cos_all([
+            state.coordinates[3usize],
+            state.coordinates[4usize],
+            state.coordinates[5usize],
+        ]);
+        let t0 = sin_alpha * 0.5;
+        let t1 = cos_alpha * 0.08;
+        let t2 = t0 - t1;
+        let t3 = t2 * sin_beta;
+        let t4 = 0.5 * cos_beta;
+        let t7 = sin_alpha * 0.08;
+        let t8 = 0.5 * cos_alpha;
+        let t9 = t7 + t8;
+        let t10 = t9 * sin_gamma;
+        let x = state.coordinates[0usize];
+        let t14 = cos_gamma * t9;
+        let y = state.coordinates[1usize];
+        let t17 = t2 * cos_beta;
+        let t18 = 0.5 * sin_beta;
+        let z = state.coordinates[2usize];
+        let alpha_rate = state.rates[3usize];
+        let t21 = cos_beta * sin_gamma;
+        let t22 = alpha_rate * t21;
+        let beta_rate = state.rates[4usize];
+        let t23 = cos_gamma * beta_rate;
+        let t24 = t22 + t23;
+        let t26 = sin_beta * alpha_rate;
+        let gamma_rate = state.rates[5usize];
+        let t27 = t26 - gamma_rate;
+        let x_rate = state.rates[0usize];
+        let t31 = sin_gamma * beta_rate;
+        let t32 = cos_beta * cos_gamma;
+        let t33 = alpha_rate * t32;
+        let t34 = t31 - t33;
+        let y_rate = state.rates[1usize];
+        let z_rate = state.rates[2usize];
+        let t44 = t0 + t1;
+        let t45 = sin_beta * t44;
+        let t48 = t7 - t8;
+        let t49 = sin_gamma * t48;
+        let t53 = cos_gamma * t48;
+        let t56 = cos_beta * t44;
+        let t116 = cos_beta * 0.55;
+        let t124 = sin_beta * 0.55;
+        for (&point, kinematics) in points.iter().zip(out.iter_mut()) {
+            match point {
+                0usize | 4usize => {
+                    let t5 = t3 + t4;
+                    let t6 = t5 * cos_gamma;
+                    let t11 = t6 - t10;
+                    let t12 = t11 + x;
+                    let t13 = t5 * sin_gamma;
+                    let t15 = t13 + t14;
+                    let t16 = t15 + y;
+                    let t19 = t17 - t18;
+                    let t20 = t19 + z;
+                    let t25 = t19 * t24;
+                    let t28 = t15 * t27;
+                    let t29 = t25 + t28;
+                    let t30 = t29 + x_rate;
+                    let t35 = t19 * t34;
+                    let t36 = t11 * t27;
+                    let t37 = t36 - t35;
+                    let t38 = t37 - y_rate;
+                    let t39 = -t38;
+                    let t40 = t15 * t34;
+                    let t41 = t11 * t24;
+                    let t42 = t40 + t41;
+                    let t43 = z_rate - t42;
+                    kinematics.position[0usize] = t12;
+                    kinematics.position[1usize] = t16;
+                    kinematics.position[2usize] = t20;
+                    kinematics.velocity[0usize] = t30;
+                    kinematics.velocity[1usize] = t39;
+                    kinematics.velocity[2usize] = t43;
+                }
+                1usize | 5usize => {
+                    let t46 = t45 - t4;
+                    let t47 = cos_gamma * t46;
+                    let t50 = t47 + t49;
+                    let t51 = x - t50;
+                    let t52 = sin_gamma * t46;
+                    let t54 = t52 - t53;
+                    let t55 = y - t54;
+                    let t57 = t18 + t56;
+                    let t58 = z - t57;
+                    let t59 = t24 * t57;
+                    let t60 = t27 * t54;
+                    let t61 = t59 + t60;
+                    let t62 = x_rate - t61;
+                    let t63 = t34 * t57;
+                    let t64 = t27 * t50;
+                    let t65 = t63 - t64;
+                    let t66 = t65 - y_rate;
+                    let t67 = -t66;
+                    let t68 = t34 * t54;
+                    let t69 = t24 * t50;
+                    let t70 = t68 + t69;
+                    let t71 = z_rate + t70;
+                    kinematics.position[0usize] = t51;
+                    kinematics.position[1usize] = t55;
+                    kinematics.position[2usize] = t58;
+                    kinematics.velocity[0usize] = t62;
+                    kinematics.velocity[1usize] = t67;
+                    kinematics.velocity[2usize] = t71;
+                }
+                2usize | 6usize => {
+                    let t72 = t3 - t4;
+                    let t73 = cos_gamma * t72;
+                    let t74 = t73 - t10;
+                    let t75 = x + t74;
+                    let t76 = sin_gamma * t72;
+                    let t77 = t14 + t76;
+                    let t78 = y + t77;
+                    let t79 = t17 + t18;
+                    let t80 = z + t79;
+                    let t81 = t24 * t79;
+                    let t82 = t27 * t77;
+                    let t83 = t81 + t82;
+                    let t84 = x_rate + t83;
+                    let t85 = t34 * t79;
+                    let t86 = t27 * t74;
+                    let t87 = t86 - t85;
+                    let t88 = t87 - y_rate;
+                    let t89 = -t88;
+                    let t90 = t34 * t77;
+                    let t91 = t24 * t74;
+                    let t92 = t90 + t91;
+                    let t93 = z_rate - t92;
+                    kinematics.position[0usize] = t75;
+                    kinematics.position[1usize] = t78;
+                    kinematics.position[2usize] = t80;
+                    kinematics.velocity[0usize] = t84;
+                    kinematics.velocity[1usize] = t89;
+                    kinematics.velocity[2usize] = t93;
+                }
+                3usize | 7usize => {
+                    let t94 = t4 + t45;
+                    let t95 = cos_gamma * t94;
+                    let t96 = t49 + t95;
+                    let t97 = x - t96;
+                    let t98 = sin_gamma * t94;
+                    let t99 = t98 - t53;
+                    let t100 = y - t99;
+                    let t101 = t56 - t18;
+                    let t102 = z - t101;
+                    let t103 = t24 * t101;
+                    let t104 = t27 * t99;
+                    let t105 = t103 + t104;
+                    let t106 = x_rate - t105;
+                    let t107 = t34 * t101;
+                    let t108 = t27 * t96;
+                    let t109 = t107 - t108;
+                    let t110 = t109 - y_rate;
+                    let t111 = -t110;
+                    let t112 = t34 * t99;
+                    let t113 = t24 * t96;
+                    let t114 = t112 + t113;
+                    let t115 = z_rate + t114;
+                    kinematics.position[0usize] = t97;
+                    kinematics.position[1usize] = t100;
+                    kinematics.position[2usize] = t102;
+                    kinematics.velocity[0usize] = t106;
+                    kinematics.velocity[1usize] = t111;
+                    kinematics.velocity[2usize] = t115;
+                }
+                8usize => {
+                    let t117 = t3 + t116;
+                    let t118 = cos_gamma * t117;
+                    let t119 = t118 - t10;
+                    let t120 = x + t119;
+                    let t121 = sin_gamma * t117;
+                    let t122 = t14 + t121;
+                    let t123 = y + t122;
+                    let t125 = t17 - t124;
+                    let t126 = z + t125;
+                    let t127 = t24 * t125;
+                    let t128 = t27 * t122;
+                    let t129 = t127 + t128;
+                    let t130 = x_rate + t129;
+                    let t131 = t34 * t125;
+                    let t132 = t27 * t119;
+                    let t133 = t132 - t131;
+                    let t134 = y_rate - t133;
+                    let t135 = t34 * t122;
+                    let t136 = t24 * t119;
+                    let t137 = t135 + t136;
+                    let t138 = z_rate - t137;
+                    kinematics.position[0usize] = t120;
+                    kinematics.position[1usize] = t123;
+                    kinematics.position[2usize] = t126;
+                    kinematics.velocity[0usize] = t130;
+                    kinematics.velocity[1usize] = t134;
+                    kinematics.velocity[2usize] = t138;
+                }
+                9usize => {
+                    let t139 = t45 - t116;
+                    let t140 = cos_gamma * t139;
+                    let t141 = t49 + t140;
+                    let t142 = x - t141;
+                    let t143 = sin_gamma * t139;
+                    let t144 = t143 - t53;
+                    let t145 = y - t144;
+                    let t146 = t56 + t124;
+                    let t147 = z - t146;
+                    let t148 = t24 * t146;
+                    let t149 = t27 * t144;
+                    let t150 = t148 + t149;
+                    let t151 = x_rate - t150;
+                    let t152 = t34 * t146;
+                    let t153 = t27 * t141;
+                    let t154 = t152 - t153;
+                    let t155 = y_rate - t154;
+                    let t156 = t34 * t144;
+                    let t157 = t24 * t141;
+                    let t158 = t156 + t157;
+                    let t159 = z_rate + t158;
+                    kinematics.position[0usize] = t142;
+                    kinematics.position[1usize] = t145;
+                    kinematics.position[2usize] = t147;
+                    kinematics.velocity[0usize] = t151;
+                    kinematics.velocity[1usize] = t155;
+                    kinematics.velocity[2usize] = t159;
+                }
+                10usize => {
+                    let t160 = t3 - t116;
+                    let t161 = cos_gamma * t160;
+                    let t162 = t161 - t10;
+                    let t163 = x + t162;
+                    let t164 = sin_gamma * t160;
+                    let t165 = t14 + t164;
+                    let t166 = y + t165;
+                    let t167 = t17 + t124;
+                    let t168 = z + t167;
+                    let t169 = t24 * t167;
+                    let t170 = t27 * t165;
+                    let t171 = t169 + t170;
+                    let t172 = x_rate + t171;
+                    let t173 = t34 * t167;
+                    let t174 = t27 * t162;
+                    let t175 = t174 - t173;
+                    let t176 = y_rate - t175;
+                    let t177 = t34 * t165;
+                    let t178 = t24 * t162;
+                    let t179 = t177 + t178;
+                    let t180 = z_rate - t179;
+                    kinematics.position[0usize] = t163;
+                    kinematics.position[1usize] = t166;
+                    kinematics.position[2usize] = t168;
+                    kinematics.velocity[0usize] = t172;
+                    kinematics.velocity[1usize] = t176;
+                    kinematics.velocity[2usize] = t180;
+                }
+                11usize => {
+                    let t181 = t45 + t116;
+                    let t182 = cos_gamma * t181;
+                    let t183 = t49 + t182;
+                    let t184 = x - t183;
+                    let t185 = sin_gamma * t181;
+                    let t186 = t185 - t53;
+                    let t187 = y - t186;
+                    let t188 = t56 - t124;
+                    let t189 = z - t188;
+                    let t190 = t24 * t188;
+                    let t191 = t27 * t186;
+                    let t192 = t190 + t191;
+                    let t193 = x_rate - t192;
+                    let t194 = t34 * t188;
+                    let t195 = t27 * t183;
+                    let t196 = t194 - t195;
+                    let t197 = y_rate - t196;
+                    let t198 = t34 * t186;
+                    let t199 = t24 * t183;
+                    let t200 = t198 + t199;
+                    let t201 = z_rate + t200;
+                    kinematics.position[0usize] = t184;
+                    kinematics.position[1usize] = t187;
+                    kinematics.position[2usize] = t189;
+                    kinematics.velocity[0usize] = t193;
+                    kinematics.velocity[1usize] = t197;
+                    kinematics.velocity[2usize] = t201;
+                }
+                p => {
+                    panic!(
+                        "point index {} out of range: the geometry has {} points", p,
+                        12usize
+                    )
+                }
+            }
+        }
+    }
 }
