@@ -21,7 +21,8 @@ fn main() {
         p.equations.counts().operations(),
         p.kinematics.counts().operations()
     );
-    // What selected_point_kinematics evaluates: the shared prefix, then one arm per point.
+    // What selected_point_kinematics evaluates: the shared prefix, then the arm of each
+    // chosen class of coincident points.
     let split = p.kinematics.split_by_point(g.points.len());
     println!("selected kinematics: prefix {} ops", split.prefix_counts.operations());
     for arm in &split.arms {

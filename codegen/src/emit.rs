@@ -5,8 +5,8 @@
 //! caught here, not in a user's build); the bodies of `equations` and `point_kinematics`,
 //! nearly all of the code, are built directly as `syn` syntax trees, which cannot be
 //! malformed. `selected_point_kinematics` (the kinematics statements regrouped into a shared
-//! prefix and one `match` arm per class of coincident points) is quoted around the same
-//! statements and parsed with the frame. The file is formatted with `prettyplease`.
+//! prefix and one conditional block per class of coincident points) is quoted around the
+//! same statements and parsed with the frame. The file is formatted with `prettyplease`.
 
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
@@ -433,26 +433,53 @@ fn kinematics_fn(n_points: usize) -> TokenStream {
     }
 }
 
-/// `selected_point_kinematics`: the instructions shared by two or more classes of
-/// coincident points first, then per selected point a `match` arm with only the
-/// instructions its class alone needs (see [`Program::split_by_point`]). Each value is
-/// computed by the same operations on the same operands as in `point_kinematics`, so both
-/// give the same bits.
+/// `selected_point_kinematics`: a first loop over the chosen points finds each point's class
+/// of coincident points (panicking on an index out of range) and records the first output
+/// of each chosen class; then the instructions shared by two or more classes; then for each
+/// chosen class, in a block of its own, only the instructions that class alone needs (see
+/// [`Program::split_by_point`]), written to the class's first output; if a class was chosen
+/// more than once (a repeated or coincident point), a last loop copies its first output.
+///
+/// The blocks are `if`s outside any loop on purpose. As `match` arms inside the loop over the
+/// points, they depend only on values computed before the loop, and LLVM hoists all of them
+/// out of it (floating-point arithmetic may be executed speculatively), which computes every
+/// point again (measured: 587 instructions per call for the 4 conveyor magnets against 623
+/// for all 12 points; 509 with this layout).
+///
+/// Each value is computed by the same operations on the same operands as in
+/// `point_kinematics`, so both give the same bits.
 fn selected_kinematics_fn(program: &Program, n_points: usize) -> TokenStream {
-    use ast::{assign, field, index, index_literal, path};
+    use ast::{assign, field, index, index_literal};
     let split = program.split_by_point(n_points);
     let statements = Statements::new(program);
     let trig = &statements.trig;
     let prefix = statements.of(&split.prefix);
-    let arms = split.arms.iter().map(|arm| {
-        let patterns = arm.points.iter().map(|&p| index_literal(p as usize));
-        let mut body = statements.of(&arm.instructions);
-        for (slot, &n) in arm.outputs.iter().enumerate() {
-            let (name, k) = if slot < 3 { ("position", slot) } else { ("velocity", slot - 3) };
-            let place = index(field(path(&["kinematics"]), name), index_literal(k));
-            body.push(assign(place, statements.value[n as usize].clone()));
+    let n_classes = split.arms.len();
+    let patterns: Vec<TokenStream> = split
+        .arms
+        .iter()
+        .map(|arm| {
+            let points = arm.points.iter().map(|&p| index_literal(p as usize));
+            quote!(#(#points)|*)
+        })
+        .collect();
+    let class_index: Vec<syn::Expr> = (0..n_classes).map(index_literal).collect();
+    let classes = split.arms.iter().enumerate().map(|(c, arm)| {
+        let c = index_literal(c);
+        let temporaries = statements.of(&arm.instructions);
+        let kinematics = ast::ident("kinematics");
+        let outputs = arm.outputs.iter().enumerate().map(|(slot, &n)| {
+            let (output, k) = if slot < 3 { ("position", slot) } else { ("velocity", slot - 3) };
+            let place = index(field(ast::var(&kinematics), output), index_literal(k));
+            assign(place, statements.value[n as usize].clone())
+        });
+        quote! {
+            if first[#c] != usize::MAX {
+                #(#temporaries)*
+                let kinematics = &mut out[first[#c]];
+                #(#outputs)*
+            }
         }
-        quote! { #(#patterns)|* => { #(#body)* } }
     });
     quote! {
         #[allow(unused_variables, clippy::all)]
@@ -463,12 +490,29 @@ fn selected_kinematics_fn(program: &Program, n_points: usize) -> TokenStream {
             out: &mut [dynamics::PointKinematics],
         ) {
             assert_eq!(points.len(), out.len(), "one output per selected point");
+            let mut first = [usize::MAX; #n_classes];
+            let mut repeated = false;
+            for (j, &point) in points.iter().enumerate() {
+                let class = match point {
+                    #(#patterns => #class_index,)*
+                    p => panic!("point index {} out of range: the geometry has {} points", p, #n_points),
+                };
+                if first[class] == usize::MAX {
+                    first[class] = j;
+                } else {
+                    repeated = true;
+                }
+            }
             #trig
             #(#prefix)*
-            for (&point, kinematics) in points.iter().zip(out.iter_mut()) {
-                match point {
-                    #(#arms)*
-                    p => panic!("point index {} out of range: the geometry has {} points", p, #n_points),
+            #(#classes)*
+            if repeated {
+                for j in 0..points.len() {
+                    let class = match points[j] {
+                        #(#patterns => #class_index,)*
+                        _ => unreachable!(),
+                    };
+                    out[j] = out[first[class]];
                 }
             }
         }

@@ -240,12 +240,17 @@ impl PointSplit {
         self.arms.iter().find(|a| a.points.iter().any(|&q| q as usize == p))
     }
 
-    /// Operations of computing the points `points` (each occurrence evaluates its arm):
-    /// the prefix plus one arm per entry. Panics if a point is out of range.
+    /// Operations of computing the points `points` as `selected_point_kinematics` does: the
+    /// prefix plus the arm of each class with a point in `points`, once however many of its
+    /// points are chosen (repeats and coincident points are copies). Panics if a point is
+    /// out of range.
     pub fn cost(&self, points: &[usize]) -> Counts {
-        points.iter().fold(self.prefix_counts, |c, &p| {
-            let arm = self.arm_of(p).unwrap_or_else(|| panic!("point {p} out of range"));
-            c.add(arm.counts)
-        })
+        for &p in points {
+            assert!(self.arm_of(p).is_some(), "point {p} out of range");
+        }
+        self.arms
+            .iter()
+            .filter(|a| a.points.iter().any(|&q| points.contains(&(q as usize))))
+            .fold(self.prefix_counts, |c, a| c.add(a.counts))
     }
 }

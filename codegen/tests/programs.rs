@@ -149,8 +149,12 @@ fn conveyor_magnets_cost_less_than_all_points() {
     let magnets = split.cost(&[0, 1, 2, 3]).operations();
     let all = p.kinematics.counts().operations();
     assert!(magnets * 10 <= all * 6, "magnets {magnets} of {all} operations");
-    // A repeated point evaluates its arm again.
+    // A repeated or coincident point costs nothing more.
     let arm = split.arm_of(0).unwrap().counts.operations();
-    assert_eq!(split.cost(&[0, 0]).operations(), split.prefix_counts.operations() + 2 * arm);
+    for points in [&[0][..], &[0, 0], &[4, 0, 4]] {
+        assert_eq!(split.cost(points).operations(), split.prefix_counts.operations() + arm);
+    }
     assert_eq!(split.cost(&[]), split.prefix_counts);
+    let all_points: Vec<usize> = (0..12).collect();
+    assert_eq!(split.cost(&all_points), p.kinematics.counts());
 }

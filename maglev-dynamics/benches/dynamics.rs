@@ -1,7 +1,12 @@
 //! Criterion group `dynamics`: the three engines evaluate M, k and g (paper eq. 2) of the
 //! conveyor at the same 64 states, with a load and with a force at every point.
 //!
-//! Run: `cargo bench -p maglev-dynamics --bench dynamics`
+//! Group `point_kinematics`: the kinematics of all 12 conveyor points (`point_kinematics`)
+//! against those of the 4 support magnets only (`selected_point_kinematics`), at the same
+//! 64 states, for the generated and the hand-written engine.
+//!
+//! Run: `cargo bench -p maglev-dynamics --bench dynamics` (one group: append `-- dynamics/`
+//! or `-- point_kinematics`)
 
 use std::hint::black_box;
 
@@ -9,8 +14,8 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use maglev_dynamics::reference::ReferenceDynamics;
 use maglev_dynamics::tape::TapeDynamics;
 use maglev_dynamics::{
-    Conveyor, Equations, Geometry, InertialParameters, Load, Matrix3, State, Vector3, Vector6,
-    VehicleDynamics,
+    Conveyor, Equations, Geometry, InertialParameters, Load, Matrix3, PointKind, PointKinematics,
+    State, Vector3, Vector6, VehicleDynamics,
 };
 
 const STATES: usize = 64;
@@ -54,6 +59,34 @@ fn bench(c: &mut Criterion) {
             b.iter(|| {
                 for s in &states {
                     engine.equations(&parameters, black_box(s), &forces, 9.81, &mut out);
+                    black_box(&out);
+                }
+            })
+        });
+    }
+    group.finish();
+
+    let magnets: Vec<usize> = (0..geometry.points.len())
+        .filter(|&i| geometry.points[i].kind == PointKind::SupportMagnet)
+        .collect();
+    assert_eq!(magnets.len(), 4);
+    let mut group = c.benchmark_group("point_kinematics");
+    group.throughput(Throughput::Elements(STATES as u64));
+    for (id, engine) in &engines[..2] {
+        group.bench_function(format!("{id}_all_points"), |b| {
+            let mut out = vec![PointKinematics::default(); geometry.points.len()];
+            b.iter(|| {
+                for s in &states {
+                    engine.point_kinematics(black_box(s), &mut out);
+                    black_box(&out);
+                }
+            })
+        });
+        group.bench_function(format!("{id}_magnets"), |b| {
+            let mut out = vec![PointKinematics::default(); magnets.len()];
+            b.iter(|| {
+                for s in &states {
+                    engine.selected_point_kinematics(black_box(s), &magnets, &mut out);
                     black_box(&out);
                 }
             })

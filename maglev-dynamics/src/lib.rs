@@ -146,10 +146,11 @@ pub trait VehicleDynamics {
     /// the support magnets at most integration stages) should not pay for the others.
     /// Each result equals the corresponding one of [`point_kinematics`] bit for bit.
     /// The default implementation computes every point with [`point_kinematics`] (into a
-    /// temporary `Vec`) and copies the chosen ones, so it saves nothing; the generated
-    /// engines override it with code that computes the temporaries shared by several points
-    /// once and then only what each chosen point needs, and the hand-written engine
-    /// computes the rotation once and then only the chosen points.
+    /// temporary `Vec`) and copies the chosen ones, so it saves nothing. The generated
+    /// engines override it: they compute the temporaries shared by several points, then
+    /// only what each chosen point needs (once for a repeated point or points at the same
+    /// body position). The hand-written engine computes the rotation once, then only the
+    /// chosen points.
     ///
     /// [`point_kinematics`]: VehicleDynamics::point_kinematics
     fn selected_point_kinematics(

@@ -220,12 +220,15 @@ fn small_angle_code_has_no_sin_or_cos_of_alpha_and_beta() {
     // Every sin/cos comes from one `sin_cos_all` call per function, whose only argument is
     // gamma's coordinate.
     let calls = code.matches("sin_cos_all(").count();
-    assert_eq!(calls, 2, "one sin_cos_all in equations, one in point_kinematics");
+    assert_eq!(
+        calls, 3,
+        "one sin_cos_all in equations, point_kinematics and selected_point_kinematics"
+    );
     assert_eq!(code.matches(".sin()").count() + code.matches(".cos()").count(), 0);
     let compact: String =
         code.chars().filter(|c| !c.is_whitespace()).collect::<String>().replace(",]", "]");
     let gamma_only = "sin_cos_all([state.coordinates[5usize]])";
-    assert_eq!(compact.matches(gamma_only).count(), 2, "sin/cos of other angles in {code}");
+    assert_eq!(compact.matches(gamma_only).count(), 3, "sin/cos of other angles in {code}");
     let exact_code = generate(&exact_geometry, &options).unwrap().code;
     for name in ["sin_alpha", "cos_alpha", "sin_beta", "cos_beta"] {
         assert!(exact_code.contains(name), "exact code lacks {name}");

@@ -1,0 +1,169 @@
+//! `selected_point_kinematics` of every engine against its own `point_kinematics`: for random
+//! states and random point lists (any order, repeats, empty), each selected result has the
+//! same bits as the full result of that point, and bad arguments panic.
+//!
+//! Bit-for-bit is the right standard: the generated override evaluates the same operations
+//! on the same operands as the generated `point_kinematics` (it only regroups them), the
+//! hand-written override runs the same per-point loop body, and the tape engine uses the
+//! trait's default (which copies the full results).
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::Path;
+
+use maglev_dynamics::generated::{Conveyor, TestVehicle};
+use maglev_dynamics::reference::ReferenceDynamics;
+use maglev_dynamics::tape::TapeDynamics;
+use maglev_dynamics::{Geometry, PointKinematics, State, Vector6, VehicleDynamics};
+
+fn geometry(file: &str) -> Geometry {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry").join(file);
+    Geometry::read(&path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Every engine for both shipped geometries.
+fn engines() -> Vec<(&'static str, Box<dyn VehicleDynamics>)> {
+    let conveyor = geometry("conveyor.json");
+    let test_vehicle = geometry("test-vehicle.json");
+    assert!(Conveyor::was_generated_from(&conveyor));
+    assert!(TestVehicle::was_generated_from(&test_vehicle));
+    vec![
+        ("generated conveyor", Box::new(Conveyor::new())),
+        ("generated test vehicle", Box::new(TestVehicle::new())),
+        ("tape conveyor", Box::new(TapeDynamics::new(&conveyor).unwrap())),
+        ("tape test vehicle", Box::new(TapeDynamics::new(&test_vehicle).unwrap())),
+        ("hand-written conveyor", Box::new(ReferenceDynamics::new(&conveyor))),
+        ("hand-written test vehicle", Box::new(ReferenceDynamics::new(&test_vehicle))),
+    ]
+}
+
+/// splitmix64: deterministic test inputs.
+struct Rng(u64);
+impl Rng {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e3779b97f4a7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [-1, 1).
+    fn signed(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
+}
+
+/// A state with small angles (the trig kernel's short path) or large ones (its general
+/// path), alternating.
+fn random_state(rng: &mut Rng, small_angles: bool) -> State {
+    let angle = if small_angles { 0.12 } else { 4.0 };
+    State {
+        coordinates: Vector6::from_fn(|i, _| rng.signed() * if i < 3 { 5.0 } else { angle }),
+        rates: Vector6::from_fn(|_, _| rng.signed() * 3.0),
+    }
+}
+
+fn bits(k: &PointKinematics) -> [u64; 6] {
+    let mut b = [0u64; 6];
+    for i in 0..3 {
+        b[i] = k.position[i].to_bits();
+        b[3 + i] = k.velocity[i].to_bits();
+    }
+    b
+}
+
+#[test]
+fn selected_points_have_the_bits_of_all_points() {
+    let mut rng = Rng(2024);
+    for (name, engine) in engines() {
+        let n = engine.points().len();
+        let mut all = vec![PointKinematics::default(); n];
+        for case in 0..400 {
+            let state = random_state(&mut rng, case % 2 == 0);
+            engine.point_kinematics(&state, &mut all);
+            // Lengths 0 to 2n + 1: empty, fewer than all, and more (necessarily repeats).
+            let len = rng.below(2 * n + 2);
+            let points: Vec<usize> = (0..len).map(|_| rng.below(n)).collect();
+            // Outputs start as garbage, so a point the engine forgets to write shows up.
+            let mut out = vec![
+                PointKinematics {
+                    position: [f64::NAN; 3].into(),
+                    velocity: [f64::NAN; 3].into()
+                };
+                len
+            ];
+            engine.selected_point_kinematics(&state, &points, &mut out);
+            for (j, &p) in points.iter().enumerate() {
+                assert_eq!(
+                    bits(&out[j]),
+                    bits(&all[p]),
+                    "{name}, case {case}: entry {j} (point {p}) of {points:?}: {:?} against {:?}",
+                    out[j],
+                    all[p]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn every_point_alone_and_all_points_in_reverse() {
+    let mut rng = Rng(7);
+    for (name, engine) in engines() {
+        let n = engine.points().len();
+        let state = random_state(&mut rng, false);
+        let mut all = vec![PointKinematics::default(); n];
+        engine.point_kinematics(&state, &mut all);
+        for p in 0..n {
+            let mut one = [PointKinematics::default()];
+            engine.selected_point_kinematics(&state, &[p], &mut one);
+            assert_eq!(bits(&one[0]), bits(&all[p]), "{name}: point {p}");
+        }
+        let reversed: Vec<usize> = (0..n).rev().collect();
+        let mut out = vec![PointKinematics::default(); n];
+        engine.selected_point_kinematics(&state, &reversed, &mut out);
+        for (j, &p) in reversed.iter().enumerate() {
+            assert_eq!(bits(&out[j]), bits(&all[p]), "{name}: reversed, point {p}");
+        }
+    }
+}
+
+/// The panic message of `f`, or `None` if it returns.
+fn panic_message(f: impl FnOnce()) -> Option<String> {
+    let payload = catch_unwind(AssertUnwindSafe(f)).err()?;
+    Some(
+        payload
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_default(),
+    )
+}
+
+#[test]
+fn bad_point_indices_and_lengths_panic() {
+    let state = State::default();
+    for (name, engine) in engines() {
+        let n = engine.points().len();
+        for bad in [vec![n], vec![0, n + 3], vec![usize::MAX], vec![n - 1, n]] {
+            let mut out = vec![PointKinematics::default(); bad.len()];
+            let message =
+                panic_message(|| engine.selected_point_kinematics(&state, &bad, &mut out))
+                    .unwrap_or_else(|| panic!("{name}: {bad:?} did not panic"));
+            assert!(message.contains("out of range"), "{name}: {bad:?}: {message}");
+        }
+        for (points, len) in [(vec![0, 1], 1), (vec![0], 2), (vec![], 1)] {
+            let mut out = vec![PointKinematics::default(); len];
+            let message =
+                panic_message(|| engine.selected_point_kinematics(&state, &points, &mut out))
+                    .unwrap_or_else(|| panic!("{name}: {points:?} into {len} did not panic"));
+            assert!(message.contains("one output per selected point"), "{name}: {message}");
+        }
+        // The engine still works after the panics (the tape engine's scratch is not left
+        // borrowed).
+        let mut out = [PointKinematics::default()];
+        engine.selected_point_kinematics(&state, &[n - 1], &mut out);
+    }
+}
