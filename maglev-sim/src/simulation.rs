@@ -53,6 +53,8 @@ pub struct Head {
     pub point: usize,
     /// The rail above it.
     pub rail: Rail,
+    /// Index of its kinematics among the plant's stage points.
+    slot: usize,
 }
 
 /// A motor point (its gap to the reaction rail, at the support rail's height, sets the normal
@@ -60,6 +62,9 @@ pub struct Head {
 #[derive(Debug, Clone)]
 struct Motor {
     point: usize,
+    /// Index of its kinematics among the plant's stage points (shared with a head at the same
+    /// body position).
+    slot: usize,
 }
 
 /// What the plant computes at one state besides x': the signals a run records.
@@ -108,7 +113,12 @@ pub struct Plant {
     /// Magnet evaluations outside the model's range that were clamped.
     pub clamped_evaluations: u64,
     forces: Vec<Vector3<f64>>,
+    /// Kinematics of every point (for observations).
     kinematics: Vec<PointKinematics>,
+    /// The points an integration stage needs: heads and motors, one per body position.
+    stage_points: Vec<usize>,
+    /// Their kinematics at the state being evaluated.
+    stage_kinematics: Vec<PointKinematics>,
     head_gaps: Vec<(f64, f64)>,
     magnet_inputs: Vec<MagnetInput>,
     magnet_outputs: Vec<MagnetOutput>,
@@ -165,11 +175,24 @@ impl Plant {
         mut obs: Option<&mut Observation>,
     ) -> Result<(), SimError> {
         let state = state_of(x);
-        if self.gaps_valid && self.gaps_state[..] == x[..12] {
-            // The first stage of a step is at the state the last sample looked at.
-            self.kinematics.copy_from_slice(&self.sampled_kinematics);
+        let sampled = self.gaps_valid && self.gaps_state[..] == x[..12];
+        if sampled || obs.is_some() {
+            if sampled {
+                // The first stage of a step is at the state the last sample looked at.
+                self.kinematics.copy_from_slice(&self.sampled_kinematics);
+            } else {
+                self.engine.point_kinematics(&state, &mut self.kinematics);
+            }
+            for (k, &p) in self.stage_kinematics.iter_mut().zip(&self.stage_points) {
+                *k = self.kinematics[p];
+            }
         } else {
-            self.engine.point_kinematics(&state, &mut self.kinematics);
+            // Light barriers and other sensors are not needed between samples.
+            self.engine.selected_point_kinematics(
+                &state,
+                &self.stage_points,
+                &mut self.stage_kinematics,
+            );
         }
         for f in &mut self.forces {
             *f = Vector3::zeros();
@@ -194,7 +217,7 @@ impl Plant {
         }
         // Gaps, offsets and their rates at every head, then all magnets in one call.
         for (i, (head, input)) in self.heads.iter().zip(&mut self.magnet_inputs).enumerate() {
-            let k = &self.kinematics[head.point];
+            let k = &self.stage_kinematics[head.slot];
             let location = self.guideway.locate(head.rail, &k.position);
             let gap = location.air_gap;
             if !(gap > 0.0) {
@@ -261,8 +284,7 @@ impl Plant {
         let share =
             if self.motors.is_empty() { 0.0 } else { propulsion / self.motors.len() as f64 };
         for motor in &self.motors {
-            let k = self.kinematics[motor.point];
-            let gap = self.guideway.air_gap(&k.position);
+            let gap = self.guideway.air_gap(&self.stage_kinematics[motor.slot].position);
             self.forces[motor.point] += Vector3::new(share, 0.0, self.normal_force.force(gap));
         }
         // What the trait's `accelerations` does, into an `Equations` kept in the plant.
@@ -567,7 +589,7 @@ impl Simulation {
         let magnet = scenario.magnet.model();
         let design = design_for(scenario, magnet.as_ref())?;
         let g = &scenario.geometry;
-        let heads: Vec<Head> = g
+        let mut heads: Vec<Head> = g
             .points
             .iter()
             .enumerate()
@@ -576,15 +598,35 @@ impl Simulation {
                 name: p.name.clone(),
                 point: i,
                 rail: if p.position[1] >= 0.0 { Rail::Outer } else { Rail::Inner },
+                slot: 0,
             })
             .collect();
-        let motors: Vec<Motor> = g
+        let mut motors: Vec<Motor> = g
             .points
             .iter()
             .enumerate()
             .filter(|(_, p)| p.kind == PointKind::Motor)
-            .map(|(i, _)| Motor { point: i })
+            .map(|(i, _)| Motor { point: i, slot: 0 })
             .collect();
+        // The stage points: every head, and every motor not at a head's body position (the
+        // conveyor's motors sit at its magnets).
+        let mut stage_points: Vec<usize> = Vec::new();
+        let mut slot_of = |point: usize| {
+            let at = g.points[point].position;
+            match stage_points.iter().position(|&q| g.points[q].position == at) {
+                Some(slot) => slot,
+                None => {
+                    stage_points.push(point);
+                    stage_points.len() - 1
+                }
+            }
+        };
+        for h in &mut heads {
+            h.slot = slot_of(h.point);
+        }
+        for m in &mut motors {
+            m.slot = slot_of(m.point);
+        }
         let base_parameters = InertialParameters::of_geometry(g);
         let parameters = match &scenario.start.load {
             Some(l) => base_parameters.with_load(l),
@@ -615,6 +657,8 @@ impl Simulation {
             clamped_evaluations: 0,
             forces: vec![Vector3::zeros(); g.points.len()],
             kinematics: vec![PointKinematics::default(); g.points.len()],
+            stage_kinematics: vec![PointKinematics::default(); stage_points.len()],
+            stage_points,
             head_gaps: Vec::with_capacity(n),
             magnet_inputs: vec![MagnetInput::default(); n],
             magnet_outputs: vec![MagnetOutput::default(); n],
