@@ -193,7 +193,9 @@ impl Equations {
             .ok_or(DynamicsError::SingularMassMatrix)?;
         // NaN or infinity anywhere in M, k or g reaches the solution (or fails the
         // factorisation), so checking the result is enough.
-        if ydd.iter().all(|x| x.is_finite()) {
+        // The sum is finite only if every entry is (short of an overflow of the sum itself,
+        // which the entry-wise check below then settles).
+        if ydd.sum().is_finite() || ydd.iter().all(|x| x.is_finite()) {
             Ok(ydd)
         } else if self.mass_matrix.iter().all(|x| x.is_finite()) {
             Err(DynamicsError::NonFinite("generalised force"))
