@@ -44,17 +44,29 @@
 //! counter cannot detect a missed pair of edges; a quadrature counter counts a double change as
 //! a skip ([`QuadratureCounter::skips`]) and applies it in the last known direction.
 //!
+//! # Cost of a sample
+//! A full reading of a barrier (the guideway look-up and the piece layout) is needed only when
+//! its level may have changed. [`Encoder::update`] keeps, per barrier, a bound of how far the
+//! arc length can have moved since the last full reading, from the barrier's horizontal
+//! displacement and the guideway's geometry (in the bend a point inside the rail's radius moves
+//! along the rail faster than it moves itself); while the bound keeps the barrier between the
+//! same two edges, the level and the direction of travel are known without a reading, and the
+//! counters see exactly what full readings would have shown them. The readings themselves
+//! ([`Encoder::readings`], [`Encoder::estimate`]'s lateral deflection) are computed when asked
+//! for.
+//!
 //! # Lateral deflection
 //! "Calculation of the lateral deflection is done in a similar way" (III.E): a barrier's
 //! lateral deflection is its signed lateral offset eps from its rail's centre line, along the
 //! rail's normal, positive toward the vehicle's left ([`BarrierReading::lateral_offset`]).
 
 use std::fmt;
+use std::sync::{Mutex, OnceLock, PoisonError};
 
 use codegen::input::{InputError, Node};
 use nalgebra::Vector3;
 
-use crate::guideway::{Guideway, Rail, RailLocation};
+use crate::guideway::{Guideway, Rail, RailLocation, Segment, TrackLine};
 
 /// Default pitch of the flux-concentrating pieces p \[m\] (vehicle-defaults.md, tag A).
 pub const DEFAULT_PITCH: f64 = 0.020;
@@ -378,11 +390,45 @@ impl ReactionRail {
 
     /// What a light barrier over `rail` at inertial position `p` (= r + R p_body) sees.
     pub fn read(&self, rail: Rail, p: &Vector3<f64>) -> BarrierReading {
+        self.read_zone(rail, p).0
+    }
+
+    /// [`ReactionRail::read`] and the zone of the arc length read.
+    fn read_zone(&self, rail: Rail, p: &Vector3<f64>) -> (BarrierReading, usize) {
         let location = self.guideway.locate(rail, p);
-        let s = location.arc_length();
+        let zone = self.layout(rail).zone(location.arc_length());
+        (Self::reading(location, PieceLayout::zone_level(zone)), zone)
+    }
+
+    /// [`ReactionRail::read`] where the level is known to be `level` (the piece layout is not
+    /// consulted).
+    fn read_with_level(&self, rail: Rail, p: &Vector3<f64>, level: Level) -> BarrierReading {
+        Self::reading(self.guideway.locate(rail, p), level)
+    }
+
+    /// A full reading of a barrier over `rail` at `p` with velocity `v`, and a [`Tracker`]
+    /// anchored there (with the rate if `needs_rate`).
+    #[inline(never)]
+    fn full_reading(
+        &self,
+        rail: Rail,
+        p: &Vector3<f64>,
+        v: &Vector3<f64>,
+        needs_rate: bool,
+    ) -> (Tracker, BarrierReading) {
+        let (reading, zone) = self.read_zone(rail, p);
+        let line = self.guideway.rail(rail);
+        let mut t = Tracker::new(&line, self.layout(rail), &reading, zone, p, needs_rate);
+        if needs_rate {
+            t.rate = v.dot(&reading.location.location.foot.tangent);
+        }
+        (t, reading)
+    }
+
+    fn reading(location: RailLocation, level: Level) -> BarrierReading {
         BarrierReading {
-            level: self.layout(rail).level(s),
-            arc_length: s,
+            level,
+            arc_length: location.arc_length(),
             lateral_offset: location.lateral_offset(),
             location,
         }
@@ -686,8 +732,10 @@ pub enum ChannelKind {
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Counter {
-    Single(EdgeCounter),
-    Quadrature(QuadratureCounter),
+    /// The barrier's index and its counter.
+    Single(usize, EdgeCounter),
+    /// The barriers' indices and their counter.
+    Quadrature(usize, usize, QuadratureCounter),
 }
 
 /// One channel's output.
@@ -705,16 +753,209 @@ pub struct ChannelEstimate {
     pub lateral_deflection: f64,
 }
 
+/// Margin \[relative to the size of the coordinates\] that keeps a barrier's cheap samples clear
+/// of the guideway's joints and of the border of the region where the arc length is a smooth
+/// function of the position (see [`Tracker::new`]).
+const JOINT_MARGIN: f64 = 1e-6;
+
+/// Allowance \[relative to the size of the coordinates\] for the rounding of the arc lengths
+/// computed by the guideway look-up and of the bounds themselves.
+const ROUNDING_SLACK: f64 = 1e-11;
+
+/// One light barrier between full readings: the level and position of its last full reading
+/// (the anchor) and a bound of how far the arc length of its foot point can have moved since, as
+/// a function of the horizontal displacement d from the anchor.
+///
+/// Near the anchor the exact arc length s(p) of the nearest rail point is a smooth function of
+/// the horizontal position p:
+/// - on the entry straight (region x < 0, |y - R| < R / 2) s = L_entry + x, on the exit straight
+///   (region beyond the bend's end, within R / 2 of the line) s = s_end + (p - E) . t: linear,
+///   with the gradient g = t, the foot tangent, the same for every point of the region;
+/// - in the bend (the sector 0 < phi < Theta, radius rho in (R / 2, 3 R / 2)) s = L_entry +
+///   R atan2(x, y), gradient R (y, -x) / rho^2, whose change over a displacement d is at most
+///   R |d| / rho_min^2; hence |s(p0 + d) - s(p0) - g . d| <= R |d|^2 / (2 rho_min^2).
+///
+/// In these regions the point's nearest rail point lies on the anchor's piece of the guideway
+/// (its normal line through the point meets no other piece within R / 2), so the guideway
+/// look-up returns it. As long as the displacement keeps the segment p0 -> p0 + d inside the
+/// region (|d|^2 < `reach_squared`), s(p0 + d) - s(p0) lies within g . d +- `curvature` |d|^2;
+/// if that interval lies inside (`low`, `high`), the arc lengths that keep the anchor's zone
+/// (with [`ROUNDING_SLACK`] taken off), the level cannot have changed.
+#[derive(Debug, Clone, Copy)]
+struct Tracker {
+    /// Level of the anchor's zone.
+    level: Level,
+    /// Whether the last sample was a full reading.
+    fresh: bool,
+    /// A number with the sign of the barrier's velocity along the rail at the last sample (what
+    /// its single-barrier channel is given; 0 for barriers without one).
+    rate: f64,
+    /// Whether a single-barrier channel needs `rate`.
+    needs_rate: bool,
+    /// Horizontal position of the anchor \[m\].
+    anchor: [f64; 2],
+    /// Gradient g of the arc length with respect to the horizontal position at the anchor.
+    gradient: [f64; 2],
+    /// Coefficient of the bound of the non-linear part of the arc length's change \[1/m\].
+    curvature: f64,
+    /// Squared displacement \[m^2\] below which the bound holds (0: no cheap samples).
+    reach_squared: f64,
+    /// Lower end of the open interval of arc-length changes that keep the zone \[m\].
+    low: f64,
+    /// Upper end of that interval \[m\].
+    high: f64,
+    /// On a straight, the foot tangent: the tangent of every point of the region.
+    tangent: Option<Vector3<f64>>,
+}
+
+impl Tracker {
+    /// A tracker anchored at the full reading `reading` (zone `zone`) at position `p`, on the
+    /// rail `line` with pieces `layout`.
+    fn new(
+        line: &TrackLine,
+        layout: &PieceLayout,
+        reading: &BarrierReading,
+        zone: usize,
+        p: &Vector3<f64>,
+        needs_rate: bool,
+    ) -> Tracker {
+        let (x, y) = (p.x, p.y);
+        let r = line.radius;
+        let s = reading.arc_length;
+        let scale = 1.0 + x.abs() + y.abs() + r + s.abs();
+        let margin = JOINT_MARGIN * scale;
+        let slack = ROUNDING_SLACK * scale;
+        let foot = &reading.location.location.foot;
+        let (gradient, curvature, reach, tangent) = match foot.segment {
+            Segment::Entry => {
+                let reach = (-x).min(0.5 * r - (y - r).abs()) - margin;
+                ([1.0, 0.0], 0.0, reach, Some(foot.tangent))
+            }
+            Segment::Exit => {
+                let along = s - line.bend_end();
+                let reach = along.min(0.5 * r - reading.lateral_offset.abs()) - margin;
+                ([foot.tangent.x, foot.tangent.y], 0.0, reach, Some(foot.tangent))
+            }
+            Segment::Bend => {
+                let rho_squared = x * x + y * y;
+                let rho = rho_squared.sqrt();
+                let phi = (s - line.entry_length) / r;
+                let room = phi.min(line.bend_angle - phi) - margin / r;
+                let radial = (0.1 * r).min(rho - 0.5 * r).min(1.5 * r - rho) - margin;
+                // The angle changes by at most |d| / rho_min along the displacement.
+                let reach = radial.min(room * (rho - radial));
+                let rho_min = rho - reach.max(0.0);
+                let g = r / rho_squared;
+                ([g * y, -g * x], r / (rho_min * rho_min), reach, None)
+            }
+        };
+        let low = match zone.checked_sub(1).and_then(|k| layout.edge(k)) {
+            Some(e) => e - s + slack,
+            None => f64::NEG_INFINITY,
+        };
+        let high = match layout.edge(zone) {
+            Some(e) => e - s - slack,
+            None => f64::INFINITY,
+        };
+        Tracker {
+            level: reading.level,
+            fresh: true,
+            rate: 0.0,
+            needs_rate,
+            anchor: [x, y],
+            gradient,
+            curvature,
+            reach_squared: if reach > 0.0 { reach * reach * (1.0 - 1e-6) } else { 0.0 },
+            low,
+            high,
+            tangent,
+        }
+    }
+
+    /// Whether the barrier at `p` provably is in the anchor's zone (false if not sure).
+    #[inline]
+    fn keeps_zone(&self, p: &Vector3<f64>) -> bool {
+        let dx = p.x - self.anchor[0];
+        let dy = p.y - self.anchor[1];
+        let d_squared = dx * dx + dy * dy;
+        let change = self.gradient[0] * dx + self.gradient[1] * dy;
+        let bend = self.curvature * d_squared;
+        // Written so that NaN anywhere fails.
+        (d_squared < self.reach_squared && change - bend > self.low && change + bend < self.high)
+            || self.at_anchor(p)
+    }
+
+    /// Whether `p` has the anchor's horizontal position bit for bit: then the guideway look-up
+    /// gives the anchor's arc length (e.g. a vehicle at rest with a barrier on an edge).
+    #[cold]
+    fn at_anchor(&self, p: &Vector3<f64>) -> bool {
+        p.x.to_bits() == self.anchor[0].to_bits() && p.y.to_bits() == self.anchor[1].to_bits()
+    }
+
+    /// For a barrier at `p` that [`Tracker::keeps_zone`]: a number with the sign of v . t, the
+    /// velocity along the foot tangent a full reading would give (`None` if not sure).
+    #[inline]
+    fn rate(&self, p: &Vector3<f64>, v: &Vector3<f64>) -> Option<f64> {
+        if let Some(t) = &self.tangent {
+            // The same tangent as the full reading's, bit for bit.
+            return Some(v.dot(t));
+        }
+        // In the bend t = (y, -x) / rho: v . t has the sign of a = v_x y - v_y x. The reading's
+        // tangent (cos phi, -sin phi) of the computed angle differs from t by a few ulp.
+        if !v.z.is_finite() {
+            return None;
+        }
+        if v.x == 0.0 && v.y == 0.0 {
+            return Some(0.0);
+        }
+        let a = v.x * p.y - v.y * p.x;
+        let tolerance = 1e-12 * (v.x.abs() + v.y.abs()) * (p.x.abs() + p.y.abs());
+        if a.abs() > tolerance {
+            Some(a)
+        } else {
+            None
+        }
+    }
+}
+
 /// The vehicle's position encoder: light barriers over the reaction rails, sampled over time,
 /// their edges counted per channel (paper III.E).
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct Encoder {
     rail: ReactionRail,
     barriers: Vec<LightBarrier>,
     kinds: Vec<ChannelKind>,
     counters: Vec<Counter>,
-    readings: Vec<BarrierReading>,
+    trackers: Vec<Tracker>,
+    /// The barriers' last full readings.
+    anchors: Vec<BarrierReading>,
+    /// The barriers' positions at the last sample.
+    positions: Vec<Vector3<f64>>,
+    /// The readings of the last sample, computed on demand.
+    readings: OnceLock<Vec<BarrierReading>>,
+    /// The buffer of `readings` between samples.
+    spare: Mutex<Vec<BarrierReading>>,
+    /// Number of full readings taken by [`Encoder::update`].
+    full_readings: u64,
     time: f64,
+}
+
+impl Clone for Encoder {
+    fn clone(&self) -> Encoder {
+        Encoder {
+            rail: self.rail,
+            barriers: self.barriers.clone(),
+            kinds: self.kinds.clone(),
+            counters: self.counters.clone(),
+            trackers: self.trackers.clone(),
+            anchors: self.anchors.clone(),
+            positions: self.positions.clone(),
+            readings: self.readings.clone(),
+            spare: Mutex::new(Vec::new()),
+            full_readings: self.full_readings,
+            time: self.time,
+        }
+    }
 }
 
 impl Encoder {
@@ -737,8 +978,12 @@ impl Encoder {
                 ),
             });
         }
-        let readings: Vec<BarrierReading> =
-            barriers.iter().zip(initial_positions).map(|(b, p)| rail.read(b.rail, p)).collect();
+        let read: Vec<(BarrierReading, usize)> = barriers
+            .iter()
+            .zip(initial_positions)
+            .map(|(b, p)| rail.read_zone(b.rail, p))
+            .collect();
+        let readings: Vec<BarrierReading> = read.iter().map(|r| r.0).collect();
         let check = |i: usize| {
             if i < barriers.len() {
                 Ok(())
@@ -754,10 +999,10 @@ impl Encoder {
             counters.push(match *kind {
                 ChannelKind::Single(i) => {
                     check(i)?;
-                    Counter::Single(EdgeCounter::new(
-                        *rail.layout(barriers[i].rail),
-                        readings[i].arc_length,
-                    ))
+                    Counter::Single(
+                        i,
+                        EdgeCounter::new(*rail.layout(barriers[i].rail), readings[i].arc_length),
+                    )
                 }
                 ChannelKind::Quadrature(a, b) => {
                     check(a)?;
@@ -772,39 +1017,108 @@ impl Encoder {
                         });
                     }
                     let lead = readings[b].arc_length - readings[a].arc_length;
-                    Counter::Quadrature(QuadratureCounter::new(
-                        *rail.layout(barriers[a].rail),
-                        readings[a].arc_length,
-                        lead,
-                    )?)
+                    Counter::Quadrature(
+                        a,
+                        b,
+                        QuadratureCounter::new(
+                            *rail.layout(barriers[a].rail),
+                            readings[a].arc_length,
+                            lead,
+                        )?,
+                    )
                 }
             });
         }
-        Ok(Encoder { rail, barriers, kinds: channels, counters, readings, time: f64::NAN })
+        let trackers = barriers
+            .iter()
+            .enumerate()
+            .map(|(i, b)| {
+                let needs_rate = channels.contains(&ChannelKind::Single(i));
+                let line = rail.guideway.rail(b.rail);
+                let (reading, zone) = &read[i];
+                let p = &initial_positions[i];
+                Tracker::new(&line, rail.layout(b.rail), reading, *zone, p, needs_rate)
+            })
+            .collect();
+        Ok(Encoder {
+            rail,
+            barriers,
+            kinds: channels,
+            counters,
+            trackers,
+            anchors: readings.clone(),
+            positions: initial_positions.to_vec(),
+            readings: OnceLock::from(readings),
+            spare: Mutex::new(Vec::new()),
+            full_readings: 0,
+            time: f64::NAN,
+        })
     }
 
     /// Samples all barriers at `time` \[s\]: `positions` and `velocities` are the barriers'
     /// inertial positions r + R p \[m\] and velocities \[m/s\] (velocities only give the direction
     /// of single-barrier channels: the sign of v . t along the rail).
+    ///
+    /// The counters see exactly the levels and directions of full readings
+    /// ([`ReactionRail::read`]) of every barrier at every sample, but a barrier is only read in
+    /// full when its level may have changed: between full readings a bound of how far its arc
+    /// length can have moved, from its horizontal displacement and the guideway's geometry,
+    /// shows that it is still in the same zone (between the same two edges). The readings
+    /// ([`Encoder::readings`]) of barriers not read in full are computed when asked for.
     pub fn update(&mut self, time: f64, positions: &[Vector3<f64>], velocities: &[Vector3<f64>]) {
         assert_eq!(positions.len(), self.barriers.len(), "one position per light barrier");
         assert_eq!(velocities.len(), self.barriers.len(), "one velocity per light barrier");
         self.time = time;
-        for (i, b) in self.barriers.iter().enumerate() {
-            self.readings[i] = self.rail.read(b.rail, &positions[i]);
+        if let Some(old) = self.readings.take() {
+            *self.spare.get_mut().unwrap_or_else(PoisonError::into_inner) = old;
         }
-        for (kind, counter) in self.kinds.iter().zip(self.counters.iter_mut()) {
-            match (kind, counter) {
-                (ChannelKind::Single(i), Counter::Single(c)) => {
-                    let rate =
-                        velocities[*i].dot(&self.readings[*i].location.location.foot.tangent);
-                    c.update(time, self.readings[*i].level, rate);
+        for (i, t) in self.trackers.iter_mut().enumerate() {
+            let (p, v) = (&positions[i], &velocities[i]);
+            let cheap = if !t.keeps_zone(p) {
+                None
+            } else if t.needs_rate {
+                t.rate(p, v)
+            } else {
+                Some(0.0)
+            };
+            match cheap {
+                Some(rate) => {
+                    t.fresh = false;
+                    t.rate = rate;
                 }
-                (ChannelKind::Quadrature(a, b), Counter::Quadrature(c)) => {
-                    c.update(time, self.readings[*a].level, self.readings[*b].level);
+                None => {
+                    let (tracker, reading) =
+                        self.rail.full_reading(self.barriers[i].rail, p, v, t.needs_rate);
+                    *t = tracker;
+                    self.anchors[i] = reading;
+                    self.full_readings += 1;
                 }
-                _ => unreachable!("channel kinds and counters are built together"),
             }
+        }
+        self.positions.copy_from_slice(positions);
+        for counter in &mut self.counters {
+            match counter {
+                Counter::Single(i, c) => {
+                    let t = &self.trackers[*i];
+                    c.update(time, t.level, t.rate);
+                }
+                Counter::Quadrature(a, b, c) => {
+                    c.update(time, self.trackers[*a].level, self.trackers[*b].level);
+                }
+            }
+        }
+    }
+
+    /// The reading of barrier `i` at the last sample.
+    fn reading(&self, i: usize) -> BarrierReading {
+        if let Some(r) = self.readings.get() {
+            return r[i];
+        }
+        let t = &self.trackers[i];
+        if t.fresh {
+            self.anchors[i]
+        } else {
+            self.rail.read_with_level(self.barriers[i].rail, &self.positions[i], t.level)
         }
     }
 
@@ -820,7 +1134,13 @@ impl Encoder {
 
     /// The barriers' readings at the last sample (at the initial positions before any).
     pub fn readings(&self) -> &[BarrierReading] {
-        &self.readings
+        self.readings.get_or_init(|| {
+            let mut all =
+                std::mem::take(&mut *self.spare.lock().unwrap_or_else(PoisonError::into_inner));
+            all.clear();
+            all.extend((0..self.barriers.len()).map(|i| self.reading(i)));
+            all
+        })
     }
 
     /// Time of the last sample \[s\] (NaN before any).
@@ -838,16 +1158,20 @@ impl Encoder {
         let first = match self.kinds[i] {
             ChannelKind::Single(a) | ChannelKind::Quadrature(a, _) => a,
         };
-        let lateral_deflection = self.readings[first].lateral_offset;
+        // The cached readings first: a reading is large to copy.
+        let lateral_deflection = match self.readings.get() {
+            Some(r) => r[first].lateral_offset,
+            None => self.reading(first).lateral_offset,
+        };
         match &self.counters[i] {
-            Counter::Single(c) => ChannelEstimate {
+            Counter::Single(_, c) => ChannelEstimate {
                 position: c.position(),
                 distance: c.distance(),
                 edges: c.count(),
                 speed: c.speed(),
                 lateral_deflection,
             },
-            Counter::Quadrature(c) => ChannelEstimate {
+            Counter::Quadrature(_, _, c) => ChannelEstimate {
                 position: c.position(),
                 distance: c.distance(),
                 edges: c.count(),
@@ -1241,5 +1565,205 @@ mod tests {
         assert!(
             (g.convert_arc_length(1.0, Line::Centre, Line::Rail(Rail::Outer)) - 1.0).abs() < 1e-15
         );
+    }
+
+    /// The encoder as it was before cheap samples: every barrier read in full at every sample.
+    struct FullReader {
+        rail: ReactionRail,
+        barriers: Vec<LightBarrier>,
+        counters: Vec<Counter>,
+        readings: Vec<BarrierReading>,
+    }
+
+    impl FullReader {
+        fn new(enc: &Encoder, initial_positions: &[Vector3<f64>]) -> FullReader {
+            let rail = *enc.reaction_rail();
+            let barriers = enc.barriers().to_vec();
+            let readings =
+                barriers.iter().zip(initial_positions).map(|(b, p)| rail.read(b.rail, p)).collect();
+            FullReader { rail, barriers, counters: enc.counters.clone(), readings }
+        }
+
+        fn update(&mut self, time: f64, positions: &[Vector3<f64>], velocities: &[Vector3<f64>]) {
+            for (i, b) in self.barriers.iter().enumerate() {
+                self.readings[i] = self.rail.read(b.rail, &positions[i]);
+            }
+            for counter in &mut self.counters {
+                match counter {
+                    Counter::Single(i, c) => {
+                        let r = &self.readings[*i];
+                        let rate = velocities[*i].dot(&r.location.location.foot.tangent);
+                        c.update(time, r.level, rate);
+                    }
+                    Counter::Quadrature(a, b, c) => {
+                        c.update(time, self.readings[*a].level, self.readings[*b].level);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Drives an encoder on `guideway` along a random trajectory and checks every sample
+    /// against [`FullReader`]; returns (full readings, barrier samples).
+    fn compare_with_full_readings(
+        guideway: &Guideway,
+        params: ReactionRailParams,
+        seed: u64,
+        samples: usize,
+    ) -> (u64, u64) {
+        use crate::controller::noise::Xoshiro256StarStar;
+        let mut rng = Xoshiro256StarStar::seed_from_u64(seed);
+        let mut uniform = |a: f64, b: f64| a + (b - a) * rng.next_f64();
+        let rr = ReactionRail::new(guideway, params).unwrap();
+        let c = guideway.centre_line();
+        // Corner barriers, a quadrature partner 5 mm ahead of the front-left one, and a barrier
+        // without a channel.
+        let body = [
+            v(0.55, 0.5, -0.08),
+            v(0.55, -0.5, -0.08),
+            v(-0.55, 0.5, -0.08),
+            v(-0.55, -0.5, -0.08),
+            v(0.555, 0.5, -0.08),
+            v(0.0, -0.45, -0.08),
+        ];
+        let barriers: Vec<LightBarrier> = body
+            .iter()
+            .enumerate()
+            .map(|(i, p)| LightBarrier {
+                name: format!("b{i}"),
+                rail: Rail::for_body_point(p).unwrap(),
+            })
+            .collect();
+        let channels = vec![
+            ChannelKind::Single(0),
+            ChannelKind::Single(1),
+            ChannelKind::Single(2),
+            ChannelKind::Single(3),
+            ChannelKind::Quadrature(0, 4),
+        ];
+        // The vehicle: O on the centre line at arc length s_c, shifted laterally by e, yawed by
+        // psi from the heading; the start puts the rear barriers exactly on an edge.
+        let pose = |s_c: f64, e: f64, psi: f64| -> Vec<Vector3<f64>> {
+            let lp = c.point(s_c);
+            let o = lp.position + e * lp.normal;
+            let rot = Rotation3::from_axis_angle(&Vector3::z_axis(), c.heading(s_c) + psi);
+            body.iter().map(|p| v(o.x, o.y, 0.0) + rot * p).collect()
+        };
+        let (mut s_c, mut e, mut psi) = (0.55, 0.0, 0.0);
+        let dt = 2e-4;
+        let mut prev = pose(s_c, e, psi);
+        let mut enc = Encoder::new(rr, barriers, channels, &prev).unwrap();
+        let mut reference = FullReader::new(&enc, &prev);
+        let (mut speed, mut wobble, mut phase_left, mut jitter) = (0.0, 0.0, 0usize, false);
+        let joints = [c.bend_start(), c.bend_end()];
+        for step in 1..=samples {
+            if phase_left == 0 {
+                // A new phase: at rest, slow or fast, either way, with or without wobble, or
+                // jumping about near a joint of the guideway.
+                phase_left = uniform(50.0, 3000.0) as usize;
+                jitter = false;
+                speed = match uniform(0.0, 7.0) as usize {
+                    0 => 0.0,
+                    1 => uniform(-0.3, 0.3),
+                    2 => uniform(-25.0, 25.0),
+                    3 => {
+                        jitter = true;
+                        s_c = joints[uniform(0.0, 2.0) as usize] + uniform(-0.7, 0.7);
+                        0.0
+                    }
+                    _ => uniform(-1.5, 1.5),
+                };
+                wobble = if uniform(0.0, 1.0) < 0.3 { 0.0 } else { uniform(0.0, 0.2) };
+            }
+            phase_left -= 1;
+            let t = step as f64 * dt;
+            // Keep the vehicle on (or just beyond the ends of) the track.
+            if (s_c < -0.3 && speed < 0.0) || (s_c > c.length() + 0.3 && speed > 0.0) {
+                speed = -speed;
+            }
+            s_c += speed * dt;
+            e = 0.06 * wobble * (37.0 * t).sin() + 1e-5 * wobble * uniform(-1.0, 1.0);
+            psi = 0.05 * wobble * (23.0 * t).cos();
+            let p = if jitter {
+                // Jumps of up to 3 cm along and 15 cm across the track.
+                pose(s_c + uniform(-0.03, 0.03), uniform(-0.15, 0.15), uniform(-0.1, 0.1))
+            } else {
+                pose(s_c, e, psi)
+            };
+            let mut vel: Vec<Vector3<f64>> =
+                p.iter().zip(&prev).map(|(a, b)| (a - b) / dt).collect();
+            match uniform(0.0, 50.0) as usize {
+                // A velocity along the radius in the bend (its sign along the rail is unclear).
+                0 => {
+                    let k = uniform(-2.0, 2.0);
+                    vel.iter_mut().zip(&p).for_each(|(w, q)| *w = k * v(q.x, q.y, 0.3))
+                }
+                1 => vel.iter_mut().for_each(|w| *w = Vector3::zeros()),
+                _ => {}
+            }
+            enc.update(t, &p, &vel);
+            reference.update(t, &p, &vel);
+            assert_eq!(enc.counters, reference.counters, "seed {seed}, sample {step}");
+            for (k, tr) in enc.trackers.iter().enumerate() {
+                assert_eq!(tr.level, reference.readings[k].level, "seed {seed}, sample {step}");
+            }
+            if uniform(0.0, 1.0) < 0.1 {
+                assert_eq!(enc.readings(), &reference.readings[..], "seed {seed}, sample {step}");
+                for i in 0..enc.channels().len() {
+                    let first = match enc.channels()[i] {
+                        ChannelKind::Single(a) | ChannelKind::Quadrature(a, _) => a,
+                    };
+                    assert_eq!(
+                        enc.estimate(i).lateral_deflection,
+                        reference.readings[first].lateral_offset
+                    );
+                }
+            } else if uniform(0.0, 1.0) < 0.1 {
+                // An estimate without the readings asked for first.
+                assert_eq!(
+                    enc.estimate(1).lateral_deflection,
+                    reference.readings[1].lateral_offset,
+                    "seed {seed}, sample {step}"
+                );
+            }
+            prev = p;
+        }
+        (enc.full_readings, (samples * body.len()) as u64)
+    }
+
+    #[test]
+    fn cheap_samples_agree_with_full_readings() {
+        // Joints on edges (the defaults) and between them.
+        let guideways = [
+            GuidewayParams::default(),
+            GuidewayParams { entry_length: 2.0043, ..Default::default() },
+            GuidewayParams { bend_angle: std::f64::consts::PI, ..Default::default() },
+            GuidewayParams { bend_angle: 0.3, entry_length: 1.0, ..Default::default() },
+            GuidewayParams { bend_angle: 0.0, ..Default::default() },
+            GuidewayParams {
+                inner_radius: 0.8,
+                outer_radius: 1.8,
+                exit_length: 0.5,
+                ..Default::default()
+            },
+        ];
+        let (mut full, mut all) = (0, 0);
+        for (k, params) in guideways.iter().enumerate() {
+            let g = Guideway::new(*params).unwrap();
+            for seed in 0..3 {
+                let pieces = ReactionRailParams {
+                    start_offset: [0.0, 0.0037, 0.0121][seed],
+                    piece_length: [0.01, 0.01, 0.006][seed],
+                    ..Default::default()
+                };
+                let seed = 100 * k as u64 + seed as u64;
+                let (f, a) = compare_with_full_readings(&g, pieces, seed, 40_000);
+                full += f;
+                all += a;
+            }
+        }
+        // Most samples are cheap (here about 1 in 6 is a full reading: the trajectories cross
+        // edges and jump about far more often than a real ride).
+        assert!(full > 0 && full * 4 < all, "{full} full readings of {all}");
     }
 }
