@@ -230,6 +230,27 @@ pub struct MagnetTable {
     delta: Vec<f64>,
     force: Vec<f64>,
     flux_linkage: Vec<f64>,
+    spline: SplineCache,
+}
+
+/// The spline coefficients of a table's cells, computed by the first [`MagnetTable::model`]
+/// and shared by every model built from the table afterwards: a scenario read once and run
+/// many times (a benchmark, a parameter study) pays for them once. They depend only on the
+/// grid and the values, which do not change after construction.
+#[derive(Clone, Default)]
+struct SplineCache(std::sync::OnceLock<std::sync::Arc<[CellPair]>>);
+
+impl PartialEq for SplineCache {
+    /// Derived data: equal tables have equal splines.
+    fn eq(&self, _: &SplineCache) -> bool {
+        true
+    }
+}
+
+impl std::fmt::Debug for SplineCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.get().is_some() { "SplineCache(computed)" } else { "SplineCache" })
+    }
 }
 
 /// A validation failure: the field (JSON path) and the reason.
@@ -284,7 +305,8 @@ impl MagnetTable {
         force: Vec<f64>,
         flux_linkage: Vec<f64>,
     ) -> Result<MagnetTable, String> {
-        let table = MagnetTable { info, theta, delta, force, flux_linkage };
+        let table =
+            MagnetTable { info, theta, delta, force, flux_linkage, spline: SplineCache::default() };
         table.validate().map_err(|(field, reason)| format!("{field}: {reason}"))?;
         Ok(table)
     }
@@ -461,7 +483,8 @@ impl MagnetTable {
             }
         }
         let [force, flux_linkage] = values;
-        let table = MagnetTable { info, theta, delta, force, flux_linkage };
+        let table =
+            MagnetTable { info, theta, delta, force, flux_linkage, spline: SplineCache::default() };
         table.validate().map_err(to_err)?;
         Ok(table)
     }
@@ -610,7 +633,8 @@ impl MagnetTable {
                 ),
             ));
         }
-        let table = MagnetTable { info, theta, delta, force, flux_linkage };
+        let table =
+            MagnetTable { info, theta, delta, force, flux_linkage, spline: SplineCache::default() };
         table.validate().map_err(|(f, r)| err(f, r))?;
         Ok(table)
     }
@@ -699,7 +723,7 @@ pub struct TableMagnet {
     delta_cells: usize,
     /// Coefficients of F and psi per cell (kept together: one evaluation reads one contiguous
     /// 256-byte block), cell `(kt, kd)` at `kt * delta_cells + kd`.
-    cells: Vec<CellPair>,
+    cells: std::sync::Arc<[CellPair]>,
     turns: f64,
     resistance: f64,
     pole_width: f64,
@@ -715,27 +739,16 @@ impl From<&MagnetTable> for TableMagnet {
 }
 
 impl TableMagnet {
-    /// Precomputes the spline coefficients of every cell of `table`.
+    /// The model of `table`: the spline coefficients of every cell, computed on the first
+    /// call for a table and shared afterwards.
     pub fn new(table: &MagnetTable) -> TableMagnet {
-        let f = cell_coefficients(&table.theta, &table.delta, &table.force);
-        let p = cell_coefficients(&table.theta, &table.delta, &table.flux_linkage);
+        let cells = table.spline.0.get_or_init(|| TableMagnet::cells(table)).clone();
         let a = table.info.pole_width;
-        let nd = table.delta.len();
         TableMagnet {
             theta: Axis::new(&table.theta),
             delta: Axis::new(&table.delta),
             delta_cells: table.delta.len() - 1,
-            cells: f
-                .iter()
-                .zip(&p)
-                .enumerate()
-                .map(|(k, (f, p))| {
-                    let (kt, kd) = (k / (nd - 1), k % (nd - 1));
-                    let ht = table.theta[kt + 1] - table.theta[kt];
-                    let hd = table.delta[kd + 1] - table.delta[kd];
-                    CellPair::new(f, p, ht, hd)
-                })
-                .collect(),
+            cells,
             turns: table.info.turns,
             resistance: table.info.resistance,
             pole_width: a,
@@ -828,6 +841,23 @@ impl TableMagnet {
 }
 
 impl TableMagnet {
+    /// The bicubic spline coefficients of every cell of `table`.
+    fn cells(table: &MagnetTable) -> std::sync::Arc<[CellPair]> {
+        let f = cell_coefficients(&table.theta, &table.delta, &table.force);
+        let p = cell_coefficients(&table.theta, &table.delta, &table.flux_linkage);
+        let nd = table.delta.len();
+        f.iter()
+            .zip(&p)
+            .enumerate()
+            .map(|(k, (f, p))| {
+                let (kt, kd) = (k / (nd - 1), k % (nd - 1));
+                let ht = table.theta[kt + 1] - table.theta[kt];
+                let hd = table.delta[kd + 1] - table.delta[kd];
+                CellPair::new(f, p, ht, hd)
+            })
+            .collect()
+    }
+
     /// The fast path: writes the outputs at an input inside the grid and the guidance law's
     /// range (O(1) cell look-ups) and returns true; false, writing nothing, otherwise.
     #[inline(always)]
@@ -948,6 +978,29 @@ mod tests {
             }
         }
         v.to_string()
+    }
+
+    #[test]
+    fn models_of_one_table_share_their_spline_and_follow_its_policy() {
+        let mut table = small_table(OutOfRangePolicy::Error);
+        let first = table.model();
+        let copy = table.clone();
+        table.set_out_of_range(OutOfRangePolicy::Clamp);
+        let second = table.model();
+        assert!(std::sync::Arc::ptr_eq(&first.cells, &second.cells));
+        assert!(std::sync::Arc::ptr_eq(&first.cells, &copy.model().cells));
+        // A table built afresh computes its own spline, with the same values.
+        let fresh = small_table(OutOfRangePolicy::Clamp).model();
+        assert!(!std::sync::Arc::ptr_eq(&first.cells, &fresh.cells));
+        // The policy is the table's at the time the model is built.
+        let outside = input(9000.0, 3e-3, 0.0);
+        assert!(first.evaluate(outside).is_err());
+        assert!(second.evaluate(outside).unwrap().clamped);
+        for (t, d) in points(&table, 20) {
+            let x = input(t, d, 1e-3);
+            assert_eq!(first.evaluate(x), second.evaluate(x));
+            assert_eq!(fresh.evaluate(x), second.evaluate(x));
+        }
     }
 
     #[test]
