@@ -70,20 +70,23 @@ pub fn rk4_step<S: System>(
     if !std::mem::take(&mut w.first_stage_known) {
         system.derivative(t, x, k1)?;
     }
-    for i in 0..n {
-        stage[i] = x[i] + 0.5 * h * k1[i];
-    }
+    // Each stage state x + c h k over zipped slices (no bounds checks in the loops).
+    let stage_from = |stage: &mut [f64], k: &[f64], c: f64| {
+        for ((s, &xi), &ki) in stage.iter_mut().zip(x.iter()).zip(k) {
+            *s = xi + c * ki;
+        }
+    };
+    stage_from(stage, k1, 0.5 * h);
     system.derivative(t + 0.5 * h, stage, k2)?;
-    for i in 0..n {
-        stage[i] = x[i] + 0.5 * h * k2[i];
-    }
+    stage_from(stage, k2, 0.5 * h);
     system.derivative(t + 0.5 * h, stage, k3)?;
-    for i in 0..n {
-        stage[i] = x[i] + h * k3[i];
-    }
+    stage_from(stage, k3, h);
     system.derivative(t + h, stage, k4)?;
-    for i in 0..n {
-        x[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+    let sixth = h / 6.0;
+    for ((((xi, &a), &b), &c), &d) in
+        x.iter_mut().zip(k1.iter()).zip(k2.iter()).zip(k3.iter()).zip(k4.iter())
+    {
+        *xi += sixth * (a + 2.0 * (b + c) + d);
     }
     Ok(())
 }

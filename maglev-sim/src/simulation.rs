@@ -194,9 +194,8 @@ impl Plant {
                 &mut self.stage_kinematics,
             );
         }
-        for f in &mut self.forces {
-            *f = Vector3::zeros();
-        }
+        // Only heads and motors carry forces, each at its own point: their slots are assigned
+        // below, every other slot stays zero from the start.
         // The forward axis costs two sin/cos: only the speed controller and the observation
         // use the speed (a constant-force phase ends by a state event, `needs_switch`).
         let needs_speed = obs.is_some() || self.propulsion.depends_on_speed();
@@ -271,7 +270,7 @@ impl Plant {
                 - m.dflux_dlateral_offset * eps_rate)
                 / m.dflux_dcurrent_linkage;
             let stop = self.stops.force(self.contacts[i], input.air_gap, gap_rate);
-            self.forces[head.point] += Vector3::new(0.0, m.guidance_force, m.lift_force + stop);
+            self.forces[head.point] = Vector3::new(0.0, m.guidance_force, m.lift_force + stop);
             if let Some(o) = obs.as_deref_mut() {
                 o.air_gap[i] = input.air_gap;
                 o.lateral_offset[i] = input.lateral_offset;
@@ -285,7 +284,7 @@ impl Plant {
             if self.motors.is_empty() { 0.0 } else { propulsion / self.motors.len() as f64 };
         for motor in &self.motors {
             let gap = self.guideway.air_gap(&self.stage_kinematics[motor.slot].position);
-            self.forces[motor.point] += Vector3::new(share, 0.0, self.normal_force.force(gap));
+            self.forces[motor.point] = Vector3::new(share, 0.0, self.normal_force.force(gap));
         }
         // What the trait's `accelerations` does, into an `Equations` kept in the plant.
         self.engine.equations(
