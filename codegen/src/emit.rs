@@ -6,7 +6,9 @@
 //! nearly all of the code, are built directly as `syn` syntax trees, which cannot be
 //! malformed. `selected_point_kinematics` (the kinematics statements regrouped into a shared
 //! prefix and one conditional block per class of coincident points) is quoted around the
-//! same statements and parsed with the frame. The file is formatted with `prettyplease`.
+//! same statements and parsed with the frame; so is the kinematics part of `stage`, whose
+//! equations part (the statements of `equations` in a block) is appended as a tree. The file
+//! is formatted with `prettyplease`.
 
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
@@ -14,7 +16,7 @@ use quote::{format_ident, quote};
 use crate::expr::Symbol;
 use crate::generate::VehiclePrograms;
 use crate::geometry::Geometry;
-use crate::program::{Instruction, Output, Program};
+use crate::program::{Instruction, Output, PointSplit, Program};
 
 const ANGLES: [&str; 6] = ["x", "y", "z", "alpha", "beta", "gamma"];
 
@@ -289,25 +291,33 @@ struct Statements {
     value: Vec<syn::Expr>,
 }
 
+/// The `sin_cos_all` call computing sin and cos of every angle that one of `programs` uses
+/// (`_` for a sin or cos none uses), or `None` if they use none. sin and cos of an angle do
+/// not depend on which other angles are in the call (`sin_cos_all` picks, for all angles at
+/// once, a kernel that `sin_cos` would pick for each of them), so one call can serve several
+/// programs.
+fn trig_statement(programs: &[&Program]) -> Option<syn::Stmt> {
+    let has = |s: Symbol| programs.iter().any(|p| p.instructions.contains(&Instruction::Input(s)));
+    let (mut patterns, mut angles) = (Vec::new(), Vec::new());
+    for q in 0..6u8 {
+        let (sin, cos) = (Symbol::Sin(q), Symbol::Cos(q));
+        if !has(sin) && !has(cos) {
+            continue;
+        }
+        let name = |s: Symbol| if has(s) { input_name(s) } else { ast::ident("_") };
+        patterns.push((name(sin), name(cos)));
+        angles.push(input_source(Symbol::Coordinate(q)));
+    }
+    (!angles.is_empty()).then(|| {
+        let call = ast::call_with_array(ast::path(&["dynamics", "trig", "sin_cos_all"]), angles);
+        ast::let_stmt(ast::pat_pairs(patterns), call)
+    })
+}
+
 impl Statements {
     fn new(program: &Program) -> Statements {
         // sin and cos of all angles come from one sin_cos_all call.
-        let has = |s: Symbol| program.instructions.contains(&Instruction::Input(s));
-        let (mut patterns, mut angles) = (Vec::new(), Vec::new());
-        for q in 0..6u8 {
-            let (sin, cos) = (Symbol::Sin(q), Symbol::Cos(q));
-            if !has(sin) && !has(cos) {
-                continue;
-            }
-            let name = |s: Symbol| if has(s) { input_name(s) } else { ast::ident("_") };
-            patterns.push((name(sin), name(cos)));
-            angles.push(input_source(Symbol::Coordinate(q)));
-        }
-        let trig = (!angles.is_empty()).then(|| {
-            let call =
-                ast::call_with_array(ast::path(&["dynamics", "trig", "sin_cos_all"]), angles);
-            ast::let_stmt(ast::pat_pairs(patterns), call)
-        });
+        let trig = trig_statement(&[program]);
         let mut instruction = Vec::with_capacity(program.instructions.len());
         let mut value: Vec<syn::Expr> = Vec::with_capacity(program.instructions.len());
         let mut temp = 0usize;
@@ -366,8 +376,28 @@ fn body(program: &Program) -> (Vec<syn::Stmt>, Vec<syn::Expr>) {
 
 /// The statements of `equations` after its length check.
 fn equations_body(program: &Program) -> Vec<syn::Stmt> {
-    use ast::{assign, field, index, index2, index_literal, path};
     let (mut statements, value) = body(program);
+    equations_outputs(program, &value, &mut statements);
+    statements
+}
+
+/// The equations part of `stage`: the statements of `equations` after its length check but
+/// without the `sin_cos_all` call (`stage` makes it before), in a block of their own.
+fn stage_equations_block(program: &Program) -> syn::Stmt {
+    let Statements { instruction, value, .. } = Statements::new(program);
+    let mut statements: Vec<syn::Stmt> = instruction.into_iter().flatten().collect();
+    equations_outputs(program, &value, &mut statements);
+    let block = syn::Block { brace_token: Default::default(), stmts: statements };
+    syn::Stmt::Expr(
+        syn::Expr::Block(syn::ExprBlock { attrs: Vec::new(), label: None, block }),
+        None,
+    )
+}
+
+/// Appends the assignments of the outputs of the equations `program` (values `value`) to
+/// `out` to `statements`.
+fn equations_outputs(program: &Program, value: &[syn::Expr], statements: &mut Vec<syn::Stmt>) {
+    use ast::{assign, field, index, index2, index_literal, path};
     let out = |name: &str| field(path(&["out"]), name);
     for &(o, n) in &program.outputs {
         let v = &value[n as usize];
@@ -388,7 +418,6 @@ fn equations_body(program: &Program) -> Vec<syn::Stmt> {
             _ => panic!("kinematic output in the equations program"),
         }
     }
-    statements
 }
 
 /// The statements of `point_kinematics` after its length check.
@@ -448,9 +477,8 @@ fn kinematics_fn(n_points: usize) -> TokenStream {
 ///
 /// Each value is computed by the same operations on the same operands as in
 /// `point_kinematics`, so both give the same bits.
-fn selected_kinematics_fn(program: &Program, n_points: usize) -> TokenStream {
-    use ast::{assign, field, index, index_literal};
-    let split = program.split_by_point(n_points);
+fn selected_kinematics_fn(program: &Program, split: &PointSplit, n_points: usize) -> TokenStream {
+    use ast::index_literal;
     let statements = Statements::new(program);
     let trig = &statements.trig;
     let prefix = statements.of(&split.prefix);
@@ -464,23 +492,7 @@ fn selected_kinematics_fn(program: &Program, n_points: usize) -> TokenStream {
         })
         .collect();
     let class_index: Vec<syn::Expr> = (0..n_classes).map(index_literal).collect();
-    let classes = split.arms.iter().enumerate().map(|(c, arm)| {
-        let c = index_literal(c);
-        let temporaries = statements.of(&arm.instructions);
-        let kinematics = ast::ident("kinematics");
-        let outputs = arm.outputs.iter().enumerate().map(|(slot, &n)| {
-            let (output, k) = if slot < 3 { ("position", slot) } else { ("velocity", slot - 3) };
-            let place = index(field(ast::var(&kinematics), output), index_literal(k));
-            assign(place, statements.value[n as usize].clone())
-        });
-        quote! {
-            if first[#c] != usize::MAX {
-                #(#temporaries)*
-                let kinematics = &mut out[first[#c]];
-                #(#outputs)*
-            }
-        }
-    });
+    let classes = class_blocks(split, &statements, "first", "out", "kinematics");
     quote! {
         #[allow(unused_variables, clippy::all)]
         fn selected_point_kinematics(
@@ -514,6 +526,130 @@ fn selected_kinematics_fn(program: &Program, n_points: usize) -> TokenStream {
                     };
                     out[j] = out[first[class]];
                 }
+            }
+        }
+    }
+}
+
+/// One block per class of coincident points, computing the class's arm of the kinematics
+/// program if its slot (`slots[c]`, an array or slice of output indices) is not
+/// `usize::MAX`, and writing its position and velocity to `out[slots[c]]` through a binding
+/// named `binding`.
+fn class_blocks(
+    split: &PointSplit,
+    statements: &Statements,
+    slots: &str,
+    out: &str,
+    binding: &str,
+) -> Vec<TokenStream> {
+    use ast::{assign, field, index, index_literal};
+    let (slots, out, binding) = (ast::ident(slots), ast::ident(out), ast::ident(binding));
+    split
+        .arms
+        .iter()
+        .enumerate()
+        .map(|(c, arm)| {
+            let c = index_literal(c);
+            let temporaries = statements.of(&arm.instructions);
+            let outputs = arm.outputs.iter().enumerate().map(|(slot, &n)| {
+                let (output, k) =
+                    if slot < 3 { ("position", slot) } else { ("velocity", slot - 3) };
+                let place = index(field(ast::var(&binding), output), index_literal(k));
+                assign(place, statements.value[n as usize].clone())
+            });
+            quote! {
+                if #slots[#c] != usize::MAX {
+                    #(#temporaries)*
+                    let #binding = &mut #out[#slots[#c]];
+                    #(#outputs)*
+                }
+            }
+        })
+        .collect()
+}
+
+/// `point_classes`, an inherent function of the generated type: the class of coincident
+/// points of each point (the index of its arm in [`Program::split_by_point`]), in a `static`
+/// so that every selection of `select_points` refers to the same slice.
+fn point_classes_fn(split: &PointSplit, n_points: usize) -> TokenStream {
+    let mut class = vec![0u16; n_points];
+    for (c, arm) in split.arms.iter().enumerate() {
+        for &p in &arm.points {
+            class[p as usize] = c as u16;
+        }
+    }
+    let class = class.into_iter().map(Literal::u16_unsuffixed);
+    quote! {
+        /// The class of coincident points (points at the same body position) of each point:
+        /// what the selections of `select_points` are grouped by.
+        fn point_classes() -> &'static [u16] {
+            static CLASSES: [u16; #n_points] = [#(#class),*];
+            &CLASSES
+        }
+    }
+}
+
+/// `select_points`: the selection grouped by [`point_classes_fn`]'s classes.
+fn select_points_fn() -> TokenStream {
+    quote! {
+        fn select_points(&self, points: &[usize]) -> dynamics::PointSelection {
+            dynamics::PointSelection::with_classes(points, Self::point_classes())
+        }
+    }
+}
+
+/// `stage`, up to the callback: if the selection was grouped by this engine's classes, the
+/// `sin_cos_all` call of both programs (the union of their angles), then in a block the
+/// kinematics prefix and the blocks of the classes with a slot (as in
+/// `selected_point_kinematics`, with the slots recorded by the selection), the copies of
+/// the other entries, and the callback. [`stage_equations_block`] and `true` are appended
+/// after parsing. A selection of another engine goes through `selected_point_kinematics`,
+/// the callback and `equations`.
+///
+/// The kinematics and the equations are the same statements, in the same order, as in
+/// `selected_point_kinematics` and `equations`, so they give the same bits; each program's
+/// temporaries are in a block of their own (both programs name them `t0`, `t1`, ...).
+fn stage_fn(programs: &VehiclePrograms, split: &PointSplit, n_points: usize) -> TokenStream {
+    let statements = Statements::new(&programs.kinematics);
+    let trig = trig_statement(&[&programs.kinematics, &programs.equations]);
+    let prefix = statements.of(&split.prefix);
+    let classes = class_blocks(split, &statements, "slots", "kinematics", "point");
+    let n_classes = split.arms.len();
+    quote! {
+        #[allow(unused_variables, clippy::all)]
+        fn stage(
+            &self,
+            parameters: &dynamics::InertialParameters,
+            state: &dynamics::State,
+            selection: &dynamics::PointSelection,
+            kinematics: &mut [dynamics::PointKinematics],
+            forces: &mut [dynamics::Vector3<f64>],
+            apply_forces: &mut dynamics::ApplyForces<'_>,
+            g0: f64,
+            out: &mut dynamics::Equations,
+        ) -> bool {
+            let Some(slots) = selection.class_slots(Self::point_classes()) else {
+                self.selected_point_kinematics(state, selection.points(), kinematics);
+                if !apply_forces(kinematics, forces) {
+                    return false;
+                }
+                self.equations(parameters, state, forces, g0, out);
+                return true;
+            };
+            // An array, so that indexing it needs no bounds checks.
+            let slots: &[usize; #n_classes] = slots.try_into().expect("one slot per class");
+            assert_eq!(kinematics.len(), selection.len(), "one output per selected point");
+            assert_eq!(forces.len(), #n_points, "one force per point of the geometry");
+            #trig
+            {
+                #(#prefix)*
+                #(#classes)*
+            }
+            for &(j, i) in selection.copies() {
+                kinematics[j] = kinematics[i];
+            }
+            if !apply_forces(kinematics, forces) {
+                return false;
             }
         }
     }
@@ -567,7 +703,11 @@ pub fn emit(
     });
     let equations = equations_fn(n);
     let kinematics = kinematics_fn(n);
-    let selected_kinematics = selected_kinematics_fn(&programs.kinematics, n);
+    let split = programs.kinematics.split_by_point(n);
+    let selected_kinematics = selected_kinematics_fn(&programs.kinematics, &split, n);
+    let point_classes = point_classes_fn(&split, n);
+    let select_points = select_points_fn();
+    let stage = stage_fn(programs, &split, n);
     let counts = programs.equations.counts();
     let doc = format!(
         " Dynamics of geometry `{name}` ({n} points{}), generated by maglev-codegen: \
@@ -605,6 +745,8 @@ pub fn emit(
                     && geometry.options.small_angle == Self::SMALL_ANGLE
                     && geometry.points == Self::new().points
             }
+
+            #point_classes
         }
 
         impl Default for #ty {
@@ -627,10 +769,23 @@ pub fn emit(
             #kinematics
 
             #selected_kinematics
+
+            #select_points
+
+            #stage
         }
     };
     let mut file: syn::File = syn::parse2(tokens).map_err(|e| EmitError(e.to_string()))?;
     extend_method(&mut file, "equations", equations_body(&programs.equations));
     extend_method(&mut file, "point_kinematics", kinematics_body(&programs.kinematics));
+    let done = syn::Expr::Lit(syn::ExprLit {
+        attrs: Vec::new(),
+        lit: syn::Lit::Bool(syn::LitBool::new(true, Span::call_site())),
+    });
+    extend_method(
+        &mut file,
+        "stage",
+        vec![stage_equations_block(&programs.equations), syn::Stmt::Expr(done, None)],
+    );
     Ok(prettyplease::unparse(&file))
 }

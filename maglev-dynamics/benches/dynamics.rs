@@ -5,8 +5,13 @@
 //! against those of the 4 support magnets only (`selected_point_kinematics`), at the same
 //! 64 states, for the generated and the hand-written engine.
 //!
-//! Run: `cargo bench -p maglev-dynamics --bench dynamics` (one group: append `-- dynamics/`
-//! or `-- point_kinematics`)
+//! Group `stage`: one integration stage of the generated conveyor engine at the same 64
+//! states, the kinematics of the 4 support magnets, forces from them (a trivial lift law),
+//! then M, k and g: `selected_point_kinematics` + `equations` (`selected_then_equations`)
+//! against `stage` with a selection made once by `select_points`.
+//!
+//! Run: `cargo bench -p maglev-dynamics --bench dynamics` (one group: append `-- dynamics/`,
+//! `-- point_kinematics` or `-- stage/`)
 
 use std::hint::black_box;
 
@@ -17,6 +22,13 @@ use maglev_dynamics::{
     Conveyor, Equations, Geometry, InertialParameters, Load, Matrix3, PointKind, PointKinematics,
     State, Vector3, Vector6, VehicleDynamics,
 };
+
+/// The forces of group `stage`: a lift on each magnet falling with its height.
+fn lift(magnets: &[usize], kinematics: &[PointKinematics], forces: &mut [Vector3<f64>]) {
+    for (&p, k) in magnets.iter().zip(kinematics) {
+        forces[p] = Vector3::new(0.0, 0.0, 257.0 - 1.0e3 * k.position.z);
+    }
+}
 
 const STATES: usize = 64;
 
@@ -92,6 +104,48 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    group.finish();
+
+    let mut group = c.benchmark_group("stage");
+    group.throughput(Throughput::Elements(STATES as u64));
+    // Through the trait object, as the simulation calls it.
+    let conveyor: &dyn VehicleDynamics = engines[0].1.as_ref();
+    let mut stage_forces = forces.clone();
+    group.bench_function("selected_then_equations", |b| {
+        let mut kinematics = vec![PointKinematics::default(); magnets.len()];
+        let mut out = Equations::default();
+        b.iter(|| {
+            for s in &states {
+                conveyor.selected_point_kinematics(black_box(s), &magnets, &mut kinematics);
+                lift(&magnets, &kinematics, &mut stage_forces);
+                conveyor.equations(&parameters, s, &stage_forces, 9.81, &mut out);
+                black_box(&out);
+            }
+        })
+    });
+    let selection = conveyor.select_points(&magnets);
+    group.bench_function("stage", |b| {
+        let mut kinematics = vec![PointKinematics::default(); magnets.len()];
+        let mut out = Equations::default();
+        b.iter(|| {
+            for s in &states {
+                let done = conveyor.stage(
+                    &parameters,
+                    black_box(s),
+                    &selection,
+                    &mut kinematics,
+                    &mut stage_forces,
+                    &mut |k, f| {
+                        lift(&magnets, k, f);
+                        true
+                    },
+                    9.81,
+                    &mut out,
+                );
+                black_box((done, &out));
+            }
+        })
+    });
     group.finish();
 }
 

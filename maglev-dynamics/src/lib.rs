@@ -49,11 +49,13 @@ pub use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 mod body;
 pub mod reference;
+mod selection;
 pub mod state;
 pub mod tape;
 pub mod trig;
 
 pub use body::{InertialParameters, Load};
+pub use selection::PointSelection;
 
 pub mod generated;
 pub use generated::Conveyor;
@@ -88,6 +90,12 @@ pub struct PointKinematics {
     /// Inertial velocity \[m/s\].
     pub velocity: Vector3<f64>,
 }
+
+/// The callback of [`VehicleDynamics::stage`]: given the kinematics of the selected points
+/// (in the selection's order), it writes the body-frame force on each point of the geometry
+/// that it wants to change (the slice is the caller's `forces`, holding what it held before);
+/// returning false stops the stage before M, k and g are computed.
+pub type ApplyForces<'a> = dyn FnMut(&[PointKinematics], &mut [Vector3<f64>]) -> bool + 'a;
 
 /// Why accelerations could not be computed.
 #[derive(Debug, Clone, PartialEq)]
@@ -168,6 +176,65 @@ pub trait VehicleDynamics {
                 panic!("point index {p} out of range: the geometry has {n} points")
             });
         }
+    }
+
+    /// The points `points` (any order, repeats allowed) prepared for [`stage`]: the
+    /// kinematics of a stage are `out[j]` for point `points[j]`. Panics if an index is not
+    /// below `self.points().len()`.
+    ///
+    /// The default implementation keeps the list ([`PointSelection::new`]). The generated
+    /// engines override it to group the points by class of coincident points once
+    /// ([`PointSelection::with_classes`]), so that their [`stage`] does no mapping per call.
+    ///
+    /// [`stage`]: VehicleDynamics::stage
+    fn select_points(&self, points: &[usize]) -> PointSelection {
+        PointSelection::new(points, self.points().len())
+    }
+
+    /// One evaluation of eq. 2 for an integration stage whose point forces depend on the
+    /// kinematics of some points: computes the kinematics of the points of `selection` into
+    /// `kinematics` (`kinematics[j]` for point `selection.points()[j]`, bit for bit what
+    /// [`selected_point_kinematics`] gives), then calls `apply_forces(kinematics, forces)`,
+    /// which fills `forces` (body-frame force on each point of the geometry, as for
+    /// [`equations`]) from them, then computes M, k and g into `out`, bit for bit what
+    /// [`equations`] gives with those forces.
+    ///
+    /// If `apply_forces` returns false (the caller found something that stops the
+    /// evaluation), `stage` returns false at once: `out` is left as it was. Otherwise it
+    /// returns true and every entry of `out` is written. Panics if
+    /// `kinematics.len() != selection.len()`, `forces.len() != self.points().len()` or a
+    /// selected index is out of range. `selection` should come from this engine's
+    /// [`select_points`]; one made otherwise gives the same results, without the speed.
+    ///
+    /// This exists for speed: the simulation calls it at every integration stage. The
+    /// default implementation is [`selected_point_kinematics`], the callback and
+    /// [`equations`], so it saves nothing. The generated engines override it with one
+    /// function that computes sin and cos of the angles once for both, and the kinematics of
+    /// the selected classes of coincident points from the slots the selection recorded.
+    ///
+    /// [`selected_point_kinematics`]: VehicleDynamics::selected_point_kinematics
+    /// [`equations`]: VehicleDynamics::equations
+    /// [`select_points`]: VehicleDynamics::select_points
+    // The arguments are those of the two calls it replaces plus the callback; a struct of
+    // them would only be unpacked again.
+    #[allow(clippy::too_many_arguments)]
+    fn stage(
+        &self,
+        parameters: &InertialParameters,
+        state: &State,
+        selection: &PointSelection,
+        kinematics: &mut [PointKinematics],
+        forces: &mut [Vector3<f64>],
+        apply_forces: &mut ApplyForces<'_>,
+        g0: f64,
+        out: &mut Equations,
+    ) -> bool {
+        self.selected_point_kinematics(state, selection.points(), kinematics);
+        if !apply_forces(kinematics, forces) {
+            return false;
+        }
+        self.equations(parameters, state, forces, g0, out);
+        true
     }
 
     /// Ydd from eq. 2, M Ydd = g - k, by a Cholesky solve \[m/s^2, rad/s^2\].
