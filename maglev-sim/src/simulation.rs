@@ -13,7 +13,7 @@ use std::fmt;
 use codegen::geometry::PointKind;
 use maglev_dynamics::{
     generated, reference::ReferenceDynamics, tape::TapeDynamics, Equations, InertialParameters,
-    PointKinematics, State, Vector3, Vector6, VehicleDynamics,
+    PointKinematics, PointSelection, State, Vector3, Vector6, VehicleDynamics,
 };
 
 use crate::controller::{
@@ -115,8 +115,9 @@ pub struct Plant {
     forces: Vec<Vector3<f64>>,
     /// Kinematics of every point (for observations).
     kinematics: Vec<PointKinematics>,
-    /// The points an integration stage needs: heads and motors, one per body position.
-    stage_points: Vec<usize>,
+    /// The points an integration stage needs: heads and motors, one per body position
+    /// (selected once, for the engine's `stage`).
+    selection: PointSelection,
     /// Their kinematics at the state being evaluated.
     stage_kinematics: Vec<PointKinematics>,
     head_gaps: Vec<(f64, f64)>,
@@ -150,6 +151,115 @@ fn forward_axis(y: &Vector6<f64>) -> Vector3<f64> {
     Vector3::new(cg * cb, sg * cb, -sb)
 }
 
+/// What acts on the body at one state, given the kinematics of the plant's stage points:
+/// the magnets (through their voltage equations, paper eq. 3, which give theta'), the stops
+/// and the motors (eq. 4 and propulsion). Borrowed from the plant for one evaluation, so that
+/// the engine's `stage` can call it between the kinematics and the equations.
+struct Loads<'a> {
+    t: f64,
+    x: &'a [f64],
+    magnet: &'a dyn MagnetModel,
+    heads: &'a [Head],
+    motors: &'a [Motor],
+    guideway: &'a Guideway,
+    stops: &'a Stops,
+    normal_force: &'a NormalForce,
+    voltages: &'a [f64],
+    contacts: &'a [Contact],
+    /// Total propulsion force \[N\].
+    propulsion: f64,
+    magnet_inputs: &'a mut [MagnetInput],
+    magnet_outputs: &'a mut [MagnetOutput],
+    head_rates: &'a mut [(f64, f64)],
+    clamped_evaluations: &'a mut u64,
+    /// theta' per head \[A/s\] (out).
+    theta_rates: &'a mut [f64],
+}
+
+impl Loads<'_> {
+    /// Writes the force slots of heads and motors (every other slot stays zero) and theta'.
+    fn apply(
+        &mut self,
+        kinematics: &[PointKinematics],
+        forces: &mut [Vector3<f64>],
+        mut obs: Option<&mut Observation>,
+    ) -> Result<(), SimError> {
+        let t = self.t;
+        // Gaps, offsets and their rates at every head, then all magnets in one call.
+        for (i, (head, input)) in self.heads.iter().zip(self.magnet_inputs.iter_mut()).enumerate() {
+            let k = &kinematics[head.slot];
+            let location = self.guideway.locate(head.rail, &k.position);
+            let gap = location.air_gap;
+            if !(gap > 0.0) {
+                return Err(SimError {
+                    time: t,
+                    cause: format!(
+                        "support magnet `{}` touches the rail (air gap {gap:e} m)",
+                        head.name
+                    ),
+                });
+            }
+            *input = MagnetInput {
+                current_linkage: self.x[THETA + i],
+                air_gap: gap,
+                lateral_offset: location.lateral_offset(),
+            };
+            self.head_rates[i] = (-k.velocity.z, k.velocity.dot(&location.location.foot.normal));
+        }
+        if let Err((i, e)) = self.magnet.evaluate_all(self.magnet_inputs, self.magnet_outputs) {
+            return Err(SimError {
+                time: t,
+                cause: format!(
+                    "support magnet `{}` left its model's valid range: {e}",
+                    self.heads[i].name
+                ),
+            });
+        }
+        let (turns, resistance) = (self.magnet.turns(), self.magnet.resistance());
+        for (i, (head, theta_rate)) in
+            self.heads.iter().zip(self.theta_rates.iter_mut()).enumerate()
+        {
+            let (input, m) = (&self.magnet_inputs[i], &self.magnet_outputs[i]);
+            let (gap_rate, eps_rate) = self.head_rates[i];
+            if m.clamped {
+                *self.clamped_evaluations += 1;
+            }
+            if !(m.dflux_dcurrent_linkage > 0.0) {
+                return Err(SimError {
+                    time: t,
+                    cause: format!(
+                        "support magnet `{}`: dpsi/dtheta = {} is not positive (singular voltage \
+                         equation)",
+                        head.name, m.dflux_dcurrent_linkage
+                    ),
+                });
+            }
+            // Voltage equation (paper eq. 3) solved for theta'.
+            *theta_rate = (self.voltages[i]
+                - resistance * input.current_linkage / turns
+                - m.dflux_dair_gap * gap_rate
+                - m.dflux_dlateral_offset * eps_rate)
+                / m.dflux_dcurrent_linkage;
+            let stop = self.stops.force(self.contacts[i], input.air_gap, gap_rate);
+            forces[head.point] = Vector3::new(0.0, m.guidance_force, m.lift_force + stop);
+            if let Some(o) = obs.as_deref_mut() {
+                o.air_gap[i] = input.air_gap;
+                o.lateral_offset[i] = input.lateral_offset;
+                o.lift_force[i] = m.lift_force;
+                o.guidance_force[i] = m.guidance_force;
+                o.stop_force[i] = stop;
+            }
+        }
+        let share =
+            if self.motors.is_empty() { 0.0 } else { self.propulsion / self.motors.len() as f64 };
+        for motor in self.motors {
+            let gap = self.guideway.air_gap(&kinematics[motor.slot].position);
+            forces[motor.point] = Vector3::new(share, 0.0, self.normal_force.force(gap));
+        }
+        Ok(())
+    }
+}
+
 impl Plant {
     /// Number of heads (support magnets).
     pub fn heads(&self) -> &[Head] {
@@ -175,35 +285,14 @@ impl Plant {
         mut obs: Option<&mut Observation>,
     ) -> Result<(), SimError> {
         let state = state_of(x);
-        let sampled = self.gaps_valid && self.gaps_state[..] == x[..12];
-        if sampled || obs.is_some() {
-            if sampled {
-                // The first stage of a step is at the state the last sample looked at.
-                self.kinematics.copy_from_slice(&self.sampled_kinematics);
-            } else {
-                self.engine.point_kinematics(&state, &mut self.kinematics);
-            }
-            for (k, &p) in self.stage_kinematics.iter_mut().zip(&self.stage_points) {
-                *k = self.kinematics[p];
-            }
-        } else {
-            // Light barriers and other sensors are not needed between samples.
-            self.engine.selected_point_kinematics(
-                &state,
-                &self.stage_points,
-                &mut self.stage_kinematics,
-            );
-        }
-        // Only heads and motors carry forces, each at its own point: their slots are assigned
-        // below, every other slot stays zero from the start.
+        let n = self.heads.len();
         // The forward axis costs two sin/cos: only the speed controller and the observation
         // use the speed (a constant-force phase ends by a state event, `needs_switch`).
         let needs_speed = obs.is_some() || self.propulsion.depends_on_speed();
         let forward = if needs_speed { forward_axis(&state.coordinates) } else { Vector3::zeros() };
         let speed = forward.dot(&Vector3::new(x[6], x[7], x[8]));
-        let speed_integral = x[THETA + self.heads.len()];
+        let propulsion = self.propulsion.force(speed, x[THETA + n]);
         if let Some(o) = obs.as_deref_mut() {
-            let n = self.heads.len();
             for v in [
                 &mut o.air_gap,
                 &mut o.lateral_offset,
@@ -214,93 +303,76 @@ impl Plant {
                 v.resize(n, 0.0);
             }
         }
-        // Gaps, offsets and their rates at every head, then all magnets in one call.
-        for (i, (head, input)) in self.heads.iter().zip(&mut self.magnet_inputs).enumerate() {
-            let k = &self.stage_kinematics[head.slot];
-            let location = self.guideway.locate(head.rail, &k.position);
-            let gap = location.air_gap;
-            if !(gap > 0.0) {
-                return Err(SimError {
-                    time: t,
-                    cause: format!(
-                        "support magnet `{}` touches the rail (air gap {gap:e} m)",
-                        head.name
-                    ),
-                });
+        let (state_derivative, theta_rates) = dx.split_at_mut(THETA);
+        let mut loads = Loads {
+            t,
+            x,
+            magnet: self.magnet.as_ref(),
+            heads: &self.heads,
+            motors: &self.motors,
+            guideway: &self.guideway,
+            stops: &self.stops,
+            normal_force: &self.normal_force,
+            voltages: &self.voltages,
+            contacts: &self.contacts,
+            propulsion,
+            magnet_inputs: &mut self.magnet_inputs,
+            magnet_outputs: &mut self.magnet_outputs,
+            head_rates: &mut self.head_rates,
+            clamped_evaluations: &mut self.clamped_evaluations,
+            theta_rates: &mut theta_rates[..n],
+        };
+        let sampled = self.gaps_valid && self.gaps_state[..] == x[..12];
+        if sampled || obs.is_some() {
+            if sampled {
+                // The first stage of a step is at the state the last sample looked at.
+                self.kinematics.copy_from_slice(&self.sampled_kinematics);
+            } else {
+                self.engine.point_kinematics(&state, &mut self.kinematics);
             }
-            *input = MagnetInput {
-                current_linkage: x[THETA + i],
-                air_gap: gap,
-                lateral_offset: location.lateral_offset(),
+            for (k, &p) in self.stage_kinematics.iter_mut().zip(self.selection.points()) {
+                *k = self.kinematics[p];
+            }
+            loads.apply(&self.stage_kinematics, &mut self.forces, obs.as_deref_mut())?;
+            // What the trait's `accelerations` does, into an `Equations` kept in the plant.
+            self.engine.equations(
+                &self.parameters,
+                &state,
+                &self.forces,
+                self.gravity,
+                &mut self.equations,
+            );
+        } else {
+            // Light barriers and other sensors are not needed between samples; kinematics,
+            // forces and M, k, g in one call (one sin/cos of the angles).
+            let mut failure = None;
+            let mut apply = |kinematics: &[PointKinematics], forces: &mut [Vector3<f64>]| {
+                loads.apply(kinematics, forces, None).map_err(|e| failure = Some(e)).is_ok()
             };
-            self.head_rates[i] = (-k.velocity.z, k.velocity.dot(&location.location.foot.normal));
-        }
-        if let Err((i, e)) = self.magnet.evaluate_all(&self.magnet_inputs, &mut self.magnet_outputs)
-        {
-            return Err(SimError {
-                time: t,
-                cause: format!(
-                    "support magnet `{}` left its model's valid range: {e}",
-                    self.heads[i].name
-                ),
-            });
-        }
-        let (turns, resistance) = (self.magnet.turns(), self.magnet.resistance());
-        let theta_rates = &mut dx[THETA..THETA + self.heads.len()];
-        for (i, (head, theta_rate)) in self.heads.iter().zip(theta_rates).enumerate() {
-            let (input, m) = (&self.magnet_inputs[i], &self.magnet_outputs[i]);
-            let (gap_rate, eps_rate) = self.head_rates[i];
-            if m.clamped {
-                self.clamped_evaluations += 1;
-            }
-            if !(m.dflux_dcurrent_linkage > 0.0) {
-                return Err(SimError {
+            let complete = self.engine.stage(
+                &self.parameters,
+                &state,
+                &self.selection,
+                &mut self.stage_kinematics,
+                &mut self.forces,
+                &mut apply,
+                self.gravity,
+                &mut self.equations,
+            );
+            if !complete {
+                return Err(failure.unwrap_or_else(|| SimError {
                     time: t,
-                    cause: format!(
-                        "support magnet `{}`: dpsi/dtheta = {} is not positive (singular voltage \
-                         equation)",
-                        head.name, m.dflux_dcurrent_linkage
-                    ),
-                });
-            }
-            // Voltage equation (paper eq. 3) solved for theta'.
-            *theta_rate = (self.voltages[i]
-                - resistance * input.current_linkage / turns
-                - m.dflux_dair_gap * gap_rate
-                - m.dflux_dlateral_offset * eps_rate)
-                / m.dflux_dcurrent_linkage;
-            let stop = self.stops.force(self.contacts[i], input.air_gap, gap_rate);
-            self.forces[head.point] = Vector3::new(0.0, m.guidance_force, m.lift_force + stop);
-            if let Some(o) = obs.as_deref_mut() {
-                o.air_gap[i] = input.air_gap;
-                o.lateral_offset[i] = input.lateral_offset;
-                o.lift_force[i] = m.lift_force;
-                o.guidance_force[i] = m.guidance_force;
-                o.stop_force[i] = stop;
+                    cause: "the dynamics engine stopped the stage without a reason".into(),
+                }));
             }
         }
-        let propulsion = self.propulsion.force(speed, speed_integral);
-        let share =
-            if self.motors.is_empty() { 0.0 } else { propulsion / self.motors.len() as f64 };
-        for motor in &self.motors {
-            let gap = self.guideway.air_gap(&self.stage_kinematics[motor.slot].position);
-            self.forces[motor.point] = Vector3::new(share, 0.0, self.normal_force.force(gap));
-        }
-        // What the trait's `accelerations` does, into an `Equations` kept in the plant.
-        self.engine.equations(
-            &self.parameters,
-            &state,
-            &self.forces,
-            self.gravity,
-            &mut self.equations,
-        );
         let ydd = self
             .equations
             .accelerations()
             .map_err(|e| SimError { time: t, cause: format!("rigid-body dynamics: {e}") })?;
-        dx[..6].copy_from_slice(&x[6..12]);
-        dx[6..12].copy_from_slice(ydd.as_slice());
-        dx[THETA + self.heads.len()] = match self.propulsion {
+        state_derivative[..6].copy_from_slice(&x[6..12]);
+        state_derivative[6..12].copy_from_slice(ydd.as_slice());
+        dx[THETA + n] = match self.propulsion {
             Propulsion::SpeedControl { speed: set, .. } => set - speed,
             _ => 0.0,
         };
@@ -626,6 +698,7 @@ impl Simulation {
         for m in &mut motors {
             m.slot = slot_of(m.point);
         }
+        let selection = engine.select_points(&stage_points);
         let base_parameters = InertialParameters::of_geometry(g);
         let parameters = match &scenario.start.load {
             Some(l) => base_parameters.with_load(l),
@@ -657,7 +730,7 @@ impl Simulation {
             forces: vec![Vector3::zeros(); g.points.len()],
             kinematics: vec![PointKinematics::default(); g.points.len()],
             stage_kinematics: vec![PointKinematics::default(); stage_points.len()],
-            stage_points,
+            selection,
             head_gaps: Vec::with_capacity(n),
             magnet_inputs: vec![MagnetInput::default(); n],
             magnet_outputs: vec![MagnetOutput::default(); n],
