@@ -2,7 +2,9 @@
 //! magnets at 5 kHz and more) and of generating the default table.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use maglev_sim::magnet::{default_table, Electromagnet, MagnetInput, MagnetModel};
+use maglev_sim::magnet::{
+    default_table, Electromagnet, MagnetInput, MagnetModel, MagnetOutput, PlantMagnetOutput,
+};
 
 fn inputs() -> Vec<MagnetInput> {
     (0..64)
@@ -22,6 +24,26 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             for x in &xs {
                 black_box(table.evaluate(black_box(*x)).unwrap());
+            }
+        })
+    });
+    // The plant's call: all four magnets of a stage through one dynamic call, 16 stages.
+    let model: &dyn MagnetModel = &table;
+    c.bench_function("evaluate_all_4 (16 calls)", |b| {
+        let mut out = [MagnetOutput::default(); 4];
+        b.iter(|| {
+            for x in xs.chunks_exact(4) {
+                black_box(model).evaluate_all(black_box(x), &mut out).unwrap();
+                black_box(&out);
+            }
+        })
+    });
+    c.bench_function("evaluate_for_plant_4 (16 calls)", |b| {
+        let mut out = [PlantMagnetOutput::default(); 4];
+        b.iter(|| {
+            for x in xs.chunks_exact(4) {
+                black_box(model).evaluate_for_plant(black_box(x), &mut out).unwrap();
+                black_box(&out);
             }
         })
     });

@@ -233,7 +233,7 @@ pub(crate) use lanes::Pair;
 mod lanes {
     use std::arch::x86_64::{
         __m128d, _mm_add_pd, _mm_cvtsd_f64, _mm_cvttsd_si64, _mm_mul_pd, _mm_set1_pd, _mm_set_sd,
-        _mm_setr_pd, _mm_unpackhi_pd,
+        _mm_setr_pd, _mm_unpackhi_pd, _mm_unpacklo_pd,
     };
 
     /// `t` rounded toward zero for `-1 < t < 2^63`; `t <= -1` and NaN give values `>= 2^63`.
@@ -274,6 +274,18 @@ mod lanes {
         #[inline(always)]
         pub(crate) fn scale(self, s: f64) -> Pair {
             Pair(unsafe { _mm_mul_pd(self.0, _mm_set1_pd(s)) })
+        }
+
+        /// `(self.a, b.a)`: the first lanes of both.
+        #[inline(always)]
+        pub(crate) fn firsts(self, b: Pair) -> Pair {
+            Pair(unsafe { _mm_unpacklo_pd(self.0, b.0) })
+        }
+
+        /// `(self.b, b.b)`: the second lanes of both.
+        #[inline(always)]
+        pub(crate) fn seconds(self, b: Pair) -> Pair {
+            Pair(unsafe { _mm_unpackhi_pd(self.0, b.0) })
         }
     }
 }
@@ -316,6 +328,18 @@ mod lanes {
         #[inline(always)]
         pub(crate) fn scale(self, s: f64) -> Pair {
             Pair([self.0[0] * s, self.0[1] * s])
+        }
+
+        /// `(self.a, b.a)`: the first lanes of both.
+        #[inline(always)]
+        pub(crate) fn firsts(self, b: Pair) -> Pair {
+            Pair([self.0[0], b.0[0]])
+        }
+
+        /// `(self.b, b.b)`: the second lanes of both.
+        #[inline(always)]
+        pub(crate) fn seconds(self, b: Pair) -> Pair {
+            Pair([self.0[1], b.0[1]])
         }
     }
 }
@@ -368,6 +392,53 @@ impl CellPair {
         let (a3, d3) = cubic_and_slope(&self.c[3], t);
         let (p, ps) = cubic_and_slope(&[a0, a1, a2, a3], s);
         let pt = d3.mul_add(s, d2).mul_add(s, d1).mul_add(s, d0);
+        (p, ps, pt)
+    }
+}
+
+/// The bicubics of a [`CellPair`] laid out for [`PlantCell::eval`], which needs only the value
+/// of the first one and the partial derivatives of the second (F, dpsi/dtheta, dpsi/ddelta for
+/// the plant of the simulation): two rows of one bicubic per lane pair, `a[h][j] = [a_2h,j,
+/// a_2h+1,j]` multiplies `s^i t^j` for rows `i = 2h, 2h + 1`, `b` likewise. The coefficients are
+/// those of the `CellPair`, bit for bit. 256 bytes, four cache lines.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+pub(crate) struct PlantCell {
+    a: [[Pair; 4]; 2],
+    b: [[Pair; 4]; 2],
+}
+
+impl PlantCell {
+    /// The coefficients of `cell`, rearranged.
+    pub(crate) fn new(cell: &CellPair) -> PlantCell {
+        let c = &cell.c;
+        PlantCell {
+            a: [0, 1].map(|h| std::array::from_fn(|j| c[2 * h][j].firsts(c[2 * h + 1][j]))),
+            b: [0, 1].map(|h| std::array::from_fn(|j| c[2 * h][j].seconds(c[2 * h + 1][j]))),
+        }
+    }
+
+    /// `(p_a, dp_b/ds, dp_b/dt)` at offsets `(s, t)`, bit for bit the first lane of the value
+    /// and the second lanes of the derivatives of [`CellPair::eval`]: the same operations on
+    /// the same numbers, without those whose results are not returned. The four rows in t two
+    /// at a time (values of `a`; values and slopes of `b`), then in s the value of `a` and
+    /// `dp_b/dt` together and `dp_b/ds` as the slope of `b`'s cubic in s.
+    #[inline(always)]
+    pub(crate) fn eval(&self, s: f64, t: f64) -> (f64, f64, f64) {
+        let horner = |r: &[Pair; 4]| r[3].scale(t).add(r[2]).mul_add(t, r[1]).mul_add(t, r[0]);
+        let (a01, a23) = (horner(&self.a[0]), horner(&self.a[1]));
+        let (b01, d01) = cubic_and_slope(&self.b[0], t);
+        let (b23, d23) = cubic_and_slope(&self.b[1], t);
+        // Lanes (row value of a, row t-slope of b) for rows 0..3, by Horner in s.
+        let (x0, x1) = (a01.firsts(d01), a01.seconds(d01));
+        let (x2, x3) = (a23.firsts(d23), a23.seconds(d23));
+        let (p, pt) = x3.mul_add(s, x2).mul_add(s, x1).mul_add(s, x0).lanes();
+        // The slope of b's cubic in s, as `cubic_and_slope` computes it.
+        let ((_, b1), (b2, b3)) = (b01.lanes(), b23.lanes());
+        let b3s = b3 * s;
+        let c1 = b3s + b2;
+        let c0 = c1 * s + b1;
+        let ps = (b3s + c1) * s + c0;
         (p, ps, pt)
     }
 }
@@ -548,6 +619,37 @@ pub(crate) mod tests {
                 assert!((ps - epu * ix).abs() <= 3e-14 * sum * ix, "{what}");
                 assert!((pt - epv * iy).abs() <= 3e-14 * sum * iy, "{what}");
             }
+        }
+    }
+
+    #[test]
+    fn plant_cell_evaluation_is_that_of_the_pair_bit_for_bit() {
+        let mut next = uniform_numbers(0xd1b5_4a32_d192_ed03);
+        let bits = |x: f64| x.to_bits();
+        for n in 0..20000 {
+            let mut coefficients = || -> [f64; 16] {
+                std::array::from_fn(|_| (next() - 0.5) * 10f64.powi((next() * 12.0) as i32 - 6))
+            };
+            let (a, b) = (coefficients(), coefficients());
+            let (hx, hy) = [(100.0, 1e-4), (1.0, 1.0), (0.3, 7.0)][n % 3];
+            let pair = CellPair::new(&a, &b, hx, hy);
+            let plant = PlantCell::new(&pair);
+            let (u, v) = match (next() * 6.0) as u32 {
+                0 => (0.0, next()),
+                1 => (next(), 0.0),
+                2 => (1.0, 1.0 - next() * 1e-15),
+                3 => (-next(), 1.0 + next()),
+                _ => (next(), next()),
+            };
+            let (s, t) = (u * hx, v * hy);
+            let (p, ps, pt) = pair.eval(s, t);
+            let expected = (p.lanes().0, ps.lanes().1, pt.lanes().1);
+            let got = plant.eval(s, t);
+            assert_eq!(
+                (bits(got.0), bits(got.1), bits(got.2)),
+                (bits(expected.0), bits(expected.1), bits(expected.2)),
+                "s = {s:e}, t = {t:e}: {got:?} vs {expected:?}"
+            );
         }
     }
 

@@ -80,6 +80,43 @@ pub struct MagnetOutput {
     pub clamped: bool,
 }
 
+/// The outputs of a magnet model that the simulation's plant uses, at one input: the forces on
+/// the vehicle (lift and guidance, paper eq. 2's point forces) and the partial derivatives of
+/// the flux linkage in the voltage equation (paper eq. 3),
+/// `u = R theta / N + dpsi/dtheta theta' + dpsi/ddelta delta' + dpsi/deps eps'`, solved for
+/// theta'. Each field equals the [`MagnetOutput`] field of the same name
+/// ([`MagnetModel::evaluate_for_plant`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlantMagnetOutput {
+    /// Lift force F(theta, delta, eps) \[N\], > 0 attracts toward the rail (along body axis 3).
+    pub lift_force: f64,
+    /// Guidance force f_y along body axis 2 \[N\], restoring (opposite in sign to eps).
+    pub guidance_force: f64,
+    /// dpsi/dtheta \[Wb/A\] (incremental inductance over N): divides eq. 3 for theta'.
+    pub dflux_dcurrent_linkage: f64,
+    /// dpsi/ddelta \[Wb/m\]: multiplies the air-gap rate in eq. 3 (motion-induced voltage).
+    pub dflux_dair_gap: f64,
+    /// dpsi/deps \[Wb/m\]: multiplies the lateral rate in eq. 3 (zero for models without
+    /// lateral dependence of psi).
+    pub dflux_dlateral_offset: f64,
+    /// True if an input was outside the model's valid range and was clamped to it.
+    pub clamped: bool,
+}
+
+impl From<&MagnetOutput> for PlantMagnetOutput {
+    /// The plant's fields of a full output.
+    fn from(o: &MagnetOutput) -> PlantMagnetOutput {
+        PlantMagnetOutput {
+            lift_force: o.lift_force,
+            guidance_force: o.guidance_force,
+            dflux_dcurrent_linkage: o.dflux_dcurrent_linkage,
+            dflux_dair_gap: o.dflux_dair_gap,
+            dflux_dlateral_offset: o.dflux_dlateral_offset,
+            clamped: o.clamped,
+        }
+    }
+}
+
 /// An input outside a model's valid range, under the "error" policy.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OutOfRange {
@@ -152,6 +189,25 @@ pub trait MagnetModel: Send + Sync {
     ) -> Result<(), (usize, OutOfRange)> {
         evaluate_each(self, inputs, outputs)
     }
+
+    /// The fields of [`Self::evaluate_all`] that the simulation's plant uses
+    /// ([`PlantMagnetOutput`]), `outputs[i]` for `inputs[i]`, with the same values, the same
+    /// out-of-range behaviour (clamping and `clamped`, or the index of the first input outside
+    /// the range with the reason; the outputs before it are written) and the same panic if the
+    /// lengths differ. The default takes them from [`Self::evaluate`]; a model overrides it
+    /// where computing only these is cheaper.
+    fn evaluate_for_plant(
+        &self,
+        inputs: &[MagnetInput],
+        outputs: &mut [PlantMagnetOutput],
+    ) -> Result<(), (usize, OutOfRange)> {
+        assert_eq!(inputs.len(), outputs.len(), "one output per magnet input");
+        for (i, (input, output)) in inputs.iter().zip(outputs.iter_mut()).enumerate() {
+            *output = PlantMagnetOutput::from(&self.evaluate(*input).map_err(|e| (i, e))?);
+        }
+        Ok(())
+    }
+
     /// Number of turns N of the coil.
     fn turns(&self) -> f64;
     /// Coil resistance R \[ohm\].

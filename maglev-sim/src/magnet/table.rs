@@ -61,9 +61,9 @@ use std::path::Path;
 
 use codegen::input::{Document, InputError, Node};
 
-use super::bicubic::{cell_coefficients, Axis, CellPair};
+use super::bicubic::{cell_coefficients, Axis, CellPair, PlantCell};
 use super::circuit::CircuitParameters;
-use super::{MagnetInput, MagnetModel, MagnetOutput, OutOfRange};
+use super::{MagnetInput, MagnetModel, MagnetOutput, OutOfRange, PlantMagnetOutput};
 
 /// The value of the optional `format` field of a JSON table file.
 pub const TABLE_FORMAT: &str = "maglev-magnet-table";
@@ -236,9 +236,14 @@ pub struct MagnetTable {
 /// The spline coefficients of a table's cells, computed by the first [`MagnetTable::model`]
 /// and shared by every model built from the table afterwards: a scenario read once and run
 /// many times (a benchmark, a parameter study) pays for them once. They depend only on the
-/// grid and the values, which do not change after construction.
+/// grid and the values, which do not change after construction. Two layouts of the same
+/// coefficients: one for [`MagnetModel::evaluate`], one for
+/// [`MagnetModel::evaluate_for_plant`].
 #[derive(Clone, Default)]
-struct SplineCache(std::sync::OnceLock<std::sync::Arc<[CellPair]>>);
+struct SplineCache(std::sync::OnceLock<SplineCells>);
+
+/// The spline coefficients of every cell in both layouts.
+type SplineCells = (std::sync::Arc<[CellPair]>, std::sync::Arc<[PlantCell]>);
 
 impl PartialEq for SplineCache {
     /// Derived data: equal tables have equal splines.
@@ -724,6 +729,8 @@ pub struct TableMagnet {
     /// Coefficients of F and psi per cell (kept together: one evaluation reads one contiguous
     /// 256-byte block), cell `(kt, kd)` at `kt * delta_cells + kd`.
     cells: std::sync::Arc<[CellPair]>,
+    /// The same coefficients laid out for F, dpsi/dtheta and dpsi/ddelta only (the plant).
+    plant_cells: std::sync::Arc<[PlantCell]>,
     turns: f64,
     resistance: f64,
     pole_width: f64,
@@ -742,13 +749,14 @@ impl TableMagnet {
     /// The model of `table`: the spline coefficients of every cell, computed on the first
     /// call for a table and shared afterwards.
     pub fn new(table: &MagnetTable) -> TableMagnet {
-        let cells = table.spline.0.get_or_init(|| TableMagnet::cells(table)).clone();
+        let (cells, plant_cells) = table.spline.0.get_or_init(|| TableMagnet::cells(table)).clone();
         let a = table.info.pole_width;
         TableMagnet {
             theta: Axis::new(&table.theta),
             delta: Axis::new(&table.delta),
             delta_cells: table.delta.len() - 1,
             cells,
+            plant_cells,
             turns: table.info.turns,
             resistance: table.info.resistance,
             pole_width: a,
@@ -790,20 +798,61 @@ impl TableMagnet {
         Ok(x.clamp(min, max))
     }
 
-    /// [`MagnetModel::evaluate`] by the out-of-range policy (the inputs checked in this order)
-    /// and binary search, for the inputs the O(1) look-up does not take: outside the grid or
-    /// `|eps| > a`, NaN, at the upper end of an axis, within rounding of a node, on
-    /// non-uniform axes.
-    #[cold]
-    #[inline(never)]
-    fn evaluate_general(&self, input: &MagnetInput) -> Result<MagnetOutput, OutOfRange> {
+    /// The out-of-range policy applied to `input` (the inputs checked in this order) and the
+    /// cells located by binary search: `((kt, s), (kd, w), eps, clamped)` as
+    /// [`TableMagnet::output`] takes them.
+    #[allow(clippy::type_complexity)]
+    #[inline(always)]
+    fn limit_and_locate(
+        &self,
+        input: &MagnetInput,
+    ) -> Result<((usize, f64), (usize, f64), f64, bool), OutOfRange> {
         let mut clamped = false;
         let ((t0, t1), (d0, d1)) = self.range();
         let a = self.pole_width;
         let theta = self.limit("current_linkage", input.current_linkage, t0, t1, &mut clamped)?;
         let delta = self.limit("air_gap", input.air_gap, d0, d1, &mut clamped)?;
         let eps = self.limit("lateral_offset", input.lateral_offset, -a, a, &mut clamped)?;
-        Ok(self.output(self.theta.locate(theta), self.delta.locate(delta), eps, clamped))
+        Ok((self.theta.locate(theta), self.delta.locate(delta), eps, clamped))
+    }
+
+    /// [`MagnetModel::evaluate`] by the out-of-range policy and binary search, for the inputs
+    /// the O(1) look-up does not take: outside the grid or `|eps| > a`, NaN, at the upper end
+    /// of an axis, within rounding of a node, on non-uniform axes.
+    #[cold]
+    #[inline(never)]
+    fn evaluate_general(&self, input: &MagnetInput) -> Result<MagnetOutput, OutOfRange> {
+        let (t, d, eps, clamped) = self.limit_and_locate(input)?;
+        Ok(self.output(t, d, eps, clamped))
+    }
+
+    /// [`TableMagnet::evaluate_general`] for the plant's outputs.
+    #[cold]
+    #[inline(never)]
+    fn plant_general(&self, input: &MagnetInput) -> Result<PlantMagnetOutput, OutOfRange> {
+        let (t, d, eps, clamped) = self.limit_and_locate(input)?;
+        Ok(self.plant_output(t, d, eps, clamped))
+    }
+
+    /// The plant's outputs at offset `s` in theta cell `kt` and offset `w` in delta cell `kd`:
+    /// bit for bit those of [`TableMagnet::output`] ([`PlantCell::eval`]).
+    #[inline(always)]
+    fn plant_output(
+        &self,
+        (kt, s): (usize, f64),
+        (kd, w): (usize, f64),
+        eps: f64,
+        clamped: bool,
+    ) -> PlantMagnetOutput {
+        let (f, psi_t, psi_d) = self.plant_cells[kt * self.delta_cells + kd].eval(s, w);
+        PlantMagnetOutput {
+            lift_force: f,
+            guidance_force: f * (self.guidance * eps),
+            dflux_dcurrent_linkage: psi_t,
+            dflux_dair_gap: psi_d,
+            dflux_dlateral_offset: 0.0,
+            clamped,
+        }
     }
 
     /// The outputs at offset `s` in theta cell `kt` and offset `w` in delta cell `kd`.
@@ -841,8 +890,15 @@ impl TableMagnet {
 }
 
 impl TableMagnet {
-    /// The bicubic spline coefficients of every cell of `table`.
-    fn cells(table: &MagnetTable) -> std::sync::Arc<[CellPair]> {
+    /// The bicubic spline coefficients of every cell of `table`, in both layouts.
+    fn cells(table: &MagnetTable) -> SplineCells {
+        let cells = TableMagnet::cell_pairs(table);
+        let plant = cells.iter().map(PlantCell::new).collect();
+        (cells, plant)
+    }
+
+    /// The bicubic spline coefficients of every cell of `table`, for [`TableMagnet::output`].
+    fn cell_pairs(table: &MagnetTable) -> std::sync::Arc<[CellPair]> {
         let f = cell_coefficients(&table.theta, &table.delta, &table.force);
         let p = cell_coefficients(&table.theta, &table.delta, &table.flux_linkage);
         let nd = table.delta.len();
@@ -874,6 +930,22 @@ impl TableMagnet {
         *output = self.output(t, d, eps, false);
         true
     }
+
+    /// [`TableMagnet::evaluate_inside`] for the plant's outputs.
+    #[inline(always)]
+    fn plant_inside(&self, input: &MagnetInput, output: &mut PlantMagnetOutput) -> bool {
+        let (Some(t), Some(d)) =
+            (self.theta.guess(input.current_linkage), self.delta.guess(input.air_gap))
+        else {
+            return false;
+        };
+        let eps = input.lateral_offset;
+        if !(eps.abs() <= self.pole_width) {
+            return false;
+        }
+        *output = self.plant_output(t, d, eps, false);
+        true
+    }
 }
 
 impl MagnetModel for TableMagnet {
@@ -895,6 +967,22 @@ impl MagnetModel for TableMagnet {
         for (i, (input, output)) in inputs.iter().zip(outputs.iter_mut()).enumerate() {
             if !self.evaluate_inside(input, output) {
                 *output = self.evaluate_general(input).map_err(|e| (i, e))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The plant's outputs from coefficients laid out for them ([`PlantCell`]): bit for bit
+    /// the fields of [`MagnetModel::evaluate_all`], at about half its arithmetic.
+    fn evaluate_for_plant(
+        &self,
+        inputs: &[MagnetInput],
+        outputs: &mut [PlantMagnetOutput],
+    ) -> Result<(), (usize, OutOfRange)> {
+        assert_eq!(inputs.len(), outputs.len(), "one output per magnet input");
+        for (i, (input, output)) in inputs.iter().zip(outputs.iter_mut()).enumerate() {
+            if !self.plant_inside(input, output) {
+                *output = self.plant_general(input).map_err(|e| (i, e))?;
             }
         }
         Ok(())
@@ -1341,10 +1429,8 @@ mod tests {
         ]
     }
 
-    #[test]
-    fn fast_evaluation_agrees_with_the_straightforward_one() {
-        let mut next = uniform_numbers(0x5851_f42d_4c95_7f2d);
-        // A non-uniform grid (O(1) look-up impossible) with smooth data.
+    /// A non-uniform grid (O(1) look-up impossible) with smooth data.
+    fn non_uniform_table() -> MagnetTable {
         let theta: Vec<f64> =
             (0..25).map(|i| -3000.0 + 8000.0 * (i as f64 / 24.0).powf(1.3)).collect();
         let delta: Vec<f64> = (0..20).map(|j| 0.5e-3 * 1.12f64.powi(j)).collect();
@@ -1356,36 +1442,51 @@ mod tests {
                 psi.push(1e-4 * m / (1.0 + 1e-7 * m * m).sqrt());
             }
         }
-        let non_uniform = MagnetTable::new(TableInfo::default(), theta, delta, force, psi).unwrap();
-        for base in [default_table(), small_table(OutOfRangePolicy::Error), non_uniform] {
-            let (t, d, a) = (base.theta().to_vec(), base.delta().to_vec(), base.info().pole_width);
-            let ts = test_points(&t, 3000, &mut next);
-            let ds = test_points(&d, 3000, &mut next);
-            let mut pick = |v: &[f64]| v[(next() * v.len() as f64) as usize];
-            let mut points: Vec<(f64, f64)> = Vec::new();
-            points.extend(ts.iter().map(|&x| (x, pick(&ds))));
-            points.extend(ds.iter().map(|&y| (pick(&ts), y)));
-            points.extend(t.iter().flat_map(|&x| d.iter().map(move |&y| (x, y))));
-            // Off the grid, by little and by much, and not numbers.
-            let (t0, t1, d0, d1) = (t[0], t[t.len() - 1], d[0], d[d.len() - 1]);
-            for x in [t0 - 1e-9, t0 - 800.0, t1 + 1e-9, t1 + 800.0, f64::NAN, f64::INFINITY] {
-                points.extend([(x, pick(&ds)), (pick(&ts), 0.5 * (d0 + d1))]);
-            }
-            for y in [d0 - 1e-12, 0.0, -1e-3, d1 + 1e-12, d1 + 1e-3, f64::NAN, -f64::INFINITY] {
-                points.extend([(pick(&ts), y), (t1 + 10.0, y)]);
-            }
-            let mut inputs: Vec<MagnetInput> = Vec::new();
-            for (k, &(x, y)) in points.iter().enumerate() {
-                let eps = match k % 16 {
-                    0 => 0.0,
-                    1 => a,
-                    2 => -a,
-                    3 => a * (1.0 + 1e-15 + next()),
-                    4 if k % 64 == 4 => f64::NAN,
-                    _ => a * (2.0 * next() - 1.0),
-                };
-                inputs.push(input(x, y, eps));
-            }
+        MagnetTable::new(TableInfo::default(), theta, delta, force, psi).unwrap()
+    }
+
+    /// Inputs for comparing evaluations on `table`'s grid: every node, points at and within a
+    /// few ulps and 1e-12 of every node line and random ones (3000 per axis), points off the
+    /// grid by little and by much, infinities and NaN; lateral offsets 0, +-a, beyond a, NaN
+    /// and random ones in [-a, a].
+    fn comparison_inputs(table: &MagnetTable, next: &mut impl FnMut() -> f64) -> Vec<MagnetInput> {
+        let (t, d, a) = (table.theta(), table.delta(), table.info().pole_width);
+        let ts = test_points(t, 3000, next);
+        let ds = test_points(d, 3000, next);
+        let mut pick = |v: &[f64]| v[(next() * v.len() as f64) as usize];
+        let mut points: Vec<(f64, f64)> = Vec::new();
+        points.extend(ts.iter().map(|&x| (x, pick(&ds))));
+        points.extend(ds.iter().map(|&y| (pick(&ts), y)));
+        points.extend(t.iter().flat_map(|&x| d.iter().map(move |&y| (x, y))));
+        // Off the grid, by little and by much, and not numbers.
+        let (t0, t1, d0, d1) = (t[0], t[t.len() - 1], d[0], d[d.len() - 1]);
+        for x in [t0 - 1e-9, t0 - 800.0, t1 + 1e-9, t1 + 800.0, f64::NAN, f64::INFINITY] {
+            points.extend([(x, pick(&ds)), (pick(&ts), 0.5 * (d0 + d1))]);
+        }
+        for y in [d0 - 1e-12, 0.0, -1e-3, d1 + 1e-12, d1 + 1e-3, f64::NAN, -f64::INFINITY] {
+            points.extend([(pick(&ts), y), (t1 + 10.0, y)]);
+        }
+        let mut inputs: Vec<MagnetInput> = Vec::new();
+        for (k, &(x, y)) in points.iter().enumerate() {
+            let eps = match k % 16 {
+                0 => 0.0,
+                1 => a,
+                2 => -a,
+                3 => a * (1.0 + 1e-15 + next()),
+                4 if k % 64 == 4 => f64::NAN,
+                _ => a * (2.0 * next() - 1.0),
+            };
+            inputs.push(input(x, y, eps));
+        }
+        inputs
+    }
+
+    #[test]
+    fn fast_evaluation_agrees_with_the_straightforward_one() {
+        let mut next = uniform_numbers(0x5851_f42d_4c95_7f2d);
+        for base in [default_table(), small_table(OutOfRangePolicy::Error), non_uniform_table()] {
+            let (t, d) = (base.theta().to_vec(), base.delta().to_vec());
+            let inputs = comparison_inputs(&base, &mut next);
             for policy in [OutOfRangePolicy::Error, OutOfRangePolicy::Clamp] {
                 let mut table = base.clone();
                 table.set_out_of_range(policy);
@@ -1434,6 +1535,74 @@ mod tests {
                     inputs.len()
                 );
             }
+        }
+    }
+
+    /// The plant's fields of `evaluate` and `evaluate_for_plant` on batches of 4 inputs are
+    /// the same bits; the same error and the index of the first input outside the range; the
+    /// outputs before it written.
+    #[test]
+    fn plant_evaluation_is_evaluate_bit_for_bit() {
+        let bits = |o: &PlantMagnetOutput| {
+            let v = [
+                o.lift_force,
+                o.guidance_force,
+                o.dflux_dcurrent_linkage,
+                o.dflux_dair_gap,
+                o.dflux_dlateral_offset,
+            ];
+            (v.map(f64::to_bits), o.clamped)
+        };
+        let mut next = uniform_numbers(0x1405_7b7e_f767_814f);
+        for base in [default_table(), small_table(OutOfRangePolicy::Error), non_uniform_table()] {
+            let mut inputs = comparison_inputs(&base, &mut next);
+            // Mix the inputs off the grid (at the end of the list) into the batches.
+            for k in (1..inputs.len()).rev() {
+                inputs.swap(k, (next() * (k + 1) as f64) as usize);
+            }
+            for policy in [OutOfRangePolicy::Error, OutOfRangePolicy::Clamp] {
+                let mut table = base.clone();
+                table.set_out_of_range(policy);
+                let model = table.model();
+                let (mut compared, mut clamped, mut errors) = (0, 0, 0);
+                for batch in inputs.chunks(4) {
+                    let marker = PlantMagnetOutput { lift_force: -1.0, ..Default::default() };
+                    let mut got = vec![marker; batch.len()];
+                    let result = model.evaluate_for_plant(batch, &mut got);
+                    let expected: Vec<_> = batch.iter().map(|&x| model.evaluate(x)).collect();
+                    let first_bad = expected.iter().position(Result::is_err);
+                    let good = first_bad.unwrap_or(batch.len());
+                    for ((x, e), g) in batch.iter().zip(&expected).zip(&got).take(good) {
+                        let e = PlantMagnetOutput::from(e.as_ref().unwrap());
+                        assert_eq!(bits(g), bits(&e), "{x:?}: {g:?} vs {e:?}");
+                        compared += 1;
+                        clamped += usize::from(e.clamped);
+                    }
+                    match (result, first_bad) {
+                        (Ok(()), None) => {}
+                        (Err((i, e)), Some(j)) => {
+                            assert_eq!(i, j, "{batch:?}");
+                            let r = expected[j].as_ref().unwrap_err();
+                            assert_eq!((e.input, e.min, e.max), (r.input, r.min, r.max));
+                            assert_eq!(e.value.to_bits(), r.value.to_bits());
+                            errors += 1;
+                        }
+                        (r, j) => panic!("{batch:?}: {r:?}, evaluate fails at {j:?}"),
+                    }
+                }
+                eprintln!("{policy:?}: {compared} outputs ({clamped} clamped), {errors} errors");
+                assert!(compared > 4000 && errors > 10, "{compared} {errors}");
+                assert_eq!(clamped > 50, policy == OutOfRangePolicy::Clamp, "{clamped}");
+            }
+        }
+        // The trait's default (from `evaluate`) for a model that does not override it.
+        let em = crate::magnet::Electromagnet::default();
+        let batch = [input(1000.0, 2e-3, 1e-3), input(-500.0, 3e-3, -2e-3), input(0.0, -1.0, 0.0)];
+        let mut got = [PlantMagnetOutput::default(); 3];
+        let e = em.evaluate_for_plant(&batch, &mut got).unwrap_err();
+        assert_eq!((e.0, e.1), (2, em.evaluate(batch[2]).unwrap_err()));
+        for (x, g) in batch.iter().zip(&got).take(2) {
+            assert_eq!(*g, PlantMagnetOutput::from(&em.evaluate(*x).unwrap()));
         }
     }
 
