@@ -934,9 +934,10 @@ impl TableMagnet {
     /// [`TableMagnet::evaluate_inside`] for the plant's outputs.
     #[inline(always)]
     fn plant_inside(&self, input: &MagnetInput, output: &mut PlantMagnetOutput) -> bool {
-        let (Some(t), Some(d)) =
-            (self.theta.guess(input.current_linkage), self.delta.guess(input.air_gap))
-        else {
+        let Some(t) = self.theta.guess(input.current_linkage) else {
+            return false;
+        };
+        let Some(d) = self.delta.guess(input.air_gap) else {
             return false;
         };
         let eps = input.lateral_offset;
