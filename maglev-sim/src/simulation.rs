@@ -23,7 +23,7 @@ use crate::drive::{NormalForce, Propulsion};
 use crate::encoder::{ChannelKind, Encoder, LightBarrier, ReactionRail};
 use crate::guideway::{Guideway, Line, Rail};
 use crate::integrator::{dormand_prince, locate_crossing, rk4_step, Rk4Workspace, System};
-use crate::magnet::{MagnetInput, MagnetModel, MagnetOutput};
+use crate::magnet::{MagnetInput, MagnetModel, PlantMagnetOutput};
 use crate::scenario::{Engine, EventKind, Integration, Scenario};
 use crate::stops::{Contact, Stops};
 
@@ -122,7 +122,7 @@ pub struct Plant {
     stage_kinematics: Vec<PointKinematics>,
     head_gaps: Vec<(f64, f64)>,
     magnet_inputs: Vec<MagnetInput>,
-    magnet_outputs: Vec<MagnetOutput>,
+    magnet_outputs: Vec<PlantMagnetOutput>,
     /// Gap rate and lateral-offset rate per head at the state being evaluated \[m/s\].
     head_rates: Vec<(f64, f64)>,
     gaps_state: [f64; 12],
@@ -169,7 +169,7 @@ struct Loads<'a> {
     /// Total propulsion force \[N\].
     propulsion: f64,
     magnet_inputs: &'a mut [MagnetInput],
-    magnet_outputs: &'a mut [MagnetOutput],
+    magnet_outputs: &'a mut [PlantMagnetOutput],
     head_rates: &'a mut [(f64, f64)],
     clamped_evaluations: &'a mut u64,
     /// theta' per head \[A/s\] (out).
@@ -206,7 +206,8 @@ impl Loads<'_> {
             };
             self.head_rates[i] = (-k.velocity.z, k.velocity.dot(&location.location.foot.normal));
         }
-        if let Err((i, e)) = self.magnet.evaluate_all(self.magnet_inputs, self.magnet_outputs) {
+        if let Err((i, e)) = self.magnet.evaluate_for_plant(self.magnet_inputs, self.magnet_outputs)
+        {
             return Err(SimError {
                 time: t,
                 cause: format!(
@@ -733,7 +734,7 @@ impl Simulation {
             selection,
             head_gaps: Vec::with_capacity(n),
             magnet_inputs: vec![MagnetInput::default(); n],
-            magnet_outputs: vec![MagnetOutput::default(); n],
+            magnet_outputs: vec![PlantMagnetOutput::default(); n],
             head_rates: vec![(0.0, 0.0); n],
             sampled_kinematics: vec![PointKinematics::default(); g.points.len()],
             gaps_state: [0.0; 12],
