@@ -185,8 +185,13 @@ impl Loads<'_> {
         mut obs: Option<&mut Observation>,
     ) -> Result<(), SimError> {
         let t = self.t;
+        let n = self.heads.len();
+        // Every per-head slice cut to n once, so that the loops index without bounds checks.
+        let (inputs, rates) = (&mut self.magnet_inputs[..n], &mut self.head_rates[..n]);
+        let thetas = &self.x[THETA..THETA + n];
         // Gaps, offsets and their rates at every head, then all magnets in one call.
-        for (i, (head, input)) in self.heads.iter().zip(self.magnet_inputs.iter_mut()).enumerate() {
+        for i in 0..n {
+            let head = &self.heads[i];
             let k = &kinematics[head.slot];
             let location = self.guideway.locate(head.rail, &k.position);
             let gap = location.air_gap;
@@ -199,15 +204,14 @@ impl Loads<'_> {
                     ),
                 });
             }
-            *input = MagnetInput {
-                current_linkage: self.x[THETA + i],
+            inputs[i] = MagnetInput {
+                current_linkage: thetas[i],
                 air_gap: gap,
                 lateral_offset: location.lateral_offset(),
             };
-            self.head_rates[i] = (-k.velocity.z, k.velocity.dot(&location.location.foot.normal));
+            rates[i] = (-k.velocity.z, k.velocity.dot(&location.location.foot.normal));
         }
-        if let Err((i, e)) = self.magnet.evaluate_for_plant(self.magnet_inputs, self.magnet_outputs)
-        {
+        if let Err((i, e)) = self.magnet.evaluate_for_plant(inputs, self.magnet_outputs) {
             return Err(SimError {
                 time: t,
                 cause: format!(
@@ -217,11 +221,12 @@ impl Loads<'_> {
             });
         }
         let (turns, resistance) = (self.magnet.turns(), self.magnet.resistance());
-        for (i, (head, theta_rate)) in
-            self.heads.iter().zip(self.theta_rates.iter_mut()).enumerate()
-        {
-            let (input, m) = (&self.magnet_inputs[i], &self.magnet_outputs[i]);
-            let (gap_rate, eps_rate) = self.head_rates[i];
+        let outputs = &self.magnet_outputs[..n];
+        let (voltages, contacts) = (&self.voltages[..n], &self.contacts[..n]);
+        let theta_rates = &mut self.theta_rates[..n];
+        for i in 0..n {
+            let (head, input, m) = (&self.heads[i], &inputs[i], &outputs[i]);
+            let (gap_rate, eps_rate) = rates[i];
             if m.clamped {
                 *self.clamped_evaluations += 1;
             }
@@ -236,12 +241,12 @@ impl Loads<'_> {
                 });
             }
             // Voltage equation (paper eq. 3) solved for theta'.
-            *theta_rate = (self.voltages[i]
+            theta_rates[i] = (voltages[i]
                 - resistance * input.current_linkage / turns
                 - m.dflux_dair_gap * gap_rate
                 - m.dflux_dlateral_offset * eps_rate)
                 / m.dflux_dcurrent_linkage;
-            let stop = self.stops.force(self.contacts[i], input.air_gap, gap_rate);
+            let stop = self.stops.force(contacts[i], input.air_gap, gap_rate);
             forces[head.point] = Vector3::new(0.0, m.guidance_force, m.lift_force + stop);
             if let Some(o) = obs.as_deref_mut() {
                 o.air_gap[i] = input.air_gap;
