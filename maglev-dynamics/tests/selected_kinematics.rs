@@ -7,63 +7,14 @@
 //! hand-written override runs the same per-point loop body, and the tape engine uses the
 //! trait's default (which copies the full results).
 
+#[path = "common/engines.rs"]
+mod shared;
+
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::path::Path;
 
-use maglev_dynamics::generated::{Conveyor, TestVehicle};
-use maglev_dynamics::reference::ReferenceDynamics;
-use maglev_dynamics::tape::TapeDynamics;
-use maglev_dynamics::{Geometry, PointKinematics, State, Vector6, VehicleDynamics};
+use shared::{engines, random_state, Rng};
 
-fn geometry(file: &str) -> Geometry {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry").join(file);
-    Geometry::read(&path).unwrap_or_else(|e| panic!("{e}"))
-}
-
-/// Every engine for both shipped geometries.
-fn engines() -> Vec<(&'static str, Box<dyn VehicleDynamics>)> {
-    let conveyor = geometry("conveyor.json");
-    let test_vehicle = geometry("test-vehicle.json");
-    assert!(Conveyor::was_generated_from(&conveyor));
-    assert!(TestVehicle::was_generated_from(&test_vehicle));
-    vec![
-        ("generated conveyor", Box::new(Conveyor::new())),
-        ("generated test vehicle", Box::new(TestVehicle::new())),
-        ("tape conveyor", Box::new(TapeDynamics::new(&conveyor).unwrap())),
-        ("tape test vehicle", Box::new(TapeDynamics::new(&test_vehicle).unwrap())),
-        ("hand-written conveyor", Box::new(ReferenceDynamics::new(&conveyor))),
-        ("hand-written test vehicle", Box::new(ReferenceDynamics::new(&test_vehicle))),
-    ]
-}
-
-/// splitmix64: deterministic test inputs.
-struct Rng(u64);
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e3779b97f4a7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [-1, 1).
-    fn signed(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next_u64() % n as u64) as usize
-    }
-}
-
-/// A state with small angles (the trig kernel's short path) or large ones (its general
-/// path), alternating.
-fn random_state(rng: &mut Rng, small_angles: bool) -> State {
-    let angle = if small_angles { 0.12 } else { 4.0 };
-    State {
-        coordinates: Vector6::from_fn(|i, _| rng.signed() * if i < 3 { 5.0 } else { angle }),
-        rates: Vector6::from_fn(|_, _| rng.signed() * 3.0),
-    }
-}
+use maglev_dynamics::{PointKinematics, State};
 
 fn bits(k: &PointKinematics) -> [u64; 6] {
     let mut b = [0u64; 6];
@@ -77,7 +28,7 @@ fn bits(k: &PointKinematics) -> [u64; 6] {
 #[test]
 fn selected_points_have_the_bits_of_all_points() {
     let mut rng = Rng(2024);
-    for (name, engine) in engines() {
+    for (name, engine, _) in engines() {
         let n = engine.points().len();
         let mut all = vec![PointKinematics::default(); n];
         for case in 0..400 {
@@ -111,7 +62,7 @@ fn selected_points_have_the_bits_of_all_points() {
 #[test]
 fn every_point_alone_and_all_points_in_reverse() {
     let mut rng = Rng(7);
-    for (name, engine) in engines() {
+    for (name, engine, _) in engines() {
         let n = engine.points().len();
         let state = random_state(&mut rng, false);
         let mut all = vec![PointKinematics::default(); n];
@@ -145,7 +96,7 @@ fn panic_message(f: impl FnOnce()) -> Option<String> {
 #[test]
 fn bad_point_indices_and_lengths_panic() {
     let state = State::default();
-    for (name, engine) in engines() {
+    for (name, engine, _) in engines() {
         let n = engine.points().len();
         for bad in [vec![n], vec![0, n + 3], vec![usize::MAX], vec![n - 1, n]] {
             let mut out = vec![PointKinematics::default(); bad.len()];

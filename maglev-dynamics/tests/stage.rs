@@ -11,74 +11,19 @@
 //! `sin_cos_all` call for both (whose result for an angle does not depend on the other
 //! angles); the tape and hand-written engines use the trait's default, which makes the calls.
 
-use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::path::Path;
+#[path = "common/engines.rs"]
+mod shared;
 
-use maglev_dynamics::generated::{Conveyor, TestVehicle};
-use maglev_dynamics::reference::ReferenceDynamics;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use shared::{engines, geometry, random_state, Rng};
+
+use maglev_dynamics::generated::Conveyor;
 use maglev_dynamics::tape::TapeDynamics;
 use maglev_dynamics::{
     Equations, Geometry, InertialParameters, Load, Matrix3, PointKinematics, PointSelection, State,
-    Vector3, Vector6, VehicleDynamics,
+    Vector3, VehicleDynamics,
 };
-
-fn geometry(file: &str) -> Geometry {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry").join(file);
-    Geometry::read(&path).unwrap_or_else(|e| panic!("{e}"))
-}
-
-/// Every engine for both shipped geometries, with the geometry.
-fn engines() -> Vec<(&'static str, Box<dyn VehicleDynamics>, Geometry)> {
-    let conveyor = geometry("conveyor.json");
-    let test_vehicle = geometry("test-vehicle.json");
-    assert!(Conveyor::was_generated_from(&conveyor));
-    assert!(TestVehicle::was_generated_from(&test_vehicle));
-    vec![
-        ("generated conveyor", Box::new(Conveyor::new()), conveyor.clone()),
-        ("generated test vehicle", Box::new(TestVehicle::new()), test_vehicle.clone()),
-        ("tape conveyor", Box::new(TapeDynamics::new(&conveyor).unwrap()), conveyor.clone()),
-        (
-            "tape test vehicle",
-            Box::new(TapeDynamics::new(&test_vehicle).unwrap()),
-            test_vehicle.clone(),
-        ),
-        ("hand-written conveyor", Box::new(ReferenceDynamics::new(&conveyor)), conveyor),
-        (
-            "hand-written test vehicle",
-            Box::new(ReferenceDynamics::new(&test_vehicle)),
-            test_vehicle,
-        ),
-    ]
-}
-
-/// splitmix64: deterministic test inputs.
-struct Rng(u64);
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e3779b97f4a7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [-1, 1).
-    fn signed(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next_u64() % n as u64) as usize
-    }
-}
-
-/// A state with small angles (the trig kernel's short path) or large ones (its general
-/// path).
-fn random_state(rng: &mut Rng, small_angles: bool) -> State {
-    let angle = if small_angles { 0.12 } else { 4.0 };
-    State {
-        coordinates: Vector6::from_fn(|i, _| rng.signed() * if i < 3 { 5.0 } else { angle }),
-        rates: Vector6::from_fn(|_, _| rng.signed() * 3.0),
-    }
-}
 
 /// The geometry's inertial parameters with a random load.
 fn random_parameters(rng: &mut Rng, geometry: &Geometry) -> InertialParameters {

@@ -973,7 +973,7 @@ impl MagnetModel for TableMagnet {
         Ok(())
     }
 
-    /// The plant's outputs from coefficients laid out for them ([`PlantCell`]): bit for bit
+    /// The plant's outputs from coefficients laid out for them (`bicubic::PlantCell`): bit for bit
     /// the fields of [`MagnetModel::evaluate_all`], at about half its arithmetic.
     fn evaluate_for_plant(
         &self,
