@@ -1,5 +1,12 @@
 //! Output of a run: the CSV of conventions.md, a summary JSON and the figures.
 //!
+//! A CSV row at time t_k (every 1 / `output_rate`, on a controller sample) is taken right
+//! after the controllers sampled at t_k: the state and forces are those at t_k, the
+//! `voltage.NAME` columns the voltage held from t_k to the next sample (a zero-order hold is
+//! right-continuous; it was computed one sample earlier, paper Fig. 7's delay), the encoder
+//! columns the counts of the sample at t_k. The last row, at the end time, follows no sample
+//! and shows the voltage still held.
+//!
 //! Numbers are written with Rust's shortest round-trip formatting, so the same scenario and
 //! seed give byte-identical files.
 
