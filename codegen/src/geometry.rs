@@ -44,6 +44,9 @@ impl PointKind {
     }
 }
 
+/// Largest number of points a geometry may have (the CAS indexes points with 16 bits).
+pub const MAX_POINTS: usize = u16::MAX as usize;
+
 /// A named point of the vehicle, fixed in the body frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Point {
@@ -104,7 +107,16 @@ impl Geometry {
         check_inertia(&inertia_node, &inertia)?;
 
         let mut points: Vec<Point> = Vec::new();
-        for node in top.get("points")?.elements()? {
+        let points_node = top.get("points")?;
+        let point_nodes = points_node.elements()?;
+        // The CAS names a point by a 16-bit index (symbols, outputs, point classes).
+        if point_nodes.len() > MAX_POINTS {
+            return Err(points_node.error(format!(
+                "{} points; at most {MAX_POINTS} are supported",
+                point_nodes.len()
+            )));
+        }
+        for node in point_nodes {
             node.only(&["name", "kind", "position"])?;
             let name_node = node.get("name")?;
             let name = name_node.str()?.to_string();

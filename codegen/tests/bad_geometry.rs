@@ -316,3 +316,16 @@ fn inertia_violates_triangle_inequality() {
     // The limiting case, a flat plate (I_a + I_b = I_c), is possible and accepted.
     with_inertia(json!([[1.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 3.0]])).unwrap();
 }
+
+#[test]
+fn too_many_points() {
+    let n = codegen::geometry::MAX_POINTS + 1;
+    let v = edited(|v| {
+        v["points"] = Value::Array(
+            (0..n)
+                .map(|i| json!({ "name": format!("p{i}"), "kind": "light_barrier", "position": [0.0, 0.0, 0.0] }))
+                .collect(),
+        )
+    });
+    expect_error(parse_value(&v), "points", &[&format!("{n} points; at most")]);
+}

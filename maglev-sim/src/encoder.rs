@@ -909,7 +909,9 @@ impl Tracker {
             return Some(0.0);
         }
         let a = v.x * p.y - v.y * p.x;
-        let tolerance = 1e-12 * (v.x.abs() + v.y.abs()) * (p.x.abs() + p.y.abs());
+        // The absolute floor keeps subnormal products (whose rounding the relative bound does
+        // not cover) on the full reading's side.
+        let tolerance = 1e-12 * (v.x.abs() + v.y.abs()) * (p.x.abs() + p.y.abs()) + 1e-290;
         if a.abs() > tolerance {
             Some(a)
         } else {
@@ -1729,6 +1731,43 @@ mod tests {
             prev = p;
         }
         (enc.full_readings, (samples * body.len()) as u64)
+    }
+
+    /// A subnormal velocity in the bend: v . t of a full reading rounds to zero (the channel
+    /// keeps its last direction), so the cheap path must not take a direction from it either.
+    #[test]
+    fn subnormal_velocities_in_the_bend_keep_the_last_direction() {
+        let g = Guideway::new(GuidewayParams::default()).unwrap();
+        let rail = ReactionRail::new(&g, ReactionRailParams::default()).unwrap();
+        let line = g.rail(Rail::Outer);
+        let r = line.radius;
+        let at = |phi: f64| v(r * phi.sin(), r * phi.cos(), 0.0);
+        let tangent = |phi: f64| v(phi.cos(), -phi.sin(), 0.0);
+        // The middle of the zone at 70 degrees into the bend.
+        let layout = *rail.layout(Rail::Outer);
+        let zone = layout.zone(line.entry_length + r * 70f64.to_radians());
+        let lower_edge = layout.edge(zone - 1).unwrap();
+        let middle = 0.5 * (lower_edge + layout.edge(zone).unwrap());
+        let phi = (middle - line.entry_length) / r;
+        let barriers = vec![LightBarrier { name: "b".into(), rail: Rail::Outer }];
+        let start = at(phi);
+        let mut encoder =
+            Encoder::new(rail, barriers, vec![ChannelKind::Single(0)], &[start]).unwrap();
+        let mut full = FullReader::new(&encoder, &[start]);
+        let samples = [
+            // Backwards, slowly, within the zone.
+            (at(phi - 1e-6 / r), -0.01 * tangent(phi)),
+            // The same place with a subnormal velocity along +x.
+            (at(phi - 1e-6 / r), v(5e-324, 0.0, 0.0)),
+            // Across the lower edge at rest: the count follows the last direction.
+            (at((lower_edge - 0.002 - line.entry_length) / r), v(0.0, 0.0, 0.0)),
+        ];
+        for (k, (p, velocity)) in samples.iter().enumerate() {
+            let time = 0.1 * (k + 1) as f64;
+            encoder.update(time, &[*p], &[*velocity]);
+            full.update(time, &[*p], &[*velocity]);
+            assert_eq!(encoder.counters, full.counters, "sample {k}");
+        }
     }
 
     #[test]

@@ -110,7 +110,9 @@ pub struct Plant {
     pub contacts: Vec<Contact>,
     /// Propulsion now.
     pub propulsion: Propulsion,
-    /// Magnet evaluations outside the model's range that were clamped.
+    /// Magnet evaluations outside the model's range that were clamped: one per head and plant
+    /// evaluation (RK4 stage or observation; a recorded row's evaluation is also its step's
+    /// first stage and counts once).
     pub clamped_evaluations: u64,
     forces: Vec<Vector3<f64>>,
     /// Kinematics of every point (for observations).
@@ -184,7 +186,6 @@ impl Loads<'_> {
         forces: &mut [Vector3<f64>],
         mut obs: Option<&mut Observation>,
     ) -> Result<(), SimError> {
-        let t = self.t;
         let n = self.heads.len();
         // Every per-head slice cut to n once, so that the loops index without bounds checks.
         let (inputs, rates) = (&mut self.magnet_inputs[..n], &mut self.head_rates[..n]);
@@ -196,13 +197,7 @@ impl Loads<'_> {
             let location = self.guideway.locate(head.rail, &k.position);
             let gap = location.air_gap;
             if !(gap > 0.0) {
-                return Err(SimError {
-                    time: t,
-                    cause: format!(
-                        "support magnet `{}` touches the rail (air gap {gap:e} m)",
-                        head.name
-                    ),
-                });
+                return Err(self.first_failure(kinematics));
             }
             inputs[i] = MagnetInput {
                 current_linkage: thetas[i],
@@ -211,14 +206,8 @@ impl Loads<'_> {
             };
             rates[i] = (-k.velocity.z, k.velocity.dot(&location.location.foot.normal));
         }
-        if let Err((i, e)) = self.magnet.evaluate_for_plant(inputs, self.magnet_outputs) {
-            return Err(SimError {
-                time: t,
-                cause: format!(
-                    "support magnet `{}` left its model's valid range: {e}",
-                    self.heads[i].name
-                ),
-            });
+        if self.magnet.evaluate_for_plant(inputs, self.magnet_outputs).is_err() {
+            return Err(self.first_failure(kinematics));
         }
         let (turns, resistance) = (self.magnet.turns(), self.magnet.resistance());
         let outputs = &self.magnet_outputs[..n];
@@ -231,14 +220,7 @@ impl Loads<'_> {
                 *self.clamped_evaluations += 1;
             }
             if !(m.dflux_dcurrent_linkage > 0.0) {
-                return Err(SimError {
-                    time: t,
-                    cause: format!(
-                        "support magnet `{}`: dpsi/dtheta = {} is not positive (singular voltage \
-                         equation)",
-                        head.name, m.dflux_dcurrent_linkage
-                    ),
-                });
+                return Err(self.first_failure(kinematics));
             }
             // Voltage equation (paper eq. 3) solved for theta'.
             theta_rates[i] = (voltages[i]
@@ -263,6 +245,55 @@ impl Loads<'_> {
             forces[motor.point] = Vector3::new(share, 0.0, self.normal_force.force(gap));
         }
         Ok(())
+    }
+
+    /// The error of an evaluation that failed, as a head-by-head evaluation finds it: for
+    /// each head in order its air gap, its magnet, its dpsi/dtheta. (The fast path checks all
+    /// gaps, then evaluates all magnets, then checks all dpsi/dtheta; when several heads fail
+    /// at once this names the same head and cause as the order of the equations would.)
+    #[cold]
+    fn first_failure(&self, kinematics: &[PointKinematics]) -> SimError {
+        let t = self.t;
+        for (i, head) in self.heads.iter().enumerate() {
+            let k = &kinematics[head.slot];
+            let location = self.guideway.locate(head.rail, &k.position);
+            let gap = location.air_gap;
+            if !(gap > 0.0) {
+                return SimError {
+                    time: t,
+                    cause: format!(
+                        "support magnet `{}` touches the rail (air gap {gap:e} m)",
+                        head.name
+                    ),
+                };
+            }
+            let input = MagnetInput {
+                current_linkage: self.x[THETA + i],
+                air_gap: gap,
+                lateral_offset: location.lateral_offset(),
+            };
+            let mut output = [PlantMagnetOutput::default()];
+            if let Err((_, e)) = self.magnet.evaluate_for_plant(&[input], &mut output) {
+                return SimError {
+                    time: t,
+                    cause: format!(
+                        "support magnet `{}` left its model's valid range: {e}",
+                        head.name
+                    ),
+                };
+            }
+            if !(output[0].dflux_dcurrent_linkage > 0.0) {
+                return SimError {
+                    time: t,
+                    cause: format!(
+                        "support magnet `{}`: dpsi/dtheta = {} is not positive (singular voltage \
+                         equation)",
+                        head.name, output[0].dflux_dcurrent_linkage
+                    ),
+                };
+            }
+        }
+        SimError { time: t, cause: "a support magnet failed without a reason".into() }
     }
 }
 
@@ -352,7 +383,9 @@ impl Plant {
             // Light barriers and other sensors are not needed between samples; kinematics,
             // forces and M, k, g in one call (one sin/cos of the angles).
             let mut failure = None;
+            let mut called = false;
             let mut apply = |kinematics: &[PointKinematics], forces: &mut [Vector3<f64>]| {
+                called = true;
                 loads.apply(kinematics, forces, None).map_err(|e| failure = Some(e)).is_ok()
             };
             let complete = self.engine.stage(
@@ -365,10 +398,14 @@ impl Plant {
                 self.gravity,
                 &mut self.equations,
             );
-            if !complete {
+            if !complete || !called {
                 return Err(failure.unwrap_or_else(|| SimError {
                     time: t,
-                    cause: "the dynamics engine stopped the stage without a reason".into(),
+                    cause: if called {
+                        "the dynamics engine stopped the stage without a reason".into()
+                    } else {
+                        "the dynamics engine's `stage` did not ask for the forces".into()
+                    },
                 }));
             }
         }
@@ -1013,7 +1050,8 @@ pub struct RunOutput {
     pub peaks: Vec<HeadPeaks>,
     /// The controller design.
     pub design: ControllerDesign,
-    /// Clamped magnet evaluations (out-of-range policy "clamp").
+    /// Clamped magnet evaluations (out-of-range policy "clamp"), one per head and plant
+    /// evaluation ([`Plant::clamped_evaluations`]).
     pub clamped_evaluations: u64,
     /// Located state events.
     pub state_events: usize,

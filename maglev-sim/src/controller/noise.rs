@@ -3,7 +3,7 @@
 //!
 //! Written here (rather than taken from a crate) so that a seed fixes the whole noise sequence
 //! independently of any dependency's version: the same seed gives byte-identical runs of the
-//! same build. The transcendental functions (`ln`, `sqrt`, `sin`, `cos`) come from the platform's
+//! same build. The functions `ln` and `sqrt` come from the platform's
 //! math library, so bit-identity across different platforms is not promised.
 //!
 //! The polar method rather than the Box-Muller transform: it needs no sine and cosine (one
