@@ -237,6 +237,46 @@ mod tests {
         (x[0] - 2f64.cos()).abs().max((x[1] + 2f64.sin()).abs())
     }
 
+    /// Counts its evaluations.
+    struct Counted(usize);
+    impl System for Counted {
+        type Error = ();
+        fn derivative(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), ()> {
+            self.0 += 1;
+            dx[0] = x[1] + t;
+            dx[1] = -x[0] * x[0];
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_provided_first_stage_saves_one_evaluation_of_one_step_and_changes_nothing() {
+        let (t, h) = (0.3, 0.05);
+        let mut plain = [1.0, -0.5];
+        let mut w = Rk4Workspace::new(2);
+        let mut counted = Counted(0);
+        rk4_step(&mut counted, t, &mut plain, h, &mut w).unwrap();
+        assert_eq!(counted.0, 4);
+
+        let mut reused = [1.0, -0.5];
+        let mut first = [0.0; 2];
+        Counted(0).derivative(t, &reused, &mut first).unwrap();
+        let mut counted = Counted(0);
+        w.provide_first_stage(&first);
+        rk4_step(&mut counted, t, &mut reused, h, &mut w).unwrap();
+        assert_eq!(counted.0, 3);
+        assert_eq!(plain.map(f64::to_bits), reused.map(f64::to_bits));
+        // Used once: the next step evaluates its own first stage.
+        rk4_step(&mut counted, t + h, &mut reused, h, &mut w).unwrap();
+        assert_eq!(counted.0, 7);
+        // Forgotten: a wrong first stage supplied and withdrawn does no harm.
+        let mut again = [1.0, -0.5];
+        w.provide_first_stage(&[1e9, 1e9]);
+        w.forget_first_stage();
+        rk4_step(&mut Counted(0), t, &mut again, h, &mut w).unwrap();
+        assert_eq!(again.map(f64::to_bits), plain.map(f64::to_bits));
+    }
+
     #[test]
     fn rk4_converges_at_fourth_order() {
         let (e1, e2) = (rk4_error(0.02), rk4_error(0.01));

@@ -135,6 +135,34 @@ fn same_seed_gives_identical_output_and_another_seed_does_not() {
     assert!(a != maglev_sim::output::csv(&b.record));
 }
 
+/// Recording does not touch the integration: a row's plant evaluation serves as the next
+/// step's first RK4 stage, so the rows of a coarser output rate must have the same bits as the
+/// matching rows of the full ride (whose rows are taken ten times as often).
+#[test]
+fn recorded_rows_do_not_change_the_ride() {
+    let mut coarse = scenario();
+    coarse.output_rate = 100.0;
+    let coarse = run(&coarse, &mut |_| {}).unwrap();
+    assert!(coarse.error.is_none(), "{:?}", coarse.error);
+    let fine = &ride().record;
+    assert_eq!(coarse.record.columns, fine.columns);
+    let mut compared = 0;
+    for row in &coarse.record.rows {
+        let twin = fine.rows.iter().find(|r| r[0] == row[0]).expect("the fine ride has the row");
+        for (k, (a, b)) in row.iter().zip(twin).enumerate() {
+            assert_eq!(
+                a.to_bits(),
+                b.to_bits(),
+                "t = {} s, column {}: {a} against {b}",
+                row[0],
+                fine.columns[k]
+            );
+        }
+        compared += 1;
+    }
+    assert!(compared >= 500, "{compared} rows compared");
+}
+
 #[test]
 fn csv_has_the_columns_of_the_conventions() {
     let r = &ride().record;
