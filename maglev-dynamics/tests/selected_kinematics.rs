@@ -10,9 +10,7 @@
 #[path = "common/engines.rs"]
 mod shared;
 
-use std::panic::{catch_unwind, AssertUnwindSafe};
-
-use shared::{engines, random_state, Rng};
+use shared::{engines, panic_message, random_state, Rng};
 
 use maglev_dynamics::{PointKinematics, State};
 
@@ -79,18 +77,6 @@ fn every_point_alone_and_all_points_in_reverse() {
             assert_eq!(bits(&out[j]), bits(&all[p]), "{name}: reversed, point {p}");
         }
     }
-}
-
-/// The panic message of `f`, or `None` if it returns.
-fn panic_message(f: impl FnOnce()) -> Option<String> {
-    let payload = catch_unwind(AssertUnwindSafe(f)).err()?;
-    Some(
-        payload
-            .downcast_ref::<String>()
-            .cloned()
-            .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
-            .unwrap_or_default(),
-    )
 }
 
 #[test]

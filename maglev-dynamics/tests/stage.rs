@@ -14,9 +14,7 @@
 #[path = "common/engines.rs"]
 mod shared;
 
-use std::panic::{catch_unwind, AssertUnwindSafe};
-
-use shared::{engines, geometry, random_state, Rng};
+use shared::{engines, geometry, panic_message, random_state, Rng};
 
 use maglev_dynamics::generated::Conveyor;
 use maglev_dynamics::tape::TapeDynamics;
@@ -286,18 +284,6 @@ fn an_aborted_stage_leaves_the_equations_untouched() {
             assert_eq!(stage_forces, want_forces, "{name}, case {case}");
         }
     }
-}
-
-/// The panic message of `f`, or `None` if it returns.
-fn panic_message(f: impl FnOnce()) -> Option<String> {
-    let payload = catch_unwind(AssertUnwindSafe(f)).err()?;
-    Some(
-        payload
-            .downcast_ref::<String>()
-            .cloned()
-            .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
-            .unwrap_or_default(),
-    )
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! Engines and random inputs shared by the tests that compare an engine's calls with each
 //! other (`selected_kinematics.rs`, `stage.rs`).
 
+use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
 use maglev_dynamics::generated::{Conveyor, TestVehicle};
@@ -65,4 +66,16 @@ pub fn random_state(rng: &mut Rng, small_angles: bool) -> State {
         coordinates: Vector6::from_fn(|i, _| rng.signed() * if i < 3 { 5.0 } else { angle }),
         rates: Vector6::from_fn(|_, _| rng.signed() * 3.0),
     }
+}
+
+/// The panic message of `f`, or `None` if it returns.
+pub fn panic_message(f: impl FnOnce()) -> Option<String> {
+    let payload = catch_unwind(AssertUnwindSafe(f)).err()?;
+    Some(
+        payload
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_default(),
+    )
 }
