@@ -149,9 +149,24 @@ pub fn evaluate_each<M: MagnetModel + ?Sized>(
     inputs: &[MagnetInput],
     outputs: &mut [MagnetOutput],
 ) -> Result<(), (usize, OutOfRange)> {
+    for_each_input(inputs, outputs, |input, output| {
+        *output = model.evaluate(*input)?;
+        Ok(())
+    })
+}
+
+/// The contract of the batch evaluations: `evaluate(inputs[i], &mut outputs[i])` in order,
+/// stopping at the first failure with its index (the outputs before it are written); panics if
+/// the lengths differ.
+#[inline(always)]
+pub fn for_each_input<O>(
+    inputs: &[MagnetInput],
+    outputs: &mut [O],
+    mut evaluate: impl FnMut(&MagnetInput, &mut O) -> Result<(), OutOfRange>,
+) -> Result<(), (usize, OutOfRange)> {
     assert_eq!(inputs.len(), outputs.len(), "one output per magnet input");
     for (i, (input, output)) in inputs.iter().zip(outputs.iter_mut()).enumerate() {
-        *output = model.evaluate(*input).map_err(|e| (i, e))?;
+        evaluate(input, output).map_err(|e| (i, e))?;
     }
     Ok(())
 }
@@ -201,11 +216,10 @@ pub trait MagnetModel: Send + Sync {
         inputs: &[MagnetInput],
         outputs: &mut [PlantMagnetOutput],
     ) -> Result<(), (usize, OutOfRange)> {
-        assert_eq!(inputs.len(), outputs.len(), "one output per magnet input");
-        for (i, (input, output)) in inputs.iter().zip(outputs.iter_mut()).enumerate() {
-            *output = PlantMagnetOutput::from(&self.evaluate(*input).map_err(|e| (i, e))?);
-        }
-        Ok(())
+        for_each_input(inputs, outputs, |input, output| {
+            *output = PlantMagnetOutput::from(&self.evaluate(*input)?);
+            Ok(())
+        })
     }
 
     /// Number of turns N of the coil.

@@ -964,13 +964,12 @@ impl MagnetModel for TableMagnet {
         inputs: &[MagnetInput],
         outputs: &mut [MagnetOutput],
     ) -> Result<(), (usize, OutOfRange)> {
-        assert_eq!(inputs.len(), outputs.len(), "one output per magnet input");
-        for (i, (input, output)) in inputs.iter().zip(outputs.iter_mut()).enumerate() {
+        super::for_each_input(inputs, outputs, |input, output| {
             if !self.evaluate_inside(input, output) {
-                *output = self.evaluate_general(input).map_err(|e| (i, e))?;
+                *output = self.evaluate_general(input)?;
             }
-        }
-        Ok(())
+            Ok(())
+        })
     }
 
     /// The plant's outputs from coefficients laid out for them (`bicubic::PlantCell`): bit for bit
@@ -980,13 +979,12 @@ impl MagnetModel for TableMagnet {
         inputs: &[MagnetInput],
         outputs: &mut [PlantMagnetOutput],
     ) -> Result<(), (usize, OutOfRange)> {
-        assert_eq!(inputs.len(), outputs.len(), "one output per magnet input");
-        for (i, (input, output)) in inputs.iter().zip(outputs.iter_mut()).enumerate() {
+        super::for_each_input(inputs, outputs, |input, output| {
             if !self.plant_inside(input, output) {
-                *output = self.plant_general(input).map_err(|e| (i, e))?;
+                *output = self.plant_general(input)?;
             }
-        }
-        Ok(())
+            Ok(())
+        })
     }
 
     fn turns(&self) -> f64 {
