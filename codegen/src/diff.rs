@@ -45,6 +45,28 @@ fn product_rule<'e>(
     }
 }
 
+/// A derivative operator that keeps the derivative of each named quantity (`Symbol::Aux`)
+/// once computed: [`Partial`] and [`TimeDerivative`].
+trait CachedDerivative {
+    fn context(&self) -> &Context;
+    fn aux_cache(&mut self) -> &mut Vec<Option<Expr>>;
+    fn of(&mut self, e: &Expr) -> Expr;
+}
+
+/// Makes sure the derivatives of the named quantities in `e` are cached (each is derived
+/// from its definition, which may name further quantities, before `e` itself).
+fn cache_aux_derivatives(d: &mut impl CachedDerivative, e: &Expr) {
+    for s in e.symbols() {
+        if let Symbol::Aux(n) = s {
+            if d.aux_cache()[n as usize].is_none() {
+                let definition = d.context().definition(n).clone();
+                let derivative = d.of(&definition);
+                d.aux_cache()[n as usize] = Some(derivative);
+            }
+        }
+    }
+}
+
 /// Partial derivatives with respect to a fixed symbol, with a cache for named quantities.
 pub struct Partial<'a> {
     context: &'a Context,
@@ -61,21 +83,9 @@ impl<'a> Partial<'a> {
         Partial { context, with_respect_to, aux_cache: vec![None; context.definitions().len()] }
     }
 
-    /// Makes sure the derivatives of the named quantities in `e` are cached.
-    fn prepare(&mut self, e: &Expr) {
-        for s in e.symbols() {
-            if let Symbol::Aux(n) = s {
-                if self.aux_cache[n as usize].is_none() {
-                    let d = self.of(&self.context.definition(n).clone());
-                    self.aux_cache[n as usize] = Some(d);
-                }
-            }
-        }
-    }
-
     /// d e / d(with_respect_to).
     pub fn of(&mut self, e: &Expr) -> Expr {
-        self.prepare(e);
+        cache_aux_derivatives(self, e);
         let w = self.with_respect_to;
         let cache = &self.aux_cache;
         let mut derivative = |s: Symbol| match s {
@@ -97,6 +107,18 @@ impl<'a> Partial<'a> {
             product_rule(m, c, &mut out, &mut derivative);
         }
         Expr::from_terms(out)
+    }
+}
+
+impl CachedDerivative for Partial<'_> {
+    fn context(&self) -> &Context {
+        self.context
+    }
+    fn aux_cache(&mut self) -> &mut Vec<Option<Expr>> {
+        &mut self.aux_cache
+    }
+    fn of(&mut self, e: &Expr) -> Expr {
+        Partial::of(self, e)
     }
 }
 
@@ -122,20 +144,9 @@ impl<'a> TimeDerivative<'a> {
         TimeDerivative { context, aux_cache: vec![None; context.definitions().len()] }
     }
 
-    fn prepare(&mut self, e: &Expr) {
-        for s in e.symbols() {
-            if let Symbol::Aux(n) = s {
-                if self.aux_cache[n as usize].is_none() {
-                    let d = self.of(&self.context.definition(n).clone());
-                    self.aux_cache[n as usize] = Some(d);
-                }
-            }
-        }
-    }
-
     /// d e / dt.
     pub fn of(&mut self, e: &Expr) -> Expr {
-        self.prepare(e);
+        cache_aux_derivatives(self, e);
         let cache = &self.aux_cache;
         let product = |a: Symbol, b: Symbol| {
             let (a, b) = if a <= b { (a, b) } else { (b, a) };
@@ -157,6 +168,18 @@ impl<'a> TimeDerivative<'a> {
             product_rule(m, c, &mut out, &mut derivative);
         }
         Expr::from_terms(out)
+    }
+}
+
+impl CachedDerivative for TimeDerivative<'_> {
+    fn context(&self) -> &Context {
+        self.context
+    }
+    fn aux_cache(&mut self) -> &mut Vec<Option<Expr>> {
+        &mut self.aux_cache
+    }
+    fn of(&mut self, e: &Expr) -> Expr {
+        TimeDerivative::of(self, e)
     }
 }
 
