@@ -104,17 +104,30 @@ pub enum Propulsion {
         /// Speed at which the phase ends \[m/s\].
         until_speed: f64,
     },
-    /// A PI speed controller holding `speed` \[m/s\].
-    SpeedControl {
-        /// Set point \[m/s\].
-        speed: f64,
-        /// Proportional gain \[N s/m\].
-        gain: f64,
-        /// Integral time \[s\].
-        integral_time: f64,
-        /// Force limit \[N\].
-        force_limit: f64,
-    },
+    /// A PI speed controller.
+    SpeedControl(SpeedController),
+}
+
+/// A PI speed controller of the linear drive: total force
+/// F = clamp(K ((v_set - v) + x_I / T_I), -F_max, F_max) with x_I the integrated speed error.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpeedController {
+    /// Set point v_set \[m/s\].
+    pub speed: f64,
+    /// Proportional gain K \[N s/m\].
+    pub gain: f64,
+    /// Integral time T_I \[s\].
+    pub integral_time: f64,
+    /// Force limit F_max \[N\].
+    pub force_limit: f64,
+}
+
+impl SpeedController {
+    /// The total force \[N\] at forward speed `speed` \[m/s\] and integral state `integral` \[m\].
+    pub fn force(&self, speed: f64, integral: f64) -> f64 {
+        (self.gain * ((self.speed - speed) + integral / self.integral_time))
+            .clamp(-self.force_limit, self.force_limit)
+    }
 }
 
 impl Propulsion {
@@ -124,15 +137,13 @@ impl Propulsion {
         match *self {
             Propulsion::Off => 0.0,
             Propulsion::ConstantForce { force, .. } => force,
-            Propulsion::SpeedControl { speed: set, gain, integral_time, force_limit } => {
-                (gain * ((set - speed) + integral / integral_time)).clamp(-force_limit, force_limit)
-            }
+            Propulsion::SpeedControl(c) => c.force(speed, integral),
         }
     }
 
     /// Whether [`Self::force`] depends on the speed (only the speed controller's does).
     pub fn depends_on_speed(&self) -> bool {
-        matches!(self, Propulsion::SpeedControl { .. })
+        matches!(self, Propulsion::SpeedControl(_))
     }
 
     /// Guard of the constant-force phase: >= 0 once the speed set point is reached.

@@ -47,7 +47,7 @@ fn event_name(e: &EventKind) -> &'static str {
         EventKind::LoadOff => "load_off",
         EventKind::Propel { acceleration, .. } if *acceleration >= 0.0 => "accelerate",
         EventKind::Propel { .. } => "decelerate",
-        EventKind::SpeedControl { .. } => "speed_control",
+        EventKind::SpeedControl(_) => "speed_control",
         EventKind::PropulsionOff => "propulsion_off",
         EventKind::SetPoint(_) => "set_point",
     }

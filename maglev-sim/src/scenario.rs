@@ -43,7 +43,7 @@ use codegen::input::{Document, InputError, Node};
 use maglev_dynamics::{Geometry, Load};
 
 use crate::controller::ControllerSettings;
-use crate::drive::NormalForce;
+use crate::drive::{NormalForce, SpeedController};
 use crate::guideway::Guideway;
 use crate::magnet::{
     default_table, CircuitParameters, Electromagnet, MagnetModel, MagnetTable, OutOfRangePolicy,
@@ -108,17 +108,8 @@ pub enum EventKind {
         /// Speed at which the force stops \[m/s\].
         until_speed: f64,
     },
-    /// The speed controller holds `speed`.
-    SpeedControl {
-        /// Set point \[m/s\].
-        speed: f64,
-        /// Proportional gain \[N s/m\].
-        gain: f64,
-        /// Integral time \[s\].
-        integral_time: f64,
-        /// Force limit \[N\].
-        force_limit: f64,
-    },
+    /// The speed controller takes over (its integrator starts at zero).
+    SpeedControl(SpeedController),
     /// Propulsion off.
     PropulsionOff,
     /// New air-gap set point for every controller \[m\].
@@ -293,12 +284,12 @@ fn read_event(node: &Node<'_>) -> Result<Event, InputError> {
             let opt = |k: &str, d: f64| -> Result<f64, InputError> {
                 node.get_opt(k)?.map_or(Ok(d), |n| n.positive())
             };
-            EventKind::SpeedControl {
+            EventKind::SpeedControl(SpeedController {
                 speed: node.get("speed")?.f64()?,
                 gain: opt("gain", 400.0)?,
                 integral_time: opt("integral_time", 0.5)?,
                 force_limit: opt("force_limit", 200.0)?,
-            }
+            })
         }
         "propulsion_off" => {
             allow(&[])?;

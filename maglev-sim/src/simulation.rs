@@ -416,7 +416,7 @@ impl Plant {
         state_derivative[..6].copy_from_slice(&x[6..12]);
         state_derivative[6..12].copy_from_slice(ydd.as_slice());
         dx[THETA + n] = match self.propulsion {
-            Propulsion::SpeedControl { speed: set, .. } => set - speed,
+            Propulsion::SpeedControl(c) => c.speed - speed,
             _ => 0.0,
         };
         if let Some(o) = obs {
@@ -878,14 +878,9 @@ impl Simulation {
                     until_speed: *until_speed,
                 }
             }
-            EventKind::SpeedControl { speed, gain, integral_time, force_limit } => {
+            EventKind::SpeedControl(controller) => {
                 self.x[THETA + self.plant.heads.len()] = 0.0;
-                self.plant.propulsion = Propulsion::SpeedControl {
-                    speed: *speed,
-                    gain: *gain,
-                    integral_time: *integral_time,
-                    force_limit: *force_limit,
-                }
+                self.plant.propulsion = Propulsion::SpeedControl(*controller);
             }
             EventKind::PropulsionOff => self.plant.propulsion = Propulsion::Off,
             EventKind::SetPoint(w) => self.controllers.iter_mut().for_each(|c| c.set_set_point(*w)),
