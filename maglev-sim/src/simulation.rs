@@ -15,6 +15,7 @@ use maglev_dynamics::{
     generated, reference::ReferenceDynamics, tape::TapeDynamics, Equations, InertialParameters,
     PointKinematics, PointSelection, State, Vector3, Vector6, VehicleDynamics,
 };
+use nalgebra::Matrix3;
 
 use crate::controller::{
     design, ControllerDesign, DesignSpec, LevitationController, PlantParameters,
@@ -144,6 +145,23 @@ fn state_of(x: &[f64]) -> State {
         coordinates: Vector6::from_column_slice(&x[..6]),
         rates: Vector6::from_column_slice(&x[6..12]),
     }
+}
+
+/// The rotation R = Rz(gamma) Ry(beta) Rx(alpha) from body to inertial frame, with the
+/// project's sine and cosine (`maglev_dynamics::trig`, no library call: a recorded row needs it).
+fn rotation(y: &Vector6<f64>) -> Matrix3<f64> {
+    let [(sa, ca), (sb, cb), (sg, cg)] = maglev_dynamics::trig::sin_cos_all([y[3], y[4], y[5]]);
+    Matrix3::new(
+        cg * cb,
+        cg * sb * sa - sg * ca,
+        cg * sb * ca + sg * sa,
+        sg * cb,
+        sg * sb * sa + cg * ca,
+        sg * sb * ca - cg * sa,
+        -sb,
+        cb * sa,
+        cb * ca,
+    )
 }
 
 /// Body axis 1 in the inertial frame: the first column of R = Rz Ry Rx.
@@ -423,8 +441,8 @@ impl Plant {
             o.speed = speed;
             o.acceleration = forward.dot(&Vector3::new(ydd[0], ydd[1], ydd[2]));
             o.propulsion_force = propulsion;
-            let r = nalgebra::Rotation3::from_euler_angles(x[3], x[4], x[5]);
-            o.mass_centre = Vector3::new(x[0], x[1], x[2]) + r * self.parameters.mass_centre();
+            o.mass_centre = Vector3::new(x[0], x[1], x[2])
+                + rotation(&state.coordinates) * self.parameters.mass_centre();
             o.points.clear();
             o.points.extend(self.kinematics.iter().map(|k| k.position));
         }
@@ -1097,15 +1115,22 @@ impl Simulation {
     /// from its rail's arc length to the centre line's \[m\]. NaN without light barriers.
     pub fn encoder_position(&self) -> f64 {
         let Some(encoder) = &self.encoder else { return f64::NAN };
+        self.encoder_position_from(
+            (0..encoder.barriers().len()).map(|k| encoder.estimate(k).position),
+        )
+    }
+
+    /// [`Simulation::encoder_position`] from each light barrier's position estimate on its
+    /// rail, in barrier order \[m\].
+    fn encoder_position_from(&self, rail_positions: impl Iterator<Item = f64>) -> f64 {
+        let Some(encoder) = &self.encoder else { return f64::NAN };
         let g = &self.plant.guideway;
         let n = encoder.barriers().len() as f64;
         let moved: f64 = encoder
             .barriers()
             .iter()
-            .enumerate()
-            .map(|(k, b)| {
-                g.convert_arc_length(encoder.estimate(k).position, Line::Rail(b.rail), Line::Centre)
-            })
+            .zip(rail_positions)
+            .map(|(b, s)| g.convert_arc_length(s, Line::Rail(b.rail), Line::Centre))
             .sum::<f64>()
             / n;
         self.encoder_home.0 + moved - self.encoder_home.1
@@ -1145,11 +1170,14 @@ impl Simulation {
             for reading in encoder.readings() {
                 r.push(f64::from(reading.level.bit()));
             }
+            let first = r.len();
             for (k, reading) in encoder.readings().iter().enumerate() {
                 r.push(encoder.estimate(k).position);
                 r.push(reading.arc_length);
             }
-            r.push(self.encoder_position());
+            let estimates = r[first..].iter().step_by(2).copied();
+            let position = self.encoder_position_from(estimates);
+            r.push(position);
         }
         Ok(r)
     }

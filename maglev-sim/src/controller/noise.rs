@@ -1,14 +1,16 @@
 //! Deterministic sensor noise: xoshiro256** seeded by splitmix64, Gaussian deviates by
-//! Marsaglia's polar method.
+//! Marsaglia and Tsang's ziggurat method.
 //!
 //! Written here (rather than taken from a crate) so that a seed fixes the whole noise sequence
 //! independently of any dependency's version: the same seed gives byte-identical runs of the
-//! same build. The functions `ln` and `sqrt` come from the platform's
-//! math library, so bit-identity across different platforms is not promised.
+//! same build. The functions `exp`, `ln` and `sqrt` come from the platform's math library, so
+//! bit-identity across different platforms is not promised.
 //!
-//! The polar method rather than the Box-Muller transform: it needs no sine and cosine (one
-//! logarithm and one square root per pair), which matters at two deviates per controller and
-//! sample (200 000 per simulated 5 s ride).
+//! The ziggurat rather than the Box-Muller transform or the polar method: about 99 % of its
+//! deviates cost one draw, a multiplication and a comparison, without a logarithm, a square
+//! root or a division, which matters at two deviates per controller and sample (200 000 per
+//! simulated 5 s ride; the polar method took about 7 ns per deviate, mostly its logarithm and
+//! its rejection of a fifth of the pairs).
 
 /// One step of splitmix64 (Steele, Lea, Flood; Vigna's reference `splitmix64.c`): advances
 /// `state` and returns the next output. Used to expand a 64-bit seed into a xoshiro state.
@@ -69,36 +71,139 @@ impl Xoshiro256StarStar {
     }
 }
 
-/// Standard normal deviates (mean 0, variance 1) by Marsaglia's polar method: a point (u, v)
-/// uniform in the unit disc (by rejection from the square, accepted with probability pi/4)
-/// gives the two independent deviates u f and v f with f = sqrt(-2 ln s / s), s = u^2 + v^2.
-/// The second is kept for the next call.
+/// Number of layers of the ziggurat (a power of two: the layer comes from the low bits).
+const LAYERS: usize = 128;
+
+/// The unnormalised standard normal density exp(-x^2 / 2).
+fn density(x: f64) -> f64 {
+    (-0.5 * x * x).exp()
+}
+
+/// The ziggurat of the density f(x) = exp(-x^2 / 2) for x >= 0: LAYERS layers of equal area v.
+/// Layer i >= 1 is the rectangle [0, x_i] x [f(x_i), f(x_i+1)], with x_1 = r > x_2 > ... >
+/// x_LAYERS = 0; layer 0 is the rectangle [0, r] x [0, f(r)] together with the tail beyond r,
+/// drawn as the rectangle [0, x_0] with x_0 = v / f(r). r is the root of the condition that
+/// the top layer closes at f(0) = 1, found by bisection when the table is first used (Marsaglia
+/// and Tsang give r = 3.442619855899 for 128 layers; the tests check the table against it).
+#[derive(Debug)]
+struct Ziggurat {
+    /// x_0 ..= x_LAYERS \[1\].
+    edge: [f64; LAYERS + 1],
+    /// f(x_0) ..= f(x_LAYERS) (f(x_0) is not used).
+    density: [f64; LAYERS + 1],
+}
+
+impl Ziggurat {
+    /// The table, computed once per process.
+    fn get() -> &'static Ziggurat {
+        static TABLE: std::sync::OnceLock<Ziggurat> = std::sync::OnceLock::new();
+        TABLE.get_or_init(Ziggurat::build)
+    }
+
+    /// The layer area v(r) = r f(r) + (tail area beyond r), and the top layer's area minus v
+    /// when the layers are stacked from r up: positive when r is too small (the layers reach
+    /// f = 1 before the last one), negative when r is too large.
+    fn stack(r: f64, edge: &mut [f64; LAYERS + 1]) -> (f64, f64) {
+        let area = r * density(r) + tail_area(r);
+        edge[1] = r;
+        for i in 1..LAYERS - 1 {
+            let y = density(edge[i]) + area / edge[i];
+            if y >= 1.0 {
+                return (area, f64::INFINITY);
+            }
+            edge[i + 1] = (-2.0 * y.ln()).sqrt();
+        }
+        let top = edge[LAYERS - 1];
+        (area, area - top * (1.0 - density(top)))
+    }
+
+    fn build() -> Ziggurat {
+        let mut edge = [0.0; LAYERS + 1];
+        let (mut lo, mut hi) = (2.0, 5.0);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            if Ziggurat::stack(mid, &mut edge).1 > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let r = hi;
+        let (area, _) = Ziggurat::stack(r, &mut edge);
+        edge[0] = area / density(r);
+        edge[LAYERS] = 0.0;
+        let mut dens = edge.map(density);
+        dens[LAYERS] = 1.0;
+        Ziggurat { edge, density: dens }
+    }
+}
+
+/// The area under exp(-x^2 / 2) beyond r > 0, exp(-r^2 / 2) R(r) with Mills' ratio R by its
+/// continued fraction R(r) = 1 / (r + 1 / (r + 2 / (r + 3 / (r + ...)))), evaluated backwards
+/// (converged to rounding for r >= 2 with 200 terms).
+fn tail_area(r: f64) -> f64 {
+    let mut d = r;
+    for k in (1..=200).rev() {
+        d = r + k as f64 / d;
+    }
+    density(r) / d
+}
+
+/// Standard normal deviates (mean 0, variance 1) by the ziggurat method of Marsaglia and Tsang
+/// (J. Stat. Softw. 5(8), 2000) on the table of [`Ziggurat`]: one 64-bit draw picks a layer, a
+/// sign and a position in the layer; about 99 % of the deviates are returned from that draw
+/// with one multiplication and one comparison. The rest are tested against the density in the
+/// wedge of their layer, or drawn from the tail beyond r by Marsaglia's exponential method.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GaussianNoise {
     rng: Xoshiro256StarStar,
-    spare: Option<f64>,
 }
 
 impl GaussianNoise {
-    /// A noise source whose sequence is fixed by `seed`.
+    /// Seeded generator (splitmix64-expanded seed, as `rand`'s `seed_from_u64` does).
     pub fn new(seed: u64) -> Self {
-        GaussianNoise { rng: Xoshiro256StarStar::seed_from_u64(seed), spare: None }
+        GaussianNoise { rng: Xoshiro256StarStar::seed_from_u64(seed) }
     }
 
-    /// The next standard normal deviate.
+    /// A standard normal deviate.
     pub fn standard_normal(&mut self) -> f64 {
-        if let Some(z) = self.spare.take() {
-            return z;
-        }
+        let z = Ziggurat::get();
         loop {
-            let u = 2.0 * self.rng.next_f64() - 1.0;
-            let v = 2.0 * self.rng.next_f64() - 1.0;
-            let s = u * u + v * v;
-            // s = 0 would make ln(s) / s undefined; s >= 1 lies outside the disc.
-            if s > 0.0 && s < 1.0 {
-                let f = (-2.0 * s.ln() / s).sqrt();
-                self.spare = Some(v * f);
-                return u * f;
+            let bits = self.rng.next_u64();
+            // Bits 0-6 the layer, bit 7 the sign, bits 11-63 the position: disjoint bits of
+            // one draw are independent.
+            let layer = (bits & (LAYERS as u64 - 1)) as usize;
+            let signed = |x: f64| if bits & 0x80 != 0 { -x } else { x };
+            let x = (bits >> 11) as f64 * (1.0 / (1u64 << 53) as f64) * z.edge[layer];
+            if x < z.edge[layer + 1] {
+                // Inside the part of the layer that lies under the density everywhere.
+                return signed(x);
+            }
+            if layer == 0 {
+                return signed(self.tail(z.edge[1]));
+            }
+            // The wedge between x_{i+1} and x_i: accept under the density.
+            let (low, high) = (z.density[layer], z.density[layer + 1]);
+            let y = low + self.rng.next_f64() * (high - low);
+            if y < density(x) {
+                return signed(x);
+            }
+        }
+    }
+
+    /// A deviate of the normal tail beyond r > 0, r + a with a accepted from an exponential of
+    /// rate r (Marsaglia 1964): a = -ln(u1) / r, accepted if -2 ln(u2) > a^2.
+    #[cold]
+    fn tail(&mut self, r: f64) -> f64 {
+        loop {
+            // 1 - u lies in (0, 1]: the logarithms are finite.
+            let a = -(1.0 - self.rng.next_f64()).ln() / r;
+            let b = -(1.0 - self.rng.next_f64()).ln();
+            if 2.0 * b > a * a {
+                return r + a;
             }
         }
     }
@@ -152,6 +257,42 @@ mod tests {
     }
 
     #[test]
+    fn the_ziggurat_has_layers_of_equal_area_and_marsaglia_tsangs_tail_start() {
+        let z = Ziggurat::get();
+        let r = z.edge[1];
+        assert!((r - 3.442_619_855_899).abs() < 1e-11, "r = {r}");
+        // Layer 0 drawn as [0, x_0] x [0, f(r)] has the area v = r f(r) + tail; Marsaglia and
+        // Tsang's v to the digits they give (1e-11 relative).
+        let area = z.edge[0] * density(r);
+        assert!((tail_area(r) + r * density(r) - area).abs() < 1e-17);
+        assert!((area / 9.912_563_035_262_17e-3 - 1.0).abs() < 1e-10, "v = {area}");
+        for i in 1..LAYERS {
+            let layer = z.edge[i] * (z.density[i + 1] - z.density[i]);
+            assert!((layer - area).abs() < 1e-12 * area, "layer {i}: {layer}");
+            assert!(z.edge[i + 1] < z.edge[i]);
+        }
+        // The tail area against a numerical integral of the density beyond r (Simpson's rule
+        // to r + 12).
+        let steps = 20_000;
+        let h = 12.0 / steps as f64;
+        let simpson: f64 = (0..=steps)
+            .map(|k| {
+                let w = if k == 0 || k == steps {
+                    1.0
+                } else if k % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
+                w * density(r + k as f64 * h)
+            })
+            .sum::<f64>()
+            * h
+            / 3.0;
+        assert!((simpson - tail_area(r)).abs() < 1e-14, "{simpson} vs {}", tail_area(r));
+    }
+
+    #[test]
     fn gaussian_deviates_have_unit_variance_and_are_reproducible() {
         let n = 200_000;
         let mut g = GaussianNoise::new(7);
@@ -163,8 +304,32 @@ mod tests {
         // The shape, not just two moments: the probabilities of |z| < 1 and |z| < 2 and the
         // fourth moment (kurtosis 3) of the standard normal distribution.
         let within = |k: f64| xs.iter().filter(|x| x.abs() < k).count() as f64 / n as f64;
-        assert!((within(1.0) - 0.682_689).abs() < 0.005, "P(|z| < 1) = {}", within(1.0));
-        assert!((within(2.0) - 0.954_500).abs() < 0.003, "P(|z| < 2) = {}", within(2.0));
+        // P(|z| < k) = erf(k / sqrt 2), and the standard errors sqrt(p (1 - p) / n) at n =
+        // 200 000: 0.0011, 0.0010, 0.0005, 0.0002, 0.0001.
+        for (k, p) in [
+            (0.5, 0.382_925),
+            (1.0, 0.682_689),
+            (1.5, 0.866_386),
+            (2.0, 0.954_500),
+            (3.0, 0.997_300),
+        ] {
+            let found = within(k);
+            let sigma = (p * (1.0 - p) / n as f64).sqrt();
+            assert!((found - p).abs() < 5.0 * sigma, "P(|z| < {k}) = {found}, expected {p}");
+        }
+        // Both signs equally often, also in the tail beyond r = 3.44 that has its own
+        // algorithm (P(z > 3.5) = 2.326e-4 per sign: about 47 of 200 000, allow 5 sigma).
+        let positive = xs.iter().filter(|&&x| x > 0.0).count() as f64 / n as f64;
+        assert!((positive - 0.5).abs() < 0.006, "P(z > 0) = {positive}");
+        for sign in [1.0, -1.0] {
+            let count = xs.iter().filter(|&&x| sign * x > 3.5).count() as f64;
+            let expected = 2.326e-4 * n as f64;
+            assert!(
+                (count - expected).abs() < 5.0 * expected.sqrt(),
+                "{count} beyond {}",
+                sign * 3.5
+            );
+        }
         let kurtosis = xs.iter().map(|x| (x - mean).powi(4)).sum::<f64>() / n as f64 / var.powi(2);
         assert!((kurtosis - 3.0).abs() < 0.05, "kurtosis {kurtosis}");
         // Consecutive deviates (the two of a pair) are uncorrelated.
