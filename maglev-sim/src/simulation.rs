@@ -147,6 +147,13 @@ fn state_of(x: &[f64]) -> State {
     }
 }
 
+/// True if `a` and `b` hold the same bits. Unlike `==` on slices it has no early exit (whose
+/// data-dependent branch the processor would often mispredict: states differ in a varying
+/// component); a -0 against a +0 counts as a difference, which only costs a recomputation.
+fn same_bits(a: &[f64; 12], b: &[f64]) -> bool {
+    a.iter().zip(b).fold(0, |any, (p, q)| any | (p.to_bits() ^ q.to_bits())) == 0
+}
+
 /// The rotation R = Rz(gamma) Ry(beta) Rx(alpha) from body to inertial frame, with the
 /// project's sine and cosine (`maglev_dynamics::trig`, no library call: a recorded row needs it).
 fn rotation(y: &Vector6<f64>) -> Matrix3<f64> {
@@ -377,7 +384,7 @@ impl Plant {
             clamped_evaluations: &mut self.clamped_evaluations,
             theta_rates: &mut theta_rates[..n],
         };
-        let sampled = self.gaps_valid && self.gaps_state[..] == x[..12];
+        let sampled = self.gaps_valid && same_bits(&self.gaps_state, &x[..12]);
         if sampled || obs.is_some() {
             if sampled {
                 // The first stage of a step is at the state the last sample looked at.
@@ -472,7 +479,7 @@ impl Plant {
     /// for the state it was computed at: the end-of-step event check and the next controller
     /// sample look at the same state.
     fn update_gaps(&mut self, x: &[f64]) {
-        if self.gaps_valid && self.gaps_state[..] == x[..12] {
+        if self.gaps_valid && same_bits(&self.gaps_state, &x[..12]) {
             return;
         }
         let state = state_of(x);

@@ -176,7 +176,9 @@ impl GaussianNoise {
             // Bits 0-6 the layer, bit 7 the sign, bits 11-63 the position: disjoint bits of
             // one draw are independent.
             let layer = (bits & (LAYERS as u64 - 1)) as usize;
-            let signed = |x: f64| if bits & 0x80 != 0 { -x } else { x };
+            // The sign bit set without a branch: a random sign would be mispredicted half the
+            // time.
+            let signed = |x: f64| f64::from_bits(x.to_bits() ^ ((bits & 0x80) << 56));
             let x = (bits >> 11) as f64 * (1.0 / (1u64 << 53) as f64) * z.edge[layer];
             if x < z.edge[layer + 1] {
                 // Inside the part of the layer that lies under the density everywhere.
