@@ -275,7 +275,15 @@ impl Equations {
 /// Solves M x = b when M = [\[m E, A\], \[A^T, B\]] (the translational block is m times the
 /// identity, as for every rigid body whose first three coordinates are the inertial position
 /// of a body point): x_r = S^-1 (b_r - A^T b_t / m) with the Schur complement
-/// S = B - A^T A / m, then x_t = (b_t - A x_r) / m. A 3x3 factorisation instead of a 6x6 one.
+/// S = B - A^T A / m, then x_t = (b_t - A x_r) / m. A 3x3 solve instead of a 6x6 one.
+///
+/// The 3x3 system is solved with the adjugate, S^-1 = adj(S) / det(S), rather than by Cholesky
+/// factorisation: the simulation waits for this solve at every integration stage, and the
+/// adjugate's chain of dependent operations (cofactors, determinant, one division) is about a
+/// quarter of the factorisation's (three square roots and six divisions in sequence). For the
+/// symmetric positive-definite S of a rigid body away from the Cardan singularity both are
+/// accurate to a small multiple of cond(S) times the rounding unit. Positive definiteness is
+/// checked by Sylvester's criterion on quantities the adjugate needs anyway.
 /// `None` if M has another structure or S is not positive definite.
 fn block_solve(m: &Matrix6<f64>, b: &Vector6<f64>) -> Option<Vector6<f64>> {
     let mass = m[(0, 0)];
@@ -298,35 +306,27 @@ fn block_solve(m: &Matrix6<f64>, b: &Vector6<f64>) -> Option<Vector6<f64>> {
         for j in i..3 {
             let ata = a(0, i) * a(0, j) + a(1, i) * a(1, j) + a(2, i) * a(2, j);
             schur[i][j] = m[(3 + i, 3 + j)] - ata * inv_mass;
-            schur[j][i] = schur[i][j];
         }
         rhs[i] = b[3 + i] - (a(0, i) * b[0] + a(1, i) * b[1] + a(2, i) * b[2]) * inv_mass;
     }
-    // Cholesky of the 3x3 Schur complement, written out.
-    let l00 = schur[0][0];
-    if !(l00 > 0.0) {
+    let [[s00, s01, s02], [_, s11, s12], [_, _, s22]] = schur;
+    // The cofactors of the symmetric S (adj(S) is symmetric too).
+    let c00 = s11 * s22 - s12 * s12;
+    let c01 = s02 * s12 - s01 * s22;
+    let c02 = s01 * s12 - s02 * s11;
+    let c11 = s00 * s22 - s02 * s02;
+    let c12 = s01 * s02 - s00 * s12;
+    let c22 = s00 * s11 - s01 * s01;
+    let det = s00 * c00 + s01 * c01 + s02 * c02;
+    // Sylvester: S is positive definite iff its leading principal minors s00, c22 and det are.
+    if !(s00 > 0.0 && c22 > 0.0 && det > 0.0) {
         return None;
     }
-    let l00 = l00.sqrt();
-    let l10 = schur[1][0] / l00;
-    let l20 = schur[2][0] / l00;
-    let d1 = schur[1][1] - l10 * l10;
-    if !(d1 > 0.0) {
-        return None;
-    }
-    let l11 = d1.sqrt();
-    let l21 = (schur[2][1] - l20 * l10) / l11;
-    let d2 = schur[2][2] - l20 * l20 - l21 * l21;
-    if !(d2 > 0.0) {
-        return None;
-    }
-    let l22 = d2.sqrt();
-    let y0 = rhs[0] / l00;
-    let y1 = (rhs[1] - l10 * y0) / l11;
-    let y2 = (rhs[2] - l20 * y0 - l21 * y1) / l22;
-    let x5 = y2 / l22;
-    let x4 = (y1 - l21 * x5) / l11;
-    let x3 = (y0 - l10 * x4 - l20 * x5) / l00;
+    let inv_det = 1.0 / det;
+    let [r0, r1, r2] = rhs;
+    let x3 = (c00 * r0 + c01 * r1 + c02 * r2) * inv_det;
+    let x4 = (c01 * r0 + c11 * r1 + c12 * r2) * inv_det;
+    let x5 = (c02 * r0 + c12 * r1 + c22 * r2) * inv_det;
     let mut x = Vector6::zeros();
     x[3] = x3;
     x[4] = x4;
@@ -378,4 +378,94 @@ fn cholesky_solve(m: &Matrix6<f64>, b: &Vector6<f64>) -> Option<Vector6<f64>> {
         x[i] = s * inv_diag[i];
     }
     Some(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Matrix3;
+
+    /// Deterministic numbers in [-1, 1) (xorshift64).
+    fn numbers(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed;
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+    }
+
+    /// A rigid body's M = [[m E, A], [A^T, B]] with A = -m [c]x R-like coupling and a
+    /// Schur complement of condition number about `condition`.
+    fn block_matrix(next: &mut impl FnMut() -> f64, condition: f64) -> Matrix6<f64> {
+        let mass = 50.0 + 100.0 * next().abs();
+        let a = Matrix3::from_fn(|_, _| 5.0 * next());
+        // S = Q diag(1, sqrt(cond), cond) Q^T from a random orthogonal Q (QR of a random matrix).
+        let q = Matrix3::from_fn(|_, _| next()).qr().q();
+        let d = Matrix3::from_diagonal(&Vector3::new(1.0, condition.sqrt(), condition));
+        let s = q * d * q.transpose() * (1.0 + next().abs());
+        let b = s + a.transpose() * a / mass;
+        let mut m = Matrix6::zeros();
+        m.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * mass));
+        m.fixed_view_mut::<3, 3>(0, 3).copy_from(&a);
+        m.fixed_view_mut::<3, 3>(3, 0).copy_from(&a.transpose());
+        m.fixed_view_mut::<3, 3>(3, 3).copy_from(&b);
+        // Exactly symmetric, as the generated M is.
+        for i in 0..6 {
+            for j in 0..i {
+                m[(i, j)] = m[(j, i)];
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn block_solve_agrees_with_the_general_cholesky_solve() {
+        let mut next = numbers(12345);
+        for condition in [1.0, 10.0, 1e3, 1e6] {
+            for _ in 0..200 {
+                let m = block_matrix(&mut next, condition);
+                let b = Vector6::from_fn(|_, _| 100.0 * next());
+                let block = block_solve(&m, &b).expect("positive definite with the m E block");
+                let general = cholesky_solve(&m, &b).expect("positive definite");
+                // Both are accurate to a small multiple of cond(S) times the rounding unit (the
+                // largest multiple seen over these matrices is about 40).
+                let scale = general.abs().max();
+                let bound = 100.0 * condition * f64::EPSILON * scale;
+                assert!(
+                    (block - general).abs().max() <= bound,
+                    "cond {condition}: {block} vs {general}"
+                );
+                let residual = m * block - b;
+                assert!(residual.abs().max() < 1e-12 * condition * (m.abs().max() * scale));
+            }
+        }
+    }
+
+    #[test]
+    fn block_solve_rejects_a_schur_complement_that_is_not_positive_definite() {
+        // S = diag(1, -1, -1) has det(S) = 1 > 0 and s00 > 0: only the second leading minor
+        // (-1) shows that it is indefinite.
+        let mass = 2.0;
+        let mut m = Matrix6::zeros();
+        for i in 0..3 {
+            m[(i, i)] = mass;
+        }
+        for (i, s) in [1.0, -1.0, -1.0].into_iter().enumerate() {
+            m[(3 + i, 3 + i)] = s;
+        }
+        let b = Vector6::repeat(1.0);
+        assert!(block_solve(&m, &b).is_none());
+        assert!(cholesky_solve(&m, &b).is_none());
+        let equations =
+            Equations { mass_matrix: m, gyroscopic: Vector6::zeros(), generalized_forces: b };
+        assert_eq!(equations.accelerations(), Err(DynamicsError::SingularMassMatrix));
+        // The same with S positive definite is solved, by the block path.
+        for i in 0..3 {
+            m[(3 + i, 3 + i)] = 1.0 + i as f64;
+        }
+        let x = block_solve(&m, &b).unwrap();
+        assert!((m * x - b).abs().max() < 1e-15);
+    }
 }

@@ -494,11 +494,10 @@ impl EdgeCounter {
     /// sign of the barrier's velocity along the rail (ds/dt; 0 keeps the last direction).
     /// Returns the edge if the level changed.
     pub fn update(&mut self, time: f64, level: Level, rate: f64) -> Option<EdgeEvent> {
-        if rate > 0.0 {
-            self.direction = 1;
-        } else if rate < 0.0 {
-            self.direction = -1;
-        }
+        // Without a branch on the sign: at rest the rate is rounding noise of either sign, which
+        // the processor would mispredict.
+        let sign = (rate > 0.0) as i8 - (rate < 0.0) as i8;
+        self.direction = if sign != 0 { sign } else { self.direction };
         if level == self.level {
             return None;
         }

@@ -97,6 +97,9 @@ pub struct Observation {
 pub struct Plant {
     engine: Box<dyn VehicleDynamics>,
     magnet: Box<dyn MagnetModel>,
+    /// The magnet's turns N and coil resistance R \[Ohm\], read once (not two calls through
+    /// the trait object at every stage).
+    coil: (f64, f64),
     heads: Vec<Head>,
     motors: Vec<Motor>,
     normal_force: NormalForce,
@@ -186,6 +189,8 @@ struct Loads<'a> {
     t: f64,
     x: &'a [f64],
     magnet: &'a dyn MagnetModel,
+    /// Turns N and resistance R \[Ohm\] of every coil.
+    coil: (f64, f64),
     heads: &'a [Head],
     motors: &'a [Motor],
     guideway: &'a Guideway,
@@ -234,7 +239,7 @@ impl Loads<'_> {
         if self.magnet.evaluate_for_plant(inputs, self.magnet_outputs).is_err() {
             return Err(self.first_failure(kinematics));
         }
-        let (turns, resistance) = (self.magnet.turns(), self.magnet.resistance());
+        let (turns, resistance) = self.coil;
         let outputs = &self.magnet_outputs[..n];
         let (voltages, contacts) = (&self.voltages[..n], &self.contacts[..n]);
         let theta_rates = &mut self.theta_rates[..n];
@@ -370,6 +375,7 @@ impl Plant {
             t,
             x,
             magnet: self.magnet.as_ref(),
+            coil: self.coil,
             heads: &self.heads,
             motors: &self.motors,
             guideway: &self.guideway,
@@ -783,6 +789,7 @@ impl Simulation {
         }
         let mut plant = Plant {
             engine,
+            coil: (magnet.turns(), magnet.resistance()),
             magnet,
             heads,
             motors,
