@@ -252,7 +252,11 @@ pub trait VehicleDynamics {
 }
 
 impl Equations {
-    /// Solves M Ydd = g - k for Ydd (Cholesky factorisation of the symmetric M).
+    /// Solves M Ydd = g - k for Ydd: by block elimination of the m E block with the 3x3
+    /// adjugate when M has that block (every rigid body in these coordinates), else by Cholesky
+    /// factorisation of the symmetric 6x6 M. Inlined: the simulation waits for it at every
+    /// integration stage, and the result then stays in registers.
+    #[inline]
     pub fn accelerations(&self) -> Result<Vector6<f64>, DynamicsError> {
         let rhs = self.generalized_forces - self.gyroscopic;
         let ydd = block_solve(&self.mass_matrix, &rhs)
@@ -285,6 +289,7 @@ impl Equations {
 /// accurate to a small multiple of cond(S) times the rounding unit. Positive definiteness is
 /// checked by Sylvester's criterion on quantities the adjugate needs anyway.
 /// `None` if M has another structure or S is not positive definite.
+#[inline]
 fn block_solve(m: &Matrix6<f64>, b: &Vector6<f64>) -> Option<Vector6<f64>> {
     let mass = m[(0, 0)];
     let identity_block = m[(1, 1)] == mass
@@ -298,19 +303,21 @@ fn block_solve(m: &Matrix6<f64>, b: &Vector6<f64>) -> Option<Vector6<f64>> {
     if !(identity_block && mass > 0.0) {
         return None;
     }
-    let inv_mass = 1.0 / mass;
+    // Scaled by m, S' = m S = m B - A^T A and r' = m b_r - A^T b_t, so that no division by m
+    // comes before the solve: x_r = S^-1 (b_r - A^T b_t / m) = S'^-1 r'.
     let a = |i: usize, j: usize| m[(i, 3 + j)];
     let mut schur = [[0.0f64; 3]; 3];
     let mut rhs = [0.0f64; 3];
     for i in 0..3 {
         for j in i..3 {
             let ata = a(0, i) * a(0, j) + a(1, i) * a(1, j) + a(2, i) * a(2, j);
-            schur[i][j] = m[(3 + i, 3 + j)] - ata * inv_mass;
+            schur[i][j] = mass * m[(3 + i, 3 + j)] - ata;
         }
-        rhs[i] = b[3 + i] - (a(0, i) * b[0] + a(1, i) * b[1] + a(2, i) * b[2]) * inv_mass;
+        rhs[i] = mass * b[3 + i] - (a(0, i) * b[0] + a(1, i) * b[1] + a(2, i) * b[2]);
     }
+    let inv_mass = 1.0 / mass;
     let [[s00, s01, s02], [_, s11, s12], [_, _, s22]] = schur;
-    // The cofactors of the symmetric S (adj(S) is symmetric too).
+    // The cofactors of the symmetric S' (adj(S') is symmetric too).
     let c00 = s11 * s22 - s12 * s12;
     let c01 = s02 * s12 - s01 * s22;
     let c02 = s01 * s12 - s02 * s11;
@@ -318,7 +325,8 @@ fn block_solve(m: &Matrix6<f64>, b: &Vector6<f64>) -> Option<Vector6<f64>> {
     let c12 = s01 * s02 - s00 * s12;
     let c22 = s00 * s11 - s01 * s01;
     let det = s00 * c00 + s01 * c01 + s02 * c02;
-    // Sylvester: S is positive definite iff its leading principal minors s00, c22 and det are.
+    // Sylvester: S' (and S) is positive definite iff its leading principal minors s00, c22 and
+    // det are.
     if !(s00 > 0.0 && c22 > 0.0 && det > 0.0) {
         return None;
     }
