@@ -246,6 +246,56 @@ mod lanes {
     #[derive(Debug, Clone, Copy)]
     pub(crate) struct Pair(__m128d);
 
+    /// The rows' values in t of the bicubics `a` and `b` of a `PlantCell` (coefficient j of
+    /// rows 0..3 in `a[j]`), and the t-slopes of `b`'s rows, as lane pairs (rows 0, 1 and 2, 3):
+    /// Horner for `a` as `PlantCell::eval` does it, `cubic_and_slope` for `b`, four rows per
+    /// instruction.
+    ///
+    /// # Safety
+    /// The processor must support AVX.
+    #[target_feature(enable = "avx")]
+    #[inline]
+    pub(crate) unsafe fn rows_avx(
+        a: &[[Pair; 2]; 4],
+        b: &[[Pair; 2]; 4],
+        t: f64,
+    ) -> ([Pair; 2], [Pair; 2], [Pair; 2]) {
+        use std::arch::x86_64::{
+            _mm256_add_pd, _mm256_castpd256_pd128, _mm256_extractf128_pd, _mm256_loadu_pd,
+            _mm256_mul_pd, _mm256_set1_pd,
+        };
+        // SAFETY: `[Pair; 2]` is 32 bytes of four f64 (`Pair` is one `__m128d`); unaligned loads.
+        let (a0, a1, a2, a3) = (
+            _mm256_loadu_pd(a[0].as_ptr().cast()),
+            _mm256_loadu_pd(a[1].as_ptr().cast()),
+            _mm256_loadu_pd(a[2].as_ptr().cast()),
+            _mm256_loadu_pd(a[3].as_ptr().cast()),
+        );
+        let (b0, b1, b2, b3) = (
+            _mm256_loadu_pd(b[0].as_ptr().cast()),
+            _mm256_loadu_pd(b[1].as_ptr().cast()),
+            _mm256_loadu_pd(b[2].as_ptr().cast()),
+            _mm256_loadu_pd(b[3].as_ptr().cast()),
+        );
+        let t4 = _mm256_set1_pd(t);
+        // a: ((a3 t + a2) t + a1) t + a0.
+        let av = _mm256_add_pd(
+            _mm256_mul_pd(
+                _mm256_add_pd(_mm256_mul_pd(_mm256_add_pd(_mm256_mul_pd(a3, t4), a2), t4), a1),
+                t4,
+            ),
+            a0,
+        );
+        // b: r3t = b3 t, c1 = r3t + b2, c0 = c1 t + b1; value c0 t + b0, slope (r3t + c1) t + c0.
+        let r3t = _mm256_mul_pd(b3, t4);
+        let c1 = _mm256_add_pd(r3t, b2);
+        let c0 = _mm256_add_pd(_mm256_mul_pd(c1, t4), b1);
+        let bv = _mm256_add_pd(_mm256_mul_pd(c0, t4), b0);
+        let bd = _mm256_add_pd(_mm256_mul_pd(_mm256_add_pd(r3t, c1), t4), c0);
+        let halves = |v| [Pair(_mm256_castpd256_pd128(v)), Pair(_mm256_extractf128_pd::<1>(v))];
+        (halves(av), halves(bv), halves(bd))
+    }
+
     // SAFETY (all `unsafe` blocks): SSE2 is part of the x86_64 baseline, so its intrinsics
     // are always available; they take and return values only.
     impl Pair {
@@ -398,14 +448,15 @@ impl CellPair {
 
 /// The bicubics of a [`CellPair`] laid out for [`PlantCell::eval`], which needs only the value
 /// of the first one and the partial derivatives of the second (F, dpsi/dtheta, dpsi/ddelta for
-/// the plant of the simulation): two rows of one bicubic per lane pair, `a[h][j] = [a_2h,j,
-/// a_2h+1,j]` multiplies `s^i t^j` for rows `i = 2h, 2h + 1`, `b` likewise. The coefficients are
-/// those of the `CellPair`, bit for bit. 256 bytes, four cache lines.
+/// the plant of the simulation): `a[j] = [[a_0j, a_1j], [a_2j, a_3j]]` multiplies `s^i t^j` for
+/// the rows `i = 0..3`, `b` likewise. One `a[j]` is 32 contiguous bytes, the four rows of
+/// coefficient j: two lane pairs for SSE2, one register for AVX. The coefficients are those of
+/// the `CellPair`, bit for bit. 256 bytes, four cache lines.
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(64))]
 pub(crate) struct PlantCell {
-    a: [[Pair; 4]; 2],
-    b: [[Pair; 4]; 2],
+    a: [[Pair; 2]; 4],
+    b: [[Pair; 2]; 4],
 }
 
 impl PlantCell {
@@ -413,27 +464,57 @@ impl PlantCell {
     pub(crate) fn new(cell: &CellPair) -> PlantCell {
         let c = &cell.c;
         PlantCell {
-            a: [0, 1].map(|h| std::array::from_fn(|j| c[2 * h][j].firsts(c[2 * h + 1][j]))),
-            b: [0, 1].map(|h| std::array::from_fn(|j| c[2 * h][j].seconds(c[2 * h + 1][j]))),
+            a: std::array::from_fn(|j| [0, 1].map(|h| c[2 * h][j].firsts(c[2 * h + 1][j]))),
+            b: std::array::from_fn(|j| [0, 1].map(|h| c[2 * h][j].seconds(c[2 * h + 1][j]))),
         }
+    }
+
+    /// Rows `2h, 2h + 1` of `r` as the four coefficients of their cubics in t.
+    #[inline(always)]
+    fn rows(r: &[[Pair; 2]; 4], h: usize) -> [Pair; 4] {
+        [r[0][h], r[1][h], r[2][h], r[3][h]]
     }
 
     /// `(p_a, dp_b/ds, dp_b/dt)` at offsets `(s, t)`, bit for bit the first lane of the value
     /// and the second lanes of the derivatives of [`CellPair::eval`]: the same operations on
     /// the same numbers, without those whose results are not returned. The four rows in t two
-    /// at a time (values of `a`; values and slopes of `b`), then in s the value of `a` and
-    /// `dp_b/dt` together and `dp_b/ds` as the slope of `b`'s cubic in s.
+    /// at a time (values of `a`; values and slopes of `b`), then [`PlantCell::finish`] in s.
     #[inline(always)]
     pub(crate) fn eval(&self, s: f64, t: f64) -> (f64, f64, f64) {
         let horner = |r: &[Pair; 4]| r[3].scale(t).add(r[2]).mul_add(t, r[1]).mul_add(t, r[0]);
-        let (a01, a23) = (horner(&self.a[0]), horner(&self.a[1]));
-        let (b01, d01) = cubic_and_slope(&self.b[0], t);
-        let (b23, d23) = cubic_and_slope(&self.b[1], t);
-        // Lanes (row value of a, row t-slope of b) for rows 0..3, by Horner in s.
+        let (a01, a23) = (horner(&Self::rows(&self.a, 0)), horner(&Self::rows(&self.a, 1)));
+        let (b01, d01) = cubic_and_slope(&Self::rows(&self.b, 0), t);
+        let (b23, d23) = cubic_and_slope(&Self::rows(&self.b, 1), t);
+        Self::finish(s, [a01, a23], [b01, b23], [d01, d23])
+    }
+
+    /// [`PlantCell::eval`] with all four rows of a coefficient in one AVX register: in each
+    /// lane the same operations on the same numbers as `eval`'s lane pairs (no fused
+    /// multiply-add), so the same bits (`tests::avx_evaluation_is_sse2_evaluation_bit_for_bit`).
+    ///
+    /// # Safety
+    /// The processor must support AVX (`is_x86_feature_detected!("avx")`).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    #[inline]
+    pub(crate) unsafe fn eval_avx(&self, s: f64, t: f64) -> (f64, f64, f64) {
+        let (a, b, d) = lanes::rows_avx(&self.a, &self.b, t);
+        Self::finish(s, a, b, d)
+    }
+
+    /// The cubics in s from the rows' values in t: `a` and `b` (rows 0, 1 and rows 2, 3) and
+    /// the t-slopes `d` of `b`'s rows. Horner in s on the lanes (value of a, t-slope of b), and
+    /// the slope of b's cubic in s as `cubic_and_slope` computes it.
+    #[inline(always)]
+    fn finish(
+        s: f64,
+        [a01, a23]: [Pair; 2],
+        [b01, b23]: [Pair; 2],
+        [d01, d23]: [Pair; 2],
+    ) -> (f64, f64, f64) {
         let (x0, x1) = (a01.firsts(d01), a01.seconds(d01));
         let (x2, x3) = (a23.firsts(d23), a23.seconds(d23));
         let (p, pt) = x3.mul_add(s, x2).mul_add(s, x1).mul_add(s, x0).lanes();
-        // The slope of b's cubic in s, as `cubic_and_slope` computes it.
         let ((_, b1), (b2, b3)) = (b01.lanes(), b23.lanes());
         let b3s = b3 * s;
         let c1 = b3s + b2;
@@ -650,6 +731,29 @@ pub(crate) mod tests {
                 (bits(expected.0), bits(expected.1), bits(expected.2)),
                 "s = {s:e}, t = {t:e}: {got:?} vs {expected:?}"
             );
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx_evaluation_is_sse2_evaluation_bit_for_bit() {
+        if !std::arch::is_x86_feature_detected!("avx") {
+            eprintln!("no AVX on this processor: nothing to compare");
+            return;
+        }
+        let mut next = uniform_numbers(0x5851_f42d_4c95_7f2d);
+        let bits = |(p, ps, pt): (f64, f64, f64)| (p.to_bits(), ps.to_bits(), pt.to_bits());
+        for n in 0..20000 {
+            let mut coefficients = || -> [f64; 16] {
+                std::array::from_fn(|_| (next() - 0.5) * 10f64.powi((next() * 12.0) as i32 - 6))
+            };
+            let (a, b) = (coefficients(), coefficients());
+            let (hx, hy) = [(100.0, 1e-4), (1.0, 1.0), (0.3, 7.0)][n % 3];
+            let plant = PlantCell::new(&CellPair::new(&a, &b, hx, hy));
+            let (s, t) = ((next() * 1.2 - 0.1) * hx, (next() * 1.2 - 0.1) * hy);
+            // SAFETY: AVX is available (checked above).
+            let avx = unsafe { plant.eval_avx(s, t) };
+            assert_eq!(bits(avx), bits(plant.eval(s, t)), "s = {s:e}, t = {t:e}");
         }
     }
 
