@@ -224,17 +224,17 @@ impl Loads<'_> {
         for i in 0..n {
             let head = &self.heads[i];
             let k = &kinematics[head.slot];
-            let location = self.guideway.locate(head.rail, &k.position);
-            let gap = location.air_gap;
+            let side = self.guideway.rail_side(head.rail, &k.position);
+            let gap = side.air_gap;
             if !(gap > 0.0) {
                 return Err(self.first_failure(kinematics));
             }
             inputs[i] = MagnetInput {
                 current_linkage: thetas[i],
                 air_gap: gap,
-                lateral_offset: location.lateral_offset(),
+                lateral_offset: side.lateral_offset,
             };
-            rates[i] = (-k.velocity.z, k.velocity.dot(&location.location.foot.normal));
+            rates[i] = (-k.velocity.z, k.velocity.dot(&side.normal));
         }
         if self.magnet.evaluate_for_plant(inputs, self.magnet_outputs).is_err() {
             return Err(self.first_failure(kinematics));
