@@ -665,12 +665,12 @@ impl Guideway {
         if px < 0.0 && line.exit_starts_ahead() {
             // `TrackLine::locate`'s entry foot (u, R) with u = min(px, 0) = px, its distance,
             // and its test that neither the bend nor the exit can be nearer.
-            let r = line.radius;
-            let distance = ((px - px).powi(2) + (py - r).powi(2)).sqrt();
+            let (u, r) = (px.min(0.0), line.radius);
+            let distance = ((px - u).powi(2) + (py - r).powi(2)).sqrt();
             if distance * (1.0 + 1e-9) < -px {
                 // The entry's tangent (1, 0) and normal (-0, 1, 0), as `make_point` builds them.
                 let normal = Vector3::new(-0.0, 1.0, 0.0);
-                let lateral_offset = (px - px) * normal.x + (py - r) * normal.y;
+                let lateral_offset = (px - u) * normal.x + (py - r) * normal.y;
                 return RailSide { air_gap: self.air_gap(p), lateral_offset, normal };
             }
         }
