@@ -237,7 +237,7 @@ pub trait VehicleDynamics {
         true
     }
 
-    /// Ydd from eq. 2, M Ydd = g - k, by a Cholesky solve \[m/s^2, rad/s^2\].
+    /// Ydd from eq. 2, M Ydd = g - k ([`Equations::accelerations`]) \[m/s^2, rad/s^2\].
     fn accelerations(
         &self,
         parameters: &InertialParameters,
