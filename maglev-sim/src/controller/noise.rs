@@ -153,7 +153,7 @@ fn tail_area(r: f64) -> f64 {
 }
 
 /// Standard normal deviates (mean 0, variance 1) by the ziggurat method of Marsaglia and Tsang
-/// (J. Stat. Softw. 5(8), 2000) on the table of [`Ziggurat`]: one 64-bit draw picks a layer, a
+/// (J. Stat. Softw. 5(8), 2000) on a table of 128 layers: one 64-bit draw picks a layer, a
 /// sign and a position in the layer; about 99 % of the deviates are returned from that draw
 /// with one multiplication and one comparison. The rest are tested against the density in the
 /// wedge of their layer, or drawn from the tail beyond r by Marsaglia's exponential method.
