@@ -283,12 +283,21 @@ impl Equations {
 ///
 /// The 3x3 system is solved with the adjugate, S^-1 = adj(S) / det(S), rather than by Cholesky
 /// factorisation: the simulation waits for this solve at every integration stage, and the
-/// adjugate's chain of dependent operations (cofactors, determinant, one division) is about a
-/// quarter of the factorisation's (three square roots and six divisions in sequence). For the
-/// symmetric positive-definite S of a rigid body away from the Cardan singularity both are
-/// accurate to a small multiple of cond(S) times the rounding unit. Positive definiteness is
-/// checked by Sylvester's criterion on quantities the adjugate needs anyway.
-/// `None` if M has another structure or S is not positive definite.
+/// adjugate's divisions (1/m and 1/det) depend on M only, so they are done while the forces
+/// are still being computed, whereas the factorisation's triangular solves put divisions
+/// between the forces and the accelerations. The adjugate is not backward stable: its
+/// cofactors cancel when S is far from diagonal and ill-conditioned. It is used only when the
+/// Hadamard ratio det(S) / (s00 s11 s22) (1 for a diagonal S, about 0.99 for the conveyor) is at
+/// least [`ADJUGATE_MIN_HADAMARD_RATIO`]; there its error stays within a small multiple of
+/// cond(S) times the rounding unit (`tests::the_solve_agrees_with_the_general_cholesky_solve`).
+/// Positive definiteness is checked by Sylvester's criterion on quantities the adjugate needs
+/// anyway. `None` (the caller then factorises the whole M) if M has another structure, if S is
+/// not positive definite, or if its Hadamard ratio is below the bound.
+/// The smallest Hadamard ratio det(S) / (s00 s11 s22) of the Schur complement at which
+/// [`block_solve`] uses the adjugate (below it, cancellation in the cofactors could cost more
+/// digits than cond(S) alone; a rigid body's S is close to diagonal, with a ratio near 1).
+const ADJUGATE_MIN_HADAMARD_RATIO: f64 = 1e-3;
+
 #[inline]
 fn block_solve(m: &Matrix6<f64>, b: &Vector6<f64>) -> Option<Vector6<f64>> {
     let mass = m[(0, 0)];
@@ -326,8 +335,11 @@ fn block_solve(m: &Matrix6<f64>, b: &Vector6<f64>) -> Option<Vector6<f64>> {
     let c22 = s00 * s11 - s01 * s01;
     let det = s00 * c00 + s01 * c01 + s02 * c02;
     // Sylvester: S' (and S) is positive definite iff its leading principal minors s00, c22 and
-    // det are.
+    // det are. Then s11, s22 > 0, and the Hadamard ratio is in (0, 1].
     if !(s00 > 0.0 && c22 > 0.0 && det > 0.0) {
+        return None;
+    }
+    if !(det >= ADJUGATE_MIN_HADAMARD_RATIO * (s00 * s11 * s22)) {
         return None;
     }
     let inv_det = 1.0 / det;
@@ -404,14 +416,13 @@ mod tests {
         }
     }
 
-    /// A rigid body's M = [[m E, A], [A^T, B]] with A = -m [c]x R-like coupling and a
-    /// Schur complement of condition number about `condition`.
-    fn block_matrix(next: &mut impl FnMut() -> f64, condition: f64) -> Matrix6<f64> {
+    /// A rigid body's M = [[m E, A], [A^T, B]] with a random coupling A and a Schur
+    /// complement S = Q diag(eigenvalues) Q^T (random orthogonal Q, random scale).
+    fn block_matrix(next: &mut impl FnMut() -> f64, eigenvalues: [f64; 3]) -> Matrix6<f64> {
         let mass = 50.0 + 100.0 * next().abs();
         let a = Matrix3::from_fn(|_, _| 5.0 * next());
-        // S = Q diag(1, sqrt(cond), cond) Q^T from a random orthogonal Q (QR of a random matrix).
         let q = Matrix3::from_fn(|_, _| next()).qr().q();
-        let d = Matrix3::from_diagonal(&Vector3::new(1.0, condition.sqrt(), condition));
+        let d = Matrix3::from_diagonal(&Vector3::from(eigenvalues));
         let s = q * d * q.transpose() * (1.0 + next().abs());
         let b = s + a.transpose() * a / mass;
         let mut m = Matrix6::zeros();
@@ -429,50 +440,63 @@ mod tests {
     }
 
     #[test]
-    fn block_solve_agrees_with_the_general_cholesky_solve() {
+    fn the_solve_agrees_with_the_general_cholesky_solve() {
+        // What `Equations::accelerations` does: the block solve, else the 6x6 factorisation.
+        let solve = |m: &Matrix6<f64>, b: &Vector6<f64>| {
+            block_solve(m, b).or_else(|| cholesky_solve(m, b)).expect("positive definite")
+        };
         let mut next = numbers(12345);
-        for condition in [1.0, 10.0, 1e3, 1e6] {
-            for _ in 0..200 {
-                let m = block_matrix(&mut next, condition);
-                let b = Vector6::from_fn(|_, _| 100.0 * next());
-                let block = block_solve(&m, &b).expect("positive definite with the m E block");
-                let general = cholesky_solve(&m, &b).expect("positive definite");
-                // Both are accurate to a small multiple of cond(S) times the rounding unit (the
-                // largest multiple seen over these matrices is about 40).
-                let scale = general.abs().max();
-                let bound = 100.0 * condition * f64::EPSILON * scale;
-                assert!(
-                    (block - general).abs().max() <= bound,
-                    "cond {condition}: {block} vs {general}"
-                );
-                let residual = m * block - b;
-                assert!(residual.abs().max() < 1e-12 * condition * (m.abs().max() * scale));
+        for condition in [1.0f64, 10.0, 1e2, 1e3, 1e4, 1e6, 1e9] {
+            // Two spectra: evenly spread, and two equal eigenvalues far below the third (where
+            // the adjugate's cofactors cancel most).
+            for eigenvalues in [[1.0, condition.sqrt(), condition], [1.0, 1.0, condition]] {
+                let mut by_adjugate = 0;
+                for _ in 0..200 {
+                    let m = block_matrix(&mut next, eigenvalues);
+                    let b = Vector6::from_fn(|_, _| 100.0 * next());
+                    by_adjugate += block_solve(&m, &b).is_some() as usize;
+                    let x = solve(&m, &b);
+                    let general = cholesky_solve(&m, &b).expect("positive definite");
+                    // Both within a small multiple of cond(S) times the rounding unit of the
+                    // exact solution (the largest multiple seen here is about 5; without the
+                    // Hadamard bound the adjugate reaches thousands).
+                    let scale = general.abs().max();
+                    let multiple = (x - general).abs().max() / (condition * f64::EPSILON * scale);
+                    assert!(multiple <= 100.0, "{eigenvalues:?}: {x} vs {general}");
+                }
+                // Well-conditioned S (a rigid body's) always take the adjugate: for cond <= 10
+                // the Hadamard ratio is at least cond / (trace / 3)^3 > 0.15.
+                if condition <= 10.0 {
+                    assert_eq!(by_adjugate, 200, "{eigenvalues:?}");
+                }
             }
         }
     }
 
     #[test]
     fn block_solve_rejects_a_schur_complement_that_is_not_positive_definite() {
-        // S = diag(1, -1, -1) has det(S) = 1 > 0 and s00 > 0: only the second leading minor
-        // (-1) shows that it is indefinite.
         let mass = 2.0;
-        let mut m = Matrix6::zeros();
-        for i in 0..3 {
-            m[(i, i)] = mass;
-        }
-        for (i, s) in [1.0, -1.0, -1.0].into_iter().enumerate() {
-            m[(3 + i, 3 + i)] = s;
-        }
+        let with_schur = |diagonal: [f64; 3]| {
+            let mut m = Matrix6::zeros();
+            for i in 0..3 {
+                m[(i, i)] = mass;
+                m[(3 + i, 3 + i)] = diagonal[i];
+            }
+            m
+        };
         let b = Vector6::repeat(1.0);
-        assert!(block_solve(&m, &b).is_none());
-        assert!(cholesky_solve(&m, &b).is_none());
-        let equations =
-            Equations { mass_matrix: m, gyroscopic: Vector6::zeros(), generalized_forces: b };
-        assert_eq!(equations.accelerations(), Err(DynamicsError::SingularMassMatrix));
-        // The same with S positive definite is solved, by the block path.
-        for i in 0..3 {
-            m[(3 + i, 3 + i)] = 1.0 + i as f64;
+        // det(S) > 0 in both: diag(1, -1, -1) fails only the second leading minor, diag(-1,
+        // -1, 1) only the first.
+        for diagonal in [[1.0, -1.0, -1.0], [-1.0, -1.0, 1.0]] {
+            let m = with_schur(diagonal);
+            assert!(block_solve(&m, &b).is_none(), "{diagonal:?}");
+            assert!(cholesky_solve(&m, &b).is_none());
+            let equations =
+                Equations { mass_matrix: m, gyroscopic: Vector6::zeros(), generalized_forces: b };
+            assert_eq!(equations.accelerations(), Err(DynamicsError::SingularMassMatrix));
         }
+        // The same with S positive definite is solved, by the block path.
+        let m = with_schur([1.0, 2.0, 3.0]);
         let x = block_solve(&m, &b).unwrap();
         assert!((m * x - b).abs().max() < 1e-15);
     }

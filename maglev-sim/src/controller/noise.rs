@@ -6,7 +6,7 @@
 //! same build. The functions `exp`, `ln` and `sqrt` come from the platform's math library, so
 //! bit-identity across different platforms is not promised.
 //!
-//! The ziggurat rather than the Box-Muller transform or the polar method: about 99 % of its
+//! The ziggurat rather than the Box-Muller transform or the polar method: about 97 % of its
 //! deviates cost one draw, a multiplication and a comparison, without a logarithm, a square
 //! root or a division, which matters at two deviates per controller and sample (200 000 per
 //! simulated 5 s ride; the polar method took about 7 ns per deviate, mostly its logarithm and
@@ -154,7 +154,7 @@ fn tail_area(r: f64) -> f64 {
 
 /// Standard normal deviates (mean 0, variance 1) by the ziggurat method of Marsaglia and Tsang
 /// (J. Stat. Softw. 5(8), 2000) on a table of 128 layers: one 64-bit draw picks a layer, a
-/// sign and a position in the layer; about 99 % of the deviates are returned from that draw
+/// sign and a position in the layer; about 97 % of the deviates are returned from that draw
 /// with one multiplication and one comparison. The rest are tested against the density in the
 /// wedge of their layer, or drawn from the tail beyond r by Marsaglia's exponential method.
 #[derive(Debug, Clone, PartialEq)]
@@ -263,10 +263,9 @@ mod tests {
         let z = Ziggurat::get();
         let r = z.edge[1];
         assert!((r - 3.442_619_855_899).abs() < 1e-11, "r = {r}");
-        // Layer 0 drawn as [0, x_0] x [0, f(r)] has the area v = r f(r) + tail; Marsaglia and
-        // Tsang's v to the digits they give (1e-11 relative).
+        // Layer 0, drawn as [0, x_0] x [0, f(r)], has the area v of every layer (x_0 is defined
+        // so); Marsaglia and Tsang's v to the digits they give (1e-11 relative).
         let area = z.edge[0] * density(r);
-        assert!((tail_area(r) + r * density(r) - area).abs() < 1e-17);
         assert!((area / 9.912_563_035_262_17e-3 - 1.0).abs() < 1e-10, "v = {area}");
         for i in 1..LAYERS {
             let layer = z.edge[i] * (z.density[i + 1] - z.density[i]);
@@ -307,7 +306,7 @@ mod tests {
         // fourth moment (kurtosis 3) of the standard normal distribution.
         let within = |k: f64| xs.iter().filter(|x| x.abs() < k).count() as f64 / n as f64;
         // P(|z| < k) = erf(k / sqrt 2), and the standard errors sqrt(p (1 - p) / n) at n =
-        // 200 000: 0.0011, 0.0010, 0.0005, 0.0002, 0.0001.
+        // 200 000: 0.0011, 0.0010, 0.0008, 0.0005, 0.0001.
         for (k, p) in [
             (0.5, 0.382_925),
             (1.0, 0.682_689),

@@ -243,7 +243,9 @@ mod lanes {
         unsafe { _mm_cvttsd_si64(_mm_set_sd(t)) as usize }
     }
 
+    /// Transparent: `rows_avx` reads two consecutive `Pair`s as one 32-byte AVX register.
     #[derive(Debug, Clone, Copy)]
+    #[repr(transparent)]
     pub(crate) struct Pair(__m128d);
 
     /// The rows' values in t of the bicubics `a` and `b` of a `PlantCell` (coefficient j of

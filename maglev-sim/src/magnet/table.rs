@@ -738,6 +738,7 @@ pub struct TableMagnet {
     guidance: f64,
     policy: OutOfRangePolicy,
     /// Whether the processor has AVX, for [`PlantCell::eval_avx`] (detected once, here).
+    #[cfg(target_arch = "x86_64")]
     avx: bool,
 }
 
@@ -764,7 +765,8 @@ impl TableMagnet {
             pole_width: a,
             guidance: -PI / (4.0 * a),
             policy: table.info.out_of_range,
-            avx: has_avx(),
+            #[cfg(target_arch = "x86_64")]
+            avx: std::arch::is_x86_feature_detected!("avx"),
         }
     }
 
@@ -989,18 +991,6 @@ impl TableMagnet {
             }
             Ok(())
         })
-    }
-}
-
-/// Whether the processor supports AVX (the plant's cell evaluation uses it if so).
-fn has_avx() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
     }
 }
 
