@@ -287,7 +287,7 @@ impl Equations {
 /// are still being computed, whereas the factorisation's triangular solves put divisions
 /// between the forces and the accelerations. The adjugate is not backward stable: its
 /// cofactors cancel when S is far from diagonal and ill-conditioned. It is used only when the
-/// Hadamard ratio det(S) / (s00 s11 s22) (1 for a diagonal S, about 0.99 for the conveyor) is at
+/// Hadamard ratio det(S) / (s00 s11 s22) (1 for a diagonal S; 1.000000 for the conveyor, with or without the load) is at
 /// least [`ADJUGATE_MIN_HADAMARD_RATIO`]; there its error stays within a small multiple of
 /// cond(S) times the rounding unit (`tests::the_solve_agrees_with_the_general_cholesky_solve`).
 /// Positive definiteness is checked by Sylvester's criterion on quantities the adjugate needs
