@@ -276,6 +276,11 @@ impl Equations {
     }
 }
 
+/// The smallest Hadamard ratio det(S) / (s00 s11 s22) of the Schur complement at which
+/// [`block_solve`] uses the adjugate (below it, cancellation in the cofactors could cost more
+/// digits than cond(S) alone; a rigid body's S is close to diagonal, with a ratio near 1).
+const ADJUGATE_MIN_HADAMARD_RATIO: f64 = 1e-3;
+
 /// Solves M x = b when M = [\[m E, A\], \[A^T, B\]] (the translational block is m times the
 /// identity, as for every rigid body whose first three coordinates are the inertial position
 /// of a body point): x_r = S^-1 (b_r - A^T b_t / m) with the Schur complement
@@ -287,17 +292,13 @@ impl Equations {
 /// are still being computed, whereas the factorisation's triangular solves put divisions
 /// between the forces and the accelerations. The adjugate is not backward stable: its
 /// cofactors cancel when S is far from diagonal and ill-conditioned. It is used only when the
-/// Hadamard ratio det(S) / (s00 s11 s22) (1 for a diagonal S; 1.000000 for the conveyor, with or without the load) is at
-/// least [`ADJUGATE_MIN_HADAMARD_RATIO`]; there its error stays within a small multiple of
-/// cond(S) times the rounding unit (`tests::the_solve_agrees_with_the_general_cholesky_solve`).
+/// Hadamard ratio det(S) / (s00 s11 s22) (1 for a diagonal S; 1.000000 for the conveyor, with
+/// or without the load) is at least [`ADJUGATE_MIN_HADAMARD_RATIO`]; there its error stays
+/// within a small multiple of cond(S) times the rounding unit
+/// (`tests::the_solve_agrees_with_the_general_cholesky_solve`).
 /// Positive definiteness is checked by Sylvester's criterion on quantities the adjugate needs
 /// anyway. `None` (the caller then factorises the whole M) if M has another structure, if S is
 /// not positive definite, or if its Hadamard ratio is below the bound.
-/// The smallest Hadamard ratio det(S) / (s00 s11 s22) of the Schur complement at which
-/// [`block_solve`] uses the adjugate (below it, cancellation in the cofactors could cost more
-/// digits than cond(S) alone; a rigid body's S is close to diagonal, with a ratio near 1).
-const ADJUGATE_MIN_HADAMARD_RATIO: f64 = 1e-3;
-
 #[inline]
 fn block_solve(m: &Matrix6<f64>, b: &Vector6<f64>) -> Option<Vector6<f64>> {
     let mass = m[(0, 0)];
