@@ -61,7 +61,7 @@ fn straight_table() -> TimeSeries {
         row.extend(gaps.iter().map(|g| 400.0 + 2e4 * (g - 2.5e-3)));
         row.extend(gaps.iter().map(|g| 12.0 + 800.0 * (g - 2.5e-3) + 0.3 * (37.0 * t).sin()));
         row.extend([260.0 + 60.0 * load; 4]);
-        table.push_row(row);
+        table.push_row(&row);
     }
     table
 }
@@ -103,7 +103,7 @@ fn curve_table(g: &Guideway) -> TimeSeries {
         for k in 0..4 {
             row.push(shrink * 0.1 * (k as f64 - 1.5));
         }
-        table.push_row(row);
+        table.push_row(&row);
     }
     table
 }

@@ -27,7 +27,7 @@ pub const SETTLING_BAND: f64 = 10e-6;
 pub fn csv(record: &TimeSeries) -> String {
     let mut s = record.columns.join(",");
     s.push('\n');
-    for row in &record.rows {
+    for row in record.rows() {
         for (k, v) in row.iter().enumerate() {
             if k > 0 {
                 s.push(',');

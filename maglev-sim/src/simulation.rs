@@ -627,6 +627,8 @@ pub struct Simulation {
     barrier_points: Vec<usize>,
     barrier_positions: Vec<Vector3<f64>>,
     barrier_velocities: Vec<Vector3<f64>>,
+    /// The row being recorded (kept so that a row needs no allocation).
+    row_buffer: Vec<f64>,
     /// Centre-line position of O at the start, and the mean centre-line equivalent of the
     /// barriers' homed arc lengths.
     encoder_home: (f64, f64),
@@ -882,6 +884,7 @@ impl Simulation {
             barrier_points,
             barrier_positions: vec![Vector3::zeros(); nb],
             barrier_velocities: vec![Vector3::zeros(); nb],
+            row_buffer: Vec::new(),
             encoder_home,
         })
     }
@@ -1150,14 +1153,17 @@ impl Simulation {
         self.encoder_home.0 + moved - self.encoder_home.1
     }
 
-    fn row(&mut self) -> Result<Vec<f64>, SimError> {
+    /// Appends the row of the current time and state to `record` (its columns are
+    /// [`columns`]'s).
+    fn record_row(&mut self, record: &mut TimeSeries) -> Result<(), SimError> {
         self.plant.observe_buffered(self.time, &self.x)?;
         if matches!(self.integration, Integration::Rk4 { .. }) {
             self.workspace.provide_first_stage(&self.plant.observe_dx);
         }
         let obs = &self.plant.observation;
-        let encoder_columns = self.encoder.as_ref().map_or(0, |e| 3 * e.readings().len() + 1);
-        let mut r = Vec::with_capacity(9 + 8 * self.plant.heads.len() + 5 + encoder_columns);
+        // Assembled in a buffer kept between rows, then copied into the record.
+        let mut r = std::mem::take(&mut self.row_buffer);
+        r.clear();
         r.push(self.time);
         r.extend_from_slice(&self.x[..6]);
         r.push(obs.speed);
@@ -1193,7 +1199,9 @@ impl Simulation {
             let position = self.encoder_position_from(estimates);
             r.push(position);
         }
-        Ok(r)
+        record.push_row(&r);
+        self.row_buffer = r;
+        Ok(())
     }
 }
 
@@ -1224,11 +1232,13 @@ fn run_simulation(
         .as_ref()
         .map(|e| e.barriers().iter().map(|b| b.name.clone()).collect())
         .unwrap_or_default();
-    let mut record = TimeSeries { columns: columns(&heads, &barrier_names), rows: Vec::new() };
-    let mut peaks = vec![HeadPeaks::default(); heads.len()];
     let ts = sim.sample_period;
     let samples = (scenario.duration / ts).round() as u64;
     let every = ((1.0 / scenario.output_rate) / ts).round().max(1.0) as u64;
+    // One allocation for every row of the run: samples / every rows plus the last.
+    let rows = samples.div_ceil(every) as usize + 1;
+    let mut record = TimeSeries::with_capacity(columns(&heads, &barrier_names), rows);
+    let mut peaks = vec![HeadPeaks::default(); heads.len()];
     let turns = sim.plant.magnet.turns();
     let mut next_event = 0;
     let mut error = None;
@@ -1257,7 +1267,7 @@ fn run_simulation(
             // is right-continuous) and the encoder as sampled at t_k, and its evaluation of
             // the plant at (t_k, x_k) is the first stage of the next step.
             if k % every == 0 {
-                record.rows.push(sim.row()?);
+                sim.record_row(&mut record)?;
             }
             // Events strictly inside this sample interval get their own step boundary.
             while next_event < scenario.timeline.len()
@@ -1273,7 +1283,7 @@ fn run_simulation(
             }
         }
         sim.time = samples as f64 * ts;
-        record.rows.push(sim.row()?);
+        sim.record_row(&mut record)?;
         Ok(())
     })();
     if let Err(e) = result {

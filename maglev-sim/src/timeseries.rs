@@ -6,25 +6,71 @@ use std::path::Path;
 
 /// A run's time series, row-major, as `maglev run` writes them to CSV: `columns` are the
 /// header names (conventions.md, "Time series output": `time`, `x`, ..., `air_gap.NAME`, ...),
-/// `rows[i][j]` is the value of column j at output step i, in SI units. A row shorter than the
-/// header reads as NaN in the missing columns. If a name occurs twice, the first column counts.
+/// `row(i)[j]` is the value of column j at output step i, in SI units. Every row has one value
+/// per column: a row given shorter is padded with NaN. If a name occurs twice, the first column
+/// counts.
+///
+/// The values are kept in one vector, row after row: a 5 s ride recorded at 1 kHz is 5 001
+/// rows of some 70 values, one allocation rather than one per row (which also lets repeated
+/// runs in one process reuse the memory instead of faulting in fresh pages each time).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TimeSeries {
     /// Column names.
     pub columns: Vec<String>,
-    /// Rows of values.
-    pub rows: Vec<Vec<f64>>,
+    /// The values, `columns.len()` per row, row after row.
+    values: Vec<f64>,
 }
 
 impl TimeSeries {
     /// An empty table with these columns.
     pub fn new(columns: Vec<String>) -> TimeSeries {
-        TimeSeries { columns, rows: Vec::new() }
+        TimeSeries { columns, values: Vec::new() }
     }
 
-    /// Appends a row.
-    pub fn push_row(&mut self, row: Vec<f64>) {
-        self.rows.push(row);
+    /// An empty table with these columns and room for `rows` rows.
+    pub fn with_capacity(columns: Vec<String>, rows: usize) -> TimeSeries {
+        let values = Vec::with_capacity(rows * columns.len());
+        TimeSeries { columns, values }
+    }
+
+    /// Values per row (the number of columns).
+    pub fn width(&self) -> usize {
+        self.columns.len()
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.values.len().checked_div(self.width()).unwrap_or(0)
+    }
+
+    /// True if there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.values.is_empty()
+    }
+
+    /// Row `i` (panics if there is none).
+    pub fn row(&self, i: usize) -> &[f64] {
+        let w = self.width();
+        &self.values[i * w..(i + 1) * w]
+    }
+
+    /// The last row, if any.
+    pub fn last_row(&self) -> Option<&[f64]> {
+        self.len().checked_sub(1).map(|i| self.row(i))
+    }
+
+    /// The rows in order.
+    pub fn rows(&self) -> impl ExactSizeIterator<Item = &[f64]> + '_ {
+        self.values.chunks_exact(self.width().max(1))
+    }
+
+    /// Appends a row; missing values at its end are NaN. Panics if `row` has more values than
+    /// there are columns (a programming error: the columns are fixed when the table is made).
+    pub fn push_row(&mut self, row: &[f64]) {
+        let w = self.width();
+        assert!(row.len() <= w, "a row of {} values for {w} columns", row.len());
+        self.values.extend_from_slice(row);
+        self.values.resize(self.values.len() + (w - row.len()), f64::NAN);
     }
 
     /// Index of the first column called `name`.
@@ -37,15 +83,17 @@ impl TimeSeries {
         self.index(name).is_some()
     }
 
-    /// The values of column `name`, one per row (NaN where a row is too short).
+    /// The values of column `name`, one per row.
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
         let j = self.index(name)?;
-        Some(self.rows.iter().map(|r| r.get(j).copied().unwrap_or(f64::NAN)).collect())
+        Some(self.rows().map(|r| r[j]).collect())
     }
 
     /// Parses CSV text: a header row of names, then rows of numbers separated by commas
     /// (surrounding blanks and quotes around names are ignored; an empty cell, `nan` or `NaN` is
-    /// NaN). Blank lines are skipped. Errors (kind `InvalidData`) name the line and the cell.
+    /// NaN, and so is a missing cell at the end of a short row). Blank lines are skipped. Errors
+    /// (kind `InvalidData`) name the line and the cell, or the line of a row longer than the
+    /// header.
     pub fn parse_csv(text: &str) -> io::Result<TimeSeries> {
         let bad = |msg: String| io::Error::new(io::ErrorKind::InvalidData, msg);
         let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
@@ -55,9 +103,17 @@ impl TimeSeries {
         let columns: Vec<String> =
             header.split(',').map(|c| c.trim().trim_matches('"').to_string()).collect();
         let mut table = TimeSeries::new(columns);
+        let mut row = Vec::with_capacity(table.width());
         for (n, line) in lines {
-            let mut row = Vec::with_capacity(table.columns.len());
+            row.clear();
             for (j, cell) in line.split(',').enumerate() {
+                if j == table.width() {
+                    return Err(bad(format!(
+                        "CSV line {}: more than the header's {} values",
+                        n + 1,
+                        table.width()
+                    )));
+                }
                 let cell = cell.trim();
                 let v = if cell.is_empty() || cell.eq_ignore_ascii_case("nan") {
                     f64::NAN
@@ -69,7 +125,7 @@ impl TimeSeries {
                 };
                 row.push(v);
             }
-            table.rows.push(row);
+            table.push_row(&row);
         }
         Ok(table)
     }
@@ -114,5 +170,34 @@ impl TimeSeries {
         };
         names.sort_by_key(rank); // stable: column order among equals
         names
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_are_kept_whole_and_short_ones_padded_with_nan() {
+        let mut t = TimeSeries::with_capacity(vec!["time".into(), "a".into(), "b".into()], 2);
+        assert!(t.is_empty() && t.last_row().is_none());
+        assert_eq!(t.len(), 0);
+        t.push_row(&[0.0, 1.0, 2.0]);
+        t.push_row(&[1.0]);
+        assert_eq!(t.len(), 2);
+        assert_eq!(t.row(0), [0.0, 1.0, 2.0]);
+        let last = t.last_row().unwrap();
+        assert_eq!(last[0], 1.0);
+        assert!(last[1].is_nan() && last[2].is_nan());
+        assert_eq!(t.rows().map(|r| r[0]).collect::<Vec<_>>(), [0.0, 1.0]);
+        assert_eq!(t.column("a").unwrap()[0], 1.0);
+        // No columns: no rows either, and no panic.
+        assert_eq!(TimeSeries::new(Vec::new()).rows().count(), 0);
+    }
+
+    #[test]
+    #[should_panic(expected = "a row of 3 values for 2 columns")]
+    fn a_row_longer_than_the_columns_panics() {
+        TimeSeries::new(vec!["time".into(), "a".into()]).push_row(&[0.0, 1.0, 2.0]);
     }
 }

@@ -56,7 +56,7 @@ fn a_supplied_engine_gives_the_same_run_as_the_scenarios_own() {
     assert!(own.error.is_none() && supplied.error.is_none());
     assert_eq!(own.record.columns, supplied.record.columns);
     // The same code on the same inputs: bit for bit.
-    assert_eq!(own.record.rows, supplied.record.rows);
+    assert_eq!(own.record, supplied.record);
     assert_eq!(own.peaks, supplied.peaks);
     assert_eq!(own.state_events, supplied.state_events);
 }
@@ -123,8 +123,6 @@ fn six_support_magnets_run_and_every_one_is_recorded_summarised_and_plotted() {
     assert_eq!(out.peaks.len(), 6);
     let record = &out.record;
     assert_eq!(record.magnets(), SIX);
-    let width = record.columns.len();
-    assert!(record.rows.iter().all(|r| r.len() == width));
     for name in SIX {
         for q in ["air_gap", "lateral_offset", "current_linkage", "voltage", "lift_force"] {
             assert!(record.has(&format!("{q}.{name}")), "{q}.{name}");

@@ -589,7 +589,7 @@ fn straight_table(n: usize) -> TimeSeries {
         for k in 0..20 {
             row.push(if k < 4 { 2.5e-3 + 1e-4 * a * (k as f64 - 1.5) } else { k as f64 });
         }
-        t.push_row(row);
+        t.push_row(&row);
     }
     t
 }
@@ -657,7 +657,9 @@ fn straight_ride_figure_set() {
     let e = straight_ride_figures(&bad, &dir).unwrap_err();
     assert_eq!(e.kind(), std::io::ErrorKind::InvalidData);
     // Only a time column: nothing to draw, no error.
-    let only = TimeSeries { columns: vec!["time".into()], rows: vec![vec![0.0], vec![1.0]] };
+    let mut only = TimeSeries::new(vec!["time".into()]);
+    only.push_row(&[0.0]);
+    only.push_row(&[1.0]);
     assert!(straight_ride_figures(&only, &dir.join("only")).unwrap().is_empty());
     // An empty table with all columns.
     let empty = TimeSeries::new(straight_table(2).columns);
@@ -689,7 +691,7 @@ fn curve_table() -> TimeSeries {
             row.push(1e-3 * k as f64);
             row.push(2.5e-3);
         }
-        t.push_row(row);
+        t.push_row(&row);
     }
     t
 }
@@ -740,15 +742,15 @@ fn curve_ride_figure_set() {
             !table.columns[j].starts_with("cm_") && !table.columns[j].starts_with("point_")
         })
         .collect();
-    let reduced = TimeSeries {
-        columns: keep.iter().map(|&j| table.columns[j].clone()).collect(),
-        rows: table.rows.iter().map(|r| keep.iter().map(|&j| r[j]).collect()).collect(),
-    };
+    let mut reduced = TimeSeries::new(keep.iter().map(|&j| table.columns[j].clone()).collect());
+    for r in table.rows() {
+        reduced.push_row(&keep.iter().map(|&j| r[j]).collect::<Vec<_>>());
+    }
     let files = curve_ride_figures(&reduced, &lines, &dir.join("reduced")).unwrap();
     let svg = read_svg(&files[0]);
     assert_eq!(series_paths(&parse(&svg)).len(), 4);
     // Missing path columns: an error.
-    let none = TimeSeries { columns: vec!["time".into()], rows: vec![] };
+    let none = TimeSeries::new(vec!["time".into()]);
     assert!(curve_ride_figures(&none, &lines, &dir.join("none")).is_err());
     // No guideway lines, empty table with the path columns: no panic.
     let empty = TimeSeries::new(vec!["time".into(), "x".into(), "y".into()]);
@@ -759,7 +761,7 @@ fn curve_ride_figure_set() {
 fn table_reads_csv() {
     let t = TimeSeries::parse_csv("time, \"air_gap.a\",b\n0,1e-3,\n\n1, NaN ,2\n2,3\n").unwrap();
     assert_eq!(t.columns, ["time", "air_gap.a", "b"]);
-    assert_eq!(t.rows.len(), 3);
+    assert_eq!(t.len(), 3);
     assert_eq!(t.column("time"), Some(vec![0.0, 1.0, 2.0]));
     let a = t.column("air_gap.a").unwrap();
     assert_eq!(a[0], 1e-3);
@@ -772,6 +774,9 @@ fn table_reads_csv() {
     assert_eq!(e.kind(), std::io::ErrorKind::InvalidData);
     assert!(e.to_string().contains("line 2") && e.to_string().contains("column x"), "{e}");
     assert!(TimeSeries::parse_csv("").is_err());
+    // A row longer than the header is an error that names its line.
+    let e = TimeSeries::parse_csv("time,x\n0,1\n1,2,3\n").unwrap_err();
+    assert!(e.to_string().contains("line 3") && e.to_string().contains("2 values"), "{e}");
     let m = straight_table(2).magnets();
     assert_eq!(m, MAGNETS);
     // Round trip through a file.

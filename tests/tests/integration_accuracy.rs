@@ -37,7 +37,7 @@ fn final_state(integration: Integration) -> Vec<f64> {
     let out = run(&smooth(integration), &mut |_| {}).unwrap();
     assert!(out.error.is_none(), "{:?}", out.error);
     assert_eq!(out.state_events, 0, "the scenario must stay smooth");
-    out.record.rows.last().unwrap().clone()
+    out.record.last_row().unwrap().to_vec()
 }
 
 fn difference(a: &[f64], b: &[f64], columns: &[String]) -> f64 {

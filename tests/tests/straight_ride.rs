@@ -147,8 +147,8 @@ fn recorded_rows_do_not_change_the_ride() {
     let fine = &ride().record;
     assert_eq!(coarse.record.columns, fine.columns);
     let mut compared = 0;
-    for row in &coarse.record.rows {
-        let twin = fine.rows.iter().find(|r| r[0] == row[0]).expect("the fine ride has the row");
+    for row in coarse.record.rows() {
+        let twin = fine.rows().find(|r| r[0] == row[0]).expect("the fine ride has the row");
         for (k, (a, b)) in row.iter().zip(twin).enumerate() {
             assert_eq!(
                 a.to_bits(),
@@ -175,5 +175,5 @@ fn csv_has_the_columns_of_the_conventions() {
             assert!(r.columns.contains(&c), "missing {c}");
         }
     }
-    assert_eq!(r.rows.len(), 5001);
+    assert_eq!(r.len(), 5001);
 }

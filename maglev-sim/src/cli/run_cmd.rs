@@ -46,9 +46,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let mut lines = vec![format!(
         "{}: simulated {:.3} s in {:.3} s ({} rows)",
         scenario_path,
-        output.record.rows.last().map_or(0.0, |r| r[0]),
+        output.record.last_row().map_or(0.0, |r| r[0]),
         elapsed.as_secs_f64(),
-        output.record.rows.len()
+        output.record.len()
     )];
     for p in &written {
         lines.push(format!("wrote {}", p.display()));
