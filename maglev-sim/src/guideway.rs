@@ -305,17 +305,6 @@ impl RailLocation {
     }
 }
 
-/// The air gap, lateral offset and rail normal at a support magnet ([`Guideway::rail_side`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RailSide {
-    /// Air gap delta = z_rail - p_z \[m\].
-    pub air_gap: f64,
-    /// Signed lateral offset eps \[m\], positive toward the vehicle's left.
-    pub lateral_offset: f64,
-    /// The rail centre line's horizontal unit normal at the foot point (toward the left).
-    pub normal: Vector3<f64>,
-}
-
 /// One line of the concentric family (see the module documentation): entry straight at
 /// y = radius, clockwise bend of that radius about the origin, exit straight.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -360,14 +349,6 @@ impl TrackLine {
     fn exit_frame(&self) -> ([f64; 2], [f64; 2]) {
         let (sn, cs) = self.bend_sin_cos;
         ([self.radius * sn, self.radius * cs], [cs, -sn])
-    }
-
-    /// True if the exit straight lies in x >= 0 (E_x, t_x >= 0, also after rounding; always
-    /// so with a bend angle of at most pi/2), hence at least -px away from a point with px < 0.
-    #[inline(always)]
-    fn exit_starts_ahead(&self) -> bool {
-        let (e, t) = self.exit_frame();
-        e[0] >= 0.0 && t[0] >= 0.0
     }
 
     fn make_point(&self, s: f64, pos: [f64; 2], t: [f64; 2], segment: Segment) -> LinePoint {
@@ -653,42 +634,6 @@ impl Guideway {
         RailLocation { rail, location: self.rail(rail).locate(p), air_gap: self.air_gap(p) }
     }
 
-    /// What the plant needs of a rail at a support magnet's working point p, at every
-    /// integration stage: bit for bit the air gap, lateral offset and foot normal of
-    /// [`Guideway::locate`]. A point beside the entry straight (the common case) is decided and
-    /// computed as `locate` does it without building the whole location; any other point goes
-    /// through `locate`.
-    #[inline(always)]
-    pub fn rail_side(&self, rail: Rail, p: &Vector3<f64>) -> RailSide {
-        let line = self.rail(rail);
-        let (px, py) = (p.x, p.y);
-        if px < 0.0 && line.exit_starts_ahead() {
-            // `TrackLine::locate`'s entry foot (u, R) with u = min(px, 0) = px, its distance,
-            // and its test that neither the bend nor the exit can be nearer.
-            let (u, r) = (px.min(0.0), line.radius);
-            let distance = ((px - u).powi(2) + (py - r).powi(2)).sqrt();
-            if distance * (1.0 + 1e-9) < -px {
-                // The entry's tangent (1, 0) and normal (-0, 1, 0), as `make_point` builds them.
-                let normal = Vector3::new(-0.0, 1.0, 0.0);
-                let lateral_offset = (px - u) * normal.x + (py - r) * normal.y;
-                return RailSide { air_gap: self.air_gap(p), lateral_offset, normal };
-            }
-        }
-        self.rail_side_located(rail, p)
-    }
-
-    /// [`Guideway::rail_side`] through [`Guideway::locate`].
-    #[cold]
-    #[inline(never)]
-    fn rail_side_located(&self, rail: Rail, p: &Vector3<f64>) -> RailSide {
-        let location = self.locate(rail, p);
-        RailSide {
-            air_gap: location.air_gap,
-            lateral_offset: location.lateral_offset(),
-            normal: location.location.foot.normal,
-        }
-    }
-
     /// Signed lateral offset eps \[m\] of the inertial point p from a rail's centre line.
     pub fn lateral_offset(&self, rail: Rail, p: &Vector3<f64>) -> f64 {
         self.rail(rail).locate(p).lateral_offset
@@ -766,45 +711,6 @@ mod tests {
             let (a, b) = ($a, $b);
             assert!(close(a, b, $tol), "{} = {a} but expected {b} (tol {})", stringify!($a), $tol);
         }};
-    }
-
-    #[test]
-    fn rail_side_is_locate_bit_for_bit() {
-        use crate::controller::noise::Xoshiro256StarStar;
-        let mut rng = Xoshiro256StarStar::seed_from_u64(99);
-        let mut next = move |lo: f64, hi: f64| lo + (hi - lo) * rng.next_f64();
-        for bend_angle_deg in [90.0, 45.0, 0.0, 180.0] {
-            let params = GuidewayParams {
-                bend_angle: bend_angle_deg * std::f64::consts::PI / 180.0,
-                ..GuidewayParams::default()
-            };
-            let g = Guideway::new(params).unwrap();
-            let mut entry_points = 0;
-            for n in 0..20_000 {
-                // Beside the entry, near the joints, in and around the bend, on the exit.
-                let p = match n % 4 {
-                    0 => v(next(-12.0, 0.0), next(1.0, 4.0), next(-0.1, 0.1)),
-                    1 => v(next(-0.01, 0.01), next(-4.0, 4.0), 0.0),
-                    2 => v(next(-4.0, 4.0), next(-4.0, 4.0), 0.0),
-                    _ => v(next(-1e-3, 6.0), next(-6.0, 1.0), 0.0),
-                };
-                for rail in [Rail::Inner, Rail::Outer] {
-                    let side = g.rail_side(rail, &p);
-                    let location = g.locate(rail, &p);
-                    let bits = |x: &Vector3<f64>| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()];
-                    assert_eq!(side.air_gap.to_bits(), location.air_gap.to_bits());
-                    assert_eq!(
-                        side.lateral_offset.to_bits(),
-                        location.lateral_offset().to_bits(),
-                        "{p:?} {rail:?}"
-                    );
-                    assert_eq!(bits(&side.normal), bits(&location.location.foot.normal));
-                    entry_points += (location.location.foot.segment == Segment::Entry) as usize;
-                }
-            }
-            // Both paths of `rail_side` were taken.
-            assert!(entry_points > 10_000 && entry_points < 40_000, "{entry_points}");
-        }
     }
 
     #[test]

@@ -97,9 +97,6 @@ pub struct Observation {
 pub struct Plant {
     engine: Box<dyn VehicleDynamics>,
     magnet: Box<dyn MagnetModel>,
-    /// The magnet's turns N and coil resistance R \[Ohm\], read once (not two calls through
-    /// the trait object at every stage).
-    coil: (f64, f64),
     heads: Vec<Head>,
     motors: Vec<Motor>,
     normal_force: NormalForce,
@@ -189,8 +186,6 @@ struct Loads<'a> {
     t: f64,
     x: &'a [f64],
     magnet: &'a dyn MagnetModel,
-    /// Turns N and resistance R \[Ohm\] of every coil.
-    coil: (f64, f64),
     heads: &'a [Head],
     motors: &'a [Motor],
     guideway: &'a Guideway,
@@ -224,22 +219,22 @@ impl Loads<'_> {
         for i in 0..n {
             let head = &self.heads[i];
             let k = &kinematics[head.slot];
-            let side = self.guideway.rail_side(head.rail, &k.position);
-            let gap = side.air_gap;
+            let location = self.guideway.locate(head.rail, &k.position);
+            let gap = location.air_gap;
             if !(gap > 0.0) {
                 return Err(self.first_failure(kinematics));
             }
             inputs[i] = MagnetInput {
                 current_linkage: thetas[i],
                 air_gap: gap,
-                lateral_offset: side.lateral_offset,
+                lateral_offset: location.lateral_offset(),
             };
-            rates[i] = (-k.velocity.z, k.velocity.dot(&side.normal));
+            rates[i] = (-k.velocity.z, k.velocity.dot(&location.location.foot.normal));
         }
         if self.magnet.evaluate_for_plant(inputs, self.magnet_outputs).is_err() {
             return Err(self.first_failure(kinematics));
         }
-        let (turns, resistance) = self.coil;
+        let (turns, resistance) = (self.magnet.turns(), self.magnet.resistance());
         let outputs = &self.magnet_outputs[..n];
         let (voltages, contacts) = (&self.voltages[..n], &self.contacts[..n]);
         let theta_rates = &mut self.theta_rates[..n];
@@ -375,7 +370,6 @@ impl Plant {
             t,
             x,
             magnet: self.magnet.as_ref(),
-            coil: self.coil,
             heads: &self.heads,
             motors: &self.motors,
             guideway: &self.guideway,
@@ -791,7 +785,6 @@ impl Simulation {
         }
         let mut plant = Plant {
             engine,
-            coil: (magnet.turns(), magnet.resistance()),
             magnet,
             heads,
             motors,
