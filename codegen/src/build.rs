@@ -6,7 +6,7 @@
 //!
 //! ```no_run
 //! let out = std::path::PathBuf::from(std::env::var("OUT_DIR").unwrap()).join("vehicle.rs");
-//! codegen::build::generate_vehicle("vehicle.json".as_ref(), "MyVehicle", &out).unwrap();
+//! codegen::generate_vehicle("vehicle.json".as_ref(), "MyVehicle", &out).unwrap();
 //! ```
 //!
 //! and in the crate: `include!(concat!(env!("OUT_DIR"), "/vehicle.rs"));`.
@@ -15,7 +15,7 @@ use std::path::Path;
 
 use crate::emit::EmitOptions;
 use crate::generate::{generate, Summary};
-use crate::geometry::Geometry;
+use maglev_geometry::Geometry;
 
 /// Why a build-script generation failed; the message names the geometry file.
 #[derive(Debug)]

@@ -13,10 +13,10 @@
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 
-use crate::expr::Symbol;
-use crate::generate::VehiclePrograms;
-use crate::geometry::Geometry;
-use crate::program::{Instruction, Output, PointSplit, Program};
+use maglev_cas::Symbol;
+use maglev_cas::VehiclePrograms;
+use maglev_geometry::Geometry;
+use maglev_cas::{Instruction, Output, PointSplit, Program};
 
 const ANGLES: [&str; 6] = ["x", "y", "z", "alpha", "beta", "gamma"];
 
@@ -690,10 +690,10 @@ pub fn emit(
         let kind = format_ident!(
             "{}",
             match p.kind {
-                crate::geometry::PointKind::SupportMagnet => "SupportMagnet",
-                crate::geometry::PointKind::Motor => "Motor",
-                crate::geometry::PointKind::LightBarrier => "LightBarrier",
-                crate::geometry::PointKind::Sensor => "Sensor",
+                maglev_geometry::PointKind::SupportMagnet => "SupportMagnet",
+                maglev_geometry::PointKind::Motor => "Motor",
+                maglev_geometry::PointKind::LightBarrier => "LightBarrier",
+                maglev_geometry::PointKind::Sensor => "Sensor",
             }
         );
         let [x, y, z] = p.position.map(float);

@@ -6,9 +6,9 @@
 
 use std::path::{Path, PathBuf};
 
-use codegen::emit::EmitOptions;
-use codegen::generate::generate;
-use codegen::geometry::Geometry;
+use codegen::EmitOptions;
+use codegen::generate;
+use maglev_geometry::Geometry;
 
 const UPDATE: &str = "UPDATE_GOLDEN=1 cargo test -p maglev-codegen --test golden";
 

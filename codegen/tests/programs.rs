@@ -3,8 +3,9 @@
 //! operation counts stay within the limits.
 use std::path::Path;
 
-use codegen::generate::{counts, generate, program, programs, Selection};
-use codegen::geometry::Geometry;
+use codegen::generate;
+use maglev_cas::{counts, program, programs, Selection};
+use maglev_geometry::Geometry;
 
 fn geometry(name: &str) -> Geometry {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry").join(name);
@@ -24,7 +25,7 @@ fn comparison_counts_are_those_of_separate_programs() {
             program(&d, all).counts(),
         );
         assert_eq!(counts(&d), separate, "{name}");
-        let generated = generate(&g, &codegen::emit::EmitOptions::default()).unwrap();
+        let generated = generate(&g, &codegen::EmitOptions::default()).unwrap();
         assert_eq!(generated.programs.equations, p.equations, "{name}");
         assert_eq!(generated.programs.kinematics, p.kinematics, "{name}");
         assert_eq!(generated.summary.equations, p.equations.counts(), "{name}");
@@ -48,9 +49,9 @@ fn operation_counts_stay_within_limits() {
 }
 
 /// Evaluates only the instructions at `indices` (in that order), all other registers NaN.
-fn evaluate_only(p: &codegen::program::Program, indices: &[u32], inputs: &[f64; 12]) -> Vec<f64> {
-    use codegen::expr::Symbol;
-    use codegen::program::Instruction;
+fn evaluate_only(p: &maglev_cas::Program, indices: &[u32], inputs: &[f64; 12]) -> Vec<f64> {
+    use maglev_cas::Symbol;
+    use maglev_cas::Instruction;
     let mut r = vec![f64::NAN; p.instructions.len()];
     for &i in indices {
         let i = i as usize;
@@ -78,7 +79,7 @@ fn point_split_partitions_the_kinematics_program() {
         let (_, p) = programs(&g).unwrap();
         let k = &p.kinematics;
         let split = k.split_by_point(n);
-        let generated = generate(&g, &codegen::emit::EmitOptions::default()).unwrap();
+        let generated = generate(&g, &codegen::EmitOptions::default()).unwrap();
         assert_eq!(generated.point_split, split, "{name}");
         assert_eq!(generated.summary.kinematics, k.counts(), "{name}");
         // Every point in exactly one arm; every instruction (the program has no dead code)
@@ -107,8 +108,8 @@ fn point_split_partitions_the_kinematics_program() {
             let order: Vec<u32> = split.prefix.iter().chain(&arm.instructions).copied().collect();
             let r = evaluate_only(k, &order, &inputs);
             for &(o, i) in &k.outputs {
-                let (codegen::program::Output::Position(q, _)
-                | codegen::program::Output::Velocity(q, _)) = o
+                let (maglev_cas::Output::Position(q, _)
+                | maglev_cas::Output::Velocity(q, _)) = o
                 else {
                     panic!("{o:?}")
                 };
@@ -129,10 +130,10 @@ fn point_split_partitions_the_kinematics_program() {
     }
 }
 
-fn evaluate_only_input(s: codegen::expr::Symbol, inputs: &[f64; 12]) -> f64 {
+fn evaluate_only_input(s: maglev_cas::Symbol, inputs: &[f64; 12]) -> f64 {
     match s {
-        codegen::expr::Symbol::Coordinate(q) => inputs[q as usize],
-        codegen::expr::Symbol::Rate(q) => inputs[6 + q as usize],
+        maglev_cas::Symbol::Coordinate(q) => inputs[q as usize],
+        maglev_cas::Symbol::Rate(q) => inputs[6 + q as usize],
         other => panic!("input {other}"),
     }
 }

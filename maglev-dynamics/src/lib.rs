@@ -44,7 +44,7 @@
 
 #![warn(missing_docs)]
 
-pub use codegen::geometry::{Geometry, Point, PointKind};
+pub use maglev_geometry::{Geometry, Point, PointKind};
 pub use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 mod body;

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use codegen::input::{Document, InputError, Node};
+use maglev_geometry::{Document, InputError, Node};
 use nalgebra::{Matrix3, Vector3, Vector6};
 use serde_json::{json, Value};
 
@@ -83,7 +83,7 @@ pub fn load_fields(node: &Node<'_>) -> Result<Load, InputError> {
         Some(inode) => {
             let rows = inode.matrix3()?;
             if rows.iter().flatten().any(|&x| x != 0.0) {
-                codegen::geometry::check_inertia(&inode, &rows)?;
+                maglev_geometry::check_inertia(&inode, &rows)?;
             }
             Matrix3::from_fn(|i, j| rows[i][j])
         }

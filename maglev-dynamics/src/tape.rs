@@ -5,9 +5,9 @@
 
 use std::cell::RefCell;
 
-use codegen::expr::Symbol;
-use codegen::generate::VehiclePrograms;
-use codegen::program::{Instruction, Output, Program};
+use maglev_cas::Symbol;
+use maglev_cas::VehiclePrograms;
+use maglev_cas::{Instruction, Output, Program};
 
 use crate::{
     Equations, Geometry, InertialParameters, Point, PointKinematics, State, Vector3,
@@ -167,8 +167,8 @@ pub struct TapeDynamics {
 impl TapeDynamics {
     /// Derives the dynamics of `geometry` (fails only if a self-check of the derivation
     /// fails, which would be a bug).
-    pub fn new(geometry: &Geometry) -> Result<TapeDynamics, codegen::derive::CheckFailed> {
-        let (_, programs) = codegen::generate::programs(geometry)?;
+    pub fn new(geometry: &Geometry) -> Result<TapeDynamics, maglev_cas::CheckFailed> {
+        let (_, programs) = maglev_cas::programs(geometry)?;
         Ok(Self::from_programs(geometry, &programs))
     }
 

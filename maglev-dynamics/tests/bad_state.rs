@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use codegen::input::InputError;
+use maglev_geometry::InputError;
 use maglev_dynamics::state::{StateFile, STANDARD_GRAVITY};
 use maglev_dynamics::{Geometry, Matrix3, Vector3};
 use serde_json::{json, Value};

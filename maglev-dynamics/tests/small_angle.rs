@@ -3,10 +3,11 @@
 //! first-order error), the option leaves gamma exact, and the small-angle code evaluates no
 //! sin or cos of alpha or beta.
 
-use codegen::emit::EmitOptions;
-use codegen::expr::Symbol;
-use codegen::generate::{generate, programs};
-use codegen::program::{Instruction, Program};
+use codegen::EmitOptions;
+use maglev_cas::Symbol;
+use codegen::generate;
+use maglev_cas::programs;
+use maglev_cas::{Instruction, Program};
 use maglev_dynamics::reference::ReferenceDynamics;
 use maglev_dynamics::tape::TapeDynamics;
 use maglev_dynamics::{

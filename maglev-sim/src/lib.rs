@@ -7,7 +7,7 @@
 //! figures. Levitating the conveyor for 0.2 s with the analytic electromagnet:
 //!
 //! ```
-//! use codegen::input::Document;
+//! use maglev_geometry::Document;
 //! use maglev_sim::{scenario::Scenario, simulation::run};
 //!
 //! let geometry = concat!(env!("CARGO_MANIFEST_DIR"), "/../geometry/conveyor.json");
@@ -26,18 +26,7 @@
 //! ```
 #![warn(missing_docs)]
 
-pub use maglev_dynamics as dynamics;
-
-pub mod cli;
-pub mod controller;
-pub mod drive;
-pub mod encoder;
-pub mod guideway;
 pub mod integrator;
-pub mod magnet;
-pub mod output;
-pub mod plot;
 pub mod scenario;
 pub mod simulation;
-pub mod stops;
 pub mod timeseries;

@@ -39,17 +39,17 @@
 
 use std::path::{Path, PathBuf};
 
-use codegen::input::{Document, InputError, Node};
+use maglev_geometry::{Document, InputError, Node};
 use maglev_dynamics::{Geometry, Load};
 
-use crate::controller::ControllerSettings;
-use crate::drive::{NormalForce, SpeedController};
-use crate::guideway::Guideway;
-use crate::magnet::{
+use maglev_plant::controller::ControllerSettings;
+use maglev_plant::drive::{NormalForce, SpeedController};
+use maglev_plant::guideway::Guideway;
+use maglev_plant::magnet::{
     default_table, CircuitParameters, Electromagnet, MagnetModel, MagnetTable, OutOfRangePolicy,
     TableGrid, TableInfo,
 };
-use crate::stops::Stops;
+use maglev_plant::stops::Stops;
 
 /// Which dynamics engine runs the rigid body.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -165,7 +165,7 @@ pub struct Scenario {
     /// Guideway.
     pub guideway: Guideway,
     /// Flux-concentrating pieces of the reaction rails, read by the light barriers.
-    pub encoder: crate::encoder::ReactionRailParams,
+    pub encoder: maglev_plant::encoder::ReactionRailParams,
     /// Initial state.
     pub start: Start,
     /// g0 \[m/s^2\].
@@ -423,8 +423,8 @@ impl Scenario {
             Some(n) => Guideway::from_node(&n)?,
         };
         let encoder = match top.get_opt("encoder")? {
-            None => crate::encoder::ReactionRailParams::default(),
-            Some(n) => crate::encoder::ReactionRailParams::from_node(&n)?,
+            None => maglev_plant::encoder::ReactionRailParams::default(),
+            Some(n) => maglev_plant::encoder::ReactionRailParams::from_node(&n)?,
         };
         let start = match top.get_opt("start")? {
             None => {
@@ -518,7 +518,7 @@ impl Scenario {
         let magnets = geometry
             .points
             .iter()
-            .filter(|p| p.kind == codegen::geometry::PointKind::SupportMagnet);
+            .filter(|p| p.kind == maglev_geometry::PointKind::SupportMagnet);
         if magnets.count() == 0 {
             return Err(doc.error("geometry", "the geometry has no support_magnet points"));
         }

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use codegen::input::Document;
+use maglev_geometry::Document;
 use maglev_sim::scenario::Scenario;
 use maglev_sim::simulation::controller_design;
 

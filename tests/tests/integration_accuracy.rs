@@ -27,7 +27,7 @@ fn smooth(integration: Integration) -> Scenario {
         "output_rate": 1000.0
     }"#;
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/smooth-test.json");
-    let doc = codegen::input::Document::parse(&file, text).unwrap();
+    let doc = maglev_geometry::Document::parse(&file, text).unwrap();
     let mut s = Scenario::from_document(&doc).unwrap();
     s.integration = integration;
     s

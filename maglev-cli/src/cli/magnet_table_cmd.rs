@@ -1,0 +1,54 @@
+//! `maglev magnet-table [--circuit CIRCUIT.json] [--out FILE]`: the look-up table of the hybrid
+//! magnet computed by the magnetic equivalent circuit (vehicle-defaults.md), as a JSON table
+//! file (or a CSV grid if FILE ends in `.csv`). Default output: `geometry/hybrid-magnet.json`.
+//!
+//! `CIRCUIT.json` holds circuit parameters (all optional, `CircuitParameters::from_node`) and
+//! may hold a `grid` object (`TableGrid::from_node`). The table's out-of-range policy is
+//! "clamp" (the amplifier's +-8 A reach beyond the default grid's lower end).
+
+use std::path::Path;
+
+use maglev_geometry::Document;
+
+use maglev_plant::magnet::{CircuitParameters, MagnetTable, OutOfRangePolicy, TableGrid};
+
+use super::{Args, CliError};
+
+pub fn run(args: &Args) -> Result<(), CliError> {
+    args.only(&["circuit", "out"])?;
+    let (params, grid) = match args.value("circuit") {
+        None => (CircuitParameters::default(), TableGrid::default()),
+        Some(path) => {
+            let doc = Document::read(Path::new(path))?;
+            let top = doc.top();
+            let grid = match top.get_opt("grid")? {
+                Some(g) => TableGrid::from_node(&g)?,
+                None => TableGrid::default(),
+            };
+            // The grid is not a circuit parameter: read the rest without it.
+            let mut rest = top.value().clone();
+            if let Some(obj) = rest.as_object_mut() {
+                obj.remove("grid");
+            }
+            let circuit_doc = Document::parse(doc.file(), &rest.to_string())?;
+            (CircuitParameters::from_node(&circuit_doc.top())?, grid)
+        }
+    };
+    let started = std::time::Instant::now();
+    let table = MagnetTable::from_circuit(&params, &grid, OutOfRangePolicy::Clamp)
+        .map_err(|e| CliError::Failed(format!("magnet table: {e}")))?;
+    let out = Path::new(args.value("out").unwrap_or("geometry/hybrid-magnet.json"));
+    let written = if out.extension().is_some_and(|e| e == "csv") {
+        table.write_csv(out)
+    } else {
+        table.write_json(out)
+    };
+    written.map_err(|e| CliError::Failed(format!("cannot write {}: {e}", out.display())))?;
+    super::print_stdout(&format!(
+        "wrote {} ({} x {} nodes, {:.1} ms)",
+        out.display(),
+        table.theta().len(),
+        table.delta().len(),
+        started.elapsed().as_secs_f64() * 1e3
+    ))
+}

@@ -1,0 +1,64 @@
+//! `maglev run SCENARIO [--out DIR]`: simulate, write CSV, summary and figures.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use maglev_report::output::write_run;
+use maglev_sim::scenario::Scenario;
+use maglev_sim::simulation::run as simulate;
+
+use super::{Args, CliError};
+
+pub fn run(args: &Args) -> Result<(), CliError> {
+    args.only(&["out", "quiet"])?;
+    let [scenario_path] = args.positional() else {
+        return Err(CliError::Usage("run needs exactly one SCENARIO file".into()));
+    };
+    let scenario = Scenario::read(Path::new(scenario_path))?;
+    let out_dir = match args.value("out") {
+        Some(d) => PathBuf::from(d),
+        None => {
+            let stem = Path::new(scenario_path)
+                .file_stem()
+                .map_or("run".into(), |s| s.to_string_lossy().into_owned());
+            PathBuf::from("out").join(stem)
+        }
+    };
+    let show = !args.flag("quiet") && std::io::stderr().is_terminal();
+    let mut last = -1i64;
+    let mut progress = |f: f64| {
+        let pct = (f * 100.0) as i64;
+        if show && pct != last {
+            last = pct;
+            let bar = "#".repeat((pct / 4) as usize);
+            eprint!("\r[{bar:<25}] {pct:3}%");
+            if pct >= 100 {
+                eprintln!();
+            }
+        }
+    };
+    let started = std::time::Instant::now();
+    let output = simulate(&scenario, &mut progress)
+        .map_err(|e| CliError::Failed(format!("{scenario_path}: {e}")))?;
+    let elapsed = started.elapsed();
+    let written = write_run(&out_dir, &scenario, &output)
+        .map_err(|e| CliError::Failed(format!("cannot write to {}: {e}", out_dir.display())))?;
+    let mut lines = vec![format!(
+        "{}: simulated {:.3} s in {:.3} s ({} rows)",
+        scenario_path,
+        output.record.last_row().map_or(0.0, |r| r[0]),
+        elapsed.as_secs_f64(),
+        output.record.len()
+    )];
+    for p in &written {
+        lines.push(format!("wrote {}", p.display()));
+    }
+    super::print_stdout(&lines.join("\n"))?;
+    match output.error {
+        Some(e) => Err(CliError::Failed(format!(
+            "{scenario_path}: {e} (what was computed up to then is in {})",
+            out_dir.display()
+        ))),
+        None => Ok(()),
+    }
+}

@@ -1,0 +1,154 @@
+//! A run that leaves its model's valid range stops with the time and the cause and still
+//! writes what it had; bad scenario files are rejected with file, field and reason.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use maglev_plant::magnet::{default_table, OutOfRangePolicy};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("maglev-failed-run-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn maglev(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_maglev")).args(args).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn leaving_the_table_stops_the_run_and_keeps_the_data() {
+    // The hybrid magnet's permanent magnet alone lifts a little more than the vehicle's
+    // weight: with levitation switched off the vehicle climbs toward the rails; the upper
+    // stop is set below the table's smallest gap (0.5 mm), whose policy is "error".
+    let dir = temp_dir("range");
+    let mut table = default_table();
+    table.set_out_of_range(OutOfRangePolicy::Error);
+    let table_path = dir.join("table.json");
+    table.write_json(&table_path).unwrap();
+    let scenario = format!(
+        r#"{{
+        "geometry": "{}",
+        "magnet": {{ "model": "hybrid", "table": "{}" }},
+        "stops": {{ "upper_gap": 0.0003, "lower_gap": 0.004 }},
+        "guideway": {{ "entry_length": 10.0 }},
+        "start": {{ "position": [-6.0, 2.5], "levitating": true }},
+        "timeline": [ {{ "time": 0.1, "event": "levitation_off" }} ],
+        "duration": 2.0, "figures": "none"
+    }}"#,
+        root().join("geometry/conveyor.json").display(),
+        table_path.display()
+    );
+    let scenario_path = dir.join("climb.json");
+    std::fs::write(&scenario_path, scenario).unwrap();
+    let out_dir = dir.join("out");
+    let (code, _, stderr) =
+        maglev(&["run", scenario_path.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("simulation stopped at t = "), "{stderr}");
+    assert!(stderr.contains("valid range") && stderr.contains("air_gap"), "{stderr}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["completed"], false);
+    let stopped = summary["stopped"]["time"].as_f64().unwrap();
+    assert!(stopped > 0.1 && stopped < 2.0, "stopped at {stopped}");
+    let csv = std::fs::read_to_string(out_dir.join("timeseries.csv")).unwrap();
+    let last: f64 = csv.lines().last().unwrap().split(',').next().unwrap().parse().unwrap();
+    assert!(last > 0.1 && last <= stopped, "CSV ends at {last} s, run stopped at {stopped} s");
+}
+
+#[test]
+fn bad_scenarios_name_file_field_and_reason() {
+    let dir = temp_dir("bad");
+    let geometry = root().join("geometry/conveyor.json");
+    let g = geometry.display();
+    let cases = [
+        (r#"{"duration": 1.0}"#.to_string(), "`geometry`", "missing"),
+        (format!(r#"{{"geometry": "{g}"}}"#), "`duration`", "missing"),
+        (
+            r#"{"geometry": "/nonexistent.json", "duration": 1}"#.to_string(),
+            "nonexistent.json",
+            "cannot read",
+        ),
+        (format!(r#"{{"geometry": "{g}", "duration": -1}}"#), "`duration`", "positive"),
+        (
+            format!(
+                r#"{{"geometry": "{g}", "duration": 1, "timeline": [{{"time": 0.5, "event": "jump"}}]}}"#
+            ),
+            "`timeline[0].event`",
+            "unknown event",
+        ),
+        (
+            format!(
+                r#"{{"geometry": "{g}", "duration": 1, "timeline": [{{"time": 0.5, "event": "load_off"}}, {{"time": 0.2, "event": "load_off"}}]}}"#
+            ),
+            "`timeline[1].time`",
+            "time order",
+        ),
+        (
+            format!(
+                r#"{{"geometry": "{g}", "duration": 1, "magnet": {{"model": "superconductor"}}}}"#
+            ),
+            "`magnet.model`",
+            "unknown magnet model",
+        ),
+        (
+            format!(r#"{{"geometry": "{g}", "duration": 1, "controller": {{"set_point": 0.01}}}}"#),
+            "set_point",
+            "between the stops",
+        ),
+        (
+            format!(r#"{{"geometry": "{g}", "duration": 1, "durration": 2}}"#),
+            "`durration`",
+            "unknown field",
+        ),
+        (
+            format!(
+                r#"{{"geometry": "{g}", "duration": 1, "controller": {{"poles": [-60, -120, -150, 250]}}}}"#
+            ),
+            "`controller.poles[3]`",
+            "left half-plane",
+        ),
+    ];
+    for (n, (content, field, reason)) in cases.iter().enumerate() {
+        let path = dir.join(format!("bad-{n}.json"));
+        std::fs::write(&path, content).unwrap();
+        let (code, _, stderr) =
+            maglev(&["run", path.to_str().unwrap(), "--out", dir.join("o").to_str().unwrap()]);
+        assert_eq!(code, 1, "case {n}: {stderr}");
+        assert!(stderr.contains(field) && stderr.contains(reason), "case {n}: {stderr}");
+        assert!(!stderr.contains("panicked"), "case {n}: {stderr}");
+    }
+}
+
+/// When several heads fail in one evaluation, the error names the first failure in the order
+/// of the equations, head by head (gap, then magnet, then dpsi/dtheta): here the front-left
+/// magnet's current linkage is not a number and the front-right head touches its rail.
+#[test]
+fn several_failing_heads_report_the_first_in_head_order() {
+    let scenario =
+        maglev_sim::scenario::Scenario::read(&root().join("scenarios/curve-ride.json")).unwrap();
+    let mut sim = maglev_sim::simulation::Simulation::new(&scenario).unwrap();
+    let heads: Vec<String> = sim.plant.heads().iter().map(|h| h.name.clone()).collect();
+    assert_eq!(heads[0], "magnet_front_left");
+    assert_eq!(heads[1], "magnet_front_right");
+    let mut x = sim.x.clone();
+    // Roll about the body x axis lifts the right side (y < 0) toward its rail.
+    x[3] = -0.01;
+    let theta = sim.plant.dimension() - heads.len() - 1;
+    let gaps_only = sim.plant.observe(0.0, &x).unwrap_err();
+    assert!(gaps_only.cause.contains("`magnet_front_right` touches the rail"), "{gaps_only}");
+    x[theta] = f64::NAN;
+    let both = sim.plant.observe(0.0, &x).unwrap_err();
+    assert!(both.cause.contains("`magnet_front_left` left its model's valid range"), "{both}");
+}

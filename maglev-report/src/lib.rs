@@ -1,0 +1,5 @@
+//! Reports of a run: the CSV time series, the summary, the figures.
+#![warn(missing_docs)]
+
+pub mod output;
+pub mod plot;

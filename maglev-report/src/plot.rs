@@ -1,0 +1,1502 @@
+//! Deterministic plotting: line figures written as SVG files (and, from the same drawing, as
+//! PNG files), for the paper's result figures (section IV, Figs. 10-17) and any other time
+//! series of a run.
+//!
+//! The module is a small hand-written SVG writer with no dependencies. A figure is first laid
+//! out into a list of drawing primitives in pixel coordinates (paths, rectangles, texts); the
+//! SVG backend serialises that list, the PNG backend ([`Figure::to_png`]) rasterises it with a
+//! built-in bitmap font. Nothing depends on the machine: no fonts are looked up, no time stamps
+//! or random ids are written, maps are never iterated and every number is written with a fixed
+//! number of decimals, so the same input gives byte-identical files on every run and platform.
+//!
+//! # Building a figure
+//! ```
+//! use maglev_report::plot::{Figure, Series, Style, Color};
+//! let t: Vec<f64> = (0..=100).map(|i| i as f64 * 0.05).collect();
+//! let gap: Vec<f64> = t.iter().map(|t| 2.5 + 0.1 * (3.0 * t).sin()).collect();
+//! let fig = Figure::new("Air gap, front left", "time [s]", "air gap [mm]")
+//!     .with_series(Series::new("front left", t, gap, Style::solid(Color::BLUE)))
+//!     .with_x_range(1.0, 4.0); // y range: automatic, from the data inside 1 s .. 4 s
+//! let svg = fig.to_svg();
+//! assert!(svg.starts_with("<?xml"));
+//! ```
+//! [`Figure::write_svg`] writes the file. A [`FigureGrid`] puts several figures (panels) into
+//! one file, e.g. the four air gaps as a 2x2 panel.
+//!
+//! # What a figure does with its data
+//! - Ranges: a fixed range ([`Figure::x_range`], [`Figure::y_range`]) is used as given; an
+//!   automatic one covers the finite data of the series with [`Series::autoscale`] set (if the
+//!   other axis is fixed, only the points inside that range count), widened to whole multiples of
+//!   a 1-2-5 tick step ([`nice_range`]). A constant series gets a range of +-10 % around its
+//!   value (+-1 around 0); no data at all gives (0, 1).
+//! - Equal aspect ([`Figure::equal_aspect`], for paths in the x-y plane): one data unit has the
+//!   same length on both axes; the axis with the smaller scale is widened about its centre.
+//! - Ticks: 1, 2 or 5 times a power of ten ([`nice_ticks`]), about one per 80 px in x and
+//!   one per 50 px in y, labelled with as many decimals as the step needs ([`format_tick`]).
+//! - Lines: a non-finite x or y (NaN, infinity) breaks a series' line; the pieces are clipped to
+//!   the plot area, and pieces whose x never decreases (time series) are thinned to at most four
+//!   points per pixel column, the first, lowest, highest and last ([`downsample_min_max`]), so
+//!   that peaks survive; other pieces (paths) drop points closer than half a pixel to the last
+//!   kept one. Every series is drawn as exactly one `<path class="series">` element, also when
+//!   it is empty.
+//! - Legend ([`Legend`]): by default shown when two or more series have labels, in the corner of
+//!   the plot area that hides the fewest points.
+//!
+//! # The paper's figures
+//! [`TimeSeries`](maglev_sim::timeseries::TimeSeries) holds a run's time series by column name (the CSV columns of conventions.md);
+//! [`straight_ride_figures`] writes Figs. 10-15 (acceleration, velocity, the four air gaps and
+//! the zooms of the front-left and rear-left gaps) plus current linkage, voltage and lift force
+//! per magnet, [`curve_ride_figures`] writes Figs. 16-17 (path of the mass centre and of the
+//! front-left working point between the guideway limits, close-ups) plus yaw and lateral
+//! offsets. [`guideway_polylines`] and [`default_closeups`] give their guideway inputs.
+
+use std::fmt::Write as _;
+use std::io;
+use std::path::Path;
+
+mod paper;
+mod png;
+
+pub use paper::{
+    curve_ride_figures, curve_ride_figures_with, default_closeups, guideway_polylines,
+    straight_ride_figures, straight_ride_figures_with, CloseUp, CurveRideOptions, Focus, Polyline,
+    StraightRideOptions,
+};
+
+/// An sRGB colour.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Color {
+    /// Red, 0-255.
+    pub r: u8,
+    /// Green, 0-255.
+    pub g: u8,
+    /// Blue, 0-255.
+    pub b: u8,
+}
+
+impl Color {
+    /// A colour from its components.
+    pub const fn rgb(r: u8, g: u8, b: u8) -> Color {
+        Color { r, g, b }
+    }
+    /// Black.
+    pub const BLACK: Color = Color::rgb(0, 0, 0);
+    /// White.
+    pub const WHITE: Color = Color::rgb(255, 255, 255);
+    /// Mid grey (frames of legends, close-up rectangles).
+    pub const GREY: Color = Color::rgb(128, 128, 128);
+    /// Light grey (grid lines).
+    pub const LIGHT_GREY: Color = Color::rgb(221, 221, 221);
+    /// Blue.
+    pub const BLUE: Color = Color::rgb(31, 119, 180);
+    /// Red.
+    pub const RED: Color = Color::rgb(214, 39, 40);
+    /// Green.
+    pub const GREEN: Color = Color::rgb(44, 160, 44);
+    /// Orange.
+    pub const ORANGE: Color = Color::rgb(255, 127, 14);
+    /// Purple.
+    pub const PURPLE: Color = Color::rgb(148, 103, 189);
+    /// Brown.
+    pub const BROWN: Color = Color::rgb(140, 86, 75);
+    /// The default colour cycle: blue, red, green, orange, purple, brown.
+    pub const PALETTE: [Color; 6] =
+        [Color::BLUE, Color::RED, Color::GREEN, Color::ORANGE, Color::PURPLE, Color::BROWN];
+
+    /// Colour `i` of [`Color::PALETTE`], cycling.
+    pub fn palette(i: usize) -> Color {
+        Color::PALETTE[i % Color::PALETTE.len()]
+    }
+
+    /// `#rrggbb`.
+    pub fn hex(self) -> String {
+        format!("#{:02x}{:02x}{:02x}", self.r, self.g, self.b)
+    }
+}
+
+/// How a line is stroked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum LineStyle {
+    /// A continuous line.
+    #[default]
+    Solid,
+    /// Dashes (6 px on, 4 px off, scaled with the line width).
+    Dashed,
+    /// Dash-dot (the paper's centre line).
+    DashDotted,
+    /// Dots.
+    Dotted,
+}
+
+impl LineStyle {
+    /// The on/off pattern in units of the line width (empty for solid lines).
+    fn pattern(self) -> &'static [f64] {
+        match self {
+            LineStyle::Solid => &[],
+            LineStyle::Dashed => &[4.0, 2.5],
+            LineStyle::DashDotted => &[6.0, 2.0, 1.0, 2.0],
+            LineStyle::Dotted => &[1.0, 1.5],
+        }
+    }
+
+    /// The dash pattern in pixels for a line of width `width`.
+    fn dashes(self, width: f64) -> Vec<f64> {
+        let w = width.max(1.0);
+        self.pattern().iter().map(|p| p * w).collect()
+    }
+}
+
+/// Colour, dash pattern and width of a line.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Style {
+    /// Line colour.
+    pub color: Color,
+    /// Dash pattern.
+    pub line: LineStyle,
+    /// Line width in pixels.
+    pub width: f64,
+}
+
+impl Default for Style {
+    /// A solid black line, 1.5 px wide.
+    fn default() -> Style {
+        Style { color: Color::BLACK, line: LineStyle::Solid, width: 1.5 }
+    }
+}
+
+impl Style {
+    /// A solid line, 1.5 px wide.
+    pub fn solid(color: Color) -> Style {
+        Style { color, ..Style::default() }
+    }
+    /// A dashed line, 1.5 px wide.
+    pub fn dashed(color: Color) -> Style {
+        Style { color, line: LineStyle::Dashed, ..Style::default() }
+    }
+    /// A dash-dotted line, 1.5 px wide.
+    pub fn dash_dotted(color: Color) -> Style {
+        Style { color, line: LineStyle::DashDotted, ..Style::default() }
+    }
+    /// A dotted line, 1.5 px wide.
+    pub fn dotted(color: Color) -> Style {
+        Style { color, line: LineStyle::Dotted, ..Style::default() }
+    }
+    /// The same style with another width \[px\].
+    pub fn with_width(self, width: f64) -> Style {
+        Style { width, ..self }
+    }
+}
+
+/// One line of a figure: points (x\[i\], y\[i\]) joined in order. Extra values of the longer of
+/// `x` and `y` are ignored; a non-finite x or y breaks the line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    /// Legend text (an empty label keeps the series out of the legend).
+    pub label: String,
+    /// Abscissae.
+    pub x: Vec<f64>,
+    /// Ordinates.
+    pub y: Vec<f64>,
+    /// How the line is drawn.
+    pub style: Style,
+    /// Whether the series counts for automatic ranges (default true).
+    pub autoscale: bool,
+}
+
+impl Series {
+    /// A series from two columns.
+    pub fn new(label: impl Into<String>, x: Vec<f64>, y: Vec<f64>, style: Style) -> Series {
+        Series { label: label.into(), x, y, style, autoscale: true }
+    }
+
+    /// A series from points (x, y).
+    pub fn from_points(label: impl Into<String>, points: &[(f64, f64)], style: Style) -> Series {
+        let (x, y) = points.iter().copied().unzip();
+        Series::new(label, x, y, style)
+    }
+
+    /// The same series, counting (`true`) or not counting for automatic ranges.
+    pub fn with_autoscale(self, autoscale: bool) -> Series {
+        Series { autoscale, ..self }
+    }
+
+    /// The points (x, y), as many as the shorter column has.
+    pub fn points(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+        self.x.iter().copied().zip(self.y.iter().copied())
+    }
+}
+
+/// A rectangle drawn in data coordinates, e.g. the outline of a close-up (paper Fig. 16).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RectMark {
+    /// Text written at its upper left corner (may be empty).
+    pub label: String,
+    /// Its extent in x.
+    pub x_range: (f64, f64),
+    /// Its extent in y.
+    pub y_range: (f64, f64),
+    /// Its outline.
+    pub style: Style,
+}
+
+/// Where the legend goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Legend {
+    /// Shown if two or more series have labels, in the corner of the plot area that hides the
+    /// fewest points (ties: top right, top left, bottom right, bottom left).
+    #[default]
+    Auto,
+    /// Not shown.
+    Hidden,
+    /// Upper right corner of the plot area.
+    TopRight,
+    /// Upper left corner.
+    TopLeft,
+    /// Lower right corner.
+    BottomRight,
+    /// Lower left corner.
+    BottomLeft,
+}
+
+/// A single plot: axes with ticks and labels, a title, lines, rectangles and a legend.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figure {
+    /// Title above the plot (may be empty).
+    pub title: String,
+    /// Label of the x axis, with units, e.g. `time [s]`.
+    pub x_label: String,
+    /// Label of the y axis, with units, e.g. `air gap [mm]`.
+    pub y_label: String,
+    /// The lines, drawn in order (later ones on top).
+    pub series: Vec<Series>,
+    /// Fixed x range, or `None` for an automatic one (see the module documentation).
+    pub x_range: Option<(f64, f64)>,
+    /// Fixed y range, or `None` for an automatic one.
+    pub y_range: Option<(f64, f64)>,
+    /// One data unit is equally long on both axes (for paths in the x-y plane).
+    pub equal_aspect: bool,
+    /// Rectangles drawn over the lines.
+    pub rects: Vec<RectMark>,
+    /// Where the legend goes.
+    pub legend: Legend,
+    /// Width of the image \[px\] when the figure is drawn alone (default 640).
+    pub width: f64,
+    /// Height of the image \[px\] when drawn alone (default 420).
+    pub height: f64,
+}
+
+impl Figure {
+    /// An empty figure, 640 x 420 px, automatic ranges.
+    pub fn new(
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+    ) -> Figure {
+        Figure {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            series: Vec::new(),
+            x_range: None,
+            y_range: None,
+            equal_aspect: false,
+            rects: Vec::new(),
+            legend: Legend::Auto,
+            width: 640.0,
+            height: 420.0,
+        }
+    }
+
+    /// Adds a series.
+    pub fn with_series(mut self, series: Series) -> Figure {
+        self.series.push(series);
+        self
+    }
+
+    /// Adds a series.
+    pub fn push(&mut self, series: Series) {
+        self.series.push(series);
+    }
+
+    /// Fixes the x range.
+    pub fn with_x_range(self, lo: f64, hi: f64) -> Figure {
+        Figure { x_range: Some((lo, hi)), ..self }
+    }
+
+    /// Fixes the y range.
+    pub fn with_y_range(self, lo: f64, hi: f64) -> Figure {
+        Figure { y_range: Some((lo, hi)), ..self }
+    }
+
+    /// Sets equal aspect (see [`Figure::equal_aspect`]).
+    pub fn with_equal_aspect(self, equal_aspect: bool) -> Figure {
+        Figure { equal_aspect, ..self }
+    }
+
+    /// Adds a rectangle.
+    pub fn with_rect(mut self, rect: RectMark) -> Figure {
+        self.rects.push(rect);
+        self
+    }
+
+    /// Sets the legend position.
+    pub fn with_legend(self, legend: Legend) -> Figure {
+        Figure { legend, ..self }
+    }
+
+    /// Sets the image size \[px\] (at least 120 x 100).
+    pub fn with_size(self, width: f64, height: f64) -> Figure {
+        Figure { width, height, ..self }
+    }
+
+    /// The x and y ranges the figure is drawn with when drawn alone (after automatic ranging and
+    /// equal aspect).
+    pub fn resolved_ranges(&self) -> ((f64, f64), (f64, f64)) {
+        let (w, h) = image_size(self.width, self.height);
+        let layout = layout_panel(self, 0.0, 0.0, w, h);
+        (layout.xr, layout.yr)
+    }
+
+    fn scene(&self) -> Scene {
+        let (w, h) = image_size(self.width, self.height);
+        let mut scene = Scene::new(w, h);
+        draw_panel(&mut scene, self, 0.0, 0.0, w, h);
+        scene
+    }
+
+    /// The figure as an SVG document.
+    pub fn to_svg(&self) -> String {
+        self.scene().to_svg()
+    }
+
+    /// Writes [`Figure::to_svg`] to `path`.
+    pub fn write_svg(&self, path: &Path) -> io::Result<()> {
+        std::fs::write(path, self.to_svg())
+    }
+
+    /// The figure as a PNG image (8-bit RGB, drawn from the same layout as the SVG, texts in a
+    /// built-in bitmap font).
+    pub fn to_png(&self) -> Vec<u8> {
+        self.scene().to_png()
+    }
+
+    /// Writes [`Figure::to_png`] to `path`.
+    pub fn write_png(&self, path: &Path) -> io::Result<()> {
+        std::fs::write(path, self.to_png())
+    }
+}
+
+/// Several figures (panels) in one image, in rows of [`FigureGrid::columns`], filled row by row,
+/// with a common title. The panels' own sizes are ignored: every panel is
+/// [`FigureGrid::panel_width`] x [`FigureGrid::panel_height`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct FigureGrid {
+    /// Title above all panels (may be empty).
+    pub title: String,
+    /// Panels per row (0 counts as 1).
+    pub columns: usize,
+    /// The panels.
+    pub panels: Vec<Figure>,
+    /// Width of one panel \[px\] (default 480).
+    pub panel_width: f64,
+    /// Height of one panel \[px\] (default 320).
+    pub panel_height: f64,
+}
+
+impl FigureGrid {
+    /// An empty grid with `columns` panels per row, 480 x 320 px per panel.
+    pub fn new(title: impl Into<String>, columns: usize) -> FigureGrid {
+        FigureGrid {
+            title: title.into(),
+            columns,
+            panels: Vec::new(),
+            panel_width: 480.0,
+            panel_height: 320.0,
+        }
+    }
+
+    /// Adds a panel.
+    pub fn with_panel(mut self, panel: Figure) -> FigureGrid {
+        self.panels.push(panel);
+        self
+    }
+
+    /// Adds a panel.
+    pub fn push(&mut self, panel: Figure) {
+        self.panels.push(panel);
+    }
+
+    fn scene(&self) -> Scene {
+        let cols = self.columns.max(1);
+        let rows = self.panels.len().div_ceil(cols).max(1);
+        let (pw, ph) = image_size(self.panel_width, self.panel_height);
+        let title_h = if self.title.is_empty() { 0.0 } else { 30.0 };
+        let mut scene = Scene::new(pw * cols as f64, title_h + ph * rows as f64);
+        if !self.title.is_empty() {
+            scene.prims.push(Prim::Text(Text {
+                x: scene.width / 2.0,
+                y: 21.0,
+                text: self.title.clone(),
+                size: 16.0,
+                anchor: Anchor::Middle,
+                vertical: false,
+                bold: true,
+            }));
+        }
+        for (i, panel) in self.panels.iter().enumerate() {
+            let (r, c) = (i / cols, i % cols);
+            draw_panel(&mut scene, panel, c as f64 * pw, title_h + r as f64 * ph, pw, ph);
+        }
+        scene
+    }
+
+    /// The grid as an SVG document.
+    pub fn to_svg(&self) -> String {
+        self.scene().to_svg()
+    }
+
+    /// Writes [`FigureGrid::to_svg`] to `path`.
+    pub fn write_svg(&self, path: &Path) -> io::Result<()> {
+        std::fs::write(path, self.to_svg())
+    }
+
+    /// The grid as a PNG image (see [`Figure::to_png`]).
+    pub fn to_png(&self) -> Vec<u8> {
+        self.scene().to_png()
+    }
+
+    /// Writes [`FigureGrid::to_png`] to `path`.
+    pub fn write_png(&self, path: &Path) -> io::Result<()> {
+        std::fs::write(path, self.to_png())
+    }
+}
+
+fn image_size(w: f64, h: f64) -> (f64, f64) {
+    let w = if w.is_finite() { w.clamp(120.0, 20000.0) } else { 640.0 };
+    let h = if h.is_finite() { h.clamp(100.0, 20000.0) } else { 420.0 };
+    (w.round(), h.round())
+}
+
+// ---------------------------------------------------------------------------------------------
+// Ticks and ranges
+
+/// A 1-2-5 step: `mantissa * 10^exponent` with mantissa 1, 2 or 5.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Step {
+    /// 1, 2 or 5.
+    pub mantissa: u8,
+    /// Power of ten.
+    pub exponent: i32,
+}
+
+impl Step {
+    /// The smallest 1-2-5 step not below `raw` (> 0, finite; anything else gives 1).
+    pub fn at_least(raw: f64) -> Step {
+        if !(raw > 0.0 && raw.is_finite()) {
+            return Step { mantissa: 1, exponent: 0 };
+        }
+        let mut exponent = raw.log10().floor() as i32;
+        // Guard against log10 rounding: make 10^exponent <= raw < 10^(exponent+1).
+        if pow10(exponent) > raw {
+            exponent -= 1;
+        } else if pow10(exponent + 1) <= raw {
+            exponent += 1;
+        }
+        let f = raw / pow10(exponent);
+        let mantissa = if f <= 1.0 + 1e-9 {
+            1
+        } else if f <= 2.0 + 1e-9 {
+            2
+        } else if f <= 5.0 + 1e-9 {
+            5
+        } else {
+            exponent += 1;
+            1
+        };
+        Step { mantissa, exponent }
+    }
+
+    /// The step's value.
+    pub fn value(self) -> f64 {
+        self.multiple(1)
+    }
+
+    /// `k` times the step, computed as the integer k * mantissa scaled by a power of ten (so that
+    /// tick values are the doubles nearest to their decimal values).
+    pub fn multiple(self, k: i64) -> f64 {
+        let n = (k * self.mantissa as i64) as f64;
+        if self.exponent >= 0 {
+            n * pow10(self.exponent)
+        } else {
+            n / pow10(-self.exponent)
+        }
+    }
+}
+
+/// 10^e by exact multiplications (10^e is exact for 0 <= e <= 22) and one correctly rounded
+/// division for e < 0: the same double on every platform (unlike `powi`, whose rounding is left
+/// to the target).
+fn pow10(e: i32) -> f64 {
+    let mut p = 1.0f64;
+    for _ in 0..e.unsigned_abs().min(400) {
+        p *= 10.0;
+    }
+    if e < 0 {
+        1.0 / p
+    } else {
+        p
+    }
+}
+
+/// Euclidean length by `sqrt` (correctly rounded everywhere, unlike `hypot`).
+pub(crate) fn dist(dx: f64, dy: f64) -> f64 {
+    (dx * dx + dy * dy).sqrt()
+}
+
+/// The tick step for a span shown with about `target` ticks (at least 1).
+pub fn tick_step(span: f64, target: usize) -> Step {
+    Step::at_least(span / target.max(1) as f64)
+}
+
+/// Ticks at whole multiples of a 1-2-5 step inside \[lo, hi\] (a tolerance of 1e-9 steps
+/// keeps ticks on the ends), about `target` of them. Empty for a non-finite or empty range.
+pub fn nice_ticks(lo: f64, hi: f64, target: usize) -> Vec<f64> {
+    ticks_with_step(lo, hi, target).1
+}
+
+fn ticks_with_step(lo: f64, hi: f64, target: usize) -> (Step, Vec<f64>) {
+    let (lo, hi) = if lo <= hi { (lo, hi) } else { (hi, lo) };
+    let step = tick_step(hi - lo, target);
+    if !(lo.is_finite() && hi.is_finite()) || hi <= lo {
+        return (step, Vec::new());
+    }
+    let s = step.value();
+    let k0 = (lo / s - 1e-9).ceil();
+    let k1 = (hi / s + 1e-9).floor();
+    if !(k0.is_finite() && k1.is_finite()) || k1 - k0 > 1000.0 || k0.abs() > 1e15 {
+        return (step, Vec::new());
+    }
+    let ticks = (k0 as i64..=k1 as i64).map(|k| step.multiple(k)).collect();
+    (step, ticks)
+}
+
+/// An automatic axis: a range widened to whole multiples of a 1-2-5 step, and its ticks (the
+/// first and the last tick are the ends of the range).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    /// The widened range.
+    pub range: (f64, f64),
+    /// The tick step.
+    pub step: Step,
+    /// The ticks, `range.0` to `range.1` in steps of `step`.
+    pub ticks: Vec<f64>,
+}
+
+/// The automatic axis for data in \[lo, hi\] with about `target` ticks: the range widened to
+/// whole multiples of the 1-2-5 step for its span ([`tick_step`]); if the widened span calls
+/// for a larger step, it is widened again with that one (the step never shrinks, so this ends).
+/// Degenerate ranges are widened first: a constant value v to v +- 10 % (+-1 for 0); a
+/// non-finite range gives (0, 1).
+pub fn nice_axis(lo: f64, hi: f64, target: usize) -> Axis {
+    let (lo, hi) = sane_range(lo, hi);
+    let mut step = tick_step(hi - lo, target);
+    let mut range = (lo, hi);
+    for _ in 0..16 {
+        let s = step.value();
+        let k0 = (lo / s + 1e-9).floor();
+        let k1 = (hi / s - 1e-9).ceil();
+        if !(k0.is_finite() && k1.is_finite()) || k0.abs() > 1e15 || k1.abs() > 1e15 {
+            let ticks = ticks_with_step(lo, hi, target).1;
+            return Axis { range: (lo, hi), step, ticks };
+        }
+        range = (step.multiple(k0 as i64), step.multiple(k1 as i64));
+        let next = tick_step(range.1 - range.0, target);
+        if next.value() <= s {
+            break;
+        }
+        step = next;
+    }
+    let s = step.value();
+    let k0 = (range.0 / s).round() as i64;
+    let k1 = (range.1 / s).round() as i64;
+    let ticks = (k0..=k1).map(|k| step.multiple(k)).collect();
+    Axis { range, step, ticks }
+}
+
+/// The range of [`nice_axis`].
+pub fn nice_range(lo: f64, hi: f64, target: usize) -> (f64, f64) {
+    nice_axis(lo, hi, target).range
+}
+
+/// Orders a range and widens degenerate ones (see [`nice_range`]).
+fn sane_range(lo: f64, hi: f64) -> (f64, f64) {
+    if !(lo.is_finite() && hi.is_finite()) {
+        return (0.0, 1.0);
+    }
+    let (lo, hi) = if lo <= hi { (lo, hi) } else { (hi, lo) };
+    let mid = 0.5 * (lo + hi);
+    if hi - lo <= mid.abs() * 1e-12 || hi - lo < 1e-300 {
+        let d = if mid == 0.0 { 1.0 } else { mid.abs() * 0.1 };
+        return (mid - d, mid + d);
+    }
+    if !(hi - lo).is_finite() {
+        // The span overflows: shrink to a representable one.
+        return (lo.max(-f64::MAX / 4.0), hi.min(f64::MAX / 4.0));
+    }
+    (lo, hi)
+}
+
+/// A tick label for value `v` on a grid of step `step`: fixed-point with the step's decimals
+/// (`0.25`, `2.5`, `100`), or `1.5e-6` style for steps below 1e-4 or above 1e6. Never `-0`.
+pub fn format_tick(v: f64, step: Step) -> String {
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    let s = step.value();
+    let k = (v / s).round();
+    if step.exponent < -4 || step.exponent > 6 || k.abs() > 1e15 {
+        let mut n = (k as i64) * step.mantissa as i64;
+        let mut e = step.exponent;
+        if n == 0 {
+            return "0".to_string();
+        }
+        while n % 10 == 0 {
+            n /= 10;
+            e += 1;
+        }
+        let digits = n.unsigned_abs().to_string();
+        let exp = e + digits.len() as i32 - 1;
+        let sign = if n < 0 { "-" } else { "" };
+        let (head, tail) = digits.split_at(1);
+        return if tail.is_empty() {
+            format!("{sign}{head}e{exp}")
+        } else {
+            format!("{sign}{head}.{tail}e{exp}")
+        };
+    }
+    let decimals = (-step.exponent).max(0) as usize;
+    let text = format!("{:.*}", decimals, step.multiple(k as i64));
+    if text.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
+        text.trim_start_matches('-').to_string()
+    } else {
+        text
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Downsampling and clipping
+
+/// Thins a polyline whose x never decreases to at most four points per column: the columns
+/// split \[x_lo, x_hi\] into `columns` equal parts (points outside go to the end columns); of
+/// each run of consecutive points in one column the first, the lowest, the highest and the
+/// last are kept, in their original order. The global minimum and maximum of y therefore
+/// survive, and so does every peak wider than nothing. Points with decreasing x, non-finite
+/// values, `columns == 0` or an empty x range return the input unchanged.
+pub fn downsample_min_max(
+    points: &[(f64, f64)],
+    x_lo: f64,
+    x_hi: f64,
+    columns: usize,
+) -> Vec<(f64, f64)> {
+    let monotone = points.windows(2).all(|w| w[1].0 >= w[0].0);
+    let finite = points.iter().all(|p| p.0.is_finite() && p.1.is_finite());
+    if columns == 0
+        || x_hi.is_nan()
+        || x_lo.is_nan()
+        || x_hi <= x_lo
+        || !monotone
+        || !finite
+        || points.len() <= 4 * columns
+        || !(x_hi - x_lo).is_finite()
+    {
+        return points.to_vec();
+    }
+    let scale = columns as f64 / (x_hi - x_lo);
+    let column = |x: f64| ((x - x_lo) * scale).floor().clamp(0.0, columns as f64 - 1.0) as usize;
+    let mut out = Vec::with_capacity(4 * columns);
+    let mut i = 0;
+    while i < points.len() {
+        let c = column(points[i].0);
+        let mut j = i;
+        let (mut imin, mut imax) = (i, i);
+        while j + 1 < points.len() && column(points[j + 1].0) == c {
+            j += 1;
+            if points[j].1 < points[imin].1 {
+                imin = j;
+            }
+            if points[j].1 > points[imax].1 {
+                imax = j;
+            }
+        }
+        let mut keep = [i, imin, imax, j];
+        keep.sort_unstable();
+        let mut last = usize::MAX;
+        for k in keep {
+            if k != last {
+                out.push(points[k]);
+                last = k;
+            }
+        }
+        i = j + 1;
+    }
+    out
+}
+
+/// Drops points closer than `min_dist` to the last kept point; the first and last points are
+/// always kept.
+fn thin_by_distance(points: &[(f64, f64)], min_dist: f64) -> Vec<(f64, f64)> {
+    let mut out: Vec<(f64, f64)> = Vec::with_capacity(points.len());
+    for (i, &p) in points.iter().enumerate() {
+        match out.last() {
+            Some(&q) if i + 1 < points.len() => {
+                if dist(p.0 - q.0, p.1 - q.1) >= min_dist {
+                    out.push(p);
+                }
+            }
+            _ => out.push(p),
+        }
+    }
+    // The last point replaces a kept point that is too close to it.
+    if out.len() >= 3 {
+        let n = out.len();
+        let (p, q) = (out[n - 1], out[n - 2]);
+        if dist(p.0 - q.0, p.1 - q.1) < min_dist {
+            out.remove(n - 2);
+        }
+    }
+    out
+}
+
+/// An axis-parallel rectangle \[x0, x1\] x \[y0, y1\].
+#[derive(Debug, Clone, Copy)]
+struct Bounds {
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+}
+
+/// Liang-Barsky: the parameter interval of segment a-b inside `r`, if any.
+fn clip_segment(a: (f64, f64), b: (f64, f64), r: Bounds) -> Option<(f64, f64)> {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (p, q) in [(-dx, a.0 - r.x0), (dx, r.x1 - a.0), (-dy, a.1 - r.y0), (dy, r.y1 - a.1)] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else {
+            let t = q / p;
+            if p < 0.0 {
+                if t > t1 {
+                    return None;
+                }
+                t0 = t0.max(t);
+            } else {
+                if t < t0 {
+                    return None;
+                }
+                t1 = t1.min(t);
+            }
+        }
+    }
+    Some((t0, t1))
+}
+
+/// Splits a series into finite pieces and clips them to `r`; every returned polyline has at
+/// least one point.
+fn clip_series(points: impl Iterator<Item = (f64, f64)>, r: Bounds) -> Vec<Vec<(f64, f64)>> {
+    let inside = |p: (f64, f64)| p.0 >= r.x0 && p.0 <= r.x1 && p.1 >= r.y0 && p.1 <= r.y1;
+    let lerp = |a: (f64, f64), b: (f64, f64), t: f64| {
+        if t <= 0.0 {
+            a
+        } else if t >= 1.0 {
+            b
+        } else {
+            (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t)
+        }
+    };
+    let mut out = Vec::new();
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    let mut prev: Option<(f64, f64)> = None;
+    for p in points {
+        if !(p.0.is_finite() && p.1.is_finite()) {
+            if !cur.is_empty() {
+                out.push(std::mem::take(&mut cur));
+            }
+            prev = None;
+            continue;
+        }
+        match prev {
+            None => {
+                if inside(p) {
+                    cur.push(p);
+                }
+            }
+            Some(a) => match clip_segment(a, p, r) {
+                None => {
+                    if !cur.is_empty() {
+                        out.push(std::mem::take(&mut cur));
+                    }
+                }
+                Some((t0, t1)) => {
+                    if t0 > 0.0 || cur.is_empty() {
+                        if !cur.is_empty() {
+                            out.push(std::mem::take(&mut cur));
+                        }
+                        cur.push(lerp(a, p, t0));
+                    }
+                    cur.push(lerp(a, p, t1));
+                    if t1 < 1.0 {
+                        out.push(std::mem::take(&mut cur));
+                    }
+                }
+            },
+        }
+        prev = Some(p);
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}
+
+// ---------------------------------------------------------------------------------------------
+// Layout
+
+const FONT: f64 = 11.0;
+const TITLE_FONT: f64 = 13.0;
+const LABEL_FONT: f64 = 12.0;
+
+/// Estimated width of a text in a sans-serif font of size `size`.
+fn text_width(text: &str, size: f64) -> f64 {
+    text.chars().count() as f64 * size * 0.6
+}
+
+struct PanelLayout {
+    /// Plot area in pixels.
+    left: f64,
+    top: f64,
+    w: f64,
+    h: f64,
+    xr: (f64, f64),
+    yr: (f64, f64),
+    xticks: TickSet,
+    yticks: TickSet,
+}
+
+impl PanelLayout {
+    fn px(&self, p: (f64, f64)) -> (f64, f64) {
+        (
+            self.left + (p.0 - self.xr.0) / (self.xr.1 - self.xr.0) * self.w,
+            self.top + self.h - (p.1 - self.yr.0) / (self.yr.1 - self.yr.0) * self.h,
+        )
+    }
+
+    fn bounds(&self) -> Bounds {
+        // A hair of slack keeps points on the frame.
+        let ex = (self.xr.1 - self.xr.0) * 1e-9;
+        let ey = (self.yr.1 - self.yr.0) * 1e-9;
+        Bounds { x0: self.xr.0 - ex, x1: self.xr.1 + ex, y0: self.yr.0 - ey, y1: self.yr.1 + ey }
+    }
+}
+
+fn x_target(w: f64) -> usize {
+    ((w / 80.0).round() as usize).clamp(2, 10)
+}
+
+fn y_target(h: f64) -> usize {
+    ((h / 50.0).round() as usize).clamp(2, 10)
+}
+
+/// Bounds of the autoscaled data on one axis (`axis` 0 = x, 1 = y), counting only points whose
+/// other coordinate lies in `other` if given.
+fn data_bounds(fig: &Figure, axis: usize, other: Option<(f64, f64)>) -> Option<(f64, f64)> {
+    let other = other.map(|(a, b)| if a <= b { (a, b) } else { (b, a) });
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for s in fig.series.iter().filter(|s| s.autoscale) {
+        for (x, y) in s.points() {
+            if !(x.is_finite() && y.is_finite()) {
+                continue;
+            }
+            let (v, o) = if axis == 0 { (x, y) } else { (y, x) };
+            if let Some((a, b)) = other {
+                if o < a || o > b {
+                    continue;
+                }
+            }
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    (lo <= hi).then_some((lo, hi))
+}
+
+/// A tick step and the ticks.
+type TickSet = (Step, Vec<f64>);
+
+/// The range of one axis, and its ticks if they are fixed by automatic ranging.
+fn resolve_range(
+    fixed: Option<(f64, f64)>,
+    fig: &Figure,
+    axis: usize,
+    other_fixed: Option<(f64, f64)>,
+    target: usize,
+) -> ((f64, f64), Option<TickSet>) {
+    match fixed {
+        Some((a, b)) => (sane_range(a, b), None),
+        None => match data_bounds(fig, axis, other_fixed.map(|(a, b)| sane_range(a, b))) {
+            Some((a, b)) => {
+                let ax = nice_axis(a, b, target);
+                (ax.range, Some((ax.step, ax.ticks)))
+            }
+            None => ((0.0, 1.0), None),
+        },
+    }
+}
+
+fn layout_panel(fig: &Figure, ox: f64, oy: f64, pw: f64, ph: f64) -> PanelLayout {
+    let title_h = if fig.title.is_empty() { 10.0 } else { 28.0 };
+    let xlab_h = if fig.x_label.is_empty() { 0.0 } else { 18.0 };
+    let ylab_w = if fig.y_label.is_empty() { 0.0 } else { 20.0 };
+    let bottom = 5.0 + 4.0 + FONT + 4.0 + xlab_h + 6.0;
+    let right = 18.0;
+    let mut tick_w = text_width("0.000", FONT);
+    let mut layout = None;
+    // Two passes: the left margin depends on the y tick labels, which depend on the range,
+    // which (with equal aspect) depends on the plot area.
+    for _ in 0..2 {
+        let left = 8.0 + ylab_w + tick_w + 4.0 + 5.0;
+        let w = (pw - left - right).max(10.0);
+        let h = (ph - title_h - bottom).max(10.0);
+        let (mut xr, xauto) = resolve_range(fig.x_range, fig, 0, fig.y_range, x_target(w));
+        let (mut yr, yauto) = resolve_range(fig.y_range, fig, 1, fig.x_range, y_target(h));
+        if fig.equal_aspect {
+            let scale = ((xr.1 - xr.0) / w).max((yr.1 - yr.0) / h);
+            let (cx, cy) = (0.5 * (xr.0 + xr.1), 0.5 * (yr.0 + yr.1));
+            xr = (cx - 0.5 * scale * w, cx + 0.5 * scale * w);
+            yr = (cy - 0.5 * scale * h, cy + 0.5 * scale * h);
+        }
+        // Equal aspect changes the ranges: ticks anew.
+        let (xauto, yauto) = if fig.equal_aspect { (None, None) } else { (xauto, yauto) };
+        let xticks = xauto.unwrap_or_else(|| ticks_with_step(xr.0, xr.1, x_target(w)));
+        let yticks = yauto.unwrap_or_else(|| ticks_with_step(yr.0, yr.1, y_target(h)));
+        let widest = yticks
+            .1
+            .iter()
+            .map(|&v| text_width(&format_tick(v, yticks.0), FONT))
+            .fold(0.0, f64::max);
+        layout =
+            Some(PanelLayout { left: ox + left, top: oy + title_h, w, h, xr, yr, xticks, yticks });
+        if widest <= tick_w {
+            break;
+        }
+        tick_w = widest;
+    }
+    layout.expect("at least one pass")
+}
+
+// ---------------------------------------------------------------------------------------------
+// Scene: drawing primitives in pixels
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Stroke {
+    color: Color,
+    width: f64,
+    line: LineStyle,
+}
+
+impl From<Style> for Stroke {
+    fn from(s: Style) -> Stroke {
+        let width = if s.width.is_finite() { s.width.clamp(0.1, 20.0) } else { 1.5 };
+        Stroke { color: s.color, width, line: s.line }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Anchor {
+    Start,
+    Middle,
+    End,
+}
+
+#[derive(Debug, Clone)]
+struct Text {
+    x: f64,
+    y: f64,
+    text: String,
+    size: f64,
+    anchor: Anchor,
+    /// Rotated by -90 degrees about (x, y) (reads bottom to top).
+    vertical: bool,
+    bold: bool,
+}
+
+#[derive(Debug, Clone)]
+enum Prim {
+    /// One path element: subpaths of connected points.
+    Path {
+        class: &'static str,
+        subpaths: Vec<Vec<(f64, f64)>>,
+        stroke: Stroke,
+        clip: Option<usize>,
+    },
+    Rect {
+        x: f64,
+        y: f64,
+        w: f64,
+        h: f64,
+        fill: Option<Color>,
+        stroke: Option<Stroke>,
+    },
+    Text(Text),
+    /// Defines clip rectangle `id` (used by later paths).
+    Clip {
+        id: usize,
+        x: f64,
+        y: f64,
+        w: f64,
+        h: f64,
+    },
+}
+
+struct Scene {
+    width: f64,
+    height: f64,
+    prims: Vec<Prim>,
+    clips: usize,
+}
+
+impl Scene {
+    fn new(width: f64, height: f64) -> Scene {
+        Scene { width, height, prims: Vec::new(), clips: 0 }
+    }
+}
+
+fn draw_panel(scene: &mut Scene, fig: &Figure, ox: f64, oy: f64, pw: f64, ph: f64) {
+    let l = layout_panel(fig, ox, oy, pw, ph);
+    let (left, top, w, h) = (l.left, l.top, l.w, l.h);
+    let grid = Stroke { color: Color::LIGHT_GREY, width: 1.0, line: LineStyle::Solid };
+    let black = Stroke { color: Color::BLACK, width: 1.0, line: LineStyle::Solid };
+
+    // Title.
+    if !fig.title.is_empty() {
+        scene.prims.push(Prim::Text(Text {
+            x: left + w / 2.0,
+            y: oy + 18.0,
+            text: fig.title.clone(),
+            size: TITLE_FONT,
+            anchor: Anchor::Middle,
+            vertical: false,
+            bold: true,
+        }));
+    }
+
+    // Grid lines and ticks.
+    let xs: Vec<f64> = l.xticks.1.iter().map(|&v| l.px((v, l.yr.0)).0).collect();
+    let ys: Vec<f64> = l.yticks.1.iter().map(|&v| l.px((l.xr.0, v)).1).collect();
+    let mut grid_paths = Vec::new();
+    let mut tick_paths = Vec::new();
+    for &x in &xs {
+        grid_paths.push(vec![(x, top), (x, top + h)]);
+        tick_paths.push(vec![(x, top + h), (x, top + h + 5.0)]);
+    }
+    for &y in &ys {
+        grid_paths.push(vec![(left, y), (left + w, y)]);
+        tick_paths.push(vec![(left - 5.0, y), (left, y)]);
+    }
+    scene.prims.push(Prim::Path { class: "grid", subpaths: grid_paths, stroke: grid, clip: None });
+    scene.prims.push(Prim::Path {
+        class: "ticks",
+        subpaths: tick_paths,
+        stroke: black,
+        clip: None,
+    });
+    for (&v, &x) in l.xticks.1.iter().zip(&xs) {
+        scene.prims.push(Prim::Text(Text {
+            x,
+            y: top + h + 5.0 + 4.0 + FONT * 0.8,
+            text: format_tick(v, l.xticks.0),
+            size: FONT,
+            anchor: Anchor::Middle,
+            vertical: false,
+            bold: false,
+        }));
+    }
+    let mut widest: f64 = 0.0;
+    for (&v, &y) in l.yticks.1.iter().zip(&ys) {
+        let text = format_tick(v, l.yticks.0);
+        widest = widest.max(text_width(&text, FONT));
+        scene.prims.push(Prim::Text(Text {
+            x: left - 5.0 - 3.0,
+            y: y + FONT * 0.35,
+            text,
+            size: FONT,
+            anchor: Anchor::End,
+            vertical: false,
+            bold: false,
+        }));
+    }
+
+    // Axis labels.
+    if !fig.x_label.is_empty() {
+        scene.prims.push(Prim::Text(Text {
+            x: left + w / 2.0,
+            y: top + h + 5.0 + 4.0 + FONT + 4.0 + LABEL_FONT,
+            text: fig.x_label.clone(),
+            size: LABEL_FONT,
+            anchor: Anchor::Middle,
+            vertical: false,
+            bold: false,
+        }));
+    }
+    if !fig.y_label.is_empty() {
+        scene.prims.push(Prim::Text(Text {
+            x: (left - 5.0 - 3.0 - widest - 6.0).max(ox + LABEL_FONT + 2.0),
+            y: top + h / 2.0,
+            text: fig.y_label.clone(),
+            size: LABEL_FONT,
+            anchor: Anchor::Middle,
+            vertical: true,
+            bold: false,
+        }));
+    }
+
+    // Series, clipped to the plot area.
+    let clip = scene.clips;
+    scene.clips += 1;
+    scene.prims.push(Prim::Clip { id: clip, x: left, y: top, w, h });
+    let bounds = l.bounds();
+    let columns = w.ceil().max(1.0) as usize;
+    let mut all_points: Vec<(f64, f64)> = Vec::new();
+    for s in &fig.series {
+        let mut subpaths = Vec::new();
+        for piece in clip_series(s.points(), bounds) {
+            let px: Vec<(f64, f64)> = piece.iter().map(|&p| l.px(p)).collect();
+            let monotone = px.windows(2).all(|w| w[1].0 >= w[0].0);
+            let thinned = if monotone {
+                downsample_min_max(&px, left, left + w, columns)
+            } else {
+                thin_by_distance(&px, 0.5)
+            };
+            all_points.extend_from_slice(&thinned);
+            subpaths.push(thinned);
+        }
+        scene.prims.push(Prim::Path {
+            class: "series",
+            subpaths,
+            stroke: s.style.into(),
+            clip: Some(clip),
+        });
+    }
+
+    // Rectangles.
+    for r in &fig.rects {
+        let (a, b) = (l.px((r.x_range.0, r.y_range.0)), l.px((r.x_range.1, r.y_range.1)));
+        if !(a.0.is_finite() && a.1.is_finite() && b.0.is_finite() && b.1.is_finite()) {
+            continue;
+        }
+        let (x0, x1) = (a.0.min(b.0), a.0.max(b.0));
+        let (y0, y1) = (a.1.min(b.1), a.1.max(b.1));
+        let (x0, x1) = (x0.max(left - 2.0), x1.min(left + w + 2.0));
+        let (y0, y1) = (y0.max(top - 2.0), y1.min(top + h + 2.0));
+        if x1 < x0 || y1 < y0 {
+            continue;
+        }
+        let outline = vec![(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)];
+        scene.prims.push(Prim::Path {
+            class: "mark",
+            subpaths: vec![outline],
+            stroke: r.style.into(),
+            clip: Some(clip),
+        });
+        if !r.label.is_empty() {
+            scene.prims.push(Prim::Text(Text {
+                x: x0 + 3.0,
+                y: (y0 - 3.0).max(top + FONT),
+                text: r.label.clone(),
+                size: FONT,
+                anchor: Anchor::Start,
+                vertical: false,
+                bold: false,
+            }));
+        }
+    }
+
+    // Frame.
+    scene.prims.push(Prim::Rect { x: left, y: top, w, h, fill: None, stroke: Some(black) });
+
+    // Legend.
+    let entries: Vec<&Series> = fig.series.iter().filter(|s| !s.label.is_empty()).collect();
+    let show = match fig.legend {
+        Legend::Hidden => false,
+        Legend::Auto => entries.len() >= 2,
+        _ => !entries.is_empty(),
+    };
+    if show {
+        let line_h = FONT + 5.0;
+        let bw = 8.0
+            + 26.0
+            + 6.0
+            + entries.iter().map(|s| text_width(&s.label, FONT)).fold(0.0, f64::max)
+            + 8.0;
+        let bh = 6.0 + line_h * entries.len() as f64 + 2.0;
+        let corner = |c: Legend| -> (f64, f64) {
+            match c {
+                Legend::TopLeft => (left + 8.0, top + 8.0),
+                Legend::BottomRight => (left + w - 8.0 - bw, top + h - 8.0 - bh),
+                Legend::BottomLeft => (left + 8.0, top + h - 8.0 - bh),
+                _ => (left + w - 8.0 - bw, top + 8.0),
+            }
+        };
+        let pos = match fig.legend {
+            Legend::Auto => {
+                let candidates =
+                    [Legend::TopRight, Legend::TopLeft, Legend::BottomRight, Legend::BottomLeft];
+                let mut best = (usize::MAX, Legend::TopRight);
+                for c in candidates {
+                    let (x, y) = corner(c);
+                    let n = all_points
+                        .iter()
+                        .filter(|p| p.0 >= x && p.0 <= x + bw && p.1 >= y && p.1 <= y + bh)
+                        .count();
+                    if n < best.0 {
+                        best = (n, c);
+                    }
+                }
+                corner(best.1)
+            }
+            c => corner(c),
+        };
+        scene.prims.push(Prim::Rect {
+            x: pos.0,
+            y: pos.1,
+            w: bw,
+            h: bh,
+            fill: Some(Color::WHITE),
+            stroke: Some(Stroke { color: Color::GREY, width: 1.0, line: LineStyle::Solid }),
+        });
+        for (i, s) in entries.iter().enumerate() {
+            let y = pos.1 + 6.0 + line_h * (i as f64 + 0.5);
+            scene.prims.push(Prim::Path {
+                class: "legend",
+                subpaths: vec![vec![(pos.0 + 8.0, y), (pos.0 + 34.0, y)]],
+                stroke: s.style.into(),
+                clip: None,
+            });
+            scene.prims.push(Prim::Text(Text {
+                x: pos.0 + 40.0,
+                y: y + FONT * 0.35,
+                text: s.label.clone(),
+                size: FONT,
+                anchor: Anchor::Start,
+                vertical: false,
+                bold: false,
+            }));
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// SVG backend
+
+/// A pixel coordinate with at most two decimals, trailing zeros dropped, never `-0`.
+fn num(v: f64) -> String {
+    let r = (v * 100.0).round() / 100.0;
+    if r == 0.0 || !r.is_finite() {
+        return "0".to_string();
+    }
+    let s = format!("{r:.2}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    s.to_string()
+}
+
+fn escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&apos;"),
+            // Characters XML 1.0 does not allow.
+            c if (c as u32) < 0x20 && !matches!(c, '\t' | '\n' | '\r') => out.push(' '),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+fn stroke_attrs(s: &Stroke) -> String {
+    let mut a = format!(
+        "fill=\"none\" stroke=\"{}\" stroke-width=\"{}\" stroke-linejoin=\"round\"",
+        s.color.hex(),
+        num(s.width)
+    );
+    let dashes = s.line.dashes(s.width);
+    if !dashes.is_empty() {
+        let d: Vec<String> = dashes.iter().map(|&v| num(v)).collect();
+        let _ = write!(a, " stroke-dasharray=\"{}\"", d.join(" "));
+    } else {
+        a.push_str(" stroke-linecap=\"round\"");
+    }
+    a
+}
+
+impl Scene {
+    fn to_svg(&self) -> String {
+        let mut out = String::new();
+        let (w, h) = (num(self.width), num(self.height));
+        let _ = writeln!(out, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>");
+        let _ = writeln!(
+            out,
+            "<svg xmlns=\"http://www.w3.org/2000/svg\" version=\"1.1\" width=\"{w}\" \
+             height=\"{h}\" viewBox=\"0 0 {w} {h}\" \
+             font-family=\"DejaVu Sans, Helvetica, Arial, sans-serif\">"
+        );
+        let _ =
+            writeln!(out, "<rect x=\"0\" y=\"0\" width=\"{w}\" height=\"{h}\" fill=\"#ffffff\"/>");
+        for p in &self.prims {
+            match p {
+                Prim::Clip { id, x, y, w, h } => {
+                    let _ = writeln!(
+                        out,
+                        "<clipPath id=\"clip{id}\"><rect x=\"{}\" y=\"{}\" width=\"{}\" \
+                         height=\"{}\"/></clipPath>",
+                        num(*x),
+                        num(*y),
+                        num(*w),
+                        num(*h)
+                    );
+                }
+                Prim::Path { class, subpaths, stroke, clip } => {
+                    let mut d = String::new();
+                    for sp in subpaths {
+                        for (i, &(x, y)) in sp.iter().enumerate() {
+                            if !d.is_empty() {
+                                d.push(' ');
+                            }
+                            d.push(if i == 0 { 'M' } else { 'L' });
+                            d.push_str(&num(x));
+                            d.push(',');
+                            d.push_str(&num(y));
+                        }
+                        if sp.len() == 1 {
+                            // A lone point: a zero-length segment, drawn as a dot by round caps.
+                            let _ = write!(d, " L{},{}", num(sp[0].0), num(sp[0].1));
+                        }
+                    }
+                    let clip =
+                        clip.map(|c| format!(" clip-path=\"url(#clip{c})\"")).unwrap_or_default();
+                    let _ = writeln!(
+                        out,
+                        "<path class=\"{class}\" d=\"{d}\" {}{clip}/>",
+                        stroke_attrs(stroke)
+                    );
+                }
+                Prim::Rect { x, y, w, h, fill, stroke } => {
+                    let fill = fill.map(|c| c.hex()).unwrap_or_else(|| "none".to_string());
+                    let stroke = match stroke {
+                        Some(s) => format!(
+                            " stroke=\"{}\" stroke-width=\"{}\"",
+                            s.color.hex(),
+                            num(s.width)
+                        ),
+                        None => String::new(),
+                    };
+                    let _ = writeln!(
+                        out,
+                        "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"{fill}\"{stroke}/>",
+                        num(*x),
+                        num(*y),
+                        num(*w),
+                        num(*h)
+                    );
+                }
+                Prim::Text(t) => {
+                    let anchor = match t.anchor {
+                        Anchor::Start => "start",
+                        Anchor::Middle => "middle",
+                        Anchor::End => "end",
+                    };
+                    let (x, y) = (num(t.x), num(t.y));
+                    let rotate = if t.vertical {
+                        format!(" transform=\"rotate(-90 {x} {y})\"")
+                    } else {
+                        String::new()
+                    };
+                    let bold = if t.bold { " font-weight=\"bold\"" } else { "" };
+                    let _ = writeln!(
+                        out,
+                        "<text x=\"{x}\" y=\"{y}\" font-size=\"{}\" text-anchor=\"{anchor}\"{bold}{rotate}>{}</text>",
+                        num(t.size),
+                        escape(&t.text)
+                    );
+                }
+            }
+        }
+        out.push_str("</svg>\n");
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn steps_are_one_two_five() {
+        assert_eq!(Step::at_least(0.3), Step { mantissa: 5, exponent: -1 });
+        assert_eq!(Step::at_least(1.0), Step { mantissa: 1, exponent: 0 });
+        assert_eq!(Step::at_least(1.01), Step { mantissa: 2, exponent: 0 });
+        assert_eq!(Step::at_least(7.0), Step { mantissa: 1, exponent: 1 });
+        assert_eq!(Step::at_least(0.001), Step { mantissa: 1, exponent: -3 });
+        assert_eq!(Step::at_least(f64::NAN), Step { mantissa: 1, exponent: 0 });
+    }
+
+    #[test]
+    fn tick_labels() {
+        let s = Step { mantissa: 5, exponent: -1 };
+        assert_eq!(format_tick(2.5, s), "2.5");
+        assert_eq!(format_tick(-0.0, s), "0.0");
+        assert_eq!(format_tick(-1e-17, s), "0.0");
+        assert_eq!(format_tick(-0.0, Step { mantissa: 1, exponent: 0 }), "0");
+        assert_eq!(format_tick(3.0, Step { mantissa: 1, exponent: 0 }), "3");
+        assert_eq!(format_tick(0.3, Step { mantissa: 1, exponent: -1 }), "0.3");
+        assert_eq!(format_tick(1.5e-6, Step { mantissa: 5, exponent: -7 }), "1.5e-6");
+        assert_eq!(format_tick(2e8, Step { mantissa: 1, exponent: 8 }), "2e8");
+    }
+
+    #[test]
+    fn coordinates() {
+        assert_eq!(num(1.0), "1");
+        assert_eq!(num(1.254), "1.25");
+        assert_eq!(num(-0.001), "0");
+        assert_eq!(num(-3.5), "-3.5");
+    }
+
+    #[test]
+    fn clipping_keeps_crossing_segments() {
+        let r = Bounds { x0: 0.0, x1: 1.0, y0: 0.0, y1: 1.0 };
+        // A line crossing the box with both ends outside survives.
+        let pieces = clip_series([(-1.0, 0.5), (2.0, 0.5)].into_iter(), r);
+        assert_eq!(pieces, vec![vec![(0.0, 0.5), (1.0, 0.5)]]);
+        // Leaving and re-entering gives two pieces.
+        let pieces = clip_series([(0.5, 0.5), (0.5, 2.0), (0.6, 2.0), (0.6, 0.5)].into_iter(), r);
+        assert_eq!(pieces.len(), 2);
+        // NaN breaks.
+        let pieces = clip_series([(0.1, 0.1), (f64::NAN, 0.2), (0.3, 0.3)].into_iter(), r);
+        assert_eq!(pieces, vec![vec![(0.1, 0.1)], vec![(0.3, 0.3)]]);
+    }
+
+    #[test]
+    fn distance_thinning_keeps_ends() {
+        let pts: Vec<(f64, f64)> = (0..=100).map(|i| (i as f64 * 0.01, 0.0)).collect();
+        let t = thin_by_distance(&pts, 0.1);
+        assert_eq!(t.first(), Some(&(0.0, 0.0)));
+        assert_eq!(t.last(), Some(&(1.0, 0.0)));
+        assert!(t.len() <= 12, "{}", t.len());
+    }
+}
