@@ -309,7 +309,7 @@ fn trig_statement(programs: &[&Program]) -> Option<syn::Stmt> {
         angles.push(input_source(Symbol::Coordinate(q)));
     }
     (!angles.is_empty()).then(|| {
-        let call = ast::call_with_array(ast::path(&["dynamics", "trig", "sin_cos_all"]), angles);
+        let call = ast::call_with_array(ast::path(&["dynamics", "sin_cos_all"]), angles);
         ast::let_stmt(ast::pat_pairs(patterns), call)
     })
 }

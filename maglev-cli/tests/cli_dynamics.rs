@@ -35,6 +35,8 @@ fn flatten(v: &Value, out: &mut Vec<f64>) {
     }
 }
 
+/// The run-time engines against the reference data of the test vehicle (the generated engine
+/// of this binary is the conveyor's: it is compared with them below).
 #[test]
 fn every_engine_prints_the_reference_values() {
     let data = root().join("tests/reference-data");
@@ -43,7 +45,7 @@ fn every_engine_prints_the_reference_values() {
         &std::fs::read_to_string(data.join("test-vehicle-cases.json")).unwrap(),
     )
     .unwrap();
-    for engine in ["generated", "tape", "reference"] {
+    for engine in ["tape", "reference"] {
         for (n, case) in cases["cases"].as_array().unwrap().iter().enumerate() {
             let state = temp_file(&format!("state-{engine}-{n}.json"), &case["state"].to_string());
             let (code, stdout, stderr) = maglev(&[
@@ -81,6 +83,52 @@ fn every_engine_prints_the_reference_values() {
                     assert!((a - b).abs() <= 1e-9 * scale, "{engine} case {n} {what}: {a} vs {b}");
                 }
             }
+        }
+    }
+}
+
+/// The conveyor's generated engine prints what the hand-written reference engine prints, at the
+/// reference cases' states (their loads and point forces dropped: the points differ).
+#[test]
+fn generated_engine_prints_what_the_reference_engine_prints() {
+    let cases: Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("tests/reference-data/test-vehicle-cases.json"))
+            .unwrap(),
+    )
+    .unwrap();
+    let geometry = root().join("geometry/conveyor.json");
+    for (n, case) in cases["cases"].as_array().unwrap().iter().enumerate() {
+        let mut state = case["state"].clone();
+        let object = state.as_object_mut().unwrap();
+        object.retain(|key, _| ["Y", "Yd", "g0"].contains(&key.as_str()));
+        let state = temp_file(&format!("conveyor-state-{n}.json"), &state.to_string());
+        let print = |engine: &str| {
+            let (code, stdout, stderr) = maglev(&[
+                "dynamics",
+                "--geometry",
+                geometry.to_str().unwrap(),
+                "--state",
+                state.to_str().unwrap(),
+                "--engine",
+                engine,
+            ]);
+            assert_eq!(code, 0, "{engine} case {n}: {stderr}");
+            let mut numbers = Vec::new();
+            let v: Value = serde_json::from_str(&stdout).unwrap();
+            for key in ["mass_matrix", "gyroscopic", "generalized_forces"] {
+                flatten(&v[key], &mut numbers);
+            }
+            for point in v["points"].as_object().unwrap().values() {
+                flatten(&point["position"], &mut numbers);
+                flatten(&point["velocity"], &mut numbers);
+            }
+            numbers
+        };
+        let (generated, reference) = (print("generated"), print("reference"));
+        assert_eq!(generated.len(), reference.len());
+        let scale = reference.iter().fold(1.0f64, |a, x| a.max(x.abs()));
+        for (a, b) in generated.iter().zip(&reference) {
+            assert!((a - b).abs() <= 1e-9 * scale, "case {n}: {a} vs {b}");
         }
     }
 }

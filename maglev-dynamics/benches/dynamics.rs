@@ -16,8 +16,8 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use maglev_dynamics::reference::ReferenceDynamics;
-use maglev_dynamics::tape::TapeDynamics;
+use maglev_dynamics::ReferenceDynamics;
+use maglev_dynamics::TapeDynamics;
 use maglev_dynamics::{
     Conveyor, Equations, Geometry, InertialParameters, Load, Matrix3, PointKind, PointKinematics,
     State, Vector3, Vector6, VehicleDynamics,

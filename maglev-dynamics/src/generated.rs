@@ -1,27 +1,20 @@
-//! Engines generated at build time by `codegen` from the geometry files in `geometry/`.
+//! The engine generated at build time by `codegen` from `geometry/conveyor.json`.
+//!
+//! `build.rs` also generates `geometry/test-vehicle.json` (the reference-data vehicle) into
+//! `$OUT_DIR/test-vehicle.rs`; only this crate's tests include it, so it is no public API.
 
 mod conveyor {
     include!(concat!(env!("OUT_DIR"), "/conveyor.rs"));
 }
-mod test_vehicle {
-    include!(concat!(env!("OUT_DIR"), "/test-vehicle.rs"));
-}
 
 pub use conveyor::Conveyor;
-pub use test_vehicle::TestVehicle;
 
 use crate::{Geometry, VehicleDynamics};
 
 /// The generated engine for `geometry`, if code was generated for exactly that geometry.
-pub fn for_geometry(geometry: &Geometry) -> Option<Box<dyn VehicleDynamics>> {
-    if Conveyor::was_generated_from(geometry) {
-        Some(Box::new(Conveyor::new()))
-    } else if TestVehicle::was_generated_from(geometry) {
-        Some(Box::new(TestVehicle::new()))
-    } else {
-        None
-    }
+pub fn generated_engine(geometry: &Geometry) -> Option<Box<dyn VehicleDynamics>> {
+    Conveyor::was_generated_from(geometry).then(|| Box::new(Conveyor::new()) as Box<dyn VehicleDynamics>)
 }
 
-/// Names of the geometries with generated engines.
-pub const GEOMETRIES: [&str; 2] = [Conveyor::GEOMETRY_NAME, TestVehicle::GEOMETRY_NAME];
+/// Names of the geometries with engines generated into this crate.
+pub const GENERATED_GEOMETRIES: [&str; 1] = [Conveyor::GEOMETRY_NAME];

@@ -9,8 +9,8 @@
 //!
 //! - [`Conveyor`]: straight-line Rust generated at build time by `codegen` from
 //!   `geometry/conveyor.json` (the fast one);
-//! - [`tape::TapeDynamics`]: the same derivation, evaluated at run time for any geometry file;
-//! - [`reference::ReferenceDynamics`]: a hand-written nalgebra implementation, for tests and
+//! - [`TapeDynamics`]: the same derivation, evaluated at run time for any geometry file;
+//! - [`ReferenceDynamics`]: a hand-written nalgebra implementation, for tests and
 //!   benchmarks.
 //!
 //! The ten inertial parameters ([`InertialParameters`]: m, h, I_O) are run-time inputs, so a
@@ -48,17 +48,20 @@ pub use maglev_geometry::{Geometry, Point, PointKind};
 pub use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 mod body;
-pub mod reference;
+mod generated;
+mod reference;
 mod selection;
-pub mod state;
-pub mod tape;
-pub mod trig;
+mod state;
+mod tape;
+mod trig;
 
 pub use body::{InertialParameters, Load};
+pub use generated::{generated_engine, Conveyor, GENERATED_GEOMETRIES};
+pub use reference::ReferenceDynamics;
 pub use selection::PointSelection;
-
-pub mod generated;
-pub use generated::Conveyor;
+pub use state::{dynamics_json, load_fields, StateFile, STANDARD_GRAVITY};
+pub use tape::TapeDynamics;
+pub use trig::{sin_cos, sin_cos_all};
 
 /// Position and rates of the vehicle: Y (paper eq. 1) and Yd.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

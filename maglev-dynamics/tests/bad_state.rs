@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use maglev_geometry::InputError;
-use maglev_dynamics::state::{StateFile, STANDARD_GRAVITY};
+use maglev_dynamics::{StateFile, STANDARD_GRAVITY};
 use maglev_dynamics::{Geometry, Matrix3, Vector3};
 use serde_json::{json, Value};
 

@@ -3,9 +3,9 @@
 
 mod common;
 
-use maglev_dynamics::generated::{Conveyor, TestVehicle};
-use maglev_dynamics::reference::ReferenceDynamics;
-use maglev_dynamics::tape::TapeDynamics;
+use maglev_dynamics::Conveyor;
+use maglev_dynamics::ReferenceDynamics;
+use maglev_dynamics::TapeDynamics;
 use maglev_dynamics::{
     Equations, Geometry, InertialParameters, Matrix3, PointKinematics, State, Vector3, Vector6,
     VehicleDynamics,
@@ -110,13 +110,13 @@ fn three_engines_agree_on_the_conveyor() {
 #[test]
 fn generated_engine_refuses_other_geometries() {
     let mut geometry = conveyor_geometry();
-    assert!(maglev_dynamics::generated::for_geometry(&geometry).is_some());
+    assert!(maglev_dynamics::generated_engine(&geometry).is_some());
     geometry.points[0].position[0] += 1e-3;
     assert!(!Conveyor::was_generated_from(&geometry));
-    assert!(maglev_dynamics::generated::for_geometry(&geometry).is_none());
+    assert!(maglev_dynamics::generated_engine(&geometry).is_none());
     let mut renamed = conveyor_geometry();
     renamed.name = "other".into();
-    assert!(maglev_dynamics::generated::for_geometry(&renamed).is_none());
+    assert!(maglev_dynamics::generated_engine(&renamed).is_none());
 }
 
 #[test]
@@ -148,3 +148,12 @@ fn accelerations_solve_eq2_with_and_without_the_block_structure() {
     singular.mass_matrix[(3, 3)] = -1.0;
     assert!(singular.accelerations().is_err());
 }
+
+/// `geometry/test-vehicle.json`, the vehicle of the reference data: `build.rs` generates it
+/// into `$OUT_DIR` for the tests only (a fixture, not public API), through the public API as
+/// any other crate's generated engine.
+#[allow(dead_code)] // each test uses a different part of it
+mod test_vehicle {
+    include!(concat!(env!("OUT_DIR"), "/test-vehicle.rs"));
+}
+use test_vehicle::TestVehicle;

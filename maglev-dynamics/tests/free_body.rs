@@ -8,8 +8,7 @@
 //! `Rotation3::from_euler_angles` (checked here to be Rz Ry Rx) and omega_B from
 //! conventions.md (checked against vee(R^T R')), never from an engine.
 
-use maglev_dynamics::generated::TestVehicle;
-use maglev_dynamics::reference::ReferenceDynamics;
+use maglev_dynamics::ReferenceDynamics;
 use maglev_dynamics::{
     Equations, Geometry, InertialParameters, Load, Matrix3, State, Vector3, Vector6,
     VehicleDynamics,
@@ -236,3 +235,12 @@ fn free_tumbling_body_conserves_energy_and_momenta_and_follows_the_reference() {
     );
     assert!(worst.0 < 1e-12 && worst.1 < 1e-12, "trajectories part: {worst:?}");
 }
+
+/// `geometry/test-vehicle.json`, the vehicle of the reference data: `build.rs` generates it
+/// into `$OUT_DIR` for the tests only (a fixture, not public API), through the public API as
+/// any other crate's generated engine.
+#[allow(dead_code)] // each test uses a different part of it
+mod test_vehicle {
+    include!(concat!(env!("OUT_DIR"), "/test-vehicle.rs"));
+}
+use test_vehicle::TestVehicle;

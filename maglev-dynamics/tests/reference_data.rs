@@ -2,7 +2,7 @@
 
 mod common;
 
-use maglev_dynamics::reference::ReferenceDynamics;
+use maglev_dynamics::ReferenceDynamics;
 use maglev_dynamics::{
     Equations, InertialParameters, Point, PointKinematics, State, Vector3, VehicleDynamics,
 };

@@ -8,8 +8,8 @@ use maglev_cas::Symbol;
 use codegen::generate;
 use maglev_cas::programs;
 use maglev_cas::{Instruction, Program};
-use maglev_dynamics::reference::ReferenceDynamics;
-use maglev_dynamics::tape::TapeDynamics;
+use maglev_dynamics::ReferenceDynamics;
+use maglev_dynamics::TapeDynamics;
 use maglev_dynamics::{
     Equations, Geometry, InertialParameters, Load, Matrix3, PointKinematics, State, Vector3,
     Vector6, VehicleDynamics,

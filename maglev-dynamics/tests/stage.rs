@@ -16,8 +16,8 @@ mod shared;
 
 use shared::{engines, geometry, panic_message, random_state, Rng};
 
-use maglev_dynamics::generated::Conveyor;
-use maglev_dynamics::tape::TapeDynamics;
+use maglev_dynamics::Conveyor;
+use maglev_dynamics::TapeDynamics;
 use maglev_dynamics::{
     Equations, Geometry, InertialParameters, Load, Matrix3, PointKinematics, PointSelection, State,
     Vector3, VehicleDynamics,

@@ -1,5 +1,5 @@
 //! The generated code's sin/cos kernel against the standard library.
-use maglev_dynamics::trig::{sin_cos, sin_cos_all};
+use maglev_dynamics::{sin_cos, sin_cos_all};
 
 fn ulps(a: f64, b: f64) -> f64 {
     // Distance in units of the last place of the larger magnitude (at least of 2^-53, so

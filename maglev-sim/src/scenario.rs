@@ -230,7 +230,7 @@ const FIELDS: &[&str] = &[
 /// Reads a load object `{ mass, position, inertia? }`.
 pub fn read_load(node: &Node<'_>) -> Result<Load, InputError> {
     node.only(&["mass", "position", "inertia"])?;
-    maglev_dynamics::state::load_fields(node)
+    maglev_dynamics::load_fields(node)
 }
 
 fn relative(base: &Path, file: &str) -> PathBuf {
@@ -262,7 +262,7 @@ fn read_event(node: &Node<'_>) -> Result<Event, InputError> {
         }
         "load_on" => {
             allow(&["mass", "position", "inertia"])?;
-            EventKind::LoadOn(maglev_dynamics::state::load_fields(node)?)
+            EventKind::LoadOn(maglev_dynamics::load_fields(node)?)
         }
         "load_off" => {
             allow(&[])?;

@@ -12,7 +12,7 @@ use std::fmt;
 
 use maglev_geometry::PointKind;
 use maglev_dynamics::{
-    generated, reference::ReferenceDynamics, tape::TapeDynamics, Equations, InertialParameters,
+    Equations, InertialParameters, ReferenceDynamics, TapeDynamics,
     PointKinematics, PointSelection, State, Vector3, Vector6, VehicleDynamics,
 };
 use nalgebra::Matrix3;
@@ -157,7 +157,7 @@ fn same_bits(a: &[f64; 12], b: &[f64]) -> bool {
 /// The rotation R = Rz(gamma) Ry(beta) Rx(alpha) from body to inertial frame, with the
 /// project's sine and cosine (`maglev_dynamics::trig`, no library call: a recorded row needs it).
 fn rotation(y: &Vector6<f64>) -> Matrix3<f64> {
-    let [(sa, ca), (sb, cb), (sg, cg)] = maglev_dynamics::trig::sin_cos_all([y[3], y[4], y[5]]);
+    let [(sa, ca), (sb, cb), (sg, cg)] = maglev_dynamics::sin_cos_all([y[3], y[4], y[5]]);
     Matrix3::new(
         cg * cb,
         cg * sb * sa - sg * ca,
@@ -173,8 +173,8 @@ fn rotation(y: &Vector6<f64>) -> Matrix3<f64> {
 
 /// Body axis 1 in the inertial frame: the first column of R = Rz Ry Rx.
 fn forward_axis(y: &Vector6<f64>) -> Vector3<f64> {
-    let (sb, cb) = maglev_dynamics::trig::sin_cos(y[4]);
-    let (sg, cg) = maglev_dynamics::trig::sin_cos(y[5]);
+    let (sb, cb) = maglev_dynamics::sin_cos(y[4]);
+    let (sg, cg) = maglev_dynamics::sin_cos(y[5]);
     Vector3::new(cg * cb, sg * cb, -sb)
 }
 
@@ -551,15 +551,15 @@ pub fn engine_for(scenario: &Scenario) -> Result<(Box<dyn VehicleDynamics>, &'st
     };
     match scenario.engine {
         Some(Engine::Generated) => {
-            generated::for_geometry(g).map(|e| (e, "generated")).ok_or_else(|| {
+            maglev_dynamics::generated_engine(g).map(|e| (e, "generated")).ok_or_else(|| {
                 format!(
                     "{file}: engine \"generated\" was requested but code was generated only for \
                  {:?}; use \"tape\"",
-                    generated::GEOMETRIES
+                    maglev_dynamics::GENERATED_GEOMETRIES
                 )
             })
         }
-        None => match generated::for_geometry(g) {
+        None => match maglev_dynamics::generated_engine(g) {
             Some(e) => Ok((e, "generated")),
             None => Ok((tape()?, "tape")),
         },

@@ -78,7 +78,7 @@ impl dynamics::VehicleDynamics for Conveyor {
         out: &mut dynamics::Equations,
     ) {
         assert_eq!(forces.len(), 12usize, "one force per point of the geometry");
-        let [(sin_alpha, cos_alpha), (sin_beta, cos_beta), (sin_gamma, cos_gamma)] = dynamics::trig::sin_cos_all([
+        let [(sin_alpha, cos_alpha), (sin_beta, cos_beta), (sin_gamma, cos_gamma)] = dynamics::sin_cos_all([
             state.coordinates[3usize],
             state.coordinates[4usize],
             state.coordinates[5usize],
@@ -472,7 +472,7 @@ impl dynamics::VehicleDynamics for Conveyor {
         out: &mut [dynamics::PointKinematics],
     ) {
         assert_eq!(out.len(), 12usize, "one output per point of the geometry");
-        let [(sin_alpha, cos_alpha), (sin_beta, cos_beta), (sin_gamma, cos_gamma)] = dynamics::trig::sin_cos_all([
+        let [(sin_alpha, cos_alpha), (sin_beta, cos_beta), (sin_gamma, cos_gamma)] = dynamics::sin_cos_all([
             state.coordinates[3usize],
             state.coordinates[4usize],
             state.coordinates[5usize],
@@ -794,7 +794,7 @@ impl dynamics::VehicleDynamics for Conveyor {
                 repeated = true;
             }
         }
-        let [(sin_alpha, cos_alpha), (sin_beta, cos_beta), (sin_gamma, cos_gamma)] = dynamics::trig::sin_cos_all([
+        let [(sin_alpha, cos_alpha), (sin_beta, cos_beta), (sin_gamma, cos_gamma)] = dynamics::sin_cos_all([
             state.coordinates[3usize],
             state.coordinates[4usize],
             state.coordinates[5usize],
@@ -1125,7 +1125,7 @@ impl dynamics::VehicleDynamics for Conveyor {
         let slots: &[usize; 8usize] = slots.try_into().expect("one slot per class");
         assert_eq!(kinematics.len(), selection.len(), "one output per selected point");
         assert_eq!(forces.len(), 12usize, "one force per point of the geometry");
-        let [(sin_alpha, cos_alpha), (sin_beta, cos_beta), (sin_gamma, cos_gamma)] = dynamics::trig::sin_cos_all([
+        let [(sin_alpha, cos_alpha), (sin_beta, cos_beta), (sin_gamma, cos_gamma)] = dynamics::sin_cos_all([
             state.coordinates[3usize],
             state.coordinates[4usize],
             state.coordinates[5usize],

@@ -5,9 +5,9 @@
 
 use std::path::{Path, PathBuf};
 
-use maglev_dynamics::generated::Conveyor;
-use maglev_dynamics::reference::ReferenceDynamics;
-use maglev_dynamics::tape::TapeDynamics;
+use maglev_dynamics::Conveyor;
+use maglev_dynamics::ReferenceDynamics;
+use maglev_dynamics::TapeDynamics;
 use maglev_dynamics::{Geometry, VehicleDynamics};
 use maglev_report::output::{summary, write_run, SETTLING_BAND};
 use maglev_sim::scenario::Scenario;

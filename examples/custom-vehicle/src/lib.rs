@@ -12,7 +12,7 @@
 
 use std::path::Path;
 
-use maglev_dynamics::state::{dynamics_json, StateFile};
+use maglev_dynamics::{dynamics_json, StateFile};
 use maglev_dynamics::{Geometry, InertialParameters, VehicleDynamics};
 use maglev_sim::scenario::Scenario;
 use maglev_sim::simulation::{run_with_engine, RunOutput};

@@ -2,7 +2,7 @@
 //! evaluates the same derivation at run time from the same file.
 
 use custom_vehicle::{geometry, Carrier, GEOMETRY_FILE};
-use maglev_dynamics::tape::TapeDynamics;
+use maglev_dynamics::TapeDynamics;
 use maglev_dynamics::{
     Equations, Geometry, InertialParameters, Load, Matrix3, PointKind, PointKinematics, State,
     Vector3, Vector6, VehicleDynamics,

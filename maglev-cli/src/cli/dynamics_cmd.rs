@@ -2,10 +2,10 @@
 
 use std::path::Path;
 
-use maglev_dynamics::reference::ReferenceDynamics;
-use maglev_dynamics::state::{dynamics_json, StateFile};
-use maglev_dynamics::tape::TapeDynamics;
-use maglev_dynamics::{generated, Geometry, InertialParameters, VehicleDynamics};
+use maglev_dynamics::ReferenceDynamics;
+use maglev_dynamics::{dynamics_json, StateFile};
+use maglev_dynamics::TapeDynamics;
+use maglev_dynamics::{Geometry, InertialParameters, VehicleDynamics};
 
 use super::{Args, CliError};
 
@@ -15,13 +15,13 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let state_path = Path::new(args.required("state")?);
     let geometry = Geometry::read(geometry_path)?;
     let engine: Box<dyn VehicleDynamics> = match args.value("engine").unwrap_or("generated") {
-        "generated" => generated::for_geometry(&geometry).ok_or_else(|| {
+        "generated" => maglev_dynamics::generated_engine(&geometry).ok_or_else(|| {
             CliError::Failed(format!(
                 "{}: the generated engine was built for the geometries {:?} only, and this \
                  geometry (`{}`) is not one of them; use --engine tape (any geometry, no \
                  rebuild) or generate code for it with `maglev codegen`",
                 geometry_path.display(),
-                generated::GEOMETRIES,
+                maglev_dynamics::GENERATED_GEOMETRIES,
                 geometry.name
             ))
         })?,

@@ -4,9 +4,9 @@
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
-use maglev_dynamics::generated::{Conveyor, TestVehicle};
-use maglev_dynamics::reference::ReferenceDynamics;
-use maglev_dynamics::tape::TapeDynamics;
+use maglev_dynamics::Conveyor;
+use maglev_dynamics::ReferenceDynamics;
+use maglev_dynamics::TapeDynamics;
 use maglev_dynamics::{Geometry, State, Vector6, VehicleDynamics};
 
 /// A geometry file of `geometry/`.
@@ -79,3 +79,12 @@ pub fn panic_message(f: impl FnOnce()) -> Option<String> {
             .unwrap_or_default(),
     )
 }
+
+/// `geometry/test-vehicle.json`, the vehicle of the reference data: `build.rs` generates it
+/// into `$OUT_DIR` for the tests only (a fixture, not public API), through the public API as
+/// any other crate's generated engine.
+#[allow(dead_code)] // each test uses a different part of it
+mod test_vehicle {
+    include!(concat!(env!("OUT_DIR"), "/test-vehicle.rs"));
+}
+use test_vehicle::TestVehicle;

@@ -7,7 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
-use maglev_dynamics::state::{dynamics_json, StateFile};
+use maglev_dynamics::{dynamics_json, StateFile};
 use maglev_dynamics::{
     Equations, Geometry, InertialParameters, Matrix3, PointKinematics, State, Vector3, Vector6,
     VehicleDynamics,
