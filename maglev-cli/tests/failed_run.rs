@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use maglev_plant::magnet::{default_table, OutOfRangePolicy};
+use maglev_plant::{default_table, OutOfRangePolicy};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()

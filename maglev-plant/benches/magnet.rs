@@ -2,7 +2,7 @@
 //! magnets at 5 kHz and more) and of generating the default table.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use maglev_plant::magnet::{
+use maglev_plant::{
     default_table, Electromagnet, MagnetInput, MagnetModel, MagnetOutput, PlantMagnetOutput,
 };
 

@@ -5,7 +5,7 @@
 //! the grid near the operating points of a ride.
 use std::hint::black_box;
 
-use maglev_plant::magnet::{
+use maglev_plant::{
     default_table, MagnetInput, MagnetModel, MagnetOutput, PlantMagnetOutput,
 };
 

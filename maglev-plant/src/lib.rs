@@ -1,9 +1,66 @@
-//! Models of the conveyor's parts, the blocks of the paper's Fig. 9 around the rigid body.
+//! Models of the conveyor's parts: the blocks of the paper's Fig. 9 around the rigid body.
+//!
+//! - Support magnets ([`MagnetModel`]): the hybrid-excited magnet from a look-up table
+//!   ([`MagnetTable`], [`TableMagnet`]; [`default_table`] computes it from the magnetic
+//!   equivalent circuit, [`CircuitParameters`]) and the analytic electromagnet of eqs. 5-6
+//!   ([`Electromagnet`]): levitation force F(θ, δ), flux linkage ψ(θ, δ) and their partial
+//!   derivatives, which the voltage equation (eq. 3) needs.
+//! - Levitation control (Fig. 7): [`design`] finds the operating point, linearises eqs. 3-4
+//!   and assigns eigenvalues; [`LevitationController`] is the discrete controller with its
+//!   delay, filters, limits and anti-windup; [`GaussianNoise`] is the seeded sensor noise.
+//! - Linear drive ([`NormalForce`], eq. 4; [`Propulsion`], [`SpeedController`]), mechanical
+//!   [`Stops`], the [`Guideway`] with its right-hand bend, and the position [`Encoder`]
+//!   (section III.E, Fig. 8).
+//!
+//! The models know nothing of the rigid body's equations of motion: `maglev-sim` connects
+//! them to a `maglev_dynamics::VehicleDynamics`.
+//!
+//! ```
+//! use maglev_plant::{Electromagnet, MagnetInput, MagnetModel};
+//!
+//! // The analytic electromagnet attracts the rail harder as the gap closes (eq. 5).
+//! let magnet = Electromagnet::default();
+//! let force = |air_gap: f64| {
+//!     let input = MagnetInput { current_linkage: 1000.0, air_gap, lateral_offset: 0.0 };
+//!     magnet.evaluate(input).unwrap().force
+//! };
+//! assert!(force(2.0e-3) > force(3.0e-3));
+//! ```
 #![warn(missing_docs)]
 
-pub mod controller;
-pub mod drive;
-pub mod encoder;
-pub mod guideway;
-pub mod magnet;
-pub mod stops;
+mod controller;
+mod drive;
+mod encoder;
+mod guideway;
+mod magnet;
+mod stops;
+
+pub use controller::design::{linearise, operating_point, STANDARD_GRAVITY};
+pub use controller::noise::GaussianNoise;
+pub use controller::placement::{ackermann, characteristic_polynomial, eigenvalues, PlacementError};
+pub use controller::{
+    design, ControllerDesign, ControllerError, ControllerSettings, ControllerState, DesignError,
+    DesignSpec, Gains, LevitationController, Limit, Linearisation, OperatingPoint,
+    PlantParameters, ZeroPowerSettings,
+};
+pub use drive::{NormalForce, NormalForceLaw, Propulsion, SpeedController};
+pub use encoder::{
+    BarrierReading, ChannelEstimate, ChannelKind, EdgeCounter, EdgeEvent, Encoder,
+    InvalidEncoder, Level, LightBarrier, PieceLayout, QuadratureCounter, ReactionRail,
+    ReactionRailParams, DEFAULT_PIECE_LENGTH, DEFAULT_PITCH, DEFAULT_START_OFFSET,
+    REACTION_RAIL_FIELDS,
+};
+pub use guideway::{
+    Guideway, GuidewayParams, InvalidGuideway, Line, LineLocation, LinePoint, Rail,
+    RailLocation, Segment, TrackLine, DEFAULT_BEND_ANGLE, DEFAULT_ENTRY_LENGTH,
+    DEFAULT_EXIT_LENGTH, DEFAULT_INNER_RADIUS, DEFAULT_OUTER_RADIUS, DEFAULT_RAIL_HEIGHT,
+    GUIDEWAY_FIELDS,
+};
+pub use magnet::circuit::{gap_permeance, BhCurve, MU0};
+pub use stops::{Contact, Stops};
+pub use magnet::table::TABLE_FORMAT;
+pub use magnet::{
+    check_current_and_gap, default_table, CircuitParameters, CircuitSolution, Electromagnet,
+    MagnetInput, MagnetModel, MagnetOutput, MagnetTable, OutOfRange, OutOfRangePolicy,
+    PlantMagnetOutput, TableGrid, TableInfo, TableMagnet,
+};

@@ -3,11 +3,11 @@
 //! nonlinear 1-DOF plant (eqs. 3, 4) with the continuous control law, which shares no code with
 //! the design; the discrete controller is run against a simulated 1-DOF plant.
 
-use maglev_plant::controller::{
+use maglev_plant::{
     design, ControllerDesign, ControllerSettings, DesignSpec, LevitationController, Limit,
     PlantParameters,
 };
-use maglev_plant::magnet::{MagnetInput, MagnetModel, MagnetOutput, OutOfRange};
+use maglev_plant::{MagnetInput, MagnetModel, MagnetOutput, OutOfRange};
 use nalgebra::{Complex, DMatrix};
 
 const MU0: f64 = 1.256_637_062_12e-6;
@@ -735,7 +735,7 @@ impl MagnetModel for PeakMagnet {
 
 #[test]
 fn operating_point_search_handles_a_force_maximum() {
-    let op = maglev_plant::controller::design::operating_point(
+    let op = maglev_plant::operating_point(
         &PeakMagnet,
         &PlantParameters::without_motor(290.0 / 9.81),
         2.5e-3,
@@ -743,7 +743,7 @@ fn operating_point_search_handles_a_force_maximum() {
     .unwrap();
     let want = 2000.0 * (290.0_f64 / 300.0).asin();
     assert!((op.current_linkage - want).abs() < 1e-6, "{} vs {want}", op.current_linkage);
-    let e = maglev_plant::controller::design::operating_point(
+    let e = maglev_plant::operating_point(
         &PeakMagnet,
         &PlantParameters::without_motor(310.0 / 9.81),
         2.5e-3,

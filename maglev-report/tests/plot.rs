@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use maglev_plant::guideway::Guideway;
+use maglev_plant::Guideway;
 use maglev_report::plot::{
     curve_ride_figures, curve_ride_figures_with, default_closeups, downsample_min_max, format_tick,
     guideway_polylines, nice_axis, nice_range, nice_ticks, straight_ride_figures,

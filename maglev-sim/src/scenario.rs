@@ -42,14 +42,14 @@ use std::path::{Path, PathBuf};
 use maglev_geometry::{Document, InputError, Node};
 use maglev_dynamics::{Geometry, Load};
 
-use maglev_plant::controller::ControllerSettings;
-use maglev_plant::drive::{NormalForce, SpeedController};
-use maglev_plant::guideway::Guideway;
-use maglev_plant::magnet::{
+use maglev_plant::ControllerSettings;
+use maglev_plant::{NormalForce, SpeedController};
+use maglev_plant::Guideway;
+use maglev_plant::{
     default_table, CircuitParameters, Electromagnet, MagnetModel, MagnetTable, OutOfRangePolicy,
     TableGrid, TableInfo,
 };
-use maglev_plant::stops::Stops;
+use maglev_plant::Stops;
 
 /// Which dynamics engine runs the rigid body.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -165,7 +165,7 @@ pub struct Scenario {
     /// Guideway.
     pub guideway: Guideway,
     /// Flux-concentrating pieces of the reaction rails, read by the light barriers.
-    pub encoder: maglev_plant::encoder::ReactionRailParams,
+    pub encoder: maglev_plant::ReactionRailParams,
     /// Initial state.
     pub start: Start,
     /// g0 \[m/s^2\].
@@ -423,8 +423,8 @@ impl Scenario {
             Some(n) => Guideway::from_node(&n)?,
         };
         let encoder = match top.get_opt("encoder")? {
-            None => maglev_plant::encoder::ReactionRailParams::default(),
-            Some(n) => maglev_plant::encoder::ReactionRailParams::from_node(&n)?,
+            None => maglev_plant::ReactionRailParams::default(),
+            Some(n) => maglev_plant::ReactionRailParams::from_node(&n)?,
         };
         let start = match top.get_opt("start")? {
             None => {

@@ -17,16 +17,16 @@ use maglev_dynamics::{
 };
 use nalgebra::Matrix3;
 
-use maglev_plant::controller::{
+use maglev_plant::{
     design, ControllerDesign, DesignSpec, LevitationController, PlantParameters,
 };
-use maglev_plant::drive::{NormalForce, Propulsion};
-use maglev_plant::encoder::{ChannelKind, Encoder, LightBarrier, ReactionRail};
-use maglev_plant::guideway::{Guideway, Line, Rail};
+use maglev_plant::{NormalForce, Propulsion};
+use maglev_plant::{ChannelKind, Encoder, LightBarrier, ReactionRail};
+use maglev_plant::{Guideway, Line, Rail};
 use crate::integrator::{dormand_prince, locate_crossing, rk4_step, Rk4Workspace, System};
-use maglev_plant::magnet::{MagnetInput, MagnetModel, PlantMagnetOutput};
+use maglev_plant::{MagnetInput, MagnetModel, PlantMagnetOutput};
 use crate::scenario::{Engine, EventKind, Integration, Scenario};
-use maglev_plant::stops::{Contact, Stops};
+use maglev_plant::{Contact, Stops};
 
 /// Why a run stopped early: when and why.
 #[derive(Debug, Clone, PartialEq)]
@@ -1252,7 +1252,7 @@ fn run_simulation(
                 let p = &mut peaks[i];
                 p.peak_voltage = p.peak_voltage.max(sim.plant.voltages[i].abs());
                 p.peak_current = p.peak_current.max((sim.x[THETA + i] / turns).abs());
-                if c.state().limit != maglev_plant::controller::Limit::None {
+                if c.state().limit != maglev_plant::Limit::None {
                     p.limited_samples += 1;
                 }
             }

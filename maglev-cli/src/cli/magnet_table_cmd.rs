@@ -10,7 +10,7 @@ use std::path::Path;
 
 use maglev_geometry::Document;
 
-use maglev_plant::magnet::{CircuitParameters, MagnetTable, OutOfRangePolicy, TableGrid};
+use maglev_plant::{CircuitParameters, MagnetTable, OutOfRangePolicy, TableGrid};
 
 use super::{Args, CliError};
 
