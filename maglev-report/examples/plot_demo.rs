@@ -8,7 +8,7 @@ use maglev_report::plot::{
     curve_ride_figures_with, default_closeups, guideway_polylines, straight_ride_figures_with,
     CurveRideOptions, StraightRideOptions,
 };
-use maglev_sim::timeseries::TimeSeries;
+use maglev_sim::TimeSeries;
 
 const MAGNETS: [&str; 4] =
     ["magnet_front_left", "magnet_front_right", "magnet_rear_left", "magnet_rear_right"];

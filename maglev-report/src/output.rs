@@ -16,9 +16,9 @@ use std::path::{Path, PathBuf};
 use serde_json::{json, Value};
 
 use crate::plot;
-use maglev_sim::scenario::{EventKind, Figures, Scenario};
-use maglev_sim::simulation::RunOutput;
-use maglev_sim::timeseries::TimeSeries;
+use maglev_sim::{EventKind, Figures, Scenario};
+use maglev_sim::RunOutput;
+use maglev_sim::TimeSeries;
 
 /// Half-width of the band around the set point used for settling times \[m\].
 pub const SETTLING_BAND: f64 = 10e-6;

@@ -10,7 +10,7 @@ use maglev_report::plot::{
     straight_ride_figures_with, tick_step, Color, CurveRideOptions, Figure, FigureGrid, Legend,
     RectMark, Series, StraightRideOptions, Style,
 };
-use maglev_sim::timeseries::TimeSeries;
+use maglev_sim::TimeSeries;
 
 /// Parses an SVG document (panics if it is not well-formed XML with an `svg` root).
 fn parse(svg: &str) -> roxmltree::Document<'_> {

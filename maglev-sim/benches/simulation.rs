@@ -6,7 +6,7 @@
 //! Run: `cargo bench -p maglev-sim --bench simulation`
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use maglev_sim::scenario::Scenario;
+use maglev_sim::Scenario;
 
 fn bench(c: &mut Criterion) {
     let path =
@@ -16,7 +16,7 @@ fn bench(c: &mut Criterion) {
     group.sample_size(20);
     group.bench_function("straight_ride", |b| {
         b.iter(|| {
-            let out = maglev_sim::simulation::run(&scenario, &mut |_| {}).unwrap();
+            let out = maglev_sim::run(&scenario, &mut |_| {}).unwrap();
             assert!(out.error.is_none());
             out
         })

@@ -2,13 +2,13 @@
 //! `profile_run SCENARIO [N]` prints the fastest and the median run.
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let scenario = maglev_sim::scenario::Scenario::read(std::path::Path::new(&args[1])).unwrap();
+    let scenario = maglev_sim::Scenario::read(std::path::Path::new(&args[1])).unwrap();
     let n: usize = args.get(2).map_or(1, |s| s.parse().unwrap());
     let mut best = f64::INFINITY;
     let mut times = Vec::new();
     for _ in 0..n {
         let t = std::time::Instant::now();
-        let out = maglev_sim::simulation::run(&scenario, &mut |_| {}).unwrap();
+        let out = maglev_sim::run(&scenario, &mut |_| {}).unwrap();
         assert!(out.error.is_none());
         let e = t.elapsed().as_secs_f64() * 1e3;
         best = best.min(e);

@@ -1,14 +1,16 @@
-//! Simulation of the magnetic levitation conveyor vehicle of the paper: magnets, levitation
-//! controllers, linear drive, guideway, sensors and encoder, integrator, scenarios, output
-//! (the blocks of the paper's Fig. 9). ARCHITECTURE.md maps the modules.
+//! Simulation of the magnetic levitation conveyor vehicle of the paper: the plant of Fig. 9
+//! (the rigid body of eq. 2 from `maglev-dynamics`, the magnets with their voltage equations,
+//! eq. 3, the controllers, drive, stops, guideway and encoder of `maglev-plant`), the RK4 run
+//! loop aligned to controller samples and events, scenario files, and the recorded
+//! [`TimeSeries`].
 //!
-//! A scenario is a JSON file ([`scenario`]); [`simulation::run`] runs it on the dynamics of
-//! its geometry and returns the time series, which [`output`] writes as CSV, summary and
-//! figures. Levitating the conveyor for 0.2 s with the analytic electromagnet:
+//! A scenario is a JSON file ([`Scenario`]); [`run`] runs it on the dynamics of its geometry
+//! and returns the time series, which `maglev-report` writes as CSV, summary and figures.
+//! Levitating the conveyor for 0.2 s with the analytic electromagnet:
 //!
 //! ```
 //! use maglev_geometry::Document;
-//! use maglev_sim::{scenario::Scenario, simulation::run};
+//! use maglev_sim::{run, Scenario};
 //!
 //! let geometry = concat!(env!("CARGO_MANIFEST_DIR"), "/../geometry/conveyor.json");
 //! let text = format!(
@@ -25,8 +27,21 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
-pub mod integrator;
-pub mod scenario;
-pub mod simulation;
-pub mod timeseries;
+mod integrator;
+mod scenario;
+mod simulation;
+mod timeseries;
+
+pub use integrator::{
+    dormand_prince, locate_crossing, rk4_step, AdaptiveError, Rk4Workspace, System, Tolerance,
+};
+pub use scenario::{
+    read_load, Engine, Event, EventKind, Figures, Integration, MagnetChoice, Scenario, Start,
+};
+pub use simulation::{
+    check_engine, controller_design, engine_for, run, run_with_engine, Head, HeadPeaks,
+    Observation, Plant, RunOutput, SimError, Simulation, CUSTOM_ENGINE,
+};
+pub use timeseries::TimeSeries;

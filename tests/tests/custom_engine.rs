@@ -10,8 +10,8 @@ use maglev_dynamics::ReferenceDynamics;
 use maglev_dynamics::TapeDynamics;
 use maglev_dynamics::{Geometry, VehicleDynamics};
 use maglev_report::output::{summary, write_run, SETTLING_BAND};
-use maglev_sim::scenario::Scenario;
-use maglev_sim::simulation::{check_engine, run, run_with_engine, Simulation, CUSTOM_ENGINE};
+use maglev_sim::Scenario;
+use maglev_sim::{check_engine, run, run_with_engine, Simulation, CUSTOM_ENGINE};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")

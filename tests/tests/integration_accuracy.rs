@@ -3,8 +3,8 @@
 
 use std::path::Path;
 
-use maglev_sim::scenario::{Integration, Scenario};
-use maglev_sim::simulation::run;
+use maglev_sim::{Integration, Scenario};
+use maglev_sim::run;
 
 /// Levitating at the set point, no noise, a set-point step and a load: smooth between samples
 /// (no stop contact, no drive phase that ends on a state event). The analytic electromagnet
@@ -75,7 +75,7 @@ fn rk4_converges_at_fourth_order_and_agrees_with_dormand_prince() {
     assert!(e1 > 0.0 && e2 > 0.0 && e4 > 0.0);
     assert!((order_12 - 4.0).abs() < 0.5 && (order_24 - 4.0).abs() < 0.5);
 
-    let tolerance = maglev_sim::integrator::Tolerance {
+    let tolerance = maglev_sim::Tolerance {
         relative: 1e-11,
         absolute: 1e-14,
         ..Default::default()

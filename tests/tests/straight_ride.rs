@@ -4,9 +4,9 @@
 use std::path::Path;
 use std::sync::OnceLock;
 
-use maglev_sim::scenario::Scenario;
-use maglev_sim::simulation::{run, RunOutput};
-use maglev_sim::timeseries::TimeSeries;
+use maglev_sim::Scenario;
+use maglev_sim::{run, RunOutput};
+use maglev_sim::TimeSeries;
 
 const MAGNETS: [&str; 4] =
     ["magnet_front_left", "magnet_front_right", "magnet_rear_left", "magnet_rear_right"];

@@ -14,8 +14,8 @@ use std::path::Path;
 
 use maglev_dynamics::{dynamics_json, StateFile};
 use maglev_dynamics::{Geometry, InertialParameters, VehicleDynamics};
-use maglev_sim::scenario::Scenario;
-use maglev_sim::simulation::{run_with_engine, RunOutput};
+use maglev_sim::Scenario;
+use maglev_sim::{run_with_engine, RunOutput};
 use serde_json::{json, Value};
 
 mod generated {

@@ -2,8 +2,8 @@
 
 use std::path::Path;
 
-use maglev_sim::scenario::Scenario;
-use maglev_sim::simulation::controller_design;
+use maglev_sim::Scenario;
+use maglev_sim::controller_design;
 
 use super::{Args, CliError};
 

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use super::{Color, Figure, FigureGrid, Legend, LineStyle, RectMark, Series, Style};
 use maglev_plant::{Guideway, Rail};
 
-use maglev_sim::timeseries::TimeSeries;
+use maglev_sim::TimeSeries;
 
 /// A guideway line for the path plots: (legend label, points (x, y) \[m\], style).
 pub type Polyline = (String, Vec<(f64, f64)>, Style);
