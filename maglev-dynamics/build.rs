@@ -5,7 +5,8 @@
 fn main() {
     let manifest = std::path::PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());
     let out_dir = std::path::PathBuf::from(std::env::var("OUT_DIR").unwrap());
-    let engines = [("conveyor", "Conveyor", "crate"), ("test-vehicle", "TestVehicle", "::maglev_dynamics")];
+    let engines =
+        [("conveyor", "Conveyor", "crate"), ("test-vehicle", "TestVehicle", "::maglev_dynamics")];
     for (file, type_name, dynamics_crate) in engines {
         let geometry = manifest.join(format!("../geometry/{file}.json"));
         let out = out_dir.join(format!("{file}.rs"));

@@ -136,8 +136,7 @@ fn bad_scenarios_name_file_field_and_reason() {
 /// magnet's current linkage is not a number and the front-right head touches its rail.
 #[test]
 fn several_failing_heads_report_the_first_in_head_order() {
-    let scenario =
-        maglev_sim::Scenario::read(&root().join("scenarios/curve-ride.json")).unwrap();
+    let scenario = maglev_sim::Scenario::read(&root().join("scenarios/curve-ride.json")).unwrap();
     let mut sim = maglev_sim::Simulation::new(&scenario).unwrap();
     let heads: Vec<String> = sim.plant.heads().iter().map(|h| h.name.clone()).collect();
     assert_eq!(heads[0], "magnet_front_left");

@@ -13,7 +13,8 @@ use crate::{Geometry, VehicleDynamics};
 
 /// The generated engine for `geometry`, if code was generated for exactly that geometry.
 pub fn generated_engine(geometry: &Geometry) -> Option<Box<dyn VehicleDynamics>> {
-    Conveyor::was_generated_from(geometry).then(|| Box::new(Conveyor::new()) as Box<dyn VehicleDynamics>)
+    Conveyor::was_generated_from(geometry)
+        .then(|| Box::new(Conveyor::new()) as Box<dyn VehicleDynamics>)
 }
 
 /// Names of the geometries with engines generated into this crate.

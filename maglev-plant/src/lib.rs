@@ -37,30 +37,30 @@ mod stops;
 
 pub use controller::design::{linearise, operating_point, STANDARD_GRAVITY};
 pub use controller::noise::GaussianNoise;
-pub use controller::placement::{ackermann, characteristic_polynomial, eigenvalues, PlacementError};
+pub use controller::placement::{
+    ackermann, characteristic_polynomial, eigenvalues, PlacementError,
+};
 pub use controller::{
     design, ControllerDesign, ControllerError, ControllerSettings, ControllerState, DesignError,
-    DesignSpec, Gains, LevitationController, Limit, Linearisation, OperatingPoint,
-    PlantParameters, ZeroPowerSettings,
+    DesignSpec, Gains, LevitationController, Limit, Linearisation, OperatingPoint, PlantParameters,
+    ZeroPowerSettings,
 };
 pub use drive::{NormalForce, NormalForceLaw, Propulsion, SpeedController};
 pub use encoder::{
-    BarrierReading, ChannelEstimate, ChannelKind, EdgeCounter, EdgeEvent, Encoder,
-    InvalidEncoder, Level, LightBarrier, PieceLayout, QuadratureCounter, ReactionRail,
-    ReactionRailParams, DEFAULT_PIECE_LENGTH, DEFAULT_PITCH, DEFAULT_START_OFFSET,
-    REACTION_RAIL_FIELDS,
+    BarrierReading, ChannelEstimate, ChannelKind, EdgeCounter, EdgeEvent, Encoder, InvalidEncoder,
+    Level, LightBarrier, PieceLayout, QuadratureCounter, ReactionRail, ReactionRailParams,
+    DEFAULT_PIECE_LENGTH, DEFAULT_PITCH, DEFAULT_START_OFFSET, REACTION_RAIL_FIELDS,
 };
 pub use guideway::{
-    Guideway, GuidewayParams, InvalidGuideway, Line, LineLocation, LinePoint, Rail,
-    RailLocation, Segment, TrackLine, DEFAULT_BEND_ANGLE, DEFAULT_ENTRY_LENGTH,
-    DEFAULT_EXIT_LENGTH, DEFAULT_INNER_RADIUS, DEFAULT_OUTER_RADIUS, DEFAULT_RAIL_HEIGHT,
-    GUIDEWAY_FIELDS,
+    Guideway, GuidewayParams, InvalidGuideway, Line, LineLocation, LinePoint, Rail, RailLocation,
+    Segment, TrackLine, DEFAULT_BEND_ANGLE, DEFAULT_ENTRY_LENGTH, DEFAULT_EXIT_LENGTH,
+    DEFAULT_INNER_RADIUS, DEFAULT_OUTER_RADIUS, DEFAULT_RAIL_HEIGHT, GUIDEWAY_FIELDS,
 };
 pub use magnet::circuit::{gap_permeance, BhCurve, MU0};
-pub use stops::{Contact, Stops};
 pub use magnet::table::TABLE_FORMAT;
 pub use magnet::{
     check_current_and_gap, default_table, CircuitParameters, CircuitSolution, Electromagnet,
     MagnetInput, MagnetModel, MagnetOutput, MagnetTable, OutOfRange, OutOfRangePolicy,
     PlantMagnetOutput, TableGrid, TableInfo, TableMagnet,
 };
+pub use stops::{Contact, Stops};

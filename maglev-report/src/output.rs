@@ -16,16 +16,16 @@ use std::path::{Path, PathBuf};
 use serde_json::{json, Value};
 
 use crate::plot;
-use maglev_sim::{EventKind, Figures, Scenario};
 use maglev_sim::RunOutput;
-use maglev_sim::TimeSeries;
+use maglev_sim::{EventKind, Figures, Scenario};
+use maglev_sim::{Quantity, TimeSeries};
 
 /// Half-width of the band around the set point used for settling times \[m\].
 pub const SETTLING_BAND: f64 = 10e-6;
 
 /// The CSV text of a record.
 pub fn csv(record: &TimeSeries) -> String {
-    let mut s = record.columns.join(",");
+    let mut s = record.names().join(",");
     s.push('\n');
     for row in record.rows() {
         for (k, v) in row.iter().enumerate() {
@@ -56,7 +56,7 @@ fn event_name(e: &EventKind) -> &'static str {
 /// The summary of a run (per magnet: extreme gaps, overshoot after lift-off, settling time
 /// after every event, peak voltage and current; warnings; where it stopped).
 pub fn summary(scenario: &Scenario, out: &RunOutput) -> Value {
-    let time = out.record.column("time").unwrap_or_default();
+    let time = out.record.series(Quantity::Time, None).unwrap_or_default();
     let set_point = scenario.controller.set_point;
     let lift_off = scenario
         .timeline
@@ -67,7 +67,7 @@ pub fn summary(scenario: &Scenario, out: &RunOutput) -> Value {
     let mut magnets = serde_json::Map::new();
     let mut warnings: Vec<String> = Vec::new();
     for (i, name) in out.heads.iter().enumerate() {
-        let gap = out.record.column(&format!("air_gap.{name}")).unwrap_or_default();
+        let gap = out.record.series(Quantity::AirGap, Some(name)).unwrap_or_default();
         let fold = |pred: &dyn Fn(f64) -> bool| {
             let vals: Vec<f64> =
                 gap.iter().zip(&time).filter(|(_, &t)| pred(t)).map(|(&g, _)| g).collect();

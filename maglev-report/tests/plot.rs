@@ -652,8 +652,11 @@ fn straight_ride_figure_set() {
     assert!(nums.contains(&2.0) && nums.contains(&4.5), "{nums:?}");
     assert!(nums.iter().all(|&v| (2.0..=4.5).contains(&v) || (2.3..=2.7).contains(&v)), "{nums:?}");
     // No time column: an error, no panic.
-    let mut bad = straight_table(10);
-    bad.columns[0] = "t".into();
+    let table = straight_table(10);
+    let mut names = table.names();
+    names[0] = "t".into();
+    let mut bad = TimeSeries::new(names);
+    table.rows().for_each(|r| bad.push_row(r));
     let e = straight_ride_figures(&bad, &dir).unwrap_err();
     assert_eq!(e.kind(), std::io::ErrorKind::InvalidData);
     // Only a time column: nothing to draw, no error.
@@ -662,7 +665,7 @@ fn straight_ride_figure_set() {
     only.push_row(&[1.0]);
     assert!(straight_ride_figures(&only, &dir.join("only")).unwrap().is_empty());
     // An empty table with all columns.
-    let empty = TimeSeries::new(straight_table(2).columns);
+    let empty = TimeSeries::new(straight_table(2).names());
     assert_eq!(straight_ride_figures(&empty, &dir.join("empty")).unwrap().len(), 10);
 }
 
@@ -737,12 +740,11 @@ fn curve_ride_figure_set() {
     assert_eq!(with.len(), 10);
     assert_eq!(std::fs::read(&files[1]).unwrap(), std::fs::read(&with[2]).unwrap());
     // Without cm_* the x, y columns are used; without the working point one path less.
-    let keep: Vec<usize> = (0..table.columns.len())
-        .filter(|&j| {
-            !table.columns[j].starts_with("cm_") && !table.columns[j].starts_with("point_")
-        })
+    let names = table.names();
+    let keep: Vec<usize> = (0..names.len())
+        .filter(|&j| !names[j].starts_with("cm_") && !names[j].starts_with("point_"))
         .collect();
-    let mut reduced = TimeSeries::new(keep.iter().map(|&j| table.columns[j].clone()).collect());
+    let mut reduced = TimeSeries::new(keep.iter().map(|&j| names[j].clone()).collect());
     for r in table.rows() {
         reduced.push_row(&keep.iter().map(|&j| r[j]).collect::<Vec<_>>());
     }
@@ -760,7 +762,7 @@ fn curve_ride_figure_set() {
 #[test]
 fn table_reads_csv() {
     let t = TimeSeries::parse_csv("time, \"air_gap.a\",b\n0,1e-3,\n\n1, NaN ,2\n2,3\n").unwrap();
-    assert_eq!(t.columns, ["time", "air_gap.a", "b"]);
+    assert_eq!(t.names(), ["time", "air_gap.a", "b"]);
     assert_eq!(t.len(), 3);
     assert_eq!(t.column("time"), Some(vec![0.0, 1.0, 2.0]));
     let a = t.column("air_gap.a").unwrap();

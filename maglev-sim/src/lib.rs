@@ -29,11 +29,13 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
+mod columns;
 mod integrator;
 mod scenario;
 mod simulation;
 mod timeseries;
 
+pub use columns::{Column, Quantity, RecordedPoint};
 pub use integrator::{
     dormand_prince, locate_crossing, rk4_step, AdaptiveError, Rk4Workspace, System, Tolerance,
 };

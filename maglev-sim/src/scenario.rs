@@ -39,17 +39,17 @@
 
 use std::path::{Path, PathBuf};
 
-use maglev_geometry::{Document, InputError, Node};
 use maglev_dynamics::{Geometry, Load};
+use maglev_geometry::{Document, InputError, Node};
 
 use maglev_plant::ControllerSettings;
-use maglev_plant::{NormalForce, SpeedController};
 use maglev_plant::Guideway;
+use maglev_plant::Stops;
 use maglev_plant::{
     default_table, CircuitParameters, Electromagnet, MagnetModel, MagnetTable, OutOfRangePolicy,
     TableGrid, TableInfo,
 };
-use maglev_plant::Stops;
+use maglev_plant::{NormalForce, SpeedController};
 
 /// Which dynamics engine runs the rigid body.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -515,10 +515,8 @@ impl Scenario {
                 timeline.push(ev);
             }
         }
-        let magnets = geometry
-            .points
-            .iter()
-            .filter(|p| p.kind == maglev_geometry::PointKind::SupportMagnet);
+        let magnets =
+            geometry.points.iter().filter(|p| p.kind == maglev_geometry::PointKind::SupportMagnet);
         if magnets.count() == 0 {
             return Err(doc.error("geometry", "the geometry has no support_magnet points"));
         }

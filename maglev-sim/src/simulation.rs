@@ -10,23 +10,23 @@
 
 use std::fmt;
 
-use maglev_geometry::PointKind;
+use maglev_geometry::{Point, PointKind};
+
+use crate::columns::{Column, Quantity, RecordedPoint};
 use maglev_dynamics::{
-    Equations, InertialParameters, ReferenceDynamics, TapeDynamics,
-    PointKinematics, PointSelection, State, Vector3, Vector6, VehicleDynamics,
+    Equations, InertialParameters, PointKinematics, PointSelection, ReferenceDynamics, State,
+    TapeDynamics, Vector3, Vector6, VehicleDynamics,
 };
 use nalgebra::Matrix3;
 
-use maglev_plant::{
-    design, ControllerDesign, DesignSpec, LevitationController, PlantParameters,
-};
-use maglev_plant::{NormalForce, Propulsion};
-use maglev_plant::{ChannelKind, Encoder, LightBarrier, ReactionRail};
-use maglev_plant::{Guideway, Line, Rail};
 use crate::integrator::{dormand_prince, locate_crossing, rk4_step, Rk4Workspace, System};
-use maglev_plant::{MagnetInput, MagnetModel, PlantMagnetOutput};
 use crate::scenario::{Engine, EventKind, Integration, Scenario};
+use maglev_plant::{design, ControllerDesign, DesignSpec, LevitationController, PlantParameters};
+use maglev_plant::{ChannelKind, Encoder, LightBarrier, ReactionRail};
 use maglev_plant::{Contact, Stops};
+use maglev_plant::{Guideway, Line, Rail};
+use maglev_plant::{MagnetInput, MagnetModel, PlantMagnetOutput};
+use maglev_plant::{NormalForce, Propulsion};
 
 /// Why a run stopped early: when and why.
 #[derive(Debug, Clone, PartialEq)]
@@ -1085,38 +1085,52 @@ pub struct RunOutput {
     pub engine: &'static str,
 }
 
-fn columns(heads: &[Head], barriers: &[String]) -> Vec<String> {
-    let mut c: Vec<String> =
-        ["time", "x", "y", "z", "alpha", "beta", "gamma", "speed", "acceleration"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
-    for h in heads {
-        for q in ["air_gap", "lateral_offset", "current_linkage", "voltage", "lift_force"] {
-            c.push(format!("{q}.{}", h.name));
-        }
+/// The columns of a run's record and the points they refer to: the heads, then the light
+/// barriers (the order of [`Simulation::record_row`]'s values).
+fn schema(
+    heads: &[Head],
+    barriers: &[String],
+    geometry_points: &[Point],
+) -> (Vec<Column>, Vec<RecordedPoint>) {
+    use Quantity::*;
+    let mut points: Vec<RecordedPoint> = heads
+        .iter()
+        .map(|h| RecordedPoint {
+            name: h.name.clone(),
+            body_position: geometry_points[h.point].position,
+        })
+        .collect();
+    let mut c: Vec<Column> = [Time, X, Y, Z, Alpha, Beta, Gamma, Speed, Acceleration]
+        .into_iter()
+        .map(Column::Vehicle)
+        .collect();
+    let of = |quantity, point| Column::Point { quantity, point };
+    for h in 0..heads.len() {
+        c.extend([AirGap, LateralOffset, CurrentLinkage, Voltage, LiftForce].map(|q| of(q, h)));
     }
-    for h in heads {
-        c.push(format!("guidance_force.{}", h.name));
-        c.push(format!("point_x.{}", h.name));
-        c.push(format!("point_y.{}", h.name));
+    for h in 0..heads.len() {
+        c.extend([GuidanceForce, PointX, PointY].map(|q| of(q, h)));
     }
     c.extend(
-        ["propulsion_force", "cm_x", "cm_y", "cm_radius", "track_position"]
-            .iter()
-            .map(|s| s.to_string()),
+        [PropulsionForce, MassCentreX, MassCentreY, MassCentreRadius, TrackPosition]
+            .map(Column::Vehicle),
     );
     if !barriers.is_empty() {
+        let first = points.len();
         for b in barriers {
-            c.push(format!("encoder.{b}"));
+            let position =
+                geometry_points.iter().find(|p| &p.name == b).map_or([f64::NAN; 3], |p| p.position);
+            points.push(RecordedPoint { name: b.clone(), body_position: position });
         }
-        for b in barriers {
-            c.push(format!("encoder_arc_length.{b}"));
-            c.push(format!("barrier_arc_length.{b}"));
+        for k in 0..barriers.len() {
+            c.push(of(EncoderLevel, first + k));
         }
-        c.push("encoder_position".into());
+        for k in 0..barriers.len() {
+            c.extend([EncoderArcLength, BarrierArcLength].map(|q| of(q, first + k)));
+        }
+        c.push(Column::Vehicle(EncoderPosition));
     }
-    c
+    (c, points)
 }
 
 impl Simulation {
@@ -1147,7 +1161,7 @@ impl Simulation {
     }
 
     /// Appends the row of the current time and state to `record` (its columns are
-    /// [`columns`]'s).
+    /// [`schema`]'s).
     fn record_row(&mut self, record: &mut TimeSeries) -> Result<(), SimError> {
         self.plant.observe_buffered(self.time, &self.x)?;
         if matches!(self.integration, Integration::Rk4 { .. }) {
@@ -1230,7 +1244,8 @@ fn run_simulation(
     let every = ((1.0 / scenario.output_rate) / ts).round().max(1.0) as u64;
     // One allocation for every row of the run: samples / every rows plus the last.
     let rows = samples.div_ceil(every) as usize + 1;
-    let mut record = TimeSeries::with_capacity(columns(&heads, &barrier_names), rows);
+    let (columns, points) = schema(&heads, &barrier_names, &scenario.geometry.points);
+    let mut record = TimeSeries::with_schema(columns, points, rows);
     let mut peaks = vec![HeadPeaks::default(); heads.len()];
     let turns = sim.plant.magnet.turns();
     let mut next_event = 0;

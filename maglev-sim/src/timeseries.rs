@@ -1,36 +1,60 @@
-//! A recorded time series: named columns of numbers, one row per output instant. What a run
+//! A recorded time series: typed columns of numbers, one row per output instant. What a run
 //! produces, what the CSV holds and what the figures are drawn from.
 
 use std::io;
 use std::path::Path;
 
-/// A run's time series, row-major, as `maglev run` writes them to CSV: `columns` are the
-/// header names (conventions.md, "Time series output": `time`, `x`, ..., `air_gap.NAME`, ...),
-/// `row(i)[j]` is the value of column j at output step i, in SI units. Every row has one value
-/// per column: a row given shorter is padded with NaN. If a name occurs twice, the first column
-/// counts.
+use crate::columns::{Column, Quantity, RecordedPoint};
+
+/// A run's time series, row-major, as `maglev run` writes them to CSV: [`TimeSeries::columns`]
+/// says what each column holds ([`Column`]: a [`Quantity`] and, for per-point quantities, the
+/// point), `row(i)[j]` is the value of column j at output step i, in SI units. Every row has one
+/// value per column: a row given shorter is padded with NaN. If a name occurs twice, the first
+/// column counts.
 ///
 /// The values are kept in one vector, row after row: a 5 s ride recorded at 1 kHz is 5 001
 /// rows of some 70 values, one allocation rather than one per row (which also lets repeated
 /// runs in one process reuse the memory instead of faulting in fresh pages each time).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TimeSeries {
-    /// Column names.
-    pub columns: Vec<String>,
+    columns: Vec<Column>,
+    points: Vec<RecordedPoint>,
     /// The values, `columns.len()` per row, row after row.
     values: Vec<f64>,
 }
 
 impl TimeSeries {
-    /// An empty table with these columns.
-    pub fn new(columns: Vec<String>) -> TimeSeries {
-        TimeSeries { columns, values: Vec::new() }
+    /// An empty table with columns read from header names, as a CSV file's header is read
+    /// ([`Column::parse`]; the points' body positions are unknown).
+    pub fn new(names: Vec<String>) -> TimeSeries {
+        let mut points = Vec::new();
+        let columns = names.iter().map(|n| Column::parse(n, &mut points)).collect();
+        TimeSeries { columns, points, values: Vec::new() }
     }
 
-    /// An empty table with these columns and room for `rows` rows.
-    pub fn with_capacity(columns: Vec<String>, rows: usize) -> TimeSeries {
+    /// An empty table with these columns of these points and room for `rows` rows.
+    pub fn with_schema(
+        columns: Vec<Column>,
+        points: Vec<RecordedPoint>,
+        rows: usize,
+    ) -> TimeSeries {
         let values = Vec::with_capacity(rows * columns.len());
-        TimeSeries { columns, values }
+        TimeSeries { columns, points, values }
+    }
+
+    /// What each column holds.
+    pub fn columns(&self) -> &[Column] {
+        &self.columns
+    }
+
+    /// The points that per-point columns refer to.
+    pub fn points(&self) -> &[RecordedPoint] {
+        &self.points
+    }
+
+    /// The header names, `QUANTITY` or `QUANTITY.POINT`, in column order.
+    pub fn names(&self) -> Vec<String> {
+        self.columns.iter().map(|c| c.name(&self.points)).collect()
     }
 
     /// Values per row (the number of columns).
@@ -73,9 +97,36 @@ impl TimeSeries {
         self.values.resize(self.values.len() + (w - row.len()), f64::NAN);
     }
 
-    /// Index of the first column called `name`.
+    /// Index of the first column called `name` (`air_gap.magnet_front_left`).
     pub fn index(&self, name: &str) -> Option<usize> {
-        self.columns.iter().position(|c| c == name)
+        self.columns.iter().position(|c| c.name(&self.points) == name)
+    }
+
+    /// The values of `quantity` (of the point called `point`, for a per-point quantity), one
+    /// per row.
+    pub fn series(&self, quantity: Quantity, point: Option<&str>) -> Option<Vec<f64>> {
+        let j = self.columns.iter().position(|c| match (c, point) {
+            (Column::Vehicle(q), None) => *q == quantity,
+            (Column::Point { quantity: q, point: p }, Some(name)) => {
+                *q == quantity && self.points[*p].name == name
+            }
+            _ => false,
+        })?;
+        Some(self.rows().map(|r| r[j]).collect())
+    }
+
+    /// The names of the points with a column of `quantity`, in column order.
+    pub fn points_with(&self, quantity: Quantity) -> Vec<String> {
+        let mut names: Vec<String> = Vec::new();
+        for c in &self.columns {
+            if let Column::Point { quantity: q, point } = c {
+                let name = &self.points[*point].name;
+                if *q == quantity && !names.contains(name) {
+                    names.push(name.clone());
+                }
+            }
+        }
+        names
     }
 
     /// Whether a column called `name` exists.
@@ -119,7 +170,8 @@ impl TimeSeries {
                     f64::NAN
                 } else {
                     cell.parse::<f64>().map_err(|_| {
-                        let col = table.columns.get(j).map(String::as_str).unwrap_or("?");
+                        let col =
+                            table.columns.get(j).map_or("?".into(), |c| c.name(&table.points));
                         bad(format!("CSV line {}: column {col}: not a number: {cell:?}", n + 1))
                     })?
                 };
@@ -137,38 +189,20 @@ impl TimeSeries {
             .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))
     }
 
-    /// Names of the support magnets: NAME of every `air_gap.NAME` column, front before middle
-    /// before rear and left before right where the names say so (`front`, `middle`/`centre`,
-    /// `rear`, `left`, `right`), otherwise in column order.
+    /// Names of the support magnets (the points with an air gap column), front to rear and
+    /// left to right by their body positions; in column order where a position is unknown.
     pub fn magnets(&self) -> Vec<String> {
-        let mut names: Vec<String> = Vec::new();
-        for c in &self.columns {
-            if let Some(name) = c.strip_prefix("air_gap.") {
-                if !names.iter().any(|n| n == name) {
-                    names.push(name.to_string());
-                }
-            }
-        }
-        let rank = |n: &String| {
-            let fr = if n.contains("front") {
-                0
-            } else if n.contains("middle") || n.contains("centre") || n.contains("center") {
-                1
-            } else if n.contains("rear") {
-                2
-            } else {
-                3
-            };
-            let lr = if n.contains("left") {
-                0
-            } else if n.contains("right") {
-                1
-            } else {
-                2
-            };
-            (fr, lr)
+        let mut names = self.points_with(Quantity::AirGap);
+        let position = |name: &String| {
+            self.points.iter().find(|p| &p.name == name).map_or([f64::NAN; 3], |p| p.body_position)
         };
-        names.sort_by_key(rank); // stable: column order among equals
+        if names.iter().all(|n| position(n).iter().all(|x| x.is_finite())) {
+            // Stable: column order among heads at the same place.
+            names.sort_by(|a, b| {
+                let (pa, pb) = (position(a), position(b));
+                pb[0].total_cmp(&pa[0]).then(pb[1].total_cmp(&pa[1]))
+            });
+        }
         names
     }
 }
@@ -179,7 +213,7 @@ mod tests {
 
     #[test]
     fn rows_are_kept_whole_and_short_ones_padded_with_nan() {
-        let mut t = TimeSeries::with_capacity(vec!["time".into(), "a".into(), "b".into()], 2);
+        let mut t = TimeSeries::new(vec!["time".into(), "a".into(), "b".into()]);
         assert!(t.is_empty() && t.last_row().is_none());
         assert_eq!(t.len(), 0);
         t.push_row(&[0.0, 1.0, 2.0]);
@@ -193,6 +227,33 @@ mod tests {
         assert_eq!(t.column("a").unwrap()[0], 1.0);
         // No columns: no rows either, and no panic.
         assert_eq!(TimeSeries::new(Vec::new()).rows().count(), 0);
+    }
+
+    #[test]
+    fn magnets_are_ordered_by_their_body_positions_not_their_names() {
+        let point = |name: &str, x: f64, y: f64| RecordedPoint {
+            name: name.into(),
+            body_position: [x, y, 0.0],
+        };
+        // Names that say nothing of the place; listed rear first.
+        let points = vec![point("b", -0.5, 0.3), point("c", 0.5, -0.3), point("a", 0.5, 0.3)];
+        let columns = vec![
+            Column::Vehicle(Quantity::Time),
+            Column::Point { quantity: Quantity::AirGap, point: 0 },
+            Column::Point { quantity: Quantity::AirGap, point: 1 },
+            Column::Point { quantity: Quantity::AirGap, point: 2 },
+            Column::Point { quantity: Quantity::Voltage, point: 2 },
+        ];
+        let mut t = TimeSeries::with_schema(columns, points, 1);
+        t.push_row(&[0.0, 1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(t.magnets(), ["a", "c", "b"]); // front left, front right, rear
+        assert_eq!(t.points_with(Quantity::Voltage), ["a"]);
+        assert_eq!(t.series(Quantity::AirGap, Some("c")), Some(vec![2.0]));
+        assert_eq!(t.series(Quantity::Voltage, Some("b")), None);
+        assert_eq!(t.series(Quantity::Time, None), Some(vec![0.0]));
+        assert_eq!(t.names(), ["time", "air_gap.b", "air_gap.c", "air_gap.a", "voltage.a"]);
+        // Read back from names, positions are unknown: column order stays.
+        assert_eq!(TimeSeries::new(t.names()).magnets(), ["b", "c", "a"]);
     }
 
     #[test]

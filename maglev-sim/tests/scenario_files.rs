@@ -3,8 +3,8 @@
 use std::path::Path;
 
 use maglev_geometry::Document;
-use maglev_sim::Scenario;
 use maglev_sim::controller_design;
+use maglev_sim::Scenario;
 
 fn scenario(magnet: &str) -> Scenario {
     let geometry = Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry/conveyor.json");

@@ -5,8 +5,8 @@ use std::path::Path;
 use std::sync::OnceLock;
 
 use maglev_sim::Scenario;
-use maglev_sim::{run, RunOutput};
 use maglev_sim::TimeSeries;
+use maglev_sim::{run, RunOutput};
 
 const MAGNETS: [&str; 4] =
     ["magnet_front_left", "magnet_front_right", "magnet_rear_left", "magnet_rear_right"];

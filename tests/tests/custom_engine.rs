@@ -54,7 +54,7 @@ fn a_supplied_engine_gives_the_same_run_as_the_scenarios_own() {
     assert!(calls > 0);
     assert_eq!(supplied.engine, CUSTOM_ENGINE);
     assert!(own.error.is_none() && supplied.error.is_none());
-    assert_eq!(own.record.columns, supplied.record.columns);
+    assert_eq!(own.record.names(), supplied.record.names());
     // The same code on the same inputs: bit for bit.
     assert_eq!(own.record, supplied.record);
     assert_eq!(own.peaks, supplied.peaks);
@@ -162,7 +162,8 @@ fn six_support_magnets_run_and_every_one_is_recorded_summarised_and_plotted() {
     }
     // The curve-ride figures of the same record (paths, lateral offsets of all six).
     let lines = maglev_report::plot::guideway_polylines(&scenario.guideway, 0.05);
-    let files = maglev_report::plot::curve_ride_figures(record, &lines, &dir.join("curve")).unwrap();
+    let files =
+        maglev_report::plot::curve_ride_figures(record, &lines, &dir.join("curve")).unwrap();
     let lateral = files.iter().find(|p| p.ends_with("lateral_offsets.svg")).unwrap();
     let svg = std::fs::read_to_string(lateral).unwrap();
     assert_eq!(svg.matches("class=\"series\"").count(), 6);

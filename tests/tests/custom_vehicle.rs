@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::Mutex;
 
-use maglev_dynamics::{dynamics_json, StateFile};
 use maglev_dynamics::TapeDynamics;
+use maglev_dynamics::{dynamics_json, StateFile};
 use maglev_dynamics::{Geometry, InertialParameters};
 use serde_json::{json, Value};
 

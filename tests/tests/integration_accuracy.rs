@@ -3,8 +3,8 @@
 
 use std::path::Path;
 
-use maglev_sim::{Integration, Scenario};
 use maglev_sim::run;
+use maglev_sim::{Integration, Scenario};
 
 /// Levitating at the set point, no noise, a set-point step and a load: smooth between samples
 /// (no stop contact, no drive phase that ends on a state event). The analytic electromagnet
@@ -61,7 +61,7 @@ fn difference(a: &[f64], b: &[f64], columns: &[String]) -> f64 {
 #[test]
 fn rk4_converges_at_fourth_order_and_agrees_with_dormand_prince() {
     let columns =
-        run(&smooth(Integration::Rk4 { steps_per_sample: 1 }), &mut |_| {}).unwrap().record.columns;
+        run(&smooth(Integration::Rk4 { steps_per_sample: 1 }), &mut |_| {}).unwrap().record.names();
     let reference = final_state(Integration::Rk4 { steps_per_sample: 32 });
     let e1 =
         difference(&final_state(Integration::Rk4 { steps_per_sample: 1 }), &reference, &columns);
@@ -75,11 +75,8 @@ fn rk4_converges_at_fourth_order_and_agrees_with_dormand_prince() {
     assert!(e1 > 0.0 && e2 > 0.0 && e4 > 0.0);
     assert!((order_12 - 4.0).abs() < 0.5 && (order_24 - 4.0).abs() < 0.5);
 
-    let tolerance = maglev_sim::Tolerance {
-        relative: 1e-11,
-        absolute: 1e-14,
-        ..Default::default()
-    };
+    let tolerance =
+        maglev_sim::Tolerance { relative: 1e-11, absolute: 1e-14, ..Default::default() };
     let adaptive = final_state(Integration::DormandPrince(tolerance));
     let d = difference(&adaptive, &reference, &columns);
     eprintln!("RK4 (32 steps per sample) vs Dormand-Prince: {d:e}");

@@ -5,8 +5,8 @@ use std::path::Path;
 use std::sync::OnceLock;
 
 use maglev_sim::Scenario;
-use maglev_sim::{run, RunOutput};
 use maglev_sim::TimeSeries;
+use maglev_sim::{run, RunOutput};
 
 const MAGNETS: [&str; 4] =
     ["magnet_front_left", "magnet_front_right", "magnet_rear_left", "magnet_rear_right"];
@@ -145,7 +145,7 @@ fn recorded_rows_do_not_change_the_ride() {
     let coarse = run(&coarse, &mut |_| {}).unwrap();
     assert!(coarse.error.is_none(), "{:?}", coarse.error);
     let fine = &ride().record;
-    assert_eq!(coarse.record.columns, fine.columns);
+    assert_eq!(coarse.record.names(), fine.names());
     let mut compared = 0;
     for row in coarse.record.rows() {
         let twin = fine.rows().find(|r| r[0] == row[0]).expect("the fine ride has the row");
@@ -155,7 +155,7 @@ fn recorded_rows_do_not_change_the_ride() {
                 b.to_bits(),
                 "t = {} s, column {}: {a} against {b}",
                 row[0],
-                fine.columns[k]
+                fine.names()[k]
             );
         }
         compared += 1;
@@ -167,12 +167,12 @@ fn recorded_rows_do_not_change_the_ride() {
 fn csv_has_the_columns_of_the_conventions() {
     let r = &ride().record;
     for c in ["time", "x", "y", "z", "alpha", "beta", "gamma", "speed", "acceleration"] {
-        assert!(r.columns.iter().any(|x| x == c), "missing {c}");
+        assert!(r.names().iter().any(|x| x == c), "missing {c}");
     }
     for m in MAGNETS {
         for q in ["air_gap", "lateral_offset", "current_linkage", "voltage", "lift_force"] {
             let c = format!("{q}.{m}");
-            assert!(r.columns.contains(&c), "missing {c}");
+            assert!(r.names().contains(&c), "missing {c}");
         }
     }
     assert_eq!(r.len(), 5001);

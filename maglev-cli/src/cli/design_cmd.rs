@@ -2,8 +2,8 @@
 
 use std::path::Path;
 
-use maglev_sim::Scenario;
 use maglev_sim::controller_design;
+use maglev_sim::Scenario;
 
 use super::{Args, CliError};
 

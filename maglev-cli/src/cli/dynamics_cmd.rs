@@ -3,8 +3,8 @@
 use std::path::Path;
 
 use maglev_dynamics::ReferenceDynamics;
-use maglev_dynamics::{dynamics_json, StateFile};
 use maglev_dynamics::TapeDynamics;
+use maglev_dynamics::{dynamics_json, StateFile};
 use maglev_dynamics::{Geometry, InertialParameters, VehicleDynamics};
 
 use super::{Args, CliError};

@@ -4,8 +4,8 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 use maglev_report::output::write_run;
-use maglev_sim::Scenario;
 use maglev_sim::run as simulate;
+use maglev_sim::Scenario;
 
 use super::{Args, CliError};
 

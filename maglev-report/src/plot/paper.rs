@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use super::{Color, Figure, FigureGrid, Legend, LineStyle, RectMark, Series, Style};
 use maglev_plant::{Guideway, Rail};
 
-use maglev_sim::TimeSeries;
+use maglev_sim::{Quantity, TimeSeries};
 
 /// A guideway line for the path plots: (legend label, points (x, y) \[m\], style).
 pub type Polyline = (String, Vec<(f64, f64)>, Style);
@@ -141,12 +141,12 @@ pub fn straight_ride_figures_with(
     let mut out = Out { dir: out_dir, png: options.png, written: Vec::new() };
     let t_label = "time [s]";
 
-    if let Some(a) = table.column("acceleration") {
+    if let Some(a) = table.series(Quantity::Acceleration, None) {
         let fig = Figure::new("Fig. 10: Acceleration", t_label, "acceleration [m/s²]")
             .with_series(Series::new("acceleration", time.clone(), a, Style::solid(Color::BLUE)));
         out.figure("fig10_acceleration", &fig)?;
     }
-    if let Some(v) = table.column("speed") {
+    if let Some(v) = table.series(Quantity::Speed, None) {
         let fig = Figure::new("Fig. 13: Velocity", t_label, "velocity [m/s]")
             .with_series(Series::new("velocity", time.clone(), v, Style::solid(Color::BLUE)));
         out.figure("fig13_velocity", &fig)?;
@@ -239,9 +239,9 @@ pub fn curve_ride_figures_with(
 ) -> io::Result<Vec<PathBuf>> {
     let time = time_column(table)?;
     let (cx, cy) = if table.has("cm_x") && table.has("cm_y") {
-        (table.column("cm_x"), table.column("cm_y"))
+        (table.series(Quantity::MassCentreX, None), table.series(Quantity::MassCentreY, None))
     } else {
-        (table.column("x"), table.column("y"))
+        (table.series(Quantity::X, None), table.series(Quantity::Y, None))
     };
     let (Some(cx), Some(cy)) = (cx, cy) else {
         return Err(io::Error::new(
@@ -253,9 +253,11 @@ pub fn curve_ride_figures_with(
     let mut out = Out { dir: out_dir, png: options.png, written: Vec::new() };
 
     let cm = Series::new("mass centre", cx, cy, Style::solid(Color::BLUE));
+    // The front-left head: the first by body position.
+    let front_left = table.magnets().into_iter().next();
     let wp = match (
-        table.column("point_x.magnet_front_left"),
-        table.column("point_y.magnet_front_left"),
+        front_left.as_deref().and_then(|m| table.series(Quantity::PointX, Some(m))),
+        front_left.as_deref().and_then(|m| table.series(Quantity::PointY, Some(m))),
     ) {
         (Some(x), Some(y)) => {
             Some(Series::new("front-left working point", x, y, Style::solid(Color::RED)))
@@ -327,7 +329,7 @@ pub fn curve_ride_figures_with(
     out.figure("fig16_path", &path)?;
     out.grid("fig17_closeups", &grid)?;
 
-    if let Some(g) = table.column("gamma") {
+    if let Some(g) = table.series(Quantity::Gamma, None) {
         let fig = Figure::new("Yaw", "time [s]", "yaw gamma [deg]").with_series(Series::new(
             "gamma",
             time.clone(),
@@ -339,11 +341,9 @@ pub fn curve_ride_figures_with(
     let magnets = table.magnets();
     let mut lat = Figure::new("Lateral offsets", "time [s]", "lateral offset [mm]");
     let mut extra = table
-        .columns
-        .iter()
-        .filter_map(|c| c.strip_prefix("lateral_offset."))
-        .filter(|n| !magnets.iter().any(|m| m == n))
-        .map(str::to_string)
+        .points_with(Quantity::LateralOffset)
+        .into_iter()
+        .filter(|n| !magnets.contains(n))
         .collect::<Vec<_>>();
     let mut names = magnets.clone();
     names.append(&mut extra);
@@ -420,8 +420,12 @@ fn segment_distance(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
 /// Bend angle from the run: the yaw lost between the first and the last finite `gamma`
 /// (the bend is right-handed, so gamma falls); 90 degrees without usable data.
 fn estimated_bend_angle(table: &TimeSeries) -> f64 {
-    let g: Vec<f64> =
-        table.column("gamma").unwrap_or_default().into_iter().filter(|v| v.is_finite()).collect();
+    let g: Vec<f64> = table
+        .series(Quantity::Gamma, None)
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|v| v.is_finite())
+        .collect();
     match (g.first(), g.last()) {
         (Some(a), Some(b)) if (a - b).abs() > 1e-3 => (a - b).abs(),
         _ => std::f64::consts::FRAC_PI_2,
@@ -441,7 +445,7 @@ fn estimated_centre_radius(lines: &[Polyline]) -> f64 {
 }
 
 fn time_column(table: &TimeSeries) -> io::Result<Vec<f64>> {
-    table.column("time").ok_or_else(|| {
+    table.series(Quantity::Time, None).ok_or_else(|| {
         io::Error::new(io::ErrorKind::InvalidData, "the table has no column \"time\"")
     })
 }
