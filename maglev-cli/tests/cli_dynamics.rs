@@ -1,5 +1,5 @@
 //! `maglev dynamics` and `maglev codegen` as a user runs them: output format of
-//! conventions.md, agreement with the reference data for every engine, clear errors.
+//! docs/formats.md, agreement with the reference data for every engine, clear errors.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -1,4 +1,4 @@
-//! Inertial parameters of vehicle plus load (conventions.md, "Rigid body and load").
+//! Inertial parameters of vehicle plus load (docs/formats.md).
 
 use nalgebra::{Matrix3, Vector3};
 

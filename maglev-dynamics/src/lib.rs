@@ -4,7 +4,7 @@
 //! M(Y) Ydd + k(Y, Yd) = g(Y, Yd)
 //! ```
 //!
-//! with Y = \[x, y, z, alpha, beta, gamma\] (paper eq. 1; conventions.md). Three engines implement
+//! with Y = \[x, y, z, alpha, beta, gamma\] (paper eq. 1; docs/formats.md). Three engines implement
 //! the one interface [`VehicleDynamics`]:
 //!
 //! - [`Conveyor`]: straight-line Rust generated at build time by `codegen` from

@@ -54,7 +54,7 @@ impl ReferenceDynamics {
 struct Attitude {
     /// R = Rz(gamma) Ry(beta) Rx(alpha), maps body to inertial components.
     rotation: Matrix3<f64>,
-    /// omega_B = H (alphad, betad, gammad) (conventions.md).
+    /// omega_B = H (alphad, betad, gammad) (docs/formats.md).
     h_matrix: Matrix3<f64>,
     /// dH/dt along the rates.
     h_dot: Matrix3<f64>,

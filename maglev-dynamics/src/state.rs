@@ -1,4 +1,4 @@
-//! The state file of `maglev dynamics` (conventions.md, "State file and the dynamics command")
+//! The state file of `maglev dynamics` (docs/formats.md)
 //! and the JSON the command prints.
 
 use std::path::Path;
@@ -92,7 +92,7 @@ pub fn load_fields(node: &Node<'_>) -> Result<Load, InputError> {
 }
 
 /// Evaluates an engine at a state file's state and builds the JSON that `maglev dynamics`
-/// prints (conventions.md): `mass_matrix`, `gyroscopic`, `generalized_forces`, `points`.
+/// prints (docs/formats.md): `mass_matrix`, `gyroscopic`, `generalized_forces`, `points`.
 pub fn dynamics_json(
     engine: &dyn VehicleDynamics,
     vehicle: InertialParameters,

@@ -6,7 +6,7 @@
 //!
 //! The conserved quantities are computed from independent formulas: R from nalgebra's
 //! `Rotation3::from_euler_angles` (checked here to be Rz Ry Rx) and omega_B from
-//! conventions.md (checked against vee(R^T R')), never from an engine.
+//! docs/formats.md (checked against vee(R^T R')), never from an engine.
 
 use maglev_dynamics::ReferenceDynamics;
 use maglev_dynamics::{
@@ -37,7 +37,7 @@ fn rotation(y: &Vector6<f64>) -> Matrix3<f64> {
     *Rotation3::from_euler_angles(y[3], y[4], y[5]).matrix()
 }
 
-/// omega_B of conventions.md.
+/// omega_B of docs/formats.md.
 fn omega_b(y: &Vector6<f64>, yd: &Vector6<f64>) -> Vector3<f64> {
     let (sa, ca) = y[3].sin_cos();
     let (sb, cb) = y[4].sin_cos();

@@ -1,6 +1,6 @@
 //! The geometry file: a vehicle's inertia and the body-frame points where forces act.
 //!
-//! Schema (conventions.md, "Geometry file"): `name`, `vehicle.mass` (kg),
+//! Schema (docs/formats.md): `name`, `vehicle.mass` (kg),
 //! `vehicle.inertia` (3x3 tensor about O, body axes, kg m^2), `points[]` with `name`, `kind`
 //! and body-frame `position` (m). Optional: `options.small_angle` (the paper's
 //! sin a = a, cos a = 1 for alpha and beta, section III.A; default false).

@@ -22,7 +22,7 @@ pub enum NormalForceLaw {
     InverseSquare,
 }
 
-/// The motor normal-force model (vehicle-defaults.md).
+/// The motor normal-force model (the default design).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NormalForce {
     /// The law.

@@ -68,9 +68,9 @@ use nalgebra::Vector3;
 
 use crate::guideway::{Guideway, Rail, RailLocation, Segment, TrackLine};
 
-/// Default pitch of the flux-concentrating pieces p \[m\] (vehicle-defaults.md, tag A).
+/// Default pitch of the flux-concentrating pieces p \[m\] (the default design).
 pub const DEFAULT_PITCH: f64 = 0.020;
-/// Default length of a flux-concentrating piece l \[m\] (vehicle-defaults.md, tag A).
+/// Default length of a flux-concentrating piece l \[m\] (the default design).
 pub const DEFAULT_PIECE_LENGTH: f64 = 0.010;
 /// Default arc length of the first piece's start from the start of the entry straight s0 \[m\].
 pub const DEFAULT_START_OFFSET: f64 = 0.0;

@@ -1,6 +1,6 @@
 //! The guideway: a straight entry, a right-hand circular bend and a straight exit (paper
 //! section III.A, Fig. 2; the curve of the second simulation, section IV, Fig. 16), and the
-//! air gap and lateral offset of a point relative to a rail (conventions.md, "Air gap, lateral
+//! air gap and lateral offset of a point relative to a rail (docs/formats.md, "Air gap, lateral
 //! offset and forces of a head").
 //!
 //! # Geometry

@@ -1,4 +1,4 @@
-//! Mechanical stops at every head (vehicle-defaults.md): an upper stop that keeps the magnet
+//! Mechanical stops at every head (the default design): an upper stop that keeps the magnet
 //! off the rail and a lower stop on which the vehicle rests when not levitating.
 //!
 //! A stop is a stiff spring-damper acting along body axis 3 at the magnet's working point,
@@ -11,7 +11,7 @@ use maglev_geometry::{InputError, Node};
 /// Stop geometry and contact law.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Stops {
-    /// Gap at the upper stop \[m\] (vehicle-defaults.md: 1.5 mm).
+    /// Gap at the upper stop \[m\] (the default design: 1.5 mm).
     pub upper_gap: f64,
     /// Gap at the lower stop \[m\] (4.0 mm; the vehicle rests there).
     pub lower_gap: f64,

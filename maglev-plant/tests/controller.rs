@@ -29,7 +29,7 @@ struct TestMagnet {
 }
 
 impl TestMagnet {
-    /// The hybrid magnet of vehicle-defaults.md without iron and leakage (pole 20 mm x 60 mm,
+    /// The hybrid magnet of the default design without iron and leakage (pole 20 mm x 60 mm,
     /// NdFeB Br = 1.2 T, mu_rec = 1.05, 3.6 mm; N = 600, R = 6.5 ohm).
     fn hybrid() -> Self {
         let area = 0.02 * 0.06;

@@ -1,5 +1,5 @@
 //! The default look-up table of the hybrid magnet (generated from the magnetic equivalent
-//! circuit with the defaults of vehicle-defaults.md).
+//! circuit with the defaults of the default design).
 
 use std::time::Instant;
 

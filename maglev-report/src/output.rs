@@ -1,4 +1,4 @@
-//! Output of a run: the CSV of conventions.md, a summary JSON and the figures.
+//! Output of a run: the CSV of docs/formats.md, a summary JSON and the figures.
 //!
 //! A CSV row at time t_k (every 1 / `output_rate`, on a controller sample) is taken right
 //! after the controllers sampled at t_k: the state and forces are those at t_k, the

@@ -43,7 +43,7 @@
 //!   the plot area that hides the fewest points.
 //!
 //! # The paper's figures
-//! [`TimeSeries`](maglev_sim::TimeSeries) holds a run's time series by column name (the CSV columns of conventions.md);
+//! [`TimeSeries`](maglev_sim::TimeSeries) holds a run's time series by column name (the CSV columns of docs/formats.md);
 //! [`straight_ride_figures`] writes Figs. 10-15 (acceleration, velocity, the four air gaps and
 //! the zooms of the front-left and rear-left gaps) plus current linkage, voltage and lift force
 //! per magnet, [`curve_ride_figures`] writes Figs. 16-17 (path of the mass centre and of the

@@ -1,4 +1,4 @@
-//! `maglev dynamics`: M, k, g and point kinematics at one state (conventions.md).
+//! `maglev dynamics`: M, k, g and point kinematics at one state (docs/formats.md).
 
 use std::path::Path;
 

@@ -1,5 +1,5 @@
 //! `maglev magnet-table [--circuit CIRCUIT.json] [--out FILE]`: the look-up table of the hybrid
-//! magnet computed by the magnetic equivalent circuit (vehicle-defaults.md), as a JSON table
+//! magnet computed by the magnetic equivalent circuit (the default design), as a JSON table
 //! file (or a CSV grid if FILE ends in `.csv`). Default output: `geometry/hybrid-magnet.json`.
 //!
 //! `CIRCUIT.json` holds circuit parameters (all optional, `CircuitParameters::from_node`) and

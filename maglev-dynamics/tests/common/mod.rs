@@ -180,7 +180,7 @@ fn shape(value: &Value) -> Vec<usize> {
 
 // ---------------------------------------------------------------------------------------------
 // Engine-independent identities, checked by finite differences. The kinematics used here come
-// from nalgebra's Euler-angle rotation and the formula for omega_B in conventions.md, not from
+// from nalgebra's Euler-angle rotation and the formula for omega_B in docs/formats.md, not from
 // any engine, so they are independent of the reference data and of the engine under test.
 
 /// R = Rz(gamma) Ry(beta) Rx(alpha) from nalgebra (roll-pitch-yaw, applied in that order).
@@ -188,7 +188,7 @@ pub fn rotation(y: &Vector6<f64>) -> Matrix3<f64> {
     *nalgebra::Rotation3::from_euler_angles(y[3], y[4], y[5]).matrix()
 }
 
-/// omega_B of conventions.md.
+/// omega_B of docs/formats.md.
 pub fn body_angular_velocity(y: &Vector6<f64>, yd: &Vector6<f64>) -> Vector3<f64> {
     let (sa, ca) = y[3].sin_cos();
     let (sb, cb) = y[4].sin_cos();
@@ -368,7 +368,7 @@ pub fn check_lagrange_equations_by_differences(engine: &dyn VehicleDynamics) {
     }
 }
 
-/// omega_B of conventions.md agrees with the angular velocity of nalgebra's rotation matrix,
+/// omega_B of docs/formats.md agrees with the angular velocity of nalgebra's rotation matrix,
 /// vee(R^T dR/dt), by central differences. Guards the formula the other identities rely on.
 pub fn check_angular_velocity_formula() {
     const STEP: f64 = 1e-6;

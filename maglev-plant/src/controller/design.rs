@@ -11,7 +11,7 @@
 //! ```
 //!
 //! F > 0 attracts the magnet toward the rail, so it shrinks the gap; the gap grows when the
-//! vehicle falls (conventions.md). The motor normal-force term -f_h (delta_A - delta) is the
+//! vehicle falls (docs/formats.md). The motor normal-force term -f_h (delta_A - delta) is the
 //! deviation of an attractive force that weakens with the gap (slope f_h = 130 N/mm about
 //! delta_A = 2.5 mm); set f_h = 0 to leave it out.
 //!
@@ -45,7 +45,7 @@ use serde_json::{json, Value};
 use super::placement::{self, PlacementError};
 use crate::magnet::{MagnetInput, MagnetModel, MagnetOutput, OutOfRange};
 
-/// Standard gravity used by default \[m/s^2\] (conventions.md).
+/// Standard gravity used by default \[m/s^2\] (docs/formats.md).
 pub const STANDARD_GRAVITY: f64 = 9.81;
 
 /// Mechanical parameters of the 1-DOF plant of eq. 4.

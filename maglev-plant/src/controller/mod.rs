@@ -11,7 +11,7 @@
 //! - [`noise`]: the deterministic pseudo-random sensor noise.
 //!
 //! # Sign conventions
-//! The gap delta grows when the vehicle falls (conventions.md) and u = k_w w_f - k_s^T x_s +
+//! The gap delta grows when the vehicle falls (docs/formats.md) and u = k_w w_f - k_s^T x_s +
 //! k_r x_I (Fig. 7) with T_i x_I' = w_f - delta. A larger gap needs a larger voltage, so for
 //! the usual magnet k_s1 = k_w < 0, k_s2 < 0 and k_r < 0 while k_s3 > 0: the signs of Fig. 7's
 //! summing points are kept and the gains carry the signs that stability demands.

@@ -1,4 +1,4 @@
-//! Settings of a levitation controller (vehicle-defaults.md, "Levitation controller") and their
+//! Settings of a levitation controller (the default design) and their
 //! JSON loader.
 //!
 //! Every field is optional in the file; missing fields take the defaults below. Unknown fields
@@ -34,7 +34,7 @@ use nalgebra::Complex;
 use super::design::DesignSpec;
 use super::placement;
 
-/// Optional zero-power mode (vehicle-defaults.md): a slow outer loop w' = -k_zp theta that
+/// Optional zero-power mode (the default design): a slow outer loop w' = -k_zp theta that
 /// moves the set point until the coil current is zero (for a hybrid magnet the permanent
 /// magnet then carries the load alone).
 #[derive(Debug, Clone, PartialEq)]
@@ -70,7 +70,7 @@ impl Default for ZeroPowerSettings {
     }
 }
 
-/// All settings of one levitation controller (paper Fig. 7; vehicle-defaults.md).
+/// All settings of one levitation controller (paper Fig. 7; the default design).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerSettings {
     /// Set point w \[m\], also the operating-point gap of the design (default 2.5 mm).

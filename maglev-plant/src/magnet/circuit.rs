@@ -1,4 +1,4 @@
-//! Magnetic equivalent circuit of the hybrid-excited support magnet (vehicle-defaults.md,
+//! Magnetic equivalent circuit of the hybrid-excited support magnet (the default design,
 //! "Look-up tables by a magnetic equivalent circuit"), used in place of the paper's 3D finite
 //! element model to compute the look-up tables F(theta, delta) and psi(theta, delta) of paper
 //! section III.B.1 (Figs. 3-6).
@@ -48,7 +48,7 @@ use super::OutOfRange;
 pub const MU0: f64 = 4.0e-7 * PI;
 
 /// Permeance of the two air gaps in series, `P_g(delta, eps) = 1/2 mu0 l G(delta, |eps|)` with
-/// `G = (a - |eps|)/delta + (4/pi) ln(1 + pi |eps| / (4 delta))` (vehicle-defaults.md; the
+/// `G = (a - |eps|)/delta + (4/pi) ln(1 + pi |eps| / (4 delta))` (the default design; the
 /// bracket of the co-energy behind paper eqs. 5, 6).
 ///
 /// `a` pole width \[m\], `l` length \[m\], `delta` air gap \[m\] (> 0), `eps` lateral offset \[m\]
@@ -96,7 +96,7 @@ impl GapShape {
 }
 
 /// B-H curve of core and rail steel, `B(H) = mu0 H + (2 Js/pi) atan(pi mu0 (mu_ri - 1) H /
-/// (2 Js))` (vehicle-defaults.md): initial relative permeability `mu_ri`, saturation
+/// (2 Js))` (the default design): initial relative permeability `mu_ri`, saturation
 /// polarisation `Js`. Odd, strictly increasing, concave for H > 0.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BhCurve {
@@ -167,7 +167,7 @@ fn solve_increasing(mut lo: f64, mut hi: f64, x0: f64, f: impl Fn(f64) -> (f64, 
     x
 }
 
-/// All parameters of the magnetic equivalent circuit, with the defaults of vehicle-defaults.md
+/// All parameters of the magnetic equivalent circuit, with the defaults of the default design
 /// ([`Default`]). SI units.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CircuitParameters {

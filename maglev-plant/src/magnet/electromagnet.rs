@@ -3,7 +3,7 @@
 //!
 //! # Model
 //! Co-energy of the U-core magnet with pole width `a` and length `l` over a rail offset
-//! laterally by `eps`, both air gaps `delta` in series (vehicle-defaults.md):
+//! laterally by `eps`, both air gaps `delta` in series (the default design):
 //!
 //! ```text
 //! W'(theta, delta, eps) = 1/4 theta^2 mu0 l [ (a - e)/delta + (4/pi) ln(1 + pi e/(4 delta)) ],
@@ -14,7 +14,7 @@
 //! Outputs (all partial derivatives analytic, no iron, no PM, no leakage):
 //!
 //! - flux linkage `psi = N dW'/dtheta = N theta P_g`;
-//! - lift `F = -dW'/ddelta` (> 0: attracts toward the rail, conventions.md);
+//! - lift `F = -dW'/ddelta` (> 0: attracts toward the rail, docs/formats.md);
 //! - guidance `f_y = +dW'/deps` along body axis 2: the generalised force along increasing
 //!   `eps`, which is negative for `eps > 0`, i.e. restoring.
 //!
@@ -64,7 +64,7 @@ pub struct Electromagnet {
 }
 
 impl Default for Electromagnet {
-    /// The same a, l, N, R as the default hybrid magnet (vehicle-defaults.md).
+    /// The same a, l, N, R as the default hybrid magnet (the default design).
     fn default() -> Self {
         Electromagnet::from_circuit(&CircuitParameters::default())
     }

@@ -25,7 +25,7 @@ pub use electromagnet::Electromagnet;
 pub use table::{MagnetTable, OutOfRangePolicy, TableGrid, TableInfo, TableMagnet};
 
 /// The look-up table of the default hybrid magnet: the magnetic equivalent circuit with the
-/// defaults of vehicle-defaults.md ([`CircuitParameters::default`]) on the default grid
+/// defaults of the default design ([`CircuitParameters::default`]) on the default grid
 /// ([`TableGrid::default`]: theta in \[-4000, 6000\] A step 100, delta in \[0.5, 6.0\] mm step
 /// 0.1 mm), out-of-range policy "clamp" (the amplifier's +-8 A = +-4800 A reaches beyond the
 /// grid's lower end).
@@ -43,7 +43,7 @@ pub fn default_table() -> MagnetTable {
 pub struct MagnetInput {
     /// Current linkage theta = N i \[A\].
     pub current_linkage: f64,
-    /// Air gap delta \[m\] (conventions.md: rail underside minus working point height).
+    /// Air gap delta \[m\] (docs/formats.md: rail underside minus working point height).
     pub air_gap: f64,
     /// Lateral offset eps \[m\] (positive toward the vehicle's left).
     pub lateral_offset: f64,

@@ -9,7 +9,7 @@
 //! and their partial derivatives as the derivatives of that interpolant, so that
 //! `dpsi/dtheta`, `dpsi/ddelta` (paper eq. 3, Figs. 5, 6) and `dF/dtheta`, `dF/ddelta`
 //! (controller design) are consistent with F and psi. The guidance force is the linear law of
-//! vehicle-defaults.md, `f_y = -k_y eps` with `k_y = pi F / (4 a)`.
+//! the default design, `f_y = -k_y eps` with `k_y = pi F / (4 a)`.
 //!
 //! # JSON table file (all quantities SI)
 //! ```text
@@ -120,7 +120,7 @@ pub struct TableInfo {
 }
 
 impl Default for TableInfo {
-    /// N, R, a of the default hybrid magnet (vehicle-defaults.md), policy "error".
+    /// N, R, a of the default hybrid magnet (the default design), policy "error".
     fn default() -> Self {
         let p = CircuitParameters::default();
         TableInfo {
@@ -152,7 +152,7 @@ pub struct TableGrid {
 }
 
 impl Default for TableGrid {
-    /// The default grid of vehicle-defaults.md: theta in \[-4000, 6000\] A step 100, delta in
+    /// The default grid of the default design: theta in \[-4000, 6000\] A step 100, delta in
     /// \[0.5, 6.0\] mm step 0.1 mm (101 x 56 nodes).
     fn default() -> Self {
         TableGrid {
@@ -356,7 +356,7 @@ impl MagnetTable {
             }
         }
         let info = TableInfo {
-            description: format!("magnetic equivalent circuit (vehicle-defaults.md), {params:?}"),
+            description: format!("magnetic equivalent circuit (the default design), {params:?}"),
             turns: params.turns,
             resistance: params.resistance,
             pole_width: params.pole_width,

@@ -103,7 +103,7 @@ impl Default for StraightRideOptions {
 /// Options of [`curve_ride_figures_with`].
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct CurveRideOptions {
-    /// The close-ups (Fig. 17); empty: two close-ups at the entry (x = 0, conventions.md) and the
+    /// The close-ups (Fig. 17); empty: two close-ups at the entry (x = 0, docs/formats.md) and the
     /// exit of the bend, whose angle is estimated from the yaw change of the run and whose
     /// radius from the centre-line polyline's start (see [`default_closeups`]).
     pub closeups: Vec<CloseUp>,
@@ -433,7 +433,7 @@ fn estimated_bend_angle(table: &TimeSeries) -> f64 {
 }
 
 /// Centre-line radius from the polylines: the y of the first point of the dash-dotted one (the
-/// entry straight runs along y = R, conventions.md); 2.5 m otherwise.
+/// entry straight runs along y = R, docs/formats.md); 2.5 m otherwise.
 fn estimated_centre_radius(lines: &[Polyline]) -> f64 {
     lines
         .iter()
