@@ -563,19 +563,45 @@ const MAGNETS: [&str; 4] =
     ["magnet_front_left", "magnet_front_right", "magnet_rear_left", "magnet_rear_right"];
 
 fn straight_table(n: usize) -> TimeSeries {
-    let mut columns: Vec<String> =
-        ["time", "x", "y", "z", "alpha", "beta", "gamma", "speed", "acceleration"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
-    // Rear magnets first: the figure code orders them.
+    use maglev_sim::{Column, Quantity, RecordedPoint};
+    let mut columns: Vec<Column> = [
+        Quantity::Time,
+        Quantity::X,
+        Quantity::Y,
+        Quantity::Z,
+        Quantity::Alpha,
+        Quantity::Beta,
+        Quantity::Gamma,
+        Quantity::Speed,
+        Quantity::Acceleration,
+    ]
+    .map(Column::Vehicle)
+    .to_vec();
+    // Rear magnets first: the figure code orders them by their body positions.
     let order = [MAGNETS[2], MAGNETS[3], MAGNETS[0], MAGNETS[1]];
-    for q in ["air_gap", "lateral_offset", "current_linkage", "voltage", "lift_force"] {
-        for m in order {
-            columns.push(format!("{q}.{m}"));
+    let points: Vec<RecordedPoint> = order
+        .iter()
+        .map(|m| RecordedPoint {
+            name: m.to_string(),
+            body_position: [
+                if m.contains("front") { 0.5 } else { -0.5 },
+                if m.contains("left") { 0.5 } else { -0.5 },
+                -0.08,
+            ],
+        })
+        .collect();
+    for quantity in [
+        Quantity::AirGap,
+        Quantity::LateralOffset,
+        Quantity::CurrentLinkage,
+        Quantity::Voltage,
+        Quantity::LiftForce,
+    ] {
+        for point in 0..order.len() {
+            columns.push(Column::Point { quantity, point });
         }
     }
-    let mut t = TimeSeries::new(columns);
+    let mut t = TimeSeries::with_schema(columns, points, n);
     for i in 0..n {
         let time = i as f64 * 5.0 / (n - 1) as f64;
         let a: f64 = if (2.0..3.0).contains(&time) {
