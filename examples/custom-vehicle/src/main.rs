@@ -11,7 +11,7 @@
 use std::path::Path;
 use std::process::ExitCode;
 
-use maglev_sim::cli::{pretty_json, print_stdout};
+use maglev_report::pretty_json;
 
 const USAGE: &str = "\
 usage: custom-vehicle --state STATE.json
@@ -49,7 +49,7 @@ fn run(command: Command<'_>) -> Result<(), String> {
     match command {
         Command::State(file) => {
             let json = custom_vehicle::dynamics(Path::new(file))?;
-            print_stdout(&pretty_json(&json)).map_err(|e| e.to_string())
+            print_stdout(&pretty_json(&json))
         }
         Command::Scenario { file, out } => {
             let (scenario, output) = custom_vehicle::simulate(Path::new(file))?;
@@ -57,8 +57,7 @@ fn run(command: Command<'_>) -> Result<(), String> {
                 maglev_report::output::write_run(Path::new(dir), &scenario, &output)
                     .map_err(|e| format!("cannot write to {dir}: {e}"))?;
             }
-            print_stdout(&pretty_json(&custom_vehicle::summary(&scenario, &output)))
-                .map_err(|e| e.to_string())?;
+            print_stdout(&pretty_json(&custom_vehicle::summary(&scenario, &output)))?;
             match output.error {
                 Some(e) => Err(format!("{file}: {e}")),
                 None => Ok(()),
@@ -82,5 +81,18 @@ fn main() -> ExitCode {
             eprintln!("error: {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// Writes `text` and a newline to stdout; a closed pipe (`custom-vehicle ... | head`) is not an
+/// error.
+fn print_stdout(text: &str) -> Result<(), String> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match writeln!(out, "{text}").and_then(|_| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(format!("cannot write to stdout: {e}"))
+        }
+        _ => Ok(()),
     }
 }

@@ -17,7 +17,7 @@ fn maglev(args: &[&str]) -> String {
             let workspace = Path::new(MANIFEST_DIR).join("../../Cargo.toml");
             let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
             Command::new(cargo)
-                .args(["run", "--quiet", "--release", "-p", "maglev-sim", "--bin", "maglev"])
+                .args(["run", "--quiet", "--release", "-p", "maglev-cli", "--bin", "maglev"])
                 .arg("--manifest-path")
                 .arg(&workspace)
                 .arg("--")

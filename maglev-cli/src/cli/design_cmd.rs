@@ -30,7 +30,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let scenario = Scenario::read(Path::new(path))?;
     let d = controller_design(&scenario).map_err(|e| CliError::Failed(format!("{path}: {e}")))?;
     if args.flag("json") {
-        return super::print_stdout(&super::pretty_json(&d.to_json()));
+        return super::print_stdout(&maglev_report::pretty_json(&d.to_json()));
     }
     let op = &d.operating_point;
     let g = &d.gains;

@@ -35,6 +35,6 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     };
     let input = StateFile::read(state_path, &geometry.points)?;
     let json = dynamics_json(engine.as_ref(), InertialParameters::of_geometry(&geometry), &input);
-    super::print_stdout(&super::pretty_json(&json))?;
+    super::print_stdout(&maglev_report::pretty_json(&json))?;
     Ok(())
 }
