@@ -5,7 +5,7 @@
 //!   equivalent circuit, [`CircuitParameters`]) and the analytic electromagnet of eqs. 5-6
 //!   ([`Electromagnet`]): levitation force F(θ, δ), flux linkage ψ(θ, δ) and their partial
 //!   derivatives, which the voltage equation (eq. 3) needs.
-//! - Levitation control (Fig. 7): [`design`] finds the operating point, linearises eqs. 3-4
+//! - Levitation control (Fig. 7): [`design()`] finds the operating point, linearises eqs. 3-4
 //!   and assigns eigenvalues; [`LevitationController`] is the discrete controller with its
 //!   delay, filters, limits and anti-windup; [`GaussianNoise`] is the seeded sensor noise.
 //! - Linear drive ([`NormalForce`], eq. 4; [`Propulsion`], [`SpeedController`]), mechanical
@@ -38,7 +38,7 @@ mod stops;
 pub use controller::design::{linearise, operating_point, STANDARD_GRAVITY};
 pub use controller::noise::GaussianNoise;
 pub use controller::placement::{
-    ackermann, characteristic_polynomial, eigenvalues, PlacementError,
+    ackermann, characteristic_polynomial, eigenvalues, sort_poles, PlacementError,
 };
 pub use controller::{
     design, ControllerDesign, ControllerError, ControllerSettings, ControllerState, DesignError,

@@ -285,7 +285,7 @@ pub struct ControllerDesign {
     pub resistance: f64,
     /// The linearised plant.
     pub linearisation: Linearisation,
-    /// The closed-loop poles asked for \[rad/s\], sorted (see [`placement::sort_poles`]).
+    /// The closed-loop poles asked for \[rad/s\], sorted (see [`crate::sort_poles`]).
     pub requested_poles: Vec<Complex<f64>>,
     /// Eigenvalues of the 3-state plant alone (without the integrator, whose open-loop pole is
     /// s = 0) \[rad/s\].
