@@ -22,7 +22,7 @@
 //! let magnet = Electromagnet::default();
 //! let force = |air_gap: f64| {
 //!     let input = MagnetInput { current_linkage: 1000.0, air_gap, lateral_offset: 0.0 };
-//!     magnet.evaluate(input).unwrap().force
+//!     magnet.evaluate(input).unwrap().lift_force
 //! };
 //! assert!(force(2.0e-3) > force(3.0e-3));
 //! ```

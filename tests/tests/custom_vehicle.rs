@@ -54,7 +54,7 @@ impl Copy {
         }
         let manifest = std::fs::read_to_string(example.join("Cargo.toml")).unwrap();
         let mut rewritten = manifest.clone();
-        for krate in ["codegen", "maglev-dynamics", "maglev-sim"] {
+        for krate in ["codegen", "maglev-dynamics", "maglev-sim", "maglev-report"] {
             let relative = format!("path = \"../../{krate}\"");
             assert!(manifest.contains(&relative), "Cargo.toml has no `{relative}`");
             let absolute = workspace().join(krate);
