@@ -1,4 +1,5 @@
 //! Reports of a run: the CSV time series, the summary, the figures.
+#![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
 pub mod output;

@@ -162,7 +162,11 @@ pub fn summary(scenario: &Scenario, out: &RunOutput) -> Value {
 }
 
 /// Writes `timeseries.csv`, `summary.json` and the scenario's figures (SVG and PNG) into
-/// `dir` (created if needed); returns the paths written.
+/// `dir` (created if needed); returns the paths written. The figures follow the scenario's
+/// `figures` setting: the straight ride gets Figs. 10-15 and the per-magnet figures
+/// ([`plot::straight_ride_figures_with`]); the curve ride gets Figs. 16-17, yaw, lateral
+/// offsets and air gaps ([`plot::curve_ride_figures_with`]) and the per-magnet figures
+/// ([`plot::magnet_figures`]), but none of the straight ride's zooms.
 pub fn write_run(
     dir: &Path,
     scenario: &Scenario,
@@ -190,13 +194,9 @@ pub fn write_run(
                 png: true,
             };
             written.extend(plot::curve_ride_figures_with(record, &lines, dir, &options)?);
-            let series = plot::StraightRideOptions { png: true, ..Default::default() };
-            // Both sets draw the air-gap panel (the same file); list each file once.
-            for path in plot::straight_ride_figures_with(record, dir, &series)? {
-                if !written.contains(&path) {
-                    written.push(path);
-                }
-            }
+            // Not the straight ride's Figs. 10-15: their zoom windows and numbers belong to the
+            // straight ride's timeline. The curve set has the air gaps; add the magnets' inputs.
+            written.extend(plot::magnet_figures(record, dir, true)?);
         }
     }
     Ok(written)

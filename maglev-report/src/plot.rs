@@ -1,13 +1,12 @@
-//! Deterministic plotting: line figures written as SVG files (and, from the same drawing, as
-//! PNG files), for the paper's result figures (section IV, Figs. 10-17) and any other time
-//! series of a run.
+//! Deterministic plotting: line figures written as SVG files and, from the same layout, as PNG
+//! files, for the paper's result figures (section IV, Figs. 10-17) and any other time series of
+//! a run.
 //!
-//! The module is a small hand-written SVG writer with no dependencies. A figure is first laid
-//! out into a list of drawing primitives in pixel coordinates (paths, rectangles, texts); the
-//! SVG backend serialises that list, the PNG backend ([`Figure::to_png`]) rasterises it with a
-//! built-in bitmap font. Nothing depends on the machine: no fonts are looked up, no time stamps
-//! or random ids are written, maps are never iterated and every number is written with a fixed
-//! number of decimals, so the same input gives byte-identical files on every run and platform.
+//! The drawing is done by [plotters](https://docs.rs/plotters) (its SVG backend, and its bitmap
+//! backend whose pixels the `image` crate encodes as PNG). All texts use DejaVu Sans, embedded
+//! in the crate and registered with plotters at first use; no system font is looked up. No time
+//! stamps or random ids are written and maps are never iterated, so the same input gives
+//! byte-identical files on every run.
 //!
 //! # Building a figure
 //! ```
@@ -18,7 +17,7 @@
 //!     .with_series(Series::new("front left", t, gap, Style::solid(Color::BLUE)))
 //!     .with_x_range(1.0, 4.0); // y range: automatic, from the data inside 1 s .. 4 s
 //! let svg = fig.to_svg();
-//! assert!(svg.starts_with("<?xml"));
+//! assert!(svg.starts_with("<svg"));
 //! ```
 //! [`Figure::write_svg`] writes the file. A [`FigureGrid`] puts several figures (panels) into
 //! one file, e.g. the four air gaps as a 2x2 panel.
@@ -37,30 +36,29 @@
 //!   the plot area, and pieces whose x never decreases (time series) are thinned to at most four
 //!   points per pixel column, the first, lowest, highest and last ([`downsample_min_max`]), so
 //!   that peaks survive; other pieces (paths) drop points closer than half a pixel to the last
-//!   kept one. Every series is drawn as exactly one `<path class="series">` element, also when
-//!   it is empty.
+//!   kept one. A solid piece is one SVG `polyline`; dashed, dash-dotted and dotted lines are
+//!   split into their dashes.
 //! - Legend ([`Legend`]): by default shown when two or more series have labels, in the corner of
 //!   the plot area that hides the fewest points.
 //!
 //! # The paper's figures
-//! [`TimeSeries`](maglev_sim::timeseries::TimeSeries) holds a run's time series by column name (the CSV columns of conventions.md);
-//! [`straight_ride_figures`] writes Figs. 10-15 (acceleration, velocity, the four air gaps and
-//! the zooms of the front-left and rear-left gaps) plus current linkage, voltage and lift force
-//! per magnet, [`curve_ride_figures`] writes Figs. 16-17 (path of the mass centre and of the
-//! front-left working point between the guideway limits, close-ups) plus yaw and lateral
-//! offsets. [`guideway_polylines`] and [`default_closeups`] give their guideway inputs.
-
-use std::fmt::Write as _;
+//! [`TimeSeries`](maglev_sim::timeseries::TimeSeries) holds a run's time series by column name
+//! (the CSV columns of conventions.md); [`straight_ride_figures`] writes Figs. 10-15
+//! (acceleration, velocity, the four air gaps and the zooms of the front-left and rear-left
+//! gaps) plus [`magnet_figures`] (current linkage, voltage and lift force per magnet);
+//! [`curve_ride_figures`] writes Figs. 16-17 (path of the mass centre and of the front-left
+//! working point between the guideway limits, close-ups) plus yaw, lateral offsets and air gaps.
+//! [`guideway_polylines`] and [`default_closeups`] give their guideway inputs.
 use std::io;
 use std::path::Path;
 
+mod draw;
 mod paper;
-mod png;
 
 pub use paper::{
     curve_ride_figures, curve_ride_figures_with, default_closeups, guideway_polylines,
-    straight_ride_figures, straight_ride_figures_with, CloseUp, CurveRideOptions, Focus, Polyline,
-    StraightRideOptions,
+    magnet_figures, straight_ride_figures, straight_ride_figures_with, CloseUp, CurveRideOptions,
+    Focus, Polyline, StraightRideOptions,
 };
 
 /// An sRGB colour.
@@ -352,21 +350,20 @@ impl Figure {
     /// The x and y ranges the figure is drawn with when drawn alone (after automatic ranging and
     /// equal aspect).
     pub fn resolved_ranges(&self) -> ((f64, f64), (f64, f64)) {
-        let (w, h) = image_size(self.width, self.height);
-        let layout = layout_panel(self, 0.0, 0.0, w, h);
+        let (w, h) = draw::image_size(self.width, self.height);
+        let layout = draw::layout(self, w, h);
         (layout.xr, layout.yr)
     }
 
-    fn scene(&self) -> Scene {
-        let (w, h) = image_size(self.width, self.height);
-        let mut scene = Scene::new(w, h);
-        draw_panel(&mut scene, self, 0.0, 0.0, w, h);
-        scene
+    /// The plot area (left, top, width, height) \[px\] inside the image when drawn alone.
+    pub fn plot_area(&self) -> (u32, u32, u32, u32) {
+        let (w, h) = draw::image_size(self.width, self.height);
+        draw::layout(self, w, h).plot
     }
 
     /// The figure as an SVG document.
     pub fn to_svg(&self) -> String {
-        self.scene().to_svg()
+        draw::svg(draw::image_size(self.width, self.height), draw::Drawing::Figure(self))
     }
 
     /// Writes [`Figure::to_svg`] to `path`.
@@ -374,10 +371,10 @@ impl Figure {
         std::fs::write(path, self.to_svg())
     }
 
-    /// The figure as a PNG image (8-bit RGB, drawn from the same layout as the SVG, texts in a
-    /// built-in bitmap font).
+    /// The figure as a PNG image (8-bit RGB; the same layout as the SVG, texts in the embedded
+    /// DejaVu Sans).
     pub fn to_png(&self) -> Vec<u8> {
-        self.scene().to_png()
+        draw::png(draw::image_size(self.width, self.height), draw::Drawing::Figure(self))
     }
 
     /// Writes [`Figure::to_png`] to `path`.
@@ -426,33 +423,18 @@ impl FigureGrid {
         self.panels.push(panel);
     }
 
-    fn scene(&self) -> Scene {
+    /// The size of the image \[px\].
+    pub fn size(&self) -> (u32, u32) {
         let cols = self.columns.max(1);
         let rows = self.panels.len().div_ceil(cols).max(1);
-        let (pw, ph) = image_size(self.panel_width, self.panel_height);
-        let title_h = if self.title.is_empty() { 0.0 } else { 30.0 };
-        let mut scene = Scene::new(pw * cols as f64, title_h + ph * rows as f64);
-        if !self.title.is_empty() {
-            scene.prims.push(Prim::Text(Text {
-                x: scene.width / 2.0,
-                y: 21.0,
-                text: self.title.clone(),
-                size: 16.0,
-                anchor: Anchor::Middle,
-                vertical: false,
-                bold: true,
-            }));
-        }
-        for (i, panel) in self.panels.iter().enumerate() {
-            let (r, c) = (i / cols, i % cols);
-            draw_panel(&mut scene, panel, c as f64 * pw, title_h + r as f64 * ph, pw, ph);
-        }
-        scene
+        let (pw, ph) = draw::image_size(self.panel_width, self.panel_height);
+        let title_h = if self.title.is_empty() { 0 } else { draw::GRID_TITLE_H };
+        (pw * cols as u32, title_h + ph * rows as u32)
     }
 
     /// The grid as an SVG document.
     pub fn to_svg(&self) -> String {
-        self.scene().to_svg()
+        draw::svg(self.size(), draw::Drawing::Grid(self))
     }
 
     /// Writes [`FigureGrid::to_svg`] to `path`.
@@ -462,19 +444,13 @@ impl FigureGrid {
 
     /// The grid as a PNG image (see [`Figure::to_png`]).
     pub fn to_png(&self) -> Vec<u8> {
-        self.scene().to_png()
+        draw::png(self.size(), draw::Drawing::Grid(self))
     }
 
     /// Writes [`FigureGrid::to_png`] to `path`.
     pub fn write_png(&self, path: &Path) -> io::Result<()> {
         std::fs::write(path, self.to_png())
     }
-}
-
-fn image_size(w: f64, h: f64) -> (f64, f64) {
-    let w = if w.is_finite() { w.clamp(120.0, 20000.0) } else { 640.0 };
-    let h = if h.is_finite() { h.clamp(100.0, 20000.0) } else { 420.0 };
-    (w.round(), h.round())
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -742,9 +718,10 @@ pub fn downsample_min_max(
     out
 }
 
-/// Drops points closer than `min_dist` to the last kept point; the first and last points are
-/// always kept.
-fn thin_by_distance(points: &[(f64, f64)], min_dist: f64) -> Vec<(f64, f64)> {
+/// Drops points closer than `min_dist` to the last kept point, distances measured with `scale`
+/// (pixels per data unit in x and y); the first and last points are always kept.
+fn thin_by_distance(points: &[(f64, f64)], scale: (f64, f64), min_dist: f64) -> Vec<(f64, f64)> {
+    let dist = |dx: f64, dy: f64| dist(dx * scale.0, dy * scale.1);
     let mut out: Vec<(f64, f64)> = Vec::with_capacity(points.len());
     for (i, &p) in points.iter().enumerate() {
         match out.last() {
@@ -861,587 +838,6 @@ fn clip_series(points: impl Iterator<Item = (f64, f64)>, r: Bounds) -> Vec<Vec<(
     out
 }
 
-// ---------------------------------------------------------------------------------------------
-// Layout
-
-const FONT: f64 = 11.0;
-const TITLE_FONT: f64 = 13.0;
-const LABEL_FONT: f64 = 12.0;
-
-/// Estimated width of a text in a sans-serif font of size `size`.
-fn text_width(text: &str, size: f64) -> f64 {
-    text.chars().count() as f64 * size * 0.6
-}
-
-struct PanelLayout {
-    /// Plot area in pixels.
-    left: f64,
-    top: f64,
-    w: f64,
-    h: f64,
-    xr: (f64, f64),
-    yr: (f64, f64),
-    xticks: TickSet,
-    yticks: TickSet,
-}
-
-impl PanelLayout {
-    fn px(&self, p: (f64, f64)) -> (f64, f64) {
-        (
-            self.left + (p.0 - self.xr.0) / (self.xr.1 - self.xr.0) * self.w,
-            self.top + self.h - (p.1 - self.yr.0) / (self.yr.1 - self.yr.0) * self.h,
-        )
-    }
-
-    fn bounds(&self) -> Bounds {
-        // A hair of slack keeps points on the frame.
-        let ex = (self.xr.1 - self.xr.0) * 1e-9;
-        let ey = (self.yr.1 - self.yr.0) * 1e-9;
-        Bounds { x0: self.xr.0 - ex, x1: self.xr.1 + ex, y0: self.yr.0 - ey, y1: self.yr.1 + ey }
-    }
-}
-
-fn x_target(w: f64) -> usize {
-    ((w / 80.0).round() as usize).clamp(2, 10)
-}
-
-fn y_target(h: f64) -> usize {
-    ((h / 50.0).round() as usize).clamp(2, 10)
-}
-
-/// Bounds of the autoscaled data on one axis (`axis` 0 = x, 1 = y), counting only points whose
-/// other coordinate lies in `other` if given.
-fn data_bounds(fig: &Figure, axis: usize, other: Option<(f64, f64)>) -> Option<(f64, f64)> {
-    let other = other.map(|(a, b)| if a <= b { (a, b) } else { (b, a) });
-    let mut lo = f64::INFINITY;
-    let mut hi = f64::NEG_INFINITY;
-    for s in fig.series.iter().filter(|s| s.autoscale) {
-        for (x, y) in s.points() {
-            if !(x.is_finite() && y.is_finite()) {
-                continue;
-            }
-            let (v, o) = if axis == 0 { (x, y) } else { (y, x) };
-            if let Some((a, b)) = other {
-                if o < a || o > b {
-                    continue;
-                }
-            }
-            lo = lo.min(v);
-            hi = hi.max(v);
-        }
-    }
-    (lo <= hi).then_some((lo, hi))
-}
-
-/// A tick step and the ticks.
-type TickSet = (Step, Vec<f64>);
-
-/// The range of one axis, and its ticks if they are fixed by automatic ranging.
-fn resolve_range(
-    fixed: Option<(f64, f64)>,
-    fig: &Figure,
-    axis: usize,
-    other_fixed: Option<(f64, f64)>,
-    target: usize,
-) -> ((f64, f64), Option<TickSet>) {
-    match fixed {
-        Some((a, b)) => (sane_range(a, b), None),
-        None => match data_bounds(fig, axis, other_fixed.map(|(a, b)| sane_range(a, b))) {
-            Some((a, b)) => {
-                let ax = nice_axis(a, b, target);
-                (ax.range, Some((ax.step, ax.ticks)))
-            }
-            None => ((0.0, 1.0), None),
-        },
-    }
-}
-
-fn layout_panel(fig: &Figure, ox: f64, oy: f64, pw: f64, ph: f64) -> PanelLayout {
-    let title_h = if fig.title.is_empty() { 10.0 } else { 28.0 };
-    let xlab_h = if fig.x_label.is_empty() { 0.0 } else { 18.0 };
-    let ylab_w = if fig.y_label.is_empty() { 0.0 } else { 20.0 };
-    let bottom = 5.0 + 4.0 + FONT + 4.0 + xlab_h + 6.0;
-    let right = 18.0;
-    let mut tick_w = text_width("0.000", FONT);
-    let mut layout = None;
-    // Two passes: the left margin depends on the y tick labels, which depend on the range,
-    // which (with equal aspect) depends on the plot area.
-    for _ in 0..2 {
-        let left = 8.0 + ylab_w + tick_w + 4.0 + 5.0;
-        let w = (pw - left - right).max(10.0);
-        let h = (ph - title_h - bottom).max(10.0);
-        let (mut xr, xauto) = resolve_range(fig.x_range, fig, 0, fig.y_range, x_target(w));
-        let (mut yr, yauto) = resolve_range(fig.y_range, fig, 1, fig.x_range, y_target(h));
-        if fig.equal_aspect {
-            let scale = ((xr.1 - xr.0) / w).max((yr.1 - yr.0) / h);
-            let (cx, cy) = (0.5 * (xr.0 + xr.1), 0.5 * (yr.0 + yr.1));
-            xr = (cx - 0.5 * scale * w, cx + 0.5 * scale * w);
-            yr = (cy - 0.5 * scale * h, cy + 0.5 * scale * h);
-        }
-        // Equal aspect changes the ranges: ticks anew.
-        let (xauto, yauto) = if fig.equal_aspect { (None, None) } else { (xauto, yauto) };
-        let xticks = xauto.unwrap_or_else(|| ticks_with_step(xr.0, xr.1, x_target(w)));
-        let yticks = yauto.unwrap_or_else(|| ticks_with_step(yr.0, yr.1, y_target(h)));
-        let widest = yticks
-            .1
-            .iter()
-            .map(|&v| text_width(&format_tick(v, yticks.0), FONT))
-            .fold(0.0, f64::max);
-        layout =
-            Some(PanelLayout { left: ox + left, top: oy + title_h, w, h, xr, yr, xticks, yticks });
-        if widest <= tick_w {
-            break;
-        }
-        tick_w = widest;
-    }
-    layout.expect("at least one pass")
-}
-
-// ---------------------------------------------------------------------------------------------
-// Scene: drawing primitives in pixels
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Stroke {
-    color: Color,
-    width: f64,
-    line: LineStyle,
-}
-
-impl From<Style> for Stroke {
-    fn from(s: Style) -> Stroke {
-        let width = if s.width.is_finite() { s.width.clamp(0.1, 20.0) } else { 1.5 };
-        Stroke { color: s.color, width, line: s.line }
-    }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Anchor {
-    Start,
-    Middle,
-    End,
-}
-
-#[derive(Debug, Clone)]
-struct Text {
-    x: f64,
-    y: f64,
-    text: String,
-    size: f64,
-    anchor: Anchor,
-    /// Rotated by -90 degrees about (x, y) (reads bottom to top).
-    vertical: bool,
-    bold: bool,
-}
-
-#[derive(Debug, Clone)]
-enum Prim {
-    /// One path element: subpaths of connected points.
-    Path {
-        class: &'static str,
-        subpaths: Vec<Vec<(f64, f64)>>,
-        stroke: Stroke,
-        clip: Option<usize>,
-    },
-    Rect {
-        x: f64,
-        y: f64,
-        w: f64,
-        h: f64,
-        fill: Option<Color>,
-        stroke: Option<Stroke>,
-    },
-    Text(Text),
-    /// Defines clip rectangle `id` (used by later paths).
-    Clip {
-        id: usize,
-        x: f64,
-        y: f64,
-        w: f64,
-        h: f64,
-    },
-}
-
-struct Scene {
-    width: f64,
-    height: f64,
-    prims: Vec<Prim>,
-    clips: usize,
-}
-
-impl Scene {
-    fn new(width: f64, height: f64) -> Scene {
-        Scene { width, height, prims: Vec::new(), clips: 0 }
-    }
-}
-
-fn draw_panel(scene: &mut Scene, fig: &Figure, ox: f64, oy: f64, pw: f64, ph: f64) {
-    let l = layout_panel(fig, ox, oy, pw, ph);
-    let (left, top, w, h) = (l.left, l.top, l.w, l.h);
-    let grid = Stroke { color: Color::LIGHT_GREY, width: 1.0, line: LineStyle::Solid };
-    let black = Stroke { color: Color::BLACK, width: 1.0, line: LineStyle::Solid };
-
-    // Title.
-    if !fig.title.is_empty() {
-        scene.prims.push(Prim::Text(Text {
-            x: left + w / 2.0,
-            y: oy + 18.0,
-            text: fig.title.clone(),
-            size: TITLE_FONT,
-            anchor: Anchor::Middle,
-            vertical: false,
-            bold: true,
-        }));
-    }
-
-    // Grid lines and ticks.
-    let xs: Vec<f64> = l.xticks.1.iter().map(|&v| l.px((v, l.yr.0)).0).collect();
-    let ys: Vec<f64> = l.yticks.1.iter().map(|&v| l.px((l.xr.0, v)).1).collect();
-    let mut grid_paths = Vec::new();
-    let mut tick_paths = Vec::new();
-    for &x in &xs {
-        grid_paths.push(vec![(x, top), (x, top + h)]);
-        tick_paths.push(vec![(x, top + h), (x, top + h + 5.0)]);
-    }
-    for &y in &ys {
-        grid_paths.push(vec![(left, y), (left + w, y)]);
-        tick_paths.push(vec![(left - 5.0, y), (left, y)]);
-    }
-    scene.prims.push(Prim::Path { class: "grid", subpaths: grid_paths, stroke: grid, clip: None });
-    scene.prims.push(Prim::Path {
-        class: "ticks",
-        subpaths: tick_paths,
-        stroke: black,
-        clip: None,
-    });
-    for (&v, &x) in l.xticks.1.iter().zip(&xs) {
-        scene.prims.push(Prim::Text(Text {
-            x,
-            y: top + h + 5.0 + 4.0 + FONT * 0.8,
-            text: format_tick(v, l.xticks.0),
-            size: FONT,
-            anchor: Anchor::Middle,
-            vertical: false,
-            bold: false,
-        }));
-    }
-    let mut widest: f64 = 0.0;
-    for (&v, &y) in l.yticks.1.iter().zip(&ys) {
-        let text = format_tick(v, l.yticks.0);
-        widest = widest.max(text_width(&text, FONT));
-        scene.prims.push(Prim::Text(Text {
-            x: left - 5.0 - 3.0,
-            y: y + FONT * 0.35,
-            text,
-            size: FONT,
-            anchor: Anchor::End,
-            vertical: false,
-            bold: false,
-        }));
-    }
-
-    // Axis labels.
-    if !fig.x_label.is_empty() {
-        scene.prims.push(Prim::Text(Text {
-            x: left + w / 2.0,
-            y: top + h + 5.0 + 4.0 + FONT + 4.0 + LABEL_FONT,
-            text: fig.x_label.clone(),
-            size: LABEL_FONT,
-            anchor: Anchor::Middle,
-            vertical: false,
-            bold: false,
-        }));
-    }
-    if !fig.y_label.is_empty() {
-        scene.prims.push(Prim::Text(Text {
-            x: (left - 5.0 - 3.0 - widest - 6.0).max(ox + LABEL_FONT + 2.0),
-            y: top + h / 2.0,
-            text: fig.y_label.clone(),
-            size: LABEL_FONT,
-            anchor: Anchor::Middle,
-            vertical: true,
-            bold: false,
-        }));
-    }
-
-    // Series, clipped to the plot area.
-    let clip = scene.clips;
-    scene.clips += 1;
-    scene.prims.push(Prim::Clip { id: clip, x: left, y: top, w, h });
-    let bounds = l.bounds();
-    let columns = w.ceil().max(1.0) as usize;
-    let mut all_points: Vec<(f64, f64)> = Vec::new();
-    for s in &fig.series {
-        let mut subpaths = Vec::new();
-        for piece in clip_series(s.points(), bounds) {
-            let px: Vec<(f64, f64)> = piece.iter().map(|&p| l.px(p)).collect();
-            let monotone = px.windows(2).all(|w| w[1].0 >= w[0].0);
-            let thinned = if monotone {
-                downsample_min_max(&px, left, left + w, columns)
-            } else {
-                thin_by_distance(&px, 0.5)
-            };
-            all_points.extend_from_slice(&thinned);
-            subpaths.push(thinned);
-        }
-        scene.prims.push(Prim::Path {
-            class: "series",
-            subpaths,
-            stroke: s.style.into(),
-            clip: Some(clip),
-        });
-    }
-
-    // Rectangles.
-    for r in &fig.rects {
-        let (a, b) = (l.px((r.x_range.0, r.y_range.0)), l.px((r.x_range.1, r.y_range.1)));
-        if !(a.0.is_finite() && a.1.is_finite() && b.0.is_finite() && b.1.is_finite()) {
-            continue;
-        }
-        let (x0, x1) = (a.0.min(b.0), a.0.max(b.0));
-        let (y0, y1) = (a.1.min(b.1), a.1.max(b.1));
-        let (x0, x1) = (x0.max(left - 2.0), x1.min(left + w + 2.0));
-        let (y0, y1) = (y0.max(top - 2.0), y1.min(top + h + 2.0));
-        if x1 < x0 || y1 < y0 {
-            continue;
-        }
-        let outline = vec![(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)];
-        scene.prims.push(Prim::Path {
-            class: "mark",
-            subpaths: vec![outline],
-            stroke: r.style.into(),
-            clip: Some(clip),
-        });
-        if !r.label.is_empty() {
-            scene.prims.push(Prim::Text(Text {
-                x: x0 + 3.0,
-                y: (y0 - 3.0).max(top + FONT),
-                text: r.label.clone(),
-                size: FONT,
-                anchor: Anchor::Start,
-                vertical: false,
-                bold: false,
-            }));
-        }
-    }
-
-    // Frame.
-    scene.prims.push(Prim::Rect { x: left, y: top, w, h, fill: None, stroke: Some(black) });
-
-    // Legend.
-    let entries: Vec<&Series> = fig.series.iter().filter(|s| !s.label.is_empty()).collect();
-    let show = match fig.legend {
-        Legend::Hidden => false,
-        Legend::Auto => entries.len() >= 2,
-        _ => !entries.is_empty(),
-    };
-    if show {
-        let line_h = FONT + 5.0;
-        let bw = 8.0
-            + 26.0
-            + 6.0
-            + entries.iter().map(|s| text_width(&s.label, FONT)).fold(0.0, f64::max)
-            + 8.0;
-        let bh = 6.0 + line_h * entries.len() as f64 + 2.0;
-        let corner = |c: Legend| -> (f64, f64) {
-            match c {
-                Legend::TopLeft => (left + 8.0, top + 8.0),
-                Legend::BottomRight => (left + w - 8.0 - bw, top + h - 8.0 - bh),
-                Legend::BottomLeft => (left + 8.0, top + h - 8.0 - bh),
-                _ => (left + w - 8.0 - bw, top + 8.0),
-            }
-        };
-        let pos = match fig.legend {
-            Legend::Auto => {
-                let candidates =
-                    [Legend::TopRight, Legend::TopLeft, Legend::BottomRight, Legend::BottomLeft];
-                let mut best = (usize::MAX, Legend::TopRight);
-                for c in candidates {
-                    let (x, y) = corner(c);
-                    let n = all_points
-                        .iter()
-                        .filter(|p| p.0 >= x && p.0 <= x + bw && p.1 >= y && p.1 <= y + bh)
-                        .count();
-                    if n < best.0 {
-                        best = (n, c);
-                    }
-                }
-                corner(best.1)
-            }
-            c => corner(c),
-        };
-        scene.prims.push(Prim::Rect {
-            x: pos.0,
-            y: pos.1,
-            w: bw,
-            h: bh,
-            fill: Some(Color::WHITE),
-            stroke: Some(Stroke { color: Color::GREY, width: 1.0, line: LineStyle::Solid }),
-        });
-        for (i, s) in entries.iter().enumerate() {
-            let y = pos.1 + 6.0 + line_h * (i as f64 + 0.5);
-            scene.prims.push(Prim::Path {
-                class: "legend",
-                subpaths: vec![vec![(pos.0 + 8.0, y), (pos.0 + 34.0, y)]],
-                stroke: s.style.into(),
-                clip: None,
-            });
-            scene.prims.push(Prim::Text(Text {
-                x: pos.0 + 40.0,
-                y: y + FONT * 0.35,
-                text: s.label.clone(),
-                size: FONT,
-                anchor: Anchor::Start,
-                vertical: false,
-                bold: false,
-            }));
-        }
-    }
-}
-
-// ---------------------------------------------------------------------------------------------
-// SVG backend
-
-/// A pixel coordinate with at most two decimals, trailing zeros dropped, never `-0`.
-fn num(v: f64) -> String {
-    let r = (v * 100.0).round() / 100.0;
-    if r == 0.0 || !r.is_finite() {
-        return "0".to_string();
-    }
-    let s = format!("{r:.2}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    s.to_string()
-}
-
-fn escape(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    for c in text.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&apos;"),
-            // Characters XML 1.0 does not allow.
-            c if (c as u32) < 0x20 && !matches!(c, '\t' | '\n' | '\r') => out.push(' '),
-            c => out.push(c),
-        }
-    }
-    out
-}
-
-fn stroke_attrs(s: &Stroke) -> String {
-    let mut a = format!(
-        "fill=\"none\" stroke=\"{}\" stroke-width=\"{}\" stroke-linejoin=\"round\"",
-        s.color.hex(),
-        num(s.width)
-    );
-    let dashes = s.line.dashes(s.width);
-    if !dashes.is_empty() {
-        let d: Vec<String> = dashes.iter().map(|&v| num(v)).collect();
-        let _ = write!(a, " stroke-dasharray=\"{}\"", d.join(" "));
-    } else {
-        a.push_str(" stroke-linecap=\"round\"");
-    }
-    a
-}
-
-impl Scene {
-    fn to_svg(&self) -> String {
-        let mut out = String::new();
-        let (w, h) = (num(self.width), num(self.height));
-        let _ = writeln!(out, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>");
-        let _ = writeln!(
-            out,
-            "<svg xmlns=\"http://www.w3.org/2000/svg\" version=\"1.1\" width=\"{w}\" \
-             height=\"{h}\" viewBox=\"0 0 {w} {h}\" \
-             font-family=\"DejaVu Sans, Helvetica, Arial, sans-serif\">"
-        );
-        let _ =
-            writeln!(out, "<rect x=\"0\" y=\"0\" width=\"{w}\" height=\"{h}\" fill=\"#ffffff\"/>");
-        for p in &self.prims {
-            match p {
-                Prim::Clip { id, x, y, w, h } => {
-                    let _ = writeln!(
-                        out,
-                        "<clipPath id=\"clip{id}\"><rect x=\"{}\" y=\"{}\" width=\"{}\" \
-                         height=\"{}\"/></clipPath>",
-                        num(*x),
-                        num(*y),
-                        num(*w),
-                        num(*h)
-                    );
-                }
-                Prim::Path { class, subpaths, stroke, clip } => {
-                    let mut d = String::new();
-                    for sp in subpaths {
-                        for (i, &(x, y)) in sp.iter().enumerate() {
-                            if !d.is_empty() {
-                                d.push(' ');
-                            }
-                            d.push(if i == 0 { 'M' } else { 'L' });
-                            d.push_str(&num(x));
-                            d.push(',');
-                            d.push_str(&num(y));
-                        }
-                        if sp.len() == 1 {
-                            // A lone point: a zero-length segment, drawn as a dot by round caps.
-                            let _ = write!(d, " L{},{}", num(sp[0].0), num(sp[0].1));
-                        }
-                    }
-                    let clip =
-                        clip.map(|c| format!(" clip-path=\"url(#clip{c})\"")).unwrap_or_default();
-                    let _ = writeln!(
-                        out,
-                        "<path class=\"{class}\" d=\"{d}\" {}{clip}/>",
-                        stroke_attrs(stroke)
-                    );
-                }
-                Prim::Rect { x, y, w, h, fill, stroke } => {
-                    let fill = fill.map(|c| c.hex()).unwrap_or_else(|| "none".to_string());
-                    let stroke = match stroke {
-                        Some(s) => format!(
-                            " stroke=\"{}\" stroke-width=\"{}\"",
-                            s.color.hex(),
-                            num(s.width)
-                        ),
-                        None => String::new(),
-                    };
-                    let _ = writeln!(
-                        out,
-                        "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"{fill}\"{stroke}/>",
-                        num(*x),
-                        num(*y),
-                        num(*w),
-                        num(*h)
-                    );
-                }
-                Prim::Text(t) => {
-                    let anchor = match t.anchor {
-                        Anchor::Start => "start",
-                        Anchor::Middle => "middle",
-                        Anchor::End => "end",
-                    };
-                    let (x, y) = (num(t.x), num(t.y));
-                    let rotate = if t.vertical {
-                        format!(" transform=\"rotate(-90 {x} {y})\"")
-                    } else {
-                        String::new()
-                    };
-                    let bold = if t.bold { " font-weight=\"bold\"" } else { "" };
-                    let _ = writeln!(
-                        out,
-                        "<text x=\"{x}\" y=\"{y}\" font-size=\"{}\" text-anchor=\"{anchor}\"{bold}{rotate}>{}</text>",
-                        num(t.size),
-                        escape(&t.text)
-                    );
-                }
-            }
-        }
-        out.push_str("</svg>\n");
-        out
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1470,14 +866,6 @@ mod tests {
     }
 
     #[test]
-    fn coordinates() {
-        assert_eq!(num(1.0), "1");
-        assert_eq!(num(1.254), "1.25");
-        assert_eq!(num(-0.001), "0");
-        assert_eq!(num(-3.5), "-3.5");
-    }
-
-    #[test]
     fn clipping_keeps_crossing_segments() {
         let r = Bounds { x0: 0.0, x1: 1.0, y0: 0.0, y1: 1.0 };
         // A line crossing the box with both ends outside survives.
@@ -1494,7 +882,7 @@ mod tests {
     #[test]
     fn distance_thinning_keeps_ends() {
         let pts: Vec<(f64, f64)> = (0..=100).map(|i| (i as f64 * 0.01, 0.0)).collect();
-        let t = thin_by_distance(&pts, 0.1);
+        let t = thin_by_distance(&pts, (1.0, 1.0), 0.1);
         assert_eq!(t.first(), Some(&(0.0, 0.0)));
         assert_eq!(t.last(), Some(&(1.0, 0.0)));
         assert!(t.len() <= 12, "{}", t.len());

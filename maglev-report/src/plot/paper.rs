@@ -197,15 +197,22 @@ pub fn straight_ride_figures_with(
         out.figure(file, &fig)?;
     }
 
-    for (prefix, file, title, unit, k) in [
-        ("current_linkage", "current_linkage", "Current linkage", "current linkage [A]", 1.0),
-        ("voltage", "voltage", "Voltage", "voltage [V]", 1.0),
-        ("lift_force", "lift_force", "Lift force", "lift force [N]", 1.0),
-    ] {
-        if magnets.iter().any(|m| table.has(&format!("{prefix}.{m}"))) {
-            out.per_magnet(table, &time, &magnets, file, title, prefix, k, unit)?;
-        }
-    }
+    out.magnets(table, &time, &magnets)?;
+    Ok(out.written)
+}
+
+/// Writes the per-magnet figures of any ride into `out_dir` (created if missing) and returns
+/// the paths written, in this order, each with one panel per magnet, two per row, and skipped if
+/// no magnet has its column: `current_linkage.svg` \[A\], `voltage.svg` \[V\],
+/// `lift_force.svg` \[N\] (with a PNG next to each if `png`). [`straight_ride_figures`]
+/// writes them too.
+///
+/// Errors: no `time` column (`InvalidData`), or the file system.
+pub fn magnet_figures(table: &TimeSeries, out_dir: &Path, png: bool) -> io::Result<Vec<PathBuf>> {
+    let time = time_column(table)?;
+    std::fs::create_dir_all(out_dir)?;
+    let mut out = Out { dir: out_dir, png, written: Vec::new() };
+    out.magnets(table, &time, &table.magnets())?;
     Ok(out.written)
 }
 
@@ -482,6 +489,20 @@ impl Out<'_> {
             let path = self.dir.join(format!("{stem}.png"));
             grid.write_png(&path)?;
             self.written.push(path);
+        }
+        Ok(())
+    }
+
+    /// Current linkage, voltage and lift force, one panel per magnet.
+    fn magnets(&mut self, table: &TimeSeries, time: &[f64], magnets: &[String]) -> io::Result<()> {
+        for (prefix, title, unit) in [
+            ("current_linkage", "Current linkage", "current linkage [A]"),
+            ("voltage", "Voltage", "voltage [V]"),
+            ("lift_force", "Lift force", "lift force [N]"),
+        ] {
+            if magnets.iter().any(|m| table.has(&format!("{prefix}.{m}"))) {
+                self.per_magnet(table, time, magnets, prefix, title, prefix, 1.0, unit)?;
+            }
         }
         Ok(())
     }
