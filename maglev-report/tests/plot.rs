@@ -1,12 +1,13 @@
-//! Tests of the plot module: well-formed SVG, one path per series, nice ticks, min/max
-//! downsampling, NaN breaks, determinism, degenerate inputs, the paper's figure sets, PNG.
+//! Tests of the plot module: well-formed SVG, one polyline per solid series, legends, nice
+//! ticks, min/max downsampling, NaN breaks, determinism, degenerate inputs, the paper's figure
+//! sets, PNG.
 
 use std::path::{Path, PathBuf};
 
 use maglev_plant::guideway::Guideway;
 use maglev_report::plot::{
     curve_ride_figures, curve_ride_figures_with, default_closeups, downsample_min_max, format_tick,
-    guideway_polylines, nice_axis, nice_range, nice_ticks, straight_ride_figures,
+    guideway_polylines, magnet_figures, nice_axis, nice_range, nice_ticks, straight_ride_figures,
     straight_ride_figures_with, tick_step, Color, CurveRideOptions, Figure, FigureGrid, Legend,
     RectMark, Series, StraightRideOptions, Style,
 };
@@ -20,40 +21,60 @@ fn parse(svg: &str) -> roxmltree::Document<'_> {
     doc
 }
 
-fn series_paths<'a>(doc: &'a roxmltree::Document<'a>) -> Vec<roxmltree::Node<'a, 'a>> {
+/// `#RRGGBB`, as plotters writes colours.
+fn hex(c: Color) -> String {
+    format!("#{:02X}{:02X}{:02X}", c.r, c.g, c.b)
+}
+
+/// The points of every `polyline` stroked in colour `c`, in document order.
+fn polylines(doc: &roxmltree::Document<'_>, c: Color) -> Vec<Vec<(f64, f64)>> {
     doc.descendants()
-        .filter(|n| n.has_tag_name("path") && n.attribute("class") == Some("series"))
+        .filter(|n| n.has_tag_name("polyline") && n.attribute("stroke") == Some(hex(c).as_str()))
+        .map(|n| {
+            n.attribute("points")
+                .unwrap()
+                .split_whitespace()
+                .map(|p| {
+                    let (x, y) = p.split_once(',').expect("x,y");
+                    (x.parse().unwrap(), y.parse().unwrap())
+                })
+                .collect()
+        })
         .collect()
 }
 
-/// The points of a path's `d` as subpaths.
-fn subpaths(d: &str) -> Vec<Vec<(f64, f64)>> {
-    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
-    for tok in d.split_whitespace() {
-        let (cmd, rest) = tok.split_at(1);
-        let (x, y) = rest.split_once(',').expect("x,y");
-        let p = (x.parse().unwrap(), y.parse().unwrap());
-        match cmd {
-            "M" => out.push(vec![p]),
-            "L" => out.last_mut().expect("M first").push(p),
-            c => panic!("unexpected command {c}"),
-        }
-    }
-    out
+/// The polylines of more than two points (series, not tick marks or legend samples).
+fn long_polylines(svg: &str) -> usize {
+    let doc = parse(svg);
+    doc.descendants()
+        .filter(|n| n.has_tag_name("polyline"))
+        .filter(|n| n.attribute("points").unwrap().split_whitespace().count() > 2)
+        .count()
 }
 
-/// The plot area (x, y, w, h) of panel `i`: its clip rectangle.
-fn plot_area(doc: &roxmltree::Document<'_>, i: usize) -> (f64, f64, f64, f64) {
-    let clip = doc.descendants().filter(|n| n.has_tag_name("clipPath")).nth(i).expect("clip path");
-    let r = clip.first_element_child().expect("rect");
-    let a = |k: &str| r.attribute(k).unwrap().parse::<f64>().unwrap();
-    (a("x"), a("y"), a("width"), a("height"))
+/// The frame of panel `i` (x, y, width, height): its black unfilled rectangle.
+fn frame(doc: &roxmltree::Document<'_>, i: usize) -> (f64, f64, f64, f64) {
+    frames(doc).into_iter().nth(i).expect("frame")
+}
+
+fn frames(doc: &roxmltree::Document<'_>) -> Vec<(f64, f64, f64, f64)> {
+    doc.descendants()
+        .filter(|n| {
+            n.has_tag_name("rect")
+                && n.attribute("fill") == Some("none")
+                && n.attribute("stroke") == Some("#000000")
+        })
+        .map(|r| {
+            let a = |k: &str| r.attribute(k).unwrap().parse::<f64>().unwrap();
+            (a("x"), a("y"), a("width"), a("height"))
+        })
+        .collect()
 }
 
 fn texts(doc: &roxmltree::Document<'_>) -> Vec<String> {
     doc.descendants()
         .filter(|n| n.has_tag_name("text"))
-        .map(|n| n.text().unwrap_or("").to_string())
+        .map(|n| n.text().unwrap_or("").trim().to_string())
         .collect()
 }
 
@@ -73,9 +94,10 @@ fn lcg(seed: u64) -> impl FnMut() -> f64 {
 }
 
 #[test]
-fn svg_is_well_formed_with_one_path_per_series() {
+fn svg_is_well_formed_with_one_polyline_per_solid_series() {
     let (x, y) = line(50, |x| x * x);
-    let mut fig = Figure::new("A & B <test> \"quoted\"", "time [s]", "air gap [mm]");
+    let mut fig = Figure::new("A & B <test> \"quoted\"", "time [s]", "air gap [mm]")
+        .with_legend(Legend::Hidden);
     fig.push(Series::new("a<b", x.clone(), y.clone(), Style::solid(Color::BLUE)));
     fig.push(Series::new(
         "dashed",
@@ -83,27 +105,36 @@ fn svg_is_well_formed_with_one_path_per_series() {
         y.iter().map(|v| v + 1.0).collect(),
         Style::dashed(Color::RED),
     ));
-    fig.push(Series::new("", vec![], vec![], Style::dash_dotted(Color::BLACK)));
-    fig.push(Series::new("nan", vec![f64::NAN; 3], vec![1.0; 3], Style::dotted(Color::GREEN)));
+    fig.push(Series::new("", vec![], vec![], Style::solid(Color::BROWN)));
+    fig.push(Series::new("nan", vec![f64::NAN; 3], vec![1.0; 3], Style::solid(Color::GREEN)));
+    let broken: Vec<f64> =
+        y.iter().enumerate().map(|(i, v)| if i == 20 { f64::NAN } else { *v }).collect();
+    fig.push(Series::new("broken", x.clone(), broken, Style::solid(Color::ORANGE)));
     let svg = fig.to_svg();
     let doc = parse(&svg);
-    let paths = series_paths(&doc);
-    assert_eq!(paths.len(), 4);
-    assert_eq!(paths[0].attribute("stroke"), Some("#1f77b4"));
-    assert!(paths[1].attribute("stroke-dasharray").is_some());
-    assert!(paths[2].attribute("stroke-dasharray").is_some());
-    assert_eq!(paths[2].attribute("d"), Some(""));
-    assert_eq!(paths[3].attribute("d"), Some(""));
-    // The escaped texts read back.
+    assert_eq!(polylines(&doc, Color::BLUE).len(), 1);
+    // A dashed line is drawn as its dashes: many short pieces.
+    let dashes = polylines(&doc, Color::RED);
+    assert!(dashes.len() > 10, "{} dashes", dashes.len());
+    assert_eq!(polylines(&doc, Color::BROWN).len(), 0);
+    assert_eq!(polylines(&doc, Color::GREEN).len(), 0);
+    // A NaN breaks the line into two pieces.
+    assert_eq!(polylines(&doc, Color::ORANGE).len(), 2);
+    // The escaped texts read back; the legend is hidden.
     let t = texts(&doc);
     assert!(t.iter().any(|s| s == "A & B <test> \"quoted\""), "{t:?}");
-    assert!(t.iter().any(|s| s == "a<b"));
-    assert!(t.iter().any(|s| s == "air gap [mm]"));
+    assert!(t.iter().any(|s| s == "air gap [mm]") && t.iter().any(|s| s == "time [s]"));
+    assert!(!t.iter().any(|s| s == "a<b"));
+    // Every text is in the embedded font.
+    assert!(doc
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .all(|n| n.attribute("font-family") == Some("DejaVu Sans")));
 
-    // Grids too: one path per series in every panel.
+    // Grids too: one polyline per series in every panel, one frame per panel.
     let mut grid = FigureGrid::new("four", 2);
     for k in 0..4 {
-        let mut f = Figure::new(format!("panel {k}"), "t", "y");
+        let mut f = Figure::new(format!("panel {k}"), "t", "y").with_legend(Legend::Hidden);
         for j in 0..=k {
             f.push(Series::new(
                 format!("s{j}"),
@@ -116,19 +147,46 @@ fn svg_is_well_formed_with_one_path_per_series() {
     }
     let svg = grid.to_svg();
     let doc = parse(&svg);
-    assert_eq!(series_paths(&doc).len(), 1 + 2 + 3 + 4);
-    assert_eq!(doc.descendants().filter(|n| n.has_tag_name("clipPath")).count(), 4);
-    // Clip ids are unique and every reference resolves.
-    let ids: Vec<&str> = doc.descendants().filter_map(|n| n.attribute("id")).collect();
-    let mut sorted = ids.clone();
-    sorted.sort();
-    sorted.dedup();
-    assert_eq!(sorted.len(), ids.len());
-    for p in series_paths(&doc) {
-        let c = p.attribute("clip-path").unwrap();
-        let id = c.trim_start_matches("url(#").trim_end_matches(')');
-        assert!(ids.contains(&id), "{c}");
+    for j in 0..4 {
+        assert_eq!(polylines(&doc, Color::palette(j)).len(), 4 - j, "colour {j}");
     }
+    assert_eq!(frames(&doc).len(), 4);
+    assert!(texts(&doc).iter().any(|s| s == "four"));
+    assert_eq!(grid.size(), (960, 32 + 640));
+}
+
+#[test]
+fn legend_lists_the_labelled_series_where_they_do_not_run() {
+    // Data in the upper half only: the automatic legend goes to a lower corner.
+    let (x, y) = line(200, |x| 1.0 + 0.1 * (20.0 * x).sin());
+    let fig = Figure::new("legend", "x [m]", "y [m]")
+        .with_y_range(0.0, 1.2)
+        .with_series(Series::new("upper", x.clone(), y.clone(), Style::solid(Color::BLUE)))
+        .with_series(Series::new("dash-dot", x.clone(), y.clone(), Style::dash_dotted(Color::RED)))
+        .with_series(Series::new("", x.clone(), y.clone(), Style::solid(Color::GREEN)));
+    let svg = fig.to_svg();
+    let doc = parse(&svg);
+    let t = texts(&doc);
+    assert!(t.iter().any(|s| s == "upper") && t.iter().any(|s| s == "dash-dot"), "{t:?}");
+    // The legend box: the white filled rectangle after the background.
+    let boxes: Vec<f64> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("rect") && n.attribute("fill") == Some("#FFFFFF"))
+        .map(|n| n.attribute("y").unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(boxes.len(), 2, "background and legend");
+    let (_, top, _, h) = fig.plot_area();
+    assert!(boxes[1] > top as f64 + h as f64 / 2.0, "legend at y {} in {top}+{h}", boxes[1]);
+    // One series with a label: no legend unless asked for.
+    let one = Figure::new("", "", "").with_series(Series::new(
+        "only",
+        x.clone(),
+        y.clone(),
+        Style::default(),
+    ));
+    assert!(!texts(&parse(&one.to_svg())).iter().any(|s| s == "only"));
+    let one = one.with_legend(Legend::TopLeft);
+    assert!(texts(&parse(&one.to_svg())).iter().any(|s| s == "only"));
 }
 
 #[test]
@@ -259,33 +317,36 @@ fn downsampling_keeps_global_extremes() {
         "",
         x,
         y,
-        Style::default(),
+        Style::solid(Color::BLUE),
     ));
     let svg = fig.to_svg();
     let doc = parse(&svg);
-    let (_, top, w, h) = plot_area(&doc, 0);
-    let d = series_paths(&doc)[0].attribute("d").unwrap();
-    let pts: Vec<(f64, f64)> = subpaths(d).concat();
-    assert!(pts.len() <= 4 * w.ceil() as usize + 4, "{} points", pts.len());
+    let (_, top, w, h) = frame(&doc, 0);
+    let lines = polylines(&doc, Color::BLUE);
+    assert_eq!(lines.len(), 1);
+    let pts = &lines[0];
+    assert!(pts.len() <= 4 * (w as usize + 1), "{} points", pts.len());
     let ymin = pts.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
     let ymax = pts.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
-    assert!((ymin - top).abs() < 0.011, "{ymin} vs {top}");
-    assert!((ymax - (top + h)).abs() < 0.011, "{ymax} vs {}", top + h);
+    assert_eq!(ymin, top, "the spike reaches the top of the frame");
+    assert_eq!(ymax, top + h, "the dip reaches the bottom of the frame");
+    // The frame is the plot area the layout reports.
+    let (l, t, pw, ph) = fig.plot_area();
+    assert_eq!(frame(&doc, 0), (l as f64, t as f64, pw as f64 - 1.0, ph as f64 - 1.0));
 }
 
 #[test]
 fn nan_breaks_the_line() {
     let x = vec![0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
     let y = vec![0.0, 1.0, f64::NAN, 3.0, 4.0, f64::INFINITY, 6.0];
-    let fig = Figure::new("", "", "").with_series(Series::new("", x, y, Style::default()));
+    let fig = Figure::new("", "", "").with_series(Series::new("", x, y, Style::solid(Color::BLUE)));
     let svg = fig.to_svg();
     let doc = parse(&svg);
-    let d = series_paths(&doc)[0].attribute("d").unwrap().to_string();
-    let parts = subpaths(&d);
-    assert_eq!(parts.len(), 3, "{d}");
+    let parts = polylines(&doc, Color::BLUE);
+    assert_eq!(parts.len(), 3, "{parts:?}");
     assert_eq!(parts[0].len(), 2);
     assert_eq!(parts[1].len(), 2);
-    // A lone point is kept as a zero-length segment (a dot with round caps).
+    // A lone point is kept as a zero-length segment.
     assert_eq!(parts[2].len(), 2);
     assert_eq!(parts[2][0], parts[2][1]);
     assert!(!svg.contains("NaN") && !svg.contains("inf"));
@@ -300,13 +361,13 @@ fn lines_are_clipped_to_fixed_ranges() {
     let fig = Figure::new("", "", "")
         .with_x_range(2.0, 4.5)
         .with_y_range(0.0, 1.0)
-        .with_series(Series::new("", vec![0.0, 10.0], vec![0.5, 0.5], Style::default()));
+        .with_series(Series::new("", vec![0.0, 10.0], vec![0.5, 0.5], Style::solid(Color::RED)));
     let svg = fig.to_svg();
     let doc = parse(&svg);
-    let (left, _, w, _) = plot_area(&doc, 0);
-    let parts = subpaths(series_paths(&doc)[0].attribute("d").unwrap());
+    let (left, _, w, _) = frame(&doc, 0);
+    let parts = polylines(&doc, Color::RED);
     assert_eq!(parts.len(), 1);
-    assert!((parts[0][0].0 - left).abs() < 0.011 && (parts[0][1].0 - (left + w)).abs() < 0.011);
+    assert_eq!((parts[0][0].0, parts[0][1].0), (left, left + w), "{parts:?}");
     // The automatic y range of a zoom counts only the data inside the x window.
     let (x, y) = line(1001, |t| if (0.4..0.6).contains(&t) { 2.5 + 0.1 * t } else { 0.0 });
     let fig = Figure::new("", "", "").with_x_range(0.45, 0.55).with_series(Series::new(
@@ -333,10 +394,8 @@ fn equal_aspect_gives_equal_scales() {
         .with_series(Series::from_points("rail", &pts, Style::default()));
     let ((x0, x1), (y0, y1)) = fig.resolved_ranges();
     assert!(x0 <= 0.0 && x1 >= 3.0 && y0 <= 0.0 && y1 >= 3.0);
-    let svg = fig.to_svg();
-    let doc = parse(&svg);
-    let (_, _, w, h) = plot_area(&doc, 0);
-    let (sx, sy) = ((x1 - x0) / w, (y1 - y0) / h);
+    let (_, _, w, h) = fig.plot_area();
+    let (sx, sy) = ((x1 - x0) / w as f64, (y1 - y0) / h as f64);
     assert!((sx / sy - 1.0).abs() < 1e-9, "{sx} {sy}");
 }
 
@@ -474,10 +533,12 @@ fn degenerate_inputs_do_not_panic() {
     for fig in &cases {
         let svg = fig.to_svg();
         let doc = parse(&svg);
-        assert_eq!(series_paths(&doc).len(), fig.series.len(), "{}", fig.title);
+        assert_eq!(frames(&doc).len(), 1, "{}", fig.title);
         assert!(!svg.contains("NaN") && !svg.contains("inf"), "{}: {svg}", fig.title);
-        let png = fig.to_png();
-        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+        let (w, h, _) = decode_png(&fig.to_png());
+        let (fw, fh) = (fig.width.clamp(120.0, 20000.0), fig.height.clamp(100.0, 20000.0));
+        let (fw, fh) = (if fw.is_nan() { 640.0 } else { fw }, if fh.is_nan() { 420.0 } else { fh });
+        assert_eq!((w as f64, h as f64), (fw.round(), fh.round()), "{}", fig.title);
         let ((x0, x1), (y0, y1)) = fig.resolved_ranges();
         assert!(x0.is_finite() && x1.is_finite() && x0 < x1, "{}: {x0} {x1}", fig.title);
         assert!(y0.is_finite() && y1.is_finite() && y0 < y1, "{}: {y0} {y1}", fig.title);
@@ -488,46 +549,16 @@ fn degenerate_inputs_do_not_panic() {
     // Empty grids.
     parse(&FigureGrid::new("", 0).to_svg());
     parse(&FigureGrid::new("t", 3).with_panel(Figure::new("", "", "")).to_svg());
-    let _ = FigureGrid::new("", 0).to_png();
+    assert_eq!(decode_png(&FigureGrid::new("", 0).to_png()).0, 480);
 }
 
-/// Decodes one of our PNGs (8-bit RGB, filters 0-2) with an independent inflater.
+/// Decodes a PNG (any colour type the encoder chose) to 8-bit RGB: width, height, pixels.
 fn decode_png(png: &[u8]) -> (usize, usize, Vec<u8>) {
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
-    let mut i = 8;
-    let (mut w, mut h, mut idat) = (0, 0, Vec::new());
-    while i < png.len() {
-        let n = u32::from_be_bytes(png[i..i + 4].try_into().unwrap()) as usize;
-        let kind = &png[i + 4..i + 8];
-        let body = &png[i + 8..i + 8 + n];
-        if kind == b"IHDR" {
-            w = u32::from_be_bytes(body[0..4].try_into().unwrap()) as usize;
-            h = u32::from_be_bytes(body[4..8].try_into().unwrap()) as usize;
-            assert_eq!(&body[8..13], &[8, 2, 0, 0, 0]);
-        } else if kind == b"IDAT" {
-            idat.extend_from_slice(body);
-        }
-        i += 12 + n;
-    }
-    let raw = miniz_oxide::inflate::decompress_to_vec_zlib(&idat).expect("valid zlib");
-    let stride = 3 * w;
-    assert_eq!(raw.len(), (stride + 1) * h);
-    let mut img = vec![0u8; stride * h];
-    for y in 0..h {
-        let f = raw[y * (stride + 1)];
-        for x in 0..stride {
-            let v = raw[y * (stride + 1) + 1 + x];
-            let left = if x >= 3 { img[y * stride + x - 3] } else { 0 };
-            let up = if y > 0 { img[(y - 1) * stride + x] } else { 0 };
-            img[y * stride + x] = match f {
-                0 => v,
-                1 => v.wrapping_add(left),
-                2 => v.wrapping_add(up),
-                _ => panic!("filter {f}"),
-            };
-        }
-    }
-    (w, h, img)
+    let img = image::load_from_memory_with_format(png, image::ImageFormat::Png)
+        .expect("a valid PNG")
+        .to_rgb8();
+    (img.width() as usize, img.height() as usize, img.into_raw())
 }
 
 #[test]
@@ -548,11 +579,12 @@ fn png_decodes_and_shows_the_lines() {
         .filter(|&k| img[k * 3] < 60 && img[k * 3 + 1] < 60 && img[k * 3 + 2] < 60)
         .count();
     assert!(dark > 300, "{dark} dark pixels (frame, text)");
+    // Text is drawn: the title strip above the plot area has dark pixels.
+    let title_dark = (0..w * 25).filter(|&k| img[k * 3] < 100).count();
+    assert!(title_dark > 20, "{title_dark} dark pixels in the title strip");
     // The diagonal runs from the lower left to the upper right of the plot area.
-    let svg = fig.to_svg();
-    let doc = parse(&svg);
-    let (l, t, pw, ph) = plot_area(&doc, 0);
-    let (cx, cy) = ((l + pw / 2.0) as usize, (t + ph / 2.0) as usize);
+    let (l, t, pw, ph) = fig.plot_area();
+    let (cx, cy) = ((l + pw / 2) as usize, (t + ph / 2) as usize);
     assert!((cy - 2..=cy + 2).any(|y| px(cx, y)[1] < 100), "centre of the diagonal is drawn");
 }
 
@@ -637,7 +669,8 @@ fn straight_ride_figure_set() {
     // The 2x2 panel: front left, front right, rear left, rear right, in mm.
     let svg = read_svg(&files[2]);
     let doc = parse(&svg);
-    assert_eq!(series_paths(&doc).len(), 4);
+    assert_eq!(polylines(&doc, Color::BLUE).len(), 4);
+    assert_eq!(frames(&doc).len(), 4);
     let t = texts(&doc);
     let titles: Vec<&String> = t
         .iter()
@@ -650,7 +683,25 @@ fn straight_ride_figure_set() {
     let doc = parse(&svg);
     let nums: Vec<f64> = texts(&doc).iter().filter_map(|s| s.parse().ok()).collect();
     assert!(nums.contains(&2.0) && nums.contains(&4.5), "{nums:?}");
+    assert!(texts(&doc).iter().any(|s| s == "Fig. 11: Air gap, front left (zoom)"));
     assert!(nums.iter().all(|&v| (2.0..=4.5).contains(&v) || (2.3..=2.7).contains(&v)), "{nums:?}");
+    // The per-magnet figures: one long polyline (a series) per magnet; alone the same files.
+    for f in &files[7..] {
+        assert_eq!(long_polylines(&read_svg(f)), 4, "{}", f.display());
+    }
+    let alone = magnet_figures(&straight_table(5001), &dir.join("magnets"), true).unwrap();
+    assert_eq!(
+        names(&alone),
+        [
+            "current_linkage.svg",
+            "current_linkage.png",
+            "voltage.svg",
+            "voltage.png",
+            "lift_force.svg",
+            "lift_force.png"
+        ]
+    );
+    assert_eq!(std::fs::read(&alone[0]).unwrap(), std::fs::read(&files[7]).unwrap());
     // No time column: an error, no panic.
     let mut bad = straight_table(10);
     bad.columns[0] = "t".into();
@@ -714,19 +765,23 @@ fn curve_ride_figure_set() {
     // The path plot: 3 guideway lines + mass centre + working point, the close-up rectangles.
     let svg = read_svg(&files[0]);
     let doc = parse(&svg);
-    assert_eq!(series_paths(&doc).len(), 5);
-    let marks = doc.descendants().filter(|n| n.attribute("class") == Some("mark")).count();
-    assert_eq!(marks, 2);
+    // Mass centre (blue) and working point (red): one polyline each and one legend sample.
+    assert_eq!(polylines(&doc, Color::BLUE).len(), 2);
+    assert_eq!(polylines(&doc, Color::RED).len(), 2);
+    // Two close-up outlines and the legend's border, all grey.
+    let grey = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("rect") && n.attribute("stroke") == Some("#808080"))
+        .count();
+    assert_eq!(grey, 3);
     let t = texts(&doc);
-    for label in ["mass centre", "front-left working point", "centre line", "A", "B"] {
+    for label in ["mass centre", "front-left working point", "centre line", "inner rail", "A", "B"]
+    {
         assert!(t.iter().any(|s| s == label), "{label} in {t:?}");
     }
-    // The dash-dotted centre line.
-    let centre = series_paths(&doc)[2];
-    assert_eq!(centre.attribute("stroke-dasharray").map(|d| d.split(' ').count()), Some(4));
     // Close-ups: two panels; the default ones from the guideway give the same files.
     let svg = read_svg(&files[1]);
-    assert_eq!(parse(&svg).descendants().filter(|n| n.has_tag_name("clipPath")).count(), 2);
+    assert_eq!(frames(&parse(&svg)).len(), 2);
     let with = curve_ride_figures_with(
         &table,
         &lines,
@@ -748,7 +803,8 @@ fn curve_ride_figure_set() {
     }
     let files = curve_ride_figures(&reduced, &lines, &dir.join("reduced")).unwrap();
     let svg = read_svg(&files[0]);
-    assert_eq!(series_paths(&parse(&svg)).len(), 4);
+    assert_eq!(polylines(&parse(&svg), Color::BLUE).len(), 2);
+    assert_eq!(polylines(&parse(&svg), Color::RED).len(), 0);
     // Missing path columns: an error.
     let none = TimeSeries::new(vec!["time".into()]);
     assert!(curve_ride_figures(&none, &lines, &dir.join("none")).is_err());

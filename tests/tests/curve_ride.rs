@@ -166,3 +166,41 @@ fn encoder_follows_the_distance_travelled_and_its_edges_fall_on_piece_edges() {
     let worst = pos.iter().zip(&track).fold(0.0f64, |a, (p, t)| a.max((p - t).abs()));
     assert!(worst < 0.03, "vehicle position from the encoder {worst} m off");
 }
+
+#[test]
+fn the_curve_ride_gets_the_curve_figures_and_none_of_the_straight_rides_zooms() {
+    let dir = std::env::temp_dir().join(format!("maglev-curve-figures-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let written = maglev_report::output::write_run(&dir, &scenario(), ride()).unwrap();
+    let names: Vec<String> =
+        written.iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
+    for stem in [
+        "fig16_path",
+        "fig17_closeups",
+        "yaw",
+        "lateral_offsets",
+        "air_gaps",
+        "current_linkage",
+        "voltage",
+        "lift_force",
+    ] {
+        for ext in ["svg", "png"] {
+            let name = format!("{stem}.{ext}");
+            assert!(names.contains(&name), "{name} missing from {names:?}");
+        }
+    }
+    // The straight ride's Figs. 10-15 (its zoom windows belong to its timeline) are not written.
+    assert!(
+        !names
+            .iter()
+            .any(|n| n.starts_with("fig1") && !n.starts_with("fig16") && !n.starts_with("fig17")),
+        "{names:?}"
+    );
+    assert!(!dir.join("fig11_air_gap_front_left_zoom.svg").exists());
+    // Each file once.
+    let mut unique = names.clone();
+    unique.sort();
+    unique.dedup();
+    assert_eq!(unique.len(), names.len(), "{names:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -152,19 +152,30 @@ fn six_support_magnets_run_and_every_one_is_recorded_summarised_and_plotted() {
     assert!(written.contains(&air_gaps));
     let svg = std::fs::read_to_string(&air_gaps).unwrap();
     for title in ["front left", "middle left", "middle right", "rear right"] {
-        assert!(svg.contains(&format!(">{title}<")), "no panel `{title}`");
+        assert!(svg.contains(&format!(">\n{title}\n<")), "no panel `{title}`");
     }
-    let panels = svg.matches("class=\"series\"").count();
-    assert_eq!(panels, 6, "one air-gap panel per magnet");
+    // One series (a polyline of more than two points) per panel, one panel per magnet.
+    assert_eq!(series_lines(&svg), 6, "one air-gap panel per magnet");
     for file in ["current_linkage.svg", "voltage.svg", "lift_force.svg"] {
         let svg = std::fs::read_to_string(dir.join(file)).unwrap();
-        assert_eq!(svg.matches("class=\"series\"").count(), 6, "{file}");
+        assert_eq!(series_lines(&svg), 6, "{file}");
     }
     // The curve-ride figures of the same record (paths, lateral offsets of all six).
     let lines = maglev_report::plot::guideway_polylines(&scenario.guideway, 0.05);
-    let files = maglev_report::plot::curve_ride_figures(record, &lines, &dir.join("curve")).unwrap();
+    let files =
+        maglev_report::plot::curve_ride_figures(record, &lines, &dir.join("curve")).unwrap();
     let lateral = files.iter().find(|p| p.ends_with("lateral_offsets.svg")).unwrap();
     let svg = std::fs::read_to_string(lateral).unwrap();
-    assert_eq!(svg.matches("class=\"series\"").count(), 6);
+    assert_eq!(series_lines(&svg), 6);
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The polylines of an SVG with more than two points: the series (tick marks and legend
+/// samples have two).
+fn series_lines(svg: &str) -> usize {
+    svg.lines()
+        .filter(|l| l.starts_with("<polyline"))
+        .filter_map(|l| l.split("points=\"").nth(1))
+        .filter(|p| p.split_whitespace().count() > 2)
+        .count()
 }

@@ -49,6 +49,11 @@ fn text_size(text: &str, size: f64) -> (u32, u32) {
     font(size).font.box_size(text).unwrap_or((0, 0))
 }
 
+/// The text with the characters XML 1.0 does not allow (control characters) as spaces.
+fn printable(text: &str) -> String {
+    text.chars().map(|c| if c.is_control() { ' ' } else { c }).collect()
+}
+
 fn rgb(c: Color) -> RGBColor {
     RGBColor(c.r, c.g, c.b)
 }
@@ -94,6 +99,7 @@ pub(super) struct Layout {
     yticks: TickSet,
 }
 
+const LEFT_MARGIN: u32 = 4;
 const RIGHT_MARGIN: u32 = 18;
 const BOTTOM_MARGIN: u32 = 6;
 
@@ -158,8 +164,8 @@ pub(super) fn layout(fig: &Figure, pw: u32, ph: u32) -> Layout {
     // Two passes: the left margin depends on the y tick labels, which depend on the range,
     // which (with equal aspect) depends on the plot area.
     for _ in 0..2 {
-        let y_area = 10 + ylab_w + tick_w + 4 + TICK;
-        let w = pw.saturating_sub(y_area + RIGHT_MARGIN).max(10);
+        let y_area = 6 + ylab_w + tick_w + 4 + TICK;
+        let w = pw.saturating_sub(LEFT_MARGIN + y_area + RIGHT_MARGIN).max(10);
         let h = ph.saturating_sub(title_h + x_area + BOTTOM_MARGIN).max(10);
         let (wf, hf) = (w as f64, h as f64);
         let (mut xr, xauto) = resolve_range(fig.x_range, fig, 0, fig.y_range, x_target(wf));
@@ -184,7 +190,7 @@ pub(super) fn layout(fig: &Figure, pw: u32, ph: u32) -> Layout {
             title_h,
             y_area,
             x_area,
-            plot: (y_area, title_h, w, h),
+            plot: (LEFT_MARGIN + y_area, title_h, w, h),
             xr,
             yr,
             xticks,
@@ -269,10 +275,14 @@ pub(super) fn panel<DB: DrawingBackend>(
 
     if !fig.title.is_empty() {
         let style = font(TITLE_FONT).pos(Pos::new(HPos::Center, VPos::Center));
-        area.draw_text(&fig.title, &style, ((left + w / 2) as i32, (l.title_h / 2 + 2) as i32))?;
+        area.draw_text(
+            &printable(&fig.title),
+            &style,
+            ((left + w / 2) as i32, (l.title_h / 2 + 2) as i32),
+        )?;
     }
 
-    let body = area.margin(l.title_h, BOTTOM_MARGIN, 0, RIGHT_MARGIN);
+    let body = area.margin(l.title_h, BOTTOM_MARGIN, LEFT_MARGIN, RIGHT_MARGIN);
     let mut chart = ChartBuilder::on(&body)
         .x_label_area_size(l.x_area)
         .y_label_area_size(l.y_area)
@@ -293,10 +303,10 @@ pub(super) fn panel<DB: DrawingBackend>(
         .x_label_formatter(&xfmt)
         .y_label_formatter(&yfmt);
     if !fig.x_label.is_empty() {
-        mesh.x_desc(fig.x_label.as_str());
+        mesh.x_desc(printable(&fig.x_label));
     }
     if !fig.y_label.is_empty() {
-        mesh.y_desc(fig.y_label.as_str());
+        mesh.y_desc(printable(&fig.y_label));
     }
     mesh.draw()?;
 
@@ -342,7 +352,7 @@ pub(super) fn panel<DB: DrawingBackend>(
         if !r.label.is_empty() {
             let style = font(TICK_FONT).pos(Pos::new(HPos::Left, VPos::Bottom));
             let y = (y0 - 3.0).max(text_size(&r.label, TICK_FONT).1 as f64);
-            plot.draw_text(&r.label, &style, corner(x0 + 3.0, y))?;
+            plot.draw_text(&printable(&r.label), &style, corner(x0 + 3.0, y))?;
         }
     }
 
@@ -412,7 +422,7 @@ fn legend<DB: DrawingBackend>(
                 part.iter().map(|p| (p.0.round() as i32, p.1.round() as i32)).collect();
             plot.draw(&PathElement::new(part, style))?;
         }
-        plot.draw_text(&s.label, &text, at(40.0, yc))?;
+        plot.draw_text(&printable(&s.label), &text, at(40.0, yc))?;
     }
     Ok(())
 }
@@ -427,7 +437,7 @@ pub(super) fn grid<DB: DrawingBackend>(
         root.clone()
     } else {
         let style = font(GRID_TITLE_FONT).pos(Pos::new(HPos::Center, VPos::Center));
-        root.draw_text(&g.title, &style, ((w / 2) as i32, 16))?;
+        root.draw_text(&printable(&g.title), &style, ((w / 2) as i32, 16))?;
         root.margin(GRID_TITLE_H, 0, 0, 0)
     };
     let cols = g.columns.max(1);
