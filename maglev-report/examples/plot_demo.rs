@@ -1,5 +1,5 @@
 //! Writes the paper's figures (Figs. 10-17) from synthetic time series, to try the plot module:
-//! `cargo run -p maglev-sim --example plot_demo -- OUT_DIR` (default `out/plot-demo`).
+//! `cargo run -p maglev-report --example plot_demo -- OUT_DIR [--png]` (default `out/plot-demo`).
 
 use std::path::PathBuf;
 
