@@ -175,7 +175,7 @@ fn six_support_magnets_run_and_every_one_is_recorded_summarised_and_plotted() {
 fn series_lines(svg: &str) -> usize {
     svg.lines()
         .filter(|l| l.starts_with("<polyline"))
-        .filter_map(|l| l.split("points=\"").nth(1))
+        .filter_map(|l| l.split("points=\"").nth(1)?.split('"').next())
         .filter(|p| p.split_whitespace().count() > 2)
         .count()
 }
