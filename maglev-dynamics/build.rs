@@ -7,8 +7,10 @@ fn main() {
     for (file, type_name) in [("conveyor", "Conveyor"), ("test-vehicle", "TestVehicle")] {
         let geometry = manifest.join(format!("../geometry/{file}.json"));
         let out = out_dir.join(format!("{file}.rs"));
-        let options =
-            codegen::EmitOptions { type_name: type_name.into(), dynamics_crate: "crate".into() };
+        let options = codegen::EmitOptions {
+            type_name: type_name.into(),
+            dynamics_crate: "crate".into(),
+        };
         if let Err(e) = codegen::generate_vehicle_with(&geometry, &out, &options) {
             eprintln!("error: {e}");
             std::process::exit(1);

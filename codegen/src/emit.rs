@@ -15,8 +15,8 @@ use quote::{format_ident, quote};
 
 use maglev_cas::Symbol;
 use maglev_cas::VehiclePrograms;
-use maglev_cas::{Instruction, Output, PointSplit, Program};
 use maglev_geometry::Geometry;
+use maglev_cas::{Instruction, Output, PointSplit, Program};
 
 const ANGLES: [&str; 6] = ["x", "y", "z", "alpha", "beta", "gamma"];
 

@@ -2,10 +2,7 @@
 
 use std::time::{Duration, Instant};
 
-use maglev_cas::{
-    counts_and_equations, derive, program, CheckFailed, Counts, PointSplit, Selection,
-    VehiclePrograms,
-};
+use maglev_cas::{counts_and_equations, derive, program, CheckFailed, Counts, PointSplit, Selection, VehiclePrograms};
 use maglev_geometry::Geometry;
 
 /// Operation counts after CSE for growing sets of outputs (the comparison with

@@ -6,8 +6,8 @@
 
 use std::path::{Path, PathBuf};
 
-use codegen::generate;
 use codegen::EmitOptions;
+use codegen::generate;
 use maglev_geometry::Geometry;
 
 const UPDATE: &str = "UPDATE_GOLDEN=1 cargo test -p maglev-codegen --test golden";

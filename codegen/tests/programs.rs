@@ -50,8 +50,8 @@ fn operation_counts_stay_within_limits() {
 
 /// Evaluates only the instructions at `indices` (in that order), all other registers NaN.
 fn evaluate_only(p: &maglev_cas::Program, indices: &[u32], inputs: &[f64; 12]) -> Vec<f64> {
-    use maglev_cas::Instruction;
     use maglev_cas::Symbol;
+    use maglev_cas::Instruction;
     let mut r = vec![f64::NAN; p.instructions.len()];
     for &i in indices {
         let i = i as usize;
@@ -108,7 +108,8 @@ fn point_split_partitions_the_kinematics_program() {
             let order: Vec<u32> = split.prefix.iter().chain(&arm.instructions).copied().collect();
             let r = evaluate_only(k, &order, &inputs);
             for &(o, i) in &k.outputs {
-                let (maglev_cas::Output::Position(q, _) | maglev_cas::Output::Velocity(q, _)) = o
+                let (maglev_cas::Output::Position(q, _)
+                | maglev_cas::Output::Velocity(q, _)) = o
                 else {
                     panic!("{o:?}")
                 };

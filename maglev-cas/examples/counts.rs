@@ -2,10 +2,7 @@
 fn main() {
     let path = std::env::args().nth(1).expect("usage: counts GEOMETRY.json");
     let g = maglev_geometry::Geometry::read(std::path::Path::new(&path)).unwrap();
-    let ((d, p), t) = {
-        let start = std::time::Instant::now();
-        (maglev_cas::programs(&g).unwrap(), start.elapsed())
-    };
+    let ((d, p), t) = { let start = std::time::Instant::now(); (maglev_cas::programs(&g).unwrap(), start.elapsed()) };
     let (mk, eq, all) = maglev_cas::counts(&d);
     println!("M+k: {mk:?} ops {}", mk.operations());
     println!("M+k+g: {eq:?} ops {}", eq.operations());
@@ -13,7 +10,10 @@ fn main() {
     if std::env::var("DUMP").is_ok() {
         dump(&maglev_cas::program(
             &d,
-            maglev_cas::Selection { generalized_forces: false, ..maglev_cas::Selection::EQUATIONS },
+            maglev_cas::Selection {
+                generalized_forces: false,
+                ..maglev_cas::Selection::EQUATIONS
+            },
         ));
     }
     println!(

@@ -27,8 +27,8 @@ use std::fmt;
 use crate::coef::Coef;
 use crate::diff::{Partial, TimeDerivative};
 use crate::expr::{inertia_index, Context, Expander, Expr, Symbol};
-use crate::simplify::small_angle;
 use maglev_geometry::Geometry;
+use crate::simplify::small_angle;
 
 /// A 3-vector of expressions.
 pub type Vec3 = [Expr; 3];

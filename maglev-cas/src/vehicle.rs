@@ -2,8 +2,8 @@
 
 use crate::cse::Builder;
 use crate::derive::{derive, CheckFailed, Derivation};
-use crate::program::{Counts, Output, Program};
 use maglev_geometry::Geometry;
+use crate::program::{Counts, Output, Program};
 
 /// Which outputs go into a program.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -113,3 +113,4 @@ pub fn counts_and_equations(d: &Derivation) -> ((Counts, Counts, Counts), Progra
     let everything = b.finish().counts();
     ((mass_and_gyroscopic, equations.counts(), everything), equations)
 }
+

@@ -9,8 +9,8 @@
 //! - `diff::partial` and `diff::time_derivative` agree with dual numbers and with central
 //!   finite differences of the tree, including the chain rule through `Context` names.
 
-use maglev_cas::Builder;
 use maglev_cas::Coef;
+use maglev_cas::Builder;
 use maglev_cas::{partial, time_derivative, Partial};
 use maglev_cas::{Context, Expr, Symbol};
 use maglev_cas::{Instruction, Output};

@@ -3,9 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
+use maglev_geometry::InputError;
 use maglev_dynamics::state::{StateFile, STANDARD_GRAVITY};
 use maglev_dynamics::{Geometry, Matrix3, Vector3};
-use maglev_geometry::InputError;
 use serde_json::{json, Value};
 
 const FILE: &str = "runs/bad-state.json";

@@ -3,10 +3,10 @@
 //! first-order error), the option leaves gamma exact, and the small-angle code evaluates no
 //! sin or cos of alpha or beta.
 
-use codegen::generate;
 use codegen::EmitOptions;
-use maglev_cas::programs;
 use maglev_cas::Symbol;
+use codegen::generate;
+use maglev_cas::programs;
 use maglev_cas::{Instruction, Program};
 use maglev_dynamics::reference::ReferenceDynamics;
 use maglev_dynamics::tape::TapeDynamics;

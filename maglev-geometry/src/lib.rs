@@ -35,6 +35,7 @@ mod geometry;
 mod input;
 
 pub use geometry::{
-    check_inertia, symmetric_eigenvalues, DerivationOptions, Geometry, Point, PointKind, MAX_POINTS,
+    check_inertia, symmetric_eigenvalues, DerivationOptions, Geometry, Point, PointKind,
+    MAX_POINTS,
 };
 pub use input::{Document, InputError, Node};

@@ -4,8 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
-use maglev_geometry::InputError;
 use maglev_geometry::{symmetric_eigenvalues, Geometry, PointKind};
+use maglev_geometry::InputError;
 use serde_json::{json, Value};
 
 const FILE: &str = "dir/bad-geometry.json";

@@ -39,8 +39,8 @@
 
 use std::path::{Path, PathBuf};
 
-use maglev_dynamics::{Geometry, Load};
 use maglev_geometry::{Document, InputError, Node};
+use maglev_dynamics::{Geometry, Load};
 
 use maglev_plant::controller::ControllerSettings;
 use maglev_plant::drive::{NormalForce, SpeedController};
@@ -515,8 +515,10 @@ impl Scenario {
                 timeline.push(ev);
             }
         }
-        let magnets =
-            geometry.points.iter().filter(|p| p.kind == maglev_geometry::PointKind::SupportMagnet);
+        let magnets = geometry
+            .points
+            .iter()
+            .filter(|p| p.kind == maglev_geometry::PointKind::SupportMagnet);
         if magnets.count() == 0 {
             return Err(doc.error("geometry", "the geometry has no support_magnet points"));
         }

@@ -10,22 +10,22 @@
 
 use std::fmt;
 
+use maglev_geometry::PointKind;
 use maglev_dynamics::{
     generated, reference::ReferenceDynamics, tape::TapeDynamics, Equations, InertialParameters,
     PointKinematics, PointSelection, State, Vector3, Vector6, VehicleDynamics,
 };
-use maglev_geometry::PointKind;
 use nalgebra::Matrix3;
 
-use crate::integrator::{dormand_prince, locate_crossing, rk4_step, Rk4Workspace, System};
-use crate::scenario::{Engine, EventKind, Integration, Scenario};
 use maglev_plant::controller::{
     design, ControllerDesign, DesignSpec, LevitationController, PlantParameters,
 };
 use maglev_plant::drive::{NormalForce, Propulsion};
 use maglev_plant::encoder::{ChannelKind, Encoder, LightBarrier, ReactionRail};
 use maglev_plant::guideway::{Guideway, Line, Rail};
+use crate::integrator::{dormand_prince, locate_crossing, rk4_step, Rk4Workspace, System};
 use maglev_plant::magnet::{MagnetInput, MagnetModel, PlantMagnetOutput};
+use crate::scenario::{Engine, EventKind, Integration, Scenario};
 use maglev_plant::stops::{Contact, Stops};
 
 /// Why a run stopped early: when and why.

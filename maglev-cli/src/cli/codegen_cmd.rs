@@ -2,8 +2,8 @@
 
 use std::path::Path;
 
-use codegen::generate;
 use codegen::EmitOptions;
+use codegen::generate;
 use maglev_dynamics::Geometry;
 
 use super::{Args, CliError};
