@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use maglev_plant::Guideway;
-use maglev_report::plot::{
+use maglev_report::{
     curve_ride_figures_with, default_closeups, guideway_polylines, straight_ride_figures_with,
     CurveRideOptions, StraightRideOptions,
 };

@@ -1,9 +1,23 @@
-//! Reports of a run: the CSV time series, the summary, the figures.
+//! What a run leaves on disk: the time series as CSV, the run summary as JSON, and the
+//! figures (the paper's Figs. 10-17 and more) as SVG and PNG, drawn with `plotters` and an
+//! embedded font so that the same run gives byte-identical files on any machine.
+//!
+//! [`write_run`] writes all of it for a scenario; [`csv`], [`summary`] and the figure sets
+//! ([`straight_ride_figures`], [`curve_ride_figures`], [`magnet_figures`]) are the parts.
+//! [`Figure`] and [`FigureGrid`] draw any time series.
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
 mod json;
-pub mod output;
-pub mod plot;
+mod output;
+mod plot;
 
 pub use json::pretty_json;
+pub use output::{csv, summary, write_run, SETTLING_BAND};
+pub use plot::{
+    curve_ride_figures, curve_ride_figures_with, default_closeups, downsample_min_max, format_tick,
+    guideway_polylines, magnet_figures, nice_axis, nice_range, nice_ticks, straight_ride_figures,
+    straight_ride_figures_with, tick_step, Axis, CloseUp, Color, CurveRideOptions, Figure,
+    FigureGrid, Focus, Legend, LineStyle, Polyline, RectMark, Series, Step, StraightRideOptions,
+    Style,
+};

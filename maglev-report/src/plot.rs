@@ -10,7 +10,7 @@
 //!
 //! # Building a figure
 //! ```
-//! use maglev_report::plot::{Figure, Series, Style, Color};
+//! use maglev_report::{Figure, Series, Style, Color};
 //! let t: Vec<f64> = (0..=100).map(|i| i as f64 * 0.05).collect();
 //! let gap: Vec<f64> = t.iter().map(|t| 2.5 + 0.1 * (3.0 * t).sin()).collect();
 //! let fig = Figure::new("Air gap, front left", "time [s]", "air gap [mm]")

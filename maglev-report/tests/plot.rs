@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use maglev_plant::Guideway;
-use maglev_report::plot::{
+use maglev_report::{
     curve_ride_figures, curve_ride_figures_with, default_closeups, downsample_min_max, format_tick,
     guideway_polylines, magnet_figures, nice_axis, nice_range, nice_ticks, straight_ride_figures,
     straight_ride_figures_with, tick_step, Color, CurveRideOptions, Figure, FigureGrid, Legend,
@@ -784,7 +784,7 @@ fn curve_ride_figure_set() {
     assert_eq!(lines.len(), 3);
     assert_eq!(lines[0].1.first(), Some(&(-2.0, 2.0)));
     assert_eq!(lines[1].1.first(), Some(&(-2.0, 3.0)));
-    assert_eq!(lines[2].2.line, maglev_report::plot::LineStyle::DashDotted);
+    assert_eq!(lines[2].2.line, maglev_report::LineStyle::DashDotted);
     let table = curve_table();
     let files = curve_ride_figures(&table, &lines, &dir).unwrap();
     assert_eq!(

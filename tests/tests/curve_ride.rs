@@ -171,7 +171,7 @@ fn encoder_follows_the_distance_travelled_and_its_edges_fall_on_piece_edges() {
 fn the_curve_ride_gets_the_curve_figures_and_none_of_the_straight_rides_zooms() {
     let dir = std::env::temp_dir().join(format!("maglev-curve-figures-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let written = maglev_report::output::write_run(&dir, &scenario(), ride()).unwrap();
+    let written = maglev_report::write_run(&dir, &scenario(), ride()).unwrap();
     let names: Vec<String> =
         written.iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
     for stem in [

@@ -9,7 +9,7 @@ use maglev_dynamics::Conveyor;
 use maglev_dynamics::ReferenceDynamics;
 use maglev_dynamics::TapeDynamics;
 use maglev_dynamics::{Geometry, VehicleDynamics};
-use maglev_report::output::{summary, write_run, SETTLING_BAND};
+use maglev_report::{summary, write_run, SETTLING_BAND};
 use maglev_sim::Scenario;
 use maglev_sim::{check_engine, run, run_with_engine, Simulation, CUSTOM_ENGINE};
 
@@ -161,9 +161,8 @@ fn six_support_magnets_run_and_every_one_is_recorded_summarised_and_plotted() {
         assert_eq!(series_lines(&svg), 6, "{file}");
     }
     // The curve-ride figures of the same record (paths, lateral offsets of all six).
-    let lines = maglev_report::plot::guideway_polylines(&scenario.guideway, 0.05);
-    let files =
-        maglev_report::plot::curve_ride_figures(record, &lines, &dir.join("curve")).unwrap();
+    let lines = maglev_report::guideway_polylines(&scenario.guideway, 0.05);
+    let files = maglev_report::curve_ride_figures(record, &lines, &dir.join("curve")).unwrap();
     let lateral = files.iter().find(|p| p.ends_with("lateral_offsets.svg")).unwrap();
     let svg = std::fs::read_to_string(lateral).unwrap();
     assert_eq!(series_lines(&svg), 6);

@@ -126,13 +126,13 @@ fn after_unloading_the_gaps_return_to_the_set_point_and_stay() {
 
 #[test]
 fn same_seed_gives_identical_output_and_another_seed_does_not() {
-    let a = maglev_report::output::csv(&ride().record);
+    let a = maglev_report::csv(&ride().record);
     let again = run(&scenario(), &mut |_| {}).unwrap();
-    assert!(a == maglev_report::output::csv(&again.record), "same seed, different output");
+    assert!(a == maglev_report::csv(&again.record), "same seed, different output");
     let mut other = scenario();
     other.seed += 1;
     let b = run(&other, &mut |_| {}).unwrap();
-    assert!(a != maglev_report::output::csv(&b.record));
+    assert!(a != maglev_report::csv(&b.record));
 }
 
 /// Recording does not touch the integration: a row's plant evaluation serves as the next

@@ -60,7 +60,7 @@ pub fn simulate(scenario_file: &Path) -> Result<(Scenario, RunOutput), String> {
 /// settling times, peaks) with each magnet's final air gap \[m\] and current \[A\] added, and
 /// the number of heads that end within the settling band of the set point.
 pub fn summary(scenario: &Scenario, output: &RunOutput) -> Value {
-    let mut s = maglev_report::output::summary(scenario, output);
+    let mut s = maglev_report::summary(scenario, output);
     let set_point = scenario.controller.set_point;
     let turns = scenario.magnet.model().turns();
     let last = |column: &str| output.record.column(column).and_then(|v| v.last().copied());
@@ -68,7 +68,7 @@ pub fn summary(scenario: &Scenario, output: &RunOutput) -> Value {
     for name in &output.heads {
         let gap = last(&format!("air_gap.{name}"));
         let current = last(&format!("current_linkage.{name}")).map(|theta| theta / turns);
-        if gap.is_some_and(|g| (g - set_point).abs() <= maglev_report::output::SETTLING_BAND) {
+        if gap.is_some_and(|g| (g - set_point).abs() <= maglev_report::SETTLING_BAND) {
             at_set_point += 1;
         }
         let entry = &mut s["magnets"][name.as_str()];

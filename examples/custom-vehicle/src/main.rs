@@ -54,7 +54,7 @@ fn run(command: Command<'_>) -> Result<(), String> {
         Command::Scenario { file, out } => {
             let (scenario, output) = custom_vehicle::simulate(Path::new(file))?;
             if let Some(dir) = out {
-                maglev_report::output::write_run(Path::new(dir), &scenario, &output)
+                maglev_report::write_run(Path::new(dir), &scenario, &output)
                     .map_err(|e| format!("cannot write to {dir}: {e}"))?;
             }
             print_stdout(&pretty_json(&custom_vehicle::summary(&scenario, &output)))?;

@@ -4,7 +4,7 @@
 use std::path::Path;
 use std::process::Command;
 
-use maglev_report::output::SETTLING_BAND;
+use maglev_report::SETTLING_BAND;
 
 const SCENARIO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenario.json");
 const HEADS: [&str; 6] = [

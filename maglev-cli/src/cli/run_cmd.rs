@@ -3,7 +3,7 @@
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
-use maglev_report::output::write_run;
+use maglev_report::write_run;
 use maglev_sim::run as simulate;
 use maglev_sim::Scenario;
 
