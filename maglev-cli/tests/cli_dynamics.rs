@@ -27,6 +27,22 @@ fn temp_file(name: &str, content: &str) -> PathBuf {
     p
 }
 
+/// `maglev dynamics` of `engine` at the state file `state`: the printed JSON, after checking
+/// that the command succeeded.
+fn dynamics(geometry: &Path, state: &Path, engine: &str) -> Value {
+    let (code, stdout, stderr) = maglev(&[
+        "dynamics",
+        "--geometry",
+        geometry.to_str().unwrap(),
+        "--state",
+        state.to_str().unwrap(),
+        "--engine",
+        engine,
+    ]);
+    assert_eq!(code, 0, "{engine}, {}: {stderr}", state.display());
+    serde_json::from_str(&stdout).unwrap()
+}
+
 fn flatten(v: &Value, out: &mut Vec<f64>) {
     match v {
         Value::Number(n) => out.push(n.as_f64().unwrap()),
@@ -48,17 +64,7 @@ fn every_engine_prints_the_reference_values() {
     for engine in ["tape", "reference"] {
         for (n, case) in cases["cases"].as_array().unwrap().iter().enumerate() {
             let state = temp_file(&format!("state-{engine}-{n}.json"), &case["state"].to_string());
-            let (code, stdout, stderr) = maglev(&[
-                "dynamics",
-                "--geometry",
-                geometry.to_str().unwrap(),
-                "--state",
-                state.to_str().unwrap(),
-                "--engine",
-                engine,
-            ]);
-            assert_eq!(code, 0, "{engine} case {n}: {stderr}");
-            let got: Value = serde_json::from_str(&stdout).unwrap();
+            let got = dynamics(&geometry, &state, engine);
             let want = &case["expected"];
             let mut keys: Vec<&String> = got.as_object().unwrap().keys().collect();
             keys.sort();
@@ -103,18 +109,8 @@ fn generated_engine_prints_what_the_reference_engine_prints() {
         object.retain(|key, _| ["Y", "Yd", "g0"].contains(&key.as_str()));
         let state = temp_file(&format!("conveyor-state-{n}.json"), &state.to_string());
         let print = |engine: &str| {
-            let (code, stdout, stderr) = maglev(&[
-                "dynamics",
-                "--geometry",
-                geometry.to_str().unwrap(),
-                "--state",
-                state.to_str().unwrap(),
-                "--engine",
-                engine,
-            ]);
-            assert_eq!(code, 0, "{engine} case {n}: {stderr}");
+            let v = dynamics(&geometry, &state, engine);
             let mut numbers = Vec::new();
-            let v: Value = serde_json::from_str(&stdout).unwrap();
             for key in ["mass_matrix", "gyroscopic", "generalized_forces"] {
                 flatten(&v[key], &mut numbers);
             }

@@ -43,6 +43,7 @@
 //! ```
 
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub use maglev_geometry::{Geometry, Point, PointKind};
 pub use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};

@@ -596,19 +596,9 @@ const MAGNETS: [&str; 4] =
 
 fn straight_table(n: usize) -> TimeSeries {
     use maglev_sim::{Column, Quantity, RecordedPoint};
-    let mut columns: Vec<Column> = [
-        Quantity::Time,
-        Quantity::X,
-        Quantity::Y,
-        Quantity::Z,
-        Quantity::Alpha,
-        Quantity::Beta,
-        Quantity::Gamma,
-        Quantity::Speed,
-        Quantity::Acceleration,
-    ]
-    .map(Column::Vehicle)
-    .to_vec();
+    // The vehicle-wide quantities that lead every record: time, Y, speed, acceleration.
+    let mut columns: Vec<Column> =
+        Quantity::ALL[..9].iter().copied().map(Column::Vehicle).collect();
     // Rear magnets first: the figure code orders them by their body positions.
     let order = [MAGNETS[2], MAGNETS[3], MAGNETS[0], MAGNETS[1]];
     let points: Vec<RecordedPoint> = order
