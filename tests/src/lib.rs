@@ -1,1 +1,2 @@
 //! Pipeline tests live in `tests/tests/`.
+#![forbid(unsafe_code)]
