@@ -1612,9 +1612,13 @@ mod tests {
         seed: u64,
         samples: usize,
     ) -> (u64, u64) {
-        use crate::controller::noise::Xoshiro256StarStar;
-        let mut rng = Xoshiro256StarStar::seed_from_u64(seed);
-        let mut uniform = |a: f64, b: f64| a + (b - a) * rng.next_f64();
+        use rand_distr::{Distribution, StandardUniform};
+        use rand_xoshiro::rand_core::SeedableRng;
+        let mut rng = rand_xoshiro::Xoshiro256StarStar::seed_from_u64(seed);
+        let mut uniform = |a: f64, b: f64| {
+            let u: f64 = StandardUniform.sample(&mut rng);
+            a + (b - a) * u
+        };
         let rr = ReactionRail::new(guideway, params).unwrap();
         let c = guideway.centre_line();
         // Corner barriers, a quadrature partner 5 mm ahead of the front-left one, and a barrier
