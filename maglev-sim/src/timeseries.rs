@@ -89,38 +89,55 @@ impl TimeSeries {
         Some(self.rows().map(|r| r[j]).collect())
     }
 
-    /// Parses CSV text: a header row of names, then rows of numbers separated by commas
-    /// (surrounding blanks and quotes around names are ignored; an empty cell, `nan` or `NaN` is
-    /// NaN, and so is a missing cell at the end of a short row). Blank lines are skipped. Errors
-    /// (kind `InvalidData`) name the line and the cell, or the line of a row longer than the
+    /// Parses CSV text (read by the `csv` crate, RFC 4180): a header row of names, then rows
+    /// of numbers. Any field may be quoted (the quote opens the field; a comma inside quotes
+    /// belongs to it; a header name also after blanks) and blanks around fields are ignored; an empty cell, `nan` or `NaN` is NaN, and so is a
+    /// missing cell at the end of a short row. Blank lines are skipped. Errors (kind
+    /// `InvalidData`) name the line and the column, or the line of a row longer than the
     /// header.
     pub fn parse_csv(text: &str) -> io::Result<TimeSeries> {
         let bad = |msg: String| io::Error::new(io::ErrorKind::InvalidData, msg);
-        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-        let Some((_, header)) = lines.next() else {
+        let line_of = |p: Option<&csv::Position>| p.map_or(0, csv::Position::line);
+        let not_csv =
+            |e: csv::Error| bad(format!("CSV line {}: not valid CSV: {e}", line_of(e.position())));
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let mut records = reader.records().filter(|r| match r {
+            Ok(rec) => !rec.iter().all(str::is_empty),
+            Err(_) => true,
+        });
+        let Some(header) = records.next() else {
             return Err(bad("CSV: no header row".to_string()));
         };
-        let columns: Vec<String> =
-            header.split(',').map(|c| c.trim().trim_matches('"').to_string()).collect();
+        // A name quoted after a blank (`time, "x"`) is not a quoted field to RFC 4180, but was
+        // always read as one here.
+        let unquote = |s: &str| {
+            let inner = s.strip_prefix('"').and_then(|s| s.strip_suffix('"'));
+            inner.map_or(s, str::trim).to_string()
+        };
+        let columns: Vec<String> = header.map_err(not_csv)?.iter().map(unquote).collect();
         let mut table = TimeSeries::new(columns);
         let mut row = Vec::with_capacity(table.width());
-        for (n, line) in lines {
+        for record in records {
+            let record = record.map_err(not_csv)?;
+            let line = line_of(record.position());
+            if record.len() > table.width() {
+                return Err(bad(format!(
+                    "CSV line {line}: more than the header's {} values (found {})",
+                    table.width(),
+                    record.len()
+                )));
+            }
             row.clear();
-            for (j, cell) in line.split(',').enumerate() {
-                if j == table.width() {
-                    return Err(bad(format!(
-                        "CSV line {}: more than the header's {} values",
-                        n + 1,
-                        table.width()
-                    )));
-                }
-                let cell = cell.trim();
+            for (cell, col) in record.iter().zip(&table.columns) {
                 let v = if cell.is_empty() || cell.eq_ignore_ascii_case("nan") {
                     f64::NAN
                 } else {
                     cell.parse::<f64>().map_err(|_| {
-                        let col = table.columns.get(j).map(String::as_str).unwrap_or("?");
-                        bad(format!("CSV line {}: column {col}: not a number: {cell:?}", n + 1))
+                        bad(format!("CSV line {line}: column {col}: not a number: {cell:?}"))
                     })?
                 };
                 row.push(v);
@@ -193,6 +210,36 @@ mod tests {
         assert_eq!(t.column("a").unwrap()[0], 1.0);
         // No columns: no rows either, and no panic.
         assert_eq!(TimeSeries::new(Vec::new()).rows().count(), 0);
+    }
+
+    #[test]
+    fn csv_with_quoted_fields_blank_lines_and_short_rows() {
+        let text = "\"time\",\"air_gap.front,left\" , \"x\"\n\n0,\"1.5e-3\", 2\r\n  \n1,,nan\n2\n";
+        let t = TimeSeries::parse_csv(text).unwrap();
+        assert_eq!(t.columns, ["time", "air_gap.front,left", "x"]);
+        assert_eq!(t.len(), 3);
+        assert_eq!(t.row(0), [0.0, 1.5e-3, 2.0]);
+        assert!(t.row(1)[1].is_nan() && t.row(1)[2].is_nan());
+        assert_eq!(t.row(2)[0], 2.0);
+        assert!(t.row(2)[1].is_nan());
+    }
+
+    #[test]
+    fn csv_errors_name_file_line_and_column() {
+        let err = |text: &str| TimeSeries::parse_csv(text).unwrap_err().to_string();
+        // Line 4 of the file (the blank line 2 counts); a quoted comma stays in its cell.
+        let e = err("time,a,b\n\n0,1,2\n1,\"2,5\",3\n");
+        assert_eq!(e, "CSV line 4: column a: not a number: \"2,5\"");
+        let e = err("time,a\n0,1\n1,2,3\n");
+        assert_eq!(e, "CSV line 3: more than the header's 2 values (found 3)");
+        assert_eq!(err("\n \n"), "CSV: no header row");
+        let path = std::env::temp_dir().join(format!("maglev-ts-{}.csv", std::process::id()));
+        std::fs::write(&path, "time,a\n0,1\n0.5,x1\n").unwrap();
+        let e = TimeSeries::read_csv(&path).unwrap_err();
+        std::fs::remove_file(&path).unwrap();
+        assert_eq!(e.kind(), io::ErrorKind::InvalidData);
+        let expected = format!("{}: CSV line 3: column a: not a number: \"x1\"", path.display());
+        assert_eq!(e.to_string(), expected);
     }
 
     #[test]

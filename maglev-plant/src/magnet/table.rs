@@ -46,9 +46,11 @@
 //! Unknown fields are errors. [`MagnetTable::write_json`] writes this format.
 //!
 //! # CSV grid (FE export)
-//! A header line naming the four columns `theta,delta,F,psi` (any order; surrounding spaces
-//! and double quotes are ignored), then one line per grid node in any order, SI units (A, m,
-//! N, Wb). Blank lines and lines starting with `#` or `%` are skipped. Values equal to within
+//! A header line naming the four columns `theta,delta,F,psi` (any order), then one line per
+//! grid node in any order, SI units (A, m, N, Wb). Read by the `csv` crate: any field may be
+//! quoted (RFC 4180: `"psi"`, `"1.5e-3"`; the quote opens the field, and a comma inside
+//! quotes belongs to it; a header name also after blanks), and blanks around fields are
+//! ignored. Blank lines and lines starting with `#` or `%` are skipped. Values equal to within
 //! 1e-9 of an axis's span belong to the same node. Every combination of the distinct theta and
 //! delta values must occur exactly once. The file holds no N, R, a or policy; they come from
 //! the referencing JSON file or the caller ([`TableInfo`]). Errors name the file and the line
@@ -514,23 +516,44 @@ impl MagnetTable {
             |field: String, reason: String| InputError { file: file.to_path_buf(), field, reason };
         check_info(&info).map_err(|(f, r)| err(f, r))?;
         const COLUMNS: [&str; 4] = ["theta", "delta", "F", "psi"];
-        let clean = |s: &str| s.trim().trim_matches('"').trim().to_string();
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .map(|(k, l)| (k + 1, l))
-            .filter(|(_, l)| !(l.trim().is_empty() || l.trim_start().starts_with(['#', '%'])));
-        let Some((hline, header)) = lines.next() else {
+        // Comment lines become empty lines, which the CSV reader skips; the line numbers of
+        // the others stay those of the file.
+        let uncommented: String = text
+            .split_inclusive('\n')
+            .map(|l| if l.trim_start().starts_with(['#', '%']) { "\n" } else { l })
+            .collect();
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .trim(csv::Trim::All)
+            .from_reader(uncommented.as_bytes());
+        // records: (line, fields), without lines of blanks only.
+        let mut records = reader.records().filter_map(|r| match r {
+            Ok(rec) if rec.iter().all(str::is_empty) => None,
+            Ok(rec) => Some(Ok((rec.position().map_or(0, |p| p.line()), rec))),
+            Err(e) => Some(Err(e)),
+        });
+        let csv_error = |e: csv::Error| {
+            let line = e.position().map_or(String::new(), |p| format!("line {}", p.line()));
+            err(line, format!("not valid CSV: {e}"))
+        };
+        let Some(first) = records.next() else {
             return Err(err(
                 String::new(),
                 "empty file: expected a header `theta,delta,F,psi`".into(),
             ));
         };
+        let (hline, header) = first.map_err(csv_error)?;
+        // A name quoted after a blank (`psi, "F"`) is not a quoted field to RFC 4180, but FE
+        // tools write them and this reader always took them.
+        let unquote = |s: &'_ str| -> String {
+            let inner = s.strip_prefix('"').and_then(|s| s.strip_suffix('"'));
+            inner.map_or(s, str::trim).to_string()
+        };
         // order[c] = index of the value for COLUMNS[c] in a row.
-        let names: Vec<String> = header.split(',').map(clean).collect();
         let mut order = [usize::MAX; 4];
-        for (k, name) in names.iter().enumerate() {
-            match COLUMNS.iter().position(|c| c == name) {
+        for (k, name) in header.iter().map(unquote).enumerate() {
+            match COLUMNS.iter().position(|c| *c == name) {
                 Some(c) if order[c] == usize::MAX => order[c] = k,
                 Some(_) => {
                     return Err(err(
@@ -555,9 +578,9 @@ impl MagnetTable {
             ));
         }
         // rows: (line, [theta, delta, F, psi]).
-        let mut rows: Vec<(usize, [f64; 4])> = Vec::new();
-        for (line, text) in lines {
-            let fields: Vec<&str> = text.split(',').collect();
+        let mut rows: Vec<(u64, [f64; 4])> = Vec::new();
+        for record in records {
+            let (line, fields) = record.map_err(csv_error)?;
             if fields.len() != 4 {
                 return Err(err(
                     format!("line {line}"),
@@ -566,7 +589,7 @@ impl MagnetTable {
             }
             let mut row = [0.0; 4];
             for (c, name) in COLUMNS.iter().enumerate() {
-                let s = clean(fields[order[c]]);
+                let s = &fields[order[c]];
                 row[c] = match s.parse::<f64>() {
                     Ok(x) if x.is_finite() => x,
                     Ok(_) => {
@@ -606,7 +629,7 @@ impl MagnetTable {
             ));
         }
         let (nt, nd) = (theta.len(), delta.len());
-        let mut seen: Vec<usize> = vec![0; nt * nd];
+        let mut seen: Vec<u64> = vec![0; nt * nd];
         let mut force = vec![0.0; nt * nd];
         let mut flux_linkage = vec![0.0; nt * nd];
         for &(line, r) in &rows {
@@ -1356,6 +1379,29 @@ mod tests {
     }
 
     #[test]
+    fn quoted_csv_fields_are_read_as_their_contents() {
+        let table = small_table(OutOfRangePolicy::Clamp);
+        let info = table.info().clone();
+        let plain = table.to_csv_string();
+        // Every field quoted, blanks after some closing quotes and inside one pair of quotes
+        // (trimmed away), comment lines with and without leading blanks.
+        let mut quoted =
+            String::from("# from a spreadsheet\n\"theta\",\"delta\" , \"F\",\" psi\"\n");
+        for (k, row) in plain.lines().skip(1).enumerate() {
+            if k == 3 {
+                quoted += "   % a comment\n";
+            }
+            let fields: Vec<String> = row.split(',').map(|f| format!("\"{f}\"")).collect();
+            quoted += &fields.join("  ,");
+            quoted += "\r\n";
+        }
+        let a = MagnetTable::from_csv_str(Path::new("plain.csv"), &plain, info.clone()).unwrap();
+        let b = MagnetTable::from_csv_str(Path::new("quoted.csv"), &quoted, info).unwrap();
+        assert_eq!(a, table);
+        assert_eq!(b, table);
+    }
+
+    #[test]
     fn malformed_csv_grids_are_reported_with_file_line_and_column() {
         let good = "theta,delta,F,psi\n0,1e-3,1,0.1\n0,2e-3,2,0.2\n1,1e-3,3,0.3\n1,2e-3,4,0.4\n";
         // A valid 4 x 4 grid to mutate.
@@ -1383,6 +1429,9 @@ mod tests {
         let cases: Vec<(String, &str, &str)> = vec![
             (line(7, "1,2e-3,5,nan"), "line 7, column psi", "not a finite number"),
             (line(7, "1,2e-3,abc,0.5"), "line 7, column F", "not a number"),
+            // A quoted comma belongs to its field: four fields, the third not a number.
+            (line(7, "1,2e-3,\"5,5\",0.5"), "line 7, column F", "not a number: \"5,5\""),
+            (line(7, "1,2e-3,5,0.5,"), "line 7", "expected 4 values, found 5"),
             (line(7, "1,2e-3,5"), "line 7", "expected 4 values"),
             (line(1, "theta,delta,F,flux"), "line 1", "unknown column `flux`"),
             (line(1, "theta,delta,F"), "line 1", "lacks the column `psi`"),
@@ -1392,6 +1441,12 @@ mod tests {
             (good.to_string(), "", "at least 4"),
             (line(2, "0,-1e-3,0,0"), "line 2, column delta", "positive"),
             ("# only a comment\n".to_string(), "", "empty file"),
+            // Skipped lines (comments, blanks) still count: grid line 7 is the file's 10th.
+            (
+                format!("% FE export\n\n  # theta in A\n{}", line(7, "1,2e-3,5,x")),
+                "line 10, column psi",
+                "not a number: \"x\"",
+            ),
         ];
         for (text, field, reason) in cases {
             let e = csv_err(&text);
