@@ -358,47 +358,11 @@ fn block_solve(m: &Matrix6<f64>, b: &Vector6<f64>) -> Option<Vector6<f64>> {
     Some(x)
 }
 
-/// Solves M x = b for symmetric positive-definite 6x6 M by Cholesky factorisation
-/// M = L L^T; `None` if M is not positive definite. Written out for the fixed size because
-/// the simulation solves eq. 2 at every integration stage.
+/// Solves M x = b for symmetric positive-definite 6x6 M by nalgebra's Cholesky factorisation
+/// M = L L^T (it reads the lower triangle); `None` if M is not positive definite (or has NaN
+/// on the diagonal of the factorisation). The general fallback of [`block_solve`].
 fn cholesky_solve(m: &Matrix6<f64>, b: &Vector6<f64>) -> Option<Vector6<f64>> {
-    let mut l = [[0.0f64; 6]; 6];
-    let mut inv_diag = [0.0f64; 6];
-    for j in 0..6 {
-        let mut d = m[(j, j)];
-        for k in 0..j {
-            d -= l[j][k] * l[j][k];
-        }
-        if !(d > 0.0) {
-            return None;
-        }
-        let inv = 1.0 / d.sqrt();
-        inv_diag[j] = inv;
-        for i in j + 1..6 {
-            let mut s = m[(i, j)];
-            for k in 0..j {
-                s -= l[i][k] * l[j][k];
-            }
-            l[i][j] = s * inv;
-        }
-    }
-    let mut y = [0.0f64; 6];
-    for i in 0..6 {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[i][k] * y[k];
-        }
-        y[i] = s * inv_diag[i];
-    }
-    let mut x = Vector6::zeros();
-    for i in (0..6).rev() {
-        let mut s = y[i];
-        for k in i + 1..6 {
-            s -= l[k][i] * x[k];
-        }
-        x[i] = s * inv_diag[i];
-    }
-    Some(x)
+    nalgebra::Cholesky::new(*m).map(|l| l.solve(b))
 }
 
 #[cfg(test)]
@@ -472,6 +436,37 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_mass_matrix_without_the_translational_block_is_solved_by_cholesky() {
+        // A general symmetric positive-definite M (B B^T + 6 E, no m E block): the block solve
+        // declines and the result is nalgebra's LU solution, to rounding.
+        let mut next = numbers(777);
+        for _ in 0..100 {
+            let b = Matrix6::from_fn(|_, _| next());
+            let m = b * b.transpose() + Matrix6::identity() * 6.0;
+            let g = Vector6::from_fn(|_, _| 10.0 * next());
+            assert!(block_solve(&m, &g).is_none());
+            let equations =
+                Equations { mass_matrix: m, gyroscopic: Vector6::zeros(), generalized_forces: g };
+            let x = equations.accelerations().unwrap();
+            let lu = m.lu().solve(&g).unwrap();
+            assert!((x - lu).abs().max() <= 1e-13 * lu.abs().max(), "{x} vs {lu}");
+            assert!((m * x - g).abs().max() <= 1e-12 * g.abs().max());
+        }
+        // Indefinite, and NaN in M: no factorisation, and the errors say why.
+        let mut m = Matrix6::identity();
+        m[(4, 4)] = -1.0;
+        let equations = Equations {
+            mass_matrix: m,
+            gyroscopic: Vector6::zeros(),
+            generalized_forces: Vector6::repeat(1.0),
+        };
+        assert_eq!(equations.accelerations(), Err(DynamicsError::SingularMassMatrix));
+        m[(4, 4)] = f64::NAN;
+        let equations = Equations { mass_matrix: m, ..equations };
+        assert!(equations.accelerations().is_err());
     }
 
     #[test]

@@ -5,6 +5,7 @@
 //! (see [`super::design()`], which scales states, input and time before calling [`ackermann`]);
 //! [`eigenvalues`] balances its matrix itself.
 
+use nalgebra::linalg::balancing::balance_parlett_reinsch;
 use nalgebra::{Complex, DMatrix, DVector};
 
 /// Why a set of poles could not be assigned.
@@ -154,54 +155,15 @@ pub fn ackermann(
     Ok(p.transpose() * q)
 }
 
-/// Diagonal balancing (Parlett and Reinsch; the scaling step of LAPACK's `dgebal`, without
-/// permutations): returns D^{-1} A D with D a diagonal of powers of two chosen so that each
-/// row and its column have comparable norms. The eigenvalues are unchanged, but a badly
+/// Diagonal balancing by nalgebra's `balance_parlett_reinsch` (Parlett and Reinsch with
+/// 2-norms, the scaling step of LAPACK's `dgebal` without permutations): returns D^{-1} A D
+/// with D a diagonal of powers of two chosen so that each row and its column have comparable
+/// norms. The eigenvalues are unchanged (powers of two scale without rounding), but a badly
 /// scaled matrix (states in m, m/s and A together) is made fit for the QR algorithm.
 pub fn balance(a: &DMatrix<f64>) -> DMatrix<f64> {
-    let n = a.nrows();
     let mut m = a.clone();
-    let radix = 2.0_f64;
-    let sqrdx = radix * radix;
-    loop {
-        let mut done = true;
-        for i in 0..n {
-            let mut c = 0.0;
-            let mut r = 0.0;
-            for j in 0..n {
-                if j != i {
-                    c += m[(j, i)].abs();
-                    r += m[(i, j)].abs();
-                }
-            }
-            if c == 0.0 || r == 0.0 {
-                continue;
-            }
-            let s = c + r;
-            let mut f = 1.0;
-            let mut g = r / radix;
-            while c < g {
-                f *= radix;
-                c *= sqrdx;
-            }
-            g = r * radix;
-            while c > g {
-                f /= radix;
-                c /= sqrdx;
-            }
-            if (c + r) / f < 0.95 * s {
-                done = false;
-                // Row i scaled by 1/f, column i by f.
-                for j in 0..n {
-                    m[(i, j)] /= f;
-                    m[(j, i)] *= f;
-                }
-            }
-        }
-        if done {
-            return m;
-        }
-    }
+    balance_parlett_reinsch(&mut m);
+    m
 }
 
 /// Eigenvalues of a real square matrix (balanced, then the real Schur form), sorted by
@@ -253,6 +215,50 @@ mod tests {
         sort_poles(&mut want);
         for (x, y) in ev.iter().zip(&want) {
             assert!((x - y).norm() < 1e-9 * y.norm(), "{x} vs {y}");
+        }
+    }
+
+    #[test]
+    fn balancing_evens_out_a_badly_scaled_matrix_and_keeps_its_eigenvalues() {
+        // A0 = companion matrix of (s + 1)(s + 2)(s^2 + 2 s + 5), then D A0 D^-1 with D =
+        // diag(2^30, 2^10, 2^-10, 2^-30): the same eigenvalues, entries 2^20 and 10 2^-60 apart.
+        let a0 = DMatrix::from_row_slice(
+            4,
+            4,
+            &[
+                0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, -10.0, -19.0, -13.0,
+                -5.0,
+            ],
+        );
+        let d = [2f64.powi(30), 2f64.powi(10), 2f64.powi(-10), 2f64.powi(-30)];
+        let a = DMatrix::from_fn(4, 4, |i, j| d[i] * a0[(i, j)] / d[j]);
+        let b = balance(&a);
+        // Every entry of B is an entry of A times a power of two: B = E^-1 A E with E diagonal.
+        let ratio = |m: &DMatrix<f64>| {
+            let nonzero = m.iter().filter(|x| **x != 0.0).map(|x| x.abs());
+            let (lo, hi) = nonzero.fold((f64::INFINITY, 0.0f64), |(l, h), x| (l.min(x), h.max(x)));
+            hi / lo
+        };
+        assert!(ratio(&a) > 1e20, "{}", ratio(&a));
+        assert!(ratio(&b) < 1e3, "balanced spread {}", ratio(&b));
+        for i in 0..4 {
+            assert_eq!(b[(i, i)], a[(i, i)]);
+            let (row, col) = (b.row(i).norm(), b.column(i).norm());
+            assert!(row / col < 4.0 && col / row < 4.0, "row {i}: {row} vs column {col}");
+            for j in 0..4 {
+                // Products of powers of two and the entry: the mantissa is kept.
+                let (x, y) = (a[(i, j)], b[(i, j)]);
+                assert_eq!(x == 0.0, y == 0.0);
+                if x != 0.0 {
+                    assert_eq!((y / x).log2().fract(), 0.0, "({i}, {j}): {x} -> {y}");
+                }
+            }
+        }
+        // Three poles share the real part -1, so their order depends on rounding: match each.
+        let ev = eigenvalues(&a);
+        assert_eq!(ev.len(), 4);
+        for y in [c(-1.0, -2.0), c(-1.0, 0.0), c(-1.0, 2.0), c(-2.0, 0.0)] {
+            assert!(ev.iter().any(|x| (x - y).norm() < 1e-9 * y.norm()), "{y} not in {ev:?}");
         }
     }
 
