@@ -224,174 +224,65 @@ pub(crate) fn cell_coefficients(x: &[f64], y: &[f64], values: &[f64]) -> Vec<[f6
 pub(crate) use lanes::Pair;
 
 /// Two numbers, one per interpolated function (F and psi of the table magnet), computed
-/// together. On x86_64 a `Pair` is an SSE2 register and every operation one two-lane
-/// instruction (a compiler left to itself pairs the scalar operations differently); elsewhere
-/// two scalars. The arithmetic is the same IEEE arithmetic either way: no fused multiply-add,
+/// together: a `Pair` is a `wide::f64x2` (one SSE2 register on x86_64, two scalars where the
+/// target has no two-lane vectors), so every operation is one two-lane instruction. The plain
+/// `[f64; 2]` left the pairing to the compiler, which does it differently and cost 9 % of the
+/// straight ride (BENCHMARKS.md, "SIMD and unsafe"). IEEE arithmetic without fused
+/// multiply-add (`wide`'s own `mul_add` fuses where the target has FMA, so it is not used),
 /// so the results are those of the scalar code, bit for bit.
-#[cfg(target_arch = "x86_64")]
-#[allow(unused_unsafe)] // the intrinsics are safe functions since Rust 1.87, unsafe before
 mod lanes {
-    use std::arch::x86_64::{
-        __m128d, _mm_add_pd, _mm_cvtsd_f64, _mm_cvttsd_si64, _mm_mul_pd, _mm_set1_pd, _mm_set_sd,
-        _mm_setr_pd, _mm_unpackhi_pd, _mm_unpacklo_pd,
-    };
+    use wide::f64x2;
 
-    /// `t` rounded toward zero for `-1 < t < 2^63`; `t <= -1` and NaN give values `>= 2^63`.
-    /// One instruction, without the saturation logic of `as usize`.
+    /// `t` rounded toward zero for `-1 < t < 2^63`; `t <= -1` gives values `>= 2^63` (an
+    /// index no table has), NaN gives 0.
     #[inline(always)]
     pub(crate) fn truncate(t: f64) -> usize {
-        unsafe { _mm_cvttsd_si64(_mm_set_sd(t)) as usize }
+        t as i64 as usize
     }
 
-    /// Transparent: `rows_avx` reads two consecutive `Pair`s as one 32-byte AVX register.
     #[derive(Debug, Clone, Copy)]
     #[repr(transparent)]
-    pub(crate) struct Pair(__m128d);
+    pub(crate) struct Pair(f64x2);
 
-    /// The rows' values in t of the bicubics `a` and `b` of a `PlantCell` (coefficient j of
-    /// rows 0..3 in `a[j]`), and the t-slopes of `b`'s rows, as lane pairs (rows 0, 1 and 2, 3):
-    /// Horner for `a` as `PlantCell::eval` does it, `cubic_and_slope` for `b`, four rows per
-    /// instruction.
-    ///
-    /// # Safety
-    /// The processor must support AVX.
-    #[target_feature(enable = "avx")]
-    #[inline]
-    pub(crate) unsafe fn rows_avx(
-        a: &[[Pair; 2]; 4],
-        b: &[[Pair; 2]; 4],
-        t: f64,
-    ) -> ([Pair; 2], [Pair; 2], [Pair; 2]) {
-        use std::arch::x86_64::{
-            _mm256_add_pd, _mm256_castpd256_pd128, _mm256_extractf128_pd, _mm256_loadu_pd,
-            _mm256_mul_pd, _mm256_set1_pd,
-        };
-        // SAFETY: `[Pair; 2]` is 32 bytes of four f64 (`Pair` is one `__m128d`); unaligned loads.
-        let (a0, a1, a2, a3) = (
-            _mm256_loadu_pd(a[0].as_ptr().cast()),
-            _mm256_loadu_pd(a[1].as_ptr().cast()),
-            _mm256_loadu_pd(a[2].as_ptr().cast()),
-            _mm256_loadu_pd(a[3].as_ptr().cast()),
-        );
-        let (b0, b1, b2, b3) = (
-            _mm256_loadu_pd(b[0].as_ptr().cast()),
-            _mm256_loadu_pd(b[1].as_ptr().cast()),
-            _mm256_loadu_pd(b[2].as_ptr().cast()),
-            _mm256_loadu_pd(b[3].as_ptr().cast()),
-        );
-        let t4 = _mm256_set1_pd(t);
-        // a: ((a3 t + a2) t + a1) t + a0.
-        let av = _mm256_add_pd(
-            _mm256_mul_pd(
-                _mm256_add_pd(_mm256_mul_pd(_mm256_add_pd(_mm256_mul_pd(a3, t4), a2), t4), a1),
-                t4,
-            ),
-            a0,
-        );
-        // b: r3t = b3 t, c1 = r3t + b2, c0 = c1 t + b1; value c0 t + b0, slope (r3t + c1) t + c0.
-        let r3t = _mm256_mul_pd(b3, t4);
-        let c1 = _mm256_add_pd(r3t, b2);
-        let c0 = _mm256_add_pd(_mm256_mul_pd(c1, t4), b1);
-        let bv = _mm256_add_pd(_mm256_mul_pd(c0, t4), b0);
-        let bd = _mm256_add_pd(_mm256_mul_pd(_mm256_add_pd(r3t, c1), t4), c0);
-        let halves = |v| [Pair(_mm256_castpd256_pd128(v)), Pair(_mm256_extractf128_pd::<1>(v))];
-        (halves(av), halves(bv), halves(bd))
-    }
-
-    // SAFETY (all `unsafe` blocks): SSE2 is part of the x86_64 baseline, so its intrinsics
-    // are always available; they take and return values only.
     impl Pair {
         #[inline(always)]
         pub(crate) fn new(a: f64, b: f64) -> Pair {
-            Pair(unsafe { _mm_setr_pd(a, b) })
+            Pair(f64x2::new([a, b]))
         }
 
         /// `(a, b)`.
         #[inline(always)]
         pub(crate) fn lanes(self) -> (f64, f64) {
-            unsafe { (_mm_cvtsd_f64(self.0), _mm_cvtsd_f64(_mm_unpackhi_pd(self.0, self.0))) }
+            let [a, b] = self.0.to_array();
+            (a, b)
         }
 
-        /// `self * s + b`, element-wise.
+        /// `self * s + b`, element-wise (a multiplication, then an addition).
         #[inline(always)]
         pub(crate) fn mul_add(self, s: f64, b: Pair) -> Pair {
-            Pair(unsafe { _mm_add_pd(_mm_mul_pd(self.0, _mm_set1_pd(s)), b.0) })
+            Pair(self.0 * f64x2::splat(s) + b.0)
         }
 
         #[inline(always)]
         pub(crate) fn add(self, b: Pair) -> Pair {
-            Pair(unsafe { _mm_add_pd(self.0, b.0) })
+            Pair(self.0 + b.0)
         }
 
         #[inline(always)]
         pub(crate) fn scale(self, s: f64) -> Pair {
-            Pair(unsafe { _mm_mul_pd(self.0, _mm_set1_pd(s)) })
+            Pair(self.0 * f64x2::splat(s))
         }
 
         /// `(self.a, b.a)`: the first lanes of both.
         #[inline(always)]
         pub(crate) fn firsts(self, b: Pair) -> Pair {
-            Pair(unsafe { _mm_unpacklo_pd(self.0, b.0) })
+            Pair::new(self.0.as_array_ref()[0], b.0.as_array_ref()[0])
         }
 
         /// `(self.b, b.b)`: the second lanes of both.
         #[inline(always)]
         pub(crate) fn seconds(self, b: Pair) -> Pair {
-            Pair(unsafe { _mm_unpackhi_pd(self.0, b.0) })
-        }
-    }
-}
-
-#[cfg(not(target_arch = "x86_64"))]
-mod lanes {
-    /// `t` rounded toward zero for `-1 < t < 2^64`; `t <= -1` and NaN give 0.
-    #[inline(always)]
-    pub(crate) fn truncate(t: f64) -> usize {
-        t as usize
-    }
-
-    #[derive(Debug, Clone, Copy)]
-    #[repr(C, align(16))]
-    pub(crate) struct Pair([f64; 2]);
-
-    impl Pair {
-        #[inline(always)]
-        pub(crate) fn new(a: f64, b: f64) -> Pair {
-            Pair([a, b])
-        }
-
-        /// `(a, b)`.
-        #[inline(always)]
-        pub(crate) fn lanes(self) -> (f64, f64) {
-            (self.0[0], self.0[1])
-        }
-
-        /// `self * s + b`, element-wise.
-        #[inline(always)]
-        pub(crate) fn mul_add(self, s: f64, b: Pair) -> Pair {
-            Pair([self.0[0] * s + b.0[0], self.0[1] * s + b.0[1]])
-        }
-
-        #[inline(always)]
-        pub(crate) fn add(self, b: Pair) -> Pair {
-            Pair([self.0[0] + b.0[0], self.0[1] + b.0[1]])
-        }
-
-        #[inline(always)]
-        pub(crate) fn scale(self, s: f64) -> Pair {
-            Pair([self.0[0] * s, self.0[1] * s])
-        }
-
-        /// `(self.a, b.a)`: the first lanes of both.
-        #[inline(always)]
-        pub(crate) fn firsts(self, b: Pair) -> Pair {
-            Pair([self.0[0], b.0[0]])
-        }
-
-        /// `(self.b, b.b)`: the second lanes of both.
-        #[inline(always)]
-        pub(crate) fn seconds(self, b: Pair) -> Pair {
-            Pair([self.0[1], b.0[1]])
+            Pair::new(self.0.as_array_ref()[1], b.0.as_array_ref()[1])
         }
     }
 }
@@ -452,7 +343,7 @@ impl CellPair {
 /// of the first one and the partial derivatives of the second (F, dpsi/dtheta, dpsi/ddelta for
 /// the plant of the simulation): `a[j] = [[a_0j, a_1j], [a_2j, a_3j]]` multiplies `s^i t^j` for
 /// the rows `i = 0..3`, `b` likewise. One `a[j]` is 32 contiguous bytes, the four rows of
-/// coefficient j: two lane pairs for SSE2, one register for AVX. The coefficients are those of
+/// coefficient j as two lane pairs. The coefficients are those of
 /// the `CellPair`, bit for bit. 256 bytes, four cache lines.
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(64))]
@@ -488,20 +379,6 @@ impl PlantCell {
         let (b01, d01) = cubic_and_slope(&Self::rows(&self.b, 0), t);
         let (b23, d23) = cubic_and_slope(&Self::rows(&self.b, 1), t);
         Self::finish(s, [a01, a23], [b01, b23], [d01, d23])
-    }
-
-    /// [`PlantCell::eval`] with all four rows of a coefficient in one AVX register: in each
-    /// lane the same operations on the same numbers as `eval`'s lane pairs (no fused
-    /// multiply-add), so the same bits (`tests::avx_evaluation_is_sse2_evaluation_bit_for_bit`).
-    ///
-    /// # Safety
-    /// The processor must support AVX (`is_x86_feature_detected!("avx")`).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx")]
-    #[inline]
-    pub(crate) unsafe fn eval_avx(&self, s: f64, t: f64) -> (f64, f64, f64) {
-        let (a, b, d) = lanes::rows_avx(&self.a, &self.b, t);
-        Self::finish(s, a, b, d)
     }
 
     /// The cubics in s from the rows' values in t: `a` and `b` (rows 0, 1 and rows 2, 3) and
@@ -733,29 +610,6 @@ pub(crate) mod tests {
                 (bits(expected.0), bits(expected.1), bits(expected.2)),
                 "s = {s:e}, t = {t:e}: {got:?} vs {expected:?}"
             );
-        }
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[test]
-    fn avx_evaluation_is_sse2_evaluation_bit_for_bit() {
-        if !std::arch::is_x86_feature_detected!("avx") {
-            eprintln!("no AVX on this processor: nothing to compare");
-            return;
-        }
-        let mut next = uniform_numbers(0x5851_f42d_4c95_7f2d);
-        let bits = |(p, ps, pt): (f64, f64, f64)| (p.to_bits(), ps.to_bits(), pt.to_bits());
-        for n in 0..20000 {
-            let mut coefficients = || -> [f64; 16] {
-                std::array::from_fn(|_| (next() - 0.5) * 10f64.powi((next() * 12.0) as i32 - 6))
-            };
-            let (a, b) = (coefficients(), coefficients());
-            let (hx, hy) = [(100.0, 1e-4), (1.0, 1.0), (0.3, 7.0)][n % 3];
-            let plant = PlantCell::new(&CellPair::new(&a, &b, hx, hy));
-            let (s, t) = ((next() * 1.2 - 0.1) * hx, (next() * 1.2 - 0.1) * hy);
-            // SAFETY: AVX is available (checked above).
-            let avx = unsafe { plant.eval_avx(s, t) };
-            assert_eq!(bits(avx), bits(plant.eval(s, t)), "s = {s:e}, t = {t:e}");
         }
     }
 

@@ -760,9 +760,6 @@ pub struct TableMagnet {
     /// `-pi / (4 a)`: `f_y = guidance * F * eps`.
     guidance: f64,
     policy: OutOfRangePolicy,
-    /// Whether the processor has AVX, for [`PlantCell::eval_avx`] (detected once, here).
-    #[cfg(target_arch = "x86_64")]
-    avx: bool,
 }
 
 impl From<&MagnetTable> for TableMagnet {
@@ -788,8 +785,6 @@ impl TableMagnet {
             pole_width: a,
             guidance: -PI / (4.0 * a),
             policy: table.info.out_of_range,
-            #[cfg(target_arch = "x86_64")]
-            avx: std::arch::is_x86_feature_detected!("avx"),
         }
     }
 
@@ -872,21 +867,7 @@ impl TableMagnet {
         eps: f64,
         clamped: bool,
     ) -> PlantMagnetOutput {
-        self.plant_output_with((kt, s), (kd, w), eps, clamped, PlantCell::eval)
-    }
-
-    /// [`TableMagnet::plant_output`] with the cell evaluated by `eval` (a [`PlantCell::eval`]
-    /// of the same bits).
-    #[inline(always)]
-    fn plant_output_with(
-        &self,
-        (kt, s): (usize, f64),
-        (kd, w): (usize, f64),
-        eps: f64,
-        clamped: bool,
-        eval: impl Fn(&PlantCell, f64, f64) -> (f64, f64, f64),
-    ) -> PlantMagnetOutput {
-        let (f, psi_t, psi_d) = eval(&self.plant_cells[kt * self.delta_cells + kd], s, w);
+        let (f, psi_t, psi_d) = self.plant_cells[kt * self.delta_cells + kd].eval(s, w);
         PlantMagnetOutput {
             lift_force: f,
             guidance_force: f * (self.guidance * eps),
@@ -973,14 +954,9 @@ impl TableMagnet {
         true
     }
 
-    /// [`TableMagnet::evaluate_inside`] for the plant's outputs, the cell evaluated by `eval`.
+    /// [`TableMagnet::evaluate_inside`] for the plant's outputs.
     #[inline(always)]
-    fn plant_inside(
-        &self,
-        input: &MagnetInput,
-        output: &mut PlantMagnetOutput,
-        eval: impl Fn(&PlantCell, f64, f64) -> (f64, f64, f64),
-    ) -> bool {
+    fn plant_inside(&self, input: &MagnetInput, output: &mut PlantMagnetOutput) -> bool {
         let Some(t) = self.theta.guess(input.current_linkage) else {
             return false;
         };
@@ -991,29 +967,8 @@ impl TableMagnet {
         if !(eps.abs() <= self.pole_width) {
             return false;
         }
-        *output = self.plant_output_with(t, d, eps, false, eval);
+        *output = self.plant_output(t, d, eps, false);
         true
-    }
-
-    /// [`MagnetModel::evaluate_for_plant`] with the cells evaluated by
-    /// [`PlantCell::eval_avx`].
-    ///
-    /// # Safety
-    /// The processor must support AVX.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx")]
-    unsafe fn evaluate_for_plant_avx(
-        &self,
-        inputs: &[MagnetInput],
-        outputs: &mut [PlantMagnetOutput],
-    ) -> Result<(), (usize, OutOfRange)> {
-        super::for_each_input(inputs, outputs, |input, output| {
-            // SAFETY: the caller has AVX.
-            if !self.plant_inside(input, output, |c, s, w| unsafe { c.eval_avx(s, w) }) {
-                *output = self.plant_general(input)?;
-            }
-            Ok(())
-        })
     }
 }
 
@@ -1041,20 +996,14 @@ impl MagnetModel for TableMagnet {
     }
 
     /// The plant's outputs from coefficients laid out for them (`bicubic::PlantCell`): bit for bit
-    /// the fields of [`MagnetModel::evaluate_all`], at about half its arithmetic; with AVX
-    /// where the processor has it (the same bits).
+    /// the fields of [`MagnetModel::evaluate_all`], at about half its arithmetic.
     fn evaluate_for_plant(
         &self,
         inputs: &[MagnetInput],
         outputs: &mut [PlantMagnetOutput],
     ) -> Result<(), (usize, OutOfRange)> {
-        #[cfg(target_arch = "x86_64")]
-        if self.avx {
-            // SAFETY: AVX was detected when the model was made.
-            return unsafe { self.evaluate_for_plant_avx(inputs, outputs) };
-        }
         super::for_each_input(inputs, outputs, |input, output| {
-            if !self.plant_inside(input, output, PlantCell::eval) {
+            if !self.plant_inside(input, output) {
                 *output = self.plant_general(input)?;
             }
             Ok(())
