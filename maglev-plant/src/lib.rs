@@ -27,6 +27,7 @@
 //! assert!(force(2.0e-3) > force(3.0e-3));
 //! ```
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 mod controller;
 mod drive;
