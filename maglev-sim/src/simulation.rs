@@ -17,7 +17,6 @@ use maglev_dynamics::{
     Equations, InertialParameters, PointKinematics, PointSelection, ReferenceDynamics, State,
     TapeDynamics, Vector3, Vector6, VehicleDynamics,
 };
-use nalgebra::Matrix3;
 
 use crate::integrator::{dormand_prince, locate_crossing, rk4_step, Rk4Workspace, System};
 use crate::scenario::{Engine, EventKind, Integration, Scenario};
@@ -152,30 +151,6 @@ fn state_of(x: &[f64]) -> State {
 /// component); a -0 against a +0 counts as a difference, which only costs a recomputation.
 fn same_bits(a: &[f64; 12], b: &[f64]) -> bool {
     a.iter().zip(b).fold(0, |any, (p, q)| any | (p.to_bits() ^ q.to_bits())) == 0
-}
-
-/// The rotation R = Rz(gamma) Ry(beta) Rx(alpha) from body to inertial frame, with the
-/// project's sine and cosine (`maglev_dynamics::trig`, no library call: a recorded row needs it).
-fn rotation(y: &Vector6<f64>) -> Matrix3<f64> {
-    let [(sa, ca), (sb, cb), (sg, cg)] = maglev_dynamics::sin_cos_all([y[3], y[4], y[5]]);
-    Matrix3::new(
-        cg * cb,
-        cg * sb * sa - sg * ca,
-        cg * sb * ca + sg * sa,
-        sg * cb,
-        sg * sb * sa + cg * ca,
-        sg * sb * ca - cg * sa,
-        -sb,
-        cb * sa,
-        cb * ca,
-    )
-}
-
-/// Body axis 1 in the inertial frame: the first column of R = Rz Ry Rx.
-fn forward_axis(y: &Vector6<f64>) -> Vector3<f64> {
-    let (sb, cb) = maglev_dynamics::sin_cos(y[4]);
-    let (sg, cg) = maglev_dynamics::sin_cos(y[5]);
-    Vector3::new(cg * cb, sg * cb, -sb)
 }
 
 /// What acts on the body at one state, given the kinematics of the plant's stage points:
@@ -351,7 +326,11 @@ impl Plant {
         // The forward axis costs two sin/cos: only the speed controller and the observation
         // use the speed (a constant-force phase ends by a state event, `needs_switch`).
         let needs_speed = obs.is_some() || self.propulsion.depends_on_speed();
-        let forward = if needs_speed { forward_axis(&state.coordinates) } else { Vector3::zeros() };
+        let forward = if needs_speed {
+            maglev_dynamics::forward_axis(&state.coordinates)
+        } else {
+            Vector3::zeros()
+        };
         let speed = forward.dot(&Vector3::new(x[6], x[7], x[8]));
         let propulsion = self.propulsion.force(speed, x[THETA + n]);
         if let Some(o) = obs.as_deref_mut() {
@@ -449,7 +428,7 @@ impl Plant {
             o.acceleration = forward.dot(&Vector3::new(ydd[0], ydd[1], ydd[2]));
             o.propulsion_force = propulsion;
             o.mass_centre = Vector3::new(x[0], x[1], x[2])
-                + rotation(&state.coordinates) * self.parameters.mass_centre();
+                + maglev_dynamics::rotation(&state.coordinates) * self.parameters.mass_centre();
             o.points.clear();
             o.points.extend(self.kinematics.iter().map(|k| k.position));
         }
@@ -501,7 +480,7 @@ impl Plant {
 
     fn speed(x: &[f64]) -> f64 {
         let y = Vector6::from_column_slice(&x[..6]);
-        forward_axis(&y).dot(&Vector3::new(x[6], x[7], x[8]))
+        maglev_dynamics::forward_axis(&y).dot(&Vector3::new(x[6], x[7], x[8]))
     }
 
     /// True if some discrete state is wrong for x: a stop contact begins or ends, or a
