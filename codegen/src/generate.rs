@@ -27,13 +27,6 @@ pub struct Summary {
     pub elapsed: Duration,
 }
 
-/// Times a closure (used for the summary of `maglev codegen`).
-pub fn timed<T>(f: impl FnOnce() -> T) -> (T, Duration) {
-    let t = Instant::now();
-    let v = f();
-    (v, t.elapsed())
-}
-
 /// The generator's result for one geometry.
 #[derive(Clone, Debug)]
 pub struct Generated {

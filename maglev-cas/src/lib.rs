@@ -49,5 +49,5 @@ pub use derive::{check, derive, CheckFailed, Derivation, Vec3};
 pub use diff::{partial, time_derivative, Partial, TimeDerivative};
 pub use expr::{inertia_index, Context, Expander, Expr, Monomial, Symbol};
 pub use program::{Counts, Instruction, Output, PointArm, PointSplit, Program};
-pub use simplify::{reduce_term, small_angle};
+pub use simplify::small_angle;
 pub use vehicle::{counts, counts_and_equations, program, programs, Selection, VehiclePrograms};

@@ -59,10 +59,11 @@ mod trig;
 
 pub use body::{InertialParameters, Load};
 pub use generated::{generated_engine, Conveyor, GENERATED_GEOMETRIES};
+pub use maglev_geometry::STANDARD_GRAVITY;
 pub use reference::ReferenceDynamics;
 pub use rotation::{forward_axis, rotation};
 pub use selection::PointSelection;
-pub use state::{dynamics_json, load_fields, StateFile, STANDARD_GRAVITY};
+pub use state::{dynamics_json, load_fields, StateFile};
 pub use tape::TapeDynamics;
 pub use trig::{sin_cos, sin_cos_all};
 

@@ -3,14 +3,11 @@
 
 use std::path::Path;
 
-use maglev_geometry::{Document, InputError, Node};
+use maglev_geometry::{Document, InputError, Node, STANDARD_GRAVITY};
 use nalgebra::{Matrix3, Vector3, Vector6};
 use serde_json::{json, Value};
 
 use crate::{Equations, InertialParameters, Load, PointKinematics, State, VehicleDynamics};
-
-/// Standard gravity used when a file gives none \[m/s^2\].
-pub const STANDARD_GRAVITY: f64 = 9.81;
 
 /// Everything a state file holds.
 #[derive(Debug, Clone, PartialEq)]

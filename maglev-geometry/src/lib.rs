@@ -38,3 +38,7 @@ pub use geometry::{
     check_inertia, symmetric_eigenvalues, DerivationOptions, Geometry, Point, PointKind, MAX_POINTS,
 };
 pub use input::{Document, InputError, Node};
+
+/// Standard gravity g0, the default wherever a file gives none \[m/s^2\]: gravity is
+/// (0, 0, -g0) in the inertial frame.
+pub const STANDARD_GRAVITY: f64 = 9.81;

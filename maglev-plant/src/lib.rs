@@ -57,11 +57,11 @@ pub use guideway::{
     Segment, TrackLine, DEFAULT_BEND_ANGLE, DEFAULT_ENTRY_LENGTH, DEFAULT_EXIT_LENGTH,
     DEFAULT_INNER_RADIUS, DEFAULT_OUTER_RADIUS, DEFAULT_RAIL_HEIGHT, GUIDEWAY_FIELDS,
 };
-pub use magnet::circuit::{gap_permeance, BhCurve, MU0};
+pub use magnet::circuit::{BhCurve, MU0};
 pub use magnet::table::TABLE_FORMAT;
 pub use magnet::{
-    check_current_and_gap, default_table, CircuitParameters, CircuitSolution, Electromagnet,
-    MagnetInput, MagnetModel, MagnetOutput, MagnetTable, OutOfRange, OutOfRangePolicy,
-    PlantMagnetOutput, TableGrid, TableInfo, TableMagnet,
+    default_table, CircuitParameters, CircuitSolution, Electromagnet, MagnetInput, MagnetModel,
+    MagnetOutput, MagnetTable, OutOfRange, OutOfRangePolicy, PlantMagnetOutput, TableGrid,
+    TableInfo, TableMagnet,
 };
 pub use stops::{Contact, Stops};

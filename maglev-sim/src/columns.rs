@@ -126,6 +126,38 @@ impl Quantity {
         }
     }
 
+    /// What it is, in words, for axis labels and tables (`air gap`, `current linkage`).
+    pub fn label(self) -> &'static str {
+        match self {
+            Quantity::Time => "time",
+            Quantity::X => "x",
+            Quantity::Y => "y",
+            Quantity::Z => "z",
+            Quantity::Alpha => "alpha",
+            Quantity::Beta => "beta",
+            Quantity::Gamma => "gamma",
+            Quantity::Speed => "speed",
+            Quantity::Acceleration => "acceleration",
+            Quantity::AirGap => "air gap",
+            Quantity::LateralOffset => "lateral offset",
+            Quantity::CurrentLinkage => "current linkage",
+            Quantity::Voltage => "voltage",
+            Quantity::LiftForce => "lift force",
+            Quantity::GuidanceForce => "guidance force",
+            Quantity::PointX => "working point x",
+            Quantity::PointY => "working point y",
+            Quantity::PropulsionForce => "propulsion force",
+            Quantity::MassCentreX => "mass centre x",
+            Quantity::MassCentreY => "mass centre y",
+            Quantity::MassCentreRadius => "mass centre radius",
+            Quantity::TrackPosition => "track position",
+            Quantity::EncoderLevel => "light barrier level",
+            Quantity::EncoderArcLength => "encoder arc length",
+            Quantity::BarrierArcLength => "barrier arc length",
+            Quantity::EncoderPosition => "encoder position",
+        }
+    }
+
     /// The SI unit (`-` for a pure number).
     pub fn unit(self) -> &'static str {
         match self {

@@ -29,6 +29,11 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
+/// The dynamics and plant crates this one is built on, so that a user of `maglev-sim` alone can
+/// name their types (`plant::ControllerDesign` of [`RunOutput::design`], ...).
+pub use maglev_dynamics as dynamics;
+pub use maglev_plant as plant;
+
 mod columns;
 mod integrator;
 mod scenario;
@@ -36,14 +41,12 @@ mod simulation;
 mod timeseries;
 
 pub use columns::{Column, Quantity, RecordedPoint};
-pub use integrator::{
-    dormand_prince, locate_crossing, rk4_step, AdaptiveError, Rk4Workspace, System, Tolerance,
-};
+pub use integrator::{dormand_prince, AdaptiveError, System, Tolerance};
 pub use scenario::{
     read_load, Engine, Event, EventKind, Figures, Integration, MagnetChoice, Scenario, Start,
 };
 pub use simulation::{
-    check_engine, controller_design, engine_for, run, run_with_engine, Head, HeadPeaks,
-    Observation, Plant, RunOutput, SimError, Simulation, CUSTOM_ENGINE,
+    check_engine, controller_design, engine_for, run, run_with_engine, Head, HeadPeaks, Plant,
+    RunOutput, SimError, Simulation, CUSTOM_ENGINE,
 };
 pub use timeseries::TimeSeries;

@@ -688,7 +688,7 @@ impl Simulation {
     }
 
     /// As [`Simulation::new`], but the rigid body runs on `engine`, e.g. dynamics that another
-    /// crate generated at build time for its own geometry (`codegen::build`). The scenario's
+    /// crate generated at build time for its own geometry (`codegen::generate_vehicle`). The scenario's
     /// `engine` field is ignored; the engine's points must equal the scenario geometry's
     /// ([`check_engine`]), mass and inertia come from the scenario's geometry. The run reports
     /// the engine as `custom`.

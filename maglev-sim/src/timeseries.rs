@@ -98,7 +98,7 @@ impl TimeSeries {
     }
 
     /// Index of the first column called `name` (`air_gap.magnet_front_left`).
-    pub fn index(&self, name: &str) -> Option<usize> {
+    fn index(&self, name: &str) -> Option<usize> {
         self.columns.iter().position(|c| c.name(&self.points) == name)
     }
 
@@ -129,12 +129,8 @@ impl TimeSeries {
         names
     }
 
-    /// Whether a column called `name` exists.
-    pub fn has(&self, name: &str) -> bool {
-        self.index(name).is_some()
-    }
-
-    /// The values of column `name`, one per row.
+    /// The values of the column whose header is `name`, one per row: for a quick look or a
+    /// table read back from CSV. Code that knows what it wants asks [`TimeSeries::series`].
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
         let j = self.index(name)?;
         Some(self.rows().map(|r| r[j]).collect())

@@ -125,7 +125,7 @@ fn six_support_magnets_run_and_every_one_is_recorded_summarised_and_plotted() {
     assert_eq!(record.magnets(), SIX);
     for name in SIX {
         for q in ["air_gap", "lateral_offset", "current_linkage", "voltage", "lift_force"] {
-            assert!(record.has(&format!("{q}.{name}")), "{q}.{name}");
+            assert!(record.names().contains(&format!("{q}.{name}")), "{q}.{name}");
         }
         let gap = record.column(&format!("air_gap.{name}")).unwrap();
         let last = *gap.last().unwrap();

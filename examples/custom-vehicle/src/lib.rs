@@ -7,7 +7,7 @@
 //!   run time, as every engine takes them as inputs);
 //! - [`dynamics`]: what `maglev dynamics` prints for a state file, from the generated engine;
 //! - [`simulate`] and [`summary`]: a scenario run on [`Carrier`], and its per-magnet summary.
-
+#![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
 use std::path::Path;

@@ -7,6 +7,7 @@
 //!   engine and prints a summary (per magnet: final air gap and current, extremes, settling
 //!   times); with `--out`, also writes the time series, `summary.json` and figures into DIR as
 //!   `maglev run` does.
+#![forbid(unsafe_code)]
 
 use std::path::Path;
 use std::process::ExitCode;

@@ -45,8 +45,7 @@ use serde_json::{json, Value};
 use super::placement::{self, PlacementError};
 use crate::magnet::{MagnetInput, MagnetModel, MagnetOutput, OutOfRange};
 
-/// Standard gravity used by default \[m/s^2\] (docs/formats.md).
-pub const STANDARD_GRAVITY: f64 = 9.81;
+pub use maglev_geometry::STANDARD_GRAVITY;
 
 /// Mechanical parameters of the 1-DOF plant of eq. 4.
 #[derive(Debug, Clone, Copy, PartialEq)]

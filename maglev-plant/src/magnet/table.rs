@@ -11,50 +11,8 @@
 //! (controller design) are consistent with F and psi. The guidance force is the linear law of
 //! the default design, `f_y = -k_y eps` with `k_y = pi F / (4 a)`.
 //!
-//! # JSON table file (all quantities SI)
-//! ```text
-//! {
-//!   "format": "maglev-magnet-table",
-//!   "version": 1,
-//!   "description": "free text",
-//!   "turns": 600.0,
-//!   "resistance": 6.5,
-//!   "pole_width": 0.02,
-//!   "out_of_range": "clamp",
-//!   "theta": [-4000.0, -3900.0, ..., 6000.0],
-//!   "delta": [0.0005, 0.0006, ..., 0.006],
-//!   "F":   [[F(theta[0], delta[0]), F(theta[0], delta[1]), ...],
-//!           [F(theta[1], delta[0]), ...], ...],
-//!   "psi": [[psi(theta[0], delta[0]), ...], ...]
-//! }
-//! ```
-//! - `format`, `version` (optional; if given they must be `"maglev-magnet-table"` and `1`),
-//!   `description` (optional text).
-//! - `turns` N \[-\] (> 0), `resistance` R \[ohm\] (>= 0), `pole_width` a \[m\] (> 0; used by the
-//!   guidance law): required.
-//! - `out_of_range` (required): `"error"`: an input outside the grid (or `|eps| > a`) makes
-//!   [`MagnetModel::evaluate`] return [`OutOfRange`]; `"clamp"`: the input is clamped to the
-//!   grid (`|eps|` to `a`), the outputs and partial derivatives are those of the interpolant at
-//!   the clamped point, and [`MagnetOutput::clamped`] is set so the caller can count warnings.
-//! - `theta` \[A\], `delta` \[m\]: the grid axes, strictly increasing, at least 4 nodes each,
-//!   `delta > 0`; need not be uniform (uniform axes make the cell look-up O(1)).
-//! - `F` \[N\] and `psi` \[Wb\]: one row per theta node, each row one value per delta node:
-//!   `F[i][j] = F(theta[i], delta[j])`. Finite numbers.
-//! - Instead of `theta`, `delta`, `F`, `psi` the file may give `"csv": "grid.csv"`, a CSV grid
-//!   (below) whose path is relative to the JSON file's directory.
-//!
-//! Unknown fields are errors. [`MagnetTable::write_json`] writes this format.
-//!
-//! # CSV grid (FE export)
-//! A header line naming the four columns `theta,delta,F,psi` (any order), then one line per
-//! grid node in any order, SI units (A, m, N, Wb). Read by the `csv` crate: any field may be
-//! quoted (RFC 4180: `"psi"`, `"1.5e-3"`; the quote opens the field, and a comma inside
-//! quotes belongs to it; a header name also after blanks), and blanks around fields are
-//! ignored. Blank lines and lines starting with `#` or `%` are skipped. Values equal to within
-//! 1e-9 of an axis's span belong to the same node. Every combination of the distinct theta and
-//! delta values must occur exactly once. The file holds no N, R, a or policy; they come from
-//! the referencing JSON file or the caller ([`TableInfo`]). Errors name the file and the line
-//! and column: ``fe.csv: field `line 12, column psi`: not a finite number: "nan"``.
+//! The JSON and CSV formats are described in `docs/formats.md`, "Magnet table"; unknown
+//! fields are errors, and [`MagnetTable::write_json`] writes the JSON format.
 
 use std::cmp::Ordering;
 use std::f64::consts::PI;

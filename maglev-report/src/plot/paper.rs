@@ -153,7 +153,7 @@ pub fn straight_ride_figures_with(
     }
 
     let magnets = table.magnets();
-    let gap = |name: &str| table.column(&format!("air_gap.{name}")).map(|v| scaled(v, 1e3));
+    let gap = |name: &str| table.series(Quantity::AirGap, Some(name)).map(|v| scaled(v, 1e3));
     if !magnets.is_empty() {
         out.per_magnet(
             table,
@@ -161,32 +161,30 @@ pub fn straight_ride_figures_with(
             &magnets,
             "air_gaps",
             "Air gaps",
-            "air_gap",
+            Quantity::AirGap,
             1e3,
             "air gap [mm]",
         )?;
     }
     let (z0, z1) = options.zoom_window;
+    // The paper's four numbered gaps, of the heads at the corners (by body position).
     let numbered = [
         (
-            "magnet_front_left",
+            (true, true),
             "fig11_air_gap_front_left_zoom",
             "Fig. 11: Air gap, front left (zoom)",
             true,
         ),
-        (
-            "magnet_rear_left",
-            "fig12_air_gap_rear_left_zoom",
-            "Fig. 12: Air gap, rear left (zoom)",
-            true,
-        ),
-        ("magnet_front_right", "fig14_air_gap_front_right", "Fig. 14: Air gap, front right", false),
-        ("magnet_rear_right", "fig15_air_gap_rear_right", "Fig. 15: Air gap, rear right", false),
-    ];
+        ((false, true), "fig12_air_gap_rear_left_zoom", "Fig. 12: Air gap, rear left (zoom)", true),
+        ((true, false), "fig14_air_gap_front_right", "Fig. 14: Air gap, front right", false),
+        ((false, false), "fig15_air_gap_rear_right", "Fig. 15: Air gap, rear right", false),
+    ]
+    .map(|((front, left), file, title, zoom)| (corner_head(table, front, left), file, title, zoom));
     for (name, file, title, zoom) in numbered {
-        let Some(g) = gap(name) else { continue };
+        let Some(name) = name else { continue };
+        let Some(g) = gap(&name) else { continue };
         let mut fig = Figure::new(title, t_label, "air gap [mm]").with_series(Series::new(
-            pretty(name),
+            pretty(&name),
             time.clone(),
             g,
             Style::solid(Color::BLUE),
@@ -245,10 +243,12 @@ pub fn curve_ride_figures_with(
     options: &CurveRideOptions,
 ) -> io::Result<Vec<PathBuf>> {
     let time = time_column(table)?;
-    let (cx, cy) = if table.has("cm_x") && table.has("cm_y") {
-        (table.series(Quantity::MassCentreX, None), table.series(Quantity::MassCentreY, None))
-    } else {
-        (table.series(Quantity::X, None), table.series(Quantity::Y, None))
+    let (cx, cy) = match (
+        table.series(Quantity::MassCentreX, None),
+        table.series(Quantity::MassCentreY, None),
+    ) {
+        (Some(x), Some(y)) => (Some(x), Some(y)),
+        _ => (table.series(Quantity::X, None), table.series(Quantity::Y, None)),
     };
     let (Some(cx), Some(cy)) = (cx, cy) else {
         return Err(io::Error::new(
@@ -355,7 +355,7 @@ pub fn curve_ride_figures_with(
     let mut names = magnets.clone();
     names.append(&mut extra);
     for (i, m) in names.iter().enumerate() {
-        if let Some(v) = table.column(&format!("lateral_offset.{m}")) {
+        if let Some(v) = table.series(Quantity::LateralOffset, Some(m)) {
             lat.push(Series::new(
                 pretty(m),
                 time.clone(),
@@ -374,7 +374,7 @@ pub fn curve_ride_figures_with(
             &magnets,
             "air_gaps",
             "Air gaps",
-            "air_gap",
+            Quantity::AirGap,
             1e3,
             "air gap [mm]",
         )?;
@@ -461,7 +461,28 @@ fn scaled(v: Vec<f64>, k: f64) -> Vec<f64> {
     v.into_iter().map(|x| x * k).collect()
 }
 
-/// `magnet_front_left` -> `front left`.
+/// The head at a corner of the vehicle: the most forward (or rearward) support magnet, and of
+/// those the leftmost (or rightmost), by body position; none if a position is unknown (a
+/// table read back from CSV).
+fn corner_head(table: &TimeSeries, front: bool, left: bool) -> Option<String> {
+    let magnets = table.magnets();
+    let position =
+        |name: &str| table.points().iter().find(|p| p.name == name).map(|p| p.body_position);
+    let positions: Vec<[f64; 3]> = magnets.iter().map(|m| position(m)).collect::<Option<_>>()?;
+    if positions.iter().flatten().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let sign = |forward: bool| if forward { 1.0 } else { -1.0 };
+    let key = |p: &[f64; 3]| (sign(front) * p[0], sign(left) * p[1]);
+    let best = positions
+        .iter()
+        .enumerate()
+        .max_by(|(_, a), (_, b)| key(a).partial_cmp(&key(b)).expect("finite"))?
+        .0;
+    Some(magnets[best].clone())
+}
+
+/// A panel's label from a point name: `magnet_front_left` -> `front left`.
 fn pretty(name: &str) -> String {
     name.strip_prefix("magnet_").unwrap_or(name).replace('_', " ")
 }
@@ -499,19 +520,30 @@ impl Out<'_> {
 
     /// Current linkage, voltage and lift force, one panel per magnet.
     fn magnets(&mut self, table: &TimeSeries, time: &[f64], magnets: &[String]) -> io::Result<()> {
-        for (prefix, title, unit) in [
-            ("current_linkage", "Current linkage", "current linkage [A]"),
-            ("voltage", "Voltage", "voltage [V]"),
-            ("lift_force", "Lift force", "lift force [N]"),
+        for (quantity, title) in [
+            (Quantity::CurrentLinkage, "Current linkage"),
+            (Quantity::Voltage, "Voltage"),
+            (Quantity::LiftForce, "Lift force"),
         ] {
-            if magnets.iter().any(|m| table.has(&format!("{prefix}.{m}"))) {
-                self.per_magnet(table, time, magnets, prefix, title, prefix, 1.0, unit)?;
+            if magnets.iter().any(|m| table.points_with(quantity).contains(m)) {
+                // In SI units, as recorded: the axis says the schema's unit.
+                let label = format!("{} [{}]", quantity.label(), quantity.unit());
+                self.per_magnet(
+                    table,
+                    time,
+                    magnets,
+                    quantity.name(),
+                    title,
+                    quantity,
+                    1.0,
+                    &label,
+                )?;
             }
         }
         Ok(())
     }
 
-    /// One panel per magnet (2 per row) of column `prefix.NAME` times `k`.
+    /// One panel per magnet (2 per row) of `quantity` times `k`.
     #[allow(clippy::too_many_arguments)]
     fn per_magnet(
         &mut self,
@@ -520,13 +552,13 @@ impl Out<'_> {
         magnets: &[String],
         stem: &str,
         title: &str,
-        prefix: &str,
+        quantity: Quantity,
         k: f64,
         unit: &str,
     ) -> io::Result<()> {
         let mut grid = FigureGrid::new(title, 2);
         for m in magnets {
-            let Some(v) = table.column(&format!("{prefix}.{m}")) else { continue };
+            let Some(v) = table.series(quantity, Some(m)) else { continue };
             grid.push(Figure::new(pretty(m), "time [s]", unit).with_series(Series::new(
                 pretty(m),
                 time.to_vec(),
