@@ -732,8 +732,15 @@ fn straight_ride_figure_set() {
     only.push_row(&[1.0]);
     assert!(straight_ride_figures(&only, &dir.join("only")).unwrap().is_empty());
     // An empty table with all columns.
-    let empty = TimeSeries::new(straight_table(2).names());
+    let full = straight_table(2);
+    let empty = TimeSeries::with_schema(full.columns().to_vec(), full.points().to_vec(), 0);
     assert_eq!(straight_ride_figures(&empty, &dir.join("empty")).unwrap().len(), 10);
+}
+
+/// The support-magnet points of `geometry/conveyor.json`, whose names MAGNETS are.
+fn conveyor_points() -> Vec<maglev_geometry::Point> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry/conveyor.json");
+    maglev_geometry::Geometry::read(&path).unwrap().points
 }
 
 fn curve_table() -> TimeSeries {
@@ -748,6 +755,7 @@ fn curve_table() -> TimeSeries {
         columns.push(format!("air_gap.{m}"));
     }
     let mut t = TimeSeries::new(columns);
+    t.place_points(&conveyor_points());
     let n = 2000;
     for i in 0..=n {
         let s = line.length() * i as f64 / n as f64;
@@ -816,6 +824,7 @@ fn curve_ride_figure_set() {
         .filter(|&j| !names[j].starts_with("cm_") && !names[j].starts_with("point_"))
         .collect();
     let mut reduced = TimeSeries::new(keep.iter().map(|&j| names[j].clone()).collect());
+    reduced.place_points(&conveyor_points());
     for r in table.rows() {
         reduced.push_row(&keep.iter().map(|&j| r[j]).collect::<Vec<_>>());
     }

@@ -52,6 +52,16 @@ impl TimeSeries {
         &self.points
     }
 
+    /// Gives the recorded points the body positions of the geometry's points of the same name
+    /// (for a table read back from CSV, whose header names the points but not where they sit).
+    pub fn place_points(&mut self, geometry_points: &[maglev_geometry::Point]) {
+        for recorded in &mut self.points {
+            if let Some(p) = geometry_points.iter().find(|p| p.name == recorded.name) {
+                recorded.body_position = p.position;
+            }
+        }
+    }
+
     /// The header names, `QUANTITY` or `QUANTITY.POINT`, in column order.
     pub fn names(&self) -> Vec<String> {
         self.columns.iter().map(|c| c.name(&self.points)).collect()
@@ -265,8 +275,21 @@ mod tests {
         assert_eq!(t.series(Quantity::Voltage, Some("b")), None);
         assert_eq!(t.series(Quantity::Time, None), Some(vec![0.0]));
         assert_eq!(t.names(), ["time", "air_gap.b", "air_gap.c", "air_gap.a", "voltage.a"]);
-        // Read back from names, positions are unknown: column order stays.
-        assert_eq!(TimeSeries::new(t.names()).magnets(), ["b", "c", "a"]);
+        // Read back from names, positions are unknown: column order stays, until the points
+        // are placed.
+        let mut read_back = TimeSeries::new(t.names());
+        assert_eq!(read_back.magnets(), ["b", "c", "a"]);
+        let geometry_point = |name: &str, position| maglev_geometry::Point {
+            name: name.into(),
+            kind: maglev_geometry::PointKind::SupportMagnet,
+            position,
+        };
+        read_back.place_points(&[
+            geometry_point("a", [0.5, 0.3, 0.0]),
+            geometry_point("b", [-0.5, 0.3, 0.0]),
+            geometry_point("c", [0.5, -0.3, 0.0]),
+        ]);
+        assert_eq!(read_back.magnets(), ["a", "c", "b"]);
     }
 
     #[test]

@@ -228,7 +228,8 @@ pub fn curve_ride_figures(
 /// - `fig16_path.svg`: the x-y plane, equal aspect: the guideway polylines as given (paper:
 ///   limits solid, centre line dash-dotted), the path of the mass centre (`cm_x`, `cm_y` if
 ///   present, else `x`, `y`; blue) and of the front-left working point
-///   (`point_x.magnet_front_left`, `point_y.magnet_front_left` if present; red), and the
+///   (`point_x.NAME`, `point_y.NAME` of the head most forward and to the left, if present;
+///   red), and the
 ///   outlines of the close-ups;
 /// - `fig17_closeups.svg`: the close-ups side by side;
 /// - `yaw.svg`: `gamma` \[deg\] vs time;
@@ -260,8 +261,7 @@ pub fn curve_ride_figures_with(
     let mut out = Out { dir: out_dir, png: options.png, written: Vec::new() };
 
     let cm = Series::new("mass centre", cx, cy, Style::solid(Color::BLUE));
-    // The front-left head: the first by body position.
-    let front_left = table.magnets().into_iter().next();
+    let front_left = corner_head(table, true, true);
     let wp = match (
         front_left.as_deref().and_then(|m| table.series(Quantity::PointX, Some(m))),
         front_left.as_deref().and_then(|m| table.series(Quantity::PointY, Some(m))),
