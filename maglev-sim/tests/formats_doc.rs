@@ -1,17 +1,57 @@
 //! `docs/formats.md` documents every column of the time series with the unit the schema
-//! gives it, so the user's description cannot drift from what `maglev run` writes.
+//! gives it, in the order a run writes them, so the user's description cannot drift from what
+//! `maglev run` writes.
 
-use maglev_sim::Quantity;
+use maglev_geometry::Document;
+use maglev_sim::{Column, Quantity, Scenario};
+
+/// The section of docs/formats.md on the time series.
+fn time_series_section() -> String {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/formats.md");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    text.split("## Time series")
+        .nth(1)
+        .and_then(|s| s.split("\n## ").next())
+        .expect("docs/formats.md has a section on the time series")
+        .to_string()
+}
+
+#[test]
+fn the_documented_columns_are_the_recorded_ones_in_their_order() {
+    // The columns in the order the documentation's tables list them (`x`, `y`, `z` in a row).
+    let section = time_series_section();
+    let mut documented: Vec<String> = Vec::new();
+    for line in section.lines().filter(|l| l.starts_with("| `")) {
+        let cell = line.split('|').nth(1).unwrap();
+        documented.extend(cell.split('`').skip(1).step_by(2).map(str::to_string));
+    }
+    // A short run of the conveyor, which has heads and light barriers: its columns with each
+    // point's name written as NAME, each pattern once, in order of first appearance.
+    let geometry = concat!(env!("CARGO_MANIFEST_DIR"), "/../geometry/conveyor.json");
+    let text = format!(
+        r#"{{ "geometry": "{geometry}", "magnet": {{ "model": "electromagnet" }},
+             "start": {{ "position": [-5.0, 2.5], "levitating": true }}, "duration": 0.01 }}"#
+    );
+    let scenario = Scenario::from_document(&Document::parse("doc.json".as_ref(), &text).unwrap())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let record = maglev_sim::run(&scenario, &mut |_| {}).unwrap().record;
+    let mut recorded: Vec<String> = Vec::new();
+    for column in record.columns() {
+        let pattern = match column {
+            Column::Vehicle(q) => q.name().to_string(),
+            Column::Point { quantity, .. } => format!("{}.NAME", quantity.name()),
+            Column::Other(text) => panic!("a run recorded a column outside the schema: {text}"),
+        };
+        if !recorded.contains(&pattern) {
+            recorded.push(pattern);
+        }
+    }
+    assert_eq!(documented, recorded);
+}
 
 #[test]
 fn every_column_is_documented_with_its_unit() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/formats.md");
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let section = text
-        .split("## Time series")
-        .nth(1)
-        .and_then(|s| s.split("\n## ").next())
-        .expect("docs/formats.md has a section on the time series");
+    let section = time_series_section();
     for quantity in Quantity::ALL {
         let name = if quantity.per_point() {
             format!("`{}.NAME`", quantity.name())
