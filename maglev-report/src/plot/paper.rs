@@ -154,18 +154,7 @@ pub fn straight_ride_figures_with(
 
     let magnets = table.magnets();
     let gap = |name: &str| table.series(Quantity::AirGap, Some(name)).map(|v| scaled(v, 1e3));
-    if !magnets.is_empty() {
-        out.per_magnet(
-            table,
-            &time,
-            &magnets,
-            "air_gaps",
-            "Air gaps",
-            Quantity::AirGap,
-            1e3,
-            "air gap [mm]",
-        )?;
-    }
+    out.air_gaps(table, &time, &magnets)?;
     let (z0, z1) = options.zoom_window;
     // The paper's four numbered gaps, of the heads at the corners (by body position).
     let numbered = [
@@ -367,18 +356,7 @@ pub fn curve_ride_figures_with(
     if !lat.series.is_empty() {
         out.figure("lateral_offsets", &lat)?;
     }
-    if !magnets.is_empty() {
-        out.per_magnet(
-            table,
-            &time,
-            &magnets,
-            "air_gaps",
-            "Air gaps",
-            Quantity::AirGap,
-            1e3,
-            "air gap [mm]",
-        )?;
-    }
+    out.air_gaps(table, &time, &magnets)?;
     Ok(out.written)
 }
 
@@ -516,6 +494,15 @@ impl Out<'_> {
             self.written.push(path);
         }
         Ok(())
+    }
+
+    /// The air gaps in mm, one panel per magnet (`air_gaps`), if there are magnets.
+    fn air_gaps(&mut self, table: &TimeSeries, time: &[f64], magnets: &[String]) -> io::Result<()> {
+        if magnets.is_empty() {
+            return Ok(());
+        }
+        let (quantity, k) = (Quantity::AirGap, 1e3);
+        self.per_magnet(table, time, magnets, "air_gaps", "Air gaps", quantity, k, "air gap [mm]")
     }
 
     /// Current linkage, voltage and lift force, one panel per magnet.
