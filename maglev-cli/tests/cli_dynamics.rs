@@ -130,7 +130,7 @@ fn generated_engine_prints_what_the_reference_engine_prints() {
 }
 
 #[test]
-fn generated_engine_refuses_a_geometry_it_was_not_generated_from() {
+fn a_geometry_without_generated_code_falls_back_to_the_tape_engine_unless_generated_is_asked() {
     let mut g: Value = serde_json::from_str(
         &std::fs::read_to_string(root().join("geometry/conveyor.json")).unwrap(),
     )
@@ -140,12 +140,18 @@ fn generated_engine_refuses_a_geometry_it_was_not_generated_from() {
     let state = temp_file("zero.json", r#"{"Y":[0,0,0,0,0,0],"Yd":[0,0,0,0,0,0]}"#);
     let args =
         ["dynamics", "--geometry", geometry.to_str().unwrap(), "--state", state.to_str().unwrap()];
-    let (code, _, stderr) = maglev(&args);
+    // No engine named: the tape engine, said on stderr, and the same numbers as --engine tape.
+    let (code, fallback, stderr) = maglev(&args);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stderr.contains("moved.json") && stderr.contains("tape engine"), "{stderr}");
+    let (code, tape, stderr) = maglev(&[&args[..], &["--engine", "tape"]].concat());
+    assert_eq!(code, 0, "{stderr}");
+    assert!(tape.contains("mass_matrix"));
+    assert_eq!(fallback, tape);
+    // The generated engine asked for by name: refused, naming the file and the engine.
+    let (code, _, stderr) = maglev(&[&args[..], &["--engine", "generated"]].concat());
     assert_eq!(code, 1);
     assert!(stderr.contains("moved.json") && stderr.contains("generated engine"), "{stderr}");
-    let (code, stdout, stderr) = maglev(&[&args[..], &["--engine", "tape"]].concat());
-    assert_eq!(code, 0, "{stderr}");
-    assert!(stdout.contains("mass_matrix"));
 }
 
 #[test]

@@ -6,18 +6,13 @@ use codegen::generate;
 use codegen::EmitOptions;
 use maglev_dynamics::Geometry;
 
-use super::{Args, CliError};
+use super::CliError;
 
-pub fn run(args: &Args) -> Result<(), CliError> {
-    args.only(&["geometry", "out", "type-name"])?;
-    let geometry_path = Path::new(args.required("geometry")?);
+pub fn run(geometry_path: &Path, out: Option<&Path>, type_name: &str) -> Result<(), CliError> {
     let geometry = Geometry::read(geometry_path)?;
-    let options = EmitOptions {
-        type_name: args.value("type-name").unwrap_or("Vehicle").to_string(),
-        ..EmitOptions::default()
-    };
+    let options = EmitOptions { type_name: type_name.to_string(), ..EmitOptions::default() };
     let generated = generate(&geometry, &options)
-        .map_err(|e| CliError::Failed(format!("{}: {e}", geometry_path.display())))?;
+        .map_err(|e| CliError(format!("{}: {e}", geometry_path.display())))?;
     let s = &generated.summary;
     let summary = format!(
         "geometry `{}` ({} points{}): generated in {:.2} ms\n\
@@ -38,11 +33,12 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         s.everything.operations(),
         s.everything.trig,
     );
-    match args.value("out") {
+    match out {
         Some(out) => {
+            let shown = out.display();
             std::fs::write(out, &generated.code)
-                .map_err(|e| CliError::Failed(format!("cannot write {out}: {e}")))?;
-            super::print_stdout(&format!("{summary}\nwrote {out}"))?;
+                .map_err(|e| CliError(format!("cannot write {shown}: {e}")))?;
+            super::print_stdout(&format!("{summary}\nwrote {shown}"))?;
         }
         None => {
             super::print_stdout(generated.code.trim_end())?;

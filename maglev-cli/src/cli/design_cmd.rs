@@ -5,7 +5,7 @@ use std::path::Path;
 use maglev_sim::controller_design;
 use maglev_sim::Scenario;
 
-use super::{Args, CliError};
+use super::CliError;
 
 fn poles(p: &[nalgebra::Complex<f64>]) -> String {
     p.iter()
@@ -22,14 +22,11 @@ fn poles(p: &[nalgebra::Complex<f64>]) -> String {
         .join(", ")
 }
 
-pub fn run(args: &Args) -> Result<(), CliError> {
-    args.only(&["json"])?;
-    let [path] = args.positional() else {
-        return Err(CliError::Usage("design needs exactly one SCENARIO file".into()));
-    };
-    let scenario = Scenario::read(Path::new(path))?;
-    let d = controller_design(&scenario).map_err(|e| CliError::Failed(format!("{path}: {e}")))?;
-    if args.flag("json") {
+pub fn run(scenario_path: &Path, json: bool) -> Result<(), CliError> {
+    let path = scenario_path.display();
+    let scenario = Scenario::read(scenario_path)?;
+    let d = controller_design(&scenario).map_err(|e| CliError(format!("{path}: {e}")))?;
+    if json {
         return super::print_stdout(&maglev_report::pretty_json(&d.to_json()));
     }
     let op = &d.operating_point;

@@ -1,6 +1,6 @@
 //! `maglev magnet-table [--circuit CIRCUIT.json] [--out FILE]`: the look-up table of the hybrid
 //! magnet computed by the magnetic equivalent circuit (the default design), as a JSON table
-//! file (or a CSV grid if FILE ends in `.csv`). Default output: `geometry/hybrid-magnet.json`.
+//! file (or a CSV grid if FILE ends in `.csv`); without `--out`, the JSON on standard output.
 //!
 //! `CIRCUIT.json` holds circuit parameters (all optional, `CircuitParameters::from_node`) and
 //! may hold a `grid` object (`TableGrid::from_node`). The table's out-of-range policy is
@@ -12,14 +12,13 @@ use maglev_geometry::Document;
 
 use maglev_plant::{CircuitParameters, MagnetTable, OutOfRangePolicy, TableGrid};
 
-use super::{Args, CliError};
+use super::CliError;
 
-pub fn run(args: &Args) -> Result<(), CliError> {
-    args.only(&["circuit", "out"])?;
-    let (params, grid) = match args.value("circuit") {
+pub fn run(circuit: Option<&Path>, out: Option<&Path>) -> Result<(), CliError> {
+    let (params, grid) = match circuit {
         None => (CircuitParameters::default(), TableGrid::default()),
         Some(path) => {
-            let doc = Document::read(Path::new(path))?;
+            let doc = Document::read(path)?;
             let top = doc.top();
             let grid = match top.get_opt("grid")? {
                 Some(g) => TableGrid::from_node(&g)?,
@@ -36,14 +35,16 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     };
     let started = std::time::Instant::now();
     let table = MagnetTable::from_circuit(&params, &grid, OutOfRangePolicy::Clamp)
-        .map_err(|e| CliError::Failed(format!("magnet table: {e}")))?;
-    let out = Path::new(args.value("out").unwrap_or("geometry/hybrid-magnet.json"));
+        .map_err(|e| CliError(format!("magnet table: {e}")))?;
+    let Some(out) = out else {
+        return super::print_stdout(table.to_json_string().trim_end());
+    };
     let written = if out.extension().is_some_and(|e| e == "csv") {
         table.write_csv(out)
     } else {
         table.write_json(out)
     };
-    written.map_err(|e| CliError::Failed(format!("cannot write {}: {e}", out.display())))?;
+    written.map_err(|e| CliError(format!("cannot write {}: {e}", out.display())))?;
     super::print_stdout(&format!(
         "wrote {} ({} x {} nodes, {:.1} ms)",
         out.display(),

@@ -1,7 +1,7 @@
-//! The `maglev` command line: argument parsing and the subcommands.
-//!
-//! Each subcommand is a function from parsed arguments to a result; errors are values
-//! ([`CliError`]) that `main` prints, so no subcommand panics on bad input.
+//! The `maglev` command line, parsed by clap: one subcommand per module, each a function from
+//! its parsed arguments to a result. Errors are values ([`CliError`]) that `main` prints, so no
+//! subcommand panics on bad input. Paths stay `OsString`s (`PathBuf`), so any path the system
+//! accepts works, UTF-8 or not.
 
 #[cfg(feature = "codegen")]
 mod codegen_cmd;
@@ -10,145 +10,166 @@ mod dynamics_cmd;
 mod magnet_table_cmd;
 mod run_cmd;
 
+use std::ffi::OsString;
 use std::fmt;
+use std::path::PathBuf;
 
-/// An error of the command line: a usage error (exit code 2) or a failure (exit code 1).
-#[derive(Debug)]
-pub enum CliError {
-    /// Wrong arguments.
-    Usage(String),
-    /// The command ran and failed (bad input file, failed run, ...).
-    Failed(String),
+use clap::{Parser, Subcommand, ValueEnum};
+
+/// Exit codes, as `maglev --help` lists them.
+const EXIT_CODES: &str = "\
+Exit codes:
+  0  success
+  1  failure: a bad input file, a run that stopped early, an output that cannot be written
+  2  usage: unknown command or option, missing or malformed argument";
+
+/// Simulates the magnetic levitation conveyor vehicle of Van Goethem, Schober and Henneberger and
+/// derives the equations of motion of any vehicle geometry.
+#[derive(Debug, Parser)]
+#[command(name = "maglev", version, after_help = EXIT_CODES, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
 }
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Simulate a scenario; write timeseries.csv, summary.json and figures into a directory.
+    #[command(
+        after_help = "Example:\n  maglev run scenarios/straight-ride.json --out out/straight-ride"
+    )]
+    Run {
+        /// The scenario file (JSON).
+        scenario: PathBuf,
+        /// Directory for the results [default: out/<scenario file name>].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Evaluate M, k, g (paper eq. 2) and the point kinematics at one state; print JSON.
+    #[command(
+        after_help = "Example:\n  maglev dynamics --geometry geometry/conveyor.json --state state.json --engine tape"
+    )]
+    Dynamics {
+        /// The geometry file (JSON).
+        #[arg(long, value_name = "FILE")]
+        geometry: PathBuf,
+        /// The state file (JSON): Y, Yd, optional load, forces and g0.
+        #[arg(long, value_name = "FILE")]
+        state: PathBuf,
+        /// The engine [default: generated where code was generated for the geometry, else tape].
+        #[arg(long, value_enum)]
+        engine: Option<EngineChoice>,
+    },
+    /// Generate the Rust dynamics of a geometry; print a summary of operation counts.
+    #[command(
+        after_help = "Example:\n  maglev codegen --geometry geometry/conveyor.json --out conveyor.rs"
+    )]
+    Codegen {
+        /// The geometry file (JSON).
+        #[arg(long, value_name = "FILE")]
+        geometry: PathBuf,
+        /// Where to write the code [default: standard output, the summary on standard error].
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+        /// Name of the generated type.
+        #[arg(long, value_name = "NAME", default_value = "Vehicle")]
+        type_name: String,
+    },
+    /// Design the levitation controller: operating point, open-loop poles, gains, closed-loop
+    /// poles.
+    #[command(after_help = "Example:\n  maglev design scenarios/straight-ride.json --json")]
+    Design {
+        /// The scenario file (JSON).
+        scenario: PathBuf,
+        /// Print the design as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Tabulate the hybrid magnet from its magnetic equivalent circuit.
+    #[command(
+        after_help = "Example:\n  maglev magnet-table --circuit circuit.json --out my-magnet.json"
+    )]
+    MagnetTable {
+        /// Circuit parameters (JSON; every field optional, and an optional `grid`) [default:
+        /// the default design].
+        #[arg(long, value_name = "FILE")]
+        circuit: Option<PathBuf>,
+        /// Where to write the table: JSON, or a CSV grid if the name ends in `.csv` [default:
+        /// JSON on standard output].
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+    },
+}
+
+/// The dynamics engines of `maglev dynamics`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum EngineChoice {
+    /// Code generated at build time (only for the geometry it was generated from).
+    Generated,
+    /// The same derivation evaluated at run time, for any geometry.
+    Tape,
+    /// The hand-written engine.
+    Reference,
+}
+
+/// A failure of a command that ran (exit code 1): a bad input file, a failed run, an output
+/// that cannot be written. Usage errors are clap's (exit code 2).
+#[derive(Debug)]
+pub struct CliError(pub String);
 
 impl fmt::Display for CliError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            CliError::Usage(m) => write!(f, "{m}\n\n{USAGE}"),
-            CliError::Failed(m) => f.write_str(m),
-        }
-    }
-}
-
-impl CliError {
-    /// Process exit code for this error.
-    pub fn exit_code(&self) -> i32 {
-        match self {
-            CliError::Usage(_) => 2,
-            CliError::Failed(_) => 1,
-        }
+        f.write_str(&self.0)
     }
 }
 
 impl<E: std::error::Error> From<E> for CliError {
     fn from(e: E) -> Self {
-        CliError::Failed(e.to_string())
+        CliError(e.to_string())
     }
 }
 
-/// Usage text.
-pub const USAGE: &str = "\
-usage: maglev <command> [options]
-
-commands:
-  dynamics --geometry G --state S [--engine generated|tape|reference]
-      evaluate M, k, g (paper eq. 2) and the point kinematics at one state; prints JSON
-  codegen --geometry G [--out FILE] [--type-name NAME]
-      generate the Rust dynamics of a geometry; prints a summary
-  run SCENARIO [--out DIR] [--quiet]
-      simulate a scenario; writes timeseries.csv, summary.json and figures into DIR
-      (default out/<scenario name>)
-  design SCENARIO [--json]
-      levitation controller design: operating point, open-loop poles, gains, closed-loop poles
-  magnet-table [--circuit CIRCUIT.json] [--out FILE]
-      look-up table of the hybrid magnet from the magnetic circuit
-      (default geometry/hybrid-magnet.json)";
-
-/// Parsed `--flag value` options and positional arguments.
-pub struct Args {
-    command: String,
-    positional: Vec<String>,
-    options: Vec<(String, Option<String>)>,
-}
-
-impl Args {
-    /// Splits raw arguments (without the program name). Flags named in `switches` take no
-    /// value.
-    pub fn parse(raw: &[String], switches: &[&str]) -> Result<Args, CliError> {
-        let mut it = raw.iter();
-        let command = it.next().ok_or_else(|| CliError::Usage("no command given".into()))?.clone();
-        let mut positional = Vec::new();
-        let mut options = Vec::new();
-        while let Some(a) = it.next() {
-            if let Some(name) = a.strip_prefix("--") {
-                if switches.contains(&name) {
-                    options.push((name.to_string(), None));
-                } else {
-                    let v = it
-                        .next()
-                        .ok_or_else(|| CliError::Usage(format!("option --{name} needs a value")))?;
-                    options.push((name.to_string(), Some(v.clone())));
-                }
-            } else {
-                positional.push(a.clone());
-            }
+/// Runs the command line `args` (with the program name first) and returns the process's exit
+/// code; help, version and usage errors are printed by clap.
+pub fn run(args: impl IntoIterator<Item = OsString>) -> i32 {
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = e.exit_code();
+            // Help and --version go to stdout, usage errors to stderr.
+            let _ = e.print();
+            return code;
         }
-        Ok(Args { command, positional, options })
-    }
-
-    /// Value of `--name`, if given.
-    pub fn value(&self, name: &str) -> Option<&str> {
-        self.options.iter().rev().find(|(n, _)| n == name).and_then(|(_, v)| v.as_deref())
-    }
-
-    /// Value of a required `--name`.
-    pub fn required(&self, name: &str) -> Result<&str, CliError> {
-        self.value(name).ok_or_else(|| CliError::Usage(format!("{} needs --{name}", self.command)))
-    }
-
-    /// True if switch `--name` was given.
-    pub fn flag(&self, name: &str) -> bool {
-        self.options.iter().any(|(n, _)| n == name)
-    }
-
-    /// Positional arguments after the command.
-    pub fn positional(&self) -> &[String] {
-        &self.positional
-    }
-
-    /// Fails on options not in `known`.
-    pub fn only(&self, known: &[&str]) -> Result<(), CliError> {
-        for (n, _) in &self.options {
-            if !known.contains(&n.as_str()) {
-                return Err(CliError::Usage(format!("{}: unknown option --{n}", self.command)));
-            }
+    };
+    let result = match cli.command {
+        Command::Run { scenario, out, quiet } => run_cmd::run(&scenario, out, quiet),
+        Command::Dynamics { geometry, state, engine } => {
+            dynamics_cmd::run(&geometry, &state, engine)
         }
-        Ok(())
-    }
-}
-
-/// Runs the command line `raw` (without the program name); output goes to stdout.
-pub fn run(raw: &[String]) -> Result<(), CliError> {
-    let switches = ["json", "quiet", "help"];
-    let args = Args::parse(raw, &switches)?;
-    match args.command.as_str() {
-        "dynamics" => dynamics_cmd::run(&args),
         #[cfg(feature = "codegen")]
-        "codegen" => codegen_cmd::run(&args),
+        Command::Codegen { geometry, out, type_name } => {
+            codegen_cmd::run(&geometry, out.as_deref(), &type_name)
+        }
         #[cfg(not(feature = "codegen"))]
-        "codegen" => Err(CliError::Failed(
+        Command::Codegen { .. } => Err(CliError(
             "this maglev was built without the `codegen` feature; rebuild it with that feature \
              to generate code"
                 .into(),
         )),
-        "run" => run_cmd::run(&args),
-        "design" => design_cmd::run(&args),
-        "magnet-table" => magnet_table_cmd::run(&args),
-        "help" | "--help" | "-h" => {
-            println!("{USAGE}");
-            Ok(())
+        Command::Design { scenario, json } => design_cmd::run(&scenario, json),
+        Command::MagnetTable { circuit, out } => {
+            magnet_table_cmd::run(circuit.as_deref(), out.as_deref())
         }
-        other => Err(CliError::Usage(format!("unknown command `{other}`"))),
+    };
+    match result {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("maglev: {e}");
+            1
+        }
     }
 }
 
@@ -158,7 +179,7 @@ pub fn print_stdout(text: &str) -> Result<(), CliError> {
     let mut out = std::io::stdout().lock();
     match writeln!(out, "{text}").and_then(|_| out.flush()) {
         Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
-            Err(CliError::Failed(format!("cannot write to stdout: {e}")))
+            Err(CliError(format!("cannot write to stdout: {e}")))
         }
         _ => Ok(()),
     }

@@ -7,24 +7,16 @@ use maglev_report::write_run;
 use maglev_sim::run as simulate;
 use maglev_sim::Scenario;
 
-use super::{Args, CliError};
+use super::CliError;
 
-pub fn run(args: &Args) -> Result<(), CliError> {
-    args.only(&["out", "quiet"])?;
-    let [scenario_path] = args.positional() else {
-        return Err(CliError::Usage("run needs exactly one SCENARIO file".into()));
-    };
-    let scenario = Scenario::read(Path::new(scenario_path))?;
-    let out_dir = match args.value("out") {
-        Some(d) => PathBuf::from(d),
-        None => {
-            let stem = Path::new(scenario_path)
-                .file_stem()
-                .map_or("run".into(), |s| s.to_string_lossy().into_owned());
-            PathBuf::from("out").join(stem)
-        }
-    };
-    let show = !args.flag("quiet") && std::io::stderr().is_terminal();
+pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<(), CliError> {
+    let scenario_path = scenario_file.display();
+    let scenario = Scenario::read(scenario_file)?;
+    let out_dir = out.unwrap_or_else(|| {
+        let stem = scenario_file.file_stem().map_or("run".into(), |s| s.to_os_string());
+        PathBuf::from("out").join(stem)
+    });
+    let show = !quiet && std::io::stderr().is_terminal();
     let mut last = -1i64;
     let mut progress = |f: f64| {
         let pct = (f * 100.0) as i64;
@@ -39,10 +31,10 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     };
     let started = std::time::Instant::now();
     let output = simulate(&scenario, &mut progress)
-        .map_err(|e| CliError::Failed(format!("{scenario_path}: {e}")))?;
+        .map_err(|e| CliError(format!("{scenario_path}: {e}")))?;
     let elapsed = started.elapsed();
     let written = write_run(&out_dir, &scenario, &output)
-        .map_err(|e| CliError::Failed(format!("cannot write to {}: {e}", out_dir.display())))?;
+        .map_err(|e| CliError(format!("cannot write to {}: {e}", out_dir.display())))?;
     let mut lines = vec![format!(
         "{}: simulated {:.3} s in {:.3} s ({} rows)",
         scenario_path,
@@ -55,7 +47,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     }
     super::print_stdout(&lines.join("\n"))?;
     match output.error {
-        Some(e) => Err(CliError::Failed(format!(
+        Some(e) => Err(CliError(format!(
             "{scenario_path}: {e} (what was computed up to then is in {})",
             out_dir.display()
         ))),

@@ -625,7 +625,8 @@ impl MagnetTable {
         Ok(table)
     }
 
-    /// The table in the JSON format of the module documentation (numbers round-trip exactly).
+    /// The table in its JSON format (docs/formats.md, "Magnet table"; numbers round-trip
+    /// exactly).
     pub fn to_json_string(&self) -> String {
         let list = |v: &[f64]| v.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(", ");
         let nd = self.delta.len();

@@ -1,0 +1,151 @@
+//! The command line as a user meets it: help with an example for every command, `--version`,
+//! suggestions for typos, `--out=DIR`, exit codes (0 success, 1 failure, 2 usage), paths that
+//! are not UTF-8, and `magnet-table` on standard output.
+
+use std::ffi::OsStr;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn maglev<S: AsRef<OsStr>>(args: &[S]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_maglev")).args(args).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir =
+        std::env::temp_dir().join(format!("maglev-command-line-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+#[test]
+fn every_command_has_help_with_an_example_and_exits_0() {
+    for command in ["run", "dynamics", "codegen", "design", "magnet-table"] {
+        for flag in ["--help", "-h"] {
+            let (code, stdout, stderr) = maglev(&[command, flag]);
+            assert_eq!(code, 0, "{command} {flag}: {stderr}");
+            assert!(stdout.contains("Usage: maglev"), "{command}: {stdout}");
+            assert!(
+                stdout.contains(&format!("Example:\n  maglev {command} ")),
+                "{command}: {stdout}"
+            );
+        }
+    }
+    let (code, stdout, _) = maglev(&["--help"]);
+    assert_eq!(code, 0);
+    assert!(stdout.contains("Exit codes:") && stdout.contains("2  usage"), "{stdout}");
+    let (code, stdout, _) = maglev(&["help", "run"]);
+    assert_eq!(code, 0);
+    assert!(stdout.contains("<SCENARIO>"), "{stdout}");
+}
+
+#[test]
+fn version_is_the_packages() {
+    for args in [&["--version"][..], &["-V"], &["run", "--version"]] {
+        let (code, stdout, stderr) = maglev(args);
+        assert_eq!(code, 0, "{args:?}: {stderr}");
+        // `maglev 0.1.0`, or `maglev-run 0.1.0` after a command.
+        let (name, version) = stdout.trim().split_once(' ').unwrap();
+        assert!(name.starts_with("maglev"), "{args:?}: {stdout}");
+        assert_eq!(version, env!("CARGO_PKG_VERSION"), "{args:?}");
+    }
+}
+
+#[test]
+fn usage_errors_exit_2_and_say_what_is_wrong() {
+    let cases: [(&[&str], &str); 7] = [
+        (&[], "Usage: maglev <COMMAND>"),
+        (&["rnn"], "unrecognized subcommand 'rnn'"),
+        (&["runn", "x.json"], "a similar subcommand exists: 'run'"),
+        (&["desing", "x.json"], "a similar subcommand exists: 'design'"),
+        (&["run"], "<SCENARIO>"),
+        (&["run", "x.json", "--outt", "d"], "similar argument exists: '--out'"),
+        (
+            &["dynamics", "--geometry", "g.json", "--state", "s.json", "--engine", "fast"],
+            "possible values: generated, tape, reference",
+        ),
+    ];
+    for (args, says) in cases {
+        let (code, stdout, stderr) = maglev(args);
+        assert_eq!(code, 2, "{args:?}: {stdout}{stderr}");
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    }
+    // An unknown flag at the end is an unknown flag, not a flag that "needs a value".
+    let (code, _, stderr) = maglev(&["design", "x.json", "--bogus"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("unexpected argument '--bogus'"), "{stderr}");
+}
+
+#[test]
+fn out_takes_an_equals_sign_and_results_land_there() {
+    let dir = temp_dir("equals");
+    let scenario = dir.join("short.json");
+    let geometry = root().join("geometry/conveyor.json");
+    std::fs::write(
+        &scenario,
+        format!(
+            r#"{{ "geometry": {}, "magnet": {{ "model": "electromagnet" }},
+                 "start": {{ "position": [-5.0, 2.5], "levitating": true }}, "duration": 0.01,
+                 "figures": "none" }}"#,
+            serde_json::json!(geometry.to_str().unwrap())
+        ),
+    )
+    .unwrap();
+    let out = dir.join("results");
+    let arg = format!("--out={}", out.display());
+    let (code, _, stderr) = maglev(&["run", scenario.to_str().unwrap(), &arg, "--quiet"]);
+    assert_eq!(code, 0, "{stderr}");
+    let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    assert!(csv.starts_with("time,x,y,z,"), "{csv}");
+    assert!(out.join("summary.json").is_file());
+}
+
+#[cfg(unix)]
+#[test]
+fn a_path_that_is_not_utf8_is_a_failure_not_a_panic() {
+    use std::os::unix::ffi::OsStrExt;
+    let dir = temp_dir("not-utf8");
+    let name = dir.join(OsStr::from_bytes(b"sc\xffenario.json"));
+    for args in [
+        vec![OsStr::new("run"), name.as_os_str()],
+        vec![OsStr::new("design"), name.as_os_str()],
+        vec![
+            OsStr::new("dynamics"),
+            OsStr::new("--geometry"),
+            name.as_os_str(),
+            OsStr::new("--state"),
+            name.as_os_str(),
+        ],
+    ] {
+        let (code, _, stderr) = maglev(&args);
+        assert_eq!(code, 1, "{args:?}: {stderr}");
+        assert!(stderr.contains("enario.json") && stderr.contains("cannot read"), "{stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+    }
+}
+
+#[test]
+fn magnet_table_without_out_prints_the_json_it_would_write() {
+    let (code, stdout, stderr) = maglev(&["magnet-table"]);
+    assert_eq!(code, 0, "{stderr}");
+    let printed: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(printed["format"], "maglev-magnet-table");
+    // The same table as --out writes, and nothing written into the working directory.
+    let dir = temp_dir("table");
+    let file = dir.join("t.json");
+    let (code, _, stderr) = maglev(&["magnet-table", "--out", file.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    assert_eq!(printed, written);
+}
