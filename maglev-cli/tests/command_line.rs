@@ -86,9 +86,8 @@ fn usage_errors_exit_2_and_say_what_is_wrong() {
     assert!(stderr.contains("unexpected argument '--bogus'"), "{stderr}");
 }
 
-#[test]
-fn out_takes_an_equals_sign_and_results_land_there() {
-    let dir = temp_dir("equals");
+/// A 10 ms scenario of the conveyor with the analytic electromagnet, written into `dir`.
+fn short_scenario(dir: &std::path::Path, figures: &str) -> PathBuf {
     let scenario = dir.join("short.json");
     let geometry = root().join("geometry/conveyor.json");
     std::fs::write(
@@ -96,11 +95,18 @@ fn out_takes_an_equals_sign_and_results_land_there() {
         format!(
             r#"{{ "geometry": {}, "magnet": {{ "model": "electromagnet" }},
                  "start": {{ "position": [-5.0, 2.5], "levitating": true }}, "duration": 0.01,
-                 "figures": "none" }}"#,
+                 "figures": "{figures}" }}"#,
             serde_json::json!(geometry.to_str().unwrap())
         ),
     )
     .unwrap();
+    scenario
+}
+
+#[test]
+fn out_takes_an_equals_sign_and_results_land_there() {
+    let dir = temp_dir("equals");
+    let scenario = short_scenario(&dir, "none");
     let out = dir.join("results");
     let arg = format!("--out={}", out.display());
     let (code, _, stderr) = maglev(&["run", scenario.to_str().unwrap(), &arg, "--quiet"]);
@@ -108,6 +114,21 @@ fn out_takes_an_equals_sign_and_results_land_there() {
     let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
     assert!(csv.starts_with("time,x,y,z,"), "{csv}");
     assert!(out.join("summary.json").is_file());
+}
+
+#[test]
+fn a_result_that_cannot_be_written_fails_and_names_the_file() {
+    for blocked in ["timeseries.csv", "summary.json", "air_gaps.svg"] {
+        let dir = temp_dir(&format!("blocked-{blocked}"));
+        let scenario = short_scenario(&dir, "straight_ride");
+        let out = dir.join("results");
+        // A directory where the file should go.
+        std::fs::create_dir_all(out.join(blocked)).unwrap();
+        let (code, _, stderr) =
+            maglev(&["run", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert_eq!(code, 1, "{blocked}: {stderr}");
+        assert!(stderr.contains(&out.join(blocked).display().to_string()), "{stderr}");
+    }
 }
 
 #[cfg(unix)]

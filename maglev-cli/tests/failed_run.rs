@@ -108,6 +108,23 @@ fn bad_scenarios_name_file_field_and_reason() {
             "between the stops",
         ),
         (
+            format!(
+                r#"{{"geometry": "{g}", "duration": 1, "timeline": [{{"time": 0.5, "event": "set_point", "air_gap": 0.01}}]}}"#
+            ),
+            "`timeline[0].air_gap`",
+            "between the stops",
+        ),
+        (
+            format!(r#"{{"geometry": "{g}", "duration": 1, "output_rate": 3000}}"#),
+            "`output_rate`",
+            "does not divide the controller's sample rate of 5000 Hz",
+        ),
+        (
+            format!(r#"{{"geometry": "{g}", "duration": 1, "output_rate": 6000}}"#),
+            "`output_rate`",
+            "does not divide",
+        ),
+        (
             format!(r#"{{"geometry": "{g}", "duration": 1, "durration": 2}}"#),
             "`durration`",
             "unknown field",

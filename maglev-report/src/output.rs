@@ -172,13 +172,18 @@ pub fn write_run(
     scenario: &Scenario,
     out: &RunOutput,
 ) -> std::io::Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir)?;
+    // Every error names the file it concerns.
+    let naming = |path: &Path| {
+        let shown = path.display().to_string();
+        move |e: std::io::Error| std::io::Error::new(e.kind(), format!("{shown}: {e}"))
+    };
+    std::fs::create_dir_all(dir).map_err(naming(dir))?;
     let csv_path = dir.join("timeseries.csv");
-    std::fs::write(&csv_path, csv(&out.record))?;
+    std::fs::write(&csv_path, csv(&out.record)).map_err(naming(&csv_path))?;
     let summary_path = dir.join("summary.json");
     let text =
         serde_json::to_string_pretty(&summary(scenario, out)).expect("summary is valid JSON");
-    std::fs::write(&summary_path, text + "\n")?;
+    std::fs::write(&summary_path, text + "\n").map_err(naming(&summary_path))?;
     let mut written = vec![csv_path, summary_path];
     let record = &out.record;
     match scenario.figures {

@@ -445,6 +445,20 @@ impl Scenario {
         let gravity = top.get_opt("gravity")?.map_or(Ok(9.81), |n| n.positive())?;
         let duration = top.get("duration")?.positive()?;
         let output_rate = top.get_opt("output_rate")?.map_or(Ok(1000.0), |n| n.positive())?;
+        // Rows are taken at controller samples: a rate between them would be rounded in silence.
+        let samples_per_row = controller.sample_frequency / output_rate;
+        let whole = samples_per_row.round();
+        if whole < 1.0 || (samples_per_row - whole).abs() > 1e-9 * samples_per_row {
+            let nearest = controller.sample_frequency / whole.max(1.0);
+            return Err(doc.error(
+                "output_rate",
+                format!(
+                    "{output_rate} Hz does not divide the controller's sample rate of {} Hz \
+                     (rows are written at controller samples); {nearest} Hz would",
+                    controller.sample_frequency
+                ),
+            ));
+        }
         let seed = top.get_opt("seed")?.map_or(Ok(1), |n| n.usize())? as u64;
         let mut integration = Integration::Rk4 { steps_per_sample: 1 };
         if let Some(n) = top.get_opt("integrator")? {
@@ -511,6 +525,14 @@ impl Scenario {
                         "event at {} s is after the end of the run ({duration} s)",
                         ev.time
                     )));
+                }
+                if let EventKind::SetPoint(gap) = ev.kind {
+                    if !(stops.upper_gap < gap && gap < stops.lower_gap) {
+                        return Err(e.get("air_gap")?.error(format!(
+                            "set point {gap} m must lie between the stops ({} m and {} m)",
+                            stops.upper_gap, stops.lower_gap
+                        )));
+                    }
                 }
                 last = ev.time;
                 timeline.push(ev);

@@ -34,7 +34,7 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<()
         .map_err(|e| CliError(format!("{scenario_path}: {e}")))?;
     let elapsed = started.elapsed();
     let written = write_run(&out_dir, &scenario, &output)
-        .map_err(|e| CliError(format!("cannot write to {}: {e}", out_dir.display())))?;
+        .map_err(|e| CliError(format!("cannot write the results: {e}")))?;
     let mut lines = vec![format!(
         "{}: simulated {:.3} s in {:.3} s ({} rows)",
         scenario_path,

@@ -465,6 +465,11 @@ fn pretty(name: &str) -> String {
     name.strip_prefix("magnet_").unwrap_or(name).replace('_', " ")
 }
 
+/// An IO error that names the file it concerns.
+fn named(path: &Path, e: io::Error) -> io::Error {
+    io::Error::new(e.kind(), format!("{}: {e}", path.display()))
+}
+
 struct Out<'a> {
     dir: &'a Path,
     png: bool,
@@ -474,11 +479,11 @@ struct Out<'a> {
 impl Out<'_> {
     fn figure(&mut self, stem: &str, fig: &Figure) -> io::Result<()> {
         let path = self.dir.join(format!("{stem}.svg"));
-        fig.write_svg(&path)?;
+        fig.write_svg(&path).map_err(|e| named(&path, e))?;
         self.written.push(path);
         if self.png {
             let path = self.dir.join(format!("{stem}.png"));
-            fig.write_png(&path)?;
+            fig.write_png(&path).map_err(|e| named(&path, e))?;
             self.written.push(path);
         }
         Ok(())
@@ -486,11 +491,11 @@ impl Out<'_> {
 
     fn grid(&mut self, stem: &str, grid: &FigureGrid) -> io::Result<()> {
         let path = self.dir.join(format!("{stem}.svg"));
-        grid.write_svg(&path)?;
+        grid.write_svg(&path).map_err(|e| named(&path, e))?;
         self.written.push(path);
         if self.png {
             let path = self.dir.join(format!("{stem}.png"));
-            grid.write_png(&path)?;
+            grid.write_png(&path).map_err(|e| named(&path, e))?;
             self.written.push(path);
         }
         Ok(())
