@@ -329,3 +329,27 @@ fn too_many_points() {
     });
     expect_error(parse_value(&v), "points", &[&format!("{n} points; at most")]);
 }
+
+#[test]
+fn a_key_given_twice_is_an_error_with_its_line_and_column() {
+    // At the top, and deep inside; the first value would otherwise be dropped in silence.
+    let top = r#"{ "name": "a",
+  "name": "b", "vehicle": {}, "points": [] }"#;
+    let e = parse(top).unwrap_err();
+    assert!(e.reason.contains("duplicate key `name`") && e.reason.contains("line 2"), "{e}");
+    let mut text = serde_json::to_string_pretty(&valid()).unwrap();
+    text = text.replacen("\"position\": [", "\"position\": [0, 0, 0], \"position\": [", 1);
+    let e = parse(&text).unwrap_err();
+    assert!(e.reason.contains("duplicate key `position`"), "{e}");
+    // The same key in two different objects is fine.
+    assert!(parse(&serde_json::to_string(&valid()).unwrap()).is_ok());
+}
+
+#[test]
+fn a_utf8_byte_order_mark_is_accepted() {
+    let text = format!("\u{feff}{}", serde_json::to_string(&valid()).unwrap());
+    let with_mark = parse(&text).unwrap();
+    let without = parse(&serde_json::to_string(&valid()).unwrap()).unwrap();
+    assert_eq!(with_mark.points.len(), without.points.len());
+    assert_eq!(with_mark.name, without.name);
+}

@@ -41,7 +41,8 @@ enum Command {
     Run {
         /// The scenario file (JSON).
         scenario: PathBuf,
-        /// Directory for the results [default: out/<scenario file name>].
+        /// Directory for the results [default: out/NAME, NAME the scenario file name without
+        /// its extension].
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
         /// No progress bar.
