@@ -125,6 +125,30 @@ fn bad_scenarios_name_file_field_and_reason() {
             "does not divide",
         ),
         (
+            format!(r#"{{"geometry": "{g}", "duration": 1e300}}"#),
+            "`duration`",
+            "more than the limit of 1e9",
+        ),
+        (
+            format!(r#"{{"geometry": "{g}", "duration": 100800}}"#),
+            "`duration`",
+            "lower `output_rate`",
+        ),
+        (
+            format!(
+                r#"{{"geometry": "{g}", "duration": 1, "integrator": {{"steps_per_sample": 1000000000}}}}"#
+            ),
+            "`integrator.steps_per_sample`",
+            "must be from 1 to 1000",
+        ),
+        (
+            format!(
+                r#"{{"geometry": "{g}", "duration": 1, "controller": {{"poles": [-60, -120, -150, -1e300]}}}}"#
+            ),
+            "`controller.poles[3]`",
+            "sampled at 5000 Hz",
+        ),
+        (
             format!(r#"{{"geometry": "{g}", "duration": 1, "durration": 2}}"#),
             "`durration`",
             "unknown field",

@@ -80,6 +80,17 @@ pub enum EventKind {
     SetPoint(f64),
 }
 
+/// The most controller samples a run may take (`duration` times the sample rate): at 5 kHz,
+/// about 55 hours of simulated time.
+pub const MAX_SAMPLES: f64 = 1e9;
+
+/// The most rows a run records (`duration` times `output_rate`); they are kept in memory until
+/// the run ends (about 0.5 kB a row for the conveyor): at 1 kHz, about 33 minutes.
+pub const MAX_ROWS: usize = 2_000_000;
+
+/// The most RK4 steps per controller sample.
+pub const MAX_STEPS_PER_SAMPLE: usize = 1000;
+
 /// A timeline event.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Event {
@@ -444,7 +455,28 @@ impl Scenario {
         };
         let gravity = top.get_opt("gravity")?.map_or(Ok(9.81), |n| n.positive())?;
         let duration = top.get("duration")?.positive()?;
+        let samples = duration * controller.sample_frequency;
+        if !(samples <= MAX_SAMPLES) {
+            return Err(doc.error(
+                "duration",
+                format!(
+                    "{duration} s at the controller's {} Hz is {samples:.3e} samples, more than \
+                     the limit of {MAX_SAMPLES:.0e}",
+                    controller.sample_frequency
+                ),
+            ));
+        }
         let output_rate = top.get_opt("output_rate")?.map_or(Ok(1000.0), |n| n.positive())?;
+        let rows = duration * output_rate;
+        if !(rows <= MAX_ROWS as f64) {
+            return Err(doc.error(
+                "duration",
+                format!(
+                    "{duration} s at an output rate of {output_rate} Hz is {rows:.3e} rows, more \
+                     than the {MAX_ROWS} a run keeps in memory; lower `output_rate`"
+                ),
+            ));
+        }
         // Rows are taken at controller samples: a rate between them would be rounded in silence.
         let samples_per_row = controller.sample_frequency / output_rate;
         let whole = samples_per_row.round();
@@ -468,8 +500,10 @@ impl Scenario {
                     n.only(&["method", "steps_per_sample"])?;
                     if let Some(s) = n.get_opt("steps_per_sample")? {
                         let steps_per_sample = s.usize()?;
-                        if steps_per_sample == 0 {
-                            return Err(s.error("must be at least 1"));
+                        if !(1..=MAX_STEPS_PER_SAMPLE).contains(&steps_per_sample) {
+                            return Err(s.error(format!(
+                                "must be from 1 to {MAX_STEPS_PER_SAMPLE}, found {steps_per_sample}"
+                            )));
                         }
                         integration = Integration::Rk4 { steps_per_sample };
                     }

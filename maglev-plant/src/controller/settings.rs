@@ -203,6 +203,18 @@ impl ControllerSettings {
         }
         if let Some(n) = node.get_opt("poles")? {
             s.poles = read_poles(&n)?;
+            // A controller sampled at f_s cannot place a pole beyond the Nyquist frequency
+            // pi f_s (and far slower ones already suffer from the one-sample delay).
+            let nyquist = std::f64::consts::PI * s.sample_frequency;
+            for (p, e) in s.poles.iter().zip(n.elements()?) {
+                if !(p.norm() < nyquist) {
+                    return Err(e.error(format!(
+                        "pole {p} rad/s is beyond what a controller sampled at {} Hz can \
+                         place (|pole| must stay below pi f_s = {nyquist:.0} rad/s)",
+                        s.sample_frequency
+                    )));
+                }
+            }
         }
         if let Some(zp) = node.get_opt("zero_power")? {
             zp.only(ZERO_POWER_FIELDS)?;
@@ -269,6 +281,18 @@ mod tests {
 
     fn parse(text: &str) -> Result<ControllerSettings, InputError> {
         ControllerSettings::parse(Path::new("ctl.json"), text)
+    }
+
+    #[test]
+    fn poles_beyond_the_nyquist_frequency_are_refused() {
+        let e = parse(r#"{"poles": [-60, -120, -150, -1e300]}"#).unwrap_err();
+        assert_eq!(e.field, "poles[3]");
+        assert!(e.reason.contains("sampled at 5000 Hz"), "{e}");
+        let e = parse(r#"{"poles": [-60, -120, [-150, 20000], [-150, -20000]]}"#).unwrap_err();
+        assert_eq!(e.field, "poles[2]");
+        // Just below pi f_s is allowed; a faster sample rate allows faster poles.
+        assert!(parse(r#"{"poles": [-60, -120, -150, -15000]}"#).is_ok());
+        assert!(parse(r#"{"sample_frequency": 20000, "poles": [-60, -120, -150, -20000]}"#).is_ok());
     }
 
     #[test]
