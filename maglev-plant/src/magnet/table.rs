@@ -132,11 +132,21 @@ fn snap(x: f64) -> f64 {
     format!("{x:.12e}").parse().unwrap_or(x)
 }
 
+/// The most nodes a computed table grid may have (theta nodes times delta nodes; the default
+/// grid has 5 656).
+pub const MAX_GRID_NODES: usize = 1_000_000;
+
 fn axis_nodes(name: &str, min: f64, max: f64, step: f64) -> Result<Vec<f64>, String> {
     if !(min.is_finite() && max.is_finite() && step.is_finite() && step > 0.0 && max > min) {
         return Err(format!("{name} grid: need finite min < max and step > 0"));
     }
     let intervals = ((max - min) / step).round();
+    if !(intervals < MAX_GRID_NODES as f64) {
+        return Err(format!(
+            "{name} grid: ({max} - {min}) / {step} is {intervals:.3e} intervals, more than a grid \
+             of at most {MAX_GRID_NODES} nodes can hold"
+        ));
+    }
     if ((min + intervals * step) - max).abs() > 1e-6 * step {
         return Err(format!(
             "{name} grid: max - min = {} is not a multiple of step {step}",
@@ -150,10 +160,18 @@ fn axis_nodes(name: &str, min: f64, max: f64, step: f64) -> Result<Vec<f64>, Str
 impl TableGrid {
     /// The theta and delta nodes; an error if a range is empty or not a multiple of its step.
     pub fn nodes(&self) -> Result<(Vec<f64>, Vec<f64>), String> {
-        Ok((
-            axis_nodes("theta", self.theta_min, self.theta_max, self.theta_step)?,
-            axis_nodes("delta", self.delta_min, self.delta_max, self.delta_step)?,
-        ))
+        let theta = axis_nodes("theta", self.theta_min, self.theta_max, self.theta_step)?;
+        let delta = axis_nodes("delta", self.delta_min, self.delta_max, self.delta_step)?;
+        if theta.len() * delta.len() > MAX_GRID_NODES {
+            return Err(format!(
+                "the grid has {} theta x {} delta = {} nodes, more than the limit of \
+                 {MAX_GRID_NODES}",
+                theta.len(),
+                delta.len(),
+                theta.len() * delta.len()
+            ));
+        }
+        Ok((theta, delta))
     }
 
     /// Reads a grid from a JSON object with the optional fields `theta_min`, `theta_max`,
@@ -587,6 +605,19 @@ impl MagnetTable {
             ));
         }
         let (nt, nd) = (theta.len(), delta.len());
+        // One line per node. Far more nodes than lines (scattered values) is refused before the
+        // grid is allocated, so that its size stays in proportion to the file's; a few missing
+        // nodes are named below.
+        if nt.saturating_mul(nd) > 2 * rows.len() {
+            return Err(err(
+                String::new(),
+                format!(
+                    "not a regular grid: {} lines for {nt} distinct theta x {nd} distinct delta \
+                     values (a regular grid has one line per node)",
+                    rows.len()
+                ),
+            ));
+        }
         let mut seen: Vec<u64> = vec![0; nt * nd];
         let mut force = vec![0.0; nt * nd];
         let mut flux_linkage = vec![0.0; nt * nd];
@@ -1346,6 +1377,14 @@ mod tests {
             (line(7, "1,1e-3,5,0.5"), "line 7", "duplicate grid node"),
             (drop(7), "", "not a regular grid: no line for the node theta = 1, delta = 0.002"),
             (line(7, "1,2.5e-3,5,0.5"), "", "not a regular grid"),
+            // Scattered values: 16 lines of 16 distinct theta and delta values each.
+            (
+                (0..16)
+                    .map(|k| format!("{},{},1,0.1", k as f64, 1e-3 + 1e-4 * k as f64))
+                    .fold("theta,delta,F,psi\n".to_string(), |t, l| t + &l + "\n"),
+                "",
+                "not a regular grid: 16 lines for 16 distinct theta x 16 distinct delta values",
+            ),
             (good.to_string(), "", "at least 4"),
             (line(2, "0,-1e-3,0,0"), "line 2, column delta", "positive"),
             ("# only a comment\n".to_string(), "", "empty file"),
@@ -1667,5 +1706,11 @@ mod tests {
         assert!(bad.nodes().unwrap_err().contains("multiple"));
         let doc = Document::parse(Path::new("g.json"), r#"{"delta_step": -1}"#).unwrap();
         assert!(TableGrid::from_node(&doc.top()).is_err());
+        // Absurd sizes are refused before anything is allocated: one axis, or both together.
+        let fine = TableGrid { delta_step: 1e-12, ..TableGrid::default() };
+        assert!(fine.nodes().unwrap_err().contains("more than a grid of at most 1000000"));
+        let both = TableGrid { theta_step: 1.0, delta_step: 1e-7, ..TableGrid::default() };
+        let e = both.nodes().unwrap_err();
+        assert!(e.contains("10001 theta x 55001 delta") && e.contains("limit of 1000000"), "{e}");
     }
 }
