@@ -192,3 +192,43 @@ fn several_failing_heads_report_the_first_in_head_order() {
     let both = sim.plant.observe(0.0, &x).unwrap_err();
     assert!(both.cause.contains("`magnet_front_left` left its model's valid range"), "{both}");
 }
+
+/// A run that finishes with a vehicle that failed its job exits 3, and its summary says what
+/// broke; the paper's straight ride exits 0 with none.
+#[test]
+fn a_run_in_which_the_vehicle_fails_exits_3_and_lists_the_violations() {
+    let dir = temp_dir("violations");
+    let path = root().join("scenarios/straight-ride.json");
+    let mut s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    // Absolute paths, so the scenario may live in the temporary directory.
+    s["geometry"] = serde_json::json!(root().join("geometry/conveyor.json"));
+    s["magnet"]["table"] = serde_json::json!(root().join("geometry/hybrid-magnet.json"));
+    s["start"]["load"] = serde_json::json!({ "mass": 400.0, "position": [0.0, 0.0, 0.25] });
+    s["timeline"] = serde_json::json!([{ "time": 1.0, "event": "levitation_on" }]);
+    s["duration"] = serde_json::json!(2.5);
+    s["figures"] = serde_json::json!("none");
+    let heavy = dir.join("heavy.json");
+    std::fs::write(&heavy, s.to_string()).unwrap();
+    let out = dir.join("out");
+    let (code, _, stderr) =
+        maglev(&["run", heavy.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 3, "{stderr}");
+    assert!(stderr.contains("no_lift_off") && stderr.contains("broke"), "{stderr}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "violations");
+    let violations = summary["violations"].as_array().unwrap();
+    assert!(violations.iter().any(|v| v["kind"] == "no_lift_off"
+        && v["point"] == "magnet_front_left"
+        && v["first_time"].as_f64() == Some(2.0)));
+    // The unchanged ride: exit 0, status completed, no violations.
+    let fine = dir.join("fine");
+    let (code, _, stderr) =
+        maglev(&["run", path.to_str().unwrap(), "--out", fine.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fine.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "completed");
+    assert_eq!(summary["violations"], serde_json::json!([]));
+}

@@ -143,6 +143,20 @@ pub fn summary(scenario: &Scenario, out: &RunOutput) -> Value {
     if let Some(e) = &out.error {
         warnings.push(e.to_string());
     }
+    warnings.extend(out.violations.iter().map(|v| v.to_string()));
+    let violations: Vec<Value> = out
+        .violations
+        .iter()
+        .map(|v| {
+            json!({
+                "kind": v.kind.name(),
+                "point": v.point,
+                "first_time": v.first_time,
+                "worst_value": v.worst_value,
+                "limit": v.limit,
+            })
+        })
+        .collect();
     json!({
         "scenario": scenario.file.display().to_string(),
         "description": scenario.description,
@@ -150,6 +164,12 @@ pub fn summary(scenario: &Scenario, out: &RunOutput) -> Value {
         "engine": out.engine,
         "magnet": scenario.magnet.name(),
         "completed": out.error.is_none(),
+        "status": match (&out.error, out.violations.is_empty()) {
+            (Some(_), _) => "stopped",
+            (None, true) => "completed",
+            (None, false) => "violations",
+        },
+        "violations": violations,
         "stopped": out.error.as_ref().map(|e| json!({ "time": e.time, "cause": e.cause })),
         "end_time": time.last().copied(),
         "settling_band": SETTLING_BAND,

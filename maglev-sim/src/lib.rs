@@ -39,6 +39,7 @@ mod integrator;
 mod scenario;
 mod simulation;
 mod timeseries;
+mod violations;
 
 pub use columns::{Column, Quantity, RecordedPoint};
 pub use integrator::{dormand_prince, AdaptiveError, System, Tolerance};
@@ -51,3 +52,4 @@ pub use simulation::{
     RunOutput, SimError, Simulation, CUSTOM_ENGINE,
 };
 pub use timeseries::TimeSeries;
+pub use violations::{Violation, ViolationKind, LEVITATION_BAND, LIFT_OFF_TIME};

@@ -44,6 +44,14 @@ impl MagnetChoice {
         }
     }
 
+    /// The magnets' pole width a, the reach of their guidance \[m\].
+    pub fn pole_width(&self) -> f64 {
+        match self {
+            MagnetChoice::Hybrid(t) => t.info().pole_width,
+            MagnetChoice::Electromagnet(e) => e.pole_width,
+        }
+    }
+
     /// Short name for summaries.
     pub fn name(&self) -> &'static str {
         match self {
@@ -143,6 +151,8 @@ pub struct Start {
 ///   "duration": s, "output_rate": Hz, "seed": integer,
 ///   "figures": "straight_ride" (time series, paper Figs. 10-15; default) | "curve_ride"
 ///              (paths in the bend, Figs. 16-17, plus time series) | "none",
+///   "monitor": { "amplifier_limit_time": 0.1 }   how long (s) a coil may stay at the
+///                                                voltage limit before it is a violation,
 ///   "integrator": { "method": "rk4", "steps_per_sample": 1 }
 ///               | { "method": "dormand_prince", "relative_tolerance": 1e-10,
 ///                   "absolute_tolerance": 1e-13 }   (adaptive, for accuracy checks)
@@ -188,6 +198,9 @@ pub struct Scenario {
     pub duration: f64,
     /// Rows per second in the CSV \[Hz\].
     pub output_rate: f64,
+    /// How long a coil's voltage may stay at the amplifier's limit while levitating before the
+    /// run counts it as a violation (`monitor.amplifier_limit_time`, default 0.1 s) \[s\].
+    pub amplifier_limit_time: f64,
     /// Seed of the sensor noise.
     pub seed: u64,
     /// How the continuous state is integrated between samples and events.
@@ -237,6 +250,7 @@ const FIELDS: &[&str] = &[
     "seed",
     "integrator",
     "figures",
+    "monitor",
 ];
 
 /// Reads a load object `{ mass, position, inertia? }`.
@@ -492,6 +506,13 @@ impl Scenario {
             ));
         }
         let seed = top.get_opt("seed")?.map_or(Ok(1), |n| n.usize())? as u64;
+        let amplifier_limit_time = match top.get_opt("monitor")? {
+            None => 0.1,
+            Some(m) => {
+                m.only(&["amplifier_limit_time"])?;
+                m.get_opt("amplifier_limit_time")?.map_or(Ok(0.1), |n| n.non_negative())?
+            }
+        };
         let mut integration = Integration::Rk4 { steps_per_sample: 1 };
         if let Some(n) = top.get_opt("integrator")? {
             let method = n.get_opt("method")?.map_or(Ok("rk4"), |m| m.str())?;
@@ -594,6 +615,7 @@ impl Scenario {
             timeline,
             duration,
             output_rate,
+            amplifier_limit_time,
             seed,
             integration,
             figures,

@@ -13,6 +13,7 @@ use std::fmt;
 use maglev_geometry::{Point, PointKind};
 
 use crate::columns::{Column, Quantity, RecordedPoint};
+use crate::violations::{find_violations, Violation};
 use maglev_dynamics::{
     Equations, InertialParameters, PointKinematics, PointSelection, ReferenceDynamics, State,
     TapeDynamics, Vector3, Vector6, VehicleDynamics,
@@ -1059,6 +1060,8 @@ pub struct RunOutput {
     pub state_events: usize,
     /// Why the run stopped early, if it did.
     pub error: Option<SimError>,
+    /// The physical limits the run broke (empty for a vehicle that did its job).
+    pub violations: Vec<Violation>,
     /// Name of the dynamics engine that ran (`generated`, `tape`, `reference`, or
     /// [`CUSTOM_ENGINE`] for a caller-supplied one).
     pub engine: &'static str,
@@ -1277,9 +1280,18 @@ fn run_simulation(
         error = Some(e);
     }
     progress(1.0);
+    let head_names: Vec<String> = heads.iter().map(|h| h.name.clone()).collect();
+    let violations = find_violations(
+        scenario,
+        &record,
+        &head_names,
+        scenario.magnet.pole_width(),
+        scenario.guideway.centre_line().length(),
+    );
     Ok(RunOutput {
+        violations,
         record,
-        heads: heads.iter().map(|h| h.name.clone()).collect(),
+        heads: head_names,
         peaks,
         design: sim.design.clone(),
         clamped_evaluations: sim.plant.clamped_evaluations,

@@ -204,3 +204,10 @@ fn the_curve_ride_gets_the_curve_figures_and_none_of_the_straight_rides_zooms() 
     assert_eq!(unique.len(), names.len(), "{names:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_vehicle_breaks_no_physical_limit() {
+    // No stop contact while levitating, no lost lift-off, no lateral offset beyond the poles,
+    // no amplifier held at its limit, never off the guideway.
+    assert_eq!(ride().violations, []);
+}

@@ -177,3 +177,10 @@ fn csv_has_the_columns_of_the_conventions() {
     }
     assert_eq!(r.len(), 5001);
 }
+
+#[test]
+fn the_vehicle_breaks_no_physical_limit() {
+    // No stop contact while levitating, no lost lift-off, no lateral offset beyond the poles,
+    // no amplifier held at its limit, never off the guideway.
+    assert_eq!(ride().violations, []);
+}

@@ -21,7 +21,8 @@ const EXIT_CODES: &str = "\
 Exit codes:
   0  success
   1  failure: a bad input file, a run that stopped early, an output that cannot be written
-  2  usage: unknown command or option, missing or malformed argument";
+  2  usage: unknown command or option, missing or malformed argument
+  3  the run finished, but the vehicle broke a physical limit (summary.json lists them)";
 
 /// Simulates the magnetic levitation conveyor vehicle of Van Goethem, Schober and Henneberger and
 /// derives the equations of motion of any vehicle geometry.
@@ -133,6 +134,15 @@ impl<E: std::error::Error> From<E> for CliError {
     }
 }
 
+/// How a command that did not fail ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Finished {
+    /// Everything as it should be (exit code 0).
+    Fine,
+    /// A run finished, but the vehicle broke a physical limit (exit code 3).
+    Violations,
+}
+
 /// Runs the command line `args` (with the program name first) and returns the process's exit
 /// code; help, version and usage errors are printed by clap.
 pub fn run(args: impl IntoIterator<Item = OsString>) -> i32 {
@@ -145,14 +155,15 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> i32 {
             return code;
         }
     };
+    let fine = |result: Result<(), CliError>| result.map(|()| Finished::Fine);
     let result = match cli.command {
         Command::Run { scenario, out, quiet } => run_cmd::run(&scenario, out, quiet),
         Command::Dynamics { geometry, state, engine } => {
-            dynamics_cmd::run(&geometry, &state, engine)
+            fine(dynamics_cmd::run(&geometry, &state, engine))
         }
         #[cfg(feature = "codegen")]
         Command::Codegen { geometry, out, type_name } => {
-            codegen_cmd::run(&geometry, out.as_deref(), &type_name)
+            fine(codegen_cmd::run(&geometry, out.as_deref(), &type_name))
         }
         #[cfg(not(feature = "codegen"))]
         Command::Codegen { .. } => Err(CliError(
@@ -160,13 +171,14 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> i32 {
              to generate code"
                 .into(),
         )),
-        Command::Design { scenario, json } => design_cmd::run(&scenario, json),
+        Command::Design { scenario, json } => fine(design_cmd::run(&scenario, json)),
         Command::MagnetTable { circuit, out } => {
-            magnet_table_cmd::run(circuit.as_deref(), out.as_deref())
+            fine(magnet_table_cmd::run(circuit.as_deref(), out.as_deref()))
         }
     };
     match result {
-        Ok(()) => 0,
+        Ok(Finished::Fine) => 0,
+        Ok(Finished::Violations) => 3,
         Err(e) => {
             eprintln!("maglev: {e}");
             1

@@ -7,9 +7,9 @@ use maglev_report::write_run;
 use maglev_sim::run as simulate;
 use maglev_sim::Scenario;
 
-use super::CliError;
+use super::{CliError, Finished};
 
-pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<(), CliError> {
+pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Finished, CliError> {
     let scenario_path = scenario_file.display();
     let scenario = Scenario::read(scenario_file)?;
     let out_dir = out.unwrap_or_else(|| {
@@ -51,6 +51,18 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<()
             "{scenario_path}: {e} (what was computed up to then is in {})",
             out_dir.display()
         ))),
-        None => Ok(()),
+        None if output.violations.is_empty() => Ok(Finished::Fine),
+        None => {
+            for v in &output.violations {
+                eprintln!("maglev: warning: {scenario_path}: {v}");
+            }
+            eprintln!(
+                "maglev: {scenario_path}: the run finished, but the vehicle broke {} limit(s); \
+                 see {}",
+                output.violations.len(),
+                out_dir.join("summary.json").display()
+            );
+            Ok(Finished::Violations)
+        }
     }
 }
