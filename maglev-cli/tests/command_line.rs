@@ -94,6 +94,7 @@ fn short_scenario(dir: &std::path::Path, figures: &str) -> PathBuf {
         &scenario,
         format!(
             r#"{{ "geometry": {}, "magnet": {{ "model": "electromagnet" }},
+                 "guideway": {{ "entry_length": 10.0 }},
                  "start": {{ "position": [-5.0, 2.5], "levitating": true }}, "duration": 0.01,
                  "figures": "{figures}" }}"#,
             serde_json::json!(geometry.to_str().unwrap())
@@ -117,18 +118,104 @@ fn out_takes_an_equals_sign_and_results_land_there() {
 }
 
 #[test]
-fn a_result_that_cannot_be_written_fails_and_names_the_file() {
-    for blocked in ["timeseries.csv", "summary.json", "air_gaps.svg"] {
-        let dir = temp_dir(&format!("blocked-{blocked}"));
-        let scenario = short_scenario(&dir, "straight_ride");
-        let out = dir.join("results");
-        // A directory where the file should go.
-        std::fs::create_dir_all(out.join(blocked)).unwrap();
-        let (code, _, stderr) =
+fn an_out_that_cannot_be_written_fails_before_the_simulation_and_names_it() {
+    let dir = temp_dir("blocked");
+    let scenario = short_scenario(&dir, "none");
+    let file = dir.join("a-file");
+    std::fs::write(&file, "not a directory").unwrap();
+    for out in [file.join("results"), file.clone()] {
+        let (code, stdout, stderr) =
             maglev(&["run", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()]);
-        assert_eq!(code, 1, "{blocked}: {stderr}");
-        assert!(stderr.contains(&out.join(blocked).display().to_string()), "{stderr}");
+        assert_eq!(code, 1, "{}: {stderr}", out.display());
+        assert!(stderr.contains(&file.display().to_string()), "{stderr}");
+        assert!(!stdout.contains("simulated"), "{stdout}");
     }
+}
+
+#[test]
+fn a_second_run_replaces_the_first_whole_and_never_mixes_with_a_running_one() {
+    let dir = temp_dir("replace");
+    let out = dir.join("results");
+    let figures = short_scenario(&dir, "straight_ride");
+    let (code, _, stderr) =
+        maglev(&["run", figures.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(out.join("air_gaps.svg").is_file());
+    // The same DIR again, now without figures: the first run's figures are gone.
+    let plain = short_scenario(&dir, "none");
+    let (code, _, stderr) =
+        maglev(&["run", plain.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, 0, "{stderr}");
+    let mut left: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["summary.json", "timeseries.csv"]);
+    // Nothing of the staging or the lock is left beside it.
+    let beside: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert_eq!(beside, Vec::<String>::new());
+    // A run holding the lock: a second one refuses and leaves the results alone.
+    let lock = dir.join(".results.lock");
+    std::fs::write(&lock, "").unwrap();
+    let (code, _, stderr) =
+        maglev(&["run", figures.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, 1);
+    assert!(stderr.contains("another run") && stderr.contains(".results.lock"), "{stderr}");
+    assert!(!out.join("air_gaps.svg").exists());
+    std::fs::remove_file(&lock).unwrap();
+}
+
+#[cfg(unix)]
+#[test]
+fn sigint_stops_a_run_and_keeps_complete_rows_and_an_interrupted_summary() {
+    let dir = temp_dir("sigint");
+    // A long ride (some seconds of computing), recorded at 100 Hz.
+    let path = root().join("scenarios/straight-ride.json");
+    let mut s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    s["geometry"] = serde_json::json!(root().join("geometry/conveyor.json"));
+    s["magnet"]["table"] = serde_json::json!(root().join("geometry/hybrid-magnet.json"));
+    s["duration"] = serde_json::json!(3000.0);
+    s["output_rate"] = serde_json::json!(100.0);
+    s["figures"] = serde_json::json!("none");
+    let long = dir.join("long.json");
+    std::fs::write(&long, s.to_string()).unwrap();
+    let out = dir.join("out");
+    let child = Command::new(env!("CARGO_BIN_EXE_maglev"))
+        .args(["run", long.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let killed = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(killed.success());
+    let done = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&done.stderr);
+    assert_eq!(done.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("interrupted at t = "), "{stderr}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "interrupted");
+    let reached = summary["interrupted_at"].as_f64().unwrap();
+    assert!(reached > 0.0 && reached < 3000.0, "{reached}");
+    // Every row complete: as many fields as the header, all numbers; the last at the time
+    // reached.
+    let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let mut lines = csv.lines();
+    let width = lines.next().unwrap().split(',').count();
+    let mut last = f64::NAN;
+    for line in lines {
+        let fields: Vec<&str> = line.split(',').collect();
+        assert_eq!(fields.len(), width, "{line}");
+        assert!(fields.iter().all(|f| f.parse::<f64>().is_ok()), "{line}");
+        last = fields[0].parse().unwrap();
+    }
+    assert_eq!(last, reached);
 }
 
 #[cfg(unix)]

@@ -48,8 +48,8 @@ pub use scenario::{
     MAX_ROWS, MAX_SAMPLES, MAX_STEPS_PER_SAMPLE,
 };
 pub use simulation::{
-    check_engine, controller_design, engine_for, run, run_with_engine, Head, HeadPeaks, Plant,
-    RunOutput, SimError, Simulation, CUSTOM_ENGINE,
+    check_engine, controller_design, engine_for, run, run_interruptible, run_with_engine, Head,
+    HeadPeaks, Plant, RunOutput, SimError, Simulation, CUSTOM_ENGINE,
 };
 pub use timeseries::TimeSeries;
 pub use violations::{Violation, ViolationKind, LEVITATION_BAND, LIFT_OFF_TIME};

@@ -12,6 +12,8 @@ use std::fmt;
 
 use maglev_geometry::{Point, PointKind};
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use crate::columns::{Column, Quantity, RecordedPoint};
 use crate::violations::{find_violations, Violation};
 use maglev_dynamics::{
@@ -1062,6 +1064,9 @@ pub struct RunOutput {
     pub error: Option<SimError>,
     /// The physical limits the run broke (empty for a vehicle that did its job).
     pub violations: Vec<Violation>,
+    /// The simulated time at which the run was interrupted ([`run_interruptible`]), if it was
+    /// \[s\].
+    pub interrupted: Option<f64>,
     /// Name of the dynamics engine that ran (`generated`, `tape`, `reference`, or
     /// [`CUSTOM_ENGINE`] for a caller-supplied one).
     pub engine: &'static str,
@@ -1197,7 +1202,18 @@ impl Simulation {
 /// Runs a scenario to its end or to the first failure, with the engine the scenario asks for
 /// ([`engine_for`]). `progress(fraction)` is called now and then (for a progress bar).
 pub fn run(scenario: &Scenario, progress: &mut dyn FnMut(f64)) -> Result<RunOutput, String> {
-    run_simulation(scenario, Simulation::new(scenario)?, progress)
+    run_interruptible(scenario, progress, &AtomicBool::new(false))
+}
+
+/// As [`run`], but the run stops at the next controller sample once `stop` is set (by a signal
+/// handler, say): the rows up to then are kept, a last one is taken at that sample, and
+/// [`RunOutput::interrupted`] says when.
+pub fn run_interruptible(
+    scenario: &Scenario,
+    progress: &mut dyn FnMut(f64),
+    stop: &AtomicBool,
+) -> Result<RunOutput, String> {
+    run_simulation(scenario, Simulation::new(scenario)?, progress, stop)
 }
 
 /// As [`run`], but the rigid body runs on `engine` (see [`Simulation::with_engine`]: its points
@@ -1207,13 +1223,15 @@ pub fn run_with_engine(
     engine: Box<dyn VehicleDynamics>,
     progress: &mut dyn FnMut(f64),
 ) -> Result<RunOutput, String> {
-    run_simulation(scenario, Simulation::with_engine(scenario, engine)?, progress)
+    let never = AtomicBool::new(false);
+    run_simulation(scenario, Simulation::with_engine(scenario, engine)?, progress, &never)
 }
 
 fn run_simulation(
     scenario: &Scenario,
     mut sim: Simulation,
     progress: &mut dyn FnMut(f64),
+    stop: &AtomicBool,
 ) -> Result<RunOutput, String> {
     let heads = sim.plant.heads.clone();
     let barrier_names: Vec<String> = sim
@@ -1233,10 +1251,17 @@ fn run_simulation(
     let mut next_event = 0;
     let mut error = None;
     let report = (samples / 100).max(1);
+    let mut interrupted = None;
     let result: Result<(), SimError> = (|| {
         for k in 0..samples {
             let t_k = k as f64 * ts;
             sim.time = t_k;
+            if stop.load(Ordering::Relaxed) {
+                // As at the end: a last row, at this sample, before it is taken.
+                sim.record_row(&mut record)?;
+                interrupted = Some(t_k);
+                return Ok(());
+            }
             let t_next = (k + 1) as f64 * ts;
             while next_event < scenario.timeline.len()
                 && scenario.timeline[next_event].time <= t_k + 1e-12
@@ -1289,6 +1314,7 @@ fn run_simulation(
         scenario.guideway.centre_line().length(),
     );
     Ok(RunOutput {
+        interrupted,
         violations,
         record,
         heads: head_names,

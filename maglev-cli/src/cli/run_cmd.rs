@@ -1,11 +1,19 @@
 //! `maglev run SCENARIO [--out DIR]`: simulate, write CSV, summary and figures.
+//!
+//! The results are written into a fresh directory beside DIR and renamed into place whole at
+//! the end, under a lock file: an existing DIR is replaced as a whole (no stale files of an
+//! earlier run), two runs into one DIR never mix (the second refuses), and a run that cannot
+//! write finds out before it simulates. SIGINT and SIGTERM stop the simulation at the next
+//! controller sample; what was computed is written, with `"status": "interrupted"`.
 
+use std::ffi::OsString;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 use maglev_report::write_run;
-use maglev_sim::run as simulate;
-use maglev_sim::Scenario;
+use maglev_sim::{run_interruptible, Scenario};
 
 use super::{CliError, Finished};
 
@@ -16,6 +24,14 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
         let stem = scenario_file.file_stem().map_or("run".into(), |s| s.to_os_string());
         PathBuf::from("out").join(stem)
     });
+    let staging = Staging::begin(&out_dir)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = Arc::clone(&stop);
+        // Only the first handler of a process can be set; a second `run` in one process (tests
+        // do not do that) would simply not be interruptible.
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
+    }
     let show = !quiet && std::io::stderr().is_terminal();
     let mut last = -1i64;
     let mut progress = |f: f64| {
@@ -30,11 +46,12 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
         }
     };
     let started = std::time::Instant::now();
-    let output = simulate(&scenario, &mut progress)
+    let output = run_interruptible(&scenario, &mut progress, &stop)
         .map_err(|e| CliError(format!("{scenario_path}: {e}")))?;
     let elapsed = started.elapsed();
-    let written = write_run(&out_dir, &scenario, &output)
+    let written = write_run(staging.path(), &scenario, &output)
         .map_err(|e| CliError(format!("cannot write the results: {e}")))?;
+    staging.commit()?;
     let mut lines = vec![format!(
         "{}: simulated {:.3} s in {:.3} s ({} rows)",
         scenario_path,
@@ -43,9 +60,18 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
         output.record.len()
     )];
     for p in &written {
-        lines.push(format!("wrote {}", p.display()));
+        let name = p.file_name().unwrap_or_default();
+        lines.push(format!("wrote {}", out_dir.join(name).display()));
     }
-    super::print_stdout(&lines.join("\n"))?;
+    if !quiet {
+        super::print_stdout(&lines.join("\n"))?;
+    }
+    if let Some(t) = output.interrupted {
+        return Err(CliError(format!(
+            "{scenario_path}: interrupted at t = {t} s; what was computed up to then is in {}",
+            out_dir.display()
+        )));
+    }
     match output.error {
         Some(e) => Err(CliError(format!(
             "{scenario_path}: {e} (what was computed up to then is in {})",
@@ -64,5 +90,94 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
             );
             Ok(Finished::Violations)
         }
+    }
+}
+
+/// A results directory being written: a staging directory beside the target and a lock file
+/// that keeps a second run out. Dropped without [`Staging::commit`], it removes both and
+/// leaves the target as it was.
+struct Staging {
+    target: PathBuf,
+    staging: PathBuf,
+    lock: PathBuf,
+}
+
+/// A file or directory beside `target`, named after it: `.NAME.SUFFIX`.
+fn beside(target: &Path, suffix: &str) -> PathBuf {
+    let mut name = OsString::from(".");
+    name.push(target.file_name().unwrap_or_default());
+    name.push(suffix);
+    target.with_file_name(name)
+}
+
+impl Staging {
+    fn begin(target: &Path) -> Result<Staging, CliError> {
+        if target.file_name().is_none() {
+            return Err(CliError(format!(
+                "--out {}: not a directory name that results can be written under",
+                target.display()
+            )));
+        }
+        let parent =
+            target.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        std::fs::create_dir_all(parent)
+            .map_err(|e| CliError(format!("cannot create {}: {e}", parent.display())))?;
+        if target.exists() && !target.is_dir() {
+            return Err(CliError(format!(
+                "--out {}: exists and is not a directory",
+                target.display()
+            )));
+        }
+        let lock = beside(target, ".lock");
+        std::fs::OpenOptions::new().write(true).create_new(true).open(&lock).map_err(|e| {
+            if e.kind() == std::io::ErrorKind::AlreadyExists {
+                CliError(format!(
+                    "another run is writing into {} (lock file {}); if none is, remove that file",
+                    target.display(),
+                    lock.display()
+                ))
+            } else {
+                CliError(format!("cannot write into {}: {e}", parent.display()))
+            }
+        })?;
+        let staging = beside(target, &format!(".partial-{}", std::process::id()));
+        let staged = Staging { target: target.to_path_buf(), staging, lock };
+        let _ = std::fs::remove_dir_all(&staged.staging);
+        std::fs::create_dir(&staged.staging)
+            .map_err(|e| CliError(format!("cannot create {}: {e}", staged.staging.display())))?;
+        Ok(staged)
+    }
+
+    fn path(&self) -> &Path {
+        &self.staging
+    }
+
+    /// Puts the staged directory in the target's place (the old one, if any, is removed).
+    fn commit(self) -> Result<(), CliError> {
+        let old = beside(&self.target, &format!(".old-{}", std::process::id()));
+        let replaced = self.target.exists();
+        if replaced {
+            std::fs::rename(&self.target, &old)
+                .map_err(|e| CliError(format!("cannot replace {}: {e}", self.target.display())))?;
+        }
+        std::fs::rename(&self.staging, &self.target).map_err(|e| {
+            CliError(format!(
+                "cannot move the results from {} to {}: {e}",
+                self.staging.display(),
+                self.target.display()
+            ))
+        })?;
+        if replaced {
+            let _ = std::fs::remove_dir_all(&old);
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        // After a commit the staging directory is gone already; after a failure it goes.
+        let _ = std::fs::remove_dir_all(&self.staging);
+        let _ = std::fs::remove_file(&self.lock);
     }
 }
