@@ -257,3 +257,73 @@ fn magnet_table_without_out_prints_the_json_it_would_write() {
         serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
     assert_eq!(printed, written);
 }
+
+/// A CSV table carries its coil: `magnet-table --out t.csv` writes turns and resistance into it
+/// and a scenario using it simulates that coil, not the default one; a CSV grid without them is
+/// refused unless the scenario gives them.
+#[test]
+fn a_csv_table_carries_its_coils_turns_and_resistance() {
+    let dir = temp_dir("csv-coil");
+    let circuit = dir.join("circuit.json");
+    std::fs::write(&circuit, r#"{ "turns": 500, "resistance": 5.0 }"#).unwrap();
+    let table = dir.join("t.csv");
+    let (code, _, stderr) = maglev(&[
+        "magnet-table",
+        "--circuit",
+        circuit.to_str().unwrap(),
+        "--out",
+        table.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let path = root().join("scenarios/straight-ride.json");
+    let scenario_with = |magnet: serde_json::Value| {
+        let mut s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        s["geometry"] = serde_json::json!(root().join("geometry/conveyor.json"));
+        s["magnet"] = magnet;
+        let file = dir.join("scenario.json");
+        std::fs::write(&file, s.to_string()).unwrap();
+        file
+    };
+    // The design's operating point: current linkage = N i, so N is their ratio.
+    let turns_used = |scenario: &PathBuf| {
+        let (code, stdout, stderr) = maglev(&["design", scenario.to_str().unwrap(), "--json"]);
+        assert_eq!(code, 0, "{stderr}");
+        let d: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+        let op = &d["operating_point"];
+        op["current_linkage"].as_f64().unwrap() / op["current"].as_f64().unwrap()
+    };
+    let csv = serde_json::json!({ "model": "hybrid", "table": table });
+    assert!((turns_used(&scenario_with(csv.clone())) - 500.0).abs() < 1e-9);
+    // The scenario's value wins over the file's.
+    let mut overridden = csv.clone();
+    overridden["turns"] = serde_json::json!(450.0);
+    assert!((turns_used(&scenario_with(overridden)) - 450.0).abs() < 1e-9);
+    // Without the comment lines and without the scenario's values: refused, naming the file.
+    let bare = dir.join("bare.csv");
+    let text = std::fs::read_to_string(&table).unwrap();
+    let grid: String =
+        text.lines().filter(|l| !l.starts_with('#')).map(|l| format!("{l}\n")).collect();
+    std::fs::write(&bare, grid).unwrap();
+    let scenario = scenario_with(serde_json::json!({ "model": "hybrid", "table": bare }));
+    let (code, _, stderr) = maglev(&["design", scenario.to_str().unwrap()]);
+    assert_eq!(code, 1);
+    assert!(
+        stderr.contains("`magnet.table`") && stderr.contains("turns and resistance"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("bare.csv"), "{stderr}");
+    let given =
+        serde_json::json!({ "model": "hybrid", "table": bare, "turns": 500, "resistance": 5.0 });
+    assert!((turns_used(&scenario_with(given)) - 500.0).abs() < 1e-9);
+    // Coil fields next to a JSON table are an error: that table carries its own.
+    let json_table = root().join("geometry/hybrid-magnet.json");
+    let scenario =
+        scenario_with(serde_json::json!({ "model": "hybrid", "table": json_table, "turns": 500 }));
+    let (code, _, stderr) = maglev(&["design", scenario.to_str().unwrap()]);
+    assert_eq!(code, 1);
+    assert!(
+        stderr.contains("`magnet.turns`") && stderr.contains("only for a CSV table"),
+        "{stderr}"
+    );
+}

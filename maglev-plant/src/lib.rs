@@ -58,7 +58,7 @@ pub use guideway::{
     DEFAULT_INNER_RADIUS, DEFAULT_OUTER_RADIUS, DEFAULT_RAIL_HEIGHT, GUIDEWAY_FIELDS,
 };
 pub use magnet::circuit::{BhCurve, MU0};
-pub use magnet::table::{MAX_GRID_NODES, TABLE_FORMAT};
+pub use magnet::table::{CsvTableHeader, MAX_GRID_NODES, TABLE_FORMAT};
 pub use magnet::{
     default_table, CircuitParameters, CircuitSolution, Electromagnet, MagnetInput, MagnetModel,
     MagnetOutput, MagnetTable, OutOfRange, OutOfRangePolicy, PlantMagnetOutput, TableGrid,

@@ -10,8 +10,8 @@ use maglev_plant::ControllerSettings;
 use maglev_plant::Guideway;
 use maglev_plant::Stops;
 use maglev_plant::{
-    default_table, CircuitParameters, Electromagnet, MagnetModel, MagnetTable, OutOfRangePolicy,
-    TableGrid, TableInfo,
+    default_table, CircuitParameters, CsvTableHeader, Electromagnet, MagnetModel, MagnetTable,
+    OutOfRangePolicy, TableGrid, TableInfo,
 };
 use maglev_plant::{NormalForce, SpeedController};
 
@@ -134,6 +134,8 @@ pub struct Start {
 ///   "engine": "generated" | "tape" | "reference",   default: generated if built for the
 ///                                                    geometry, else tape
 ///   "magnet": { "model": "hybrid" [, "table": "file.json" | "file.csv"] }   default table:
+///           (a CSV table may add "turns", "resistance", "pole_width", "out_of_range";
+///            its coil comes from its `# turns = ..` lines otherwise)
 ///                                                    the default magnetic circuit
 ///           | { "model": "hybrid", "circuit": { CircuitParameters }, "grid": { TableGrid } }
 ///                                                    (table computed from the circuit at load)
@@ -253,6 +255,50 @@ const FIELDS: &[&str] = &[
     "monitor",
 ];
 
+/// The coil, pole width and policy of a CSV table: from the grid file's `# key = value` lines,
+/// each overridden by the scenario's `magnet` field of that name. The coil's turns and
+/// resistance must come from one of them: taking the default design's in silence would simulate
+/// another magnet.
+fn csv_table_info(
+    magnet: &Node<'_>,
+    table: &Node<'_>,
+    path: &Path,
+) -> Result<TableInfo, InputError> {
+    let text = std::fs::read_to_string(path).map_err(|e| InputError {
+        file: path.to_path_buf(),
+        field: String::new(),
+        reason: format!("cannot read file: {e}"),
+    })?;
+    let header = CsvTableHeader::parse(path, &text)?;
+    let given = |key: &str| magnet.get_opt(key)?.map(|n| n.f64()).transpose();
+    let defaults = TableInfo::default();
+    let out_of_range = match magnet.get_opt("out_of_range")? {
+        Some(n) => {
+            let name = n.str()?;
+            OutOfRangePolicy::from_name(name)
+                .ok_or_else(|| n.error(format!("expected clamp or error, found {name:?}")))?
+        }
+        None => header.out_of_range.unwrap_or(defaults.out_of_range),
+    };
+    let (Some(turns), Some(resistance)) =
+        (given("turns")?.or(header.turns), given("resistance")?.or(header.resistance))
+    else {
+        return Err(table.error(format!(
+            "the CSV grid {} does not give its coil's turns and resistance: add the lines \
+             `# turns = N` and `# resistance = R` to it (`maglev magnet-table --out FILE.csv` \
+             writes them) or give `magnet.turns` and `magnet.resistance`",
+            path.display()
+        )));
+    };
+    Ok(TableInfo {
+        description: format!("CSV grid {}", path.display()),
+        turns,
+        resistance,
+        pole_width: given("pole_width")?.or(header.pole_width).unwrap_or(defaults.pole_width),
+        out_of_range,
+    })
+}
+
 /// Reads a load object `{ mass, position, inertia? }`.
 pub fn read_load(node: &Node<'_>) -> Result<Load, InputError> {
     node.only(&["mass", "position", "inertia"])?;
@@ -370,7 +416,26 @@ impl Scenario {
             None => MagnetChoice::Hybrid(default_table()),
             Some(m) => match m.get("model")?.str()? {
                 "hybrid" => {
-                    m.only(&["model", "table", "circuit", "grid"])?;
+                    m.only(&[
+                        "model",
+                        "table",
+                        "circuit",
+                        "grid",
+                        "turns",
+                        "resistance",
+                        "pole_width",
+                        "out_of_range",
+                    ])?;
+                    let is_csv = m
+                        .get_opt("table")?
+                        .is_some_and(|t| t.str().is_ok_and(|p| p.ends_with(".csv")));
+                    for key in ["turns", "resistance", "pole_width", "out_of_range"] {
+                        if m.has(key) && !is_csv {
+                            return Err(m.get(key)?.error(
+                                "only for a CSV table (a JSON table and the circuit carry their own)",
+                            ));
+                        }
+                    }
                     if m.has("table") && (m.has("circuit") || m.has("grid")) {
                         return Err(m.error("give either a table file or circuit/grid, not both"));
                     }
@@ -392,8 +457,8 @@ impl Scenario {
                         None => MagnetChoice::Hybrid(default_table()),
                         Some(t) => {
                             let path = relative(&file, t.str()?);
-                            let table = if path.extension().is_some_and(|e| e == "csv") {
-                                MagnetTable::read_csv(&path, TableInfo::default())?
+                            let table = if is_csv {
+                                MagnetTable::read_csv(&path, csv_table_info(&m, &t, &path)?)?
                             } else {
                                 MagnetTable::read(&path)?
                             };

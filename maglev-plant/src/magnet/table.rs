@@ -55,6 +55,11 @@ pub enum OutOfRangePolicy {
 }
 
 impl OutOfRangePolicy {
+    /// The policy of a file value, `"error"` or `"clamp"`.
+    pub fn from_name(name: &str) -> Option<OutOfRangePolicy> {
+        [OutOfRangePolicy::Error, OutOfRangePolicy::Clamp].into_iter().find(|p| p.as_str() == name)
+    }
+
     /// The file value, `"error"` or `"clamp"`.
     pub fn as_str(self) -> &'static str {
         match self {
@@ -418,14 +423,11 @@ impl MagnetTable {
             turns: top.get("turns")?.positive()?,
             resistance: top.get("resistance")?.non_negative()?,
             pole_width: top.get("pole_width")?.positive()?,
-            out_of_range: match policy.str()? {
-                "error" => OutOfRangePolicy::Error,
-                "clamp" => OutOfRangePolicy::Clamp,
-                other => {
-                    return Err(
-                        policy.error(format!("expected \"error\" or \"clamp\", found \"{other}\""))
-                    )
-                }
+            out_of_range: {
+                let name = policy.str()?;
+                OutOfRangePolicy::from_name(name).ok_or_else(|| {
+                    policy.error(format!("expected \"error\" or \"clamp\", found \"{name}\""))
+                })?
             },
         };
         if let Some(csv) = top.get_opt("csv")? {
@@ -691,7 +693,15 @@ impl MagnetTable {
 
     /// The table as a CSV grid `theta,delta,F,psi`, theta-major (numbers round-trip exactly).
     pub fn to_csv_string(&self) -> String {
-        let mut s = String::from("theta,delta,F,psi\n");
+        // The coil and policy travel with the grid, as comment lines the grid reader skips
+        // ([`CsvTableHeader::parse`] reads them).
+        let info = &self.info;
+        let mut s = String::new();
+        let _ = writeln!(s, "# turns = {:?}", info.turns);
+        let _ = writeln!(s, "# resistance = {:?}", info.resistance);
+        let _ = writeln!(s, "# pole_width = {:?}", info.pole_width);
+        let _ = writeln!(s, "# out_of_range = {}", info.out_of_range.as_str());
+        s.push_str("theta,delta,F,psi\n");
         for (i, t) in self.theta.iter().enumerate() {
             for (j, d) in self.delta.iter().enumerate() {
                 let (f, p) = self.node(i, j);
@@ -704,6 +714,54 @@ impl MagnetTable {
     /// Writes the table as a CSV grid.
     pub fn write_csv(&self, path: &Path) -> std::io::Result<()> {
         std::fs::write(path, self.to_csv_string())
+    }
+}
+
+/// What a CSV grid's comment lines say of its coil: lines `# turns = 600`,
+/// `# resistance = 6.5`, `# pole_width = 0.02`, `# out_of_range = clamp` (as
+/// [`MagnetTable::to_csv_string`] writes them), each optional.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CsvTableHeader {
+    /// Number of turns N.
+    pub turns: Option<f64>,
+    /// Coil resistance R \[ohm\].
+    pub resistance: Option<f64>,
+    /// Pole width a \[m\].
+    pub pole_width: Option<f64>,
+    /// Out-of-range policy.
+    pub out_of_range: Option<OutOfRangePolicy>,
+}
+
+impl CsvTableHeader {
+    /// Reads the `# key = value` comment lines of a CSV grid; `file` names it in errors (a
+    /// value that is not a number, or an unknown policy).
+    pub fn parse(file: &Path, text: &str) -> Result<CsvTableHeader, InputError> {
+        let mut header = CsvTableHeader::default();
+        for (n, line) in text.lines().enumerate() {
+            let Some(comment) = line.trim_start().strip_prefix('#') else { continue };
+            let Some((key, value)) = comment.split_once('=') else { continue };
+            let (key, value) = (key.trim(), value.trim());
+            let err = |reason: String| InputError {
+                file: file.to_path_buf(),
+                field: format!("line {}, {key}", n + 1),
+                reason,
+            };
+            let number =
+                || value.parse::<f64>().map_err(|_| err(format!("not a number: {value:?}")));
+            match key {
+                "turns" => header.turns = Some(number()?),
+                "resistance" => header.resistance = Some(number()?),
+                "pole_width" => header.pole_width = Some(number()?),
+                "out_of_range" => {
+                    header.out_of_range =
+                        Some(OutOfRangePolicy::from_name(value).ok_or_else(|| {
+                            err(format!("expected clamp or error, found {value:?}"))
+                        })?)
+                }
+                _ => {}
+            }
+        }
+        Ok(header)
     }
 }
 
@@ -1233,7 +1291,13 @@ mod tests {
         assert_eq!(from_json, table, "the JSON writer and reader round-trip exactly");
         // CSV rows in a scrambled order, columns permuted, with comments as FE tools write.
         let csv = table.to_csv_string();
-        let mut rows: Vec<&str> = csv.lines().skip(1).collect();
+        // The coil travels in the comment lines above the header.
+        let header = CsvTableHeader::parse(Path::new("t.csv"), &csv).unwrap();
+        assert_eq!(header.turns, Some(table.info().turns));
+        assert_eq!(header.resistance, Some(table.info().resistance));
+        assert_eq!(header.pole_width, Some(table.info().pole_width));
+        assert_eq!(header.out_of_range, Some(table.info().out_of_range));
+        let mut rows: Vec<&str> = csv.lines().filter(|l| !l.starts_with('#')).skip(1).collect();
         let n = rows.len();
         rows = (0..n).map(|k| rows[(k * 37) % n]).collect();
         let mut text = String::from("% exported by some FE tool\npsi, F , theta,\"delta\"\n");
@@ -1326,7 +1390,7 @@ mod tests {
         // (trimmed away), comment lines with and without leading blanks.
         let mut quoted =
             String::from("# from a spreadsheet\n\"theta\",\"delta\" , \"F\",\" psi\"\n");
-        for (k, row) in plain.lines().skip(1).enumerate() {
+        for (k, row) in plain.lines().filter(|l| !l.starts_with('#')).skip(1).enumerate() {
             if k == 3 {
                 quoted += "   % a comment\n";
             }
