@@ -402,6 +402,10 @@ fn finished(program: Program) -> Program {
     Program { instructions: kept, outputs }
 }
 
+/// The most term pairs [`share_partial_sums`] searches (the conveyor has 1 470, the test
+/// vehicle fewer).
+const MAX_PARTIAL_SUM_PAIRS: usize = 20_000;
+
 /// A term of a linear form in [`share_partial_sums`].
 #[derive(Clone)]
 struct LinearTerm {
@@ -432,7 +436,12 @@ fn share_partial_sums(context: &Context) -> HashMap<u32, Expr> {
         })
         .collect();
     let mut rewritten = HashMap::default();
-    if forms.len() < 2 {
+    // Each round looks at every pair of terms of a form, so the search grows with the cube of
+    // the number of points; past a few hundred pairs in all the sharing (worth a few operations
+    // for vehicles with symmetric heads) is not worth it, and a geometry of thousands of points
+    // must not take minutes.
+    let pairs: usize = forms.iter().map(|(_, f)| f.len() * f.len().saturating_sub(1) / 2).sum();
+    if forms.len() < 2 || pairs > MAX_PARTIAL_SUM_PAIRS {
         return rewritten;
     }
     // Each term as (variable, magnitude class, negative). A variable's number is its rank in

@@ -241,15 +241,17 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
     // Generalised forces from the virtual power of gravity and the point forces.
     let n = geometry.points.len();
     let force = |p: usize, a: usize| sym(Symbol::Force(p as u16, a as u8));
-    let total_force: Vec3 =
-        std::array::from_fn(|a| (0..n).fold(Expr::zero(), |acc, p| acc.add(&force(p, a))));
+    // Sums over all points at once (one sort), so that the derivation stays linear in them.
+    let forces: Vec<Vec3> = (0..n).map(|p| std::array::from_fn(|a| force(p, a))).collect();
+    let total_force: Vec3 = std::array::from_fn(|a| Expr::sum(forces.iter().map(|f| &f[a])));
     let total_force = define3(&mut ctx, "force_b", total_force);
-    let mut total_moment: Vec3 = [Expr::zero(), Expr::zero(), Expr::zero()];
-    for (p, point) in geometry.points.iter().enumerate() {
-        let arm = constant_vector(point.position);
-        let f: Vec3 = std::array::from_fn(|a| force(p, a));
-        total_moment = add3(&total_moment, &cross(&arm, &f));
-    }
+    let moments: Vec<Vec3> = geometry
+        .points
+        .iter()
+        .zip(&forces)
+        .map(|(point, f)| cross(&constant_vector(point.position), f))
+        .collect();
+    let total_moment: Vec3 = std::array::from_fn(|a| Expr::sum(moments.iter().map(|m| &m[a])));
     let total_moment = define3(&mut ctx, "moment_b", total_moment);
     let gravity = sym(Symbol::Gravity);
     let vertical_in_body: Vec3 = std::array::from_fn(|k| rt[k][2].clone());

@@ -208,6 +208,13 @@ impl Expr {
         Expr { terms: out }
     }
 
+    /// The sum of many expressions at once: one sort of all their terms instead of a merge per
+    /// addition (which makes a sum of n terms cost n^2). The same canonical result as adding
+    /// them one by one.
+    pub fn sum<'e>(parts: impl IntoIterator<Item = &'e Expr>) -> Expr {
+        Expr::from_reduced_terms(parts.into_iter().flat_map(|e| e.terms.iter().cloned()).collect())
+    }
+
     /// The terms, sorted by monomial.
     pub fn terms(&self) -> &[(Monomial, Coef)] {
         &self.terms

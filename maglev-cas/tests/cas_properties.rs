@@ -497,6 +497,17 @@ proptest! {
         ..ProptestConfig::default()
     })]
 
+    /// A sum of many expressions at once is their sum one by one, in any order, and canonical.
+    #[test]
+    fn a_sum_at_once_is_the_sum_one_by_one(ts in proptest::collection::vec(tree_max(0, 20.0), 0..8)) {
+        let parts: Vec<Expr> = ts.iter().map(|t| build(t, &[])).collect();
+        let one_by_one = parts.iter().fold(Expr::zero(), |acc, e| acc.add(e));
+        let at_once = Expr::sum(&parts);
+        assert_canonical(&at_once, true);
+        prop_assert_eq!(&at_once, &one_by_one);
+        prop_assert_eq!(Expr::sum(parts.iter().rev()), one_by_one);
+    }
+
     /// The normal form has the tree's value and is canonical.
     #[test]
     fn normal_form_preserves_value(t in tree(0), p in point()) {
