@@ -2,30 +2,13 @@
 //! suggestions for typos, `--out=DIR`, exit codes (0 success, 1 failure, 2 usage), paths that
 //! are not UTF-8, and `magnet-table` on standard output.
 
+mod common;
+
 use std::ffi::OsStr;
 use std::path::PathBuf;
 use std::process::Command;
 
-fn maglev<S: AsRef<OsStr>>(args: &[S]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_maglev")).args(args).output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("maglev-command-line-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
-}
+use common::{maglev, root, straight_ride_json, temp_dir};
 
 #[test]
 fn every_command_has_help_with_an_example_and_exits_0() {
@@ -175,11 +158,7 @@ fn a_second_run_replaces_the_first_whole_and_never_mixes_with_a_running_one() {
 fn sigint_stops_a_run_and_keeps_complete_rows_and_an_interrupted_summary() {
     let dir = temp_dir("sigint");
     // A long ride (some seconds of computing), recorded at 100 Hz.
-    let path = root().join("scenarios/straight-ride.json");
-    let mut s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-    s["geometry"] = serde_json::json!(root().join("geometry/conveyor.json"));
-    s["magnet"]["table"] = serde_json::json!(root().join("geometry/hybrid-magnet.json"));
+    let mut s = straight_ride_json();
     s["duration"] = serde_json::json!(3000.0);
     s["output_rate"] = serde_json::json!(100.0);
     s["figures"] = serde_json::json!("none");
@@ -275,11 +254,8 @@ fn a_csv_table_carries_its_coils_turns_and_resistance() {
         table.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{stderr}");
-    let path = root().join("scenarios/straight-ride.json");
     let scenario_with = |magnet: serde_json::Value| {
-        let mut s: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-        s["geometry"] = serde_json::json!(root().join("geometry/conveyor.json"));
+        let mut s = straight_ride_json();
         s["magnet"] = magnet;
         let file = dir.join("scenario.json");
         std::fs::write(&file, s.to_string()).unwrap();

@@ -1,29 +1,10 @@
 //! A run that leaves its model's valid range stops with the time and the cause and still
 //! writes what it had; bad scenario files are rejected with file, field and reason.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
+use common::{maglev, root, straight_ride_json, temp_dir};
 use maglev_plant::{default_table, OutOfRangePolicy};
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("maglev-failed-run-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn maglev(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_maglev")).args(args).output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 #[test]
 fn leaving_the_table_stops_the_run_and_keeps_the_data() {
@@ -199,11 +180,7 @@ fn several_failing_heads_report_the_first_in_head_order() {
 fn a_run_in_which_the_vehicle_fails_exits_3_and_lists_the_violations() {
     let dir = temp_dir("violations");
     let path = root().join("scenarios/straight-ride.json");
-    let mut s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-    // Absolute paths, so the scenario may live in the temporary directory.
-    s["geometry"] = serde_json::json!(root().join("geometry/conveyor.json"));
-    s["magnet"]["table"] = serde_json::json!(root().join("geometry/hybrid-magnet.json"));
+    let mut s = straight_ride_json();
     s["start"]["load"] = serde_json::json!({ "mass": 400.0, "position": [0.0, 0.0, 0.25] });
     s["timeline"] = serde_json::json!([{ "time": 1.0, "event": "levitation_on" }]);
     s["duration"] = serde_json::json!(2.5);
