@@ -148,7 +148,7 @@ fn a_geometry_without_generated_code_falls_back_to_the_tape_engine_unless_genera
 fn bad_state_files_name_file_field_and_reason() {
     let geometry = root().join("geometry/conveyor.json");
     let cases = [
-        (r#"{"Y":[0,0,0,0,0],"Yd":[0,0,0,0,0,0]}"#, "`Y`", "expected 6 numbers"),
+        (r#"{"Y":[0,0,0,0,0],"Yd":[0,0,0,0,0,0]}"#, "`Y`", "expected 6 elements, found 5"),
         (r#"{"Y":[0,0,0,0,0,0]}"#, "`Yd`", "missing"),
         (r#"{"Y":[0,0,0,0,0,0],"Yd":[0,0,0,0,0,"a"]}"#, "`Yd[5]`", "expected a number"),
         (

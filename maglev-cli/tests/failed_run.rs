@@ -67,7 +67,7 @@ fn bad_scenarios_name_file_field_and_reason() {
                 r#"{{"geometry": "{g}", "duration": 1, "timeline": [{{"time": 0.5, "event": "jump"}}]}}"#
             ),
             "`timeline[0].event`",
-            "unknown event",
+            "unknown value `jump`",
         ),
         (
             format!(
@@ -81,7 +81,7 @@ fn bad_scenarios_name_file_field_and_reason() {
                 r#"{{"geometry": "{g}", "duration": 1, "magnet": {{"model": "superconductor"}}}}"#
             ),
             "`magnet.model`",
-            "unknown magnet model",
+            "unknown value `superconductor`",
         ),
         (
             format!(r#"{{"geometry": "{g}", "duration": 1, "controller": {{"set_point": 0.01}}}}"#),
@@ -132,7 +132,7 @@ fn bad_scenarios_name_file_field_and_reason() {
         (
             format!(r#"{{"geometry": "{g}", "duration": 1, "durration": 2}}"#),
             "`durration`",
-            "unknown field",
+            "unknown field `durration` (expected one of: description, geometry, engine, magnet, controller, normal_force, stops, guideway, encoder, start, gravity, timeline, duration, output_rate, seed, integrator, figures, monitor); did you mean `duration`?",
         ),
         (
             format!(

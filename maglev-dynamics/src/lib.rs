@@ -63,7 +63,7 @@ pub use maglev_geometry::STANDARD_GRAVITY;
 pub use reference::ReferenceDynamics;
 pub use rotation::{forward_axis, rotation};
 pub use selection::PointSelection;
-pub use state::{dynamics_json, load_fields, StateFile};
+pub use state::{dynamics_json, LoadFormat, StateFile, StateFileFormat};
 pub use tape::TapeDynamics;
 pub use trig::{sin_cos, sin_cos_all};
 

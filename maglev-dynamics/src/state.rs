@@ -1,9 +1,10 @@
 //! The state file of `maglev dynamics` (docs/formats.md)
 //! and the JSON the command prints.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
-use maglev_geometry::{Document, InputError, Node, STANDARD_GRAVITY};
+use maglev_geometry::{Document, Field, InputError, STANDARD_GRAVITY};
 use nalgebra::{Matrix3, Vector3, Vector6};
 use serde_json::{json, Value};
 
@@ -20,6 +21,60 @@ pub struct StateFile {
     pub forces: Vec<Vector3<f64>>,
     /// Gravitational acceleration g0 \[m/s^2\].
     pub g0: f64,
+}
+
+/// The state file as written (docs/formats.md).
+#[derive(Debug, Clone, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct StateFileFormat {
+    /// Coordinates Y = (x, y, z \[m\], alpha, beta, gamma \[rad\]).
+    #[serde(rename = "Y")]
+    pub coordinates: [f64; 6],
+    /// Rates Yd = (x', y', z' \[m/s\], alpha', beta', gamma' \[rad/s\]).
+    #[serde(rename = "Yd")]
+    pub rates: [f64; 6],
+    /// A load on board.
+    #[serde(default)]
+    pub load: Option<LoadFormat>,
+    /// Body-frame force \[N\] per point, by point name; points not named get none.
+    #[serde(default)]
+    pub forces: BTreeMap<String, [f64; 3]>,
+    /// Gravitational acceleration g0 \[m/s^2\] (default 9.81).
+    #[serde(default)]
+    pub g0: Option<f64>,
+}
+
+/// A load as files write it: in a state file, a scenario's `start.load` and its `load_on`
+/// events.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct LoadFormat {
+    /// Mass \[kg\] (>= 0).
+    pub mass: f64,
+    /// Mass centre in body axes \[m\].
+    pub position: [f64; 3],
+    /// Inertia about the load's own mass centre, body axes \[kg m^2\]: all zeros (a point
+    /// mass, the default) or a tensor a body can have.
+    #[serde(default)]
+    pub inertia: Option<[[f64; 3]; 3]>,
+}
+
+impl LoadFormat {
+    /// Checks the values; `at` is where the load sits in its file.
+    pub fn check(&self, at: &Field<'_>) -> Result<Load, InputError> {
+        let mass = at.child("mass").non_negative(self.mass)?;
+        let rows = self.inertia.unwrap_or_default();
+        if rows.iter().flatten().any(|&x| x != 0.0) {
+            maglev_geometry::check_inertia(&at.child("inertia"), &rows)?;
+        }
+        Ok(Load {
+            mass,
+            position: Vector3::from(self.position),
+            inertia: Matrix3::from_fn(|i, j| rows[i][j]),
+        })
+    }
 }
 
 impl StateFile {
@@ -39,53 +94,28 @@ impl StateFile {
     }
 
     fn from_document(doc: &Document, points: &[crate::Point]) -> Result<StateFile, InputError> {
+        let format: StateFileFormat = doc.deserialize()?;
         let top = doc.top();
-        top.only(&["Y", "Yd", "load", "forces", "g0"])?;
-        let coordinates = Vector6::from(top.get("Y")?.array::<6>()?);
-        let rates = Vector6::from(top.get("Yd")?.array::<6>()?);
-        let load = match top.get_opt("load")? {
-            None => None,
-            Some(node) => {
-                node.only(&["mass", "position", "inertia"])?;
-                Some(load_fields(&node)?)
-            }
-        };
+        let load = format.load.as_ref().map(|l| l.check(&top.child("load"))).transpose()?;
         let mut forces = vec![Vector3::zeros(); points.len()];
-        if let Some(node) = top.get_opt("forces")? {
-            for (name, f) in node.entries()? {
-                let index = points.iter().position(|p| p.name == name).ok_or_else(|| {
-                    f.error(format!(
-                        "force given for point `{name}`, which the geometry does not have"
-                    ))
-                })?;
-                forces[index] = Vector3::from(f.array::<3>()?);
-            }
+        for (name, force) in &format.forces {
+            let index = points.iter().position(|p| &p.name == name).ok_or_else(|| {
+                top.child("forces").child(name).error(format!(
+                    "force given for point `{name}`, which the geometry does not have"
+                ))
+            })?;
+            forces[index] = Vector3::from(*force);
         }
-        let g0 = match top.get_opt("g0")? {
+        let g0 = match format.g0 {
             None => STANDARD_GRAVITY,
-            Some(node) => node.non_negative()?,
+            Some(g0) => top.child("g0").non_negative(g0)?,
         };
-        Ok(StateFile { state: State { coordinates, rates }, load, forces, g0 })
+        let state = State {
+            coordinates: Vector6::from(format.coordinates),
+            rates: Vector6::from(format.rates),
+        };
+        Ok(StateFile { state, load, forces, g0 })
     }
-}
-
-/// Reads the fields `mass` \[kg\] (>= 0), `position` \[m\] (body frame) and optional `inertia`
-/// \[kg m^2\] (about the load's own centre; all zeros, or symmetric positive definite and
-/// physically possible) of a load object; other members are the caller's to check.
-pub fn load_fields(node: &Node<'_>) -> Result<Load, InputError> {
-    let mass = node.get("mass")?.non_negative()?;
-    let position = Vector3::from(node.get("position")?.array::<3>()?);
-    let inertia = match node.get_opt("inertia")? {
-        None => Matrix3::zeros(),
-        Some(inode) => {
-            let rows = inode.matrix3()?;
-            if rows.iter().flatten().any(|&x| x != 0.0) {
-                maglev_geometry::check_inertia(&inode, &rows)?;
-            }
-            Matrix3::from_fn(|i, j| rows[i][j])
-        }
-    };
-    Ok(Load { mass, position, inertia })
 }
 
 /// Evaluates an engine at a state file's state and builds the JSON that `maglev dynamics`

@@ -83,14 +83,14 @@ fn wrong_lengths_of_y_and_yd() {
     expect_error(
         &edited(|v| v["Y"] = json!([0, 0, 0, 0, 0])),
         "Y",
-        &["expected 6 numbers, found 5"],
+        &["expected 6 elements, found 5"],
     );
     expect_error(
         &edited(|v| v["Y"] = json!([0, 0, 0, 0, 0, 0, 0])),
         "Y",
-        &["expected 6 numbers, found 7"],
+        &["too many elements (found 7)"],
     );
-    expect_error(&edited(|v| v["Yd"] = json!([])), "Yd", &["expected 6 numbers, found 0"]);
+    expect_error(&edited(|v| v["Yd"] = json!([])), "Yd", &["expected 6 elements, found 0"]);
     expect_error(&edited(|v| v["Yd"][3] = json!("0.1")), "Yd[3]", &["expected a number"]);
     expect_error(
         &edited(|v| drop(v.as_object_mut().unwrap().remove("Y"))),
@@ -104,7 +104,7 @@ fn forces_for_a_point_the_geometry_lacks() {
     let v = edited(|v| v["forces"]["magnet_middle"] = json!([0.0, 0.0, 1.0]));
     expect_error(&v, "forces.magnet_middle", &["magnet_middle", "geometry does not have"]);
     let v = edited(|v| v["forces"]["magnet_front_left"] = json!([0.0, 1.0]));
-    expect_error(&v, "forces.magnet_front_left", &["expected 3 numbers, found 2"]);
+    expect_error(&v, "forces.magnet_front_left", &["expected 3 elements, found 2"]);
     expect_error(&edited(|v| v["forces"] = json!([1, 2, 3])), "forces", &["expected an object"]);
 }
 
@@ -134,7 +134,11 @@ fn bad_load_inertia() {
             json!([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 2.5]]),
             &["triangle inequality"],
         ),
-        ("load.inertia", json!([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]), &["3 rows"]),
+        (
+            "load.inertia",
+            json!([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]),
+            &["expected 3 elements, found 2"],
+        ),
         ("load.inertia[2]", json!([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0]]), &["found 2"]),
     ];
     for (field, inertia, words) in cases {

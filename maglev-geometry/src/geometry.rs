@@ -7,11 +7,13 @@
 
 use std::path::Path;
 
-use crate::input::{Document, InputError, Node};
+use crate::input::{Document, Field, InputError};
 
 /// What sits at a point of the vehicle. The kind decides how the simulation uses the point;
 /// the dynamics treat every point alike (a place where a body-frame force may act).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(rename_all = "snake_case")]
 pub enum PointKind {
     /// Working point of a support (levitation) magnet.
     SupportMagnet,
@@ -80,6 +82,60 @@ pub struct Geometry {
     pub options: DerivationOptions,
 }
 
+/// The geometry file as written (docs/formats.md); [`Geometry::from_document`] checks its
+/// values.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct GeometryFile {
+    /// Name of the vehicle (non-empty).
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: Option<String>,
+    /// The unloaded vehicle's inertia.
+    pub vehicle: VehicleFile,
+    /// The points where forces act or are measured.
+    pub points: Vec<PointFile>,
+    /// Derivation options.
+    #[serde(default)]
+    pub options: Option<OptionsFile>,
+}
+
+/// `vehicle` of a geometry file.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct VehicleFile {
+    /// Mass m_v \[kg\] (> 0).
+    pub mass: f64,
+    /// Inertia tensor about O in body axes, three rows \[kg m^2\].
+    pub inertia: [[f64; 3]; 3],
+}
+
+/// One of `points` of a geometry file.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct PointFile {
+    /// Unique name: letters, digits and `_`.
+    pub name: String,
+    /// What sits at the point.
+    pub kind: PointKind,
+    /// Body-frame position relative to O \[m\].
+    pub position: [f64; 3],
+}
+
+/// `options` of a geometry file.
+#[derive(Debug, Clone, Default, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct OptionsFile {
+    /// sin a = a, cos a = 1 for alpha and beta (paper III.A; default false).
+    #[serde(default)]
+    pub small_angle: bool,
+}
+
 impl Geometry {
     /// Reads and validates a geometry file.
     pub fn read(path: &Path) -> Result<Geometry, InputError> {
@@ -91,64 +147,40 @@ impl Geometry {
         Geometry::from_document(&Document::parse(file, text)?)
     }
 
-    /// Validates a parsed document.
+    /// Reads a geometry from a checked JSON document and checks its values.
     pub fn from_document(doc: &Document) -> Result<Geometry, InputError> {
+        let file: GeometryFile = doc.deserialize()?;
         let top = doc.top();
-        top.only(&["name", "vehicle", "points", "options", "description"])?;
-        let name = top.get("name")?.str()?.to_string();
-        if name.is_empty() {
-            return Err(top.get("name")?.error("must not be empty"));
+        if file.name.is_empty() {
+            return Err(top.child("name").error("must not be empty"));
         }
-        let vehicle = top.get("vehicle")?;
-        vehicle.only(&["mass", "inertia"])?;
-        let mass = vehicle.get("mass")?.positive()?;
-        let inertia_node = vehicle.get("inertia")?;
-        let inertia = inertia_node.matrix3()?;
-        check_inertia(&inertia_node, &inertia)?;
-
-        let mut points: Vec<Point> = Vec::new();
-        let points_node = top.get("points")?;
-        let point_nodes = points_node.elements()?;
+        let vehicle = top.child("vehicle");
+        let mass = vehicle.child("mass").positive(file.vehicle.mass)?;
+        check_inertia(&vehicle.child("inertia"), &file.vehicle.inertia)?;
         // The CAS names a point by a 16-bit index (symbols, outputs, point classes).
-        if point_nodes.len() > MAX_POINTS {
-            return Err(points_node.error(format!(
+        if file.points.len() > MAX_POINTS {
+            return Err(top.child("points").error(format!(
                 "{} points; at most {MAX_POINTS} are supported",
-                point_nodes.len()
+                file.points.len()
             )));
         }
-        for node in point_nodes {
-            node.only(&["name", "kind", "position"])?;
-            let name_node = node.get("name")?;
-            let name = name_node.str()?.to_string();
+        let mut points: Vec<Point> = Vec::with_capacity(file.points.len());
+        for (i, point) in file.points.into_iter().enumerate() {
+            let name_field = top.child("points").item(i).child("name");
+            let name = point.name;
             if !is_identifier_like(&name) {
-                return Err(name_node.error(format!(
+                return Err(name_field.error(format!(
                     "point name `{name}` must be non-empty and use only letters, digits and `_`"
                 )));
             }
             if points.iter().any(|p| p.name == name) {
-                return Err(name_node.error(format!("duplicate point name `{name}`")));
+                return Err(name_field.error(format!("duplicate point name `{name}`")));
             }
-            let kind_node = node.get("kind")?;
-            let kind_name = kind_node.str()?;
-            let kind = PointKind::from_file_name(kind_name).ok_or_else(|| {
-                let known: Vec<_> = PointKind::ALL.iter().map(|k| k.file_name()).collect();
-                kind_node.error(format!(
-                    "unknown point kind `{kind_name}` (known: {})",
-                    known.join(", ")
-                ))
-            })?;
-            let position = node.get("position")?.array::<3>()?;
-            points.push(Point { name, kind, position });
+            points.push(Point { name, kind: point.kind, position: point.position });
         }
-
-        let mut options = DerivationOptions::default();
-        if let Some(opt) = top.get_opt("options")? {
-            opt.only(&["small_angle"])?;
-            if let Some(sa) = opt.get_opt("small_angle")? {
-                options.small_angle = sa.bool()?;
-            }
-        }
-        Ok(Geometry { name, mass, inertia, points, options })
+        let options =
+            DerivationOptions { small_angle: file.options.unwrap_or_default().small_angle };
+        Ok(Geometry { name: file.name, mass, inertia: file.vehicle.inertia, points, options })
     }
 
     /// Index of the point called `name`.
@@ -164,7 +196,7 @@ fn is_identifier_like(name: &str) -> bool {
 /// Checks that an inertia tensor is physically possible: symmetric, positive definite, and its
 /// principal moments satisfy the triangle inequality (I_a + I_b >= I_c), which holds for every
 /// real mass distribution.
-pub fn check_inertia(node: &Node<'_>, inertia: &[[f64; 3]; 3]) -> Result<(), InputError> {
+pub fn check_inertia(node: &Field<'_>, inertia: &[[f64; 3]; 3]) -> Result<(), InputError> {
     let scale = inertia.iter().flatten().fold(0.0f64, |a, &b| a.max(b.abs()));
     for i in 0..3 {
         for j in 0..i {

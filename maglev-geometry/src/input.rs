@@ -1,15 +1,26 @@
-//! Reading JSON input files with errors that name the file, the field and the reason.
+//! Reading JSON input files into typed structs, with errors that name the file, the line and
+//! column, the field and the reason.
 //!
-//! Every input file of the project (geometry, state, scenario, magnet table) is read through
-//! [`Document`] and [`Node`], so that a user who mistypes a field gets one line telling where and why,
-//! never a panic. Field paths are written the way `jq` would: `points[3].position`.
+//! Every JSON input of the project (geometry, state, scenario, circuit, magnet table) is read
+//! in two steps:
+//!
+//! 1. [`Document::deserialize`]: serde derive into the file's typed struct. Structure and types
+//!    are checked here: a missing field, a string where a number belongs, an unknown field (with
+//!    a "did you mean" when a known one is close), a duplicate key. `serde_path_to_error` gives
+//!    the field path and serde_json the line and column.
+//! 2. The type's own checks of the values (a positive mass, an inertia tensor that a body can
+//!    have, set points between the stops), reported with [`Field::error`] at the field's path;
+//!    the line and column are looked up in the text.
+//!
+//! Field paths are written the way `jq` would: `points[3].position`.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+use serde::de::DeserializeOwned;
 use serde_json::Value;
 
-/// An error in an input file: which file, which field, and why.
+/// An error in an input file: which file, where, which field, and why.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InputError {
     /// The file the value came from (or a label such as `<string>`).
@@ -18,58 +29,88 @@ pub struct InputError {
     pub field: String,
     /// What is wrong, in words.
     pub reason: String,
+    /// Line (1-based) of the offending value in the file, where known.
+    pub line: Option<usize>,
+    /// Column (1-based, in characters) of the offending value, where known.
+    pub column: Option<usize>,
+}
+
+impl InputError {
+    /// An error about `field` of `file` (no position).
+    pub fn new(file: &Path, field: impl Into<String>, reason: impl Into<String>) -> InputError {
+        InputError {
+            file: file.to_path_buf(),
+            field: field.into(),
+            reason: reason.into(),
+            line: None,
+            column: None,
+        }
+    }
+
+    /// The same error, placed at `line` and `column` (1-based) of the file.
+    pub fn at(mut self, line: usize, column: usize) -> InputError {
+        self.line = Some(line);
+        self.column = Some(column);
+        self
+    }
+
+    /// An error about a file that cannot be read at all.
+    pub fn unreadable(path: &Path, error: &std::io::Error) -> InputError {
+        InputError::new(path, "", format!("cannot read file: {error}"))
+    }
 }
 
 impl fmt::Display for InputError {
+    /// `file:line:column: field `path`: reason`, the way compilers place their messages, so
+    /// that editors and terminals can jump to the spot.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        match (self.line, self.column) {
+            (Some(line), Some(column)) => write!(f, ":{line}:{column}")?,
+            (Some(line), None) => write!(f, ":{line}")?,
+            _ => {}
+        }
         if self.field.is_empty() {
-            write!(f, "{}: {}", self.file.display(), self.reason)
+            write!(f, ": {}", self.reason)
         } else {
-            write!(f, "{}: field `{}`: {}", self.file.display(), self.field, self.reason)
+            write!(f, ": field `{}`: {}", self.field, self.reason)
         }
     }
 }
 
 impl std::error::Error for InputError {}
 
-/// A parsed JSON file together with its name, for error messages.
+/// The text of a JSON input file together with its name, for typed reading and for errors.
 #[derive(Debug, Clone)]
 pub struct Document {
     file: PathBuf,
-    root: Value,
+    text: String,
 }
 
 impl Document {
-    /// Reads and parses a JSON file.
+    /// Reads a JSON file and checks that it is well-formed (see [`Document::parse`]).
     pub fn read(path: &Path) -> Result<Document, InputError> {
-        let text = std::fs::read_to_string(path).map_err(|e| InputError {
-            file: path.to_path_buf(),
-            field: String::new(),
-            reason: format!("cannot read file: {e}"),
-        })?;
+        let text = std::fs::read_to_string(path).map_err(|e| InputError::unreadable(path, &e))?;
         Document::parse(path, &text)
     }
 
-    /// Parses JSON text; `file` is used in error messages only. A UTF-8 byte-order mark at the
-    /// start is skipped; a key that occurs twice in one object is an error (JSON leaves it
-    /// open, and taking the last one would drop the first in silence).
+    /// Takes JSON text; `file` is used in error messages only. A UTF-8 byte-order mark at the
+    /// start is skipped; text that is not JSON, and a key that occurs twice in one object (JSON
+    /// leaves it open, and taking the last one would drop the first in silence), are errors.
     pub fn parse(file: &Path, text: &str) -> Result<Document, InputError> {
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let root = serde_json::from_str::<Strict>(text).map(|s| s.0).map_err(|e| {
-            // serde_json rejects a literal such as 1e999 (JSON has no infinities) with a bare
-            // "number out of range"; say what the limit is.
-            let hint = if e.to_string().starts_with("number out of range") {
-                " (numbers must be finite 64-bit floats, of magnitude below 1.8e308)"
-            } else {
-                ""
-            };
-            InputError {
-                file: file.to_path_buf(),
-                field: String::new(),
-                reason: format!("not valid JSON: {e}{hint}"),
+        let document = Document { file: file.to_path_buf(), text: text.to_string() };
+        let mut deserializer = serde_json::Deserializer::from_str(text);
+        let checked = serde::Deserialize::deserialize(&mut deserializer)
+            .and_then(|NoDuplicateKeys| deserializer.end());
+        checked.map_err(|e| {
+            let mut error = document.json_error("", &e);
+            if !error.reason.starts_with("not valid JSON") {
+                error.reason = format!("not valid JSON: {}", error.reason);
             }
+            error
         })?;
-        Ok(Document { file: file.to_path_buf(), root })
+        Ok(document)
     }
 
     /// The file name used in error messages.
@@ -77,268 +118,449 @@ impl Document {
         &self.file
     }
 
-    /// The top-level value.
-    pub fn top(&self) -> Node<'_> {
-        Node { doc: self, path: String::new(), value: &self.root }
+    /// The text (without a byte-order mark).
+    pub fn text(&self) -> &str {
+        &self.text
     }
 
-    /// An error about `field` of this document.
+    /// The whole file as a JSON value.
+    pub fn value(&self) -> Result<Value, InputError> {
+        serde_json::from_str(&self.text).map_err(|e| self.json_error("", &e))
+    }
+
+    /// Reads the file into `T` by its serde derive: wrong types, missing fields and unknown
+    /// fields are errors that name the field, its line and column, and for an unknown field
+    /// the known field it is probably a misspelling of.
+    ///
+    /// Every input file of the project is an object at the top; anything else is refused here
+    /// (serde would read a struct from an array too, with confusing messages).
+    pub fn deserialize<T: DeserializeOwned>(&self) -> Result<T, InputError> {
+        let found = match self.text.trim_start().chars().next() {
+            Some('{') => None,
+            Some('[') => Some("an array"),
+            Some('"') => Some("a string"),
+            Some('t' | 'f') => Some("a boolean"),
+            Some('n') => Some("null"),
+            _ => Some("a number"),
+        };
+        if let Some(found) = found {
+            return Err(self.error("", format!("expected an object, found {found}")));
+        }
+        let mut deserializer = serde_json::Deserializer::from_str(&self.text);
+        serde_path_to_error::deserialize(&mut deserializer).map_err(|e| {
+            let path = e.path().to_string();
+            let path = if path == "." { String::new() } else { path };
+            self.json_error(&path, e.inner())
+        })
+    }
+
+    /// Reads `value`, the part of this document at field `path` (taken out of [`Self::value`]),
+    /// into `T`, with errors as from [`Self::deserialize`].
+    pub fn deserialize_part<T: DeserializeOwned>(
+        &self,
+        value: Value,
+        path: &str,
+    ) -> Result<T, InputError> {
+        serde_path_to_error::deserialize(value).map_err(|e| {
+            let inner = e.path().to_string();
+            let full = match inner.as_str() {
+                "." => path.to_string(),
+                i if path.is_empty() || i.starts_with('[') => format!("{path}{i}"),
+                i => format!("{path}.{i}"),
+            };
+            let (field, reason) = explain(&self.text, &full, e.inner().to_string());
+            self.error(&field, reason)
+        })
+    }
+
+    /// The top of the document, where field paths start.
+    pub fn top(&self) -> Field<'_> {
+        Field { doc: self, path: String::new() }
+    }
+
+    /// An error about `field` of this document, placed at the field's value in the text.
     pub fn error(&self, field: &str, reason: impl Into<String>) -> InputError {
-        InputError { file: self.file.clone(), field: field.to_string(), reason: reason.into() }
+        let error = InputError::new(&self.file, field, reason);
+        match locate(&self.text, field) {
+            Some((line, column)) => error.at(line, column),
+            None => error,
+        }
+    }
+
+    fn json_error(&self, path: &str, e: &serde_json::Error) -> InputError {
+        let message = e.to_string();
+        // serde_json appends " at line L column C"; the position goes into the error's own
+        // fields instead.
+        let reason = match message.rfind(" at line ") {
+            Some(i) if e.line() > 0 => message[..i].to_string(),
+            _ => message,
+        };
+        let (field, reason) = explain(&self.text, path, reason);
+        let mut error = InputError::new(&self.file, field, reason);
+        if e.line() > 0 {
+            error = error.at(e.line(), e.column());
+        }
+        error
     }
 }
 
-/// A JSON value read with duplicate keys refused.
-struct Strict(Value);
+/// Rewrites serde's wording into the project's: "expected a number, found a string", the field
+/// a missing or unknown key names, a "did you mean", the limit of a number that overflows.
+fn explain(text: &str, path: &str, reason: String) -> (String, String) {
+    let inside = |name: &str| {
+        if path.is_empty() {
+            name.to_string()
+        } else {
+            format!("{path}.{name}")
+        }
+    };
+    if reason.starts_with("number out of range") {
+        let hint = " (numbers must be finite 64-bit floats, of magnitude below 1.8e308)";
+        return (String::new(), format!("not valid JSON: {reason}{hint}"));
+    }
+    if let Some(name) = reason.strip_prefix("missing field `").and_then(|r| r.strip_suffix('`')) {
+        return (inside(name), "missing required field".to_string());
+    }
+    for (prefix, what) in [("unknown field `", "field"), ("unknown variant `", "value")] {
+        let Some(rest) = reason.strip_prefix(prefix) else { continue };
+        let Some((name, expected)) = rest.split_once('`') else { continue };
+        let known: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
+        let suggestion =
+            closest(name, &known).map(|k| format!("; did you mean `{k}`?")).unwrap_or_default();
+        let list = if known.is_empty() {
+            "none are allowed here".to_string()
+        } else {
+            format!("expected one of: {}", known.join(", "))
+        };
+        // The path names the unknown key, except inside an internally tagged enum (serde
+        // buffers those), where it ends at the object that holds it.
+        let names_it = path == name || path.ends_with(&format!(".{name}"));
+        let field = if what == "field" && !names_it { inside(name) } else { path.to_string() };
+        return (field, format!("unknown {what} `{name}` ({list}){suggestion}"));
+    }
+    for prefix in ["invalid type: ", "invalid value: "] {
+        if let Some((found, expected)) =
+            reason.strip_prefix(prefix).and_then(|r| r.split_once(", expected "))
+        {
+            return (
+                path.to_string(),
+                format!("expected {}, found {}", expected_kind(expected), found_kind(found)),
+            );
+        }
+    }
+    if let Some((length, expected)) =
+        reason.strip_prefix("invalid length ").and_then(|r| r.split_once(", expected "))
+    {
+        let expected = expected
+            .strip_prefix("an array of length ")
+            .map_or_else(|| expected_kind(expected), |n| format!("{n} elements"));
+        return (path.to_string(), format!("expected {expected}, found {length}"));
+    }
+    // serde_json's word for an array with more elements than a fixed-size one takes.
+    if reason == "trailing characters" && !path.is_empty() {
+        let found = element_count(text, path).map_or(String::new(), |n| format!(" (found {n})"));
+        return (path.to_string(), format!("too many elements{found}"));
+    }
+    (path.to_string(), reason)
+}
 
-impl<'de> serde::Deserialize<'de> for Strict {
-    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Strict, D::Error> {
-        deserializer.deserialize_any(StrictVisitor).map(Strict)
+/// What serde expected, in the words of the file format.
+fn expected_kind(expected: &str) -> String {
+    let kind = match expected {
+        "f64" | "f32" => "a number",
+        "u64" | "u32" | "u16" | "usize" => "a non-negative integer",
+        "a boolean" => "true or false",
+        "a sequence" => "an array",
+        "a map" => "an object",
+        e if e.starts_with("struct ") || e.contains("tagged enum") => "an object",
+        e if e.starts_with("an array of length ") => {
+            return format!("an array of {} elements", &e["an array of length ".len()..])
+        }
+        e => e,
+    };
+    kind.to_string()
+}
+
+/// What serde found, in the words of the file format.
+fn found_kind(found: &str) -> String {
+    let value = |prefix: &str| found.strip_prefix(prefix).map(|v| v.trim_matches('`'));
+    if let Some(v) = value("string ") {
+        format!("a string ({v})")
+    } else if let Some(v) = value("integer ").or_else(|| value("floating point ")) {
+        format!("a number ({v})")
+    } else if let Some(v) = value("boolean ") {
+        format!("a boolean ({v})")
+    } else {
+        match found {
+            "sequence" => "an array".to_string(),
+            "map" => "an object".to_string(),
+            other => other.to_string(),
+        }
     }
 }
 
-struct StrictVisitor;
+/// The known name closest to `name`, if it is close enough to be a misspelling.
+fn closest<'k>(name: &str, known: &[&'k str]) -> Option<&'k str> {
+    known
+        .iter()
+        .map(|k| (strsim::jaro_winkler(name, k), *k))
+        .filter(|(score, _)| *score > 0.8)
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, k)| k)
+}
 
-impl<'de> serde::de::Visitor<'de> for StrictVisitor {
-    type Value = Value;
+/// Line and column (1-based) where the value at `path` starts in `text`, if it is there.
+fn locate(text: &str, path: &str) -> Option<(usize, usize)> {
+    let value = find(text, path)?;
+    let start = jsonc_parser::common::Ranged::start(&value);
+    let before = &text[..start];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    Some((line, column))
+}
+
+/// The number of elements of the array at `path`.
+fn element_count(text: &str, path: &str) -> Option<usize> {
+    match find(text, path)? {
+        jsonc_parser::ast::Value::Array(array) => Some(array.elements.len()),
+        _ => None,
+    }
+}
+
+/// The value at `path` in the syntax tree of `text`.
+fn find<'t>(text: &'t str, path: &str) -> Option<jsonc_parser::ast::Value<'t>> {
+    let ast = jsonc_parser::parse_to_ast(text, &Default::default(), &Default::default()).ok()?;
+    let mut value = ast.value?;
+    for segment in segments(path) {
+        value = match (segment, value) {
+            (Segment::Key(key), jsonc_parser::ast::Value::Object(object)) => {
+                object.properties.into_iter().find(|p| p.name.as_str() == key)?.value
+            }
+            (Segment::Index(i), jsonc_parser::ast::Value::Array(array)) => {
+                array.elements.into_iter().nth(i)?
+            }
+            _ => return None,
+        };
+    }
+    Some(value)
+}
+
+enum Segment<'p> {
+    Key(&'p str),
+    Index(usize),
+}
+
+/// The segments of a `jq`-style path: `a.b[2].c` gives `a`, `b`, `2`, `c`. A path that does not
+/// parse gives what parses before it.
+fn segments(path: &str) -> Vec<Segment<'_>> {
+    let mut out = Vec::new();
+    for part in path.split('.').filter(|p| !p.is_empty()) {
+        let (key, mut rest) = part.split_once('[').map_or((part, ""), |(k, r)| (k, r));
+        if !key.is_empty() {
+            out.push(Segment::Key(key));
+        }
+        while let Some((index, tail)) = rest.split_once(']') {
+            match index.parse() {
+                Ok(i) => out.push(Segment::Index(i)),
+                Err(_) => return out,
+            }
+            rest = tail.strip_prefix('[').unwrap_or(tail);
+        }
+    }
+    out
+}
+
+/// Any JSON value, read only to refuse a key that occurs twice in one object.
+struct NoDuplicateKeys;
+
+impl<'de> serde::Deserialize<'de> for NoDuplicateKeys {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        deserializer.deserialize_any(NoDuplicateKeysVisitor)
+    }
+}
+
+struct NoDuplicateKeysVisitor;
+
+impl<'de> serde::de::Visitor<'de> for NoDuplicateKeysVisitor {
+    type Value = NoDuplicateKeys;
 
     fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str("a JSON value")
     }
 
-    fn visit_bool<E>(self, v: bool) -> Result<Value, E> {
-        Ok(Value::Bool(v))
+    fn visit_bool<E>(self, _: bool) -> Result<NoDuplicateKeys, E> {
+        Ok(NoDuplicateKeys)
     }
 
-    fn visit_i64<E>(self, v: i64) -> Result<Value, E> {
-        Ok(Value::from(v))
+    fn visit_i64<E>(self, _: i64) -> Result<NoDuplicateKeys, E> {
+        Ok(NoDuplicateKeys)
     }
 
-    fn visit_u64<E>(self, v: u64) -> Result<Value, E> {
-        Ok(Value::from(v))
+    fn visit_u64<E>(self, _: u64) -> Result<NoDuplicateKeys, E> {
+        Ok(NoDuplicateKeys)
     }
 
-    fn visit_f64<E>(self, v: f64) -> Result<Value, E> {
-        Ok(Value::from(v))
+    fn visit_f64<E>(self, _: f64) -> Result<NoDuplicateKeys, E> {
+        Ok(NoDuplicateKeys)
     }
 
-    fn visit_str<E>(self, v: &str) -> Result<Value, E> {
-        Ok(Value::String(v.to_string()))
+    fn visit_str<E>(self, _: &str) -> Result<NoDuplicateKeys, E> {
+        Ok(NoDuplicateKeys)
     }
 
-    fn visit_string<E>(self, v: String) -> Result<Value, E> {
-        Ok(Value::String(v))
+    fn visit_unit<E>(self) -> Result<NoDuplicateKeys, E> {
+        Ok(NoDuplicateKeys)
     }
 
-    fn visit_unit<E>(self) -> Result<Value, E> {
-        Ok(Value::Null)
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+        while seq.next_element::<NoDuplicateKeys>()?.is_some() {}
+        Ok(NoDuplicateKeys)
     }
 
-    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Value, A::Error> {
-        let mut items = Vec::new();
-        while let Some(Strict(item)) = seq.next_element()? {
-            items.push(item);
-        }
-        Ok(Value::Array(items))
-    }
-
-    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Value, A::Error> {
-        let mut object = serde_json::Map::new();
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+        let mut keys = std::collections::HashSet::new();
         while let Some(key) = map.next_key::<String>()? {
-            if object.contains_key(&key) {
+            if !keys.insert(key.clone()) {
                 return Err(serde::de::Error::custom(format!("duplicate key `{key}`")));
             }
-            let Strict(value) = map.next_value()?;
-            object.insert(key, value);
+            map.next_value::<NoDuplicateKeys>()?;
         }
-        Ok(Value::Object(object))
+        Ok(NoDuplicateKeys)
     }
 }
 
-/// A value inside a [`Document`], remembering its field path for error messages.
+/// A place in a [`Document`]: the field path of a value that has been read into a typed struct,
+/// so that the checks of its value can say where it was.
 #[derive(Debug, Clone)]
-pub struct Node<'a> {
+pub struct Field<'a> {
     doc: &'a Document,
-    /// Field path of this value.
+    /// Field path, `jq` style.
     pub path: String,
-    value: &'a Value,
 }
 
-fn type_name(v: &Value) -> &'static str {
-    match v {
-        Value::Null => "null",
-        Value::Bool(_) => "a boolean",
-        Value::Number(_) => "a number",
-        Value::String(_) => "a string",
-        Value::Array(_) => "an array",
-        Value::Object(_) => "an object",
+impl<'a> Field<'a> {
+    /// The member `key` of this object.
+    pub fn child(&self, key: &str) -> Field<'a> {
+        let path =
+            if self.path.is_empty() { key.to_string() } else { format!("{}.{key}", self.path) };
+        Field { doc: self.doc, path }
     }
-}
 
-impl<'a> Node<'a> {
+    /// Element `index` of this array.
+    pub fn item(&self, index: usize) -> Field<'a> {
+        Field { doc: self.doc, path: format!("{}[{index}]", self.path) }
+    }
+
+    /// The document this field is in.
+    pub fn document(&self) -> &'a Document {
+        self.doc
+    }
+
     /// An error about this value.
     pub fn error(&self, reason: impl Into<String>) -> InputError {
         self.doc.error(&self.path, reason)
     }
 
-    /// The raw JSON value.
-    pub fn value(&self) -> &'a Value {
-        self.value
-    }
-
-    fn child_path(&self, key: &str) -> String {
-        if self.path.is_empty() {
-            key.to_string()
+    /// `value` if it is > 0.
+    pub fn positive(&self, value: f64) -> Result<f64, InputError> {
+        if value > 0.0 {
+            Ok(value)
         } else {
-            format!("{}.{}", self.path, key)
+            Err(self.error(format!("must be positive, found {value}")))
         }
     }
 
-    /// True if this is an object that has `key`.
-    pub fn has(&self, key: &str) -> bool {
-        self.value.get(key).is_some_and(|v| !v.is_null())
-    }
-
-    /// A required member of an object.
-    pub fn get(&self, key: &str) -> Result<Node<'a>, InputError> {
-        let obj = self.value.as_object().ok_or_else(|| {
-            self.error(format!("expected an object, found {}", type_name(self.value)))
-        })?;
-        match obj.get(key) {
-            Some(v) if !v.is_null() => {
-                Ok(Node { doc: self.doc, path: self.child_path(key), value: v })
-            }
-            _ => Err(self.doc.error(&self.child_path(key), "missing required field")),
-        }
-    }
-
-    /// An optional member of an object (`null` counts as absent).
-    pub fn get_opt(&self, key: &str) -> Result<Option<Node<'a>>, InputError> {
-        if self.has(key) {
-            self.get(key).map(Some)
-        } else if self.value.is_object() {
-            Ok(None)
+    /// `value` if it is >= 0.
+    pub fn non_negative(&self, value: f64) -> Result<f64, InputError> {
+        if value >= 0.0 {
+            Ok(value)
         } else {
-            Err(self.error(format!("expected an object, found {}", type_name(self.value))))
+            Err(self.error(format!("must not be negative, found {value}")))
         }
     }
 
-    /// Members of an object in file order.
-    pub fn entries(&self) -> Result<Vec<(String, Node<'a>)>, InputError> {
-        let obj = self.value.as_object().ok_or_else(|| {
-            self.error(format!("expected an object, found {}", type_name(self.value)))
-        })?;
-        Ok(obj
-            .iter()
-            .map(|(k, v)| (k.clone(), Node { doc: self.doc, path: self.child_path(k), value: v }))
-            .collect())
+    /// Member `key` of this object, if given, checked positive.
+    pub fn positive_opt(&self, key: &str, value: Option<f64>) -> Result<Option<f64>, InputError> {
+        value.map(|v| self.child(key).positive(v)).transpose()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct Coil {
+        turns: f64,
+        resistance: f64,
+        #[serde(default)]
+        taps: Vec<Tap>,
     }
 
-    /// Elements of an array.
-    pub fn elements(&self) -> Result<Vec<Node<'a>>, InputError> {
-        let arr = self.value.as_array().ok_or_else(|| {
-            self.error(format!("expected an array, found {}", type_name(self.value)))
-        })?;
-        Ok(arr
-            .iter()
-            .enumerate()
-            .map(|(i, v)| Node { doc: self.doc, path: format!("{}[{}]", self.path, i), value: v })
-            .collect())
+    #[derive(Debug, serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct Tap {
+        at: f64,
     }
 
-    /// A finite number.
-    pub fn f64(&self) -> Result<f64, InputError> {
-        match self.value.as_f64() {
-            Some(x) if x.is_finite() => Ok(x),
-            Some(_) => Err(self.error("number is not finite")),
-            None => Err(self.error(format!("expected a number, found {}", type_name(self.value)))),
-        }
+    fn read(text: &str) -> Result<Coil, InputError> {
+        Document::parse(Path::new("coil.json"), text)?.deserialize()
     }
 
-    /// A finite number that must be > 0.
-    pub fn positive(&self) -> Result<f64, InputError> {
-        let x = self.f64()?;
-        if x > 0.0 {
-            Ok(x)
-        } else {
-            Err(self.error(format!("must be positive, found {x}")))
-        }
+    #[test]
+    fn a_misspelt_field_is_named_with_its_position_and_the_likely_meaning() {
+        let e = read("{\"turns\": 500,\n  \"resistence\": 2}").unwrap_err();
+        assert_eq!(e.field, "resistence");
+        assert_eq!(e.line, Some(2));
+        assert!(e.reason.contains("did you mean `resistance`?"), "{e}");
+        assert!(e.reason.contains("expected one of: turns, resistance, taps"), "{e}");
+        assert!(e.to_string().starts_with("coil.json:2:"), "{e}");
+        // Nested, and nothing close: no suggestion.
+        let e =
+            read(r#"{"turns": 1, "resistance": 2, "taps": [{"at": 1}, {"zzz": 2}]}"#).unwrap_err();
+        assert_eq!(e.field, "taps[1].zzz");
+        assert!(!e.reason.contains("did you mean"), "{e}");
     }
 
-    /// A finite number that must be >= 0.
-    pub fn non_negative(&self) -> Result<f64, InputError> {
-        let x = self.f64()?;
-        if x >= 0.0 {
-            Ok(x)
-        } else {
-            Err(self.error(format!("must not be negative, found {x}")))
-        }
+    #[test]
+    fn wrong_types_and_missing_fields_name_the_field() {
+        let e = read(r#"{"turns": "500", "resistance": 2}"#).unwrap_err();
+        assert_eq!(e.field, "turns");
+        assert_eq!(e.reason, "expected a number, found a string (\"500\")");
+        let e = read(r#"{"turns": 500}"#).unwrap_err();
+        assert_eq!((e.field.as_str(), e.reason.as_str()), ("resistance", "missing required field"));
     }
 
-    /// A non-negative integer.
-    pub fn usize(&self) -> Result<usize, InputError> {
-        self.value.as_u64().map(|x| x as usize).ok_or_else(|| {
-            self.error(format!("expected a non-negative integer, found {}", self.value))
-        })
+    #[test]
+    fn duplicate_keys_bom_and_bad_json() {
+        let e = Document::parse(Path::new("f.json"), "{\"a\": 1,\n \"a\": 2}").unwrap_err();
+        assert!(e.reason.contains("duplicate key `a`"), "{e}");
+        assert_eq!(e.line, Some(2));
+        assert!(Document::parse(Path::new("f.json"), "\u{feff}{\"a\": 1}").is_ok());
+        let e = Document::parse(Path::new("f.json"), "{\"a\": }").unwrap_err();
+        assert!(e.reason.starts_with("not valid JSON"), "{e}");
+        let e = Document::parse(Path::new("f.json"), "[1e999]").unwrap_err();
+        assert!(e.reason.contains("finite 64-bit"), "{e}");
+        let e = Document::parse(Path::new("f.json"), "{} {}").unwrap_err();
+        assert!(e.line.is_some(), "{e}");
     }
 
-    /// A boolean.
-    pub fn bool(&self) -> Result<bool, InputError> {
-        self.value.as_bool().ok_or_else(|| {
-            self.error(format!("expected true or false, found {}", type_name(self.value)))
-        })
-    }
-
-    /// A string.
-    pub fn str(&self) -> Result<&'a str, InputError> {
-        self.value.as_str().ok_or_else(|| {
-            self.error(format!("expected a string, found {}", type_name(self.value)))
-        })
-    }
-
-    /// An array of exactly `N` finite numbers.
-    pub fn array<const N: usize>(&self) -> Result<[f64; N], InputError> {
-        let elems = self.elements()?;
-        if elems.len() != N {
-            return Err(self.error(format!("expected {N} numbers, found {}", elems.len())));
-        }
-        let mut out = [0.0; N];
-        for (o, e) in out.iter_mut().zip(&elems) {
-            *o = e.f64()?;
-        }
-        Ok(out)
-    }
-
-    /// A list of finite numbers of any length.
-    pub fn numbers(&self) -> Result<Vec<f64>, InputError> {
-        self.elements()?.iter().map(|e| e.f64()).collect()
-    }
-
-    /// A 3x3 matrix given as three rows of three numbers.
-    pub fn matrix3(&self) -> Result<[[f64; 3]; 3], InputError> {
-        let rows = self.elements()?;
-        if rows.len() != 3 {
-            return Err(
-                self.error(format!("expected 3 rows of 3 numbers, found {} rows", rows.len()))
-            );
-        }
-        let mut out = [[0.0; 3]; 3];
-        for (o, r) in out.iter_mut().zip(&rows) {
-            *o = r.array::<3>()?;
-        }
-        Ok(out)
-    }
-
-    /// Rejects members of an object other than `allowed`, so that a misspelt optional field
-    /// is reported instead of silently ignored.
-    pub fn only(&self, allowed: &[&str]) -> Result<(), InputError> {
-        for (key, node) in self.entries()? {
-            if !allowed.contains(&key.as_str()) {
-                return Err(
-                    node.error(format!("unknown field (expected one of: {})", allowed.join(", ")))
-                );
-            }
-        }
-        Ok(())
+    #[test]
+    fn checks_of_values_are_placed_at_the_value() {
+        let doc = Document::parse(
+            Path::new("f.json"),
+            "{\n  \"points\": [\n    {\"mass\": 1},\n    {\"mass\": -1}\n  ]\n}",
+        )
+        .unwrap();
+        let e = doc.top().child("points").item(1).child("mass").positive(-1.0).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "f.json:4:14: field `points[1].mass`: must be positive, found -1"
+        );
+        // A path that is not in the text has no position.
+        assert_eq!(doc.error("nowhere[3]", "x").line, None);
     }
 }

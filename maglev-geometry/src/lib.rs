@@ -35,9 +35,10 @@ mod geometry;
 mod input;
 
 pub use geometry::{
-    check_inertia, symmetric_eigenvalues, DerivationOptions, Geometry, Point, PointKind, MAX_POINTS,
+    check_inertia, symmetric_eigenvalues, DerivationOptions, Geometry, GeometryFile, OptionsFile,
+    Point, PointFile, PointKind, VehicleFile, MAX_POINTS,
 };
-pub use input::{Document, InputError, Node};
+pub use input::{Document, Field, InputError};
 
 /// Standard gravity g0, the default wherever a file gives none \[m/s^2\]: gravity is
 /// (0, 0, -g0) in the inertial frame.

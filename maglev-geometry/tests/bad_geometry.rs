@@ -80,7 +80,8 @@ fn the_valid_geometry_parses() {
 
 #[test]
 fn malformed_json() {
-    expect_error(parse(r#"{"name": "probe", "vehicle": "#), "", &["not valid JSON", "line 1"]);
+    let e = expect_error(parse(r#"{"name": "probe", "vehicle": "#), "", &["not valid JSON"]);
+    assert_eq!((e.line, e.column), (Some(1), Some(29)), "{e}");
     expect_error(parse(""), "", &["not valid JSON"]);
     expect_error(parse(r#"{"name": "probe",}"#), "", &["not valid JSON"]);
     // NaN and Infinity are not JSON.
@@ -110,18 +111,20 @@ type Edit = fn(&mut Value);
 
 #[test]
 fn missing_fields() {
-    let cases: [(&str, Edit); 7] = [
+    let cases: [(&str, Edit); 6] = [
         ("name", |v| drop(v.as_object_mut().unwrap().remove("name"))),
         ("vehicle", |v| drop(v.as_object_mut().unwrap().remove("vehicle"))),
         ("points", |v| drop(v.as_object_mut().unwrap().remove("points"))),
         ("vehicle.mass", |v| drop(v["vehicle"].as_object_mut().unwrap().remove("mass"))),
         ("vehicle.inertia", |v| drop(v["vehicle"].as_object_mut().unwrap().remove("inertia"))),
         ("points[1].kind", |v| drop(v["points"][1].as_object_mut().unwrap().remove("kind"))),
-        ("points[0].position", |v| v["points"][0]["position"] = Value::Null),
     ];
     for (field, edit) in cases {
         expect_error(parse_value(&edited(edit)), field, &["missing required field"]);
     }
+    // null is a value of the wrong type, not an absent field.
+    let v = edited(|v| v["points"][0]["position"] = Value::Null);
+    expect_error(parse_value(&v), "points[0].position", &["expected an array", "found null"]);
 }
 
 #[test]
@@ -165,15 +168,19 @@ fn unknown_and_empty_fields() {
 #[test]
 fn wrong_vector_lengths() {
     let v = edited(|v| v["points"][0]["position"] = json!([0.5, 0.5]));
-    expect_error(parse_value(&v), "points[0].position", &["expected 3 numbers, found 2"]);
+    expect_error(parse_value(&v), "points[0].position", &["expected 3 elements, found 2"]);
     let v = edited(|v| v["points"][1]["position"] = json!([0.5, 0.5, 0.0, 1.0]));
-    expect_error(parse_value(&v), "points[1].position", &["expected 3 numbers, found 4"]);
+    expect_error(parse_value(&v), "points[1].position", &["too many elements (found 4)"]);
     let v = edited(|v| v["vehicle"]["inertia"] = json!([[1, 0, 0], [0, 1, 0]]));
-    expect_error(parse_value(&v), "vehicle.inertia", &["3 rows", "found 2 rows"]);
+    expect_error(parse_value(&v), "vehicle.inertia", &["expected 3 elements, found 2"]);
     let v = edited(|v| v["vehicle"]["inertia"][1] = json!([0, 1, 0, 0]));
-    expect_error(parse_value(&v), "vehicle.inertia[1]", &["expected 3 numbers, found 4"]);
+    expect_error(parse_value(&v), "vehicle.inertia[1]", &["too many elements (found 4)"]);
     let v = edited(|v| v["vehicle"]["inertia"] = json!([1, 1, 1]));
-    expect_error(parse_value(&v), "vehicle.inertia[0]", &["expected an array", "a number"]);
+    expect_error(
+        parse_value(&v),
+        "vehicle.inertia[0]",
+        &["expected an array", "found a number (1)"],
+    );
 }
 
 #[test]
@@ -187,9 +194,9 @@ fn numbers_too_large_for_f64() {
         let e = expect_error(
             parse(&text.replace("80.0", huge)),
             "",
-            &["not valid JSON", "number out of range", "line 4", "finite"],
+            &["not valid JSON", "number out of range", "finite"],
         );
-        assert!(e.reason.contains("column"), "{e}");
+        assert!(e.line == Some(4) && e.column.is_some(), "{e}");
     }
     // A literal that underflows is read as 0 (the nearest double), and the field's own check
     // then explains what is wrong with the value.
@@ -217,11 +224,11 @@ fn unknown_point_kind() {
     expect_error(
         parse_value(&v),
         "points[1].kind",
-        &["unknown point kind `thruster`", "support_magnet", "motor", "light_barrier", "sensor"],
+        &["unknown value `thruster`", "support_magnet", "motor", "light_barrier", "sensor"],
     );
     // Kinds are case-sensitive file names.
     let v = edited(|v| v["points"][0]["kind"] = json!("Motor"));
-    expect_error(parse_value(&v), "points[0].kind", &["unknown point kind `Motor`"]);
+    expect_error(parse_value(&v), "points[0].kind", &["unknown value `Motor`", "`motor`?"]);
 }
 
 #[test]
@@ -336,7 +343,7 @@ fn a_key_given_twice_is_an_error_with_its_line_and_column() {
     let top = r#"{ "name": "a",
   "name": "b", "vehicle": {}, "points": [] }"#;
     let e = parse(top).unwrap_err();
-    assert!(e.reason.contains("duplicate key `name`") && e.reason.contains("line 2"), "{e}");
+    assert!(e.reason.contains("duplicate key `name`") && e.line == Some(2), "{e}");
     let mut text = serde_json::to_string_pretty(&valid()).unwrap();
     text = text.replacen("\"position\": [", "\"position\": [0, 0, 0], \"position\": [", 1);
     let e = parse(&text).unwrap_err();

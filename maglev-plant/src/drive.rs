@@ -7,10 +7,12 @@
 //! the motor points and acting along body axis 1. A speed controller (a PI law on the forward
 //! speed) holds a constant speed for the curve ride.
 
-use maglev_geometry::{InputError, Node};
+use maglev_geometry::{Field, InputError};
 
 /// How the motor's normal force depends on its air gap.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(rename_all = "snake_case")]
 pub enum NormalForceLaw {
     /// No normal force.
     Off,
@@ -23,7 +25,9 @@ pub enum NormalForceLaw {
 }
 
 /// The motor normal-force model (the default design).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(default, deny_unknown_fields)]
 pub struct NormalForce {
     /// The law.
     pub law: NormalForceLaw,
@@ -63,31 +67,12 @@ impl NormalForce {
         }
     }
 
-    /// Reads `{ "law": "linear" | "inverse_square" | "off", "slope": N/m,
-    /// "reference_gap": m }` (all optional).
-    pub fn from_node(node: &Node<'_>) -> Result<NormalForce, InputError> {
-        node.only(&["law", "slope", "reference_gap"])?;
-        let mut n = NormalForce::default();
-        if let Some(l) = node.get_opt("law")? {
-            n.law = match l.str()? {
-                "linear" => NormalForceLaw::Linear,
-                "inverse_square" => NormalForceLaw::InverseSquare,
-                "off" => NormalForceLaw::Off,
-                other => {
-                    return Err(l.error(format!(
-                        "unknown normal-force law `{other}` (expected linear, inverse_square \
-                         or off)"
-                    )))
-                }
-            };
-        }
-        if let Some(s) = node.get_opt("slope")? {
-            n.slope = s.non_negative()?;
-        }
-        if let Some(g) = node.get_opt("reference_gap")? {
-            n.reference_gap = g.positive()?;
-        }
-        Ok(n)
+    /// Checks the values read from a file (`at` is where they are): slope >= 0, a positive
+    /// reference gap.
+    pub fn check(&self, at: &Field<'_>) -> Result<(), InputError> {
+        at.child("slope").non_negative(self.slope)?;
+        at.child("reference_gap").positive(self.reference_gap)?;
+        Ok(())
     }
 }
 

@@ -63,7 +63,7 @@
 use std::fmt;
 use std::sync::{Mutex, OnceLock, PoisonError};
 
-use maglev_geometry::{InputError, Node};
+use maglev_geometry::{Field, InputError};
 use nalgebra::Vector3;
 
 use crate::guideway::{Guideway, Rail, RailLocation, Segment, TrackLine};
@@ -95,7 +95,9 @@ impl Level {
 }
 
 /// Parameters of the slotted reaction rail (the same on both rails).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(default, deny_unknown_fields)]
 pub struct ReactionRailParams {
     /// Pitch of the pieces p \[m\], > 0.
     pub pitch: f64,
@@ -133,9 +135,6 @@ impl fmt::Display for InvalidEncoder {
 
 impl std::error::Error for InvalidEncoder {}
 
-/// JSON fields of a reaction-rail object (all optional).
-pub const REACTION_RAIL_FIELDS: [&str; 3] = ["pitch", "piece_length", "start_offset"];
-
 impl ReactionRailParams {
     /// Checks the parameters: finite, p > 0, 0 < l < p, s0 >= 0.
     pub fn validate(&self) -> Result<(), InvalidEncoder> {
@@ -170,34 +169,9 @@ impl ReactionRailParams {
         Ok(())
     }
 
-    /// Reads the parameters from a JSON object with the optional fields `pitch`,
-    /// `piece_length`, `start_offset` \[m\] (defaults in [`ReactionRailParams::default`]).
-    /// Unknown fields are rejected; errors name the file, the field and the reason.
-    pub fn from_node(node: &Node<'_>) -> Result<ReactionRailParams, InputError> {
-        node.only(&REACTION_RAIL_FIELDS)?;
-        let mut p = ReactionRailParams::default();
-        if let Some(n) = node.get_opt("pitch")? {
-            p.pitch = n.f64()?;
-        }
-        if let Some(n) = node.get_opt("piece_length")? {
-            p.piece_length = n.f64()?;
-        }
-        if let Some(n) = node.get_opt("start_offset")? {
-            p.start_offset = n.f64()?;
-        }
-        p.validate().map_err(|e| match node.get_opt(e.field) {
-            Ok(Some(child)) => child.error(e.reason),
-            _ => {
-                let mut err = node.error(e.reason);
-                err.field = if node.path.is_empty() {
-                    e.field.to_string()
-                } else {
-                    format!("{}.{}", node.path, e.field)
-                };
-                err
-            }
-        })?;
-        Ok(p)
+    /// Checks the values read from a file (`at` is where they are), as [`Self::validate`].
+    pub fn check(&self, at: &Field<'_>) -> Result<(), InputError> {
+        self.validate().map_err(|e| at.child(e.field).error(e.reason))
     }
 }
 
@@ -1284,7 +1258,8 @@ mod tests {
         let f = Path::new("r.json");
         let top = |text: &str| {
             let doc = Document::parse(f, text).unwrap();
-            ReactionRailParams::from_node(&doc.top())
+            let params: ReactionRailParams = doc.deserialize()?;
+            params.check(&doc.top()).map(|()| params)
         };
         assert_eq!(top("{}").unwrap(), ReactionRailParams::default());
         let p = top(r#"{"pitch": 0.03, "piece_length": 0.012, "start_offset": 0.5}"#).unwrap();

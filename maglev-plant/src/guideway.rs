@@ -54,7 +54,7 @@ use std::f64::consts::PI;
 use std::fmt;
 use std::path::Path;
 
-use maglev_geometry::{Document, InputError, Node};
+use maglev_geometry::{Document, Field, InputError};
 use nalgebra::Vector3;
 
 /// Default length of the entry straight \[m\].
@@ -471,16 +471,61 @@ impl Default for Guideway {
     }
 }
 
-/// JSON fields of a guideway object (all optional).
-pub const GUIDEWAY_FIELDS: [&str; 7] = [
-    "entry_length",
-    "exit_length",
-    "bend_angle",
-    "bend_angle_deg",
-    "inner_radius",
-    "outer_radius",
-    "rail_height",
-];
+/// A guideway object as files write it (every field optional; defaults in
+/// [`GuidewayParams::default`]): lengths \[m\], the bend angle in radians (`bend_angle`) or in
+/// degrees (`bend_angle_deg`), not both.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct GuidewayFormat {
+    /// Length of the entry straight \[m\] (default 2 m).
+    pub entry_length: Option<f64>,
+    /// Length of the exit straight \[m\] (default 2 m).
+    pub exit_length: Option<f64>,
+    /// Bend angle \[rad\], in \[0, pi\] (default pi/2).
+    pub bend_angle: Option<f64>,
+    /// Bend angle \[degrees\], instead of `bend_angle`.
+    pub bend_angle_deg: Option<f64>,
+    /// Radius of the inner rail's centre line in the bend \[m\] (default 2 m).
+    pub inner_radius: Option<f64>,
+    /// Radius of the outer rail's centre line in the bend \[m\] (default 3 m).
+    pub outer_radius: Option<f64>,
+    /// Height of the rails' undersides in the inertial frame \[m\] (default -0.0775 m).
+    pub rail_height: Option<f64>,
+}
+
+impl GuidewayFormat {
+    /// The guideway these fields describe; `at` is where they are in their file.
+    pub fn check(&self, at: &Field<'_>) -> Result<Guideway, InputError> {
+        let defaults = GuidewayParams::default();
+        let bend_angle = match (self.bend_angle, self.bend_angle_deg) {
+            (Some(_), Some(_)) => {
+                return Err(at
+                    .child("bend_angle_deg")
+                    .error("give either bend_angle (rad) or bend_angle_deg, not both"))
+            }
+            (Some(rad), None) => rad,
+            (None, Some(deg)) => deg.to_radians(),
+            (None, None) => defaults.bend_angle,
+        };
+        let params = GuidewayParams {
+            entry_length: self.entry_length.unwrap_or(defaults.entry_length),
+            exit_length: self.exit_length.unwrap_or(defaults.exit_length),
+            bend_angle,
+            inner_radius: self.inner_radius.unwrap_or(defaults.inner_radius),
+            outer_radius: self.outer_radius.unwrap_or(defaults.outer_radius),
+            rail_height: self.rail_height.unwrap_or(defaults.rail_height),
+        };
+        Guideway::new(params).map_err(|e| {
+            let field = if e.field == "bend_angle" && self.bend_angle_deg.is_some() {
+                "bend_angle_deg"
+            } else {
+                e.field
+            };
+            at.child(field).error(e.reason)
+        })
+    }
+}
 
 impl Guideway {
     /// A guideway with checked parameters.
@@ -489,78 +534,18 @@ impl Guideway {
         Ok(Guideway { params, bend_sin_cos: params.bend_angle.sin_cos() })
     }
 
-    /// Reads a guideway from a JSON object whose fields are all optional (defaults in
-    /// [`GuidewayParams::default`]): `entry_length`, `exit_length` \[m\], `bend_angle` \[rad\] or
-    /// `bend_angle_deg` \[degrees\] (not both), `inner_radius`, `outer_radius`, `rail_height` \[m\].
-    /// Unknown fields are rejected. Errors name the file, the field and the reason.
-    pub fn from_node(node: &Node<'_>) -> Result<Guideway, InputError> {
-        node.only(&GUIDEWAY_FIELDS)?;
-        let mut p = GuidewayParams::default();
-        let num = |key: &str| -> Result<Option<(Node<'_>, f64)>, InputError> {
-            match node.get_opt(key)? {
-                Some(n) => {
-                    let x = n.f64()?;
-                    Ok(Some((n, x)))
-                }
-                None => Ok(None),
-            }
-        };
-        if let Some((_, x)) = num("entry_length")? {
-            p.entry_length = x;
-        }
-        if let Some((_, x)) = num("exit_length")? {
-            p.exit_length = x;
-        }
-        match (num("bend_angle")?, num("bend_angle_deg")?) {
-            (Some(_), Some((n, _))) => {
-                return Err(n.error("give either bend_angle (rad) or bend_angle_deg, not both"))
-            }
-            (Some((_, x)), None) => p.bend_angle = x,
-            (None, Some((_, x))) => p.bend_angle = x.to_radians(),
-            (None, None) => {}
-        }
-        if let Some((_, x)) = num("inner_radius")? {
-            p.inner_radius = x;
-        }
-        if let Some((_, x)) = num("outer_radius")? {
-            p.outer_radius = x;
-        }
-        if let Some((_, x)) = num("rail_height")? {
-            p.rail_height = x;
-        }
-        Guideway::new(p).map_err(|e| {
-            let field = if e.field == "bend_angle" && node.has("bend_angle_deg") {
-                "bend_angle_deg"
-            } else {
-                e.field
-            };
-            match node.get_opt(field) {
-                // The offending value was given: point at it.
-                Ok(Some(child)) => child.error(e.reason),
-                // A default conflicts with a given value: name the field anyway.
-                _ => {
-                    let mut err = node.error(e.reason);
-                    err.field = if node.path.is_empty() {
-                        field.to_string()
-                    } else {
-                        format!("{}.{field}", node.path)
-                    };
-                    err
-                }
-            }
-        })
-    }
-
-    /// Reads a guideway file (a JSON object as for [`Guideway::from_node`]).
+    /// Reads a guideway file (a JSON object as for [`GuidewayFormat`]).
     pub fn read(path: &Path) -> Result<Guideway, InputError> {
-        let doc = Document::read(path)?;
-        Guideway::from_node(&doc.top())
+        Guideway::from_document(&Document::read(path)?)
     }
 
     /// Parses guideway JSON text; `file` is used in error messages only.
     pub fn parse(file: &Path, text: &str) -> Result<Guideway, InputError> {
-        let doc = Document::parse(file, text)?;
-        Guideway::from_node(&doc.top())
+        Guideway::from_document(&Document::parse(file, text)?)
+    }
+
+    fn from_document(doc: &Document) -> Result<Guideway, InputError> {
+        doc.deserialize::<GuidewayFormat>()?.check(&doc.top())
     }
 
     /// The parameters.
@@ -1010,7 +995,9 @@ mod tests {
         assert_eq!(err.field, "exit_length");
         // Nested objects: the path includes the parent.
         let doc = Document::parse(f, r#"{"guideway": {"inner_radius": -1}}"#).unwrap();
-        let err = Guideway::from_node(&doc.top().get("guideway").unwrap()).unwrap_err();
+        let format = GuidewayFormat { inner_radius: Some(-1.0), ..Default::default() };
+        let err = format.check(&doc.top().child("guideway")).unwrap_err();
+        assert_eq!(err.line, Some(1));
         assert_eq!(err.field, "guideway.inner_radius");
     }
 }

@@ -50,12 +50,12 @@ pub use drive::{NormalForce, NormalForceLaw, Propulsion, SpeedController};
 pub use encoder::{
     BarrierReading, ChannelEstimate, ChannelKind, EdgeCounter, EdgeEvent, Encoder, InvalidEncoder,
     Level, LightBarrier, PieceLayout, QuadratureCounter, ReactionRail, ReactionRailParams,
-    DEFAULT_PIECE_LENGTH, DEFAULT_PITCH, DEFAULT_START_OFFSET, REACTION_RAIL_FIELDS,
+    DEFAULT_PIECE_LENGTH, DEFAULT_PITCH, DEFAULT_START_OFFSET,
 };
 pub use guideway::{
-    Guideway, GuidewayParams, InvalidGuideway, Line, LineLocation, LinePoint, Rail, RailLocation,
-    Segment, TrackLine, DEFAULT_BEND_ANGLE, DEFAULT_ENTRY_LENGTH, DEFAULT_EXIT_LENGTH,
-    DEFAULT_INNER_RADIUS, DEFAULT_OUTER_RADIUS, DEFAULT_RAIL_HEIGHT, GUIDEWAY_FIELDS,
+    Guideway, GuidewayFormat, GuidewayParams, InvalidGuideway, Line, LineLocation, LinePoint, Rail,
+    RailLocation, Segment, TrackLine, DEFAULT_BEND_ANGLE, DEFAULT_ENTRY_LENGTH,
+    DEFAULT_EXIT_LENGTH, DEFAULT_INNER_RADIUS, DEFAULT_OUTER_RADIUS, DEFAULT_RAIL_HEIGHT,
 };
 pub use magnet::circuit::{BhCurve, MU0};
 pub use magnet::table::{CsvTableHeader, MAX_GRID_NODES, TABLE_FORMAT};

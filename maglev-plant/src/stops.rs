@@ -6,10 +6,12 @@
 //! contact force would pull; both are state events that the simulation locates, so the force
 //! is smooth inside every integration step.
 
-use maglev_geometry::{InputError, Node};
+use maglev_geometry::{Field, InputError};
 
 /// Stop geometry and contact law.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(default, deny_unknown_fields)]
 pub struct Stops {
     /// Gap at the upper stop \[m\] (the default design: 1.5 mm).
     pub upper_gap: f64,
@@ -79,28 +81,19 @@ impl Stops {
         self.next_contact(contact, gap, gap_rate) != contact
     }
 
-    /// Reads `{ "upper_gap", "lower_gap", "stiffness", "damping" }` (all optional, SI).
-    pub fn from_node(node: &Node<'_>) -> Result<Stops, InputError> {
-        node.only(&["upper_gap", "lower_gap", "stiffness", "damping"])?;
-        let mut s = Stops::default();
-        for (key, slot) in [
-            ("upper_gap", &mut s.upper_gap),
-            ("lower_gap", &mut s.lower_gap),
-            ("stiffness", &mut s.stiffness),
-        ] {
-            if let Some(n) = node.get_opt(key)? {
-                *slot = n.positive()?;
-            }
-        }
-        if let Some(n) = node.get_opt("damping")? {
-            s.damping = n.non_negative()?;
-        }
-        if s.upper_gap >= s.lower_gap {
-            return Err(node.error(format!(
+    /// Checks the values read from a file (`at` is where they are): positive gaps and
+    /// stiffness, damping >= 0, the upper stop's gap below the lower one's.
+    pub fn check(&self, at: &Field<'_>) -> Result<(), InputError> {
+        at.child("upper_gap").positive(self.upper_gap)?;
+        at.child("lower_gap").positive(self.lower_gap)?;
+        at.child("stiffness").positive(self.stiffness)?;
+        at.child("damping").non_negative(self.damping)?;
+        if self.upper_gap >= self.lower_gap {
+            return Err(at.error(format!(
                 "upper_gap ({} m) must be smaller than lower_gap ({} m)",
-                s.upper_gap, s.lower_gap
+                self.upper_gap, self.lower_gap
             )));
         }
-        Ok(s)
+        Ok(())
     }
 }

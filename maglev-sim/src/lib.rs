@@ -44,8 +44,9 @@ mod violations;
 pub use columns::{Column, Quantity, RecordedPoint};
 pub use integrator::{dormand_prince, AdaptiveError, System, Tolerance};
 pub use scenario::{
-    read_load, Engine, Event, EventKind, Figures, Integration, MagnetChoice, Scenario, Start,
-    MAX_ROWS, MAX_SAMPLES, MAX_STEPS_PER_SAMPLE,
+    Engine, Event, EventFormat, EventKind, Figures, Integration, IntegratorFormat,
+    IntegratorMethod, MagnetChoice, MagnetFormat, MonitorFormat, Scenario, ScenarioFormat, Start,
+    StartFormat, MAX_ROWS, MAX_SAMPLES, MAX_STEPS_PER_SAMPLE,
 };
 pub use simulation::{
     check_engine, controller_design, engine_for, run, run_interruptible, run_with_engine, Head,

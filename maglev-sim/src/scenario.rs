@@ -3,20 +3,22 @@
 
 use std::path::{Path, PathBuf};
 
-use maglev_dynamics::{Geometry, Load};
-use maglev_geometry::{Document, InputError, Node};
+use maglev_dynamics::{Geometry, Load, LoadFormat};
+use maglev_geometry::{Document, Field, InputError};
 
 use maglev_plant::ControllerSettings;
-use maglev_plant::Guideway;
 use maglev_plant::Stops;
 use maglev_plant::{
     default_table, CircuitParameters, CsvTableHeader, Electromagnet, MagnetModel, MagnetTable,
     OutOfRangePolicy, TableGrid, TableInfo,
 };
+use maglev_plant::{Guideway, GuidewayFormat};
 use maglev_plant::{NormalForce, SpeedController};
 
 /// Which dynamics engine runs the rigid body.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(rename_all = "snake_case")]
 pub enum Engine {
     /// Code generated at build time (only for the geometries it was generated from).
     Generated,
@@ -212,7 +214,9 @@ pub struct Scenario {
 }
 
 /// The figure set of a run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(rename_all = "snake_case")]
 pub enum Figures {
     /// No figures.
     None,
@@ -234,54 +238,319 @@ pub enum Integration {
     DormandPrince(crate::integrator::Tolerance),
 }
 
-const FIELDS: &[&str] = &[
-    "description",
-    "geometry",
-    "engine",
-    "magnet",
-    "controller",
-    "normal_force",
-    "stops",
-    "guideway",
-    "encoder",
-    "start",
-    "gravity",
-    "timeline",
-    "duration",
-    "output_rate",
-    "seed",
-    "integrator",
-    "figures",
-    "monitor",
-];
+/// A scenario file as written ([`Scenario`] lists the fields); [`Scenario::from_document`]
+/// checks its values and reads the files it names.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFormat {
+    /// Free text.
+    pub description: Option<String>,
+    /// Path of the geometry file, relative to the scenario file.
+    pub geometry: String,
+    /// Dynamics engine (default: generated if built for the geometry, else tape).
+    pub engine: Option<Engine>,
+    /// Magnet model (default: the hybrid magnet of the default table).
+    pub magnet: Option<MagnetFormat>,
+    /// Levitation controller settings, all optional.
+    pub controller: Option<ControllerSettings>,
+    /// Motor normal force.
+    pub normal_force: Option<NormalForce>,
+    /// Mechanical stops.
+    pub stops: Option<Stops>,
+    /// Guideway.
+    pub guideway: Option<GuidewayFormat>,
+    /// Flux-concentrating pieces of the reaction rails \[m\].
+    pub encoder: Option<maglev_plant::ReactionRailParams>,
+    /// Initial state (default: at rest on the lower stops at the origin).
+    pub start: Option<StartFormat>,
+    /// g0 \[m/s^2\] (default 9.81).
+    pub gravity: Option<f64>,
+    /// Events in time order.
+    #[serde(default)]
+    pub timeline: Vec<EventFormat>,
+    /// End time \[s\].
+    pub duration: f64,
+    /// Rows per second in the CSV \[Hz\] (default 1000); must divide the controller's rate.
+    pub output_rate: Option<f64>,
+    /// Seed of the sensor noise (default 1).
+    pub seed: Option<u64>,
+    /// Integration method (default RK4, one step per controller sample).
+    pub integrator: Option<IntegratorFormat>,
+    /// Which figures `maglev run` draws (default `straight_ride`).
+    pub figures: Option<Figures>,
+    /// Limits of the run's monitor.
+    pub monitor: Option<MonitorFormat>,
+}
+
+/// `magnet` of a scenario file, chosen by `model`.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(tag = "model", rename_all = "snake_case", deny_unknown_fields)]
+// Read once per file; boxing the circuit would only complicate its schema.
+#[allow(clippy::large_enum_variant)]
+pub enum MagnetFormat {
+    /// A hybrid magnet from a table: a table file (JSON or CSV), or one computed from the
+    /// magnetic circuit and grid given here, or the default table.
+    Hybrid {
+        /// Table file, relative to the scenario file.
+        table: Option<String>,
+        /// Magnetic-circuit parameters to compute the table from.
+        circuit: Option<CircuitParameters>,
+        /// Grid of the computed table.
+        grid: Option<TableGrid>,
+        /// Coil turns of a CSV table (overrides its `# turns` line).
+        turns: Option<f64>,
+        /// Coil resistance of a CSV table \[Ohm\].
+        resistance: Option<f64>,
+        /// Pole width of a CSV table \[m\].
+        pole_width: Option<f64>,
+        /// Out-of-range policy of a CSV table.
+        out_of_range: Option<OutOfRangePolicy>,
+    },
+    /// The analytic electromagnet (eqs. 5, 6).
+    Electromagnet(Electromagnet),
+}
+
+/// `start` of a scenario file.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct StartFormat {
+    /// Horizontal position (x, y) of O \[m\].
+    pub position: [f64; 2],
+    /// Yaw gamma \[rad\] (default 0).
+    pub yaw: Option<f64>,
+    /// Forward speed \[m/s\] (default 0).
+    pub speed: Option<f64>,
+    /// Levitating at the set point (true) or at rest on the lower stops (false, the default).
+    pub levitating: Option<bool>,
+    /// Load on board at the start.
+    pub load: Option<LoadFormat>,
+}
+
+/// One event of a scenario's `timeline`, named by `event`.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(tag = "event", rename_all = "snake_case", deny_unknown_fields)]
+pub enum EventFormat {
+    /// Levitation controllers on.
+    LevitationOn {
+        /// \[s\]
+        time: f64,
+    },
+    /// Levitation controllers off.
+    LevitationOff {
+        /// \[s\]
+        time: f64,
+    },
+    /// A load is put on the vehicle.
+    LoadOn {
+        /// \[s\]
+        time: f64,
+        /// \[kg\]
+        mass: f64,
+        /// Mass centre in body axes \[m\].
+        position: [f64; 3],
+        /// Inertia about the load's mass centre \[kg m^2\] (default: a point mass).
+        inertia: Option<[[f64; 3]; 3]>,
+    },
+    /// The load is taken off.
+    LoadOff {
+        /// \[s\]
+        time: f64,
+    },
+    /// Constant propulsion force m a until the speed reaches `until_speed`.
+    Accelerate {
+        /// \[s\]
+        time: f64,
+        /// \[m/s^2\], > 0.
+        acceleration: f64,
+        /// \[m/s\]
+        until_speed: f64,
+    },
+    /// Constant braking force m a until the speed falls to `until_speed`.
+    Decelerate {
+        /// \[s\]
+        time: f64,
+        /// \[m/s^2\], > 0.
+        acceleration: f64,
+        /// \[m/s\] (default 0).
+        until_speed: Option<f64>,
+    },
+    /// The PI speed controller takes over.
+    SpeedControl {
+        /// \[s\]
+        time: f64,
+        /// Set speed \[m/s\].
+        speed: f64,
+        /// \[N s/m\] (default 400).
+        gain: Option<f64>,
+        /// \[s\] (default 0.5).
+        integral_time: Option<f64>,
+        /// \[N\] (default 200).
+        force_limit: Option<f64>,
+    },
+    /// Propulsion off.
+    PropulsionOff {
+        /// \[s\]
+        time: f64,
+    },
+    /// New air-gap set point for every controller.
+    SetPoint {
+        /// \[s\]
+        time: f64,
+        /// \[m\], between the stops.
+        air_gap: f64,
+    },
+}
+
+impl EventFormat {
+    fn time(&self) -> f64 {
+        match *self {
+            EventFormat::LevitationOn { time }
+            | EventFormat::LevitationOff { time }
+            | EventFormat::LoadOn { time, .. }
+            | EventFormat::LoadOff { time }
+            | EventFormat::Accelerate { time, .. }
+            | EventFormat::Decelerate { time, .. }
+            | EventFormat::SpeedControl { time, .. }
+            | EventFormat::PropulsionOff { time }
+            | EventFormat::SetPoint { time, .. } => time,
+        }
+    }
+
+    /// The event with its values checked; `at` is where it is in its file.
+    fn check(&self, at: &Field<'_>) -> Result<Event, InputError> {
+        let time = at.child("time").non_negative(self.time())?;
+        let kind = match self {
+            EventFormat::LevitationOn { .. } => EventKind::LevitationOn,
+            EventFormat::LevitationOff { .. } => EventKind::LevitationOff,
+            EventFormat::LoadOn { mass, position, inertia, .. } => {
+                let load = LoadFormat { mass: *mass, position: *position, inertia: *inertia };
+                EventKind::LoadOn(load.check(at)?)
+            }
+            EventFormat::LoadOff { .. } => EventKind::LoadOff,
+            EventFormat::Accelerate { acceleration, until_speed, .. } => EventKind::Propel {
+                acceleration: at.child("acceleration").positive(*acceleration)?,
+                until_speed: *until_speed,
+            },
+            EventFormat::Decelerate { acceleration, until_speed, .. } => EventKind::Propel {
+                acceleration: -at.child("acceleration").positive(*acceleration)?,
+                until_speed: until_speed.unwrap_or(0.0),
+            },
+            EventFormat::SpeedControl { speed, gain, integral_time, force_limit, .. } => {
+                EventKind::SpeedControl(SpeedController {
+                    speed: *speed,
+                    gain: at.positive_opt("gain", *gain)?.unwrap_or(400.0),
+                    integral_time: at.positive_opt("integral_time", *integral_time)?.unwrap_or(0.5),
+                    force_limit: at.positive_opt("force_limit", *force_limit)?.unwrap_or(200.0),
+                })
+            }
+            EventFormat::PropulsionOff { .. } => EventKind::PropulsionOff,
+            EventFormat::SetPoint { air_gap, .. } => {
+                EventKind::SetPoint(at.child("air_gap").positive(*air_gap)?)
+            }
+        };
+        Ok(Event { time, kind })
+    }
+}
+
+/// `integrator` of a scenario file.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorFormat {
+    /// The method (default `rk4`).
+    pub method: Option<IntegratorMethod>,
+    /// RK4 steps per controller sample, 1 to [`MAX_STEPS_PER_SAMPLE`] (default 1).
+    pub steps_per_sample: Option<u64>,
+    /// Relative tolerance of `dormand_prince` (default 1e-10).
+    pub relative_tolerance: Option<f64>,
+    /// Absolute tolerance of `dormand_prince` (default 1e-13).
+    pub absolute_tolerance: Option<f64>,
+}
+
+/// The integration methods a scenario can name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum IntegratorMethod {
+    /// Classical RK4 with a fixed number of steps per controller sample.
+    Rk4,
+    /// Adaptive Dormand-Prince 5(4).
+    DormandPrince,
+}
+
+impl IntegratorFormat {
+    fn check(&self, at: &Field<'_>) -> Result<Integration, InputError> {
+        let method = self.method.unwrap_or(IntegratorMethod::Rk4);
+        let misplaced = match method {
+            IntegratorMethod::Rk4 => [
+                ("relative_tolerance", self.relative_tolerance.is_some()),
+                ("absolute_tolerance", self.absolute_tolerance.is_some()),
+            ],
+            IntegratorMethod::DormandPrince => {
+                [("steps_per_sample", self.steps_per_sample.is_some()), ("", false)]
+            }
+        };
+        if let Some((key, _)) = misplaced.iter().find(|(_, given)| *given) {
+            return Err(at.child(key).error(format!(
+                "not a setting of the {} integrator",
+                if method == IntegratorMethod::Rk4 { "rk4" } else { "dormand_prince" }
+            )));
+        }
+        Ok(match method {
+            IntegratorMethod::Rk4 => {
+                let steps = self.steps_per_sample.unwrap_or(1);
+                if !(1..=MAX_STEPS_PER_SAMPLE as u64).contains(&steps) {
+                    return Err(at.child("steps_per_sample").error(format!(
+                        "must be from 1 to {MAX_STEPS_PER_SAMPLE}, found {steps}"
+                    )));
+                }
+                Integration::Rk4 { steps_per_sample: steps as usize }
+            }
+            IntegratorMethod::DormandPrince => {
+                Integration::DormandPrince(crate::integrator::Tolerance {
+                    relative: at
+                        .positive_opt("relative_tolerance", self.relative_tolerance)?
+                        .unwrap_or(1e-10),
+                    absolute: at
+                        .positive_opt("absolute_tolerance", self.absolute_tolerance)?
+                        .unwrap_or(1e-13),
+                    ..Default::default()
+                })
+            }
+        })
+    }
+}
+
+/// `monitor` of a scenario file.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct MonitorFormat {
+    /// How long a coil may stay at the voltage limit before it is a violation \[s\] (default
+    /// 0.1 s).
+    pub amplifier_limit_time: Option<f64>,
+}
 
 /// The coil, pole width and policy of a CSV table: from the grid file's `# key = value` lines,
 /// each overridden by the scenario's `magnet` field of that name. The coil's turns and
 /// resistance must come from one of them: taking the default design's in silence would simulate
 /// another magnet.
 fn csv_table_info(
-    magnet: &Node<'_>,
-    table: &Node<'_>,
+    given: [Option<f64>; 3],
+    out_of_range: Option<OutOfRangePolicy>,
+    table: &Field<'_>,
     path: &Path,
 ) -> Result<TableInfo, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|e| InputError {
-        file: path.to_path_buf(),
-        field: String::new(),
-        reason: format!("cannot read file: {e}"),
-    })?;
+    let text = std::fs::read_to_string(path).map_err(|e| InputError::unreadable(path, &e))?;
     let header = CsvTableHeader::parse(path, &text)?;
-    let given = |key: &str| magnet.get_opt(key)?.map(|n| n.f64()).transpose();
+    let [turns, resistance, pole_width] = given;
     let defaults = TableInfo::default();
-    let out_of_range = match magnet.get_opt("out_of_range")? {
-        Some(n) => {
-            let name = n.str()?;
-            OutOfRangePolicy::from_name(name)
-                .ok_or_else(|| n.error(format!("expected clamp or error, found {name:?}")))?
-        }
-        None => header.out_of_range.unwrap_or(defaults.out_of_range),
-    };
     let (Some(turns), Some(resistance)) =
-        (given("turns")?.or(header.turns), given("resistance")?.or(header.resistance))
+        (turns.or(header.turns), resistance.or(header.resistance))
     else {
         return Err(table.error(format!(
             "the CSV grid {} does not give its coil's turns and resistance: add the lines \
@@ -294,15 +563,9 @@ fn csv_table_info(
         description: format!("CSV grid {}", path.display()),
         turns,
         resistance,
-        pole_width: given("pole_width")?.or(header.pole_width).unwrap_or(defaults.pole_width),
-        out_of_range,
+        pole_width: pole_width.or(header.pole_width).unwrap_or(defaults.pole_width),
+        out_of_range: out_of_range.or(header.out_of_range).unwrap_or(defaults.out_of_range),
     })
-}
-
-/// Reads a load object `{ mass, position, inertia? }`.
-pub fn read_load(node: &Node<'_>) -> Result<Load, InputError> {
-    node.only(&["mass", "position", "inertia"])?;
-    maglev_dynamics::load_fields(node)
 }
 
 fn relative(base: &Path, file: &str) -> PathBuf {
@@ -314,71 +577,61 @@ fn relative(base: &Path, file: &str) -> PathBuf {
     }
 }
 
-fn read_event(node: &Node<'_>) -> Result<Event, InputError> {
-    let time = node.get("time")?.non_negative()?;
-    let name_node = node.get("event")?;
-    let name = name_node.str()?;
-    let allow = |extra: &[&str]| {
-        let mut all = vec!["time", "event"];
-        all.extend_from_slice(extra);
-        node.only(&all)
-    };
-    let kind = match name {
-        "levitation_on" => {
-            allow(&[])?;
-            EventKind::LevitationOn
+impl MagnetFormat {
+    /// The magnet this describes; `file` anchors relative table paths, `at` is where it is.
+    fn check(&self, file: &Path, at: &Field<'_>) -> Result<MagnetChoice, InputError> {
+        let MagnetFormat::Hybrid {
+            table,
+            circuit,
+            grid,
+            turns,
+            resistance,
+            pole_width,
+            out_of_range,
+        } = self
+        else {
+            let MagnetFormat::Electromagnet(magnet) = self else { unreachable!() };
+            magnet.check(at)?;
+            return Ok(MagnetChoice::Electromagnet(*magnet));
+        };
+        let is_csv = table.as_deref().is_some_and(|t| t.ends_with(".csv"));
+        let csv_fields = [
+            ("turns", turns.is_some()),
+            ("resistance", resistance.is_some()),
+            ("pole_width", pole_width.is_some()),
+            ("out_of_range", out_of_range.is_some()),
+        ];
+        if let Some((key, _)) = csv_fields.iter().find(|(_, given)| *given && !is_csv) {
+            return Err(at
+                .child(key)
+                .error("only for a CSV table (a JSON table and the circuit carry their own)"));
         }
-        "levitation_off" => {
-            allow(&[])?;
-            EventKind::LevitationOff
+        if table.is_some() && (circuit.is_some() || grid.is_some()) {
+            return Err(at.error("give either a table file or circuit/grid, not both"));
         }
-        "load_on" => {
-            allow(&["mass", "position", "inertia"])?;
-            EventKind::LoadOn(maglev_dynamics::load_fields(node)?)
-        }
-        "load_off" => {
-            allow(&[])?;
-            EventKind::LoadOff
-        }
-        "accelerate" | "decelerate" => {
-            allow(&["acceleration", "until_speed"])?;
-            let a = node.get("acceleration")?.positive()?;
-            let until_speed = match node.get_opt("until_speed")? {
-                Some(n) => n.f64()?,
-                None if name == "decelerate" => 0.0,
-                None => return Err(node.get("until_speed").unwrap_err()),
-            };
-            let acceleration = if name == "accelerate" { a } else { -a };
-            EventKind::Propel { acceleration, until_speed }
-        }
-        "speed_control" => {
-            allow(&["speed", "gain", "integral_time", "force_limit"])?;
-            let opt = |k: &str, d: f64| -> Result<f64, InputError> {
-                node.get_opt(k)?.map_or(Ok(d), |n| n.positive())
-            };
-            EventKind::SpeedControl(SpeedController {
-                speed: node.get("speed")?.f64()?,
-                gain: opt("gain", 400.0)?,
-                integral_time: opt("integral_time", 0.5)?,
-                force_limit: opt("force_limit", 200.0)?,
-            })
-        }
-        "propulsion_off" => {
-            allow(&[])?;
-            EventKind::PropulsionOff
-        }
-        "set_point" => {
-            allow(&["air_gap"])?;
-            EventKind::SetPoint(node.get("air_gap")?.positive()?)
-        }
-        other => {
-            return Err(name_node.error(format!(
-                "unknown event `{other}` (known: levitation_on, levitation_off, load_on, \
-                 load_off, accelerate, decelerate, speed_control, propulsion_off, set_point)"
-            )))
-        }
-    };
-    Ok(Event { time, kind })
+        let table = match table {
+            Some(name) => {
+                let path = relative(file, name);
+                if is_csv {
+                    let given = [*turns, *resistance, *pole_width];
+                    let info = csv_table_info(given, *out_of_range, &at.child("table"), &path)?;
+                    MagnetTable::read_csv(&path, info)?
+                } else {
+                    MagnetTable::read(&path)?
+                }
+            }
+            None if circuit.is_some() || grid.is_some() => {
+                let circuit = circuit.unwrap_or_default();
+                circuit.check(&at.child("circuit"))?;
+                let grid = grid.unwrap_or_default();
+                grid.check(&at.child("grid"))?;
+                MagnetTable::from_circuit(&circuit, &grid, OutOfRangePolicy::Clamp)
+                    .map_err(|e| at.error(format!("magnet table: {e}")))?
+            }
+            None => default_table(),
+        };
+        Ok(MagnetChoice::Hybrid(table))
+    }
 }
 
 impl Scenario {
@@ -390,285 +643,123 @@ impl Scenario {
 
     /// Validates a parsed scenario; relative paths are resolved against the document's file.
     pub fn from_document(doc: &Document) -> Result<Scenario, InputError> {
+        let format: ScenarioFormat = doc.deserialize()?;
         let top = doc.top();
-        top.only(FIELDS)?;
         let file = doc.file().to_path_buf();
-        let description = match top.get_opt("description")? {
-            Some(n) => n.str()?.to_string(),
-            None => String::new(),
-        };
-        let geometry_file = relative(&file, top.get("geometry")?.str()?);
+        let geometry_file = relative(&file, &format.geometry);
         let geometry = Geometry::read(&geometry_file)?;
-        let engine = match top.get_opt("engine")? {
-            None => None,
-            Some(n) => Some(match n.str()? {
-                "generated" => Engine::Generated,
-                "tape" => Engine::Tape,
-                "reference" => Engine::Reference,
-                other => {
-                    return Err(n.error(format!(
-                        "unknown engine `{other}` (expected generated, tape or reference)"
-                    )))
-                }
-            }),
-        };
-        let magnet = match top.get_opt("magnet")? {
+        let magnet = match &format.magnet {
             None => MagnetChoice::Hybrid(default_table()),
-            Some(m) => match m.get("model")?.str()? {
-                "hybrid" => {
-                    m.only(&[
-                        "model",
-                        "table",
-                        "circuit",
-                        "grid",
-                        "turns",
-                        "resistance",
-                        "pole_width",
-                        "out_of_range",
-                    ])?;
-                    let is_csv = m
-                        .get_opt("table")?
-                        .is_some_and(|t| t.str().is_ok_and(|p| p.ends_with(".csv")));
-                    for key in ["turns", "resistance", "pole_width", "out_of_range"] {
-                        if m.has(key) && !is_csv {
-                            return Err(m.get(key)?.error(
-                                "only for a CSV table (a JSON table and the circuit carry their own)",
-                            ));
-                        }
-                    }
-                    if m.has("table") && (m.has("circuit") || m.has("grid")) {
-                        return Err(m.error("give either a table file or circuit/grid, not both"));
-                    }
-                    match m.get_opt("table")? {
-                        None if m.has("circuit") || m.has("grid") => {
-                            let circuit = match m.get_opt("circuit")? {
-                                Some(c) => CircuitParameters::from_node(&c)?,
-                                None => CircuitParameters::default(),
-                            };
-                            let grid = match m.get_opt("grid")? {
-                                Some(g) => TableGrid::from_node(&g)?,
-                                None => TableGrid::default(),
-                            };
-                            let table =
-                                MagnetTable::from_circuit(&circuit, &grid, OutOfRangePolicy::Clamp)
-                                    .map_err(|e| m.error(format!("magnet table: {e}")))?;
-                            MagnetChoice::Hybrid(table)
-                        }
-                        None => MagnetChoice::Hybrid(default_table()),
-                        Some(t) => {
-                            let path = relative(&file, t.str()?);
-                            let table = if is_csv {
-                                MagnetTable::read_csv(&path, csv_table_info(&m, &t, &path)?)?
-                            } else {
-                                MagnetTable::read(&path)?
-                            };
-                            MagnetChoice::Hybrid(table)
-                        }
-                    }
-                }
-                "electromagnet" => {
-                    let mut params = serde_json::Map::new();
-                    for (k, v) in m.entries()? {
-                        if k != "model" {
-                            params.insert(k, v.value().clone());
-                        }
-                    }
-                    let sub =
-                        Document::parse(&file, &serde_json::Value::Object(params).to_string())?;
-                    let e = Electromagnet::from_node(&sub.top()).map_err(|mut e| {
-                        e.field = format!("magnet.{}", e.field);
-                        e
-                    })?;
-                    MagnetChoice::Electromagnet(e)
-                }
-                other => {
-                    return Err(m.get("model")?.error(format!(
-                        "unknown magnet model `{other}` (expected hybrid or electromagnet)"
-                    )))
-                }
-            },
+            Some(m) => m.check(&file, &top.child("magnet"))?,
         };
-        let controller = match top.get_opt("controller")? {
-            None => ControllerSettings::default(),
-            Some(n) => ControllerSettings::from_node(&n)?,
-        };
-        let normal_force = match top.get_opt("normal_force")? {
-            None => NormalForce::default(),
-            Some(n) => NormalForce::from_node(&n)?,
-        };
-        let stops = match top.get_opt("stops")? {
-            None => Stops::default(),
-            Some(n) => Stops::from_node(&n)?,
-        };
+        let controller = format.controller.unwrap_or_default();
+        controller.check(&top.child("controller"))?;
+        let normal_force = format.normal_force.unwrap_or_default();
+        normal_force.check(&top.child("normal_force"))?;
+        let stops = format.stops.unwrap_or_default();
+        stops.check(&top.child("stops"))?;
         if !(stops.upper_gap < controller.set_point && controller.set_point < stops.lower_gap) {
-            return Err(doc.error(
-                "controller.set_point",
-                format!(
-                    "set point {} m must lie between the stops ({} m and {} m)",
-                    controller.set_point, stops.upper_gap, stops.lower_gap
-                ),
-            ));
+            return Err(top.child("controller").child("set_point").error(format!(
+                "set point {} m must lie between the stops ({} m and {} m)",
+                controller.set_point, stops.upper_gap, stops.lower_gap
+            )));
         }
-        let guideway = match top.get_opt("guideway")? {
-            None => Guideway::new(Default::default()).expect("default guideway is valid"),
-            Some(n) => Guideway::from_node(&n)?,
-        };
-        let encoder = match top.get_opt("encoder")? {
-            None => maglev_plant::ReactionRailParams::default(),
-            Some(n) => maglev_plant::ReactionRailParams::from_node(&n)?,
-        };
-        let start = match top.get_opt("start")? {
+        let guideway = format.guideway.unwrap_or_default().check(&top.child("guideway"))?;
+        let encoder = format.encoder.unwrap_or_default();
+        encoder.check(&top.child("encoder"))?;
+        let start = match &format.start {
             None => {
                 Start { position: [0.0, 0.0], yaw: 0.0, speed: 0.0, levitating: false, load: None }
             }
-            Some(n) => {
-                n.only(&["position", "yaw", "speed", "levitating", "load"])?;
-                Start {
-                    position: n.get("position")?.array::<2>()?,
-                    yaw: n.get_opt("yaw")?.map_or(Ok(0.0), |v| v.f64())?,
-                    speed: n.get_opt("speed")?.map_or(Ok(0.0), |v| v.f64())?,
-                    levitating: n.get_opt("levitating")?.map_or(Ok(false), |v| v.bool())?,
-                    load: n.get_opt("load")?.map(|l| read_load(&l)).transpose()?,
-                }
-            }
+            Some(s) => Start {
+                position: s.position,
+                yaw: s.yaw.unwrap_or(0.0),
+                speed: s.speed.unwrap_or(0.0),
+                levitating: s.levitating.unwrap_or(false),
+                load: s
+                    .load
+                    .as_ref()
+                    .map(|l| l.check(&top.child("start").child("load")))
+                    .transpose()?,
+            },
         };
-        let gravity = top.get_opt("gravity")?.map_or(Ok(9.81), |n| n.positive())?;
-        let duration = top.get("duration")?.positive()?;
+        let gravity = top.positive_opt("gravity", format.gravity)?.unwrap_or(9.81);
+        let duration = top.child("duration").positive(format.duration)?;
         let samples = duration * controller.sample_frequency;
         if !(samples <= MAX_SAMPLES) {
-            return Err(doc.error(
-                "duration",
-                format!(
-                    "{duration} s at the controller's {} Hz is {samples:.3e} samples, more than \
-                     the limit of {MAX_SAMPLES:.0e}",
-                    controller.sample_frequency
-                ),
-            ));
+            return Err(top.child("duration").error(format!(
+                "{duration} s at the controller's {} Hz is {samples:.3e} samples, more than the \
+                 limit of {MAX_SAMPLES:.0e}",
+                controller.sample_frequency
+            )));
         }
-        let output_rate = top.get_opt("output_rate")?.map_or(Ok(1000.0), |n| n.positive())?;
+        let output_rate = top.positive_opt("output_rate", format.output_rate)?.unwrap_or(1000.0);
         let rows = duration * output_rate;
         if !(rows <= MAX_ROWS as f64) {
-            return Err(doc.error(
-                "duration",
-                format!(
-                    "{duration} s at an output rate of {output_rate} Hz is {rows:.3e} rows, more \
-                     than the {MAX_ROWS} a run keeps in memory; lower `output_rate`"
-                ),
-            ));
+            return Err(top.child("duration").error(format!(
+                "{duration} s at an output rate of {output_rate} Hz is {rows:.3e} rows, more \
+                 than the {MAX_ROWS} a run keeps in memory; lower `output_rate`"
+            )));
         }
         // Rows are taken at controller samples: a rate between them would be rounded in silence.
         let samples_per_row = controller.sample_frequency / output_rate;
         let whole = samples_per_row.round();
         if whole < 1.0 || (samples_per_row - whole).abs() > 1e-9 * samples_per_row {
             let nearest = controller.sample_frequency / whole.max(1.0);
-            return Err(doc.error(
-                "output_rate",
-                format!(
-                    "{output_rate} Hz does not divide the controller's sample rate of {} Hz \
-                     (rows are written at controller samples); {nearest} Hz would",
-                    controller.sample_frequency
-                ),
-            ));
+            return Err(top.child("output_rate").error(format!(
+                "{output_rate} Hz does not divide the controller's sample rate of {} Hz \
+                 (rows are written at controller samples); {nearest} Hz would",
+                controller.sample_frequency
+            )));
         }
-        let seed = top.get_opt("seed")?.map_or(Ok(1), |n| n.usize())? as u64;
-        let amplifier_limit_time = match top.get_opt("monitor")? {
+        let monitor = top.child("monitor");
+        let amplifier_limit_time = match format.monitor.and_then(|m| m.amplifier_limit_time) {
+            Some(t) => monitor.child("amplifier_limit_time").non_negative(t)?,
             None => 0.1,
-            Some(m) => {
-                m.only(&["amplifier_limit_time"])?;
-                m.get_opt("amplifier_limit_time")?.map_or(Ok(0.1), |n| n.non_negative())?
-            }
         };
-        let mut integration = Integration::Rk4 { steps_per_sample: 1 };
-        if let Some(n) = top.get_opt("integrator")? {
-            let method = n.get_opt("method")?.map_or(Ok("rk4"), |m| m.str())?;
-            match method {
-                "rk4" => {
-                    n.only(&["method", "steps_per_sample"])?;
-                    if let Some(s) = n.get_opt("steps_per_sample")? {
-                        let steps_per_sample = s.usize()?;
-                        if !(1..=MAX_STEPS_PER_SAMPLE).contains(&steps_per_sample) {
-                            return Err(s.error(format!(
-                                "must be from 1 to {MAX_STEPS_PER_SAMPLE}, found {steps_per_sample}"
-                            )));
-                        }
-                        integration = Integration::Rk4 { steps_per_sample };
-                    }
-                }
-                "dormand_prince" => {
-                    n.only(&["method", "relative_tolerance", "absolute_tolerance"])?;
-                    let mut tol = crate::integrator::Tolerance {
-                        relative: 1e-10,
-                        absolute: 1e-13,
-                        ..Default::default()
-                    };
-                    if let Some(r) = n.get_opt("relative_tolerance")? {
-                        tol.relative = r.positive()?;
-                    }
-                    if let Some(a) = n.get_opt("absolute_tolerance")? {
-                        tol.absolute = a.positive()?;
-                    }
-                    integration = Integration::DormandPrince(tol);
-                }
-                other => {
-                    return Err(n.get("method")?.error(format!(
-                        "unknown integrator `{other}` (expected rk4 or dormand_prince)"
-                    )))
-                }
-            }
-        }
-        let figures = match top.get_opt("figures")? {
-            None => Figures::StraightRide,
-            Some(n) => match n.str()? {
-                "straight_ride" => Figures::StraightRide,
-                "curve_ride" => Figures::CurveRide,
-                "none" => Figures::None,
-                other => {
-                    return Err(n.error(format!(
-                        "unknown figure set `{other}` (expected straight_ride, curve_ride or none)"
-                    )))
-                }
-            },
+        let integration = match &format.integrator {
+            None => Integration::Rk4 { steps_per_sample: 1 },
+            Some(i) => i.check(&top.child("integrator"))?,
         };
-        let mut timeline = Vec::new();
-        if let Some(t) = top.get_opt("timeline")? {
-            let mut last = 0.0;
-            for e in t.elements()? {
-                let ev = read_event(&e)?;
-                if ev.time < last {
-                    return Err(e.get("time")?.error(format!(
-                        "events must be in time order ({} s comes after {} s)",
-                        ev.time, last
+        let mut timeline = Vec::with_capacity(format.timeline.len());
+        let mut last = 0.0;
+        for (i, e) in format.timeline.iter().enumerate() {
+            let at = top.child("timeline").item(i);
+            let event = e.check(&at)?;
+            if event.time < last {
+                return Err(at.child("time").error(format!(
+                    "events must be in time order ({} s comes after {last} s)",
+                    event.time
+                )));
+            }
+            if event.time > duration {
+                return Err(at.child("time").error(format!(
+                    "event at {} s is after the end of the run ({duration} s)",
+                    event.time
+                )));
+            }
+            if let EventKind::SetPoint(gap) = event.kind {
+                if !(stops.upper_gap < gap && gap < stops.lower_gap) {
+                    return Err(at.child("air_gap").error(format!(
+                        "set point {gap} m must lie between the stops ({} m and {} m)",
+                        stops.upper_gap, stops.lower_gap
                     )));
                 }
-                if ev.time > duration {
-                    return Err(e.get("time")?.error(format!(
-                        "event at {} s is after the end of the run ({duration} s)",
-                        ev.time
-                    )));
-                }
-                if let EventKind::SetPoint(gap) = ev.kind {
-                    if !(stops.upper_gap < gap && gap < stops.lower_gap) {
-                        return Err(e.get("air_gap")?.error(format!(
-                            "set point {gap} m must lie between the stops ({} m and {} m)",
-                            stops.upper_gap, stops.lower_gap
-                        )));
-                    }
-                }
-                last = ev.time;
-                timeline.push(ev);
             }
+            last = event.time;
+            timeline.push(event);
         }
         let magnets =
             geometry.points.iter().filter(|p| p.kind == maglev_geometry::PointKind::SupportMagnet);
         if magnets.count() == 0 {
-            return Err(doc.error("geometry", "the geometry has no support_magnet points"));
+            return Err(top.child("geometry").error("the geometry has no support_magnet points"));
         }
         Ok(Scenario {
             file,
-            description,
+            description: format.description.unwrap_or_default(),
             geometry_file,
             geometry,
-            engine,
+            engine: format.engine,
             magnet,
             controller,
             normal_force,
@@ -681,9 +772,9 @@ impl Scenario {
             duration,
             output_rate,
             amplifier_limit_time,
-            seed,
+            seed: format.seed.unwrap_or(1),
             integration,
-            figures,
+            figures: format.figures.unwrap_or(Figures::StraightRide),
         })
     }
 }

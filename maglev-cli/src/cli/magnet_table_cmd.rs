@@ -2,8 +2,8 @@
 //! magnet computed by the magnetic equivalent circuit (the default design), as a JSON table
 //! file (or a CSV grid if FILE ends in `.csv`); without `--out`, the JSON on standard output.
 //!
-//! `CIRCUIT.json` holds circuit parameters (all optional, `CircuitParameters::from_node`) and
-//! may hold a `grid` object (`TableGrid::from_node`). The table's out-of-range policy is
+//! `CIRCUIT.json` holds circuit parameters (all optional, `CircuitParameters::check`) and
+//! may hold a `grid` object (`TableGrid::check`). The table's out-of-range policy is
 //! "clamp" (the amplifier's +-8 A reach beyond the default grid's lower end).
 
 use std::path::Path;
@@ -20,17 +20,16 @@ pub fn run(circuit: Option<&Path>, out: Option<&Path>) -> Result<(), CliError> {
         Some(path) => {
             let doc = Document::read(path)?;
             let top = doc.top();
-            let grid = match top.get_opt("grid")? {
-                Some(g) => TableGrid::from_node(&g)?,
+            // The grid is not a circuit parameter: read the rest without it.
+            let mut circuit = doc.value()?;
+            let grid = match circuit.as_object_mut().and_then(|o| o.remove("grid")) {
+                Some(g) => doc.deserialize_part::<TableGrid>(g, "grid")?,
                 None => TableGrid::default(),
             };
-            // The grid is not a circuit parameter: read the rest without it.
-            let mut rest = top.value().clone();
-            if let Some(obj) = rest.as_object_mut() {
-                obj.remove("grid");
-            }
-            let circuit_doc = Document::parse(doc.file(), &rest.to_string())?;
-            (CircuitParameters::from_node(&circuit_doc.top())?, grid)
+            grid.check(&top.child("grid"))?;
+            let params: CircuitParameters = doc.deserialize_part(circuit, "")?;
+            params.check(&top)?;
+            (params, grid)
         }
     };
     let started = std::time::Instant::now();

@@ -28,7 +28,7 @@
 
 use std::path::Path;
 
-use maglev_geometry::{Document, InputError, Node};
+use maglev_geometry::{Document, Field, InputError};
 use nalgebra::Complex;
 
 use super::design::DesignSpec;
@@ -37,7 +37,9 @@ use super::placement;
 /// Optional zero-power mode (the default design): a slow outer loop w' = -k_zp theta that
 /// moves the set point until the coil current is zero (for a hybrid magnet the permanent
 /// magnet then carries the load alone).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(default, deny_unknown_fields)]
 pub struct ZeroPowerSettings {
     /// Whether the mode is used at all (default false).
     pub enabled: bool,
@@ -71,11 +73,15 @@ impl Default for ZeroPowerSettings {
 }
 
 /// All settings of one levitation controller (paper Fig. 7; the default design).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(default, deny_unknown_fields)]
 pub struct ControllerSettings {
     /// Set point w \[m\], also the operating-point gap of the design (default 2.5 mm).
     pub set_point: f64,
     /// Closed-loop poles of the design \[rad/s\] (default {-60, -120, -150, -250}).
+    #[serde(deserialize_with = "deserialize_poles")]
+    #[cfg_attr(feature = "schemars", schemars(with = "Vec<PoleFormat>"))]
     pub poles: Vec<Complex<f64>>,
     /// Integral time T_i \[s\] (default 1 s). Used by the design; the running controller takes
     /// T_i from the design's gains, so that k_r and T_i always belong together.
@@ -125,25 +131,6 @@ impl Default for ControllerSettings {
     }
 }
 
-const FIELDS: &[&str] = &[
-    "set_point",
-    "poles",
-    "integral_time",
-    "filter_time",
-    "derivative_time",
-    "sample_frequency",
-    "voltage_limit",
-    "current_limit",
-    "current_limit_time",
-    "gap_noise_rms",
-    "current_noise_rms",
-    "anti_windup",
-    "zero_power",
-];
-
-const ZERO_POWER_FIELDS: &[&str] =
-    &["enabled", "gain", "rate", "delay", "min_set_point", "max_set_point"];
-
 impl ControllerSettings {
     /// The sampling period T_s = 1 / `sample_frequency` \[s\].
     pub fn sample_period(&self) -> f64 {
@@ -161,118 +148,110 @@ impl ControllerSettings {
 
     /// Reads settings from a JSON file (all fields optional).
     pub fn read(path: &Path) -> Result<Self, InputError> {
-        let doc = Document::read(path)?;
-        ControllerSettings::from_node(&doc.top())
+        ControllerSettings::from_document(&Document::read(path)?)
     }
 
     /// Parses settings from JSON text; `file` names the source in error messages.
     pub fn parse(file: &Path, text: &str) -> Result<Self, InputError> {
-        let doc = Document::parse(file, text)?;
-        ControllerSettings::from_node(&doc.top())
+        ControllerSettings::from_document(&Document::parse(file, text)?)
     }
 
-    /// Reads settings from a JSON object (e.g. a `controller` member of a scenario file).
-    /// Errors name the file, the field and the reason.
-    pub fn from_node(node: &Node<'_>) -> Result<Self, InputError> {
-        node.only(FIELDS)?;
-        let mut s = ControllerSettings::default();
-        let positive = |key: &str, dst: &mut f64| -> Result<(), InputError> {
-            if let Some(n) = node.get_opt(key)? {
-                *dst = n.positive()?;
-            }
-            Ok(())
-        };
-        let non_negative = |key: &str, dst: &mut f64| -> Result<(), InputError> {
-            if let Some(n) = node.get_opt(key)? {
-                *dst = n.non_negative()?;
-            }
-            Ok(())
-        };
-        positive("set_point", &mut s.set_point)?;
-        positive("integral_time", &mut s.integral_time)?;
-        positive("filter_time", &mut s.filter_time)?;
-        positive("derivative_time", &mut s.derivative_time)?;
-        positive("sample_frequency", &mut s.sample_frequency)?;
-        positive("voltage_limit", &mut s.voltage_limit)?;
-        positive("current_limit", &mut s.current_limit)?;
-        positive("current_limit_time", &mut s.current_limit_time)?;
-        non_negative("gap_noise_rms", &mut s.gap_noise_rms)?;
-        non_negative("current_noise_rms", &mut s.current_noise_rms)?;
-        if let Some(n) = node.get_opt("anti_windup")? {
-            s.anti_windup = n.bool()?;
+    fn from_document(doc: &Document) -> Result<Self, InputError> {
+        let settings: ControllerSettings = doc.deserialize()?;
+        settings.check(&doc.top())?;
+        Ok(settings)
+    }
+
+    /// Checks settings read from a file (`at` is where they are, e.g. a scenario's
+    /// `controller`): positive times, rates and limits, noise >= 0, four poles in the left
+    /// half-plane that a controller sampled at `sample_frequency` can place, complex ones with
+    /// their conjugates, and a zero-power band that is not empty.
+    pub fn check(&self, at: &Field<'_>) -> Result<(), InputError> {
+        for (key, value) in [
+            ("set_point", self.set_point),
+            ("integral_time", self.integral_time),
+            ("filter_time", self.filter_time),
+            ("derivative_time", self.derivative_time),
+            ("sample_frequency", self.sample_frequency),
+            ("voltage_limit", self.voltage_limit),
+            ("current_limit", self.current_limit),
+            ("current_limit_time", self.current_limit_time),
+        ] {
+            at.child(key).positive(value)?;
         }
-        if let Some(n) = node.get_opt("poles")? {
-            s.poles = read_poles(&n)?;
-            // A controller sampled at f_s cannot place a pole beyond the Nyquist frequency
-            // pi f_s (and far slower ones already suffer from the one-sample delay).
-            let nyquist = std::f64::consts::PI * s.sample_frequency;
-            for (p, e) in s.poles.iter().zip(n.elements()?) {
-                if !(p.norm() < nyquist) {
-                    return Err(e.error(format!(
-                        "pole {p} rad/s is beyond what a controller sampled at {} Hz can \
-                         place (|pole| must stay below pi f_s = {nyquist:.0} rad/s)",
-                        s.sample_frequency
-                    )));
-                }
-            }
+        at.child("gap_noise_rms").non_negative(self.gap_noise_rms)?;
+        at.child("current_noise_rms").non_negative(self.current_noise_rms)?;
+        check_poles(&self.poles, self.sample_frequency, &at.child("poles"))?;
+        let zp = &self.zero_power;
+        let zp_at = at.child("zero_power");
+        if let Some(gain) = zp.gain {
+            zp_at.child("gain").positive(gain)?;
         }
-        if let Some(zp) = node.get_opt("zero_power")? {
-            zp.only(ZERO_POWER_FIELDS)?;
-            let z = &mut s.zero_power;
-            if let Some(n) = zp.get_opt("enabled")? {
-                z.enabled = n.bool()?;
-            }
-            if let Some(n) = zp.get_opt("gain")? {
-                z.gain = Some(n.positive()?);
-            }
-            if let Some(n) = zp.get_opt("rate")? {
-                z.rate = n.positive()?;
-            }
-            if let Some(n) = zp.get_opt("delay")? {
-                z.delay = n.non_negative()?;
-            }
-            if let Some(n) = zp.get_opt("min_set_point")? {
-                z.min_set_point = n.positive()?;
-            }
-            if let Some(n) = zp.get_opt("max_set_point")? {
-                z.max_set_point = n.positive()?;
-            }
-            if z.min_set_point >= z.max_set_point {
-                return Err(zp.error(format!(
-                    "min_set_point ({}) must be below max_set_point ({})",
-                    z.min_set_point, z.max_set_point
-                )));
-            }
+        zp_at.child("rate").positive(zp.rate)?;
+        zp_at.child("delay").non_negative(zp.delay)?;
+        zp_at.child("min_set_point").positive(zp.min_set_point)?;
+        zp_at.child("max_set_point").positive(zp.max_set_point)?;
+        if zp.min_set_point >= zp.max_set_point {
+            return Err(zp_at.error(format!(
+                "min_set_point ({}) must be below max_set_point ({})",
+                zp.min_set_point, zp.max_set_point
+            )));
         }
-        Ok(s)
+        Ok(())
     }
 }
 
-fn read_poles(node: &Node<'_>) -> Result<Vec<Complex<f64>>, InputError> {
-    let elems = node.elements()?;
-    if elems.len() != 4 {
-        return Err(node.error(format!(
+/// A pole as files write it: a real number, or `[re, im]` \[rad/s\].
+#[derive(serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(untagged, expecting = "a pole: a number, or [re, im] for a complex one")]
+enum PoleFormat {
+    Real(f64),
+    Complex([f64; 2]),
+}
+
+fn deserialize_poles<'de, D: serde::Deserializer<'de>>(
+    deserializer: D,
+) -> Result<Vec<Complex<f64>>, D::Error> {
+    let poles: Vec<PoleFormat> = serde::Deserialize::deserialize(deserializer)?;
+    Ok(poles
+        .into_iter()
+        .map(|p| match p {
+            PoleFormat::Real(re) => Complex::new(re, 0.0),
+            PoleFormat::Complex([re, im]) => Complex::new(re, im),
+        })
+        .collect())
+}
+
+fn check_poles(
+    poles: &[Complex<f64>],
+    sample_frequency: f64,
+    at: &Field<'_>,
+) -> Result<(), InputError> {
+    if poles.len() != 4 {
+        return Err(at.error(format!(
             "expected 4 poles (gap, velocity, current linkage, integral state), found {}",
-            elems.len()
+            poles.len()
         )));
     }
-    let mut poles = Vec::with_capacity(4);
-    for e in &elems {
-        let p = if e.value().is_array() {
-            let [re, im] = e.array::<2>()?;
-            Complex::new(re, im)
-        } else {
-            Complex::new(e.f64()?, 0.0)
-        };
+    // A controller sampled at f_s cannot place a pole beyond the Nyquist frequency pi f_s (and
+    // far slower ones already suffer from the one-sample delay).
+    let nyquist = std::f64::consts::PI * sample_frequency;
+    for (i, p) in poles.iter().enumerate() {
         if p.re >= 0.0 {
-            return Err(e.error(format!(
+            return Err(at.item(i).error(format!(
                 "pole must lie in the left half-plane (negative real part), found {p}"
             )));
         }
-        poles.push(p);
+        if !(p.norm() < nyquist) {
+            return Err(at.item(i).error(format!(
+                "pole {p} rad/s is beyond what a controller sampled at {sample_frequency} Hz can \
+                 place (|pole| must stay below pi f_s = {nyquist:.0} rad/s)"
+            )));
+        }
     }
-    placement::characteristic_polynomial(&poles).map_err(|err| node.error(err.to_string()))?;
-    Ok(poles)
+    placement::characteristic_polynomial(poles).map_err(|err| at.error(err.to_string()))?;
+    Ok(())
 }
 
 #[cfg(test)]
@@ -315,7 +294,7 @@ mod tests {
     #[test]
     fn errors_name_file_field_and_reason() {
         let e = parse(r#"{"filter_time": -1}"#).unwrap_err();
-        assert_eq!(e.to_string(), "ctl.json: field `filter_time`: must be positive, found -1");
+        assert_eq!(e.to_string(), "ctl.json:1:17: field `filter_time`: must be positive, found -1");
         let e = parse(r#"{"zero_power": {"rat": 1}}"#).unwrap_err();
         assert_eq!(e.field, "zero_power.rat");
         assert!(e.reason.starts_with("unknown field"));

@@ -40,7 +40,7 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
-use maglev_geometry::{Document, InputError, Node};
+use maglev_geometry::{Document, Field, InputError};
 
 use super::OutOfRange;
 
@@ -169,7 +169,9 @@ fn solve_increasing(mut lo: f64, mut hi: f64, x0: f64, f: impl Fn(f64) -> (f64, 
 
 /// All parameters of the magnetic equivalent circuit, with the defaults of the default design
 /// ([`Default`]). SI units.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(default, deny_unknown_fields)]
 pub struct CircuitParameters {
     /// Pole width a (lateral) \[m\]; default 0.020.
     pub pole_width: f64,
@@ -228,25 +230,6 @@ impl Default for CircuitParameters {
         }
     }
 }
-
-/// The JSON field names of [`CircuitParameters`], in the order of the struct.
-const FIELDS: [&str; 15] = [
-    "pole_width",
-    "length",
-    "remanence",
-    "recoil_permeability",
-    "magnet_thickness",
-    "turns",
-    "resistance",
-    "core_length",
-    "rail_length",
-    "saturation_polarisation",
-    "initial_permeability",
-    "leakage_factor",
-    "permanent_magnet",
-    "leakage",
-    "ideal_iron",
-];
 
 /// The solved state of the circuit at one (theta, delta, eps). SI units.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -393,61 +376,44 @@ impl CircuitParameters {
         })
     }
 
-    /// Reads circuit parameters from a JSON object; every field is optional (defaults of
-    /// [`CircuitParameters::default`]), unknown fields are errors. Field names are those of
-    /// the struct: `pole_width`, `length`, `remanence`, `recoil_permeability`,
-    /// `magnet_thickness`, `turns`, `resistance`, `core_length`, `rail_length`,
-    /// `saturation_polarisation`, `initial_permeability`, `leakage_factor` (numbers, SI units)
-    /// and `permanent_magnet`, `leakage`, `ideal_iron` (booleans).
-    pub fn from_node(node: &Node) -> Result<CircuitParameters, InputError> {
-        node.only(&FIELDS)?;
-        let mut p = CircuitParameters::default();
-        let positive = |key: &str, x: &mut f64| -> Result<(), InputError> {
-            if let Some(n) = node.get_opt(key)? {
-                *x = n.positive()?;
-            }
-            Ok(())
-        };
-        let non_negative = |key: &str, x: &mut f64| -> Result<(), InputError> {
-            if let Some(n) = node.get_opt(key)? {
-                *x = n.non_negative()?;
-            }
-            Ok(())
-        };
-        let boolean = |key: &str, x: &mut bool| -> Result<(), InputError> {
-            if let Some(n) = node.get_opt(key)? {
-                *x = n.bool()?;
-            }
-            Ok(())
-        };
-        positive("pole_width", &mut p.pole_width)?;
-        positive("length", &mut p.length)?;
-        non_negative("remanence", &mut p.remanence)?;
-        positive("recoil_permeability", &mut p.recoil_permeability)?;
-        non_negative("magnet_thickness", &mut p.magnet_thickness)?;
-        positive("turns", &mut p.turns)?;
-        non_negative("resistance", &mut p.resistance)?;
-        non_negative("core_length", &mut p.core_length)?;
-        non_negative("rail_length", &mut p.rail_length)?;
-        positive("saturation_polarisation", &mut p.saturation_polarisation)?;
-        if let Some(n) = node.get_opt("initial_permeability")? {
-            let x = n.f64()?;
-            if x <= 1.0 {
-                return Err(n.error(format!("must be greater than 1, found {x}")));
-            }
-            p.initial_permeability = x;
+    /// Checks parameters read from a file (`at` is where they are): every field is optional
+    /// in the file (defaults of [`CircuitParameters::default`]) and has the name of the
+    /// struct's field; dimensions, turns, permeabilities and the saturation polarisation are
+    /// positive, the initial permeability above 1, the rest >= 0.
+    pub fn check(&self, at: &Field<'_>) -> Result<(), InputError> {
+        for (key, value) in [
+            ("pole_width", self.pole_width),
+            ("length", self.length),
+            ("recoil_permeability", self.recoil_permeability),
+            ("turns", self.turns),
+            ("saturation_polarisation", self.saturation_polarisation),
+        ] {
+            at.child(key).positive(value)?;
         }
-        non_negative("leakage_factor", &mut p.leakage_factor)?;
-        boolean("permanent_magnet", &mut p.permanent_magnet)?;
-        boolean("leakage", &mut p.leakage)?;
-        boolean("ideal_iron", &mut p.ideal_iron)?;
-        Ok(p)
+        for (key, value) in [
+            ("remanence", self.remanence),
+            ("magnet_thickness", self.magnet_thickness),
+            ("resistance", self.resistance),
+            ("core_length", self.core_length),
+            ("rail_length", self.rail_length),
+            ("leakage_factor", self.leakage_factor),
+        ] {
+            at.child(key).non_negative(value)?;
+        }
+        if !(self.initial_permeability > 1.0) {
+            return Err(at
+                .child("initial_permeability")
+                .error(format!("must be greater than 1, found {}", self.initial_permeability)));
+        }
+        Ok(())
     }
 
-    /// Reads circuit parameters from a JSON file whose top level is the object of
-    /// [`CircuitParameters::from_node`].
+    /// Reads circuit parameters from a JSON file (the fields of [`CircuitParameters::check`]).
     pub fn read(path: &Path) -> Result<CircuitParameters, InputError> {
-        CircuitParameters::from_node(&Document::read(path)?.top())
+        let doc = Document::read(path)?;
+        let parameters: CircuitParameters = doc.deserialize()?;
+        parameters.check(&doc.top())?;
+        Ok(parameters)
     }
 }
 
@@ -457,7 +423,8 @@ mod tests {
 
     fn parse(text: &str) -> Result<CircuitParameters, InputError> {
         let doc = Document::parse(Path::new("circuit.json"), text)?;
-        CircuitParameters::from_node(&doc.top())
+        let parameters: CircuitParameters = doc.deserialize()?;
+        parameters.check(&doc.top()).map(|()| parameters)
     }
 
     #[test]
@@ -660,6 +627,9 @@ mod tests {
         assert_eq!(e.field, "leakage");
         let e = parse(r#"{"initial_permeability": 0.5}"#).unwrap_err();
         assert_eq!(e.field, "initial_permeability");
-        assert!(e.to_string().starts_with("circuit.json: field `initial_permeability`"), "{e}");
+        assert!(
+            e.to_string().starts_with("circuit.json:1:26: field `initial_permeability`"),
+            "{e}"
+        );
     }
 }

@@ -45,13 +45,15 @@
 
 use std::path::Path;
 
-use maglev_geometry::{Document, InputError, Node};
+use maglev_geometry::{Document, Field, InputError};
 
 use super::circuit::{CircuitParameters, GapShape, MU0};
 use super::{MagnetInput, MagnetModel, MagnetOutput, OutOfRange};
 
 /// The analytic electromagnet of paper eqs. 5, 6 (see the module documentation).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(default, deny_unknown_fields)]
 pub struct Electromagnet {
     /// Pole (yoke) width a \[m\]; default 0.020.
     pub pole_width: f64,
@@ -95,27 +97,22 @@ impl Electromagnet {
         delta * (4.0 * force / (MU0 * self.length * self.pole_width)).sqrt()
     }
 
-    /// Reads an electromagnet from a JSON object with the optional fields `pole_width`,
-    /// `length`, `turns`, `resistance` (SI units; defaults of [`Electromagnet::default`]).
-    pub fn from_node(node: &Node) -> Result<Electromagnet, InputError> {
-        node.only(&["pole_width", "length", "turns", "resistance"])?;
-        let mut m = Electromagnet::default();
-        for (key, x) in
-            [("pole_width", &mut m.pole_width), ("length", &mut m.length), ("turns", &mut m.turns)]
-        {
-            if let Some(n) = node.get_opt(key)? {
-                *x = n.positive()?;
-            }
-        }
-        if let Some(n) = node.get_opt("resistance")? {
-            m.resistance = n.non_negative()?;
-        }
-        Ok(m)
+    /// Checks the values read from a file (`at` is where they are): positive dimensions and
+    /// turns, resistance >= 0.
+    pub fn check(&self, at: &Field<'_>) -> Result<(), InputError> {
+        at.child("pole_width").positive(self.pole_width)?;
+        at.child("length").positive(self.length)?;
+        at.child("turns").positive(self.turns)?;
+        at.child("resistance").non_negative(self.resistance)?;
+        Ok(())
     }
 
-    /// Reads an electromagnet from a JSON file (the object of [`Electromagnet::from_node`]).
+    /// Reads an electromagnet from a JSON file (fields `pole_width`, `length`, `turns`, `resistance`, all optional).
     pub fn read(path: &Path) -> Result<Electromagnet, InputError> {
-        Electromagnet::from_node(&Document::read(path)?.top())
+        let doc = Document::read(path)?;
+        let magnet: Electromagnet = doc.deserialize()?;
+        magnet.check(&doc.top())?;
+        Ok(magnet)
     }
 }
 
@@ -361,11 +358,16 @@ mod tests {
 
     #[test]
     fn loader() {
-        let doc = Document::parse(Path::new("em.json"), r#"{"turns": 500, "colour": 1}"#).unwrap();
-        let e = Electromagnet::from_node(&doc.top()).unwrap_err();
+        let read = |text: &str| {
+            let doc = Document::parse(Path::new("em.json"), text)?;
+            let magnet: Electromagnet = doc.deserialize()?;
+            magnet.check(&doc.top()).map(|()| magnet)
+        };
+        let e = read(r#"{"turns": 500, "colour": 1}"#).unwrap_err();
         assert_eq!((e.file.to_str().unwrap(), e.field.as_str()), ("em.json", "colour"));
-        let doc = Document::parse(Path::new("em.json"), r#"{"turns": 500}"#).unwrap();
-        let m = Electromagnet::from_node(&doc.top()).unwrap();
+        let e = read(r#"{"turns": -500}"#).unwrap_err();
+        assert_eq!(e.field, "turns");
+        let m = read(r#"{"turns": 500}"#).unwrap();
         assert_eq!((m.turns, m.pole_width), (500.0, 0.020));
     }
 }

@@ -19,7 +19,7 @@ use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::Path;
 
-use maglev_geometry::{Document, InputError, Node};
+use maglev_geometry::{Document, Field, InputError};
 
 use super::bicubic::{cell_coefficients, Axis, CellPair, PlantCell};
 use super::circuit::CircuitParameters;
@@ -28,24 +28,50 @@ use super::{MagnetInput, MagnetModel, MagnetOutput, OutOfRange, PlantMagnetOutpu
 /// The value of the optional `format` field of a JSON table file.
 pub const TABLE_FORMAT: &str = "maglev-magnet-table";
 
-/// The JSON fields of a table file.
-const FIELDS: [&str; 12] = [
-    "format",
-    "version",
-    "description",
-    "turns",
-    "resistance",
-    "pole_width",
-    "out_of_range",
-    "theta",
-    "delta",
-    "F",
-    "psi",
-    "csv",
-];
+/// A JSON table file as written (module documentation); [`MagnetTable::from_document`] checks
+/// its values.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct MagnetTableFormat {
+    /// `"maglev-magnet-table"`, if given.
+    #[serde(default)]
+    pub format: Option<String>,
+    /// 1, if given.
+    #[serde(default)]
+    pub version: Option<u64>,
+    /// Free text.
+    #[serde(default)]
+    pub description: Option<String>,
+    /// Turns N of the coil (> 0).
+    pub turns: f64,
+    /// Coil resistance R \[Ohm\] (>= 0).
+    pub resistance: f64,
+    /// Pole width a \[m\] (> 0), the reach of the magnet's guidance.
+    pub pole_width: f64,
+    /// What to do with an input outside the grid.
+    pub out_of_range: OutOfRangePolicy,
+    /// Current-linkage nodes theta \[A\], increasing.
+    #[serde(default)]
+    pub theta: Option<Vec<f64>>,
+    /// Air-gap nodes delta \[m\], increasing and positive.
+    #[serde(default)]
+    pub delta: Option<Vec<f64>>,
+    /// Lift force F \[N\], one row per theta node, one value per delta node.
+    #[serde(default, rename = "F")]
+    pub force: Option<Vec<Vec<f64>>>,
+    /// Flux linkage psi \[Wb\], laid out as `F`.
+    #[serde(default)]
+    pub psi: Option<Vec<Vec<f64>>>,
+    /// A CSV grid file instead of the arrays, relative to this file.
+    #[serde(default)]
+    pub csv: Option<String>,
+}
 
 /// What a table magnet does with an input outside its grid.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(rename_all = "lowercase")]
 pub enum OutOfRangePolicy {
     /// Return [`OutOfRange`] (file value `"error"`).
     #[default]
@@ -100,7 +126,9 @@ impl Default for TableInfo {
 
 /// A regular grid for generating a table: `theta_min..=theta_max` in steps of `theta_step`
 /// \[A\], `delta_min..=delta_max` in steps of `delta_step` \[m\].
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(default, deny_unknown_fields)]
 pub struct TableGrid {
     /// First theta node \[A\]; default -4000.
     pub theta_min: f64,
@@ -179,28 +207,11 @@ impl TableGrid {
         Ok((theta, delta))
     }
 
-    /// Reads a grid from a JSON object with the optional fields `theta_min`, `theta_max`,
-    /// `theta_step` \[A\], `delta_min`, `delta_max`, `delta_step` \[m\] (defaults of
-    /// [`TableGrid::default`]).
-    pub fn from_node(node: &Node) -> Result<TableGrid, InputError> {
-        let keys = ["theta_min", "theta_max", "theta_step", "delta_min", "delta_max", "delta_step"];
-        node.only(&keys)?;
-        let mut g = TableGrid::default();
-        let fields = [
-            &mut g.theta_min,
-            &mut g.theta_max,
-            &mut g.theta_step,
-            &mut g.delta_min,
-            &mut g.delta_max,
-            &mut g.delta_step,
-        ];
-        for (key, x) in keys.iter().zip(fields) {
-            if let Some(n) = node.get_opt(key)? {
-                *x = n.f64()?;
-            }
-        }
-        g.nodes().map_err(|e| node.error(e))?;
-        Ok(g)
+    /// Checks a grid read from a file (`at` is where it is): fields `theta_min`, `theta_max`,
+    /// `theta_step` \[A\], `delta_min`, `delta_max`, `delta_step` \[m\], all optional (defaults
+    /// of [`TableGrid::default`]), whose nodes [`TableGrid::nodes`] accepts.
+    pub fn check(&self, at: &Field<'_>) -> Result<(), InputError> {
+        self.nodes().map(|_| ()).map_err(|e| at.error(e))
     }
 }
 
@@ -402,69 +413,65 @@ impl MagnetTable {
 
     /// Reads a table from a parsed JSON document.
     pub fn from_document(doc: &Document) -> Result<MagnetTable, InputError> {
+        let file: MagnetTableFormat = doc.deserialize()?;
         let top = doc.top();
-        top.only(&FIELDS)?;
-        if let Some(n) = top.get_opt("format")? {
-            if n.str()? != TABLE_FORMAT {
-                return Err(n.error(format!("expected \"{TABLE_FORMAT}\"")));
+        if let Some(format) = &file.format {
+            if format != TABLE_FORMAT {
+                return Err(top.child("format").error(format!("expected \"{TABLE_FORMAT}\"")));
             }
         }
-        if let Some(n) = top.get_opt("version")? {
-            if n.usize()? != 1 {
-                return Err(n.error("unsupported version (this program reads version 1)"));
-            }
+        if file.version.is_some_and(|v| v != 1) {
+            return Err(top
+                .child("version")
+                .error("unsupported version (this program reads version 1)"));
         }
-        let policy = top.get("out_of_range")?;
         let info = TableInfo {
-            description: match top.get_opt("description")? {
-                Some(n) => n.str()?.to_string(),
-                None => String::new(),
-            },
-            turns: top.get("turns")?.positive()?,
-            resistance: top.get("resistance")?.non_negative()?,
-            pole_width: top.get("pole_width")?.positive()?,
-            out_of_range: {
-                let name = policy.str()?;
-                OutOfRangePolicy::from_name(name).ok_or_else(|| {
-                    policy.error(format!("expected \"error\" or \"clamp\", found \"{name}\""))
-                })?
-            },
+            description: file.description.unwrap_or_default(),
+            turns: top.child("turns").positive(file.turns)?,
+            resistance: top.child("resistance").non_negative(file.resistance)?,
+            pole_width: top.child("pole_width").positive(file.pole_width)?,
+            out_of_range: file.out_of_range,
         };
-        if let Some(csv) = top.get_opt("csv")? {
-            for key in ["theta", "delta", "F", "psi"] {
-                if top.has(key) {
-                    return Err(doc.error(key, "give either `csv` or the grid arrays, not both"));
-                }
+        if let Some(csv) = &file.csv {
+            let given = [
+                ("theta", file.theta.is_some()),
+                ("delta", file.delta.is_some()),
+                ("F", file.force.is_some()),
+                ("psi", file.psi.is_some()),
+            ];
+            if let Some((key, _)) = given.iter().find(|(_, given)| *given) {
+                return Err(top.child(key).error("give either `csv` or the grid arrays, not both"));
             }
             let dir = doc.file().parent().unwrap_or(Path::new(""));
-            return MagnetTable::read_csv(&dir.join(csv.str()?), info);
+            return MagnetTable::read_csv(&dir.join(csv), info);
         }
-        let theta = top.get("theta")?.numbers()?;
-        let delta = top.get("delta")?.numbers()?;
+        let required = |key: &str| top.child(key).error("missing required field (or give `csv`)");
+        let theta = file.theta.ok_or_else(|| required("theta"))?;
+        let delta = file.delta.ok_or_else(|| required("delta"))?;
         let to_err = |(field, reason): Invalid| doc.error(&field, reason);
         check_axis("theta", &theta, false).map_err(to_err)?;
         check_axis("delta", &delta, true).map_err(to_err)?;
         let mut values = [Vec::new(), Vec::new()];
-        for (name, out) in ["F", "psi"].into_iter().zip(values.iter_mut()) {
-            let node = top.get(name)?;
-            let rows = node.elements()?;
+        let grids = [("F", file.force), ("psi", file.psi)];
+        for ((name, grid), out) in grids.into_iter().zip(values.iter_mut()) {
+            let rows = grid.ok_or_else(|| required(name))?;
+            let at = top.child(name);
             if rows.len() != theta.len() {
-                return Err(node.error(format!(
+                return Err(at.error(format!(
                     "expected {} rows (one per theta node), found {}",
                     theta.len(),
                     rows.len()
                 )));
             }
-            for row in rows {
-                let r = row.numbers()?;
-                if r.len() != delta.len() {
-                    return Err(row.error(format!(
+            for (i, row) in rows.into_iter().enumerate() {
+                if row.len() != delta.len() {
+                    return Err(at.item(i).error(format!(
                         "expected {} numbers (one per delta node), found {}",
                         delta.len(),
-                        r.len()
+                        row.len()
                     )));
                 }
-                out.extend(r);
+                out.extend(row);
             }
         }
         let [force, flux_linkage] = values;
@@ -476,11 +483,7 @@ impl MagnetTable {
 
     /// Reads a CSV grid file (module documentation) with the given coil, pole width and policy.
     pub fn read_csv(path: &Path, info: TableInfo) -> Result<MagnetTable, InputError> {
-        let text = std::fs::read_to_string(path).map_err(|e| InputError {
-            file: path.to_path_buf(),
-            field: String::new(),
-            reason: format!("cannot read file: {e}"),
-        })?;
+        let text = std::fs::read_to_string(path).map_err(|e| InputError::unreadable(path, &e))?;
         MagnetTable::from_csv_str(path, &text, info)
     }
 
@@ -490,8 +493,7 @@ impl MagnetTable {
         text: &str,
         info: TableInfo,
     ) -> Result<MagnetTable, InputError> {
-        let err =
-            |field: String, reason: String| InputError { file: file.to_path_buf(), field, reason };
+        let err = |field: String, reason: String| InputError::new(file, field, reason);
         check_info(&info).map_err(|(f, r)| err(f, r))?;
         const COLUMNS: [&str; 4] = ["theta", "delta", "F", "psi"];
         // Comment lines become empty lines, which the CSV reader skips; the line numbers of
@@ -741,11 +743,7 @@ impl CsvTableHeader {
             let Some(comment) = line.trim_start().strip_prefix('#') else { continue };
             let Some((key, value)) = comment.split_once('=') else { continue };
             let (key, value) = (key.trim(), value.trim());
-            let err = |reason: String| InputError {
-                file: file.to_path_buf(),
-                field: format!("line {}, {key}", n + 1),
-                reason,
-            };
+            let err = |reason: String| InputError::new(file, key, reason).at(n + 1, 1);
             let number =
                 || value.parse::<f64>().map_err(|_| err(format!("not a number: {value:?}")));
             match key {
@@ -1350,7 +1348,7 @@ mod tests {
         assert!(MagnetTable::from_json_str(Path::new("magnet.json"), &patched("{}")).is_ok());
         let cases: [(&str, &str, &str); 13] = [
             (r#"{"out_of_range": null}"#, "out_of_range", "missing"),
-            (r#"{"out_of_range": "wrap"}"#, "out_of_range", "\"error\" or \"clamp\""),
+            (r#"{"out_of_range": "wrap"}"#, "out_of_range", "expected one of: error, clamp"),
             (r#"{"theta": [0, 1, 1, 3]}"#, "theta[2]", "strictly increasing"),
             (r#"{"theta": [0, 2, 1, 3]}"#, "theta[2]", "strictly increasing"),
             (r#"{"theta": [0, 1, 2]}"#, "theta", "at least 4"),
@@ -1375,10 +1373,12 @@ mod tests {
             let e = json_err(&patched(patch));
             assert_eq!(e.field, field, "{patch}: {e}");
             assert!(e.reason.contains(reason), "{patch}: {e}");
-            assert!(e.to_string().starts_with(&format!("magnet.json: field `{field}`")), "{e}");
+            assert!(e.to_string().starts_with("magnet.json:1:"), "{e}");
+            assert!(e.to_string().contains(&format!(": field `{field}`: ")), "{e}");
         }
         let e = json_err("{\"theta\": [1, 2,");
-        assert!(e.to_string().starts_with("magnet.json: not valid JSON"), "{e}");
+        assert!(e.to_string().starts_with("magnet.json:1:"), "{e}");
+        assert!(e.reason.starts_with("not valid JSON"), "{e}");
     }
 
     #[test]
@@ -1769,7 +1769,8 @@ mod tests {
         let bad = TableGrid { theta_step: 300.0, ..TableGrid::default() };
         assert!(bad.nodes().unwrap_err().contains("multiple"));
         let doc = Document::parse(Path::new("g.json"), r#"{"delta_step": -1}"#).unwrap();
-        assert!(TableGrid::from_node(&doc.top()).is_err());
+        let grid: TableGrid = doc.deserialize().unwrap();
+        assert!(grid.check(&doc.top()).is_err());
         // Absurd sizes are refused before anything is allocated: one axis, or both together.
         let fine = TableGrid { delta_step: 1e-12, ..TableGrid::default() };
         assert!(fine.nodes().unwrap_err().contains("more than a grid of at most 1000000"));
