@@ -196,11 +196,17 @@ impl Document {
             _ => message,
         };
         let (field, reason) = explain(&self.text, path, reason);
-        let mut error = InputError::new(&self.file, field, reason);
-        if e.line() > 0 {
-            error = error.at(e.line(), e.column());
+        // serde_json places an error where it stopped reading, which inside an internally
+        // tagged enum (buffered whole) is the end of the object; the field's own place is
+        // better wherever the path leads to one.
+        let placed = if field.is_empty() { None } else { locate(&self.text, &field) };
+        match placed {
+            Some((line, column)) => InputError::new(&self.file, field, reason).at(line, column),
+            None if e.line() > 0 => {
+                InputError::new(&self.file, field, reason).at(e.line(), e.column())
+            }
+            None => InputError::new(&self.file, field, reason),
         }
-        error
     }
 }
 

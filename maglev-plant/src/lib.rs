@@ -61,7 +61,7 @@ pub use magnet::circuit::{BhCurve, MU0};
 pub use magnet::table::{CsvTableHeader, MAX_GRID_NODES, TABLE_FORMAT};
 pub use magnet::{
     default_table, CircuitParameters, CircuitSolution, Electromagnet, MagnetInput, MagnetModel,
-    MagnetOutput, MagnetTable, OutOfRange, OutOfRangePolicy, PlantMagnetOutput, TableGrid,
-    TableInfo, TableMagnet,
+    MagnetOutput, MagnetTable, MagnetTableFormat, OutOfRange, OutOfRangePolicy, PlantMagnetOutput,
+    TableGrid, TableInfo, TableMagnet,
 };
 pub use stops::{Contact, Stops};

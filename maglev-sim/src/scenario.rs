@@ -127,47 +127,9 @@ pub struct Start {
 }
 
 /// A validated scenario: everything a run needs, read from a scenario file
-/// ([`Scenario::read`]) whose errors name the file, the field and the reason.
-///
-/// ```text
-/// {
-///   "description": "free text",
-///   "geometry": "../geometry/conveyor.json",        path, relative to the scenario file
-///   "engine": "generated" | "tape" | "reference",   default: generated if built for the
-///                                                    geometry, else tape
-///   "magnet": { "model": "hybrid" [, "table": "file.json" | "file.csv"] }   default table:
-///           (a CSV table may add "turns", "resistance", "pole_width", "out_of_range";
-///            its coil comes from its `# turns = ..` lines otherwise)
-///                                                    the default magnetic circuit
-///           | { "model": "hybrid", "circuit": { CircuitParameters }, "grid": { TableGrid } }
-///                                                    (table computed from the circuit at load)
-///           | { "model": "electromagnet" [, "pole_width", "length", "turns", "resistance"] },
-///   "controller": { ControllerSettings fields, all optional },
-///   "normal_force": { "law", "slope", "reference_gap" },
-///   "stops": { "upper_gap", "lower_gap", "stiffness", "damping" },
-///   "guideway": { Guideway fields },
-///   "encoder": { "pitch", "piece_length", "start_offset" }   (reaction-rail pieces, m),
-///   "start": { "position": [x, y], "yaw": rad, "speed": m/s,
-///              "levitating": false (rest on the lower stops) | true (at the set point),
-///              "load": { "mass", "position", "inertia" } },
-///   "gravity": 9.81,
-///   "timeline": [ { "time": s, "event": NAME, ...parameters }, ... ],
-///   "duration": s, "output_rate": Hz, "seed": integer,
-///   "figures": "straight_ride" (time series, paper Figs. 10-15; default) | "curve_ride"
-///              (paths in the bend, Figs. 16-17, plus time series) | "none",
-///   "monitor": { "amplifier_limit_time": 0.1 }   how long (s) a coil may stay at the
-///                                                voltage limit before it is a violation,
-///   "integrator": { "method": "rk4", "steps_per_sample": 1 }
-///               | { "method": "dormand_prince", "relative_tolerance": 1e-10,
-///                   "absolute_tolerance": 1e-13 }   (adaptive, for accuracy checks)
-/// }
-/// ```
-///
-/// Events: `levitation_on`, `levitation_off`, `load_on` (`mass`, `position`, optional
-/// `inertia`), `load_off`, `accelerate` (`acceleration` m/s^2 > 0, `until_speed` m/s),
-/// `decelerate` (`acceleration` > 0, `until_speed`, default 0), `speed_control` (`speed`,
-/// optional `gain` N s/m, `integral_time` s, `force_limit` N), `propulsion_off`,
-/// `set_point` (`air_gap` m).
+/// ([`Scenario::read`]) whose errors name the file, the line and column, the field and the
+/// reason. The file as written is [`ScenarioFormat`]; docs/formats.md documents every field,
+/// event and default, and docs/schemas/scenario.schema.json is its JSON Schema.
 #[derive(Debug, Clone)]
 pub struct Scenario {
     /// The scenario file.

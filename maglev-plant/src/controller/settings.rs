@@ -204,7 +204,7 @@ impl ControllerSettings {
 /// A pole as files write it: a real number, or `[re, im]` \[rad/s\].
 #[derive(serde::Deserialize)]
 #[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
-#[serde(untagged, expecting = "a pole: a number, or [re, im] for a complex one")]
+#[serde(untagged, expecting = "expected a number (a real pole) or [re, im] (a complex one)")]
 enum PoleFormat {
     Real(f64),
     Complex([f64; 2]),

@@ -22,7 +22,9 @@ pub mod table;
 
 pub use circuit::{CircuitParameters, CircuitSolution};
 pub use electromagnet::Electromagnet;
-pub use table::{MagnetTable, OutOfRangePolicy, TableGrid, TableInfo, TableMagnet};
+pub use table::{
+    MagnetTable, MagnetTableFormat, OutOfRangePolicy, TableGrid, TableInfo, TableMagnet,
+};
 
 /// The look-up table of the default hybrid magnet: the magnetic equivalent circuit with the
 /// defaults of the default design ([`CircuitParameters::default`]) on the default grid
