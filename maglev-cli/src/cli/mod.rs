@@ -9,12 +9,13 @@ mod design_cmd;
 mod dynamics_cmd;
 mod magnet_table_cmd;
 mod run_cmd;
+mod study_cmd;
 
 use std::ffi::OsString;
 use std::fmt;
 use std::path::PathBuf;
 
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 
 /// Exit codes, as `maglev --help` lists them.
 const EXIT_CODES: &str = "\
@@ -105,6 +106,73 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
     },
+    /// Run a design study: a scenario many times over a grid or random draws of its numbers;
+    /// one row of metrics per run in results.csv and results.parquet.
+    #[command(after_help = STUDY_HELP)]
+    Study(StudyArgs),
+}
+
+const STUDY_HELP: &str = "\
+Examples:
+  maglev study studies/load-envelope.json --out out/load-envelope --jobs 2
+  maglev study studies/load-envelope.json --out out/shard-0 --shard 0/4
+  maglev study merge out/shard-0 out/shard-1 out/shard-2 out/shard-3 --out out/merged
+  maglev study show out/load-envelope --run 17 --scenario-out run-17.json
+
+Without --shard, a Slurm job array (SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_COUNT) or a
+Kubernetes Indexed Job (JOB_COMPLETION_INDEX, with --shard-count) chooses the shard.
+The study file format: docs/studies.md.";
+
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+struct StudyArgs {
+    #[command(subcommand)]
+    action: Option<StudyAction>,
+    /// The study file (JSON).
+    #[arg(required = true)]
+    study: Option<PathBuf>,
+    /// Directory for the results.
+    #[arg(long, value_name = "DIR", required = true)]
+    out: Option<PathBuf>,
+    /// Runs at a time [default: the number of CPUs].
+    #[arg(long, value_name = "J", value_parser = clap::value_parser!(u16).range(1..))]
+    jobs: Option<u16>,
+    /// Take only the runs with index mod N = K.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
+    /// The number of shards of a Kubernetes Indexed Job (its completions).
+    #[arg(long, value_name = "N")]
+    shard_count: Option<u64>,
+    /// Continue a study that was stopped, keeping the runs it finished.
+    #[arg(long)]
+    resume: bool,
+    /// No progress bar and no closing line.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Debug, Subcommand)]
+enum StudyAction {
+    /// Join the results directories of a study's shards into one, equal to an unsharded run.
+    Merge {
+        /// The shards' results directories.
+        #[arg(required = true, value_name = "DIR")]
+        shards: Vec<PathBuf>,
+        /// Directory for the merged results.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+    },
+    /// Write out the scenario of one run of a study, to repeat it with `maglev run`.
+    Show {
+        /// The study's results directory.
+        dir: PathBuf,
+        /// The run's index.
+        #[arg(long, value_name = "I")]
+        run: u64,
+        /// Where to write the scenario.
+        #[arg(long, value_name = "FILE")]
+        scenario_out: PathBuf,
+    },
 }
 
 /// The dynamics engines of `maglev dynamics`.
@@ -176,6 +244,21 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> i32 {
         Command::MagnetTable { circuit, out } => {
             fine(magnet_table_cmd::run(circuit.as_deref(), out.as_deref()))
         }
+        Command::Study(args) => match args.action {
+            Some(StudyAction::Merge { shards, out }) => study_cmd::merge(&shards, &out),
+            Some(StudyAction::Show { dir, run, scenario_out }) => {
+                study_cmd::show(&dir, run, &scenario_out)
+            }
+            None => study_cmd::run(
+                &args.study.expect("clap requires the study file"),
+                args.out.expect("clap requires --out"),
+                args.jobs.map(usize::from),
+                args.shard,
+                args.shard_count,
+                args.resume,
+                args.quiet,
+            ),
+        },
     };
     match result {
         Ok(Finished::Fine) => 0,

@@ -1,0 +1,84 @@
+//! `maglev study`: run a design study (or one shard of it), merge shards, write out the
+//! scenario of one run.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use maglev_study::{Options, Shard, Study};
+
+use super::{CliError, Finished};
+
+/// `maglev study STUDY.json --out DIR ...`.
+pub fn run(
+    study_file: &Path,
+    out: PathBuf,
+    jobs: Option<usize>,
+    shard: Option<String>,
+    shard_count: Option<u64>,
+    resume: bool,
+    quiet: bool,
+) -> Result<Finished, CliError> {
+    let study = Study::read(study_file)?;
+    let shard = match shard {
+        Some(text) => Shard::parse(&text).map_err(|e| CliError(format!("--shard {e}")))?,
+        None => Shard::from_environment(|name| std::env::var(name).ok(), shard_count)
+            .map_err(CliError)?
+            .unwrap_or(Shard::ALL),
+    };
+    let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = Arc::clone(&stop);
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
+    }
+    let bar = if quiet || !std::io::stderr().is_terminal() {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(0).with_style(
+            indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} runs, {eta} left")
+                .expect("a valid template"),
+        )
+    };
+    let options = Options { out: out.clone(), jobs, shard, resume };
+    let outcome = maglev_study::run_study(&study, &options, &stop, &|done, total| {
+        bar.set_length(total);
+        bar.set_position(done);
+    })
+    .map_err(CliError)?;
+    bar.finish_and_clear();
+    if outcome.interrupted {
+        return Err(CliError(format!(
+            "interrupted: the results of {} of {} runs are in {}; continue with --resume",
+            outcome.done,
+            outcome.runs,
+            out.display()
+        )));
+    }
+    if !quiet {
+        eprintln!(
+            "{}: {} runs ({} from an earlier attempt), {} outside the limits; results in {}",
+            study_file.display(),
+            outcome.runs,
+            outcome.resumed,
+            outcome.failed,
+            out.join("results.csv").display()
+        );
+    }
+    Ok(Finished::Fine)
+}
+
+/// `maglev study merge DIR... --out DIR`.
+pub fn merge(shards: &[PathBuf], out: &Path) -> Result<Finished, CliError> {
+    let rows = maglev_study::merge(shards, out).map_err(CliError)?;
+    eprintln!("merged {rows} runs from {} shards into {}", shards.len(), out.display());
+    Ok(Finished::Fine)
+}
+
+/// `maglev study show DIR --run I --scenario-out FILE`.
+pub fn show(dir: &Path, run: u64, scenario_out: &Path) -> Result<Finished, CliError> {
+    maglev_study::show(dir, run, scenario_out).map_err(CliError)?;
+    eprintln!("wrote the scenario of run {run} to {}", scenario_out.display());
+    Ok(Finished::Fine)
+}

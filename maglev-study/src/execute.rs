@@ -1,0 +1,427 @@
+//! Running a study (or one shard of it), resuming it, merging shards, and writing out the
+//! scenario of one run.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use maglev_geometry::{Document, PointKind};
+use maglev_sim::Scenario;
+use rayon::prelude::*;
+use serde_json::{json, Value};
+
+use crate::design::{Design, RunPlan};
+use crate::metrics::Metrics;
+use crate::pointer;
+use crate::results::{self, Journal, ResultRow, Schema};
+use crate::study::{DesignFormat, Study};
+
+/// Which of a study's runs one process takes: those with `index % count == index_of_shard`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// This shard, from 0.
+    pub index: u64,
+    /// Number of shards.
+    pub count: u64,
+}
+
+impl Shard {
+    /// All runs.
+    pub const ALL: Shard = Shard { index: 0, count: 1 };
+
+    /// Parses `K/N` (0 <= K < N).
+    pub fn parse(text: &str) -> Result<Shard, String> {
+        let bad = || format!("`{text}`: expected K/N with 0 <= K < N, e.g. 0/4");
+        let (k, n) = text.split_once('/').ok_or_else(bad)?;
+        let (index, count) =
+            (k.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// The shard a batch scheduler gives this process, if any: Slurm job arrays
+    /// (`SLURM_ARRAY_TASK_ID` counted from `SLURM_ARRAY_TASK_MIN`, of `SLURM_ARRAY_TASK_COUNT`)
+    /// or a Kubernetes Indexed Job (`JOB_COMPLETION_INDEX`, of `count`, which the job must
+    /// give: Kubernetes does not tell a pod the number of completions).
+    pub fn from_environment(
+        var: impl Fn(&str) -> Option<String>,
+        count: Option<u64>,
+    ) -> Result<Option<Shard>, String> {
+        let number = |name: &str| -> Result<Option<u64>, String> {
+            var(name)
+                .map(|v| v.trim().parse().map_err(|_| format!("{name}={v} is not a whole number")))
+                .transpose()
+        };
+        if let Some(id) = number("SLURM_ARRAY_TASK_ID")? {
+            let total = number("SLURM_ARRAY_TASK_COUNT")?.ok_or(
+                "SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not".to_string(),
+            )?;
+            let first = number("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
+            let index =
+                id.checked_sub(first).ok_or("SLURM_ARRAY_TASK_ID < SLURM_ARRAY_TASK_MIN")?;
+            return Shard::parse(&format!("{index}/{total}")).map(Some);
+        }
+        if let Some(index) = number("JOB_COMPLETION_INDEX")? {
+            let total = count.ok_or(
+                "JOB_COMPLETION_INDEX is set: give the number of shards with --shard-count \
+                 (the Job's completions)"
+                    .to_string(),
+            )?;
+            return Shard::parse(&format!("{index}/{total}")).map(Some);
+        }
+        Ok(None)
+    }
+
+    fn takes(&self, run: u64) -> bool {
+        run % self.count == self.index
+    }
+}
+
+/// How to run a study.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// The results directory.
+    pub out: PathBuf,
+    /// Runs at a time.
+    pub jobs: usize,
+    /// The runs this process takes.
+    pub shard: Shard,
+    /// Continue a study killed before it finished (its journal in `out`).
+    pub resume: bool,
+}
+
+/// What a study run did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// Runs of this shard.
+    pub runs: u64,
+    /// Runs done (with a row in the results).
+    pub done: u64,
+    /// Runs taken from an earlier attempt (`--resume`).
+    pub resumed: u64,
+    /// Runs with violations, stopped or outside the limits.
+    pub failed: u64,
+    /// True if the study was stopped (SIGINT) before every run was done.
+    pub interrupted: bool,
+}
+
+/// The scenario JSON of one run: the base with the run's values at their pointers, and for a
+/// sampling design its noise seed.
+pub fn scenario_json(study: &Study, plan: &RunPlan) -> Result<Value, String> {
+    let mut scenario = study.scenario.clone();
+    for (p, &value) in study.parameters.iter().zip(&plan.values) {
+        pointer::set(&mut scenario, &p.path, value)?;
+    }
+    let seed_varied = study.parameters.iter().any(|p| p.path == "/seed");
+    if study.design != DesignFormat::Grid && !seed_varied {
+        scenario["seed"] = Value::from(plan.seed);
+    }
+    Ok(scenario)
+}
+
+/// The checked scenario of one run, read as if from the base scenario's file (its relative
+/// paths stay relative to it); errors name the run and, where one is to blame, the parameter.
+pub fn run_scenario(study: &Study, plan: &RunPlan) -> Result<Scenario, String> {
+    let blame = |reason: String, field: Option<&str>| {
+        let values: Vec<String> = study
+            .parameters
+            .iter()
+            .zip(&plan.values)
+            .filter(|(p, _)| field.is_none_or(|f| jq_to_pointer(f).starts_with(&p.path)))
+            .map(|(p, v)| format!("`{}` = {v}", p.path))
+            .collect();
+        format!("{}: run {} ({}): {reason}", study.file.display(), plan.index, values.join(", "))
+    };
+    let json = scenario_json(study, plan).map_err(|e| blame(e, None))?;
+    let doc = Document::parse(&study.scenario_file, &json.to_string())
+        .map_err(|e| blame(e.to_string(), None))?;
+    Scenario::from_document(&doc).map_err(|e| {
+        let blamed = study.parameters.iter().any(|p| jq_to_pointer(&e.field).starts_with(&p.path));
+        blame(e.to_string(), blamed.then_some(e.field.as_str()))
+    })
+}
+
+/// `timeline[1].mass` as a JSON Pointer, `/timeline/1/mass`.
+fn jq_to_pointer(path: &str) -> String {
+    let mut pointer = String::new();
+    for part in path.replace('[', ".").replace(']', "").split('.').filter(|p| !p.is_empty()) {
+        pointer.push('/');
+        pointer.push_str(&part.replace('~', "~0").replace('/', "~1"));
+    }
+    pointer
+}
+
+/// The results' columns for a study.
+pub fn schema(study: &Study) -> Result<Schema, String> {
+    let design = Design::new(study)?;
+    let base = run_scenario(study, &design.run(0))?;
+    let heads: Vec<String> = base
+        .geometry
+        .points
+        .iter()
+        .filter(|p| p.kind == PointKind::SupportMagnet)
+        .map(|p| p.name.clone())
+        .collect();
+    Ok(Schema {
+        parameters: study.parameters.iter().map(|p| p.path.clone()).collect(),
+        metrics: Metrics::names(&heads, base.timeline.len()),
+    })
+}
+
+/// The record `study.json`: the study as written, the tool's version and every run's values
+/// and seed.
+pub fn study_record(study: &Study, design: &Design) -> Value {
+    let runs: Vec<Value> = (0..design.len())
+        .map(|i| {
+            let plan = design.run(i);
+            json!({ "run": i, "seed": plan.seed, "values": plan.values })
+        })
+        .collect();
+    json!({
+        "tool": format!("maglev {}", env!("CARGO_PKG_VERSION")),
+        "study": study.format,
+        "study_file": study.file.display().to_string(),
+        "scenario_file": study.scenario_file.display().to_string(),
+        "base_scenario": study.scenario,
+        "runs": runs,
+    })
+}
+
+/// Simulates one run and measures it.
+pub fn measure(study: &Study, plan: &RunPlan) -> Result<ResultRow, String> {
+    let scenario = run_scenario(study, plan)?;
+    let output = maglev_sim::run(&scenario, &mut |_| {})
+        .map_err(|e| format!("{}: run {}: {e}", study.file.display(), plan.index))?;
+    let mut metrics = Metrics::new(&scenario);
+    metrics.begin(output.record.columns(), output.record.points());
+    for row in output.record.rows() {
+        metrics.push(row);
+    }
+    let m = metrics.finish(&output, scenario.controller.sample_frequency);
+    let min_margin = *m.values.last().expect("min_margin is last");
+    let margin_kept = study.limits.min_gap_margin.is_none_or(|limit| min_margin >= limit);
+    Ok(ResultRow {
+        run: plan.index,
+        parameters: plan.values.clone(),
+        within_limits: m.violations == 0 && m.status == "completed" && margin_kept,
+        metrics: m.values,
+        violations: m.violations as u64,
+        status: m.status.to_string(),
+    })
+}
+
+/// Runs a study (this process's shard of it) into `options.out`: `study.json`, `journal.csv`
+/// (appended run by run), `timings.csv`, and at the end `results.csv` and `results.parquet`
+/// sorted by run. Every run's scenario is checked before the first run starts. `stop` ends
+/// the study early (the runs done are kept; `--resume` continues).
+pub fn run_study(
+    study: &Study,
+    options: &Options,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> Result<Outcome, String> {
+    let design = Design::new(study)?;
+    let mine: Vec<u64> = (0..design.len()).filter(|&i| options.shard.takes(i)).collect();
+    for &i in &mine {
+        run_scenario(study, &design.run(i))?;
+    }
+    let schema = schema(study)?;
+    let out = &options.out;
+    let io = |what: &Path, e: std::io::Error| format!("cannot write {}: {e}", what.display());
+    let journal_path = out.join("journal.csv");
+    let kept = if options.resume && journal_path.exists() {
+        let record = std::fs::read_to_string(out.join("study.json"))
+            .map_err(|e| format!("{}: {e}", out.join("study.json").display()))?;
+        let record: Value = serde_json::from_str(&record)
+            .map_err(|e| format!("{}: {e}", out.join("study.json").display()))?;
+        if record["runs"] != study_record(study, &design)["runs"]
+            || record["study"] != study_record(study, &design)["study"]
+        {
+            return Err(format!(
+                "{} holds another study: resume it with its own study file, or choose another --out",
+                out.display()
+            ));
+        }
+        results::read_csv(&journal_path, &schema)?
+    } else {
+        if journal_path.exists() || out.join("results.csv").exists() {
+            return Err(format!(
+                "{} already holds a study: add --resume to continue it, or choose another --out",
+                out.display()
+            ));
+        }
+        Vec::new()
+    };
+    std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
+    let record = crate::pretty(&study_record(study, &design));
+    std::fs::write(out.join("study.json"), record).map_err(|e| io(&out.join("study.json"), e))?;
+    let kept: Vec<ResultRow> = kept.into_iter().filter(|r| options.shard.takes(r.run)).collect();
+    let done: std::collections::HashSet<u64> = kept.iter().map(|r| r.run).collect();
+    let journal = Mutex::new(
+        Journal::create(&journal_path, &schema, &kept).map_err(|e| io(&journal_path, e))?,
+    );
+    let timings_path = out.join("timings.csv");
+    let timings =
+        Mutex::new(timings_file(&timings_path, options.resume).map_err(|e| io(&timings_path, e))?);
+    let todo: Vec<u64> = mine.iter().copied().filter(|i| !done.contains(i)).collect();
+    let finished = std::sync::atomic::AtomicU64::new(done.len() as u64);
+    let total = mine.len() as u64;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(options.jobs.max(1))
+        .build()
+        .map_err(|e| format!("cannot start {} worker threads: {e}", options.jobs))?;
+    pool.install(|| {
+        todo.par_iter().try_for_each(|&i| -> Result<(), String> {
+            if stop.load(Ordering::Relaxed) {
+                return Ok(());
+            }
+            let started = Instant::now();
+            let row = measure(study, &design.run(i))?;
+            let seconds = started.elapsed().as_secs_f64();
+            journal.lock().expect("journal lock").append(&row).map_err(|e| io(&journal_path, e))?;
+            use std::io::Write;
+            writeln!(timings.lock().expect("timings lock"), "{i},{seconds}")
+                .map_err(|e| io(&timings_path, e))?;
+            progress(finished.fetch_add(1, Ordering::Relaxed) + 1, total);
+            Ok(())
+        })
+    })?;
+    drop(journal);
+    let mut rows = results::read_csv(&journal_path, &schema)?;
+    rows.sort_by_key(|r| r.run);
+    let interrupted = (rows.len() as u64) < total;
+    write_results(out, &schema, &rows)?;
+    Ok(Outcome {
+        runs: total,
+        done: rows.len() as u64,
+        resumed: done.len() as u64,
+        failed: rows.iter().filter(|r| !r.within_limits).count() as u64,
+        interrupted,
+    })
+}
+
+fn timings_file(path: &Path, append: bool) -> std::io::Result<std::fs::File> {
+    use std::io::Write;
+    let exists = path.exists();
+    let mut file =
+        std::fs::OpenOptions::new().create(true).append(true).truncate(false).open(path)?;
+    if !(append && exists) {
+        file.set_len(0)?;
+        writeln!(file, "run,wall_time_s")?;
+    }
+    Ok(file)
+}
+
+/// Writes `results.csv` and `results.parquet` (rows sorted by run).
+fn write_results(out: &Path, schema: &Schema, rows: &[ResultRow]) -> Result<(), String> {
+    let csv_path = out.join("results.csv");
+    results::write_csv(&csv_path, schema, rows)
+        .map_err(|e| format!("cannot write {}: {e}", csv_path.display()))?;
+    results::write_parquet(&out.join("results.parquet"), schema, rows)
+}
+
+/// Joins the results of shards (each a study's `--out` directory) into `out`: the same
+/// `results.csv`, `results.parquet` and `study.json` as one unsharded run of the study, and the
+/// shards' timings. Refuses shards of different studies and runs given twice.
+pub fn merge(shards: &[PathBuf], out: &Path) -> Result<u64, String> {
+    let mut study_json: Option<(PathBuf, String)> = None;
+    let mut rows: Vec<ResultRow> = Vec::new();
+    let mut timings = String::from("run,wall_time_s\n");
+    let mut schema: Option<Schema> = None;
+    for dir in shards {
+        let path = dir.join("study.json");
+        let text =
+            std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        match &study_json {
+            Some((first, t)) if *t != text => {
+                return Err(format!(
+                    "{} and {} are shards of different studies",
+                    first.display(),
+                    path.display()
+                ))
+            }
+            Some(_) => {}
+            None => {
+                let record: Value =
+                    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+                schema = Some(schema_from_record(&record, &path)?);
+                study_json = Some((path.clone(), text));
+            }
+        }
+        let schema = schema.as_ref().expect("set with the first shard");
+        let journal = dir.join("journal.csv");
+        rows.extend(results::read_csv(&journal, schema)?);
+        if let Ok(t) = std::fs::read_to_string(dir.join("timings.csv")) {
+            timings.extend(t.lines().skip(1).map(|l| format!("{l}\n")));
+        }
+    }
+    let (Some((_, text)), Some(schema)) = (study_json, schema) else {
+        return Err("give at least one shard directory".into());
+    };
+    rows.sort_by_key(|r| r.run);
+    if let Some(w) = rows.windows(2).find(|w| w[0].run == w[1].run) {
+        return Err(format!("run {} is in more than one shard", w[0].run));
+    }
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let write = |name: &str, contents: &str| {
+        std::fs::write(out.join(name), contents)
+            .map_err(|e| format!("cannot write {}: {e}", out.join(name).display()))
+    };
+    write("study.json", &text)?;
+    write("timings.csv", &timings)?;
+    let journal = out.join("journal.csv");
+    results::write_csv(&journal, &schema, &rows)
+        .map_err(|e| format!("cannot write {}: {e}", journal.display()))?;
+    write_results(out, &schema, &rows)?;
+    Ok(rows.len() as u64)
+}
+
+/// The results' columns from a `study.json` record (the study is read again from it).
+fn schema_from_record(record: &Value, path: &Path) -> Result<Schema, String> {
+    let study = study_from_record(record, path)?;
+    schema(&study)
+}
+
+/// The study a `study.json` record was made from.
+pub fn study_from_record(record: &Value, path: &Path) -> Result<Study, String> {
+    let text = serde_json::to_string(&record["study"]).map_err(|e| e.to_string())?;
+    let study_file = PathBuf::from(record["study_file"].as_str().unwrap_or_default());
+    let doc =
+        Document::parse(&study_file, &text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut study = Study::from_document(&doc).map_err(|e| format!("{}: {e}", path.display()))?;
+    // The base scenario as it was when the study ran.
+    study.scenario = record["base_scenario"].clone();
+    Ok(study)
+}
+
+/// Writes the scenario of run `index` of the study in `dir` to `file`, with the paths it names
+/// made absolute, so that `maglev run FILE` repeats the run.
+pub fn show(dir: &Path, index: u64, file: &Path) -> Result<(), String> {
+    let path = dir.join("study.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let record: Value =
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let study = study_from_record(&record, &path)?;
+    let design = Design::new(&study)?;
+    if index >= design.len() {
+        return Err(format!("the study has runs 0 to {}, no run {index}", design.len() - 1));
+    }
+    let mut scenario = scenario_json(&study, &design.run(index))?;
+    let base = study.scenario_file.parent().unwrap_or(Path::new("."));
+    let absolute = |v: &mut Value| {
+        if let Some(p) = v.as_str() {
+            let joined = base.join(p);
+            *v =
+                Value::from(std::fs::canonicalize(&joined).unwrap_or(joined).display().to_string());
+        }
+    };
+    absolute(&mut scenario["geometry"]);
+    if let Some(table) = scenario.get_mut("magnet").and_then(|m| m.get_mut("table")) {
+        absolute(table);
+    }
+    std::fs::write(file, crate::pretty(&scenario))
+        .map_err(|e| format!("cannot write {}: {e}", file.display()))
+}

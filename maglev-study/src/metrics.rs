@@ -1,0 +1,268 @@
+//! The metrics of one run, gathered row by row: a run's time series is never kept.
+
+use maglev_sim::{Column, EventKind, Quantity, RecordedPoint, RunOutput, Scenario};
+
+/// How close to its set point a head must be to count as levitating, and to count as settled
+/// after an event \[m\].
+pub const SETTLING_BAND: f64 = 20e-6;
+
+/// Per head, what is watched while it levitates.
+#[derive(Debug, Clone)]
+struct HeadWatch {
+    name: String,
+    air_gap: usize,
+    current_linkage: Option<usize>,
+    lateral_offset: Option<usize>,
+    /// Since when the head is levitating (first within the band of its set point), in the
+    /// current levitation window.
+    levitating: bool,
+    min_air_gap: f64,
+    max_air_gap: f64,
+    max_current_linkage: f64,
+    max_lateral_offset: f64,
+}
+
+/// Per timeline event, the response until the next event.
+#[derive(Debug, Clone, Copy)]
+struct EventWatch {
+    time: f64,
+    end: f64,
+    peak_deviation: f64,
+    /// The last row time at which some levitating head was outside the band.
+    last_outside: Option<f64>,
+    /// The last row time in the event's stretch.
+    last_row: f64,
+    /// Whether any head levitated during the event's stretch.
+    observed: bool,
+}
+
+/// Gathers a run's metrics from its rows ([`Metrics::begin`], [`Metrics::push`]), then
+/// [`Metrics::finish`] with the run's output adds the peaks and violations.
+#[derive(Debug, Clone)]
+pub struct Metrics {
+    upper_gap: f64,
+    lower_gap: f64,
+    /// (time, set point) from the start and every `set_point` event.
+    set_points: Vec<(f64, f64)>,
+    /// Levitation switched on in `[from, to)`.
+    windows: Vec<(f64, f64)>,
+    events: Vec<EventWatch>,
+    time: usize,
+    heads: Vec<HeadWatch>,
+}
+
+/// One run's metrics, in the order of [`Metrics::names`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunMetrics {
+    /// The values; NaN where a metric does not apply (a head that never levitated, an event
+    /// that did not settle).
+    pub values: Vec<f64>,
+    /// Number of violations the run reported.
+    pub violations: usize,
+    /// `completed`, `violations`, `stopped` or `interrupted` (as `summary.json`).
+    pub status: &'static str,
+}
+
+impl Metrics {
+    /// Metrics of a run of `scenario`.
+    pub fn new(scenario: &Scenario) -> Metrics {
+        let mut set_points = vec![(0.0, scenario.controller.set_point)];
+        let mut windows = Vec::new();
+        let mut on = scenario.start.levitating.then_some(0.0);
+        for event in &scenario.timeline {
+            match event.kind {
+                EventKind::SetPoint(gap) => set_points.push((event.time, gap)),
+                EventKind::LevitationOn if on.is_none() => on = Some(event.time),
+                EventKind::LevitationOff => {
+                    if let Some(from) = on.take() {
+                        windows.push((from, event.time));
+                    }
+                }
+                _ => {}
+            }
+        }
+        if let Some(from) = on {
+            windows.push((from, f64::INFINITY));
+        }
+        let times: Vec<f64> = scenario.timeline.iter().map(|e| e.time).collect();
+        let events = times
+            .iter()
+            .enumerate()
+            .map(|(i, &time)| EventWatch {
+                time,
+                end: times.get(i + 1).copied().unwrap_or(f64::INFINITY),
+                peak_deviation: f64::NAN,
+                last_outside: None,
+                last_row: f64::NAN,
+                observed: false,
+            })
+            .collect();
+        Metrics {
+            upper_gap: scenario.stops.upper_gap,
+            lower_gap: scenario.stops.lower_gap,
+            set_points,
+            windows,
+            events,
+            time: 0,
+            heads: Vec::new(),
+        }
+    }
+
+    /// The columns of the rows to come.
+    pub fn begin(&mut self, columns: &[Column], points: &[RecordedPoint]) {
+        let find = |quantity: Quantity, point: usize| {
+            columns.iter().position(|c| *c == Column::Point { quantity, point })
+        };
+        self.time = columns.iter().position(|c| *c == Column::Vehicle(Quantity::Time)).unwrap_or(0);
+        self.heads = columns
+            .iter()
+            .filter_map(|c| match c {
+                Column::Point { quantity: Quantity::AirGap, point } => Some(*point),
+                _ => None,
+            })
+            .map(|point| HeadWatch {
+                name: points[point].name.clone(),
+                air_gap: find(Quantity::AirGap, point).expect("found above"),
+                current_linkage: find(Quantity::CurrentLinkage, point),
+                lateral_offset: find(Quantity::LateralOffset, point),
+                levitating: false,
+                min_air_gap: f64::INFINITY,
+                max_air_gap: f64::NEG_INFINITY,
+                max_current_linkage: 0.0,
+                max_lateral_offset: 0.0,
+            })
+            .collect();
+    }
+
+    fn set_point(&self, t: f64) -> f64 {
+        self.set_points.iter().rev().find(|(from, _)| *from <= t).map_or(f64::NAN, |p| p.1)
+    }
+
+    /// The next row, in time order.
+    pub fn push(&mut self, row: &[f64]) {
+        let t = row[self.time];
+        let switched_on = self.windows.iter().any(|&(from, to)| from <= t && t < to);
+        let set_point = self.set_point(t);
+        let event = self.events.iter().rposition(|e| e.time <= t && t < e.end);
+        let mut any_outside = false;
+        let mut worst = 0.0f64;
+        let mut any_levitating = false;
+        for head in &mut self.heads {
+            let gap = row[head.air_gap];
+            if let Some(c) = head.current_linkage {
+                head.max_current_linkage = head.max_current_linkage.max(row[c].abs());
+            }
+            if let Some(c) = head.lateral_offset {
+                head.max_lateral_offset = head.max_lateral_offset.max(row[c].abs());
+            }
+            if !switched_on {
+                head.levitating = false;
+                continue;
+            }
+            let deviation = (gap - set_point).abs();
+            head.levitating |= deviation <= SETTLING_BAND;
+            if !head.levitating {
+                continue;
+            }
+            any_levitating = true;
+            head.min_air_gap = head.min_air_gap.min(gap);
+            head.max_air_gap = head.max_air_gap.max(gap);
+            worst = worst.max(deviation);
+            any_outside |= deviation > SETTLING_BAND;
+        }
+        if let Some(e) = event.map(|i| &mut self.events[i]) {
+            e.last_row = t;
+            if any_levitating {
+                e.observed = true;
+                e.peak_deviation =
+                    if e.peak_deviation.is_nan() { worst } else { e.peak_deviation.max(worst) };
+                if any_outside {
+                    e.last_outside = Some(t);
+                }
+            }
+        }
+    }
+
+    /// The metric columns of a run of `scenario` with these heads, in order: per head
+    /// `min_air_gap`, `max_air_gap`, `upper_stop_margin`, `lower_stop_margin`,
+    /// `max_current_linkage`, `max_voltage`, `amplifier_limit_time`, `max_lateral_offset`
+    /// (each `.NAME`), per event `peak_deviation.event_I` and `settling_time.event_I`, then
+    /// `min_margin`.
+    pub fn names(heads: &[String], events: usize) -> Vec<String> {
+        let mut names = Vec::new();
+        for metric in HEAD_METRICS {
+            names.extend(heads.iter().map(|h| format!("{metric}.{h}")));
+        }
+        for metric in ["peak_deviation", "settling_time"] {
+            names.extend((0..events).map(|i| format!("{metric}.event_{i}")));
+        }
+        names.push("min_margin".to_string());
+        names
+    }
+
+    /// The heads' names, in column order.
+    pub fn heads(&self) -> Vec<String> {
+        self.heads.iter().map(|h| h.name.clone()).collect()
+    }
+
+    /// The metrics, with the peaks and violations of the run's `output`; `sample_frequency`
+    /// \[Hz\] turns the samples at the amplifier's limit into time.
+    pub fn finish(&self, output: &RunOutput, sample_frequency: f64) -> RunMetrics {
+        let nan_unless = |ok: bool, x: f64| if ok { x } else { f64::NAN };
+        let levitated: Vec<bool> = self.heads.iter().map(|h| h.min_air_gap.is_finite()).collect();
+        let mut columns: Vec<Vec<f64>> = vec![Vec::new(); HEAD_METRICS.len()];
+        for (i, (head, &ok)) in self.heads.iter().zip(&levitated).enumerate() {
+            let peaks = output.heads.iter().position(|h| *h == head.name).map(|k| output.peaks[k]);
+            columns[0].push(nan_unless(ok, head.min_air_gap));
+            columns[1].push(nan_unless(ok, head.max_air_gap));
+            columns[2].push(nan_unless(ok, head.min_air_gap - self.upper_gap));
+            columns[3].push(nan_unless(ok, self.lower_gap - head.max_air_gap));
+            columns[4].push(head.max_current_linkage);
+            columns[5].push(peaks.map_or(f64::NAN, |p| p.peak_voltage));
+            columns[6]
+                .push(peaks.map_or(f64::NAN, |p| p.limited_samples as f64 / sample_frequency));
+            columns[7].push(head.max_lateral_offset);
+            debug_assert_eq!(columns[0].len(), i + 1);
+        }
+        let mut values: Vec<f64> = columns.into_iter().flatten().collect();
+        values.extend(self.events.iter().map(|e| e.peak_deviation));
+        values.extend(self.events.iter().map(|e| {
+            // Settled: back inside the band before the next event (or the end of the run);
+            // the time is that of the last row outside it.
+            match (e.observed, e.last_outside) {
+                (false, _) => f64::NAN,
+                (true, None) => 0.0,
+                (true, Some(t)) if t < e.last_row => t - e.time,
+                (true, Some(_)) => f64::NAN,
+            }
+        }));
+        let min_margin = values[2 * self.heads.len()..4 * self.heads.len()]
+            .iter()
+            .copied()
+            .filter(|m| !m.is_nan())
+            .fold(f64::NAN, f64::min);
+        values.push(min_margin);
+        RunMetrics { values, violations: output.violations.len(), status: status(output) }
+    }
+}
+
+const HEAD_METRICS: [&str; 8] = [
+    "min_air_gap",
+    "max_air_gap",
+    "upper_stop_margin",
+    "lower_stop_margin",
+    "max_current_linkage",
+    "max_voltage",
+    "amplifier_limit_time",
+    "max_lateral_offset",
+];
+
+/// A run's status as `summary.json` gives it.
+fn status(output: &RunOutput) -> &'static str {
+    match (&output.error, output.interrupted, output.violations.is_empty()) {
+        (Some(_), _, _) => "stopped",
+        (None, Some(_), _) => "interrupted",
+        (None, None, true) => "completed",
+        (None, None, false) => "violations",
+    }
+}
