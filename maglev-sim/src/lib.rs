@@ -5,7 +5,9 @@
 //! [`TimeSeries`].
 //!
 //! A scenario is a JSON file ([`Scenario`]); [`run`] runs it on the dynamics of its geometry
-//! and returns the time series, which `maglev-report` writes as CSV, summary and figures.
+//! and returns the time series, which `maglev-report` writes as CSV, summary and figures;
+//! [`run_streaming`] hands every row to a [`RowSink`] as it is computed instead (`maglev run`
+//! writes the CSV that way, so a long run needs no more memory than a short one).
 //! Levitating the conveyor for 0.2 s with the analytic electromagnet:
 //!
 //! ```
@@ -48,8 +50,11 @@ pub use scenario::{
     MAX_ROWS, MAX_SAMPLES, MAX_STEPS_PER_SAMPLE,
 };
 pub use simulation::{
-    check_engine, controller_design, engine_for, run, run_interruptible, run_with_engine, Head,
-    HeadPeaks, Plant, RunOutput, SimError, Simulation, CUSTOM_ENGINE,
+    check_engine, controller_design, engine_for, run, run_interruptible, run_streaming,
+    run_streaming_with_engine, run_with_engine, Head, HeadPeaks, Plant, RunOutput, SimError,
+    Simulation, StreamError, CUSTOM_ENGINE, MAX_ROWS_IN_MEMORY,
 };
-pub use timeseries::TimeSeries;
-pub use violations::{Violation, ViolationKind, LEVITATION_BAND, LIFT_OFF_TIME};
+pub use timeseries::{RowSink, TimeSeries};
+pub use violations::{
+    DivergenceLimits, Violation, ViolationKind, ViolationMonitor, LEVITATION_BAND, LIFT_OFF_TIME,
+};

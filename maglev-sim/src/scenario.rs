@@ -92,9 +92,11 @@ pub enum EventKind {
 /// about 55 hours of simulated time.
 pub const MAX_SAMPLES: f64 = 1e9;
 
-/// The most rows a run records (`duration` times `output_rate`); they are kept in memory until
-/// the run ends (about 0.5 kB a row for the conveyor): at 1 kHz, about 33 minutes.
-pub const MAX_ROWS: usize = 2_000_000;
+/// The most rows a scenario may ask for (`duration` times `output_rate`): `maglev run` streams
+/// them to `timeseries.csv` (about 1 kB a row for the conveyor, so about 50 GB; at 1 kHz about
+/// 14 hours). A run that keeps its rows in memory ([`run`](crate::run)) takes at most
+/// [`MAX_ROWS_IN_MEMORY`](crate::MAX_ROWS_IN_MEMORY).
+pub const MAX_ROWS: usize = 50_000_000;
 
 /// The most RK4 steps per controller sample.
 pub const MAX_STEPS_PER_SAMPLE: usize = 1000;
@@ -153,8 +155,12 @@ pub struct Start {
 ///   "duration": s, "output_rate": Hz, "seed": integer,
 ///   "figures": "straight_ride" (time series, paper Figs. 10-15; default) | "curve_ride"
 ///              (paths in the bend, Figs. 16-17, plus time series) | "none",
-///   "monitor": { "amplifier_limit_time": 0.1 }   how long (s) a coil may stay at the
-///                                                voltage limit before it is a violation,
+///   "monitor": { "amplifier_limit_time": 0.1,   how long (s) a coil may stay at the
+///                                                voltage limit before it is a violation;
+///                "max_speed": 100, "max_angular_rate": 100, "max_tilt": 0.5 }
+///                                                m/s, rad/s, rad: beyond these the state
+///                                                has diverged and the run stops
+///                                                (`DivergenceLimits`),
 ///   "integrator": { "method": "rk4", "steps_per_sample": 1 }
 ///               | { "method": "dormand_prince", "relative_tolerance": 1e-10,
 ///                   "absolute_tolerance": 1e-13 }   (adaptive, for accuracy checks)
@@ -203,6 +209,9 @@ pub struct Scenario {
     /// How long a coil's voltage may stay at the amplifier's limit while levitating before the
     /// run counts it as a violation (`monitor.amplifier_limit_time`, default 0.1 s) \[s\].
     pub amplifier_limit_time: f64,
+    /// Beyond these bounds the state has diverged and the run stops (`monitor.max_speed`,
+    /// `monitor.max_angular_rate`, `monitor.max_tilt`).
+    pub divergence: crate::violations::DivergenceLimits,
     /// Seed of the sensor noise.
     pub seed: u64,
     /// How the continuous state is integrated between samples and events.
@@ -552,7 +561,8 @@ impl Scenario {
                 "duration",
                 format!(
                     "{duration} s at an output rate of {output_rate} Hz is {rows:.3e} rows, more \
-                     than the {MAX_ROWS} a run keeps in memory; lower `output_rate`"
+                     than the limit of {MAX_ROWS} (about 1 kB each in timeseries.csv); lower \
+                     `output_rate`"
                 ),
             ));
         }
@@ -571,10 +581,20 @@ impl Scenario {
             ));
         }
         let seed = top.get_opt("seed")?.map_or(Ok(1), |n| n.usize())? as u64;
+        let mut divergence = crate::violations::DivergenceLimits::default();
         let amplifier_limit_time = match top.get_opt("monitor")? {
             None => 0.1,
             Some(m) => {
-                m.only(&["amplifier_limit_time"])?;
+                m.only(&["amplifier_limit_time", "max_speed", "max_angular_rate", "max_tilt"])?;
+                for (field, bound) in [
+                    ("max_speed", &mut divergence.speed),
+                    ("max_angular_rate", &mut divergence.angular_rate),
+                    ("max_tilt", &mut divergence.tilt),
+                ] {
+                    if let Some(n) = m.get_opt(field)? {
+                        *bound = n.positive()?;
+                    }
+                }
                 m.get_opt("amplifier_limit_time")?.map_or(Ok(0.1), |n| n.non_negative())?
             }
         };
@@ -681,6 +701,7 @@ impl Scenario {
             duration,
             output_rate,
             amplifier_limit_time,
+            divergence,
             seed,
             integration,
             figures,

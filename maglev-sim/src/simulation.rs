@@ -15,7 +15,7 @@ use maglev_geometry::{Point, PointKind};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::columns::{Column, Quantity, RecordedPoint};
-use crate::violations::{find_violations, Violation};
+use crate::violations::{DivergenceLimits, Violation, ViolationKind, ViolationMonitor};
 use maglev_dynamics::{
     Equations, InertialParameters, PointKinematics, PointSelection, ReferenceDynamics, State,
     TapeDynamics, Vector3, Vector6, VehicleDynamics,
@@ -37,6 +37,39 @@ pub struct SimError {
     pub time: f64,
     /// What happened.
     pub cause: String,
+    /// The limit whose breaking stopped the run, if one did: a state that diverged
+    /// ([`ViolationKind::Diverged`], see [`DivergenceLimits`]). [`RunOutput::violations`] lists
+    /// it last.
+    pub violation: Option<Violation>,
+}
+
+impl SimError {
+    /// A run stopped at `time` \[s\] because of `cause`, without a violation.
+    pub fn new(time: f64, cause: impl Into<String>) -> SimError {
+        SimError { time, cause: cause.into(), violation: None }
+    }
+
+    /// The run's state diverged at `time` \[s\]: `what` says how, `worst_value` and `limit`
+    /// are the violation's (see [`ViolationKind::Diverged`]).
+    fn diverged(
+        time: f64,
+        what: String,
+        point: Option<&str>,
+        worst_value: f64,
+        limit: f64,
+    ) -> SimError {
+        SimError {
+            time,
+            cause: format!("the state diverged: {what}"),
+            violation: Some(Violation {
+                kind: ViolationKind::Diverged,
+                point: point.map(str::to_string),
+                first_time: time,
+                worst_value,
+                limit,
+            }),
+        }
+    }
 }
 
 impl fmt::Display for SimError {
@@ -261,14 +294,21 @@ impl Loads<'_> {
             let k = &kinematics[head.slot];
             let location = self.guideway.locate(head.rail, &k.position);
             let gap = location.air_gap;
+            if gap.is_nan() {
+                // Only a state (or an engine's kinematics) that is not a number gives one.
+                return SimError::diverged(
+                    t,
+                    format!("the air gap of support magnet `{}` is not a number", head.name),
+                    Some(&head.name),
+                    gap,
+                    f64::MAX,
+                );
+            }
             if !(gap > 0.0) {
-                return SimError {
-                    time: t,
-                    cause: format!(
-                        "support magnet `{}` touches the rail (air gap {gap:e} m)",
-                        head.name
-                    ),
-                };
+                return SimError::new(
+                    t,
+                    format!("support magnet `{}` touches the rail (air gap {gap:e} m)", head.name),
+                );
             }
             let input = MagnetInput {
                 current_linkage: self.x[THETA + i],
@@ -277,26 +317,23 @@ impl Loads<'_> {
             };
             let mut output = [PlantMagnetOutput::default()];
             if let Err((_, e)) = self.magnet.evaluate_for_plant(&[input], &mut output) {
-                return SimError {
-                    time: t,
-                    cause: format!(
-                        "support magnet `{}` left its model's valid range: {e}",
-                        head.name
-                    ),
-                };
+                return SimError::new(
+                    t,
+                    format!("support magnet `{}` left its model's valid range: {e}", head.name),
+                );
             }
             if !(output[0].dflux_dcurrent_linkage > 0.0) {
-                return SimError {
-                    time: t,
-                    cause: format!(
+                return SimError::new(
+                    t,
+                    format!(
                         "support magnet `{}`: dpsi/dtheta = {} is not positive (singular voltage \
                          equation)",
                         head.name, output[0].dflux_dcurrent_linkage
                     ),
-                };
+                );
             }
         }
-        SimError { time: t, cause: "a support magnet failed without a reason".into() }
+        SimError::new(t, "a support magnet failed without a reason")
     }
 }
 
@@ -406,26 +443,33 @@ impl Plant {
                 &mut self.equations,
             );
             if !complete || !called {
-                return Err(failure.unwrap_or_else(|| SimError {
-                    time: t,
-                    cause: if called {
-                        "the dynamics engine stopped the stage without a reason".into()
-                    } else {
-                        "the dynamics engine's `stage` did not ask for the forces".into()
-                    },
+                return Err(failure.unwrap_or_else(|| {
+                    SimError::new(
+                        t,
+                        if called {
+                            "the dynamics engine stopped the stage without a reason"
+                        } else {
+                            "the dynamics engine's `stage` did not ask for the forces"
+                        },
+                    )
                 }));
             }
         }
         let ydd = self
             .equations
             .accelerations()
-            .map_err(|e| SimError { time: t, cause: format!("rigid-body dynamics: {e}") })?;
+            .map_err(|e| SimError::new(t, format!("rigid-body dynamics: {e}")))?;
         state_derivative[..6].copy_from_slice(&x[6..12]);
         state_derivative[6..12].copy_from_slice(ydd.as_slice());
         dx[THETA + n] = match self.propulsion {
             Propulsion::SpeedControl(c) => c.speed - speed,
             _ => 0.0,
         };
+        // A rate that is not a number would make the next state one (and a recorded row's
+        // acceleration one): the state diverges here.
+        if dx.iter().any(|v| !v.is_finite()) {
+            return Err(self.rate_not_finite(t, dx));
+        }
         if let Some(o) = obs {
             o.speed = speed;
             o.acceleration = forward.dot(&Vector3::new(ydd[0], ydd[1], ydd[2]));
@@ -436,6 +480,63 @@ impl Plant {
             o.points.extend(self.kinematics.iter().map(|k| k.position));
         }
         Ok(())
+    }
+
+    /// What component `i` of the continuous state is, and the head it belongs to, if one.
+    fn component(&self, i: usize) -> (String, Option<&str>) {
+        const NAMES: [&str; 12] = [
+            "x", "y", "z", "alpha", "beta", "gamma", "x'", "y'", "z'", "alpha'", "beta'", "gamma'",
+        ];
+        match NAMES.get(i) {
+            Some(name) => (format!("`{name}`"), None),
+            None => match self.heads.get(i - THETA) {
+                Some(h) => (format!("the current linkage of `{}`", h.name), Some(h.name.as_str())),
+                None => ("the speed controller's integral".to_string(), None),
+            },
+        }
+    }
+
+    /// The error of an evaluation whose rates `dx` are not all finite.
+    #[cold]
+    fn rate_not_finite(&self, t: f64, dx: &[f64]) -> SimError {
+        let i = dx.iter().position(|v| !v.is_finite()).unwrap_or(0);
+        let (what, point) = self.component(i);
+        let what = format!("the rate of {what} is {} (not finite)", dx[i]);
+        SimError::diverged(t, what, point, dx[i], f64::MAX)
+    }
+
+    /// The first way in which the state `x` at `t` has diverged by `limits` (see
+    /// [`DivergenceLimits`] for the checks and their order), if it has.
+    fn diverged(&self, t: f64, x: &[f64], limits: &DivergenceLimits) -> Option<SimError> {
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            let (what, point) = self.component(i);
+            let what = format!("{what} is {} (not finite)", x[i]);
+            return Some(SimError::diverged(t, what, point, x[i], f64::MAX));
+        }
+        let norm = |v: &[f64]| v.iter().map(|c| c * c).sum::<f64>().sqrt();
+        let (speed, rate) = (norm(&x[6..9]), norm(&x[9..12]));
+        let tilt = x[3].abs().max(x[4].abs());
+        let (what, value, limit) = if speed > limits.speed {
+            ("the speed of O", format!("{speed} m/s"), (speed, limits.speed, "max_speed", "m/s"))
+        } else if rate > limits.angular_rate {
+            let rate_of = "the rate of the angles (alpha', beta', gamma')";
+            (
+                rate_of,
+                format!("{rate} rad/s"),
+                (rate, limits.angular_rate, "max_angular_rate", "rad/s"),
+            )
+        } else if tilt > limits.tilt {
+            (
+                "the tilt max(|alpha|, |beta|)",
+                format!("{tilt} rad"),
+                (tilt, limits.tilt, "max_tilt", "rad"),
+            )
+        } else {
+            return None;
+        };
+        let (worst, bound, field, unit) = limit;
+        let what = format!("{what} is {value}, beyond `monitor.{field}` = {bound} {unit}");
+        Some(SimError::diverged(t, what, None, worst, bound))
     }
 
     /// Signals at a state (x' is computed and discarded).
@@ -605,6 +706,8 @@ pub struct Simulation {
     barrier_velocities: Vec<Vector3<f64>>,
     /// The row being recorded (kept so that a row needs no allocation).
     row_buffer: Vec<f64>,
+    /// Beyond these the state has diverged.
+    divergence_limits: DivergenceLimits,
     /// Centre-line position of O at the start, and the mean centre-line equivalent of the
     /// barriers' homed arc lengths.
     encoder_home: (f64, f64),
@@ -860,6 +963,7 @@ impl Simulation {
             barrier_positions: vec![Vector3::zeros(); nb],
             barrier_velocities: vec![Vector3::zeros(); nb],
             row_buffer: Vec::new(),
+            divergence_limits: scenario.divergence,
             encoder_home,
         })
     }
@@ -867,6 +971,12 @@ impl Simulation {
     /// The controller sampling period \[s\].
     pub fn sample_period(&self) -> f64 {
         self.sample_period
+    }
+
+    /// The error that stops the run if the state `x` at `t` has diverged
+    /// ([`DivergenceLimits`]: the scenario's `monitor` bounds).
+    pub fn divergence(&self, t: f64, x: &[f64]) -> Option<SimError> {
+        self.plant.diverged(t, x, &self.divergence_limits)
     }
 
     /// Applies a timeline event now.
@@ -930,10 +1040,9 @@ impl Simulation {
                 Integration::DormandPrince(tol) => {
                     dormand_prince(plant, t, t + h, x, &tol).map(|_| ()).map_err(|e| match e {
                         crate::integrator::AdaptiveError::System(e) => e,
-                        crate::integrator::AdaptiveError::StepTooSmall(t) => SimError {
-                            time: t,
-                            cause: "adaptive step size fell below its minimum".into(),
-                        },
+                        crate::integrator::AdaptiveError::StepTooSmall(t) => {
+                            SimError::new(t, "adaptive step size fell below its minimum")
+                        }
                     })
                 }
             }
@@ -963,11 +1072,8 @@ impl Simulation {
             } else {
                 self.time += h;
             }
-            if let Some(i) = self.x.iter().position(|v| !v.is_finite()) {
-                return Err(SimError {
-                    time: self.time,
-                    cause: format!("the state diverged (component {i} is not finite)"),
-                });
+            if let Some(e) = self.divergence(self.time, &self.x) {
+                return Err(e);
             }
         }
         self.time = t_end;
@@ -1031,7 +1137,7 @@ fn initial_state(
     Ok(x)
 }
 
-use crate::timeseries::TimeSeries;
+use crate::timeseries::{RowSink, TimeSeries};
 
 /// Extremes per head, tracked at every controller sample.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -1047,7 +1153,8 @@ pub struct HeadPeaks {
 /// Everything a run produced, also when it stopped early.
 #[derive(Debug, Clone)]
 pub struct RunOutput {
-    /// The time series.
+    /// The time series: every row of [`run`]; the columns alone for [`run_streaming`], whose
+    /// rows went to its sink.
     pub record: TimeSeries,
     /// Names of the support magnets, in column order.
     pub heads: Vec<String>,
@@ -1062,7 +1169,8 @@ pub struct RunOutput {
     pub state_events: usize,
     /// Why the run stopped early, if it did.
     pub error: Option<SimError>,
-    /// The physical limits the run broke (empty for a vehicle that did its job).
+    /// The physical limits the run broke (empty for a vehicle that did its job), in the order
+    /// of [`ViolationMonitor`]; a state that diverged ([`SimError::violation`]) last.
     pub violations: Vec<Violation>,
     /// The simulated time at which the run was interrupted ([`run_interruptible`]), if it was
     /// \[s\].
@@ -1147,15 +1255,14 @@ impl Simulation {
         self.encoder_home.0 + moved - self.encoder_home.1
     }
 
-    /// Appends the row of the current time and state to `record` (its columns are
-    /// [`schema`]'s).
-    fn record_row(&mut self, record: &mut TimeSeries) -> Result<(), SimError> {
+    /// The row of the current time and state (its columns are [`schema`]'s), in a buffer kept
+    /// between rows.
+    fn record_row(&mut self) -> Result<&[f64], SimError> {
         self.plant.observe_buffered(self.time, &self.x)?;
         if matches!(self.integration, Integration::Rk4 { .. }) {
             self.workspace.provide_first_stage(&self.plant.observe_dx);
         }
         let obs = &self.plant.observation;
-        // Assembled in a buffer kept between rows, then copied into the record.
         let mut r = std::mem::take(&mut self.row_buffer);
         r.clear();
         r.push(self.time);
@@ -1193,14 +1300,15 @@ impl Simulation {
             let position = self.encoder_position_from(estimates);
             r.push(position);
         }
-        record.push_row(&r);
         self.row_buffer = r;
-        Ok(())
+        Ok(&self.row_buffer)
     }
 }
 
 /// Runs a scenario to its end or to the first failure, with the engine the scenario asks for
-/// ([`engine_for`]). `progress(fraction)` is called now and then (for a progress bar).
+/// ([`engine_for`]). `progress(fraction)` is called now and then (for a progress bar). The rows
+/// are kept in memory ([`RunOutput::record`]), at most [`MAX_ROWS_IN_MEMORY`] of them; a long
+/// run streams them instead ([`run_streaming`]).
 pub fn run(scenario: &Scenario, progress: &mut dyn FnMut(f64)) -> Result<RunOutput, String> {
     run_interruptible(scenario, progress, &AtomicBool::new(false))
 }
@@ -1213,7 +1321,7 @@ pub fn run_interruptible(
     progress: &mut dyn FnMut(f64),
     stop: &AtomicBool,
 ) -> Result<RunOutput, String> {
-    run_simulation(scenario, Simulation::new(scenario)?, progress, stop)
+    run_in_memory(scenario, Simulation::new(scenario)?, progress, stop)
 }
 
 /// As [`run`], but the rigid body runs on `engine` (see [`Simulation::with_engine`]: its points
@@ -1224,41 +1332,180 @@ pub fn run_with_engine(
     progress: &mut dyn FnMut(f64),
 ) -> Result<RunOutput, String> {
     let never = AtomicBool::new(false);
-    run_simulation(scenario, Simulation::with_engine(scenario, engine)?, progress, &never)
+    run_in_memory(scenario, Simulation::with_engine(scenario, engine)?, progress, &never)
+}
+
+/// As [`run_interruptible`], but every row goes to `sink` as soon as it is computed and none is
+/// kept: the memory a run takes does not grow with its duration (`maglev run` writes
+/// `timeseries.csv` this way). The sink's [`RowSink::begin`] is called once the simulation is
+/// set up, then [`RowSink::push`] with every row, in time order; the violations are watched
+/// row by row ([`ViolationMonitor`]) and the peaks sample by sample, as in [`run`].
+/// [`RunOutput::record`] holds the columns but no rows. An error of the sink stops the run
+/// at that row ([`StreamError::Sink`]).
+pub fn run_streaming(
+    scenario: &Scenario,
+    sink: &mut dyn RowSink,
+    progress: &mut dyn FnMut(f64),
+    stop: &AtomicBool,
+) -> Result<RunOutput, StreamError> {
+    let sim = Simulation::new(scenario).map_err(StreamError::Setup)?;
+    run_simulation(scenario, sim, sink, progress, stop)
+}
+
+/// As [`run_streaming`], on a caller-supplied engine (as [`run_with_engine`]).
+pub fn run_streaming_with_engine(
+    scenario: &Scenario,
+    engine: Box<dyn VehicleDynamics>,
+    sink: &mut dyn RowSink,
+    progress: &mut dyn FnMut(f64),
+    stop: &AtomicBool,
+) -> Result<RunOutput, StreamError> {
+    let sim = Simulation::with_engine(scenario, engine).map_err(StreamError::Setup)?;
+    run_simulation(scenario, sim, sink, progress, stop)
+}
+
+/// Why [`run_streaming`] gave no output.
+#[derive(Debug)]
+pub enum StreamError {
+    /// The scenario cannot be set up (the `Err` of [`run`]: the engine, the controller design,
+    /// the initial state).
+    Setup(String),
+    /// The sink failed (a full disk, say); the run stopped at that row.
+    Sink(std::io::Error),
+}
+
+impl fmt::Display for StreamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            StreamError::Setup(e) => f.write_str(e),
+            StreamError::Sink(e) => write!(f, "cannot write the rows: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for StreamError {}
+
+/// The most rows a run keeps in memory ([`run`], [`run_interruptible`], [`run_with_engine`]):
+/// about 0.5 kB a row for the conveyor, at 1 kHz about 33 minutes. [`run_streaming`] keeps none
+/// (a scenario's limit is [`MAX_ROWS`](crate::MAX_ROWS)).
+pub const MAX_ROWS_IN_MEMORY: usize = 2_000_000;
+
+/// Rows of a run: every `every`-th of `samples` controller samples and the end.
+fn rows_of(samples: u64, every: u64) -> u64 {
+    samples.div_ceil(every) + 1
+}
+
+/// Controller samples of a run and samples per recorded row.
+fn samples_and_every(scenario: &Scenario, sample_period: f64) -> (u64, u64) {
+    let samples = (scenario.duration / sample_period).round() as u64;
+    let every = ((1.0 / scenario.output_rate) / sample_period).round().max(1.0) as u64;
+    (samples, every)
+}
+
+/// A sink that keeps the rows in a [`TimeSeries`] with room for all of them.
+struct Memory {
+    record: TimeSeries,
+    rows: usize,
+}
+
+impl RowSink for Memory {
+    fn begin(&mut self, columns: &[Column], points: &[RecordedPoint]) -> std::io::Result<()> {
+        self.record = TimeSeries::with_schema(columns.to_vec(), points.to_vec(), self.rows);
+        Ok(())
+    }
+
+    fn push(&mut self, row: &[f64]) -> std::io::Result<()> {
+        self.record.push_row(row);
+        Ok(())
+    }
+}
+
+fn run_in_memory(
+    scenario: &Scenario,
+    sim: Simulation,
+    progress: &mut dyn FnMut(f64),
+    stop: &AtomicBool,
+) -> Result<RunOutput, String> {
+    let (samples, every) = samples_and_every(scenario, sim.sample_period);
+    let rows = rows_of(samples, every);
+    if rows > MAX_ROWS_IN_MEMORY as u64 {
+        return Err(format!(
+            "{}: `duration`: {} s at an output rate of {} Hz is {rows} rows, more than the \
+             {MAX_ROWS_IN_MEMORY} a run keeps in memory; lower `output_rate`, or stream the rows \
+             (`maglev_sim::run_streaming`, as `maglev run` does)",
+            scenario.file.display(),
+            scenario.duration,
+            scenario.output_rate
+        ));
+    }
+    let mut memory = Memory { record: TimeSeries::default(), rows: rows as usize };
+    let mut out =
+        run_simulation(scenario, sim, &mut memory, progress, stop).map_err(|e| match e {
+            StreamError::Setup(e) => e,
+            // Keeping a row in memory does not fail.
+            StreamError::Sink(e) => e.to_string(),
+        })?;
+    out.record = memory.record;
+    Ok(out)
+}
+
+/// Why the run loop ended early.
+enum Halt {
+    Sim(SimError),
+    Sink(std::io::Error),
+}
+
+impl From<SimError> for Halt {
+    fn from(e: SimError) -> Halt {
+        Halt::Sim(e)
+    }
 }
 
 fn run_simulation(
     scenario: &Scenario,
     mut sim: Simulation,
+    sink: &mut dyn RowSink,
     progress: &mut dyn FnMut(f64),
     stop: &AtomicBool,
-) -> Result<RunOutput, String> {
+) -> Result<RunOutput, StreamError> {
     let heads = sim.plant.heads.clone();
+    let head_names: Vec<String> = heads.iter().map(|h| h.name.clone()).collect();
     let barrier_names: Vec<String> = sim
         .encoder
         .as_ref()
         .map(|e| e.barriers().iter().map(|b| b.name.clone()).collect())
         .unwrap_or_default();
     let ts = sim.sample_period;
-    let samples = (scenario.duration / ts).round() as u64;
-    let every = ((1.0 / scenario.output_rate) / ts).round().max(1.0) as u64;
-    // One allocation for every row of the run: samples / every rows plus the last.
-    let rows = samples.div_ceil(every) as usize + 1;
+    let (samples, every) = samples_and_every(scenario, ts);
     let (columns, points) = schema(&heads, &barrier_names, &scenario.geometry.points);
-    let mut record = TimeSeries::with_schema(columns, points, rows);
+    let mut monitor = ViolationMonitor::new(
+        scenario,
+        &columns,
+        &points,
+        &head_names,
+        scenario.magnet.pole_width(),
+        scenario.guideway.centre_line().length(),
+    );
+    sink.begin(&columns, &points).map_err(StreamError::Sink)?;
     let mut peaks = vec![HeadPeaks::default(); heads.len()];
     let turns = sim.plant.magnet.turns();
     let mut next_event = 0;
     let mut error = None;
     let report = (samples / 100).max(1);
     let mut interrupted = None;
-    let result: Result<(), SimError> = (|| {
+    // A row goes to the monitor and to the sink.
+    let mut record = |sim: &mut Simulation| -> Result<(), Halt> {
+        let row = sim.record_row()?;
+        monitor.observe(row);
+        sink.push(row).map_err(Halt::Sink)
+    };
+    let result: Result<(), Halt> = (|| {
         for k in 0..samples {
             let t_k = k as f64 * ts;
             sim.time = t_k;
             if stop.load(Ordering::Relaxed) {
                 // As at the end: a last row, at this sample, before it is taken.
-                sim.record_row(&mut record)?;
+                record(&mut sim)?;
                 interrupted = Some(t_k);
                 return Ok(());
             }
@@ -1282,7 +1529,7 @@ fn run_simulation(
             // is right-continuous) and the encoder as sampled at t_k, and its evaluation of
             // the plant at (t_k, x_k) is the first stage of the next step.
             if k % every == 0 {
-                sim.record_row(&mut record)?;
+                record(&mut sim)?;
             }
             // Events strictly inside this sample interval get their own step boundary.
             while next_event < scenario.timeline.len()
@@ -1298,25 +1545,21 @@ fn run_simulation(
             }
         }
         sim.time = samples as f64 * ts;
-        sim.record_row(&mut record)?;
+        record(&mut sim)?;
         Ok(())
     })();
-    if let Err(e) = result {
-        error = Some(e);
+    match result {
+        Ok(()) => {}
+        Err(Halt::Sim(e)) => error = Some(e),
+        Err(Halt::Sink(e)) => return Err(StreamError::Sink(e)),
     }
     progress(1.0);
-    let head_names: Vec<String> = heads.iter().map(|h| h.name.clone()).collect();
-    let violations = find_violations(
-        scenario,
-        &record,
-        &head_names,
-        scenario.magnet.pole_width(),
-        scenario.guideway.centre_line().length(),
-    );
+    let mut violations = monitor.finish();
+    violations.extend(error.as_ref().and_then(|e| e.violation.clone()));
     Ok(RunOutput {
         interrupted,
         violations,
-        record,
+        record: TimeSeries::with_schema(columns, points, 0),
         heads: head_names,
         peaks,
         design: sim.design.clone(),

@@ -230,6 +230,32 @@ impl TimeSeries {
     }
 }
 
+/// Where a run's rows go as they are computed ([`run_streaming`](crate::run_streaming)): a file
+/// written row by row, a [`TimeSeries`] kept in memory, anything that counts or summarises.
+pub trait RowSink {
+    /// Called once, before the first row: the columns every row has, and the points that
+    /// per-point columns refer to.
+    fn begin(&mut self, columns: &[Column], points: &[RecordedPoint]) -> io::Result<()>;
+
+    /// The next row: one value per column, in SI units; rows come in time order. An error
+    /// stops the run.
+    fn push(&mut self, row: &[f64]) -> io::Result<()>;
+}
+
+impl RowSink for TimeSeries {
+    /// Replaces the table by an empty one with these columns.
+    fn begin(&mut self, columns: &[Column], points: &[RecordedPoint]) -> io::Result<()> {
+        *self = TimeSeries::with_schema(columns.to_vec(), points.to_vec(), 0);
+        Ok(())
+    }
+
+    /// Appends the row ([`TimeSeries::push_row`]).
+    fn push(&mut self, row: &[f64]) -> io::Result<()> {
+        self.push_row(row);
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
