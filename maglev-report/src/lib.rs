@@ -2,18 +2,25 @@
 //! figures (the paper's Figs. 10-17 and more) as SVG and PNG, drawn with `plotters` and an
 //! embedded font so that the same run gives byte-identical files on any machine.
 //!
-//! [`write_run`] writes all of it for a scenario; [`csv`], [`summary`] and the figure sets
+//! [`write_run`] writes all of it for a run kept in memory, [`RunWriter`] for a run whose rows
+//! it receives as they are computed (`maglev_sim::run_streaming`; the CSV row by row, the
+//! summary's statistics and a bounded choice of rows for the figures, [`FigureRecord`], so that
+//! memory does not grow with the run); [`csv`], [`summary`] and the figure sets
 //! ([`straight_ride_figures`], [`curve_ride_figures`], [`magnet_figures`]) are the parts.
 //! [`Figure`] and [`FigureGrid`] draw any time series.
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+mod figure_record;
 mod json;
 mod output;
 mod plot;
 
+pub use figure_record::{figure_quantities, FigureRecord, EXACT_ROWS, MIN_BUCKETS};
 pub use json::pretty_json;
-pub use output::{csv, summary, write_run, SETTLING_BAND};
+pub use output::{
+    csv, summary, summary_with, write_run, CsvWriter, RunWriter, SummaryStats, SETTLING_BAND,
+};
 pub use plot::{
     curve_ride_figures, curve_ride_figures_with, default_closeups, downsample_min_max, format_tick,
     guideway_polylines, magnet_figures, nice_axis, nice_range, nice_ticks, straight_ride_figures,

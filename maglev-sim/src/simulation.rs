@@ -170,6 +170,8 @@ pub struct Plant {
     observation: Observation,
     observe_dx: Vec<f64>,
     equations: Equations,
+    /// Beyond these the state has diverged.
+    divergence_limits: DivergenceLimits,
 }
 
 /// Index of the first magnet current linkage in x.
@@ -180,6 +182,26 @@ fn state_of(x: &[f64]) -> State {
         coordinates: Vector6::from_column_slice(&x[..6]),
         rates: Vector6::from_column_slice(&x[6..12]),
     }
+}
+
+/// The error of a state `x` at `t` whose speed, rate of the angles or tilt is beyond `limits`
+/// (checked in this order), if it is.
+fn beyond_bounds(t: f64, x: &[f64], limits: &DivergenceLimits) -> Option<SimError> {
+    let norm = |v: &[f64]| v.iter().map(|c| c * c).sum::<f64>().sqrt();
+    let (speed, rate) = (norm(&x[6..9]), norm(&x[9..12]));
+    let tilt = x[3].abs().max(x[4].abs());
+    let (what, worst, bound, field, unit) = if speed > limits.speed {
+        ("the speed of O", speed, limits.speed, "max_speed", "m/s")
+    } else if rate > limits.angular_rate {
+        let what = "the rate of the angles (alpha', beta', gamma')";
+        (what, rate, limits.angular_rate, "max_angular_rate", "rad/s")
+    } else if tilt > limits.tilt {
+        ("the tilt max(|alpha|, |beta|)", tilt, limits.tilt, "max_tilt", "rad")
+    } else {
+        return None;
+    };
+    let what = format!("{what} is {worst} {unit}, beyond `monitor.{field}` = {bound} {unit}");
+    Some(SimError::diverged(t, what, None, worst, bound))
 }
 
 /// True if `a` and `b` hold the same bits. Unlike `==` on slices it has no early exit (whose
@@ -212,6 +234,8 @@ struct Loads<'a> {
     clamped_evaluations: &'a mut u64,
     /// theta' per head \[A/s\] (out).
     theta_rates: &'a mut [f64],
+    /// Beyond these the state being evaluated has diverged.
+    divergence_limits: &'a DivergenceLimits,
 }
 
 impl Loads<'_> {
@@ -287,9 +311,15 @@ impl Loads<'_> {
     /// each head in order its air gap, its magnet, its dpsi/dtheta. (The fast path checks all
     /// gaps, then evaluates all magnets, then checks all dpsi/dtheta; when several heads fail
     /// at once this names the same head and cause as the order of the equations would.)
+    ///
+    /// A state beyond the bounds of [`DivergenceLimits`] (an integration stage of a step that
+    /// blows up) has diverged, whatever its heads do.
     #[cold]
     fn first_failure(&self, kinematics: &[PointKinematics]) -> SimError {
         let t = self.t;
+        if let Some(e) = beyond_bounds(t, self.x, self.divergence_limits) {
+            return e;
+        }
         for (i, head) in self.heads.iter().enumerate() {
             let k = &kinematics[head.slot];
             let location = self.guideway.locate(head.rail, &k.position);
@@ -402,6 +432,7 @@ impl Plant {
             head_rates: &mut self.head_rates,
             clamped_evaluations: &mut self.clamped_evaluations,
             theta_rates: &mut theta_rates[..n],
+            divergence_limits: &self.divergence_limits,
         };
         let sampled = self.gaps_valid && same_bits(&self.gaps_state, &x[..12]);
         if sampled || obs.is_some() {
@@ -505,38 +536,15 @@ impl Plant {
         SimError::diverged(t, what, point, dx[i], f64::MAX)
     }
 
-    /// The first way in which the state `x` at `t` has diverged by `limits` (see
-    /// [`DivergenceLimits`] for the checks and their order), if it has.
-    fn diverged(&self, t: f64, x: &[f64], limits: &DivergenceLimits) -> Option<SimError> {
+    /// The first way in which the state `x` at `t` has diverged (see [`DivergenceLimits`] for
+    /// the checks and their order), if it has.
+    fn diverged(&self, t: f64, x: &[f64]) -> Option<SimError> {
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
             let (what, point) = self.component(i);
             let what = format!("{what} is {} (not finite)", x[i]);
             return Some(SimError::diverged(t, what, point, x[i], f64::MAX));
         }
-        let norm = |v: &[f64]| v.iter().map(|c| c * c).sum::<f64>().sqrt();
-        let (speed, rate) = (norm(&x[6..9]), norm(&x[9..12]));
-        let tilt = x[3].abs().max(x[4].abs());
-        let (what, value, limit) = if speed > limits.speed {
-            ("the speed of O", format!("{speed} m/s"), (speed, limits.speed, "max_speed", "m/s"))
-        } else if rate > limits.angular_rate {
-            let rate_of = "the rate of the angles (alpha', beta', gamma')";
-            (
-                rate_of,
-                format!("{rate} rad/s"),
-                (rate, limits.angular_rate, "max_angular_rate", "rad/s"),
-            )
-        } else if tilt > limits.tilt {
-            (
-                "the tilt max(|alpha|, |beta|)",
-                format!("{tilt} rad"),
-                (tilt, limits.tilt, "max_tilt", "rad"),
-            )
-        } else {
-            return None;
-        };
-        let (worst, bound, field, unit) = limit;
-        let what = format!("{what} is {value}, beyond `monitor.{field}` = {bound} {unit}");
-        Some(SimError::diverged(t, what, None, worst, bound))
+        beyond_bounds(t, x, &self.divergence_limits)
     }
 
     /// Signals at a state (x' is computed and discarded).
@@ -706,8 +714,6 @@ pub struct Simulation {
     barrier_velocities: Vec<Vector3<f64>>,
     /// The row being recorded (kept so that a row needs no allocation).
     row_buffer: Vec<f64>,
-    /// Beyond these the state has diverged.
-    divergence_limits: DivergenceLimits,
     /// Centre-line position of O at the start, and the mean centre-line equivalent of the
     /// barriers' homed arc lengths.
     encoder_home: (f64, f64),
@@ -896,6 +902,7 @@ impl Simulation {
             observation: Observation::default(),
             observe_dx: Vec::new(),
             equations: Equations::default(),
+            divergence_limits: scenario.divergence,
         };
         let x = initial_state(scenario, &mut plant, &design, &mut controllers)?;
         let sample_period = 1.0 / scenario.controller.sample_frequency;
@@ -963,7 +970,6 @@ impl Simulation {
             barrier_positions: vec![Vector3::zeros(); nb],
             barrier_velocities: vec![Vector3::zeros(); nb],
             row_buffer: Vec::new(),
-            divergence_limits: scenario.divergence,
             encoder_home,
         })
     }
@@ -976,7 +982,7 @@ impl Simulation {
     /// The error that stops the run if the state `x` at `t` has diverged
     /// ([`DivergenceLimits`]: the scenario's `monitor` bounds).
     pub fn divergence(&self, t: f64, x: &[f64]) -> Option<SimError> {
-        self.plant.diverged(t, x, &self.divergence_limits)
+        self.plant.diverged(t, x)
     }
 
     /// Applies a timeline event now.

@@ -3,8 +3,11 @@
 //! The results are written into a fresh directory beside DIR and renamed into place whole at
 //! the end, under a lock file: an existing DIR is replaced as a whole (no stale files of an
 //! earlier run), two runs into one DIR never mix (the second refuses), and a run that cannot
-//! write finds out before it simulates. SIGINT and SIGTERM stop the simulation at the next
-//! controller sample; what was computed is written, with `"status": "interrupted"`.
+//! write finds out before it simulates. The rows go to `timeseries.csv` in that directory as
+//! they are computed (`maglev_sim::run_streaming` into a `maglev_report::RunWriter`), so the
+//! memory a run takes does not grow with its duration. SIGINT and SIGTERM stop the simulation
+//! at the next controller sample; what was computed is written, with `"status":
+//! "interrupted"`.
 
 use std::ffi::OsString;
 use std::io::IsTerminal;
@@ -12,8 +15,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use maglev_report::write_run;
-use maglev_sim::{run_interruptible, Scenario};
+use maglev_report::RunWriter;
+use maglev_sim::{run_streaming, Scenario, StreamError};
 
 use super::{CliError, Finished};
 
@@ -45,19 +48,24 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
             }
         }
     };
+    let cannot_write = |e: std::io::Error| CliError(format!("cannot write the results: {e}"));
     let started = std::time::Instant::now();
-    let output = run_interruptible(&scenario, &mut progress, &stop)
-        .map_err(|e| CliError(format!("{scenario_path}: {e}")))?;
+    let mut writer = RunWriter::new(staging.path(), &scenario).map_err(cannot_write)?;
+    let output =
+        run_streaming(&scenario, &mut writer, &mut progress, &stop).map_err(|e| match e {
+            StreamError::Setup(e) => CliError(format!("{scenario_path}: {e}")),
+            StreamError::Sink(e) => cannot_write(e),
+        })?;
     let elapsed = started.elapsed();
-    let written = write_run(staging.path(), &scenario, &output)
-        .map_err(|e| CliError(format!("cannot write the results: {e}")))?;
+    let (end_time, rows) = (writer.end_time(), writer.rows());
+    let written = writer.finish(&output).map_err(cannot_write)?;
     staging.commit()?;
     let mut lines = vec![format!(
         "{}: simulated {:.3} s in {:.3} s ({} rows)",
         scenario_path,
-        output.record.last_row().map_or(0.0, |r| r[0]),
+        end_time.unwrap_or(0.0),
         elapsed.as_secs_f64(),
-        output.record.len()
+        rows
     )];
     for p in &written {
         let name = p.file_name().unwrap_or_default();
@@ -65,6 +73,10 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
     }
     if !quiet {
         super::print_stdout(&lines.join("\n"))?;
+    }
+    // Every broken limit, whether the run finished or not (a diverged state stops it).
+    for v in &output.violations {
+        eprintln!("maglev: warning: {scenario_path}: {v}");
     }
     if let Some(t) = output.interrupted {
         return Err(CliError(format!(
@@ -79,9 +91,6 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
         ))),
         None if output.violations.is_empty() => Ok(Finished::Fine),
         None => {
-            for v in &output.violations {
-                eprintln!("maglev: warning: {scenario_path}: {v}");
-            }
             eprintln!(
                 "maglev: {scenario_path}: the run finished, but the vehicle broke {} limit(s); \
                  see {}",
