@@ -209,3 +209,42 @@ fn a_run_in_which_the_vehicle_fails_exits_3_and_lists_the_violations() {
     assert_eq!(summary["status"], "completed");
     assert_eq!(summary["violations"], serde_json::json!([]));
 }
+
+/// A state that diverges (stops a hundred times stiffer than the default throw the resting
+/// vehicle off them, the speed explodes): the run stops with status `stopped`, exit code 1, the
+/// `diverged` violation in the summary and on stderr, and only rows of numbers in the CSV.
+#[test]
+fn a_diverging_state_stops_the_run_and_is_reported_as_diverged() {
+    let dir = temp_dir("diverged");
+    let mut s = straight_ride_json();
+    s["stops"] = serde_json::json!({ "stiffness": 1e11, "damping": 0.0 });
+    s["figures"] = serde_json::json!("none");
+    let scenario = dir.join("stiff.json");
+    std::fs::write(&scenario, s.to_string()).unwrap();
+    let out = dir.join("out");
+    let (code, _, stderr) =
+        maglev(&["run", scenario.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(
+        stderr.contains("warning") && stderr.contains("vehicle: diverged from t = "),
+        "{stderr}"
+    );
+    assert!(stderr.contains("the state diverged: the speed of O"), "{stderr}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "stopped");
+    let v = &summary["violations"][0];
+    assert_eq!(
+        (&v["kind"], &v["point"], &v["limit"]),
+        (&"diverged".into(), &serde_json::Value::Null, &100.0.into())
+    );
+    assert!(v["worst_value"].as_f64().unwrap() > 100.0, "{v}");
+    assert_eq!(v["first_time"], summary["stopped"]["time"]);
+    let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let mut lines = csv.lines();
+    let width = lines.next().unwrap().split(',').count();
+    for line in lines {
+        let fields: Vec<f64> = line.split(',').map(|f| f.parse().unwrap()).collect();
+        assert!(fields.len() == width && fields.iter().all(|f| f.is_finite()), "{line}");
+    }
+}

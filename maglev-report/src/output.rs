@@ -432,9 +432,16 @@ impl<'a> RunWriter<'a> {
         self.stats.as_ref().and_then(SummaryStats::end_time)
     }
 
-    /// Rows held for the figures now (bounded whatever the run's length; a row may count twice).
+    /// Rows held for the figures now (a row may count twice): never more than
+    /// [`RunWriter::max_figure_rows`], whatever the run's length.
     pub fn figure_rows(&self) -> usize {
         self.figures.as_ref().map_or(0, FigureRecord::len)
+    }
+
+    /// The most rows the writer holds for the figures ([`FigureRecord::max_len`]), a bound set
+    /// by the number of drawn columns alone (0 before the run begins).
+    pub fn max_figure_rows(&self) -> usize {
+        self.figures.as_ref().map_or(0, FigureRecord::max_len)
     }
 
     /// Writes what is left of `timeseries.csv`, then `summary.json` (with `out`, the run's

@@ -486,10 +486,17 @@ impl Plant {
                 }));
             }
         }
-        let ydd = self
-            .equations
-            .accelerations()
-            .map_err(|e| SimError::new(t, format!("rigid-body dynamics: {e}")))?;
+        let ydd = self.equations.accelerations().map_err(|e| match e {
+            // The accelerations, and so the next state, are not numbers.
+            maglev_dynamics::DynamicsError::NonFinite(_) => SimError::diverged(
+                t,
+                format!("the accelerations of eq. 2 are not finite ({e})"),
+                None,
+                f64::NAN,
+                f64::MAX,
+            ),
+            _ => SimError::new(t, format!("rigid-body dynamics: {e}")),
+        })?;
         state_derivative[..6].copy_from_slice(&x[6..12]);
         state_derivative[6..12].copy_from_slice(ydd.as_slice());
         dx[THETA + n] = match self.propulsion {
