@@ -401,9 +401,10 @@ pub fn write_run(
 /// Writes a run's results into a directory as its rows are computed: the [`RowSink`] of
 /// [`maglev_sim::run_streaming`]. Each row goes to `timeseries.csv` ([`CsvWriter`]), to the
 /// summary's statistics ([`SummaryStats`]) and to a bounded choice of rows for the figures
-/// (every row of a run of up to 32 768 rows; beyond, the rows that keep every figure's peaks:
-/// the first, last, lowest and highest of each drawn column in each of 512 to 1024 stretches of
-/// time, and the straight ride's zoom window on its own). What it keeps does not grow with the
+/// ([`FigureRecord`]: every row of a run of up to [`EXACT_ROWS`](crate::EXACT_ROWS) rows;
+/// beyond, the rows that keep every figure's peaks: the first, last, lowest and highest of
+/// each drawn column in each of 512 to 1024 stretches of time, and the straight ride's zoom
+/// window on its own). What it keeps does not grow with the
 /// run's length; [`RunWriter::finish`] writes the rest.
 #[derive(Debug)]
 pub struct RunWriter<'a> {
@@ -454,9 +455,9 @@ impl<'a> RunWriter<'a> {
         if self.csv.is_none() {
             self.begin(out.record.columns(), out.record.points())?;
         }
-        let (Some(csv), Some(stats)) = (self.csv.take(), self.stats.take()) else {
-            unreachable!("begun above")
-        };
+        let not_begun = || io::Error::other("the run's rows were never begun");
+        let csv = self.csv.take().ok_or_else(not_begun)?;
+        let stats = self.stats.take().ok_or_else(not_begun)?;
         let csv_path = csv.finish()?;
         let summary_path = self.dir.join("summary.json");
         let text = serde_json::to_string_pretty(&summary_with(self.scenario, out, &stats))

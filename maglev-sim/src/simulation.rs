@@ -190,6 +190,10 @@ fn beyond_bounds(t: f64, x: &[f64], limits: &DivergenceLimits) -> Option<SimErro
     let norm = |v: &[f64]| v.iter().map(|c| c * c).sum::<f64>().sqrt();
     let (speed, rate) = (norm(&x[6..9]), norm(&x[9..12]));
     let tilt = x[3].abs().max(x[4].abs());
+    // Every bound holds (the common case, after every step): one branch.
+    if speed <= limits.speed && rate <= limits.angular_rate && tilt <= limits.tilt {
+        return None;
+    }
     let (what, worst, bound, field, unit) = if speed > limits.speed {
         ("the speed of O", speed, limits.speed, "max_speed", "m/s")
     } else if rate > limits.angular_rate {
@@ -198,6 +202,7 @@ fn beyond_bounds(t: f64, x: &[f64], limits: &DivergenceLimits) -> Option<SimErro
     } else if tilt > limits.tilt {
         ("the tilt max(|alpha|, |beta|)", tilt, limits.tilt, "max_tilt", "rad")
     } else {
+        // A bound that is not a number (not from a scenario file, which checks them).
         return None;
     };
     let what = format!("{what} is {worst} {unit}, beyond `monitor.{field}` = {bound} {unit}");
@@ -504,8 +509,14 @@ impl Plant {
             _ => 0.0,
         };
         // A rate that is not a number would make the next state one (and a recorded row's
-        // acceleration one): the state diverges here.
-        if dx.iter().any(|v| !v.is_finite()) {
+        // acceleration one): the state diverges here. The accelerations were checked by
+        // `accelerations`, x' is the state's own rates and the integral's rate is finite with
+        // them: the current linkages' rates are left. Their sum is finite only if each is
+        // (short of an overflow of the sum, which the entry-wise look settles).
+        let theta_rates = &dx[THETA..THETA + n];
+        if !theta_rates.iter().sum::<f64>().is_finite()
+            && theta_rates.iter().any(|v| !v.is_finite())
+        {
             return Err(self.rate_not_finite(t, dx));
         }
         if let Some(o) = obs {

@@ -31,9 +31,16 @@ fn rows_are_numbers_up_to_the_stop(out: &RunOutput) {
     assert!(out.record.last_row().unwrap()[0] <= stopped);
 }
 
-/// The conveyor's dynamics, with a generalised force that is not a number once O has passed
-/// x = -5.9 m: what a broken engine (or an overflow) gives.
-struct BrokenAhead(Conveyor);
+/// The conveyor's dynamics, broken once O has passed x = -5.9 m (what a broken engine, or an
+/// overflow, gives): a generalised force that is not a number, or heads that move up at an
+/// infinite speed.
+struct BrokenAhead(Conveyor, Broken);
+
+#[derive(Clone, Copy, PartialEq)]
+enum Broken {
+    Force,
+    HeadSpeed,
+}
 
 impl VehicleDynamics for BrokenAhead {
     fn name(&self) -> &str {
@@ -53,19 +60,25 @@ impl VehicleDynamics for BrokenAhead {
         out: &mut Equations,
     ) {
         self.0.equations(parameters, state, forces, g0, out);
-        if state.coordinates[0] > -5.9 {
+        if self.1 == Broken::Force && state.coordinates[0] > -5.9 {
             out.generalized_forces[0] = f64::NAN;
         }
     }
 
     fn point_kinematics(&self, state: &State, out: &mut [PointKinematics]) {
         self.0.point_kinematics(state, out);
+        if self.1 == Broken::HeadSpeed && state.coordinates[0] > -5.9 {
+            for (k, p) in out.iter_mut().zip(self.0.points()) {
+                if p.name == "magnet_front_left" {
+                    k.velocity.z = f64::INFINITY;
+                }
+            }
+        }
     }
 }
 
-#[test]
-fn a_rate_that_is_not_a_number_stops_the_run_as_diverged() {
-    // Levitating, moving at 1 m/s from x = -6 m: the engine breaks after 0.1 s.
+/// Levitating, moving at 1 m/s from x = -6 m: the engine breaks after 0.1 s.
+fn run_broken(broken: Broken) -> (Scenario, RunOutput) {
     let scenario = straight_ride_with(|s| {
         s["start"] =
             serde_json::json!({ "position": [-6.0, 2.5], "speed": 1.0, "levitating": true });
@@ -73,8 +86,14 @@ fn a_rate_that_is_not_a_number_stops_the_run_as_diverged() {
         s["duration"] = serde_json::json!(0.5);
     })
     .unwrap();
-    let out =
-        run_with_engine(&scenario, Box::new(BrokenAhead(Conveyor::new())), &mut |_| {}).unwrap();
+    let engine = Box::new(BrokenAhead(Conveyor::new(), broken));
+    let out = run_with_engine(&scenario, engine, &mut |_| {}).unwrap();
+    (scenario, out)
+}
+
+#[test]
+fn a_rate_that_is_not_a_number_stops_the_run_as_diverged() {
+    let (scenario, out) = run_broken(Broken::Force);
     let error = out.error.as_ref().expect("the run stops");
     assert!(error.cause.contains("the state diverged"), "{error}");
     assert!(error.cause.contains("generalised force is not finite"), "{error}");
@@ -83,6 +102,7 @@ fn a_rate_that_is_not_a_number_stops_the_run_as_diverged() {
     assert_eq!(v.kind, ViolationKind::Diverged);
     assert_eq!((v.point.as_deref(), v.first_time), (None, error.time));
     assert!(v.worst_value.is_nan() && v.limit == f64::MAX, "{v}");
+    assert!(v.to_string().ends_with("(worst NaN, limit: finite)"), "{v}");
     let on_error = error.violation.as_ref().unwrap();
     assert_eq!((on_error.kind, on_error.first_time), (v.kind, v.first_time));
     rows_are_numbers_up_to_the_stop(&out);
@@ -93,6 +113,17 @@ fn a_rate_that_is_not_a_number_stops_the_run_as_diverged() {
     assert_eq!(listed["kind"], "diverged");
     assert_eq!(listed["worst_value"], serde_json::Value::Null);
     assert_eq!(listed["limit"].as_f64(), Some(f64::MAX));
+    // A head whose speed is infinite makes its coil's current linkage change at an infinite
+    // rate (eq. 3): the violation names the head.
+    let (_, out) = run_broken(Broken::HeadSpeed);
+    let error = out.error.as_ref().expect("the run stops");
+    assert!(
+        error.cause.contains("the rate of the current linkage of `magnet_front_left`"),
+        "{error}"
+    );
+    let v = out.violations.last().unwrap();
+    assert_eq!((v.kind, v.point.as_deref()), (ViolationKind::Diverged, Some("magnet_front_left")));
+    rows_are_numbers_up_to_the_stop(&out);
 }
 
 /// Stops a hundred times stiffer than the default: RK4 with one step per sample is unstable in

@@ -20,8 +20,8 @@ use clap::{Parser, Subcommand, ValueEnum};
 const EXIT_CODES: &str = "\
 Exit codes:
   0  success
-  1  failure: a bad input file, a run that stopped early or was interrupted, an output that
-     cannot be written
+  1  failure: a bad input file, a run that stopped early (its state diverged, say) or was
+     interrupted, an output that cannot be written
   2  usage: unknown command or option, missing or malformed argument
   3  the run finished, but the vehicle broke a physical limit (summary.json lists them)";
 
