@@ -94,9 +94,11 @@ pub enum EventKind {
 /// about 55 hours of simulated time.
 pub const MAX_SAMPLES: f64 = 1e9;
 
-/// The most rows a run records (`duration` times `output_rate`); they are kept in memory until
-/// the run ends (about 0.5 kB a row for the conveyor): at 1 kHz, about 33 minutes.
-pub const MAX_ROWS: usize = 2_000_000;
+/// The most rows a scenario may ask for (`duration` times `output_rate`): `maglev run` streams
+/// them to `timeseries.csv` (about 1 kB a row for the conveyor, so about 50 GB; at 1 kHz about
+/// 14 hours). A run that keeps its rows in memory ([`run`](crate::run)) takes at most
+/// [`MAX_ROWS_IN_MEMORY`](crate::MAX_ROWS_IN_MEMORY).
+pub const MAX_ROWS: usize = 50_000_000;
 
 /// The most RK4 steps per controller sample.
 pub const MAX_STEPS_PER_SAMPLE: usize = 1000;
@@ -167,6 +169,9 @@ pub struct Scenario {
     /// How long a coil's voltage may stay at the amplifier's limit while levitating before the
     /// run counts it as a violation (`monitor.amplifier_limit_time`, default 0.1 s) \[s\].
     pub amplifier_limit_time: f64,
+    /// Beyond these bounds the state has diverged and the run stops (`monitor.max_speed`,
+    /// `monitor.max_angular_rate`, `monitor.max_tilt`).
+    pub divergence: crate::violations::DivergenceLimits,
     /// Seed of the sensor noise.
     pub seed: u64,
     /// How the continuous state is integrated between samples and events.
@@ -488,13 +493,19 @@ impl IntegratorFormat {
 }
 
 /// `monitor` of a scenario file.
-#[derive(Debug, Clone, serde::Deserialize)]
+#[derive(Debug, Clone, Default, serde::Deserialize)]
 #[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct MonitorFormat {
     /// How long a coil may stay at the voltage limit before it is a violation \[s\] (default
     /// 0.1 s).
     pub amplifier_limit_time: Option<f64>,
+    /// Beyond this speed of O the state has diverged \[m/s\] (default 100).
+    pub max_speed: Option<f64>,
+    /// Beyond this rate of an angle the state has diverged \[rad/s\] (default 100).
+    pub max_angular_rate: Option<f64>,
+    /// Beyond this roll or pitch the state has diverged \[rad\] (default 0.5).
+    pub max_tilt: Option<f64>,
 }
 
 /// The coil, pole width and policy of a CSV table: from the grid file's `# key = value` lines,
@@ -660,7 +671,8 @@ impl Scenario {
         if !(rows <= MAX_ROWS as f64) {
             return Err(top.child("duration").error(format!(
                 "{duration} s at an output rate of {output_rate} Hz is {rows:.3e} rows, more \
-                 than the {MAX_ROWS} a run keeps in memory; lower `output_rate`"
+                 than the limit of {MAX_ROWS} (about 1 kB each in timeseries.csv); lower \
+                 `output_rate`"
             )));
         }
         // Rows are taken at controller samples: a rate between them would be rounded in silence.
@@ -675,10 +687,21 @@ impl Scenario {
             )));
         }
         let monitor = top.child("monitor");
-        let amplifier_limit_time = match format.monitor.and_then(|m| m.amplifier_limit_time) {
+        let limits = format.monitor.unwrap_or_default();
+        let amplifier_limit_time = match limits.amplifier_limit_time {
             Some(t) => monitor.child("amplifier_limit_time").non_negative(t)?,
             None => 0.1,
         };
+        let mut divergence = crate::violations::DivergenceLimits::default();
+        for (field, given, bound) in [
+            ("max_speed", limits.max_speed, &mut divergence.speed),
+            ("max_angular_rate", limits.max_angular_rate, &mut divergence.angular_rate),
+            ("max_tilt", limits.max_tilt, &mut divergence.tilt),
+        ] {
+            if let Some(value) = given {
+                *bound = monitor.child(field).positive(value)?;
+            }
+        }
         let integration = match &format.integrator {
             None => Integration::Rk4 { steps_per_sample: 1 },
             Some(i) => i.check(&top.child("integrator"))?,
@@ -734,6 +757,7 @@ impl Scenario {
             duration,
             output_rate,
             amplifier_limit_time,
+            divergence,
             seed: format.seed.unwrap_or(1),
             integration,
             figures: format.figures.unwrap_or(Figures::StraightRide),

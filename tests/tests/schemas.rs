@@ -229,7 +229,8 @@ fn formats_md_documents_every_field_of_every_input() {
         let mut names = Vec::new();
         property_names(&schema, &mut names);
         for name in names {
-            if !doc.contains(&format!("`{name}`")) && !doc.contains(&format!("\"{name}\"")) {
+            let named = [format!("`{name}`"), format!(".{name}`"), format!("\"{name}\"")];
+            if !named.iter().any(|n| doc.contains(n.as_str())) {
                 missing.push(format!("{file}: {name}"));
             }
         }

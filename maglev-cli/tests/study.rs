@@ -1,0 +1,228 @@
+//! `maglev study` end to end: sharded and merged equals unsharded byte for byte, a study killed
+//! midway and resumed equals an uninterrupted one, `show` + `run` repeats a run, and a grid
+//! with an invalid run is refused before it starts.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use common::{maglev, root, temp_dir};
+
+/// A study of a shortened straight ride (to 2 s: lift-off and the load step): 3 masses x 3
+/// offsets.
+fn write_study(dir: &Path, design: &str) -> PathBuf {
+    let scenario = dir.join("ride.json");
+    let mut ride: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("scenarios/straight-ride.json")).unwrap(),
+    )
+    .unwrap();
+    let absolute = |p: &str| root().join("scenarios").join(p).display().to_string();
+    ride["geometry"] = absolute(ride["geometry"].as_str().unwrap()).into();
+    ride["magnet"]["table"] = absolute(ride["magnet"]["table"].as_str().unwrap()).into();
+    ride["duration"] = 2.0.into();
+    ride["timeline"] = serde_json::json!([ride["timeline"][0], ride["timeline"][1]]);
+    ride["figures"] = "none".into();
+    std::fs::write(&scenario, ride.to_string()).unwrap();
+    let study = dir.join("study.json");
+    let grid = design.contains("grid");
+    let mass = if grid { r#""values": [0, 40, 80]"# } else { r#""range": [0, 80]"# };
+    let steps = if grid { r#", "steps": 3"# } else { "" };
+    std::fs::write(
+        &study,
+        format!(
+            r#"{{ "scenario": "ride.json",
+                 "parameters": [ {{ "path": "/timeline/1/mass", {mass} }},
+                                 {{ "path": "/timeline/1/position/0", "range": [-0.3, 0.3]{steps} }} ],
+                 "design": {design}, "limits": {{ "min_gap_margin": 0.0005 }} }}"#
+        ),
+    )
+    .unwrap();
+    study
+}
+
+fn read(path: &Path) -> Vec<u8> {
+    std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+fn study(args: &[&str]) -> (i32, String, String) {
+    let mut all = vec!["study"];
+    all.extend_from_slice(args);
+    maglev(&all)
+}
+
+#[test]
+fn shards_merged_equal_the_unsharded_study() {
+    let dir = temp_dir("study-shards");
+    let file = write_study(&dir, r#""grid""#);
+    let f = file.to_str().unwrap();
+    let whole = dir.join("whole");
+    let (code, _, stderr) = study(&[f, "--out", whole.to_str().unwrap(), "--jobs", "2"]);
+    assert_eq!(code, 0, "{stderr}");
+    let mut shards = Vec::new();
+    for k in 0..3 {
+        let out = dir.join(format!("shard-{k}"));
+        let (code, _, stderr) =
+            study(&[f, "--out", out.to_str().unwrap(), "--shard", &format!("{k}/3"), "--jobs", "1"]);
+        assert_eq!(code, 0, "{stderr}");
+        shards.push(out.to_str().unwrap().to_string());
+    }
+    // A shard holds only its own runs.
+    let shard_1 = String::from_utf8(read(&dir.join("shard-1/results.csv"))).unwrap();
+    let runs: Vec<&str> =
+        shard_1.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+    assert_eq!(runs, ["1", "4", "7"]);
+    let merged = dir.join("merged");
+    let mut args = vec!["merge"];
+    args.extend(shards.iter().map(String::as_str));
+    args.extend(["--out", merged.to_str().unwrap()]);
+    let (code, _, stderr) = study(&args);
+    assert_eq!(code, 0, "{stderr}");
+    for name in ["results.csv", "results.parquet", "study.json"] {
+        assert!(read(&whole.join(name)) == read(&merged.join(name)), "{name} differs");
+    }
+    // The Slurm array index picks the same shard as --shard.
+    let out = dir.join("slurm-1");
+    let status = Command::new(env!("CARGO_BIN_EXE_maglev"))
+        .args(["study", f, "--out", out.to_str().unwrap(), "--quiet"])
+        .env("SLURM_ARRAY_TASK_ID", "2")
+        .env("SLURM_ARRAY_TASK_MIN", "1")
+        .env("SLURM_ARRAY_TASK_COUNT", "3")
+        .status()
+        .unwrap();
+    assert!(status.success());
+    assert!(read(&out.join("results.csv")) == read(&dir.join("shard-1/results.csv")));
+    // Shards of another study are not merged with these.
+    let other = temp_dir("study-shards-other");
+    let other_file = write_study(&other, r#"{ "monte_carlo": { "runs": 2, "seed": 1 } }"#);
+    let other_out = other.join("out");
+    let (code, _, _) =
+        study(&[other_file.to_str().unwrap(), "--out", other_out.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, 0);
+    let mixed = dir.join("mixed");
+    let (code, _, stderr) =
+        study(&["merge", &shards[0], other_out.to_str().unwrap(), "--out", mixed.to_str().unwrap()]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("shards of different studies"), "{stderr}");
+    // Nor a shard given twice.
+    let (code, _, stderr) =
+        study(&["merge", &shards[0], &shards[0], "--out", mixed.to_str().unwrap()]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("in more than one shard"), "{stderr}");
+}
+
+#[test]
+fn a_killed_study_resumes_to_the_same_results() {
+    let dir = temp_dir("study-resume");
+    let file = write_study(&dir, r#"{ "monte_carlo": { "runs": 9, "seed": 11 } }"#);
+    let f = file.to_str().unwrap();
+    let whole = dir.join("whole");
+    let (code, _, stderr) = study(&[f, "--out", whole.to_str().unwrap(), "--jobs", "2"]);
+    assert_eq!(code, 0, "{stderr}");
+    // Kill -9 once a few runs are in the journal.
+    let killed = dir.join("killed");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_maglev"))
+        .args(["study", f, "--out", killed.to_str().unwrap(), "--jobs", "1", "--quiet"])
+        .spawn()
+        .unwrap();
+    let journal = killed.join("journal.csv");
+    let started = Instant::now();
+    loop {
+        let lines = std::fs::read_to_string(&journal).map_or(0, |t| t.lines().count());
+        if lines >= 3 || started.elapsed() > Duration::from_secs(60) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(!killed.join("results.csv").exists(), "killed before the end");
+    // A row cut off in the middle, as a kill during a write leaves it.
+    let mut text = std::fs::read_to_string(&journal).unwrap();
+    text.push_str("7,12.5,0.0");
+    std::fs::write(&journal, text).unwrap();
+    // Without --resume the directory is not overwritten.
+    let (code, _, stderr) = study(&[f, "--out", killed.to_str().unwrap()]);
+    assert_eq!(code, 1);
+    assert!(stderr.contains("--resume"), "{stderr}");
+    let (code, _, stderr) = study(&[f, "--out", killed.to_str().unwrap(), "--resume"]);
+    assert_eq!(code, 0, "{stderr}");
+    for name in ["results.csv", "results.parquet"] {
+        assert!(read(&whole.join(name)) == read(&killed.join(name)), "{name} differs");
+    }
+    // And the same with another number of threads: the results do not depend on them.
+    let one = dir.join("one-thread");
+    let (code, _, _) = study(&[f, "--out", one.to_str().unwrap(), "--jobs", "1", "--quiet"]);
+    assert_eq!(code, 0);
+    assert!(read(&whole.join("results.csv")) == read(&one.join("results.csv")));
+}
+
+#[test]
+fn show_writes_a_scenario_that_repeats_the_run() {
+    let dir = temp_dir("study-show");
+    let file = write_study(&dir, r#"{ "latin_hypercube": { "runs": 4, "seed": 5 } }"#);
+    let out = dir.join("out");
+    let (code, _, stderr) =
+        study(&[file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, 0, "{stderr}");
+    let scenario = dir.join("run-2.json");
+    let (code, _, stderr) = study(&[
+        "show",
+        out.to_str().unwrap(),
+        "--run",
+        "2",
+        "--scenario-out",
+        scenario.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let run_dir = dir.join("run-2");
+    let (code, _, stderr) =
+        maglev(&["run", scenario.to_str().unwrap(), "--out", run_dir.to_str().unwrap(), "--quiet"]);
+    assert!(code == 0 || code == 3, "{stderr}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run_dir.join("summary.json")).unwrap())
+            .unwrap();
+    let results = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    let header: Vec<&str> = results.lines().next().unwrap().split(',').collect();
+    let row: Vec<&str> = results.lines().nth(3).unwrap().split(',').collect();
+    assert_eq!(row[0], "2");
+    let metrics = &summary["metrics"];
+    let mut compared = 0;
+    for (name, value) in header.iter().zip(&row) {
+        if let Some(m) = metrics.get(*name) {
+            let expected: Option<f64> = value.parse().ok();
+            assert_eq!(m.as_f64(), expected, "{name}: summary {m}, results {value}");
+            compared += 1;
+        }
+    }
+    assert!(compared > 40, "only {compared} metrics in summary.json");
+    // Run 9 does not exist.
+    let (code, _, stderr) = study(&[
+        "show",
+        out.to_str().unwrap(),
+        "--run",
+        "9",
+        "--scenario-out",
+        scenario.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1);
+    assert!(stderr.contains("runs 0 to 3"), "{stderr}");
+}
+
+#[test]
+fn a_grid_with_an_invalid_run_is_refused_before_it_starts() {
+    let dir = temp_dir("study-invalid");
+    let file = write_study(&dir, r#""grid""#);
+    let text = std::fs::read_to_string(&file).unwrap().replace("[0, 40, 80]", "[0, 40, -5]");
+    std::fs::write(&file, text).unwrap();
+    let out = dir.join("out");
+    let (code, _, stderr) = study(&[file.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 1, "{stderr}");
+    // Run 6 is the first with mass -5 (the offset varies fastest); the parameter is named.
+    assert!(stderr.contains("run 6"), "{stderr}");
+    assert!(stderr.contains("`/timeline/1/mass` = -5"), "{stderr}");
+    assert!(!stderr.contains("position"), "only the guilty parameter: {stderr}");
+    assert!(stderr.contains("must not be negative"), "{stderr}");
+    assert!(!out.exists(), "nothing written before the check");
+}
