@@ -63,15 +63,21 @@ fn shards_merged_equal_the_unsharded_study() {
     let mut shards = Vec::new();
     for k in 0..3 {
         let out = dir.join(format!("shard-{k}"));
-        let (code, _, stderr) =
-            study(&[f, "--out", out.to_str().unwrap(), "--shard", &format!("{k}/3"), "--jobs", "1"]);
+        let (code, _, stderr) = study(&[
+            f,
+            "--out",
+            out.to_str().unwrap(),
+            "--shard",
+            &format!("{k}/3"),
+            "--jobs",
+            "1",
+        ]);
         assert_eq!(code, 0, "{stderr}");
         shards.push(out.to_str().unwrap().to_string());
     }
     // A shard holds only its own runs.
     let shard_1 = String::from_utf8(read(&dir.join("shard-1/results.csv"))).unwrap();
-    let runs: Vec<&str> =
-        shard_1.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+    let runs: Vec<&str> = shard_1.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
     assert_eq!(runs, ["1", "4", "7"]);
     let merged = dir.join("merged");
     let mut args = vec!["merge"];
@@ -101,8 +107,13 @@ fn shards_merged_equal_the_unsharded_study() {
         study(&[other_file.to_str().unwrap(), "--out", other_out.to_str().unwrap(), "--quiet"]);
     assert_eq!(code, 0);
     let mixed = dir.join("mixed");
-    let (code, _, stderr) =
-        study(&["merge", &shards[0], other_out.to_str().unwrap(), "--out", mixed.to_str().unwrap()]);
+    let (code, _, stderr) = study(&[
+        "merge",
+        &shards[0],
+        other_out.to_str().unwrap(),
+        "--out",
+        mixed.to_str().unwrap(),
+    ]);
     assert_eq!(code, 1, "{stderr}");
     assert!(stderr.contains("shards of different studies"), "{stderr}");
     // Nor a shard given twice.
@@ -196,7 +207,7 @@ fn show_writes_a_scenario_that_repeats_the_run() {
             compared += 1;
         }
     }
-    assert!(compared > 40, "only {compared} metrics in summary.json");
+    assert_eq!(compared, header.len() - 6, "every metric is in summary.json");
     // Run 9 does not exist.
     let (code, _, stderr) = study(&[
         "show",

@@ -19,7 +19,7 @@ use serde_json::{json, Value};
 use crate::figure_record::FigureRecord;
 use crate::plot;
 use maglev_sim::{Column, Quantity, RecordedPoint, RowSink, TimeSeries};
-use maglev_sim::{EventKind, Figures, RunOutput, Scenario};
+use maglev_sim::{EventKind, Figures, Metrics, RunOutput, Scenario};
 
 /// Half-width of the band around the set point used for settling times \[m\].
 pub const SETTLING_BAND: f64 = 10e-6;
@@ -170,6 +170,8 @@ pub struct SummaryStats {
     /// Per point with an air-gap column: its name, that column, its statistics.
     heads: Vec<(String, usize, HeadStats)>,
     end_time: Option<f64>,
+    /// The run's metrics (as a design study records them).
+    metrics: Metrics,
 }
 
 impl SummaryStats {
@@ -205,7 +207,10 @@ impl SummaryStats {
                 }
             }
         }
+        let mut metrics = Metrics::new(scenario);
+        metrics.start(columns, points);
         SummaryStats {
+            metrics,
             time: columns.iter().position(|c| *c == Column::Vehicle(Quantity::Time)),
             set_point: scenario.controller.set_point,
             lift_off,
@@ -227,6 +232,7 @@ impl SummaryStats {
 
     /// Takes the next row (one value per column of [`SummaryStats::new`], in time order).
     pub fn observe(&mut self, row: &[f64]) {
+        self.metrics.observe(row);
         let Some(time) = self.time else { return };
         let t = row[time];
         self.end_time = Some(t);
@@ -362,17 +368,13 @@ pub fn summary_with(scenario: &Scenario, out: &RunOutput, stats: &SummaryStats) 
         "engine": out.engine,
         "magnet": scenario.magnet.name(),
         "completed": out.error.is_none() && out.interrupted.is_none(),
-        "status": match (&out.error, out.interrupted, out.violations.is_empty()) {
-            (Some(_), _, _) => "stopped",
-            (None, Some(_), _) => "interrupted",
-            (None, None, true) => "completed",
-            (None, None, false) => "violations",
-        },
+        "status": out.status(),
         "interrupted_at": out.interrupted,
         "violations": violations,
         "stopped": out.error.as_ref().map(|e| json!({ "time": e.time, "cause": e.cause })),
         "end_time": stats.end_time,
         "settling_band": SETTLING_BAND,
+        "metrics": stats.metrics.finish(out, scenario.controller.sample_frequency).to_json(),
         "design": out.design.to_json(),
         "magnets": magnets,
         "clamped_evaluations": out.clamped_evaluations,

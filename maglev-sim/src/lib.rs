@@ -38,6 +38,7 @@ pub use maglev_plant as plant;
 
 mod columns;
 mod integrator;
+mod metrics;
 mod scenario;
 mod simulation;
 mod timeseries;
@@ -45,6 +46,7 @@ mod violations;
 
 pub use columns::{Column, Quantity, RecordedPoint};
 pub use integrator::{dormand_prince, AdaptiveError, System, Tolerance};
+pub use metrics::{Metrics, RunMetrics};
 pub use scenario::{
     Engine, Event, EventFormat, EventKind, Figures, Integration, IntegratorFormat,
     IntegratorMethod, MagnetChoice, MagnetFormat, MonitorFormat, Scenario, ScenarioFormat, Start,

@@ -1204,6 +1204,20 @@ pub struct RunOutput {
     pub engine: &'static str,
 }
 
+impl RunOutput {
+    /// How the run ended, as `summary.json` says it: `stopped` (an error or a divergence ended
+    /// it early), `interrupted` (asked to stop), `violations` (it finished, but the vehicle
+    /// broke a physical limit) or `completed`.
+    pub fn status(&self) -> &'static str {
+        match (&self.error, self.interrupted, self.violations.is_empty()) {
+            (Some(_), _, _) => "stopped",
+            (None, Some(_), _) => "interrupted",
+            (None, None, true) => "completed",
+            (None, None, false) => "violations",
+        }
+    }
+}
+
 /// The columns of a run's record and the points they refer to: the heads, then the light
 /// barriers (the order of [`Simulation::record_row`]'s values).
 fn schema(

@@ -7,12 +7,11 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use maglev_geometry::{Document, PointKind};
-use maglev_sim::Scenario;
+use maglev_sim::{Metrics, Scenario};
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
 use crate::design::{Design, RunPlan};
-use crate::metrics::Metrics;
 use crate::pointer;
 use crate::results::{self, Journal, ResultRow, Schema};
 use crate::study::{DesignFormat, Study};
@@ -193,13 +192,11 @@ pub fn study_record(study: &Study, design: &Design) -> Value {
 /// Simulates one run and measures it.
 pub fn measure(study: &Study, plan: &RunPlan) -> Result<ResultRow, String> {
     let scenario = run_scenario(study, plan)?;
-    let output = maglev_sim::run(&scenario, &mut |_| {})
-        .map_err(|e| format!("{}: run {}: {e}", study.file.display(), plan.index))?;
+    // The rows go to the metrics as they are computed; none is kept.
     let mut metrics = Metrics::new(&scenario);
-    metrics.begin(output.record.columns(), output.record.points());
-    for row in output.record.rows() {
-        metrics.push(row);
-    }
+    let never = AtomicBool::new(false);
+    let output = maglev_sim::run_streaming(&scenario, &mut metrics, &mut |_| {}, &never)
+        .map_err(|e| format!("{}: run {}: {e}", study.file.display(), plan.index))?;
     let m = metrics.finish(&output, scenario.controller.sample_frequency);
     let min_margin = *m.values.last().expect("min_margin is last");
     let margin_kept = study.limits.min_gap_margin.is_none_or(|limit| min_margin >= limit);

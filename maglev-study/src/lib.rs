@@ -15,7 +15,6 @@
 
 mod design;
 mod execute;
-mod metrics;
 mod pointer;
 mod results;
 mod study;
@@ -25,7 +24,7 @@ pub use execute::{
     measure, merge, run_scenario, run_study, scenario_json, schema, show, study_from_record,
     study_record, Options, Outcome, Shard,
 };
-pub use metrics::{Metrics, RunMetrics, SETTLING_BAND};
+pub use maglev_sim::{Metrics, RunMetrics};
 pub use results::{read_csv, write_csv, write_parquet, ResultRow, Schema};
 pub use study::{
     DesignFormat, Distribution, LimitsFormat, Parameter, ParameterFormat, Study, StudyFormat,

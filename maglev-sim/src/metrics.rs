@@ -1,10 +1,13 @@
-//! The metrics of one run, gathered row by row: a run's time series is never kept.
+//! The metrics of one run (the columns of a design study's results, and `metrics` of
+//! `summary.json`), gathered row by row: a run's time series need not be kept.
 
-use maglev_sim::{Column, EventKind, Quantity, RecordedPoint, RunOutput, Scenario};
+use std::io;
 
-/// How close to its set point a head must be to count as levitating, and to count as settled
-/// after an event \[m\].
-pub const SETTLING_BAND: f64 = 20e-6;
+use crate::columns::{Column, Quantity, RecordedPoint};
+use crate::scenario::{EventKind, Scenario};
+use crate::simulation::RunOutput;
+use crate::timeseries::RowSink;
+use crate::violations::LEVITATION_BAND as SETTLING_BAND;
 
 /// Per head, what is watched while it levitates.
 #[derive(Debug, Clone)]
@@ -36,8 +39,10 @@ struct EventWatch {
     observed: bool,
 }
 
-/// Gathers a run's metrics from its rows ([`Metrics::begin`], [`Metrics::push`]), then
-/// [`Metrics::finish`] with the run's output adds the peaks and violations.
+/// Gathers a run's metrics from its rows (a [`RowSink`]), then [`Metrics::finish`] with the
+/// run's output adds the peaks and violations. A head levitates from the moment it first comes
+/// within [`LEVITATION_BAND`](crate::LEVITATION_BAND) of its set point after levitation is
+/// switched on, until it is switched off.
 #[derive(Debug, Clone)]
 pub struct Metrics {
     upper_gap: f64,
@@ -54,6 +59,8 @@ pub struct Metrics {
 /// One run's metrics, in the order of [`Metrics::names`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunMetrics {
+    /// The metrics' names.
+    pub names: Vec<String>,
     /// The values; NaN where a metric does not apply (a head that never levitated, an event
     /// that did not settle).
     pub values: Vec<f64>,
@@ -108,8 +115,8 @@ impl Metrics {
         }
     }
 
-    /// The columns of the rows to come.
-    pub fn begin(&mut self, columns: &[Column], points: &[RecordedPoint]) {
+    /// The columns of the rows to come ([`RowSink::begin`]).
+    pub fn start(&mut self, columns: &[Column], points: &[RecordedPoint]) {
         let find = |quantity: Quantity, point: usize| {
             columns.iter().position(|c| *c == Column::Point { quantity, point })
         };
@@ -138,8 +145,8 @@ impl Metrics {
         self.set_points.iter().rev().find(|(from, _)| *from <= t).map_or(f64::NAN, |p| p.1)
     }
 
-    /// The next row, in time order.
-    pub fn push(&mut self, row: &[f64]) {
+    /// The next row, in time order ([`RowSink::push`]).
+    pub fn observe(&mut self, row: &[f64]) {
         let t = row[self.time];
         let switched_on = self.windows.iter().any(|&(from, to)| from <= t && t < to);
         let set_point = self.set_point(t);
@@ -242,7 +249,42 @@ impl Metrics {
             .filter(|m| !m.is_nan())
             .fold(f64::NAN, f64::min);
         values.push(min_margin);
-        RunMetrics { values, violations: output.violations.len(), status: status(output) }
+        RunMetrics {
+            names: Metrics::names(&self.heads(), self.events.len()),
+            values,
+            violations: output.violations.len(),
+            status: output.status(),
+        }
+    }
+}
+
+impl RowSink for Metrics {
+    fn begin(&mut self, columns: &[Column], points: &[RecordedPoint]) -> io::Result<()> {
+        self.start(columns, points);
+        Ok(())
+    }
+
+    fn push(&mut self, row: &[f64]) -> io::Result<()> {
+        self.observe(row);
+        Ok(())
+    }
+}
+
+impl RunMetrics {
+    /// The metrics as a JSON object, name to value (`null` where a metric does not apply).
+    pub fn to_json(&self) -> serde_json::Value {
+        let map = self
+            .names
+            .iter()
+            .zip(&self.values)
+            .map(|(n, &v)| {
+                (
+                    n.clone(),
+                    serde_json::Number::from_f64(v).map_or(serde_json::Value::Null, Into::into),
+                )
+            })
+            .collect();
+        serde_json::Value::Object(map)
     }
 }
 
@@ -256,13 +298,3 @@ const HEAD_METRICS: [&str; 8] = [
     "amplifier_limit_time",
     "max_lateral_offset",
 ];
-
-/// A run's status as `summary.json` gives it.
-fn status(output: &RunOutput) -> &'static str {
-    match (&output.error, output.interrupted, output.violations.is_empty()) {
-        (Some(_), _, _) => "stopped",
-        (None, Some(_), _) => "interrupted",
-        (None, None, true) => "completed",
-        (None, None, false) => "violations",
-    }
-}
