@@ -7,7 +7,9 @@
 //!   derivatives, which the voltage equation (eq. 3) needs.
 //! - Levitation control (Fig. 7): [`design()`] finds the operating point, linearises eqs. 3-4
 //!   and assigns eigenvalues; [`LevitationController`] is the discrete controller with its
-//!   delay, filters, limits and anti-windup; [`GaussianNoise`] is the seeded sensor noise.
+//!   delay, filters, limits and anti-windup; [`SampledLoop`] is its closed loop with the
+//!   linearised plant, sampled, whose eigenvalues tell whether the discrete loop realises the
+//!   design; [`GaussianNoise`] is the seeded sensor noise.
 //! - Linear drive ([`NormalForce`], eq. 4; [`Propulsion`], [`SpeedController`]), mechanical
 //!   [`Stops`], the [`Guideway`] with its right-hand bend, and the position [`Encoder`]
 //!   (section III.E, Fig. 8).
@@ -39,12 +41,12 @@ mod stops;
 pub use controller::design::{linearise, operating_point, STANDARD_GRAVITY};
 pub use controller::noise::GaussianNoise;
 pub use controller::placement::{
-    ackermann, characteristic_polynomial, eigenvalues, sort_poles, PlacementError,
+    ackermann, characteristic_polynomial, eigenvalues, sort_poles, try_eigenvalues, PlacementError,
 };
 pub use controller::{
     design, ControllerDesign, ControllerError, ControllerSettings, ControllerState, DesignError,
     DesignSpec, Gains, LevitationController, Limit, Linearisation, OperatingPoint, PlantParameters,
-    ZeroPowerSettings,
+    SampledLoop, SampledLoopError, ZeroPowerSettings, REALISED_DECAY_FRACTION,
 };
 pub use drive::{NormalForce, NormalForceLaw, Propulsion, SpeedController};
 pub use encoder::{

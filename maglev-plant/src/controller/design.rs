@@ -43,6 +43,8 @@ use nalgebra::{Complex, DMatrix, DVector};
 use serde_json::{json, Value};
 
 use super::placement::{self, PlacementError};
+use super::sampled::{SampledLoop, SampledLoopError};
+use super::settings::ControllerSettings;
 use crate::magnet::{MagnetInput, MagnetModel, MagnetOutput, OutOfRange};
 
 pub use maglev_geometry::STANDARD_GRAVITY;
@@ -294,6 +296,10 @@ pub struct ControllerDesign {
     /// Eigenvalues of the closed-loop matrix A - b K \[rad/s\], computed by the eigenvalue solver
     /// (not copied from the request).
     pub closed_loop_poles: Vec<Complex<f64>>,
+    /// The sampled closed loop (controller at its sample rate with its one-sample delay, DT1
+    /// velocity estimate and P-T1 set-point filter) once [`Self::check_sampled_loop`] has built
+    /// it; `None` from [`design`], which knows nothing of the sample rate.
+    pub sampled_loop: Option<SampledLoop>,
 }
 
 impl ControllerDesign {
@@ -336,9 +342,29 @@ impl ControllerDesign {
         self.turns * self.linearisation.dflux_dcurrent_linkage
     }
 
+    /// Builds the sampled closed loop of this design run with the discrete-time `settings`
+    /// ([`SampledLoop::new`]), keeps it in [`Self::sampled_loop`] (also when it is unstable,
+    /// for reporting) and refuses an unstable one: [`SampledLoopError::Unstable`] names the
+    /// eigenvalues on or outside the unit circle and the slower poles that would do.
+    pub fn check_sampled_loop(
+        &mut self,
+        settings: &ControllerSettings,
+    ) -> Result<&SampledLoop, SampledLoopError> {
+        let sampled = SampledLoop::new(self, settings)?;
+        let verdict = sampled.check(self);
+        let sampled = self.sampled_loop.insert(sampled);
+        verdict.map(|()| &*sampled)
+    }
+
+    /// The warning of [`SampledLoop::slow_decay_warning`] for the checked sampled loop, if any.
+    pub fn sampled_loop_warning(&self) -> Option<String> {
+        self.sampled_loop.as_ref().and_then(|l| l.slow_decay_warning(self))
+    }
+
     /// The design as JSON, for `maglev design`: keys `operating_point`, `open_loop_poles`,
     /// `gains`, `closed_loop_poles` (pole lists as `[[re, im], ...]` in rad/s) and, in
-    /// addition, `requested_poles`, `pole_placement_error`, `plant` and `linearisation`.
+    /// addition, `requested_poles`, `pole_placement_error`, `plant`, `linearisation` and, once
+    /// checked, `sampled_loop` ([`SampledLoop::to_json`]).
     pub fn to_json(&self) -> Value {
         let poles = |ps: &[Complex<f64>]| -> Value {
             Value::Array(ps.iter().map(|p| json!([p.re, p.im])).collect())
@@ -346,7 +372,7 @@ impl ControllerDesign {
         let op = &self.operating_point;
         let g = &self.gains;
         let l = &self.linearisation;
-        json!({
+        let mut value = json!({
             "operating_point": {
                 "air_gap": op.air_gap,
                 "current_linkage": op.current_linkage,
@@ -381,7 +407,11 @@ impl ControllerDesign {
                 "state_matrix": l.state_matrix,
                 "input_vector": l.input_vector,
             },
-        })
+        });
+        if let (Some(sampled), Some(object)) = (&self.sampled_loop, value.as_object_mut()) {
+            object.insert("sampled_loop".into(), sampled.to_json());
+        }
+        value
     }
 }
 
@@ -566,6 +596,51 @@ pub fn linearise(
     })
 }
 
+/// The gains that give the augmented linearised plant `lin` (operating point `op`, integral
+/// time `integral_time` \[s\]) the closed-loop poles `poles` \[rad/s\]: Ackermann's formula on
+/// the scaled system described at [`design`], and the feed-forward u_ff = u0 + k_s3 theta0.
+pub(crate) fn place(
+    plant: &PlantParameters,
+    op: &OperatingPoint,
+    lin: &Linearisation,
+    poles: &[Complex<f64>],
+    integral_time: f64,
+) -> Result<Gains, DesignError> {
+    let a = lin.a_matrix(false);
+    let b = lin.b_vector(false);
+    let w0 = poles.iter().map(|p| p.norm().ln()).sum::<f64>() / poles.len() as f64;
+    let w0 = w0.exp();
+    if !(w0 > 0.0 && w0.is_finite()) {
+        return Err(PlacementError::InvalidPoles("poles must not be zero".into()).into());
+    }
+    let d0 = op.air_gap;
+    let ft = lin.dforce_dcurrent_linkage;
+    if ft == 0.0 || !ft.is_finite() {
+        return Err(PlacementError::Uncontrollable { reciprocal_condition: 0.0 }.into());
+    }
+    let theta_s = plant.mass * d0 * w0 * w0 / ft.abs();
+    let u_s = w0 * theta_s * lin.dflux_dcurrent_linkage;
+    let s = [d0, d0 * w0, theta_s, d0 / (w0 * integral_time)];
+    let a_s = DMatrix::from_fn(4, 4, |i, j| a[(i, j)] * s[j] / s[i] / w0);
+    let b_s = DVector::from_fn(4, |i, _| b[i] * u_s / s[i] / w0);
+    let poles_s: Vec<Complex<f64>> = poles.iter().map(|p| p / w0).collect();
+    let k_s = placement::ackermann(&a_s, &b_s, &poles_s)?;
+    let k: Vec<f64> = (0..4).map(|j| u_s * k_s[j] / s[j]).collect();
+    if let Some(bad) = k.iter().find(|x| !x.is_finite()) {
+        return Err(DesignError::InvalidParameter(format!(
+            "the gains for these poles are not finite numbers (found {bad}): the poles are \
+             out of all proportion to the plant"
+        )));
+    }
+    Ok(Gains {
+        k_s: [k[0], k[1], k[2]],
+        k_r: -k[3],
+        k_w: k[0],
+        integral_time,
+        feed_forward: op.voltage + k[2] * op.current_linkage,
+    })
+}
+
 /// Designs the levitation controller of one magnet: operating point ([`operating_point`]),
 /// linearisation ([`linearise`]), gains by eigenvalue assignment and a check of the result by
 /// an eigenvalue computation.
@@ -591,35 +666,7 @@ pub fn design(
     placement::characteristic_polynomial(&spec.poles)?;
     let op = operating_point(magnet, plant, spec.set_point)?;
     let lin = linearise(magnet, plant, &op, spec.integral_time)?;
-    let a = lin.a_matrix(false);
-    let b = lin.b_vector(false);
-
-    let w0 = spec.poles.iter().map(|p| p.norm().ln()).sum::<f64>() / spec.poles.len() as f64;
-    let w0 = w0.exp();
-    if !(w0 > 0.0 && w0.is_finite()) {
-        return Err(PlacementError::InvalidPoles("poles must not be zero".into()).into());
-    }
-    let d0 = op.air_gap;
-    let ft = lin.dforce_dcurrent_linkage;
-    if ft == 0.0 || !ft.is_finite() {
-        return Err(PlacementError::Uncontrollable { reciprocal_condition: 0.0 }.into());
-    }
-    let theta_s = plant.mass * d0 * w0 * w0 / ft.abs();
-    let u_s = w0 * theta_s * lin.dflux_dcurrent_linkage;
-    let s = [d0, d0 * w0, theta_s, d0 / (w0 * spec.integral_time)];
-    let a_s = DMatrix::from_fn(4, 4, |i, j| a[(i, j)] * s[j] / s[i] / w0);
-    let b_s = DVector::from_fn(4, |i, _| b[i] * u_s / s[i] / w0);
-    let poles_s: Vec<Complex<f64>> = spec.poles.iter().map(|p| p / w0).collect();
-    let k_s = placement::ackermann(&a_s, &b_s, &poles_s)?;
-    let k: Vec<f64> = (0..4).map(|j| u_s * k_s[j] / s[j]).collect();
-
-    let gains = Gains {
-        k_s: [k[0], k[1], k[2]],
-        k_r: -k[3],
-        k_w: k[0],
-        integral_time: spec.integral_time,
-        feed_forward: op.voltage + k[2] * op.current_linkage,
-    };
+    let gains = place(plant, &op, &lin, &spec.poles, spec.integral_time)?;
     let mut requested = spec.poles.clone();
     placement::sort_poles(&mut requested);
     let open_loop_poles = placement::eigenvalues(&lin.a_matrix(true));
@@ -633,6 +680,7 @@ pub fn design(
         open_loop_poles,
         gains,
         closed_loop_poles: Vec::new(),
+        sampled_loop: None,
     };
     d.closed_loop_poles = placement::eigenvalues(&d.closed_loop_matrix());
     Ok(d)

@@ -7,6 +7,8 @@
 //! - [`levitation`]: the discrete controller as it runs in the simulation (5 kHz, one-sample
 //!   delay, zero-order hold, P-T1 set-point filter, DT1 velocity estimate, amplifier limits,
 //!   anti-windup, sensor noise, optional zero-power mode);
+//! - [`sampled`]: the sampled closed loop of one head (ZOH plant, one-sample delay, DT1, integrator,
+//!   P-T1) and its eigenvalues, so that a design the discrete loop cannot realise is refused;
 //! - [`settings`]: all controller settings with defaults and their JSON loader;
 //! - [`noise`]: the deterministic pseudo-random sensor noise.
 //!
@@ -20,6 +22,7 @@ pub mod design;
 pub mod levitation;
 pub mod noise;
 pub mod placement;
+pub mod sampled;
 pub mod settings;
 
 pub use design::{
@@ -27,4 +30,5 @@ pub use design::{
     PlantParameters,
 };
 pub use levitation::{ControllerError, ControllerState, LevitationController, Limit};
+pub use sampled::{SampledLoop, SampledLoopError, REALISED_DECAY_FRACTION};
 pub use settings::{ControllerSettings, ZeroPowerSettings};

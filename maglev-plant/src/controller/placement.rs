@@ -167,12 +167,40 @@ pub fn balance(a: &DMatrix<f64>) -> DMatrix<f64> {
 }
 
 /// Eigenvalues of a real square matrix (balanced, then the real Schur form), sorted by
-/// [`sort_poles`].
+/// [`sort_poles`]; all NaN where [`try_eigenvalues`] finds none (a matrix with an entry that
+/// is not finite, or no convergence).
 pub fn eigenvalues(a: &DMatrix<f64>) -> Vec<Complex<f64>> {
-    let balanced = balance(a);
-    let mut ev: Vec<Complex<f64>> = balanced.complex_eigenvalues().iter().copied().collect();
+    try_eigenvalues(a).unwrap_or_else(|| vec![Complex::new(f64::NAN, f64::NAN); a.nrows()])
+}
+
+/// Most iterations of the QR algorithm per row of the matrix (LAPACK allows 30).
+const QR_ITERATIONS_PER_ROW: usize = 100;
+
+/// Eigenvalues of a real square matrix, sorted by [`sort_poles`], or `None` if an entry is not
+/// finite or the QR algorithm does not converge within 100 iterations per row.
+///
+/// Every step is bounded: the matrix is first divided by its largest entry (so that the norms
+/// the balancing computes cannot overflow; the eigenvalues are multiplied back), then
+/// balanced ([`balance`]), then reduced to the real Schur form by nalgebra's
+/// `Schur::try_new` with an iteration limit (nalgebra's `complex_eigenvalues` iterates without
+/// one, and its balancing loops forever on an infinite entry).
+pub fn try_eigenvalues(a: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
+    let n = a.nrows();
+    if !a.is_square() || a.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let scale = a.amax();
+    if scale == 0.0 {
+        return Some(vec![Complex::new(0.0, 0.0); n]);
+    }
+    let m = balance(&(a / scale));
+    let schur = nalgebra::Schur::try_new(m, f64::EPSILON, QR_ITERATIONS_PER_ROW * n.max(1))?;
+    let mut ev: Vec<Complex<f64>> = schur.complex_eigenvalues().iter().map(|z| z * scale).collect();
+    if ev.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
+        return None;
+    }
     sort_poles(&mut ev);
-    ev
+    Some(ev)
 }
 
 /// Sorts poles by decreasing real part (the slowest stable pole first), then by increasing
