@@ -621,6 +621,12 @@ pub(crate) fn place(
     let theta_s = plant.mass * d0 * w0 * w0 / ft.abs();
     let u_s = w0 * theta_s * lin.dflux_dcurrent_linkage;
     let s = [d0, d0 * w0, theta_s, d0 / (w0 * integral_time)];
+    if s.iter().chain([&u_s]).any(|x| !(x.is_finite() && *x != 0.0)) {
+        return Err(DesignError::InvalidParameter(format!(
+            "the poles (geometric mean of their magnitudes {w0:e} rad/s) are out of all \
+             proportion to the plant: the scaled design overflows"
+        )));
+    }
     let a_s = DMatrix::from_fn(4, 4, |i, j| a[(i, j)] * s[j] / s[i] / w0);
     let b_s = DVector::from_fn(4, |i, _| b[i] * u_s / s[i] / w0);
     let poles_s: Vec<Complex<f64>> = poles.iter().map(|p| p / w0).collect();

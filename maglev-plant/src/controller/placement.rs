@@ -110,7 +110,9 @@ fn fmt_complex(p: Complex<f64>) -> String {
 ///
 /// k = e_n^T C^{-1} p(A), with the controllability matrix C = \[b, A b, ..., A^{n-1} b\] and the
 /// desired characteristic polynomial p. Instead of inverting C, the row q^T = e_n^T C^{-1} is
-/// found by solving C^T q = e_n (LU with partial pivoting). Fails if C is numerically singular.
+/// found by solving C^T q = e_n (LU with partial pivoting). Fails if C is numerically singular
+/// or not finite, or if the characteristic polynomial overflows; every step is bounded (the
+/// singular values of C by an iteration limit).
 pub fn ackermann(
     a: &DMatrix<f64>,
     b: &DVector<f64>,
@@ -125,6 +127,14 @@ pub fn ackermann(
         )));
     }
     let coeffs = characteristic_polynomial(poles)?;
+    if coeffs.iter().any(|c| !c.is_finite()) {
+        return Err(PlacementError::InvalidPoles(
+            "the characteristic polynomial of these poles overflows".into(),
+        ));
+    }
+    if a.iter().chain(b.iter()).any(|x| !x.is_finite()) {
+        return Err(PlacementError::Uncontrollable { reciprocal_condition: f64::NAN });
+    }
     // Controllability matrix.
     let mut c = DMatrix::<f64>::zeros(n, n);
     let mut col = b.clone();
@@ -132,7 +142,13 @@ pub fn ackermann(
         c.set_column(j, &col);
         col = a * &col;
     }
-    let sv = c.clone().svd(false, false).singular_values;
+    if c.iter().any(|x| !x.is_finite()) {
+        return Err(PlacementError::Uncontrollable { reciprocal_condition: f64::NAN });
+    }
+    // nalgebra's `svd` iterates without a limit; this one has one.
+    let sv = nalgebra::SVD::try_new(c.clone(), false, false, f64::EPSILON, 100 * n.max(1))
+        .ok_or(PlacementError::Uncontrollable { reciprocal_condition: f64::NAN })?
+        .singular_values;
     let smax = sv.max();
     let smin = sv.min();
     let rcond = if smax > 0.0 { smin / smax } else { 0.0 };
@@ -179,8 +195,9 @@ const QR_ITERATIONS_PER_ROW: usize = 100;
 /// Eigenvalues of a real square matrix, sorted by [`sort_poles`], or `None` if an entry is not
 /// finite or the QR algorithm does not converge within 100 iterations per row.
 ///
-/// Every step is bounded: the matrix is first divided by its largest entry (so that the norms
-/// the balancing computes cannot overflow; the eigenvalues are multiplied back), then
+/// Every step is bounded: a matrix whose largest entry is beyond 1e100 (or below 1e-100) is
+/// first scaled so that it is 1e100 (1e-100), so that the norms the balancing computes cannot
+/// overflow (the eigenvalues are scaled back); then it is
 /// balanced ([`balance`]), then reduced to the real Schur form by nalgebra's
 /// `Schur::try_new` with an iteration limit (nalgebra's `complex_eigenvalues` iterates without
 /// one, and its balancing loops forever on an infinite entry).
@@ -189,10 +206,19 @@ pub fn try_eigenvalues(a: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
     if !a.is_square() || a.iter().any(|x| !x.is_finite()) {
         return None;
     }
-    let scale = a.amax();
-    if scale == 0.0 {
+    let amax = a.amax();
+    if amax == 0.0 {
         return Some(vec![Complex::new(0.0, 0.0); n]);
     }
+    // Only a matrix whose squares would overflow or underflow is rescaled, and only as far as
+    // needed (dividing also shifts its smallest entries toward underflow).
+    let scale = if amax > 1e100 {
+        amax / 1e100
+    } else if amax < 1e-100 {
+        amax / 1e-100
+    } else {
+        1.0
+    };
     let m = balance(&(a / scale));
     let schur = nalgebra::Schur::try_new(m, f64::EPSILON, QR_ITERATIONS_PER_ROW * n.max(1))?;
     let mut ev: Vec<Complex<f64>> = schur.complex_eigenvalues().iter().map(|z| z * scale).collect();
@@ -288,6 +314,30 @@ mod tests {
         for y in [c(-1.0, -2.0), c(-1.0, 0.0), c(-1.0, 2.0), c(-2.0, 0.0)] {
             assert!(ev.iter().any(|x| (x - y).norm() < 1e-9 * y.norm()), "{y} not in {ev:?}");
         }
+    }
+
+    #[test]
+    fn matrices_that_would_make_nalgebra_loop_forever_are_refused() {
+        // An infinite entry keeps nalgebra's balancing halving an infinite norm forever, a NaN
+        // keeps its QR iteration (which has no limit) from converging.
+        for bad in [f64::INFINITY, f64::NAN] {
+            let a = DMatrix::from_row_slice(2, 2, &[1.0, bad, 0.0, 2.0]);
+            assert_eq!(try_eigenvalues(&a), None);
+            assert!(eigenvalues(&a).iter().all(|z| z.re.is_nan()));
+            let b = DVector::from_vec(vec![0.0, 1.0]);
+            assert!(ackermann(&a, &b, &[c(-1.0, 0.0), c(-2.0, 0.0)]).is_err());
+        }
+        // Huge but finite entries (their squares overflow) and tiny ones are fine.
+        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1e200, -1e-200, 0.0]);
+        let ev = try_eigenvalues(&a).unwrap();
+        assert!(ev.iter().all(|z| (z.norm() - 1.0).abs() < 1e-12), "{ev:?}");
+        let zero = DMatrix::<f64>::zeros(3, 3);
+        assert_eq!(try_eigenvalues(&zero).unwrap(), vec![c(0.0, 0.0); 3]);
+        // Poles whose polynomial overflows.
+        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 0.0, 0.0]);
+        let b = DVector::from_vec(vec![0.0, 1.0]);
+        let e = ackermann(&a, &b, &[c(-1e200, 0.0), c(-1e200, 0.0)]).unwrap_err();
+        assert!(e.to_string().contains("overflows"), "{e}");
     }
 
     #[test]
