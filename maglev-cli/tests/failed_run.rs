@@ -130,6 +130,13 @@ fn bad_scenarios_name_file_field_and_reason() {
             "sampled at 5000 Hz",
         ),
         (
+            format!(
+                r#"{{"geometry": "{g}", "duration": 1, "controller": {{"poles": [-720, -1440, -1800, -3000]}}}}"#
+            ),
+            "`controller.poles`",
+            "sampled loop unstable: |z| = 1.05",
+        ),
+        (
             format!(r#"{{"geometry": "{g}", "duration": 1, "durration": 2}}"#),
             "`durration`",
             "unknown field",

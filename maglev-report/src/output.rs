@@ -66,6 +66,7 @@ pub fn summary(scenario: &Scenario, out: &RunOutput) -> Value {
         .or(if scenario.start.levitating { Some(0.0) } else { None });
     let mut magnets = serde_json::Map::new();
     let mut warnings: Vec<String> = Vec::new();
+    warnings.extend(out.design.sampled_loop_warning());
     for (i, name) in out.heads.iter().enumerate() {
         let gap = out.record.series(Quantity::AirGap, Some(name)).unwrap_or_default();
         let fold = |pred: &dyn Fn(f64) -> bool| {

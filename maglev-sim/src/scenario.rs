@@ -140,7 +140,9 @@ pub struct Start {
 ///           | { "model": "hybrid", "circuit": { CircuitParameters }, "grid": { TableGrid } }
 ///                                                    (table computed from the circuit at load)
 ///           | { "model": "electromagnet" [, "pole_width", "length", "turns", "resistance"] },
-///   "controller": { ControllerSettings fields, all optional },
+///   "controller": { ControllerSettings fields, all optional },   poles refused if the
+///                                                    sampled loop is unstable (checked with the
+///                                                    design, before a run)
 ///   "normal_force": { "law", "slope", "reference_gap" },
 ///   "stops": { "upper_gap", "lower_gap", "stiffness", "damping" },
 ///   "guideway": { Guideway fields },

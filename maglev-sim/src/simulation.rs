@@ -23,7 +23,9 @@ use maglev_dynamics::{
 
 use crate::integrator::{dormand_prince, locate_crossing, rk4_step, Rk4Workspace, System};
 use crate::scenario::{Engine, EventKind, Integration, Scenario};
-use maglev_plant::{design, ControllerDesign, DesignSpec, LevitationController, PlantParameters};
+use maglev_plant::{
+    design, ControllerDesign, DesignSpec, LevitationController, PlantParameters, SampledLoopError,
+};
 use maglev_plant::{ChannelKind, Encoder, LightBarrier, ReactionRail};
 use maglev_plant::{Contact, Stops};
 use maglev_plant::{Guideway, Line, Rail};
@@ -551,7 +553,12 @@ pub fn engine_for(scenario: &Scenario) -> Result<(Box<dyn VehicleDynamics>, &'st
 }
 
 /// The controller design for a scenario's magnet, mass (vehicle plus initial load, shared by
-/// the heads) and set point.
+/// the heads) and set point, with its sampled closed loop checked
+/// ([`ControllerDesign::check_sampled_loop`]): poles that the controller, at its sample rate
+/// with its one-sample delay, DT1 velocity estimate and set-point filter, cannot realise
+/// because the sampled loop is unstable are refused, naming the field `controller.poles`, the
+/// eigenvalues outside the unit circle and the slower poles that would do. [`run`] refuses
+/// such a scenario in the same words before it simulates.
 pub fn controller_design(scenario: &Scenario) -> Result<ControllerDesign, String> {
     design_for(scenario, scenario.magnet.model().as_ref())
 }
@@ -572,7 +579,13 @@ fn design_for(scenario: &Scenario, magnet: &dyn MagnetModel) -> Result<Controlle
         poles: scenario.controller.poles.clone(),
         integral_time: scenario.controller.integral_time,
     };
-    design(magnet, &plant, &spec).map_err(|e| format!("controller design: {e}"))
+    // DesignError's message starts with "controller design: ".
+    let mut d = design(magnet, &plant, &spec).map_err(|e| e.to_string())?;
+    match d.check_sampled_loop(&scenario.controller) {
+        Ok(_) => Ok(d),
+        Err(e @ SampledLoopError::Unstable { .. }) => Err(format!("field `controller.poles`: {e}")),
+        Err(e) => Err(format!("field `controller.sample_frequency`: {e}")),
+    }
 }
 
 /// A simulation in progress.
@@ -1200,7 +1213,9 @@ impl Simulation {
 }
 
 /// Runs a scenario to its end or to the first failure, with the engine the scenario asks for
-/// ([`engine_for`]). `progress(fraction)` is called now and then (for a progress bar).
+/// ([`engine_for`]). `progress(fraction)` is called now and then (for a progress bar). A
+/// scenario whose controller design fails, or whose sampled closed loop is unstable
+/// ([`controller_design`]), is refused before it simulates.
 pub fn run(scenario: &Scenario, progress: &mut dyn FnMut(f64)) -> Result<RunOutput, String> {
     run_interruptible(scenario, progress, &AtomicBool::new(false))
 }

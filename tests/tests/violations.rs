@@ -9,12 +9,7 @@ use maglev_sim::{run, RunOutput, Scenario, ViolationKind};
 
 /// The straight ride with `edit` applied to its JSON (paths stay relative to `scenarios/`).
 fn ride_with(edit: impl FnOnce(&mut serde_json::Value)) -> RunOutput {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/straight-ride.json");
-    let mut json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-    edit(&mut json);
-    let doc = Document::parse(&path, &json.to_string()).unwrap();
-    let scenario = Scenario::from_document(&doc).unwrap_or_else(|e| panic!("{e}"));
+    let scenario = scenario_with(edit);
     let out = run(&scenario, &mut |_| {}).unwrap();
     assert!(out.error.is_none(), "{:?}", out.error);
     out
@@ -46,18 +41,59 @@ fn a_load_the_vehicle_cannot_lift_is_a_lift_off_that_never_happens() {
     assert!(out.violations.iter().any(|v| v.kind == ViolationKind::AmplifierLimit));
 }
 
+/// The straight ride's JSON with `edit` applied, as a scenario.
+fn scenario_with(edit: impl FnOnce(&mut serde_json::Value)) -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/straight-ride.json");
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    edit(&mut json);
+    let doc = Document::parse(&path, &json.to_string()).unwrap();
+    Scenario::from_document(&doc).unwrap_or_else(|e| panic!("{e}"))
+}
+
 #[test]
 fn poles_too_fast_for_the_sampled_controller_let_the_gaps_hit_the_stops() {
+    // Ten times the default poles: the sampled loop is stable, so the run is not refused, but
+    // it decays at 44 rad/s instead of 600 and rings at 2300 rad/s; the gains (3e8 V/m) put
+    // the amplifier at its limit, and the gaps hit both stops. The design says so in advance.
     let out = ride_with(|s| {
         s["controller"]["poles"] = serde_json::json!([-600, -1200, -1500, -2500]);
         s["timeline"] = serde_json::json!([{ "time": 1.0, "event": "levitation_on" }]);
         s["duration"] = serde_json::json!(2.0);
     });
+    let sampled = out.design.sampled_loop.as_ref().unwrap();
+    assert!(sampled.is_stable() && !sampled.realises(&out.design.requested_poles));
+    let warning = out.design.sampled_loop_warning().unwrap();
+    assert!(warning.contains("does not realise these poles"), "{warning}");
+    for stop in [4.0e-3, 1.5e-3] {
+        assert!(
+            out.violations.iter().any(|v| v.kind == ViolationKind::StopContact && v.limit == stop),
+            "no contact with the stop at {stop} m: {:?}",
+            kinds(&out)
+        );
+    }
+}
+
+#[test]
+fn poles_the_sampled_controller_cannot_realise_are_refused_before_the_run() {
+    // Twelve times the default poles: the sampled loop is unstable; the run does not start.
+    let scenario = scenario_with(|s| {
+        s["controller"]["poles"] = serde_json::json!([-720, -1440, -1800, -3000]);
+    });
+    let err = run(&scenario, &mut |_| panic!("the run started")).unwrap_err();
     assert!(
-        out.violations.iter().any(|v| v.kind == ViolationKind::StopContact),
-        "{:?}",
-        kinds(&out)
+        err.starts_with("field `controller.poles`: sampled loop unstable: |z| = 1.05"),
+        "{err}"
     );
+    assert!(err.contains("slow them below about"), "{err}");
+    // The same poles at four times the sample rate (and a DT1 four times as fast) are fine.
+    let scenario = scenario_with(|s| {
+        s["controller"]["poles"] = serde_json::json!([-720, -1440, -1800, -3000]);
+        s["controller"]["sample_frequency"] = serde_json::json!(20000);
+        s["controller"]["derivative_time"] = serde_json::json!(0.125e-3);
+    });
+    let d = maglev_sim::controller_design(&scenario).unwrap();
+    assert!(d.sampled_loop.unwrap().is_stable());
 }
 
 #[test]

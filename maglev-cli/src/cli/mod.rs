@@ -82,7 +82,15 @@ enum Command {
         type_name: String,
     },
     /// Design the levitation controller: operating point, open-loop poles, gains, closed-loop
-    /// poles.
+    /// poles, and the eigenvalues of the sampled closed loop.
+    ///
+    /// The gains are designed on the continuous model; the controller runs at its sample rate
+    /// with one sample of delay, a DT1 velocity estimate and a P-T1 set-point filter. The
+    /// eigenvalues z of that sampled loop (with the linearised plant, discretised with
+    /// zero-order hold) are printed with |z| and ln z / T_s. If one has |z| >= 1 the poles are
+    /// refused (exit code 1), naming them and the slower poles that would do; `maglev run`
+    /// refuses such a scenario too. A stable loop that decays at less than half the rate of
+    /// the slowest requested pole gets a warning.
     #[command(after_help = "Example:\n  maglev design scenarios/straight-ride.json --json")]
     Design {
         /// The scenario file (JSON).

@@ -66,6 +66,9 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
     if !quiet {
         super::print_stdout(&lines.join("\n"))?;
     }
+    if let Some(w) = output.design.sampled_loop_warning() {
+        eprintln!("maglev: warning: {scenario_path}: field `controller.poles`: {w}");
+    }
     if let Some(t) = output.interrupted {
         return Err(CliError(format!(
             "{scenario_path}: interrupted at t = {t} s; what was computed up to then is in {}",

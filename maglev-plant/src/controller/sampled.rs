@@ -330,7 +330,8 @@ impl SampledLoop {
     }
 
     /// The s-plane equivalent ln z / T_s \[rad/s\] of each eigenvalue (principal logarithm,
-    /// imaginary part in (-pi f_s, pi f_s\]; real part -inf for z = 0).
+    /// imaginary part in (-pi f_s, pi f_s\]; real part -inf for |z| <= 1e-12, zero to
+    /// rounding).
     pub fn s_plane(&self) -> Vec<Complex<f64>> {
         self.eigenvalues.iter().map(|z| s_equivalent(*z, self.sample_period)).collect()
     }
@@ -439,7 +440,8 @@ impl SampledLoop {
     /// The sampled loop as JSON, the `sampled_loop` member of [`ControllerDesign::to_json`]:
     /// `sample_frequency` (Hz), `sample_period` (s), `delay_samples` (1), `derivative_time`
     /// and `filter_time` (s), `eigenvalues` (z, `[[re, im], ...]`, by decreasing |z|),
-    /// `magnitudes` (|z|), `s_plane` (ln z / T_s as `[re, im]` in rad/s; `null` for z = 0),
+    /// `magnitudes` (|z|), `s_plane` (ln z / T_s as `[re, im]` in rad/s; `null` for
+    /// |z| <= 1e-12),
     /// `spectral_radius`, `stable`, `decay_rate` (rad/s, [`Self::decay_rate`]) and
     /// `set_point_filter_pole` (b, outside the loop).
     pub fn to_json(&self) -> Value {
@@ -467,8 +469,14 @@ impl SampledLoop {
     }
 }
 
-/// ln z / T_s \[rad/s\] (principal logarithm).
+/// Eigenvalues below this magnitude are zero to rounding: their s-plane equivalent is -inf.
+const ZERO_EIGENVALUE: f64 = 1e-12;
+
+/// ln z / T_s \[rad/s\] (principal logarithm); real part -inf for |z| <= 1e-12.
 fn s_equivalent(z: Complex<f64>, ts: f64) -> Complex<f64> {
+    if z.norm() <= ZERO_EIGENVALUE {
+        return Complex::new(f64::NEG_INFINITY, 0.0);
+    }
     Complex::new(z.norm().ln(), z.im.atan2(z.re)) / ts
 }
 
