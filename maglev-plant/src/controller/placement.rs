@@ -197,10 +197,10 @@ const QR_ITERATIONS_PER_ROW: usize = 100;
 ///
 /// Every step is bounded: a matrix whose largest entry is beyond 1e100 (or below 1e-100) is
 /// first scaled so that it is 1e100 (1e-100), so that the norms the balancing computes cannot
-/// overflow (the eigenvalues are scaled back); then it is
-/// balanced ([`balance`]), then reduced to the real Schur form by nalgebra's
-/// `Schur::try_new` with an iteration limit (nalgebra's `complex_eigenvalues` iterates without
-/// one, and its balancing loops forever on an infinite entry).
+/// overflow (the eigenvalues are scaled back); then it is balanced (Parlett-Reinsch, powers of
+/// two) and reduced to the real Schur form by nalgebra's `Schur::try_new` with an iteration
+/// limit (nalgebra's `complex_eigenvalues` iterates without one, and its balancing loops
+/// forever on an infinite entry).
 pub fn try_eigenvalues(a: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
     let n = a.nrows();
     if !a.is_square() || a.iter().any(|x| !x.is_finite()) {

@@ -6,9 +6,19 @@
 //! ([`super::design()`]); the controller that runs samples at f_s = 1 / T_s, holds its voltage
 //! (zero-order hold), applies it one sample late, estimates the gap velocity with a DT1 stage
 //! and integrates with forward Euler. Poles that are fast next to f_s, or next to the DT1's
-//! 1 / T_d, give a sampled loop that is unstable although the continuous design is not: the
-//! gaps then hit both stops. This module builds the sampled loop's transition matrix and its
-//! eigenvalues so that such a design is refused before anything is simulated.
+//! 1 / T_d, give a sampled loop that is unstable although the continuous design is not, or
+//! stable but barely damped: at 5 kHz, ten times the default poles give |z| = 0.991 (a decay
+//! of 44 rad/s instead of the 600 rad/s asked for, ringing at 2300 rad/s) and twelve times
+//! them |z| = 1.058. Either way the gains are so high that the amplifier saturates and the
+//! gaps hit both stops. This module builds the sampled loop's transition matrix and its
+//! eigenvalues so that such a design is refused ([`SampledLoop::check`]: spectral radius >= 1)
+//! or warned about ([`SampledLoop::slow_decay_warning`]: stable, but decaying at less than
+//! half the rate of the slowest requested pole) before anything is simulated.
+//!
+//! Even the default design is not realised exactly: the DT1 lag and the delay turn its poles
+//! {-60, -120, -150, -250} rad/s into about -62 +- 18j and -201 +- 172j (and three fast ones,
+//! about -2200, -11000 rad/s and z = 0). As T_s and T_d go to zero together the sampled loop
+//! tends to the continuous design, z = exp(p T_s).
 //!
 //! # The model
 //! Deviations from the design's operating point (delta0, 0, theta0, u0); at the sample t_k the

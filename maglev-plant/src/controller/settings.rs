@@ -75,7 +75,10 @@ impl Default for ZeroPowerSettings {
 pub struct ControllerSettings {
     /// Set point w \[m\], also the operating-point gap of the design (default 2.5 mm).
     pub set_point: f64,
-    /// Closed-loop poles of the design \[rad/s\] (default {-60, -120, -150, -250}).
+    /// Closed-loop poles of the design \[rad/s\] (default {-60, -120, -150, -250}), each of
+    /// magnitude below pi `sample_frequency`. The design is assigned on the continuous model;
+    /// whether the sampled controller realises it is checked on the sampled closed loop
+    /// ([`super::sampled::SampledLoop`], [`super::design::ControllerDesign::check_sampled_loop`]).
     pub poles: Vec<Complex<f64>>,
     /// Integral time T_i \[s\] (default 1 s). Used by the design; the running controller takes
     /// T_i from the design's gains, so that k_r and T_i always belong together.
