@@ -358,9 +358,12 @@ fn the_default_design_is_stable_with_a_margin() {
         assert_eq!(d.sampled_loop_warning(), None, "{magnet}");
         for s in l.s_plane() {
             assert!(s.re < -55.0, "{magnet}: {s}");
-            // Well damped: the oscillating pairs have a damping ratio above 0.7.
-            assert!(-s.re / s.norm() > 0.7, "{magnet}: {s}");
+            // Well damped: the oscillating pairs have a damping ratio above 0.7 (z = 0, whose
+            // s is -inf, is as damped as can be).
+            assert!(s.re.is_infinite() || -s.re / s.norm() > 0.7, "{magnet}: {s}");
         }
+        // At most one eigenvalue is zero to rounding (|z| < 1e-12, reported as s = -inf).
+        assert!(l.eigenvalues.iter().filter(|z| z.norm() < 1e-12).count() <= 1);
         // The set-point filter's pole is outside the loop: exp(-T_s / T_w).
         assert_eq!(l.set_point_filter_pole(), (-ts / settings.filter_time).exp());
         // The JSON of the design carries the check.

@@ -45,6 +45,10 @@
 //! 7. Zero-power mode (optional, from `switch-on time + delay`): `w_k+1 = clamp(w_k - T_s k_zp
 //!    theta_m,k, w_min, w_max)`.
 //!
+//! Without noise and limits, and linearised about the design's operating point, one sample of
+//! this controller with the plant is the transition matrix of [`super::sampled::SampledLoop`],
+//! whose eigenvalues tell whether the sampled loop is stable.
+//!
 //! # Switching
 //! [`LevitationController::switch_on`] starts the filter at the measured gap (so w_f moves
 //! from there to w without a step: lift-off without overshoot), clears the integrator and
