@@ -296,6 +296,7 @@ pub fn summary_with(scenario: &Scenario, out: &RunOutput, stats: &SummaryStats) 
         settling: vec![(None, None); stats.settling_windows.len()],
         ..HeadStats::default()
     };
+    warnings.extend(out.design.sampled_loop_warning());
     for (i, name) in out.heads.iter().enumerate() {
         let head = stats.heads.iter().find(|(n, _, _)| n == name).map_or(&none, |(_, _, h)| h);
         let (min_all, max_all) = head.all.json();

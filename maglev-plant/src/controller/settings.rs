@@ -79,7 +79,10 @@ impl Default for ZeroPowerSettings {
 pub struct ControllerSettings {
     /// Set point w \[m\], also the operating-point gap of the design (default 2.5 mm).
     pub set_point: f64,
-    /// Closed-loop poles of the design \[rad/s\] (default {-60, -120, -150, -250}).
+    /// Closed-loop poles of the design \[rad/s\] (default {-60, -120, -150, -250}), each of
+    /// magnitude below pi `sample_frequency`. The design is assigned on the continuous model;
+    /// whether the sampled controller realises it is checked on the sampled closed loop
+    /// ([`super::sampled::SampledLoop`], [`super::design::ControllerDesign::check_sampled_loop`]).
     #[serde(deserialize_with = "deserialize_poles")]
     #[cfg_attr(feature = "schemars", schemars(with = "Vec<PoleFormat>"))]
     pub poles: Vec<Complex<f64>>,
