@@ -62,8 +62,8 @@ pub use guideway::{
 pub use magnet::circuit::{BhCurve, MU0};
 pub use magnet::table::{CsvTableHeader, MAX_GRID_NODES, TABLE_FORMAT};
 pub use magnet::{
-    default_table, CircuitParameters, CircuitSolution, Electromagnet, MagnetInput, MagnetModel,
-    MagnetOutput, MagnetTable, MagnetTableFormat, OutOfRange, OutOfRangePolicy, PlantMagnetOutput,
-    TableGrid, TableInfo, TableMagnet,
+    default_table, CircuitParameters, CircuitSolution, Electromagnet, MagnetErrors, MagnetInput,
+    MagnetModel, MagnetOutput, MagnetTable, MagnetTableFormat, OutOfRange, OutOfRangePolicy,
+    PlantMagnetOutput, ScaledMagnet, TableGrid, TableInfo, TableMagnet,
 };
 pub use stops::{Contact, Stops};

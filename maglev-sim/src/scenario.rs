@@ -9,8 +9,8 @@ use maglev_geometry::{Document, Field, InputError};
 use maglev_plant::ControllerSettings;
 use maglev_plant::Stops;
 use maglev_plant::{
-    default_table, CircuitParameters, CsvTableHeader, Electromagnet, MagnetModel, MagnetTable,
-    OutOfRangePolicy, TableGrid, TableInfo,
+    default_table, CircuitParameters, CsvTableHeader, Electromagnet, MagnetErrors, MagnetModel,
+    MagnetTable, OutOfRangePolicy, TableGrid, TableInfo,
 };
 use maglev_plant::{Guideway, GuidewayFormat};
 use maglev_plant::{NormalForce, SpeedController};
@@ -144,8 +144,11 @@ pub struct Scenario {
     pub geometry: Geometry,
     /// Requested engine (`None`: generated if available, else tape).
     pub engine: Option<Engine>,
-    /// Magnet model.
+    /// Magnet model (the design's).
     pub magnet: MagnetChoice,
+    /// How the plant's magnets differ from that model (`magnet.force_scale`,
+    /// `flux_linkage_scale`, `resistance_scale`): model errors the design does not know.
+    pub magnet_errors: MagnetErrors,
     /// Levitation controller settings (also the design's set point and poles).
     pub controller: ControllerSettings,
     /// Motor normal force.
@@ -274,9 +277,30 @@ pub enum MagnetFormat {
         pole_width: Option<f64>,
         /// Out-of-range policy of a CSV table.
         out_of_range: Option<OutOfRangePolicy>,
+        /// Model error: factor on the forces the plant's magnets make (default 1).
+        force_scale: Option<f64>,
+        /// Model error: factor on their flux linkage (default 1).
+        flux_linkage_scale: Option<f64>,
+        /// Model error: factor on their coil resistance (default 1).
+        resistance_scale: Option<f64>,
     },
-    /// The analytic electromagnet (eqs. 5, 6).
-    Electromagnet(Electromagnet),
+    /// The analytic electromagnet (eqs. 5, 6); every field defaults to the default design's.
+    Electromagnet {
+        /// Pole width a \[m\].
+        pole_width: Option<f64>,
+        /// Pole length l \[m\].
+        length: Option<f64>,
+        /// Turns N.
+        turns: Option<f64>,
+        /// Coil resistance R \[Ohm\].
+        resistance: Option<f64>,
+        /// Model error: factor on the forces the plant's magnets make (default 1).
+        force_scale: Option<f64>,
+        /// Model error: factor on their flux linkage (default 1).
+        flux_linkage_scale: Option<f64>,
+        /// Model error: factor on their coil resistance (default 1).
+        resistance_scale: Option<f64>,
+    },
 }
 
 /// `start` of a scenario file.
@@ -551,21 +575,51 @@ fn relative(base: &Path, file: &str) -> PathBuf {
 }
 
 impl MagnetFormat {
+    /// The model errors the plant applies to the magnets (the design does not know them).
+    fn errors(&self, at: &Field<'_>) -> Result<MagnetErrors, InputError> {
+        let (MagnetFormat::Hybrid { force_scale, flux_linkage_scale, resistance_scale, .. }
+        | MagnetFormat::Electromagnet {
+            force_scale, flux_linkage_scale, resistance_scale, ..
+        }) = self;
+        let defaults = MagnetErrors::default();
+        Ok(MagnetErrors {
+            force_scale: at
+                .positive_opt("force_scale", *force_scale)?
+                .unwrap_or(defaults.force_scale),
+            flux_linkage_scale: at
+                .positive_opt("flux_linkage_scale", *flux_linkage_scale)?
+                .unwrap_or(defaults.flux_linkage_scale),
+            resistance_scale: match resistance_scale {
+                Some(r) => at.child("resistance_scale").non_negative(*r)?,
+                None => defaults.resistance_scale,
+            },
+        })
+    }
+
     /// The magnet this describes; `file` anchors relative table paths, `at` is where it is.
     fn check(&self, file: &Path, at: &Field<'_>) -> Result<MagnetChoice, InputError> {
-        let MagnetFormat::Hybrid {
-            table,
-            circuit,
-            grid,
-            turns,
-            resistance,
-            pole_width,
-            out_of_range,
-        } = self
-        else {
-            let MagnetFormat::Electromagnet(magnet) = self else { unreachable!() };
-            magnet.check(at)?;
-            return Ok(MagnetChoice::Electromagnet(*magnet));
+        let (table, circuit, grid, turns, resistance, pole_width, out_of_range) = match self {
+            MagnetFormat::Hybrid {
+                table,
+                circuit,
+                grid,
+                turns,
+                resistance,
+                pole_width,
+                out_of_range,
+                ..
+            } => (table, circuit, grid, turns, resistance, pole_width, out_of_range),
+            MagnetFormat::Electromagnet { pole_width, length, turns, resistance, .. } => {
+                let d = Electromagnet::default();
+                let magnet = Electromagnet {
+                    pole_width: pole_width.unwrap_or(d.pole_width),
+                    length: length.unwrap_or(d.length),
+                    turns: turns.unwrap_or(d.turns),
+                    resistance: resistance.unwrap_or(d.resistance),
+                };
+                magnet.check(at)?;
+                return Ok(MagnetChoice::Electromagnet(magnet));
+            }
         };
         let is_csv = table.as_deref().is_some_and(|t| t.ends_with(".csv"));
         let csv_fields = [
@@ -621,9 +675,9 @@ impl Scenario {
         let file = doc.file().to_path_buf();
         let geometry_file = relative(&file, &format.geometry);
         let geometry = Geometry::read(&geometry_file)?;
-        let magnet = match &format.magnet {
-            None => MagnetChoice::Hybrid(default_table()),
-            Some(m) => m.check(&file, &top.child("magnet"))?,
+        let (magnet, magnet_errors) = match &format.magnet {
+            None => (MagnetChoice::Hybrid(default_table()), MagnetErrors::default()),
+            Some(m) => (m.check(&file, &top.child("magnet"))?, m.errors(&top.child("magnet"))?),
         };
         let controller = format.controller.unwrap_or_default();
         controller.check(&top.child("controller"))?;
@@ -746,6 +800,7 @@ impl Scenario {
             geometry,
             engine: format.engine,
             magnet,
+            magnet_errors,
             controller,
             normal_force,
             stops,

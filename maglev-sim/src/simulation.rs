@@ -851,6 +851,12 @@ impl Simulation {
         // Building a table magnet computes its spline coefficients: once for design and run.
         let magnet = scenario.magnet.model();
         let design = design_for(scenario, magnet.as_ref())?;
+        // The plant's magnets carry the scenario's model errors; the design above does not.
+        let magnet: Box<dyn maglev_plant::MagnetModel> = if scenario.magnet_errors.is_none() {
+            magnet
+        } else {
+            Box::new(maglev_plant::ScaledMagnet::new(magnet, scenario.magnet_errors))
+        };
         let g = &scenario.geometry;
         let mut heads: Vec<Head> = g
             .points

@@ -241,14 +241,16 @@ impl LevitationController {
         self.state.on
     }
 
-    /// Switches levitation on at time `time` \[s\]: the set-point filter starts at `measured_gap`
-    /// \[m\] (taken as given, no noise added), the integrator at zero and the set point at its
-    /// nominal value. The next [`Self::sample`] computes the first non-zero voltage, which
-    /// acts one sample later. Calling it while on restarts the transition.
-    pub fn switch_on(&mut self, time: f64, measured_gap: f64) {
+    /// Switches levitation on at time `time` \[s\]: the set-point filter starts at the gap the
+    /// sensor reads at the true gap `gap` \[m\] (its gain and offset, no noise), the integrator
+    /// at zero and the set point at its nominal value. The next [`Self::sample`] computes the
+    /// first non-zero voltage, which acts one sample later. Calling it while on restarts the
+    /// transition.
+    pub fn switch_on(&mut self, time: f64, gap: f64) {
+        let s = &self.settings;
         self.state.on = true;
         self.switch_on_time = time;
-        self.state.filtered_set_point = measured_gap;
+        self.state.filtered_set_point = s.gap_sensor_gain * gap + s.gap_sensor_offset;
         self.state.integral = 0.0;
         self.state.set_point = self.nominal_set_point;
         self.state.zero_power_active = false;
@@ -278,8 +280,9 @@ impl LevitationController {
         let st = &mut self.state;
         let applied = st.computed_voltage;
 
-        // 1. Sensors.
-        let delta_m = gap + self.noise.normal(s.gap_noise_rms);
+        // 1. Sensors (with their model errors).
+        let delta_m =
+            s.gap_sensor_gain * gap + s.gap_sensor_offset + self.noise.normal(s.gap_noise_rms);
         let theta_m = current_linkage + self.turns * self.noise.normal(s.current_noise_rms);
 
         // 2. DT1 velocity estimate (ramp-invariant).

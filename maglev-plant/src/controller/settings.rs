@@ -108,6 +108,11 @@ pub struct ControllerSettings {
     /// Current sensor noise, standard deviation per sample of the coil current \[A\] (default
     /// 10 mA; on theta it is N times this).
     pub current_noise_rms: f64,
+    /// Gain of the gap sensor, a model error the design does not know: the controller reads
+    /// `gap_sensor_gain` delta + `gap_sensor_offset` (before noise) \[-\] (default 1).
+    pub gap_sensor_gain: f64,
+    /// Offset of the gap sensor \[m\] (default 0).
+    pub gap_sensor_offset: f64,
     /// Anti-windup of the integrator while the voltage is limited (default true).
     pub anti_windup: bool,
     /// Zero-power mode.
@@ -128,6 +133,8 @@ impl Default for ControllerSettings {
             current_limit_time: 1e-3,
             gap_noise_rms: 1e-6,
             current_noise_rms: 0.01,
+            gap_sensor_gain: 1.0,
+            gap_sensor_offset: 0.0,
             anti_windup: true,
             zero_power: ZeroPowerSettings::default(),
         }
@@ -184,6 +191,7 @@ impl ControllerSettings {
         }
         at.child("gap_noise_rms").non_negative(self.gap_noise_rms)?;
         at.child("current_noise_rms").non_negative(self.current_noise_rms)?;
+        at.child("gap_sensor_gain").positive(self.gap_sensor_gain)?;
         check_poles(&self.poles, self.sample_frequency, &at.child("poles"))?;
         let zp = &self.zero_power;
         let zp_at = at.child("zero_power");

@@ -18,10 +18,12 @@
 mod bicubic;
 pub mod circuit;
 pub mod electromagnet;
+mod errors;
 pub mod table;
 
 pub use circuit::{CircuitParameters, CircuitSolution};
 pub use electromagnet::Electromagnet;
+pub use errors::{MagnetErrors, ScaledMagnet};
 pub use table::{
     MagnetTable, MagnetTableFormat, OutOfRangePolicy, TableGrid, TableInfo, TableMagnet,
 };
