@@ -237,3 +237,65 @@ fn a_grid_with_an_invalid_run_is_refused_before_it_starts() {
     assert!(stderr.contains("must not be negative"), "{stderr}");
     assert!(!out.exists(), "nothing written before the check");
 }
+
+#[test]
+fn keep_series_writes_each_runs_rows_as_maglev_run_does() {
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    use parquet::record::Field;
+    let dir = temp_dir("study-series");
+    let file = write_study(&dir, r#"{ "monte_carlo": { "runs": 2, "seed": 3 } }"#);
+    let out = dir.join("out");
+    let (code, _, stderr) = study(&[
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--keep-series",
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    // The same run by maglev run.
+    let scenario = dir.join("run-1.json");
+    let (code, _, _) = study(&[
+        "show",
+        out.to_str().unwrap(),
+        "--run",
+        "1",
+        "--scenario-out",
+        scenario.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0);
+    let run_dir = dir.join("run-1");
+    let (code, _, _) =
+        maglev(&["run", scenario.to_str().unwrap(), "--out", run_dir.to_str().unwrap(), "--quiet"]);
+    assert!(code == 0 || code == 3);
+    let csv = std::fs::read_to_string(run_dir.join("timeseries.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<f64>> =
+        lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    let reader = SerializedFileReader::new(
+        std::fs::File::open(out.join("series/run-000001.parquet")).unwrap(),
+    )
+    .unwrap();
+    let names: Vec<String> = reader
+        .metadata()
+        .file_metadata()
+        .schema_descr()
+        .columns()
+        .iter()
+        .map(|c| c.name().to_string())
+        .collect();
+    assert_eq!(names[0], "run");
+    assert_eq!(names[1..], header[..]);
+    let mut count = 0;
+    for (row, expected) in reader.get_row_iter(None).unwrap().zip(&rows) {
+        let fields: Vec<Field> = row.unwrap().get_column_iter().map(|(_, f)| f.clone()).collect();
+        assert_eq!(fields[0], Field::Long(1));
+        for (f, &x) in fields[1..].iter().zip(expected) {
+            assert_eq!(*f, Field::Double(x));
+        }
+        count += 1;
+    }
+    assert_eq!(count, rows.len());
+    assert!(out.join("series/run-000000.parquet").exists());
+}

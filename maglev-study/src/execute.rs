@@ -14,6 +14,7 @@ use serde_json::{json, Value};
 use crate::design::{Design, RunPlan};
 use crate::pointer;
 use crate::results::{self, Journal, ResultRow, Schema};
+use crate::series::{SeriesWriter, Tee};
 use crate::study::{DesignFormat, Study};
 
 /// Which of a study's runs one process takes: those with `index % count == index_of_shard`.
@@ -90,6 +91,8 @@ pub struct Options {
     pub shard: Shard,
     /// Continue a study killed before it finished (its journal in `out`).
     pub resume: bool,
+    /// Also write every run's time series, into `out/series/run-NNNNNN.parquet`.
+    pub keep_series: bool,
 }
 
 /// What a study run did.
@@ -189,14 +192,26 @@ pub fn study_record(study: &Study, design: &Design) -> Value {
     })
 }
 
-/// Simulates one run and measures it.
-pub fn measure(study: &Study, plan: &RunPlan) -> Result<ResultRow, String> {
+/// Simulates one run and measures it; with `series`, a dataset directory, its time series is
+/// written there too.
+pub fn measure(study: &Study, plan: &RunPlan, series: Option<&Path>) -> Result<ResultRow, String> {
     let scenario = run_scenario(study, plan)?;
-    // The rows go to the metrics as they are computed; none is kept.
+    // The rows go to the metrics (and the series file) as they are computed; none is kept.
     let mut metrics = Metrics::new(&scenario);
     let never = AtomicBool::new(false);
-    let output = maglev_sim::run_streaming(&scenario, &mut metrics, &mut |_| {}, &never)
-        .map_err(|e| format!("{}: run {}: {e}", study.file.display(), plan.index))?;
+    let failed =
+        |e: &dyn std::fmt::Display| format!("{}: run {}: {e}", study.file.display(), plan.index);
+    let output = match series {
+        None => maglev_sim::run_streaming(&scenario, &mut metrics, &mut |_| {}, &never),
+        Some(dir) => {
+            let mut writer = SeriesWriter::new(dir, plan.index);
+            let mut tee = Tee { first: &mut metrics, second: &mut writer };
+            let output = maglev_sim::run_streaming(&scenario, &mut tee, &mut |_| {}, &never);
+            writer.finish().map_err(|e| failed(&e))?;
+            output
+        }
+    }
+    .map_err(|e| failed(&e))?;
     let m = metrics.finish(&output, scenario.controller.sample_frequency);
     let min_margin = *m.values.last().expect("min_margin is last");
     let margin_kept = study.limits.min_gap_margin.is_none_or(|limit| min_margin >= limit);
@@ -264,6 +279,10 @@ pub fn run_study(
     let timings =
         Mutex::new(timings_file(&timings_path, options.resume).map_err(|e| io(&timings_path, e))?);
     let todo: Vec<u64> = mine.iter().copied().filter(|i| !done.contains(i)).collect();
+    let series = options.keep_series.then(|| out.join("series"));
+    if let Some(dir) = &series {
+        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+    }
     let finished = std::sync::atomic::AtomicU64::new(done.len() as u64);
     let total = mine.len() as u64;
     let pool = rayon::ThreadPoolBuilder::new()
@@ -276,7 +295,7 @@ pub fn run_study(
                 return Ok(());
             }
             let started = Instant::now();
-            let row = measure(study, &design.run(i))?;
+            let row = measure(study, &design.run(i), series.as_deref())?;
             let seconds = started.elapsed().as_secs_f64();
             journal.lock().expect("journal lock").append(&row).map_err(|e| io(&journal_path, e))?;
             use std::io::Write;

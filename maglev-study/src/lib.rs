@@ -17,6 +17,7 @@ mod design;
 mod execute;
 mod pointer;
 mod results;
+mod series;
 mod study;
 
 pub use design::{Design, RunPlan, MAX_LATIN_HYPERCUBE_RUNS};
@@ -26,6 +27,7 @@ pub use execute::{
 };
 pub use maglev_sim::{Metrics, RunMetrics};
 pub use results::{read_csv, write_csv, write_parquet, ResultRow, Schema};
+pub use series::{SeriesWriter, Tee};
 pub use study::{
     DesignFormat, Distribution, LimitsFormat, Parameter, ParameterFormat, Study, StudyFormat,
     Values, MAX_RUNS,

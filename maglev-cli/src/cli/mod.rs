@@ -154,6 +154,10 @@ struct StudyArgs {
     /// Continue a study that was stopped, keeping the runs it finished.
     #[arg(long)]
     resume: bool,
+    /// Also write every run's time series: DIR/series/run-NNNNNN.parquet, one Parquet dataset
+    /// with a `run` column.
+    #[arg(long)]
+    keep_series: bool,
     /// No progress bar and no closing line.
     #[arg(long)]
     quiet: bool,
@@ -264,6 +268,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> i32 {
                 args.shard,
                 args.shard_count,
                 args.resume,
+                args.keep_series,
                 args.quiet,
             ),
         },

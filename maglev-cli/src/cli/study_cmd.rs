@@ -18,6 +18,7 @@ pub fn run(
     shard: Option<String>,
     shard_count: Option<u64>,
     resume: bool,
+    keep_series: bool,
     quiet: bool,
 ) -> Result<Finished, CliError> {
     let study = Study::read(study_file)?;
@@ -41,7 +42,7 @@ pub fn run(
                 .expect("a valid template"),
         )
     };
-    let options = Options { out: out.clone(), jobs, shard, resume };
+    let options = Options { out: out.clone(), jobs, shard, resume, keep_series };
     let outcome = maglev_study::run_study(&study, &options, &stop, &|done, total| {
         bar.set_length(total);
         bar.set_position(done);
