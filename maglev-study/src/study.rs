@@ -257,9 +257,15 @@ fn grid_values(p: &ParameterFormat, at: &maglev_geometry::Field<'_>) -> Result<V
                     .error(format!("must be from 2 to {MAX_RUNS}, found {steps}")));
             }
             let n = (steps - 1) as f64;
-            // The ends are exact; the steps between are as even as f64 allows.
+            // The ends are exact; the values between are rounded to 13 significant digits, so
+            // that 0 to 100 in 21 steps gives 55 and not 55.00000000000001 (as the magnet
+            // table's grid nodes are).
             let values = (0..steps)
-                .map(|i| if i == steps - 1 { to } else { from + (to - from) * (i as f64 / n) })
+                .map(|i| match i {
+                    0 => from,
+                    i if i == steps - 1 => to,
+                    i => round_13(from + (to - from) * i as f64 / n),
+                })
                 .collect();
             Ok(Values::List(values))
         }
@@ -268,6 +274,10 @@ fn grid_values(p: &ParameterFormat, at: &maglev_geometry::Field<'_>) -> Result<V
         (None, None, None) => Err(at.error("give `values`, or `range` and `steps`")),
         _ => Err(at.error("give either `values` or `range` and `steps`, not both")),
     }
+}
+
+fn round_13(x: f64) -> f64 {
+    format!("{x:.12e}").parse().unwrap_or(x)
 }
 
 fn sampled(p: &ParameterFormat, at: &maglev_geometry::Field<'_>) -> Result<Values, InputError> {

@@ -44,8 +44,8 @@ fn a_grid_takes_every_combination_the_last_parameter_fastest() {
     assert_eq!(d.len(), 12);
     let values: Vec<Vec<f64>> = (0..12).map(|i| d.run(i).values).collect();
     assert_eq!(values[0], [0.0, -0.3]);
-    assert_eq!(values[1][0], 0.0);
-    assert!((values[1][1] - -0.1).abs() < 1e-15);
+    assert_eq!(values[1], [0.0, -0.1]);
+    assert_eq!(values[2], [0.0, 0.1]);
     assert_eq!(values[3], [0.0, 0.3]);
     assert_eq!(values[4], [10.0, -0.3]);
     assert_eq!(values[11], [20.0, 0.3]);
