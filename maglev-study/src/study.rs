@@ -152,7 +152,7 @@ pub struct Study {
 
 impl Study {
     /// Reads and checks a study file and reads its base scenario's JSON (the scenario of every
-    /// run is checked by [`crate::plan`]).
+    /// run is checked by [`crate::run_study`] before the first run starts).
     pub fn read(path: &Path) -> Result<Study, InputError> {
         Study::from_document(&Document::read(path)?)
     }

@@ -261,16 +261,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> i32 {
             Some(StudyAction::Show { dir, run, scenario_out }) => {
                 study_cmd::show(&dir, run, &scenario_out)
             }
-            None => study_cmd::run(
-                &args.study.expect("clap requires the study file"),
-                args.out.expect("clap requires --out"),
-                args.jobs.map(usize::from),
-                args.shard,
-                args.shard_count,
-                args.resume,
-                args.keep_series,
-                args.quiet,
-            ),
+            None => study_cmd::run(args),
         },
     };
     match result {

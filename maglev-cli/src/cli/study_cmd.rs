@@ -11,24 +11,18 @@ use maglev_study::{Options, Shard, Study};
 use super::{CliError, Finished};
 
 /// `maglev study STUDY.json --out DIR ...`.
-pub fn run(
-    study_file: &Path,
-    out: PathBuf,
-    jobs: Option<usize>,
-    shard: Option<String>,
-    shard_count: Option<u64>,
-    resume: bool,
-    keep_series: bool,
-    quiet: bool,
-) -> Result<Finished, CliError> {
-    let study = Study::read(study_file)?;
-    let shard = match shard {
+pub fn run(args: super::StudyArgs) -> Result<Finished, CliError> {
+    let study_file = args.study.expect("clap requires the study file");
+    let out = args.out.expect("clap requires --out");
+    let (quiet, resume, keep_series) = (args.quiet, args.resume, args.keep_series);
+    let study = Study::read(&study_file)?;
+    let shard = match args.shard {
         Some(text) => Shard::parse(&text).map_err(|e| CliError(format!("--shard {e}")))?,
-        None => Shard::from_environment(|name| std::env::var(name).ok(), shard_count)
+        None => Shard::from_environment(|name| std::env::var(name).ok(), args.shard_count)
             .map_err(CliError)?
             .unwrap_or(Shard::ALL),
     };
-    let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let jobs = args.jobs.map(usize::from).unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = Arc::clone(&stop);
