@@ -22,7 +22,10 @@ pub fn run(args: super::StudyArgs) -> Result<Finished, CliError> {
             .map_err(CliError)?
             .unwrap_or(Shard::ALL),
     };
-    let jobs = args.jobs.map(usize::from).unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let jobs = args
+        .jobs
+        .map(usize::from)
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = Arc::clone(&stop);
