@@ -7,7 +7,7 @@ use crate::columns::{Column, Quantity, RecordedPoint};
 use crate::scenario::{EventKind, Scenario};
 use crate::simulation::RunOutput;
 use crate::timeseries::RowSink;
-use crate::violations::LEVITATION_BAND as SETTLING_BAND;
+use crate::violations::{levitation_windows, LEVITATION_BAND as SETTLING_BAND};
 
 /// Per head, what is watched while it levitates.
 #[derive(Debug, Clone)]
@@ -74,23 +74,12 @@ impl Metrics {
     /// Metrics of a run of `scenario`.
     pub fn new(scenario: &Scenario) -> Metrics {
         let mut set_points = vec![(0.0, scenario.controller.set_point)];
-        let mut windows = Vec::new();
-        let mut on = scenario.start.levitating.then_some(0.0);
         for event in &scenario.timeline {
-            match event.kind {
-                EventKind::SetPoint(gap) => set_points.push((event.time, gap)),
-                EventKind::LevitationOn if on.is_none() => on = Some(event.time),
-                EventKind::LevitationOff => {
-                    if let Some(from) = on.take() {
-                        windows.push((from, event.time));
-                    }
-                }
-                _ => {}
+            if let EventKind::SetPoint(gap) = event.kind {
+                set_points.push((event.time, gap));
             }
         }
-        if let Some(from) = on {
-            windows.push((from, f64::INFINITY));
-        }
+        let windows = levitation_windows(scenario);
         let times: Vec<f64> = scenario.timeline.iter().map(|e| e.time).collect();
         let events = times
             .iter()

@@ -120,7 +120,7 @@ impl Default for DivergenceLimits {
 /// The levitation windows of a scenario: the intervals `(from, to)` in which levitation is
 /// switched on; one still on at the end of the timeline runs to infinity (until the run's end
 /// is known).
-fn levitation_windows(scenario: &Scenario) -> Vec<(f64, f64)> {
+pub(crate) fn levitation_windows(scenario: &Scenario) -> Vec<(f64, f64)> {
     let mut windows = Vec::new();
     let mut on = scenario.start.levitating.then_some(0.0);
     for event in &scenario.timeline {
