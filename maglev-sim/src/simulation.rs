@@ -572,7 +572,8 @@ fn design_for(scenario: &Scenario, magnet: &dyn MagnetModel) -> Result<Controlle
         poles: scenario.controller.poles.clone(),
         integral_time: scenario.controller.integral_time,
     };
-    design(magnet, &plant, &spec).map_err(|e| format!("controller design: {e}"))
+    // The error says "controller design: ..." itself.
+    design(magnet, &plant, &spec).map_err(|e| e.to_string())
 }
 
 /// A simulation in progress.

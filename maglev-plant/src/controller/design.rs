@@ -620,9 +620,21 @@ pub fn design(
         integral_time: spec.integral_time,
         feed_forward: op.voltage + k[2] * op.current_linkage,
     };
+    if !(k.iter().all(|x| x.is_finite()) && gains.feed_forward.is_finite()) {
+        return Err(PlacementError::NotFinite("the controller's gains".into()).into());
+    }
     let mut requested = spec.poles.clone();
     placement::sort_poles(&mut requested);
-    let open_loop_poles = placement::eigenvalues(&lin.a_matrix(true));
+    // The error of a matrix names which one it is.
+    let named = |what: &str| {
+        let what = what.to_string();
+        move |e| match e {
+            PlacementError::NotFinite(_) => PlacementError::NotFinite(what),
+            e => e,
+        }
+    };
+    let open_loop_poles =
+        placement::eigenvalues(&lin.a_matrix(true)).map_err(named("the linearised plant"))?;
     let mut d = ControllerDesign {
         operating_point: op,
         plant: *plant,
@@ -634,6 +646,7 @@ pub fn design(
         gains,
         closed_loop_poles: Vec::new(),
     };
-    d.closed_loop_poles = placement::eigenvalues(&d.closed_loop_matrix());
+    d.closed_loop_poles =
+        placement::eigenvalues(&d.closed_loop_matrix()).map_err(named("the closed-loop matrix"))?;
     Ok(d)
 }

@@ -6,7 +6,12 @@
 //! [`eigenvalues`] balances its matrix itself.
 
 use nalgebra::linalg::balancing::balance_parlett_reinsch;
+use nalgebra::linalg::{Schur, SVD};
 use nalgebra::{Complex, DMatrix, DVector};
+
+/// Iterations the SVD and the Schur decomposition may take before they count as failed
+/// (nalgebra's own default is no limit; for a 4 x 4 matrix they need a few dozen).
+const MAX_ITERATIONS: usize = 10_000;
 
 /// Why a set of poles could not be assigned.
 #[derive(Debug, Clone, PartialEq)]
@@ -20,6 +25,11 @@ pub enum PlacementError {
         /// Reciprocal condition number (smallest over largest singular value) found.
         reciprocal_condition: f64,
     },
+    /// A matrix has entries that are not finite numbers (a parameter far out of its range
+    /// gives an infinite or undefined derivative): nothing can be computed from it.
+    NotFinite(String),
+    /// The eigenvalue or singular value iteration did not converge.
+    NoConvergence(String),
 }
 
 impl std::fmt::Display for PlacementError {
@@ -31,6 +41,12 @@ impl std::fmt::Display for PlacementError {
                 "the linearised plant is not controllable (controllability matrix reciprocal \
                  condition {reciprocal_condition:e})"
             ),
+            PlacementError::NotFinite(what) => write!(
+                f,
+                "{what} has entries that are not finite numbers (a parameter is far out of its \
+                 range)"
+            ),
+            PlacementError::NoConvergence(what) => write!(f, "{what} did not converge"),
         }
     }
 }
@@ -125,6 +141,9 @@ pub fn ackermann(
         )));
     }
     let coeffs = characteristic_polynomial(poles)?;
+    if !(a.iter().all(|x| x.is_finite()) && b.iter().all(|x| x.is_finite())) {
+        return Err(PlacementError::NotFinite("the plant (A, b)".into()));
+    }
     // Controllability matrix.
     let mut c = DMatrix::<f64>::zeros(n, n);
     let mut col = b.clone();
@@ -132,7 +151,14 @@ pub fn ackermann(
         c.set_column(j, &col);
         col = a * &col;
     }
-    let sv = c.clone().svd(false, false).singular_values;
+    if !c.iter().all(|x| x.is_finite()) {
+        return Err(PlacementError::NotFinite("the controllability matrix".into()));
+    }
+    let sv = SVD::try_new(c.clone(), false, false, f64::EPSILON, MAX_ITERATIONS)
+        .ok_or_else(|| {
+            PlacementError::NoConvergence("the SVD of the controllability matrix".into())
+        })?
+        .singular_values;
     let smax = sv.max();
     let smin = sv.min();
     let rcond = if smax > 0.0 { smin / smax } else { 0.0 };
@@ -166,13 +192,25 @@ pub fn balance(a: &DMatrix<f64>) -> DMatrix<f64> {
     m
 }
 
-/// Eigenvalues of a real square matrix (balanced, then the real Schur form), sorted by
-/// [`sort_poles`].
-pub fn eigenvalues(a: &DMatrix<f64>) -> Vec<Complex<f64>> {
-    let balanced = balance(a);
-    let mut ev: Vec<Complex<f64>> = balanced.complex_eigenvalues().iter().copied().collect();
+/// Eigenvalues of a real square matrix (scaled by a power of two to entries of at most one,
+/// balanced, then the real Schur form), sorted by [`sort_poles`].
+///
+/// A matrix with an entry that is not finite is refused (balancing would never end), and so is
+/// one whose Schur iteration does not converge.
+pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex<f64>>, PlacementError> {
+    if !a.iter().all(|x| x.is_finite()) {
+        return Err(PlacementError::NotFinite("the matrix".into()));
+    }
+    // Row and column norms of entries near the largest double overflow, and balancing then
+    // loops for ever; the power of two keeps the eigenvalues' mantissas.
+    let largest = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let scale = if largest > 0.0 { 2f64.powi(largest.log2().ceil() as i32) } else { 1.0 };
+    let balanced = balance(&a.map(|x| x / scale));
+    let schur = Schur::try_new(balanced, f64::EPSILON, MAX_ITERATIONS)
+        .ok_or_else(|| PlacementError::NoConvergence("the eigenvalue iteration".into()))?;
+    let mut ev: Vec<Complex<f64>> = schur.complex_eigenvalues().iter().map(|z| z * scale).collect();
     sort_poles(&mut ev);
-    ev
+    Ok(ev)
 }
 
 /// Sorts poles by decreasing real part (the slowest stable pole first), then by increasing
@@ -210,7 +248,7 @@ mod tests {
         let poles = [c(-3.0, 4.0), c(-3.0, -4.0), c(-10.0, 0.0)];
         let k = ackermann(&a, &b, &poles).unwrap();
         let cl = &a - &b * k.transpose();
-        let ev = eigenvalues(&cl);
+        let ev = eigenvalues(&cl).unwrap();
         let mut want = poles.to_vec();
         sort_poles(&mut want);
         for (x, y) in ev.iter().zip(&want) {
@@ -255,7 +293,7 @@ mod tests {
             }
         }
         // Three poles share the real part -1, so their order depends on rounding: match each.
-        let ev = eigenvalues(&a);
+        let ev = eigenvalues(&a).unwrap();
         assert_eq!(ev.len(), 4);
         for y in [c(-1.0, -2.0), c(-1.0, 0.0), c(-1.0, 2.0), c(-2.0, 0.0)] {
             assert!(ev.iter().any(|x| (x - y).norm() < 1e-9 * y.norm()), "{y} not in {ev:?}");
@@ -268,5 +306,29 @@ mod tests {
         let b = DVector::from_vec(vec![1.0, 0.0]);
         let err = ackermann(&a, &b, &[c(-3.0, 0.0), c(-4.0, 0.0)]).unwrap_err();
         assert!(matches!(err, PlacementError::Uncontrollable { .. }));
+    }
+
+    /// Balancing and the SVD and Schur iterations loop for ever on a matrix with an infinite
+    /// or NaN entry, and balancing also on one whose row norms overflow; those are refused or
+    /// scaled, never a hang.
+    #[test]
+    fn matrices_that_are_not_finite_or_near_overflow_end_in_an_error_or_a_result() {
+        let b = DVector::from_vec(vec![0.0, 1.0]);
+        for bad in [f64::INFINITY, f64::NAN] {
+            let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, bad, 0.0]);
+            assert!(matches!(eigenvalues(&a), Err(PlacementError::NotFinite(_))));
+            let err = ackermann(&a, &b, &[c(-1.0, 0.0), c(-2.0, 0.0)]).unwrap_err();
+            assert!(matches!(err, PlacementError::NotFinite(_)), "{err}");
+            assert!(!err.to_string().contains("NaN"), "{err}");
+        }
+        // Entries near the largest double: eigenvalues +-1e300 i.
+        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1e300, -1e300, 0.0]);
+        let ev = eigenvalues(&a).unwrap();
+        assert!((ev[0].im + 1e300).abs() < 1e285 && (ev[1].im - 1e300).abs() < 1e285, "{ev:?}");
+        // A controllability matrix that overflows: [b, A b] with A b infinite.
+        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1e300, 0.0, 1e300]);
+        let b = DVector::from_vec(vec![0.0, 1e10]);
+        let err = ackermann(&a, &b, &[c(-1.0, 0.0), c(-2.0, 0.0)]).unwrap_err();
+        assert!(matches!(err, PlacementError::NotFinite(_)), "{err}");
     }
 }
