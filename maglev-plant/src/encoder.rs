@@ -175,6 +175,10 @@ impl ReactionRailParams {
     }
 }
 
+/// The most pieces a rail may hold (a rail 20 000 km long at the default pitch): the count and
+/// the pieces' arc lengths stay exact, and the layout is found in a few steps.
+pub const MAX_PIECES: f64 = 1e9;
+
 /// The pieces along one rail's arc length (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PieceLayout {
@@ -196,6 +200,17 @@ impl PieceLayout {
             return Err(InvalidEncoder {
                 field: "rail_length",
                 reason: format!("must be finite and non-negative, found {rail_length}"),
+            });
+        }
+        let count = (rail_length - params.start_offset) / params.pitch;
+        if count > MAX_PIECES {
+            return Err(InvalidEncoder {
+                field: "pitch",
+                reason: format!(
+                    "a rail of {rail_length:e} m holds {count:.3e} pieces of pitch {:e} m, more \
+                     than the limit of {MAX_PIECES:e} (a longer pitch or a shorter guideway)",
+                    params.pitch
+                ),
             });
         }
         let mut layout = PieceLayout { params, end: rail_length, pieces: 0 };
@@ -1224,6 +1239,20 @@ mod tests {
         let l = PieceLayout::new(p, 1.0).unwrap();
         assert!((l.edge(3).unwrap() - 0.026).abs() < 1e-15);
         assert_eq!(l.resolution(), 0.014);
+    }
+
+    /// A pitch far below the rail's length used to count pieces for ever (the estimate
+    /// saturated and the correction loop wrapped around); now it is refused.
+    #[test]
+    fn a_rail_with_too_many_pieces_is_refused() {
+        for (pitch, len) in [(1e-300, 10.0), (0.02, 1e300), (1e-8, 100.0)] {
+            let p = ReactionRailParams { pitch, piece_length: pitch / 2.0, start_offset: 0.0 };
+            let e = PieceLayout::new(p, len).unwrap_err();
+            assert_eq!(e.field, "pitch");
+            assert!(e.reason.contains("limit of 1e9"), "{e}");
+        }
+        let p = ReactionRailParams { pitch: 1e-8, piece_length: 5e-9, start_offset: 0.0 };
+        assert_eq!(PieceLayout::new(p, 10.0).unwrap().piece_count(), 1_000_000_000);
     }
 
     #[test]

@@ -305,6 +305,9 @@ impl RailLocation {
     }
 }
 
+/// The most points [`TrackLine::sample`] puts on one piece of a line.
+const MAX_SAMPLES_PER_PIECE: f64 = 1e6;
+
 /// One line of the concentric family (see the module documentation): entry straight at
 /// y = radius, clockwise bend of that radius about the origin, exit straight.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -436,7 +439,8 @@ impl TrackLine {
     }
 
     /// Samples the line as a polyline from s = 0 to its length, with points at most `step`
-    /// apart in arc length and a point exactly at each end and at both joints.
+    /// apart in arc length (but at most a million points per piece: entry, bend, exit) and a
+    /// point exactly at each end and at both joints.
     /// Each entry is (s, position).
     pub fn sample(&self, step: f64) -> Vec<(f64, Vector3<f64>)> {
         let step = if step > 0.0 && step.is_finite() { step } else { 0.01 };
@@ -447,7 +451,8 @@ impl TrackLine {
             if b <= a {
                 continue;
             }
-            let n = ((b - a) / step).ceil().max(1.0) as usize;
+            // A piece longer than a million steps gets its points farther apart.
+            let n = ((b - a) / step).ceil().clamp(1.0, MAX_SAMPLES_PER_PIECE) as usize;
             for i in 1..=n {
                 let s = if i == n { b } else { a + (b - a) * i as f64 / n as f64 };
                 out.push((s, self.point(s).position));

@@ -629,6 +629,13 @@ impl Scenario {
         let guideway = format.guideway.unwrap_or_default().check(&top.child("guideway"))?;
         let encoder = format.encoder.unwrap_or_default();
         encoder.check(&top.child("encoder"))?;
+        // The pieces on the rails: a pitch far too small for the guideway's length is refused
+        // here, where the field can be named (the simulation lays them out only for a geometry
+        // with light barriers).
+        if geometry.points.iter().any(|p| p.kind == maglev_geometry::PointKind::LightBarrier) {
+            maglev_plant::ReactionRail::new(&guideway, encoder)
+                .map_err(|e| top.child("encoder").child(e.field).error(e.reason))?;
+        }
         let start = match &format.start {
             None => {
                 Start { position: [0.0, 0.0], yaw: 0.0, speed: 0.0, levitating: false, load: None }
