@@ -1194,6 +1194,19 @@ impl Simulation {
             let position = self.encoder_position_from(estimates);
             r.push(position);
         }
+        // The state is finite (checked after every step), but a quantity derived from a far
+        // too large one can overflow (the mass centre's radius of a vehicle 1e300 m away): the
+        // run stops rather than write a number that is not one.
+        if let Some(i) = r.iter().position(|v| !v.is_finite()) {
+            let name = record.names().get(i).cloned().unwrap_or_default();
+            self.row_buffer = r;
+            return Err(SimError {
+                time: self.time,
+                cause: format!(
+                    "`{name}` is beyond the range of 64-bit floats (an input far out of range?)"
+                ),
+            });
+        }
         record.push_row(&r);
         self.row_buffer = r;
         Ok(())
