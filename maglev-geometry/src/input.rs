@@ -80,6 +80,60 @@ impl fmt::Display for InputError {
 
 impl std::error::Error for InputError {}
 
+/// The largest input file read \[bytes\] (256 MiB; the largest table `maglev magnet-table`
+/// writes, a million nodes, is about 55 MB as CSV).
+pub const MAX_INPUT_BYTES: u64 = 256 * 1024 * 1024;
+
+/// Reads an input file as text: a regular file (or a pipe) of at most [`MAX_INPUT_BYTES`]
+/// bytes of UTF-8. A directory, a device (`/dev/zero` would be read for ever), a larger file and
+/// bytes that are not UTF-8 (placed at their line and column) are errors.
+pub fn read_text(path: &Path) -> Result<String, InputError> {
+    use std::io::Read;
+    let metadata = std::fs::metadata(path).map_err(|e| InputError::unreadable(path, &e))?;
+    let kind = metadata.file_type();
+    #[cfg(unix)]
+    let pipe = std::os::unix::fs::FileTypeExt::is_fifo(&kind);
+    #[cfg(not(unix))]
+    let pipe = false;
+    if kind.is_dir() {
+        return Err(InputError::new(path, "", "cannot read file: it is a directory"));
+    }
+    if !(kind.is_file() || pipe) {
+        return Err(InputError::new(
+            path,
+            "",
+            "cannot read file: not a regular file (a device or a socket)",
+        ));
+    }
+    let too_large = || {
+        InputError::new(
+            path,
+            "",
+            format!("file larger than the limit of {MAX_INPUT_BYTES} bytes (256 MiB)"),
+        )
+    };
+    if metadata.len() > MAX_INPUT_BYTES {
+        return Err(too_large());
+    }
+    let file = std::fs::File::open(path).map_err(|e| InputError::unreadable(path, &e))?;
+    let mut bytes = Vec::with_capacity(metadata.len() as usize);
+    file.take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| InputError::unreadable(path, &e))?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(too_large());
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        let valid = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+        let byte = e.as_bytes()[valid.len()];
+        // The valid part is text: count its lines and characters.
+        let before = std::str::from_utf8(valid).unwrap_or_default();
+        let line = before.matches('\n').count() + 1;
+        let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+        InputError::new(path, "", format!("not UTF-8 text (byte 0x{byte:02X})")).at(line, column)
+    })
+}
+
 /// The text of a JSON input file together with its name, for typed reading and for errors.
 #[derive(Debug, Clone)]
 pub struct Document {
@@ -90,8 +144,7 @@ pub struct Document {
 impl Document {
     /// Reads a JSON file and checks that it is well-formed (see [`Document::parse`]).
     pub fn read(path: &Path) -> Result<Document, InputError> {
-        let text = std::fs::read_to_string(path).map_err(|e| InputError::unreadable(path, &e))?;
-        Document::parse(path, &text)
+        Document::parse(path, &read_text(path)?)
     }
 
     /// Takes JSON text; `file` is used in error messages only. A UTF-8 byte-order mark at the
@@ -202,8 +255,10 @@ impl Document {
         let placed = if field.is_empty() { None } else { locate(&self.text, &field) };
         match placed {
             Some((line, column)) => InputError::new(&self.file, field, reason).at(line, column),
+            // serde_json counts columns from 0 before the first character of a line (an
+            // empty file ends at 1:0); columns here start at 1.
             None if e.line() > 0 => {
-                InputError::new(&self.file, field, reason).at(e.line(), e.column())
+                InputError::new(&self.file, field, reason).at(e.line(), e.column().max(1))
             }
             None => InputError::new(&self.file, field, reason),
         }
@@ -552,6 +607,31 @@ mod tests {
         assert!(e.reason.contains("finite 64-bit"), "{e}");
         let e = Document::parse(Path::new("f.json"), "{} {}").unwrap_err();
         assert!(e.line.is_some(), "{e}");
+    }
+
+    #[test]
+    fn input_files_that_are_not_text_files_are_refused_without_reading_them_whole() {
+        let dir = std::env::temp_dir().join(format!("maglev-read-text-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let e = read_text(&dir).unwrap_err();
+        assert!(e.reason.contains("directory"), "{e}");
+        #[cfg(unix)]
+        {
+            // A device never ends: it is refused, not read.
+            let e = read_text(Path::new("/dev/zero")).unwrap_err();
+            assert!(e.reason.contains("not a regular file"), "{e}");
+        }
+        let file = dir.join("latin1.json");
+        std::fs::write(&file, b"{\n  \"name\": \"caf\xe9\"}").unwrap();
+        let e = read_text(&file).unwrap_err();
+        assert_eq!((e.line, e.column), (Some(2), Some(15)), "{e}");
+        assert!(e.reason.contains("not UTF-8 text (byte 0xE9)"), "{e}");
+        std::fs::write(&file, "{}").unwrap();
+        assert_eq!(read_text(&file).unwrap(), "{}");
+        std::fs::remove_dir_all(&dir).unwrap();
+        // An empty file ends at column 1, not 0.
+        let e = Document::parse(Path::new("empty.json"), "").unwrap_err();
+        assert_eq!((e.line, e.column), (Some(1), Some(1)), "{e}");
     }
 
     #[test]

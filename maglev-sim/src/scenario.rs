@@ -507,7 +507,7 @@ fn csv_table_info(
     table: &Field<'_>,
     path: &Path,
 ) -> Result<TableInfo, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|e| InputError::unreadable(path, &e))?;
+    let text = maglev_geometry::read_text(path)?;
     let header = CsvTableHeader::parse(path, &text)?;
     let [turns, resistance, pole_width] = given;
     let defaults = TableInfo::default();

@@ -483,7 +483,7 @@ impl MagnetTable {
 
     /// Reads a CSV grid file (module documentation) with the given coil, pole width and policy.
     pub fn read_csv(path: &Path, info: TableInfo) -> Result<MagnetTable, InputError> {
-        let text = std::fs::read_to_string(path).map_err(|e| InputError::unreadable(path, &e))?;
+        let text = maglev_geometry::read_text(path)?;
         MagnetTable::from_csv_str(path, &text, info)
     }
 
