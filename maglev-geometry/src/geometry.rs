@@ -154,6 +154,13 @@ impl Geometry {
         if file.name.is_empty() {
             return Err(top.child("name").error("must not be empty"));
         }
+        // The name goes into messages, the summary and generated code's comments: a line break
+        // or another control character would split or garble them.
+        if file.name.chars().any(char::is_control) {
+            return Err(top
+                .child("name")
+                .error(format!("must not contain control characters, found {:?}", file.name)));
+        }
         let vehicle = top.child("vehicle");
         let mass = vehicle.child("mass").positive(file.vehicle.mass)?;
         check_inertia(&vehicle.child("inertia"), &file.vehicle.inertia)?;
@@ -170,7 +177,8 @@ impl Geometry {
             let name = point.name;
             if !is_identifier_like(&name) {
                 return Err(name_field.error(format!(
-                    "point name `{name}` must be non-empty and use only letters, digits and `_`"
+                    "point name `{}` must be non-empty and use only letters, digits and `_`",
+                    name.escape_debug()
                 )));
             }
             if points.iter().any(|p| p.name == name) {

@@ -161,6 +161,9 @@ fn unknown_and_empty_fields() {
     let v = edited(|v| v["points"][0]["positon"] = json!([0, 0, 0]));
     expect_error(parse_value(&v), "points[0].positon", &["unknown field"]);
     expect_error(parse_value(&edited(|v| v["name"] = json!(""))), "name", &["must not be empty"]);
+    // A line break in the name would split every message that names the vehicle.
+    let v = edited(|v| v["name"] = json!("con\nveyor"));
+    expect_error(parse_value(&v), "name", &["control characters", "\"con\\nveyor\""]);
     let v = edited(|v| v["points"][1]["name"] = json!("front left"));
     expect_error(parse_value(&v), "points[1].name", &["front left", "letters, digits"]);
 }
