@@ -29,11 +29,11 @@ pub fn run(
             )))
         }
         (None, None) => {
-            eprintln!(
+            super::eprint_line(&format!(
                 "maglev: {}: no code was generated for geometry `{}`; using the tape engine",
                 geometry_path.display(),
                 geometry.name
-            );
+            ));
             Box::new(TapeDynamics::new(&geometry)?)
         }
         (Some(EngineChoice::Tape), _) => Box::new(TapeDynamics::new(&geometry)?),
@@ -41,6 +41,30 @@ pub fn run(
     };
     let input = StateFile::read(state_path, &geometry.points)?;
     let json = dynamics_json(engine.as_ref(), InertialParameters::of_geometry(&geometry), &input);
+    // JSON has no infinity or NaN (serde_json writes them as null): a state, load or force so
+    // large that a term overflows is refused rather than printed as nulls.
+    if let Some(field) = first_null(&json, String::new()) {
+        return Err(CliError(format!(
+            "{}: `{field}` of the dynamics at this state is beyond the range of 64-bit floats (a \
+             value of the state file or the geometry is far out of range)",
+            state_path.display()
+        )));
+    }
     super::print_stdout(&maglev_report::pretty_json(&json))?;
     Ok(())
+}
+
+/// The path (`gyroscopic[2]`) of the first null in `value`, where a number was not finite.
+fn first_null(value: &serde_json::Value, path: String) -> Option<String> {
+    use serde_json::Value;
+    match value {
+        Value::Null => Some(path),
+        Value::Array(items) => {
+            items.iter().enumerate().find_map(|(i, v)| first_null(v, format!("{path}[{i}]")))
+        }
+        Value::Object(map) => map.iter().find_map(|(k, v)| {
+            first_null(v, if path.is_empty() { k.clone() } else { format!("{path}.{k}") })
+        }),
+        _ => None,
+    }
 }
