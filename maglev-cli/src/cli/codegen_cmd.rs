@@ -42,7 +42,9 @@ pub fn run(geometry_path: &Path, out: Option<&Path>, type_name: &str) -> Result<
         }
         None => {
             super::print_stdout(generated.code.trim_end())?;
-            eprintln!("{summary}");
+            // A summary of several lines; a stderr that cannot be written is no reason to fail.
+            use std::io::Write;
+            let _ = writeln!(std::io::stderr().lock(), "{summary}");
         }
     }
     Ok(())

@@ -151,9 +151,15 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> i32 {
         Ok(cli) => cli,
         Err(e) => {
             let code = e.exit_code();
-            // Help and --version go to stdout, usage errors to stderr.
-            let _ = e.print();
-            return code;
+            // Help and --version go to stdout, usage errors to stderr. Help that cannot be
+            // written (stdout full) is a failure, not a success that printed nothing.
+            return match e.print() {
+                Err(io) if code == 0 && io.kind() != std::io::ErrorKind::BrokenPipe => {
+                    eprint_line(&format!("maglev: cannot write to stdout: {io}"));
+                    1
+                }
+                _ => code,
+            };
         }
     };
     let fine = |result: Result<(), CliError>| result.map(|()| Finished::Fine);
@@ -181,10 +187,22 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> i32 {
         Ok(Finished::Fine) => 0,
         Ok(Finished::Violations) => 3,
         Err(e) => {
-            eprintln!("maglev: {e}");
+            eprint_line(&format!("maglev: {e}"));
             1
         }
     }
+}
+
+/// Writes `text` and a newline to stderr, as one line: a control character in it (a line break
+/// in a file name or a JSON key, say) is written escaped. A stderr that cannot be written (closed,
+/// or `2>/dev/full`) is ignored: `eprintln!` would panic there.
+pub fn eprint_line(text: &str) {
+    use std::io::Write;
+    let line: String = text
+        .chars()
+        .map(|c| if c.is_control() { c.escape_debug().to_string() } else { c.to_string() })
+        .collect();
+    let _ = writeln!(std::io::stderr().lock(), "{line}");
 }
 
 /// Writes `text` and a newline to stdout; a closed pipe (`maglev ... | head`) is not an error.

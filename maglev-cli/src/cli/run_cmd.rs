@@ -7,7 +7,7 @@
 //! controller sample; what was computed is written, with `"status": "interrupted"`.
 
 use std::ffi::OsString;
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -39,9 +39,10 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
         if show && pct != last {
             last = pct;
             let bar = "#".repeat((pct / 4) as usize);
-            eprint!("\r[{bar:<25}] {pct:3}%");
+            let mut err = std::io::stderr().lock();
+            let _ = write!(err, "\r[{bar:<25}] {pct:3}%");
             if pct >= 100 {
-                eprintln!();
+                let _ = writeln!(err);
             }
         }
     };
@@ -80,14 +81,14 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
         None if output.violations.is_empty() => Ok(Finished::Fine),
         None => {
             for v in &output.violations {
-                eprintln!("maglev: warning: {scenario_path}: {v}");
+                super::eprint_line(&format!("maglev: warning: {scenario_path}: {v}"));
             }
-            eprintln!(
+            super::eprint_line(&format!(
                 "maglev: {scenario_path}: the run finished, but the vehicle broke {} limit(s); \
                  see {}",
                 output.violations.len(),
                 out_dir.join("summary.json").display()
-            );
+            ));
             Ok(Finished::Violations)
         }
     }
