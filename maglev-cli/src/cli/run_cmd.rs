@@ -130,6 +130,27 @@ impl Staging {
             )));
         }
         let lock = beside(target, ".lock");
+        let staged = Staging::lock(target, lock)?;
+        // Under the lock: no other run changes DIR while it is looked at.
+        if target.is_dir() {
+            if let Some(stranger) = not_results(target)? {
+                return Err(CliError(format!(
+                    "--out {}: the directory exists and holds `{}`, which no run writes; \
+                     refusing to replace it (remove it, or choose another directory)",
+                    target.display(),
+                    stranger.to_string_lossy()
+                )));
+            }
+        }
+        std::fs::create_dir(&staged.staging)
+            .map_err(|e| CliError(format!("cannot create {}: {e}", staged.staging.display())))?;
+        Ok(staged)
+    }
+
+    /// Takes the lock file `lock` of `target`; the staging directory is named, not made.
+    fn lock(target: &Path, lock: PathBuf) -> Result<Staging, CliError> {
+        let parent =
+            target.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
         std::fs::OpenOptions::new().write(true).create_new(true).open(&lock).map_err(|e| {
             if e.kind() == std::io::ErrorKind::AlreadyExists {
                 CliError(format!(
@@ -144,8 +165,6 @@ impl Staging {
         let staging = beside(target, &format!(".partial-{}", std::process::id()));
         let staged = Staging { target: target.to_path_buf(), staging, lock };
         let _ = std::fs::remove_dir_all(&staged.staging);
-        std::fs::create_dir(&staged.staging)
-            .map_err(|e| CliError(format!("cannot create {}: {e}", staged.staging.display())))?;
         Ok(staged)
     }
 
@@ -180,5 +199,55 @@ impl Drop for Staging {
         // After a commit the staging directory is gone already; after a failure it goes.
         let _ = std::fs::remove_dir_all(&self.staging);
         let _ = std::fs::remove_file(&self.lock);
+    }
+}
+
+/// The first entry of the directory `dir` that a run does not write (a results directory holds
+/// `timeseries.csv`, `summary.json` and figures, `*.svg` and `*.png`), if there is one: a
+/// directory of other files (`--out scenarios`, say) is not replaced whole.
+fn not_results(dir: &Path) -> Result<Option<OsString>, CliError> {
+    let cannot = |e: std::io::Error| CliError(format!("--out {}: {e}", dir.display()));
+    let mut names: Vec<(OsString, bool)> = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(cannot)? {
+        let entry = entry.map_err(cannot)?;
+        let is_file = entry.file_type().map_err(cannot)?.is_file();
+        names.push((entry.file_name(), is_file));
+    }
+    names.sort();
+    Ok(names
+        .into_iter()
+        .find(|(name, is_file)| !(*is_file && is_result_file(name)))
+        .map(|(n, _)| n))
+}
+
+/// Whether a run writes files of this name.
+fn is_result_file(name: &std::ffi::OsStr) -> bool {
+    let name = Path::new(name);
+    name == Path::new("timeseries.csv")
+        || name == Path::new("summary.json")
+        || name.extension().is_some_and(|e| e == "svg" || e == "png")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_a_directory_of_results_is_replaced() {
+        let dir = std::env::temp_dir().join(format!("maglev-not-results-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        assert_eq!(not_results(&dir).unwrap(), None);
+        for name in ["timeseries.csv", "summary.json", "air_gaps.svg", "air_gaps.png"] {
+            std::fs::write(dir.join(name), "").unwrap();
+        }
+        assert_eq!(not_results(&dir).unwrap(), None);
+        std::fs::write(dir.join("straight-ride.json"), "{}").unwrap();
+        assert_eq!(not_results(&dir).unwrap(), Some("straight-ride.json".into()));
+        std::fs::remove_file(dir.join("straight-ride.json")).unwrap();
+        // A directory named like a figure is not a figure.
+        std::fs::create_dir(dir.join("more.svg")).unwrap();
+        assert_eq!(not_results(&dir).unwrap(), Some("more.svg".into()));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
