@@ -19,12 +19,8 @@ use super::{CliError, Finished};
 
 pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Finished, CliError> {
     let scenario_path = scenario_file.display();
-    let scenario = Scenario::read(scenario_file)?;
-    let out_dir = out.unwrap_or_else(|| {
-        let stem = scenario_file.file_stem().map_or("run".into(), |s| s.to_os_string());
-        PathBuf::from("out").join(stem)
-    });
-    let staging = Staging::begin(&out_dir)?;
+    // The handler comes first: a signal that arrives once the staging directory and the lock
+    // exist must reach the code that removes them (the default action would leave both).
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = Arc::clone(&stop);
@@ -32,6 +28,17 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
         // do not do that) would simply not be interruptible.
         let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
     }
+    let scenario = Scenario::read(scenario_file)?;
+    let out_dir = out.unwrap_or_else(|| {
+        let stem = scenario_file.file_stem().map_or("run".into(), |s| s.to_os_string());
+        PathBuf::from("out").join(stem)
+    });
+    if stop.load(Ordering::Relaxed) {
+        return Err(CliError(format!(
+            "{scenario_path}: interrupted while reading the inputs; nothing was written"
+        )));
+    }
+    let staging = Staging::begin(&out_dir)?;
     let show = !quiet && std::io::stderr().is_terminal();
     let mut last = -1i64;
     let mut progress = |f: f64| {
