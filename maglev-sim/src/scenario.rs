@@ -504,12 +504,17 @@ pub struct MonitorFormat {
 fn csv_table_info(
     given: [Option<f64>; 3],
     out_of_range: Option<OutOfRangePolicy>,
-    table: &Field<'_>,
+    magnet: &Field<'_>,
     path: &Path,
 ) -> Result<TableInfo, InputError> {
+    let table = magnet.child("table");
     let text = maglev_geometry::read_text(path)?;
     let header = CsvTableHeader::parse(path, &text)?;
     let [turns, resistance, pole_width] = given;
+    // The scenario's own values are errors of the scenario (the file's, of the file).
+    magnet.positive_opt("turns", turns)?;
+    resistance.map(|r| magnet.child("resistance").non_negative(r)).transpose()?;
+    magnet.positive_opt("pole_width", pole_width)?;
     let defaults = TableInfo::default();
     let (Some(turns), Some(resistance)) =
         (turns.or(header.turns), resistance.or(header.resistance))
@@ -576,7 +581,7 @@ impl MagnetFormat {
                 let path = relative(file, name);
                 if is_csv {
                     let given = [*turns, *resistance, *pole_width];
-                    let info = csv_table_info(given, *out_of_range, &at.child("table"), &path)?;
+                    let info = csv_table_info(given, *out_of_range, at, &path)?;
                     MagnetTable::read_csv(&path, info)?
                 } else {
                     MagnetTable::read(&path)?

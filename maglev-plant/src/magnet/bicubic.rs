@@ -325,6 +325,16 @@ impl CellPair {
         }
     }
 
+    /// The largest magnitudes of the coefficients of the two bicubics (infinite if one is
+    /// NaN).
+    pub(crate) fn largest(&self) -> (f64, f64) {
+        let magnitude = |x: f64| if x.is_nan() { f64::INFINITY } else { x.abs() };
+        self.c.iter().flatten().fold((0.0f64, 0.0f64), |(fa, fb), p| {
+            let (a, b) = p.lanes();
+            (fa.max(magnitude(a)), fb.max(magnitude(b)))
+        })
+    }
+
     /// Values and partial derivatives `(p, dp/ds, dp/dt)` of both bicubics at offsets
     /// `(s, t)`: Horner in t for the four rows (value and slope), then in s.
     #[inline(always)]

@@ -252,6 +252,10 @@ impl std::fmt::Debug for SplineCache {
     }
 }
 
+/// The largest spline coefficient a table may have (in the units of its values per power of
+/// the node offsets): the sums and derivatives of an evaluation stay far from overflow.
+const MAX_SPLINE_COEFFICIENT: f64 = 1e300;
+
 /// A validation failure: the field (JSON path) and the reason.
 type Invalid = (String, String);
 
@@ -326,6 +330,24 @@ impl MagnetTable {
                 return Err((
                     format!("{name}[{}][{}]", k / nd, k % nd),
                     "number is not finite".into(),
+                ));
+            }
+        }
+        // Finite values can still give a spline that is not: values near the largest double,
+        // or nodes so close that the slopes overflow. Its coefficients (computed once here, for
+        // every model of the table) must leave room for the evaluation's sums and derivatives.
+        let (cells, _) = self.spline.0.get_or_init(|| TableMagnet::cells(self));
+        let (largest_f, largest_psi) = cells
+            .iter()
+            .map(CellPair::largest)
+            .fold((0.0f64, 0.0f64), |(f, p), (a, b)| (f.max(a), p.max(b)));
+        for (name, largest) in [("F", largest_f), ("psi", largest_psi)] {
+            if !(largest <= MAX_SPLINE_COEFFICIENT) {
+                return Err((
+                    name.into(),
+                    "the spline through these values has coefficients beyond the range of \
+                     64-bit floats (values too large, or nodes too close together)"
+                        .into(),
                 ));
             }
         }
@@ -498,6 +520,8 @@ impl MagnetTable {
         const COLUMNS: [&str; 4] = ["theta", "delta", "F", "psi"];
         // Comment lines become empty lines, which the CSV reader skips; the line numbers of
         // the others stay those of the file.
+        // A spreadsheet's UTF-8 byte-order mark is not part of the header (nor of a comment).
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let uncommented: String = text
             .split_inclusive('\n')
             .map(|l| if l.trim_start().starts_with(['#', '%']) { "\n" } else { l })
@@ -572,10 +596,11 @@ impl MagnetTable {
                 let s = &fields[order[c]];
                 row[c] = match s.parse::<f64>() {
                     Ok(x) if x.is_finite() => x,
+                    // Not echoed: the text is one of the spellings of infinity or NaN.
                     Ok(_) => {
                         return Err(err(
                             format!("line {line}, column {name}"),
-                            format!("not a finite number: \"{s}\""),
+                            "not a finite number".into(),
                         ))
                     }
                     Err(_) => {
@@ -738,18 +763,36 @@ impl CsvTableHeader {
     /// Reads the `# key = value` comment lines of a CSV grid; `file` names it in errors (a
     /// value that is not a number, or an unknown policy).
     pub fn parse(file: &Path, text: &str) -> Result<CsvTableHeader, InputError> {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut header = CsvTableHeader::default();
+        let mut seen: Vec<(&str, usize)> = Vec::new();
         for (n, line) in text.lines().enumerate() {
             let Some(comment) = line.trim_start().strip_prefix('#') else { continue };
             let Some((key, value)) = comment.split_once('=') else { continue };
             let (key, value) = (key.trim(), value.trim());
             let err = |reason: String| InputError::new(file, key, reason).at(n + 1, 1);
-            let number =
-                || value.parse::<f64>().map_err(|_| err(format!("not a number: {value:?}")));
+            const KEYS: [&str; 4] = ["turns", "resistance", "pole_width", "out_of_range"];
+            if KEYS.contains(&key) {
+                // As a key given twice in a JSON object: which one was meant?
+                if let Some((_, first)) = seen.iter().find(|(k, _)| *k == key) {
+                    return Err(err(format!("given twice (first on line {first})")));
+                }
+                seen.push((key, n + 1));
+            }
+            // Checked here, where the line is known, with the limits of `check_info`.
+            let number = |positive: bool| {
+                let x = value.parse::<f64>().map_err(|_| err(format!("not a number: {value:?}")));
+                match x? {
+                    x if !x.is_finite() => Err(err("must be a finite number".into())),
+                    x if x > 0.0 || (!positive && x == 0.0) => Ok(x),
+                    x if positive => Err(err(format!("must be positive, found {x}"))),
+                    x => Err(err(format!("must not be negative, found {x}"))),
+                }
+            };
             match key {
-                "turns" => header.turns = Some(number()?),
-                "resistance" => header.resistance = Some(number()?),
-                "pole_width" => header.pole_width = Some(number()?),
+                "turns" => header.turns = Some(number(true)?),
+                "resistance" => header.resistance = Some(number(false)?),
+                "pole_width" => header.pole_width = Some(number(true)?),
                 "out_of_range" => {
                     header.out_of_range =
                         Some(OutOfRangePolicy::from_name(value).ok_or_else(|| {
@@ -1304,8 +1347,11 @@ mod tests {
             text += &format!("{},{},{},{}\n", f[3], f[2], f[0], f[1]);
         }
         let info = from_json.info().clone();
-        let from_csv = MagnetTable::from_csv_str(Path::new("t.csv"), &text, info).unwrap();
+        let from_csv = MagnetTable::from_csv_str(Path::new("t.csv"), &text, info.clone()).unwrap();
         assert_eq!(from_csv, from_json);
+        // A spreadsheet's byte-order mark before the first line is not part of it.
+        let bom = format!("\u{feff}{text}");
+        assert_eq!(MagnetTable::from_csv_str(Path::new("t.csv"), &bom, info).unwrap(), from_json);
         let (a, b) = (from_json.model(), from_csv.model());
         for (t, d) in points(&table, 100) {
             assert_eq!(a.evaluate(input(t, d, 1e-3)), b.evaluate(input(t, d, 1e-3)));
@@ -1379,6 +1425,53 @@ mod tests {
         let e = json_err("{\"theta\": [1, 2,");
         assert!(e.to_string().starts_with("magnet.json:1:"), "{e}");
         assert!(e.reason.starts_with("not valid JSON"), "{e}");
+    }
+
+    /// Finite values whose spline overflows (one value near the largest double, or nodes
+    /// 1e-300 apart) used to pass, and every evaluation gave NaN (a controller design that
+    /// reported "a lift force of NaN N"); they are refused with the function they belong to.
+    #[test]
+    fn tables_whose_spline_overflows_are_refused() {
+        let grid = |theta: Vec<f64>, f: f64, psi: f64| {
+            let mut force: Vec<f64> = (0..16).map(|k| k as f64).collect();
+            let mut flux: Vec<f64> = (0..16).map(|k| 0.01 * k as f64).collect();
+            force[5] = f;
+            flux[6] = psi;
+            MagnetTable::new(TableInfo::default(), theta, vec![1e-3, 2e-3, 3e-3, 4e-3], force, flux)
+        };
+        let unit = vec![0.0, 1.0, 2.0, 3.0];
+        assert!(grid(unit.clone(), 5.0, 0.06).is_ok());
+        let e = grid(unit.clone(), 1e308, 0.06).unwrap_err();
+        assert!(e.starts_with("F: ") && e.contains("beyond the range"), "{e}");
+        let e = grid(unit.clone(), 5.0, -1e308).unwrap_err();
+        assert!(e.starts_with("psi: "), "{e}");
+        let e = grid(unit.iter().map(|x| x * 1e-300).collect(), 5.0, 0.06).unwrap_err();
+        assert!(e.starts_with("F: "), "{e}");
+    }
+
+    /// A coil line given twice was taken in silence (the last one won), and a negative or
+    /// zero value was reported without its line.
+    #[test]
+    fn csv_header_lines_given_twice_or_out_of_range_are_placed_at_their_line() {
+        let parse = |text: &str| CsvTableHeader::parse(Path::new("g.csv"), text);
+        let h = parse("# turns = 600\n# resistance = 0\ntheta,delta,F,psi\n").unwrap();
+        assert_eq!((h.turns, h.resistance), (Some(600.0), Some(0.0)));
+        // After a spreadsheet's byte-order mark too.
+        assert_eq!(parse("\u{feff}# turns = 600\n").unwrap().turns, Some(600.0));
+        let e = parse("# turns = 600\n# a comment = 1\n# turns = 500\n").unwrap_err();
+        assert_eq!((e.field.as_str(), e.line), ("turns", Some(3)), "{e}");
+        assert!(e.reason.contains("given twice (first on line 1)"), "{e}");
+        for (text, reason) in [
+            ("# turns = -1", "must be positive, found -1"),
+            ("# turns = 0", "must be positive"),
+            ("# resistance = -6.5", "must not be negative"),
+            ("# pole_width = inf", "must be a finite number"),
+            ("# turns = NaN", "must be a finite number"),
+        ] {
+            let e = parse(&format!("\n{text}\n")).unwrap_err();
+            assert_eq!(e.line, Some(2), "{text}: {e}");
+            assert!(e.reason.contains(reason), "{text}: {e}");
+        }
     }
 
     #[test]
