@@ -36,8 +36,7 @@ pub fn run(geometry_path: &Path, out: Option<&Path>, type_name: &str) -> Result<
     match out {
         Some(out) => {
             let shown = out.display();
-            std::fs::write(out, &generated.code)
-                .map_err(|e| CliError(format!("cannot write {shown}: {e}")))?;
+            super::write_file(out, &generated.code)?;
             super::print_stdout(&format!("{summary}\nwrote {shown}"))?;
         }
         None => {

@@ -38,12 +38,12 @@ pub fn run(circuit: Option<&Path>, out: Option<&Path>) -> Result<(), CliError> {
     let Some(out) = out else {
         return super::print_stdout(table.to_json_string().trim_end());
     };
-    let written = if out.extension().is_some_and(|e| e == "csv") {
-        table.write_csv(out)
+    let text = if out.extension().is_some_and(|e| e == "csv") {
+        table.to_csv_string()
     } else {
-        table.write_json(out)
+        table.to_json_string()
     };
-    written.map_err(|e| CliError(format!("cannot write {}: {e}", out.display())))?;
+    super::write_file(out, &text)?;
     super::print_stdout(&format!(
         "wrote {} ({} x {} nodes, {:.1} ms)",
         out.display(),

@@ -205,6 +205,33 @@ pub fn eprint_line(text: &str) {
     let _ = writeln!(std::io::stderr().lock(), "{line}");
 }
 
+/// Writes `contents` to the file `path` whole or not at all: into a temporary file beside it,
+/// renamed over it when complete, so that a write that fails (a full disk) leaves an earlier
+/// file as it was, and a reader never sees half of one. A path that is not a regular file (a
+/// symbolic link, `/dev/stdout`, a pipe) is written directly.
+pub fn write_file(path: &std::path::Path, contents: &str) -> Result<(), CliError> {
+    use std::io::Write;
+    let cannot = |e: std::io::Error| CliError(format!("cannot write {}: {e}", path.display()));
+    let regular = match std::fs::symlink_metadata(path) {
+        Ok(m) => m.file_type().is_file(),
+        Err(_) => true,
+    };
+    let Some(name) = path.file_name().filter(|_| regular) else {
+        return std::fs::write(path, contents).map_err(cannot);
+    };
+    let mut partial = OsString::from(".");
+    partial.push(name);
+    partial.push(format!(".partial-{}", std::process::id()));
+    let partial = path.with_file_name(partial);
+    let written = std::fs::File::create(&partial)
+        .and_then(|mut f| f.write_all(contents.as_bytes()))
+        .and_then(|()| std::fs::rename(&partial, path));
+    written.map_err(|e| {
+        let _ = std::fs::remove_file(&partial);
+        cannot(e)
+    })
+}
+
 /// Writes `text` and a newline to stdout; a closed pipe (`maglev ... | head`) is not an error.
 pub fn print_stdout(text: &str) -> Result<(), CliError> {
     use std::io::Write;

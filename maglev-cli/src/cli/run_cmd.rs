@@ -120,6 +120,9 @@ fn beside(target: &Path, suffix: &str) -> PathBuf {
 
 impl Staging {
     fn begin(target: &Path) -> Result<Staging, CliError> {
+        // `DIR/.` is DIR (renaming `DIR/.` fails, after the simulation).
+        let target: PathBuf = target.components().collect();
+        let target = target.as_path();
         if target.file_name().is_none() {
             return Err(CliError(format!(
                 "--out {}: not a directory name that results can be written under",
