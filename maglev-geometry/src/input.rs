@@ -80,6 +80,25 @@ impl fmt::Display for InputError {
 
 impl std::error::Error for InputError {}
 
+/// A number as messages show it: Rust's shortest form that reads back (`0.0025`, `-60`), or
+/// with a precision (`{:.3}`) that many decimals, but in scientific notation (`1e300`,
+/// `-1.5e-300`) where the plain form would run to hundreds of digits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let x = self.0;
+        let plain = x == 0.0 || !x.is_finite() || (1e-5..1e16).contains(&x.abs());
+        match (plain, f.precision()) {
+            (true, None) => write!(f, "{x}"),
+            (true, Some(p)) => write!(f, "{x:.p$}"),
+            (false, None) => write!(f, "{x:e}"),
+            (false, Some(p)) => write!(f, "{x:.p$e}"),
+        }
+    }
+}
+
 /// The largest input file read \[bytes\] (256 MiB; the largest table `maglev magnet-table`
 /// writes, a million nodes, is about 55 MB as CSV).
 pub const MAX_INPUT_BYTES: u64 = 256 * 1024 * 1024;
@@ -333,6 +352,8 @@ fn expected_kind(expected: &str) -> String {
         "a boolean" => "true or false",
         "a sequence" => "an array",
         "a map" => "an object",
+        // An enum's name (`"event": 5`).
+        "variant identifier" => "a name (a string)",
         e if e.starts_with("struct ") || e.contains("tagged enum") => "an object",
         e if e.starts_with("an array of length ") => {
             return format!("an array of {} elements", &e["an array of length ".len()..])
@@ -527,7 +548,7 @@ impl<'a> Field<'a> {
         if value > 0.0 {
             Ok(value)
         } else {
-            Err(self.error(format!("must be positive, found {value}")))
+            Err(self.error(format!("must be positive, found {}", Num(value))))
         }
     }
 
@@ -536,7 +557,7 @@ impl<'a> Field<'a> {
         if value >= 0.0 {
             Ok(value)
         } else {
-            Err(self.error(format!("must not be negative, found {value}")))
+            Err(self.error(format!("must not be negative, found {}", Num(value))))
         }
     }
 
@@ -632,6 +653,19 @@ mod tests {
         // An empty file ends at column 1, not 0.
         let e = Document::parse(Path::new("empty.json"), "").unwrap_err();
         assert_eq!((e.line, e.column), (Some(1), Some(1)), "{e}");
+    }
+
+    #[test]
+    fn numbers_in_messages_are_short() {
+        assert_eq!(Num(0.0025).to_string(), "0.0025");
+        assert_eq!(Num(-60.0).to_string(), "-60");
+        assert_eq!(Num(1e300).to_string(), "1e300");
+        assert_eq!(Num(-1e-300).to_string(), "-1e-300");
+        assert_eq!(format!("{:.3}", Num(196.2)), "196.200");
+        assert_eq!(format!("{:.3}", Num(2.4526e301)), "2.453e301");
+        let doc = Document::parse(Path::new("f.json"), "{\"g\": -1e-300}").unwrap();
+        let e = doc.top().child("g").positive(-1e-300).unwrap_err();
+        assert!(e.to_string().ends_with("must be positive, found -1e-300"), "{e}");
     }
 
     #[test]

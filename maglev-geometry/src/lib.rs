@@ -38,7 +38,7 @@ pub use geometry::{
     check_inertia, symmetric_eigenvalues, DerivationOptions, Geometry, GeometryFile, OptionsFile,
     Point, PointFile, PointKind, VehicleFile, MAX_POINTS,
 };
-pub use input::{read_text, Document, Field, InputError, MAX_INPUT_BYTES};
+pub use input::{read_text, Document, Field, InputError, Num, MAX_INPUT_BYTES};
 
 /// Standard gravity g0, the default wherever a file gives none \[m/s^2\]: gravity is
 /// (0, 0, -g0) in the inertial frame.

@@ -63,7 +63,7 @@
 use std::fmt;
 use std::sync::{Mutex, OnceLock, PoisonError};
 
-use maglev_geometry::{Field, InputError};
+use maglev_geometry::{Field, InputError, Num};
 use nalgebra::Vector3;
 
 use crate::guideway::{Guideway, Rail, RailLocation, Segment, TrackLine};
@@ -145,25 +145,26 @@ impl ReactionRailParams {
             ("start_offset", self.start_offset),
         ] {
             if !v.is_finite() {
-                return fail(field, format!("must be finite, found {v}"));
+                return fail(field, format!("must be a finite number, found {}", Num(v)));
             }
         }
         if self.pitch <= 0.0 {
-            return fail("pitch", format!("must be positive, found {}", self.pitch));
+            return fail("pitch", format!("must be positive, found {}", Num(self.pitch)));
         }
         if self.piece_length <= 0.0 || self.piece_length >= self.pitch {
             return fail(
                 "piece_length",
                 format!(
                     "must lie strictly between 0 and the pitch ({}), found {}",
-                    self.pitch, self.piece_length
+                    Num(self.pitch),
+                    Num(self.piece_length)
                 ),
             );
         }
         if self.start_offset < 0.0 {
             return fail(
                 "start_offset",
-                format!("must not be negative, found {}", self.start_offset),
+                format!("must not be negative, found {}", Num(self.start_offset)),
             );
         }
         Ok(())
@@ -199,7 +200,7 @@ impl PieceLayout {
         if !(rail_length.is_finite() && rail_length >= 0.0) {
             return Err(InvalidEncoder {
                 field: "rail_length",
-                reason: format!("must be finite and non-negative, found {rail_length}"),
+                reason: format!("must be finite and non-negative, found {}", Num(rail_length)),
             });
         }
         let count = (rail_length - params.start_offset) / params.pitch;
@@ -207,9 +208,10 @@ impl PieceLayout {
             return Err(InvalidEncoder {
                 field: "pitch",
                 reason: format!(
-                    "a rail of {rail_length:e} m holds {count:.3e} pieces of pitch {:e} m, more \
-                     than the limit of {MAX_PIECES:e} (a longer pitch or a shorter guideway)",
-                    params.pitch
+                    "a rail of {} m holds {count:.3e} pieces of pitch {} m, more than the limit \
+                     of {MAX_PIECES:e} (a longer pitch or a shorter guideway)",
+                    Num(rail_length),
+                    Num(params.pitch)
                 ),
             });
         }

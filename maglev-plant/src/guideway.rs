@@ -54,7 +54,7 @@ use std::f64::consts::PI;
 use std::fmt;
 use std::path::Path;
 
-use maglev_geometry::{Document, Field, InputError};
+use maglev_geometry::{Document, Field, InputError, Num};
 use nalgebra::Vector3;
 
 /// Default length of the entry straight \[m\].
@@ -199,19 +199,19 @@ impl GuidewayParams {
         ];
         for (field, v) in all {
             if !v.is_finite() {
-                return fail(field, format!("must be finite, found {v}"));
+                return fail(field, format!("must be a finite number, found {}", Num(v)));
             }
         }
         if self.entry_length < 0.0 {
             return fail(
                 "entry_length",
-                format!("must not be negative, found {}", self.entry_length),
+                format!("must not be negative, found {}", Num(self.entry_length)),
             );
         }
         if self.exit_length < 0.0 {
             return fail(
                 "exit_length",
-                format!("must not be negative, found {}", self.exit_length),
+                format!("must not be negative, found {}", Num(self.exit_length)),
             );
         }
         if !(0.0..=PI).contains(&self.bend_angle) {
@@ -219,19 +219,23 @@ impl GuidewayParams {
                 "bend_angle",
                 format!(
                     "must lie in [0, pi] rad ([0, 180] degrees), found {} rad",
-                    self.bend_angle
+                    Num(self.bend_angle)
                 ),
             );
         }
         if self.inner_radius <= 0.0 {
-            return fail("inner_radius", format!("must be positive, found {}", self.inner_radius));
+            return fail(
+                "inner_radius",
+                format!("must be positive, found {}", Num(self.inner_radius)),
+            );
         }
         if self.outer_radius <= self.inner_radius {
             return fail(
                 "outer_radius",
                 format!(
                     "must be larger than inner_radius ({}), found {}",
-                    self.inner_radius, self.outer_radius
+                    Num(self.inner_radius),
+                    Num(self.outer_radius)
                 ),
             );
         }

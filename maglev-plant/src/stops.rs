@@ -6,7 +6,7 @@
 //! contact force would pull; both are state events that the simulation locates, so the force
 //! is smooth inside every integration step.
 
-use maglev_geometry::{Field, InputError};
+use maglev_geometry::{Field, InputError, Num};
 
 /// Stop geometry and contact law.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
@@ -91,7 +91,8 @@ impl Stops {
         if self.upper_gap >= self.lower_gap {
             return Err(at.error(format!(
                 "upper_gap ({} m) must be smaller than lower_gap ({} m)",
-                self.upper_gap, self.lower_gap
+                Num(self.upper_gap),
+                Num(self.lower_gap)
             )));
         }
         Ok(())

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use maglev_dynamics::{Geometry, Load, LoadFormat};
-use maglev_geometry::{Document, Field, InputError};
+use maglev_geometry::{Document, Field, InputError, Num};
 
 use maglev_plant::ControllerSettings;
 use maglev_plant::Stops;
@@ -628,8 +628,29 @@ impl Scenario {
         if !(stops.upper_gap < controller.set_point && controller.set_point < stops.lower_gap) {
             return Err(top.child("controller").child("set_point").error(format!(
                 "set point {} m must lie between the stops ({} m and {} m)",
-                controller.set_point, stops.upper_gap, stops.lower_gap
+                Num(controller.set_point),
+                Num(stops.upper_gap),
+                Num(stops.lower_gap)
             )));
+        }
+        // The zero-power loop moves the set point within its band: a band beyond a stop
+        // would drive the heads onto it.
+        let zero_power = &controller.zero_power;
+        if zero_power.enabled {
+            let band = top.child("controller").child("zero_power");
+            for (key, gap) in [
+                ("min_set_point", zero_power.min_set_point),
+                ("max_set_point", zero_power.max_set_point),
+            ] {
+                if !(stops.upper_gap <= gap && gap <= stops.lower_gap) {
+                    return Err(band.child(key).error(format!(
+                        "{} m must lie between the stops ({} m and {} m)",
+                        Num(gap),
+                        Num(stops.upper_gap),
+                        Num(stops.lower_gap)
+                    )));
+                }
+            }
         }
         let guideway = format.guideway.unwrap_or_default().check(&top.child("guideway"))?;
         let encoder = format.encoder.unwrap_or_default();
@@ -662,17 +683,20 @@ impl Scenario {
         let samples = duration * controller.sample_frequency;
         if !(samples <= MAX_SAMPLES) {
             return Err(top.child("duration").error(format!(
-                "{duration} s at the controller's {} Hz is {samples:.3e} samples, more than the \
-                 limit of {MAX_SAMPLES:.0e}",
-                controller.sample_frequency
+                "{} s at the controller's {} Hz is {samples:.3e} samples, more than the limit \
+                 of {MAX_SAMPLES:.0e}",
+                Num(duration),
+                Num(controller.sample_frequency)
             )));
         }
         let output_rate = top.positive_opt("output_rate", format.output_rate)?.unwrap_or(1000.0);
         let rows = duration * output_rate;
         if !(rows <= MAX_ROWS as f64) {
             return Err(top.child("duration").error(format!(
-                "{duration} s at an output rate of {output_rate} Hz is {rows:.3e} rows, more \
-                 than the {MAX_ROWS} a run keeps in memory; lower `output_rate`"
+                "{} s at an output rate of {} Hz is {rows:.3e} rows, more than the {MAX_ROWS} a \
+                 run keeps in memory; lower `output_rate`",
+                Num(duration),
+                Num(output_rate)
             )));
         }
         // Rows are taken at controller samples: a rate between them would be rounded in silence.
@@ -681,9 +705,11 @@ impl Scenario {
         if whole < 1.0 || (samples_per_row - whole).abs() > 1e-9 * samples_per_row {
             let nearest = controller.sample_frequency / whole.max(1.0);
             return Err(top.child("output_rate").error(format!(
-                "{output_rate} Hz does not divide the controller's sample rate of {} Hz \
-                 (rows are written at controller samples); {nearest} Hz would",
-                controller.sample_frequency
+                "{} Hz does not divide the controller's sample rate of {} Hz (rows are written at \
+                 controller samples); {} Hz would",
+                Num(output_rate),
+                Num(controller.sample_frequency),
+                Num(nearest)
             )));
         }
         let monitor = top.child("monitor");
@@ -702,21 +728,25 @@ impl Scenario {
             let event = e.check(&at)?;
             if event.time < last {
                 return Err(at.child("time").error(format!(
-                    "events must be in time order ({} s comes after {last} s)",
-                    event.time
+                    "events must be in time order ({} s comes after {} s)",
+                    Num(event.time),
+                    Num(last)
                 )));
             }
             if event.time > duration {
                 return Err(at.child("time").error(format!(
-                    "event at {} s is after the end of the run ({duration} s)",
-                    event.time
+                    "event at {} s is after the end of the run ({} s)",
+                    Num(event.time),
+                    Num(duration)
                 )));
             }
             if let EventKind::SetPoint(gap) = event.kind {
                 if !(stops.upper_gap < gap && gap < stops.lower_gap) {
                     return Err(at.child("air_gap").error(format!(
-                        "set point {gap} m must lie between the stops ({} m and {} m)",
-                        stops.upper_gap, stops.lower_gap
+                        "set point {} m must lie between the stops ({} m and {} m)",
+                        Num(gap),
+                        Num(stops.upper_gap),
+                        Num(stops.lower_gap)
                     )));
                 }
             }

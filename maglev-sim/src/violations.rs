@@ -2,6 +2,8 @@
 //! load it cannot lift, controllers that let the gaps hit the stops, a vehicle driven off its
 //! guideway). Found from the recorded rows after the run, so they cost the integration nothing.
 
+use maglev_geometry::Num;
+
 use crate::columns::Quantity;
 use crate::scenario::{EventKind, Scenario};
 use crate::timeseries::TimeSeries;
@@ -68,8 +70,8 @@ impl std::fmt::Display for Violation {
             "{what}: {} from t = {} s (worst {}, limit {})",
             self.kind.name(),
             self.first_time,
-            self.worst_value,
-            self.limit
+            Num(self.worst_value),
+            Num(self.limit)
         )
     }
 }

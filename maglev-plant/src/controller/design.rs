@@ -39,6 +39,7 @@
 //! magnet; the closed-loop poles reported are the eigenvalues of the unscaled closed-loop
 //! matrix A - b K computed afresh ([`super::placement::eigenvalues`]).
 
+use maglev_geometry::Num;
 use nalgebra::{Complex, DMatrix, DVector};
 use serde_json::{json, Value};
 
@@ -166,8 +167,9 @@ impl std::fmt::Display for DesignError {
             DesignError::NoOperatingPoint { air_gap, required_lift, reason } => write!(
                 f,
                 "controller design: no operating point at gap {:.4} mm (lift force needed \
-                 {required_lift:.3} N): {reason}",
-                air_gap * 1e3
+                 {:.3} N): {reason}",
+                Num(air_gap * 1e3),
+                Num(*required_lift)
             ),
             DesignError::Placement(e) => write!(f, "controller design: {e}"),
             DesignError::InvalidParameter(why) => write!(f, "controller design: {why}"),
@@ -411,7 +413,8 @@ pub fn operating_point(
     plant.validate()?;
     if !(air_gap > 0.0 && air_gap.is_finite()) {
         return Err(DesignError::InvalidParameter(format!(
-            "set-point gap must be positive, found {air_gap}"
+            "set-point gap must be positive, found {}",
+            Num(air_gap)
         )));
     }
     let target = plant.required_lift(air_gap);
@@ -467,8 +470,9 @@ pub fn operating_point(
                 let r_ext = eval(lo)?.lift_force - target;
                 if same_side(r_ext) {
                     return Err(fail(format!(
-                        "the lift force has an extremum of {:.3} N at theta = {lo:.1} A",
-                        r_ext + target
+                        "the lift force has an extremum of {:.3} N at theta = {:.1} A",
+                        Num(r_ext + target),
+                        Num(lo)
                     )));
                 }
                 far = Some(lo);
@@ -480,9 +484,9 @@ pub fn operating_point(
             }
             if at_bound {
                 return Err(fail(format!(
-                    "the lift force at the model's current-linkage limit {theta} A is only \
-                     {:.3} N",
-                    out.lift_force
+                    "the lift force at the model's current-linkage limit {} A is only {:.3} N",
+                    Num(theta),
+                    Num(out.lift_force)
                 )));
             }
             near = theta;
@@ -544,7 +548,8 @@ pub fn linearise(
     }
     if !(integral_time > 0.0 && integral_time.is_finite()) {
         return Err(DesignError::InvalidParameter(format!(
-            "integral time must be positive, found {integral_time}"
+            "integral time must be positive, found {}",
+            Num(integral_time)
         )));
     }
     // The theta' row: theta' = (u - R theta / N - psi_d delta') / psi_t. At the operating point

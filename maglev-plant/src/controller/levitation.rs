@@ -51,6 +51,8 @@
 //! restores the nominal set point; [`LevitationController::switch_off`] makes the controller
 //! compute 0 V from the next sample on.
 
+use maglev_geometry::Num;
+
 use super::design::{ControllerDesign, Gains};
 use super::noise::GaussianNoise;
 use super::settings::ControllerSettings;
@@ -151,20 +153,24 @@ impl LevitationController {
         ];
         for (name, v) in positive {
             if !(v > 0.0 && v.is_finite()) {
-                return Err(ControllerError(format!("{name} must be positive, found {v}")));
+                return Err(ControllerError(format!("{name} must be positive, found {}", Num(v))));
             }
         }
         for (name, v) in
             [("gap_noise_rms", s.gap_noise_rms), ("current_noise_rms", s.current_noise_rms)]
         {
             if !(v >= 0.0 && v.is_finite()) {
-                return Err(ControllerError(format!("{name} must not be negative, found {v}")));
+                return Err(ControllerError(format!(
+                    "{name} must not be negative, found {}",
+                    Num(v)
+                )));
             }
         }
         let inductance = design.inductance();
         if !(inductance > 0.0 && inductance.is_finite()) {
             return Err(ControllerError(format!(
-                "the design's inductance must be positive, found {inductance} H"
+                "the design's inductance must be positive, found {} H",
+                Num(inductance)
             )));
         }
         let zp = &s.zero_power;

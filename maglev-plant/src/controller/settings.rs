@@ -28,7 +28,7 @@
 
 use std::path::Path;
 
-use maglev_geometry::{Document, Field, InputError};
+use maglev_geometry::{Document, Field, InputError, Num};
 use nalgebra::Complex;
 
 use super::design::DesignSpec;
@@ -245,8 +245,10 @@ fn check_poles(
         }
         if !(p.norm() < nyquist) {
             return Err(at.item(i).error(format!(
-                "pole {p} rad/s is beyond what a controller sampled at {sample_frequency} Hz can \
-                 place (|pole| must stay below pi f_s = {nyquist:.0} rad/s)"
+                "pole {p} rad/s is beyond what a controller sampled at {} Hz can place (|pole| \
+                 must stay below pi f_s = {:.0} rad/s)",
+                Num(sample_frequency),
+                Num(nyquist)
             )));
         }
     }

@@ -40,7 +40,7 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
-use maglev_geometry::{Document, Field, InputError};
+use maglev_geometry::{Document, Field, InputError, Num};
 
 use super::OutOfRange;
 
@@ -401,9 +401,10 @@ impl CircuitParameters {
             at.child(key).non_negative(value)?;
         }
         if !(self.initial_permeability > 1.0) {
-            return Err(at
-                .child("initial_permeability")
-                .error(format!("must be greater than 1, found {}", self.initial_permeability)));
+            return Err(at.child("initial_permeability").error(format!(
+                "must be greater than 1, found {}",
+                Num(self.initial_permeability)
+            )));
         }
         Ok(())
     }

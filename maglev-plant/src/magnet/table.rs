@@ -19,7 +19,7 @@ use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::Path;
 
-use maglev_geometry::{Document, Field, InputError};
+use maglev_geometry::{Document, Field, InputError, Num};
 
 use super::bicubic::{cell_coefficients, Axis, CellPair, PlantCell};
 use super::circuit::CircuitParameters;
@@ -176,14 +176,20 @@ fn axis_nodes(name: &str, min: f64, max: f64, step: f64) -> Result<Vec<f64>, Str
     let intervals = ((max - min) / step).round();
     if !(intervals < MAX_GRID_NODES as f64) {
         return Err(format!(
-            "{name} grid: ({max} - {min}) / {step} is {intervals:.3e} intervals, more than a grid \
-             of at most {MAX_GRID_NODES} nodes can hold"
+            "{name} grid: ({} - {}) / {} is {} intervals, more than a grid of at most \
+             {MAX_GRID_NODES} nodes can hold",
+            Num(max),
+            Num(min),
+            Num(step),
+            // The span of -1e308 to 1e308 is beyond the doubles.
+            if intervals.is_finite() { format!("{intervals:.3e}") } else { "too many".into() }
         ));
     }
     if ((min + intervals * step) - max).abs() > 1e-6 * step {
         return Err(format!(
-            "{name} grid: max - min = {} is not a multiple of step {step}",
-            max - min
+            "{name} grid: max - min = {} is not a multiple of step {}",
+            Num(max - min),
+            Num(step)
         ));
     }
     let n = intervals as usize + 1;
@@ -271,7 +277,10 @@ fn check_axis(name: &str, nodes: &[f64], positive: bool) -> Result<(), Invalid> 
             return Err((format!("{name}[{k}]"), "number is not finite".into()));
         }
         if positive && x <= 0.0 {
-            return Err((format!("{name}[{k}]"), format!("air gaps must be positive, found {x}")));
+            return Err((
+                format!("{name}[{k}]"),
+                format!("air gaps must be positive, found {}", Num(x)),
+            ));
         }
         if k > 0 && x <= nodes[k - 1] {
             return Err((
@@ -286,13 +295,13 @@ fn check_axis(name: &str, nodes: &[f64], positive: bool) -> Result<(), Invalid> 
 fn check_info(info: &TableInfo) -> Result<(), Invalid> {
     let bad = |f: &str, r: String| Err((f.to_string(), r));
     if !(info.turns > 0.0 && info.turns.is_finite()) {
-        return bad("turns", format!("must be positive, found {}", info.turns));
+        return bad("turns", format!("must be positive, found {}", Num(info.turns)));
     }
     if !(info.resistance >= 0.0 && info.resistance.is_finite()) {
-        return bad("resistance", format!("must not be negative, found {}", info.resistance));
+        return bad("resistance", format!("must not be negative, found {}", Num(info.resistance)));
     }
     if !(info.pole_width > 0.0 && info.pole_width.is_finite()) {
-        return bad("pole_width", format!("must be positive, found {}", info.pole_width));
+        return bad("pole_width", format!("must be positive, found {}", Num(info.pole_width)));
     }
     Ok(())
 }
@@ -785,8 +794,8 @@ impl CsvTableHeader {
                 match x? {
                     x if !x.is_finite() => Err(err("must be a finite number".into())),
                     x if x > 0.0 || (!positive && x == 0.0) => Ok(x),
-                    x if positive => Err(err(format!("must be positive, found {x}"))),
-                    x => Err(err(format!("must not be negative, found {x}"))),
+                    x if positive => Err(err(format!("must be positive, found {}", Num(x)))),
+                    x => Err(err(format!("must not be negative, found {}", Num(x)))),
                 }
             };
             match key {
