@@ -250,12 +250,20 @@ impl Document {
         Field { doc: self, path: String::new() }
     }
 
-    /// An error about `field` of this document, placed at the field's value in the text.
+    /// An error about `field` of this document, placed at the field's value in the text; a
+    /// field the file leaves out (a default found wanting) at the object that would hold it.
     pub fn error(&self, field: &str, reason: impl Into<String>) -> InputError {
         let error = InputError::new(&self.file, field, reason);
-        match locate(&self.text, field) {
-            Some((line, column)) => error.at(line, column),
-            None => error,
+        let mut path = field;
+        loop {
+            if let Some((line, column)) = locate(&self.text, path) {
+                return error.at(line, column);
+            }
+            if path.is_empty() {
+                return error;
+            }
+            // `a.b[2].c` -> `a.b[2]` -> `a.b` -> `a` -> ``.
+            path = &path[..path.rfind(['.', '[']).unwrap_or(0)];
         }
     }
 
@@ -680,7 +688,12 @@ mod tests {
             e.to_string(),
             "f.json:4:14: field `points[1].mass`: must be positive, found -1"
         );
-        // A path that is not in the text has no position.
-        assert_eq!(doc.error("nowhere[3]", "x").line, None);
+        // A field the file leaves out is placed at the object that would hold it.
+        let e = doc.error("points[1].inertia", "x");
+        assert_eq!((e.line, e.column), (Some(4), Some(5)), "{e}");
+        assert_eq!(doc.error("nowhere[3]", "x").line, Some(1));
+        // Text that is not JSON has no places.
+        let bad = Document { file: "f.json".into(), text: "{".into() };
+        assert_eq!(bad.error("a.b", "x").line, None);
     }
 }

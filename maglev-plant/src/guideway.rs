@@ -991,7 +991,8 @@ mod tests {
         assert!(err.reason.contains("unknown field"), "{err}");
         let err = Guideway::parse(f, r#"{"inner_radius": 3.5}"#).unwrap_err();
         assert_eq!(err.field, "outer_radius");
-        assert!(err.to_string().starts_with("g.json: field `outer_radius`"), "{err}");
+        // The default outer radius is not in the file: the error is placed at the object.
+        assert!(err.to_string().starts_with("g.json:1:1: field `outer_radius`"), "{err}");
         let err = Guideway::parse(f, r#"{"outer_radius": 1.0}"#).unwrap_err();
         assert_eq!(err.field, "outer_radius");
         let err = Guideway::parse(f, r#"{"bend_angle_deg": 200}"#).unwrap_err();
