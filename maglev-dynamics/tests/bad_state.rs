@@ -147,7 +147,7 @@ fn bad_load_inertia() {
     expect_error(
         &edited(|v| v["load"]["position"] = json!([0.0, 0.25])),
         "load.position",
-        &["expected 3 numbers"],
+        &["expected 3 elements, found 2"],
     );
     expect_error(
         &edited(|v| v["load"]["inertial"] = json!([[1, 0, 0], [0, 1, 0], [0, 0, 1]])),
