@@ -172,6 +172,8 @@ impl Geometry {
             )));
         }
         let mut points: Vec<Point> = Vec::with_capacity(file.points.len());
+        // Names seen so far: a search through the points was quadratic in their number.
+        let mut names = std::collections::HashSet::with_capacity(file.points.len());
         for (i, point) in file.points.into_iter().enumerate() {
             let name_field = top.child("points").item(i).child("name");
             let name = point.name;
@@ -181,7 +183,7 @@ impl Geometry {
                     name.escape_debug()
                 )));
             }
-            if points.iter().any(|p| p.name == name) {
+            if !names.insert(name.clone()) {
                 return Err(name_field.error(format!("duplicate point name `{name}`")));
             }
             points.push(Point { name, kind: point.kind, position: point.position });

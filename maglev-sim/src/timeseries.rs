@@ -1,6 +1,7 @@
 //! A recorded time series: typed columns of numbers, one row per output instant. What a run
 //! produces, what the CSV holds and what the figures are drawn from.
 
+use std::collections::{HashMap, HashSet};
 use std::io;
 use std::path::Path;
 
@@ -21,6 +22,39 @@ pub struct TimeSeries {
     points: Vec<RecordedPoint>,
     /// The values, `columns.len()` per row, row after row.
     values: Vec<f64>,
+    /// Where [`TimeSeries::series`] finds a column.
+    lookup: Lookup,
+}
+
+/// The column of each quantity (of each point) and the point of each name, the first where one
+/// occurs twice: [`TimeSeries::series`] in constant time, where a search through the columns
+/// made the summary and the violations of a vehicle of thousands of heads quadratic (a
+/// geometry of 16 000 heads took seconds, 65 000 minutes).
+#[derive(Debug, Clone, PartialEq, Default)]
+struct Lookup {
+    columns: HashMap<(Quantity, Option<usize>), usize>,
+    points: HashMap<String, usize>,
+}
+
+impl Lookup {
+    fn new(columns: &[Column], points: &[RecordedPoint]) -> Lookup {
+        let mut lookup = Lookup::default();
+        for (k, p) in points.iter().enumerate() {
+            lookup.points.entry(p.name.clone()).or_insert(k);
+        }
+        for (j, c) in columns.iter().enumerate() {
+            let key = match c {
+                Column::Vehicle(q) => (*q, None),
+                // Keyed by the first point of its name, since `series` asks by name.
+                Column::Point { quantity, point } => {
+                    (*quantity, Some(lookup.points[&points[*point].name]))
+                }
+                Column::Other(_) => continue,
+            };
+            lookup.columns.entry(key).or_insert(j);
+        }
+        lookup
+    }
 }
 
 impl TimeSeries {
@@ -28,8 +62,9 @@ impl TimeSeries {
     /// ([`Column::parse`]; the points' body positions are unknown).
     pub fn new(names: Vec<String>) -> TimeSeries {
         let mut points = Vec::new();
-        let columns = names.iter().map(|n| Column::parse(n, &mut points)).collect();
-        TimeSeries { columns, points, values: Vec::new() }
+        let columns: Vec<Column> = names.iter().map(|n| Column::parse(n, &mut points)).collect();
+        let lookup = Lookup::new(&columns, &points);
+        TimeSeries { columns, points, values: Vec::new(), lookup }
     }
 
     /// An empty table with these columns of these points and room for `rows` rows.
@@ -39,7 +74,8 @@ impl TimeSeries {
         rows: usize,
     ) -> TimeSeries {
         let values = Vec::with_capacity(rows * columns.len());
-        TimeSeries { columns, points, values }
+        let lookup = Lookup::new(&columns, &points);
+        TimeSeries { columns, points, values, lookup }
     }
 
     /// What each column holds.
@@ -115,23 +151,22 @@ impl TimeSeries {
     /// The values of `quantity` (of the point called `point`, for a per-point quantity), one
     /// per row.
     pub fn series(&self, quantity: Quantity, point: Option<&str>) -> Option<Vec<f64>> {
-        let j = self.columns.iter().position(|c| match (c, point) {
-            (Column::Vehicle(q), None) => *q == quantity,
-            (Column::Point { quantity: q, point: p }, Some(name)) => {
-                *q == quantity && self.points[*p].name == name
-            }
-            _ => false,
-        })?;
+        let point = match point {
+            Some(name) => Some(*self.lookup.points.get(name)?),
+            None => None,
+        };
+        let j = *self.lookup.columns.get(&(quantity, point))?;
         Some(self.rows().map(|r| r[j]).collect())
     }
 
     /// The names of the points with a column of `quantity`, in column order.
     pub fn points_with(&self, quantity: Quantity) -> Vec<String> {
         let mut names: Vec<String> = Vec::new();
+        let mut seen = HashSet::new();
         for c in &self.columns {
             if let Column::Point { quantity: q, point } = c {
                 let name = &self.points[*point].name;
-                if *q == quantity && !names.contains(name) {
+                if *q == quantity && seen.insert(name) {
                     names.push(name.clone());
                 }
             }
