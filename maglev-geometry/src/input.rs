@@ -73,7 +73,7 @@ impl fmt::Display for InputError {
         if self.field.is_empty() {
             write!(f, ": {}", self.reason)
         } else {
-            write!(f, ": field `{}`: {}", self.field, self.reason)
+            write!(f, ": field `{}`: {}", shorten(&self.field), self.reason)
         }
     }
 }
@@ -315,6 +315,7 @@ fn explain(text: &str, path: &str, reason: String) -> (String, String) {
         let known: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
         let suggestion =
             closest(name, &known).map(|k| format!("; did you mean `{k}`?")).unwrap_or_default();
+        let shown = shorten(name);
         let list = if known.is_empty() {
             "none are allowed here".to_string()
         } else {
@@ -324,7 +325,7 @@ fn explain(text: &str, path: &str, reason: String) -> (String, String) {
         // buffers those), where it ends at the object that holds it.
         let names_it = path == name || path.ends_with(&format!(".{name}"));
         let field = if what == "field" && !names_it { inside(name) } else { path.to_string() };
-        return (field, format!("unknown {what} `{name}` ({list}){suggestion}"));
+        return (field, format!("unknown {what} `{shown}` ({list}){suggestion}"));
     }
     for prefix in ["invalid type: ", "invalid value: "] {
         if let Some((found, expected)) =
@@ -350,6 +351,17 @@ fn explain(text: &str, path: &str, reason: String) -> (String, String) {
         return (path.to_string(), format!("too many elements{found}"));
     }
     (path.to_string(), reason)
+}
+
+/// A key or value of a file as messages show it: whole up to 100 characters, else its start
+/// and its length (an unknown key of a megabyte would make a message of a megabyte).
+fn shorten(text: &str) -> std::borrow::Cow<'_, str> {
+    let length = text.chars().count();
+    if length <= 100 {
+        return text.into();
+    }
+    let start: String = text.chars().take(60).collect();
+    format!("{start}... ({length} characters)").into()
 }
 
 /// What serde expected, in the words of the file format.
@@ -661,6 +673,16 @@ mod tests {
         // An empty file ends at column 1, not 0.
         let e = Document::parse(Path::new("empty.json"), "").unwrap_err();
         assert_eq!((e.line, e.column), (Some(1), Some(1)), "{e}");
+    }
+
+    #[test]
+    fn long_keys_are_shortened_in_messages() {
+        let key = "k".repeat(100_000);
+        let e = read(&format!("{{\"turns\": 1, \"resistance\": 2, \"{key}\": 3}}")).unwrap_err();
+        assert_eq!(e.field, key);
+        let shown = e.to_string();
+        assert!(shown.len() < 400, "{} characters", shown.len());
+        assert!(shown.contains("(100000 characters)"), "{shown}");
     }
 
     #[test]
