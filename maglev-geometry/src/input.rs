@@ -563,6 +563,18 @@ impl<'a> Field<'a> {
         self.doc.error(&self.path, reason)
     }
 
+    /// `read`, the result of reading the file `path` that this field names, with an error that
+    /// the file cannot be read at all made an error of this field: the message then says which
+    /// field named the file (a misspelt path, an empty one, a directory).
+    pub fn named_file<T>(&self, path: &Path, read: Result<T, InputError>) -> Result<T, InputError> {
+        read.map_err(|e| match e.reason.strip_prefix("cannot read file: ") {
+            Some(why) if e.file == path && e.field.is_empty() && e.line.is_none() => {
+                self.error(format!("cannot read `{}`: {why}", path.display()))
+            }
+            _ => e,
+        })
+    }
+
     /// `value` if it is > 0.
     pub fn positive(&self, value: f64) -> Result<f64, InputError> {
         if value > 0.0 {

@@ -581,10 +581,12 @@ impl MagnetFormat {
                 let path = relative(file, name);
                 if is_csv {
                     let given = [*turns, *resistance, *pole_width];
-                    let info = csv_table_info(given, *out_of_range, at, &path)?;
+                    let field = at.child("table");
+                    let info =
+                        field.named_file(&path, csv_table_info(given, *out_of_range, at, &path))?;
                     MagnetTable::read_csv(&path, info)?
                 } else {
-                    MagnetTable::read(&path)?
+                    at.child("table").named_file(&path, MagnetTable::read(&path))?
                 }
             }
             None if circuit.is_some() || grid.is_some() => {
@@ -614,7 +616,8 @@ impl Scenario {
         let top = doc.top();
         let file = doc.file().to_path_buf();
         let geometry_file = relative(&file, &format.geometry);
-        let geometry = Geometry::read(&geometry_file)?;
+        let geometry =
+            top.child("geometry").named_file(&geometry_file, Geometry::read(&geometry_file))?;
         let magnet = match &format.magnet {
             None => MagnetChoice::Hybrid(default_table()),
             Some(m) => m.check(&file, &top.child("magnet"))?,
