@@ -473,8 +473,8 @@ impl MagnetTable {
             if let Some((key, _)) = given.iter().find(|(_, given)| *given) {
                 return Err(top.child(key).error("give either `csv` or the grid arrays, not both"));
             }
-            let path = doc.file().parent().unwrap_or(Path::new("")).join(csv);
-            return top.child("csv").named_file(&path, MagnetTable::read_csv(&path, info));
+            let dir = doc.file().parent().unwrap_or(Path::new(""));
+            return MagnetTable::read_csv(&dir.join(csv), info);
         }
         let required = |key: &str| top.child(key).error("missing required field (or give `csv`)");
         let theta = file.theta.ok_or_else(|| required("theta"))?;
