@@ -322,17 +322,25 @@ fn explain(text: &str, path: &str, reason: String) -> (String, String) {
             format!("expected one of: {}", known.join(", "))
         };
         // The path names the unknown key, except inside an internally tagged enum (serde
-        // buffers those), where it ends at the object that holds it.
+        // buffers those), where it ends at the enum's object: the key is looked for below it
+        // (`magnet.circuit.remanance`, not `magnet.remanance`).
         let names_it = path == name || path.ends_with(&format!(".{name}"));
-        let field = if what == "field" && !names_it { inside(name) } else { path.to_string() };
+        let field = if what == "field" && !names_it {
+            below(text, path, &|key, _| key == name).unwrap_or_else(|| inside(name))
+        } else {
+            path.to_string()
+        };
         return (field, format!("unknown {what} `{shown}` ({list}){suggestion}"));
     }
     for prefix in ["invalid type: ", "invalid value: "] {
         if let Some((found, expected)) =
             reason.strip_prefix(prefix).and_then(|r| r.split_once(", expected "))
         {
+            // Inside an internally tagged enum the path ends at its object: the one member
+            // below it holding the value serde names is the field (`magnet.turns`).
+            let field = below(text, path, &|_, value| holds(value, found)).unwrap_or(path.into());
             return (
-                path.to_string(),
+                field,
                 format!("expected {}, found {}", expected_kind(expected), found_kind(found)),
             );
         }
@@ -426,6 +434,69 @@ fn element_count(text: &str, path: &str) -> Option<usize> {
     match find(text, path)? {
         jsonc_parser::ast::Value::Array(array) => Some(array.elements.len()),
         _ => None,
+    }
+}
+
+/// The path of the one member of an object at or below the object at `path` for which
+/// `wanted(key, value)` holds; `None` if there is none, or more than one, or `path` is not an
+/// object.
+fn below(
+    text: &str,
+    path: &str,
+    wanted: &dyn Fn(&str, &jsonc_parser::ast::Value<'_>) -> bool,
+) -> Option<String> {
+    use jsonc_parser::ast::Value;
+    fn walk(
+        value: &Value<'_>,
+        path: String,
+        wanted: &dyn Fn(&str, &Value<'_>) -> bool,
+        found: &mut Vec<String>,
+    ) {
+        match value {
+            Value::Object(object) => {
+                for p in &object.properties {
+                    let key = p.name.as_str();
+                    let at =
+                        if path.is_empty() { key.to_string() } else { format!("{path}.{key}") };
+                    if wanted(key, &p.value) {
+                        found.push(at.clone());
+                    }
+                    walk(&p.value, at, wanted, found);
+                }
+            }
+            Value::Array(array) => {
+                for (i, v) in array.elements.iter().enumerate() {
+                    walk(v, format!("{path}[{i}]"), wanted, found);
+                }
+            }
+            _ => {}
+        }
+    }
+    let value = find(text, path)?;
+    if !matches!(value, Value::Object(_)) {
+        return None;
+    }
+    let mut found = Vec::new();
+    walk(&value, path.to_string(), wanted, &mut found);
+    (found.len() == 1).then(|| found.remove(0))
+}
+
+/// Whether `value` is the one serde describes as `found` (`string "600"`, `integer `5``,
+/// `floating point `1.5``, `boolean `true``).
+fn holds(value: &jsonc_parser::ast::Value<'_>, found: &str) -> bool {
+    use jsonc_parser::ast::Value;
+    let quoted = |prefix: &str| found.strip_prefix(prefix).map(|v| v.trim_matches('`'));
+    match value {
+        Value::StringLit(s) => found
+            .strip_prefix("string ")
+            .and_then(|v| serde_json::from_str::<String>(v).ok())
+            .is_some_and(|v| v == s.value),
+        Value::NumberLit(n) => quoted("integer ")
+            .or_else(|| quoted("floating point "))
+            .and_then(|v| v.parse::<f64>().ok())
+            .is_some_and(|v| n.value.parse::<f64>().is_ok_and(|x| x == v)),
+        Value::BooleanLit(b) => quoted("boolean ").is_some_and(|v| v == b.value.to_string()),
+        _ => false,
     }
 }
 
@@ -685,6 +756,37 @@ mod tests {
         // An empty file ends at column 1, not 0.
         let e = Document::parse(Path::new("empty.json"), "").unwrap_err();
         assert_eq!((e.line, e.column), (Some(1), Some(1)), "{e}");
+    }
+
+    /// Inside an internally tagged enum serde's path ends at the enum's object; the field is
+    /// found below it.
+    #[test]
+    fn fields_inside_internally_tagged_enums_are_named_whole() {
+        #[derive(Debug, serde::Deserialize)]
+        #[serde(tag = "model", deny_unknown_fields)]
+        #[allow(dead_code)]
+        enum Magnet {
+            #[serde(rename = "hybrid")]
+            Hybrid { circuit: Option<Coil> },
+            #[serde(rename = "electro")]
+            Electro { turns: Option<f64> },
+        }
+        #[derive(Debug, serde::Deserialize)]
+        #[serde(deny_unknown_fields)]
+        #[allow(dead_code)]
+        struct File {
+            magnet: Magnet,
+        }
+        let read = |text: &str| {
+            Document::parse(Path::new("s.json"), text).unwrap().deserialize::<File>().unwrap_err()
+        };
+        let e = read(
+            r#"{"magnet": {"model": "hybrid", "circuit": {"turns": 1, "resistance": 2, "tunrs": 3}}}"#,
+        );
+        assert_eq!(e.field, "magnet.circuit.tunrs", "{e}");
+        let e = read(r#"{"magnet": {"model": "electro", "turns": "600"}}"#);
+        assert_eq!(e.field, "magnet.turns", "{e}");
+        assert!(e.reason.contains("expected a number, found a string"), "{e}");
     }
 
     #[test]

@@ -577,6 +577,9 @@ impl MagnetFormat {
             return Err(at.error("give either a table file or circuit/grid, not both"));
         }
         let table = match table {
+            Some(name) if name.is_empty() => {
+                return Err(at.child("table").error("must name a file, found an empty string"))
+            }
             Some(name) => {
                 let path = relative(file, name);
                 if is_csv {
@@ -615,6 +618,10 @@ impl Scenario {
         let format: ScenarioFormat = doc.deserialize()?;
         let top = doc.top();
         let file = doc.file().to_path_buf();
+        // An empty path would name the scenario's own directory.
+        if format.geometry.is_empty() {
+            return Err(top.child("geometry").error("must name a file, found an empty string"));
+        }
         let geometry_file = relative(&file, &format.geometry);
         let geometry =
             top.child("geometry").named_file(&geometry_file, Geometry::read(&geometry_file))?;
