@@ -94,6 +94,7 @@ impl StateFile {
     }
 
     fn from_document(doc: &Document, points: &[crate::Point]) -> Result<StateFile, InputError> {
+        doc.refuse_arrays_for_objects(include_str!("../../docs/schemas/state.schema.json"))?;
         let format: StateFileFormat = doc.deserialize()?;
         let top = doc.top();
         let load = format.load.as_ref().map(|l| l.check(&top.child("load"))).transpose()?;

@@ -49,6 +49,10 @@ impl PointKind {
 /// Largest number of points a geometry may have (the CAS indexes points with 16 bits).
 pub const MAX_POINTS: usize = u16::MAX as usize;
 
+/// The JSON Schema of a geometry file (docs/schemas/, kept equal to the one derived from
+/// [`GeometryFile`] by tests/schemas.rs).
+const SCHEMA: &str = include_str!("../../docs/schemas/geometry.schema.json");
+
 /// A named point of the vehicle, fixed in the body frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Point {
@@ -149,6 +153,7 @@ impl Geometry {
 
     /// Reads a geometry from a checked JSON document and checks its values.
     pub fn from_document(doc: &Document) -> Result<Geometry, InputError> {
+        doc.refuse_arrays_for_objects(SCHEMA)?;
         let file: GeometryFile = doc.deserialize()?;
         let top = doc.top();
         if file.name.is_empty() {

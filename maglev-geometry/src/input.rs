@@ -226,6 +226,21 @@ impl Document {
         })
     }
 
+    /// Refuses an array where the file's JSON Schema `schema` (as docs/schemas/ ships it)
+    /// allows only an object. serde reads a struct from an array too, taking its elements as
+    /// the fields in order, so `"stops": [0.002, 0.004]` or a geometry's `"vehicle": [80, ...]`
+    /// would be accepted in silence (inside a scenario's magnet or events, buffered by serde,
+    /// too). Arrays the schema does not describe are left alone.
+    pub fn refuse_arrays_for_objects(&self, schema: &str) -> Result<(), InputError> {
+        let schema: Value = serde_json::from_str(schema)
+            .map_err(|e| self.error("", format!("the program's schema is not JSON: {e}")))?;
+        let value = self.value()?;
+        match array_for_object(&value, &[&schema], &schema, String::new()) {
+            Some(path) => Err(self.error(&path, "expected an object, found an array")),
+            None => Ok(()),
+        }
+    }
+
     /// Reads `value`, the part of this document at field `path` (taken out of [`Self::value`]),
     /// into `T`, with errors as from [`Self::deserialize`].
     pub fn deserialize_part<T: DeserializeOwned>(
@@ -417,6 +432,82 @@ fn closest<'k>(name: &str, known: &[&'k str]) -> Option<&'k str> {
         .filter(|(score, _)| *score > 0.8)
         .max_by(|a, b| a.0.total_cmp(&b.0))
         .map(|(_, k)| k)
+}
+
+/// The path of the first array in `value` for which every one of the `schemas` (alternatives
+/// that `value` may match) that allows it an object allows no array; `root` holds their `$defs`.
+fn array_for_object(
+    value: &Value,
+    schemas: &[&Value],
+    root: &Value,
+    path: String,
+) -> Option<String> {
+    let mut alternatives = Vec::new();
+    for s in schemas {
+        expand(s, root, &mut alternatives, 0);
+    }
+    if alternatives.is_empty() {
+        return None;
+    }
+    // A schema without a `type` allows anything.
+    let allows = |kind: &str| {
+        alternatives.iter().any(|s| match s.get("type") {
+            Some(Value::String(t)) => t == kind,
+            Some(Value::Array(ts)) => ts.iter().any(|t| t == kind),
+            _ => true,
+        })
+    };
+    match value {
+        Value::Array(items) => {
+            if !allows("array") && allows("object") {
+                return Some(path);
+            }
+            items.iter().enumerate().find_map(|(i, item)| {
+                let below: Vec<&Value> = alternatives
+                    .iter()
+                    .filter_map(|s| {
+                        s.get("prefixItems").and_then(|p| p.get(i)).or_else(|| s.get("items"))
+                    })
+                    .collect();
+                array_for_object(item, &below, root, format!("{path}[{i}]"))
+            })
+        }
+        Value::Object(members) => members.iter().find_map(|(key, member)| {
+            let below: Vec<&Value> = alternatives
+                .iter()
+                .filter_map(|s| s.get("properties").and_then(|p| p.get(key)))
+                .collect();
+            let at = if path.is_empty() { key.clone() } else { format!("{path}.{key}") };
+            array_for_object(member, &below, root, at)
+        }),
+        _ => None,
+    }
+}
+
+/// The alternatives a schema stands for: `$ref`s resolved (in `root`'s `$defs`), `anyOf` and
+/// `oneOf` spread out.
+fn expand<'s>(schema: &'s Value, root: &'s Value, out: &mut Vec<&'s Value>, depth: usize) {
+    if depth > 64 {
+        return;
+    }
+    if let Some(name) = schema.get("$ref").and_then(Value::as_str) {
+        if let Some(target) = name.strip_prefix("#/$defs/").and_then(|n| root["$defs"].get(n)) {
+            expand(target, root, out, depth + 1);
+        }
+        return;
+    }
+    let mut spread = false;
+    for key in ["anyOf", "oneOf"] {
+        if let Some(Value::Array(alternatives)) = schema.get(key) {
+            for a in alternatives {
+                expand(a, root, out, depth + 1);
+            }
+            spread = true;
+        }
+    }
+    if !spread {
+        out.push(schema);
+    }
 }
 
 /// Line and column (1-based) where the value at `path` starts in `text`, if it is there.
@@ -787,6 +878,32 @@ mod tests {
         let e = read(r#"{"magnet": {"model": "electro", "turns": "600"}}"#);
         assert_eq!(e.field, "magnet.turns", "{e}");
         assert!(e.reason.contains("expected a number, found a string"), "{e}");
+    }
+
+    /// serde reads a struct from an array, field by field; the schema says where an object is
+    /// wanted.
+    #[test]
+    fn arrays_where_the_schema_wants_objects_are_refused() {
+        let schema = r##"{ "type": "object", "properties": {
+            "coil": { "anyOf": [{ "$ref": "#/$defs/Coil" }, { "type": "null" }] },
+            "taps": { "type": "array", "items": { "$ref": "#/$defs/Coil" } },
+            "poles": { "type": "array", "items": { "anyOf": [{ "type": "number" },
+                       { "type": "array", "items": { "type": "number" } }] } } },
+            "$defs": { "Coil": { "type": "object", "properties": { "at": { "type": "number" } } } } }"##;
+        let check = |text: &str| {
+            Document::parse(Path::new("f.json"), text).unwrap().refuse_arrays_for_objects(schema)
+        };
+        assert!(
+            check(r#"{"coil": {"at": 1}, "taps": [{"at": 2}], "poles": [-1, [-2, 3]]}"#).is_ok()
+        );
+        assert!(check(r#"{"coil": null, "other": [1, 2]}"#).is_ok());
+        let e = check(r#"{"coil": [600, 2]}"#).unwrap_err();
+        assert_eq!(
+            (e.field.as_str(), e.reason.as_str()),
+            ("coil", "expected an object, found an array")
+        );
+        assert_eq!(check(r#"{"taps": [{"at": 1}, [2]]}"#).unwrap_err().field, "taps[1]");
+        assert_eq!(check("[1, 2]").unwrap_err().field, "");
     }
 
     #[test]

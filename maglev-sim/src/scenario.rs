@@ -615,6 +615,7 @@ impl Scenario {
 
     /// Validates a parsed scenario; relative paths are resolved against the document's file.
     pub fn from_document(doc: &Document) -> Result<Scenario, InputError> {
+        doc.refuse_arrays_for_objects(include_str!("../../docs/schemas/scenario.schema.json"))?;
         let format: ScenarioFormat = doc.deserialize()?;
         let top = doc.top();
         let file = doc.file().to_path_buf();

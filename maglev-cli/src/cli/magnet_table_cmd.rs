@@ -19,6 +19,7 @@ pub fn run(circuit: Option<&Path>, out: Option<&Path>) -> Result<(), CliError> {
         None => (CircuitParameters::default(), TableGrid::default()),
         Some(path) => {
             let doc = Document::read(path)?;
+            doc.refuse_arrays_for_objects(CircuitParameters::SCHEMA)?;
             let top = doc.top();
             // The grid is not a circuit parameter: read the rest without it.
             let mut circuit = doc.value()?;

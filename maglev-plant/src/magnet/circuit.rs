@@ -409,9 +409,14 @@ impl CircuitParameters {
         Ok(())
     }
 
+    /// The JSON Schema of a circuit file (docs/schemas/, with its `grid`; kept equal to the
+    /// derived one by tests/schemas.rs).
+    pub const SCHEMA: &'static str = include_str!("../../../docs/schemas/circuit.schema.json");
+
     /// Reads circuit parameters from a JSON file (the fields of [`CircuitParameters::check`]).
     pub fn read(path: &Path) -> Result<CircuitParameters, InputError> {
         let doc = Document::read(path)?;
+        doc.refuse_arrays_for_objects(Self::SCHEMA)?;
         let parameters: CircuitParameters = doc.deserialize()?;
         parameters.check(&doc.top())?;
         Ok(parameters)
