@@ -49,6 +49,10 @@ impl PointKind {
 /// Largest number of points a geometry may have (the CAS indexes points with 16 bits).
 pub const MAX_POINTS: usize = u16::MAX as usize;
 
+/// The JSON Schema of a geometry file (docs/schemas/, kept equal to the one derived from
+/// [`GeometryFile`] by tests/schemas.rs).
+const SCHEMA: &str = include_str!("../../docs/schemas/geometry.schema.json");
+
 /// A named point of the vehicle, fixed in the body frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Point {
@@ -149,10 +153,18 @@ impl Geometry {
 
     /// Reads a geometry from a checked JSON document and checks its values.
     pub fn from_document(doc: &Document) -> Result<Geometry, InputError> {
+        doc.refuse_arrays_for_objects(SCHEMA)?;
         let file: GeometryFile = doc.deserialize()?;
         let top = doc.top();
         if file.name.is_empty() {
             return Err(top.child("name").error("must not be empty"));
+        }
+        // The name goes into messages, the summary and generated code's comments: a line break
+        // or another control character would split or garble them.
+        if file.name.chars().any(char::is_control) {
+            return Err(top
+                .child("name")
+                .error(format!("must not contain control characters, found {:?}", file.name)));
         }
         let vehicle = top.child("vehicle");
         let mass = vehicle.child("mass").positive(file.vehicle.mass)?;
@@ -165,15 +177,18 @@ impl Geometry {
             )));
         }
         let mut points: Vec<Point> = Vec::with_capacity(file.points.len());
+        // Names seen so far: a search through the points was quadratic in their number.
+        let mut names = std::collections::HashSet::with_capacity(file.points.len());
         for (i, point) in file.points.into_iter().enumerate() {
             let name_field = top.child("points").item(i).child("name");
             let name = point.name;
             if !is_identifier_like(&name) {
                 return Err(name_field.error(format!(
-                    "point name `{name}` must be non-empty and use only letters, digits and `_`"
+                    "point name `{}` must be non-empty and use only letters, digits and `_`",
+                    name.escape_debug()
                 )));
             }
-            if points.iter().any(|p| p.name == name) {
+            if !names.insert(name.clone()) {
                 return Err(name_field.error(format!("duplicate point name `{name}`")));
             }
             points.push(Point { name, kind: point.kind, position: point.position });

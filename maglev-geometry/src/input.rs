@@ -73,12 +73,85 @@ impl fmt::Display for InputError {
         if self.field.is_empty() {
             write!(f, ": {}", self.reason)
         } else {
-            write!(f, ": field `{}`: {}", self.field, self.reason)
+            write!(f, ": field `{}`: {}", shorten(&self.field), self.reason)
         }
     }
 }
 
 impl std::error::Error for InputError {}
+
+/// A number as messages show it: Rust's shortest form that reads back (`0.0025`, `-60`), or
+/// with a precision (`{:.3}`) that many decimals, but in scientific notation (`1e300`,
+/// `-1.5e-300`) where the plain form would run to hundreds of digits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let x = self.0;
+        let plain = x == 0.0 || !x.is_finite() || (1e-5..1e16).contains(&x.abs());
+        match (plain, f.precision()) {
+            (true, None) => write!(f, "{x}"),
+            (true, Some(p)) => write!(f, "{x:.p$}"),
+            (false, None) => write!(f, "{x:e}"),
+            (false, Some(p)) => write!(f, "{x:.p$e}"),
+        }
+    }
+}
+
+/// The largest input file read \[bytes\] (256 MiB; the largest table `maglev magnet-table`
+/// writes, a million nodes, is about 55 MB as CSV).
+pub const MAX_INPUT_BYTES: u64 = 256 * 1024 * 1024;
+
+/// Reads an input file as text: a regular file (or a pipe) of at most [`MAX_INPUT_BYTES`]
+/// bytes of UTF-8. A directory, a device (`/dev/zero` would be read for ever), a larger file and
+/// bytes that are not UTF-8 (placed at their line and column) are errors.
+pub fn read_text(path: &Path) -> Result<String, InputError> {
+    use std::io::Read;
+    let metadata = std::fs::metadata(path).map_err(|e| InputError::unreadable(path, &e))?;
+    let kind = metadata.file_type();
+    #[cfg(unix)]
+    let pipe = std::os::unix::fs::FileTypeExt::is_fifo(&kind);
+    #[cfg(not(unix))]
+    let pipe = false;
+    if kind.is_dir() {
+        return Err(InputError::new(path, "", "cannot read file: it is a directory"));
+    }
+    if !(kind.is_file() || pipe) {
+        return Err(InputError::new(
+            path,
+            "",
+            "cannot read file: not a regular file (a device or a socket)",
+        ));
+    }
+    let too_large = || {
+        InputError::new(
+            path,
+            "",
+            format!("file larger than the limit of {MAX_INPUT_BYTES} bytes (256 MiB)"),
+        )
+    };
+    if metadata.len() > MAX_INPUT_BYTES {
+        return Err(too_large());
+    }
+    let file = std::fs::File::open(path).map_err(|e| InputError::unreadable(path, &e))?;
+    let mut bytes = Vec::with_capacity(metadata.len() as usize);
+    file.take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| InputError::unreadable(path, &e))?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(too_large());
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        let valid = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+        let byte = e.as_bytes()[valid.len()];
+        // The valid part is text: count its lines and characters.
+        let before = std::str::from_utf8(valid).unwrap_or_default();
+        let line = before.matches('\n').count() + 1;
+        let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+        InputError::new(path, "", format!("not UTF-8 text (byte 0x{byte:02X})")).at(line, column)
+    })
+}
 
 /// The text of a JSON input file together with its name, for typed reading and for errors.
 #[derive(Debug, Clone)]
@@ -90,8 +163,7 @@ pub struct Document {
 impl Document {
     /// Reads a JSON file and checks that it is well-formed (see [`Document::parse`]).
     pub fn read(path: &Path) -> Result<Document, InputError> {
-        let text = std::fs::read_to_string(path).map_err(|e| InputError::unreadable(path, &e))?;
-        Document::parse(path, &text)
+        Document::parse(path, &read_text(path)?)
     }
 
     /// Takes JSON text; `file` is used in error messages only. A UTF-8 byte-order mark at the
@@ -154,6 +226,21 @@ impl Document {
         })
     }
 
+    /// Refuses an array where the file's JSON Schema `schema` (as docs/schemas/ ships it)
+    /// allows only an object. serde reads a struct from an array too, taking its elements as
+    /// the fields in order, so `"stops": [0.002, 0.004]` or a geometry's `"vehicle": [80, ...]`
+    /// would be accepted in silence (inside a scenario's magnet or events, buffered by serde,
+    /// too). Arrays the schema does not describe are left alone.
+    pub fn refuse_arrays_for_objects(&self, schema: &str) -> Result<(), InputError> {
+        let schema: Value = serde_json::from_str(schema)
+            .map_err(|e| self.error("", format!("the program's schema is not JSON: {e}")))?;
+        let value = self.value()?;
+        match array_for_object(&value, &[&schema], &schema, String::new()) {
+            Some(path) => Err(self.error(&path, "expected an object, found an array")),
+            None => Ok(()),
+        }
+    }
+
     /// Reads `value`, the part of this document at field `path` (taken out of [`Self::value`]),
     /// into `T`, with errors as from [`Self::deserialize`].
     pub fn deserialize_part<T: DeserializeOwned>(
@@ -178,12 +265,20 @@ impl Document {
         Field { doc: self, path: String::new() }
     }
 
-    /// An error about `field` of this document, placed at the field's value in the text.
+    /// An error about `field` of this document, placed at the field's value in the text; a
+    /// field the file leaves out (a default found wanting) at the object that would hold it.
     pub fn error(&self, field: &str, reason: impl Into<String>) -> InputError {
         let error = InputError::new(&self.file, field, reason);
-        match locate(&self.text, field) {
-            Some((line, column)) => error.at(line, column),
-            None => error,
+        let mut path = field;
+        loop {
+            if let Some((line, column)) = locate(&self.text, path) {
+                return error.at(line, column);
+            }
+            if path.is_empty() {
+                return error;
+            }
+            // `a.b[2].c` -> `a.b[2]` -> `a.b` -> `a` -> ``.
+            path = &path[..path.rfind(['.', '[']).unwrap_or(0)];
         }
     }
 
@@ -202,8 +297,10 @@ impl Document {
         let placed = if field.is_empty() { None } else { locate(&self.text, &field) };
         match placed {
             Some((line, column)) => InputError::new(&self.file, field, reason).at(line, column),
+            // serde_json counts columns from 0 before the first character of a line (an
+            // empty file ends at 1:0); columns here start at 1.
             None if e.line() > 0 => {
-                InputError::new(&self.file, field, reason).at(e.line(), e.column())
+                InputError::new(&self.file, field, reason).at(e.line(), e.column().max(1))
             }
             None => InputError::new(&self.file, field, reason),
         }
@@ -233,23 +330,32 @@ fn explain(text: &str, path: &str, reason: String) -> (String, String) {
         let known: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
         let suggestion =
             closest(name, &known).map(|k| format!("; did you mean `{k}`?")).unwrap_or_default();
+        let shown = shorten(name);
         let list = if known.is_empty() {
             "none are allowed here".to_string()
         } else {
             format!("expected one of: {}", known.join(", "))
         };
         // The path names the unknown key, except inside an internally tagged enum (serde
-        // buffers those), where it ends at the object that holds it.
+        // buffers those), where it ends at the enum's object: the key is looked for below it
+        // (`magnet.circuit.remanance`, not `magnet.remanance`).
         let names_it = path == name || path.ends_with(&format!(".{name}"));
-        let field = if what == "field" && !names_it { inside(name) } else { path.to_string() };
-        return (field, format!("unknown {what} `{name}` ({list}){suggestion}"));
+        let field = if what == "field" && !names_it {
+            below(text, path, &|key, _| key == name).unwrap_or_else(|| inside(name))
+        } else {
+            path.to_string()
+        };
+        return (field, format!("unknown {what} `{shown}` ({list}){suggestion}"));
     }
     for prefix in ["invalid type: ", "invalid value: "] {
         if let Some((found, expected)) =
             reason.strip_prefix(prefix).and_then(|r| r.split_once(", expected "))
         {
+            // Inside an internally tagged enum the path ends at its object: the one member
+            // below it holding the value serde names is the field (`magnet.turns`).
+            let field = below(text, path, &|_, value| holds(value, found)).unwrap_or(path.into());
             return (
-                path.to_string(),
+                field,
                 format!("expected {}, found {}", expected_kind(expected), found_kind(found)),
             );
         }
@@ -270,6 +376,17 @@ fn explain(text: &str, path: &str, reason: String) -> (String, String) {
     (path.to_string(), reason)
 }
 
+/// A key or value of a file as messages show it: whole up to 100 characters, else its start
+/// and its length (an unknown key of a megabyte would make a message of a megabyte).
+fn shorten(text: &str) -> std::borrow::Cow<'_, str> {
+    let length = text.chars().count();
+    if length <= 100 {
+        return text.into();
+    }
+    let start: String = text.chars().take(60).collect();
+    format!("{start}... ({length} characters)").into()
+}
+
 /// What serde expected, in the words of the file format.
 fn expected_kind(expected: &str) -> String {
     let kind = match expected {
@@ -278,6 +395,8 @@ fn expected_kind(expected: &str) -> String {
         "a boolean" => "true or false",
         "a sequence" => "an array",
         "a map" => "an object",
+        // An enum's name (`"event": 5`).
+        "variant identifier" => "a name (a string)",
         e if e.starts_with("struct ") || e.contains("tagged enum") => "an object",
         e if e.starts_with("an array of length ") => {
             return format!("an array of {} elements", &e["an array of length ".len()..])
@@ -315,6 +434,82 @@ fn closest<'k>(name: &str, known: &[&'k str]) -> Option<&'k str> {
         .map(|(_, k)| k)
 }
 
+/// The path of the first array in `value` for which every one of the `schemas` (alternatives
+/// that `value` may match) that allows it an object allows no array; `root` holds their `$defs`.
+fn array_for_object(
+    value: &Value,
+    schemas: &[&Value],
+    root: &Value,
+    path: String,
+) -> Option<String> {
+    let mut alternatives = Vec::new();
+    for s in schemas {
+        expand(s, root, &mut alternatives, 0);
+    }
+    if alternatives.is_empty() {
+        return None;
+    }
+    // A schema without a `type` allows anything.
+    let allows = |kind: &str| {
+        alternatives.iter().any(|s| match s.get("type") {
+            Some(Value::String(t)) => t == kind,
+            Some(Value::Array(ts)) => ts.iter().any(|t| t == kind),
+            _ => true,
+        })
+    };
+    match value {
+        Value::Array(items) => {
+            if !allows("array") && allows("object") {
+                return Some(path);
+            }
+            items.iter().enumerate().find_map(|(i, item)| {
+                let below: Vec<&Value> = alternatives
+                    .iter()
+                    .filter_map(|s| {
+                        s.get("prefixItems").and_then(|p| p.get(i)).or_else(|| s.get("items"))
+                    })
+                    .collect();
+                array_for_object(item, &below, root, format!("{path}[{i}]"))
+            })
+        }
+        Value::Object(members) => members.iter().find_map(|(key, member)| {
+            let below: Vec<&Value> = alternatives
+                .iter()
+                .filter_map(|s| s.get("properties").and_then(|p| p.get(key)))
+                .collect();
+            let at = if path.is_empty() { key.clone() } else { format!("{path}.{key}") };
+            array_for_object(member, &below, root, at)
+        }),
+        _ => None,
+    }
+}
+
+/// The alternatives a schema stands for: `$ref`s resolved (in `root`'s `$defs`), `anyOf` and
+/// `oneOf` spread out.
+fn expand<'s>(schema: &'s Value, root: &'s Value, out: &mut Vec<&'s Value>, depth: usize) {
+    if depth > 64 {
+        return;
+    }
+    if let Some(name) = schema.get("$ref").and_then(Value::as_str) {
+        if let Some(target) = name.strip_prefix("#/$defs/").and_then(|n| root["$defs"].get(n)) {
+            expand(target, root, out, depth + 1);
+        }
+        return;
+    }
+    let mut spread = false;
+    for key in ["anyOf", "oneOf"] {
+        if let Some(Value::Array(alternatives)) = schema.get(key) {
+            for a in alternatives {
+                expand(a, root, out, depth + 1);
+            }
+            spread = true;
+        }
+    }
+    if !spread {
+        out.push(schema);
+    }
+}
+
 /// Line and column (1-based) where the value at `path` starts in `text`, if it is there.
 fn locate(text: &str, path: &str) -> Option<(usize, usize)> {
     let value = find(text, path)?;
@@ -330,6 +525,69 @@ fn element_count(text: &str, path: &str) -> Option<usize> {
     match find(text, path)? {
         jsonc_parser::ast::Value::Array(array) => Some(array.elements.len()),
         _ => None,
+    }
+}
+
+/// The path of the one member of an object at or below the object at `path` for which
+/// `wanted(key, value)` holds; `None` if there is none, or more than one, or `path` is not an
+/// object.
+fn below(
+    text: &str,
+    path: &str,
+    wanted: &dyn Fn(&str, &jsonc_parser::ast::Value<'_>) -> bool,
+) -> Option<String> {
+    use jsonc_parser::ast::Value;
+    fn walk(
+        value: &Value<'_>,
+        path: String,
+        wanted: &dyn Fn(&str, &Value<'_>) -> bool,
+        found: &mut Vec<String>,
+    ) {
+        match value {
+            Value::Object(object) => {
+                for p in &object.properties {
+                    let key = p.name.as_str();
+                    let at =
+                        if path.is_empty() { key.to_string() } else { format!("{path}.{key}") };
+                    if wanted(key, &p.value) {
+                        found.push(at.clone());
+                    }
+                    walk(&p.value, at, wanted, found);
+                }
+            }
+            Value::Array(array) => {
+                for (i, v) in array.elements.iter().enumerate() {
+                    walk(v, format!("{path}[{i}]"), wanted, found);
+                }
+            }
+            _ => {}
+        }
+    }
+    let value = find(text, path)?;
+    if !matches!(value, Value::Object(_)) {
+        return None;
+    }
+    let mut found = Vec::new();
+    walk(&value, path.to_string(), wanted, &mut found);
+    (found.len() == 1).then(|| found.remove(0))
+}
+
+/// Whether `value` is the one serde describes as `found` (`string "600"`, `integer `5``,
+/// `floating point `1.5``, `boolean `true``).
+fn holds(value: &jsonc_parser::ast::Value<'_>, found: &str) -> bool {
+    use jsonc_parser::ast::Value;
+    let quoted = |prefix: &str| found.strip_prefix(prefix).map(|v| v.trim_matches('`'));
+    match value {
+        Value::StringLit(s) => found
+            .strip_prefix("string ")
+            .and_then(|v| serde_json::from_str::<String>(v).ok())
+            .is_some_and(|v| v == s.value),
+        Value::NumberLit(n) => quoted("integer ")
+            .or_else(|| quoted("floating point "))
+            .and_then(|v| v.parse::<f64>().ok())
+            .is_some_and(|v| n.value.parse::<f64>().is_ok_and(|x| x == v)),
+        Value::BooleanLit(b) => quoted("boolean ").is_some_and(|v| v == b.value.to_string()),
+        _ => false,
     }
 }
 
@@ -467,12 +725,24 @@ impl<'a> Field<'a> {
         self.doc.error(&self.path, reason)
     }
 
+    /// `read`, the result of reading the file `path` that this field names, with an error that
+    /// the file cannot be read at all made an error of this field: the message then says which
+    /// field named the file (a misspelt path, an empty one, a directory).
+    pub fn named_file<T>(&self, path: &Path, read: Result<T, InputError>) -> Result<T, InputError> {
+        read.map_err(|e| match e.reason.strip_prefix("cannot read file: ") {
+            Some(why) if e.file == path && e.field.is_empty() && e.line.is_none() => {
+                self.error(format!("cannot read `{}`: {why}", path.display()))
+            }
+            _ => e,
+        })
+    }
+
     /// `value` if it is > 0.
     pub fn positive(&self, value: f64) -> Result<f64, InputError> {
         if value > 0.0 {
             Ok(value)
         } else {
-            Err(self.error(format!("must be positive, found {value}")))
+            Err(self.error(format!("must be positive, found {}", Num(value))))
         }
     }
 
@@ -481,7 +751,7 @@ impl<'a> Field<'a> {
         if value >= 0.0 {
             Ok(value)
         } else {
-            Err(self.error(format!("must not be negative, found {value}")))
+            Err(self.error(format!("must not be negative, found {}", Num(value))))
         }
     }
 
@@ -555,6 +825,111 @@ mod tests {
     }
 
     #[test]
+    fn input_files_that_are_not_text_files_are_refused_without_reading_them_whole() {
+        let dir = std::env::temp_dir().join(format!("maglev-read-text-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let e = read_text(&dir).unwrap_err();
+        assert!(e.reason.contains("directory"), "{e}");
+        #[cfg(unix)]
+        {
+            // A device never ends: it is refused, not read.
+            let e = read_text(Path::new("/dev/zero")).unwrap_err();
+            assert!(e.reason.contains("not a regular file"), "{e}");
+        }
+        let file = dir.join("latin1.json");
+        std::fs::write(&file, b"{\n  \"name\": \"caf\xe9\"}").unwrap();
+        let e = read_text(&file).unwrap_err();
+        assert_eq!((e.line, e.column), (Some(2), Some(15)), "{e}");
+        assert!(e.reason.contains("not UTF-8 text (byte 0xE9)"), "{e}");
+        std::fs::write(&file, "{}").unwrap();
+        assert_eq!(read_text(&file).unwrap(), "{}");
+        std::fs::remove_dir_all(&dir).unwrap();
+        // An empty file ends at column 1, not 0.
+        let e = Document::parse(Path::new("empty.json"), "").unwrap_err();
+        assert_eq!((e.line, e.column), (Some(1), Some(1)), "{e}");
+    }
+
+    /// Inside an internally tagged enum serde's path ends at the enum's object; the field is
+    /// found below it.
+    #[test]
+    fn fields_inside_internally_tagged_enums_are_named_whole() {
+        #[derive(Debug, serde::Deserialize)]
+        #[serde(tag = "model", deny_unknown_fields)]
+        #[allow(dead_code)]
+        enum Magnet {
+            #[serde(rename = "hybrid")]
+            Hybrid { circuit: Option<Coil> },
+            #[serde(rename = "electro")]
+            Electro { turns: Option<f64> },
+        }
+        #[derive(Debug, serde::Deserialize)]
+        #[serde(deny_unknown_fields)]
+        #[allow(dead_code)]
+        struct File {
+            magnet: Magnet,
+        }
+        let read = |text: &str| {
+            Document::parse(Path::new("s.json"), text).unwrap().deserialize::<File>().unwrap_err()
+        };
+        let e = read(
+            r#"{"magnet": {"model": "hybrid", "circuit": {"turns": 1, "resistance": 2, "tunrs": 3}}}"#,
+        );
+        assert_eq!(e.field, "magnet.circuit.tunrs", "{e}");
+        let e = read(r#"{"magnet": {"model": "electro", "turns": "600"}}"#);
+        assert_eq!(e.field, "magnet.turns", "{e}");
+        assert!(e.reason.contains("expected a number, found a string"), "{e}");
+    }
+
+    /// serde reads a struct from an array, field by field; the schema says where an object is
+    /// wanted.
+    #[test]
+    fn arrays_where_the_schema_wants_objects_are_refused() {
+        let schema = r##"{ "type": "object", "properties": {
+            "coil": { "anyOf": [{ "$ref": "#/$defs/Coil" }, { "type": "null" }] },
+            "taps": { "type": "array", "items": { "$ref": "#/$defs/Coil" } },
+            "poles": { "type": "array", "items": { "anyOf": [{ "type": "number" },
+                       { "type": "array", "items": { "type": "number" } }] } } },
+            "$defs": { "Coil": { "type": "object", "properties": { "at": { "type": "number" } } } } }"##;
+        let check = |text: &str| {
+            Document::parse(Path::new("f.json"), text).unwrap().refuse_arrays_for_objects(schema)
+        };
+        assert!(
+            check(r#"{"coil": {"at": 1}, "taps": [{"at": 2}], "poles": [-1, [-2, 3]]}"#).is_ok()
+        );
+        assert!(check(r#"{"coil": null, "other": [1, 2]}"#).is_ok());
+        let e = check(r#"{"coil": [600, 2]}"#).unwrap_err();
+        assert_eq!(
+            (e.field.as_str(), e.reason.as_str()),
+            ("coil", "expected an object, found an array")
+        );
+        assert_eq!(check(r#"{"taps": [{"at": 1}, [2]]}"#).unwrap_err().field, "taps[1]");
+        assert_eq!(check("[1, 2]").unwrap_err().field, "");
+    }
+
+    #[test]
+    fn long_keys_are_shortened_in_messages() {
+        let key = "k".repeat(100_000);
+        let e = read(&format!("{{\"turns\": 1, \"resistance\": 2, \"{key}\": 3}}")).unwrap_err();
+        assert_eq!(e.field, key);
+        let shown = e.to_string();
+        assert!(shown.len() < 400, "{} characters", shown.len());
+        assert!(shown.contains("(100000 characters)"), "{shown}");
+    }
+
+    #[test]
+    fn numbers_in_messages_are_short() {
+        assert_eq!(Num(0.0025).to_string(), "0.0025");
+        assert_eq!(Num(-60.0).to_string(), "-60");
+        assert_eq!(Num(1e300).to_string(), "1e300");
+        assert_eq!(Num(-1e-300).to_string(), "-1e-300");
+        assert_eq!(format!("{:.3}", Num(196.2)), "196.200");
+        assert_eq!(format!("{:.3}", Num(2.4526e301)), "2.453e301");
+        let doc = Document::parse(Path::new("f.json"), "{\"g\": -1e-300}").unwrap();
+        let e = doc.top().child("g").positive(-1e-300).unwrap_err();
+        assert!(e.to_string().ends_with("must be positive, found -1e-300"), "{e}");
+    }
+
+    #[test]
     fn checks_of_values_are_placed_at_the_value() {
         let doc = Document::parse(
             Path::new("f.json"),
@@ -566,7 +941,12 @@ mod tests {
             e.to_string(),
             "f.json:4:14: field `points[1].mass`: must be positive, found -1"
         );
-        // A path that is not in the text has no position.
-        assert_eq!(doc.error("nowhere[3]", "x").line, None);
+        // A field the file leaves out is placed at the object that would hold it.
+        let e = doc.error("points[1].inertia", "x");
+        assert_eq!((e.line, e.column), (Some(4), Some(5)), "{e}");
+        assert_eq!(doc.error("nowhere[3]", "x").line, Some(1));
+        // Text that is not JSON has no places.
+        let bad = Document { file: "f.json".into(), text: "{".into() };
+        assert_eq!(bad.error("a.b", "x").line, None);
     }
 }

@@ -54,7 +54,7 @@ use std::f64::consts::PI;
 use std::fmt;
 use std::path::Path;
 
-use maglev_geometry::{Document, Field, InputError};
+use maglev_geometry::{Document, Field, InputError, Num};
 use nalgebra::Vector3;
 
 /// Default length of the entry straight \[m\].
@@ -199,19 +199,19 @@ impl GuidewayParams {
         ];
         for (field, v) in all {
             if !v.is_finite() {
-                return fail(field, format!("must be finite, found {v}"));
+                return fail(field, format!("must be a finite number, found {}", Num(v)));
             }
         }
         if self.entry_length < 0.0 {
             return fail(
                 "entry_length",
-                format!("must not be negative, found {}", self.entry_length),
+                format!("must not be negative, found {}", Num(self.entry_length)),
             );
         }
         if self.exit_length < 0.0 {
             return fail(
                 "exit_length",
-                format!("must not be negative, found {}", self.exit_length),
+                format!("must not be negative, found {}", Num(self.exit_length)),
             );
         }
         if !(0.0..=PI).contains(&self.bend_angle) {
@@ -219,19 +219,23 @@ impl GuidewayParams {
                 "bend_angle",
                 format!(
                     "must lie in [0, pi] rad ([0, 180] degrees), found {} rad",
-                    self.bend_angle
+                    Num(self.bend_angle)
                 ),
             );
         }
         if self.inner_radius <= 0.0 {
-            return fail("inner_radius", format!("must be positive, found {}", self.inner_radius));
+            return fail(
+                "inner_radius",
+                format!("must be positive, found {}", Num(self.inner_radius)),
+            );
         }
         if self.outer_radius <= self.inner_radius {
             return fail(
                 "outer_radius",
                 format!(
                     "must be larger than inner_radius ({}), found {}",
-                    self.inner_radius, self.outer_radius
+                    Num(self.inner_radius),
+                    Num(self.outer_radius)
                 ),
             );
         }
@@ -304,6 +308,9 @@ impl RailLocation {
         self.location.lateral_offset
     }
 }
+
+/// The most points [`TrackLine::sample`] puts on one piece of a line.
+const MAX_SAMPLES_PER_PIECE: f64 = 1e6;
 
 /// One line of the concentric family (see the module documentation): entry straight at
 /// y = radius, clockwise bend of that radius about the origin, exit straight.
@@ -436,7 +443,8 @@ impl TrackLine {
     }
 
     /// Samples the line as a polyline from s = 0 to its length, with points at most `step`
-    /// apart in arc length and a point exactly at each end and at both joints.
+    /// apart in arc length (but at most a million points per piece: entry, bend, exit) and a
+    /// point exactly at each end and at both joints.
     /// Each entry is (s, position).
     pub fn sample(&self, step: f64) -> Vec<(f64, Vector3<f64>)> {
         let step = if step > 0.0 && step.is_finite() { step } else { 0.01 };
@@ -447,7 +455,8 @@ impl TrackLine {
             if b <= a {
                 continue;
             }
-            let n = ((b - a) / step).ceil().max(1.0) as usize;
+            // A piece longer than a million steps gets its points farther apart.
+            let n = ((b - a) / step).ceil().clamp(1.0, MAX_SAMPLES_PER_PIECE) as usize;
             for i in 1..=n {
                 let s = if i == n { b } else { a + (b - a) * i as f64 / n as f64 };
                 out.push((s, self.point(s).position));
@@ -982,7 +991,8 @@ mod tests {
         assert!(err.reason.contains("unknown field"), "{err}");
         let err = Guideway::parse(f, r#"{"inner_radius": 3.5}"#).unwrap_err();
         assert_eq!(err.field, "outer_radius");
-        assert!(err.to_string().starts_with("g.json: field `outer_radius`"), "{err}");
+        // The default outer radius is not in the file: the error is placed at the object.
+        assert!(err.to_string().starts_with("g.json:1:1: field `outer_radius`"), "{err}");
         let err = Guideway::parse(f, r#"{"outer_radius": 1.0}"#).unwrap_err();
         assert_eq!(err.field, "outer_radius");
         let err = Guideway::parse(f, r#"{"bend_angle_deg": 200}"#).unwrap_err();

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use maglev_dynamics::{Geometry, Load, LoadFormat};
-use maglev_geometry::{Document, Field, InputError};
+use maglev_geometry::{Document, Field, InputError, Num};
 
 use maglev_plant::ControllerSettings;
 use maglev_plant::Stops;
@@ -539,12 +539,17 @@ pub struct MonitorFormat {
 fn csv_table_info(
     given: [Option<f64>; 3],
     out_of_range: Option<OutOfRangePolicy>,
-    table: &Field<'_>,
+    magnet: &Field<'_>,
     path: &Path,
 ) -> Result<TableInfo, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|e| InputError::unreadable(path, &e))?;
+    let table = magnet.child("table");
+    let text = maglev_geometry::read_text(path)?;
     let header = CsvTableHeader::parse(path, &text)?;
     let [turns, resistance, pole_width] = given;
+    // The scenario's own values are errors of the scenario (the file's, of the file).
+    magnet.positive_opt("turns", turns)?;
+    resistance.map(|r| magnet.child("resistance").non_negative(r)).transpose()?;
+    magnet.positive_opt("pole_width", pole_width)?;
     let defaults = TableInfo::default();
     let (Some(turns), Some(resistance)) =
         (turns.or(header.turns), resistance.or(header.resistance))
@@ -637,14 +642,19 @@ impl MagnetFormat {
             return Err(at.error("give either a table file or circuit/grid, not both"));
         }
         let table = match table {
+            Some(name) if name.is_empty() => {
+                return Err(at.child("table").error("must name a file, found an empty string"))
+            }
             Some(name) => {
                 let path = relative(file, name);
                 if is_csv {
                     let given = [*turns, *resistance, *pole_width];
-                    let info = csv_table_info(given, *out_of_range, &at.child("table"), &path)?;
+                    let field = at.child("table");
+                    let info =
+                        field.named_file(&path, csv_table_info(given, *out_of_range, at, &path))?;
                     MagnetTable::read_csv(&path, info)?
                 } else {
-                    MagnetTable::read(&path)?
+                    at.child("table").named_file(&path, MagnetTable::read(&path))?
                 }
             }
             None if circuit.is_some() || grid.is_some() => {
@@ -670,11 +680,17 @@ impl Scenario {
 
     /// Validates a parsed scenario; relative paths are resolved against the document's file.
     pub fn from_document(doc: &Document) -> Result<Scenario, InputError> {
+        doc.refuse_arrays_for_objects(include_str!("../../docs/schemas/scenario.schema.json"))?;
         let format: ScenarioFormat = doc.deserialize()?;
         let top = doc.top();
         let file = doc.file().to_path_buf();
+        // An empty path would name the scenario's own directory.
+        if format.geometry.is_empty() {
+            return Err(top.child("geometry").error("must name a file, found an empty string"));
+        }
         let geometry_file = relative(&file, &format.geometry);
-        let geometry = Geometry::read(&geometry_file)?;
+        let geometry =
+            top.child("geometry").named_file(&geometry_file, Geometry::read(&geometry_file))?;
         let (magnet, magnet_errors) = match &format.magnet {
             None => (MagnetChoice::Hybrid(default_table()), MagnetErrors::default()),
             Some(m) => (m.check(&file, &top.child("magnet"))?, m.errors(&top.child("magnet"))?),
@@ -688,12 +704,40 @@ impl Scenario {
         if !(stops.upper_gap < controller.set_point && controller.set_point < stops.lower_gap) {
             return Err(top.child("controller").child("set_point").error(format!(
                 "set point {} m must lie between the stops ({} m and {} m)",
-                controller.set_point, stops.upper_gap, stops.lower_gap
+                Num(controller.set_point),
+                Num(stops.upper_gap),
+                Num(stops.lower_gap)
             )));
+        }
+        // The zero-power loop moves the set point within its band: a band beyond a stop
+        // would drive the heads onto it.
+        let zero_power = &controller.zero_power;
+        if zero_power.enabled {
+            let band = top.child("controller").child("zero_power");
+            for (key, gap) in [
+                ("min_set_point", zero_power.min_set_point),
+                ("max_set_point", zero_power.max_set_point),
+            ] {
+                if !(stops.upper_gap <= gap && gap <= stops.lower_gap) {
+                    return Err(band.child(key).error(format!(
+                        "{} m must lie between the stops ({} m and {} m)",
+                        Num(gap),
+                        Num(stops.upper_gap),
+                        Num(stops.lower_gap)
+                    )));
+                }
+            }
         }
         let guideway = format.guideway.unwrap_or_default().check(&top.child("guideway"))?;
         let encoder = format.encoder.unwrap_or_default();
         encoder.check(&top.child("encoder"))?;
+        // The pieces on the rails: a pitch far too small for the guideway's length is refused
+        // here, where the field can be named (the simulation lays them out only for a geometry
+        // with light barriers).
+        if geometry.points.iter().any(|p| p.kind == maglev_geometry::PointKind::LightBarrier) {
+            maglev_plant::ReactionRail::new(&guideway, encoder)
+                .map_err(|e| top.child("encoder").child(e.field).error(e.reason))?;
+        }
         let start = match &format.start {
             None => {
                 Start { position: [0.0, 0.0], yaw: 0.0, speed: 0.0, levitating: false, load: None }
@@ -715,18 +759,20 @@ impl Scenario {
         let samples = duration * controller.sample_frequency;
         if !(samples <= MAX_SAMPLES) {
             return Err(top.child("duration").error(format!(
-                "{duration} s at the controller's {} Hz is {samples:.3e} samples, more than the \
-                 limit of {MAX_SAMPLES:.0e}",
-                controller.sample_frequency
+                "{} s at the controller's {} Hz is {samples:.3e} samples, more than the limit \
+                 of {MAX_SAMPLES:.0e}",
+                Num(duration),
+                Num(controller.sample_frequency)
             )));
         }
         let output_rate = top.positive_opt("output_rate", format.output_rate)?.unwrap_or(1000.0);
         let rows = duration * output_rate;
         if !(rows <= MAX_ROWS as f64) {
             return Err(top.child("duration").error(format!(
-                "{duration} s at an output rate of {output_rate} Hz is {rows:.3e} rows, more \
-                 than the limit of {MAX_ROWS} (about 1 kB each in timeseries.csv); lower \
-                 `output_rate`"
+                "{} s at an output rate of {} Hz is {rows:.3e} rows, more than the limit of \
+                 {MAX_ROWS} (about 1 kB each in timeseries.csv); lower `output_rate`",
+                Num(duration),
+                Num(output_rate)
             )));
         }
         // Rows are taken at controller samples: a rate between them would be rounded in silence.
@@ -735,9 +781,11 @@ impl Scenario {
         if whole < 1.0 || (samples_per_row - whole).abs() > 1e-9 * samples_per_row {
             let nearest = controller.sample_frequency / whole.max(1.0);
             return Err(top.child("output_rate").error(format!(
-                "{output_rate} Hz does not divide the controller's sample rate of {} Hz \
-                 (rows are written at controller samples); {nearest} Hz would",
-                controller.sample_frequency
+                "{} Hz does not divide the controller's sample rate of {} Hz (rows are written at \
+                 controller samples); {} Hz would",
+                Num(output_rate),
+                Num(controller.sample_frequency),
+                Num(nearest)
             )));
         }
         let monitor = top.child("monitor");
@@ -767,21 +815,25 @@ impl Scenario {
             let event = e.check(&at)?;
             if event.time < last {
                 return Err(at.child("time").error(format!(
-                    "events must be in time order ({} s comes after {last} s)",
-                    event.time
+                    "events must be in time order ({} s comes after {} s)",
+                    Num(event.time),
+                    Num(last)
                 )));
             }
             if event.time > duration {
                 return Err(at.child("time").error(format!(
-                    "event at {} s is after the end of the run ({duration} s)",
-                    event.time
+                    "event at {} s is after the end of the run ({} s)",
+                    Num(event.time),
+                    Num(duration)
                 )));
             }
             if let EventKind::SetPoint(gap) = event.kind {
                 if !(stops.upper_gap < gap && gap < stops.lower_gap) {
                     return Err(at.child("air_gap").error(format!(
-                        "set point {gap} m must lie between the stops ({} m and {} m)",
-                        stops.upper_gap, stops.lower_gap
+                        "set point {} m must lie between the stops ({} m and {} m)",
+                        Num(gap),
+                        Num(stops.upper_gap),
+                        Num(stops.lower_gap)
                     )));
                 }
             }

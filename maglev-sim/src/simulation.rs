@@ -1357,6 +1357,20 @@ impl Simulation {
             let position = self.encoder_position_from(estimates);
             r.push(position);
         }
+        // The state is finite (checked after every step), but a quantity derived from a far
+        // too large one can overflow (the mass centre's radius of a vehicle 1e300 m away): the
+        // run stops rather than write a number that is not one.
+        if let Some(i) = r.iter().position(|v| !v.is_finite()) {
+            self.row_buffer = r;
+            return Err(SimError::new(
+                self.time,
+                format!(
+                    "column {} of the record is beyond the range of 64-bit floats (an input far \
+                     out of range?)",
+                    i + 1
+                ),
+            ));
+        }
         self.row_buffer = r;
         Ok(&self.row_buffer)
     }

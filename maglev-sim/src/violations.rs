@@ -5,6 +5,8 @@
 //! ([`DivergenceLimits`]) is checked by the simulation itself after every integration step and
 //! stops the run.
 
+use maglev_geometry::Num;
+
 use crate::columns::{Column, Quantity, RecordedPoint};
 use crate::scenario::{EventKind, Scenario};
 
@@ -72,12 +74,12 @@ pub struct Violation {
 impl std::fmt::Display for Violation {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let what = self.point.as_deref().unwrap_or("vehicle");
-        let (kind, t, worst) = (self.kind.name(), self.first_time, self.worst_value);
+        let (kind, t, worst) = (self.kind.name(), self.first_time, Num(self.worst_value));
         if self.limit == f64::MAX {
             // A value that had to be finite (a diverged state).
             write!(f, "{what}: {kind} from t = {t} s (worst {worst}, limit: finite)")
         } else {
-            write!(f, "{what}: {kind} from t = {t} s (worst {worst}, limit {})", self.limit)
+            write!(f, "{what}: {kind} from t = {t} s (worst {worst}, limit {})", Num(self.limit))
         }
     }
 }

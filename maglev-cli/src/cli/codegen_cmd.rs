@@ -36,13 +36,14 @@ pub fn run(geometry_path: &Path, out: Option<&Path>, type_name: &str) -> Result<
     match out {
         Some(out) => {
             let shown = out.display();
-            std::fs::write(out, &generated.code)
-                .map_err(|e| CliError(format!("cannot write {shown}: {e}")))?;
+            super::write_file(out, &generated.code)?;
             super::print_stdout(&format!("{summary}\nwrote {shown}"))?;
         }
         None => {
             super::print_stdout(generated.code.trim_end())?;
-            eprintln!("{summary}");
+            // A summary of several lines; a stderr that cannot be written is no reason to fail.
+            use std::io::Write;
+            let _ = writeln!(std::io::stderr().lock(), "{summary}");
         }
     }
     Ok(())

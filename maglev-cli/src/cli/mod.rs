@@ -231,9 +231,15 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> i32 {
         Ok(cli) => cli,
         Err(e) => {
             let code = e.exit_code();
-            // Help and --version go to stdout, usage errors to stderr.
-            let _ = e.print();
-            return code;
+            // Help and --version go to stdout, usage errors to stderr. Help that cannot be
+            // written (stdout full) is a failure, not a success that printed nothing.
+            return match e.print() {
+                Err(io) if code == 0 && io.kind() != std::io::ErrorKind::BrokenPipe => {
+                    eprint_line(&format!("maglev: cannot write to stdout: {io}"));
+                    1
+                }
+                _ => code,
+            };
         }
     };
     let fine = |result: Result<(), CliError>| result.map(|()| Finished::Fine);
@@ -268,10 +274,49 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> i32 {
         Ok(Finished::Fine) => 0,
         Ok(Finished::Violations) => 3,
         Err(e) => {
-            eprintln!("maglev: {e}");
+            eprint_line(&format!("maglev: {e}"));
             1
         }
     }
+}
+
+/// Writes `text` and a newline to stderr, as one line: a control character in it (a line break
+/// in a file name or a JSON key, say) is written escaped. A stderr that cannot be written (closed,
+/// or `2>/dev/full`) is ignored: `eprintln!` would panic there.
+pub fn eprint_line(text: &str) {
+    use std::io::Write;
+    let line: String = text
+        .chars()
+        .map(|c| if c.is_control() { c.escape_debug().to_string() } else { c.to_string() })
+        .collect();
+    let _ = writeln!(std::io::stderr().lock(), "{line}");
+}
+
+/// Writes `contents` to the file `path` whole or not at all: into a temporary file beside it,
+/// renamed over it when complete, so that a write that fails (a full disk) leaves an earlier
+/// file as it was, and a reader never sees half of one. A path that is not a regular file (a
+/// symbolic link, `/dev/stdout`, a pipe) is written directly.
+pub fn write_file(path: &std::path::Path, contents: &str) -> Result<(), CliError> {
+    use std::io::Write;
+    let cannot = |e: std::io::Error| CliError(format!("cannot write {}: {e}", path.display()));
+    let regular = match std::fs::symlink_metadata(path) {
+        Ok(m) => m.file_type().is_file(),
+        Err(_) => true,
+    };
+    let Some(name) = path.file_name().filter(|_| regular) else {
+        return std::fs::write(path, contents).map_err(cannot);
+    };
+    let mut partial = OsString::from(".");
+    partial.push(name);
+    partial.push(format!(".partial-{}", std::process::id()));
+    let partial = path.with_file_name(partial);
+    let written = std::fs::File::create(&partial)
+        .and_then(|mut f| f.write_all(contents.as_bytes()))
+        .and_then(|()| std::fs::rename(&partial, path));
+    written.map_err(|e| {
+        let _ = std::fs::remove_file(&partial);
+        cannot(e)
+    })
 }
 
 /// Writes `text` and a newline to stdout; a closed pipe (`maglev ... | head`) is not an error.

@@ -10,7 +10,7 @@
 //! "interrupted"`.
 
 use std::ffi::OsString;
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -22,12 +22,8 @@ use super::{CliError, Finished};
 
 pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Finished, CliError> {
     let scenario_path = scenario_file.display();
-    let scenario = Scenario::read(scenario_file)?;
-    let out_dir = out.unwrap_or_else(|| {
-        let stem = scenario_file.file_stem().map_or("run".into(), |s| s.to_os_string());
-        PathBuf::from("out").join(stem)
-    });
-    let staging = Staging::begin(&out_dir)?;
+    // The handler comes first: a signal that arrives once the staging directory and the lock
+    // exist must reach the code that removes them (the default action would leave both).
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = Arc::clone(&stop);
@@ -35,6 +31,17 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
         // do not do that) would simply not be interruptible.
         let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
     }
+    let scenario = Scenario::read(scenario_file)?;
+    let out_dir = out.unwrap_or_else(|| {
+        let stem = scenario_file.file_stem().map_or("run".into(), |s| s.to_os_string());
+        PathBuf::from("out").join(stem)
+    });
+    if stop.load(Ordering::Relaxed) {
+        return Err(CliError(format!(
+            "{scenario_path}: interrupted while reading the inputs; nothing was written"
+        )));
+    }
+    let staging = Staging::begin(&out_dir)?;
     let show = !quiet && std::io::stderr().is_terminal();
     let mut last = -1i64;
     let mut progress = |f: f64| {
@@ -42,9 +49,10 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
         if show && pct != last {
             last = pct;
             let bar = "#".repeat((pct / 4) as usize);
-            eprint!("\r[{bar:<25}] {pct:3}%");
+            let mut err = std::io::stderr().lock();
+            let _ = write!(err, "\r[{bar:<25}] {pct:3}%");
             if pct >= 100 {
-                eprintln!();
+                let _ = writeln!(err);
             }
         }
     };
@@ -76,10 +84,12 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
     }
     // Every broken limit, whether the run finished or not (a diverged state stops it).
     for v in &output.violations {
-        eprintln!("maglev: warning: {scenario_path}: {v}");
+        super::eprint_line(&format!("maglev: warning: {scenario_path}: {v}"));
     }
     if let Some(w) = output.design.sampled_loop_warning() {
-        eprintln!("maglev: warning: {scenario_path}: field `controller.poles`: {w}");
+        super::eprint_line(&format!(
+            "maglev: warning: {scenario_path}: field `controller.poles`: {w}"
+        ));
     }
     if let Some(t) = output.interrupted {
         return Err(CliError(format!(
@@ -94,12 +104,12 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
         ))),
         None if output.violations.is_empty() => Ok(Finished::Fine),
         None => {
-            eprintln!(
+            super::eprint_line(&format!(
                 "maglev: {scenario_path}: the run finished, but the vehicle broke {} limit(s); \
                  see {}",
                 output.violations.len(),
                 out_dir.join("summary.json").display()
-            );
+            ));
             Ok(Finished::Violations)
         }
     }
@@ -124,6 +134,9 @@ fn beside(target: &Path, suffix: &str) -> PathBuf {
 
 impl Staging {
     fn begin(target: &Path) -> Result<Staging, CliError> {
+        // `DIR/.` is DIR (renaming `DIR/.` fails, after the simulation).
+        let target: PathBuf = target.components().collect();
+        let target = target.as_path();
         if target.file_name().is_none() {
             return Err(CliError(format!(
                 "--out {}: not a directory name that results can be written under",
@@ -141,6 +154,27 @@ impl Staging {
             )));
         }
         let lock = beside(target, ".lock");
+        let staged = Staging::lock(target, lock)?;
+        // Under the lock: no other run changes DIR while it is looked at.
+        if target.is_dir() {
+            if let Some(stranger) = not_results(target)? {
+                return Err(CliError(format!(
+                    "--out {}: the directory exists and holds `{}`, which no run writes; \
+                     refusing to replace it (remove it, or choose another directory)",
+                    target.display(),
+                    stranger.to_string_lossy()
+                )));
+            }
+        }
+        std::fs::create_dir(&staged.staging)
+            .map_err(|e| CliError(format!("cannot create {}: {e}", staged.staging.display())))?;
+        Ok(staged)
+    }
+
+    /// Takes the lock file `lock` of `target`; the staging directory is named, not made.
+    fn lock(target: &Path, lock: PathBuf) -> Result<Staging, CliError> {
+        let parent =
+            target.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
         std::fs::OpenOptions::new().write(true).create_new(true).open(&lock).map_err(|e| {
             if e.kind() == std::io::ErrorKind::AlreadyExists {
                 CliError(format!(
@@ -155,8 +189,6 @@ impl Staging {
         let staging = beside(target, &format!(".partial-{}", std::process::id()));
         let staged = Staging { target: target.to_path_buf(), staging, lock };
         let _ = std::fs::remove_dir_all(&staged.staging);
-        std::fs::create_dir(&staged.staging)
-            .map_err(|e| CliError(format!("cannot create {}: {e}", staged.staging.display())))?;
         Ok(staged)
     }
 
@@ -191,5 +223,55 @@ impl Drop for Staging {
         // After a commit the staging directory is gone already; after a failure it goes.
         let _ = std::fs::remove_dir_all(&self.staging);
         let _ = std::fs::remove_file(&self.lock);
+    }
+}
+
+/// The first entry of the directory `dir` that a run does not write (a results directory holds
+/// `timeseries.csv`, `summary.json` and figures, `*.svg` and `*.png`), if there is one: a
+/// directory of other files (`--out scenarios`, say) is not replaced whole.
+fn not_results(dir: &Path) -> Result<Option<OsString>, CliError> {
+    let cannot = |e: std::io::Error| CliError(format!("--out {}: {e}", dir.display()));
+    let mut names: Vec<(OsString, bool)> = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(cannot)? {
+        let entry = entry.map_err(cannot)?;
+        let is_file = entry.file_type().map_err(cannot)?.is_file();
+        names.push((entry.file_name(), is_file));
+    }
+    names.sort();
+    Ok(names
+        .into_iter()
+        .find(|(name, is_file)| !(*is_file && is_result_file(name)))
+        .map(|(n, _)| n))
+}
+
+/// Whether a run writes files of this name.
+fn is_result_file(name: &std::ffi::OsStr) -> bool {
+    let name = Path::new(name);
+    name == Path::new("timeseries.csv")
+        || name == Path::new("summary.json")
+        || name.extension().is_some_and(|e| e == "svg" || e == "png")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_a_directory_of_results_is_replaced() {
+        let dir = std::env::temp_dir().join(format!("maglev-not-results-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        assert_eq!(not_results(&dir).unwrap(), None);
+        for name in ["timeseries.csv", "summary.json", "air_gaps.svg", "air_gaps.png"] {
+            std::fs::write(dir.join(name), "").unwrap();
+        }
+        assert_eq!(not_results(&dir).unwrap(), None);
+        std::fs::write(dir.join("straight-ride.json"), "{}").unwrap();
+        assert_eq!(not_results(&dir).unwrap(), Some("straight-ride.json".into()));
+        std::fs::remove_file(dir.join("straight-ride.json")).unwrap();
+        // A directory named like a figure is not a figure.
+        std::fs::create_dir(dir.join("more.svg")).unwrap();
+        assert_eq!(not_results(&dir).unwrap(), Some("more.svg".into()));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -40,7 +40,7 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
-use maglev_geometry::{Document, Field, InputError};
+use maglev_geometry::{Document, Field, InputError, Num};
 
 use super::OutOfRange;
 
@@ -401,16 +401,22 @@ impl CircuitParameters {
             at.child(key).non_negative(value)?;
         }
         if !(self.initial_permeability > 1.0) {
-            return Err(at
-                .child("initial_permeability")
-                .error(format!("must be greater than 1, found {}", self.initial_permeability)));
+            return Err(at.child("initial_permeability").error(format!(
+                "must be greater than 1, found {}",
+                Num(self.initial_permeability)
+            )));
         }
         Ok(())
     }
 
+    /// The JSON Schema of a circuit file (docs/schemas/, with its `grid`; kept equal to the
+    /// derived one by tests/schemas.rs).
+    pub const SCHEMA: &'static str = include_str!("../../../docs/schemas/circuit.schema.json");
+
     /// Reads circuit parameters from a JSON file (the fields of [`CircuitParameters::check`]).
     pub fn read(path: &Path) -> Result<CircuitParameters, InputError> {
         let doc = Document::read(path)?;
+        doc.refuse_arrays_for_objects(Self::SCHEMA)?;
         let parameters: CircuitParameters = doc.deserialize()?;
         parameters.check(&doc.top())?;
         Ok(parameters)
