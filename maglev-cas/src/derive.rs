@@ -147,6 +147,15 @@ fn without_accelerations(e: &Expr) -> Expr {
 
 /// Derives M, k, g and the point kinematics for a geometry, and checks the result.
 pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
+    // The derivation is of one rigid body; a tree's bodies would be dropped in silence.
+    if geometry.is_multibody() {
+        return Err(CheckFailed(format!(
+            "geometry `{}` has {} bodies besides the vehicle; the CAS derives a single rigid \
+             body only so far (use the reference engine for trees)",
+            geometry.name,
+            geometry.bodies.len()
+        )));
+    }
     let mut ctx = Context::new();
     let rates: Vec3 = std::array::from_fn(|i| sym(Symbol::Rate(i as u8)));
     let accelerations: Vec3 = std::array::from_fn(|i| sym(Symbol::Acceleration(i as u8)));

@@ -3,7 +3,9 @@
 //! Schema (docs/formats.md): `name`, `vehicle.mass` (kg),
 //! `vehicle.inertia` (3x3 tensor about O, body axes, kg m^2), `points[]` with `name`, `kind`
 //! and body-frame `position` (m). Optional: `options.small_angle` (the paper's
-//! sin a = a, cos a = 1 for alpha and beta, section III.A; default false).
+//! sin a = a, cos a = 1 for alpha and beta, section III.A; default false), `bodies[]` (rigid
+//! bodies hung on the vehicle in a tree by revolute, prismatic or fixed joints) and a point's
+//! `body` (default `vehicle`).
 
 use std::path::Path;
 
@@ -67,6 +69,64 @@ pub struct DerivationOptions {
     pub small_angle: bool,
 }
 
+/// Largest number of bodies a geometry may add to the vehicle.
+pub const MAX_BODIES: usize = 1024;
+
+/// How a body is joined to its parent (docs/formats.md, "Bodies").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum JointKind {
+    /// The body turns by its coordinate q \[rad\] about the joint axis (right-hand rule).
+    Revolute,
+    /// The body's origin moves by its coordinate q \[m\] along the joint axis.
+    Prismatic,
+    /// Rigidly attached: no coordinate.
+    Fixed,
+}
+
+impl JointKind {
+    /// Whether the joint has a coordinate (revolute and prismatic joints do).
+    pub fn has_coordinate(self) -> bool {
+        self != JointKind::Fixed
+    }
+}
+
+/// The joint between a body and its parent, in the parent's frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Joint {
+    /// Revolute, prismatic or fixed.
+    pub kind: JointKind,
+    /// Unit axis in parent-frame components (zero for a fixed joint).
+    pub axis: [f64; 3],
+    /// The body's origin in the parent frame at zero joint coordinate \[m\].
+    pub position: [f64; 3],
+    /// Spring stiffness \[N/m or N m/rad\] (0: none).
+    pub stiffness: f64,
+    /// Damping \[N s/m or N m s/rad\] (0: none).
+    pub damping: f64,
+    /// Coordinate at which the spring is relaxed \[m or rad\].
+    pub rest: f64,
+}
+
+/// A rigid body hung on the vehicle, or on another body, by a joint.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Body {
+    /// Unique name (not `vehicle`).
+    pub name: String,
+    /// The parent body: 0 is the vehicle, `i` > 0 is `bodies[i - 1]` (always an earlier
+    /// body, so the list is in tree order).
+    pub parent: usize,
+    /// The joint to the parent.
+    pub joint: Joint,
+    /// Mass \[kg\] (> 0).
+    pub mass: f64,
+    /// Mass centre in the body frame, relative to the body's origin \[m\].
+    pub center_of_mass: [f64; 3],
+    /// Inertia tensor about the body's own mass centre, body axes \[kg m^2\].
+    pub inertia: [[f64; 3]; 3],
+}
+
 /// A vehicle geometry: the input of the generator.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Geometry {
@@ -80,6 +140,13 @@ pub struct Geometry {
     pub points: Vec<Point>,
     /// Derivation options.
     pub options: DerivationOptions,
+    /// Bodies hung on the vehicle in a tree, parents before children (empty: the single
+    /// rigid body of the paper).
+    pub bodies: Vec<Body>,
+    /// The body of each point, by point index: 0 is the vehicle, `i` > 0 is
+    /// `bodies[i - 1]`. Shorter than `points` (empty for a single body) means the points
+    /// beyond its end are on the vehicle; read it with [`Geometry::point_body`].
+    pub point_bodies: Vec<usize>,
 }
 
 /// The geometry file as written (docs/formats.md); [`Geometry::from_document`] checks its
@@ -100,6 +167,52 @@ pub struct GeometryFile {
     /// Derivation options.
     #[serde(default)]
     pub options: Option<OptionsFile>,
+    /// Bodies hung on the vehicle (docs/formats.md, "Bodies"); none by default.
+    #[serde(default)]
+    pub bodies: Option<Vec<BodyFile>>,
+}
+
+/// One of `bodies` of a geometry file.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct BodyFile {
+    /// Unique name: letters, digits and `_`; not `vehicle`.
+    pub name: String,
+    /// `vehicle` or the name of an earlier body.
+    pub parent: String,
+    /// The joint to the parent.
+    pub joint: JointFile,
+    /// Mass \[kg\] (> 0).
+    pub mass: f64,
+    /// Mass centre in the body frame, relative to the body's origin \[m\].
+    pub center_of_mass: [f64; 3],
+    /// Inertia tensor about the body's mass centre, body axes, three rows \[kg m^2\].
+    pub inertia: [[f64; 3]; 3],
+}
+
+/// `joint` of a body in a geometry file.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct JointFile {
+    /// `revolute`, `prismatic` or `fixed`.
+    #[serde(rename = "type")]
+    pub kind: JointKind,
+    /// Unit axis, parent-frame components (required unless fixed).
+    #[serde(default)]
+    pub axis: Option<[f64; 3]>,
+    /// The body's origin in the parent frame at zero joint coordinate \[m\].
+    pub position: [f64; 3],
+    /// Spring stiffness \[N/m or N m/rad\] (>= 0, default 0).
+    #[serde(default)]
+    pub stiffness: Option<f64>,
+    /// Damping \[N s/m or N m s/rad\] (>= 0, default 0).
+    #[serde(default)]
+    pub damping: Option<f64>,
+    /// Coordinate at which the spring is relaxed \[m or rad\] (default 0).
+    #[serde(default)]
+    pub rest: Option<f64>,
 }
 
 /// `vehicle` of a geometry file.
@@ -122,8 +235,12 @@ pub struct PointFile {
     pub name: String,
     /// What sits at the point.
     pub kind: PointKind,
-    /// Body-frame position relative to O \[m\].
+    /// Position \[m\] in the frame of the point's body, relative to its origin (O for the
+    /// vehicle).
     pub position: [f64; 3],
+    /// The body the point is fixed to: `vehicle` (the default) or one of `bodies`.
+    #[serde(default)]
+    pub body: Option<String>,
 }
 
 /// `options` of a geometry file.
@@ -164,9 +281,12 @@ impl Geometry {
                 file.points.len()
             )));
         }
+        let bodies = check_bodies(&top, file.bodies.unwrap_or_default())?;
         let mut points: Vec<Point> = Vec::with_capacity(file.points.len());
+        let mut point_bodies = Vec::new();
         for (i, point) in file.points.into_iter().enumerate() {
-            let name_field = top.child("points").item(i).child("name");
+            let at = top.child("points").item(i);
+            let name_field = at.child("name");
             let name = point.name;
             if !is_identifier_like(&name) {
                 return Err(name_field.error(format!(
@@ -176,17 +296,164 @@ impl Geometry {
             if points.iter().any(|p| p.name == name) {
                 return Err(name_field.error(format!("duplicate point name `{name}`")));
             }
+            if let Some(body) = point.body {
+                let index = body_index(&bodies, &body).ok_or_else(|| {
+                    at.child("body").error(format!(
+                        "unknown body `{body}` (expected `vehicle` or one of `bodies`)"
+                    ))
+                })?;
+                if index != 0 {
+                    point_bodies.resize(i, 0);
+                    point_bodies.push(index);
+                }
+            }
             points.push(Point { name, kind: point.kind, position: point.position });
         }
         let options =
             DerivationOptions { small_angle: file.options.unwrap_or_default().small_angle };
-        Ok(Geometry { name: file.name, mass, inertia: file.vehicle.inertia, points, options })
+        Ok(Geometry {
+            name: file.name,
+            mass,
+            inertia: file.vehicle.inertia,
+            points,
+            options,
+            bodies,
+            point_bodies,
+        })
+    }
+
+    /// The body of point `index`: 0 is the vehicle, `i` > 0 is `bodies[i - 1]`.
+    pub fn point_body(&self, index: usize) -> usize {
+        self.point_bodies.get(index).copied().unwrap_or(0)
+    }
+
+    /// Whether the geometry has bodies besides the vehicle.
+    pub fn is_multibody(&self) -> bool {
+        !self.bodies.is_empty()
+    }
+
+    /// Number of coordinates: 6 for the vehicle plus one per revolute or prismatic joint.
+    pub fn coordinate_count(&self) -> usize {
+        6 + self.bodies.iter().filter(|b| b.joint.kind.has_coordinate()).count()
+    }
+
+    /// Index of the body called `name`: 0 for `vehicle`, `i` > 0 for `bodies[i - 1]`.
+    pub fn body_index(&self, name: &str) -> Option<usize> {
+        body_index(&self.bodies, name)
     }
 
     /// Index of the point called `name`.
     pub fn point_index(&self, name: &str) -> Option<usize> {
         self.points.iter().position(|p| p.name == name)
     }
+}
+
+/// The name of the root body, which is the vehicle.
+pub const VEHICLE_BODY: &str = "vehicle";
+
+fn body_index(bodies: &[Body], name: &str) -> Option<usize> {
+    if name == VEHICLE_BODY {
+        return Some(0);
+    }
+    bodies.iter().position(|b| b.name == name).map(|i| i + 1)
+}
+
+/// Checks the `bodies` of a geometry file in order: names, parents (earlier bodies only),
+/// joints, masses and inertias.
+fn check_bodies(top: &Field<'_>, files: Vec<BodyFile>) -> Result<Vec<Body>, InputError> {
+    let list = top.child("bodies");
+    if files.len() > MAX_BODIES {
+        return Err(
+            list.error(format!("{} bodies; at most {MAX_BODIES} are supported", files.len()))
+        );
+    }
+    let names: Vec<String> = files.iter().map(|b| b.name.clone()).collect();
+    let mut bodies: Vec<Body> = Vec::with_capacity(files.len());
+    for (i, file) in files.into_iter().enumerate() {
+        let at = list.item(i);
+        let name = file.name;
+        if !is_identifier_like(&name) {
+            return Err(at.child("name").error(format!(
+                "body name `{name}` must be non-empty and use only letters, digits and `_`"
+            )));
+        }
+        if name == VEHICLE_BODY || bodies.iter().any(|b| b.name == name) {
+            return Err(at.child("name").error(format!("duplicate body name `{name}`")));
+        }
+        let parent = body_index(&bodies, &file.parent).ok_or_else(|| {
+            let parent = &file.parent;
+            let reason = match names.iter().position(|n| n == parent) {
+                Some(j) if j == i => format!("body `{name}` cannot be its own parent"),
+                Some(j) => format!(
+                    "parent `{parent}` is listed later (bodies[{j}]); a parent must come \
+                     before its children"
+                ),
+                None => format!(
+                    "unknown parent `{parent}` (expected `vehicle` or a body listed before \
+                     this one)"
+                ),
+            };
+            at.child("parent").error(reason)
+        })?;
+        let joint = check_joint(&at.child("joint"), &file.joint)?;
+        let mass = at.child("mass").positive(file.mass)?;
+        check_inertia(&at.child("inertia"), &file.inertia)?;
+        bodies.push(Body {
+            name,
+            parent,
+            joint,
+            mass,
+            center_of_mass: file.center_of_mass,
+            inertia: file.inertia,
+        });
+    }
+    Ok(bodies)
+}
+
+/// Tolerance on the length of a joint axis: |axis| must be 1 within it.
+const AXIS_TOLERANCE: f64 = 1e-9;
+
+fn check_joint(at: &Field<'_>, file: &JointFile) -> Result<Joint, InputError> {
+    let kind = file.kind;
+    let axis = match (kind, file.axis) {
+        (JointKind::Fixed, None) => [0.0; 3],
+        (JointKind::Fixed, Some(_)) => {
+            return Err(at.child("axis").error("a fixed joint has no axis"));
+        }
+        (_, None) => {
+            return Err(at
+                .child("axis")
+                .error("missing required field (a revolute or prismatic joint needs an axis)"));
+        }
+        (_, Some(axis)) => {
+            let length = axis.iter().map(|a| a * a).sum::<f64>().sqrt();
+            if !((length - 1.0).abs() <= AXIS_TOLERANCE) {
+                return Err(at.child("axis").error(format!(
+                    "must be a unit vector (length 1 within {AXIS_TOLERANCE:e}), found length {length}"
+                )));
+            }
+            axis
+        }
+    };
+    if kind == JointKind::Fixed {
+        for (key, value) in
+            [("stiffness", file.stiffness), ("damping", file.damping), ("rest", file.rest)]
+        {
+            if value.is_some() {
+                return Err(at.child(key).error(format!("a fixed joint has no {key}")));
+            }
+        }
+    }
+    let stiffness = file.stiffness.map(|k| at.child("stiffness").non_negative(k)).transpose()?;
+    let damping = file.damping.map(|c| at.child("damping").non_negative(c)).transpose()?;
+    Ok(Joint {
+        kind,
+        axis,
+        position: file.position,
+        stiffness: stiffness.unwrap_or(0.0),
+        damping: damping.unwrap_or(0.0),
+        rest: file.rest.unwrap_or(0.0),
+    })
 }
 
 fn is_identifier_like(name: &str) -> bool {

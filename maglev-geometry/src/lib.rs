@@ -35,8 +35,9 @@ mod geometry;
 mod input;
 
 pub use geometry::{
-    check_inertia, symmetric_eigenvalues, DerivationOptions, Geometry, GeometryFile, OptionsFile,
-    Point, PointFile, PointKind, VehicleFile, MAX_POINTS,
+    check_inertia, symmetric_eigenvalues, Body, BodyFile, DerivationOptions, Geometry,
+    GeometryFile, Joint, JointFile, JointKind, OptionsFile, Point, PointFile, PointKind,
+    VehicleFile, MAX_BODIES, MAX_POINTS, VEHICLE_BODY,
 };
 pub use input::{Document, Field, InputError};
 

@@ -734,6 +734,13 @@ impl Scenario {
             last = event.time;
             timeline.push(event);
         }
+        if geometry.is_multibody() {
+            return Err(top.child("geometry").error(format!(
+                "the geometry has {} bodies besides the vehicle; the simulation runs a single \
+                 rigid body only so far",
+                geometry.bodies.len()
+            )));
+        }
         let magnets =
             geometry.points.iter().filter(|p| p.kind == maglev_geometry::PointKind::SupportMagnet);
         if magnets.count() == 0 {
