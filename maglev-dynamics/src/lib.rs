@@ -46,10 +46,11 @@
 #![forbid(unsafe_code)]
 
 pub use maglev_geometry::{Geometry, Point, PointKind};
-pub use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+pub use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3, Vector6};
 
 mod body;
 mod generated;
+mod multibody;
 mod reference;
 mod rotation;
 mod selection;
@@ -60,10 +61,11 @@ mod trig;
 pub use body::{InertialParameters, Load};
 pub use generated::{generated_engine, Conveyor, GENERATED_GEOMETRIES};
 pub use maglev_geometry::STANDARD_GRAVITY;
+pub use multibody::{TreeDynamics, TreeEquations, TreeState};
 pub use reference::ReferenceDynamics;
 pub use rotation::{forward_axis, rotation};
 pub use selection::PointSelection;
-pub use state::{dynamics_json, LoadFormat, StateFile, StateFileFormat};
+pub use state::{dynamics_json, tree_dynamics_json, LoadFormat, StateFile, StateFileFormat};
 pub use tape::TapeDynamics;
 pub use trig::{sin_cos, sin_cos_all};
 

@@ -51,17 +51,17 @@ impl ReferenceDynamics {
 
 /// Rotation trigonometry of one state: R and H (and Hd, given rates) share the sines and
 /// cosines of the three angles.
-struct Attitude {
+pub(crate) struct Attitude {
     /// R = Rz(gamma) Ry(beta) Rx(alpha), maps body to inertial components.
-    rotation: Matrix3<f64>,
+    pub(crate) rotation: Matrix3<f64>,
     /// omega_B = H (alphad, betad, gammad) (docs/formats.md).
-    h_matrix: Matrix3<f64>,
+    pub(crate) h_matrix: Matrix3<f64>,
     /// dH/dt along the rates.
-    h_dot: Matrix3<f64>,
+    pub(crate) h_dot: Matrix3<f64>,
 }
 
 impl Attitude {
-    fn new(state: &State) -> Self {
+    pub(crate) fn new(state: &State) -> Self {
         let y = &state.coordinates;
         let yd = &state.rates;
         let (sa, ca) = y[3].sin_cos();

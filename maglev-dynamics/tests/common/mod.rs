@@ -88,7 +88,7 @@ pub fn assert_matches_reference_data(engine: &dyn VehicleDynamics) {
     );
 }
 
-fn compare_outputs(case: &str, actual: &Value, expected: &Value, out: &mut Vec<String>) {
+pub fn compare_outputs(case: &str, actual: &Value, expected: &Value, out: &mut Vec<String>) {
     let (Some(actual), Some(expected)) = (actual.as_object(), expected.as_object()) else {
         out.push(format!("{case}: output is not a JSON object"));
         return;
