@@ -205,3 +205,95 @@ fn codegen_writes_parsable_rust_and_a_summary() {
     let (code, _, stderr) = maglev(&["codegen"]);
     assert_eq!(code, 2, "{stderr}");
 }
+
+/// A multibody geometry: the reference engine prints M of size 7 and the MuJoCo values of
+/// the reference data (a case without a load, which the state reader takes as written); the
+/// other engines and a state of the wrong size are refused with clear messages.
+#[test]
+fn a_tree_runs_on_the_reference_engine_only() {
+    let data = root().join("tests/reference-data");
+    let geometry = data.join("two-body.json");
+    let cases: Value =
+        serde_json::from_str(&std::fs::read_to_string(data.join("two-body-cases.json")).unwrap())
+            .unwrap();
+    for n in [0, 2, 4] {
+        let case = &cases["cases"][n];
+        let state = temp_file(&format!("tree-state-{n}.json"), &case["state"].to_string());
+        let got = dynamics(&geometry, &state, "reference");
+        assert_eq!(got["mass_matrix"].as_array().unwrap().len(), 7);
+        for key in ["mass_matrix", "gyroscopic", "generalized_forces", "points"] {
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            if key == "points" {
+                for name in ["magnet_front_left", "tray_edge_left", "tray_edge_right"] {
+                    for q in ["position", "velocity"] {
+                        flatten(&got[key][name][q], &mut a);
+                        flatten(&case["expected"][key][name][q], &mut b);
+                    }
+                }
+            } else {
+                flatten(&got[key], &mut a);
+                flatten(&case["expected"][key], &mut b);
+            }
+            let scale = b.iter().fold(1.0f64, |s, x| s.max(x.abs()));
+            assert_eq!(a.len(), b.len(), "{key}");
+            for (x, y) in a.iter().zip(&b) {
+                assert!((x - y).abs() <= 1e-9 * scale, "case {n} {key}: {x} vs {y}");
+            }
+        }
+    }
+    let state = temp_file("tree-state.json", &cases["cases"][0]["state"].to_string());
+    for engine in ["generated", "tape"] {
+        let (code, stdout, stderr) = maglev(&[
+            "dynamics",
+            "--geometry",
+            geometry.to_str().unwrap(),
+            "--state",
+            state.to_str().unwrap(),
+            "--engine",
+            engine,
+        ]);
+        assert_eq!(code, 1, "{engine}: {stderr}");
+        assert!(stdout.is_empty());
+        assert!(
+            stderr.contains("two-body.json")
+                && stderr.contains(&format!("the {engine} engine"))
+                && stderr.contains("only the reference engine handles trees"),
+            "{stderr}"
+        );
+    }
+    // Without --engine: the reference engine, with a note.
+    let (code, stdout, stderr) = maglev(&[
+        "dynamics",
+        "--geometry",
+        geometry.to_str().unwrap(),
+        "--state",
+        state.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stderr.contains("using the reference engine"), "{stderr}");
+    assert!(stdout.contains("mass_matrix"));
+    // Six coordinates for a tree of seven: the file and the field are named.
+    for (text, field, reason) in [
+        (r#"{"Y":[0,0,0,0,0,0],"Yd":[0,0,0,0,0,0,0]}"#, "`Y`", "expected 7 elements"),
+        (r#"{"Y":[0,0,0,0,0,0,0],"Yd":[0,0,0,0,0,0,0,0]}"#, "`Yd`", "too many elements (found 8"),
+    ] {
+        let bad = temp_file("tree-bad-state.json", text);
+        let (code, _, stderr) = maglev(&[
+            "dynamics",
+            "--geometry",
+            geometry.to_str().unwrap(),
+            "--state",
+            bad.to_str().unwrap(),
+            "--engine",
+            "reference",
+        ]);
+        assert_eq!(code, 1, "{stderr}");
+        assert!(
+            stderr.contains("tree-bad-state.json")
+                && stderr.contains(field)
+                && stderr.contains(reason),
+            "{stderr}"
+        );
+        assert!(stderr.contains("6 for the vehicle and 1 joint coordinates"), "{stderr}");
+    }
+}
