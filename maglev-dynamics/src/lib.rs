@@ -13,6 +13,10 @@
 //! - [`ReferenceDynamics`]: a hand-written nalgebra implementation, for tests and
 //!   benchmarks.
 //!
+//! A geometry with bodies hung on the vehicle (a tree, 6 + n coordinates) has its own engine
+//! with matrices of dynamic size, [`TreeDynamics`] (hand-written, recursive), outside the
+//! 6-coordinate [`VehicleDynamics`] that the simulation runs.
+//!
 //! The ten inertial parameters ([`InertialParameters`]: m, h, I_O) are run-time inputs, so a
 //! load change needs no regeneration; the geometry (point positions) is folded in as constants.
 //!

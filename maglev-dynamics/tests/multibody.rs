@@ -393,3 +393,9 @@ fn the_points_of_every_body_move_as_their_positions_change() {
         }
     }
 }
+
+#[test]
+fn the_derived_engines_refuse_a_tree() {
+    let e = TapeDynamics::new(&two_body_geometry()).unwrap_err();
+    assert!(e.to_string().contains("single rigid body only"), "{e}");
+}
