@@ -44,9 +44,9 @@ mod violations;
 pub use columns::{Column, Quantity, RecordedPoint};
 pub use integrator::{dormand_prince, AdaptiveError, System, Tolerance};
 pub use scenario::{
-    Engine, Event, EventFormat, EventKind, Figures, Integration, IntegratorFormat,
-    IntegratorMethod, MagnetChoice, MagnetFormat, MonitorFormat, Scenario, ScenarioFormat, Start,
-    StartFormat, MAX_ROWS, MAX_SAMPLES, MAX_STEPS_PER_SAMPLE,
+    recorded_columns, Engine, Event, EventFormat, EventKind, Figures, Integration,
+    IntegratorFormat, IntegratorMethod, MagnetChoice, MagnetFormat, MonitorFormat, Scenario,
+    ScenarioFormat, Start, StartFormat, MAX_ROWS, MAX_SAMPLES, MAX_STEPS_PER_SAMPLE, MAX_VALUES,
 };
 pub use simulation::{
     check_engine, controller_design, engine_for, run, run_interruptible, run_with_engine, Head,

@@ -98,6 +98,19 @@ pub const MAX_SAMPLES: f64 = 1e9;
 /// the run ends (about 0.5 kB a row for the conveyor): at 1 kHz, about 33 minutes.
 pub const MAX_ROWS: usize = 2_000_000;
 
+/// The most numbers a run records (rows times columns, 1.2 GB): the conveyor's 59 columns at
+/// [`MAX_ROWS`] rows fit; a geometry of thousands of heads records fewer rows.
+pub const MAX_VALUES: f64 = 1.5e8;
+
+/// The number of columns a run of `geometry` records (docs/formats.md): nine of the vehicle,
+/// eight per support magnet, five more, and for light barriers three each and one.
+pub fn recorded_columns(geometry: &Geometry) -> usize {
+    let count = |kind| geometry.points.iter().filter(|p| p.kind == kind).count();
+    let heads = count(maglev_geometry::PointKind::SupportMagnet);
+    let barriers = count(maglev_geometry::PointKind::LightBarrier);
+    9 + 8 * heads + 5 + if barriers > 0 { 3 * barriers + 1 } else { 0 }
+}
+
 /// The most RK4 steps per controller sample.
 pub const MAX_STEPS_PER_SAMPLE: usize = 1000;
 
@@ -708,6 +721,19 @@ impl Scenario {
                  run keeps in memory; lower `output_rate`",
                 Num(duration),
                 Num(output_rate)
+            )));
+        }
+        // The rows are kept in one block of memory, reserved when the run starts.
+        let columns = recorded_columns(&geometry);
+        let values = (rows.floor() + 1.0) * columns as f64;
+        if !(values <= MAX_VALUES) {
+            return Err(top.child("duration").error(format!(
+                "{} s at an output rate of {} Hz is {:.0} rows of {columns} columns, {values:.3e} \
+                 numbers, more than the {MAX_VALUES:.1e} a run keeps in memory; lower \
+                 `output_rate`",
+                Num(duration),
+                Num(output_rate),
+                rows.floor() + 1.0
             )));
         }
         // Rows are taken at controller samples: a rate between them would be rounded in silence.

@@ -1105,9 +1105,11 @@ fn schema(
     );
     if !barriers.is_empty() {
         let first = points.len();
+        // By name in one pass: a search per barrier was quadratic in their number.
+        let positions: std::collections::HashMap<&str, [f64; 3]> =
+            geometry_points.iter().map(|p| (p.name.as_str(), p.position)).collect();
         for b in barriers {
-            let position =
-                geometry_points.iter().find(|p| &p.name == b).map_or([f64::NAN; 3], |p| p.position);
+            let position = positions.get(b.as_str()).copied().unwrap_or([f64::NAN; 3]);
             points.push(RecordedPoint { name: b.clone(), body_position: position });
         }
         for k in 0..barriers.len() {
