@@ -1200,6 +1200,21 @@ fn hostile_geometries_and_states() {
         g["points"] = Value::Array(points);
     });
     cases.push(case.fails(&["touches the rail"]).results());
+    // Thousands of heads for a second: a record of 1001 rows of 160 014 columns, beyond what
+    // a run keeps in memory (the reservation aborted the process).
+    let (s, case) = with_geometry("many-heads-long", &|g| {
+        let points: Vec<Value> = (0..20_000)
+            .map(|i| {
+                json!({ "name": format!("m{i}"), "kind": "support_magnet",
+                             "position": [1e-5 * i as f64, 0.5, -0.08] })
+            })
+            .collect();
+        g["points"] = Value::Array(points);
+    });
+    let mut long = serde_json::from_str::<Value>(&std::fs::read_to_string(&s).unwrap()).unwrap();
+    long["duration"] = json!(1.0);
+    write(&s, long.to_string());
+    cases.push(case.fails(&["rows of 160014 columns", "keeps in memory"]).at(&s, "duration"));
     let (_, case) = with_geometry("mass-subnormal", &|g| g["vehicle"]["mass"] = json!(5e-324));
     cases.push(case.fails(&["controller design"]));
     let (_, case) =
