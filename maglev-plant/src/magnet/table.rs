@@ -169,6 +169,14 @@ fn snap(x: f64) -> f64 {
 /// grid has 5 656).
 pub const MAX_GRID_NODES: usize = 1_000_000;
 
+/// Why a grid of `nt` theta by `nd` delta nodes is refused.
+fn too_many_nodes(nt: usize, nd: usize) -> String {
+    format!(
+        "the grid has {nt} theta x {nd} delta = {} nodes, more than the limit of {MAX_GRID_NODES}",
+        nt.saturating_mul(nd)
+    )
+}
+
 fn axis_nodes(name: &str, min: f64, max: f64, step: f64) -> Result<Vec<f64>, String> {
     if !(min.is_finite() && max.is_finite() && step.is_finite() && step > 0.0 && max > min) {
         return Err(format!("{name} grid: need finite min < max and step > 0"));
@@ -202,13 +210,7 @@ impl TableGrid {
         let theta = axis_nodes("theta", self.theta_min, self.theta_max, self.theta_step)?;
         let delta = axis_nodes("delta", self.delta_min, self.delta_max, self.delta_step)?;
         if theta.len() * delta.len() > MAX_GRID_NODES {
-            return Err(format!(
-                "the grid has {} theta x {} delta = {} nodes, more than the limit of \
-                 {MAX_GRID_NODES}",
-                theta.len(),
-                delta.len(),
-                theta.len() * delta.len()
-            ));
+            return Err(too_many_nodes(theta.len(), delta.len()));
         }
         Ok((theta, delta))
     }
@@ -328,6 +330,11 @@ impl MagnetTable {
         check_axis("theta", &self.theta, false)?;
         check_axis("delta", &self.delta, true)?;
         let (nt, nd) = (self.theta.len(), self.delta.len());
+        // The spline takes 512 bytes a node: a table read from a file has the limit of a
+        // computed one.
+        if nt.saturating_mul(nd) > MAX_GRID_NODES {
+            return Err(("theta".into(), too_many_nodes(nt, nd)));
+        }
         for (name, v) in [("F", &self.force), ("psi", &self.flux_linkage)] {
             if v.len() != nt * nd {
                 return Err((
@@ -643,6 +650,9 @@ impl MagnetTable {
             ));
         }
         let (nt, nd) = (theta.len(), delta.len());
+        if nt.saturating_mul(nd) > MAX_GRID_NODES {
+            return Err(err(String::new(), too_many_nodes(nt, nd)));
+        }
         // One line per node. Far more nodes than lines (scattered values) is refused before the
         // grid is allocated, so that its size stays in proportion to the file's; a few missing
         // nodes are named below.
@@ -1434,6 +1444,25 @@ mod tests {
         let e = json_err("{\"theta\": [1, 2,");
         assert!(e.to_string().starts_with("magnet.json:1:"), "{e}");
         assert!(e.reason.starts_with("not valid JSON"), "{e}");
+    }
+
+    /// A table read from a file had no limit on its nodes, and its spline (512 bytes a node)
+    /// could take more memory than there is; it has that of a computed table.
+    #[test]
+    fn tables_of_more_than_a_million_nodes_are_refused() {
+        let nd = 250_001;
+        let delta: Vec<f64> = (1..=nd).map(|k| 1e-6 * k as f64).collect();
+        let values = vec![0.0; 4 * nd];
+        let e = MagnetTable::new(
+            TableInfo::default(),
+            vec![0.0, 1.0, 2.0, 3.0],
+            delta,
+            values.clone(),
+            values,
+        )
+        .unwrap_err();
+        assert!(e.starts_with("theta: the grid has 4 theta x 250001 delta"), "{e}");
+        assert!(e.contains("limit of 1000000"), "{e}");
     }
 
     /// Finite values whose spline overflows (one value near the largest double, or nodes
