@@ -142,6 +142,10 @@ impl BhCurve {
 /// Newton steps from `x0`, falling back to bisection whenever a step leaves the bracket.
 /// `f` returns the value and the derivative.
 fn solve_increasing(mut lo: f64, mut hi: f64, x0: f64, f: impl Fn(f64) -> (f64, f64)) -> f64 {
+    // A NaN bound (from parameters far out of range) has no root to find; `clamp` would panic.
+    if !(lo <= hi) {
+        return f64::NAN;
+    }
     let mut x = x0.clamp(lo, hi);
     for _ in 0..200 {
         let (r, d) = f(x);
@@ -431,6 +435,25 @@ mod tests {
         let doc = Document::parse(Path::new("circuit.json"), text)?;
         let parameters: CircuitParameters = doc.deserialize()?;
         parameters.check(&doc.top()).map(|()| parameters)
+    }
+
+    /// Parameters far out of range (a pole width of 5e-324 m) gave a NaN flux density, and
+    /// the inverse B-H curve panicked in `clamp`; the table of such a circuit is refused.
+    #[test]
+    fn a_circuit_far_out_of_range_gives_an_error_not_a_panic() {
+        let bh = CircuitParameters::default().bh_curve();
+        assert!(bh.h(f64::NAN).is_nan());
+        let grid = crate::TableGrid::default();
+        for params in [
+            CircuitParameters { pole_width: 5e-324, ..Default::default() },
+            CircuitParameters { recoil_permeability: 5e-324, ..Default::default() },
+            CircuitParameters { magnet_thickness: 1.7e308, ..Default::default() },
+        ] {
+            let e =
+                crate::MagnetTable::from_circuit(&params, &grid, crate::OutOfRangePolicy::Clamp)
+                    .unwrap_err();
+            assert!(e.contains("not finite"), "{e}");
+        }
     }
 
     #[test]
