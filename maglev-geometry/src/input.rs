@@ -82,14 +82,21 @@ impl std::error::Error for InputError {}
 
 /// A number as messages show it: Rust's shortest form that reads back (`0.0025`, `-60`), or
 /// with a precision (`{:.3}`) that many decimals, but in scientific notation (`1e300`,
-/// `-1.5e-300`) where the plain form would run to hundreds of digits.
+/// `-1.5e-300`) where the plain form would run to hundreds of digits; `infinity` and
+/// `not a number` for what no input file can hold but a computation can reach.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Num(pub f64);
 
 impl fmt::Display for Num {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let x = self.0;
-        let plain = x == 0.0 || !x.is_finite() || (1e-5..1e16).contains(&x.abs());
+        if x.is_nan() {
+            return f.write_str("not a number");
+        }
+        if x.is_infinite() {
+            return f.write_str(if x > 0.0 { "infinity" } else { "-infinity" });
+        }
+        let plain = x == 0.0 || (1e-5..1e16).contains(&x.abs());
         match (plain, f.precision()) {
             (true, None) => write!(f, "{x}"),
             (true, Some(p)) => write!(f, "{x:.p$}"),
@@ -924,6 +931,8 @@ mod tests {
         assert_eq!(Num(-1e-300).to_string(), "-1e-300");
         assert_eq!(format!("{:.3}", Num(196.2)), "196.200");
         assert_eq!(format!("{:.3}", Num(2.4526e301)), "2.453e301");
+        assert_eq!(format!("{:.3}", Num(f64::NEG_INFINITY)), "-infinity");
+        assert_eq!(Num(f64::NAN).to_string(), "not a number");
         let doc = Document::parse(Path::new("f.json"), "{\"g\": -1e-300}").unwrap();
         let e = doc.top().child("g").positive(-1e-300).unwrap_err();
         assert!(e.to_string().ends_with("must be positive, found -1e-300"), "{e}");

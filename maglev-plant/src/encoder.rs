@@ -208,9 +208,10 @@ impl PieceLayout {
             return Err(InvalidEncoder {
                 field: "pitch",
                 reason: format!(
-                    "a rail of {} m holds {count:.3e} pieces of pitch {} m, more than the limit \
-                     of {MAX_PIECES:e} (a longer pitch or a shorter guideway)",
+                    "a rail of {} m holds {:.3} pieces of pitch {} m, more than the limit of \
+                     {MAX_PIECES:e} (a longer pitch or a shorter guideway)",
                     Num(rail_length),
+                    Num(count),
                     Num(params.pitch)
                 ),
             });

@@ -223,6 +223,19 @@ impl GuidewayParams {
                 ),
             );
         }
+        // Each length is finite, but the rails' sum need not be.
+        if !(self.entry_length + self.outer_radius * self.bend_angle + self.exit_length).is_finite()
+        {
+            let field = if (self.outer_radius * self.bend_angle).is_finite() {
+                "exit_length"
+            } else {
+                "outer_radius"
+            };
+            return fail(
+                field,
+                "the outer rail would be longer than the range of 64-bit floats".into(),
+            );
+        }
         if self.inner_radius <= 0.0 {
             return fail(
                 "inner_radius",

@@ -707,20 +707,22 @@ impl Scenario {
         let samples = duration * controller.sample_frequency;
         if !(samples <= MAX_SAMPLES) {
             return Err(top.child("duration").error(format!(
-                "{} s at the controller's {} Hz is {samples:.3e} samples, more than the limit \
-                 of {MAX_SAMPLES:.0e}",
+                "{} s at the controller's {} Hz is {:.3} samples, more than the limit of \
+                 {MAX_SAMPLES:.0e}",
                 Num(duration),
-                Num(controller.sample_frequency)
+                Num(controller.sample_frequency),
+                Num(samples)
             )));
         }
         let output_rate = top.positive_opt("output_rate", format.output_rate)?.unwrap_or(1000.0);
         let rows = duration * output_rate;
         if !(rows <= MAX_ROWS as f64) {
             return Err(top.child("duration").error(format!(
-                "{} s at an output rate of {} Hz is {rows:.3e} rows, more than the {MAX_ROWS} a \
-                 run keeps in memory; lower `output_rate`",
+                "{} s at an output rate of {} Hz is {:.3} rows, more than the {MAX_ROWS} a run \
+                 keeps in memory; lower `output_rate`",
                 Num(duration),
-                Num(output_rate)
+                Num(output_rate),
+                Num(rows)
             )));
         }
         // The rows are kept in one block of memory, reserved when the run starts.

@@ -391,8 +391,30 @@ fn evaluate(
     magnet: &dyn MagnetModel,
     current_linkage: f64,
     air_gap: f64,
-) -> Result<MagnetOutput, OutOfRange> {
-    magnet.evaluate(MagnetInput { current_linkage, air_gap, lateral_offset: 0.0 })
+) -> Result<MagnetOutput, DesignError> {
+    let out = magnet
+        .evaluate(MagnetInput { current_linkage, air_gap, lateral_offset: 0.0 })
+        .map_err(DesignError::Magnet)?;
+    // A model whose parameters are far out of range can give infinities or NaN, which would
+    // steer the search below nowhere and end up in its messages.
+    let numbers = [
+        out.lift_force,
+        out.flux_linkage,
+        out.dforce_dcurrent_linkage,
+        out.dforce_dair_gap,
+        out.dflux_dcurrent_linkage,
+        out.dflux_dair_gap,
+    ];
+    if numbers.iter().all(|x| x.is_finite()) {
+        Ok(out)
+    } else {
+        Err(DesignError::InvalidParameter(format!(
+            "the magnet model gives numbers beyond the range of 64-bit floats at {} A and {} m \
+             (a parameter far out of its range)",
+            Num(current_linkage),
+            Num(air_gap)
+        )))
+    }
 }
 
 /// Solves F(theta0, delta0) = m g - f_h (delta_A - delta0) for theta0 at zero lateral offset,
@@ -423,7 +445,7 @@ pub fn operating_point(
     if target <= 0.0 {
         return Err(fail("an attracting magnet cannot supply a negative lift".into()));
     }
-    let eval = |theta: f64| evaluate(magnet, theta, air_gap).map_err(DesignError::Magnet);
+    let eval = |theta: f64| evaluate(magnet, theta, air_gap);
     let out0 = eval(0.0)?;
     let r0 = out0.lift_force - target;
     let theta0 = if r0 == 0.0 {
@@ -439,7 +461,7 @@ pub fn operating_point(
             let theta = dir * step;
             let (theta, out, at_bound) = match evaluate(magnet, theta, air_gap) {
                 Ok(o) => (theta, o, o.clamped),
-                Err(e) if e.input == "current_linkage" => {
+                Err(DesignError::Magnet(e)) if e.input == "current_linkage" => {
                     let bound = if dir > 0.0 { e.max } else { e.min };
                     if (bound - near) * dir <= 0.0 {
                         return Err(fail(format!(
@@ -450,7 +472,7 @@ pub fn operating_point(
                     }
                     (bound, eval(bound)?, true)
                 }
-                Err(e) => return Err(DesignError::Magnet(e)),
+                Err(e) => return Err(e),
             };
             let r = out.lift_force - target;
             if out.dforce_dcurrent_linkage <= 0.0 {
@@ -535,7 +557,7 @@ pub fn linearise(
     op: &OperatingPoint,
     integral_time: f64,
 ) -> Result<Linearisation, DesignError> {
-    let out = evaluate(magnet, op.current_linkage, op.air_gap).map_err(DesignError::Magnet)?;
+    let out = evaluate(magnet, op.current_linkage, op.air_gap)?;
     let n = magnet.turns();
     let r = magnet.resistance();
     let m = plant.mass;

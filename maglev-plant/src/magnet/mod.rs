@@ -16,6 +16,8 @@
 //!   (section III.B.2), for the curve ride.
 
 mod bicubic;
+use maglev_geometry::Num;
+
 pub mod circuit;
 pub mod electromagnet;
 pub mod table;
@@ -136,8 +138,11 @@ impl std::fmt::Display for OutOfRange {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "magnet {} = {:e} outside the model's range [{:e}, {:e}]",
-            self.input, self.value, self.min, self.max
+            "magnet {} = {} outside the model's range [{}, {}]",
+            self.input,
+            Num(self.value),
+            Num(self.min),
+            Num(self.max)
         )
     }
 }
