@@ -137,6 +137,9 @@ struct Case {
     results: bool,
     /// Stdout must be a JSON document.
     json_stdout: bool,
+    /// Any documented outcome will do (0, 1 or 3), with the checks that go with it: for
+    /// extreme values whose fate is not the point, only that it is met properly.
+    any_outcome: bool,
     stdout: Sink,
     stderr: Sink,
 }
@@ -152,6 +155,7 @@ impl Case {
             out: OutDir::None,
             results: false,
             json_stdout: false,
+            any_outcome: false,
             stdout: Sink::Piped,
             stderr: Sink::Piped,
         }
@@ -200,6 +204,11 @@ impl Case {
 
     fn results(mut self) -> Case {
         self.results = true;
+        self
+    }
+
+    fn any_outcome(mut self) -> Case {
+        self.any_outcome = true;
         self
     }
 
@@ -316,6 +325,19 @@ fn check(case: &Case) -> Vec<String> {
         Err(e) => return vec![e],
     };
     let Outcome { code, stdout, stderr } = &outcome;
+    let mut case = case.clone();
+    if case.any_outcome {
+        match code {
+            Some(0) => case.exit = Exit::Success,
+            Some(3) => case.exit = Exit::Violations,
+            // A run that stopped early wrote its results; a refused one wrote none.
+            _ => {
+                case.exit = Exit::Failure;
+                case.results = matches!(&case.out, OutDir::Expected(d) if d.exists());
+            }
+        }
+    }
+    let case = &case;
     if *code != Some(case.exit as i32) {
         problems.push(format!("exit code {code:?}, expected {}", case.exit as i32));
     }
@@ -2139,4 +2161,181 @@ fn runs_at_once_into_one_directory_or_several_never_mix() {
         assert_eq!(snapshot(out), expected, "{}", out.display());
         assert_eq!(leftovers(out), Vec::<String>::new());
     }
+}
+
+/// Extreme numbers in every numeric field of every input: whatever the program makes of them,
+/// it must not hang, panic, print NaN or leave half a result.
+#[test]
+fn hostile_extreme_numbers() {
+    const EXTREMES: [f64; 8] = [5e-324, 1e-300, 1e-8, 1e8, 1e300, 1.7e308, -1e300, -0.0];
+    let mut t = Scenarios::new("extremes");
+    let small_grid = small_grid();
+    let fields: [(&str, &[&str]); 10] = [
+        ("electromagnet", &["pole_width", "length", "turns", "resistance"]),
+        (
+            "circuit",
+            &[
+                "pole_width",
+                "length",
+                "remanence",
+                "recoil_permeability",
+                "magnet_thickness",
+                "turns",
+                "resistance",
+                "core_length",
+                "rail_length",
+                "saturation_polarisation",
+                "initial_permeability",
+                "leakage_factor",
+            ],
+        ),
+        (
+            "controller",
+            &[
+                "set_point",
+                "integral_time",
+                "filter_time",
+                "derivative_time",
+                "sample_frequency",
+                "voltage_limit",
+                "current_limit",
+                "current_limit_time",
+                "gap_noise_rms",
+                "current_noise_rms",
+            ],
+        ),
+        ("zero_power", &["gain", "rate", "delay", "min_set_point", "max_set_point"]),
+        ("normal_force", &["slope", "reference_gap"]),
+        ("stops", &["upper_gap", "lower_gap", "stiffness", "damping"]),
+        (
+            "guideway",
+            &[
+                "entry_length",
+                "exit_length",
+                "bend_angle",
+                "inner_radius",
+                "outer_radius",
+                "rail_height",
+            ],
+        ),
+        ("encoder", &["pitch", "piece_length", "start_offset"]),
+        ("start", &["yaw", "speed"]),
+        ("", &["gravity", "duration", "output_rate"]),
+    ];
+    for (section, keys) in fields {
+        for key in keys {
+            for (k, value) in EXTREMES.into_iter().enumerate() {
+                let name = format!("{section}.{key}-{k}");
+                let (_, case) = t.edited(&name, |s| match section {
+                    "electromagnet" => {
+                        s["magnet"] = json!({ "model": "electromagnet", *key: value })
+                    }
+                    "circuit" => {
+                        s["magnet"] = json!({ "model": "hybrid", "circuit": { *key: value },
+                                                       "grid": small_grid.clone() })
+                    }
+                    "zero_power" => {
+                        s["controller"] = json!({ "zero_power": { "enabled": true, *key: value } })
+                    }
+                    "start" => s["start"][*key] = json!(value),
+                    "" => s[*key] = json!(value),
+                    "guideway" => s["guideway"] = json!({ "entry_length": 10.0, *key: value }),
+                    _ => s[section] = json!({ *key: value }),
+                });
+                t.cases.push(case.any_outcome());
+            }
+        }
+    }
+    // Events and loads.
+    for (k, value) in EXTREMES.into_iter().enumerate() {
+        for (kind, event) in [
+            (
+                "load",
+                json!({ "time": 0.005, "event": "load_on", "mass": value, "position": [0, 0, value] }),
+            ),
+            (
+                "accelerate",
+                json!({ "time": 0.005, "event": "accelerate", "acceleration": value, "until_speed": value }),
+            ),
+            (
+                "speed",
+                json!({ "time": 0.005, "event": "speed_control", "speed": value, "gain": value,
+                             "integral_time": value, "force_limit": value }),
+            ),
+            ("set-point", json!({ "time": 0.005, "event": "set_point", "air_gap": value })),
+            ("time", json!({ "time": value, "event": "levitation_off" })),
+        ] {
+            let (_, case) =
+                t.edited(&format!("event-{kind}-{k}"), |s| s["timeline"] = json!([event]));
+            t.cases.push(case.any_outcome());
+        }
+        let (_, case) = t.edited(&format!("start-load-{k}"), |s| {
+            s["start"]["load"] = json!({ "mass": value, "position": [value, 0, 0],
+                                         "inertia": [[value, 0, 0], [0, value, 0], [0, 0, value]] })
+        });
+        t.cases.push(case.any_outcome());
+        let (_, case) = t.edited(&format!("poles-{k}"), |s| {
+            s["controller"] = json!({ "poles": [-60, -120, [-150, value], [-150, -value]] })
+        });
+        t.cases.push(case.any_outcome());
+    }
+    // The geometry and the state, through `maglev dynamics`.
+    let state = write(&t.dir.join("state.json"), state_json().to_string());
+    let conveyor = conveyor();
+    for (k, value) in EXTREMES.into_iter().enumerate() {
+        let edits: [(&str, Box<dyn Fn(&mut Value)>); 4] = [
+            ("mass", Box::new(move |g: &mut Value| g["vehicle"]["mass"] = json!(value))),
+            (
+                "inertia",
+                Box::new(move |g: &mut Value| {
+                    g["vehicle"]["inertia"] = json!([[value, 0, 0], [0, value, 0], [0, 0, value]])
+                }),
+            ),
+            (
+                "position",
+                Box::new(move |g: &mut Value| {
+                    g["points"][0]["position"] = json!([value, value, value])
+                }),
+            ),
+            (
+                "product",
+                Box::new(move |g: &mut Value| {
+                    g["vehicle"]["inertia"] =
+                        json!([[13.91, value, 0], [value, 14.06, 0], [0, 0, 26.49]])
+                }),
+            ),
+        ];
+        for (what, edit) in edits {
+            let mut g = conveyor_json();
+            edit(&mut g);
+            let file = write(&t.dir.join(format!("geometry-{what}-{k}.json")), g.to_string());
+            let args = [
+                OsStr::new("dynamics"),
+                OsStr::new("--geometry"),
+                file.as_os_str(),
+                OsStr::new("--state"),
+                state.as_os_str(),
+            ];
+            t.cases.push(Case::new(format!("geometry {what} {k}"), &args).any_outcome());
+        }
+        let states = [
+            json!({ "Y": [value, value, value, value, value, value], "Yd": [0, 0, 0, 0, 0, 0] }),
+            json!({ "Y": [0, 2.5, 0.1, 0, 0, 0], "Yd": [value, value, value, value, value, value] }),
+            json!({ "Y": [0, 2.5, 0.1, 0, 0, 0], "Yd": [1, 0, 0, 0, 0, 0], "g0": value,
+                    "load": { "mass": value, "position": [value, 0, 0] },
+                    "forces": { "magnet_front_left": [value, value, value] } }),
+        ];
+        for (j, s) in states.into_iter().enumerate() {
+            let file = write(&t.dir.join(format!("state-{j}-{k}.json")), s.to_string());
+            let args = [
+                OsStr::new("dynamics"),
+                OsStr::new("--geometry"),
+                conveyor.as_os_str(),
+                OsStr::new("--state"),
+                file.as_os_str(),
+            ];
+            t.cases.push(Case::new(format!("state {j} {k}"), &args).any_outcome());
+        }
+    }
+    run_all("extreme numbers", t.cases, 500);
 }
