@@ -2283,7 +2283,8 @@ fn hostile_extreme_numbers() {
     let state = write(&t.dir.join("state.json"), state_json().to_string());
     let conveyor = conveyor();
     for (k, value) in EXTREMES.into_iter().enumerate() {
-        let edits: [(&str, Box<dyn Fn(&mut Value)>); 4] = [
+        type Edit = Box<dyn Fn(&mut Value)>;
+        let edits: [(&str, Edit); 4] = [
             ("mass", Box::new(move |g: &mut Value| g["vehicle"]["mass"] = json!(value))),
             (
                 "inertia",
