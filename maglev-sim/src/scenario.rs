@@ -100,6 +100,19 @@ pub const MAX_SAMPLES: f64 = 1e9;
 /// [`MAX_ROWS_IN_MEMORY`](crate::MAX_ROWS_IN_MEMORY).
 pub const MAX_ROWS: usize = 50_000_000;
 
+/// The most numbers a run records (rows times columns, 1.2 GB): the conveyor's 59 columns at
+/// [`MAX_ROWS`] rows fit; a geometry of thousands of heads records fewer rows.
+pub const MAX_VALUES: f64 = 1.5e8;
+
+/// The number of columns a run of `geometry` records (docs/formats.md): nine of the vehicle,
+/// eight per support magnet, five more, and for light barriers three each and one.
+pub fn recorded_columns(geometry: &Geometry) -> usize {
+    let count = |kind| geometry.points.iter().filter(|p| p.kind == kind).count();
+    let heads = count(maglev_geometry::PointKind::SupportMagnet);
+    let barriers = count(maglev_geometry::PointKind::LightBarrier);
+    9 + 8 * heads + 5 + if barriers > 0 { 3 * barriers + 1 } else { 0 }
+}
+
 /// The most RK4 steps per controller sample.
 pub const MAX_STEPS_PER_SAMPLE: usize = 1000;
 
@@ -759,20 +772,35 @@ impl Scenario {
         let samples = duration * controller.sample_frequency;
         if !(samples <= MAX_SAMPLES) {
             return Err(top.child("duration").error(format!(
-                "{} s at the controller's {} Hz is {samples:.3e} samples, more than the limit \
-                 of {MAX_SAMPLES:.0e}",
+                "{} s at the controller's {} Hz is {:.3} samples, more than the limit of \
+                 {MAX_SAMPLES:.0e}",
                 Num(duration),
-                Num(controller.sample_frequency)
+                Num(controller.sample_frequency),
+                Num(samples)
             )));
         }
         let output_rate = top.positive_opt("output_rate", format.output_rate)?.unwrap_or(1000.0);
         let rows = duration * output_rate;
         if !(rows <= MAX_ROWS as f64) {
             return Err(top.child("duration").error(format!(
-                "{} s at an output rate of {} Hz is {rows:.3e} rows, more than the limit of \
-                 {MAX_ROWS} (about 1 kB each in timeseries.csv); lower `output_rate`",
+                "{} s at an output rate of {} Hz is {} rows, more than the limit of {MAX_ROWS} \
+                 (about 1 kB each in timeseries.csv); lower `output_rate`",
                 Num(duration),
-                Num(output_rate)
+                Num(output_rate),
+                Num(rows)
+            )));
+        }
+        // The rows are kept in one block of memory, reserved when the run starts.
+        let columns = recorded_columns(&geometry);
+        let values = (rows.floor() + 1.0) * columns as f64;
+        if !(values <= MAX_VALUES) {
+            return Err(top.child("duration").error(format!(
+                "{} s at an output rate of {} Hz is {:.0} rows of {columns} columns, {values:.3e} \
+                 numbers, more than the {MAX_VALUES:.1e} a run keeps in memory; lower \
+                 `output_rate`",
+                Num(duration),
+                Num(output_rate),
+                rows.floor() + 1.0
             )));
         }
         // Rows are taken at controller samples: a rate between them would be rounded in silence.

@@ -10,7 +10,7 @@
 
 use std::fmt;
 
-use maglev_geometry::{Point, PointKind};
+use maglev_geometry::{Num, Point, PointKind};
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -207,7 +207,11 @@ fn beyond_bounds(t: f64, x: &[f64], limits: &DivergenceLimits) -> Option<SimErro
         // A bound that is not a number (not from a scenario file, which checks them).
         return None;
     };
-    let what = format!("{what} is {worst} {unit}, beyond `monitor.{field}` = {bound} {unit}");
+    let what = format!(
+        "{what} is {} {unit}, beyond `monitor.{field}` = {} {unit}",
+        Num(worst),
+        Num(bound)
+    );
     Some(SimError::diverged(t, what, None, worst, bound))
 }
 
@@ -552,7 +556,7 @@ impl Plant {
     fn rate_not_finite(&self, t: f64, dx: &[f64]) -> SimError {
         let i = dx.iter().position(|v| !v.is_finite()).unwrap_or(0);
         let (what, point) = self.component(i);
-        let what = format!("the rate of {what} is {} (not finite)", dx[i]);
+        let what = format!("the rate of {what} is {} (not finite)", Num(dx[i]));
         SimError::diverged(t, what, point, dx[i], f64::MAX)
     }
 
@@ -561,7 +565,7 @@ impl Plant {
     fn diverged(&self, t: f64, x: &[f64]) -> Option<SimError> {
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
             let (what, point) = self.component(i);
-            let what = format!("{what} is {} (not finite)", x[i]);
+            let what = format!("{what} is {} (not finite)", Num(x[i]));
             return Some(SimError::diverged(t, what, point, x[i], f64::MAX));
         }
         beyond_bounds(t, x, &self.divergence_limits)
@@ -1269,9 +1273,11 @@ fn schema(
     );
     if !barriers.is_empty() {
         let first = points.len();
+        // By name in one pass: a search per barrier was quadratic in their number.
+        let positions: std::collections::HashMap<&str, [f64; 3]> =
+            geometry_points.iter().map(|p| (p.name.as_str(), p.position)).collect();
         for b in barriers {
-            let position =
-                geometry_points.iter().find(|p| &p.name == b).map_or([f64::NAN; 3], |p| p.position);
+            let position = positions.get(b.as_str()).copied().unwrap_or([f64::NAN; 3]);
             points.push(RecordedPoint { name: b.clone(), body_position: position });
         }
         for k in 0..barriers.len() {

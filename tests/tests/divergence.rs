@@ -102,7 +102,7 @@ fn a_rate_that_is_not_a_number_stops_the_run_as_diverged() {
     assert_eq!(v.kind, ViolationKind::Diverged);
     assert_eq!((v.point.as_deref(), v.first_time), (None, error.time));
     assert!(v.worst_value.is_nan() && v.limit == f64::MAX, "{v}");
-    assert!(v.to_string().ends_with("(worst NaN, limit: finite)"), "{v}");
+    assert!(v.to_string().ends_with("(worst not a number, limit: finite)"), "{v}");
     let on_error = error.violation.as_ref().unwrap();
     assert_eq!((on_error.kind, on_error.first_time), (v.kind, v.first_time));
     rows_are_numbers_up_to_the_stop(&out);

@@ -174,7 +174,9 @@ fn a_long_streamed_run_writes_the_files_of_the_run_in_memory_and_holds_a_bounded
 /// for more rows, which `run_streaming` (and `maglev run`) write without keeping them.
 #[test]
 fn a_run_in_memory_refuses_more_rows_than_it_may_keep() {
-    let long = straight_ride_with(|s| s["duration"] = serde_json::json!(3000.0));
+    // 2.1 M rows: more than a run keeps in memory, fewer recorded numbers than a scenario may
+    // ask for (rows times 59 columns below 1.5e8).
+    let long = straight_ride_with(|s| s["duration"] = serde_json::json!(2100.0));
     let e = run(&long, &mut |_| {}).unwrap_err();
     assert!(e.contains("straight-ride.json") && e.contains("`duration`"), "{e}");
     assert!(e.contains(&maglev_sim::MAX_ROWS_IN_MEMORY.to_string()), "{e}");

@@ -82,8 +82,9 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
     if !quiet {
         super::print_stdout(&lines.join("\n"))?;
     }
-    // Every broken limit, whether the run finished or not (a diverged state stops it).
-    for v in &output.violations {
+    // Every broken limit of a run that finished (a run that stopped says why in its one line
+    // of error; summary.json lists its violations).
+    for v in output.violations.iter().filter(|_| output.error.is_none()) {
         super::eprint_line(&format!("maglev: warning: {scenario_path}: {v}"));
     }
     if let Some(w) = output.design.sampled_loop_warning() {

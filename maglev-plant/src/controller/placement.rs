@@ -26,6 +26,15 @@ impl std::fmt::Display for PlacementError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             PlacementError::InvalidPoles(why) => write!(f, "invalid closed-loop poles: {why}"),
+            PlacementError::Uncontrollable { reciprocal_condition }
+                if reciprocal_condition.is_nan() =>
+            {
+                write!(
+                    f,
+                    "the linearised plant is not controllable: its matrices are not finite \
+                     numbers (a magnet or mass far out of range?)"
+                )
+            }
             PlacementError::Uncontrollable { reciprocal_condition } => write!(
                 f,
                 "the linearised plant is not controllable (controllability matrix reciprocal \
