@@ -1522,13 +1522,16 @@ fn hostile_circuits_and_tables() {
         &["must be positive, found -1"],
         csv.replace("# turns = 600.0", "# turns = -1"),
     );
-    csv_table("csv-scattered", &["not a regular grid"], {
+    // Lines whose values never repeat: a grid of n x n nodes from n lines.
+    let scattered = |lines: usize| {
         let mut text = String::from("# turns = 600\n# resistance = 6.5\ntheta,delta,F,psi\n");
-        for k in 0..2000 {
+        for k in 0..lines {
             text += &format!("{},{},1,1\n", k, 0.001 + 1e-6 * k as f64);
         }
         text
-    });
+    };
+    csv_table("csv-scattered", &["not a regular grid"], scattered(500));
+    csv_table("csv-scattered-millions", &["4000000 nodes", "limit of 1000000"], scattered(2000));
     // Files that cannot hold the coil: the scenario gives it.
     for (name, bytes, words) in [
         ("csv-empty", &b""[..], "empty file"),
