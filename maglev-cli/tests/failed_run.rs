@@ -219,7 +219,7 @@ fn a_run_in_which_the_vehicle_fails_exits_3_and_lists_the_violations() {
 
 /// A state that diverges (stops a hundred times stiffer than the default throw the resting
 /// vehicle off them, the speed explodes): the run stops with status `stopped`, exit code 1, the
-/// `diverged` violation in the summary and on stderr, and only rows of numbers in the CSV.
+/// `diverged` violation in the summary, one line on stderr, and only rows of numbers in the CSV.
 #[test]
 fn a_diverging_state_stops_the_run_and_is_reported_as_diverged() {
     let dir = temp_dir("diverged");
@@ -232,10 +232,8 @@ fn a_diverging_state_stops_the_run_and_is_reported_as_diverged() {
     let (code, _, stderr) =
         maglev(&["run", scenario.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
     assert_eq!(code, 1, "{stderr}");
-    assert!(
-        stderr.contains("warning") && stderr.contains("vehicle: diverged from t = "),
-        "{stderr}"
-    );
+    // One line says why the run stopped; the violation itself is in the summary.
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
     assert!(stderr.contains("the state diverged: the speed of O"), "{stderr}");
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
