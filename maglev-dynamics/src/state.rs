@@ -125,6 +125,14 @@ impl StateFile {
         )
     }
 
+    /// The inertial parameters of `vehicle` with this file's load on board.
+    pub fn parameters(&self, vehicle: InertialParameters) -> InertialParameters {
+        match &self.load {
+            Some(load) => vehicle.with_load(load),
+            None => vehicle,
+        }
+    }
+
     /// The whole state of a tree: the vehicle's six coordinates and rates, then the joints'.
     pub fn tree_state(&self) -> TreeState {
         let coordinates = self.state.coordinates.iter().chain(&self.joint_coordinates);
@@ -205,10 +213,7 @@ pub fn dynamics_json(
     vehicle: InertialParameters,
     input: &StateFile,
 ) -> Value {
-    let parameters = match &input.load {
-        Some(load) => vehicle.with_load(load),
-        None => vehicle,
-    };
+    let parameters = input.parameters(vehicle);
     let mut eq = Equations::default();
     engine.equations(&parameters, &input.state, &input.forces, input.g0, &mut eq);
     let mut kin = vec![PointKinematics::default(); engine.points().len()];
@@ -232,10 +237,7 @@ pub fn tree_dynamics_json(
     vehicle: InertialParameters,
     input: &StateFile,
 ) -> Value {
-    let parameters = match &input.load {
-        Some(load) => vehicle.with_load(load),
-        None => vehicle,
-    };
+    let parameters = input.parameters(vehicle);
     let state = input.tree_state();
     let eq = engine.equations(&parameters, &state, &input.forces, input.g0);
     let mut kin = vec![PointKinematics::default(); engine.points().len()];
