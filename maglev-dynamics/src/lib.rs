@@ -65,7 +65,7 @@ mod trig;
 pub use body::{InertialParameters, Load};
 pub use generated::{generated_engine, Conveyor, GENERATED_GEOMETRIES};
 pub use maglev_geometry::STANDARD_GRAVITY;
-pub use multibody::{TreeDynamics, TreeEquations, TreeState};
+pub use multibody::{MultibodyDynamics, TreeDynamics, TreeEquations, TreeState};
 pub use reference::ReferenceDynamics;
 pub use rotation::{forward_axis, rotation};
 pub use selection::PointSelection;

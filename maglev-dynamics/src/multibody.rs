@@ -71,6 +71,15 @@ pub struct TreeEquations {
 }
 
 impl TreeEquations {
+    /// All entries zero, for `coordinate_count` coordinates.
+    pub fn zeros(coordinate_count: usize) -> TreeEquations {
+        TreeEquations {
+            mass_matrix: DMatrix::zeros(coordinate_count, coordinate_count),
+            gyroscopic: DVector::zeros(coordinate_count),
+            generalized_forces: DVector::zeros(coordinate_count),
+        }
+    }
+
     /// Solves M Ydd = g - k for Ydd by Cholesky factorisation \[m/s^2, rad/s^2\].
     pub fn accelerations(&self) -> Result<DVector<f64>, DynamicsError> {
         let rhs = &self.generalized_forces - &self.gyroscopic;
@@ -83,6 +92,57 @@ impl TreeEquations {
         let cholesky =
             Cholesky::new(self.mass_matrix.clone()).ok_or(DynamicsError::SingularMassMatrix)?;
         Ok(cholesky.solve(&rhs))
+    }
+}
+
+/// The dynamics of a tree of bodies (6 + n coordinates): what every tree engine provides (the
+/// code generated for a geometry with bodies, the tape engine [`TreeTape`](crate::TreeTape)
+/// and the hand-written recursive [`TreeDynamics`]). The counterpart of
+/// [`VehicleDynamics`](crate::VehicleDynamics), with matrices of dynamic size.
+pub trait MultibodyDynamics {
+    /// Name of the geometry the engine was built for.
+    fn name(&self) -> &str;
+
+    /// The points; `forces` arguments are indexed in this order.
+    fn points(&self) -> &[Point];
+
+    /// The body of every point (0 = vehicle, `i` = the geometry's `bodies[i - 1]`).
+    fn point_bodies(&self) -> &[usize];
+
+    /// Number of coordinates, 6 + n.
+    fn coordinate_count(&self) -> usize;
+
+    /// Evaluates M, k and g of eq. 2 into `out`, every entry written (callers reuse one
+    /// [`TreeEquations::zeros`] across calls).
+    ///
+    /// `parameters` are the vehicle's (with its load); `forces[i]` is the force on point `i`
+    /// in the axes of the point's body \[N\]; gravity `(0, 0, -g0)` acts on every body.
+    /// Panics if the state or `out` does not have [`coordinate_count`](Self::coordinate_count)
+    /// coordinates or `forces.len() != self.points().len()`.
+    fn equations(
+        &self,
+        parameters: &InertialParameters,
+        state: &TreeState,
+        forces: &[Vector3<f64>],
+        g0: f64,
+        out: &mut TreeEquations,
+    );
+
+    /// Inertial position and velocity of every point (`out[i]` for point `i`), whatever body
+    /// it is on. Panics if `out.len() != self.points().len()` or the state has the wrong size.
+    fn point_kinematics(&self, state: &TreeState, out: &mut [PointKinematics]);
+
+    /// [`equations`](Self::equations) into new matrices.
+    fn evaluate(
+        &self,
+        parameters: &InertialParameters,
+        state: &TreeState,
+        forces: &[Vector3<f64>],
+        g0: f64,
+    ) -> TreeEquations {
+        let mut out = TreeEquations::zeros(self.coordinate_count());
+        self.equations(parameters, state, forces, g0, &mut out);
+        out
     }
 }
 
@@ -260,26 +320,6 @@ impl TreeDynamics {
         }
     }
 
-    /// Name of the geometry.
-    pub fn name(&self) -> &str {
-        &self.name
-    }
-
-    /// The points; `forces` arguments are indexed in this order.
-    pub fn points(&self) -> &[Point] {
-        &self.points
-    }
-
-    /// The body of point `index` (0 = vehicle, `i` = the geometry's `bodies[i - 1]`).
-    pub fn point_body(&self, index: usize) -> usize {
-        self.point_bodies[index]
-    }
-
-    /// Number of coordinates, 6 + n.
-    pub fn coordinate_count(&self) -> usize {
-        self.coordinate_count
-    }
-
     fn check_state(&self, state: &TreeState) {
         let n = self.coordinate_count;
         assert!(
@@ -386,19 +426,16 @@ impl TreeDynamics {
         }
     }
 
-    /// M, k and g of eq. 2 at `state` (module docs).
-    ///
-    /// `parameters` are the vehicle's (with its load); `forces[i]` is the force on point `i`
-    /// in the axes of the point's body \[N\]; gravity `(0, 0, -g0)` acts on every body.
-    /// Panics if the state does not have [`coordinate_count`](Self::coordinate_count)
-    /// coordinates and rates or `forces.len() != self.points().len()`.
-    pub fn equations(
+    /// M, k and g of eq. 2 at `state` into `out` (module docs; the contract of
+    /// [`MultibodyDynamics::equations`]).
+    fn equations_into(
         &self,
         parameters: &InertialParameters,
         state: &TreeState,
         forces: &[Vector3<f64>],
         g0: f64,
-    ) -> TreeEquations {
+        out: &mut TreeEquations,
+    ) {
         self.check_state(state);
         assert_eq!(
             forces.len(),
@@ -420,7 +457,15 @@ impl TreeDynamics {
             let carried = x.transpose() * composite[i] * x;
             composite[self.bodies[i - 1].parent] += carried;
         }
-        let mut mass_matrix = DMatrix::zeros(n, n);
+        assert!(
+            out.mass_matrix.shape() == (n, n)
+                && out.gyroscopic.len() == n
+                && out.generalized_forces.len() == n,
+            "the equations of geometry `{}` have {n} coordinates",
+            self.name
+        );
+        let TreeEquations { mass_matrix, gyroscopic, generalized_forces } = out;
+        mass_matrix.fill(0.0);
         let base_block = s0.transpose() * composite[0] * s0;
         mass_matrix.view_mut((0, 0), (6, 6)).copy_from(&base_block);
         for i in 1..count {
@@ -484,8 +529,8 @@ impl TreeDynamics {
             applied[b] += join(&p.cross(f), f);
         }
 
-        let mut gyroscopic = DVector::zeros(n);
-        let mut generalized_forces = DVector::zeros(n);
+        gyroscopic.fill(0.0);
+        generalized_forces.fill(0.0);
         for i in (1..count).rev() {
             let body = &self.bodies[i - 1];
             if let Some(c) = body.coordinate {
@@ -503,7 +548,6 @@ impl TreeDynamics {
         }
         gyroscopic.rows_mut(0, 6).copy_from(&(s0.transpose() * body_forces[0]));
         generalized_forces.rows_mut(0, 6).copy_from(&(s0.transpose() * applied[0]));
-        TreeEquations { mass_matrix, gyroscopic, generalized_forces }
     }
 
     /// Kinetic energy sum 1/2 v_i^T I_i v_i over the bodies, from their spatial velocities
@@ -543,10 +587,37 @@ impl TreeDynamics {
         }
         energy
     }
+}
 
-    /// Inertial position and velocity of every point (`out[i]` for point `i`), whatever body
-    /// it is on. Panics if `out.len() != self.points().len()` or the state has the wrong size.
-    pub fn point_kinematics(&self, state: &TreeState, out: &mut [PointKinematics]) {
+impl MultibodyDynamics for TreeDynamics {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn points(&self) -> &[Point] {
+        &self.points
+    }
+
+    fn point_bodies(&self) -> &[usize] {
+        &self.point_bodies
+    }
+
+    fn coordinate_count(&self) -> usize {
+        self.coordinate_count
+    }
+
+    fn equations(
+        &self,
+        parameters: &InertialParameters,
+        state: &TreeState,
+        forces: &[Vector3<f64>],
+        g0: f64,
+        out: &mut TreeEquations,
+    ) {
+        self.equations_into(parameters, state, forces, g0, out);
+    }
+
+    fn point_kinematics(&self, state: &TreeState, out: &mut [PointKinematics]) {
         self.check_state(state);
         assert_eq!(
             out.len(),

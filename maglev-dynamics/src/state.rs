@@ -9,7 +9,7 @@ use nalgebra::{DVector, Matrix3, Vector3, Vector6};
 use serde_json::{json, Value};
 
 use crate::{
-    Equations, InertialParameters, Load, PointKinematics, State, TreeDynamics, TreeState,
+    Equations, InertialParameters, Load, MultibodyDynamics, PointKinematics, State, TreeState,
     VehicleDynamics,
 };
 
@@ -233,13 +233,13 @@ pub fn dynamics_json(
 /// `input` must have the tree's number of coordinates ([`StateFile::read_for`]); panics
 /// otherwise.
 pub fn tree_dynamics_json(
-    engine: &TreeDynamics,
+    engine: &dyn MultibodyDynamics,
     vehicle: InertialParameters,
     input: &StateFile,
 ) -> Value {
     let parameters = input.parameters(vehicle);
     let state = input.tree_state();
-    let eq = engine.equations(&parameters, &state, &input.forces, input.g0);
+    let eq = engine.evaluate(&parameters, &state, &input.forces, input.g0);
     let mut kin = vec![PointKinematics::default(); engine.points().len()];
     engine.point_kinematics(&state, &mut kin);
     let n = engine.coordinate_count();

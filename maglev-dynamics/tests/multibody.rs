@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 
 use maglev_dynamics::{
     tree_dynamics_json, Conveyor, DVector, Equations, Geometry, InertialParameters, Load, Matrix3,
-    PointKinematics, ReferenceDynamics, State, StateFile, TapeDynamics, TreeDynamics, TreeState,
-    Vector3, Vector6, VehicleDynamics,
+    MultibodyDynamics, PointKinematics, ReferenceDynamics, State, StateFile, TapeDynamics,
+    TreeDynamics, TreeState, Vector3, Vector6, VehicleDynamics,
 };
 use serde_json::{json, Value};
 
@@ -142,7 +142,7 @@ fn on_a_single_body_the_tree_engine_agrees_with_the_three_engines() {
         };
         let forces: Vec<Vector3<f64>> =
             (0..n).map(|_| Vector3::from_fn(|_, _| rng.next() * 300.0)).collect();
-        let got = tree.equations(&parameters, &tree_state, &forces, 9.81);
+        let got = tree.evaluate(&parameters, &tree_state, &forces, 9.81);
         let mut kin = vec![PointKinematics::default(); n];
         tree.point_kinematics(&tree_state, &mut kin);
         for engine in &engines {
@@ -235,7 +235,7 @@ fn the_mass_matrix_gives_the_kinetic_energy_of_every_body() {
     let mut rng = Rng(5);
     for _ in 0..50 {
         let state = random_state(&mut rng, 9);
-        let eq = tree.equations(&parameters, &state, &[Vector3::zeros(); 2], 9.81);
+        let eq = tree.evaluate(&parameters, &state, &[Vector3::zeros(); 2], 9.81);
         let m = &eq.mass_matrix;
         assert!((m - m.transpose()).abs().max() < 1e-12);
         assert!(m.clone().cholesky().is_some());
@@ -252,7 +252,7 @@ fn derivative(
     g0: f64,
 ) -> (DVector<f64>, DVector<f64>) {
     let forces = vec![Vector3::zeros(); tree.points().len()];
-    let ydd = tree.equations(p, s, &forces, g0).accelerations().unwrap();
+    let ydd = tree.evaluate(p, s, &forces, g0).accelerations().unwrap();
     (s.rates.clone(), ydd)
 }
 
@@ -279,7 +279,7 @@ fn rk4_step(
 
 /// 1/2 Yd^T M Yd, the kinetic energy from the mass matrix.
 fn kinetic_energy(tree: &TreeDynamics, p: &InertialParameters, s: &TreeState) -> f64 {
-    let eq = tree.equations(p, s, &vec![Vector3::zeros(); tree.points().len()], 0.0);
+    let eq = tree.evaluate(p, s, &vec![Vector3::zeros(); tree.points().len()], 0.0);
     0.5 * s.rates.dot(&(&eq.mass_matrix * &s.rates))
 }
 
@@ -307,7 +307,7 @@ fn a_free_tree_conserves_its_energy() {
         let mut s = start.clone();
         for _ in 0..2000 {
             let forces = vec![Vector3::zeros(); 2];
-            let mut eq = tree.equations(&p, &s, &forces, 0.0);
+            let mut eq = tree.evaluate(&p, &s, &forces, 0.0);
             for i in 6..9 {
                 eq.gyroscopic[i] = 0.0;
             }
