@@ -39,13 +39,17 @@ pub type Vec3 = [Expr; 3];
 pub struct Derivation {
     /// Named intermediate quantities.
     pub context: Context,
-    /// M(Y), all 36 entries (the lower triangle is derived independently of the upper one,
-    /// and the self-check compares them).
-    pub mass_matrix: [[Expr; 6]; 6],
+    /// Number of coordinates: 6, plus one per joint that moves for a tree.
+    pub coordinate_count: usize,
+    /// M(Y), `coordinate_count` rows of `coordinate_count` entries (for a single body the
+    /// lower triangle is derived independently of the upper one, and the self-check compares
+    /// them).
+    pub mass_matrix: Vec<Vec<Expr>>,
     /// k(Y, Yd).
-    pub gyroscopic: [Expr; 6],
-    /// g(Y, Yd): gravity and the point forces [`Symbol::Force`].
-    pub generalized_forces: [Expr; 6],
+    pub gyroscopic: Vec<Expr>,
+    /// g(Y, Yd): gravity, the point forces [`Symbol::Force`] and the joints' springs and
+    /// dampers.
+    pub generalized_forces: Vec<Expr>,
     /// Inertial position of every point, in geometry order.
     pub positions: Vec<Vec3>,
     /// Inertial velocity of every point.
@@ -65,11 +69,11 @@ impl fmt::Display for CheckFailed {
 
 impl std::error::Error for CheckFailed {}
 
-fn sym(s: Symbol) -> Expr {
+pub(crate) fn sym(s: Symbol) -> Expr {
     Expr::symbol(s)
 }
 
-fn cross(a: &Vec3, b: &Vec3) -> Vec3 {
+pub(crate) fn cross(a: &Vec3, b: &Vec3) -> Vec3 {
     [
         a[1].mul(&b[2]).sub(&a[2].mul(&b[1])),
         a[2].mul(&b[0]).sub(&a[0].mul(&b[2])),
@@ -77,27 +81,27 @@ fn cross(a: &Vec3, b: &Vec3) -> Vec3 {
     ]
 }
 
-fn dot(a: &Vec3, b: &Vec3) -> Expr {
+pub(crate) fn dot(a: &Vec3, b: &Vec3) -> Expr {
     a[0].mul(&b[0]).add(&a[1].mul(&b[1])).add(&a[2].mul(&b[2]))
 }
 
-fn add3(a: &Vec3, b: &Vec3) -> Vec3 {
+pub(crate) fn add3(a: &Vec3, b: &Vec3) -> Vec3 {
     [a[0].add(&b[0]), a[1].add(&b[1]), a[2].add(&b[2])]
 }
 
-type Mat3 = [[Expr; 3]; 3];
+pub(crate) type Mat3 = [[Expr; 3]; 3];
 
-fn mat_mul(a: &Mat3, b: &Mat3) -> Mat3 {
+pub(crate) fn mat_mul(a: &Mat3, b: &Mat3) -> Mat3 {
     std::array::from_fn(|i| {
         std::array::from_fn(|j| (0..3).fold(Expr::zero(), |acc, k| acc.add(&a[i][k].mul(&b[k][j]))))
     })
 }
 
-fn mat_vec(a: &Mat3, v: &Vec3) -> Vec3 {
+pub(crate) fn mat_vec(a: &Mat3, v: &Vec3) -> Vec3 {
     std::array::from_fn(|i| (0..3).fold(Expr::zero(), |acc, k| acc.add(&a[i][k].mul(&v[k]))))
 }
 
-fn transpose(a: &Mat3) -> Mat3 {
+pub(crate) fn transpose(a: &Mat3) -> Mat3 {
     std::array::from_fn(|i| std::array::from_fn(|j| a[j][i].clone()))
 }
 
@@ -132,7 +136,7 @@ fn check_skew(w: &Mat3, what: &str) -> Result<(), CheckFailed> {
     Ok(())
 }
 
-fn define3(ctx: &mut Context, name: &str, v: Vec3) -> Vec3 {
+pub(crate) fn define3(ctx: &mut Context, name: &str, v: Vec3) -> Vec3 {
     let [a, b, c] = v;
     [
         ctx.define(format!("{name}_1"), a),
@@ -141,29 +145,29 @@ fn define3(ctx: &mut Context, name: &str, v: Vec3) -> Vec3 {
     ]
 }
 
-fn without_accelerations(e: &Expr) -> Expr {
+pub(crate) fn without_accelerations(e: &Expr) -> Expr {
     e.substitute(&|s| matches!(s, Symbol::Acceleration(_)).then(Expr::zero))
 }
 
-/// Derives M, k, g and the point kinematics for a geometry, and checks the result.
-pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
-    // The derivation is of one rigid body; a tree's bodies would be dropped in silence.
-    if geometry.is_multibody() {
-        return Err(CheckFailed(format!(
-            "geometry `{}` has {} bodies besides the vehicle; the CAS derives a single rigid \
-             body only so far (use the reference engine for trees)",
-            geometry.name,
-            geometry.bodies.len()
-        )));
-    }
-    let mut ctx = Context::new();
-    let rates: Vec3 = std::array::from_fn(|i| sym(Symbol::Rate(i as u8)));
-    let accelerations: Vec3 = std::array::from_fn(|i| sym(Symbol::Acceleration(i as u8)));
-    let position: Vec3 = std::array::from_fn(|i| sym(Symbol::Coordinate(i as u8)));
+/// The vehicle's attitude and its rates, shared by the single-body and the tree derivation:
+/// R(q), the angular velocities (named), their Jacobians H = d omega_B / d q' and
+/// G = d omega_I / d q', and the rate-dependent parts of the angular accelerations (named).
+pub(crate) struct Attitude {
+    pub rotation: Mat3,
+    pub h_jac: Mat3,
+    pub g_jac: Mat3,
+    pub omega_b: Vec3,
+    pub omega_i: Vec3,
+    pub alpha_b_bias: Vec3,
+    pub alpha_i_bias: Vec3,
+}
 
+/// Derives [`Attitude`] by differentiating R, checking R^T R = E and the skew symmetry of
+/// R^T R' and R' R^T on the way.
+pub(crate) fn attitude(ctx: &mut Context) -> Result<Attitude, CheckFailed> {
     // Kinematics of the rotation, by differentiation.
     let rotation_matrix = mat_mul(&mat_mul(&rotation(2, 5), &rotation(1, 4)), &rotation(0, 3));
-    let mut d_dt = TimeDerivative::new(&ctx);
+    let mut d_dt = TimeDerivative::new(ctx);
     let rotation_rate: Mat3 =
         std::array::from_fn(|i| std::array::from_fn(|j| d_dt.of(&rotation_matrix[i][j])));
     let rt = transpose(&rotation_matrix);
@@ -180,11 +184,11 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
     let inertial_spin = mat_mul(&rotation_rate, &rt);
     check_skew(&inertial_spin, "R' R^T")?;
 
-    let omega_b = define3(&mut ctx, "omega_b", vee(&body_spin));
-    let omega_i = define3(&mut ctx, "omega_i", vee(&inertial_spin));
+    let omega_b = define3(ctx, "omega_b", vee(&body_spin));
+    let omega_i = define3(ctx, "omega_i", vee(&inertial_spin));
     // Jacobians of the angular velocities with respect to the angle rates.
     let mut d_drate: [Partial; 3] =
-        std::array::from_fn(|j| Partial::new(&ctx, Symbol::Rate(3 + j as u8)));
+        std::array::from_fn(|j| Partial::new(ctx, Symbol::Rate(3 + j as u8)));
     let h_jac: Mat3 = std::array::from_fn(|k| std::array::from_fn(|j| d_drate[j].of(&omega_b[k])));
     let g_jac: Mat3 = std::array::from_fn(|k| std::array::from_fn(|j| d_drate[j].of(&omega_i[k])));
     // Velocity-dependent part of the angular accelerations (omega' at Ydd = 0).
@@ -192,10 +196,41 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
         let mut d_dt = TimeDerivative::new(ctx);
         std::array::from_fn(|k| without_accelerations(&d_dt.of(&w[k])))
     };
-    let alpha_b_bias = bias(&ctx, &omega_b);
-    let alpha_b_bias = define3(&mut ctx, "alpha_b_bias", alpha_b_bias);
-    let alpha_i_bias = bias(&ctx, &omega_i);
-    let alpha_i_bias = define3(&mut ctx, "alpha_i_bias", alpha_i_bias);
+    let alpha_b_bias = bias(ctx, &omega_b);
+    let alpha_b_bias = define3(ctx, "alpha_b_bias", alpha_b_bias);
+    let alpha_i_bias = bias(ctx, &omega_i);
+    let alpha_i_bias = define3(ctx, "alpha_i_bias", alpha_i_bias);
+    Ok(Attitude {
+        rotation: rotation_matrix,
+        h_jac,
+        g_jac,
+        omega_b,
+        omega_i,
+        alpha_b_bias,
+        alpha_i_bias,
+    })
+}
+
+/// Derives M, k, g and the point kinematics for a geometry, and checks the result.
+pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
+    if geometry.is_multibody() {
+        return crate::tree::derive_tree(geometry);
+    }
+    let mut ctx = Context::new();
+    let rates: Vec3 = std::array::from_fn(|i| sym(Symbol::Rate(i as u8)));
+    let accelerations: Vec3 = std::array::from_fn(|i| sym(Symbol::Acceleration(i as u8)));
+    let position: Vec3 = std::array::from_fn(|i| sym(Symbol::Coordinate(i as u8)));
+
+    let Attitude {
+        rotation: rotation_matrix,
+        h_jac,
+        g_jac,
+        omega_b,
+        omega_i,
+        alpha_b_bias,
+        alpha_i_bias,
+    } = attitude(&mut ctx)?;
+    let rt = transpose(&rotation_matrix);
     let angle_acc: Vec3 = std::array::from_fn(|j| sym(Symbol::Acceleration(3 + j as u8)));
     let alpha_i = add3(&mat_vec(&g_jac, &angle_acc), &alpha_i_bias);
 
@@ -243,9 +278,9 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
     });
     let mut d_dacc: [Partial; 6] =
         std::array::from_fn(|j| Partial::new(&ctx, Symbol::Acceleration(j as u8)));
-    let mass_matrix: [[Expr; 6]; 6] =
-        std::array::from_fn(|i| std::array::from_fn(|j| d_dacc[j].of(&rows[i])));
-    let gyroscopic: [Expr; 6] = std::array::from_fn(|i| without_accelerations(&rows[i]));
+    let mass_matrix: Vec<Vec<Expr>> =
+        (0..6).map(|i| (0..6).map(|j| d_dacc[j].of(&rows[i])).collect()).collect();
+    let gyroscopic: Vec<Expr> = rows.iter().map(without_accelerations).collect();
 
     // Generalised forces from the virtual power of gravity and the point forces.
     let n = geometry.points.len();
@@ -270,8 +305,8 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
     let applied_moment: Vec3 =
         std::array::from_fn(|k| total_moment[k].sub(&gravity.mul(&gravity_moment[k])));
     let power = dot(&rates, &applied_force).add(&dot(&omega_b, &applied_moment));
-    let generalized_forces: [Expr; 6] =
-        std::array::from_fn(|j| Partial::new(&ctx, Symbol::Rate(j as u8)).of(&power));
+    let generalized_forces: Vec<Expr> =
+        (0..6).map(|j| Partial::new(&ctx, Symbol::Rate(j as u8)).of(&power)).collect();
 
     // Point kinematics: r + R p and r' + omega_I x (R p).
     let mut positions = Vec::with_capacity(n);
@@ -293,6 +328,7 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
 
     let mut d = Derivation {
         context: ctx,
+        coordinate_count: 6,
         mass_matrix,
         gyroscopic,
         generalized_forces,
@@ -300,6 +336,13 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
         velocities,
     };
     check(&d)?;
+    apply_small_angle(&mut d, geometry);
+    Ok(d)
+}
+
+/// The paper's small-angle approximation (III.A) of alpha and beta, if the geometry asks for
+/// it, applied to every expression of a checked derivation.
+pub(crate) fn apply_small_angle(d: &mut Derivation, geometry: &Geometry) {
     if geometry.options.small_angle {
         let approx = |e: &Expr| small_angle(e, &[3, 4]);
         d.context.map_definitions(approx);
@@ -317,10 +360,9 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
             }
         }
     }
-    Ok(d)
 }
 
-fn constant_vector(p: [f64; 3]) -> Vec3 {
+pub(crate) fn constant_vector(p: [f64; 3]) -> Vec3 {
     // Geometry values were validated finite, so the exact conversion cannot fail.
     std::array::from_fn(|i| Expr::constant(Coef::from_f64(p[i]).unwrap_or_else(Coef::zero)))
 }
@@ -333,8 +375,9 @@ pub fn check(d: &Derivation) -> Result<(), CheckFailed> {
     let mut expander = Expander::new(ctx);
     let expanded_m: Vec<Vec<Expr>> =
         d.mass_matrix.iter().map(|row| row.iter().map(|x| expander.expand(x)).collect()).collect();
-    for i in 0..6 {
-        for j in 0..6 {
+    let n = d.coordinate_count;
+    for i in 0..n {
+        for j in 0..n {
             let x = &expanded_m[i][j];
             if x.contains(|s| matches!(s, Symbol::Rate(_) | Symbol::Acceleration(_))) {
                 return Err(CheckFailed(format!("M[{i}][{j}] depends on rates")));

@@ -41,6 +41,7 @@ mod diff;
 mod expr;
 mod program;
 mod simplify;
+mod tree;
 mod vehicle;
 
 pub use coef::Coef;

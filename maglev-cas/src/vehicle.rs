@@ -45,8 +45,9 @@ pub fn program(d: &Derivation, selection: Selection) -> Program {
 /// Adds the selected outputs, in the order M (upper triangle), k, g, kinematics.
 fn add_outputs(b: &mut Builder, d: &Derivation, selection: Selection) {
     if selection.mass_matrix {
-        for i in 0..6 {
-            for j in i..6 {
+        let n = d.coordinate_count;
+        for i in 0..n {
+            for j in i..n {
                 b.output(Output::MassMatrix(i as u8, j as u8), &d.mass_matrix[i][j]);
             }
         }

@@ -10,18 +10,56 @@ use maglev_cas::VehiclePrograms;
 use maglev_cas::{Instruction, Output, Program};
 
 use crate::{
-    Equations, Geometry, InertialParameters, Point, PointKinematics, State, Vector3,
-    VehicleDynamics,
+    Equations, Geometry, InertialParameters, MultibodyDynamics, Point, PointKinematics, State,
+    TreeEquations, TreeState, Vector3, VehicleDynamics,
 };
 
-/// Slots of the input vector: coordinates, rates, inertial parameters, g0, sin/cos, forces.
-const RATES: usize = 6;
-const MASS: usize = 12;
-const FIRST_MOMENT: usize = 13;
-const INERTIA: usize = 16;
-const GRAVITY: usize = 22;
-const TRIG: usize = 23; // sin q, cos q for q = 0..6
-const FORCES: usize = 35;
+/// Slots of the input vector of a geometry with `n` coordinates: coordinates, rates,
+/// inertial parameters, g0, sin/cos of every coordinate, forces.
+#[derive(Clone, Copy, Debug)]
+struct Layout {
+    n: usize,
+}
+
+impl Layout {
+    fn rates(self) -> usize {
+        self.n
+    }
+    fn mass(self) -> usize {
+        2 * self.n
+    }
+    fn first_moment(self) -> usize {
+        self.mass() + 1
+    }
+    fn inertia(self) -> usize {
+        self.first_moment() + 3
+    }
+    fn gravity(self) -> usize {
+        self.inertia() + 6
+    }
+    /// sin q, cos q for every coordinate q.
+    fn trig(self) -> usize {
+        self.gravity() + 1
+    }
+    fn forces(self) -> usize {
+        self.trig() + 2 * self.n
+    }
+
+    fn slot(self, s: Symbol) -> u32 {
+        (match s {
+            Symbol::Coordinate(i) => i as usize,
+            Symbol::Rate(i) => self.rates() + i as usize,
+            Symbol::Mass => self.mass(),
+            Symbol::FirstMoment(i) => self.first_moment() + i as usize,
+            Symbol::Inertia(k) => self.inertia() + k as usize,
+            Symbol::Gravity => self.gravity(),
+            Symbol::Sin(q) => self.trig() + 2 * q as usize,
+            Symbol::Cos(q) => self.trig() + 2 * q as usize + 1,
+            Symbol::Force(p, a) => self.forces() + 3 * p as usize + a as usize,
+            other => panic!("symbol {other} cannot be a tape input"),
+        }) as u32
+    }
+}
 
 /// The arithmetic operations of a tape.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -53,25 +91,11 @@ struct Tape {
     batches: Vec<Batch>,
     outputs: Vec<(Output, u32)>,
     trig: Vec<u8>,
-}
-
-fn slot(s: Symbol) -> u32 {
-    (match s {
-        Symbol::Coordinate(i) => i as usize,
-        Symbol::Rate(i) => RATES + i as usize,
-        Symbol::Mass => MASS,
-        Symbol::FirstMoment(i) => FIRST_MOMENT + i as usize,
-        Symbol::Inertia(k) => INERTIA + k as usize,
-        Symbol::Gravity => GRAVITY,
-        Symbol::Sin(q) => TRIG + 2 * q as usize,
-        Symbol::Cos(q) => TRIG + 2 * q as usize + 1,
-        Symbol::Force(p, a) => FORCES + 3 * p as usize + a as usize,
-        other => panic!("symbol {other} cannot be a tape input"),
-    }) as u32
+    layout: Layout,
 }
 
 impl Tape {
-    fn new(program: &Program) -> Tape {
+    fn new(program: &Program, layout: Layout) -> Tape {
         let n = program.instructions.len();
         let mut trig = Vec::new();
         let mut initial_registers = vec![0.0; n];
@@ -86,7 +110,7 @@ impl Tape {
                             trig.push(q);
                         }
                     }
-                    loads.push((i as u32, slot(s)));
+                    loads.push((i as u32, layout.slot(s)));
                     continue;
                 }
                 Instruction::Constant(bits) => {
@@ -112,7 +136,7 @@ impl Tape {
             }
             batches.last_mut().expect("just pushed").ops.push(op);
         }
-        Tape { initial_registers, loads, batches, outputs: program.outputs.clone(), trig }
+        Tape { initial_registers, loads, batches, outputs: program.outputs.clone(), trig, layout }
     }
 
     /// Runs the tape on `inputs` (sin and cos are filled in first); `registers` must have
@@ -120,8 +144,9 @@ impl Tape {
     fn run(&self, inputs: &mut [f64], registers: &mut [f64]) {
         for &q in &self.trig {
             let (s, c) = crate::trig::sin_cos(inputs[q as usize]);
-            inputs[TRIG + 2 * q as usize] = s;
-            inputs[TRIG + 2 * q as usize + 1] = c;
+            let trig = self.layout.trig();
+            inputs[trig + 2 * q as usize] = s;
+            inputs[trig + 2 * q as usize + 1] = c;
         }
         for &(r, i) in &self.loads {
             registers[r as usize] = inputs[i as usize];
@@ -153,46 +178,142 @@ impl Tape {
     }
 }
 
-/// Dynamics of any geometry, derived when constructed and evaluated by interpretation.
+/// The two tapes of a geometry with their scratch space: what both tape engines evaluate.
 #[derive(Debug)]
-pub struct TapeDynamics {
-    name: String,
-    points: Vec<Point>,
+struct Evaluator {
+    layout: Layout,
     equations: Tape,
     kinematics: Tape,
     /// Inputs, and the registers of the equations and of the kinematics tape.
     scratch: RefCell<(Vec<f64>, Vec<f64>, Vec<f64>)>,
 }
 
+impl Evaluator {
+    fn new(programs: &VehiclePrograms, coordinate_count: usize, point_count: usize) -> Evaluator {
+        let layout = Layout { n: coordinate_count };
+        let equations = Tape::new(&programs.equations, layout);
+        let kinematics = Tape::new(&programs.kinematics, layout);
+        let scratch = (
+            vec![0.0; layout.forces() + 3 * point_count],
+            equations.initial_registers.clone(),
+            kinematics.initial_registers.clone(),
+        );
+        Evaluator { layout, equations, kinematics, scratch: RefCell::new(scratch) }
+    }
+
+    fn load_state(&self, inputs: &mut [f64], coordinates: &[f64], rates: &[f64]) {
+        let n = self.layout.n;
+        inputs[..n].copy_from_slice(coordinates);
+        inputs[self.layout.rates()..self.layout.rates() + n].copy_from_slice(rates);
+    }
+
+    /// Runs the equations tape; `out(output, value)` receives every output.
+    fn equations(
+        &self,
+        parameters: &InertialParameters,
+        (coordinates, rates): (&[f64], &[f64]),
+        forces: &[Vector3<f64>],
+        g0: f64,
+        mut out: impl FnMut(Output, f64),
+    ) {
+        let layout = self.layout;
+        let mut scratch = self.scratch.borrow_mut();
+        let (inputs, registers, _) = &mut *scratch;
+        self.load_state(inputs, coordinates, rates);
+        inputs[layout.mass()] = parameters.mass;
+        let h = layout.first_moment();
+        inputs[h..h + 3].copy_from_slice(parameters.first_moment.as_slice());
+        for (k, (i, j)) in [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)].into_iter().enumerate()
+        {
+            inputs[layout.inertia() + k] = parameters.inertia[(i, j)];
+        }
+        inputs[layout.gravity()] = g0;
+        let start = layout.forces();
+        for (p, f) in forces.iter().enumerate() {
+            inputs[start + 3 * p..start + 3 * p + 3].copy_from_slice(f.as_slice());
+        }
+        self.equations.run(inputs, registers);
+        for &(o, n) in &self.equations.outputs {
+            out(o, registers[n as usize]);
+        }
+    }
+
+    /// Runs the kinematics tape into `out` (one entry per point).
+    fn point_kinematics(
+        &self,
+        (coordinates, rates): (&[f64], &[f64]),
+        out: &mut [PointKinematics],
+    ) {
+        let mut scratch = self.scratch.borrow_mut();
+        let (inputs, _, registers) = &mut *scratch;
+        self.load_state(inputs, coordinates, rates);
+        self.kinematics.run(inputs, registers);
+        for &(o, n) in &self.kinematics.outputs {
+            let v = registers[n as usize];
+            match o {
+                Output::Position(p, k) => out[p as usize].position[k as usize] = v,
+                Output::Velocity(p, k) => out[p as usize].velocity[k as usize] = v,
+                _ => {}
+            }
+        }
+    }
+}
+
+/// Writes an output of the equations tape into the matrices of eq. 2 (M mirrored).
+fn store(
+    mass_matrix: &mut impl std::ops::IndexMut<(usize, usize), Output = f64>,
+    gyroscopic: &mut [f64],
+    generalized_forces: &mut [f64],
+    output: Output,
+    value: f64,
+) {
+    match output {
+        Output::MassMatrix(i, j) => {
+            mass_matrix[(i as usize, j as usize)] = value;
+            mass_matrix[(j as usize, i as usize)] = value;
+        }
+        Output::Gyroscopic(i) => gyroscopic[i as usize] = value,
+        Output::GeneralizedForce(i) => generalized_forces[i as usize] = value,
+        _ => {}
+    }
+}
+
+/// Dynamics of any single-body geometry, derived when constructed and evaluated by
+/// interpretation.
+#[derive(Debug)]
+pub struct TapeDynamics {
+    name: String,
+    points: Vec<Point>,
+    evaluator: Evaluator,
+}
+
 impl TapeDynamics {
     /// Derives the dynamics of `geometry` (fails only if a self-check of the derivation
-    /// fails, which would be a bug).
+    /// fails, which would be a bug) or refuses a geometry with bodies (a tree has its own tape
+    /// engine, [`TreeTape`]).
     pub fn new(geometry: &Geometry) -> Result<TapeDynamics, maglev_cas::CheckFailed> {
+        if geometry.is_multibody() {
+            return Err(maglev_cas::CheckFailed(format!(
+                "geometry `{}` has bodies: its tape engine is TreeTape",
+                geometry.name
+            )));
+        }
         let (_, programs) = maglev_cas::programs(geometry)?;
         Ok(Self::from_programs(geometry, &programs))
     }
 
     /// Wraps programs that were already generated for `geometry`.
     pub fn from_programs(geometry: &Geometry, programs: &VehiclePrograms) -> TapeDynamics {
-        let equations = Tape::new(&programs.equations);
-        let kinematics = Tape::new(&programs.kinematics);
-        let scratch = (
-            vec![0.0; FORCES + 3 * geometry.points.len()],
-            equations.initial_registers.clone(),
-            kinematics.initial_registers.clone(),
+        assert!(
+            !geometry.is_multibody(),
+            "geometry `{}` has bodies: its tape engine is TreeTape",
+            geometry.name
         );
         TapeDynamics {
             name: geometry.name.clone(),
             points: geometry.points.clone(),
-            equations,
-            kinematics,
-            scratch: RefCell::new(scratch),
+            evaluator: Evaluator::new(programs, 6, geometry.points.len()),
         }
-    }
-
-    fn load_state(inputs: &mut [f64], state: &State) {
-        inputs[..6].copy_from_slice(state.coordinates.as_slice());
-        inputs[RATES..RATES + 6].copy_from_slice(state.rates.as_slice());
     }
 }
 
@@ -214,47 +335,100 @@ impl VehicleDynamics for TapeDynamics {
         out: &mut Equations,
     ) {
         assert_eq!(forces.len(), self.points.len(), "one force per point of the geometry");
-        let mut scratch = self.scratch.borrow_mut();
-        let (inputs, registers, _) = &mut *scratch;
-        Self::load_state(inputs, state);
-        inputs[MASS] = parameters.mass;
-        inputs[FIRST_MOMENT..FIRST_MOMENT + 3].copy_from_slice(parameters.first_moment.as_slice());
-        for (k, (i, j)) in [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)].into_iter().enumerate()
-        {
-            inputs[INERTIA + k] = parameters.inertia[(i, j)];
-        }
-        inputs[GRAVITY] = g0;
-        for (p, f) in forces.iter().enumerate() {
-            inputs[FORCES + 3 * p..FORCES + 3 * p + 3].copy_from_slice(f.as_slice());
-        }
-        self.equations.run(inputs, registers);
-        for &(o, n) in &self.equations.outputs {
-            let v = registers[n as usize];
-            match o {
-                Output::MassMatrix(i, j) => {
-                    out.mass_matrix[(i as usize, j as usize)] = v;
-                    out.mass_matrix[(j as usize, i as usize)] = v;
-                }
-                Output::Gyroscopic(i) => out.gyroscopic[i as usize] = v,
-                Output::GeneralizedForce(i) => out.generalized_forces[i as usize] = v,
-                _ => {}
-            }
-        }
+        let Equations { mass_matrix, gyroscopic, generalized_forces } = out;
+        let state = (state.coordinates.as_slice(), state.rates.as_slice());
+        self.evaluator.equations(parameters, state, forces, g0, |o, v| {
+            store(mass_matrix, gyroscopic.as_mut_slice(), generalized_forces.as_mut_slice(), o, v)
+        });
     }
 
     fn point_kinematics(&self, state: &State, out: &mut [PointKinematics]) {
         assert_eq!(out.len(), self.points.len(), "one output per point of the geometry");
-        let mut scratch = self.scratch.borrow_mut();
-        let (inputs, _, registers) = &mut *scratch;
-        Self::load_state(inputs, state);
-        self.kinematics.run(inputs, registers);
-        for &(o, n) in &self.kinematics.outputs {
-            let v = registers[n as usize];
-            match o {
-                Output::Position(p, k) => out[p as usize].position[k as usize] = v,
-                Output::Velocity(p, k) => out[p as usize].velocity[k as usize] = v,
-                _ => {}
-            }
-        }
+        let state = (state.coordinates.as_slice(), state.rates.as_slice());
+        self.evaluator.point_kinematics(state, out);
+    }
+}
+
+/// Dynamics of any geometry with bodies (a tree, 6 + n coordinates): the CAS's derivation for
+/// trees, evaluated by interpretation, with no rebuild.
+#[derive(Debug)]
+pub struct TreeTape {
+    name: String,
+    points: Vec<Point>,
+    point_bodies: Vec<usize>,
+    coordinate_count: usize,
+    evaluator: Evaluator,
+}
+
+impl TreeTape {
+    /// Derives the dynamics of `geometry` (fails if the tree has more coordinates than the CAS
+    /// numbers, or if a self-check of the derivation fails, which would be a bug).
+    pub fn new(geometry: &Geometry) -> Result<TreeTape, maglev_cas::CheckFailed> {
+        let (d, programs) = maglev_cas::programs(geometry)?;
+        let n = d.coordinate_count;
+        Ok(TreeTape {
+            name: geometry.name.clone(),
+            points: geometry.points.clone(),
+            point_bodies: (0..geometry.points.len()).map(|p| geometry.point_body(p)).collect(),
+            coordinate_count: n,
+            evaluator: Evaluator::new(&programs, n, geometry.points.len()),
+        })
+    }
+
+    fn check_state(&self, state: &TreeState) {
+        let n = self.coordinate_count;
+        assert!(
+            state.coordinates.len() == n && state.rates.len() == n,
+            "geometry `{}` has {n} coordinates; the state has {} coordinates and {} rates",
+            self.name,
+            state.coordinates.len(),
+            state.rates.len()
+        );
+    }
+}
+
+impl MultibodyDynamics for TreeTape {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn points(&self) -> &[Point] {
+        &self.points
+    }
+
+    fn point_bodies(&self) -> &[usize] {
+        &self.point_bodies
+    }
+
+    fn coordinate_count(&self) -> usize {
+        self.coordinate_count
+    }
+
+    fn equations(
+        &self,
+        parameters: &InertialParameters,
+        state: &TreeState,
+        forces: &[Vector3<f64>],
+        g0: f64,
+        out: &mut TreeEquations,
+    ) {
+        self.check_state(state);
+        assert_eq!(forces.len(), self.points.len(), "one force per point of the geometry");
+        let n = self.coordinate_count;
+        assert!(out.mass_matrix.shape() == (n, n), "the equations have {n} coordinates");
+        let TreeEquations { mass_matrix, gyroscopic, generalized_forces } = out;
+        // Entries the program does not compute (M between separate branches) are zero.
+        mass_matrix.fill(0.0);
+        let state = (state.coordinates.as_slice(), state.rates.as_slice());
+        self.evaluator.equations(parameters, state, forces, g0, |o, v| {
+            store(mass_matrix, gyroscopic.as_mut_slice(), generalized_forces.as_mut_slice(), o, v)
+        });
+    }
+
+    fn point_kinematics(&self, state: &TreeState, out: &mut [PointKinematics]) {
+        self.check_state(state);
+        assert_eq!(out.len(), self.points.len(), "one output per point of the geometry");
+        let state = (state.coordinates.as_slice(), state.rates.as_slice());
+        self.evaluator.point_kinematics(state, out);
     }
 }

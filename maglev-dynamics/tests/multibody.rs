@@ -4,12 +4,12 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use maglev_dynamics::{
-    tree_dynamics_json, Conveyor, DVector, Equations, Geometry, InertialParameters, Load, Matrix3,
-    MultibodyDynamics, PointKinematics, ReferenceDynamics, State, StateFile, TapeDynamics,
-    TreeDynamics, TreeState, Vector3, Vector6, VehicleDynamics,
+    Conveyor, DVector, Equations, Geometry, InertialParameters, Matrix3, MultibodyDynamics,
+    PointKinematics, ReferenceDynamics, State, StateFile, TapeDynamics, TreeDynamics, TreeState,
+    Vector3, Vector6, VehicleDynamics,
 };
 use serde_json::{json, Value};
 
@@ -17,42 +17,9 @@ fn two_body_geometry() -> Geometry {
     Geometry::read(&common::reference_data_dir().join("two-body.json")).unwrap()
 }
 
-/// Every case of `cases_file` through `tree_dynamics_json`; one line per disagreement.
+/// The recursive engine's disagreements with the cases of `cases_file`.
 fn mismatches(geometry: &Geometry, cases_file: &str, geometry_file: &str) -> Vec<String> {
-    let engine = TreeDynamics::new(geometry);
-    let path = common::reference_data_dir().join(cases_file);
-    let file: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-    assert_eq!(file["geometry"], geometry_file);
-    let cases = file["cases"].as_array().unwrap();
-    assert_eq!(cases.len(), 12);
-    let vehicle = InertialParameters::of_geometry(geometry);
-    let mut out = Vec::new();
-    for (i, case) in cases.iter().enumerate() {
-        let name = PathBuf::from(format!("{}#case{i}", path.display()));
-        let input = read_case_state(&name, &case["state"], geometry);
-        let actual = tree_dynamics_json(&engine, vehicle, &input);
-        common::compare_outputs(&format!("case {i}"), &actual, &case["expected"], &mut out);
-    }
-    out
-}
-
-/// A case's state as `maglev dynamics` reads it, except that the load's inertia is taken as
-/// written: four loads of `two-body-cases.json` have principal moments that break the
-/// triangle inequality (no real body has them, and the state reader refuses them), but the
-/// engines compute with any tensor and so did MuJoCo.
-fn read_case_state(name: &Path, state: &Value, geometry: &Geometry) -> StateFile {
-    let mut without_load = state.clone();
-    let load = without_load.as_object_mut().unwrap().remove("load");
-    let mut input = StateFile::parse_for(name, &without_load.to_string(), geometry).unwrap();
-    input.load = load.map(|l| {
-        let vector = |v: &Value| Vector3::from_fn(|i, _| v[i].as_f64().unwrap());
-        Load {
-            mass: l["mass"].as_f64().unwrap(),
-            position: vector(&l["position"]),
-            inertia: Matrix3::from_fn(|i, j| l["inertia"][i][j].as_f64().unwrap()),
-        }
-    });
-    input
+    common::tree_mismatches(&TreeDynamics::new(geometry), geometry, cases_file, geometry_file)
 }
 
 #[test]
@@ -395,7 +362,7 @@ fn the_points_of_every_body_move_as_their_positions_change() {
 }
 
 #[test]
-fn the_derived_engines_refuse_a_tree() {
+fn the_single_body_tape_engine_refuses_a_tree() {
     let e = TapeDynamics::new(&two_body_geometry()).unwrap_err();
-    assert!(e.to_string().contains("single rigid body only"), "{e}");
+    assert!(e.to_string().contains("TreeTape"), "{e}");
 }
