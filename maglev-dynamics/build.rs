@@ -1,22 +1,67 @@
-//! Generates the dynamics of the shipped geometries into `$OUT_DIR`: `geometry/conveyor.json`
-//! as `Conveyor` (the paper's vehicle, included by `src/generated.rs`) and
-//! `geometry/test-vehicle.json` as `TestVehicle` (the reference-data vehicle, included by the
-//! tests only, through the public API like any other crate's generated engine).
+//! Generates the dynamics of the shipped geometries into `$OUT_DIR`:
+//!
+//! - `geometry/conveyor.json` as `Conveyor` and `geometry/sprung-conveyor.json` as
+//!   `SprungConveyor` (included by `src/generated.rs`, public API);
+//! - fixtures, included only by this crate's tests and benchmarks (through the public API like
+//!   any other crate's generated engine), no public API: `geometry/test-vehicle.json` as
+//!   `TestVehicle` and `tests/reference-data/two-body.json` as `TwoBody` (the reference-data
+//!   vehicles), three random trees `RandomTree0..2` and the chains `Chain1`, `Chain2`,
+//!   `Chain4`, `Chain8`, `Chain16` of `fixtures/trees.rs`, whose geometry files are written
+//!   beside the code (`$OUT_DIR/random-tree-K.json`, `$OUT_DIR/chain-N.json`).
+
+#[allow(dead_code)]
+#[path = "fixtures/trees.rs"]
+mod trees;
+
+use std::path::{Path, PathBuf};
+
+fn generate(geometry: &Path, out: &Path, type_name: &str, dynamics_crate: &str) {
+    let options =
+        codegen::EmitOptions { type_name: type_name.into(), dynamics_crate: dynamics_crate.into() };
+    if let Err(e) = codegen::generate_vehicle_with(geometry, out, &options) {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+}
+
+/// Writes `text` to `path` unless it already holds it (so that Cargo sees no change).
+fn write_fixture(path: &Path, text: &str) {
+    if std::fs::read_to_string(path).is_ok_and(|old| old == text) {
+        return;
+    }
+    if let Err(e) = std::fs::write(path, text) {
+        eprintln!("error: cannot write {}: {e}", path.display());
+        std::process::exit(1);
+    }
+}
+
 fn main() {
-    let manifest = std::path::PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());
-    let out_dir = std::path::PathBuf::from(std::env::var("OUT_DIR").unwrap());
-    let engines =
-        [("conveyor", "Conveyor", "crate"), ("test-vehicle", "TestVehicle", "::maglev_dynamics")];
-    for (file, type_name, dynamics_crate) in engines {
-        let geometry = manifest.join(format!("../geometry/{file}.json"));
-        let out = out_dir.join(format!("{file}.rs"));
-        let options = codegen::EmitOptions {
-            type_name: type_name.into(),
-            dynamics_crate: dynamics_crate.into(),
-        };
-        if let Err(e) = codegen::generate_vehicle_with(&geometry, &out, &options) {
-            eprintln!("error: {e}");
-            std::process::exit(1);
-        }
+    println!("cargo:rerun-if-changed=fixtures/trees.rs");
+    let manifest = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());
+    let out_dir = PathBuf::from(std::env::var("OUT_DIR").unwrap());
+    let shipped = [
+        ("geometry/conveyor.json", "conveyor", "Conveyor", "crate"),
+        ("geometry/sprung-conveyor.json", "sprung-conveyor", "SprungConveyor", "crate"),
+        ("geometry/test-vehicle.json", "test-vehicle", "TestVehicle", "::maglev_dynamics"),
+        ("tests/reference-data/two-body.json", "two-body", "TwoBody", "::maglev_dynamics"),
+    ];
+    for (file, name, type_name, dynamics_crate) in shipped {
+        let geometry = manifest.join("..").join(file);
+        generate(&geometry, &out_dir.join(format!("{name}.rs")), type_name, dynamics_crate);
+    }
+    let mut rng = trees::SplitMix(1789);
+    for k in 0..3 {
+        let name = format!("random-tree-{k}");
+        let json = trees::random_tree_json(&mut rng, &name, 3 + 2 * k);
+        let geometry = out_dir.join(format!("{name}.json"));
+        write_fixture(&geometry, &json);
+        let out = out_dir.join(format!("{name}.rs"));
+        generate(&geometry, &out, &format!("RandomTree{k}"), "::maglev_dynamics");
+    }
+    for links in [1, 2, 4, 8, 16] {
+        let geometry = out_dir.join(format!("chain-{links}.json"));
+        write_fixture(&geometry, &trees::chain_json(links));
+        let out = out_dir.join(format!("chain-{links}.rs"));
+        generate(&geometry, &out, &format!("Chain{links}"), "::maglev_dynamics");
     }
 }

@@ -48,13 +48,18 @@ impl std::fmt::Display for EmitError {
 
 impl std::error::Error for EmitError {}
 
+/// The name of coordinate `i` in generated code: x .. gamma, then q6, q7, ... for the joints.
+fn coordinate_name(i: u8) -> String {
+    ANGLES.get(i as usize).map_or_else(|| format!("q{i}"), |a| a.to_string())
+}
+
 fn input_name(s: Symbol) -> Ident {
     let name = match s {
-        Symbol::Sin(i) => format!("sin_{}", ANGLES[i as usize]),
-        Symbol::Cos(i) => format!("cos_{}", ANGLES[i as usize]),
-        Symbol::Coordinate(i) => ANGLES[i as usize].to_string(),
-        Symbol::Rate(i) => format!("{}_rate", ANGLES[i as usize]),
-        Symbol::Acceleration(i) => format!("{}_acceleration", ANGLES[i as usize]),
+        Symbol::Sin(i) => format!("sin_{}", coordinate_name(i)),
+        Symbol::Cos(i) => format!("cos_{}", coordinate_name(i)),
+        Symbol::Coordinate(i) => coordinate_name(i),
+        Symbol::Rate(i) => format!("{}_rate", coordinate_name(i)),
+        Symbol::Acceleration(i) => format!("{}_acceleration", coordinate_name(i)),
         Symbol::Mass => "mass".into(),
         Symbol::FirstMoment(i) => format!("h{}", i + 1),
         Symbol::Inertia(k) => ["i_xx", "i_yy", "i_zz", "i_xy", "i_xz", "i_yz"][k as usize].into(),
@@ -299,7 +304,7 @@ struct Statements {
 fn trig_statement(programs: &[&Program]) -> Option<syn::Stmt> {
     let has = |s: Symbol| programs.iter().any(|p| p.instructions.contains(&Instruction::Input(s)));
     let (mut patterns, mut angles) = (Vec::new(), Vec::new());
-    for q in 0..6u8 {
+    for q in 0..=u8::MAX {
         let (sin, cos) = (Symbol::Sin(q), Symbol::Cos(q));
         if !has(sin) && !has(cos) {
             continue;
@@ -685,22 +690,7 @@ pub fn emit(
     let n = geometry.points.len();
     let name = &geometry.name;
     let small_angle = geometry.options.small_angle;
-    let points = geometry.points.iter().map(|p| {
-        let pname = &p.name;
-        let kind = format_ident!(
-            "{}",
-            match p.kind {
-                maglev_geometry::PointKind::SupportMagnet => "SupportMagnet",
-                maglev_geometry::PointKind::Motor => "Motor",
-                maglev_geometry::PointKind::LightBarrier => "LightBarrier",
-                maglev_geometry::PointKind::Sensor => "Sensor",
-            }
-        );
-        let [x, y, z] = p.position.map(float);
-        quote! {
-            dynamics::Point { name: #pname.to_string(), kind: dynamics::PointKind::#kind, position: [#x, #y, #z] }
-        }
-    });
+    let points = point_literals(geometry);
     let equations = equations_fn(n);
     let kinematics = kinematics_fn(n);
     let split = programs.kinematics.split_by_point(n);
@@ -787,5 +777,213 @@ pub fn emit(
         "stage",
         vec![stage_equations_block(&programs.equations), syn::Stmt::Expr(done, None)],
     );
+    Ok(prettyplease::unparse(&file))
+}
+
+/// The `dynamics::Point` literals of a geometry's points.
+fn point_literals(geometry: &Geometry) -> Vec<TokenStream> {
+    geometry
+        .points
+        .iter()
+        .map(|p| {
+            let pname = &p.name;
+            let kind = format_ident!(
+                "{}",
+                match p.kind {
+                    maglev_geometry::PointKind::SupportMagnet => "SupportMagnet",
+                    maglev_geometry::PointKind::Motor => "Motor",
+                    maglev_geometry::PointKind::LightBarrier => "LightBarrier",
+                    maglev_geometry::PointKind::Sensor => "Sensor",
+                }
+            );
+            let [x, y, z] = p.position.map(float);
+            quote! {
+                dynamics::Point { name: #pname.to_string(), kind: dynamics::PointKind::#kind, position: [#x, #y, #z] }
+            }
+        })
+        .collect()
+}
+
+/// The `dynamics::Body` literals of a tree's bodies (their numbers are folded into the
+/// generated code, so `was_generated_from` compares them).
+fn body_literals(geometry: &Geometry) -> Vec<TokenStream> {
+    geometry
+        .bodies
+        .iter()
+        .map(|b| {
+            let name = &b.name;
+            let parent = b.parent;
+            let kind = format_ident!(
+                "{}",
+                match b.joint.kind {
+                    maglev_geometry::JointKind::Revolute => "Revolute",
+                    maglev_geometry::JointKind::Prismatic => "Prismatic",
+                    maglev_geometry::JointKind::Fixed => "Fixed",
+                }
+            );
+            let vector = |v: [f64; 3]| {
+                let [x, y, z] = v.map(float);
+                quote!([#x, #y, #z])
+            };
+            let (axis, position) = (vector(b.joint.axis), vector(b.joint.position));
+            let (stiffness, damping, rest) =
+                (float(b.joint.stiffness), float(b.joint.damping), float(b.joint.rest));
+            let (mass, center) = (float(b.mass), vector(b.center_of_mass));
+            let inertia = b.inertia.map(vector);
+            quote! {
+                dynamics::Body {
+                    name: #name.to_string(),
+                    parent: #parent,
+                    joint: dynamics::Joint {
+                        kind: dynamics::JointKind::#kind,
+                        axis: #axis,
+                        position: #position,
+                        stiffness: #stiffness,
+                        damping: #damping,
+                        rest: #rest,
+                    },
+                    mass: #mass,
+                    center_of_mass: #center,
+                    inertia: [#(#inertia),*],
+                }
+            }
+        })
+        .collect()
+}
+
+/// Emits the Rust module of a tree's programs (a geometry with bodies): a type implementing
+/// `maglev_dynamics::MultibodyDynamics`, formatted.
+pub fn emit_tree(
+    geometry: &Geometry,
+    programs: &VehiclePrograms,
+    coordinate_count: usize,
+    options: &EmitOptions,
+) -> Result<String, EmitError> {
+    let ty = syn::parse_str::<Ident>(&options.type_name)
+        .map_err(|e| EmitError(format!("type name `{}`: {e}", options.type_name)))?;
+    let krate = syn::parse_str::<syn::Path>(&options.dynamics_crate)
+        .map_err(|e| EmitError(format!("crate path `{}`: {e}", options.dynamics_crate)))?;
+    let n_points = geometry.points.len();
+    let name = &geometry.name;
+    let small_angle = geometry.options.small_angle;
+    let points = point_literals(geometry);
+    let bodies = body_literals(geometry);
+    let point_bodies: Vec<usize> = (0..n_points).map(|p| geometry.point_body(p)).collect();
+    let counts = programs.equations.counts();
+    let doc = format!(
+        " Dynamics of the tree `{name}` ({} bodies, {coordinate_count} coordinates, {n_points} \
+         points{}), generated by maglev-codegen: M, k, g of paper eq. 2 in {} operations and \
+         {} sin/cos evaluations.",
+        geometry.bodies.len() + 1,
+        if small_angle { ", small-angle approximation" } else { "" },
+        counts.operations(),
+        counts.trig
+    );
+    let tokens = quote! {
+        // @generated by maglev-codegen. Do not edit: change the geometry file and rebuild.
+        use #krate as dynamics;
+
+        #[doc = #doc]
+        #[derive(Debug, Clone)]
+        pub struct #ty {
+            points: Vec<dynamics::Point>,
+            point_bodies: Vec<usize>,
+        }
+
+        impl #ty {
+            /// Name of the geometry this code was generated from.
+            pub const GEOMETRY_NAME: &'static str = #name;
+            /// Whether the small-angle approximation (paper III.A) was applied.
+            pub const SMALL_ANGLE: bool = #small_angle;
+            /// Number of coordinates, 6 + the joints'.
+            pub const COORDINATE_COUNT: usize = #coordinate_count;
+
+            /// The vehicle with the points of its geometry file.
+            pub fn new() -> Self {
+                #ty { points: vec![#(#points),*], point_bodies: vec![#(#point_bodies),*] }
+            }
+
+            /// The bodies of the geometry file, whose numbers the code has folded in.
+            pub fn bodies() -> Vec<dynamics::Body> {
+                vec![#(#bodies),*]
+            }
+
+            /// True if `geometry` is the one this code was generated from: same name, points,
+            /// bodies (every number exact) and options. The vehicle's mass and inertia are
+            /// run-time inputs and may differ.
+            pub fn was_generated_from(geometry: &dynamics::Geometry) -> bool {
+                let vehicle = Self::new();
+                geometry.name == Self::GEOMETRY_NAME
+                    && geometry.options.small_angle == Self::SMALL_ANGLE
+                    && geometry.points == vehicle.points
+                    && (0..geometry.points.len()).map(|p| geometry.point_body(p)).eq(vehicle.point_bodies.iter().copied())
+                    && geometry.bodies == Self::bodies()
+            }
+        }
+
+        impl Default for #ty {
+            fn default() -> Self {
+                Self::new()
+            }
+        }
+
+        impl dynamics::MultibodyDynamics for #ty {
+            fn name(&self) -> &str {
+                Self::GEOMETRY_NAME
+            }
+
+            fn points(&self) -> &[dynamics::Point] {
+                &self.points
+            }
+
+            fn point_bodies(&self) -> &[usize] {
+                &self.point_bodies
+            }
+
+            fn coordinate_count(&self) -> usize {
+                Self::COORDINATE_COUNT
+            }
+
+            // A constant output (a mass-matrix entry between two prismatic joints) is a
+            // parenthesised negative literal.
+            #[allow(unused_variables, unused_parens, clippy::all)]
+            fn equations(
+                &self,
+                parameters: &dynamics::InertialParameters,
+                state: &dynamics::TreeState,
+                forces: &[dynamics::Vector3<f64>],
+                g0: f64,
+                out: &mut dynamics::TreeEquations,
+            ) {
+                assert_eq!(forces.len(), #n_points, "one force per point of the geometry");
+                assert!(
+                    state.coordinates.len() == #coordinate_count
+                        && state.rates.len() == #coordinate_count
+                        && out.mass_matrix.shape() == (#coordinate_count, #coordinate_count)
+                        && out.gyroscopic.len() == #coordinate_count
+                        && out.generalized_forces.len() == #coordinate_count,
+                    "the state and the equations of geometry `{}` have {} coordinates",
+                    Self::GEOMETRY_NAME,
+                    #coordinate_count
+                );
+            }
+
+            // A constant output (a mass-matrix entry between two prismatic joints) is a
+            // parenthesised negative literal.
+            #[allow(unused_variables, unused_parens, clippy::all)]
+            fn point_kinematics(&self, state: &dynamics::TreeState, out: &mut [dynamics::PointKinematics]) {
+                assert_eq!(out.len(), #n_points, "one output per point of the geometry");
+                assert!(
+                    state.coordinates.len() == #coordinate_count && state.rates.len() == #coordinate_count,
+                    "the state of geometry `{}` has {} coordinates",
+                    Self::GEOMETRY_NAME,
+                    #coordinate_count
+                );
+            }
+        }
+    };
+    let mut file: syn::File = syn::parse2(tokens).map_err(|e| EmitError(e.to_string()))?;
+    extend_method(&mut file, "equations", equations_body(&programs.equations));
+    extend_method(&mut file, "point_kinematics", kinematics_body(&programs.kinematics));
     Ok(prettyplease::unparse(&file))
 }

@@ -49,7 +49,7 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
-pub use maglev_geometry::{Geometry, Point, PointKind};
+pub use maglev_geometry::{Body, Geometry, Joint, JointKind, Point, PointKind};
 pub use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3, Vector6};
 
 mod body;
@@ -63,7 +63,9 @@ mod tape;
 mod trig;
 
 pub use body::{InertialParameters, Load};
-pub use generated::{generated_engine, Conveyor, GENERATED_GEOMETRIES};
+pub use generated::{
+    generated_engine, generated_tree_engine, Conveyor, SprungConveyor, GENERATED_GEOMETRIES,
+};
 pub use maglev_geometry::STANDARD_GRAVITY;
 pub use multibody::{MultibodyDynamics, TreeDynamics, TreeEquations, TreeState};
 pub use reference::ReferenceDynamics;

@@ -6,7 +6,7 @@ mod common;
 
 use std::path::Path;
 
-use common::{random_tree_json, SplitMix};
+use common::trees::{random_tree_json, SplitMix};
 use maglev_dynamics::{
     DVector, Geometry, InertialParameters, Load, Matrix3, MultibodyDynamics, PointKinematics,
     TreeDynamics, TreeState, TreeTape, Vector3,
@@ -105,7 +105,7 @@ fn the_tree_tape_agrees_with_the_recursive_engine_on_random_trees() {
         let bodies = 1 + tree % 7;
         let json = random_tree_json(&mut rng, &format!("random-{tree}"), bodies);
         let path = format!("random-{tree}.json");
-        let geometry = Geometry::parse(Path::new(&path), &json.to_string()).unwrap();
+        let geometry = Geometry::parse(Path::new(&path), &json).unwrap();
         let tape = TreeTape::new(&geometry).unwrap_or_else(|e| panic!("tree {tree}: {e}"));
         let recursive = TreeDynamics::new(&geometry);
         let worst = largest_difference(&tape, &recursive, &geometry, &mut rng, 5);
@@ -114,4 +114,95 @@ fn the_tree_tape_agrees_with_the_recursive_engine_on_random_trees() {
             "tree {tree} ({bodies} bodies): relative difference {worst:e}\n{json}"
         );
     }
+}
+
+/// The build script's fixtures, each in its own module (every generated file names the
+/// dynamics crate `dynamics`).
+mod generated {
+    macro_rules! fixture {
+        ($module:ident, $file:literal, $ty:ident) => {
+            // Each test uses only part of a fixture's API.
+            #[allow(dead_code)]
+            mod $module {
+                include!(concat!(env!("OUT_DIR"), "/", $file));
+            }
+            pub use $module::$ty;
+        };
+    }
+    fixture!(two_body, "two-body.rs", TwoBody);
+    fixture!(random_tree_0, "random-tree-0.rs", RandomTree0);
+    fixture!(random_tree_1, "random-tree-1.rs", RandomTree1);
+    fixture!(random_tree_2, "random-tree-2.rs", RandomTree2);
+    fixture!(chain_4, "chain-4.rs", Chain4);
+}
+
+fn out_dir_geometry(name: &str) -> Geometry {
+    Geometry::read(&Path::new(env!("OUT_DIR")).join(format!("{name}.json"))).unwrap()
+}
+
+#[test]
+fn the_generated_two_body_engine_matches_mujoco() {
+    let geometry = two_body_geometry();
+    assert!(generated::TwoBody::was_generated_from(&geometry));
+    let engine = generated::TwoBody::new();
+    let m = common::tree_mismatches(&engine, &geometry, "two-body-cases.json", "two-body.json");
+    assert!(m.is_empty(), "{} disagreements:\n{}", m.len(), m.join("\n"));
+}
+
+#[test]
+fn generated_engines_agree_with_the_recursive_engine_on_random_trees_and_a_chain() {
+    let engines: [(&str, Box<dyn MultibodyDynamics>); 4] = [
+        ("random-tree-0", Box::new(generated::RandomTree0::new())),
+        ("random-tree-1", Box::new(generated::RandomTree1::new())),
+        ("random-tree-2", Box::new(generated::RandomTree2::new())),
+        ("chain-4", Box::new(generated::Chain4::new())),
+    ];
+    let mut rng = SplitMix(7);
+    for (name, engine) in engines {
+        let geometry = out_dir_geometry(name);
+        assert_eq!(engine.name(), geometry.name);
+        let recursive = TreeDynamics::new(&geometry);
+        let worst = largest_difference(engine.as_ref(), &recursive, &geometry, &mut rng, 50);
+        assert!(worst < 1e-10, "{name}: relative difference {worst:e}");
+    }
+    assert!(generated::RandomTree2::was_generated_from(&out_dir_geometry("random-tree-2")));
+}
+
+#[test]
+fn the_sprung_conveyor_engines_agree_with_the_recursive_engine() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry/sprung-conveyor.json");
+    let geometry = Geometry::read(&path).unwrap();
+    assert_eq!(geometry.coordinate_count(), 10);
+    let recursive = TreeDynamics::new(&geometry);
+    let mut rng = SplitMix(8);
+    let generated = maglev_dynamics::SprungConveyor::new();
+    assert!(maglev_dynamics::SprungConveyor::was_generated_from(&geometry));
+    assert!(maglev_dynamics::generated_tree_engine(&geometry).is_some());
+    let worst = largest_difference(&generated, &recursive, &geometry, &mut rng, 100);
+    assert!(worst < 1e-10, "generated: relative difference {worst:e}");
+    let tape = TreeTape::new(&geometry).unwrap();
+    let worst = largest_difference(&tape, &recursive, &geometry, &mut rng, 100);
+    assert!(worst < 1e-10, "tape: relative difference {worst:e}");
+}
+
+#[test]
+fn a_generated_tree_engine_knows_its_geometry_to_the_last_number() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry/sprung-conveyor.json");
+    let geometry = Geometry::read(&path).unwrap();
+    let changes: [fn(&mut Geometry); 4] = [
+        |g| g.bodies[1].joint.stiffness += 1e-9,
+        |g| g.bodies[3].mass *= 1.0 + f64::EPSILON,
+        |g| g.point_bodies[0] = 2,
+        |g| g.bodies[0].joint.kind = maglev_dynamics::JointKind::Fixed,
+    ];
+    for (i, change) in changes.into_iter().enumerate() {
+        let mut g = geometry.clone();
+        change(&mut g);
+        assert!(!maglev_dynamics::SprungConveyor::was_generated_from(&g), "change {i}");
+        assert!(maglev_dynamics::generated_tree_engine(&g).is_none(), "change {i}");
+    }
+    // The vehicle's own mass and inertia are run-time inputs.
+    let mut g = geometry.clone();
+    g.mass += 10.0;
+    assert!(maglev_dynamics::SprungConveyor::was_generated_from(&g));
 }

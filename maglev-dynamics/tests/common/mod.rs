@@ -8,6 +8,10 @@
 use std::path::{Path, PathBuf};
 
 use maglev_dynamics::{dynamics_json, tree_dynamics_json, Load, MultibodyDynamics, StateFile};
+
+/// Tree geometries shared with the build script.
+#[path = "../../fixtures/trees.rs"]
+pub mod trees;
 use maglev_dynamics::{
     Equations, Geometry, InertialParameters, Matrix3, PointKinematics, State, Vector3, Vector6,
     VehicleDynamics,
@@ -425,95 +429,4 @@ pub fn read_case_state(name: &Path, state: &Value, geometry: &Geometry) -> State
         }
     });
     input
-}
-
-/// splitmix64, uniform in [-1, 1): the tests' own pseudo-random numbers.
-pub struct SplitMix(pub u64);
-
-impl SplitMix {
-    pub fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e3779b97f4a7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
-
-    /// Uniform in [lo, hi).
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * 0.5 * (self.next() + 1.0)
-    }
-
-    /// Uniform in 0..n.
-    pub fn index(&mut self, n: usize) -> usize {
-        ((self.range(0.0, 1.0) * n as f64) as usize).min(n - 1)
-    }
-
-    /// A random unit vector.
-    pub fn unit(&mut self) -> [f64; 3] {
-        loop {
-            let v = [self.next(), self.next(), self.next()];
-            let norm = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-            if norm > 0.2 {
-                return v.map(|x| x / norm);
-            }
-        }
-    }
-}
-
-/// The JSON of a random tree of `bodies` bodies on a vehicle: random parents, joint kinds,
-/// axes (skewed unit vectors), positions, springs, dampers, masses, mass centres, inertias
-/// (principal moments obeying the triangle inequality) and points on random bodies.
-pub fn random_tree_json(rng: &mut SplitMix, name: &str, bodies: usize) -> Value {
-    let kinds = ["revolute", "prismatic", "fixed"];
-    let vector = |rng: &mut SplitMix, scale: f64| [0; 3].map(|_| scale * rng.next());
-    let list: Vec<Value> = (0..bodies)
-        .map(|i| {
-            let parent = match rng.index(i + 1) {
-                0 => "vehicle".to_string(),
-                p => format!("b{}", p - 1),
-            };
-            // Fixed joints are rarer, so that most trees move.
-            let kind = if rng.range(0.0, 1.0) < 0.15 { kinds[2] } else { kinds[rng.index(2)] };
-            let (a, b) = (rng.range(0.02, 0.1), rng.range(0.02, 0.1));
-            let c = rng.range((a - b).abs() + 0.005, a + b - 0.005);
-            let joint = if kind == "fixed" {
-                serde_json::json!({ "type": kind, "position": vector(rng, 0.4) })
-            } else {
-                serde_json::json!({
-                    "type": kind, "axis": rng.unit(), "position": vector(rng, 0.4),
-                    "stiffness": rng.range(0.0, 500.0), "damping": rng.range(0.0, 20.0),
-                    "rest": rng.range(-0.2, 0.2)
-                })
-            };
-            serde_json::json!({
-                "name": format!("b{i}"),
-                "parent": parent,
-                "joint": joint,
-                "mass": rng.range(0.5, 5.0),
-                "center_of_mass": vector(rng, 0.1),
-                "inertia": [[a, 0.0, 0.0], [0.0, b, 0.0], [0.0, 0.0, c]]
-            })
-        })
-        .collect();
-    let kinds = ["support_magnet", "motor", "sensor"];
-    let points: Vec<Value> = (0..3)
-        .map(|p| {
-            let body = match rng.index(bodies + 1) {
-                0 => "vehicle".to_string(),
-                b => format!("b{}", b - 1),
-            };
-            serde_json::json!({
-                "name": format!("p{p}"), "kind": kinds[p], "body": body,
-                "position": vector(rng, 0.5)
-            })
-        })
-        .collect();
-    serde_json::json!({
-        "name": name,
-        "vehicle": { "mass": 80.0, "inertia": [[13.91, 0.3, 0.0], [0.3, 14.06, -0.1], [0.0, -0.1, 26.49]] },
-        "bodies": list,
-        "points": points
-    })
 }
