@@ -219,30 +219,33 @@ fn a_tree_runs_on_the_reference_engine_only() {
     for n in [0, 2, 4] {
         let case = &cases["cases"][n];
         let state = temp_file(&format!("tree-state-{n}.json"), &case["state"].to_string());
-        let got = dynamics(&geometry, &state, "reference");
-        assert_eq!(got["mass_matrix"].as_array().unwrap().len(), 7);
-        for key in ["mass_matrix", "gyroscopic", "generalized_forces", "points"] {
-            let (mut a, mut b) = (Vec::new(), Vec::new());
-            if key == "points" {
-                for name in ["magnet_front_left", "tray_edge_left", "tray_edge_right"] {
-                    for q in ["position", "velocity"] {
-                        flatten(&got[key][name][q], &mut a);
-                        flatten(&case["expected"][key][name][q], &mut b);
+        for engine in ["reference", "tape"] {
+            let got = dynamics(&geometry, &state, engine);
+            assert_eq!(got["mass_matrix"].as_array().unwrap().len(), 7);
+            for key in ["mass_matrix", "gyroscopic", "generalized_forces", "points"] {
+                let (mut a, mut b) = (Vec::new(), Vec::new());
+                if key == "points" {
+                    for name in ["magnet_front_left", "tray_edge_left", "tray_edge_right"] {
+                        for q in ["position", "velocity"] {
+                            flatten(&got[key][name][q], &mut a);
+                            flatten(&case["expected"][key][name][q], &mut b);
+                        }
                     }
+                } else {
+                    flatten(&got[key], &mut a);
+                    flatten(&case["expected"][key], &mut b);
                 }
-            } else {
-                flatten(&got[key], &mut a);
-                flatten(&case["expected"][key], &mut b);
-            }
-            let scale = b.iter().fold(1.0f64, |s, x| s.max(x.abs()));
-            assert_eq!(a.len(), b.len(), "{key}");
-            for (x, y) in a.iter().zip(&b) {
-                assert!((x - y).abs() <= 1e-9 * scale, "case {n} {key}: {x} vs {y}");
+                let scale = b.iter().fold(1.0f64, |s, x| s.max(x.abs()));
+                assert_eq!(a.len(), b.len(), "{key}");
+                for (x, y) in a.iter().zip(&b) {
+                    assert!((x - y).abs() <= 1e-9 * scale, "{engine}, case {n} {key}: {x} vs {y}");
+                }
             }
         }
     }
     let state = temp_file("tree-state.json", &cases["cases"][0]["state"].to_string());
-    for engine in ["generated", "tape"] {
+    {
+        let engine = "generated";
         let (code, stdout, stderr) = maglev(&[
             "dynamics",
             "--geometry",
@@ -257,11 +260,11 @@ fn a_tree_runs_on_the_reference_engine_only() {
         assert!(
             stderr.contains("two-body.json")
                 && stderr.contains(&format!("the {engine} engine"))
-                && stderr.contains("only the reference engine handles trees"),
+                && stderr.contains("sprung-conveyor"),
             "{stderr}"
         );
     }
-    // Without --engine: the reference engine, with a note.
+    // Without --engine: the tape engine, with a note.
     let (code, stdout, stderr) = maglev(&[
         "dynamics",
         "--geometry",
@@ -270,7 +273,7 @@ fn a_tree_runs_on_the_reference_engine_only() {
         state.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{stderr}");
-    assert!(stderr.contains("using the reference engine"), "{stderr}");
+    assert!(stderr.contains("using the tape engine"), "{stderr}");
     assert!(stdout.contains("mass_matrix"));
     // Six coordinates for a tree of seven: the file and the field are named.
     for (text, field, reason) in [

@@ -2,9 +2,10 @@
 
 use std::path::Path;
 
+use maglev_dynamics::MultibodyDynamics;
 use maglev_dynamics::ReferenceDynamics;
 use maglev_dynamics::TapeDynamics;
-use maglev_dynamics::{dynamics_json, tree_dynamics_json, StateFile, TreeDynamics};
+use maglev_dynamics::{dynamics_json, tree_dynamics_json, StateFile, TreeDynamics, TreeTape};
 use maglev_dynamics::{Geometry, InertialParameters, VehicleDynamics};
 
 use super::{CliError, EngineChoice};
@@ -72,36 +73,48 @@ fn first_null(value: &serde_json::Value, path: String) -> Option<String> {
     }
 }
 
-/// A geometry with bodies: only the hand-written recursive engine handles trees so far.
+/// A geometry with bodies: the generated engine if code was generated for it, else the tape
+/// engine for trees; `reference` is the hand-written recursive engine.
 fn run_tree(
     geometry_path: &Path,
     geometry: &Geometry,
     state_path: &Path,
     engine: Option<EngineChoice>,
 ) -> Result<(), CliError> {
-    match engine {
-        Some(EngineChoice::Reference) => {}
-        None => eprintln!(
-            "maglev: {}: geometry `{}` has bodies besides the vehicle; using the reference \
-             engine (the only one that handles trees so far)",
-            geometry_path.display(),
-            geometry.name
-        ),
-        Some(choice @ (EngineChoice::Generated | EngineChoice::Tape)) => {
-            let name = if choice == EngineChoice::Tape { "tape" } else { "generated" };
+    let generated = maglev_dynamics::generated_tree_engine(geometry);
+    let engine: Box<dyn MultibodyDynamics> = match (engine, generated) {
+        (None | Some(EngineChoice::Generated), Some(engine)) => engine,
+        (Some(EngineChoice::Generated), None) => {
             return Err(CliError(format!(
-                "{}: geometry `{}` has {} bodies besides the vehicle, and the {name} engine \
-                 handles a single rigid body only; so far only the reference engine handles \
-                 trees (--engine reference)",
+                "{}: the generated engine was built for the geometries {:?} only, and this \
+                 geometry (`{}`) is not one of them; use --engine tape (any tree, no rebuild) \
+                 or generate code for it with `maglev codegen`",
                 geometry_path.display(),
-                geometry.name,
-                geometry.bodies.len()
-            )));
+                maglev_dynamics::GENERATED_GEOMETRIES,
+                geometry.name
+            )))
         }
-    }
+        (None, None) => {
+            super::eprint_line(&format!(
+                "maglev: {}: no code was generated for geometry `{}`; using the tape engine",
+                geometry_path.display(),
+                geometry.name
+            ));
+            Box::new(TreeTape::new(geometry)?)
+        }
+        (Some(EngineChoice::Tape), _) => Box::new(TreeTape::new(geometry)?),
+        (Some(EngineChoice::Reference), _) => Box::new(TreeDynamics::new(geometry)),
+    };
     let input = StateFile::read_for(state_path, geometry)?;
-    let engine = TreeDynamics::new(geometry);
-    let json = tree_dynamics_json(&engine, InertialParameters::of_geometry(geometry), &input);
+    let json =
+        tree_dynamics_json(engine.as_ref(), InertialParameters::of_geometry(geometry), &input);
+    if let Some(field) = first_null(&json, String::new()) {
+        return Err(CliError(format!(
+            "{}: `{field}` of the dynamics at this state is beyond the range of 64-bit floats (a \
+             value of the state file or the geometry is far out of range)",
+            state_path.display()
+        )));
+    }
     super::print_stdout(&maglev_report::pretty_json(&json))?;
     Ok(())
 }
