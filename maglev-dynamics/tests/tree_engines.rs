@@ -206,3 +206,114 @@ fn a_generated_tree_engine_knows_its_geometry_to_the_last_number() {
     g.mass += 10.0;
     assert!(maglev_dynamics::SprungConveyor::was_generated_from(&g));
 }
+
+/// One RK4 step of the free motion (no point forces) of `engine`.
+fn rk4_step(
+    engine: &dyn MultibodyDynamics,
+    p: &InertialParameters,
+    s: &TreeState,
+    h: f64,
+    g0: f64,
+) -> TreeState {
+    let forces = vec![Vector3::zeros(); engine.points().len()];
+    let derivative = |s: &TreeState| {
+        let ydd = engine.evaluate(p, s, &forces, g0).accelerations().unwrap();
+        (s.rates.clone(), ydd)
+    };
+    let at = |k: &(DVector<f64>, DVector<f64>), f: f64| TreeState {
+        coordinates: &s.coordinates + &k.0 * f,
+        rates: &s.rates + &k.1 * f,
+    };
+    let k1 = derivative(s);
+    let k2 = derivative(&at(&k1, h / 2.0));
+    let k3 = derivative(&at(&k2, h / 2.0));
+    let k4 = derivative(&at(&k3, h));
+    TreeState {
+        coordinates: &s.coordinates + (&k1.0 + &k2.0 * 2.0 + &k3.0 * 2.0 + &k4.0) * (h / 6.0),
+        rates: &s.rates + (&k1.1 + &k2.1 * 2.0 + &k3.1 * 2.0 + &k4.1) * (h / 6.0),
+    }
+}
+
+/// The generalised momenta M Yd; the first three are the whole tree's linear momentum in the
+/// inertial frame (dT/dx' = P_x).
+fn momenta(engine: &dyn MultibodyDynamics, p: &InertialParameters, s: &TreeState) -> DVector<f64> {
+    let eq = engine.evaluate(p, s, &vec![Vector3::zeros(); engine.points().len()], 0.0);
+    &eq.mass_matrix * &s.rates
+}
+
+/// Kinetic energy and the springs' potential energy, from the recursive engine (another
+/// computation than the engine under test's M).
+fn energy(recursive: &TreeDynamics, p: &InertialParameters, s: &TreeState) -> f64 {
+    recursive.kinetic_energy(p, s) + recursive.potential_energy(p, s, 0.0)
+}
+
+/// Without gravity the springs and dampers are internal forces: the tree's linear momentum
+/// stays what it was, and its energy falls by exactly what the dampers dissipate.
+fn check_momentum_and_dissipation(engine: &dyn MultibodyDynamics, geometry: &Geometry, seed: u64) {
+    let recursive = TreeDynamics::new(geometry);
+    let p = InertialParameters::of_geometry(geometry);
+    let mut rng = SplitMix(seed);
+    let n = engine.coordinate_count();
+    let mut state = random_state(&mut rng, n);
+    for i in 6..n {
+        state.coordinates[i] *= 0.2;
+    }
+    let dampers: Vec<(usize, f64)> = {
+        let mut c = 6;
+        geometry
+            .bodies
+            .iter()
+            .filter(|b| b.joint.kind != maglev_dynamics::JointKind::Fixed)
+            .map(|b| {
+                c += 1;
+                (c - 1, b.joint.damping)
+            })
+            .collect()
+    };
+    let power =
+        |s: &TreeState| -> f64 { dampers.iter().map(|&(i, c)| c * s.rates[i].powi(2)).sum() };
+    let (p0, e0) = (momenta(engine, &p, &state), energy(&recursive, &p, &state));
+    let h = 2.5e-4;
+    let mut dissipated = 0.0;
+    for _ in 0..2000 {
+        let next = rk4_step(engine, &p, &state, h, 0.0);
+        dissipated += 0.5 * h * (power(&state) + power(&next));
+        state = next;
+    }
+    let p1 = momenta(engine, &p, &state);
+    let e1 = energy(&recursive, &p, &state);
+    let scale = p0.rows(0, 3).amax().max(1.0);
+    for k in 0..3 {
+        assert!(
+            (p1[k] - p0[k]).abs() < 1e-9 * scale,
+            "{}: momentum {k}: {} -> {}",
+            geometry.name,
+            p0[k],
+            p1[k]
+        );
+    }
+    assert!(
+        dissipated > 1e-3 * e0,
+        "{}: the dampers must work ({dissipated} of {e0})",
+        geometry.name
+    );
+    assert!(
+        (e0 - e1 - dissipated).abs() < 1e-5 * e0,
+        "{}: energy {e0} -> {e1}, dissipated {dissipated}",
+        geometry.name
+    );
+}
+
+#[test]
+fn generated_and_tape_trees_conserve_momentum_and_lose_what_the_dampers_dissipate() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry/sprung-conveyor.json");
+    let sprung = Geometry::read(&path).unwrap();
+    check_momentum_and_dissipation(&maglev_dynamics::SprungConveyor::new(), &sprung, 31);
+    check_momentum_and_dissipation(&TreeTape::new(&sprung).unwrap(), &sprung, 32);
+    check_momentum_and_dissipation(
+        &generated::RandomTree1::new(),
+        &out_dir_geometry("random-tree-1"),
+        33,
+    );
+    check_momentum_and_dissipation(&generated::Chain4::new(), &out_dir_geometry("chain-4"), 34);
+}
