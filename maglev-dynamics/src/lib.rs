@@ -72,7 +72,7 @@ pub use reference::ReferenceDynamics;
 pub use rotation::{forward_axis, rotation};
 pub use selection::PointSelection;
 pub use state::{dynamics_json, tree_dynamics_json, LoadFormat, StateFile, StateFileFormat};
-pub use tape::{TapeDynamics, TreeTape};
+pub use tape::{PointJacobian, TapeDynamics, TreeLinearization, TreeTape};
 pub use trig::{sin_cos, sin_cos_all};
 
 /// Position and rates of the vehicle: Y (paper eq. 1) and Yd.

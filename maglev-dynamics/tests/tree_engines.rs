@@ -317,3 +317,110 @@ fn generated_and_tape_trees_conserve_momentum_and_lose_what_the_dampers_dissipat
     );
     check_momentum_and_dissipation(&generated::Chain4::new(), &out_dir_geometry("chain-4"), 34);
 }
+
+/// Central differences of the recursive engine's accelerations along one input.
+fn accelerations_by_differences(
+    recursive: &TreeDynamics,
+    p: &InertialParameters,
+    state: &TreeState,
+    forces: &[Vector3<f64>],
+    perturb: impl Fn(&mut TreeState, &mut Vec<Vector3<f64>>, f64),
+) -> DVector<f64> {
+    let h = 1e-6;
+    let at = |sign: f64| {
+        let (mut s, mut f) = (state.clone(), forces.to_vec());
+        perturb(&mut s, &mut f, sign * h);
+        recursive.evaluate(p, &s, &f, 9.81).accelerations().unwrap()
+    };
+    (at(1.0) - at(-1.0)) / (2.0 * h)
+}
+
+#[test]
+fn the_tape_linearisation_matches_central_differences_of_the_recursive_engine() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry/sprung-conveyor.json");
+    let geometries = [Geometry::read(&path).unwrap(), out_dir_geometry("random-tree-2")];
+    let mut rng = SplitMix(99);
+    for geometry in &geometries {
+        let tape = TreeTape::new(geometry).unwrap();
+        let recursive = TreeDynamics::new(geometry);
+        let n = tape.coordinate_count();
+        let p = random_parameters(&mut rng, geometry);
+        let state = random_state(&mut rng, n);
+        let forces: Vec<Vector3<f64>> = (0..geometry.points.len())
+            .map(|_| Vector3::new(rng.next(), rng.next(), rng.next()) * 100.0)
+            .collect();
+        let lin = tape.linearize(&p, &state, &forces, 9.81).unwrap();
+        let direct = recursive.evaluate(&p, &state, &forces, 9.81).accelerations().unwrap();
+        assert!((&lin.accelerations - &direct).amax() < 1e-9 * direct.amax().max(1.0));
+        let compare = |what: String, analytic: DVector<f64>, numeric: DVector<f64>| {
+            let scale = numeric.amax().max(1.0);
+            let error = (&analytic - &numeric).amax();
+            assert!(error < 1e-6 * scale, "{}: {what}: {error:e} (scale {scale:e})", geometry.name);
+        };
+        for i in 0..n {
+            let numeric =
+                accelerations_by_differences(&recursive, &p, &state, &forces, |s, _, h| {
+                    s.coordinates[i] += h
+                });
+            compare(format!("dYdd/dY{i}"), lin.by_coordinates.column(i).into_owned(), numeric);
+            let numeric =
+                accelerations_by_differences(&recursive, &p, &state, &forces, |s, _, h| {
+                    s.rates[i] += h
+                });
+            compare(format!("dYdd/dYd{i}"), lin.by_rates.column(i).into_owned(), numeric);
+        }
+        for point in 0..geometry.points.len() {
+            for a in 0..3 {
+                let numeric =
+                    accelerations_by_differences(&recursive, &p, &state, &forces, |_, f, h| {
+                        f[point][a] += h
+                    });
+                let column = lin.by_forces.column(3 * point + a).into_owned();
+                compare(format!("dYdd/dF{point}.{a}"), column, numeric);
+            }
+        }
+        // The points' Jacobians against differences of the recursive engine's kinematics.
+        let jacobians = tape.point_jacobians(&state);
+        let kinematics = |s: &TreeState| {
+            let mut k = vec![PointKinematics::default(); geometry.points.len()];
+            recursive.point_kinematics(s, &mut k);
+            k
+        };
+        let h = 1e-6;
+        for i in 0..n {
+            let (mut plus, mut minus) = (state.clone(), state.clone());
+            plus.coordinates[i] += h;
+            minus.coordinates[i] -= h;
+            let (kp, km) = (kinematics(&plus), kinematics(&minus));
+            let (mut rp, mut rm) = (state.clone(), state.clone());
+            rp.rates[i] += h;
+            rm.rates[i] -= h;
+            let (vp, vm) = (kinematics(&rp), kinematics(&rm));
+            for (j, jac) in jacobians.iter().enumerate() {
+                for a in 0..3 {
+                    let pairs = [
+                        (
+                            jac.position_by_coordinates[(a, i)],
+                            (kp[j].position[a] - km[j].position[a]) / (2.0 * h),
+                        ),
+                        (
+                            jac.velocity_by_coordinates[(a, i)],
+                            (kp[j].velocity[a] - km[j].velocity[a]) / (2.0 * h),
+                        ),
+                        (
+                            jac.velocity_by_rates[(a, i)],
+                            (vp[j].velocity[a] - vm[j].velocity[a]) / (2.0 * h),
+                        ),
+                    ];
+                    for (analytic, numeric) in pairs {
+                        assert!(
+                            (analytic - numeric).abs() < 1e-6,
+                            "{}: point {j} axis {a} coordinate {i}: {analytic} vs {numeric}",
+                            geometry.name
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
