@@ -54,6 +54,9 @@ pub struct Derivation {
     pub positions: Vec<Vec3>,
     /// Inertial velocity of every point.
     pub velocities: Vec<Vec3>,
+    /// For a tree, what its numerical self-checks need besides the above (the bodies'
+    /// rotations, heights and joints).
+    pub(crate) tree: Option<std::sync::Arc<crate::tree::TreeExtras>>,
 }
 
 /// A failed self-check of the derivation (a bug in the CAS or the derivation, never an
@@ -334,6 +337,7 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
         generalized_forces,
         positions,
         velocities,
+        tree: None,
     };
     check(&d)?;
     apply_small_angle(&mut d, geometry);
@@ -369,8 +373,12 @@ pub(crate) fn constant_vector(p: [f64; 3]) -> Vec3 {
 
 /// The generator's checks of its own result (issue: M symmetric and free of rates; k free of
 /// accelerations; k = 0 at Yd = 0; point velocities are the time derivatives of the point
-/// positions). Runs on the exact (not small-angle) result.
+/// positions). Runs on the exact (not small-angle) result. A tree's are numerical (module
+/// `tree`).
 pub fn check(d: &Derivation) -> Result<(), CheckFailed> {
+    if let Some(extras) = &d.tree {
+        return crate::tree::check_tree(d, extras);
+    }
     let ctx = &d.context;
     let mut expander = Expander::new(ctx);
     let expanded_m: Vec<Vec<Expr>> =

@@ -341,7 +341,9 @@ fn tree_bodies(geometry: &Geometry) -> Result<Vec<TreeBody>, CheckFailed> {
 }
 
 /// What the numerical self-checks need besides the derivation: per body, its rotation to the
-/// inertial frame and its mass times the height of its mass centre; per point, its body.
+/// inertial frame and its mass times the height of its mass centre; per point, its body; per
+/// joint coordinate, its spring and damper.
+#[derive(Debug)]
 pub(crate) struct TreeExtras {
     rotations: Vec<Mat3>,
     height_moments: Vec<Expr>,
@@ -571,8 +573,9 @@ pub(crate) fn derive_tree(geometry: &Geometry) -> Result<Derivation, CheckFailed
         generalized_forces,
         positions,
         velocities: point_velocities,
+        tree: Some(std::sync::Arc::new(extras)),
     };
-    check_tree(&d, &extras)?;
+    crate::derive::check(&d)?;
     apply_small_angle(&mut d, geometry);
     Ok(d)
 }
@@ -674,7 +677,7 @@ fn depends(e: &Expr, flags: &[(bool, bool)], on_rates: bool) -> bool {
 /// relative: k = 0 at Yd = 0, every point velocity the time derivative of its position,
 /// Yd^T k = 1/2 Yd^T M' Yd (the inertial forces' power is the kinetic energy's rate less
 /// Yd^T M Ydd), and Yd^T g = the power of the point forces, gravity and the joints.
-fn check_tree(d: &Derivation, extras: &TreeExtras) -> Result<(), CheckFailed> {
+pub(crate) fn check_tree(d: &Derivation, extras: &TreeExtras) -> Result<(), CheckFailed> {
     let ctx = &d.context;
     let n = d.coordinate_count;
     let flags = dependencies(ctx);

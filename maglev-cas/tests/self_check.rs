@@ -38,3 +38,41 @@ fn self_checks_reject_wrong_results() {
         assert!(check(&d).unwrap_err().0.contains(&format!("velocity of point {p}")), "{p}");
     }
 }
+
+fn tree_derivation() -> maglev_cas::Derivation {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/reference-data/two-body.json");
+    derive(&Geometry::read(&path).unwrap()).unwrap()
+}
+
+#[test]
+fn the_tree_self_checks_reject_wrong_results() {
+    let d = tree_derivation();
+    assert_eq!(d.coordinate_count, 7);
+    assert!(check(&d).is_ok());
+    let rate = Expr::symbol(Symbol::Rate(6));
+    let corruptions: [(&str, fn(&mut maglev_cas::Derivation, &Expr)); 7] = [
+        ("M[6][6] depends on rates", |d, r| d.mass_matrix[6][6] = d.mass_matrix[6][6].add(r)),
+        ("k[3] depends on accelerations", |d, _| {
+            d.gyroscopic[3] = d.gyroscopic[3].add(&Expr::symbol(Symbol::Acceleration(6)))
+        }),
+        ("k[6] is", |d, _| d.gyroscopic[6] = d.gyroscopic[6].add(&Expr::symbol(Symbol::Mass))),
+        ("velocity of point 4", |d, r| d.velocities[4][1] = d.velocities[4][1].add(r)),
+        // A k that is zero at rest but wrong in motion breaks the energy identity.
+        ("1/2 Yd^T M' Yd", |d, r| d.gyroscopic[6] = d.gyroscopic[6].add(&r.mul(r))),
+        // So does a mass matrix with a wrong (rate-free) entry.
+        ("1/2 Yd^T M' Yd", |d, _| {
+            let q = Expr::symbol(Symbol::Sin(6));
+            d.mass_matrix[6][6] = d.mass_matrix[6][6].add(&q);
+        }),
+        ("power of the applied forces", |d, _| {
+            d.generalized_forces[6] =
+                d.generalized_forces[6].add(&Expr::symbol(Symbol::Force(4, 2)))
+        }),
+    ];
+    for (what, corrupt) in corruptions {
+        let mut d = tree_derivation();
+        corrupt(&mut d, &rate);
+        let e = check(&d).unwrap_err();
+        assert!(e.0.contains(what), "{what}: {e}");
+    }
+}
