@@ -50,7 +50,8 @@ fn the_tree_self_checks_reject_wrong_results() {
     assert_eq!(d.coordinate_count, 7);
     assert!(check(&d).is_ok());
     let rate = Expr::symbol(Symbol::Rate(6));
-    let corruptions: [(&str, fn(&mut maglev_cas::Derivation, &Expr)); 7] = [
+    type Corruption = fn(&mut maglev_cas::Derivation, &Expr);
+    let corruptions: [(&str, Corruption); 7] = [
         ("M[6][6] depends on rates", |d, r| d.mass_matrix[6][6] = d.mass_matrix[6][6].add(r)),
         ("k[3] depends on accelerations", |d, _| {
             d.gyroscopic[3] = d.gyroscopic[3].add(&Expr::symbol(Symbol::Acceleration(6)))
