@@ -134,6 +134,7 @@ fn every_shipped_file_passes_its_schema() {
     let shipped = [
         ("geometry.schema.json", "geometry/conveyor.json"),
         ("geometry.schema.json", "geometry/test-vehicle.json"),
+        ("geometry.schema.json", "geometry/sprung-conveyor.json"),
         ("geometry.schema.json", "examples/custom-vehicle/vehicle.json"),
         ("magnet-table.schema.json", "geometry/hybrid-magnet.json"),
         ("scenario.schema.json", "scenarios/straight-ride.json"),
