@@ -198,13 +198,26 @@ impl Transform {
         join(&(self.rotation.transpose() * n + self.origin.cross(&lin_parent)), &lin_parent)
     }
 
-    /// The 6x6 matrix X.
-    fn matrix(&self) -> Matrix6<f64> {
-        let mut x = Matrix6::zeros();
-        x.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.rotation);
-        x.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.rotation);
-        x.fixed_view_mut::<3, 3>(3, 0).copy_from(&(-self.rotation * self.origin.cross_matrix()));
-        x
+    /// X^T I X for a rigid body's spatial inertia I in the child frame: the same inertia
+    /// about the parent's origin in parent axes. Computed from the body's mass m, first moment
+    /// h and rotational inertia I_O (the blocks of I) by parallel axes with a first moment,
+    /// with h' = E^T h: h_p = h' + m r, I_p = E^T I_O E + m (|r|^2 E - r r^T)
+    /// + 2 (r . h') E - h' r^T - r h'^T; a fifth of the work of the two 6x6 products.
+    fn inertia_to_parent(&self, inertia: &Matrix6<f64>) -> Matrix6<f64> {
+        let mass = inertia[(3, 3)];
+        let first_moment = Vector3::new(inertia[(2, 4)], inertia[(0, 5)], inertia[(1, 3)]);
+        let rotational = inertia.fixed_view::<3, 3>(0, 0).into_owned();
+        let et = self.rotation.transpose();
+        let h = et * first_moment;
+        let r = &self.origin;
+        let rotated = et * rotational * self.rotation;
+        let outer = h * r.transpose();
+        let about_parent = rotated
+            + Matrix3::identity() * (mass * r.norm_squared() + 2.0 * r.dot(&h))
+            - r * r.transpose() * mass
+            - outer
+            - outer.transpose();
+        spatial_inertia(mass, &(h + r * mass), &about_parent)
     }
 }
 
@@ -453,8 +466,7 @@ impl TreeDynamics {
         // joint's column F = I^c S carried up the path to the root.
         let mut composite = inertias.clone();
         for i in (1..count).rev() {
-            let x = poses.transforms[i].matrix();
-            let carried = x.transpose() * composite[i] * x;
+            let carried = poses.transforms[i].inertia_to_parent(&composite[i]);
             composite[self.bodies[i - 1].parent] += carried;
         }
         assert!(
