@@ -61,11 +61,19 @@ pub enum Quantity {
     BarrierArcLength,
     /// The vehicle's position along the centre line from the encoder alone \[m\].
     EncoderPosition,
+    /// Inertial vertical acceleration of O, z'' (up), of a multibody geometry's vehicle body
+    /// (the carriage) \[m/s^2\].
+    VerticalAcceleration,
+    /// Coordinate of a body's joint, per body with one: \[m\] for a prismatic joint, \[rad\]
+    /// for a revolute one (whose columns the unit here does not describe).
+    JointCoordinate,
+    /// Rate of a body's joint coordinate: \[m/s\] (prismatic) or \[rad/s\] (revolute).
+    JointRate,
 }
 
 impl Quantity {
     /// Every quantity, in the order of the CSV columns.
-    pub const ALL: [Quantity; 26] = [
+    pub const ALL: [Quantity; 29] = [
         Quantity::Time,
         Quantity::X,
         Quantity::Y,
@@ -92,6 +100,9 @@ impl Quantity {
         Quantity::EncoderArcLength,
         Quantity::BarrierArcLength,
         Quantity::EncoderPosition,
+        Quantity::VerticalAcceleration,
+        Quantity::JointCoordinate,
+        Quantity::JointRate,
     ];
 
     /// The name in the CSV header (before the `.POINT` of a per-point quantity).
@@ -123,6 +134,9 @@ impl Quantity {
             Quantity::EncoderArcLength => "encoder_arc_length",
             Quantity::BarrierArcLength => "barrier_arc_length",
             Quantity::EncoderPosition => "encoder_position",
+            Quantity::VerticalAcceleration => "vertical_acceleration",
+            Quantity::JointCoordinate => "joint",
+            Quantity::JointRate => "joint_rate",
         }
     }
 
@@ -155,6 +169,9 @@ impl Quantity {
             Quantity::EncoderArcLength => "encoder arc length",
             Quantity::BarrierArcLength => "barrier arc length",
             Quantity::EncoderPosition => "encoder position",
+            Quantity::VerticalAcceleration => "vertical acceleration",
+            Quantity::JointCoordinate => "joint coordinate",
+            Quantity::JointRate => "joint rate",
         }
     }
 
@@ -164,7 +181,8 @@ impl Quantity {
             Quantity::Time => "s",
             Quantity::Alpha | Quantity::Beta | Quantity::Gamma => "rad",
             Quantity::Speed => "m/s",
-            Quantity::Acceleration => "m/s^2",
+            Quantity::Acceleration | Quantity::VerticalAcceleration => "m/s^2",
+            Quantity::JointRate => "m/s",
             Quantity::CurrentLinkage => "A",
             Quantity::Voltage => "V",
             Quantity::LiftForce | Quantity::GuidanceForce | Quantity::PropulsionForce => "N",
@@ -188,6 +206,8 @@ impl Quantity {
                 | Quantity::EncoderLevel
                 | Quantity::EncoderArcLength
                 | Quantity::BarrierArcLength
+                | Quantity::JointCoordinate
+                | Quantity::JointRate
         )
     }
 
@@ -203,7 +223,9 @@ impl fmt::Display for Quantity {
     }
 }
 
-/// A point of the vehicle that per-point columns refer to.
+/// A point of the vehicle that per-point columns refer to (for the joint columns of a multibody
+/// geometry, a body with a joint coordinate: its name, and its joint's position in the parent's
+/// frame).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecordedPoint {
     /// Its name in the geometry file.

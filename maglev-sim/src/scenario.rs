@@ -110,7 +110,9 @@ pub fn recorded_columns(geometry: &Geometry) -> usize {
     let count = |kind| geometry.points.iter().filter(|p| p.kind == kind).count();
     let heads = count(maglev_geometry::PointKind::SupportMagnet);
     let barriers = count(maglev_geometry::PointKind::LightBarrier);
-    9 + 8 * heads + 5 + if barriers > 0 { 3 * barriers + 1 } else { 0 }
+    let joints = geometry.coordinate_count() - 6;
+    let multibody = if geometry.is_multibody() { 1 + 2 * joints } else { 0 };
+    9 + 8 * heads + 5 + if barriers > 0 { 3 * barriers + 1 } else { 0 } + multibody
 }
 
 /// The most RK4 steps per controller sample.
@@ -867,13 +869,6 @@ impl Scenario {
             }
             last = event.time;
             timeline.push(event);
-        }
-        if geometry.is_multibody() {
-            return Err(top.child("geometry").error(format!(
-                "the geometry has {} bodies besides the vehicle; the simulation runs a single \
-                 rigid body only so far",
-                geometry.bodies.len()
-            )));
         }
         let magnets =
             geometry.points.iter().filter(|p| p.kind == maglev_geometry::PointKind::SupportMagnet);

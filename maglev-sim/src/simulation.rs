@@ -2,8 +2,11 @@
 //! magnets with their voltage equations (eq. 3), levitation controllers (Fig. 7), linear drive
 //! (eq. 4 normal force, propulsion), mechanical stops, guideway, integrator.
 //!
-//! Continuous state x = [Y (6), Yd (6), theta_i (one per support magnet), speed-error
-//! integral]. Discrete state: the held controller voltages, the contact state of every stop,
+//! Continuous state x = [Y (6 + n), Yd (6 + n), theta_i (one per support magnet), speed-error
+//! integral], n the joint coordinates of a multibody geometry (none for a single rigid body).
+//! A single rigid body runs on a [`VehicleDynamics`] engine (with its `stage` fast path), a
+//! tree of bodies on a [`MultibodyDynamics`] engine: heads, motors and light barriers may sit on
+//! any body, their forces act in their body's axes, loads stay on the vehicle body. Discrete state: the held controller voltages, the contact state of every stop,
 //! the propulsion phase, the load. The run steps from controller sample to controller sample
 //! (and to every timeline event in between) with RK4; contact changes and the end of a
 //! constant-force drive phase are located by bisection so that they fall between steps.
@@ -17,8 +20,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use crate::columns::{Column, Quantity, RecordedPoint};
 use crate::violations::{DivergenceLimits, Violation, ViolationKind, ViolationMonitor};
 use maglev_dynamics::{
-    Equations, InertialParameters, PointKinematics, PointSelection, ReferenceDynamics, State,
-    TapeDynamics, Vector3, Vector6, VehicleDynamics,
+    DVector, Equations, InertialParameters, MultibodyDynamics, PointKinematics, PointSelection,
+    ReferenceDynamics, State, TapeDynamics, TreeDynamics, TreeEquations, TreeState, Vector3,
+    Vector6, VehicleDynamics,
 };
 
 use crate::integrator::{dormand_prince, locate_crossing, rk4_step, Rk4Workspace, System};
@@ -122,17 +126,58 @@ pub struct Observation {
     pub speed: f64,
     /// Forward acceleration along body axis 1 \[m/s^2\].
     pub acceleration: f64,
+    /// Inertial vertical acceleration of O (z'', up) \[m/s^2\].
+    pub vertical_acceleration: f64,
     /// Total propulsion force \[N\].
     pub propulsion_force: f64,
-    /// Inertial position of the mass centre (vehicle + load) \[m\].
+    /// Inertial position of the mass centre of the vehicle body and its load \[m\] (the other
+    /// bodies of a multibody geometry not included).
     pub mass_centre: Vector3<f64>,
     /// Inertial position of every point \[m\].
     pub points: Vec<Vector3<f64>>,
 }
 
+/// The equations of motion a plant runs on: a single rigid body, or a tree of bodies.
+enum Dynamics {
+    /// A single rigid body (6 coordinates), with the points an integration stage needs
+    /// selected once for the engine's `stage`.
+    Rigid { engine: Box<dyn VehicleDynamics>, selection: PointSelection },
+    /// A tree of bodies (6 + n coordinates), with the state and equations reused between
+    /// evaluations.
+    Tree { engine: Box<dyn MultibodyDynamics>, state: TreeState, equations: TreeEquations },
+}
+
+impl Dynamics {
+    /// Inertial position and velocity of every point at the state whose coordinates and rates
+    /// are `x[..2 * coordinates]`.
+    fn point_kinematics(&mut self, x: &[f64], out: &mut [PointKinematics]) {
+        match self {
+            Dynamics::Rigid { engine, .. } => engine.point_kinematics(&state_of(x), out),
+            Dynamics::Tree { engine, state, .. } => {
+                load_tree_state(state, x);
+                engine.point_kinematics(state, out);
+            }
+        }
+    }
+}
+
+/// Copies Y and Yd from the front of `x` into a tree state of their size.
+fn load_tree_state(state: &mut TreeState, x: &[f64]) {
+    let n = state.coordinates.len();
+    state.coordinates.as_mut_slice().copy_from_slice(&x[..n]);
+    state.rates.as_mut_slice().copy_from_slice(&x[n..2 * n]);
+}
+
 /// The continuous plant: everything between the controllers' voltages and x'.
 pub struct Plant {
-    engine: Box<dyn VehicleDynamics>,
+    dynamics: Dynamics,
+    /// Number of coordinates of Y: 6, plus the joint coordinates of a tree.
+    coordinates: usize,
+    /// Names of the coordinates of Y beyond the vehicle's six (the bodies with a joint
+    /// coordinate), for messages.
+    joint_names: Vec<String>,
+    /// Mass of the bodies other than the vehicle \[kg\] (0 for a single rigid body).
+    body_mass: f64,
     magnet: Box<dyn MagnetModel>,
     heads: Vec<Head>,
     motors: Vec<Motor>,
@@ -155,9 +200,9 @@ pub struct Plant {
     forces: Vec<Vector3<f64>>,
     /// Kinematics of every point (for observations).
     kinematics: Vec<PointKinematics>,
-    /// The points an integration stage needs: heads and motors, one per body position
-    /// (selected once, for the engine's `stage`).
-    selection: PointSelection,
+    /// The points an integration stage needs: heads and motors, one per body and body
+    /// position.
+    stage_points: Vec<usize>,
     /// Their kinematics at the state being evaluated.
     stage_kinematics: Vec<PointKinematics>,
     head_gaps: Vec<(f64, f64)>,
@@ -165,19 +210,18 @@ pub struct Plant {
     magnet_outputs: Vec<PlantMagnetOutput>,
     /// Gap rate and lateral-offset rate per head at the state being evaluated \[m/s\].
     head_rates: Vec<(f64, f64)>,
-    gaps_state: [f64; 12],
+    /// The coordinates and rates (x\[..2 * coordinates\]) of `head_gaps`.
+    gaps_state: Vec<f64>,
     gaps_valid: bool,
     /// Point kinematics at the state of `head_gaps` (the last sampled state).
     sampled_kinematics: Vec<PointKinematics>,
     observation: Observation,
     observe_dx: Vec<f64>,
+    /// M, k and g of a single rigid body, reused between evaluations.
     equations: Equations,
     /// Beyond these the state has diverged.
     divergence_limits: DivergenceLimits,
 }
-
-/// Index of the first magnet current linkage in x.
-const THETA: usize = 12;
 
 fn state_of(x: &[f64]) -> State {
     State {
@@ -186,11 +230,17 @@ fn state_of(x: &[f64]) -> State {
     }
 }
 
-/// The error of a state `x` at `t` whose speed, rate of the angles or tilt is beyond `limits`
-/// (checked in this order), if it is.
-fn beyond_bounds(t: f64, x: &[f64], limits: &DivergenceLimits) -> Option<SimError> {
+/// The error of a state `x` (of `coordinates` coordinates) at `t` whose speed, rate of the
+/// angles or tilt is beyond `limits` (checked in this order), if it is.
+fn beyond_bounds(
+    t: f64,
+    x: &[f64],
+    coordinates: usize,
+    limits: &DivergenceLimits,
+) -> Option<SimError> {
     let norm = |v: &[f64]| v.iter().map(|c| c * c).sum::<f64>().sqrt();
-    let (speed, rate) = (norm(&x[6..9]), norm(&x[9..12]));
+    let rates = &x[coordinates..coordinates + 6];
+    let (speed, rate) = (norm(&rates[..3]), norm(&rates[3..]));
     let tilt = x[3].abs().max(x[4].abs());
     // Every bound holds (the common case, after every step): one branch.
     if speed <= limits.speed && rate <= limits.angular_rate && tilt <= limits.tilt {
@@ -218,7 +268,7 @@ fn beyond_bounds(t: f64, x: &[f64], limits: &DivergenceLimits) -> Option<SimErro
 /// True if `a` and `b` hold the same bits. Unlike `==` on slices it has no early exit (whose
 /// data-dependent branch the processor would often mispredict: states differ in a varying
 /// component); a -0 against a +0 counts as a difference, which only costs a recomputation.
-fn same_bits(a: &[f64; 12], b: &[f64]) -> bool {
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
     a.iter().zip(b).fold(0, |any, (p, q)| any | (p.to_bits() ^ q.to_bits())) == 0
 }
 
@@ -229,6 +279,10 @@ fn same_bits(a: &[f64; 12], b: &[f64]) -> bool {
 struct Loads<'a> {
     t: f64,
     x: &'a [f64],
+    /// Index of the first current linkage in `x`.
+    theta: usize,
+    /// Number of coordinates of Y.
+    coordinates: usize,
     magnet: &'a dyn MagnetModel,
     heads: &'a [Head],
     motors: &'a [Motor],
@@ -260,7 +314,7 @@ impl Loads<'_> {
         let n = self.heads.len();
         // Every per-head slice cut to n once, so that the loops index without bounds checks.
         let (inputs, rates) = (&mut self.magnet_inputs[..n], &mut self.head_rates[..n]);
-        let thetas = &self.x[THETA..THETA + n];
+        let thetas = &self.x[self.theta..self.theta + n];
         // Gaps, offsets and their rates at every head, then all magnets in one call.
         for i in 0..n {
             let head = &self.heads[i];
@@ -328,7 +382,7 @@ impl Loads<'_> {
     #[cold]
     fn first_failure(&self, kinematics: &[PointKinematics]) -> SimError {
         let t = self.t;
-        if let Some(e) = beyond_bounds(t, self.x, self.divergence_limits) {
+        if let Some(e) = beyond_bounds(t, self.x, self.coordinates, self.divergence_limits) {
             return e;
         }
         for (i, head) in self.heads.iter().enumerate() {
@@ -352,7 +406,7 @@ impl Loads<'_> {
                 );
             }
             let input = MagnetInput {
-                current_linkage: self.x[THETA + i],
+                current_linkage: self.x[self.theta + i],
                 air_gap: gap,
                 lateral_offset: location.lateral_offset(),
             };
@@ -386,12 +440,33 @@ impl Plant {
 
     /// Dimension of the continuous state.
     pub fn dimension(&self) -> usize {
-        THETA + self.heads.len() + 1
+        self.theta() + self.heads.len() + 1
     }
 
-    /// The dynamics engine in use.
-    pub fn engine(&self) -> &dyn VehicleDynamics {
-        self.engine.as_ref()
+    /// Index of the first current linkage in the continuous state: 2 (6 + n), after Y and Yd.
+    pub fn theta(&self) -> usize {
+        2 * self.coordinates
+    }
+
+    /// Number of coordinates of Y: 6, plus one per joint coordinate of a multibody geometry.
+    pub fn coordinate_count(&self) -> usize {
+        self.coordinates
+    }
+
+    /// The single-body dynamics engine in use (none for a multibody geometry).
+    pub fn engine(&self) -> Option<&dyn VehicleDynamics> {
+        match &self.dynamics {
+            Dynamics::Rigid { engine, .. } => Some(engine.as_ref()),
+            Dynamics::Tree { .. } => None,
+        }
+    }
+
+    /// The tree dynamics engine in use (none for a single rigid body).
+    pub fn tree_engine(&self) -> Option<&dyn MultibodyDynamics> {
+        match &self.dynamics {
+            Dynamics::Rigid { .. } => None,
+            Dynamics::Tree { engine, .. } => Some(engine.as_ref()),
+        }
     }
 
     /// x' = f(t, x); fills `obs` if given.
@@ -402,18 +477,20 @@ impl Plant {
         dx: &mut [f64],
         mut obs: Option<&mut Observation>,
     ) -> Result<(), SimError> {
-        let state = state_of(x);
+        let nc = self.coordinates;
+        let theta = 2 * nc;
+        let vehicle_angles = Vector6::from_column_slice(&x[..6]);
         let n = self.heads.len();
         // The forward axis costs two sin/cos: only the speed controller and the observation
         // use the speed (a constant-force phase ends by a state event, `needs_switch`).
         let needs_speed = obs.is_some() || self.propulsion.depends_on_speed();
         let forward = if needs_speed {
-            maglev_dynamics::forward_axis(&state.coordinates)
+            maglev_dynamics::forward_axis(&vehicle_angles)
         } else {
             Vector3::zeros()
         };
-        let speed = forward.dot(&Vector3::new(x[6], x[7], x[8]));
-        let propulsion = self.propulsion.force(speed, x[THETA + n]);
+        let speed = forward.dot(&Vector3::new(x[nc], x[nc + 1], x[nc + 2]));
+        let propulsion = self.propulsion.force(speed, x[theta + n]);
         if let Some(o) = obs.as_deref_mut() {
             for v in [
                 &mut o.air_gap,
@@ -425,10 +502,12 @@ impl Plant {
                 v.resize(n, 0.0);
             }
         }
-        let (state_derivative, theta_rates) = dx.split_at_mut(THETA);
+        let (state_derivative, theta_rates) = dx.split_at_mut(theta);
         let mut loads = Loads {
             t,
             x,
+            theta,
+            coordinates: nc,
             magnet: self.magnet.as_ref(),
             heads: &self.heads,
             motors: &self.motors,
@@ -445,59 +524,8 @@ impl Plant {
             theta_rates: &mut theta_rates[..n],
             divergence_limits: &self.divergence_limits,
         };
-        let sampled = self.gaps_valid && same_bits(&self.gaps_state, &x[..12]);
-        if sampled || obs.is_some() {
-            if sampled {
-                // The first stage of a step is at the state the last sample looked at.
-                self.kinematics.copy_from_slice(&self.sampled_kinematics);
-            } else {
-                self.engine.point_kinematics(&state, &mut self.kinematics);
-            }
-            for (k, &p) in self.stage_kinematics.iter_mut().zip(self.selection.points()) {
-                *k = self.kinematics[p];
-            }
-            loads.apply(&self.stage_kinematics, &mut self.forces, obs.as_deref_mut())?;
-            // What the trait's `accelerations` does, into an `Equations` kept in the plant.
-            self.engine.equations(
-                &self.parameters,
-                &state,
-                &self.forces,
-                self.gravity,
-                &mut self.equations,
-            );
-        } else {
-            // Light barriers and other sensors are not needed between samples; kinematics,
-            // forces and M, k, g in one call (one sin/cos of the angles).
-            let mut failure = None;
-            let mut called = false;
-            let mut apply = |kinematics: &[PointKinematics], forces: &mut [Vector3<f64>]| {
-                called = true;
-                loads.apply(kinematics, forces, None).map_err(|e| failure = Some(e)).is_ok()
-            };
-            let complete = self.engine.stage(
-                &self.parameters,
-                &state,
-                &self.selection,
-                &mut self.stage_kinematics,
-                &mut self.forces,
-                &mut apply,
-                self.gravity,
-                &mut self.equations,
-            );
-            if !complete || !called {
-                return Err(failure.unwrap_or_else(|| {
-                    SimError::new(
-                        t,
-                        if called {
-                            "the dynamics engine stopped the stage without a reason"
-                        } else {
-                            "the dynamics engine's `stage` did not ask for the forces"
-                        },
-                    )
-                }));
-            }
-        }
-        let ydd = self.equations.accelerations().map_err(|e| match e {
+        let sampled = self.gaps_valid && same_bits(&self.gaps_state, &x[..theta]);
+        let engine_error = |e: maglev_dynamics::DynamicsError| match e {
             // The accelerations, and so the next state, are not numbers.
             maglev_dynamics::DynamicsError::NonFinite(_) => SimError::diverged(
                 t,
@@ -507,10 +535,95 @@ impl Plant {
                 f64::MAX,
             ),
             _ => SimError::new(t, format!("rigid-body dynamics: {e}")),
-        })?;
-        state_derivative[..6].copy_from_slice(&x[6..12]);
-        state_derivative[6..12].copy_from_slice(ydd.as_slice());
-        dx[THETA + n] = match self.propulsion {
+        };
+        let vertical_acceleration;
+        let forward_acceleration;
+        match &mut self.dynamics {
+            Dynamics::Rigid { engine, selection } => {
+                let equations = &mut self.equations;
+                let state = state_of(x);
+                if sampled || obs.is_some() {
+                    if sampled {
+                        // The first stage of a step is at the state the last sample looked at.
+                        self.kinematics.copy_from_slice(&self.sampled_kinematics);
+                    } else {
+                        engine.point_kinematics(&state, &mut self.kinematics);
+                    }
+                    for (k, &p) in self.stage_kinematics.iter_mut().zip(selection.points()) {
+                        *k = self.kinematics[p];
+                    }
+                    loads.apply(&self.stage_kinematics, &mut self.forces, obs.as_deref_mut())?;
+                    // What the trait's `accelerations` does, into an `Equations` kept in the
+                    // plant.
+                    engine.equations(
+                        &self.parameters,
+                        &state,
+                        &self.forces,
+                        self.gravity,
+                        equations,
+                    );
+                } else {
+                    // Light barriers and other sensors are not needed between samples;
+                    // kinematics, forces and M, k, g in one call (one sin/cos of the angles).
+                    let mut failure = None;
+                    let mut called = false;
+                    let mut apply =
+                        |kinematics: &[PointKinematics], forces: &mut [Vector3<f64>]| {
+                            called = true;
+                            loads
+                                .apply(kinematics, forces, None)
+                                .map_err(|e| failure = Some(e))
+                                .is_ok()
+                        };
+                    let complete = engine.stage(
+                        &self.parameters,
+                        &state,
+                        selection,
+                        &mut self.stage_kinematics,
+                        &mut self.forces,
+                        &mut apply,
+                        self.gravity,
+                        equations,
+                    );
+                    if !complete || !called {
+                        return Err(failure.unwrap_or_else(|| {
+                            SimError::new(
+                                t,
+                                if called {
+                                    "the dynamics engine stopped the stage without a reason"
+                                } else {
+                                    "the dynamics engine's `stage` did not ask for the forces"
+                                },
+                            )
+                        }));
+                    }
+                }
+                let ydd = equations.accelerations().map_err(engine_error)?;
+                state_derivative[..6].copy_from_slice(&x[6..12]);
+                state_derivative[6..12].copy_from_slice(ydd.as_slice());
+                forward_acceleration = Vector3::new(ydd[0], ydd[1], ydd[2]);
+                vertical_acceleration = ydd[2];
+            }
+            Dynamics::Tree { engine, state, equations } => {
+                load_tree_state(state, x);
+                if sampled {
+                    self.kinematics.copy_from_slice(&self.sampled_kinematics);
+                } else {
+                    engine.point_kinematics(state, &mut self.kinematics);
+                }
+                for (k, &p) in self.stage_kinematics.iter_mut().zip(&self.stage_points) {
+                    *k = self.kinematics[p];
+                }
+                loads.apply(&self.stage_kinematics, &mut self.forces, obs.as_deref_mut())?;
+                engine.equations(&self.parameters, state, &self.forces, self.gravity, equations);
+                let ydd = equations.accelerations().map_err(engine_error)?;
+                state_derivative[..nc].copy_from_slice(&x[nc..theta]);
+                state_derivative[nc..theta].copy_from_slice(ydd.as_slice());
+                forward_acceleration = Vector3::new(ydd[0], ydd[1], ydd[2]);
+                vertical_acceleration = ydd[2];
+            }
+        }
+        dx[theta + n] = match self.propulsion {
             Propulsion::SpeedControl(c) => c.speed - speed,
             _ => 0.0,
         };
@@ -519,7 +632,7 @@ impl Plant {
         // `accelerations`, x' is the state's own rates and the integral's rate is finite with
         // them: the current linkages' rates are left. Their sum is finite only if each is
         // (short of an overflow of the sum, which the entry-wise look settles).
-        let theta_rates = &dx[THETA..THETA + n];
+        let theta_rates = &dx[theta..theta + n];
         if !theta_rates.iter().sum::<f64>().is_finite()
             && theta_rates.iter().any(|v| !v.is_finite())
         {
@@ -527,10 +640,11 @@ impl Plant {
         }
         if let Some(o) = obs {
             o.speed = speed;
-            o.acceleration = forward.dot(&Vector3::new(ydd[0], ydd[1], ydd[2]));
+            o.acceleration = forward.dot(&forward_acceleration);
+            o.vertical_acceleration = vertical_acceleration;
             o.propulsion_force = propulsion;
             o.mass_centre = Vector3::new(x[0], x[1], x[2])
-                + maglev_dynamics::rotation(&state.coordinates) * self.parameters.mass_centre();
+                + maglev_dynamics::rotation(&vehicle_angles) * self.parameters.mass_centre();
             o.points.clear();
             o.points.extend(self.kinematics.iter().map(|k| k.position));
         }
@@ -539,12 +653,16 @@ impl Plant {
 
     /// What component `i` of the continuous state is, and the head it belongs to, if one.
     fn component(&self, i: usize) -> (String, Option<&str>) {
-        const NAMES: [&str; 12] = [
-            "x", "y", "z", "alpha", "beta", "gamma", "x'", "y'", "z'", "alpha'", "beta'", "gamma'",
-        ];
-        match NAMES.get(i) {
-            Some(name) => (format!("`{name}`"), None),
-            None => match self.heads.get(i - THETA) {
+        const NAMES: [&str; 6] = ["x", "y", "z", "alpha", "beta", "gamma"];
+        let nc = self.coordinates;
+        let coordinate = |c: usize| match NAMES.get(c) {
+            Some(name) => name.to_string(),
+            None => format!("joint.{}", self.joint_names[c - 6]),
+        };
+        match i {
+            _ if i < nc => (format!("`{}`", coordinate(i)), None),
+            _ if i < 2 * nc => (format!("`{}'`", coordinate(i - nc)), None),
+            _ => match self.heads.get(i - 2 * nc) {
                 Some(h) => (format!("the current linkage of `{}`", h.name), Some(h.name.as_str())),
                 None => ("the speed controller's integral".to_string(), None),
             },
@@ -568,7 +686,7 @@ impl Plant {
             let what = format!("{what} is {} (not finite)", Num(x[i]));
             return Some(SimError::diverged(t, what, point, x[i], f64::MAX));
         }
-        beyond_bounds(t, x, &self.divergence_limits)
+        beyond_bounds(t, x, self.coordinates, &self.divergence_limits)
     }
 
     /// Signals at a state (x' is computed and discarded).
@@ -594,17 +712,18 @@ impl Plant {
     /// for the state it was computed at: the end-of-step event check and the next controller
     /// sample look at the same state.
     fn update_gaps(&mut self, x: &[f64]) {
-        if self.gaps_valid && same_bits(&self.gaps_state, &x[..12]) {
+        let theta = 2 * self.coordinates;
+        if self.gaps_valid && same_bits(&self.gaps_state, &x[..theta]) {
             return;
         }
-        let state = state_of(x);
-        self.engine.point_kinematics(&state, &mut self.sampled_kinematics);
+        self.dynamics.point_kinematics(x, &mut self.sampled_kinematics);
         self.head_gaps.clear();
         for h in &self.heads {
             let k = self.sampled_kinematics[h.point];
             self.head_gaps.push((self.guideway.air_gap(&k.position), -k.velocity.z));
         }
-        self.gaps_state.copy_from_slice(&x[..12]);
+        self.gaps_state.clear();
+        self.gaps_state.extend_from_slice(&x[..theta]);
         self.gaps_valid = true;
     }
 
@@ -614,9 +733,11 @@ impl Plant {
         &self.head_gaps
     }
 
-    fn speed(x: &[f64]) -> f64 {
+    /// The forward speed of O at state `x` \[m/s\].
+    fn speed(&self, x: &[f64]) -> f64 {
         let y = Vector6::from_column_slice(&x[..6]);
-        maglev_dynamics::forward_axis(&y).dot(&Vector3::new(x[6], x[7], x[8]))
+        let nc = self.coordinates;
+        maglev_dynamics::forward_axis(&y).dot(&Vector3::new(x[nc], x[nc + 1], x[nc + 2]))
     }
 
     /// True if some discrete state is wrong for x: a stop contact begins or ends, or a
@@ -630,7 +751,7 @@ impl Plant {
             .any(|(&(g, r), &c)| self.stops.changes(c, g, r));
         // Only a constant-force phase has an end guard: the speed only for it.
         let drive_end = matches!(self.propulsion, Propulsion::ConstantForce { .. })
-            && self.propulsion.end_guard(Self::speed(x)).is_some_and(|g| g >= 0.0);
+            && self.propulsion.end_guard(self.speed(x)).is_some_and(|g| g >= 0.0);
         contact_change || drive_end
     }
 
@@ -640,7 +761,7 @@ impl Plant {
         for (c, &(g, r)) in self.contacts.iter_mut().zip(&self.head_gaps) {
             *c = self.stops.next_contact(*c, g, r);
         }
-        if self.propulsion.end_guard(Self::speed(x)).is_some_and(|g| g >= 0.0) {
+        if self.propulsion.end_guard(self.speed(x)).is_some_and(|g| g >= 0.0) {
             self.propulsion = Propulsion::Off;
         }
     }
@@ -683,6 +804,32 @@ pub fn engine_for(scenario: &Scenario) -> Result<(Box<dyn VehicleDynamics>, &'st
     }
 }
 
+/// Builds the tree dynamics engine a scenario with a multibody geometry asks for; returns it
+/// with its name. So far the hand-written recursive engine ([`TreeDynamics`], `reference`) is
+/// the only one for trees: it runs when the scenario names none or `reference`; `generated`
+/// and `tape` are refused with a message naming the scenario's `engine` field.
+pub fn tree_engine_for(
+    scenario: &Scenario,
+) -> Result<(Box<dyn MultibodyDynamics>, &'static str), String> {
+    match scenario.engine {
+        None | Some(Engine::Reference) => {
+            Ok((Box::new(TreeDynamics::new(&scenario.geometry)), "reference"))
+        }
+        Some(other) => Err(format!(
+            "{}: field `engine`: geometry `{}` has bodies besides the vehicle, and the {} engine \
+             does not handle trees yet; use \"reference\" (the recursive engine) or leave \
+             `engine` out",
+            scenario.file.display(),
+            scenario.geometry.name,
+            match other {
+                Engine::Generated => "generated",
+                Engine::Tape => "tape",
+                Engine::Reference => "reference",
+            }
+        )),
+    }
+}
+
 /// The controller design for a scenario's magnet, mass (vehicle plus initial load, shared by
 /// the heads) and set point, with its sampled closed loop checked
 /// ([`ControllerDesign::check_sampled_loop`]): poles that the controller, at its sample rate
@@ -695,12 +842,16 @@ pub fn controller_design(scenario: &Scenario) -> Result<ControllerDesign, String
 }
 
 /// [`controller_design`] with the scenario's magnet model already built.
+///
+/// For a multibody geometry every head's controller is designed as for a rigid vehicle on its
+/// share of the whole mass (the vehicle body, the load and every other body, shared by the
+/// heads): the suspension between the heads and the carriage is not seen by this design.
 fn design_for(scenario: &Scenario, magnet: &dyn MagnetModel) -> Result<ControllerDesign, String> {
     let heads =
         scenario.geometry.points.iter().filter(|p| p.kind == PointKind::SupportMagnet).count();
     let load = scenario.start.load.map_or(0.0, |l| l.mass);
     let plant = PlantParameters {
-        mass: (scenario.geometry.mass + load) / heads as f64,
+        mass: (total_mass(&scenario.geometry) + load) / heads as f64,
         gravity: scenario.gravity,
         normal_force_slope: scenario.normal_force.design_slope(),
         normal_force_gap: scenario.normal_force.reference_gap,
@@ -717,6 +868,12 @@ fn design_for(scenario: &Scenario, magnet: &dyn MagnetModel) -> Result<Controlle
         Err(e @ SampledLoopError::Unstable { .. }) => Err(format!("field `controller.poles`: {e}")),
         Err(e) => Err(format!("field `controller.sample_frequency`: {e}")),
     }
+}
+
+/// The mass of a geometry's bodies, the vehicle's and every other's \[kg\] (the vehicle's
+/// alone, exactly, for a geometry without bodies).
+fn total_mass(geometry: &maglev_geometry::Geometry) -> f64 {
+    geometry.bodies.iter().fold(geometry.mass, |m, b| m + b.mass)
 }
 
 /// A simulation in progress.
@@ -752,6 +909,11 @@ pub struct Simulation {
     /// Centre-line position of O at the start, and the mean centre-line equivalent of the
     /// barriers' homed arc lengths.
     encoder_home: (f64, f64),
+    /// True for a multibody geometry: the rows end with the vertical acceleration and the
+    /// joint coordinates and rates.
+    multibody_columns: bool,
+    /// Every point's position in the vehicle's frame at zero joint coordinates \[m\].
+    point_positions: Vec<[f64; 3]>,
 }
 
 /// Checks that an engine was built for a scenario's geometry: the same points (names, kinds
@@ -759,12 +921,65 @@ pub struct Simulation {
 /// and inertia are run-time inputs (taken from the scenario's geometry) and are not compared.
 /// The error names the scenario's geometry file, the engine and the first difference.
 pub fn check_engine(scenario: &Scenario, engine: &dyn VehicleDynamics) -> Result<(), String> {
+    if scenario.geometry.is_multibody() {
+        return Err(format!(
+            "the dynamics engine `{}` is a single rigid body, but the geometry `{}` of {} has \
+             bodies besides the vehicle; use a tree engine (`Simulation::with_tree_engine`)",
+            engine.name(),
+            scenario.geometry.name,
+            scenario.geometry_file.display()
+        ));
+    }
+    check_points(scenario, engine.name(), engine.points())
+}
+
+/// As [`check_engine`], for a tree engine: the same points, each on the same body, and the
+/// same number of coordinates as the scenario's geometry (a geometry without bodies has 6).
+pub fn check_tree_engine(
+    scenario: &Scenario,
+    engine: &dyn MultibodyDynamics,
+) -> Result<(), String> {
+    check_points(scenario, engine.name(), engine.points())?;
+    let g = &scenario.geometry;
+    let what = format!(
+        "the dynamics engine `{}` does not fit the geometry `{}` of {}",
+        engine.name(),
+        g.name,
+        scenario.geometry_file.display()
+    );
+    if engine.coordinate_count() != g.coordinate_count() {
+        return Err(format!(
+            "{what}: the geometry has {} coordinates, the engine {}",
+            g.coordinate_count(),
+            engine.coordinate_count()
+        ));
+    }
+    let bodies = engine.point_bodies();
+    for (i, p) in g.points.iter().enumerate() {
+        if bodies.get(i).copied() != Some(g.point_body(i)) {
+            return Err(format!(
+                "{what}: point `{}` is on body {} in the geometry but on body {:?} in the engine",
+                p.name,
+                g.point_body(i),
+                bodies.get(i)
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The points of an engine called `name` against the scenario geometry's (see
+/// [`check_engine`]).
+fn check_points(
+    scenario: &Scenario,
+    name: &str,
+    actual: &[maglev_dynamics::Point],
+) -> Result<(), String> {
     let expected = &scenario.geometry.points;
-    let actual = engine.points();
     let what = || {
         format!(
             "the dynamics engine `{}` does not fit the geometry `{}` of {}",
-            engine.name(),
+            name,
             scenario.geometry.name,
             scenario.geometry_file.display()
         )
@@ -826,12 +1041,22 @@ pub fn check_engine(scenario: &Scenario, engine: &dyn VehicleDynamics) -> Result
     Ok(())
 }
 
+/// The engine a simulation is set up with.
+enum DynamicsChoice {
+    Rigid(Box<dyn VehicleDynamics>),
+    Tree(Box<dyn MultibodyDynamics>),
+}
+
 impl Simulation {
     /// Sets up a scenario's plant, controllers and initial state, with the engine the
     /// scenario asks for ([`engine_for`]).
     pub fn new(scenario: &Scenario) -> Result<Simulation, String> {
+        if scenario.geometry.is_multibody() {
+            let (engine, engine_name) = tree_engine_for(scenario)?;
+            return Self::setup(scenario, DynamicsChoice::Tree(engine), engine_name);
+        }
         let (engine, engine_name) = engine_for(scenario)?;
-        Self::setup(scenario, engine, engine_name)
+        Self::setup(scenario, DynamicsChoice::Rigid(engine), engine_name)
     }
 
     /// As [`Simulation::new`], but the rigid body runs on `engine`, e.g. dynamics that another
@@ -844,12 +1069,26 @@ impl Simulation {
         engine: Box<dyn VehicleDynamics>,
     ) -> Result<Simulation, String> {
         check_engine(scenario, engine.as_ref())?;
-        Self::setup(scenario, engine, CUSTOM_ENGINE)
+        Self::setup(scenario, DynamicsChoice::Rigid(engine), CUSTOM_ENGINE)
+    }
+
+    /// As [`Simulation::new`], but the vehicle runs on the tree engine `engine` (the code
+    /// generated for a multibody geometry, the tape engine for trees, or [`TreeDynamics`]),
+    /// whose points, their bodies and the coordinates must equal the scenario geometry's
+    /// ([`check_tree_engine`]). A geometry without bodies runs through the same multibody
+    /// path with 6 coordinates (and records the columns of a single body). The run reports the
+    /// engine as `custom`.
+    pub fn with_tree_engine(
+        scenario: &Scenario,
+        engine: Box<dyn MultibodyDynamics>,
+    ) -> Result<Simulation, String> {
+        check_tree_engine(scenario, engine.as_ref())?;
+        Self::setup(scenario, DynamicsChoice::Tree(engine), CUSTOM_ENGINE)
     }
 
     fn setup(
         scenario: &Scenario,
-        engine: Box<dyn VehicleDynamics>,
+        engine: DynamicsChoice,
         engine_name: &'static str,
     ) -> Result<Simulation, String> {
         // Building a table magnet computes its spline coefficients: once for design and run.
@@ -862,17 +1101,25 @@ impl Simulation {
             Box::new(maglev_plant::ScaledMagnet::new(magnet, scenario.magnet_errors))
         };
         let g = &scenario.geometry;
+        // Where every point is in the vehicle's frame with every joint coordinate zero (a
+        // point on another body has its position in that body's frame in the geometry): which
+        // rail a head or light barrier runs under, and the recorded points' body positions.
+        let point_positions: Vec<[f64; 3]> = match &engine {
+            DynamicsChoice::Rigid(_) => g.points.iter().map(|p| p.position).collect(),
+            DynamicsChoice::Tree(engine) => {
+                let mut k = vec![PointKinematics::default(); g.points.len()];
+                engine.point_kinematics(&TreeState::zeros(g.coordinate_count()), &mut k);
+                k.iter().map(|k| k.position.into()).collect()
+            }
+        };
+        let rail_of =
+            |i: usize| if point_positions[i][1] >= 0.0 { Rail::Outer } else { Rail::Inner };
         let mut heads: Vec<Head> = g
             .points
             .iter()
             .enumerate()
             .filter(|(_, p)| p.kind == PointKind::SupportMagnet)
-            .map(|(i, p)| Head {
-                name: p.name.clone(),
-                point: i,
-                rail: if p.position[1] >= 0.0 { Rail::Outer } else { Rail::Inner },
-                slot: 0,
-            })
+            .map(|(i, p)| Head { name: p.name.clone(), point: i, rail: rail_of(i), slot: 0 })
             .collect();
         let mut motors: Vec<Motor> = g
             .points
@@ -881,12 +1128,12 @@ impl Simulation {
             .filter(|(_, p)| p.kind == PointKind::Motor)
             .map(|(i, _)| Motor { point: i, slot: 0 })
             .collect();
-        // The stage points: every head, and every motor not at a head's body position (the
-        // conveyor's motors sit at its magnets).
+        // The stage points: every head, and every motor not at a head's body and body position
+        // (the conveyor's motors sit at its magnets).
         let mut stage_points: Vec<usize> = Vec::new();
         let mut slot_of = |point: usize| {
-            let at = g.points[point].position;
-            match stage_points.iter().position(|&q| g.points[q].position == at) {
+            let at = (g.point_body(point), g.points[point].position);
+            match stage_points.iter().position(|&q| (g.point_body(q), g.points[q].position) == at) {
                 Some(slot) => slot,
                 None => {
                     stage_points.push(point);
@@ -900,7 +1147,23 @@ impl Simulation {
         for m in &mut motors {
             m.slot = slot_of(m.point);
         }
-        let selection = engine.select_points(&stage_points);
+        let coordinates = g.coordinate_count();
+        let dynamics = match engine {
+            DynamicsChoice::Rigid(engine) => {
+                Dynamics::Rigid { selection: engine.select_points(&stage_points), engine }
+            }
+            DynamicsChoice::Tree(engine) => Dynamics::Tree {
+                engine,
+                state: TreeState::zeros(coordinates),
+                equations: TreeEquations::zeros(coordinates),
+            },
+        };
+        let joint_names: Vec<String> = g
+            .bodies
+            .iter()
+            .filter(|b| b.joint.kind.has_coordinate())
+            .map(|b| b.name.clone())
+            .collect();
         let base_parameters = InertialParameters::of_geometry(g);
         let parameters = match &scenario.start.load {
             Some(l) => base_parameters.with_load(l),
@@ -916,7 +1179,10 @@ impl Simulation {
             );
         }
         let mut plant = Plant {
-            engine,
+            dynamics,
+            coordinates,
+            joint_names,
+            body_mass: total_mass(g) - g.mass,
             magnet,
             heads,
             motors,
@@ -932,13 +1198,13 @@ impl Simulation {
             forces: vec![Vector3::zeros(); g.points.len()],
             kinematics: vec![PointKinematics::default(); g.points.len()],
             stage_kinematics: vec![PointKinematics::default(); stage_points.len()],
-            selection,
+            stage_points,
             head_gaps: Vec::with_capacity(n),
             magnet_inputs: vec![MagnetInput::default(); n],
             magnet_outputs: vec![PlantMagnetOutput::default(); n],
             head_rates: vec![(0.0, 0.0); n],
             sampled_kinematics: vec![PointKinematics::default(); g.points.len()],
-            gaps_state: [0.0; 12],
+            gaps_state: Vec::with_capacity(2 * coordinates),
             gaps_valid: false,
             observation: Observation::default(),
             observe_dx: Vec::new(),
@@ -961,10 +1227,7 @@ impl Simulation {
                 .map_err(|e| format!("encoder: {e}"))?;
             let barriers = barrier_points
                 .iter()
-                .map(|&i| LightBarrier {
-                    name: g.points[i].name.clone(),
-                    rail: if g.points[i].position[1] >= 0.0 { Rail::Outer } else { Rail::Inner },
-                })
+                .map(|&i| LightBarrier { name: g.points[i].name.clone(), rail: rail_of(i) })
                 .collect();
             let channels = (0..barrier_points.len()).map(ChannelKind::Single).collect();
             plant.update_gaps(&x);
@@ -1012,6 +1275,8 @@ impl Simulation {
             barrier_velocities: vec![Vector3::zeros(); nb],
             row_buffer: Vec::new(),
             encoder_home,
+            multibody_columns: g.is_multibody(),
+            point_positions,
         })
     }
 
@@ -1040,13 +1305,15 @@ impl Simulation {
             EventKind::LoadOn(load) => self.plant.parameters = self.base_parameters.with_load(load),
             EventKind::LoadOff => self.plant.parameters = self.base_parameters,
             EventKind::Propel { acceleration, until_speed } => {
+                // The whole vehicle accelerates: its body with the load and every other body.
+                let mass = self.plant.parameters.mass + self.plant.body_mass;
                 self.plant.propulsion = Propulsion::ConstantForce {
-                    force: self.plant.parameters.mass * acceleration,
+                    force: mass * acceleration,
                     until_speed: *until_speed,
                 }
             }
             EventKind::SpeedControl(controller) => {
-                self.x[THETA + self.plant.heads.len()] = 0.0;
+                self.x[self.plant.dimension() - 1] = 0.0;
                 self.plant.propulsion = Propulsion::SpeedControl(*controller);
             }
             EventKind::PropulsionOff => self.plant.propulsion = Propulsion::Off,
@@ -1061,7 +1328,7 @@ impl Simulation {
         self.plant.update_gaps(&self.x);
         for (i, c) in self.controllers.iter_mut().enumerate() {
             let gap = self.plant.head_gaps[i].0;
-            self.plant.voltages[i] = c.sample(self.time, gap, self.x[THETA + i]);
+            self.plant.voltages[i] = c.sample(self.time, gap, self.x[self.plant.theta() + i]);
         }
         if let Some(encoder) = &mut self.encoder {
             for (k, &i) in self.barrier_points.iter().enumerate() {
@@ -1137,13 +1404,15 @@ fn initial_state(
     controllers: &mut [LevitationController],
 ) -> Result<Vec<f64>, String> {
     let n = plant.heads.len();
+    let nc = plant.coordinates;
+    let theta = plant.theta();
     let mut x = vec![0.0; plant.dimension()];
     let s = &scenario.start;
     x[0] = s.position[0];
     x[1] = s.position[1];
     x[5] = s.yaw;
-    x[6] = s.speed * s.yaw.cos();
-    x[7] = s.speed * s.yaw.sin();
+    x[nc] = s.speed * s.yaw.cos();
+    x[nc + 1] = s.speed * s.yaw.sin();
     let mean_z: f64 =
         plant.heads.iter().map(|h| scenario.geometry.points[h.point].position[2]).sum::<f64>()
             / n as f64;
@@ -1158,7 +1427,7 @@ fn initial_state(
             .magnet
             .evaluate(MagnetInput { current_linkage: 0.0, air_gap: lower, lateral_offset: 0.0 })
             .map_err(|e| format!("magnet at the lower stop: {e}"))?;
-        let per_head = plant.parameters.mass * scenario.gravity / n as f64
+        let per_head = (plant.parameters.mass + plant.body_mass) * scenario.gravity / n as f64
             - magnet.lift_force
             - plant.normal_force.force(lower) * plant.motors.len() as f64 / n as f64;
         if per_head <= 0.0 {
@@ -1173,7 +1442,7 @@ fn initial_state(
     x[2] = rail - mean_z - gap;
     if s.levitating {
         for i in 0..n {
-            x[THETA + i] = design.operating_point.current_linkage;
+            x[theta + i] = design.operating_point.current_linkage;
         }
         for c in controllers.iter_mut() {
             c.switch_on(0.0, gap);
@@ -1181,7 +1450,84 @@ fn initial_state(
     } else {
         plant.contacts = vec![Contact::Lower; n];
     }
+    // A tree with bodies settles into its joints (a geometry without bodies starts where the
+    // single-body path starts it, also on a tree engine).
+    if scenario.geometry.is_multibody() && matches!(plant.dynamics, Dynamics::Tree { .. }) {
+        settle_joints(scenario, plant, &mut x, gap)?;
+    }
     Ok(x)
+}
+
+/// The static equilibrium of a tree at the start: the height of O and the joint coordinates
+/// at which the generalised forces of z and of every joint coordinate (gravity, the heads' and
+/// motors' forces at the start's currents and contacts, the joints' springs) vanish, by
+/// Newton's method with a forward-difference Jacobian from a first guess with the heads' mean
+/// air gap at `gap` (that of the rigid vehicle's start). `x` gets the result.
+fn settle_joints(
+    scenario: &Scenario,
+    plant: &mut Plant,
+    x: &mut [f64],
+    gap: f64,
+) -> Result<(), String> {
+    let nc = plant.coordinates;
+    let unknowns = nc - 5;
+    // The unknowns are z (x[2]) and the joint coordinates x[6..nc].
+    let index = |u: usize| if u == 0 { 2 } else { 5 + u };
+    let mut dx = vec![0.0; x.len()];
+    // The first guess of z: the heads' mean gap at z = 0, less the one asked for.
+    x[2] = 0.0;
+    plant.gaps_valid = false;
+    let heads = plant.heads.len() as f64;
+    x[2] = plant.gaps(x).iter().map(|g| g.0).sum::<f64>() / heads - gap;
+    let failed = |e: SimError| {
+        format!(
+            "{}: the start: the bodies of geometry `{}` find no static equilibrium near the heads' mean \
+             air gap of {} m: {}",
+            scenario.file.display(),
+            scenario.geometry.name,
+            Num(gap),
+            e.cause
+        )
+    };
+    let mut residual = |plant: &mut Plant, x: &[f64]| -> Result<DVector<f64>, SimError> {
+        plant.gaps_valid = false;
+        plant.evaluate(0.0, x, &mut dx, None)?;
+        let Dynamics::Tree { equations, .. } = &plant.dynamics else {
+            unreachable!("settle_joints is called for trees only")
+        };
+        let net = &equations.generalized_forces - &equations.gyroscopic;
+        Ok(DVector::from_iterator(
+            unknowns,
+            std::iter::once(net[2]).chain(net.iter().skip(6).copied()),
+        ))
+    };
+    const ITERATIONS: usize = 50;
+    const STEP: f64 = 1e-7;
+    for _ in 0..ITERATIONS {
+        let r = residual(plant, x).map_err(failed)?;
+        let mut jacobian = maglev_dynamics::DMatrix::zeros(unknowns, unknowns);
+        for u in 0..unknowns {
+            let saved = x[index(u)];
+            x[index(u)] = saved + STEP;
+            let shifted = residual(plant, x).map_err(failed)?;
+            x[index(u)] = saved;
+            jacobian.set_column(u, &((shifted - &r) / STEP));
+        }
+        let Some(update) = jacobian.lu().solve(&r) else {
+            return Err(failed(SimError::new(0.0, "the equilibrium's Jacobian is singular")));
+        };
+        for u in 0..unknowns {
+            x[index(u)] -= update[u];
+        }
+        if update.amax() < 1e-13 {
+            plant.gaps_valid = false;
+            return Ok(());
+        }
+    }
+    Err(failed(SimError::new(
+        0.0,
+        format!("Newton's method did not converge in {ITERATIONS} steps"),
+    )))
 }
 
 use crate::timeseries::{RowSink, TimeSeries};
@@ -1242,19 +1588,19 @@ impl RunOutput {
 }
 
 /// The columns of a run's record and the points they refer to: the heads, then the light
-/// barriers (the order of [`Simulation::record_row`]'s values).
+/// barriers, then for a multibody geometry the bodies with a joint coordinate (the order of
+/// [`Simulation::record_row`]'s values).
 fn schema(
     heads: &[Head],
     barriers: &[String],
-    geometry_points: &[Point],
+    geometry: &maglev_geometry::Geometry,
+    point_positions: &[[f64; 3]],
 ) -> (Vec<Column>, Vec<RecordedPoint>) {
     use Quantity::*;
+    let geometry_points: &[Point] = &geometry.points;
     let mut points: Vec<RecordedPoint> = heads
         .iter()
-        .map(|h| RecordedPoint {
-            name: h.name.clone(),
-            body_position: geometry_points[h.point].position,
-        })
+        .map(|h| RecordedPoint { name: h.name.clone(), body_position: point_positions[h.point] })
         .collect();
     let mut c: Vec<Column> = [Time, X, Y, Z, Alpha, Beta, Gamma, Speed, Acceleration]
         .into_iter()
@@ -1274,8 +1620,11 @@ fn schema(
     if !barriers.is_empty() {
         let first = points.len();
         // By name in one pass: a search per barrier was quadratic in their number.
-        let positions: std::collections::HashMap<&str, [f64; 3]> =
-            geometry_points.iter().map(|p| (p.name.as_str(), p.position)).collect();
+        let positions: std::collections::HashMap<&str, [f64; 3]> = geometry_points
+            .iter()
+            .map(|p| p.name.as_str())
+            .zip(point_positions.iter().copied())
+            .collect();
         for b in barriers {
             let position = positions.get(b.as_str()).copied().unwrap_or([f64::NAN; 3]);
             points.push(RecordedPoint { name: b.clone(), body_position: position });
@@ -1287,6 +1636,20 @@ fn schema(
             c.extend([EncoderArcLength, BarrierArcLength].map(|q| of(q, first + k)));
         }
         c.push(Column::Vehicle(EncoderPosition));
+    }
+    if geometry.is_multibody() {
+        c.push(Column::Vehicle(VerticalAcceleration));
+        let first = points.len();
+        let joints: Vec<&maglev_geometry::Body> =
+            geometry.bodies.iter().filter(|b| b.joint.kind.has_coordinate()).collect();
+        points.extend(
+            joints
+                .iter()
+                .map(|b| RecordedPoint { name: b.name.clone(), body_position: b.joint.position }),
+        );
+        for quantity in [JointCoordinate, JointRate] {
+            c.extend((0..joints.len()).map(|k| of(quantity, first + k)));
+        }
     }
     (c, points)
 }
@@ -1335,7 +1698,7 @@ impl Simulation {
         for i in 0..self.plant.heads.len() {
             r.push(obs.air_gap[i]);
             r.push(obs.lateral_offset[i]);
-            r.push(self.x[THETA + i]);
+            r.push(self.x[self.plant.theta() + i]);
             r.push(self.plant.voltages[i]);
             r.push(obs.lift_force[i]);
         }
@@ -1362,6 +1725,12 @@ impl Simulation {
             let estimates = r[first..].iter().step_by(2).copied();
             let position = self.encoder_position_from(estimates);
             r.push(position);
+        }
+        if self.multibody_columns {
+            let nc = self.plant.coordinates;
+            r.push(obs.vertical_acceleration);
+            r.extend_from_slice(&self.x[6..nc]);
+            r.extend_from_slice(&self.x[nc + 6..2 * nc]);
         }
         // The state is finite (checked after every step), but a quantity derived from a far
         // too large one can overflow (the mass centre's radius of a vehicle 1e300 m away): the
@@ -1412,6 +1781,19 @@ pub fn run_with_engine(
 ) -> Result<RunOutput, String> {
     let never = AtomicBool::new(false);
     run_in_memory(scenario, Simulation::with_engine(scenario, engine)?, progress, &never)
+}
+
+/// As [`run`], but the vehicle runs on the tree engine `engine` (see
+/// [`Simulation::with_tree_engine`]: its points, their bodies and its coordinates must be the
+/// scenario geometry's). A geometry without bodies runs through the multibody path with its 6
+/// coordinates. [`RunOutput::engine`] is `custom`.
+pub fn run_with_tree_engine(
+    scenario: &Scenario,
+    engine: Box<dyn MultibodyDynamics>,
+    progress: &mut dyn FnMut(f64),
+) -> Result<RunOutput, String> {
+    let never = AtomicBool::new(false);
+    run_in_memory(scenario, Simulation::with_tree_engine(scenario, engine)?, progress, &never)
 }
 
 /// As [`run_interruptible`], but every row goes to `sink` as soon as it is computed and none is
@@ -1556,7 +1938,8 @@ fn run_simulation(
         .unwrap_or_default();
     let ts = sim.sample_period;
     let (samples, every) = samples_and_every(scenario, ts);
-    let (columns, points) = schema(&heads, &barrier_names, &scenario.geometry.points);
+    let (columns, points) =
+        schema(&heads, &barrier_names, &scenario.geometry, &sim.point_positions);
     let mut monitor = ViolationMonitor::new(
         scenario,
         &columns,
@@ -1568,6 +1951,7 @@ fn run_simulation(
     sink.begin(&columns, &points).map_err(StreamError::Sink)?;
     let mut peaks = vec![HeadPeaks::default(); heads.len()];
     let turns = sim.plant.magnet.turns();
+    let theta = sim.plant.theta();
     let mut next_event = 0;
     let mut error = None;
     let report = (samples / 100).max(1);
@@ -1599,7 +1983,7 @@ fn run_simulation(
             for (i, c) in sim.controllers.iter().enumerate() {
                 let p = &mut peaks[i];
                 p.peak_voltage = p.peak_voltage.max(sim.plant.voltages[i].abs());
-                p.peak_current = p.peak_current.max((sim.x[THETA + i] / turns).abs());
+                p.peak_current = p.peak_current.max((sim.x[theta + i] / turns).abs());
                 if c.state().limit != maglev_plant::Limit::None {
                     p.limited_samples += 1;
                 }

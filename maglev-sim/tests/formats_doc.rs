@@ -25,27 +25,42 @@ fn the_documented_columns_are_the_recorded_ones_in_their_order() {
         let cell = line.split('|').nth(1).unwrap();
         documented.extend(cell.split('`').skip(1).step_by(2).map(str::to_string));
     }
-    // A short run of the conveyor, which has heads and light barriers: its columns with each
-    // point's name written as NAME, each pattern once, in order of first appearance.
-    let geometry = concat!(env!("CARGO_MANIFEST_DIR"), "/../geometry/conveyor.json");
-    let text = format!(
-        r#"{{ "geometry": "{geometry}", "magnet": {{ "model": "electromagnet" }},
-             "start": {{ "position": [-5.0, 2.5], "levitating": true }}, "duration": 0.01 }}"#
-    );
-    let scenario = Scenario::from_document(&Document::parse("doc.json".as_ref(), &text).unwrap())
-        .unwrap_or_else(|e| panic!("{e}"));
-    let record = maglev_sim::run(&scenario, &mut |_| {}).unwrap().record;
-    // The width the scenario's memory limit counts with.
-    assert_eq!(record.width(), maglev_sim::recorded_columns(&scenario.geometry));
+    // A short run of the sprung conveyor, which has heads and light barriers and bodies: its
+    // columns with each point's name written as NAME, each pattern once, in order of first
+    // appearance. The rigid conveyor's are the same up to the multibody ones, which come last.
     let mut recorded: Vec<String> = Vec::new();
-    for column in record.columns() {
-        let pattern = match column {
-            Column::Vehicle(q) => q.name().to_string(),
-            Column::Point { quantity, .. } => format!("{}.NAME", quantity.name()),
-            Column::Other(text) => panic!("a run recorded a column outside the schema: {text}"),
-        };
-        if !recorded.contains(&pattern) {
-            recorded.push(pattern);
+    for file in ["sprung-conveyor.json", "conveyor.json"] {
+        let geometry = format!("{}/../geometry/{file}", env!("CARGO_MANIFEST_DIR"));
+        let text = format!(
+            r#"{{ "geometry": "{geometry}", "magnet": {{ "model": "electromagnet" }},
+                 "start": {{ "position": [-5.0, 2.5], "levitating": true }}, "duration": 0.01 }}"#
+        );
+        let scenario =
+            Scenario::from_document(&Document::parse("doc.json".as_ref(), &text).unwrap())
+                .unwrap_or_else(|e| panic!("{e}"));
+        let record = maglev_sim::run(&scenario, &mut |_| {}).unwrap().record;
+        // The width the scenario's memory limit counts with.
+        assert_eq!(record.width(), maglev_sim::recorded_columns(&scenario.geometry));
+        let mut patterns: Vec<String> = Vec::new();
+        for column in record.columns() {
+            let pattern = match column {
+                Column::Vehicle(q) => q.name().to_string(),
+                Column::Point { quantity, .. } => format!("{}.NAME", quantity.name()),
+                Column::Other(text) => {
+                    panic!("a run recorded a column outside the schema: {text}")
+                }
+            };
+            if !patterns.contains(&pattern) {
+                patterns.push(pattern);
+            }
+        }
+        if recorded.is_empty() {
+            recorded = patterns;
+        } else {
+            let multibody = ["vertical_acceleration", "joint.NAME", "joint_rate.NAME"];
+            let rigid: Vec<String> =
+                recorded.iter().filter(|p| !multibody.contains(&p.as_str())).cloned().collect();
+            assert_eq!(patterns, rigid, "{file}");
         }
     }
     assert_eq!(documented, recorded);
