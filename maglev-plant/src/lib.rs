@@ -43,6 +43,7 @@ pub use controller::noise::GaussianNoise;
 pub use controller::placement::{
     ackermann, characteristic_polynomial, eigenvalues, sort_poles, try_eigenvalues, PlacementError,
 };
+pub use controller::zero_order_hold;
 pub use controller::{
     design, ControllerDesign, ControllerError, ControllerSettings, ControllerState, DesignError,
     DesignSpec, Gains, LevitationController, Limit, Linearisation, OperatingPoint, PlantParameters,

@@ -28,3 +28,4 @@ pub use plot::{
     FigureGrid, Focus, Legend, LineStyle, Polyline, RectMark, Series, Step, StraightRideOptions,
     Style,
 };
+pub use plot::{suspension_figures, RideMeasures};

@@ -54,12 +54,14 @@ use std::path::Path;
 
 mod draw;
 mod paper;
+mod suspension;
 
 pub use paper::{
     curve_ride_figures, curve_ride_figures_with, default_closeups, guideway_polylines,
     magnet_figures, straight_ride_figures, straight_ride_figures_with, CloseUp, CurveRideOptions,
     Focus, Polyline, StraightRideOptions,
 };
+pub use suspension::{suspension_figures, RideMeasures};
 
 /// An sRGB colour.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

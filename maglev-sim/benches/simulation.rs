@@ -1,7 +1,10 @@
-//! Criterion group `simulation`, id `straight_ride`: the whole 5 s straight ride of the paper
-//! (`scenarios/straight-ride.json`: set-up, controller design, 25 000 controller samples with
-//! RK4 steps, recording at 1 kHz) without file output. The scenario file and its magnet table
-//! are read once, outside the measurement.
+//! Criterion group `simulation`: the whole 5 s straight ride of the paper, set-up, controller
+//! design, 25 000 controller samples with RK4 steps, recording at 1 kHz, without file output,
+//! on the rigid conveyor (id `straight_ride`, `scenarios/straight-ride.json`, the generated
+//! single-body engine) and on the sprung conveyor (id `sprung_straight_ride`,
+//! `scenarios/sprung-straight-ride.json`, ten coordinates on the tree engine a multibody
+//! scenario runs on). The scenario files and their magnet table are read once, outside the
+//! measurement.
 //!
 //! Run: `cargo bench -p maglev-sim --bench simulation`
 
@@ -9,18 +12,22 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use maglev_sim::Scenario;
 
 fn bench(c: &mut Criterion) {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/straight-ride.json");
-    let scenario = Scenario::read(&path).unwrap();
+    let scenarios = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
     let mut group = c.benchmark_group("simulation");
     group.sample_size(20);
-    group.bench_function("straight_ride", |b| {
-        b.iter(|| {
-            let out = maglev_sim::run(&scenario, &mut |_| {}).unwrap();
-            assert!(out.error.is_none());
-            out
-        })
-    });
+    for (id, file) in [
+        ("straight_ride", "straight-ride.json"),
+        ("sprung_straight_ride", "sprung-straight-ride.json"),
+    ] {
+        let scenario = Scenario::read(&scenarios.join(file)).unwrap();
+        group.bench_function(id, |b| {
+            b.iter(|| {
+                let out = maglev_sim::run(&scenario, &mut |_| {}).unwrap();
+                assert!(out.error.is_none());
+                out
+            })
+        });
+    }
     group.finish();
 }
 

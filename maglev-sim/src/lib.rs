@@ -38,6 +38,7 @@ pub use maglev_plant as plant;
 
 mod columns;
 mod integrator;
+mod linearize;
 mod metrics;
 mod scenario;
 mod simulation;
@@ -46,6 +47,10 @@ mod violations;
 
 pub use columns::{Column, Quantity, RecordedPoint};
 pub use integrator::{dormand_prince, AdaptiveError, System, Tolerance};
+pub use linearize::{
+    closed_loop, design_closed_loop, levitating_at_rest, linearise_scenario, ClosedLoop,
+    Linearisation,
+};
 pub use metrics::{Metrics, RunMetrics};
 pub use scenario::{
     recorded_columns, Engine, Event, EventFormat, EventKind, Figures, Integration,

@@ -669,6 +669,46 @@ impl Plant {
         }
     }
 
+    /// The name of component `i` of the continuous state: `x`, ..., `gamma`, `joint.NAME`,
+    /// `x'`, ..., `gamma'`, `joint_rate.NAME`, `current_linkage.NAME`, `speed_integral`.
+    pub(crate) fn state_name(&self, i: usize) -> String {
+        const NAMES: [&str; 6] = ["x", "y", "z", "alpha", "beta", "gamma"];
+        let nc = self.coordinates;
+        match i {
+            _ if i < 6 => NAMES[i].to_string(),
+            _ if i < nc => format!("joint.{}", self.joint_names[i - 6]),
+            _ if i < nc + 6 => format!("{}'", NAMES[i - nc]),
+            _ if i < 2 * nc => format!("joint_rate.{}", self.joint_names[i - nc - 6]),
+            _ => match self.heads.get(i - 2 * nc) {
+                Some(h) => format!("current_linkage.{}", h.name),
+                None => "speed_integral".to_string(),
+            },
+        }
+    }
+
+    /// Forgets the state the last sample's kinematics were computed at.
+    pub(crate) fn forget_sampled_state(&mut self) {
+        self.gaps_valid = false;
+    }
+
+    /// x' = f(t, x) with the voltages, contacts and propulsion held now.
+    pub(crate) fn derivative_at(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        dx: &mut [f64],
+    ) -> Result<(), SimError> {
+        self.evaluate(t, x, dx, None)
+    }
+
+    /// The air gap of every head at state `x` \[m\].
+    pub(crate) fn air_gaps_at(&mut self, x: &[f64]) -> Vec<f64> {
+        self.gaps_valid = false;
+        let gaps = self.gaps(x).iter().map(|g| g.0).collect();
+        self.gaps_valid = false;
+        gaps
+    }
+
     /// The error of an evaluation whose rates `dx` are not all finite.
     #[cold]
     fn rate_not_finite(&self, t: f64, dx: &[f64]) -> SimError {

@@ -134,10 +134,12 @@ fn every_shipped_file_passes_its_schema() {
     let shipped = [
         ("geometry.schema.json", "geometry/conveyor.json"),
         ("geometry.schema.json", "geometry/test-vehicle.json"),
+        ("geometry.schema.json", "geometry/sprung-conveyor.json"),
         ("geometry.schema.json", "examples/custom-vehicle/vehicle.json"),
         ("magnet-table.schema.json", "geometry/hybrid-magnet.json"),
         ("scenario.schema.json", "scenarios/straight-ride.json"),
         ("scenario.schema.json", "scenarios/curve-ride.json"),
+        ("scenario.schema.json", "scenarios/sprung-straight-ride.json"),
         ("scenario.schema.json", "examples/custom-vehicle/scenario.json"),
         ("state.schema.json", "examples/custom-vehicle/state.json"),
     ];

@@ -30,5 +30,5 @@ pub use design::{
     PlantParameters,
 };
 pub use levitation::{ControllerError, ControllerState, LevitationController, Limit};
-pub use sampled::{SampledLoop, SampledLoopError, REALISED_DECAY_FRACTION};
+pub use sampled::{zero_order_hold, SampledLoop, SampledLoopError, REALISED_DECAY_FRACTION};
 pub use settings::{ControllerSettings, ZeroPowerSettings};

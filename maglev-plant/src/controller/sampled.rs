@@ -498,8 +498,9 @@ const MAX_EXPONENT_ENTRY: f64 = 1e6;
 /// matrix M = \[\[A, b\], \[0, 0\]\] T (Van Loan), balanced first (a diagonal similarity of
 /// powers of two, found on M divided by its largest entry so that no norm overflows, and
 /// undone exactly afterwards) so that states in m, m/s and A do not spoil the Pade
-/// approximation.
-fn zero_order_hold(
+/// approximation. `t` \[s\]; an error if the result is not finite or M is out of all
+/// proportion (an entry beyond 1e6).
+pub fn zero_order_hold(
     a: &DMatrix<f64>,
     b: &DVector<f64>,
     t: f64,

@@ -1,0 +1,369 @@
+//! The linearisation of the whole vehicle (every body, every magnet's voltage equation) at an
+//! operating point, and the closed loop of all heads' sampled controllers on it.
+//!
+//! The plant x' = f(x, u) is the simulation's own ([`Plant`]): x = \[Y, Yd, theta\] (the
+//! speed controller's integral left out), u the coil voltages, y the air gaps. A, B and C are
+//! central differences of that function at the operating point: of the tree engine's (or the
+//! single-body engine's) accelerations with the magnets, stops and motors around them. This
+//! stands in for the generator's symbolic derivatives of M, k and g until those exist; the
+//! differences are checked against a rigid vehicle's analytic heave (tests) and against the
+//! simulated response (tests/tests/linearisation.rs).
+//!
+//! The closed loop ([`ClosedLoop`]) is the per-head sampled loop of
+//! [`SampledLoop`](maglev_plant::SampledLoop) written for every head at once: the whole
+//! plant's zero-order hold at the controllers' sample rate, and per head the previous measured
+//! gap, the DT1 velocity estimate, the integral and the voltage applied one sample late. It is
+//! taken on the vertical subsystem (z, alpha, beta, the joint coordinates, their rates and the
+//! current linkages): on a straight guideway at zero lateral offset the lift does not depend on
+//! x, y and gamma to first order, and the guidance modes they carry are undamped by design
+//! (the paper's Fig. 17), so they are left out and [`ClosedLoop::coupling`] says how large
+//! the neglected coupling is.
+
+use maglev_dynamics::{DMatrix, DVector};
+use maglev_plant::{Contact, ControllerDesign, ControllerSettings};
+use nalgebra::Complex;
+
+use crate::scenario::Scenario;
+use crate::simulation::{Plant, Simulation};
+
+/// The linearised vehicle at an operating point: x' = A x + B u, y = C x, in deviations from
+/// the operating point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Linearisation {
+    /// Simulated time of the operating point \[s\].
+    pub time: f64,
+    /// State names: the coordinates (`x`, ..., `gamma`, `joint.NAME`), their rates (`x'`, ...),
+    /// the current linkages (`current_linkage.NAME`); units m, rad, m/s, rad/s, A.
+    pub states: Vec<String>,
+    /// Input names, `voltage.NAME` \[V\].
+    pub inputs: Vec<String>,
+    /// Output names, `air_gap.NAME` \[m\].
+    pub outputs: Vec<String>,
+    /// The state at the operating point (SI units of [`Self::states`]).
+    pub operating_point: Vec<f64>,
+    /// The voltages held at the operating point \[V\].
+    pub operating_voltages: Vec<f64>,
+    /// A = df/dx (n x n).
+    pub a: DMatrix<f64>,
+    /// B = df/du (n x heads) \[per V\].
+    pub b: DMatrix<f64>,
+    /// C = d(air gaps)/dx (heads x n).
+    pub c: DMatrix<f64>,
+    /// Eigenvalues of A \[1/s\], by decreasing real part, then increasing imaginary part.
+    pub eigenvalues: Vec<Complex<f64>>,
+}
+
+/// Why a linearisation was refused.
+fn not_levitating(scenario: &Scenario, time: f64, why: String) -> String {
+    format!(
+        "{}: the vehicle is not levitating at t = {time} s ({why}); linearise at a time when \
+         every head's controller is on and no stop is touched (`--at`)",
+        scenario.file.display()
+    )
+}
+
+/// The scenario simulated to `at` (default: its end) and linearised there ([`Linearisation`]).
+/// Refused (an error naming the scenario and the reason) if at that time a head's controller
+/// is off or a stop is in contact, or if `at` is outside the scenario.
+pub fn linearise_scenario(scenario: &Scenario, at: Option<f64>) -> Result<Linearisation, String> {
+    let at = at.unwrap_or(scenario.duration);
+    if !(0.0..=scenario.duration).contains(&at) {
+        return Err(format!(
+            "{}: `--at` {at} s is outside the scenario's 0 to {} s",
+            scenario.file.display(),
+            scenario.duration
+        ));
+    }
+    let mut sim = Simulation::new(scenario)?;
+    sim.run_until(scenario, at).map_err(|e| format!("{}: {e}", scenario.file.display()))?;
+    if let Some(i) = sim.controllers.iter().position(|c| !c.is_on()) {
+        let head = &sim.plant.heads()[i].name;
+        return Err(not_levitating(scenario, at, format!("the controller of `{head}` is off")));
+    }
+    if let Some(i) = sim.plant.contacts.iter().position(|c| *c != Contact::None) {
+        let head = &sim.plant.heads()[i].name;
+        return Err(not_levitating(scenario, at, format!("`{head}` touches a stop")));
+    }
+    sim.linearisation().map_err(|e| format!("{}: {e}", scenario.file.display()))
+}
+
+/// Relative step of the central differences (of each component's magnitude plus its typical
+/// size): truncation errors of about 1e-8 and rounding errors of about 1e-12, relative.
+const STEP: f64 = 1e-4;
+
+impl Simulation {
+    /// The linearisation at the current time and state with the voltages held now
+    /// ([`Linearisation`]; central differences of the plant).
+    pub fn linearisation(&mut self) -> Result<Linearisation, String> {
+        let plant = &mut self.plant;
+        let nc = plant.coordinate_count();
+        let heads = plant.heads().len();
+        let n = 2 * nc + heads;
+        let x0: Vec<f64> = self.x.clone();
+        let u0 = plant.voltages.clone();
+        let t = self.time;
+        let states: Vec<String> = (0..n).map(|i| plant.state_name(i)).collect();
+        let heads_named: Vec<String> = plant.heads().iter().map(|h| h.name.clone()).collect();
+        // Step sizes: relative to each component, with a floor of its typical size (1 mm, 1 mrad,
+        // 1 mm/s, 1 rad/s... for Y and Yd; 1 A for a current linkage).
+        let step = |i: usize, v: f64| STEP * (v.abs() + if i < 2 * nc { 1e-3 } else { 1.0 });
+        let mut dx = vec![0.0; x0.len()];
+        let mut f = |plant: &mut Plant, x: &[f64], u: &[f64]| -> Result<DVector<f64>, String> {
+            plant.voltages.copy_from_slice(u);
+            plant.forget_sampled_state();
+            plant.derivative_at(t, x, &mut dx).map_err(|e| e.to_string())?;
+            Ok(DVector::from_column_slice(&dx[..n]))
+        };
+        let mut a = DMatrix::zeros(n, n);
+        let mut c = DMatrix::zeros(heads, n);
+        for j in 0..n {
+            let h = step(j, x0[j]);
+            let (mut plus, mut minus) = (x0.clone(), x0.clone());
+            plus[j] += h;
+            minus[j] -= h;
+            let column = (f(plant, &plus, &u0)? - f(plant, &minus, &u0)?) / (2.0 * h);
+            a.set_column(j, &column);
+            let gaps_plus: Vec<f64> = plant.air_gaps_at(&plus);
+            let gaps_minus: Vec<f64> = plant.air_gaps_at(&minus);
+            for i in 0..heads {
+                c[(i, j)] = (gaps_plus[i] - gaps_minus[i]) / (2.0 * h);
+            }
+        }
+        let mut b = DMatrix::zeros(n, heads);
+        for j in 0..heads {
+            let h = STEP * (u0[j].abs() + 1.0);
+            let (mut plus, mut minus) = (u0.clone(), u0.clone());
+            plus[j] += h;
+            minus[j] -= h;
+            let column = (f(plant, &x0, &plus)? - f(plant, &x0, &minus)?) / (2.0 * h);
+            b.set_column(j, &column);
+        }
+        plant.voltages.copy_from_slice(&u0);
+        plant.forget_sampled_state();
+        let mut eigenvalues = maglev_plant::try_eigenvalues(&a)
+            .ok_or("the eigenvalues of the linearisation were not found")?;
+        eigenvalues.sort_by(|x, y| y.re.total_cmp(&x.re).then(x.im.total_cmp(&y.im)));
+        Ok(Linearisation {
+            time: t,
+            states,
+            inputs: heads_named.iter().map(|h| format!("voltage.{h}")).collect(),
+            outputs: heads_named.iter().map(|h| format!("air_gap.{h}")).collect(),
+            operating_point: x0[..n].to_vec(),
+            operating_voltages: u0,
+            a,
+            b,
+            c,
+            eigenvalues,
+        })
+    }
+
+    /// Runs the scenario's timeline and controllers from the current state to `t_end` \[s\]
+    /// as [`crate::run`] does, without recording.
+    pub fn run_until(&mut self, scenario: &Scenario, t_end: f64) -> Result<(), crate::SimError> {
+        let ts = self.sample_period();
+        let samples = (t_end / ts).round() as u64;
+        let mut next_event = 0;
+        for k in 0..samples {
+            let t_k = k as f64 * ts;
+            self.time = t_k;
+            let t_next = (k + 1) as f64 * ts;
+            while next_event < scenario.timeline.len()
+                && scenario.timeline[next_event].time <= t_k + 1e-12
+            {
+                self.apply(&scenario.timeline[next_event].kind);
+                next_event += 1;
+            }
+            self.sample_controllers();
+            while next_event < scenario.timeline.len()
+                && scenario.timeline[next_event].time < t_next - 1e-12
+            {
+                self.advance(scenario.timeline[next_event].time)?;
+                self.apply(&scenario.timeline[next_event].kind);
+                next_event += 1;
+            }
+            self.advance(t_next)?;
+        }
+        self.time = samples as f64 * ts;
+        // The events at the end time, and the controllers' sample there.
+        while next_event < scenario.timeline.len()
+            && scenario.timeline[next_event].time <= self.time + 1e-12
+        {
+            self.apply(&scenario.timeline[next_event].kind);
+            next_event += 1;
+        }
+        self.sample_controllers();
+        Ok(())
+    }
+}
+
+/// A scenario's vehicle levitating at its set point with its start load and no event, the
+/// operating point of [`closed_loop`] for `maglev design`: the scenario with `start.levitating`
+/// and an empty timeline.
+pub fn levitating_at_rest(scenario: &Scenario) -> Scenario {
+    let mut s = scenario.clone();
+    s.start.levitating = true;
+    s.start.speed = 0.0;
+    s.timeline.clear();
+    s
+}
+
+/// The linearisation of a scenario's vehicle levitating at rest at its set point with its start
+/// load ([`levitating_at_rest`]: the design's operating point, every coil at the design's
+/// current linkage and voltage), and the closed loop of the scenario's controller design on it
+/// ([`closed_loop`]). What `maglev design` reports as the whole vehicle's closed loop.
+pub fn design_closed_loop(
+    scenario: &Scenario,
+    design: &ControllerDesign,
+) -> Result<(Linearisation, ClosedLoop), String> {
+    let at_rest = levitating_at_rest(scenario);
+    let mut sim = Simulation::new(&at_rest)?;
+    let voltage = design.operating_point.voltage;
+    sim.plant.voltages.iter_mut().for_each(|u| *u = voltage);
+    let file = scenario.file.display();
+    let lin = sim.linearisation().map_err(|e| format!("{file}: {e}"))?;
+    let whole =
+        closed_loop(&lin, design, &scenario.controller).map_err(|e| format!("{file}: {e}"))?;
+    Ok((lin, whole))
+}
+
+/// The sampled closed loop of every head's controller on the whole vehicle (module
+/// documentation).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClosedLoop {
+    /// Sample period T_s \[s\].
+    pub sample_period: f64,
+    /// State names: the plant's vertical subsystem, then per head `previous_gap.NAME`,
+    /// `velocity_estimate.NAME`, `integral.NAME`, `applied_voltage.NAME`.
+    pub states: Vec<String>,
+    /// The transition matrix F of xi_k+1 = F xi_k.
+    pub transition_matrix: DMatrix<f64>,
+    /// Eigenvalues z of F, by decreasing |z|, then increasing imaginary part.
+    pub eigenvalues: Vec<Complex<f64>>,
+    /// Largest |z|: the loop is stable if it is below 1.
+    pub spectral_radius: f64,
+    /// The largest entry of A coupling the left-out states (x, y, gamma and their rates) into
+    /// the vertical subsystem, relative to the largest entry of A in the rows of that
+    /// subsystem (0 when they decouple exactly).
+    pub coupling: f64,
+}
+
+impl ClosedLoop {
+    /// ln z / T_s of every eigenvalue \[rad/s\] (real part -inf for z = 0).
+    pub fn s_plane(&self) -> Vec<Complex<f64>> {
+        self.eigenvalues
+            .iter()
+            .map(|z| {
+                if z.norm() <= 1e-12 {
+                    Complex::new(f64::NEG_INFINITY, 0.0)
+                } else {
+                    Complex::new(z.norm().ln(), z.im.atan2(z.re)) / self.sample_period
+                }
+            })
+            .collect()
+    }
+
+    /// True if every eigenvalue is inside the unit circle.
+    pub fn is_stable(&self) -> bool {
+        self.spectral_radius < 1.0
+    }
+}
+
+/// The closed loop of `design`'s controllers (run with `settings`: sample rate, T_d) on every
+/// head of `lin` at once (module documentation).
+pub fn closed_loop(
+    lin: &Linearisation,
+    design: &ControllerDesign,
+    settings: &ControllerSettings,
+) -> Result<ClosedLoop, String> {
+    let heads = lin.inputs.len();
+    let n_all = lin.states.len();
+    let left_out = ["x", "y", "gamma", "x'", "y'", "gamma'"];
+    let kept: Vec<usize> =
+        (0..n_all).filter(|&i| !left_out.contains(&lin.states[i].as_str())).collect();
+    let dropped: Vec<usize> = (0..n_all).filter(|i| !kept.contains(i)).collect();
+    let n = kept.len();
+    let a = DMatrix::from_fn(n, n, |i, j| lin.a[(kept[i], kept[j])]);
+    let b = DMatrix::from_fn(n, heads, |i, j| lin.b[(kept[i], j)]);
+    let c = DMatrix::from_fn(heads, n, |i, j| lin.c[(i, kept[j])]);
+    let scale = kept
+        .iter()
+        .flat_map(|&i| (0..n_all).map(move |j| (i, j)))
+        .fold(0.0f64, |m, (i, j)| m.max(lin.a[(i, j)].abs()));
+    let coupling = kept
+        .iter()
+        .flat_map(|&i| dropped.iter().map(move |&j| (i, j)))
+        .fold(0.0f64, |m, (i, j)| m.max(lin.a[(i, j)].abs()))
+        / scale.max(f64::MIN_POSITIVE);
+    let ts = 1.0 / settings.sample_frequency;
+    // The zero-order hold of the whole plant, one input at a time (Phi is the same for all).
+    let mut phi = DMatrix::zeros(n, n);
+    let mut gamma = DMatrix::zeros(n, heads);
+    for j in 0..heads {
+        let (p, g) = maglev_plant::zero_order_hold(&a, &b.column(j).clone_owned(), ts)
+            .map_err(|e| e.to_string())?;
+        phi = p;
+        gamma.set_column(j, &g);
+    }
+    // The controller's constants, as LevitationController::new and SampledLoop compute them.
+    let va = (-ts / settings.derivative_time).exp();
+    let vc = (1.0 - va) / ts;
+    let gains = &design.gains;
+    let [k1, k2, k3] = gains.k_s;
+    let ti = gains.integral_time;
+    let size = n + 4 * heads;
+    let mut f = DMatrix::zeros(size, size);
+    f.view_mut((0, 0), (n, n)).copy_from(&phi);
+    let theta_of = |h: usize| kept.iter().position(|&k| k == n_all - heads + h);
+    let mut states: Vec<String> = kept.iter().map(|&i| lin.states[i].clone()).collect();
+    for h in 0..heads {
+        let head = lin.outputs[h].trim_start_matches("air_gap.");
+        let (previous, velocity, integral, voltage) =
+            (n + 4 * h, n + 4 * h + 1, n + 4 * h + 2, n + 4 * h + 3);
+        for q in ["previous_gap", "velocity_estimate", "integral", "applied_voltage"] {
+            states.push(format!("{q}.{head}"));
+        }
+        // x_k+1 gets this head's applied voltage.
+        for i in 0..n {
+            f[(i, voltage)] = gamma[(i, h)];
+        }
+        // p_k+1 = delta_k = C x_k.
+        for j in 0..n {
+            f[(previous, j)] = c[(h, j)];
+        }
+        // v_k = a v_k-1 + c (delta_k - p_k).
+        f[(velocity, velocity)] = va;
+        f[(velocity, previous)] = -vc;
+        for j in 0..n {
+            f[(velocity, j)] = vc * c[(h, j)];
+        }
+        // x_I,k+1 = x_I,k - T_s delta_k / T_i.
+        f[(integral, integral)] = 1.0;
+        for j in 0..n {
+            f[(integral, j)] = -ts / ti * c[(h, j)];
+        }
+        // d_k+1 = u_k = -k1 delta_k - k2 v_k - k3 theta_k + k_r x_I,k.
+        for j in 0..n {
+            f[(voltage, j)] = -(k1 + k2 * vc) * c[(h, j)];
+        }
+        f[(voltage, previous)] = k2 * vc;
+        f[(voltage, velocity)] = -k2 * va;
+        f[(voltage, integral)] = gains.k_r;
+        let theta = theta_of(h).ok_or("the linearisation has no current linkage state")?;
+        f[(voltage, theta)] -= k3;
+    }
+    if f.iter().any(|v| !v.is_finite()) {
+        return Err("the closed loop's transition matrix is not finite".into());
+    }
+    let mut eigenvalues =
+        maglev_plant::try_eigenvalues(&f).ok_or("the closed loop's eigenvalues were not found")?;
+    eigenvalues.sort_by(|x, y| y.norm().total_cmp(&x.norm()).then(x.im.total_cmp(&y.im)));
+    let spectral_radius = eigenvalues.iter().map(|z| z.norm()).fold(0.0, f64::max);
+    Ok(ClosedLoop {
+        sample_period: ts,
+        states,
+        transition_matrix: f,
+        eigenvalues,
+        spectral_radius,
+        coupling,
+    })
+}

@@ -1,0 +1,184 @@
+//! The linearisation of the whole vehicle and the closed loop of all heads' sampled
+//! controllers on it (`maglev_sim::linearise_scenario`, `design_closed_loop`), against
+//! independent references: the per-head design's analytic linearisation (eqs. 3-4) and its
+//! sampled loop for the rigid conveyor, whose heave is one head on a quarter of the mass; and
+//! the response the nonlinear simulation gives to a small load step on the sprung conveyor.
+
+use std::path::Path;
+
+use maglev_geometry::Document;
+use maglev_sim::{controller_design, design_closed_loop, linearise_scenario, run, Scenario};
+use nalgebra::Complex;
+
+fn scenario(name: &str) -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios").join(name);
+    Scenario::read(&path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The rigid conveyor heaving (every head's gap and coil alike): the whole vehicle's linearised
+/// heave is the per-head design's plant, eqs. 3-4 on a quarter of the mass.
+#[test]
+fn the_rigid_vehicles_heave_is_the_per_head_design_plant() {
+    let s = scenario("straight-ride.json");
+    let d = controller_design(&s).unwrap();
+    let (lin, _) = design_closed_loop(&s, &d).unwrap();
+    let index = |name: &str| lin.states.iter().position(|n| n == name).unwrap();
+    let (z, z_rate) = (index("z"), index("z'"));
+    let thetas: Vec<usize> =
+        (0..lin.states.len()).filter(|&i| lin.states[i].starts_with("current_linkage.")).collect();
+    assert_eq!(thetas.len(), 4);
+    // delta = -z (+ const), delta' = -z', theta on every coil: the heave direction of each.
+    let direction = |k: usize| {
+        let mut v = vec![0.0; lin.states.len()];
+        match k {
+            0 => v[z] = -1.0,
+            1 => v[z_rate] = -1.0,
+            _ => thetas.iter().for_each(|&i| v[i] = 1.0),
+        }
+        nalgebra::DVector::from_vec(v)
+    };
+    // Read back on the first head: delta from -z, delta' from -z', theta from coil 1.
+    let read = |x: &nalgebra::DVector<f64>, k: usize| match k {
+        0 => -x[z],
+        1 => -x[z_rate],
+        _ => x[thetas[0]],
+    };
+    let design_a = d.linearisation.a_matrix(true);
+    for j in 0..3 {
+        let column = &lin.a * direction(j);
+        for i in 0..3 {
+            let (ours, design) = (read(&column, i), design_a[(i, j)]);
+            let scale = design_a.row(i).amax();
+            assert!(
+                (ours - design).abs() <= 1e-5 * scale,
+                "A[{i}][{j}]: {ours} from the whole vehicle, {design} from the design"
+            );
+        }
+        // Every coil sees the same: the heave stays a heave.
+        for &t in &thetas {
+            assert!(
+                (column[t] - column[thetas[0]]).abs() <= 1e-8 * column[thetas[0]].abs().max(1.0)
+            );
+        }
+    }
+    // b: a volt on every coil.
+    let mut u = nalgebra::DVector::zeros(4);
+    u.fill(1.0);
+    let column = &lin.b * u;
+    let design_b = d.linearisation.b_vector(true);
+    assert!((column[thetas[0]] - design_b[2]).abs() <= 1e-6 * design_b[2].abs());
+    // The air gap of each head falls as z rises.
+    for h in 0..4 {
+        assert!((lin.c[(h, z)] + 1.0).abs() < 1e-6, "C[{h}][z] = {}", lin.c[(h, z)]);
+    }
+}
+
+fn contains(eigenvalues: &[Complex<f64>], z: Complex<f64>, tolerance: f64) -> bool {
+    eigenvalues.iter().any(|e| (e - z).norm() <= tolerance * z.norm().max(1e-3))
+}
+
+/// The whole rigid vehicle's closed loop holds the per-head sampled loop's eigenvalues (its
+/// heave), and one neutral eigenvalue z = 1: four integrators on three vertical degrees of
+/// freedom leave their warp combination (diagonal heads against each other) with nothing to
+/// act on.
+#[test]
+fn the_rigid_vehicles_closed_loop_holds_the_per_head_loop_and_one_neutral_warp_mode() {
+    let s = scenario("straight-ride.json");
+    let d = controller_design(&s).unwrap();
+    let (_, whole) = design_closed_loop(&s, &d).unwrap();
+    let per_head = d.sampled_loop.as_ref().unwrap();
+    for &z in &per_head.eigenvalues {
+        assert!(contains(&whole.eigenvalues, z, 1e-5), "{z} of the per-head loop is missing");
+    }
+    let neutral = whole.eigenvalues.iter().filter(|z| (*z - Complex::new(1.0, 0.0)).norm() < 1e-9);
+    assert_eq!(neutral.count(), 1, "{:?}", whole.eigenvalues);
+    let others = whole.eigenvalues.iter().filter(|z| (*z - Complex::new(1.0, 0.0)).norm() >= 1e-9);
+    assert!(others.map(|z| z.norm()).fold(0.0, f64::max) < 1.0);
+    assert!(whole.coupling < 1e-3, "coupling {}", whole.coupling);
+}
+
+/// Fits a damped oscillation y_k ~ C r^k cos(w k dt + phi) + const to the samples `y` by
+/// linear prediction on their differences (which removes the constant): d_k+2 = c1 d_k+1 + c2
+/// d_k in least squares, r^2 = -c2, 2 r cos(w dt) = c1. Returns (decay rate, angular
+/// frequency) \[1/s, rad/s\].
+fn fit_mode(y: &[f64], dt: f64) -> (f64, f64) {
+    let d: Vec<f64> = y.windows(2).map(|w| w[1] - w[0]).collect();
+    let (mut s11, mut s12, mut s22, mut r1, mut r2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for k in 0..d.len() - 2 {
+        let (a, b, t) = (d[k + 1], d[k], d[k + 2]);
+        s11 += a * a;
+        s12 += a * b;
+        s22 += b * b;
+        r1 += a * t;
+        r2 += b * t;
+    }
+    let det = s11 * s22 - s12 * s12;
+    let c1 = (r1 * s22 - r2 * s12) / det;
+    let c2 = (s11 * r2 - s12 * r1) / det;
+    let r = (-c2).sqrt();
+    let w = (c1 / (2.0 * r)).acos() / dt;
+    (-r.ln() / dt, w)
+}
+
+/// A 1 kg load put on the sprung conveyor levitating at rest, without sensor noise: after the
+/// fast modes have died out, the carriage's heave rings down at the slowest symmetric mode of
+/// the whole closed loop, whose decay rate and frequency the linearisation predicts to 5 %.
+#[test]
+fn the_sprung_vehicles_slowest_mode_is_that_of_the_simulated_step() {
+    let geometry = concat!(env!("CARGO_MANIFEST_DIR"), "/../geometry/sprung-conveyor.json");
+    let table = concat!(env!("CARGO_MANIFEST_DIR"), "/../geometry/hybrid-magnet.json");
+    let text = format!(
+        r#"{{ "geometry": "{geometry}", "magnet": {{ "model": "hybrid", "table": "{table}" }},
+             "controller": {{ "set_point": 0.0025, "gap_noise_rms": 0.0, "current_noise_rms": 0.0 }},
+             "guideway": {{ "entry_length": 10.0 }},
+             "start": {{ "position": [-5.0, 2.5], "levitating": true }},
+             "timeline": [ {{ "time": 0.2, "event": "load_on", "mass": 1.0, "position": [0, 0, 0],
+                             "inertia": [[0.01, 0, 0], [0, 0.01, 0], [0, 0, 0.01]] }} ],
+             "duration": 1.2, "output_rate": 5000 }}"#
+    );
+    let s = Scenario::from_document(&Document::parse("step.json".as_ref(), &text).unwrap())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let d = controller_design(&s).unwrap();
+    let (_, whole) = design_closed_loop(&s, &d).unwrap();
+    // The slowest oscillating mode of the whole loop.
+    let slowest = whole
+        .s_plane()
+        .into_iter()
+        .filter(|p| p.im > 1.0 && p.re.is_finite())
+        .max_by(|a, b| a.re.total_cmp(&b.re))
+        .unwrap();
+    let out = run(&s, &mut |_| {}).unwrap();
+    assert!(out.error.is_none() && out.violations.is_empty());
+    let t = out.record.column("time").unwrap();
+    let z = out.record.column("z").unwrap();
+    // From 0.15 s after the step (the next mode, about twice as fast, down by e^-3 against it)
+    // for 0.3 s.
+    let y: Vec<f64> =
+        t.iter().zip(&z).filter(|(&t, _)| (0.35..0.65).contains(&t)).map(|(_, z)| *z).collect();
+    let (decay, frequency) = fit_mode(&y, 1.0 / 5000.0);
+    let (predicted_decay, predicted_frequency) = (-slowest.re, slowest.im);
+    assert!(
+        (decay - predicted_decay).abs() < 0.05 * predicted_decay,
+        "decay {decay} 1/s simulated, {predicted_decay} 1/s predicted"
+    );
+    assert!(
+        (frequency - predicted_frequency).abs() < 0.05 * predicted_frequency,
+        "frequency {frequency} rad/s simulated, {predicted_frequency} rad/s predicted"
+    );
+    assert!(whole.is_stable());
+}
+
+#[test]
+fn linearising_where_the_vehicle_does_not_levitate_is_refused() {
+    let s = scenario("sprung-straight-ride.json");
+    let e = linearise_scenario(&s, Some(0.5)).unwrap_err();
+    assert!(e.contains("sprung-straight-ride.json") && e.contains("not levitating"), "{e}");
+    assert!(e.contains("t = 0.5 s"), "{e}");
+    let e = linearise_scenario(&s, Some(7.0)).unwrap_err();
+    assert!(e.contains("outside"), "{e}");
+    // Levitating at the end, unloaded: the linearisation of 24 states, 4 inputs, 4 outputs.
+    let lin = linearise_scenario(&s, None).unwrap();
+    assert_eq!((lin.a.nrows(), lin.b.ncols(), lin.c.nrows()), (24, 4, 4));
+    assert!(lin.states.contains(&"joint.module_front_left".to_string()));
+    assert!(lin.states.contains(&"joint_rate.module_rear_right".to_string()));
+}
