@@ -144,7 +144,13 @@ enum Dynamics {
     Rigid { engine: Box<dyn VehicleDynamics>, selection: PointSelection },
     /// A tree of bodies (6 + n coordinates), with the state and equations reused between
     /// evaluations.
-    Tree { engine: Box<dyn MultibodyDynamics>, state: TreeState, equations: TreeEquations },
+    Tree {
+        engine: Box<dyn MultibodyDynamics>,
+        state: TreeState,
+        equations: TreeEquations,
+        /// The Cholesky factor of M and the solution of eq. 2, reused between evaluations.
+        solver: TreeSolver,
+    },
 }
 
 impl Dynamics {
@@ -158,6 +164,77 @@ impl Dynamics {
                 engine.point_kinematics(state, out);
             }
         }
+    }
+}
+
+/// Solves a tree's eq. 2, M Ydd = g - k, by Cholesky factorisation (M = L L^T, column by
+/// column, then the two triangular solves) into buffers kept between evaluations: what
+/// [`TreeEquations::accelerations`] does, without its allocations and on a flat row-major
+/// copy of M (nalgebra's dynamic Cholesky took an eighth of a sprung ride's time).
+struct TreeSolver {
+    /// M, then L in its lower triangle, row-major.
+    factor: Vec<f64>,
+    /// g - k, then Ydd \[m/s^2, rad/s^2\].
+    solution: DVector<f64>,
+}
+
+impl TreeSolver {
+    fn new(coordinates: usize) -> TreeSolver {
+        TreeSolver {
+            factor: vec![0.0; coordinates * coordinates],
+            solution: DVector::zeros(coordinates),
+        }
+    }
+
+    /// Ydd of `equations`, or why there is none.
+    fn accelerations(
+        &mut self,
+        equations: &TreeEquations,
+    ) -> Result<&DVector<f64>, maglev_dynamics::DynamicsError> {
+        use maglev_dynamics::DynamicsError;
+        let m = &equations.mass_matrix;
+        let n = m.nrows();
+        if !m.iter().all(|x| x.is_finite()) {
+            return Err(DynamicsError::NonFinite("mass matrix"));
+        }
+        self.solution.copy_from(&equations.generalized_forces);
+        self.solution -= &equations.gyroscopic;
+        if !self.solution.iter().all(|x| x.is_finite()) {
+            return Err(DynamicsError::NonFinite("generalised force"));
+        }
+        let l = &mut self.factor;
+        l.resize(n * n, 0.0);
+        for i in 0..n {
+            for j in 0..=i {
+                l[i * n + j] = m[(i, j)];
+            }
+        }
+        for j in 0..n {
+            // Row j and the rows below it, so that row j can be read while they are written.
+            let (row_j, below) = l[j * n..].split_at_mut(n);
+            let diagonal = row_j[j] - row_j[..j].iter().map(|v| v * v).sum::<f64>();
+            if !(diagonal > 0.0) {
+                return Err(DynamicsError::SingularMassMatrix);
+            }
+            let pivot = diagonal.sqrt();
+            row_j[j] = pivot;
+            // Rows below j: L[i][j] = (M[i][j] - sum_k L[i][k] L[j][k]) / L[j][j].
+            for row_i in below.chunks_exact_mut(n) {
+                let dot: f64 = row_i[..j].iter().zip(&row_j[..j]).map(|(a, b)| a * b).sum();
+                row_i[j] = (row_i[j] - dot) / pivot;
+            }
+        }
+        let x = self.solution.as_mut_slice();
+        // L y = b, then L^T x = y.
+        for i in 0..n {
+            let dot: f64 = (0..i).map(|k| l[i * n + k] * x[k]).sum();
+            x[i] = (x[i] - dot) / l[i * n + i];
+        }
+        for i in (0..n).rev() {
+            let dot: f64 = (i + 1..n).map(|k| l[k * n + i] * x[k]).sum();
+            x[i] = (x[i] - dot) / l[i * n + i];
+        }
+        Ok(&self.solution)
     }
 }
 
@@ -604,7 +681,7 @@ impl Plant {
                 forward_acceleration = Vector3::new(ydd[0], ydd[1], ydd[2]);
                 vertical_acceleration = ydd[2];
             }
-            Dynamics::Tree { engine, state, equations } => {
+            Dynamics::Tree { engine, state, equations, solver } => {
                 load_tree_state(state, x);
                 if sampled {
                     self.kinematics.copy_from_slice(&self.sampled_kinematics);
@@ -616,7 +693,7 @@ impl Plant {
                 }
                 loads.apply(&self.stage_kinematics, &mut self.forces, obs.as_deref_mut())?;
                 engine.equations(&self.parameters, state, &self.forces, self.gravity, equations);
-                let ydd = equations.accelerations().map_err(engine_error)?;
+                let ydd = solver.accelerations(equations).map_err(engine_error)?;
                 state_derivative[..nc].copy_from_slice(&x[nc..theta]);
                 state_derivative[nc..theta].copy_from_slice(ydd.as_slice());
                 forward_acceleration = Vector3::new(ydd[0], ydd[1], ydd[2]);
@@ -1196,6 +1273,7 @@ impl Simulation {
                 engine,
                 state: TreeState::zeros(coordinates),
                 equations: TreeEquations::zeros(coordinates),
+                solver: TreeSolver::new(coordinates),
             },
         };
         let joint_names: Vec<String> = g

@@ -1,11 +1,15 @@
 //! `maglev design SCENARIO [--json]`: the levitation controller design of a scenario, with the
 //! check of its sampled closed loop (refused if unstable, a warning if it decays far slower
-//! than the poles asked for).
+//! than the poles asked for), and the closed loop of every head's controller on the whole
+//! vehicle (`maglev_sim::design_closed_loop`: every body, the vehicle linearised levitating at
+//! rest at the set point), refused if one of its eigenvalues is outside the unit circle.
 
 use std::path::Path;
 
-use maglev_sim::controller_design;
 use maglev_sim::Scenario;
+use maglev_sim::{controller_design, design_closed_loop, ClosedLoop};
+use nalgebra::Complex;
+use serde_json::json;
 
 use super::CliError;
 
@@ -59,6 +63,50 @@ fn sampled_lines(l: &maglev_plant::SampledLoop) -> String {
     lines.join("\n")
 }
 
+/// An eigenvalue this close to z = 1 is neutral: a mode the loop neither damps nor excites
+/// (the integrators of more heads than the vehicle has vertical degrees of freedom, whose
+/// combinations the vehicle cannot tell apart).
+const NEUTRAL: f64 = 1e-9;
+
+fn is_neutral(z: &Complex<f64>) -> bool {
+    (z - Complex::new(1.0, 0.0)).norm() < NEUTRAL
+}
+
+/// The whole vehicle's loop's lines of the text output.
+fn whole_lines(l: &ClosedLoop, heads: usize, plant_states: usize) -> String {
+    let mut lines = vec![format!(
+        "closed loop of all {heads} heads on the whole vehicle ({plant_states} vertical states: \
+         z, alpha, beta, joint coordinates, rates, current linkages; x, y, gamma left out, \
+         coupling {:.1e}), linearised levitating at rest at the set point (ln z / T_s [rad/s]):",
+        l.coupling
+    )];
+    let mut shown = Vec::new();
+    for (z, s) in l.eigenvalues.iter().zip(l.s_plane()) {
+        if z.im < 0.0 || !s.re.is_finite() {
+            continue;
+        }
+        let s = if is_neutral(z) { "0 (neutral)".to_string() } else { pair(s, 1) };
+        shown.push(s);
+    }
+    lines.push(format!("  {}", shown.join(", ")));
+    let neutral = l.eigenvalues.iter().filter(|z| is_neutral(z)).count();
+    let radius =
+        l.eigenvalues.iter().filter(|z| !is_neutral(z)).map(|z| z.norm()).fold(0.0, f64::max);
+    lines.push(format!(
+        "spectral radius {radius:.5} ({}){}",
+        if radius < 1.0 { "< 1: stable" } else { ">= 1: unstable" },
+        if neutral > 0 {
+            format!(
+                "; {neutral} neutral eigenvalue(s) z = 1: the integrators of {heads} heads on fewer \
+                 vertical degrees of freedom"
+            )
+        } else {
+            String::new()
+        }
+    ));
+    lines.join("\n")
+}
+
 pub fn run(scenario_path: &Path, json: bool) -> Result<(), CliError> {
     let path = scenario_path.display();
     let scenario = Scenario::read(scenario_path)?;
@@ -66,8 +114,74 @@ pub fn run(scenario_path: &Path, json: bool) -> Result<(), CliError> {
     if let Some(w) = d.sampled_loop_warning() {
         eprintln!("maglev: warning: {path}: field `controller.poles`: {w}");
     }
+    let whole = match design_closed_loop(&scenario, &d) {
+        Ok((lin, whole)) => Some((lin, whole)),
+        Err(e) => {
+            eprintln!(
+                "maglev: warning: {path}: the whole vehicle's closed loop was not computed: {e}"
+            );
+            None
+        }
+    };
+    if let Some((_, l)) = &whole {
+        let unstable: Vec<String> = l
+            .eigenvalues
+            .iter()
+            .zip(l.s_plane())
+            .filter(|(z, _)| z.norm() >= 1.0 && !is_neutral(z) && z.im >= 0.0)
+            .map(|(z, s)| {
+                format!("z = {} (|z| = {:.5}, s = {})", pair(*z, 5), z.norm(), pair(s, 1))
+            })
+            .collect();
+        if !unstable.is_empty() {
+            return Err(CliError(format!(
+                "{path}: field `controller.poles`: the closed loop of all heads on the whole vehicle \
+                 is unstable although each head's sampled loop is stable: {}; the per-head design \
+                 on a share of the mass does not hold for this vehicle (slower poles, or a stiffer \
+                 or better damped suspension)",
+                unstable.join(", ")
+            )));
+        }
+    }
+    if let Some((_, l)) = &whole {
+        let radius =
+            l.eigenvalues.iter().filter(|z| !is_neutral(z)).map(|z| z.norm()).fold(0.0, f64::max);
+        let decay = -radius.ln() / l.sample_period;
+        let slowest = d.requested_poles.iter().map(|p| p.re.abs()).fold(f64::INFINITY, f64::min);
+        if decay < 0.5 * slowest {
+            eprintln!(
+                "maglev: warning: {path}: field `controller.poles`: the closed loop of all heads on \
+                 the whole vehicle decays at {decay:.1} rad/s, less than half the slowest requested \
+                 pole ({slowest:.1} rad/s): the per-head design on a share of the mass does not \
+                 see the vehicle's slowest mode"
+            );
+        }
+    }
     if json {
-        return super::print_stdout(&maglev_report::pretty_json(&d.to_json()));
+        let mut value = d.to_json();
+        if let (Some((lin, l)), Some(object)) = (&whole, value.as_object_mut()) {
+            let neutral = l.eigenvalues.iter().filter(|z| is_neutral(z)).count();
+            let radius = l
+                .eigenvalues
+                .iter()
+                .filter(|z| !is_neutral(z))
+                .map(|z| z.norm())
+                .fold(0.0, f64::max);
+            object.insert(
+                "whole_vehicle_loop".to_string(),
+                json!({
+                    "heads": lin.inputs.len(),
+                    "states": l.states,
+                    "eigenvalues": l.eigenvalues.iter().map(|z| json!([z.re, z.im])).collect::<Vec<_>>(),
+                    "s_plane": l.s_plane().iter().map(|s| if s.re.is_finite() { json!([s.re, s.im]) } else { json!(null) }).collect::<Vec<_>>(),
+                    "spectral_radius": radius,
+                    "neutral_eigenvalues": neutral,
+                    "stable": radius < 1.0,
+                    "coupling": l.coupling,
+                }),
+            );
+        }
+        return super::print_stdout(&maglev_report::pretty_json(&value));
     }
     let op = &d.operating_point;
     let g = &d.gains;
@@ -78,7 +192,7 @@ pub fn run(scenario_path: &Path, json: bool) -> Result<(), CliError> {
          open-loop poles [rad/s]:   {}\n\
          gains: k_s = [{:.6e} V/m, {:.6e} V s/m, {:.6e} V/A], k_r = {:.6e} V/m, k_w = {:.6e} V/m, u_ff = {:.4} V\n\
          closed-loop poles [rad/s]: {}\n\
-         {}",
+         {}{}",
         scenario.magnet.name(),
         d.plant.mass,
         d.plant.normal_force_slope,
@@ -97,6 +211,10 @@ pub fn run(scenario_path: &Path, json: bool) -> Result<(), CliError> {
         g.feed_forward,
         poles(&d.closed_loop_poles),
         d.sampled_loop.as_ref().map_or_else(String::new, sampled_lines),
+        whole.as_ref().map_or_else(String::new, |(lin, l)| {
+            let plant_states = l.states.len() - 4 * lin.inputs.len();
+            format!("\n{}", whole_lines(l, lin.inputs.len(), plant_states))
+        }),
     );
     super::print_stdout(&text)
 }

@@ -7,6 +7,7 @@
 mod codegen_cmd;
 mod design_cmd;
 mod dynamics_cmd;
+mod linearize_cmd;
 mod magnet_table_cmd;
 mod run_cmd;
 mod study_cmd;
@@ -97,6 +98,27 @@ enum Command {
         /// The scenario file (JSON).
         scenario: PathBuf,
         /// Print the design as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Linearise the whole vehicle (every body, every magnet's voltage equation) where the
+    /// scenario has taken it; print A, B, C and the eigenvalues of A.
+    ///
+    /// The state is Y (the coordinates, the joint coordinates of a multibody vehicle), Yd and
+    /// the coils' current linkages; the inputs are the coil voltages, the outputs the air gaps.
+    /// The matrices are central differences of the simulation's plant at the operating point.
+    /// Refused if at that time a head's controller is off or a stop is touched.
+    #[command(
+        after_help = "Example:\n  maglev linearize scenarios/sprung-straight-ride.json --at 4.8 --json"
+    )]
+    Linearize {
+        /// The scenario file (JSON).
+        scenario: PathBuf,
+        /// The time of the operating point [s] (the scenario is simulated up to it) [default:
+        /// the scenario's end].
+        #[arg(long, value_name = "TIME")]
+        at: Option<f64>,
+        /// Print the matrices as JSON.
         #[arg(long)]
         json: bool,
     },
@@ -259,6 +281,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> i32 {
                 .into(),
         )),
         Command::Design { scenario, json } => fine(design_cmd::run(&scenario, json)),
+        Command::Linearize { scenario, at, json } => fine(linearize_cmd::run(&scenario, at, json)),
         Command::MagnetTable { circuit, out } => {
             fine(magnet_table_cmd::run(circuit.as_deref(), out.as_deref()))
         }

@@ -1,0 +1,65 @@
+//! `maglev linearize SCENARIO [--at TIME] [--json]`: the whole vehicle linearised where the
+//! scenario has taken it at TIME (default: its end): x' = A x + B u, y = C x with the state
+//! Y, Yd and the coils' current linkages, the coil voltages as inputs and the air gaps as
+//! outputs, and the eigenvalues of A. Central differences of the simulation's plant.
+
+use std::path::Path;
+
+use maglev_sim::{linearise_scenario, Linearisation, Scenario};
+use serde_json::{json, Value};
+
+use super::CliError;
+
+fn matrix(m: &nalgebra::DMatrix<f64>) -> Value {
+    Value::Array((0..m.nrows()).map(|i| json!(m.row(i).iter().collect::<Vec<_>>())).collect())
+}
+
+/// The JSON of a linearisation: names, operating point, A, B, C (rows), eigenvalues as
+/// `[re, im]` \[1/s\].
+fn to_json(scenario: &Path, lin: &Linearisation) -> Value {
+    json!({
+        "scenario": scenario.display().to_string(),
+        "time": lin.time,
+        "method": "central differences of the simulation's plant (the tree engine's or the \
+                   single-body engine's accelerations, the magnets' voltage equations, stops and \
+                   motors); relative steps of 1e-4",
+        "states": lin.states,
+        "inputs": lin.inputs,
+        "outputs": lin.outputs,
+        "operating_point": lin.operating_point,
+        "operating_voltages": lin.operating_voltages,
+        "a": matrix(&lin.a),
+        "b": matrix(&lin.b),
+        "c": matrix(&lin.c),
+        "eigenvalues": lin.eigenvalues.iter().map(|z| json!([z.re, z.im])).collect::<Vec<_>>(),
+    })
+}
+
+pub fn run(scenario_path: &Path, at: Option<f64>, json: bool) -> Result<(), CliError> {
+    let scenario = Scenario::read(scenario_path)?;
+    let lin = linearise_scenario(&scenario, at).map_err(CliError)?;
+    if json {
+        return super::print_stdout(&maglev_report::pretty_json(&to_json(scenario_path, &lin)));
+    }
+    let mut lines = vec![
+        format!(
+            "linearisation of {} at t = {} s: {} states, {} inputs (coil voltages), {} outputs \
+             (air gaps); central differences of the plant",
+            scenario_path.display(),
+            lin.time,
+            lin.states.len(),
+            lin.inputs.len(),
+            lin.outputs.len()
+        ),
+        format!("states: {}", lin.states.join(", ")),
+        "eigenvalues of A [1/s]:".to_string(),
+    ];
+    for z in lin.eigenvalues.iter().filter(|z| z.im >= 0.0) {
+        lines.push(if z.im == 0.0 {
+            format!("  {:.3}", z.re)
+        } else {
+            format!("  {:.3}±{:.3}j", z.re, z.im)
+        });
+    }
+    super::print_stdout(&lines.join("\n"))
+}
