@@ -12,7 +12,7 @@ use common::{maglev, root, straight_ride_json, temp_dir};
 
 #[test]
 fn every_command_has_help_with_an_example_and_exits_0() {
-    for command in ["run", "dynamics", "codegen", "design", "magnet-table"] {
+    for command in ["run", "dynamics", "codegen", "design", "linearize", "magnet-table"] {
         for flag in ["--help", "-h"] {
             let (code, stdout, stderr) = maglev(&[command, flag]);
             assert_eq!(code, 0, "{command} {flag}: {stderr}");

@@ -140,8 +140,8 @@ impl Simulation {
         }
         plant.voltages.copy_from_slice(&u0);
         plant.forget_sampled_state();
-        let mut eigenvalues = maglev_plant::try_eigenvalues(&a)
-            .ok_or("the eigenvalues of the linearisation were not found")?;
+        let mut eigenvalues =
+            eigenvalues(&a).ok_or("the eigenvalues of the linearisation were not found")?;
         eigenvalues.sort_by(|x, y| y.re.total_cmp(&x.re).then(x.im.total_cmp(&y.im)));
         Ok(Linearisation {
             time: t,
@@ -268,6 +268,20 @@ impl ClosedLoop {
     }
 }
 
+/// Eigenvalues of a real square matrix: [`maglev_plant::try_eigenvalues`], and where its QR
+/// iteration (to machine precision) does not converge, as happens on the identical heads of an
+/// undamped suspension (eigenvalues repeated four times), the real Schur form to a tolerance of
+/// 1000 machine epsilons with as many iterations again (bounded).
+fn eigenvalues(m: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
+    if let Some(e) = maglev_plant::try_eigenvalues(m) {
+        return Some(e);
+    }
+    let n = m.nrows().max(1);
+    let schur = nalgebra::Schur::try_new(m.clone(), 1e3 * f64::EPSILON, 200 * n)?;
+    let e: Vec<Complex<f64>> = schur.complex_eigenvalues().iter().copied().collect();
+    e.iter().all(|z| z.re.is_finite() && z.im.is_finite()).then_some(e)
+}
+
 /// The closed loop of `design`'s controllers (run with `settings`: sample rate, T_d) on every
 /// head of `lin` at once (module documentation).
 pub fn closed_loop(
@@ -354,8 +368,7 @@ pub fn closed_loop(
     if f.iter().any(|v| !v.is_finite()) {
         return Err("the closed loop's transition matrix is not finite".into());
     }
-    let mut eigenvalues =
-        maglev_plant::try_eigenvalues(&f).ok_or("the closed loop's eigenvalues were not found")?;
+    let mut eigenvalues = eigenvalues(&f).ok_or("the closed loop's eigenvalues were not found")?;
     eigenvalues.sort_by(|x, y| y.norm().total_cmp(&x.norm()).then(x.im.total_cmp(&y.im)));
     let spectral_radius = eigenvalues.iter().map(|z| z.norm()).fold(0.0, f64::max);
     Ok(ClosedLoop {

@@ -115,6 +115,89 @@ pub fn recorded_columns(geometry: &Geometry) -> usize {
     9 + 8 * heads + 5 + if barriers > 0 { 3 * barriers + 1 } else { 0 } + multibody
 }
 
+/// Why a support magnet of a multibody geometry could tilt beyond its magnet's range, if one
+/// could: a head on a body hung (anywhere up its chain) on a revolute joint about an axis that
+/// is not vertical turns with that joint, and the magnet model (air gap and lateral offset of
+/// the working point) holds only while the pole face stays nearly parallel to the rail. Its
+/// tilt range is the angle at which the gap across the pole face changes by the set point
+/// (set point / pole width): one edge would touch the rail. The joint's static turn under the
+/// head's share of the weight (whole vehicle and `load` \[kg\], over the heads, at its lever
+/// arm about the joint's axis, over the joint's stiffness; without stiffness nothing holds
+/// it) must stay within that range. The message names the body's field in the geometry file.
+pub(crate) fn head_tilt_problem(
+    geometry: &Geometry,
+    pole_width: f64,
+    set_point: f64,
+    gravity: f64,
+    load: f64,
+) -> Option<String> {
+    use maglev_geometry::{JointKind, PointKind};
+    let heads: Vec<usize> = (0..geometry.points.len())
+        .filter(|&i| geometry.points[i].kind == PointKind::SupportMagnet)
+        .collect();
+    let mass = geometry.bodies.iter().fold(geometry.mass, |m, b| m + b.mass) + load;
+    let lift = mass * gravity / heads.len().max(1) as f64;
+    let range = set_point / pole_width;
+    // Body origins in the vehicle frame at zero joint coordinates (all frames parallel there).
+    let mut origins: Vec<[f64; 3]> = vec![[0.0; 3]];
+    for b in &geometry.bodies {
+        let parent = origins[b.parent];
+        origins.push(std::array::from_fn(|k| parent[k] + b.joint.position[k]));
+    }
+    for &h in &heads {
+        let point = &geometry.points[h];
+        let mut body = geometry.point_body(h);
+        let at: [f64; 3] = std::array::from_fn(|k| origins[body][k] + point.position[k]);
+        while body != 0 {
+            let b = &geometry.bodies[body - 1];
+            let a = b.joint.axis;
+            let horizontal = (a[0] * a[0] + a[1] * a[1]).sqrt();
+            if b.joint.kind == JointKind::Revolute && horizontal > 1e-9 {
+                // The moment of the lift (along z) at the head about the joint's axis.
+                let r: [f64; 3] = std::array::from_fn(|k| at[k] - origins[body][k]);
+                let moment = lift * (a[0] * r[1] - a[1] * r[0]);
+                let tilt = if b.joint.stiffness > 0.0 {
+                    moment.abs() / b.joint.stiffness
+                } else {
+                    f64::INFINITY
+                };
+                if !(tilt <= range) {
+                    let why = if b.joint.stiffness > 0.0 {
+                        format!(
+                            "turns by {} rad under the head's share of the weight ({} N at a lever \
+                             arm of {} m, over a stiffness of {} N m/rad)",
+                            Num(tilt),
+                            Num(lift),
+                            Num(moment.abs() / lift),
+                            Num(b.joint.stiffness)
+                        )
+                    } else {
+                        "has no stiffness, so nothing holds its angle".to_string()
+                    };
+                    return Some(format!(
+                        "`bodies[{}].joint`: support magnet `{}` sits on body `{}`, whose revolute \
+                         joint about the axis [{}, {}, {}] (not vertical) {why}: more than the \
+                         magnet's tilt range of {} rad (the set point {} m over the pole width {} m, \
+                         where one edge of the pole face would touch the rail); stiffen the joint \
+                         or put the magnet on a body that cannot tilt",
+                        body - 1,
+                        point.name,
+                        b.name,
+                        Num(a[0]),
+                        Num(a[1]),
+                        Num(a[2]),
+                        Num(range),
+                        Num(set_point),
+                        Num(pole_width)
+                    ));
+                }
+            }
+            body = b.parent;
+        }
+    }
+    None
+}
+
 /// The most RK4 steps per controller sample.
 pub const MAX_STEPS_PER_SAMPLE: usize = 1000;
 
@@ -874,6 +957,14 @@ impl Scenario {
             geometry.points.iter().filter(|p| p.kind == maglev_geometry::PointKind::SupportMagnet);
         if magnets.count() == 0 {
             return Err(top.child("geometry").error("the geometry has no support_magnet points"));
+        }
+        let load = start.load.map_or(0.0, |l| l.mass);
+        if let Some(reason) =
+            head_tilt_problem(&geometry, magnet.pole_width(), controller.set_point, gravity, load)
+        {
+            return Err(top
+                .child("geometry")
+                .error(format!("{}: {reason}", geometry_file.display())));
         }
         Ok(Scenario {
             file,

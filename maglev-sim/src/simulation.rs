@@ -174,6 +174,8 @@ impl Dynamics {
 struct TreeSolver {
     /// M, then L in its lower triangle, row-major.
     factor: Vec<f64>,
+    /// 1 / L\[j\]\[j\]: the divisions are done once per column, off the chain of the solves.
+    inverse_pivots: Vec<f64>,
     /// g - k, then Ydd \[m/s^2, rad/s^2\].
     solution: DVector<f64>,
 }
@@ -182,6 +184,7 @@ impl TreeSolver {
     fn new(coordinates: usize) -> TreeSolver {
         TreeSolver {
             factor: vec![0.0; coordinates * coordinates],
+            inverse_pivots: vec![0.0; coordinates],
             solution: DVector::zeros(coordinates),
         }
     }
@@ -204,10 +207,11 @@ impl TreeSolver {
         }
         let l = &mut self.factor;
         l.resize(n * n, 0.0);
-        for i in 0..n {
-            for j in 0..=i {
-                l[i * n + j] = m[(i, j)];
-            }
+        let inverse = &mut self.inverse_pivots;
+        inverse.resize(n, 0.0);
+        // nalgebra stores M column-major: its column i is row i of the symmetric M.
+        for (i, column) in m.column_iter().enumerate() {
+            l[i * n..i * n + i + 1].copy_from_slice(&column.as_slice()[..i + 1]);
         }
         for j in 0..n {
             // Row j and the rows below it, so that row j can be read while they are written.
@@ -218,21 +222,23 @@ impl TreeSolver {
             }
             let pivot = diagonal.sqrt();
             row_j[j] = pivot;
+            let inverse_pivot = 1.0 / pivot;
+            inverse[j] = inverse_pivot;
             // Rows below j: L[i][j] = (M[i][j] - sum_k L[i][k] L[j][k]) / L[j][j].
             for row_i in below.chunks_exact_mut(n) {
                 let dot: f64 = row_i[..j].iter().zip(&row_j[..j]).map(|(a, b)| a * b).sum();
-                row_i[j] = (row_i[j] - dot) / pivot;
+                row_i[j] = (row_i[j] - dot) * inverse_pivot;
             }
         }
         let x = self.solution.as_mut_slice();
         // L y = b, then L^T x = y.
         for i in 0..n {
-            let dot: f64 = (0..i).map(|k| l[i * n + k] * x[k]).sum();
-            x[i] = (x[i] - dot) / l[i * n + i];
+            let dot: f64 = l[i * n..i * n + i].iter().zip(&x[..i]).map(|(a, b)| a * b).sum();
+            x[i] = (x[i] - dot) * inverse[i];
         }
         for i in (0..n).rev() {
             let dot: f64 = (i + 1..n).map(|k| l[k * n + i] * x[k]).sum();
-            x[i] = (x[i] - dot) / l[i * n + i];
+            x[i] = (x[i] - dot) * inverse[i];
         }
         Ok(&self.solution)
     }

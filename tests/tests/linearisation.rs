@@ -182,3 +182,68 @@ fn linearising_where_the_vehicle_does_not_levitate_is_refused() {
     assert!(lin.states.contains(&"joint.module_front_left".to_string()));
     assert!(lin.states.contains(&"joint_rate.module_rear_right".to_string()));
 }
+
+/// Without dampers the per-head design does not hold the sprung conveyor: the whole loop has
+/// growing modes (the carriage on its springs, pumped by the controllers' delay), and the
+/// nonlinear simulation of a small off-centre load grows at the rate they predict.
+#[test]
+fn an_undamped_suspension_is_predicted_unstable_and_its_simulation_grows() {
+    let mut geometry: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry/sprung-conveyor.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    for body in geometry["bodies"].as_array_mut().unwrap() {
+        body["joint"]["damping"] = serde_json::json!(0.0);
+    }
+    let dir = std::env::temp_dir().join(format!("maglev-undamped-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let geometry_path = dir.join("undamped.json");
+    std::fs::write(&geometry_path, geometry.to_string()).unwrap();
+    let table = concat!(env!("CARGO_MANIFEST_DIR"), "/../geometry/hybrid-magnet.json");
+    let text = format!(
+        r#"{{ "geometry": "{}", "magnet": {{ "model": "hybrid", "table": "{table}" }},
+             "controller": {{ "set_point": 0.0025, "gap_noise_rms": 0.0, "current_noise_rms": 0.0 }},
+             "guideway": {{ "entry_length": 10.0 }},
+             "start": {{ "position": [-5.0, 2.5], "levitating": true }},
+             "timeline": [ {{ "time": 0.2, "event": "load_on", "mass": 1.0, "position": [0.1, 0.05, 0],
+                             "inertia": [[0.01, 0, 0], [0, 0.01, 0], [0, 0, 0.01]] }} ],
+             "duration": 12.0, "output_rate": 100 }}"#,
+        geometry_path.display()
+    );
+    let s = Scenario::from_document(&Document::parse("undamped.json".as_ref(), &text).unwrap())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let d = controller_design(&s).unwrap();
+    assert!(d.sampled_loop.as_ref().unwrap().is_stable(), "each head's loop alone is stable");
+    let (_, whole) = design_closed_loop(&s, &d).unwrap();
+    assert!(!whole.is_stable(), "radius {}", whole.spectral_radius);
+    let growth: Vec<f64> =
+        whole.s_plane().iter().filter(|p| p.re > 0.0 && p.im > 0.0).map(|p| p.re).collect();
+    assert!(!growth.is_empty());
+    let fastest = growth.iter().copied().fold(0.0, f64::max);
+    let out = run(&s, &mut |_| {}).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    let t = out.record.column("time").unwrap();
+    let z = out.record.column("z").unwrap();
+    // The heave's peak-to-peak over each second from 2 s on, and its growth rate.
+    let swing = |from: f64| {
+        let w: Vec<f64> = t
+            .iter()
+            .zip(&z)
+            .filter(|(&t, _)| (from..from + 1.0).contains(&t))
+            .map(|(_, z)| *z)
+            .collect();
+        w.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            - w.iter().copied().fold(f64::INFINITY, f64::min)
+    };
+    let rate = (swing(10.0) / swing(2.0)).ln() / 8.0;
+    assert!(rate > 0.0, "the heave does not grow: {} m then {} m", swing(2.0), swing(10.0));
+    // Several growing modes superpose in z: its growth lies within the predicted rates.
+    let slowest = growth.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(
+        rate > 0.7 * slowest && rate < 1.3 * fastest,
+        "simulated growth {rate} 1/s, predicted {slowest} to {fastest} 1/s"
+    );
+}
