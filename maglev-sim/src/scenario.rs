@@ -175,11 +175,11 @@ pub(crate) fn head_tilt_problem(
                         "has no stiffness, so nothing holds its angle".to_string()
                     };
                     return Some(format!(
-                        "`bodies[{}].joint`: support magnet `{}` sits on body `{}`, whose revolute \
-                         joint about the axis [{}, {}, {}] (not vertical) {why}: more than the \
-                         magnet's tilt range of {} rad (the set point {} m over the pole width {} m, \
-                         where one edge of the pole face would touch the rail); stiffen the joint \
-                         or put the magnet on a body that cannot tilt",
+                        "`bodies[{}].joint`: support magnet `{}` sits on body `{}`, whose \
+                         revolute joint about the axis [{}, {}, {}] (not vertical) {why}: more \
+                         than the magnet's tilt range of {} rad (the set point {} m over the pole \
+                         width {} m, where one edge of the pole face would touch the rail); \
+                         stiffen the joint or put the magnet on a body that cannot tilt",
                         body - 1,
                         point.name,
                         b.name,

@@ -6,8 +6,9 @@
 //! integral], n the joint coordinates of a multibody geometry (none for a single rigid body).
 //! A single rigid body runs on a [`VehicleDynamics`] engine (with its `stage` fast path), a
 //! tree of bodies on a [`MultibodyDynamics`] engine: heads, motors and light barriers may sit on
-//! any body, their forces act in their body's axes, loads stay on the vehicle body. Discrete state: the held controller voltages, the contact state of every stop,
-//! the propulsion phase, the load. The run steps from controller sample to controller sample
+//! any body, their forces act in their body's axes, loads stay on the vehicle body. Discrete
+//! state: the held controller voltages, the contact state of every stop, the propulsion
+//! phase, the load. The run steps from controller sample to controller sample
 //! (and to every timeline event in between) with RK4; contact changes and the end of a
 //! constant-force drive phase are located by bisection so that they fall between steps.
 
@@ -1605,8 +1606,8 @@ fn settle_joints(
     x[2] = plant.gaps(x).iter().map(|g| g.0).sum::<f64>() / heads - gap;
     let failed = |e: SimError| {
         format!(
-            "{}: the start: the bodies of geometry `{}` find no static equilibrium near the heads' mean \
-             air gap of {} m: {}",
+            "{}: the start: the bodies of geometry `{}` find no static equilibrium near the \
+             heads' mean air gap of {} m: {}",
             scenario.file.display(),
             scenario.geometry.name,
             Num(gap),

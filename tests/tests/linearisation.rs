@@ -129,7 +129,8 @@ fn the_sprung_vehicles_slowest_mode_is_that_of_the_simulated_step() {
     let table = concat!(env!("CARGO_MANIFEST_DIR"), "/../geometry/hybrid-magnet.json");
     let text = format!(
         r#"{{ "geometry": "{geometry}", "magnet": {{ "model": "hybrid", "table": "{table}" }},
-             "controller": {{ "set_point": 0.0025, "gap_noise_rms": 0.0, "current_noise_rms": 0.0 }},
+             "controller": {{ "set_point": 0.0025, "gap_noise_rms": 0.0,
+                              "current_noise_rms": 0.0 }},
              "guideway": {{ "entry_length": 10.0 }},
              "start": {{ "position": [-5.0, 2.5], "levitating": true }},
              "timeline": [ {{ "time": 0.2, "event": "load_on", "mass": 1.0, "position": [0, 0, 0],
@@ -205,10 +206,12 @@ fn an_undamped_suspension_is_predicted_unstable_and_its_simulation_grows() {
     let table = concat!(env!("CARGO_MANIFEST_DIR"), "/../geometry/hybrid-magnet.json");
     let text = format!(
         r#"{{ "geometry": "{}", "magnet": {{ "model": "hybrid", "table": "{table}" }},
-             "controller": {{ "set_point": 0.0025, "gap_noise_rms": 0.0, "current_noise_rms": 0.0 }},
+             "controller": {{ "set_point": 0.0025, "gap_noise_rms": 0.0,
+                              "current_noise_rms": 0.0 }},
              "guideway": {{ "entry_length": 10.0 }},
              "start": {{ "position": [-5.0, 2.5], "levitating": true }},
-             "timeline": [ {{ "time": 0.2, "event": "load_on", "mass": 1.0, "position": [0.1, 0.05, 0],
+             "timeline": [ {{ "time": 0.2, "event": "load_on", "mass": 1.0,
+                             "position": [0.1, 0.05, 0],
                              "inertia": [[0.01, 0, 0], [0, 0.01, 0], [0, 0, 0.01]] }} ],
              "duration": 12.0, "output_rate": 100 }}"#,
         geometry_path.display()

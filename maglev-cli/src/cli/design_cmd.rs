@@ -72,6 +72,11 @@ fn is_neutral(z: &Complex<f64>) -> bool {
     (z - Complex::new(1.0, 0.0)).norm() < NEUTRAL
 }
 
+/// The largest |z| of the loop's eigenvalues that are not neutral.
+fn radius(l: &ClosedLoop) -> f64 {
+    l.eigenvalues.iter().filter(|z| !is_neutral(z)).map(|z| z.norm()).fold(0.0, f64::max)
+}
+
 /// The whole vehicle's loop's lines of the text output.
 fn whole_lines(l: &ClosedLoop, heads: usize, plant_states: usize) -> String {
     let mut lines = vec![format!(
@@ -90,15 +95,14 @@ fn whole_lines(l: &ClosedLoop, heads: usize, plant_states: usize) -> String {
     }
     lines.push(format!("  {}", shown.join(", ")));
     let neutral = l.eigenvalues.iter().filter(|z| is_neutral(z)).count();
-    let radius =
-        l.eigenvalues.iter().filter(|z| !is_neutral(z)).map(|z| z.norm()).fold(0.0, f64::max);
+    let radius = radius(l);
     lines.push(format!(
         "spectral radius {radius:.5} ({}){}",
         if radius < 1.0 { "< 1: stable" } else { ">= 1: unstable" },
         if neutral > 0 {
             format!(
-                "; {neutral} neutral eigenvalue(s) z = 1: the integrators of {heads} heads on fewer \
-                 vertical degrees of freedom"
+                "; {neutral} neutral eigenvalue(s) z = 1: the integrators of {heads} heads on \
+                 fewer vertical degrees of freedom"
             )
         } else {
             String::new()
@@ -135,25 +139,23 @@ pub fn run(scenario_path: &Path, json: bool) -> Result<(), CliError> {
             .collect();
         if !unstable.is_empty() {
             return Err(CliError(format!(
-                "{path}: field `controller.poles`: the closed loop of all heads on the whole vehicle \
-                 is unstable although each head's sampled loop is stable: {}; the per-head design \
-                 on a share of the mass does not hold for this vehicle (slower poles, or a stiffer \
-                 or better damped suspension)",
+                "{path}: field `controller.poles`: the closed loop of all heads on the whole \
+                 vehicle is unstable although each head's sampled loop is stable: {}; the \
+                 per-head design on a share of the mass does not hold for this vehicle (slower \
+                 poles, or a stiffer or better damped suspension)",
                 unstable.join(", ")
             )));
         }
     }
     if let Some((_, l)) = &whole {
-        let radius =
-            l.eigenvalues.iter().filter(|z| !is_neutral(z)).map(|z| z.norm()).fold(0.0, f64::max);
-        let decay = -radius.ln() / l.sample_period;
+        let decay = -radius(l).ln() / l.sample_period;
         let slowest = d.requested_poles.iter().map(|p| p.re.abs()).fold(f64::INFINITY, f64::min);
         if decay < 0.5 * slowest {
             eprintln!(
-                "maglev: warning: {path}: field `controller.poles`: the closed loop of all heads on \
-                 the whole vehicle decays at {decay:.1} rad/s, less than half the slowest requested \
-                 pole ({slowest:.1} rad/s): the per-head design on a share of the mass does not \
-                 see the vehicle's slowest mode"
+                "maglev: warning: {path}: field `controller.poles`: the closed loop of all heads \
+                 on the whole vehicle decays at {decay:.1} rad/s, less than half the slowest \
+                 requested pole ({slowest:.1} rad/s): the per-head design on a share of the mass \
+                 does not see the vehicle's slowest mode"
             );
         }
     }
@@ -161,19 +163,20 @@ pub fn run(scenario_path: &Path, json: bool) -> Result<(), CliError> {
         let mut value = d.to_json();
         if let (Some((lin, l)), Some(object)) = (&whole, value.as_object_mut()) {
             let neutral = l.eigenvalues.iter().filter(|z| is_neutral(z)).count();
-            let radius = l
-                .eigenvalues
+            let radius = radius(l);
+            let eigenvalues: Vec<_> = l.eigenvalues.iter().map(|z| json!([z.re, z.im])).collect();
+            let s_plane: Vec<_> = l
+                .s_plane()
                 .iter()
-                .filter(|z| !is_neutral(z))
-                .map(|z| z.norm())
-                .fold(0.0, f64::max);
+                .map(|s| if s.re.is_finite() { json!([s.re, s.im]) } else { json!(null) })
+                .collect();
             object.insert(
                 "whole_vehicle_loop".to_string(),
                 json!({
                     "heads": lin.inputs.len(),
                     "states": l.states,
-                    "eigenvalues": l.eigenvalues.iter().map(|z| json!([z.re, z.im])).collect::<Vec<_>>(),
-                    "s_plane": l.s_plane().iter().map(|s| if s.re.is_finite() { json!([s.re, s.im]) } else { json!(null) }).collect::<Vec<_>>(),
+                    "eigenvalues": eigenvalues,
+                    "s_plane": s_plane,
                     "spectral_radius": radius,
                     "neutral_eigenvalues": neutral,
                     "stable": radius < 1.0,
