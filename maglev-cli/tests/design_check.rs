@@ -71,17 +71,36 @@ fn poles_that_make_the_sampled_loop_unstable_are_refused_by_design_and_run() {
     assert!(!out.exists(), "a refused run wrote {}", out.display());
 }
 
+/// Ten times the default poles: each head's sampled loop is stable but decays far slower than
+/// asked, and on the whole vehicle the loop is unstable (roll and pitch, whose inertia is not
+/// that of point masses at the heads, ringing at about 2 900 rad/s): `design` refuses it in
+/// one line (a simulation of eight times the poles hits both stops). The per-head warning is
+/// still what `run` reports in `summary.json` (tests of maglev-plant).
 #[test]
-fn a_stable_loop_that_decays_far_slower_than_asked_gets_a_warning() {
+fn a_loop_that_decays_far_slower_than_asked_is_refused_on_the_whole_vehicle() {
     let dir = temp_dir("slow");
     let scenario = scaled_ride(&dir, 10.0);
     let (code, stdout, stderr) = maglev(&["design", scenario.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stdout.is_empty(), "{stdout}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    for part in [
+        "field `controller.poles`",
+        "the closed loop of all heads on the whole vehicle is unstable although each head's \
+         sampled loop is stable",
+        "|z| = 1.08",
+    ] {
+        assert!(stderr.contains(part), "{part}: {stderr}");
+    }
+    // Six times the poles: stable on the whole vehicle, with a warning that it decays slowly.
+    let scenario = scaled_ride(&dir, 6.0);
+    let (code, stdout, stderr) = maglev(&["design", scenario.to_str().unwrap(), "--json"]);
     assert_eq!(code, 0, "{stderr}");
     assert!(stderr.starts_with("maglev: warning: "), "{stderr}");
-    assert!(stderr.contains("does not realise these poles"), "{stderr}");
+    assert!(stderr.contains("the closed loop of all heads on the whole vehicle decays at"));
     let d: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(d["sampled_loop"]["stable"], true);
-    assert!(d["sampled_loop"]["decay_rate"].as_f64().unwrap() < 60.0);
+    assert_eq!(d["whole_vehicle_loop"]["stable"], true);
 }
 
 #[test]

@@ -115,17 +115,10 @@ pub fn run(scenario_path: &Path, json: bool) -> Result<(), CliError> {
     let path = scenario_path.display();
     let scenario = Scenario::read(scenario_path)?;
     let d = controller_design(&scenario).map_err(|e| CliError(format!("{path}: {e}")))?;
-    if let Some(w) = d.sampled_loop_warning() {
-        eprintln!("maglev: warning: {path}: field `controller.poles`: {w}");
-    }
-    let whole = match design_closed_loop(&scenario, &d) {
-        Ok((lin, whole)) => Some((lin, whole)),
-        Err(e) => {
-            eprintln!(
-                "maglev: warning: {path}: the whole vehicle's closed loop was not computed: {e}"
-            );
-            None
-        }
+    // The whole loop first: a refusal is the one line a failure prints.
+    let (whole, not_computed) = match design_closed_loop(&scenario, &d) {
+        Ok((lin, whole)) => (Some((lin, whole)), None),
+        Err(e) => (None, Some(e)),
     };
     if let Some((_, l)) = &whole {
         let unstable: Vec<String> = l
@@ -146,6 +139,12 @@ pub fn run(scenario_path: &Path, json: bool) -> Result<(), CliError> {
                 unstable.join(", ")
             )));
         }
+    }
+    if let Some(w) = d.sampled_loop_warning() {
+        eprintln!("maglev: warning: {path}: field `controller.poles`: {w}");
+    }
+    if let Some(e) = not_computed {
+        eprintln!("maglev: warning: {path}: the whole vehicle's closed loop was not computed: {e}");
     }
     if let Some((_, l)) = &whole {
         let decay = -radius(l).ln() / l.sample_period;
