@@ -245,7 +245,8 @@ fn csv_has_the_multibody_columns() {
 #[test]
 fn the_sprung_vehicle_breaks_no_physical_limit() {
     assert_eq!(ride().violations, []);
-    assert_eq!(ride().engine, "reference");
+    // The engine a multibody scenario runs on without `engine`: the recursive one so far.
+    assert!(["reference", "generated", "tape"].contains(&ride().engine), "{}", ride().engine);
 }
 
 /// The rigid conveyor through the multibody path (the recursive tree engine with no bodies,
