@@ -196,50 +196,75 @@ impl TreeSolver {
         equations: &TreeEquations,
     ) -> Result<&DVector<f64>, maglev_dynamics::DynamicsError> {
         use maglev_dynamics::DynamicsError;
-        let m = &equations.mass_matrix;
-        let n = m.nrows();
-        if !m.iter().all(|x| x.is_finite()) {
-            return Err(DynamicsError::NonFinite("mass matrix"));
-        }
-        self.solution.copy_from(&equations.generalized_forces);
-        self.solution -= &equations.gyroscopic;
-        if !self.solution.iter().all(|x| x.is_finite()) {
-            return Err(DynamicsError::NonFinite("generalised force"));
+        let n = equations.mass_matrix.nrows();
+        // Contiguous slices throughout: nalgebra's element iterators cost several times more.
+        let m = equations.mass_matrix.as_slice();
+        let (g, k) = (equations.generalized_forces.as_slice(), equations.gyroscopic.as_slice());
+        // A value that is not a number in M or g - k makes a pivot or the solution one: the
+        // inputs are looked at only then (`failure`), off the common path.
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let failure = |singular: bool| {
+            if !finite(m) {
+                DynamicsError::NonFinite("mass matrix")
+            } else if !(finite(g) && finite(k))
+                || !g.iter().zip(k).all(|(g, k)| (g - k).is_finite())
+            {
+                DynamicsError::NonFinite("generalised force")
+            } else if singular {
+                DynamicsError::SingularMassMatrix
+            } else {
+                DynamicsError::NonFinite("accelerations")
+            }
+        };
+        let x = self.solution.as_mut_slice();
+        for ((x, g), k) in x.iter_mut().zip(g).zip(k) {
+            *x = g - k;
         }
         let l = &mut self.factor;
         l.resize(n * n, 0.0);
         let inverse = &mut self.inverse_pivots;
         inverse.resize(n, 0.0);
         // nalgebra stores M column-major: its column i is row i of the symmetric M.
-        for (i, column) in m.column_iter().enumerate() {
-            l[i * n..i * n + i + 1].copy_from_slice(&column.as_slice()[..i + 1]);
+        for i in 0..n {
+            l[i * n..i * n + i + 1].copy_from_slice(&m[i * n..i * n + i + 1]);
         }
         for j in 0..n {
             // Row j and the rows below it, so that row j can be read while they are written.
             let (row_j, below) = l[j * n..].split_at_mut(n);
-            let diagonal = row_j[j] - row_j[..j].iter().map(|v| v * v).sum::<f64>();
+            let row_j_head = &row_j[..j];
+            let diagonal = row_j[j] - row_j_head.iter().map(|v| v * v).sum::<f64>();
             if !(diagonal > 0.0) {
-                return Err(DynamicsError::SingularMassMatrix);
+                return Err(failure(true));
             }
             let pivot = diagonal.sqrt();
-            row_j[j] = pivot;
             let inverse_pivot = 1.0 / pivot;
             inverse[j] = inverse_pivot;
             // Rows below j: L[i][j] = (M[i][j] - sum_k L[i][k] L[j][k]) / L[j][j].
             for row_i in below.chunks_exact_mut(n) {
-                let dot: f64 = row_i[..j].iter().zip(&row_j[..j]).map(|(a, b)| a * b).sum();
-                row_i[j] = (row_i[j] - dot) * inverse_pivot;
+                let (head, rest) = row_i.split_at_mut(j);
+                let dot: f64 = head.iter().zip(row_j_head).map(|(a, b)| a * b).sum();
+                rest[0] = (rest[0] - dot) * inverse_pivot;
             }
+            row_j[j] = pivot;
         }
-        let x = self.solution.as_mut_slice();
-        // L y = b, then L^T x = y.
+        // L y = b by rows, then L^T x = y by columns of L^T (rows of L), both contiguous.
         for i in 0..n {
-            let dot: f64 = l[i * n..i * n + i].iter().zip(&x[..i]).map(|(a, b)| a * b).sum();
-            x[i] = (x[i] - dot) * inverse[i];
+            let (done, rest) = x.split_at_mut(i);
+            let dot: f64 = l[i * n..i * n + i].iter().zip(done.iter()).map(|(a, b)| a * b).sum();
+            rest[0] = (rest[0] - dot) * inverse[i];
         }
         for i in (0..n).rev() {
-            let dot: f64 = (i + 1..n).map(|k| l[k * n + i] * x[k]).sum();
-            x[i] = (x[i] - dot) * inverse[i];
+            let (before, rest) = x.split_at_mut(i);
+            rest[0] *= inverse[i];
+            let xi = rest[0];
+            for (y, a) in before.iter_mut().zip(&l[i * n..i * n + i]) {
+                *y -= a * xi;
+            }
+        }
+        // The sum of the solution is finite only if every entry is (short of an overflow of
+        // the sum, which the entry-wise look settles).
+        if !x.iter().sum::<f64>().is_finite() && !finite(x) {
+            return Err(failure(false));
         }
         Ok(&self.solution)
     }
