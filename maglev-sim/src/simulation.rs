@@ -206,9 +206,8 @@ impl TreeSolver {
         let failure = |singular: bool| {
             if !finite(m) {
                 DynamicsError::NonFinite("mass matrix")
-            } else if !(finite(g) && finite(k))
-                || !g.iter().zip(k).all(|(g, k)| (g - k).is_finite())
-            {
+            } else if !g.iter().zip(k).all(|(g, k)| (g - k).is_finite()) {
+                // g or k not a number, or g - k beyond the range of doubles.
                 DynamicsError::NonFinite("generalised force")
             } else if singular {
                 DynamicsError::SingularMassMatrix
