@@ -223,7 +223,8 @@ impl TreeSolver {
         l.resize(n * n, 0.0);
         let inverse = &mut self.inverse_pivots;
         inverse.resize(n, 0.0);
-        // nalgebra stores M column-major: its column i is row i of the symmetric M.
+        // nalgebra stores M column-major: its column i (rows 0 to i, the upper triangle) is
+        // row i of the symmetric M (the lower triangle is not read).
         for i in 0..n {
             l[i * n..i * n + i + 1].copy_from_slice(&m[i * n..i * n + i + 1]);
         }
@@ -2180,4 +2181,62 @@ fn run_simulation(
         error,
         engine: sim.engine_name,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use maglev_dynamics::{DMatrix, DynamicsError};
+
+    /// A symmetric positive definite M = A A^T + n E of size n from a fixed pseudo-random A,
+    /// and g, k, as a tree's equations.
+    fn equations(n: usize) -> TreeEquations {
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let a = DMatrix::from_fn(n, n, |_, _| next());
+        let mass_matrix = &a * a.transpose() + DMatrix::identity(n, n) * n as f64;
+        TreeEquations {
+            mass_matrix,
+            gyroscopic: DVector::from_fn(n, |_, _| next()),
+            generalized_forces: DVector::from_fn(n, |_, _| next()),
+        }
+    }
+
+    #[test]
+    fn the_tree_solver_agrees_with_nalgebras_cholesky() {
+        for n in [1, 6, 10, 17] {
+            let e = equations(n);
+            let mut solver = TreeSolver::new(n);
+            let ours = solver.accelerations(&e).unwrap().clone();
+            let reference = e.accelerations().unwrap();
+            let residual = &e.mass_matrix * &ours - (&e.generalized_forces - &e.gyroscopic);
+            assert!(residual.amax() < 1e-12, "n = {n}: residual {}", residual.amax());
+            assert!((&ours - &reference).amax() < 1e-12 * reference.amax(), "n = {n}");
+            // Reused: the same answer again.
+            assert_eq!(solver.accelerations(&e).unwrap(), &ours);
+        }
+    }
+
+    #[test]
+    fn the_tree_solver_names_what_is_wrong() {
+        let mut solver = TreeSolver::new(6);
+        let mut e = equations(6);
+        // M is symmetric by the engines' contract: the solver reads its upper triangle.
+        e.mass_matrix[(1, 4)] = f64::NAN;
+        assert!(matches!(solver.accelerations(&e), Err(DynamicsError::NonFinite("mass matrix"))));
+        let mut e = equations(6);
+        e.generalized_forces[3] = f64::INFINITY;
+        let found = solver.accelerations(&e);
+        assert!(matches!(found, Err(DynamicsError::NonFinite("generalised force"))), "{found:?}");
+        let mut e = equations(6);
+        e.mass_matrix[(2, 2)] = -1.0;
+        assert!(matches!(solver.accelerations(&e), Err(DynamicsError::SingularMassMatrix)));
+        // And it recovers on good equations.
+        assert!(solver.accelerations(&equations(6)).is_ok());
+    }
 }
