@@ -38,6 +38,7 @@ pub use maglev_plant as plant;
 
 mod columns;
 mod integrator;
+mod linearize;
 mod metrics;
 mod scenario;
 mod simulation;
@@ -46,6 +47,10 @@ mod violations;
 
 pub use columns::{Column, Quantity, RecordedPoint};
 pub use integrator::{dormand_prince, AdaptiveError, System, Tolerance};
+pub use linearize::{
+    closed_loop, design_closed_loop, levitating_at_rest, linearise_scenario, ClosedLoop,
+    Linearisation,
+};
 pub use metrics::{Metrics, RunMetrics};
 pub use scenario::{
     recorded_columns, Engine, Event, EventFormat, EventKind, Figures, Integration,
@@ -53,9 +58,10 @@ pub use scenario::{
     ScenarioFormat, Start, StartFormat, MAX_ROWS, MAX_SAMPLES, MAX_STEPS_PER_SAMPLE, MAX_VALUES,
 };
 pub use simulation::{
-    check_engine, controller_design, engine_for, run, run_interruptible, run_streaming,
-    run_streaming_with_engine, run_with_engine, Head, HeadPeaks, Plant, RunOutput, SimError,
-    Simulation, StreamError, CUSTOM_ENGINE, MAX_ROWS_IN_MEMORY,
+    check_engine, check_tree_engine, controller_design, engine_for, run, run_interruptible,
+    run_streaming, run_streaming_with_engine, run_with_engine, run_with_tree_engine,
+    tree_engine_for, Head, HeadPeaks, Plant, RunOutput, SimError, Simulation, StreamError,
+    CUSTOM_ENGINE, MAX_ROWS_IN_MEMORY,
 };
 pub use timeseries::{RowSink, TimeSeries};
 pub use violations::{

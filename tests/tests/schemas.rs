@@ -139,6 +139,7 @@ fn every_shipped_file_passes_its_schema() {
         ("magnet-table.schema.json", "geometry/hybrid-magnet.json"),
         ("scenario.schema.json", "scenarios/straight-ride.json"),
         ("scenario.schema.json", "scenarios/curve-ride.json"),
+        ("scenario.schema.json", "scenarios/sprung-straight-ride.json"),
         ("scenario.schema.json", "examples/custom-vehicle/scenario.json"),
         ("state.schema.json", "examples/custom-vehicle/state.json"),
     ];
