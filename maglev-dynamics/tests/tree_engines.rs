@@ -275,9 +275,12 @@ fn check_momentum_and_dissipation(engine: &dyn MultibodyDynamics, geometry: &Geo
     let (p0, e0) = (momenta(engine, &p, &state), energy(&recursive, &p, &state));
     let h = 2.5e-4;
     let mut dissipated = 0.0;
-    for _ in 0..2000 {
-        let next = rk4_step(engine, &p, &state, h, 0.0);
-        dissipated += 0.5 * h * (power(&state) + power(&next));
+    // Simpson's rule over pairs of steps: its error, of the order of h^4 as RK4's, stays far
+    // below the tolerance also for stiff dampers (the trapezoidal rule's h^2 did not).
+    for _ in 0..1000 {
+        let middle = rk4_step(engine, &p, &state, h, 0.0);
+        let next = rk4_step(engine, &p, &middle, h, 0.0);
+        dissipated += h / 3.0 * (power(&state) + 4.0 * power(&middle) + power(&next));
         state = next;
     }
     let p1 = momenta(engine, &p, &state);
