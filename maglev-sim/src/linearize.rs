@@ -2,12 +2,22 @@
 //! operating point, and the closed loop of all heads' sampled controllers on it.
 //!
 //! The plant x' = f(x, u) is the simulation's own ([`Plant`]): x = \[Y, Yd, theta\] (the
-//! speed controller's integral left out), u the coil voltages, y the air gaps. A, B and C are
-//! central differences of that function at the operating point: of the tree engine's (or the
-//! single-body engine's) accelerations with the magnets, stops and motors around them. This
-//! stands in for the generator's symbolic derivatives of M, k and g until those exist; the
-//! differences are checked against a rigid vehicle's analytic heave (tests) and against the
-//! simulated response (tests/tests/linearisation.rs).
+//! speed controller's integral left out), u the coil voltages, y the air gaps. The rows of the
+//! accelerations come from the generator's derivation: the tape engine ([`TreeTape`]) is
+//! differentiated in forward mode at the operating point, giving dYdd/dY, dYdd/dYd and
+//! dYdd/dF exactly (M, k and g of eq. 2 and their derivatives, no step size), and the point
+//! forces F of the magnets, stops and motors, which lie outside the derivation (look-up
+//! tables, contact laws), are differenced centrally as functions of the state:
+//!
+//! ```text
+//! dYdd/dx = [dYdd/dY  dYdd/dYd  0] + dYdd/dF dF/dx
+//! ```
+//!
+//! The rows of the current linkages (the magnets' voltage equations) and C (air gaps against
+//! the guideway) are central differences of the plant. [`Simulation::linearisation_by_differences`]
+//! differences everything, the check of the rest (tests/tests/linearisation.rs), which also
+//! checks the eigenvalues against a rigid vehicle's analytic heave and against the simulated
+//! response.
 //!
 //! The closed loop ([`ClosedLoop`]) is the per-head sampled loop of
 //! [`SampledLoop`](maglev_plant::SampledLoop) written for every head at once: the whole
@@ -19,7 +29,7 @@
 //! (the paper's Fig. 17), so they are left out and [`ClosedLoop::coupling`] says how large
 //! the neglected coupling is.
 
-use maglev_dynamics::{DMatrix, DVector};
+use maglev_dynamics::{DMatrix, DVector, TreeState, TreeTape};
 use maglev_plant::{Contact, ControllerDesign, ControllerSettings};
 use nalgebra::Complex;
 
@@ -84,7 +94,15 @@ pub fn linearise_scenario(scenario: &Scenario, at: Option<f64>) -> Result<Linear
         let head = &sim.plant.heads()[i].name;
         return Err(not_levitating(scenario, at, format!("`{head}` touches a stop")));
     }
-    sim.linearisation().map_err(|e| format!("{}: {e}", scenario.file.display()))
+    let mechanics = tape_of(scenario)?;
+    sim.linearisation(&mechanics).map_err(|e| format!("{}: {e}", scenario.file.display()))
+}
+
+/// The tape engine of a scenario's geometry, whose derivatives give the accelerations' rows.
+fn tape_of(scenario: &Scenario) -> Result<TreeTape, String> {
+    TreeTape::new(&scenario.geometry).map_err(|e| {
+        format!("{}: the tape engine of the geometry: {e}", scenario.geometry_file.display())
+    })
 }
 
 /// Relative step of the central differences (of each component's magnitude plus its typical
@@ -93,8 +111,31 @@ const STEP: f64 = 1e-4;
 
 impl Simulation {
     /// The linearisation at the current time and state with the voltages held now
-    /// ([`Linearisation`]; central differences of the plant).
-    pub fn linearisation(&mut self) -> Result<Linearisation, String> {
+    /// ([`Linearisation`]): the accelerations' rows from `mechanics`, the tape engine of the
+    /// scenario's geometry (module documentation). Refused if `mechanics` has other coordinates
+    /// or points than the plant.
+    pub fn linearisation(&mut self, mechanics: &TreeTape) -> Result<Linearisation, String> {
+        use maglev_dynamics::MultibodyDynamics;
+        let (nc, points) = (self.plant.coordinate_count(), self.plant.point_forces().len());
+        if mechanics.coordinate_count() != nc || mechanics.points().len() != points {
+            return Err(format!(
+                "the tape engine of `{}` has {} coordinates and {} points, the simulated vehicle \
+                 {nc} and {points}",
+                mechanics.name(),
+                mechanics.coordinate_count(),
+                mechanics.points().len()
+            ));
+        }
+        self.linearise(Some(mechanics))
+    }
+
+    /// As [`Simulation::linearisation`], every entry by central differences of the plant (the
+    /// check of the symbolic derivatives).
+    pub fn linearisation_by_differences(&mut self) -> Result<Linearisation, String> {
+        self.linearise(None)
+    }
+
+    fn linearise(&mut self, mechanics: Option<&TreeTape>) -> Result<Linearisation, String> {
         let plant = &mut self.plant;
         let nc = plant.coordinate_count();
         let heads = plant.heads().len();
@@ -108,21 +149,34 @@ impl Simulation {
         // 1 mm/s, 1 rad/s... for Y and Yd; 1 A for a current linkage).
         let step = |i: usize, v: f64| STEP * (v.abs() + if i < 2 * nc { 1e-3 } else { 1.0 });
         let mut dx = vec![0.0; x0.len()];
-        let mut f = |plant: &mut Plant, x: &[f64], u: &[f64]| -> Result<DVector<f64>, String> {
+        // x' and the point forces (flattened, 3 per point) at (x, u).
+        let mut f = |plant: &mut Plant,
+                     x: &[f64],
+                     u: &[f64]|
+         -> Result<(DVector<f64>, DVector<f64>), String> {
             plant.voltages.copy_from_slice(u);
             plant.forget_sampled_state();
             plant.derivative_at(t, x, &mut dx).map_err(|e| e.to_string())?;
-            Ok(DVector::from_column_slice(&dx[..n]))
+            let forces = plant.point_forces();
+            let flat = forces.iter().flat_map(|f| f.iter().copied());
+            Ok((
+                DVector::from_column_slice(&dx[..n]),
+                DVector::from_iterator(3 * forces.len(), flat),
+            ))
         };
+        let points = plant.point_forces().len();
         let mut a = DMatrix::zeros(n, n);
         let mut c = DMatrix::zeros(heads, n);
+        let mut forces_by_state = DMatrix::zeros(3 * points, n);
         for j in 0..n {
             let h = step(j, x0[j]);
             let (mut plus, mut minus) = (x0.clone(), x0.clone());
             plus[j] += h;
             minus[j] -= h;
-            let column = (f(plant, &plus, &u0)? - f(plant, &minus, &u0)?) / (2.0 * h);
-            a.set_column(j, &column);
+            let (rates_plus, forces_plus) = f(plant, &plus, &u0)?;
+            let (rates_minus, forces_minus) = f(plant, &minus, &u0)?;
+            a.set_column(j, &((rates_plus - rates_minus) / (2.0 * h)));
+            forces_by_state.set_column(j, &((forces_plus - forces_minus) / (2.0 * h)));
             let gaps_plus: Vec<f64> = plant.air_gaps_at(&plus);
             let gaps_minus: Vec<f64> = plant.air_gaps_at(&minus);
             for i in 0..heads {
@@ -130,13 +184,38 @@ impl Simulation {
             }
         }
         let mut b = DMatrix::zeros(n, heads);
+        let mut forces_by_input = DMatrix::zeros(3 * points, heads);
         for j in 0..heads {
             let h = STEP * (u0[j].abs() + 1.0);
             let (mut plus, mut minus) = (u0.clone(), u0.clone());
             plus[j] += h;
             minus[j] -= h;
-            let column = (f(plant, &x0, &plus)? - f(plant, &x0, &minus)?) / (2.0 * h);
-            b.set_column(j, &column);
+            let (rates_plus, forces_plus) = f(plant, &x0, &plus)?;
+            let (rates_minus, forces_minus) = f(plant, &x0, &minus)?;
+            b.set_column(j, &((rates_plus - rates_minus) / (2.0 * h)));
+            forces_by_input.set_column(j, &((forces_plus - forces_minus) / (2.0 * h)));
+        }
+        if let Some(tape) = mechanics {
+            // The point forces at the operating point, where the derivatives are taken.
+            f(plant, &x0, &u0)?;
+            let state = TreeState {
+                coordinates: DVector::from_column_slice(&x0[..nc]),
+                rates: DVector::from_column_slice(&x0[nc..2 * nc]),
+            };
+            let lin = tape
+                .linearize(&plant.parameters, &state, plant.point_forces(), plant.gravity())
+                .map_err(|e| format!("the tape engine's linearisation: {e}"))?;
+            // Y' = Yd exactly; Yd' by the chain rule through the point forces.
+            a.rows_mut(0, nc).fill(0.0);
+            a.view_mut((0, nc), (nc, nc)).fill_with_identity();
+            b.rows_mut(0, nc).fill(0.0);
+            let mut accelerations = &lin.by_forces * &forces_by_state;
+            let mut by_coordinates = accelerations.columns_mut(0, nc);
+            by_coordinates += &lin.by_coordinates;
+            let mut by_rates = accelerations.columns_mut(nc, nc);
+            by_rates += &lin.by_rates;
+            a.rows_mut(nc, nc).copy_from(&accelerations);
+            b.rows_mut(nc, nc).copy_from(&(&lin.by_forces * &forces_by_input));
         }
         plant.voltages.copy_from_slice(&u0);
         plant.forget_sampled_state();
@@ -220,7 +299,8 @@ pub fn design_closed_loop(
     let voltage = design.operating_point.voltage;
     sim.plant.voltages.iter_mut().for_each(|u| *u = voltage);
     let file = scenario.file.display();
-    let lin = sim.linearisation().map_err(|e| format!("{file}: {e}"))?;
+    let mechanics = tape_of(scenario)?;
+    let lin = sim.linearisation(&mechanics).map_err(|e| format!("{file}: {e}"))?;
     let whole =
         closed_loop(&lin, design, &scenario.controller).map_err(|e| format!("{file}: {e}"))?;
     Ok((lin, whole))

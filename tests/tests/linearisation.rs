@@ -250,3 +250,57 @@ fn an_undamped_suspension_is_predicted_unstable_and_its_simulation_grows() {
         "simulated growth {rate} 1/s, predicted {slowest} to {fastest} 1/s"
     );
 }
+
+/// The accelerations' rows of A and B from the tape engine's forward-mode derivatives of
+/// M, k and g (with the point forces differenced) against central differences of the whole
+/// plant, for the rigid and the sprung conveyor levitating at rest, with the design's load and
+/// once more with 25 kg on the sprung one.
+#[test]
+fn symbolic_derivatives_of_the_mechanics_match_central_differences_of_the_plant() {
+    for (name, load) in [
+        ("straight-ride.json", None),
+        ("sprung-straight-ride.json", None),
+        ("sprung-straight-ride.json", Some(25.0)),
+    ] {
+        let mut s = maglev_sim::levitating_at_rest(&scenario(name));
+        if let Some(mass) = load {
+            s.start.load = Some(maglev_dynamics::Load {
+                mass,
+                position: nalgebra::Vector3::new(0.1, -0.05, -0.1),
+                inertia: nalgebra::Matrix3::from_diagonal_element(0.2),
+            });
+        }
+        let d = controller_design(&s).unwrap();
+        let mut sim = maglev_sim::Simulation::new(&s).unwrap();
+        sim.plant.voltages.iter_mut().for_each(|u| *u = d.operating_point.voltage);
+        let tape = maglev_dynamics::TreeTape::new(&s.geometry).unwrap();
+        let symbolic = sim.linearisation(&tape).unwrap();
+        let differences = sim.linearisation_by_differences().unwrap();
+        let nc = symbolic.states.iter().position(|n| n == "x'").unwrap();
+        let mut largest = 0.0f64;
+        for (ours, theirs, what) in
+            [(&symbolic.a, &differences.a, "A"), (&symbolic.b, &differences.b, "B")]
+        {
+            for i in nc..2 * nc {
+                let scale = theirs.row(i).amax().max(1e-6);
+                for j in 0..ours.ncols() {
+                    let error = (ours[(i, j)] - theirs[(i, j)]).abs() / scale;
+                    largest = largest.max(error);
+                    assert!(
+                        error < 1e-5,
+                        "{name}: {what}[{}][{j}]: {} symbolic, {} by differences",
+                        symbolic.states[i],
+                        ours[(i, j)],
+                        theirs[(i, j)]
+                    );
+                }
+            }
+        }
+        // The rows that are not the accelerations' are the same computation in both.
+        assert_eq!(
+            symbolic.a.rows(2 * nc, symbolic.a.nrows() - 2 * nc),
+            differences.a.rows(2 * nc, symbolic.a.nrows() - 2 * nc)
+        );
+        println!("{name}: largest relative difference {largest:.1e}");
+    }
+}

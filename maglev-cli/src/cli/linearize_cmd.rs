@@ -20,9 +20,10 @@ fn to_json(scenario: &Path, lin: &Linearisation) -> Value {
     json!({
         "scenario": scenario.display().to_string(),
         "time": lin.time,
-        "method": "central differences of the simulation's plant (the tree engine's or the \
-                   single-body engine's accelerations, the magnets' voltage equations, stops and \
-                   motors); relative steps of 1e-4",
+        "method": "accelerations: the tape engine's forward-mode derivatives of M, k and g \
+                   chained with central differences of the point forces (magnets, stops, \
+                   motors); voltage equations and air gaps: central differences of the \
+                   simulation's plant; relative steps of 1e-4",
         "states": lin.states,
         "inputs": lin.inputs,
         "outputs": lin.outputs,
@@ -44,7 +45,7 @@ pub fn run(scenario_path: &Path, at: Option<f64>, json: bool) -> Result<(), CliE
     let mut lines = vec![
         format!(
             "linearisation of {} at t = {} s: {} states, {} inputs (coil voltages), {} outputs \
-             (air gaps); central differences of the plant",
+             (air gaps); accelerations from the tape engine's derivatives",
             scenario_path.display(),
             lin.time,
             lin.states.len(),

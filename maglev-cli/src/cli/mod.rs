@@ -106,7 +106,9 @@ enum Command {
     ///
     /// The state is Y (the coordinates, the joint coordinates of a multibody vehicle), Yd and
     /// the coils' current linkages; the inputs are the coil voltages, the outputs the air gaps.
-    /// The matrices are central differences of the simulation's plant at the operating point.
+    /// The accelerations' rows come from the tape engine's derivatives of M, k and g, chained
+    /// with central differences of the magnets', stops' and motors' forces; the other rows are
+    /// central differences of the simulation's plant.
     /// Refused if at that time a head's controller is off or a stop is touched.
     #[command(
         after_help = "Example:\n  maglev linearize scenarios/sprung-straight-ride.json --at 4.8 --json"
