@@ -482,7 +482,15 @@ fn kinematics_fn(n_points: usize) -> TokenStream {
 ///
 /// Each value is computed by the same operations on the same operands as in
 /// `point_kinematics`, so both give the same bits.
-fn selected_kinematics_fn(program: &Program, split: &PointSplit, n_points: usize) -> TokenStream {
+///
+/// `state` is the state's type: `dynamics::State` for a single body, `dynamics::TreeState` for a
+/// tree.
+fn selected_kinematics_fn(
+    program: &Program,
+    split: &PointSplit,
+    n_points: usize,
+    state: TokenStream,
+) -> TokenStream {
     use ast::index_literal;
     let statements = Statements::new(program);
     let trig = &statements.trig;
@@ -499,10 +507,11 @@ fn selected_kinematics_fn(program: &Program, split: &PointSplit, n_points: usize
     let class_index: Vec<syn::Expr> = (0..n_classes).map(index_literal).collect();
     let classes = class_blocks(split, &statements, "first", "out", "kinematics");
     quote! {
-        #[allow(unused_variables, clippy::all)]
+        // A tree's constant output may be a parenthesised negative literal.
+        #[allow(unused_variables, unused_parens, clippy::all)]
         fn selected_point_kinematics(
             &self,
-            state: &dynamics::State,
+            state: &#state,
             points: &[usize],
             out: &mut [dynamics::PointKinematics],
         ) {
@@ -694,7 +703,8 @@ pub fn emit(
     let equations = equations_fn(n);
     let kinematics = kinematics_fn(n);
     let split = programs.kinematics.split_by_point(n);
-    let selected_kinematics = selected_kinematics_fn(&programs.kinematics, &split, n);
+    let selected_kinematics =
+        selected_kinematics_fn(&programs.kinematics, &split, n, quote!(dynamics::State));
     let point_classes = point_classes_fn(&split, n);
     let select_points = select_points_fn();
     let stage = stage_fn(programs, &split, n);
@@ -869,6 +879,9 @@ pub fn emit_tree(
     let points = point_literals(geometry);
     let bodies = body_literals(geometry);
     let point_bodies: Vec<usize> = (0..n_points).map(|p| geometry.point_body(p)).collect();
+    let split = programs.kinematics.split_by_point(n_points);
+    let selected_kinematics =
+        selected_kinematics_fn(&programs.kinematics, &split, n_points, quote!(dynamics::TreeState));
     let counts = programs.equations.counts();
     let doc = format!(
         " Dynamics of the tree `{name}` ({} bodies, {coordinate_count} coordinates, {n_points} \
@@ -980,6 +993,8 @@ pub fn emit_tree(
                     #coordinate_count
                 );
             }
+
+            #selected_kinematics
         }
     };
     let mut file: syn::File = syn::parse2(tokens).map_err(|e| EmitError(e.to_string()))?;

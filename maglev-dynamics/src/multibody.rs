@@ -132,6 +132,31 @@ pub trait MultibodyDynamics {
     /// it is on. Panics if `out.len() != self.points().len()` or the state has the wrong size.
     fn point_kinematics(&self, state: &TreeState, out: &mut [PointKinematics]);
 
+    /// The kinematics of the points `points` only (any order, repeats allowed): `out[j]` for
+    /// point `points[j]`, equal bit for bit to what [`point_kinematics`](Self::point_kinematics)
+    /// gives. Panics if `points.len() != out.len()` or an index is not below
+    /// `self.points().len()`.
+    ///
+    /// The default implementation computes every point (into a temporary `Vec`) and copies the
+    /// chosen ones. The generated engines compute what the chosen points share, then only what
+    /// each needs; the recursive engine only the chosen points.
+    fn selected_point_kinematics(
+        &self,
+        state: &TreeState,
+        points: &[usize],
+        out: &mut [PointKinematics],
+    ) {
+        assert_eq!(points.len(), out.len(), "one output per selected point");
+        let n = self.points().len();
+        let mut all = vec![PointKinematics::default(); n];
+        self.point_kinematics(state, &mut all);
+        for (o, &p) in out.iter_mut().zip(points) {
+            *o = *all.get(p).unwrap_or_else(|| {
+                panic!("point index {p} out of range: the geometry has {n} points")
+            });
+        }
+    }
+
     /// [`equations`](Self::equations) into new matrices.
     fn evaluate(
         &self,
@@ -255,6 +280,15 @@ fn spatial_inertia(
     i.fixed_view_mut::<3, 3>(3, 0).copy_from(&hx.transpose());
     i.fixed_view_mut::<3, 3>(3, 3).copy_from(&(Matrix3::identity() * mass));
     i
+}
+
+/// The inertial position and velocity of the point at `p` (body axes) on body `body`.
+fn point_on(poses: &Poses, body: usize, p: &Vector3<f64>) -> PointKinematics {
+    let (w, v_origin) = split(&poses.velocities[body]);
+    PointKinematics {
+        position: poses.origins[body] + poses.rotations[body] * p,
+        velocity: poses.rotations[body] * (v_origin + w.cross(p)),
+    }
 }
 
 /// The pose and velocity of every body at one state, from the forward pass.
@@ -639,9 +673,23 @@ impl MultibodyDynamics for TreeDynamics {
         );
         let poses = self.poses(state);
         for ((p, &b), k) in self.positions.iter().zip(&self.point_bodies).zip(out.iter_mut()) {
-            let (w, v_origin) = split(&poses.velocities[b]);
-            k.position = poses.origins[b] + poses.rotations[b] * p;
-            k.velocity = poses.rotations[b] * (v_origin + w.cross(p));
+            *k = point_on(&poses, b, p);
+        }
+    }
+
+    fn selected_point_kinematics(
+        &self,
+        state: &TreeState,
+        points: &[usize],
+        out: &mut [PointKinematics],
+    ) {
+        self.check_state(state);
+        assert_eq!(points.len(), out.len(), "one output per selected point");
+        let poses = self.poses(state);
+        let n = self.points.len();
+        for (&i, k) in points.iter().zip(out.iter_mut()) {
+            assert!(i < n, "point index {i} out of range: the geometry has {n} points");
+            *k = point_on(&poses, self.point_bodies[i], &self.positions[i]);
         }
     }
 }

@@ -427,3 +427,41 @@ fn the_tape_linearisation_matches_central_differences_of_the_recursive_engine() 
         }
     }
 }
+
+/// `selected_point_kinematics` gives, for any choice of points (any order, repeats), the bits
+/// `point_kinematics` gives for them, on every kind of tree engine.
+#[test]
+fn selected_point_kinematics_are_those_of_all_points() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry/sprung-conveyor.json");
+    let sprung = Geometry::read(&path).unwrap();
+    let random = out_dir_geometry("random-tree-1");
+    let engines: Vec<(Box<dyn MultibodyDynamics>, &Geometry)> = vec![
+        (Box::new(maglev_dynamics::SprungConveyor::new()), &sprung),
+        (Box::new(TreeDynamics::new(&sprung)), &sprung),
+        (Box::new(TreeTape::new(&sprung).unwrap()), &sprung),
+        (Box::new(generated::RandomTree1::new()), &random),
+        (Box::new(TreeDynamics::new(&random)), &random),
+    ];
+    let mut rng = SplitMix(11);
+    for (engine, geometry) in engines {
+        let n = geometry.points.len();
+        assert!(n >= 3, "{}: points to choose from", geometry.name);
+        let state = random_state(&mut rng, engine.coordinate_count());
+        let mut all = vec![PointKinematics::default(); n];
+        engine.point_kinematics(&state, &mut all);
+        for choice in [vec![0], vec![n - 1, 0, n - 1], (0..n).rev().collect(), vec![1, 2, 1, 0]] {
+            let mut chosen = vec![PointKinematics::default(); choice.len()];
+            engine.selected_point_kinematics(&state, &choice, &mut chosen);
+            for (k, &p) in chosen.iter().zip(&choice) {
+                let bits = |v: &Vector3<f64>| v.map(f64::to_bits);
+                assert!(
+                    bits(&k.position) == bits(&all[p].position)
+                        && bits(&k.velocity) == bits(&all[p].velocity),
+                    "{} ({}): point {p} of {choice:?}",
+                    geometry.name,
+                    engine.name()
+                );
+            }
+        }
+    }
+}

@@ -149,8 +149,9 @@ enum Dynamics {
         engine: Box<dyn MultibodyDynamics>,
         state: TreeState,
         equations: TreeEquations,
-        /// The Cholesky factor of M and the solution of eq. 2, reused between evaluations.
-        solver: TreeSolver,
+        /// The factors of M and the solution of eq. 2, reused between evaluations (boxed: the
+        /// enum stays small).
+        solver: Box<TreeSolver>,
     },
 }
 
@@ -168,26 +169,89 @@ impl Dynamics {
     }
 }
 
-/// Solves a tree's eq. 2, M Ydd = g - k, by Cholesky factorisation (M = L L^T, column by
-/// column, then the two triangular solves) into buffers kept between evaluations: what
-/// [`TreeEquations::accelerations`] does, without its allocations and on a flat row-major
-/// copy of M (nalgebra's dynamic Cholesky took an eighth of a sprung ride's time).
+/// Solves a tree's eq. 2, M Ydd = g - k, by the L^T D L factorisation of a branched tree
+/// (Featherstone, "Efficient factorization of the joint-space inertia matrix for branched
+/// kinematic trees", 2005) into buffers kept between evaluations.
+///
+/// M\[i\]\[k\] is zero unless one of the coordinates i, k is an ancestor of the other: the
+/// vehicle's six coordinates form a chain (each the parent of the next, all of them ancestors
+/// of every joint coordinate), a joint's coordinate hangs on its nearest ancestor body's joint
+/// coordinate, or on the vehicle's last. Eliminating the coordinates from the leaves up
+/// (M = L^T D L, L unit lower triangular with M's sparsity) creates no entry that is not
+/// already there: the four magnet modules of the sprung conveyor never meet, and its 10 x 10 M
+/// costs a dense 6 x 6 and four rank-one updates of it. The vehicle's block is kept in
+/// fixed-size arrays: loops of a length known at compile time are unrolled, where the many
+/// loops of one to six entries of a general sparse factorisation cost more in their set-up
+/// than in their arithmetic (callgrind: 1 112 M instructions for the sprung ride against
+/// 1 019 M for a dense Cholesky, and this layout's figure in BENCHMARKS.md).
 struct TreeSolver {
-    /// M, then L in its lower triangle, row-major.
-    factor: Vec<f64>,
-    /// 1 / L\[j\]\[j\]: the divisions are done once per column, off the chain of the solves.
+    /// For each joint coordinate k (6 and up), its ancestors among the joint coordinates,
+    /// nearest first: `chains[starts[k - 6]..starts[k - 5]]`. The ancestors of an ancestor of k
+    /// are the rest of k's chain after it, and the vehicle's six.
+    chains: Vec<usize>,
+    starts: Vec<usize>,
+    /// M's rows of the vehicle's six coordinates, columns 0 to 5; then L below the diagonal
+    /// and D on it.
+    vehicle: [[f64; VEHICLE_COORDINATES]; VEHICLE_COORDINATES],
+    /// M's rows of the joint coordinates (row k - 6 for coordinate k, all n columns,
+    /// row-major; only the ancestors' columns are read or written); then L and D.
+    joints: Vec<f64>,
+    /// 1 / D\[k\]: the divisions are done once per coordinate, off the chain of the solves.
     inverse_pivots: Vec<f64>,
     /// g - k, then Ydd \[m/s^2, rad/s^2\].
     solution: DVector<f64>,
 }
 
+/// x, y, z, alpha, beta, gamma: the coordinates every tree's Y starts with.
+const VEHICLE_COORDINATES: usize = 6;
+
 impl TreeSolver {
-    fn new(coordinates: usize) -> TreeSolver {
-        TreeSolver {
-            factor: vec![0.0; coordinates * coordinates],
-            inverse_pivots: vec![0.0; coordinates],
-            solution: DVector::zeros(coordinates),
+    /// A solver for coordinates whose parents are `parents`: `None` and then 0 to 4 for the
+    /// vehicle's six, an earlier coordinate for each joint coordinate.
+    fn new(parents: &[Option<usize>]) -> TreeSolver {
+        let n = parents.len();
+        assert!(
+            n >= VEHICLE_COORDINATES
+                && (0..VEHICLE_COORDINATES).all(|k| parents[k] == k.checked_sub(1)),
+            "the vehicle's six coordinates come first, in a chain"
+        );
+        let (mut chains, mut starts) = (Vec::new(), vec![0]);
+        for k in VEHICLE_COORDINATES..n {
+            let mut ancestor = parents[k];
+            while let Some(i) = ancestor.filter(|&i| i >= VEHICLE_COORDINATES) {
+                assert!(i < k, "a coordinate's parent comes before it");
+                chains.push(i);
+                ancestor = parents[i];
+            }
+            starts.push(chains.len());
         }
+        TreeSolver {
+            chains,
+            starts,
+            vehicle: [[0.0; VEHICLE_COORDINATES]; VEHICLE_COORDINATES],
+            joints: vec![0.0; (n - VEHICLE_COORDINATES) * n],
+            inverse_pivots: vec![0.0; n],
+            solution: DVector::zeros(n),
+        }
+    }
+
+    /// The parents of a geometry's coordinates: x, y, z, alpha, beta, gamma in a chain, then
+    /// each joint coordinate on the coordinate of its nearest ancestor body that has one (the
+    /// vehicle's gamma if none does).
+    fn of_geometry(geometry: &maglev_dynamics::Geometry) -> TreeSolver {
+        let mut parents: Vec<Option<usize>> = (0..6usize).map(|k| k.checked_sub(1)).collect();
+        // The coordinate carried by each body's chain to the vehicle (index 0: the vehicle).
+        let mut body_coordinate = vec![5];
+        for body in &geometry.bodies {
+            let above = body_coordinate[body.parent];
+            if body.joint.kind.has_coordinate() {
+                parents.push(Some(above));
+                body_coordinate.push(parents.len() - 1);
+            } else {
+                body_coordinate.push(above);
+            }
+        }
+        TreeSolver::new(&parents)
     }
 
     /// Ydd of `equations`, or why there is none.
@@ -196,10 +260,10 @@ impl TreeSolver {
         equations: &TreeEquations,
     ) -> Result<&DVector<f64>, maglev_dynamics::DynamicsError> {
         use maglev_dynamics::DynamicsError;
-        let n = equations.mass_matrix.nrows();
-        // Contiguous slices throughout: nalgebra's element iterators cost several times more.
+        let n = self.inverse_pivots.len();
         let m = equations.mass_matrix.as_slice();
         let (g, k) = (equations.generalized_forces.as_slice(), equations.gyroscopic.as_slice());
+        assert_eq!(m.len(), n * n, "M of the solver's size");
         // A value that is not a number in M or g - k makes a pivot or the solution one: the
         // inputs are looked at only then (`failure`), off the common path.
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
@@ -219,47 +283,97 @@ impl TreeSolver {
         for ((x, g), k) in x.iter_mut().zip(g).zip(k) {
             *x = g - k;
         }
-        let l = &mut self.factor;
-        l.resize(n * n, 0.0);
-        let inverse = &mut self.inverse_pivots;
-        inverse.resize(n, 0.0);
-        // nalgebra stores M column-major: its column i (rows 0 to i, the upper triangle) is
-        // row i of the symmetric M (the lower triangle is not read).
-        for i in 0..n {
-            l[i * n..i * n + i + 1].copy_from_slice(&m[i * n..i * n + i + 1]);
+        const V: usize = VEHICLE_COORDINATES;
+        let (vehicle, joints, inverse) =
+            (&mut self.vehicle, &mut self.joints, &mut self.inverse_pivots);
+        let chain = |k: usize| &self.chains[self.starts[k - V]..self.starts[k - V + 1]];
+        // nalgebra stores M column-major: its column k holds M[i][k] for i <= k (the upper
+        // triangle, which the engines fill), row k of the symmetric M's lower triangle.
+        for (k, row) in vehicle.iter_mut().enumerate() {
+            row[..=k].copy_from_slice(&m[k * n..k * n + k + 1]);
         }
-        for j in 0..n {
-            // Row j and the rows below it, so that row j can be read while they are written.
-            let (row_j, below) = l[j * n..].split_at_mut(n);
-            let row_j_head = &row_j[..j];
-            let diagonal = row_j[j] - row_j_head.iter().map(|v| v * v).sum::<f64>();
-            if !(diagonal > 0.0) {
+        for k in V..n {
+            let (row, column) = (&mut joints[(k - V) * n..(k - V + 1) * n], &m[k * n..k * n + n]);
+            row[k] = column[k];
+            row[..V].copy_from_slice(&column[..V]);
+            for &i in chain(k) {
+                row[i] = column[i];
+            }
+        }
+        // Joint coordinates from the leaves up: every ancestor i (and its own ancestors) loses
+        // row k's share, M[i][j] -= M[k][i] M[k][j] / D[k]; then L[k][i] = M[k][i] / D[k].
+        for k in (V..n).rev() {
+            let (above, below) = joints.split_at_mut((k - V) * n);
+            let row_k = &mut below[..n];
+            let pivot = row_k[k];
+            if !(pivot > 0.0) {
                 return Err(failure(true));
             }
-            let pivot = diagonal.sqrt();
             let inverse_pivot = 1.0 / pivot;
-            inverse[j] = inverse_pivot;
-            // Rows below j: L[i][j] = (M[i][j] - sum_k L[i][k] L[j][k]) / L[j][j].
-            for row_i in below.chunks_exact_mut(n) {
-                let (head, rest) = row_i.split_at_mut(j);
-                let dot: f64 = head.iter().zip(row_j_head).map(|(a, b)| a * b).sum();
-                rest[0] = (rest[0] - dot) * inverse_pivot;
+            inverse[k] = inverse_pivot;
+            let ancestors = chain(k);
+            for (p, &i) in ancestors.iter().enumerate() {
+                let row_i = &mut above[(i - V) * n..(i - V + 1) * n];
+                let share = row_k[i] * inverse_pivot;
+                row_i[i] -= share * row_k[i];
+                for &j in &ancestors[p + 1..] {
+                    row_i[j] -= share * row_k[j];
+                }
+                for j in 0..V {
+                    row_i[j] -= share * row_k[j];
+                }
+                row_k[i] = share;
             }
-            row_j[j] = pivot;
-        }
-        // L y = b by rows, then L^T x = y by columns of L^T (rows of L), both contiguous.
-        for i in 0..n {
-            let (done, rest) = x.split_at_mut(i);
-            let dot: f64 = l[i * n..i * n + i].iter().zip(done.iter()).map(|(a, b)| a * b).sum();
-            rest[0] = (rest[0] - dot) * inverse[i];
-        }
-        for i in (0..n).rev() {
-            let (before, rest) = x.split_at_mut(i);
-            rest[0] *= inverse[i];
-            let xi = rest[0];
-            for (y, a) in before.iter_mut().zip(&l[i * n..i * n + i]) {
-                *y -= a * xi;
+            let row_k: &mut [f64; V] = (&mut row_k[..V]).try_into().expect("six columns");
+            for i in (0..V).rev() {
+                let share = row_k[i] * inverse_pivot;
+                for j in 0..=i {
+                    vehicle[i][j] -= share * row_k[j];
+                }
+                row_k[i] = share;
             }
+        }
+        // The vehicle's block, dense.
+        for k in (0..V).rev() {
+            let pivot = vehicle[k][k];
+            if !(pivot > 0.0) {
+                return Err(failure(true));
+            }
+            let inverse_pivot = 1.0 / pivot;
+            inverse[k] = inverse_pivot;
+            for i in (0..k).rev() {
+                let share = vehicle[k][i] * inverse_pivot;
+                for j in 0..=i {
+                    vehicle[i][j] -= share * vehicle[k][j];
+                }
+                vehicle[k][i] = share;
+            }
+        }
+        // M = L^T D L: L^T z = b from the leaves up, D w = z, L x = w from the root down.
+        for k in (V..n).rev() {
+            let (row_k, xk) = (&joints[(k - V) * n..(k - V + 1) * n], x[k]);
+            for &i in chain(k) {
+                x[i] -= row_k[i] * xk;
+            }
+            for j in 0..V {
+                x[j] -= row_k[j] * xk;
+            }
+        }
+        for k in (0..V).rev() {
+            let xk = x[k];
+            for i in 0..k {
+                x[i] -= vehicle[k][i] * xk;
+            }
+        }
+        for k in 0..V {
+            let dot: f64 = (0..k).map(|i| vehicle[k][i] * x[i]).sum();
+            x[k] = x[k] * inverse[k] - dot;
+        }
+        for k in V..n {
+            let row_k = &joints[(k - V) * n..(k - V + 1) * n];
+            let dot = chain(k).iter().map(|&i| row_k[i] * x[i]).sum::<f64>()
+                + (0..V).map(|j| row_k[j] * x[j]).sum::<f64>();
+            x[k] = x[k] * inverse[k] - dot;
         }
         // The sum of the solution is finite only if every entry is (short of an overflow of
         // the sum, which the entry-wise look settles).
@@ -715,13 +829,22 @@ impl Plant {
             }
             Dynamics::Tree { engine, state, equations, solver } => {
                 load_tree_state(state, x);
-                if sampled {
-                    self.kinematics.copy_from_slice(&self.sampled_kinematics);
+                if sampled || obs.is_some() {
+                    if sampled {
+                        self.kinematics.copy_from_slice(&self.sampled_kinematics);
+                    } else {
+                        engine.point_kinematics(state, &mut self.kinematics);
+                    }
+                    for (k, &p) in self.stage_kinematics.iter_mut().zip(&self.stage_points) {
+                        *k = self.kinematics[p];
+                    }
                 } else {
-                    engine.point_kinematics(state, &mut self.kinematics);
-                }
-                for (k, &p) in self.stage_kinematics.iter_mut().zip(&self.stage_points) {
-                    *k = self.kinematics[p];
+                    // Between samples only the heads and motors are needed.
+                    engine.selected_point_kinematics(
+                        state,
+                        &self.stage_points,
+                        &mut self.stage_kinematics,
+                    );
                 }
                 loads.apply(&self.stage_kinematics, &mut self.forces, obs.as_deref_mut())?;
                 engine.equations(&self.parameters, state, &self.forces, self.gravity, equations);
@@ -1322,7 +1445,7 @@ impl Simulation {
                 engine,
                 state: TreeState::zeros(coordinates),
                 equations: TreeEquations::zeros(coordinates),
-                solver: TreeSolver::new(coordinates),
+                solver: Box::new(TreeSolver::of_geometry(g)),
             },
         };
         let joint_names: Vec<String> = g
@@ -2224,11 +2347,16 @@ mod tests {
         }
     }
 
+    /// Parents that make every coordinate an ancestor of the later ones: a dense M.
+    fn dense(n: usize) -> Vec<Option<usize>> {
+        (0..n).map(|k| k.checked_sub(1)).collect()
+    }
+
     #[test]
     fn the_tree_solver_agrees_with_nalgebras_cholesky() {
-        for n in [1, 6, 10, 17] {
+        for n in [6, 7, 10, 17] {
             let e = equations(n);
-            let mut solver = TreeSolver::new(n);
+            let mut solver = TreeSolver::new(&dense(n));
             let ours = solver.accelerations(&e).unwrap().clone();
             let reference = e.accelerations().unwrap();
             let residual = &e.mass_matrix * &ours - (&e.generalized_forces - &e.gyroscopic);
@@ -2239,9 +2367,70 @@ mod tests {
         }
     }
 
+    /// On branched trees (the sprung conveyor; a random tree with fixed joints and bodies on
+    /// bodies) the solver reads only the entries of ancestors, and solves M from the recursive
+    /// engine as nalgebra's dense Cholesky does.
+    #[test]
+    fn the_tree_solver_solves_branched_trees_as_a_dense_factorisation() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry");
+        let sprung = maglev_dynamics::Geometry::read(&dir.join("sprung-conveyor.json")).unwrap();
+        let inertia = |i: f64| serde_json::json!([[i, 0.0, 0.0], [0.0, i, 0.0], [0.0, 0.0, i]]);
+        let body = |name: &str, parent: &str, joint: serde_json::Value| {
+            serde_json::json!({ "name": name, "parent": parent, "joint": joint, "mass": 2.0,
+                "center_of_mass": [0.1, 0.0, -0.1], "inertia": inertia(0.1) })
+        };
+        let branched = serde_json::json!({
+            "name": "branched",
+            "vehicle": { "mass": 40.0, "inertia": inertia(3.0) },
+            "bodies": [
+                body("a", "vehicle",
+                    serde_json::json!({ "type": "revolute", "axis": [0, 1, 0], "position": [0.5, 0, 0] })),
+                body("b", "a", serde_json::json!({ "type": "fixed", "position": [0.2, 0, 0] })),
+                body("c", "b",
+                    serde_json::json!({ "type": "prismatic", "axis": [0, 0, 1], "position": [0, 0.1, 0] })),
+                body("d", "vehicle",
+                    serde_json::json!({ "type": "revolute", "axis": [1, 0, 0], "position": [-0.5, 0, 0] })),
+                body("e", "c",
+                    serde_json::json!({ "type": "revolute", "axis": [0, 0, 1], "position": [0, 0, 0.1] })),
+            ],
+            "points": []
+        });
+        let branched = maglev_dynamics::Geometry::parse(
+            std::path::Path::new("branched.json"),
+            &branched.to_string(),
+        )
+        .unwrap();
+        for geometry in [sprung, branched] {
+            let n = geometry.coordinate_count();
+            let engine = TreeDynamics::new(&geometry);
+            let params = InertialParameters::of_geometry(&geometry);
+            let mut state = TreeState::zeros(n);
+            for i in 0..n {
+                state.coordinates[i] = 0.1 * (i as f64 + 1.0).sin();
+                state.rates[i] = 0.3 * (i as f64 + 2.0).cos();
+            }
+            let forces = vec![Vector3::new(1.0, -2.0, 30.0); geometry.points.len()];
+            let mut e = TreeEquations::zeros(n);
+            engine.equations(&params, &state, &forces, 9.81, &mut e);
+            let mut solver = TreeSolver::of_geometry(&geometry);
+            let ours = solver.accelerations(&e).unwrap().clone();
+            let reference = e.accelerations().unwrap();
+            assert!(
+                (&ours - &reference).amax() < 1e-11 * reference.amax(),
+                "{}: {ours} against {reference}",
+                geometry.name
+            );
+            // The entries it does not read are zero in M: a non-ancestor pair changes nothing.
+            let zeros = (0..n)
+                .flat_map(|i| (0..n).map(move |k| (i, k)))
+                .filter(|&(i, k)| e.mass_matrix[(i, k)] == 0.0 && i != k);
+            assert!(zeros.count() > 0 || geometry.name != "branched", "the tree is branched");
+        }
+    }
+
     #[test]
     fn the_tree_solver_names_what_is_wrong() {
-        let mut solver = TreeSolver::new(6);
+        let mut solver = TreeSolver::new(&dense(6));
         let mut e = equations(6);
         // M is symmetric by the engines' contract: the solver reads its upper triangle.
         e.mass_matrix[(1, 4)] = f64::NAN;
