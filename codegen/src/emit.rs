@@ -483,13 +483,12 @@ fn kinematics_fn(n_points: usize) -> TokenStream {
 /// Each value is computed by the same operations on the same operands as in
 /// `point_kinematics`, so both give the same bits.
 ///
-/// `state` is the state's type: `dynamics::State` for a single body, `dynamics::TreeState` for a
-/// tree.
+/// For a tree (`tree`), the state is a `dynamics::TreeState`.
 fn selected_kinematics_fn(
     program: &Program,
     split: &PointSplit,
     n_points: usize,
-    state: TokenStream,
+    tree: bool,
 ) -> TokenStream {
     use ast::index_literal;
     let statements = Statements::new(program);
@@ -506,9 +505,15 @@ fn selected_kinematics_fn(
         .collect();
     let class_index: Vec<syn::Expr> = (0..n_classes).map(index_literal).collect();
     let classes = class_blocks(split, &statements, "first", "out", "kinematics");
+    // A tree's constant output may be a parenthesised negative literal.
+    let allow = if tree {
+        quote!(#[allow(unused_variables, unused_parens, clippy::all)])
+    } else {
+        quote!(#[allow(unused_variables, clippy::all)])
+    };
+    let state = if tree { quote!(dynamics::TreeState) } else { quote!(dynamics::State) };
     quote! {
-        // A tree's constant output may be a parenthesised negative literal.
-        #[allow(unused_variables, unused_parens, clippy::all)]
+        #allow
         fn selected_point_kinematics(
             &self,
             state: &#state,
@@ -703,8 +708,7 @@ pub fn emit(
     let equations = equations_fn(n);
     let kinematics = kinematics_fn(n);
     let split = programs.kinematics.split_by_point(n);
-    let selected_kinematics =
-        selected_kinematics_fn(&programs.kinematics, &split, n, quote!(dynamics::State));
+    let selected_kinematics = selected_kinematics_fn(&programs.kinematics, &split, n, false);
     let point_classes = point_classes_fn(&split, n);
     let select_points = select_points_fn();
     let stage = stage_fn(programs, &split, n);
@@ -880,8 +884,7 @@ pub fn emit_tree(
     let bodies = body_literals(geometry);
     let point_bodies: Vec<usize> = (0..n_points).map(|p| geometry.point_body(p)).collect();
     let split = programs.kinematics.split_by_point(n_points);
-    let selected_kinematics =
-        selected_kinematics_fn(&programs.kinematics, &split, n_points, quote!(dynamics::TreeState));
+    let selected_kinematics = selected_kinematics_fn(&programs.kinematics, &split, n_points, true);
     let counts = programs.equations.counts();
     let doc = format!(
         " Dynamics of the tree `{name}` ({} bodies, {coordinate_count} coordinates, {n_points} \
