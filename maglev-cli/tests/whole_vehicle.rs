@@ -86,9 +86,21 @@ fn design_reports_the_whole_vehicles_loop_for_the_rigid_and_the_sprung_conveyor(
     let sprung = root().join("scenarios/sprung-straight-ride.json");
     let (code, stdout, stderr) = maglev(&["design", sprung.to_str().unwrap(), "--json"]);
     assert_eq!(code, 0, "{stderr}");
-    // The per-head design does not see the carriage's bounce: a warning.
-    assert!(stderr.contains("decays at 18.5 rad/s"), "{stderr}");
+    // Designed on each module's two-mass plant: no warning.
+    assert!(stderr.is_empty(), "{stderr}");
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["suspension"]["module_mass"], 6.0, "{}", v["suspension"]);
+    assert_eq!(v["suspension"]["carried_mass"], 14.0);
+    // Six continuous poles: the four requested, exactly, and the carriage's bounce.
+    let poles = v["closed_loop_poles"].as_array().unwrap();
+    assert_eq!(poles.len(), 6);
+    for requested in [-60.0, -120.0, -150.0, -250.0] {
+        let hit = poles.iter().any(|p| {
+            (p[0].as_f64().unwrap() - requested).abs() < 1e-6 * 250.0
+                && p[1].as_f64().unwrap().abs() < 1e-6
+        });
+        assert!(hit, "{requested} in {poles:?}");
+    }
     let whole = &v["whole_vehicle_loop"];
     assert_eq!(whole["stable"], true);
     assert_eq!(whole["neutral_eigenvalues"], 0);
@@ -100,9 +112,15 @@ fn design_reports_the_whole_vehicles_loop_for_the_rigid_and_the_sprung_conveyor(
 
 #[test]
 fn design_refuses_a_suspension_the_per_head_design_cannot_hold() {
-    let dir = temp_dir("undamped");
-    // No dampers: the carriage's modes on the springs grow under the sampled controllers.
-    let scenario = sprung_ride(&dir, |joint| joint["damping"] = serde_json::json!(0.0));
+    // Modules of unlike stiffness: designed on a share of the mass, each head's loop is stable,
+    // the whole vehicle's is not.
+    let dir = temp_dir("unlike");
+    let stiffness = std::cell::Cell::new(8000.0);
+    let scenario = sprung_ride(&dir, |joint| {
+        joint["damping"] = serde_json::json!(0.0);
+        joint["stiffness"] = serde_json::json!(stiffness.get());
+        stiffness.set(stiffness.get() + 500.0);
+    });
     let name = scenario.to_str().unwrap();
     let (code, stdout, stderr) = maglev(&["design", name]);
     assert_eq!(code, 1, "{stderr}");
@@ -111,7 +129,27 @@ fn design_refuses_a_suspension_the_per_head_design_cannot_hold() {
         name,
         "field `controller.poles`",
         "the closed loop of all heads on the whole vehicle is unstable",
-        "|z| = 1.0000",
+        "|z| = 1.000",
+    ] {
+        assert!(stderr.contains(part), "{part}: {stderr}");
+    }
+}
+
+#[test]
+fn design_refuses_an_undamped_suspension_per_head() {
+    let dir = temp_dir("undamped");
+    // No dampers: the carriage's modes on the springs grow under the sampled controllers.
+    let scenario = sprung_ride(&dir, |joint| joint["damping"] = serde_json::json!(0.0));
+    let name = scenario.to_str().unwrap();
+    let (code, stdout, stderr) = maglev(&["design", name]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stdout.is_empty(), "{stdout}");
+    // Each head's two-mass plant has the undamped bounce: refused per head already.
+    for part in [
+        name,
+        "field `controller.poles`",
+        "sampled loop unstable",
+        "6 kg module on its spring-damper (8840 N/m, 0 N s/m) under 14 kg of the carriage",
     ] {
         assert!(stderr.contains(part), "{part}: {stderr}");
     }

@@ -45,9 +45,10 @@ pub use controller::placement::{
 };
 pub use controller::zero_order_hold;
 pub use controller::{
-    design, ControllerDesign, ControllerError, ControllerSettings, ControllerState, DesignError,
-    DesignSpec, Gains, LevitationController, Limit, Linearisation, OperatingPoint, PlantParameters,
-    SampledLoop, SampledLoopError, ZeroPowerSettings, REALISED_DECAY_FRACTION,
+    design, design_with_suspension, ControllerDesign, ControllerError, ControllerSettings,
+    ControllerState, DesignError, DesignSpec, Gains, LevitationController, Limit, Linearisation,
+    OperatingPoint, PlantParameters, SampledLoop, SampledLoopError, Suspension, ZeroPowerSettings,
+    REALISED_DECAY_FRACTION,
 };
 pub use drive::{NormalForce, NormalForceLaw, Propulsion, SpeedController};
 pub use encoder::{

@@ -751,3 +751,107 @@ fn operating_point_search_handles_a_force_maximum() {
     .unwrap_err();
     assert!(e.to_string().contains("extremum of 300.000 N"), "{e}");
 }
+
+/// The nonlinear two-mass closed loop written out here: the magnet's module m_1 (eq. 4 with
+/// the carriage's share hanging on it through the spring-damper), the carriage's share m_2,
+/// eq. 3 and the continuous control law. State [delta, delta', theta, x_I, e, e'], e the
+/// carriage's height over the module from its rest.
+fn two_mass_rhs(
+    magnet: &TestMagnet,
+    plant: &PlantParameters,
+    s: &maglev_plant::Suspension,
+    d: &ControllerDesign,
+    w: f64,
+    z: [f64; 6],
+) -> [f64; 6] {
+    let [delta, v, theta, x_i, e, e_rate] = z;
+    let g = &d.gains;
+    let u = g.feed_forward + g.k_w * w - g.k_s[0] * delta - g.k_s[1] * v - g.k_s[2] * theta
+        + g.k_r * x_i;
+    let o = magnet
+        .evaluate(MagnetInput { current_linkage: theta, air_gap: delta, lateral_offset: 0.0 })
+        .unwrap();
+    let spring = s.stiffness * e + s.damping * e_rate;
+    // Upward on the module: lift, the motor's normal force, its weight and the carriage's.
+    let module_up = o.lift_force + plant.normal_force_slope * (plant.normal_force_gap - delta)
+        - (s.module_mass + s.carried_mass) * plant.gravity
+        + spring;
+    let module_acceleration = module_up / s.module_mass;
+    let carriage_acceleration = -spring / s.carried_mass;
+    let theta_dot = (u - magnet.resistance * theta / magnet.turns - o.dflux_dair_gap * v)
+        / o.dflux_dcurrent_linkage;
+    [
+        v,
+        -module_acceleration,
+        theta_dot,
+        (w - delta) / g.integral_time,
+        e_rate,
+        carriage_acceleration - module_acceleration,
+    ]
+}
+
+/// With the magnet on a module hung from its share of the carriage by a spring-damper, the
+/// design assigns the four requested poles exactly on the two-mass plant: they are among the six
+/// eigenvalues of a finite-difference linearisation of the nonlinear loop above, which shares no
+/// code with the design; a stiff spring gives the rigid design's gains.
+#[test]
+fn the_two_mass_design_places_the_requested_poles_on_the_module_and_carriage() {
+    let magnet = TestMagnet::hybrid();
+    let plant = PlantParameters::quarter_vehicle(80.0);
+    let poles = vec![c(-60.0, 0.0), c(-90.0, 40.0), c(-90.0, -40.0), c(-250.0, 0.0)];
+    let spec = spec(2.5e-3, poles.clone());
+    let suspension = maglev_plant::Suspension {
+        module_mass: 6.0,
+        carried_mass: 14.0,
+        stiffness: 8840.0,
+        damping: 493.0,
+    };
+    let d = maglev_plant::design_with_suspension(&magnet, &plant, &spec, &suspension).unwrap();
+    assert_eq!(d.closed_loop_poles.len(), 6);
+    let theta0 = d.operating_point.current_linkage;
+    let z0 = [2.5e-3, 0.0, theta0, 0.0, 0.0, 0.0];
+    let f0 = two_mass_rhs(&magnet, &plant, &suspension, &d, 2.5e-3, z0);
+    assert!(f0.iter().all(|v| v.abs() < 1e-6), "not an equilibrium: {f0:?}");
+    let steps = [1e-9, 1e-6, 1e-3, 1e-9, 1e-9, 1e-6];
+    let mut jac = DMatrix::<f64>::zeros(6, 6);
+    for j in 0..6 {
+        let (mut zp, mut zm) = (z0, z0);
+        zp[j] += steps[j];
+        zm[j] -= steps[j];
+        let fp = two_mass_rhs(&magnet, &plant, &suspension, &d, 2.5e-3, zp);
+        let fm = two_mass_rhs(&magnet, &plant, &suspension, &d, 2.5e-3, zm);
+        for i in 0..6 {
+            jac[(i, j)] = (fp[i] - fm[i]) / (2.0 * steps[j]);
+        }
+    }
+    let s = [1e-3, 1e-1, 1e3, 1e-5, 1e-3, 1e-1];
+    let scaled = DMatrix::from_fn(6, 6, |i, j| jac[(i, j)] * s[j] / s[i]);
+    let mut free: Vec<Complex<f64>> = scaled.complex_eigenvalues().iter().copied().collect();
+    for p in &poles {
+        let (i, distance) = free
+            .iter()
+            .enumerate()
+            .map(|(i, q)| (i, (q - p).norm() / p.norm()))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap();
+        assert!(distance < 1e-4, "{p} not among the loop's poles: {free:?}");
+        free.swap_remove(i);
+    }
+    // The two left: the carriage bouncing on its spring, stable, near its passive mode
+    // (sqrt(k / m_2) = 25 rad/s).
+    assert!(free.iter().all(|q| q.re < 0.0 && (q.norm() - 25.1).abs() < 10.0), "{free:?}");
+    // A spring a million times stiffer: the module and the carriage move as one body, and the
+    // gains are the rigid design's on their sum.
+    let stiff = maglev_plant::Suspension { stiffness: 8.84e9, damping: 4.93e5, ..suspension };
+    let rigid = design(&magnet, &plant, &spec).unwrap().gains;
+    let gains = maglev_plant::design_with_suspension(&magnet, &plant, &spec, &stiff).unwrap().gains;
+    for (ours, theirs) in
+        gains.k_s.iter().chain([&gains.k_r]).zip(rigid.k_s.iter().chain([&rigid.k_r]))
+    {
+        assert!((ours - theirs).abs() < 1e-3 * theirs.abs(), "{ours} against {theirs}");
+    }
+    // Refused: a suspension without a spring.
+    let loose = maglev_plant::Suspension { stiffness: 0.0, ..suspension };
+    let e = maglev_plant::design_with_suspension(&magnet, &plant, &spec, &loose).unwrap_err();
+    assert!(e.to_string().contains("stiffness must be positive"), "{e}");
+}

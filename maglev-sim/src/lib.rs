@@ -58,10 +58,10 @@ pub use scenario::{
     ScenarioFormat, Start, StartFormat, MAX_ROWS, MAX_SAMPLES, MAX_STEPS_PER_SAMPLE, MAX_VALUES,
 };
 pub use simulation::{
-    check_engine, check_tree_engine, controller_design, engine_for, run, run_interruptible,
-    run_streaming, run_streaming_with_engine, run_with_engine, run_with_tree_engine,
-    tree_engine_for, Head, HeadPeaks, Plant, RunOutput, SimError, Simulation, StreamError,
-    CUSTOM_ENGINE, MAX_ROWS_IN_MEMORY,
+    check_engine, check_tree_engine, controller_design, engine_for, module_suspension, run,
+    run_interruptible, run_streaming, run_streaming_with_engine, run_with_engine,
+    run_with_tree_engine, tree_engine_for, Head, HeadPeaks, Plant, RunOutput, SimError, Simulation,
+    StreamError, CUSTOM_ENGINE, MAX_ROWS_IN_MEMORY,
 };
 pub use timeseries::{RowSink, TimeSeries};
 pub use violations::{

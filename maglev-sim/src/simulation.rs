@@ -29,7 +29,8 @@ use maglev_dynamics::{
 use crate::integrator::{dormand_prince, locate_crossing, rk4_step, Rk4Workspace, System};
 use crate::scenario::{Engine, EventKind, Integration, Scenario};
 use maglev_plant::{
-    design, ControllerDesign, DesignSpec, LevitationController, PlantParameters, SampledLoopError,
+    design, design_with_suspension, ControllerDesign, DesignSpec, LevitationController,
+    PlantParameters, SampledLoopError, Suspension,
 };
 use maglev_plant::{ChannelKind, Encoder, LightBarrier, ReactionRail};
 use maglev_plant::{Contact, Stops};
@@ -1132,9 +1133,13 @@ pub fn controller_design(scenario: &Scenario) -> Result<ControllerDesign, String
 
 /// [`controller_design`] with the scenario's magnet model already built.
 ///
-/// For a multibody geometry every head's controller is designed as for a rigid vehicle on its
-/// share of the whole mass (the vehicle body, the load and every other body, shared by the
-/// heads): the suspension between the heads and the carriage is not seen by this design.
+/// For a multibody geometry whose support magnets each sit on a module of its own, hung from
+/// the vehicle by a vertical prismatic joint with a spring (all alike), every head's controller
+/// is designed on the two-mass plant of its module and its share of the rest
+/// ([`module_suspension`], [`maglev_plant::design_with_suspension`]): the requested poles are
+/// assigned exactly there, and the carriage's bounce on the springs falls where the gains put
+/// it. Any other multibody geometry is designed as a rigid vehicle on each head's share of the
+/// whole mass. Either way `maglev design` checks the loop of all heads on the whole vehicle.
 fn design_for(scenario: &Scenario, magnet: &dyn MagnetModel) -> Result<ControllerDesign, String> {
     let heads =
         scenario.geometry.points.iter().filter(|p| p.kind == PointKind::SupportMagnet).count();
@@ -1151,12 +1156,68 @@ fn design_for(scenario: &Scenario, magnet: &dyn MagnetModel) -> Result<Controlle
         integral_time: scenario.controller.integral_time,
     };
     // DesignError's message starts with "controller design: ".
-    let mut d = design(magnet, &plant, &spec).map_err(|e| e.to_string())?;
+    let suspension = module_suspension(&scenario.geometry, load);
+    let designed = match &suspension {
+        Some(s) => design_with_suspension(magnet, &plant, &spec, s),
+        None => design(magnet, &plant, &spec),
+    };
+    let mut d = designed.map_err(|e| e.to_string())?;
+    // With a suspension the carriage's bounce is in each head's loop: say so.
+    let plant_note = suspension.map_or_else(String::new, |s| {
+        format!(
+            "; each head's plant is its magnet's {} kg module on its spring-damper ({} N/m, {} N s/m) \
+             under {} kg of the carriage, whose bounce is in this loop (more damping steadies it)",
+            Num(s.module_mass),
+            Num(s.stiffness),
+            Num(s.damping),
+            Num(s.carried_mass)
+        )
+    });
     match d.check_sampled_loop(&scenario.controller) {
         Ok(_) => Ok(d),
-        Err(e @ SampledLoopError::Unstable { .. }) => Err(format!("field `controller.poles`: {e}")),
+        Err(e @ SampledLoopError::Unstable { .. }) => {
+            Err(format!("field `controller.poles`: {e}{plant_note}"))
+        }
         Err(e) => Err(format!("field `controller.sample_frequency`: {e}")),
     }
+}
+
+/// The two-mass plant of every head of `geometry` with a load of `load` \[kg\] on the vehicle,
+/// if every support magnet sits on a module of its own that hangs from the vehicle by a
+/// prismatic joint along the vehicle's z axis with a spring, carries no other body, and all
+/// modules are alike (mass, stiffness, damping): the module's mass, and the vehicle's and the
+/// load's shares of the rest.
+pub fn module_suspension(geometry: &maglev_geometry::Geometry, load: f64) -> Option<Suspension> {
+    let magnets: Vec<usize> = (0..geometry.points.len())
+        .filter(|&p| geometry.points[p].kind == PointKind::SupportMagnet)
+        .collect();
+    let modules: Vec<usize> = magnets.iter().map(|&p| geometry.point_body(p)).collect();
+    let distinct = modules.iter().collect::<std::collections::BTreeSet<_>>().len();
+    if magnets.is_empty() || distinct != modules.len() || modules.contains(&0) {
+        return None;
+    }
+    let module = |b: usize| &geometry.bodies[b - 1];
+    let vertical = |axis: [f64; 3]| axis[2].abs() >= 1.0 - 1e-9;
+    let carries_another = |b: usize| geometry.bodies.iter().any(|c| c.parent == b);
+    let first = module(modules[0]);
+    let alike = modules.iter().all(|&b| {
+        let m = module(b);
+        m.parent == 0
+            && m.joint.kind == maglev_geometry::JointKind::Prismatic
+            && vertical(m.joint.axis)
+            && m.joint.stiffness > 0.0
+            && !carries_another(b)
+            && (m.mass, m.joint.stiffness, m.joint.damping)
+                == (first.mass, first.joint.stiffness, first.joint.damping)
+    });
+    let heads = magnets.len() as f64;
+    let carried = (total_mass(geometry) + load - heads * first.mass) / heads;
+    (alike && carried > 0.0).then_some(Suspension {
+        module_mass: first.mass,
+        carried_mass: carried,
+        stiffness: first.joint.stiffness,
+        damping: first.joint.damping,
+    })
 }
 
 /// The mass of a geometry's bodies, the vehicle's and every other's \[kg\] (the vehicle's

@@ -196,8 +196,12 @@ fn an_undamped_suspension_is_predicted_unstable_and_its_simulation_grows() {
         .unwrap(),
     )
     .unwrap();
-    for body in geometry["bodies"].as_array_mut().unwrap() {
+    // Undamped springs, and unlike (8000 to 9500 N/m) so that the heads are designed on a share
+    // of the mass (alike, each head's two-mass loop would be refused at once, tested in
+    // maglev-cli/tests/whole_vehicle.rs).
+    for (i, body) in geometry["bodies"].as_array_mut().unwrap().iter_mut().enumerate() {
         body["joint"]["damping"] = serde_json::json!(0.0);
+        body["joint"]["stiffness"] = serde_json::json!(8000.0 + 500.0 * i as f64);
     }
     let dir = std::env::temp_dir().join(format!("maglev-undamped-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

@@ -148,13 +148,17 @@ pub fn run(scenario_path: &Path, json: bool) -> Result<(), CliError> {
     }
     if let Some((_, l)) = &whole {
         let decay = -radius(l).ln() / l.sample_period;
-        let slowest = d.requested_poles.iter().map(|p| p.re.abs()).fold(f64::INFINITY, f64::min);
+        // A two-mass design promises its carriage's bounce too: the whole loop is held to
+        // the slowest of its six poles.
+        let promised =
+            if d.suspension.is_some() { &d.closed_loop_poles } else { &d.requested_poles };
+        let slowest = promised.iter().map(|p| p.re.abs()).fold(f64::INFINITY, f64::min);
         if decay < 0.5 * slowest {
             eprintln!(
                 "maglev: warning: {path}: field `controller.poles`: the closed loop of all heads \
-                 on the whole vehicle decays at {decay:.1} rad/s, less than half the slowest \
-                 requested pole ({slowest:.1} rad/s): the per-head design on a share of the mass \
-                 does not see the vehicle's slowest mode"
+                 on the whole vehicle decays at {decay:.1} rad/s, less than half the design's \
+                 slowest pole ({slowest:.1} rad/s): the per-head design does not see the \
+                 vehicle's slowest mode"
             );
         }
     }
@@ -189,7 +193,7 @@ pub fn run(scenario_path: &Path, json: bool) -> Result<(), CliError> {
     let g = &d.gains;
     let text = format!(
         "levitation controller design for {path} ({})\n\
-         plant: m = {:.3} kg per magnet, f_h = {:.0} N/m, g0 = {} m/s^2\n\
+         plant: m = {:.3} kg per magnet, f_h = {:.0} N/m, g0 = {} m/s^2{}\n\
          operating point: air gap {:.3} mm, current linkage {:.2} A ({:.4} A), voltage {:.4} V, lift {:.2} N\n\
          open-loop poles [rad/s]:   {}\n\
          gains: k_s = [{:.6e} V/m, {:.6e} V s/m, {:.6e} V/A], k_r = {:.6e} V/m, k_w = {:.6e} V/m, u_ff = {:.4} V\n\
@@ -199,6 +203,12 @@ pub fn run(scenario_path: &Path, json: bool) -> Result<(), CliError> {
         d.plant.mass,
         d.plant.normal_force_slope,
         d.plant.gravity,
+        d.suspension.map_or_else(String::new, |s| format!(
+            "\nsuspension: the magnet's {:.3} kg module on {:.0} N/m and {:.0} N s/m under {:.3} kg of \
+             the carriage (two-mass design: the requested poles exact, the carriage's bounce \
+             where the gains put it)",
+            s.module_mass, s.stiffness, s.damping, s.carried_mass
+        )),
         op.air_gap * 1e3,
         op.current_linkage,
         op.current,

@@ -34,6 +34,25 @@
 //!   model does not know (load, normal force, model error). Without it the integrator would
 //!   have to wind up to x_I = u_ff / k_r first; the closed-loop poles are the same either way.
 //!
+//! # A magnet module on a suspension
+//! On a vehicle whose magnets sit on modules hung from the carriage by vertical spring-dampers
+//! ([`Suspension`]), the magnet carries the module m_1 directly and its share of the carriage
+//! m_2 through the spring k and damper c. With e the carriage's height over the module's (from
+//! their rest), the plant has five states x = \[delta, delta', theta, e, e'\]:
+//!
+//! ```text
+//! m_1 delta'' = (f_h - F_d) delta - F_t theta - k e - c e'
+//! m_2 (e'' - delta'') = -k e - c e'
+//! ```
+//!
+//! and the controller, which measures delta, delta' and theta only, has the same four gains.
+//! With six closed-loop eigenvalues and four gains the design ([`design_with_suspension`])
+//! assigns the four requested poles exactly: det(sI - A + b K) = det(sI - A) (1 + K (sI - A)^-1
+//! b) is affine in K, so the four conditions K (p_i I - A)^-1 b = -1 (real and imaginary parts
+//! of one pole of each conjugate pair) are four linear equations for the four gains. The other
+//! two eigenvalues, the carriage bouncing on its spring, fall where those gains put them (the
+//! design reports them; the whole vehicle's loop is checked by the simulation crate).
+//!
 //! The eigenvalue assignment is done on a scaled system (states, input and time scaled to
 //! order one, see [`design`]) so that Ackermann's formula stays well conditioned for any
 //! magnet; the closed-loop poles reported are the eigenvalues of the unscaled closed-loop
@@ -274,6 +293,20 @@ impl Gains {
     }
 }
 
+/// A magnet's module on a vertical spring-damper under its share of the carriage: the
+/// two-mass plant of a design with a suspension (module documentation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Suspension {
+    /// Mass m_1 of the module the magnet is on \[kg\].
+    pub module_mass: f64,
+    /// The carriage's share m_2 carried by this module's spring \[kg\].
+    pub carried_mass: f64,
+    /// Spring stiffness k \[N/m\].
+    pub stiffness: f64,
+    /// Damping c \[N s/m\].
+    pub damping: f64,
+}
+
 /// A complete levitation-controller design for one magnet, mass and operating point.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerDesign {
@@ -285,17 +318,21 @@ pub struct ControllerDesign {
     pub turns: f64,
     /// Coil resistance R \[ohm\].
     pub resistance: f64,
-    /// The linearised plant.
+    /// The linearised plant (of the whole mass m as one body; the magnet's partial derivatives
+    /// also serve the two-mass plant of [`Self::suspension`]).
     pub linearisation: Linearisation,
+    /// The module's suspension, if the design was made for the two-mass plant
+    /// ([`design_with_suspension`]); `plant.mass` is then m_1 + m_2.
+    pub suspension: Option<Suspension>,
     /// The closed-loop poles asked for \[rad/s\], sorted (see [`crate::sort_poles`]).
     pub requested_poles: Vec<Complex<f64>>,
-    /// Eigenvalues of the 3-state plant alone (without the integrator, whose open-loop pole is
-    /// s = 0) \[rad/s\].
+    /// Eigenvalues of the plant alone (3 states, or 5 with a suspension; without the
+    /// integrator, whose open-loop pole is s = 0) \[rad/s\].
     pub open_loop_poles: Vec<Complex<f64>>,
     /// The gains.
     pub gains: Gains,
-    /// Eigenvalues of the closed-loop matrix A - b K \[rad/s\], computed by the eigenvalue solver
-    /// (not copied from the request).
+    /// Eigenvalues of the closed-loop matrix A - b K \[rad/s\] (4, or 6 with a suspension),
+    /// computed by the eigenvalue solver (not copied from the request).
     pub closed_loop_poles: Vec<Complex<f64>>,
     /// The sampled closed loop (controller at its sample rate with its one-sample delay, DT1
     /// velocity estimate and P-T1 set-point filter) once [`Self::check_sampled_loop`] has built
@@ -304,12 +341,59 @@ pub struct ControllerDesign {
 }
 
 impl ControllerDesign {
-    /// The closed-loop matrix A - b K of z = \[delta, delta', theta, x_I\] (w held constant).
+    /// The plant's A and b: of x = \[delta, delta', theta\], or with a suspension of
+    /// x = \[delta, delta', theta, e, e'\] (module documentation).
+    pub fn plant_model(&self) -> (DMatrix<f64>, DVector<f64>) {
+        let (a, b) = augmented_model(&self.linearisation, self.suspension.as_ref());
+        let keep: Vec<usize> = (0..a.nrows()).filter(|&i| i != INTEGRAL_STATE).collect();
+        let a = DMatrix::from_fn(keep.len(), keep.len(), |i, j| a[(keep[i], keep[j])]);
+        let b = DVector::from_fn(keep.len(), |i, _| b[keep[i]]);
+        (a, b)
+    }
+
+    /// The closed-loop matrix A - b K of z = \[delta, delta', theta, x_I\] (w held constant), or
+    /// with a suspension of z = \[delta, delta', theta, x_I, e, e'\].
     pub fn closed_loop_matrix(&self) -> DMatrix<f64> {
-        let a = self.linearisation.a_matrix(false);
-        let b = self.linearisation.b_vector(false);
-        let k = DVector::from_row_slice(&self.gains.feedback_row());
+        self.closed_loop_matrix_with(&self.gains)
+    }
+
+    /// As [`Self::closed_loop_matrix`], with other gains.
+    fn closed_loop_matrix_with(&self, gains: &Gains) -> DMatrix<f64> {
+        let (a, b) = augmented_model(&self.linearisation, self.suspension.as_ref());
+        let mut k = DVector::zeros(a.nrows());
+        k.rows_mut(0, 4).copy_from_slice(&gains.feedback_row());
         a - b * k.transpose()
+    }
+
+    /// The continuous closed-loop poles a sampled loop with `gains` (made for `requested`) is
+    /// held to \[rad/s\]: the requested ones; with a suspension, all six eigenvalues of the
+    /// two-mass loop, since the carriage's bounce, which the gains cannot place, may be slower.
+    pub(crate) fn promised_poles(
+        &self,
+        gains: &Gains,
+        requested: &[Complex<f64>],
+    ) -> Vec<Complex<f64>> {
+        match self.suspension {
+            None => requested.to_vec(),
+            Some(_) => placement::eigenvalues(&self.closed_loop_matrix_with(gains)),
+        }
+    }
+
+    /// The gains that assign `poles` \[rad/s\] on this design's plant (with or without its
+    /// suspension), at its operating point and integral time.
+    pub fn gains_for(&self, poles: &[Complex<f64>]) -> Result<Gains, DesignError> {
+        let ti = self.gains.integral_time;
+        match &self.suspension {
+            None => place(&self.plant, &self.operating_point, &self.linearisation, poles, ti),
+            Some(s) => place_with_suspension(
+                &self.plant,
+                &self.operating_point,
+                &self.linearisation,
+                s,
+                poles,
+                ti,
+            ),
+        }
     }
 
     /// Largest distance between a requested pole and the closest computed closed-loop pole,
@@ -411,6 +495,17 @@ impl ControllerDesign {
         });
         if let (Some(sampled), Some(object)) = (&self.sampled_loop, value.as_object_mut()) {
             object.insert("sampled_loop".into(), sampled.to_json());
+        }
+        if let (Some(s), Some(object)) = (&self.suspension, value.as_object_mut()) {
+            object.insert(
+                "suspension".into(),
+                json!({
+                    "module_mass": s.module_mass,
+                    "carried_mass": s.carried_mass,
+                    "stiffness": s.stiffness,
+                    "damping": s.damping,
+                }),
+            );
         }
         value
     }
@@ -670,6 +765,173 @@ pub(crate) fn place(
     })
 }
 
+/// Index of the integral state x_I in the augmented models.
+const INTEGRAL_STATE: usize = 3;
+
+/// The augmented plant A, b of z = \[delta, delta', theta, x_I\] from `lin`, or with a
+/// suspension of z = \[delta, delta', theta, x_I, e, e'\] (module documentation).
+fn augmented_model(
+    lin: &Linearisation,
+    suspension: Option<&Suspension>,
+) -> (DMatrix<f64>, DVector<f64>) {
+    let Some(s) = suspension else {
+        return (lin.a_matrix(false), lin.b_vector(false));
+    };
+    let mut a = DMatrix::zeros(6, 6);
+    let mut b = DVector::zeros(6);
+    for i in 0..4 {
+        for j in 0..4 {
+            a[(i, j)] = lin.state_matrix[i][j];
+        }
+        b[i] = lin.input_vector[i];
+    }
+    let (e, e_rate) = (4, 5);
+    let (m1, m2, k, c) = (s.module_mass, s.carried_mass, s.stiffness, s.damping);
+    // delta'' carries the module alone: its gap and current terms over m_1 instead of m,
+    // and the spring-damper.
+    let total = m1 + m2;
+    a[(1, 0)] *= total / m1;
+    a[(1, 2)] *= total / m1;
+    a[(1, e)] = -k / m1;
+    a[(1, e_rate)] = -c / m1;
+    a[(e, e_rate)] = 1.0;
+    // e'' = delta'' - (k e + c e') / m_2.
+    for j in 0..6 {
+        a[(e_rate, j)] = a[(1, j)];
+    }
+    a[(e_rate, e)] -= k / m2;
+    a[(e_rate, e_rate)] -= c / m2;
+    (a, b)
+}
+
+/// As [`place`], on the two-mass plant of `suspension`: the four gains that make the requested
+/// `poles` four of the six closed-loop eigenvalues (module documentation), solved on the
+/// scaling of [`design`].
+pub(crate) fn place_with_suspension(
+    plant: &PlantParameters,
+    op: &OperatingPoint,
+    lin: &Linearisation,
+    suspension: &Suspension,
+    poles: &[Complex<f64>],
+    integral_time: f64,
+) -> Result<Gains, DesignError> {
+    let (a, b) = augmented_model(lin, Some(suspension));
+    // The scales of `place`, from the rigid gains' magnitudes.
+    let w0 = (poles.iter().map(|p| p.norm().ln()).sum::<f64>() / poles.len() as f64).exp();
+    let ft = lin.dforce_dcurrent_linkage;
+    let theta_s = plant.mass * op.air_gap * w0 * w0 / ft.abs();
+    let u_s = w0 * theta_s * lin.dflux_dcurrent_linkage;
+    let scale = [op.air_gap, op.air_gap * w0, theta_s, op.air_gap / (w0 * integral_time)];
+    let out_of_proportion = || {
+        DesignError::InvalidParameter(format!(
+            "the poles (geometric mean of their magnitudes {w0:e} rad/s) are out of all \
+             proportion to the plant with its suspension"
+        ))
+    };
+    if scale.iter().chain([&u_s]).any(|x| !(x.is_finite() && *x != 0.0)) {
+        return Err(out_of_proportion());
+    }
+    // One row per real pole, two (real and imaginary part) per conjugate pair.
+    let mut rows: Vec<[f64; 4]> = Vec::new();
+    let mut right: Vec<f64> = Vec::new();
+    for p in poles.iter().filter(|p| p.im >= 0.0) {
+        let shifted = DMatrix::from_fn(6, 6, |i, j| {
+            let diagonal = if i == j { *p } else { Complex::new(0.0, 0.0) };
+            diagonal - Complex::new(a[(i, j)], 0.0)
+        });
+        let x = shifted
+            .lu()
+            .solve(&b.map(|v| Complex::new(v, 0.0)))
+            .filter(|x| x.iter().all(|v| v.re.is_finite() && v.im.is_finite()))
+            .ok_or_else(|| {
+                DesignError::Placement(PlacementError::InvalidPoles(format!(
+                    "the requested pole {} is an eigenvalue of the plant with its suspension",
+                    fmt_pole(*p)
+                )))
+            })?;
+        let row = |part: fn(&Complex<f64>) -> f64| -> [f64; 4] {
+            std::array::from_fn(|j| u_s * part(&x[j]) / scale[j])
+        };
+        rows.push(row(|v| v.re));
+        right.push(-1.0);
+        if p.im > 0.0 {
+            rows.push(row(|v| v.im));
+            right.push(0.0);
+        }
+    }
+    if rows.len() != 4 {
+        return Err(PlacementError::InvalidPoles(format!(
+            "the augmented plant's controller has 4 gains; {} poles given",
+            poles.len()
+        ))
+        .into());
+    }
+    let m = DMatrix::from_fn(4, 4, |i, j| rows[i][j]);
+    let y = m
+        .full_piv_lu()
+        .solve(&DVector::from_vec(right))
+        .ok_or(PlacementError::Uncontrollable { reciprocal_condition: 0.0 })?;
+    let k: Vec<f64> = (0..4).map(|j| u_s * y[j] / scale[j]).collect();
+    if k.iter().any(|x| !x.is_finite()) {
+        return Err(out_of_proportion());
+    }
+    Ok(Gains {
+        k_s: [k[0], k[1], k[2]],
+        k_r: -k[3],
+        k_w: k[0],
+        integral_time,
+        feed_forward: op.voltage + k[2] * op.current_linkage,
+    })
+}
+
+/// A pole for messages: `-60`, `-50±20j`.
+fn fmt_pole(p: Complex<f64>) -> String {
+    if p.im == 0.0 {
+        format!("{} rad/s", Num(p.re))
+    } else {
+        format!("{}±{}j rad/s", Num(p.re), Num(p.im.abs()))
+    }
+}
+
+/// As [`design`], for a magnet on a module hung from the carriage by a vertical spring-damper
+/// (module documentation): `plant.mass` is the whole share m_1 + m_2, which sets the operating
+/// point; the gains assign the requested poles on the two-mass plant.
+pub fn design_with_suspension(
+    magnet: &dyn MagnetModel,
+    plant: &PlantParameters,
+    spec: &DesignSpec,
+    suspension: &Suspension,
+) -> Result<ControllerDesign, DesignError> {
+    let s = suspension;
+    for (name, v, positive) in [
+        ("module mass", s.module_mass, true),
+        ("carried mass", s.carried_mass, true),
+        ("stiffness", s.stiffness, true),
+        ("damping", s.damping, false),
+    ] {
+        if !(v.is_finite() && (v > 0.0 || (!positive && v == 0.0))) {
+            return Err(DesignError::InvalidParameter(format!(
+                "the suspension's {name} must be {}, found {}",
+                if positive { "positive" } else { "zero or positive" },
+                Num(v)
+            )));
+        }
+    }
+    let rigid = design(magnet, plant, spec)?;
+    let gains = place_with_suspension(
+        plant,
+        &rigid.operating_point,
+        &rigid.linearisation,
+        suspension,
+        &spec.poles,
+        spec.integral_time,
+    )?;
+    let mut d = ControllerDesign { suspension: Some(*suspension), gains, ..rigid };
+    d.open_loop_poles = placement::eigenvalues(&d.plant_model().0);
+    d.closed_loop_poles = placement::eigenvalues(&d.closed_loop_matrix());
+    Ok(d)
+}
+
 /// Designs the levitation controller of one magnet: operating point ([`operating_point`]),
 /// linearisation ([`linearise`]), gains by eigenvalue assignment and a check of the result by
 /// an eigenvalue computation.
@@ -705,6 +967,7 @@ pub fn design(
         turns: magnet.turns(),
         resistance: magnet.resistance(),
         linearisation: lin,
+        suspension: None,
         requested_poles: requested,
         open_loop_poles,
         gains,

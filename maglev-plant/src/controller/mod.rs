@@ -26,8 +26,8 @@ pub mod sampled;
 pub mod settings;
 
 pub use design::{
-    design, ControllerDesign, DesignError, DesignSpec, Gains, Linearisation, OperatingPoint,
-    PlantParameters,
+    design, design_with_suspension, ControllerDesign, DesignError, DesignSpec, Gains,
+    Linearisation, OperatingPoint, PlantParameters, Suspension,
 };
 pub use levitation::{ControllerError, ControllerState, LevitationController, Limit};
 pub use sampled::{zero_order_hold, SampledLoop, SampledLoopError, REALISED_DECAY_FRACTION};

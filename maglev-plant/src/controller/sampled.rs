@@ -47,17 +47,19 @@
 //! ```
 //!
 //! so xi_k+1 = F xi_k + g w_k with Phi = e^(A T_s) and Gamma = int_0^T_s e^(A s) ds b, A and b
-//! the 3-state plant block of [`super::design::Linearisation`]. The set-point filter is driven
-//! by w alone and feeds the loop without being fed back, so its eigenvalue b is not one of the
-//! loop's: the stability of the loop is that of the first seven states, F's upper-left 7 x 7
-//! block ([`SampledLoop::loop_matrix`]). The amplifier's limits, the anti-windup and the
+//! the 3-state plant block of [`super::design::Linearisation`]. With a suspension
+//! ([`super::design::Suspension`]) the plant's two further states e, e' follow the filtered set
+//! point (F is 10 x 10). The set-point filter is driven by w alone and feeds the loop without
+//! being fed back, so its eigenvalue b is not one of the loop's: the stability of the loop is
+//! that of the other states, F without the filter's row and column (the upper-left 7 x 7 block
+//! without a suspension; [`SampledLoop::loop_matrix`]). The amplifier's limits, the anti-windup and the
 //! sensor noise are not in it (a small-signal model), nor is the optional zero-power outer
 //! loop (a slow loop that moves w).
 
 use nalgebra::{Complex, DMatrix, DVector};
 use serde_json::{json, Value};
 
-use super::design::{self, ControllerDesign, Gains};
+use super::design::{ControllerDesign, Gains};
 use super::placement;
 use super::settings::ControllerSettings;
 
@@ -155,6 +157,13 @@ fn fmt_pair(z: Complex<f64>, digits: usize) -> String {
     }
 }
 
+/// F without the filtered set point's row and column.
+fn loop_block(f: &DMatrix<f64>) -> DMatrix<f64> {
+    let keep: Vec<usize> =
+        (0..f.nrows()).filter(|&i| i != SampledLoop::FILTERED_SET_POINT).collect();
+    DMatrix::from_fn(keep.len(), keep.len(), |i, j| f[(keep[i], keep[j])])
+}
+
 /// The sampled closed loop of one head (module documentation): its transition matrix and the
 /// eigenvalues of its feedback loop.
 #[derive(Debug, Clone, PartialEq)]
@@ -167,11 +176,12 @@ pub struct SampledLoop {
     pub derivative_time: f64,
     /// Time constant T_w of the P-T1 set-point filter \[s\].
     pub filter_time: f64,
-    /// F of xi_k+1 = F xi_k + g w_k (8 x 8; states in the order of the index constants, [`Self::AIR_GAP`] ...).
+    /// F of xi_k+1 = F xi_k + g w_k (8 x 8, states in the order of the index constants,
+    /// [`Self::AIR_GAP`] ...; 10 x 10 with a suspension's e, e' last).
     pub transition_matrix: DMatrix<f64>,
     /// g of xi_k+1 = F xi_k + g w_k (8 entries; only the filter's, 1 - b, is non-zero).
     pub set_point_input: DVector<f64>,
-    /// Eigenvalues z of the feedback loop (F's upper-left 7 x 7 block), by decreasing |z|, then
+    /// Eigenvalues z of the feedback loop ([`Self::loop_matrix`]), by decreasing |z|, then
     /// by increasing imaginary part.
     pub eigenvalues: Vec<Complex<f64>>,
     /// The largest |z| of [`Self::eigenvalues`]: the loop is stable if it is below 1.
@@ -203,10 +213,10 @@ impl SampledLoop {
     pub const APPLIED_VOLTAGE: usize = 6;
     /// Index of the filtered set point w_f,k \[m\].
     pub const FILTERED_SET_POINT: usize = 7;
-    /// Number of states of the sampled model.
+    /// Number of states of the sampled model (without a suspension).
     pub const STATES: usize = 8;
-    /// Number of states of the feedback loop: the first seven (the set-point filter is
-    /// outside it).
+    /// Number of states of the feedback loop without a suspension: the first seven (the
+    /// set-point filter is outside it).
     pub const LOOP_STATES: usize = 7;
 
     /// The sampled loop of `design` run with the discrete-time `settings` (sample frequency
@@ -255,8 +265,13 @@ impl SampledLoop {
         let ts = 1.0 / timing.sample_frequency;
         let a = (-ts / timing.derivative_time).exp();
         let b = (-ts / timing.filter_time).exp();
-        let lin = &design.linearisation;
-        let (phi, gamma) = zero_order_hold(&lin.a_matrix(true), &lin.b_vector(true), ts)?;
+        // The plant: delta, delta', theta, then (with a suspension) e, e' at the end of the state
+        // after the filtered set point.
+        let (plant_a, plant_b) = design.plant_model();
+        let (phi, gamma) = zero_order_hold(&plant_a, &plant_b, ts)?;
+        let plant_states = plant_a.nrows();
+        let at = |i: usize| if i < 3 { i } else { Self::STATES + i - 3 };
+        let states = Self::STATES + plant_states - 3;
         let c = (1.0 - a) / ts;
         let ti = gains.integral_time;
         let [k1, k2, k3] = gains.k_s;
@@ -264,12 +279,12 @@ impl SampledLoop {
         let (previous, velocity) = (Self::PREVIOUS_GAP, Self::VELOCITY_ESTIMATE);
         let (integral, voltage) = (Self::INTEGRAL, Self::APPLIED_VOLTAGE);
         let filtered = Self::FILTERED_SET_POINT;
-        let mut f = DMatrix::<f64>::zeros(Self::STATES, Self::STATES);
-        for i in 0..3 {
-            for j in 0..3 {
-                f[(i, j)] = phi[(i, j)];
+        let mut f = DMatrix::<f64>::zeros(states, states);
+        for i in 0..plant_states {
+            for j in 0..plant_states {
+                f[(at(i), at(j))] = phi[(i, j)];
             }
-            f[(i, voltage)] = gamma[i];
+            f[(at(i), voltage)] = gamma[i];
         }
         f[(previous, gap)] = 1.0;
         f[(velocity, velocity)] = a;
@@ -286,14 +301,14 @@ impl SampledLoop {
         f[(voltage, integral)] = gains.k_r;
         f[(voltage, filtered)] = gains.k_w;
         f[(filtered, filtered)] = b;
-        let mut g = DVector::<f64>::zeros(Self::STATES);
+        let mut g = DVector::<f64>::zeros(states);
         g[filtered] = 1.0 - b;
         if f.iter().any(|x| !x.is_finite()) {
             return Err(SampledLoopError::Invalid(format!(
                 "the transition matrix at T_s = {ts:e} s is not finite"
             )));
         }
-        let loop_block = f.view((0, 0), (Self::LOOP_STATES, Self::LOOP_STATES)).clone_owned();
+        let loop_block = loop_block(&f);
         let mut eigenvalues = placement::try_eigenvalues(&loop_block).ok_or_else(|| {
             SampledLoopError::Invalid(
                 "the eigenvalues of the transition matrix were not found".into(),
@@ -313,9 +328,10 @@ impl SampledLoop {
         })
     }
 
-    /// F's upper-left 7 x 7 block: the feedback loop without the set-point filter.
+    /// F without the set-point filter's row and column: the feedback loop (the upper-left
+    /// 7 x 7 block, and a suspension's states).
     pub fn loop_matrix(&self) -> DMatrix<f64> {
-        self.transition_matrix.view((0, 0), (Self::LOOP_STATES, Self::LOOP_STATES)).clone_owned()
+        loop_block(&self.transition_matrix)
     }
 
     /// Whether the sampled loop is stable: spectral radius below 1.
@@ -376,13 +392,19 @@ impl SampledLoop {
     /// realised. `None` if the loop realises them or is unstable ([`Self::check`] refuses
     /// that).
     pub fn slow_decay_warning(&self, design: &ControllerDesign) -> Option<String> {
-        if !self.is_stable() || self.realises(&design.requested_poles) {
+        let promised_poles = design.promised_poles(&design.gains, &design.requested_poles);
+        if !self.is_stable() || self.realises(&promised_poles) {
             return None;
         }
-        let promised = design.requested_poles.iter().map(|p| -p.re).fold(f64::INFINITY, f64::min);
+        let promised = promised_poles.iter().map(|p| -p.re).fold(f64::INFINITY, f64::min);
+        let slowest = if design.suspension.is_some() {
+            "the continuous design's slowest pole (with the suspension)"
+        } else {
+            "the slowest requested pole"
+        };
         Some(format!(
             "the sampled loop decays at only {:.1} rad/s (|z| = {:.4}), less than half the \
-             {promised:.0} rad/s of the slowest requested pole: at {} Hz with one sample of \
+             {promised:.0} rad/s of {slowest}: at {} Hz with one sample of \
              delay the discrete loop does not realise these poles, and the amplifier's limits \
              may keep it from levitating at all; {}",
             self.decay_rate(),
@@ -411,16 +433,11 @@ impl SampledLoop {
         let timing = self.timing();
         let realised = |c: f64| -> bool {
             let poles: Vec<Complex<f64>> = design.requested_poles.iter().map(|p| p * c).collect();
-            let Ok(gains) = design::place(
-                &design.plant,
-                &design.operating_point,
-                &design.linearisation,
-                &poles,
-                design.gains.integral_time,
-            ) else {
+            let Ok(gains) = design.gains_for(&poles) else {
                 return false;
             };
-            SampledLoop::build(design, &gains, timing).is_ok_and(|l| l.realises(&poles))
+            let promised = design.promised_poles(&gains, &poles);
+            SampledLoop::build(design, &gains, timing).is_ok_and(|l| l.realises(&promised))
         };
         if realised(1.0) {
             return Some(1.0);
