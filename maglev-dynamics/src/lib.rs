@@ -106,6 +106,22 @@ pub struct PointKinematics {
     pub velocity: Vector3<f64>,
 }
 
+/// `out[j] = all[points[j]]`, the default `selected_point_kinematics` of both engine traits.
+/// Panics if the lengths differ or an index is out of range.
+pub(crate) fn copy_selected(
+    all: &[PointKinematics],
+    points: &[usize],
+    out: &mut [PointKinematics],
+) {
+    assert_eq!(points.len(), out.len(), "one output per selected point");
+    let n = all.len();
+    for (o, &p) in out.iter_mut().zip(points) {
+        *o = *all
+            .get(p)
+            .unwrap_or_else(|| panic!("point index {p} out of range: the geometry has {n} points"));
+    }
+}
+
 /// The callback of [`VehicleDynamics::stage`]: given the kinematics of the selected points
 /// (in the selection's order), it writes the body-frame force on each point of the geometry
 /// that it wants to change (the slice is the caller's `forces`, holding what it held before);
@@ -182,15 +198,9 @@ pub trait VehicleDynamics {
         points: &[usize],
         out: &mut [PointKinematics],
     ) {
-        assert_eq!(points.len(), out.len(), "one output per selected point");
-        let n = self.points().len();
-        let mut all = vec![PointKinematics::default(); n];
+        let mut all = vec![PointKinematics::default(); self.points().len()];
         self.point_kinematics(state, &mut all);
-        for (o, &p) in out.iter_mut().zip(points) {
-            *o = *all.get(p).unwrap_or_else(|| {
-                panic!("point index {p} out of range: the geometry has {n} points")
-            });
-        }
+        copy_selected(&all, points, out);
     }
 
     /// The points `points` (any order, repeats allowed) prepared for [`stage`]: the

@@ -26,6 +26,7 @@
 
 use nalgebra::{Cholesky, DMatrix, DVector, Matrix3, Matrix6, Rotation3, Unit, Vector3, Vector6};
 
+use crate::copy_selected;
 use crate::reference::Attitude;
 use crate::{DynamicsError, Geometry, InertialParameters, Point, PointKinematics, State};
 
@@ -146,15 +147,9 @@ pub trait MultibodyDynamics {
         points: &[usize],
         out: &mut [PointKinematics],
     ) {
-        assert_eq!(points.len(), out.len(), "one output per selected point");
-        let n = self.points().len();
-        let mut all = vec![PointKinematics::default(); n];
+        let mut all = vec![PointKinematics::default(); self.points().len()];
         self.point_kinematics(state, &mut all);
-        for (o, &p) in out.iter_mut().zip(points) {
-            *o = *all.get(p).unwrap_or_else(|| {
-                panic!("point index {p} out of range: the geometry has {n} points")
-            });
-        }
+        copy_selected(&all, points, out);
     }
 
     /// [`equations`](Self::equations) into new matrices.

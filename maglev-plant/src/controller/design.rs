@@ -726,43 +726,78 @@ pub(crate) fn place(
 ) -> Result<Gains, DesignError> {
     let a = lin.a_matrix(false);
     let b = lin.b_vector(false);
-    let w0 = poles.iter().map(|p| p.norm().ln()).sum::<f64>() / poles.len() as f64;
-    let w0 = w0.exp();
-    if !(w0 > 0.0 && w0.is_finite()) {
-        return Err(PlacementError::InvalidPoles("poles must not be zero".into()).into());
-    }
-    let d0 = op.air_gap;
-    let ft = lin.dforce_dcurrent_linkage;
-    if ft == 0.0 || !ft.is_finite() {
-        return Err(PlacementError::Uncontrollable { reciprocal_condition: 0.0 }.into());
-    }
-    let theta_s = plant.mass * d0 * w0 * w0 / ft.abs();
-    let u_s = w0 * theta_s * lin.dflux_dcurrent_linkage;
-    let s = [d0, d0 * w0, theta_s, d0 / (w0 * integral_time)];
-    if s.iter().chain([&u_s]).any(|x| !(x.is_finite() && *x != 0.0)) {
-        return Err(DesignError::InvalidParameter(format!(
-            "the poles (geometric mean of their magnitudes {w0:e} rad/s) are out of all \
-             proportion to the plant: the scaled design leaves the range of 64-bit floats"
-        )));
-    }
+    let Scaling { w0, states: s, input: u_s } = Scaling::new(plant, op, lin, poles, integral_time)?;
     let a_s = DMatrix::from_fn(4, 4, |i, j| a[(i, j)] * s[j] / s[i] / w0);
     let b_s = DVector::from_fn(4, |i, _| b[i] * u_s / s[i] / w0);
     let poles_s: Vec<Complex<f64>> = poles.iter().map(|p| p / w0).collect();
     let k_s = placement::ackermann(&a_s, &b_s, &poles_s)?;
-    let k: Vec<f64> = (0..4).map(|j| u_s * k_s[j] / s[j]).collect();
-    if let Some(bad) = k.iter().find(|x| !x.is_finite()) {
-        return Err(DesignError::InvalidParameter(format!(
-            "the gains for these poles are not finite numbers (found {bad}): the poles are \
-             out of all proportion to the plant"
-        )));
+    Gains::from_scaled_row(std::array::from_fn(|j| k_s[j]), &s, u_s, op, integral_time)
+}
+
+/// The scales of [`design`]'s eigenvalue assignment: w0, the state scales S and the input
+/// scale u_s.
+struct Scaling {
+    w0: f64,
+    states: [f64; 4],
+    input: f64,
+}
+
+impl Scaling {
+    fn new(
+        plant: &PlantParameters,
+        op: &OperatingPoint,
+        lin: &Linearisation,
+        poles: &[Complex<f64>],
+        integral_time: f64,
+    ) -> Result<Scaling, DesignError> {
+        let w0 = poles.iter().map(|p| p.norm().ln()).sum::<f64>() / poles.len() as f64;
+        let w0 = w0.exp();
+        if !(w0 > 0.0 && w0.is_finite()) {
+            return Err(PlacementError::InvalidPoles("poles must not be zero".into()).into());
+        }
+        let d0 = op.air_gap;
+        let ft = lin.dforce_dcurrent_linkage;
+        if ft == 0.0 || !ft.is_finite() {
+            return Err(PlacementError::Uncontrollable { reciprocal_condition: 0.0 }.into());
+        }
+        let theta_s = plant.mass * d0 * w0 * w0 / ft.abs();
+        let u_s = w0 * theta_s * lin.dflux_dcurrent_linkage;
+        let s = [d0, d0 * w0, theta_s, d0 / (w0 * integral_time)];
+        if s.iter().chain([&u_s]).any(|x| !(x.is_finite() && *x != 0.0)) {
+            return Err(DesignError::InvalidParameter(format!(
+                "the poles (geometric mean of their magnitudes {w0:e} rad/s) are out of all \
+                 proportion to the plant: the scaled design leaves the range of 64-bit floats"
+            )));
+        }
+        Ok(Scaling { w0, states: s, input: u_s })
     }
-    Ok(Gains {
-        k_s: [k[0], k[1], k[2]],
-        k_r: -k[3],
-        k_w: k[0],
-        integral_time,
-        feed_forward: op.voltage + k[2] * op.current_linkage,
-    })
+}
+
+impl Gains {
+    /// The gains of the scaled feedback row K' (K = u_s K' S^-1) and the feed-forward
+    /// u_ff = u0 + k_s3 theta0.
+    fn from_scaled_row(
+        scaled: [f64; 4],
+        states: &[f64; 4],
+        input: f64,
+        op: &OperatingPoint,
+        integral_time: f64,
+    ) -> Result<Gains, DesignError> {
+        let k: [f64; 4] = std::array::from_fn(|j| input * scaled[j] / states[j]);
+        if let Some(bad) = k.iter().find(|x| !x.is_finite()) {
+            return Err(DesignError::InvalidParameter(format!(
+                "the gains for these poles are not finite numbers (found {bad}): the poles are \
+                 out of all proportion to the plant"
+            )));
+        }
+        Ok(Gains {
+            k_s: [k[0], k[1], k[2]],
+            k_r: -k[3],
+            k_w: k[0],
+            integral_time,
+            feed_forward: op.voltage + k[2] * op.current_linkage,
+        })
+    }
 }
 
 /// Index of the integral state x_I in the augmented models.
@@ -816,21 +851,10 @@ pub(crate) fn place_with_suspension(
     integral_time: f64,
 ) -> Result<Gains, DesignError> {
     let (a, b) = augmented_model(lin, Some(suspension));
-    // The scales of `place`, from the rigid gains' magnitudes.
-    let w0 = (poles.iter().map(|p| p.norm().ln()).sum::<f64>() / poles.len() as f64).exp();
-    let ft = lin.dforce_dcurrent_linkage;
-    let theta_s = plant.mass * op.air_gap * w0 * w0 / ft.abs();
-    let u_s = w0 * theta_s * lin.dflux_dcurrent_linkage;
-    let scale = [op.air_gap, op.air_gap * w0, theta_s, op.air_gap / (w0 * integral_time)];
-    let out_of_proportion = || {
-        DesignError::InvalidParameter(format!(
-            "the poles (geometric mean of their magnitudes {w0:e} rad/s) are out of all \
-             proportion to the plant with its suspension"
-        ))
-    };
-    if scale.iter().chain([&u_s]).any(|x| !(x.is_finite() && *x != 0.0)) {
-        return Err(out_of_proportion());
-    }
+    // The scales of `place` (the whole share's), in which the equations' entries are of order
+    // one.
+    let Scaling { states: scale, input: u_s, .. } =
+        Scaling::new(plant, op, lin, poles, integral_time)?;
     // One row per real pole, two (real and imaginary part) per conjugate pair.
     let mut rows: Vec<[f64; 4]> = Vec::new();
     let mut right: Vec<f64> = Vec::new();
@@ -871,17 +895,7 @@ pub(crate) fn place_with_suspension(
         .full_piv_lu()
         .solve(&DVector::from_vec(right))
         .ok_or(PlacementError::Uncontrollable { reciprocal_condition: 0.0 })?;
-    let k: Vec<f64> = (0..4).map(|j| u_s * y[j] / scale[j]).collect();
-    if k.iter().any(|x| !x.is_finite()) {
-        return Err(out_of_proportion());
-    }
-    Ok(Gains {
-        k_s: [k[0], k[1], k[2]],
-        k_r: -k[3],
-        k_w: k[0],
-        integral_time,
-        feed_forward: op.voltage + k[2] * op.current_linkage,
-    })
+    Gains::from_scaled_row(std::array::from_fn(|j| y[j]), &scale, u_s, op, integral_time)
 }
 
 /// A pole for messages: `-60`, `-50±20j`.
