@@ -155,6 +155,7 @@ pub(crate) fn without_accelerations(e: &Expr) -> Expr {
 /// The vehicle's attitude and its rates, shared by the single-body and the tree derivation:
 /// R(q), the angular velocities (named), their Jacobians H = d omega_B / d q' and
 /// G = d omega_I / d q', and the rate-dependent parts of the angular accelerations (named).
+#[derive(Clone)]
 pub(crate) struct Attitude {
     pub rotation: Mat3,
     pub h_jac: Mat3,
@@ -221,64 +222,20 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
     }
     let mut ctx = Context::new();
     let rates: Vec3 = std::array::from_fn(|i| sym(Symbol::Rate(i as u8)));
-    let accelerations: Vec3 = std::array::from_fn(|i| sym(Symbol::Acceleration(i as u8)));
     let position: Vec3 = std::array::from_fn(|i| sym(Symbol::Coordinate(i as u8)));
 
-    let Attitude {
-        rotation: rotation_matrix,
-        h_jac,
-        g_jac,
-        omega_b,
-        omega_i,
-        alpha_b_bias,
-        alpha_i_bias,
-    } = attitude(&mut ctx)?;
+    let attitude = attitude(&mut ctx)?;
+    let rotation_matrix = attitude.rotation.clone();
+    let omega_i = attitude.omega_i.clone();
+    let omega_b = attitude.omega_b.clone();
     let rt = transpose(&rotation_matrix);
-    let angle_acc: Vec3 = std::array::from_fn(|j| sym(Symbol::Acceleration(3 + j as u8)));
-    let alpha_i = add3(&mat_vec(&g_jac, &angle_acc), &alpha_i_bias);
 
     // Inertial parameters (run-time symbols).
     let mass = sym(Symbol::Mass);
     let first_moment: Vec3 = std::array::from_fn(|i| sym(Symbol::FirstMoment(i as u8)));
     let inertia: Mat3 =
         std::array::from_fn(|i| std::array::from_fn(|j| sym(Symbol::Inertia(inertia_index(i, j)))));
-
-    // Momentum equation (inertial frame).
-    let moment_arm = define3(&mut ctx, "h_i", mat_vec(&rotation_matrix, &first_moment));
-    let arm_rate = define3(&mut ctx, "h_i_rate", cross(&omega_i, &moment_arm));
-    let mut momentum_rate = cross(&alpha_i, &moment_arm);
-    momentum_rate = add3(&momentum_rate, &cross(&omega_i, &arm_rate));
-    for k in 0..3 {
-        momentum_rate[k] = momentum_rate[k].add(&mass.mul(&accelerations[k]));
-    }
-
-    // Moment equation about O (body frame).
-    // I_O omega_B' = (I_O H) q'' + (I_O alpha_bias + omega_B x I_O omega_B): the inertia
-    // times the angular-velocity Jacobian, and the velocity-dependent part, are named so that
-    // the projection with H^T does not multiply them out.
-    let spin_momentum = define3(&mut ctx, "i_omega", mat_vec(&inertia, &omega_b));
-    let inertia_jacobian = mat_mul(&inertia, &h_jac);
-    let inertia_jacobian: Mat3 = std::array::from_fn(|i| {
-        std::array::from_fn(|j| {
-            ctx.define(format!("i_h_{}{}", i + 1, j + 1), inertia_jacobian[i][j].clone())
-        })
-    });
-    let moment_bias = add3(&mat_vec(&inertia, &alpha_b_bias), &cross(&omega_b, &spin_momentum));
-    let moment_bias = define3(&mut ctx, "moment_bias", moment_bias);
-    let body_acceleration = mat_vec(&rt, &accelerations);
-    let moment_rate = add3(
-        &add3(&mat_vec(&inertia_jacobian, &angle_acc), &moment_bias),
-        &cross(&first_moment, &body_acceleration),
-    );
-
-    // Projection with the Jacobians: d v_O / d Yd selects rows 1-3, d omega_B / d q' = H.
-    let rows: [Expr; 6] = std::array::from_fn(|j| {
-        if j < 3 {
-            momentum_rate[j].clone()
-        } else {
-            (0..3).fold(Expr::zero(), |acc, k| acc.add(&h_jac[k][j - 3].mul(&moment_rate[k])))
-        }
-    });
+    let rows = rigid_body_rows(&mut ctx, &attitude, &mass, &first_moment, &inertia, "");
     let mut d_dacc: [Partial; 6] =
         std::array::from_fn(|j| Partial::new(&ctx, Symbol::Acceleration(j as u8)));
     let mass_matrix: Vec<Vec<Expr>> =
@@ -342,6 +299,70 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
     check(&d)?;
     apply_small_angle(&mut d, geometry);
     Ok(d)
+}
+
+/// The six rows of eq. 2 of one rigid body about O, with the accelerations as symbols: the
+/// momentum equation in the inertial frame, and H^T times the moment equation about O (body
+/// frame). M is their derivative by the accelerations, k their value at Ydd = 0. `name`
+/// prefixes the named intermediates.
+pub(crate) fn rigid_body_rows(
+    ctx: &mut Context,
+    attitude: &Attitude,
+    mass: &Expr,
+    first_moment: &Vec3,
+    inertia: &Mat3,
+    name: &str,
+) -> [Expr; 6] {
+    let Attitude {
+        rotation: rotation_matrix,
+        h_jac,
+        g_jac,
+        omega_b,
+        omega_i,
+        alpha_b_bias,
+        alpha_i_bias,
+    } = attitude;
+    let accelerations: Vec3 = std::array::from_fn(|i| sym(Symbol::Acceleration(i as u8)));
+    let rt = transpose(rotation_matrix);
+    let angle_acc: Vec3 = std::array::from_fn(|j| sym(Symbol::Acceleration(3 + j as u8)));
+    let alpha_i = add3(&mat_vec(g_jac, &angle_acc), alpha_i_bias);
+
+    // Momentum equation (inertial frame).
+    let moment_arm = define3(ctx, &format!("{name}h_i"), mat_vec(rotation_matrix, first_moment));
+    let arm_rate = define3(ctx, &format!("{name}h_i_rate"), cross(omega_i, &moment_arm));
+    let mut momentum_rate = cross(&alpha_i, &moment_arm);
+    momentum_rate = add3(&momentum_rate, &cross(omega_i, &arm_rate));
+    for k in 0..3 {
+        momentum_rate[k] = momentum_rate[k].add(&mass.mul(&accelerations[k]));
+    }
+
+    // Moment equation about O (body frame).
+    // I_O omega_B' = (I_O H) q'' + (I_O alpha_bias + omega_B x I_O omega_B): the inertia
+    // times the angular-velocity Jacobian, and the velocity-dependent part, are named so that
+    // the projection with H^T does not multiply them out.
+    let spin_momentum = define3(ctx, &format!("{name}i_omega"), mat_vec(inertia, omega_b));
+    let inertia_jacobian = mat_mul(inertia, h_jac);
+    let inertia_jacobian: Mat3 = std::array::from_fn(|i| {
+        std::array::from_fn(|j| {
+            ctx.define(format!("{name}i_h_{}{}", i + 1, j + 1), inertia_jacobian[i][j].clone())
+        })
+    });
+    let moment_bias = add3(&mat_vec(inertia, alpha_b_bias), &cross(omega_b, &spin_momentum));
+    let moment_bias = define3(ctx, &format!("{name}moment_bias"), moment_bias);
+    let body_acceleration = mat_vec(&rt, &accelerations);
+    let moment_rate = add3(
+        &add3(&mat_vec(&inertia_jacobian, &angle_acc), &moment_bias),
+        &cross(first_moment, &body_acceleration),
+    );
+
+    // Projection with the Jacobians: d v_O / d Yd selects rows 1-3, d omega_B / d q' = H.
+    std::array::from_fn(|j| {
+        if j < 3 {
+            momentum_rate[j].clone()
+        } else {
+            (0..3).fold(Expr::zero(), |acc, k| acc.add(&h_jac[k][j - 3].mul(&moment_rate[k])))
+        }
+    })
 }
 
 /// The paper's small-angle approximation (III.A) of alpha and beta, if the geometry asks for

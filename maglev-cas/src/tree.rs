@@ -38,9 +38,11 @@
 
 use crate::coef::Coef;
 use crate::derive::{
-    add3, apply_small_angle, attitude, constant_vector, cross, dot, mat_mul, mat_vec, sym,
-    transpose, Attitude, CheckFailed, Derivation, Mat3, Vec3,
+    add3, apply_small_angle, attitude, constant_vector, cross, dot, mat_mul, mat_vec,
+    rigid_body_rows, sym, transpose, without_accelerations, Attitude, CheckFailed, Derivation,
+    Mat3, Vec3,
 };
+use crate::diff::Partial;
 use crate::expr::{inertia_index, Context, Expr, Symbol};
 use maglev_geometry::{Geometry, JointKind};
 
@@ -357,7 +359,8 @@ pub(crate) fn derive_tree(geometry: &Geometry) -> Result<Derivation, CheckFailed
     let n = 6 + bodies.iter().filter(|b| b.coordinate.is_some()).count();
     let count = bodies.len() + 1;
     let mut ctx = Context::new();
-    let Attitude { rotation, h_jac, omega_b, alpha_b_bias, .. } = attitude(&mut ctx)?;
+    let vehicle_attitude = attitude(&mut ctx)?;
+    let Attitude { rotation, h_jac, omega_b, alpha_b_bias, .. } = vehicle_attitude.clone();
     let rates: Vec3 = std::array::from_fn(|i| sym(Symbol::Rate(i as u8)));
     let rt = transpose(&rotation);
     let parent = |i: usize| bodies[i - 1].parent;
@@ -417,25 +420,18 @@ pub(crate) fn derive_tree(geometry: &Geometry) -> Result<Derivation, CheckFailed
     }
     let composite0 = composite[0].define(&mut ctx, "ic0");
     let mut mass_matrix: Vec<Vec<Expr>> = vec![vec![Expr::zero(); n]; n];
-    // The vehicle's block, S_0^T I^c_0 S_0: m E for the translations (R R^T = E), the
-    // angular columns F_j = I^c_0 [H_j; 0] projected with [R; H^T].
-    for a in 0..3 {
-        mass_matrix[a][a] = composite0.mass.clone();
-    }
-    for j in 0..3 {
-        let h_column: Vec3 = std::array::from_fn(|k| h_jac[k][j].clone());
-        let f = composite0.apply(&spatial(&h_column, &zero3()));
-        let f = define6(&mut ctx, &format!("f0_{}", j + 1), f);
-        let translational = mat_vec(&rotation, &linear(&f));
-        for a in 0..3 {
-            mass_matrix[a][3 + j] = translational[a].clone();
-            mass_matrix[3 + j][a] = translational[a].clone();
-        }
-        for i in 0..=j {
-            let h_row: Vec3 = std::array::from_fn(|k| h_jac[k][i].clone());
-            let entry = dot(&h_row, &angular(&f));
-            mass_matrix[3 + i][3 + j] = entry.clone();
-            mass_matrix[3 + j][3 + i] = entry;
+    // The vehicle's block, S_0^T I^c_0 S_0: the single body's M with the tree's (m, h, I_O).
+    let composite_rows = rigid_body_rows(
+        &mut ctx,
+        &vehicle_attitude,
+        &composite0.mass,
+        &composite0.first_moment,
+        &composite0.inertia,
+        "composite_",
+    );
+    for (i, row) in composite_rows.iter().enumerate() {
+        for (j, entry) in mass_matrix[i].iter_mut().take(6).enumerate() {
+            *entry = Partial::new(&ctx, Symbol::Acceleration(j as u8)).of(row);
         }
     }
     let project_base = |f: &Spatial| -> Vec<Expr> {
@@ -469,9 +465,22 @@ pub(crate) fn derive_tree(geometry: &Geometry) -> Result<Derivation, CheckFailed
         }
     }
 
-    // k: Newton-Euler per body at Ydd = 0 without gravity, accumulated up the tree.
+    // k: Newton-Euler per body at Ydd = 0 without gravity, accumulated up the tree; the
+    // vehicle's own share is the single body's (momentum equation in the inertial frame, fewer
+    // operations than the spatial form in its body axes), its children's are carried to it.
+    let vehicle_rows = rigid_body_rows(
+        &mut ctx,
+        &vehicle_attitude,
+        &vehicle_inertia.mass,
+        &vehicle_inertia.first_moment,
+        &vehicle_inertia.inertia,
+        "vehicle_",
+    );
     let mut inertial_forces: Vec<Spatial> = (0..count)
         .map(|i| {
+            if i == 0 {
+                return std::array::from_fn(|_| Expr::zero());
+            }
             let momentum = define6(&mut ctx, &format!("p{i}"), inertia(i).apply(&velocities[i]));
             add6(&inertia(i).apply(&biases[i]), &cross_force(&velocities[i], &momentum))
         })
@@ -508,7 +517,10 @@ pub(crate) fn derive_tree(geometry: &Geometry) -> Result<Derivation, CheckFailed
         let k = define6(&mut ctx, &format!("fk{i}"), inertial_forces[i].clone());
         let g = define6(&mut ctx, &format!("fg{i}"), applied[i].clone());
         if i == 0 {
-            gyroscopic[..6].clone_from_slice(&project_base(&k));
+            let carried = project_base(&k);
+            for (j, row) in vehicle_rows.iter().enumerate() {
+                gyroscopic[j] = without_accelerations(row).add(&carried[j]);
+            }
             generalized_forces[..6].clone_from_slice(&project_base(&g));
             break;
         }

@@ -116,8 +116,8 @@ enum Command {
     Linearize {
         /// The scenario file (JSON).
         scenario: PathBuf,
-        /// The time of the operating point [s] (the scenario is simulated up to it) [default:
-        /// the scenario's end].
+        /// The time of the operating point in seconds (the scenario is simulated up to it;
+        /// default: the scenario's end).
         #[arg(long, value_name = "TIME")]
         at: Option<f64>,
         /// Print the matrices as JSON.
