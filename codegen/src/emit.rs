@@ -483,13 +483,15 @@ fn kinematics_fn(n_points: usize) -> TokenStream {
 /// Each value is computed by the same operations on the same operands as in
 /// `point_kinematics`, so both give the same bits.
 ///
-/// For a tree (`tree`), the state is a `dynamics::TreeState`.
+/// For a tree (`tree_coordinates`: its number of coordinates), the state is a
+/// `dynamics::TreeState`, whose size is checked.
 fn selected_kinematics_fn(
     program: &Program,
     split: &PointSplit,
     n_points: usize,
-    tree: bool,
+    tree_coordinates: Option<usize>,
 ) -> TokenStream {
+    let tree = tree_coordinates.is_some();
     use ast::index_literal;
     let statements = Statements::new(program);
     let trig = &statements.trig;
@@ -512,6 +514,19 @@ fn selected_kinematics_fn(
         quote!(#[allow(unused_variables, clippy::all)])
     };
     let state = if tree { quote!(dynamics::TreeState) } else { quote!(dynamics::State) };
+    // A tree's state is of dynamic size: checked as in its `point_kinematics`.
+    let state_check = if let Some(n) = tree_coordinates {
+        quote! {
+            assert!(
+                state.coordinates.len() == #n && state.rates.len() == #n,
+                "the state of geometry `{}` has {} coordinates",
+                Self::GEOMETRY_NAME,
+                #n
+            );
+        }
+    } else {
+        quote!()
+    };
     quote! {
         #allow
         fn selected_point_kinematics(
@@ -521,6 +536,7 @@ fn selected_kinematics_fn(
             out: &mut [dynamics::PointKinematics],
         ) {
             assert_eq!(points.len(), out.len(), "one output per selected point");
+            #state_check
             let mut first = [usize::MAX; #n_classes];
             let mut repeated = false;
             for (j, &point) in points.iter().enumerate() {
@@ -708,7 +724,7 @@ pub fn emit(
     let equations = equations_fn(n);
     let kinematics = kinematics_fn(n);
     let split = programs.kinematics.split_by_point(n);
-    let selected_kinematics = selected_kinematics_fn(&programs.kinematics, &split, n, false);
+    let selected_kinematics = selected_kinematics_fn(&programs.kinematics, &split, n, None);
     let point_classes = point_classes_fn(&split, n);
     let select_points = select_points_fn();
     let stage = stage_fn(programs, &split, n);
@@ -884,7 +900,8 @@ pub fn emit_tree(
     let bodies = body_literals(geometry);
     let point_bodies: Vec<usize> = (0..n_points).map(|p| geometry.point_body(p)).collect();
     let split = programs.kinematics.split_by_point(n_points);
-    let selected_kinematics = selected_kinematics_fn(&programs.kinematics, &split, n_points, true);
+    let selected_kinematics =
+        selected_kinematics_fn(&programs.kinematics, &split, n_points, Some(coordinate_count));
     let counts = programs.equations.counts();
     let doc = format!(
         " Dynamics of the tree `{name}` ({} bodies, {coordinate_count} coordinates, {n_points} \

@@ -16,7 +16,9 @@
 //! composite inertias, up the tree: I^c_p += X_b^T I^c_b X_b              (m, h, I_O form)
 //! M (composite rigid body):        F = I^c_b S_b, carried up: M_{b,j} = S_j^T F
 //! k (Newton-Euler per body):       f_b = I_b c_b + v_b x* I_b v_b, accumulated up the tree
-//!                                  and projected on each joint: k_b = S_b^T f^c_b
+//!                                  and projected on each joint: k_b = S_b^T f^c_b; the
+//!                                  vehicle's own share, and its block of M (with I^c_0), by
+//!                                  the single body's rows (derive.rs, rigid_body_rows)
 //! g (virtual power):               gravity m_b g0 at every mass centre, the point forces in
 //!                                  their body's axes, projected alike; plus
 //!                                  -stiffness (q - rest) - damping q' on each joint

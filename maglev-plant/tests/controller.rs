@@ -106,6 +106,10 @@ fn real_poles(ps: &[f64]) -> Vec<Complex<f64>> {
     ps.iter().map(|&p| c(p, 0.0)).collect()
 }
 
+fn spec_with(set_point: f64, poles: Vec<Complex<f64>>) -> DesignSpec {
+    spec(set_point, poles)
+}
+
 fn spec(set_point: f64, poles: Vec<Complex<f64>>) -> DesignSpec {
     DesignSpec { set_point, poles, integral_time: 1.0 }
 }
@@ -850,6 +854,39 @@ fn the_two_mass_design_places_the_requested_poles_on_the_module_and_carriage() {
     {
         assert!((ours - theirs).abs() < 1e-3 * theirs.abs(), "{ours} against {theirs}");
     }
+    // Repeated poles (the fourfold -100 and a double complex pair) are assigned with their
+    // multiplicities: the characteristic polynomial of the two-mass loop, evaluated by its
+    // eigenvalues, has the requested roots.
+    for repeated in [
+        vec![c(-100.0, 0.0); 4],
+        vec![c(-80.0, 30.0), c(-80.0, -30.0), c(-80.0, 30.0), c(-80.0, -30.0)],
+    ] {
+        let d = maglev_plant::design_with_suspension(
+            &magnet,
+            &plant,
+            &spec_with(2.5e-3, repeated.clone()),
+            &suspension,
+        )
+        .unwrap();
+        let closed = d.closed_loop_matrix();
+        // det(pI - A_cl) and its derivatives at the requested pole vanish: check the
+        // polynomial's value and the eigenvalues' cluster around it.
+        let p = repeated[0];
+        let near = d.closed_loop_poles.iter().filter(|q| {
+            (*q - p).norm() < 0.05 * p.norm() || (*q - p.conj()).norm() < 0.05 * p.norm()
+        });
+        assert_eq!(near.count(), 4, "{:?}", d.closed_loop_poles);
+        let shifted = DMatrix::from_fn(6, 6, |i, j| {
+            let diagonal = if i == j { p } else { c(0.0, 0.0) };
+            diagonal - c(closed[(i, j)], 0.0)
+        });
+        let scale: f64 = d.closed_loop_poles.iter().map(|q| p.norm() + q.norm()).product();
+        assert!(shifted.determinant().norm() < 1e-9 * scale, "{:?}", d.closed_loop_poles);
+    }
+    let wrong_share = PlantParameters { mass: 25.0, ..plant };
+    let e = maglev_plant::design_with_suspension(&magnet, &wrong_share, &spec, &suspension)
+        .unwrap_err();
+    assert!(e.to_string().contains("module's and the carried mass's sum"), "{e}");
     // Refused: a suspension without a spring.
     let loose = maglev_plant::Suspension { stiffness: 0.0, ..suspension };
     let e = maglev_plant::design_with_suspension(&magnet, &plant, &spec, &loose).unwrap_err();

@@ -94,15 +94,21 @@ pub fn linearise_scenario(scenario: &Scenario, at: Option<f64>) -> Result<Linear
         let head = &sim.plant.heads()[i].name;
         return Err(not_levitating(scenario, at, format!("`{head}` touches a stop")));
     }
-    let mechanics = tape_of(scenario)?;
-    sim.linearisation(&mechanics).map_err(|e| format!("{}: {e}", scenario.file.display()))
+    linearise_with_tape_if_possible(scenario, &mut sim)
 }
 
-/// The tape engine of a scenario's geometry, whose derivatives give the accelerations' rows.
-fn tape_of(scenario: &Scenario) -> Result<TreeTape, String> {
-    TreeTape::new(&scenario.geometry).map_err(|e| {
-        format!("{}: the tape engine of the geometry: {e}", scenario.geometry_file.display())
-    })
+/// The linearisation of `sim` with the accelerations' rows from the tape engine of the
+/// scenario's geometry; by central differences throughout where the CAS cannot derive it (a
+/// tree of more coordinates than it numbers).
+fn linearise_with_tape_if_possible(
+    scenario: &Scenario,
+    sim: &mut Simulation,
+) -> Result<Linearisation, String> {
+    let linearised = match TreeTape::new(&scenario.geometry) {
+        Ok(mechanics) => sim.linearisation(&mechanics),
+        Err(_) => sim.linearisation_by_differences(),
+    };
+    linearised.map_err(|e| format!("{}: {e}", scenario.file.display()))
 }
 
 /// Relative step of the central differences (of each component's magnitude plus its typical
@@ -117,10 +123,18 @@ impl Simulation {
     pub fn linearisation(&mut self, mechanics: &TreeTape) -> Result<Linearisation, String> {
         use maglev_dynamics::MultibodyDynamics;
         let (nc, points) = (self.plant.coordinate_count(), self.plant.point_forces().len());
-        if mechanics.coordinate_count() != nc || mechanics.points().len() != points {
+        let (plant_points, plant_bodies) = match (self.plant.engine(), self.plant.tree_engine()) {
+            (Some(e), _) => (e.points(), vec![0; e.points().len()]),
+            (None, Some(t)) => (t.points(), t.point_bodies().to_vec()),
+            (None, None) => unreachable!("a plant runs one of the two engines"),
+        };
+        let same_points =
+            plant_points == mechanics.points() && plant_bodies == mechanics.point_bodies();
+        if mechanics.coordinate_count() != nc || mechanics.points().len() != points || !same_points
+        {
             return Err(format!(
-                "the tape engine of `{}` has {} coordinates and {} points, the simulated vehicle \
-                 {nc} and {points}",
+                "the tape engine of `{}` ({} coordinates, {} points) is not of the simulated \
+                 vehicle ({nc} coordinates, {points} points, on their bodies)",
                 mechanics.name(),
                 mechanics.coordinate_count(),
                 mechanics.points().len()
@@ -299,8 +313,7 @@ pub fn design_closed_loop(
     let voltage = design.operating_point.voltage;
     sim.plant.voltages.iter_mut().for_each(|u| *u = voltage);
     let file = scenario.file.display();
-    let mechanics = tape_of(scenario)?;
-    let lin = sim.linearisation(&mechanics).map_err(|e| format!("{file}: {e}"))?;
+    let lin = linearise_with_tape_if_possible(scenario, &mut sim)?;
     let whole =
         closed_loop(&lin, design, &scenario.controller).map_err(|e| format!("{file}: {e}"))?;
     Ok((lin, whole))

@@ -191,8 +191,8 @@ struct TreeSolver {
     /// are the rest of k's chain after it, and the vehicle's six.
     chains: Vec<usize>,
     starts: Vec<usize>,
-    /// M's rows of the vehicle's six coordinates, columns 0 to 5; then L below the diagonal
-    /// and D on it.
+    /// M's rows of the vehicle's six coordinates, columns 0 to 5 (only j <= k of row k is
+    /// stored); then L below the diagonal and D on it.
     vehicle: [[f64; VEHICLE_COORDINATES]; VEHICLE_COORDINATES],
     /// M's rows of the joint coordinates (row k - 6 for coordinate k, all n columns,
     /// row-major; only the ancestors' columns are read or written); then L and D.
@@ -253,6 +253,15 @@ impl TreeSolver {
             }
         }
         TreeSolver::new(&parents)
+    }
+
+    /// Whether coordinate `i` is an ancestor of coordinate `k` (`i < k`): the entries of M the
+    /// solver reads above the diagonal, the only ones a tree's M may have.
+    fn is_ancestor(&self, i: usize, k: usize) -> bool {
+        const V: usize = VEHICLE_COORDINATES;
+        i < k
+            && (i < V
+                || k >= V && self.chains[self.starts[k - V]..self.starts[k - V + 1]].contains(&i))
     }
 
     /// Ydd of `equations`, or why there is none.
@@ -758,7 +767,7 @@ impl Plant {
                 f64::NAN,
                 f64::MAX,
             ),
-            _ => SimError::new(t, format!("rigid-body dynamics: {e}")),
+            _ => SimError::new(t, format!("the vehicle's dynamics: {e}")),
         };
         let vertical_acceleration;
         let forward_acceleration;
@@ -1120,8 +1129,9 @@ pub fn tree_engine_for(
     }
 }
 
-/// The controller design for a scenario's magnet, mass (vehicle plus initial load, shared by
-/// the heads) and set point, with its sampled closed loop checked
+/// The controller design for a scenario's magnet, mass (every body and the initial load,
+/// shared by the heads; for magnets on modules on a suspension, the module's two-mass plant,
+/// see `design_for`) and set point, with its sampled closed loop checked
 /// ([`ControllerDesign::check_sampled_loop`]): poles that the controller, at its sample rate
 /// with its one-sample delay, DT1 velocity estimate and set-point filter, cannot realise
 /// because the sampled loop is unstable are refused, naming the field `controller.poles`, the
@@ -1185,8 +1195,9 @@ fn design_for(scenario: &Scenario, magnet: &dyn MagnetModel) -> Result<Controlle
 /// The two-mass plant of every head of `geometry` with a load of `load` \[kg\] on the vehicle,
 /// if every support magnet sits on a module of its own that hangs from the vehicle by a
 /// prismatic joint along the vehicle's z axis with a spring, carries no other body, and all
-/// modules are alike (mass, stiffness, damping): the module's mass, and the vehicle's and the
-/// load's shares of the rest.
+/// modules are alike (mass, stiffness, damping), and every motor is on one of them (the
+/// design puts the motor's normal force on the module): the module's mass, and the vehicle's
+/// and the load's shares of the rest.
 pub fn module_suspension(geometry: &maglev_geometry::Geometry, load: f64) -> Option<Suspension> {
     let magnets: Vec<usize> = (0..geometry.points.len())
         .filter(|&p| geometry.points[p].kind == PointKind::SupportMagnet)
@@ -1194,6 +1205,12 @@ pub fn module_suspension(geometry: &maglev_geometry::Geometry, load: f64) -> Opt
     let modules: Vec<usize> = magnets.iter().map(|&p| geometry.point_body(p)).collect();
     let distinct = modules.iter().collect::<std::collections::BTreeSet<_>>().len();
     if magnets.is_empty() || distinct != modules.len() || modules.contains(&0) {
+        return None;
+    }
+    let motors_on_modules = (0..geometry.points.len())
+        .filter(|&p| geometry.points[p].kind == PointKind::Motor)
+        .all(|p| modules.contains(&geometry.point_body(p)));
+    if !motors_on_modules {
         return None;
     }
     let module = |b: usize| &geometry.bodies[b - 1];
@@ -1313,6 +1330,30 @@ pub fn check_tree_engine(
                 g.point_body(i),
                 bodies.get(i)
             ));
+        }
+    }
+    // The plant's solver reads only the entries of M between a coordinate and its ancestors
+    // in the geometry's tree: an engine of another tree would have others.
+    let n = g.coordinate_count();
+    let solver = TreeSolver::of_geometry(g);
+    let mut state = TreeState::zeros(n);
+    for i in 0..n {
+        state.coordinates[i] = 0.05 * (1.0 + i as f64).sin();
+        state.rates[i] = 0.1 * (2.0 + i as f64).cos();
+    }
+    let parameters = InertialParameters::of_geometry(g);
+    let forces = vec![Vector3::zeros(); g.points.len()];
+    let m = engine.evaluate(&parameters, &state, &forces, scenario.gravity).mass_matrix;
+    let largest = m.amax();
+    for k in 0..n {
+        for i in 0..k {
+            if !solver.is_ancestor(i, k) && !(m[(i, k)].abs() <= 1e-12 * largest) {
+                return Err(format!(
+                    "{what}: its mass matrix couples coordinates {i} and {k} ({}), which the \
+                     geometry's tree does not (neither is an ancestor of the other)",
+                    Num(m[(i, k)])
+                ));
+            }
         }
     }
     Ok(())
@@ -2481,11 +2522,30 @@ mod tests {
                 "{}: {ours} against {reference}",
                 geometry.name
             );
-            // The entries it does not read are zero in M: a non-ancestor pair changes nothing.
-            let zeros = (0..n)
-                .flat_map(|i| (0..n).map(move |k| (i, k)))
-                .filter(|&(i, k)| e.mass_matrix[(i, k)] == 0.0 && i != k);
-            assert!(zeros.count() > 0 || geometry.name != "branched", "the tree is branched");
+            // M is zero between coordinates of which neither is an ancestor of the other, and
+            // the solver reads neither those entries nor the lower triangle: NaN there changes
+            // no bit of the solution.
+            let mut poisoned = e.clone();
+            let mut unread = 0;
+            for i in 0..n {
+                for k in 0..n {
+                    if i > k || (i < k && !solver.is_ancestor(i, k)) {
+                        if i < k {
+                            assert_eq!(
+                                e.mass_matrix[(i, k)],
+                                0.0,
+                                "{}: M[{i}][{k}]",
+                                geometry.name
+                            );
+                            unread += 1;
+                        }
+                        poisoned.mass_matrix[(i, k)] = f64::NAN;
+                    }
+                }
+            }
+            assert!(unread > 0 || geometry.name != "branched", "the tree is branched");
+            let again = solver.accelerations(&poisoned).unwrap();
+            assert!(again.iter().zip(ours.iter()).all(|(a, b)| a.to_bits() == b.to_bits()));
         }
     }
 

@@ -249,8 +249,8 @@ fn csv_has_the_multibody_columns() {
 #[test]
 fn the_sprung_vehicle_breaks_no_physical_limit() {
     assert_eq!(ride().violations, []);
-    // The engine a multibody scenario runs on without `engine`: the recursive one so far.
-    assert!(["reference", "generated", "tape"].contains(&ride().engine), "{}", ride().engine);
+    // The engine a multibody scenario runs on without `engine`: the code generated for it.
+    assert_eq!(ride().engine, "generated");
 }
 
 /// The rigid conveyor through the multibody path (the recursive tree engine with no bodies,
@@ -281,4 +281,19 @@ fn a_rigid_vehicle_through_the_multibody_path_gives_the_rows_of_the_rigid_path()
         // zero, the farthest).
         assert!(worst <= 1e-8 * scale, "{name}: differs by {worst} (scale {scale})");
     }
+}
+
+/// An engine of another tree with the same points, bodies and coordinate count (the rear
+/// modules hung on the front ones instead of on the carriage) is refused: its M couples
+/// coordinates that the geometry's tree, and so the plant's solver, keeps apart.
+#[test]
+fn an_engine_of_another_tree_is_refused() {
+    let s = scenario("sprung-straight-ride.json");
+    let mut other = s.geometry.clone();
+    other.bodies[2].parent = 1;
+    other.bodies[3].parent = 2;
+    let engine = TreeDynamics::new(&other);
+    assert_eq!(engine.coordinate_count(), s.geometry.coordinate_count());
+    let e = run_with_tree_engine(&s, Box::new(engine), &mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("couples coordinates 6 and 8"), "{e}");
 }

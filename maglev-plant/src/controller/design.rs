@@ -855,32 +855,51 @@ pub(crate) fn place_with_suspension(
     // one.
     let Scaling { states: scale, input: u_s, .. } =
         Scaling::new(plant, op, lin, poles, integral_time)?;
-    // One row per real pole, two (real and imaginary part) per conjugate pair.
+    // The distinct poles with their multiplicities, one of each conjugate pair (tolerances of
+    // `characteristic_polynomial`, which has checked the pairs).
+    let mut distinct: Vec<(Complex<f64>, usize)> = Vec::new();
+    for p in poles {
+        let tolerance = 1e-9 * p.norm().max(f64::MIN_POSITIVE);
+        if p.im < -tolerance {
+            continue;
+        }
+        let p = if p.im.abs() <= tolerance { Complex::new(p.re, 0.0) } else { *p };
+        match distinct.iter_mut().find(|(q, _)| (q - p).norm() <= tolerance) {
+            Some((_, multiplicity)) => *multiplicity += 1,
+            None => distinct.push((p, 1)),
+        }
+    }
+    // A pole p of multiplicity m: 1 + K (sI - A)^-1 b and its first m - 1 derivatives vanish
+    // at p, K (pI - A)^-1 b = -1 and K (pI - A)^-(r+1) b = 0 for r = 1 .. m - 1; one row per
+    // condition on a real pole, two (real and imaginary part) on a complex one.
     let mut rows: Vec<[f64; 4]> = Vec::new();
     let mut right: Vec<f64> = Vec::new();
-    for p in poles.iter().filter(|p| p.im >= 0.0) {
+    for &(p, multiplicity) in &distinct {
         let shifted = DMatrix::from_fn(6, 6, |i, j| {
-            let diagonal = if i == j { *p } else { Complex::new(0.0, 0.0) };
+            let diagonal = if i == j { p } else { Complex::new(0.0, 0.0) };
             diagonal - Complex::new(a[(i, j)], 0.0)
         });
-        let x = shifted
-            .lu()
-            .solve(&b.map(|v| Complex::new(v, 0.0)))
-            .filter(|x| x.iter().all(|v| v.re.is_finite() && v.im.is_finite()))
-            .ok_or_else(|| {
-                DesignError::Placement(PlacementError::InvalidPoles(format!(
-                    "the requested pole {} is an eigenvalue of the plant with its suspension",
-                    fmt_pole(*p)
-                )))
-            })?;
-        let row = |part: fn(&Complex<f64>) -> f64| -> [f64; 4] {
-            std::array::from_fn(|j| u_s * part(&x[j]) / scale[j])
-        };
-        rows.push(row(|v| v.re));
-        right.push(-1.0);
-        if p.im > 0.0 {
-            rows.push(row(|v| v.im));
-            right.push(0.0);
+        let lu = shifted.lu();
+        let mut x = b.map(|v| Complex::new(v, 0.0));
+        for order in 0..multiplicity {
+            x = lu
+                .solve(&x)
+                .filter(|x| x.iter().all(|v| v.re.is_finite() && v.im.is_finite()))
+                .ok_or_else(|| {
+                    DesignError::Placement(PlacementError::InvalidPoles(format!(
+                        "the requested pole {} is an eigenvalue of the plant with its suspension",
+                        fmt_pole(p)
+                    )))
+                })?;
+            let row = |part: fn(&Complex<f64>) -> f64| -> [f64; 4] {
+                std::array::from_fn(|j| u_s * part(&x[j]) / scale[j])
+            };
+            rows.push(row(|v| v.re));
+            right.push(if order == 0 { -1.0 } else { 0.0 });
+            if p.im != 0.0 {
+                rows.push(row(|v| v.im));
+                right.push(0.0);
+            }
         }
     }
     if rows.len() != 4 {
@@ -930,6 +949,15 @@ pub fn design_with_suspension(
                 Num(v)
             )));
         }
+    }
+    let shares = s.module_mass + s.carried_mass;
+    if !((plant.mass - shares).abs() <= 1e-9 * plant.mass) {
+        return Err(DesignError::InvalidParameter(format!(
+            "the magnet's share of the mass, {} kg, must be the module's and the carried mass's \
+             sum, {} kg",
+            Num(plant.mass),
+            Num(shares)
+        )));
     }
     let rigid = design(magnet, plant, spec)?;
     let gains = place_with_suspension(

@@ -179,7 +179,8 @@ pub struct SampledLoop {
     /// F of xi_k+1 = F xi_k + g w_k (8 x 8, states in the order of the index constants,
     /// [`Self::AIR_GAP`] ...; 10 x 10 with a suspension's e, e' last).
     pub transition_matrix: DMatrix<f64>,
-    /// g of xi_k+1 = F xi_k + g w_k (8 entries; only the filter's, 1 - b, is non-zero).
+    /// g of xi_k+1 = F xi_k + g w_k (8 entries, 10 with a suspension; only the filter's,
+    /// 1 - b, is non-zero).
     pub set_point_input: DVector<f64>,
     /// Eigenvalues z of the feedback loop ([`Self::loop_matrix`]), by decreasing |z|, then
     /// by increasing imaginary part.
@@ -427,8 +428,9 @@ impl SampledLoop {
     /// poles are halved until the loop realises them (at most 20 times) and the boundary is
     /// bisected (30 steps) between that scale and the next larger one. `None` if no scale down
     /// to 2^-20 does. Realisation need not be monotonic in c: the result is a scale that
-    /// works, close to one that does not. At most 51 designs, each an Ackermann step, a 4 x 4
-    /// matrix exponential and 7 x 7 eigenvalues.
+    /// works, close to one that does not. At most 51 designs, each an Ackermann step (with a
+    /// suspension, a 4 x 4 linear solve), a 3 x 3 (5 x 5) matrix exponential and 7 x 7 (9 x 9)
+    /// eigenvalues.
     pub fn realising_pole_scale(&self, design: &ControllerDesign) -> Option<f64> {
         let timing = self.timing();
         let realised = |c: f64| -> bool {
