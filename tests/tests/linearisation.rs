@@ -97,6 +97,25 @@ fn the_rigid_vehicles_closed_loop_holds_the_per_head_loop_and_one_neutral_warp_m
     assert!(whole.coupling < 1e-3, "coupling {}", whole.coupling);
 }
 
+/// The sprung conveyor designed on each module's two-mass plant: its four alike modules heave
+/// together as one head's module and carriage share do, so every eigenvalue of the per-head
+/// sampled loop (built from the design's own two-mass model) is one of the whole vehicle's
+/// loop (built from the tree engine, the magnets and the plant's voltage equations): an
+/// independent check of the two-mass model and of the per-head loop's states.
+#[test]
+fn the_sprung_vehicles_closed_loop_holds_each_heads_two_mass_loop() {
+    let s = scenario("sprung-straight-ride.json");
+    let d = controller_design(&s).unwrap();
+    assert!(d.suspension.is_some(), "designed on the two-mass plant");
+    let (_, whole) = design_closed_loop(&s, &d).unwrap();
+    let per_head = d.sampled_loop.as_ref().unwrap();
+    assert_eq!(per_head.eigenvalues.len(), 9, "7 states and the suspension's 2");
+    for &z in per_head.eigenvalues.iter().filter(|z| z.norm() > 1e-6) {
+        assert!(contains(&whole.eigenvalues, z, 1e-4), "{z} of the per-head loop is missing");
+    }
+    assert!(whole.spectral_radius < 1.0);
+}
+
 /// Fits a damped oscillation y_k ~ C r^k cos(w k dt + phi) + const to the samples `y` by
 /// linear prediction on their differences (which removes the constant): d_k+2 = c1 d_k+1 + c2
 /// d_k in least squares, r^2 = -c2, 2 r cos(w dt) = c1. Returns (decay rate, angular
