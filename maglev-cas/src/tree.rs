@@ -431,9 +431,11 @@ pub(crate) fn derive_tree(geometry: &Geometry) -> Result<Derivation, CheckFailed
         &composite0.inertia,
         "composite_",
     );
+    let mut d_dacc: [Partial; 6] =
+        std::array::from_fn(|j| Partial::new(&ctx, Symbol::Acceleration(j as u8)));
     for (i, row) in composite_rows.iter().enumerate() {
-        for (j, entry) in mass_matrix[i].iter_mut().take(6).enumerate() {
-            *entry = Partial::new(&ctx, Symbol::Acceleration(j as u8)).of(row);
+        for (entry, d) in mass_matrix[i].iter_mut().zip(&mut d_dacc) {
+            *entry = d.of(row);
         }
     }
     let project_base = |f: &Spatial| -> Vec<Expr> {

@@ -58,6 +58,17 @@ impl TreeState {
     }
 }
 
+/// Panics unless `state` has `n` coordinates and rates (the engines' contract for geometry
+/// `name`).
+pub(crate) fn check_tree_state(name: &str, n: usize, state: &TreeState) {
+    assert!(
+        state.coordinates.len() == n && state.rates.len() == n,
+        "geometry `{name}` has {n} coordinates; the state has {} coordinates and {} rates",
+        state.coordinates.len(),
+        state.rates.len()
+    );
+}
+
 /// The three terms of eq. 2 for a tree, M(Y) Ydd + k(Y, Yd) = g(Y, Yd), of size 6 + n.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TreeEquations {
@@ -363,14 +374,7 @@ impl TreeDynamics {
     }
 
     fn check_state(&self, state: &TreeState) {
-        let n = self.coordinate_count;
-        assert!(
-            state.coordinates.len() == n && state.rates.len() == n,
-            "geometry `{}` has {n} coordinates; the state has {} coordinates and {} rates",
-            self.name,
-            state.coordinates.len(),
-            state.rates.len()
-        );
+        check_tree_state(&self.name, self.coordinate_count, state);
     }
 
     /// The transform from body `body`'s parent to it at joint coordinate `q`.

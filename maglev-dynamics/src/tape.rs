@@ -9,6 +9,7 @@ use maglev_cas::Symbol;
 use maglev_cas::VehiclePrograms;
 use maglev_cas::{Instruction, Output, Program};
 
+use crate::multibody::check_tree_state;
 use crate::{
     DMatrix, DVector, DynamicsError, Equations, Geometry, InertialParameters, MultibodyDynamics,
     Point, PointKinematics, State, TreeEquations, TreeState, Vector3, VehicleDynamics,
@@ -486,14 +487,7 @@ impl TreeTape {
     }
 
     fn check_state(&self, state: &TreeState) {
-        let n = self.coordinate_count;
-        assert!(
-            state.coordinates.len() == n && state.rates.len() == n,
-            "geometry `{}` has {n} coordinates; the state has {} coordinates and {} rates",
-            self.name,
-            state.coordinates.len(),
-            state.rates.len()
-        );
+        check_tree_state(&self.name, self.coordinate_count, state);
     }
 }
 

@@ -106,10 +106,6 @@ fn real_poles(ps: &[f64]) -> Vec<Complex<f64>> {
     ps.iter().map(|&p| c(p, 0.0)).collect()
 }
 
-fn spec_with(set_point: f64, poles: Vec<Complex<f64>>) -> DesignSpec {
-    spec(set_point, poles)
-}
-
 fn spec(set_point: f64, poles: Vec<Complex<f64>>) -> DesignSpec {
     DesignSpec { set_point, poles, integral_time: 1.0 }
 }
@@ -864,7 +860,7 @@ fn the_two_mass_design_places_the_requested_poles_on_the_module_and_carriage() {
         let d = maglev_plant::design_with_suspension(
             &magnet,
             &plant,
-            &spec_with(2.5e-3, repeated.clone()),
+            &DesignSpec { poles: repeated.clone(), ..spec.clone() },
             &suspension,
         )
         .unwrap();
