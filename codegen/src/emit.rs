@@ -775,6 +775,13 @@ pub fn emit(
             }
         }
 
+        /// The generated vehicle as the simulation takes any engine.
+        impl From<#ty> for dynamics::DynamicsEngine {
+            fn from(vehicle: #ty) -> Self {
+                dynamics::DynamicsEngine::rigid(vehicle)
+            }
+        }
+
         impl dynamics::VehicleDynamics for #ty {
             fn name(&self) -> &str {
                 Self::GEOMETRY_NAME
@@ -957,6 +964,13 @@ pub fn emit_tree(
         impl Default for #ty {
             fn default() -> Self {
                 Self::new()
+            }
+        }
+
+        /// The generated vehicle as the simulation takes any engine.
+        impl From<#ty> for dynamics::DynamicsEngine {
+            fn from(vehicle: #ty) -> Self {
+                dynamics::DynamicsEngine::tree(vehicle)
             }
         }
 

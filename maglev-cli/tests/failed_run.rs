@@ -167,17 +167,17 @@ fn bad_scenarios_name_file_field_and_reason() {
 fn several_failing_heads_report_the_first_in_head_order() {
     let scenario = maglev_sim::Scenario::read(&root().join("scenarios/curve-ride.json")).unwrap();
     let mut sim = maglev_sim::Simulation::new(&scenario).unwrap();
-    let heads: Vec<String> = sim.plant.heads().iter().map(|h| h.name.clone()).collect();
+    let heads: Vec<String> = sim.plant().heads().iter().map(|h| h.name.clone()).collect();
     assert_eq!(heads[0], "magnet_front_left");
     assert_eq!(heads[1], "magnet_front_right");
-    let mut x = sim.x.clone();
+    let mut x = sim.state().to_vec();
     // Roll about the body x axis lifts the right side (y < 0) toward its rail.
     x[3] = -0.01;
-    let theta = sim.plant.dimension() - heads.len() - 1;
-    let gaps_only = sim.plant.observe(0.0, &x).unwrap_err();
+    let theta = sim.plant().dimension() - heads.len() - 1;
+    let gaps_only = sim.plant_mut().observe(0.0, &x).unwrap_err();
     assert!(gaps_only.cause.contains("`magnet_front_right` touches the rail"), "{gaps_only}");
     x[theta] = f64::NAN;
-    let both = sim.plant.observe(0.0, &x).unwrap_err();
+    let both = sim.plant_mut().observe(0.0, &x).unwrap_err();
     assert!(both.cause.contains("`magnet_front_left` left its model's valid range"), "{both}");
 }
 

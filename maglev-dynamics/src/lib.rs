@@ -53,6 +53,7 @@ pub use maglev_geometry::{Body, Geometry, Joint, JointKind, Point, PointKind};
 pub use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3, Vector6};
 
 mod body;
+mod engine;
 mod generated;
 mod multibody;
 mod reference;
@@ -60,12 +61,15 @@ mod rotation;
 mod selection;
 mod state;
 mod tape;
+mod tree_solver;
 mod trig;
 
 pub use body::{InertialParameters, Load};
+pub use engine::{DynamicsEngine, EngineKind};
 pub use generated::{
     generated_engine, generated_tree_engine, Conveyor, SprungConveyor, GENERATED_GEOMETRIES,
 };
+pub use maglev_cas::CheckFailed;
 pub use maglev_geometry::STANDARD_GRAVITY;
 pub use multibody::{MultibodyDynamics, TreeDynamics, TreeEquations, TreeState};
 pub use reference::ReferenceDynamics;
@@ -73,6 +77,7 @@ pub use rotation::{forward_axis, rotation};
 pub use selection::PointSelection;
 pub use state::{dynamics_json, tree_dynamics_json, LoadFormat, StateFile, StateFileFormat};
 pub use tape::{PointJacobian, TapeDynamics, TreeLinearization, TreeTape};
+pub use tree_solver::TreeSolver;
 pub use trig::{sin_cos, sin_cos_all};
 
 /// Position and rates of the vehicle: Y (paper eq. 1) and Yd.

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use maglev_geometry::JointKind;
 use maglev_report::{suspension_figures, RideMeasures};
-use maglev_sim::{run, RunOutput, Scenario};
+use maglev_sim::{run, RecordedRun, RunOutput, Scenario};
 
 /// The load step: from the load at 1.5 s to the drive at 2 s \[s\].
 const LOAD_STEP: (f64, f64) = (1.5, 2.0);
@@ -20,12 +20,12 @@ const QUIET: (f64, f64) = (4.6, 5.0);
 /// From here on the vehicle levitates (lift-off is over) \[s\].
 const LEVITATING: f64 = 1.45;
 
-fn ride(scenario: &Scenario) -> Result<RunOutput, String> {
-    let out = run(scenario, &mut |_| {})?;
-    if let Some(e) = &out.error {
-        return Err(e.to_string());
+fn ride(scenario: &Scenario) -> Result<RecordedRun, Box<dyn std::error::Error>> {
+    let ride = run(scenario)?;
+    if let Some(e) = ride.output.error() {
+        return Err(e.to_string().into());
     }
-    Ok(out)
+    Ok(ride)
 }
 
 fn peak_current(out: &RunOutput) -> f64 {
@@ -62,7 +62,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             m.quiet_rms_acceleration,
             m.peak_gap_deviation * 1e6,
             m.peak_gap_deviation_time,
-            peak_current(out)
+            peak_current(&out.output)
         );
     }
     // The paper's conveyor records no vertical acceleration (a single rigid body): its gaps and
@@ -80,7 +80,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!(
         "| the paper's conveyor (single body) | - | - | {:.1} | {:.2} |",
         deviation * 1e6,
-        peak_current(&paper_out)
+        peak_current(&paper_out.output)
     );
     // How close the locked vehicle is to the paper's conveyor (the same masses and points, the
     // inertia of the modules' point masses instead of the file's).

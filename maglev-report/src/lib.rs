@@ -3,7 +3,7 @@
 //! embedded font so that the same run gives byte-identical files on any machine.
 //!
 //! [`write_run`] writes all of it for a run kept in memory, [`RunWriter`] for a run whose rows
-//! it receives as they are computed (`maglev_sim::run_streaming`; the CSV row by row, the
+//! it receives as they are computed (`maglev_sim::Simulation::run`; the CSV row by row, the
 //! summary's statistics and a bounded choice of rows for the figures, [`FigureRecord`], so that
 //! memory does not grow with the run); [`csv`], [`summary`] and the figure sets
 //! ([`straight_ride_figures`], [`curve_ride_figures`], [`magnet_figures`]) are the parts.

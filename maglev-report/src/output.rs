@@ -19,7 +19,7 @@ use serde_json::{json, Value};
 use crate::figure_record::FigureRecord;
 use crate::plot;
 use maglev_sim::{Column, Quantity, RecordedPoint, RowSink, TimeSeries};
-use maglev_sim::{EventKind, Figures, Metrics, RunOutput, Scenario};
+use maglev_sim::{EventKind, Figures, Metrics, RecordedRun, RunOutput, Scenario};
 
 /// Half-width of the band around the set point used for settling times \[m\].
 pub const SETTLING_BAND: f64 = 10e-6;
@@ -280,14 +280,14 @@ fn event_name(e: &EventKind) -> &'static str {
 }
 
 /// The summary of a run (per magnet: extreme gaps, overshoot after lift-off, settling time
-/// after every event, peak voltage and current; warnings; where it stopped), from the rows in
-/// [`RunOutput::record`].
-pub fn summary(scenario: &Scenario, out: &RunOutput) -> Value {
-    summary_with(scenario, out, &SummaryStats::of_record(scenario, &out.record))
+/// after every event, peak voltage and current; warnings; where it stopped), of a run kept in
+/// memory.
+pub fn summary(scenario: &Scenario, run: &RecordedRun) -> Value {
+    summary_with(scenario, &run.output, &SummaryStats::of_record(scenario, &run.record))
 }
 
 /// [`summary`] with the statistics of the rows gathered as they were computed (for a run that
-/// streamed its rows, [`maglev_sim::run_streaming`]).
+/// streamed its rows, [`maglev_sim::Simulation::run`]).
 pub fn summary_with(scenario: &Scenario, out: &RunOutput, stats: &SummaryStats) -> Value {
     let set_point = scenario.controller.set_point;
     let mut magnets = serde_json::Map::new();
@@ -345,7 +345,7 @@ pub fn summary_with(scenario: &Scenario, out: &RunOutput, stats: &SummaryStats) 
             out.clamped_evaluations
         ));
     }
-    if let Some(e) = &out.error {
+    if let Some(e) = out.error() {
         warnings.push(e.to_string());
     }
     warnings.extend(out.violations.iter().map(|v| v.to_string()));
@@ -366,13 +366,13 @@ pub fn summary_with(scenario: &Scenario, out: &RunOutput, stats: &SummaryStats) 
         "scenario": scenario.file.display().to_string(),
         "description": scenario.description,
         "geometry": scenario.geometry.name,
-        "engine": out.engine,
+        "engine": out.engine.name(),
         "magnet": scenario.magnet.name(),
-        "completed": out.error.is_none() && out.interrupted.is_none(),
-        "status": out.status(),
-        "interrupted_at": out.interrupted,
+        "completed": out.error().is_none() && out.interrupted().is_none(),
+        "status": out.status().name(),
+        "interrupted_at": out.interrupted(),
         "violations": violations,
-        "stopped": out.error.as_ref().map(|e| json!({ "time": e.time, "cause": e.cause })),
+        "stopped": out.error().map(|e| json!({ "time": e.time, "cause": e.cause })),
         "end_time": stats.end_time,
         "settling_band": SETTLING_BAND,
         "metrics": stats.metrics.finish(out, scenario.controller.sample_frequency).to_json(),
@@ -391,18 +391,18 @@ pub fn summary_with(scenario: &Scenario, out: &RunOutput, stats: &SummaryStats) 
 pub fn write_run(
     dir: &Path,
     scenario: &Scenario,
-    out: &RunOutput,
+    run: &RecordedRun,
 ) -> std::io::Result<Vec<PathBuf>> {
     let mut writer = RunWriter::new(dir, scenario)?;
-    writer.begin(out.record.columns(), out.record.points())?;
-    for row in out.record.rows() {
+    writer.begin(run.record.columns(), run.record.points())?;
+    for row in run.record.rows() {
         writer.push(row)?;
     }
-    writer.finish(out)
+    writer.finish(&run.output)
 }
 
-/// Writes a run's results into a directory as its rows are computed: the [`RowSink`] of
-/// [`maglev_sim::run_streaming`]. Each row goes to `timeseries.csv` ([`CsvWriter`]), to the
+/// Writes a run's results into a directory as its rows are computed: the [`RowSink`] that
+/// `maglev run` hands [`maglev_sim::Simulation::run`]. Each row goes to `timeseries.csv` ([`CsvWriter`]), to the
 /// summary's statistics ([`SummaryStats`]) and to a bounded choice of rows for the figures
 /// ([`FigureRecord`]: every row of a run of up to [`EXACT_ROWS`](crate::EXACT_ROWS) rows;
 /// beyond, the rows that keep every figure's peaks: the first, last, lowest and highest of
@@ -456,7 +456,7 @@ impl<'a> RunWriter<'a> {
     /// ([`plot::magnet_figures`]), but none of the straight ride's zooms.
     pub fn finish(mut self, out: &RunOutput) -> io::Result<Vec<PathBuf>> {
         if self.csv.is_none() {
-            self.begin(out.record.columns(), out.record.points())?;
+            self.begin(&out.columns, &out.points)?;
         }
         let not_begun = || io::Error::other("the run's rows were never begun");
         let csv = self.csv.take().ok_or_else(not_begun)?;

@@ -22,8 +22,8 @@ fn bench(c: &mut Criterion) {
         let scenario = Scenario::read(&scenarios.join(file)).unwrap();
         group.bench_function(id, |b| {
             b.iter(|| {
-                let out = maglev_sim::run(&scenario, &mut |_| {}).unwrap();
-                assert!(out.error.is_none());
+                let out = maglev_sim::run(&scenario).unwrap();
+                assert!(out.output.error().is_none());
                 out
             })
         });

@@ -8,8 +8,8 @@ fn main() {
     let mut times = Vec::new();
     for _ in 0..n {
         let t = std::time::Instant::now();
-        let out = maglev_sim::run(&scenario, &mut |_| {}).unwrap();
-        assert!(out.error.is_none());
+        let out = maglev_sim::run(&scenario).unwrap();
+        assert!(out.output.error().is_none());
         let e = t.elapsed().as_secs_f64() * 1e3;
         best = best.min(e);
         times.push(e);

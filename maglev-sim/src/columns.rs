@@ -107,108 +107,59 @@ impl Quantity {
 
     /// The name in the CSV header (before the `.POINT` of a per-point quantity).
     pub fn name(self) -> &'static str {
-        match self {
-            Quantity::Time => "time",
-            Quantity::X => "x",
-            Quantity::Y => "y",
-            Quantity::Z => "z",
-            Quantity::Alpha => "alpha",
-            Quantity::Beta => "beta",
-            Quantity::Gamma => "gamma",
-            Quantity::Speed => "speed",
-            Quantity::Acceleration => "acceleration",
-            Quantity::AirGap => "air_gap",
-            Quantity::LateralOffset => "lateral_offset",
-            Quantity::CurrentLinkage => "current_linkage",
-            Quantity::Voltage => "voltage",
-            Quantity::LiftForce => "lift_force",
-            Quantity::GuidanceForce => "guidance_force",
-            Quantity::PointX => "point_x",
-            Quantity::PointY => "point_y",
-            Quantity::PropulsionForce => "propulsion_force",
-            Quantity::MassCentreX => "cm_x",
-            Quantity::MassCentreY => "cm_y",
-            Quantity::MassCentreRadius => "cm_radius",
-            Quantity::TrackPosition => "track_position",
-            Quantity::EncoderLevel => "encoder",
-            Quantity::EncoderArcLength => "encoder_arc_length",
-            Quantity::BarrierArcLength => "barrier_arc_length",
-            Quantity::EncoderPosition => "encoder_position",
-            Quantity::VerticalAcceleration => "vertical_acceleration",
-            Quantity::JointCoordinate => "joint",
-            Quantity::JointRate => "joint_rate",
-        }
+        self.info().0
     }
 
     /// What it is, in words, for axis labels and tables (`air gap`, `current linkage`).
     pub fn label(self) -> &'static str {
-        match self {
-            Quantity::Time => "time",
-            Quantity::X => "x",
-            Quantity::Y => "y",
-            Quantity::Z => "z",
-            Quantity::Alpha => "alpha",
-            Quantity::Beta => "beta",
-            Quantity::Gamma => "gamma",
-            Quantity::Speed => "speed",
-            Quantity::Acceleration => "acceleration",
-            Quantity::AirGap => "air gap",
-            Quantity::LateralOffset => "lateral offset",
-            Quantity::CurrentLinkage => "current linkage",
-            Quantity::Voltage => "voltage",
-            Quantity::LiftForce => "lift force",
-            Quantity::GuidanceForce => "guidance force",
-            Quantity::PointX => "working point x",
-            Quantity::PointY => "working point y",
-            Quantity::PropulsionForce => "propulsion force",
-            Quantity::MassCentreX => "mass centre x",
-            Quantity::MassCentreY => "mass centre y",
-            Quantity::MassCentreRadius => "mass centre radius",
-            Quantity::TrackPosition => "track position",
-            Quantity::EncoderLevel => "light barrier level",
-            Quantity::EncoderArcLength => "encoder arc length",
-            Quantity::BarrierArcLength => "barrier arc length",
-            Quantity::EncoderPosition => "encoder position",
-            Quantity::VerticalAcceleration => "vertical acceleration",
-            Quantity::JointCoordinate => "joint coordinate",
-            Quantity::JointRate => "joint rate",
-        }
+        self.info().1
     }
 
     /// The SI unit (`-` for a pure number).
     pub fn unit(self) -> &'static str {
+        self.info().2
+    }
+
+    /// Name, label and unit: the one place a quantity is described.
+    fn info(self) -> (&'static str, &'static str, &'static str) {
+        use Quantity::*;
         match self {
-            Quantity::Time => "s",
-            Quantity::Alpha | Quantity::Beta | Quantity::Gamma => "rad",
-            Quantity::Speed => "m/s",
-            Quantity::Acceleration | Quantity::VerticalAcceleration => "m/s^2",
-            Quantity::JointRate => "m/s",
-            Quantity::CurrentLinkage => "A",
-            Quantity::Voltage => "V",
-            Quantity::LiftForce | Quantity::GuidanceForce | Quantity::PropulsionForce => "N",
-            Quantity::EncoderLevel => "-",
-            _ => "m",
+            Time => ("time", "time", "s"),
+            X => ("x", "x", "m"),
+            Y => ("y", "y", "m"),
+            Z => ("z", "z", "m"),
+            Alpha => ("alpha", "alpha", "rad"),
+            Beta => ("beta", "beta", "rad"),
+            Gamma => ("gamma", "gamma", "rad"),
+            Speed => ("speed", "speed", "m/s"),
+            Acceleration => ("acceleration", "acceleration", "m/s^2"),
+            AirGap => ("air_gap", "air gap", "m"),
+            LateralOffset => ("lateral_offset", "lateral offset", "m"),
+            CurrentLinkage => ("current_linkage", "current linkage", "A"),
+            Voltage => ("voltage", "voltage", "V"),
+            LiftForce => ("lift_force", "lift force", "N"),
+            GuidanceForce => ("guidance_force", "guidance force", "N"),
+            PointX => ("point_x", "working point x", "m"),
+            PointY => ("point_y", "working point y", "m"),
+            PropulsionForce => ("propulsion_force", "propulsion force", "N"),
+            MassCentreX => ("cm_x", "mass centre x", "m"),
+            MassCentreY => ("cm_y", "mass centre y", "m"),
+            MassCentreRadius => ("cm_radius", "mass centre radius", "m"),
+            TrackPosition => ("track_position", "track position", "m"),
+            EncoderLevel => ("encoder", "light barrier level", "-"),
+            EncoderArcLength => ("encoder_arc_length", "encoder arc length", "m"),
+            BarrierArcLength => ("barrier_arc_length", "barrier arc length", "m"),
+            EncoderPosition => ("encoder_position", "encoder position", "m"),
+            VerticalAcceleration => ("vertical_acceleration", "vertical acceleration", "m/s^2"),
+            JointCoordinate => ("joint", "joint coordinate", "m"),
+            JointRate => ("joint_rate", "joint rate", "m/s"),
         }
     }
 
-    /// True if the quantity has one column per point (support magnet or light barrier).
+    /// True if the quantity has one column per point (support magnet, light barrier or body
+    /// with a joint coordinate).
     pub fn per_point(self) -> bool {
-        matches!(
-            self,
-            Quantity::AirGap
-                | Quantity::LateralOffset
-                | Quantity::CurrentLinkage
-                | Quantity::Voltage
-                | Quantity::LiftForce
-                | Quantity::GuidanceForce
-                | Quantity::PointX
-                | Quantity::PointY
-                | Quantity::EncoderLevel
-                | Quantity::EncoderArcLength
-                | Quantity::BarrierArcLength
-                | Quantity::JointCoordinate
-                | Quantity::JointRate
-        )
+        LAYOUT.iter().any(|(of, quantities)| of.per_point() && quantities.contains(&self))
     }
 
     /// The quantity called `name` in a CSV header.
@@ -216,6 +167,128 @@ impl Quantity {
         Quantity::ALL.into_iter().find(|q| q.name() == name)
     }
 }
+
+/// Whose columns a group of [`LAYOUT`] holds: one column per quantity of the vehicle, or one
+/// per quantity and point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ColumnsOf {
+    /// The vehicle: once.
+    Vehicle,
+    /// Every support magnet, in geometry order.
+    Heads,
+    /// Every light barrier, in geometry order.
+    Barriers,
+    /// The encoder: once, if the geometry has light barriers.
+    Encoder,
+    /// A tree of bodies: once, if the geometry has bodies.
+    Tree,
+    /// Every body with a joint coordinate, in geometry order.
+    Joints,
+}
+
+impl ColumnsOf {
+    /// True for a group with one column per point.
+    pub fn per_point(self) -> bool {
+        matches!(self, ColumnsOf::Heads | ColumnsOf::Barriers | ColumnsOf::Joints)
+    }
+}
+
+/// How many of each a run records columns for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RecordedCounts {
+    /// Support magnets.
+    pub heads: usize,
+    /// Light barriers.
+    pub barriers: usize,
+    /// Bodies with a joint coordinate.
+    pub joints: usize,
+    /// True if the geometry has bodies besides the vehicle (the tree's columns are recorded
+    /// even if every joint is fixed).
+    pub multibody: bool,
+}
+
+impl RecordedCounts {
+    /// The counts of `geometry`.
+    pub fn of(geometry: &maglev_geometry::Geometry) -> RecordedCounts {
+        use maglev_geometry::PointKind;
+        let count = |kind| geometry.points.iter().filter(|p| p.kind == kind).count();
+        RecordedCounts {
+            heads: count(PointKind::SupportMagnet),
+            barriers: count(PointKind::LightBarrier),
+            joints: geometry.coordinate_count() - 6,
+            multibody: geometry.is_multibody(),
+        }
+    }
+
+    /// How many times a group of `of` is recorded.
+    pub fn of_group(&self, of: ColumnsOf) -> usize {
+        match of {
+            ColumnsOf::Vehicle => 1,
+            ColumnsOf::Heads => self.heads,
+            ColumnsOf::Barriers => self.barriers,
+            ColumnsOf::Encoder => usize::from(self.barriers > 0),
+            ColumnsOf::Tree => usize::from(self.multibody),
+            ColumnsOf::Joints => self.joints,
+        }
+    }
+
+    /// The index among the recorded points of the first point of a group of `of`: the heads,
+    /// then the light barriers, then the bodies with a joint coordinate.
+    pub fn first_point(&self, of: ColumnsOf) -> usize {
+        match of {
+            ColumnsOf::Barriers => self.heads,
+            ColumnsOf::Joints => self.heads + self.barriers,
+            _ => 0,
+        }
+    }
+
+    /// The number of columns a run records ([`LAYOUT`]).
+    pub fn width(&self) -> usize {
+        LAYOUT.iter().map(|(of, quantities)| self.of_group(*of) * quantities.len()).sum()
+    }
+
+    /// The columns a run records, in order ([`LAYOUT`]): a group of per-point quantities has
+    /// its quantities for the first point, then for the next, and so on.
+    pub fn columns(&self) -> Vec<Column> {
+        let mut columns = Vec::with_capacity(self.width());
+        for &(of, quantities) in LAYOUT {
+            for k in 0..self.of_group(of) {
+                for &quantity in quantities {
+                    columns.push(if of.per_point() {
+                        Column::Point { quantity, point: self.first_point(of) + k }
+                    } else {
+                        Column::Vehicle(quantity)
+                    });
+                }
+            }
+        }
+        columns
+    }
+}
+
+/// The layout of a row, the one place the order of the columns is written: the recorded
+/// columns ([`RecordedCounts::columns`]), their number ([`RecordedCounts::width`]), the
+/// values of a row (`Simulation`'s recording reads each quantity in this order) and the
+/// documentation's table of docs/formats.md (tested) all follow it. Adding a column is adding
+/// its [`Quantity`] here, with its name and unit, and saying how its value is read.
+pub const LAYOUT: &[(ColumnsOf, &[Quantity])] = {
+    use Quantity::*;
+    &[
+        (ColumnsOf::Vehicle, &[Time, X, Y, Z, Alpha, Beta, Gamma, Speed, Acceleration]),
+        (ColumnsOf::Heads, &[AirGap, LateralOffset, CurrentLinkage, Voltage, LiftForce]),
+        (ColumnsOf::Heads, &[GuidanceForce, PointX, PointY]),
+        (
+            ColumnsOf::Vehicle,
+            &[PropulsionForce, MassCentreX, MassCentreY, MassCentreRadius, TrackPosition],
+        ),
+        (ColumnsOf::Barriers, &[EncoderLevel]),
+        (ColumnsOf::Barriers, &[EncoderArcLength, BarrierArcLength]),
+        (ColumnsOf::Encoder, &[EncoderPosition]),
+        (ColumnsOf::Tree, &[VerticalAcceleration]),
+        (ColumnsOf::Joints, &[JointCoordinate]),
+        (ColumnsOf::Joints, &[JointRate]),
+    ]
+};
 
 impl fmt::Display for Quantity {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -300,6 +373,14 @@ impl Column {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `Quantity::ALL` lists every quantity once, in the layout's order.
+    #[test]
+    fn the_layout_holds_every_quantity_once_in_the_order_of_all() {
+        let laid_out: Vec<Quantity> =
+            LAYOUT.iter().flat_map(|(_, quantities)| quantities.iter().copied()).collect();
+        assert_eq!(laid_out, Quantity::ALL);
+    }
 
     #[test]
     fn every_quantity_reads_back_from_its_name() {

@@ -1,18 +1,38 @@
 //! Simulation of the magnetic levitation conveyor vehicle of the paper: the plant of Fig. 9
-//! (the rigid body of eq. 2 from `maglev-dynamics`, the magnets with their voltage equations,
-//! eq. 3, the controllers, drive, stops, guideway and encoder of `maglev-plant`), the RK4 run
-//! loop aligned to controller samples and events, scenario files, and the recorded
-//! [`TimeSeries`].
+//! (the vehicle's equations of motion, eq. 2, from `maglev-dynamics`, the magnets with their
+//! voltage equations, eq. 3, the controllers, drive, stops, guideway and encoder of
+//! `maglev-plant`), the RK4 run loop aligned to controller samples and events, scenario files,
+//! and the recorded [`TimeSeries`].
 //!
-//! A scenario is a JSON file ([`Scenario`]); [`run`] runs it on the dynamics of its geometry
-//! and returns the time series, which `maglev-report` writes as CSV, summary and figures;
-//! [`run_streaming`] hands every row to a [`RowSink`] as it is computed instead (`maglev run`
-//! writes the CSV that way, so a long run needs no more memory than a short one).
-//! Levitating the conveyor for 0.2 s with the analytic electromagnet:
+//! A scenario is a JSON file ([`Scenario`]). [`Simulation::new`] sets it up (engine, plant,
+//! controllers, initial state; a [`SetupError`] says why not), and [`Simulation::run`] is the
+//! one door through which every run goes: it hands every row to a [`RowSink`] as it is
+//! computed and returns a [`RunOutput`] whose [`StopReason`] says how it ended; a
+//! [`RunControl`] pauses it at a time (a later call goes on), lets a signal interrupt it, and
+//! reports progress. `maglev run` streams the rows into `maglev-report`'s writer, so a long run
+//! needs no more memory than a short one; [`run`] keeps them in a [`TimeSeries`].
+//!
+//! Levitating the conveyor for 0.2 s with the analytic electromagnet, into a sink of one's own
+//! that keeps the largest distance of the front-left air gap from its 2.5 mm set point:
 //!
 //! ```
 //! use maglev_geometry::Document;
-//! use maglev_sim::{run, Scenario};
+//! use maglev_sim::{Column, RecordedPoint, RowSink, RunControl, Scenario, Simulation, StopReason};
+//!
+//! /// The largest |air gap - 2.5 mm| of one column.
+//! struct Worst { column: usize, worst: f64 }
+//!
+//! impl RowSink for Worst {
+//!     fn begin(&mut self, columns: &[Column], points: &[RecordedPoint]) -> std::io::Result<()> {
+//!         let name = |c: &Column| c.name(points);
+//!         self.column = columns.iter().position(|c| name(c) == "air_gap.magnet_front_left").unwrap();
+//!         Ok(())
+//!     }
+//!     fn push(&mut self, row: &[f64]) -> std::io::Result<()> {
+//!         self.worst = self.worst.max((row[self.column] - 2.5e-3).abs());
+//!         Ok(())
+//!     }
+//! }
 //!
 //! let geometry = concat!(env!("CARGO_MANIFEST_DIR"), "/../geometry/conveyor.json");
 //! let text = format!(
@@ -22,10 +42,11 @@
 //!          "duration": 0.2 }}"#
 //! );
 //! let scenario = Scenario::from_document(&Document::parse("doc.json".as_ref(), &text)?)?;
-//! let out = run(&scenario, &mut |_| {})?;
-//! assert!(out.error.is_none());
-//! let gap = out.record.column("air_gap.magnet_front_left").unwrap();
-//! assert!(gap.iter().all(|g| (g - 2.5e-3).abs() < 20e-6)); // stays at the 2.5 mm set point
+//! let mut sink = Worst { column: 0, worst: 0.0 };
+//! let output = Simulation::new(&scenario)?.run(&mut sink, &RunControl::new())?;
+//! assert_eq!(output.stop, StopReason::Completed);
+//! assert!(output.violations.is_empty());
+//! assert!(sink.worst < 20e-6); // stays within 20 um of the set point
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![warn(missing_docs)]
@@ -34,7 +55,13 @@
 /// The dynamics and plant crates this one is built on, so that a user of `maglev-sim` alone can
 /// name their types (`plant::ControllerDesign` of [`RunOutput::design`], ...).
 pub use maglev_dynamics as dynamics;
+pub use maglev_dynamics::{DynamicsEngine, EngineKind};
 pub use maglev_plant as plant;
+
+/// The README's code, compiled and run as doc tests (`cargo test --doc -p maglev-sim`).
+#[cfg(doctest)]
+#[doc = include_str!("../../README.md")]
+struct ReadmeDoctests;
 
 mod columns;
 mod integrator;
@@ -45,11 +72,11 @@ mod simulation;
 mod timeseries;
 mod violations;
 
-pub use columns::{Column, Quantity, RecordedPoint};
+pub use columns::{Column, ColumnsOf, Quantity, RecordedCounts, RecordedPoint, LAYOUT};
 pub use integrator::{dormand_prince, AdaptiveError, System, Tolerance};
 pub use linearize::{
-    closed_loop, design_closed_loop, levitating_at_rest, linearise_scenario, ClosedLoop,
-    Linearisation,
+    check_whole_loop, closed_loop, design_closed_loop, is_neutral, levitating_at_rest,
+    linearise_scenario, ClosedLoop, Linearisation, LinearisationError, WholeLoopCheck,
 };
 pub use metrics::{Metrics, RunMetrics};
 pub use scenario::{
@@ -58,12 +85,11 @@ pub use scenario::{
     ScenarioFormat, Start, StartFormat, MAX_ROWS, MAX_SAMPLES, MAX_STEPS_PER_SAMPLE, MAX_VALUES,
 };
 pub use simulation::{
-    check_engine, check_tree_engine, controller_design, engine_for, module_suspension, run,
-    run_interruptible, run_streaming, run_streaming_with_engine, run_with_engine,
-    run_with_tree_engine, tree_engine_for, Head, HeadPeaks, Plant, RunOutput, SimError, Simulation,
-    StreamError, CUSTOM_ENGINE, MAX_ROWS_IN_MEMORY,
+    check_engine, controller_design, engine_for, module_suspension, run, Discard, Head, HeadPeaks,
+    Observation, Plant, RecordedRun, RunControl, RunError, RunOutput, RunStatus, SetupError,
+    SimError, Simulation, StopReason, MAX_ROWS_IN_MEMORY,
 };
-pub use timeseries::{RowSink, TimeSeries};
+pub use timeseries::{RowSink, Tee, TimeSeries};
 pub use violations::{
     DivergenceLimits, Violation, ViolationKind, ViolationMonitor, LEVITATION_BAND, LIFT_OFF_TIME,
 };

@@ -33,8 +33,90 @@ use maglev_dynamics::{DMatrix, DVector, TreeState, TreeTape};
 use maglev_plant::{Contact, ControllerDesign, ControllerSettings};
 use nalgebra::Complex;
 
+use std::path::PathBuf;
+
 use crate::scenario::Scenario;
-use crate::simulation::{Plant, Simulation};
+use crate::simulation::{Discard, Plant, RunControl, SetupError, SimError, Simulation};
+
+/// Why there is no linearisation (or closed loop).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum LinearisationError {
+    /// The time asked for is outside the scenario.
+    #[error("{file}: `--at` {at} s is outside the scenario's 0 to {duration} s")]
+    OutOfRange {
+        /// The scenario file.
+        file: PathBuf,
+        /// The time asked for \[s\].
+        at: f64,
+        /// The scenario's duration \[s\].
+        duration: f64,
+    },
+    /// The scenario could not be set up.
+    #[error(transparent)]
+    Setup(#[from] SetupError),
+    /// The run to the operating point failed.
+    #[error("{file}: {source}")]
+    Run {
+        /// The scenario file.
+        file: PathBuf,
+        /// Why the run stopped.
+        #[source]
+        source: SimError,
+    },
+    /// At the time asked for a controller is off or a stop is touched.
+    #[error(
+        "{file}: the vehicle is not levitating at t = {time} s ({why}); linearise at a time when \
+         every head's controller is on and no stop is touched (`--at`)"
+    )]
+    NotLevitating {
+        /// The scenario file.
+        file: PathBuf,
+        /// The operating point's time \[s\].
+        time: f64,
+        /// Which head, and why.
+        why: String,
+    },
+    /// The plant, the tape engine or the eigenvalue solver failed at the operating point.
+    #[error("{reason}")]
+    Failed {
+        /// What failed.
+        reason: String,
+    },
+    /// Each head's sampled loop is stable, but the loop of all heads on the whole vehicle is
+    /// not ([`check_whole_loop`]).
+    #[error(
+        "{file}: field `controller.poles`: the closed loop of all heads on the whole vehicle is \
+         unstable although each head's sampled loop is stable: {eigenvalues}; the per-head \
+         design on a share of the mass does not hold for this vehicle (slower poles, or a \
+         stiffer or better damped suspension)"
+    )]
+    UnstableWholeLoop {
+        /// The scenario file.
+        file: PathBuf,
+        /// The eigenvalues outside the unit circle, with |z| and ln z / T_s.
+        eigenvalues: String,
+    },
+    /// One of the above, for the scenario file named.
+    #[error("{file}: {source}")]
+    In {
+        /// The scenario file.
+        file: PathBuf,
+        /// What went wrong.
+        #[source]
+        source: Box<LinearisationError>,
+    },
+}
+
+impl LinearisationError {
+    fn failed(reason: impl Into<String>) -> LinearisationError {
+        LinearisationError::Failed { reason: reason.into() }
+    }
+
+    fn in_file(self, scenario: &Scenario) -> LinearisationError {
+        LinearisationError::In { file: scenario.file.clone(), source: Box::new(self) }
+    }
+}
 
 /// The linearised vehicle at an operating point: x' = A x + B u, y = C x, in deviations from
 /// the operating point.
@@ -64,34 +146,40 @@ pub struct Linearisation {
 }
 
 /// Why a linearisation was refused.
-fn not_levitating(scenario: &Scenario, time: f64, why: String) -> String {
-    format!(
-        "{}: the vehicle is not levitating at t = {time} s ({why}); linearise at a time when \
-         every head's controller is on and no stop is touched (`--at`)",
-        scenario.file.display()
-    )
+fn not_levitating(scenario: &Scenario, time: f64, why: String) -> LinearisationError {
+    LinearisationError::NotLevitating { file: scenario.file.clone(), time, why }
 }
 
 /// The scenario simulated to `at` (default: its end) and linearised there ([`Linearisation`]).
 /// Refused (an error naming the scenario and the reason) if at that time a head's controller
 /// is off or a stop is in contact, or if `at` is outside the scenario.
-pub fn linearise_scenario(scenario: &Scenario, at: Option<f64>) -> Result<Linearisation, String> {
+pub fn linearise_scenario(
+    scenario: &Scenario,
+    at: Option<f64>,
+) -> Result<Linearisation, LinearisationError> {
     let at = at.unwrap_or(scenario.duration);
     if !(0.0..=scenario.duration).contains(&at) {
-        return Err(format!(
-            "{}: `--at` {at} s is outside the scenario's 0 to {} s",
-            scenario.file.display(),
-            scenario.duration
-        ));
+        return Err(LinearisationError::OutOfRange {
+            file: scenario.file.clone(),
+            at,
+            duration: scenario.duration,
+        });
     }
     let mut sim = Simulation::new(scenario)?;
-    sim.run_until(scenario, at).map_err(|e| format!("{}: {e}", scenario.file.display()))?;
+    let run = sim.run(&mut Discard, &RunControl::new().until(at));
+    // Discarding a row does not fail.
+    let stop = run.map(|out| out.stop).unwrap_or(crate::StopReason::Completed);
+    if let crate::StopReason::Failed(source) = stop {
+        return Err(LinearisationError::Run { file: scenario.file.clone(), source });
+    }
+    // At the end the run records its last row without a sample: take it.
+    sim.take_sample();
     if let Some(i) = sim.controllers.iter().position(|c| !c.is_on()) {
-        let head = &sim.plant.heads()[i].name;
+        let head = &sim.plant().heads()[i].name;
         return Err(not_levitating(scenario, at, format!("the controller of `{head}` is off")));
     }
-    if let Some(i) = sim.plant.contacts.iter().position(|c| *c != Contact::None) {
-        let head = &sim.plant.heads()[i].name;
+    if let Some(i) = sim.plant().contacts.iter().position(|c| *c != Contact::None) {
+        let head = &sim.plant().heads()[i].name;
         return Err(not_levitating(scenario, at, format!("`{head}` touches a stop")));
     }
     linearise_with_tape_if_possible(scenario, &mut sim)
@@ -103,12 +191,12 @@ pub fn linearise_scenario(scenario: &Scenario, at: Option<f64>) -> Result<Linear
 fn linearise_with_tape_if_possible(
     scenario: &Scenario,
     sim: &mut Simulation,
-) -> Result<Linearisation, String> {
+) -> Result<Linearisation, LinearisationError> {
     let linearised = match TreeTape::new(&scenario.geometry) {
         Ok(mechanics) => sim.linearisation(&mechanics),
         Err(_) => sim.linearisation_by_differences(),
     };
-    linearised.map_err(|e| format!("{}: {e}", scenario.file.display()))
+    linearised.map_err(|e| e.in_file(scenario))
 }
 
 /// Relative step of the central differences (of each component's magnitude plus its typical
@@ -120,7 +208,10 @@ impl Simulation {
     /// ([`Linearisation`]): the accelerations' rows from `mechanics`, the tape engine of the
     /// scenario's geometry (module documentation). Refused if `mechanics` has other coordinates
     /// or points than the plant.
-    pub fn linearisation(&mut self, mechanics: &TreeTape) -> Result<Linearisation, String> {
+    pub fn linearisation(
+        &mut self,
+        mechanics: &TreeTape,
+    ) -> Result<Linearisation, LinearisationError> {
         use maglev_dynamics::MultibodyDynamics;
         let (nc, points) = (self.plant.coordinate_count(), self.plant.point_forces().len());
         let (plant_points, plant_bodies) = match (self.plant.engine(), self.plant.tree_engine()) {
@@ -132,24 +223,27 @@ impl Simulation {
             plant_points == mechanics.points() && plant_bodies == mechanics.point_bodies();
         if mechanics.coordinate_count() != nc || mechanics.points().len() != points || !same_points
         {
-            return Err(format!(
+            return Err(LinearisationError::failed(format!(
                 "the tape engine of `{}` ({} coordinates, {} points) is not of the simulated \
                  vehicle ({nc} coordinates, {points} points, on their bodies)",
                 mechanics.name(),
                 mechanics.coordinate_count(),
                 mechanics.points().len()
-            ));
+            )));
         }
         self.linearise(Some(mechanics))
     }
 
     /// As [`Simulation::linearisation`], every entry by central differences of the plant (the
     /// check of the symbolic derivatives).
-    pub fn linearisation_by_differences(&mut self) -> Result<Linearisation, String> {
+    pub fn linearisation_by_differences(&mut self) -> Result<Linearisation, LinearisationError> {
         self.linearise(None)
     }
 
-    fn linearise(&mut self, mechanics: Option<&TreeTape>) -> Result<Linearisation, String> {
+    fn linearise(
+        &mut self,
+        mechanics: Option<&TreeTape>,
+    ) -> Result<Linearisation, LinearisationError> {
         let plant = &mut self.plant;
         let nc = plant.coordinate_count();
         let heads = plant.heads().len();
@@ -167,10 +261,12 @@ impl Simulation {
         let mut f = |plant: &mut Plant,
                      x: &[f64],
                      u: &[f64]|
-         -> Result<(DVector<f64>, DVector<f64>), String> {
+         -> Result<(DVector<f64>, DVector<f64>), LinearisationError> {
             plant.voltages.copy_from_slice(u);
             plant.forget_sampled_state();
-            plant.derivative_at(t, x, &mut dx).map_err(|e| e.to_string())?;
+            plant
+                .derivative_at(t, x, &mut dx)
+                .map_err(|e| LinearisationError::failed(e.to_string()))?;
             let forces = plant.point_forces();
             let flat = forces.iter().flat_map(|f| f.iter().copied());
             Ok((
@@ -218,7 +314,9 @@ impl Simulation {
             };
             let lin = tape
                 .linearize(&plant.parameters, &state, plant.point_forces(), plant.gravity())
-                .map_err(|e| format!("the tape engine's linearisation: {e}"))?;
+                .map_err(|e| {
+                    LinearisationError::failed(format!("the tape engine's linearisation: {e}"))
+                })?;
             // Y' = Yd exactly; Yd' by the chain rule through the point forces.
             a.rows_mut(0, nc).fill(0.0);
             a.view_mut((0, nc), (nc, nc)).fill_with_identity();
@@ -233,8 +331,9 @@ impl Simulation {
         }
         plant.voltages.copy_from_slice(&u0);
         plant.forget_sampled_state();
-        let mut eigenvalues =
-            eigenvalues(&a).ok_or("the eigenvalues of the linearisation were not found")?;
+        let mut eigenvalues = eigenvalues(&a).ok_or_else(|| {
+            LinearisationError::failed("the eigenvalues of the linearisation were not found")
+        })?;
         eigenvalues.sort_by(|x, y| y.re.total_cmp(&x.re).then(x.im.total_cmp(&y.im)));
         Ok(Linearisation {
             time: t,
@@ -248,44 +347,6 @@ impl Simulation {
             c,
             eigenvalues,
         })
-    }
-
-    /// Runs the scenario's timeline and controllers from the current state to `t_end` \[s\]
-    /// as [`crate::run`] does, without recording.
-    pub fn run_until(&mut self, scenario: &Scenario, t_end: f64) -> Result<(), crate::SimError> {
-        let ts = self.sample_period();
-        let samples = (t_end / ts).round() as u64;
-        let mut next_event = 0;
-        for k in 0..samples {
-            let t_k = k as f64 * ts;
-            self.time = t_k;
-            let t_next = (k + 1) as f64 * ts;
-            while next_event < scenario.timeline.len()
-                && scenario.timeline[next_event].time <= t_k + 1e-12
-            {
-                self.apply(&scenario.timeline[next_event].kind);
-                next_event += 1;
-            }
-            self.sample_controllers();
-            while next_event < scenario.timeline.len()
-                && scenario.timeline[next_event].time < t_next - 1e-12
-            {
-                self.advance(scenario.timeline[next_event].time)?;
-                self.apply(&scenario.timeline[next_event].kind);
-                next_event += 1;
-            }
-            self.advance(t_next)?;
-        }
-        self.time = samples as f64 * ts;
-        // The events at the end time, and the controllers' sample there.
-        while next_event < scenario.timeline.len()
-            && scenario.timeline[next_event].time <= self.time + 1e-12
-        {
-            self.apply(&scenario.timeline[next_event].kind);
-            next_event += 1;
-        }
-        self.sample_controllers();
-        Ok(())
     }
 }
 
@@ -307,15 +368,13 @@ pub fn levitating_at_rest(scenario: &Scenario) -> Scenario {
 pub fn design_closed_loop(
     scenario: &Scenario,
     design: &ControllerDesign,
-) -> Result<(Linearisation, ClosedLoop), String> {
+) -> Result<(Linearisation, ClosedLoop), LinearisationError> {
     let at_rest = levitating_at_rest(scenario);
     let mut sim = Simulation::new(&at_rest)?;
-    let voltage = design.operating_point.voltage;
-    sim.plant.voltages.iter_mut().for_each(|u| *u = voltage);
-    let file = scenario.file.display();
+    let voltages = vec![design.operating_point.voltage; sim.plant().heads().len()];
+    sim.hold_voltages(&voltages);
     let lin = linearise_with_tape_if_possible(scenario, &mut sim)?;
-    let whole =
-        closed_loop(&lin, design, &scenario.controller).map_err(|e| format!("{file}: {e}"))?;
+    let whole = closed_loop(&lin, design, &scenario.controller).map_err(|e| e.in_file(scenario))?;
     Ok((lin, whole))
 }
 
@@ -359,6 +418,96 @@ impl ClosedLoop {
     pub fn is_stable(&self) -> bool {
         self.spectral_radius < 1.0
     }
+
+    /// The eigenvalues at z = 1 (to 1e-9): modes the loop neither damps nor excites, the
+    /// integrators of more heads than the vehicle has vertical degrees of freedom, whose
+    /// combinations the vehicle cannot tell apart.
+    pub fn neutral_count(&self) -> usize {
+        self.eigenvalues.iter().filter(|z| is_neutral(z)).count()
+    }
+
+    /// The largest |z| of the eigenvalues that are not neutral ([`ClosedLoop::neutral_count`]).
+    pub fn radius_without_neutral(&self) -> f64 {
+        self.eigenvalues.iter().filter(|z| !is_neutral(z)).map(|z| z.norm()).fold(0.0, f64::max)
+    }
+}
+
+/// How close to z = 1 an eigenvalue is neutral ([`ClosedLoop::neutral_count`]).
+const NEUTRAL: f64 = 1e-9;
+
+/// True if `z` is neutral ([`ClosedLoop::neutral_count`]).
+pub fn is_neutral(z: &Complex<f64>) -> bool {
+    (z - Complex::new(1.0, 0.0)).norm() < NEUTRAL
+}
+
+/// The whole vehicle's check of a controller design, what `maglev design` reports: the closed
+/// loop of every head's sampled controller on the vehicle levitating at rest
+/// ([`design_closed_loop`]), and what is worth a warning.
+#[derive(Debug, Clone)]
+pub struct WholeLoopCheck {
+    /// The linearisation and the closed loop on it; `None` where they could not be computed
+    /// (the first warning says why).
+    pub closed_loop: Option<(Linearisation, ClosedLoop)>,
+    /// What the check could not settle or found weak, in a person's words, one a line.
+    pub warnings: Vec<String>,
+}
+
+/// A complex number as `re±imj` (`re` if real), with `digits` decimals.
+fn pair(z: Complex<f64>, digits: usize) -> String {
+    if z.im == 0.0 {
+        format!("{:.*}", digits, z.re)
+    } else {
+        format!("{:.*}±{:.*}j", digits, z.re, digits, z.im.abs())
+    }
+}
+
+/// Checks `design` on the whole vehicle of `scenario` ([`WholeLoopCheck`]): refused
+/// ([`LinearisationError::UnstableWholeLoop`]) if an eigenvalue of the closed loop that is not
+/// neutral lies on or outside the unit circle; a warning if the loop could not be computed, or
+/// if it decays at less than half the design's slowest promised pole (for a two-mass design
+/// its six poles, the carriage's bounce included).
+pub fn check_whole_loop(
+    scenario: &Scenario,
+    design: &ControllerDesign,
+) -> Result<WholeLoopCheck, LinearisationError> {
+    let (lin, whole) = match design_closed_loop(scenario, design) {
+        Ok(found) => found,
+        Err(e) => {
+            return Ok(WholeLoopCheck {
+                closed_loop: None,
+                warnings: vec![format!("the whole vehicle's closed loop was not computed: {e}")],
+            })
+        }
+    };
+    let unstable: Vec<String> = whole
+        .eigenvalues
+        .iter()
+        .zip(whole.s_plane())
+        .filter(|(z, _)| z.norm() >= 1.0 && !is_neutral(z) && z.im >= 0.0)
+        .map(|(z, s)| format!("z = {} (|z| = {:.5}, s = {})", pair(*z, 5), z.norm(), pair(s, 1)))
+        .collect();
+    if !unstable.is_empty() {
+        return Err(LinearisationError::UnstableWholeLoop {
+            file: scenario.file.clone(),
+            eigenvalues: unstable.join(", "),
+        });
+    }
+    let mut warnings = Vec::new();
+    let decay = -whole.radius_without_neutral().ln() / whole.sample_period;
+    let promised = if design.suspension.is_some() {
+        &design.closed_loop_poles
+    } else {
+        &design.requested_poles
+    };
+    let slowest = promised.iter().map(|p| p.re.abs()).fold(f64::INFINITY, f64::min);
+    if decay < 0.5 * slowest {
+        warnings.push(format!(
+            "field `controller.poles`: the closed loop of all heads on the whole vehicle decays \
+             at {decay:.1} rad/s, less than half the design's slowest pole ({slowest:.1} rad/s): \
+             the per-head design does not see the vehicle's slowest mode"
+        ));
+    }
+    Ok(WholeLoopCheck { closed_loop: Some((lin, whole)), warnings })
 }
 
 /// Eigenvalues of a real square matrix: [`maglev_plant::try_eigenvalues`], and where its QR
@@ -381,7 +530,7 @@ pub fn closed_loop(
     lin: &Linearisation,
     design: &ControllerDesign,
     settings: &ControllerSettings,
-) -> Result<ClosedLoop, String> {
+) -> Result<ClosedLoop, LinearisationError> {
     let heads = lin.inputs.len();
     let n_all = lin.states.len();
     let left_out = ["x", "y", "gamma", "x'", "y'", "gamma'"];
@@ -407,7 +556,7 @@ pub fn closed_loop(
     let mut gamma = DMatrix::zeros(n, heads);
     for j in 0..heads {
         let (p, g) = maglev_plant::zero_order_hold(&a, &b.column(j).clone_owned(), ts)
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| LinearisationError::failed(e.to_string()))?;
         phi = p;
         gamma.set_column(j, &g);
     }
@@ -455,13 +604,19 @@ pub fn closed_loop(
         f[(voltage, previous)] = k2 * vc;
         f[(voltage, velocity)] = -k2 * va;
         f[(voltage, integral)] = gains.k_r;
-        let theta = theta_of(h).ok_or("the linearisation has no current linkage state")?;
+        let theta = theta_of(h).ok_or_else(|| {
+            LinearisationError::failed("the linearisation has no current linkage state")
+        })?;
         f[(voltage, theta)] -= k3;
     }
     if f.iter().any(|v| !v.is_finite()) {
-        return Err("the closed loop's transition matrix is not finite".into());
+        return Err(LinearisationError::failed(
+            "the closed loop's transition matrix is not finite",
+        ));
     }
-    let mut eigenvalues = eigenvalues(&f).ok_or("the closed loop's eigenvalues were not found")?;
+    let mut eigenvalues = eigenvalues(&f).ok_or_else(|| {
+        LinearisationError::failed("the closed loop's eigenvalues were not found")
+    })?;
     eigenvalues.sort_by(|x, y| y.norm().total_cmp(&x.norm()).then(x.im.total_cmp(&y.im)));
     let spectral_radius = eigenvalues.iter().map(|z| z.norm()).fold(0.0, f64::max);
     Ok(ClosedLoop {

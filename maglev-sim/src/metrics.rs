@@ -67,7 +67,7 @@ pub struct RunMetrics {
     /// Number of violations the run reported.
     pub violations: usize,
     /// `completed`, `violations`, `stopped` or `interrupted` (as `summary.json`).
-    pub status: &'static str,
+    pub status: crate::RunStatus,
 }
 
 impl Metrics {

@@ -104,15 +104,11 @@ pub const MAX_ROWS: usize = 50_000_000;
 /// [`MAX_ROWS`] rows fit; a geometry of thousands of heads records fewer rows.
 pub const MAX_VALUES: f64 = 1.5e8;
 
-/// The number of columns a run of `geometry` records (docs/formats.md): nine of the vehicle,
-/// eight per support magnet, five more, and for light barriers three each and one.
+/// The number of columns a run of `geometry` records ([`LAYOUT`](crate::LAYOUT),
+/// docs/formats.md): nine of the vehicle, eight per support magnet, five more, for light
+/// barriers three each and one, for a tree one and two per joint coordinate.
 pub fn recorded_columns(geometry: &Geometry) -> usize {
-    let count = |kind| geometry.points.iter().filter(|p| p.kind == kind).count();
-    let heads = count(maglev_geometry::PointKind::SupportMagnet);
-    let barriers = count(maglev_geometry::PointKind::LightBarrier);
-    let joints = geometry.coordinate_count() - 6;
-    let multibody = if geometry.is_multibody() { 1 + 2 * joints } else { 0 };
-    9 + 8 * heads + 5 + if barriers > 0 { 3 * barriers + 1 } else { 0 } + multibody
+    crate::columns::RecordedCounts::of(geometry).width()
 }
 
 /// Why a support magnet of a multibody geometry could tilt beyond its magnet's range, if one

@@ -6,6 +6,7 @@ use std::io;
 use std::path::Path;
 
 use crate::columns::{Column, Quantity, RecordedPoint};
+use crate::RunOutput;
 
 /// A run's time series, row-major, as `maglev run` writes them to CSV: [`TimeSeries::columns`]
 /// says what each column holds ([`Column`]: a [`Quantity`] and, for per-point quantities, the
@@ -265,7 +266,7 @@ impl TimeSeries {
     }
 }
 
-/// Where a run's rows go as they are computed ([`run_streaming`](crate::run_streaming)): a file
+/// Where a run's rows go as they are computed ([`Simulation::run`](crate::Simulation::run)): a file
 /// written row by row, a [`TimeSeries`] kept in memory, anything that counts or summarises.
 pub trait RowSink {
     /// Called once, before the first row: the columns every row has, and the points that
@@ -275,12 +276,64 @@ pub trait RowSink {
     /// The next row: one value per column, in SI units; rows come in time order. An error
     /// stops the run.
     fn push(&mut self, row: &[f64]) -> io::Result<()>;
+
+    /// Called once the run has returned (completed, paused, interrupted or failed), with what
+    /// it said; the rows pushed so far are all there will be of this call. By default nothing
+    /// happens.
+    fn finish(&mut self, output: &RunOutput) -> io::Result<()> {
+        let _ = output;
+        Ok(())
+    }
+}
+
+/// Two sinks fed the same rows, in order: `first`, then `second` (a `Tee` of tees feeds
+/// more). An error of either stops the run.
+#[derive(Debug)]
+pub struct Tee<A, B> {
+    /// Gets every call first.
+    pub first: A,
+    /// Gets every call second.
+    pub second: B,
+}
+
+impl<A: RowSink, B: RowSink> RowSink for Tee<A, B> {
+    fn begin(&mut self, columns: &[Column], points: &[RecordedPoint]) -> io::Result<()> {
+        self.first.begin(columns, points)?;
+        self.second.begin(columns, points)
+    }
+
+    fn push(&mut self, row: &[f64]) -> io::Result<()> {
+        self.first.push(row)?;
+        self.second.push(row)
+    }
+
+    fn finish(&mut self, output: &RunOutput) -> io::Result<()> {
+        self.first.finish(output)?;
+        self.second.finish(output)
+    }
+}
+
+impl<S: RowSink + ?Sized> RowSink for &mut S {
+    fn begin(&mut self, columns: &[Column], points: &[RecordedPoint]) -> io::Result<()> {
+        (**self).begin(columns, points)
+    }
+
+    fn push(&mut self, row: &[f64]) -> io::Result<()> {
+        (**self).push(row)
+    }
+
+    fn finish(&mut self, output: &RunOutput) -> io::Result<()> {
+        (**self).finish(output)
+    }
 }
 
 impl RowSink for TimeSeries {
-    /// Replaces the table by an empty one with these columns.
+    /// Keeps the rows if the table has these columns already (a run that goes on after a
+    /// pause adds to them), else replaces it by an empty one with these columns.
     fn begin(&mut self, columns: &[Column], points: &[RecordedPoint]) -> io::Result<()> {
-        *self = TimeSeries::with_schema(columns.to_vec(), points.to_vec(), 0);
+        if self.columns != columns || self.points != points {
+            *self = TimeSeries::with_schema(columns.to_vec(), points.to_vec(), 0);
+        }
         Ok(())
     }
 

@@ -593,16 +593,16 @@ mod tests {
     /// Runs `scenario` and checks that the monitor's violations are the reference's for the
     /// recorded rows; returns them.
     fn same_as_the_scan_of_the_rows(scenario: &Scenario) -> Vec<Violation> {
-        let out = crate::run(scenario, &mut |_| {}).unwrap();
+        let out = crate::run(scenario).unwrap();
         let reference = find_violations(
             scenario,
             &out.record,
-            &out.heads,
+            &out.output.heads,
             scenario.magnet.pole_width(),
             scenario.guideway.centre_line().length(),
         );
-        assert_eq!(out.violations, reference);
-        out.violations
+        assert_eq!(out.output.violations, reference);
+        out.output.violations
     }
 
     #[test]

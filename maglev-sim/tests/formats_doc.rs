@@ -38,7 +38,7 @@ fn the_documented_columns_are_the_recorded_ones_in_their_order() {
         let scenario =
             Scenario::from_document(&Document::parse("doc.json".as_ref(), &text).unwrap())
                 .unwrap_or_else(|e| panic!("{e}"));
-        let record = maglev_sim::run(&scenario, &mut |_| {}).unwrap().record;
+        let record = maglev_sim::run(&scenario).unwrap().record;
         // The width the scenario's memory limit counts with.
         assert_eq!(record.width(), maglev_sim::recorded_columns(&scenario.geometry));
         let mut patterns: Vec<String> = Vec::new();

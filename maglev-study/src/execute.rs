@@ -7,14 +7,14 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use maglev_geometry::{Document, PointKind};
-use maglev_sim::{Metrics, Scenario};
+use maglev_sim::{Metrics, RunControl, RunStatus, Scenario, Simulation, Tee};
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
 use crate::design::{Design, RunPlan};
 use crate::pointer;
 use crate::results::{self, Journal, ResultRow, Schema};
-use crate::series::{SeriesWriter, Tee};
+use crate::series::SeriesWriter;
 use crate::study::{DesignFormat, Study};
 
 /// Which of a study's runs one process takes: those with `index % count == index_of_shard`.
@@ -198,15 +198,15 @@ pub fn measure(study: &Study, plan: &RunPlan, series: Option<&Path>) -> Result<R
     let scenario = run_scenario(study, plan)?;
     // The rows go to the metrics (and the series file) as they are computed; none is kept.
     let mut metrics = Metrics::new(&scenario);
-    let never = AtomicBool::new(false);
     let failed =
         |e: &dyn std::fmt::Display| format!("{}: run {}: {e}", study.file.display(), plan.index);
+    let mut sim = Simulation::new(&scenario).map_err(|e| failed(&e))?;
+    let control = RunControl::new();
     let output = match series {
-        None => maglev_sim::run_streaming(&scenario, &mut metrics, &mut |_| {}, &never),
+        None => sim.run(&mut metrics, &control),
         Some(dir) => {
             let mut writer = SeriesWriter::new(dir, plan.index);
-            let mut tee = Tee { first: &mut metrics, second: &mut writer };
-            let output = maglev_sim::run_streaming(&scenario, &mut tee, &mut |_| {}, &never);
+            let output = sim.run(&mut Tee { first: &mut metrics, second: &mut writer }, &control);
             writer.finish().map_err(|e| failed(&e))?;
             output
         }
@@ -218,10 +218,10 @@ pub fn measure(study: &Study, plan: &RunPlan, series: Option<&Path>) -> Result<R
     Ok(ResultRow {
         run: plan.index,
         parameters: plan.values.clone(),
-        within_limits: m.violations == 0 && m.status == "completed" && margin_kept,
+        within_limits: m.violations == 0 && m.status == RunStatus::Completed && margin_kept,
         metrics: m.values,
         violations: m.violations as u64,
-        status: m.status.to_string(),
+        status: m.status.name().to_string(),
     })
 }
 

@@ -27,7 +27,7 @@ pub use execute::{
 };
 pub use maglev_sim::{Metrics, RunMetrics};
 pub use results::{read_csv, write_csv, write_parquet, ResultRow, Schema};
-pub use series::{SeriesWriter, Tee};
+pub use series::SeriesWriter;
 pub use study::{
     DesignFormat, Distribution, LimitsFormat, Parameter, ParameterFormat, Study, StudyFormat,
     Values, MAX_RUNS,

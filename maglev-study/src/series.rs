@@ -115,23 +115,3 @@ impl RowSink for SeriesWriter {
         Ok(())
     }
 }
-
-/// A sink that hands every row to two sinks.
-pub struct Tee<'a> {
-    /// The first.
-    pub first: &'a mut dyn RowSink,
-    /// The second.
-    pub second: &'a mut dyn RowSink,
-}
-
-impl RowSink for Tee<'_> {
-    fn begin(&mut self, columns: &[Column], points: &[RecordedPoint]) -> io::Result<()> {
-        self.first.begin(columns, points)?;
-        self.second.begin(columns, points)
-    }
-
-    fn push(&mut self, row: &[f64]) -> io::Result<()> {
-        self.first.push(row)?;
-        self.second.push(row)
-    }
-}

@@ -61,6 +61,12 @@ impl Default for Conveyor {
         Self::new()
     }
 }
+/// The generated vehicle as the simulation takes any engine.
+impl From<Conveyor> for dynamics::DynamicsEngine {
+    fn from(vehicle: Conveyor) -> Self {
+        dynamics::DynamicsEngine::rigid(vehicle)
+    }
+}
 impl dynamics::VehicleDynamics for Conveyor {
     fn name(&self) -> &str {
         Self::GEOMETRY_NAME

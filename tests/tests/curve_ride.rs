@@ -6,7 +6,7 @@ use std::sync::OnceLock;
 
 use maglev_sim::Scenario;
 use maglev_sim::TimeSeries;
-use maglev_sim::{run, RunOutput};
+use maglev_sim::{run, RecordedRun};
 
 const MAGNETS: [&str; 4] =
     ["magnet_front_left", "magnet_front_right", "magnet_rear_left", "magnet_rear_right"];
@@ -18,11 +18,11 @@ fn scenario() -> Scenario {
     Scenario::read(&path).unwrap()
 }
 
-fn ride() -> &'static RunOutput {
-    static RIDE: OnceLock<RunOutput> = OnceLock::new();
+fn ride() -> &'static RecordedRun {
+    static RIDE: OnceLock<RecordedRun> = OnceLock::new();
     RIDE.get_or_init(|| {
-        let out = run(&scenario(), &mut |_| {}).unwrap();
-        assert!(out.error.is_none(), "{:?}", out.error);
+        let out = run(&scenario()).unwrap();
+        assert!(out.output.error().is_none(), "{:?}", out.output.stop);
         out
     })
 }
@@ -133,7 +133,7 @@ fn air_gaps_stay_near_the_set_point_through_the_bend() {
         let offset = rows.iter().fold(0.0f64, |a, &i| a.max(eps[i].abs()));
         assert!(offset > 5e-3 && offset < 0.02, "{m}: lateral offset {offset} m");
     }
-    assert_eq!(ride().clamped_evaluations, 0, "an electromagnet left its valid range");
+    assert_eq!(ride().output.clamped_evaluations, 0, "an electromagnet left its valid range");
 }
 
 #[test]
@@ -209,5 +209,5 @@ fn the_curve_ride_gets_the_curve_figures_and_none_of_the_straight_rides_zooms() 
 fn the_vehicle_breaks_no_physical_limit() {
     // No stop contact while levitating, no lost lift-off, no lateral offset beyond the poles,
     // no amplifier held at its limit, never off the guideway.
-    assert_eq!(ride().violations, []);
+    assert_eq!(ride().output.violations, []);
 }

@@ -1,4 +1,4 @@
-//! Runs on a caller-supplied dynamics engine (`Simulation::with_engine`, `run_with_engine`):
+//! Runs on a caller-supplied dynamics engine (`Simulation::with_engine`):
 //! the same results as the scenario's own engine, refusal of an engine built for other points,
 //! and a vehicle with six support magnets and six motors through the run, the summary and
 //! the figures.
@@ -11,7 +11,9 @@ use maglev_dynamics::TapeDynamics;
 use maglev_dynamics::{Geometry, VehicleDynamics};
 use maglev_report::{summary, write_run, SETTLING_BAND};
 use maglev_sim::Scenario;
-use maglev_sim::{check_engine, run, run_with_engine, Simulation, CUSTOM_ENGINE};
+use maglev_sim::{
+    check_engine, run, DynamicsEngine, EngineKind, RecordedRun, RunControl, Simulation, TimeSeries,
+};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -46,19 +48,23 @@ fn tempdir(name: &str) -> PathBuf {
 #[test]
 fn a_supplied_engine_gives_the_same_run_as_the_scenarios_own() {
     let scenario = straight_ride();
-    let own = run(&scenario, &mut |_| {}).unwrap();
-    assert_eq!(own.engine, "generated");
-    let mut calls = 0;
-    let supplied =
-        run_with_engine(&scenario, Box::new(Conveyor::new()), &mut |_| calls += 1).unwrap();
-    assert!(calls > 0);
-    assert_eq!(supplied.engine, CUSTOM_ENGINE);
-    assert!(own.error.is_none() && supplied.error.is_none());
+    let own = run(&scenario).unwrap();
+    assert_eq!(own.output.engine.name(), "generated");
+    let calls = std::cell::Cell::new(0);
+    let count = |_: f64| calls.set(calls.get() + 1);
+    let mut sim =
+        Simulation::with_engine(&scenario, DynamicsEngine::rigid(Conveyor::new())).unwrap();
+    let mut record = TimeSeries::default();
+    let output = sim.run(&mut record, &RunControl::new().progress(&count)).unwrap();
+    let supplied = RecordedRun { record, output };
+    assert!(calls.get() > 0);
+    assert_eq!(supplied.output.engine, EngineKind::Custom);
+    assert!(own.output.error().is_none() && supplied.output.error().is_none());
     assert_eq!(own.record.names(), supplied.record.names());
     // The same code on the same inputs: bit for bit.
     assert_eq!(own.record, supplied.record);
-    assert_eq!(own.peaks, supplied.peaks);
-    assert_eq!(own.state_events, supplied.state_events);
+    assert_eq!(own.output.peaks, supplied.output.peaks);
+    assert_eq!(own.output.state_events, supplied.output.state_events);
 }
 
 #[test]
@@ -67,7 +73,7 @@ fn an_engine_for_other_points_is_refused_with_the_difference() {
     let error = |engine: Box<dyn VehicleDynamics>| match Simulation::with_engine(&scenario, engine)
     {
         Ok(_) => panic!("accepted"),
-        Err(e) => e,
+        Err(e) => e.to_string(),
     };
     // The conveyor: its front magnets are 0.2 m further back.
     let e = error(Box::new(Conveyor::new()));
@@ -109,18 +115,25 @@ fn an_engine_for_other_points_is_refused_with_the_difference() {
     // Mass and inertia are run-time inputs: a heavier copy of the geometry is accepted.
     let mut g = scenario.geometry.clone();
     g.mass *= 2.0;
-    check_engine(&scenario, &TapeDynamics::new(&g).unwrap()).unwrap();
-    assert!(Simulation::with_engine(&scenario, Box::new(TapeDynamics::new(&g).unwrap())).is_ok());
+    check_engine(&scenario, &DynamicsEngine::rigid(TapeDynamics::new(&g).unwrap())).unwrap();
+    assert!(Simulation::with_engine(
+        &scenario,
+        DynamicsEngine::rigid(TapeDynamics::new(&g).unwrap())
+    )
+    .is_ok());
 }
 
 #[test]
 fn six_support_magnets_run_and_every_one_is_recorded_summarised_and_plotted() {
     let scenario = six_heads();
     let engine = TapeDynamics::new(&scenario.geometry).unwrap();
-    let out = run_with_engine(&scenario, Box::new(engine), &mut |_| {}).unwrap();
-    assert!(out.error.is_none(), "{:?}", out.error);
-    assert_eq!(out.heads, SIX);
-    assert_eq!(out.peaks.len(), 6);
+    let out = Simulation::with_engine(&scenario, DynamicsEngine::rigid(engine))
+        .unwrap()
+        .run_in_memory()
+        .unwrap();
+    assert!(out.output.error().is_none(), "{:?}", out.output.stop);
+    assert_eq!(out.output.heads, SIX);
+    assert_eq!(out.output.peaks.len(), 6);
     let record = &out.record;
     assert_eq!(record.magnets(), SIX);
     for name in SIX {
@@ -130,7 +143,7 @@ fn six_support_magnets_run_and_every_one_is_recorded_summarised_and_plotted() {
         let gap = record.column(&format!("air_gap.{name}")).unwrap();
         let last = *gap.last().unwrap();
         assert!((last - 2.5e-3).abs() < SETTLING_BAND, "{name}: final gap {last}");
-        assert!(out.peaks.iter().all(|p| p.peak_current > 0.0));
+        assert!(out.output.peaks.iter().all(|p| p.peak_current > 0.0));
     }
     // Each head carries its share: the lift forces at the end add up to the weight.
     let weight = (scenario.geometry.mass + 30.0) * scenario.gravity;
@@ -144,7 +157,7 @@ fn six_support_magnets_run_and_every_one_is_recorded_summarised_and_plotted() {
     let s = summary(&scenario, &out);
     let magnets = s["magnets"].as_object().unwrap();
     assert_eq!(magnets.keys().collect::<Vec<_>>(), SIX);
-    assert_eq!(s["engine"], CUSTOM_ENGINE);
+    assert_eq!(s["engine"], "custom");
 
     let dir = tempdir("six");
     let written = write_run(&dir, &scenario, &out).unwrap();

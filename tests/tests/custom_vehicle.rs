@@ -227,6 +227,51 @@ fn a_geometry_from_outside_the_repository_builds_and_matches_the_tape_engine() {
     assert_same_json(&printed, &tape(&geometry, &state), "");
 }
 
+/// A tree in `vehicle.json` (the sprung conveyor, renamed so that no code of the workspace was
+/// generated for it): the example's code, which never says which kind of vehicle it holds,
+/// builds it, prints the dynamics of the recursive tape engine, and runs a scenario on it.
+#[test]
+fn a_tree_of_bodies_in_vehicle_json_builds_prints_its_dynamics_and_runs() {
+    let text = std::fs::read_to_string(workspace().join("geometry/sprung-conveyor.json")).unwrap();
+    let mut geometry: Value = serde_json::from_str(&text).unwrap();
+    geometry["name"] = json!("sprung-test-carrier");
+    let copy = Copy::new("tree");
+    copy.write_geometry(&geometry);
+    copy.build();
+    let names = names(&geometry);
+    let mut state = state_for(&names.iter().map(String::as_str).collect::<Vec<_>>());
+    // Ten coordinates: the vehicle's six, then the four modules' deflections [m].
+    state["Y"] = json!([1.2, -0.4, 0.09, 0.03, -0.05, 0.7, 0.002, -0.001, 0.0015, -0.0005]);
+    state["Yd"] = json!([0.6, 0.2, -0.01, 0.4, -0.3, 0.5, 0.01, -0.02, 0.03, 0.005]);
+    let printed = copy.dynamics(&write_state(&copy, &state));
+    let g = Geometry::parse(Path::new("vehicle.json"), &geometry.to_string()).unwrap();
+    let input = StateFile::parse_for(Path::new("state.json"), &state.to_string(), &g).unwrap();
+    let tape = maglev_dynamics::TreeTape::new(&g).unwrap();
+    let expected =
+        maglev_dynamics::tree_dynamics_json(&tape, InertialParameters::of_geometry(&g), &input);
+    assert_eq!(printed["mass_matrix"].as_array().unwrap().len(), 10);
+    assert_same_json(&printed, &expected, "");
+    // A scenario on it: levitating from the start for 0.1 s, on the generated engine.
+    let scenario = json!({
+        "geometry": "vehicle.json",
+        "guideway": { "entry_length": 10.0 },
+        "start": { "position": [-6.0, 2.5], "levitating": true },
+        "duration": 0.1,
+        "figures": "none"
+    });
+    let file = copy.dir.join("scenario.json");
+    std::fs::write(&file, scenario.to_string()).unwrap();
+    let exe =
+        target_dir().join("release").join(format!("{}{}", copy.name, std::env::consts::EXE_SUFFIX));
+    let out = Command::new(&exe).arg("--scenario").arg(&file).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["engine"], "custom");
+    assert_eq!(summary["status"], "completed", "{summary}");
+    assert_eq!(summary["heads"], 4);
+    assert_eq!(summary["heads_at_set_point"], 4, "{summary}");
+}
+
 #[test]
 fn editing_vehicle_json_and_rebuilding_regenerates_the_dynamics() {
     let copy = Copy::new("edit");

@@ -9,7 +9,7 @@ use maglev_dynamics::{
     VehicleDynamics,
 };
 use maglev_geometry::Document;
-use maglev_sim::{run, run_with_engine, RunOutput, Scenario, ViolationKind};
+use maglev_sim::{run, DynamicsEngine, RecordedRun, Scenario, Simulation, ViolationKind};
 
 /// The straight ride with `edit` applied to its JSON (paths stay relative to `scenarios/`).
 fn straight_ride_with(edit: impl FnOnce(&mut serde_json::Value)) -> Result<Scenario, String> {
@@ -22,12 +22,12 @@ fn straight_ride_with(edit: impl FnOnce(&mut serde_json::Value)) -> Result<Scena
 }
 
 /// Every recorded value is a number, and the last row is not after the stop.
-fn rows_are_numbers_up_to_the_stop(out: &RunOutput) {
+fn rows_are_numbers_up_to_the_stop(out: &RecordedRun) {
     assert!(!out.record.is_empty());
     for row in out.record.rows() {
         assert!(row.iter().all(|v| !v.is_nan()), "{row:?}");
     }
-    let stopped = out.error.as_ref().unwrap().time;
+    let stopped = out.output.error().unwrap().time;
     assert!(out.record.last_row().unwrap()[0] <= stopped);
 }
 
@@ -78,7 +78,7 @@ impl VehicleDynamics for BrokenAhead {
 }
 
 /// Levitating, moving at 1 m/s from x = -6 m: the engine breaks after 0.1 s.
-fn run_broken(broken: Broken) -> (Scenario, RunOutput) {
+fn run_broken(broken: Broken) -> (Scenario, RecordedRun) {
     let scenario = straight_ride_with(|s| {
         s["start"] =
             serde_json::json!({ "position": [-6.0, 2.5], "speed": 1.0, "levitating": true });
@@ -86,19 +86,19 @@ fn run_broken(broken: Broken) -> (Scenario, RunOutput) {
         s["duration"] = serde_json::json!(0.5);
     })
     .unwrap();
-    let engine = Box::new(BrokenAhead(Conveyor::new(), broken));
-    let out = run_with_engine(&scenario, engine, &mut |_| {}).unwrap();
+    let engine = DynamicsEngine::rigid(BrokenAhead(Conveyor::new(), broken));
+    let out = Simulation::with_engine(&scenario, engine).unwrap().run_in_memory().unwrap();
     (scenario, out)
 }
 
 #[test]
 fn a_rate_that_is_not_a_number_stops_the_run_as_diverged() {
     let (scenario, out) = run_broken(Broken::Force);
-    let error = out.error.as_ref().expect("the run stops");
+    let error = out.output.error().expect("the run stops");
     assert!(error.cause.contains("the state diverged"), "{error}");
     assert!(error.cause.contains("generalised force is not finite"), "{error}");
     assert!((error.time - 0.1).abs() < 2e-3, "{error}");
-    let v = out.violations.last().unwrap();
+    let v = out.output.violations.last().unwrap();
     assert_eq!(v.kind, ViolationKind::Diverged);
     assert_eq!((v.point.as_deref(), v.first_time), (None, error.time));
     assert!(v.worst_value.is_nan() && v.limit == f64::MAX, "{v}");
@@ -116,12 +116,12 @@ fn a_rate_that_is_not_a_number_stops_the_run_as_diverged() {
     // A head whose speed is infinite makes its coil's current linkage change at an infinite
     // rate (eq. 3): the violation names the head.
     let (_, out) = run_broken(Broken::HeadSpeed);
-    let error = out.error.as_ref().expect("the run stops");
+    let error = out.output.error().expect("the run stops");
     assert!(
         error.cause.contains("the rate of the current linkage of `magnet_front_left`"),
         "{error}"
     );
-    let v = out.violations.last().unwrap();
+    let v = out.output.violations.last().unwrap();
     assert_eq!((v.kind, v.point.as_deref()), (ViolationKind::Diverged, Some("magnet_front_left")));
     rows_are_numbers_up_to_the_stop(&out);
 }
@@ -136,11 +136,11 @@ fn a_numerical_blow_up_is_caught_by_the_bound_on_the_speed() {
         s["figures"] = serde_json::json!("none");
     })
     .unwrap();
-    let out = run(&scenario, &mut |_| {}).unwrap();
-    let error = out.error.as_ref().expect("the run stops");
+    let out = run(&scenario).unwrap();
+    let error = out.output.error().expect("the run stops");
     assert!(error.cause.contains("the speed of O") && error.cause.contains("max_speed"), "{error}");
     assert!(error.time < 0.01, "{error}");
-    let v = out.violations.last().unwrap();
+    let v = out.output.violations.last().unwrap();
     assert_eq!(v.kind, ViolationKind::Diverged);
     assert_eq!(v.limit, 100.0);
     assert!(v.worst_value > 100.0 && v.worst_value.is_finite(), "{v}");
@@ -151,8 +151,12 @@ fn a_numerical_blow_up_is_caught_by_the_bound_on_the_speed() {
         s["duration"] = serde_json::json!(1.2);
     })
     .unwrap();
-    let out = run(&gentle, &mut |_| {}).unwrap();
-    assert!(out.error.is_none() && out.violations.is_empty(), "{:?}", out.violations);
+    let out = run(&gentle).unwrap();
+    assert!(
+        out.output.error().is_none() && out.output.violations.is_empty(),
+        "{:?}",
+        out.output.violations
+    );
 }
 
 #[test]
@@ -160,16 +164,16 @@ fn the_bounds_are_the_scenarios() {
     // The ride accelerates at 1 m/s² from 2 s: past 0.5 m/s at 2.5 s.
     let slow =
         straight_ride_with(|s| s["monitor"] = serde_json::json!({ "max_speed": 0.5 })).unwrap();
-    let out = run(&slow, &mut |_| {}).unwrap();
-    let v = out.violations.last().unwrap();
+    let out = run(&slow).unwrap();
+    let v = out.output.violations.last().unwrap();
     assert_eq!((v.kind, v.limit), (ViolationKind::Diverged, 0.5));
     assert!((v.first_time - 2.5).abs() < 1e-3, "{v}");
     assert!(v.worst_value > 0.5 && v.worst_value < 0.501, "{v}");
     // The load tilts the vehicle by a few microradians when it comes on board at 1.5 s.
     let stiff =
         straight_ride_with(|s| s["monitor"] = serde_json::json!({ "max_tilt": 1e-9 })).unwrap();
-    let out = run(&stiff, &mut |_| {}).unwrap();
-    let error = out.error.unwrap();
+    let out = run(&stiff).unwrap();
+    let error = out.output.error().cloned().unwrap();
     assert!(error.cause.contains("max_tilt"), "{error}");
     for (field, value) in [("max_speed", -1.0), ("max_angular_rate", 0.0), ("max_tilt", -0.5)] {
         let e =

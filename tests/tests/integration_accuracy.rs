@@ -34,9 +34,9 @@ fn smooth(integration: Integration) -> Scenario {
 }
 
 fn final_state(integration: Integration) -> Vec<f64> {
-    let out = run(&smooth(integration), &mut |_| {}).unwrap();
-    assert!(out.error.is_none(), "{:?}", out.error);
-    assert_eq!(out.state_events, 0, "the scenario must stay smooth");
+    let out = run(&smooth(integration)).unwrap();
+    assert!(out.output.error().is_none(), "{:?}", out.output.stop);
+    assert_eq!(out.output.state_events, 0, "the scenario must stay smooth");
     out.record.last_row().unwrap().to_vec()
 }
 
@@ -60,8 +60,7 @@ fn difference(a: &[f64], b: &[f64], columns: &[String]) -> f64 {
 
 #[test]
 fn rk4_converges_at_fourth_order_and_agrees_with_dormand_prince() {
-    let columns =
-        run(&smooth(Integration::Rk4 { steps_per_sample: 1 }), &mut |_| {}).unwrap().record.names();
+    let columns = run(&smooth(Integration::Rk4 { steps_per_sample: 1 })).unwrap().record.names();
     let reference = final_state(Integration::Rk4 { steps_per_sample: 32 });
     let e1 =
         difference(&final_state(Integration::Rk4 { steps_per_sample: 1 }), &reference, &columns);

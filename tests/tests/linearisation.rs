@@ -167,8 +167,8 @@ fn the_sprung_vehicles_slowest_mode_is_that_of_the_simulated_step() {
         .filter(|p| p.im > 1.0 && p.re.is_finite())
         .max_by(|a, b| a.re.total_cmp(&b.re))
         .unwrap();
-    let out = run(&s, &mut |_| {}).unwrap();
-    assert!(out.error.is_none() && out.violations.is_empty());
+    let out = run(&s).unwrap();
+    assert!(out.output.error().is_none() && out.output.violations.is_empty());
     let t = out.record.column("time").unwrap();
     let z = out.record.column("z").unwrap();
     // From 0.15 s after the step (the next mode, about twice as fast, down by e^-3 against it)
@@ -191,10 +191,10 @@ fn the_sprung_vehicles_slowest_mode_is_that_of_the_simulated_step() {
 #[test]
 fn linearising_where_the_vehicle_does_not_levitate_is_refused() {
     let s = scenario("sprung-straight-ride.json");
-    let e = linearise_scenario(&s, Some(0.5)).unwrap_err();
+    let e = linearise_scenario(&s, Some(0.5)).unwrap_err().to_string();
     assert!(e.contains("sprung-straight-ride.json") && e.contains("not levitating"), "{e}");
     assert!(e.contains("t = 0.5 s"), "{e}");
-    let e = linearise_scenario(&s, Some(7.0)).unwrap_err();
+    let e = linearise_scenario(&s, Some(7.0)).unwrap_err().to_string();
     assert!(e.contains("outside"), "{e}");
     // Levitating at the end, unloaded: the linearisation of 24 states, 4 inputs, 4 outputs.
     let lin = linearise_scenario(&s, None).unwrap();
@@ -249,7 +249,7 @@ fn an_undamped_suspension_is_predicted_unstable_and_its_simulation_grows() {
         whole.s_plane().iter().filter(|p| p.re > 0.0 && p.im > 0.0).map(|p| p.re).collect();
     assert!(!growth.is_empty());
     let fastest = growth.iter().copied().fold(0.0, f64::max);
-    let out = run(&s, &mut |_| {}).unwrap();
+    let out = run(&s).unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
     let t = out.record.column("time").unwrap();
     let z = out.record.column("z").unwrap();
@@ -295,7 +295,8 @@ fn symbolic_derivatives_of_the_mechanics_match_central_differences_of_the_plant(
         }
         let d = controller_design(&s).unwrap();
         let mut sim = maglev_sim::Simulation::new(&s).unwrap();
-        sim.plant.voltages.iter_mut().for_each(|u| *u = d.operating_point.voltage);
+        let heads = sim.plant().heads().len();
+        sim.hold_voltages(&vec![d.operating_point.voltage; heads]);
         let tape = maglev_dynamics::TreeTape::new(&s.geometry).unwrap();
         let symbolic = sim.linearisation(&tape).unwrap();
         let differences = sim.linearisation_by_differences().unwrap();

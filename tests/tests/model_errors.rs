@@ -5,10 +5,10 @@
 use std::path::Path;
 
 use maglev_geometry::Document;
-use maglev_sim::{run, Quantity, RunOutput, Scenario};
+use maglev_sim::{run, Quantity, RecordedRun, Scenario};
 
 /// The straight ride started levitating, with no events, for 1.5 s, with `edit` applied.
-fn hover_with(edit: impl FnOnce(&mut serde_json::Value)) -> (Scenario, RunOutput) {
+fn hover_with(edit: impl FnOnce(&mut serde_json::Value)) -> (Scenario, RecordedRun) {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/straight-ride.json");
     let mut json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
@@ -19,18 +19,22 @@ fn hover_with(edit: impl FnOnce(&mut serde_json::Value)) -> (Scenario, RunOutput
     edit(&mut json);
     let doc = Document::parse(&file, &json.to_string()).unwrap();
     let scenario = Scenario::from_document(&doc).unwrap_or_else(|e| panic!("{e}"));
-    let out = run(&scenario, &mut |_| {}).unwrap();
-    assert!(out.error.is_none() && out.violations.is_empty(), "{:?}", out.violations);
+    let out = run(&scenario).unwrap();
+    assert!(
+        out.output.error().is_none() && out.output.violations.is_empty(),
+        "{:?}",
+        out.output.violations
+    );
     (scenario, out)
 }
 
 /// The mean over the last 0.3 s of a per-head quantity, averaged over the heads.
-fn settled(out: &RunOutput, quantity: Quantity) -> f64 {
+fn settled(out: &RecordedRun, quantity: Quantity) -> f64 {
     let time = out.record.series(Quantity::Time, None).unwrap();
     let from = time.iter().position(|&t| t >= 1.2).unwrap();
     let mut sum = 0.0;
     let mut n = 0;
-    for head in &out.heads {
+    for head in &out.output.heads {
         let series = out.record.series(quantity, Some(head)).unwrap();
         sum += series[from..].iter().sum::<f64>();
         n += series.len() - from;
@@ -53,14 +57,14 @@ fn a_gap_sensor_with_gain_and_offset_moves_the_gap_the_integrator_holds() {
     let got = settled(&biased, Quantity::AirGap);
     assert!((got - expected).abs() < 2e-6, "{got} vs {expected}");
     // The design is the nominal one: the errors are unknown to it.
-    assert_eq!(nominal.design.gains, biased.design.gains);
+    assert_eq!(nominal.output.design.gains, biased.output.design.gains);
 }
 
 #[test]
 fn weaker_magnets_need_more_current_and_the_design_does_not_know() {
     let (_, nominal) = hover_with(|_| {});
     let (_, weak) = hover_with(|s| s["magnet"]["force_scale"] = 0.9.into());
-    assert_eq!(nominal.design.gains, weak.design.gains);
+    assert_eq!(nominal.output.design.gains, weak.output.design.gains);
     // Same gap, same weight: 0.9 F(theta', delta) = F(theta, delta) needs a larger current.
     let (theta, theta_weak) =
         (settled(&nominal, Quantity::CurrentLinkage), settled(&weak, Quantity::CurrentLinkage));

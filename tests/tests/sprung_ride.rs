@@ -9,7 +9,7 @@ use std::path::Path;
 use std::sync::OnceLock;
 
 use maglev_dynamics::{MultibodyDynamics, TreeDynamics};
-use maglev_sim::{run, run_with_tree_engine, RunOutput, Scenario, TimeSeries};
+use maglev_sim::{run, DynamicsEngine, RecordedRun, Scenario, Simulation, TimeSeries};
 
 const MAGNETS: [&str; 4] =
     ["magnet_front_left", "magnet_front_right", "magnet_rear_left", "magnet_rear_right"];
@@ -22,11 +22,11 @@ fn scenario(name: &str) -> Scenario {
     Scenario::read(&path).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn ride() -> &'static RunOutput {
-    static RIDE: OnceLock<RunOutput> = OnceLock::new();
+fn ride() -> &'static RecordedRun {
+    static RIDE: OnceLock<RecordedRun> = OnceLock::new();
     RIDE.get_or_init(|| {
-        let out = run(&scenario("sprung-straight-ride.json"), &mut |_| {}).unwrap();
-        assert!(out.error.is_none(), "{:?}", out.error);
+        let out = run(&scenario("sprung-straight-ride.json")).unwrap();
+        assert!(out.output.error().is_none(), "{:?}", out.output.stop);
         out
     })
 }
@@ -238,7 +238,7 @@ fn csv_has_the_multibody_columns() {
         maglev_sim::recorded_columns(&scenario("sprung-straight-ride.json").geometry)
     );
     // The rigid ride records none of them.
-    let rigid = run(&scenario("straight-ride.json"), &mut |_| {}).unwrap();
+    let rigid = run(&scenario("straight-ride.json")).unwrap();
     assert!(rigid
         .record
         .names()
@@ -248,9 +248,9 @@ fn csv_has_the_multibody_columns() {
 
 #[test]
 fn the_sprung_vehicle_breaks_no_physical_limit() {
-    assert_eq!(ride().violations, []);
+    assert_eq!(ride().output.violations, []);
     // The engine a multibody scenario runs on without `engine`: the code generated for it.
-    assert_eq!(ride().engine, "generated");
+    assert_eq!(ride().output.engine.name(), "generated");
 }
 
 /// The rigid conveyor through the multibody path (the recursive tree engine with no bodies,
@@ -260,16 +260,19 @@ fn the_sprung_vehicle_breaks_no_physical_limit() {
 fn a_rigid_vehicle_through_the_multibody_path_gives_the_rows_of_the_rigid_path() {
     let s = scenario("straight-ride.json");
     assert!(!s.geometry.is_multibody());
-    let rigid = run(&s, &mut |_| {}).unwrap();
+    let rigid = run(&s).unwrap();
     let engine = TreeDynamics::new(&s.geometry);
     assert_eq!(engine.coordinate_count(), 6);
-    let tree = run_with_tree_engine(&s, Box::new(engine), &mut |_| {}).unwrap();
-    assert!(rigid.error.is_none() && tree.error.is_none());
-    assert_eq!(tree.engine, "custom");
+    let tree = Simulation::with_engine(&s, DynamicsEngine::Tree(Box::new(engine)))
+        .unwrap()
+        .run_in_memory()
+        .unwrap();
+    assert!(rigid.output.error().is_none() && tree.output.error().is_none());
+    assert_eq!(tree.output.engine.name(), "custom");
     assert_eq!(rigid.record.names(), tree.record.names());
     assert_eq!(rigid.record.len(), tree.record.len());
-    assert_eq!(rigid.violations, tree.violations);
-    assert_eq!(rigid.state_events, tree.state_events);
+    assert_eq!(rigid.output.violations, tree.output.violations);
+    assert_eq!(rigid.output.state_events, tree.output.state_events);
     let names = rigid.record.names();
     for (k, name) in names.iter().enumerate() {
         let a: Vec<f64> = rigid.record.rows().map(|r| r[k]).collect();
@@ -294,6 +297,9 @@ fn an_engine_of_another_tree_is_refused() {
     other.bodies[3].parent = 2;
     let engine = TreeDynamics::new(&other);
     assert_eq!(engine.coordinate_count(), s.geometry.coordinate_count());
-    let e = run_with_tree_engine(&s, Box::new(engine), &mut |_| {}).unwrap_err().to_string();
+    let e = Simulation::with_engine(&s, DynamicsEngine::Tree(Box::new(engine)))
+        .err()
+        .expect("refused")
+        .to_string();
     assert!(e.contains("couples coordinates 6 and 8"), "{e}");
 }

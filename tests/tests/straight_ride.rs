@@ -6,7 +6,7 @@ use std::sync::OnceLock;
 
 use maglev_sim::Scenario;
 use maglev_sim::TimeSeries;
-use maglev_sim::{run, RunOutput};
+use maglev_sim::{run, RecordedRun};
 
 const MAGNETS: [&str; 4] =
     ["magnet_front_left", "magnet_front_right", "magnet_rear_left", "magnet_rear_right"];
@@ -17,11 +17,11 @@ fn scenario() -> Scenario {
     Scenario::read(&path).unwrap()
 }
 
-fn ride() -> &'static RunOutput {
-    static RIDE: OnceLock<RunOutput> = OnceLock::new();
+fn ride() -> &'static RecordedRun {
+    static RIDE: OnceLock<RecordedRun> = OnceLock::new();
     RIDE.get_or_init(|| {
-        let out = run(&scenario(), &mut |_| {}).unwrap();
-        assert!(out.error.is_none(), "{:?}", out.error);
+        let out = run(&scenario()).unwrap();
+        assert!(out.output.error().is_none(), "{:?}", out.output.stop);
         out
     })
 }
@@ -127,11 +127,11 @@ fn after_unloading_the_gaps_return_to_the_set_point_and_stay() {
 #[test]
 fn same_seed_gives_identical_output_and_another_seed_does_not() {
     let a = maglev_report::csv(&ride().record);
-    let again = run(&scenario(), &mut |_| {}).unwrap();
+    let again = run(&scenario()).unwrap();
     assert!(a == maglev_report::csv(&again.record), "same seed, different output");
     let mut other = scenario();
     other.seed += 1;
-    let b = run(&other, &mut |_| {}).unwrap();
+    let b = run(&other).unwrap();
     assert!(a != maglev_report::csv(&b.record));
 }
 
@@ -142,8 +142,8 @@ fn same_seed_gives_identical_output_and_another_seed_does_not() {
 fn recorded_rows_do_not_change_the_ride() {
     let mut coarse = scenario();
     coarse.output_rate = 100.0;
-    let coarse = run(&coarse, &mut |_| {}).unwrap();
-    assert!(coarse.error.is_none(), "{:?}", coarse.error);
+    let coarse = run(&coarse).unwrap();
+    assert!(coarse.output.error().is_none(), "{:?}", coarse.output.stop);
     let fine = &ride().record;
     assert_eq!(coarse.record.names(), fine.names());
     let mut compared = 0;
@@ -182,5 +182,5 @@ fn csv_has_the_columns_of_the_conventions() {
 fn the_vehicle_breaks_no_physical_limit() {
     // No stop contact while levitating, no lost lift-off, no lateral offset beyond the poles,
     // no amplifier held at its limit, never off the guideway.
-    assert_eq!(ride().violations, []);
+    assert_eq!(ride().output.violations, []);
 }

@@ -1,14 +1,16 @@
-//! A run whose rows are streamed (`run_streaming`, as `maglev run` does) is the run kept in
-//! memory (`run`): the same rows, violations and peaks, and the same files; its figures are
+//! A run whose rows are streamed (`Simulation::run` into a sink, as `maglev run` does) is the
+//! run kept in memory (`run`), also when it is run in pieces (`RunControl::until`): the same rows, violations and peaks, and the same files; its figures are
 //! those of all the rows for a run of up to `EXACT_ROWS` rows; and what the writer keeps stays
 //! bounded however long the run is (counted, not timed).
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
 
 use maglev_geometry::Document;
 use maglev_report::{RunWriter, StraightRideOptions, EXACT_ROWS};
-use maglev_sim::{run, run_streaming, Column, RecordedPoint, RowSink, Scenario, TimeSeries};
+use maglev_sim::{
+    run, Column, RecordedPoint, RowSink, RunControl, RunError, Scenario, Simulation, StopReason,
+    TimeSeries,
+};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -66,27 +68,84 @@ fn same_files(a: &Path, b: &Path) {
 
 #[test]
 fn a_streamed_run_is_the_run_kept_in_memory() {
-    let never = AtomicBool::new(false);
     for scenario in [shipped("straight-ride.json"), shipped("curve-ride.json")] {
-        let kept = run(&scenario, &mut |_| {}).unwrap();
+        let kept = run(&scenario).unwrap();
         let mut streamed_rows = TimeSeries::default();
-        let streamed = run_streaming(&scenario, &mut streamed_rows, &mut |_| {}, &never).unwrap();
+        let mut sim = Simulation::new(&scenario).unwrap();
+        let streamed = sim.run(&mut streamed_rows, &RunControl::new()).unwrap();
         assert_eq!(streamed_rows, kept.record, "{}", scenario.file.display());
-        // The output keeps the columns, not the rows.
-        assert!(streamed.record.is_empty());
-        assert_eq!(streamed.record.names(), kept.record.names());
-        assert_eq!(streamed.violations, kept.violations);
-        assert_eq!(streamed.peaks, kept.peaks);
-        assert_eq!(streamed.error, kept.error);
-        assert_eq!(streamed.state_events, kept.state_events);
+        assert_eq!(streamed.stop, StopReason::Completed);
+        assert_eq!(streamed.violations, kept.output.violations);
+        assert_eq!(streamed.peaks, kept.output.peaks);
+        assert_eq!(streamed.state_events, kept.output.state_events);
+        // A run that has completed does not go on.
+        let mut more = TimeSeries::default();
+        let again = sim.run(&mut more, &RunControl::new()).unwrap();
+        assert!(more.is_empty() && again.stop == StopReason::Completed);
     }
+}
+
+/// A run paused at chosen times and resumed (what a co-simulation step does) records the rows
+/// of the run in one go, bit for bit, with the same peaks and violations; each piece ends at
+/// the sample nearest its time, once that sample has been taken.
+#[test]
+fn a_run_in_pieces_is_the_run_in_one_go() {
+    let scenario = shipped("straight-ride.json");
+    let whole = run(&scenario).unwrap();
+    let mut sim = Simulation::new(&scenario).unwrap();
+    let mut pieces = TimeSeries::default();
+    // Pauses between rows, on a row, at an event (1.5 s, the load), and twice at one time.
+    for at in [0.0123, 1.0, 1.5, 1.5, 2.00004, 3.3] {
+        let out = sim.run(&mut pieces, &RunControl::new().until(at)).unwrap();
+        // The k-th sample of the 5 kHz controller is at k T_s.
+        let sample = (at * 5000.0).round() * (1.0 / 5000.0);
+        assert_eq!(out.stop, StopReason::Paused { at: sample }, "until {at}");
+        assert_eq!(sim.time(), sample);
+        let last = pieces.last_row().unwrap()[0];
+        assert!(last <= sample && last > sample - 1e-3, "until {at}: last row at {last}");
+    }
+    let end = sim.run(&mut pieces, &RunControl::new()).unwrap();
+    assert_eq!(end.stop, StopReason::Completed);
+    assert_eq!(pieces.len(), whole.record.len());
+    assert!(pieces
+        .rows()
+        .zip(whole.record.rows())
+        .all(|(a, b)| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())));
+    assert_eq!(end.peaks, whole.output.peaks);
+    assert_eq!(end.violations, whole.output.violations);
+    assert_eq!(end.clamped_evaluations, whole.output.clamped_evaluations);
+}
+
+/// A sink that fails stops the run at that row: the error is the sink's, not a panic.
+#[test]
+fn a_failing_sink_stops_the_run_with_its_error() {
+    struct Full(usize);
+    impl RowSink for Full {
+        fn begin(&mut self, _: &[Column], _: &[RecordedPoint]) -> std::io::Result<()> {
+            Ok(())
+        }
+        fn push(&mut self, _: &[f64]) -> std::io::Result<()> {
+            self.0 += 1;
+            if self.0 > 10 {
+                return Err(std::io::Error::other("disk full"));
+            }
+            Ok(())
+        }
+    }
+    let mut sim = Simulation::new(&shipped("straight-ride.json")).unwrap();
+    let mut sink = Full(0);
+    let e = sim.run(&mut sink, &RunControl::new()).unwrap_err();
+    assert!(matches!(&e, RunError::Sink(io) if io.to_string() == "disk full"), "{e}");
+    assert_eq!(sink.0, 11);
+    // The eleventh row, at 1 kHz, is that of 10 ms: the run went no further.
+    assert!((sim.time() - 0.01).abs() < 1e-12, "stopped at {}", sim.time());
 }
 
 #[test]
 fn the_shipped_rides_figures_are_drawn_from_every_row() {
     for (name, stem) in [("straight-ride.json", "straight"), ("curve-ride.json", "curve")] {
         let scenario = shipped(name);
-        let out = run(&scenario, &mut |_| {}).unwrap();
+        let out = run(&scenario).unwrap();
         assert!(out.record.len() <= EXACT_ROWS);
         let dir = tempdir(stem);
         let written = maglev_report::write_run(&dir, &scenario, &out).unwrap();
@@ -146,15 +205,14 @@ impl RowSink for Counting<'_> {
 #[test]
 fn a_long_streamed_run_writes_the_files_of_the_run_in_memory_and_holds_a_bounded_number_of_rows() {
     let scenario = straight_ride_with(|s| s["duration"] = serde_json::json!(60.0));
-    let kept = run(&scenario, &mut |_| {}).unwrap();
+    let kept = run(&scenario).unwrap();
     let rows = kept.record.len();
     assert_eq!(rows, 60_001);
     let in_memory = tempdir("long-in-memory");
     maglev_report::write_run(&in_memory, &scenario, &kept).unwrap();
     let streamed = tempdir("long-streamed");
-    let never = AtomicBool::new(false);
     let mut sink = Counting { writer: RunWriter::new(&streamed, &scenario).unwrap(), most_held: 0 };
-    let out = run_streaming(&scenario, &mut sink, &mut |_| {}, &never).unwrap();
+    let out = Simulation::new(&scenario).unwrap().run(&mut sink, &RunControl::new()).unwrap();
     assert_eq!(sink.writer.rows(), rows as u64);
     assert_eq!(sink.writer.end_time(), Some(60.0));
     let (held, bound) = (sink.writer.figure_rows(), sink.writer.max_figure_rows());
@@ -171,16 +229,19 @@ fn a_long_streamed_run_writes_the_files_of_the_run_in_memory_and_holds_a_bounded
 }
 
 /// A run kept in memory has a limit of its own, checked before it starts; a scenario may ask
-/// for more rows, which `run_streaming` (and `maglev run`) write without keeping them.
+/// for more rows, which `Simulation::run` into a sink (and `maglev run`) writes without
+/// keeping them.
 #[test]
 fn a_run_in_memory_refuses_more_rows_than_it_may_keep() {
     // 2.1 M rows: more than a run keeps in memory, fewer recorded numbers than a scenario may
     // ask for (rows times 59 columns below 1.5e8).
     let long = straight_ride_with(|s| s["duration"] = serde_json::json!(2100.0));
-    let e = run(&long, &mut |_| {}).unwrap_err();
+    let e = run(&long).unwrap_err();
+    assert!(matches!(e, RunError::TooManyRows { rows: 2_100_001, .. }), "{e}");
+    let e = e.to_string();
     assert!(e.contains("straight-ride.json") && e.contains("`duration`"), "{e}");
     assert!(e.contains(&maglev_sim::MAX_ROWS_IN_MEMORY.to_string()), "{e}");
-    assert!(e.contains("run_streaming"), "{e}");
+    assert!(e.contains("RowSink"), "{e}");
     // A scenario's own limit is the rows streamed.
     let e = try_straight_ride_with(|s| s["duration"] = serde_json::json!(60_000.0)).unwrap_err();
     assert!(e.contains("`duration`") && e.contains("50000000"), "{e}");

@@ -5,18 +5,18 @@
 use std::path::Path;
 
 use maglev_geometry::Document;
-use maglev_sim::{run, RunOutput, Scenario, ViolationKind};
+use maglev_sim::{run, RecordedRun, Scenario, ViolationKind};
 
 /// The straight ride with `edit` applied to its JSON (paths stay relative to `scenarios/`).
-fn ride_with(edit: impl FnOnce(&mut serde_json::Value)) -> RunOutput {
+fn ride_with(edit: impl FnOnce(&mut serde_json::Value)) -> RecordedRun {
     let scenario = scenario_with(edit);
-    let out = run(&scenario, &mut |_| {}).unwrap();
-    assert!(out.error.is_none(), "{:?}", out.error);
+    let out = run(&scenario).unwrap();
+    assert!(out.output.error().is_none(), "{:?}", out.output.stop);
     out
 }
 
-fn kinds(out: &RunOutput) -> Vec<(ViolationKind, Option<String>)> {
-    out.violations.iter().map(|v| (v.kind, v.point.clone())).collect()
+fn kinds(out: &RecordedRun) -> Vec<(ViolationKind, Option<String>)> {
+    out.output.violations.iter().map(|v| (v.kind, v.point.clone())).collect()
 }
 
 #[test]
@@ -29,6 +29,7 @@ fn a_load_the_vehicle_cannot_lift_is_a_lift_off_that_never_happens() {
     for head in ["magnet_front_left", "magnet_front_right", "magnet_rear_left", "magnet_rear_right"]
     {
         let v = out
+            .output
             .violations
             .iter()
             .find(|v| v.kind == ViolationKind::NoLiftOff && v.point.as_deref() == Some(head))
@@ -38,7 +39,7 @@ fn a_load_the_vehicle_cannot_lift_is_a_lift_off_that_never_happens() {
         assert!(v.worst_value >= 4.0e-3, "{v}");
     }
     // The amplifiers sat at their limit trying.
-    assert!(out.violations.iter().any(|v| v.kind == ViolationKind::AmplifierLimit));
+    assert!(out.output.violations.iter().any(|v| v.kind == ViolationKind::AmplifierLimit));
 }
 
 /// The straight ride's JSON with `edit` applied, as a scenario.
@@ -61,13 +62,16 @@ fn poles_too_fast_for_the_sampled_controller_let_the_gaps_hit_the_stops() {
         s["timeline"] = serde_json::json!([{ "time": 1.0, "event": "levitation_on" }]);
         s["duration"] = serde_json::json!(2.0);
     });
-    let sampled = out.design.sampled_loop.as_ref().unwrap();
-    assert!(sampled.is_stable() && !sampled.realises(&out.design.requested_poles));
-    let warning = out.design.sampled_loop_warning().unwrap();
+    let sampled = out.output.design.sampled_loop.as_ref().unwrap();
+    assert!(sampled.is_stable() && !sampled.realises(&out.output.design.requested_poles));
+    let warning = out.output.design.sampled_loop_warning().unwrap();
     assert!(warning.contains("does not realise these poles"), "{warning}");
     for stop in [4.0e-3, 1.5e-3] {
         assert!(
-            out.violations.iter().any(|v| v.kind == ViolationKind::StopContact && v.limit == stop),
+            out.output
+                .violations
+                .iter()
+                .any(|v| v.kind == ViolationKind::StopContact && v.limit == stop),
             "no contact with the stop at {stop} m: {:?}",
             kinds(&out)
         );
@@ -80,7 +84,8 @@ fn poles_the_sampled_controller_cannot_realise_are_refused_before_the_run() {
     let scenario = scenario_with(|s| {
         s["controller"]["poles"] = serde_json::json!([-720, -1440, -1800, -3000]);
     });
-    let err = run(&scenario, &mut |_| panic!("the run started")).unwrap_err();
+    // Refused in the set-up: no row is computed.
+    let err = run(&scenario).unwrap_err().to_string();
     assert!(
         err.starts_with("field `controller.poles`: sampled loop unstable: |z| = 1.05"),
         "{err}"
@@ -107,10 +112,11 @@ fn a_vehicle_driven_past_the_end_of_the_guideway_leaves_it() {
         s["duration"] = serde_json::json!(6.0);
     });
     let off = out
+        .output
         .violations
         .iter()
         .find(|v| v.kind == ViolationKind::OffGuideway)
         .unwrap_or_else(|| panic!("{:?}", kinds(&out)));
     assert!(off.worst_value > off.limit, "{off}");
-    assert!(out.violations.iter().any(|v| v.kind == ViolationKind::LateralOffset));
+    assert!(out.output.violations.iter().any(|v| v.kind == ViolationKind::LateralOffset));
 }

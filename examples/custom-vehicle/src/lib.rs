@@ -1,8 +1,12 @@
 //! A vehicle of one's own: the six-head carrier of `vehicle.json`, whose equations of motion
 //! `build.rs` generates at build time with `codegen::generate_vehicle`, simulated with
-//! `maglev-sim` on that generated engine.
+//! `maglev-sim` on that generated engine. Nothing here depends on what kind of vehicle the
+//! file describes: write a tree of bodies into `vehicle.json` (a carriage on sprung magnet
+//! modules, say) and the same code builds and runs it.
 //!
-//! - [`Carrier`]: the generated [`VehicleDynamics`] (rebuilt whenever `vehicle.json` changes);
+//! - [`Carrier`]: the generated engine (rebuilt whenever `vehicle.json` changes), a
+//!   `VehicleDynamics` for a single body or a `MultibodyDynamics` for a tree; either converts
+//!   into a [`DynamicsEngine`];
 //! - [`geometry`]: the geometry it was generated from (mass and inertia are read from it at
 //!   run time, as every engine takes them as inputs);
 //! - [`dynamics`]: what `maglev dynamics` prints for a state file, from the generated engine;
@@ -12,10 +16,8 @@
 
 use std::path::Path;
 
-use maglev_dynamics::{dynamics_json, StateFile};
-use maglev_dynamics::{Geometry, InertialParameters, VehicleDynamics};
-use maglev_sim::Scenario;
-use maglev_sim::{run_with_engine, RunOutput};
+use maglev_dynamics::{DynamicsEngine, Geometry, InertialParameters, StateFile};
+use maglev_sim::{RecordedRun, Scenario, Simulation};
 use serde_json::{json, Value};
 
 mod generated {
@@ -42,28 +44,31 @@ pub fn geometry() -> Geometry {
 /// M, k, g and the point kinematics at the state in `state_file`, as the JSON value that
 /// `maglev dynamics --geometry vehicle.json --state STATE` prints, from the generated engine.
 pub fn dynamics(state_file: &Path) -> Result<Value, String> {
-    let engine = Carrier::new();
-    let input = StateFile::read(state_file, engine.points()).map_err(|e| e.to_string())?;
-    Ok(dynamics_json(&engine, InertialParameters::of_geometry(&geometry()), &input))
+    let engine = DynamicsEngine::from(Carrier::new());
+    let geometry = geometry();
+    let input = StateFile::read_for(state_file, &geometry).map_err(|e| e.to_string())?;
+    Ok(engine.dynamics_json(InertialParameters::of_geometry(&geometry), &input))
 }
 
 /// Reads a scenario and runs it on the generated engine. The scenario's geometry must have
 /// the points of `vehicle.json` (its mass and inertia are used); its `engine` field is
 /// ignored.
-pub fn simulate(scenario_file: &Path) -> Result<(Scenario, RunOutput), String> {
+pub fn simulate(scenario_file: &Path) -> Result<(Scenario, RecordedRun), String> {
     let scenario = Scenario::read(scenario_file).map_err(|e| e.to_string())?;
-    let output = run_with_engine(&scenario, Box::new(Carrier::new()), &mut |_| {})?;
-    Ok((scenario, output))
+    let sim = Simulation::with_engine(&scenario, Carrier::new()).map_err(|e| e.to_string())?;
+    let run = sim.run_in_memory().map_err(|e| e.to_string())?;
+    Ok((scenario, run))
 }
 
 /// The summary of a run: `maglev run`'s `summary.json` (per magnet: extreme gaps, overshoot,
 /// settling times, peaks) with each magnet's final air gap \[m\] and current \[A\] added, and
 /// the number of heads that end within the settling band of the set point.
-pub fn summary(scenario: &Scenario, output: &RunOutput) -> Value {
-    let mut s = maglev_report::summary(scenario, output);
+pub fn summary(scenario: &Scenario, run: &RecordedRun) -> Value {
+    let (output, record) = (&run.output, &run.record);
+    let mut s = maglev_report::summary(scenario, run);
     let set_point = scenario.controller.set_point;
     let turns = scenario.magnet.model().turns();
-    let last = |column: &str| output.record.column(column).and_then(|v| v.last().copied());
+    let last = |column: &str| record.column(column).and_then(|v| v.last().copied());
     let mut at_set_point = 0;
     for name in &output.heads {
         let gap = last(&format!("air_gap.{name}"));

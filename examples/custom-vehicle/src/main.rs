@@ -59,7 +59,7 @@ fn run(command: Command<'_>) -> Result<(), String> {
                     .map_err(|e| format!("cannot write to {dir}: {e}"))?;
             }
             print_stdout(&pretty_json(&custom_vehicle::summary(&scenario, &output)))?;
-            match output.error {
+            match output.output.error() {
                 Some(e) => Err(format!("{file}: {e}")),
                 None => Ok(()),
             }

@@ -19,9 +19,9 @@ const HEADS: [&str; 6] = [
 #[test]
 fn all_six_heads_lift_off_to_the_set_point() {
     let (scenario, out) = custom_vehicle::simulate(Path::new(SCENARIO)).unwrap();
-    assert!(out.error.is_none(), "{:?}", out.error);
-    assert_eq!(out.engine, "custom");
-    assert_eq!(out.heads, HEADS);
+    assert!(out.output.error().is_none(), "{:?}", out.output.stop);
+    assert_eq!(out.output.engine.name(), "custom");
+    assert_eq!(out.output.heads, HEADS);
     let set_point = scenario.controller.set_point;
     let lift_off = 0.2;
     let time = out.record.column("time").unwrap();

@@ -1,14 +1,13 @@
 //! `maglev design SCENARIO [--json]`: the levitation controller design of a scenario, with the
 //! check of its sampled closed loop (refused if unstable, a warning if it decays far slower
 //! than the poles asked for), and the closed loop of every head's controller on the whole
-//! vehicle (`maglev_sim::design_closed_loop`: every body, the vehicle linearised levitating at
+//! vehicle (`maglev_sim::check_whole_loop`: every body, the vehicle linearised levitating at
 //! rest at the set point), refused if one of its eigenvalues is outside the unit circle.
 
 use std::path::Path;
 
 use maglev_sim::Scenario;
-use maglev_sim::{controller_design, design_closed_loop, ClosedLoop};
-use nalgebra::Complex;
+use maglev_sim::{check_whole_loop, controller_design, is_neutral, ClosedLoop};
 use serde_json::json;
 
 use super::CliError;
@@ -63,20 +62,6 @@ fn sampled_lines(l: &maglev_plant::SampledLoop) -> String {
     lines.join("\n")
 }
 
-/// An eigenvalue this close to z = 1 is neutral: a mode the loop neither damps nor excites
-/// (the integrators of more heads than the vehicle has vertical degrees of freedom, whose
-/// combinations the vehicle cannot tell apart).
-const NEUTRAL: f64 = 1e-9;
-
-fn is_neutral(z: &Complex<f64>) -> bool {
-    (z - Complex::new(1.0, 0.0)).norm() < NEUTRAL
-}
-
-/// The largest |z| of the loop's eigenvalues that are not neutral.
-fn radius(l: &ClosedLoop) -> f64 {
-    l.eigenvalues.iter().filter(|z| !is_neutral(z)).map(|z| z.norm()).fold(0.0, f64::max)
-}
-
 /// The whole vehicle's loop's lines of the text output.
 fn whole_lines(l: &ClosedLoop, heads: usize, plant_states: usize) -> String {
     let mut lines = vec![format!(
@@ -95,7 +80,7 @@ fn whole_lines(l: &ClosedLoop, heads: usize, plant_states: usize) -> String {
     }
     lines.push(format!("  {}", shown.join(", ")));
     let neutral = l.eigenvalues.iter().filter(|z| is_neutral(z)).count();
-    let radius = radius(l);
+    let radius = l.radius_without_neutral();
     lines.push(format!(
         "spectral radius {radius:.5} ({}){}",
         if radius < 1.0 { "< 1: stable" } else { ">= 1: unstable" },
@@ -116,57 +101,19 @@ pub fn run(scenario_path: &Path, json: bool) -> Result<(), CliError> {
     let scenario = Scenario::read(scenario_path)?;
     let d = controller_design(&scenario).map_err(|e| CliError(format!("{path}: {e}")))?;
     // The whole loop first: a refusal is the one line a failure prints.
-    let (whole, not_computed) = match design_closed_loop(&scenario, &d) {
-        Ok((lin, whole)) => (Some((lin, whole)), None),
-        Err(e) => (None, Some(e)),
-    };
-    if let Some((_, l)) = &whole {
-        let unstable: Vec<String> = l
-            .eigenvalues
-            .iter()
-            .zip(l.s_plane())
-            .filter(|(z, _)| z.norm() >= 1.0 && !is_neutral(z) && z.im >= 0.0)
-            .map(|(z, s)| {
-                format!("z = {} (|z| = {:.5}, s = {})", pair(*z, 5), z.norm(), pair(s, 1))
-            })
-            .collect();
-        if !unstable.is_empty() {
-            return Err(CliError(format!(
-                "{path}: field `controller.poles`: the closed loop of all heads on the whole \
-                 vehicle is unstable although each head's sampled loop is stable: {}; the \
-                 per-head design on a share of the mass does not hold for this vehicle (slower \
-                 poles, or a stiffer or better damped suspension)",
-                unstable.join(", ")
-            )));
-        }
-    }
+    let check = check_whole_loop(&scenario, &d)?;
     if let Some(w) = d.sampled_loop_warning() {
         eprintln!("maglev: warning: {path}: field `controller.poles`: {w}");
     }
-    if let Some(e) = not_computed {
-        eprintln!("maglev: warning: {path}: the whole vehicle's closed loop was not computed: {e}");
+    for w in &check.warnings {
+        eprintln!("maglev: warning: {path}: {w}");
     }
-    if let Some((_, l)) = &whole {
-        let decay = -radius(l).ln() / l.sample_period;
-        // A two-mass design promises its carriage's bounce too: the whole loop is held to
-        // the slowest of its six poles.
-        let promised =
-            if d.suspension.is_some() { &d.closed_loop_poles } else { &d.requested_poles };
-        let slowest = promised.iter().map(|p| p.re.abs()).fold(f64::INFINITY, f64::min);
-        if decay < 0.5 * slowest {
-            eprintln!(
-                "maglev: warning: {path}: field `controller.poles`: the closed loop of all heads \
-                 on the whole vehicle decays at {decay:.1} rad/s, less than half the design's \
-                 slowest pole ({slowest:.1} rad/s): the per-head design does not see the \
-                 vehicle's slowest mode"
-            );
-        }
-    }
+    let whole = check.closed_loop;
     if json {
         let mut value = d.to_json();
         if let (Some((lin, l)), Some(object)) = (&whole, value.as_object_mut()) {
             let neutral = l.eigenvalues.iter().filter(|z| is_neutral(z)).count();
-            let radius = radius(l);
+            let radius = l.radius_without_neutral();
             let eigenvalues: Vec<_> = l.eigenvalues.iter().map(|z| json!([z.re, z.im])).collect();
             let s_plane: Vec<_> = l
                 .s_plane()

@@ -38,7 +38,7 @@ fn to_json(scenario: &Path, lin: &Linearisation) -> Value {
 
 pub fn run(scenario_path: &Path, at: Option<f64>, json: bool) -> Result<(), CliError> {
     let scenario = Scenario::read(scenario_path)?;
-    let lin = linearise_scenario(&scenario, at).map_err(CliError)?;
+    let lin = linearise_scenario(&scenario, at)?;
     if json {
         return super::print_stdout(&maglev_report::pretty_json(&to_json(scenario_path, &lin)));
     }

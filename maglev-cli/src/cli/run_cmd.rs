@@ -4,7 +4,7 @@
 //! the end, under a lock file: an existing DIR is replaced as a whole (no stale files of an
 //! earlier run), two runs into one DIR never mix (the second refuses), and a run that cannot
 //! write finds out before it simulates. The rows go to `timeseries.csv` in that directory as
-//! they are computed (`maglev_sim::run_streaming` into a `maglev_report::RunWriter`), so the
+//! they are computed (`maglev_sim::Simulation::run` into a `maglev_report::RunWriter`), so the
 //! memory a run takes does not grow with its duration. SIGINT and SIGTERM stop the simulation
 //! at the next controller sample; what was computed is written, with `"status":
 //! "interrupted"`.
@@ -16,7 +16,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use maglev_report::RunWriter;
-use maglev_sim::{run_streaming, Scenario, StreamError};
+use maglev_sim::{RunControl, RunError, Scenario, Simulation};
 
 use super::{CliError, Finished};
 
@@ -43,11 +43,11 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
     }
     let staging = Staging::begin(&out_dir)?;
     let show = !quiet && std::io::stderr().is_terminal();
-    let mut last = -1i64;
-    let mut progress = |f: f64| {
+    let last = std::cell::Cell::new(-1i64);
+    let progress = |f: f64| {
         let pct = (f * 100.0) as i64;
-        if show && pct != last {
-            last = pct;
+        if show && pct != last.get() {
+            last.set(pct);
             let bar = "#".repeat((pct / 4) as usize);
             let mut err = std::io::stderr().lock();
             let _ = write!(err, "\r[{bar:<25}] {pct:3}%");
@@ -58,12 +58,14 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
     };
     let cannot_write = |e: std::io::Error| CliError(format!("cannot write the results: {e}"));
     let started = std::time::Instant::now();
+    let mut sim =
+        Simulation::new(&scenario).map_err(|e| CliError(format!("{scenario_path}: {e}")))?;
     let mut writer = RunWriter::new(staging.path(), &scenario).map_err(cannot_write)?;
-    let output =
-        run_streaming(&scenario, &mut writer, &mut progress, &stop).map_err(|e| match e {
-            StreamError::Setup(e) => CliError(format!("{scenario_path}: {e}")),
-            StreamError::Sink(e) => cannot_write(e),
-        })?;
+    let control = RunControl::new().interrupt_on(&stop).progress(&progress);
+    let output = sim.run(&mut writer, &control).map_err(|e| match e {
+        RunError::Sink(e) => cannot_write(e),
+        e => CliError(format!("{scenario_path}: {e}")),
+    })?;
     let elapsed = started.elapsed();
     let (end_time, rows) = (writer.end_time(), writer.rows());
     let written = writer.finish(&output).map_err(cannot_write)?;
@@ -84,7 +86,7 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
     }
     // Every broken limit of a run that finished (a run that stopped says why in its one line
     // of error; summary.json lists its violations).
-    for v in output.violations.iter().filter(|_| output.error.is_none()) {
+    for v in output.violations.iter().filter(|_| output.error().is_none()) {
         super::eprint_line(&format!("maglev: warning: {scenario_path}: {v}"));
     }
     if let Some(w) = output.design.sampled_loop_warning() {
@@ -92,13 +94,13 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
             "maglev: warning: {scenario_path}: field `controller.poles`: {w}"
         ));
     }
-    if let Some(t) = output.interrupted {
+    if let Some(t) = output.interrupted() {
         return Err(CliError(format!(
             "{scenario_path}: interrupted at t = {t} s; what was computed up to then is in {}",
             out_dir.display()
         )));
     }
-    match output.error {
+    match output.error() {
         Some(e) => Err(CliError(format!(
             "{scenario_path}: {e} (what was computed up to then is in {})",
             out_dir.display()

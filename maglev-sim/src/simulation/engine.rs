@@ -1,0 +1,194 @@
+//! Which engine a run uses, and whether an engine given by the caller fits the scenario's
+//! geometry: one choice and one check for rigid and tree vehicles alike
+//! ([`DynamicsEngine`]).
+
+use maglev_dynamics::{
+    DynamicsEngine, EngineKind, InertialParameters, MultibodyDynamics, TreeSolver, TreeState,
+    Vector3, GENERATED_GEOMETRIES,
+};
+use maglev_geometry::Num;
+
+use super::error::SetupError;
+use crate::scenario::{Engine, Scenario};
+
+/// The dynamics engine a scenario asks for (its `engine` field), and its kind: the code
+/// generated at build time where it was generated from exactly this geometry (also the
+/// default), else the tape engine; or the hand-written reference engine. Rigid and tree
+/// geometries alike ([`DynamicsEngine`]).
+pub fn engine_for(scenario: &Scenario) -> Result<(DynamicsEngine, EngineKind), SetupError> {
+    let g = &scenario.geometry;
+    let tape = || DynamicsEngine::tape(g).map_err(SetupError::Derivation);
+    Ok(match scenario.engine {
+        Some(Engine::Generated) => match DynamicsEngine::generated(g) {
+            Some(e) => (e, EngineKind::Generated),
+            None => {
+                return Err(SetupError::NotGenerated {
+                    file: scenario.file.clone(),
+                    available: GENERATED_GEOMETRIES.to_vec(),
+                })
+            }
+        },
+        None => match DynamicsEngine::generated(g) {
+            Some(e) => (e, EngineKind::Generated),
+            None => (tape()?, EngineKind::Tape),
+        },
+        Some(Engine::Tape) => (tape()?, EngineKind::Tape),
+        Some(Engine::Reference) => (DynamicsEngine::reference(g), EngineKind::Reference),
+    })
+}
+
+/// Checks that an engine was built for a scenario's geometry: the same points (names, kinds
+/// and positions, in the same order, so that forces and kinematics are indexed alike), and for
+/// a tree engine each point on the same body, the same number of coordinates and a mass
+/// matrix that couples only the coordinates the geometry's tree couples. Mass and inertia are
+/// run-time inputs (taken from the scenario's geometry) and are not compared. A geometry
+/// without bodies may run on a tree engine of 6 coordinates; a geometry with bodies needs a
+/// tree engine. The error names the scenario's geometry file, the engine and the first
+/// difference.
+pub fn check_engine(scenario: &Scenario, engine: &DynamicsEngine) -> Result<(), SetupError> {
+    let mismatch = |reason: String| SetupError::EngineMismatch { reason };
+    match engine {
+        DynamicsEngine::Rigid(e) => {
+            if scenario.geometry.is_multibody() {
+                return Err(mismatch(format!(
+                    "the dynamics engine `{}` is a single rigid body, but the geometry `{}` of {} \
+                     has bodies besides the vehicle; use a tree engine \
+                     (`DynamicsEngine::Tree`)",
+                    e.name(),
+                    scenario.geometry.name,
+                    scenario.geometry_file.display()
+                )));
+            }
+            check_points(scenario, e.name(), e.points()).map_err(mismatch)
+        }
+        DynamicsEngine::Tree(e) => check_tree_engine(scenario, e.as_ref()).map_err(mismatch),
+    }
+}
+
+/// [`check_engine`] of a tree engine.
+fn check_tree_engine(scenario: &Scenario, engine: &dyn MultibodyDynamics) -> Result<(), String> {
+    check_points(scenario, engine.name(), engine.points())?;
+    let g = &scenario.geometry;
+    let what = format!(
+        "the dynamics engine `{}` does not fit the geometry `{}` of {}",
+        engine.name(),
+        g.name,
+        scenario.geometry_file.display()
+    );
+    if engine.coordinate_count() != g.coordinate_count() {
+        return Err(format!(
+            "{what}: the geometry has {} coordinates, the engine {}",
+            g.coordinate_count(),
+            engine.coordinate_count()
+        ));
+    }
+    let bodies = engine.point_bodies();
+    for (i, p) in g.points.iter().enumerate() {
+        if bodies.get(i).copied() != Some(g.point_body(i)) {
+            return Err(format!(
+                "{what}: point `{}` is on body {} in the geometry but on body {:?} in the engine",
+                p.name,
+                g.point_body(i),
+                bodies.get(i)
+            ));
+        }
+    }
+    // The plant's solver reads only the entries of M between a coordinate and its ancestors
+    // in the geometry's tree: an engine of another tree would have others.
+    let n = g.coordinate_count();
+    let solver = TreeSolver::of_geometry(g);
+    let mut state = TreeState::zeros(n);
+    for i in 0..n {
+        state.coordinates[i] = 0.05 * (1.0 + i as f64).sin();
+        state.rates[i] = 0.1 * (2.0 + i as f64).cos();
+    }
+    let parameters = InertialParameters::of_geometry(g);
+    let forces = vec![Vector3::zeros(); g.points.len()];
+    let m = engine.evaluate(&parameters, &state, &forces, scenario.gravity).mass_matrix;
+    let largest = m.amax();
+    for k in 0..n {
+        for i in 0..k {
+            if !solver.is_ancestor(i, k) && !(m[(i, k)].abs() <= 1e-12 * largest) {
+                return Err(format!(
+                    "{what}: its mass matrix couples coordinates {i} and {k} ({}), which the \
+                     geometry's tree does not (neither is an ancestor of the other)",
+                    Num(m[(i, k)])
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The points of an engine called `name` against the scenario geometry's (see
+/// [`check_engine`]).
+fn check_points(
+    scenario: &Scenario,
+    name: &str,
+    actual: &[maglev_dynamics::Point],
+) -> Result<(), String> {
+    let expected = &scenario.geometry.points;
+    let what = || {
+        format!(
+            "the dynamics engine `{}` does not fit the geometry `{}` of {}",
+            name,
+            scenario.geometry.name,
+            scenario.geometry_file.display()
+        )
+    };
+    for (i, (e, a)) in expected.iter().zip(actual).enumerate() {
+        if e.name != a.name {
+            return Err(format!(
+                "{}: point {i} is `{}` in the geometry but `{}` in the engine",
+                what(),
+                e.name,
+                a.name
+            ));
+        }
+        if e.kind != a.kind {
+            return Err(format!(
+                "{}: point `{}` is a {:?} in the geometry but a {:?} in the engine",
+                what(),
+                e.name,
+                e.kind,
+                a.kind
+            ));
+        }
+        if e.position != a.position {
+            return Err(format!(
+                "{}: point `{}` is at {:?} in the geometry but at {:?} in the engine",
+                what(),
+                e.name,
+                e.position,
+                a.position
+            ));
+        }
+    }
+    if expected.len() != actual.len() {
+        let extra = |longer: &[maglev_dynamics::Point]| {
+            longer[expected.len().min(actual.len())..]
+                .iter()
+                .map(|p| format!("`{}`", p.name))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        return Err(if expected.len() > actual.len() {
+            format!(
+                "{}: the geometry has {} points, the engine {}; the engine lacks {}",
+                what(),
+                expected.len(),
+                actual.len(),
+                extra(expected)
+            )
+        } else {
+            format!(
+                "{}: the geometry has {} points, the engine {}; the geometry lacks {}",
+                what(),
+                expected.len(),
+                actual.len(),
+                extra(actual)
+            )
+        });
+    }
+    Ok(())
+}

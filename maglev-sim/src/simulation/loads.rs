@@ -1,0 +1,171 @@
+//! What acts on the vehicle at one state: the magnets through their voltage equations
+//! (eq. 3), the stops and the motors (eq. 4 and propulsion).
+
+use maglev_dynamics::{PointKinematics, Vector3};
+use maglev_plant::{
+    Contact, Guideway, MagnetInput, MagnetModel, NormalForce, PlantMagnetOutput, Stops,
+};
+
+use super::error::SimError;
+use super::plant::{beyond_bounds, Head, Motor, Observation};
+use crate::violations::DivergenceLimits;
+
+/// What acts on the body at one state, given the kinematics of the plant's stage points:
+/// the magnets (through their voltage equations, paper eq. 3, which give theta'), the stops
+/// and the motors (eq. 4 and propulsion). Borrowed from the plant for one evaluation, so that
+/// the engine's `stage` can call it between the kinematics and the equations.
+pub(super) struct Loads<'a> {
+    pub(super) t: f64,
+    pub(super) x: &'a [f64],
+    /// Index of the first current linkage in `x`.
+    pub(super) theta: usize,
+    /// Number of coordinates of Y.
+    pub(super) coordinates: usize,
+    pub(super) magnet: &'a dyn MagnetModel,
+    pub(super) heads: &'a [Head],
+    pub(super) motors: &'a [Motor],
+    pub(super) guideway: &'a Guideway,
+    pub(super) stops: &'a Stops,
+    pub(super) normal_force: &'a NormalForce,
+    pub(super) voltages: &'a [f64],
+    pub(super) contacts: &'a [Contact],
+    /// Total propulsion force \[N\].
+    pub(super) propulsion: f64,
+    pub(super) magnet_inputs: &'a mut [MagnetInput],
+    pub(super) magnet_outputs: &'a mut [PlantMagnetOutput],
+    pub(super) head_rates: &'a mut [(f64, f64)],
+    pub(super) clamped_evaluations: &'a mut u64,
+    /// theta' per head \[A/s\] (out).
+    pub(super) theta_rates: &'a mut [f64],
+    /// Beyond these the state being evaluated has diverged.
+    pub(super) divergence_limits: &'a DivergenceLimits,
+}
+
+impl Loads<'_> {
+    /// Writes the force slots of heads and motors (every other slot stays zero) and theta'.
+    pub(super) fn apply(
+        &mut self,
+        kinematics: &[PointKinematics],
+        forces: &mut [Vector3<f64>],
+        mut obs: Option<&mut Observation>,
+    ) -> Result<(), SimError> {
+        let n = self.heads.len();
+        // Every per-head slice cut to n once, so that the loops index without bounds checks.
+        let (inputs, rates) = (&mut self.magnet_inputs[..n], &mut self.head_rates[..n]);
+        let thetas = &self.x[self.theta..self.theta + n];
+        // Gaps, offsets and their rates at every head, then all magnets in one call.
+        for i in 0..n {
+            let head = &self.heads[i];
+            let k = &kinematics[head.slot];
+            let location = self.guideway.locate(head.rail, &k.position);
+            let gap = location.air_gap;
+            if !(gap > 0.0) {
+                return Err(self.first_failure(kinematics));
+            }
+            inputs[i] = MagnetInput {
+                current_linkage: thetas[i],
+                air_gap: gap,
+                lateral_offset: location.lateral_offset(),
+            };
+            rates[i] = (-k.velocity.z, k.velocity.dot(&location.location.foot.normal));
+        }
+        if self.magnet.evaluate_for_plant(inputs, self.magnet_outputs).is_err() {
+            return Err(self.first_failure(kinematics));
+        }
+        let (turns, resistance) = (self.magnet.turns(), self.magnet.resistance());
+        let outputs = &self.magnet_outputs[..n];
+        let (voltages, contacts) = (&self.voltages[..n], &self.contacts[..n]);
+        let theta_rates = &mut self.theta_rates[..n];
+        for i in 0..n {
+            let (head, input, m) = (&self.heads[i], &inputs[i], &outputs[i]);
+            let (gap_rate, eps_rate) = rates[i];
+            if m.clamped {
+                *self.clamped_evaluations += 1;
+            }
+            if !(m.dflux_dcurrent_linkage > 0.0) {
+                return Err(self.first_failure(kinematics));
+            }
+            // Voltage equation (paper eq. 3) solved for theta'.
+            theta_rates[i] = (voltages[i]
+                - resistance * input.current_linkage / turns
+                - m.dflux_dair_gap * gap_rate
+                - m.dflux_dlateral_offset * eps_rate)
+                / m.dflux_dcurrent_linkage;
+            let stop = self.stops.force(contacts[i], input.air_gap, gap_rate);
+            forces[head.point] = Vector3::new(0.0, m.guidance_force, m.lift_force + stop);
+            if let Some(o) = obs.as_deref_mut() {
+                o.air_gap[i] = input.air_gap;
+                o.lateral_offset[i] = input.lateral_offset;
+                o.lift_force[i] = m.lift_force;
+                o.guidance_force[i] = m.guidance_force;
+                o.stop_force[i] = stop;
+            }
+        }
+        let share =
+            if self.motors.is_empty() { 0.0 } else { self.propulsion / self.motors.len() as f64 };
+        for motor in self.motors {
+            let gap = self.guideway.air_gap(&kinematics[motor.slot].position);
+            forces[motor.point] = Vector3::new(share, 0.0, self.normal_force.force(gap));
+        }
+        Ok(())
+    }
+
+    /// The error of an evaluation that failed, as a head-by-head evaluation finds it: for
+    /// each head in order its air gap, its magnet, its dpsi/dtheta. (The fast path checks all
+    /// gaps, then evaluates all magnets, then checks all dpsi/dtheta; when several heads fail
+    /// at once this names the same head and cause as the order of the equations would.)
+    ///
+    /// A state beyond the bounds of [`DivergenceLimits`] (an integration stage of a step that
+    /// blows up) has diverged, whatever its heads do.
+    #[cold]
+    fn first_failure(&self, kinematics: &[PointKinematics]) -> SimError {
+        let t = self.t;
+        if let Some(e) = beyond_bounds(t, self.x, self.coordinates, self.divergence_limits) {
+            return e;
+        }
+        for (i, head) in self.heads.iter().enumerate() {
+            let k = &kinematics[head.slot];
+            let location = self.guideway.locate(head.rail, &k.position);
+            let gap = location.air_gap;
+            if gap.is_nan() {
+                // Only a state (or an engine's kinematics) that is not a number gives one.
+                return SimError::diverged(
+                    t,
+                    format!("the air gap of support magnet `{}` is not a number", head.name),
+                    Some(&head.name),
+                    gap,
+                    f64::MAX,
+                );
+            }
+            if !(gap > 0.0) {
+                return SimError::new(
+                    t,
+                    format!("support magnet `{}` touches the rail (air gap {gap:e} m)", head.name),
+                );
+            }
+            let input = MagnetInput {
+                current_linkage: self.x[self.theta + i],
+                air_gap: gap,
+                lateral_offset: location.lateral_offset(),
+            };
+            let mut output = [PlantMagnetOutput::default()];
+            if let Err((_, e)) = self.magnet.evaluate_for_plant(&[input], &mut output) {
+                return SimError::new(
+                    t,
+                    format!("support magnet `{}` left its model's valid range: {e}", head.name),
+                );
+            }
+            if !(output[0].dflux_dcurrent_linkage > 0.0) {
+                return SimError::new(
+                    t,
+                    format!(
+                        "support magnet `{}`: dpsi/dtheta = {} is not positive (singular voltage \
+                         equation)",
+                        head.name, output[0].dflux_dcurrent_linkage
+                    ),
+                );
+            }
+        }
+        SimError::new(t, "a support magnet failed without a reason")
+    }
+}

@@ -1,0 +1,616 @@
+//! The continuous plant of Fig. 9: everything between the controllers' voltages and x'. The
+//! state x = \[Y (6 + n), Yd (6 + n), theta_i (one per support magnet), speed-error
+//! integral\], n the joint coordinates of a multibody geometry (none for a single rigid body).
+//! A single rigid body runs on a [`VehicleDynamics`] engine (with its `stage` fast path), a
+//! tree of bodies on a [`MultibodyDynamics`] engine with eq. 2 solved by the tree's
+//! [`TreeSolver`].
+
+use maglev_dynamics::{
+    Equations, InertialParameters, MultibodyDynamics, PointKinematics, PointSelection, State,
+    TreeEquations, TreeSolver, TreeState, Vector3, Vector6, VehicleDynamics,
+};
+use maglev_geometry::Num;
+use maglev_plant::{
+    Contact, Guideway, MagnetInput, MagnetModel, NormalForce, PlantMagnetOutput, Propulsion, Rail,
+    Stops,
+};
+
+use super::error::SimError;
+use super::loads::Loads;
+use crate::integrator::System;
+use crate::violations::DivergenceLimits;
+
+/// A support magnet and where it runs.
+#[derive(Debug, Clone)]
+pub struct Head {
+    /// Point name in the geometry.
+    pub name: String,
+    /// Index of the working point in the geometry.
+    pub point: usize,
+    /// The rail above it.
+    pub rail: Rail,
+    /// Index of its kinematics among the plant's stage points.
+    pub(super) slot: usize,
+}
+
+/// A motor point (its gap to the reaction rail, at the support rail's height, sets the normal
+/// force).
+#[derive(Debug, Clone)]
+pub(super) struct Motor {
+    pub(super) point: usize,
+    /// Index of its kinematics among the plant's stage points (shared with a head at the same
+    /// body position).
+    pub(super) slot: usize,
+}
+
+/// What the plant computes at one state besides x': the signals a run records.
+#[derive(Debug, Clone, Default)]
+pub struct Observation {
+    /// Air gap per head \[m\].
+    pub air_gap: Vec<f64>,
+    /// Lateral offset per head \[m\].
+    pub lateral_offset: Vec<f64>,
+    /// Lift force per head \[N\].
+    pub lift_force: Vec<f64>,
+    /// Guidance force per head \[N\].
+    pub guidance_force: Vec<f64>,
+    /// Stop contact force per head \[N\].
+    pub stop_force: Vec<f64>,
+    /// Forward speed along body axis 1 \[m/s\].
+    pub speed: f64,
+    /// Forward acceleration along body axis 1 \[m/s^2\].
+    pub acceleration: f64,
+    /// Inertial vertical acceleration of O (z'', up) \[m/s^2\].
+    pub vertical_acceleration: f64,
+    /// Total propulsion force \[N\].
+    pub propulsion_force: f64,
+    /// Inertial position of the mass centre of the vehicle body and its load \[m\] (the other
+    /// bodies of a multibody geometry not included).
+    pub mass_centre: Vector3<f64>,
+    /// Inertial position of every point \[m\].
+    pub points: Vec<Vector3<f64>>,
+}
+
+/// The equations of motion a plant runs on: a single rigid body, or a tree of bodies.
+pub(super) enum Dynamics {
+    /// A single rigid body (6 coordinates), with the points an integration stage needs
+    /// selected once for the engine's `stage`.
+    Rigid { engine: Box<dyn VehicleDynamics>, selection: PointSelection },
+    /// A tree of bodies (6 + n coordinates), with the state and equations reused between
+    /// evaluations.
+    Tree {
+        engine: Box<dyn MultibodyDynamics>,
+        state: TreeState,
+        equations: TreeEquations,
+        /// The factors of M and the solution of eq. 2, reused between evaluations (boxed: the
+        /// enum stays small).
+        solver: Box<TreeSolver>,
+    },
+}
+
+impl Dynamics {
+    /// Inertial position and velocity of every point at the state whose coordinates and rates
+    /// are `x[..2 * coordinates]`.
+    fn point_kinematics(&mut self, x: &[f64], out: &mut [PointKinematics]) {
+        match self {
+            Dynamics::Rigid { engine, .. } => engine.point_kinematics(&state_of(x), out),
+            Dynamics::Tree { engine, state, .. } => {
+                load_tree_state(state, x);
+                engine.point_kinematics(state, out);
+            }
+        }
+    }
+}
+
+/// Copies Y and Yd from the front of `x` into a tree state of their size.
+pub(super) fn load_tree_state(state: &mut TreeState, x: &[f64]) {
+    let n = state.coordinates.len();
+    state.coordinates.as_mut_slice().copy_from_slice(&x[..n]);
+    state.rates.as_mut_slice().copy_from_slice(&x[n..2 * n]);
+}
+
+/// The continuous plant: everything between the controllers' voltages and x'.
+pub struct Plant {
+    pub(super) dynamics: Dynamics,
+    /// Number of coordinates of Y: 6, plus the joint coordinates of a tree.
+    pub(super) coordinates: usize,
+    /// Names of the coordinates of Y beyond the vehicle's six (the bodies with a joint
+    /// coordinate), for messages.
+    pub(super) joint_names: Vec<String>,
+    /// Mass of the bodies other than the vehicle \[kg\] (0 for a single rigid body).
+    pub(super) body_mass: f64,
+    pub(super) magnet: Box<dyn MagnetModel>,
+    pub(super) heads: Vec<Head>,
+    pub(super) motors: Vec<Motor>,
+    pub(super) normal_force: NormalForce,
+    pub(super) stops: Stops,
+    pub(super) guideway: Guideway,
+    pub(super) gravity: f64,
+    /// Inertial parameters of vehicle + load now.
+    pub(crate) parameters: InertialParameters,
+    /// Voltage held on each coil \[V\].
+    pub(crate) voltages: Vec<f64>,
+    /// Contact state of each head's stops.
+    pub(crate) contacts: Vec<Contact>,
+    /// Propulsion now.
+    pub(crate) propulsion: Propulsion,
+    /// Magnet evaluations outside the model's range that were clamped: one per head and plant
+    /// evaluation (RK4 stage or observation; a recorded row's evaluation is also its step's
+    /// first stage and counts once).
+    pub(crate) clamped_evaluations: u64,
+    pub(super) forces: Vec<Vector3<f64>>,
+    /// Kinematics of every point (for observations).
+    pub(super) kinematics: Vec<PointKinematics>,
+    /// The points an integration stage needs: heads and motors, one per body and body
+    /// position.
+    pub(super) stage_points: Vec<usize>,
+    /// Their kinematics at the state being evaluated.
+    pub(super) stage_kinematics: Vec<PointKinematics>,
+    pub(super) head_gaps: Vec<(f64, f64)>,
+    pub(super) magnet_inputs: Vec<MagnetInput>,
+    pub(super) magnet_outputs: Vec<PlantMagnetOutput>,
+    /// Gap rate and lateral-offset rate per head at the state being evaluated \[m/s\].
+    pub(super) head_rates: Vec<(f64, f64)>,
+    /// The coordinates and rates (x\[..2 * coordinates\]) of `head_gaps`.
+    pub(super) gaps_state: Vec<f64>,
+    pub(super) gaps_valid: bool,
+    /// Point kinematics at the state of `head_gaps` (the last sampled state).
+    pub(super) sampled_kinematics: Vec<PointKinematics>,
+    pub(super) observation: Observation,
+    pub(super) observe_dx: Vec<f64>,
+    /// M, k and g of a single rigid body, reused between evaluations.
+    pub(super) equations: Equations,
+    /// Beyond these the state has diverged.
+    pub(super) divergence_limits: DivergenceLimits,
+}
+
+pub(super) fn state_of(x: &[f64]) -> State {
+    State {
+        coordinates: Vector6::from_column_slice(&x[..6]),
+        rates: Vector6::from_column_slice(&x[6..12]),
+    }
+}
+
+/// The error of a state `x` (of `coordinates` coordinates) at `t` whose speed, rate of the
+/// angles or tilt is beyond `limits` (checked in this order), if it is.
+pub(super) fn beyond_bounds(
+    t: f64,
+    x: &[f64],
+    coordinates: usize,
+    limits: &DivergenceLimits,
+) -> Option<SimError> {
+    let norm = |v: &[f64]| v.iter().map(|c| c * c).sum::<f64>().sqrt();
+    let rates = &x[coordinates..coordinates + 6];
+    let (speed, rate) = (norm(&rates[..3]), norm(&rates[3..]));
+    let tilt = x[3].abs().max(x[4].abs());
+    // Every bound holds (the common case, after every step): one branch.
+    if speed <= limits.speed && rate <= limits.angular_rate && tilt <= limits.tilt {
+        return None;
+    }
+    let (what, worst, bound, field, unit) = if speed > limits.speed {
+        ("the speed of O", speed, limits.speed, "max_speed", "m/s")
+    } else if rate > limits.angular_rate {
+        let what = "the rate of the angles (alpha', beta', gamma')";
+        (what, rate, limits.angular_rate, "max_angular_rate", "rad/s")
+    } else if tilt > limits.tilt {
+        ("the tilt max(|alpha|, |beta|)", tilt, limits.tilt, "max_tilt", "rad")
+    } else {
+        // A bound that is not a number (not from a scenario file, which checks them).
+        return None;
+    };
+    let what = format!(
+        "{what} is {} {unit}, beyond `monitor.{field}` = {} {unit}",
+        Num(worst),
+        Num(bound)
+    );
+    Some(SimError::diverged(t, what, None, worst, bound))
+}
+
+/// True if `a` and `b` hold the same bits. Unlike `==` on slices it has no early exit (whose
+/// data-dependent branch the processor would often mispredict: states differ in a varying
+/// component); a -0 against a +0 counts as a difference, which only costs a recomputation.
+pub(super) fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.iter().zip(b).fold(0, |any, (p, q)| any | (p.to_bits() ^ q.to_bits())) == 0
+}
+
+impl Plant {
+    /// Number of heads (support magnets).
+    pub fn heads(&self) -> &[Head] {
+        &self.heads
+    }
+
+    /// Dimension of the continuous state.
+    pub fn dimension(&self) -> usize {
+        self.theta() + self.heads.len() + 1
+    }
+
+    /// Index of the first current linkage in the continuous state: 2 (6 + n), after Y and Yd.
+    pub fn theta(&self) -> usize {
+        2 * self.coordinates
+    }
+
+    /// Number of coordinates of Y: 6, plus one per joint coordinate of a multibody geometry.
+    pub fn coordinate_count(&self) -> usize {
+        self.coordinates
+    }
+
+    /// The single-body dynamics engine in use (none for a multibody geometry).
+    pub fn engine(&self) -> Option<&dyn VehicleDynamics> {
+        match &self.dynamics {
+            Dynamics::Rigid { engine, .. } => Some(engine.as_ref()),
+            Dynamics::Tree { .. } => None,
+        }
+    }
+
+    /// The tree dynamics engine in use (none for a single rigid body).
+    pub fn tree_engine(&self) -> Option<&dyn MultibodyDynamics> {
+        match &self.dynamics {
+            Dynamics::Rigid { .. } => None,
+            Dynamics::Tree { engine, .. } => Some(engine.as_ref()),
+        }
+    }
+
+    /// x' = f(t, x); fills `obs` if given.
+    pub(super) fn evaluate(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        dx: &mut [f64],
+        mut obs: Option<&mut Observation>,
+    ) -> Result<(), SimError> {
+        let nc = self.coordinates;
+        let theta = 2 * nc;
+        let vehicle_angles = Vector6::from_column_slice(&x[..6]);
+        let n = self.heads.len();
+        // The forward axis costs two sin/cos: only the speed controller and the observation
+        // use the speed (a constant-force phase ends by a state event, `needs_switch`).
+        let needs_speed = obs.is_some() || self.propulsion.depends_on_speed();
+        let forward = if needs_speed {
+            maglev_dynamics::forward_axis(&vehicle_angles)
+        } else {
+            Vector3::zeros()
+        };
+        let speed = forward.dot(&Vector3::new(x[nc], x[nc + 1], x[nc + 2]));
+        let propulsion = self.propulsion.force(speed, x[theta + n]);
+        if let Some(o) = obs.as_deref_mut() {
+            for v in [
+                &mut o.air_gap,
+                &mut o.lateral_offset,
+                &mut o.lift_force,
+                &mut o.guidance_force,
+                &mut o.stop_force,
+            ] {
+                v.resize(n, 0.0);
+            }
+        }
+        let (state_derivative, theta_rates) = dx.split_at_mut(theta);
+        let mut loads = Loads {
+            t,
+            x,
+            theta,
+            coordinates: nc,
+            magnet: self.magnet.as_ref(),
+            heads: &self.heads,
+            motors: &self.motors,
+            guideway: &self.guideway,
+            stops: &self.stops,
+            normal_force: &self.normal_force,
+            voltages: &self.voltages,
+            contacts: &self.contacts,
+            propulsion,
+            magnet_inputs: &mut self.magnet_inputs,
+            magnet_outputs: &mut self.magnet_outputs,
+            head_rates: &mut self.head_rates,
+            clamped_evaluations: &mut self.clamped_evaluations,
+            theta_rates: &mut theta_rates[..n],
+            divergence_limits: &self.divergence_limits,
+        };
+        let sampled = self.gaps_valid && same_bits(&self.gaps_state, &x[..theta]);
+        let engine_error = |e: maglev_dynamics::DynamicsError| match e {
+            // The accelerations, and so the next state, are not numbers.
+            maglev_dynamics::DynamicsError::NonFinite(_) => SimError::diverged(
+                t,
+                format!("the accelerations of eq. 2 are not finite ({e})"),
+                None,
+                f64::NAN,
+                f64::MAX,
+            ),
+            _ => SimError::new(t, format!("the vehicle's dynamics: {e}")),
+        };
+        let vertical_acceleration;
+        let forward_acceleration;
+        match &mut self.dynamics {
+            Dynamics::Rigid { engine, selection } => {
+                let equations = &mut self.equations;
+                let state = state_of(x);
+                if sampled || obs.is_some() {
+                    if sampled {
+                        // The first stage of a step is at the state the last sample looked at.
+                        self.kinematics.copy_from_slice(&self.sampled_kinematics);
+                    } else {
+                        engine.point_kinematics(&state, &mut self.kinematics);
+                    }
+                    for (k, &p) in self.stage_kinematics.iter_mut().zip(selection.points()) {
+                        *k = self.kinematics[p];
+                    }
+                    loads.apply(&self.stage_kinematics, &mut self.forces, obs.as_deref_mut())?;
+                    // What the trait's `accelerations` does, into an `Equations` kept in the
+                    // plant.
+                    engine.equations(
+                        &self.parameters,
+                        &state,
+                        &self.forces,
+                        self.gravity,
+                        equations,
+                    );
+                } else {
+                    // Light barriers and other sensors are not needed between samples;
+                    // kinematics, forces and M, k, g in one call (one sin/cos of the angles).
+                    let mut failure = None;
+                    let mut called = false;
+                    let mut apply =
+                        |kinematics: &[PointKinematics], forces: &mut [Vector3<f64>]| {
+                            called = true;
+                            loads
+                                .apply(kinematics, forces, None)
+                                .map_err(|e| failure = Some(e))
+                                .is_ok()
+                        };
+                    let complete = engine.stage(
+                        &self.parameters,
+                        &state,
+                        selection,
+                        &mut self.stage_kinematics,
+                        &mut self.forces,
+                        &mut apply,
+                        self.gravity,
+                        equations,
+                    );
+                    if !complete || !called {
+                        return Err(failure.unwrap_or_else(|| {
+                            SimError::new(
+                                t,
+                                if called {
+                                    "the dynamics engine stopped the stage without a reason"
+                                } else {
+                                    "the dynamics engine's `stage` did not ask for the forces"
+                                },
+                            )
+                        }));
+                    }
+                }
+                let ydd = equations.accelerations().map_err(engine_error)?;
+                state_derivative[..6].copy_from_slice(&x[6..12]);
+                state_derivative[6..12].copy_from_slice(ydd.as_slice());
+                forward_acceleration = Vector3::new(ydd[0], ydd[1], ydd[2]);
+                vertical_acceleration = ydd[2];
+            }
+            Dynamics::Tree { engine, state, equations, solver } => {
+                load_tree_state(state, x);
+                if sampled || obs.is_some() {
+                    if sampled {
+                        self.kinematics.copy_from_slice(&self.sampled_kinematics);
+                    } else {
+                        engine.point_kinematics(state, &mut self.kinematics);
+                    }
+                    for (k, &p) in self.stage_kinematics.iter_mut().zip(&self.stage_points) {
+                        *k = self.kinematics[p];
+                    }
+                } else {
+                    // Between samples only the heads and motors are needed.
+                    engine.selected_point_kinematics(
+                        state,
+                        &self.stage_points,
+                        &mut self.stage_kinematics,
+                    );
+                }
+                loads.apply(&self.stage_kinematics, &mut self.forces, obs.as_deref_mut())?;
+                engine.equations(&self.parameters, state, &self.forces, self.gravity, equations);
+                let ydd = solver.accelerations(equations).map_err(engine_error)?;
+                state_derivative[..nc].copy_from_slice(&x[nc..theta]);
+                state_derivative[nc..theta].copy_from_slice(ydd.as_slice());
+                forward_acceleration = Vector3::new(ydd[0], ydd[1], ydd[2]);
+                vertical_acceleration = ydd[2];
+            }
+        }
+        dx[theta + n] = match self.propulsion {
+            Propulsion::SpeedControl(c) => c.speed - speed,
+            _ => 0.0,
+        };
+        // A rate that is not a number would make the next state one (and a recorded row's
+        // acceleration one): the state diverges here. The accelerations were checked by
+        // `accelerations`, x' is the state's own rates and the integral's rate is finite with
+        // them: the current linkages' rates are left. Their sum is finite only if each is
+        // (short of an overflow of the sum, which the entry-wise look settles).
+        let theta_rates = &dx[theta..theta + n];
+        if !theta_rates.iter().sum::<f64>().is_finite()
+            && theta_rates.iter().any(|v| !v.is_finite())
+        {
+            return Err(self.rate_not_finite(t, dx));
+        }
+        if let Some(o) = obs {
+            o.speed = speed;
+            o.acceleration = forward.dot(&forward_acceleration);
+            o.vertical_acceleration = vertical_acceleration;
+            o.propulsion_force = propulsion;
+            o.mass_centre = Vector3::new(x[0], x[1], x[2])
+                + maglev_dynamics::rotation(&vehicle_angles) * self.parameters.mass_centre();
+            o.points.clear();
+            o.points.extend(self.kinematics.iter().map(|k| k.position));
+        }
+        Ok(())
+    }
+
+    /// What component `i` of the continuous state is, and the head it belongs to, if one.
+    pub(super) fn component(&self, i: usize) -> (String, Option<&str>) {
+        const NAMES: [&str; 6] = ["x", "y", "z", "alpha", "beta", "gamma"];
+        let nc = self.coordinates;
+        let coordinate = |c: usize| match NAMES.get(c) {
+            Some(name) => name.to_string(),
+            None => format!("joint.{}", self.joint_names[c - 6]),
+        };
+        match i {
+            _ if i < nc => (format!("`{}`", coordinate(i)), None),
+            _ if i < 2 * nc => (format!("`{}'`", coordinate(i - nc)), None),
+            _ => match self.heads.get(i - 2 * nc) {
+                Some(h) => (format!("the current linkage of `{}`", h.name), Some(h.name.as_str())),
+                None => ("the speed controller's integral".to_string(), None),
+            },
+        }
+    }
+
+    /// The name of component `i` of the continuous state: `x`, ..., `gamma`, `joint.NAME`,
+    /// `x'`, ..., `gamma'`, `joint_rate.NAME`, `current_linkage.NAME`, `speed_integral`.
+    pub(crate) fn state_name(&self, i: usize) -> String {
+        const NAMES: [&str; 6] = ["x", "y", "z", "alpha", "beta", "gamma"];
+        let nc = self.coordinates;
+        match i {
+            _ if i < 6 => NAMES[i].to_string(),
+            _ if i < nc => format!("joint.{}", self.joint_names[i - 6]),
+            _ if i < nc + 6 => format!("{}'", NAMES[i - nc]),
+            _ if i < 2 * nc => format!("joint_rate.{}", self.joint_names[i - nc - 6]),
+            _ => match self.heads.get(i - 2 * nc) {
+                Some(h) => format!("current_linkage.{}", h.name),
+                None => "speed_integral".to_string(),
+            },
+        }
+    }
+
+    /// Forgets the state the last sample's kinematics were computed at.
+    pub(crate) fn forget_sampled_state(&mut self) {
+        self.gaps_valid = false;
+    }
+
+    /// The force on every point of the geometry, in its body's axes, at the state of the last
+    /// evaluation \[N\].
+    pub(crate) fn point_forces(&self) -> &[Vector3<f64>] {
+        &self.forces
+    }
+
+    /// The acceleration of gravity g0 \[m/s^2\].
+    pub(crate) fn gravity(&self) -> f64 {
+        self.gravity
+    }
+
+    /// x' = f(t, x) with the voltages, contacts and propulsion held now.
+    pub(crate) fn derivative_at(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        dx: &mut [f64],
+    ) -> Result<(), SimError> {
+        self.evaluate(t, x, dx, None)
+    }
+
+    /// The air gap of every head at state `x` \[m\].
+    pub(crate) fn air_gaps_at(&mut self, x: &[f64]) -> Vec<f64> {
+        self.gaps_valid = false;
+        let gaps = self.gaps(x).iter().map(|g| g.0).collect();
+        self.gaps_valid = false;
+        gaps
+    }
+
+    /// The error of an evaluation whose rates `dx` are not all finite.
+    #[cold]
+    pub(super) fn rate_not_finite(&self, t: f64, dx: &[f64]) -> SimError {
+        let i = dx.iter().position(|v| !v.is_finite()).unwrap_or(0);
+        let (what, point) = self.component(i);
+        let what = format!("the rate of {what} is {} (not finite)", Num(dx[i]));
+        SimError::diverged(t, what, point, dx[i], f64::MAX)
+    }
+
+    /// The first way in which the state `x` at `t` has diverged (see [`DivergenceLimits`] for
+    /// the checks and their order), if it has.
+    pub(super) fn diverged(&self, t: f64, x: &[f64]) -> Option<SimError> {
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            let (what, point) = self.component(i);
+            let what = format!("{what} is {} (not finite)", Num(x[i]));
+            return Some(SimError::diverged(t, what, point, x[i], f64::MAX));
+        }
+        beyond_bounds(t, x, self.coordinates, &self.divergence_limits)
+    }
+
+    /// Signals at a state (x' is computed and discarded).
+    pub fn observe(&mut self, t: f64, x: &[f64]) -> Result<Observation, SimError> {
+        let mut dx = vec![0.0; x.len()];
+        let mut obs = Observation::default();
+        self.evaluate(t, x, &mut dx, Some(&mut obs))?;
+        Ok(obs)
+    }
+
+    /// Like [`Plant::observe`], into `self.observation` (buffers kept between recorded rows).
+    pub(super) fn observe_buffered(&mut self, t: f64, x: &[f64]) -> Result<(), SimError> {
+        let mut dx = std::mem::take(&mut self.observe_dx);
+        let mut obs = std::mem::take(&mut self.observation);
+        dx.resize(x.len(), 0.0);
+        let result = self.evaluate(t, x, &mut dx, Some(&mut obs));
+        self.observe_dx = dx;
+        self.observation = obs;
+        result
+    }
+
+    /// Gap and gap rate of every head at a state, into `self.head_gaps`. The result is kept
+    /// for the state it was computed at: the end-of-step event check and the next controller
+    /// sample look at the same state.
+    pub(super) fn update_gaps(&mut self, x: &[f64]) {
+        let theta = 2 * self.coordinates;
+        if self.gaps_valid && same_bits(&self.gaps_state, &x[..theta]) {
+            return;
+        }
+        self.dynamics.point_kinematics(x, &mut self.sampled_kinematics);
+        self.head_gaps.clear();
+        for h in &self.heads {
+            let k = self.sampled_kinematics[h.point];
+            self.head_gaps.push((self.guideway.air_gap(&k.position), -k.velocity.z));
+        }
+        self.gaps_state.clear();
+        self.gaps_state.extend_from_slice(&x[..theta]);
+        self.gaps_valid = true;
+    }
+
+    /// Gap and gap rate of every head at a state.
+    pub(super) fn gaps(&mut self, x: &[f64]) -> &[(f64, f64)] {
+        self.update_gaps(x);
+        &self.head_gaps
+    }
+
+    /// The forward speed of O at state `x` \[m/s\].
+    pub(super) fn speed(&self, x: &[f64]) -> f64 {
+        let y = Vector6::from_column_slice(&x[..6]);
+        let nc = self.coordinates;
+        maglev_dynamics::forward_axis(&y).dot(&Vector3::new(x[nc], x[nc + 1], x[nc + 2]))
+    }
+
+    /// True if some discrete state is wrong for x: a stop contact begins or ends, or a
+    /// constant-force phase reached its speed.
+    pub(super) fn needs_switch(&mut self, x: &[f64]) -> bool {
+        self.update_gaps(x);
+        let contact_change = self
+            .head_gaps
+            .iter()
+            .zip(&self.contacts)
+            .any(|(&(g, r), &c)| self.stops.changes(c, g, r));
+        // Only a constant-force phase has an end guard: the speed only for it.
+        let drive_end = matches!(self.propulsion, Propulsion::ConstantForce { .. })
+            && self.propulsion.end_guard(self.speed(x)).is_some_and(|g| g >= 0.0);
+        contact_change || drive_end
+    }
+
+    /// Applies the discrete switches that x calls for.
+    pub(super) fn switch(&mut self, x: &[f64]) {
+        self.update_gaps(x);
+        for (c, &(g, r)) in self.contacts.iter_mut().zip(&self.head_gaps) {
+            *c = self.stops.next_contact(*c, g, r);
+        }
+        if self.propulsion.end_guard(self.speed(x)).is_some_and(|g| g >= 0.0) {
+            self.propulsion = Propulsion::Off;
+        }
+    }
+}
+
+impl System for Plant {
+    type Error = SimError;
+    fn derivative(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SimError> {
+        self.evaluate(t, x, dx, None)
+    }
+}

@@ -1,0 +1,146 @@
+//! Where a run starts: at rest on the lower stops or levitating at the set point, and for a
+//! tree the joints' static equilibrium there.
+
+use maglev_dynamics::DVector;
+use maglev_geometry::Num;
+use maglev_plant::{Contact, ControllerDesign, LevitationController, MagnetInput};
+
+use super::error::{SetupError, SimError};
+use super::plant::{Dynamics, Plant};
+use crate::scenario::Scenario;
+
+/// point with the operating-point current (controllers switched on at t = 0).
+pub(super) fn initial_state(
+    scenario: &Scenario,
+    plant: &mut Plant,
+    design: &ControllerDesign,
+    controllers: &mut [LevitationController],
+) -> Result<Vec<f64>, SetupError> {
+    let n = plant.heads.len();
+    let nc = plant.coordinates;
+    let theta = plant.theta();
+    let mut x = vec![0.0; plant.dimension()];
+    let s = &scenario.start;
+    x[0] = s.position[0];
+    x[1] = s.position[1];
+    x[5] = s.yaw;
+    x[nc] = s.speed * s.yaw.cos();
+    x[nc + 1] = s.speed * s.yaw.sin();
+    let mean_z: f64 =
+        plant.heads.iter().map(|h| scenario.geometry.points[h.point].position[2]).sum::<f64>()
+            / n as f64;
+    let rail = scenario.guideway.params().rail_height;
+    let gap = if s.levitating {
+        scenario.controller.set_point
+    } else {
+        // Resting on the lower stops: the stops carry what the magnets (coils off) and motors
+        // do not, shared equally by the heads.
+        let lower = scenario.stops.lower_gap;
+        let magnet = plant
+            .magnet
+            .evaluate(MagnetInput { current_linkage: 0.0, air_gap: lower, lateral_offset: 0.0 })
+            .map_err(|e| SetupError::Start { reason: format!("magnet at the lower stop: {e}") })?;
+        let per_head = (plant.parameters.mass + plant.body_mass) * scenario.gravity / n as f64
+            - magnet.lift_force
+            - plant.normal_force.force(lower) * plant.motors.len() as f64 / n as f64;
+        if per_head <= 0.0 {
+            return Err(SetupError::Start {
+                reason: format!(
+                    "the vehicle cannot rest on its lower stops: with the coils off the magnets \
+                     already lift {:.1} N per head",
+                    magnet.lift_force
+                ),
+            });
+        }
+        lower + per_head / scenario.stops.stiffness
+    };
+    x[2] = rail - mean_z - gap;
+    if s.levitating {
+        for i in 0..n {
+            x[theta + i] = design.operating_point.current_linkage;
+        }
+        for c in controllers.iter_mut() {
+            c.switch_on(0.0, gap);
+        }
+    } else {
+        plant.contacts = vec![Contact::Lower; n];
+    }
+    // A tree with bodies settles into its joints (a geometry without bodies starts where the
+    // single-body path starts it, also on a tree engine).
+    if scenario.geometry.is_multibody() && matches!(plant.dynamics, Dynamics::Tree { .. }) {
+        settle_joints(scenario, plant, &mut x, gap)?;
+    }
+    Ok(x)
+}
+
+/// The static equilibrium of a tree at the start: the height of O and the joint coordinates
+/// at which the generalised forces of z and of every joint coordinate (gravity, the heads' and
+/// motors' forces at the start's currents and contacts, the joints' springs) vanish, by
+/// Newton's method with a forward-difference Jacobian from a first guess with the heads' mean
+/// air gap at `gap` (that of the rigid vehicle's start). `x` gets the result.
+fn settle_joints(
+    scenario: &Scenario,
+    plant: &mut Plant,
+    x: &mut [f64],
+    gap: f64,
+) -> Result<(), SetupError> {
+    let nc = plant.coordinates;
+    let unknowns = nc - 5;
+    // The unknowns are z (x[2]) and the joint coordinates x[6..nc].
+    let index = |u: usize| if u == 0 { 2 } else { 5 + u };
+    let mut dx = vec![0.0; x.len()];
+    // The first guess of z: the heads' mean gap at z = 0, less the one asked for.
+    x[2] = 0.0;
+    plant.gaps_valid = false;
+    let heads = plant.heads.len() as f64;
+    x[2] = plant.gaps(x).iter().map(|g| g.0).sum::<f64>() / heads - gap;
+    let failed = |e: SimError| SetupError::Start {
+        reason: format!(
+            "{}: the start: the bodies of geometry `{}` find no static equilibrium near the \
+             heads' mean air gap of {} m: {}",
+            scenario.file.display(),
+            scenario.geometry.name,
+            Num(gap),
+            e.cause
+        ),
+    };
+    let mut residual = |plant: &mut Plant, x: &[f64]| -> Result<DVector<f64>, SimError> {
+        plant.gaps_valid = false;
+        plant.evaluate(0.0, x, &mut dx, None)?;
+        let Dynamics::Tree { equations, .. } = &plant.dynamics else {
+            unreachable!("settle_joints is called for trees only")
+        };
+        let net = &equations.generalized_forces - &equations.gyroscopic;
+        Ok(DVector::from_iterator(
+            unknowns,
+            std::iter::once(net[2]).chain(net.iter().skip(6).copied()),
+        ))
+    };
+    const ITERATIONS: usize = 50;
+    const STEP: f64 = 1e-7;
+    for _ in 0..ITERATIONS {
+        let r = residual(plant, x).map_err(failed)?;
+        let mut jacobian = maglev_dynamics::DMatrix::zeros(unknowns, unknowns);
+        for u in 0..unknowns {
+            let saved = x[index(u)];
+            x[index(u)] = saved + STEP;
+            let shifted = residual(plant, x).map_err(failed)?;
+            x[index(u)] = saved;
+            jacobian.set_column(u, &((shifted - &r) / STEP));
+        }
+        let Some(update) = jacobian.lu().solve(&r) else {
+            return Err(failed(SimError::new(0.0, "the equilibrium's Jacobian is singular")));
+        };
+        for u in 0..unknowns {
+            x[index(u)] -= update[u];
+        }
+        if update.amax() < 1e-13 {
+            plant.gaps_valid = false;
+            return Ok(());
+        }
+    }
+    Err(failed(SimError::new(
+        0.0,
+        format!("Newton's method did not converge in {ITERATIONS} steps"),
+    )))
+}
