@@ -247,22 +247,31 @@ impl RecordedCounts {
         LAYOUT.iter().map(|(of, quantities)| self.of_group(*of) * quantities.len()).sum()
     }
 
-    /// The columns a run records, in order ([`LAYOUT`]): a group of per-point quantities has
-    /// its quantities for the first point, then for the next, and so on.
-    pub fn columns(&self) -> Vec<Column> {
-        let mut columns = Vec::with_capacity(self.width());
+    /// What every column of a run holds, in order ([`LAYOUT`]): its quantity and the index of
+    /// its point within its group (0 for a quantity of the vehicle). A group of per-point
+    /// quantities has its quantities for the first point, then for the next, and so on.
+    pub fn sources(&self) -> Vec<(Quantity, usize)> {
+        let mut sources = Vec::with_capacity(self.width());
         for &(of, quantities) in LAYOUT {
             for k in 0..self.of_group(of) {
-                for &quantity in quantities {
-                    columns.push(if of.per_point() {
-                        Column::Point { quantity, point: self.first_point(of) + k }
-                    } else {
-                        Column::Vehicle(quantity)
-                    });
-                }
+                sources.extend(quantities.iter().map(|&q| (q, k)));
             }
         }
-        columns
+        sources
+    }
+
+    /// The columns a run records, in order ([`RecordedCounts::sources`]).
+    pub fn columns(&self) -> Vec<Column> {
+        let point = |q: Quantity| LAYOUT.iter().find(|(_, qs)| qs.contains(&q)).map(|g| g.0);
+        self.sources()
+            .into_iter()
+            .map(|(quantity, k)| match point(quantity) {
+                Some(of) if of.per_point() => {
+                    Column::Point { quantity, point: self.first_point(of) + k }
+                }
+                _ => Column::Vehicle(quantity),
+            })
+            .collect()
     }
 }
 

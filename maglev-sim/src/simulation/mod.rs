@@ -36,7 +36,7 @@ pub use run::{
 use maglev_dynamics::{DynamicsEngine, EngineKind, InertialParameters, Vector3};
 use maglev_plant::{ControllerDesign, Encoder, LevitationController, Propulsion};
 
-use crate::columns::{Column, RecordedCounts, RecordedPoint};
+use crate::columns::{Column, RecordedPoint};
 use crate::integrator::{dormand_prince, locate_crossing, rk4_step, AdaptiveError, Rk4Workspace};
 use crate::scenario::{Event, EventKind, Integration, Scenario};
 use crate::violations::ViolationMonitor;
@@ -76,8 +76,9 @@ pub struct Simulation {
     /// Centre-line position of O at the start, and the mean centre-line equivalent of the
     /// barriers' homed arc lengths.
     pub(crate) encoder_home: (f64, f64),
-    /// How many heads, light barriers and joints the rows have columns for.
-    pub(crate) counts: RecordedCounts,
+    /// What every column of a row holds, in order: its quantity and the index of its point
+    /// within its group of [`LAYOUT`](crate::LAYOUT) (`RecordedCounts::sources`).
+    pub(crate) row_sources: Vec<(crate::Quantity, usize)>,
     /// The scenario's events, in time order.
     pub(crate) timeline: Vec<Event>,
     /// Controller samples of the whole run, and samples per recorded row.

@@ -7,18 +7,19 @@ use maglev_plant::Line;
 use super::error::SimError;
 use super::plant::Head;
 use super::Simulation;
-use crate::columns::{Column, Quantity, RecordedCounts, RecordedPoint, LAYOUT};
+use crate::columns::{Column, Quantity, RecordedCounts, RecordedPoint};
 use crate::scenario::Integration;
 
 /// The columns of a run's record and the points they refer to: the heads, then the light
 /// barriers, then for a multibody geometry the bodies with a joint coordinate; the columns in
-/// the order of [`LAYOUT`].
+/// the order of [`LAYOUT`](crate::LAYOUT), and what each holds: its quantity and the index of
+/// its point within its group ([`RecordedCounts::sources`]).
 pub(super) fn schema(
     heads: &[Head],
     barriers: &[usize],
     geometry: &maglev_geometry::Geometry,
     point_positions: &[[f64; 3]],
-) -> (RecordedCounts, Vec<Column>, Vec<RecordedPoint>) {
+) -> (Vec<(Quantity, usize)>, Vec<Column>, Vec<RecordedPoint>) {
     let at = |point: usize, name: &str| RecordedPoint {
         name: name.to_string(),
         body_position: point_positions[point],
@@ -33,7 +34,7 @@ pub(super) fn schema(
             .map(|b| RecordedPoint { name: b.name.clone(), body_position: b.joint.position }),
     );
     let counts = RecordedCounts::of(geometry);
-    (counts, counts.columns(), points)
+    (counts.sources(), counts.columns(), points)
 }
 
 impl Simulation {
@@ -65,7 +66,8 @@ impl Simulation {
 
     /// The value of `quantity` (of the `k`-th point of its group, for a per-point quantity) at
     /// the current time and state, once the plant has been observed there: how every
-    /// column of [`LAYOUT`] is read.
+    /// column of [`LAYOUT`](crate::LAYOUT) is read.
+    #[inline]
     fn value(&self, quantity: Quantity, k: usize) -> f64 {
         use Quantity::*;
         let (obs, x, nc) = (&self.plant.observation, &self.x, self.plant.coordinates);
@@ -114,11 +116,7 @@ impl Simulation {
         }
         let mut r = std::mem::take(&mut self.row_buffer);
         r.clear();
-        for &(of, quantities) in LAYOUT {
-            for k in 0..self.counts.of_group(of) {
-                r.extend(quantities.iter().map(|&q| self.value(q, k)));
-            }
-        }
+        r.extend(self.row_sources.iter().map(|&(q, k)| self.value(q, k)));
         // The state is finite (checked after every step), but a quantity derived from a far
         // too large one can overflow (the mass centre's radius of a vehicle 1e300 m away): the
         // run stops rather than write a number that is not one.

@@ -195,7 +195,8 @@ impl Simulation {
             }
         };
         let head_names: Vec<String> = plant.heads.iter().map(|h| h.name.clone()).collect();
-        let (counts, columns, points) = schema(&plant.heads, &barrier_points, g, &point_positions);
+        let (row_sources, columns, points) =
+            schema(&plant.heads, &barrier_points, g, &point_positions);
         let monitor = ViolationMonitor::new(
             scenario,
             &columns,
@@ -224,7 +225,7 @@ impl Simulation {
             barrier_velocities: vec![Vector3::zeros(); nb],
             row_buffer: Vec::new(),
             encoder_home,
-            counts,
+            row_sources,
             timeline: scenario.timeline.clone(),
             samples,
             every,
