@@ -4,7 +4,7 @@
 mod common;
 
 use common::{maglev, root, straight_ride_json, temp_dir};
-use maglev_plant::{default_table, OutOfRangePolicy};
+use maglev_plant::{magnet::default_table, magnet::OutOfRangePolicy};
 
 #[test]
 fn leaving_the_table_stops_the_run_and_keeps_the_data() {

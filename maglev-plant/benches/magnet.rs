@@ -3,7 +3,8 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use maglev_plant::{
-    default_table, Electromagnet, MagnetInput, MagnetModel, MagnetOutput, PlantMagnetOutput,
+    magnet::default_table, magnet::Electromagnet, magnet::MagnetInput, magnet::MagnetModel,
+    magnet::MagnetOutput, magnet::PlantMagnetOutput,
 };
 
 fn inputs() -> Vec<MagnetInput> {

@@ -5,7 +5,10 @@
 //! the grid near the operating points of a ride.
 use std::hint::black_box;
 
-use maglev_plant::{default_table, MagnetInput, MagnetModel, MagnetOutput, PlantMagnetOutput};
+use maglev_plant::{
+    magnet::default_table, magnet::MagnetInput, magnet::MagnetModel, magnet::MagnetOutput,
+    magnet::PlantMagnetOutput,
+};
 
 /// 256 sets of four inputs: current linkages -2000..3000 A, gaps 1..4 mm, offsets +-2 mm.
 fn input_sets() -> Vec<[MagnetInput; 4]> {

@@ -4,10 +4,12 @@
 //! the design; the discrete controller is run against a simulated 1-DOF plant.
 
 use maglev_plant::{
-    design, ControllerDesign, ControllerSettings, DesignSpec, LevitationController, Limit,
-    PlantParameters,
+    control::design, control::ControllerDesign, control::ControllerSettings, control::DesignSpec,
+    control::LevitationController, control::Limit, control::PlantParameters,
 };
-use maglev_plant::{MagnetInput, MagnetModel, MagnetOutput, OutOfRange};
+use maglev_plant::{
+    magnet::MagnetInput, magnet::MagnetModel, magnet::MagnetOutput, magnet::OutOfRange,
+};
 use nalgebra::{Complex, DMatrix};
 
 const MU0: f64 = 1.256_637_062_12e-6;
@@ -735,7 +737,7 @@ impl MagnetModel for PeakMagnet {
 
 #[test]
 fn operating_point_search_handles_a_force_maximum() {
-    let op = maglev_plant::operating_point(
+    let op = maglev_plant::control::operating_point(
         &PeakMagnet,
         &PlantParameters::without_motor(290.0 / 9.81),
         2.5e-3,
@@ -743,7 +745,7 @@ fn operating_point_search_handles_a_force_maximum() {
     .unwrap();
     let want = 2000.0 * (290.0_f64 / 300.0).asin();
     assert!((op.current_linkage - want).abs() < 1e-6, "{} vs {want}", op.current_linkage);
-    let e = maglev_plant::operating_point(
+    let e = maglev_plant::control::operating_point(
         &PeakMagnet,
         &PlantParameters::without_motor(310.0 / 9.81),
         2.5e-3,
@@ -759,7 +761,7 @@ fn operating_point_search_handles_a_force_maximum() {
 fn two_mass_rhs(
     magnet: &TestMagnet,
     plant: &PlantParameters,
-    s: &maglev_plant::Suspension,
+    s: &maglev_plant::control::Suspension,
     d: &ControllerDesign,
     w: f64,
     z: [f64; 6],
@@ -800,13 +802,14 @@ fn the_two_mass_design_places_the_requested_poles_on_the_module_and_carriage() {
     let plant = PlantParameters::quarter_vehicle(80.0);
     let poles = vec![c(-60.0, 0.0), c(-90.0, 40.0), c(-90.0, -40.0), c(-250.0, 0.0)];
     let spec = spec(2.5e-3, poles.clone());
-    let suspension = maglev_plant::Suspension {
+    let suspension = maglev_plant::control::Suspension {
         module_mass: 6.0,
         carried_mass: 14.0,
         stiffness: 8840.0,
         damping: 493.0,
     };
-    let d = maglev_plant::design_with_suspension(&magnet, &plant, &spec, &suspension).unwrap();
+    let d =
+        maglev_plant::control::design_with_suspension(&magnet, &plant, &spec, &suspension).unwrap();
     assert_eq!(d.closed_loop_poles.len(), 6);
     let theta0 = d.operating_point.current_linkage;
     let z0 = [2.5e-3, 0.0, theta0, 0.0, 0.0, 0.0];
@@ -842,9 +845,12 @@ fn the_two_mass_design_places_the_requested_poles_on_the_module_and_carriage() {
     assert!(free.iter().all(|q| q.re < 0.0 && (q.norm() - 25.1).abs() < 10.0), "{free:?}");
     // A spring a million times stiffer: the module and the carriage move as one body, and the
     // gains are the rigid design's on their sum.
-    let stiff = maglev_plant::Suspension { stiffness: 8.84e9, damping: 4.93e5, ..suspension };
+    let stiff =
+        maglev_plant::control::Suspension { stiffness: 8.84e9, damping: 4.93e5, ..suspension };
     let rigid = design(&magnet, &plant, &spec).unwrap().gains;
-    let gains = maglev_plant::design_with_suspension(&magnet, &plant, &spec, &stiff).unwrap().gains;
+    let gains = maglev_plant::control::design_with_suspension(&magnet, &plant, &spec, &stiff)
+        .unwrap()
+        .gains;
     for (ours, theirs) in
         gains.k_s.iter().chain([&gains.k_r]).zip(rigid.k_s.iter().chain([&rigid.k_r]))
     {
@@ -857,7 +863,7 @@ fn the_two_mass_design_places_the_requested_poles_on_the_module_and_carriage() {
         vec![c(-100.0, 0.0); 4],
         vec![c(-80.0, 30.0), c(-80.0, -30.0), c(-80.0, 30.0), c(-80.0, -30.0)],
     ] {
-        let d = maglev_plant::design_with_suspension(
+        let d = maglev_plant::control::design_with_suspension(
             &magnet,
             &plant,
             &DesignSpec { poles: repeated.clone(), ..spec.clone() },
@@ -880,11 +886,13 @@ fn the_two_mass_design_places_the_requested_poles_on_the_module_and_carriage() {
         assert!(shifted.determinant().norm() < 1e-9 * scale, "{:?}", d.closed_loop_poles);
     }
     let wrong_share = PlantParameters { mass: 25.0, ..plant };
-    let e = maglev_plant::design_with_suspension(&magnet, &wrong_share, &spec, &suspension)
-        .unwrap_err();
+    let e =
+        maglev_plant::control::design_with_suspension(&magnet, &wrong_share, &spec, &suspension)
+            .unwrap_err();
     assert!(e.to_string().contains("module's and the carried mass's sum"), "{e}");
     // Refused: a suspension without a spring.
-    let loose = maglev_plant::Suspension { stiffness: 0.0, ..suspension };
-    let e = maglev_plant::design_with_suspension(&magnet, &plant, &spec, &loose).unwrap_err();
+    let loose = maglev_plant::control::Suspension { stiffness: 0.0, ..suspension };
+    let e =
+        maglev_plant::control::design_with_suspension(&magnet, &plant, &spec, &loose).unwrap_err();
     assert!(e.to_string().contains("stiffness must be positive"), "{e}");
 }

@@ -3,7 +3,9 @@
 
 use std::time::Instant;
 
-use maglev_plant::{default_table, CircuitParameters, MagnetInput, MagnetModel};
+use maglev_plant::{
+    magnet::default_table, magnet::CircuitParameters, magnet::MagnetInput, magnet::MagnetModel,
+};
 
 #[test]
 fn default_table_is_finite_and_lift_grows_with_current_linkage() {

@@ -5,9 +5,10 @@
 //! where the sampled loop must approach the continuous design, z = exp(p T_s).
 
 use maglev_plant::{
-    default_table, design, ControllerDesign, ControllerSettings, DesignSpec, Electromagnet,
-    LevitationController, Limit, MagnetInput, MagnetModel, PlantParameters, SampledLoop,
-    SampledLoopError,
+    control::design, control::ControllerDesign, control::ControllerSettings, control::DesignSpec,
+    control::LevitationController, control::Limit, control::PlantParameters, control::SampledLoop,
+    control::SampledLoopError, magnet::default_table, magnet::Electromagnet, magnet::MagnetInput,
+    magnet::MagnetModel,
 };
 use nalgebra::{Complex, DVector};
 

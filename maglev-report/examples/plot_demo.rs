@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use maglev_plant::Guideway;
+use maglev_plant::track::Guideway;
 use maglev_report::{
     curve_ride_figures_with, default_closeups, guideway_polylines, straight_ride_figures_with,
     CurveRideOptions, StraightRideOptions,

@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use maglev_plant::Guideway;
+use maglev_plant::track::Guideway;
 use maglev_report::{
     curve_ride_figures, curve_ride_figures_with, default_closeups, downsample_min_max, format_tick,
     guideway_polylines, magnet_figures, nice_axis, nice_range, nice_ticks, straight_ride_figures,

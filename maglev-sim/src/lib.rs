@@ -53,7 +53,7 @@
 #![forbid(unsafe_code)]
 
 /// The dynamics and plant crates this one is built on, so that a user of `maglev-sim` alone can
-/// name their types (`plant::ControllerDesign` of [`RunOutput::design`], ...).
+/// name their types (`plant::control::ControllerDesign` of [`RunOutput::design`], ...).
 pub use maglev_dynamics as dynamics;
 pub use maglev_dynamics::{DynamicsEngine, EngineKind};
 pub use maglev_plant as plant;

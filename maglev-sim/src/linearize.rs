@@ -20,7 +20,7 @@
 //! response.
 //!
 //! The closed loop ([`ClosedLoop`]) is the per-head sampled loop of
-//! [`SampledLoop`](maglev_plant::SampledLoop) written for every head at once: the whole
+//! [`SampledLoop`](maglev_plant::control::SampledLoop) written for every head at once: the whole
 //! plant's zero-order hold at the controllers' sample rate, and per head the previous measured
 //! gap, the DT1 velocity estimate, the integral and the voltage applied one sample late. It is
 //! taken on the vertical subsystem (z, alpha, beta, the joint coordinates, their rates and the
@@ -30,7 +30,7 @@
 //! the neglected coupling is.
 
 use maglev_dynamics::{DMatrix, DVector, TreeState, TreeTape};
-use maglev_plant::{Contact, ControllerDesign, ControllerSettings};
+use maglev_plant::{control::ControllerDesign, control::ControllerSettings, track::Contact};
 use nalgebra::Complex;
 
 use std::path::PathBuf;
@@ -510,12 +510,12 @@ pub fn check_whole_loop(
     Ok(WholeLoopCheck { closed_loop: Some((lin, whole)), warnings })
 }
 
-/// Eigenvalues of a real square matrix: [`maglev_plant::try_eigenvalues`], and where its QR
+/// Eigenvalues of a real square matrix: [`maglev_plant::control::try_eigenvalues`], and where its QR
 /// iteration (to machine precision) does not converge, as happens on the identical heads of an
 /// undamped suspension (eigenvalues repeated four times), the real Schur form to a tolerance of
 /// 1000 machine epsilons with as many iterations again (bounded).
 fn eigenvalues(m: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
-    if let Some(e) = maglev_plant::try_eigenvalues(m) {
+    if let Some(e) = maglev_plant::control::try_eigenvalues(m) {
         return Some(e);
     }
     let n = m.nrows().max(1);
@@ -555,7 +555,7 @@ pub fn closed_loop(
     let mut phi = DMatrix::zeros(n, n);
     let mut gamma = DMatrix::zeros(n, heads);
     for j in 0..heads {
-        let (p, g) = maglev_plant::zero_order_hold(&a, &b.column(j).clone_owned(), ts)
+        let (p, g) = maglev_plant::control::zero_order_hold(&a, &b.column(j).clone_owned(), ts)
             .map_err(|e| LinearisationError::failed(e.to_string()))?;
         phi = p;
         gamma.set_column(j, &g);

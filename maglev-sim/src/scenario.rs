@@ -6,14 +6,15 @@ use std::path::{Path, PathBuf};
 use maglev_dynamics::{Geometry, Load, LoadFormat};
 use maglev_geometry::{Document, Field, InputError, Num};
 
-use maglev_plant::ControllerSettings;
-use maglev_plant::Stops;
+use maglev_plant::control::ControllerSettings;
+use maglev_plant::track::Stops;
+use maglev_plant::{drive::NormalForce, drive::SpeedController};
 use maglev_plant::{
-    default_table, CircuitParameters, CsvTableHeader, Electromagnet, MagnetErrors, MagnetModel,
-    MagnetTable, OutOfRangePolicy, TableGrid, TableInfo,
+    magnet::default_table, magnet::CircuitParameters, magnet::CsvTableHeader,
+    magnet::Electromagnet, magnet::MagnetErrors, magnet::MagnetModel, magnet::MagnetTable,
+    magnet::OutOfRangePolicy, magnet::TableGrid, magnet::TableInfo,
 };
-use maglev_plant::{Guideway, GuidewayFormat};
-use maglev_plant::{NormalForce, SpeedController};
+use maglev_plant::{track::Guideway, track::GuidewayFormat};
 
 /// Which dynamics engine runs the rigid body.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
@@ -252,7 +253,7 @@ pub struct Scenario {
     /// Guideway.
     pub guideway: Guideway,
     /// Flux-concentrating pieces of the reaction rails, read by the light barriers.
-    pub encoder: maglev_plant::ReactionRailParams,
+    pub encoder: maglev_plant::track::ReactionRailParams,
     /// Initial state.
     pub start: Start,
     /// g0 \[m/s^2\].
@@ -325,7 +326,7 @@ pub struct ScenarioFormat {
     /// Guideway.
     pub guideway: Option<GuidewayFormat>,
     /// Flux-concentrating pieces of the reaction rails \[m\].
-    pub encoder: Option<maglev_plant::ReactionRailParams>,
+    pub encoder: Option<maglev_plant::track::ReactionRailParams>,
     /// Initial state (default: at rest on the lower stops at the origin).
     pub start: Option<StartFormat>,
     /// g0 \[m/s^2\] (default 9.81).
@@ -829,7 +830,7 @@ impl Scenario {
         // here, where the field can be named (the simulation lays them out only for a geometry
         // with light barriers).
         if geometry.points.iter().any(|p| p.kind == maglev_geometry::PointKind::LightBarrier) {
-            maglev_plant::ReactionRail::new(&guideway, encoder)
+            maglev_plant::track::ReactionRail::new(&guideway, encoder)
                 .map_err(|e| top.child("encoder").child(e.field).error(e.reason))?;
         }
         let start = match &format.start {

@@ -38,13 +38,14 @@ fn schema_of<T: schemars::JsonSchema>(file: &str, description: &str) -> Value {
 
 /// Every input format: (file in docs/schemas/, schema).
 fn schemas() -> Vec<(&'static str, Value)> {
-    let mut circuit = schema_of::<maglev_plant::CircuitParameters>(
+    let mut circuit = schema_of::<maglev_plant::magnet::CircuitParameters>(
         "circuit.schema.json",
         "Magnetic-circuit parameters of `maglev magnet-table --circuit` (docs/formats.md); every \
          field is optional.",
     );
     // The circuit file may also give the grid of the table it is turned into.
-    let mut grid = serde_json::to_value(schemars::schema_for!(maglev_plant::TableGrid)).unwrap();
+    let mut grid =
+        serde_json::to_value(schemars::schema_for!(maglev_plant::magnet::TableGrid)).unwrap();
     plain_text(&mut grid);
     let mut grid = grid.as_object().unwrap().clone();
     grid.remove("$schema");
@@ -76,7 +77,7 @@ fn schemas() -> Vec<(&'static str, Value)> {
         ("circuit.schema.json", circuit),
         (
             "magnet-table.schema.json",
-            schema_of::<maglev_plant::MagnetTableFormat>(
+            schema_of::<maglev_plant::magnet::MagnetTableFormat>(
                 "magnet-table.schema.json",
                 "A look-up table of the hybrid magnet, F and psi over theta and delta \
                  (docs/formats.md).",
@@ -199,7 +200,7 @@ fn the_schemas_refuse_what_the_readers_refuse() {
                 maglev_sim::Scenario::from_document(&doc(&path, &text)).is_err()
             }
             "geometry.schema.json" => maglev_geometry::Geometry::parse(&path, &text).is_err(),
-            _ => maglev_plant::MagnetTable::from_json_str(&path, &text).is_err(),
+            _ => maglev_plant::magnet::MagnetTable::from_json_str(&path, &text).is_err(),
         };
         assert!(refused, "the reader accepts the broken {file}");
     }

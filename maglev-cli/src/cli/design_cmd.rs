@@ -38,7 +38,7 @@ fn pair(z: nalgebra::Complex<f64>, digits: usize) -> String {
 
 /// The sampled closed loop's lines of the text output: one per real eigenvalue or conjugate
 /// pair, with |z| and ln z / T_s, then the spectral radius.
-fn sampled_lines(l: &maglev_plant::SampledLoop) -> String {
+fn sampled_lines(l: &maglev_plant::control::SampledLoop) -> String {
     let mut lines = vec![format!(
         "sampled closed loop at {} Hz with one sample of delay, DT1 T_d = {} s, P-T1 T_w = {} s \
          (eigenvalues z, |z|, ln z / T_s [rad/s]):",

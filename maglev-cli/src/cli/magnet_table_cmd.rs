@@ -10,7 +10,9 @@ use std::path::Path;
 
 use maglev_geometry::Document;
 
-use maglev_plant::{CircuitParameters, MagnetTable, OutOfRangePolicy, TableGrid};
+use maglev_plant::{
+    magnet::CircuitParameters, magnet::MagnetTable, magnet::OutOfRangePolicy, magnet::TableGrid,
+};
 
 use super::CliError;
 

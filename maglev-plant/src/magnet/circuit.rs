@@ -443,15 +443,18 @@ mod tests {
     fn a_circuit_far_out_of_range_gives_an_error_not_a_panic() {
         let bh = CircuitParameters::default().bh_curve();
         assert!(bh.h(f64::NAN).is_nan());
-        let grid = crate::TableGrid::default();
+        let grid = crate::magnet::TableGrid::default();
         for params in [
             CircuitParameters { pole_width: 5e-324, ..Default::default() },
             CircuitParameters { recoil_permeability: 5e-324, ..Default::default() },
             CircuitParameters { magnet_thickness: 1.7e308, ..Default::default() },
         ] {
-            let e =
-                crate::MagnetTable::from_circuit(&params, &grid, crate::OutOfRangePolicy::Clamp)
-                    .unwrap_err();
+            let e = crate::magnet::MagnetTable::from_circuit(
+                &params,
+                &grid,
+                crate::magnet::OutOfRangePolicy::Clamp,
+            )
+            .unwrap_err();
             assert!(e.contains("not finite"), "{e}");
         }
     }

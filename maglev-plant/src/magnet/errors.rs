@@ -92,7 +92,7 @@ impl MagnetModel for ScaledMagnet {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Electromagnet;
+    use crate::magnet::Electromagnet;
 
     #[test]
     fn scales_what_it_says_and_nothing_else() {

@@ -7,27 +7,28 @@
 //! linkage psi \[Wb\] and the partial derivatives needed by eq. 3 and by the controller design.
 //!
 //! Models:
-//! - [`table::TableMagnet`]: the hybrid-excited support magnet (paper section III.B.1) from
-//!   look-up tables F(theta, delta), psi(theta, delta) ([`table::MagnetTable`]: JSON table
+//! - [`TableMagnet`]: the hybrid-excited support magnet (paper section III.B.1) from
+//!   look-up tables F(theta, delta), psi(theta, delta) ([`MagnetTable`]: JSON table
 //!   files, CSV grids from FE tools, or generated from the magnetic equivalent circuit of
-//!   [`circuit`]), bicubic spline interpolation (C2, derivatives of the interpolant), linear
+//!   [`CircuitParameters`]), bicubic spline interpolation (C2, derivatives of the interpolant), linear
 //!   guidance law; [`default_table`] tabulates the default circuit.
-//! - [`electromagnet::Electromagnet`]: the analytic electromagnet of paper eqs. 5, 6
+//! - [`Electromagnet`]: the analytic electromagnet of paper eqs. 5, 6
 //!   (section III.B.2), for the curve ride.
 
 mod bicubic;
 use maglev_geometry::Num;
 
-pub mod circuit;
-pub mod electromagnet;
+mod circuit;
+mod electromagnet;
 mod errors;
-pub mod table;
+mod table;
 
-pub use circuit::{CircuitParameters, CircuitSolution};
+pub use circuit::{BhCurve, CircuitParameters, CircuitSolution, MU0};
 pub use electromagnet::Electromagnet;
 pub use errors::{MagnetErrors, ScaledMagnet};
 pub use table::{
-    MagnetTable, MagnetTableFormat, OutOfRangePolicy, TableGrid, TableInfo, TableMagnet,
+    CsvTableHeader, MagnetTable, MagnetTableFormat, OutOfRangePolicy, TableGrid, TableInfo,
+    TableMagnet, MAX_GRID_NODES, TABLE_FORMAT,
 };
 
 /// The look-up table of the default hybrid magnet: the magnetic equivalent circuit with the

@@ -4,7 +4,7 @@ use std::io;
 use std::path::{Path, PathBuf};
 
 use super::{Color, Figure, FigureGrid, Legend, LineStyle, RectMark, Series, Style};
-use maglev_plant::{Guideway, Rail};
+use maglev_plant::{track::Guideway, track::Rail};
 
 use maglev_sim::{Quantity, TimeSeries};
 
@@ -14,7 +14,7 @@ pub type Polyline = (String, Vec<(f64, f64)>, Style);
 /// The guideway as polylines: the two rails (the limits of the guideway, solid black) and the
 /// centre line (dash-dotted black), sampled every `step` metres of arc length (paper Fig. 16).
 pub fn guideway_polylines(guideway: &Guideway, step: f64) -> Vec<Polyline> {
-    let xy = |line: maglev_plant::TrackLine| -> Vec<(f64, f64)> {
+    let xy = |line: maglev_plant::track::TrackLine| -> Vec<(f64, f64)> {
         line.sample(step).into_iter().map(|(_, p)| (p.x, p.y)).collect()
     };
     vec![

@@ -3,8 +3,9 @@
 
 use maglev_geometry::{Num, PointKind};
 use maglev_plant::{
-    design, design_with_suspension, ControllerDesign, DesignSpec, MagnetModel, PlantParameters,
-    SampledLoopError, Suspension,
+    control::design, control::design_with_suspension, control::ControllerDesign,
+    control::DesignSpec, control::PlantParameters, control::SampledLoopError, control::Suspension,
+    magnet::MagnetModel,
 };
 
 use super::error::SetupError;
@@ -22,7 +23,7 @@ pub fn controller_design(scenario: &Scenario) -> Result<ControllerDesign, SetupE
 /// For a multibody geometry whose support magnets each sit on a module of its own, hung from
 /// the vehicle by a vertical prismatic joint with a spring (all alike), every head's controller
 /// is designed on the two-mass plant of its module and its share of the rest
-/// ([`module_suspension`], [`maglev_plant::design_with_suspension`]): the requested poles are
+/// ([`module_suspension`], [`maglev_plant::control::design_with_suspension`]): the requested poles are
 /// assigned exactly there, and the carriage's bounce on the springs falls where the gains put
 /// it. Any other multibody geometry is designed as a rigid vehicle on each head's share of the
 /// whole mass. Either way `maglev design` checks the loop of all heads on the whole vehicle.

@@ -6,7 +6,10 @@
 use std::fmt;
 use std::path::PathBuf;
 
-use maglev_plant::{ControllerError, DesignError, InvalidEncoder, SampledLoopError};
+use maglev_plant::{
+    control::ControllerError, control::DesignError, control::SampledLoopError,
+    track::InvalidEncoder,
+};
 
 use crate::violations::{Violation, ViolationKind};
 

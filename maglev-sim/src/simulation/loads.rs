@@ -3,7 +3,8 @@
 
 use maglev_dynamics::{PointKinematics, Vector3};
 use maglev_plant::{
-    Contact, Guideway, MagnetInput, MagnetModel, NormalForce, PlantMagnetOutput, Stops,
+    drive::NormalForce, magnet::MagnetInput, magnet::MagnetModel, magnet::PlantMagnetOutput,
+    track::Contact, track::Guideway, track::Stops,
 };
 
 use super::error::SimError;

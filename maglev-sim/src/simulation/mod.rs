@@ -34,7 +34,9 @@ pub use run::{
 };
 
 use maglev_dynamics::{DynamicsEngine, EngineKind, InertialParameters, Vector3};
-use maglev_plant::{ControllerDesign, Encoder, LevitationController, Propulsion};
+use maglev_plant::{
+    control::ControllerDesign, control::LevitationController, drive::Propulsion, track::Encoder,
+};
 
 use crate::columns::{Column, RecordedPoint};
 use crate::integrator::{dormand_prince, locate_crossing, rk4_step, AdaptiveError, Rk4Workspace};

@@ -11,8 +11,8 @@ use maglev_dynamics::{
 };
 use maglev_geometry::Num;
 use maglev_plant::{
-    Contact, Guideway, MagnetInput, MagnetModel, NormalForce, PlantMagnetOutput, Propulsion, Rail,
-    Stops,
+    drive::NormalForce, drive::Propulsion, magnet::MagnetInput, magnet::MagnetModel,
+    magnet::PlantMagnetOutput, track::Contact, track::Guideway, track::Rail, track::Stops,
 };
 
 use super::error::SimError;

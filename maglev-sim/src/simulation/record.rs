@@ -2,7 +2,7 @@
 //! ([`Simulation::record_row`]).
 
 use maglev_dynamics::Vector3;
-use maglev_plant::Line;
+use maglev_plant::track::Line;
 
 use super::error::SimError;
 use super::plant::Head;

@@ -5,7 +5,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use maglev_dynamics::EngineKind;
-use maglev_plant::ControllerDesign;
+use maglev_plant::control::ControllerDesign;
 
 use super::error::{RunError, SimError};
 use super::Simulation;
@@ -390,7 +390,7 @@ impl Simulation {
             let p = &mut self.progress.peaks[i];
             p.peak_voltage = p.peak_voltage.max(self.plant.voltages[i].abs());
             p.peak_current = p.peak_current.max((self.x[theta + i] / turns).abs());
-            if c.state().limit != maglev_plant::Limit::None {
+            if c.state().limit != maglev_plant::control::Limit::None {
                 p.limited_samples += 1;
             }
         }

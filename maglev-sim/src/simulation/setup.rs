@@ -8,8 +8,9 @@ use maglev_dynamics::{
 };
 use maglev_geometry::PointKind;
 use maglev_plant::{
-    ChannelKind, Contact, Encoder, LevitationController, LightBarrier, Line, MagnetInput,
-    PlantMagnetOutput, Propulsion, Rail, ReactionRail,
+    control::LevitationController, drive::Propulsion, magnet::MagnetInput,
+    magnet::PlantMagnetOutput, track::ChannelKind, track::Contact, track::Encoder,
+    track::LightBarrier, track::Line, track::Rail, track::ReactionRail,
 };
 
 use super::design::{design_for, total_mass};
@@ -35,10 +36,11 @@ impl Simulation {
         let magnet = scenario.magnet.model();
         let design = design_for(scenario, magnet.as_ref())?;
         // The plant's magnets carry the scenario's model errors; the design above does not.
-        let magnet: Box<dyn maglev_plant::MagnetModel> = if scenario.magnet_errors.is_none() {
+        let magnet: Box<dyn maglev_plant::magnet::MagnetModel> = if scenario.magnet_errors.is_none()
+        {
             magnet
         } else {
-            Box::new(maglev_plant::ScaledMagnet::new(magnet, scenario.magnet_errors))
+            Box::new(maglev_plant::magnet::ScaledMagnet::new(magnet, scenario.magnet_errors))
         };
         let g = &scenario.geometry;
         // Where every point is in the vehicle's frame with every joint coordinate zero (a

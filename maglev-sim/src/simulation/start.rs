@@ -3,7 +3,9 @@
 
 use maglev_dynamics::DVector;
 use maglev_geometry::Num;
-use maglev_plant::{Contact, ControllerDesign, LevitationController, MagnetInput};
+use maglev_plant::{
+    control::ControllerDesign, control::LevitationController, magnet::MagnetInput, track::Contact,
+};
 
 use super::error::{SetupError, SimError};
 use super::plant::{Dynamics, Plant};

@@ -8,7 +8,7 @@
 //!
 //! # Layout of the pieces ([`PieceLayout`])
 //! Along a rail's own arc length s (measured from the start of its entry straight, see
-//! [`crate::guideway`]), piece j (j = 0, 1, ...) covers s in [s0 + j p, s0 + j p + l) with pitch
+//! [`Guideway`](crate::track::Guideway)), piece j (j = 0, 1, ...) covers s in [s0 + j p, s0 + j p + l) with pitch
 //! p (default 20 mm), piece length l (default 10 mm) and start offset s0 (default 0). Pieces are
 //! laid up to the rail's end; a piece cut by the rail's end ends there. Before the first piece
 //! and beyond the rail's end there are no pieces (high level). Because the pieces follow each
@@ -66,7 +66,7 @@ use std::sync::{Mutex, OnceLock, PoisonError};
 use maglev_geometry::{Field, InputError, Num};
 use nalgebra::Vector3;
 
-use crate::guideway::{Guideway, Rail, RailLocation, Segment, TrackLine};
+use crate::track::{Guideway, Rail, RailLocation, Segment, TrackLine};
 
 /// Default pitch of the flux-concentrating pieces p \[m\] (the default design).
 pub const DEFAULT_PITCH: f64 = 0.020;
@@ -1183,7 +1183,7 @@ impl Encoder {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::guideway::{GuidewayParams, Line};
+    use crate::track::{GuidewayParams, Line};
     use maglev_geometry::Document;
     use nalgebra::Rotation3;
     use std::path::Path;

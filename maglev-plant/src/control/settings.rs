@@ -101,7 +101,7 @@ pub struct ControllerSettings {
     pub current_limit: f64,
     /// Time constant of the current limiter \[s\] (default 1 ms): near the limit the voltage is
     /// clamped so that the current returns to the limit within about this time (see
-    /// [`crate::LevitationController`]).
+    /// the levitation controller).
     pub current_limit_time: f64,
     /// Gap sensor noise, standard deviation per sample \[m\] (default 1 um).
     pub gap_noise_rms: f64,

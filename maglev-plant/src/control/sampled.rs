@@ -47,7 +47,7 @@
 //! ```
 //!
 //! so xi_k+1 = F xi_k + g w_k with Phi = e^(A T_s) and Gamma = int_0^T_s e^(A s) ds b, A and b
-//! the 3-state plant block of [`super::design::Linearisation`]. With a suspension
+//! the 3-state plant block of [`super::design::HeadLinearisation`]. With a suspension
 //! ([`super::design::Suspension`]) the plant's two further states e, e' follow the filtered set
 //! point (F is 10 x 10). The set-point filter is driven by w alone and feeds the loop without
 //! being fed back, so its eigenvalue b is not one of the loop's: the stability of the loop is

@@ -222,7 +222,7 @@ pub struct OperatingPoint {
 
 /// The plant linearised at the operating point, augmented with the integral element.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Linearisation {
+pub struct HeadLinearisation {
     /// dF/dtheta at the operating point \[N/A\].
     pub dforce_dcurrent_linkage: f64,
     /// dF/ddelta \[N/m\].
@@ -246,7 +246,7 @@ pub struct Linearisation {
     pub input_vector: [f64; 4],
 }
 
-impl Linearisation {
+impl HeadLinearisation {
     /// A as a matrix (4 x 4, augmented) or, with `plant_only`, its 3 x 3 plant block.
     pub fn a_matrix(&self, plant_only: bool) -> DMatrix<f64> {
         let n = if plant_only { 3 } else { 4 };
@@ -320,11 +320,11 @@ pub struct ControllerDesign {
     pub resistance: f64,
     /// The linearised plant (of the whole mass m as one body; the magnet's partial derivatives
     /// also serve the two-mass plant of [`Self::suspension`]).
-    pub linearisation: Linearisation,
+    pub linearisation: HeadLinearisation,
     /// The module's suspension, if the design was made for the two-mass plant
     /// ([`design_with_suspension`]); `plant.mass` is then m_1 + m_2.
     pub suspension: Option<Suspension>,
-    /// The closed-loop poles asked for \[rad/s\], sorted (see [`crate::sort_poles`]).
+    /// The closed-loop poles asked for \[rad/s\], sorted (see [`sort_poles`](crate::control::sort_poles)).
     pub requested_poles: Vec<Complex<f64>>,
     /// Eigenvalues of the plant alone (3 states, or 5 with a suspension; without the
     /// integrator, whose open-loop pole is s = 0) \[rad/s\].
@@ -678,7 +678,7 @@ pub fn linearise(
     plant: &PlantParameters,
     op: &OperatingPoint,
     integral_time: f64,
-) -> Result<Linearisation, DesignError> {
+) -> Result<HeadLinearisation, DesignError> {
     let out = evaluate(magnet, op.current_linkage, op.air_gap)?;
     let n = magnet.turns();
     let r = magnet.resistance();
@@ -704,7 +704,7 @@ pub fn linearise(
         [0.0, -pd / pt, -r / (n * pt), 0.0],
         [-1.0 / integral_time, 0.0, 0.0, 0.0],
     ];
-    Ok(Linearisation {
+    Ok(HeadLinearisation {
         dforce_dcurrent_linkage: ft,
         dforce_dair_gap: fd,
         dflux_dcurrent_linkage: pt,
@@ -720,7 +720,7 @@ pub fn linearise(
 pub(crate) fn place(
     plant: &PlantParameters,
     op: &OperatingPoint,
-    lin: &Linearisation,
+    lin: &HeadLinearisation,
     poles: &[Complex<f64>],
     integral_time: f64,
 ) -> Result<Gains, DesignError> {
@@ -746,7 +746,7 @@ impl Scaling {
     fn new(
         plant: &PlantParameters,
         op: &OperatingPoint,
-        lin: &Linearisation,
+        lin: &HeadLinearisation,
         poles: &[Complex<f64>],
         integral_time: f64,
     ) -> Result<Scaling, DesignError> {
@@ -806,7 +806,7 @@ const INTEGRAL_STATE: usize = 3;
 /// The augmented plant A, b of z = \[delta, delta', theta, x_I\] from `lin`, or with a
 /// suspension of z = \[delta, delta', theta, x_I, e, e'\] (module documentation).
 fn augmented_model(
-    lin: &Linearisation,
+    lin: &HeadLinearisation,
     suspension: Option<&Suspension>,
 ) -> (DMatrix<f64>, DVector<f64>) {
     let Some(s) = suspension else {
@@ -845,7 +845,7 @@ fn augmented_model(
 pub(crate) fn place_with_suspension(
     plant: &PlantParameters,
     op: &OperatingPoint,
-    lin: &Linearisation,
+    lin: &HeadLinearisation,
     suspension: &Suspension,
     poles: &[Complex<f64>],
     integral_time: f64,

@@ -1,0 +1,20 @@
+//! The track: the guideway with its right-hand bend (where every point is against the rails:
+//! air gap, lateral offset, arc length), the mechanical stops between the vehicle and the
+//! rails, and the position encoder of the slotted reaction rail and the light barriers
+//! (section III.E, Fig. 8).
+
+mod encoder;
+mod guideway;
+mod stops;
+
+pub use encoder::{
+    BarrierReading, ChannelEstimate, ChannelKind, EdgeCounter, EdgeEvent, Encoder, InvalidEncoder,
+    Level, LightBarrier, PieceLayout, QuadratureCounter, ReactionRail, ReactionRailParams,
+    DEFAULT_PIECE_LENGTH, DEFAULT_PITCH, DEFAULT_START_OFFSET,
+};
+pub use guideway::{
+    Guideway, GuidewayFormat, GuidewayParams, InvalidGuideway, Line, LineLocation, LinePoint, Rail,
+    RailLocation, Segment, TrackLine, DEFAULT_BEND_ANGLE, DEFAULT_ENTRY_LENGTH,
+    DEFAULT_EXIT_LENGTH, DEFAULT_INNER_RADIUS, DEFAULT_OUTER_RADIUS, DEFAULT_RAIL_HEIGHT,
+};
+pub use stops::{Contact, Stops};
