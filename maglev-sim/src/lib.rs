@@ -86,8 +86,8 @@ pub use scenario::{
 };
 pub use simulation::{
     check_engine, controller_design, engine_for, module_suspension, run, Discard, Head, HeadPeaks,
-    Observation, Plant, RecordedRun, RunControl, RunError, RunOutput, RunStatus, SetupError,
-    SimError, Simulation, StopReason, MAX_ROWS_IN_MEMORY,
+    HeldState, Observation, Plant, RecordedRun, RunControl, RunError, RunOutput, RunStatus,
+    SetupError, SimError, Simulation, StopReason, MAX_ROWS_IN_MEMORY,
 };
 pub use timeseries::{RowSink, Tee, TimeSeries};
 pub use violations::{

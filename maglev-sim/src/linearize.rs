@@ -178,7 +178,7 @@ pub fn linearise_scenario(
         let head = &sim.plant().heads()[i].name;
         return Err(not_levitating(scenario, at, format!("the controller of `{head}` is off")));
     }
-    if let Some(i) = sim.plant().contacts.iter().position(|c| *c != Contact::None) {
+    if let Some(i) = sim.plant().held.contacts.iter().position(|c| *c != Contact::None) {
         let head = &sim.plant().heads()[i].name;
         return Err(not_levitating(scenario, at, format!("`{head}` touches a stop")));
     }
@@ -249,7 +249,7 @@ impl Simulation {
         let heads = plant.heads().len();
         let n = 2 * nc + heads;
         let x0: Vec<f64> = self.x.clone();
-        let u0 = plant.voltages.clone();
+        let u0 = plant.held.voltages.clone();
         let t = self.time;
         let states: Vec<String> = (0..n).map(|i| plant.state_name(i)).collect();
         let heads_named: Vec<String> = plant.heads().iter().map(|h| h.name.clone()).collect();
@@ -262,7 +262,7 @@ impl Simulation {
                      x: &[f64],
                      u: &[f64]|
          -> Result<(DVector<f64>, DVector<f64>), LinearisationError> {
-            plant.voltages.copy_from_slice(u);
+            plant.held.voltages.copy_from_slice(u);
             plant.forget_sampled_state();
             plant
                 .derivative_at(t, x, &mut dx)
@@ -313,7 +313,7 @@ impl Simulation {
                 rates: DVector::from_column_slice(&x0[nc..2 * nc]),
             };
             let lin = tape
-                .linearize(&plant.parameters, &state, plant.point_forces(), plant.gravity())
+                .linearize(&plant.held.parameters, &state, plant.point_forces(), plant.gravity())
                 .map_err(|e| {
                     LinearisationError::failed(format!("the tape engine's linearisation: {e}"))
                 })?;
@@ -329,7 +329,7 @@ impl Simulation {
             a.rows_mut(nc, nc).copy_from(&accelerations);
             b.rows_mut(nc, nc).copy_from(&(&lin.by_forces * &forces_by_input));
         }
-        plant.voltages.copy_from_slice(&u0);
+        plant.held.voltages.copy_from_slice(&u0);
         plant.forget_sampled_state();
         let mut eigenvalues = eigenvalues(&a).ok_or_else(|| {
             LinearisationError::failed("the eigenvalues of the linearisation were not found")

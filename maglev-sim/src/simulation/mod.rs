@@ -27,7 +27,7 @@ mod start;
 pub use design::{controller_design, module_suspension};
 pub use engine::{check_engine, engine_for};
 pub use error::{RunError, SetupError, SimError};
-pub use plant::{Head, Observation, Plant};
+pub use plant::{Head, HeldState, Observation, Plant};
 pub use run::{
     run, Discard, HeadPeaks, RecordedRun, RunControl, RunOutput, RunStatus, StopReason,
     MAX_ROWS_IN_MEMORY,
@@ -167,7 +167,7 @@ impl Simulation {
     /// linearisation about a chosen operating point). Panics if `voltages` has not one value
     /// per head.
     pub fn hold_voltages(&mut self, voltages: &[f64]) {
-        self.plant.voltages.copy_from_slice(voltages);
+        self.plant.held.voltages.copy_from_slice(voltages);
     }
 
     /// The controller sampling period \[s\].
@@ -192,21 +192,23 @@ impl Simulation {
                 }
             }
             EventKind::LevitationOff => self.controllers.iter_mut().for_each(|c| c.switch_off()),
-            EventKind::LoadOn(load) => self.plant.parameters = self.base_parameters.with_load(load),
-            EventKind::LoadOff => self.plant.parameters = self.base_parameters,
+            EventKind::LoadOn(load) => {
+                self.plant.held.parameters = self.base_parameters.with_load(load)
+            }
+            EventKind::LoadOff => self.plant.held.parameters = self.base_parameters,
             EventKind::Propel { acceleration, until_speed } => {
                 // The whole vehicle accelerates: its body with the load and every other body.
-                let mass = self.plant.parameters.mass + self.plant.body_mass;
-                self.plant.propulsion = Propulsion::ConstantForce {
+                let mass = self.plant.held.parameters.mass + self.plant.model.body_mass;
+                self.plant.held.propulsion = Propulsion::ConstantForce {
                     force: mass * acceleration,
                     until_speed: *until_speed,
                 }
             }
             EventKind::SpeedControl(controller) => {
                 self.x[self.plant.dimension() - 1] = 0.0;
-                self.plant.propulsion = Propulsion::SpeedControl(*controller);
+                self.plant.held.propulsion = Propulsion::SpeedControl(*controller);
             }
-            EventKind::PropulsionOff => self.plant.propulsion = Propulsion::Off,
+            EventKind::PropulsionOff => self.plant.held.propulsion = Propulsion::Off,
             EventKind::SetPoint(w) => self.controllers.iter_mut().for_each(|c| c.set_set_point(*w)),
         }
     }
@@ -217,13 +219,13 @@ impl Simulation {
         self.workspace.forget_first_stage();
         self.plant.update_gaps(&self.x);
         for (i, c) in self.controllers.iter_mut().enumerate() {
-            let gap = self.plant.head_gaps[i].0;
-            self.plant.voltages[i] = c.sample(self.time, gap, self.x[self.plant.theta() + i]);
+            let gap = self.plant.work.head_gaps[i].0;
+            self.plant.held.voltages[i] = c.sample(self.time, gap, self.x[self.plant.theta() + i]);
         }
         if let Some(encoder) = &mut self.encoder {
             for (k, &i) in self.barrier_points.iter().enumerate() {
-                self.barrier_positions[k] = self.plant.sampled_kinematics[i].position;
-                self.barrier_velocities[k] = self.plant.sampled_kinematics[i].velocity;
+                self.barrier_positions[k] = self.plant.work.sampled_kinematics[i].position;
+                self.barrier_velocities[k] = self.plant.work.sampled_kinematics[i].velocity;
             }
             encoder.update(self.time, &self.barrier_positions, &self.barrier_velocities);
         }

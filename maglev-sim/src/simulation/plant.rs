@@ -76,27 +76,20 @@ pub(super) enum Dynamics {
     /// A single rigid body (6 coordinates), with the points an integration stage needs
     /// selected once for the engine's `stage`.
     Rigid { engine: Box<dyn VehicleDynamics>, selection: PointSelection },
-    /// A tree of bodies (6 + n coordinates), with the state and equations reused between
-    /// evaluations.
-    Tree {
-        engine: Box<dyn MultibodyDynamics>,
-        state: TreeState,
-        equations: TreeEquations,
-        /// The factors of M and the solution of eq. 2, reused between evaluations (boxed: the
-        /// enum stays small).
-        solver: Box<TreeSolver>,
-    },
+    /// A tree of bodies (6 + n coordinates); its buffers are the workspace's
+    /// [`TreeBuffers`].
+    Tree { engine: Box<dyn MultibodyDynamics> },
 }
 
 impl Dynamics {
     /// Inertial position and velocity of every point at the state whose coordinates and rates
-    /// are `x[..2 * coordinates]`.
-    fn point_kinematics(&mut self, x: &[f64], out: &mut [PointKinematics]) {
+    /// are `x[..2 * coordinates]` (a tree's state loaded into `tree`).
+    fn point_kinematics(&self, x: &[f64], tree: &mut TreeState, out: &mut [PointKinematics]) {
         match self {
             Dynamics::Rigid { engine, .. } => engine.point_kinematics(&state_of(x), out),
-            Dynamics::Tree { engine, state, .. } => {
-                load_tree_state(state, x);
-                engine.point_kinematics(state, out);
+            Dynamics::Tree { engine } => {
+                load_tree_state(tree, x);
+                engine.point_kinematics(tree, out);
             }
         }
     }
@@ -109,8 +102,25 @@ pub(super) fn load_tree_state(state: &mut TreeState, x: &[f64]) {
     state.rates.as_mut_slice().copy_from_slice(&x[n..2 * n]);
 }
 
-/// The continuous plant: everything between the controllers' voltages and x'.
+/// The continuous plant: everything between the controllers' voltages and x'. Three parts,
+/// as a pipeline that others drive step by step wants them: the [`PlantModel`] (what the
+/// vehicle is, fixed once set up), the [`HeldState`] (the discrete state the integration holds
+/// between events and samples) and the workspace (buffers reused between evaluations, which
+/// carry no meaning from one evaluation to the next beyond the cached kinematics of the last
+/// sampled state). The continuous state x itself is the integrator's.
 pub struct Plant {
+    pub(crate) model: PlantModel,
+    pub(crate) held: HeldState,
+    pub(super) work: Workspace,
+    /// Magnet evaluations outside the model's range that were clamped: one per head and plant
+    /// evaluation (RK4 stage or observation; a recorded row's evaluation is also its step's
+    /// first stage and counts once).
+    pub(crate) clamped_evaluations: u64,
+}
+
+/// What the vehicle is: its dynamics engine, magnets, motors, stops, guideway; fixed once a
+/// simulation is set up.
+pub(crate) struct PlantModel {
     pub(super) dynamics: Dynamics,
     /// Number of coordinates of Y: 6, plus the joint coordinates of a tree.
     pub(super) coordinates: usize,
@@ -125,26 +135,35 @@ pub struct Plant {
     pub(super) normal_force: NormalForce,
     pub(super) stops: Stops,
     pub(super) guideway: Guideway,
+    /// g0 \[m/s^2\].
     pub(super) gravity: f64,
-    /// Inertial parameters of vehicle + load now.
-    pub(crate) parameters: InertialParameters,
-    /// Voltage held on each coil \[V\].
-    pub(crate) voltages: Vec<f64>,
-    /// Contact state of each head's stops.
-    pub(crate) contacts: Vec<Contact>,
-    /// Propulsion now.
-    pub(crate) propulsion: Propulsion,
-    /// Magnet evaluations outside the model's range that were clamped: one per head and plant
-    /// evaluation (RK4 stage or observation; a recorded row's evaluation is also its step's
-    /// first stage and counts once).
-    pub(crate) clamped_evaluations: u64,
-    pub(super) forces: Vec<Vector3<f64>>,
-    /// Kinematics of every point (for observations).
-    pub(super) kinematics: Vec<PointKinematics>,
     /// The points an integration stage needs: heads and motors, one per body and body
     /// position.
     pub(super) stage_points: Vec<usize>,
-    /// Their kinematics at the state being evaluated.
+    /// Beyond these the state has diverged.
+    pub(super) divergence_limits: DivergenceLimits,
+}
+
+/// The discrete state the integration holds constant between two events or samples: what a
+/// snapshot of a simulation keeps besides x.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeldState {
+    /// Inertial parameters of vehicle + load now.
+    pub parameters: InertialParameters,
+    /// Voltage held on each coil \[V\].
+    pub voltages: Vec<f64>,
+    /// Contact state of each head's stops.
+    pub contacts: Vec<Contact>,
+    /// Propulsion now.
+    pub propulsion: Propulsion,
+}
+
+/// Buffers reused between evaluations, so that an evaluation allocates nothing.
+pub(super) struct Workspace {
+    pub(super) forces: Vec<Vector3<f64>>,
+    /// Kinematics of every point (for observations).
+    pub(super) kinematics: Vec<PointKinematics>,
+    /// The stage points' kinematics at the state being evaluated.
     pub(super) stage_kinematics: Vec<PointKinematics>,
     pub(super) head_gaps: Vec<(f64, f64)>,
     pub(super) magnet_inputs: Vec<MagnetInput>,
@@ -158,10 +177,19 @@ pub struct Plant {
     pub(super) sampled_kinematics: Vec<PointKinematics>,
     pub(super) observation: Observation,
     pub(super) observe_dx: Vec<f64>,
-    /// M, k and g of a single rigid body, reused between evaluations.
+    /// M, k and g of a single rigid body.
     pub(super) equations: Equations,
-    /// Beyond these the state has diverged.
-    pub(super) divergence_limits: DivergenceLimits,
+    /// A tree's state, equations and eq. 2 solver (of six coordinates for a single body,
+    /// unused).
+    pub(super) tree: TreeBuffers,
+}
+
+/// A tree's buffers: its state and equations, and the factors of M and the solution of eq. 2
+/// (boxed: the workspace stays small).
+pub(super) struct TreeBuffers {
+    pub(super) state: TreeState,
+    pub(super) equations: TreeEquations,
+    pub(super) solver: Box<TreeSolver>,
 }
 
 pub(super) fn state_of(x: &[f64]) -> State {
@@ -214,29 +242,35 @@ pub(super) fn same_bits(a: &[f64], b: &[f64]) -> bool {
 }
 
 impl Plant {
+    /// The discrete state held now: the load's inertial parameters, the coils' voltages, the
+    /// stops' contacts, the propulsion.
+    pub fn held(&self) -> &HeldState {
+        &self.held
+    }
+
     /// Number of heads (support magnets).
     pub fn heads(&self) -> &[Head] {
-        &self.heads
+        &self.model.heads
     }
 
     /// Dimension of the continuous state.
     pub fn dimension(&self) -> usize {
-        self.theta() + self.heads.len() + 1
+        self.theta() + self.model.heads.len() + 1
     }
 
     /// Index of the first current linkage in the continuous state: 2 (6 + n), after Y and Yd.
     pub fn theta(&self) -> usize {
-        2 * self.coordinates
+        2 * self.model.coordinates
     }
 
     /// Number of coordinates of Y: 6, plus one per joint coordinate of a multibody geometry.
     pub fn coordinate_count(&self) -> usize {
-        self.coordinates
+        self.model.coordinates
     }
 
     /// The single-body dynamics engine in use (none for a multibody geometry).
     pub fn engine(&self) -> Option<&dyn VehicleDynamics> {
-        match &self.dynamics {
+        match &self.model.dynamics {
             Dynamics::Rigid { engine, .. } => Some(engine.as_ref()),
             Dynamics::Tree { .. } => None,
         }
@@ -244,7 +278,7 @@ impl Plant {
 
     /// The tree dynamics engine in use (none for a single rigid body).
     pub fn tree_engine(&self) -> Option<&dyn MultibodyDynamics> {
-        match &self.dynamics {
+        match &self.model.dynamics {
             Dynamics::Rigid { .. } => None,
             Dynamics::Tree { engine, .. } => Some(engine.as_ref()),
         }
@@ -258,20 +292,20 @@ impl Plant {
         dx: &mut [f64],
         mut obs: Option<&mut Observation>,
     ) -> Result<(), SimError> {
-        let nc = self.coordinates;
+        let nc = self.model.coordinates;
         let theta = 2 * nc;
         let vehicle_angles = Vector6::from_column_slice(&x[..6]);
-        let n = self.heads.len();
+        let n = self.model.heads.len();
         // The forward axis costs two sin/cos: only the speed controller and the observation
         // use the speed (a constant-force phase ends by a state event, `needs_switch`).
-        let needs_speed = obs.is_some() || self.propulsion.depends_on_speed();
+        let needs_speed = obs.is_some() || self.held.propulsion.depends_on_speed();
         let forward = if needs_speed {
             maglev_dynamics::forward_axis(&vehicle_angles)
         } else {
             Vector3::zeros()
         };
         let speed = forward.dot(&Vector3::new(x[nc], x[nc + 1], x[nc + 2]));
-        let propulsion = self.propulsion.force(speed, x[theta + n]);
+        let propulsion = self.held.propulsion.force(speed, x[theta + n]);
         if let Some(o) = obs.as_deref_mut() {
             for v in [
                 &mut o.air_gap,
@@ -289,23 +323,23 @@ impl Plant {
             x,
             theta,
             coordinates: nc,
-            magnet: self.magnet.as_ref(),
-            heads: &self.heads,
-            motors: &self.motors,
-            guideway: &self.guideway,
-            stops: &self.stops,
-            normal_force: &self.normal_force,
-            voltages: &self.voltages,
-            contacts: &self.contacts,
+            magnet: self.model.magnet.as_ref(),
+            heads: &self.model.heads,
+            motors: &self.model.motors,
+            guideway: &self.model.guideway,
+            stops: &self.model.stops,
+            normal_force: &self.model.normal_force,
+            voltages: &self.held.voltages,
+            contacts: &self.held.contacts,
             propulsion,
-            magnet_inputs: &mut self.magnet_inputs,
-            magnet_outputs: &mut self.magnet_outputs,
-            head_rates: &mut self.head_rates,
+            magnet_inputs: &mut self.work.magnet_inputs,
+            magnet_outputs: &mut self.work.magnet_outputs,
+            head_rates: &mut self.work.head_rates,
             clamped_evaluations: &mut self.clamped_evaluations,
             theta_rates: &mut theta_rates[..n],
-            divergence_limits: &self.divergence_limits,
+            divergence_limits: &self.model.divergence_limits,
         };
-        let sampled = self.gaps_valid && same_bits(&self.gaps_state, &x[..theta]);
+        let sampled = self.work.gaps_valid && same_bits(&self.work.gaps_state, &x[..theta]);
         let engine_error = |e: maglev_dynamics::DynamicsError| match e {
             // The accelerations, and so the next state, are not numbers.
             maglev_dynamics::DynamicsError::NonFinite(_) => SimError::diverged(
@@ -319,28 +353,32 @@ impl Plant {
         };
         let vertical_acceleration;
         let forward_acceleration;
-        match &mut self.dynamics {
+        match &self.model.dynamics {
             Dynamics::Rigid { engine, selection } => {
-                let equations = &mut self.equations;
+                let equations = &mut self.work.equations;
                 let state = state_of(x);
                 if sampled || obs.is_some() {
                     if sampled {
                         // The first stage of a step is at the state the last sample looked at.
-                        self.kinematics.copy_from_slice(&self.sampled_kinematics);
+                        self.work.kinematics.copy_from_slice(&self.work.sampled_kinematics);
                     } else {
-                        engine.point_kinematics(&state, &mut self.kinematics);
+                        engine.point_kinematics(&state, &mut self.work.kinematics);
                     }
-                    for (k, &p) in self.stage_kinematics.iter_mut().zip(selection.points()) {
-                        *k = self.kinematics[p];
+                    for (k, &p) in self.work.stage_kinematics.iter_mut().zip(selection.points()) {
+                        *k = self.work.kinematics[p];
                     }
-                    loads.apply(&self.stage_kinematics, &mut self.forces, obs.as_deref_mut())?;
+                    loads.apply(
+                        &self.work.stage_kinematics,
+                        &mut self.work.forces,
+                        obs.as_deref_mut(),
+                    )?;
                     // What the trait's `accelerations` does, into an `Equations` kept in the
                     // plant.
                     engine.equations(
-                        &self.parameters,
+                        &self.held.parameters,
                         &state,
-                        &self.forces,
-                        self.gravity,
+                        &self.work.forces,
+                        self.model.gravity,
                         equations,
                     );
                 } else {
@@ -357,13 +395,13 @@ impl Plant {
                                 .is_ok()
                         };
                     let complete = engine.stage(
-                        &self.parameters,
+                        &self.held.parameters,
                         &state,
                         selection,
-                        &mut self.stage_kinematics,
-                        &mut self.forces,
+                        &mut self.work.stage_kinematics,
+                        &mut self.work.forces,
                         &mut apply,
-                        self.gravity,
+                        self.model.gravity,
                         equations,
                     );
                     if !complete || !called {
@@ -385,27 +423,40 @@ impl Plant {
                 forward_acceleration = Vector3::new(ydd[0], ydd[1], ydd[2]);
                 vertical_acceleration = ydd[2];
             }
-            Dynamics::Tree { engine, state, equations, solver } => {
+            Dynamics::Tree { engine } => {
+                let TreeBuffers { state, equations, solver } = &mut self.work.tree;
                 load_tree_state(state, x);
                 if sampled || obs.is_some() {
                     if sampled {
-                        self.kinematics.copy_from_slice(&self.sampled_kinematics);
+                        self.work.kinematics.copy_from_slice(&self.work.sampled_kinematics);
                     } else {
-                        engine.point_kinematics(state, &mut self.kinematics);
+                        engine.point_kinematics(state, &mut self.work.kinematics);
                     }
-                    for (k, &p) in self.stage_kinematics.iter_mut().zip(&self.stage_points) {
-                        *k = self.kinematics[p];
+                    for (k, &p) in
+                        self.work.stage_kinematics.iter_mut().zip(&self.model.stage_points)
+                    {
+                        *k = self.work.kinematics[p];
                     }
                 } else {
                     // Between samples only the heads and motors are needed.
                     engine.selected_point_kinematics(
                         state,
-                        &self.stage_points,
-                        &mut self.stage_kinematics,
+                        &self.model.stage_points,
+                        &mut self.work.stage_kinematics,
                     );
                 }
-                loads.apply(&self.stage_kinematics, &mut self.forces, obs.as_deref_mut())?;
-                engine.equations(&self.parameters, state, &self.forces, self.gravity, equations);
+                loads.apply(
+                    &self.work.stage_kinematics,
+                    &mut self.work.forces,
+                    obs.as_deref_mut(),
+                )?;
+                engine.equations(
+                    &self.held.parameters,
+                    state,
+                    &self.work.forces,
+                    self.model.gravity,
+                    equations,
+                );
                 let ydd = solver.accelerations(equations).map_err(engine_error)?;
                 state_derivative[..nc].copy_from_slice(&x[nc..theta]);
                 state_derivative[nc..theta].copy_from_slice(ydd.as_slice());
@@ -413,7 +464,7 @@ impl Plant {
                 vertical_acceleration = ydd[2];
             }
         }
-        dx[theta + n] = match self.propulsion {
+        dx[theta + n] = match self.held.propulsion {
             Propulsion::SpeedControl(c) => c.speed - speed,
             _ => 0.0,
         };
@@ -434,9 +485,9 @@ impl Plant {
             o.vertical_acceleration = vertical_acceleration;
             o.propulsion_force = propulsion;
             o.mass_centre = Vector3::new(x[0], x[1], x[2])
-                + maglev_dynamics::rotation(&vehicle_angles) * self.parameters.mass_centre();
+                + maglev_dynamics::rotation(&vehicle_angles) * self.held.parameters.mass_centre();
             o.points.clear();
-            o.points.extend(self.kinematics.iter().map(|k| k.position));
+            o.points.extend(self.work.kinematics.iter().map(|k| k.position));
         }
         Ok(())
     }
@@ -444,15 +495,15 @@ impl Plant {
     /// What component `i` of the continuous state is, and the head it belongs to, if one.
     pub(super) fn component(&self, i: usize) -> (String, Option<&str>) {
         const NAMES: [&str; 6] = ["x", "y", "z", "alpha", "beta", "gamma"];
-        let nc = self.coordinates;
+        let nc = self.model.coordinates;
         let coordinate = |c: usize| match NAMES.get(c) {
             Some(name) => name.to_string(),
-            None => format!("joint.{}", self.joint_names[c - 6]),
+            None => format!("joint.{}", self.model.joint_names[c - 6]),
         };
         match i {
             _ if i < nc => (format!("`{}`", coordinate(i)), None),
             _ if i < 2 * nc => (format!("`{}'`", coordinate(i - nc)), None),
-            _ => match self.heads.get(i - 2 * nc) {
+            _ => match self.model.heads.get(i - 2 * nc) {
                 Some(h) => (format!("the current linkage of `{}`", h.name), Some(h.name.as_str())),
                 None => ("the speed controller's integral".to_string(), None),
             },
@@ -463,13 +514,13 @@ impl Plant {
     /// `x'`, ..., `gamma'`, `joint_rate.NAME`, `current_linkage.NAME`, `speed_integral`.
     pub(crate) fn state_name(&self, i: usize) -> String {
         const NAMES: [&str; 6] = ["x", "y", "z", "alpha", "beta", "gamma"];
-        let nc = self.coordinates;
+        let nc = self.model.coordinates;
         match i {
             _ if i < 6 => NAMES[i].to_string(),
-            _ if i < nc => format!("joint.{}", self.joint_names[i - 6]),
+            _ if i < nc => format!("joint.{}", self.model.joint_names[i - 6]),
             _ if i < nc + 6 => format!("{}'", NAMES[i - nc]),
-            _ if i < 2 * nc => format!("joint_rate.{}", self.joint_names[i - nc - 6]),
-            _ => match self.heads.get(i - 2 * nc) {
+            _ if i < 2 * nc => format!("joint_rate.{}", self.model.joint_names[i - nc - 6]),
+            _ => match self.model.heads.get(i - 2 * nc) {
                 Some(h) => format!("current_linkage.{}", h.name),
                 None => "speed_integral".to_string(),
             },
@@ -478,18 +529,18 @@ impl Plant {
 
     /// Forgets the state the last sample's kinematics were computed at.
     pub(crate) fn forget_sampled_state(&mut self) {
-        self.gaps_valid = false;
+        self.work.gaps_valid = false;
     }
 
     /// The force on every point of the geometry, in its body's axes, at the state of the last
     /// evaluation \[N\].
     pub(crate) fn point_forces(&self) -> &[Vector3<f64>] {
-        &self.forces
+        &self.work.forces
     }
 
     /// The acceleration of gravity g0 \[m/s^2\].
     pub(crate) fn gravity(&self) -> f64 {
-        self.gravity
+        self.model.gravity
     }
 
     /// x' = f(t, x) with the voltages, contacts and propulsion held now.
@@ -504,9 +555,9 @@ impl Plant {
 
     /// The air gap of every head at state `x` \[m\].
     pub(crate) fn air_gaps_at(&mut self, x: &[f64]) -> Vec<f64> {
-        self.gaps_valid = false;
+        self.work.gaps_valid = false;
         let gaps = self.gaps(x).iter().map(|g| g.0).collect();
-        self.gaps_valid = false;
+        self.work.gaps_valid = false;
         gaps
     }
 
@@ -527,7 +578,7 @@ impl Plant {
             let what = format!("{what} is {} (not finite)", Num(x[i]));
             return Some(SimError::diverged(t, what, point, x[i], f64::MAX));
         }
-        beyond_bounds(t, x, self.coordinates, &self.divergence_limits)
+        beyond_bounds(t, x, self.model.coordinates, &self.model.divergence_limits)
     }
 
     /// Signals at a state (x' is computed and discarded).
@@ -538,46 +589,47 @@ impl Plant {
         Ok(obs)
     }
 
-    /// Like [`Plant::observe`], into `self.observation` (buffers kept between recorded rows).
+    /// Like [`Plant::observe`], into `self.work.observation` (buffers kept between recorded rows).
     pub(super) fn observe_buffered(&mut self, t: f64, x: &[f64]) -> Result<(), SimError> {
-        let mut dx = std::mem::take(&mut self.observe_dx);
-        let mut obs = std::mem::take(&mut self.observation);
+        let mut dx = std::mem::take(&mut self.work.observe_dx);
+        let mut obs = std::mem::take(&mut self.work.observation);
         dx.resize(x.len(), 0.0);
         let result = self.evaluate(t, x, &mut dx, Some(&mut obs));
-        self.observe_dx = dx;
-        self.observation = obs;
+        self.work.observe_dx = dx;
+        self.work.observation = obs;
         result
     }
 
-    /// Gap and gap rate of every head at a state, into `self.head_gaps`. The result is kept
+    /// Gap and gap rate of every head at a state, into `self.work.head_gaps`. The result is kept
     /// for the state it was computed at: the end-of-step event check and the next controller
     /// sample look at the same state.
     pub(super) fn update_gaps(&mut self, x: &[f64]) {
-        let theta = 2 * self.coordinates;
-        if self.gaps_valid && same_bits(&self.gaps_state, &x[..theta]) {
+        let theta = 2 * self.model.coordinates;
+        if self.work.gaps_valid && same_bits(&self.work.gaps_state, &x[..theta]) {
             return;
         }
-        self.dynamics.point_kinematics(x, &mut self.sampled_kinematics);
-        self.head_gaps.clear();
-        for h in &self.heads {
-            let k = self.sampled_kinematics[h.point];
-            self.head_gaps.push((self.guideway.air_gap(&k.position), -k.velocity.z));
+        let work = &mut self.work;
+        self.model.dynamics.point_kinematics(x, &mut work.tree.state, &mut work.sampled_kinematics);
+        self.work.head_gaps.clear();
+        for h in &self.model.heads {
+            let k = self.work.sampled_kinematics[h.point];
+            self.work.head_gaps.push((self.model.guideway.air_gap(&k.position), -k.velocity.z));
         }
-        self.gaps_state.clear();
-        self.gaps_state.extend_from_slice(&x[..theta]);
-        self.gaps_valid = true;
+        self.work.gaps_state.clear();
+        self.work.gaps_state.extend_from_slice(&x[..theta]);
+        self.work.gaps_valid = true;
     }
 
     /// Gap and gap rate of every head at a state.
     pub(super) fn gaps(&mut self, x: &[f64]) -> &[(f64, f64)] {
         self.update_gaps(x);
-        &self.head_gaps
+        &self.work.head_gaps
     }
 
     /// The forward speed of O at state `x` \[m/s\].
     pub(super) fn speed(&self, x: &[f64]) -> f64 {
         let y = Vector6::from_column_slice(&x[..6]);
-        let nc = self.coordinates;
+        let nc = self.model.coordinates;
         maglev_dynamics::forward_axis(&y).dot(&Vector3::new(x[nc], x[nc + 1], x[nc + 2]))
     }
 
@@ -586,24 +638,25 @@ impl Plant {
     pub(super) fn needs_switch(&mut self, x: &[f64]) -> bool {
         self.update_gaps(x);
         let contact_change = self
+            .work
             .head_gaps
             .iter()
-            .zip(&self.contacts)
-            .any(|(&(g, r), &c)| self.stops.changes(c, g, r));
+            .zip(&self.held.contacts)
+            .any(|(&(g, r), &c)| self.model.stops.changes(c, g, r));
         // Only a constant-force phase has an end guard: the speed only for it.
-        let drive_end = matches!(self.propulsion, Propulsion::ConstantForce { .. })
-            && self.propulsion.end_guard(self.speed(x)).is_some_and(|g| g >= 0.0);
+        let drive_end = matches!(self.held.propulsion, Propulsion::ConstantForce { .. })
+            && self.held.propulsion.end_guard(self.speed(x)).is_some_and(|g| g >= 0.0);
         contact_change || drive_end
     }
 
     /// Applies the discrete switches that x calls for.
     pub(super) fn switch(&mut self, x: &[f64]) {
         self.update_gaps(x);
-        for (c, &(g, r)) in self.contacts.iter_mut().zip(&self.head_gaps) {
-            *c = self.stops.next_contact(*c, g, r);
+        for (c, &(g, r)) in self.held.contacts.iter_mut().zip(&self.work.head_gaps) {
+            *c = self.model.stops.next_contact(*c, g, r);
         }
-        if self.propulsion.end_guard(self.speed(x)).is_some_and(|g| g >= 0.0) {
-            self.propulsion = Propulsion::Off;
+        if self.held.propulsion.end_guard(self.speed(x)).is_some_and(|g| g >= 0.0) {
+            self.held.propulsion = Propulsion::Off;
         }
     }
 }

@@ -52,7 +52,7 @@ impl Simulation {
     /// rail, in barrier order \[m\].
     fn encoder_position_from(&self, rail_positions: impl Iterator<Item = f64>) -> f64 {
         let Some(encoder) = &self.encoder else { return f64::NAN };
-        let g = &self.plant.guideway;
+        let g = &self.plant.model.guideway;
         let n = encoder.barriers().len() as f64;
         let moved: f64 = encoder
             .barriers()
@@ -70,7 +70,7 @@ impl Simulation {
     #[inline]
     fn value(&self, quantity: Quantity, k: usize) -> f64 {
         use Quantity::*;
-        let (obs, x, nc) = (&self.plant.observation, &self.x, self.plant.coordinates);
+        let (obs, x, nc) = (&self.plant.work.observation, &self.x, self.plant.model.coordinates);
         let encoder = || self.encoder.as_ref().expect("encoder columns only with light barriers");
         match quantity {
             Time => self.time,
@@ -85,17 +85,17 @@ impl Simulation {
             AirGap => obs.air_gap[k],
             LateralOffset => obs.lateral_offset[k],
             CurrentLinkage => x[self.plant.theta() + k],
-            Voltage => self.plant.voltages[k],
+            Voltage => self.plant.held.voltages[k],
             LiftForce => obs.lift_force[k],
             GuidanceForce => obs.guidance_force[k],
-            PointX => obs.points[self.plant.heads[k].point].x,
-            PointY => obs.points[self.plant.heads[k].point].y,
+            PointX => obs.points[self.plant.model.heads[k].point].x,
+            PointY => obs.points[self.plant.model.heads[k].point].y,
             PropulsionForce => obs.propulsion_force,
             MassCentreX => obs.mass_centre.x,
             MassCentreY => obs.mass_centre.y,
             MassCentreRadius => obs.mass_centre.xy().norm(),
             TrackPosition => {
-                self.plant.guideway.centre_line_arc_length(&Vector3::new(x[0], x[1], x[2]))
+                self.plant.model.guideway.centre_line_arc_length(&Vector3::new(x[0], x[1], x[2]))
             }
             EncoderLevel => f64::from(encoder().readings()[k].level.bit()),
             EncoderArcLength => encoder().estimate(k).position,
@@ -112,7 +112,7 @@ impl Simulation {
     pub(super) fn record_row(&mut self) -> Result<(), SimError> {
         self.plant.observe_buffered(self.time, &self.x)?;
         if matches!(self.integration, Integration::Rk4 { .. }) {
-            self.workspace.provide_first_stage(&self.plant.observe_dx);
+            self.workspace.provide_first_stage(&self.plant.work.observe_dx);
         }
         let mut r = std::mem::take(&mut self.row_buffer);
         r.clear();

@@ -385,10 +385,10 @@ impl Simulation {
         }
         self.apply_events_until(self.time);
         self.sample_controllers();
-        let (theta, turns) = (self.plant.theta(), self.plant.magnet.turns());
+        let (theta, turns) = (self.plant.theta(), self.plant.model.magnet.turns());
         for (i, c) in self.controllers.iter().enumerate() {
             let p = &mut self.progress.peaks[i];
-            p.peak_voltage = p.peak_voltage.max(self.plant.voltages[i].abs());
+            p.peak_voltage = p.peak_voltage.max(self.plant.held.voltages[i].abs());
             p.peak_current = p.peak_current.max((self.x[theta + i] / turns).abs());
             if c.state().limit != maglev_plant::control::Limit::None {
                 p.limited_samples += 1;

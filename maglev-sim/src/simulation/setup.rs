@@ -15,7 +15,9 @@ use maglev_plant::{
 
 use super::design::{design_for, total_mass};
 use super::error::SetupError;
-use super::plant::{Dynamics, Head, Motor, Observation, Plant};
+use super::plant::{
+    Dynamics, Head, HeldState, Motor, Observation, Plant, PlantModel, TreeBuffers, Workspace,
+};
 use super::record::schema;
 use super::run::{samples_and_every, Progress};
 use super::start::initial_state;
@@ -94,12 +96,7 @@ impl Simulation {
             DynamicsEngine::Rigid(engine) => {
                 Dynamics::Rigid { selection: engine.select_points(&stage_points), engine }
             }
-            DynamicsEngine::Tree(engine) => Dynamics::Tree {
-                engine,
-                state: TreeState::zeros(coordinates),
-                equations: TreeEquations::zeros(coordinates),
-                solver: Box::new(TreeSolver::of_geometry(g)),
-            },
+            DynamicsEngine::Tree(engine) => Dynamics::Tree { engine },
         };
         let joint_names: Vec<String> = g
             .bodies
@@ -121,7 +118,8 @@ impl Simulation {
                     .map_err(SetupError::Controller)?,
             );
         }
-        let mut plant = Plant {
+        let points = g.points.len();
+        let model = PlantModel {
             dynamics,
             coordinates,
             joint_names,
@@ -133,27 +131,36 @@ impl Simulation {
             stops: scenario.stops,
             guideway: scenario.guideway,
             gravity: scenario.gravity,
+            stage_points,
+            divergence_limits: scenario.divergence,
+        };
+        let held = HeldState {
             parameters,
             voltages: vec![0.0; n],
             contacts: vec![Contact::None; n],
             propulsion: Propulsion::Off,
-            clamped_evaluations: 0,
-            forces: vec![Vector3::zeros(); g.points.len()],
-            kinematics: vec![PointKinematics::default(); g.points.len()],
-            stage_kinematics: vec![PointKinematics::default(); stage_points.len()],
-            stage_points,
+        };
+        let work = Workspace {
+            forces: vec![Vector3::zeros(); points],
+            kinematics: vec![PointKinematics::default(); points],
+            stage_kinematics: vec![PointKinematics::default(); model.stage_points.len()],
             head_gaps: Vec::with_capacity(n),
             magnet_inputs: vec![MagnetInput::default(); n],
             magnet_outputs: vec![PlantMagnetOutput::default(); n],
             head_rates: vec![(0.0, 0.0); n],
-            sampled_kinematics: vec![PointKinematics::default(); g.points.len()],
+            sampled_kinematics: vec![PointKinematics::default(); points],
             gaps_state: Vec::with_capacity(2 * coordinates),
             gaps_valid: false,
             observation: Observation::default(),
             observe_dx: Vec::new(),
             equations: Equations::default(),
-            divergence_limits: scenario.divergence,
+            tree: TreeBuffers {
+                state: TreeState::zeros(coordinates),
+                equations: TreeEquations::zeros(coordinates),
+                solver: Box::new(TreeSolver::of_geometry(g)),
+            },
         };
+        let mut plant = Plant { model, held, work, clamped_evaluations: 0 };
         let x = initial_state(scenario, &mut plant, &design, &mut controllers)?;
         let sample_period = 1.0 / scenario.controller.sample_frequency;
         let barrier_points: Vec<usize> = g
@@ -175,7 +182,7 @@ impl Simulation {
             let channels = (0..barrier_points.len()).map(ChannelKind::Single).collect();
             plant.update_gaps(&x);
             let positions: Vec<Vector3<f64>> =
-                barrier_points.iter().map(|&i| plant.sampled_kinematics[i].position).collect();
+                barrier_points.iter().map(|&i| plant.work.sampled_kinematics[i].position).collect();
             Some(Encoder::new(rail, barriers, channels, &positions).map_err(SetupError::Encoder)?)
         };
         let nb = barrier_points.len();
@@ -196,9 +203,9 @@ impl Simulation {
                 (gw.centre_line_arc_length(&origin), mean)
             }
         };
-        let head_names: Vec<String> = plant.heads.iter().map(|h| h.name.clone()).collect();
+        let head_names: Vec<String> = plant.model.heads.iter().map(|h| h.name.clone()).collect();
         let (row_sources, columns, points) =
-            schema(&plant.heads, &barrier_points, g, &point_positions);
+            schema(&plant.model.heads, &barrier_points, g, &point_positions);
         let monitor = ViolationMonitor::new(
             scenario,
             &columns,

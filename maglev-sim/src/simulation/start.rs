@@ -18,8 +18,8 @@ pub(super) fn initial_state(
     design: &ControllerDesign,
     controllers: &mut [LevitationController],
 ) -> Result<Vec<f64>, SetupError> {
-    let n = plant.heads.len();
-    let nc = plant.coordinates;
+    let n = plant.model.heads.len();
+    let nc = plant.model.coordinates;
     let theta = plant.theta();
     let mut x = vec![0.0; plant.dimension()];
     let s = &scenario.start;
@@ -28,9 +28,13 @@ pub(super) fn initial_state(
     x[5] = s.yaw;
     x[nc] = s.speed * s.yaw.cos();
     x[nc + 1] = s.speed * s.yaw.sin();
-    let mean_z: f64 =
-        plant.heads.iter().map(|h| scenario.geometry.points[h.point].position[2]).sum::<f64>()
-            / n as f64;
+    let mean_z: f64 = plant
+        .model
+        .heads
+        .iter()
+        .map(|h| scenario.geometry.points[h.point].position[2])
+        .sum::<f64>()
+        / n as f64;
     let rail = scenario.guideway.params().rail_height;
     let gap = if s.levitating {
         scenario.controller.set_point
@@ -39,12 +43,14 @@ pub(super) fn initial_state(
         // do not, shared equally by the heads.
         let lower = scenario.stops.lower_gap;
         let magnet = plant
+            .model
             .magnet
             .evaluate(MagnetInput { current_linkage: 0.0, air_gap: lower, lateral_offset: 0.0 })
             .map_err(|e| SetupError::Start { reason: format!("magnet at the lower stop: {e}") })?;
-        let per_head = (plant.parameters.mass + plant.body_mass) * scenario.gravity / n as f64
+        let per_head = (plant.held.parameters.mass + plant.model.body_mass) * scenario.gravity
+            / n as f64
             - magnet.lift_force
-            - plant.normal_force.force(lower) * plant.motors.len() as f64 / n as f64;
+            - plant.model.normal_force.force(lower) * plant.model.motors.len() as f64 / n as f64;
         if per_head <= 0.0 {
             return Err(SetupError::Start {
                 reason: format!(
@@ -65,11 +71,11 @@ pub(super) fn initial_state(
             c.switch_on(0.0, gap);
         }
     } else {
-        plant.contacts = vec![Contact::Lower; n];
+        plant.held.contacts = vec![Contact::Lower; n];
     }
     // A tree with bodies settles into its joints (a geometry without bodies starts where the
     // single-body path starts it, also on a tree engine).
-    if scenario.geometry.is_multibody() && matches!(plant.dynamics, Dynamics::Tree { .. }) {
+    if scenario.geometry.is_multibody() && matches!(plant.model.dynamics, Dynamics::Tree { .. }) {
         settle_joints(scenario, plant, &mut x, gap)?;
     }
     Ok(x)
@@ -86,15 +92,15 @@ fn settle_joints(
     x: &mut [f64],
     gap: f64,
 ) -> Result<(), SetupError> {
-    let nc = plant.coordinates;
+    let nc = plant.model.coordinates;
     let unknowns = nc - 5;
     // The unknowns are z (x[2]) and the joint coordinates x[6..nc].
     let index = |u: usize| if u == 0 { 2 } else { 5 + u };
     let mut dx = vec![0.0; x.len()];
     // The first guess of z: the heads' mean gap at z = 0, less the one asked for.
     x[2] = 0.0;
-    plant.gaps_valid = false;
-    let heads = plant.heads.len() as f64;
+    plant.work.gaps_valid = false;
+    let heads = plant.model.heads.len() as f64;
     x[2] = plant.gaps(x).iter().map(|g| g.0).sum::<f64>() / heads - gap;
     let failed = |e: SimError| SetupError::Start {
         reason: format!(
@@ -107,11 +113,10 @@ fn settle_joints(
         ),
     };
     let mut residual = |plant: &mut Plant, x: &[f64]| -> Result<DVector<f64>, SimError> {
-        plant.gaps_valid = false;
+        plant.work.gaps_valid = false;
         plant.evaluate(0.0, x, &mut dx, None)?;
-        let Dynamics::Tree { equations, .. } = &plant.dynamics else {
-            unreachable!("settle_joints is called for trees only")
-        };
+        // settle_joints is called for trees only: their equations are the workspace's.
+        let equations = &plant.work.tree.equations;
         let net = &equations.generalized_forces - &equations.gyroscopic;
         Ok(DVector::from_iterator(
             unknowns,
@@ -137,7 +142,7 @@ fn settle_joints(
             x[index(u)] -= update[u];
         }
         if update.amax() < 1e-13 {
-            plant.gaps_valid = false;
+            plant.work.gaps_valid = false;
             return Ok(());
         }
     }
