@@ -80,9 +80,10 @@ pub use linearize::{
 };
 pub use metrics::{Metrics, RunMetrics};
 pub use scenario::{
-    recorded_columns, Engine, Event, EventFormat, EventKind, Figures, Integration,
-    IntegratorFormat, IntegratorMethod, MagnetChoice, MagnetFormat, MonitorFormat, Scenario,
-    ScenarioFormat, Start, StartFormat, MAX_ROWS, MAX_SAMPLES, MAX_STEPS_PER_SAMPLE, MAX_VALUES,
+    recorded_columns, DivergenceLimits, Engine, Event, EventFormat, EventKind, Figures,
+    Integration, IntegratorFormat, IntegratorMethod, MagnetChoice, MagnetFormat, MonitorFormat,
+    Scenario, ScenarioFormat, Start, StartFormat, MAX_ROWS, MAX_SAMPLES, MAX_STEPS_PER_SAMPLE,
+    MAX_VALUES,
 };
 pub use simulation::{
     check_engine, controller_design, engine_for, module_suspension, run, Discard, Head, HeadPeaks,
@@ -90,6 +91,4 @@ pub use simulation::{
     SetupError, SimError, Simulation, StopReason, MAX_ROWS_IN_MEMORY,
 };
 pub use timeseries::{RowSink, Tee, TimeSeries};
-pub use violations::{
-    DivergenceLimits, Violation, ViolationKind, ViolationMonitor, LEVITATION_BAND, LIFT_OFF_TIME,
-};
+pub use violations::{Violation, ViolationKind, ViolationMonitor, LEVITATION_BAND, LIFT_OFF_TIME};

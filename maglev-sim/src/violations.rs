@@ -2,7 +2,7 @@
 //! load it cannot lift, controllers that let the gaps hit the stops, a vehicle driven off its
 //! guideway). [`ViolationMonitor`] watches the rows as the run records them, one at a time, so
 //! it costs the integration nothing and needs no row kept. A state that diverges
-//! ([`DivergenceLimits`]) is checked by the simulation itself after every integration step and
+//! ([`DivergenceLimits`](crate::DivergenceLimits)) is checked by the simulation itself after every integration step and
 //! stops the run.
 
 use maglev_geometry::Num;
@@ -34,7 +34,7 @@ pub enum ViolationKind {
     /// A coil's voltage held at the amplifier's limit for longer than the scenario allows
     /// (worst value: the longest stretch \[s\]).
     AmplifierLimit,
-    /// The state diverged and the run stopped there ([`DivergenceLimits`]): a component of the
+    /// The state diverged and the run stopped there ([`DivergenceLimits`](crate::DivergenceLimits)): a component of the
     /// state or of its rate is not finite (worst value: that value, which JSON writes as
     /// `null`; limit: the largest finite double), or the speed of O, the rate of the angles or
     /// the tilt passed its bound (worst value: the value found \[m/s, rad/s, rad\]; limit: the
@@ -81,41 +81,6 @@ impl std::fmt::Display for Violation {
         } else {
             write!(f, "{what}: {kind} from t = {t} s (worst {worst}, limit {})", Num(self.limit))
         }
-    }
-}
-
-/// The bounds beyond which a run's state has diverged (scenario fields `monitor.max_speed`,
-/// `monitor.max_angular_rate`, `monitor.max_tilt`). After every integration step the
-/// simulation checks, in this order: every component of the state (Y, Yd, the coils' current
-/// linkages, the speed controller's integral) is finite; the speed of O, |(x', y', z')|, is
-/// at most [`DivergenceLimits::speed`]; the rate of the angles, |(alpha', beta', gamma')|, at
-/// most [`DivergenceLimits::angular_rate`]; roll and pitch, |alpha| and |beta|, at most
-/// [`DivergenceLimits::tilt`]. Every evaluation of the plant also checks that the rates it
-/// computed are finite. The first check that fails stops the run (`SimError::violation` is a
-/// [`ViolationKind::Diverged`]), so no row with a value that is not a number is recorded.
-///
-/// The defaults are far beyond anything the vehicle does (the paper's ride reaches 1 m/s, its
-/// angles stay below 1e-3 rad) and far below where the numbers overflow, so that a numerical
-/// blow-up (an integration step too long for stiff stops, say) is caught while its values are
-/// still meaningful. No bound on the position: the vehicle gets far only by moving, which is
-/// physical (`off_guideway`, `lateral_offset`), and a numerical blow-up shows in the rates
-/// first; its height is held by the checks that already stop a run (an air gap that is not
-/// positive, a magnet beyond its model's range) and by the stops.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DivergenceLimits {
-    /// Largest speed of O in the inertial frame \[m/s\] (default 100).
-    pub speed: f64,
-    /// Largest norm of the angles' rates (alpha', beta', gamma') \[rad/s\] (default 100).
-    pub angular_rate: f64,
-    /// Largest roll |alpha| and pitch |beta| \[rad\] (default 0.5: the Cardan angles are
-    /// singular at |beta| = pi/2, where M(Y) loses rank, and a head 0.5 m from O touches its
-    /// rail at about 0.01 rad).
-    pub tilt: f64,
-}
-
-impl Default for DivergenceLimits {
-    fn default() -> DivergenceLimits {
-        DivergenceLimits { speed: 100.0, angular_rate: 100.0, tilt: 0.5 }
     }
 }
 

@@ -9,7 +9,7 @@ use maglev_plant::{
 
 use super::error::SimError;
 use super::plant::{beyond_bounds, Head, Motor, Observation};
-use crate::violations::DivergenceLimits;
+use crate::scenario::DivergenceLimits;
 
 /// What acts on the body at one state, given the kinematics of the plant's stage points:
 /// the magnets (through their voltage equations, paper eq. 3, which give theta'), the stops
