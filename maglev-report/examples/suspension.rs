@@ -36,12 +36,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out_dir = std::env::args().nth(1).map_or(PathBuf::from("out/suspension"), PathBuf::from);
     let scenarios = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
     let sprung = Scenario::read(&scenarios.join("sprung-straight-ride.json"))?;
-    let mut locked = sprung.clone();
-    for body in &mut locked.geometry.bodies {
+    let mut geometry = sprung.geometry().clone();
+    for body in &mut geometry.bodies {
         body.joint.kind = JointKind::Fixed;
     }
+    let locked = sprung.with_geometry(geometry)?;
     let paper = Scenario::read(&scenarios.join("straight-ride.json"))?;
-    let set_point = sprung.controller.set_point;
+    let set_point = sprung.controller().set_point;
 
     let sprung_out = ride(&sprung)?;
     let locked_out = ride(&locked)?;

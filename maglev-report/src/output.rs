@@ -178,20 +178,20 @@ impl SummaryStats {
     /// Statistics of `scenario`'s rows with these columns (of these points).
     pub fn new(scenario: &Scenario, columns: &[Column], points: &[RecordedPoint]) -> SummaryStats {
         let lift_off = scenario
-            .timeline
+            .timeline()
             .iter()
             .find(|e| e.kind == EventKind::LevitationOn)
             .map(|e| e.time)
-            .or(if scenario.start.levitating { Some(0.0) } else { None });
+            .or(if scenario.start().levitating { Some(0.0) } else { None });
         let after_lift_off = lift_off
-            .and_then(|t_on| scenario.timeline.iter().map(|e| e.time).find(|&t| t > t_on))
+            .and_then(|t_on| scenario.timeline().iter().map(|e| e.time).find(|&t| t > t_on))
             .unwrap_or(f64::INFINITY);
         let mut settling_windows = Vec::new();
-        for (k, e) in scenario.timeline.iter().enumerate() {
+        for (k, e) in scenario.timeline().iter().enumerate() {
             if lift_off.is_none_or(|t_on| e.time < t_on) {
                 continue;
             }
-            let end = scenario.timeline.get(k + 1).map_or(f64::INFINITY, |n| n.time);
+            let end = scenario.timeline().get(k + 1).map_or(f64::INFINITY, |n| n.time);
             settling_windows.push((k, e.time, end));
         }
         let mut heads: Vec<(String, usize, HeadStats)> = Vec::new();
@@ -212,7 +212,7 @@ impl SummaryStats {
         SummaryStats {
             metrics,
             time: columns.iter().position(|c| *c == Column::Vehicle(Quantity::Time)),
-            set_point: scenario.controller.set_point,
+            set_point: scenario.controller().set_point,
             lift_off,
             after_lift_off,
             settling_windows,
@@ -289,7 +289,7 @@ pub fn summary(scenario: &Scenario, run: &RecordedRun) -> Value {
 /// [`summary`] with the statistics of the rows gathered as they were computed (for a run that
 /// streamed its rows, [`maglev_sim::Simulation::run`]).
 pub fn summary_with(scenario: &Scenario, out: &RunOutput, stats: &SummaryStats) -> Value {
-    let set_point = scenario.controller.set_point;
+    let set_point = scenario.controller().set_point;
     let mut magnets = serde_json::Map::new();
     let mut warnings: Vec<String> = Vec::new();
     let none = HeadStats {
@@ -320,7 +320,7 @@ pub fn summary_with(scenario: &Scenario, out: &RunOutput, stats: &SummaryStats) 
         let mut settling = Vec::new();
         for (&(k, from, _), &(last_out, last)) in stats.settling_windows.iter().zip(&head.settling)
         {
-            let e = &scenario.timeline[k];
+            let e = &scenario.timeline()[k];
             let settled = match (last_out, last) {
                 (None, Some(_)) => json!(0.0),
                 (Some(t), Some(t_end)) if t < t_end => json!(t - from),
@@ -363,11 +363,11 @@ pub fn summary_with(scenario: &Scenario, out: &RunOutput, stats: &SummaryStats) 
         })
         .collect();
     json!({
-        "scenario": scenario.file.display().to_string(),
-        "description": scenario.description,
-        "geometry": scenario.geometry.name,
+        "scenario": scenario.file().display().to_string(),
+        "description": scenario.description(),
+        "geometry": scenario.geometry().name,
         "engine": out.engine.name(),
-        "magnet": scenario.magnet.name(),
+        "magnet": scenario.magnet().name(),
         "completed": out.error().is_none() && out.interrupted().is_none(),
         "status": out.status().name(),
         "interrupted_at": out.interrupted(),
@@ -375,7 +375,7 @@ pub fn summary_with(scenario: &Scenario, out: &RunOutput, stats: &SummaryStats) 
         "stopped": out.error().map(|e| json!({ "time": e.time, "cause": e.cause })),
         "end_time": stats.end_time,
         "settling_band": SETTLING_BAND,
-        "metrics": stats.metrics.finish(out, scenario.controller.sample_frequency).to_json(),
+        "metrics": stats.metrics.finish(out, scenario.controller().sample_frequency).to_json(),
         "design": out.design.to_json(),
         "magnets": magnets,
         "clamped_evaluations": out.clamped_evaluations,
@@ -470,16 +470,16 @@ impl<'a> RunWriter<'a> {
         let dir = &self.dir;
         let record = self.figures.take().map(FigureRecord::into_table).unwrap_or_default();
         let scenario = self.scenario;
-        match scenario.figures {
+        match scenario.figures() {
             Figures::None => {}
             Figures::StraightRide => {
                 let options = plot::StraightRideOptions { png: true, ..Default::default() };
                 written.extend(plot::straight_ride_figures_with(&record, dir, &options)?);
             }
             Figures::CurveRide => {
-                let lines = plot::guideway_polylines(&scenario.guideway, 0.02);
+                let lines = plot::guideway_polylines(scenario.guideway(), 0.02);
                 let options = plot::CurveRideOptions {
-                    closeups: plot::default_closeups(&scenario.guideway),
+                    closeups: plot::default_closeups(scenario.guideway()),
                     png: true,
                 };
                 written.extend(plot::curve_ride_figures_with(&record, &lines, dir, &options)?);
@@ -500,7 +500,7 @@ impl RowSink for RunWriter<'_> {
         let names: Vec<String> = columns.iter().map(|c| c.name(points)).collect();
         self.csv = Some(CsvWriter::create(&self.dir.join("timeseries.csv"), &names)?);
         self.stats = Some(SummaryStats::new(self.scenario, columns, points));
-        self.figures = Some(FigureRecord::new(self.scenario.figures, columns, points));
+        self.figures = Some(FigureRecord::new(self.scenario.figures(), columns, points));
         Ok(())
     }
 

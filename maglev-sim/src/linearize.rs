@@ -358,6 +358,14 @@ pub fn levitating_at_rest(scenario: &Scenario) -> Scenario {
     s.start.levitating = true;
     s.start.speed = 0.0;
     s.timeline.clear();
+    // The JSON says the same, so that an edit of this scenario keeps it.
+    let source = &mut s.source;
+    if !source["start"].is_object() {
+        source["start"] = serde_json::json!({});
+    }
+    source["start"]["levitating"] = serde_json::json!(true);
+    source["start"]["speed"] = serde_json::json!(0.0);
+    source["timeline"] = serde_json::json!([]);
     s
 }
 

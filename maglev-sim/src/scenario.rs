@@ -224,58 +224,62 @@ pub struct Start {
 }
 
 /// A validated scenario: everything a run needs, read from a scenario file
-/// ([`Scenario::read`]) whose errors name the file, the line and column, the field and the
-/// reason. The file as written is [`ScenarioFormat`]; docs/formats.md documents every field,
+/// ([`Scenario::read`]) or a JSON value ([`Scenario::from_value`]) whose errors name the file,
+/// the line and column, the field and the reason. A `Scenario` that exists has passed every
+/// check: its fields are read through methods, and a changed scenario is made by
+/// [`Scenario::edited`] (the JSON edited and checked again) or [`Scenario::with_geometry`]. The file as written is [`ScenarioFormat`]; docs/formats.md documents every field,
 /// event and default, and docs/schemas/scenario.schema.json is its JSON Schema.
 #[derive(Debug, Clone)]
 pub struct Scenario {
     /// The scenario file.
-    pub file: PathBuf,
+    pub(crate) file: PathBuf,
     /// Free text.
-    pub description: String,
+    pub(crate) description: String,
     /// Path of the geometry file.
-    pub geometry_file: PathBuf,
+    pub(crate) geometry_file: PathBuf,
     /// The vehicle geometry.
-    pub geometry: Geometry,
+    pub(crate) geometry: Geometry,
     /// Requested engine (`None`: generated if available, else tape).
-    pub engine: Option<Engine>,
+    pub(crate) engine: Option<Engine>,
     /// Magnet model (the design's).
-    pub magnet: MagnetChoice,
+    pub(crate) magnet: MagnetChoice,
     /// How the plant's magnets differ from that model (`magnet.force_scale`,
     /// `flux_linkage_scale`, `resistance_scale`): model errors the design does not know.
-    pub magnet_errors: MagnetErrors,
+    pub(crate) magnet_errors: MagnetErrors,
     /// Levitation controller settings (also the design's set point and poles).
-    pub controller: ControllerSettings,
+    pub(crate) controller: ControllerSettings,
     /// Motor normal force.
-    pub normal_force: NormalForce,
+    pub(crate) normal_force: NormalForce,
     /// Mechanical stops.
-    pub stops: Stops,
+    pub(crate) stops: Stops,
     /// Guideway.
-    pub guideway: Guideway,
+    pub(crate) guideway: Guideway,
     /// Flux-concentrating pieces of the reaction rails, read by the light barriers.
-    pub encoder: maglev_plant::track::ReactionRailParams,
+    pub(crate) encoder: maglev_plant::track::ReactionRailParams,
     /// Initial state.
-    pub start: Start,
+    pub(crate) start: Start,
     /// g0 \[m/s^2\].
-    pub gravity: f64,
+    pub(crate) gravity: f64,
     /// Events in time order.
-    pub timeline: Vec<Event>,
+    pub(crate) timeline: Vec<Event>,
     /// End time \[s\].
-    pub duration: f64,
+    pub(crate) duration: f64,
     /// Rows per second in the CSV \[Hz\].
-    pub output_rate: f64,
+    pub(crate) output_rate: f64,
     /// How long a coil's voltage may stay at the amplifier's limit while levitating before the
     /// run counts it as a violation (`monitor.amplifier_limit_time`, default 0.1 s) \[s\].
-    pub amplifier_limit_time: f64,
+    pub(crate) amplifier_limit_time: f64,
     /// Beyond these bounds the state has diverged and the run stops (`monitor.max_speed`,
     /// `monitor.max_angular_rate`, `monitor.max_tilt`).
-    pub divergence: DivergenceLimits,
+    pub(crate) divergence: DivergenceLimits,
     /// Seed of the sensor noise.
-    pub seed: u64,
+    pub(crate) seed: u64,
     /// How the continuous state is integrated between samples and events.
-    pub integration: Integration,
+    pub(crate) integration: Integration,
     /// Which figures `maglev run` draws.
-    pub figures: Figures,
+    pub(crate) figures: Figures,
+    /// The scenario as written (its JSON), for [`Scenario::edited`].
+    pub(crate) source: serde_json::Value,
 }
 
 /// The bounds beyond which a run's state has diverged (scenario fields `monitor.max_speed`,
@@ -808,8 +812,155 @@ impl Scenario {
         Scenario::from_document(&doc)
     }
 
+    /// Checks a scenario given as JSON, as if read from `file` (relative paths are resolved
+    /// against it; errors name it and the field).
+    pub fn from_value(file: &Path, value: &serde_json::Value) -> Result<Scenario, InputError> {
+        Scenario::from_document(&Document::parse(file, &value.to_string())?)
+    }
+
+    /// This scenario with its JSON changed by `edit` and checked again, as a file of that
+    /// content would be (the geometry and tables read again from the files it names).
+    pub fn edited(
+        &self,
+        edit: impl FnOnce(&mut serde_json::Value),
+    ) -> Result<Scenario, InputError> {
+        let mut value = self.source.clone();
+        edit(&mut value);
+        Scenario::from_value(&self.file, &value)
+    }
+
+    /// This scenario on `geometry` instead of the one its file names, checked again (the
+    /// checks of heads and joints against the scenario's magnets and loads included).
+    pub fn with_geometry(&self, geometry: Geometry) -> Result<Scenario, InputError> {
+        let doc = Document::parse(&self.file, &self.source.to_string())?;
+        Scenario::checked(&doc, Some(geometry))
+    }
+
+    /// The scenario as written, as JSON.
+    pub fn to_value(&self) -> &serde_json::Value {
+        &self.source
+    }
+
+    /// The scenario file.
+    pub fn file(&self) -> &Path {
+        &self.file
+    }
+
+    /// Free text.
+    pub fn description(&self) -> &str {
+        &self.description
+    }
+
+    /// Path of the geometry file.
+    pub fn geometry_file(&self) -> &Path {
+        &self.geometry_file
+    }
+
+    /// The vehicle geometry.
+    pub fn geometry(&self) -> &Geometry {
+        &self.geometry
+    }
+
+    /// Requested engine (`None`: generated if available, else tape).
+    pub fn engine(&self) -> Option<Engine> {
+        self.engine
+    }
+
+    /// Magnet model (the design's).
+    pub fn magnet(&self) -> &MagnetChoice {
+        &self.magnet
+    }
+
+    /// How the plant's magnets differ from that model (`magnet.force_scale`,
+    /// `flux_linkage_scale`, `resistance_scale`): model errors the design does not know.
+    pub fn magnet_errors(&self) -> MagnetErrors {
+        self.magnet_errors
+    }
+
+    /// Levitation controller settings (also the design's set point and poles).
+    pub fn controller(&self) -> &ControllerSettings {
+        &self.controller
+    }
+
+    /// Motor normal force.
+    pub fn normal_force(&self) -> &NormalForce {
+        &self.normal_force
+    }
+
+    /// Mechanical stops.
+    pub fn stops(&self) -> &Stops {
+        &self.stops
+    }
+
+    /// Guideway.
+    pub fn guideway(&self) -> &Guideway {
+        &self.guideway
+    }
+
+    /// Flux-concentrating pieces of the reaction rails, read by the light barriers.
+    pub fn encoder(&self) -> &maglev_plant::track::ReactionRailParams {
+        &self.encoder
+    }
+
+    /// Initial state.
+    pub fn start(&self) -> &Start {
+        &self.start
+    }
+
+    /// g0 \[m/s^2\].
+    pub fn gravity(&self) -> f64 {
+        self.gravity
+    }
+
+    /// Events in time order.
+    pub fn timeline(&self) -> &[Event] {
+        &self.timeline
+    }
+
+    /// End time \[s\].
+    pub fn duration(&self) -> f64 {
+        self.duration
+    }
+
+    /// Rows per second in the CSV \[Hz\].
+    pub fn output_rate(&self) -> f64 {
+        self.output_rate
+    }
+
+    /// How long a coil's voltage may stay at the amplifier's limit while levitating before the
+    /// run counts it as a violation (`monitor.amplifier_limit_time`, default 0.1 s) \[s\].
+    pub fn amplifier_limit_time(&self) -> f64 {
+        self.amplifier_limit_time
+    }
+
+    /// Beyond these bounds the state has diverged and the run stops (`monitor.max_speed`,
+    /// `monitor.max_angular_rate`, `monitor.max_tilt`).
+    pub fn divergence(&self) -> DivergenceLimits {
+        self.divergence
+    }
+
+    /// Seed of the sensor noise.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// How the continuous state is integrated between samples and events.
+    pub fn integration(&self) -> Integration {
+        self.integration
+    }
+
+    /// Which figures `maglev run` draws.
+    pub fn figures(&self) -> Figures {
+        self.figures
+    }
+
     /// Validates a parsed scenario; relative paths are resolved against the document's file.
     pub fn from_document(doc: &Document) -> Result<Scenario, InputError> {
+        Scenario::checked(doc, None)
+    }
+
+    /// [`Scenario::from_document`], on `geometry` if given instead of the file's.
+    fn checked(doc: &Document, geometry: Option<Geometry>) -> Result<Scenario, InputError> {
         doc.refuse_arrays_for_objects(include_str!("../../docs/schemas/scenario.schema.json"))?;
         let format: ScenarioFormat = doc.deserialize()?;
         let top = doc.top();
@@ -819,8 +970,12 @@ impl Scenario {
             return Err(top.child("geometry").error("must name a file, found an empty string"));
         }
         let geometry_file = relative(&file, &format.geometry);
-        let geometry =
-            top.child("geometry").named_file(&geometry_file, Geometry::read(&geometry_file))?;
+        let geometry = match geometry {
+            Some(g) => g,
+            None => {
+                top.child("geometry").named_file(&geometry_file, Geometry::read(&geometry_file))?
+            }
+        };
         let (magnet, magnet_errors) = match &format.magnet {
             None => (MagnetChoice::Hybrid(default_table()), MagnetErrors::default()),
             Some(m) => (m.check(&file, &top.child("magnet"))?, m.errors(&top.child("magnet"))?),
@@ -1021,6 +1176,7 @@ impl Scenario {
             seed: format.seed.unwrap_or(1),
             integration,
             figures: format.figures.unwrap_or(Figures::StraightRide),
+            source: doc.value()?,
         })
     }
 }

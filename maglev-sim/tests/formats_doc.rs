@@ -40,7 +40,7 @@ fn the_documented_columns_are_the_recorded_ones_in_their_order() {
                 .unwrap_or_else(|e| panic!("{e}"));
         let record = maglev_sim::run(&scenario).unwrap().record;
         // The width the scenario's memory limit counts with.
-        assert_eq!(record.width(), maglev_sim::recorded_columns(&scenario.geometry));
+        assert_eq!(record.width(), maglev_sim::recorded_columns(scenario.geometry()));
         let mut patterns: Vec<String> = Vec::new();
         for column in record.columns() {
             let pattern = match column {

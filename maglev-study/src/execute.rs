@@ -161,7 +161,7 @@ pub fn schema(study: &Study) -> Result<Schema, String> {
     let design = Design::new(study)?;
     let base = run_scenario(study, &design.run(0))?;
     let heads: Vec<String> = base
-        .geometry
+        .geometry()
         .points
         .iter()
         .filter(|p| p.kind == PointKind::SupportMagnet)
@@ -169,7 +169,7 @@ pub fn schema(study: &Study) -> Result<Schema, String> {
         .collect();
     Ok(Schema {
         parameters: study.parameters.iter().map(|p| p.path.clone()).collect(),
-        metrics: Metrics::names(&heads, base.timeline.len()),
+        metrics: Metrics::names(&heads, base.timeline().len()),
     })
 }
 
@@ -212,7 +212,7 @@ pub fn measure(study: &Study, plan: &RunPlan, series: Option<&Path>) -> Result<R
         }
     }
     .map_err(|e| failed(&e))?;
-    let m = metrics.finish(&output, scenario.controller.sample_frequency);
+    let m = metrics.finish(&output, scenario.controller().sample_frequency);
     let min_margin = *m.values.last().expect("min_margin is last");
     let margin_kept = study.limits.min_gap_margin.is_none_or(|limit| min_margin >= limit);
     Ok(ResultRow {

@@ -39,7 +39,7 @@ fn rows_between(r: &TimeSeries, from: f64, to: f64) -> Vec<usize> {
 
 /// The bend of the scenario's guideway in centre-line arc length: [start, end).
 fn bend() -> (f64, f64) {
-    let g = scenario().guideway;
+    let g = *scenario().guideway();
     let c = g.centre_line();
     (c.bend_start(), c.bend_end())
 }
@@ -57,7 +57,7 @@ fn yaws_on_entering_and_keeps_oscillating_after_leaving() {
     let entering = rows_between(r, start, start + 0.5);
     assert!(gamma[*entering.last().unwrap()] < -0.05, "no yaw on entering the bend");
     // Total yaw equals the bend angle (90 degrees clockwise).
-    let angle = scenario().guideway.params().bend_angle;
+    let angle = scenario().guideway().params().bend_angle;
     let last = *gamma.last().unwrap();
     assert!((last + angle).abs() < 2e-3, "total yaw {last} rad, bend {angle} rad");
     // After leaving: the yaw keeps oscillating about -90 degrees (the guidance forces have no
@@ -99,9 +99,9 @@ fn predicted_radius(d: f64, w: f64, r_outer: f64, r_inner: f64) -> f64 {
 fn mass_centre_runs_on_a_smaller_radius_than_the_centre_line() {
     let r = &ride().record;
     let s = scenario();
-    let p = s.guideway.params();
+    let p = s.guideway().params();
     let centre = 0.5 * (p.inner_radius + p.outer_radius);
-    let head = &s.geometry.points[s.geometry.point_index("magnet_front_left").unwrap()];
+    let head = &s.geometry().points[s.geometry().point_index("magnet_front_left").unwrap()];
     let predicted =
         predicted_radius(head.position[0], head.position[1], p.outer_radius, p.inner_radius);
     assert!(predicted < centre - 0.04, "the prediction itself: {predicted}");
@@ -140,7 +140,7 @@ fn air_gaps_stay_near_the_set_point_through_the_bend() {
 fn encoder_follows_the_distance_travelled_and_its_edges_fall_on_piece_edges() {
     let r = &ride().record;
     let s = scenario();
-    let pitch = s.encoder.pitch;
+    let pitch = s.encoder().pitch;
     for b in BARRIERS {
         let estimate = col(r, &format!("encoder_arc_length.{b}"));
         let truth = col(r, &format!("barrier_arc_length.{b}"));
@@ -150,7 +150,7 @@ fn encoder_follows_the_distance_travelled_and_its_edges_fall_on_piece_edges() {
         }
         // The recorded level is high exactly where the barrier's true arc length lies between
         // two pieces: s0 + j p + l <= s < s0 + (j + 1) p.
-        let (s0, l) = (s.encoder.start_offset, s.encoder.piece_length);
+        let (s0, l) = (s.encoder().start_offset, s.encoder().piece_length);
         for i in 0..truth.len() {
             let phase = (truth[i] - s0).rem_euclid(pitch);
             if (phase - l).abs() < 1e-6 || phase < 1e-6 || pitch - phase < 1e-6 {

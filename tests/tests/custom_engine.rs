@@ -82,29 +82,29 @@ fn an_engine_for_other_points_is_refused_with_the_difference() {
     {
         assert!(e.contains(part), "`{part}` not in: {e}");
     }
-    let mut g = scenario.geometry.clone();
+    let mut g = scenario.geometry().clone();
     g.points.swap(2, 4);
     let e = error(Box::new(TapeDynamics::new(&g).unwrap()));
     assert!(
         e.contains("point 2 is `magnet_middle_left` in the geometry but `magnet_rear_left`"),
         "{e}"
     );
-    let mut g: Geometry = scenario.geometry.clone();
+    let mut g: Geometry = scenario.geometry().clone();
     g.points[3].position[0] += 0.01;
     let e = error(Box::new(TapeDynamics::new(&g).unwrap()));
     assert!(
         e.contains("magnet_middle_right") && e.contains("position") || e.contains("at ["),
         "{e}"
     );
-    let mut g = scenario.geometry.clone();
+    let mut g = scenario.geometry().clone();
     g.points[7].kind = maglev_dynamics::PointKind::Sensor;
     let e = error(Box::new(ReferenceDynamics::new(&g)));
     assert!(e.contains("motor_front_right") && e.contains("Sensor"), "{e}");
-    let mut g = scenario.geometry.clone();
+    let mut g = scenario.geometry().clone();
     g.points.truncate(14);
     let e = error(Box::new(ReferenceDynamics::new(&g)));
     assert!(e.contains("16 points, the engine 14") && e.contains("barrier_rear_right"), "{e}");
-    let mut g = scenario.geometry.clone();
+    let mut g = scenario.geometry().clone();
     g.points.push(maglev_dynamics::Point {
         name: "sensor_extra".into(),
         kind: maglev_dynamics::PointKind::Sensor,
@@ -113,7 +113,7 @@ fn an_engine_for_other_points_is_refused_with_the_difference() {
     let e = error(Box::new(ReferenceDynamics::new(&g)));
     assert!(e.contains("geometry lacks `sensor_extra`"), "{e}");
     // Mass and inertia are run-time inputs: a heavier copy of the geometry is accepted.
-    let mut g = scenario.geometry.clone();
+    let mut g = scenario.geometry().clone();
     g.mass *= 2.0;
     check_engine(&scenario, &DynamicsEngine::rigid(TapeDynamics::new(&g).unwrap())).unwrap();
     assert!(Simulation::with_engine(
@@ -126,7 +126,7 @@ fn an_engine_for_other_points_is_refused_with_the_difference() {
 #[test]
 fn six_support_magnets_run_and_every_one_is_recorded_summarised_and_plotted() {
     let scenario = six_heads();
-    let engine = TapeDynamics::new(&scenario.geometry).unwrap();
+    let engine = TapeDynamics::new(scenario.geometry()).unwrap();
     let out = Simulation::with_engine(&scenario, DynamicsEngine::rigid(engine))
         .unwrap()
         .run_in_memory()
@@ -146,12 +146,12 @@ fn six_support_magnets_run_and_every_one_is_recorded_summarised_and_plotted() {
         assert!(out.output.peaks.iter().all(|p| p.peak_current > 0.0));
     }
     // Each head carries its share: the lift forces at the end add up to the weight.
-    let weight = (scenario.geometry.mass + 30.0) * scenario.gravity;
+    let weight = (scenario.geometry().mass + 30.0) * scenario.gravity();
     let lift: f64 = SIX
         .iter()
         .map(|n| *record.column(&format!("lift_force.{n}")).unwrap().last().unwrap())
         .sum();
-    let motors: f64 = 6.0 * scenario.normal_force.force(2.5e-3);
+    let motors: f64 = 6.0 * scenario.normal_force().force(2.5e-3);
     assert!((lift + motors - weight).abs() < 0.01 * weight, "lift {lift} + {motors} vs {weight}");
 
     let s = summary(&scenario, &out);
@@ -174,7 +174,7 @@ fn six_support_magnets_run_and_every_one_is_recorded_summarised_and_plotted() {
         assert_eq!(series_lines(&svg), 6, "{file}");
     }
     // The curve-ride figures of the same record (paths, lateral offsets of all six).
-    let lines = maglev_report::guideway_polylines(&scenario.guideway, 0.05);
+    let lines = maglev_report::guideway_polylines(scenario.guideway(), 0.05);
     let files = maglev_report::curve_ride_figures(record, &lines, &dir.join("curve")).unwrap();
     let lateral = files.iter().find(|p| p.ends_with("lateral_offsets.svg")).unwrap();
     let svg = std::fs::read_to_string(lateral).unwrap();

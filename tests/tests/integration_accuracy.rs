@@ -28,8 +28,19 @@ fn smooth(integration: Integration) -> Scenario {
     }"#;
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/smooth-test.json");
     let doc = maglev_geometry::Document::parse(&file, text).unwrap();
-    let mut s = Scenario::from_document(&doc).unwrap();
-    s.integration = integration;
+    let s = Scenario::from_document(&doc).unwrap();
+    let integrator = match integration {
+        Integration::Rk4 { steps_per_sample } => {
+            serde_json::json!({ "method": "rk4", "steps_per_sample": steps_per_sample })
+        }
+        Integration::DormandPrince(t) => serde_json::json!({
+            "method": "dormand_prince",
+            "relative_tolerance": t.relative,
+            "absolute_tolerance": t.absolute,
+        }),
+    };
+    let s = s.edited(|json| json["integrator"] = integrator).unwrap();
+    assert_eq!(s.integration(), integration);
     s
 }
 

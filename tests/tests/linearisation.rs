@@ -287,17 +287,21 @@ fn symbolic_derivatives_of_the_mechanics_match_central_differences_of_the_plant(
     ] {
         let mut s = maglev_sim::levitating_at_rest(&scenario(name));
         if let Some(mass) = load {
-            s.start.load = Some(maglev_dynamics::Load {
-                mass,
-                position: nalgebra::Vector3::new(0.1, -0.05, -0.1),
-                inertia: nalgebra::Matrix3::from_diagonal_element(0.2),
-            });
+            s = s
+                .edited(|json| {
+                    json["start"]["load"] = serde_json::json!({
+                        "mass": mass,
+                        "position": [0.1, -0.05, -0.1],
+                        "inertia": [[0.2, 0.0, 0.0], [0.0, 0.2, 0.0], [0.0, 0.0, 0.2]]
+                    })
+                })
+                .unwrap();
         }
         let d = controller_design(&s).unwrap();
         let mut sim = maglev_sim::Simulation::new(&s).unwrap();
         let heads = sim.plant().heads().len();
         sim.hold_voltages(&vec![d.operating_point.voltage; heads]);
-        let tape = maglev_dynamics::TreeTape::new(&s.geometry).unwrap();
+        let tape = maglev_dynamics::TreeTape::new(s.geometry()).unwrap();
         let symbolic = sim.linearisation(&tape).unwrap();
         let differences = sim.linearisation_by_differences().unwrap();
         let nc = symbolic.states.iter().position(|n| n == "x'").unwrap();

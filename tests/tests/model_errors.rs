@@ -82,7 +82,7 @@ fn a_larger_coil_resistance_needs_a_proportionally_larger_voltage() {
     let (theta, theta_hot) =
         (settled(&nominal, Quantity::CurrentLinkage), settled(&hot, Quantity::CurrentLinkage));
     assert!((theta_hot / theta - 1.0).abs() < 1e-3, "{theta} {theta_hot}");
-    let magnet = scenario.magnet.model();
+    let magnet = scenario.magnet().model();
     let extra = 0.2 * magnet.resistance() * theta / magnet.turns();
     assert!(((u_hot - u) / extra - 1.0).abs() < 0.05, "{u} -> {u_hot}, expected {extra} more");
 }

@@ -129,8 +129,7 @@ fn same_seed_gives_identical_output_and_another_seed_does_not() {
     let a = maglev_report::csv(&ride().record);
     let again = run(&scenario()).unwrap();
     assert!(a == maglev_report::csv(&again.record), "same seed, different output");
-    let mut other = scenario();
-    other.seed += 1;
+    let other = scenario().edited(|json| json["seed"] = (scenario().seed() + 1).into()).unwrap();
     let b = run(&other).unwrap();
     assert!(a != maglev_report::csv(&b.record));
 }
@@ -140,8 +139,7 @@ fn same_seed_gives_identical_output_and_another_seed_does_not() {
 /// matching rows of the full ride (whose rows are taken ten times as often).
 #[test]
 fn recorded_rows_do_not_change_the_ride() {
-    let mut coarse = scenario();
-    coarse.output_rate = 100.0;
+    let coarse = scenario().edited(|json| json["output_rate"] = 100.0.into()).unwrap();
     let coarse = run(&coarse).unwrap();
     assert!(coarse.output.error().is_none(), "{:?}", coarse.output.stop);
     let fine = &ride().record;

@@ -73,7 +73,7 @@ fn a_streamed_run_is_the_run_kept_in_memory() {
         let mut streamed_rows = TimeSeries::default();
         let mut sim = Simulation::new(&scenario).unwrap();
         let streamed = sim.run(&mut streamed_rows, &RunControl::new()).unwrap();
-        assert_eq!(streamed_rows, kept.record, "{}", scenario.file.display());
+        assert_eq!(streamed_rows, kept.record, "{}", scenario.file().display());
         assert_eq!(streamed.stop, StopReason::Completed);
         assert_eq!(streamed.violations, kept.output.violations);
         assert_eq!(streamed.peaks, kept.output.peaks);
@@ -151,11 +151,11 @@ fn the_shipped_rides_figures_are_drawn_from_every_row() {
         let written = maglev_report::write_run(&dir, &scenario, &out).unwrap();
         // The figures drawn from the whole record, as before the rows were streamed.
         let all = tempdir(&format!("{stem}-all-rows"));
-        let mut expected = match scenario.figures {
+        let mut expected = match scenario.figures() {
             maglev_sim::Figures::CurveRide => {
-                let lines = maglev_report::guideway_polylines(&scenario.guideway, 0.02);
+                let lines = maglev_report::guideway_polylines(scenario.guideway(), 0.02);
                 let options = maglev_report::CurveRideOptions {
-                    closeups: maglev_report::default_closeups(&scenario.guideway),
+                    closeups: maglev_report::default_closeups(scenario.guideway()),
                     png: true,
                 };
                 let mut f =

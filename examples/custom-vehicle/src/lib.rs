@@ -66,8 +66,8 @@ pub fn simulate(scenario_file: &Path) -> Result<(Scenario, RecordedRun), String>
 pub fn summary(scenario: &Scenario, run: &RecordedRun) -> Value {
     let (output, record) = (&run.output, &run.record);
     let mut s = maglev_report::summary(scenario, run);
-    let set_point = scenario.controller.set_point;
-    let turns = scenario.magnet.model().turns();
+    let set_point = scenario.controller().set_point;
+    let turns = scenario.magnet().model().turns();
     let last = |column: &str| record.column(column).and_then(|v| v.last().copied());
     let mut at_set_point = 0;
     for name in &output.heads {

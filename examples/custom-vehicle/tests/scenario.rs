@@ -22,10 +22,10 @@ fn all_six_heads_lift_off_to_the_set_point() {
     assert!(out.output.error().is_none(), "{:?}", out.output.stop);
     assert_eq!(out.output.engine.name(), "custom");
     assert_eq!(out.output.heads, HEADS);
-    let set_point = scenario.controller.set_point;
+    let set_point = scenario.controller().set_point;
     let lift_off = 0.2;
     let time = out.record.column("time").unwrap();
-    assert_eq!(time.last().copied(), Some(scenario.duration));
+    assert_eq!(time.last().copied(), Some(scenario.duration()));
     for head in HEADS {
         let gap = out.record.column(&format!("air_gap.{head}")).unwrap();
         let current = out.record.column(&format!("current_linkage.{head}")).unwrap();

@@ -146,7 +146,7 @@ pub fn run(scenario_path: &Path, json: bool) -> Result<(), CliError> {
          gains: k_s = [{:.6e} V/m, {:.6e} V s/m, {:.6e} V/A], k_r = {:.6e} V/m, k_w = {:.6e} V/m, u_ff = {:.4} V\n\
          closed-loop poles [rad/s]: {}\n\
          {}{}",
-        scenario.magnet.name(),
+        scenario.magnet().name(),
         d.plant.mass,
         d.plant.normal_force_slope,
         d.plant.gravity,

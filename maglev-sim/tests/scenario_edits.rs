@@ -1,0 +1,56 @@
+//! A `Scenario` that exists has passed every check: a library user changes one only through
+//! `Scenario::edited` (its JSON edited and checked again), `Scenario::from_value` or
+//! `Scenario::with_geometry`, and a change that a file would not pass is refused the same way.
+
+use std::path::Path;
+
+use maglev_sim::Scenario;
+
+fn straight_ride() -> Scenario {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/straight-ride.json");
+    Scenario::read(&file).unwrap()
+}
+
+#[test]
+fn an_edit_that_a_file_would_not_pass_is_refused_naming_the_field() {
+    let s = straight_ride();
+    let e = s.edited(|json| json["duration"] = (-1.0).into()).unwrap_err();
+    assert_eq!(e.field, "duration", "{e}");
+    assert!(e.to_string().contains("straight-ride.json"), "{e}");
+    let e = s.edited(|json| json["controller"]["set_point"] = "2.5 mm".into()).unwrap_err();
+    assert_eq!(e.field, "controller.set_point", "{e}");
+    // The scenario itself is unchanged.
+    assert_eq!(s.duration(), 5.0);
+}
+
+#[test]
+fn an_edit_changes_what_it_says_and_nothing_else() {
+    let s = straight_ride();
+    let t = s.edited(|json| json["seed"] = 7.into()).unwrap();
+    assert_eq!((s.seed(), t.seed()), (1, 7));
+    assert_eq!(t.to_value()["seed"], 7);
+    assert_eq!(t.duration(), s.duration());
+    assert_eq!(t.timeline(), s.timeline());
+    assert_eq!(t.geometry(), s.geometry());
+    assert_eq!(t.file(), s.file());
+    // The same JSON as a value, from the same place: the same scenario.
+    let u = Scenario::from_value(s.file(), s.to_value()).unwrap();
+    assert_eq!(u.timeline(), s.timeline());
+    assert_eq!(u.geometry_file(), s.geometry_file());
+}
+
+#[test]
+fn a_geometry_given_in_place_of_the_files_is_checked_with_the_scenario() {
+    let s = straight_ride();
+    let mut heavier = s.geometry().clone();
+    heavier.mass += 10.0;
+    let t = s.with_geometry(heavier.clone()).unwrap();
+    assert_eq!(t.geometry(), &heavier);
+    assert_eq!(t.timeline(), s.timeline());
+    // A vehicle so heavy that no operating point carries it is the scenario's problem as a
+    // file would be: refused when the simulation is set up, naming the design.
+    heavier.mass = 1.0e4;
+    let t = s.with_geometry(heavier).unwrap();
+    let e = maglev_sim::Simulation::new(&t).err().expect("refused").to_string();
+    assert!(e.contains("controller design"), "{e}");
+}
