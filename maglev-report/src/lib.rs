@@ -18,9 +18,7 @@ mod plot;
 
 pub use figure_record::{figure_quantities, FigureRecord, EXACT_ROWS, MIN_BUCKETS};
 pub use json::pretty_json;
-pub use output::{
-    csv, summary, summary_with, write_run, CsvWriter, RunWriter, SummaryStats, SETTLING_BAND,
-};
+pub use output::{csv, summary, write_run, CsvWriter, RunWriter, SETTLING_BAND};
 pub use plot::{
     curve_ride_figures, curve_ride_figures_with, default_closeups, downsample_min_max, format_tick,
     guideway_polylines, magnet_figures, nice_axis, nice_range, nice_ticks, straight_ride_figures,

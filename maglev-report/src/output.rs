@@ -18,11 +18,12 @@ use serde_json::{json, Value};
 
 use crate::figure_record::FigureRecord;
 use crate::plot;
-use maglev_sim::{Column, Quantity, RecordedPoint, RowSink, TimeSeries};
-use maglev_sim::{EventKind, Figures, Metrics, RecordedRun, RunOutput, Scenario};
+use maglev_sim::{Column, RecordedPoint, RowSink, TimeSeries};
+use maglev_sim::{EventKind, Figures, RecordedRun, RunOutput, Scenario};
 
-/// Half-width of the band around the set point used for settling times \[m\].
-pub const SETTLING_BAND: f64 = 10e-6;
+/// Half-width of the band around the set point used for `summary.json`'s settling times \[m\]
+/// (the simulation's, which gathers them).
+pub use maglev_sim::SETTLING_BAND;
 
 /// The CSV text of a record (what [`CsvWriter`] writes row by row).
 pub fn csv(record: &TimeSeries) -> String {
@@ -113,158 +114,6 @@ impl Drop for CsvWriter {
     }
 }
 
-/// The smallest and largest of some values, if any.
-#[derive(Debug, Clone, Copy)]
-struct Extremes {
-    min: f64,
-    max: f64,
-    any: bool,
-}
-
-impl Default for Extremes {
-    fn default() -> Extremes {
-        Extremes { min: f64::INFINITY, max: f64::NEG_INFINITY, any: false }
-    }
-}
-
-impl Extremes {
-    fn add(&mut self, v: f64) {
-        self.min = self.min.min(v);
-        self.max = self.max.max(v);
-        self.any = true;
-    }
-
-    fn json(&self) -> (Value, Value) {
-        if self.any {
-            (json!(self.min), json!(self.max))
-        } else {
-            (Value::Null, Value::Null)
-        }
-    }
-}
-
-/// What the summary needs of one head's air gap.
-#[derive(Debug, Clone, Default)]
-struct HeadStats {
-    /// Over the run, from lift-off on, from lift-off to the next event.
-    all: Extremes,
-    levitating: Extremes,
-    lift_off: Extremes,
-    /// Per settling window: the last row out of the settling band and the last row in it.
-    settling: Vec<(Option<f64>, Option<f64>)>,
-}
-
-/// What [`summary`] needs of a run's rows, gathered row by row, so that the rows need not be
-/// kept: per head the extreme air gaps and, per timeline event from lift-off on, the last row
-/// outside the settling band; and the time of the last row.
-#[derive(Debug, Clone)]
-pub struct SummaryStats {
-    time: Option<usize>,
-    set_point: f64,
-    lift_off: Option<f64>,
-    /// The first event after lift-off \[s\] (infinity if none).
-    after_lift_off: f64,
-    /// The events that get a settling time: their index in the timeline, the window from
-    /// them to the next event \[s\].
-    settling_windows: Vec<(usize, f64, f64)>,
-    /// Per point with an air-gap column: its name, that column, its statistics.
-    heads: Vec<(String, usize, HeadStats)>,
-    end_time: Option<f64>,
-    /// The run's metrics (as a design study records them).
-    metrics: Metrics,
-}
-
-impl SummaryStats {
-    /// Statistics of `scenario`'s rows with these columns (of these points).
-    pub fn new(scenario: &Scenario, columns: &[Column], points: &[RecordedPoint]) -> SummaryStats {
-        let lift_off = scenario
-            .timeline()
-            .iter()
-            .find(|e| e.kind == EventKind::LevitationOn)
-            .map(|e| e.time)
-            .or(if scenario.start().levitating { Some(0.0) } else { None });
-        let after_lift_off = lift_off
-            .and_then(|t_on| scenario.timeline().iter().map(|e| e.time).find(|&t| t > t_on))
-            .unwrap_or(f64::INFINITY);
-        let mut settling_windows = Vec::new();
-        for (k, e) in scenario.timeline().iter().enumerate() {
-            if lift_off.is_none_or(|t_on| e.time < t_on) {
-                continue;
-            }
-            let end = scenario.timeline().get(k + 1).map_or(f64::INFINITY, |n| n.time);
-            settling_windows.push((k, e.time, end));
-        }
-        let mut heads: Vec<(String, usize, HeadStats)> = Vec::new();
-        for (j, c) in columns.iter().enumerate() {
-            if let Column::Point { quantity: Quantity::AirGap, point } = c {
-                let name = &points[*point].name;
-                if !heads.iter().any(|(n, _, _)| n == name) {
-                    let stats = HeadStats {
-                        settling: vec![(None, None); settling_windows.len()],
-                        ..HeadStats::default()
-                    };
-                    heads.push((name.clone(), j, stats));
-                }
-            }
-        }
-        let mut metrics = Metrics::new(scenario);
-        metrics.start(columns, points);
-        SummaryStats {
-            metrics,
-            time: columns.iter().position(|c| *c == Column::Vehicle(Quantity::Time)),
-            set_point: scenario.controller().set_point,
-            lift_off,
-            after_lift_off,
-            settling_windows,
-            heads,
-            end_time: None,
-        }
-    }
-
-    /// Statistics of every row of `record`.
-    pub fn of_record(scenario: &Scenario, record: &TimeSeries) -> SummaryStats {
-        let mut stats = SummaryStats::new(scenario, record.columns(), record.points());
-        for row in record.rows() {
-            stats.observe(row);
-        }
-        stats
-    }
-
-    /// Takes the next row (one value per column of [`SummaryStats::new`], in time order).
-    pub fn observe(&mut self, row: &[f64]) {
-        self.metrics.observe(row);
-        let Some(time) = self.time else { return };
-        let t = row[time];
-        self.end_time = Some(t);
-        for (_, j, h) in &mut self.heads {
-            let g = row[*j];
-            h.all.add(g);
-            if let Some(t_on) = self.lift_off {
-                if t >= t_on {
-                    h.levitating.add(g);
-                }
-                if t >= t_on && t < self.after_lift_off {
-                    h.lift_off.add(g);
-                }
-            }
-            for (w, &(_, from, to)) in self.settling_windows.iter().enumerate() {
-                if t >= from && t < to {
-                    let (last_out, last) = &mut h.settling[w];
-                    *last = Some(t);
-                    if (g - self.set_point).abs() > SETTLING_BAND {
-                        *last_out = Some(t);
-                    }
-                }
-            }
-        }
-    }
-
-    /// The time of the last row \[s\].
-    pub fn end_time(&self) -> Option<f64> {
-        self.end_time
-    }
-}
-
 fn event_name(e: &EventKind) -> &'static str {
     match e {
         EventKind::LevitationOn => "levitation_on",
@@ -280,26 +129,22 @@ fn event_name(e: &EventKind) -> &'static str {
 }
 
 /// The summary of a run (per magnet: extreme gaps, overshoot after lift-off, settling time
-/// after every event, peak voltage and current; warnings; where it stopped), of a run kept in
-/// memory.
-pub fn summary(scenario: &Scenario, run: &RecordedRun) -> Value {
-    summary_with(scenario, &run.output, &SummaryStats::of_record(scenario, &run.record))
-}
-
-/// [`summary`] with the statistics of the rows gathered as they were computed (for a run that
-/// streamed its rows, [`maglev_sim::Simulation::run`]).
-pub fn summary_with(scenario: &Scenario, out: &RunOutput, stats: &SummaryStats) -> Value {
+/// after every event, peak voltage and current; warnings; where it stopped), from what the run
+/// gathered row by row ([`RunOutput::air_gaps`], [`RunOutput::metrics`]): the same for a run
+/// kept in memory and one streamed.
+pub fn summary(scenario: &Scenario, out: &RunOutput) -> Value {
     let set_point = scenario.controller().set_point;
     let mut magnets = serde_json::Map::new();
     let mut warnings: Vec<String> = Vec::new();
-    let none = HeadStats {
-        settling: vec![(None, None); stats.settling_windows.len()],
-        ..HeadStats::default()
+    let gaps = &out.air_gaps;
+    let pair = |extremes: Option<(f64, f64)>| match extremes {
+        Some((min, max)) => (json!(min), json!(max)),
+        None => (Value::Null, Value::Null),
     };
     warnings.extend(out.design.sampled_loop_warning());
     for (i, name) in out.heads.iter().enumerate() {
-        let head = stats.heads.iter().find(|(n, _, _)| n == name).map_or(&none, |(_, _, h)| h);
-        let (min_all, max_all) = head.all.json();
+        let head = gaps.heads.iter().find(|h| &h.name == name);
+        let (min_all, max_all) = pair(head.and_then(|h| h.air_gap));
         let mut entry = json!({
             "min_air_gap": min_all,
             "max_air_gap": max_all,
@@ -307,25 +152,19 @@ pub fn summary_with(scenario: &Scenario, out: &RunOutput, stats: &SummaryStats) 
             "peak_current": out.peaks[i].peak_current,
             "voltage_limited_samples": out.peaks[i].limited_samples,
         });
-        if stats.lift_off.is_some() {
-            let (min_lev, max_lev) = head.levitating.json();
+        if gaps.lift_off.is_some() {
+            let (min_lev, max_lev) = pair(head.and_then(|h| h.levitating_air_gap));
             entry["levitating_min_air_gap"] = min_lev;
             entry["levitating_max_air_gap"] = max_lev;
-            let (min_lift, _) = head.lift_off.json();
-            entry["lift_off_overshoot"] = match min_lift.as_f64() {
+            entry["lift_off_overshoot"] = match head.and_then(|h| h.lift_off_min_air_gap) {
                 Some(m) => json!((set_point - m).max(0.0)),
                 None => Value::Null,
             };
         }
         let mut settling = Vec::new();
-        for (&(k, from, _), &(last_out, last)) in stats.settling_windows.iter().zip(&head.settling)
-        {
+        for (w, &k) in gaps.events.iter().enumerate() {
             let e = &scenario.timeline()[k];
-            let settled = match (last_out, last) {
-                (None, Some(_)) => json!(0.0),
-                (Some(t), Some(t_end)) if t < t_end => json!(t - from),
-                _ => Value::Null,
-            };
+            let settled = head.and_then(|h| h.settling_times[w]);
             settling.push(
                 json!({ "event": event_name(&e.kind), "time": e.time, "settling_time": settled }),
             );
@@ -373,9 +212,9 @@ pub fn summary_with(scenario: &Scenario, out: &RunOutput, stats: &SummaryStats) 
         "interrupted_at": out.interrupted(),
         "violations": violations,
         "stopped": out.error().map(|e| json!({ "time": e.time, "cause": e.cause })),
-        "end_time": stats.end_time,
+        "end_time": gaps.end_time,
         "settling_band": SETTLING_BAND,
-        "metrics": stats.metrics.finish(out, scenario.controller().sample_frequency).to_json(),
+        "metrics": out.metrics.to_json(),
         "design": out.design.to_json(),
         "magnets": magnets,
         "clamped_evaluations": out.clamped_evaluations,
@@ -402,8 +241,8 @@ pub fn write_run(
 }
 
 /// Writes a run's results into a directory as its rows are computed: the [`RowSink`] that
-/// `maglev run` hands [`maglev_sim::Simulation::run`]. Each row goes to `timeseries.csv` ([`CsvWriter`]), to the
-/// summary's statistics ([`SummaryStats`]) and to a bounded choice of rows for the figures
+/// `maglev run` hands [`maglev_sim::Simulation::run`]. Each row goes to `timeseries.csv`
+/// ([`CsvWriter`]) and to a bounded choice of rows for the figures
 /// ([`FigureRecord`]: every row of a run of up to [`EXACT_ROWS`](crate::EXACT_ROWS) rows;
 /// beyond, the rows that keep every figure's peaks: the first, last, lowest and highest of
 /// each drawn column in each of 512 to 1024 stretches of time, and the straight ride's zoom
@@ -414,7 +253,6 @@ pub struct RunWriter<'a> {
     scenario: &'a Scenario,
     dir: PathBuf,
     csv: Option<CsvWriter>,
-    stats: Option<SummaryStats>,
     figures: Option<FigureRecord>,
 }
 
@@ -423,17 +261,12 @@ impl<'a> RunWriter<'a> {
     /// created when the run begins ([`RowSink::begin`]).
     pub fn new(dir: &Path, scenario: &'a Scenario) -> io::Result<RunWriter<'a>> {
         std::fs::create_dir_all(dir).map_err(naming(dir))?;
-        Ok(RunWriter { scenario, dir: dir.to_path_buf(), csv: None, stats: None, figures: None })
+        Ok(RunWriter { scenario, dir: dir.to_path_buf(), csv: None, figures: None })
     }
 
     /// Rows written so far.
     pub fn rows(&self) -> u64 {
         self.csv.as_ref().map_or(0, CsvWriter::rows)
-    }
-
-    /// The time of the last row written \[s\].
-    pub fn end_time(&self) -> Option<f64> {
-        self.stats.as_ref().and_then(SummaryStats::end_time)
     }
 
     /// Rows held for the figures now (a row may count twice): never more than
@@ -460,10 +293,9 @@ impl<'a> RunWriter<'a> {
         }
         let not_begun = || io::Error::other("the run's rows were never begun");
         let csv = self.csv.take().ok_or_else(not_begun)?;
-        let stats = self.stats.take().ok_or_else(not_begun)?;
         let csv_path = csv.finish()?;
         let summary_path = self.dir.join("summary.json");
-        let text = serde_json::to_string_pretty(&summary_with(self.scenario, out, &stats))
+        let text = serde_json::to_string_pretty(&summary(self.scenario, out))
             .expect("summary is valid JSON");
         std::fs::write(&summary_path, text + "\n").map_err(naming(&summary_path))?;
         let mut written = vec![csv_path, summary_path];
@@ -494,24 +326,20 @@ impl<'a> RunWriter<'a> {
 }
 
 impl RowSink for RunWriter<'_> {
-    /// Creates `timeseries.csv` with its header and sets up the summary's statistics and the
-    /// figures' rows for these columns.
+    /// Creates `timeseries.csv` with its header and sets up the figures' rows for these
+    /// columns.
     fn begin(&mut self, columns: &[Column], points: &[RecordedPoint]) -> io::Result<()> {
         let names: Vec<String> = columns.iter().map(|c| c.name(points)).collect();
         self.csv = Some(CsvWriter::create(&self.dir.join("timeseries.csv"), &names)?);
-        self.stats = Some(SummaryStats::new(self.scenario, columns, points));
         self.figures = Some(FigureRecord::new(self.scenario.figures(), columns, points));
         Ok(())
     }
 
     fn push(&mut self, row: &[f64]) -> io::Result<()> {
-        let (Some(csv), Some(stats), Some(figures)) =
-            (&mut self.csv, &mut self.stats, &mut self.figures)
-        else {
+        let (Some(csv), Some(figures)) = (&mut self.csv, &mut self.figures) else {
             return Err(io::Error::other("a row before the run began"));
         };
         csv.push(row)?;
-        stats.observe(row);
         figures.push(row);
         Ok(())
     }

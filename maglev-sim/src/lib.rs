@@ -69,6 +69,7 @@ mod linearize;
 mod metrics;
 mod scenario;
 mod simulation;
+mod summary;
 mod timeseries;
 mod violations;
 
@@ -78,7 +79,7 @@ pub use linearize::{
     check_whole_loop, closed_loop, design_closed_loop, is_neutral, levitating_at_rest,
     linearise_scenario, ClosedLoop, Linearisation, LinearisationError, WholeLoopCheck,
 };
-pub use metrics::{Metrics, RunMetrics};
+pub use metrics::RunMetrics;
 pub use scenario::{
     recorded_columns, DivergenceLimits, Engine, Event, EventFormat, EventKind, Figures,
     Integration, IntegratorFormat, IntegratorMethod, MagnetChoice, MagnetFormat, MonitorFormat,
@@ -90,5 +91,6 @@ pub use simulation::{
     HeldState, Observation, Plant, RecordedRun, RunControl, RunError, RunOutput, RunStatus,
     SetupError, SimError, Simulation, StopReason, MAX_ROWS_IN_MEMORY,
 };
+pub use summary::{AirGapSummary, HeadSummary, SETTLING_BAND};
 pub use timeseries::{RowSink, Tee, TimeSeries};
 pub use violations::{Violation, ViolationKind, ViolationMonitor, LEVITATION_BAND, LIFT_OFF_TIME};

@@ -1,12 +1,9 @@
 //! The metrics of one run (the columns of a design study's results, and `metrics` of
 //! `summary.json`), gathered row by row: a run's time series need not be kept.
 
-use std::io;
-
 use crate::columns::{Column, Quantity, RecordedPoint};
 use crate::scenario::{EventKind, Scenario};
 use crate::simulation::RunOutput;
-use crate::timeseries::RowSink;
 use crate::violations::{levitation_windows, LEVITATION_BAND as SETTLING_BAND};
 
 /// Per head, what is watched while it levitates.
@@ -39,12 +36,12 @@ struct EventWatch {
     observed: bool,
 }
 
-/// Gathers a run's metrics from its rows (a [`RowSink`]), then [`Metrics::finish`] with the
-/// run's output adds the peaks and violations. A head levitates from the moment it first comes
+/// Gathers a run's metrics from its rows (the run's observer feeds it), then
+/// [`Metrics::finish`] with the run's output adds the peaks and violations. A head levitates from the moment it first comes
 /// within [`LEVITATION_BAND`](crate::LEVITATION_BAND) of its set point after levitation is
 /// switched on, until it is switched off.
 #[derive(Debug, Clone)]
-pub struct Metrics {
+pub(crate) struct Metrics {
     upper_gap: f64,
     lower_gap: f64,
     /// (time, set point) from the start and every `set_point` event.
@@ -56,8 +53,8 @@ pub struct Metrics {
     heads: Vec<HeadWatch>,
 }
 
-/// One run's metrics, in the order of [`Metrics::names`].
-#[derive(Debug, Clone, PartialEq)]
+/// One run's metrics, in the order of [`RunMetrics::names`], as `RunOutput::metrics` carries them.
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct RunMetrics {
     /// The metrics' names.
     pub names: Vec<String>,
@@ -72,7 +69,7 @@ pub struct RunMetrics {
 
 impl Metrics {
     /// Metrics of a run of `scenario`.
-    pub fn new(scenario: &Scenario) -> Metrics {
+    pub(crate) fn new(scenario: &Scenario) -> Metrics {
         let mut set_points = vec![(0.0, scenario.controller.set_point)];
         for event in &scenario.timeline {
             if let EventKind::SetPoint(gap) = event.kind {
@@ -104,8 +101,8 @@ impl Metrics {
         }
     }
 
-    /// The columns of the rows to come ([`RowSink::begin`]).
-    pub fn start(&mut self, columns: &[Column], points: &[RecordedPoint]) {
+    /// The columns of the rows to come.
+    pub(crate) fn start(&mut self, columns: &[Column], points: &[RecordedPoint]) {
         let find = |quantity: Quantity, point: usize| {
             columns.iter().position(|c| *c == Column::Point { quantity, point })
         };
@@ -134,8 +131,8 @@ impl Metrics {
         self.set_points.iter().rev().find(|(from, _)| *from <= t).map_or(f64::NAN, |p| p.1)
     }
 
-    /// The next row, in time order ([`RowSink::push`]).
-    pub fn observe(&mut self, row: &[f64]) {
+    /// The next row, in time order.
+    pub(crate) fn observe(&mut self, row: &[f64]) {
         let t = row[self.time];
         let switched_on = self.windows.iter().any(|&(from, to)| from <= t && t < to);
         let set_point = self.set_point(t);
@@ -179,31 +176,14 @@ impl Metrics {
         }
     }
 
-    /// The metric columns of a run of `scenario` with these heads, in order: per head
-    /// `min_air_gap`, `max_air_gap`, `upper_stop_margin`, `lower_stop_margin`,
-    /// `max_current_linkage`, `max_voltage`, `amplifier_limit_time`, `max_lateral_offset`
-    /// (each `.NAME`), per event `peak_deviation.event_I` and `settling_time.event_I`, then
-    /// `min_margin`.
-    pub fn names(heads: &[String], events: usize) -> Vec<String> {
-        let mut names = Vec::new();
-        for metric in HEAD_METRICS {
-            names.extend(heads.iter().map(|h| format!("{metric}.{h}")));
-        }
-        for metric in ["peak_deviation", "settling_time"] {
-            names.extend((0..events).map(|i| format!("{metric}.event_{i}")));
-        }
-        names.push("min_margin".to_string());
-        names
-    }
-
     /// The heads' names, in column order.
-    pub fn heads(&self) -> Vec<String> {
+    pub(crate) fn heads(&self) -> Vec<String> {
         self.heads.iter().map(|h| h.name.clone()).collect()
     }
 
     /// The metrics, with the peaks and violations of the run's `output`; `sample_frequency`
     /// \[Hz\] turns the samples at the amplifier's limit into time.
-    pub fn finish(&self, output: &RunOutput, sample_frequency: f64) -> RunMetrics {
+    pub(crate) fn finish(&self, output: &RunOutput, sample_frequency: f64) -> RunMetrics {
         let nan_unless = |ok: bool, x: f64| if ok { x } else { f64::NAN };
         let levitated: Vec<bool> = self.heads.iter().map(|h| h.min_air_gap.is_finite()).collect();
         let mut columns: Vec<Vec<f64>> = vec![Vec::new(); HEAD_METRICS.len()];
@@ -239,7 +219,7 @@ impl Metrics {
             .fold(f64::NAN, f64::min);
         values.push(min_margin);
         RunMetrics {
-            names: Metrics::names(&self.heads(), self.events.len()),
+            names: RunMetrics::names(&self.heads(), self.events.len()),
             values,
             violations: output.violations.len(),
             status: output.status(),
@@ -247,19 +227,24 @@ impl Metrics {
     }
 }
 
-impl RowSink for Metrics {
-    fn begin(&mut self, columns: &[Column], points: &[RecordedPoint]) -> io::Result<()> {
-        self.start(columns, points);
-        Ok(())
-    }
-
-    fn push(&mut self, row: &[f64]) -> io::Result<()> {
-        self.observe(row);
-        Ok(())
-    }
-}
-
 impl RunMetrics {
+    /// The metric columns of a run of `scenario` with these heads, in order: per head
+    /// `min_air_gap`, `max_air_gap`, `upper_stop_margin`, `lower_stop_margin`,
+    /// `max_current_linkage`, `max_voltage`, `amplifier_limit_time`, `max_lateral_offset`
+    /// (each `.NAME`), per event `peak_deviation.event_I` and `settling_time.event_I`, then
+    /// `min_margin`.
+    pub fn names(heads: &[String], events: usize) -> Vec<String> {
+        let mut names = Vec::new();
+        for metric in HEAD_METRICS {
+            names.extend(heads.iter().map(|h| format!("{metric}.{h}")));
+        }
+        for metric in ["peak_deviation", "settling_time"] {
+            names.extend((0..events).map(|i| format!("{metric}.event_{i}")));
+        }
+        names.push("min_margin".to_string());
+        names
+    }
+
     /// The metrics as a JSON object, name to value (`null` where a metric does not apply).
     pub fn to_json(&self) -> serde_json::Value {
         let map = self

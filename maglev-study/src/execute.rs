@@ -7,7 +7,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use maglev_geometry::{Document, PointKind};
-use maglev_sim::{Metrics, RunControl, RunStatus, Scenario, Simulation, Tee};
+use maglev_sim::{Discard, RunControl, RunMetrics, RunStatus, Scenario, Simulation};
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
@@ -169,7 +169,7 @@ pub fn schema(study: &Study) -> Result<Schema, String> {
         .collect();
     Ok(Schema {
         parameters: study.parameters.iter().map(|p| p.path.clone()).collect(),
-        metrics: Metrics::names(&heads, base.timeline().len()),
+        metrics: RunMetrics::names(&heads, base.timeline().len()),
     })
 }
 
@@ -196,23 +196,23 @@ pub fn study_record(study: &Study, design: &Design) -> Value {
 /// written there too.
 pub fn measure(study: &Study, plan: &RunPlan, series: Option<&Path>) -> Result<ResultRow, String> {
     let scenario = run_scenario(study, plan)?;
-    // The rows go to the metrics (and the series file) as they are computed; none is kept.
-    let mut metrics = Metrics::new(&scenario);
+    // The run gathers its metrics as it goes; the rows go to the series file, if any, and are
+    // not kept.
     let failed =
         |e: &dyn std::fmt::Display| format!("{}: run {}: {e}", study.file.display(), plan.index);
     let mut sim = Simulation::new(&scenario).map_err(|e| failed(&e))?;
     let control = RunControl::new();
     let output = match series {
-        None => sim.run(&mut metrics, &control),
+        None => sim.run(&mut Discard, &control),
         Some(dir) => {
             let mut writer = SeriesWriter::new(dir, plan.index);
-            let output = sim.run(&mut Tee { first: &mut metrics, second: &mut writer }, &control);
+            let output = sim.run(&mut writer, &control);
             writer.finish().map_err(|e| failed(&e))?;
             output
         }
     }
     .map_err(|e| failed(&e))?;
-    let m = metrics.finish(&output, scenario.controller().sample_frequency);
+    let m = output.metrics;
     let min_margin = *m.values.last().expect("min_margin is last");
     let margin_kept = study.limits.min_gap_margin.is_none_or(|limit| min_margin >= limit);
     Ok(ResultRow {

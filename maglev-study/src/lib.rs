@@ -25,7 +25,7 @@ pub use execute::{
     measure, merge, run_scenario, run_study, scenario_json, schema, show, study_from_record,
     study_record, Options, Outcome, Shard,
 };
-pub use maglev_sim::{Metrics, RunMetrics};
+pub use maglev_sim::RunMetrics;
 pub use results::{read_csv, write_csv, write_parquet, ResultRow, Schema};
 pub use series::SeriesWriter;
 pub use study::{

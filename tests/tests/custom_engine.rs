@@ -154,7 +154,7 @@ fn six_support_magnets_run_and_every_one_is_recorded_summarised_and_plotted() {
     let motors: f64 = 6.0 * scenario.normal_force().force(2.5e-3);
     assert!((lift + motors - weight).abs() < 0.01 * weight, "lift {lift} + {motors} vs {weight}");
 
-    let s = summary(&scenario, &out);
+    let s = summary(&scenario, &out.output);
     let magnets = s["magnets"].as_object().unwrap();
     assert_eq!(magnets.keys().collect::<Vec<_>>(), SIX);
     assert_eq!(s["engine"], "custom");

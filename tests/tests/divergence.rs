@@ -107,7 +107,7 @@ fn a_rate_that_is_not_a_number_stops_the_run_as_diverged() {
     assert_eq!((on_error.kind, on_error.first_time), (v.kind, v.first_time));
     rows_are_numbers_up_to_the_stop(&out);
     // The summary: stopped, the violation listed (a value that is not a number as null).
-    let s = maglev_report::summary(&scenario, &out);
+    let s = maglev_report::summary(&scenario, &out.output);
     assert_eq!(s["status"], "stopped");
     let listed = s["violations"].as_array().unwrap().last().unwrap().clone();
     assert_eq!(listed["kind"], "diverged");

@@ -214,7 +214,7 @@ fn a_long_streamed_run_writes_the_files_of_the_run_in_memory_and_holds_a_bounded
     let mut sink = Counting { writer: RunWriter::new(&streamed, &scenario).unwrap(), most_held: 0 };
     let out = Simulation::new(&scenario).unwrap().run(&mut sink, &RunControl::new()).unwrap();
     assert_eq!(sink.writer.rows(), rows as u64);
-    assert_eq!(sink.writer.end_time(), Some(60.0));
+    assert_eq!(out.air_gaps.end_time, Some(60.0));
     let (held, bound) = (sink.writer.figure_rows(), sink.writer.max_figure_rows());
     sink.writer.finish(&out).unwrap();
     same_files(&in_memory, &streamed);

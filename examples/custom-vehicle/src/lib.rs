@@ -65,7 +65,7 @@ pub fn simulate(scenario_file: &Path) -> Result<(Scenario, RecordedRun), String>
 /// the number of heads that end within the settling band of the set point.
 pub fn summary(scenario: &Scenario, run: &RecordedRun) -> Value {
     let (output, record) = (&run.output, &run.record);
-    let mut s = maglev_report::summary(scenario, run);
+    let mut s = maglev_report::summary(scenario, output);
     let set_point = scenario.controller().set_point;
     let turns = scenario.magnet().model().turns();
     let last = |column: &str| record.column(column).and_then(|v| v.last().copied());

@@ -67,7 +67,7 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
         e => CliError(format!("{scenario_path}: {e}")),
     })?;
     let elapsed = started.elapsed();
-    let (end_time, rows) = (writer.end_time(), writer.rows());
+    let (end_time, rows) = (output.air_gaps.end_time, writer.rows());
     let written = writer.finish(&output).map_err(cannot_write)?;
     staging.commit()?;
     let mut lines = vec![format!(

@@ -41,7 +41,7 @@ use maglev_plant::{
 use crate::columns::{Column, RecordedPoint};
 use crate::integrator::{dormand_prince, locate_crossing, rk4_step, AdaptiveError, Rk4Workspace};
 use crate::scenario::{Event, EventKind, Integration, Scenario};
-use crate::violations::ViolationMonitor;
+use crate::summary::RunObserver;
 use run::Progress;
 
 /// A scenario set up to run: the plant of its geometry on a dynamics engine, one controller
@@ -93,8 +93,8 @@ pub struct Simulation {
     pub(crate) points: Vec<RecordedPoint>,
     /// Names of the support magnets, in column order.
     pub(crate) head_names: Vec<String>,
-    /// The physical limits broken so far, watched row by row.
-    pub(crate) monitor: ViolationMonitor,
+    /// The violations, metrics and air-gap summary, gathered row by row.
+    pub(crate) observer: RunObserver,
     /// The scenario file, for messages.
     pub(crate) scenario_file: std::path::PathBuf,
 }

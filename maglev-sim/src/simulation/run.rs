@@ -10,7 +10,9 @@ use maglev_plant::control::ControllerDesign;
 use super::error::{RunError, SimError};
 use super::Simulation;
 use crate::columns::{Column, RecordedPoint};
+use crate::metrics::RunMetrics;
 use crate::scenario::Scenario;
+use crate::summary::AirGapSummary;
 use crate::timeseries::{RowSink, TimeSeries};
 use crate::violations::Violation;
 
@@ -102,9 +104,10 @@ pub enum StopReason {
 }
 
 /// How a run ended, as `summary.json` and a study's results say it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum RunStatus {
     /// It finished and the vehicle broke no physical limit.
+    #[default]
     Completed,
     /// It finished, but the vehicle broke a physical limit ([`RunOutput::violations`]).
     Violations,
@@ -162,6 +165,10 @@ pub struct RunOutput {
     pub violations: Vec<Violation>,
     /// How the dynamics engine computed.
     pub engine: EngineKind,
+    /// The air gaps summarised for `summary.json`.
+    pub air_gaps: AirGapSummary,
+    /// The metrics a design study tabulates (and `summary.json` carries).
+    pub metrics: RunMetrics,
 }
 
 impl RunOutput {
@@ -339,11 +346,11 @@ impl Simulation {
 
     /// The output of a run that returned for `stop`.
     fn output(&self, stop: StopReason) -> RunOutput {
-        let mut violations = self.monitor.clone().finish();
+        let mut violations = self.observer.violations();
         if let StopReason::Failed(e) = &stop {
             violations.extend(e.violation.clone());
         }
-        RunOutput {
+        let mut output = RunOutput {
             stop,
             columns: self.columns.clone(),
             points: self.points.clone(),
@@ -354,13 +361,17 @@ impl Simulation {
             state_events: self.state_events,
             violations,
             engine: self.engine_kind,
-        }
+            air_gaps: self.observer.air_gaps(),
+            metrics: RunMetrics::default(),
+        };
+        output.metrics = self.observer.metrics(&output);
+        output
     }
 
     /// A row of the current time and state, to the monitor and the sink.
     fn record(&mut self, sink: &mut dyn RowSink) -> Result<(), Halt> {
         self.record_row()?;
-        self.monitor.observe(&self.row_buffer);
+        self.observer.observe(&self.row_buffer);
         sink.push(&self.row_buffer).map_err(Halt::Sink)
     }
 

@@ -24,7 +24,7 @@ use super::start::initial_state;
 use super::Simulation;
 use crate::integrator::Rk4Workspace;
 use crate::scenario::Scenario;
-use crate::violations::ViolationMonitor;
+use crate::summary::RunObserver;
 
 impl Simulation {
     /// Builds the plant, the controllers and the initial state of `scenario` on `engine`
@@ -206,14 +206,7 @@ impl Simulation {
         let head_names: Vec<String> = plant.model.heads.iter().map(|h| h.name.clone()).collect();
         let (row_sources, columns, points) =
             schema(&plant.model.heads, &barrier_points, g, &point_positions);
-        let monitor = ViolationMonitor::new(
-            scenario,
-            &columns,
-            &points,
-            &head_names,
-            scenario.magnet.pole_width(),
-            scenario.guideway.centre_line().length(),
-        );
+        let observer = RunObserver::new(scenario, &columns, &points, &head_names);
         let (samples, every) = samples_and_every(scenario, sample_period);
         Ok(Simulation {
             plant,
@@ -242,7 +235,7 @@ impl Simulation {
             columns,
             points,
             head_names,
-            monitor,
+            observer,
             scenario_file: scenario.file.clone(),
         })
     }
