@@ -26,4 +26,4 @@ pub use plot::{
     FigureGrid, Focus, Legend, LineStyle, Polyline, RectMark, Series, Step, StraightRideOptions,
     Style,
 };
-pub use plot::{suspension_figures, RideMeasures};
+pub use plot::{suspension_figures, MeasureError, RideMeasures};

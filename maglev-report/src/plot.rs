@@ -61,7 +61,7 @@ pub use paper::{
     magnet_figures, straight_ride_figures, straight_ride_figures_with, CloseUp, CurveRideOptions,
     Focus, Polyline, StraightRideOptions,
 };
-pub use suspension::{suspension_figures, RideMeasures};
+pub use suspension::{suspension_figures, MeasureError, RideMeasures};
 
 /// An sRGB colour.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

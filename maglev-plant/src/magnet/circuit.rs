@@ -454,7 +454,8 @@ mod tests {
                 &grid,
                 crate::magnet::OutOfRangePolicy::Clamp,
             )
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
             assert!(e.contains("not finite"), "{e}");
         }
     }

@@ -27,8 +27,8 @@ pub use circuit::{BhCurve, CircuitParameters, CircuitSolution, MU0};
 pub use electromagnet::Electromagnet;
 pub use errors::{MagnetErrors, ScaledMagnet};
 pub use table::{
-    CsvTableHeader, MagnetTable, MagnetTableFormat, OutOfRangePolicy, TableGrid, TableInfo,
-    TableMagnet, MAX_GRID_NODES, TABLE_FORMAT,
+    CsvTableHeader, MagnetTable, MagnetTableFormat, OutOfRangePolicy, TableError, TableGrid,
+    TableInfo, TableMagnet, MAX_GRID_NODES, TABLE_FORMAT,
 };
 
 /// The look-up table of the default hybrid magnet: the magnetic equivalent circuit with the

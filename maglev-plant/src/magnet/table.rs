@@ -169,6 +169,27 @@ fn snap(x: f64) -> f64 {
 /// grid has 5 656).
 pub const MAX_GRID_NODES: usize = 1_000_000;
 
+/// Why a magnet table, or the grid it is computed on, cannot be made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum TableError {
+    /// A grid range that is empty, not a multiple of its step, or has too many nodes.
+    #[error("{0}")]
+    Grid(String),
+    /// A value of the table out of its domain: the field (`theta[3]`, `force[2][5]`, `turns`)
+    /// and the reason.
+    #[error("{field}: {reason}")]
+    Invalid {
+        /// Which value.
+        field: String,
+        /// Why.
+        reason: String,
+    },
+    /// The magnetic circuit has no solution at a node of the grid.
+    #[error("{0}")]
+    Circuit(#[source] OutOfRange),
+}
+
 /// Why a grid of `nt` theta by `nd` delta nodes is refused.
 fn too_many_nodes(nt: usize, nd: usize) -> String {
     format!(
@@ -177,7 +198,11 @@ fn too_many_nodes(nt: usize, nd: usize) -> String {
     )
 }
 
-fn axis_nodes(name: &str, min: f64, max: f64, step: f64) -> Result<Vec<f64>, String> {
+fn axis_nodes(name: &str, min: f64, max: f64, step: f64) -> Result<Vec<f64>, TableError> {
+    axis_node_values(name, min, max, step).map_err(TableError::Grid)
+}
+
+fn axis_node_values(name: &str, min: f64, max: f64, step: f64) -> Result<Vec<f64>, String> {
     if !(min.is_finite() && max.is_finite() && step.is_finite() && step > 0.0 && max > min) {
         return Err(format!("{name} grid: need finite min < max and step > 0"));
     }
@@ -206,11 +231,11 @@ fn axis_nodes(name: &str, min: f64, max: f64, step: f64) -> Result<Vec<f64>, Str
 
 impl TableGrid {
     /// The theta and delta nodes; an error if a range is empty or not a multiple of its step.
-    pub fn nodes(&self) -> Result<(Vec<f64>, Vec<f64>), String> {
+    pub fn nodes(&self) -> Result<(Vec<f64>, Vec<f64>), TableError> {
         let theta = axis_nodes("theta", self.theta_min, self.theta_max, self.theta_step)?;
         let delta = axis_nodes("delta", self.delta_min, self.delta_max, self.delta_step)?;
         if theta.len() * delta.len() > MAX_GRID_NODES {
-            return Err(too_many_nodes(theta.len(), delta.len()));
+            return Err(TableError::Grid(too_many_nodes(theta.len(), delta.len())));
         }
         Ok((theta, delta))
     }
@@ -219,7 +244,7 @@ impl TableGrid {
     /// `theta_step` \[A\], `delta_min`, `delta_max`, `delta_step` \[m\], all optional (defaults
     /// of [`TableGrid::default`]), whose nodes [`TableGrid::nodes`] accepts.
     pub fn check(&self, at: &Field<'_>) -> Result<(), InputError> {
-        self.nodes().map(|_| ()).map_err(|e| at.error(e))
+        self.nodes().map(|_| ()).map_err(|e| at.error(e.to_string()))
     }
 }
 
@@ -318,10 +343,10 @@ impl MagnetTable {
         delta: Vec<f64>,
         force: Vec<f64>,
         flux_linkage: Vec<f64>,
-    ) -> Result<MagnetTable, String> {
+    ) -> Result<MagnetTable, TableError> {
         let table =
             MagnetTable { info, theta, delta, force, flux_linkage, spline: SplineCache::default() };
-        table.validate().map_err(|(field, reason)| format!("{field}: {reason}"))?;
+        table.validate().map_err(|(field, reason)| TableError::Invalid { field, reason })?;
         Ok(table)
     }
 
@@ -376,13 +401,13 @@ impl MagnetTable {
         params: &CircuitParameters,
         grid: &TableGrid,
         policy: OutOfRangePolicy,
-    ) -> Result<MagnetTable, String> {
+    ) -> Result<MagnetTable, TableError> {
         let (theta, delta) = grid.nodes()?;
         let mut force = Vec::with_capacity(theta.len() * delta.len());
         let mut flux_linkage = Vec::with_capacity(theta.len() * delta.len());
         for &t in &theta {
             for &d in &delta {
-                let s = params.solve(t, d, 0.0).map_err(|e| e.to_string())?;
+                let s = params.solve(t, d, 0.0).map_err(TableError::Circuit)?;
                 force.push(s.lift_force);
                 flux_linkage.push(s.flux_linkage);
             }
@@ -1460,7 +1485,8 @@ mod tests {
             values.clone(),
             values,
         )
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert!(e.starts_with("theta: the grid has 4 theta x 250001 delta"), "{e}");
         assert!(e.contains("limit of 1000000"), "{e}");
     }
@@ -1479,11 +1505,11 @@ mod tests {
         };
         let unit = vec![0.0, 1.0, 2.0, 3.0];
         assert!(grid(unit.clone(), 5.0, 0.06).is_ok());
-        let e = grid(unit.clone(), 1e308, 0.06).unwrap_err();
+        let e = grid(unit.clone(), 1e308, 0.06).unwrap_err().to_string();
         assert!(e.starts_with("F: ") && e.contains("beyond the range"), "{e}");
-        let e = grid(unit.clone(), 5.0, -1e308).unwrap_err();
+        let e = grid(unit.clone(), 5.0, -1e308).unwrap_err().to_string();
         assert!(e.starts_with("psi: "), "{e}");
-        let e = grid(unit.iter().map(|x| x * 1e-300).collect(), 5.0, 0.06).unwrap_err();
+        let e = grid(unit.iter().map(|x| x * 1e-300).collect(), 5.0, 0.06).unwrap_err().to_string();
         assert!(e.starts_with("F: "), "{e}");
     }
 
@@ -1898,15 +1924,19 @@ mod tests {
         assert_eq!((t.len(), d.len()), (101, 56));
         assert_eq!((t[0], t[100], d[0], d[20], d[55]), (-4000.0, 6000.0, 0.5e-3, 2.5e-3, 6.0e-3));
         let bad = TableGrid { theta_step: 300.0, ..TableGrid::default() };
-        assert!(bad.nodes().unwrap_err().contains("multiple"));
+        assert!(bad.nodes().unwrap_err().to_string().contains("multiple"));
         let doc = Document::parse(Path::new("g.json"), r#"{"delta_step": -1}"#).unwrap();
         let grid: TableGrid = doc.deserialize().unwrap();
         assert!(grid.check(&doc.top()).is_err());
         // Absurd sizes are refused before anything is allocated: one axis, or both together.
         let fine = TableGrid { delta_step: 1e-12, ..TableGrid::default() };
-        assert!(fine.nodes().unwrap_err().contains("more than a grid of at most 1000000"));
+        assert!(fine
+            .nodes()
+            .unwrap_err()
+            .to_string()
+            .contains("more than a grid of at most 1000000"));
         let both = TableGrid { theta_step: 1.0, delta_step: 1e-7, ..TableGrid::default() };
-        let e = both.nodes().unwrap_err();
+        let e = both.nodes().unwrap_err().to_string();
         assert!(e.contains("10001 theta x 55001 delta") && e.contains("limit of 1000000"), "{e}");
     }
 }

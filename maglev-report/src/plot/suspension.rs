@@ -110,6 +110,28 @@ pub struct RideMeasures {
     pub peak_gap_deviation_time: f64,
 }
 
+/// Why a run's [`RideMeasures`] cannot be taken.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum MeasureError {
+    /// The run has no column of this quantity (of this point).
+    #[error("the run has no column `{quantity}` {point:?}")]
+    MissingColumn {
+        /// The quantity.
+        quantity: Quantity,
+        /// The point, for a per-point quantity.
+        point: Option<String>,
+    },
+    /// No row falls in a window.
+    #[error("no row between {from} s and {to} s")]
+    EmptyWindow {
+        /// Its start \[s\].
+        from: f64,
+        /// Its end \[s\].
+        to: f64,
+    },
+}
+
 impl RideMeasures {
     /// The measures of `table`: the load step in `load_step` = \[from, to) \[s\], the quiet
     /// window `quiet` = \[from, to) \[s\], the gaps against `set_point` \[m\] from `levitating`
@@ -121,17 +143,20 @@ impl RideMeasures {
         quiet: (f64, f64),
         levitating: f64,
         set_point: f64,
-    ) -> Result<RideMeasures, String> {
-        let get = |q: Quantity, p: Option<&str>| {
-            table.series(q, p).ok_or_else(|| format!("the run has no column `{q}` {p:?}"))
+    ) -> Result<RideMeasures, MeasureError> {
+        let get = |quantity: Quantity, point: Option<&str>| {
+            table.series(quantity, point).ok_or_else(|| MeasureError::MissingColumn {
+                quantity,
+                point: point.map(str::to_string),
+            })
         };
         let time = get(Quantity::Time, None)?;
         let a = get(Quantity::VerticalAcceleration, None)?;
-        let window = |v: &[f64], (from, to): (f64, f64)| -> Result<Vec<f64>, String> {
+        let window = |v: &[f64], (from, to): (f64, f64)| -> Result<Vec<f64>, MeasureError> {
             let w: Vec<f64> =
                 time.iter().zip(v).filter(|(&t, _)| t >= from && t < to).map(|(_, &x)| x).collect();
             if w.is_empty() {
-                return Err(format!("no row between {from} s and {to} s"));
+                return Err(MeasureError::EmptyWindow { from, to });
             }
             Ok(w)
         };
