@@ -72,12 +72,8 @@ pub fn generate(
     let kinematics = program(&d, Selection::KINEMATICS);
     let point_split = kinematics.split_by_point(geometry.points.len());
     let programs = VehiclePrograms { equations, kinematics };
-    let code = if geometry.is_multibody() {
-        crate::emit::emit_tree(geometry, &programs, d.coordinate_count, options)
-    } else {
-        crate::emit::emit(geometry, &programs, options)
-    }
-    .map_err(GenerateError::Emit)?;
+    debug_assert_eq!(d.coordinate_count, geometry.coordinate_count());
+    let code = crate::emit::emit(geometry, &programs, options).map_err(GenerateError::Emit)?;
     let elapsed = start.elapsed();
     let summary = Summary {
         mass_and_gyroscopic,
