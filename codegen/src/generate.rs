@@ -70,7 +70,7 @@ pub fn generate(
     let d = derive(geometry).map_err(GenerateError::Check)?;
     let ((mass_and_gyroscopic, equations_counts, everything), equations) = counts_and_equations(&d);
     let kinematics = program(&d, Selection::KINEMATICS);
-    let point_split = kinematics.split_by_point(geometry.points.len());
+    let point_split = kinematics.split_by_point(geometry.points().len());
     let programs = VehiclePrograms { equations, kinematics };
     debug_assert_eq!(d.coordinate_count, geometry.coordinate_count());
     let code = crate::emit::emit(geometry, &programs, options).map_err(GenerateError::Emit)?;

@@ -75,7 +75,7 @@ fn evaluate_only(p: &maglev_cas::Program, indices: &[u32], inputs: &[f64; 12]) -
 fn point_split_partitions_the_kinematics_program() {
     for name in ["conveyor.json", "test-vehicle.json"] {
         let g = geometry(name);
-        let n = g.points.len();
+        let n = g.points().len();
         let (_, p) = programs(&g).unwrap();
         let k = &p.kinematics;
         let split = k.split_by_point(n);
@@ -121,7 +121,8 @@ fn point_split_partitions_the_kinematics_program() {
         for arm in &split.arms {
             for &q in &arm.points {
                 assert_eq!(
-                    g.points[q as usize].position, g.points[arm.points[0] as usize].position,
+                    g.points()[q as usize].position,
+                    g.points()[arm.points[0] as usize].position,
                     "{name}"
                 );
             }
@@ -141,7 +142,7 @@ fn evaluate_only_input(s: maglev_cas::Symbol, inputs: &[f64; 12]) -> f64 {
 fn conveyor_magnets_cost_less_than_all_points() {
     let g = geometry("conveyor.json");
     let (_, p) = programs(&g).unwrap();
-    let split = p.kinematics.split_by_point(g.points.len());
+    let split = p.kinematics.split_by_point(g.points().len());
     let classes: Vec<Vec<u16>> = split.arms.iter().map(|a| a.points.clone()).collect();
     let expected: Vec<Vec<u16>> =
         vec![vec![0, 4], vec![1, 5], vec![2, 6], vec![3, 7], vec![8], vec![9], vec![10], vec![11]];

@@ -23,15 +23,15 @@ fn main() {
     );
     // What selected_point_kinematics evaluates: the shared prefix, then the arm of each
     // chosen class of coincident points.
-    let split = p.kinematics.split_by_point(g.points.len());
+    let split = p.kinematics.split_by_point(g.points().len());
     println!("selected kinematics: prefix {} ops", split.prefix_counts.operations());
     for arm in &split.arms {
         let names: Vec<&str> =
-            arm.points.iter().map(|&q| g.points[q as usize].name.as_str()).collect();
+            arm.points.iter().map(|&q| g.points()[q as usize].name.as_str()).collect();
         println!("  arm {:?} ({}): {} ops", arm.points, names.join(", "), arm.counts.operations());
     }
-    let magnets: Vec<usize> = (0..g.points.len())
-        .filter(|&i| g.points[i].kind == maglev_geometry::PointKind::SupportMagnet)
+    let magnets: Vec<usize> = (0..g.points().len())
+        .filter(|&i| g.points()[i].kind == maglev_geometry::PointKind::SupportMagnet)
         .collect();
     println!(
         "support magnets {magnets:?}: {} ops (all points: {})",

@@ -243,14 +243,14 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
     let gyroscopic: Vec<Expr> = rows.iter().map(without_accelerations).collect();
 
     // Generalised forces from the virtual power of gravity and the point forces.
-    let n = geometry.points.len();
+    let n = geometry.points().len();
     let force = |p: usize, a: usize| sym(Symbol::Force(p as u16, a as u8));
     // Sums over all points at once (one sort), so that the derivation stays linear in them.
     let forces: Vec<Vec3> = (0..n).map(|p| std::array::from_fn(|a| force(p, a))).collect();
     let total_force: Vec3 = std::array::from_fn(|a| Expr::sum(forces.iter().map(|f| &f[a])));
     let total_force = define3(&mut ctx, "force_b", total_force);
     let moments: Vec<Vec3> = geometry
-        .points
+        .points()
         .iter()
         .zip(&forces)
         .map(|(point, f)| cross(&constant_vector(point.position), f))
@@ -272,7 +272,7 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
     let mut positions = Vec::with_capacity(n);
     let mut velocities = Vec::with_capacity(n);
     let mut arms: Vec<([f64; 3], Vec3)> = Vec::new();
-    for point in &geometry.points {
+    for point in geometry.points() {
         let arm = match arms.iter().find(|(p, _)| *p == point.position) {
             Some((_, a)) => a.clone(),
             None => {
@@ -368,7 +368,7 @@ pub(crate) fn rigid_body_rows(
 /// The paper's small-angle approximation (III.A) of alpha and beta, if the geometry asks for
 /// it, applied to every expression of a checked derivation.
 pub(crate) fn apply_small_angle(d: &mut Derivation, geometry: &Geometry) {
-    if geometry.options.small_angle {
+    if geometry.options().small_angle {
         let approx = |e: &Expr| small_angle(e, &[3, 4]);
         d.context.map_definitions(approx);
         for row in &mut d.mass_matrix {

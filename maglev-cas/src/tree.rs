@@ -284,8 +284,8 @@ fn identity() -> Mat3 {
 /// is body 1 (the vehicle is not in the list).
 fn tree_bodies(geometry: &Geometry) -> Result<Vec<TreeBody>, CheckFailed> {
     let mut next = 6usize;
-    let mut bodies = Vec::with_capacity(geometry.bodies.len());
-    for b in &geometry.bodies {
+    let mut bodies = Vec::with_capacity(geometry.bodies().len());
+    for b in geometry.bodies() {
         let axis = constant_vector(b.joint.axis);
         let position = constant_vector(b.joint.position);
         let moves = b.joint.kind != JointKind::Fixed;
@@ -293,7 +293,7 @@ fn tree_bodies(geometry: &Geometry) -> Result<Vec<TreeBody>, CheckFailed> {
             return Err(CheckFailed(format!(
                 "geometry `{}` has more than {} joint coordinates; the CAS numbers at most \
                  {MAX_COORDINATES} coordinates (use the recursive engine for it)",
-                geometry.name,
+                geometry.name(),
                 MAX_COORDINATES - 6
             )));
         }
@@ -499,9 +499,9 @@ pub(crate) fn derive_tree(geometry: &Geometry) -> Result<Derivation, CheckFailed
         })
         .collect();
     let point_bodies: Vec<usize> =
-        (0..geometry.points.len()).map(|p| geometry.point_body(p)).collect();
+        (0..geometry.points().len()).map(|p| geometry.point_body(p)).collect();
     let mut per_body_forces: Vec<Vec<(Vec3, Vec3)>> = vec![Vec::new(); count];
-    for (p, point) in geometry.points.iter().enumerate() {
+    for (p, point) in geometry.points().iter().enumerate() {
         let force: Vec3 = std::array::from_fn(|a| sym(Symbol::Force(p as u16, a as u8)));
         per_body_forces[point_bodies[p]].push((constant_vector(point.position), force));
     }
@@ -542,10 +542,10 @@ pub(crate) fn derive_tree(geometry: &Geometry) -> Result<Derivation, CheckFailed
     }
 
     // Point kinematics: o_b + R_b p and R_b (u_b + omega_b x p).
-    let mut positions = Vec::with_capacity(geometry.points.len());
-    let mut point_velocities = Vec::with_capacity(geometry.points.len());
+    let mut positions = Vec::with_capacity(geometry.points().len());
+    let mut point_velocities = Vec::with_capacity(geometry.points().len());
     let mut arms: Vec<((usize, [f64; 3]), Vec3, Vec3)> = Vec::new();
-    for (point, &b) in geometry.points.iter().zip(&point_bodies) {
+    for (point, &b) in geometry.points().iter().zip(&point_bodies) {
         let key = (b, point.position);
         let (arm, velocity) = match arms.iter().find(|(k, _, _)| *k == key) {
             Some((_, a, v)) => (a.clone(), v.clone()),

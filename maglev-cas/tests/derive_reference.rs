@@ -26,7 +26,7 @@ fn derivation_matches_reference_cases() {
         let y: Vec<f64> = (0..6).map(|i| v("Y", i)).collect();
         let yd: Vec<f64> = (0..6).map(|i| v("Yd", i)).collect();
         let g0 = st["g0"].as_f64().unwrap();
-        let (mut m, mut h, mut inertia) = (geometry.mass, [0.0; 3], geometry.inertia);
+        let (mut m, mut h, mut inertia) = (geometry.mass(), [0.0; 3], geometry.inertia());
         if let Some(load) = st.get("load") {
             let ml = load["mass"].as_f64().unwrap();
             let p: Vec<f64> = (0..3).map(|i| load["position"][i].as_f64().unwrap()).collect();
@@ -40,9 +40,9 @@ fn derivation_matches_reference_cases() {
                 }
             }
         }
-        let mut forces = vec![[0.0; 3]; geometry.points.len()];
+        let mut forces = vec![[0.0; 3]; geometry.points().len()];
         if let Some(f) = st.get("forces") {
-            for (i, p) in geometry.points.iter().enumerate() {
+            for (i, p) in geometry.points().iter().enumerate() {
                 if let Some(x) = f.get(&p.name) {
                     for a in 0..3 {
                         forces[i][a] = x[a].as_f64().unwrap();
@@ -103,7 +103,7 @@ fn derivation_matches_reference_cases() {
                 );
             }
         }
-        for (p, point) in geometry.points.iter().enumerate() {
+        for (p, point) in geometry.points().iter().enumerate() {
             for a in 0..3 {
                 close(
                     d.context.eval(&d.positions[p][a], &value),

@@ -54,7 +54,7 @@ fn bench(c: &mut Criterion) {
         position: Vector3::new(0.0, 0.0, 0.25),
         inertia: Matrix3::from_diagonal(&Vector3::new(0.552, 1.151, 1.443)),
     });
-    let forces: Vec<Vector3<f64>> = (0..geometry.points.len())
+    let forces: Vec<Vector3<f64>> = (0..geometry.points().len())
         .map(|i| Vector3::new(1.0 + i as f64, -2.0, 200.0 - i as f64))
         .collect();
     let states = states(1);
@@ -78,15 +78,15 @@ fn bench(c: &mut Criterion) {
     }
     group.finish();
 
-    let magnets: Vec<usize> = (0..geometry.points.len())
-        .filter(|&i| geometry.points[i].kind == PointKind::SupportMagnet)
+    let magnets: Vec<usize> = (0..geometry.points().len())
+        .filter(|&i| geometry.points()[i].kind == PointKind::SupportMagnet)
         .collect();
     assert_eq!(magnets.len(), 4);
     let mut group = c.benchmark_group("point_kinematics");
     group.throughput(Throughput::Elements(STATES as u64));
     for (id, engine) in &engines[..2] {
         group.bench_function(format!("{id}_all_points"), |b| {
-            let mut out = vec![PointKinematics::default(); geometry.points.len()];
+            let mut out = vec![PointKinematics::default(); geometry.points().len()];
             b.iter(|| {
                 for s in &states {
                     engine.point_kinematics(black_box(s), &mut out);

@@ -69,7 +69,7 @@ fn bench_engine(c: &mut Criterion, id: &str, engine: &dyn MultibodyDynamics, geo
         position: Vector3::new(0.0, 0.0, 0.25),
         inertia: Matrix3::from_diagonal(&Vector3::new(0.552, 1.151, 1.443)),
     });
-    let forces: Vec<Vector3<f64>> = (0..geometry.points.len())
+    let forces: Vec<Vector3<f64>> = (0..geometry.points().len())
         .map(|i| Vector3::new(1.0 + i as f64, -2.0, 200.0 - i as f64))
         .collect();
     let n = engine.coordinate_count();

@@ -33,7 +33,7 @@ impl InertialParameters {
 
     /// The unloaded vehicle of a geometry.
     pub fn of_geometry(geometry: &crate::Geometry) -> Self {
-        Self::vehicle(geometry.mass, Matrix3::from_fn(|i, j| geometry.inertia[i][j]))
+        Self::vehicle(geometry.mass(), Matrix3::from_fn(|i, j| geometry.inertia()[i][j]))
     }
 
     /// Adds a load: m += m_L, h += m_L p_L, I_O += I_L + m_L (|p_L|^2 E - p_L p_L^T)

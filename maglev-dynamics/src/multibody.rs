@@ -331,7 +331,7 @@ impl TreeDynamics {
     pub fn new(geometry: &Geometry) -> TreeDynamics {
         let mut next_coordinate = 6;
         let bodies = geometry
-            .bodies
+            .bodies()
             .iter()
             .map(|b| {
                 let axis = Unit::new_normalize(Vector3::from(b.joint.axis));
@@ -364,10 +364,10 @@ impl TreeDynamics {
             })
             .collect();
         TreeDynamics {
-            name: geometry.name.clone(),
-            points: geometry.points.clone(),
-            point_bodies: (0..geometry.points.len()).map(|i| geometry.point_body(i)).collect(),
-            positions: geometry.points.iter().map(|p| Vector3::from(p.position)).collect(),
+            name: geometry.name().to_string(),
+            points: geometry.points().to_vec(),
+            point_bodies: (0..geometry.points().len()).map(|i| geometry.point_body(i)).collect(),
+            positions: geometry.points().iter().map(|p| Vector3::from(p.position)).collect(),
             bodies,
             coordinate_count: next_coordinate,
         }

@@ -42,9 +42,9 @@ impl ReferenceDynamics {
     /// [`InertialParameters`], so loads can change freely.
     pub fn new(geometry: &Geometry) -> Self {
         ReferenceDynamics {
-            name: geometry.name.clone(),
-            points: geometry.points.clone(),
-            positions: geometry.points.iter().map(|p| Vector3::from(p.position)).collect(),
+            name: geometry.name().to_string(),
+            points: geometry.points().to_vec(),
+            positions: geometry.points().iter().map(|p| Vector3::from(p.position)).collect(),
         }
     }
 }

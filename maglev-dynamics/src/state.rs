@@ -109,7 +109,7 @@ impl StateFile {
     /// Reads a state file for `geometry`, which may be a tree: `Y` and `Yd` must have
     /// [`Geometry::coordinate_count`](crate::Geometry::coordinate_count) numbers.
     pub fn read_for(path: &Path, geometry: &crate::Geometry) -> Result<StateFile, InputError> {
-        Self::from_document(&Document::read(path)?, &geometry.points, geometry.coordinate_count())
+        Self::from_document(&Document::read(path)?, geometry.points(), geometry.coordinate_count())
     }
 
     /// Parses state JSON text for `geometry` (see [`StateFile::read_for`]).
@@ -120,7 +120,7 @@ impl StateFile {
     ) -> Result<StateFile, InputError> {
         Self::from_document(
             &Document::parse(file, text)?,
-            &geometry.points,
+            geometry.points(),
             geometry.coordinate_count(),
         )
     }

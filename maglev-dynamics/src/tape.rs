@@ -406,7 +406,7 @@ impl TapeDynamics {
         if geometry.is_multibody() {
             return Err(maglev_cas::CheckFailed(format!(
                 "geometry `{}` has bodies: its tape engine is TreeTape",
-                geometry.name
+                geometry.name()
             )));
         }
         let (_, programs) = maglev_cas::programs(geometry)?;
@@ -418,12 +418,12 @@ impl TapeDynamics {
         assert!(
             !geometry.is_multibody(),
             "geometry `{}` has bodies: its tape engine is TreeTape",
-            geometry.name
+            geometry.name()
         );
         TapeDynamics {
-            name: geometry.name.clone(),
-            points: geometry.points.clone(),
-            evaluator: Evaluator::new(programs, 6, geometry.points.len()),
+            name: geometry.name().to_string(),
+            points: geometry.points().to_vec(),
+            evaluator: Evaluator::new(programs, 6, geometry.points().len()),
         }
     }
 }
@@ -478,11 +478,11 @@ impl TreeTape {
         let (d, programs) = maglev_cas::programs(geometry)?;
         let n = d.coordinate_count;
         Ok(TreeTape {
-            name: geometry.name.clone(),
-            points: geometry.points.clone(),
-            point_bodies: (0..geometry.points.len()).map(|p| geometry.point_body(p)).collect(),
+            name: geometry.name().to_string(),
+            points: geometry.points().to_vec(),
+            point_bodies: (0..geometry.points().len()).map(|p| geometry.point_body(p)).collect(),
             coordinate_count: n,
-            evaluator: Evaluator::new(&programs, n, geometry.points.len()),
+            evaluator: Evaluator::new(&programs, n, geometry.points().len()),
         })
     }
 

@@ -78,7 +78,7 @@ impl TreeSolver {
         let mut parents: Vec<Option<usize>> = (0..6usize).map(|k| k.checked_sub(1)).collect();
         // The coordinate carried by each body's chain to the vehicle (index 0: the vehicle).
         let mut body_coordinate = vec![5];
-        for body in &geometry.bodies {
+        for body in geometry.bodies() {
             let above = body_coordinate[body.parent];
             if body.joint.kind.has_coordinate() {
                 parents.push(Some(above));
@@ -311,7 +311,7 @@ mod tests {
                 state.coordinates[i] = 0.1 * (i as f64 + 1.0).sin();
                 state.rates[i] = 0.3 * (i as f64 + 2.0).cos();
             }
-            let forces = vec![Vector3::new(1.0, -2.0, 30.0); geometry.points.len()];
+            let forces = vec![Vector3::new(1.0, -2.0, 30.0); geometry.points().len()];
             let mut e = TreeEquations::zeros(n);
             engine.equations(&params, &state, &forces, 9.81, &mut e);
             let mut solver = TreeSolver::of_geometry(&geometry);
@@ -320,7 +320,7 @@ mod tests {
             assert!(
                 (&ours - &reference).amax() < 1e-11 * reference.amax(),
                 "{}: {ours} against {reference}",
-                geometry.name
+                geometry.name()
             );
             // M is zero between coordinates of which neither is an ancestor of the other, and
             // the solver reads neither those entries nor the lower triangle: NaN there changes
@@ -335,7 +335,7 @@ mod tests {
                                 e.mass_matrix[(i, k)],
                                 0.0,
                                 "{}: M[{i}][{k}]",
-                                geometry.name
+                                geometry.name()
                             );
                             unread += 1;
                         }
@@ -343,7 +343,7 @@ mod tests {
                     }
                 }
             }
-            assert!(unread > 0 || geometry.name != "branched", "the tree is branched");
+            assert!(unread > 0 || geometry.name() != "branched", "the tree is branched");
             let again = solver.accelerations(&poisoned).unwrap();
             assert!(again.iter().zip(ours.iter()).all(|(a, b)| a.to_bits() == b.to_bits()));
         }

@@ -30,7 +30,7 @@ fn valid() -> Value {
 }
 
 fn parse(v: &Value) -> Result<StateFile, InputError> {
-    StateFile::parse(Path::new(FILE), &serde_json::to_string(v).unwrap(), &geometry().points)
+    StateFile::parse(Path::new(FILE), &serde_json::to_string(v).unwrap(), geometry().points())
 }
 
 fn edited(edit: impl FnOnce(&mut Value)) -> Value {
@@ -61,7 +61,7 @@ fn the_valid_state_parses() {
     let load = s.load.unwrap();
     assert_eq!(load.mass, 25.0);
     assert_eq!(load.inertia[(0, 1)], 0.1);
-    assert_eq!(s.forces.len(), g.points.len());
+    assert_eq!(s.forces.len(), g.points().len());
     assert_eq!(
         s.forces[g.point_index("magnet_front_left").unwrap()],
         Vector3::new(0.0, 0.0, 200.0)
@@ -161,7 +161,7 @@ fn other_bad_fields() {
     expect_error(&edited(|v| v["g0"] = json!(-9.81)), "g0", &["must not be negative"]);
     expect_error(&edited(|v| v["gravity"] = json!(9.81)), "gravity", &["unknown field"]);
     let text = serde_json::to_string(&valid()).unwrap().replace("9.81", "1e999");
-    let e = StateFile::parse(Path::new(FILE), &text, &geometry().points).unwrap_err();
+    let e = StateFile::parse(Path::new(FILE), &text, geometry().points()).unwrap_err();
     assert_eq!((e.file.to_str(), e.field.as_str()), (Some(FILE), ""));
     assert!(e.reason.contains("number out of range") && e.reason.contains("finite"), "{e}");
 }

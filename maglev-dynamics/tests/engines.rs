@@ -65,7 +65,7 @@ fn three_engines_agree_on_the_conveyor() {
         Box::new(ReferenceDynamics::new(&geometry)),
     ];
     let mut rng = Lcg(7);
-    let n = geometry.points.len();
+    let n = geometry.points().len();
     for _ in 0..50 {
         let state = State {
             coordinates: Vector6::from_fn(|i, _| rng.next() * if i < 3 { 3.0 } else { 1.5 }),
@@ -109,13 +109,12 @@ fn three_engines_agree_on_the_conveyor() {
 
 #[test]
 fn generated_engine_refuses_other_geometries() {
-    let mut geometry = conveyor_geometry();
+    let geometry = conveyor_geometry();
     assert!(maglev_dynamics::generated_engine(&geometry).is_some());
-    geometry.points[0].position[0] += 1e-3;
+    let geometry = common::tweaked(&geometry, "/points/0/position/0", |x| x + 1e-3);
     assert!(!Conveyor::was_generated_from(&geometry));
     assert!(maglev_dynamics::generated_engine(&geometry).is_none());
-    let mut renamed = conveyor_geometry();
-    renamed.name = "other".into();
+    let renamed = conveyor_geometry().edited(|json| json["name"] = "other".into()).unwrap();
     assert!(maglev_dynamics::generated_engine(&renamed).is_none());
 }
 

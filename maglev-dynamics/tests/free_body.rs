@@ -192,7 +192,7 @@ fn free_tumbling_body_conserves_energy_and_momenta_and_follows_the_reference() {
     let mut eq = Equations::default();
     for x in trajectory.iter().step_by(97) {
         let (y, yd) = split(x);
-        let forces = vec![Vector3::zeros(); geometry.points.len()];
+        let forces = vec![Vector3::zeros(); geometry.points().len()];
         engine.equations(&p, &State { coordinates: y, rates: yd }, &forces, 0.0, &mut eq);
         let t_m = 0.5 * yd.dot(&(eq.mass_matrix * yd));
         let t = invariants(&p, x).energy;

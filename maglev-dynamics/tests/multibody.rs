@@ -55,11 +55,14 @@ fn the_tree_engine_matches_the_single_body_reference_data() {
 #[test]
 fn the_comparison_fails_when_the_engine_is_wrong() {
     // The same check, on a tray 1 % heavier than the reference data's: it must fail.
-    let mut geometry = two_body_geometry();
-    geometry.bodies[0].mass *= 1.01;
+    let geometry = common::tweaked(&two_body_geometry(), "/bodies/0/mass", |m| m * 1.01);
     assert!(!mismatches(&geometry, "two-body-cases.json", "two-body.json").is_empty());
-    let mut geometry = two_body_geometry();
-    geometry.bodies[0].joint.damping += 1.0;
+    let geometry = two_body_geometry()
+        .edited(|json| {
+            let damping = json["bodies"][0]["joint"]["damping"].as_f64().unwrap_or(0.0);
+            json["bodies"][0]["joint"]["damping"] = (damping + 1.0).into();
+        })
+        .unwrap();
     assert!(!mismatches(&geometry, "two-body-cases.json", "two-body.json").is_empty());
 }
 
@@ -92,7 +95,7 @@ fn on_a_single_body_the_tree_engine_agrees_with_the_three_engines() {
         Box::new(ReferenceDynamics::new(&geometry)),
     ];
     let mut rng = Rng(11);
-    let n = geometry.points.len();
+    let n = geometry.points().len();
     for _ in 0..50 {
         let state = State {
             coordinates: Vector6::from_fn(|i, _| rng.next() * if i < 3 { 3.0 } else { 1.5 }),

@@ -41,7 +41,7 @@ fn engine_keeps_geometry_name_and_points() {
     let geometry = common::reference_geometry();
     let engine = ReferenceDynamics::new(&geometry);
     assert_eq!(engine.name(), "test-vehicle");
-    assert_eq!(engine.points(), geometry.points.as_slice());
+    assert_eq!(engine.points(), geometry.points());
 }
 
 #[test]

@@ -20,9 +20,10 @@ fn geometries() -> (Geometry, Geometry) {
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry/test-vehicle.json");
     let exact = Geometry::read(&path).unwrap();
-    assert!(!exact.options.small_angle);
-    let mut small = exact.clone();
-    small.options.small_angle = true;
+    assert!(!exact.options().small_angle);
+    let small =
+        exact.edited(|json| json["options"] = serde_json::json!({ "small_angle": true })).unwrap();
+    assert!(small.options().small_angle);
     (exact, small)
 }
 

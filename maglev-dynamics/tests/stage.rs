@@ -178,7 +178,7 @@ fn the_support_magnets_every_point_alone_and_all_points_in_reverse() {
     for (name, engine, geometry) in engines() {
         let n = engine.points().len();
         let magnets: Vec<usize> = (0..n)
-            .filter(|&p| geometry.points[p].kind == maglev_dynamics::PointKind::SupportMagnet)
+            .filter(|&p| geometry.points()[p].kind == maglev_dynamics::PointKind::SupportMagnet)
             .collect();
         let reversed: Vec<usize> = (0..n).rev().collect();
         let mut lists: Vec<Vec<usize>> = (0..n).map(|p| vec![p]).collect();

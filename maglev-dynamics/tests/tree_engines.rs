@@ -26,8 +26,8 @@ fn the_tree_tape_matches_mujoco_on_the_two_body_vehicle() {
 
 #[test]
 fn the_comparison_with_mujoco_fails_for_a_wrong_tree() {
-    let mut geometry = two_body_geometry();
-    geometry.bodies[0].center_of_mass[0] += 0.001;
+    let geometry =
+        common::tweaked(&two_body_geometry(), "/bodies/0/center_of_mass/0", |x| x + 0.001);
     let engine = TreeTape::new(&geometry).unwrap();
     let m = common::tree_mismatches(&engine, &geometry, "two-body-cases.json", "two-body.json");
     assert!(!m.is_empty());
@@ -67,7 +67,7 @@ fn largest_difference(
     for _ in 0..states {
         let parameters = random_parameters(rng, geometry);
         let state = random_state(rng, n);
-        let forces: Vec<Vector3<f64>> = (0..geometry.points.len())
+        let forces: Vec<Vector3<f64>> = (0..geometry.points().len())
             .map(|_| Vector3::new(rng.next(), rng.next(), rng.next()) * 50.0)
             .collect();
         let a = derived.evaluate(&parameters, &state, &forces, 9.81);
@@ -83,7 +83,7 @@ fn largest_difference(
         for (x, y) in a.generalized_forces.iter().zip(b.generalized_forces.iter()) {
             relative(*x, *y, scale);
         }
-        let points = geometry.points.len();
+        let points = geometry.points().len();
         let (mut ka, mut kb) =
             (vec![PointKinematics::default(); points], vec![PointKinematics::default(); points]);
         derived.point_kinematics(&state, &mut ka);
@@ -160,7 +160,7 @@ fn generated_engines_agree_with_the_recursive_engine_on_random_trees_and_a_chain
     let mut rng = SplitMix(7);
     for (name, engine) in engines {
         let geometry = out_dir_geometry(name);
-        assert_eq!(engine.name(), geometry.name);
+        assert_eq!(engine.name(), geometry.name());
         let recursive = TreeDynamics::new(&geometry);
         let worst = largest_difference(engine.as_ref(), &recursive, &geometry, &mut rng, 50);
         assert!(worst < 1e-10, "{name}: relative difference {worst:e}");
@@ -189,21 +189,29 @@ fn the_sprung_conveyor_engines_agree_with_the_recursive_engine() {
 fn a_generated_tree_engine_knows_its_geometry_to_the_last_number() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry/sprung-conveyor.json");
     let geometry = Geometry::read(&path).unwrap();
-    let changes: [fn(&mut Geometry); 4] = [
-        |g| g.bodies[1].joint.stiffness += 1e-9,
-        |g| g.bodies[3].mass *= 1.0 + f64::EPSILON,
-        |g| g.point_bodies[0] = 2,
-        |g| g.bodies[0].joint.kind = maglev_dynamics::JointKind::Fixed,
+    let fixed = geometry
+        .edited(|json| {
+            let position = json["bodies"][0]["joint"]["position"].clone();
+            json["bodies"][0]["joint"] =
+                serde_json::json!({ "type": "fixed", "position": position });
+        })
+        .unwrap();
+    let other_body =
+        geometry.edited(|json| json["points"][0]["body"] = "module_front_right".into()).unwrap();
+    assert_eq!(other_body.point_body(0), 2);
+    let changes = [
+        common::tweaked(&geometry, "/bodies/1/joint/stiffness", |k| k + 1e-9),
+        common::tweaked(&geometry, "/bodies/3/mass", |m| m * (1.0 + f64::EPSILON)),
+        other_body,
+        fixed,
     ];
-    for (i, change) in changes.into_iter().enumerate() {
-        let mut g = geometry.clone();
-        change(&mut g);
-        assert!(!maglev_dynamics::SprungConveyor::was_generated_from(&g), "change {i}");
-        assert!(maglev_dynamics::generated_tree_engine(&g).is_none(), "change {i}");
+    for (i, g) in changes.iter().enumerate() {
+        assert!(g != &geometry, "change {i}");
+        assert!(!maglev_dynamics::SprungConveyor::was_generated_from(g), "change {i}");
+        assert!(maglev_dynamics::generated_tree_engine(g).is_none(), "change {i}");
     }
     // The vehicle's own mass and inertia are run-time inputs.
-    let mut g = geometry.clone();
-    g.mass += 10.0;
+    let g = common::tweaked(&geometry, "/vehicle/mass", |m| m + 10.0);
     assert!(maglev_dynamics::SprungConveyor::was_generated_from(&g));
 }
 
@@ -261,7 +269,7 @@ fn check_momentum_and_dissipation(engine: &dyn MultibodyDynamics, geometry: &Geo
     let dampers: Vec<(usize, f64)> = {
         let mut c = 6;
         geometry
-            .bodies
+            .bodies()
             .iter()
             .filter(|b| b.joint.kind != maglev_dynamics::JointKind::Fixed)
             .map(|b| {
@@ -290,7 +298,7 @@ fn check_momentum_and_dissipation(engine: &dyn MultibodyDynamics, geometry: &Geo
         assert!(
             (p1[k] - p0[k]).abs() < 1e-9 * scale,
             "{}: momentum {k}: {} -> {}",
-            geometry.name,
+            geometry.name(),
             p0[k],
             p1[k]
         );
@@ -298,12 +306,12 @@ fn check_momentum_and_dissipation(engine: &dyn MultibodyDynamics, geometry: &Geo
     assert!(
         dissipated > 1e-3 * e0,
         "{}: the dampers must work ({dissipated} of {e0})",
-        geometry.name
+        geometry.name()
     );
     assert!(
         (e0 - e1 - dissipated).abs() < 1e-5 * e0,
         "{}: energy {e0} -> {e1}, dissipated {dissipated}",
-        geometry.name
+        geometry.name()
     );
 }
 
@@ -349,7 +357,7 @@ fn the_tape_linearisation_matches_central_differences_of_the_recursive_engine() 
         let n = tape.coordinate_count();
         let p = random_parameters(&mut rng, geometry);
         let state = random_state(&mut rng, n);
-        let forces: Vec<Vector3<f64>> = (0..geometry.points.len())
+        let forces: Vec<Vector3<f64>> = (0..geometry.points().len())
             .map(|_| Vector3::new(rng.next(), rng.next(), rng.next()) * 100.0)
             .collect();
         let lin = tape.linearize(&p, &state, &forces, 9.81).unwrap();
@@ -358,7 +366,11 @@ fn the_tape_linearisation_matches_central_differences_of_the_recursive_engine() 
         let compare = |what: String, analytic: DVector<f64>, numeric: DVector<f64>| {
             let scale = numeric.amax().max(1.0);
             let error = (&analytic - &numeric).amax();
-            assert!(error < 1e-6 * scale, "{}: {what}: {error:e} (scale {scale:e})", geometry.name);
+            assert!(
+                error < 1e-6 * scale,
+                "{}: {what}: {error:e} (scale {scale:e})",
+                geometry.name()
+            );
         };
         for i in 0..n {
             let numeric =
@@ -372,7 +384,7 @@ fn the_tape_linearisation_matches_central_differences_of_the_recursive_engine() 
                 });
             compare(format!("dYdd/dYd{i}"), lin.by_rates.column(i).into_owned(), numeric);
         }
-        for point in 0..geometry.points.len() {
+        for point in 0..geometry.points().len() {
             for a in 0..3 {
                 let numeric =
                     accelerations_by_differences(&recursive, &p, &state, &forces, |_, f, h| {
@@ -385,7 +397,7 @@ fn the_tape_linearisation_matches_central_differences_of_the_recursive_engine() 
         // The points' Jacobians against differences of the recursive engine's kinematics.
         let jacobians = tape.point_jacobians(&state);
         let kinematics = |s: &TreeState| {
-            let mut k = vec![PointKinematics::default(); geometry.points.len()];
+            let mut k = vec![PointKinematics::default(); geometry.points().len()];
             recursive.point_kinematics(s, &mut k);
             k
         };
@@ -419,7 +431,7 @@ fn the_tape_linearisation_matches_central_differences_of_the_recursive_engine() 
                         assert!(
                             (analytic - numeric).abs() < 1e-6,
                             "{}: point {j} axis {a} coordinate {i}: {analytic} vs {numeric}",
-                            geometry.name
+                            geometry.name()
                         );
                     }
                 }
@@ -444,8 +456,8 @@ fn selected_point_kinematics_are_those_of_all_points() {
     ];
     let mut rng = SplitMix(11);
     for (engine, geometry) in engines {
-        let n = geometry.points.len();
-        assert!(n >= 3, "{}: points to choose from", geometry.name);
+        let n = geometry.points().len();
+        assert!(n >= 3, "{}: points to choose from", geometry.name());
         let state = random_state(&mut rng, engine.coordinate_count());
         let mut all = vec![PointKinematics::default(); n];
         engine.point_kinematics(&state, &mut all);
@@ -458,7 +470,7 @@ fn selected_point_kinematics_are_those_of_all_points() {
                     bits(&k.position) == bits(&all[p].position)
                         && bits(&k.velocity) == bits(&all[p].velocity),
                     "{} ({}): point {p} of {choice:?}",
-                    geometry.name,
+                    geometry.name(),
                     engine.name()
                 );
             }

@@ -131,26 +131,44 @@ pub struct Body {
     pub inertia: [[f64; 3]; 3],
 }
 
-/// A vehicle geometry: the input of the generator.
-#[derive(Debug, Clone, PartialEq)]
+/// A vehicle geometry: the input of the generator. A `Geometry` that exists has passed every
+/// check of [`Geometry::from_document`]: its fields are read through methods, and a changed
+/// geometry is made by [`Geometry::edited`] (its JSON edited and checked again).
+#[derive(Debug, Clone)]
 pub struct Geometry {
     /// Name of the vehicle; the generated engine checks it against the geometry it is given.
-    pub name: String,
+    name: String,
     /// Mass of the unloaded vehicle m_v \[kg\].
-    pub mass: f64,
+    mass: f64,
     /// Inertia tensor of the unloaded vehicle about O in body axes, I_v \[kg m^2\].
-    pub inertia: [[f64; 3]; 3],
+    inertia: [[f64; 3]; 3],
     /// The points, in file order; force inputs are indexed in this order.
-    pub points: Vec<Point>,
+    points: Vec<Point>,
     /// Derivation options.
-    pub options: DerivationOptions,
+    options: DerivationOptions,
     /// Bodies hung on the vehicle in a tree, parents before children (empty: the single
     /// rigid body of the paper).
-    pub bodies: Vec<Body>,
+    bodies: Vec<Body>,
     /// The body of each point, by point index: 0 is the vehicle, `i` > 0 is
     /// `bodies[i - 1]`. Shorter than `points` (empty for a single body) means the points
     /// beyond its end are on the vehicle; read it with [`Geometry::point_body`].
-    pub point_bodies: Vec<usize>,
+    point_bodies: Vec<usize>,
+    /// The file it was read from (for the messages of an edit), and its JSON.
+    file: std::path::PathBuf,
+    source: serde_json::Value,
+}
+
+/// Two geometries are equal if they describe the same vehicle, whatever file they came from.
+impl PartialEq for Geometry {
+    fn eq(&self, other: &Geometry) -> bool {
+        self.name == other.name
+            && self.mass == other.mass
+            && self.inertia == other.inertia
+            && self.points == other.points
+            && self.options == other.options
+            && self.bodies == other.bodies
+            && self.point_bodies == other.point_bodies
+    }
 }
 
 /// The geometry file as written (docs/formats.md); [`Geometry::from_document`] checks its
@@ -334,7 +352,67 @@ impl Geometry {
             options,
             bodies,
             point_bodies,
+            file: doc.file().to_path_buf(),
+            source: doc.value()?,
         })
+    }
+
+    /// Checks a geometry given as JSON, as if read from `file` (errors name it and the
+    /// field).
+    pub fn from_value(file: &Path, value: &serde_json::Value) -> Result<Geometry, InputError> {
+        Geometry::from_document(&Document::parse(file, &value.to_string())?)
+    }
+
+    /// This geometry with its JSON changed by `edit` and checked again, as a file of that
+    /// content would be.
+    pub fn edited(
+        &self,
+        edit: impl FnOnce(&mut serde_json::Value),
+    ) -> Result<Geometry, InputError> {
+        let mut value = self.source.clone();
+        edit(&mut value);
+        Geometry::from_value(&self.file, &value)
+    }
+
+    /// The geometry as written, as JSON.
+    pub fn to_value(&self) -> &serde_json::Value {
+        &self.source
+    }
+
+    /// The file the geometry was read from (or named when given as a value).
+    pub fn file(&self) -> &Path {
+        &self.file
+    }
+
+    /// Name of the vehicle; the generated engine checks it against the geometry it is given.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Mass of the unloaded vehicle m_v \[kg\].
+    pub fn mass(&self) -> f64 {
+        self.mass
+    }
+
+    /// Inertia tensor of the unloaded vehicle about O in body axes, I_v \[kg m^2\].
+    pub fn inertia(&self) -> [[f64; 3]; 3] {
+        self.inertia
+    }
+
+    /// The points, in file order; force inputs are indexed in this order.
+    pub fn points(&self) -> &[Point] {
+        &self.points
+    }
+
+    /// Derivation options.
+    pub fn options(&self) -> &DerivationOptions {
+        &self.options
+    }
+
+    /// Bodies hung on the vehicle in a tree, parents before children (empty: the single rigid
+    /// body of the paper).
+    pub fn bodies(&self) -> &[Body] {
+        &self.bodies
     }
 
     /// The body of point `index`: 0 is the vehicle, `i` > 0 is `bodies[i - 1]`.

@@ -16,7 +16,7 @@
 //!            "inertia": [[0.1, 0, 0], [0, 0.1, 0], [0, 0, 0.2]] },
 //!          "points": [ { "name": "pad", "kind": "support_magnet", "position": [0, 0, -0.1] } ] }"#,
 //! )?;
-//! assert_eq!(geometry.points[0].kind, PointKind::SupportMagnet);
+//! assert_eq!(geometry.points()[0].kind, PointKind::SupportMagnet);
 //!
 //! // A negative mass is refused with the file, the field and the reason.
 //! let error = Geometry::parse(

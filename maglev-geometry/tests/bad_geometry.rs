@@ -70,12 +70,12 @@ fn expect_error<T: std::fmt::Debug>(
 #[test]
 fn the_valid_geometry_parses() {
     let g = parse_value(&valid()).unwrap();
-    assert_eq!(g.name, "probe");
-    assert_eq!(g.mass, 80.0);
-    assert_eq!(g.points.len(), 2);
-    assert_eq!(g.points[1].kind, PointKind::Motor);
-    assert_eq!(g.points[0].position, [0.5, 0.5, -0.08]);
-    assert!(!g.options.small_angle);
+    assert_eq!(g.name(), "probe");
+    assert_eq!(g.mass(), 80.0);
+    assert_eq!(g.points().len(), 2);
+    assert_eq!(g.points()[1].kind, PointKind::Motor);
+    assert_eq!(g.points()[0].position, [0.5, 0.5, -0.08]);
+    assert!(!g.options().small_angle);
 }
 
 #[test]
@@ -210,7 +210,7 @@ fn numbers_too_large_for_f64() {
     );
     // The largest finite doubles are numbers like any other.
     let v = edited(|v| v["points"][0]["position"][0] = json!(1.7e308));
-    assert_eq!(parse_value(&v).unwrap().points[0].position[0], 1.7e308);
+    assert_eq!(parse_value(&v).unwrap().points()[0].position[0], 1.7e308);
 }
 
 #[test]
@@ -360,6 +360,6 @@ fn a_utf8_byte_order_mark_is_accepted() {
     let text = format!("\u{feff}{}", serde_json::to_string(&valid()).unwrap());
     let with_mark = parse(&text).unwrap();
     let without = parse(&serde_json::to_string(&valid()).unwrap()).unwrap();
-    assert_eq!(with_mark.points.len(), without.points.len());
-    assert_eq!(with_mark.name, without.name);
+    assert_eq!(with_mark.points().len(), without.points().len());
+    assert_eq!(with_mark.name(), without.name());
 }

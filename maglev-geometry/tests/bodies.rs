@@ -66,9 +66,9 @@ fn expect_error(v: &Value, field: &str, words: &[&str]) {
 fn a_tree_reads_into_bodies_parents_joints_and_point_bodies() {
     let g = parse_value(&valid()).unwrap();
     assert!(g.is_multibody());
-    assert_eq!(g.bodies.len(), 3);
+    assert_eq!(g.bodies().len(), 3);
     assert_eq!(g.coordinate_count(), 8, "6 + revolute + prismatic; the fixed joint has none");
-    let tray = &g.bodies[0];
+    let tray = &g.bodies()[0];
     assert_eq!((tray.name.as_str(), tray.parent), ("tray", 0));
     assert_eq!(tray.joint.kind, JointKind::Revolute);
     assert_eq!(tray.joint.axis, [1.0, 0.0, 0.0]);
@@ -76,10 +76,10 @@ fn a_tree_reads_into_bodies_parents_joints_and_point_bodies() {
     assert_eq!((tray.joint.stiffness, tray.joint.damping, tray.joint.rest), (900.0, 25.0, 0.1));
     assert_eq!((tray.mass, tray.center_of_mass), (6.0, [0.02, 0.0, 0.05]));
     assert_eq!(tray.inertia[0][2], 0.01);
-    assert_eq!(g.bodies[1].joint.kind, JointKind::Fixed);
-    assert_eq!(g.bodies[1].joint.axis, [0.0; 3]);
+    assert_eq!(g.bodies()[1].joint.kind, JointKind::Fixed);
+    assert_eq!(g.bodies()[1].joint.axis, [0.0; 3]);
     // Stiffness, damping and rest default to zero.
-    let arm = &g.bodies[2];
+    let arm = &g.bodies()[2];
     assert_eq!(
         (arm.parent, arm.joint.stiffness, arm.joint.damping, arm.joint.rest),
         (1, 0.0, 0.0, 0.0)
@@ -87,7 +87,7 @@ fn a_tree_reads_into_bodies_parents_joints_and_point_bodies() {
     assert_eq!(g.body_index("vehicle"), Some(0));
     assert_eq!(g.body_index("arm"), Some(3));
     assert_eq!(g.body_index("nothing"), None);
-    let bodies: Vec<usize> = (0..g.points.len()).map(|i| g.point_body(i)).collect();
+    let bodies: Vec<usize> = (0..g.points().len()).map(|i| g.point_body(i)).collect();
     assert_eq!(bodies, [0, 1, 3, 0]);
     // Beyond the recorded list every point is on the vehicle.
     assert_eq!(g.point_body(17), 0);
@@ -101,7 +101,7 @@ fn a_file_without_bodies_reads_as_a_single_body() {
     .unwrap();
     let g = Geometry::parse(Path::new("conveyor.json"), &text).unwrap();
     assert!(!g.is_multibody());
-    assert!(g.bodies.is_empty() && g.point_bodies.is_empty());
+    assert!(g.bodies().is_empty() && (0..g.points().len()).all(|p| g.point_body(p) == 0));
     assert_eq!(g.coordinate_count(), 6);
     // An explicit empty list and points that name the vehicle give the same geometry.
     let mut v: Value = serde_json::from_str(&text).unwrap();

@@ -9,7 +9,6 @@
 
 use std::path::{Path, PathBuf};
 
-use maglev_geometry::JointKind;
 use maglev_report::{suspension_figures, RideMeasures};
 use maglev_sim::{run, RecordedRun, RunOutput, Scenario};
 
@@ -36,10 +35,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out_dir = std::env::args().nth(1).map_or(PathBuf::from("out/suspension"), PathBuf::from);
     let scenarios = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
     let sprung = Scenario::read(&scenarios.join("sprung-straight-ride.json"))?;
-    let mut geometry = sprung.geometry().clone();
-    for body in &mut geometry.bodies {
-        body.joint.kind = JointKind::Fixed;
-    }
+    // Every module locked: its joint fixed where it was.
+    let geometry = sprung.geometry().edited(|json| {
+        for body in json["bodies"].as_array_mut().into_iter().flatten() {
+            let position = body["joint"]["position"].clone();
+            body["joint"] = serde_json::json!({ "type": "fixed", "position": position });
+        }
+    })?;
     let locked = sprung.with_geometry(geometry)?;
     let paper = Scenario::read(&scenarios.join("straight-ride.json"))?;
     let set_point = sprung.controller().set_point;

@@ -204,7 +204,7 @@ pub fn summary(scenario: &Scenario, out: &RunOutput) -> Value {
     json!({
         "scenario": scenario.file().display().to_string(),
         "description": scenario.description(),
-        "geometry": scenario.geometry().name,
+        "geometry": scenario.geometry().name(),
         "engine": out.engine.name(),
         "magnet": scenario.magnet().name(),
         "completed": out.error().is_none() && out.interrupted().is_none(),

@@ -740,7 +740,7 @@ fn straight_ride_figure_set() {
 /// The support-magnet points of `geometry/conveyor.json`, whose names MAGNETS are.
 fn conveyor_points() -> Vec<maglev_geometry::Point> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry/conveyor.json");
-    maglev_geometry::Geometry::read(&path).unwrap().points
+    maglev_geometry::Geometry::read(&path).unwrap().points().to_vec()
 }
 
 fn curve_table() -> TimeSeries {

@@ -211,7 +211,7 @@ impl RecordedCounts {
     /// The counts of `geometry`.
     pub fn of(geometry: &maglev_geometry::Geometry) -> RecordedCounts {
         use maglev_geometry::PointKind;
-        let count = |kind| geometry.points.iter().filter(|p| p.kind == kind).count();
+        let count = |kind| geometry.points().iter().filter(|p| p.kind == kind).count();
         RecordedCounts {
             heads: count(PointKind::SupportMagnet),
             barriers: count(PointKind::LightBarrier),

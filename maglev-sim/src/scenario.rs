@@ -129,24 +129,24 @@ pub(crate) fn head_tilt_problem(
     load: f64,
 ) -> Option<String> {
     use maglev_geometry::{JointKind, PointKind};
-    let heads: Vec<usize> = (0..geometry.points.len())
-        .filter(|&i| geometry.points[i].kind == PointKind::SupportMagnet)
+    let heads: Vec<usize> = (0..geometry.points().len())
+        .filter(|&i| geometry.points()[i].kind == PointKind::SupportMagnet)
         .collect();
-    let mass = geometry.bodies.iter().fold(geometry.mass, |m, b| m + b.mass) + load;
+    let mass = geometry.bodies().iter().fold(geometry.mass(), |m, b| m + b.mass) + load;
     let lift = mass * gravity / heads.len().max(1) as f64;
     let range = set_point / pole_width;
     // Body origins in the vehicle frame at zero joint coordinates (all frames parallel there).
     let mut origins: Vec<[f64; 3]> = vec![[0.0; 3]];
-    for b in &geometry.bodies {
+    for b in geometry.bodies() {
         let parent = origins[b.parent];
         origins.push(std::array::from_fn(|k| parent[k] + b.joint.position[k]));
     }
     for &h in &heads {
-        let point = &geometry.points[h];
+        let point = &geometry.points()[h];
         let mut body = geometry.point_body(h);
         let at: [f64; 3] = std::array::from_fn(|k| origins[body][k] + point.position[k]);
         while body != 0 {
-            let b = &geometry.bodies[body - 1];
+            let b = &geometry.bodies()[body - 1];
             let a = b.joint.axis;
             let horizontal = (a[0] * a[0] + a[1] * a[1]).sqrt();
             if b.joint.kind == JointKind::Revolute && horizontal > 1e-9 {
@@ -1019,7 +1019,7 @@ impl Scenario {
         // The pieces on the rails: a pitch far too small for the guideway's length is refused
         // here, where the field can be named (the simulation lays them out only for a geometry
         // with light barriers).
-        if geometry.points.iter().any(|p| p.kind == maglev_geometry::PointKind::LightBarrier) {
+        if geometry.points().iter().any(|p| p.kind == maglev_geometry::PointKind::LightBarrier) {
             maglev_plant::track::ReactionRail::new(&guideway, encoder)
                 .map_err(|e| top.child("encoder").child(e.field).error(e.reason))?;
         }
@@ -1140,8 +1140,10 @@ impl Scenario {
             last = event.time;
             timeline.push(event);
         }
-        let magnets =
-            geometry.points.iter().filter(|p| p.kind == maglev_geometry::PointKind::SupportMagnet);
+        let magnets = geometry
+            .points()
+            .iter()
+            .filter(|p| p.kind == maglev_geometry::PointKind::SupportMagnet);
         if magnets.count() == 0 {
             return Err(top.child("geometry").error("the geometry has no support_magnet points"));
         }

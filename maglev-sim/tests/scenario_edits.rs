@@ -42,15 +42,14 @@ fn an_edit_changes_what_it_says_and_nothing_else() {
 #[test]
 fn a_geometry_given_in_place_of_the_files_is_checked_with_the_scenario() {
     let s = straight_ride();
-    let mut heavier = s.geometry().clone();
-    heavier.mass += 10.0;
+    let mass = |m: f64| s.geometry().edited(|json| json["vehicle"]["mass"] = m.into()).unwrap();
+    let heavier = mass(s.geometry().mass() + 10.0);
     let t = s.with_geometry(heavier.clone()).unwrap();
     assert_eq!(t.geometry(), &heavier);
     assert_eq!(t.timeline(), s.timeline());
     // A vehicle so heavy that no operating point carries it is the scenario's problem as a
     // file would be: refused when the simulation is set up, naming the design.
-    heavier.mass = 1.0e4;
-    let t = s.with_geometry(heavier).unwrap();
+    let t = s.with_geometry(mass(1.0e4)).unwrap();
     let e = maglev_sim::Simulation::new(&t).err().expect("refused").to_string();
     assert!(e.contains("controller design"), "{e}");
 }

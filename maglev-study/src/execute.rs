@@ -162,7 +162,7 @@ pub fn schema(study: &Study) -> Result<Schema, String> {
     let base = run_scenario(study, &design.run(0))?;
     let heads: Vec<String> = base
         .geometry()
-        .points
+        .points()
         .iter()
         .filter(|p| p.kind == PointKind::SupportMagnet)
         .map(|p| p.name.clone())

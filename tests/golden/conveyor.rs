@@ -45,9 +45,9 @@ impl Conveyor {
     /// points (names, kinds, exact positions) and options. Mass and inertia are
     /// run-time inputs and may differ.
     pub fn was_generated_from(geometry: &dynamics::Geometry) -> bool {
-        geometry.name == Self::GEOMETRY_NAME
-            && geometry.options.small_angle == Self::SMALL_ANGLE
-            && geometry.points == Self::new().points
+        geometry.name() == Self::GEOMETRY_NAME
+            && geometry.options().small_angle == Self::SMALL_ANGLE
+            && geometry.points() == Self::new().points
     }
     /// The class of coincident points (points at the same body position) of each point:
     /// what the selections of `select_points` are grouped by.

@@ -101,7 +101,7 @@ fn mass_centre_runs_on_a_smaller_radius_than_the_centre_line() {
     let s = scenario();
     let p = s.guideway().params();
     let centre = 0.5 * (p.inner_radius + p.outer_radius);
-    let head = &s.geometry().points[s.geometry().point_index("magnet_front_left").unwrap()];
+    let head = &s.geometry().points()[s.geometry().point_index("magnet_front_left").unwrap()];
     let predicted =
         predicted_radius(head.position[0], head.position[1], p.outer_radius, p.inner_radius);
     assert!(predicted < centre - 0.04, "the prediction itself: {predicted}");

@@ -82,39 +82,41 @@ fn an_engine_for_other_points_is_refused_with_the_difference() {
     {
         assert!(e.contains(part), "`{part}` not in: {e}");
     }
-    let mut g = scenario.geometry().clone();
-    g.points.swap(2, 4);
+    let edited = |edit: &dyn Fn(&mut serde_json::Value)| scenario.geometry().edited(edit).unwrap();
+    let points = |json: &mut serde_json::Value| json["points"].as_array_mut().unwrap().clone();
+    let g = edited(&|json| json["points"].as_array_mut().unwrap().swap(2, 4));
     let e = error(Box::new(TapeDynamics::new(&g).unwrap()));
     assert!(
         e.contains("point 2 is `magnet_middle_left` in the geometry but `magnet_rear_left`"),
         "{e}"
     );
-    let mut g: Geometry = scenario.geometry().clone();
-    g.points[3].position[0] += 0.01;
+    let g: Geometry = edited(&|json| {
+        let x = json["points"][3]["position"][0].as_f64().unwrap();
+        json["points"][3]["position"][0] = (x + 0.01).into();
+    });
     let e = error(Box::new(TapeDynamics::new(&g).unwrap()));
     assert!(
         e.contains("magnet_middle_right") && e.contains("position") || e.contains("at ["),
         "{e}"
     );
-    let mut g = scenario.geometry().clone();
-    g.points[7].kind = maglev_dynamics::PointKind::Sensor;
+    let g = edited(&|json| json["points"][7]["kind"] = "sensor".into());
     let e = error(Box::new(ReferenceDynamics::new(&g)));
     assert!(e.contains("motor_front_right") && e.contains("Sensor"), "{e}");
-    let mut g = scenario.geometry().clone();
-    g.points.truncate(14);
+    let g = edited(&|json| json["points"].as_array_mut().unwrap().truncate(14));
     let e = error(Box::new(ReferenceDynamics::new(&g)));
     assert!(e.contains("16 points, the engine 14") && e.contains("barrier_rear_right"), "{e}");
-    let mut g = scenario.geometry().clone();
-    g.points.push(maglev_dynamics::Point {
-        name: "sensor_extra".into(),
-        kind: maglev_dynamics::PointKind::Sensor,
-        position: [0.0, 0.0, 0.0],
+    let g = edited(&|json| {
+        let mut all = points(json);
+        all.push(serde_json::json!({ "name": "sensor_extra", "kind": "sensor", "position": [0.0, 0.0, 0.0] }));
+        json["points"] = all.into();
     });
     let e = error(Box::new(ReferenceDynamics::new(&g)));
     assert!(e.contains("geometry lacks `sensor_extra`"), "{e}");
     // Mass and inertia are run-time inputs: a heavier copy of the geometry is accepted.
-    let mut g = scenario.geometry().clone();
-    g.mass *= 2.0;
+    let g = edited(&|json| {
+        let mass = json["vehicle"]["mass"].as_f64().unwrap();
+        json["vehicle"]["mass"] = (2.0 * mass).into();
+    });
     check_engine(&scenario, &DynamicsEngine::rigid(TapeDynamics::new(&g).unwrap())).unwrap();
     assert!(Simulation::with_engine(
         &scenario,
@@ -146,7 +148,7 @@ fn six_support_magnets_run_and_every_one_is_recorded_summarised_and_plotted() {
         assert!(out.output.peaks.iter().all(|p| p.peak_current > 0.0));
     }
     // Each head carries its share: the lift forces at the end add up to the weight.
-    let weight = (scenario.geometry().mass + 30.0) * scenario.gravity();
+    let weight = (scenario.geometry().mass() + 30.0) * scenario.gravity();
     let lift: f64 = SIX
         .iter()
         .map(|n| *record.column(&format!("lift_force.{n}")).unwrap().last().unwrap())

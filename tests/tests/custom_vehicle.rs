@@ -131,7 +131,7 @@ impl Drop for Copy {
 fn tape(geometry: &Value, state: &Value) -> Value {
     let g = Geometry::parse(Path::new("vehicle.json"), &geometry.to_string()).unwrap();
     let engine = TapeDynamics::new(&g).unwrap();
-    let input = StateFile::parse(Path::new("state.json"), &state.to_string(), &g.points).unwrap();
+    let input = StateFile::parse(Path::new("state.json"), &state.to_string(), g.points()).unwrap();
     dynamics_json(&engine, InertialParameters::of_geometry(&g), &input)
 }
 

@@ -53,7 +53,7 @@ fn joint(name: &str) -> String {
 /// The joint coordinate at which a module's spring carries its quarter of `carried` \[kg\]: the
 /// spring force k (q - rest) balances the weight above it, q = rest + carried g / (4 k).
 fn static_deflection(scenario: &Scenario, carried: f64) -> f64 {
-    let joint = &scenario.geometry().bodies[0].joint;
+    let joint = &scenario.geometry().bodies()[0].joint;
     joint.rest + carried * scenario.gravity() / (4.0 * joint.stiffness)
 }
 
@@ -68,7 +68,7 @@ fn rests_on_the_lower_stops_in_the_springs_until_levitation_starts() {
     }
     // The start is the static equilibrium: the carriage hangs still in the springs, each
     // carrying a quarter of the carriage.
-    let expected = static_deflection(&s, s.geometry().mass);
+    let expected = static_deflection(&s, s.geometry().mass());
     for b in MODULES {
         for q in window(r, &joint(b), 0.0, 1.0) {
             assert!((q - expected).abs() < 1e-9, "{b}: {q} m at rest, statics says {expected} m");
@@ -123,7 +123,7 @@ fn load_moves_all_gaps_equally_down_and_the_integrator_restores_them() {
         assert!((back - SET_POINT).abs() < 10e-6, "{m}: {back} m before the drive starts");
     }
     // The springs settle where they carry the loaded carriage (the load is centred).
-    let expected = static_deflection(&s, s.geometry().mass + 25.0);
+    let expected = static_deflection(&s, s.geometry().mass() + 25.0);
     for b in MODULES {
         let q = mean(&window(r, &joint(b), 1.95, 2.0));
         assert!((q - expected).abs() < 2e-5, "{b}: {q} m loaded, statics says {expected} m");
@@ -161,7 +161,7 @@ fn after_unloading_the_gaps_return_to_the_set_point_and_the_modules_settle() {
             assert!((g - SET_POINT).abs() < 10e-6, "{m}: {g} m after 4.5 s");
         }
     }
-    let expected = static_deflection(&s, s.geometry().mass);
+    let expected = static_deflection(&s, s.geometry().mass());
     for b in MODULES {
         for q in window(r, &joint(b), 4.8, 5.01) {
             assert!((q - expected).abs() < 5e-6, "{b}: {q} m at the end, statics {expected} m");
@@ -292,9 +292,14 @@ fn a_rigid_vehicle_through_the_multibody_path_gives_the_rows_of_the_rigid_path()
 #[test]
 fn an_engine_of_another_tree_is_refused() {
     let s = scenario("sprung-straight-ride.json");
-    let mut other = s.geometry().clone();
-    other.bodies[2].parent = 1;
-    other.bodies[3].parent = 2;
+    let other = s
+        .geometry()
+        .edited(|json| {
+            json["bodies"][2]["parent"] = "module_front_left".into();
+            json["bodies"][3]["parent"] = "module_front_right".into();
+        })
+        .unwrap();
+    assert_eq!((other.bodies()[2].parent, other.bodies()[3].parent), (1, 2));
     let engine = TreeDynamics::new(&other);
     assert_eq!(engine.coordinate_count(), s.geometry().coordinate_count());
     let e = Simulation::with_engine(&s, DynamicsEngine::Tree(Box::new(engine)))

@@ -39,8 +39,8 @@ fn generated_code_is_for_the_six_head_geometry() {
     assert!(Carrier::was_generated_from(&g));
     assert_eq!(geometry(), g);
     assert_eq!(Carrier::GEOMETRY_NAME, "six-head-carrier");
-    assert_eq!(Carrier::new().points(), g.points.as_slice());
-    let count = |kind| g.points.iter().filter(|p| p.kind == kind).count();
+    assert_eq!(Carrier::new().points(), g.points());
+    let count = |kind| g.points().iter().filter(|p| p.kind == kind).count();
     assert_eq!(count(PointKind::SupportMagnet), 6);
     assert_eq!(count(PointKind::Motor), 6);
     assert_eq!(count(PointKind::LightBarrier), 4);
@@ -52,7 +52,7 @@ fn generated_dynamics_agree_with_the_tape_engine_at_random_states() {
     let generated = Carrier::new();
     let tape = TapeDynamics::new(&g).unwrap();
     let vehicle = InertialParameters::of_geometry(&g);
-    let n = g.points.len();
+    let n = g.points().len();
     let mut rng = Lcg(2024);
     for _ in 0..200 {
         let state = State {
@@ -78,7 +78,7 @@ fn generated_dynamics_agree_with_the_tape_engine_at_random_states() {
         let mut kb = vec![PointKinematics::default(); n];
         generated.point_kinematics(&state, &mut ka);
         tape.point_kinematics(&state, &mut kb);
-        for (p, (x, y)) in g.points.iter().zip(ka.iter().zip(&kb)) {
+        for (p, (x, y)) in g.points().iter().zip(ka.iter().zip(&kb)) {
             assert_close(&p.name, x.position.as_slice(), y.position.as_slice());
             assert_close(&p.name, x.velocity.as_slice(), y.velocity.as_slice());
         }

@@ -19,9 +19,9 @@ pub fn run(geometry_path: &Path, out: Option<&Path>, type_name: &str) -> Result<
          M (upper triangle) + k: {} operations, {} sin/cos\n\
          M + k + g:              {} operations ({} additions, {} multiplications, {} negations), {} sin/cos\n\
          M + k + g + kinematics: {} operations, {} sin/cos",
-        geometry.name,
-        geometry.points.len(),
-        if geometry.options.small_angle { ", small-angle approximation" } else { "" },
+        geometry.name(),
+        geometry.points().len(),
+        if geometry.options().small_angle { ", small-angle approximation" } else { "" },
         s.elapsed.as_secs_f64() * 1e3,
         s.mass_and_gyroscopic.operations(),
         s.mass_and_gyroscopic.trig,

@@ -29,21 +29,21 @@ pub fn run(
                  rebuild) or generate code for it with `maglev codegen`",
                 geometry_path.display(),
                 maglev_dynamics::GENERATED_GEOMETRIES,
-                geometry.name
+                geometry.name()
             )))
         }
         (None, None) => {
             super::eprint_line(&format!(
                 "maglev: {}: no code was generated for geometry `{}`; using the tape engine",
                 geometry_path.display(),
-                geometry.name
+                geometry.name()
             ));
             Box::new(TapeDynamics::new(&geometry)?)
         }
         (Some(EngineChoice::Tape), _) => Box::new(TapeDynamics::new(&geometry)?),
         (Some(EngineChoice::Reference), _) => Box::new(ReferenceDynamics::new(&geometry)),
     };
-    let input = StateFile::read(state_path, &geometry.points)?;
+    let input = StateFile::read(state_path, geometry.points())?;
     let json = dynamics_json(engine.as_ref(), InertialParameters::of_geometry(&geometry), &input);
     // JSON has no infinity or NaN (serde_json writes them as null): a state, load or force so
     // large that a term overflows is refused rather than printed as nulls.
@@ -91,14 +91,14 @@ fn run_tree(
                  or generate code for it with `maglev codegen`",
                 geometry_path.display(),
                 maglev_dynamics::GENERATED_GEOMETRIES,
-                geometry.name
+                geometry.name()
             )))
         }
         (None, None) => {
             super::eprint_line(&format!(
                 "maglev: {}: no code was generated for geometry `{}`; using the tape engine",
                 geometry_path.display(),
-                geometry.name
+                geometry.name()
             ));
             Box::new(TreeTape::new(geometry)?)
         }

@@ -53,7 +53,7 @@ pub fn reference_cases(geometry: &Geometry) -> Vec<ReferenceCase> {
         .map(|(i, case)| {
             let state_text = serde_json::to_string(&case["state"]).unwrap();
             let name = PathBuf::from(format!("{}#case{i}", path.display()));
-            let input = StateFile::parse(&name, &state_text, &geometry.points)
+            let input = StateFile::parse(&name, &state_text, geometry.points())
                 .unwrap_or_else(|e| panic!("{e}"));
             ReferenceCase { input, expected: case["expected"].clone() }
         })
@@ -69,7 +69,7 @@ pub fn reference_cases(geometry: &Geometry) -> Vec<ReferenceCase> {
 pub fn reference_mismatches(engine: &dyn VehicleDynamics) -> Vec<String> {
     let geometry = reference_geometry();
     let names: Vec<&str> = engine.points().iter().map(|p| p.name.as_str()).collect();
-    let expected_names: Vec<&str> = geometry.points.iter().map(|p| p.name.as_str()).collect();
+    let expected_names: Vec<&str> = geometry.points().iter().map(|p| p.name.as_str()).collect();
     assert_eq!(names, expected_names, "engine must have the reference geometry's points");
     let vehicle = InertialParameters::of_geometry(&geometry);
     let mut mismatches = Vec::new();
@@ -429,4 +429,16 @@ pub fn read_case_state(name: &Path, state: &Value, geometry: &Geometry) -> State
         }
     });
     input
+}
+
+/// `geometry` with the number at JSON Pointer `pointer` of its file changed by `change`,
+/// checked again (`Geometry::edited`).
+#[allow(dead_code)]
+pub fn tweaked(geometry: &Geometry, pointer: &str, change: impl Fn(f64) -> f64) -> Geometry {
+    geometry
+        .edited(|json| {
+            let value = json.pointer_mut(pointer).unwrap_or_else(|| panic!("no {pointer}"));
+            *value = change(value.as_f64().expect("a number")).into();
+        })
+        .unwrap()
 }

@@ -32,7 +32,7 @@ pub(crate) fn design_for(
     magnet: &dyn MagnetModel,
 ) -> Result<ControllerDesign, SetupError> {
     let heads =
-        scenario.geometry.points.iter().filter(|p| p.kind == PointKind::SupportMagnet).count();
+        scenario.geometry.points().iter().filter(|p| p.kind == PointKind::SupportMagnet).count();
     let load = scenario.start.load.map_or(0.0, |l| l.mass);
     let plant = PlantParameters {
         mass: (total_mass(&scenario.geometry) + load) / heads as f64,
@@ -85,23 +85,23 @@ pub(crate) fn design_for(
 /// design puts the motor's normal force on the module): the module's mass, and the vehicle's
 /// and the load's shares of the rest.
 pub fn module_suspension(geometry: &maglev_geometry::Geometry, load: f64) -> Option<Suspension> {
-    let magnets: Vec<usize> = (0..geometry.points.len())
-        .filter(|&p| geometry.points[p].kind == PointKind::SupportMagnet)
+    let magnets: Vec<usize> = (0..geometry.points().len())
+        .filter(|&p| geometry.points()[p].kind == PointKind::SupportMagnet)
         .collect();
     let modules: Vec<usize> = magnets.iter().map(|&p| geometry.point_body(p)).collect();
     let distinct = modules.iter().collect::<std::collections::BTreeSet<_>>().len();
     if magnets.is_empty() || distinct != modules.len() || modules.contains(&0) {
         return None;
     }
-    let motors_on_modules = (0..geometry.points.len())
-        .filter(|&p| geometry.points[p].kind == PointKind::Motor)
+    let motors_on_modules = (0..geometry.points().len())
+        .filter(|&p| geometry.points()[p].kind == PointKind::Motor)
         .all(|p| modules.contains(&geometry.point_body(p)));
     if !motors_on_modules {
         return None;
     }
-    let module = |b: usize| &geometry.bodies[b - 1];
+    let module = |b: usize| &geometry.bodies()[b - 1];
     let vertical = |axis: [f64; 3]| axis[2].abs() >= 1.0 - 1e-9;
-    let carries_another = |b: usize| geometry.bodies.iter().any(|c| c.parent == b);
+    let carries_another = |b: usize| geometry.bodies().iter().any(|c| c.parent == b);
     let first = module(modules[0]);
     let alike = modules.iter().all(|&b| {
         let m = module(b);
@@ -126,5 +126,5 @@ pub fn module_suspension(geometry: &maglev_geometry::Geometry, load: f64) -> Opt
 /// The mass of a geometry's bodies, the vehicle's and every other's \[kg\] (the vehicle's
 /// alone, exactly, for a geometry without bodies).
 pub(crate) fn total_mass(geometry: &maglev_geometry::Geometry) -> f64 {
-    geometry.bodies.iter().fold(geometry.mass, |m, b| m + b.mass)
+    geometry.bodies().iter().fold(geometry.mass(), |m, b| m + b.mass)
 }

@@ -55,7 +55,7 @@ pub fn check_engine(scenario: &Scenario, engine: &DynamicsEngine) -> Result<(), 
                      has bodies besides the vehicle; use a tree engine \
                      (`DynamicsEngine::Tree`)",
                     e.name(),
-                    scenario.geometry.name,
+                    scenario.geometry.name(),
                     scenario.geometry_file.display()
                 )));
             }
@@ -72,7 +72,7 @@ fn check_tree_engine(scenario: &Scenario, engine: &dyn MultibodyDynamics) -> Res
     let what = format!(
         "the dynamics engine `{}` does not fit the geometry `{}` of {}",
         engine.name(),
-        g.name,
+        g.name(),
         scenario.geometry_file.display()
     );
     if engine.coordinate_count() != g.coordinate_count() {
@@ -83,7 +83,7 @@ fn check_tree_engine(scenario: &Scenario, engine: &dyn MultibodyDynamics) -> Res
         ));
     }
     let bodies = engine.point_bodies();
-    for (i, p) in g.points.iter().enumerate() {
+    for (i, p) in g.points().iter().enumerate() {
         if bodies.get(i).copied() != Some(g.point_body(i)) {
             return Err(format!(
                 "{what}: point `{}` is on body {} in the geometry but on body {:?} in the engine",
@@ -103,7 +103,7 @@ fn check_tree_engine(scenario: &Scenario, engine: &dyn MultibodyDynamics) -> Res
         state.rates[i] = 0.1 * (2.0 + i as f64).cos();
     }
     let parameters = InertialParameters::of_geometry(g);
-    let forces = vec![Vector3::zeros(); g.points.len()];
+    let forces = vec![Vector3::zeros(); g.points().len()];
     let m = engine.evaluate(&parameters, &state, &forces, scenario.gravity).mass_matrix;
     let largest = m.amax();
     for k in 0..n {
@@ -127,12 +127,12 @@ fn check_points(
     name: &str,
     actual: &[maglev_dynamics::Point],
 ) -> Result<(), String> {
-    let expected = &scenario.geometry.points;
+    let expected = scenario.geometry.points();
     let what = || {
         format!(
             "the dynamics engine `{}` does not fit the geometry `{}` of {}",
             name,
-            scenario.geometry.name,
+            scenario.geometry.name(),
             scenario.geometry_file.display()
         )
     };

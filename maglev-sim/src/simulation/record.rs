@@ -25,10 +25,10 @@ pub(super) fn schema(
         body_position: point_positions[point],
     };
     let mut points: Vec<RecordedPoint> = heads.iter().map(|h| at(h.point, &h.name)).collect();
-    points.extend(barriers.iter().map(|&b| at(b, &geometry.points[b].name)));
+    points.extend(barriers.iter().map(|&b| at(b, &geometry.points()[b].name)));
     points.extend(
         geometry
-            .bodies
+            .bodies()
             .iter()
             .filter(|b| b.joint.kind.has_coordinate())
             .map(|b| RecordedPoint { name: b.name.clone(), body_position: b.joint.position }),

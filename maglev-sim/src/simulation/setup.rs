@@ -49,9 +49,9 @@ impl Simulation {
         // point on another body has its position in that body's frame in the geometry): which
         // rail a head or light barrier runs under, and the recorded points' body positions.
         let point_positions: Vec<[f64; 3]> = match &engine {
-            DynamicsEngine::Rigid(_) => g.points.iter().map(|p| p.position).collect(),
+            DynamicsEngine::Rigid(_) => g.points().iter().map(|p| p.position).collect(),
             DynamicsEngine::Tree(engine) => {
-                let mut k = vec![PointKinematics::default(); g.points.len()];
+                let mut k = vec![PointKinematics::default(); g.points().len()];
                 engine.point_kinematics(&TreeState::zeros(g.coordinate_count()), &mut k);
                 k.iter().map(|k| k.position.into()).collect()
             }
@@ -59,14 +59,14 @@ impl Simulation {
         let rail_of =
             |i: usize| if point_positions[i][1] >= 0.0 { Rail::Outer } else { Rail::Inner };
         let mut heads: Vec<Head> = g
-            .points
+            .points()
             .iter()
             .enumerate()
             .filter(|(_, p)| p.kind == PointKind::SupportMagnet)
             .map(|(i, p)| Head { name: p.name.clone(), point: i, rail: rail_of(i), slot: 0 })
             .collect();
         let mut motors: Vec<Motor> = g
-            .points
+            .points()
             .iter()
             .enumerate()
             .filter(|(_, p)| p.kind == PointKind::Motor)
@@ -76,8 +76,9 @@ impl Simulation {
         // (the conveyor's motors sit at its magnets).
         let mut stage_points: Vec<usize> = Vec::new();
         let mut slot_of = |point: usize| {
-            let at = (g.point_body(point), g.points[point].position);
-            match stage_points.iter().position(|&q| (g.point_body(q), g.points[q].position) == at) {
+            let at = (g.point_body(point), g.points()[point].position);
+            match stage_points.iter().position(|&q| (g.point_body(q), g.points()[q].position) == at)
+            {
                 Some(slot) => slot,
                 None => {
                     stage_points.push(point);
@@ -99,7 +100,7 @@ impl Simulation {
             DynamicsEngine::Tree(engine) => Dynamics::Tree { engine },
         };
         let joint_names: Vec<String> = g
-            .bodies
+            .bodies()
             .iter()
             .filter(|b| b.joint.kind.has_coordinate())
             .map(|b| b.name.clone())
@@ -118,12 +119,12 @@ impl Simulation {
                     .map_err(SetupError::Controller)?,
             );
         }
-        let points = g.points.len();
+        let points = g.points().len();
         let model = PlantModel {
             dynamics,
             coordinates,
             joint_names,
-            body_mass: total_mass(g) - g.mass,
+            body_mass: total_mass(g) - g.mass(),
             magnet,
             heads,
             motors,
@@ -164,7 +165,7 @@ impl Simulation {
         let x = initial_state(scenario, &mut plant, &design, &mut controllers)?;
         let sample_period = 1.0 / scenario.controller.sample_frequency;
         let barrier_points: Vec<usize> = g
-            .points
+            .points()
             .iter()
             .enumerate()
             .filter(|(_, p)| p.kind == PointKind::LightBarrier)
@@ -177,7 +178,7 @@ impl Simulation {
                 .map_err(SetupError::Encoder)?;
             let barriers = barrier_points
                 .iter()
-                .map(|&i| LightBarrier { name: g.points[i].name.clone(), rail: rail_of(i) })
+                .map(|&i| LightBarrier { name: g.points()[i].name.clone(), rail: rail_of(i) })
                 .collect();
             let channels = (0..barrier_points.len()).map(ChannelKind::Single).collect();
             plant.update_gaps(&x);

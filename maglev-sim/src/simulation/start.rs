@@ -32,7 +32,7 @@ pub(super) fn initial_state(
         .model
         .heads
         .iter()
-        .map(|h| scenario.geometry.points[h.point].position[2])
+        .map(|h| scenario.geometry.points()[h.point].position[2])
         .sum::<f64>()
         / n as f64;
     let rail = scenario.guideway.params().rail_height;
@@ -107,7 +107,7 @@ fn settle_joints(
             "{}: the start: the bodies of geometry `{}` find no static equilibrium near the \
              heads' mean air gap of {} m: {}",
             scenario.file.display(),
-            scenario.geometry.name,
+            scenario.geometry.name(),
             Num(gap),
             e.cause
         ),
