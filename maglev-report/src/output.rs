@@ -207,7 +207,7 @@ pub fn summary(scenario: &Scenario, out: &RunOutput) -> Value {
         "geometry": scenario.geometry().name(),
         "engine": out.engine.name(),
         "magnet": scenario.magnet().name(),
-        "completed": out.error().is_none() && out.interrupted().is_none(),
+        "completed": out.stop == maglev_sim::StopReason::Completed,
         "status": out.status().name(),
         "interrupted_at": out.interrupted(),
         "violations": violations,

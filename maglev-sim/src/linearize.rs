@@ -166,10 +166,10 @@ pub fn linearise_scenario(
         });
     }
     let mut sim = Simulation::new(scenario)?;
-    let run = sim.run(&mut Discard, &RunControl::new().until(at));
-    // Discarding a row does not fail.
-    let stop = run.map(|out| out.stop).unwrap_or(crate::StopReason::Completed);
-    if let crate::StopReason::Failed(source) = stop {
+    let output = sim
+        .run(&mut Discard, &RunControl::new().until(at))
+        .map_err(|e| LinearisationError::failed(e.to_string()))?;
+    if let crate::StopReason::Failed(source) = output.stop {
         return Err(LinearisationError::Run { file: scenario.file.clone(), source });
     }
     // At the end the run records its last row without a sample: take it.
@@ -361,7 +361,8 @@ pub fn levitating_at_rest(scenario: &Scenario) -> Scenario {
     // The JSON says the same, so that an edit of this scenario keeps it.
     let source = &mut s.source;
     if !source["start"].is_object() {
-        source["start"] = serde_json::json!({});
+        // The default start: at the origin.
+        source["start"] = serde_json::json!({ "position": [0.0, 0.0] });
     }
     source["start"]["levitating"] = serde_json::json!(true);
     source["start"]["speed"] = serde_json::json!(0.0);

@@ -4,7 +4,7 @@
 use crate::columns::{Column, Quantity, RecordedPoint};
 use crate::scenario::{EventKind, Scenario};
 use crate::simulation::RunOutput;
-use crate::violations::{levitation_windows, LEVITATION_BAND as SETTLING_BAND};
+use crate::violations::{levitation_windows, LEVITATION_BAND};
 
 /// Per head, what is watched while it levitates.
 #[derive(Debug, Clone)]
@@ -63,7 +63,7 @@ pub struct RunMetrics {
     pub values: Vec<f64>,
     /// Number of violations the run reported.
     pub violations: usize,
-    /// `completed`, `violations`, `stopped` or `interrupted` (as `summary.json`).
+    /// How the run ended (as `summary.json` says it).
     pub status: crate::RunStatus,
 }
 
@@ -153,7 +153,7 @@ impl Metrics {
                 continue;
             }
             let deviation = (gap - set_point).abs();
-            head.levitating |= deviation <= SETTLING_BAND;
+            head.levitating |= deviation <= LEVITATION_BAND;
             if !head.levitating {
                 continue;
             }
@@ -161,7 +161,7 @@ impl Metrics {
             head.min_air_gap = head.min_air_gap.min(gap);
             head.max_air_gap = head.max_air_gap.max(gap);
             worst = worst.max(deviation);
-            any_outside |= deviation > SETTLING_BAND;
+            any_outside |= deviation > LEVITATION_BAND;
         }
         if let Some(e) = event.map(|i| &mut self.events[i]) {
             e.last_row = t;

@@ -280,6 +280,9 @@ pub struct Scenario {
     pub(crate) figures: Figures,
     /// The scenario as written (its JSON), for [`Scenario::edited`].
     pub(crate) source: serde_json::Value,
+    /// True if the geometry was given ([`Scenario::with_geometry`]), not read from the file
+    /// the scenario names.
+    pub(crate) geometry_given: bool,
 }
 
 /// The bounds beyond which a run's state has diverged (scenario fields `monitor.max_speed`,
@@ -819,14 +822,18 @@ impl Scenario {
     }
 
     /// This scenario with its JSON changed by `edit` and checked again, as a file of that
-    /// content would be (the geometry and tables read again from the files it names).
+    /// content would be (the tables read again from the files it names; the geometry too,
+    /// unless it was given by [`Scenario::with_geometry`] and the edit left `geometry` as it
+    /// was).
     pub fn edited(
         &self,
         edit: impl FnOnce(&mut serde_json::Value),
     ) -> Result<Scenario, InputError> {
         let mut value = self.source.clone();
         edit(&mut value);
-        Scenario::from_value(&self.file, &value)
+        let doc = Document::parse(&self.file, &value.to_string())?;
+        let keep = self.geometry_given && value["geometry"] == self.source["geometry"];
+        Scenario::checked(&doc, keep.then(|| self.geometry.clone()))
     }
 
     /// This scenario on `geometry` instead of the one its file names, checked again (the
@@ -970,6 +977,7 @@ impl Scenario {
             return Err(top.child("geometry").error("must name a file, found an empty string"));
         }
         let geometry_file = relative(&file, &format.geometry);
+        let geometry_given = geometry.is_some();
         let geometry = match geometry {
             Some(g) => g,
             None => {
@@ -1179,6 +1187,7 @@ impl Scenario {
             integration,
             figures: format.figures.unwrap_or(Figures::StraightRide),
             source: doc.value()?,
+            geometry_given,
         })
     }
 }

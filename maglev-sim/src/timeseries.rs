@@ -328,12 +328,9 @@ impl<S: RowSink + ?Sized> RowSink for &mut S {
 }
 
 impl RowSink for TimeSeries {
-    /// Keeps the rows if the table has these columns already (a run that goes on after a
-    /// pause adds to them), else replaces it by an empty one with these columns.
+    /// Replaces the table by an empty one with these columns.
     fn begin(&mut self, columns: &[Column], points: &[RecordedPoint]) -> io::Result<()> {
-        if self.columns != columns || self.points != points {
-            *self = TimeSeries::with_schema(columns.to_vec(), points.to_vec(), 0);
-        }
+        *self = TimeSeries::with_schema(columns.to_vec(), points.to_vec(), 0);
         Ok(())
     }
 

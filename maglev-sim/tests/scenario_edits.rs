@@ -47,6 +47,11 @@ fn a_geometry_given_in_place_of_the_files_is_checked_with_the_scenario() {
     let t = s.with_geometry(heavier.clone()).unwrap();
     assert_eq!(t.geometry(), &heavier);
     assert_eq!(t.timeline(), s.timeline());
+    // An edit of another field keeps the geometry given; an edit of `geometry` reads the file.
+    let u = t.edited(|json| json["seed"] = 3.into()).unwrap();
+    assert_eq!((u.geometry(), u.seed()), (&heavier, 3));
+    let v = t.edited(|json| json["geometry"] = "../geometry/./conveyor.json".into()).unwrap();
+    assert_eq!(v.geometry(), s.geometry());
     // A vehicle so heavy that no operating point carries it is the scenario's problem as a
     // file would be: refused when the simulation is set up, naming the design.
     let t = s.with_geometry(mass(1.0e4)).unwrap();

@@ -116,6 +116,30 @@ fn a_run_in_pieces_is_the_run_in_one_go() {
     assert_eq!(end.clamped_evaluations, whole.output.clamped_evaluations);
 }
 
+/// A run paused and resumed into `maglev run`'s writer (begun once, by the first call) writes
+/// the files of the run in one go, byte for byte, figures and summary included.
+#[test]
+fn a_run_in_pieces_into_the_writer_writes_the_files_of_the_run_in_one_go() {
+    let scenario = shipped("straight-ride.json");
+    let (whole, pieces) = (tempdir("whole"), tempdir("pieces"));
+    let mut sim = Simulation::new(&scenario).unwrap();
+    let mut writer = RunWriter::new(&whole, &scenario).unwrap();
+    let out = sim.run(&mut writer, &RunControl::new()).unwrap();
+    writer.finish(&out).unwrap();
+    let mut sim = Simulation::new(&scenario).unwrap();
+    let mut writer = RunWriter::new(&pieces, &scenario).unwrap();
+    for at in [1.0, 2.5] {
+        let out = sim.run(&mut writer, &RunControl::new().until(at)).unwrap();
+        assert!(matches!(out.stop, StopReason::Paused { .. }), "{:?}", out.stop);
+    }
+    let out = sim.run(&mut writer, &RunControl::new()).unwrap();
+    assert_eq!(out.stop, StopReason::Completed);
+    writer.finish(&out).unwrap();
+    same_files(&whole, &pieces);
+    let _ = std::fs::remove_dir_all(&whole);
+    let _ = std::fs::remove_dir_all(&pieces);
+}
+
 /// A sink that fails stops the run at that row: the error is the sink's, not a panic.
 #[test]
 fn a_failing_sink_stops_the_run_with_its_error() {

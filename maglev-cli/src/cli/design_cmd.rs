@@ -79,7 +79,7 @@ fn whole_lines(l: &ClosedLoop, heads: usize, plant_states: usize) -> String {
         shown.push(s);
     }
     lines.push(format!("  {}", shown.join(", ")));
-    let neutral = l.eigenvalues.iter().filter(|z| is_neutral(z)).count();
+    let neutral = l.neutral_count();
     let radius = l.radius_without_neutral();
     lines.push(format!(
         "spectral radius {radius:.5} ({}){}",
@@ -112,7 +112,7 @@ pub fn run(scenario_path: &Path, json: bool) -> Result<(), CliError> {
     if json {
         let mut value = d.to_json();
         if let (Some((lin, l)), Some(object)) = (&whole, value.as_object_mut()) {
-            let neutral = l.eigenvalues.iter().filter(|z| is_neutral(z)).count();
+            let neutral = l.neutral_count();
             let radius = l.radius_without_neutral();
             let eigenvalues: Vec<_> = l.eigenvalues.iter().map(|z| json!([z.re, z.im])).collect();
             let s_plane: Vec<_> = l

@@ -128,8 +128,10 @@ impl Simulation {
         &self.plant
     }
 
-    /// The plant, to evaluate at states of one's own ([`Plant::observe`]).
+    /// The plant, to evaluate at states of one's own ([`Plant::observe`]). The next step of
+    /// a run evaluates its first stage afresh.
     pub fn plant_mut(&mut self) -> &mut Plant {
+        self.workspace.forget_first_stage();
         &mut self.plant
     }
 
@@ -167,6 +169,7 @@ impl Simulation {
     /// linearisation about a chosen operating point). Panics if `voltages` has not one value
     /// per head.
     pub fn hold_voltages(&mut self, voltages: &[f64]) {
+        self.workspace.forget_first_stage();
         self.plant.held.voltages.copy_from_slice(voltages);
     }
 

@@ -103,7 +103,7 @@ pub(super) fn load_tree_state(state: &mut TreeState, x: &[f64]) {
 }
 
 /// The continuous plant: everything between the controllers' voltages and x'. Three parts,
-/// as a pipeline that others drive step by step wants them: the model (what the
+/// kept apart so that what may change is plain to see: the model (what the
 /// vehicle is, fixed once set up), the [`HeldState`] (the discrete state the integration holds
 /// between events and samples) and the workspace (buffers reused between evaluations, which
 /// carry no meaning from one evaluation to the next beyond the cached kinematics of the last

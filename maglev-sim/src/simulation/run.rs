@@ -257,6 +257,8 @@ pub(crate) struct Progress {
     peaks: Vec<HeadPeaks>,
     /// How the run ended, once it has (completed, interrupted or failed: it does not go on).
     ended: Option<StopReason>,
+    /// True once a sink has been handed the columns ([`RowSink::begin`]).
+    begun: bool,
 }
 
 impl Progress {
@@ -281,29 +283,42 @@ impl Simulation {
     /// Runs the scenario from where it is (its start, or where an earlier call paused) to its
     /// end, or to what `control` asks ([`RunControl`]). Every row goes to `sink` as soon as it
     /// is computed and none is kept, so the memory a run takes does not grow with its duration
-    /// ([`TimeSeries`] is a sink that keeps them). The sink's [`RowSink::begin`] is called
-    /// first, then [`RowSink::push`] with every row in time order, then [`RowSink::finish`]
-    /// with the output. The physical limits are watched row by row and the peaks sample by
-    /// sample.
+    /// ([`TimeSeries`] is a sink that keeps them). The first call hands its sink
+    /// [`RowSink::begin`] with the columns ([`Simulation::columns`]); every call then hands it
+    /// [`RowSink::push`] with each row in time order, and [`RowSink::finish`] with the output
+    /// when it returns. A call that goes on after a pause continues the rows of the earlier
+    /// ones and does not begin its sink again: give it the same sink (or one begun with these
+    /// columns), and the rows of all the calls are those of one run in one go. The physical
+    /// limits are watched row by row and the peaks sample by sample.
     ///
     /// A run that fails (the state diverges, a magnet leaves its model) is no `Err`: it
     /// returns what it computed, with [`StopReason::Failed`] saying when and why. The `Err`
     /// is a sink that failed ([`RunError::Sink`], a full disk say): the run stopped at that
-    /// row. A run that has completed, was interrupted or failed does not go on: running it
-    /// again returns the same output and no rows.
+    /// row, and ends there (a later call returns a failed output). A run that has completed,
+    /// was interrupted or failed does not go on: running it again returns the same output and
+    /// no rows. A time of [`RunControl::until`] at or before the current one returns at once,
+    /// paused where the simulation is.
     pub fn run(
         &mut self,
         sink: &mut dyn RowSink,
         control: &RunControl,
     ) -> Result<RunOutput, RunError> {
-        sink.begin(&self.columns, &self.points).map_err(RunError::Sink)?;
+        if !self.progress.begun {
+            sink.begin(&self.columns, &self.points).map_err(RunError::Sink)?;
+            self.progress.begun = true;
+        }
         let stop = match &self.progress.ended {
             Some(stop) => stop.clone(),
             None => {
                 let stop = match self.run_loop(sink, control) {
                     Ok(stop) => stop,
                     Err(Halt::Sim(e)) => StopReason::Failed(e),
-                    Err(Halt::Sink(e)) => return Err(RunError::Sink(e)),
+                    Err(Halt::Sink(e)) => {
+                        let cause = format!("the rows could not be written: {e}");
+                        let failed = StopReason::Failed(SimError::new(self.time, cause));
+                        self.progress.ended = Some(failed);
+                        return Err(RunError::Sink(e));
+                    }
                 };
                 if !matches!(stop, StopReason::Paused { .. }) {
                     self.progress.ended = Some(stop.clone());
@@ -333,8 +348,10 @@ impl Simulation {
                 limit: MAX_ROWS_IN_MEMORY,
             });
         }
+        // The table is begun here, with room for every row.
         let mut record =
             TimeSeries::with_schema(self.columns.clone(), self.points.clone(), rows as usize);
+        self.progress.begun = true;
         let output = self.run(&mut record, &RunControl::new())?;
         Ok(RecordedRun { record, output })
     }
@@ -371,8 +388,10 @@ impl Simulation {
     /// A row of the current time and state, to the monitor and the sink.
     fn record(&mut self, sink: &mut dyn RowSink) -> Result<(), Halt> {
         self.record_row()?;
+        // The statistics count the rows the sink took.
+        sink.push(&self.row_buffer).map_err(Halt::Sink)?;
         self.observer.observe(&self.row_buffer);
-        sink.push(&self.row_buffer).map_err(Halt::Sink)
+        Ok(())
     }
 
     /// Applies the timeline events due at `t` (up to rounding) not yet applied.
