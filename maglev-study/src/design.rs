@@ -5,6 +5,7 @@ use rand_xoshiro::rand_core::{RngCore, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use statrs::distribution::{ContinuousCDF, Normal};
 
+use crate::error::StudyError;
 use crate::study::{DesignFormat, Distribution, Study, Values};
 
 /// One run of a study.
@@ -34,15 +35,15 @@ pub const MAX_LATIN_HYPERCUBE_RUNS: u64 = 1_000_000;
 
 impl Design {
     /// Lays out the design of `study`.
-    pub fn new(study: &Study) -> Result<Design, String> {
+    pub fn new(study: &Study) -> Result<Design, StudyError> {
         let base_seed = study.scenario.get("seed").and_then(|s| s.as_u64()).unwrap_or(1);
         let mut strata = Vec::new();
         if let DesignFormat::LatinHypercube { runs, seed } = study.design {
             if runs > MAX_LATIN_HYPERCUBE_RUNS {
-                return Err(format!(
+                return Err(StudyError::Design(format!(
                     "a Latin hypercube of {runs} runs; at most {MAX_LATIN_HYPERCUBE_RUNS} are \
                      supported (use monte_carlo beyond)"
-                ));
+                )));
             }
             for j in 0..study.parameters.len() {
                 let mut rng = rng(seed ^ 0x5354_5241_5441, j as u64);

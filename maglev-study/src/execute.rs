@@ -12,6 +12,7 @@ use rayon::prelude::*;
 use serde_json::{json, Value};
 
 use crate::design::{Design, RunPlan};
+use crate::error::StudyError;
 use crate::pointer;
 use crate::results::{self, Journal, ResultRow, Schema};
 use crate::series::SeriesWriter;
@@ -31,7 +32,11 @@ impl Shard {
     pub const ALL: Shard = Shard { index: 0, count: 1 };
 
     /// Parses `K/N` (0 <= K < N).
-    pub fn parse(text: &str) -> Result<Shard, String> {
+    pub fn parse(text: &str) -> Result<Shard, StudyError> {
+        Shard::parse_text(text).map_err(StudyError::Design)
+    }
+
+    fn parse_text(text: &str) -> Result<Shard, String> {
         let bad = || format!("`{text}`: expected K/N with 0 <= K < N, e.g. 0/4");
         let (k, n) = text.split_once('/').ok_or_else(bad)?;
         let (index, count) =
@@ -49,6 +54,13 @@ impl Shard {
     pub fn from_environment(
         var: impl Fn(&str) -> Option<String>,
         count: Option<u64>,
+    ) -> Result<Option<Shard>, StudyError> {
+        Shard::from_variables(var, count).map_err(StudyError::Design)
+    }
+
+    fn from_variables(
+        var: impl Fn(&str) -> Option<String>,
+        count: Option<u64>,
     ) -> Result<Option<Shard>, String> {
         let number = |name: &str| -> Result<Option<u64>, String> {
             var(name)
@@ -62,7 +74,7 @@ impl Shard {
             let first = number("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
             let index =
                 id.checked_sub(first).ok_or("SLURM_ARRAY_TASK_ID < SLURM_ARRAY_TASK_MIN")?;
-            return Shard::parse(&format!("{index}/{total}")).map(Some);
+            return Shard::parse_text(&format!("{index}/{total}")).map(Some);
         }
         if let Some(index) = number("JOB_COMPLETION_INDEX")? {
             let total = count.ok_or(
@@ -70,7 +82,7 @@ impl Shard {
                  (the Job's completions)"
                     .to_string(),
             )?;
-            return Shard::parse(&format!("{index}/{total}")).map(Some);
+            return Shard::parse_text(&format!("{index}/{total}")).map(Some);
         }
         Ok(None)
     }
@@ -112,10 +124,11 @@ pub struct Outcome {
 
 /// The scenario JSON of one run: the base with the run's values at their pointers, and for a
 /// sampling design its noise seed.
-pub fn scenario_json(study: &Study, plan: &RunPlan) -> Result<Value, String> {
+pub fn scenario_json(study: &Study, plan: &RunPlan) -> Result<Value, StudyError> {
     let mut scenario = study.scenario.clone();
     for (p, &value) in study.parameters.iter().zip(&plan.values) {
-        pointer::set(&mut scenario, &p.path, value)?;
+        pointer::set(&mut scenario, &p.path, value)
+            .map_err(|message| StudyError::Run { run: plan.index, message })?;
     }
     let seed_varied = study.parameters.iter().any(|p| p.path == "/seed");
     if study.design != DesignFormat::Grid && !seed_varied {
@@ -126,7 +139,7 @@ pub fn scenario_json(study: &Study, plan: &RunPlan) -> Result<Value, String> {
 
 /// The checked scenario of one run, read as if from the base scenario's file (its relative
 /// paths stay relative to it); errors name the run and, where one is to blame, the parameter.
-pub fn run_scenario(study: &Study, plan: &RunPlan) -> Result<Scenario, String> {
+pub fn run_scenario(study: &Study, plan: &RunPlan) -> Result<Scenario, StudyError> {
     let blame = |reason: String, field: Option<&str>| {
         let values: Vec<String> = study
             .parameters
@@ -135,9 +148,15 @@ pub fn run_scenario(study: &Study, plan: &RunPlan) -> Result<Scenario, String> {
             .filter(|(p, _)| field.is_none_or(|f| jq_to_pointer(f).starts_with(&p.path)))
             .map(|(p, v)| format!("`{}` = {v}", p.path))
             .collect();
-        format!("{}: run {} ({}): {reason}", study.file.display(), plan.index, values.join(", "))
+        let message = format!(
+            "{}: run {} ({}): {reason}",
+            study.file.display(),
+            plan.index,
+            values.join(", ")
+        );
+        StudyError::Run { run: plan.index, message }
     };
-    let json = scenario_json(study, plan).map_err(|e| blame(e, None))?;
+    let json = scenario_json(study, plan).map_err(|e| blame(e.to_string(), None))?;
     let doc = Document::parse(&study.scenario_file, &json.to_string())
         .map_err(|e| blame(e.to_string(), None))?;
     Scenario::from_document(&doc).map_err(|e| {
@@ -157,7 +176,7 @@ fn jq_to_pointer(path: &str) -> String {
 }
 
 /// The results' columns for a study.
-pub fn schema(study: &Study) -> Result<Schema, String> {
+pub fn schema(study: &Study) -> Result<Schema, StudyError> {
     let design = Design::new(study)?;
     let base = run_scenario(study, &design.run(0))?;
     let heads: Vec<String> = base
@@ -194,12 +213,18 @@ pub fn study_record(study: &Study, design: &Design) -> Value {
 
 /// Simulates one run and measures it; with `series`, a dataset directory, its time series is
 /// written there too.
-pub fn measure(study: &Study, plan: &RunPlan, series: Option<&Path>) -> Result<ResultRow, String> {
+pub fn measure(
+    study: &Study,
+    plan: &RunPlan,
+    series: Option<&Path>,
+) -> Result<ResultRow, StudyError> {
     let scenario = run_scenario(study, plan)?;
     // The run gathers its metrics as it goes; the rows go to the series file, if any, and are
     // not kept.
-    let failed =
-        |e: &dyn std::fmt::Display| format!("{}: run {}: {e}", study.file.display(), plan.index);
+    let failed = |e: &dyn std::fmt::Display| StudyError::Run {
+        run: plan.index,
+        message: format!("{}: run {}: {e}", study.file.display(), plan.index),
+    };
     let mut sim = Simulation::new(&scenario).map_err(|e| failed(&e))?;
     let control = RunControl::new();
     let output = match series {
@@ -234,7 +259,7 @@ pub fn run_study(
     options: &Options,
     stop: &AtomicBool,
     progress: &(dyn Fn(u64, u64) + Sync),
-) -> Result<Outcome, String> {
+) -> Result<Outcome, StudyError> {
     let design = Design::new(study)?;
     let mine: Vec<u64> = (0..design.len()).filter(|&i| options.shard.takes(i)).collect();
     for &i in &mine {
@@ -242,28 +267,33 @@ pub fn run_study(
     }
     let schema = schema(study)?;
     let out = &options.out;
-    let io = |what: &Path, e: std::io::Error| format!("cannot write {}: {e}", what.display());
+    let io = |what: &Path, e: std::io::Error| {
+        StudyError::Files(format!("cannot write {}: {e}", what.display()))
+    };
+    let unreadable = |what: &Path, e: &dyn std::fmt::Display| {
+        StudyError::Files(format!("{}: {e}", what.display()))
+    };
     let journal_path = out.join("journal.csv");
     let kept = if options.resume && journal_path.exists() {
         let record = std::fs::read_to_string(out.join("study.json"))
-            .map_err(|e| format!("{}: {e}", out.join("study.json").display()))?;
-        let record: Value = serde_json::from_str(&record)
-            .map_err(|e| format!("{}: {e}", out.join("study.json").display()))?;
+            .map_err(|e| unreadable(&out.join("study.json"), &e))?;
+        let record: Value =
+            serde_json::from_str(&record).map_err(|e| unreadable(&out.join("study.json"), &e))?;
         if record["runs"] != study_record(study, &design)["runs"]
             || record["study"] != study_record(study, &design)["study"]
         {
-            return Err(format!(
+            return Err(StudyError::Files(format!(
                 "{} holds another study: resume it with its own study file, or choose another --out",
                 out.display()
-            ));
+            )));
         }
         results::read_csv(&journal_path, &schema)?
     } else {
         if journal_path.exists() || out.join("results.csv").exists() {
-            return Err(format!(
+            return Err(StudyError::Files(format!(
                 "{} already holds a study: add --resume to continue it, or choose another --out",
                 out.display()
-            ));
+            )));
         }
         Vec::new()
     };
@@ -285,12 +315,12 @@ pub fn run_study(
     }
     let finished = std::sync::atomic::AtomicU64::new(done.len() as u64);
     let total = mine.len() as u64;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(options.jobs.max(1))
-        .build()
-        .map_err(|e| format!("cannot start {} worker threads: {e}", options.jobs))?;
+    let pool =
+        rayon::ThreadPoolBuilder::new().num_threads(options.jobs.max(1)).build().map_err(|e| {
+            StudyError::Design(format!("cannot start {} worker threads: {e}", options.jobs))
+        })?;
     pool.install(|| {
-        todo.par_iter().try_for_each(|&i| -> Result<(), String> {
+        todo.par_iter().try_for_each(|&i| -> Result<(), StudyError> {
             if stop.load(Ordering::Relaxed) {
                 return Ok(());
             }
@@ -332,37 +362,38 @@ fn timings_file(path: &Path, append: bool) -> std::io::Result<std::fs::File> {
 }
 
 /// Writes `results.csv` and `results.parquet` (rows sorted by run).
-fn write_results(out: &Path, schema: &Schema, rows: &[ResultRow]) -> Result<(), String> {
+fn write_results(out: &Path, schema: &Schema, rows: &[ResultRow]) -> Result<(), StudyError> {
     let csv_path = out.join("results.csv");
     results::write_csv(&csv_path, schema, rows)
-        .map_err(|e| format!("cannot write {}: {e}", csv_path.display()))?;
+        .map_err(|e| StudyError::Files(format!("cannot write {}: {e}", csv_path.display())))?;
     results::write_parquet(&out.join("results.parquet"), schema, rows)
 }
 
 /// Joins the results of shards (each a study's `--out` directory) into `out`: the same
 /// `results.csv`, `results.parquet` and `study.json` as one unsharded run of the study, and the
 /// shards' timings. Refuses shards of different studies and runs given twice.
-pub fn merge(shards: &[PathBuf], out: &Path) -> Result<u64, String> {
+pub fn merge(shards: &[PathBuf], out: &Path) -> Result<u64, StudyError> {
+    let files = |e: String| StudyError::Files(e);
     let mut study_json: Option<(PathBuf, String)> = None;
     let mut rows: Vec<ResultRow> = Vec::new();
     let mut timings = String::from("run,wall_time_s\n");
     let mut schema: Option<Schema> = None;
     for dir in shards {
         let path = dir.join("study.json");
-        let text =
-            std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| files(format!("{}: {e}", path.display())))?;
         match &study_json {
             Some((first, t)) if *t != text => {
-                return Err(format!(
+                return Err(files(format!(
                     "{} and {} are shards of different studies",
                     first.display(),
                     path.display()
-                ))
+                )))
             }
             Some(_) => {}
             None => {
-                let record: Value =
-                    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+                let record: Value = serde_json::from_str(&text)
+                    .map_err(|e| files(format!("{}: {e}", path.display())))?;
                 schema = Some(schema_from_record(&record, &path)?);
                 study_json = Some((path.clone(), text));
             }
@@ -375,39 +406,40 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<u64, String> {
         }
     }
     let (Some((_, text)), Some(schema)) = (study_json, schema) else {
-        return Err("give at least one shard directory".into());
+        return Err(StudyError::Design("give at least one shard directory".into()));
     };
     rows.sort_by_key(|r| r.run);
     if let Some(w) = rows.windows(2).find(|w| w[0].run == w[1].run) {
-        return Err(format!("run {} is in more than one shard", w[0].run));
+        return Err(files(format!("run {} is in more than one shard", w[0].run)));
     }
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    std::fs::create_dir_all(out)
+        .map_err(|e| files(format!("cannot create {}: {e}", out.display())))?;
     let write = |name: &str, contents: &str| {
         std::fs::write(out.join(name), contents)
-            .map_err(|e| format!("cannot write {}: {e}", out.join(name).display()))
+            .map_err(|e| files(format!("cannot write {}: {e}", out.join(name).display())))
     };
     write("study.json", &text)?;
     write("timings.csv", &timings)?;
     let journal = out.join("journal.csv");
     results::write_csv(&journal, &schema, &rows)
-        .map_err(|e| format!("cannot write {}: {e}", journal.display()))?;
+        .map_err(|e| files(format!("cannot write {}: {e}", journal.display())))?;
     write_results(out, &schema, &rows)?;
     Ok(rows.len() as u64)
 }
 
 /// The results' columns from a `study.json` record (the study is read again from it).
-fn schema_from_record(record: &Value, path: &Path) -> Result<Schema, String> {
+fn schema_from_record(record: &Value, path: &Path) -> Result<Schema, StudyError> {
     let study = study_from_record(record, path)?;
     schema(&study)
 }
 
 /// The study a `study.json` record was made from.
-pub fn study_from_record(record: &Value, path: &Path) -> Result<Study, String> {
-    let text = serde_json::to_string(&record["study"]).map_err(|e| e.to_string())?;
+pub fn study_from_record(record: &Value, path: &Path) -> Result<Study, StudyError> {
+    let files = |e: &dyn std::fmt::Display| StudyError::Files(format!("{}: {e}", path.display()));
+    let text = serde_json::to_string(&record["study"]).map_err(|e| files(&e))?;
     let study_file = PathBuf::from(record["study_file"].as_str().unwrap_or_default());
-    let doc =
-        Document::parse(&study_file, &text).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut study = Study::from_document(&doc).map_err(|e| format!("{}: {e}", path.display()))?;
+    let doc = Document::parse(&study_file, &text).map_err(|e| files(&e))?;
+    let mut study = Study::from_document(&doc).map_err(|e| files(&e))?;
     // The base scenario as it was when the study ran.
     study.scenario = record["base_scenario"].clone();
     Ok(study)
@@ -415,15 +447,18 @@ pub fn study_from_record(record: &Value, path: &Path) -> Result<Study, String> {
 
 /// Writes the scenario of run `index` of the study in `dir` to `file`, with the paths it names
 /// made absolute, so that `maglev run FILE` repeats the run.
-pub fn show(dir: &Path, index: u64, file: &Path) -> Result<(), String> {
+pub fn show(dir: &Path, index: u64, file: &Path) -> Result<(), StudyError> {
     let path = dir.join("study.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let record: Value =
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let files = |e: &dyn std::fmt::Display| StudyError::Files(format!("{}: {e}", path.display()));
+    let text = std::fs::read_to_string(&path).map_err(|e| files(&e))?;
+    let record: Value = serde_json::from_str(&text).map_err(|e| files(&e))?;
     let study = study_from_record(&record, &path)?;
     let design = Design::new(&study)?;
     if index >= design.len() {
-        return Err(format!("the study has runs 0 to {}, no run {index}", design.len() - 1));
+        return Err(StudyError::Design(format!(
+            "the study has runs 0 to {}, no run {index}",
+            design.len() - 1
+        )));
     }
     let mut scenario = scenario_json(&study, &design.run(index))?;
     let base = study.scenario_file.parent().unwrap_or(Path::new("."));
@@ -439,5 +474,5 @@ pub fn show(dir: &Path, index: u64, file: &Path) -> Result<(), String> {
         absolute(table);
     }
     std::fs::write(file, crate::pretty(&scenario))
-        .map_err(|e| format!("cannot write {}: {e}", file.display()))
+        .map_err(|e| StudyError::Files(format!("cannot write {}: {e}", file.display())))
 }

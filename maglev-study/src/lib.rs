@@ -14,6 +14,7 @@
 #![forbid(unsafe_code)]
 
 mod design;
+mod error;
 mod execute;
 mod pointer;
 mod results;
@@ -21,6 +22,7 @@ mod series;
 mod study;
 
 pub use design::{Design, RunPlan, MAX_LATIN_HYPERCUBE_RUNS};
+pub use error::StudyError;
 pub use execute::{
     measure, merge, run_scenario, run_study, scenario_json, schema, show, study_from_record,
     study_record, Options, Outcome, Shard,

@@ -3,7 +3,7 @@
 use serde_json::Value;
 
 /// The reference tokens of a pointer such as `/timeline/1/mass`, with `~1` and `~0` unescaped.
-pub fn tokens(pointer: &str) -> Result<Vec<String>, String> {
+pub(crate) fn tokens(pointer: &str) -> Result<Vec<String>, String> {
     if pointer.is_empty() {
         return Err("the empty pointer names the whole scenario, not a number in it".into());
     }
@@ -33,7 +33,7 @@ pub fn tokens(pointer: &str) -> Result<Vec<String>, String> {
 /// Sets the number at `pointer` in `document`. Every step but the last must exist; the last
 /// may add a member to an object (an optional field the scenario left out), but not an
 /// element to an array.
-pub fn set(document: &mut Value, pointer: &str, number: f64) -> Result<(), String> {
+pub(crate) fn set(document: &mut Value, pointer: &str, number: f64) -> Result<(), String> {
     let tokens = tokens(pointer)?;
     let (last, parents) = tokens.split_last().expect("a pointer has at least one token");
     let mut at = document;

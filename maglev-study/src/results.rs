@@ -1,6 +1,7 @@
 //! The results table of a study: one row per run, written as CSV and Parquet, and the journal
 //! that a killed study resumes from.
 
+use crate::error::StudyError;
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::Path;
@@ -112,7 +113,11 @@ pub fn write_csv(path: &Path, schema: &Schema, rows: &[ResultRow]) -> io::Result
 /// Reads the complete rows of a CSV table written by [`write_csv`] or a journal; a row that
 /// does not fit the schema (a line cut off by a kill) ends the reading. An error if the
 /// header is not the schema's.
-pub fn read_csv(path: &Path, schema: &Schema) -> Result<Vec<ResultRow>, String> {
+pub fn read_csv(path: &Path, schema: &Schema) -> Result<Vec<ResultRow>, StudyError> {
+    read_csv_rows(path, schema).map_err(StudyError::Files)
+}
+
+fn read_csv_rows(path: &Path, schema: &Schema) -> Result<Vec<ResultRow>, String> {
     let name = path.display();
     let mut reader = csv::ReaderBuilder::new()
         .flexible(true)
@@ -163,8 +168,9 @@ impl Journal {
 /// Writes the rows as a Parquet file: `run` and `violations` as INT64, the parameters and
 /// metrics as DOUBLE (a metric that does not apply is null), `status` as a UTF-8 string and
 /// `within_limits` as BOOLEAN.
-pub fn write_parquet(path: &Path, schema: &Schema, rows: &[ResultRow]) -> Result<(), String> {
-    write_parquet_file(path, schema, rows).map_err(|e| format!("{}: {e}", path.display()))
+pub fn write_parquet(path: &Path, schema: &Schema, rows: &[ResultRow]) -> Result<(), StudyError> {
+    write_parquet_file(path, schema, rows)
+        .map_err(|e| StudyError::Files(format!("{}: {e}", path.display())))
 }
 
 fn write_parquet_file(

@@ -18,8 +18,7 @@ pub fn run(args: super::StudyArgs) -> Result<Finished, CliError> {
     let study = Study::read(&study_file)?;
     let shard = match args.shard {
         Some(text) => Shard::parse(&text).map_err(|e| CliError(format!("--shard {e}")))?,
-        None => Shard::from_environment(|name| std::env::var(name).ok(), args.shard_count)
-            .map_err(CliError)?
+        None => Shard::from_environment(|name| std::env::var(name).ok(), args.shard_count)?
             .unwrap_or(Shard::ALL),
     };
     let jobs = args
@@ -43,8 +42,7 @@ pub fn run(args: super::StudyArgs) -> Result<Finished, CliError> {
     let outcome = maglev_study::run_study(&study, &options, &stop, &|done, total| {
         bar.set_length(total);
         bar.set_position(done);
-    })
-    .map_err(CliError)?;
+    })?;
     bar.finish_and_clear();
     if outcome.interrupted {
         return Err(CliError(format!(
@@ -69,14 +67,14 @@ pub fn run(args: super::StudyArgs) -> Result<Finished, CliError> {
 
 /// `maglev study merge DIR... --out DIR`.
 pub fn merge(shards: &[PathBuf], out: &Path) -> Result<Finished, CliError> {
-    let rows = maglev_study::merge(shards, out).map_err(CliError)?;
+    let rows = maglev_study::merge(shards, out)?;
     eprintln!("merged {rows} runs from {} shards into {}", shards.len(), out.display());
     Ok(Finished::Fine)
 }
 
 /// `maglev study show DIR --run I --scenario-out FILE`.
 pub fn show(dir: &Path, run: u64, scenario_out: &Path) -> Result<Finished, CliError> {
-    maglev_study::show(dir, run, scenario_out).map_err(CliError)?;
+    maglev_study::show(dir, run, scenario_out)?;
     eprintln!("wrote the scenario of run {run} to {}", scenario_out.display());
     Ok(Finished::Fine)
 }
