@@ -22,19 +22,22 @@ fn mismatches(geometry: &Geometry, cases_file: &str, geometry_file: &str) -> Vec
     common::tree_mismatches(&TreeDynamics::new(geometry), geometry, cases_file, geometry_file)
 }
 
+/// The corrected reference data's loads are bodies that can exist (principal moments that
+/// obey the triangle inequality): the state reader takes every case as `maglev dynamics`
+/// would, and every second case has a load.
 #[test]
-fn the_state_reader_refuses_the_impossible_loads_of_the_reference_data() {
+fn the_state_reader_reads_every_case_of_the_reference_data() {
     let geometry = two_body_geometry();
     let path = common::reference_data_dir().join("two-body-cases.json");
     let file: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-    let refused: Vec<usize> = (0..12)
-        .filter(|&i| {
-            let text = file["cases"][i]["state"].to_string();
-            let result = StateFile::parse_for(Path::new("case.json"), &text, &geometry);
-            result.is_err_and(|e| e.field == "load.inertia" && e.reason.contains("triangle"))
-        })
-        .collect();
-    assert_eq!(refused, [1, 3, 9, 11]);
+    let mut loads = 0;
+    for i in 0..12 {
+        let text = file["cases"][i]["state"].to_string();
+        let state = StateFile::parse_for(Path::new("case.json"), &text, &geometry)
+            .unwrap_or_else(|e| panic!("case {i}: {e}"));
+        loads += usize::from(state.load.is_some());
+    }
+    assert_eq!(loads, 6);
 }
 
 #[test]

@@ -7,7 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
-use maglev_dynamics::{dynamics_json, tree_dynamics_json, Load, MultibodyDynamics, StateFile};
+use maglev_dynamics::{dynamics_json, tree_dynamics_json, MultibodyDynamics, StateFile};
 
 /// Tree geometries shared with the build script.
 #[path = "../../fixtures/trees.rs"]
@@ -412,23 +412,10 @@ pub fn tree_mismatches(
     out
 }
 
-/// A case's state as `maglev dynamics` reads it, except that the load's inertia is taken as
-/// written: four loads of `two-body-cases.json` have principal moments that break the
-/// triangle inequality (no real body has them, and the state reader refuses them), but the
-/// engines compute with any tensor and so did MuJoCo.
+/// A case's state as `maglev dynamics` reads it (the state reader's checks included).
 pub fn read_case_state(name: &Path, state: &Value, geometry: &Geometry) -> StateFile {
-    let mut without_load = state.clone();
-    let load = without_load.as_object_mut().unwrap().remove("load");
-    let mut input = StateFile::parse_for(name, &without_load.to_string(), geometry).unwrap();
-    input.load = load.map(|l| {
-        let vector = |v: &Value| Vector3::from_fn(|i, _| v[i].as_f64().unwrap());
-        Load {
-            mass: l["mass"].as_f64().unwrap(),
-            position: vector(&l["position"]),
-            inertia: Matrix3::from_fn(|i, j| l["inertia"][i][j].as_f64().unwrap()),
-        }
-    });
-    input
+    StateFile::parse_for(name, &state.to_string(), geometry)
+        .unwrap_or_else(|e| panic!("{}: {e}", name.display()))
 }
 
 /// `geometry` with the number at JSON Pointer `pointer` of its file changed by `change`,
