@@ -299,3 +299,37 @@ fn keep_series_writes_each_runs_rows_as_maglev_run_does() {
     assert_eq!(count, rows.len());
     assert!(out.join("series/run-000000.parquet").exists());
 }
+
+/// Nothing is written over an input: a results folder that holds the study file itself is
+/// refused before any file is written, and the study file is left as it was.
+#[test]
+fn a_results_folder_that_would_overwrite_the_study_file_is_refused() {
+    let dir = temp_dir("study-out-over-input");
+    let file = write_study(&dir, r#""grid""#);
+    let before = read(&file);
+    let (code, _, stderr) = study(&[file.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("study.json") && stderr.contains("over the study file"), "{stderr}");
+    assert!(stderr.contains("choose another --out"), "{stderr}");
+    assert_eq!(read(&file), before, "the study file was changed");
+    for name in ["journal.csv", "results.csv", "timings.csv"] {
+        assert!(!dir.join(name).exists(), "{name} was written");
+    }
+}
+
+/// `--jobs` beyond what threads can use is refused with the reason, at once, instead of
+/// starting 65 535 threads.
+#[test]
+fn more_jobs_than_a_study_can_use_are_refused() {
+    let dir = temp_dir("study-jobs");
+    let file = write_study(&dir, r#""grid""#);
+    let out = dir.join("out");
+    let started = Instant::now();
+    let (code, _, stderr) =
+        study(&[file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--jobs", "65535"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("--jobs 65535") && stderr.contains("at most 256"), "{stderr}");
+    assert!(!out.join("study.json").exists());
+    // Refused before anything is simulated (the 9 runs take seconds).
+    assert!(started.elapsed() < Duration::from_secs(60));
+}

@@ -199,3 +199,12 @@ fn a_magnet_that_would_tilt_beyond_its_range_is_refused() {
     }
     assert!(!dir.join("out").exists());
 }
+
+/// A negative time is a time outside the scenario, not a usage error of an unknown flag.
+#[test]
+fn linearize_at_a_negative_time_says_it_is_outside_the_scenario() {
+    let scenario = root().join("scenarios/straight-ride.json");
+    let (code, _, stderr) = maglev(&["linearize", scenario.to_str().unwrap(), "--at", "-1"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("`--at` -1 s is outside the scenario's 0 to 5 s"), "{stderr}");
+}

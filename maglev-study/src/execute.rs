@@ -92,6 +92,41 @@ impl Shard {
     }
 }
 
+/// The most runs a study runs at a time (`Options::jobs`): each is a thread with a simulation
+/// of its own, and far beyond the machine's cores more threads only wait (65 535 of them took
+/// minutes to start before the first run).
+pub const MAX_JOBS: usize = 256;
+
+/// The files a study writes into its results folder.
+const WRITTEN: [&str; 5] =
+    ["study.json", "journal.csv", "timings.csv", "results.csv", "results.parquet"];
+
+/// Refuses a results folder in which the study would write over one of its own inputs (its
+/// study file, its base scenario): `maglev study dir/study.json --out dir` would replace the
+/// study file by the record of the study.
+fn refuse_writing_over_inputs(out: &Path, study: &Study) -> Result<(), StudyError> {
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    for name in WRITTEN {
+        let target = out.join(name);
+        for (what, input) in
+            [("the study file", &study.file), ("the base scenario", &study.scenario_file)]
+        {
+            if same(&target, input) {
+                return Err(StudyError::Files(format!(
+                    "{}: the results folder {} would get its {name} written over {what}; \
+                     choose another --out",
+                    input.display(),
+                    out.display()
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// How to run a study.
 #[derive(Debug, Clone)]
 pub struct Options {
@@ -260,6 +295,15 @@ pub fn run_study(
     stop: &AtomicBool,
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> Result<Outcome, StudyError> {
+    if options.jobs > MAX_JOBS {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        return Err(StudyError::Design(format!(
+            "--jobs {}: at most {MAX_JOBS} runs at a time (each is a thread; this machine has \
+             {cores} cores, and more threads than cores only wait for them)",
+            options.jobs
+        )));
+    }
+    refuse_writing_over_inputs(&options.out, study)?;
     let design = Design::new(study)?;
     let mine: Vec<u64> = (0..design.len()).filter(|&i| options.shard.takes(i)).collect();
     for &i in &mine {

@@ -118,7 +118,7 @@ enum Command {
         scenario: PathBuf,
         /// The time of the operating point in seconds (the scenario is simulated up to it;
         /// default: the scenario's end).
-        #[arg(long, value_name = "TIME")]
+        #[arg(long, value_name = "TIME", allow_negative_numbers = true)]
         at: Option<f64>,
         /// Print the matrices as JSON.
         #[arg(long)]
