@@ -67,7 +67,22 @@ impl Shard {
                 .map(|v| v.trim().parse().map_err(|_| format!("{name}={v} is not a whole number")))
                 .transpose()
         };
-        if let Some(id) = number("SLURM_ARRAY_TASK_ID")? {
+        let slurm = number("SLURM_ARRAY_TASK_ID")?;
+        let kubernetes = number("JOB_COMPLETION_INDEX")?;
+        if slurm.is_some() && kubernetes.is_some() {
+            return Err("both SLURM_ARRAY_TASK_ID and JOB_COMPLETION_INDEX are set: this process \
+                        cannot tell which scheduler's shard it is; give --shard K/N"
+                .to_string());
+        }
+        if slurm.is_none() && kubernetes.is_none() {
+            if let Some(count) = count {
+                return Err(format!(
+                    "--shard-count {count} is the number of shards of a Kubernetes Indexed Job, \
+                     but JOB_COMPLETION_INDEX is not set: outside such a job give --shard K/N"
+                ));
+            }
+        }
+        if let Some(id) = slurm {
             let total = number("SLURM_ARRAY_TASK_COUNT")?.ok_or(
                 "SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not".to_string(),
             )?;
@@ -76,7 +91,7 @@ impl Shard {
                 id.checked_sub(first).ok_or("SLURM_ARRAY_TASK_ID < SLURM_ARRAY_TASK_MIN")?;
             return Shard::parse_text(&format!("{index}/{total}")).map(Some);
         }
-        if let Some(index) = number("JOB_COMPLETION_INDEX")? {
+        if let Some(index) = kubernetes {
             let total = count.ok_or(
                 "JOB_COMPLETION_INDEX is set: give the number of shards with --shard-count \
                  (the Job's completions)"
@@ -333,6 +348,13 @@ pub fn run_study(
         }
         results::read_csv(&journal_path, &schema)?
     } else {
+        if options.resume && out.join("results.csv").exists() {
+            return Err(StudyError::Files(format!(
+                "{} holds the results of a study but no journal.csv: there is nothing to \
+                 resume; choose another --out, or remove the folder to run the study again",
+                out.display()
+            )));
+        }
         if journal_path.exists() || out.join("results.csv").exists() {
             return Err(StudyError::Files(format!(
                 "{} already holds a study: add --resume to continue it, or choose another --out",

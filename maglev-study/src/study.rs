@@ -159,6 +159,7 @@ impl Study {
 
     /// Checks a parsed study file.
     pub fn from_document(doc: &Document) -> Result<Study, InputError> {
+        refuse_arrays_for_objects(doc)?;
         let format: StudyFormat = doc.deserialize()?;
         let top = doc.top();
         let scenario_file = relative(doc.file(), &format.scenario);
@@ -251,6 +252,12 @@ fn grid_values(p: &ParameterFormat, at: &maglev_geometry::Field<'_>) -> Result<V
             Ok(Values::List(values.clone()))
         }
         (None, Some([from, to]), Some(steps)) => {
+            if !(from.is_finite() && to.is_finite() && from != to) {
+                return Err(at.child("range").error(format!(
+                    "a grid's range needs two different finite ends, found [{from}, {to}] (for \
+                     one value give `values`)"
+                )));
+            }
             if !(2..=MAX_RUNS).contains(&steps) {
                 return Err(at
                     .child("steps")
@@ -274,6 +281,29 @@ fn grid_values(p: &ParameterFormat, at: &maglev_geometry::Field<'_>) -> Result<V
         (None, None, None) => Err(at.error("give `values`, or `range` and `steps`")),
         _ => Err(at.error("give either `values` or `range` and `steps`, not both")),
     }
+}
+
+/// Refuses an array where the study format has an object: serde would read the array's items
+/// into the object's fields in order (`"limits": [0.0005]` as a `min_gap_margin`).
+fn refuse_arrays_for_objects(doc: &Document) -> Result<(), InputError> {
+    let value = doc.value()?;
+    let top = doc.top();
+    let object = |v: &serde_json::Value, at: maglev_geometry::Field<'_>| {
+        if v.is_array() {
+            Err(at.error("expected an object, found an array"))
+        } else {
+            Ok(())
+        }
+    };
+    object(&value, top.clone())?;
+    object(&value["limits"], top.child("limits"))?;
+    object(&value["design"], top.child("design"))?;
+    for (i, p) in value["parameters"].as_array().into_iter().flatten().enumerate() {
+        let at = top.child("parameters").item(i);
+        object(p, at.clone())?;
+        object(&p["distribution"], at.child("distribution"))?;
+    }
+    Ok(())
 }
 
 fn round_13(x: f64) -> f64 {

@@ -248,3 +248,56 @@ fn the_parquet_table_holds_the_csv_table() {
     assert!(back[0].metrics[1].is_nan());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A grid over an empty range would give identical runs, and an array where an object belongs
+/// would be read field by field in order: both refused naming the field.
+#[test]
+fn an_empty_grid_range_and_arrays_for_objects_are_refused() {
+    let e = study_error(
+        r#"[ { "path": "/timeline/1/mass", "range": [25, 25], "steps": 3 } ]"#,
+        r#""grid""#,
+    );
+    assert!(e.contains("parameters[0].range") && e.contains("two different finite ends"), "{e}");
+    let e = study_error(r#"[ [ "/timeline/1/mass", [1, 2] ] ]"#, r#""grid""#);
+    assert!(e.contains("parameters[0]") && e.contains("found an array"), "{e}");
+    let scenario = root().join("scenarios/straight-ride.json");
+    let text = format!(
+        r#"{{ "scenario": "{}", "parameters": [ {{ "path": "/seed", "values": [1] }} ],
+             "design": "grid", "limits": [0.0005] }}"#,
+        scenario.display()
+    );
+    let e = Study::from_document(&Document::parse(Path::new("study.json"), &text).unwrap())
+        .expect_err("refused")
+        .to_string();
+    assert!(e.contains("limits") && e.contains("found an array"), "{e}");
+}
+
+/// The shard a scheduler gives: one scheduler at a time, and `--shard-count` only inside a
+/// Kubernetes Indexed Job.
+#[test]
+fn the_environments_shard_is_refused_where_it_is_ambiguous_or_missing() {
+    use maglev_study::Shard;
+    fn env<'a>(vars: &'a [(&'a str, &'a str)]) -> impl Fn(&str) -> Option<String> + 'a {
+        move |name: &str| vars.iter().find(|(n, _)| *n == name).map(|(_, v)| v.to_string())
+    }
+    let slurm = [("SLURM_ARRAY_TASK_ID", "3"), ("SLURM_ARRAY_TASK_COUNT", "4")];
+    assert_eq!(
+        Shard::from_environment(env(&slurm), None).unwrap(),
+        Some(Shard { index: 3, count: 4 })
+    );
+    let k8s = [("JOB_COMPLETION_INDEX", "2")];
+    assert_eq!(
+        Shard::from_environment(env(&k8s), Some(5)).unwrap(),
+        Some(Shard { index: 2, count: 5 })
+    );
+    assert_eq!(Shard::from_environment(env(&[]), None).unwrap(), None);
+    let both = [
+        ("SLURM_ARRAY_TASK_ID", "0"),
+        ("SLURM_ARRAY_TASK_COUNT", "2"),
+        ("JOB_COMPLETION_INDEX", "1"),
+    ];
+    let e = Shard::from_environment(env(&both), Some(2)).unwrap_err().to_string();
+    assert!(e.contains("both") && e.contains("--shard K/N"), "{e}");
+    let e = Shard::from_environment(env(&[]), Some(4)).unwrap_err().to_string();
+    assert!(e.contains("--shard-count 4") && e.contains("JOB_COMPLETION_INDEX is not set"), "{e}");
+}
