@@ -219,6 +219,21 @@ fn show_writes_a_scenario_that_repeats_the_run() {
     ]);
     assert_eq!(code, 1);
     assert!(stderr.contains("runs 0 to 3"), "{stderr}");
+    // study.json records the base scenario: with the study's files gone (the results folder
+    // moved to another machine, say), `show` writes the same scenario.
+    std::fs::rename(dir.join("ride.json"), dir.join("ride-moved.json")).unwrap();
+    std::fs::rename(&file, dir.join("study-moved.json")).unwrap();
+    let again = dir.join("run-2-again.json");
+    let (code, _, stderr) = study(&[
+        "show",
+        out.to_str().unwrap(),
+        "--run",
+        "2",
+        "--scenario-out",
+        again.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(read(&again), read(&scenario));
 }
 
 #[test]
@@ -331,5 +346,26 @@ fn more_jobs_than_a_study_can_use_are_refused() {
     assert!(stderr.contains("--jobs 65535") && stderr.contains("at most 256"), "{stderr}");
     assert!(!out.join("study.json").exists());
     // Refused before anything is simulated (the 9 runs take seconds).
+    assert!(started.elapsed() < Duration::from_secs(60));
+}
+
+/// A journal that is not a regular file (a link to a device that never ends) is refused
+/// naming it, instead of being read into one endless row.
+#[cfg(unix)]
+#[test]
+fn a_journal_that_is_not_a_regular_file_is_refused() {
+    let dir = temp_dir("study-journal-device");
+    let file = write_study(&dir, r#""grid""#);
+    let out = dir.join("out");
+    let (code, _, stderr) = study(&[file.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    let journal = out.join("journal.csv");
+    std::fs::remove_file(&journal).unwrap();
+    std::os::unix::fs::symlink("/dev/zero", &journal).unwrap();
+    let started = Instant::now();
+    let (code, _, stderr) =
+        study(&[file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--resume"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("journal.csv") && stderr.contains("not a regular file"), "{stderr}");
     assert!(started.elapsed() < Duration::from_secs(60));
 }

@@ -505,10 +505,9 @@ pub fn study_from_record(record: &Value, path: &Path) -> Result<Study, StudyErro
     let text = serde_json::to_string(&record["study"]).map_err(|e| files(&e))?;
     let study_file = PathBuf::from(record["study_file"].as_str().unwrap_or_default());
     let doc = Document::parse(&study_file, &text).map_err(|e| files(&e))?;
-    let mut study = Study::from_document(&doc).map_err(|e| files(&e))?;
-    // The base scenario as it was when the study ran.
-    study.scenario = record["base_scenario"].clone();
-    Ok(study)
+    // The base scenario as it was when the study ran, not as the file is now (or whether it
+    // is there at all).
+    Study::with_base_scenario(&doc, record["base_scenario"].clone()).map_err(|e| files(&e))
 }
 
 /// Writes the scenario of run `index` of the study in `dir` to `file`, with the paths it names

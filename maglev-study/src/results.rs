@@ -119,6 +119,12 @@ pub fn read_csv(path: &Path, schema: &Schema) -> Result<Vec<ResultRow>, StudyErr
 
 fn read_csv_rows(path: &Path, schema: &Schema) -> Result<Vec<ResultRow>, String> {
     let name = path.display();
+    // A journal is read row by row, so its size needs no limit; but a device or a link to one
+    // (`/dev/full`, `/dev/zero`) would be read for ever into one endless row.
+    let metadata = std::fs::metadata(path).map_err(|e| format!("{name}: {e}"))?;
+    if !metadata.is_file() {
+        return Err(format!("{name}: not a regular file (a directory, a device or a pipe)"));
+    }
     let mut reader = csv::ReaderBuilder::new()
         .flexible(true)
         .from_path(path)

@@ -157,13 +157,30 @@ impl Study {
         Study::from_document(&Document::read(path)?)
     }
 
-    /// Checks a parsed study file.
+    /// Checks a parsed study file (and reads the base scenario it names).
     pub fn from_document(doc: &Document) -> Result<Study, InputError> {
+        Study::checked(doc, None)
+    }
+
+    /// Checks a parsed study file with the base scenario given as its JSON instead of read from
+    /// the file the study names (the scenario a `study.json` record keeps, so that a results
+    /// folder moved to another machine can still show its runs).
+    pub fn with_base_scenario(
+        doc: &Document,
+        scenario: serde_json::Value,
+    ) -> Result<Study, InputError> {
+        Study::checked(doc, Some(scenario))
+    }
+
+    fn checked(doc: &Document, scenario: Option<serde_json::Value>) -> Result<Study, InputError> {
         refuse_arrays_for_objects(doc)?;
         let format: StudyFormat = doc.deserialize()?;
         let top = doc.top();
         let scenario_file = relative(doc.file(), &format.scenario);
-        let scenario = Document::read(&scenario_file)?.value()?;
+        let scenario = match scenario {
+            Some(scenario) => scenario,
+            None => Document::read(&scenario_file)?.value()?,
+        };
         let sampling = format.design != DesignFormat::Grid;
         if let DesignFormat::MonteCarlo { runs, .. } | DesignFormat::LatinHypercube { runs, .. } =
             format.design
