@@ -51,4 +51,5 @@ pub use diff::{partial, time_derivative, Partial, TimeDerivative};
 pub use expr::{inertia_index, Context, Expander, Expr, Monomial, Symbol};
 pub use program::{Counts, Instruction, Output, PointArm, PointSplit, Program};
 pub use simplify::small_angle;
+pub use tree::MAX_COORDINATES;
 pub use vehicle::{counts, counts_and_equations, program, programs, Selection, VehiclePrograms};

@@ -22,6 +22,11 @@ pub enum DynamicsEngine {
     Tree(Box<dyn MultibodyDynamics>),
 }
 
+/// The most coordinates (the vehicle's six and the joints') of a geometry whose equations the
+/// CAS derives, and so of the tape engine and generated code: the CAS numbers coordinates in
+/// a byte. Larger trees run on the recursive engine (`DynamicsEngine::reference`).
+pub const MAX_DERIVED_COORDINATES: usize = maglev_cas::MAX_COORDINATES;
+
 /// How an engine computes: the words `summary.json` and the scenario's `engine` field use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum EngineKind {

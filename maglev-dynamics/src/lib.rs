@@ -65,7 +65,7 @@ mod tree_solver;
 mod trig;
 
 pub use body::{InertialParameters, Load};
-pub use engine::{DynamicsEngine, EngineKind};
+pub use engine::{DynamicsEngine, EngineKind, MAX_DERIVED_COORDINATES};
 pub use generated::{
     generated_engine, generated_tree_engine, Conveyor, SprungConveyor, GENERATED_GEOMETRIES,
 };

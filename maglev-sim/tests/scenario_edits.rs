@@ -58,3 +58,43 @@ fn a_geometry_given_in_place_of_the_files_is_checked_with_the_scenario() {
     let e = maglev_sim::Simulation::new(&t).err().expect("refused").to_string();
     assert!(e.contains("controller design"), "{e}");
 }
+
+/// A tree of more coordinates than the CAS derives is refused by the tape engine with the
+/// limit and the way out (the recursive engine), not as a failed self-check.
+#[test]
+fn a_tree_beyond_the_cas_limit_is_refused_naming_the_limit_and_the_recursive_engine() {
+    let conveyor = Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry/conveyor.json");
+    let mut geometry: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&conveyor).unwrap()).unwrap();
+    let limit = maglev_sim::dynamics::MAX_DERIVED_COORDINATES;
+    let inertia = serde_json::json!([[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]]);
+    let bodies: Vec<serde_json::Value> = (0..limit - 5)
+        .map(|i| {
+            let parent = if i == 0 { "vehicle".to_string() } else { format!("link_{}", i - 1) };
+            serde_json::json!({
+                "name": format!("link_{i}"), "parent": parent, "mass": 0.01,
+                "center_of_mass": [0.0, 0.0, 0.0], "inertia": inertia,
+                "joint": { "type": "revolute", "axis": [0.0, 0.0, 1.0], "position": [0.0, 0.0, 0.01],
+                           "stiffness": 1.0, "damping": 0.1 }
+            })
+        })
+        .collect();
+    geometry["name"] = "long-chain".into();
+    geometry["bodies"] = bodies.into();
+    let g = maglev_sim::dynamics::Geometry::from_value(Path::new("chain.json"), &geometry).unwrap();
+    assert_eq!(g.coordinate_count(), limit + 1);
+    let s = Scenario::read(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/straight-ride.json"),
+    )
+    .unwrap()
+    .with_geometry(g)
+    .unwrap();
+    let e = maglev_sim::Simulation::new(&s).err().expect("refused");
+    assert!(matches!(e, maglev_sim::SetupError::TooManyCoordinates { .. }), "{e}");
+    let e = e.to_string();
+    assert!(
+        e.contains(&format!("{} coordinates", limit + 1)) && e.contains("\"reference\""),
+        "{e}"
+    );
+    assert!(!e.contains("self-check"), "{e}");
+}

@@ -4,7 +4,7 @@
 
 use maglev_dynamics::{
     DynamicsEngine, EngineKind, InertialParameters, MultibodyDynamics, TreeSolver, TreeState,
-    Vector3, GENERATED_GEOMETRIES,
+    Vector3, GENERATED_GEOMETRIES, MAX_DERIVED_COORDINATES,
 };
 use maglev_geometry::Num;
 
@@ -17,7 +17,17 @@ use crate::scenario::{Engine, Scenario};
 /// geometries alike ([`DynamicsEngine`]).
 pub fn engine_for(scenario: &Scenario) -> Result<(DynamicsEngine, EngineKind), SetupError> {
     let g = &scenario.geometry;
-    let tape = || DynamicsEngine::tape(g).map_err(SetupError::Derivation);
+    let tape = || {
+        if g.coordinate_count() > MAX_DERIVED_COORDINATES {
+            return Err(SetupError::TooManyCoordinates {
+                file: scenario.file.clone(),
+                geometry: g.name().to_string(),
+                coordinates: g.coordinate_count(),
+                limit: MAX_DERIVED_COORDINATES,
+            });
+        }
+        DynamicsEngine::tape(g).map_err(SetupError::Derivation)
+    };
     Ok(match scenario.engine {
         Some(Engine::Generated) => match DynamicsEngine::generated(g) {
             Some(e) => (e, EngineKind::Generated),

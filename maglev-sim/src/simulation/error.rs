@@ -78,6 +78,23 @@ pub enum SetupError {
         /// The geometries generated code exists for.
         available: Vec<&'static str>,
     },
+    /// The tree has more coordinates than the CAS derives equations for: the tape engine
+    /// cannot run it (the recursive engine, `"engine": "reference"`, can).
+    #[error(
+        "{file}: field `engine`: the geometry `{geometry}` has {coordinates} coordinates; the \
+         tape engine derives the equations of at most {limit} (a limit of the CAS); run it on \
+         the recursive engine with \"engine\": \"reference\""
+    )]
+    TooManyCoordinates {
+        /// The scenario file.
+        file: PathBuf,
+        /// The geometry's name.
+        geometry: String,
+        /// Its coordinates, the vehicle's six and the joints'.
+        coordinates: usize,
+        /// The most the CAS derives.
+        limit: usize,
+    },
     /// The CAS could not derive (or refused its self-check of) the geometry's equations for
     /// the tape engine.
     #[error("{0}")]
