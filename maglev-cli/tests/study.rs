@@ -121,6 +121,54 @@ fn shards_merged_equal_the_unsharded_study() {
         study(&["merge", &shards[0], &shards[0], "--out", mixed.to_str().unwrap()]);
     assert_eq!(code, 1, "{stderr}");
     assert!(stderr.contains("in more than one shard"), "{stderr}");
+    // Two of three shards are not the study: refused naming the missing runs; with --partial
+    // merged, and study.json says so.
+    let part = dir.join("part");
+    let two = ["merge", &shards[0], &shards[1], "--out", part.to_str().unwrap()];
+    let (code, _, stderr) = study(&two);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("6 of the study's 9 runs; missing: 2, 5, 8"), "{stderr}");
+    assert!(!part.join("results.csv").exists());
+    let (code, _, stderr) = study(&[&two[..], &["--partial"]].concat());
+    assert_eq!(code, 0, "{stderr}");
+    let record: serde_json::Value =
+        serde_json::from_slice(&read(&part.join("study.json"))).unwrap();
+    assert_eq!(record["partial"], true);
+    assert_eq!(record["missing_runs"], serde_json::json!([2, 5, 8]));
+    // The merged folder of this study is not replaced by another study's merge.
+    let (code, _, stderr) =
+        study(&["merge", other_out.to_str().unwrap(), "--out", merged.to_str().unwrap()]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("holds another study"), "{stderr}");
+    // A journal row that is not the design's (a run beyond it) is refused.
+    let foreign = dir.join("foreign");
+    copy_dir(Path::new(&shards[2]), &foreign);
+    let journal = foreign.join("journal.csv");
+    let text = String::from_utf8(read(&journal)).unwrap();
+    let last = text.lines().last().unwrap().to_string();
+    let stranger = last.replacen(last.split(',').next().unwrap(), "999", 1);
+    std::fs::write(&journal, format!("{text}{stranger}\n")).unwrap();
+    let (code, _, stderr) = study(&[
+        "merge",
+        &shards[0],
+        &shards[1],
+        foreign.to_str().unwrap(),
+        "--out",
+        dir.join("with-stranger").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("run 999") && stderr.contains("runs 0 to 8"), "{stderr}");
+}
+
+/// Copies the files of a directory (not its subdirectories) into a new one.
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_file() {
+            std::fs::copy(&path, to.join(path.file_name().unwrap())).unwrap();
+        }
+    }
 }
 
 #[test]

@@ -437,8 +437,12 @@ fn write_results(out: &Path, schema: &Schema, rows: &[ResultRow]) -> Result<(), 
 
 /// Joins the results of shards (each a study's `--out` directory) into `out`: the same
 /// `results.csv`, `results.parquet` and `study.json` as one unsharded run of the study, and the
-/// shards' timings. Refuses shards of different studies and runs given twice.
-pub fn merge(shards: &[PathBuf], out: &Path) -> Result<u64, StudyError> {
+/// shards' timings. Refuses shards of different studies, runs given twice, rows that are not
+/// the design's (a run beyond it, parameter values not the run's), an `out` that holds another
+/// study, and, unless `partial`, shards that do not hold every run of the design once (naming
+/// the missing runs). A partial merge says so in its `study.json` (`"partial"`, the missing
+/// runs).
+pub fn merge(shards: &[PathBuf], out: &Path, partial: bool) -> Result<u64, StudyError> {
     let files = |e: String| StudyError::Files(e);
     let mut study_json: Option<(PathBuf, String)> = None;
     let mut rows: Vec<ResultRow> = Vec::new();
@@ -478,6 +482,77 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<u64, StudyError> {
     if let Some(w) = rows.windows(2).find(|w| w[0].run == w[1].run) {
         return Err(files(format!("run {} is in more than one shard", w[0].run)));
     }
+    let record: Value =
+        serde_json::from_str(&text).map_err(|e| files(format!("study.json: {e}")))?;
+    let study = study_from_record(&record, &shards[0].join("study.json"))?;
+    let design = Design::new(&study)?;
+    for row in &rows {
+        if row.run >= design.len() {
+            return Err(files(format!(
+                "a shard's journal has run {}, but the study's design has runs 0 to {}",
+                row.run,
+                design.len() - 1
+            )));
+        }
+        let plan = design.run(row.run);
+        let same = |a: &f64, b: &f64| a.to_bits() == b.to_bits() || a == b;
+        if row.parameters.len() != plan.values.len()
+            || !row.parameters.iter().zip(&plan.values).all(|(a, b)| same(a, b))
+        {
+            return Err(files(format!(
+                "a shard's journal has run {} with parameters {:?}, but the design's run {} has \
+                 {:?}",
+                row.run, row.parameters, row.run, plan.values
+            )));
+        }
+    }
+    let missing: Vec<u64> = {
+        let mut held = rows.iter().map(|r| r.run).peekable();
+        (0..design.len())
+            .filter(|&i| {
+                if held.peek() == Some(&i) {
+                    held.next();
+                    false
+                } else {
+                    true
+                }
+            })
+            .collect()
+    };
+    if !missing.is_empty() && !partial {
+        let shown: Vec<String> = missing.iter().take(20).map(u64::to_string).collect();
+        let more = if missing.len() > 20 {
+            format!(" and {} more", missing.len() - 20)
+        } else {
+            String::new()
+        };
+        return Err(files(format!(
+            "the shards hold {} of the study's {} runs; missing: {}{more}. Merge every shard once \
+             it has finished, or give --partial to merge what there is",
+            rows.len(),
+            design.len(),
+            shown.join(", ")
+        )));
+    }
+    // Another study's folder is not replaced.
+    if let Ok(existing) = std::fs::read_to_string(out.join("study.json")) {
+        let same_study = serde_json::from_str::<Value>(&existing)
+            .is_ok_and(|e| e["study"] == record["study"] && e["runs"] == record["runs"]);
+        if !same_study {
+            return Err(files(format!(
+                "{} holds another study: choose another --out",
+                out.display()
+            )));
+        }
+    }
+    let text = if missing.is_empty() {
+        text
+    } else {
+        let mut record = record.clone();
+        record["partial"] = json!(true);
+        record["missing_runs"] = json!(missing);
+        crate::pretty(&record)
+    };
     std::fs::create_dir_all(out)
         .map_err(|e| files(format!("cannot create {}: {e}", out.display())))?;
     let write = |name: &str, contents: &str| {

@@ -197,6 +197,10 @@ enum StudyAction {
         /// Directory for the merged results.
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
+        /// Merge what the shards hold even if runs of the design are missing (study.json then
+        /// says `"partial": true` and lists them).
+        #[arg(long)]
+        partial: bool,
     },
     /// Write out the scenario of one run of a study, to repeat it with `maglev run`.
     Show {
@@ -288,7 +292,9 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> i32 {
             fine(magnet_table_cmd::run(circuit.as_deref(), out.as_deref()))
         }
         Command::Study(args) => match args.action {
-            Some(StudyAction::Merge { shards, out }) => study_cmd::merge(&shards, &out),
+            Some(StudyAction::Merge { shards, out, partial }) => {
+                study_cmd::merge(&shards, &out, partial)
+            }
             Some(StudyAction::Show { dir, run, scenario_out }) => {
                 study_cmd::show(&dir, run, &scenario_out)
             }

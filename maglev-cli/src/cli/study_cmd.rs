@@ -66,8 +66,8 @@ pub fn run(args: super::StudyArgs) -> Result<Finished, CliError> {
 }
 
 /// `maglev study merge DIR... --out DIR`.
-pub fn merge(shards: &[PathBuf], out: &Path) -> Result<Finished, CliError> {
-    let rows = maglev_study::merge(shards, out)?;
+pub fn merge(shards: &[PathBuf], out: &Path, partial: bool) -> Result<Finished, CliError> {
+    let rows = maglev_study::merge(shards, out, partial)?;
     eprintln!("merged {rows} runs from {} shards into {}", shards.len(), out.display());
     Ok(Finished::Fine)
 }
