@@ -417,3 +417,53 @@ fn a_journal_that_is_not_a_regular_file_is_refused() {
     assert!(stderr.contains("journal.csv") && stderr.contains("not a regular file"), "{stderr}");
     assert!(started.elapsed() < Duration::from_secs(60));
 }
+
+/// Resume trusts nothing it cannot check: another shard's folder, a row given twice, a base
+/// scenario or a geometry file changed since the study started are refused, naming what and
+/// why, and the journal is left as it was.
+#[test]
+fn resume_refuses_another_shard_a_row_twice_and_changed_inputs() {
+    let dir = temp_dir("study-resume-checks");
+    let file = write_study(&dir, r#""grid""#);
+    // The geometry beside the scenario, so that the test may change it.
+    let ride = dir.join("ride.json");
+    let mut scenario: serde_json::Value = serde_json::from_slice(&read(&ride)).unwrap();
+    std::fs::copy(scenario["geometry"].as_str().unwrap(), dir.join("vehicle.json")).unwrap();
+    scenario["geometry"] = "vehicle.json".into();
+    std::fs::write(&ride, scenario.to_string()).unwrap();
+    let f = file.to_str().unwrap();
+    let out = dir.join("shard-0");
+    let o = out.to_str().unwrap();
+    let (code, _, stderr) = study(&[f, "--out", o, "--shard", "0/2", "--quiet"]);
+    assert_eq!(code, 0, "{stderr}");
+    let journal = out.join("journal.csv");
+    let before = read(&journal);
+    // Shard 0's folder resumed as shard 1.
+    let (code, _, stderr) = study(&[f, "--out", o, "--shard", "1/2", "--resume"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("not a run of shard 1/2"), "{stderr}");
+    assert_eq!(read(&journal), before, "the journal was changed");
+    // A row given twice.
+    let text = String::from_utf8(before.clone()).unwrap();
+    let twice = format!("{text}{}\n", text.lines().nth(1).unwrap());
+    std::fs::write(&journal, &twice).unwrap();
+    let (code, _, stderr) = study(&[f, "--out", o, "--shard", "0/2", "--resume"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("journal.csv: run 0: given twice"), "{stderr}");
+    std::fs::write(&journal, &before).unwrap();
+    // The geometry changed (one byte more).
+    let geometry = dir.join("vehicle.json");
+    let original = read(&geometry);
+    std::fs::write(&geometry, [&original[..], b" "].concat()).unwrap();
+    let (code, _, stderr) = study(&[f, "--out", o, "--shard", "0/2", "--resume"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("vehicle.json") && stderr.contains("`geometry`) changed"), "{stderr}");
+    std::fs::write(&geometry, &original).unwrap();
+    // The base scenario changed.
+    scenario["description"] = "edited after the study started".into();
+    std::fs::write(&ride, scenario.to_string()).unwrap();
+    let (code, _, stderr) = study(&[f, "--out", o, "--shard", "0/2", "--resume"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("the base scenario changed"), "{stderr}");
+    assert_eq!(read(&journal), before, "the journal was changed");
+}

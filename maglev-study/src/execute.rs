@@ -242,8 +242,28 @@ pub fn schema(study: &Study) -> Result<Schema, StudyError> {
     })
 }
 
-/// The record `study.json`: the study as written, the tool's version and every run's values
-/// and seed.
+/// The files the base scenario reads (its `geometry`, its magnet's `table`), by the field that
+/// names them, with the SHA-256 of their bytes (`null` for a file that cannot be read): what a
+/// resumed study checks has not changed since the study started.
+pub fn input_digests(study: &Study) -> Value {
+    use sha2::Digest;
+    let base = study.scenario_file.parent().unwrap_or(Path::new("."));
+    let mut digests = serde_json::Map::new();
+    for (field, path) in [
+        ("geometry", &study.scenario["geometry"]),
+        ("magnet.table", &study.scenario["magnet"]["table"]),
+    ] {
+        let Some(path) = path.as_str() else { continue };
+        let digest = std::fs::read(base.join(path)).ok().map(|bytes| {
+            sha2::Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect::<String>()
+        });
+        digests.insert(field.to_string(), json!({ "file": path, "sha256": digest }));
+    }
+    Value::Object(digests)
+}
+
+/// The record `study.json`: the study as written, the tool's version, the base scenario and
+/// the digests of the files it reads, and every run's values and seed.
 pub fn study_record(study: &Study, design: &Design) -> Value {
     let runs: Vec<Value> = (0..design.len())
         .map(|i| {
@@ -257,6 +277,7 @@ pub fn study_record(study: &Study, design: &Design) -> Value {
         "study_file": study.file.display().to_string(),
         "scenario_file": study.scenario_file.display().to_string(),
         "base_scenario": study.scenario,
+        "inputs": input_digests(study),
         "runs": runs,
     })
 }
@@ -338,15 +359,36 @@ pub fn run_study(
             .map_err(|e| unreadable(&out.join("study.json"), &e))?;
         let record: Value =
             serde_json::from_str(&record).map_err(|e| unreadable(&out.join("study.json"), &e))?;
-        if record["runs"] != study_record(study, &design)["runs"]
-            || record["study"] != study_record(study, &design)["study"]
-        {
+        let now = study_record(study, &design);
+        if record["runs"] != now["runs"] || record["study"] != now["study"] {
             return Err(StudyError::Files(format!(
                 "{} holds another study: resume it with its own study file, or choose another --out",
                 out.display()
             )));
         }
-        results::read_csv(&journal_path, &schema)?
+        if record["base_scenario"] != now["base_scenario"] {
+            return Err(StudyError::Files(format!(
+                "{}: the base scenario changed since the study in {} started; its results would \
+                 mix the two: start afresh with another --out, or put the scenario back",
+                study.scenario_file.display(),
+                out.display()
+            )));
+        }
+        for (field, digest) in now["inputs"].as_object().into_iter().flatten() {
+            if record["inputs"][field] != *digest {
+                return Err(StudyError::Files(format!(
+                    "{}: the file {} (the base scenario's `{field}`) changed since the study in {} \
+                     started; its results would mix the two: start afresh with another --out, or \
+                     put the file back",
+                    study.scenario_file.display(),
+                    digest["file"].as_str().unwrap_or("?"),
+                    out.display()
+                )));
+            }
+        }
+        let rows = results::read_csv(&journal_path, &schema)?;
+        check_journal(&rows, &design, options.shard, &journal_path.display())?;
+        rows
     } else {
         if options.resume && out.join("results.csv").exists() {
             return Err(StudyError::Files(format!(
@@ -366,7 +408,7 @@ pub fn run_study(
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
     let record = crate::pretty(&study_record(study, &design));
     std::fs::write(out.join("study.json"), record).map_err(|e| io(&out.join("study.json"), e))?;
-    let kept: Vec<ResultRow> = kept.into_iter().filter(|r| options.shard.takes(r.run)).collect();
+    let kept: Vec<ResultRow> = kept;
     let done: std::collections::HashSet<u64> = kept.iter().map(|r| r.run).collect();
     let journal = Mutex::new(
         Journal::create(&journal_path, &schema, &kept).map_err(|e| io(&journal_path, e))?,
@@ -413,6 +455,52 @@ pub fn run_study(
         failed: rows.iter().filter(|r| !r.within_limits).count() as u64,
         interrupted,
     })
+}
+
+/// Refuses a journal whose rows are not exactly some of this shard's runs of the design, each
+/// once, with the design's parameter values: a row given twice, a run beyond the design or of
+/// another shard (the folder of shard 0/2 resumed as 1/2), values that are not the run's.
+fn check_journal(
+    rows: &[ResultRow],
+    design: &Design,
+    shard: Shard,
+    journal: &dyn std::fmt::Display,
+) -> Result<(), StudyError> {
+    let refuse = |row: &ResultRow, why: String| {
+        StudyError::Files(format!("{journal}: run {}: {why}", row.run))
+    };
+    let mut seen = std::collections::HashSet::new();
+    for row in rows {
+        if row.run >= design.len() {
+            let why = format!("the study's design has runs 0 to {}", design.len() - 1);
+            return Err(refuse(row, why));
+        }
+        if !shard.takes(row.run) {
+            return Err(refuse(
+                row,
+                format!(
+                    "not a run of shard {}/{}: this folder holds another shard's runs; resume \
+                     it with its own --shard",
+                    shard.index, shard.count
+                ),
+            ));
+        }
+        if !seen.insert(row.run) {
+            return Err(refuse(row, "given twice".to_string()));
+        }
+        let plan = design.run(row.run);
+        let same = |a: &f64, b: &f64| a.to_bits() == b.to_bits() || a == b;
+        if row.parameters.len() != plan.values.len()
+            || !row.parameters.iter().zip(&plan.values).all(|(a, b)| same(a, b))
+        {
+            let why = format!(
+                "parameters {:?}, but the design's run has {:?}",
+                row.parameters, plan.values
+            );
+            return Err(refuse(row, why));
+        }
+    }
+    Ok(())
 }
 
 fn timings_file(path: &Path, append: bool) -> std::io::Result<std::fs::File> {
@@ -486,26 +574,7 @@ pub fn merge(shards: &[PathBuf], out: &Path, partial: bool) -> Result<u64, Study
         serde_json::from_str(&text).map_err(|e| files(format!("study.json: {e}")))?;
     let study = study_from_record(&record, &shards[0].join("study.json"))?;
     let design = Design::new(&study)?;
-    for row in &rows {
-        if row.run >= design.len() {
-            return Err(files(format!(
-                "a shard's journal has run {}, but the study's design has runs 0 to {}",
-                row.run,
-                design.len() - 1
-            )));
-        }
-        let plan = design.run(row.run);
-        let same = |a: &f64, b: &f64| a.to_bits() == b.to_bits() || a == b;
-        if row.parameters.len() != plan.values.len()
-            || !row.parameters.iter().zip(&plan.values).all(|(a, b)| same(a, b))
-        {
-            return Err(files(format!(
-                "a shard's journal has run {} with parameters {:?}, but the design's run {} has \
-                 {:?}",
-                row.run, row.parameters, row.run, plan.values
-            )));
-        }
-    }
+    check_journal(&rows, &design, Shard::ALL, &"a shard's journal")?;
     let missing: Vec<u64> = {
         let mut held = rows.iter().map(|r| r.run).peekable();
         (0..design.len())
