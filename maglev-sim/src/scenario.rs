@@ -561,7 +561,7 @@ impl EventFormat {
             EventFormat::LoadOff { .. } => EventKind::LoadOff,
             EventFormat::Accelerate { acceleration, until_speed, .. } => EventKind::Propel {
                 acceleration: at.child("acceleration").positive(*acceleration)?,
-                until_speed: *until_speed,
+                until_speed: at.child("until_speed").non_negative(*until_speed)?,
             },
             EventFormat::Decelerate { acceleration, until_speed, .. } => EventKind::Propel {
                 acceleration: -at.child("acceleration").positive(*acceleration)?,
@@ -1050,6 +1050,15 @@ impl Scenario {
         let gravity = top.positive_opt("gravity", format.gravity)?.unwrap_or(9.81);
         let duration = top.child("duration").positive(format.duration)?;
         let samples = duration * controller.sample_frequency;
+        if samples < 0.5 {
+            return Err(top.child("duration").error(format!(
+                "{} s is shorter than one sample of the controller ({} s at {} Hz): the run \
+                 would record its start alone",
+                Num(duration),
+                Num(1.0 / controller.sample_frequency),
+                Num(controller.sample_frequency)
+            )));
+        }
         if !(samples <= MAX_SAMPLES) {
             return Err(top.child("duration").error(format!(
                 "{} s at the controller's {} Hz is {:.3} samples, more than the limit of \
@@ -1144,6 +1153,17 @@ impl Scenario {
                         Num(stops.lower_gap)
                     )));
                 }
+            }
+            let propels =
+                matches!(event.kind, EventKind::Propel { .. } | EventKind::SpeedControl(_));
+            let has_motors =
+                geometry.points().iter().any(|p| p.kind == maglev_geometry::PointKind::Motor);
+            if propels && !has_motors {
+                return Err(at.error(format!(
+                    "the geometry `{}` has no motor points (kind `motor`): nothing can propel \
+                     the vehicle",
+                    geometry.name()
+                )));
             }
             last = event.time;
             timeline.push(event);

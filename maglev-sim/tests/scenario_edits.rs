@@ -98,3 +98,33 @@ fn a_tree_beyond_the_cas_limit_is_refused_naming_the_limit_and_the_recursive_eng
     );
     assert!(!e.contains("self-check"), "{e}");
 }
+
+/// Scenarios that would run without a word but make no sense are refused naming the field: a
+/// run shorter than one controller sample, an acceleration "until" a negative speed, a load of
+/// no mass that has an inertia, a vehicle without motors told to move.
+#[test]
+fn scenarios_that_would_run_without_a_word_but_make_no_sense_are_refused() {
+    let s = straight_ride();
+    let refused = |edit: &dyn Fn(&mut serde_json::Value)| s.edited(edit).unwrap_err();
+    let e = refused(&|json| json["duration"] = 1e-5.into());
+    assert_eq!(e.field, "duration", "{e}");
+    assert!(e.to_string().contains("shorter than one sample"), "{e}");
+    let e = refused(&|json| json["timeline"][2]["until_speed"] = (-1.0).into());
+    assert_eq!(e.field, "timeline[2].until_speed", "{e}");
+    let e = refused(&|json| json["timeline"][1]["mass"] = 0.0.into());
+    assert_eq!(e.field, "timeline[1].inertia", "{e}");
+    // The conveyor with its motors made sensors cannot accelerate.
+    let no_motors = s
+        .geometry()
+        .edited(|json| {
+            for p in json["points"].as_array_mut().unwrap() {
+                if p["kind"] == "motor" {
+                    p["kind"] = "sensor".into();
+                }
+            }
+        })
+        .unwrap();
+    let e = s.with_geometry(no_motors).unwrap_err();
+    assert_eq!(e.field, "timeline[2]", "{e}");
+    assert!(e.to_string().contains("no motor points"), "{e}");
+}
