@@ -208,3 +208,36 @@ fn linearize_at_a_negative_time_says_it_is_outside_the_scenario() {
     assert_eq!(code, 1, "{stderr}");
     assert!(stderr.contains("`--at` -1 s is outside the scenario's 0 to 5 s"), "{stderr}");
 }
+
+/// One policy: modules on springs of no stiffness, which no static equilibrium holds, are
+/// refused by `maglev design` as `maglev run` refuses them.
+#[test]
+fn design_refuses_what_run_refuses_modules_without_springs() {
+    let dir = temp_dir("no-springs");
+    let mut geometry: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("geometry/sprung-conveyor.json")).unwrap(),
+    )
+    .unwrap();
+    for body in geometry["bodies"].as_array_mut().unwrap() {
+        body["joint"]["stiffness"] = 0.0.into();
+    }
+    geometry["name"] = "sprung-without-springs".into();
+    std::fs::write(dir.join("vehicle.json"), geometry.to_string()).unwrap();
+    let mut scenario: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("scenarios/sprung-straight-ride.json")).unwrap(),
+    )
+    .unwrap();
+    scenario["geometry"] = "vehicle.json".into();
+    scenario["magnet"]["table"] =
+        root().join("geometry/hybrid-magnet.json").display().to_string().into();
+    let file = dir.join("ride.json");
+    std::fs::write(&file, scenario.to_string()).unwrap();
+    let f = file.to_str().unwrap();
+    let (design, _, design_err) = maglev(&["design", f]);
+    let (run, _, run_err) = maglev(&["run", f, "--out", dir.join("out").to_str().unwrap()]);
+    assert_eq!((design, run), (1, 1), "design: {design_err}\nrun: {run_err}");
+    for e in [&design_err, &run_err] {
+        assert!(e.contains("no static equilibrium"), "{e}");
+        assert_eq!(e.matches("ride.json").count(), 1, "the file named once: {e}");
+    }
+}

@@ -472,7 +472,9 @@ fn pair(z: Complex<f64>, digits: usize) -> String {
 
 /// Checks `design` on the whole vehicle of `scenario` ([`WholeLoopCheck`]): refused
 /// ([`LinearisationError::UnstableWholeLoop`]) if an eigenvalue of the closed loop that is not
-/// neutral lies on or outside the unit circle; a warning if the loop could not be computed, or
+/// neutral lies on or outside the unit circle, or ([`LinearisationError::Setup`]) if the vehicle
+/// cannot be set up levitating at rest, as `maglev run` refuses it; a warning if the loop could
+/// not be computed otherwise, or
 /// if it decays at less than half the design's slowest promised pole (for a two-mass design
 /// its six poles, the carriage's bounce included).
 pub fn check_whole_loop(
@@ -481,6 +483,9 @@ pub fn check_whole_loop(
 ) -> Result<WholeLoopCheck, LinearisationError> {
     let (lin, whole) = match design_closed_loop(scenario, design) {
         Ok(found) => found,
+        // A vehicle that cannot be set up levitating at rest (a tree without a static
+        // equilibrium, say) is refused, as a run of it is.
+        Err(e @ LinearisationError::Setup(_)) => return Err(e),
         Err(e) => {
             return Ok(WholeLoopCheck {
                 closed_loop: None,

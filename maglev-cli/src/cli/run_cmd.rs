@@ -58,13 +58,21 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
     };
     let cannot_write = |e: std::io::Error| CliError(format!("cannot write the results: {e}"));
     let started = std::time::Instant::now();
-    let mut sim =
-        Simulation::new(&scenario).map_err(|e| CliError(format!("{scenario_path}: {e}")))?;
+    // Some refusals name the scenario file themselves (the start of a tree, the engine).
+    let named = |e: &dyn std::fmt::Display| {
+        let text = e.to_string();
+        if text.starts_with(&scenario_path.to_string()) {
+            CliError(text)
+        } else {
+            CliError(format!("{scenario_path}: {text}"))
+        }
+    };
+    let mut sim = Simulation::new(&scenario).map_err(|e| named(&e))?;
     let mut writer = RunWriter::new(staging.path(), &scenario).map_err(cannot_write)?;
     let control = RunControl::new().interrupt_on(&stop).progress(&progress);
     let output = sim.run(&mut writer, &control).map_err(|e| match e {
         RunError::Sink(e) => cannot_write(e),
-        e => CliError(format!("{scenario_path}: {e}")),
+        e => named(&e),
     })?;
     let elapsed = started.elapsed();
     let (end_time, rows) = (output.air_gaps.end_time, writer.rows());
