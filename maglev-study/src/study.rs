@@ -315,6 +315,15 @@ fn refuse_arrays_for_objects(doc: &Document) -> Result<(), InputError> {
     object(&value, top.clone())?;
     object(&value["limits"], top.child("limits"))?;
     object(&value["design"], top.child("design"))?;
+    // An externally tagged design of two kinds reads as "expected value" in serde's words.
+    if let Some(kinds) = value["design"].as_object().filter(|d| d.len() != 1) {
+        let names: Vec<String> = kinds.keys().map(|k| format!("`{k}`")).collect();
+        return Err(top.child("design").error(format!(
+            "give one design (`grid`, `monte_carlo` or `latin_hypercube`), found {}: {}",
+            kinds.len(),
+            if names.is_empty() { "none".to_string() } else { names.join(", ") }
+        )));
+    }
     for (i, p) in value["parameters"].as_array().into_iter().flatten().enumerate() {
         let at = top.child("parameters").item(i);
         object(p, at.clone())?;

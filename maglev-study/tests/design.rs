@@ -270,6 +270,11 @@ fn an_empty_grid_range_and_arrays_for_objects_are_refused() {
         .expect_err("refused")
         .to_string();
     assert!(e.contains("limits") && e.contains("found an array"), "{e}");
+    let e = study_error(
+        r#"[ { "path": "/seed", "range": [1, 5] } ]"#,
+        r#"{ "monte_carlo": { "runs": 2, "seed": 1 }, "latin_hypercube": { "runs": 2, "seed": 1 } }"#,
+    );
+    assert!(e.contains("give one design") && e.contains("`monte_carlo`, `latin_hypercube`"), "{e}");
 }
 
 /// The shard a scheduler gives: one scheduler at a time, and `--shard-count` only inside a
