@@ -79,11 +79,6 @@ impl LoadFormat {
     pub fn check(&self, at: &Field<'_>) -> Result<Load, InputError> {
         let mass = at.child("mass").non_negative(self.mass)?;
         let rows = self.inertia.unwrap_or_default();
-        if mass == 0.0 && rows.iter().flatten().any(|&x| x != 0.0) {
-            return Err(at
-                .child("inertia")
-                .error("a load of no mass has no inertia (give its mass, or no inertia)"));
-        }
         if rows.iter().flatten().any(|&x| x != 0.0) {
             maglev_geometry::check_inertia(&at.child("inertia"), &rows)?;
         }

@@ -100,8 +100,9 @@ fn a_tree_beyond_the_cas_limit_is_refused_naming_the_limit_and_the_recursive_eng
 }
 
 /// Scenarios that would run without a word but make no sense are refused naming the field: a
-/// run shorter than one controller sample, an acceleration "until" a negative speed, a load of
-/// no mass that has an inertia, a vehicle without motors told to move.
+/// run shorter than one controller sample, an acceleration "until" a negative speed, a vehicle
+/// without motors told to move. (A load of no mass keeps its inertia: a study that sweeps the
+/// load's mass from 0 means no load by it.)
 #[test]
 fn scenarios_that_would_run_without_a_word_but_make_no_sense_are_refused() {
     let s = straight_ride();
@@ -111,8 +112,6 @@ fn scenarios_that_would_run_without_a_word_but_make_no_sense_are_refused() {
     assert!(e.to_string().contains("shorter than one sample"), "{e}");
     let e = refused(&|json| json["timeline"][2]["until_speed"] = (-1.0).into());
     assert_eq!(e.field, "timeline[2].until_speed", "{e}");
-    let e = refused(&|json| json["timeline"][1]["mass"] = 0.0.into());
-    assert_eq!(e.field, "timeline[1].inertia", "{e}");
     // The conveyor with its motors made sensors cannot accelerate.
     let no_motors = s
         .geometry()
