@@ -46,6 +46,13 @@ fn read(path: &Path) -> Vec<u8> {
     std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
+/// `maglev study show OUT --run RUN --scenario-out FILE`.
+fn show(out: &Path, run: u64, file: &Path) -> (i32, String, String) {
+    let run = run.to_string();
+    let (out, file) = (out.to_str().unwrap(), file.to_str().unwrap());
+    study(&["show", out, "--run", &run, "--scenario-out", file])
+}
+
 fn study(args: &[&str]) -> (i32, String, String) {
     let mut all = vec!["study"];
     all.extend_from_slice(args);
@@ -226,14 +233,7 @@ fn show_writes_a_scenario_that_repeats_the_run() {
         study(&[file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
     assert_eq!(code, 0, "{stderr}");
     let scenario = dir.join("run-2.json");
-    let (code, _, stderr) = study(&[
-        "show",
-        out.to_str().unwrap(),
-        "--run",
-        "2",
-        "--scenario-out",
-        scenario.to_str().unwrap(),
-    ]);
+    let (code, _, stderr) = show(&out, 2, &scenario);
     assert_eq!(code, 0, "{stderr}");
     let run_dir = dir.join("run-2");
     let (code, _, stderr) =
@@ -257,14 +257,7 @@ fn show_writes_a_scenario_that_repeats_the_run() {
     }
     assert_eq!(compared, header.len() - 6, "every metric is in summary.json");
     // Run 9 does not exist.
-    let (code, _, stderr) = study(&[
-        "show",
-        out.to_str().unwrap(),
-        "--run",
-        "9",
-        "--scenario-out",
-        scenario.to_str().unwrap(),
-    ]);
+    let (code, _, stderr) = show(&out, 9, &scenario);
     assert_eq!(code, 1);
     assert!(stderr.contains("runs 0 to 3"), "{stderr}");
     // study.json records the base scenario: with the study's files gone (the results folder
@@ -272,14 +265,7 @@ fn show_writes_a_scenario_that_repeats_the_run() {
     std::fs::rename(dir.join("ride.json"), dir.join("ride-moved.json")).unwrap();
     std::fs::rename(&file, dir.join("study-moved.json")).unwrap();
     let again = dir.join("run-2-again.json");
-    let (code, _, stderr) = study(&[
-        "show",
-        out.to_str().unwrap(),
-        "--run",
-        "2",
-        "--scenario-out",
-        again.to_str().unwrap(),
-    ]);
+    let (code, _, stderr) = show(&out, 2, &again);
     assert_eq!(code, 0, "{stderr}");
     assert_eq!(read(&again), read(&scenario));
 }
@@ -318,14 +304,7 @@ fn keep_series_writes_each_runs_rows_as_maglev_run_does() {
     assert_eq!(code, 0, "{stderr}");
     // The same run by maglev run.
     let scenario = dir.join("run-1.json");
-    let (code, _, _) = study(&[
-        "show",
-        out.to_str().unwrap(),
-        "--run",
-        "1",
-        "--scenario-out",
-        scenario.to_str().unwrap(),
-    ]);
+    let (code, _, _) = show(&out, 1, &scenario);
     assert_eq!(code, 0);
     let run_dir = dir.join("run-1");
     let (code, _, _) =
