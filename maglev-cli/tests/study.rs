@@ -446,3 +446,121 @@ fn resume_refuses_another_shard_a_row_twice_and_changed_inputs() {
     assert!(stderr.contains("the base scenario changed"), "{stderr}");
     assert_eq!(read(&journal), before, "the journal was changed");
 }
+
+/// Waits (at most a minute) until `journal` holds `rows` rows.
+fn wait_for_rows(journal: &Path, rows: usize) -> bool {
+    let started = Instant::now();
+    while started.elapsed() < Duration::from_secs(60) {
+        let lines = std::fs::read_to_string(journal).map_or(0, |t| t.lines().count());
+        if lines > rows {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    false
+}
+
+#[test]
+fn a_ten_million_run_design_starts_at_once_and_stops_on_ctrl_c() {
+    let dir = temp_dir("study-huge");
+    let file = write_study(&dir, r#""grid""#);
+    // 10 000 masses x 1 000 offsets; run as one of two shards, 5 000 000 runs.
+    let text = std::fs::read_to_string(&file)
+        .unwrap()
+        .replace(r#""values": [0, 40, 80]"#, r#""range": [0, 100], "steps": 10000"#)
+        .replace(r#""steps": 3"#, r#""steps": 1000"#);
+    std::fs::write(&file, text).unwrap();
+    let out = dir.join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_maglev"))
+        .args(["study", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+        .args(["--shard", "1/2", "--jobs", "2"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Laid out run by run and every run checked first, this took hours before the first run.
+    let started = wait_for_rows(&out.join("journal.csv"), 1);
+    let sent = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(sent.success());
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(started, "no run finished within a minute: {stderr}");
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("interrupted") && stderr.contains("of 5000000 runs"), "{stderr}");
+    // The record holds the design, not its runs.
+    let record = read(&out.join("study.json"));
+    assert!(record.len() < 20_000, "study.json of {} bytes", record.len());
+    let record: serde_json::Value = serde_json::from_slice(&record).unwrap();
+    assert_eq!(record["runs"], 10_000_000);
+    // What was done is kept, each run of shard 1/2, and the last run of the design can be
+    // shown without laying the design out.
+    let results = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    assert!(results.lines().count() > 1);
+    for line in results.lines().skip(1) {
+        let run: u64 = line.split(',').next().unwrap().parse().unwrap();
+        assert_eq!(run % 2, 1, "{line}");
+    }
+    let last = dir.join("last.json");
+    let (code, _, stderr) = show(&out, 9_999_999, &last);
+    assert_eq!(code, 0, "{stderr}");
+    let scenario: serde_json::Value = serde_json::from_slice(&read(&last)).unwrap();
+    assert_eq!(scenario["timeline"][1]["mass"], 100.0);
+    assert_eq!(scenario["timeline"][1]["position"][0], 0.3);
+}
+
+#[test]
+fn a_distribution_that_can_draw_an_invalid_value_is_refused_at_the_start() {
+    let dir = temp_dir("study-normal");
+    let file = write_study(&dir, r#"{ "monte_carlo": { "runs": 1000000, "seed": 1 } }"#);
+    // A normal mass of 25 kg, 5 kg wide: rarely, but possibly, negative (8.3 standard
+    // deviations below the mean is as far as a draw reaches).
+    let text = std::fs::read_to_string(&file).unwrap().replace(
+        r#""range": [0, 80]"#,
+        r#""distribution": { "normal": { "mean": 25, "std": 5 } }"#,
+    );
+    std::fs::write(&file, text).unwrap();
+    let out = dir.join("out");
+    let (code, _, stderr) = study(&[file.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("the design can draw (`/timeline/1/mass` = -16."), "{stderr}");
+    assert!(stderr.contains("must not be negative") && stderr.contains("truncated_normal"));
+    assert!(!out.exists(), "nothing written before the check");
+}
+
+#[test]
+fn a_corrupted_journal_row_is_refused_with_its_line_and_a_cut_off_last_one_run_again() {
+    let dir = temp_dir("study-corrupt");
+    let file = write_study(&dir, r#"{ "monte_carlo": { "runs": 4, "seed": 2 } }"#);
+    let f = file.to_str().unwrap();
+    let whole = dir.join("whole");
+    let (code, _, stderr) = study(&[f, "--out", whole.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, 0, "{stderr}");
+    let journal = std::fs::read_to_string(whole.join("journal.csv")).unwrap();
+    let lines: Vec<&str> = journal.lines().collect();
+    let killed = dir.join("killed");
+    std::fs::create_dir_all(&killed).unwrap();
+    std::fs::copy(whole.join("study.json"), killed.join("study.json")).unwrap();
+    // A row of the middle damaged (a metric that is not a number): refused, naming line 3,
+    // and nothing is written.
+    let damaged =
+        format!("{}\n{}\n{}\n{}\n", lines[0], lines[1], lines[2].replace(',', ",x"), lines[3]);
+    std::fs::write(killed.join("journal.csv"), &damaged).unwrap();
+    let (code, _, stderr) = study(&[f, "--out", killed.to_str().unwrap(), "--resume"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("journal.csv: line 3"), "{stderr}");
+    assert_eq!(std::fs::read_to_string(killed.join("journal.csv")).unwrap(), damaged);
+    // The same row as the last, complete line: refused too.
+    let damaged_last = format!("{}\n{}\n{}\n", lines[0], lines[1], lines[2].replace(',', ",x"));
+    std::fs::write(killed.join("journal.csv"), &damaged_last).unwrap();
+    let (code, _, stderr) = study(&[f, "--out", killed.to_str().unwrap(), "--resume"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("journal.csv: line 3"), "{stderr}");
+    // Cut off in the middle of its last row: that run runs again, and the results are the
+    // uninterrupted study's.
+    let cut = format!("{}\n{}\n{}", lines[0], lines[1], &lines[2][..lines[2].len() / 2]);
+    std::fs::write(killed.join("journal.csv"), &cut).unwrap();
+    let (code, _, stderr) = study(&[f, "--out", killed.to_str().unwrap(), "--resume", "--quiet"]);
+    assert_eq!(code, 0, "{stderr}");
+    for name in ["results.csv", "results.parquet"] {
+        assert!(read(&whole.join(name)) == read(&killed.join(name)), "{name} differs");
+    }
+}

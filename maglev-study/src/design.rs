@@ -108,6 +108,93 @@ impl Design {
     }
 }
 
+/// One of the values a design's check looks at before its first run ([`Design::extremes`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Extreme {
+    /// A run of a grid: every parameter at its first, smallest or largest value.
+    Run(u64),
+    /// Values a sampling design can draw: parameters at the ends of their distributions.
+    Values(Vec<f64>),
+}
+
+impl Design {
+    /// The few runs or values that a study checks before its first run, so that a design of
+    /// millions of runs starts at once and still refuses at the start what is out of range:
+    /// every parameter at its smallest and at its largest value (a grid's list; a
+    /// distribution's bounds, or for a normal the farthest value a draw can reach, 8.29
+    /// standard deviations below its mean and 8.21 above), all together and each alone with the others at their first
+    /// (grid) or median (sampling) value. Every run is checked again as it starts.
+    pub fn extremes(&self) -> Vec<Extreme> {
+        let parameters = &self.study.parameters;
+        let mut extremes = Vec::new();
+        match self.study.design {
+            DesignFormat::Grid => {
+                let lists: Vec<&Vec<f64>> = parameters
+                    .iter()
+                    .map(|p| match &p.values {
+                        Values::List(list) => list,
+                        Values::Sampled(_) => unreachable!("grid values"),
+                    })
+                    .collect();
+                let at = |pick: fn(&[f64]) -> usize| -> Vec<usize> {
+                    lists.iter().map(|list| pick(list)).collect()
+                };
+                let (lowest, highest) = (at(position_of_min), at(position_of_max));
+                let index = |digits: &[usize]| {
+                    digits
+                        .iter()
+                        .zip(&lists)
+                        .fold(0u64, |n, (&d, list)| n * list.len() as u64 + d as u64)
+                };
+                let mut candidates = vec![index(&lowest), index(&highest)];
+                for j in 0..lists.len() {
+                    for end in [&lowest, &highest] {
+                        let mut digits = vec![0; lists.len()];
+                        digits[j] = end[j];
+                        candidates.push(index(&digits));
+                    }
+                }
+                candidates.sort_unstable();
+                candidates.dedup();
+                extremes.extend(candidates.into_iter().map(Extreme::Run));
+            }
+            DesignFormat::MonteCarlo { .. } | DesignFormat::LatinHypercube { .. } => {
+                let distributions: Vec<Distribution> = parameters
+                    .iter()
+                    .map(|p| match p.values {
+                        Values::Sampled(d) => d,
+                        Values::List(_) => unreachable!("sampled values"),
+                    })
+                    .collect();
+                let (u_low, u_high) = (SMALLEST_UNIT, LARGEST_UNIT);
+                let all = |u: f64| distributions.iter().map(|&d| quantile(d, u)).collect();
+                let median: Vec<f64> = all(0.5);
+                extremes.push(Extreme::Values(all(u_low)));
+                extremes.push(Extreme::Values(all(u_high)));
+                for (j, &d) in distributions.iter().enumerate() {
+                    for u in [u_low, u_high] {
+                        let mut values = median.clone();
+                        values[j] = quantile(d, u);
+                        extremes.push(Extreme::Values(values));
+                    }
+                }
+                extremes.dedup();
+            }
+        }
+        extremes
+    }
+}
+
+fn position_of_min(list: &[f64]) -> usize {
+    (0..list.len()).fold(0, |best, i| if list[i] < list[best] { i } else { best })
+}
+
+fn position_of_max(list: &[f64]) -> usize {
+    (0..list.len()).fold(0, |best, i| if list[i] > list[best] { i } else { best })
+}
+
+const TWO_TO_53: f64 = (1u64 << 53) as f64;
+
 /// The generator of run `index` of a study with `seed`: Xoshiro256++ seeded (through its own
 /// SplitMix64 expansion) with a mix of both, so that neighbouring runs get unrelated streams.
 fn rng(seed: u64, index: u64) -> Xoshiro256PlusPlus {
@@ -123,8 +210,14 @@ fn splitmix64(x: u64) -> u64 {
 
 /// Uniform on the open interval (0, 1): the quantile of a normal is finite there.
 fn open_unit(rng: &mut Xoshiro256PlusPlus) -> f64 {
-    ((rng.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    // The largest draw, (2^53 - 1/2) / 2^53, rounds to 1 (the quantile of which is infinite):
+    // it is taken as the largest number below 1 instead.
+    (((rng.next_u64() >> 11) as f64 + 0.5) / TWO_TO_53).min(LARGEST_UNIT)
 }
+
+/// The smallest and largest numbers [`open_unit`] returns.
+const SMALLEST_UNIT: f64 = 0.5 / TWO_TO_53;
+const LARGEST_UNIT: f64 = 1.0 - 1.0 / TWO_TO_53;
 
 /// The value with cumulative probability `u` in (0, 1).
 pub(crate) fn quantile(d: Distribution, u: f64) -> f64 {

@@ -11,7 +11,7 @@ use maglev_sim::{Discard, RunControl, RunMetrics, RunStatus, Scenario, Simulatio
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
-use crate::design::{Design, RunPlan};
+use crate::design::{Design, Extreme, RunPlan};
 use crate::error::StudyError;
 use crate::pointer;
 use crate::results::{self, Journal, ResultRow, Schema};
@@ -105,6 +105,15 @@ impl Shard {
     fn takes(&self, run: u64) -> bool {
         run % self.count == self.index
     }
+
+    /// How many of the runs `0..runs` this shard takes.
+    pub fn runs_of(&self, runs: u64) -> u64 {
+        if self.index < runs {
+            (runs - self.index - 1) / self.count + 1
+        } else {
+            0
+        }
+    }
 }
 
 /// The most runs a study runs at a time (`Options::jobs`): each is a thread with a simulation
@@ -190,6 +199,17 @@ pub fn scenario_json(study: &Study, plan: &RunPlan) -> Result<Value, StudyError>
 /// The checked scenario of one run, read as if from the base scenario's file (its relative
 /// paths stay relative to it); errors name the run and, where one is to blame, the parameter.
 pub fn run_scenario(study: &Study, plan: &RunPlan) -> Result<Scenario, StudyError> {
+    checked_scenario(study, plan, &format!("run {}", plan.index), "")
+}
+
+/// The checked scenario of `plan`; an error reads "STUDY: WHAT (the values to blame): the
+/// scenario's own message ADVICE".
+fn checked_scenario(
+    study: &Study,
+    plan: &RunPlan,
+    what: &str,
+    advice: &str,
+) -> Result<Scenario, StudyError> {
     let blame = |reason: String, field: Option<&str>| {
         let values: Vec<String> = study
             .parameters
@@ -198,12 +218,8 @@ pub fn run_scenario(study: &Study, plan: &RunPlan) -> Result<Scenario, StudyErro
             .filter(|(p, _)| field.is_none_or(|f| jq_to_pointer(f).starts_with(&p.path)))
             .map(|(p, v)| format!("`{}` = {v}", p.path))
             .collect();
-        let message = format!(
-            "{}: run {} ({}): {reason}",
-            study.file.display(),
-            plan.index,
-            values.join(", ")
-        );
+        let message =
+            format!("{}: {what} ({}): {reason}{advice}", study.file.display(), values.join(", "));
         StudyError::Run { run: plan.index, message }
     };
     let json = scenario_json(study, plan).map_err(|e| blame(e.to_string(), None))?;
@@ -213,6 +229,30 @@ pub fn run_scenario(study: &Study, plan: &RunPlan) -> Result<Scenario, StudyErro
         let blamed = study.parameters.iter().any(|p| jq_to_pointer(&e.field).starts_with(&p.path));
         blame(e.to_string(), blamed.then_some(e.field.as_str()))
     })
+}
+
+/// Checks the design's extremes ([`Design::extremes`]) before the first run: what is out of
+/// range anywhere in the design is refused at once, however many runs it has, and the runs
+/// themselves are checked as they start.
+pub fn check_extremes(study: &Study, design: &Design) -> Result<(), StudyError> {
+    for extreme in design.extremes() {
+        match extreme {
+            Extreme::Run(index) => {
+                run_scenario(study, &design.run(index))?;
+            }
+            Extreme::Values(values) => {
+                let plan = RunPlan { index: 0, seed: design.run(0).seed, values };
+                checked_scenario(
+                    study,
+                    &plan,
+                    "the design can draw",
+                    "; bound the distribution (a `truncated_normal`, or a `range`) to values the \
+                     scenario takes",
+                )?;
+            }
+        }
+    }
+    Ok(())
 }
 
 /// `timeline[1].mass` as a JSON Pointer, `/timeline/1/mass`.
@@ -262,15 +302,10 @@ pub fn input_digests(study: &Study) -> Value {
     Value::Object(digests)
 }
 
-/// The record `study.json`: the study as written, the tool's version, the base scenario and
-/// the digests of the files it reads, and every run's values and seed.
+/// The record `study.json`: the study as written (its design, not its runs: they follow from
+/// it, and a design of ten million runs stays a few lines), the number of runs, the tool's
+/// version, the base scenario and the digests of the files it reads.
 pub fn study_record(study: &Study, design: &Design) -> Value {
-    let runs: Vec<Value> = (0..design.len())
-        .map(|i| {
-            let plan = design.run(i);
-            json!({ "run": i, "seed": plan.seed, "values": plan.values })
-        })
-        .collect();
     json!({
         "tool": format!("maglev {}", env!("CARGO_PKG_VERSION")),
         "study": study.format,
@@ -278,7 +313,7 @@ pub fn study_record(study: &Study, design: &Design) -> Value {
         "scenario_file": study.scenario_file.display().to_string(),
         "base_scenario": study.scenario,
         "inputs": input_digests(study),
-        "runs": runs,
+        "runs": design.len(),
     })
 }
 
@@ -323,8 +358,10 @@ pub fn measure(
 
 /// Runs a study (this process's shard of it) into `options.out`: `study.json`, `journal.csv`
 /// (appended run by run), `timings.csv`, and at the end `results.csv` and `results.parquet`
-/// sorted by run. Every run's scenario is checked before the first run starts. `stop` ends
-/// the study early (the runs done are kept; `--resume` continues).
+/// sorted by run. The design's extremes are checked before the first run starts
+/// ([`check_extremes`]) and every run as it starts; the design is never laid out run by run,
+/// so a study of millions of runs starts at once. `stop` ends the study early, at any moment
+/// (the runs done are kept; `--resume` continues).
 pub fn run_study(
     study: &Study,
     options: &Options,
@@ -341,10 +378,9 @@ pub fn run_study(
     }
     refuse_writing_over_inputs(&options.out, study)?;
     let design = Design::new(study)?;
-    let mine: Vec<u64> = (0..design.len()).filter(|&i| options.shard.takes(i)).collect();
-    for &i in &mine {
-        run_scenario(study, &design.run(i))?;
-    }
+    check_extremes(study, &design)?;
+    let shard = options.shard;
+    let total = shard.runs_of(design.len());
     let schema = schema(study)?;
     let out = &options.out;
     let io = |what: &Path, e: std::io::Error| {
@@ -364,6 +400,16 @@ pub fn run_study(
             return Err(StudyError::Files(format!(
                 "{} holds another study: resume it with its own study file, or choose another --out",
                 out.display()
+            )));
+        }
+        if record["tool"] != now["tool"] {
+            return Err(StudyError::Files(format!(
+                "{}: the study was started by {} and this is {}; a run's results may differ \
+                 between versions: finish it with the version that started it, or start afresh \
+                 with another --out",
+                out.join("study.json").display(),
+                record["tool"].as_str().unwrap_or("another version"),
+                now["tool"].as_str().unwrap_or_default()
             )));
         }
         if record["base_scenario"] != now["base_scenario"] {
@@ -416,19 +462,21 @@ pub fn run_study(
     let timings_path = out.join("timings.csv");
     let timings =
         Mutex::new(timings_file(&timings_path, options.resume).map_err(|e| io(&timings_path, e))?);
-    let todo: Vec<u64> = mine.iter().copied().filter(|i| !done.contains(i)).collect();
     let series = options.keep_series.then(|| out.join("series"));
     if let Some(dir) = &series {
         std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
     }
     let finished = std::sync::atomic::AtomicU64::new(done.len() as u64);
-    let total = mine.len() as u64;
     let pool =
         rayon::ThreadPoolBuilder::new().num_threads(options.jobs.max(1)).build().map_err(|e| {
             StudyError::Design(format!("cannot start {} worker threads: {e}", options.jobs))
         })?;
+    let todo = (0..total)
+        .into_par_iter()
+        .map(|k| shard.index + k * shard.count)
+        .filter(|i| !done.contains(i));
     pool.install(|| {
-        todo.par_iter().try_for_each(|&i| -> Result<(), StudyError> {
+        todo.try_for_each(|i| -> Result<(), StudyError> {
             if stop.load(Ordering::Relaxed) {
                 return Ok(());
             }
@@ -442,6 +490,18 @@ pub fn run_study(
             progress(finished.fetch_add(1, Ordering::Relaxed) + 1, total);
             Ok(())
         })
+    })
+    .map_err(|e| match e {
+        // A run found invalid as it started ends the study; what was done is kept.
+        StudyError::Run { run, message } => StudyError::Run {
+            run,
+            message: format!(
+                "{message}\n(the study stopped there; the {} runs finished are kept in {})",
+                finished.load(Ordering::Relaxed),
+                journal_path.display()
+            ),
+        },
+        other => other,
     })?;
     drop(journal);
     let mut rows = results::read_csv(&journal_path, &schema)?;

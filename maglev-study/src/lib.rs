@@ -21,7 +21,7 @@ mod results;
 mod series;
 mod study;
 
-pub use design::{Design, RunPlan, MAX_LATIN_HYPERCUBE_RUNS};
+pub use design::{Design, Extreme, RunPlan, MAX_LATIN_HYPERCUBE_RUNS};
 pub use error::StudyError;
 pub use execute::{
     measure, merge, run_scenario, run_study, scenario_json, schema, show, study_from_record,

@@ -110,9 +110,9 @@ pub fn write_csv(path: &Path, schema: &Schema, rows: &[ResultRow]) -> io::Result
     writer.into_inner().map_err(|e| e.into_error())?.into_inner()?.sync_all()
 }
 
-/// Reads the complete rows of a CSV table written by [`write_csv`] or a journal; a row that
-/// does not fit the schema (a line cut off by a kill) ends the reading. An error if the
-/// header is not the schema's.
+/// Reads the rows of a CSV table written by [`write_csv`] or a journal. A last row cut off
+/// without a line end (a study killed while writing it) is left out; any other row that does
+/// not fit the schema, and a header that is not the schema's, is an error naming the line.
 pub fn read_csv(path: &Path, schema: &Schema) -> Result<Vec<ResultRow>, StudyError> {
     read_csv_rows(path, schema).map_err(StudyError::Files)
 }
@@ -134,19 +134,52 @@ fn read_csv_rows(path: &Path, schema: &Schema) -> Result<Vec<ResultRow>, String>
     if header != schema.header() {
         return Err(format!("{name}: its columns are not those of this study"));
     }
+    // A row that does not read is refused, naming its line, unless it is the last and cut off
+    // (no line end): a study killed while it wrote the row; its run is simply run again.
     let mut rows = Vec::new();
+    let mut unread: Option<(u64, String)> = None;
     for record in reader.records() {
-        let Ok(record) = record else { break };
-        let fields: Vec<&str> = record.iter().collect();
-        match ResultRow::parse(schema, &fields) {
-            Some(row) => rows.push(row),
-            None => break,
+        if let Some((line, why)) = unread.take() {
+            return Err(format!("{name}: line {line}: {why}"));
+        }
+        match record {
+            Ok(record) => {
+                let fields: Vec<&str> = record.iter().collect();
+                match ResultRow::parse(schema, &fields) {
+                    Some(row) => rows.push(row),
+                    None => {
+                        let line = record.position().map_or(0, |p| p.line());
+                        unread = Some((line, "not a row of this study's columns".to_string()));
+                    }
+                }
+            }
+            Err(e) => {
+                let line = e.position().map_or(0, |p| p.line());
+                unread = Some((line, e.to_string()));
+            }
+        }
+    }
+    if let Some((line, why)) = unread {
+        if ends_with_line_end(path).map_err(|e| format!("{name}: {e}"))? {
+            return Err(format!("{name}: line {line}: {why}"));
         }
     }
     Ok(rows)
 }
 
 /// Appends rows to a CSV journal, each flushed to the file as soon as it is written.
+fn ends_with_line_end(path: &Path) -> io::Result<bool> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut file = File::open(path)?;
+    if file.seek(SeekFrom::End(0))? == 0 {
+        return Ok(true);
+    }
+    file.seek(SeekFrom::End(-1))?;
+    let mut last = [0u8];
+    file.read_exact(&mut last)?;
+    Ok(last[0] == b'\n')
+}
+
 pub struct Journal {
     file: BufWriter<File>,
 }

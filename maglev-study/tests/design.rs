@@ -306,3 +306,61 @@ fn the_environments_shard_is_refused_where_it_is_ambiguous_or_missing() {
     let e = Shard::from_environment(env(&[]), Some(4)).unwrap_err().to_string();
     assert!(e.contains("--shard-count 4") && e.contains("JOB_COMPLETION_INDEX is not set"), "{e}");
 }
+
+#[test]
+fn the_extremes_hold_every_parameters_smallest_and_largest_value() {
+    use maglev_study::Extreme;
+    let s = study(
+        r#"[ { "path": "/timeline/1/mass", "values": [20, 0, 50, 10] },
+             { "path": "/timeline/1/position/0", "range": [-0.3, 0.3], "steps": 5 },
+             { "path": "/controller/set_point", "values": [0.003, 0.002, 0.0025] } ]"#,
+        r#""grid""#,
+    );
+    let d = Design::new(&s).unwrap();
+    let runs: Vec<Vec<f64>> = d
+        .extremes()
+        .into_iter()
+        .map(|e| match e {
+            Extreme::Run(i) => d.run(i).values,
+            Extreme::Values(_) => panic!("a grid's extremes are runs"),
+        })
+        .collect();
+    assert!(runs.len() <= 2 + 2 * 3, "a few runs, not the design: {}", runs.len());
+    // All parameters at their lowest together, and at their highest.
+    assert!(runs.contains(&vec![0.0, -0.3, 0.002]), "{runs:?}");
+    assert!(runs.contains(&vec![50.0, 0.3, 0.003]), "{runs:?}");
+    // Each alone at either end, the others at their first values.
+    assert!(runs.contains(&vec![0.0, -0.3, 0.003]), "{runs:?}");
+    assert!(runs.contains(&vec![20.0, 0.3, 0.003]), "{runs:?}");
+    assert!(runs.contains(&vec![20.0, -0.3, 0.002]), "{runs:?}");
+
+    // A sampling design: a uniform's ends, a truncated normal's bounds, a normal's farthest
+    // draw (the quantile of 2^-54, 8.29 standard deviations out), others at their medians.
+    let s = study(
+        r#"[ { "path": "/timeline/1/mass", "range": [10, 30] },
+             { "path": "/timeline/1/position/0", "distribution": { "truncated_normal": { "mean": 0, "std": 0.1, "min": -0.2, "max": 0.25 } } },
+             { "path": "/controller/set_point", "distribution": { "normal": { "mean": 0.0025, "std": 0.0001 } } } ]"#,
+        r#"{ "monte_carlo": { "runs": 100, "seed": 1 } }"#,
+    );
+    let d = Design::new(&s).unwrap();
+    let values: Vec<Vec<f64>> = d
+        .extremes()
+        .into_iter()
+        .map(|e| match e {
+            Extreme::Values(v) => v,
+            Extreme::Run(_) => panic!("a sampling design's extremes are values"),
+        })
+        .collect();
+    let near = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-9);
+    // The normal's quantiles of 2^-54 and 1 - 2^-53 (Python's statistics.NormalDist).
+    let (z_low, z_high) = (-8.292_361_075_813_595, 8.209_536_151_601_386);
+    let low = [10.0, -0.2, 0.0025 + z_low * 0.0001];
+    let high = [30.0, 0.25, 0.0025 + z_high * 0.0001];
+    assert!(values.iter().any(|v| near(v, &low)), "{values:?}");
+    assert!(values.iter().any(|v| near(v, &high)), "{values:?}");
+    // Alone at an end, the others at their medians.
+    let alone = |v: &Vec<f64>, mass: f64, set_point: f64| near(&[v[0], v[2]], &[mass, set_point]);
+    assert!(values.iter().any(|v| alone(v, 10.0, 0.0025)), "{values:?}");
+    assert!(values.iter().any(|v| alone(v, 20.0, 0.0025 + z_high * 0.0001)), "{values:?}");
+    assert!(values.iter().all(|v| v.iter().all(|x| x.is_finite())), "{values:?}");
+}
