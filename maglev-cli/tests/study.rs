@@ -471,7 +471,7 @@ fn a_ten_million_run_design_starts_at_once_and_stops_on_ctrl_c() {
         .replace(r#""steps": 3"#, r#""steps": 1000"#);
     std::fs::write(&file, text).unwrap();
     let out = dir.join("out");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_maglev"))
+    let child = Command::new(env!("CARGO_BIN_EXE_maglev"))
         .args(["study", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
         .args(["--shard", "1/2", "--jobs", "2"])
         .stderr(std::process::Stdio::piped())
