@@ -2103,6 +2103,51 @@ fn a_signal_while_the_inputs_are_read_leaves_nothing() {
 }
 
 #[test]
+fn a_signal_ends_a_read_blocked_on_a_fifo_that_no_one_writes() {
+    let dir = temp_dir("fifo");
+    let fifo = dir.join("geometry.json");
+    let made = Command::new("mkfifo").arg(&fifo).status().unwrap();
+    assert!(made.success());
+    let mut s = short_scenario();
+    s["geometry"] = json!(fifo.to_str().unwrap());
+    let scenario = write(&dir.join("fifo.json"), s.to_string());
+    let study = write(
+        &dir.join("study.json"),
+        r#"{ "scenario": "geometry.json", "parameters": [ { "path": "/seed", "values": [1, 2] } ] }"#,
+    );
+    // Opening the FIFO blocks until a writer comes (none does); a signal must still end it.
+    let out = dir.join("out");
+    let runs = [
+        ("run", spawn_run(&scenario, &out)),
+        (
+            "study",
+            maglev_command(&[
+                OsStr::new("study"),
+                study.as_os_str(),
+                OsStr::new("--out"),
+                out.as_os_str(),
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+        ),
+    ];
+    std::thread::sleep(Duration::from_millis(300));
+    for (command, child) in runs {
+        signal(&child, "TERM");
+        let done = finish(child).unwrap();
+        assert_eq!(done.code, Some(1), "{command}: {}", done.stderr);
+        assert!(
+            done.stderr.contains("interrupted while reading the inputs; nothing was written"),
+            "{command}: {}",
+            done.stderr
+        );
+        assert!(!out.exists(), "{command}");
+    }
+}
+
+#[test]
 fn a_second_run_into_a_busy_directory_refuses_and_mixes_nothing() {
     let dir = temp_dir("busy");
     let long = long_scenario(&dir);

@@ -361,3 +361,44 @@ pub fn print_stdout(text: &str) -> Result<(), CliError> {
         _ => Ok(()),
     }
 }
+
+/// How a command that writes results answers SIGINT and SIGTERM. Until it begins to write
+/// ([`Interrupt::writing`]), a signal ends the process at once with `message` (nothing was
+/// written; and a read blocked on a pipe that no one writes, a FIFO given as an input, would
+/// never look at a flag). From then on a signal only raises [`Interrupt::stop`], which the
+/// command polls, so that what it computed is kept and its staging is cleaned up.
+pub struct Interrupt {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    writing: std::sync::Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl Interrupt {
+    /// Installs the handler. Only the first handler of a process can be set: a second command
+    /// in one process (tests do not do that) would not be interruptible.
+    pub fn install(message: String) -> Interrupt {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        use std::sync::Arc;
+        let stop = Arc::new(AtomicBool::new(false));
+        let writing = Arc::new(AtomicBool::new(false));
+        let (flag, begun) = (Arc::clone(&stop), Arc::clone(&writing));
+        let _ = ctrlc::set_handler(move || {
+            if begun.load(Ordering::SeqCst) {
+                flag.store(true, Ordering::SeqCst);
+            } else {
+                eprint_line(&format!("maglev: {message}"));
+                std::process::exit(1);
+            }
+        });
+        Interrupt { stop, writing }
+    }
+
+    /// From now on a signal stops the command rather than the process.
+    pub fn writing(&self) {
+        self.writing.store(true, std::sync::atomic::Ordering::SeqCst);
+    }
+
+    /// The flag a signal raises once the command writes.
+    pub fn stop(&self) -> &std::sync::atomic::AtomicBool {
+        &self.stop
+    }
+}

@@ -12,35 +12,26 @@
 use std::ffi::OsString;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 use maglev_report::RunWriter;
 use maglev_sim::{RunControl, RunError, Scenario, Simulation};
 
-use super::{CliError, Finished};
+use super::{CliError, Finished, Interrupt};
 
 pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Finished, CliError> {
     let scenario_path = scenario_file.display();
     // The handler comes first: a signal that arrives once the staging directory and the lock
     // exist must reach the code that removes them (the default action would leave both).
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = Arc::clone(&stop);
-        // Only the first handler of a process can be set; a second `run` in one process (tests
-        // do not do that) would simply not be interruptible.
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
-    }
+    let interrupt = Interrupt::install(format!(
+        "{scenario_path}: interrupted while reading the inputs; nothing was written"
+    ));
     let scenario = Scenario::read(scenario_file)?;
     let out_dir = out.unwrap_or_else(|| {
         let stem = scenario_file.file_stem().map_or("run".into(), |s| s.to_os_string());
         PathBuf::from("out").join(stem)
     });
-    if stop.load(Ordering::Relaxed) {
-        return Err(CliError(format!(
-            "{scenario_path}: interrupted while reading the inputs; nothing was written"
-        )));
-    }
+    interrupt.writing();
+    let stop = interrupt.stop();
     let staging = Staging::begin(&out_dir)?;
     let show = !quiet && std::io::stderr().is_terminal();
     let last = std::cell::Cell::new(-1i64);
@@ -69,7 +60,7 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
     };
     let mut sim = Simulation::new(&scenario).map_err(|e| named(&e))?;
     let mut writer = RunWriter::new(staging.path(), &scenario).map_err(cannot_write)?;
-    let control = RunControl::new().interrupt_on(&stop).progress(&progress);
+    let control = RunControl::new().interrupt_on(stop).progress(&progress);
     let output = sim.run(&mut writer, &control).map_err(|e| match e {
         RunError::Sink(e) => cannot_write(e),
         e => named(&e),

@@ -3,18 +3,20 @@
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 use maglev_study::{Options, Shard, Study};
 
-use super::{CliError, Finished};
+use super::{CliError, Finished, Interrupt};
 
 /// `maglev study STUDY.json --out DIR ...`.
 pub fn run(args: super::StudyArgs) -> Result<Finished, CliError> {
     let study_file = args.study.expect("clap requires the study file");
     let out = args.out.expect("clap requires --out");
     let (quiet, resume, keep_series) = (args.quiet, args.resume, args.keep_series);
+    let interrupt = Interrupt::install(format!(
+        "{}: interrupted while reading the inputs; nothing was written",
+        study_file.display()
+    ));
     let study = Study::read(&study_file)?;
     let shard = match args.shard {
         Some(text) => Shard::parse(&text).map_err(|e| CliError(format!("--shard {e}")))?,
@@ -25,11 +27,7 @@ pub fn run(args: super::StudyArgs) -> Result<Finished, CliError> {
         .jobs
         .map(usize::from)
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = Arc::clone(&stop);
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
-    }
+    interrupt.writing();
     let bar = if quiet || !std::io::stderr().is_terminal() {
         indicatif::ProgressBar::hidden()
     } else {
@@ -39,7 +37,7 @@ pub fn run(args: super::StudyArgs) -> Result<Finished, CliError> {
         )
     };
     let options = Options { out: out.clone(), jobs, shard, resume, keep_series };
-    let outcome = maglev_study::run_study(&study, &options, &stop, &|done, total| {
+    let outcome = maglev_study::run_study(&study, &options, interrupt.stop(), &|done, total| {
         bar.set_length(total);
         bar.set_position(done);
     })?;
