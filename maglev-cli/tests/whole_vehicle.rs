@@ -207,6 +207,10 @@ fn linearize_at_a_negative_time_says_it_is_outside_the_scenario() {
     let (code, _, stderr) = maglev(&["linearize", scenario.to_str().unwrap(), "--at", "-1"]);
     assert_eq!(code, 1, "{stderr}");
     assert!(stderr.contains("`--at` -1 s is outside the scenario's 0 to 5 s"), "{stderr}");
+    // -0 is the time 0, where no controller is on yet.
+    let (code, _, stderr) = maglev(&["linearize", scenario.to_str().unwrap(), "--at", "-0"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("not levitating at t = 0 s"), "{stderr}");
 }
 
 /// One policy: modules on springs of no stiffness, which no static equilibrium holds, are

@@ -38,7 +38,8 @@ fn to_json(scenario: &Path, lin: &Linearisation) -> Value {
 
 pub fn run(scenario_path: &Path, at: Option<f64>, json: bool) -> Result<(), CliError> {
     let scenario = Scenario::read(scenario_path)?;
-    let lin = linearise_scenario(&scenario, at)?;
+    // `--at -0` is the time 0 (and is printed so: -0 + 0 is +0).
+    let lin = linearise_scenario(&scenario, at.map(|t| t + 0.0))?;
     if json {
         return super::print_stdout(&maglev_report::pretty_json(&to_json(scenario_path, &lin)));
     }
