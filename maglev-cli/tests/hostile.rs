@@ -780,8 +780,10 @@ fn hostile_scenarios() {
     t.refused("radii-crossed", "guideway.outer_radius", &["larger than inner_radius"], |s| {
         s["guideway"] = json!({ "entry_length": 10, "inner_radius": 3, "outer_radius": 2 })
     });
-    let (_, case) = t.edited("no-entry", |s| s["guideway"] = json!({ "entry_length": 0 }));
-    t.cases.push(case.violations(&["off_guideway", "broke 1 limit"]));
+    // The start, 5 m before the bend, is then before the guideway.
+    t.failing("no-entry", &["is off the guideway (at -"], |s| {
+        s["guideway"] = json!({ "entry_length": 0 })
+    });
     // The encoder.
     t.refused("pitch-zero", "encoder.pitch", &["must be positive"], |s| {
         s["encoder"] = json!({ "pitch": 0 })
@@ -805,16 +807,24 @@ fn hostile_scenarios() {
     t.refused("start-three-coordinates", "start.position", &["too many elements"], |s| {
         s["start"] = json!({ "position": [-5, 2.5, 0] })
     });
-    t.stopped("start-far-away", &["beyond the range of 64-bit floats"], |s| {
-        s["start"] = json!({ "position": [1e300, 2.5], "levitating": true })
-    });
+    // A start that does not put the magnets over their rails has nothing to simulate.
+    t.failing(
+        "start-far-away",
+        &["does not start over its rails", "farther from its rail than a 64-bit float holds"],
+        |s| s["start"] = json!({ "position": [1e300, 2.5], "levitating": true }),
+    );
     t.stopped("start-speed-huge", &["the state diverged"], |s| {
         s["start"] = json!({ "position": [-5, 2.5], "speed": 1e300, "levitating": true })
     });
-    let (_, case) = t.edited("start-off-guideway", |s| {
+    t.failing("start-off-guideway", &["`magnet_front_left` is off the guideway"], |s| {
         s["start"] = json!({ "position": [-500, 2.5], "levitating": true })
     });
-    t.cases.push(case.violations(&["off_guideway"]));
+    t.failing("start-beside-the-rails", &["is 1.000 m beside its rail"], |s| {
+        s["start"] = json!({ "position": [-5, 3.5], "levitating": true })
+    });
+    t.failing("start-turned", &["`start.yaw` 0.5", "beside its rail"], |s| {
+        s["start"] = json!({ "position": [-5, 2.5], "yaw": 0.5 })
+    });
     t.refused("start-levitating-string", "start.levitating", &["true or false"], |s| {
         s["start"]["levitating"] = json!("yes")
     });
