@@ -41,9 +41,21 @@ pub struct Generated {
     pub point_split: PointSplit,
 }
 
+/// The most points of a geometry whose code is generated. The kinematics of every point are
+/// emitted as code of their own (about 7.5 kB of Rust a point): 1 024 points make 7.5 MB of
+/// Rust that takes the generator a second and 300 MB and the compiler minutes, and 4 096 points
+/// 30 MB (6 s and 1.2 GB here). The tape engine runs geometries of any number of points (up to
+/// the geometry file's 65 535) without generated code.
+pub const MAX_GENERATED_POINTS: usize = 1024;
+
 /// Why generation failed.
 #[derive(Debug, Clone)]
 pub enum GenerateError {
+    /// The geometry has more points than code is generated for ([`MAX_GENERATED_POINTS`]).
+    TooManyPoints {
+        /// The geometry's points.
+        points: usize,
+    },
     /// A self-check of the derivation failed.
     Check(CheckFailed),
     /// Emission failed.
@@ -53,6 +65,13 @@ pub enum GenerateError {
 impl std::fmt::Display for GenerateError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
+            GenerateError::TooManyPoints { points } => write!(
+                f,
+                "{points} points: code is generated for at most {MAX_GENERATED_POINTS} (each point's \
+                 kinematics are code of their own, about 7.5 kB of Rust a point); run this \
+                 geometry on the tape engine (`--engine tape`, `\"engine\": \"tape\"`), which \
+                 takes any number of points"
+            ),
             GenerateError::Check(e) => e.fmt(f),
             GenerateError::Emit(e) => e.fmt(f),
         }
@@ -66,6 +85,9 @@ pub fn generate(
     geometry: &Geometry,
     options: &crate::emit::EmitOptions,
 ) -> Result<Generated, GenerateError> {
+    if geometry.points().len() > MAX_GENERATED_POINTS {
+        return Err(GenerateError::TooManyPoints { points: geometry.points().len() });
+    }
     let start = Instant::now();
     let d = derive(geometry).map_err(GenerateError::Check)?;
     let ((mass_and_gyroscopic, equations_counts, everything), equations) = counts_and_equations(&d);

@@ -28,4 +28,4 @@ mod generate;
 
 pub use build::{generate_vehicle, generate_vehicle_with, BuildError};
 pub use emit::{emit, EmitError, EmitOptions};
-pub use generate::{generate, GenerateError, Generated, Summary};
+pub use generate::{generate, GenerateError, Generated, Summary, MAX_GENERATED_POINTS};

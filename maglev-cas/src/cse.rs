@@ -332,13 +332,20 @@ impl<'a> Builder<'a> {
     /// A sum of terms with no symbol in common: terms whose coefficients agree in magnitude
     /// are summed first and multiplied once.
     fn sum_by_coefficient(&mut self, e: &Expr) -> Signed {
+        // Groups in the order their magnitudes first appear (the program does not depend on
+        // hashing); found through a map, since a sum over thousands of force points has as
+        // many distinct coefficients, and a linear search made its CSE quadratic.
         let mut groups: Vec<(Coef, Vec<(Monomial, Coef)>)> = Vec::new();
+        let mut group_of: std::collections::HashMap<Coef, usize> = Default::default();
         for (m, c) in e.terms() {
             let mag = c.abs();
             let sign = if c.is_negative() { Coef::int(-1) } else { Coef::one() };
-            match groups.iter_mut().find(|(g, _)| *g == mag) {
-                Some((_, members)) => members.push((m.clone(), sign)),
-                None => groups.push((mag, vec![(m.clone(), sign)])),
+            match group_of.get(&mag) {
+                Some(&g) => groups[g].1.push((m.clone(), sign)),
+                None => {
+                    group_of.insert(mag.clone(), groups.len());
+                    groups.push((mag, vec![(m.clone(), sign)]));
+                }
             }
         }
         let mut acc: Option<Signed> = None;

@@ -300,3 +300,107 @@ fn a_tree_runs_on_the_reference_engine_only() {
         assert!(stderr.contains("6 for the vehicle and 1 joint coordinates"), "{stderr}");
     }
 }
+
+/// The conveyor with `extra` sensor points spread over the body, and their positions.
+fn conveyor_with_sensors(extra: usize) -> (Value, Vec<[f64; 3]>) {
+    let mut geometry: Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("geometry/conveyor.json")).unwrap(),
+    )
+    .unwrap();
+    let positions: Vec<[f64; 3]> = (0..extra)
+        .map(|i| {
+            let f = i as f64 / extra as f64;
+            [f - 0.5, 0.5 - (7.0 * f).fract(), 0.1 * (13.0 * f).fract() - 0.05]
+        })
+        .collect();
+    let points = geometry["points"].as_array_mut().unwrap();
+    for (i, p) in positions.iter().enumerate() {
+        points.push(
+            serde_json::json!({ "name": format!("sensor_{i}"), "kind": "sensor", "position": p }),
+        );
+    }
+    (geometry, positions)
+}
+
+/// The most points a geometry file may have, on the engine that takes any number: it answers
+/// (it took minutes, its CSE quadratic in the force points' distinct coefficients), and each
+/// point is where the body's pose puts it (upright, at O = (0, 2.5, 0.1): O + p).
+#[test]
+fn the_tape_engine_evaluates_a_geometry_of_the_most_points_a_file_may_have() {
+    let (geometry, positions) = conveyor_with_sensors(65_535 - 12);
+    let geometry = temp_file("most-points.json", &geometry.to_string());
+    let state = temp_file(
+        "most-points-state.json",
+        r#"{ "Y": [0, 2.5, 0.1, 0, 0, 0], "Yd": [1, 0, 0, 0, 0, 0] }"#,
+    );
+    let out = dynamics(&geometry, &state, "tape");
+    let points = out["points"].as_object().unwrap();
+    assert_eq!(points.len(), 65_535);
+    for (i, p) in positions.iter().enumerate().step_by(997) {
+        let position = &points[&format!("sensor_{i}")]["position"];
+        let expected = [p[0], 2.5 + p[1], 0.1 + p[2]];
+        for k in 0..3 {
+            let got = position[k].as_f64().unwrap();
+            assert!((got - expected[k]).abs() < 1e-12, "sensor_{i}: {position} vs {expected:?}");
+        }
+    }
+    // Sensors carry no mass: M is the conveyor's.
+    let conveyor = dynamics(&root().join("geometry/conveyor.json"), &state, "tape");
+    assert_eq!(out["mass_matrix"], conveyor["mass_matrix"]);
+}
+
+#[test]
+fn code_is_generated_for_at_most_1024_points_and_the_refusal_says_what_to_use() {
+    let (geometry, _) = conveyor_with_sensors(1025 - 12);
+    let geometry = temp_file("too-many-points.json", &geometry.to_string());
+    let (code, _, stderr) = maglev(&["codegen", "--geometry", geometry.to_str().unwrap()]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("1025 points: code is generated for at most 1024"), "{stderr}");
+    assert!(stderr.contains("tape engine"), "{stderr}");
+}
+
+/// A chain of the most bodies a geometry file may have (1 024), too large for a run, is
+/// evaluated by the recursive engine: the mass matrix is symmetric and its translational
+/// block is the total mass (the conveyor's 80 kg and 1 024 links of 10 g).
+#[test]
+fn the_recursive_engine_evaluates_a_chain_of_the_most_bodies_a_file_may_have() {
+    let mut geometry: Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("geometry/conveyor.json")).unwrap(),
+    )
+    .unwrap();
+    let links = 1024;
+    let bodies: Vec<Value> = (0..links)
+        .map(|i| {
+            let parent = if i == 0 { "vehicle".to_string() } else { format!("link_{}", i - 1) };
+            serde_json::json!({
+                "name": format!("link_{i}"), "parent": parent, "mass": 0.01,
+                "center_of_mass": [0.0, 0.0, 0.0],
+                "inertia": [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]],
+                "joint": { "type": "revolute", "axis": [0.0, 0.0, 1.0], "position": [0.01, 0.0, 0.0] }
+            })
+        })
+        .collect();
+    geometry["name"] = "long-chain".into();
+    geometry["bodies"] = bodies.into();
+    let geometry = temp_file("chain-1024.json", &geometry.to_string());
+    let n = 6 + links;
+    let mut y = vec![0.0; n];
+    y[1] = 2.5;
+    for (k, q) in y.iter_mut().enumerate().skip(6) {
+        *q = 0.001 * k as f64;
+    }
+    let state = serde_json::json!({ "Y": y, "Yd": vec![0.1; n] });
+    let state = temp_file("chain-1024-state.json", &state.to_string());
+    let out = dynamics(&geometry, &state, "reference");
+    let m = out["mass_matrix"].as_array().unwrap();
+    assert_eq!(m.len(), n);
+    let entry = |i: usize, j: usize| m[i][j].as_f64().unwrap();
+    for axis in 0..3 {
+        assert!((entry(axis, axis) - (80.0 + 0.01 * links as f64)).abs() < 1e-9);
+    }
+    for i in (0..n).step_by(37) {
+        for j in (0..n).step_by(41) {
+            assert!((entry(i, j) - entry(j, i)).abs() < 1e-12 * (1.0 + entry(i, j).abs()));
+        }
+    }
+}

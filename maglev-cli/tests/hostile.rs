@@ -780,10 +780,8 @@ fn hostile_scenarios() {
     t.refused("radii-crossed", "guideway.outer_radius", &["larger than inner_radius"], |s| {
         s["guideway"] = json!({ "entry_length": 10, "inner_radius": 3, "outer_radius": 2 })
     });
-    // The start, 5 m before the bend, is then before the guideway.
-    t.failing("no-entry", &["is off the guideway (at -"], |s| {
-        s["guideway"] = json!({ "entry_length": 0 })
-    });
+    let (_, case) = t.edited("no-entry", |s| s["guideway"] = json!({ "entry_length": 0 }));
+    t.cases.push(case.violations(&["off_guideway", "broke 1 limit"]));
     // The encoder.
     t.refused("pitch-zero", "encoder.pitch", &["must be positive"], |s| {
         s["encoder"] = json!({ "pitch": 0 })
@@ -816,9 +814,11 @@ fn hostile_scenarios() {
     t.stopped("start-speed-huge", &["the state diverged"], |s| {
         s["start"] = json!({ "position": [-5, 2.5], "speed": 1e300, "levitating": true })
     });
-    t.failing("start-off-guideway", &["`magnet_front_left` is off the guideway"], |s| {
+    // Before the guideway the rails run on straight: a violation, not a refusal.
+    let (_, case) = t.edited("start-off-guideway", |s| {
         s["start"] = json!({ "position": [-500, 2.5], "levitating": true })
     });
+    t.cases.push(case.violations(&["off_guideway"]));
     t.failing("start-beside-the-rails", &["is 1.000 m beside its rail"], |s| {
         s["start"] = json!({ "position": [-5, 3.5], "levitating": true })
     });

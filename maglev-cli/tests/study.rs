@@ -424,11 +424,13 @@ fn resume_refuses_another_shard_a_row_twice_and_changed_inputs() {
     assert_eq!(read(&journal), before, "the journal was changed");
     // A row given twice.
     let text = String::from_utf8(before.clone()).unwrap();
-    let twice = format!("{text}{}\n", text.lines().nth(1).unwrap());
+    let row = text.lines().nth(1).unwrap();
+    let twice = format!("{text}{row}\n");
     std::fs::write(&journal, &twice).unwrap();
     let (code, _, stderr) = study(&[f, "--out", o, "--shard", "0/2", "--resume"]);
     assert_eq!(code, 1, "{stderr}");
-    assert!(stderr.contains("journal.csv: run 0: given twice"), "{stderr}");
+    let run = row.split(',').next().unwrap();
+    assert!(stderr.contains(&format!("journal.csv: run {run}: given twice")), "{stderr}");
     std::fs::write(&journal, &before).unwrap();
     // The geometry changed (one byte more).
     let geometry = dir.join("vehicle.json");

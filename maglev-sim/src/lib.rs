@@ -89,7 +89,7 @@ pub use scenario::{
 pub use simulation::{
     check_engine, controller_design, engine_for, module_suspension, run, Discard, Head, HeadPeaks,
     HeldState, Observation, Plant, RecordedRun, RunControl, RunError, RunOutput, RunStatus,
-    SetupError, SimError, Simulation, StopReason, MAX_ROWS_IN_MEMORY,
+    SetupError, SimError, Simulation, StopReason, MAX_ROWS_IN_MEMORY, MAX_SIMULATED_COORDINATES,
 };
 pub use summary::{AirGapSummary, HeadSummary, SETTLING_BAND};
 pub use timeseries::{RowSink, Tee, TimeSeries};

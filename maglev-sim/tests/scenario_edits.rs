@@ -59,16 +59,13 @@ fn a_geometry_given_in_place_of_the_files_is_checked_with_the_scenario() {
     assert!(e.contains("controller design"), "{e}");
 }
 
-/// A tree of more coordinates than the CAS derives is refused by the tape engine with the
-/// limit and the way out (the recursive engine), not as a failed self-check.
-#[test]
-fn a_tree_beyond_the_cas_limit_is_refused_naming_the_limit_and_the_recursive_engine() {
+/// A chain of `links` bodies, each a revolute joint on the last, hung on the conveyor.
+fn chain_geometry(links: usize) -> serde_json::Value {
     let conveyor = Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry/conveyor.json");
     let mut geometry: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&conveyor).unwrap()).unwrap();
-    let limit = maglev_sim::dynamics::MAX_DERIVED_COORDINATES;
     let inertia = serde_json::json!([[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]]);
-    let bodies: Vec<serde_json::Value> = (0..limit - 5)
+    let bodies: Vec<serde_json::Value> = (0..links)
         .map(|i| {
             let parent = if i == 0 { "vehicle".to_string() } else { format!("link_{}", i - 1) };
             serde_json::json!({
@@ -81,22 +78,45 @@ fn a_tree_beyond_the_cas_limit_is_refused_naming_the_limit_and_the_recursive_eng
         .collect();
     geometry["name"] = "long-chain".into();
     geometry["bodies"] = bodies.into();
-    let g = maglev_sim::dynamics::Geometry::from_value(Path::new("chain.json"), &geometry).unwrap();
-    assert_eq!(g.coordinate_count(), limit + 1);
-    let s = Scenario::read(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/straight-ride.json"),
-    )
-    .unwrap()
-    .with_geometry(g)
-    .unwrap();
-    let e = maglev_sim::Simulation::new(&s).err().expect("refused");
-    assert!(matches!(e, maglev_sim::SetupError::TooManyCoordinates { .. }), "{e}");
-    let e = e.to_string();
-    assert!(
-        e.contains(&format!("{} coordinates", limit + 1)) && e.contains("\"reference\""),
-        "{e}"
-    );
-    assert!(!e.contains("self-check"), "{e}");
+    geometry
+}
+
+/// A tree of more coordinates than a run takes is refused on every engine, naming the limit
+/// and why (the CAS's limit; the recursive engine's cost), not as a failed self-check; a chain
+/// of the most bodies a geometry file may have (1 024) is refused at once.
+#[test]
+fn a_tree_beyond_the_limit_of_a_run_is_refused_on_every_engine_naming_the_limit() {
+    let limit = maglev_sim::MAX_SIMULATED_COORDINATES;
+    assert_eq!(limit, maglev_sim::dynamics::MAX_DERIVED_COORDINATES);
+    // The smallest refused, and the most bodies a geometry file may have.
+    for links in [limit - 5, 1024] {
+        let g = maglev_sim::dynamics::Geometry::from_value(
+            Path::new("chain.json"),
+            &chain_geometry(links),
+        )
+        .unwrap();
+        assert_eq!(g.coordinate_count(), links + 6);
+        for engine in ["tape", "reference"] {
+            let s = Scenario::read(
+                &Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/straight-ride.json"),
+            )
+            .unwrap()
+            .edited(|v| v["engine"] = engine.into())
+            .unwrap()
+            .with_geometry(g.clone())
+            .unwrap();
+            let e = maglev_sim::Simulation::new(&s).err().expect("refused");
+            assert!(matches!(e, maglev_sim::SetupError::TooManyCoordinates { .. }), "{e}");
+            let e = e.to_string();
+            assert!(
+                e.contains(&format!("{} coordinates", links + 6))
+                    && e.contains(&format!("at most {limit}"))
+                    && e.contains("--engine reference"),
+                "{e}"
+            );
+            assert!(!e.contains("self-check"), "{e}");
+        }
+    }
 }
 
 /// Scenarios that would run without a word but make no sense are refused naming the field: a

@@ -11,23 +11,29 @@ use maglev_geometry::Num;
 use super::error::SetupError;
 use crate::scenario::{Engine, Scenario};
 
+/// The most coordinates of a tree that a run takes, on any engine: those the CAS derives
+/// (255, the vehicle's six and 249 joints), which the tape and generated engines need. The
+/// recursive engine has no such limit, but a chain's mass matrix is dense and its
+/// factorisation costs n^3/3 operations an evaluation: 3.6e8 for a chain of the geometry
+/// file's 1 024 bodies (0.4 s an evaluation when it ran, hours a simulated second), 5.5e6 at
+/// this limit.
+pub const MAX_SIMULATED_COORDINATES: usize = MAX_DERIVED_COORDINATES;
+
 /// The dynamics engine a scenario asks for (its `engine` field), and its kind: the code
 /// generated at build time where it was generated from exactly this geometry (also the
 /// default), else the tape engine; or the hand-written reference engine. Rigid and tree
 /// geometries alike ([`DynamicsEngine`]).
 pub fn engine_for(scenario: &Scenario) -> Result<(DynamicsEngine, EngineKind), SetupError> {
     let g = &scenario.geometry;
-    let tape = || {
-        if g.coordinate_count() > MAX_DERIVED_COORDINATES {
-            return Err(SetupError::TooManyCoordinates {
-                file: scenario.file.clone(),
-                geometry: g.name().to_string(),
-                coordinates: g.coordinate_count(),
-                limit: MAX_DERIVED_COORDINATES,
-            });
-        }
-        DynamicsEngine::tape(g).map_err(SetupError::Derivation)
-    };
+    if g.coordinate_count() > MAX_SIMULATED_COORDINATES {
+        return Err(SetupError::TooManyCoordinates {
+            file: scenario.file.clone(),
+            geometry: g.name().to_string(),
+            coordinates: g.coordinate_count(),
+            limit: MAX_SIMULATED_COORDINATES,
+        });
+    }
+    let tape = || DynamicsEngine::tape(g).map_err(SetupError::Derivation);
     Ok(match scenario.engine {
         Some(Engine::Generated) => match DynamicsEngine::generated(g) {
             Some(e) => (e, EngineKind::Generated),

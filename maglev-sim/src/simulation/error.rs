@@ -78,12 +78,14 @@ pub enum SetupError {
         /// The geometries generated code exists for.
         available: Vec<&'static str>,
     },
-    /// The tree has more coordinates than the CAS derives equations for: the tape engine
-    /// cannot run it (the recursive engine, `"engine": "reference"`, can).
+    /// The tree has more coordinates than a run takes ([`crate::MAX_SIMULATED_COORDINATES`]).
     #[error(
-        "{file}: field `engine`: the geometry `{geometry}` has {coordinates} coordinates; the \
-         tape engine derives the equations of at most {limit} (a limit of the CAS); run it on \
-         the recursive engine with \"engine\": \"reference\""
+        "{file}: field `geometry`: the geometry `{geometry}` has {coordinates} coordinates; a \
+         run takes trees of at most {limit} (the vehicle's six and {joints} joints) on every \
+         engine: the tape and generated engines' CAS derives at most that many, and the \
+         recursive engine's mass matrix of a chain is dense, its factorisation n^3/3 operations \
+         an evaluation (0.4 s at 1 030 coordinates: hours a simulated second). `maglev \
+         dynamics --engine reference` evaluates larger trees", joints = limit - 6
     )]
     TooManyCoordinates {
         /// The scenario file.

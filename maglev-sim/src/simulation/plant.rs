@@ -29,6 +29,8 @@ pub struct Head {
     pub point: usize,
     /// The rail above it.
     pub rail: Rail,
+    /// Where it is in the vehicle's frame with every joint coordinate zero \[m\].
+    pub(super) vehicle_position: [f64; 3],
     /// Index of its kinematics among the plant's stage points.
     pub(super) slot: usize,
 }

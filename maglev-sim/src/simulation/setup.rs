@@ -63,7 +63,13 @@ impl Simulation {
             .iter()
             .enumerate()
             .filter(|(_, p)| p.kind == PointKind::SupportMagnet)
-            .map(|(i, p)| Head { name: p.name.clone(), point: i, rail: rail_of(i), slot: 0 })
+            .map(|(i, p)| Head {
+                name: p.name.clone(),
+                point: i,
+                rail: rail_of(i),
+                vehicle_position: point_positions[i],
+                slot: 0,
+            })
             .collect();
         let mut motors: Vec<Motor> = g
             .points()

@@ -153,17 +153,18 @@ fn settle_joints(
     )))
 }
 
-/// Refuses a start that does not put every support magnet over its rail, on the guideway and
-/// within the magnet's guidance range (its pole width) of the rail's centre line: a vehicle
-/// that starts beside its rails (a `start.position` of 1e300, say) has no physics to
-/// simulate, and every quantity measured from the rail would be out of range from the first row.
+/// Refuses a start that does not put every support magnet over its rail, within the magnet's
+/// guidance range (its pole width) of the rail's centre line: a vehicle that starts beside its
+/// rails (a `start.position` of 1e300, say) has no physics to simulate, and every quantity
+/// measured from the rail would be out of range from the first row. Before the guideway's start
+/// or past its end the rails run on as straights: a start there is simulated and reported as an
+/// `off_guideway` violation.
 fn heads_over_their_rails(scenario: &Scenario, plant: &Plant) -> Result<(), SetupError> {
     let s = &scenario.start;
     let (cos, sin) = (s.yaw.cos(), s.yaw.sin());
     let guidance = scenario.magnet().pole_width();
     for head in &plant.model.heads {
-        let point = &scenario.geometry.points()[head.point];
-        let [bx, by, _] = point.position;
+        let [bx, by, _] = head.vehicle_position;
         let world = maglev_dynamics::Vector3::new(
             s.position[0] + cos * bx - sin * by,
             s.position[1] + sin * bx + cos * by,
@@ -173,17 +174,11 @@ fn heads_over_their_rails(scenario: &Scenario, plant: &Plant) -> Result<(), Setu
         // The horizontal distance to the rail's centre line (|lateral offset| but where the
         // nearest point is a joint; and infinite, not 0, for a position beyond the floats).
         let distance = location.location.distance;
-        if !location.location.on_guideway() || !(distance <= guidance) {
-            let place = if !distance.is_finite() {
-                "farther from its rail than a 64-bit float holds".to_string()
-            } else if location.location.on_guideway() {
+        if !(distance <= guidance) {
+            let place = if distance.is_finite() {
                 format!("{distance:.3} m beside its rail (the magnet guides within {guidance} m)")
             } else {
-                format!(
-                    "off the guideway (at {:.3} m along its rail, which is {:.3} m long)",
-                    location.arc_length(),
-                    location.location.line_length
-                )
+                "farther from its rail than a 64-bit float holds".to_string()
             };
             return Err(SetupError::Start {
                 reason: format!(
@@ -192,7 +187,7 @@ fn heads_over_their_rails(scenario: &Scenario, plant: &Plant) -> Result<(), Setu
                     Num(s.position[0]),
                     Num(s.position[1]),
                     Num(s.yaw),
-                    point.name
+                    head.name
                 ),
             });
         }
