@@ -1235,8 +1235,9 @@ fn hostile_geometries_and_states() {
     // 2000 heads share the vehicle's mass: each so light that the sampled loop of the
     // default poles is unstable, which the design check refuses before the run.
     cases.push(case.fails(&["sampled loop unstable"]));
-    // Thousands of heads for a second: a record of 1001 rows of 160 014 columns, beyond what
-    // a run keeps in memory (the reservation aborted the process).
+    // Thousands of heads for a second with figures: 1001 rows of 160 014 columns, beyond what
+    // the figures keep in memory (the reservation aborted the process). The rows themselves
+    // stream.
     let (s, case) = with_geometry("many-heads-long", &|g| {
         let points: Vec<Value> = (0..20_000)
             .map(|i| {
@@ -1248,8 +1249,9 @@ fn hostile_geometries_and_states() {
     });
     let mut long = serde_json::from_str::<Value>(&std::fs::read_to_string(&s).unwrap()).unwrap();
     long["duration"] = json!(1.0);
+    long["figures"] = json!("straight_ride");
     write(&s, long.to_string());
-    cases.push(case.fails(&["rows of 160014 columns", "keeps in memory"]).at(&s, "duration"));
+    cases.push(case.fails(&["field `figures`", "1001 rows of 20000 support magnets", "\"none\""]));
     let (_, case) = with_geometry("mass-subnormal", &|g| g["vehicle"]["mass"] = json!(5e-324));
     cases.push(case.fails(&["controller design"]));
     let (_, case) =
@@ -2155,6 +2157,28 @@ fn a_signal_ends_a_read_blocked_on_a_fifo_that_no_one_writes() {
         );
         assert!(!out.exists(), "{command}");
     }
+}
+
+/// An hour at 1 kHz with the paper's figures: 3.6 M rows of 59 columns, 2.1e8 numbers, was
+/// refused for the memory a run in memory keeps, though the rows stream and the figures keep
+/// a bounded number of them. It runs (interrupted here after some minutes of simulated time,
+/// as the whole would write 3.6 GB), and its figures are drawn.
+#[test]
+fn an_hour_at_one_kilohertz_with_figures_streams() {
+    let dir = temp_dir("hour");
+    let mut s = short_scenario();
+    s["duration"] = json!(3600.0);
+    s["output_rate"] = json!(1000.0);
+    s["figures"] = json!("straight_ride");
+    let scenario = write(&dir.join("hour.json"), s.to_string());
+    let out = dir.join("out");
+    let child = spawn_run(&scenario, &out);
+    wait_for(&lock_of(&out));
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(&child, "INT");
+    let done = finish(child).unwrap();
+    assert_interrupted(&done, &out);
+    assert!(out.join("fig10_acceleration.svg").exists(), "{}", done.stderr);
 }
 
 #[test]

@@ -27,6 +27,28 @@ pub const MIN_BUCKETS: usize = 512;
 /// Rows of an open bucket gathered before they are thinned.
 const OPEN_ROWS: usize = 4096;
 
+/// The most numbers the figures of a run may keep (160 MB); [`figure_memory_bound`] of a
+/// scenario beyond it is refused by `maglev run` before it starts.
+pub const MAX_FIGURE_VALUES: f64 = 2e7;
+
+/// An upper bound of the numbers a [`FigureRecord`] of `figures` keeps at once for a run of
+/// `rows` rows of a vehicle of `heads` support magnets: the drawn columns (the figures'
+/// vehicle-wide ones and their per-head ones for each head) of every row up to
+/// [`EXACT_ROWS`]; beyond, per bucket (at most twice [`MIN_BUCKETS`], and as many again for the
+/// zoom window) the first and last row and two per drawn column, and an open bucket of
+/// [`OPEN_ROWS`]. It does not grow with the run's length: the straight ride's figures of the
+/// conveyor (19 columns) keep at most 1.6 M numbers however long it runs. It grows with the
+/// drawn columns squared: figures of thousands of heads are refused.
+pub fn figure_memory_bound(figures: Figures, rows: f64, heads: usize) -> f64 {
+    let (vehicle, per_head) = figure_quantities(figures);
+    let drawn = (vehicle.len() + per_head.len() * heads) as f64;
+    if drawn == 0.0 {
+        return 0.0;
+    }
+    let thinned = 2.0 * 2.0 * MIN_BUCKETS as f64 * (2.0 + 2.0 * drawn) + OPEN_ROWS as f64;
+    rows.min((EXACT_ROWS as f64).max(thinned)) * drawn
+}
+
 /// The quantities a figure set draws: vehicle-wide ones and per-point ones (the columns of
 /// every point with them are kept).
 pub fn figure_quantities(figures: Figures) -> (Vec<Quantity>, Vec<Quantity>) {
@@ -387,6 +409,17 @@ mod tests {
     }
 
     #[test]
+    fn the_memory_bound_holds_for_a_long_run_and_refuses_thousands_of_heads() {
+        // The conveyor's straight-ride figures draw 3 + 4 x 4 columns.
+        let bound = figure_memory_bound(Figures::StraightRide, 3.6e6, 4);
+        assert_eq!(bound, (2048.0 * 40.0 + 4096.0) * 19.0);
+        assert_eq!(bound, figure_memory_bound(Figures::StraightRide, 3.6e9, 4));
+        assert_eq!(figure_memory_bound(Figures::StraightRide, 1000.0, 4), 1000.0 * 19.0);
+        assert_eq!(figure_memory_bound(Figures::None, 3.6e6, 4), 0.0);
+        assert!(figure_memory_bound(Figures::StraightRide, 1001.0, 20_000) > MAX_FIGURE_VALUES);
+    }
+
+    #[test]
     fn a_short_run_keeps_every_row_of_the_drawn_columns() {
         let (columns, points) = schema();
         let mut record = FigureRecord::new(Figures::StraightRide, &columns, &points);
@@ -420,6 +453,8 @@ mod tests {
             most = most.max(record.len());
         }
         assert!(most <= bound, "{most} rows held, more than {bound}");
+        // Within what `maglev run` checks before it starts (3 drawn columns of one head).
+        assert!((most * 3) as f64 <= figure_memory_bound(Figures::StraightRide, n as f64, 1));
         let table = record.into_table();
         assert!(table.len() < 2 * MIN_BUCKETS * per_bucket + 4000, "{}", table.len());
         let time = table.column("time").unwrap();

@@ -16,7 +16,10 @@ mod json;
 mod output;
 mod plot;
 
-pub use figure_record::{figure_quantities, FigureRecord, EXACT_ROWS, MIN_BUCKETS};
+pub use figure_record::{
+    figure_memory_bound, figure_quantities, FigureRecord, EXACT_ROWS, MAX_FIGURE_VALUES,
+    MIN_BUCKETS,
+};
 pub use json::pretty_json;
 pub use output::{csv, summary, write_run, CsvWriter, RunWriter, SETTLING_BAND};
 pub use plot::{

@@ -101,8 +101,9 @@ pub const MAX_SAMPLES: f64 = 1e9;
 /// [`MAX_ROWS_IN_MEMORY`](crate::MAX_ROWS_IN_MEMORY).
 pub const MAX_ROWS: usize = 50_000_000;
 
-/// The most numbers a run records (rows times columns, 1.2 GB): the conveyor's 59 columns at
-/// [`MAX_ROWS`] rows fit; a geometry of thousands of heads records fewer rows.
+/// The most numbers a run that keeps its rows in memory ([`run`](crate::run)) records (rows
+/// times columns, 1.2 GB): a geometry of thousands of heads keeps fewer rows. A run that
+/// streams its rows (`maglev run`) keeps none, and its figures keep a bounded number.
 pub const MAX_VALUES: f64 = 1.5e8;
 
 /// The number of columns a run of `geometry` records ([`LAYOUT`](crate::LAYOUT),
@@ -1077,19 +1078,6 @@ impl Scenario {
                 Num(duration),
                 Num(output_rate),
                 Num(rows)
-            )));
-        }
-        // The rows are kept in one block of memory, reserved when the run starts.
-        let columns = recorded_columns(&geometry);
-        let values = (rows.floor() + 1.0) * columns as f64;
-        if !(values <= MAX_VALUES) {
-            return Err(top.child("duration").error(format!(
-                "{} s at an output rate of {} Hz is {:.0} rows of {columns} columns, {values:.3e} \
-                 numbers, more than the {MAX_VALUES:.1e} a run keeps in memory; lower \
-                 `output_rate`",
-                Num(duration),
-                Num(output_rate),
-                rows.floor() + 1.0
             )));
         }
         // Rows are taken at controller samples: a rate between them would be rounded in silence.

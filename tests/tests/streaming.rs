@@ -269,4 +269,13 @@ fn a_run_in_memory_refuses_more_rows_than_it_may_keep() {
     // A scenario's own limit is the rows streamed.
     let e = try_straight_ride_with(|s| s["duration"] = serde_json::json!(60_000.0)).unwrap_err();
     assert!(e.contains("`duration`") && e.contains("50000000"), "{e}");
+    // An hour at 1 kHz, 3.6 M rows of 59 columns (2.1e8 numbers): a scenario that streams
+    // (it was refused for the numbers a run in memory would keep), and too many to keep.
+    let hour = straight_ride_with(|s| {
+        s["duration"] = serde_json::json!(3600.0);
+        s["output_rate"] = serde_json::json!(1000.0);
+    });
+    let e = run(&hour).unwrap_err();
+    assert!(matches!(e, RunError::TooManyRows { rows: 3_600_001, columns: 59, .. }), "{e}");
+    assert!(e.to_string().contains("1.5e8 numbers"), "{e}");
 }

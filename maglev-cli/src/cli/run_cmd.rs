@@ -26,6 +26,7 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
         "{scenario_path}: interrupted while reading the inputs; nothing was written"
     ));
     let scenario = Scenario::read(scenario_file)?;
+    refuse_figures_beyond_memory(&scenario)?;
     let out_dir = out.unwrap_or_else(|| {
         let stem = scenario_file.file_stem().map_or("run".into(), |s| s.to_os_string());
         PathBuf::from("out").join(stem)
@@ -115,6 +116,32 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
             Ok(Finished::Violations)
         }
     }
+}
+
+/// The rows stream to `timeseries.csv`, but the figures keep some of them: bounded in the
+/// run's length, not in its columns ([`maglev_report::figure_memory_bound`]).
+fn refuse_figures_beyond_memory(scenario: &Scenario) -> Result<(), CliError> {
+    if scenario.figures() == maglev_sim::Figures::None {
+        return Ok(());
+    }
+    let rows = (scenario.duration() * scenario.output_rate()).floor() + 1.0;
+    let heads = scenario
+        .geometry()
+        .points()
+        .iter()
+        .filter(|p| p.kind == maglev_geometry::PointKind::SupportMagnet)
+        .count();
+    let kept = maglev_report::figure_memory_bound(scenario.figures(), rows, heads);
+    if kept > maglev_report::MAX_FIGURE_VALUES {
+        return Err(CliError(format!(
+            "{}: field `figures`: the figures of {rows:.0} rows of {heads} support magnets would \
+             keep up to {kept:.2e} numbers, more than {:.0e}: set \"figures\": \"none\" (the \
+             rows stream to timeseries.csv all the same), or lower `output_rate`",
+            scenario.file().display(),
+            maglev_report::MAX_FIGURE_VALUES
+        )));
+    }
+    Ok(())
 }
 
 /// A results directory being written: a staging directory beside the target and a lock file

@@ -148,11 +148,13 @@ pub enum RunError {
     #[error("cannot write the rows: {0}")]
     Sink(#[source] std::io::Error),
     /// A run kept in memory ([`run`](crate::run)) would hold more rows than
-    /// [`MAX_ROWS_IN_MEMORY`](crate::MAX_ROWS_IN_MEMORY).
+    /// [`MAX_ROWS_IN_MEMORY`](crate::MAX_ROWS_IN_MEMORY) or more numbers than
+    /// [`MAX_VALUES`](crate::MAX_VALUES).
     #[error(
-        "{file}: `duration`: {duration} s at an output rate of {output_rate} Hz is {rows} rows, \
-         more than the {limit} a run keeps in memory; lower `output_rate`, or stream the rows \
-         (`Simulation::run` into a `RowSink`, as `maglev run` does)"
+        "{file}: `duration`: {duration} s at an output rate of {output_rate} Hz is {rows} rows of \
+         {columns} columns, more than a run keeps in memory ({limit} rows, {max_values:.1e} \
+         numbers); lower `output_rate`, or stream the rows (`Simulation::run` into a \
+         `RowSink`, as `maglev run` does)", max_values = crate::MAX_VALUES
     )]
     TooManyRows {
         /// The scenario file.
@@ -163,6 +165,8 @@ pub enum RunError {
         output_rate: f64,
         /// The rows it would record.
         rows: u64,
+        /// The columns of a row.
+        columns: usize,
         /// The most a run keeps in memory.
         limit: usize,
     },

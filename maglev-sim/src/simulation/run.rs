@@ -336,15 +336,17 @@ impl Simulation {
 
     /// Runs from where the simulation is to its end into a [`TimeSeries`] with room for every
     /// row ([`Simulation::run`]). Refused before it simulates if the whole run would keep more
-    /// than [`MAX_ROWS_IN_MEMORY`] rows.
+    /// than [`MAX_ROWS_IN_MEMORY`] rows or [`MAX_VALUES`](crate::MAX_VALUES) numbers.
     pub fn run_in_memory(mut self) -> Result<RecordedRun, RunError> {
         let rows = self.rows();
-        if rows > MAX_ROWS_IN_MEMORY as u64 {
+        let columns = self.columns.len();
+        if rows > MAX_ROWS_IN_MEMORY as u64 || rows as f64 * columns as f64 > crate::MAX_VALUES {
             return Err(RunError::TooManyRows {
                 file: self.scenario_file.clone(),
                 duration: self.samples as f64 * self.sample_period,
                 output_rate: 1.0 / (self.every as f64 * self.sample_period),
                 rows,
+                columns,
                 limit: MAX_ROWS_IN_MEMORY,
             });
         }
