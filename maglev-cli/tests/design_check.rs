@@ -92,6 +92,21 @@ fn a_loop_that_decays_far_slower_than_asked_is_refused_on_the_whole_vehicle() {
     ] {
         assert!(stderr.contains(part), "{part}: {stderr}");
     }
+    // `run` simulates it (what an unstable loop does is worth seeing) but says the same first.
+    let mut short: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&scenario).unwrap()).unwrap();
+    short["duration"] = 1.2.into();
+    short["timeline"] = serde_json::json!([short["timeline"][0]]);
+    short["figures"] = "none".into();
+    std::fs::write(&scenario, short.to_string()).unwrap();
+    let out = dir.join("out");
+    let (_, _, run_stderr) =
+        maglev(&["run", scenario.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    let warning = run_stderr.lines().next().unwrap_or_default();
+    assert!(warning.starts_with("maglev: warning: "), "{run_stderr}");
+    assert!(warning.contains("on the whole vehicle is unstable") && warning.contains("|z| = 1.08"));
+    assert!(warning.contains("`maglev design` refuses these poles"), "{run_stderr}");
+    assert!(out.join("summary.json").exists(), "{run_stderr}");
     // Six times the poles: stable on the whole vehicle, with a warning that it decays slowly.
     let scenario = scaled_ride(&dir, 6.0);
     let (code, stdout, stderr) = maglev(&["design", scenario.to_str().unwrap(), "--json"]);

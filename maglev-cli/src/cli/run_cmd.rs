@@ -27,6 +27,7 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
     ));
     let scenario = Scenario::read(scenario_file)?;
     refuse_figures_beyond_memory(&scenario)?;
+    warn_of_an_unstable_whole_loop(&scenario);
     let out_dir = out.unwrap_or_else(|| {
         let stem = scenario_file.file_stem().map_or("run".into(), |s| s.to_os_string());
         PathBuf::from("out").join(stem)
@@ -115,6 +116,21 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
             ));
             Ok(Finished::Violations)
         }
+    }
+}
+
+/// One policy with `maglev design`, which refuses poles whose closed loop on the whole vehicle
+/// is unstable: a run of them is simulated (what such a loop does is worth seeing: it grows
+/// into the stops), with the same finding as a warning first. Other refusals of the design are
+/// the simulation's own, later.
+fn warn_of_an_unstable_whole_loop(scenario: &Scenario) {
+    let Ok(design) = maglev_sim::controller_design(scenario) else { return };
+    if let Err(e @ maglev_sim::LinearisationError::UnstableWholeLoop { .. }) =
+        maglev_sim::check_whole_loop(scenario, &design)
+    {
+        super::eprint_line(&format!(
+            "maglev: warning: {e} (`maglev design` refuses these poles; simulated all the same)"
+        ));
     }
 }
 
