@@ -36,7 +36,7 @@ pub const MAX_FIGURE_VALUES: f64 = 2e7;
 /// vehicle-wide ones and their per-head ones for each head) of every row up to
 /// [`EXACT_ROWS`]; beyond, per bucket (at most twice [`MIN_BUCKETS`], and as many again for the
 /// zoom window) the first and last row and two per drawn column, and an open bucket of
-/// [`OPEN_ROWS`]. It does not grow with the run's length: the straight ride's figures of the
+/// 4 096 rows. It does not grow with the run's length: the straight ride's figures of the
 /// conveyor (19 columns) keep at most 1.6 M numbers however long it runs. It grows with the
 /// drawn columns squared: figures of thousands of heads are refused.
 pub fn figure_memory_bound(figures: Figures, rows: f64, heads: usize) -> f64 {

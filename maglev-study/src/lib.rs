@@ -24,8 +24,8 @@ mod study;
 pub use design::{Design, Extreme, RunPlan, MAX_LATIN_HYPERCUBE_RUNS};
 pub use error::StudyError;
 pub use execute::{
-    measure, merge, run_scenario, run_study, scenario_json, schema, show, study_from_record,
-    study_record, Options, Outcome, Shard, MAX_JOBS,
+    check_extremes, measure, merge, run_scenario, run_study, scenario_json, schema, show,
+    study_from_record, study_record, Options, Outcome, Shard, MAX_JOBS,
 };
 pub use maglev_sim::RunMetrics;
 pub use results::{read_csv, write_csv, write_parquet, ResultRow, Schema};
