@@ -2145,6 +2145,27 @@ fn a_signal_ends_a_read_blocked_on_a_fifo_that_no_one_writes() {
             .unwrap(),
         ),
     ];
+    // A study of a scenario whose geometry is a pipe is refused at once: every run reads it.
+    let of_fifo = write(
+        &dir.join("study-of-fifo.json"),
+        r#"{ "scenario": "fifo.json", "parameters": [ { "path": "/seed", "values": [1, 2] } ] }"#,
+    );
+    let refused = finish(
+        maglev_command(&[
+            OsStr::new("study"),
+            of_fifo.as_os_str(),
+            OsStr::new("--out"),
+            out.as_os_str(),
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(refused.code, Some(1), "{}", refused.stderr);
+    assert!(refused.stderr.contains("field `geometry`"), "{}", refused.stderr);
+    assert!(refused.stderr.contains("not a regular file"), "{}", refused.stderr);
     std::thread::sleep(Duration::from_millis(300));
     for (command, child) in runs {
         signal(&child, "TERM");

@@ -141,7 +141,7 @@ fn shards_merged_equal_the_unsharded_study() {
     let record: serde_json::Value =
         serde_json::from_slice(&read(&part.join("study.json"))).unwrap();
     assert_eq!(record["partial"], true);
-    assert_eq!(record["missing_runs"], serde_json::json!([2, 5, 8]));
+    assert_eq!(record["missing_runs"], serde_json::json!([[2, 2], [5, 5], [8, 8]]));
     // The merged folder of this study is not replaced by another study's merge.
     let (code, _, stderr) =
         study(&["merge", other_out.to_str().unwrap(), "--out", merged.to_str().unwrap()]);
@@ -493,11 +493,14 @@ fn a_ten_million_run_design_starts_at_once_and_stops_on_ctrl_c() {
     assert!(record.len() < 20_000, "study.json of {} bytes", record.len());
     let record: serde_json::Value = serde_json::from_slice(&record).unwrap();
     assert_eq!(record["runs"], 10_000_000);
-    // What was done is kept, each run of shard 1/2, and the last run of the design can be
-    // shown without laying the design out.
-    let results = std::fs::read_to_string(out.join("results.csv")).unwrap();
-    assert!(results.lines().count() > 1);
-    for line in results.lines().skip(1) {
+    // What was done is kept in the journal, each run of shard 1/2 (no results.csv: a script
+    // that finds one must not take a part for the whole), and the last run of the design can
+    // be shown without laying the design out.
+    assert!(stderr.contains("journal.csv"), "{stderr}");
+    assert!(!out.join("results.csv").exists() && !out.join("results.parquet").exists());
+    let journal = std::fs::read_to_string(out.join("journal.csv")).unwrap();
+    assert!(journal.lines().count() > 1);
+    for line in journal.lines().skip(1) {
         let run: u64 = line.split(',').next().unwrap().parse().unwrap();
         assert_eq!(run % 2, 1, "{line}");
     }
@@ -564,5 +567,45 @@ fn a_corrupted_journal_row_is_refused_with_its_line_and_a_cut_off_last_one_run_a
     assert_eq!(code, 0, "{stderr}");
     for name in ["results.csv", "results.parquet"] {
         assert!(read(&whole.join(name)) == read(&killed.join(name)), "{name} differs");
+    }
+}
+
+#[test]
+fn runs_invalid_only_in_combination_are_rows_of_status_invalid_and_the_study_goes_on() {
+    let dir = temp_dir("study-combination");
+    let file = write_study(&dir, r#""grid""#);
+    // The times of the first two events: each valid alone, but out of order where the second
+    // comes first (run 4: 0.6 s, then 0.55 s). The extremes checked before the first run are
+    // all in order.
+    let text = std::fs::read_to_string(&file)
+        .unwrap()
+        .replace(
+            r#""path": "/timeline/1/mass", "values": [0, 40, 80]"#,
+            r#""path": "/timeline/0/time", "values": [0.5, 0.6]"#,
+        )
+        .replace(
+            r#""path": "/timeline/1/position/0", "range": [-0.3, 0.3], "steps": 3"#,
+            r#""path": "/timeline/1/time", "values": [1.0, 0.55, 1.5]"#,
+        );
+    std::fs::write(&file, text).unwrap();
+    let f = file.to_str().unwrap();
+    let outs: Vec<PathBuf> = ["one", "two"].iter().map(|n| dir.join(n)).collect();
+    for (out, jobs) in outs.iter().zip(["1", "2"]) {
+        let (code, _, stderr) = study(&[f, "--out", out.to_str().unwrap(), "--jobs", jobs]);
+        assert_eq!(code, 0, "{stderr}");
+        // Run 4: the first event at 0.6 s, the second at 0.55 s.
+        assert!(stderr.contains("warning: 1 of the runs could not be simulated"), "{stderr}");
+        assert!(stderr.contains("run 4") && stderr.contains("0.55"), "{stderr}");
+    }
+    let results = std::fs::read_to_string(outs[0].join("results.csv")).unwrap();
+    let statuses: Vec<&str> =
+        results.lines().skip(1).map(|l| l.split(',').rev().nth(1).unwrap()).collect();
+    assert_eq!(statuses.len(), 6);
+    assert_eq!(statuses[4], "invalid", "{results}");
+    assert!(statuses.iter().enumerate().all(|(i, s)| (i == 4) == (*s == "invalid")), "{results}");
+    assert!(results.lines().nth(5).unwrap().ends_with(",0,invalid,false"), "{results}");
+    // The same rows whatever the number of threads.
+    for name in ["results.csv", "results.parquet"] {
+        assert!(read(&outs[0].join(name)) == read(&outs[1].join(name)), "{name}");
     }
 }

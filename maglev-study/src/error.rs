@@ -19,6 +19,16 @@ pub enum StudyError {
         /// What went wrong.
         message: String,
     },
+    /// One run's scenario is not one that can be simulated (a combination of values that are
+    /// each valid alone, a vehicle its magnets cannot lift): the study records it as a row of
+    /// status `invalid` and goes on.
+    #[error("{message}")]
+    InvalidRun {
+        /// The run's index in the design.
+        run: u64,
+        /// Why, naming the study file, the run and the values to blame.
+        message: String,
+    },
     /// A file of the study's folder (`study.json`, the journal, the results, the timings, a
     /// series, a shard's folder) could not be read or written, or holds what it must not.
     #[error("{0}")]

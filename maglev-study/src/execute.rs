@@ -121,6 +121,9 @@ impl Shard {
 /// minutes to start before the first run).
 pub const MAX_JOBS: usize = 256;
 
+/// The status of a run whose scenario could not be simulated.
+const INVALID: &str = "invalid";
+
 /// The files a study writes into its results folder.
 const WRITTEN: [&str; 5] =
     ["study.json", "journal.csv", "timings.csv", "results.csv", "results.parquet"];
@@ -177,7 +180,12 @@ pub struct Outcome {
     pub resumed: u64,
     /// Runs with violations, stopped or outside the limits.
     pub failed: u64,
-    /// True if the study was stopped (SIGINT) before every run was done.
+    /// Runs whose scenario could not be simulated (status `invalid`), of `failed`.
+    pub invalid: u64,
+    /// Why the first of them (in run order) was invalid.
+    pub first_invalid: Option<String>,
+    /// True if the study was stopped (SIGINT) before every run was done; then `results.csv`
+    /// and `results.parquet` are not written (the journal holds the runs done).
     pub interrupted: bool,
 }
 
@@ -318,20 +326,27 @@ pub fn study_record(study: &Study, design: &Design) -> Value {
 }
 
 /// Simulates one run and measures it; with `series`, a dataset directory, its time series is
-/// written there too.
+/// written there too. A run whose scenario is invalid or cannot be set up is
+/// [`StudyError::InvalidRun`].
 pub fn measure(
     study: &Study,
     plan: &RunPlan,
     series: Option<&Path>,
 ) -> Result<ResultRow, StudyError> {
-    let scenario = run_scenario(study, plan)?;
+    let scenario = run_scenario(study, plan).map_err(|e| match e {
+        StudyError::Run { run, message } => StudyError::InvalidRun { run, message },
+        other => other,
+    })?;
     // The run gathers its metrics as it goes; the rows go to the series file, if any, and are
     // not kept.
     let failed = |e: &dyn std::fmt::Display| StudyError::Run {
         run: plan.index,
         message: format!("{}: run {}: {e}", study.file.display(), plan.index),
     };
-    let mut sim = Simulation::new(&scenario).map_err(|e| failed(&e))?;
+    let mut sim = Simulation::new(&scenario).map_err(|e| StudyError::InvalidRun {
+        run: plan.index,
+        message: format!("{}: run {}: {e}", study.file.display(), plan.index),
+    })?;
     let control = RunControl::new();
     let output = match series {
         None => sim.run(&mut Discard, &control),
@@ -452,6 +467,15 @@ pub fn run_study(
         Vec::new()
     };
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
+    // Results of an earlier attempt would no longer be those of the journal.
+    for name in ["results.csv", "results.parquet"] {
+        match std::fs::remove_file(out.join(name)) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(io(&out.join(name), e))
+            }
+            _ => {}
+        }
+    }
     let record = crate::pretty(&study_record(study, &design));
     std::fs::write(out.join("study.json"), record).map_err(|e| io(&out.join("study.json"), e))?;
     let kept: Vec<ResultRow> = kept;
@@ -481,7 +505,19 @@ pub fn run_study(
                 return Ok(());
             }
             let started = Instant::now();
-            let row = measure(study, &design.run(i), series.as_deref())?;
+            let plan = design.run(i);
+            let row = match measure(study, &plan, series.as_deref()) {
+                Ok(row) => row,
+                Err(StudyError::InvalidRun { .. }) => ResultRow {
+                    run: i,
+                    parameters: plan.values,
+                    metrics: vec![f64::NAN; schema.metrics.len()],
+                    violations: 0,
+                    status: INVALID.to_string(),
+                    within_limits: false,
+                },
+                Err(e) => return Err(e),
+            };
             let seconds = started.elapsed().as_secs_f64();
             journal.lock().expect("journal lock").append(&row).map_err(|e| io(&journal_path, e))?;
             use std::io::Write;
@@ -490,29 +526,31 @@ pub fn run_study(
             progress(finished.fetch_add(1, Ordering::Relaxed) + 1, total);
             Ok(())
         })
-    })
-    .map_err(|e| match e {
-        // A run found invalid as it started ends the study; what was done is kept.
-        StudyError::Run { run, message } => StudyError::Run {
-            run,
-            message: format!(
-                "{message}\n(the study stopped there; the {} runs finished are kept in {})",
-                finished.load(Ordering::Relaxed),
-                journal_path.display()
-            ),
-        },
-        other => other,
     })?;
     drop(journal);
     let mut rows = results::read_csv(&journal_path, &schema)?;
     rows.sort_by_key(|r| r.run);
     let interrupted = (rows.len() as u64) < total;
-    write_results(out, &schema, &rows)?;
+    // Results files are those of a finished study: a script that finds results.csv must not
+    // take a part for the whole.
+    if !interrupted {
+        write_results(out, &schema, &rows)?;
+    }
+    let invalid: Vec<&ResultRow> = rows.iter().filter(|r| r.status == INVALID).collect();
+    let first_invalid = match invalid.first() {
+        Some(row) => match measure(study, &design.run(row.run), None) {
+            Err(StudyError::InvalidRun { message, .. }) => Some(message),
+            _ => None,
+        },
+        None => None,
+    };
     Ok(Outcome {
         runs: total,
         done: rows.len() as u64,
         resumed: done.len() as u64,
         failed: rows.iter().filter(|r| !r.within_limits).count() as u64,
+        invalid: invalid.len() as u64,
+        first_invalid,
         interrupted,
     })
 }
@@ -589,7 +627,7 @@ fn write_results(out: &Path, schema: &Schema, rows: &[ResultRow]) -> Result<(), 
 /// the design's (a run beyond it, parameter values not the run's), an `out` that holds another
 /// study, and, unless `partial`, shards that do not hold every run of the design once (naming
 /// the missing runs). A partial merge says so in its `study.json` (`"partial"`, the missing
-/// runs).
+/// runs as ranges `[first, last]`).
 pub fn merge(shards: &[PathBuf], out: &Path, partial: bool) -> Result<u64, StudyError> {
     let files = |e: String| StudyError::Files(e);
     let mut study_json: Option<(PathBuf, String)> = None;
@@ -679,7 +717,15 @@ pub fn merge(shards: &[PathBuf], out: &Path, partial: bool) -> Result<u64, Study
     } else {
         let mut record = record.clone();
         record["partial"] = json!(true);
-        record["missing_runs"] = json!(missing);
+        // As ranges `[first, last]`: a few lines however large the design.
+        let mut ranges: Vec<[u64; 2]> = Vec::new();
+        for &run in &missing {
+            match ranges.last_mut() {
+                Some(last) if last[1] + 1 == run => last[1] = run,
+                _ => ranges.push([run, run]),
+            }
+        }
+        record["missing_runs"] = json!(ranges);
         crate::pretty(&record)
     };
     std::fs::create_dir_all(out)

@@ -85,7 +85,7 @@ impl ResultRow {
             fields[range].iter().map(|s| value(s)).collect()
         };
         let status = fields[1 + p + m + 1];
-        if !["completed", "violations", "stopped", "interrupted"].contains(&status) {
+        if !["completed", "violations", "stopped", "interrupted", "invalid"].contains(&status) {
             return None;
         }
         Some(ResultRow {

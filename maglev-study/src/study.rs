@@ -179,7 +179,11 @@ impl Study {
         let scenario_file = relative(doc.file(), &format.scenario);
         let scenario = match scenario {
             Some(scenario) => scenario,
-            None => Document::read(&scenario_file)?.value()?,
+            None => {
+                let scenario = Document::read(&scenario_file)?.value()?;
+                refuse_files_read_once(&scenario_file, &scenario)?;
+                scenario
+            }
         };
         let sampling = format.design != DesignFormat::Grid;
         if let DesignFormat::MonteCarlo { runs, .. } | DesignFormat::LatinHypercube { runs, .. } =
@@ -250,6 +254,34 @@ impl Study {
             }
         }
     }
+}
+
+/// Refuses a base scenario whose geometry or magnet table is not a regular file: every run
+/// reads them again (and the study takes their digest), which a pipe (a FIFO, `<(...)`) does
+/// not allow, and a read blocked on one ignores Ctrl-C.
+fn refuse_files_read_once(
+    scenario_file: &Path,
+    scenario: &serde_json::Value,
+) -> Result<(), InputError> {
+    let base = scenario_file.parent().unwrap_or(Path::new("."));
+    for (field, path) in
+        [("geometry", &scenario["geometry"]), ("magnet.table", &scenario["magnet"]["table"])]
+    {
+        let Some(path) = path.as_str() else { continue };
+        if let Ok(metadata) = std::fs::metadata(base.join(path)) {
+            if !metadata.is_file() {
+                return Err(InputError::new(
+                    scenario_file,
+                    field,
+                    format!(
+                        "{path} is not a regular file (a pipe, a device or a directory): a study \
+                         reads it again for every run"
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 fn grid_values(p: &ParameterFormat, at: &maglev_geometry::Field<'_>) -> Result<Values, InputError> {

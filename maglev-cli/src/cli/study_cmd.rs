@@ -44,11 +44,19 @@ pub fn run(args: super::StudyArgs) -> Result<Finished, CliError> {
     bar.finish_and_clear();
     if outcome.interrupted {
         return Err(CliError(format!(
-            "interrupted: the results of {} of {} runs are in {}; continue with --resume",
+            "interrupted: {} of {} runs done, kept in {} (no results.csv until every run is \
+             done); continue with --resume",
             outcome.done,
             outcome.runs,
-            out.display()
+            out.join("journal.csv").display()
         )));
+    }
+    if let Some(first) = &outcome.first_invalid {
+        super::eprint_line(&format!(
+            "maglev: warning: {} of the runs could not be simulated (status `invalid` in \
+             results.csv; `maglev study show` writes one out), the first: {first}",
+            outcome.invalid
+        ));
     }
     if !quiet {
         eprintln!(
