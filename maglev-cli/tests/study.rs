@@ -284,6 +284,8 @@ fn a_grid_with_an_invalid_run_is_refused_before_it_starts() {
     assert!(stderr.contains("`/timeline/1/mass` = -5"), "{stderr}");
     assert!(!stderr.contains("position"), "only the guilty parameter: {stderr}");
     assert!(stderr.contains("must not be negative"), "{stderr}");
+    // No line and column: they would be those of the run's edited copy of the scenario.
+    assert!(stderr.contains("ride.json: field `timeline[1].mass`"), "{stderr}");
     assert!(!out.exists(), "nothing written before the check");
 }
 

@@ -233,7 +233,12 @@ fn checked_scenario(
     let json = scenario_json(study, plan).map_err(|e| blame(e.to_string(), None))?;
     let doc = Document::parse(&study.scenario_file, &json.to_string())
         .map_err(|e| blame(e.to_string(), None))?;
-    Scenario::from_document(&doc).map_err(|e| {
+    Scenario::from_document(&doc).map_err(|mut e| {
+        // A place in the base scenario's file would be one in the run's edited copy of it, a
+        // line of JSON that is nowhere on disk; the field names the spot.
+        if e.file == study.scenario_file {
+            (e.line, e.column) = (None, None);
+        }
         let blamed = study.parameters.iter().any(|p| jq_to_pointer(&e.field).starts_with(&p.path));
         blame(e.to_string(), blamed.then_some(e.field.as_str()))
     })
