@@ -819,7 +819,7 @@ fn hostile_scenarios() {
         s["start"] = json!({ "position": [-500, 2.5], "levitating": true })
     });
     t.cases.push(case.violations(&["off_guideway"]));
-    t.failing("start-beside-the-rails", &["is 1.000 m beside its rail"], |s| {
+    t.failing("start-beside-the-rails", &["is 1 m beside its rail"], |s| {
         s["start"] = json!({ "position": [-5, 3.5], "levitating": true })
     });
     t.failing("start-turned", &["`start.yaw` 0.5", "beside its rail"], |s| {

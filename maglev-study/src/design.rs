@@ -41,8 +41,10 @@ impl Design {
         if let DesignFormat::LatinHypercube { runs, seed } = study.design {
             if runs > MAX_LATIN_HYPERCUBE_RUNS {
                 return Err(StudyError::Design(format!(
-                    "a Latin hypercube of {runs} runs; at most {MAX_LATIN_HYPERCUBE_RUNS} are \
-                     supported (use monte_carlo beyond)"
+                    "{}: field `design.latin_hypercube.runs`: a Latin hypercube of {runs} runs; at \
+                     most {MAX_LATIN_HYPERCUBE_RUNS} are supported (its strata are kept in \
+                     memory; use monte_carlo beyond)",
+                    study.file.display()
                 )));
             }
             for j in 0..study.parameters.len() {

@@ -176,7 +176,12 @@ fn heads_over_their_rails(scenario: &Scenario, plant: &Plant) -> Result<(), Setu
         let distance = location.location.distance;
         if !(distance <= guidance) {
             let place = if distance.is_finite() {
-                format!("{distance:.3} m beside its rail (the magnet guides within {guidance} m)")
+                // Shortest form, not rounded: at the limit, 0.020000000000000018 is not 0.02.
+                format!(
+                    "{} m beside its rail (the magnet guides within {} m)",
+                    Num(distance),
+                    Num(guidance)
+                )
             } else {
                 "farther from its rail than a 64-bit float holds".to_string()
             };
