@@ -103,7 +103,15 @@ fn bad_scenarios_name_file_field_and_reason() {
         (
             format!(r#"{{"geometry": "{g}", "duration": 1, "output_rate": 6000}}"#),
             "`output_rate`",
-            "does not divide",
+            "does not divide the controller's sample rate of 5000 Hz (rows are written at \
+             controller samples); 5000 Hz would",
+        ),
+        (
+            // The nearest rates that divide 5 kHz and read as numbers: 5000/20 and 5000/16,
+            // not 5000/17 = 294.11764705882354 Hz.
+            format!(r#"{{"geometry": "{g}", "duration": 1, "output_rate": 300}}"#),
+            "`output_rate`",
+            "; 250 Hz or 312.5 Hz would",
         ),
         (
             format!(r#"{{"geometry": "{g}", "duration": 1e300}}"#),

@@ -106,6 +106,20 @@ impl fmt::Display for Num {
     }
 }
 
+/// A time \[s\] as messages show it: to the nanosecond, then as [`Num`]: `t = 1.545 s`, not
+/// `1.5450000000000002` (sample times are sums of sample periods, which binary fractions carry
+/// with a tail no person reads). Beyond a million seconds the number is shown as it is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Seconds(pub f64);
+
+impl fmt::Display for Seconds {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let t = self.0;
+        let shown = if t.abs() < 1e6 { (t * 1e9).round() / 1e9 } else { t };
+        fmt::Display::fmt(&Num(shown + 0.0), f)
+    }
+}
+
 /// The largest input file read \[bytes\] (256 MiB; the largest table `maglev magnet-table`
 /// writes, a million nodes, is about 55 MB as CSV).
 pub const MAX_INPUT_BYTES: u64 = 256 * 1024 * 1024;
@@ -771,6 +785,18 @@ impl<'a> Field<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn times_read_as_a_person_writes_them() {
+        // 0.1 + 0.2 and a sum of 5 kHz sample periods carry binary tails.
+        assert_eq!(Seconds(0.1 + 0.2).to_string(), "0.3");
+        assert_eq!(Seconds((0..7725).map(|_| 0.0002).sum::<f64>()).to_string(), "1.545");
+        assert_eq!(Seconds(353.75100000000003).to_string(), "353.751");
+        assert_eq!(Seconds(2.5e-10).to_string(), "0");
+        assert_eq!(Seconds(-0.0).to_string(), "0");
+        assert_eq!(Seconds(1e300).to_string(), "1e300");
+        assert_eq!(Seconds(f64::INFINITY).to_string(), "infinity");
+    }
 
     #[derive(Debug, serde::Deserialize)]
     #[serde(deny_unknown_fields)]

@@ -43,7 +43,11 @@ use crate::simulation::{Discard, Plant, RunControl, SetupError, SimError, Simula
 #[non_exhaustive]
 pub enum LinearisationError {
     /// The time asked for is outside the scenario.
-    #[error("{file}: `--at` {at} s is outside the scenario's 0 to {duration} s")]
+    #[error(
+        "{file}: `--at` {} s is outside the scenario's 0 to {} s",
+        maglev_geometry::Seconds(*at),
+        maglev_geometry::Seconds(*duration)
+    )]
     OutOfRange {
         /// The scenario file.
         file: PathBuf,
@@ -66,8 +70,9 @@ pub enum LinearisationError {
     },
     /// At the time asked for a controller is off or a stop is touched.
     #[error(
-        "{file}: the vehicle is not levitating at t = {time} s ({why}); linearise at a time when \
-         every head's controller is on and no stop is touched (`--at`)"
+        "{file}: the vehicle is not levitating at t = {} s ({why}); linearise at a time when \
+         every head's controller is on and no stop is touched (`--at`)",
+        maglev_geometry::Seconds(*time)
     )]
     NotLevitating {
         /// The scenario file.

@@ -106,6 +106,33 @@ pub const MAX_ROWS: usize = 50_000_000;
 /// streams its rows (`maglev run`) keeps none, and its figures keep a bounded number.
 pub const MAX_VALUES: f64 = 1.5e8;
 
+/// The output rates nearest to `asked` below and above it that divide `sample_rate` and have at
+/// most three decimals where one does (for 5 kHz and 300 Hz: "250 Hz or 312.5 Hz", not
+/// 294.11764705882354 Hz), as a message names them.
+fn dividing_rates(sample_rate: f64, asked: f64) -> String {
+    // Rates sample_rate / k for whole k: those around `asked`, preferring short ones.
+    let k_near = (sample_rate / asked).clamp(1.0, 1e12);
+    let is_whole = |r: f64| (r * 1e3 - (r * 1e3).round()).abs() < 1e-6 * r.max(1.0);
+    let candidates = |range: &mut dyn Iterator<Item = f64>| -> Option<f64> {
+        let mut first = None;
+        for k in range.take(10_000) {
+            let rate = sample_rate / k;
+            if is_whole(rate) {
+                return Some(rate);
+            }
+            first.get_or_insert(rate);
+        }
+        first
+    };
+    let below = candidates(&mut (k_near.ceil() as u64..).map(|k| k as f64));
+    let above = candidates(&mut (1..=k_near.floor().max(1.0) as u64).rev().map(|k| k as f64));
+    match (below, above) {
+        (Some(b), Some(a)) if a != b => format!("{} Hz or {} Hz", Num(b), Num(a)),
+        (Some(r), _) | (None, Some(r)) => format!("{} Hz", Num(r)),
+        (None, None) => format!("{} Hz", Num(sample_rate)),
+    }
+}
+
 /// The number of columns a run of `geometry` records ([`LAYOUT`](crate::LAYOUT),
 /// docs/formats.md): nine of the vehicle, eight per support magnet, five more, for light
 /// barriers three each and one, for a tree one and two per joint coordinate.
@@ -1084,13 +1111,12 @@ impl Scenario {
         let samples_per_row = controller.sample_frequency / output_rate;
         let whole = samples_per_row.round();
         if whole < 1.0 || (samples_per_row - whole).abs() > 1e-9 * samples_per_row {
-            let nearest = controller.sample_frequency / whole.max(1.0);
             return Err(top.child("output_rate").error(format!(
                 "{} Hz does not divide the controller's sample rate of {} Hz (rows are written at \
-                 controller samples); {} Hz would",
+                 controller samples); {} would",
                 Num(output_rate),
                 Num(controller.sample_frequency),
-                Num(nearest)
+                dividing_rates(controller.sample_frequency, output_rate)
             )));
         }
         let monitor = top.child("monitor");

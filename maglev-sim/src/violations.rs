@@ -74,7 +74,8 @@ pub struct Violation {
 impl std::fmt::Display for Violation {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let what = self.point.as_deref().unwrap_or("vehicle");
-        let (kind, t, worst) = (self.kind.name(), self.first_time, Num(self.worst_value));
+        let (kind, t, worst) =
+            (self.kind.name(), maglev_geometry::Seconds(self.first_time), Num(self.worst_value));
         if self.limit == f64::MAX {
             // A value that had to be finite (a diverged state).
             write!(f, "{what}: {kind} from t = {t} s (worst {worst}, limit: finite)")

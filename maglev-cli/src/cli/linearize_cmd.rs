@@ -48,7 +48,7 @@ pub fn run(scenario_path: &Path, at: Option<f64>, json: bool) -> Result<(), CliE
             "linearisation of {} at t = {} s: {} states, {} inputs (coil voltages), {} outputs \
              (air gaps); accelerations from the tape engine's derivatives",
             scenario_path.display(),
-            lin.time,
+            maglev_geometry::Seconds(lin.time),
             lin.states.len(),
             lin.inputs.len(),
             lin.outputs.len()

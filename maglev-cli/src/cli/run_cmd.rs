@@ -97,7 +97,8 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
     }
     if let Some(t) = output.interrupted() {
         return Err(CliError(format!(
-            "{scenario_path}: interrupted at t = {t} s; what was computed up to then is in {}",
+            "{scenario_path}: interrupted at t = {} s; what was computed up to then is in {}",
+            maglev_geometry::Seconds(t),
             out_dir.display()
         )));
     }
