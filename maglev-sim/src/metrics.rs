@@ -177,6 +177,16 @@ impl Metrics {
     }
 
     /// The heads' names, in column order.
+    /// Per head in column order, its smallest and largest air gap while levitating \[m\]
+    /// (`None` for a head that did not levitate): the one definition of levitating, which
+    /// the metrics, the violations and `summary.json` share.
+    pub(crate) fn levitating_air_gaps(&self) -> Vec<Option<(f64, f64)>> {
+        self.heads
+            .iter()
+            .map(|h| h.min_air_gap.is_finite().then_some((h.min_air_gap, h.max_air_gap)))
+            .collect()
+    }
+
     pub(crate) fn heads(&self) -> Vec<String> {
         self.heads.iter().map(|h| h.name.clone()).collect()
     }

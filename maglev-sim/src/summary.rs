@@ -22,7 +22,10 @@ pub struct HeadSummary {
     pub name: String,
     /// The smallest and largest air gap of every row \[m\] (`None` without rows).
     pub air_gap: Option<(f64, f64)>,
-    /// The smallest and largest air gap from lift-off on \[m\] (`None` without rows then).
+    /// The smallest and largest air gap while the head levitates \[m\]: from its first row
+    /// within [`LEVITATION_BAND`](crate::LEVITATION_BAND) of the set point after levitation is
+    /// switched on until it is switched off, the definition of the study metrics and the
+    /// violations (`None` if it never levitated).
     pub levitating_air_gap: Option<(f64, f64)>,
     /// The smallest air gap from lift-off to the next event \[m\] (`None` without rows then).
     pub lift_off_min_air_gap: Option<f64>,
@@ -82,7 +85,6 @@ struct HeadGaps {
     name: String,
     column: usize,
     all: Extremes,
-    levitating: Extremes,
     lift_off: Extremes,
     /// Per settling window: the last row out of the settling band and the last row in it.
     settling: Vec<(Option<f64>, Option<f64>)>,
@@ -131,7 +133,6 @@ impl GapStatistics {
                         name: name.clone(),
                         column,
                         all: Extremes::default(),
-                        levitating: Extremes::default(),
                         lift_off: Extremes::default(),
                         settling: vec![(None, None); windows.len()],
                     });
@@ -157,9 +158,6 @@ impl GapStatistics {
             let g = row[h.column];
             h.all.add(g);
             if let Some(t_on) = self.lift_off {
-                if t >= t_on {
-                    h.levitating.add(g);
-                }
                 if t >= t_on && t < self.after_lift_off {
                     h.lift_off.add(g);
                 }
@@ -183,7 +181,8 @@ impl GapStatistics {
             .map(|h| HeadSummary {
                 name: h.name.clone(),
                 air_gap: h.all.get(),
-                levitating_air_gap: h.levitating.get(),
+                // The run observer puts in the metrics' (one definition of levitating).
+                levitating_air_gap: None,
                 lift_off_min_air_gap: h.lift_off.get().map(|(min, _)| min),
                 settling_times: self
                     .windows
@@ -257,7 +256,11 @@ impl RunObserver {
 
     /// The air-gap summary so far.
     pub(crate) fn air_gaps(&self) -> AirGapSummary {
-        self.gaps.summary()
+        let mut summary = self.gaps.summary();
+        for (head, levitating) in summary.heads.iter_mut().zip(self.metrics.levitating_air_gaps()) {
+            head.levitating_air_gap = levitating;
+        }
+        summary
     }
 
     /// The metrics of a run that said `output` (its peaks and violations).

@@ -120,3 +120,28 @@ fn a_vehicle_driven_past_the_end_of_the_guideway_leaves_it() {
     assert!(off.worst_value > off.limit, "{off}");
     assert!(out.output.violations.iter().any(|v| v.kind == ViolationKind::LateralOffset));
 }
+
+/// One definition of levitating: summary.json's gaps while levitating are the study metrics'
+/// (from the first row within 20 µm of the set point on), not from the moment levitation is
+/// switched on, when the head still rests on its lower stop.
+#[test]
+fn the_summary_and_the_metrics_share_one_definition_of_levitating() {
+    let out = ride_with(|_| {});
+    let metrics = &out.output.metrics;
+    let value = |name: &str| metrics.values[metrics.names.iter().position(|n| n == name).unwrap()];
+    let time = out.record.column("time").unwrap();
+    for head in &out.output.air_gaps.heads {
+        let (min, max) = head.levitating_air_gap.expect("the head levitated");
+        assert_eq!(min, value(&format!("min_air_gap.{}", head.name)), "{}", head.name);
+        assert_eq!(max, value(&format!("max_air_gap.{}", head.name)), "{}", head.name);
+        // Independently of either: from the first row within the band on, the extremes of the
+        // recorded gaps (the ride never switches levitation off).
+        let gaps = out.record.column(&format!("air_gap.{}", head.name)).unwrap();
+        let first = gaps.iter().position(|g| (g - 0.0025).abs() <= 20e-6).unwrap();
+        assert!(time[first] >= 1.0, "levitation is switched on at 1 s");
+        let held = &gaps[first..];
+        assert_eq!(max, held.iter().cloned().fold(f64::NEG_INFINITY, f64::max), "{}", head.name);
+        assert_eq!(min, held.iter().cloned().fold(f64::INFINITY, f64::min), "{}", head.name);
+        assert!(max < 0.003, "{}: {max} is not the stop's 4 mm", head.name);
+    }
+}
