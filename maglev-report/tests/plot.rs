@@ -869,3 +869,46 @@ fn table_reads_csv() {
     assert_eq!(TimeSeries::read_csv(&p).unwrap().column("x"), Some(vec![1.0]));
     assert!(TimeSeries::read_csv(&dir.join("missing.csv")).is_err());
 }
+
+/// Noise drawn as a line with sharp turns: the bitmap backend joined thick segments with
+/// unlimited miters, spikes that reached far outside the axes, over titles and labels (the
+/// curve ride's voltage figure). No pixel of the series may lie outside its plot area, at any
+/// width; and the PNG still shows the line.
+#[test]
+fn png_lines_with_sharp_turns_stay_inside_their_axes() {
+    let mut next = lcg(7);
+    for width in [1.5, 2.0, 3.0, 6.0] {
+        let n = 4000;
+        let x: Vec<f64> = (0..n).map(|i| i as f64).collect();
+        let y: Vec<f64> = (0..n).map(|_| 10.0 + 30.0 * next()).collect();
+        let red = Color::rgb(255, 0, 0);
+        let fig = Figure::new("Voltage", "time [s]", "voltage [V]")
+            .with_size(480.0, 320.0)
+            .with_y_range(0.0, 50.0)
+            .with_series(Series::new("noise", x, y, Style::solid(red).with_width(width)));
+        let (w, h, img) = decode_png(&fig.to_png());
+        let (l, t, pw, ph) = fig.plot_area();
+        let slack = width.ceil() as usize;
+        let (x0, y0) = (l as usize, t as usize);
+        let (x1, y1) = (x0 + pw as usize, y0 + ph as usize);
+        let mut inside = 0;
+        for y in 0..h {
+            for x in 0..w {
+                let p = &img[(y * w + x) * 3..(y * w + x) * 3 + 3];
+                // The series' colour, also where anti-aliasing blends it with white.
+                let reddish = p[0] > 200 && p[1] < 180 && p[2] < 180 && p[1].abs_diff(p[2]) < 30;
+                if !reddish {
+                    continue;
+                }
+                let within =
+                    x + slack >= x0 && x <= x1 + slack && y + slack >= y0 && y <= y1 + slack;
+                assert!(
+                    within,
+                    "width {width}: a red pixel at ({x}, {y}) outside {x0}..{x1} x {y0}..{y1}"
+                );
+                inside += 1;
+            }
+        }
+        assert!(inside > 1000, "width {width}: {inside} red pixels");
+    }
+}

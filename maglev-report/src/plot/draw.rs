@@ -263,10 +263,22 @@ fn stroked(
     pieces.into_iter()
 }
 
+/// How a backend joins the segments of a thick line. plotters' bitmap backend joins them with
+/// miters of no limit: where noise turns sharply (a voltage's chatter), the spikes reach far
+/// outside the axes, over titles and labels. There each segment is drawn on its own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Joins {
+    /// The renderer's own joins (SVG viewers limit their miters).
+    Renderer,
+    /// No joins: one path per segment.
+    None,
+}
+
 /// Draws `fig` into `area` (one panel).
 pub(super) fn panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     fig: &Figure,
+    joins: Joins,
 ) -> DrawResult<DB> {
     let (pw, ph) = area.dim_in_pixel();
     let l = layout(fig, pw, ph);
@@ -329,9 +341,15 @@ pub(super) fn panel<DB: DrawingBackend>(
             };
             drawn.extend(thinned.iter().map(|&p| px(p)));
             let style = shape(s.style);
-            chart.draw_series(
-                stroked(thinned, s.style, scale).map(|part| PathElement::new(part, style)),
-            )?;
+            let parts = stroked(thinned, s.style, scale);
+            if joins == Joins::None && stroke_px(s.style.width) > 1 {
+                // Segment by segment: nothing to join.
+                chart.draw_series(parts.flat_map(|part| {
+                    part.windows(2).map(|w| PathElement::new(w.to_vec(), style)).collect::<Vec<_>>()
+                }))?;
+            } else {
+                chart.draw_series(parts.map(|part| PathElement::new(part, style)))?;
+            }
         }
     }
 
@@ -431,6 +449,7 @@ fn legend<DB: DrawingBackend>(
 pub(super) fn grid<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     g: &FigureGrid,
+    joins: Joins,
 ) -> DrawResult<DB> {
     let (w, _) = root.dim_in_pixel();
     let body = if g.title.is_empty() {
@@ -443,7 +462,7 @@ pub(super) fn grid<DB: DrawingBackend>(
     let cols = g.columns.max(1);
     let rows = g.panels.len().div_ceil(cols).max(1);
     for (panel, area) in g.panels.iter().zip(body.split_evenly((rows, cols))) {
-        self::panel(&area, panel)?;
+        self::panel(&area, panel, joins)?;
     }
     Ok(())
 }
@@ -461,11 +480,15 @@ pub(super) enum Drawing<'a> {
 }
 
 impl Drawing<'_> {
-    fn draw<DB: DrawingBackend>(self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+    fn draw<DB: DrawingBackend>(
+        self,
+        root: &DrawingArea<DB, Shift>,
+        joins: Joins,
+    ) -> DrawResult<DB> {
         root.fill(&WHITE)?;
         match self {
-            Drawing::Figure(f) => panel(root, f)?,
-            Drawing::Grid(g) => grid(root, g)?,
+            Drawing::Figure(f) => panel(root, f, joins)?,
+            Drawing::Grid(g) => grid(root, g, joins)?,
         }
         root.present()
     }
@@ -476,7 +499,9 @@ const INFALLIBLE: &str = "drawing into memory with the embedded font does not fa
 /// Renders into an SVG document of `size` pixels.
 pub(super) fn svg(size: (u32, u32), drawing: Drawing<'_>) -> String {
     let mut out = String::new();
-    drawing.draw(&SVGBackend::with_string(&mut out, size).into_drawing_area()).expect(INFALLIBLE);
+    drawing
+        .draw(&SVGBackend::with_string(&mut out, size).into_drawing_area(), Joins::Renderer)
+        .expect(INFALLIBLE);
     out
 }
 
@@ -484,7 +509,7 @@ pub(super) fn svg(size: (u32, u32), drawing: Drawing<'_>) -> String {
 pub(super) fn png(size: (u32, u32), drawing: Drawing<'_>) -> Vec<u8> {
     let mut pixels = vec![0u8; size.0 as usize * size.1 as usize * 3];
     drawing
-        .draw(&BitMapBackend::with_buffer(&mut pixels, size).into_drawing_area())
+        .draw(&BitMapBackend::with_buffer(&mut pixels, size).into_drawing_area(), Joins::None)
         .expect(INFALLIBLE);
     let mut out = Vec::new();
     image::ImageEncoder::write_image(
