@@ -41,6 +41,11 @@ pub(crate) fn set(document: &mut Value, pointer: &str, number: f64) -> Result<()
     for token in parents {
         walked.push('/');
         walked.push_str(token);
+        // A member the base scenario leaves to its default (`/stops/lower_gap` of a scenario
+        // without `stops`) is made; the scenario's own check refuses a name it does not know.
+        if let Value::Object(map) = at {
+            map.entry(token.clone()).or_insert_with(|| Value::Object(Default::default()));
+        }
         at = child(at, token).ok_or_else(|| {
             format!("`{pointer}`: the scenario has nothing at `{walked}` to go into")
         })?;
@@ -148,7 +153,6 @@ mod tests {
             ("/timeline/3", "no element `3`"),
             ("/timeline/0", "holds an object"),
             ("/geometry", "holds a string"),
-            ("/magnet/force_scale", "nothing at `/magnet`"),
             ("/a~2b", "followed by 0 or 1"),
         ];
         for (pointer, words) in cases {
@@ -156,5 +160,16 @@ mod tests {
             assert!(e.contains(words), "{pointer}: {e}");
         }
         assert!(set(&mut v, "/timeline/0/mass", f64::NAN).unwrap_err().contains("not a finite"));
+    }
+
+    #[test]
+    fn makes_the_objects_a_default_leaves_out() {
+        let mut v = json!({ "timeline": [{ "mass": 1 }] });
+        set(&mut v, "/stops/lower_gap", 0.0035).unwrap();
+        set(&mut v, "/magnet/errors/force_scale", 1.1).unwrap();
+        assert_eq!(v["stops"], json!({ "lower_gap": 0.0035 }));
+        assert_eq!(v["magnet"], json!({ "errors": { "force_scale": 1.1 } }));
+        // Not array elements: an index beyond the array stays an error.
+        assert!(set(&mut v, "/timeline/1/mass", 1.0).unwrap_err().contains("nothing at"));
     }
 }

@@ -364,3 +364,20 @@ fn the_extremes_hold_every_parameters_smallest_and_largest_value() {
     assert!(values.iter().any(|v| alone(v, 20.0, 0.0025 + z_high * 0.0001)), "{values:?}");
     assert!(values.iter().all(|v| v.iter().all(|x| x.is_finite())), "{values:?}");
 }
+
+/// A number the base scenario leaves to its default can be varied: `/stops/lower_gap` of the
+/// straight ride, which has no `stops`. A name the scenario does not know is refused before
+/// the first run, by the scenario's own check.
+#[test]
+fn a_default_the_base_scenario_leaves_out_can_be_varied() {
+    let s = study(r#"[ { "path": "/stops/lower_gap", "values": [0.0035, 0.0045] } ]"#, r#""grid""#);
+    let d = Design::new(&s).unwrap();
+    maglev_study::check_extremes(&s, &d).unwrap();
+    let gaps: Vec<f64> = (0..2)
+        .map(|i| maglev_study::run_scenario(&s, &d.run(i)).unwrap().stops().lower_gap)
+        .collect();
+    assert_eq!(gaps, [0.0035, 0.0045]);
+    let s = study(r#"[ { "path": "/stopz/lower_gap", "values": [0.0035] } ]"#, r#""grid""#);
+    let e = maglev_study::check_extremes(&s, &Design::new(&s).unwrap()).unwrap_err().to_string();
+    assert!(e.contains("stopz") && e.contains("stops"), "{e}");
+}
