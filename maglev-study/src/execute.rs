@@ -290,7 +290,7 @@ pub fn schema(study: &Study) -> Result<Schema, StudyError> {
         .map(|p| p.name.clone())
         .collect();
     Ok(Schema {
-        parameters: study.parameters.iter().map(|p| p.path.clone()).collect(),
+        parameters: study.parameters.iter().map(|p| p.column.clone()).collect(),
         metrics: RunMetrics::names(&heads, base.timeline().len()),
     })
 }

@@ -35,6 +35,9 @@ pub struct StudyFormat {
 pub struct ParameterFormat {
     /// JSON Pointer (RFC 6901) into the scenario, e.g. `/timeline/1/mass`.
     pub path: String,
+    /// The parameter's column in the results (default: its `path`), e.g. `load_mass`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
     /// Grid: the values, in order.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub values: Option<Vec<f64>>,
@@ -127,6 +130,8 @@ pub enum Values {
 pub struct Parameter {
     /// JSON Pointer into the scenario.
     pub path: String,
+    /// Its column in the results: the study file's `name`, else the path.
+    pub column: String,
     /// Its values.
     pub values: Values,
 }
@@ -210,7 +215,30 @@ impl Study {
             let mut probe = scenario.clone();
             pointer::set(&mut probe, &p.path, 0.0).map_err(|e| at.child("path").error(e))?;
             let values = if sampling { sampled(p, &at)? } else { grid_values(p, &at)? };
-            parameters.push(Parameter { path: p.path.clone(), values });
+            let column = match &p.name {
+                Some(name) => {
+                    let field = at.child("name");
+                    let reserved = ["run", "violations", "status", "within_limits"];
+                    if name.trim().is_empty() || name.chars().any(char::is_control) {
+                        return Err(field.error("a column name needs a printable character"));
+                    }
+                    if reserved.contains(&name.as_str()) || name.contains('.') {
+                        return Err(field.error(format!(
+                            "`{name}` is not free: `run`, `violations`, `status`, \
+                             `within_limits` and names with a `.` (the metrics') are the \
+                             results' own"
+                        )));
+                    }
+                    name.clone()
+                }
+                None => p.path.clone(),
+            };
+            if parameters.iter().any(|q: &Parameter| q.column == column) {
+                return Err(at
+                    .child("name")
+                    .error(format!("the column `{column}` is named twice")));
+            }
+            parameters.push(Parameter { path: p.path.clone(), column, values });
         }
         if !sampling {
             let runs = parameters.iter().try_fold(1u64, |n, p| match &p.values {

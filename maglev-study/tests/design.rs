@@ -381,3 +381,33 @@ fn a_default_the_base_scenario_leaves_out_can_be_varied() {
     let e = maglev_study::check_extremes(&s, &Design::new(&s).unwrap()).unwrap_err().to_string();
     assert!(e.contains("stopz") && e.contains("stops"), "{e}");
 }
+
+/// A parameter's `name` is its column in the results (the path is the default); names the
+/// results use themselves, or twice, are refused naming the field.
+#[test]
+fn a_parameter_named_is_a_column_of_that_name() {
+    let s = study(
+        r#"[ { "path": "/timeline/1/mass", "name": "load_mass", "values": [0, 10] },
+             { "path": "/timeline/1/position/0", "values": [0] } ]"#,
+        r#""grid""#,
+    );
+    let schema = maglev_study::schema(&s).unwrap();
+    assert_eq!(schema.parameters, ["load_mass", "/timeline/1/position/0"]);
+    assert_eq!(&schema.header()[..3], ["run", "load_mass", "/timeline/1/position/0"]);
+    for (name, words) in [
+        ("run", "is not free"),
+        ("max_air_gap.magnet_front_left", "is not free"),
+        ("", "printable"),
+        ("/timeline/1/position/0", "named twice"),
+    ] {
+        let e = study_error(
+            &format!(
+                r#"[ {{ "path": "/timeline/1/mass", "name": "{name}", "values": [0] }},
+                     {{ "path": "/timeline/1/position/0", "values": [0] }} ]"#
+            ),
+            r#""grid""#,
+        );
+        let at = if words == "named twice" { "parameters[1]" } else { "parameters[0].name" };
+        assert!(e.contains(words) && e.contains(at), "{name}: {e}");
+    }
+}
