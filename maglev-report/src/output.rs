@@ -19,7 +19,7 @@ use serde_json::{json, Value};
 use crate::figure_record::FigureRecord;
 use crate::plot;
 use maglev_sim::{Column, RecordedPoint, RowSink, TimeSeries};
-use maglev_sim::{EventKind, Figures, RecordedRun, RunOutput, Scenario};
+use maglev_sim::{Figures, RecordedRun, RunOutput, Scenario};
 
 /// Half-width of the band around the set point used for `summary.json`'s settling times \[m\]
 /// (the simulation's, which gathers them).
@@ -114,20 +114,6 @@ impl Drop for CsvWriter {
     }
 }
 
-fn event_name(e: &EventKind) -> &'static str {
-    match e {
-        EventKind::LevitationOn => "levitation_on",
-        EventKind::LevitationOff => "levitation_off",
-        EventKind::LoadOn(_) => "load_on",
-        EventKind::LoadOff => "load_off",
-        EventKind::Propel { acceleration, .. } if *acceleration >= 0.0 => "accelerate",
-        EventKind::Propel { .. } => "decelerate",
-        EventKind::SpeedControl(_) => "speed_control",
-        EventKind::PropulsionOff => "propulsion_off",
-        EventKind::SetPoint(_) => "set_point",
-    }
-}
-
 /// The summary of a run (per magnet: extreme gaps, overshoot after lift-off, settling time
 /// after every event, peak voltage and current; warnings; where it stopped), from what the run
 /// gathered row by row ([`RunOutput::air_gaps`], [`RunOutput::metrics`]): the same for a run
@@ -165,9 +151,8 @@ pub fn summary(scenario: &Scenario, out: &RunOutput) -> Value {
         for (w, &k) in gaps.events.iter().enumerate() {
             let e = &scenario.timeline()[k];
             let settled = head.and_then(|h| h.settling_times[w]);
-            settling.push(
-                json!({ "event": event_name(&e.kind), "time": e.time, "settling_time": settled }),
-            );
+            settling
+                .push(json!({ "event": e.kind.name(), "time": e.time, "settling_time": settled }));
         }
         entry["settling_times"] = Value::Array(settling);
         if out.peaks[i].limited_samples > 0 {

@@ -49,6 +49,8 @@ pub(crate) struct Metrics {
     /// Levitation switched on in `[from, to)`.
     windows: Vec<(f64, f64)>,
     events: Vec<EventWatch>,
+    /// The timeline's events' names, in order (the metrics' columns per event).
+    event_names: Vec<&'static str>,
     time: usize,
     heads: Vec<HeadWatch>,
 }
@@ -96,6 +98,7 @@ impl Metrics {
             set_points,
             windows,
             events,
+            event_names: scenario.timeline.iter().map(|e| e.kind.name()).collect(),
             time: 0,
             heads: Vec::new(),
         }
@@ -229,7 +232,7 @@ impl Metrics {
             .fold(f64::NAN, f64::min);
         values.push(min_margin);
         RunMetrics {
-            names: RunMetrics::names(&self.heads(), self.events.len()),
+            names: RunMetrics::names(&self.heads(), &self.event_names),
             values,
             violations: output.violations.len(),
             status: output.status(),
@@ -241,15 +244,27 @@ impl RunMetrics {
     /// The metric columns of a run of `scenario` with these heads, in order: per head
     /// `min_air_gap`, `max_air_gap`, `upper_stop_margin`, `lower_stop_margin`,
     /// `max_current_linkage`, `max_voltage`, `amplifier_limit_time`, `max_lateral_offset`
-    /// (each `.NAME`), per event `peak_deviation.event_I` and `settling_time.event_I`, then
-    /// `min_margin`.
-    pub fn names(heads: &[String], events: usize) -> Vec<String> {
+    /// (each `.NAME`), per timeline event `peak_deviation.EVENT` and `settling_time.EVENT`
+    /// named by the event (`settling_time.load_on`; the same event again `load_on_2`,
+    /// `load_on_3`), then `min_margin`. `events` are the timeline's events' names, in order.
+    pub fn names(heads: &[String], events: &[&str]) -> Vec<String> {
         let mut names = Vec::new();
         for metric in HEAD_METRICS {
             names.extend(heads.iter().map(|h| format!("{metric}.{h}")));
         }
+        let mut seen: Vec<&str> = Vec::new();
+        let columns: Vec<String> = events
+            .iter()
+            .map(|&event| {
+                seen.push(event);
+                match seen.iter().filter(|&&e| e == event).count() {
+                    1 => event.to_string(),
+                    n => format!("{event}_{n}"),
+                }
+            })
+            .collect();
         for metric in ["peak_deviation", "settling_time"] {
-            names.extend((0..events).map(|i| format!("{metric}.event_{i}")));
+            names.extend(columns.iter().map(|event| format!("{metric}.{event}")));
         }
         names.push("min_margin".to_string());
         names

@@ -91,6 +91,23 @@ pub enum EventKind {
     SetPoint(f64),
 }
 
+impl EventKind {
+    /// The event's name in a scenario file (`levitation_on`, `load_on`, `accelerate`, ...).
+    pub fn name(&self) -> &'static str {
+        match self {
+            EventKind::LevitationOn => "levitation_on",
+            EventKind::LevitationOff => "levitation_off",
+            EventKind::LoadOn(_) => "load_on",
+            EventKind::LoadOff => "load_off",
+            EventKind::Propel { acceleration, .. } if *acceleration >= 0.0 => "accelerate",
+            EventKind::Propel { .. } => "decelerate",
+            EventKind::SpeedControl(_) => "speed_control",
+            EventKind::PropulsionOff => "propulsion_off",
+            EventKind::SetPoint(_) => "set_point",
+        }
+    }
+}
+
 /// The most controller samples a run may take (`duration` times the sample rate): at 5 kHz,
 /// about 55 hours of simulated time.
 pub const MAX_SAMPLES: f64 = 1e9;

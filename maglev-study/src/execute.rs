@@ -291,7 +291,10 @@ pub fn schema(study: &Study) -> Result<Schema, StudyError> {
         .collect();
     Ok(Schema {
         parameters: study.parameters.iter().map(|p| p.column.clone()).collect(),
-        metrics: RunMetrics::names(&heads, base.timeline().len()),
+        metrics: RunMetrics::names(
+            &heads,
+            &base.timeline().iter().map(|e| e.kind.name()).collect::<Vec<_>>(),
+        ),
     })
 }
 

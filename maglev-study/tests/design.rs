@@ -192,7 +192,7 @@ fn the_parquet_table_holds_the_csv_table() {
     use parquet::record::Field;
     let schema = Schema {
         parameters: vec!["/timeline/1/mass".into()],
-        metrics: vec!["min_margin".into(), "settling_time.event_1".into()],
+        metrics: vec!["min_margin".into(), "settling_time.load_on".into()],
     };
     let rows = vec![
         ResultRow {
@@ -410,4 +410,26 @@ fn a_parameter_named_is_a_column_of_that_name() {
         let at = if words == "named twice" { "parameters[1]" } else { "parameters[0].name" };
         assert!(e.contains(words) && e.contains(at), "{name}: {e}");
     }
+}
+
+/// The per-event metrics are named by the event, the same event again numbered from 2.
+#[test]
+fn per_event_metrics_are_named_by_their_events() {
+    let names = maglev_study::RunMetrics::names(
+        &["m".to_string()],
+        &["levitation_on", "load_on", "load_off", "load_on"],
+    );
+    let settling: Vec<&str> =
+        names.iter().filter(|n| n.starts_with("settling_time.")).map(String::as_str).collect();
+    assert_eq!(
+        settling,
+        [
+            "settling_time.levitation_on",
+            "settling_time.load_on",
+            "settling_time.load_off",
+            "settling_time.load_on_2"
+        ]
+    );
+    assert!(names.contains(&"peak_deviation.load_on_2".to_string()));
+    assert_eq!(names.last().map(String::as_str), Some("min_margin"));
 }
