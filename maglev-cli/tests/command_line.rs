@@ -303,3 +303,38 @@ fn a_csv_table_carries_its_coils_turns_and_resistance() {
         "{stderr}"
     );
 }
+
+/// Which engine ran, and why, on the terminal and in summary.json: a geometry the program has
+/// no code for runs on the tape engine, and says so.
+#[test]
+fn a_run_says_which_engine_ran_and_why() {
+    let dir = temp_dir("engine-said");
+    let scenario = short_scenario(&dir, "none");
+    let out = dir.join("conveyor");
+    let (code, stdout, stderr) =
+        maglev(&["run", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("on the generated engine: code generated for the geometry `conveyor`"));
+    // The same vehicle under a name of its own: no code for it in this program.
+    let mut geometry: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("geometry/conveyor.json")).unwrap(),
+    )
+    .unwrap();
+    geometry["name"] = "my-vehicle".into();
+    let own = dir.join("my-vehicle.json");
+    std::fs::write(&own, geometry.to_string()).unwrap();
+    let mut s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&scenario).unwrap()).unwrap();
+    s["geometry"] = own.to_str().unwrap().into();
+    std::fs::write(&scenario, s.to_string()).unwrap();
+    let out = dir.join("own");
+    let (code, stdout, stderr) =
+        maglev(&["run", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("on the tape engine: no code was generated"), "{stdout}");
+    assert!(stdout.contains("`my-vehicle`"), "{stdout}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["engine"], "tape");
+    assert!(summary["engine_reason"].as_str().unwrap().contains("no code was generated"));
+}

@@ -191,6 +191,7 @@ pub fn summary(scenario: &Scenario, out: &RunOutput) -> Value {
         "description": scenario.description(),
         "geometry": scenario.geometry().name(),
         "engine": out.engine.name(),
+        "engine_reason": maglev_sim::engine_reason(scenario, out.engine),
         "magnet": scenario.magnet().name(),
         "completed": out.stop == maglev_sim::StopReason::Completed,
         "status": out.status().name(),

@@ -87,9 +87,10 @@ pub use scenario::{
     MAX_VALUES,
 };
 pub use simulation::{
-    check_engine, controller_design, engine_for, module_suspension, run, Discard, Head, HeadPeaks,
-    HeldState, Observation, Plant, RecordedRun, RunControl, RunError, RunOutput, RunStatus,
-    SetupError, SimError, Simulation, StopReason, MAX_ROWS_IN_MEMORY, MAX_SIMULATED_COORDINATES,
+    check_engine, controller_design, engine_for, engine_reason, module_suspension, run, Discard,
+    Head, HeadPeaks, HeldState, Observation, Plant, RecordedRun, RunControl, RunError, RunOutput,
+    RunStatus, SetupError, SimError, Simulation, StopReason, MAX_ROWS_IN_MEMORY,
+    MAX_SIMULATED_COORDINATES,
 };
 pub use summary::{AirGapSummary, HeadSummary, SETTLING_BAND};
 pub use timeseries::{RowSink, Tee, TimeSeries};

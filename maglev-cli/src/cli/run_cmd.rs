@@ -72,11 +72,13 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
     let written = writer.finish(&output).map_err(cannot_write)?;
     staging.commit()?;
     let mut lines = vec![format!(
-        "{}: simulated {:.3} s in {:.3} s ({} rows)",
+        "{}: simulated {:.3} s in {:.3} s ({} rows) on the {} engine: {}",
         scenario_path,
         end_time.unwrap_or(0.0),
         elapsed.as_secs_f64(),
-        rows
+        rows,
+        output.engine.name(),
+        maglev_sim::engine_reason(&scenario, output.engine)
     )];
     for p in &written {
         let name = p.file_name().unwrap_or_default();

@@ -53,6 +53,27 @@ pub fn engine_for(scenario: &Scenario) -> Result<(DynamicsEngine, EngineKind), S
     })
 }
 
+/// Why a run of `scenario` ran on `kind`, in words for the terminal and `summary.json`: a
+/// fallback to the tape engine is never silent.
+pub fn engine_reason(scenario: &Scenario, kind: EngineKind) -> String {
+    let geometry = scenario.geometry.name();
+    match (kind, scenario.engine) {
+        (EngineKind::Generated, _) => {
+            format!("code generated for the geometry `{geometry}` is built into this program")
+        }
+        (EngineKind::Tape, Some(Engine::Tape)) | (EngineKind::Reference, Some(Engine::Reference)) => {
+            "the scenario's `engine` asks for it".to_string()
+        }
+        (EngineKind::Tape, _) => format!(
+            "no code was generated into this program for the geometry `{geometry}` (it has code for \
+             {}); the tape engine derives the same equations at run time, more slowly",
+            GENERATED_GEOMETRIES.map(|g| format!("`{g}`")).join(" and ")
+        ),
+        (EngineKind::Reference, _) => "the hand-written engine".to_string(),
+        (EngineKind::Custom, _) => "an engine the caller supplied".to_string(),
+    }
+}
+
 /// Checks that an engine was built for a scenario's geometry: the same points (names, kinds
 /// and positions, in the same order, so that forces and kinematics are indexed alike), and for
 /// a tree engine each point on the same body, the same number of coordinates and a mass

@@ -25,7 +25,7 @@ mod setup;
 mod start;
 
 pub use design::{controller_design, module_suspension};
-pub use engine::{check_engine, engine_for, MAX_SIMULATED_COORDINATES};
+pub use engine::{check_engine, engine_for, engine_reason, MAX_SIMULATED_COORDINATES};
 pub use error::{RunError, SetupError, SimError};
 pub use plant::{Head, HeldState, Observation, Plant};
 pub use run::{
