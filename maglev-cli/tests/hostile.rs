@@ -2036,6 +2036,14 @@ fn spawn_run(scenario: &Path, out: &Path) -> Child {
     .unwrap()
 }
 
+fn spawn_study(study: &Path, out: &Path) -> Child {
+    maglev_command(&[OsStr::new("study"), study.as_os_str(), OsStr::new("--out"), out.as_os_str()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 /// A run of the conveyor that takes minutes to compute (50 min simulated, 100 rows a second).
 fn long_scenario(dir: &Path) -> PathBuf {
     let mut s = short_scenario();
@@ -2129,40 +2137,13 @@ fn a_signal_ends_a_read_blocked_on_a_fifo_that_no_one_writes() {
     );
     // Opening the FIFO blocks until a writer comes (none does); a signal must still end it.
     let out = dir.join("out");
-    let runs = [
-        ("run", spawn_run(&scenario, &out)),
-        (
-            "study",
-            maglev_command(&[
-                OsStr::new("study"),
-                study.as_os_str(),
-                OsStr::new("--out"),
-                out.as_os_str(),
-            ])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-        ),
-    ];
+    let runs = [("run", spawn_run(&scenario, &out)), ("study", spawn_study(&study, &out))];
     // A study of a scenario whose geometry is a pipe is refused at once: every run reads it.
     let of_fifo = write(
         &dir.join("study-of-fifo.json"),
         r#"{ "scenario": "fifo.json", "parameters": [ { "path": "/seed", "values": [1, 2] } ] }"#,
     );
-    let refused = finish(
-        maglev_command(&[
-            OsStr::new("study"),
-            of_fifo.as_os_str(),
-            OsStr::new("--out"),
-            out.as_os_str(),
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap(),
-    )
-    .unwrap();
+    let refused = finish(spawn_study(&of_fifo, &out)).unwrap();
     assert_eq!(refused.code, Some(1), "{}", refused.stderr);
     assert!(refused.stderr.contains("field `geometry`"), "{}", refused.stderr);
     assert!(refused.stderr.contains("not a regular file"), "{}", refused.stderr);

@@ -42,6 +42,16 @@ fn write_study(dir: &Path, design: &str) -> PathBuf {
     study
 }
 
+/// Replaces text in the study file `file` (its parameters, say).
+fn edit_study(file: &Path, replacements: &[(&str, &str)]) {
+    let mut text = std::fs::read_to_string(file).unwrap();
+    for (from, to) in replacements {
+        assert!(text.contains(from), "{from} not in {text}");
+        text = text.replace(from, to);
+    }
+    std::fs::write(file, text).unwrap();
+}
+
 fn read(path: &Path) -> Vec<u8> {
     std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
@@ -469,11 +479,13 @@ fn a_ten_million_run_design_starts_at_once_and_stops_on_ctrl_c() {
     let dir = temp_dir("study-huge");
     let file = write_study(&dir, r#""grid""#);
     // 10 000 masses x 1 000 offsets; run as one of two shards, 5 000 000 runs.
-    let text = std::fs::read_to_string(&file)
-        .unwrap()
-        .replace(r#""values": [0, 40, 80]"#, r#""range": [0, 100], "steps": 10000"#)
-        .replace(r#""steps": 3"#, r#""steps": 1000"#);
-    std::fs::write(&file, text).unwrap();
+    edit_study(
+        &file,
+        &[
+            (r#""values": [0, 40, 80]"#, r#""range": [0, 100], "steps": 10000"#),
+            (r#""steps": 3"#, r#""steps": 1000"#),
+        ],
+    );
     let out = dir.join("out");
     let child = Command::new(env!("CARGO_BIN_EXE_maglev"))
         .args(["study", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
@@ -579,17 +591,19 @@ fn runs_invalid_only_in_combination_are_rows_of_status_invalid_and_the_study_goe
     // The times of the first two events: each valid alone, but out of order where the second
     // comes first (run 4: 0.6 s, then 0.55 s). The extremes checked before the first run are
     // all in order.
-    let text = std::fs::read_to_string(&file)
-        .unwrap()
-        .replace(
-            r#""path": "/timeline/1/mass", "values": [0, 40, 80]"#,
-            r#""path": "/timeline/0/time", "values": [0.5, 0.6]"#,
-        )
-        .replace(
-            r#""path": "/timeline/1/position/0", "range": [-0.3, 0.3], "steps": 3"#,
-            r#""path": "/timeline/1/time", "values": [1.0, 0.55, 1.5]"#,
-        );
-    std::fs::write(&file, text).unwrap();
+    edit_study(
+        &file,
+        &[
+            (
+                r#""path": "/timeline/1/mass", "values": [0, 40, 80]"#,
+                r#""path": "/timeline/0/time", "values": [0.5, 0.6]"#,
+            ),
+            (
+                r#""path": "/timeline/1/position/0", "range": [-0.3, 0.3], "steps": 3"#,
+                r#""path": "/timeline/1/time", "values": [1.0, 0.55, 1.5]"#,
+            ),
+        ],
+    );
     let f = file.to_str().unwrap();
     let outs: Vec<PathBuf> = ["one", "two"].iter().map(|n| dir.join(n)).collect();
     for (out, jobs) in outs.iter().zip(["1", "2"]) {
