@@ -101,7 +101,7 @@ impl Design {
                             Some(strata) => (strata[index as usize] as f64 + u) / runs as f64,
                             None => u,
                         };
-                        quantile(d, u)
+                        whole_if(p.integer, quantile(d, u))
                     })
                     .collect();
                 RunPlan { index, values, seed: noise_seed }
@@ -169,14 +169,17 @@ impl Design {
                     })
                     .collect();
                 let (u_low, u_high) = (SMALLEST_UNIT, LARGEST_UNIT);
-                let all = |u: f64| distributions.iter().map(|&d| quantile(d, u)).collect();
+                let value = |j: usize, u: f64| {
+                    whole_if(parameters[j].integer, quantile(distributions[j], u))
+                };
+                let all = |u: f64| (0..distributions.len()).map(|j| value(j, u)).collect();
                 let median: Vec<f64> = all(0.5);
                 extremes.push(Extreme::Values(all(u_low)));
                 extremes.push(Extreme::Values(all(u_high)));
-                for (j, &d) in distributions.iter().enumerate() {
+                for j in 0..distributions.len() {
                     for u in [u_low, u_high] {
                         let mut values = median.clone();
-                        values[j] = quantile(d, u);
+                        values[j] = value(j, u);
                         extremes.push(Extreme::Values(values));
                     }
                 }
@@ -184,6 +187,15 @@ impl Design {
             }
         }
         extremes
+    }
+}
+
+/// A draw of an `integer` parameter, rounded to the nearest whole number.
+fn whole_if(integer: bool, x: f64) -> f64 {
+    if integer {
+        x.round()
+    } else {
+        x
     }
 }
 

@@ -38,6 +38,10 @@ pub struct ParameterFormat {
     /// The parameter's column in the results (default: its `path`), e.g. `load_mass`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
+    /// Whole numbers only (default: true for `/seed`, else false): a sampling design rounds
+    /// its draws to the nearest, a grid's values must be whole.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub integer: Option<bool>,
     /// Grid: the values, in order.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub values: Option<Vec<f64>>,
@@ -132,6 +136,8 @@ pub struct Parameter {
     pub path: String,
     /// Its column in the results: the study file's `name`, else the path.
     pub column: String,
+    /// Whole numbers only (`integer`; `/seed` by default).
+    pub integer: bool,
     /// Its values.
     pub values: Values,
 }
@@ -238,7 +244,16 @@ impl Study {
                     .child("name")
                     .error(format!("the column `{column}` is named twice")));
             }
-            parameters.push(Parameter { path: p.path.clone(), column, values });
+            let integer = p.integer.unwrap_or(p.path == "/seed");
+            if let (true, Values::List(list)) = (integer, &values) {
+                if let Some(x) = list.iter().find(|x| x.fract() != 0.0) {
+                    return Err(at.error(format!(
+                        "`{}` takes whole numbers (`integer`), and its values include {x}",
+                        p.path
+                    )));
+                }
+            }
+            parameters.push(Parameter { path: p.path.clone(), column, integer, values });
         }
         if !sampling {
             let runs = parameters.iter().try_fold(1u64, |n, p| match &p.values {

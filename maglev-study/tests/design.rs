@@ -433,3 +433,29 @@ fn per_event_metrics_are_named_by_their_events() {
     assert!(names.contains(&"peak_deviation.load_on_2".to_string()));
     assert_eq!(names.last().map(String::as_str), Some("min_margin"));
 }
+
+/// Whole-number parameters: a sampling design rounds its draws of `/seed` (integer by
+/// default) or of a parameter marked `integer`, so that such a study runs at all (every draw
+/// of `/seed` was refused as not an integer); a grid's values must be whole already.
+#[test]
+fn integer_parameters_are_drawn_as_whole_numbers() {
+    let s = study(
+        r#"[ { "path": "/seed", "range": [0, 100] },
+             { "path": "/integrator/steps_per_sample", "range": [1, 4], "integer": true },
+             { "path": "/timeline/1/mass", "range": [0, 10] } ]"#,
+        r#"{ "monte_carlo": { "runs": 50, "seed": 3 } }"#,
+    );
+    let d = Design::new(&s).unwrap();
+    maglev_study::check_extremes(&s, &d).unwrap();
+    let runs: Vec<Vec<f64>> = (0..50).map(|i| d.run(i).values).collect();
+    assert!(runs.iter().all(|v| v[0].fract() == 0.0 && (0.0..=100.0).contains(&v[0])));
+    assert!(runs.iter().all(|v| v[1].fract() == 0.0 && (1.0..=4.0).contains(&v[1])));
+    assert!(runs.iter().any(|v| v[2].fract() != 0.0), "others stay as drawn");
+    let scenario = maglev_study::run_scenario(&s, &d.run(7)).unwrap();
+    assert_eq!(scenario.seed(), runs[7][0] as u64);
+    let e = study_error(
+        r#"[ { "path": "/integrator/steps_per_sample", "values": [1, 2.5], "integer": true } ]"#,
+        r#""grid""#,
+    );
+    assert!(e.contains("takes whole numbers") && e.contains("2.5"), "{e}");
+}
