@@ -245,3 +245,31 @@ fn design_refuses_what_run_refuses_modules_without_springs() {
         assert_eq!(e.matches("ride.json").count(), 1, "the file named once: {e}");
     }
 }
+
+/// A vehicle with joints also gets its joint deflections and the carriage's vertical
+/// acceleration as figures (they were only an example program's); a rigid one does not.
+#[test]
+fn a_multibody_run_draws_its_joint_deflections_and_vertical_acceleration() {
+    let dir = temp_dir("multibody-figures");
+    for (scenario, drawn) in [("sprung-straight-ride.json", true), ("straight-ride.json", false)] {
+        let out = dir.join(scenario);
+        let path = root().join("scenarios").join(scenario);
+        let (code, _, stderr) =
+            maglev(&["run", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+        assert_eq!(code, 0, "{scenario}: {stderr}");
+        for stem in ["joint_deflections", "vertical_acceleration"] {
+            for ext in ["svg", "png"] {
+                let file = out.join(format!("{stem}.{ext}"));
+                assert_eq!(file.exists(), drawn, "{}", file.display());
+            }
+        }
+        if drawn {
+            // One line per magnet module's joint, each named in the legend.
+            let svg = std::fs::read_to_string(out.join("joint_deflections.svg")).unwrap();
+            for module in ["front left", "front right", "rear left", "rear right"] {
+                assert!(svg.contains(&format!("module {module}")), "{module}");
+            }
+            assert!(svg.matches("<polyline").count() >= 4);
+        }
+    }
+}

@@ -32,16 +32,16 @@ const OPEN_ROWS: usize = 4096;
 pub const MAX_FIGURE_VALUES: f64 = 2e7;
 
 /// An upper bound of the numbers a [`FigureRecord`] of `figures` keeps at once for a run of
-/// `rows` rows of a vehicle of `heads` support magnets: the drawn columns (the figures'
-/// vehicle-wide ones and their per-head ones for each head) of every row up to
+/// `rows` rows of a vehicle of `points` support magnets and joints: the drawn columns (the
+/// figures' vehicle-wide ones and their per-point ones for each point) of every row up to
 /// [`EXACT_ROWS`]; beyond, per bucket (at most twice [`MIN_BUCKETS`], and as many again for the
 /// zoom window) the first and last row and two per drawn column, and an open bucket of
 /// 4 096 rows. It does not grow with the run's length: the straight ride's figures of the
-/// conveyor (19 columns) keep at most 1.6 M numbers however long it runs. It grows with the
-/// drawn columns squared: figures of thousands of heads are refused.
-pub fn figure_memory_bound(figures: Figures, rows: f64, heads: usize) -> f64 {
-    let (vehicle, per_head) = figure_quantities(figures);
-    let drawn = (vehicle.len() + per_head.len() * heads) as f64;
+/// conveyor (at most 24 columns) keep at most 2.6 M numbers however long it runs. It grows with
+/// the drawn columns squared: figures of thousands of heads are refused.
+pub fn figure_memory_bound(figures: Figures, rows: f64, points: usize) -> f64 {
+    let (vehicle, per_point) = figure_quantities(figures);
+    let drawn = (vehicle.len() + per_point.len() * points) as f64;
     if drawn == 0.0 {
         return 0.0;
     }
@@ -55,12 +55,24 @@ pub fn figure_quantities(figures: Figures) -> (Vec<Quantity>, Vec<Quantity>) {
     use Quantity::*;
     match figures {
         Figures::None => (Vec::new(), Vec::new()),
-        Figures::StraightRide => {
-            (vec![Time, Acceleration, Speed], vec![AirGap, CurrentLinkage, Voltage, LiftForce])
-        }
+        // A tree's joint coordinates and its carriage's vertical acceleration too, where the
+        // run records them (`plot::multibody_figures`).
+        Figures::StraightRide => (
+            vec![Time, Acceleration, Speed, VerticalAcceleration],
+            vec![AirGap, CurrentLinkage, Voltage, LiftForce, JointCoordinate],
+        ),
         Figures::CurveRide => (
-            vec![Time, X, Y, Gamma, MassCentreX, MassCentreY],
-            vec![AirGap, LateralOffset, CurrentLinkage, Voltage, LiftForce, PointX, PointY],
+            vec![Time, X, Y, Gamma, MassCentreX, MassCentreY, VerticalAcceleration],
+            vec![
+                AirGap,
+                LateralOffset,
+                CurrentLinkage,
+                Voltage,
+                LiftForce,
+                PointX,
+                PointY,
+                JointCoordinate,
+            ],
         ),
     }
 }
@@ -410,11 +422,11 @@ mod tests {
 
     #[test]
     fn the_memory_bound_holds_for_a_long_run_and_refuses_thousands_of_heads() {
-        // The conveyor's straight-ride figures draw 3 + 4 x 4 columns.
+        // The conveyor's straight-ride figures draw at most 4 + 5 x 4 columns.
         let bound = figure_memory_bound(Figures::StraightRide, 3.6e6, 4);
-        assert_eq!(bound, (2048.0 * 40.0 + 4096.0) * 19.0);
+        assert_eq!(bound, (2048.0 * 50.0 + 4096.0) * 24.0);
         assert_eq!(bound, figure_memory_bound(Figures::StraightRide, 3.6e9, 4));
-        assert_eq!(figure_memory_bound(Figures::StraightRide, 1000.0, 4), 1000.0 * 19.0);
+        assert_eq!(figure_memory_bound(Figures::StraightRide, 1000.0, 4), 1000.0 * 24.0);
         assert_eq!(figure_memory_bound(Figures::None, 3.6e6, 4), 0.0);
         assert!(figure_memory_bound(Figures::StraightRide, 1001.0, 20_000) > MAX_FIGURE_VALUES);
     }

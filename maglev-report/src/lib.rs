@@ -24,9 +24,9 @@ pub use json::pretty_json;
 pub use output::{csv, summary, write_run, CsvWriter, RunWriter, SETTLING_BAND};
 pub use plot::{
     curve_ride_figures, curve_ride_figures_with, default_closeups, downsample_min_max, format_tick,
-    guideway_polylines, magnet_figures, nice_axis, nice_range, nice_ticks, straight_ride_figures,
-    straight_ride_figures_with, tick_step, Axis, CloseUp, Color, CurveRideOptions, Figure,
-    FigureGrid, Focus, Legend, LineStyle, Polyline, RectMark, Series, Step, StraightRideOptions,
-    Style,
+    guideway_polylines, magnet_figures, multibody_figures, nice_axis, nice_range, nice_ticks,
+    straight_ride_figures, straight_ride_figures_with, tick_step, Axis, CloseUp, Color,
+    CurveRideOptions, Figure, FigureGrid, Focus, Legend, LineStyle, Polyline, RectMark, Series,
+    Step, StraightRideOptions, Style,
 };
 pub use plot::{suspension_figures, MeasureError, RideMeasures};

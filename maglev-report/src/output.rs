@@ -272,7 +272,8 @@ impl<'a> RunWriter<'a> {
     /// The straight ride gets Figs. 10-15 and the per-magnet figures
     /// ([`plot::straight_ride_figures_with`]); the curve ride gets Figs. 16-17, yaw, lateral
     /// offsets and air gaps ([`plot::curve_ride_figures_with`]) and the per-magnet figures
-    /// ([`plot::magnet_figures`]), but none of the straight ride's zooms.
+    /// ([`plot::magnet_figures`]), but none of the straight ride's zooms. A vehicle with joints
+    /// also gets its joint deflections and vertical acceleration ([`plot::multibody_figures`]).
     pub fn finish(mut self, out: &RunOutput) -> io::Result<Vec<PathBuf>> {
         if self.csv.is_none() {
             self.begin(&out.columns, &out.points)?;
@@ -306,6 +307,9 @@ impl<'a> RunWriter<'a> {
                 // inputs.
                 written.extend(plot::magnet_figures(&record, dir, true)?);
             }
+        }
+        if scenario.figures() != Figures::None {
+            written.extend(plot::multibody_figures(&record, dir, true)?);
         }
         Ok(written)
     }

@@ -58,8 +58,8 @@ mod suspension;
 
 pub use paper::{
     curve_ride_figures, curve_ride_figures_with, default_closeups, guideway_polylines,
-    magnet_figures, straight_ride_figures, straight_ride_figures_with, CloseUp, CurveRideOptions,
-    Focus, Polyline, StraightRideOptions,
+    magnet_figures, multibody_figures, straight_ride_figures, straight_ride_figures_with, CloseUp,
+    CurveRideOptions, Focus, Polyline, StraightRideOptions,
 };
 pub use suspension::{suspension_figures, MeasureError, RideMeasures};
 

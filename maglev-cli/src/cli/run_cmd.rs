@@ -150,7 +150,8 @@ fn refuse_figures_beyond_memory(scenario: &Scenario) -> Result<(), CliError> {
         .iter()
         .filter(|p| p.kind == maglev_geometry::PointKind::SupportMagnet)
         .count();
-    let kept = maglev_report::figure_memory_bound(scenario.figures(), rows, heads);
+    let joints = scenario.geometry().coordinate_count() - 6;
+    let kept = maglev_report::figure_memory_bound(scenario.figures(), rows, heads + joints);
     if kept > maglev_report::MAX_FIGURE_VALUES {
         return Err(CliError(format!(
             "{}: field `figures`: the figures of {rows:.0} rows of {heads} support magnets would \

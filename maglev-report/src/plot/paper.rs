@@ -203,6 +203,53 @@ pub fn magnet_figures(table: &TimeSeries, out_dir: &Path, png: bool) -> io::Resu
     Ok(out.written)
 }
 
+/// The figures of a vehicle with joints (a tree: the sprung conveyor's magnet modules), from
+/// the columns it records, written into `out_dir` (SVG, and PNG if `png`):
+/// - `joint_deflections.svg`: every joint coordinate (`joint.NAME`) relative to its value at
+///   the first row \[m for a prismatic joint, rad for a revolute one\], one line each;
+/// - `vertical_acceleration.svg`: the carriage's vertical acceleration
+///   (`vertical_acceleration`) \[m/s^2\].
+///
+/// A table without joint columns (a single rigid body) gets neither, and nothing is written.
+/// Errors: joint columns but no `time` column (`InvalidData`), or the file system.
+pub fn multibody_figures(
+    table: &TimeSeries,
+    out_dir: &Path,
+    png: bool,
+) -> io::Result<Vec<PathBuf>> {
+    let joints = table.points_with(Quantity::JointCoordinate);
+    if joints.is_empty() {
+        return Ok(Vec::new());
+    }
+    let time = time_column(table)?;
+    std::fs::create_dir_all(out_dir)?;
+    let mut out = Out { dir: out_dir, png, written: Vec::new() };
+    let mut deflections =
+        Figure::new("Joint deflections", "time [s]", "joint coordinate - its first value [m, rad]");
+    for (i, joint) in joints.iter().enumerate() {
+        let Some(q) = table.series(Quantity::JointCoordinate, Some(joint)) else { continue };
+        let first = q.first().copied().unwrap_or(0.0);
+        let relative = q.iter().map(|v| v - first).collect();
+        deflections.push(Series::new(
+            pretty(joint),
+            time.clone(),
+            relative,
+            Style::solid(Color::palette(i)),
+        ));
+    }
+    out.figure("joint_deflections", &deflections)?;
+    if let Some(a) = table.series(Quantity::VerticalAcceleration, None) {
+        let figure = Figure::new(
+            "Vertical acceleration of the carriage",
+            "time [s]",
+            "acceleration [m/s^2]",
+        )
+        .with_series(Series::new("carriage", time, a, Style::solid(Color::BLUE)));
+        out.figure("vertical_acceleration", &figure)?;
+    }
+    Ok(out.written)
+}
+
 /// Curve ride (paper Figs. 16-17) with the default options; see [`curve_ride_figures_with`].
 pub fn curve_ride_figures(
     table: &TimeSeries,
