@@ -24,6 +24,20 @@ fn generate(geometry: &Path, out: &Path, type_name: &str, dynamics_crate: &str) 
     }
 }
 
+/// Generates a fixture geometry made here, `text`, beside its file `geometry` (which the tests
+/// read): not marked for Cargo to watch, as it is an output of this script.
+fn generate_fixture(geometry: &Path, text: &str, out: &Path, type_name: &str) {
+    write_fixture(geometry, text);
+    let options = codegen::EmitOptions {
+        type_name: type_name.into(),
+        dynamics_crate: "::maglev_dynamics".into(),
+    };
+    if let Err(e) = codegen::generate_vehicle_from_text(geometry, text, out, &options) {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+}
+
 /// Writes `text` to `path` unless it already holds it (so that Cargo sees no change).
 fn write_fixture(path: &Path, text: &str) {
     if std::fs::read_to_string(path).is_ok_and(|old| old == text) {
@@ -54,14 +68,12 @@ fn main() {
         let name = format!("random-tree-{k}");
         let json = trees::random_tree_json(&mut rng, &name, 3 + 2 * k);
         let geometry = out_dir.join(format!("{name}.json"));
-        write_fixture(&geometry, &json);
         let out = out_dir.join(format!("{name}.rs"));
-        generate(&geometry, &out, &format!("RandomTree{k}"), "::maglev_dynamics");
+        generate_fixture(&geometry, &json, &out, &format!("RandomTree{k}"));
     }
     for links in [1, 2, 4, 8, 16] {
         let geometry = out_dir.join(format!("chain-{links}.json"));
-        write_fixture(&geometry, &trees::chain_json(links));
         let out = out_dir.join(format!("chain-{links}.rs"));
-        generate(&geometry, &out, &format!("Chain{links}"), "::maglev_dynamics");
+        generate_fixture(&geometry, &trees::chain_json(links), &out, &format!("Chain{links}"));
     }
 }

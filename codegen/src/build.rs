@@ -52,8 +52,31 @@ pub fn generate_vehicle_with(
 ) -> Result<Summary, BuildError> {
     println!("cargo:rerun-if-changed={}", geometry.display());
     let g = Geometry::read(geometry).map_err(|e| BuildError(e.to_string()))?;
+    write_generated(&g, geometry, out, options)
+}
+
+/// As [`generate_vehicle_with`], for a geometry the build script makes itself (its JSON text,
+/// named `geometry` in messages): no `rerun-if-changed`. A file written during the build and
+/// marked so is newer than the build script's run, and Cargo would run it, and rebuild
+/// everything after it, once more at the next build although nothing changed.
+pub fn generate_vehicle_from_text(
+    geometry: &Path,
+    text: &str,
+    out: &Path,
+    options: &EmitOptions,
+) -> Result<Summary, BuildError> {
+    let g = Geometry::parse(geometry, text).map_err(|e| BuildError(e.to_string()))?;
+    write_generated(&g, geometry, out, options)
+}
+
+fn write_generated(
+    g: &Geometry,
+    geometry: &Path,
+    out: &Path,
+    options: &EmitOptions,
+) -> Result<Summary, BuildError> {
     let generated =
-        generate(&g, options).map_err(|e| BuildError(format!("{}: {e}", geometry.display())))?;
+        generate(g, options).map_err(|e| BuildError(format!("{}: {e}", geometry.display())))?;
     // Write only on change, so that an unchanged geometry does not trigger a recompile.
     let unchanged = std::fs::read_to_string(out).is_ok_and(|old| old == generated.code);
     if !unchanged {
