@@ -234,7 +234,13 @@ pub fn multibody_figures(
             pretty(joint),
             time.clone(),
             relative,
-            Style::solid(Color::palette(i)),
+            // Symmetric joints move alike (the left and right modules): every second line
+            // dashed, so that the one beneath shows through.
+            if i % 2 == 0 {
+                Style::solid(Color::palette(i))
+            } else {
+                Style::dashed(Color::palette(i))
+            },
         ));
     }
     out.figure("joint_deflections", &deflections)?;
