@@ -16,8 +16,11 @@ mod trees;
 use std::path::{Path, PathBuf};
 
 fn generate(geometry: &Path, out: &Path, type_name: &str, dynamics_crate: &str) {
-    let options =
-        codegen::EmitOptions { type_name: type_name.into(), dynamics_crate: dynamics_crate.into() };
+    let options = codegen::EmitOptions {
+        type_name: type_name.into(),
+        dynamics_crate: dynamics_crate.into(),
+        partials: true,
+    };
     if let Err(e) = codegen::generate_vehicle_with(geometry, out, &options) {
         eprintln!("error: {e}");
         std::process::exit(1);
@@ -26,11 +29,12 @@ fn generate(geometry: &Path, out: &Path, type_name: &str, dynamics_crate: &str) 
 
 /// Generates a fixture geometry made here, `text`, beside its file `geometry` (which the tests
 /// read): not marked for Cargo to watch, as it is an output of this script.
-fn generate_fixture(geometry: &Path, text: &str, out: &Path, type_name: &str) {
+fn generate_fixture(geometry: &Path, text: &str, out: &Path, type_name: &str, partials: bool) {
     write_fixture(geometry, text);
     let options = codegen::EmitOptions {
         type_name: type_name.into(),
         dynamics_crate: "::maglev_dynamics".into(),
+        partials,
     };
     if let Err(e) = codegen::generate_vehicle_from_text(geometry, text, out, &options) {
         eprintln!("error: {e}");
@@ -69,11 +73,14 @@ fn main() {
         let json = trees::random_tree_json(&mut rng, &name, 3 + 2 * k);
         let geometry = out_dir.join(format!("{name}.json"));
         let out = out_dir.join(format!("{name}.rs"));
-        generate_fixture(&geometry, &json, &out, &format!("RandomTree{k}"));
+        generate_fixture(&geometry, &json, &out, &format!("RandomTree{k}"), true);
     }
     for links in [1, 2, 4, 8, 16] {
         let geometry = out_dir.join(format!("chain-{links}.json"));
         let out = out_dir.join(format!("chain-{links}.rs"));
-        generate_fixture(&geometry, &trees::chain_json(links), &out, &format!("Chain{links}"));
+        // The chains are for speed against the recursive engine; their partials (n^3 entries
+        // of dM/dY) would only lengthen every build.
+        let (json, ty) = (trees::chain_json(links), format!("Chain{links}"));
+        generate_fixture(&geometry, &json, &out, &ty, false);
     }
 }

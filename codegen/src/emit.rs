@@ -28,11 +28,20 @@ pub struct EmitOptions {
     /// Path of the `maglev-dynamics` crate as seen from the generated code
     /// (`::maglev_dynamics` for another crate).
     pub dynamics_crate: String,
+    /// Whether to emit `equation_partials`, the exact partial derivatives of M, k and g
+    /// (`maglev_cas::equation_partials`); without it the engine differences its equations
+    /// centrally (the trait's default). On by default; the code grows by about five times the
+    /// equations' operations, which matters only for the compile time of large trees.
+    pub partials: bool,
 }
 
 impl Default for EmitOptions {
     fn default() -> Self {
-        EmitOptions { type_name: "Vehicle".into(), dynamics_crate: "::maglev_dynamics".into() }
+        EmitOptions {
+            type_name: "Vehicle".into(),
+            dynamics_crate: "::maglev_dynamics".into(),
+            partials: true,
+        }
     }
 }
 
@@ -321,6 +330,12 @@ fn trig_statement(programs: &[&Program]) -> Option<syn::Stmt> {
 
 impl Statements {
     fn new(program: &Program) -> Statements {
+        Statements::with_temporaries(program, None)
+    }
+
+    /// As [`Statements::new`], with every temporary and input (but sin and cos) an element of
+    /// the array `array` if given, rather than a `let` of its own: see [`body_in_array`].
+    fn with_temporaries(program: &Program, array: Option<&Ident>) -> Statements {
         // sin and cos of all angles come from one sin_cos_all call.
         let trig = trig_statement(&[program]);
         let mut instruction = Vec::with_capacity(program.instructions.len());
@@ -332,7 +347,7 @@ impl Statements {
                 Instruction::Input(s @ (Symbol::Sin(_) | Symbol::Cos(_))) => {
                     (None, ast::var(&input_name(*s)))
                 }
-                Instruction::Input(s) => {
+                Instruction::Input(s) if array.is_none() => {
                     let id = input_name(*s);
                     (
                         Some(ast::let_stmt(ast::pat_ident(id.clone()), input_source(*s))),
@@ -342,6 +357,7 @@ impl Statements {
                 Instruction::Constant(bits) => (None, ast::float(f64::from_bits(*bits))),
                 op => {
                     let rhs = match op {
+                        Instruction::Input(s) => input_source(*s),
                         Instruction::Add(a, b) => {
                             ast::binary(v(a), syn::BinOp::Add(Default::default()), v(b))
                         }
@@ -354,9 +370,19 @@ impl Statements {
                         Instruction::Neg(a) => ast::neg(v(a)),
                         _ => unreachable!(),
                     };
-                    let id = format_ident!("t{}", temp);
+                    let place = match array {
+                        Some(t) => ast::index(ast::var(t), ast::index_literal(temp)),
+                        None => ast::var(&format_ident!("t{}", temp)),
+                    };
                     temp += 1;
-                    (Some(ast::let_stmt(ast::pat_ident(id.clone()), rhs)), ast::var(&id))
+                    let statement = match (array, &place) {
+                        (None, syn::Expr::Path(p)) => {
+                            let id = p.path.get_ident().expect("a temporary's name").clone();
+                            ast::let_stmt(ast::pat_ident(id), rhs)
+                        }
+                        _ => ast::assign(place.clone(), rhs),
+                    };
+                    (Some(statement), place)
                 }
             };
             instruction.push(statement);
@@ -376,6 +402,26 @@ impl Statements {
 fn body(program: &Program) -> (Vec<syn::Stmt>, Vec<syn::Expr>) {
     let Statements { trig, instruction, value } = Statements::new(program);
     let statements = trig.into_iter().chain(instruction.into_iter().flatten()).collect();
+    (statements, value)
+}
+
+/// As [`body`], with the temporaries in one array `t` (`let mut t = [0.0f64; N];` first).
+///
+/// For long programs: every `let` opens a lexical scope nested in the one before, and LLVM
+/// writes the debug information of nested scopes recursively, so a debug build of a function
+/// with some four thousand `let`s overflows rustc's stack (seen with the sprung conveyor's
+/// partials). The array is one variable; an optimised build keeps its elements in registers
+/// all the same (scalar replacement of aggregates).
+fn body_in_array(program: &Program) -> (Vec<syn::Stmt>, Vec<syn::Expr>) {
+    let t = ast::ident("t");
+    let Statements { trig, instruction, value } = Statements::with_temporaries(program, Some(&t));
+    let count = instruction.iter().flatten().count();
+    let declaration: syn::Stmt = syn::parse_quote!(let mut t = [0.0f64; #count];);
+    let statements = trig
+        .into_iter()
+        .chain(std::iter::once(declaration))
+        .chain(instruction.into_iter().flatten())
+        .collect();
     (statements, value)
 }
 
@@ -421,6 +467,97 @@ fn equations_outputs(program: &Program, value: &[syn::Expr], statements: &mut Ve
                 v.clone(),
             )),
             _ => panic!("kinematic output in the equations program"),
+        }
+    }
+}
+
+/// The statements of `equation_partials` after its size check: the partials program
+/// (`maglev_cas::equation_partials`), then every output stored into `out`, an
+/// `EquationPartials` whose partials were zeroed (M and its partials mirrored).
+fn partials_body(program: &Program) -> Vec<syn::Stmt> {
+    use ast::{assign, field, index, index2, index_literal, path};
+    let (mut statements, value) = body_in_array(program);
+    let out = |name: &str| field(path(&["out"]), name);
+    let values = |name: &str| field(out("equations"), name);
+    let column = |s: Symbol| match s {
+        Symbol::Coordinate(k) | Symbol::Rate(k) => k as usize,
+        Symbol::Force(p, a) => 3 * p as usize + a as usize,
+        other => panic!("a partial by {other}"),
+    };
+    for &(o, n) in &program.outputs {
+        let v = value[n as usize].clone();
+        let mut symmetric = |base: syn::Expr, i: u8, j: u8| {
+            let (i, j) = (i as usize, j as usize);
+            statements.push(assign(index2(base.clone(), i, j), v.clone()));
+            if i != j {
+                statements.push(assign(index2(base, j, i), v.clone()));
+            }
+        };
+        let place = match o {
+            Output::MassMatrix(i, j) => {
+                symmetric(values("mass_matrix"), i, j);
+                continue;
+            }
+            Output::MassMatrixPartial(i, j, Symbol::Coordinate(k)) => {
+                let base = index(out("mass_matrix_by_coordinates"), index_literal(k as usize));
+                symmetric(base, i, j);
+                continue;
+            }
+            Output::Gyroscopic(i) => index(values("gyroscopic"), index_literal(i as usize)),
+            Output::GeneralizedForce(i) => {
+                index(values("generalized_forces"), index_literal(i as usize))
+            }
+            Output::GyroscopicPartial(i, s @ Symbol::Coordinate(_)) => {
+                index2(out("gyroscopic_by_coordinates"), i as usize, column(s))
+            }
+            Output::GyroscopicPartial(i, s @ Symbol::Rate(_)) => {
+                index2(out("gyroscopic_by_rates"), i as usize, column(s))
+            }
+            Output::GeneralizedForcePartial(i, s @ Symbol::Coordinate(_)) => {
+                index2(out("generalized_forces_by_coordinates"), i as usize, column(s))
+            }
+            Output::GeneralizedForcePartial(i, s @ Symbol::Rate(_)) => {
+                index2(out("generalized_forces_by_rates"), i as usize, column(s))
+            }
+            Output::GeneralizedForcePartial(i, s @ Symbol::Force(..)) => {
+                index2(out("generalized_forces_by_forces"), i as usize, column(s))
+            }
+            other => panic!("unexpected output {other:?} of the partials program"),
+        };
+        statements.push(assign(place, v));
+    }
+    statements
+}
+
+/// `equation_partials` and `exact_partials` of either trait (`state_type`: `State` or
+/// `TreeState`), the body appended by [`partials_body`].
+fn partials_fn(state_type: &str, coordinate_count: usize, n_points: usize) -> TokenStream {
+    let state_type = format_ident!("{state_type}");
+    quote! {
+        // A constant output (an entry of M between two prismatic joints) is a parenthesised
+        // negative literal.
+        #[allow(unused_variables, unused_parens, clippy::all)]
+        fn equation_partials(
+            &self,
+            parameters: &dynamics::InertialParameters,
+            state: &dynamics::#state_type,
+            forces: &[dynamics::Vector3<f64>],
+            g0: f64,
+            out: &mut dynamics::EquationPartials,
+        ) {
+            assert_eq!(forces.len(), #n_points, "one force per point of the geometry");
+            assert!(
+                state.coordinates.len() == #coordinate_count && state.rates.len() == #coordinate_count,
+                "the state of geometry `{}` has {} coordinates",
+                self.name(),
+                #coordinate_count
+            );
+            out.check_size(#coordinate_count, #n_points);
+            out.zero_partials();
+        }
+
+        fn exact_partials(&self) -> bool {
+            true
         }
     }
 }
@@ -721,9 +858,9 @@ pub fn emit(
     let krate = syn::parse_str::<syn::Path>(&options.dynamics_crate)
         .map_err(|e| EmitError(format!("crate path `{}`: {e}", options.dynamics_crate)))?;
     if geometry.is_multibody() {
-        emit_tree(geometry, programs, &ty, &krate)
+        emit_tree(geometry, programs, &ty, &krate, options)
     } else {
-        emit_rigid(geometry, programs, &ty, &krate)
+        emit_rigid(geometry, programs, &ty, &krate, options)
     }
 }
 
@@ -753,6 +890,7 @@ fn emit_rigid(
     programs: &VehiclePrograms,
     ty: &Ident,
     krate: &syn::Path,
+    options: &EmitOptions,
 ) -> Result<String, EmitError> {
     let n = geometry.points().len();
     let name = geometry.name();
@@ -765,6 +903,9 @@ fn emit_rigid(
     let point_classes = point_classes_fn(&split, n);
     let select_points = select_points_fn();
     let stage = stage_fn(programs, &split, n);
+    let partials_program =
+        options.partials.then(|| maglev_cas::equation_partials(&programs.equations, 6, n));
+    let partials = partials_program.as_ref().map(|_| partials_fn("State", 6, n));
     let common = default_and_engine(ty, "rigid");
     let counts = programs.equations.counts();
     let doc = format!(
@@ -827,11 +968,16 @@ fn emit_rigid(
             #select_points
 
             #stage
+
+            #partials
         }
     };
     let mut file: syn::File = syn::parse2(tokens).map_err(|e| EmitError(e.to_string()))?;
     extend_method(&mut file, "equations", equations_body(&programs.equations));
     extend_method(&mut file, "point_kinematics", kinematics_body(&programs.kinematics));
+    if let Some(program) = &partials_program {
+        extend_method(&mut file, "equation_partials", partials_body(program));
+    }
     let done = syn::Expr::Lit(syn::ExprLit {
         attrs: Vec::new(),
         lit: syn::Lit::Bool(syn::LitBool::new(true, Span::call_site())),
@@ -921,6 +1067,7 @@ fn emit_tree(
     programs: &VehiclePrograms,
     ty: &Ident,
     krate: &syn::Path,
+    options: &EmitOptions,
 ) -> Result<String, EmitError> {
     let coordinate_count = geometry.coordinate_count();
     let common = default_and_engine(ty, "tree");
@@ -933,6 +1080,11 @@ fn emit_tree(
     let split = programs.kinematics.split_by_point(n_points);
     let selected_kinematics =
         selected_kinematics_fn(&programs.kinematics, &split, n_points, Some(coordinate_count));
+    let partials_program = options
+        .partials
+        .then(|| maglev_cas::equation_partials(&programs.equations, coordinate_count, n_points));
+    let partials =
+        partials_program.as_ref().map(|_| partials_fn("TreeState", coordinate_count, n_points));
     let counts = programs.equations.counts();
     let doc = format!(
         " Dynamics of the tree `{name}` ({} bodies, {coordinate_count} coordinates, {n_points} \
@@ -1042,10 +1194,15 @@ fn emit_tree(
             }
 
             #selected_kinematics
+
+            #partials
         }
     };
     let mut file: syn::File = syn::parse2(tokens).map_err(|e| EmitError(e.to_string()))?;
     extend_method(&mut file, "equations", equations_body(&programs.equations));
     extend_method(&mut file, "point_kinematics", kinematics_body(&programs.kinematics));
+    if let Some(program) = &partials_program {
+        extend_method(&mut file, "equation_partials", partials_body(program));
+    }
     Ok(prettyplease::unparse(&file))
 }

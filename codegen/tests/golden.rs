@@ -23,7 +23,11 @@ fn golden_path() -> PathBuf {
 /// Exactly what `maglev-dynamics/build.rs` generates for the conveyor.
 fn generate_conveyor() -> String {
     let geometry = Geometry::read(&workspace().join("geometry/conveyor.json")).unwrap();
-    let options = EmitOptions { type_name: "Conveyor".into(), dynamics_crate: "crate".into() };
+    let options = EmitOptions {
+        type_name: "Conveyor".into(),
+        dynamics_crate: "crate".into(),
+        partials: true,
+    };
     generate(&geometry, &options).unwrap_or_else(|e| panic!("{e}")).code
 }
 

@@ -376,7 +376,7 @@ impl<'a> Builder<'a> {
 
 /// A builder's program without the instructions that no output needs, with output
 /// negations folded where possible.
-fn finished(program: Program) -> Program {
+pub(crate) fn finished(program: Program) -> Program {
     let Program { mut instructions, mut outputs } = program;
     fold_output_negations(&mut instructions, &mut outputs);
     let mut live = vec![false; instructions.len()];

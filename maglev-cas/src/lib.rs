@@ -39,6 +39,7 @@ mod cse;
 mod derive;
 mod diff;
 mod expr;
+mod forward;
 mod program;
 mod simplify;
 mod tree;
@@ -49,7 +50,11 @@ pub use cse::Builder;
 pub use derive::{check, derive, CheckFailed, Derivation, Vec3};
 pub use diff::{partial, time_derivative, Partial, TimeDerivative};
 pub use expr::{inertia_index, Context, Expander, Expr, Monomial, Symbol};
+pub use forward::with_partials;
 pub use program::{Counts, Instruction, Output, PointArm, PointSplit, Program};
 pub use simplify::small_angle;
 pub use tree::MAX_COORDINATES;
-pub use vehicle::{counts, counts_and_equations, program, programs, Selection, VehiclePrograms};
+pub use vehicle::{
+    counts, counts_and_equations, equation_partials, kinematics_partials, program, programs,
+    state_and_force_symbols, Selection, VehiclePrograms,
+};

@@ -34,6 +34,42 @@ pub enum Output {
     Position(u16, u8),
     /// Inertial velocity of point `p`, axis `k`.
     Velocity(u16, u8),
+    /// ∂M\[i\]\[j\]/∂s (emitted for i <= j): see [`with_partials`](crate::with_partials).
+    MassMatrixPartial(u8, u8, Symbol),
+    /// ∂k\[i\]/∂s.
+    GyroscopicPartial(u8, Symbol),
+    /// ∂g\[i\]/∂s.
+    GeneralizedForcePartial(u8, Symbol),
+    /// ∂(inertial position of point `p`, axis `k`)/∂s.
+    PositionPartial(u16, u8, Symbol),
+    /// ∂(inertial velocity of point `p`, axis `k`)/∂s.
+    VelocityPartial(u16, u8, Symbol),
+}
+
+impl Output {
+    /// The output ∂self/∂s. Panics if `self` is already a partial.
+    pub fn partial(self, s: Symbol) -> Output {
+        match self {
+            Output::MassMatrix(i, j) => Output::MassMatrixPartial(i, j, s),
+            Output::Gyroscopic(i) => Output::GyroscopicPartial(i, s),
+            Output::GeneralizedForce(i) => Output::GeneralizedForcePartial(i, s),
+            Output::Position(p, k) => Output::PositionPartial(p, k, s),
+            Output::Velocity(p, k) => Output::VelocityPartial(p, k, s),
+            other => panic!("{other:?} is already a partial derivative"),
+        }
+    }
+
+    /// For a partial ∂o/∂s, `Some((o, s))`; `None` for a value.
+    pub fn as_partial(self) -> Option<(Output, Symbol)> {
+        Some(match self {
+            Output::MassMatrixPartial(i, j, s) => (Output::MassMatrix(i, j), s),
+            Output::GyroscopicPartial(i, s) => (Output::Gyroscopic(i), s),
+            Output::GeneralizedForcePartial(i, s) => (Output::GeneralizedForce(i), s),
+            Output::PositionPartial(p, k, s) => (Output::Position(p, k), s),
+            Output::VelocityPartial(p, k, s) => (Output::Velocity(p, k), s),
+            _ => return None,
+        })
+    }
 }
 
 /// A straight-line program: instructions in evaluation order and the outputs it computes.

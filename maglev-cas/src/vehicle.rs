@@ -2,6 +2,7 @@
 
 use crate::cse::Builder;
 use crate::derive::{derive, CheckFailed, Derivation};
+use crate::expr::Symbol;
 use crate::program::{Counts, Output, Program};
 use maglev_geometry::Geometry;
 
@@ -113,4 +114,30 @@ pub fn counts_and_equations(d: &Derivation) -> ((Counts, Counts, Counts), Progra
     add_outputs(&mut b, d, Selection::KINEMATICS);
     let everything = b.finish().counts();
     ((mass_and_gyroscopic, equations.counts(), everything), equations)
+}
+
+/// The symbols the equations are differentiated by: every coordinate, every rate, then every
+/// body-frame force component of every point (point-major).
+pub fn state_and_force_symbols(coordinate_count: usize, point_count: usize) -> Vec<Symbol> {
+    let mut wrt: Vec<Symbol> = (0..coordinate_count as u8).map(Symbol::Coordinate).collect();
+    wrt.extend((0..coordinate_count as u8).map(Symbol::Rate));
+    wrt.extend((0..point_count as u16).flat_map(|p| (0..3).map(move |a| Symbol::Force(p, a))));
+    wrt
+}
+
+/// The equations program (M, k, g) with the partial derivatives of every output with respect
+/// to every coordinate, rate and point force component ([`state_and_force_symbols`]), sharing
+/// subexpressions with the values ([`with_partials`](crate::with_partials)).
+pub fn equation_partials(
+    equations: &Program,
+    coordinate_count: usize,
+    point_count: usize,
+) -> Program {
+    crate::with_partials(equations, &state_and_force_symbols(coordinate_count, point_count))
+}
+
+/// The kinematics program with the partial derivatives of every point's position and velocity
+/// with respect to every coordinate and rate.
+pub fn kinematics_partials(kinematics: &Program, coordinate_count: usize) -> Program {
+    crate::with_partials(kinematics, &state_and_force_symbols(coordinate_count, 0))
 }

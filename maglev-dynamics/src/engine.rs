@@ -4,9 +4,10 @@
 //! and pass an engine the same way whatever the geometry.
 
 use crate::{
-    dynamics_json, generated_engine, generated_tree_engine, tree_dynamics_json, Geometry,
-    InertialParameters, MultibodyDynamics, Point, ReferenceDynamics, StateFile, TapeDynamics,
-    TreeDynamics, TreeTape, VehicleDynamics,
+    dynamics_json, generated_engine, generated_tree_engine, tree_dynamics_json, DVector,
+    EquationPartials, Geometry, InertialParameters, MultibodyDynamics, Point, ReferenceDynamics,
+    State, StateFile, TapeDynamics, TreeDynamics, TreeState, TreeTape, Vector3, Vector6,
+    VehicleDynamics,
 };
 
 /// The equations of motion of a vehicle (paper eq. 2), from any engine: the single body's fast
@@ -128,6 +129,44 @@ impl DynamicsEngine {
         match self {
             DynamicsEngine::Rigid(_) => 6,
             DynamicsEngine::Tree(e) => e.coordinate_count(),
+        }
+    }
+
+    /// M, k and g with their partial derivatives at a state ([`EquationPartials`], sized by
+    /// `EquationPartials::zeros(self.coordinate_count(), self.points().len())`), for either
+    /// kind of engine. Panics on wrongly sized inputs.
+    pub fn equation_partials(
+        &self,
+        parameters: &InertialParameters,
+        (coordinates, rates): (&[f64], &[f64]),
+        forces: &[Vector3<f64>],
+        g0: f64,
+        out: &mut EquationPartials,
+    ) {
+        match self {
+            DynamicsEngine::Rigid(e) => {
+                let state = State {
+                    coordinates: Vector6::from_column_slice(coordinates),
+                    rates: Vector6::from_column_slice(rates),
+                };
+                e.equation_partials(parameters, &state, forces, g0, out)
+            }
+            DynamicsEngine::Tree(e) => {
+                let state = TreeState {
+                    coordinates: DVector::from_column_slice(coordinates),
+                    rates: DVector::from_column_slice(rates),
+                };
+                e.equation_partials(parameters, &state, forces, g0, out)
+            }
+        }
+    }
+
+    /// True if the engine's partials are exact (the CAS's derivatives: generated and tape
+    /// engines), false if they are central differences (the hand-written engines).
+    pub fn exact_partials(&self) -> bool {
+        match self {
+            DynamicsEngine::Rigid(e) => e.exact_partials(),
+            DynamicsEngine::Tree(e) => e.exact_partials(),
         }
     }
 

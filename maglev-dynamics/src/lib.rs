@@ -53,6 +53,7 @@ pub use maglev_geometry::{Body, Geometry, Joint, JointKind, Point, PointKind};
 pub use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3, Vector6};
 
 mod body;
+mod derivatives;
 mod engine;
 mod generated;
 mod multibody;
@@ -65,6 +66,10 @@ mod tree_solver;
 mod trig;
 
 pub use body::{InertialParameters, Load};
+pub use derivatives::{
+    central_difference_partials, forward_dynamics_derivatives, EquationPartials,
+    ForwardDynamicsDerivatives,
+};
 pub use engine::{DynamicsEngine, EngineKind, MAX_DERIVED_COORDINATES};
 pub use generated::{
     generated_engine, generated_tree_engine, Conveyor, SprungConveyor, GENERATED_GEOMETRIES,
@@ -265,6 +270,46 @@ pub trait VehicleDynamics {
         }
         self.equations(parameters, state, forces, g0, out);
         true
+    }
+
+    /// M, k and g with their partial derivatives by the coordinates, the rates and the point
+    /// forces ([`EquationPartials`], sized by `EquationPartials::zeros(6, points)`), every
+    /// entry written. Panics on a wrongly sized `out` or force list.
+    ///
+    /// The default implementation differences [`equations`](VehicleDynamics::equations)
+    /// centrally ([`central_difference_partials`]); the generated and tape engines override it
+    /// with the CAS's exact derivatives and say so in
+    /// [`exact_partials`](VehicleDynamics::exact_partials).
+    fn equation_partials(
+        &self,
+        parameters: &InertialParameters,
+        state: &State,
+        forces: &[Vector3<f64>],
+        g0: f64,
+        out: &mut EquationPartials,
+    ) {
+        let tree_state = TreeState {
+            coordinates: DVector::from_column_slice(state.coordinates.as_slice()),
+            rates: DVector::from_column_slice(state.rates.as_slice()),
+        };
+        let equations = |s: &TreeState, f: &[Vector3<f64>], out: &mut TreeEquations| {
+            let state = State {
+                coordinates: Vector6::from_column_slice(s.coordinates.as_slice()),
+                rates: Vector6::from_column_slice(s.rates.as_slice()),
+            };
+            let mut eq = Equations::default();
+            self.equations(parameters, &state, f, g0, &mut eq);
+            out.mass_matrix.copy_from(&eq.mass_matrix);
+            out.gyroscopic.copy_from(&eq.gyroscopic);
+            out.generalized_forces.copy_from(&eq.generalized_forces);
+        };
+        central_difference_partials(equations, &tree_state, forces, out);
+    }
+
+    /// True if [`equation_partials`](VehicleDynamics::equation_partials) is exact (derived by
+    /// the CAS), false if it differences the equations (the default).
+    fn exact_partials(&self) -> bool {
+        false
     }
 
     /// Ydd from eq. 2, M Ydd = g - k ([`Equations::accelerations`]) \[m/s^2, rad/s^2\].

@@ -28,6 +28,7 @@ use nalgebra::{Cholesky, DMatrix, DVector, Matrix3, Matrix6, Rotation3, Unit, Ve
 
 use crate::copy_selected;
 use crate::reference::Attitude;
+use crate::{central_difference_partials, EquationPartials};
 use crate::{DynamicsError, Geometry, InertialParameters, Point, PointKinematics, State};
 
 /// Coordinates and rates of a tree: Y = \[x, y, z, alpha, beta, gamma, q_1, ..., q_n\] and Yd
@@ -161,6 +162,35 @@ pub trait MultibodyDynamics {
         let mut all = vec![PointKinematics::default(); self.points().len()];
         self.point_kinematics(state, &mut all);
         copy_selected(&all, points, out);
+    }
+
+    /// M, k and g with their partial derivatives by the coordinates, the rates and the point
+    /// forces ([`EquationPartials`], sized by `EquationPartials::zeros(n, points)`), every
+    /// entry written. Panics on a wrongly sized state, `out` or force list.
+    ///
+    /// The default implementation differences [`equations`](Self::equations) centrally
+    /// ([`central_difference_partials`]); the generated and tape engines override it with the
+    /// CAS's exact derivatives and say so in [`exact_partials`](Self::exact_partials).
+    fn equation_partials(
+        &self,
+        parameters: &InertialParameters,
+        state: &TreeState,
+        forces: &[Vector3<f64>],
+        g0: f64,
+        out: &mut EquationPartials,
+    ) {
+        central_difference_partials(
+            |s, f, o| self.equations(parameters, s, f, g0, o),
+            state,
+            forces,
+            out,
+        );
+    }
+
+    /// True if [`equation_partials`](Self::equation_partials) is exact (derived by the CAS),
+    /// false if it differences the equations (the default).
+    fn exact_partials(&self) -> bool {
+        false
     }
 
     /// [`equations`](Self::equations) into new matrices.

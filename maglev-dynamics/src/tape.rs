@@ -11,8 +11,9 @@ use maglev_cas::{Instruction, Output, Program};
 
 use crate::multibody::check_tree_state;
 use crate::{
-    DMatrix, DVector, DynamicsError, Equations, Geometry, InertialParameters, MultibodyDynamics,
-    Point, PointKinematics, State, TreeEquations, TreeState, Vector3, VehicleDynamics,
+    DMatrix, DVector, DynamicsError, EquationPartials, Equations, Geometry, InertialParameters,
+    MultibodyDynamics, Point, PointKinematics, State, TreeEquations, TreeState, Vector3,
+    VehicleDynamics,
 };
 
 /// Slots of the input vector of a geometry with `n` coordinates: coordinates, rates,
@@ -225,8 +226,12 @@ struct Evaluator {
     layout: Layout,
     equations: Tape,
     kinematics: Tape,
+    /// The equations and their partial derivatives (`maglev_cas::equation_partials`).
+    partials: Tape,
     /// Inputs, and the registers of the equations and of the kinematics tape.
     scratch: RefCell<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+    /// Inputs and registers of the partials tape.
+    partials_scratch: RefCell<(Vec<f64>, Vec<f64>)>,
 }
 
 impl Evaluator {
@@ -234,12 +239,46 @@ impl Evaluator {
         let layout = Layout { n: coordinate_count };
         let equations = Tape::new(&programs.equations, layout);
         let kinematics = Tape::new(&programs.kinematics, layout);
+        let partials =
+            maglev_cas::equation_partials(&programs.equations, coordinate_count, point_count);
+        let partials = Tape::new(&partials, layout);
+        let inputs = vec![0.0; layout.forces() + 3 * point_count];
         let scratch = (
-            vec![0.0; layout.forces() + 3 * point_count],
+            inputs.clone(),
             equations.initial_registers.clone(),
             kinematics.initial_registers.clone(),
         );
-        Evaluator { layout, equations, kinematics, scratch: RefCell::new(scratch) }
+        let partials_scratch = RefCell::new((inputs, partials.initial_registers.clone()));
+        Evaluator {
+            layout,
+            equations,
+            kinematics,
+            partials,
+            scratch: RefCell::new(scratch),
+            partials_scratch,
+        }
+    }
+
+    /// Runs the partials tape into `out` (M zeroed first where the program does not compute
+    /// it: between separate branches of a tree).
+    fn equation_partials(
+        &self,
+        parameters: &InertialParameters,
+        state: (&[f64], &[f64]),
+        forces: &[Vector3<f64>],
+        g0: f64,
+        out: &mut EquationPartials,
+    ) {
+        out.check_size(self.layout.n, forces.len());
+        let mut scratch = self.partials_scratch.borrow_mut();
+        let (inputs, registers) = &mut *scratch;
+        self.load_equations_inputs(inputs, parameters, state, forces, g0);
+        self.partials.run(inputs, registers);
+        out.zero_partials();
+        out.equations.mass_matrix.fill(0.0);
+        for &(o, n) in &self.partials.outputs {
+            store_partial(out, o, registers[n as usize]);
+        }
     }
 
     fn load_state(&self, inputs: &mut [f64], coordinates: &[f64], rates: &[f64]) {
@@ -389,6 +428,47 @@ fn store(
     }
 }
 
+/// Writes an output of the partials tape into `out` (M and ∂M mirrored).
+fn store_partial(out: &mut EquationPartials, output: Output, value: f64) {
+    let column = |s: Symbol| match s {
+        Symbol::Coordinate(k) | Symbol::Rate(k) => k as usize,
+        Symbol::Force(p, a) => 3 * p as usize + a as usize,
+        other => panic!("a partial by {other}"),
+    };
+    let eq = &mut out.equations;
+    match output {
+        Output::MassMatrixPartial(i, j, Symbol::Coordinate(k)) => {
+            let m = &mut out.mass_matrix_by_coordinates[k as usize];
+            m[(i as usize, j as usize)] = value;
+            m[(j as usize, i as usize)] = value;
+        }
+        Output::GyroscopicPartial(i, s @ Symbol::Coordinate(_)) => {
+            out.gyroscopic_by_coordinates[(i as usize, column(s))] = value
+        }
+        Output::GyroscopicPartial(i, s @ Symbol::Rate(_)) => {
+            out.gyroscopic_by_rates[(i as usize, column(s))] = value
+        }
+        Output::GeneralizedForcePartial(i, s @ Symbol::Coordinate(_)) => {
+            out.generalized_forces_by_coordinates[(i as usize, column(s))] = value
+        }
+        Output::GeneralizedForcePartial(i, s @ Symbol::Rate(_)) => {
+            out.generalized_forces_by_rates[(i as usize, column(s))] = value
+        }
+        Output::GeneralizedForcePartial(i, s @ Symbol::Force(..)) => {
+            out.generalized_forces_by_forces[(i as usize, column(s))] = value
+        }
+        Output::MassMatrix(..) | Output::Gyroscopic(_) | Output::GeneralizedForce(_) => store(
+            &mut eq.mass_matrix,
+            eq.gyroscopic.as_mut_slice(),
+            eq.generalized_forces.as_mut_slice(),
+            output,
+            value,
+        ),
+        // M is free of the rates and forces, k of the forces (the derivation checks it).
+        other => panic!("unexpected output {other:?} of the partials program"),
+    }
+}
+
 /// Dynamics of any single-body geometry, derived when constructed and evaluated by
 /// interpretation.
 #[derive(Debug)]
@@ -457,6 +537,23 @@ impl VehicleDynamics for TapeDynamics {
         assert_eq!(out.len(), self.points.len(), "one output per point of the geometry");
         let state = (state.coordinates.as_slice(), state.rates.as_slice());
         self.evaluator.point_kinematics(state, out);
+    }
+
+    fn equation_partials(
+        &self,
+        parameters: &InertialParameters,
+        state: &State,
+        forces: &[Vector3<f64>],
+        g0: f64,
+        out: &mut EquationPartials,
+    ) {
+        assert_eq!(forces.len(), self.points.len(), "one force per point of the geometry");
+        let state = (state.coordinates.as_slice(), state.rates.as_slice());
+        self.evaluator.equation_partials(parameters, state, forces, g0, out);
+    }
+
+    fn exact_partials(&self) -> bool {
+        true
     }
 }
 
@@ -647,5 +744,23 @@ impl MultibodyDynamics for TreeTape {
         assert_eq!(out.len(), self.points.len(), "one output per point of the geometry");
         let state = (state.coordinates.as_slice(), state.rates.as_slice());
         self.evaluator.point_kinematics(state, out);
+    }
+
+    fn equation_partials(
+        &self,
+        parameters: &InertialParameters,
+        state: &TreeState,
+        forces: &[Vector3<f64>],
+        g0: f64,
+        out: &mut EquationPartials,
+    ) {
+        self.check_state(state);
+        assert_eq!(forces.len(), self.points.len(), "one force per point of the geometry");
+        let state = (state.coordinates.as_slice(), state.rates.as_slice());
+        self.evaluator.equation_partials(parameters, state, forces, g0, out);
+    }
+
+    fn exact_partials(&self) -> bool {
+        true
     }
 }

@@ -213,7 +213,7 @@ fn small_angle_code_has_no_sin_or_cos_of_alpha_and_beta() {
     }
 
     // And the emitted Rust: only gamma's sin_cos.
-    let options = EmitOptions { type_name: "Small".into(), dynamics_crate: "crate".into() };
+    let options = EmitOptions { type_name: "Small".into(), ..EmitOptions::default() };
     let code = generate(&small_geometry, &options).unwrap().code;
     assert!(code.contains("pub const SMALL_ANGLE: bool = true;"));
     for name in ["sin_alpha", "cos_alpha", "sin_beta", "cos_beta"] {
@@ -223,14 +223,15 @@ fn small_angle_code_has_no_sin_or_cos_of_alpha_and_beta() {
     // gamma's coordinate.
     let calls = code.matches("sin_cos_all(").count();
     assert_eq!(
-        calls, 4,
-        "one sin_cos_all in equations, point_kinematics, selected_point_kinematics and stage"
+        calls, 5,
+        "one sin_cos_all in equations, point_kinematics, selected_point_kinematics, stage and \
+         equation_partials"
     );
     assert_eq!(code.matches(".sin()").count() + code.matches(".cos()").count(), 0);
     let compact: String =
         code.chars().filter(|c| !c.is_whitespace()).collect::<String>().replace(",]", "]");
     let gamma_only = "sin_cos_all([state.coordinates[5usize]])";
-    assert_eq!(compact.matches(gamma_only).count(), 4, "sin/cos of other angles in {code}");
+    assert_eq!(compact.matches(gamma_only).count(), 5, "sin/cos of other angles in {code}");
     let exact_code = generate(&exact_geometry, &options).unwrap().code;
     for name in ["sin_alpha", "cos_alpha", "sin_beta", "cos_beta"] {
         assert!(exact_code.contains(name), "exact code lacks {name}");
