@@ -484,6 +484,21 @@ fn partials_body(program: &Program) -> Vec<syn::Stmt> {
         Symbol::Force(p, a) => 3 * p as usize + a as usize,
         other => panic!("a partial by {other}"),
     };
+    // Which dM/dY_k the program writes: marked once, before the stores.
+    let mut depends: Vec<u8> = program
+        .outputs
+        .iter()
+        .filter_map(|(o, _)| match o {
+            Output::MassMatrixPartial(_, _, Symbol::Coordinate(k)) => Some(*k),
+            _ => None,
+        })
+        .collect();
+    depends.sort_unstable();
+    depends.dedup();
+    for k in depends {
+        let place = index(out("mass_matrix_depends_on"), index_literal(k as usize));
+        statements.push(assign(place, syn::parse_quote!(true)));
+    }
     for &(o, n) in &program.outputs {
         let v = value[n as usize].clone();
         let mut symmetric = |base: syn::Expr, i: u8, j: u8| {
@@ -529,6 +544,30 @@ fn partials_body(program: &Program) -> Vec<syn::Stmt> {
     statements
 }
 
+/// The statements of `point_jacobians` after its size check: the kinematics partials program
+/// (`maglev_cas::kinematics_partials`), then every output stored into `out`, whose Jacobians
+/// were zeroed.
+fn jacobians_body(program: &Program) -> Vec<syn::Stmt> {
+    use ast::{assign, field, index, index2, index_literal, path};
+    let (mut statements, value) = body_in_array(program);
+    for &(o, n) in &program.outputs {
+        let (p, a, name, k) = match o {
+            Output::PositionPartial(p, a, Symbol::Coordinate(k)) => {
+                (p, a, "position_by_coordinates", k)
+            }
+            Output::VelocityPartial(p, a, Symbol::Coordinate(k)) => {
+                (p, a, "velocity_by_coordinates", k)
+            }
+            Output::VelocityPartial(p, a, Symbol::Rate(k)) => (p, a, "velocity_by_rates", k),
+            other => panic!("unexpected output {other:?} of the kinematics partials"),
+        };
+        let point = index(path(&["out"]), index_literal(p as usize));
+        let place = index2(field(point, name), a as usize, k as usize);
+        statements.push(assign(place, value[n as usize].clone()));
+    }
+    statements
+}
+
 /// `equation_partials` and `exact_partials` of either trait (`state_type`: `State` or
 /// `TreeState`), the body appended by [`partials_body`].
 fn partials_fn(state_type: &str, coordinate_count: usize, n_points: usize) -> TokenStream {
@@ -554,6 +593,19 @@ fn partials_fn(state_type: &str, coordinate_count: usize, n_points: usize) -> To
             );
             out.check_size(#coordinate_count, #n_points);
             out.zero_partials();
+        }
+
+        #[allow(unused_variables, unused_parens, clippy::all)]
+        fn point_jacobians(&self, state: &dynamics::#state_type, out: &mut [dynamics::PointJacobian]) {
+            assert_eq!(out.len(), #n_points, "one Jacobian per point of the geometry");
+            assert!(
+                state.coordinates.len() == #coordinate_count && state.rates.len() == #coordinate_count,
+                "the state of geometry `{}` has {} coordinates",
+                self.name(),
+                #coordinate_count
+            );
+            dynamics::PointJacobian::check_sizes(out, #coordinate_count);
+            out.iter_mut().for_each(dynamics::PointJacobian::zero);
         }
 
         fn exact_partials(&self) -> bool {
@@ -977,6 +1029,8 @@ fn emit_rigid(
     extend_method(&mut file, "point_kinematics", kinematics_body(&programs.kinematics));
     if let Some(program) = &partials_program {
         extend_method(&mut file, "equation_partials", partials_body(program));
+        let jacobians = maglev_cas::kinematics_partials(&programs.kinematics, 6);
+        extend_method(&mut file, "point_jacobians", jacobians_body(&jacobians));
     }
     let done = syn::Expr::Lit(syn::ExprLit {
         attrs: Vec::new(),
@@ -1203,6 +1257,8 @@ fn emit_tree(
     extend_method(&mut file, "point_kinematics", kinematics_body(&programs.kinematics));
     if let Some(program) = &partials_program {
         extend_method(&mut file, "equation_partials", partials_body(program));
+        let jacobians = maglev_cas::kinematics_partials(&programs.kinematics, coordinate_count);
+        extend_method(&mut file, "point_jacobians", jacobians_body(&jacobians));
     }
     Ok(prettyplease::unparse(&file))
 }

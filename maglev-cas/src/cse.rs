@@ -579,7 +579,7 @@ fn split(e: &Expr, x: Symbol) -> (Expr, Expr) {
     (Expr::from_terms(quotient), Expr::from_terms(rest))
 }
 
-fn operands(ins: &Instruction) -> Vec<u32> {
+pub(crate) fn operands(ins: &Instruction) -> Vec<u32> {
     match *ins {
         Instruction::Add(a, b) | Instruction::Sub(a, b) | Instruction::Mul(a, b) => vec![a, b],
         Instruction::Neg(a) => vec![a],

@@ -75,15 +75,19 @@ impl Symbol {
 
 impl fmt::Display for Symbol {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        const Q: [&str; 6] = ["x", "y", "z", "alpha", "beta", "gamma"];
         const I: [&str; 6] = ["Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz"];
+        // The vehicle's six by name, a tree's joint coordinates as q6, q7, ...
+        let q = |i: u8| match i {
+            0..6 => ["x", "y", "z", "alpha", "beta", "gamma"][i as usize].to_string(),
+            _ => format!("q{i}"),
+        };
         match *self {
             Symbol::Aux(n) => write!(f, "aux{n}"),
-            Symbol::Sin(i) => write!(f, "sin({})", Q[i as usize]),
-            Symbol::Cos(i) => write!(f, "cos({})", Q[i as usize]),
-            Symbol::Coordinate(i) => write!(f, "{}", Q[i as usize]),
-            Symbol::Rate(i) => write!(f, "{}'", Q[i as usize]),
-            Symbol::Acceleration(i) => write!(f, "{}''", Q[i as usize]),
+            Symbol::Sin(i) => write!(f, "sin({})", q(i)),
+            Symbol::Cos(i) => write!(f, "cos({})", q(i)),
+            Symbol::Coordinate(i) => write!(f, "{}", q(i)),
+            Symbol::Rate(i) => write!(f, "{}'", q(i)),
+            Symbol::Acceleration(i) => write!(f, "{}''", q(i)),
             Symbol::Mass => write!(f, "m"),
             Symbol::FirstMoment(i) => write!(f, "h{}", i + 1),
             Symbol::Inertia(i) => write!(f, "{}", I[i as usize]),

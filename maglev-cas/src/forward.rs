@@ -117,9 +117,47 @@ pub fn with_partials(program: &Program, wrt: &[Symbol]) -> Program {
     }
     let mut outputs = program.outputs.clone();
     let n = program.instructions.len();
+    // Who uses each instruction, and which outputs each instruction holds: a direction's
+    // tangents are propagated only through the instructions that depend on its symbol (a point
+    // force reaches a few sums of g, a coordinate much of the program), so that differentiating
+    // by many symbols costs what their dependencies cost, not their number times the program.
+    let mut users: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (i, ins) in program.instructions.iter().enumerate() {
+        for operand in crate::cse::operands(ins) {
+            users[operand as usize].push(i as u32);
+        }
+    }
+    let mut holds: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (k, &(_, node)) in program.outputs.iter().enumerate() {
+        holds[node as usize].push(k);
+    }
+    // The instructions that load each symbol (a coordinate's sin and cos under the coordinate).
+    let mut loads: HashMap<Symbol, Vec<u32>> = HashMap::new();
+    for (i, ins) in program.instructions.iter().enumerate() {
+        if let Instruction::Input(x) = *ins {
+            let by = match x {
+                Symbol::Sin(q) | Symbol::Cos(q) => Symbol::Coordinate(q),
+                other => other,
+            };
+            loads.entry(by).or_default().push(i as u32);
+        }
+    }
     let mut tangents = vec![Tangent::Zero; n];
+    let mut reached = vec![false; n];
+    let mut order: Vec<u32> = Vec::new();
     for &s in wrt {
-        for i in 0..n {
+        // The instructions that depend on s, in program order.
+        order.clear();
+        let mut stack: Vec<u32> = loads.get(&s).cloned().unwrap_or_default();
+        while let Some(i) = stack.pop() {
+            if !std::mem::replace(&mut reached[i as usize], true) {
+                order.push(i);
+                stack.extend_from_slice(&users[i as usize]);
+            }
+        }
+        order.sort_unstable();
+        for &i in &order {
+            let i = i as usize;
             tangents[i] = match program.instructions[i] {
                 Instruction::Input(Symbol::Sin(q)) if s == Symbol::Coordinate(q) => {
                     Tangent::Node(b.push(Instruction::Input(Symbol::Cos(q))), false)
@@ -141,10 +179,18 @@ pub fn with_partials(program: &Program, wrt: &[Symbol]) -> Program {
                 }
             };
         }
-        for &(o, node) in &program.outputs {
+        let mut held: Vec<usize> =
+            order.iter().flat_map(|&i| holds[i as usize].iter().copied()).collect();
+        held.sort_unstable();
+        for k in held {
+            let (o, node) = program.outputs[k];
             if let Some(d) = b.signed(tangents[node as usize]) {
                 outputs.push((o.partial(s), d));
             }
+        }
+        for &i in &order {
+            tangents[i as usize] = Tangent::Zero;
+            reached[i as usize] = false;
         }
     }
     crate::cse::finished(Program { instructions: b.instructions, outputs })

@@ -136,8 +136,12 @@ pub fn equation_partials(
     crate::with_partials(equations, &state_and_force_symbols(coordinate_count, point_count))
 }
 
-/// The kinematics program with the partial derivatives of every point's position and velocity
-/// with respect to every coordinate and rate.
+/// The partial derivatives of every point's position and velocity with respect to every
+/// coordinate and rate, from the kinematics program: only the partials are outputs (the
+/// values are what the kinematics program computes).
 pub fn kinematics_partials(kinematics: &Program, coordinate_count: usize) -> Program {
-    crate::with_partials(kinematics, &state_and_force_symbols(coordinate_count, 0))
+    let mut program =
+        crate::with_partials(kinematics, &state_and_force_symbols(coordinate_count, 0));
+    program.outputs.retain(|(o, _)| o.as_partial().is_some());
+    crate::cse::finished(program)
 }

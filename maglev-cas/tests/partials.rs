@@ -100,9 +100,12 @@ fn check(
         let inputs = random_inputs(n, points, &mut seed);
         let base = outputs(values, &inputs);
         let got = outputs(partials, &inputs);
-        // The values are the value program's, bit for bit.
+        // The values are the value program's, bit for bit, where the partials program has
+        // them (the kinematics partials have only the partials).
         for (o, v) in &base {
-            assert_eq!(got[o].to_bits(), v.to_bits(), "{name}: value {o:?}");
+            if let Some(g) = got.get(o) {
+                assert_eq!(g.to_bits(), v.to_bits(), "{name}: value {o:?}");
+            }
         }
         let scale = base.values().fold(1.0f64, |m, v| m.max(v.abs()));
         for &s in wrt {

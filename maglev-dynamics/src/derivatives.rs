@@ -8,7 +8,7 @@
 //! equations centrally ([`central_difference_partials`]) and say so
 //! ([`MultibodyDynamics::exact_partials`](crate::MultibodyDynamics::exact_partials)).
 
-use crate::{DMatrix, DVector, DynamicsError, TreeEquations, TreeState, Vector3};
+use crate::{DMatrix, DVector, DynamicsError, PointKinematics, TreeEquations, TreeState, Vector3};
 
 /// M, k and g of eq. 2 at one state and their partial derivatives with respect to the
 /// coordinates Y, the rates Yd and the point forces F, for n coordinates and P points.
@@ -21,6 +21,11 @@ pub struct EquationPartials {
     pub equations: TreeEquations,
     /// ∂M/∂Y_k for k = 0..n: n matrices, n x n, symmetric \[kg/m, kg, kg m per m or rad\].
     pub mass_matrix_by_coordinates: Vec<DMatrix<f64>>,
+    /// For each coordinate k, false if ∂M/∂Y_k is zero at every state (M of a rigid vehicle
+    /// depends neither on its position nor on its yaw), so that
+    /// [`forward_dynamics_derivatives`] skips it and [`zero_partials`](Self::zero_partials)
+    /// need not clear it; true where it may not be zero.
+    pub mass_matrix_depends_on: Vec<bool>,
     /// ∂k/∂Y, n x n: column k is ∂k/∂Y_k.
     pub gyroscopic_by_coordinates: DMatrix<f64>,
     /// ∂k/∂Yd, n x n: column k is ∂k/∂Yd_k.
@@ -41,6 +46,7 @@ impl EquationPartials {
         EquationPartials {
             equations: TreeEquations::zeros(n),
             mass_matrix_by_coordinates: vec![DMatrix::zeros(n, n); n],
+            mass_matrix_depends_on: vec![false; n],
             gyroscopic_by_coordinates: DMatrix::zeros(n, n),
             gyroscopic_by_rates: DMatrix::zeros(n, n),
             generalized_forces_by_coordinates: DMatrix::zeros(n, n),
@@ -59,17 +65,28 @@ impl EquationPartials {
         self.generalized_forces_by_forces.ncols() / 3
     }
 
-    /// Sets every partial (not the values) to zero: what an engine does before it writes the
-    /// partials that are not identically zero.
+    /// Sets every partial (not the values) to zero and every entry of
+    /// [`mass_matrix_depends_on`](Self::mass_matrix_depends_on) to false: what an engine does
+    /// before it writes the partials that are not identically zero (and marks the ∂M/∂Y_k it
+    /// writes).
     pub fn zero_partials(&mut self) {
-        for m in &mut self.mass_matrix_by_coordinates {
-            m.fill(0.0);
+        for (m, depends) in
+            self.mass_matrix_by_coordinates.iter_mut().zip(&mut self.mass_matrix_depends_on)
+        {
+            if *depends {
+                m.as_mut_slice().fill(0.0);
+                *depends = false;
+            }
         }
-        self.gyroscopic_by_coordinates.fill(0.0);
-        self.gyroscopic_by_rates.fill(0.0);
-        self.generalized_forces_by_coordinates.fill(0.0);
-        self.generalized_forces_by_rates.fill(0.0);
-        self.generalized_forces_by_forces.fill(0.0);
+        for m in [
+            &mut self.gyroscopic_by_coordinates,
+            &mut self.gyroscopic_by_rates,
+            &mut self.generalized_forces_by_coordinates,
+            &mut self.generalized_forces_by_rates,
+            &mut self.generalized_forces_by_forces,
+        ] {
+            m.as_mut_slice().fill(0.0);
+        }
     }
 
     /// Panics unless these partials are sized for `coordinate_count` coordinates and
@@ -82,6 +99,7 @@ impl EquationPartials {
                 && self.equations.gyroscopic.len() == n
                 && self.equations.generalized_forces.len() == n
                 && self.mass_matrix_by_coordinates.len() == n
+                && self.mass_matrix_depends_on.len() == n
                 && self.mass_matrix_by_coordinates.iter().all(square)
                 && square(&self.gyroscopic_by_coordinates)
                 && square(&self.gyroscopic_by_rates)
@@ -132,31 +150,105 @@ pub fn forward_dynamics_derivatives(
 ) -> Result<ForwardDynamicsDerivatives, DynamicsError> {
     let n = partials.coordinate_count();
     let eq = &partials.equations;
-    let cholesky =
-        nalgebra::Cholesky::new(eq.mass_matrix.clone()).ok_or(DynamicsError::SingularMassMatrix)?;
-    let accelerations = cholesky.solve(&(&eq.generalized_forces - &eq.gyroscopic));
+    let inverse = spd_inverse(&eq.mass_matrix).ok_or(DynamicsError::SingularMassMatrix)?;
+    let m_inv = inverse.as_slice();
+    // Column-major products written out (`axpy` of columns, skipping zeros): for these sizes
+    // nalgebra's general product packs its operands for matrixmultiply's kernel and costs
+    // more than the arithmetic (callgrind, examples/derivative_instructions.rs).
+    let times_inverse = |x: &[f64], out: &mut [f64]| {
+        out.fill(0.0);
+        for (k, &xk) in x.iter().enumerate() {
+            if xk != 0.0 {
+                for (o, m) in out.iter_mut().zip(&m_inv[k * n..(k + 1) * n]) {
+                    *o += m * xk;
+                }
+            }
+        }
+    };
+    let rhs: Vec<f64> =
+        eq.generalized_forces.iter().zip(eq.gyroscopic.iter()).map(|(g, k)| g - k).collect();
+    let mut accelerations = vec![0.0; n];
+    times_inverse(&rhs, &mut accelerations);
     if accelerations.iter().any(|a| !a.is_finite()) {
         return Err(DynamicsError::SingularMassMatrix);
     }
-    // Columns of ∂(g - k - M Ydd)/∂Y, then ∂(g - k)/∂Yd.
-    let mut residual = DMatrix::zeros(n, 2 * n);
-    for k in 0..n {
-        let mut column = residual.column_mut(k);
-        column.copy_from(&partials.generalized_forces_by_coordinates.column(k));
-        column -= &partials.gyroscopic_by_coordinates.column(k);
-        column.gemv(-1.0, &partials.mass_matrix_by_coordinates[k], &accelerations, 1.0);
+    // The residual's derivatives: ∂(g - k - M Ydd)/∂Y_k, then ∂(g - k)/∂Yd_k, column by column.
+    let mut residual = vec![0.0; n * 2 * n];
+    let (by_q, by_qd) = residual.split_at_mut(n * n);
+    let difference = |a: &DMatrix<f64>, b: &DMatrix<f64>, out: &mut [f64]| {
+        for ((o, x), y) in out.iter_mut().zip(a.as_slice()).zip(b.as_slice()) {
+            *o = x - y;
+        }
+    };
+    difference(
+        &partials.generalized_forces_by_coordinates,
+        &partials.gyroscopic_by_coordinates,
+        by_q,
+    );
+    difference(&partials.generalized_forces_by_rates, &partials.gyroscopic_by_rates, by_qd);
+    for k in (0..n).filter(|&k| partials.mass_matrix_depends_on[k]) {
+        let dm = partials.mass_matrix_by_coordinates[k].as_slice();
+        let column = &mut by_q[k * n..(k + 1) * n];
+        for (j, &a) in accelerations.iter().enumerate() {
+            for (c, m) in column.iter_mut().zip(&dm[j * n..(j + 1) * n]) {
+                *c -= m * a;
+            }
+        }
     }
-    let mut by_rates = residual.columns_mut(n, n);
-    by_rates.copy_from(&partials.generalized_forces_by_rates);
-    by_rates -= &partials.gyroscopic_by_rates;
-    let inverse = cholesky.inverse();
-    let derivatives = &inverse * residual;
+    let mut derivatives = vec![0.0; n * 2 * n];
+    for (column, out) in residual.chunks_exact(n).zip(derivatives.chunks_exact_mut(n)) {
+        times_inverse(column, out);
+    }
     Ok(ForwardDynamicsDerivatives {
-        accelerations,
-        by_coordinates: derivatives.columns(0, n).into_owned(),
-        by_rates: derivatives.columns(n, n).into_owned(),
+        accelerations: DVector::from_vec(accelerations),
+        by_coordinates: DMatrix::from_column_slice(n, n, &derivatives[..n * n]),
+        by_rates: DMatrix::from_column_slice(n, n, &derivatives[n * n..]),
         by_generalized_forces: inverse,
     })
+}
+
+/// The inverse of a symmetric positive definite matrix by its Cholesky factor L (M = L Lᵀ,
+/// M^-1 = L^-T L^-1), or `None` if it is not positive definite (or not finite).
+///
+/// Written out rather than nalgebra's `Cholesky::inverse`, which solves for the identity's
+/// columns one by one through its general triangular solver: for the sprung conveyor's 10 x 10
+/// M that took 24 500 instructions against about 3 000 here (callgrind,
+/// `examples/derivative_instructions.rs`), a third of all the forward-dynamics derivatives.
+fn spd_inverse(m: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let n = m.nrows();
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    // L by rows: l[i * n + k] = L[i][k], so that the sums run along contiguous rows.
+    let mut l = vec![0.0; n * n];
+    for j in 0..n {
+        let d = m[(j, j)] - dot(&l[j * n..j * n + j], &l[j * n..j * n + j]);
+        if !(d > 0.0 && d.is_finite()) {
+            return None;
+        }
+        let pivot = d.sqrt();
+        l[j * n + j] = pivot;
+        for i in j + 1..n {
+            l[i * n + j] = (m[(i, j)] - dot(&l[i * n..i * n + j], &l[j * n..j * n + j])) / pivot;
+        }
+    }
+    // X = L^-1 (L X = E), stored transposed: xt[j * n + k] = X[k][j], zero for k < j.
+    let mut xt = vec![0.0; n * n];
+    for j in 0..n {
+        xt[j * n + j] = 1.0 / l[j * n + j];
+        for i in j + 1..n {
+            xt[j * n + i] =
+                -dot(&l[i * n + j..i * n + i], &xt[j * n + j..j * n + i]) / l[i * n + i];
+        }
+    }
+    // M^-1 = Xᵀ X: entry (i, j) is the sum over k >= max(i, j) of X[k][i] X[k][j].
+    let mut inverse = DMatrix::zeros(n, n);
+    for j in 0..n {
+        for i in j..n {
+            let v = dot(&xt[i * n + i..i * n + n], &xt[j * n + i..j * n + n]);
+            inverse[(i, j)] = v;
+            inverse[(j, i)] = v;
+        }
+    }
+    Some(inverse)
 }
 
 /// Central differences of `equations` at `state` and `forces`: the partials of an engine that
@@ -195,6 +287,7 @@ pub fn central_difference_partials(
         let (dm, dk, dg) = difference(&plus, &minus, h);
         if k < n {
             out.mass_matrix_by_coordinates[k].copy_from(&dm);
+            out.mass_matrix_depends_on[k] = true;
             out.gyroscopic_by_coordinates.set_column(k, &dk);
             out.generalized_forces_by_coordinates.set_column(k, &dg);
         } else {
@@ -213,6 +306,90 @@ pub fn central_difference_partials(
             shifted[p][a] = forces[p][a];
             let (_, _, dg) = difference(&plus, &minus, h);
             out.generalized_forces_by_forces.set_column(3 * p + a, &dg);
+        }
+    }
+}
+
+/// The derivatives of one point's inertial position and velocity (paper III.E, Fig. 8) by the
+/// coordinates and rates at a state (`point_jacobians` of the engine traits).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointJacobian {
+    /// d position / dY, 3 x n \[m per m or rad\].
+    pub position_by_coordinates: DMatrix<f64>,
+    /// d velocity / dY, 3 x n \[1/s\].
+    pub velocity_by_coordinates: DMatrix<f64>,
+    /// d velocity / dYd, 3 x n (equal to d position / dY).
+    pub velocity_by_rates: DMatrix<f64>,
+}
+
+impl PointJacobian {
+    /// Every entry zero, for `coordinate_count` coordinates.
+    pub fn zeros(coordinate_count: usize) -> PointJacobian {
+        let zero = DMatrix::zeros(3, coordinate_count);
+        PointJacobian {
+            position_by_coordinates: zero.clone(),
+            velocity_by_coordinates: zero.clone(),
+            velocity_by_rates: zero,
+        }
+    }
+
+    /// Sets every entry to zero: what an engine does before it writes the entries that are
+    /// not identically zero.
+    pub fn zero(&mut self) {
+        for m in [
+            &mut self.position_by_coordinates,
+            &mut self.velocity_by_coordinates,
+            &mut self.velocity_by_rates,
+        ] {
+            m.as_mut_slice().fill(0.0);
+        }
+    }
+
+    /// Panics unless every Jacobian of `out` is sized for `coordinate_count` coordinates.
+    pub fn check_sizes(out: &[PointJacobian], coordinate_count: usize) {
+        let n = coordinate_count;
+        assert!(
+            out.iter().all(|j| j.position_by_coordinates.shape() == (3, n)
+                && j.velocity_by_coordinates.shape() == (3, n)
+                && j.velocity_by_rates.shape() == (3, n)),
+            "point Jacobians sized for {n} coordinates expected"
+        );
+    }
+}
+
+/// Central differences of `kinematics` (every point's position and velocity at a state): the
+/// point Jacobians of an engine without a derivative program, accurate to about 1e-8
+/// relative, with the steps of [`central_difference_partials`].
+pub fn central_difference_point_jacobians(
+    kinematics: impl Fn(&TreeState, &mut [PointKinematics]),
+    state: &TreeState,
+    out: &mut [PointJacobian],
+) {
+    let n = state.coordinates.len();
+    PointJacobian::check_sizes(out, n);
+    let (mut plus, mut minus) =
+        (vec![PointKinematics::default(); out.len()], vec![PointKinematics::default(); out.len()]);
+    for k in 0..2 * n {
+        let (mut up, mut down) = (state.clone(), state.clone());
+        let (x, up_x, down_x) = if k < n {
+            (state.coordinates[k], &mut up.coordinates[k], &mut down.coordinates[k])
+        } else {
+            (state.rates[k - n], &mut up.rates[k - n], &mut down.rates[k - n])
+        };
+        let h = 1e-6 * (1.0 + x.abs());
+        *up_x += h;
+        *down_x -= h;
+        kinematics(&up, &mut plus);
+        kinematics(&down, &mut minus);
+        for (j, (a, b)) in out.iter_mut().zip(plus.iter().zip(&minus)) {
+            let dp = (a.position - b.position) / (2.0 * h);
+            let dv = (a.velocity - b.velocity) / (2.0 * h);
+            if k < n {
+                j.position_by_coordinates.set_column(k, &dp);
+                j.velocity_by_coordinates.set_column(k, &dv);
+            } else {
+                j.velocity_by_rates.set_column(k - n, &dv);
+            }
         }
     }
 }

@@ -5,9 +5,9 @@
 
 use crate::{
     dynamics_json, generated_engine, generated_tree_engine, tree_dynamics_json, DVector,
-    EquationPartials, Geometry, InertialParameters, MultibodyDynamics, Point, ReferenceDynamics,
-    State, StateFile, TapeDynamics, TreeDynamics, TreeState, TreeTape, Vector3, Vector6,
-    VehicleDynamics,
+    EquationPartials, Geometry, InertialParameters, MultibodyDynamics, Point, PointJacobian,
+    ReferenceDynamics, State, StateFile, TapeDynamics, TreeDynamics, TreeState, TreeTape, Vector3,
+    Vector6, VehicleDynamics,
 };
 
 /// The equations of motion of a vehicle (paper eq. 2), from any engine: the single body's fast
@@ -157,6 +157,32 @@ impl DynamicsEngine {
                     rates: DVector::from_column_slice(rates),
                 };
                 e.equation_partials(parameters, &state, forces, g0, out)
+            }
+        }
+    }
+
+    /// Every point's [`PointJacobian`] at a state (`out[i]` for point `i`, each
+    /// `PointJacobian::zeros(self.coordinate_count())`), for either kind of engine. Panics on
+    /// wrongly sized inputs.
+    pub fn point_jacobians(
+        &self,
+        (coordinates, rates): (&[f64], &[f64]),
+        out: &mut [PointJacobian],
+    ) {
+        match self {
+            DynamicsEngine::Rigid(e) => {
+                let state = State {
+                    coordinates: Vector6::from_column_slice(coordinates),
+                    rates: Vector6::from_column_slice(rates),
+                };
+                e.point_jacobians(&state, out)
+            }
+            DynamicsEngine::Tree(e) => {
+                let state = TreeState {
+                    coordinates: DVector::from_column_slice(coordinates),
+                    rates: DVector::from_column_slice(rates),
+                };
+                e.point_jacobians(&state, out)
             }
         }
     }

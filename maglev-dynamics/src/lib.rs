@@ -67,8 +67,8 @@ mod trig;
 
 pub use body::{InertialParameters, Load};
 pub use derivatives::{
-    central_difference_partials, forward_dynamics_derivatives, EquationPartials,
-    ForwardDynamicsDerivatives,
+    central_difference_partials, central_difference_point_jacobians, forward_dynamics_derivatives,
+    EquationPartials, ForwardDynamicsDerivatives, PointJacobian,
 };
 pub use engine::{DynamicsEngine, EngineKind, MAX_DERIVED_COORDINATES};
 pub use generated::{
@@ -81,7 +81,7 @@ pub use reference::ReferenceDynamics;
 pub use rotation::{forward_axis, rotation};
 pub use selection::PointSelection;
 pub use state::{dynamics_json, tree_dynamics_json, LoadFormat, StateFile, StateFileFormat};
-pub use tape::{PointJacobian, TapeDynamics, TreeLinearization, TreeTape};
+pub use tape::{TapeDynamics, TreeTape};
 pub use tree_solver::TreeSolver;
 pub use trig::{sin_cos, sin_cos_all};
 
@@ -306,8 +306,33 @@ pub trait VehicleDynamics {
         central_difference_partials(equations, &tree_state, forces, out);
     }
 
-    /// True if [`equation_partials`](VehicleDynamics::equation_partials) is exact (derived by
-    /// the CAS), false if it differences the equations (the default).
+    /// The derivatives of every point's position and velocity by the coordinates and rates
+    /// (`out[i]` for point `i`, each `PointJacobian::zeros(6)`), every entry written. Panics if
+    /// `out.len() != self.points().len()`.
+    ///
+    /// The default differences [`point_kinematics`](VehicleDynamics::point_kinematics)
+    /// centrally ([`central_difference_point_jacobians`]); the generated and tape engines
+    /// override it with the CAS's exact derivatives (where
+    /// [`exact_partials`](VehicleDynamics::exact_partials) is true).
+    fn point_jacobians(&self, state: &State, out: &mut [PointJacobian]) {
+        assert_eq!(out.len(), self.points().len(), "one Jacobian per point of the geometry");
+        let tree_state = TreeState {
+            coordinates: DVector::from_column_slice(state.coordinates.as_slice()),
+            rates: DVector::from_column_slice(state.rates.as_slice()),
+        };
+        let kinematics = |s: &TreeState, out: &mut [PointKinematics]| {
+            let state = State {
+                coordinates: Vector6::from_column_slice(s.coordinates.as_slice()),
+                rates: Vector6::from_column_slice(s.rates.as_slice()),
+            };
+            self.point_kinematics(&state, out);
+        };
+        central_difference_point_jacobians(kinematics, &tree_state, out);
+    }
+
+    /// True if [`equation_partials`](VehicleDynamics::equation_partials) and
+    /// [`point_jacobians`](VehicleDynamics::point_jacobians) are exact (derived by the CAS),
+    /// false if they difference the equations and kinematics (the defaults).
     fn exact_partials(&self) -> bool {
         false
     }

@@ -28,8 +28,9 @@ use nalgebra::{Cholesky, DMatrix, DVector, Matrix3, Matrix6, Rotation3, Unit, Ve
 
 use crate::copy_selected;
 use crate::reference::Attitude;
-use crate::{central_difference_partials, EquationPartials};
+use crate::{central_difference_partials, central_difference_point_jacobians};
 use crate::{DynamicsError, Geometry, InertialParameters, Point, PointKinematics, State};
+use crate::{EquationPartials, PointJacobian};
 
 /// Coordinates and rates of a tree: Y = \[x, y, z, alpha, beta, gamma, q_1, ..., q_n\] and Yd
 /// (docs/formats.md), the joint coordinates in body order (fixed joints have none).
@@ -187,8 +188,21 @@ pub trait MultibodyDynamics {
         );
     }
 
-    /// True if [`equation_partials`](Self::equation_partials) is exact (derived by the CAS),
-    /// false if it differences the equations (the default).
+    /// The derivatives of every point's position and velocity by the coordinates and rates
+    /// (`out[i]` for point `i`, each `PointJacobian::zeros(n)`), every entry written. Panics
+    /// if `out.len() != self.points().len()` or the state has the wrong size.
+    ///
+    /// The default differences [`point_kinematics`](Self::point_kinematics) centrally
+    /// ([`central_difference_point_jacobians`]); the generated and tape engines override it
+    /// with the CAS's exact derivatives.
+    fn point_jacobians(&self, state: &TreeState, out: &mut [PointJacobian]) {
+        assert_eq!(out.len(), self.points().len(), "one Jacobian per point of the geometry");
+        central_difference_point_jacobians(|s, k| self.point_kinematics(s, k), state, out);
+    }
+
+    /// True if [`equation_partials`](Self::equation_partials) and
+    /// [`point_jacobians`](Self::point_jacobians) are exact (derived by the CAS), false if they
+    /// difference the equations and kinematics (the defaults).
     fn exact_partials(&self) -> bool {
         false
     }

@@ -3,7 +3,7 @@
 //! it runs exactly the derivation and CSE that the generated code was emitted from, so it is
 //! also how a geometry is checked before code is generated for it.
 
-use std::cell::RefCell;
+use std::cell::{OnceCell, RefCell};
 
 use maglev_cas::Symbol;
 use maglev_cas::VehiclePrograms;
@@ -11,9 +11,8 @@ use maglev_cas::{Instruction, Output, Program};
 
 use crate::multibody::check_tree_state;
 use crate::{
-    DMatrix, DVector, DynamicsError, EquationPartials, Equations, Geometry, InertialParameters,
-    MultibodyDynamics, Point, PointKinematics, State, TreeEquations, TreeState, Vector3,
-    VehicleDynamics,
+    EquationPartials, Equations, Geometry, InertialParameters, MultibodyDynamics, Point,
+    PointJacobian, PointKinematics, State, TreeEquations, TreeState, Vector3, VehicleDynamics,
 };
 
 /// Slots of the input vector of a geometry with `n` coordinates: coordinates, rates,
@@ -141,46 +140,6 @@ impl Tape {
         Tape { initial_registers, loads, batches, outputs: program.outputs.clone(), trig, layout }
     }
 
-    /// Runs the tape in forward-mode differentiation: `registers` get the values as [`run`]
-    /// gives them, `tangents` their derivatives along the direction in which `input_tangents`
-    /// gives each input's derivative (the sin and cos slots are filled in from the
-    /// coordinates'). `tangents` must be zero where `registers` hold constants.
-    ///
-    /// [`run`]: Tape::run
-    fn run_tangent(
-        &self,
-        inputs: &mut [f64],
-        input_tangents: &mut [f64],
-        registers: &mut [f64],
-        tangents: &mut [f64],
-    ) {
-        let trig = self.layout.trig();
-        for &q in &self.trig {
-            let (s, c) = crate::trig::sin_cos(inputs[q as usize]);
-            let dq = input_tangents[q as usize];
-            inputs[trig + 2 * q as usize] = s;
-            inputs[trig + 2 * q as usize + 1] = c;
-            input_tangents[trig + 2 * q as usize] = c * dq;
-            input_tangents[trig + 2 * q as usize + 1] = -s * dq;
-        }
-        for &(r, i) in &self.loads {
-            registers[r as usize] = inputs[i as usize];
-            tangents[r as usize] = input_tangents[i as usize];
-        }
-        for batch in &self.batches {
-            for &[d, a, b] in &batch.ops {
-                let (d, a, b) = (d as usize, a as usize, b as usize);
-                let (va, vb, ta, tb) = (registers[a], registers[b], tangents[a], tangents[b]);
-                (registers[d], tangents[d]) = match batch.kind {
-                    Kind::Add => (va + vb, ta + tb),
-                    Kind::Sub => (va - vb, ta - tb),
-                    Kind::Mul => (va * vb, ta * vb + va * tb),
-                    Kind::Neg => (-va, -ta),
-                };
-            }
-        }
-    }
-
     /// Runs the tape on `inputs` (sin and cos are filled in first); `registers` must have
     /// come from `initial_registers` (runs write only the other registers).
     fn run(&self, inputs: &mut [f64], registers: &mut [f64]) {
@@ -220,18 +179,27 @@ impl Tape {
     }
 }
 
-/// The two tapes of a geometry with their scratch space: what both tape engines evaluate.
+/// A derivative tape with the inputs and registers of a run.
+type DerivativeTape = (Tape, RefCell<(Vec<f64>, Vec<f64>)>);
+
+/// The two tapes of a geometry with their scratch space: what both tape engines evaluate;
+/// and the two derivative tapes, built when first asked for (a run does not need them, and a
+/// geometry of many points would wait for them).
 #[derive(Debug)]
 struct Evaluator {
     layout: Layout,
+    point_count: usize,
     equations: Tape,
     kinematics: Tape,
-    /// The equations and their partial derivatives (`maglev_cas::equation_partials`).
-    partials: Tape,
+    /// The programs the derivative tapes are built from.
+    programs: VehiclePrograms,
+    /// The equations and their partial derivatives (`maglev_cas::equation_partials`), with
+    /// the inputs and registers of a run.
+    partials: OnceCell<DerivativeTape>,
+    /// The points' Jacobians (`maglev_cas::kinematics_partials`), with inputs and registers.
+    kinematics_partials: OnceCell<DerivativeTape>,
     /// Inputs, and the registers of the equations and of the kinematics tape.
     scratch: RefCell<(Vec<f64>, Vec<f64>, Vec<f64>)>,
-    /// Inputs and registers of the partials tape.
-    partials_scratch: RefCell<(Vec<f64>, Vec<f64>)>,
 }
 
 impl Evaluator {
@@ -239,23 +207,57 @@ impl Evaluator {
         let layout = Layout { n: coordinate_count };
         let equations = Tape::new(&programs.equations, layout);
         let kinematics = Tape::new(&programs.kinematics, layout);
-        let partials =
-            maglev_cas::equation_partials(&programs.equations, coordinate_count, point_count);
-        let partials = Tape::new(&partials, layout);
-        let inputs = vec![0.0; layout.forces() + 3 * point_count];
         let scratch = (
-            inputs.clone(),
+            vec![0.0; layout.forces() + 3 * point_count],
             equations.initial_registers.clone(),
             kinematics.initial_registers.clone(),
         );
-        let partials_scratch = RefCell::new((inputs, partials.initial_registers.clone()));
         Evaluator {
             layout,
+            point_count,
             equations,
             kinematics,
-            partials,
+            programs: programs.clone(),
+            partials: OnceCell::new(),
+            kinematics_partials: OnceCell::new(),
             scratch: RefCell::new(scratch),
-            partials_scratch,
+        }
+    }
+
+    /// A derivative tape of `program` with the inputs and registers to run it.
+    fn derivative_tape(&self, program: Program) -> DerivativeTape {
+        let tape = Tape::new(&program, self.layout);
+        let inputs = vec![0.0; self.layout.forces() + 3 * self.point_count];
+        let registers = tape.initial_registers.clone();
+        (tape, RefCell::new((inputs, registers)))
+    }
+
+    /// Runs the kinematics partials tape into `out` (one Jacobian per point).
+    fn point_jacobians(&self, state: (&[f64], &[f64]), out: &mut [PointJacobian]) {
+        PointJacobian::check_sizes(out, self.layout.n);
+        let (tape, scratch) = self.kinematics_partials.get_or_init(|| {
+            let n = self.layout.n;
+            self.derivative_tape(maglev_cas::kinematics_partials(&self.programs.kinematics, n))
+        });
+        let mut scratch = scratch.borrow_mut();
+        let (inputs, registers) = &mut *scratch;
+        self.load_state(inputs, state.0, state.1);
+        tape.run(inputs, registers);
+        out.iter_mut().for_each(PointJacobian::zero);
+        for &(o, n) in &tape.outputs {
+            let v = registers[n as usize];
+            match o {
+                Output::PositionPartial(p, a, Symbol::Coordinate(k)) => {
+                    out[p as usize].position_by_coordinates[(a as usize, k as usize)] = v
+                }
+                Output::VelocityPartial(p, a, Symbol::Coordinate(k)) => {
+                    out[p as usize].velocity_by_coordinates[(a as usize, k as usize)] = v
+                }
+                Output::VelocityPartial(p, a, Symbol::Rate(k)) => {
+                    out[p as usize].velocity_by_rates[(a as usize, k as usize)] = v
+                }
+                other => panic!("unexpected output {other:?} of the kinematics partials"),
+            }
         }
     }
 
@@ -270,13 +272,17 @@ impl Evaluator {
         out: &mut EquationPartials,
     ) {
         out.check_size(self.layout.n, forces.len());
-        let mut scratch = self.partials_scratch.borrow_mut();
+        let (tape, scratch) = self.partials.get_or_init(|| {
+            let (n, points) = (self.layout.n, self.point_count);
+            self.derivative_tape(maglev_cas::equation_partials(&self.programs.equations, n, points))
+        });
+        let mut scratch = scratch.borrow_mut();
         let (inputs, registers) = &mut *scratch;
         self.load_equations_inputs(inputs, parameters, state, forces, g0);
-        self.partials.run(inputs, registers);
+        tape.run(inputs, registers);
         out.zero_partials();
         out.equations.mass_matrix.fill(0.0);
-        for &(o, n) in &self.partials.outputs {
+        for &(o, n) in &tape.outputs {
             store_partial(out, o, registers[n as usize]);
         }
     }
@@ -327,64 +333,6 @@ impl Evaluator {
         self.equations.run(inputs, registers);
         for &(o, n) in &self.equations.outputs {
             out(o, registers[n as usize]);
-        }
-    }
-
-    /// Runs the equations tape once per input in `directions`, differentiating along it:
-    /// `out(k, output, tangent)` receives d output / d `directions[k]` of every output.
-    fn equations_tangents(
-        &self,
-        parameters: &InertialParameters,
-        state: (&[f64], &[f64]),
-        forces: &[Vector3<f64>],
-        g0: f64,
-        directions: &[Symbol],
-        mut out: impl FnMut(usize, Output, f64),
-    ) {
-        let mut inputs = vec![0.0; self.scratch.borrow().0.len()];
-        self.load_equations_inputs(&mut inputs, parameters, state, forces, g0);
-        let mut registers = self.equations.initial_registers.clone();
-        let mut tangents = vec![0.0; registers.len()];
-        let mut input_tangents = vec![0.0; inputs.len()];
-        for (k, &direction) in directions.iter().enumerate() {
-            input_tangents.fill(0.0);
-            input_tangents[self.layout.slot(direction) as usize] = 1.0;
-            self.equations.run_tangent(
-                &mut inputs,
-                &mut input_tangents,
-                &mut registers,
-                &mut tangents,
-            );
-            for &(o, n) in &self.equations.outputs {
-                out(k, o, tangents[n as usize]);
-            }
-        }
-    }
-
-    /// As [`equations_tangents`](Self::equations_tangents) for the kinematics tape.
-    fn kinematics_tangents(
-        &self,
-        state: (&[f64], &[f64]),
-        directions: &[Symbol],
-        mut out: impl FnMut(usize, Output, f64),
-    ) {
-        let mut inputs = vec![0.0; self.scratch.borrow().0.len()];
-        self.load_state(&mut inputs, state.0, state.1);
-        let mut registers = self.kinematics.initial_registers.clone();
-        let mut tangents = vec![0.0; registers.len()];
-        let mut input_tangents = vec![0.0; inputs.len()];
-        for (k, &direction) in directions.iter().enumerate() {
-            input_tangents.fill(0.0);
-            input_tangents[self.layout.slot(direction) as usize] = 1.0;
-            self.kinematics.run_tangent(
-                &mut inputs,
-                &mut input_tangents,
-                &mut registers,
-                &mut tangents,
-            );
-            for &(o, n) in &self.kinematics.outputs {
-                out(k, o, tangents[n as usize]);
-            }
         }
     }
 
@@ -441,6 +389,7 @@ fn store_partial(out: &mut EquationPartials, output: Output, value: f64) {
             let m = &mut out.mass_matrix_by_coordinates[k as usize];
             m[(i as usize, j as usize)] = value;
             m[(j as usize, i as usize)] = value;
+            out.mass_matrix_depends_on[k as usize] = true;
         }
         Output::GyroscopicPartial(i, s @ Symbol::Coordinate(_)) => {
             out.gyroscopic_by_coordinates[(i as usize, column(s))] = value
@@ -552,6 +501,11 @@ impl VehicleDynamics for TapeDynamics {
         self.evaluator.equation_partials(parameters, state, forces, g0, out);
     }
 
+    fn point_jacobians(&self, state: &State, out: &mut [PointJacobian]) {
+        assert_eq!(out.len(), self.points.len(), "one Jacobian per point of the geometry");
+        self.evaluator.point_jacobians((state.coordinates.as_slice(), state.rates.as_slice()), out);
+    }
+
     fn exact_partials(&self) -> bool {
         true
     }
@@ -586,119 +540,6 @@ impl TreeTape {
     fn check_state(&self, state: &TreeState) {
         check_tree_state(&self.name, self.coordinate_count, state);
     }
-}
-
-impl TreeTape {
-    /// The equations of motion linearised at a state: the accelerations
-    /// Ydd = M^-1 (g - k) and their derivatives with respect to the coordinates, the rates
-    /// and the point forces, by forward-mode differentiation of the derivation's programs
-    /// (exact to rounding, no step size):
-    ///
-    /// ```text
-    /// dYdd/dx = M^-1 (dg/dx - dk/dx - (dM/dx) Ydd)
-    /// ```
-    ///
-    /// Panics on a state or force list of the wrong size, like
-    /// [`MultibodyDynamics::equations`].
-    pub fn linearize(
-        &self,
-        parameters: &InertialParameters,
-        state: &TreeState,
-        forces: &[Vector3<f64>],
-        g0: f64,
-    ) -> Result<TreeLinearization, DynamicsError> {
-        let n = self.coordinate_count;
-        let equations = self.evaluate(parameters, state, forces, g0);
-        let accelerations = equations.accelerations()?;
-        let cholesky = nalgebra::Cholesky::new(equations.mass_matrix.clone())
-            .ok_or(DynamicsError::SingularMassMatrix)?;
-        let points = self.points.len();
-        let mut directions: Vec<Symbol> = (0..n as u8).map(Symbol::Coordinate).collect();
-        directions.extend((0..n as u8).map(Symbol::Rate));
-        directions
-            .extend((0..points as u16).flat_map(|p| (0..3).map(move |a| Symbol::Force(p, a))));
-        // Columns of d(g - k - M Ydd)/dx, one per direction.
-        let mut residual = DMatrix::zeros(n, directions.len());
-        let view = (state.coordinates.as_slice(), state.rates.as_slice());
-        self.evaluator.equations_tangents(parameters, view, forces, g0, &directions, |k, o, t| {
-            match o {
-                Output::MassMatrix(i, j) => {
-                    let (i, j) = (i as usize, j as usize);
-                    residual[(i, k)] -= t * accelerations[j];
-                    if i != j {
-                        residual[(j, k)] -= t * accelerations[i];
-                    }
-                }
-                Output::Gyroscopic(i) => residual[(i as usize, k)] -= t,
-                Output::GeneralizedForce(i) => residual[(i as usize, k)] += t,
-                _ => {}
-            }
-        });
-        let derivatives = cholesky.solve(&residual);
-        Ok(TreeLinearization {
-            by_coordinates: derivatives.columns(0, n).into_owned(),
-            by_rates: derivatives.columns(n, n).into_owned(),
-            by_forces: derivatives.columns(2 * n, 3 * points).into_owned(),
-            accelerations,
-        })
-    }
-
-    /// The derivatives of every point's inertial position and velocity with respect to the
-    /// coordinates and rates at `state`, by forward-mode differentiation of the kinematics
-    /// program.
-    pub fn point_jacobians(&self, state: &TreeState) -> Vec<PointJacobian> {
-        self.check_state(state);
-        let n = self.coordinate_count;
-        let mut directions: Vec<Symbol> = (0..n as u8).map(Symbol::Coordinate).collect();
-        directions.extend((0..n as u8).map(Symbol::Rate));
-        let mut out = vec![
-            PointJacobian {
-                position_by_coordinates: DMatrix::zeros(3, n),
-                velocity_by_coordinates: DMatrix::zeros(3, n),
-                velocity_by_rates: DMatrix::zeros(3, n),
-            };
-            self.points.len()
-        ];
-        let view = (state.coordinates.as_slice(), state.rates.as_slice());
-        self.evaluator.kinematics_tangents(view, &directions, |k, o, t| match o {
-            Output::Position(p, a) if k < n => {
-                out[p as usize].position_by_coordinates[(a as usize, k)] = t
-            }
-            Output::Velocity(p, a) if k < n => {
-                out[p as usize].velocity_by_coordinates[(a as usize, k)] = t
-            }
-            Output::Velocity(p, a) => out[p as usize].velocity_by_rates[(a as usize, k - n)] = t,
-            _ => {}
-        });
-        out
-    }
-}
-
-/// The accelerations of a tree and their derivatives at one state ([`TreeTape::linearize`]):
-/// Ydd(Y + dY, Yd + dYd, F + dF) = Ydd + by_coordinates dY + by_rates dYd + by_forces dF to
-/// first order.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TreeLinearization {
-    /// Ydd at the state \[m/s^2, rad/s^2\].
-    pub accelerations: DVector<f64>,
-    /// dYdd/dY, n x n \[1/s^2\].
-    pub by_coordinates: DMatrix<f64>,
-    /// dYdd/dYd, n x n \[1/s\].
-    pub by_rates: DMatrix<f64>,
-    /// dYdd/dF, n x 3P: column 3 p + a for component a of the force on point p, in its body's
-    /// axes \[per N\].
-    pub by_forces: DMatrix<f64>,
-}
-
-/// The derivatives of one point's inertial position and velocity ([`TreeTape::point_jacobians`]).
-#[derive(Debug, Clone, PartialEq)]
-pub struct PointJacobian {
-    /// d position / dY, 3 x n.
-    pub position_by_coordinates: DMatrix<f64>,
-    /// d velocity / dY, 3 x n \[1/s\].
-    pub velocity_by_coordinates: DMatrix<f64>,
-    /// d velocity / dYd, 3 x n (equal to d position / dY).
-    pub velocity_by_rates: DMatrix<f64>,
 }
 
 impl MultibodyDynamics for TreeTape {
@@ -758,6 +599,12 @@ impl MultibodyDynamics for TreeTape {
         assert_eq!(forces.len(), self.points.len(), "one force per point of the geometry");
         let state = (state.coordinates.as_slice(), state.rates.as_slice());
         self.evaluator.equation_partials(parameters, state, forces, g0, out);
+    }
+
+    fn point_jacobians(&self, state: &TreeState, out: &mut [PointJacobian]) {
+        self.check_state(state);
+        assert_eq!(out.len(), self.points.len(), "one Jacobian per point of the geometry");
+        self.evaluator.point_jacobians((state.coordinates.as_slice(), state.rates.as_slice()), out);
     }
 
     fn exact_partials(&self) -> bool {

@@ -10,8 +10,8 @@ use std::path::Path;
 use common::trees::SplitMix;
 use maglev_dynamics::{
     central_difference_partials, forward_dynamics_derivatives, DMatrix, DVector, DynamicsEngine,
-    EquationPartials, Equations, Geometry, InertialParameters, Load, Matrix3, State, TreeEquations,
-    TreeState, Vector3, Vector6,
+    EquationPartials, Equations, Geometry, InertialParameters, Load, Matrix3, PointJacobian, State,
+    TreeEquations, TreeState, Vector3, Vector6,
 };
 
 /// The build script's fixtures with exact partials.
@@ -298,4 +298,50 @@ fn an_engine_without_exact_partials_differences_its_equations() {
     let inputs = random_inputs(&mut SplitMix(3), &geometry);
     let (d, block) = largest_difference(&partials(&engine, &inputs), &partials(&tape, &inputs));
     assert!(d <= 1e-7, "chain-2: differences and exact partials differ by {d:e} in {block}");
+}
+
+#[test]
+fn generated_point_jacobians_agree_with_the_tape_and_with_differences() {
+    let mut rng = SplitMix(41);
+    for (geometry, engine) in generated_engines() {
+        let name = geometry.name().to_string();
+        let (n, points) = (engine.coordinate_count(), engine.points().len());
+        let tape = DynamicsEngine::tape(&geometry).unwrap();
+        let reference = DynamicsEngine::reference(&geometry);
+        for _ in 0..3 {
+            let inputs = random_inputs(&mut rng, &geometry);
+            let state = (inputs.state.coordinates.as_slice(), inputs.state.rates.as_slice());
+            let jacobians = |engine: &DynamicsEngine| {
+                let mut out = vec![PointJacobian::zeros(n); points];
+                engine.point_jacobians(state, &mut out);
+                out
+            };
+            let (exact, taped, differenced) =
+                (jacobians(&engine), jacobians(&tape), jacobians(&reference));
+            for p in 0..points {
+                let blocks = |j: &PointJacobian| {
+                    [
+                        j.position_by_coordinates.clone(),
+                        j.velocity_by_coordinates.clone(),
+                        j.velocity_by_rates.clone(),
+                    ]
+                };
+                for (b, ((x, y), z)) in blocks(&exact[p])
+                    .iter()
+                    .zip(&blocks(&taped[p]))
+                    .zip(&blocks(&differenced[p]))
+                    .enumerate()
+                {
+                    let scale = y.amax().max(1.0);
+                    let tape_error = (x - y).amax() / scale;
+                    assert!(tape_error <= 1e-12, "{name}: point {p} block {b}: {tape_error:e}");
+                    let difference_error = (x - z).amax() / scale;
+                    assert!(
+                        difference_error <= 1e-7,
+                        "{name}: point {p} block {b}: {difference_error:e} from differences"
+                    );
+                }
+            }
+        }
+    }
 }

@@ -223,15 +223,15 @@ fn small_angle_code_has_no_sin_or_cos_of_alpha_and_beta() {
     // gamma's coordinate.
     let calls = code.matches("sin_cos_all(").count();
     assert_eq!(
-        calls, 5,
-        "one sin_cos_all in equations, point_kinematics, selected_point_kinematics, stage and \
-         equation_partials"
+        calls, 6,
+        "one sin_cos_all in equations, point_kinematics, selected_point_kinematics, stage, \
+         equation_partials and point_jacobians"
     );
     assert_eq!(code.matches(".sin()").count() + code.matches(".cos()").count(), 0);
     let compact: String =
         code.chars().filter(|c| !c.is_whitespace()).collect::<String>().replace(",]", "]");
     let gamma_only = "sin_cos_all([state.coordinates[5usize]])";
-    assert_eq!(compact.matches(gamma_only).count(), 5, "sin/cos of other angles in {code}");
+    assert_eq!(compact.matches(gamma_only).count(), 6, "sin/cos of other angles in {code}");
     let exact_code = generate(&exact_geometry, &options).unwrap().code;
     for name in ["sin_alpha", "cos_alpha", "sin_beta", "cos_beta"] {
         assert!(exact_code.contains(name), "exact code lacks {name}");

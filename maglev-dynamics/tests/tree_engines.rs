@@ -7,6 +7,7 @@ mod common;
 use std::path::Path;
 
 use common::trees::{random_tree_json, SplitMix};
+use maglev_dynamics::{forward_dynamics_derivatives, EquationPartials, PointJacobian};
 use maglev_dynamics::{
     DVector, Geometry, InertialParameters, Load, Matrix3, MultibodyDynamics, PointKinematics,
     TreeDynamics, TreeState, TreeTape, Vector3,
@@ -347,7 +348,7 @@ fn accelerations_by_differences(
 }
 
 #[test]
-fn the_tape_linearisation_matches_central_differences_of_the_recursive_engine() {
+fn the_tape_derivatives_match_central_differences_of_the_recursive_engine() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry/sprung-conveyor.json");
     let geometries = [Geometry::read(&path).unwrap(), out_dir_geometry("random-tree-2")];
     let mut rng = SplitMix(99);
@@ -360,7 +361,10 @@ fn the_tape_linearisation_matches_central_differences_of_the_recursive_engine() 
         let forces: Vec<Vector3<f64>> = (0..geometry.points().len())
             .map(|_| Vector3::new(rng.next(), rng.next(), rng.next()) * 100.0)
             .collect();
-        let lin = tape.linearize(&p, &state, &forces, 9.81).unwrap();
+        let mut partials = EquationPartials::zeros(n, forces.len());
+        tape.equation_partials(&p, &state, &forces, 9.81, &mut partials);
+        let lin = forward_dynamics_derivatives(&partials).unwrap();
+        let by_forces = lin.by_forces(&partials);
         let direct = recursive.evaluate(&p, &state, &forces, 9.81).accelerations().unwrap();
         assert!((&lin.accelerations - &direct).amax() < 1e-9 * direct.amax().max(1.0));
         let compare = |what: String, analytic: DVector<f64>, numeric: DVector<f64>| {
@@ -390,12 +394,13 @@ fn the_tape_linearisation_matches_central_differences_of_the_recursive_engine() 
                     accelerations_by_differences(&recursive, &p, &state, &forces, |_, f, h| {
                         f[point][a] += h
                     });
-                let column = lin.by_forces.column(3 * point + a).into_owned();
+                let column = by_forces.column(3 * point + a).into_owned();
                 compare(format!("dYdd/dF{point}.{a}"), column, numeric);
             }
         }
         // The points' Jacobians against differences of the recursive engine's kinematics.
-        let jacobians = tape.point_jacobians(&state);
+        let mut jacobians = vec![PointJacobian::zeros(n); geometry.points().len()];
+        tape.point_jacobians(&state, &mut jacobians);
         let kinematics = |s: &TreeState| {
             let mut k = vec![PointKinematics::default(); geometry.points().len()];
             recursive.point_kinematics(s, &mut k);

@@ -58,6 +58,19 @@ impl NormalForce {
         }
     }
 
+    /// dF_n/ddelta of [`force`](Self::force) at motor air gap `air_gap` \[N/m\] (negative:
+    /// the attraction grows as the gap closes).
+    pub fn dforce_dair_gap(&self, air_gap: f64) -> f64 {
+        match self.law {
+            NormalForceLaw::Off => 0.0,
+            NormalForceLaw::Linear => -self.slope,
+            NormalForceLaw::InverseSquare => {
+                let f0 = 0.5 * self.slope * self.reference_gap;
+                -2.0 * f0 * self.reference_gap.powi(2) / air_gap.powi(3)
+            }
+        }
+    }
+
     /// Slope of the attraction with the gap closing, -dF_n/d delta at delta_A \[N/m\], as the
     /// controller design's plant model uses it.
     pub fn design_slope(&self) -> f64 {
@@ -116,6 +129,23 @@ impl SpeedController {
 }
 
 impl Propulsion {
+    /// d[`force`](Self::force)/dspeed \[N s/m\] at forward speed `speed` with integral state
+    /// `integral`: -K for the speed controller inside its force limit, zero at the limit and
+    /// for the other phases.
+    pub fn dforce_dspeed(&self, speed: f64, integral: f64) -> f64 {
+        match *self {
+            Propulsion::SpeedControl(c) => {
+                let unclamped = c.gain * ((c.speed - speed) + integral / c.integral_time);
+                if unclamped.abs() < c.force_limit {
+                    -c.gain
+                } else {
+                    0.0
+                }
+            }
+            Propulsion::Off | Propulsion::ConstantForce { .. } => 0.0,
+        }
+    }
+
     /// Total propulsion force \[N\] at forward speed `speed` with the speed controller's
     /// integral state `integral` \[m\] (the integrated speed error).
     pub fn force(&self, speed: f64, integral: f64) -> f64 {

@@ -77,7 +77,8 @@ pub use columns::{Column, ColumnsOf, Quantity, RecordedCounts, RecordedPoint, LA
 pub use integrator::{dormand_prince, AdaptiveError, System, Tolerance};
 pub use linearize::{
     check_whole_loop, closed_loop, design_closed_loop, is_neutral, levitating_at_rest,
-    linearise_scenario, ClosedLoop, Linearisation, LinearisationError, WholeLoopCheck,
+    linearise_scenario, linearise_scenario_by_differences, ClosedLoop, Linearisation,
+    LinearisationError, WholeLoopCheck,
 };
 pub use metrics::RunMetrics;
 pub use scenario::{
@@ -88,9 +89,9 @@ pub use scenario::{
 };
 pub use simulation::{
     check_engine, controller_design, engine_for, engine_reason, module_suspension, run, Discard,
-    Head, HeadPeaks, HeldState, Observation, Plant, RecordedRun, RunControl, RunError, RunOutput,
-    RunStatus, SetupError, SimError, Simulation, StopReason, MAX_ROWS_IN_MEMORY,
-    MAX_SIMULATED_COORDINATES,
+    Head, HeadPeaks, HeldState, Observation, Plant, PlantJacobian, RecordedRun, RunControl,
+    RunError, RunOutput, RunStatus, SetupError, SimError, Simulation, StopReason,
+    MAX_ROWS_IN_MEMORY, MAX_SIMULATED_COORDINATES,
 };
 pub use summary::{AirGapSummary, HeadSummary, SETTLING_BAND};
 pub use timeseries::{RowSink, Tee, TimeSeries};

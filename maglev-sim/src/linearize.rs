@@ -2,20 +2,13 @@
 //! operating point, and the closed loop of all heads' sampled controllers on it.
 //!
 //! The plant x' = f(x, u) is the simulation's own ([`Plant`]): x = \[Y, Yd, theta\] (the
-//! speed controller's integral left out), u the coil voltages, y the air gaps. The rows of the
-//! accelerations come from the generator's derivation: the tape engine ([`TreeTape`]) is
-//! differentiated in forward mode at the operating point, giving dYdd/dY, dYdd/dYd and
-//! dYdd/dF exactly (M, k and g of eq. 2 and their derivatives, no step size), and the point
-//! forces F of the magnets, stops and motors, which lie outside the derivation (look-up
-//! tables, contact laws), are differenced centrally as functions of the state:
-//!
-//! ```text
-//! dYdd/dx = [dYdd/dY  dYdd/dYd  0] + dYdd/dF dF/dx
-//! ```
-//!
-//! The rows of the current linkages (the magnets' voltage equations) and C (air gaps against
-//! the guideway) are central differences of the plant. [`Simulation::linearisation_by_differences`]
-//! differences everything, the check of the rest (tests/tests/linearisation.rs), which also
+//! speed controller's integral left out), u the coil voltages, y the air gaps. A, B and C are
+//! the plant's exact Jacobian ([`PlantJacobian`](crate::PlantJacobian)): the chain rule through
+//! the point kinematics and the equations of motion differentiated by the CAS (the simulation's
+//! own engine: generated code where there is some, else the tape), the guideway's geometry, the
+//! magnet model's first and second derivatives (eq. 3 solved for theta'), the stops and the
+//! drive, with no step size. [`Simulation::linearisation_by_differences`] differences the plant
+//! centrally instead, the check of the exact one (tests/tests/linearisation.rs), which also
 //! checks the eigenvalues against a rigid vehicle's analytic heave and against the simulated
 //! response.
 //!
@@ -29,14 +22,16 @@
 //! (the paper's Fig. 17), so they are left out and [`ClosedLoop::coupling`] says how large
 //! the neglected coupling is.
 
-use maglev_dynamics::{DMatrix, DVector, TreeState, TreeTape};
+use maglev_dynamics::{DMatrix, DVector};
 use maglev_plant::{control::ControllerDesign, control::ControllerSettings, track::Contact};
 use nalgebra::Complex;
 
 use std::path::PathBuf;
 
 use crate::scenario::Scenario;
-use crate::simulation::{Discard, Plant, RunControl, SetupError, SimError, Simulation};
+use crate::simulation::{
+    Discard, Plant, PlantJacobian, RunControl, SetupError, SimError, Simulation,
+};
 
 /// Why there is no linearisation (or closed loop).
 #[derive(Debug, thiserror::Error)]
@@ -148,6 +143,10 @@ pub struct Linearisation {
     pub c: DMatrix<f64>,
     /// Eigenvalues of A \[1/s\], by decreasing real part, then increasing imaginary part.
     pub eigenvalues: Vec<Complex<f64>>,
+    /// How A, B and C were computed: `exact` (the plant's exact Jacobian on an engine with the
+    /// CAS's derivatives), `exact, mechanics by differences` (on the hand-written engine, which
+    /// differences its equations and kinematics) or `central differences`.
+    pub method: &'static str,
 }
 
 /// Why a linearisation was refused.
@@ -161,6 +160,23 @@ fn not_levitating(scenario: &Scenario, time: f64, why: String) -> LinearisationE
 pub fn linearise_scenario(
     scenario: &Scenario,
     at: Option<f64>,
+) -> Result<Linearisation, LinearisationError> {
+    linearise_scenario_with(scenario, at, false)
+}
+
+/// As [`linearise_scenario`], every entry by central differences of the plant
+/// ([`Simulation::linearisation_by_differences`]): the check of the exact one.
+pub fn linearise_scenario_by_differences(
+    scenario: &Scenario,
+    at: Option<f64>,
+) -> Result<Linearisation, LinearisationError> {
+    linearise_scenario_with(scenario, at, true)
+}
+
+fn linearise_scenario_with(
+    scenario: &Scenario,
+    at: Option<f64>,
+    by_differences: bool,
 ) -> Result<Linearisation, LinearisationError> {
     let at = at.unwrap_or(scenario.duration);
     if !(0.0..=scenario.duration).contains(&at) {
@@ -187,21 +203,20 @@ pub fn linearise_scenario(
         let head = &sim.plant().heads()[i].name;
         return Err(not_levitating(scenario, at, format!("`{head}` touches a stop")));
     }
-    linearise_with_tape_if_possible(scenario, &mut sim)
+    if by_differences {
+        sim.linearisation_by_differences().map_err(|e| e.in_file(scenario))
+    } else {
+        linearise_exactly(scenario, &mut sim)
+    }
 }
 
-/// The linearisation of `sim` with the accelerations' rows from the tape engine of the
-/// scenario's geometry; by central differences throughout where the CAS cannot derive it (a
-/// tree of more coordinates than it numbers).
-fn linearise_with_tape_if_possible(
+/// The exact linearisation of `sim` ([`Simulation::linearisation`]), naming the scenario in
+/// an error.
+fn linearise_exactly(
     scenario: &Scenario,
     sim: &mut Simulation,
 ) -> Result<Linearisation, LinearisationError> {
-    let linearised = match TreeTape::new(&scenario.geometry) {
-        Ok(mechanics) => sim.linearisation(&mechanics),
-        Err(_) => sim.linearisation_by_differences(),
-    };
-    linearised.map_err(|e| e.in_file(scenario))
+    sim.linearisation().map_err(|e| e.in_file(scenario))
 }
 
 /// Relative step of the central differences (of each component's magnitude plus its typical
@@ -210,45 +225,39 @@ const STEP: f64 = 1e-4;
 
 impl Simulation {
     /// The linearisation at the current time and state with the voltages held now
-    /// ([`Linearisation`]): the accelerations' rows from `mechanics`, the tape engine of the
-    /// scenario's geometry (module documentation). Refused if `mechanics` has other coordinates
-    /// or points than the plant.
-    pub fn linearisation(
-        &mut self,
-        mechanics: &TreeTape,
-    ) -> Result<Linearisation, LinearisationError> {
-        use maglev_dynamics::MultibodyDynamics;
-        let (nc, points) = (self.plant.coordinate_count(), self.plant.point_forces().len());
-        let (plant_points, plant_bodies) = match (self.plant.engine(), self.plant.tree_engine()) {
-            (Some(e), _) => (e.points(), vec![0; e.points().len()]),
-            (None, Some(t)) => (t.points(), t.point_bodies().to_vec()),
-            (None, None) => unreachable!("a plant runs one of the two engines"),
+    /// ([`Linearisation`]): A, B and C the plant's exact Jacobian (module documentation), on
+    /// the simulation's own engine. An engine without exact partials (the hand-written one, for
+    /// a tree larger than the CAS derives) differences its equations and kinematics centrally
+    /// (`MultibodyDynamics::exact_partials` says which).
+    pub fn linearisation(&mut self) -> Result<Linearisation, LinearisationError> {
+        let PlantJacobian { a, b, c } = self
+            .plant_jacobian()
+            .map_err(|e| LinearisationError::failed(format!("the plant's Jacobian: {e}")))?;
+        let exact = match (self.plant.engine(), self.plant.tree_engine()) {
+            (Some(e), _) => e.exact_partials(),
+            (_, Some(e)) => e.exact_partials(),
+            (None, None) => false,
         };
-        let same_points =
-            plant_points == mechanics.points() && plant_bodies == mechanics.point_bodies();
-        if mechanics.coordinate_count() != nc || mechanics.points().len() != points || !same_points
-        {
-            return Err(LinearisationError::failed(format!(
-                "the tape engine of `{}` ({} coordinates, {} points) is not of the simulated \
-                 vehicle ({nc} coordinates, {points} points, on their bodies)",
-                mechanics.name(),
-                mechanics.coordinate_count(),
-                mechanics.points().len()
-            )));
-        }
-        self.linearise(Some(mechanics))
+        let method = if exact { "exact" } else { "exact, mechanics by differences" };
+        self.linearisation_from((a, b, c), method)
+    }
+
+    /// The plant's exact Jacobian at the current time and state with the voltages held now
+    /// ([`PlantJacobian`]; module documentation): A, B and C without the eigenvalues.
+    pub fn plant_jacobian(&mut self) -> Result<PlantJacobian, SimError> {
+        let t = self.time;
+        self.plant.jacobian(t, &self.x)
     }
 
     /// As [`Simulation::linearisation`], every entry by central differences of the plant (the
     /// check of the symbolic derivatives).
     pub fn linearisation_by_differences(&mut self) -> Result<Linearisation, LinearisationError> {
-        self.linearise(None)
+        let PlantJacobian { a, b, c } = self.plant_jacobian_by_differences()?;
+        self.linearisation_from((a, b, c), "central differences")
     }
 
-    fn linearise(
-        &mut self,
-        mechanics: Option<&TreeTape>,
-    ) -> Result<Linearisation, LinearisationError> {
+    /// As [`Simulation::plant_jacobian`], by central differences of the plant.
+    pub fn plant_jacobian_by_differences(&mut self) -> Result<PlantJacobian, LinearisationError> {
         let plant = &mut self.plant;
         let nc = plant.coordinate_count();
         let heads = plant.heads().len();
@@ -256,42 +265,33 @@ impl Simulation {
         let x0: Vec<f64> = self.x.clone();
         let u0 = plant.held.voltages.clone();
         let t = self.time;
-        let states: Vec<String> = (0..n).map(|i| plant.state_name(i)).collect();
-        let heads_named: Vec<String> = plant.heads().iter().map(|h| h.name.clone()).collect();
         // Step sizes: relative to each component, with a floor of its typical size (1 mm, 1 mrad,
-        // 1 mm/s, 1 rad/s... for Y and Yd; 1 A for a current linkage).
-        let step = |i: usize, v: f64| STEP * (v.abs() + if i < 2 * nc { 1e-3 } else { 1.0 });
-        let mut dx = vec![0.0; x0.len()];
-        // x' and the point forces (flattened, 3 per point) at (x, u).
-        let mut f = |plant: &mut Plant,
-                     x: &[f64],
-                     u: &[f64]|
-         -> Result<(DVector<f64>, DVector<f64>), LinearisationError> {
-            plant.held.voltages.copy_from_slice(u);
-            plant.forget_sampled_state();
-            plant
-                .derivative_at(t, x, &mut dx)
-                .map_err(|e| LinearisationError::failed(e.to_string()))?;
-            let forces = plant.point_forces();
-            let flat = forces.iter().flat_map(|f| f.iter().copied());
-            Ok((
-                DVector::from_column_slice(&dx[..n]),
-                DVector::from_iterator(3 * forces.len(), flat),
-            ))
+        // 1 mm/s, 1 rad/s... for Y and Yd; 1 A for a current linkage), but the position's
+        // absolute: the plant depends on it only through the guideway, on the scale of the air
+        // gap and the lateral offset, not of the distance from the origin.
+        let step = |i: usize, v: f64| match i {
+            0..3 => STEP * 1e-3,
+            _ => STEP * (v.abs() + if i < 2 * nc { 1e-3 } else { 1.0 }),
         };
-        let points = plant.point_forces().len();
+        let mut dx = vec![0.0; x0.len()];
+        // x' at (x, u).
+        let mut f =
+            |plant: &mut Plant, x: &[f64], u: &[f64]| -> Result<DVector<f64>, LinearisationError> {
+                plant.held.voltages.copy_from_slice(u);
+                plant.forget_sampled_state();
+                plant
+                    .derivative_at(t, x, &mut dx)
+                    .map_err(|e| LinearisationError::failed(e.to_string()))?;
+                Ok(DVector::from_column_slice(&dx[..n]))
+            };
         let mut a = DMatrix::zeros(n, n);
         let mut c = DMatrix::zeros(heads, n);
-        let mut forces_by_state = DMatrix::zeros(3 * points, n);
         for j in 0..n {
             let h = step(j, x0[j]);
             let (mut plus, mut minus) = (x0.clone(), x0.clone());
             plus[j] += h;
             minus[j] -= h;
-            let (rates_plus, forces_plus) = f(plant, &plus, &u0)?;
-            let (rates_minus, forces_minus) = f(plant, &minus, &u0)?;
-            a.set_column(j, &((rates_plus - rates_minus) / (2.0 * h)));
-            forces_by_state.set_column(j, &((forces_plus - forces_minus) / (2.0 * h)));
+            a.set_column(j, &((f(plant, &plus, &u0)? - f(plant, &minus, &u0)?) / (2.0 * h)));
             let gaps_plus: Vec<f64> = plant.air_gaps_at(&plus);
             let gaps_minus: Vec<f64> = plant.air_gaps_at(&minus);
             for i in 0..heads {
@@ -299,43 +299,31 @@ impl Simulation {
             }
         }
         let mut b = DMatrix::zeros(n, heads);
-        let mut forces_by_input = DMatrix::zeros(3 * points, heads);
         for j in 0..heads {
             let h = STEP * (u0[j].abs() + 1.0);
             let (mut plus, mut minus) = (u0.clone(), u0.clone());
             plus[j] += h;
             minus[j] -= h;
-            let (rates_plus, forces_plus) = f(plant, &x0, &plus)?;
-            let (rates_minus, forces_minus) = f(plant, &x0, &minus)?;
-            b.set_column(j, &((rates_plus - rates_minus) / (2.0 * h)));
-            forces_by_input.set_column(j, &((forces_plus - forces_minus) / (2.0 * h)));
-        }
-        if let Some(tape) = mechanics {
-            // The point forces at the operating point, where the derivatives are taken.
-            f(plant, &x0, &u0)?;
-            let state = TreeState {
-                coordinates: DVector::from_column_slice(&x0[..nc]),
-                rates: DVector::from_column_slice(&x0[nc..2 * nc]),
-            };
-            let lin = tape
-                .linearize(&plant.held.parameters, &state, plant.point_forces(), plant.gravity())
-                .map_err(|e| {
-                    LinearisationError::failed(format!("the tape engine's linearisation: {e}"))
-                })?;
-            // Y' = Yd exactly; Yd' by the chain rule through the point forces.
-            a.rows_mut(0, nc).fill(0.0);
-            a.view_mut((0, nc), (nc, nc)).fill_with_identity();
-            b.rows_mut(0, nc).fill(0.0);
-            let mut accelerations = &lin.by_forces * &forces_by_state;
-            let mut by_coordinates = accelerations.columns_mut(0, nc);
-            by_coordinates += &lin.by_coordinates;
-            let mut by_rates = accelerations.columns_mut(nc, nc);
-            by_rates += &lin.by_rates;
-            a.rows_mut(nc, nc).copy_from(&accelerations);
-            b.rows_mut(nc, nc).copy_from(&(&lin.by_forces * &forces_by_input));
+            b.set_column(j, &((f(plant, &x0, &plus)? - f(plant, &x0, &minus)?) / (2.0 * h)));
         }
         plant.held.voltages.copy_from_slice(&u0);
         plant.forget_sampled_state();
+        Ok(PlantJacobian { a, b, c })
+    }
+
+    /// The [`Linearisation`] of the plant at the current state with matrices A, B and C
+    /// computed by `method` ([`Linearisation::method`]).
+    fn linearisation_from(
+        &mut self,
+        (a, b, c): (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>),
+        method: &'static str,
+    ) -> Result<Linearisation, LinearisationError> {
+        let plant = &self.plant;
+        let nc = plant.coordinate_count();
+        let n = 2 * nc + plant.heads().len();
+        let states: Vec<String> = (0..n).map(|i| plant.state_name(i)).collect();
+        let heads_named: Vec<String> = plant.heads().iter().map(|h| h.name.clone()).collect();
+        let (x0, u0, t) = (self.x.clone(), plant.held.voltages.clone(), self.time);
         let mut eigenvalues = eigenvalues(&a).ok_or_else(|| {
             LinearisationError::failed("the eigenvalues of the linearisation were not found")
         })?;
@@ -351,6 +339,7 @@ impl Simulation {
             b,
             c,
             eigenvalues,
+            method,
         })
     }
 }
@@ -387,7 +376,7 @@ pub fn design_closed_loop(
     let mut sim = Simulation::new(&at_rest)?;
     let voltages = vec![design.operating_point.voltage; sim.plant().heads().len()];
     sim.hold_voltages(&voltages);
-    let lin = linearise_with_tape_if_possible(scenario, &mut sim)?;
+    let lin = linearise_exactly(scenario, &mut sim)?;
     let whole = closed_loop(&lin, design, &scenario.controller).map_err(|e| e.in_file(scenario))?;
     Ok((lin, whole))
 }

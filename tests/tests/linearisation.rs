@@ -274,12 +274,45 @@ fn an_undamped_suspension_is_predicted_unstable_and_its_simulation_grows() {
     );
 }
 
-/// The accelerations' rows of A and B from the tape engine's forward-mode derivatives of
-/// M, k and g (with the point forces differenced) against central differences of the whole
-/// plant, for the rigid and the sprung conveyor levitating at rest, with the design's load and
-/// once more with 25 kg on the sprung one.
+/// Compares an exact linearisation with central differences of the plant, row by row relative
+/// to each row's largest entry; returns the largest relative difference.
+fn compare_with_differences(
+    name: &str,
+    exact: &maglev_sim::Linearisation,
+    differences: &maglev_sim::Linearisation,
+) -> f64 {
+    let mut largest = 0.0f64;
+    for (ours, theirs, what) in [
+        (&exact.a, &differences.a, "A"),
+        (&exact.b, &differences.b, "B"),
+        (&exact.c, &differences.c, "C"),
+    ] {
+        assert_eq!(ours.shape(), theirs.shape(), "{name}: {what}");
+        for i in 0..ours.nrows() {
+            let scale = theirs.row(i).amax().max(ours.row(i).amax()).max(1e-9);
+            for j in 0..ours.ncols() {
+                let error = (ours[(i, j)] - theirs[(i, j)]).abs() / scale;
+                largest = largest.max(error);
+                assert!(
+                    error < 1e-5,
+                    "{name}: {what}[{i}][{j}] (row {}): {} exact, {} by differences",
+                    exact.states.get(i).map_or("?", |s| s.as_str()),
+                    ours[(i, j)],
+                    theirs[(i, j)]
+                );
+            }
+        }
+    }
+    largest
+}
+
+/// The plant's exact Jacobian (the CAS's derivatives of the mechanics chained with the
+/// magnets', the guideway's, the stops' and the drive's) against central differences of the
+/// whole plant, every entry of A, B and C: at the straight ride's levitation point, on the
+/// sprung conveyor (once more with 25 kg off centre), and in the curve ride's bend, where the
+/// electromagnet, the lateral offsets and the turning rail normal come in.
 #[test]
-fn symbolic_derivatives_of_the_mechanics_match_central_differences_of_the_plant() {
+fn the_exact_plant_jacobian_matches_central_differences_of_the_plant() {
     for (name, load) in [
         ("straight-ride.json", None),
         ("sprung-straight-ride.json", None),
@@ -301,34 +334,21 @@ fn symbolic_derivatives_of_the_mechanics_match_central_differences_of_the_plant(
         let mut sim = maglev_sim::Simulation::new(&s).unwrap();
         let heads = sim.plant().heads().len();
         sim.hold_voltages(&vec![d.operating_point.voltage; heads]);
-        let tape = maglev_dynamics::TreeTape::new(s.geometry()).unwrap();
-        let symbolic = sim.linearisation(&tape).unwrap();
+        let exact = sim.linearisation().unwrap();
         let differences = sim.linearisation_by_differences().unwrap();
-        let nc = symbolic.states.iter().position(|n| n == "x'").unwrap();
-        let mut largest = 0.0f64;
-        for (ours, theirs, what) in
-            [(&symbolic.a, &differences.a, "A"), (&symbolic.b, &differences.b, "B")]
-        {
-            for i in nc..2 * nc {
-                let scale = theirs.row(i).amax().max(1e-6);
-                for j in 0..ours.ncols() {
-                    let error = (ours[(i, j)] - theirs[(i, j)]).abs() / scale;
-                    largest = largest.max(error);
-                    assert!(
-                        error < 1e-5,
-                        "{name}: {what}[{}][{j}]: {} symbolic, {} by differences",
-                        symbolic.states[i],
-                        ours[(i, j)],
-                        theirs[(i, j)]
-                    );
-                }
-            }
-        }
-        // The rows that are not the accelerations' are the same computation in both.
-        assert_eq!(
-            symbolic.a.rows(2 * nc, symbolic.a.nrows() - 2 * nc),
-            differences.a.rows(2 * nc, symbolic.a.nrows() - 2 * nc)
-        );
+        let largest = compare_with_differences(name, &exact, &differences);
         println!("{name}: largest relative difference {largest:.1e}");
+    }
+    // In the bend, moving (the curve ride at 12 s; on the entry straight the lateral offsets are
+    // near zero, where the electromagnet's G(|eps|) has a kink that differences straddle),
+    // and on the straight ride during its
+    // acceleration (speed control on).
+    for (name, at) in [("curve-ride.json", 12.0), ("straight-ride.json", 1.2)] {
+        let s = scenario(name);
+        let exact = maglev_sim::linearise_scenario(&s, Some(at)).unwrap();
+        let differences = maglev_sim::linearise_scenario_by_differences(&s, Some(at)).unwrap();
+        assert_eq!(exact.operating_point, differences.operating_point, "{name}");
+        let largest = compare_with_differences(name, &exact, &differences);
+        println!("{name} at {at} s: largest relative difference {largest:.1e}");
     }
 }

@@ -1,7 +1,8 @@
 //! `maglev linearize SCENARIO [--at TIME] [--json]`: the whole vehicle linearised where the
 //! scenario has taken it at TIME (default: its end): x' = A x + B u, y = C x with the state
 //! Y, Yd and the coils' current linkages, the coil voltages as inputs and the air gaps as
-//! outputs, and the eigenvalues of A. Central differences of the simulation's plant.
+//! outputs, and the eigenvalues of A, from the plant's exact Jacobian
+//! (`maglev_sim::Simulation::plant_jacobian`).
 
 use std::path::Path;
 
@@ -20,10 +21,7 @@ fn to_json(scenario: &Path, lin: &Linearisation) -> Value {
     json!({
         "scenario": scenario.display().to_string(),
         "time": lin.time,
-        "method": "accelerations: the tape engine's forward-mode derivatives of M, k and g \
-                   chained with central differences of the point forces (magnets, stops, \
-                   motors); voltage equations and air gaps: central differences of the \
-                   simulation's plant; relative steps of 1e-4",
+        "method": lin.method,
         "states": lin.states,
         "inputs": lin.inputs,
         "outputs": lin.outputs,
@@ -46,12 +44,13 @@ pub fn run(scenario_path: &Path, at: Option<f64>, json: bool) -> Result<(), CliE
     let mut lines = vec![
         format!(
             "linearisation of {} at t = {} s: {} states, {} inputs (coil voltages), {} outputs \
-             (air gaps); accelerations from the tape engine's derivatives",
+             (air gaps); derivatives: {}",
             scenario_path.display(),
             maglev_geometry::Seconds(lin.time),
             lin.states.len(),
             lin.inputs.len(),
-            lin.outputs.len()
+            lin.outputs.len(),
+            lin.method
         ),
         format!("states: {}", lin.states.join(", ")),
         "eigenvalues of A [1/s]:".to_string(),

@@ -335,6 +335,24 @@ impl CellPair {
         })
     }
 
+    /// The second partial derivatives `(d²p/ds², d²p/(ds dt), d²p/dt²)` of both bicubics at
+    /// offsets `(s, t)`, straightforwardly (the Jacobians need them, not the integration).
+    pub(crate) fn second_derivatives(&self, s: f64, t: f64) -> ([f64; 2], [f64; 2], [f64; 2]) {
+        let c = |i: usize, j: usize| {
+            let (a, b) = self.c[i][j].lanes();
+            [a, b]
+        };
+        let lanes = |f: &dyn Fn(usize) -> f64| [f(0), f(1)];
+        let row =
+            |i: usize, k: usize| c(i, 0)[k] + t * (c(i, 1)[k] + t * (c(i, 2)[k] + t * c(i, 3)[k]));
+        let slope = |i: usize, k: usize| c(i, 1)[k] + t * (2.0 * c(i, 2)[k] + 3.0 * t * c(i, 3)[k]);
+        let curve = |i: usize, k: usize| 2.0 * c(i, 2)[k] + 6.0 * t * c(i, 3)[k];
+        let ss = lanes(&|k| 2.0 * row(2, k) + 6.0 * s * row(3, k));
+        let st = lanes(&|k| slope(1, k) + s * (2.0 * slope(2, k) + 3.0 * s * slope(3, k)));
+        let tt = lanes(&|k| curve(0, k) + s * (curve(1, k) + s * (curve(2, k) + s * curve(3, k))));
+        (ss, st, tt)
+    }
+
     /// Values and partial derivatives `(p, dp/ds, dp/dt)` of both bicubics at offsets
     /// `(s, t)`: Horner in t for the four rows (value and slope), then in s.
     #[inline(always)]

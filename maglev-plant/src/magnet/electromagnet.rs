@@ -48,7 +48,7 @@ use std::path::Path;
 use maglev_geometry::{Document, Field, InputError};
 
 use super::circuit::{CircuitParameters, GapShape, MU0};
-use super::{MagnetInput, MagnetModel, MagnetOutput, OutOfRange};
+use super::{FluxSecondDerivatives, MagnetInput, MagnetModel, MagnetOutput, OutOfRange};
 
 /// The analytic electromagnet of paper eqs. 5, 6 (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
@@ -153,6 +153,29 @@ impl MagnetModel for Electromagnet {
         outputs: &mut [MagnetOutput],
     ) -> Result<(), (usize, OutOfRange)> {
         super::evaluate_each(self, inputs, outputs)
+    }
+
+    /// psi = 2 c N theta G(delta, eps) (c = mu0 l / 4) differentiated twice: linear in theta.
+    fn flux_second_derivatives(
+        &self,
+        input: MagnetInput,
+    ) -> Result<FluxSecondDerivatives, OutOfRange> {
+        let MagnetInput { current_linkage: theta, air_gap: delta, lateral_offset: eps } = input;
+        let a = self.pole_width;
+        super::check_current_and_gap(theta, delta)?;
+        if eps.is_nan() {
+            return Err(OutOfRange { input: "lateral_offset", value: eps, min: -a, max: a });
+        }
+        let g = GapShape::new(a, delta, eps.clamp(-a, a));
+        let k = 0.5 * MU0 * self.length * self.turns;
+        Ok(FluxSecondDerivatives {
+            theta_theta: 0.0,
+            theta_gap: k * g.g_d,
+            theta_offset: k * g.g_e,
+            gap_gap: k * theta * g.g_dd,
+            gap_offset: k * theta * g.g_de,
+            offset_offset: k * theta * g.g_ee,
+        })
     }
 
     fn turns(&self) -> f64 {

@@ -1,7 +1,9 @@
 //! Model errors of the magnets: the plant's magnets differ from the model the controller was
 //! designed on by factors the design does not know (design studies of robustness).
 
-use super::{MagnetInput, MagnetModel, MagnetOutput, OutOfRange, PlantMagnetOutput};
+use super::{
+    FluxSecondDerivatives, MagnetInput, MagnetModel, MagnetOutput, OutOfRange, PlantMagnetOutput,
+};
 
 /// How far the real magnets are from their model: the lift and guidance forces, the flux
 /// linkage psi (and so its partial derivatives in eq. 3) and the coil resistance, each scaled
@@ -78,6 +80,13 @@ impl MagnetModel for ScaledMagnet {
             o.dflux_dlateral_offset *= p;
         }
         result
+    }
+
+    fn flux_second_derivatives(
+        &self,
+        input: MagnetInput,
+    ) -> Result<FluxSecondDerivatives, OutOfRange> {
+        Ok(self.nominal.flux_second_derivatives(input)?.scaled(self.errors.flux_linkage_scale))
     }
 
     fn turns(&self) -> f64 {

@@ -124,6 +124,87 @@ impl From<&MagnetOutput> for PlantMagnetOutput {
     }
 }
 
+/// The second partial derivatives of a magnet's flux linkage psi(theta, delta, eps) at one
+/// input: what the exact Jacobian of the voltage equation (paper eq. 3) needs, since
+/// theta' = (u - R theta / N - dpsi/ddelta delta' - dpsi/deps eps') / (dpsi/dtheta) contains
+/// the first derivatives ([`MagnetModel::flux_second_derivatives`]). theta is the current
+/// linkage \[A\], delta the air gap \[m\], eps the lateral offset \[m\].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FluxSecondDerivatives {
+    /// d²psi/dtheta² \[Wb/A²\].
+    pub theta_theta: f64,
+    /// d²psi/(dtheta ddelta) \[Wb/(A m)\].
+    pub theta_gap: f64,
+    /// d²psi/(dtheta deps) \[Wb/(A m)\].
+    pub theta_offset: f64,
+    /// d²psi/ddelta² \[Wb/m²\].
+    pub gap_gap: f64,
+    /// d²psi/(ddelta deps) \[Wb/m²\].
+    pub gap_offset: f64,
+    /// d²psi/deps² \[Wb/m²\].
+    pub offset_offset: f64,
+}
+
+impl FluxSecondDerivatives {
+    /// Every entry times `scale` (a flux linkage scaled by it).
+    pub fn scaled(self, scale: f64) -> FluxSecondDerivatives {
+        FluxSecondDerivatives {
+            theta_theta: self.theta_theta * scale,
+            theta_gap: self.theta_gap * scale,
+            theta_offset: self.theta_offset * scale,
+            gap_gap: self.gap_gap * scale,
+            gap_offset: self.gap_offset * scale,
+            offset_offset: self.offset_offset * scale,
+        }
+    }
+
+    /// Central differences of a model's first derivatives of psi: the default of
+    /// [`MagnetModel::flux_second_derivatives`]. Steps 1e-6 of theta (at least 1e-3 A) and of
+    /// delta and eps (at least 1e-9 m), kept inside the model's range by
+    /// one-sided differences where a central one would leave it.
+    pub fn by_differences<M: MagnetModel + ?Sized>(
+        model: &M,
+        input: MagnetInput,
+    ) -> Result<FluxSecondDerivatives, OutOfRange> {
+        let flux = |i: MagnetInput| -> Result<[f64; 3], OutOfRange> {
+            let o = model.evaluate(i)?;
+            Ok([o.dflux_dcurrent_linkage, o.dflux_dair_gap, o.dflux_dlateral_offset])
+        };
+        let at = flux(input)?;
+        let mut columns = [[0.0; 3]; 3];
+        for (k, column) in columns.iter_mut().enumerate() {
+            let x = [input.current_linkage, input.air_gap, input.lateral_offset][k];
+            let h = 1e-6 * x.abs().max(if k == 0 { 1e3 } else { 1e-3 });
+            let shifted = |dx: f64| {
+                let mut i = input;
+                match k {
+                    0 => i.current_linkage += dx,
+                    1 => i.air_gap += dx,
+                    _ => i.lateral_offset += dx,
+                }
+                i
+            };
+            let (up, down) = (flux(shifted(h)), flux(shifted(-h)));
+            *column = match (up, down) {
+                (Ok(u), Ok(d)) => std::array::from_fn(|j| (u[j] - d[j]) / (2.0 * h)),
+                (Ok(u), Err(_)) => std::array::from_fn(|j| (u[j] - at[j]) / h),
+                (Err(_), Ok(d)) => std::array::from_fn(|j| (at[j] - d[j]) / h),
+                (Err(e), Err(_)) => return Err(e),
+            };
+        }
+        // Symmetric: the mean of the two differences of each mixed derivative.
+        let mixed = |a: usize, b: usize| 0.5 * (columns[a][b] + columns[b][a]);
+        Ok(FluxSecondDerivatives {
+            theta_theta: columns[0][0],
+            theta_gap: mixed(0, 1),
+            theta_offset: mixed(0, 2),
+            gap_gap: columns[1][1],
+            gap_offset: mixed(1, 2),
+            offset_offset: columns[2][2],
+        })
+    }
+}
+
 /// An input outside a model's valid range, under the "error" policy.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OutOfRange {
@@ -230,6 +311,19 @@ pub trait MagnetModel: Send + Sync {
             *output = PlantMagnetOutput::from(&self.evaluate(*input)?);
             Ok(())
         })
+    }
+
+    /// The second partial derivatives of the flux linkage at `input`
+    /// ([`FluxSecondDerivatives`]), with the out-of-range behaviour of [`Self::evaluate`]
+    /// (derivatives of the model at the clamped input). The default differences the first
+    /// derivatives of [`Self::evaluate`] ([`FluxSecondDerivatives::by_differences`]); the
+    /// table magnet (its bicubic's second derivatives) and the electromagnet (eqs. 5-6
+    /// differentiated) override it with exact ones.
+    fn flux_second_derivatives(
+        &self,
+        input: MagnetInput,
+    ) -> Result<FluxSecondDerivatives, OutOfRange> {
+        FluxSecondDerivatives::by_differences(self, input)
     }
 
     /// Number of turns N of the coil.

@@ -23,7 +23,9 @@ use maglev_geometry::{Document, Field, InputError, Num};
 
 use super::bicubic::{cell_coefficients, Axis, CellPair, PlantCell};
 use super::circuit::CircuitParameters;
-use super::{MagnetInput, MagnetModel, MagnetOutput, OutOfRange, PlantMagnetOutput};
+use super::{
+    FluxSecondDerivatives, MagnetInput, MagnetModel, MagnetOutput, OutOfRange, PlantMagnetOutput,
+};
 
 /// The value of the optional `format` field of a JSON table file.
 pub const TABLE_FORMAT: &str = "maglev-magnet-table";
@@ -1140,6 +1142,22 @@ impl MagnetModel for TableMagnet {
                 *output = self.plant_general(input)?;
             }
             Ok(())
+        })
+    }
+
+    /// The second derivatives of the bicubic interpolant of psi(theta, delta) in the cell of
+    /// the (clamped) input; psi does not depend on eps.
+    fn flux_second_derivatives(
+        &self,
+        input: MagnetInput,
+    ) -> Result<FluxSecondDerivatives, OutOfRange> {
+        let ((kt, s), (kd, w), _, _) = self.limit_and_locate(&input)?;
+        let (ss, st, tt) = self.cells[kt * self.delta_cells + kd].second_derivatives(s, w);
+        Ok(FluxSecondDerivatives {
+            theta_theta: ss[1],
+            theta_gap: st[1],
+            gap_gap: tt[1],
+            ..FluxSecondDerivatives::default()
         })
     }
 

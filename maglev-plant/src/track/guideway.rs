@@ -55,7 +55,7 @@ use std::fmt;
 use std::path::Path;
 
 use maglev_geometry::{Document, Field, InputError, Num};
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 /// Default length of the entry straight \[m\].
 pub const DEFAULT_ENTRY_LENGTH: f64 = 2.0;
@@ -286,6 +286,21 @@ pub struct LineLocation {
 }
 
 impl LineLocation {
+    /// The derivative of the foot's normal n by the located point `p` (a 3 x 3 matrix,
+    /// horizontal): zero on the straights; in the bend, whose centre is the origin, n is the
+    /// horizontal unit vector from the centre to p and turns with it, dn/dp = t tᵀ / rho (t
+    /// the tangent, rho the horizontal distance of p from the centre). With it, the lateral
+    /// offset eps has the gradient n and its rate n . v the gradient (dn/dp)ᵀ v.
+    pub fn normal_derivative(&self, p: &Vector3<f64>) -> Matrix3<f64> {
+        match self.foot.segment {
+            Segment::Entry | Segment::Exit => Matrix3::zeros(),
+            Segment::Bend => {
+                let rho = (p.x * p.x + p.y * p.y).sqrt();
+                self.foot.tangent * self.foot.tangent.transpose() / rho
+            }
+        }
+    }
+
     /// Arc length s of the foot point \[m\].
     pub fn arc_length(&self) -> f64 {
         self.foot.arc_length

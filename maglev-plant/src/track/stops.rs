@@ -54,6 +54,16 @@ impl Stops {
         }
     }
 
+    /// The derivatives of [`force`](Self::force) in contact state `contact` by the gap
+    /// \[N/m\] and by the gap rate \[N s/m\]: the stiffness and the damping in contact, zero
+    /// out of it (a change of contact is a state event, not part of the derivative).
+    pub fn force_derivatives(&self, contact: Contact) -> (f64, f64) {
+        match contact {
+            Contact::None => (0.0, 0.0),
+            Contact::Lower | Contact::Upper => (self.stiffness, self.damping),
+        }
+    }
+
     /// The contact state after an event: entering a stop when the gap passes it, leaving when
     /// the contact force changes sign.
     pub fn next_contact(&self, contact: Contact, gap: f64, gap_rate: f64) -> Contact {

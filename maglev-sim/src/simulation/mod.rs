@@ -17,6 +17,7 @@
 mod design;
 mod engine;
 mod error;
+mod jacobian;
 mod loads;
 mod plant;
 mod record;
@@ -27,6 +28,7 @@ mod start;
 pub use design::{controller_design, module_suspension};
 pub use engine::{check_engine, engine_for, engine_reason, MAX_SIMULATED_COORDINATES};
 pub use error::{RunError, SetupError, SimError};
+pub use jacobian::PlantJacobian;
 pub use plant::{Head, HeldState, Observation, Plant};
 pub use run::{
     run, Discard, HeadPeaks, RecordedRun, RunControl, RunOutput, RunStatus, StopReason,

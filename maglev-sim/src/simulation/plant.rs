@@ -534,17 +534,6 @@ impl Plant {
         self.work.gaps_valid = false;
     }
 
-    /// The force on every point of the geometry, in its body's axes, at the state of the last
-    /// evaluation \[N\].
-    pub(crate) fn point_forces(&self) -> &[Vector3<f64>] {
-        &self.work.forces
-    }
-
-    /// The acceleration of gravity g0 \[m/s^2\].
-    pub(crate) fn gravity(&self) -> f64 {
-        self.model.gravity
-    }
-
     /// x' = f(t, x) with the voltages, contacts and propulsion held now.
     pub(crate) fn derivative_at(
         &mut self,
