@@ -5,7 +5,8 @@
 //! - `sprung_conveyor_forward_dynamics`: M, k and g by the generated engine and Ydd by the
 //!   tree's L^T D L solve (`TreeSolver`), as the simulation computes them;
 //! - `sprung_conveyor_forward_dynamics_derivatives`: the generated engine's exact partials
-//!   (`equation_partials`) and `forward_dynamics_derivatives`: Ydd, dYdd/dY, dYdd/dYd and
+//!   (`equation_partials`) and the forward-dynamics derivatives
+//!   (`ForwardDynamicsDerivatives::compute`, buffers reused): Ydd, dYdd/dY, dYdd/dYd and
 //!   dYdd/dQ = M^-1;
 //! - `sprung_conveyor_equation_partials`: the partials alone;
 //! - `sprung_conveyor_forward_dynamics_derivatives_tape`: the same by the tape engine.
@@ -17,7 +18,7 @@ use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use maglev_dynamics::{
-    forward_dynamics_derivatives, DVector, EquationPartials, Geometry, InertialParameters, Load,
+    DVector, EquationPartials, ForwardDynamicsDerivatives, Geometry, InertialParameters, Load,
     Matrix3, MultibodyDynamics, SprungConveyor, TreeEquations, TreeSolver, TreeState, TreeTape,
     Vector3,
 };
@@ -75,6 +76,7 @@ fn bench(c: &mut Criterion) {
         })
     });
     let mut partials = EquationPartials::zeros(n, points);
+    let mut derivatives = ForwardDynamicsDerivatives::zeros(n);
     let engines: [(&str, &dyn MultibodyDynamics); 2] = [("", &generated), ("_tape", &tape)];
     for (suffix, engine) in engines {
         group.bench_function(
@@ -89,7 +91,8 @@ fn bench(c: &mut Criterion) {
                             9.81,
                             &mut partials,
                         );
-                        black_box(forward_dynamics_derivatives(&partials).unwrap());
+                        derivatives.compute(&partials).unwrap();
+                        black_box(&derivatives);
                     }
                 })
             },

@@ -121,7 +121,10 @@ impl EquationPartials {
 /// ∂Ydd/∂Q    = M^-1            (Q: generalised forces added to g)
 /// ∂Ydd/∂F    = M^-1 ∂g/∂F      (F: the point forces, [`by_forces`](Self::by_forces))
 /// ```
-#[derive(Debug, Clone, PartialEq)]
+///
+/// [`forward_dynamics_derivatives`] makes one; [`compute`](Self::compute) fills one again
+/// without allocating (its buffers are reused), for callers in a loop.
+#[derive(Debug, Clone)]
 pub struct ForwardDynamicsDerivatives {
     /// Ydd \[m/s^2, rad/s^2\].
     pub accelerations: DVector<f64>,
@@ -131,9 +134,108 @@ pub struct ForwardDynamicsDerivatives {
     pub by_rates: DMatrix<f64>,
     /// ∂Ydd/∂Q = M^-1, n x n, for generalised forces Q added to g \[1/kg, 1/(kg m^2)\].
     pub by_generalized_forces: DMatrix<f64>,
+    /// Work space: the Cholesky factor, its inverse, the residual's derivatives (4 n²).
+    scratch: Vec<f64>,
+}
+
+impl PartialEq for ForwardDynamicsDerivatives {
+    /// Equal if the results are (the work space is not compared).
+    fn eq(&self, other: &Self) -> bool {
+        self.accelerations == other.accelerations
+            && self.by_coordinates == other.by_coordinates
+            && self.by_rates == other.by_rates
+            && self.by_generalized_forces == other.by_generalized_forces
+    }
 }
 
 impl ForwardDynamicsDerivatives {
+    /// Every entry zero, for `coordinate_count` coordinates.
+    pub fn zeros(coordinate_count: usize) -> ForwardDynamicsDerivatives {
+        let n = coordinate_count;
+        ForwardDynamicsDerivatives {
+            accelerations: DVector::zeros(n),
+            by_coordinates: DMatrix::zeros(n, n),
+            by_rates: DMatrix::zeros(n, n),
+            by_generalized_forces: DMatrix::zeros(n, n),
+            scratch: vec![0.0; 4 * n * n],
+        }
+    }
+
+    /// Computes these derivatives from the equations' partials (see
+    /// [`forward_dynamics_derivatives`]), reusing the buffers (resized if `partials` has
+    /// another number of coordinates). Fails if M is not positive definite; the entries are
+    /// then unspecified.
+    pub fn compute(&mut self, partials: &EquationPartials) -> Result<(), DynamicsError> {
+        let n = partials.coordinate_count();
+        if self.accelerations.len() != n {
+            *self = ForwardDynamicsDerivatives::zeros(n);
+        }
+        let eq = &partials.equations;
+        let (factors, residual) = self.scratch.split_at_mut(2 * n * n);
+        spd_inverse(&eq.mass_matrix, factors, self.by_generalized_forces.as_mut_slice())
+            .ok_or(DynamicsError::SingularMassMatrix)?;
+        let m_inv = self.by_generalized_forces.as_slice();
+        // Column-major products written out (`axpy` of columns, skipping zeros): for these
+        // sizes nalgebra's general product packs its operands for matrixmultiply's kernel and
+        // costs more than the arithmetic (callgrind and criterion,
+        // examples/derivative_instructions.rs).
+        let times_inverse = |x: &[f64], out: &mut [f64]| {
+            out.fill(0.0);
+            for (k, &xk) in x.iter().enumerate() {
+                if xk != 0.0 {
+                    for (o, m) in out.iter_mut().zip(&m_inv[k * n..(k + 1) * n]) {
+                        *o += m * xk;
+                    }
+                }
+            }
+        };
+        // g - k into the first column of the residual's space, then Ydd.
+        let rhs = &mut residual[..n];
+        for ((r, g), k) in
+            rhs.iter_mut().zip(eq.generalized_forces.iter()).zip(eq.gyroscopic.iter())
+        {
+            *r = g - k;
+        }
+        let accelerations = self.accelerations.as_mut_slice();
+        times_inverse(rhs, accelerations);
+        if accelerations.iter().any(|a| !a.is_finite()) {
+            return Err(DynamicsError::SingularMassMatrix);
+        }
+        // The residual's derivatives: ∂(g - k - M Ydd)/∂Y_k, then ∂(g - k)/∂Yd_k, by columns.
+        let (by_q, by_qd) = residual.split_at_mut(n * n);
+        let difference = |a: &DMatrix<f64>, b: &DMatrix<f64>, out: &mut [f64]| {
+            for ((o, x), y) in out.iter_mut().zip(a.as_slice()).zip(b.as_slice()) {
+                *o = x - y;
+            }
+        };
+        difference(
+            &partials.generalized_forces_by_coordinates,
+            &partials.gyroscopic_by_coordinates,
+            by_q,
+        );
+        difference(&partials.generalized_forces_by_rates, &partials.gyroscopic_by_rates, by_qd);
+        for k in (0..n).filter(|&k| partials.mass_matrix_depends_on[k]) {
+            let dm = partials.mass_matrix_by_coordinates[k].as_slice();
+            let column = &mut by_q[k * n..(k + 1) * n];
+            for (j, &a) in accelerations.iter().enumerate() {
+                for (c, m) in column.iter_mut().zip(&dm[j * n..(j + 1) * n]) {
+                    *c -= m * a;
+                }
+            }
+        }
+        for (column, out) in
+            by_q.chunks_exact(n).zip(self.by_coordinates.as_mut_slice().chunks_exact_mut(n))
+        {
+            times_inverse(column, out);
+        }
+        for (column, out) in
+            by_qd.chunks_exact(n).zip(self.by_rates.as_mut_slice().chunks_exact_mut(n))
+        {
+            times_inverse(column, out);
+        }
+        Ok(())
+    }
+
     /// ∂Ydd/∂F = M^-1 ∂g/∂F, n x 3P, of the partials these derivatives were computed from:
     /// column 3 p + a for component a of the force on point p, in its body's axes \[per N s^2\].
     pub fn by_forces(&self, partials: &EquationPartials) -> DMatrix<f64> {
@@ -148,63 +250,9 @@ impl ForwardDynamicsDerivatives {
 pub fn forward_dynamics_derivatives(
     partials: &EquationPartials,
 ) -> Result<ForwardDynamicsDerivatives, DynamicsError> {
-    let n = partials.coordinate_count();
-    let eq = &partials.equations;
-    let inverse = spd_inverse(&eq.mass_matrix).ok_or(DynamicsError::SingularMassMatrix)?;
-    let m_inv = inverse.as_slice();
-    // Column-major products written out (`axpy` of columns, skipping zeros): for these sizes
-    // nalgebra's general product packs its operands for matrixmultiply's kernel and costs
-    // more than the arithmetic (callgrind, examples/derivative_instructions.rs).
-    let times_inverse = |x: &[f64], out: &mut [f64]| {
-        out.fill(0.0);
-        for (k, &xk) in x.iter().enumerate() {
-            if xk != 0.0 {
-                for (o, m) in out.iter_mut().zip(&m_inv[k * n..(k + 1) * n]) {
-                    *o += m * xk;
-                }
-            }
-        }
-    };
-    let rhs: Vec<f64> =
-        eq.generalized_forces.iter().zip(eq.gyroscopic.iter()).map(|(g, k)| g - k).collect();
-    let mut accelerations = vec![0.0; n];
-    times_inverse(&rhs, &mut accelerations);
-    if accelerations.iter().any(|a| !a.is_finite()) {
-        return Err(DynamicsError::SingularMassMatrix);
-    }
-    // The residual's derivatives: ∂(g - k - M Ydd)/∂Y_k, then ∂(g - k)/∂Yd_k, column by column.
-    let mut residual = vec![0.0; n * 2 * n];
-    let (by_q, by_qd) = residual.split_at_mut(n * n);
-    let difference = |a: &DMatrix<f64>, b: &DMatrix<f64>, out: &mut [f64]| {
-        for ((o, x), y) in out.iter_mut().zip(a.as_slice()).zip(b.as_slice()) {
-            *o = x - y;
-        }
-    };
-    difference(
-        &partials.generalized_forces_by_coordinates,
-        &partials.gyroscopic_by_coordinates,
-        by_q,
-    );
-    difference(&partials.generalized_forces_by_rates, &partials.gyroscopic_by_rates, by_qd);
-    for k in (0..n).filter(|&k| partials.mass_matrix_depends_on[k]) {
-        let dm = partials.mass_matrix_by_coordinates[k].as_slice();
-        let column = &mut by_q[k * n..(k + 1) * n];
-        for (j, &a) in accelerations.iter().enumerate() {
-            for (c, m) in column.iter_mut().zip(&dm[j * n..(j + 1) * n]) {
-                *c -= m * a;
-            }
-        }
-    }
-    let mut derivatives = vec![0.0; n * 2 * n];
-    for (column, out) in residual.chunks_exact(n).zip(derivatives.chunks_exact_mut(n)) {
-        times_inverse(column, out);
-    }
-    Ok(ForwardDynamicsDerivatives {
-        accelerations: DVector::from_vec(accelerations),
-        by_coordinates: DMatrix::from_column_slice(n, n, &derivatives[..n * n]),
-        by_rates: DMatrix::from_column_slice(n, n, &derivatives[n * n..]),
-        by_generalized_forces: inverse,
-    })
+    let mut out = ForwardDynamicsDerivatives::zeros(partials.coordinate_count());
+    out.compute(partials)?;
+    Ok(out)
 }
 
 /// The inverse of a symmetric positive definite matrix by its Cholesky factor L (M = L Lᵀ,
@@ -214,11 +262,12 @@ pub fn forward_dynamics_derivatives(
 /// columns one by one through its general triangular solver: for the sprung conveyor's 10 x 10
 /// M that took 24 500 instructions against about 3 000 here (callgrind,
 /// `examples/derivative_instructions.rs`), a third of all the forward-dynamics derivatives.
-fn spd_inverse(m: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+fn spd_inverse(m: &DMatrix<f64>, factors: &mut [f64], inverse: &mut [f64]) -> Option<()> {
     let n = m.nrows();
     let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let (l, xt) = factors.split_at_mut(n * n);
     // L by rows: l[i * n + k] = L[i][k], so that the sums run along contiguous rows.
-    let mut l = vec![0.0; n * n];
+    l.fill(0.0);
     for j in 0..n {
         let d = m[(j, j)] - dot(&l[j * n..j * n + j], &l[j * n..j * n + j]);
         if !(d > 0.0 && d.is_finite()) {
@@ -231,7 +280,7 @@ fn spd_inverse(m: &DMatrix<f64>) -> Option<DMatrix<f64>> {
         }
     }
     // X = L^-1 (L X = E), stored transposed: xt[j * n + k] = X[k][j], zero for k < j.
-    let mut xt = vec![0.0; n * n];
+    xt.fill(0.0);
     for j in 0..n {
         xt[j * n + j] = 1.0 / l[j * n + j];
         for i in j + 1..n {
@@ -239,16 +288,16 @@ fn spd_inverse(m: &DMatrix<f64>) -> Option<DMatrix<f64>> {
                 -dot(&l[i * n + j..i * n + i], &xt[j * n + j..j * n + i]) / l[i * n + i];
         }
     }
-    // M^-1 = Xᵀ X: entry (i, j) is the sum over k >= max(i, j) of X[k][i] X[k][j].
-    let mut inverse = DMatrix::zeros(n, n);
+    // M^-1 = Xᵀ X (column-major, symmetric): entry (i, j) is the sum over k >= max(i, j) of
+    // X[k][i] X[k][j].
     for j in 0..n {
         for i in j..n {
             let v = dot(&xt[i * n + i..i * n + n], &xt[j * n + i..j * n + n]);
-            inverse[(i, j)] = v;
-            inverse[(j, i)] = v;
+            inverse[j * n + i] = v;
+            inverse[i * n + j] = v;
         }
     }
-    Some(inverse)
+    Some(())
 }
 
 /// Central differences of `equations` at `state` and `forces`: the partials of an engine that
