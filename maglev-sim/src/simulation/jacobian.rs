@@ -25,8 +25,7 @@
 //! derivative: the Jacobian is that of the smooth piece the state is on.
 
 use maglev_dynamics::{
-    forward_dynamics_derivatives, DMatrix, EquationPartials, PointJacobian, PointKinematics,
-    Vector3,
+    DMatrix, EquationPartials, ForwardDynamicsDerivatives, PointJacobian, PointKinematics, Vector3,
 };
 use maglev_plant::magnet::MagnetInput;
 
@@ -46,89 +45,159 @@ pub struct PlantJacobian {
     pub c: DMatrix<f64>,
 }
 
+/// What [`Plant::jacobian`] computes into, kept by the plant between calls so that a caller
+/// in a loop (the FMU's directional derivatives, a Python batch) does not allocate it each time.
+pub(crate) struct JacobianWorkspace {
+    dx: Vec<f64>,
+    kinematics: Vec<PointKinematics>,
+    jacobians: Vec<PointJacobian>,
+    partials: EquationPartials,
+    dynamics: ForwardDynamicsDerivatives,
+}
+
+impl JacobianWorkspace {
+    fn new(coordinates: usize, points: usize, state: usize) -> JacobianWorkspace {
+        JacobianWorkspace {
+            dx: vec![0.0; state],
+            kinematics: vec![PointKinematics::default(); points],
+            jacobians: vec![PointJacobian::zeros(coordinates); points],
+            partials: EquationPartials::zeros(coordinates, points),
+            dynamics: ForwardDynamicsDerivatives::zeros(coordinates),
+        }
+    }
+
+    fn fits(&self, coordinates: usize, points: usize, state: usize) -> bool {
+        self.dx.len() == state
+            && self.jacobians.len() == points
+            && self.partials.coordinate_count() == coordinates
+    }
+}
+
 /// A row vector over x.
 type Row = nalgebra::RowDVector<f64>;
+
+/// out += scale x, entry by entry (`out` a row of a matrix or a [`Row`]).
+fn add_scaled<'a>(out: impl Iterator<Item = &'a mut f64>, scale: f64, x: &Row) {
+    for (o, v) in out.zip(x.iter()) {
+        *o += scale * v;
+    }
+}
 
 impl Plant {
     /// The exact Jacobian of x' = f(t, x) with the voltages, contacts and propulsion held now
     /// (module documentation). `x` is the whole state (with the speed controller's integral,
     /// which the Jacobian leaves out). Fails where an evaluation of the plant would.
     pub(crate) fn jacobian(&mut self, t: f64, x: &[f64]) -> Result<PlantJacobian, SimError> {
+        let (nc, points) = (self.model.coordinates, self.work.forces.len());
+        let mut work = match self.work.jacobian.take() {
+            Some(w) if w.fits(nc, points, x.len()) => w,
+            _ => Box::new(JacobianWorkspace::new(nc, points, x.len())),
+        };
+        let result = self.jacobian_in(t, x, &mut work);
+        self.work.jacobian = Some(work);
+        self.forget_sampled_state();
+        result
+    }
+
+    fn jacobian_in(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        work: &mut JacobianWorkspace,
+    ) -> Result<PlantJacobian, SimError> {
         let nc = self.model.coordinates;
         let heads = self.model.heads.len();
         let n = 2 * nc + heads;
         let theta = 2 * nc;
         // x' and the point forces at x (and every check of an evaluation).
-        let mut dx = vec![0.0; x.len()];
+        let JacobianWorkspace { dx, kinematics, jacobians, partials, dynamics } = work;
         self.forget_sampled_state();
-        self.evaluate(t, x, &mut dx, None)?;
-        let forces = self.work.forces.clone();
-        let points = forces.len();
+        self.evaluate(t, x, dx, None)?;
+        let forces = &self.work.forces;
         // Every point's kinematics and Jacobians.
-        let mut kinematics = vec![PointKinematics::default(); points];
-        let mut jacobians = vec![PointJacobian::zeros(nc); points];
-        let mut partials = EquationPartials::zeros(nc, points);
         let parameters = self.held.parameters;
         let gravity = self.model.gravity;
         match &self.model.dynamics {
             Dynamics::Rigid { engine, .. } => {
                 let state = state_of(x);
-                engine.point_kinematics(&state, &mut kinematics);
-                engine.point_jacobians(&state, &mut jacobians);
-                engine.equation_partials(&parameters, &state, &forces, gravity, &mut partials);
+                engine.point_kinematics(&state, kinematics);
+                engine.point_jacobians(&state, jacobians);
+                engine.equation_partials(&parameters, &state, forces, gravity, partials);
             }
             Dynamics::Tree { engine } => {
                 let state = &mut self.work.tree.state;
                 load_tree_state(state, x);
-                engine.point_kinematics(state, &mut kinematics);
-                engine.point_jacobians(state, &mut jacobians);
-                engine.equation_partials(&parameters, state, &forces, gravity, &mut partials);
+                engine.point_kinematics(state, kinematics);
+                engine.point_jacobians(state, jacobians);
+                engine.equation_partials(&parameters, state, forces, gravity, partials);
             }
         }
-        let dynamics = forward_dynamics_derivatives(&partials)
+        dynamics
+            .compute(partials)
             .map_err(|e| SimError::new(t, format!("the vehicle's dynamics: {e}")))?;
-        // d position / dx and d velocity / dx of a point: 3 x n.
-        let position_by_state = |j: &PointJacobian| {
-            let mut m = DMatrix::zeros(3, n);
-            m.columns_mut(0, nc).copy_from(&j.position_by_coordinates);
-            m
-        };
-        let velocity_by_state = |j: &PointJacobian| {
-            let mut m = DMatrix::zeros(3, n);
-            m.columns_mut(0, nc).copy_from(&j.velocity_by_coordinates);
-            m.columns_mut(nc, nc).copy_from(&j.velocity_by_rates);
-            m
-        };
-        let unit = |i: usize| {
-            let mut r = Row::zeros(n);
-            r[i] = 1.0;
-            r
-        };
-        // d(point forces)/dx, 3P x n, and the rows of theta' and of C.
-        let mut forces_by_state = DMatrix::zeros(3 * points, n);
+        let (partials, dynamics, kinematics, jacobians, dx) =
+            (&*partials, &*dynamics, &*kinematics, &*jacobians, &*dx);
+        // The rows over x (length n; only Y and Yd entries, the current linkages added by
+        // index) of a point's position and velocity components: a point's Jacobian as rows.
         let mut a = DMatrix::zeros(n, n);
         let mut b = DMatrix::zeros(n, heads);
         let mut c = DMatrix::zeros(heads, n);
+        // d(g)/dx = dg/dF dF/dx, accumulated force row by force row (a head's lift and
+        // guidance, a motor's thrust and normal force; the other rows of dF/dx are zero).
+        let mut generalized_forces_by_state = DMatrix::zeros(nc, n);
+        let mut add_force_row = |force_row: usize, row: &Row| {
+            let column = partials.generalized_forces_by_forces.column(force_row);
+            for (j, &r) in row.iter().enumerate() {
+                if r != 0.0 {
+                    generalized_forces_by_state.column_mut(j).axpy(r, &column, 1.0);
+                }
+            }
+        };
+        // Rows of the components' derivatives: position by Y; velocity by Y, then Yd.
+        let weighted = |m: &DMatrix<f64>, weights: &Vector3<f64>, out: &mut [f64]| {
+            for (o, column) in out.iter_mut().zip(m.column_iter()) {
+                *o = weights.dot(&column);
+            }
+        };
+        let position_row = |j: &PointJacobian, weights: &Vector3<f64>, out: &mut Row| {
+            out.fill(0.0);
+            weighted(&j.position_by_coordinates, weights, &mut out.as_mut_slice()[..nc]);
+        };
+        let velocity_row = |j: &PointJacobian, weights: &Vector3<f64>, out: &mut Row| {
+            out.fill(0.0);
+            let (by_coordinates, by_rates) = out.as_mut_slice().split_at_mut(nc);
+            weighted(&j.velocity_by_coordinates, weights, by_coordinates);
+            weighted(&j.velocity_by_rates, weights, &mut by_rates[..nc]);
+        };
+        let (mut d_gap, mut d_gap_rate, mut d_offset, mut d_offset_rate, mut turn, mut row) = (
+            Row::zeros(n),
+            Row::zeros(n),
+            Row::zeros(n),
+            Row::zeros(n),
+            Row::zeros(n),
+            Row::zeros(n),
+        );
+        let down = Vector3::new(0.0, 0.0, -1.0);
         let model = &self.model;
         let (turns, resistance) = (model.magnet.turns(), model.magnet.resistance());
         for (i, head) in model.heads.iter().enumerate() {
             let k = &kinematics[head.point];
-            let (dp, dv) = (
-                position_by_state(&jacobians[head.point]),
-                velocity_by_state(&jacobians[head.point]),
-            );
+            let jacobian = &jacobians[head.point];
             let location = model.guideway.locate(head.rail, &k.position);
             let normal = location.location.foot.normal;
             let gap = location.air_gap;
-            let d_gap: Row = -dp.row(2);
-            let d_gap_rate: Row = -dv.row(2);
-            let d_offset: Row = normal.transpose() * &dp;
+            // delta = z_rail - p_z, its rate -v_z, eps with gradient n, its rate n . v with
+            // gradient n dv/dx + vᵀ (dn/dp) dp/dx.
+            position_row(jacobian, &down, &mut d_gap);
+            velocity_row(jacobian, &down, &mut d_gap_rate);
+            position_row(jacobian, &normal, &mut d_offset);
+            velocity_row(jacobian, &normal, &mut d_offset_rate);
             let normal_turn = location.location.normal_derivative(&k.position);
-            let d_offset_rate: Row =
-                normal.transpose() * &dv + (k.velocity.transpose() * normal_turn) * &dp;
-            let d_theta = unit(theta + i);
+            position_row(jacobian, &(normal_turn.transpose() * k.velocity), &mut turn);
+            d_offset_rate += &turn;
+            let th = theta + i;
             let input = MagnetInput {
-                current_linkage: x[theta + i],
+                current_linkage: x[th],
                 air_gap: gap,
                 lateral_offset: location.lateral_offset(),
             };
@@ -140,31 +209,40 @@ impl Plant {
             };
             let m = model.magnet.evaluate(input).map_err(magnet_error)?;
             let h = model.magnet.flux_second_derivatives(input).map_err(magnet_error)?;
-            // Lift (with the stops) and guidance on the head's point, body axes 3 and 2.
+            // Lift (with the stops) on axis 3 and guidance on axis 2 of the head's point.
             let (stiffness, damping) = model.stops.force_derivatives(self.held.contacts[i]);
-            let d_lift = &d_theta * m.dforce_dcurrent_linkage
-                + &d_gap * (m.dforce_dair_gap + stiffness)
-                + &d_offset * m.dforce_dlateral_offset
-                + &d_gap_rate * damping;
-            let d_guidance = &d_theta * m.dguidance_dcurrent_linkage
-                + &d_gap * m.dguidance_dair_gap
-                + &d_offset * m.dguidance_dlateral_offset;
-            forces_by_state.row_mut(3 * head.point + 1).copy_from(&d_guidance);
-            forces_by_state.row_mut(3 * head.point + 2).copy_from(&d_lift);
-            // theta' of eq. 3 and its derivative.
+            row.copy_from(&d_gap);
+            row *= m.dforce_dair_gap + stiffness;
+            add_scaled(row.iter_mut(), m.dforce_dlateral_offset, &d_offset);
+            add_scaled(row.iter_mut(), damping, &d_gap_rate);
+            row[th] += m.dforce_dcurrent_linkage;
+            add_force_row(3 * head.point + 2, &row);
+            row.copy_from(&d_gap);
+            row *= m.dguidance_dair_gap;
+            add_scaled(row.iter_mut(), m.dguidance_dlateral_offset, &d_offset);
+            row[th] += m.dguidance_dcurrent_linkage;
+            add_force_row(3 * head.point + 1, &row);
+            // theta' = (u - R theta / N - psi_delta delta' - psi_eps eps') / psi_theta of eq. 3:
+            // its derivative, term by term of d(psi_theta), d(psi_delta), d(psi_eps).
             let (gap_rate, offset_rate) = (-k.velocity.z, k.velocity.dot(&normal));
-            let theta_rate = dx[theta + i];
-            let d_psi_theta =
-                &d_theta * h.theta_theta + &d_gap * h.theta_gap + &d_offset * h.theta_offset;
-            let d_psi_gap = &d_theta * h.theta_gap + &d_gap * h.gap_gap + &d_offset * h.gap_offset;
-            let d_psi_offset =
-                &d_theta * h.theta_offset + &d_gap * h.gap_offset + &d_offset * h.offset_offset;
-            let d_numerator = -&d_theta * (resistance / turns)
-                - (d_psi_gap * gap_rate + &d_gap_rate * m.dflux_dair_gap)
-                - (d_psi_offset * offset_rate + &d_offset_rate * m.dflux_dlateral_offset);
-            let d_theta_rate = (d_numerator - d_psi_theta * theta_rate) / m.dflux_dcurrent_linkage;
-            a.row_mut(theta + i).copy_from(&d_theta_rate);
-            b[(theta + i, i)] = 1.0 / m.dflux_dcurrent_linkage;
+            let theta_rate = dx[th];
+            let by_gap =
+                -(gap_rate * h.gap_gap + offset_rate * h.gap_offset + theta_rate * h.theta_gap);
+            let by_offset = -(gap_rate * h.gap_offset
+                + offset_rate * h.offset_offset
+                + theta_rate * h.theta_offset);
+            let by_theta = -(resistance / turns)
+                - (gap_rate * h.theta_gap
+                    + offset_rate * h.theta_offset
+                    + theta_rate * h.theta_theta);
+            let inverse = 1.0 / m.dflux_dcurrent_linkage;
+            let mut theta_row = a.row_mut(th);
+            add_scaled(theta_row.iter_mut(), by_gap * inverse, &d_gap);
+            add_scaled(theta_row.iter_mut(), by_offset * inverse, &d_offset);
+            add_scaled(theta_row.iter_mut(), -m.dflux_dair_gap * inverse, &d_gap_rate);
+            add_scaled(theta_row.iter_mut(), -m.dflux_dlateral_offset * inverse, &d_offset_rate);
+            theta_row[th] += by_theta * inverse;
+            b[(th, i)] = inverse;
             c.row_mut(i).copy_from(&d_gap);
         }
         if !model.motors.is_empty() {
@@ -189,22 +267,21 @@ impl Plant {
                 }
             }
             for motor in &model.motors {
-                let dp = position_by_state(&jacobians[motor.point]);
                 let gap = model.guideway.air_gap(&kinematics[motor.point].position);
-                let d_normal: Row = -dp.row(2) * model.normal_force.dforce_dair_gap(gap);
-                forces_by_state.row_mut(3 * motor.point).copy_from(&d_share);
-                forces_by_state.row_mut(3 * motor.point + 2).copy_from(&d_normal);
+                position_row(&jacobians[motor.point], &down, &mut row);
+                row *= model.normal_force.dforce_dair_gap(gap);
+                add_force_row(3 * motor.point, &d_share);
+                add_force_row(3 * motor.point + 2, &row);
             }
         }
-        // Y' = Yd; Yd' = Ydd by the chain rule through the point forces.
+        // Y' = Yd; Yd' = Ydd, by the chain rule through the point forces.
         a.view_mut((0, nc), (nc, nc)).fill_with_identity();
-        let mut accelerations = dynamics.by_forces(&partials) * forces_by_state;
+        let mut accelerations = &dynamics.by_generalized_forces * generalized_forces_by_state;
         let mut by_coordinates = accelerations.columns_mut(0, nc);
         by_coordinates += &dynamics.by_coordinates;
         let mut by_rates = accelerations.columns_mut(nc, nc);
         by_rates += &dynamics.by_rates;
         a.rows_mut(nc, nc).copy_from(&accelerations);
-        self.forget_sampled_state();
         Ok(PlantJacobian { a, b, c })
     }
 }

@@ -184,6 +184,8 @@ pub(super) struct Workspace {
     /// A tree's state, equations and eq. 2 solver (of six coordinates for a single body,
     /// unused).
     pub(super) tree: TreeBuffers,
+    /// The buffers of [`Plant::jacobian`], made by its first call.
+    pub(super) jacobian: Option<Box<super::jacobian::JacobianWorkspace>>,
 }
 
 /// A tree's buffers: its state and equations, and the factors of M and the solution of eq. 2

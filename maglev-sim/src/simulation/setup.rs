@@ -166,6 +166,7 @@ impl Simulation {
                 equations: TreeEquations::zeros(coordinates),
                 solver: Box::new(TreeSolver::of_geometry(g)),
             },
+            jacobian: None,
         };
         let mut plant = Plant { model, held, work, clamped_evaluations: 0 };
         let x = initial_state(scenario, &mut plant, &design, &mut controllers)?;
