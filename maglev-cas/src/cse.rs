@@ -23,7 +23,7 @@ use crate::program::{Instruction, Output, Program};
 /// The multiplicative hash of rustc (FxHash): the keys here are small, trusted and hashed
 /// very often, so SipHash's protection is not needed and its cost is.
 #[derive(Default, Clone, Copy)]
-struct FxHasher(u64);
+pub(crate) struct FxHasher(u64);
 
 impl FxHasher {
     fn add(&mut self, word: u64) {
@@ -59,7 +59,7 @@ impl Hasher for FxHasher {
     }
 }
 
-type HashMap<K, V> = StdHashMap<K, V, BuildHasherDefault<FxHasher>>;
+pub(crate) type HashMap<K, V> = StdHashMap<K, V, BuildHasherDefault<FxHasher>>;
 
 #[derive(Clone, Copy, Debug)]
 struct Signed {
@@ -111,18 +111,7 @@ impl<'a> Builder<'a> {
     }
 
     fn push(&mut self, ins: Instruction) -> u32 {
-        let ins = match ins {
-            Instruction::Add(a, b) if a > b => Instruction::Add(b, a),
-            Instruction::Mul(a, b) if a > b => Instruction::Mul(b, a),
-            other => other,
-        };
-        if let Some(&n) = self.index.get(&ins) {
-            return n;
-        }
-        let n = self.program.instructions.len() as u32;
-        self.program.instructions.push(ins);
-        self.index.insert(ins, n);
-        n
+        intern(&mut self.program.instructions, &mut self.index, ins)
     }
 
     fn constant(&mut self, c: &Coef) -> Signed {
@@ -372,6 +361,25 @@ impl<'a> Builder<'a> {
         }
         acc.expect("expression is not empty")
     }
+}
+
+/// The index of `ins` in `instructions`, appended if it is not there yet (`index` maps every
+/// instruction to its place): hash-consing, with the operands of the commutative operations in
+/// ascending order so that `a + b` and `b + a` are one instruction.
+pub(crate) fn intern(
+    instructions: &mut Vec<Instruction>,
+    index: &mut HashMap<Instruction, u32>,
+    ins: Instruction,
+) -> u32 {
+    let ins = match ins {
+        Instruction::Add(a, b) if a > b => Instruction::Add(b, a),
+        Instruction::Mul(a, b) if a > b => Instruction::Mul(b, a),
+        other => other,
+    };
+    *index.entry(ins).or_insert_with(|| {
+        instructions.push(ins);
+        instructions.len() as u32 - 1
+    })
 }
 
 /// A builder's program without the instructions that no output needs, with output

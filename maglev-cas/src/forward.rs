@@ -11,7 +11,7 @@
 //! the values and their partial derivatives in one pass, sharing subexpressions between them,
 //! which is what generated code and the tape engine evaluate.
 
-use std::collections::HashMap;
+use crate::cse::HashMap;
 
 use crate::expr::Symbol;
 use crate::program::{Instruction, Program};
@@ -44,18 +44,7 @@ struct Builder {
 
 impl Builder {
     fn push(&mut self, ins: Instruction) -> u32 {
-        let ins = match ins {
-            Instruction::Add(a, b) if a > b => Instruction::Add(b, a),
-            Instruction::Mul(a, b) if a > b => Instruction::Mul(b, a),
-            other => other,
-        };
-        if let Some(&n) = self.index.get(&ins) {
-            return n;
-        }
-        let n = self.instructions.len() as u32;
-        self.instructions.push(ins);
-        self.index.insert(ins, n);
-        n
+        crate::cse::intern(&mut self.instructions, &mut self.index, ins)
     }
 
     /// The instruction holding `t`'s magnitude (materialising 1 where needed) and its sign.
@@ -111,7 +100,7 @@ pub fn with_partials(program: &Program, wrt: &[Symbol]) -> Program {
             "cannot differentiate with respect to {s}"
         );
     }
-    let mut b = Builder { instructions: program.instructions.clone(), index: HashMap::new() };
+    let mut b = Builder { instructions: program.instructions.clone(), index: HashMap::default() };
     for (i, &ins) in program.instructions.iter().enumerate() {
         b.index.entry(ins).or_insert(i as u32);
     }
@@ -132,7 +121,7 @@ pub fn with_partials(program: &Program, wrt: &[Symbol]) -> Program {
         holds[node as usize].push(k);
     }
     // The instructions that load each symbol (a coordinate's sin and cos under the coordinate).
-    let mut loads: HashMap<Symbol, Vec<u32>> = HashMap::new();
+    let mut loads: HashMap<Symbol, Vec<u32>> = HashMap::default();
     for (i, ins) in program.instructions.iter().enumerate() {
         if let Instruction::Input(x) = *ins {
             let by = match x {
