@@ -35,7 +35,8 @@ pub struct EquationPartials {
     /// ∂g/∂Yd, n x n (the joints' dampers).
     pub generalized_forces_by_rates: DMatrix<f64>,
     /// ∂g/∂F, n x 3P: column 3 p + a is the derivative by component a of the force on point
-    /// p in its body's axes (the transposed Jacobian of the point) \[m or m/rad per ... 1\].
+    /// p in its body's axes (the transposed Jacobian of the point): 1 in a force row of g, m
+    /// in a moment row.
     pub generalized_forces_by_forces: DMatrix<f64>,
 }
 
@@ -237,7 +238,8 @@ impl ForwardDynamicsDerivatives {
     }
 
     /// ∂Ydd/∂F = M^-1 ∂g/∂F, n x 3P, of the partials these derivatives were computed from:
-    /// column 3 p + a for component a of the force on point p, in its body's axes \[per N s^2\].
+    /// column 3 p + a for component a of the force on point p, in its body's axes \[1/kg, or
+    /// 1/(kg m) in an angle's row\].
     pub fn by_forces(&self, partials: &EquationPartials) -> DMatrix<f64> {
         &self.by_generalized_forces * &partials.generalized_forces_by_forces
     }

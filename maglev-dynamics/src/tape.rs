@@ -261,8 +261,8 @@ impl Evaluator {
         }
     }
 
-    /// Runs the partials tape into `out` (M zeroed first where the program does not compute
-    /// it: between separate branches of a tree).
+    /// Runs the partials tape into `out` (M zeroed first, as `equations` does, although the
+    /// program writes every entry of its upper triangle).
     fn equation_partials(
         &self,
         parameters: &InertialParameters,

@@ -160,8 +160,10 @@ impl FluxSecondDerivatives {
 
     /// Central differences of a model's first derivatives of psi: the default of
     /// [`MagnetModel::flux_second_derivatives`]. Steps 1e-6 of theta (at least 1e-3 A) and of
-    /// delta and eps (at least 1e-9 m), kept inside the model's range by
-    /// one-sided differences where a central one would leave it.
+    /// delta and eps (at least 1e-9 m), one-sided where a central difference would leave
+    /// the model's range under its "error" policy. Under "clamp" an input beyond the range is
+    /// clamped, so a difference that crosses the edge sees the flat continuation (the exact
+    /// overrides give the derivatives at the clamped input instead).
     pub fn by_differences<M: MagnetModel + ?Sized>(
         model: &M,
         input: MagnetInput,

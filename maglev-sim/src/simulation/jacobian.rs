@@ -34,8 +34,8 @@ use super::plant::{load_tree_state, state_of, Dynamics, Plant};
 
 /// A, B and C of the plant at one state
 /// ([`Simulation::plant_jacobian`](crate::Simulation::plant_jacobian)): x' ≈ f + A dx + B du,
-/// y ≈ y0 + C dx, for x = \[Y, Yd, theta\] (n = 2 (6 + joints) + heads), u the coil voltages,
-/// y the heads' air gaps.
+/// y ≈ y0 + C dx, for x = \[Y, Yd, theta\] (n = 2 (6 + joints) + heads; the speed
+/// controller's integral held), u the coil voltages, y the heads' air gaps.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlantJacobian {
     /// ∂x'/∂x, n x n.
