@@ -352,3 +352,40 @@ fn the_exact_plant_jacobian_matches_central_differences_of_the_plant() {
         println!("{name} at {at} s: largest relative difference {largest:.1e}");
     }
 }
+
+/// The plant's exact Jacobian where the linearisation does not go: the vehicles at rest on
+/// their lower stops before lift-off (every head in contact, the stops' stiffness and damping in
+/// the derivative), on the rigid conveyor and on the sprung one, whose magnets sit on the
+/// modules' prismatic joints.
+#[test]
+fn the_exact_plant_jacobian_matches_differences_on_the_stops() {
+    for name in ["straight-ride.json", "sprung-straight-ride.json"] {
+        let s = scenario(name);
+        let mut sim = maglev_sim::Simulation::new(&s).unwrap();
+        assert!(
+            sim.plant().held().contacts.iter().all(|c| *c != maglev_plant::track::Contact::None),
+            "{name}: the run starts on the stops"
+        );
+        let exact = sim.plant_jacobian().unwrap();
+        let differences = sim.plant_jacobian_by_differences().unwrap();
+        let as_linearisation = |j: maglev_sim::PlantJacobian| maglev_sim::Linearisation {
+            time: 0.0,
+            states: Vec::new(),
+            inputs: Vec::new(),
+            outputs: Vec::new(),
+            operating_point: Vec::new(),
+            operating_voltages: Vec::new(),
+            a: j.a,
+            b: j.b,
+            c: j.c,
+            eigenvalues: Vec::new(),
+            method: "",
+        };
+        let largest = compare_with_differences(
+            &format!("{name} on the stops"),
+            &as_linearisation(exact),
+            &as_linearisation(differences),
+        );
+        println!("{name} on the stops: largest relative difference {largest:.1e}");
+    }
+}
