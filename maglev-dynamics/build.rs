@@ -7,7 +7,8 @@
 //!   `TestVehicle` and `tests/reference-data/two-body.json` as `TwoBody` (the reference-data
 //!   vehicles), three random trees `RandomTree0..2` and the chains `Chain1`, `Chain2`,
 //!   `Chain4`, `Chain8`, `Chain16` of `fixtures/trees.rs`, whose geometry files are written
-//!   beside the code (`$OUT_DIR/random-tree-K.json`, `$OUT_DIR/chain-N.json`).
+//!   beside the code (`$OUT_DIR/random-tree-K.json`, `$OUT_DIR/chain-N.json`), and both
+//!   conveyors with their temporaries in arrays, `ConveyorArrays` and `SprungConveyorArrays`.
 
 #[allow(dead_code)]
 #[path = "fixtures/trees.rs"]
@@ -19,7 +20,7 @@ fn generate(geometry: &Path, out: &Path, type_name: &str, dynamics_crate: &str) 
     let options = codegen::EmitOptions {
         type_name: type_name.into(),
         dynamics_crate: dynamics_crate.into(),
-        partials: true,
+        ..codegen::EmitOptions::default()
     };
     if let Err(e) = codegen::generate_vehicle_with(geometry, out, &options) {
         eprintln!("error: {e}");
@@ -35,6 +36,7 @@ fn generate_fixture(geometry: &Path, text: &str, out: &Path, type_name: &str, pa
         type_name: type_name.into(),
         dynamics_crate: "::maglev_dynamics".into(),
         partials,
+        ..codegen::EmitOptions::default()
     };
     if let Err(e) = codegen::generate_vehicle_from_text(geometry, text, out, &options) {
         eprintln!("error: {e}");
@@ -66,6 +68,26 @@ fn main() {
     for (file, name, type_name, dynamics_crate) in shipped {
         let geometry = manifest.join("..").join(file);
         generate(&geometry, &out_dir.join(format!("{name}.rs")), type_name, dynamics_crate);
+    }
+    // The conveyors once more with every temporary in an array (the form of large functions,
+    // `EmitOptions::most_let_temporaries`), which tests/array_form.rs compares with the `let`
+    // form bit for bit.
+    for (file, name, type_name) in [
+        ("geometry/conveyor.json", "conveyor-arrays", "ConveyorArrays"),
+        ("geometry/sprung-conveyor.json", "sprung-conveyor-arrays", "SprungConveyorArrays"),
+    ] {
+        let options = codegen::EmitOptions {
+            type_name: type_name.into(),
+            dynamics_crate: "::maglev_dynamics".into(),
+            most_let_temporaries: 0,
+            ..codegen::EmitOptions::default()
+        };
+        let geometry = manifest.join("..").join(file);
+        let out = out_dir.join(format!("{name}.rs"));
+        if let Err(e) = codegen::generate_vehicle_with(&geometry, &out, &options) {
+            eprintln!("error: {e}");
+            std::process::exit(1);
+        }
     }
     let mut rng = trees::SplitMix(1789);
     for k in 0..3 {

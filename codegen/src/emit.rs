@@ -33,6 +33,11 @@ pub struct EmitOptions {
     /// centrally (the trait's default). On by default; the code grows by about five times the
     /// equations' operations, which matters only for the compile time of large trees.
     pub partials: bool,
+    /// Above this many temporaries a function keeps them in one array rather than a `let`
+    /// each (default [`MOST_LET_TEMPORARIES`], 2000): a debug build of some four thousand
+    /// nested `let`s overflows rustc's stack, and an optimised one of the array form is about
+    /// 5 % slower. 0 puts every function's temporaries in an array.
+    pub most_let_temporaries: usize,
 }
 
 impl Default for EmitOptions {
@@ -41,6 +46,7 @@ impl Default for EmitOptions {
             type_name: "Vehicle".into(),
             dynamics_crate: "::maglev_dynamics".into(),
             partials: true,
+            most_let_temporaries: MOST_LET_TEMPORARIES,
         }
     }
 }
@@ -298,12 +304,20 @@ fn float(x: f64) -> TokenStream {
 struct Statements {
     /// The `sin_cos_all` call computing sin and cos of every angle the program uses.
     trig: Option<syn::Stmt>,
-    /// The statement computing each instruction (`let` of a temporary or of an input), or
-    /// `None` if its value needs none (a constant, sin or cos).
+    /// `let mut t = [0.0f64; N];` where the temporaries are elements of one array (see
+    /// [`body_in_array`]), to be placed before the first instruction's statement.
+    declaration: Option<syn::Stmt>,
+    /// The statement computing each instruction (`let` of a temporary or of an input, or an
+    /// assignment to an element of the array), or `None` if its value needs none (a constant,
+    /// sin or cos).
     instruction: Vec<Option<syn::Stmt>>,
     /// The expression for each instruction's value.
     value: Vec<syn::Expr>,
 }
+
+/// The default of [`EmitOptions::most_let_temporaries`]: the shipped vehicles' functions stay
+/// below it (only the large chains of the benchmarks go above).
+pub const MOST_LET_TEMPORARIES: usize = 2000;
 
 /// The `sin_cos_all` call computing sin and cos of every angle that one of `programs` uses
 /// (`_` for a sin or cos none uses), or `None` if they use none. sin and cos of an angle do
@@ -329,8 +343,21 @@ fn trig_statement(programs: &[&Program]) -> Option<syn::Stmt> {
 }
 
 impl Statements {
-    fn new(program: &Program) -> Statements {
-        Statements::with_temporaries(program, None)
+    /// The statements of `program`, with `let`s up to `most_lets` temporaries and in one array
+    /// `t` above ([`EmitOptions::most_let_temporaries`]).
+    fn new(program: &Program, most_lets: usize) -> Statements {
+        let temporaries = program
+            .instructions
+            .iter()
+            .filter(|i| {
+                !matches!(
+                    i,
+                    Instruction::Constant(_) | Instruction::Input(Symbol::Sin(_) | Symbol::Cos(_))
+                )
+            })
+            .count();
+        let array = (temporaries > most_lets).then(|| ast::ident("t"));
+        Statements::with_temporaries(program, array.as_ref())
     }
 
     /// As [`Statements::new`], with every temporary and input (but sin and cos) an element of
@@ -388,7 +415,11 @@ impl Statements {
             instruction.push(statement);
             value.push(expr);
         }
-        Statements { trig, instruction, value }
+        let declaration = array.map(|t| {
+            let count = instruction.iter().flatten().count();
+            syn::parse_quote!(let mut #t = [0.0f64; #count];)
+        });
+        Statements { trig, declaration, instruction, value }
     }
 
     /// The statements of the instructions at `indices`, in that order.
@@ -399,9 +430,10 @@ impl Statements {
 
 /// Statements computing a program's instructions; returns the statements and the
 /// expression for each instruction's value.
-fn body(program: &Program) -> (Vec<syn::Stmt>, Vec<syn::Expr>) {
-    let Statements { trig, instruction, value } = Statements::new(program);
-    let statements = trig.into_iter().chain(instruction.into_iter().flatten()).collect();
+fn body(program: &Program, most_lets: usize) -> (Vec<syn::Stmt>, Vec<syn::Expr>) {
+    let Statements { trig, declaration, instruction, value } = Statements::new(program, most_lets);
+    let statements =
+        trig.into_iter().chain(declaration).chain(instruction.into_iter().flatten()).collect();
     (statements, value)
 }
 
@@ -414,29 +446,26 @@ fn body(program: &Program) -> (Vec<syn::Stmt>, Vec<syn::Expr>) {
 /// all the same (scalar replacement of aggregates).
 fn body_in_array(program: &Program) -> (Vec<syn::Stmt>, Vec<syn::Expr>) {
     let t = ast::ident("t");
-    let Statements { trig, instruction, value } = Statements::with_temporaries(program, Some(&t));
-    let count = instruction.iter().flatten().count();
-    let declaration: syn::Stmt = syn::parse_quote!(let mut t = [0.0f64; #count];);
-    let statements = trig
-        .into_iter()
-        .chain(std::iter::once(declaration))
-        .chain(instruction.into_iter().flatten())
-        .collect();
+    let Statements { trig, declaration, instruction, value } =
+        Statements::with_temporaries(program, Some(&t));
+    let statements =
+        trig.into_iter().chain(declaration).chain(instruction.into_iter().flatten()).collect();
     (statements, value)
 }
 
 /// The statements of `equations` after its length check.
-fn equations_body(program: &Program) -> Vec<syn::Stmt> {
-    let (mut statements, value) = body(program);
+fn equations_body(program: &Program, most_lets: usize) -> Vec<syn::Stmt> {
+    let (mut statements, value) = body(program, most_lets);
     equations_outputs(program, &value, &mut statements);
     statements
 }
 
 /// The equations part of `stage`: the statements of `equations` after its length check but
 /// without the `sin_cos_all` call (`stage` makes it before), in a block of their own.
-fn stage_equations_block(program: &Program) -> syn::Stmt {
-    let Statements { instruction, value, .. } = Statements::new(program);
-    let mut statements: Vec<syn::Stmt> = instruction.into_iter().flatten().collect();
+fn stage_equations_block(program: &Program, most_lets: usize) -> syn::Stmt {
+    let Statements { declaration, instruction, value, .. } = Statements::new(program, most_lets);
+    let mut statements: Vec<syn::Stmt> =
+        declaration.into_iter().chain(instruction.into_iter().flatten()).collect();
     equations_outputs(program, &value, &mut statements);
     let block = syn::Block { brace_token: Default::default(), stmts: statements };
     syn::Stmt::Expr(
@@ -615,9 +644,9 @@ fn partials_fn(state_type: &str, coordinate_count: usize, n_points: usize) -> To
 }
 
 /// The statements of `point_kinematics` after its length check.
-fn kinematics_body(program: &Program) -> Vec<syn::Stmt> {
+fn kinematics_body(program: &Program, most_lets: usize) -> Vec<syn::Stmt> {
     use ast::{assign, field, index, index_literal, path};
-    let (mut statements, value) = body(program);
+    let (mut statements, value) = body(program, most_lets);
     for &(o, n) in &program.outputs {
         let v = &value[n as usize];
         let (p, k, name) = match o {
@@ -679,11 +708,13 @@ fn selected_kinematics_fn(
     split: &PointSplit,
     n_points: usize,
     tree_coordinates: Option<usize>,
+    most_lets: usize,
 ) -> TokenStream {
     let tree = tree_coordinates.is_some();
     use ast::index_literal;
-    let statements = Statements::new(program);
+    let statements = Statements::new(program, most_lets);
     let trig = &statements.trig;
+    let declaration = &statements.declaration;
     let prefix = statements.of(&split.prefix);
     let n_classes = split.arms.len();
     let patterns: Vec<TokenStream> = split
@@ -740,6 +771,7 @@ fn selected_kinematics_fn(
                 }
             }
             #trig
+            #declaration
             #(#prefix)*
             #(#classes)*
             if repeated {
@@ -833,9 +865,15 @@ fn select_points_fn() -> TokenStream {
 /// The kinematics and the equations are the same statements, in the same order, as in
 /// `selected_point_kinematics` and `equations`, so they give the same bits; each program's
 /// temporaries are in a block of their own (both programs name them `t0`, `t1`, ...).
-fn stage_fn(programs: &VehiclePrograms, split: &PointSplit, n_points: usize) -> TokenStream {
-    let statements = Statements::new(&programs.kinematics);
+fn stage_fn(
+    programs: &VehiclePrograms,
+    split: &PointSplit,
+    n_points: usize,
+    most_lets: usize,
+) -> TokenStream {
+    let statements = Statements::new(&programs.kinematics, most_lets);
     let trig = trig_statement(&[&programs.kinematics, &programs.equations]);
+    let declaration = &statements.declaration;
     let prefix = statements.of(&split.prefix);
     let classes = class_blocks(split, &statements, "slots", "kinematics", "point");
     let n_classes = split.arms.len();
@@ -866,6 +904,7 @@ fn stage_fn(programs: &VehiclePrograms, split: &PointSplit, n_points: usize) -> 
             assert_eq!(forces.len(), #n_points, "one force per point of the geometry");
             #trig
             {
+                #declaration
                 #(#prefix)*
                 #(#classes)*
             }
@@ -945,16 +984,17 @@ fn emit_rigid(
     options: &EmitOptions,
 ) -> Result<String, EmitError> {
     let n = geometry.points().len();
+    let lets = options.most_let_temporaries;
     let name = geometry.name();
     let small_angle = geometry.options().small_angle;
     let points = point_literals(geometry);
     let equations = equations_fn(n);
     let kinematics = kinematics_fn(n);
     let split = programs.kinematics.split_by_point(n);
-    let selected_kinematics = selected_kinematics_fn(&programs.kinematics, &split, n, None);
+    let selected_kinematics = selected_kinematics_fn(&programs.kinematics, &split, n, None, lets);
     let point_classes = point_classes_fn(&split, n);
     let select_points = select_points_fn();
-    let stage = stage_fn(programs, &split, n);
+    let stage = stage_fn(programs, &split, n, lets);
     let partials_program =
         options.partials.then(|| maglev_cas::equation_partials(&programs.equations, 6, n));
     let partials = partials_program.as_ref().map(|_| partials_fn("State", 6, n));
@@ -1025,8 +1065,8 @@ fn emit_rigid(
         }
     };
     let mut file: syn::File = syn::parse2(tokens).map_err(|e| EmitError(e.to_string()))?;
-    extend_method(&mut file, "equations", equations_body(&programs.equations));
-    extend_method(&mut file, "point_kinematics", kinematics_body(&programs.kinematics));
+    extend_method(&mut file, "equations", equations_body(&programs.equations, lets));
+    extend_method(&mut file, "point_kinematics", kinematics_body(&programs.kinematics, lets));
     if let Some(program) = &partials_program {
         extend_method(&mut file, "equation_partials", partials_body(program));
         let jacobians = maglev_cas::kinematics_partials(&programs.kinematics, 6);
@@ -1039,7 +1079,7 @@ fn emit_rigid(
     extend_method(
         &mut file,
         "stage",
-        vec![stage_equations_block(&programs.equations), syn::Stmt::Expr(done, None)],
+        vec![stage_equations_block(&programs.equations, lets), syn::Stmt::Expr(done, None)],
     );
     Ok(prettyplease::unparse(&file))
 }
@@ -1124,6 +1164,7 @@ fn emit_tree(
     options: &EmitOptions,
 ) -> Result<String, EmitError> {
     let coordinate_count = geometry.coordinate_count();
+    let lets = options.most_let_temporaries;
     let common = default_and_engine(ty, "tree");
     let n_points = geometry.points().len();
     let name = geometry.name();
@@ -1132,8 +1173,13 @@ fn emit_tree(
     let bodies = body_literals(geometry);
     let point_bodies: Vec<usize> = (0..n_points).map(|p| geometry.point_body(p)).collect();
     let split = programs.kinematics.split_by_point(n_points);
-    let selected_kinematics =
-        selected_kinematics_fn(&programs.kinematics, &split, n_points, Some(coordinate_count));
+    let selected_kinematics = selected_kinematics_fn(
+        &programs.kinematics,
+        &split,
+        n_points,
+        Some(coordinate_count),
+        lets,
+    );
     let partials_program = options
         .partials
         .then(|| maglev_cas::equation_partials(&programs.equations, coordinate_count, n_points));
@@ -1253,8 +1299,8 @@ fn emit_tree(
         }
     };
     let mut file: syn::File = syn::parse2(tokens).map_err(|e| EmitError(e.to_string()))?;
-    extend_method(&mut file, "equations", equations_body(&programs.equations));
-    extend_method(&mut file, "point_kinematics", kinematics_body(&programs.kinematics));
+    extend_method(&mut file, "equations", equations_body(&programs.equations, lets));
+    extend_method(&mut file, "point_kinematics", kinematics_body(&programs.kinematics, lets));
     if let Some(program) = &partials_program {
         extend_method(&mut file, "equation_partials", partials_body(program));
         let jacobians = maglev_cas::kinematics_partials(&programs.kinematics, coordinate_count);

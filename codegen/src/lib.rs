@@ -27,5 +27,5 @@ mod emit;
 mod generate;
 
 pub use build::{generate_vehicle, generate_vehicle_from_text, generate_vehicle_with, BuildError};
-pub use emit::{emit, EmitError, EmitOptions};
+pub use emit::{emit, EmitError, EmitOptions, MOST_LET_TEMPORARIES};
 pub use generate::{generate, GenerateError, Generated, Summary, MAX_GENERATED_POINTS};

@@ -26,7 +26,7 @@ fn generate_conveyor() -> String {
     let options = EmitOptions {
         type_name: "Conveyor".into(),
         dynamics_crate: "crate".into(),
-        partials: true,
+        ..EmitOptions::default()
     };
     generate(&geometry, &options).unwrap_or_else(|e| panic!("{e}")).code
 }
