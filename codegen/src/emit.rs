@@ -35,8 +35,8 @@ pub struct EmitOptions {
     pub partials: bool,
     /// Above this many temporaries a function keeps them in one array rather than a `let`
     /// each (default [`MOST_LET_TEMPORARIES`], 2000): a debug build of some four thousand
-    /// nested `let`s overflows rustc's stack, and an optimised one of the array form is about
-    /// 5 % slower. 0 puts every function's temporaries in an array.
+    /// nested `let`s overflows rustc's stack. In an optimised build neither form is always the
+    /// faster (BENCHMARKS.md, "Derivatives"). 0 puts every function's temporaries in an array.
     pub most_let_temporaries: usize,
 }
 
