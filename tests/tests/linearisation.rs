@@ -338,6 +338,20 @@ fn the_exact_plant_jacobian_matches_central_differences_of_the_plant() {
         let differences = sim.linearisation_by_differences().unwrap();
         let largest = compare_with_differences(name, &exact, &differences);
         println!("{name}: largest relative difference {largest:.1e}");
+        // Open loop, the levitation is unstable: a positive real pole, the same in both.
+        let unstable = |l: &maglev_sim::Linearisation| {
+            l.eigenvalues
+                .iter()
+                .filter(|e| e.im == 0.0 && e.re > 1.0)
+                .map(|e| e.re)
+                .fold(0.0, f64::max)
+        };
+        let (ours, theirs) = (unstable(&exact), unstable(&differences));
+        assert!(ours > 1.0, "{name}: no unstable levitation pole in {:?}", exact.eigenvalues);
+        assert!(
+            (ours - theirs).abs() <= 1e-6 * ours,
+            "{name}: {ours} exact, {theirs} by differences"
+        );
     }
     // In the bend, moving (the curve ride at 12 s; on the entry straight the lateral offsets are
     // near zero, where the electromagnet's G(|eps|) has a kink that differences straddle),
