@@ -212,10 +212,18 @@ fn linearise_scenario_with(
 
 /// The exact linearisation of `sim` ([`Simulation::linearisation`]), naming the scenario in
 /// an error.
+///
+/// Where the run's engine has no derivative programs (`"engine": "reference"`) but the CAS
+/// derives the geometry, the tape engine's exact partials stand in for its differences.
 fn linearise_exactly(
     scenario: &Scenario,
     sim: &mut Simulation,
 ) -> Result<Linearisation, LinearisationError> {
+    if !sim.exact_mechanics() {
+        if let Ok(tape) = maglev_dynamics::DynamicsEngine::tape(&scenario.geometry) {
+            return sim.linearisation_with(&tape).map_err(|e| e.in_file(scenario));
+        }
+    }
     sim.linearisation().map_err(|e| e.in_file(scenario))
 }
 
@@ -233,20 +241,55 @@ impl Simulation {
         let PlantJacobian { a, b, c } = self
             .plant_jacobian()
             .map_err(|e| LinearisationError::failed(format!("the plant's Jacobian: {e}")))?;
-        let exact = match (self.plant.engine(), self.plant.tree_engine()) {
+        let method =
+            if self.exact_mechanics() { "exact" } else { "exact, mechanics by differences" };
+        self.linearisation_from((a, b, c), method)
+    }
+
+    /// As [`Simulation::linearisation`], with the partials and point Jacobians of `mechanics`,
+    /// an engine of the scenario's geometry (the tape engine where the run's engine has no
+    /// exact ones). Refused if `mechanics` has other coordinates or points than the plant.
+    pub fn linearisation_with(
+        &mut self,
+        mechanics: &maglev_dynamics::DynamicsEngine,
+    ) -> Result<Linearisation, LinearisationError> {
+        let (nc, points) = (self.plant.coordinate_count(), self.plant.work_points());
+        if mechanics.coordinate_count() != nc || mechanics.points().len() != points {
+            return Err(LinearisationError::failed(format!(
+                "the engine `{}` ({} coordinates, {} points) is not of the simulated vehicle ({nc} \
+                 coordinates, {points} points)",
+                mechanics.name(),
+                mechanics.coordinate_count(),
+                mechanics.points().len()
+            )));
+        }
+        let t = self.time;
+        let PlantJacobian { a, b, c } = self
+            .plant
+            .jacobian(t, &self.x, Some(mechanics))
+            .map_err(|e| LinearisationError::failed(format!("the plant's Jacobian: {e}")))?;
+        let method = if mechanics.exact_partials() {
+            "exact (the tape engine's derivatives; the run's engine has none)"
+        } else {
+            "exact, mechanics by differences"
+        };
+        self.linearisation_from((a, b, c), method)
+    }
+
+    /// True if the run's engine gives exact partials (the CAS's: generated or tape).
+    fn exact_mechanics(&self) -> bool {
+        match (self.plant.engine(), self.plant.tree_engine()) {
             (Some(e), _) => e.exact_partials(),
             (_, Some(e)) => e.exact_partials(),
             (None, None) => false,
-        };
-        let method = if exact { "exact" } else { "exact, mechanics by differences" };
-        self.linearisation_from((a, b, c), method)
+        }
     }
 
     /// The plant's exact Jacobian at the current time and state with the voltages held now
     /// ([`PlantJacobian`]; module documentation): A, B and C without the eigenvalues.
     pub fn plant_jacobian(&mut self) -> Result<PlantJacobian, SimError> {
         let t = self.time;
-        self.plant.jacobian(t, &self.x)
+        self.plant.jacobian(t, &self.x, None)
     }
 
     /// As [`Simulation::linearisation`], every entry by central differences of the plant (the

@@ -403,3 +403,20 @@ fn the_exact_plant_jacobian_matches_differences_on_the_stops() {
         println!("{name} on the stops: largest relative difference {largest:.1e}");
     }
 }
+
+/// A run on the hand-written engine (`"engine": "reference"`), which has no derivative
+/// programs, is linearised with the tape engine's exact derivatives of the same geometry, and
+/// says so; its A, B and C are the generated engine's to rounding.
+#[test]
+fn a_run_on_the_hand_written_engine_is_linearised_with_the_tape_engines_derivatives() {
+    let s = scenario("straight-ride.json");
+    let reference = s.edited(|json| json["engine"] = serde_json::json!("reference")).unwrap();
+    let (ours, theirs) = (
+        linearise_scenario(&reference, Some(1.2)).unwrap(),
+        linearise_scenario(&s, Some(1.2)).unwrap(),
+    );
+    assert!(ours.method.contains("tape engine"), "{}", ours.method);
+    assert_eq!(theirs.method, "exact");
+    let largest = compare_with_differences("reference against generated", &ours, &theirs);
+    assert!(largest < 1e-8, "{largest:e}");
+}

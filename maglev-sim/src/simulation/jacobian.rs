@@ -25,7 +25,8 @@
 //! derivative: the Jacobian is that of the smooth piece the state is on.
 
 use maglev_dynamics::{
-    DMatrix, EquationPartials, ForwardDynamicsDerivatives, PointJacobian, PointKinematics, Vector3,
+    DMatrix, DynamicsEngine, EquationPartials, ForwardDynamicsDerivatives, PointJacobian,
+    PointKinematics, Vector3,
 };
 use maglev_plant::magnet::MagnetInput;
 
@@ -88,13 +89,21 @@ impl Plant {
     /// The exact Jacobian of x' = f(t, x) with the voltages, contacts and propulsion held now
     /// (module documentation). `x` is the whole state (with the speed controller's integral,
     /// which the Jacobian leaves out). Fails where an evaluation of the plant would.
-    pub(crate) fn jacobian(&mut self, t: f64, x: &[f64]) -> Result<PlantJacobian, SimError> {
+    ///
+    /// `mechanics`, if given, supplies the partials and point Jacobians instead of the plant's
+    /// own engine (an engine of the same geometry with exact ones, where the run's has none).
+    pub(crate) fn jacobian(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        mechanics: Option<&DynamicsEngine>,
+    ) -> Result<PlantJacobian, SimError> {
         let (nc, points) = (self.model.coordinates, self.work.forces.len());
         let mut work = match self.work.jacobian.take() {
             Some(w) if w.fits(nc, points, x.len()) => w,
             _ => Box::new(JacobianWorkspace::new(nc, points, x.len())),
         };
-        let result = self.jacobian_in(t, x, &mut work);
+        let result = self.jacobian_in(t, x, mechanics, &mut work);
         self.work.jacobian = Some(work);
         self.forget_sampled_state();
         result
@@ -104,6 +113,7 @@ impl Plant {
         &mut self,
         t: f64,
         x: &[f64],
+        mechanics: Option<&DynamicsEngine>,
         work: &mut JacobianWorkspace,
     ) -> Result<PlantJacobian, SimError> {
         let nc = self.model.coordinates;
@@ -132,6 +142,11 @@ impl Plant {
                 engine.point_jacobians(state, jacobians);
                 engine.equation_partials(&parameters, state, forces, gravity, partials);
             }
+        }
+        if let Some(engine) = mechanics {
+            let state = (&x[..nc], &x[nc..2 * nc]);
+            engine.point_jacobians(state, jacobians);
+            engine.equation_partials(&parameters, state, forces, gravity, partials);
         }
         dynamics
             .compute(partials)

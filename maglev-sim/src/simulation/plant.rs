@@ -536,6 +536,11 @@ impl Plant {
         self.work.gaps_valid = false;
     }
 
+    /// Number of points of the geometry (the plant holds a force for each).
+    pub(crate) fn work_points(&self) -> usize {
+        self.work.forces.len()
+    }
+
     /// x' = f(t, x) with the voltages, contacts and propulsion held now.
     pub(crate) fn derivative_at(
         &mut self,
