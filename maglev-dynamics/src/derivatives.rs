@@ -302,6 +302,27 @@ fn spd_inverse(m: &DMatrix<f64>, factors: &mut [f64], inverse: &mut [f64]) -> Op
     Some(())
 }
 
+/// The step of the central differences for a value `x`: 1e-6 of it, at least 1e-6.
+fn step(x: f64) -> f64 {
+    1e-6 * (1.0 + x.abs())
+}
+
+/// `state` moved up and down by the step along component `k` (a coordinate for k < n, else
+/// rate k - n), with the step.
+fn shifted(state: &TreeState, k: usize) -> (TreeState, TreeState, f64) {
+    let n = state.coordinates.len();
+    let (mut up, mut down) = (state.clone(), state.clone());
+    let (x, up_x, down_x) = if k < n {
+        (state.coordinates[k], &mut up.coordinates[k], &mut down.coordinates[k])
+    } else {
+        (state.rates[k - n], &mut up.rates[k - n], &mut down.rates[k - n])
+    };
+    let h = step(x);
+    *up_x += h;
+    *down_x -= h;
+    (up, down, h)
+}
+
 /// Central differences of `equations` at `state` and `forces`: the partials of an engine that
 /// has no derivative program (the hand-written ones), accurate to about 1e-8 relative. Steps
 /// are 1e-6 of each component, at least 1e-6 (m, rad, m/s, rad/s, N).
@@ -314,7 +335,6 @@ pub fn central_difference_partials(
     let n = state.coordinates.len();
     out.check_size(n, forces.len());
     equations(state, forces, &mut out.equations);
-    let step = |x: f64| 1e-6 * (1.0 + x.abs());
     let (mut plus, mut minus) = (TreeEquations::zeros(n), TreeEquations::zeros(n));
     let difference = |plus: &TreeEquations, minus: &TreeEquations, h: f64| {
         (
@@ -324,15 +344,7 @@ pub fn central_difference_partials(
         )
     };
     for k in 0..2 * n {
-        let (mut up, mut down) = (state.clone(), state.clone());
-        let (x, up_x, down_x) = if k < n {
-            (state.coordinates[k], &mut up.coordinates[k], &mut down.coordinates[k])
-        } else {
-            (state.rates[k - n], &mut up.rates[k - n], &mut down.rates[k - n])
-        };
-        let h = step(x);
-        *up_x += h;
-        *down_x -= h;
+        let (up, down, h) = shifted(state, k);
         equations(&up, forces, &mut plus);
         equations(&down, forces, &mut minus);
         let (dm, dk, dg) = difference(&plus, &minus, h);
@@ -421,15 +433,7 @@ pub fn central_difference_point_jacobians(
     let (mut plus, mut minus) =
         (vec![PointKinematics::default(); out.len()], vec![PointKinematics::default(); out.len()]);
     for k in 0..2 * n {
-        let (mut up, mut down) = (state.clone(), state.clone());
-        let (x, up_x, down_x) = if k < n {
-            (state.coordinates[k], &mut up.coordinates[k], &mut down.coordinates[k])
-        } else {
-            (state.rates[k - n], &mut up.rates[k - n], &mut down.rates[k - n])
-        };
-        let h = 1e-6 * (1.0 + x.abs());
-        *up_x += h;
-        *down_x -= h;
+        let (up, down, h) = shifted(state, k);
         kinematics(&up, &mut plus);
         kinematics(&down, &mut minus);
         for (j, (a, b)) in out.iter_mut().zip(plus.iter().zip(&minus)) {
