@@ -13,16 +13,9 @@ use maglev_dynamics::{
 };
 
 mod arrays {
-    #[allow(dead_code)]
-    mod conveyor {
-        include!(concat!(env!("OUT_DIR"), "/conveyor-arrays.rs"));
-    }
-    #[allow(dead_code)]
-    mod sprung {
-        include!(concat!(env!("OUT_DIR"), "/sprung-conveyor-arrays.rs"));
-    }
-    pub use conveyor::ConveyorArrays;
-    pub use sprung::SprungConveyorArrays;
+    use crate::common::fixture;
+    fixture!(conveyor, "conveyor-arrays.rs", ConveyorArrays);
+    fixture!(sprung, "sprung-conveyor-arrays.rs", SprungConveyorArrays);
 }
 
 fn geometry(file: &str) -> maglev_dynamics::Geometry {

@@ -16,15 +16,7 @@ use maglev_dynamics::{
 
 /// The build script's fixtures with exact partials.
 mod generated {
-    macro_rules! fixture {
-        ($module:ident, $file:literal, $ty:ident) => {
-            #[allow(dead_code)]
-            mod $module {
-                include!(concat!(env!("OUT_DIR"), "/", $file));
-            }
-            pub use $module::$ty;
-        };
-    }
+    use crate::common::fixture;
     fixture!(two_body, "two-body.rs", TwoBody);
     fixture!(test_vehicle, "test-vehicle.rs", TestVehicle);
     fixture!(random_tree_0, "random-tree-0.rs", RandomTree0);

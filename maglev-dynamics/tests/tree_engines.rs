@@ -120,16 +120,7 @@ fn the_tree_tape_agrees_with_the_recursive_engine_on_random_trees() {
 /// The build script's fixtures, each in its own module (every generated file names the
 /// dynamics crate `dynamics`).
 mod generated {
-    macro_rules! fixture {
-        ($module:ident, $file:literal, $ty:ident) => {
-            // Each test uses only part of a fixture's API.
-            #[allow(dead_code)]
-            mod $module {
-                include!(concat!(env!("OUT_DIR"), "/", $file));
-            }
-            pub use $module::$ty;
-        };
-    }
+    use crate::common::fixture;
     fixture!(two_body, "two-body.rs", TwoBody);
     fixture!(random_tree_0, "random-tree-0.rs", RandomTree0);
     fixture!(random_tree_1, "random-tree-1.rs", RandomTree1);

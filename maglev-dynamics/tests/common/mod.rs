@@ -9,6 +9,22 @@ use std::path::{Path, PathBuf};
 
 use maglev_dynamics::{dynamics_json, tree_dynamics_json, MultibodyDynamics, StateFile};
 
+/// Includes a fixture the build script generated into `$OUT_DIR` (`$file`) in a module of its
+/// own (every generated file names the dynamics crate `dynamics`) and re-exports its type.
+#[allow(unused_macros)] // not every test binary includes a fixture
+macro_rules! fixture {
+    ($module:ident, $file:literal, $ty:ident) => {
+        // Each test uses only part of a fixture's API.
+        #[allow(dead_code)]
+        mod $module {
+            include!(concat!(env!("OUT_DIR"), "/", $file));
+        }
+        pub use $module::$ty;
+    };
+}
+#[allow(unused_imports)]
+pub(crate) use fixture;
+
 /// Tree geometries shared with the build script.
 #[path = "../../fixtures/trees.rs"]
 pub mod trees;
