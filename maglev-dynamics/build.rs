@@ -29,13 +29,15 @@ fn generate(geometry: &Path, out: &Path, type_name: &str, dynamics_crate: &str) 
 }
 
 /// Generates a fixture geometry made here, `text`, beside its file `geometry` (which the tests
-/// read): not marked for Cargo to watch, as it is an output of this script.
-fn generate_fixture(geometry: &Path, text: &str, out: &Path, type_name: &str, partials: bool) {
+/// read): not marked for Cargo to watch, as it is an output of this script. `extras`: with
+/// the partials and the lane code (the chains, for build time, have neither).
+fn generate_fixture(geometry: &Path, text: &str, out: &Path, type_name: &str, extras: bool) {
     write_fixture(geometry, text);
     let options = codegen::EmitOptions {
         type_name: type_name.into(),
         dynamics_crate: "::maglev_dynamics".into(),
-        partials,
+        partials: extras,
+        batch: extras,
         ..codegen::EmitOptions::default()
     };
     if let Err(e) = codegen::generate_vehicle_from_text(geometry, text, out, &options) {

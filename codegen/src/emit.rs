@@ -33,6 +33,11 @@ pub struct EmitOptions {
     /// centrally (the trait's default). On by default; the code grows by about five times the
     /// equations' operations, which matters only for the compile time of large trees.
     pub partials: bool,
+    /// Whether to emit `equations_lanes`, the equations generic over the number type
+    /// (`maglev_dynamics::Lanes`), and the `equations_batch` that evaluates many states in
+    /// SIMD lanes with it; without it `equations_batch` evaluates one state at a time (the
+    /// trait's default). On by default; it doubles the equations' share of the compile time.
+    pub batch: bool,
     /// Above this many temporaries a function keeps them in one array rather than a `let`
     /// each (default [`MOST_LET_TEMPORARIES`], 2000): a debug build of some four thousand
     /// nested `let`s overflows rustc's stack. In an optimised build neither form is always the
@@ -46,6 +51,7 @@ impl Default for EmitOptions {
             type_name: "Vehicle".into(),
             dynamics_crate: "::maglev_dynamics".into(),
             partials: true,
+            batch: true,
             most_let_temporaries: MOST_LET_TEMPORARIES,
         }
     }
@@ -192,6 +198,34 @@ mod ast {
         index(base, pair)
     }
 
+    /// `f(arg)`.
+    pub fn call(f: Expr, arg: Expr) -> Expr {
+        Expr::Call(syn::ExprCall {
+            attrs: Vec::new(),
+            func: Box::new(f),
+            paren_token: Default::default(),
+            args: std::iter::once(arg).collect(),
+        })
+    }
+
+    /// `receiver.name(args, ...)`.
+    pub fn method_call(receiver: Expr, name: &str, args: Vec<Expr>) -> Expr {
+        Expr::MethodCall(syn::ExprMethodCall {
+            attrs: Vec::new(),
+            receiver: Box::new(receiver),
+            dot_token: Default::default(),
+            method: ident(name),
+            turbofish: None,
+            paren_token: Default::default(),
+            args: args.into_iter().collect(),
+        })
+    }
+
+    /// `S::splat(x)`: `x` (an `f64`) in every lane of the lane code's number type `S`.
+    pub fn splat(x: Expr) -> Expr {
+        call(path(&["S", "splat"]), x)
+    }
+
     /// `f([args, ...])`.
     pub fn call_with_array(f: Expr, args: Vec<Expr>) -> Expr {
         let array = Expr::Array(syn::ExprArray {
@@ -199,12 +233,7 @@ mod ast {
             bracket_token: Default::default(),
             elems: args.into_iter().collect(),
         });
-        Expr::Call(syn::ExprCall {
-            attrs: Vec::new(),
-            func: Box::new(f),
-            paren_token: Default::default(),
-            args: std::iter::once(array).collect(),
-        })
+        call(f, array)
     }
 
     pub fn pat_ident(id: Ident) -> Pat {
@@ -270,6 +299,21 @@ mod ast {
     }
 }
 
+/// Where the lane code (`equations_lanes`) reads input `s`: the state and forces are lanes
+/// already; the parameters and gravity, one number for all lanes, are splat.
+fn lane_input_source(s: Symbol) -> syn::Expr {
+    use ast::{index_literal, method_call, path};
+    let state = |name: &str, args: Vec<syn::Expr>| method_call(path(&["state"]), name, args);
+    match s {
+        Symbol::Coordinate(i) => state("coordinate", vec![index_literal(i as usize)]),
+        Symbol::Rate(i) => state("rate", vec![index_literal(i as usize)]),
+        Symbol::Force(p, a) => {
+            state("force", vec![index_literal(p as usize), index_literal(a as usize)])
+        }
+        _ => ast::splat(input_source(s)),
+    }
+}
+
 fn input_source(s: Symbol) -> syn::Expr {
     use ast::{field, index, index2, index_literal, path};
     let state = |name: &str| field(path(&["state"]), name);
@@ -325,6 +369,12 @@ pub const MOST_LET_TEMPORARIES: usize = 2000;
 /// once, a kernel that `sin_cos` would pick for each of them), so one call can serve several
 /// programs.
 fn trig_statement(programs: &[&Program]) -> Option<syn::Stmt> {
+    trig_call(programs, "sin_cos_all")
+}
+
+/// [`trig_statement`] calling `function` (`sin_cos_all`, or `sin_cos_lanes` in lane code).
+fn trig_call(programs: &[&Program], function: &str) -> Option<syn::Stmt> {
+    let source = if function == "sin_cos_lanes" { lane_input_source } else { input_source };
     let has = |s: Symbol| programs.iter().any(|p| p.instructions.contains(&Instruction::Input(s)));
     let (mut patterns, mut angles) = (Vec::new(), Vec::new());
     for q in 0..=u8::MAX {
@@ -334,37 +384,46 @@ fn trig_statement(programs: &[&Program]) -> Option<syn::Stmt> {
         }
         let name = |s: Symbol| if has(s) { input_name(s) } else { ast::ident("_") };
         patterns.push((name(sin), name(cos)));
-        angles.push(input_source(Symbol::Coordinate(q)));
+        angles.push(source(Symbol::Coordinate(q)));
     }
     (!angles.is_empty()).then(|| {
-        let call = ast::call_with_array(ast::path(&["dynamics", "sin_cos_all"]), angles);
+        let call = ast::call_with_array(ast::path(&["dynamics", function]), angles);
         ast::let_stmt(ast::pat_pairs(patterns), call)
     })
+}
+
+/// `t`, the array that keeps a program's temporaries if it has more than `most_lets`
+/// ([`EmitOptions::most_let_temporaries`]), or `None` for one `let` each.
+fn temporary_array(program: &Program, most_lets: usize) -> Option<Ident> {
+    let temporaries = program
+        .instructions
+        .iter()
+        .filter(|i| {
+            !matches!(
+                i,
+                Instruction::Constant(_) | Instruction::Input(Symbol::Sin(_) | Symbol::Cos(_))
+            )
+        })
+        .count();
+    (temporaries > most_lets).then(|| ast::ident("t"))
 }
 
 impl Statements {
     /// The statements of `program`, with `let`s up to `most_lets` temporaries and in one array
     /// `t` above ([`EmitOptions::most_let_temporaries`]).
     fn new(program: &Program, most_lets: usize) -> Statements {
-        let temporaries = program
-            .instructions
-            .iter()
-            .filter(|i| {
-                !matches!(
-                    i,
-                    Instruction::Constant(_) | Instruction::Input(Symbol::Sin(_) | Symbol::Cos(_))
-                )
-            })
-            .count();
-        let array = (temporaries > most_lets).then(|| ast::ident("t"));
-        Statements::with_temporaries(program, array.as_ref())
+        Statements::with_temporaries(program, temporary_array(program, most_lets).as_ref(), false)
     }
 
     /// As [`Statements::new`], with every temporary and input (but sin and cos) an element of
     /// the array `array` if given, rather than a `let` of its own: see [`body_in_array`].
-    fn with_temporaries(program: &Program, array: Option<&Ident>) -> Statements {
+    /// With `lanes`, the statements of lane code, generic over the number type `S`
+    /// (`equations_lanes`): constants, parameters and gravity are splat, trig is
+    /// `sin_cos_lanes`; the operations are the same, in the same order.
+    fn with_temporaries(program: &Program, array: Option<&Ident>, lanes: bool) -> Statements {
         // sin and cos of all angles come from one sin_cos_all call.
-        let trig = trig_statement(&[program]);
+        let trig = trig_call(&[program], if lanes { "sin_cos_lanes" } else { "sin_cos_all" });
+        let source = if lanes { lane_input_source } else { input_source };
         let mut instruction = Vec::with_capacity(program.instructions.len());
         let mut value: Vec<syn::Expr> = Vec::with_capacity(program.instructions.len());
         let mut temp = 0usize;
@@ -376,15 +435,15 @@ impl Statements {
                 }
                 Instruction::Input(s) if array.is_none() => {
                     let id = input_name(*s);
-                    (
-                        Some(ast::let_stmt(ast::pat_ident(id.clone()), input_source(*s))),
-                        ast::var(&id),
-                    )
+                    (Some(ast::let_stmt(ast::pat_ident(id.clone()), source(*s))), ast::var(&id))
+                }
+                Instruction::Constant(bits) if lanes => {
+                    (None, ast::splat(ast::float(f64::from_bits(*bits))))
                 }
                 Instruction::Constant(bits) => (None, ast::float(f64::from_bits(*bits))),
                 op => {
                     let rhs = match op {
-                        Instruction::Input(s) => input_source(*s),
+                        Instruction::Input(s) => source(*s),
                         Instruction::Add(a, b) => {
                             ast::binary(v(a), syn::BinOp::Add(Default::default()), v(b))
                         }
@@ -417,7 +476,11 @@ impl Statements {
         }
         let declaration = array.map(|t| {
             let count = instruction.iter().flatten().count();
-            syn::parse_quote!(let mut #t = [0.0f64; #count];)
+            if lanes {
+                syn::parse_quote!(let mut #t = [S::splat(0.0); #count];)
+            } else {
+                syn::parse_quote!(let mut #t = [0.0f64; #count];)
+            }
         });
         Statements { trig, declaration, instruction, value }
     }
@@ -447,7 +510,7 @@ fn body(program: &Program, most_lets: usize) -> (Vec<syn::Stmt>, Vec<syn::Expr>)
 fn body_in_array(program: &Program) -> (Vec<syn::Stmt>, Vec<syn::Expr>) {
     let t = ast::ident("t");
     let Statements { trig, declaration, instruction, value } =
-        Statements::with_temporaries(program, Some(&t));
+        Statements::with_temporaries(program, Some(&t), false);
     let statements =
         trig.into_iter().chain(declaration).chain(instruction.into_iter().flatten()).collect();
     (statements, value)
@@ -457,6 +520,37 @@ fn body_in_array(program: &Program) -> (Vec<syn::Stmt>, Vec<syn::Expr>) {
 fn equations_body(program: &Program, most_lets: usize) -> Vec<syn::Stmt> {
     let (mut statements, value) = body(program, most_lets);
     equations_outputs(program, &value, &mut statements);
+    statements
+}
+
+/// The statements of `equations_lanes` after its length check: those of `equations`, generic
+/// over the number type `S`, storing into a `LaneEquations` (`out.mass_matrix[i][j]`).
+fn lane_equations_body(program: &Program, most_lets: usize) -> Vec<syn::Stmt> {
+    use ast::{index_literal, method_call, path};
+    let array = temporary_array(program, most_lets);
+    let Statements { trig, declaration, instruction, value } =
+        Statements::with_temporaries(program, array.as_ref(), true);
+    let mut statements: Vec<syn::Stmt> =
+        trig.into_iter().chain(declaration).chain(instruction.into_iter().flatten()).collect();
+    let set = |name: &str, indices: &[u8], v: &syn::Expr| {
+        let mut args: Vec<syn::Expr> = indices.iter().map(|&i| index_literal(i as usize)).collect();
+        args.push(v.clone());
+        syn::Stmt::Expr(method_call(path(&["out"]), name, args), Some(Default::default()))
+    };
+    for &(o, n) in &program.outputs {
+        let v = &value[n as usize];
+        match o {
+            Output::MassMatrix(i, j) => {
+                statements.push(set("set_mass_matrix", &[i, j], v));
+                if i != j {
+                    statements.push(set("set_mass_matrix", &[j, i], v));
+                }
+            }
+            Output::Gyroscopic(i) => statements.push(set("set_gyroscopic", &[i], v)),
+            Output::GeneralizedForce(i) => statements.push(set("set_generalized_force", &[i], v)),
+            _ => panic!("kinematic output in the equations program"),
+        }
+    }
     statements
 }
 
@@ -672,6 +766,64 @@ fn equations_fn(n_points: usize) -> TokenStream {
             out: &mut dynamics::Equations,
         ) {
             assert_eq!(forces.len(), #n_points, "one force per point of the geometry");
+        }
+    }
+}
+
+/// `equations_lanes` (its statements appended after parsing, [`lane_equations_body`]), an
+/// inherent function of the generated type, for `coordinate_count` coordinates.
+fn lane_equations_fn() -> TokenStream {
+    quote! {
+        /// M, k and g of paper eq. 2 for `S::WIDTH` states at once, one in each lane of `S`
+        /// (`f64`, or `dynamics::Batch`, two or four lanes): the operations of `equations`, in the
+        /// same order, generic over the number type, so every lane equals `equations` of its
+        /// state bit for bit. `state` gives Y, Yd and the force on each point \[N\] in the
+        /// axes of its body (a `dynamics::LaneState`, or the rows of a batch); `parameters`
+        /// and `g0` \[m/s^2\] are the same for all lanes.
+        // A constant is a splat literal, in parentheses where negative.
+        #[allow(unused_variables, unused_parens, clippy::all)]
+        #[inline(always)]
+        pub fn equations_lanes<S: dynamics::Lanes>(
+            parameters: &dynamics::InertialParameters,
+            state: &impl dynamics::LaneInputs<S>,
+            g0: f64,
+            out: &mut impl dynamics::LaneOutputs<S>,
+        ) {
+        }
+    }
+}
+
+/// `equations_batch` of the engine trait on `equations_lanes`.
+fn equations_batch_fn(coordinate_count: usize, n_points: usize) -> TokenStream {
+    quote! {
+        fn equations_batch(
+            &self,
+            parameters: &dynamics::InertialParameters,
+            states: (&[f64], &[f64]),
+            forces: Option<&[f64]>,
+            g0: f64,
+            out: &mut dynamics::EquationBatch,
+        ) {
+            dynamics::equations_by_lanes::<#coordinate_count>(
+                self, parameters, states, forces, #n_points, g0, out,
+            );
+        }
+    }
+}
+
+/// The generated type's `LaneKernel`, which the batch API runs.
+fn lane_kernel_impl(ty: &Ident, coordinate_count: usize) -> TokenStream {
+    quote! {
+        impl dynamics::LaneKernel<#coordinate_count> for #ty {
+            fn lane_equations(
+                &self,
+                parameters: &dynamics::InertialParameters,
+                state: &impl dynamics::LaneInputs<dynamics::Batch>,
+                g0: f64,
+                out: &mut impl dynamics::LaneOutputs<dynamics::Batch>,
+            ) {
+                Self::equations_lanes(parameters, state, g0, out)
+            }
         }
     }
 }
@@ -998,6 +1150,9 @@ fn emit_rigid(
     let partials_program =
         options.partials.then(|| maglev_cas::equation_partials(&programs.equations, 6, n));
     let partials = partials_program.as_ref().map(|_| partials_fn("State", 6, n));
+    let lanes = options.batch.then(lane_equations_fn);
+    let batch = options.batch.then(|| equations_batch_fn(6, n));
+    let kernel = options.batch.then(|| lane_kernel_impl(ty, 6));
     let common = default_and_engine(ty, "rigid");
     let counts = programs.equations.counts();
     let doc = format!(
@@ -1038,9 +1193,13 @@ fn emit_rigid(
             }
 
             #point_classes
+
+            #lanes
         }
 
         #common
+
+        #kernel
 
         impl dynamics::VehicleDynamics for #ty {
             fn name(&self) -> &str {
@@ -1062,10 +1221,15 @@ fn emit_rigid(
             #stage
 
             #partials
+
+            #batch
         }
     };
     let mut file: syn::File = syn::parse2(tokens).map_err(|e| EmitError(e.to_string()))?;
     extend_method(&mut file, "equations", equations_body(&programs.equations, lets));
+    if options.batch {
+        extend_method(&mut file, "equations_lanes", lane_equations_body(&programs.equations, lets));
+    }
     extend_method(&mut file, "point_kinematics", kinematics_body(&programs.kinematics, lets));
     if let Some(program) = &partials_program {
         extend_method(&mut file, "equation_partials", partials_body(program));
@@ -1185,6 +1349,9 @@ fn emit_tree(
         .then(|| maglev_cas::equation_partials(&programs.equations, coordinate_count, n_points));
     let partials =
         partials_program.as_ref().map(|_| partials_fn("TreeState", coordinate_count, n_points));
+    let lanes = options.batch.then(lane_equations_fn);
+    let batch = options.batch.then(|| equations_batch_fn(coordinate_count, n_points));
+    let kernel = options.batch.then(|| lane_kernel_impl(ty, coordinate_count));
     let counts = programs.equations.counts();
     let doc = format!(
         " Dynamics of the tree `{name}` ({} bodies, {coordinate_count} coordinates, {n_points} \
@@ -1235,9 +1402,13 @@ fn emit_tree(
                     && (0..geometry.points().len()).map(|p| geometry.point_body(p)).eq(vehicle.point_bodies.iter().copied())
                     && geometry.bodies() == Self::bodies()
             }
+
+            #lanes
         }
 
         #common
+
+        #kernel
 
         impl dynamics::MultibodyDynamics for #ty {
             fn name(&self) -> &str {
@@ -1296,10 +1467,15 @@ fn emit_tree(
             #selected_kinematics
 
             #partials
+
+            #batch
         }
     };
     let mut file: syn::File = syn::parse2(tokens).map_err(|e| EmitError(e.to_string()))?;
     extend_method(&mut file, "equations", equations_body(&programs.equations, lets));
+    if options.batch {
+        extend_method(&mut file, "equations_lanes", lane_equations_body(&programs.equations, lets));
+    }
     extend_method(&mut file, "point_kinematics", kinematics_body(&programs.kinematics, lets));
     if let Some(program) = &partials_program {
         extend_method(&mut file, "equation_partials", partials_body(program));

@@ -5,9 +5,9 @@
 
 use crate::{
     dynamics_json, generated_engine, generated_tree_engine, tree_dynamics_json, DVector,
-    EquationPartials, Geometry, InertialParameters, MultibodyDynamics, Point, PointJacobian,
-    ReferenceDynamics, State, StateFile, TapeDynamics, TreeDynamics, TreeState, TreeTape, Vector3,
-    Vector6, VehicleDynamics,
+    EquationBatch, EquationPartials, Geometry, InertialParameters, MultibodyDynamics, Point,
+    PointJacobian, ReferenceDynamics, State, StateFile, TapeDynamics, TreeDynamics, TreeState,
+    TreeTape, Vector3, Vector6, VehicleDynamics,
 };
 
 /// The equations of motion of a vehicle (paper eq. 2), from any engine: the single body's fast
@@ -184,6 +184,24 @@ impl DynamicsEngine {
                 };
                 e.point_jacobians(&state, out)
             }
+        }
+    }
+
+    /// M, k and g of many states at once ([`VehicleDynamics::equations_batch`],
+    /// [`MultibodyDynamics::equations_batch`]: flat row-major arrays, `out` sized by
+    /// `EquationBatch::zeros(self.coordinate_count(), N)`), for either kind of engine. Panics
+    /// on wrongly sized arrays.
+    pub fn equations_batch(
+        &self,
+        parameters: &InertialParameters,
+        states: (&[f64], &[f64]),
+        forces: Option<&[f64]>,
+        g0: f64,
+        out: &mut EquationBatch,
+    ) {
+        match self {
+            DynamicsEngine::Rigid(e) => e.equations_batch(parameters, states, forces, g0, out),
+            DynamicsEngine::Tree(e) => e.equations_batch(parameters, states, forces, g0, out),
         }
     }
 

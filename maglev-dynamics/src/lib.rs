@@ -52,6 +52,7 @@
 pub use maglev_geometry::{Body, Geometry, Joint, JointKind, Point, PointKind};
 pub use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3, Vector6};
 
+mod batch;
 mod body;
 mod derivatives;
 mod engine;
@@ -65,6 +66,10 @@ mod tape;
 mod tree_solver;
 mod trig;
 
+pub use batch::{
+    equations_by_lanes, Batch, EquationBatch, LaneEquations, LaneInputs, LaneKernel, LaneOutputs,
+    LaneState, Lanes, BATCH_WIDTH,
+};
 pub use body::{InertialParameters, Load};
 pub use derivatives::{
     central_difference_partials, central_difference_point_jacobians, forward_dynamics_derivatives,
@@ -83,7 +88,7 @@ pub use selection::PointSelection;
 pub use state::{dynamics_json, tree_dynamics_json, LoadFormat, StateFile, StateFileFormat};
 pub use tape::{TapeDynamics, TreeTape};
 pub use tree_solver::TreeSolver;
-pub use trig::{sin_cos, sin_cos_all};
+pub use trig::{sin_cos, sin_cos_all, sin_cos_lanes};
 
 /// Position and rates of the vehicle: Y (paper eq. 1) and Yd.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -335,6 +340,30 @@ pub trait VehicleDynamics {
     /// false if they difference the equations and kinematics (the defaults).
     fn exact_partials(&self) -> bool {
         false
+    }
+
+    /// M, k and g (eq. 2) of many states at once, as flat row-major arrays (NumPy's (N, 6)
+    /// and (N, 6, 6)): state `i`'s Y is `coordinates[6 i..6 i + 6]`, its Yd `rates[6 i..]`, the
+    /// force on its point `p` `forces[3 (i P + p)..]` for `P` points \[N\] (`None`: no point
+    /// forces, gravity only, as for M(Y) and k(Y, Yd) alone), and its results are `out`'s
+    /// `i`-th ([`EquationBatch`], sized by `EquationBatch::zeros(6, N)`). Each
+    /// state's results equal [`equations`](Self::equations) of that state bit for bit.
+    ///
+    /// The default evaluates one state at a time; the generated engines evaluate
+    /// [`Batch::WIDTH`](Lanes::WIDTH) states at once in SIMD lanes. Panics on wrongly sized
+    /// arrays.
+    fn equations_batch(
+        &self,
+        parameters: &InertialParameters,
+        (coordinates, rates): (&[f64], &[f64]),
+        forces: Option<&[f64]>,
+        g0: f64,
+        out: &mut EquationBatch,
+    ) {
+        let points = self.points().len();
+        batch::rigid_one_by_one(points, coordinates, rates, forces, out, |state, forces, one| {
+            self.equations(parameters, state, forces, g0, one)
+        });
     }
 
     /// Ydd from eq. 2, M Ydd = g - k ([`Equations::accelerations`]) \[m/s^2, rad/s^2\].

@@ -207,6 +207,31 @@ pub trait MultibodyDynamics {
         false
     }
 
+    /// M, k and g (eq. 2) of many states at once, as flat row-major arrays (NumPy's (N, n)
+    /// and (N, n, n) for n = [`coordinate_count`](Self::coordinate_count)): state `i`'s Y is
+    /// `coordinates[n i..n i + n]`, its Yd `rates[n i..]`, the force on its point `p`
+    /// `forces[3 (i P + p)..]` for `P` points \[N\] (`None`: no point forces, gravity only),
+    /// and its results are `out`'s `i`-th
+    /// ([`EquationBatch`](crate::EquationBatch), sized by `EquationBatch::zeros(n, N)`). Each
+    /// state's results equal [`equations`](Self::equations) of that state bit for bit.
+    ///
+    /// The default evaluates one state at a time; the generated engines evaluate
+    /// [`Batch::WIDTH`](crate::Lanes::WIDTH) states at once in SIMD lanes. Panics on wrongly
+    /// sized arrays.
+    fn equations_batch(
+        &self,
+        parameters: &InertialParameters,
+        (coordinates, rates): (&[f64], &[f64]),
+        forces: Option<&[f64]>,
+        g0: f64,
+        out: &mut crate::EquationBatch,
+    ) {
+        let (n, points) = (self.coordinate_count(), self.points().len());
+        crate::batch::tree_one_by_one(n, points, coordinates, rates, forces, out, |s, f, one| {
+            self.equations(parameters, s, f, g0, one)
+        });
+    }
+
     /// [`equations`](Self::equations) into new matrices.
     fn evaluate(
         &self,

@@ -25,6 +25,8 @@
 //!
 //! Arguments with |x| >= 2^19 pi/2 (and NaN, infinities) go to `f64::sin_cos`.
 
+use crate::Lanes;
+
 /// pi/2 = PIO2_HI + PIO2_MID + PIO2_LO, error below 1e-37.
 const PIO2_HI: f64 = 1.5707963267341256;
 const PIO2_MID: f64 = 6.077100506303966e-11;
@@ -90,22 +92,24 @@ fn kernel_with_tail(r: f64, tail: f64) -> (f64, f64) {
     (s, c)
 }
 
-/// sin and cos of r for |r| <= 1/8: the Taylor series to r^9 and r^10.
+/// sin and cos of r for |r| <= 1/8: the Taylor series to r^9 and r^10, in every lane of `r`
+/// (the same operations in the same order for `f64` and for lanes, so every lane equals the
+/// scalar result).
 #[inline(always)]
-fn small_kernel(r: f64) -> (f64, f64) {
-    const T3: f64 = -1.0 / 6.0;
-    const T5: f64 = 1.0 / 120.0;
-    const T7: f64 = -1.0 / 5040.0;
-    const T9: f64 = 1.0 / 362880.0;
-    const T4: f64 = 1.0 / 24.0;
-    const T6: f64 = -1.0 / 720.0;
-    const T8: f64 = 1.0 / 40320.0;
-    const T10: f64 = -1.0 / 3628800.0;
+fn small_kernel<S: Lanes>(r: S) -> (S, S) {
+    let t3 = S::splat(-1.0 / 6.0);
+    let t5 = S::splat(1.0 / 120.0);
+    let t7 = S::splat(-1.0 / 5040.0);
+    let t9 = S::splat(1.0 / 362880.0);
+    let t4 = S::splat(1.0 / 24.0);
+    let t6 = S::splat(-1.0 / 720.0);
+    let t8 = S::splat(1.0 / 40320.0);
+    let t10 = S::splat(-1.0 / 3628800.0);
     let z = r * r;
     let w = z * z;
-    let s = r + (r * z) * ((T3 + z * T5) + w * (T7 + z * T9));
+    let s = r + (r * z) * ((t3 + z * t5) + w * (t7 + z * t9));
     // z/2 - z^2 (...) is far below 1, so 1 minus it is rounded once.
-    let c = 1.0 - (0.5 * z - w * ((T4 + z * T6) + w * (T8 + z * T10)));
+    let c = S::splat(1.0) - (S::splat(0.5) * z - w * ((t4 + z * t6) + w * (t8 + z * t10)));
     (s, c)
 }
 
@@ -116,10 +120,28 @@ const SMALL: f64 = 0.125;
 /// when all are at most 1/8, else [`sin_cos`] for each.
 #[inline(always)]
 pub fn sin_cos_all<const N: usize>(angles: [f64; N]) -> [(f64, f64); N] {
-    if angles.iter().all(|x| x.abs() <= SMALL) {
+    sin_cos_lanes(angles)
+}
+
+/// [`sin_cos_all`] in every lane: the short kernel for all lanes of all angles when all are at
+/// most 1/8, else [`sin_cos`] lane by lane. Either way each lane gets the kernel that
+/// [`sin_cos_all`] picks for its angles, so every lane equals the scalar result bit for bit.
+#[inline(always)]
+pub fn sin_cos_lanes<S: Lanes, const N: usize>(angles: [S; N]) -> [(S, S); N] {
+    if angles.iter().all(|x| x.all_at_most(SMALL)) {
         angles.map(small_kernel)
     } else {
-        angles.map(sin_cos)
+        angles.map(|x| {
+            const MOST_LANES: usize = 8;
+            assert!(S::WIDTH <= MOST_LANES, "at most {MOST_LANES} lanes");
+            let mut cos = [0.0; MOST_LANES];
+            let sin = S::from_fn(|lane| {
+                let (s, c) = sin_cos(x.lane(lane));
+                cos[lane] = c;
+                s
+            });
+            (sin, S::from_fn(|lane| cos[lane]))
+        })
     }
 }
 

@@ -55,6 +55,407 @@ impl Conveyor {
         static CLASSES: [u16; 12usize] = [0, 1, 2, 3, 0, 1, 2, 3, 4, 5, 6, 7];
         &CLASSES
     }
+    /// M, k and g of paper eq. 2 for `S::WIDTH` states at once, one in each lane of `S`
+    /// (`f64`, or `dynamics::Batch`, two or four lanes): the operations of `equations`, in the
+    /// same order, generic over the number type, so every lane equals `equations` of its
+    /// state bit for bit. `state` gives Y, Yd and the force on each point \[N\] in the
+    /// axes of its body (a `dynamics::LaneState`, or the rows of a batch); `parameters`
+    /// and `g0` \[m/s^2\] are the same for all lanes.
+    #[allow(unused_variables, unused_parens, clippy::all)]
+    #[inline(always)]
+    pub fn equations_lanes<S: dynamics::Lanes>(
+        parameters: &dynamics::InertialParameters,
+        state: &impl dynamics::LaneInputs<S>,
+        g0: f64,
+        out: &mut impl dynamics::LaneOutputs<S>,
+    ) {
+        let [(sin_alpha, cos_alpha), (sin_beta, cos_beta), (sin_gamma, cos_gamma)] = dynamics::sin_cos_lanes([
+            state.coordinate(3usize),
+            state.coordinate(4usize),
+            state.coordinate(5usize),
+        ]);
+        let mass = S::splat(parameters.mass);
+        let h2 = S::splat(parameters.first_moment[1usize]);
+        let t0 = sin_alpha * h2;
+        let h3 = S::splat(parameters.first_moment[2usize]);
+        let t1 = cos_alpha * h3;
+        let t2 = t0 + t1;
+        let t3 = t2 * sin_beta;
+        let h1 = S::splat(parameters.first_moment[0usize]);
+        let t4 = cos_beta * h1;
+        let t5 = t3 + t4;
+        let t6 = t5 * sin_gamma;
+        let t7 = sin_alpha * h3;
+        let t8 = h2 * cos_alpha;
+        let t9 = t7 - t8;
+        let t10 = t9 * cos_gamma;
+        let t11 = t6 - t10;
+        let t12 = sin_beta * t11;
+        let t13 = t2 * cos_beta;
+        let t14 = sin_beta * h1;
+        let t15 = t13 - t14;
+        let t16 = sin_gamma * t15;
+        let t17 = cos_beta * t16;
+        let t18 = t12 + t17;
+        let t19 = cos_gamma * t15;
+        let t20 = -t11;
+        let t21 = t5 * cos_gamma;
+        let t22 = sin_gamma * t9;
+        let t23 = t21 + t22;
+        let t24 = sin_beta * t23;
+        let t25 = cos_beta * t19;
+        let t26 = t24 + t25;
+        let t27 = -t26;
+        let t28 = sin_gamma * t23;
+        let t29 = cos_gamma * t11;
+        let t30 = t29 - t28;
+        let t31 = cos_beta * t30;
+        let t32 = cos_gamma * t23;
+        let t33 = sin_gamma * t11;
+        let t34 = t32 + t33;
+        let t35 = -t34;
+        let i_xx = S::splat(parameters.inertia[(0usize, 0usize)]);
+        let i_xz = S::splat(parameters.inertia[(0usize, 2usize)]);
+        let t36 = sin_alpha * i_xz;
+        let i_xy = S::splat(parameters.inertia[(0usize, 1usize)]);
+        let t37 = cos_alpha * i_xy;
+        let t38 = t37 - t36;
+        let t39 = sin_alpha * i_xy;
+        let t40 = cos_alpha * i_xz;
+        let t41 = t39 + t40;
+        let t42 = cos_beta * t41;
+        let t43 = sin_beta * i_xx;
+        let t44 = t42 - t43;
+        let i_yz = S::splat(parameters.inertia[(1usize, 2usize)]);
+        let t45 = sin_alpha * i_yz;
+        let i_yy = S::splat(parameters.inertia[(1usize, 1usize)]);
+        let t46 = cos_alpha * i_yy;
+        let t47 = t45 - t46;
+        let t48 = cos_alpha * t47;
+        let i_zz = S::splat(parameters.inertia[(2usize, 2usize)]);
+        let t49 = sin_alpha * i_zz;
+        let t50 = cos_alpha * i_yz;
+        let t51 = t49 - t50;
+        let t52 = sin_alpha * t51;
+        let t53 = t52 - t48;
+        let t54 = sin_alpha * i_yy;
+        let t55 = t50 + t54;
+        let t56 = cos_beta * t55;
+        let t57 = sin_beta * i_xy;
+        let t58 = t56 - t57;
+        let t59 = cos_alpha * t58;
+        let t60 = cos_alpha * i_zz;
+        let t61 = t45 + t60;
+        let t62 = cos_beta * t61;
+        let t63 = sin_beta * i_xz;
+        let t64 = t62 - t63;
+        let t65 = sin_alpha * t64;
+        let t66 = t59 - t65;
+        let t67 = sin_alpha * t58;
+        let t68 = cos_alpha * t64;
+        let t69 = t67 + t68;
+        let t70 = cos_beta * t69;
+        let t71 = sin_beta * t44;
+        let t72 = t70 - t71;
+        let alpha_rate = state.rate(3usize);
+        let t73 = cos_beta * sin_gamma;
+        let t74 = alpha_rate * t73;
+        let beta_rate = state.rate(4usize);
+        let t75 = cos_gamma * beta_rate;
+        let t76 = t74 + t75;
+        let t77 = sin_gamma * beta_rate;
+        let t78 = cos_beta * cos_gamma;
+        let t79 = alpha_rate * t78;
+        let t80 = t77 - t79;
+        let t81 = t11 * t80;
+        let t82 = t23 * t76;
+        let t83 = t81 + t82;
+        let t84 = t76 * t83;
+        let t85 = sin_beta * alpha_rate;
+        let gamma_rate = state.rate(5usize);
+        let t86 = t85 - gamma_rate;
+        let t87 = t15 * t80;
+        let t88 = t23 * t86;
+        let t89 = t88 - t87;
+        let t90 = t86 * t89;
+        let t91 = t84 + t90;
+        let t92 = t80 * gamma_rate;
+        let t93 = t77 * t85;
+        let t94 = t92 + t93;
+        let t95 = t15 * t94;
+        let t96 = t91 + t95;
+        let t97 = cos_beta * alpha_rate;
+        let t98 = beta_rate * t97;
+        let t99 = t11 * t98;
+        let t100 = t99 - t96;
+        let t101 = t80 * t83;
+        let t102 = t15 * t76;
+        let t103 = t11 * t86;
+        let t104 = t102 + t103;
+        let t105 = t86 * t104;
+        let t106 = t101 + t105;
+        let t107 = t76 * gamma_rate;
+        let t108 = t75 * t85;
+        let t109 = t107 + t108;
+        let t110 = t15 * t109;
+        let t111 = t110 - t106;
+        let t112 = t23 * t98;
+        let t113 = t111 - t112;
+        let t114 = t80 * t89;
+        let t115 = t76 * t104;
+        let t116 = t114 - t115;
+        let t117 = t11 * t109;
+        let t118 = t116 - t117;
+        let t119 = t23 * t94;
+        let t120 = t118 + t119;
+        let t121 = sin_alpha * cos_beta;
+        let t122 = gamma_rate * t121;
+        let t123 = cos_alpha * beta_rate;
+        let t124 = t122 + t123;
+        let t125 = sin_beta * gamma_rate;
+        let t126 = t125 - alpha_rate;
+        let t127 = i_xz * t126;
+        let t128 = i_yz * t124;
+        let t129 = t128 - t127;
+        let t130 = sin_alpha * beta_rate;
+        let t131 = cos_alpha * cos_beta;
+        let t132 = gamma_rate * t131;
+        let t133 = t130 - t132;
+        let t134 = i_zz * t133;
+        let t135 = t129 - t134;
+        let t136 = t124 * t135;
+        let t137 = i_xy * t126;
+        let t138 = i_yy * t124;
+        let t139 = t138 - t137;
+        let t140 = i_yz * t133;
+        let t141 = t139 - t140;
+        let t142 = t133 * t141;
+        let t143 = t136 + t142;
+        let t144 = cos_beta * beta_rate;
+        let t145 = gamma_rate * t144;
+        let t146 = i_xx * t145;
+        let t147 = t143 - t146;
+        let t148 = alpha_rate * t133;
+        let t149 = t125 * t130;
+        let t150 = t148 + t149;
+        let t151 = i_xy * t150;
+        let t152 = t147 - t151;
+        let t153 = alpha_rate * t124;
+        let t154 = t123 * t125;
+        let t155 = t153 + t154;
+        let t156 = i_xz * t155;
+        let t157 = t152 - t156;
+        let t158 = t126 * t135;
+        let t159 = i_xx * t126;
+        let t160 = i_xy * t124;
+        let t161 = t160 - t159;
+        let t162 = i_xz * t133;
+        let t163 = t161 - t162;
+        let t164 = t133 * t163;
+        let t165 = t164 - t158;
+        let t166 = i_xy * t145;
+        let t167 = t165 + t166;
+        let t168 = i_yy * t150;
+        let t169 = t167 + t168;
+        let t170 = i_yz * t155;
+        let t171 = t169 + t170;
+        let t172 = cos_alpha * t171;
+        let t173 = t126 * t141;
+        let t174 = t124 * t163;
+        let t175 = t173 + t174;
+        let t176 = i_xz * t145;
+        let t177 = t175 + t176;
+        let t178 = i_yz * t150;
+        let t179 = t177 + t178;
+        let t180 = i_zz * t155;
+        let t181 = t179 + t180;
+        let t182 = sin_alpha * t181;
+        let t183 = t182 - t172;
+        let t184 = sin_alpha * t171;
+        let t185 = cos_alpha * t181;
+        let t186 = t184 + t185;
+        let t187 = cos_beta * t186;
+        let t188 = sin_beta * t157;
+        let t189 = t187 + t188;
+        let t190 = -t189;
+        let force_0_2 = state.force(0usize, 1usize);
+        let force_1_2 = state.force(1usize, 1usize);
+        let t191 = force_0_2 + force_1_2;
+        let force_4_2 = state.force(4usize, 1usize);
+        let t192 = t191 + force_4_2;
+        let force_5_2 = state.force(5usize, 1usize);
+        let t193 = t192 + force_5_2;
+        let force_2_2 = state.force(2usize, 1usize);
+        let force_3_2 = state.force(3usize, 1usize);
+        let t194 = force_2_2 + force_3_2;
+        let force_6_2 = state.force(6usize, 1usize);
+        let t195 = t194 + force_6_2;
+        let force_7_2 = state.force(7usize, 1usize);
+        let t196 = t195 + force_7_2;
+        let t197 = t193 + t196;
+        let force_8_2 = state.force(8usize, 1usize);
+        let force_9_2 = state.force(9usize, 1usize);
+        let t198 = force_8_2 + force_9_2;
+        let force_10_2 = state.force(10usize, 1usize);
+        let force_11_2 = state.force(11usize, 1usize);
+        let t199 = force_10_2 + force_11_2;
+        let t200 = t198 + t199;
+        let t201 = t197 + t200;
+        let t202 = sin_alpha * t201;
+        let force_0_3 = state.force(0usize, 2usize);
+        let force_4_3 = state.force(4usize, 2usize);
+        let t203 = force_0_3 + force_4_3;
+        let force_1_3 = state.force(1usize, 2usize);
+        let force_5_3 = state.force(5usize, 2usize);
+        let t204 = force_1_3 + force_5_3;
+        let t205 = t203 + t204;
+        let force_2_3 = state.force(2usize, 2usize);
+        let force_6_3 = state.force(6usize, 2usize);
+        let t206 = force_2_3 + force_6_3;
+        let force_3_3 = state.force(3usize, 2usize);
+        let force_7_3 = state.force(7usize, 2usize);
+        let t207 = force_3_3 + force_7_3;
+        let t208 = t206 + t207;
+        let t209 = t205 + t208;
+        let force_8_3 = state.force(8usize, 2usize);
+        let force_9_3 = state.force(9usize, 2usize);
+        let t210 = force_8_3 + force_9_3;
+        let t211 = t209 + t210;
+        let force_10_3 = state.force(10usize, 2usize);
+        let force_11_3 = state.force(11usize, 2usize);
+        let t212 = force_10_3 + force_11_3;
+        let t213 = t211 + t212;
+        let t214 = cos_alpha * t213;
+        let t215 = t202 + t214;
+        let t216 = sin_beta * t215;
+        let force_0_1 = state.force(0usize, 0usize);
+        let force_2_1 = state.force(2usize, 0usize);
+        let t217 = force_0_1 + force_2_1;
+        let force_4_1 = state.force(4usize, 0usize);
+        let t218 = t217 + force_4_1;
+        let force_6_1 = state.force(6usize, 0usize);
+        let t219 = t218 + force_6_1;
+        let force_8_1 = state.force(8usize, 0usize);
+        let t220 = t219 + force_8_1;
+        let force_10_1 = state.force(10usize, 0usize);
+        let t221 = t220 + force_10_1;
+        let force_1_1 = state.force(1usize, 0usize);
+        let force_3_1 = state.force(3usize, 0usize);
+        let t222 = force_1_1 + force_3_1;
+        let force_5_1 = state.force(5usize, 0usize);
+        let t223 = t222 + force_5_1;
+        let force_7_1 = state.force(7usize, 0usize);
+        let t224 = t223 + force_7_1;
+        let force_9_1 = state.force(9usize, 0usize);
+        let t225 = t224 + force_9_1;
+        let force_11_1 = state.force(11usize, 0usize);
+        let t226 = t225 + force_11_1;
+        let t227 = t221 + t226;
+        let t228 = cos_beta * t227;
+        let t229 = t216 + t228;
+        let t230 = cos_gamma * t229;
+        let t231 = cos_alpha * t201;
+        let t232 = sin_alpha * t213;
+        let t233 = t231 - t232;
+        let t234 = sin_gamma * t233;
+        let t235 = t230 - t234;
+        let t236 = sin_gamma * t229;
+        let t237 = cos_gamma * t233;
+        let t238 = t236 + t237;
+        let t239 = cos_beta * t215;
+        let t240 = sin_beta * t227;
+        let g0 = S::splat(g0);
+        let t241 = mass * g0;
+        let t242 = t240 + t241;
+        let t243 = t239 - t242;
+        let t244 = t9 * g0;
+        let t245 = cos_beta * t244;
+        let t246 = t203 - t204;
+        let t247 = t206 + t246;
+        let t248 = t247 - t207;
+        let t249 = force_8_3 + t248;
+        let t250 = t249 - force_9_3;
+        let t251 = force_10_3 + t250;
+        let t252 = t251 - force_11_3;
+        let t253 = t252 * S::splat(0.5);
+        let t254 = t201 * S::splat(0.08);
+        let t255 = t253 + t254;
+        let t256 = t245 + t255;
+        let t257 = t5 * g0;
+        let t258 = t227 * S::splat(0.08);
+        let t259 = t205 - t208;
+        let t260 = S::splat(0.5) * t259;
+        let t261 = t258 + t260;
+        let t262 = t210 - t212;
+        let t263 = t262 * S::splat(0.55);
+        let t264 = t261 + t263;
+        let t265 = cos_alpha * t264;
+        let t266 = t221 - t193;
+        let t267 = t266 - t226;
+        let t268 = t196 + t267;
+        let t269 = S::splat(0.5) * t268;
+        let t270 = t198 - t199;
+        let t271 = S::splat(0.55) * t270;
+        let t272 = t269 - t271;
+        let t273 = sin_alpha * t272;
+        let t274 = t273 - t265;
+        let t275 = t257 + t274;
+        let t276 = sin_alpha * t264;
+        let t277 = cos_alpha * t272;
+        let t278 = t276 + t277;
+        let t279 = cos_beta * t278;
+        let t280 = sin_beta * t255;
+        let t281 = t279 + t280;
+        let t282 = -t281;
+        out.set_mass_matrix(0usize, 0usize, mass);
+        out.set_mass_matrix(0usize, 1usize, S::splat(0.0));
+        out.set_mass_matrix(1usize, 0usize, S::splat(0.0));
+        out.set_mass_matrix(0usize, 2usize, S::splat(0.0));
+        out.set_mass_matrix(2usize, 0usize, S::splat(0.0));
+        out.set_mass_matrix(0usize, 3usize, t18);
+        out.set_mass_matrix(3usize, 0usize, t18);
+        out.set_mass_matrix(0usize, 4usize, t19);
+        out.set_mass_matrix(4usize, 0usize, t19);
+        out.set_mass_matrix(0usize, 5usize, t20);
+        out.set_mass_matrix(5usize, 0usize, t20);
+        out.set_mass_matrix(1usize, 1usize, mass);
+        out.set_mass_matrix(1usize, 2usize, S::splat(0.0));
+        out.set_mass_matrix(2usize, 1usize, S::splat(0.0));
+        out.set_mass_matrix(1usize, 3usize, t27);
+        out.set_mass_matrix(3usize, 1usize, t27);
+        out.set_mass_matrix(1usize, 4usize, t16);
+        out.set_mass_matrix(4usize, 1usize, t16);
+        out.set_mass_matrix(1usize, 5usize, t23);
+        out.set_mass_matrix(5usize, 1usize, t23);
+        out.set_mass_matrix(2usize, 2usize, mass);
+        out.set_mass_matrix(2usize, 3usize, t31);
+        out.set_mass_matrix(3usize, 2usize, t31);
+        out.set_mass_matrix(2usize, 4usize, t35);
+        out.set_mass_matrix(4usize, 2usize, t35);
+        out.set_mass_matrix(2usize, 5usize, S::splat(0.0));
+        out.set_mass_matrix(5usize, 2usize, S::splat(0.0));
+        out.set_mass_matrix(3usize, 3usize, i_xx);
+        out.set_mass_matrix(3usize, 4usize, t38);
+        out.set_mass_matrix(4usize, 3usize, t38);
+        out.set_mass_matrix(3usize, 5usize, t44);
+        out.set_mass_matrix(5usize, 3usize, t44);
+        out.set_mass_matrix(4usize, 4usize, t53);
+        out.set_mass_matrix(4usize, 5usize, t66);
+        out.set_mass_matrix(5usize, 4usize, t66);
+        out.set_mass_matrix(5usize, 5usize, t72);
+        out.set_gyroscopic(0usize, t100);
+        out.set_gyroscopic(1usize, t113);
+        out.set_gyroscopic(2usize, t120);
+        out.set_gyroscopic(3usize, t157);
+        out.set_gyroscopic(4usize, t183);
+        out.set_gyroscopic(5usize, t190);
+        out.set_generalized_force(0usize, t235);
+        out.set_generalized_force(1usize, t238);
+        out.set_generalized_force(2usize, t243);
+        out.set_generalized_force(3usize, t256);
+        out.set_generalized_force(4usize, t275);
+        out.set_generalized_force(5usize, t282);
+    }
 }
 impl Default for Conveyor {
     fn default() -> Self {
@@ -65,6 +466,17 @@ impl Default for Conveyor {
 impl From<Conveyor> for dynamics::DynamicsEngine {
     fn from(vehicle: Conveyor) -> Self {
         dynamics::DynamicsEngine::rigid(vehicle)
+    }
+}
+impl dynamics::LaneKernel<6usize> for Conveyor {
+    fn lane_equations(
+        &self,
+        parameters: &dynamics::InertialParameters,
+        state: &impl dynamics::LaneInputs<dynamics::Batch>,
+        g0: f64,
+        out: &mut impl dynamics::LaneOutputs<dynamics::Batch>,
+    ) {
+        Self::equations_lanes(parameters, state, g0, out)
     }
 }
 impl dynamics::VehicleDynamics for Conveyor {
@@ -4196,5 +4608,17 @@ impl dynamics::VehicleDynamics for Conveyor {
     }
     fn exact_partials(&self) -> bool {
         true
+    }
+    fn equations_batch(
+        &self,
+        parameters: &dynamics::InertialParameters,
+        states: (&[f64], &[f64]),
+        forces: Option<&[f64]>,
+        g0: f64,
+        out: &mut dynamics::EquationBatch,
+    ) {
+        dynamics::equations_by_lanes::<
+            6usize,
+        >(self, parameters, states, forces, 12usize, g0, out);
     }
 }

@@ -451,7 +451,7 @@ impl Simulation {
                 // After the sample: a row shows the voltage held from t_k on (a zero-order
                 // hold is right-continuous) and the encoder as sampled at t_k, and its
                 // evaluation of the plant at (t_k, x_k) is the first stage of the next step.
-                if k % every == 0 {
+                if k.is_multiple_of(every) {
                     self.record(sink)?;
                 }
             }
@@ -472,7 +472,7 @@ impl Simulation {
             self.advance(t_next)?;
             self.progress.sample = k + 1;
             self.progress.sampled = false;
-            if k % report == 0 {
+            if k.is_multiple_of(report) {
                 if let Some(report) = control.progress {
                     report(k as f64 / samples as f64);
                 }
