@@ -54,7 +54,7 @@ fn usage_errors_exit_2_and_say_what_is_wrong() {
         (&["run", "x.json", "--outt", "d"], "similar argument exists: '--out'"),
         (
             &["dynamics", "--geometry", "g.json", "--state", "s.json", "--engine", "fast"],
-            "possible values: generated, tape, reference",
+            "possible values: generated, tape, compiled, reference",
         ),
     ];
     for (args, says) in cases {
@@ -305,7 +305,7 @@ fn a_csv_table_carries_its_coils_turns_and_resistance() {
 }
 
 /// Which engine ran, and why, on the terminal and in summary.json: a geometry the program has
-/// no code for runs on the tape engine, and says so.
+/// no code for is compiled to machine code when the run starts, and says so.
 #[test]
 fn a_run_says_which_engine_ran_and_why() {
     let dir = temp_dir("engine-said");
@@ -331,10 +331,26 @@ fn a_run_says_which_engine_ran_and_why() {
     let (code, stdout, stderr) =
         maglev(&["run", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert_eq!(code, 0, "{stderr}");
-    assert!(stdout.contains("on the tape engine: no code was generated"), "{stdout}");
+    assert!(stdout.contains("on the compiled engine: no code was generated"), "{stdout}");
     assert!(stdout.contains("`my-vehicle`"), "{stdout}");
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(summary["engine"], "tape");
-    assert!(summary["engine_reason"].as_str().unwrap().contains("no code was generated"));
+    assert_eq!(summary["engine"], "compiled");
+    let reason = summary["engine_reason"].as_str().unwrap();
+    assert!(
+        reason.contains("no code was generated") && reason.contains("machine code"),
+        "{reason}"
+    );
+    // Compiled at run time from the same derivation, the vehicle rides exactly as the code
+    // generated at build time makes it ride.
+    let series = |run: &str| std::fs::read_to_string(dir.join(run).join("timeseries.csv")).unwrap();
+    assert_eq!(series("own"), series("conveyor"), "the compiled run differs from the generated");
+    // Asked for, the tape engine still interprets.
+    s["engine"] = "tape".into();
+    std::fs::write(&scenario, s.to_string()).unwrap();
+    let out = dir.join("tape");
+    let (code, stdout, stderr) =
+        maglev(&["run", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("on the tape engine: the scenario's `engine` asks for it"), "{stdout}");
 }

@@ -1772,7 +1772,7 @@ fn hostile_command_lines() {
     cases.push(usage(
         "engine unknown",
         &["dynamics", "--geometry", g, "--state", st, "--engine", "fast"],
-        &["possible values: generated, tape, reference"],
+        &["possible values: generated, tape, compiled, reference"],
     ));
     cases.push(usage(
         "dynamics without state",

@@ -1,4 +1,5 @@
-//! Criterion group `dynamics`: the three engines evaluate M, k and g (paper eq. 2) of the
+//! Criterion group `dynamics`: the engines (generated, hand-written, tape, and the tape compiled
+//! at run time) evaluate M, k and g (paper eq. 2) of the
 //! conveyor at the same 64 states, with a load and with a force at every point.
 //!
 //! Group `point_kinematics`: the kinematics of all 12 conveyor points (`point_kinematics`)
@@ -58,10 +59,11 @@ fn bench(c: &mut Criterion) {
         .map(|i| Vector3::new(1.0 + i as f64, -2.0, 200.0 - i as f64))
         .collect();
     let states = states(1);
-    let engines: [(&str, Box<dyn VehicleDynamics>); 3] = [
+    let engines: [(&str, Box<dyn VehicleDynamics>); 4] = [
         ("generated", Box::new(Conveyor::new())),
         ("hand_written", Box::new(ReferenceDynamics::new(&geometry))),
         ("tape", Box::new(TapeDynamics::new(&geometry).unwrap())),
+        ("compiled", Box::new(TapeDynamics::compiled(&geometry).unwrap())),
     ];
     let mut group = c.benchmark_group("dynamics");
     group.throughput(Throughput::Elements(STATES as u64));

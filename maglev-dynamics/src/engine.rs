@@ -35,6 +35,8 @@ pub enum EngineKind {
     Generated,
     /// The CAS's programs interpreted at run time (any geometry, no rebuild).
     Tape,
+    /// The CAS's programs compiled to machine code at run time (any geometry, no rebuild).
+    Compiled,
     /// The hand-written Newton-Euler (single body) or recursive (tree) engine.
     Reference,
     /// An engine supplied by the caller (say, code another crate generated).
@@ -42,11 +44,12 @@ pub enum EngineKind {
 }
 
 impl EngineKind {
-    /// `generated`, `tape`, `reference` or `custom`.
+    /// `generated`, `tape`, `compiled`, `reference` or `custom`.
     pub fn name(self) -> &'static str {
         match self {
             EngineKind::Generated => "generated",
             EngineKind::Tape => "tape",
+            EngineKind::Compiled => "compiled",
             EngineKind::Reference => "reference",
             EngineKind::Custom => "custom",
         }
@@ -87,6 +90,17 @@ impl DynamicsEngine {
             DynamicsEngine::Tree(Box::new(TreeTape::new(geometry)?))
         } else {
             DynamicsEngine::Rigid(Box::new(TapeDynamics::new(geometry)?))
+        })
+    }
+
+    /// The tape engine of any geometry with its programs compiled to machine code when it is
+    /// loaded ([`TapeDynamics::compiled`], [`TreeTape::compiled`]): the tape's results, at
+    /// about the speed of code generated at build time.
+    pub fn compiled(geometry: &Geometry) -> Result<DynamicsEngine, crate::CompileError> {
+        Ok(if geometry.is_multibody() {
+            DynamicsEngine::Tree(Box::new(TreeTape::compiled(geometry)?))
+        } else {
+            DynamicsEngine::Rigid(Box::new(TapeDynamics::compiled(geometry)?))
         })
     }
 

@@ -47,7 +47,9 @@
 //! ```
 
 #![warn(missing_docs)]
-#![forbid(unsafe_code)]
+// `unsafe` only in `jit.rs` (calling the code Cranelift compiled), only with the `jit` feature.
+#![cfg_attr(not(feature = "jit"), forbid(unsafe_code))]
+#![cfg_attr(feature = "jit", deny(unsafe_code))]
 
 pub use maglev_geometry::{Body, Geometry, Joint, JointKind, Point, PointKind};
 pub use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3, Vector6};
@@ -57,6 +59,8 @@ mod body;
 mod derivatives;
 mod engine;
 mod generated;
+#[cfg(feature = "jit")]
+mod jit;
 mod multibody;
 mod reference;
 mod rotation;
@@ -86,7 +90,11 @@ pub use reference::ReferenceDynamics;
 pub use rotation::{forward_axis, rotation};
 pub use selection::PointSelection;
 pub use state::{dynamics_json, tree_dynamics_json, LoadFormat, StateFile, StateFileFormat};
-pub use tape::{TapeDynamics, TreeTape};
+pub use tape::{CompileError, TapeDynamics, TreeTape};
+
+/// Whether this build compiles a geometry's programs to machine code at run time
+/// ([`DynamicsEngine::compiled`]; the `jit` feature, on by default).
+pub const COMPILER_AVAILABLE: bool = cfg!(feature = "jit");
 pub use tree_solver::TreeSolver;
 pub use trig::{sin_cos, sin_cos_all, sin_cos_lanes};
 

@@ -82,8 +82,9 @@ struct Batch {
 /// A program prepared for interpretation. Every instruction has its own register;
 /// constants are stored in the registers once, inputs are copied in at each run, and the
 /// arithmetic runs in batches: by depth in the dependency graph, then by kind, so that the
-/// interpreter's loop dispatches once per batch rather than once per operation.
-#[derive(Clone, Debug)]
+/// interpreter's loop dispatches once per batch rather than once per operation. Or, where
+/// it was compiled (`Runner::Compiled`), the machine code of the same program.
+#[derive(Debug)]
 struct Tape {
     /// Registers holding the constants (and zeros elsewhere) before a run.
     initial_registers: Vec<f64>,
@@ -93,9 +94,67 @@ struct Tape {
     outputs: Vec<(Output, u32)>,
     trig: Vec<u8>,
     layout: Layout,
+    /// The program compiled to machine code, run instead of the batches.
+    #[cfg(feature = "jit")]
+    compiled: Option<crate::jit::Compiled>,
+}
+
+/// How a tape runs its program: interpreted, or compiled to machine code at load time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Runner {
+    Interpreted,
+    Compiled,
 }
 
 impl Tape {
+    /// The tape of `program`, compiled if `runner` says so (an error only from Cranelift).
+    /// Compiled, a tape stores its outputs in its registers (at their instructions' indices,
+    /// where [`Tape::run`]'s callers read them), or with `equations` straight into the
+    /// column-major M, k and g ([`Tape::run_equations`]).
+    fn with_runner(
+        program: &Program,
+        layout: Layout,
+        runner: Runner,
+        equations: bool,
+    ) -> Result<Tape, String> {
+        #[allow(unused_mut)] // without the `jit` feature nothing is compiled
+        let mut tape = Tape::new(program, layout);
+        if runner == Runner::Compiled {
+            #[cfg(feature = "jit")]
+            {
+                let slot = |s| layout.slot(s);
+                let n = layout.n;
+                let compiled = if equations {
+                    let mut covered = vec![false; n * n];
+                    for &(o, _) in &program.outputs {
+                        if let Output::MassMatrix(i, j) = o {
+                            let (i, j) = (i as usize, j as usize);
+                            (covered[j * n + i], covered[i * n + j]) = (true, true);
+                        }
+                    }
+                    let zeros: Vec<(usize, usize)> =
+                        (0..n * n).filter(|&k| !covered[k]).map(|k| (0, k)).collect();
+                    crate::jit::Compiled::new(
+                        program,
+                        slot,
+                        |o, _| equation_places(o, n).collect(),
+                        &zeros,
+                    )?
+                } else {
+                    crate::jit::Compiled::new(program, slot, |_, r| vec![(0, r as usize)], &[])?
+                };
+                tape.compiled = Some(compiled);
+            }
+            #[cfg(not(feature = "jit"))]
+            return Err(format!(
+                "this build has no compiler for the {} (the `jit` feature of maglev-dynamics \
+                 is off)",
+                if equations { "equations" } else { "kinematics" }
+            ));
+        }
+        Ok(tape)
+    }
+
     fn new(program: &Program, layout: Layout) -> Tape {
         let n = program.instructions.len();
         let mut trig = Vec::new();
@@ -137,17 +196,67 @@ impl Tape {
             }
             batches.last_mut().expect("just pushed").ops.push(op);
         }
-        Tape { initial_registers, loads, batches, outputs: program.outputs.clone(), trig, layout }
+        Tape {
+            initial_registers,
+            loads,
+            batches,
+            outputs: program.outputs.clone(),
+            trig,
+            layout,
+            #[cfg(feature = "jit")]
+            compiled: None,
+        }
     }
 
     /// Runs the tape on `inputs` (sin and cos are filled in first); `registers` must have
     /// come from `initial_registers` (runs write only the other registers).
-    fn run(&self, inputs: &mut [f64], registers: &mut [f64]) {
+    /// Fills the sin and cos slots of `inputs` from its coordinates.
+    fn load_trig(&self, inputs: &mut [f64]) {
+        // The kernel choice of `sin_cos_all` (the short one for all angles when all are
+        // small), so that the results are the generated code's bits, at its cost.
+        let small = self.trig.iter().all(|&q| crate::trig::is_small(inputs[q as usize]));
+        let trig = self.layout.trig();
         for &q in &self.trig {
-            let (s, c) = crate::trig::sin_cos(inputs[q as usize]);
-            let trig = self.layout.trig();
+            let angle = inputs[q as usize];
+            let (s, c) =
+                if small { crate::trig::small_sin_cos(angle) } else { crate::trig::sin_cos(angle) };
             inputs[trig + 2 * q as usize] = s;
             inputs[trig + 2 * q as usize + 1] = c;
+        }
+    }
+
+    /// Runs the equations program into the column-major `mass_matrix` (n x n, every entry
+    /// written), `gyroscopic` and `generalized_forces`.
+    fn run_equations(
+        &self,
+        inputs: &mut [f64],
+        registers: &mut [f64],
+        [mass_matrix, gyroscopic, generalized_forces]: [&mut [f64]; 3],
+    ) {
+        #[cfg(feature = "jit")]
+        if let Some(compiled) = &self.compiled {
+            self.load_trig(inputs);
+            compiled.run(inputs, [mass_matrix, gyroscopic, generalized_forces]);
+            return;
+        }
+        self.run(inputs, registers);
+        // Entries the program does not compute (M between separate branches) are zero.
+        mass_matrix.fill(0.0);
+        let n = self.layout.n;
+        let buffers = [mass_matrix, gyroscopic, generalized_forces];
+        for &(o, r) in &self.outputs {
+            for (buffer, index) in equation_places(o, n) {
+                buffers[buffer][index] = registers[r as usize];
+            }
+        }
+    }
+
+    fn run(&self, inputs: &mut [f64], registers: &mut [f64]) {
+        self.load_trig(inputs);
+        #[cfg(feature = "jit")]
+        if let Some(compiled) = &self.compiled {
+            compiled.run(inputs, [registers, &mut [], &mut []]);
+            return;
         }
         for &(r, i) in &self.loads {
             registers[r as usize] = inputs[i as usize];
@@ -187,6 +296,7 @@ type DerivativeTape = (Tape, RefCell<(Vec<f64>, Vec<f64>)>);
 /// geometry of many points would wait for them).
 #[derive(Debug)]
 struct Evaluator {
+    runner: Runner,
     layout: Layout,
     point_count: usize,
     equations: Tape,
@@ -203,16 +313,22 @@ struct Evaluator {
 }
 
 impl Evaluator {
-    fn new(programs: &VehiclePrograms, coordinate_count: usize, point_count: usize) -> Evaluator {
+    fn new(
+        programs: &VehiclePrograms,
+        coordinate_count: usize,
+        point_count: usize,
+        runner: Runner,
+    ) -> Result<Evaluator, String> {
         let layout = Layout { n: coordinate_count };
-        let equations = Tape::new(&programs.equations, layout);
-        let kinematics = Tape::new(&programs.kinematics, layout);
+        let equations = Tape::with_runner(&programs.equations, layout, runner, true)?;
+        let kinematics = Tape::with_runner(&programs.kinematics, layout, runner, false)?;
         let scratch = (
             vec![0.0; layout.forces() + 3 * point_count],
             equations.initial_registers.clone(),
             kinematics.initial_registers.clone(),
         );
-        Evaluator {
+        Ok(Evaluator {
+            runner,
             layout,
             point_count,
             equations,
@@ -221,12 +337,15 @@ impl Evaluator {
             partials: OnceCell::new(),
             kinematics_partials: OnceCell::new(),
             scratch: RefCell::new(scratch),
-        }
+        })
     }
 
-    /// A derivative tape of `program` with the inputs and registers to run it.
+    /// A derivative tape of `program` with the inputs and registers to run it, compiled like
+    /// the values where they are (and interpreted should Cranelift, which compiled the values,
+    /// fail on it).
     fn derivative_tape(&self, program: Program) -> DerivativeTape {
-        let tape = Tape::new(&program, self.layout);
+        let tape = Tape::with_runner(&program, self.layout, self.runner, false)
+            .unwrap_or_else(|_| Tape::new(&program, self.layout));
         let inputs = vec![0.0; self.layout.forces() + 3 * self.point_count];
         let registers = tape.initial_registers.clone();
         (tape, RefCell::new((inputs, registers)))
@@ -289,8 +408,14 @@ impl Evaluator {
 
     fn load_state(&self, inputs: &mut [f64], coordinates: &[f64], rates: &[f64]) {
         let n = self.layout.n;
-        inputs[..n].copy_from_slice(coordinates);
-        inputs[self.layout.rates()..self.layout.rates() + n].copy_from_slice(rates);
+        // Element by element: `copy_from_slice` of a few numbers is a `memcpy` call.
+        for (slot, q) in inputs[..n].iter_mut().zip(coordinates) {
+            *slot = *q;
+        }
+        for (slot, qd) in inputs[self.layout.rates()..self.layout.rates() + n].iter_mut().zip(rates)
+        {
+            *slot = *qd;
+        }
     }
 
     /// Writes the inputs of the equations tape.
@@ -306,34 +431,35 @@ impl Evaluator {
         self.load_state(inputs, coordinates, rates);
         inputs[layout.mass()] = parameters.mass;
         let h = layout.first_moment();
-        inputs[h..h + 3].copy_from_slice(parameters.first_moment.as_slice());
+        let first_moment = &parameters.first_moment;
+        (inputs[h], inputs[h + 1], inputs[h + 2]) =
+            (first_moment.x, first_moment.y, first_moment.z);
         for (k, (i, j)) in [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)].into_iter().enumerate()
         {
             inputs[layout.inertia() + k] = parameters.inertia[(i, j)];
         }
         inputs[layout.gravity()] = g0;
-        let start = layout.forces();
-        for (p, f) in forces.iter().enumerate() {
-            inputs[start + 3 * p..start + 3 * p + 3].copy_from_slice(f.as_slice());
+        // Element by element: a `copy_from_slice` per point is a `memcpy` call per point.
+        let slots = &mut inputs[layout.forces()..layout.forces() + 3 * forces.len()];
+        for (slot, f) in slots.chunks_exact_mut(3).zip(forces) {
+            (slot[0], slot[1], slot[2]) = (f.x, f.y, f.z);
         }
     }
 
-    /// Runs the equations tape; `out(output, value)` receives every output.
+    /// Runs the equations tape into `out`: M (n x n, column-major, every entry written), k
+    /// and g.
     fn equations(
         &self,
         parameters: &InertialParameters,
         state: (&[f64], &[f64]),
         forces: &[Vector3<f64>],
         g0: f64,
-        mut out: impl FnMut(Output, f64),
+        out: [&mut [f64]; 3],
     ) {
         let mut scratch = self.scratch.borrow_mut();
         let (inputs, registers, _) = &mut *scratch;
         self.load_equations_inputs(inputs, parameters, state, forces, g0);
-        self.equations.run(inputs, registers);
-        for &(o, n) in &self.equations.outputs {
-            out(o, registers[n as usize]);
-        }
+        self.equations.run_equations(inputs, registers, out);
     }
 
     /// Runs the kinematics tape into `out` (one entry per point).
@@ -357,23 +483,19 @@ impl Evaluator {
     }
 }
 
-/// Writes an output of the equations tape into the matrices of eq. 2 (M mirrored).
-fn store(
-    mass_matrix: &mut impl std::ops::IndexMut<(usize, usize), Output = f64>,
-    gyroscopic: &mut [f64],
-    generalized_forces: &mut [f64],
-    output: Output,
-    value: f64,
-) {
-    match output {
+/// Where an output of the equations program goes, as (buffer, index) of M (column-major,
+/// n x n: both mirrored entries), k and g.
+fn equation_places(output: Output, n: usize) -> impl Iterator<Item = (usize, usize)> {
+    let places = match output {
         Output::MassMatrix(i, j) => {
-            mass_matrix[(i as usize, j as usize)] = value;
-            mass_matrix[(j as usize, i as usize)] = value;
+            let (i, j) = (i as usize, j as usize);
+            [Some((0, j * n + i)), Some((0, i * n + j))]
         }
-        Output::Gyroscopic(i) => gyroscopic[i as usize] = value,
-        Output::GeneralizedForce(i) => generalized_forces[i as usize] = value,
-        _ => {}
-    }
+        Output::Gyroscopic(i) => [Some((1, i as usize)), None],
+        Output::GeneralizedForce(i) => [Some((2, i as usize)), None],
+        other => panic!("output {other:?} is not of the equations"),
+    };
+    places.into_iter().flatten()
 }
 
 /// Writes an output of the partials tape into `out` (M and ∂M mirrored).
@@ -406,13 +528,17 @@ fn store_partial(out: &mut EquationPartials, output: Output, value: f64) {
         Output::GeneralizedForcePartial(i, s @ Symbol::Force(..)) => {
             out.generalized_forces_by_forces[(i as usize, column(s))] = value
         }
-        Output::MassMatrix(..) | Output::Gyroscopic(_) | Output::GeneralizedForce(_) => store(
-            &mut eq.mass_matrix,
-            eq.gyroscopic.as_mut_slice(),
-            eq.generalized_forces.as_mut_slice(),
-            output,
-            value,
-        ),
+        Output::MassMatrix(..) | Output::Gyroscopic(_) | Output::GeneralizedForce(_) => {
+            let n = eq.gyroscopic.len();
+            let buffers = [
+                eq.mass_matrix.as_mut_slice(),
+                eq.gyroscopic.as_mut_slice(),
+                eq.generalized_forces.as_mut_slice(),
+            ];
+            for (buffer, index) in equation_places(output, n) {
+                buffers[buffer][index] = value;
+            }
+        }
         // M is free of the rates and forces, k of the forces (the derivation checks it).
         other => panic!("unexpected output {other:?} of the partials program"),
     }
@@ -452,10 +578,50 @@ impl TapeDynamics {
         TapeDynamics {
             name: geometry.name().to_string(),
             points: geometry.points().to_vec(),
-            evaluator: Evaluator::new(programs, 6, geometry.points().len()),
+            evaluator: Evaluator::new(programs, 6, geometry.points().len(), Runner::Interpreted)
+                .expect("interpreting needs no compiler"),
+        }
+    }
+
+    /// As [`TapeDynamics::new`], with the programs compiled to machine code (Cranelift) rather
+    /// than interpreted: the same operations in the same order, so the same bits, at about the
+    /// speed of code generated at build time. The derivative programs are compiled when first
+    /// used.
+    pub fn compiled(geometry: &Geometry) -> Result<TapeDynamics, CompileError> {
+        let interpreted = TapeDynamics::new(geometry).map_err(CompileError::Derivation)?;
+        let points = geometry.points().len();
+        let programs = &interpreted.evaluator.programs;
+        let evaluator = Evaluator::new(programs, 6, points, Runner::Compiled)
+            .map_err(CompileError::Compiler)?;
+        Ok(TapeDynamics { evaluator, ..interpreted })
+    }
+
+    /// Whether the programs run as machine code ([`TapeDynamics::compiled`]).
+    pub fn is_compiled(&self) -> bool {
+        self.evaluator.runner != Runner::Interpreted
+    }
+}
+
+/// Why a geometry's programs could not be compiled.
+#[derive(Debug, Clone)]
+pub enum CompileError {
+    /// A self-check of the derivation failed (a bug).
+    Derivation(maglev_cas::CheckFailed),
+    /// Cranelift could not compile for this machine, or this build has no compiler (the `jit`
+    /// feature is off).
+    Compiler(String),
+}
+
+impl std::fmt::Display for CompileError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CompileError::Derivation(e) => write!(f, "{e}"),
+            CompileError::Compiler(e) => write!(f, "compiling the dynamics to machine code: {e}"),
         }
     }
 }
+
+impl std::error::Error for CompileError {}
 
 impl VehicleDynamics for TapeDynamics {
     fn name(&self) -> &str {
@@ -477,9 +643,12 @@ impl VehicleDynamics for TapeDynamics {
         assert_eq!(forces.len(), self.points.len(), "one force per point of the geometry");
         let Equations { mass_matrix, gyroscopic, generalized_forces } = out;
         let state = (state.coordinates.as_slice(), state.rates.as_slice());
-        self.evaluator.equations(parameters, state, forces, g0, |o, v| {
-            store(mass_matrix, gyroscopic.as_mut_slice(), generalized_forces.as_mut_slice(), o, v)
-        });
+        let out = [
+            mass_matrix.as_mut_slice(),
+            gyroscopic.as_mut_slice(),
+            generalized_forces.as_mut_slice(),
+        ];
+        self.evaluator.equations(parameters, state, forces, g0, out);
     }
 
     fn point_kinematics(&self, state: &State, out: &mut [PointKinematics]) {
@@ -526,15 +695,41 @@ impl TreeTape {
     /// Derives the dynamics of `geometry` (fails if the tree has more coordinates than the CAS
     /// numbers, or if a self-check of the derivation fails, which would be a bug).
     pub fn new(geometry: &Geometry) -> Result<TreeTape, maglev_cas::CheckFailed> {
+        Ok(Self::with_runner(geometry, Runner::Interpreted)?
+            .expect("interpreting needs no compiler"))
+    }
+
+    /// As [`TreeTape::new`], with the programs compiled to machine code (Cranelift) rather
+    /// than interpreted: the same bits at about the speed of code generated at build time. The
+    /// derivative programs are compiled when first used.
+    pub fn compiled(geometry: &Geometry) -> Result<TreeTape, CompileError> {
+        Self::with_runner(geometry, Runner::Compiled)
+            .map_err(CompileError::Derivation)?
+            .map_err(CompileError::Compiler)
+    }
+
+    /// Whether the programs run as machine code ([`TreeTape::compiled`]).
+    pub fn is_compiled(&self) -> bool {
+        self.evaluator.runner != Runner::Interpreted
+    }
+
+    fn with_runner(
+        geometry: &Geometry,
+        runner: Runner,
+    ) -> Result<Result<TreeTape, String>, maglev_cas::CheckFailed> {
         let (d, programs) = maglev_cas::programs(geometry)?;
         let n = d.coordinate_count;
-        Ok(TreeTape {
-            name: geometry.name().to_string(),
-            points: geometry.points().to_vec(),
-            point_bodies: (0..geometry.points().len()).map(|p| geometry.point_body(p)).collect(),
-            coordinate_count: n,
-            evaluator: Evaluator::new(&programs, n, geometry.points().len()),
-        })
+        Ok(Evaluator::new(&programs, n, geometry.points().len(), runner).map(|evaluator| {
+            TreeTape {
+                name: geometry.name().to_string(),
+                points: geometry.points().to_vec(),
+                point_bodies: (0..geometry.points().len())
+                    .map(|p| geometry.point_body(p))
+                    .collect(),
+                coordinate_count: n,
+                evaluator,
+            }
+        }))
     }
 
     fn check_state(&self, state: &TreeState) {
@@ -572,12 +767,13 @@ impl MultibodyDynamics for TreeTape {
         let n = self.coordinate_count;
         assert!(out.mass_matrix.shape() == (n, n), "the equations have {n} coordinates");
         let TreeEquations { mass_matrix, gyroscopic, generalized_forces } = out;
-        // Entries the program does not compute (M between separate branches) are zero.
-        mass_matrix.fill(0.0);
         let state = (state.coordinates.as_slice(), state.rates.as_slice());
-        self.evaluator.equations(parameters, state, forces, g0, |o, v| {
-            store(mass_matrix, gyroscopic.as_mut_slice(), generalized_forces.as_mut_slice(), o, v)
-        });
+        let out = [
+            mass_matrix.as_mut_slice(),
+            gyroscopic.as_mut_slice(),
+            generalized_forces.as_mut_slice(),
+        ];
+        self.evaluator.equations(parameters, state, forces, g0, out);
     }
 
     fn point_kinematics(&self, state: &TreeState, out: &mut [PointKinematics]) {

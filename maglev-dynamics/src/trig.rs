@@ -113,6 +113,18 @@ fn small_kernel<S: Lanes>(r: S) -> (S, S) {
     (s, c)
 }
 
+/// Whether [`sin_cos_all`] may take the short kernel for `x` (|x| <= 1/8).
+#[inline(always)]
+pub(crate) fn is_small(x: f64) -> bool {
+    x.abs() <= SMALL
+}
+
+/// The short kernel of [`sin_cos_all`], for |x| <= 1/8 ([`is_small`]).
+#[inline(always)]
+pub(crate) fn small_sin_cos(x: f64) -> (f64, f64) {
+    small_kernel(x)
+}
+
 /// Largest |x| for [`small_kernel`].
 const SMALL: f64 = 0.125;
 

@@ -25,6 +25,8 @@ pub enum Engine {
     Generated,
     /// The generator's program, interpreted (any geometry).
     Tape,
+    /// The generator's program, compiled to machine code when the run starts (any geometry).
+    Compiled,
     /// The hand-written implementation.
     Reference,
 }

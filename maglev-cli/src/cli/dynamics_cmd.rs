@@ -41,6 +41,9 @@ pub fn run(
             Box::new(TapeDynamics::new(&geometry)?)
         }
         (Some(EngineChoice::Tape), _) => Box::new(TapeDynamics::new(&geometry)?),
+        (Some(EngineChoice::Compiled), _) => Box::new(
+            TapeDynamics::compiled(&geometry).map_err(|e| compile_error(geometry_path, e))?,
+        ),
         (Some(EngineChoice::Reference), _) => Box::new(ReferenceDynamics::new(&geometry)),
     };
     let input = StateFile::read(state_path, geometry.points())?;
@@ -56,6 +59,14 @@ pub fn run(
     }
     super::print_stdout(&maglev_report::pretty_json(&json))?;
     Ok(())
+}
+
+/// `--engine compiled` that could not compile `geometry_path`'s programs.
+fn compile_error(geometry_path: &Path, e: maglev_dynamics::CompileError) -> CliError {
+    CliError(format!(
+        "{}: --engine compiled: {e}; --engine tape interprets the same equations",
+        geometry_path.display()
+    ))
 }
 
 /// The path (`gyroscopic[2]`) of the first null in `value`, where a number was not finite.
@@ -103,6 +114,9 @@ fn run_tree(
             Box::new(TreeTape::new(geometry)?)
         }
         (Some(EngineChoice::Tape), _) => Box::new(TreeTape::new(geometry)?),
+        (Some(EngineChoice::Compiled), _) => {
+            Box::new(TreeTape::compiled(geometry).map_err(|e| compile_error(geometry_path, e))?)
+        }
         (Some(EngineChoice::Reference), _) => Box::new(TreeDynamics::new(geometry)),
     };
     let input = StateFile::read_for(state_path, geometry)?;

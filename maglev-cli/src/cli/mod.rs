@@ -222,6 +222,8 @@ enum EngineChoice {
     Generated,
     /// The same derivation evaluated at run time, for any geometry.
     Tape,
+    /// The same derivation compiled to machine code at run time, for any geometry.
+    Compiled,
     /// The hand-written engine.
     Reference,
 }

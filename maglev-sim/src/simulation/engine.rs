@@ -19,10 +19,11 @@ use crate::scenario::{Engine, Scenario};
 /// this limit.
 pub const MAX_SIMULATED_COORDINATES: usize = MAX_DERIVED_COORDINATES;
 
-/// The dynamics engine a scenario asks for (its `engine` field), and its kind: the code
-/// generated at build time where it was generated from exactly this geometry (also the
-/// default), else the tape engine; or the hand-written reference engine. Rigid and tree
-/// geometries alike ([`DynamicsEngine`]).
+/// The dynamics engine a scenario asks for (its `engine` field), and its kind. By default the
+/// code generated at build time where it was generated from exactly this geometry, else the
+/// geometry's programs compiled to machine code now, else (a geometry too large to compile
+/// quickly, or a build without the compiler) the tape engine; or the one the field names.
+/// Rigid and tree geometries alike ([`DynamicsEngine`]).
 pub fn engine_for(scenario: &Scenario) -> Result<(DynamicsEngine, EngineKind), SetupError> {
     let g = &scenario.geometry;
     if g.coordinate_count() > MAX_SIMULATED_COORDINATES {
@@ -34,6 +35,14 @@ pub fn engine_for(scenario: &Scenario) -> Result<(DynamicsEngine, EngineKind), S
         });
     }
     let tape = || DynamicsEngine::tape(g).map_err(SetupError::Derivation);
+    let compiled = || {
+        DynamicsEngine::compiled(g).map_err(|e| match e {
+            maglev_dynamics::CompileError::Derivation(e) => SetupError::Derivation(e),
+            maglev_dynamics::CompileError::Compiler(reason) => {
+                SetupError::Compiler { file: scenario.file.clone(), reason }
+            }
+        })
+    };
     Ok(match scenario.engine {
         Some(Engine::Generated) => match DynamicsEngine::generated(g) {
             Some(e) => (e, EngineKind::Generated),
@@ -46,11 +55,27 @@ pub fn engine_for(scenario: &Scenario) -> Result<(DynamicsEngine, EngineKind), S
         },
         None => match DynamicsEngine::generated(g) {
             Some(e) => (e, EngineKind::Generated),
+            None if compiles_quickly(g) => match compiled() {
+                Ok(e) => (e, EngineKind::Compiled),
+                Err(SetupError::Compiler { .. }) => (tape()?, EngineKind::Tape),
+                Err(e) => return Err(e),
+            },
             None => (tape()?, EngineKind::Tape),
         },
         Some(Engine::Tape) => (tape()?, EngineKind::Tape),
+        Some(Engine::Compiled) => (compiled()?, EngineKind::Compiled),
         Some(Engine::Reference) => (DynamicsEngine::reference(g), EngineKind::Reference),
     })
+}
+
+/// The most points of a geometry whose programs a run compiles by default: compilation time
+/// grows with the program (BENCHMARKS.md, "Run-time compiled code"), and for a geometry of
+/// thousands of points the tape engine starts at once and runs a short simulation sooner.
+pub const MOST_COMPILED_POINTS: usize = 1024;
+
+/// Whether the default engine compiles `geometry`'s programs rather than interpreting them.
+fn compiles_quickly(geometry: &maglev_dynamics::Geometry) -> bool {
+    maglev_dynamics::COMPILER_AVAILABLE && geometry.points().len() <= MOST_COMPILED_POINTS
 }
 
 /// Why a run of `scenario` ran on `kind`, in words for the terminal and `summary.json`: a
@@ -61,13 +86,34 @@ pub fn engine_reason(scenario: &Scenario, kind: EngineKind) -> String {
         (EngineKind::Generated, _) => {
             format!("code generated for the geometry `{geometry}` is built into this program")
         }
-        (EngineKind::Tape, Some(Engine::Tape)) | (EngineKind::Reference, Some(Engine::Reference)) => {
+        (EngineKind::Tape, Some(Engine::Tape))
+        | (EngineKind::Compiled, Some(Engine::Compiled))
+        | (EngineKind::Reference, Some(Engine::Reference)) => {
             "the scenario's `engine` asks for it".to_string()
         }
-        (EngineKind::Tape, _) => format!(
-            "no code was generated into this program for the geometry `{geometry}` (it has code for \
-             {}); the tape engine derives the same equations at run time, more slowly",
+        (EngineKind::Compiled, _) => format!(
+            "no code was generated into this program for the geometry `{geometry}` (it has code \
+             for {}); its equations were derived and compiled to machine code when the run \
+             started",
             GENERATED_GEOMETRIES.map(|g| format!("`{g}`")).join(" and ")
+        ),
+        (EngineKind::Tape, _) if !maglev_dynamics::COMPILER_AVAILABLE => format!(
+            "no code was generated into this program for the geometry `{geometry}`, and it was \
+             built without the compiler (the `jit` feature); the tape engine derives the same \
+             equations at run time and interprets them, more slowly"
+        ),
+        (EngineKind::Tape, _) if scenario.geometry.points().len() > MOST_COMPILED_POINTS => {
+            format!(
+                "no code was generated into this program for the geometry `{geometry}`, and with \
+             {} points (more than {MOST_COMPILED_POINTS}) it is interpreted rather than \
+             compiled: the tape engine derives the same equations at run time, more slowly",
+                scenario.geometry.points().len()
+            )
+        }
+        (EngineKind::Tape, _) => format!(
+            "no code was generated into this program for the geometry `{geometry}`, and its \
+             equations could not be compiled to machine code on this machine; the tape engine \
+             interprets them, more slowly"
         ),
         (EngineKind::Reference, _) => "the hand-written engine".to_string(),
         (EngineKind::Custom, _) => "an engine the caller supplied".to_string(),

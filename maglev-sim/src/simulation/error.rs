@@ -101,6 +101,15 @@ pub enum SetupError {
     /// the tape engine.
     #[error("{0}")]
     Derivation(#[source] maglev_dynamics::CheckFailed),
+    /// The scenario asks for the compiled engine (`"engine": "compiled"`), and the geometry's
+    /// programs could not be compiled to machine code here.
+    #[error("{file}: field `engine`: \"compiled\" cannot run here: {reason}; use \"tape\", which interprets the same equations")]
+    Compiler {
+        /// The scenario file.
+        file: PathBuf,
+        /// Why (from Cranelift, or a build without the compiler).
+        reason: String,
+    },
     /// An engine given by the caller is not of the scenario's geometry.
     #[error("{reason}")]
     EngineMismatch {
