@@ -16,39 +16,10 @@ use maglev_dynamics::{
     LaneState, Lanes, State, TreeEquations, TreeState, Vector3, Vector6, VehicleDynamics,
 };
 
-mod generated {
-    use crate::common::fixture;
-    fixture!(two_body, "two-body.rs", TwoBody);
-    fixture!(test_vehicle, "test-vehicle.rs", TestVehicle);
-    fixture!(random_tree_0, "random-tree-0.rs", RandomTree0);
-    fixture!(random_tree_1, "random-tree-1.rs", RandomTree1);
-    fixture!(random_tree_2, "random-tree-2.rs", RandomTree2);
-}
+#[path = "common/generated.rs"]
+mod generated;
 
-fn read(path: &Path) -> Geometry {
-    Geometry::read(path).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn shipped(file: &str) -> Geometry {
-    read(&Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(file))
-}
-
-fn fixture(name: &str) -> Geometry {
-    read(&Path::new(env!("OUT_DIR")).join(format!("{name}.json")))
-}
-
-/// Every geometry with its generated engine.
-fn generated_engines() -> Vec<(Geometry, DynamicsEngine)> {
-    vec![
-        (shipped("geometry/conveyor.json"), maglev_dynamics::Conveyor::new().into()),
-        (shipped("geometry/test-vehicle.json"), generated::TestVehicle::new().into()),
-        (shipped("geometry/sprung-conveyor.json"), maglev_dynamics::SprungConveyor::new().into()),
-        (shipped("tests/reference-data/two-body.json"), generated::TwoBody::new().into()),
-        (fixture("random-tree-0"), generated::RandomTree0::new().into()),
-        (fixture("random-tree-1"), generated::RandomTree1::new().into()),
-        (fixture("random-tree-2"), generated::RandomTree2::new().into()),
-    ]
-}
+use generated::{generated_engines, shipped};
 
 /// `count` states of `n` coordinates and their forces on `points` points, flat: every third
 /// state has small angles (below 0.1 rad), the others up to 3 rad; positions to 2 m.

@@ -6,34 +6,16 @@
 
 mod common;
 
-use std::path::Path;
-
 use common::trees::SplitMix;
 use maglev_dynamics::{
     DVector, DynamicsEngine, EquationPartials, Geometry, InertialParameters, PointJacobian,
     PointKinematics, TapeDynamics, TreeState, TreeTape, Vector3,
 };
 
-mod generated {
-    use crate::common::fixture;
-    fixture!(two_body, "two-body.rs", TwoBody);
-    fixture!(test_vehicle, "test-vehicle.rs", TestVehicle);
-    fixture!(random_tree_0, "random-tree-0.rs", RandomTree0);
-    fixture!(random_tree_1, "random-tree-1.rs", RandomTree1);
-    fixture!(random_tree_2, "random-tree-2.rs", RandomTree2);
-}
+#[path = "common/generated.rs"]
+mod generated;
 
-fn read(path: &Path) -> Geometry {
-    Geometry::read(path).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn shipped(file: &str) -> Geometry {
-    read(&Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(file))
-}
-
-fn fixture(name: &str) -> Geometry {
-    read(&Path::new(env!("OUT_DIR")).join(format!("{name}.json")))
-}
+use generated::{fixture, generated_engines};
 
 /// Every method's results at one state, as bits.
 fn everything(engine: &DynamicsEngine, geometry: &Geometry, rng: &mut SplitMix) -> Vec<u64> {
@@ -121,15 +103,7 @@ fn assert_same_bits(what: &str, geometry: &Geometry, a: &DynamicsEngine, b: &Dyn
 
 #[test]
 fn compiled_engines_are_the_generated_code_bit_for_bit() {
-    let cases: Vec<(Geometry, DynamicsEngine)> = vec![
-        (shipped("geometry/conveyor.json"), maglev_dynamics::Conveyor::new().into()),
-        (shipped("geometry/test-vehicle.json"), generated::TestVehicle::new().into()),
-        (shipped("geometry/sprung-conveyor.json"), maglev_dynamics::SprungConveyor::new().into()),
-        (shipped("tests/reference-data/two-body.json"), generated::TwoBody::new().into()),
-        (fixture("random-tree-0"), generated::RandomTree0::new().into()),
-        (fixture("random-tree-1"), generated::RandomTree1::new().into()),
-        (fixture("random-tree-2"), generated::RandomTree2::new().into()),
-    ];
+    let cases = generated_engines();
     for (geometry, generated) in cases {
         let compiled = DynamicsEngine::compiled(&geometry).unwrap();
         assert_same_bits("compiled against generated", &geometry, &compiled, &generated);
@@ -148,10 +122,10 @@ fn compiled_engines_are_the_interpreted_tape_bit_for_bit() {
 
 #[test]
 fn the_compiled_engines_say_so() {
-    let rigid = shipped("geometry/conveyor.json");
+    let rigid = generated::shipped("geometry/conveyor.json");
     assert!(TapeDynamics::compiled(&rigid).unwrap().is_compiled());
     assert!(!TapeDynamics::new(&rigid).unwrap().is_compiled());
-    let tree = shipped("geometry/sprung-conveyor.json");
+    let tree = generated::shipped("geometry/sprung-conveyor.json");
     assert!(TreeTape::compiled(&tree).unwrap().is_compiled());
     assert!(!TreeTape::new(&tree).unwrap().is_compiled());
 }

@@ -5,8 +5,6 @@
 
 mod common;
 
-use std::path::Path;
-
 use common::trees::SplitMix;
 use maglev_dynamics::{
     central_difference_partials, forward_dynamics_derivatives, DMatrix, DVector, DynamicsEngine,
@@ -14,40 +12,15 @@ use maglev_dynamics::{
     TreeEquations, TreeState, Vector3, Vector6,
 };
 
-/// The build script's fixtures with exact partials.
-mod generated {
+#[path = "common/generated.rs"]
+mod generated;
+
+use generated::{fixture, generated_engines, shipped};
+
+/// A chain, generated without partials (the trait's defaults difference its equations).
+mod chain {
     use crate::common::fixture;
-    fixture!(two_body, "two-body.rs", TwoBody);
-    fixture!(test_vehicle, "test-vehicle.rs", TestVehicle);
-    fixture!(random_tree_0, "random-tree-0.rs", RandomTree0);
-    fixture!(random_tree_1, "random-tree-1.rs", RandomTree1);
-    fixture!(random_tree_2, "random-tree-2.rs", RandomTree2);
     fixture!(chain_2, "chain-2.rs", Chain2);
-}
-
-fn read(path: &Path) -> Geometry {
-    Geometry::read(path).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn shipped(file: &str) -> Geometry {
-    read(&Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(file))
-}
-
-fn fixture(name: &str) -> Geometry {
-    read(&Path::new(env!("OUT_DIR")).join(format!("{name}.json")))
-}
-
-/// Every geometry with its generated engine.
-fn generated_engines() -> Vec<(Geometry, DynamicsEngine)> {
-    vec![
-        (shipped("geometry/conveyor.json"), maglev_dynamics::Conveyor::new().into()),
-        (shipped("geometry/test-vehicle.json"), generated::TestVehicle::new().into()),
-        (shipped("geometry/sprung-conveyor.json"), maglev_dynamics::SprungConveyor::new().into()),
-        (shipped("tests/reference-data/two-body.json"), generated::TwoBody::new().into()),
-        (fixture("random-tree-0"), generated::RandomTree0::new().into()),
-        (fixture("random-tree-1"), generated::RandomTree1::new().into()),
-        (fixture("random-tree-2"), generated::RandomTree2::new().into()),
-    ]
 }
 
 struct Inputs {
@@ -284,7 +257,7 @@ fn forward_dynamics_derivatives_agree_with_differences_of_the_accelerations() {
 fn an_engine_without_exact_partials_differences_its_equations() {
     // The chains are generated without partials: the trait's default differences them.
     let geometry = fixture("chain-2");
-    let engine: DynamicsEngine = generated::Chain2::new().into();
+    let engine: DynamicsEngine = chain::Chain2::new().into();
     assert!(!engine.exact_partials());
     let tape = DynamicsEngine::tape(&geometry).unwrap();
     let inputs = random_inputs(&mut SplitMix(3), &geometry);
