@@ -523,9 +523,11 @@ fn equations_body(program: &Program, most_lets: usize) -> Vec<syn::Stmt> {
     statements
 }
 
-/// The statements of `equations_lanes` after its length check: those of `equations`, generic
-/// over the number type `S`, storing into a `LaneEquations` (`out.mass_matrix[i][j]`).
-fn lane_equations_body(program: &Program, most_lets: usize) -> Vec<syn::Stmt> {
+/// The statements of `equations_lanes`: those of `equations`, generic over the number type
+/// `S`, storing through `LaneOutputs` (`out.set_mass_matrix(i, j, v)`), zeros included for the
+/// entries of M no output covers (between separate branches of a tree), so that every entry
+/// is written.
+fn lane_equations_body(program: &Program, n: usize, most_lets: usize) -> Vec<syn::Stmt> {
     use ast::{index_literal, method_call, path};
     let array = temporary_array(program, most_lets);
     let Statements { trig, declaration, instruction, value } =
@@ -549,6 +551,25 @@ fn lane_equations_body(program: &Program, most_lets: usize) -> Vec<syn::Stmt> {
             Output::Gyroscopic(i) => statements.push(set("set_gyroscopic", &[i], v)),
             Output::GeneralizedForce(i) => statements.push(set("set_generalized_force", &[i], v)),
             _ => panic!("kinematic output in the equations program"),
+        }
+    }
+    let covered: std::collections::BTreeSet<(u8, u8)> = program
+        .outputs
+        .iter()
+        .filter_map(|&(o, _)| match o {
+            Output::MassMatrix(i, j) => Some((i.min(j), i.max(j))),
+            _ => None,
+        })
+        .collect();
+    let zero = ast::splat(ast::float(0.0));
+    for i in 0..n as u8 {
+        for j in i..n as u8 {
+            if !covered.contains(&(i, j)) {
+                statements.push(set("set_mass_matrix", &[i, j], &zero));
+                if i != j {
+                    statements.push(set("set_mass_matrix", &[j, i], &zero));
+                }
+            }
         }
     }
     statements
@@ -771,7 +792,7 @@ fn equations_fn(n_points: usize) -> TokenStream {
 }
 
 /// `equations_lanes` (its statements appended after parsing, [`lane_equations_body`]), an
-/// inherent function of the generated type, for `coordinate_count` coordinates.
+/// inherent function of the generated type.
 fn lane_equations_fn() -> TokenStream {
     quote! {
         /// M, k and g of paper eq. 2 for `S::WIDTH` states at once, one in each lane of `S`
@@ -1228,7 +1249,8 @@ fn emit_rigid(
     let mut file: syn::File = syn::parse2(tokens).map_err(|e| EmitError(e.to_string()))?;
     extend_method(&mut file, "equations", equations_body(&programs.equations, lets));
     if options.batch {
-        extend_method(&mut file, "equations_lanes", lane_equations_body(&programs.equations, lets));
+        let body = lane_equations_body(&programs.equations, 6, lets);
+        extend_method(&mut file, "equations_lanes", body);
     }
     extend_method(&mut file, "point_kinematics", kinematics_body(&programs.kinematics, lets));
     if let Some(program) = &partials_program {
@@ -1474,7 +1496,8 @@ fn emit_tree(
     let mut file: syn::File = syn::parse2(tokens).map_err(|e| EmitError(e.to_string()))?;
     extend_method(&mut file, "equations", equations_body(&programs.equations, lets));
     if options.batch {
-        extend_method(&mut file, "equations_lanes", lane_equations_body(&programs.equations, lets));
+        let body = lane_equations_body(&programs.equations, coordinate_count, lets);
+        extend_method(&mut file, "equations_lanes", body);
     }
     extend_method(&mut file, "point_kinematics", kinematics_body(&programs.kinematics, lets));
     if let Some(program) = &partials_program {

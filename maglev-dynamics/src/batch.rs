@@ -6,8 +6,9 @@
 //! scalar code; with [`Batch`] (two or four lanes of a `wide` vector, [`BATCH_WIDTH`]), every
 //! operation works on that many states at once. IEEE addition, subtraction, multiplication
 //! and negation are the same in every lane as in scalar code, nothing is reassociated, and sin
-//! and cos are computed per lane with the kernel that the scalar code picks, so **every lane equals the scalar result
-//! bit for bit** (tested in `tests/batch.rs`).
+//! and cos are computed per lane with the kernel that the scalar code picks, so **every lane
+//! equals the scalar result bit for bit** (tested in `tests/batch.rs`; a NaN may differ in
+//! sign or payload).
 //!
 //! The batch API ([`VehicleDynamics::equations_batch`](crate::VehicleDynamics::equations_batch),
 //! [`MultibodyDynamics::equations_batch`](crate::MultibodyDynamics::equations_batch),
@@ -82,12 +83,12 @@ pub const BATCH_WIDTH: usize = if cfg!(target_feature = "avx") { 4 } else { 2 };
 pub struct Batch(Vector);
 
 impl Batch {
-    /// The four lanes.
+    /// The lanes.
     pub fn to_array(self) -> [f64; BATCH_WIDTH] {
         self.0.to_array()
     }
 
-    /// Four lanes.
+    /// A batch of these lanes.
     pub fn new(lanes: [f64; BATCH_WIDTH]) -> Batch {
         Batch(Vector::new(lanes))
     }
@@ -311,7 +312,9 @@ fn check_batch(
             && rates.len() == count * n
             && forces.is_none_or(|f| f.len() == count * points * 3)
             && out.coordinate_count == n
-            && out.gyroscopic.len() == count * n,
+            && out.mass_matrices.len() == count * n * n
+            && out.gyroscopic.len() == count * n
+            && out.generalized_forces.len() == count * n,
         "a batch of {count} states of {n} coordinates and {points} points needs {} \
          coordinates and rates, {} force components and an EquationBatch of that size \
          (given {} coordinates, {} rates, {} force components, {} results of {} coordinates)",
@@ -516,7 +519,8 @@ pub fn equations_by_lanes<const N: usize>(
     out: &mut EquationBatch,
 ) {
     let count = check_batch(N, points, coordinates, rates, forces, out);
-    let mut spare_matrices = [[[0.0; N]; N]; BATCH_WIDTH];
+    // On the heap: for a large tree the spare matrices would be megabytes of stack.
+    let mut spare_matrices: Box<[[[f64; N]; N]]> = vec![[[0.0; N]; N]; BATCH_WIDTH].into();
     let mut spare_gyroscopic = [[0.0; N]; BATCH_WIDTH];
     let mut spare_generalized = [[0.0; N]; BATCH_WIDTH];
     let stride = points * 3;

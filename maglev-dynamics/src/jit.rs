@@ -21,6 +21,7 @@
 #![allow(unsafe_code)]
 
 use std::collections::BTreeSet;
+use std::mem::ManuallyDrop;
 
 use cranelift_codegen::ir::{immediates::Ieee64, types, AbiParam, InstBuilder, MemFlagsData};
 use cranelift_codegen::settings::{self, Configurable};
@@ -46,8 +47,17 @@ pub(crate) struct Compiled {
     input_len: usize,
     /// Each output buffer must have at least this many numbers: its largest place + 1.
     buffer_len: Vec<usize>,
-    /// Owns the code `function` points into; dropped with it.
-    _module: JITModule,
+    /// Owns the code `function` points into; its memory is freed when `Compiled` is dropped
+    /// (a `JITModule` dropped without `free_memory` leaks it, by design).
+    module: ManuallyDrop<JITModule>,
+}
+
+impl Drop for Compiled {
+    fn drop(&mut self) {
+        // SAFETY: `function` is the only pointer into the module's code, it dies with `self`,
+        // and nothing runs it now (`run` borrows `self`); `module` is not used after this.
+        unsafe { ManuallyDrop::take(&mut self.module).free_memory() }
+    }
 }
 
 impl std::fmt::Debug for Compiled {
@@ -75,6 +85,10 @@ impl Compiled {
         // The IR is built by the code above from a checked program; verifying it again costs
         // a tenth of the compile time.
         flags.set("enable_verifier", "false").map_err(|e| e.to_string())?;
+        // A large program spills to a large stack frame: probe it page by page, so that
+        // running out of stack is a clean overflow at the guard page, never a write past it.
+        flags.set("enable_probestack", "true").map_err(|e| e.to_string())?;
+        flags.set("probestack_strategy", "inline").map_err(|e| e.to_string())?;
         let isa = cranelift_native::builder()
             .map_err(|e| format!("Cranelift does not compile for this machine: {e}"))?
             .finish(settings::Flags::new(flags))
@@ -99,8 +113,10 @@ impl Compiled {
             // function touches.
             let memory = MemFlagsData::trusted();
             let offset = |index: usize| -> Result<i32, String> {
-                i32::try_from(index * 8)
-                    .map_err(|_| format!("a program of {index} numbers is too large to compile"))
+                index
+                    .checked_mul(8)
+                    .and_then(|bytes| i32::try_from(bytes).ok())
+                    .ok_or_else(|| format!("a program with slot {index} is too large to compile"))
             };
             let mut values = Vec::with_capacity(program.instructions.len());
             for instruction in &program.instructions {
@@ -152,7 +168,7 @@ impl Compiled {
         // the platform's default calling convention, which is `extern "C"`'s; it stays valid
         // while `module` lives, and `Compiled` owns `module`.
         let function = unsafe { std::mem::transmute::<*const u8, Function>(code) };
-        Ok(Compiled { function, input_len, buffer_len, _module: module })
+        Ok(Compiled { function, input_len, buffer_len, module: ManuallyDrop::new(module) })
     }
 
     /// Runs the program: its outputs into the buffers at their places (other entries are left

@@ -1,5 +1,5 @@
 //! The batch API (`equations_batch`) against one state at a time (`equations`), bit for bit,
-//! for every engine: the generated engines evaluate four states at once in SIMD lanes
+//! for every engine: the generated engines evaluate two or four states at once in SIMD lanes
 //! (`equations_lanes` with `maglev_dynamics::Batch`), the others one by one.
 //!
 //! The states mix small attitudes (the short sin/cos kernel for a whole group of lanes) with

@@ -63,10 +63,13 @@ pub fn run(
 
 /// `--engine compiled` that could not compile `geometry_path`'s programs.
 fn compile_error(geometry_path: &Path, e: maglev_dynamics::CompileError) -> CliError {
-    CliError(format!(
-        "{}: --engine compiled: {e}; --engine tape interprets the same equations",
-        geometry_path.display()
-    ))
+    let hint = match e {
+        maglev_dynamics::CompileError::Compiler(_) => {
+            "; --engine tape interprets the same equations"
+        }
+        maglev_dynamics::CompileError::Derivation(_) => "",
+    };
+    CliError(format!("{}: --engine compiled: {e}{hint}", geometry_path.display()))
 }
 
 /// The path (`gyroscopic[2]`) of the first null in `value`, where a number was not finite.

@@ -73,9 +73,16 @@ pub fn engine_for(scenario: &Scenario) -> Result<(DynamicsEngine, EngineKind), S
 /// thousands of points the tape engine starts at once and runs a short simulation sooner.
 pub const MOST_COMPILED_POINTS: usize = 1024;
 
+/// The most coordinates of a geometry whose programs a run compiles by default, for the same
+/// reason: a 16-link chain (22 coordinates) compiles in a quarter of a second, and the
+/// programs grow faster than the coordinates.
+pub const MOST_COMPILED_COORDINATES: usize = 64;
+
 /// Whether the default engine compiles `geometry`'s programs rather than interpreting them.
 fn compiles_quickly(geometry: &maglev_dynamics::Geometry) -> bool {
-    maglev_dynamics::COMPILER_AVAILABLE && geometry.points().len() <= MOST_COMPILED_POINTS
+    maglev_dynamics::COMPILER_AVAILABLE
+        && geometry.points().len() <= MOST_COMPILED_POINTS
+        && geometry.coordinate_count() <= MOST_COMPILED_COORDINATES
 }
 
 /// Why a run of `scenario` ran on `kind`, in words for the terminal and `summary.json`: a
@@ -102,18 +109,19 @@ pub fn engine_reason(scenario: &Scenario, kind: EngineKind) -> String {
              built without the compiler (the `jit` feature); the tape engine derives the same \
              equations at run time and interprets them, more slowly"
         ),
-        (EngineKind::Tape, _) if scenario.geometry.points().len() > MOST_COMPILED_POINTS => {
-            format!(
-                "no code was generated into this program for the geometry `{geometry}`, and with \
-             {} points (more than {MOST_COMPILED_POINTS}) it is interpreted rather than \
-             compiled: the tape engine derives the same equations at run time, more slowly",
-                scenario.geometry.points().len()
-            )
-        }
+        (EngineKind::Tape, _) if !compiles_quickly(&scenario.geometry) => format!(
+            "no code was generated into this program for the geometry `{geometry}`, and with \
+             {} points and {} coordinates (a run compiles at most {MOST_COMPILED_POINTS} points \
+             and {MOST_COMPILED_COORDINATES} coordinates by default, for the compile time) it \
+             is interpreted: the tape engine derives the same equations at run time, more \
+             slowly; `\"engine\": \"compiled\"` compiles it anyway",
+            scenario.geometry.points().len(),
+            scenario.geometry.coordinate_count()
+        ),
         (EngineKind::Tape, _) => format!(
             "no code was generated into this program for the geometry `{geometry}`, and its \
-             equations could not be compiled to machine code on this machine; the tape engine \
-             interprets them, more slowly"
+             equations could not be compiled to machine code (`\"engine\": \"compiled\"` says \
+             why); the tape engine interprets them, more slowly"
         ),
         (EngineKind::Reference, _) => "the hand-written engine".to_string(),
         (EngineKind::Custom, _) => "an engine the caller supplied".to_string(),
