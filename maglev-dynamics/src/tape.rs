@@ -558,29 +558,14 @@ impl TapeDynamics {
     /// fails, which would be a bug) or refuses a geometry with bodies (a tree has its own tape
     /// engine, [`TreeTape`]).
     pub fn new(geometry: &Geometry) -> Result<TapeDynamics, maglev_cas::CheckFailed> {
-        if geometry.is_multibody() {
-            return Err(maglev_cas::CheckFailed(format!(
-                "geometry `{}` has bodies: its tape engine is TreeTape",
-                geometry.name()
-            )));
-        }
-        let (_, programs) = maglev_cas::programs(geometry)?;
-        Ok(Self::from_programs(geometry, &programs))
+        Ok(Self::with_runner(geometry, Runner::Interpreted)?
+            .expect("interpreting needs no compiler"))
     }
 
     /// Wraps programs that were already generated for `geometry`.
     pub fn from_programs(geometry: &Geometry, programs: &VehiclePrograms) -> TapeDynamics {
-        assert!(
-            !geometry.is_multibody(),
-            "geometry `{}` has bodies: its tape engine is TreeTape",
-            geometry.name()
-        );
-        TapeDynamics {
-            name: geometry.name().to_string(),
-            points: geometry.points().to_vec(),
-            evaluator: Evaluator::new(programs, 6, geometry.points().len(), Runner::Interpreted)
-                .expect("interpreting needs no compiler"),
-        }
+        Self::from_programs_with(geometry, programs, Runner::Interpreted)
+            .expect("interpreting needs no compiler")
     }
 
     /// As [`TapeDynamics::new`], with the programs compiled to machine code (Cranelift) rather
@@ -588,12 +573,42 @@ impl TapeDynamics {
     /// speed of code generated at build time. The derivative programs are compiled when first
     /// used.
     pub fn compiled(geometry: &Geometry) -> Result<TapeDynamics, CompileError> {
-        let interpreted = TapeDynamics::new(geometry).map_err(CompileError::Derivation)?;
-        let points = geometry.points().len();
-        let programs = &interpreted.evaluator.programs;
-        let evaluator = Evaluator::new(programs, 6, points, Runner::Compiled)
-            .map_err(CompileError::Compiler)?;
-        Ok(TapeDynamics { evaluator, ..interpreted })
+        Self::with_runner(geometry, Runner::Compiled)
+            .map_err(CompileError::Derivation)?
+            .map_err(CompileError::Compiler)
+    }
+
+    /// Derives `geometry`'s programs once and prepares them to run as `runner` says (the inner
+    /// error is the compiler's), or refuses a geometry with bodies.
+    fn with_runner(
+        geometry: &Geometry,
+        runner: Runner,
+    ) -> Result<Result<TapeDynamics, String>, maglev_cas::CheckFailed> {
+        if geometry.is_multibody() {
+            return Err(maglev_cas::CheckFailed(format!(
+                "geometry `{}` has bodies: its tape engine is TreeTape",
+                geometry.name()
+            )));
+        }
+        let (_, programs) = maglev_cas::programs(geometry)?;
+        Ok(Self::from_programs_with(geometry, &programs, runner))
+    }
+
+    fn from_programs_with(
+        geometry: &Geometry,
+        programs: &VehiclePrograms,
+        runner: Runner,
+    ) -> Result<TapeDynamics, String> {
+        assert!(
+            !geometry.is_multibody(),
+            "geometry `{}` has bodies: its tape engine is TreeTape",
+            geometry.name()
+        );
+        Ok(TapeDynamics {
+            name: geometry.name().to_string(),
+            points: geometry.points().to_vec(),
+            evaluator: Evaluator::new(programs, 6, geometry.points().len(), runner)?,
+        })
     }
 
     /// Whether the programs run as machine code ([`TapeDynamics::compiled`]).

@@ -7,6 +7,7 @@
 mod common;
 
 use common::trees::SplitMix;
+use common::{jacobian_bits, kinematics_bits, partials_bits};
 use maglev_dynamics::{
     EquationPartials, Equations, InertialParameters, MultibodyDynamics, PointJacobian,
     PointKinematics, State, TreeState, Vector3, Vector6, VehicleDynamics,
@@ -21,47 +22,6 @@ mod arrays {
 fn geometry(file: &str) -> maglev_dynamics::Geometry {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../geometry").join(file);
     maglev_dynamics::Geometry::read(&path).unwrap()
-}
-
-fn bits(values: impl IntoIterator<Item = f64>) -> Vec<u64> {
-    values.into_iter().map(f64::to_bits).collect()
-}
-
-fn kinematics_bits(k: &[PointKinematics]) -> Vec<u64> {
-    bits(
-        k.iter()
-            .flat_map(|p| p.position.iter().chain(p.velocity.iter()).copied().collect::<Vec<_>>()),
-    )
-}
-
-fn partials_bits(p: &EquationPartials) -> Vec<u64> {
-    let mut v = bits(p.equations.mass_matrix.iter().copied());
-    v.extend(bits(p.equations.gyroscopic.iter().copied()));
-    v.extend(bits(p.equations.generalized_forces.iter().copied()));
-    for m in &p.mass_matrix_by_coordinates {
-        v.extend(bits(m.iter().copied()));
-    }
-    for m in [
-        &p.gyroscopic_by_coordinates,
-        &p.gyroscopic_by_rates,
-        &p.generalized_forces_by_coordinates,
-        &p.generalized_forces_by_rates,
-        &p.generalized_forces_by_forces,
-    ] {
-        v.extend(bits(m.iter().copied()));
-    }
-    v
-}
-
-fn jacobian_bits(j: &[PointJacobian]) -> Vec<u64> {
-    bits(j.iter().flat_map(|j| {
-        j.position_by_coordinates
-            .iter()
-            .chain(j.velocity_by_coordinates.iter())
-            .chain(j.velocity_by_rates.iter())
-            .copied()
-            .collect::<Vec<_>>()
-    }))
 }
 
 #[test]

@@ -7,6 +7,7 @@
 mod common;
 
 use common::trees::SplitMix;
+use common::{bits, jacobian_bits, kinematics_bits, partials_bits};
 use maglev_dynamics::{
     DVector, DynamicsEngine, EquationPartials, Geometry, InertialParameters, PointJacobian,
     PointKinematics, TapeDynamics, TreeState, TreeTape, Vector3,
@@ -28,32 +29,11 @@ fn everything(engine: &DynamicsEngine, geometry: &Geometry, rng: &mut SplitMix) 
     let forces: Vec<Vector3<f64>> =
         (0..points).map(|_| Vector3::new(rng.next(), rng.next(), rng.next()) * 200.0).collect();
     let slices = (state.coordinates.as_slice(), state.rates.as_slice());
-    let mut values = Vec::new();
     let mut partials = EquationPartials::zeros(n, points);
     engine.equation_partials(&parameters, slices, &forces, 9.81, &mut partials);
-    let p = &partials;
-    values.extend(p.equations.mass_matrix.iter());
-    values.extend(p.equations.gyroscopic.iter());
-    values.extend(p.equations.generalized_forces.iter());
-    for m in &p.mass_matrix_by_coordinates {
-        values.extend(m.iter());
-    }
-    for m in [
-        &p.gyroscopic_by_coordinates,
-        &p.gyroscopic_by_rates,
-        &p.generalized_forces_by_coordinates,
-        &p.generalized_forces_by_rates,
-        &p.generalized_forces_by_forces,
-    ] {
-        values.extend(m.iter());
-    }
     let mut jacobians = vec![PointJacobian::zeros(n); points];
     engine.point_jacobians(slices, &mut jacobians);
-    for j in &jacobians {
-        values.extend(j.position_by_coordinates.iter());
-        values.extend(j.velocity_by_coordinates.iter());
-        values.extend(j.velocity_by_rates.iter());
-    }
+    let mut values = Vec::new();
     let mut kinematics = vec![PointKinematics::default(); points];
     let mut equations = maglev_dynamics::EquationBatch::zeros(n, 1);
     match engine {
@@ -77,10 +57,11 @@ fn everything(engine: &DynamicsEngine, geometry: &Geometry, rng: &mut SplitMix) 
     let flat: Vec<f64> = forces.iter().flat_map(|f| f.iter().copied()).collect();
     engine.equations_batch(&parameters, slices, Some(&flat), 9.81, &mut equations);
     values.extend(&equations.mass_matrices);
-    for k in &kinematics {
-        values.extend(k.position.iter().chain(&k.velocity));
-    }
-    values.into_iter().map(f64::to_bits).collect()
+    let mut all = bits(values);
+    all.extend(kinematics_bits(&kinematics));
+    all.extend(partials_bits(&partials));
+    all.extend(jacobian_bits(&jacobians));
+    all
 }
 
 fn state_of(state: &TreeState) -> maglev_dynamics::State {

@@ -29,8 +29,8 @@ pub(crate) use fixture;
 #[path = "../../fixtures/trees.rs"]
 pub mod trees;
 use maglev_dynamics::{
-    Equations, Geometry, InertialParameters, Matrix3, PointKinematics, State, Vector3, Vector6,
-    VehicleDynamics,
+    EquationPartials, Equations, Geometry, InertialParameters, Matrix3, PointJacobian,
+    PointKinematics, State, Vector3, Vector6, VehicleDynamics,
 };
 use serde_json::Value;
 
@@ -444,4 +444,49 @@ pub fn tweaked(geometry: &Geometry, pointer: &str, change: impl Fn(f64) -> f64) 
             *value = change(value.as_f64().expect("a number")).into();
         })
         .unwrap()
+}
+
+/// The bits of numbers, for comparisons that must be exact.
+pub fn bits(values: impl IntoIterator<Item = f64>) -> Vec<u64> {
+    values.into_iter().map(f64::to_bits).collect()
+}
+
+/// Every point's position and velocity, as bits.
+pub fn kinematics_bits(k: &[PointKinematics]) -> Vec<u64> {
+    bits(
+        k.iter()
+            .flat_map(|p| p.position.iter().chain(p.velocity.iter()).copied().collect::<Vec<_>>()),
+    )
+}
+
+/// Every value and partial of an `EquationPartials`, as bits.
+pub fn partials_bits(p: &EquationPartials) -> Vec<u64> {
+    let mut v = bits(p.equations.mass_matrix.iter().copied());
+    v.extend(bits(p.equations.gyroscopic.iter().copied()));
+    v.extend(bits(p.equations.generalized_forces.iter().copied()));
+    for m in &p.mass_matrix_by_coordinates {
+        v.extend(bits(m.iter().copied()));
+    }
+    for m in [
+        &p.gyroscopic_by_coordinates,
+        &p.gyroscopic_by_rates,
+        &p.generalized_forces_by_coordinates,
+        &p.generalized_forces_by_rates,
+        &p.generalized_forces_by_forces,
+    ] {
+        v.extend(bits(m.iter().copied()));
+    }
+    v
+}
+
+/// Every entry of the point Jacobians, as bits.
+pub fn jacobian_bits(j: &[PointJacobian]) -> Vec<u64> {
+    bits(j.iter().flat_map(|j| {
+        j.position_by_coordinates
+            .iter()
+            .chain(j.velocity_by_coordinates.iter())
+            .chain(j.velocity_by_rates.iter())
+            .copied()
+            .collect::<Vec<_>>()
+    }))
 }
