@@ -3,18 +3,38 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use common::{maglev, root};
 
 use serde_json::Value;
 
-fn temp_file(name: &str, content: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("maglev-cli-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, content).unwrap();
-    p
+/// A file `name` holding `content`, in a directory of its own that is removed when the
+/// returned value is dropped.
+fn temp_file(name: &str, content: &str) -> TempFile {
+    let dir = tempfile::Builder::new().prefix("maglev-cli-test-").tempdir().unwrap();
+    let path = dir.path().join(name);
+    std::fs::write(&path, content).unwrap();
+    TempFile { path, _dir: dir }
+}
+
+/// See [`temp_file`]; reads as the file's [`Path`].
+struct TempFile {
+    path: std::path::PathBuf,
+    _dir: tempfile::TempDir,
+}
+
+impl std::ops::Deref for TempFile {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl AsRef<Path> for TempFile {
+    fn as_ref(&self) -> &Path {
+        &self.path
+    }
 }
 
 /// `maglev dynamics` of `engine` at the state file `state`: the printed JSON, after checking
@@ -183,7 +203,7 @@ fn bad_state_files_name_file_field_and_reason() {
 
 #[test]
 fn codegen_writes_parsable_rust_and_a_summary() {
-    let out = std::env::temp_dir().join(format!("maglev-codegen-{}.rs", std::process::id()));
+    let out = temp_file("generated.rs", "");
     let geometry = root().join("geometry/conveyor.json");
     let (code, stdout, stderr) = maglev(&[
         "codegen",

@@ -477,7 +477,7 @@ fn short_scenario() -> Value {
 
 /// A directory of scenario cases: each case gets `NAME/s.json` and runs into `NAME/out`.
 struct Scenarios {
-    dir: PathBuf,
+    dir: common::Scratch,
     cases: Vec<Case>,
 }
 

@@ -423,7 +423,8 @@ fn output_is_deterministic() {
     let (a, b) = (make(), make());
     assert_eq!(a.to_svg(), b.to_svg());
     assert_eq!(a.to_png(), b.to_png());
-    let dir = tempdir("determinism");
+    let scratch = tempdir("determinism");
+    let dir = scratch.path();
     let (p1, p2) = (dir.join("1.svg"), dir.join("2.svg"));
     a.write_svg(&p1).unwrap();
     b.write_svg(&p2).unwrap();
@@ -642,11 +643,9 @@ fn straight_table(n: usize) -> TimeSeries {
     t
 }
 
-fn tempdir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("maglev-plot-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A scratch directory, removed when dropped (when the test ends, passed or not).
+fn tempdir(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("maglev-plot-test-{name}-")).tempdir().unwrap()
 }
 
 fn names(files: &[PathBuf]) -> Vec<String> {
@@ -661,7 +660,8 @@ fn read_svg(path: &Path) -> String {
 
 #[test]
 fn straight_ride_figure_set() {
-    let dir = tempdir("straight");
+    let scratch = tempdir("straight");
+    let dir = scratch.path();
     let files = straight_ride_figures(&straight_table(5001), &dir.join("new/sub")).unwrap();
     assert_eq!(
         names(&files),
@@ -724,7 +724,7 @@ fn straight_ride_figure_set() {
     names[0] = "t".into();
     let mut bad = TimeSeries::new(names);
     table.rows().for_each(|r| bad.push_row(r));
-    let e = straight_ride_figures(&bad, &dir).unwrap_err();
+    let e = straight_ride_figures(&bad, dir).unwrap_err();
     assert_eq!(e.kind(), std::io::ErrorKind::InvalidData);
     // Only a time column: nothing to draw, no error.
     let mut only = TimeSeries::new(vec!["time".into()]);
@@ -776,7 +776,8 @@ fn curve_table() -> TimeSeries {
 
 #[test]
 fn curve_ride_figure_set() {
-    let dir = tempdir("curve");
+    let scratch = tempdir("curve");
+    let dir = scratch.path();
     let g = Guideway::default();
     let lines = guideway_polylines(&g, 0.05);
     assert_eq!(lines.len(), 3);
@@ -784,7 +785,7 @@ fn curve_ride_figure_set() {
     assert_eq!(lines[1].1.first(), Some(&(-2.0, 3.0)));
     assert_eq!(lines[2].2.line, maglev_report::LineStyle::DashDotted);
     let table = curve_table();
-    let files = curve_ride_figures(&table, &lines, &dir).unwrap();
+    let files = curve_ride_figures(&table, &lines, dir).unwrap();
     assert_eq!(
         names(&files),
         ["fig16_path.svg", "fig17_closeups.svg", "yaw.svg", "lateral_offsets.svg", "air_gaps.svg"]
@@ -863,7 +864,8 @@ fn table_reads_csv() {
     let m = straight_table(2).magnets();
     assert_eq!(m, MAGNETS);
     // Round trip through a file.
-    let dir = tempdir("csv");
+    let scratch = tempdir("csv");
+    let dir = scratch.path();
     let p = dir.join("run.csv");
     std::fs::write(&p, "time,x\n0,1\n").unwrap();
     assert_eq!(TimeSeries::read_csv(&p).unwrap().column("x"), Some(vec![1.0]));

@@ -21,16 +21,37 @@ pub fn maglev<S: AsRef<OsStr>>(args: &[S]) -> (i32, String, String) {
     )
 }
 
-/// An empty scratch directory of this test binary and process, named `name`.
-pub fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!(
-        "maglev-{}-{}-{name}",
-        env!("CARGO_CRATE_NAME"),
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// An empty scratch directory of this test, named after `name`, removed when the returned
+/// value is dropped: when the test passes. A failing test keeps its files and says where.
+pub fn temp_dir(name: &str) -> Scratch {
+    let prefix = format!("maglev-{}-{name}-", env!("CARGO_CRATE_NAME"));
+    Scratch(Some(tempfile::Builder::new().prefix(&prefix).tempdir().unwrap()))
+}
+
+/// A test's scratch directory (see [`temp_dir`]); reads as the [`Path`] it is.
+pub struct Scratch(Option<tempfile::TempDir>);
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        self.0.as_ref().expect("a scratch directory until dropped").path()
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        self
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            if let Some(dir) = self.0.take() {
+                eprintln!("the failed test's files are kept in {}", dir.keep().display());
+            }
+        }
+    }
 }
 
 /// `scenarios/straight-ride.json` with absolute paths to its geometry and magnet table, so
