@@ -23,7 +23,9 @@
 //! the neglected coupling is.
 
 use maglev_dynamics::{DMatrix, DVector};
-use maglev_plant::{control::ControllerDesign, control::ControllerSettings, track::Contact};
+use maglev_plant::{
+    control::ControllerDesign, control::ControllerSettings, drive::Propulsion, track::Contact,
+};
 use nalgebra::Complex;
 
 use std::path::PathBuf;
@@ -238,7 +240,7 @@ impl Simulation {
     /// a tree larger than the CAS derives) differences its equations and kinematics centrally
     /// (`MultibodyDynamics::exact_partials` says which).
     pub fn linearisation(&mut self) -> Result<Linearisation, LinearisationError> {
-        let PlantJacobian { a, b, c } = self
+        let PlantJacobian { a, b, c, .. } = self
             .plant_jacobian()
             .map_err(|e| LinearisationError::failed(format!("the plant's Jacobian: {e}")))?;
         let method =
@@ -264,7 +266,7 @@ impl Simulation {
             )));
         }
         let t = self.time;
-        let PlantJacobian { a, b, c } = self
+        let PlantJacobian { a, b, c, .. } = self
             .plant
             .jacobian(t, &self.x, Some(mechanics))
             .map_err(|e| LinearisationError::failed(format!("the plant's Jacobian: {e}")))?;
@@ -295,7 +297,7 @@ impl Simulation {
     /// As [`Simulation::linearisation`], every entry by central differences of the plant (the
     /// check of the symbolic derivatives).
     pub fn linearisation_by_differences(&mut self) -> Result<Linearisation, LinearisationError> {
-        let PlantJacobian { a, b, c } = self.plant_jacobian_by_differences()?;
+        let PlantJacobian { a, b, c, .. } = self.plant_jacobian_by_differences()?;
         self.linearisation_from((a, b, c), "central differences")
     }
 
@@ -329,18 +331,37 @@ impl Simulation {
             };
         let mut a = DMatrix::zeros(n, n);
         let mut c = DMatrix::zeros(heads, n);
+        let mut lateral_offsets = DMatrix::zeros(heads, n);
+        let mut speed = DMatrix::zeros(1, n);
+        let observe = |plant: &mut Plant, x: &[f64]| {
+            plant.forget_sampled_state();
+            plant.observe(t, x).map_err(|e| LinearisationError::failed(e.to_string()))
+        };
         for j in 0..n {
             let h = step(j, x0[j]);
             let (mut plus, mut minus) = (x0.clone(), x0.clone());
             plus[j] += h;
             minus[j] -= h;
             a.set_column(j, &((f(plant, &plus, &u0)? - f(plant, &minus, &u0)?) / (2.0 * h)));
-            let gaps_plus: Vec<f64> = plant.air_gaps_at(&plus);
-            let gaps_minus: Vec<f64> = plant.air_gaps_at(&minus);
+            let (above, below) = (observe(plant, &plus)?, observe(plant, &minus)?);
             for i in 0..heads {
-                c[(i, j)] = (gaps_plus[i] - gaps_minus[i]) / (2.0 * h);
+                c[(i, j)] = (above.air_gap[i] - below.air_gap[i]) / (2.0 * h);
+                lateral_offsets[(i, j)] =
+                    (above.lateral_offset[i] - below.lateral_offset[i]) / (2.0 * h);
             }
+            speed[(0, j)] = (above.speed - below.speed) / (2.0 * h);
         }
+        // x' is affine in the drive's total force: a difference with the force given.
+        let propulsion = plant.held.propulsion;
+        let mut by_thrust = |plant: &mut Plant, force: f64| {
+            let until_speed = if force >= 0.0 { f64::INFINITY } else { f64::NEG_INFINITY };
+            plant.held.propulsion = Propulsion::ConstantForce { force, until_speed };
+            f(plant, &x0, &u0)
+        };
+        let thrust_step = 1.0;
+        let thrust = (by_thrust(plant, thrust_step)? - by_thrust(plant, -thrust_step)?)
+            / (2.0 * thrust_step);
+        plant.held.propulsion = propulsion;
         let mut b = DMatrix::zeros(n, heads);
         for j in 0..heads {
             let h = STEP * (u0[j].abs() + 1.0);
@@ -351,7 +372,8 @@ impl Simulation {
         }
         plant.held.voltages.copy_from_slice(&u0);
         plant.forget_sampled_state();
-        Ok(PlantJacobian { a, b, c })
+        let thrust = DMatrix::from_column_slice(n, 1, thrust.as_slice());
+        Ok(PlantJacobian { a, b, c, thrust, lateral_offsets, speed })
     }
 
     /// The [`Linearisation`] of the plant at the current state with matrices A, B and C

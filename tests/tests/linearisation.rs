@@ -420,3 +420,35 @@ fn a_run_on_the_hand_written_engine_is_linearised_with_the_tape_engines_derivati
     let largest = compare_with_differences("reference against generated", &ours, &theirs);
     assert!(largest < 1e-8, "{largest:e}");
 }
+
+/// The plant's derivatives beside A, B and C (those an FMU's directional derivatives read): x'
+/// by the drive's total force, and the lateral offsets and the forward speed by x, against
+/// central differences: in the curve ride's bend (the rails' normals turning, the offsets away
+/// from zero) and during the straight ride's acceleration (the motors pushing).
+#[test]
+fn the_thrust_lateral_offset_and_speed_derivatives_match_differences() {
+    for (name, at) in [("curve-ride.json", 12.0), ("straight-ride.json", 2.5)] {
+        let mut sim = maglev_sim::Simulation::new(&scenario(name)).unwrap();
+        let control = maglev_sim::RunControl::new().until(at);
+        let output = sim.run(&mut maglev_sim::Discard, &control).unwrap();
+        assert!(matches!(output.stop, maglev_sim::StopReason::Paused { .. }), "{name}");
+        let exact = sim.plant_jacobian().unwrap();
+        let differences = sim.plant_jacobian_by_differences().unwrap();
+        for (ours, theirs, what) in [
+            (&exact.thrust, &differences.thrust, "thrust"),
+            (&exact.lateral_offsets, &differences.lateral_offsets, "lateral offsets"),
+            (&exact.speed, &differences.speed, "speed"),
+        ] {
+            assert_eq!(ours.shape(), theirs.shape(), "{name}: {what}");
+            assert!(ours.amax() > 0.0, "{name}: {what} all zero");
+            let scale = theirs.amax();
+            for (k, (o, d)) in ours.iter().zip(theirs.iter()).enumerate() {
+                assert!(
+                    (o - d).abs() <= 1e-6 * scale,
+                    "{name} at {at} s: {what}, entry {k} (column-major): {o} exact, {d} by \
+                     differences"
+                );
+            }
+        }
+    }
+}

@@ -7,6 +7,7 @@
 mod codegen_cmd;
 mod design_cmd;
 mod dynamics_cmd;
+mod fmu_cmd;
 mod linearize_cmd;
 mod magnet_table_cmd;
 mod run_cmd;
@@ -106,9 +107,8 @@ enum Command {
     ///
     /// The state is Y (the coordinates, the joint coordinates of a multibody vehicle), Yd and
     /// the coils' current linkages; the inputs are the coil voltages, the outputs the air gaps.
-    /// The accelerations' rows come from the tape engine's derivatives of M, k and g, chained
-    /// with central differences of the magnets', stops' and motors' forces; the other rows are
-    /// central differences of the simulation's plant.
+    /// A, B and C are the plant's exact Jacobian: the CAS's derivatives of M, k and g chained
+    /// with those of the magnets, stops, drive and guideway.
     /// Refused if at that time a head's controller is off or a stop is touched.
     #[command(
         after_help = "Example:\n  maglev linearize scenarios/sprung-straight-ride.json --at 4.8 --json"
@@ -123,6 +123,31 @@ enum Command {
         /// Print the matrices as JSON.
         #[arg(long)]
         json: bool,
+    },
+    /// Export the plant of a scenario as a Functional Mock-up Unit (FMI 2.0, Model Exchange and
+    /// Co-Simulation) for Simulink, Modelica tools or FMPy.
+    ///
+    /// The vehicle of the scenario's geometry with its magnets' voltage equations, stops, drive
+    /// and guideway. States: Y, Yd and the coils' current linkages. Inputs: every coil voltage
+    /// and the drive's total force. Outputs: air gaps, lateral offsets, coil currents, speed,
+    /// position and attitude. Parameters: the load and every number of the scenario file. A
+    /// stop reached or left is a state event; directional derivatives are exact.
+    #[command(
+        after_help = "Example:\n  maglev fmu scenarios/straight-ride.json --out plant.fmu\n\nThe \
+                      FMU's binary is built with `cargo build --release -p maglev-fmu-abi`."
+    )]
+    Fmu {
+        /// The scenario file (JSON).
+        scenario: PathBuf,
+        /// Where to write the FMU.
+        #[arg(long, value_name = "FILE.fmu")]
+        out: PathBuf,
+        /// The version of the standard (2).
+        #[arg(long, default_value = "2")]
+        fmi: String,
+        /// What the FMU holds: `plant` (the controllers are the importer's).
+        #[arg(long, default_value = "plant")]
+        model: String,
     },
     /// Tabulate the hybrid magnet from its magnetic equivalent circuit.
     #[command(
@@ -290,6 +315,9 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> i32 {
         )),
         Command::Design { scenario, json } => fine(design_cmd::run(&scenario, json)),
         Command::Linearize { scenario, at, json } => fine(linearize_cmd::run(&scenario, at, json)),
+        Command::Fmu { scenario, out, fmi, model } => {
+            fine(fmu_cmd::run(&scenario, &out, &fmi, &model))
+        }
         Command::MagnetTable { circuit, out } => {
             fine(magnet_table_cmd::run(circuit.as_deref(), out.as_deref()))
         }

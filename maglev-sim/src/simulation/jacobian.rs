@@ -36,7 +36,8 @@ use super::plant::{load_tree_state, state_of, Dynamics, Plant};
 /// A, B and C of the plant at one state
 /// ([`Simulation::plant_jacobian`](crate::Simulation::plant_jacobian)): x' ≈ f + A dx + B du,
 /// y ≈ y0 + C dx, for x = \[Y, Yd, theta\] (n = 2 (6 + joints) + heads; the speed
-/// controller's integral held), u the coil voltages, y the heads' air gaps.
+/// controller's integral held), u the coil voltages, y the heads' air gaps; beside them the
+/// derivatives by the drive's total force and of the other signals the heads and the drive see.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlantJacobian {
     /// ∂x'/∂x, n x n.
@@ -45,6 +46,15 @@ pub struct PlantJacobian {
     pub b: DMatrix<f64>,
     /// ∂(air gaps)/∂x, heads x n.
     pub c: DMatrix<f64>,
+    /// ∂x'/∂F_p, n x 1: x' by the drive's total force along body axis 1, shared equally by
+    /// the motors \[per N\] (zero without motors). The propulsion law's own dependence on the
+    /// state (a speed controller) is in `a`.
+    pub thrust: DMatrix<f64>,
+    /// ∂(lateral offsets)/∂x, heads x n: each head's offset from its rail's centre along the
+    /// rail's horizontal normal.
+    pub lateral_offsets: DMatrix<f64>,
+    /// ∂(forward speed)/∂x, 1 x n: the speed of O along body axis 1.
+    pub speed: DMatrix<f64>,
 }
 
 /// What [`Plant::jacobian`] computes into, kept by the plant between calls so that a caller
@@ -158,6 +168,7 @@ impl Plant {
         let mut a = DMatrix::zeros(n, n);
         let mut b = DMatrix::zeros(n, heads);
         let mut c = DMatrix::zeros(heads, n);
+        let mut lateral_offsets = DMatrix::zeros(heads, n);
         // d(g)/dx = dg/dF dF/dx, accumulated force row by force row (a head's lift and
         // guidance, a motor's thrust and normal force; the other rows of dF/dx are zero).
         let mut generalized_forces_by_state = DMatrix::zeros(nc, n);
@@ -260,36 +271,45 @@ impl Plant {
             theta_row[th] += by_theta * inverse;
             b[(th, i)] = inverse;
             c.row_mut(i).copy_from(&d_gap);
+            lateral_offsets.row_mut(i).copy_from(&d_offset);
         }
+        // The forward speed of O along body axis 1: forward . v, with
+        // forward = R e1 = (cos b cos g, cos b sin g, -sin b).
+        let angles = maglev_dynamics::Vector6::from_column_slice(&x[..6]);
+        let forward = maglev_dynamics::forward_axis(&angles);
+        let velocity = Vector3::new(x[nc], x[nc + 1], x[nc + 2]);
+        let mut d_speed = Row::zeros(n);
+        let (sb, cb) = x[4].sin_cos();
+        let (sg, cg) = x[5].sin_cos();
+        d_speed[4] = Vector3::new(-sb * cg, -sb * sg, -cb).dot(&velocity);
+        d_speed[5] = Vector3::new(-cb * sg, cb * cg, 0.0).dot(&velocity);
+        for axis in 0..3 {
+            d_speed[nc + axis] = forward[axis];
+        }
+        // The generalised forces of one newton of the drive's total force.
+        let mut generalized_forces_by_thrust = nalgebra::DVector::zeros(nc);
         if !model.motors.is_empty() {
             // The propulsion force, shared by the motors, by the speed along the forward axis.
-            let angles = maglev_dynamics::Vector6::from_column_slice(&x[..6]);
-            let forward = maglev_dynamics::forward_axis(&angles);
-            let velocity = Vector3::new(x[nc], x[nc + 1], x[nc + 2]);
             let speed = forward.dot(&velocity);
-            let slope = self.held.propulsion.dforce_dspeed(speed, x[theta + heads])
-                / model.motors.len() as f64;
-            let mut d_share = Row::zeros(n);
-            if slope != 0.0 {
-                // forward = R e1 = (cos b cos g, cos b sin g, -sin b).
-                let (sb, cb) = x[4].sin_cos();
-                let (sg, cg) = x[5].sin_cos();
-                let by_beta = Vector3::new(-sb * cg, -sb * sg, -cb);
-                let by_gamma = Vector3::new(-cb * sg, cb * cg, 0.0);
-                d_share[4] = slope * by_beta.dot(&velocity);
-                d_share[5] = slope * by_gamma.dot(&velocity);
-                for axis in 0..3 {
-                    d_share[nc + axis] = slope * forward[axis];
-                }
-            }
+            let share = 1.0 / model.motors.len() as f64;
+            let slope = self.held.propulsion.dforce_dspeed(speed, x[theta + heads]) * share;
+            let d_share = &d_speed * slope;
             for motor in &model.motors {
                 let gap = model.guideway.air_gap(&kinematics[motor.point].position);
                 position_row(&jacobians[motor.point], &down, &mut row);
                 row *= model.normal_force.dforce_dair_gap(gap);
-                add_force_row(3 * motor.point, &d_share);
+                if slope != 0.0 {
+                    add_force_row(3 * motor.point, &d_share);
+                }
                 add_force_row(3 * motor.point + 2, &row);
+                let column = partials.generalized_forces_by_forces.column(3 * motor.point);
+                generalized_forces_by_thrust.axpy(share, &column, 1.0);
             }
         }
+        let mut thrust = DMatrix::zeros(n, 1);
+        thrust
+            .view_mut((nc, 0), (nc, 1))
+            .copy_from(&(&dynamics.by_generalized_forces * generalized_forces_by_thrust));
         // Y' = Yd; Yd' = Ydd, by the chain rule through the point forces.
         a.view_mut((0, nc), (nc, nc)).fill_with_identity();
         let mut accelerations = &dynamics.by_generalized_forces * generalized_forces_by_state;
@@ -298,6 +318,7 @@ impl Plant {
         let mut by_rates = accelerations.columns_mut(nc, nc);
         by_rates += &dynamics.by_rates;
         a.rows_mut(nc, nc).copy_from(&accelerations);
-        Ok(PlantJacobian { a, b, c })
+        let speed = DMatrix::from_row_slice(1, n, d_speed.as_slice());
+        Ok(PlantJacobian { a, b, c, thrust, lateral_offsets, speed })
     }
 }

@@ -19,6 +19,7 @@ mod engine;
 mod error;
 mod jacobian;
 mod loads;
+mod open_loop;
 mod plant;
 mod record;
 mod run;
@@ -29,6 +30,7 @@ pub use design::{controller_design, module_suspension};
 pub use engine::{check_engine, engine_for, engine_reason, MAX_SIMULATED_COORDINATES};
 pub use error::{RunError, SetupError, SimError};
 pub use jacobian::PlantJacobian;
+pub use open_loop::{OpenLoopPlant, PlantOutputs, EVENT_INDICATORS_PER_HEAD};
 pub use plant::{Head, HeldState, Observation, Plant};
 pub use run::{
     run, Discard, HeadPeaks, RecordedRun, RunControl, RunOutput, RunStatus, StopReason,

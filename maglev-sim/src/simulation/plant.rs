@@ -551,14 +551,6 @@ impl Plant {
         self.evaluate(t, x, dx, None)
     }
 
-    /// The air gap of every head at state `x` \[m\].
-    pub(crate) fn air_gaps_at(&mut self, x: &[f64]) -> Vec<f64> {
-        self.work.gaps_valid = false;
-        let gaps = self.gaps(x).iter().map(|g| g.0).collect();
-        self.work.gaps_valid = false;
-        gaps
-    }
-
     /// The error of an evaluation whose rates `dx` are not all finite.
     #[cold]
     pub(super) fn rate_not_finite(&self, t: f64, dx: &[f64]) -> SimError {

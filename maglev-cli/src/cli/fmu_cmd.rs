@@ -1,0 +1,59 @@
+//! `maglev fmu SCENARIO --out FILE.fmu`: the plant of a scenario as an FMI 2.0 Functional
+//! Mock-up Unit (Model Exchange and Co-Simulation), by `maglev_fmu::export`.
+
+use std::path::{Path, PathBuf};
+
+use maglev_fmu::{export, ExportOptions, FmiVersion};
+
+use super::CliError;
+
+/// The file name of the FMU binary that `cargo build --release -p maglev-fmu-abi` makes.
+const BINARY: &str = "libmaglev_fmu_abi.so";
+
+/// The FMU binary: `MAGLEV_FMU_BINARY`, else the one beside this executable (both are built
+/// into the same target folder).
+fn binary() -> Result<PathBuf, CliError> {
+    if let Some(path) = std::env::var_os("MAGLEV_FMU_BINARY") {
+        return Ok(PathBuf::from(path));
+    }
+    let exe = std::env::current_exe()
+        .map_err(|e| CliError(format!("cannot find this executable's folder: {e}")))?;
+    let beside = exe.parent().map(|dir| dir.join(BINARY));
+    match beside {
+        Some(path) if path.is_file() => Ok(path),
+        _ => Err(CliError(format!(
+            "the FMU binary {BINARY} is not beside {}: build it with `cargo build --release -p \
+             maglev-fmu-abi` (or name it in MAGLEV_FMU_BINARY)",
+            exe.display()
+        ))),
+    }
+}
+
+pub fn run(scenario: &Path, out: &Path, fmi: &str, model: &str) -> Result<(), CliError> {
+    let fmi = match fmi {
+        "2" | "2.0" => FmiVersion::Two,
+        "3" | "3.0" => {
+            return Err(CliError(
+                "`--fmi 3`: FMI 3.0 is not built yet; `--fmi 2` writes an FMI 2.0 FMU".into(),
+            ))
+        }
+        other => return Err(CliError(format!("`--fmi {other}`: give 2"))),
+    };
+    if model != "plant" {
+        return Err(CliError(format!(
+            "`--model {model}`: only `plant` is built yet (the vehicle with its magnets, stops, \
+             drive and guideway; the controllers are the importer's)"
+        )));
+    }
+    let options = ExportOptions { fmi, binary: binary()? };
+    let made = export(scenario, &options, out)?;
+    super::print_stdout(&format!(
+        "wrote {}: FMI 2.0 Model Exchange and Co-Simulation, {} variables, {} states, {} event \
+         indicators, GUID {}",
+        out.display(),
+        made.variables,
+        made.states,
+        made.event_indicators,
+        made.guid
+    ))
+}

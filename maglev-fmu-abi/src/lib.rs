@@ -1,0 +1,13 @@
+//! The C functions of FMI 2.0 for maglev's FMUs, around [`maglev_fmu::Instance`].
+//!
+//! This crate is the one place of `unsafe` for the FMUs: the standard's interface is C, so
+//! every function receives raw pointers from the importer. Each function checks them (a null
+//! instance or array is refused with `fmi2Error`), catches any panic (reported as
+//! `fmi2Fatal`, never unwinding into the host), and reports every failure through the
+//! importer's logger with the reason. Every function of the standard is exported, also those
+//! this model does not need (FMPy refuses an FMU that misses one); those report `fmi2Error`.
+//! Several instances may live in one process: an instance is its own heap object and the
+//! library holds no global state.
+#![deny(unsafe_op_in_unsafe_fn, clippy::undocumented_unsafe_blocks)]
+
+mod fmi2;

@@ -1,0 +1,202 @@
+//! The `.fmu` archive: the model description, the binary, and the scenario with the files it
+//! names in `resources/`.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use maglev_sim::Scenario;
+use zip::write::SimpleFileOptions;
+
+use crate::description::{Description, MODEL_IDENTIFIER};
+use crate::instance::{Instance, Interface, SCENARIO_FILE};
+use crate::FmuError;
+
+/// The version of the standard an FMU follows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FmiVersion {
+    /// FMI 2.0.
+    Two,
+}
+
+/// What [`export`] writes.
+#[derive(Debug, Clone)]
+pub struct ExportOptions {
+    /// The version of the standard.
+    pub fmi: FmiVersion,
+    /// The binary built from `maglev-fmu-abi` (`libmaglev_fmu_abi.so`), copied into the
+    /// archive as `binaries/linux64/maglev.so`.
+    pub binary: PathBuf,
+}
+
+/// What [`export`] made.
+#[derive(Debug, Clone)]
+pub struct Exported {
+    /// The GUID of the model description.
+    pub guid: String,
+    /// Number of variables.
+    pub variables: usize,
+    /// Number of continuous states.
+    pub states: usize,
+    /// Number of event indicators.
+    pub event_indicators: usize,
+}
+
+/// The file in `resources/` that tells the binary which model it is.
+pub const MODEL_FILE: &str = "maglev-fmu.json";
+
+/// FNV-1a, 64 bits: the GUID is a digest of the model description, so the same model gives
+/// the same GUID (a cryptographic hash is not needed: the GUID only ties a binary's
+/// resources to its description).
+fn fnv1a(bytes: &[u8], seed: u64) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325 ^ seed, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
+    })
+}
+
+fn guid_of(text: &str) -> String {
+    let (a, b) = (fnv1a(text.as_bytes(), 0), fnv1a(text.as_bytes(), 0x9e37_79b9_7f4a_7c15));
+    format!(
+        "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
+        a >> 32,
+        (a >> 16) & 0xffff,
+        a & 0xffff,
+        b >> 48,
+        b & 0xffff_ffff_ffff
+    )
+}
+
+/// Writes an FMU of the plant of the scenario `scenario_file` to `out`: the vehicle with its
+/// magnets' voltage equations, stops, drive and guideway; states Y, Yd and the coils' current
+/// linkages; inputs the coil voltages and the drive's force; outputs the air gaps, lateral
+/// offsets, currents, speed and pose; the scenario's numbers as parameters. The archive is
+/// written beside `out` and renamed onto it, so a failed export leaves no partial file.
+pub fn export(
+    scenario_file: &Path,
+    options: &ExportOptions,
+    out: &Path,
+) -> Result<Exported, FmuError> {
+    let scenario = Scenario::read(scenario_file).map_err(|e| FmuError::error(e.to_string()))?;
+    let binary = std::fs::read(&options.binary).map_err(|e| {
+        FmuError::error(format!(
+            "{}: cannot read the FMU binary: {e} (build it with `cargo build --release -p \
+             maglev-fmu-abi`)",
+            options.binary.display()
+        ))
+    })?;
+    // The scenario in resources/, naming its geometry and table by their names there.
+    let mut json = scenario.to_value().clone();
+    let mut files: Vec<(String, Vec<u8>)> = Vec::new();
+    let geometry = scenario.geometry_file().to_path_buf();
+    let mut carry = |json: &mut serde_json::Value, pointer: &str, path: &Path, stem: &str| {
+        let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("json");
+        let name = format!("{stem}.{extension}");
+        let bytes = std::fs::read(path)
+            .map_err(|e| FmuError::error(format!("{}: cannot read it: {e}", path.display())))?;
+        files.push((name.clone(), bytes));
+        if let Some(slot) = json.pointer_mut(pointer) {
+            *slot = serde_json::Value::String(name);
+        }
+        Ok::<(), FmuError>(())
+    };
+    carry(&mut json, "/geometry", &geometry, "geometry")?;
+    if let Some(table) = json["magnet"]["table"].as_str() {
+        let base = scenario_file.parent().unwrap_or(Path::new("."));
+        let path = base.join(table);
+        carry(&mut json, "/magnet/table", &path, "magnet-table")?;
+    }
+    let scenario_text = serde_json::to_string_pretty(&json).expect("JSON serialises");
+    // The model as the binary will see it: read from a folder like the archive's resources.
+    let staging = tempfile_dir(out)?;
+    let result = (|| {
+        let resources = staging.join("resources");
+        std::fs::create_dir_all(&resources).map_err(|e| io_error(&resources, e))?;
+        for (name, bytes) in &files {
+            let path = resources.join(name);
+            std::fs::write(&path, bytes).map_err(|e| io_error(&path, e))?;
+        }
+        let path = resources.join(SCENARIO_FILE);
+        std::fs::write(&path, &scenario_text).map_err(|e| io_error(&path, e))?;
+        let mut instance = Instance::from_resources(&resources, Interface::ModelExchange)?;
+        let dependencies = instance.dependencies();
+        let model_name = scenario_file.file_stem().and_then(|s| s.to_str()).unwrap_or("maglev");
+        let description_text = scenario.to_value()["description"].as_str().unwrap_or("");
+        let description = Description {
+            model_name,
+            description: description_text,
+            guid: "",
+            stop_time: scenario.duration(),
+            step_size: instance.max_step(),
+            event_indicators: instance.event_indicator_count(),
+            dependencies: &dependencies,
+        };
+        let variables = instance.variables();
+        let unsigned = crate::description::fmi2(variables, &description).map_err(xml_error)?;
+        let guid = guid_of(&unsigned);
+        let text = crate::description::fmi2(variables, &Description { guid: &guid, ..description })
+            .map_err(xml_error)?;
+        let model = serde_json::json!({ "guid": guid, "model": "plant", "fmi": "2.0" });
+        let partial = staging.join("model.fmu");
+        write_zip(&partial, &text, &binary, &files, &scenario_text, &model.to_string())?;
+        std::fs::rename(&partial, out).map_err(|e| io_error(out, e))?;
+        Ok(Exported {
+            guid,
+            variables: variables.list.len(),
+            states: instance.state_count(),
+            event_indicators: instance.event_indicator_count(),
+        })
+    })();
+    let _ = std::fs::remove_dir_all(&staging);
+    result
+}
+
+fn io_error(path: &Path, e: std::io::Error) -> FmuError {
+    FmuError::error(format!("{}: {e}", path.display()))
+}
+
+fn xml_error(e: std::io::Error) -> FmuError {
+    FmuError::error(format!("writing the model description: {e}"))
+}
+
+/// A fresh folder beside `out` (so that the finished archive is renamed, not copied, onto it).
+fn tempfile_dir(out: &Path) -> Result<PathBuf, FmuError> {
+    let parent = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = out.file_name().and_then(|n| n.to_str()).unwrap_or("fmu");
+    let dir = parent.join(format!(".{name}.partial-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).map_err(|e| io_error(&dir, e))?;
+    Ok(dir)
+}
+
+fn write_zip(
+    path: &Path,
+    description: &str,
+    binary: &[u8],
+    files: &[(String, Vec<u8>)],
+    scenario: &str,
+    model: &str,
+) -> Result<(), FmuError> {
+    let file = std::fs::File::create(path).map_err(|e| io_error(path, e))?;
+    let mut zip = zip::ZipWriter::new(std::io::BufWriter::new(file));
+    // Fixed times: the same model gives the same archive.
+    let options = SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated)
+        .last_modified_time(zip::DateTime::default());
+    let zip_error = |e: zip::result::ZipError| FmuError::error(format!("{}: {e}", path.display()));
+    let mut add = |name: &str, bytes: &[u8], mode: u32| -> Result<(), FmuError> {
+        zip.start_file(name, options.unix_permissions(mode)).map_err(zip_error)?;
+        zip.write_all(bytes).map_err(|e| io_error(path, e))
+    };
+    add("modelDescription.xml", description.as_bytes(), 0o644)?;
+    add(&format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), binary, 0o755)?;
+    add(&format!("resources/{SCENARIO_FILE}"), scenario.as_bytes(), 0o644)?;
+    add(&format!("resources/{MODEL_FILE}"), model.as_bytes(), 0o644)?;
+    for (name, bytes) in files {
+        add(&format!("resources/{name}"), bytes, 0o644)?;
+    }
+    let writer = zip.finish().map_err(zip_error)?;
+    let file = writer.into_inner().map_err(|e| io_error(path, e.into_error()))?;
+    file.sync_all().map_err(|e| io_error(path, e))
+}

@@ -1,0 +1,842 @@
+//! One instance of the plant FMU: the model behind the FMI calls, in safe Rust. The C
+//! functions of `maglev-fmu-abi` check their pointers and call these methods.
+
+use std::path::Path;
+
+use maglev_sim::{
+    dynamics::Load, plant::track::Contact, OpenLoopPlant, PlantOutputs, Scenario, SimError,
+    EVENT_INDICATORS_PER_HEAD,
+};
+use nalgebra::{DMatrix, Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::variables::{Causality, Role, Target, Type, Variables};
+use crate::FmuError;
+
+/// Which interface of the standard an instance serves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Interface {
+    /// The importer integrates: derivatives, event indicators, discrete-state updates.
+    ModelExchange,
+    /// The FMU integrates from one communication point to the next.
+    CoSimulation,
+}
+
+/// Where in the standard's state machine an instance is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Made, parameters and start values may be set.
+    Instantiated,
+    /// Between entering and leaving initialisation mode.
+    Initialization,
+    /// Model Exchange's event mode.
+    Event,
+    /// Model Exchange's continuous-time mode.
+    ContinuousTime,
+    /// Co-Simulation's step mode.
+    Step,
+    /// After `terminate`.
+    Terminated,
+}
+
+/// The file in an FMU's resources folder that holds its scenario.
+pub const SCENARIO_FILE: &str = "scenario.json";
+
+/// The plant FMU's model: a scenario's [`OpenLoopPlant`] with the values the importer set.
+pub struct Instance {
+    scenario: Scenario,
+    variables: Variables,
+    plant: OpenLoopPlant,
+    interface: Interface,
+    mode: Mode,
+    time: f64,
+    x: Vec<f64>,
+    /// States whose start value the importer set (the others start at the scenario's start).
+    state_given: Vec<bool>,
+    /// The voltages, then the thrust.
+    inputs: Vec<f64>,
+    parameters: Vec<f64>,
+    /// Parameters of the scenario file set since the plant was built.
+    scenario_changed: bool,
+    /// The inertia of a load per kilogram (the first load event's, scaled by mass), about its
+    /// mass centre \[m^2\].
+    load_inertia_per_kg: Matrix3<f64>,
+    cache: Cache,
+}
+
+/// What has been computed at the current time, state and inputs.
+#[derive(Default)]
+struct Cache {
+    rates: Option<Vec<f64>>,
+    outputs: Option<PlantOutputs>,
+    jacobian: Option<DMatrix<f64>>,
+}
+
+/// An instance's state, for `getFMUstate` / `setFMUstate` and their serialised form.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Snapshot {
+    time: f64,
+    x: Vec<f64>,
+    state_given: Vec<bool>,
+    inputs: Vec<f64>,
+    parameters: Vec<f64>,
+    /// Per head: 0 free, 1 on the lower stop, 2 on the upper.
+    contacts: Vec<u8>,
+    mode: u8,
+}
+
+impl Snapshot {
+    /// The snapshot as bytes (JSON: readable, and stable across builds of the same model).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        serde_json::to_vec(self).expect("a snapshot serialises")
+    }
+
+    /// A snapshot from [`Snapshot::to_bytes`].
+    pub fn from_bytes(bytes: &[u8]) -> Result<Snapshot, FmuError> {
+        serde_json::from_slice(bytes)
+            .map_err(|e| FmuError::error(format!("not a serialised state of this FMU: {e}")))
+    }
+}
+
+const MODES: [Mode; 6] = [
+    Mode::Instantiated,
+    Mode::Initialization,
+    Mode::Event,
+    Mode::ContinuousTime,
+    Mode::Step,
+    Mode::Terminated,
+];
+
+fn contact_code(c: Contact) -> u8 {
+    match c {
+        Contact::None => 0,
+        Contact::Lower => 1,
+        Contact::Upper => 2,
+    }
+}
+
+fn sim_error(e: SimError) -> FmuError {
+    FmuError::discard(e.to_string())
+}
+
+/// The instance `fmi2Instantiate` makes: the FMU's resources at the URI `resource_location`
+/// (`file:///...`, percent-encoded), checked against the model description's `guid`.
+pub fn instantiate(
+    resource_location: &str,
+    guid: &str,
+    interface: Interface,
+) -> Result<Instance, FmuError> {
+    let resources = resource_folder(resource_location)?;
+    let path = resources.join(crate::MODEL_FILE);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| FmuError::error(format!("{}: {e}", path.display())))?;
+    let model: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| FmuError::error(format!("{}: {e}", path.display())))?;
+    let own = model["guid"].as_str().unwrap_or("");
+    if own != guid {
+        return Err(FmuError::error(format!(
+            "the GUID `{guid}` is not this FMU's `{own}` (the model description of another \
+             export?)"
+        )));
+    }
+    Instance::from_resources(&resources, interface)
+}
+
+/// The folder of a resource location URI: `file:///a/b`, `file:/a/b` or
+/// `file://localhost/a/b`, percent-encoded.
+pub fn resource_folder(uri: &str) -> Result<std::path::PathBuf, FmuError> {
+    let rest = uri
+        .strip_prefix("file://localhost")
+        .or_else(|| uri.strip_prefix("file://"))
+        .or_else(|| uri.strip_prefix("file:"))
+        .ok_or_else(|| FmuError::error(format!("resource location `{uri}` is not a file URI")))?;
+    let bytes = rest.as_bytes();
+    let mut decoded = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        let hex = |b: u8| (b as char).to_digit(16);
+        if bytes[i] == b'%' && i + 2 < bytes.len() {
+            if let (Some(high), Some(low)) = (hex(bytes[i + 1]), hex(bytes[i + 2])) {
+                decoded.push((high * 16 + low) as u8);
+                i += 3;
+                continue;
+            }
+        }
+        decoded.push(bytes[i]);
+        i += 1;
+    }
+    let path = String::from_utf8(decoded)
+        .map_err(|_| FmuError::error(format!("resource location `{uri}` is not UTF-8")))?;
+    Ok(std::path::PathBuf::from(path))
+}
+
+impl Instance {
+    /// The instance of the FMU whose resources folder is `resources` (its scenario file with
+    /// the geometry and table it names).
+    pub fn from_resources(resources: &Path, interface: Interface) -> Result<Instance, FmuError> {
+        let file = resources.join(SCENARIO_FILE);
+        let scenario = Scenario::read(&file).map_err(|e| FmuError::error(e.to_string()))?;
+        Instance::new(scenario, interface)
+    }
+
+    /// The instance of the plant of `scenario`.
+    pub fn new(scenario: Scenario, interface: Interface) -> Result<Instance, FmuError> {
+        let plant = OpenLoopPlant::new(&scenario).map_err(|e| FmuError::error(e.to_string()))?;
+        let variables = Variables::of_plant(&scenario, &plant);
+        let parameters = variables
+            .parameters
+            .iter()
+            .enumerate()
+            .map(|(i, _)| {
+                let r = variables.reference_of(Role::Parameter(i)).expect("every parameter");
+                variables.list[r as usize].start.unwrap_or(0.0)
+            })
+            .collect();
+        let mut inputs: Vec<f64> = plant.start_voltages().to_vec();
+        inputs.push(0.0);
+        let load_inertia_per_kg = first_load_inertia(&scenario);
+        Ok(Instance {
+            x: plant.start_state().to_vec(),
+            state_given: vec![false; variables.states],
+            inputs,
+            parameters,
+            scenario_changed: false,
+            load_inertia_per_kg,
+            scenario,
+            variables,
+            plant,
+            interface,
+            mode: Mode::Instantiated,
+            time: 0.0,
+            cache: Cache::default(),
+        })
+    }
+
+    /// The variables.
+    pub fn variables(&self) -> &Variables {
+        &self.variables
+    }
+
+    /// The mode of the standard's state machine.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// The interface this instance serves.
+    pub fn interface(&self) -> Interface {
+        self.interface
+    }
+
+    /// The time \[s\].
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The scenario's largest integration step \[s\] (a co-simulation step is cut into
+    /// steps of at most this).
+    pub fn max_step(&self) -> f64 {
+        self.plant.max_step()
+    }
+
+    /// Number of continuous states.
+    pub fn state_count(&self) -> usize {
+        self.variables.states
+    }
+
+    /// Number of event indicators.
+    pub fn event_indicator_count(&self) -> usize {
+        EVENT_INDICATORS_PER_HEAD * self.variables.heads
+    }
+
+    fn invalidate(&mut self) {
+        self.cache = Cache::default();
+    }
+
+    /// The start time of the experiment \[s\].
+    pub fn setup_experiment(&mut self, start_time: f64) -> Result<(), FmuError> {
+        self.require(&[Mode::Instantiated], "setupExperiment")?;
+        if !start_time.is_finite() {
+            return Err(FmuError::error(format!("the start time {start_time} is not finite")));
+        }
+        self.time = start_time;
+        Ok(())
+    }
+
+    fn require(&self, modes: &[Mode], call: &str) -> Result<(), FmuError> {
+        if modes.contains(&self.mode) {
+            Ok(())
+        } else {
+            Err(FmuError::error(format!("{call} is not allowed in {:?} mode", self.mode)))
+        }
+    }
+
+    /// Enters initialisation mode.
+    pub fn enter_initialization(&mut self) -> Result<(), FmuError> {
+        self.require(&[Mode::Instantiated], "enterInitializationMode")?;
+        self.mode = Mode::Initialization;
+        Ok(())
+    }
+
+    /// Leaves initialisation mode: the parameters take effect (the plant built again if a
+    /// number of the scenario changed), the states not set start at the scenario's start,
+    /// the stops' contacts follow from the state. Then event mode (Model Exchange) or step
+    /// mode (Co-Simulation).
+    pub fn exit_initialization(&mut self) -> Result<(), FmuError> {
+        self.require(&[Mode::Initialization], "exitInitializationMode")?;
+        if self.scenario_changed {
+            // (JSON pointer, value, integer) of every parameter of the scenario file.
+            let edits: Vec<(String, f64, bool)> = self
+                .variables
+                .list
+                .iter()
+                .filter_map(|v| match v.role {
+                    Role::Parameter(i) => match &self.variables.parameters[i] {
+                        Target::Scenario(pointer) => {
+                            Some((pointer.clone(), self.parameters[i], v.kind == Type::Integer))
+                        }
+                        _ => None,
+                    },
+                    _ => None,
+                })
+                .collect();
+            let edited = self
+                .scenario
+                .edited(|json| {
+                    for (pointer, value, integer) in &edits {
+                        set_pointer(json, pointer, *value, *integer);
+                    }
+                })
+                .map_err(|e| FmuError::error(e.to_string()))?;
+            let plant = OpenLoopPlant::new(&edited).map_err(|e| FmuError::error(e.to_string()))?;
+            if plant.state_dimension() != self.variables.states {
+                return Err(FmuError::error(
+                    "the parameters changed the number of states; export the FMU again",
+                ));
+            }
+            self.plant = plant;
+            self.scenario = edited;
+            self.scenario_changed = false;
+        }
+        let load_mass = self.parameter(Target::LoadMass);
+        if !(load_mass >= 0.0) || !load_mass.is_finite() {
+            return Err(FmuError::error(format!(
+                "parameter `load.mass`: must be >= 0 kg and finite, found {load_mass}"
+            )));
+        }
+        let position = Vector3::from_fn(|i, _| self.parameter(Target::LoadPosition(i)));
+        if position.iter().any(|p| !p.is_finite()) {
+            return Err(FmuError::error("parameters `load.x/y/z`: must be finite"));
+        }
+        let load =
+            Load { mass: load_mass, position, inertia: self.load_inertia_per_kg * load_mass };
+        self.plant.set_load((load_mass > 0.0).then_some(&load));
+        for (i, given) in self.state_given.iter().enumerate() {
+            if !given {
+                self.x[i] = self.plant.start_state()[i];
+            }
+        }
+        self.apply_inputs();
+        self.plant.settle_contacts(&self.x);
+        self.invalidate();
+        self.mode = match self.interface {
+            Interface::ModelExchange => Mode::Event,
+            Interface::CoSimulation => Mode::Step,
+        };
+        Ok(())
+    }
+
+    fn parameter(&self, target: Target) -> f64 {
+        let i = self.variables.parameters.iter().position(|t| *t == target).expect("a parameter");
+        self.parameters[i]
+    }
+
+    fn apply_inputs(&mut self) {
+        let heads = self.variables.heads;
+        self.plant.set_voltages(&self.inputs[..heads]);
+        self.plant.set_thrust(self.inputs[heads]);
+    }
+
+    /// Ends the simulation.
+    pub fn terminate(&mut self) -> Result<(), FmuError> {
+        self.mode = Mode::Terminated;
+        Ok(())
+    }
+
+    /// Back to the state just after instantiation.
+    pub fn reset(&mut self) -> Result<(), FmuError> {
+        let fresh = Instance::new(self.scenario.clone(), self.interface)?;
+        *self = fresh;
+        Ok(())
+    }
+
+    fn variable(&self, reference: u32) -> Result<&crate::variables::Variable, FmuError> {
+        self.variables
+            .list
+            .get(reference as usize)
+            .ok_or_else(|| FmuError::error(format!("no variable has value reference {reference}")))
+    }
+
+    /// Sets a real variable: a parameter or a state's start value before initialisation
+    /// ends, an input at any time.
+    pub fn set_real(&mut self, reference: u32, value: f64) -> Result<(), FmuError> {
+        let variable = self.variable(reference)?;
+        if variable.kind != Type::Real {
+            return Err(FmuError::error(format!("`{}` is not a real variable", variable.name)));
+        }
+        self.set_value(reference, value)
+    }
+
+    /// Sets an integer variable (an integer parameter of the scenario).
+    pub fn set_integer(&mut self, reference: u32, value: i64) -> Result<(), FmuError> {
+        let variable = self.variable(reference)?;
+        if variable.kind != Type::Integer {
+            return Err(FmuError::error(format!("`{}` is not an integer variable", variable.name)));
+        }
+        self.set_value(reference, value as f64)
+    }
+
+    fn set_value(&mut self, reference: u32, value: f64) -> Result<(), FmuError> {
+        let variable = self.variable(reference)?.clone();
+        let before_start = matches!(self.mode, Mode::Instantiated | Mode::Initialization);
+        if !value.is_finite() {
+            return Err(FmuError::error(format!("`{}`: {value} is not finite", variable.name)));
+        }
+        match variable.role {
+            Role::Parameter(i) if before_start => {
+                if self.parameters[i] != value {
+                    self.parameters[i] = value;
+                    if matches!(self.variables.parameters[i], Target::Scenario(_)) {
+                        self.scenario_changed = true;
+                    }
+                }
+            }
+            Role::State(i) if before_start => {
+                self.x[i] = value;
+                self.state_given[i] = true;
+            }
+            Role::Voltage(i) => self.inputs[i] = value,
+            Role::Thrust => self.inputs[self.variables.heads] = value,
+            _ => {
+                return Err(FmuError::error(format!(
+                    "`{}` cannot be set in {:?} mode",
+                    variable.name, self.mode
+                )))
+            }
+        }
+        if !before_start {
+            self.apply_inputs();
+        }
+        self.invalidate();
+        Ok(())
+    }
+
+    /// Reads an integer variable.
+    pub fn get_integer(&mut self, reference: u32) -> Result<i64, FmuError> {
+        let variable = self.variable(reference)?;
+        if variable.kind != Type::Integer {
+            return Err(FmuError::error(format!("`{}` is not an integer variable", variable.name)));
+        }
+        let Role::Parameter(i) = variable.role else { unreachable!("integers are parameters") };
+        Ok(self.parameters[i] as i64)
+    }
+
+    /// Reads a real variable at the current time, state and inputs.
+    pub fn get_real(&mut self, reference: u32) -> Result<f64, FmuError> {
+        let variable = self.variable(reference)?;
+        if variable.kind != Type::Real {
+            return Err(FmuError::error(format!("`{}` is not a real variable", variable.name)));
+        }
+        Ok(match variable.role {
+            Role::State(i) => self.x[i],
+            Role::Derivative(i) => self.rates()?[i],
+            Role::Voltage(i) => self.inputs[i],
+            Role::Thrust => self.inputs[self.variables.heads],
+            Role::AirGap(i) => self.outputs()?.air_gaps[i],
+            Role::LateralOffset(i) => self.outputs()?.lateral_offsets[i],
+            Role::Current(i) => self.outputs()?.currents[i],
+            Role::Speed => self.outputs()?.speed,
+            Role::Pose(i) => self.x[i],
+            Role::Parameter(i) => self.parameters[i],
+        })
+    }
+
+    fn rates(&mut self) -> Result<&[f64], FmuError> {
+        if self.cache.rates.is_none() {
+            let mut dx = vec![0.0; self.x.len()];
+            self.plant.derivative(self.time, &self.x, &mut dx).map_err(sim_error)?;
+            self.cache.rates = Some(dx);
+        }
+        Ok(self.cache.rates.as_deref().expect("just computed"))
+    }
+
+    fn outputs(&mut self) -> Result<&PlantOutputs, FmuError> {
+        if self.cache.outputs.is_none() {
+            let outputs = self.plant.outputs(self.time, &self.x).map_err(sim_error)?;
+            self.cache.outputs = Some(outputs);
+        }
+        Ok(self.cache.outputs.as_ref().expect("just computed"))
+    }
+
+    /// Sets the time (Model Exchange) \[s\].
+    pub fn set_time(&mut self, time: f64) -> Result<(), FmuError> {
+        if !time.is_finite() {
+            return Err(FmuError::error(format!("the time {time} is not finite")));
+        }
+        self.time = time;
+        self.invalidate();
+        Ok(())
+    }
+
+    /// Sets the continuous states (Model Exchange).
+    pub fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), FmuError> {
+        self.check_length(x.len(), "continuous states")?;
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            let name = &self.variables.list[i].name;
+            return Err(FmuError::discard(format!("state `{name}` is {} (not finite)", x[i])));
+        }
+        self.x.copy_from_slice(x);
+        self.invalidate();
+        Ok(())
+    }
+
+    fn check_length(&self, found: usize, what: &str) -> Result<(), FmuError> {
+        let n =
+            if what == "event indicators" { self.event_indicator_count() } else { self.x.len() };
+        if found == n {
+            Ok(())
+        } else {
+            Err(FmuError::error(format!("{n} {what} in this model, the call gave {found}")))
+        }
+    }
+
+    /// The continuous states.
+    pub fn continuous_states(&self, out: &mut [f64]) -> Result<(), FmuError> {
+        self.check_length(out.len(), "continuous states")?;
+        out.copy_from_slice(&self.x);
+        Ok(())
+    }
+
+    /// The states' nominal sizes: 1 mm and 1 mrad for Y, 1 mm/s and 1 mrad/s for Yd (the
+    /// scale of the air gap), and 100 A for a current linkage.
+    pub fn nominals(&self, out: &mut [f64]) -> Result<(), FmuError> {
+        self.check_length(out.len(), "continuous states")?;
+        let theta = 2 * self.plant.coordinate_count();
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = if i < theta { 1e-3 } else { 100.0 };
+        }
+        Ok(())
+    }
+
+    /// The derivatives of the continuous states.
+    pub fn derivatives(&mut self, out: &mut [f64]) -> Result<(), FmuError> {
+        self.check_length(out.len(), "continuous states")?;
+        out.copy_from_slice(self.rates()?);
+        Ok(())
+    }
+
+    /// The event indicators (module `OpenLoopPlant::event_indicators`).
+    pub fn event_indicators(&mut self, out: &mut [f64]) -> Result<(), FmuError> {
+        self.check_length(out.len(), "event indicators")?;
+        self.plant.event_indicators(&self.x, out);
+        Ok(())
+    }
+
+    /// Enters event mode (Model Exchange).
+    pub fn enter_event_mode(&mut self) -> Result<(), FmuError> {
+        self.require(&[Mode::ContinuousTime, Mode::Event], "enterEventMode")?;
+        self.mode = Mode::Event;
+        Ok(())
+    }
+
+    /// Enters continuous-time mode (Model Exchange).
+    pub fn enter_continuous_time_mode(&mut self) -> Result<(), FmuError> {
+        self.require(&[Mode::Event], "enterContinuousTimeMode")?;
+        self.mode = Mode::ContinuousTime;
+        Ok(())
+    }
+
+    /// The discrete states at an event: the stops reached or left. True if one changed
+    /// (the importer asks again until nothing does).
+    pub fn new_discrete_states(&mut self) -> Result<bool, FmuError> {
+        self.require(&[Mode::Event], "newDiscreteStates")?;
+        let changed = self.plant.update_contacts(&self.x);
+        self.invalidate();
+        Ok(changed)
+    }
+
+    /// Co-Simulation: integrates from `time` over `step` with the inputs held.
+    pub fn do_step(&mut self, time: f64, step: f64) -> Result<(), FmuError> {
+        self.require(&[Mode::Step], "doStep")?;
+        if !(step > 0.0) || !step.is_finite() {
+            return Err(FmuError::error(format!("the step size must be positive, found {step}")));
+        }
+        if (time - self.time).abs() > 1e-9 * self.time.abs().max(1.0) {
+            return Err(FmuError::error(format!(
+                "doStep from t = {time} s, but the FMU is at t = {} s",
+                self.time
+            )));
+        }
+        let result = self.plant.advance(self.time, &mut self.x, time + step);
+        self.invalidate();
+        match result {
+            Ok(()) => {
+                self.time = time + step;
+                Ok(())
+            }
+            Err(e) => Err(FmuError::discard(e.to_string())),
+        }
+    }
+
+    /// The number of outputs in the Jacobian's rows after the derivatives.
+    fn output_roles(&self) -> Vec<Role> {
+        self.variables
+            .list
+            .iter()
+            .filter(|v| v.causality == Causality::Output)
+            .map(|v| v.role)
+            .collect()
+    }
+
+    /// The whole Jacobian at the current point: rows the derivatives then the outputs (in
+    /// value-reference order), columns the states then the inputs (voltages, thrust).
+    fn jacobian(&mut self) -> Result<&DMatrix<f64>, FmuError> {
+        if self.cache.jacobian.is_none() {
+            let j = self.plant.jacobian(self.time, &self.x).map_err(sim_error)?;
+            let (n, heads) = (self.x.len(), self.variables.heads);
+            let outputs = self.output_roles();
+            let turns = self.plant.turns();
+            let theta = 2 * self.plant.coordinate_count();
+            let mut whole = DMatrix::zeros(n + outputs.len(), n + heads + 1);
+            whole.view_mut((0, 0), (n, n)).copy_from(&j.a);
+            whole.view_mut((0, n), (n, heads)).copy_from(&j.b);
+            whole.view_mut((0, n + heads), (n, 1)).copy_from(&j.thrust);
+            for (k, role) in outputs.iter().enumerate() {
+                let mut row = whole.view_mut((n + k, 0), (1, n));
+                match *role {
+                    Role::AirGap(i) => row.copy_from(&j.c.row(i)),
+                    Role::LateralOffset(i) => row.copy_from(&j.lateral_offsets.row(i)),
+                    Role::Current(i) => row[theta + i] = 1.0 / turns,
+                    Role::Speed => row.copy_from(&j.speed),
+                    Role::Pose(i) => row[i] = 1.0,
+                    _ => unreachable!("outputs only"),
+                }
+            }
+            self.cache.jacobian = Some(whole);
+        }
+        Ok(self.cache.jacobian.as_ref().expect("just computed"))
+    }
+
+    /// The row of the whole Jacobian of an unknown (a derivative or an output), if it is one.
+    fn unknown_row(&self, reference: u32) -> Option<usize> {
+        let role = self.variables.list.get(reference as usize)?.role;
+        let n = self.x.len();
+        match role {
+            Role::Derivative(i) => Some(i),
+            Role::AirGap(_)
+            | Role::LateralOffset(_)
+            | Role::Current(_)
+            | Role::Speed
+            | Role::Pose(_) => self.output_roles().iter().position(|r| *r == role).map(|k| n + k),
+            _ => None,
+        }
+    }
+
+    /// The column of the whole Jacobian of a known (a state or an input), if it is one.
+    fn known_column(&self, reference: u32) -> Option<usize> {
+        let n = self.x.len();
+        match self.variables.list.get(reference as usize)?.role {
+            Role::State(i) => Some(i),
+            Role::Voltage(i) => Some(n + i),
+            Role::Thrust => Some(n + self.variables.heads),
+            _ => None,
+        }
+    }
+
+    /// dv_unknown = J dv_known: the directional derivative of derivatives and outputs by
+    /// states and inputs, exact (the plant's Jacobian from the CAS's derivatives).
+    pub fn directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), FmuError> {
+        if seed.len() != knowns.len() || out.len() != unknowns.len() {
+            return Err(FmuError::error("directional derivative: lengths do not match"));
+        }
+        let name = |r: u32| {
+            self.variables.list.get(r as usize).map_or(format!("#{r}"), |v| v.name.clone())
+        };
+        let rows: Vec<usize> = unknowns
+            .iter()
+            .map(|&r| {
+                self.unknown_row(r).ok_or_else(|| {
+                    FmuError::error(format!(
+                        "directional derivative of `{}`: not a derivative or an output",
+                        name(r)
+                    ))
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        let columns: Vec<usize> = knowns
+            .iter()
+            .map(|&r| {
+                self.known_column(r).ok_or_else(|| {
+                    FmuError::error(format!(
+                        "directional derivative by `{}`: not a state or an input",
+                        name(r)
+                    ))
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        let j = self.jacobian()?;
+        for (o, &row) in out.iter_mut().zip(&rows) {
+            *o = columns.iter().zip(seed).map(|(&c, s)| j[(row, c)] * s).sum();
+        }
+        Ok(())
+    }
+
+    /// The structure of the Jacobian: for each derivative and output, the value references
+    /// of the states and inputs it depends on, from the exact Jacobian's entries that are not
+    /// zero at the start state and at three states about it (Y' = Yd exactly).
+    pub fn dependencies(&mut self) -> Vec<(u32, Vec<u32>)> {
+        let nc = self.plant.coordinate_count();
+        let start = self.x.clone();
+        let mut pattern: Option<DMatrix<bool>> = None;
+        for k in 0..4 {
+            let mut x = start.clone();
+            for (i, v) in x.iter_mut().enumerate().skip(3) {
+                // Small, different for each component, so that no entry vanishes by symmetry.
+                *v += 1e-4 * (k as f64) * (1.0 + 0.37 * i as f64).sin();
+            }
+            self.x.copy_from_slice(&x);
+            self.invalidate();
+            if let Ok(j) = self.jacobian() {
+                let nonzero = j.map(|v| v != 0.0);
+                pattern = Some(match pattern {
+                    None => nonzero,
+                    Some(p) => p.zip_map(&nonzero, |a, b| a || b),
+                });
+            }
+        }
+        self.x.copy_from_slice(&start);
+        self.invalidate();
+        let knowns: Vec<u32> = (0..self.variables.list.len() as u32)
+            .filter(|&r| self.known_column(r).is_some())
+            .collect();
+        let mut result = Vec::new();
+        for r in 0..self.variables.list.len() as u32 {
+            let Some(row) = self.unknown_row(r) else { continue };
+            let depends: Vec<u32> = match self.variables.list[r as usize].role {
+                Role::Derivative(i) if i < nc => {
+                    self.variables.reference_of(Role::State(nc + i)).into_iter().collect()
+                }
+                _ => knowns
+                    .iter()
+                    .copied()
+                    .filter(|&k| {
+                        let c = self.known_column(k).expect("a known");
+                        pattern.as_ref().is_none_or(|p| p[(row, c)])
+                    })
+                    .collect(),
+            };
+            result.push((r, depends));
+        }
+        result
+    }
+
+    /// The instance's state now.
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            time: self.time,
+            x: self.x.clone(),
+            state_given: self.state_given.clone(),
+            inputs: self.inputs.clone(),
+            parameters: self.parameters.clone(),
+            contacts: self.plant.contacts().iter().map(|&c| contact_code(c)).collect(),
+            mode: MODES.iter().position(|m| *m == self.mode).unwrap_or(0) as u8,
+        }
+    }
+
+    /// Goes back to a state from [`Instance::snapshot`] (of an instance of the same FMU).
+    pub fn restore(&mut self, snapshot: &Snapshot) -> Result<(), FmuError> {
+        let fits = snapshot.x.len() == self.x.len()
+            && snapshot.inputs.len() == self.inputs.len()
+            && snapshot.parameters.len() == self.parameters.len()
+            && snapshot.contacts.len() == self.variables.heads
+            && snapshot.state_given.len() == self.x.len();
+        let mode = MODES.get(snapshot.mode as usize).copied();
+        let contacts: Option<Vec<Contact>> = snapshot
+            .contacts
+            .iter()
+            .map(|c| match c {
+                0 => Some(Contact::None),
+                1 => Some(Contact::Lower),
+                2 => Some(Contact::Upper),
+                _ => None,
+            })
+            .collect();
+        let (Some(mode), Some(contacts), true) = (mode, contacts, fits) else {
+            return Err(FmuError::error("the state is not of this FMU"));
+        };
+        let scenario_parameters_differ = self
+            .variables
+            .parameters
+            .iter()
+            .zip(self.parameters.iter().zip(&snapshot.parameters))
+            .any(|(t, (a, b))| matches!(t, Target::Scenario(_)) && a != b);
+        if scenario_parameters_differ {
+            return Err(FmuError::error(
+                "the state was saved with other scenario parameters than this instance's",
+            ));
+        }
+        self.time = snapshot.time;
+        self.x.clone_from(&snapshot.x);
+        self.state_given.clone_from(&snapshot.state_given);
+        self.inputs.clone_from(&snapshot.inputs);
+        self.parameters.clone_from(&snapshot.parameters);
+        self.mode = mode;
+        self.apply_inputs();
+        self.plant.set_contacts(&contacts);
+        self.invalidate();
+        Ok(())
+    }
+
+    /// The scenario the instance runs (with the parameters applied once initialised).
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+}
+
+/// The inertia per kilogram of the scenario's first load (about its mass centre), for a load
+/// given by mass alone: a load of the same shape and density as the scenario's.
+fn first_load_inertia(scenario: &Scenario) -> Matrix3<f64> {
+    let first = scenario.to_value()["timeline"]
+        .as_array()
+        .and_then(|events| events.iter().find(|e| e["event"] == "load_on"));
+    let Some(event) = first else { return Matrix3::zeros() };
+    let mass = event["mass"].as_f64().unwrap_or(0.0);
+    let rows = event["inertia"].as_array();
+    match rows {
+        Some(rows) if mass > 0.0 && rows.len() == 3 => Matrix3::from_fn(|i, j| {
+            rows[i].as_array().and_then(|r| r.get(j)).and_then(|v| v.as_f64()).unwrap_or(0.0) / mass
+        }),
+        _ => Matrix3::zeros(),
+    }
+}
+
+/// Writes `value` at `pointer` in `json`, creating the last key in its object if missing; an
+/// integer parameter as an integer.
+fn set_pointer(json: &mut serde_json::Value, pointer: &str, value: f64, integer: bool) {
+    let number =
+        if integer { serde_json::json!(value.round() as i64) } else { serde_json::json!(value) };
+    if let Some(slot) = json.pointer_mut(pointer) {
+        *slot = number;
+        return;
+    }
+    if let Some((parent, key)) = pointer.rsplit_once('/') {
+        if let Some(serde_json::Value::Object(map)) = json.pointer_mut(parent) {
+            map.insert(key.replace("~1", "/").replace("~0", "~"), number);
+        }
+    }
+}

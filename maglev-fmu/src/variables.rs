@@ -1,0 +1,339 @@
+//! The FMU's variables: what each value reference is, its name, unit and role.
+//!
+//! Value references are the variables' positions in [`Variables::list`] (0-based); the model
+//! description lists them in that order, so a variable's index there is its value reference
+//! plus one.
+
+use maglev_sim::{OpenLoopPlant, Scenario};
+
+/// What a variable stands for in the model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// Component `i` of the continuous state x = \[Y, Yd, theta\].
+    State(usize),
+    /// The time derivative of component `i` of x.
+    Derivative(usize),
+    /// The voltage on coil `i` \[V\].
+    Voltage(usize),
+    /// The drive's total force along body axis 1 \[N\].
+    Thrust,
+    /// The air gap of head `i` \[m\].
+    AirGap(usize),
+    /// The lateral offset of head `i` \[m\].
+    LateralOffset(usize),
+    /// The coil current of head `i` \[A\].
+    Current(usize),
+    /// The forward speed \[m/s\].
+    Speed,
+    /// A coordinate of the vehicle's pose: x, y, z \[m\], alpha, beta, gamma \[rad\] (0..6).
+    Pose(usize),
+    /// A tunable parameter, `i` in [`Variables::parameters`].
+    Parameter(usize),
+}
+
+/// FMI's causality of a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    /// Set before initialisation, fixed after.
+    Parameter,
+    /// Set by the importer at any time.
+    Input,
+    /// Computed, for the importer.
+    Output,
+    /// Computed, for inspection (states and their derivatives).
+    Local,
+}
+
+/// The number type of a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Type {
+    /// A real number (FMI 2 `Real`, FMI 3 `Float64`).
+    Real,
+    /// An integer (FMI 2 `Integer`, FMI 3 `Int64`): a parameter that is an integer in the
+    /// scenario file.
+    Integer,
+}
+
+/// One variable of the FMU.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Variable {
+    /// Its name (flat naming: `x`, `der(x)`, `voltage.front_left`, `/load/mass`).
+    pub name: String,
+    /// What it stands for.
+    pub role: Role,
+    /// Its causality.
+    pub causality: Causality,
+    /// Its number type.
+    pub kind: Type,
+    /// Its SI unit (empty for none).
+    pub unit: &'static str,
+    /// Its start value, if it has one.
+    pub start: Option<f64>,
+    /// A sentence for the model description.
+    pub description: String,
+}
+
+/// A tunable parameter: where it goes when set.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Target {
+    /// The load carried on the vehicle body: its mass \[kg\] (0: none).
+    LoadMass,
+    /// The load's mass centre in the vehicle's frame, component 0..3 \[m\].
+    LoadPosition(usize),
+    /// A number of the scenario file, at this JSON pointer.
+    Scenario(String),
+}
+
+/// Every variable of an FMU of the plant, in value-reference order, with the parameters'
+/// targets.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Variables {
+    /// The variables; a value reference is an index.
+    pub list: Vec<Variable>,
+    /// The parameters' targets, indexed by [`Role::Parameter`].
+    pub parameters: Vec<Target>,
+    /// Number of components of x.
+    pub states: usize,
+    /// Number of heads.
+    pub heads: usize,
+}
+
+const POSE: [(&str, &str); 6] = [
+    ("position.x", "m"),
+    ("position.y", "m"),
+    ("position.z", "m"),
+    ("attitude.alpha", "rad"),
+    ("attitude.beta", "rad"),
+    ("attitude.gamma", "rad"),
+];
+
+/// The unit of state component `i` of a plant of `coordinates` coordinates: a joint is
+/// prismatic or revolute, so only the six of the vehicle are known here.
+fn state_unit(i: usize, coordinates: usize) -> &'static str {
+    match i {
+        _ if i < 3 => "m",
+        _ if i < 6 => "rad",
+        _ if i < coordinates => "",
+        _ if i < coordinates + 3 => "m/s",
+        _ if i < coordinates + 6 => "rad/s",
+        _ if i < 2 * coordinates => "",
+        _ => "A",
+    }
+}
+
+fn derivative_unit(i: usize, coordinates: usize) -> &'static str {
+    match i {
+        _ if i < 3 => "m/s",
+        _ if i < 6 => "rad/s",
+        _ if i < coordinates => "",
+        _ if i < coordinates + 3 => "m/s2",
+        _ if i < coordinates + 6 => "rad/s2",
+        _ if i < 2 * coordinates => "",
+        _ => "A/s",
+    }
+}
+
+impl Variables {
+    /// The variables of the plant FMU of `scenario`, whose plant is `plant`.
+    pub fn of_plant(scenario: &Scenario, plant: &OpenLoopPlant) -> Variables {
+        let names = plant.state_names();
+        let heads = plant.head_names();
+        let nc = plant.coordinate_count();
+        let mut list = Vec::new();
+        let mut push = |name: String, role, causality, unit, start, description: String| {
+            list.push(Variable {
+                name,
+                role,
+                causality,
+                kind: Type::Real,
+                unit,
+                start,
+                description,
+            })
+        };
+        for (i, name) in names.iter().enumerate() {
+            push(
+                name.clone(),
+                Role::State(i),
+                Causality::Local,
+                state_unit(i, nc),
+                Some(plant.start_state()[i]),
+                format!("state {name}"),
+            );
+        }
+        for (i, name) in names.iter().enumerate() {
+            push(
+                format!("der({name})"),
+                Role::Derivative(i),
+                Causality::Local,
+                derivative_unit(i, nc),
+                None,
+                format!("time derivative of {name}"),
+            );
+        }
+        for (i, head) in heads.iter().enumerate() {
+            push(
+                format!("voltage.{head}"),
+                Role::Voltage(i),
+                Causality::Input,
+                "V",
+                Some(plant.start_voltages()[i]),
+                format!("voltage on the coil of support magnet {head}"),
+            );
+        }
+        push(
+            "thrust".into(),
+            Role::Thrust,
+            Causality::Input,
+            "N",
+            Some(0.0),
+            "the drive's total force along body axis 1, shared by the motors".into(),
+        );
+        for (i, head) in heads.iter().enumerate() {
+            push(
+                format!("air_gap.{head}"),
+                Role::AirGap(i),
+                Causality::Output,
+                "m",
+                None,
+                format!("air gap of {head} as its gap sensor sees it"),
+            );
+        }
+        for (i, head) in heads.iter().enumerate() {
+            push(
+                format!("lateral_offset.{head}"),
+                Role::LateralOffset(i),
+                Causality::Output,
+                "m",
+                None,
+                format!("lateral offset of {head} from its rail's centre"),
+            );
+        }
+        for (i, head) in heads.iter().enumerate() {
+            push(
+                format!("current.{head}"),
+                Role::Current(i),
+                Causality::Output,
+                "A",
+                None,
+                format!("coil current of {head}"),
+            );
+        }
+        push(
+            "speed".into(),
+            Role::Speed,
+            Causality::Output,
+            "m/s",
+            None,
+            "forward speed of O along body axis 1".into(),
+        );
+        for (i, (name, unit)) in POSE.iter().enumerate() {
+            push(
+                name.to_string(),
+                Role::Pose(i),
+                Causality::Output,
+                unit,
+                None,
+                format!("the vehicle's {}", &name[name.find('.').unwrap() + 1..]),
+            );
+        }
+        let mut parameters = vec![
+            Target::LoadMass,
+            Target::LoadPosition(0),
+            Target::LoadPosition(1),
+            Target::LoadPosition(2),
+        ];
+        for (i, (name, description)) in [
+            ("load.mass", "mass of a load on the vehicle body (0: none)"),
+            ("load.x", "the load's mass centre in the vehicle's frame, axis 1"),
+            ("load.y", "the load's mass centre in the vehicle's frame, axis 2"),
+            ("load.z", "the load's mass centre in the vehicle's frame, axis 3"),
+        ]
+        .iter()
+        .enumerate()
+        {
+            let unit = if i == 0 { "kg" } else { "m" };
+            push(
+                name.to_string(),
+                Role::Parameter(i),
+                Causality::Parameter,
+                unit,
+                Some(0.0),
+                description.to_string(),
+            );
+        }
+        let mut numbers = Vec::new();
+        let json = scenario.to_value();
+        scenario_numbers(json, &mut String::new(), &mut numbers);
+        // The model errors of a table magnet, which a study sweeps, also where the file leaves
+        // them at their default (a perfect model, 1).
+        if json["magnet"]["model"] == "hybrid" {
+            for key in ["force_scale", "flux_linkage_scale", "resistance_scale"] {
+                if json["magnet"].get(key).is_none() {
+                    numbers.push((format!("/magnet/{key}"), 1.0, false));
+                }
+            }
+        }
+        for (pointer, value, integer) in numbers {
+            let i = parameters.len();
+            parameters.push(Target::Scenario(pointer.clone()));
+            list.push(Variable {
+                description: format!("the scenario's `{pointer}`"),
+                name: pointer,
+                role: Role::Parameter(i),
+                causality: Causality::Parameter,
+                kind: if integer { Type::Integer } else { Type::Real },
+                unit: "",
+                start: Some(value),
+            });
+        }
+        Variables { list, parameters, states: names.len(), heads: heads.len() }
+    }
+
+    /// The value reference of the variable named `name`.
+    pub fn reference(&self, name: &str) -> Option<u32> {
+        self.list.iter().position(|v| v.name == name).map(|i| i as u32)
+    }
+
+    /// The value reference of the variable of `role`.
+    pub fn reference_of(&self, role: Role) -> Option<u32> {
+        self.list.iter().position(|v| v.role == role).map(|i| i as u32)
+    }
+}
+
+/// Every number of a scenario's JSON, by JSON pointer, with whether it is an integer; the
+/// timeline's events are left out (the plant has none).
+fn scenario_numbers(
+    value: &serde_json::Value,
+    pointer: &mut String,
+    out: &mut Vec<(String, f64, bool)>,
+) {
+    let escape = |key: &str| key.replace('~', "~0").replace('/', "~1");
+    match value {
+        serde_json::Value::Number(n) => {
+            let integer = n.is_i64() || n.is_u64();
+            out.push((pointer.clone(), n.as_f64().unwrap_or(0.0), integer));
+        }
+        serde_json::Value::Object(map) => {
+            for (key, v) in map {
+                if pointer.is_empty() && key == "timeline" {
+                    continue;
+                }
+                let len = pointer.len();
+                pointer.push('/');
+                pointer.push_str(&escape(key));
+                scenario_numbers(v, pointer, out);
+                pointer.truncate(len);
+            }
+        }
+        serde_json::Value::Array(items) => {
+            for (i, v) in items.iter().enumerate() {
+                let len = pointer.len();
+                pointer.push_str(&format!("/{i}"));
+                scenario_numbers(v, pointer, out);
+                pointer.truncate(len);
+            }
+        }
+        _ => {}
+    }
+}
