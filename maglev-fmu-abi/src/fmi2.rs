@@ -1,7 +1,7 @@
 //! FMI 2.0: `fmi2Functions.h` of the standard, Model Exchange and Co-Simulation.
 #![allow(non_snake_case, non_camel_case_types)]
 
-use maglev_fmu::{FmuError, Instance, Interface, Severity, Snapshot};
+use maglev_fmu::{FmuError, Interface, Model, Severity, Snapshot};
 use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -55,7 +55,7 @@ struct fmi2EventInfo {
 
 /// What an `fmi2Component` points to.
 struct Component {
-    instance: Instance,
+    instance: Box<dyn Model>,
     name: CString,
     logger: Option<Logger>,
     environment: fmi2ComponentEnvironment,
@@ -417,7 +417,7 @@ unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate)
         if state.is_null() {
             return Err(FmuError::error("a null pointer for the state"));
         }
-        let snapshot = c.instance.snapshot();
+        let snapshot = c.instance.snapshot()?;
         // SAFETY: `state` points to an fmi2FMUstate: null, or one this library made.
         unsafe {
             if (*state).is_null() {
@@ -516,7 +516,7 @@ unsafe extern "C" fn fmi2DeSerializeFMUstate(
         let bytes = unsafe { slice(serialized as *const u8, size, "serializedState")? };
         let snapshot = Snapshot::from_bytes(bytes)?;
         // A state of another model is refused here, not when it is set.
-        let current = c.instance.snapshot();
+        let current = c.instance.snapshot()?;
         c.instance.restore(&snapshot)?;
         c.instance.restore(&current)?;
         // SAFETY: `state` points to an fmi2FMUstate the importer owns.
@@ -784,7 +784,7 @@ unsafe extern "C" fn fmi2GetBooleanStatus(
         if value.is_null() || kind != 3 {
             return Err(FmuError::discard("only fmi2Terminated is known"));
         }
-        let terminated = c.instance.mode() == maglev_fmu::Mode::Terminated;
+        let terminated = c.instance.finished() || c.instance.mode() == maglev_fmu::Mode::Terminated;
         // SAFETY: the importer's boolean.
         unsafe { *value = if terminated { TRUE } else { FALSE } };
         Ok(())

@@ -8,7 +8,8 @@ use maglev_sim::Scenario;
 use zip::write::SimpleFileOptions;
 
 use crate::description::{Description, MODEL_IDENTIFIER};
-use crate::instance::{Instance, Interface, SCENARIO_FILE};
+use crate::model::{Interface, Model};
+use crate::plant::{PlantFmu, SCENARIO_FILE};
 use crate::FmuError;
 
 /// The version of the standard an FMU follows.
@@ -18,11 +19,34 @@ pub enum FmiVersion {
     Two,
 }
 
+/// What an FMU holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelKind {
+    /// The vehicle with its magnets, stops, drive and guideway; the controllers are the
+    /// importer's ([`PlantFmu`]; Model Exchange and Co-Simulation).
+    Plant,
+    /// The whole scenario with its controllers and timeline ([`crate::ClosedLoopFmu`];
+    /// Co-Simulation).
+    ClosedLoop,
+}
+
+impl ModelKind {
+    /// `plant` or `closed-loop`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelKind::Plant => "plant",
+            ModelKind::ClosedLoop => "closed-loop",
+        }
+    }
+}
+
 /// What [`export`] writes.
 #[derive(Debug, Clone)]
 pub struct ExportOptions {
     /// The version of the standard.
     pub fmi: FmiVersion,
+    /// What the FMU holds.
+    pub model: ModelKind,
     /// The binary built from `maglev-fmu-abi` (`libmaglev_fmu_abi.so`), copied into the
     /// archive as `binaries/linux64/maglev.so`.
     pub binary: PathBuf,
@@ -65,11 +89,13 @@ fn guid_of(text: &str) -> String {
     )
 }
 
-/// Writes an FMU of the plant of the scenario `scenario_file` to `out`: the vehicle with its
-/// magnets' voltage equations, stops, drive and guideway; states Y, Yd and the coils' current
-/// linkages; inputs the coil voltages and the drive's force; outputs the air gaps, lateral
-/// offsets, currents, speed and pose; the scenario's numbers as parameters. The archive is
-/// written beside `out` and renamed onto it, so a failed export leaves no partial file.
+/// Writes an FMU of the scenario `scenario_file` to `out`. The plant ([`ModelKind::Plant`]):
+/// the vehicle with its magnets' voltage equations, stops, drive and guideway; states Y, Yd
+/// and the coils' current linkages; inputs the coil voltages and the drive's force; outputs
+/// the air gaps, lateral offsets, currents, speed and pose; the load and the scenario's
+/// numbers as parameters. The closed loop ([`ModelKind::ClosedLoop`]): the whole scenario,
+/// its record's columns as outputs. The archive is written beside `out` and renamed onto it,
+/// so a failed export leaves no partial file.
 pub fn export(
     scenario_file: &Path,
     options: &ExportOptions,
@@ -116,8 +142,30 @@ pub fn export(
         }
         let path = resources.join(SCENARIO_FILE);
         std::fs::write(&path, &scenario_text).map_err(|e| io_error(&path, e))?;
-        let mut instance = Instance::from_resources(&resources, Interface::ModelExchange)?;
-        let dependencies = instance.dependencies();
+        let mut plant;
+        let closed_loop;
+        let (instance, dependencies, step_size): (&dyn Model, _, _) = match options.model {
+            ModelKind::Plant => {
+                plant = PlantFmu::from_resources(&resources, Interface::ModelExchange)?;
+                let dependencies = plant.dependencies();
+                let step = plant.max_step();
+                (&plant, dependencies, step)
+            }
+            ModelKind::ClosedLoop => {
+                closed_loop = crate::ClosedLoopFmu::from_resources(&resources)?;
+                // Outputs at communication points depend on no input (there are none).
+                let dependencies = closed_loop
+                    .variables()
+                    .list
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, v)| matches!(v.role, crate::Role::Column(_)))
+                    .map(|(r, _)| (r as u32, Vec::new()))
+                    .collect();
+                let step = closed_loop.sample_period();
+                (&closed_loop, dependencies, step)
+            }
+        };
         let model_name = scenario_file.file_stem().and_then(|s| s.to_str()).unwrap_or("maglev");
         let description_text = scenario.to_value()["description"].as_str().unwrap_or("");
         let description = Description {
@@ -125,16 +173,18 @@ pub fn export(
             description: description_text,
             guid: "",
             stop_time: scenario.duration(),
-            step_size: instance.max_step(),
+            step_size,
             event_indicators: instance.event_indicator_count(),
             dependencies: &dependencies,
+            model_exchange: options.model == ModelKind::Plant,
         };
         let variables = instance.variables();
         let unsigned = crate::description::fmi2(variables, &description).map_err(xml_error)?;
         let guid = guid_of(&unsigned);
         let text = crate::description::fmi2(variables, &Description { guid: &guid, ..description })
             .map_err(xml_error)?;
-        let model = serde_json::json!({ "guid": guid, "model": "plant", "fmi": "2.0" });
+        let model =
+            serde_json::json!({ "guid": guid, "model": options.model.name(), "fmi": "2.0" });
         let partial = staging.join("model.fmu");
         write_zip(&partial, &text, &binary, &files, &scenario_text, &model.to_string())?;
         std::fs::rename(&partial, out).map_err(|e| io_error(out, e))?;

@@ -25,6 +25,9 @@ pub struct Description<'a> {
     pub event_indicators: usize,
     /// For each derivative and output, the value references it depends on.
     pub dependencies: &'a [(u32, Vec<u32>)],
+    /// The plant: Model Exchange beside Co-Simulation, with state get/set, serialisation and
+    /// directional derivatives. Else Co-Simulation alone, without them (the closed loop).
+    pub model_exchange: bool,
 }
 
 /// The base-unit exponents (kg, m, s, A, rad) of each unit the variables use.
@@ -74,19 +77,23 @@ pub fn fmi2(variables: &Variables, d: &Description) -> Result<String, std::io::E
             ("numberOfEventIndicators", indicators.as_str()),
         ])
         .write_inner_content(|w| {
+            let plant = if d.model_exchange { "true" } else { "false" };
             let capabilities = [
-                ("canGetAndSetFMUstate", "true"),
-                ("canSerializeFMUstate", "true"),
-                ("providesDirectionalDerivative", "true"),
+                ("canGetAndSetFMUstate", plant),
+                ("canSerializeFMUstate", plant),
+                ("providesDirectionalDerivative", plant),
                 ("canBeInstantiatedOnlyOncePerProcess", "false"),
                 ("canNotUseMemoryManagementFunctions", "true"),
                 ("needsExecutionTool", "false"),
             ];
-            w.create_element("ModelExchange")
-                .with_attributes([("modelIdentifier", MODEL_IDENTIFIER)])
-                .with_attributes([("completedIntegratorStepNotNeeded", "true")])
-                .with_attributes(capabilities)
-                .write_empty()?;
+            if d.model_exchange {
+                w.create_element("ModelExchange")
+                    .with_attributes([("modelIdentifier", MODEL_IDENTIFIER)])
+                    .with_attributes([("completedIntegratorStepNotNeeded", "true")])
+                    .with_attributes(capabilities)
+                    .write_empty()?;
+            }
+            // The closed loop steps in multiples of the controller's sample (its stepSize).
             w.create_element("CoSimulation")
                 .with_attributes([("modelIdentifier", MODEL_IDENTIFIER)])
                 .with_attributes([
@@ -209,11 +216,16 @@ pub fn fmi2(variables: &Variables, d: &Description) -> Result<String, std::io::E
                             | Role::Current(_)
                             | Role::Speed
                             | Role::Pose(_)
+                            | Role::Column(_)
                     )
                 };
                 w.create_element("Outputs").write_inner_content(|w| list(w, &is_output))?;
-                w.create_element("Derivatives")
-                    .write_inner_content(|w| list(w, &|r| matches!(r, Role::Derivative(_))))?;
+                // The schema wants no <Derivatives> where there are none (the closed loop).
+                let is_derivative = |r: Role| matches!(r, Role::Derivative(_));
+                if variables.list.iter().any(|v| is_derivative(v.role)) {
+                    w.create_element("Derivatives")
+                        .write_inner_content(|w| list(w, &is_derivative))?;
+                }
                 // In initialisation mode every state (initial = approx), derivative and output
                 // is computed, in the order of the variables.
                 w.create_element("InitialUnknowns").write_inner_content(|w| {

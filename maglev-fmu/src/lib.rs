@@ -1,17 +1,20 @@
-//! The vehicle as a Functional Mock-up Unit (FMI 2.0): the plant of a scenario, for Simulink,
-//! Modelica tools, FMPy and hardware-in-the-loop rigs.
+//! The vehicle as a Functional Mock-up Unit (FMI 2.0) for Simulink,
+//! Modelica tools, FMPy and hardware-in-the-loop rigs. docs/fmu.md is the user's guide.
 //!
-//! This crate is the safe part: the variables ([`Variables`]), the model behind the FMI calls
-//! ([`Instance`]: Model Exchange and Co-Simulation, state events at the stops, exact
-//! directional derivatives from the plant's Jacobian, state get/set and serialisation), the
-//! model description and the archive ([`export`]). The C functions of the standard are in the
+//! Two models: the plant ([`PlantFmu`]: Model Exchange and Co-Simulation, state events at
+//! the stops, exact directional derivatives from the plant's Jacobian, state get/set and
+//! serialisation) and the closed loop ([`ClosedLoopFmu`]: the whole scenario with its sampled
+//! controllers and timeline, Co-Simulation). This crate is the safe part: the variables
+//! ([`Variables`]), the models behind the FMI calls (the [`Model`] trait), the model
+//! description and the archive ([`export`]). The C functions of the standard are in the
 //! `maglev-fmu-abi` crate, a `cdylib` and the only place of `unsafe` code, which checks every
-//! pointer and calls [`Instance`].
+//! pointer and calls [`PlantFmu`].
 //!
 //! ```no_run
-//! use maglev_fmu::{export, ExportOptions, FmiVersion};
+//! use maglev_fmu::{export, ExportOptions, FmiVersion, ModelKind};
 //! let options = ExportOptions {
 //!     fmi: FmiVersion::Two,
+//!     model: ModelKind::Plant,
 //!     binary: "target/release/libmaglev_fmu_abi.so".into(),
 //! };
 //! let made = export("scenarios/straight-ride.json".as_ref(), &options, "plant.fmu".as_ref())?;
@@ -22,15 +25,17 @@
 #![forbid(unsafe_code)]
 
 mod archive;
+mod closed_loop;
 mod description;
-mod instance;
+mod model;
+mod plant;
 mod variables;
 
-pub use archive::{export, ExportOptions, Exported, FmiVersion, MODEL_FILE};
+pub use archive::{export, ExportOptions, Exported, FmiVersion, ModelKind, MODEL_FILE};
+pub use closed_loop::ClosedLoopFmu;
 pub use description::MODEL_IDENTIFIER;
-pub use instance::{
-    instantiate, resource_folder, Instance, Interface, Mode, Snapshot, SCENARIO_FILE,
-};
+pub use model::{Interface, Mode, Model};
+pub use plant::{instantiate, resource_folder, PlantFmu, Snapshot, SCENARIO_FILE};
 pub use variables::{Causality, Role, Target, Type, Variable, Variables};
 
 /// How bad an error is, in the standard's terms.

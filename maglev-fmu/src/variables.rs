@@ -6,6 +6,8 @@
 
 use maglev_sim::{OpenLoopPlant, Scenario};
 
+use crate::FmuError;
+
 /// What a variable stands for in the model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Role {
@@ -27,6 +29,8 @@ pub enum Role {
     Speed,
     /// A coordinate of the vehicle's pose: x, y, z \[m\], alpha, beta, gamma \[rad\] (0..6).
     Pose(usize),
+    /// Column `i` of the closed loop's recorded row.
+    Column(usize),
     /// A tunable parameter, `i` in [`Variables::parameters`].
     Parameter(usize),
 }
@@ -264,7 +268,7 @@ impl Variables {
         }
         let mut numbers = Vec::new();
         let json = scenario.to_value();
-        scenario_numbers(json, &mut String::new(), &mut numbers);
+        scenario_numbers(json, &mut String::new(), false, &mut numbers);
         // The model errors of a table magnet, which a study sweeps, also where the file leaves
         // them at their default (a perfect model, 1).
         if json["magnet"]["model"] == "hybrid" {
@@ -290,6 +294,45 @@ impl Variables {
         Variables { list, parameters, states: names.len(), heads: heads.len() }
     }
 
+    /// The variables of the closed-loop FMU of `scenario`: every column of the run's record
+    /// (but time) as an output, every number of the scenario file (the timeline's too) as a
+    /// parameter.
+    pub fn of_closed_loop(
+        scenario: &Scenario,
+        columns: &[String],
+        units: &[&'static str],
+    ) -> Variables {
+        let mut list = Vec::new();
+        for (i, (name, unit)) in columns.iter().zip(units).enumerate().skip(1) {
+            list.push(Variable {
+                name: name.clone(),
+                role: Role::Column(i),
+                causality: Causality::Output,
+                kind: Type::Real,
+                unit,
+                start: None,
+                description: format!("the run's column `{name}` at the last communication point"),
+            });
+        }
+        let mut numbers = Vec::new();
+        scenario_numbers(scenario.to_value(), &mut String::new(), true, &mut numbers);
+        let mut parameters = Vec::new();
+        for (pointer, value, integer) in numbers {
+            let i = parameters.len();
+            parameters.push(Target::Scenario(pointer.clone()));
+            list.push(Variable {
+                description: format!("the scenario's `{pointer}`"),
+                name: pointer,
+                role: Role::Parameter(i),
+                causality: Causality::Parameter,
+                kind: if integer { Type::Integer } else { Type::Real },
+                unit: "",
+                start: Some(value),
+            });
+        }
+        Variables { list, parameters, states: 0, heads: 0 }
+    }
+
     /// The value reference of the variable named `name`.
     pub fn reference(&self, name: &str) -> Option<u32> {
         self.list.iter().position(|v| v.name == name).map(|i| i as u32)
@@ -302,10 +345,11 @@ impl Variables {
 }
 
 /// Every number of a scenario's JSON, by JSON pointer, with whether it is an integer; the
-/// timeline's events are left out (the plant has none).
+/// timeline's events only `with_timeline` (the plant has none).
 fn scenario_numbers(
     value: &serde_json::Value,
     pointer: &mut String,
+    with_timeline: bool,
     out: &mut Vec<(String, f64, bool)>,
 ) {
     let escape = |key: &str| key.replace('~', "~0").replace('/', "~1");
@@ -316,13 +360,13 @@ fn scenario_numbers(
         }
         serde_json::Value::Object(map) => {
             for (key, v) in map {
-                if pointer.is_empty() && key == "timeline" {
+                if pointer.is_empty() && key == "timeline" && !with_timeline {
                     continue;
                 }
                 let len = pointer.len();
                 pointer.push('/');
                 pointer.push_str(&escape(key));
-                scenario_numbers(v, pointer, out);
+                scenario_numbers(v, pointer, with_timeline, out);
                 pointer.truncate(len);
             }
         }
@@ -330,10 +374,55 @@ fn scenario_numbers(
             for (i, v) in items.iter().enumerate() {
                 let len = pointer.len();
                 pointer.push_str(&format!("/{i}"));
-                scenario_numbers(v, pointer, out);
+                scenario_numbers(v, pointer, with_timeline, out);
                 pointer.truncate(len);
             }
         }
         _ => {}
+    }
+}
+
+/// `scenario` with the values of its file's parameters written in (by their JSON pointers),
+/// checked again as a file of that content would be.
+pub(crate) fn edited_scenario(
+    scenario: &Scenario,
+    variables: &Variables,
+    parameters: &[f64],
+) -> Result<Scenario, FmuError> {
+    let edits: Vec<(&str, f64, bool)> = variables
+        .list
+        .iter()
+        .filter_map(|v| match v.role {
+            Role::Parameter(i) => match &variables.parameters[i] {
+                Target::Scenario(pointer) => {
+                    Some((pointer.as_str(), parameters[i], v.kind == Type::Integer))
+                }
+                _ => None,
+            },
+            _ => None,
+        })
+        .collect();
+    scenario
+        .edited(|json| {
+            for (pointer, value, integer) in &edits {
+                set_pointer(json, pointer, *value, *integer);
+            }
+        })
+        .map_err(|e| FmuError::error(e.to_string()))
+}
+
+/// Writes `value` at `pointer` in `json`, creating the last key in its object if missing; an
+/// integer parameter as an integer.
+fn set_pointer(json: &mut serde_json::Value, pointer: &str, value: f64, integer: bool) {
+    let number =
+        if integer { serde_json::json!(value.round() as i64) } else { serde_json::json!(value) };
+    if let Some(slot) = json.pointer_mut(pointer) {
+        *slot = number;
+        return;
+    }
+    if let Some((parent, key)) = pointer.rsplit_once('/') {
+        if let Some(serde_json::Value::Object(map)) = json.pointer_mut(parent) {
+            map.insert(key.replace("~1", "/").replace("~0", "~"), number);
+        }
     }
 }

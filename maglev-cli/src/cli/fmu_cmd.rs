@@ -1,9 +1,9 @@
-//! `maglev fmu SCENARIO --out FILE.fmu`: the plant of a scenario as an FMI 2.0 Functional
-//! Mock-up Unit (Model Exchange and Co-Simulation), by `maglev_fmu::export`.
+//! `maglev fmu SCENARIO --out FILE.fmu [--model plant|closed-loop]`: a scenario as an FMI 2.0
+//! Functional Mock-up Unit, by `maglev_fmu::export`.
 
 use std::path::{Path, PathBuf};
 
-use maglev_fmu::{export, ExportOptions, FmiVersion};
+use maglev_fmu::{export, ExportOptions, FmiVersion, ModelKind};
 
 use super::CliError;
 
@@ -39,18 +39,22 @@ pub fn run(scenario: &Path, out: &Path, fmi: &str, model: &str) -> Result<(), Cl
         }
         other => return Err(CliError(format!("`--fmi {other}`: give 2"))),
     };
-    if model != "plant" {
-        return Err(CliError(format!(
-            "`--model {model}`: only `plant` is built yet (the vehicle with its magnets, stops, \
-             drive and guideway; the controllers are the importer's)"
-        )));
-    }
-    let options = ExportOptions { fmi, binary: binary()? };
+    let model = match model {
+        "plant" => ModelKind::Plant,
+        "closed-loop" => ModelKind::ClosedLoop,
+        other => return Err(CliError(format!("`--model {other}`: give `plant` or `closed-loop`"))),
+    };
+    let options = ExportOptions { fmi, model, binary: binary()? };
     let made = export(scenario, &options, out)?;
     super::print_stdout(&format!(
-        "wrote {}: FMI 2.0 Model Exchange and Co-Simulation, {} variables, {} states, {} event \
-         indicators, GUID {}",
+        "wrote {}: the {} as FMI 2.0 {}, {} variables, {} states, {} event indicators, GUID {}",
         out.display(),
+        model.name(),
+        if model == ModelKind::Plant {
+            "Model Exchange and Co-Simulation"
+        } else {
+            "Co-Simulation"
+        },
         made.variables,
         made.states,
         made.event_indicators,

@@ -124,14 +124,17 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Export the plant of a scenario as a Functional Mock-up Unit (FMI 2.0, Model Exchange and
-    /// Co-Simulation) for Simulink, Modelica tools or FMPy.
+    /// Export a scenario as a Functional Mock-up Unit (FMI 2.0) for Simulink, Modelica tools or
+    /// FMPy.
     ///
-    /// The vehicle of the scenario's geometry with its magnets' voltage equations, stops, drive
-    /// and guideway. States: Y, Yd and the coils' current linkages. Inputs: every coil voltage
-    /// and the drive's total force. Outputs: air gaps, lateral offsets, coil currents, speed,
-    /// position and attitude. Parameters: the load and every number of the scenario file. A
-    /// stop reached or left is a state event; directional derivatives are exact.
+    /// `--model plant` (Model Exchange and Co-Simulation): the vehicle of the scenario's
+    /// geometry with its magnets' voltage equations, stops, drive and guideway. States: Y, Yd
+    /// and the coils' current linkages. Inputs: every coil voltage and the drive's total force.
+    /// Outputs: air gaps, lateral offsets, coil currents, speed, position and attitude.
+    /// Parameters: the load and every number of the scenario file. A stop reached or left is a
+    /// state event; directional derivatives are exact. `--model closed-loop`
+    /// (Co-Simulation): the whole scenario with its controllers and timeline, stepped in
+    /// multiples of the controller's sample; its outputs are the columns `maglev run` records.
     #[command(
         after_help = "Example:\n  maglev fmu scenarios/straight-ride.json --out plant.fmu\n\nThe \
                       FMU's binary is built with `cargo build --release -p maglev-fmu-abi`."
@@ -145,7 +148,7 @@ enum Command {
         /// The version of the standard (2).
         #[arg(long, default_value = "2")]
         fmi: String,
-        /// What the FMU holds: `plant` (the controllers are the importer's).
+        /// What the FMU holds: `plant` (the controllers are the importer's) or `closed-loop`.
         #[arg(long, default_value = "plant")]
         model: String,
     },

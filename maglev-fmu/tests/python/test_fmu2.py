@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Model, FMU2Slave
+from fmpy.validation import validate_fmu
 
 ROOT = pathlib.Path(__file__).resolve().parents[3]
 MAGLEV = os.environ.get("MAGLEV", str(ROOT / "target" / "release" / "maglev"))
@@ -103,7 +104,9 @@ def derivatives_at(instance, x):
     return np.array(dx)
 
 
-def test_the_model_description_is_valid_and_complete(description):
+def test_the_model_description_is_valid_and_complete(fmu, description):
+    # FMPy's whole check of an FMU: schema, names, model structure, start values, units.
+    assert validate_fmu(str(fmu)) == []
     assert description.fmiVersion == "2.0"
     assert description.modelExchange.providesDirectionalDerivative
     assert description.coSimulation.providesDirectionalDerivative

@@ -107,6 +107,14 @@ impl Simulation {
         }
     }
 
+    /// The values of every column ([`Simulation::columns`]) at the current time and state,
+    /// as a row recorded now would hold them: after a run paused at a sample, that sample's
+    /// row (the closed-loop FMU's outputs).
+    pub fn current_row(&mut self) -> Result<&[f64], SimError> {
+        self.record_row()?;
+        Ok(&self.row_buffer)
+    }
+
     /// The row of the current time and state (its columns are [`schema`]'s), into
     /// `row_buffer` (kept between rows).
     pub(super) fn record_row(&mut self) -> Result<(), SimError> {

@@ -6,7 +6,9 @@
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-use maglev_fmu::{export, ExportOptions, FmiVersion, Instance, Interface, Role, Severity};
+use maglev_fmu::{
+    export, ExportOptions, FmiVersion, Interface, Model, ModelKind, PlantFmu, Role, Severity,
+};
 use maglev_sim::Scenario;
 
 fn root() -> PathBuf {
@@ -17,19 +19,19 @@ fn straight_ride() -> Scenario {
     Scenario::read(&root().join("scenarios/straight-ride.json")).unwrap()
 }
 
-fn started(interface: Interface) -> Instance {
-    let mut instance = Instance::new(straight_ride(), interface).unwrap();
+fn started(interface: Interface) -> PlantFmu {
+    let mut instance = PlantFmu::new(straight_ride(), interface).unwrap();
     instance.setup_experiment(0.0).unwrap();
     instance.enter_initialization().unwrap();
     instance.exit_initialization().unwrap();
     instance
 }
 
-fn reference(instance: &Instance, name: &str) -> u32 {
+fn reference(instance: &PlantFmu, name: &str) -> u32 {
     instance.variables().reference(name).unwrap_or_else(|| panic!("no variable `{name}`"))
 }
 
-fn derivatives(instance: &mut Instance, x: &[f64]) -> Vec<f64> {
+fn derivatives(instance: &mut PlantFmu, x: &[f64]) -> Vec<f64> {
     instance.set_continuous_states(x).unwrap();
     let mut dx = vec![0.0; x.len()];
     instance.derivatives(&mut dx).unwrap();
@@ -67,7 +69,7 @@ fn directional_derivatives_are_the_differences_of_the_derivatives_and_outputs() 
         .collect();
     instance.set_continuous_states(&x0).unwrap();
     instance.new_discrete_states().unwrap_err(); // not in event mode: refused
-    let values = |instance: &mut Instance, x: &[f64]| -> Vec<f64> {
+    let values = |instance: &mut PlantFmu, x: &[f64]| -> Vec<f64> {
         instance.set_continuous_states(x).unwrap();
         unknowns.iter().map(|&r| instance.get_real(r).unwrap()).collect()
     };
@@ -162,9 +164,9 @@ fn a_snapshot_survives_its_bytes_and_replays_the_same_steps() {
         instance.do_step(t, 2e-3).unwrap();
         t += 2e-3;
     }
-    let saved = instance.snapshot();
+    let saved = instance.snapshot().unwrap();
     let bytes = saved.to_bytes();
-    let run = |instance: &mut Instance| -> Vec<u64> {
+    let run = |instance: &mut PlantFmu| -> Vec<u64> {
         (0..30)
             .map(|k| {
                 instance.do_step(t + k as f64 * 2e-3, 2e-3).unwrap();
@@ -182,7 +184,7 @@ fn a_snapshot_survives_its_bytes_and_replays_the_same_steps() {
 fn scenario_parameters_rebuild_the_plant_and_bad_ones_name_their_field() {
     // A stronger magnet model: at rest on the stops it takes weight off them.
     let mut stock = started(Interface::ModelExchange);
-    let mut instance = Instance::new(straight_ride(), Interface::ModelExchange).unwrap();
+    let mut instance = PlantFmu::new(straight_ride(), Interface::ModelExchange).unwrap();
     instance.enter_initialization().unwrap();
     let scale = reference(&instance, "/magnet/force_scale");
     instance.set_real(scale, 1.5).unwrap();
@@ -190,7 +192,7 @@ fn scenario_parameters_rebuild_the_plant_and_bad_ones_name_their_field() {
     let gap = reference(&instance, "air_gap.magnet_front_left");
     assert!(instance.get_real(gap).unwrap() < stock.get_real(gap).unwrap());
     // A number the scenario's checks refuse.
-    let mut instance = Instance::new(straight_ride(), Interface::ModelExchange).unwrap();
+    let mut instance = PlantFmu::new(straight_ride(), Interface::ModelExchange).unwrap();
     instance.enter_initialization().unwrap();
     let entry = reference(&instance, "/guideway/entry_length");
     instance.set_real(entry, -3.0).unwrap();
@@ -198,7 +200,7 @@ fn scenario_parameters_rebuild_the_plant_and_bad_ones_name_their_field() {
     assert_eq!(e.severity, Severity::Error);
     assert!(e.message.contains("entry_length"), "{}", e.message);
     // The load's own parameter.
-    let mut instance = Instance::new(straight_ride(), Interface::ModelExchange).unwrap();
+    let mut instance = PlantFmu::new(straight_ride(), Interface::ModelExchange).unwrap();
     instance.enter_initialization().unwrap();
     instance.set_real(reference(&instance, "load.mass"), -1.0).unwrap();
     let e = instance.exit_initialization().unwrap_err();
@@ -217,7 +219,7 @@ fn description_of(dir: &Path) -> String {
     let binary = dir.join("libmaglev_fmu_abi.so");
     std::fs::write(&binary, b"not a real binary: the archive only carries it").unwrap();
     let out = dir.join("plant.fmu");
-    let options = ExportOptions { fmi: FmiVersion::Two, binary };
+    let options = ExportOptions { fmi: FmiVersion::Two, model: ModelKind::Plant, binary };
     let made = export(&root().join("scenarios/straight-ride.json"), &options, &out).unwrap();
     assert_eq!(made.states, 16);
     let mut archive = zip::ZipArchive::new(std::fs::File::open(&out).unwrap()).unwrap();

@@ -10,40 +10,15 @@ use maglev_sim::{
 use nalgebra::{DMatrix, Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::variables::{Causality, Role, Target, Type, Variables};
+use crate::model::{Interface, Mode, Model};
+use crate::variables::{edited_scenario, Causality, Role, Target, Type, Variables};
 use crate::FmuError;
-
-/// Which interface of the standard an instance serves.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Interface {
-    /// The importer integrates: derivatives, event indicators, discrete-state updates.
-    ModelExchange,
-    /// The FMU integrates from one communication point to the next.
-    CoSimulation,
-}
-
-/// Where in the standard's state machine an instance is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Mode {
-    /// Made, parameters and start values may be set.
-    Instantiated,
-    /// Between entering and leaving initialisation mode.
-    Initialization,
-    /// Model Exchange's event mode.
-    Event,
-    /// Model Exchange's continuous-time mode.
-    ContinuousTime,
-    /// Co-Simulation's step mode.
-    Step,
-    /// After `terminate`.
-    Terminated,
-}
 
 /// The file in an FMU's resources folder that holds its scenario.
 pub const SCENARIO_FILE: &str = "scenario.json";
 
 /// The plant FMU's model: a scenario's [`OpenLoopPlant`] with the values the importer set.
-pub struct Instance {
+pub struct PlantFmu {
     scenario: Scenario,
     variables: Variables,
     plant: OpenLoopPlant,
@@ -120,12 +95,13 @@ fn sim_error(e: SimError) -> FmuError {
 }
 
 /// The instance `fmi2Instantiate` makes: the FMU's resources at the URI `resource_location`
-/// (`file:///...`, percent-encoded), checked against the model description's `guid`.
+/// (`file:///...`, percent-encoded), checked against the model description's `guid`; the plant
+/// or the closed loop, as the export wrote in `resources/maglev-fmu.json`.
 pub fn instantiate(
     resource_location: &str,
     guid: &str,
     interface: Interface,
-) -> Result<Instance, FmuError> {
+) -> Result<Box<dyn Model>, FmuError> {
     let resources = resource_folder(resource_location)?;
     let path = resources.join(crate::MODEL_FILE);
     let text = std::fs::read_to_string(&path)
@@ -139,7 +115,16 @@ pub fn instantiate(
              export?)"
         )));
     }
-    Instance::from_resources(&resources, interface)
+    match (model["model"].as_str(), interface) {
+        (Some("plant"), _) => Ok(Box::new(PlantFmu::from_resources(&resources, interface)?)),
+        (Some("closed-loop"), Interface::CoSimulation) => {
+            Ok(Box::new(crate::ClosedLoopFmu::from_resources(&resources)?))
+        }
+        (Some("closed-loop"), Interface::ModelExchange) => Err(FmuError::error(
+            "the closed-loop FMU is Co-Simulation only: its controllers are sampled",
+        )),
+        (other, _) => Err(FmuError::error(format!("{}: unknown model {other:?}", path.display()))),
+    }
 }
 
 /// The folder of a resource location URI: `file:///a/b`, `file:/a/b` or
@@ -170,17 +155,17 @@ pub fn resource_folder(uri: &str) -> Result<std::path::PathBuf, FmuError> {
     Ok(std::path::PathBuf::from(path))
 }
 
-impl Instance {
+impl PlantFmu {
     /// The instance of the FMU whose resources folder is `resources` (its scenario file with
     /// the geometry and table it names).
-    pub fn from_resources(resources: &Path, interface: Interface) -> Result<Instance, FmuError> {
+    pub fn from_resources(resources: &Path, interface: Interface) -> Result<PlantFmu, FmuError> {
         let file = resources.join(SCENARIO_FILE);
         let scenario = Scenario::read(&file).map_err(|e| FmuError::error(e.to_string()))?;
-        Instance::new(scenario, interface)
+        PlantFmu::new(scenario, interface)
     }
 
     /// The instance of the plant of `scenario`.
-    pub fn new(scenario: Scenario, interface: Interface) -> Result<Instance, FmuError> {
+    pub fn new(scenario: Scenario, interface: Interface) -> Result<PlantFmu, FmuError> {
         let plant = OpenLoopPlant::new(&scenario).map_err(|e| FmuError::error(e.to_string()))?;
         let variables = Variables::of_plant(&scenario, &plant);
         let parameters = variables
@@ -195,7 +180,7 @@ impl Instance {
         let mut inputs: Vec<f64> = plant.start_voltages().to_vec();
         inputs.push(0.0);
         let load_inertia_per_kg = first_load_inertia(&scenario);
-        Ok(Instance {
+        Ok(PlantFmu {
             x: plant.start_state().to_vec(),
             state_given: vec![false; variables.states],
             inputs,
@@ -212,54 +197,14 @@ impl Instance {
         })
     }
 
-    /// The variables.
-    pub fn variables(&self) -> &Variables {
-        &self.variables
-    }
-
-    /// The mode of the standard's state machine.
-    pub fn mode(&self) -> Mode {
-        self.mode
-    }
-
-    /// The interface this instance serves.
-    pub fn interface(&self) -> Interface {
-        self.interface
-    }
-
-    /// The time \[s\].
-    pub fn time(&self) -> f64 {
-        self.time
-    }
-
     /// The scenario's largest integration step \[s\] (a co-simulation step is cut into
     /// steps of at most this).
     pub fn max_step(&self) -> f64 {
         self.plant.max_step()
     }
 
-    /// Number of continuous states.
-    pub fn state_count(&self) -> usize {
-        self.variables.states
-    }
-
-    /// Number of event indicators.
-    pub fn event_indicator_count(&self) -> usize {
-        EVENT_INDICATORS_PER_HEAD * self.variables.heads
-    }
-
     fn invalidate(&mut self) {
         self.cache = Cache::default();
-    }
-
-    /// The start time of the experiment \[s\].
-    pub fn setup_experiment(&mut self, start_time: f64) -> Result<(), FmuError> {
-        self.require(&[Mode::Instantiated], "setupExperiment")?;
-        if !start_time.is_finite() {
-            return Err(FmuError::error(format!("the start time {start_time} is not finite")));
-        }
-        self.time = start_time;
-        Ok(())
     }
 
     fn require(&self, modes: &[Mode], call: &str) -> Result<(), FmuError> {
@@ -268,81 +213,6 @@ impl Instance {
         } else {
             Err(FmuError::error(format!("{call} is not allowed in {:?} mode", self.mode)))
         }
-    }
-
-    /// Enters initialisation mode.
-    pub fn enter_initialization(&mut self) -> Result<(), FmuError> {
-        self.require(&[Mode::Instantiated], "enterInitializationMode")?;
-        self.mode = Mode::Initialization;
-        Ok(())
-    }
-
-    /// Leaves initialisation mode: the parameters take effect (the plant built again if a
-    /// number of the scenario changed), the states not set start at the scenario's start,
-    /// the stops' contacts follow from the state. Then event mode (Model Exchange) or step
-    /// mode (Co-Simulation).
-    pub fn exit_initialization(&mut self) -> Result<(), FmuError> {
-        self.require(&[Mode::Initialization], "exitInitializationMode")?;
-        if self.scenario_changed {
-            // (JSON pointer, value, integer) of every parameter of the scenario file.
-            let edits: Vec<(String, f64, bool)> = self
-                .variables
-                .list
-                .iter()
-                .filter_map(|v| match v.role {
-                    Role::Parameter(i) => match &self.variables.parameters[i] {
-                        Target::Scenario(pointer) => {
-                            Some((pointer.clone(), self.parameters[i], v.kind == Type::Integer))
-                        }
-                        _ => None,
-                    },
-                    _ => None,
-                })
-                .collect();
-            let edited = self
-                .scenario
-                .edited(|json| {
-                    for (pointer, value, integer) in &edits {
-                        set_pointer(json, pointer, *value, *integer);
-                    }
-                })
-                .map_err(|e| FmuError::error(e.to_string()))?;
-            let plant = OpenLoopPlant::new(&edited).map_err(|e| FmuError::error(e.to_string()))?;
-            if plant.state_dimension() != self.variables.states {
-                return Err(FmuError::error(
-                    "the parameters changed the number of states; export the FMU again",
-                ));
-            }
-            self.plant = plant;
-            self.scenario = edited;
-            self.scenario_changed = false;
-        }
-        let load_mass = self.parameter(Target::LoadMass);
-        if !(load_mass >= 0.0) || !load_mass.is_finite() {
-            return Err(FmuError::error(format!(
-                "parameter `load.mass`: must be >= 0 kg and finite, found {load_mass}"
-            )));
-        }
-        let position = Vector3::from_fn(|i, _| self.parameter(Target::LoadPosition(i)));
-        if position.iter().any(|p| !p.is_finite()) {
-            return Err(FmuError::error("parameters `load.x/y/z`: must be finite"));
-        }
-        let load =
-            Load { mass: load_mass, position, inertia: self.load_inertia_per_kg * load_mass };
-        self.plant.set_load((load_mass > 0.0).then_some(&load));
-        for (i, given) in self.state_given.iter().enumerate() {
-            if !given {
-                self.x[i] = self.plant.start_state()[i];
-            }
-        }
-        self.apply_inputs();
-        self.plant.settle_contacts(&self.x);
-        self.invalidate();
-        self.mode = match self.interface {
-            Interface::ModelExchange => Mode::Event,
-            Interface::CoSimulation => Mode::Step,
-        };
-        Ok(())
     }
 
     fn parameter(&self, target: Target) -> f64 {
@@ -356,43 +226,11 @@ impl Instance {
         self.plant.set_thrust(self.inputs[heads]);
     }
 
-    /// Ends the simulation.
-    pub fn terminate(&mut self) -> Result<(), FmuError> {
-        self.mode = Mode::Terminated;
-        Ok(())
-    }
-
-    /// Back to the state just after instantiation.
-    pub fn reset(&mut self) -> Result<(), FmuError> {
-        let fresh = Instance::new(self.scenario.clone(), self.interface)?;
-        *self = fresh;
-        Ok(())
-    }
-
     fn variable(&self, reference: u32) -> Result<&crate::variables::Variable, FmuError> {
         self.variables
             .list
             .get(reference as usize)
             .ok_or_else(|| FmuError::error(format!("no variable has value reference {reference}")))
-    }
-
-    /// Sets a real variable: a parameter or a state's start value before initialisation
-    /// ends, an input at any time.
-    pub fn set_real(&mut self, reference: u32, value: f64) -> Result<(), FmuError> {
-        let variable = self.variable(reference)?;
-        if variable.kind != Type::Real {
-            return Err(FmuError::error(format!("`{}` is not a real variable", variable.name)));
-        }
-        self.set_value(reference, value)
-    }
-
-    /// Sets an integer variable (an integer parameter of the scenario).
-    pub fn set_integer(&mut self, reference: u32, value: i64) -> Result<(), FmuError> {
-        let variable = self.variable(reference)?;
-        if variable.kind != Type::Integer {
-            return Err(FmuError::error(format!("`{}` is not an integer variable", variable.name)));
-        }
-        self.set_value(reference, value as f64)
     }
 
     fn set_value(&mut self, reference: u32, value: f64) -> Result<(), FmuError> {
@@ -430,36 +268,6 @@ impl Instance {
         Ok(())
     }
 
-    /// Reads an integer variable.
-    pub fn get_integer(&mut self, reference: u32) -> Result<i64, FmuError> {
-        let variable = self.variable(reference)?;
-        if variable.kind != Type::Integer {
-            return Err(FmuError::error(format!("`{}` is not an integer variable", variable.name)));
-        }
-        let Role::Parameter(i) = variable.role else { unreachable!("integers are parameters") };
-        Ok(self.parameters[i] as i64)
-    }
-
-    /// Reads a real variable at the current time, state and inputs.
-    pub fn get_real(&mut self, reference: u32) -> Result<f64, FmuError> {
-        let variable = self.variable(reference)?;
-        if variable.kind != Type::Real {
-            return Err(FmuError::error(format!("`{}` is not a real variable", variable.name)));
-        }
-        Ok(match variable.role {
-            Role::State(i) => self.x[i],
-            Role::Derivative(i) => self.rates()?[i],
-            Role::Voltage(i) => self.inputs[i],
-            Role::Thrust => self.inputs[self.variables.heads],
-            Role::AirGap(i) => self.outputs()?.air_gaps[i],
-            Role::LateralOffset(i) => self.outputs()?.lateral_offsets[i],
-            Role::Current(i) => self.outputs()?.currents[i],
-            Role::Speed => self.outputs()?.speed,
-            Role::Pose(i) => self.x[i],
-            Role::Parameter(i) => self.parameters[i],
-        })
-    }
-
     fn rates(&mut self) -> Result<&[f64], FmuError> {
         if self.cache.rates.is_none() {
             let mut dx = vec![0.0; self.x.len()];
@@ -477,28 +285,6 @@ impl Instance {
         Ok(self.cache.outputs.as_ref().expect("just computed"))
     }
 
-    /// Sets the time (Model Exchange) \[s\].
-    pub fn set_time(&mut self, time: f64) -> Result<(), FmuError> {
-        if !time.is_finite() {
-            return Err(FmuError::error(format!("the time {time} is not finite")));
-        }
-        self.time = time;
-        self.invalidate();
-        Ok(())
-    }
-
-    /// Sets the continuous states (Model Exchange).
-    pub fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), FmuError> {
-        self.check_length(x.len(), "continuous states")?;
-        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-            let name = &self.variables.list[i].name;
-            return Err(FmuError::discard(format!("state `{name}` is {} (not finite)", x[i])));
-        }
-        self.x.copy_from_slice(x);
-        self.invalidate();
-        Ok(())
-    }
-
     fn check_length(&self, found: usize, what: &str) -> Result<(), FmuError> {
         let n =
             if what == "event indicators" { self.event_indicator_count() } else { self.x.len() };
@@ -506,84 +292,6 @@ impl Instance {
             Ok(())
         } else {
             Err(FmuError::error(format!("{n} {what} in this model, the call gave {found}")))
-        }
-    }
-
-    /// The continuous states.
-    pub fn continuous_states(&self, out: &mut [f64]) -> Result<(), FmuError> {
-        self.check_length(out.len(), "continuous states")?;
-        out.copy_from_slice(&self.x);
-        Ok(())
-    }
-
-    /// The states' nominal sizes: 1 mm and 1 mrad for Y, 1 mm/s and 1 mrad/s for Yd (the
-    /// scale of the air gap), and 100 A for a current linkage.
-    pub fn nominals(&self, out: &mut [f64]) -> Result<(), FmuError> {
-        self.check_length(out.len(), "continuous states")?;
-        let theta = 2 * self.plant.coordinate_count();
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = if i < theta { 1e-3 } else { 100.0 };
-        }
-        Ok(())
-    }
-
-    /// The derivatives of the continuous states.
-    pub fn derivatives(&mut self, out: &mut [f64]) -> Result<(), FmuError> {
-        self.check_length(out.len(), "continuous states")?;
-        out.copy_from_slice(self.rates()?);
-        Ok(())
-    }
-
-    /// The event indicators (module `OpenLoopPlant::event_indicators`).
-    pub fn event_indicators(&mut self, out: &mut [f64]) -> Result<(), FmuError> {
-        self.check_length(out.len(), "event indicators")?;
-        self.plant.event_indicators(&self.x, out);
-        Ok(())
-    }
-
-    /// Enters event mode (Model Exchange).
-    pub fn enter_event_mode(&mut self) -> Result<(), FmuError> {
-        self.require(&[Mode::ContinuousTime, Mode::Event], "enterEventMode")?;
-        self.mode = Mode::Event;
-        Ok(())
-    }
-
-    /// Enters continuous-time mode (Model Exchange).
-    pub fn enter_continuous_time_mode(&mut self) -> Result<(), FmuError> {
-        self.require(&[Mode::Event], "enterContinuousTimeMode")?;
-        self.mode = Mode::ContinuousTime;
-        Ok(())
-    }
-
-    /// The discrete states at an event: the stops reached or left. True if one changed
-    /// (the importer asks again until nothing does).
-    pub fn new_discrete_states(&mut self) -> Result<bool, FmuError> {
-        self.require(&[Mode::Event], "newDiscreteStates")?;
-        let changed = self.plant.update_contacts(&self.x);
-        self.invalidate();
-        Ok(changed)
-    }
-
-    /// Co-Simulation: integrates from `time` over `step` with the inputs held.
-    pub fn do_step(&mut self, time: f64, step: f64) -> Result<(), FmuError> {
-        self.require(&[Mode::Step], "doStep")?;
-        if !(step > 0.0) || !step.is_finite() {
-            return Err(FmuError::error(format!("the step size must be positive, found {step}")));
-        }
-        if (time - self.time).abs() > 1e-9 * self.time.abs().max(1.0) {
-            return Err(FmuError::error(format!(
-                "doStep from t = {time} s, but the FMU is at t = {} s",
-                self.time
-            )));
-        }
-        let result = self.plant.advance(self.time, &mut self.x, time + step);
-        self.invalidate();
-        match result {
-            Ok(()) => {
-                self.time = time + step;
-                Ok(())
-            }
-            Err(e) => Err(FmuError::discard(e.to_string())),
         }
     }
 
@@ -652,50 +360,6 @@ impl Instance {
         }
     }
 
-    /// dv_unknown = J dv_known: the directional derivative of derivatives and outputs by
-    /// states and inputs, exact (the plant's Jacobian from the CAS's derivatives).
-    pub fn directional_derivative(
-        &mut self,
-        unknowns: &[u32],
-        knowns: &[u32],
-        seed: &[f64],
-        out: &mut [f64],
-    ) -> Result<(), FmuError> {
-        if seed.len() != knowns.len() || out.len() != unknowns.len() {
-            return Err(FmuError::error("directional derivative: lengths do not match"));
-        }
-        let name = |r: u32| {
-            self.variables.list.get(r as usize).map_or(format!("#{r}"), |v| v.name.clone())
-        };
-        let rows: Vec<usize> = unknowns
-            .iter()
-            .map(|&r| {
-                self.unknown_row(r).ok_or_else(|| {
-                    FmuError::error(format!(
-                        "directional derivative of `{}`: not a derivative or an output",
-                        name(r)
-                    ))
-                })
-            })
-            .collect::<Result<_, _>>()?;
-        let columns: Vec<usize> = knowns
-            .iter()
-            .map(|&r| {
-                self.known_column(r).ok_or_else(|| {
-                    FmuError::error(format!(
-                        "directional derivative by `{}`: not a state or an input",
-                        name(r)
-                    ))
-                })
-            })
-            .collect::<Result<_, _>>()?;
-        let j = self.jacobian()?;
-        for (o, &row) in out.iter_mut().zip(&rows) {
-            *o = columns.iter().zip(seed).map(|(&c, s)| j[(row, c)] * s).sum();
-        }
-        Ok(())
-    }
-
     /// The structure of the Jacobian: for each derivative and output, the value references
     /// of the states and inputs it depends on, from the exact Jacobian's entries that are not
     /// zero at the start state and at three states about it (Y' = Yd exactly).
@@ -745,9 +409,320 @@ impl Instance {
         result
     }
 
+    /// The scenario the instance runs (with the parameters applied once initialised).
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+}
+
+impl Model for PlantFmu {
+    fn kind(&self) -> &'static str {
+        "plant"
+    }
+
+    /// The variables.
+    fn variables(&self) -> &Variables {
+        &self.variables
+    }
+
+    /// The mode of the standard's state machine.
+    fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// The interface this instance serves.
+    fn interface(&self) -> Interface {
+        self.interface
+    }
+
+    /// The time \[s\].
+    fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Number of continuous states.
+    fn state_count(&self) -> usize {
+        self.variables.states
+    }
+
+    /// Number of event indicators.
+    fn event_indicator_count(&self) -> usize {
+        EVENT_INDICATORS_PER_HEAD * self.variables.heads
+    }
+
+    /// The start time of the experiment \[s\].
+    fn setup_experiment(&mut self, start_time: f64) -> Result<(), FmuError> {
+        self.require(&[Mode::Instantiated], "setupExperiment")?;
+        if !start_time.is_finite() {
+            return Err(FmuError::error(format!("the start time {start_time} is not finite")));
+        }
+        self.time = start_time;
+        Ok(())
+    }
+
+    /// Enters initialisation mode.
+    fn enter_initialization(&mut self) -> Result<(), FmuError> {
+        self.require(&[Mode::Instantiated], "enterInitializationMode")?;
+        self.mode = Mode::Initialization;
+        Ok(())
+    }
+
+    /// Leaves initialisation mode: the parameters take effect (the plant built again if a
+    /// number of the scenario changed), the states not set start at the scenario's start,
+    /// the stops' contacts follow from the state. Then event mode (Model Exchange) or step
+    /// mode (Co-Simulation).
+    fn exit_initialization(&mut self) -> Result<(), FmuError> {
+        self.require(&[Mode::Initialization], "exitInitializationMode")?;
+        if self.scenario_changed {
+            let edited = edited_scenario(&self.scenario, &self.variables, &self.parameters)?;
+            let plant = OpenLoopPlant::new(&edited).map_err(|e| FmuError::error(e.to_string()))?;
+            if plant.state_dimension() != self.variables.states {
+                return Err(FmuError::error(
+                    "the parameters changed the number of states; export the FMU again",
+                ));
+            }
+            self.plant = plant;
+            self.scenario = edited;
+            self.scenario_changed = false;
+        }
+        let load_mass = self.parameter(Target::LoadMass);
+        if !(load_mass >= 0.0) || !load_mass.is_finite() {
+            return Err(FmuError::error(format!(
+                "parameter `load.mass`: must be >= 0 kg and finite, found {load_mass}"
+            )));
+        }
+        let position = Vector3::from_fn(|i, _| self.parameter(Target::LoadPosition(i)));
+        if position.iter().any(|p| !p.is_finite()) {
+            return Err(FmuError::error("parameters `load.x/y/z`: must be finite"));
+        }
+        let load =
+            Load { mass: load_mass, position, inertia: self.load_inertia_per_kg * load_mass };
+        self.plant.set_load((load_mass > 0.0).then_some(&load));
+        for (i, given) in self.state_given.iter().enumerate() {
+            if !given {
+                self.x[i] = self.plant.start_state()[i];
+            }
+        }
+        self.apply_inputs();
+        self.plant.settle_contacts(&self.x);
+        self.invalidate();
+        self.mode = match self.interface {
+            Interface::ModelExchange => Mode::Event,
+            Interface::CoSimulation => Mode::Step,
+        };
+        Ok(())
+    }
+
+    /// Ends the simulation.
+    fn terminate(&mut self) -> Result<(), FmuError> {
+        self.mode = Mode::Terminated;
+        Ok(())
+    }
+
+    /// Back to the state just after instantiation.
+    fn reset(&mut self) -> Result<(), FmuError> {
+        let fresh = PlantFmu::new(self.scenario.clone(), self.interface)?;
+        *self = fresh;
+        Ok(())
+    }
+
+    /// Sets a real variable: a parameter or a state's start value before initialisation
+    /// ends, an input at any time.
+    fn set_real(&mut self, reference: u32, value: f64) -> Result<(), FmuError> {
+        let variable = self.variable(reference)?;
+        if variable.kind != Type::Real {
+            return Err(FmuError::error(format!("`{}` is not a real variable", variable.name)));
+        }
+        self.set_value(reference, value)
+    }
+
+    /// Sets an integer variable (an integer parameter of the scenario).
+    fn set_integer(&mut self, reference: u32, value: i64) -> Result<(), FmuError> {
+        let variable = self.variable(reference)?;
+        if variable.kind != Type::Integer {
+            return Err(FmuError::error(format!("`{}` is not an integer variable", variable.name)));
+        }
+        self.set_value(reference, value as f64)
+    }
+
+    /// Reads an integer variable.
+    fn get_integer(&mut self, reference: u32) -> Result<i64, FmuError> {
+        let variable = self.variable(reference)?;
+        if variable.kind != Type::Integer {
+            return Err(FmuError::error(format!("`{}` is not an integer variable", variable.name)));
+        }
+        let Role::Parameter(i) = variable.role else { unreachable!("integers are parameters") };
+        Ok(self.parameters[i] as i64)
+    }
+
+    /// Reads a real variable at the current time, state and inputs.
+    fn get_real(&mut self, reference: u32) -> Result<f64, FmuError> {
+        let variable = self.variable(reference)?;
+        if variable.kind != Type::Real {
+            return Err(FmuError::error(format!("`{}` is not a real variable", variable.name)));
+        }
+        Ok(match variable.role {
+            Role::State(i) => self.x[i],
+            Role::Derivative(i) => self.rates()?[i],
+            Role::Voltage(i) => self.inputs[i],
+            Role::Thrust => self.inputs[self.variables.heads],
+            Role::AirGap(i) => self.outputs()?.air_gaps[i],
+            Role::LateralOffset(i) => self.outputs()?.lateral_offsets[i],
+            Role::Current(i) => self.outputs()?.currents[i],
+            Role::Speed => self.outputs()?.speed,
+            Role::Pose(i) => self.x[i],
+            Role::Parameter(i) => self.parameters[i],
+            Role::Column(_) => unreachable!("the plant has no record columns"),
+        })
+    }
+
+    /// Sets the time (Model Exchange) \[s\].
+    fn set_time(&mut self, time: f64) -> Result<(), FmuError> {
+        if !time.is_finite() {
+            return Err(FmuError::error(format!("the time {time} is not finite")));
+        }
+        self.time = time;
+        self.invalidate();
+        Ok(())
+    }
+
+    /// Sets the continuous states (Model Exchange).
+    fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), FmuError> {
+        self.check_length(x.len(), "continuous states")?;
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            let name = &self.variables.list[i].name;
+            return Err(FmuError::discard(format!("state `{name}` is {} (not finite)", x[i])));
+        }
+        self.x.copy_from_slice(x);
+        self.invalidate();
+        Ok(())
+    }
+
+    /// The continuous states.
+    fn continuous_states(&self, out: &mut [f64]) -> Result<(), FmuError> {
+        self.check_length(out.len(), "continuous states")?;
+        out.copy_from_slice(&self.x);
+        Ok(())
+    }
+
+    /// The states' nominal sizes: 1 mm and 1 mrad for Y, 1 mm/s and 1 mrad/s for Yd (the
+    /// scale of the air gap), and 100 A for a current linkage.
+    fn nominals(&self, out: &mut [f64]) -> Result<(), FmuError> {
+        self.check_length(out.len(), "continuous states")?;
+        let theta = 2 * self.plant.coordinate_count();
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = if i < theta { 1e-3 } else { 100.0 };
+        }
+        Ok(())
+    }
+
+    /// The derivatives of the continuous states.
+    fn derivatives(&mut self, out: &mut [f64]) -> Result<(), FmuError> {
+        self.check_length(out.len(), "continuous states")?;
+        out.copy_from_slice(self.rates()?);
+        Ok(())
+    }
+
+    /// The event indicators (module `OpenLoopPlant::event_indicators`).
+    fn event_indicators(&mut self, out: &mut [f64]) -> Result<(), FmuError> {
+        self.check_length(out.len(), "event indicators")?;
+        self.plant.event_indicators(&self.x, out);
+        Ok(())
+    }
+
+    /// Enters event mode (Model Exchange).
+    fn enter_event_mode(&mut self) -> Result<(), FmuError> {
+        self.require(&[Mode::ContinuousTime, Mode::Event], "enterEventMode")?;
+        self.mode = Mode::Event;
+        Ok(())
+    }
+
+    /// Enters continuous-time mode (Model Exchange).
+    fn enter_continuous_time_mode(&mut self) -> Result<(), FmuError> {
+        self.require(&[Mode::Event], "enterContinuousTimeMode")?;
+        self.mode = Mode::ContinuousTime;
+        Ok(())
+    }
+
+    /// The discrete states at an event: the stops reached or left. True if one changed
+    /// (the importer asks again until nothing does).
+    fn new_discrete_states(&mut self) -> Result<bool, FmuError> {
+        self.require(&[Mode::Event], "newDiscreteStates")?;
+        let changed = self.plant.update_contacts(&self.x);
+        self.invalidate();
+        Ok(changed)
+    }
+
+    /// Co-Simulation: integrates from `time` over `step` with the inputs held.
+    fn do_step(&mut self, time: f64, step: f64) -> Result<(), FmuError> {
+        self.require(&[Mode::Step], "doStep")?;
+        if !(step > 0.0) || !step.is_finite() {
+            return Err(FmuError::error(format!("the step size must be positive, found {step}")));
+        }
+        if (time - self.time).abs() > 1e-9 * self.time.abs().max(1.0) {
+            return Err(FmuError::error(format!(
+                "doStep from t = {time} s, but the FMU is at t = {} s",
+                self.time
+            )));
+        }
+        let result = self.plant.advance(self.time, &mut self.x, time + step);
+        self.invalidate();
+        match result {
+            Ok(()) => {
+                self.time = time + step;
+                Ok(())
+            }
+            Err(e) => Err(FmuError::discard(e.to_string())),
+        }
+    }
+
+    /// dv_unknown = J dv_known: the directional derivative of derivatives and outputs by
+    /// states and inputs, exact (the plant's Jacobian from the CAS's derivatives).
+    fn directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), FmuError> {
+        if seed.len() != knowns.len() || out.len() != unknowns.len() {
+            return Err(FmuError::error("directional derivative: lengths do not match"));
+        }
+        let name = |r: u32| {
+            self.variables.list.get(r as usize).map_or(format!("#{r}"), |v| v.name.clone())
+        };
+        let rows: Vec<usize> = unknowns
+            .iter()
+            .map(|&r| {
+                self.unknown_row(r).ok_or_else(|| {
+                    FmuError::error(format!(
+                        "directional derivative of `{}`: not a derivative or an output",
+                        name(r)
+                    ))
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        let columns: Vec<usize> = knowns
+            .iter()
+            .map(|&r| {
+                self.known_column(r).ok_or_else(|| {
+                    FmuError::error(format!(
+                        "directional derivative by `{}`: not a state or an input",
+                        name(r)
+                    ))
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        let j = self.jacobian()?;
+        for (o, &row) in out.iter_mut().zip(&rows) {
+            *o = columns.iter().zip(seed).map(|(&c, s)| j[(row, c)] * s).sum();
+        }
+        Ok(())
+    }
+
     /// The instance's state now.
-    pub fn snapshot(&self) -> Snapshot {
-        Snapshot {
+    fn snapshot(&self) -> Result<Snapshot, FmuError> {
+        Ok(Snapshot {
             time: self.time,
             x: self.x.clone(),
             state_given: self.state_given.clone(),
@@ -755,11 +730,11 @@ impl Instance {
             parameters: self.parameters.clone(),
             contacts: self.plant.contacts().iter().map(|&c| contact_code(c)).collect(),
             mode: MODES.iter().position(|m| *m == self.mode).unwrap_or(0) as u8,
-        }
+        })
     }
 
-    /// Goes back to a state from [`Instance::snapshot`] (of an instance of the same FMU).
-    pub fn restore(&mut self, snapshot: &Snapshot) -> Result<(), FmuError> {
+    /// Goes back to a state from [`Model::snapshot`] (of an instance of the same FMU).
+    fn restore(&mut self, snapshot: &Snapshot) -> Result<(), FmuError> {
         let fits = snapshot.x.len() == self.x.len()
             && snapshot.inputs.len() == self.inputs.len()
             && snapshot.parameters.len() == self.parameters.len()
@@ -801,11 +776,6 @@ impl Instance {
         self.invalidate();
         Ok(())
     }
-
-    /// The scenario the instance runs (with the parameters applied once initialised).
-    pub fn scenario(&self) -> &Scenario {
-        &self.scenario
-    }
 }
 
 /// The inertia per kilogram of the scenario's first load (about its mass centre), for a load
@@ -822,21 +792,5 @@ fn first_load_inertia(scenario: &Scenario) -> Matrix3<f64> {
             rows[i].as_array().and_then(|r| r.get(j)).and_then(|v| v.as_f64()).unwrap_or(0.0) / mass
         }),
         _ => Matrix3::zeros(),
-    }
-}
-
-/// Writes `value` at `pointer` in `json`, creating the last key in its object if missing; an
-/// integer parameter as an integer.
-fn set_pointer(json: &mut serde_json::Value, pointer: &str, value: f64, integer: bool) {
-    let number =
-        if integer { serde_json::json!(value.round() as i64) } else { serde_json::json!(value) };
-    if let Some(slot) = json.pointer_mut(pointer) {
-        *slot = number;
-        return;
-    }
-    if let Some((parent, key)) = pointer.rsplit_once('/') {
-        if let Some(serde_json::Value::Object(map)) = json.pointer_mut(parent) {
-            map.insert(key.replace("~1", "/").replace("~0", "~"), number);
-        }
     }
 }

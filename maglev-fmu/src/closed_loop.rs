@@ -1,0 +1,285 @@
+//! The closed-loop FMU: the whole scenario (its sampled controllers, speed control and
+//! timeline) behind Co-Simulation's `doStep`, on the simulation's run door paused at each
+//! communication point.
+
+use std::path::Path;
+
+use maglev_sim::{Discard, RunControl, Scenario, Simulation, StopReason};
+
+use crate::model::{Interface, Mode, Model};
+use crate::plant::SCENARIO_FILE;
+use crate::variables::{edited_scenario, Causality, Role, Type, Variables};
+use crate::FmuError;
+
+/// The closed-loop FMU's model: a [`Simulation`] of the scenario, stepped by the importer in
+/// multiples of the controller's sample; its outputs are the columns of the run's record at
+/// the last communication point, its parameters every number of the scenario file.
+pub struct ClosedLoopFmu {
+    scenario: Scenario,
+    variables: Variables,
+    sim: Simulation,
+    parameters: Vec<f64>,
+    scenario_changed: bool,
+    mode: Mode,
+    time: f64,
+    row: Vec<f64>,
+    finished: bool,
+}
+
+/// The FMI unit of a column's unit (empty where it has none).
+fn unit(column_unit: &'static str) -> &'static str {
+    match column_unit {
+        "m/s^2" => "m/s2",
+        "-" => "",
+        other => other,
+    }
+}
+
+fn sim_error(e: impl std::fmt::Display) -> FmuError {
+    FmuError::error(e.to_string())
+}
+
+impl ClosedLoopFmu {
+    /// The instance of the FMU whose resources folder is `resources`.
+    pub fn from_resources(resources: &Path) -> Result<ClosedLoopFmu, FmuError> {
+        let file = resources.join(SCENARIO_FILE);
+        let scenario = Scenario::read(&file).map_err(sim_error)?;
+        ClosedLoopFmu::new(scenario)
+    }
+
+    /// The closed loop of `scenario`.
+    pub fn new(scenario: Scenario) -> Result<ClosedLoopFmu, FmuError> {
+        let sim = Simulation::new(&scenario).map_err(sim_error)?;
+        let (columns, points) = sim.columns();
+        let names: Vec<String> = columns.iter().map(|c| c.name(points)).collect();
+        let units: Vec<&'static str> =
+            columns.iter().map(|c| c.quantity().map_or("", |q| unit(q.unit()))).collect();
+        let variables = Variables::of_closed_loop(&scenario, &names, &units);
+        let parameters = variables
+            .list
+            .iter()
+            .filter(|v| v.causality == Causality::Parameter)
+            .map(|v| v.start.unwrap_or(0.0))
+            .collect();
+        let row = vec![0.0; names.len()];
+        Ok(ClosedLoopFmu {
+            scenario,
+            variables,
+            sim,
+            parameters,
+            scenario_changed: false,
+            mode: Mode::Instantiated,
+            time: 0.0,
+            row,
+            finished: false,
+        })
+    }
+
+    /// The controller's sample period \[s\]: a communication step is a multiple of it.
+    pub fn sample_period(&self) -> f64 {
+        self.sim.sample_period()
+    }
+
+    fn require(&self, modes: &[Mode], call: &str) -> Result<(), FmuError> {
+        if modes.contains(&self.mode) {
+            Ok(())
+        } else {
+            Err(FmuError::error(format!("{call} is not allowed in {:?} mode", self.mode)))
+        }
+    }
+
+    fn variable(&self, reference: u32) -> Result<&crate::variables::Variable, FmuError> {
+        self.variables
+            .list
+            .get(reference as usize)
+            .ok_or_else(|| FmuError::error(format!("no variable has value reference {reference}")))
+    }
+
+    /// Runs to the controller sample nearest `until` and reads the row there.
+    fn run_until(&mut self, until: f64) -> Result<(), FmuError> {
+        let output =
+            self.sim.run(&mut Discard, &RunControl::new().until(until)).map_err(sim_error)?;
+        match output.stop {
+            StopReason::Paused { at } => self.time = at,
+            StopReason::Completed => {
+                self.time = self.scenario.duration();
+                self.finished = true;
+            }
+            StopReason::Failed(e) => {
+                self.finished = true;
+                return Err(FmuError::error(format!("the run failed: {e}")));
+            }
+            StopReason::Interrupted { at } => self.time = at,
+        }
+        self.row.copy_from_slice(self.sim.current_row().map_err(sim_error)?);
+        Ok(())
+    }
+
+    fn set_value(&mut self, reference: u32, value: f64) -> Result<(), FmuError> {
+        let variable = self.variable(reference)?.clone();
+        if !value.is_finite() {
+            return Err(FmuError::error(format!("`{}`: {value} is not finite", variable.name)));
+        }
+        match variable.role {
+            Role::Parameter(i)
+                if matches!(self.mode, Mode::Instantiated | Mode::Initialization) =>
+            {
+                if self.parameters[i] != value {
+                    self.parameters[i] = value;
+                    self.scenario_changed = true;
+                }
+                Ok(())
+            }
+            _ => Err(FmuError::error(format!(
+                "`{}` cannot be set in {:?} mode",
+                variable.name, self.mode
+            ))),
+        }
+    }
+}
+
+impl Model for ClosedLoopFmu {
+    fn kind(&self) -> &'static str {
+        "closed-loop"
+    }
+
+    fn variables(&self) -> &Variables {
+        &self.variables
+    }
+
+    fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    fn interface(&self) -> Interface {
+        Interface::CoSimulation
+    }
+
+    fn time(&self) -> f64 {
+        self.time
+    }
+
+    fn state_count(&self) -> usize {
+        0
+    }
+
+    fn event_indicator_count(&self) -> usize {
+        0
+    }
+
+    fn finished(&self) -> bool {
+        self.finished
+    }
+
+    fn setup_experiment(&mut self, start_time: f64) -> Result<(), FmuError> {
+        self.require(&[Mode::Instantiated], "setupExperiment")?;
+        if start_time != 0.0 {
+            return Err(FmuError::error(format!(
+                "the scenario starts at t = 0 s, not at the start time {start_time} s"
+            )));
+        }
+        Ok(())
+    }
+
+    fn enter_initialization(&mut self) -> Result<(), FmuError> {
+        self.require(&[Mode::Instantiated], "enterInitializationMode")?;
+        self.mode = Mode::Initialization;
+        Ok(())
+    }
+
+    /// The parameters take effect (the simulation set up again if one changed), then the run
+    /// takes its first controller sample: the outputs are the run's first row.
+    fn exit_initialization(&mut self) -> Result<(), FmuError> {
+        self.require(&[Mode::Initialization], "exitInitializationMode")?;
+        if self.scenario_changed {
+            let edited = edited_scenario(&self.scenario, &self.variables, &self.parameters)?;
+            let sim = Simulation::new(&edited).map_err(sim_error)?;
+            if sim.columns().0.len() != self.row.len() {
+                return Err(FmuError::error(
+                    "the parameters changed the record's columns; export the FMU again",
+                ));
+            }
+            self.sim = sim;
+            self.scenario = edited;
+            self.scenario_changed = false;
+        }
+        self.run_until(0.0)?;
+        self.mode = Mode::Step;
+        Ok(())
+    }
+
+    fn terminate(&mut self) -> Result<(), FmuError> {
+        self.mode = Mode::Terminated;
+        Ok(())
+    }
+
+    fn reset(&mut self) -> Result<(), FmuError> {
+        *self = ClosedLoopFmu::new(self.scenario.clone())?;
+        Ok(())
+    }
+
+    fn get_real(&mut self, reference: u32) -> Result<f64, FmuError> {
+        let variable = self.variable(reference)?;
+        if variable.kind != Type::Real {
+            return Err(FmuError::error(format!("`{}` is not a real variable", variable.name)));
+        }
+        match variable.role {
+            Role::Column(i) => Ok(self.row[i]),
+            Role::Parameter(i) => Ok(self.parameters[i]),
+            _ => unreachable!("a closed loop has columns and parameters"),
+        }
+    }
+
+    fn set_real(&mut self, reference: u32, value: f64) -> Result<(), FmuError> {
+        let variable = self.variable(reference)?;
+        if variable.kind != Type::Real {
+            return Err(FmuError::error(format!("`{}` is not a real variable", variable.name)));
+        }
+        self.set_value(reference, value)
+    }
+
+    fn get_integer(&mut self, reference: u32) -> Result<i64, FmuError> {
+        let variable = self.variable(reference)?;
+        match (variable.kind, variable.role) {
+            (Type::Integer, Role::Parameter(i)) => Ok(self.parameters[i] as i64),
+            _ => Err(FmuError::error(format!("`{}` is not an integer variable", variable.name))),
+        }
+    }
+
+    fn set_integer(&mut self, reference: u32, value: i64) -> Result<(), FmuError> {
+        let variable = self.variable(reference)?;
+        if variable.kind != Type::Integer {
+            return Err(FmuError::error(format!("`{}` is not an integer variable", variable.name)));
+        }
+        self.set_value(reference, value as f64)
+    }
+
+    /// Runs the scenario from `time` over `step`, a multiple of the controller's sample: the
+    /// controllers, the timeline's events and the drive act as in `maglev run`, and the
+    /// outputs are the row the run records at the new time.
+    fn do_step(&mut self, time: f64, step: f64) -> Result<(), FmuError> {
+        self.require(&[Mode::Step], "doStep")?;
+        let ts = self.sim.sample_period();
+        let samples = step / ts;
+        if !(step > 0.0) || (samples - samples.round()).abs() > 1e-6 * samples.max(1.0) {
+            return Err(FmuError::error(format!(
+                "the communication step {step} s is not a positive multiple of the controller's \
+                 sample {ts} s"
+            )));
+        }
+        if (time - self.time).abs() > 0.5 * ts {
+            return Err(FmuError::error(format!(
+                "doStep from t = {time} s, but the FMU is at t = {} s",
+                self.time
+            )));
+        }
+        let end = time + step;
+        if self.finished || end > self.scenario.duration() + 0.5 * ts {
+            return Err(FmuError::discard(format!(
+                "the scenario ends at t = {} s; a step to {end} s goes beyond it",
+                self.scenario.duration()
+            )));
+        }
+        self.run_until(end)
+    }
+}
