@@ -1,9 +1,14 @@
 //! FMI 2.0: `fmi2Functions.h` of the standard, Model Exchange and Co-Simulation.
 #![allow(non_snake_case, non_camel_case_types)]
 
-use maglev_fmu::{FmuError, Interface, Model, Severity, Snapshot};
-use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
-use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::ffi::{c_char, c_int, c_uint, c_void, CString};
+
+use maglev_fmu::{FmuError, Interface};
+
+use crate::common::{
+    self, deserialise_into, free_state, none_of, slice, slice_mut, state, store_state, string,
+    with, Fmi2Logger, Logger, Status, OK,
+};
 
 type fmi2Component = *mut c_void;
 type fmi2ComponentEnvironment = *mut c_void;
@@ -14,29 +19,14 @@ type fmi2Integer = c_int;
 type fmi2Boolean = c_int;
 type fmi2String = *const c_char;
 type fmi2Byte = c_char;
-type fmi2Status = c_int;
-
-const OK: fmi2Status = 0;
-const DISCARD: fmi2Status = 2;
-const ERROR: fmi2Status = 3;
-const FATAL: fmi2Status = 4;
+type fmi2Status = Status;
 
 const TRUE: fmi2Boolean = 1;
 const FALSE: fmi2Boolean = 0;
 
-/// The importer's logger: printf-like (its format string is a message with no conversions).
-type Logger = unsafe extern "C" fn(
-    fmi2ComponentEnvironment,
-    fmi2String,
-    fmi2Status,
-    fmi2String,
-    fmi2String,
-    ...
-);
-
 #[repr(C)]
 struct fmi2CallbackFunctions {
-    logger: Option<Logger>,
+    logger: Option<Fmi2Logger>,
     allocate_memory: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
     free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
     step_finished: Option<unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2Status)>,
@@ -51,125 +41,6 @@ struct fmi2EventInfo {
     values_of_continuous_states_changed: fmi2Boolean,
     next_event_time_defined: fmi2Boolean,
     next_event_time: fmi2Real,
-}
-
-/// What an `fmi2Component` points to.
-struct Component {
-    instance: Box<dyn Model>,
-    name: CString,
-    logger: Option<Logger>,
-    environment: fmi2ComponentEnvironment,
-    logging_on: bool,
-}
-
-impl Component {
-    /// Passes `message` to the importer's logger.
-    fn log(&self, status: fmi2Status, message: &str) {
-        log_to(self.logger, self.environment, &self.name, status, message);
-    }
-}
-
-fn log_to(
-    logger: Option<Logger>,
-    environment: fmi2ComponentEnvironment,
-    name: &CStr,
-    status: fmi2Status,
-    message: &str,
-) {
-    let Some(logger) = logger else { return };
-    let category = match status {
-        OK => c"logAll",
-        DISCARD => c"logStatusDiscard",
-        _ => c"logStatusError",
-    };
-    // The message is the format string itself, its '%' doubled: printf-like importers print
-    // it as is, and those that take it as text (FMPy's Python callbacks) read it whole.
-    let text = CString::new(message.replace('\0', " ").replace('%', "%%")).unwrap_or_default();
-    // SAFETY: the importer gave this function for exactly this call; every string passed is
-    // NUL-terminated and lives until it returns, and the format has no conversions.
-    unsafe { logger(environment, name.as_ptr(), status, category.as_ptr(), text.as_ptr()) };
-}
-
-fn status_of(e: &FmuError) -> fmi2Status {
-    match e.severity {
-        Severity::Discard => DISCARD,
-        Severity::Error => ERROR,
-    }
-}
-
-/// Runs `f` on the instance behind `c`: null refused, failures logged, panics caught.
-fn with(
-    c: fmi2Component,
-    call: &str,
-    f: impl FnOnce(&mut Component) -> Result<(), FmuError>,
-) -> fmi2Status {
-    if c.is_null() {
-        return ERROR;
-    }
-    // SAFETY: a non-null component is one `fmi2Instantiate` made with `Box::into_raw` and
-    // `fmi2FreeInstance` has not freed (the standard forbids calls after that); the importer
-    // makes no two calls on one instance at once.
-    let component = unsafe { &mut *(c as *mut Component) };
-    match catch_unwind(AssertUnwindSafe(|| f(component))) {
-        Ok(Ok(())) => OK,
-        Ok(Err(e)) => {
-            let status = status_of(&e);
-            component.log(status, &format!("{call}: {}", e.message));
-            status
-        }
-        Err(panic) => {
-            let what = panic
-                .downcast_ref::<String>()
-                .map(String::as_str)
-                .or_else(|| panic.downcast_ref::<&str>().copied())
-                .unwrap_or("a panic");
-            component.log(FATAL, &format!("{call}: internal error: {what}"));
-            FATAL
-        }
-    }
-}
-
-/// The slice of `n` values at `p` (empty for n = 0, whatever `p`).
-///
-/// # Safety
-/// `p` must point to `n` initialised values that outlive the returned slice.
-unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Result<&'a [T], FmuError> {
-    if n == 0 {
-        return Ok(&[]);
-    }
-    if p.is_null() {
-        return Err(FmuError::error(format!("{what}: a null pointer for {n} values")));
-    }
-    // SAFETY: the caller's promise.
-    Ok(unsafe { std::slice::from_raw_parts(p, n) })
-}
-
-/// As [`slice`], writable.
-///
-/// # Safety
-/// `p` must point to room for `n` values, not otherwise referenced while the slice lives.
-unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Result<&'a mut [T], FmuError> {
-    if n == 0 {
-        return Ok(&mut []);
-    }
-    if p.is_null() {
-        return Err(FmuError::error(format!("{what}: a null pointer for {n} values")));
-    }
-    // SAFETY: the caller's promise.
-    Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
-}
-
-/// The string at `s`, if not null.
-///
-/// # Safety
-/// A non-null `s` must be NUL-terminated.
-unsafe fn string<'a>(s: fmi2String) -> Option<&'a str> {
-    if s.is_null() {
-        None
-    } else {
-        // SAFETY: the caller's promise.
-        unsafe { CStr::from_ptr(s) }.to_str().ok()
-    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -211,54 +82,30 @@ unsafe extern "C" fn fmi2Instantiate(
     // SAFETY: the standard's strings are NUL-terminated or null.
     let name = unsafe { string(instance_name) }.unwrap_or("maglev");
     let name = CString::new(name).unwrap_or_default();
-    let (logger, environment) = if functions.is_null() {
-        (None, std::ptr::null_mut())
+    let logger = if functions.is_null() {
+        Logger::None
     } else {
         // SAFETY: a non-null callback structure is the importer's, valid for this call.
         let f = unsafe { &*functions };
-        (f.logger, f.component_environment)
+        f.logger.map_or(Logger::None, |l| Logger::Fmi2(l, f.component_environment))
     };
-    let fail = |message: String| {
-        log_to(logger, environment, &name, ERROR, &format!("fmi2Instantiate: {message}"));
-        std::ptr::null_mut()
-    };
-    let made = catch_unwind(AssertUnwindSafe(|| {
+    // SAFETY: as above.
+    let (location, guid) = unsafe { (string(fmu_resource_location), string(fmu_guid)) };
+    common::instantiate(name, logger, logging_on != FALSE, || {
         let interface = match fmu_type {
             0 => Interface::ModelExchange,
             1 => Interface::CoSimulation,
             other => return Err(FmuError::error(format!("unknown fmuType {other}"))),
         };
-        // SAFETY: as above.
-        let location = unsafe { string(fmu_resource_location) }
-            .ok_or_else(|| FmuError::error("no resource location"))?;
-        // SAFETY: as above.
-        let guid = unsafe { string(fmu_guid) }.unwrap_or("");
-        maglev_fmu::instantiate(location, guid, interface)
-    }));
-    match made {
-        Ok(Ok(instance)) => {
-            let component = Component {
-                instance,
-                name: name.clone(),
-                logger,
-                environment,
-                logging_on: logging_on != FALSE,
-            };
-            Box::into_raw(Box::new(component)) as fmi2Component
-        }
-        Ok(Err(e)) => fail(e.message),
-        Err(_) => fail("internal error".to_string()),
-    }
+        let location = location.ok_or_else(|| FmuError::error("no resource location"))?;
+        maglev_fmu::instantiate(location, guid.unwrap_or(""), interface)
+    })
 }
 
 #[unsafe(no_mangle)]
 unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
-    if c.is_null() {
-        return;
-    }
-    // SAFETY: made by `fmi2Instantiate` with `Box::into_raw`, freed only here, once.
-    let component = unsafe { Box::from_raw(c as *mut Component) };
-    let _ = catch_unwind(AssertUnwindSafe(move || drop(component)));
+    // SAFETY: made by `fmi2Instantiate`, freed only here, once (the standard's rule).
+    unsafe { common::Component::free(c) }
 }
 
 #[unsafe(no_mangle)]
@@ -349,14 +196,6 @@ unsafe extern "C" fn fmi2GetString(
     with(c, "fmi2GetString", |_| none_of("String", nvr))
 }
 
-fn none_of(kind: &str, n: usize) -> Result<(), FmuError> {
-    if n == 0 {
-        Ok(())
-    } else {
-        Err(FmuError::error(format!("this model has no {kind} variables")))
-    }
-}
-
 #[unsafe(no_mangle)]
 unsafe extern "C" fn fmi2SetReal(
     c: fmi2Component,
@@ -412,49 +251,27 @@ unsafe extern "C" fn fmi2SetString(
 }
 
 #[unsafe(no_mangle)]
-unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status {
     with(c, "fmi2GetFMUstate", |c| {
-        if state.is_null() {
-            return Err(FmuError::error("a null pointer for the state"));
-        }
         let snapshot = c.instance.snapshot()?;
-        // SAFETY: `state` points to an fmi2FMUstate: null, or one this library made.
-        unsafe {
-            if (*state).is_null() {
-                *state = Box::into_raw(Box::new(snapshot)) as fmi2FMUstate;
-            } else {
-                *((*state) as *mut Snapshot) = snapshot;
-            }
-        }
-        Ok(())
+        // SAFETY: `s` points to an fmi2FMUstate: null, or one this library made.
+        unsafe { store_state(s, snapshot) }
     })
 }
 
 #[unsafe(no_mangle)]
-unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
+unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, s: fmi2FMUstate) -> fmi2Status {
     with(c, "fmi2SetFMUstate", |c| {
-        if state.is_null() {
-            return Err(FmuError::error("a null state"));
-        }
         // SAFETY: a state this library made by fmi2GetFMUstate or fmi2DeSerializeFMUstate.
-        let snapshot = unsafe { &*(state as *const Snapshot) };
-        c.instance.restore(snapshot)
+        c.instance.restore(unsafe { state(s)? })
     })
 }
 
 #[unsafe(no_mangle)]
-unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status {
     with(c, "fmi2FreeFMUstate", |_| {
-        if state.is_null() {
-            return Ok(());
-        }
-        // SAFETY: `state` points to null or a state this library made, freed once here.
-        unsafe {
-            if !(*state).is_null() {
-                drop(Box::from_raw((*state) as *mut Snapshot));
-                *state = std::ptr::null_mut();
-            }
-        }
+        // SAFETY: `s` points to null or a state this library made, freed once here.
+        unsafe { free_state(s) };
         Ok(())
     })
 }
@@ -462,15 +279,15 @@ unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, state: *mut fmi2FMUstate
 #[unsafe(no_mangle)]
 unsafe extern "C" fn fmi2SerializedFMUstateSize(
     c: fmi2Component,
-    state: fmi2FMUstate,
+    s: fmi2FMUstate,
     size: *mut usize,
 ) -> fmi2Status {
     with(c, "fmi2SerializedFMUstateSize", |_| {
-        if state.is_null() || size.is_null() {
-            return Err(FmuError::error("a null state or size"));
-        }
-        // SAFETY: a state this library made; `size` is the importer's.
-        unsafe { *size = (*(state as *const Snapshot)).to_bytes().len() };
+        // SAFETY: a state this library made.
+        let bytes = unsafe { state(s)? }.to_bytes();
+        // SAFETY: the importer's size.
+        let size = unsafe { slice_mut(size, 1, "size")? };
+        size[0] = bytes.len();
         Ok(())
     })
 }
@@ -478,16 +295,13 @@ unsafe extern "C" fn fmi2SerializedFMUstateSize(
 #[unsafe(no_mangle)]
 unsafe extern "C" fn fmi2SerializeFMUstate(
     c: fmi2Component,
-    state: fmi2FMUstate,
+    s: fmi2FMUstate,
     serialized: *mut fmi2Byte,
     size: usize,
 ) -> fmi2Status {
     with(c, "fmi2SerializeFMUstate", |_| {
-        if state.is_null() {
-            return Err(FmuError::error("a null state"));
-        }
         // SAFETY: a state this library made.
-        let bytes = unsafe { (*(state as *const Snapshot)).to_bytes() };
+        let bytes = unsafe { state(s)? }.to_bytes();
         if bytes.len() != size {
             return Err(FmuError::error(format!(
                 "the serialised state has {} bytes, the buffer {size}",
@@ -506,27 +320,14 @@ unsafe extern "C" fn fmi2DeSerializeFMUstate(
     c: fmi2Component,
     serialized: *const fmi2Byte,
     size: usize,
-    state: *mut fmi2FMUstate,
+    s: *mut fmi2FMUstate,
 ) -> fmi2Status {
     with(c, "fmi2DeSerializeFMUstate", |c| {
-        if state.is_null() {
-            return Err(FmuError::error("a null pointer for the state"));
-        }
-        // SAFETY: the importer's buffer of `size` bytes.
-        let bytes = unsafe { slice(serialized as *const u8, size, "serializedState")? };
-        let snapshot = Snapshot::from_bytes(bytes)?;
-        // A state of another model is refused here, not when it is set.
-        let current = c.instance.snapshot()?;
-        c.instance.restore(&snapshot)?;
-        c.instance.restore(&current)?;
-        // SAFETY: `state` points to an fmi2FMUstate the importer owns.
+        // SAFETY: the importer's buffer of `size` bytes; `s` points to its state pointer.
         unsafe {
-            if !(*state).is_null() {
-                drop(Box::from_raw((*state) as *mut Snapshot));
-            }
-            *state = Box::into_raw(Box::new(snapshot)) as fmi2FMUstate;
+            let bytes = slice(serialized as *const u8, size, "serializedState")?;
+            deserialise_into(c, bytes, s)
         }
-        Ok(())
     })
 }
 

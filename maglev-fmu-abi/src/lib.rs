@@ -1,4 +1,4 @@
-//! The C functions of FMI 2.0 for maglev's FMUs, around [`maglev_fmu::Instance`].
+//! The C functions of FMI 2.0 and 3.0 for maglev's FMUs, around [`maglev_fmu::Model`].
 //!
 //! This crate is the one place of `unsafe` for the FMUs: the standard's interface is C, so
 //! every function receives raw pointers from the importer. Each function checks them (a null
@@ -10,4 +10,6 @@
 //! library holds no global state.
 #![deny(unsafe_op_in_unsafe_fn, clippy::undocumented_unsafe_blocks)]
 
+mod common;
 mod fmi2;
+mod fmi3;

@@ -8,16 +8,9 @@ use maglev_sim::Scenario;
 use zip::write::SimpleFileOptions;
 
 use crate::description::{Description, MODEL_IDENTIFIER};
-use crate::model::{Interface, Model};
+use crate::model::{FmiVersion, Interface, Model};
 use crate::plant::{PlantFmu, SCENARIO_FILE};
 use crate::FmuError;
-
-/// The version of the standard an FMU follows.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FmiVersion {
-    /// FMI 2.0.
-    Two,
-}
 
 /// What an FMU holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -47,8 +40,9 @@ pub struct ExportOptions {
     pub fmi: FmiVersion,
     /// What the FMU holds.
     pub model: ModelKind,
-    /// The binary built from `maglev-fmu-abi` (`libmaglev_fmu_abi.so`), copied into the
-    /// archive as `binaries/linux64/maglev.so`.
+    /// The binary built from `maglev-fmu-abi` (`libmaglev_fmu_abi.so`, which has the
+    /// functions of both versions), copied into the archive as `binaries/linux64/maglev.so`
+    /// (FMI 2) or `binaries/x86_64-linux/maglev.so` (FMI 3).
     pub binary: PathBuf,
 }
 
@@ -146,13 +140,14 @@ pub fn export(
         let closed_loop;
         let (instance, dependencies, step_size): (&dyn Model, _, _) = match options.model {
             ModelKind::Plant => {
-                plant = PlantFmu::from_resources(&resources, Interface::ModelExchange)?;
+                plant =
+                    PlantFmu::from_resources(&resources, Interface::ModelExchange, options.fmi)?;
                 let dependencies = plant.dependencies();
                 let step = plant.max_step();
                 (&plant, dependencies, step)
             }
             ModelKind::ClosedLoop => {
-                closed_loop = crate::ClosedLoopFmu::from_resources(&resources)?;
+                closed_loop = crate::ClosedLoopFmu::from_resources(&resources, options.fmi)?;
                 // Outputs at communication points depend on no input (there are none).
                 let dependencies = closed_loop
                     .variables()
@@ -179,14 +174,25 @@ pub fn export(
             model_exchange: options.model == ModelKind::Plant,
         };
         let variables = instance.variables();
-        let unsigned = crate::description::fmi2(variables, &description).map_err(xml_error)?;
-        let guid = guid_of(&unsigned);
-        let text = crate::description::fmi2(variables, &Description { guid: &guid, ..description })
-            .map_err(xml_error)?;
-        let model =
-            serde_json::json!({ "guid": guid, "model": options.model.name(), "fmi": "2.0" });
+        let write = match options.fmi {
+            FmiVersion::Two => crate::description::fmi2,
+            FmiVersion::Three => crate::description::fmi3,
+        };
+        let guid = guid_of(&write(variables, &description).map_err(xml_error)?);
+        let text =
+            write(variables, &Description { guid: &guid, ..description }).map_err(xml_error)?;
+        let model = serde_json::json!({
+            "guid": guid,
+            "model": options.model.name(),
+            "fmi": options.fmi.name(),
+        });
         let partial = staging.join("model.fmu");
-        write_zip(&partial, &text, &binary, &files, &scenario_text, &model.to_string())?;
+        let platform = match options.fmi {
+            FmiVersion::Two => "linux64",
+            FmiVersion::Three => "x86_64-linux",
+        };
+        let archive = Archive { description: &text, binary: &binary, platform, files: &files };
+        write_zip(&partial, &archive, &scenario_text, &model.to_string())?;
         std::fs::rename(&partial, out).map_err(|e| io_error(out, e))?;
         Ok(Exported {
             guid,
@@ -220,14 +226,16 @@ fn tempfile_dir(out: &Path) -> Result<PathBuf, FmuError> {
     Ok(dir)
 }
 
-fn write_zip(
-    path: &Path,
-    description: &str,
-    binary: &[u8],
-    files: &[(String, Vec<u8>)],
-    scenario: &str,
-    model: &str,
-) -> Result<(), FmuError> {
+/// What goes into the archive besides the scenario.
+struct Archive<'a> {
+    description: &'a str,
+    binary: &'a [u8],
+    /// The binaries' folder: `linux64` (FMI 2) or `x86_64-linux` (FMI 3).
+    platform: &'a str,
+    files: &'a [(String, Vec<u8>)],
+}
+
+fn write_zip(path: &Path, archive: &Archive, scenario: &str, model: &str) -> Result<(), FmuError> {
     let file = std::fs::File::create(path).map_err(|e| io_error(path, e))?;
     let mut zip = zip::ZipWriter::new(std::io::BufWriter::new(file));
     // Fixed times: the same model gives the same archive.
@@ -239,11 +247,12 @@ fn write_zip(
         zip.start_file(name, options.unix_permissions(mode)).map_err(zip_error)?;
         zip.write_all(bytes).map_err(|e| io_error(path, e))
     };
-    add("modelDescription.xml", description.as_bytes(), 0o644)?;
-    add(&format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), binary, 0o755)?;
+    add("modelDescription.xml", archive.description.as_bytes(), 0o644)?;
+    let binary = format!("binaries/{}/{MODEL_IDENTIFIER}.so", archive.platform);
+    add(&binary, archive.binary, 0o755)?;
     add(&format!("resources/{SCENARIO_FILE}"), scenario.as_bytes(), 0o644)?;
     add(&format!("resources/{MODEL_FILE}"), model.as_bytes(), 0o644)?;
-    for (name, bytes) in files {
+    for (name, bytes) in archive.files {
         add(&format!("resources/{name}"), bytes, 0o644)?;
     }
     let writer = zip.finish().map_err(zip_error)?;

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use maglev_sim::{Discard, RunControl, Scenario, Simulation, StopReason};
 
-use crate::model::{Interface, Mode, Model};
+use crate::model::{FmiVersion, Interface, Mode, Model};
 use crate::plant::SCENARIO_FILE;
 use crate::variables::{edited_scenario, Causality, Role, Type, Variables};
 use crate::FmuError;
@@ -20,6 +20,7 @@ pub struct ClosedLoopFmu {
     sim: Simulation,
     parameters: Vec<f64>,
     scenario_changed: bool,
+    fmi: FmiVersion,
     mode: Mode,
     time: f64,
     row: Vec<f64>,
@@ -41,20 +42,23 @@ fn sim_error(e: impl std::fmt::Display) -> FmuError {
 
 impl ClosedLoopFmu {
     /// The instance of the FMU whose resources folder is `resources`.
-    pub fn from_resources(resources: &Path) -> Result<ClosedLoopFmu, FmuError> {
+    pub fn from_resources(resources: &Path, fmi: FmiVersion) -> Result<ClosedLoopFmu, FmuError> {
         let file = resources.join(SCENARIO_FILE);
         let scenario = Scenario::read(&file).map_err(sim_error)?;
-        ClosedLoopFmu::new(scenario)
+        ClosedLoopFmu::new(scenario, fmi)
     }
 
-    /// The closed loop of `scenario`.
-    pub fn new(scenario: Scenario) -> Result<ClosedLoopFmu, FmuError> {
+    /// The closed loop of `scenario`, with the variables of version `fmi` of the standard.
+    pub fn new(scenario: Scenario, fmi: FmiVersion) -> Result<ClosedLoopFmu, FmuError> {
         let sim = Simulation::new(&scenario).map_err(sim_error)?;
         let (columns, points) = sim.columns();
         let names: Vec<String> = columns.iter().map(|c| c.name(points)).collect();
         let units: Vec<&'static str> =
             columns.iter().map(|c| c.quantity().map_or("", |q| unit(q.unit()))).collect();
-        let variables = Variables::of_closed_loop(&scenario, &names, &units);
+        let mut variables = Variables::of_closed_loop(&scenario, &names, &units);
+        if fmi == FmiVersion::Three {
+            variables.add_fmi3_variables(&[]);
+        }
         let parameters = variables
             .list
             .iter()
@@ -68,6 +72,7 @@ impl ClosedLoopFmu {
             sim,
             parameters,
             scenario_changed: false,
+            fmi,
             mode: Mode::Instantiated,
             time: 0.0,
             row,
@@ -214,7 +219,7 @@ impl Model for ClosedLoopFmu {
     }
 
     fn reset(&mut self) -> Result<(), FmuError> {
-        *self = ClosedLoopFmu::new(self.scenario.clone())?;
+        *self = ClosedLoopFmu::new(self.scenario.clone(), self.fmi)?;
         Ok(())
     }
 
@@ -226,7 +231,8 @@ impl Model for ClosedLoopFmu {
         match variable.role {
             Role::Column(i) => Ok(self.row[i]),
             Role::Parameter(i) => Ok(self.parameters[i]),
-            _ => unreachable!("a closed loop has columns and parameters"),
+            Role::Time => Ok(self.time),
+            _ => unreachable!("a closed loop has columns, parameters and time"),
         }
     }
 

@@ -31,10 +31,10 @@ mod model;
 mod plant;
 mod variables;
 
-pub use archive::{export, ExportOptions, Exported, FmiVersion, ModelKind, MODEL_FILE};
+pub use archive::{export, ExportOptions, Exported, ModelKind, MODEL_FILE};
 pub use closed_loop::ClosedLoopFmu;
 pub use description::MODEL_IDENTIFIER;
-pub use model::{Interface, Mode, Model};
+pub use model::{FmiVersion, Interface, Mode, Model};
 pub use plant::{instantiate, resource_folder, PlantFmu, Snapshot, SCENARIO_FILE};
 pub use variables::{Causality, Role, Target, Type, Variable, Variables};
 

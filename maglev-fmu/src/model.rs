@@ -31,6 +31,25 @@ pub enum Mode {
     Terminated,
 }
 
+/// The version of the standard an FMU follows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FmiVersion {
+    /// FMI 2.0.
+    Two,
+    /// FMI 3.0.
+    Three,
+}
+
+impl FmiVersion {
+    /// `2.0` or `3.0`, as the model description's `fmiVersion`.
+    pub fn name(self) -> &'static str {
+        match self {
+            FmiVersion::Two => "2.0",
+            FmiVersion::Three => "3.0",
+        }
+    }
+}
+
 /// The error of a call that `model` does not support.
 fn unsupported(call: &str, model: &str) -> FmuError {
     FmuError::error(format!("{call}: not supported by the {model} FMU"))
@@ -112,6 +131,16 @@ pub trait Model {
     /// Model Exchange: the discrete states at an event; true if one changed.
     fn new_discrete_states(&mut self) -> Result<bool, FmuError> {
         Err(unsupported("newDiscreteStates", self.kind()))
+    }
+    /// FMI 3: v_known = Jᵀ v_unknown (the adjoint derivative), exact.
+    fn adjoint_derivative(
+        &mut self,
+        _unknowns: &[u32],
+        _knowns: &[u32],
+        _seed: &[f64],
+        _out: &mut [f64],
+    ) -> Result<(), FmuError> {
+        Err(unsupported("getAdjointDerivative", self.kind()))
     }
     /// dv_unknown = J dv_known, exact.
     fn directional_derivative(

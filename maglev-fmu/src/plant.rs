@@ -10,7 +10,7 @@ use maglev_sim::{
 use nalgebra::{DMatrix, Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::model::{Interface, Mode, Model};
+use crate::model::{FmiVersion, Interface, Mode, Model};
 use crate::variables::{edited_scenario, Causality, Role, Target, Type, Variables};
 use crate::FmuError;
 
@@ -23,6 +23,7 @@ pub struct PlantFmu {
     variables: Variables,
     plant: OpenLoopPlant,
     interface: Interface,
+    fmi: FmiVersion,
     mode: Mode,
     time: f64,
     x: Vec<f64>,
@@ -95,14 +96,19 @@ fn sim_error(e: SimError) -> FmuError {
 }
 
 /// The instance `fmi2Instantiate` makes: the FMU's resources at the URI `resource_location`
-/// (`file:///...`, percent-encoded), checked against the model description's `guid`; the plant
-/// or the closed loop, as the export wrote in `resources/maglev-fmu.json`.
+/// (`file:///...`, percent-encoded; FMI 3 gives a path, which is taken as it is), checked
+/// against the model description's `guid` (FMI 3's instantiation token); the plant or the
+/// closed loop, as the export wrote in `resources/maglev-fmu.json`.
 pub fn instantiate(
     resource_location: &str,
     guid: &str,
     interface: Interface,
 ) -> Result<Box<dyn Model>, FmuError> {
-    let resources = resource_folder(resource_location)?;
+    let resources = if resource_location.starts_with("file:") {
+        resource_folder(resource_location)?
+    } else {
+        std::path::PathBuf::from(resource_location)
+    };
     let path = resources.join(crate::MODEL_FILE);
     let text = std::fs::read_to_string(&path)
         .map_err(|e| FmuError::error(format!("{}: {e}", path.display())))?;
@@ -115,10 +121,14 @@ pub fn instantiate(
              export?)"
         )));
     }
+    let fmi = match model["fmi"].as_str() {
+        Some("3.0") => FmiVersion::Three,
+        _ => FmiVersion::Two,
+    };
     match (model["model"].as_str(), interface) {
-        (Some("plant"), _) => Ok(Box::new(PlantFmu::from_resources(&resources, interface)?)),
+        (Some("plant"), _) => Ok(Box::new(PlantFmu::from_resources(&resources, interface, fmi)?)),
         (Some("closed-loop"), Interface::CoSimulation) => {
-            Ok(Box::new(crate::ClosedLoopFmu::from_resources(&resources)?))
+            Ok(Box::new(crate::ClosedLoopFmu::from_resources(&resources, fmi)?))
         }
         (Some("closed-loop"), Interface::ModelExchange) => Err(FmuError::error(
             "the closed-loop FMU is Co-Simulation only: its controllers are sampled",
@@ -158,16 +168,33 @@ pub fn resource_folder(uri: &str) -> Result<std::path::PathBuf, FmuError> {
 impl PlantFmu {
     /// The instance of the FMU whose resources folder is `resources` (its scenario file with
     /// the geometry and table it names).
-    pub fn from_resources(resources: &Path, interface: Interface) -> Result<PlantFmu, FmuError> {
+    pub fn from_resources(
+        resources: &Path,
+        interface: Interface,
+        fmi: FmiVersion,
+    ) -> Result<PlantFmu, FmuError> {
         let file = resources.join(SCENARIO_FILE);
         let scenario = Scenario::read(&file).map_err(|e| FmuError::error(e.to_string()))?;
-        PlantFmu::new(scenario, interface)
+        PlantFmu::new(scenario, interface, fmi)
     }
 
-    /// The instance of the plant of `scenario`.
-    pub fn new(scenario: Scenario, interface: Interface) -> Result<PlantFmu, FmuError> {
+    /// The instance of the plant of `scenario`, with the variables of version `fmi` of the
+    /// standard.
+    pub fn new(
+        scenario: Scenario,
+        interface: Interface,
+        fmi: FmiVersion,
+    ) -> Result<PlantFmu, FmuError> {
         let plant = OpenLoopPlant::new(&scenario).map_err(|e| FmuError::error(e.to_string()))?;
-        let variables = Variables::of_plant(&scenario, &plant);
+        let mut variables = Variables::of_plant(&scenario, &plant);
+        if fmi == FmiVersion::Three {
+            let names: Vec<String> = plant
+                .head_names()
+                .iter()
+                .flat_map(|h| [format!("{h}.lower_stop"), format!("{h}.upper_stop")])
+                .collect();
+            variables.add_fmi3_variables(&names);
+        }
         let parameters = variables
             .parameters
             .iter()
@@ -191,6 +218,7 @@ impl PlantFmu {
             variables,
             plant,
             interface,
+            fmi,
             mode: Mode::Instantiated,
             time: 0.0,
             cache: Cache::default(),
@@ -360,6 +388,41 @@ impl PlantFmu {
         }
     }
 
+    /// The whole Jacobian's rows of `unknowns` and columns of `knowns`, or the error naming the
+    /// first that is neither a derivative or output, nor a state or input.
+    fn rows_and_columns(
+        &self,
+        unknowns: &[u32],
+        knowns: &[u32],
+    ) -> Result<(Vec<usize>, Vec<usize>), FmuError> {
+        let name = |r: u32| {
+            self.variables.list.get(r as usize).map_or(format!("#{r}"), |v| v.name.clone())
+        };
+        let rows = unknowns
+            .iter()
+            .map(|&r| {
+                self.unknown_row(r).ok_or_else(|| {
+                    FmuError::error(format!(
+                        "the derivative of `{}`: not a state derivative or an output",
+                        name(r)
+                    ))
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        let columns = knowns
+            .iter()
+            .map(|&r| {
+                self.known_column(r).ok_or_else(|| {
+                    FmuError::error(format!(
+                        "a derivative by `{}`: not a state or an input",
+                        name(r)
+                    ))
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        Ok((rows, columns))
+    }
+
     /// The structure of the Jacobian: for each derivative and output, the value references
     /// of the states and inputs it depends on, from the exact Jacobian's entries that are not
     /// zero at the start state and at three states about it (Y' = Yd exactly).
@@ -521,7 +584,7 @@ impl Model for PlantFmu {
 
     /// Back to the state just after instantiation.
     fn reset(&mut self) -> Result<(), FmuError> {
-        let fresh = PlantFmu::new(self.scenario.clone(), self.interface)?;
+        let fresh = PlantFmu::new(self.scenario.clone(), self.interface, self.fmi)?;
         *self = fresh;
         Ok(())
     }
@@ -572,6 +635,12 @@ impl Model for PlantFmu {
             Role::Speed => self.outputs()?.speed,
             Role::Pose(i) => self.x[i],
             Role::Parameter(i) => self.parameters[i],
+            Role::Time => self.time,
+            Role::EventIndicator(i) => {
+                let mut z = vec![0.0; self.event_indicator_count()];
+                self.plant.event_indicators(&self.x, &mut z);
+                z[i]
+            }
             Role::Column(_) => unreachable!("the plant has no record columns"),
         })
     }
@@ -688,34 +757,29 @@ impl Model for PlantFmu {
         if seed.len() != knowns.len() || out.len() != unknowns.len() {
             return Err(FmuError::error("directional derivative: lengths do not match"));
         }
-        let name = |r: u32| {
-            self.variables.list.get(r as usize).map_or(format!("#{r}"), |v| v.name.clone())
-        };
-        let rows: Vec<usize> = unknowns
-            .iter()
-            .map(|&r| {
-                self.unknown_row(r).ok_or_else(|| {
-                    FmuError::error(format!(
-                        "directional derivative of `{}`: not a derivative or an output",
-                        name(r)
-                    ))
-                })
-            })
-            .collect::<Result<_, _>>()?;
-        let columns: Vec<usize> = knowns
-            .iter()
-            .map(|&r| {
-                self.known_column(r).ok_or_else(|| {
-                    FmuError::error(format!(
-                        "directional derivative by `{}`: not a state or an input",
-                        name(r)
-                    ))
-                })
-            })
-            .collect::<Result<_, _>>()?;
+        let (rows, columns) = self.rows_and_columns(unknowns, knowns)?;
         let j = self.jacobian()?;
         for (o, &row) in out.iter_mut().zip(&rows) {
             *o = columns.iter().zip(seed).map(|(&c, s)| j[(row, c)] * s).sum();
+        }
+        Ok(())
+    }
+
+    /// Jᵀ applied to `seed` (one value per unknown), one value per known.
+    fn adjoint_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), FmuError> {
+        if seed.len() != unknowns.len() || out.len() != knowns.len() {
+            return Err(FmuError::error("adjoint derivative: lengths do not match"));
+        }
+        let (rows, columns) = self.rows_and_columns(unknowns, knowns)?;
+        let j = self.jacobian()?;
+        for (o, &column) in out.iter_mut().zip(&columns) {
+            *o = rows.iter().zip(seed).map(|(&r, s)| j[(r, column)] * s).sum();
         }
         Ok(())
     }

@@ -31,6 +31,10 @@ pub enum Role {
     Pose(usize),
     /// Column `i` of the closed loop's recorded row.
     Column(usize),
+    /// The independent variable, time \[s\] (FMI 3 lists it).
+    Time,
+    /// Event indicator `i` (FMI 3 makes them variables).
+    EventIndicator(usize),
     /// A tunable parameter, `i` in [`Variables::parameters`].
     Parameter(usize),
 }
@@ -46,6 +50,8 @@ pub enum Causality {
     Output,
     /// Computed, for inspection (states and their derivatives).
     Local,
+    /// The independent variable (time, in FMI 3).
+    Independent,
 }
 
 /// The number type of a variable.
@@ -331,6 +337,31 @@ impl Variables {
             });
         }
         Variables { list, parameters, states: 0, heads: 0 }
+    }
+
+    /// Appends what FMI 3 has as variables and FMI 2 has not: the time and the event
+    /// indicators (named `event_indicator.NAME`).
+    pub fn add_fmi3_variables(&mut self, event_indicators: &[String]) {
+        self.list.push(Variable {
+            name: "time".into(),
+            role: Role::Time,
+            causality: Causality::Independent,
+            kind: Type::Real,
+            unit: "s",
+            start: None,
+            description: "time".into(),
+        });
+        for (i, name) in event_indicators.iter().enumerate() {
+            self.list.push(Variable {
+                name: format!("event_indicator.{name}"),
+                role: Role::EventIndicator(i),
+                causality: Causality::Local,
+                kind: Type::Real,
+                unit: "",
+                start: None,
+                description: format!("event indicator {name}: positive while the contact holds"),
+            });
+        }
     }
 
     /// The value reference of the variable named `name`.

@@ -20,7 +20,7 @@ fn straight_ride() -> Scenario {
 }
 
 fn started(interface: Interface) -> PlantFmu {
-    let mut instance = PlantFmu::new(straight_ride(), interface).unwrap();
+    let mut instance = PlantFmu::new(straight_ride(), interface, FmiVersion::Two).unwrap();
     instance.setup_experiment(0.0).unwrap();
     instance.enter_initialization().unwrap();
     instance.exit_initialization().unwrap();
@@ -184,7 +184,8 @@ fn a_snapshot_survives_its_bytes_and_replays_the_same_steps() {
 fn scenario_parameters_rebuild_the_plant_and_bad_ones_name_their_field() {
     // A stronger magnet model: at rest on the stops it takes weight off them.
     let mut stock = started(Interface::ModelExchange);
-    let mut instance = PlantFmu::new(straight_ride(), Interface::ModelExchange).unwrap();
+    let mut instance =
+        PlantFmu::new(straight_ride(), Interface::ModelExchange, FmiVersion::Two).unwrap();
     instance.enter_initialization().unwrap();
     let scale = reference(&instance, "/magnet/force_scale");
     instance.set_real(scale, 1.5).unwrap();
@@ -192,7 +193,8 @@ fn scenario_parameters_rebuild_the_plant_and_bad_ones_name_their_field() {
     let gap = reference(&instance, "air_gap.magnet_front_left");
     assert!(instance.get_real(gap).unwrap() < stock.get_real(gap).unwrap());
     // A number the scenario's checks refuse.
-    let mut instance = PlantFmu::new(straight_ride(), Interface::ModelExchange).unwrap();
+    let mut instance =
+        PlantFmu::new(straight_ride(), Interface::ModelExchange, FmiVersion::Two).unwrap();
     instance.enter_initialization().unwrap();
     let entry = reference(&instance, "/guideway/entry_length");
     instance.set_real(entry, -3.0).unwrap();
@@ -200,7 +202,8 @@ fn scenario_parameters_rebuild_the_plant_and_bad_ones_name_their_field() {
     assert_eq!(e.severity, Severity::Error);
     assert!(e.message.contains("entry_length"), "{}", e.message);
     // The load's own parameter.
-    let mut instance = PlantFmu::new(straight_ride(), Interface::ModelExchange).unwrap();
+    let mut instance =
+        PlantFmu::new(straight_ride(), Interface::ModelExchange, FmiVersion::Two).unwrap();
     instance.enter_initialization().unwrap();
     instance.set_real(reference(&instance, "load.mass"), -1.0).unwrap();
     let e = instance.exit_initialization().unwrap_err();

@@ -32,12 +32,8 @@ fn binary() -> Result<PathBuf, CliError> {
 pub fn run(scenario: &Path, out: &Path, fmi: &str, model: &str) -> Result<(), CliError> {
     let fmi = match fmi {
         "2" | "2.0" => FmiVersion::Two,
-        "3" | "3.0" => {
-            return Err(CliError(
-                "`--fmi 3`: FMI 3.0 is not built yet; `--fmi 2` writes an FMI 2.0 FMU".into(),
-            ))
-        }
-        other => return Err(CliError(format!("`--fmi {other}`: give 2"))),
+        "3" | "3.0" => FmiVersion::Three,
+        other => return Err(CliError(format!("`--fmi {other}`: give 2 or 3"))),
     };
     let model = match model {
         "plant" => ModelKind::Plant,
@@ -47,9 +43,10 @@ pub fn run(scenario: &Path, out: &Path, fmi: &str, model: &str) -> Result<(), Cl
     let options = ExportOptions { fmi, model, binary: binary()? };
     let made = export(scenario, &options, out)?;
     super::print_stdout(&format!(
-        "wrote {}: the {} as FMI 2.0 {}, {} variables, {} states, {} event indicators, GUID {}",
+        "wrote {}: the {} as FMI {} {}, {} variables, {} states, {} event indicators, GUID {}",
         out.display(),
         model.name(),
+        fmi.name(),
         if model == ModelKind::Plant {
             "Model Exchange and Co-Simulation"
         } else {

@@ -124,8 +124,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Export a scenario as a Functional Mock-up Unit (FMI 2.0) for Simulink, Modelica tools or
-    /// FMPy.
+    /// Export a scenario as a Functional Mock-up Unit (FMI 2.0 or 3.0) for Simulink, Modelica
+    /// tools or FMPy.
     ///
     /// `--model plant` (Model Exchange and Co-Simulation): the vehicle of the scenario's
     /// geometry with its magnets' voltage equations, stops, drive and guideway. States: Y, Yd
@@ -145,7 +145,7 @@ enum Command {
         /// Where to write the FMU.
         #[arg(long, value_name = "FILE.fmu")]
         out: PathBuf,
-        /// The version of the standard (2).
+        /// The version of the standard: 2 or 3.
         #[arg(long, default_value = "2")]
         fmi: String,
         /// What the FMU holds: `plant` (the controllers are the importer's) or `closed-loop`.

@@ -1,0 +1,272 @@
+//! What the functions of both versions share: the instance behind the importer's pointer,
+//! the logger, and the checked views of the importer's arrays and strings.
+
+use std::ffi::{c_char, c_int, c_void, CStr, CString};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use maglev_fmu::{FmuError, Model, Severity};
+
+/// A status of either version (`fmi2Status` and `fmi3Status` number alike).
+pub type Status = c_int;
+pub const OK: Status = 0;
+pub const DISCARD: Status = 2;
+pub const ERROR: Status = 3;
+pub const FATAL: Status = 4;
+
+/// FMI 2's logger: printf-like (its format string is a message with no conversions).
+pub type Fmi2Logger =
+    unsafe extern "C" fn(*mut c_void, *const c_char, Status, *const c_char, *const c_char, ...);
+
+/// FMI 3's logger: the message as text.
+pub type Fmi3Logger = unsafe extern "C" fn(*mut c_void, Status, *const c_char, *const c_char);
+
+/// Where an instance's messages go.
+#[derive(Clone, Copy)]
+pub enum Logger {
+    /// None given.
+    None,
+    /// FMI 2's callback and its component environment.
+    Fmi2(Fmi2Logger, *mut c_void),
+    /// FMI 3's callback and its instance environment.
+    Fmi3(Fmi3Logger, *mut c_void),
+}
+
+impl Logger {
+    /// Passes `message` with `status` to the importer.
+    pub fn log(self, name: &CStr, status: Status, message: &str) {
+        let category = match status {
+            OK => c"logAll",
+            DISCARD => c"logStatusDiscard",
+            _ => c"logStatusError",
+        };
+        // FMI 2's message is a format string: its '%' doubled, printf-like importers print it
+        // as is, and those that take it as text (FMPy's Python callbacks) read it whole.
+        let text = |m: &str| CString::new(m.replace('\0', " ")).unwrap_or_default();
+        match self {
+            Logger::None => {}
+            Logger::Fmi2(logger, environment) => {
+                let text = text(&message.replace('%', "%%"));
+                // SAFETY: the importer gave this function for exactly this call; every string
+                // passed is NUL-terminated and lives until it returns, and the format has no
+                // conversions.
+                unsafe {
+                    logger(environment, name.as_ptr(), status, category.as_ptr(), text.as_ptr())
+                };
+            }
+            Logger::Fmi3(logger, environment) => {
+                let text = text(message);
+                // SAFETY: as above.
+                unsafe { logger(environment, status, category.as_ptr(), text.as_ptr()) };
+            }
+        }
+    }
+}
+
+/// What an `fmi2Component` or `fmi3Instance` points to.
+pub struct Component {
+    pub instance: Box<dyn Model>,
+    pub name: CString,
+    pub logger: Logger,
+    pub logging_on: bool,
+}
+
+impl Component {
+    /// The component on the heap, as the importer's pointer.
+    pub fn into_raw(self) -> *mut c_void {
+        Box::into_raw(Box::new(self)) as *mut c_void
+    }
+
+    /// Frees a component made by [`Component::into_raw`].
+    ///
+    /// # Safety
+    /// `c` is null or a pointer from [`Component::into_raw`] not freed before.
+    pub unsafe fn free(c: *mut c_void) {
+        if c.is_null() {
+            return;
+        }
+        // SAFETY: the caller's promise.
+        let component = unsafe { Box::from_raw(c as *mut Component) };
+        let _ = catch_unwind(AssertUnwindSafe(move || drop(component)));
+    }
+}
+
+fn status_of(e: &FmuError) -> Status {
+    match e.severity {
+        Severity::Discard => DISCARD,
+        Severity::Error => ERROR,
+    }
+}
+
+/// Makes an instance, logging why it could not be made (and catching a panic).
+pub fn instantiate(
+    name: CString,
+    logger: Logger,
+    logging_on: bool,
+    make: impl FnOnce() -> Result<Box<dyn Model>, FmuError>,
+) -> *mut c_void {
+    match catch_unwind(AssertUnwindSafe(make)) {
+        Ok(Ok(instance)) => Component { instance, name, logger, logging_on }.into_raw(),
+        Ok(Err(e)) => {
+            logger.log(&name, ERROR, &format!("instantiate: {}", e.message));
+            std::ptr::null_mut()
+        }
+        Err(_) => {
+            logger.log(&name, FATAL, "instantiate: internal error");
+            std::ptr::null_mut()
+        }
+    }
+}
+
+/// Runs `f` on the instance behind `c`: null refused, failures logged, panics caught.
+pub fn with(
+    c: *mut c_void,
+    call: &str,
+    f: impl FnOnce(&mut Component) -> Result<(), FmuError>,
+) -> Status {
+    if c.is_null() {
+        return ERROR;
+    }
+    // SAFETY: a non-null instance is one `instantiate` made with `Box::into_raw` and the
+    // importer has not freed (the standard forbids calls after that); the importer makes no
+    // two calls on one instance at once.
+    let component = unsafe { &mut *(c as *mut Component) };
+    match catch_unwind(AssertUnwindSafe(|| f(component))) {
+        Ok(Ok(())) => OK,
+        Ok(Err(e)) => {
+            let status = status_of(&e);
+            component.logger.log(&component.name, status, &format!("{call}: {}", e.message));
+            status
+        }
+        Err(panic) => {
+            let what = panic
+                .downcast_ref::<String>()
+                .map(String::as_str)
+                .or_else(|| panic.downcast_ref::<&str>().copied())
+                .unwrap_or("a panic");
+            let message = format!("{call}: internal error: {what}");
+            component.logger.log(&component.name, FATAL, &message);
+            FATAL
+        }
+    }
+}
+
+/// The slice of `n` values at `p` (empty for n = 0, whatever `p`).
+///
+/// # Safety
+/// `p` must point to `n` initialised values that outlive the returned slice.
+pub unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Result<&'a [T], FmuError> {
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if p.is_null() {
+        return Err(FmuError::error(format!("{what}: a null pointer for {n} values")));
+    }
+    // SAFETY: the caller's promise.
+    Ok(unsafe { std::slice::from_raw_parts(p, n) })
+}
+
+/// As [`slice`], writable.
+///
+/// # Safety
+/// `p` must point to room for `n` values, not otherwise referenced while the slice lives.
+pub unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Result<&'a mut [T], FmuError> {
+    if n == 0 {
+        return Ok(&mut []);
+    }
+    if p.is_null() {
+        return Err(FmuError::error(format!("{what}: a null pointer for {n} values")));
+    }
+    // SAFETY: the caller's promise.
+    Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
+}
+
+/// The string at `s`, if not null and UTF-8.
+///
+/// # Safety
+/// A non-null `s` must be NUL-terminated.
+pub unsafe fn string<'a>(s: *const c_char) -> Option<&'a str> {
+    if s.is_null() {
+        None
+    } else {
+        // SAFETY: the caller's promise.
+        unsafe { CStr::from_ptr(s) }.to_str().ok()
+    }
+}
+
+/// Ok for none of them, else the error that the model has no variables of `kind`.
+pub fn none_of(kind: &str, n: usize) -> Result<(), FmuError> {
+    if n == 0 {
+        Ok(())
+    } else {
+        Err(FmuError::error(format!("this model has no {kind} variables")))
+    }
+}
+
+/// The snapshot behind an FMU state pointer, kept in a box.
+pub type Snapshot = maglev_fmu::Snapshot;
+
+/// Stores `snapshot` at `*state`: in the box already there, or a new one.
+///
+/// # Safety
+/// `state` points to a state pointer that is null or one this library made.
+pub unsafe fn store_state(state: *mut *mut c_void, snapshot: Snapshot) -> Result<(), FmuError> {
+    if state.is_null() {
+        return Err(FmuError::error("a null pointer for the state"));
+    }
+    // SAFETY: the caller's promise.
+    unsafe {
+        if (*state).is_null() {
+            *state = Box::into_raw(Box::new(snapshot)) as *mut c_void;
+        } else {
+            *((*state) as *mut Snapshot) = snapshot;
+        }
+    }
+    Ok(())
+}
+
+/// The snapshot behind a state pointer.
+///
+/// # Safety
+/// `state` is null or a state this library made and has not freed.
+pub unsafe fn state<'a>(state: *mut c_void) -> Result<&'a Snapshot, FmuError> {
+    if state.is_null() {
+        return Err(FmuError::error("a null state"));
+    }
+    // SAFETY: the caller's promise.
+    Ok(unsafe { &*(state as *const Snapshot) })
+}
+
+/// Frees the snapshot at `*state` and nulls it.
+///
+/// # Safety
+/// `state` is null or points to null or a state this library made, freed once here.
+pub unsafe fn free_state(state: *mut *mut c_void) {
+    if state.is_null() {
+        return;
+    }
+    // SAFETY: the caller's promise.
+    unsafe {
+        if !(*state).is_null() {
+            drop(Box::from_raw((*state) as *mut Snapshot));
+            *state = std::ptr::null_mut();
+        }
+    }
+}
+
+/// A state from serialised bytes, stored at `*state` (checked against the instance first).
+///
+/// # Safety
+/// As [`store_state`].
+pub unsafe fn deserialise_into(
+    c: &mut Component,
+    bytes: &[u8],
+    state: *mut *mut c_void,
+) -> Result<(), FmuError> {
+    let snapshot = Snapshot::from_bytes(bytes)?;
+    // A state of another model is refused here, not when it is set.
+    let current = c.instance.snapshot()?;
+    c.instance.restore(&snapshot)?;
+    c.instance.restore(&current)?;
+    // SAFETY: the caller's promise.
+    unsafe { store_state(state, snapshot) }
+}
