@@ -85,15 +85,18 @@ fn fmpy_loads_and_simulates_the_plant_fmu() {
 }
 
 #[test]
-fn fmu_refuses_what_is_not_built_and_names_a_missing_binary() {
+fn fmu_refuses_unknown_choices_and_names_a_missing_binary() {
     let scenario = root().join("scenarios/straight-ride.json");
     let scenario = scenario.to_str().unwrap();
     let dir = common::temp_dir("fmu");
     let out = dir.join("plant.fmu");
     let out = out.to_str().unwrap();
-    let (code, _, stderr) = maglev(&["fmu", scenario, "--out", out, "--model", "closed-loop"]);
+    let (code, _, stderr) = maglev(&["fmu", scenario, "--out", out, "--model", "open"]);
     assert_eq!(code, 1);
     assert!(stderr.contains("closed-loop") && stderr.contains("plant"), "{stderr}");
+    let (code, _, stderr) = maglev(&["fmu", scenario, "--out", out, "--fmi", "1"]);
+    assert_eq!(code, 1);
+    assert!(stderr.contains("`--fmi 1`") && stderr.contains("2 or 3"), "{stderr}");
     let output = Command::new(env!("CARGO_BIN_EXE_maglev"))
         .args(["fmu", scenario, "--out", out])
         .env("MAGLEV_FMU_BINARY", dir.join("no-such.so"))
