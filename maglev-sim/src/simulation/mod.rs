@@ -7,7 +7,8 @@
 //! at one state), `engine.rs` (which engine, and whether a given one fits), `design.rs` (the
 //! controllers' design), `setup.rs` and `start.rs` (building a simulation and its initial
 //! state), `record.rs` (the columns of a row and how each is read), `run.rs` (the run loop,
-//! [`RunControl`], [`RunOutput`], [`StopReason`]), `error.rs`.
+//! [`RunControl`], [`RunOutput`], [`StopReason`]), `jacobian.rs` (the plant's exact
+//! Jacobian), `open_loop.rs` ([`OpenLoopPlant`]: the plant driven from outside), `error.rs`.
 //!
 //! Discrete state: the held controller voltages, the contact state of every stop, the
 //! propulsion phase, the load. The run steps from controller sample to controller sample (and
