@@ -9,6 +9,7 @@ the derivatives the FMU reports, and the stops' equilibrium is checked against t
 """
 
 import ctypes
+import json
 import os
 import pathlib
 import shutil
@@ -306,3 +307,34 @@ def test_a_wrong_guid_is_refused(description, unzipped):
     )
     with pytest.raises(Exception):
         other.instantiate()
+
+
+def test_directional_derivatives_are_maglev_linearizes_matrices(description, unzipped):
+    """At `maglev linearize`'s operating point of the straight ride (1.2 s: levitating, no load
+    yet, no drive), the FMU's directional derivatives are its A, B and C."""
+    done = subprocess.run([MAGLEV, "linearize", str(SCENARIO), "--at", "1.2", "--json"],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    lin = json.loads(done.stdout)
+    r = refs(description)
+    instance = make(description, unzipped)
+    instance.setupExperiment(startTime=0.0)
+    instance.enterInitializationMode()
+    instance.setReal([r[s] for s in lin["states"]], lin["operating_point"])
+    voltages = [r[i] for i in lin["inputs"]]
+    instance.setReal(voltages, lin["operating_voltages"])
+    instance.exitInitializationMode()
+    instance.newDiscreteStates()
+    instance.enterContinuousTimeMode()
+    derivatives = [r[f"der({s})"] for s in lin["states"]]
+    gaps = [r[o] for o in lin["outputs"]]
+    a, b, c = (np.array(lin[k]) for k in ("a", "b", "c"))
+    for j, state in enumerate(lin["states"]):
+        column = instance.getDirectionalDerivative(derivatives + gaps, [r[state]], [1.0])
+        expected = np.concatenate([a[:, j], c[:, j]])
+        assert np.allclose(column, expected, rtol=1e-9, atol=1e-9 * np.abs(a).max()), state
+    for j, vr in enumerate(voltages):
+        column = instance.getDirectionalDerivative(derivatives, [vr], [1.0])
+        assert np.allclose(column, b[:, j], rtol=1e-9, atol=1e-12), j
+    instance.terminate()
+    instance.freeInstance()
