@@ -111,6 +111,30 @@ pub fn run(scenario_path: &Path, json: bool) -> Result<(), CliError> {
     let whole = check.closed_loop;
     if json {
         let mut value = d.to_json();
+        // What the running controller does besides the gains (Fig. 7's limits and sensors):
+        // enough to run it outside (a controller of one's own around the plant FMU).
+        let c = scenario.controller();
+        if let Some(object) = value.as_object_mut() {
+            object.insert(
+                "controller".to_string(),
+                json!({
+                    "set_point": c.set_point,
+                    "sample_frequency": c.sample_frequency,
+                    "filter_time": c.filter_time,
+                    "derivative_time": c.derivative_time,
+                    "voltage_limit": c.voltage_limit,
+                    "current_limit": c.current_limit,
+                    "current_limit_time": c.current_limit_time,
+                    "inductance": d.inductance(),
+                    "anti_windup": c.anti_windup,
+                    "gap_sensor_gain": c.gap_sensor_gain,
+                    "gap_sensor_offset": c.gap_sensor_offset,
+                    "gap_noise_rms": c.gap_noise_rms,
+                    "current_noise_rms": c.current_noise_rms,
+                    "zero_power": c.zero_power.enabled,
+                }),
+            );
+        }
         if let (Some((lin, l)), Some(object)) = (&whole, value.as_object_mut()) {
             let neutral = l.neutral_count();
             let radius = l.radius_without_neutral();
