@@ -43,8 +43,8 @@ fn bench(c: &mut Criterion) {
         b.iter(|| plant.derivative(0.0, black_box(&x), &mut dx).unwrap())
     });
 
-    let mut fmu = PlantFmu::new(levitating.clone(), Interface::ModelExchange, FmiVersion::Two)
-        .unwrap();
+    let mut fmu =
+        PlantFmu::new(levitating.clone(), Interface::ModelExchange, FmiVersion::Two).unwrap();
     started(&mut fmu);
     fmu.enter_continuous_time_mode().unwrap();
     group.bench_function("fmu_get_derivatives", |b| {
