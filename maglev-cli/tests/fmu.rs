@@ -106,9 +106,15 @@ fn fmu_refuses_unknown_choices_and_names_a_missing_binary() {
     assert_eq!(output.status.code(), Some(1));
     assert!(stderr.contains("no-such.so") && stderr.contains("maglev-fmu-abi"), "{stderr}");
     assert!(!Path::new(out).exists(), "a failed export left a file");
+    // A bad scenario is what one hears of first, binary or not.
     let bad = dir.join("bad.json");
     std::fs::write(&bad, r#"{"geometry": "nowhere.json"}"#).unwrap();
-    let (code, _, stderr) = maglev(&["fmu", bad.to_str().unwrap(), "--out", out]);
-    assert_eq!(code, 1);
-    assert!(stderr.contains("bad.json"), "{stderr}");
+    let output = Command::new(env!("CARGO_BIN_EXE_maglev"))
+        .args(["fmu", bad.to_str().unwrap(), "--out", out])
+        .env("MAGLEV_FMU_BINARY", dir.join("no-such.so"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1));
+    assert!(stderr.contains("bad.json") && !stderr.contains("no-such.so"), "{stderr}");
 }

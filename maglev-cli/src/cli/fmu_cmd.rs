@@ -11,22 +11,15 @@ use super::CliError;
 const BINARY: &str = "libmaglev_fmu_abi.so";
 
 /// The FMU binary: `MAGLEV_FMU_BINARY`, else the one beside this executable (both are built
-/// into the same target folder).
+/// into the same target folder). Whether it is there is `export`'s to say, after the scenario
+/// was read: a bad scenario is the first thing to hear of.
 fn binary() -> Result<PathBuf, CliError> {
     if let Some(path) = std::env::var_os("MAGLEV_FMU_BINARY") {
         return Ok(PathBuf::from(path));
     }
     let exe = std::env::current_exe()
         .map_err(|e| CliError(format!("cannot find this executable's folder: {e}")))?;
-    let beside = exe.parent().map(|dir| dir.join(BINARY));
-    match beside {
-        Some(path) if path.is_file() => Ok(path),
-        _ => Err(CliError(format!(
-            "the FMU binary {BINARY} is not beside {}: build it with `cargo build --release -p \
-             maglev-fmu-abi` (or name it in MAGLEV_FMU_BINARY)",
-            exe.display()
-        ))),
-    }
+    Ok(exe.parent().map_or_else(|| PathBuf::from(BINARY), |dir| dir.join(BINARY)))
 }
 
 pub fn run(scenario: &Path, out: &Path, fmi: &str, model: &str) -> Result<(), CliError> {
