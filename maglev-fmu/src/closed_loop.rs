@@ -102,9 +102,9 @@ impl ClosedLoopFmu {
 
     /// Runs to the controller sample nearest `until` and reads the row there.
     fn run_until(&mut self, until: f64) -> Result<(), FmuError> {
-        let output =
-            self.sim.run(&mut Discard, &RunControl::new().until(until)).map_err(sim_error)?;
-        match output.stop {
+        let control = RunControl::new().until(until);
+        let stop = self.sim.run_to_stop(&mut Discard, &control).map_err(sim_error)?;
+        match stop {
             StopReason::Paused { at } => self.time = at,
             StopReason::Completed => {
                 self.time = self.scenario.duration();

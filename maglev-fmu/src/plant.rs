@@ -37,6 +37,9 @@ pub struct PlantFmu {
     /// The inertia of a load per kilogram (the first load event's, scaled by mass), about its
     /// mass centre \[m^2\].
     load_inertia_per_kg: Matrix3<f64>,
+    /// Per value reference: its position among the outputs, if it is one (the row of the
+    /// whole Jacobian after the derivatives).
+    output_index: Vec<Option<usize>>,
     cache: Cache,
 }
 
@@ -207,6 +210,17 @@ impl PlantFmu {
         let mut inputs: Vec<f64> = plant.start_voltages().to_vec();
         inputs.push(0.0);
         let load_inertia_per_kg = first_load_inertia(&scenario);
+        let mut outputs = 0;
+        let output_index = variables
+            .list
+            .iter()
+            .map(|v| {
+                (v.causality == Causality::Output).then(|| {
+                    outputs += 1;
+                    outputs - 1
+                })
+            })
+            .collect();
         Ok(PlantFmu {
             x: plant.start_state().to_vec(),
             state_given: vec![false; variables.states],
@@ -214,6 +228,7 @@ impl PlantFmu {
             parameters,
             scenario_changed: false,
             load_inertia_per_kg,
+            output_index,
             scenario,
             variables,
             plant,
@@ -368,12 +383,7 @@ impl PlantFmu {
         let n = self.x.len();
         match role {
             Role::Derivative(i) => Some(i),
-            Role::AirGap(_)
-            | Role::LateralOffset(_)
-            | Role::Current(_)
-            | Role::Speed
-            | Role::Pose(_) => self.output_roles().iter().position(|r| *r == role).map(|k| n + k),
-            _ => None,
+            _ => self.output_index[reference as usize].map(|k| n + k),
         }
     }
 
@@ -388,39 +398,25 @@ impl PlantFmu {
         }
     }
 
-    /// The whole Jacobian's rows of `unknowns` and columns of `knowns`, or the error naming the
-    /// first that is neither a derivative or output, nor a state or input.
-    fn rows_and_columns(
-        &self,
-        unknowns: &[u32],
-        knowns: &[u32],
-    ) -> Result<(Vec<usize>, Vec<usize>), FmuError> {
+    /// Ok if every unknown is a derivative or an output and every known a state or an input;
+    /// else the error naming the first that is not.
+    fn check_unknowns_and_knowns(&self, unknowns: &[u32], knowns: &[u32]) -> Result<(), FmuError> {
         let name = |r: u32| {
             self.variables.list.get(r as usize).map_or(format!("#{r}"), |v| v.name.clone())
         };
-        let rows = unknowns
-            .iter()
-            .map(|&r| {
-                self.unknown_row(r).ok_or_else(|| {
-                    FmuError::error(format!(
-                        "the derivative of `{}`: not a state derivative or an output",
-                        name(r)
-                    ))
-                })
-            })
-            .collect::<Result<_, _>>()?;
-        let columns = knowns
-            .iter()
-            .map(|&r| {
-                self.known_column(r).ok_or_else(|| {
-                    FmuError::error(format!(
-                        "a derivative by `{}`: not a state or an input",
-                        name(r)
-                    ))
-                })
-            })
-            .collect::<Result<_, _>>()?;
-        Ok((rows, columns))
+        if let Some(&r) = unknowns.iter().find(|&&r| self.unknown_row(r).is_none()) {
+            return Err(FmuError::error(format!(
+                "the derivative of `{}`: not a state derivative or an output",
+                name(r)
+            )));
+        }
+        if let Some(&r) = knowns.iter().find(|&&r| self.known_column(r).is_none()) {
+            return Err(FmuError::error(format!(
+                "a derivative by `{}`: not a state or an input",
+                name(r)
+            )));
+        }
+        Ok(())
     }
 
     /// The structure of the Jacobian: for each derivative and output, the value references
@@ -757,10 +753,15 @@ impl Model for PlantFmu {
         if seed.len() != knowns.len() || out.len() != unknowns.len() {
             return Err(FmuError::error("directional derivative: lengths do not match"));
         }
-        let (rows, columns) = self.rows_and_columns(unknowns, knowns)?;
-        let j = self.jacobian()?;
-        for (o, &row) in out.iter_mut().zip(&rows) {
-            *o = columns.iter().zip(seed).map(|(&c, s)| j[(row, c)] * s).sum();
+        self.check_unknowns_and_knowns(unknowns, knowns)?;
+        self.jacobian()?;
+        let j = self.cache.jacobian.as_ref().expect("just computed");
+        // Checked above: every unknown has a row and every known a column.
+        let row = |r: u32| self.unknown_row(r).unwrap_or(0);
+        let column = |r: u32| self.known_column(r).unwrap_or(0);
+        for (o, &u) in out.iter_mut().zip(unknowns) {
+            let i = row(u);
+            *o = knowns.iter().zip(seed).map(|(&k, s)| j[(i, column(k))] * s).sum();
         }
         Ok(())
     }
@@ -776,10 +777,14 @@ impl Model for PlantFmu {
         if seed.len() != unknowns.len() || out.len() != knowns.len() {
             return Err(FmuError::error("adjoint derivative: lengths do not match"));
         }
-        let (rows, columns) = self.rows_and_columns(unknowns, knowns)?;
-        let j = self.jacobian()?;
-        for (o, &column) in out.iter_mut().zip(&columns) {
-            *o = rows.iter().zip(seed).map(|(&r, s)| j[(r, column)] * s).sum();
+        self.check_unknowns_and_knowns(unknowns, knowns)?;
+        self.jacobian()?;
+        let j = self.cache.jacobian.as_ref().expect("just computed");
+        let row = |r: u32| self.unknown_row(r).unwrap_or(0);
+        let column = |r: u32| self.known_column(r).unwrap_or(0);
+        for (o, &k) in out.iter_mut().zip(knowns) {
+            let c = column(k);
+            *o = unknowns.iter().zip(seed).map(|(&u, s)| j[(row(u), c)] * s).sum();
         }
         Ok(())
     }

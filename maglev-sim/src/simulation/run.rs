@@ -303,6 +303,21 @@ impl Simulation {
         sink: &mut dyn RowSink,
         control: &RunControl,
     ) -> Result<RunOutput, RunError> {
+        let stop = self.run_to_stop(sink, control)?;
+        let output = self.output(stop);
+        sink.finish(&output).map_err(RunError::Sink)?;
+        Ok(output)
+    }
+
+    /// As [`Simulation::run`], returning only why it stopped: neither the [`RunOutput`] (its
+    /// peaks, metrics and violations gathered, the design copied) is made nor the sink
+    /// finished. For a caller that pauses thousands of times, a co-simulation stepping the run
+    /// at each communication point; a last [`Simulation::run`] gives the whole output.
+    pub fn run_to_stop(
+        &mut self,
+        sink: &mut dyn RowSink,
+        control: &RunControl,
+    ) -> Result<StopReason, RunError> {
         if !self.progress.begun {
             sink.begin(&self.columns, &self.points).map_err(RunError::Sink)?;
             self.progress.begun = true;
@@ -329,9 +344,7 @@ impl Simulation {
                 stop
             }
         };
-        let output = self.output(stop);
-        sink.finish(&output).map_err(RunError::Sink)?;
-        Ok(output)
+        Ok(stop)
     }
 
     /// Runs from where the simulation is to its end into a [`TimeSeries`] with room for every
