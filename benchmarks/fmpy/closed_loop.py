@@ -17,7 +17,7 @@ import subprocess
 import tempfile
 import time
 
-from fmpy import simulate_fmu
+from fmpy import extract, simulate_fmu
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 MAGLEV = os.environ.get("MAGLEV", str(ROOT / "target" / "release" / "maglev"))
@@ -47,5 +47,11 @@ with tempfile.TemporaryDirectory() as tmp:
                                        "--quiet"], check=True, capture_output=True))
     fmpy = best(lambda: simulate_fmu(str(fmu), fmi_type="CoSimulation", stop_time=5.0,
                                      output_interval=1e-3, output=[]))
-    print(f"maglev run (no figures): {run * 1e3:.1f} ms")
-    print(f"FMPy, closed-loop FMU:   {fmpy * 1e3:.1f} ms ({fmpy / run:.2f}x)")
+    # The same, with the archive extracted once beforehand (simulate_fmu unzips the 10 MB
+    # binary on every call otherwise).
+    unzipped = extract(str(fmu), str(tmp / "unzipped"))
+    loop = best(lambda: simulate_fmu(unzipped, fmi_type="CoSimulation", stop_time=5.0,
+                                     output_interval=1e-3, output=[]))
+    print(f"maglev run (no figures):            {run * 1e3:.1f} ms")
+    print(f"FMPy, closed-loop FMU:              {fmpy * 1e3:.1f} ms ({fmpy / run:.2f}x)")
+    print(f"FMPy, closed-loop FMU, unzipped:    {loop * 1e3:.1f} ms ({loop / run:.2f}x)")
