@@ -37,6 +37,7 @@ impl Logger {
         let category = match status {
             OK => c"logAll",
             DISCARD => c"logStatusDiscard",
+            FATAL => c"logStatusFatal",
             _ => c"logStatusError",
         };
         // FMI 2's message is a format string: its '%' doubled, printf-like importers print it

@@ -269,11 +269,10 @@ unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, s: fmi2FMUstate) -> fmi2S
 
 #[unsafe(no_mangle)]
 unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status {
-    with(c, "fmi2FreeFMUstate", |_| {
-        // SAFETY: `s` points to null or a state this library made, freed once here.
-        unsafe { free_state(s) };
-        Ok(())
-    })
+    // The state is freed whatever the instance (a null one included): nothing leaks.
+    // SAFETY: `s` points to null or a state this library made, freed once here.
+    unsafe { free_state(s) };
+    with(c, "fmi2FreeFMUstate", |_| Ok(()))
 }
 
 #[unsafe(no_mangle)]

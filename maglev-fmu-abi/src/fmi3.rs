@@ -431,11 +431,10 @@ unsafe extern "C" fn fmi3SetFMUState(instance: fmi3Instance, s: fmi3FMUState) ->
 
 #[unsafe(no_mangle)]
 unsafe extern "C" fn fmi3FreeFMUState(instance: fmi3Instance, s: *mut fmi3FMUState) -> fmi3Status {
-    with(instance, "fmi3FreeFMUState", |_| {
-        // SAFETY: `s` points to null or a state this library made, freed once here.
-        unsafe { free_state(s) };
-        Ok(())
-    })
+    // The state is freed whatever the instance (a null one included): nothing leaks.
+    // SAFETY: `s` points to null or a state this library made, freed once here.
+    unsafe { free_state(s) };
+    with(instance, "fmi3FreeFMUState", |_| Ok(()))
 }
 
 #[unsafe(no_mangle)]

@@ -15,6 +15,9 @@ use crate::FmuError;
 /// multiples of the controller's sample; its outputs are the columns of the run's record at
 /// the last communication point, its parameters every number of the scenario file.
 pub struct ClosedLoopFmu {
+    /// The scenario as exported (reset goes back to it).
+    original: Scenario,
+    /// The scenario with the parameters applied.
     scenario: Scenario,
     variables: Variables,
     sim: Simulation,
@@ -65,8 +68,11 @@ impl ClosedLoopFmu {
             .filter(|v| v.causality == Causality::Parameter)
             .map(|v| v.start.unwrap_or(0.0))
             .collect();
-        let row = vec![0.0; names.len()];
+        let mut sim = sim;
+        // Before initialisation ends the outputs are the start's, before its first sample.
+        let row = sim.current_row().map_err(sim_error)?.to_vec();
         Ok(ClosedLoopFmu {
+            original: scenario.clone(),
             scenario,
             variables,
             sim,
@@ -197,7 +203,7 @@ impl Model for ClosedLoopFmu {
     fn exit_initialization(&mut self) -> Result<(), FmuError> {
         self.require(&[Mode::Initialization], "exitInitializationMode")?;
         if self.scenario_changed {
-            let edited = edited_scenario(&self.scenario, &self.variables, &self.parameters)?;
+            let edited = edited_scenario(&self.original, &self.variables, &self.parameters)?;
             let sim = Simulation::new(&edited).map_err(sim_error)?;
             if sim.columns().0.len() != self.row.len() {
                 return Err(FmuError::error(
@@ -219,7 +225,7 @@ impl Model for ClosedLoopFmu {
     }
 
     fn reset(&mut self) -> Result<(), FmuError> {
-        *self = ClosedLoopFmu::new(self.scenario.clone(), self.fmi)?;
+        *self = ClosedLoopFmu::new(self.original.clone(), self.fmi)?;
         Ok(())
     }
 
@@ -267,19 +273,20 @@ impl Model for ClosedLoopFmu {
         self.require(&[Mode::Step], "doStep")?;
         let ts = self.sim.sample_period();
         let samples = step / ts;
-        if !(step > 0.0) || (samples - samples.round()).abs() > 1e-6 * samples.max(1.0) {
+        if !(samples.round() >= 1.0) || (samples - samples.round()).abs() > 1e-6 {
             return Err(FmuError::error(format!(
                 "the communication step {step} s is not a positive multiple of the controller's \
                  sample {ts} s"
             )));
         }
-        if (time - self.time).abs() > 0.5 * ts {
+        if (time - self.time).abs() > 1e-9 * ts.max(self.time.abs()) {
             return Err(FmuError::error(format!(
                 "doStep from t = {time} s, but the FMU is at t = {} s",
                 self.time
             )));
         }
-        let end = time + step;
+        // From where the FMU is (the importer's sum of steps may differ in its last bits).
+        let end = self.time + samples.round() * ts;
         if self.finished || end > self.scenario.duration() + 0.5 * ts {
             return Err(FmuError::discard(format!(
                 "the scenario ends at t = {} s; a step to {end} s goes beyond it",

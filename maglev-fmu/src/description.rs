@@ -85,9 +85,9 @@ fn units_categories_experiment(w: &mut Xml, d: &Description) -> std::io::Result<
     })?;
     w.create_element("LogCategories").write_inner_content(|w| {
         for (name, description) in [
-            ("logStatusWarning", "warnings: a magnet clamped to its model's range"),
             ("logStatusDiscard", "a call the model could not compute at this state"),
             ("logStatusError", "errors: a wrong call, a bad parameter"),
+            ("logStatusFatal", "an internal error: the instance cannot go on"),
             ("logAll", "every message"),
         ] {
             w.create_element("Category")

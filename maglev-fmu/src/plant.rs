@@ -19,6 +19,9 @@ pub const SCENARIO_FILE: &str = "scenario.json";
 
 /// The plant FMU's model: a scenario's [`OpenLoopPlant`] with the values the importer set.
 pub struct PlantFmu {
+    /// The scenario as exported (reset goes back to it).
+    original: Scenario,
+    /// The scenario with the parameters applied.
     scenario: Scenario,
     variables: Variables,
     plant: OpenLoopPlant,
@@ -229,6 +232,7 @@ impl PlantFmu {
             scenario_changed: false,
             load_inertia_per_kg,
             output_index,
+            original: scenario.clone(),
             scenario,
             variables,
             plant,
@@ -258,6 +262,62 @@ impl PlantFmu {
         }
     }
 
+    /// What the values set before initialisation ends make of the model: the plant built
+    /// again if a number of the scenario changed, the load, the states not set at the start,
+    /// the inputs, the stops' contacts as the state presses them. Done when initialisation
+    /// ends, and before a value is computed in initialisation mode (an importer reads the
+    /// initial unknowns there).
+    fn apply_parameters(&mut self) -> Result<(), FmuError> {
+        if self.scenario_changed {
+            let edited = edited_scenario(&self.original, &self.variables, &self.parameters)?;
+            let plant = OpenLoopPlant::new(&edited).map_err(|e| FmuError::error(e.to_string()))?;
+            if plant.state_dimension() != self.variables.states {
+                return Err(FmuError::error(
+                    "the parameters changed the number of states; export the FMU again",
+                ));
+            }
+            self.plant = plant;
+            self.scenario = edited;
+            self.scenario_changed = false;
+        }
+        self.apply_load()?;
+        for (i, given) in self.state_given.iter().enumerate() {
+            if !given {
+                self.x[i] = self.plant.start_state()[i];
+            }
+        }
+        self.apply_inputs();
+        self.plant.settle_contacts(&self.x);
+        self.invalidate();
+        Ok(())
+    }
+
+    /// Puts the load of the `load.*` parameters on the vehicle body.
+    fn apply_load(&mut self) -> Result<(), FmuError> {
+        let load_mass = self.parameter(Target::LoadMass);
+        if !(load_mass >= 0.0) || !load_mass.is_finite() {
+            return Err(FmuError::error(format!(
+                "parameter `load.mass`: must be >= 0 kg and finite, found {load_mass}"
+            )));
+        }
+        let position = Vector3::from_fn(|i, _| self.parameter(Target::LoadPosition(i)));
+        if position.iter().any(|p| !p.is_finite()) {
+            return Err(FmuError::error("parameters `load.x/y/z`: must be finite"));
+        }
+        let load =
+            Load { mass: load_mass, position, inertia: self.load_inertia_per_kg * load_mass };
+        self.plant.set_load((load_mass > 0.0).then_some(&load));
+        Ok(())
+    }
+
+    /// In initialisation mode, the values set so far applied before anything is computed.
+    fn ready(&mut self) -> Result<(), FmuError> {
+        if self.mode == Mode::Initialization {
+            self.apply_parameters()?;
+        }
+        Ok(())
+    }
+
     fn parameter(&self, target: Target) -> f64 {
         let i = self.variables.parameters.iter().position(|t| *t == target).expect("a parameter");
         self.parameters[i]
@@ -277,6 +337,9 @@ impl PlantFmu {
     }
 
     fn set_value(&mut self, reference: u32, value: f64) -> Result<(), FmuError> {
+        if self.mode == Mode::Terminated {
+            return Err(FmuError::error("no value may be set once terminated"));
+        }
         let variable = self.variable(reference)?.clone();
         let before_start = matches!(self.mode, Mode::Instantiated | Mode::Initialization);
         if !value.is_finite() {
@@ -532,39 +595,7 @@ impl Model for PlantFmu {
     /// mode (Co-Simulation).
     fn exit_initialization(&mut self) -> Result<(), FmuError> {
         self.require(&[Mode::Initialization], "exitInitializationMode")?;
-        if self.scenario_changed {
-            let edited = edited_scenario(&self.scenario, &self.variables, &self.parameters)?;
-            let plant = OpenLoopPlant::new(&edited).map_err(|e| FmuError::error(e.to_string()))?;
-            if plant.state_dimension() != self.variables.states {
-                return Err(FmuError::error(
-                    "the parameters changed the number of states; export the FMU again",
-                ));
-            }
-            self.plant = plant;
-            self.scenario = edited;
-            self.scenario_changed = false;
-        }
-        let load_mass = self.parameter(Target::LoadMass);
-        if !(load_mass >= 0.0) || !load_mass.is_finite() {
-            return Err(FmuError::error(format!(
-                "parameter `load.mass`: must be >= 0 kg and finite, found {load_mass}"
-            )));
-        }
-        let position = Vector3::from_fn(|i, _| self.parameter(Target::LoadPosition(i)));
-        if position.iter().any(|p| !p.is_finite()) {
-            return Err(FmuError::error("parameters `load.x/y/z`: must be finite"));
-        }
-        let load =
-            Load { mass: load_mass, position, inertia: self.load_inertia_per_kg * load_mass };
-        self.plant.set_load((load_mass > 0.0).then_some(&load));
-        for (i, given) in self.state_given.iter().enumerate() {
-            if !given {
-                self.x[i] = self.plant.start_state()[i];
-            }
-        }
-        self.apply_inputs();
-        self.plant.settle_contacts(&self.x);
-        self.invalidate();
+        self.apply_parameters()?;
         self.mode = match self.interface {
             Interface::ModelExchange => Mode::Event,
             Interface::CoSimulation => Mode::Step,
@@ -580,7 +611,7 @@ impl Model for PlantFmu {
 
     /// Back to the state just after instantiation.
     fn reset(&mut self) -> Result<(), FmuError> {
-        let fresh = PlantFmu::new(self.scenario.clone(), self.interface, self.fmi)?;
+        let fresh = PlantFmu::new(self.original.clone(), self.interface, self.fmi)?;
         *self = fresh;
         Ok(())
     }
@@ -616,6 +647,7 @@ impl Model for PlantFmu {
 
     /// Reads a real variable at the current time, state and inputs.
     fn get_real(&mut self, reference: u32) -> Result<f64, FmuError> {
+        self.ready()?;
         let variable = self.variable(reference)?;
         if variable.kind != Type::Real {
             return Err(FmuError::error(format!("`{}` is not a real variable", variable.name)));
@@ -643,6 +675,7 @@ impl Model for PlantFmu {
 
     /// Sets the time (Model Exchange) \[s\].
     fn set_time(&mut self, time: f64) -> Result<(), FmuError> {
+        self.require(&[Mode::Event, Mode::ContinuousTime], "setTime")?;
         if !time.is_finite() {
             return Err(FmuError::error(format!("the time {time} is not finite")));
         }
@@ -653,6 +686,7 @@ impl Model for PlantFmu {
 
     /// Sets the continuous states (Model Exchange).
     fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), FmuError> {
+        self.require(&[Mode::Event, Mode::ContinuousTime], "setContinuousStates")?;
         self.check_length(x.len(), "continuous states")?;
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
             let name = &self.variables.list[i].name;
@@ -730,6 +764,8 @@ impl Model for PlantFmu {
                 self.time
             )));
         }
+        let before = self.x.clone();
+        let contacts = self.plant.contacts().to_vec();
         let result = self.plant.advance(self.time, &mut self.x, time + step);
         self.invalidate();
         match result {
@@ -737,7 +773,12 @@ impl Model for PlantFmu {
                 self.time = time + step;
                 Ok(())
             }
-            Err(e) => Err(FmuError::discard(e.to_string())),
+            // Discarded: the instance stays at the start of the step (time, state, contacts).
+            Err(e) => {
+                self.x = before;
+                self.plant.set_contacts(&contacts);
+                Err(FmuError::discard(e.to_string()))
+            }
         }
     }
 
@@ -753,6 +794,7 @@ impl Model for PlantFmu {
         if seed.len() != knowns.len() || out.len() != unknowns.len() {
             return Err(FmuError::error("directional derivative: lengths do not match"));
         }
+        self.ready()?;
         self.check_unknowns_and_knowns(unknowns, knowns)?;
         self.jacobian()?;
         let j = self.cache.jacobian.as_ref().expect("just computed");
@@ -777,6 +819,7 @@ impl Model for PlantFmu {
         if seed.len() != unknowns.len() || out.len() != knowns.len() {
             return Err(FmuError::error("adjoint derivative: lengths do not match"));
         }
+        self.ready()?;
         self.check_unknowns_and_knowns(unknowns, knowns)?;
         self.jacobian()?;
         let j = self.cache.jacobian.as_ref().expect("just computed");
@@ -839,7 +882,13 @@ impl Model for PlantFmu {
         self.state_given.clone_from(&snapshot.state_given);
         self.inputs.clone_from(&snapshot.inputs);
         self.parameters.clone_from(&snapshot.parameters);
-        self.mode = mode;
+        // A state of the other interface's instance continues in this one's mode.
+        self.mode = match (mode, self.interface) {
+            (Mode::Event | Mode::ContinuousTime, Interface::CoSimulation) => Mode::Step,
+            (Mode::Step, Interface::ModelExchange) => Mode::Event,
+            (mode, _) => mode,
+        };
+        self.apply_load()?;
         self.apply_inputs();
         self.plant.set_contacts(&contacts);
         self.invalidate();

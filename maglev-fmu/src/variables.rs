@@ -386,7 +386,8 @@ fn scenario_numbers(
     let escape = |key: &str| key.replace('~', "~0").replace('/', "~1");
     match value {
         serde_json::Value::Number(n) => {
-            let integer = n.is_i64() || n.is_u64();
+            // An integer parameter where FMI 2's 32-bit Integer holds it; else a real one.
+            let integer = n.as_i64().is_some_and(|i| i32::try_from(i).is_ok());
             out.push((pointer.clone(), n.as_f64().unwrap_or(0.0), integer));
         }
         serde_json::Value::Object(map) => {

@@ -331,3 +331,43 @@ fn resource_locations_are_read_as_file_uris() {
         .unwrap();
     assert!(e.message.contains("/nowhere/at/all"), "{}", e.message);
 }
+
+/// The event indicators say exactly when the stops' contacts switch: at states about the lower
+/// and the upper stop, pressing in and pulling away, free and in contact, an indicator is at
+/// or below zero if and only if `update_contacts` changes that head's contact.
+#[test]
+fn event_indicators_cross_zero_exactly_where_a_contact_switches() {
+    use maglev_sim::plant::track::Contact;
+    let mut plant = maglev_sim::OpenLoopPlant::new(&straight_ride()).unwrap();
+    let nc = plant.coordinate_count();
+    let start = plant.start_state().to_vec();
+    let heads = plant.head_names().len();
+    let mut indicators = vec![0.0; 2 * heads];
+    let (mut checked, mut switched) = (0, 0);
+    // z up: a larger z is a smaller gap. From about the lower stop (the start presses it) up
+    // to about the upper one (2.5 mm higher).
+    for dz in [-2e-5, -2e-6, 0.0, 2e-6, 2e-5, 2.45e-3, 2.5e-3, 2.52e-3, 2.6e-3] {
+        for rate in [-0.05, -1e-3, 0.0, 1e-3, 0.05] {
+            for contact in [Contact::None, Contact::Lower, Contact::Upper] {
+                let mut x = start.clone();
+                x[2] += dz;
+                x[nc + 2] = rate;
+                plant.set_contacts(&vec![contact; heads]);
+                plant.event_indicators(&x, &mut indicators);
+                plant.update_contacts(&x);
+                for (h, now) in plant.contacts().iter().enumerate() {
+                    let fires = indicators[2 * h] <= 0.0 || indicators[2 * h + 1] <= 0.0;
+                    assert_eq!(
+                        fires,
+                        *now != contact,
+                        "head {h}, dz {dz}, rate {rate}, from {contact:?} to {now:?}: {:?}",
+                        &indicators[2 * h..2 * h + 2]
+                    );
+                    checked += 1;
+                    switched += usize::from(*now != contact);
+                }
+            }
+        }
+    }
+    assert!(switched > 10 && switched < checked - 10, "{switched} of {checked} switched");
+}

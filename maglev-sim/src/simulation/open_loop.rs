@@ -188,10 +188,13 @@ impl OpenLoopPlant {
         })
     }
 
-    /// The event indicators at x, [`EVENT_INDICATORS_PER_HEAD`] per head, each positive
-    /// while the head's contact state holds and crossing zero where a stop is reached or
-    /// left: free, the distances to the lower and the upper stop (lower_gap - delta,
-    /// delta - upper_gap); on a stop, its contact force (pushing is positive) and 1.
+    /// The event indicators at x, [`EVENT_INDICATORS_PER_HEAD`] per head, in metres, each
+    /// positive while the head's contact state holds and at or below zero exactly where
+    /// [`OpenLoopPlant::update_contacts`] would change it (`Stops::next_contact`): free, a stop
+    /// is entered where the gap passes it and its spring-damper would push, so the indicator
+    /// of the lower stop is max(lower_gap - delta, -F_lower / k) and that of the upper stop
+    /// max(delta - upper_gap, F_upper / k); on a stop, it is left where the contact force
+    /// F / k changes sign (the other indicator is 1).
     pub fn event_indicators(&mut self, x: &[f64], out: &mut [f64]) {
         self.load_state(x);
         let stops = self.sim.plant.model.stops;
@@ -199,10 +202,15 @@ impl OpenLoopPlant {
         for ((indicators, &(gap, rate)), contact) in
             out.chunks_mut(EVENT_INDICATORS_PER_HEAD).zip(&gaps).zip(&self.sim.plant.held.contacts)
         {
+            // The contact forces as the stops' deflections (m): comparable with the gaps.
+            let lower = stops.force(Contact::Lower, gap, rate) / stops.stiffness;
+            let upper = stops.force(Contact::Upper, gap, rate) / stops.stiffness;
             let pair = match contact {
-                Contact::None => [stops.lower_gap - gap, gap - stops.upper_gap],
-                Contact::Lower => [stops.force(Contact::Lower, gap, rate), 1.0],
-                Contact::Upper => [1.0, -stops.force(Contact::Upper, gap, rate)],
+                Contact::None => {
+                    [(stops.lower_gap - gap).max(-lower), (gap - stops.upper_gap).max(upper)]
+                }
+                Contact::Lower => [lower, 1.0],
+                Contact::Upper => [1.0, -upper],
             };
             indicators.copy_from_slice(&pair);
         }
