@@ -484,7 +484,8 @@ impl PlantFmu {
 
     /// The structure of the Jacobian: for each derivative and output, the value references
     /// of the states and inputs it depends on, from the exact Jacobian's entries that are not
-    /// zero at the start state and at three states about it (Y' = Yd exactly).
+    /// zero at the start state and at three states about it (Y' = Yd exactly), a row that
+    /// depends on one coordinate (or rate) at those states taken to depend on all of them.
     pub fn dependencies(&mut self) -> Vec<(u32, Vec<u32>)> {
         let nc = self.plant.coordinate_count();
         let start = self.x.clone();
@@ -517,14 +518,24 @@ impl PlantFmu {
                 Role::Derivative(i) if i < nc => {
                     self.variables.reference_of(Role::State(nc + i)).into_iter().collect()
                 }
-                _ => knowns
-                    .iter()
-                    .copied()
-                    .filter(|&k| {
-                        let c = self.known_column(k).expect("a known");
-                        pattern.as_ref().is_none_or(|p| p[(row, c)])
-                    })
-                    .collect(),
+                _ => {
+                    // Whether the row depends on column c at some sampled state; and on the
+                    // coordinates, or the rates, as a group: the guideway's bend, another
+                    // contact or pose can bring in a coordinate or rate that is idle at the
+                    // states sampled, so a row that has one has them all.
+                    let at = |c: usize| pattern.as_ref().is_none_or(|p| p[(row, c)]);
+                    let coordinates = (0..nc).any(at);
+                    let rates = (nc..2 * nc).any(at);
+                    knowns
+                        .iter()
+                        .copied()
+                        .filter(|&k| match self.known_column(k).expect("a known") {
+                            c if c < nc => coordinates,
+                            c if c < 2 * nc => rates,
+                            c => at(c),
+                        })
+                        .collect()
+                }
             };
             result.push((r, depends));
         }
