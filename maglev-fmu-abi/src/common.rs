@@ -1,8 +1,10 @@
 //! What the functions of both versions share: the instance behind the importer's pointer,
 //! the logger, and the checked views of the importer's arrays and strings.
 
+use std::collections::BTreeSet;
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::Mutex;
 
 use maglev_fmu::{FmuError, Model, Severity};
 
@@ -63,6 +65,23 @@ impl Logger {
     }
 }
 
+/// The addresses of the live instances and FMU states this library made: a pointer is
+/// followed only if it is one of them, so a foreign, freed or forged pointer gets an error
+/// status, not undefined behaviour. (The one state shared by the instances of a process; it
+/// holds addresses, nothing of a model.)
+static LIVE_INSTANCES: Mutex<BTreeSet<usize>> = Mutex::new(BTreeSet::new());
+static LIVE_STATES: Mutex<BTreeSet<usize>> = Mutex::new(BTreeSet::new());
+
+fn registry(set: &Mutex<BTreeSet<usize>>) -> std::sync::MutexGuard<'_, BTreeSet<usize>> {
+    // A panic while the lock was held cannot leave the set half-changed (one insert or
+    // remove), so a poisoned lock is still a good set.
+    set.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+fn is_live(set: &Mutex<BTreeSet<usize>>, p: *const c_void) -> bool {
+    registry(set).contains(&(p as usize))
+}
+
 /// What an `fmi2Component` or `fmi3Instance` points to.
 pub struct Component {
     pub instance: Box<dyn Model>,
@@ -74,18 +93,19 @@ pub struct Component {
 impl Component {
     /// The component on the heap, as the importer's pointer.
     pub fn into_raw(self) -> *mut c_void {
-        Box::into_raw(Box::new(self)) as *mut c_void
+        let p = Box::into_raw(Box::new(self)) as *mut c_void;
+        registry(&LIVE_INSTANCES).insert(p as usize);
+        p
     }
 
-    /// Frees a component made by [`Component::into_raw`].
-    ///
-    /// # Safety
-    /// `c` is null or a pointer from [`Component::into_raw`] not freed before.
-    pub unsafe fn free(c: *mut c_void) {
-        if c.is_null() {
+    /// Frees a component made by [`Component::into_raw`]; any other pointer (null, foreign,
+    /// freed before) is left alone.
+    pub fn free(c: *mut c_void) {
+        if !registry(&LIVE_INSTANCES).remove(&(c as usize)) {
             return;
         }
-        // SAFETY: the caller's promise.
+        // SAFETY: `c` was live: made by `into_raw` and not freed since (just unregistered, so
+        // freed once).
         let component = unsafe { Box::from_raw(c as *mut Component) };
         let _ = catch_unwind(AssertUnwindSafe(move || drop(component)));
     }
@@ -124,12 +144,12 @@ pub fn with(
     call: &str,
     f: impl FnOnce(&mut Component) -> Result<(), FmuError>,
 ) -> Status {
-    if c.is_null() {
+    if !is_live(&LIVE_INSTANCES, c) {
         return ERROR;
     }
-    // SAFETY: a non-null instance is one `instantiate` made with `Box::into_raw` and the
-    // importer has not freed (the standard forbids calls after that); the importer makes no
-    // two calls on one instance at once.
+    // SAFETY: a live instance is one `instantiate` made with `Box::into_raw` and not freed;
+    // the importer makes no two calls on one instance at once (the standard's rule), so no
+    // other reference to it exists during this call.
     let component = unsafe { &mut *(c as *mut Component) };
     match catch_unwind(AssertUnwindSafe(|| f(component))) {
         Ok(Ok(())) => OK,
@@ -206,51 +226,52 @@ pub fn none_of(kind: &str, n: usize) -> Result<(), FmuError> {
 /// The snapshot behind an FMU state pointer, kept in a box.
 pub type Snapshot = maglev_fmu::Snapshot;
 
-/// Stores `snapshot` at `*state`: in the box already there, or a new one.
+/// Stores `snapshot` at `*state`: in the box already there (if it is a live state of this
+/// library), or a new one.
 ///
 /// # Safety
-/// `state` points to a state pointer that is null or one this library made.
+/// `state` is null or points to a writable state pointer.
 pub unsafe fn store_state(state: *mut *mut c_void, snapshot: Snapshot) -> Result<(), FmuError> {
     if state.is_null() {
         return Err(FmuError::error("a null pointer for the state"));
     }
     // SAFETY: the caller's promise.
-    unsafe {
-        if (*state).is_null() {
-            *state = Box::into_raw(Box::new(snapshot)) as *mut c_void;
-        } else {
-            *((*state) as *mut Snapshot) = snapshot;
-        }
+    let slot = unsafe { &mut *state };
+    if is_live(&LIVE_STATES, *slot) {
+        // SAFETY: a live state is a box this library made and has not freed.
+        unsafe { *(*slot as *mut Snapshot) = snapshot };
+    } else {
+        let p = Box::into_raw(Box::new(snapshot)) as *mut c_void;
+        registry(&LIVE_STATES).insert(p as usize);
+        *slot = p;
     }
     Ok(())
 }
 
-/// The snapshot behind a state pointer.
-///
-/// # Safety
-/// `state` is null or a state this library made and has not freed.
-pub unsafe fn state<'a>(state: *mut c_void) -> Result<&'a Snapshot, FmuError> {
-    if state.is_null() {
-        return Err(FmuError::error("a null state"));
+/// The snapshot behind a state pointer, if it is a live state of this library.
+pub fn state<'a>(state: *mut c_void) -> Result<&'a Snapshot, FmuError> {
+    if !is_live(&LIVE_STATES, state) {
+        return Err(FmuError::error("not a state of this FMU (null, freed or foreign)"));
     }
-    // SAFETY: the caller's promise.
+    // SAFETY: a live state is a box this library made and has not freed; the importer does
+    // not free it during the call that reads it.
     Ok(unsafe { &*(state as *const Snapshot) })
 }
 
-/// Frees the snapshot at `*state` and nulls it.
+/// Frees the live state at `*state` and nulls it; anything else is left alone.
 ///
 /// # Safety
-/// `state` is null or points to null or a state this library made, freed once here.
+/// `state` is null or points to a readable and writable state pointer.
 pub unsafe fn free_state(state: *mut *mut c_void) {
     if state.is_null() {
         return;
     }
     // SAFETY: the caller's promise.
-    unsafe {
-        if !(*state).is_null() {
-            drop(Box::from_raw((*state) as *mut Snapshot));
-            *state = std::ptr::null_mut();
-        }
+    let slot = unsafe { &mut *state };
+    if registry(&LIVE_STATES).remove(&(*slot as usize)) {
+        // SAFETY: it was live (made here, not freed), and is freed once: just unregistered.
+        drop(unsafe { Box::from_raw(*slot as *mut Snapshot) });
+        *slot = std::ptr::null_mut();
     }
 }
 

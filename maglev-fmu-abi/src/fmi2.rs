@@ -104,8 +104,7 @@ unsafe extern "C" fn fmi2Instantiate(
 
 #[unsafe(no_mangle)]
 unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
-    // SAFETY: made by `fmi2Instantiate`, freed only here, once (the standard's rule).
-    unsafe { common::Component::free(c) }
+    common::Component::free(c)
 }
 
 #[unsafe(no_mangle)]
@@ -261,10 +260,7 @@ unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, s: *mut fmi2FMUstate) -> 
 
 #[unsafe(no_mangle)]
 unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, s: fmi2FMUstate) -> fmi2Status {
-    with(c, "fmi2SetFMUstate", |c| {
-        // SAFETY: a state this library made by fmi2GetFMUstate or fmi2DeSerializeFMUstate.
-        c.instance.restore(unsafe { state(s)? })
-    })
+    with(c, "fmi2SetFMUstate", |c| c.instance.restore(state(s)?))
 }
 
 #[unsafe(no_mangle)]
@@ -282,8 +278,7 @@ unsafe extern "C" fn fmi2SerializedFMUstateSize(
     size: *mut usize,
 ) -> fmi2Status {
     with(c, "fmi2SerializedFMUstateSize", |_| {
-        // SAFETY: a state this library made.
-        let bytes = unsafe { state(s)? }.to_bytes();
+        let bytes = state(s)?.to_bytes();
         // SAFETY: the importer's size.
         let size = unsafe { slice_mut(size, 1, "size")? };
         size[0] = bytes.len();
@@ -299,8 +294,7 @@ unsafe extern "C" fn fmi2SerializeFMUstate(
     size: usize,
 ) -> fmi2Status {
     with(c, "fmi2SerializeFMUstate", |_| {
-        // SAFETY: a state this library made.
-        let bytes = unsafe { state(s)? }.to_bytes();
+        let bytes = state(s)?.to_bytes();
         if bytes.len() != size {
             return Err(FmuError::error(format!(
                 "the serialised state has {} bytes, the buffer {size}",

@@ -166,8 +166,7 @@ unsafe extern "C" fn fmi3InstantiateScheduledExecution(
 
 #[unsafe(no_mangle)]
 unsafe extern "C" fn fmi3FreeInstance(instance: fmi3Instance) {
-    // SAFETY: made by an fmi3Instantiate function, freed only here, once.
-    unsafe { common::Component::free(instance) }
+    common::Component::free(instance)
 }
 
 #[unsafe(no_mangle)]
@@ -423,10 +422,7 @@ unsafe extern "C" fn fmi3GetFMUState(instance: fmi3Instance, s: *mut fmi3FMUStat
 
 #[unsafe(no_mangle)]
 unsafe extern "C" fn fmi3SetFMUState(instance: fmi3Instance, s: fmi3FMUState) -> fmi3Status {
-    with(instance, "fmi3SetFMUState", |c| {
-        // SAFETY: a state this library made.
-        c.instance.restore(unsafe { state(s)? })
-    })
+    with(instance, "fmi3SetFMUState", |c| c.instance.restore(state(s)?))
 }
 
 #[unsafe(no_mangle)]
@@ -444,8 +440,9 @@ unsafe extern "C" fn fmi3SerializedFMUStateSize(
     size: *mut usize,
 ) -> fmi3Status {
     with(instance, "fmi3SerializedFMUStateSize", |_| {
-        // SAFETY: a state this library made; the importer's size.
-        unsafe { put(size, state(s)?.to_bytes().len(), "size") }
+        let bytes = state(s)?.to_bytes().len();
+        // SAFETY: the importer's size.
+        unsafe { put(size, bytes, "size") }
     })
 }
 
@@ -457,8 +454,7 @@ unsafe extern "C" fn fmi3SerializeFMUState(
     size: usize,
 ) -> fmi3Status {
     with(instance, "fmi3SerializeFMUState", |_| {
-        // SAFETY: a state this library made.
-        let bytes = unsafe { state(s)? }.to_bytes();
+        let bytes = state(s)?.to_bytes();
         if bytes.len() != size {
             return Err(FmuError::error(format!(
                 "the serialised state has {} bytes, the buffer {size}",

@@ -338,3 +338,26 @@ def test_directional_derivatives_are_maglev_linearizes_matrices(description, unz
         assert np.allclose(column, b[:, j], rtol=1e-9, atol=1e-12), j
     instance.terminate()
     instance.freeInstance()
+
+
+def test_foreign_pointers_get_an_error_status_not_a_crash(description, unzipped):
+    """A null, forged or freed instance or state pointer is refused with fmi2Error (the
+    binary follows only pointers it made and has not freed)."""
+    library = ctypes.CDLL(str(pathlib.Path(unzipped) / "binaries" / "linux64" / "maglev.so"))
+    library.fmi2GetReal.restype = ctypes.c_int
+    library.fmi2SetFMUstate.restype = ctypes.c_int
+    vr = (ctypes.c_uint * 1)(0)
+    out = (ctypes.c_double * 1)()
+    for forged in (None, 0xDEADBEEF, 8):
+        assert library.fmi2GetReal(ctypes.c_void_p(forged), vr, ctypes.c_size_t(1), out) == 3
+        library.fmi2FreeInstance(ctypes.c_void_p(forged))  # ignored, no crash
+    instance = initialised(description, unzipped)
+    component = ctypes.c_void_p(instance.component)
+    assert library.fmi2SetFMUstate(component, ctypes.c_void_p(0xDEADBEEF)) == 3
+    saved = instance.getFMUstate()
+    instance.freeFMUstate(saved)
+    # A freed state is no state: refused, not read.
+    assert library.fmi2SetFMUstate(component, ctypes.c_void_p(saved.value)) == 3
+    instance.freeInstance()
+    # A freed instance is no instance either.
+    assert library.fmi2GetReal(component, vr, ctypes.c_size_t(1), out) == 3
