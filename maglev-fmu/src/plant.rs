@@ -212,6 +212,10 @@ impl PlantFmu {
             .collect();
         let mut inputs: Vec<f64> = plant.start_voltages().to_vec();
         inputs.push(0.0);
+        let load_force = variables.reference_of(Role::LoadForce(0)).is_some();
+        if load_force {
+            inputs.extend([0.0; 3]);
+        }
         let load_inertia_per_kg = first_load_inertia(&scenario);
         let mut outputs = 0;
         let output_index = variables
@@ -327,6 +331,16 @@ impl PlantFmu {
         let heads = self.variables.heads;
         self.plant.set_voltages(&self.inputs[..heads]);
         self.plant.set_thrust(self.inputs[heads]);
+        if let Some(force) = self.inputs.get(heads + 1..heads + 4) {
+            let force = Vector3::from_column_slice(force);
+            // The inputs exist only where the points carry a force (Variables::of_plant).
+            self.plant.set_load_force(&self.load_position(), &force);
+        }
+    }
+
+    /// The load point of the `load.x/y/z` parameters, in the vehicle's frame \[m\].
+    fn load_position(&self) -> Vector3<f64> {
+        Vector3::from_fn(|i, _| self.parameter(Target::LoadPosition(i)))
     }
 
     fn variable(&self, reference: u32) -> Result<&crate::variables::Variable, FmuError> {
@@ -360,6 +374,7 @@ impl PlantFmu {
             }
             Role::Voltage(i) => self.inputs[i] = value,
             Role::Thrust => self.inputs[self.variables.heads] = value,
+            Role::LoadForce(i) => self.inputs[self.variables.heads + 1 + i] = value,
             _ => {
                 return Err(FmuError::error(format!(
                     "`{}` cannot be set in {:?} mode",
@@ -420,10 +435,24 @@ impl PlantFmu {
             let outputs = self.output_roles();
             let turns = self.plant.turns();
             let theta = 2 * self.plant.coordinate_count();
-            let mut whole = DMatrix::zeros(n + outputs.len(), n + heads + 1);
+            let inputs = self.inputs.len();
+            let mut whole = DMatrix::zeros(n + outputs.len(), n + inputs);
             whole.view_mut((0, 0), (n, n)).copy_from(&j.a);
             whole.view_mut((0, n), (n, heads)).copy_from(&j.b);
             whole.view_mut((0, n + heads), (n, 1)).copy_from(&j.thrust);
+            if inputs > heads + 1 {
+                // The accelerations by the load force: by the point forces it is spread over.
+                let nc = self.plant.coordinate_count();
+                let points = self.plant.load_force_points();
+                let d = self
+                    .plant
+                    .load_force_distribution(&self.load_position())
+                    .expect("the inputs exist only where the points carry a force");
+                let columns: Vec<usize> =
+                    points.iter().flat_map(|p| [3 * p, 3 * p + 1, 3 * p + 2]).collect();
+                let by_point_forces = j.accelerations_by_point_forces.select_columns(&columns);
+                whole.view_mut((nc, n + heads + 1), (nc, 3)).copy_from(&(by_point_forces * d));
+            }
             for (k, role) in outputs.iter().enumerate() {
                 let mut row = whole.view_mut((n + k, 0), (1, n));
                 match *role {
@@ -457,6 +486,7 @@ impl PlantFmu {
             Role::State(i) => Some(i),
             Role::Voltage(i) => Some(n + i),
             Role::Thrust => Some(n + self.variables.heads),
+            Role::LoadForce(i) => Some(n + self.variables.heads + 1 + i),
             _ => None,
         }
     }
@@ -668,6 +698,7 @@ impl Model for PlantFmu {
             Role::Derivative(i) => self.rates()?[i],
             Role::Voltage(i) => self.inputs[i],
             Role::Thrust => self.inputs[self.variables.heads],
+            Role::LoadForce(i) => self.inputs[self.variables.heads + 1 + i],
             Role::AirGap(i) => self.outputs()?.air_gaps[i],
             Role::LateralOffset(i) => self.outputs()?.lateral_offsets[i],
             Role::Current(i) => self.outputs()?.currents[i],

@@ -19,6 +19,8 @@ pub enum Role {
     Voltage(usize),
     /// The drive's total force along body axis 1 \[N\].
     Thrust,
+    /// Component 0..3 of a force on the load point, in the vehicle's axes \[N\].
+    LoadForce(usize),
     /// The air gap of head `i` \[m\].
     AirGap(usize),
     /// The lateral offset of head `i` \[m\].
@@ -199,6 +201,23 @@ impl Variables {
             Some(0.0),
             "the drive's total force along body axis 1, shared by the motors".into(),
         );
+        // A force on the load where the vehicle body's heads and motors can carry it.
+        if plant.load_force_distribution(&nalgebra::Vector3::zeros()).is_some() {
+            for (i, axis) in ["x", "y", "z"].iter().enumerate() {
+                push(
+                    format!("load_force.{axis}"),
+                    Role::LoadForce(i),
+                    Causality::Input,
+                    "N",
+                    Some(0.0),
+                    format!(
+                        "component {} of a force on the load point (load.x/y/z), in the \
+                         vehicle's axes",
+                        i + 1
+                    ),
+                );
+            }
+        }
         for (i, head) in heads.iter().enumerate() {
             push(
                 format!("air_gap.{head}"),

@@ -100,7 +100,7 @@ fn directional_derivatives_are_the_differences_of_the_derivatives_and_outputs() 
     // By an input: x' is affine in the voltages and the thrust, so a difference of 1 V is
     // exact to rounding.
     instance.set_continuous_states(&x0).unwrap();
-    for name in ["voltage.magnet_front_left", "thrust"] {
+    for name in ["voltage.magnet_front_left", "thrust", "load_force.x", "load_force.z"] {
         let input = reference(&instance, name);
         let mut exact = vec![0.0; n];
         instance.directional_derivative(&unknowns[..n], &[input], &[1.0], &mut exact).unwrap();
@@ -113,7 +113,8 @@ fn directional_derivatives_are_the_differences_of_the_derivatives_and_outputs() 
         for k in 0..n {
             let difference = (above[k] - below[k]) / 2.0;
             assert!(
-                (exact[k] - difference).abs() <= 1e-9 * difference.abs().max(1e-6),
+                (exact[k] - difference).abs()
+                    <= 1e-9 * above[k].abs().max(difference.abs()).max(1e-6),
                 "d der({k}) / d {name}: {} exact, {difference}",
                 exact[k]
             );
@@ -370,4 +371,46 @@ fn event_indicators_cross_zero_exactly_where_a_contact_switches() {
         }
     }
     assert!(switched > 10 && switched < checked - 10, "{switched} of {checked} switched");
+}
+
+/// A force on the load: pressed down onto its lower stops by 400 N, the resting vehicle
+/// sinks by that force over the four stops' stiffness (the magnets' own force changes by a
+/// fraction of a per cent over those micrometres); pushed forward 0.25 m above O, it pitches:
+/// the front and rear heads' gaps move apart, their mean stays.
+#[test]
+fn a_force_on_the_load_presses_the_stops_and_pitches_the_vehicle() {
+    let run = |parameters: &[(&str, f64)], inputs: &[(&str, f64)]| -> Vec<f64> {
+        let mut fmu =
+            PlantFmu::new(straight_ride(), Interface::CoSimulation, FmiVersion::Two).unwrap();
+        fmu.setup_experiment(0.0).unwrap();
+        fmu.enter_initialization().unwrap();
+        for (name, value) in parameters {
+            fmu.set_real(reference(&fmu, name), *value).unwrap();
+        }
+        fmu.exit_initialization().unwrap();
+        for (name, value) in inputs {
+            fmu.set_real(reference(&fmu, name), *value).unwrap();
+        }
+        let mut t = 0.0;
+        for _ in 0..50 {
+            fmu.do_step(t, 1e-3).unwrap();
+            t += 1e-3;
+        }
+        ["air_gap.magnet_front_left", "air_gap.magnet_rear_left"]
+            .iter()
+            .map(|g| fmu.get_real(reference(&fmu, g)).unwrap())
+            .collect()
+    };
+    let stock = run(&[], &[]);
+    let pressed = run(&[], &[("load_force.z", -400.0)]);
+    let stiffness = 2e7;
+    let expected = 400.0 / (4.0 * stiffness);
+    for (p, s) in pressed.iter().zip(&stock) {
+        let sunk = p - s;
+        assert!((sunk - expected).abs() < 0.02 * expected, "sank {sunk} m, expected {expected}");
+    }
+    let pushed = run(&[("load.z", 0.25)], &[("load_force.x", 400.0)]);
+    let (front, rear) = (pushed[0] - stock[0], pushed[1] - stock[1]);
+    assert!(front.abs() > 1e-7 && front * rear < 0.0, "front {front}, rear {rear}");
+    assert!((front + rear).abs() < 0.05 * (front - rear).abs(), "front {front}, rear {rear}");
 }

@@ -373,7 +373,24 @@ impl Simulation {
         plant.held.voltages.copy_from_slice(&u0);
         plant.forget_sampled_state();
         let thrust = DMatrix::from_column_slice(n, 1, thrust.as_slice());
-        Ok(PlantJacobian { a, b, c, thrust, lateral_offsets, speed })
+        // x' is affine in the point forces too: a difference of one newton per column.
+        let points = plant.work_points();
+        let mut accelerations_by_point_forces = DMatrix::zeros(nc, 3 * points);
+        let extra = plant.held.point_forces.clone();
+        for column in 0..3 * points {
+            let mut push = |sign: f64| {
+                let mut forces = extra.clone();
+                let mut force = maglev_dynamics::Vector3::zeros();
+                force[column % 3] = sign;
+                forces.push((column / 3, force));
+                plant.held.point_forces = forces;
+                f(plant, &x0, &u0)
+            };
+            let difference = (push(1.0)? - push(-1.0)?) / 2.0;
+            accelerations_by_point_forces.set_column(column, &difference.rows(nc, nc).into_owned());
+        }
+        plant.held.point_forces = extra;
+        Ok(PlantJacobian { a, b, c, thrust, lateral_offsets, speed, accelerations_by_point_forces })
     }
 
     /// The [`Linearisation`] of the plant at the current state with matrices A, B and C

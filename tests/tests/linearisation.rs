@@ -422,7 +422,8 @@ fn a_run_on_the_hand_written_engine_is_linearised_with_the_tape_engines_derivati
 }
 
 /// The plant's derivatives beside A, B and C (those an FMU's directional derivatives read): x'
-/// by the drive's total force, and the lateral offsets and the forward speed by x, against
+/// by the drive's total force, the accelerations by a force on any point, and the lateral
+/// offsets and the forward speed by x, against
 /// central differences: in the curve ride's bend (the rails' normals turning, the offsets away
 /// from zero) and during the straight ride's acceleration (the motors pushing).
 #[test]
@@ -438,6 +439,11 @@ fn the_thrust_lateral_offset_and_speed_derivatives_match_differences() {
             (&exact.thrust, &differences.thrust, "thrust"),
             (&exact.lateral_offsets, &differences.lateral_offsets, "lateral offsets"),
             (&exact.speed, &differences.speed, "speed"),
+            (
+                &exact.accelerations_by_point_forces,
+                &differences.accelerations_by_point_forces,
+                "accelerations by point forces",
+            ),
         ] {
             assert_eq!(ours.shape(), theirs.shape(), "{name}: {what}");
             assert!(ours.amax() > 0.0, "{name}: {what} all zero");

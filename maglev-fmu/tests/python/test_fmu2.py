@@ -122,7 +122,7 @@ def test_the_model_description_is_valid_and_complete(fmu, description):
     # Y, Yd and the four current linkages; two event indicators per head.
     assert len(description.derivatives) == 16
     assert description.numberOfEventIndicators == 8
-    for name in ("thrust", "speed", "position.x", "attitude.gamma", "load.mass"):
+    for name in ("thrust", "load_force.z", "speed", "position.x", "attitude.gamma", "load.mass"):
         assert name in names
     # Y' = Yd: each derivative of a coordinate depends on its rate alone.
     der_x = next(u for u in description.derivatives if u.variable.name == "der(x)")
@@ -185,7 +185,8 @@ def test_directional_derivatives_match_central_differences(description, unzipped
         assert len(wrong) == 0, [
             (f"d {unknown_names[k]} / d {name}", exact[k], differences[k]) for k in wrong
         ]
-    for vr in voltages + [r["thrust"]]:
+    loads = [r[f"load_force.{axis}"] for axis in "xyz"]
+    for vr in voltages + [r["thrust"]] + loads:
         exact = np.array(instance.getDirectionalDerivative(derivatives, [vr], [1.0]))
         (u,) = instance.getReal([vr])
         instance.setReal([vr], [u + 1.0])

@@ -55,6 +55,9 @@ pub struct PlantJacobian {
     pub lateral_offsets: DMatrix<f64>,
     /// ∂(forward speed)/∂x, 1 x n: the speed of O along body axis 1.
     pub speed: DMatrix<f64>,
+    /// ∂Ydd/∂F, (6 + joints) x 3 points: the accelerations by a force on each point, in its
+    /// body's axes, column 3 i + axis \[per N\] (what a force from outside moves).
+    pub accelerations_by_point_forces: DMatrix<f64>,
 }
 
 /// What [`Plant::jacobian`] computes into, kept by the plant between calls so that a caller
@@ -319,6 +322,8 @@ impl Plant {
         by_rates += &dynamics.by_rates;
         a.rows_mut(nc, nc).copy_from(&accelerations);
         let speed = DMatrix::from_row_slice(1, n, d_speed.as_slice());
-        Ok(PlantJacobian { a, b, c, thrust, lateral_offsets, speed })
+        let accelerations_by_point_forces =
+            &dynamics.by_generalized_forces * &partials.generalized_forces_by_forces;
+        Ok(PlantJacobian { a, b, c, thrust, lateral_offsets, speed, accelerations_by_point_forces })
     }
 }

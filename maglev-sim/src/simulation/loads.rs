@@ -32,6 +32,8 @@ pub(super) struct Loads<'a> {
     pub(super) contacts: &'a [Contact],
     /// Total propulsion force \[N\].
     pub(super) propulsion: f64,
+    /// Forces from outside at head and motor points, in their body axes \[N\].
+    pub(super) point_forces: &'a [(usize, Vector3<f64>)],
     pub(super) magnet_inputs: &'a mut [MagnetInput],
     pub(super) magnet_outputs: &'a mut [PlantMagnetOutput],
     pub(super) head_rates: &'a mut [(f64, f64)],
@@ -43,13 +45,17 @@ pub(super) struct Loads<'a> {
 }
 
 impl Loads<'_> {
-    /// Writes the force slots of heads and motors (every other slot stays zero) and theta'.
+    /// Writes the force slots of heads and motors (every other slot zero), adds the forces
+    /// from outside, and writes theta'.
     pub(super) fn apply(
         &mut self,
         kinematics: &[PointKinematics],
         forces: &mut [Vector3<f64>],
         mut obs: Option<&mut Observation>,
     ) -> Result<(), SimError> {
+        // Every slot afresh: a force from outside that was at a point and is gone leaves no
+        // trace (36 stores for the conveyor's 12 points).
+        forces.fill(Vector3::zeros());
         let n = self.heads.len();
         // Every per-head slice cut to n once, so that the loops index without bounds checks.
         let (inputs, rates) = (&mut self.magnet_inputs[..n], &mut self.head_rates[..n]);
@@ -107,6 +113,10 @@ impl Loads<'_> {
         for motor in self.motors {
             let gap = self.guideway.air_gap(&kinematics[motor.slot].position);
             forces[motor.point] = Vector3::new(share, 0.0, self.normal_force.force(gap));
+        }
+        // Added to the slots written afresh above.
+        for (point, force) in self.point_forces {
+            forces[*point] += force;
         }
         Ok(())
     }

@@ -2,7 +2,7 @@
 //! voltages and the drive's total force are inputs. What an FMU of the plant, a Python user or
 //! one's own controller works with.
 
-use maglev_dynamics::Load;
+use maglev_dynamics::{DMatrix, Load, Vector3};
 use maglev_plant::{drive::Propulsion, track::Contact};
 
 use super::{Plant, PlantJacobian, SetupError, SimError, Simulation};
@@ -30,6 +30,9 @@ pub struct OpenLoopPlant {
     full: Vec<f64>,
     /// x' of the plant's own layout.
     full_rates: Vec<f64>,
+    /// The head and motor points on the vehicle body with their positions in its frame
+    /// \[m\]: what a force on the load is spread over.
+    load_force_points: Vec<(usize, Vector3<f64>)>,
 }
 
 /// What the sensors and the drive see at one state ([`OpenLoopPlant::outputs`]).
@@ -56,7 +59,25 @@ impl OpenLoopPlant {
         let start_voltages = sim.plant.held.voltages.clone();
         let full = sim.x.clone();
         let full_rates = vec![0.0; full.len()];
-        Ok(OpenLoopPlant { sim, start, start_voltages, thrust: 0.0, full, full_rates })
+        let g = scenario.geometry();
+        let load_force_points = sim
+            .plant
+            .heads()
+            .iter()
+            .map(|h| h.point)
+            .chain(sim.plant.model.motors.iter().map(|m| m.point))
+            .filter(|&p| g.point_body(p) == 0)
+            .map(|p| (p, Vector3::from(g.points()[p].position)))
+            .collect();
+        Ok(OpenLoopPlant {
+            sim,
+            start,
+            start_voltages,
+            thrust: 0.0,
+            full,
+            full_rates,
+            load_force_points,
+        })
     }
 
     /// Number of components of x, 2 (6 + joints) + heads.
@@ -142,6 +163,63 @@ impl OpenLoopPlant {
             Some(load) => self.sim.base_parameters.with_load(load),
             None => self.sim.base_parameters,
         };
+    }
+
+    /// The head and motor points of the vehicle body (geometry indices) that a force on the
+    /// load is spread over ([`OpenLoopPlant::load_force_distribution`]).
+    pub fn load_force_points(&self) -> Vec<usize> {
+        self.load_force_points.iter().map(|(p, _)| *p).collect()
+    }
+
+    /// D, 3 k x 3: the forces at the k points of [`OpenLoopPlant::load_force_points`]
+    /// (each in the vehicle's axes, rows 3 i..3 i + 3) equivalent to a force F at `position`
+    /// on the vehicle body (vehicle axes, the columns): the least-norm forces f with
+    /// sum f_i = F and sum r_i x f_i = position x F. A rigid body cannot tell the two apart
+    /// (the same generalised forces, eq. 2's g). None if the points cannot carry every force
+    /// and moment (fewer than three, or all on a line).
+    pub fn load_force_distribution(&self, position: &Vector3<f64>) -> Option<DMatrix<f64>> {
+        let k = self.load_force_points.len();
+        let cross = |r: &Vector3<f64>| r.cross_matrix();
+        let mut a = DMatrix::zeros(6, 3 * k);
+        for (i, (_, r)) in self.load_force_points.iter().enumerate() {
+            a.view_mut((0, 3 * i), (3, 3)).fill_with_identity();
+            a.view_mut((3, 3 * i), (3, 3)).copy_from(&cross(r));
+        }
+        let mut w = DMatrix::zeros(6, 3);
+        w.view_mut((0, 0), (3, 3)).fill_with_identity();
+        w.view_mut((3, 0), (3, 3)).copy_from(&cross(position));
+        let gram = &a * a.transpose();
+        // The points span every wrench if A Aᵀ is well conditioned.
+        let eigenvalues = gram.clone().symmetric_eigenvalues();
+        let (low, high) = (eigenvalues.min(), eigenvalues.max());
+        if k < 3 || !(low > 1e-10 * high) {
+            return None;
+        }
+        let solved = gram.cholesky()?.solve(&w);
+        Some(a.transpose() * solved)
+    }
+
+    /// Applies a force `force` (vehicle axes) \[N\] at `position` on the vehicle body (its
+    /// frame) \[m\], spread over the head and motor points
+    /// ([`OpenLoopPlant::load_force_distribution`]); a zero force removes it. False, and
+    /// nothing applied, if the points cannot carry it.
+    pub fn set_load_force(&mut self, position: &Vector3<f64>, force: &Vector3<f64>) -> bool {
+        self.sim.workspace.forget_first_stage();
+        if *force == Vector3::zeros() {
+            self.sim.plant.held.point_forces.clear();
+            return true;
+        }
+        let Some(d) = self.load_force_distribution(position) else { return false };
+        let shares = &d * nalgebra::DVector::from_column_slice(force.as_slice());
+        self.sim.plant.held.point_forces = self
+            .load_force_points
+            .iter()
+            .enumerate()
+            .map(|(i, (p, _))| {
+                (*p, Vector3::new(shares[3 * i], shares[3 * i + 1], shares[3 * i + 2]))
+            })
+            .collect();
+        true
     }
 
     /// The stops' contact state, one per head.

@@ -158,6 +158,10 @@ pub struct HeldState {
     pub contacts: Vec<Contact>,
     /// Propulsion now.
     pub propulsion: Propulsion,
+    /// Forces applied from outside at points, each in its point's body axes \[N\], added to
+    /// what the heads and motors exert there (an FMU's force on the load, spread over the
+    /// vehicle body's heads and motors: `OpenLoopPlant::set_load_force`).
+    pub point_forces: Vec<(usize, Vector3<f64>)>,
 }
 
 /// Buffers reused between evaluations, so that an evaluation allocates nothing.
@@ -336,6 +340,7 @@ impl Plant {
             voltages: &self.held.voltages,
             contacts: &self.held.contacts,
             propulsion,
+            point_forces: &self.held.point_forces,
             magnet_inputs: &mut self.work.magnet_inputs,
             magnet_outputs: &mut self.work.magnet_outputs,
             head_rates: &mut self.work.head_rates,

@@ -146,6 +146,7 @@ impl Simulation {
             voltages: vec![0.0; n],
             contacts: vec![Contact::None; n],
             propulsion: Propulsion::Off,
+            point_forces: Vec::new(),
         };
         let work = Workspace {
             forces: vec![Vector3::zeros(); points],
