@@ -286,9 +286,7 @@ pub unsafe fn deserialise_into(
 ) -> Result<(), FmuError> {
     let snapshot = Snapshot::from_bytes(bytes)?;
     // A state of another model is refused here, not when it is set.
-    let current = c.instance.snapshot()?;
-    c.instance.restore(&snapshot)?;
-    c.instance.restore(&current)?;
+    c.instance.check_snapshot(&snapshot)?;
     // SAFETY: the caller's promise.
     unsafe { store_state(state, snapshot) }
 }

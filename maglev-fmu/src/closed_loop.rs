@@ -9,7 +9,7 @@ use maglev_sim::{Discard, RunControl, Scenario, Simulation, StopReason};
 use crate::model::{FmiVersion, Interface, Mode, Model};
 use crate::plant::SCENARIO_FILE;
 use crate::variables::{edited_scenario, Causality, Role, Type, Variables};
-use crate::FmuError;
+use crate::{FmuError, Snapshot};
 
 /// The closed-loop FMU's model: a [`Simulation`] of the scenario, stepped by the importer in
 /// multiples of the controller's sample; its outputs are the columns of the run's record at
@@ -126,6 +126,26 @@ impl ClosedLoopFmu {
         Ok(())
     }
 
+    /// The mode of a snapshot of this model, or why it is not one.
+    fn parse_snapshot(&self, snapshot: &Snapshot) -> Result<Mode, FmuError> {
+        let mode = crate::plant::MODES.get(snapshot.mode as usize).copied();
+        let Some(mode) = mode.filter(|_| snapshot.kind == self.kind()) else {
+            return Err(FmuError::error("the state is not of this FMU"));
+        };
+        if snapshot.parameters != self.parameters {
+            return Err(FmuError::error(
+                "the state was saved with other scenario parameters than this instance's",
+            ));
+        }
+        if !(snapshot.time >= 0.0 && snapshot.time <= self.scenario.duration()) {
+            return Err(FmuError::error(format!(
+                "the state's time {} s is outside the scenario",
+                snapshot.time
+            )));
+        }
+        Ok(mode)
+    }
+
     fn set_value(&mut self, reference: u32, value: f64) -> Result<(), FmuError> {
         let variable = self.variable(reference)?.clone();
         if !value.is_finite() {
@@ -180,6 +200,34 @@ impl Model for ClosedLoopFmu {
 
     fn finished(&self) -> bool {
         self.finished
+    }
+
+    /// The closed loop's state is where its run has got to: its time (with the parameters and
+    /// mode). The run is deterministic (its noise seeded), so restoring replays it from the
+    /// start to that time, which gives the same state bit for bit at a cost that grows with
+    /// the time (a second of the ride takes about 7 ms here).
+    fn snapshot(&self) -> Result<Snapshot, FmuError> {
+        let mode = crate::plant::MODES.iter().position(|m| *m == self.mode).unwrap_or(0);
+        Ok(Snapshot::of_closed_loop(self.time, self.parameters.clone(), mode as u8))
+    }
+
+    fn check_snapshot(&self, snapshot: &Snapshot) -> Result<(), FmuError> {
+        self.parse_snapshot(snapshot).map(|_| ())
+    }
+
+    fn restore(&mut self, snapshot: &Snapshot) -> Result<(), FmuError> {
+        let mode = self.parse_snapshot(snapshot)?;
+        // The same scenario as the instance runs (its parameters applied) from the start.
+        self.sim = Simulation::new(&self.scenario).map_err(sim_error)?;
+        self.finished = false;
+        self.time = 0.0;
+        if matches!(mode, Mode::Step | Mode::Terminated) {
+            self.run_until(snapshot.time)?;
+        } else {
+            self.row.copy_from_slice(self.sim.current_row().map_err(sim_error)?);
+        }
+        self.mode = mode;
+        Ok(())
     }
 
     fn setup_experiment(&mut self, start_time: f64) -> Result<(), FmuError> {

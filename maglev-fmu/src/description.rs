@@ -25,8 +25,9 @@ pub struct Description<'a> {
     pub event_indicators: usize,
     /// For each derivative and output, the value references it depends on.
     pub dependencies: &'a [(u32, Vec<u32>)],
-    /// The plant: Model Exchange beside Co-Simulation, with state get/set, serialisation and
-    /// directional derivatives. Else Co-Simulation alone, without them (the closed loop).
+    /// The plant: Model Exchange beside Co-Simulation, with directional derivatives. Else
+    /// Co-Simulation alone, without them (the closed loop). Both get, set and serialise
+    /// their state.
     pub model_exchange: bool,
 }
 
@@ -138,8 +139,8 @@ pub fn fmi3(variables: &Variables, d: &Description) -> Result<String, std::io::E
         .write_inner_content(|w| {
             let plant = if d.model_exchange { "true" } else { "false" };
             let capabilities = [
-                ("canGetAndSetFMUState", plant),
-                ("canSerializeFMUState", plant),
+                ("canGetAndSetFMUState", "true"),
+                ("canSerializeFMUState", "true"),
                 ("providesDirectionalDerivatives", plant),
                 ("providesAdjointDerivatives", plant),
                 ("canBeInstantiatedOnlyOncePerProcess", "false"),
@@ -268,8 +269,8 @@ pub fn fmi2(variables: &Variables, d: &Description) -> Result<String, std::io::E
         .write_inner_content(|w| {
             let plant = if d.model_exchange { "true" } else { "false" };
             let capabilities = [
-                ("canGetAndSetFMUstate", plant),
-                ("canSerializeFMUstate", plant),
+                ("canGetAndSetFMUstate", "true"),
+                ("canSerializeFMUstate", "true"),
                 ("providesDirectionalDerivative", plant),
                 ("canBeInstantiatedOnlyOncePerProcess", "false"),
                 ("canNotUseMemoryManagementFunctions", "true"),

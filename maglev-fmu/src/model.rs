@@ -156,6 +156,11 @@ pub trait Model {
     fn snapshot(&self) -> Result<Snapshot, FmuError> {
         Err(unsupported("getFMUstate", self.kind()))
     }
+    /// Ok if `snapshot` is a state of this model (of the same kind and parameters), without
+    /// going back to it.
+    fn check_snapshot(&self, _snapshot: &Snapshot) -> Result<(), FmuError> {
+        Err(unsupported("deserializeFMUstate", self.kind()))
+    }
     /// Goes back to a state from [`Model::snapshot`].
     fn restore(&mut self, _snapshot: &Snapshot) -> Result<(), FmuError> {
         Err(unsupported("setFMUstate", self.kind()))

@@ -57,17 +57,34 @@ struct Cache {
 /// An instance's state, for `getFMUstate` / `setFMUstate` and their serialised form.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Snapshot {
-    time: f64,
+    /// `plant` or `closed-loop`: a state is restored only into its own kind of model.
+    #[serde(default)]
+    pub(crate) kind: String,
+    pub(crate) time: f64,
     x: Vec<f64>,
     state_given: Vec<bool>,
     inputs: Vec<f64>,
-    parameters: Vec<f64>,
+    pub(crate) parameters: Vec<f64>,
     /// Per head: 0 free, 1 on the lower stop, 2 on the upper.
     contacts: Vec<u8>,
-    mode: u8,
+    pub(crate) mode: u8,
 }
 
 impl Snapshot {
+    /// The state of a closed loop: its time, parameters and mode; the run is replayed to it.
+    pub(crate) fn of_closed_loop(time: f64, parameters: Vec<f64>, mode: u8) -> Snapshot {
+        Snapshot {
+            kind: "closed-loop".into(),
+            time,
+            x: Vec::new(),
+            state_given: Vec::new(),
+            inputs: Vec::new(),
+            parameters,
+            contacts: Vec::new(),
+            mode,
+        }
+    }
+
     /// The snapshot as bytes (JSON: readable, and stable across builds of the same model).
     pub fn to_bytes(&self) -> Vec<u8> {
         serde_json::to_vec(self).expect("a snapshot serialises")
@@ -80,7 +97,7 @@ impl Snapshot {
     }
 }
 
-const MODES: [Mode; 6] = [
+pub(crate) const MODES: [Mode; 6] = [
     Mode::Instantiated,
     Mode::Initialization,
     Mode::Event,
@@ -512,6 +529,42 @@ impl PlantFmu {
         Ok(())
     }
 
+    /// The mode and contacts of a snapshot of this model, or why it is not one.
+    fn parse_snapshot(&self, snapshot: &Snapshot) -> Result<(Mode, Vec<Contact>), FmuError> {
+        let fits = snapshot.kind == self.kind()
+            && snapshot.x.len() == self.x.len()
+            && snapshot.inputs.len() == self.inputs.len()
+            && snapshot.parameters.len() == self.parameters.len()
+            && snapshot.contacts.len() == self.variables.heads
+            && snapshot.state_given.len() == self.x.len();
+        let mode = MODES.get(snapshot.mode as usize).copied();
+        let contacts: Option<Vec<Contact>> = snapshot
+            .contacts
+            .iter()
+            .map(|c| match c {
+                0 => Some(Contact::None),
+                1 => Some(Contact::Lower),
+                2 => Some(Contact::Upper),
+                _ => None,
+            })
+            .collect();
+        let (Some(mode), Some(contacts), true) = (mode, contacts, fits) else {
+            return Err(FmuError::error("the state is not of this FMU"));
+        };
+        let scenario_parameters_differ = self
+            .variables
+            .parameters
+            .iter()
+            .zip(self.parameters.iter().zip(&snapshot.parameters))
+            .any(|(t, (a, b))| matches!(t, Target::Scenario(_)) && a != b);
+        if scenario_parameters_differ {
+            return Err(FmuError::error(
+                "the state was saved with other scenario parameters than this instance's",
+            ));
+        }
+        Ok((mode, contacts))
+    }
+
     /// The structure of the Jacobian: for each derivative and output, the value references
     /// of the states and inputs it depends on, from the exact Jacobian's entries that are not
     /// zero at the start state and at three states about it (Y' = Yd exactly), a row that
@@ -877,6 +930,7 @@ impl Model for PlantFmu {
     /// The instance's state now.
     fn snapshot(&self) -> Result<Snapshot, FmuError> {
         Ok(Snapshot {
+            kind: self.kind().to_string(),
             time: self.time,
             x: self.x.clone(),
             state_given: self.state_given.clone(),
@@ -888,37 +942,12 @@ impl Model for PlantFmu {
     }
 
     /// Goes back to a state from [`Model::snapshot`] (of an instance of the same FMU).
+    fn check_snapshot(&self, snapshot: &Snapshot) -> Result<(), FmuError> {
+        self.parse_snapshot(snapshot).map(|_| ())
+    }
+
     fn restore(&mut self, snapshot: &Snapshot) -> Result<(), FmuError> {
-        let fits = snapshot.x.len() == self.x.len()
-            && snapshot.inputs.len() == self.inputs.len()
-            && snapshot.parameters.len() == self.parameters.len()
-            && snapshot.contacts.len() == self.variables.heads
-            && snapshot.state_given.len() == self.x.len();
-        let mode = MODES.get(snapshot.mode as usize).copied();
-        let contacts: Option<Vec<Contact>> = snapshot
-            .contacts
-            .iter()
-            .map(|c| match c {
-                0 => Some(Contact::None),
-                1 => Some(Contact::Lower),
-                2 => Some(Contact::Upper),
-                _ => None,
-            })
-            .collect();
-        let (Some(mode), Some(contacts), true) = (mode, contacts, fits) else {
-            return Err(FmuError::error("the state is not of this FMU"));
-        };
-        let scenario_parameters_differ = self
-            .variables
-            .parameters
-            .iter()
-            .zip(self.parameters.iter().zip(&snapshot.parameters))
-            .any(|(t, (a, b))| matches!(t, Target::Scenario(_)) && a != b);
-        if scenario_parameters_differ {
-            return Err(FmuError::error(
-                "the state was saved with other scenario parameters than this instance's",
-            ));
-        }
+        let (mode, contacts) = self.parse_snapshot(snapshot)?;
         self.time = snapshot.time;
         self.x.clone_from(&snapshot.x);
         self.state_given.clone_from(&snapshot.state_given);

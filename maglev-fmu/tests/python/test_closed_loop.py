@@ -50,6 +50,8 @@ def test_the_closed_loop_fmu_is_valid_and_co_simulation_only(fmu):
     description = read_model_description(str(fmu))
     assert description.modelExchange is None
     assert description.coSimulation is not None
+    assert description.coSimulation.canSerializeFMUstate
+    assert not description.coSimulation.providesDirectionalDerivative
     names = {v.name for v in description.modelVariables}
     assert {"air_gap.magnet_front_left", "current_linkage.magnet_rear_right", "x", "speed"} <= names
     # The timeline's numbers are parameters too.
@@ -90,3 +92,41 @@ def test_a_heavier_load_changes_the_ride(fmu, recorded):
     loaded = result["current_linkage.magnet_front_left"][-1]
     stock = recorded["current_linkage.magnet_front_left"][2000]
     assert loaded > stock + 1.0
+
+
+def test_a_saved_closed_loop_state_replays_the_same_steps(fmu, tmp_path):
+    """The closed loop's state is where its run has got to; restoring replays the run to it
+    (deterministic, its noise seeded), so the steps after it are the same bit for bit."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+
+    description = read_model_description(str(fmu))
+    assert description.coSimulation.canGetAndSetFMUstate
+    slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(fmu), str(tmp_path)),
+                      modelIdentifier="maglev", instanceName="replay")
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    r = {v.name: v.valueReference for v in description.modelVariables}
+    watched = [r["z"], r["air_gap.magnet_front_left"], r["current_linkage.magnet_rear_right"]]
+    t, h = 0.0, 1e-3
+    while t < 1.2 - 1e-9:  # levitating, before the load comes on at 1.5 s
+        slave.doStep(t, h)
+        t += h
+    saved = slave.getFMUstate()
+    serialised = slave.serializeFMUstate(saved)
+    first = []
+    for k in range(400):  # through the load's arrival
+        slave.doStep(t + k * h, h)
+        first.append(slave.getReal(watched))
+    for restored in (saved, slave.deSerializeFMUstate(serialised)):
+        slave.setFMUstate(restored)
+        again = []
+        for k in range(400):
+            slave.doStep(t + k * h, h)
+            again.append(slave.getReal(watched))
+        assert again == first
+    slave.freeFMUstate(saved)
+    slave.terminate()
+    slave.freeInstance()
