@@ -91,21 +91,6 @@ impl ClosedLoopFmu {
         self.sim.sample_period()
     }
 
-    fn require(&self, modes: &[Mode], call: &str) -> Result<(), FmuError> {
-        if modes.contains(&self.mode) {
-            Ok(())
-        } else {
-            Err(FmuError::error(format!("{call} is not allowed in {:?} mode", self.mode)))
-        }
-    }
-
-    fn variable(&self, reference: u32) -> Result<&crate::variables::Variable, FmuError> {
-        self.variables
-            .list
-            .get(reference as usize)
-            .ok_or_else(|| FmuError::error(format!("no variable has value reference {reference}")))
-    }
-
     /// Runs to the controller sample nearest `until` and reads the row there.
     fn run_until(&mut self, until: f64) -> Result<(), FmuError> {
         let control = RunControl::new().until(until);
@@ -147,7 +132,7 @@ impl ClosedLoopFmu {
     }
 
     fn set_value(&mut self, reference: u32, value: f64) -> Result<(), FmuError> {
-        let variable = self.variable(reference)?.clone();
+        let variable = self.variables.get(reference)?.clone();
         if !value.is_finite() {
             return Err(FmuError::error(format!("`{}`: {value} is not finite", variable.name)));
         }
@@ -231,7 +216,7 @@ impl Model for ClosedLoopFmu {
     }
 
     fn setup_experiment(&mut self, start_time: f64) -> Result<(), FmuError> {
-        self.require(&[Mode::Instantiated], "setupExperiment")?;
+        crate::model::require(self.mode, &[Mode::Instantiated], "setupExperiment")?;
         if start_time != 0.0 {
             return Err(FmuError::error(format!(
                 "the scenario starts at t = 0 s, not at the start time {start_time} s"
@@ -241,7 +226,7 @@ impl Model for ClosedLoopFmu {
     }
 
     fn enter_initialization(&mut self) -> Result<(), FmuError> {
-        self.require(&[Mode::Instantiated], "enterInitializationMode")?;
+        crate::model::require(self.mode, &[Mode::Instantiated], "enterInitializationMode")?;
         self.mode = Mode::Initialization;
         Ok(())
     }
@@ -249,7 +234,7 @@ impl Model for ClosedLoopFmu {
     /// The parameters take effect (the simulation set up again if one changed), then the run
     /// takes its first controller sample: the outputs are the run's first row.
     fn exit_initialization(&mut self) -> Result<(), FmuError> {
-        self.require(&[Mode::Initialization], "exitInitializationMode")?;
+        crate::model::require(self.mode, &[Mode::Initialization], "exitInitializationMode")?;
         if self.scenario_changed {
             let edited = edited_scenario(&self.original, &self.variables, &self.parameters)?;
             let sim = Simulation::new(&edited).map_err(sim_error)?;
@@ -278,10 +263,7 @@ impl Model for ClosedLoopFmu {
     }
 
     fn get_real(&mut self, reference: u32) -> Result<f64, FmuError> {
-        let variable = self.variable(reference)?;
-        if variable.kind != Type::Real {
-            return Err(FmuError::error(format!("`{}` is not a real variable", variable.name)));
-        }
+        let variable = self.variables.typed(reference, Type::Real)?;
         match variable.role {
             Role::Column(i) => Ok(self.row[i]),
             Role::Parameter(i) => Ok(self.parameters[i]),
@@ -291,26 +273,18 @@ impl Model for ClosedLoopFmu {
     }
 
     fn set_real(&mut self, reference: u32, value: f64) -> Result<(), FmuError> {
-        let variable = self.variable(reference)?;
-        if variable.kind != Type::Real {
-            return Err(FmuError::error(format!("`{}` is not a real variable", variable.name)));
-        }
+        self.variables.typed(reference, Type::Real)?;
         self.set_value(reference, value)
     }
 
     fn get_integer(&mut self, reference: u32) -> Result<i64, FmuError> {
-        let variable = self.variable(reference)?;
-        match (variable.kind, variable.role) {
-            (Type::Integer, Role::Parameter(i)) => Ok(self.parameters[i] as i64),
-            _ => Err(FmuError::error(format!("`{}` is not an integer variable", variable.name))),
-        }
+        let variable = self.variables.typed(reference, Type::Integer)?;
+        let Role::Parameter(i) = variable.role else { unreachable!("integers are parameters") };
+        Ok(self.parameters[i] as i64)
     }
 
     fn set_integer(&mut self, reference: u32, value: i64) -> Result<(), FmuError> {
-        let variable = self.variable(reference)?;
-        if variable.kind != Type::Integer {
-            return Err(FmuError::error(format!("`{}` is not an integer variable", variable.name)));
-        }
+        self.variables.typed(reference, Type::Integer)?;
         self.set_value(reference, value as f64)
     }
 
@@ -318,7 +292,7 @@ impl Model for ClosedLoopFmu {
     /// controllers, the timeline's events and the drive act as in `maglev run`, and the
     /// outputs are the row the run records at the new time.
     fn do_step(&mut self, time: f64, step: f64) -> Result<(), FmuError> {
-        self.require(&[Mode::Step], "doStep")?;
+        crate::model::require(self.mode, &[Mode::Step], "doStep")?;
         let ts = self.sim.sample_period();
         let samples = step / ts;
         if !(samples.round() >= 1.0) || (samples - samples.round()).abs() > 1e-6 {

@@ -50,6 +50,15 @@ impl FmiVersion {
     }
 }
 
+/// Ok if `mode` is one of `modes`, else the error that `call` is not allowed in it.
+pub(crate) fn require(mode: Mode, modes: &[Mode], call: &str) -> Result<(), FmuError> {
+    if modes.contains(&mode) {
+        Ok(())
+    } else {
+        Err(FmuError::error(format!("{call} is not allowed in {mode:?} mode")))
+    }
+}
+
 /// The error of a call that `model` does not support.
 fn unsupported(call: &str, model: &str) -> FmuError {
     FmuError::error(format!("{call}: not supported by the {model} FMU"))

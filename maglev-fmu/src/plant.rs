@@ -43,6 +43,9 @@ pub struct PlantFmu {
     /// Per value reference: its position among the outputs, if it is one (the row of the
     /// whole Jacobian after the derivatives).
     output_index: Vec<Option<usize>>,
+    /// D of `OpenLoopPlant::load_force_distribution` at the load point, where the model has
+    /// the load-force inputs; set with the load.
+    load_force_map: Option<DMatrix<f64>>,
     cache: Cache,
 }
 
@@ -233,6 +236,9 @@ impl PlantFmu {
         if load_force {
             inputs.extend([0.0; 3]);
         }
+        // At the load point's start (O) until the parameters are applied.
+        let load_force_map =
+            load_force.then(|| plant.load_force_distribution(&Vector3::zeros())).flatten();
         let load_inertia_per_kg = first_load_inertia(&scenario);
         let mut outputs = 0;
         let output_index = variables
@@ -253,6 +259,7 @@ impl PlantFmu {
             scenario_changed: false,
             load_inertia_per_kg,
             output_index,
+            load_force_map,
             original: scenario.clone(),
             scenario,
             variables,
@@ -273,14 +280,6 @@ impl PlantFmu {
 
     fn invalidate(&mut self) {
         self.cache = Cache::default();
-    }
-
-    fn require(&self, modes: &[Mode], call: &str) -> Result<(), FmuError> {
-        if modes.contains(&self.mode) {
-            Ok(())
-        } else {
-            Err(FmuError::error(format!("{call} is not allowed in {:?} mode", self.mode)))
-        }
     }
 
     /// What the values set before initialisation ends make of the model: the plant built
@@ -328,6 +327,10 @@ impl PlantFmu {
         let load =
             Load { mass: load_mass, position, inertia: self.load_inertia_per_kg * load_mass };
         self.plant.set_load((load_mass > 0.0).then_some(&load));
+        // The load force's spread over the points, for this load point (fixed once initialised).
+        if self.variables.reference_of(Role::LoadForce(0)).is_some() {
+            self.load_force_map = self.plant.load_force_distribution(&position);
+        }
         Ok(())
     }
 
@@ -348,30 +351,18 @@ impl PlantFmu {
         let heads = self.variables.heads;
         self.plant.set_voltages(&self.inputs[..heads]);
         self.plant.set_thrust(self.inputs[heads]);
-        if let Some(force) = self.inputs.get(heads + 1..heads + 4) {
-            let force = Vector3::from_column_slice(force);
-            // The inputs exist only where the points carry a force (Variables::of_plant).
-            self.plant.set_load_force(&self.load_position(), &force);
+        if let (Some(force), Some(d)) =
+            (self.inputs.get(heads + 1..heads + 4), &self.load_force_map)
+        {
+            self.plant.spread_load_force(d, &Vector3::from_column_slice(force));
         }
-    }
-
-    /// The load point of the `load.x/y/z` parameters, in the vehicle's frame \[m\].
-    fn load_position(&self) -> Vector3<f64> {
-        Vector3::from_fn(|i, _| self.parameter(Target::LoadPosition(i)))
-    }
-
-    fn variable(&self, reference: u32) -> Result<&crate::variables::Variable, FmuError> {
-        self.variables
-            .list
-            .get(reference as usize)
-            .ok_or_else(|| FmuError::error(format!("no variable has value reference {reference}")))
     }
 
     fn set_value(&mut self, reference: u32, value: f64) -> Result<(), FmuError> {
         if self.mode == Mode::Terminated {
             return Err(FmuError::error("no value may be set once terminated"));
         }
-        let variable = self.variable(reference)?.clone();
+        let variable = self.variables.get(reference)?.clone();
         let before_start = matches!(self.mode, Mode::Instantiated | Mode::Initialization);
         if !value.is_finite() {
             return Err(FmuError::error(format!("`{}`: {value} is not finite", variable.name)));
@@ -461,10 +452,8 @@ impl PlantFmu {
                 // The accelerations by the load force: by the point forces it is spread over.
                 let nc = self.plant.coordinate_count();
                 let points = self.plant.load_force_points();
-                let d = self
-                    .plant
-                    .load_force_distribution(&self.load_position())
-                    .expect("the inputs exist only where the points carry a force");
+                // The inputs exist only where the points carry a force (Variables::of_plant).
+                let d = self.load_force_map.as_ref().expect("set with the load");
                 let columns: Vec<usize> =
                     points.iter().flat_map(|p| [3 * p, 3 * p + 1, 3 * p + 2]).collect();
                 let by_point_forces = j.accelerations_by_point_forces.select_columns(&columns);
@@ -668,7 +657,7 @@ impl Model for PlantFmu {
 
     /// The start time of the experiment \[s\].
     fn setup_experiment(&mut self, start_time: f64) -> Result<(), FmuError> {
-        self.require(&[Mode::Instantiated], "setupExperiment")?;
+        crate::model::require(self.mode, &[Mode::Instantiated], "setupExperiment")?;
         if !start_time.is_finite() {
             return Err(FmuError::error(format!("the start time {start_time} is not finite")));
         }
@@ -678,7 +667,7 @@ impl Model for PlantFmu {
 
     /// Enters initialisation mode.
     fn enter_initialization(&mut self) -> Result<(), FmuError> {
-        self.require(&[Mode::Instantiated], "enterInitializationMode")?;
+        crate::model::require(self.mode, &[Mode::Instantiated], "enterInitializationMode")?;
         self.mode = Mode::Initialization;
         Ok(())
     }
@@ -688,7 +677,7 @@ impl Model for PlantFmu {
     /// the stops' contacts follow from the state. Then event mode (Model Exchange) or step
     /// mode (Co-Simulation).
     fn exit_initialization(&mut self) -> Result<(), FmuError> {
-        self.require(&[Mode::Initialization], "exitInitializationMode")?;
+        crate::model::require(self.mode, &[Mode::Initialization], "exitInitializationMode")?;
         self.apply_parameters()?;
         self.mode = match self.interface {
             Interface::ModelExchange => Mode::Event,
@@ -713,28 +702,19 @@ impl Model for PlantFmu {
     /// Sets a real variable: a parameter or a state's start value before initialisation
     /// ends, an input at any time.
     fn set_real(&mut self, reference: u32, value: f64) -> Result<(), FmuError> {
-        let variable = self.variable(reference)?;
-        if variable.kind != Type::Real {
-            return Err(FmuError::error(format!("`{}` is not a real variable", variable.name)));
-        }
+        self.variables.typed(reference, Type::Real)?;
         self.set_value(reference, value)
     }
 
     /// Sets an integer variable (an integer parameter of the scenario).
     fn set_integer(&mut self, reference: u32, value: i64) -> Result<(), FmuError> {
-        let variable = self.variable(reference)?;
-        if variable.kind != Type::Integer {
-            return Err(FmuError::error(format!("`{}` is not an integer variable", variable.name)));
-        }
+        self.variables.typed(reference, Type::Integer)?;
         self.set_value(reference, value as f64)
     }
 
     /// Reads an integer variable.
     fn get_integer(&mut self, reference: u32) -> Result<i64, FmuError> {
-        let variable = self.variable(reference)?;
-        if variable.kind != Type::Integer {
-            return Err(FmuError::error(format!("`{}` is not an integer variable", variable.name)));
-        }
+        let variable = self.variables.typed(reference, Type::Integer)?;
         let Role::Parameter(i) = variable.role else { unreachable!("integers are parameters") };
         Ok(self.parameters[i] as i64)
     }
@@ -742,10 +722,7 @@ impl Model for PlantFmu {
     /// Reads a real variable at the current time, state and inputs.
     fn get_real(&mut self, reference: u32) -> Result<f64, FmuError> {
         self.ready()?;
-        let variable = self.variable(reference)?;
-        if variable.kind != Type::Real {
-            return Err(FmuError::error(format!("`{}` is not a real variable", variable.name)));
-        }
+        let variable = self.variables.typed(reference, Type::Real)?;
         Ok(match variable.role {
             Role::State(i) => self.x[i],
             Role::Derivative(i) => self.rates()?[i],
@@ -770,7 +747,7 @@ impl Model for PlantFmu {
 
     /// Sets the time (Model Exchange) \[s\].
     fn set_time(&mut self, time: f64) -> Result<(), FmuError> {
-        self.require(&[Mode::Event, Mode::ContinuousTime], "setTime")?;
+        crate::model::require(self.mode, &[Mode::Event, Mode::ContinuousTime], "setTime")?;
         if !time.is_finite() {
             return Err(FmuError::error(format!("the time {time} is not finite")));
         }
@@ -781,7 +758,11 @@ impl Model for PlantFmu {
 
     /// Sets the continuous states (Model Exchange).
     fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), FmuError> {
-        self.require(&[Mode::Event, Mode::ContinuousTime], "setContinuousStates")?;
+        crate::model::require(
+            self.mode,
+            &[Mode::Event, Mode::ContinuousTime],
+            "setContinuousStates",
+        )?;
         self.check_length(x.len(), "continuous states")?;
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
             let name = &self.variables.list[i].name;
@@ -826,14 +807,14 @@ impl Model for PlantFmu {
 
     /// Enters event mode (Model Exchange).
     fn enter_event_mode(&mut self) -> Result<(), FmuError> {
-        self.require(&[Mode::ContinuousTime, Mode::Event], "enterEventMode")?;
+        crate::model::require(self.mode, &[Mode::ContinuousTime, Mode::Event], "enterEventMode")?;
         self.mode = Mode::Event;
         Ok(())
     }
 
     /// Enters continuous-time mode (Model Exchange).
     fn enter_continuous_time_mode(&mut self) -> Result<(), FmuError> {
-        self.require(&[Mode::Event], "enterContinuousTimeMode")?;
+        crate::model::require(self.mode, &[Mode::Event], "enterContinuousTimeMode")?;
         self.mode = Mode::ContinuousTime;
         Ok(())
     }
@@ -841,7 +822,7 @@ impl Model for PlantFmu {
     /// The discrete states at an event: the stops reached or left. True if one changed
     /// (the importer asks again until nothing does).
     fn new_discrete_states(&mut self) -> Result<bool, FmuError> {
-        self.require(&[Mode::Event], "newDiscreteStates")?;
+        crate::model::require(self.mode, &[Mode::Event], "newDiscreteStates")?;
         let changed = self.plant.update_contacts(&self.x);
         self.invalidate();
         Ok(changed)
@@ -849,7 +830,7 @@ impl Model for PlantFmu {
 
     /// Co-Simulation: integrates from `time` over `step` with the inputs held.
     fn do_step(&mut self, time: f64, step: f64) -> Result<(), FmuError> {
-        self.require(&[Mode::Step], "doStep")?;
+        crate::model::require(self.mode, &[Mode::Step], "doStep")?;
         if !(step > 0.0) || !step.is_finite() {
             return Err(FmuError::error(format!("the step size must be positive, found {step}")));
         }

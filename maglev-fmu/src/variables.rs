@@ -383,6 +383,28 @@ impl Variables {
         }
     }
 
+    /// The variable of value reference `reference`, or the error that there is none.
+    pub(crate) fn get(&self, reference: u32) -> Result<&Variable, FmuError> {
+        self.list
+            .get(reference as usize)
+            .ok_or_else(|| FmuError::error(format!("no variable has value reference {reference}")))
+    }
+
+    /// As [`Variables::get`], and the error that it is not of number type `kind` (a get or set
+    /// of the wrong type).
+    pub(crate) fn typed(&self, reference: u32, kind: Type) -> Result<&Variable, FmuError> {
+        let variable = self.get(reference)?;
+        if variable.kind == kind {
+            Ok(variable)
+        } else {
+            let what = match kind {
+                Type::Real => "a real",
+                Type::Integer => "an integer",
+            };
+            Err(FmuError::error(format!("`{}` is not {what} variable", variable.name)))
+        }
+    }
+
     /// The value reference of the variable named `name`.
     pub fn reference(&self, name: &str) -> Option<u32> {
         self.list.iter().position(|v| v.name == name).map(|i| i as u32)

@@ -204,13 +204,25 @@ impl OpenLoopPlant {
     /// ([`OpenLoopPlant::load_force_distribution`]); a zero force removes it. False, and
     /// nothing applied, if the points cannot carry it.
     pub fn set_load_force(&mut self, position: &Vector3<f64>, force: &Vector3<f64>) -> bool {
+        match self.load_force_distribution(position) {
+            Some(d) => {
+                self.spread_load_force(&d, force);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// As [`OpenLoopPlant::set_load_force`] with the distribution D of the load point
+    /// computed once ([`OpenLoopPlant::load_force_distribution`]): for a caller that sets the
+    /// force often at one point (an FMU's input, set at every communication point).
+    pub fn spread_load_force(&mut self, distribution: &DMatrix<f64>, force: &Vector3<f64>) {
         self.sim.workspace.forget_first_stage();
         if *force == Vector3::zeros() {
             self.sim.plant.held.point_forces.clear();
-            return true;
+            return;
         }
-        let Some(d) = self.load_force_distribution(position) else { return false };
-        let shares = &d * nalgebra::DVector::from_column_slice(force.as_slice());
+        let shares = distribution * nalgebra::DVector::from_column_slice(force.as_slice());
         self.sim.plant.held.point_forces = self
             .load_force_points
             .iter()
@@ -219,7 +231,6 @@ impl OpenLoopPlant {
                 (*p, Vector3::new(shares[3 * i], shares[3 * i + 1], shares[3 * i + 2]))
             })
             .collect();
-        true
     }
 
     /// The stops' contact state, one per head.
