@@ -175,7 +175,11 @@ impl std::error::Error for DynamicsError {}
 
 /// The dynamics of one vehicle geometry: what every engine (generated, tape, hand-written)
 /// provides. The simulation runs on any implementation.
-pub trait VehicleDynamics {
+///
+/// An engine is `Send`, so that a simulation, a study's run or a Python call that releases the
+/// interpreter's lock can take it to another thread; engines keep scratch space in cells, so
+/// they are not `Sync` (one engine per thread).
+pub trait VehicleDynamics: Send {
     /// Name of the geometry the engine was built for (`name` in the geometry file).
     fn name(&self) -> &str;
 

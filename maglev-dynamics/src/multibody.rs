@@ -112,8 +112,8 @@ impl TreeEquations {
 /// The dynamics of a tree of bodies (6 + n coordinates): what every tree engine provides (the
 /// code generated for a geometry with bodies, the tape engine [`TreeTape`](crate::TreeTape)
 /// and the hand-written recursive [`TreeDynamics`]). The counterpart of
-/// [`VehicleDynamics`](crate::VehicleDynamics), with matrices of dynamic size.
-pub trait MultibodyDynamics {
+/// [`VehicleDynamics`](crate::VehicleDynamics), with matrices of dynamic size; `Send` like it.
+pub trait MultibodyDynamics: Send {
     /// Name of the geometry the engine was built for.
     fn name(&self) -> &str;
 

@@ -11,11 +11,13 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+mod analysis;
 mod figure_record;
 mod json;
 mod output;
 mod plot;
 
+pub use analysis::{design_json, linearisation_json};
 pub use figure_record::{
     figure_memory_bound, figure_quantities, FigureRecord, EXACT_ROWS, MAX_FIGURE_VALUES,
     MIN_BUCKETS,

@@ -28,6 +28,7 @@ pub use execute::{
     study_from_record, study_record, Options, Outcome, Shard, MAX_JOBS,
 };
 pub use maglev_sim::RunMetrics;
+pub use pointer::set_value as set_pointer;
 pub use results::{read_csv, write_csv, write_parquet, ResultRow, Schema};
 pub use series::SeriesWriter;
 pub use study::{

@@ -30,10 +30,35 @@ pub(crate) fn tokens(pointer: &str) -> Result<Vec<String>, String> {
         .collect()
 }
 
-/// Sets the number at `pointer` in `document`. Every step but the last must exist; the last
-/// may add a member to an object (an optional field the scenario left out), but not an
-/// element to an array.
+/// Sets the number at `pointer` in `document`, as a study parameter does: it may replace only
+/// a number (or a `null`). Every step but the last must exist; the last may add a member to an
+/// object (an optional field the scenario left out), but not an element to an array.
 pub(crate) fn set(document: &mut Value, pointer: &str, number: f64) -> Result<(), String> {
+    // A whole number is written as an integer, so that integer fields (`/seed`) take it.
+    let value = if number.fract() == 0.0 && number.abs() < 2f64.powi(53) {
+        Value::from(number as i64)
+    } else {
+        serde_json::Number::from_f64(number)
+            .map(Value::Number)
+            .ok_or_else(|| format!("`{pointer}`: {number} is not a finite number"))?
+    };
+    place(document, pointer, value, check_replaceable)
+}
+
+/// Sets any JSON `value` at `pointer` in `document` (the Python package's
+/// `scenario["/load/mass"] = 40.0`): the same walk as a study parameter's, replacing whatever
+/// is there; the scenario's own check then says whether the value fits.
+pub fn set_value(document: &mut Value, pointer: &str, value: Value) -> Result<(), String> {
+    place(document, pointer, value, |_, _| Ok(()))
+}
+
+/// Puts `value` at `pointer` once `check(pointer, existing)` accepts what it replaces.
+fn place(
+    document: &mut Value,
+    pointer: &str,
+    value: Value,
+    check: impl Fn(&str, &Value) -> Result<(), String>,
+) -> Result<(), String> {
     let tokens = tokens(pointer)?;
     let (last, parents) = tokens.split_last().expect("a pointer has at least one token");
     let mut at = document;
@@ -50,18 +75,10 @@ pub(crate) fn set(document: &mut Value, pointer: &str, number: f64) -> Result<()
             format!("`{pointer}`: the scenario has nothing at `{walked}` to go into")
         })?;
     }
-    // A whole number is written as an integer, so that integer fields (`/seed`) take it.
-    let value = if number.fract() == 0.0 && number.abs() < 2f64.powi(53) {
-        Value::from(number as i64)
-    } else {
-        serde_json::Number::from_f64(number)
-            .map(Value::Number)
-            .ok_or_else(|| format!("`{pointer}`: {number} is not a finite number"))?
-    };
     match at {
         Value::Object(map) => {
             if let Some(existing) = map.get(last) {
-                check_replaceable(pointer, existing)?;
+                check(pointer, existing)?;
             }
             map.insert(last.clone(), value);
             Ok(())
@@ -71,7 +88,7 @@ pub(crate) fn set(document: &mut Value, pointer: &str, number: f64) -> Result<()
             let slot = index(last, len).and_then(|i| items.get_mut(i)).ok_or_else(|| {
                 format!("`{pointer}`: the array has {len} elements, no element `{last}`")
             })?;
-            check_replaceable(pointer, slot)?;
+            check(pointer, slot)?;
             *slot = value;
             Ok(())
         }

@@ -8,7 +8,6 @@ use std::path::Path;
 
 use maglev_sim::Scenario;
 use maglev_sim::{check_whole_loop, controller_design, is_neutral, ClosedLoop};
-use serde_json::json;
 
 use super::CliError;
 
@@ -110,54 +109,7 @@ pub fn run(scenario_path: &Path, json: bool) -> Result<(), CliError> {
     }
     let whole = check.closed_loop;
     if json {
-        let mut value = d.to_json();
-        // What the running controller does besides the gains (Fig. 7's limits and sensors):
-        // enough to run it outside (a controller of one's own around the plant FMU).
-        let c = scenario.controller();
-        if let Some(object) = value.as_object_mut() {
-            object.insert(
-                "controller".to_string(),
-                json!({
-                    "set_point": c.set_point,
-                    "sample_frequency": c.sample_frequency,
-                    "filter_time": c.filter_time,
-                    "derivative_time": c.derivative_time,
-                    "voltage_limit": c.voltage_limit,
-                    "current_limit": c.current_limit,
-                    "current_limit_time": c.current_limit_time,
-                    "inductance": d.inductance(),
-                    "anti_windup": c.anti_windup,
-                    "gap_sensor_gain": c.gap_sensor_gain,
-                    "gap_sensor_offset": c.gap_sensor_offset,
-                    "gap_noise_rms": c.gap_noise_rms,
-                    "current_noise_rms": c.current_noise_rms,
-                    "zero_power": c.zero_power.enabled,
-                }),
-            );
-        }
-        if let (Some((lin, l)), Some(object)) = (&whole, value.as_object_mut()) {
-            let neutral = l.neutral_count();
-            let radius = l.radius_without_neutral();
-            let eigenvalues: Vec<_> = l.eigenvalues.iter().map(|z| json!([z.re, z.im])).collect();
-            let s_plane: Vec<_> = l
-                .s_plane()
-                .iter()
-                .map(|s| if s.re.is_finite() { json!([s.re, s.im]) } else { json!(null) })
-                .collect();
-            object.insert(
-                "whole_vehicle_loop".to_string(),
-                json!({
-                    "heads": lin.inputs.len(),
-                    "states": l.states,
-                    "eigenvalues": eigenvalues,
-                    "s_plane": s_plane,
-                    "spectral_radius": radius,
-                    "neutral_eigenvalues": neutral,
-                    "stable": radius < 1.0,
-                    "coupling": l.coupling,
-                }),
-            );
-        }
+        let value = maglev_report::design_json(&scenario, &d, whole.as_ref());
         return super::print_stdout(&maglev_report::pretty_json(&value));
     }
     let op = &d.operating_point;

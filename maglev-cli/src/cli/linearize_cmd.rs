@@ -6,40 +6,18 @@
 
 use std::path::Path;
 
-use maglev_sim::{linearise_scenario, Linearisation, Scenario};
-use serde_json::{json, Value};
+use maglev_sim::{linearise_scenario, Scenario};
 
 use super::CliError;
-
-fn matrix(m: &nalgebra::DMatrix<f64>) -> Value {
-    Value::Array((0..m.nrows()).map(|i| json!(m.row(i).iter().collect::<Vec<_>>())).collect())
-}
-
-/// The JSON of a linearisation: names, operating point, A, B, C (rows), eigenvalues as
-/// `[re, im]` \[1/s\].
-fn to_json(scenario: &Path, lin: &Linearisation) -> Value {
-    json!({
-        "scenario": scenario.display().to_string(),
-        "time": lin.time,
-        "method": lin.method,
-        "states": lin.states,
-        "inputs": lin.inputs,
-        "outputs": lin.outputs,
-        "operating_point": lin.operating_point,
-        "operating_voltages": lin.operating_voltages,
-        "a": matrix(&lin.a),
-        "b": matrix(&lin.b),
-        "c": matrix(&lin.c),
-        "eigenvalues": lin.eigenvalues.iter().map(|z| json!([z.re, z.im])).collect::<Vec<_>>(),
-    })
-}
 
 pub fn run(scenario_path: &Path, at: Option<f64>, json: bool) -> Result<(), CliError> {
     let scenario = Scenario::read(scenario_path)?;
     // `--at -0` is the time 0 (and is printed so: -0 + 0 is +0).
     let lin = linearise_scenario(&scenario, at.map(|t| t + 0.0))?;
     if json {
-        return super::print_stdout(&maglev_report::pretty_json(&to_json(scenario_path, &lin)));
+        return super::print_stdout(&maglev_report::pretty_json(
+            &maglev_report::linearisation_json(scenario_path, &lin),
+        ));
     }
     let mut lines = vec![
         format!(
