@@ -21,33 +21,7 @@ fn target_dir() -> PathBuf {
 
 /// A Python with FMPy, pytest and NumPy.
 fn python() -> PathBuf {
-    if let Some(python) = std::env::var_os("MAGLEV_PYTHON") {
-        return PathBuf::from(python);
-    }
-    let venv = root().join("target/python-venv");
-    let python = venv.join("bin/python");
-    let requirements = root().join("maglev-fmu/tests/python/requirements.txt");
-    let stamp = venv.join("requirements.txt");
-    let current = std::fs::read(&stamp).ok() == std::fs::read(&requirements).ok();
-    if !(python.is_file() && current) {
-        let made = Command::new("python3").args(["-m", "venv"]).arg(&venv).status();
-        assert!(
-            made.is_ok_and(|s| s.success()),
-            "`python3 -m venv {}` failed: this test needs Python 3 with venv (or MAGLEV_PYTHON)",
-            venv.display()
-        );
-        let installed = Command::new(&python)
-            .args(["-m", "pip", "install", "--quiet", "-r"])
-            .arg(&requirements)
-            .status();
-        assert!(
-            installed.is_ok_and(|s| s.success()),
-            "installing {} from the package registry failed (or give MAGLEV_PYTHON)",
-            requirements.display()
-        );
-        std::fs::copy(&requirements, &stamp).unwrap();
-    }
-    python
+    common::python_venv("target/python-venv", "maglev-fmu/tests/python/requirements.txt")
 }
 
 /// The FMU binary beside the `maglev` binary, built if it is not there (a workspace test
@@ -70,18 +44,14 @@ fn fmu_binary() -> PathBuf {
 #[test]
 fn fmpy_loads_and_simulates_the_plant_fmu() {
     let binary = fmu_binary();
-    let output = Command::new(python())
-        .args(["-m", "pytest", "-q", "-p", "no:cacheprovider"])
-        .arg(root().join("maglev-fmu/tests/python"))
-        .env("MAGLEV", env!("CARGO_BIN_EXE_maglev"))
-        .env("MAGLEV_FMU_BINARY", &binary)
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&output.stdout).into_owned()
-        + &String::from_utf8_lossy(&output.stderr);
-    println!("{text}");
-    assert!(output.status.success(), "pytest failed:\n{text}");
-    assert!(text.contains("passed") && !text.contains("failed"), "{text}");
+    common::pytest(
+        &python(),
+        "maglev-fmu/tests/python",
+        &[
+            ("MAGLEV", env!("CARGO_BIN_EXE_maglev").as_ref()),
+            ("MAGLEV_FMU_BINARY", binary.as_ref()),
+        ],
+    );
 }
 
 #[test]

@@ -1,5 +1,6 @@
 //! What the command-line tests share: the binary, the repository, a scratch directory per
-//! test, and the paper's straight ride with paths that work from anywhere.
+//! test, the paper's straight ride with paths that work from anywhere, and the Python virtual
+//! environments of the tests that drive Python.
 #![allow(dead_code)] // each test file uses a part
 
 use std::ffi::OsStr;
@@ -63,4 +64,57 @@ pub fn straight_ride_json() -> serde_json::Value {
     s["geometry"] = serde_json::json!(root().join("geometry/conveyor.json"));
     s["magnet"]["table"] = serde_json::json!(root().join("geometry/hybrid-magnet.json"));
     s
+}
+
+/// The Python of a virtual environment with the packages of `requirements` (a file under the
+/// repository's root): `MAGLEV_PYTHON` if set (a Python that has them), else `venv` (under the
+/// root), made and filled from the package registry on first use and again whenever the
+/// requirements change.
+pub fn python_venv(venv: &str, requirements: &str) -> PathBuf {
+    if let Some(python) = std::env::var_os("MAGLEV_PYTHON") {
+        return PathBuf::from(python);
+    }
+    let venv = root().join(venv);
+    let python = venv.join("bin/python");
+    let requirements = root().join(requirements);
+    let stamp = venv.join("requirements.txt");
+    let current = std::fs::read(&stamp).ok() == std::fs::read(&requirements).ok();
+    if !(python.is_file() && current) {
+        let made = Command::new("python3").args(["-m", "venv"]).arg(&venv).status();
+        assert!(
+            made.is_ok_and(|s| s.success()),
+            "`python3 -m venv {}` failed: this test needs Python 3 with venv (or MAGLEV_PYTHON)",
+            venv.display()
+        );
+        let installed = Command::new(&python)
+            .args(["-m", "pip", "install", "--quiet", "-r"])
+            .arg(&requirements)
+            .status();
+        assert!(
+            installed.is_ok_and(|s| s.success()),
+            "installing {} from the package registry failed (or give MAGLEV_PYTHON)",
+            requirements.display()
+        );
+        std::fs::copy(&requirements, &stamp).unwrap();
+    }
+    python
+}
+
+/// Runs pytest on `tests` (a folder under the root) with `python` and `env`, from a scratch
+/// folder (so that no source folder shadows an installed package); prints what it said and
+/// fails unless every test passed.
+pub fn pytest(python: &Path, tests: &str, env: &[(&str, &OsStr)]) {
+    let scratch = temp_dir("pytest");
+    let output = Command::new(python)
+        .args(["-m", "pytest", "-q", "-p", "no:cacheprovider"])
+        .arg(root().join(tests))
+        .current_dir(&*scratch)
+        .envs(env.iter().copied())
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&output.stdout).into_owned()
+        + &String::from_utf8_lossy(&output.stderr);
+    println!("{text}");
+    assert!(output.status.success(), "pytest failed:\n{text}");
+    assert!(text.contains("passed") && !text.contains("failed"), "{text}");
 }

@@ -1,0 +1,70 @@
+"""`maglev.linearize`, `maglev.design` and `maglev.study` against the command line."""
+
+import json
+
+import numpy as np
+import pytest
+
+import maglev
+from conftest import ROOT
+
+STRAIGHT = ROOT / "scenarios/straight-ride.json"
+
+
+def test_linearize_agrees_with_the_command_line(cli):
+    expected = json.loads(cli("linearize", STRAIGHT, "--at", 2.5, "--json").stdout)
+    lin = maglev.linearize(maglev.Scenario.load(STRAIGHT), at=2.5)
+    assert lin.states == expected["states"] and lin.inputs == expected["inputs"]
+    assert lin.outputs == expected["outputs"]
+    assert np.array_equal(lin.a, np.array(expected["a"]))
+    assert np.array_equal(lin.b, np.array(expected["b"]))
+    assert np.array_equal(lin.c, np.array(expected["c"]))
+    assert lin.d.shape == (len(lin.outputs), len(lin.inputs)) and not lin.d.any()
+    assert np.array_equal(lin.eigenvalues, np.array([complex(*z) for z in expected["eigenvalues"]]))
+    # The eigenvalues are A's, and the open-loop levitation is unstable: one pole per head
+    # near +100 rad/s (the single magnet's 96.8 rad/s of the design, coupled).
+    assert np.allclose(np.sort_complex(np.linalg.eigvals(lin.a)), np.sort_complex(lin.eigenvalues), atol=1e-6 * np.abs(lin.eigenvalues).max())
+    unstable = lin.unstable_eigenvalues()
+    assert len(unstable) >= 1 and np.all((unstable.real > 50) & (unstable.real < 200))
+
+
+def test_design_agrees_with_the_command_line(cli):
+    expected = json.loads(cli("design", STRAIGHT, "--json").stdout)
+    design = maglev.design(STRAIGHT)
+    assert design.gains == expected["gains"]
+    assert design.controller == expected["controller"]
+    assert design["whole_vehicle_loop"] == expected["whole_vehicle_loop"]
+    assert np.allclose(design.closed_loop_poles, [-60, -120, -150, -250])
+    assert design.open_loop_poles.real.max() > 0  # the magnet alone is unstable
+    assert np.all(np.abs(design.sampled_loop_eigenvalues) < 1)
+
+
+def test_design_refuses_poles_beyond_the_sampling():
+    scenario = maglev.Scenario.load(STRAIGHT)
+    with pytest.raises(maglev.InputError) as bad:
+        scenario["/controller/poles"] = [-6000, -12000, -15000, -25000]
+    assert "controller.poles" in bad.value.field
+
+
+SMALL_STUDY = {
+    "scenario": str(ROOT / "scenarios/straight-ride.json"),
+    "parameters": [{"path": "/timeline/1/mass", "values": [0, 50]}],
+    "design": "grid",
+    "limits": {"min_gap_margin": 0.0005},
+}
+
+
+def test_a_study_from_python_equals_the_same_study_from_the_command_line(cli, tmp_path):
+    study_file = tmp_path / "study.json"
+    study_file.write_text(json.dumps(SMALL_STUDY))
+    cli("study", study_file, "--out", tmp_path / "cli", "--quiet")
+    with open(tmp_path / "cli/results.csv") as f:
+        expected = f.read()
+    results = maglev.study(SMALL_STUDY, out=tmp_path / "py", jobs=2)
+    with open(tmp_path / "py/results.csv") as f:
+        assert f.read() == expected
+    assert len(results) == 2
+    assert list(results["/timeline/1/mass"]) == [0.0, 50.0]
+    assert results.outcome["runs"] == 2 and results.outcome["done"] == 2
+    frame = results.to_pandas()
+    assert list(frame.columns) == results.names
