@@ -3,12 +3,12 @@
 //! (`maglev/__init__.py`) wraps these classes and functions in the API that docs/python.md
 //! describes; users import `maglev`, not this module.
 //!
-//! - [`dynamics`]: `Geometry` and `Dynamics` (M, k, g and point kinematics of any engine, one
+//! - `dynamics.rs`: `Geometry` and `Dynamics` (M, k, g and point kinematics of any engine, one
 //!   state or a batch, computed with the interpreter's lock released).
-//! - [`simulation`]: `Scenario` (read, and edited by JSON pointer), `Simulation` (the run door
+//! - `simulation.rs`: `Scenario` (read, and edited by JSON pointer), `Simulation` (the run door
 //!   in pieces, so that Python sees rows as they come and Ctrl-C stops a run cleanly) and
 //!   `Plant` (the open-loop plant stepped with voltages: the Gymnasium environment's body).
-//! - [`analysis`]: the controller design, the linearisation and design studies.
+//! - `analysis.rs`: the controller design, the linearisation and design studies.
 //!
 //! Every input error becomes `maglev.InputError` (a `ValueError`) with the file, field and
 //! reason as attributes; a run that cannot go on becomes `maglev.SimulationError`.
