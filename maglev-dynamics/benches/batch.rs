@@ -11,6 +11,11 @@
 //! - `conveyor_scalar_with_forces`, `conveyor_batch_with_forces`: the same with a force on
 //!   every point (g of the point forces too).
 //!
+//! Group `batch_sizes`: the call the Python package makes for `dynamics.equations(q, qd)`,
+//! `DynamicsEngine::equations_batch` of N = 1, 100 and 10 000 states into a new
+//! `EquationBatch` (allocated in the call, as a NumPy result is), for both conveyors; the
+//! figure to set beside benchmarks/python/batch.py's.
+//!
 //! Run: `cargo bench -p maglev-dynamics --bench batch`
 
 use std::hint::black_box;
@@ -118,5 +123,35 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// `count` states of `n` coordinates, flat, drawn as [`flat_states`] draws 64.
+fn many_states(n: usize, count: usize) -> (Vec<f64>, Vec<f64>) {
+    let (coordinates, rates) = flat_states(n);
+    let cycle = |v: Vec<f64>| v.iter().copied().cycle().take(count * n).collect::<Vec<_>>();
+    (cycle(coordinates), cycle(rates))
+}
+
+fn sizes(c: &mut Criterion) {
+    let mut group = c.benchmark_group("batch_sizes");
+    for file in ["conveyor.json", "sprung-conveyor.json"] {
+        let geometry = geometry(file);
+        let engine = maglev_dynamics::DynamicsEngine::generated(&geometry).expect("generated");
+        let parameters = InertialParameters::of_geometry(&geometry);
+        let n = engine.coordinate_count();
+        for count in [1, 100, 10_000] {
+            let (coordinates, rates) = many_states(n, count);
+            group.throughput(Throughput::Elements(count as u64));
+            group.bench_function(format!("{}_{count}", geometry.name()), |b| {
+                b.iter(|| {
+                    let mut out = EquationBatch::zeros(n, count);
+                    let states = (coordinates.as_slice(), rates.as_slice());
+                    engine.equations_batch(&parameters, states, None, 9.81, &mut out);
+                    black_box(out)
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench, sizes);
 criterion_main!(benches);

@@ -1,10 +1,7 @@
 //! NumPy arguments and results: every array argument is checked for its type, layout and
 //! shape, and a wrong one is refused with the argument's name and the shape it wanted.
 
-use numpy::{
-    PyArray1, PyArrayDescrMethods, PyArrayDyn, PyArrayMethods, PyUntypedArray,
-    PyUntypedArrayMethods,
-};
+use numpy::{IntoPyArray, PyArrayDyn, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 
@@ -21,29 +18,33 @@ pub struct Floats {
 /// back: a copy of a large batch is the caller's to make); a list or tuple of numbers is
 /// converted as `numpy.asarray(value, dtype=float)` would.
 pub fn floats(py: Python<'_>, value: &Bound<'_, PyAny>, name: &str) -> PyResult<Floats> {
-    let array = match value.cast::<PyUntypedArray>() {
-        Ok(array) => array.clone(),
-        Err(_) => {
-            let numpy = py.import("numpy")?;
-            let converted = numpy.call_method1("asarray", (value, "float64")).map_err(|e| {
-                PyTypeError::new_err(format!(
-                    "{name}: expected a float64 NumPy array or a list of numbers, got {} ({e})",
-                    type_name(value)
-                ))
-            })?;
-            converted.cast_into::<PyUntypedArray>().map_err(|_| {
-                PyTypeError::new_err(format!("{name}: numpy.asarray did not give an array"))
-            })?
-        }
-    };
-    let dtype = array.dtype();
-    if !dtype.is_equiv_to(&numpy::dtype::<f64>(py)) {
+    // The common case first, with one type check: a float64 array.
+    if let Ok(array) = value.cast::<PyArrayDyn<f64>>() {
+        return contiguous(py, array, name);
+    }
+    if let Ok(array) = value.cast::<PyUntypedArray>() {
+        let dtype = array.dtype();
         return Err(PyTypeError::new_err(format!(
             "{name}: expected a float64 array, got dtype {} (convert it with \
              numpy.asarray({name}, dtype=float))",
             dtype.str().map(|s| s.to_string()).unwrap_or_else(|_| "?".into())
         )));
     }
+    let numpy = py.import("numpy")?;
+    let converted = numpy.call_method1("asarray", (value, "float64")).map_err(|e| {
+        PyTypeError::new_err(format!(
+            "{name}: expected a float64 NumPy array or a list of numbers, got {} ({e})",
+            type_name(value)
+        ))
+    })?;
+    let array = converted.cast::<PyArrayDyn<f64>>().map_err(|_| {
+        PyTypeError::new_err(format!("{name}: numpy.asarray did not give an array"))
+    })?;
+    contiguous(py, array, name)
+}
+
+/// The values of a C-contiguous float64 array, copied.
+fn contiguous(py: Python<'_>, array: &Bound<'_, PyArrayDyn<f64>>, name: &str) -> PyResult<Floats> {
     if !array.is_c_contiguous() {
         return Err(argument_error(
             py,
@@ -55,9 +56,8 @@ pub fn floats(py: Python<'_>, value: &Bound<'_, PyAny>, name: &str) -> PyResult<
             ),
         ));
     }
-    let typed = array.cast::<PyArrayDyn<f64>>()?;
     let shape = array.shape().to_vec();
-    let values = typed.readonly().as_slice()?.to_vec();
+    let values = array.to_vec()?;
     Ok(Floats { shape, values })
 }
 
@@ -116,13 +116,25 @@ pub fn shape_text(shape: &[usize]) -> String {
     }
 }
 
-/// A NumPy array of `shape` holding `values` (row-major), without a copy.
+/// The most numbers a result copies into an array NumPy allocates (faster for a few numbers
+/// than handing NumPy a Rust vector to own).
+const SMALL: usize = 256;
+
+/// A NumPy array of `shape` holding `values` (row-major): copied into NumPy's memory if
+/// small, else handed over without a copy.
 pub fn array<'py>(
     py: Python<'py>,
     values: Vec<f64>,
     shape: &[usize],
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-    PyArray1::from_vec(py, values).reshape(shape.to_vec())
+    if values.len() <= SMALL {
+        let out = PyArrayDyn::<f64>::zeros(py, shape, false);
+        out.try_readwrite()?.as_slice_mut()?.copy_from_slice(&values);
+        return Ok(out);
+    }
+    let values = numpy::ndarray::ArrayD::from_shape_vec(shape, values)
+        .map_err(|e| pyo3::exceptions::PyValueError::new_err(format!("shape {shape:?}: {e}")))?;
+    Ok(values.into_pyarray(py))
 }
 
 fn type_name(value: &Bound<'_, PyAny>) -> String {

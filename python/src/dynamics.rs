@@ -14,6 +14,9 @@ use pyo3::types::PyDict;
 use crate::arrays::{self, array};
 use crate::errors::{argument_error, input_error};
 
+/// The fewest states whose evaluation releases the interpreter's lock.
+const DETACH_FROM: usize = 32;
+
 /// The geometries whose engines are generated into the package, by name, with their files'
 /// text (so that `Geometry.builtin("conveyor")` works wherever the package is installed).
 const BUILTIN: [(&str, &str); 2] = [
@@ -359,7 +362,7 @@ impl Dynamics {
         let n = self.coordinates;
         let count = states.count();
         let engine = &self.engine;
-        Ok(py.detach(|| {
+        let compute = || {
             let mut out = EquationBatch::zeros(n, count);
             let engine = engine.lock().unwrap_or_else(|e| e.into_inner());
             engine.equations_batch(
@@ -370,7 +373,9 @@ impl Dynamics {
                 &mut out,
             );
             out
-        }))
+        };
+        // Releasing and taking back the interpreter's lock costs about as much as a few states.
+        Ok(if count < DETACH_FROM { compute() } else { py.detach(compute) })
     }
 }
 
