@@ -503,14 +503,21 @@ pub trait LaneKernel<const N: usize> {
     );
 }
 
+/// The fewest states of a batch that [`equations_by_lanes`] splits over the threads of
+/// rayon's pool: below, starting the threads costs more than they save.
+pub const PARALLEL_FROM: usize = 2048;
+
 /// The batch API on lane code: `kernel` (a generated engine) evaluates
 /// [`Batch::WIDTH`](Lanes::WIDTH) states at once, reading them from the rows of the arrays and
 /// writing its results into the rows of `out`. A last, partial group repeats its last state
-/// in the unused lanes, whose results go to spare rows and are dropped. Called by the
-/// generated code's `equations_batch`; the arguments are those of
+/// in the unused lanes, whose results go to spare rows and are dropped. A batch of at least
+/// [`PARALLEL_FROM`] states is split into one run of whole groups per thread of rayon's pool,
+/// each writing its own rows of `out` (every state is computed alone, so the results are the
+/// same bits however the batch is split). Called by the generated code's `equations_batch`;
+/// the arguments are those of
 /// [`VehicleDynamics::equations_batch`](crate::VehicleDynamics::equations_batch).
 pub fn equations_by_lanes<const N: usize>(
-    kernel: &impl LaneKernel<N>,
+    kernel: &(impl LaneKernel<N> + Sync),
     parameters: &InertialParameters,
     (coordinates, rates): (&[f64], &[f64]),
     forces: Option<&[f64]>,
@@ -518,7 +525,63 @@ pub fn equations_by_lanes<const N: usize>(
     g0: f64,
     out: &mut EquationBatch,
 ) {
+    use rayon::prelude::*;
     let count = check_batch(N, points, coordinates, rates, forces, out);
+    let threads = rayon::current_num_threads();
+    let rows = EquationRows {
+        mass_matrices: &mut out.mass_matrices,
+        gyroscopic: &mut out.gyroscopic,
+        generalized_forces: &mut out.generalized_forces,
+    };
+    if count < PARALLEL_FROM || threads < 2 {
+        return lanes_into(kernel, parameters, (coordinates, rates), forces, points, g0, rows);
+    }
+    let per = count.div_ceil(threads).next_multiple_of(BATCH_WIDTH);
+    let stride = points * 3;
+    rows.mass_matrices
+        .par_chunks_mut(per * N * N)
+        .zip(rows.gyroscopic.par_chunks_mut(per * N))
+        .zip(rows.generalized_forces.par_chunks_mut(per * N))
+        .enumerate()
+        .for_each(|(chunk, ((mass_matrices, gyroscopic), generalized_forces))| {
+            let states = chunk * per..chunk * per + gyroscopic.len() / N;
+            fn part<'v>(
+                values: &'v [f64],
+                states: &std::ops::Range<usize>,
+                width: usize,
+            ) -> &'v [f64] {
+                &values[states.start * width..states.end * width]
+            }
+            lanes_into(
+                kernel,
+                parameters,
+                (part(coordinates, &states, N), part(rates, &states, N)),
+                forces.map(|f| part(f, &states, stride)),
+                points,
+                g0,
+                EquationRows { mass_matrices, gyroscopic, generalized_forces },
+            );
+        });
+}
+
+/// The rows of an [`EquationBatch`] that one call of the lane code fills.
+struct EquationRows<'a> {
+    mass_matrices: &'a mut [f64],
+    gyroscopic: &'a mut [f64],
+    generalized_forces: &'a mut [f64],
+}
+
+/// [`equations_by_lanes`] on one thread, for the states of `coordinates` into `out`.
+fn lanes_into<const N: usize>(
+    kernel: &impl LaneKernel<N>,
+    parameters: &InertialParameters,
+    (coordinates, rates): (&[f64], &[f64]),
+    forces: Option<&[f64]>,
+    points: usize,
+    g0: f64,
+    out: EquationRows<'_>,
+) {
+    let count = coordinates.len() / N;
     // On the heap: for a large tree the spare matrices would be megabytes of stack.
     let mut spare_matrices: Box<[[[f64; N]; N]]> = vec![[[0.0; N]; N]; BATCH_WIDTH].into();
     let mut spare_gyroscopic = [[0.0; N]; BATCH_WIDTH];

@@ -72,7 +72,7 @@ mod trig;
 
 pub use batch::{
     equations_by_lanes, Batch, EquationBatch, LaneEquations, LaneInputs, LaneKernel, LaneOutputs,
-    LaneState, Lanes, BATCH_WIDTH,
+    LaneState, Lanes, BATCH_WIDTH, PARALLEL_FROM,
 };
 pub use body::{InertialParameters, Load};
 pub use derivatives::{

@@ -104,12 +104,13 @@ fn of_batch(out: &EquationBatch, i: usize) -> Vec<u64> {
     )
 }
 
-/// `engine.equations_batch` over batches of 1 to 11 states equals `equations` state by state.
+/// `engine.equations_batch` over batches of 1 to 11 states, and of one large enough to be
+/// split over threads, equals `equations` state by state.
 fn assert_batch_is_one_by_one(geometry: &Geometry, engine: &DynamicsEngine, seed: u64) {
     let mut rng = SplitMix(seed);
     let (n, points) = (engine.coordinate_count(), engine.points().len());
     let parameters = InertialParameters::of_geometry(geometry);
-    for count in [1, 2, 3, 4, 5, 11] {
+    for count in [1, 2, 3, 4, 5, 11, maglev_dynamics::PARALLEL_FROM + 3] {
         let mut batch = random_batch(&mut rng, n, points, count);
         for with_forces in [true, false] {
             let mut out = EquationBatch::zeros(n, count);

@@ -1,7 +1,9 @@
 //! NumPy arguments and results: every array argument is checked for its type, layout and
 //! shape, and a wrong one is refused with the argument's name and the shape it wanted.
 
-use numpy::{IntoPyArray, PyArrayDyn, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
+use numpy::{
+    IntoPyArray, PyArrayDyn, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods, ToPyArray,
+};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 
@@ -68,7 +70,7 @@ pub fn states(
     value: &Bound<'_, PyAny>,
     name: &str,
     width: usize,
-    what: &str,
+    what: impl Fn() -> String,
 ) -> PyResult<(Vec<f64>, Option<usize>)> {
     let array = floats(py, value, name)?;
     match array.shape.as_slice() {
@@ -78,7 +80,8 @@ pub fn states(
             py,
             name,
             &format!(
-                "expected shape ({width},) or (N, {width}) for {what}, got {}",
+                "expected shape ({width},) or (N, {width}) for {}, got {}",
+                what(),
                 shape_text(shape)
             ),
         )),
@@ -127,13 +130,14 @@ pub fn array<'py>(
     values: Vec<f64>,
     shape: &[usize],
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let shape_error = |e: numpy::ndarray::ShapeError| {
+        pyo3::exceptions::PyValueError::new_err(format!("shape {shape:?}: {e}"))
+    };
     if values.len() <= SMALL {
-        let out = PyArrayDyn::<f64>::zeros(py, shape, false);
-        out.try_readwrite()?.as_slice_mut()?.copy_from_slice(&values);
-        return Ok(out);
+        let view = numpy::ndarray::ArrayViewD::from_shape(shape, &values).map_err(shape_error)?;
+        return Ok(view.to_pyarray(py));
     }
-    let values = numpy::ndarray::ArrayD::from_shape_vec(shape, values)
-        .map_err(|e| pyo3::exceptions::PyValueError::new_err(format!("shape {shape:?}: {e}")))?;
+    let values = numpy::ndarray::ArrayD::from_shape_vec(shape, values).map_err(shape_error)?;
     Ok(values.into_pyarray(py))
 }
 

@@ -221,13 +221,14 @@ impl Dynamics {
         qd: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<States> {
         let n = self.coordinates;
-        let what = format!("the {n} coordinates of `{}`", self.geometry.name());
-        let (coordinates, batch) = arrays::states(py, q, "q", n, &what)?;
+        let name = self.geometry.name();
+        let what = || format!("the {n} coordinates of `{name}`");
+        let (coordinates, batch) = arrays::states(py, q, "q", n, what)?;
         let rates = match qd {
             None => vec![0.0; coordinates.len()],
             Some(qd) => {
                 let (rates, rate_batch) =
-                    arrays::states(py, qd, "qd", n, &format!("the rates of {what}"))?;
+                    arrays::states(py, qd, "qd", n, || format!("the rates of {}", what()))?;
                 if rate_batch != batch {
                     let shape = |b: Option<usize>| {
                         arrays::shape_text(&b.into_iter().chain([n]).collect::<Vec<_>>())

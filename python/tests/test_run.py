@@ -110,3 +110,47 @@ def test_a_scenario_is_read_and_changed_by_json_pointer():
         scenario["/controller/set_point"] = 0.01
     assert bad.value.field == "controller.set_point" and "between the stops" in bad.value.reason
     assert scenario["/controller/set_point"] == 0.0025  # left as it was
+
+
+CHILD = r"""
+import sys
+import maglev
+
+scenario = maglev.Scenario.load(sys.argv[1])
+scenario["/duration"] = 30.0
+scenario["/figures"] = "none"
+announced = []
+
+def started(block):
+    if not announced:
+        announced.append(True)
+        print("started", flush=True)
+
+try:
+    maglev.run(scenario, on_rows=started, piece=0.05)
+    print("completed")
+except maglev.RunInterrupted as e:
+    run = e.run
+    print("interrupted", len(run), run.status, run["time"][-1], run.summary["interrupted_at"])
+"""
+
+
+def test_a_real_sigint_stops_a_long_run_and_keeps_its_rows():
+    import signal
+    import subprocess
+    import sys
+
+    child = subprocess.Popen(
+        [sys.executable, "-c", CHILD, str(STRAIGHT)], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert child.stdout.readline().strip() == "started"
+        child.send_signal(signal.SIGINT)
+        out, _ = child.communicate(timeout=60)
+    finally:
+        child.kill()
+    words = out.split()
+    assert words[0] == "interrupted", out
+    rows, status, last, at = int(words[1]), words[2], float(words[3]), float(words[4])
+    assert status == "interrupted" and rows > 1
+    assert last == at and last < 29.0  # stopped long before the end, its last row kept
