@@ -2,24 +2,50 @@
 //! shape, and a wrong one is refused with the argument's name and the shape it wanted.
 
 use numpy::{
-    IntoPyArray, PyArrayDyn, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods, ToPyArray,
+    IntoPyArray, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArray,
+    PyUntypedArrayMethods, ToPyArray,
 };
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 
 use crate::errors::argument_error;
 
-/// The values of a float64 array argument (copied, row-major) and its shape.
-pub struct Floats {
+/// The values of a float64 array argument (row-major) and its shape.
+pub struct Floats<'py> {
     pub shape: Vec<usize>,
-    pub values: Vec<f64>,
+    pub values: Values<'py>,
+}
+
+/// An argument's numbers: a small array's copied (cheaper than NumPy's borrow tracking), a
+/// large one's read in place (a copy of a large batch would cost as much as its evaluation).
+pub enum Values<'py> {
+    Copied(Vec<f64>),
+    Borrowed(PyReadonlyArrayDyn<'py, f64>),
+}
+
+/// The most numbers of an argument that are copied rather than borrowed.
+const COPIED: usize = 1024;
+
+impl std::ops::Deref for Values<'_> {
+    type Target = [f64];
+    fn deref(&self) -> &[f64] {
+        match self {
+            Values::Copied(values) => values,
+            // Only C-contiguous arrays are borrowed (`contiguous`), whose slice always exists.
+            Values::Borrowed(array) => array.as_slice().expect("a C-contiguous array"),
+        }
+    }
 }
 
 /// Reads the array argument `name`. A NumPy array must be float64 and C-contiguous (an
 /// integer array or a strided view is refused rather than converted behind the caller's
 /// back: a copy of a large batch is the caller's to make); a list or tuple of numbers is
 /// converted as `numpy.asarray(value, dtype=float)` would.
-pub fn floats(py: Python<'_>, value: &Bound<'_, PyAny>, name: &str) -> PyResult<Floats> {
+pub fn floats<'py>(
+    py: Python<'py>,
+    value: &Bound<'py, PyAny>,
+    name: &str,
+) -> PyResult<Floats<'py>> {
     // The common case first, with one type check: a float64 array.
     if let Ok(array) = value.cast::<PyArrayDyn<f64>>() {
         return contiguous(py, array, name);
@@ -46,7 +72,11 @@ pub fn floats(py: Python<'_>, value: &Bound<'_, PyAny>, name: &str) -> PyResult<
 }
 
 /// The values of a C-contiguous float64 array, copied.
-fn contiguous(py: Python<'_>, array: &Bound<'_, PyArrayDyn<f64>>, name: &str) -> PyResult<Floats> {
+fn contiguous<'py>(
+    py: Python<'py>,
+    array: &Bound<'py, PyArrayDyn<f64>>,
+    name: &str,
+) -> PyResult<Floats<'py>> {
     if !array.is_c_contiguous() {
         return Err(argument_error(
             py,
@@ -59,19 +89,23 @@ fn contiguous(py: Python<'_>, array: &Bound<'_, PyArrayDyn<f64>>, name: &str) ->
         ));
     }
     let shape = array.shape().to_vec();
-    let values = array.to_vec()?;
+    let values = if array.len() <= COPIED {
+        Values::Copied(array.to_vec()?)
+    } else {
+        Values::Borrowed(array.try_readonly()?)
+    };
     Ok(Floats { shape, values })
 }
 
 /// Reads states of `width` numbers each: shape (width,) for one state (`None`) or (N, width)
 /// for N states (`Some(N)`). `what` says what the numbers are, for the error.
-pub fn states(
-    py: Python<'_>,
-    value: &Bound<'_, PyAny>,
+pub fn states<'py>(
+    py: Python<'py>,
+    value: &Bound<'py, PyAny>,
     name: &str,
     width: usize,
     what: impl Fn() -> String,
-) -> PyResult<(Vec<f64>, Option<usize>)> {
+) -> PyResult<(Values<'py>, Option<usize>)> {
     let array = floats(py, value, name)?;
     match array.shape.as_slice() {
         [n] if *n == width => Ok((array.values, None)),
@@ -108,7 +142,7 @@ pub fn exactly(
             ),
         ));
     }
-    Ok(array.values)
+    Ok(array.values.to_vec())
 }
 
 /// `(6,)`, `(100, 6)`: a shape as NumPy prints it.

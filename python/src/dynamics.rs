@@ -11,7 +11,7 @@ use maglev_dynamics::{
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::arrays::{self, array};
+use crate::arrays::{self, array, Values};
 use crate::errors::{argument_error, input_error};
 
 /// The fewest states whose evaluation releases the interpreter's lock.
@@ -195,13 +195,13 @@ pub struct Dynamics {
 }
 
 /// The states of a call: Y and Yd of each (row-major), and N for a batch.
-struct States {
-    coordinates: Vec<f64>,
-    rates: Vec<f64>,
+struct States<'py> {
+    coordinates: Values<'py>,
+    rates: Values<'py>,
     batch: Option<usize>,
 }
 
-impl States {
+impl States<'_> {
     fn count(&self) -> usize {
         self.batch.unwrap_or(1)
     }
@@ -214,18 +214,18 @@ impl States {
 
 impl Dynamics {
     /// Reads Y (`q`) and Yd (`qd`, zeros if `None`), which must agree in shape and be finite.
-    fn states(
+    fn states<'py>(
         &self,
-        py: Python<'_>,
-        q: &Bound<'_, PyAny>,
-        qd: Option<&Bound<'_, PyAny>>,
-    ) -> PyResult<States> {
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<States<'py>> {
         let n = self.coordinates;
         let name = self.geometry.name();
         let what = || format!("the {n} coordinates of `{name}`");
         let (coordinates, batch) = arrays::states(py, q, "q", n, what)?;
         let rates = match qd {
-            None => vec![0.0; coordinates.len()],
+            None => Values::Copied(vec![0.0; coordinates.len()]),
             Some(qd) => {
                 let (rates, rate_batch) =
                     arrays::states(py, qd, "qd", n, || format!("the rates of {}", what()))?;
@@ -246,7 +246,7 @@ impl Dynamics {
                 rates
             }
         };
-        for (name, values) in [("q", &coordinates), ("qd", &rates)] {
+        for (name, values) in [("q", &*coordinates), ("qd", &*rates)] {
             if let Some(i) = values.iter().position(|v| !v.is_finite()) {
                 let at = match batch {
                     Some(_) => format!("[{}, {}]", i / n, i % n),
@@ -294,9 +294,9 @@ impl Dynamics {
         } else {
             let array = arrays::floats(py, forces, "forces")?;
             match (array.shape.as_slice(), states.batch) {
-                ([p, 3], _) if *p == points => array.values,
+                ([p, 3], _) if *p == points => array.values.to_vec(),
                 ([count, p, 3], Some(n)) if *p == points && *count == n => {
-                    return checked_forces(py, array.values)
+                    return checked_forces(py, array.values.to_vec())
                 }
                 (shape, batch) => {
                     let wanted = match batch {
@@ -363,16 +363,11 @@ impl Dynamics {
         let n = self.coordinates;
         let count = states.count();
         let engine = &self.engine;
+        let (coordinates, rates): (&[f64], &[f64]) = (&states.coordinates, &states.rates);
         let compute = || {
             let mut out = EquationBatch::zeros(n, count);
             let engine = engine.lock().unwrap_or_else(|e| e.into_inner());
-            engine.equations_batch(
-                parameters,
-                (&states.coordinates, &states.rates),
-                forces,
-                g0,
-                &mut out,
-            );
+            engine.equations_batch(parameters, (coordinates, rates), forces, g0, &mut out);
             out
         };
         // Releasing and taking back the interpreter's lock costs about as much as a few states.
@@ -499,15 +494,16 @@ impl Dynamics {
         qd: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
         let states = self.states(py, q, qd)?;
-        let (n, points) = (self.coordinates, self.points);
+        let (n, points, count) = (self.coordinates, self.points, states.count());
         let engine = &self.engine;
+        let (coordinates, rates): (&[f64], &[f64]) = (&states.coordinates, &states.rates);
         let (positions, velocities) = py.detach(|| {
             let engine = engine.lock().unwrap_or_else(|e| e.into_inner());
             let mut out = vec![PointKinematics::default(); points];
-            let mut positions = Vec::with_capacity(states.count() * points * 3);
-            let mut velocities = Vec::with_capacity(states.count() * points * 3);
-            for i in 0..states.count() {
-                let (y, yd) = (&states.coordinates[i * n..][..n], &states.rates[i * n..][..n]);
+            let mut positions = Vec::with_capacity(count * points * 3);
+            let mut velocities = Vec::with_capacity(count * points * 3);
+            for i in 0..count {
+                let (y, yd) = (&coordinates[i * n..][..n], &rates[i * n..][..n]);
                 match &*engine {
                     DynamicsEngine::Rigid(e) => e.point_kinematics(
                         &State {
