@@ -14,7 +14,10 @@
 //! [`MultibodyDynamics::equations_batch`](crate::MultibodyDynamics::equations_batch),
 //! [`DynamicsEngine::equations_batch`](crate::DynamicsEngine::equations_batch)) takes states
 //! and gives results as flat row-major arrays, the layout of NumPy's (N, n) and (N, n, n)
-//! arrays. Engines without lane code (tape, hand-written) evaluate one state at a time.
+//! arrays. Engines without lane code (tape, hand-written) evaluate one state at a time. A
+//! batch of the generated engines of at least [`PARALLEL_FROM`] states is also split over the
+//! threads of rayon's global pool (`RAYON_NUM_THREADS` sets how many), each thread a run of
+//! whole lane groups into its own rows: the same bits on any number of threads.
 
 use std::ops::{Add, Mul, Neg, Sub};
 
