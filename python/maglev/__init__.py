@@ -19,6 +19,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import tempfile
 from typing import Any, Callable, Dict, Iterator, List, Optional, Union
 
@@ -52,9 +53,37 @@ __all__ = [
 PathLike = Union[str, "os.PathLike[str]"]
 
 
+def _input_error(file: str, field: str, reason: str) -> InputError:
+    """An :class:`InputError` with its parts, as the native module makes them."""
+    where = f"{file}: field `{field}`" if field else file
+    error = InputError(f"{where}: {reason}")
+    error.file, error.field, error.reason = file, field, reason
+    return error
+
+
+def _json_value(value: Any) -> Any:
+    """NumPy's numbers and arrays as JSON takes them (json.dumps' `default`)."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"{type(value).__name__} is not a JSON value")
+
+
+def _to_json(value: Any, file: str, field: str = "") -> str:
+    """JSON text of `value`, refusing NaN and infinity (JSON has neither) and what is not
+    JSON as an :class:`InputError` that names where it was to go."""
+    try:
+        return json.dumps(value, allow_nan=False, default=_json_value)
+    except ValueError:
+        raise _input_error(file, field, "NaN and infinity are not JSON numbers") from None
+    except TypeError as e:
+        raise _input_error(file, field, str(e)) from None
+
+
 def _geometry_from_dict(geometry: Dict[str, Any], name: str = "<dict>") -> Geometry:
     """A geometry given as a dict (the JSON of a geometry file), checked as a file would be."""
-    return Geometry.parse(json.dumps(geometry, allow_nan=False), name)
+    return Geometry.parse(_to_json(geometry, name), name)
 
 
 Geometry.from_dict = staticmethod(_geometry_from_dict)  # type: ignore[attr-defined]
@@ -63,7 +92,7 @@ Geometry.from_dict = staticmethod(_geometry_from_dict)  # type: ignore[attr-defi
 class Scenario:
     """A scenario (docs/formats.md): read and checked, read and changed by JSON pointer.
 
-    ``scenario["/load/mass"] = 40.0`` sets a value (creating an object the file left out, as
+    ``scenario["/timeline/1/mass"] = 40.0`` sets a value (creating an object the file left out, as
     ``/stops`` of a scenario without stops) and checks the whole scenario again; a value that
     does not fit raises :class:`InputError` and leaves the scenario as it was.
     """
@@ -80,8 +109,8 @@ class Scenario:
     def from_dict(scenario: Dict[str, Any], path: Optional[PathLike] = None) -> "Scenario":
         """A scenario given as a dict, as if read from ``path`` (default: a file
         ``<dict>`` in the working directory, against which relative paths resolve)."""
-        text = json.dumps(scenario, allow_nan=False)
-        return Scenario(_native.Scenario.parse(text, os.fspath(path) if path else "<dict>"))
+        file = os.fspath(path) if path else "<dict>"
+        return Scenario(_native.Scenario.parse(_to_json(scenario, file), file))
 
     def __getitem__(self, pointer: str) -> Any:
         text = self._native.get(pointer)
@@ -90,7 +119,7 @@ class Scenario:
         return json.loads(text)
 
     def __setitem__(self, pointer: str, value: Any) -> None:
-        self._native.set(pointer, json.dumps(value, allow_nan=False))
+        self._native.set(pointer, _to_json(value, self.file, pointer))
 
     def get(self, pointer: str, default: Any = None) -> Any:
         """The value at ``pointer``, or ``default`` where the scenario has none."""
@@ -100,6 +129,10 @@ class Scenario:
     def to_dict(self) -> Dict[str, Any]:
         """The scenario's JSON as written, with the changes made since."""
         return json.loads(self._native.to_json())
+
+    def __reduce__(self) -> tuple:
+        # Pickled as its JSON and file name (for multiprocessing, copy.deepcopy).
+        return (_native_scenario, (self._native.to_json(), self.file))
 
     def copy(self) -> "Scenario":
         """An independent copy (changes to it leave this one as it is)."""
@@ -122,6 +155,10 @@ class Scenario:
 
     def __repr__(self) -> str:
         return f"Scenario({self.file!r}, duration={self.duration} s)"
+
+
+def _native_scenario(text: str, file: str) -> Scenario:
+    return Scenario(_native.Scenario.parse(text, file))
 
 
 def _scenario(scenario: Union[Scenario, PathLike, Dict[str, Any]]) -> Scenario:
@@ -222,8 +259,7 @@ class RowStream:
     ``units`` are known once the first block has come; ``summary`` once the last has."""
 
     def __init__(self, scenario: Scenario, piece: float) -> None:
-        if not piece > 0:
-            raise InputError(f"piece: {piece} is not a duration (> 0) [s]")
+        _check_piece(piece)
         self._simulation = _native.Simulation(scenario._native)
         self._piece = piece
         self._until = 0.0
@@ -276,39 +312,44 @@ def run(
     the vehicle fails is returned, not raised: see ``status``, ``violations``, ``stopped``.
     """
     scenario = _scenario(scenario)
-    if not piece > 0:
-        raise InputError(f"piece: {piece} is not a duration (> 0) [s]")
+    _check_piece(piece)
     simulation = _native.Simulation(scenario._native)
     # The rows stay in the native simulation until the end, so that a Ctrl-C at any moment
     # loses none of them.
     seen = 0
     until = 0.0
     try:
-        while True:
+        # The first sample only, so that the columns are known before a run too large to
+        # keep is refused.
+        stop, _ = simulation.advance(0.0)
+        _refuse_beyond_memory(scenario, simulation)
+        while stop == "paused":
             until += piece
             stop, _ = simulation.advance(until)
-            if until == piece:
-                _refuse_beyond_memory(scenario, simulation)
             if on_rows is not None and simulation.kept_rows > seen:
                 block = simulation.rows(seen)
                 seen += len(block)
                 on_rows(block)
-            if stop != "paused":
-                break
     except KeyboardInterrupt:
         simulation.interrupt()
         raise RunInterrupted(_finish(simulation)) from None
     return _finish(simulation)
 
 
+def _check_piece(piece: float) -> None:
+    if not 1e-5 <= piece < float("inf"):
+        raise _input_error("piece", "", f"{piece} s is not a piece of a run (at least 1e-5 s, finite)")
+
+
 def _refuse_beyond_memory(scenario: Scenario, simulation: "_native.Simulation") -> None:
     values = simulation.row_count * len(simulation.names)
     if values > _native.MAX_VALUES:
-        raise InputError(
-            f"{scenario.file}: `duration`: {simulation.row_count} rows of "
-            f"{len(simulation.names)} columns are more numbers than a run keeps in memory "
-            f"({_native.MAX_VALUES:.1e}); stream them with maglev.iter_rows, or lower "
-            "`output_rate`"
+        raise _input_error(
+            scenario.file,
+            "duration",
+            f"{simulation.row_count} rows of {len(simulation.names)} columns are more numbers "
+            f"than a run keeps in memory ({_native.MAX_VALUES:.1e}); stream them with "
+            "maglev.iter_rows, or lower `output_rate`",
         )
 
 
@@ -403,6 +444,19 @@ def design(scenario: Union[Scenario, PathLike, Dict[str, Any]]) -> Design:
     return Design(json.loads(_native.design(_scenario(scenario)._native)))
 
 
+def _column(cells: List[str]) -> np.ndarray:
+    """A results column as its type: booleans (``true``/``false``), whole numbers, numbers
+    (an empty cell is NaN), or words."""
+    if cells and all(c in ("true", "false") for c in cells):
+        return np.array([c == "true" for c in cells])
+    try:
+        if cells and all(c.lstrip("-").isdigit() for c in cells):
+            return np.array([int(c) for c in cells], dtype=np.int64)
+        return np.array([float(c) if c != "" else np.nan for c in cells])
+    except ValueError:
+        return np.array(cells, dtype=str)
+
+
 class StudyResults:
     """The results table of a design study (``results.csv``): one row per run, a column per
     parameter and measure; numbers as float arrays, words (``status``) as str arrays."""
@@ -417,11 +471,7 @@ class StudyResults:
         values = rows[1:]
         self.columns: Dict[str, np.ndarray] = {}
         for i, name in enumerate(self.names):
-            cells = [r[i] for r in values]
-            try:
-                self.columns[name] = np.array([float(c) if c != "" else np.nan for c in cells])
-            except ValueError:
-                self.columns[name] = np.array(cells, dtype=str)
+            self.columns[name] = _column([r[i] for r in values])
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.columns[name]
@@ -456,10 +506,16 @@ def study(
     directory) on ``jobs`` threads (default: every core) into ``out`` (default: a new
     temporary folder, kept) and returns its results table. Ctrl-C stops it cleanly; the runs
     done stay in ``out``'s journal, and ``resume=True`` goes on from them."""
-    out = os.fspath(out) if out is not None else tempfile.mkdtemp(prefix="maglev-study-")
-    if isinstance(study, dict):
-        text = json.dumps(study, allow_nan=False)
-        outcome = _native.study("<dict>", out, jobs, resume, text)
-    else:
-        outcome = _native.study(os.fspath(study), out, jobs, resume)
+    text = _to_json(study, "<dict>") if isinstance(study, dict) else None
+    made = out is None
+    out = tempfile.mkdtemp(prefix="maglev-study-") if made else os.fspath(out)
+    try:
+        if text is not None:
+            outcome = _native.study("<dict>", out, jobs, resume, text)
+        else:
+            outcome = _native.study(os.fspath(study), out, jobs, resume)
+    except BaseException:
+        if made:
+            shutil.rmtree(out, ignore_errors=True)
+        raise
     return StudyResults(out, json.loads(outcome))

@@ -2,10 +2,10 @@
 
 Needs ``gymnasium`` (``pip install maglev[gym]``); the rest of the package does not.
 
-The environment is the scenario's open-loop plant (the vehicle, its magnets, stops and load,
-with no controller and no drive): every step holds the action's voltages on the coils for one
-controller sample of the scenario (``controller.sample_frequency``) and integrates the plant
-over it.
+The environment is the scenario's open-loop plant (the vehicle, its magnets and stops, from
+the scenario's start; no controller, no drive, and no timeline, so no load comes on board):
+every step holds the action's voltages on the coils for one controller sample of the scenario
+(``controller.sample_frequency``) and integrates the plant over it.
 
 - **Action**: one coil voltage per head [V], within the amplifier's limit
   (``controller.voltage_limit``): ``Box(-U, U, (heads,))``. Voltages beyond it are clipped.
@@ -17,9 +17,10 @@ over it.
 - **Reward** per step: ``-mean(((gap - w) / 1 mm)^2) - 0.01 mean((u / U)^2)`` with w the set
   point (``controller.set_point``): the squared distance from the set point in millimetres,
   and a little for the voltage spent.
-- **Termination**: a magnet touches the rail's upper stop (gap at or below
-  ``stops.upper_gap``) after lift-off, or the plant cannot go on (the state diverged, a
-  magnet left its model), each with a reward of -100. **Truncation**: at ``episode_time``.
+- **Termination**: a magnet touches the rail's upper stop (its gap at or below
+  ``stops.upper_gap``), or the plant cannot go on (the state diverged, a magnet left its
+  model), each with a reward of -100. **Truncation**: at ``episode_time``. A step after
+  either is refused until the next ``reset``.
 
 :func:`state_controller` makes the policy of the designed state controller (Fig. 7, without
 the sampling delay): a baseline, and the test that the environment levitates.
@@ -33,7 +34,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from . import InputError, Scenario, SimulationError, _native, _scenario, design
+from . import Scenario, SimulationError, _input_error, _native, _scenario, design
 
 
 class LevitationEnv(gymnasium.Env):
@@ -50,7 +51,7 @@ class LevitationEnv(gymnasium.Env):
         super().__init__()
         self.scenario = _scenario(scenario)
         if not episode_time > 0:
-            raise InputError(f"episode_time: {episode_time} is not a duration (> 0) [s]")
+            raise _input_error("episode_time", "", f"{episode_time} is not a duration (> 0) [s]")
         self.episode_time = float(episode_time)
         self.design = design(self.scenario)
         controller = self.design.controller
@@ -65,7 +66,7 @@ class LevitationEnv(gymnasium.Env):
         n = len(self.heads)
         self.action_space = spaces.Box(-self.voltage_limit, self.voltage_limit, (n,), np.float64)
         self.observation_space = spaces.Box(-np.inf, np.inf, (3 * n,), np.float64)
-        self._lifted = False
+        self._ended = True
 
     @property
     def time(self) -> float:
@@ -79,6 +80,7 @@ class LevitationEnv(gymnasium.Env):
 
     def _observe(self) -> np.ndarray:
         gaps, rates, currents = self._plant.observe()
+        self._true_gaps = gaps
         n = len(self.heads)
         if self.gap_noise > 0:
             gaps = gaps + self.np_random.normal(0.0, self.gap_noise, n)
@@ -91,29 +93,40 @@ class LevitationEnv(gymnasium.Env):
     ) -> Tuple[np.ndarray, Dict[str, Any]]:
         super().reset(seed=seed)
         self._plant.reset()
-        self._lifted = False
+        self._ended = False
         return self._observe(), {"time": 0.0}
 
     def step(self, action: Any) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
-        voltages = np.clip(np.asarray(action, dtype=np.float64), -self.voltage_limit, self.voltage_limit)
-        self._plant.set_voltages(np.ascontiguousarray(voltages.reshape(-1)))
+        if self._ended:
+            raise RuntimeError("the episode has ended (or not begun): call reset() first")
+        voltages = np.asarray(action, dtype=np.float64)
+        if voltages.shape != self.action_space.shape:
+            raise ValueError(
+                f"action: expected shape {self.action_space.shape} (a voltage per head: "
+                f"{', '.join(self.heads)}), got {voltages.shape}"
+            )
+        if not np.all(np.isfinite(voltages)):
+            raise ValueError(f"action: {voltages} holds a value that is not a finite voltage")
+        voltages = np.clip(voltages, -self.voltage_limit, self.voltage_limit)
+        self._plant.set_voltages(np.ascontiguousarray(voltages))
         try:
             self._plant.advance(self.dt)
         except SimulationError as e:
+            self._ended = True
             observation = np.zeros(self.observation_space.shape)
             return observation, -100.0, True, False, {"time": self.time, "failure": str(e)}
         observation = self._observe()
         gaps = observation[: len(self.heads)]
-        if np.all(gaps < self.set_point + 0.5e-3):
-            self._lifted = True
         error = (gaps - self.set_point) / 1e-3
         reward = -float(np.mean(error**2)) - 0.01 * float(np.mean((voltages / self.voltage_limit) ** 2))
         info: Dict[str, Any] = {"time": self.time}
-        terminated = bool(self._lifted and np.any(gaps <= self.upper_gap))
+        # The true gaps, not the noisy ones: a magnet touches the stop or it does not.
+        terminated = bool(np.any(self._true_gaps <= self.upper_gap))
         if terminated:
             reward = -100.0
             info["failure"] = "a magnet touched the upper stop"
         truncated = self.time >= self.episode_time - 0.5 * self.dt
+        self._ended = terminated or truncated
         return observation, reward, terminated, truncated, info
 
 

@@ -53,10 +53,12 @@ pub fn linearize(py: Python<'_>, scenario: &Scenario, at: Option<f64>) -> PyResu
     let lin = py.detach(|| maglev_sim::linearise_scenario(scenario, at.map(|t| t + 0.0))).map_err(
         |e| {
             let file = scenario.file().display().to_string();
-            let text = e.to_string();
+            // The command line's words for the time, `--at`, are the argument `at` here.
+            let text = e.to_string().replace("`--at`", "`at`");
+            let field = if text.contains("`at`") { "at" } else { "" };
             let message =
                 if text.starts_with(&file) { text.clone() } else { format!("{file}: {text}") };
-            input_error_parts(py, &file, "", &text, &message)
+            input_error_parts(py, &file, field, &text, &message)
         },
     )?;
     Ok(maglev_report::linearisation_json(scenario.file(), &lin).to_string())
@@ -111,12 +113,27 @@ pub fn study(
         worker.join()
     });
     let outcome = match outcome {
-        Ok(outcome) => outcome.map_err(|e| match e {
-            maglev_study::StudyError::Design(reason) => {
-                let file = path.display().to_string();
-                input_error_parts(py, &file, "", &reason, &format!("{file}: {reason}"))
+        Ok(outcome) => outcome.map_err(|e| {
+            let file = path.display().to_string();
+            let for_python = |text: &str| {
+                text.replace("--jobs", "jobs")
+                    .replace("--resume", "resume=True")
+                    .replace("--out", "out")
+            };
+            match e {
+                // The study asks for what cannot be, or one of its runs cannot be set up (a
+                // parameter's value out of range): the study is to blame.
+                maglev_study::StudyError::Design(reason) => {
+                    let reason = for_python(&reason);
+                    input_error_parts(py, &file, "", &reason, &format!("{file}: {reason}"))
+                }
+                maglev_study::StudyError::Run { message, .. } => {
+                    let message = for_python(&message);
+                    input_error_parts(py, &file, "", &message, &message)
+                }
+                // The results folder cannot be written.
+                e => pyo3::exceptions::PyOSError::new_err(for_python(&e.to_string())),
             }
-            e => simulation_error(e.to_string()),
         })?,
         Err(_) => return Err(simulation_error("the study's thread panicked".into())),
     };

@@ -362,6 +362,7 @@ impl Dynamics {
         }
         let n = self.coordinates;
         let count = states.count();
+        reserve(count.saturating_mul(n * n + 2 * n), "the results")?;
         let engine = &self.engine;
         let (coordinates, rates): (&[f64], &[f64]) = (&states.coordinates, &states.rates);
         let compute = || {
@@ -373,6 +374,21 @@ impl Dynamics {
         // Releasing and taking back the interpreter's lock costs about as much as a few states.
         Ok(if count < DETACH_FROM { compute() } else { py.detach(compute) })
     }
+}
+
+/// Refuses (`MemoryError`) a result of `numbers` doubles that cannot be allocated, before
+/// anything is computed: a failed allocation later would end the process.
+fn reserve(numbers: usize, what: &str) -> PyResult<()> {
+    if numbers < 1 << 24 {
+        return Ok(()); // 128 MB: no need to ask first
+    }
+    let mut probe: Vec<f64> = Vec::new();
+    probe.try_reserve_exact(numbers).map_err(|_| {
+        pyo3::exceptions::PyMemoryError::new_err(format!(
+            "{what} of this batch are {numbers} numbers ({:.1} GB), more than can be allocated",
+            numbers as f64 * 8e-9
+        ))
+    })
 }
 
 /// Forces must be finite.
@@ -495,6 +511,7 @@ impl Dynamics {
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
         let states = self.states(py, q, qd)?;
         let (n, points, count) = (self.coordinates, self.points, states.count());
+        reserve(count.saturating_mul(6 * points), "the point kinematics")?;
         let engine = &self.engine;
         let (coordinates, rates): (&[f64], &[f64]) = (&states.coordinates, &states.rates);
         let (positions, velocities) = py.detach(|| {

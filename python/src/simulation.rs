@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
+use std::sync::{Mutex, TryLockError};
 
 use maglev_sim::{Column, OpenLoopPlant, RecordedPoint, RowSink, RunControl, RunError, StopReason};
 use pyo3::prelude::*;
@@ -42,7 +43,7 @@ impl Scenario {
         self.scenario.to_value().to_string()
     }
 
-    /// The JSON text of the value at a JSON pointer (`/load/mass`), or None where the scenario
+    /// The JSON text of the value at a JSON pointer (`/timeline/1/mass`), or None where the scenario
     /// has nothing (a field left to its default).
     fn get(&self, py: Python<'_>, pointer: &str) -> PyResult<Option<String>> {
         if !(pointer.is_empty() || pointer.starts_with('/')) {
@@ -124,8 +125,16 @@ impl RowSink for Rows {
 /// recorded on the way, so that Python sees a long run's rows as they come and a Ctrl-C
 /// between pieces stops it cleanly (`interrupt`). The rows of all pieces are the rows of one
 /// whole run, the same as `maglev run` writes.
-#[pyclass(module = "maglev._native", unsendable)]
+///
+/// One thread at a time: a call while another thread's call on the same run is going on is
+/// refused (`RuntimeError`), as a generator that is already running is.
+#[pyclass(module = "maglev._native", frozen)]
 pub struct Simulation {
+    run: Mutex<Run>,
+}
+
+/// What a `Simulation` holds.
+struct Run {
     sim: maglev_sim::Simulation,
     scenario: maglev_sim::Scenario,
     rows: Rows,
@@ -133,6 +142,12 @@ pub struct Simulation {
 }
 
 impl Simulation {
+    fn lock(&self) -> PyResult<std::sync::MutexGuard<'_, Run>> {
+        in_use(self.run.try_lock(), "run")
+    }
+}
+
+impl Run {
     /// The rows kept from `first` on, as an array (k, columns).
     fn rows_array<'py>(&self, py: Python<'py>, first: usize) -> PyResult<Bound<'py, PyAny>> {
         let width = self.rows.names.len().max(1);
@@ -168,92 +183,101 @@ impl Simulation {
         let sim = py
             .detach(|| maglev_sim::Simulation::new(&scenario))
             .map_err(|e| setup_error(py, scenario.file(), &e))?;
-        Ok(Simulation { sim, scenario, rows: Rows::default(), stop: None })
+        Ok(Simulation { run: Mutex::new(Run { sim, scenario, rows: Rows::default(), stop: None }) })
     }
 
     /// The number of rows the whole run records.
     #[getter]
-    fn row_count(&self) -> u64 {
-        self.sim.rows()
+    fn row_count(&self) -> PyResult<u64> {
+        Ok(self.lock()?.sim.rows())
     }
 
     /// The columns' names (those of `timeseries.csv`), known once the run has begun.
     #[getter]
-    fn names(&self) -> Vec<String> {
-        self.rows.names.clone()
+    fn names(&self) -> PyResult<Vec<String>> {
+        Ok(self.lock()?.rows.names.clone())
     }
 
     /// The columns' SI units (empty for a column without one).
     #[getter]
-    fn units(&self) -> Vec<String> {
-        self.rows.units.clone()
+    fn units(&self) -> PyResult<Vec<String>> {
+        Ok(self.lock()?.rows.units.clone())
     }
 
     /// The engine the run is on: `generated`, `tape`, `compiled`, `reference` or `custom`.
     #[getter]
-    fn engine(&self) -> &'static str {
-        self.sim.engine_kind().name()
+    fn engine(&self) -> PyResult<&'static str> {
+        Ok(self.lock()?.sim.engine_kind().name())
     }
 
     /// Runs to the controller sample nearest `until` \[s\] (or to the end), keeping the rows
     /// recorded on the way, and says why it stopped and when.
-    fn advance(&mut self, py: Python<'_>, until: f64) -> PyResult<(String, f64)> {
+    fn advance(&self, py: Python<'_>, until: f64) -> PyResult<(String, f64)> {
+        let mut this = self.lock()?;
+        let this = &mut *this;
         if until.is_nan() {
             return Err(argument_error(py, "until", "NaN is not a time"));
         }
-        let (sim, rows) = (&mut self.sim, &mut self.rows);
+        let (sim, rows) = (&mut this.sim, &mut this.rows);
         let stop = py.detach(|| sim.run_to_stop(rows, &RunControl::new().until(until)));
-        let stop = stop.map_err(|e| self.run_error(py, e))?;
-        let described = self.describe(&stop);
-        self.stop = Some(stop);
+        let stop = stop.map_err(|e| this.run_error(py, e))?;
+        let described = this.describe(&stop);
+        this.stop = Some(stop);
         Ok(described)
     }
 
     /// Stops the run at its next controller sample, as a signal would (a last row is taken
     /// there), and says when.
-    fn interrupt(&mut self, py: Python<'_>) -> PyResult<(String, f64)> {
-        let (sim, rows) = (&mut self.sim, &mut self.rows);
+    fn interrupt(&self, py: Python<'_>) -> PyResult<(String, f64)> {
+        let mut this = self.lock()?;
+        let this = &mut *this;
+        let (sim, rows) = (&mut this.sim, &mut this.rows);
         let stop = py.detach(|| {
             let now = AtomicBool::new(true);
             sim.run_to_stop(rows, &RunControl::new().interrupt_on(&now))
         });
-        let stop = stop.map_err(|e| self.run_error(py, e))?;
-        let described = self.describe(&stop);
-        self.stop = Some(stop);
+        let stop = stop.map_err(|e| this.run_error(py, e))?;
+        let described = this.describe(&stop);
+        this.stop = Some(stop);
         Ok(described)
     }
 
     /// The number of rows kept.
     #[getter]
-    fn kept_rows(&self) -> usize {
-        self.rows.values.len() / self.rows.names.len().max(1)
+    fn kept_rows(&self) -> PyResult<usize> {
+        let this = self.lock()?;
+        Ok(this.rows.values.len() / this.rows.names.len().max(1))
     }
 
     /// The rows kept, from row `first` on (a copy, shape (k, columns)).
     #[pyo3(signature = (first = 0))]
     fn rows<'py>(&self, py: Python<'py>, first: usize) -> PyResult<Bound<'py, PyAny>> {
-        self.rows_array(py, first)
+        self.lock()?.rows_array(py, first)
     }
 
     /// The rows kept, handed over (shape (k, columns)): they are kept no more.
-    fn take_rows<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let width = self.rows.names.len().max(1);
-        let values = std::mem::take(&mut self.rows.values);
+    fn take_rows<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let mut this = self.lock()?;
+        let this = &mut *this;
+        let width = this.rows.names.len().max(1);
+        let values = std::mem::take(&mut this.rows.values);
         let count = values.len() / width;
         Ok(array(py, values, &[count, width])?.into_any())
     }
 
     /// The run's summary (what `summary.json` holds), as JSON text: its status, violations,
     /// how it stopped, metrics, design and peaks. Runs to the end first if it has not ended.
-    fn summary(&mut self, py: Python<'_>) -> PyResult<String> {
-        let (sim, rows) = (&mut self.sim, &mut self.rows);
+    fn summary(&self, py: Python<'_>) -> PyResult<String> {
+        let mut this = self.lock()?;
+        let this = &mut *this;
+        let (sim, rows) = (&mut this.sim, &mut this.rows);
         let output = py.detach(|| sim.run(rows, &RunControl::new()));
-        let output = output.map_err(|e| self.run_error(py, e))?;
-        let mut summary = maglev_report::summary(&self.scenario, &output);
+        let output = output.map_err(|e| this.run_error(py, e))?;
+        let mut summary = maglev_report::summary(&this.scenario, &output);
         if let Some(object) = summary.as_object_mut() {
             object.insert(
                 "engine_reason".into(),
-                maglev_sim::engine_reason(&self.scenario, output.engine).into(),
+                maglev_sim::engine_reason(&this.scenario, output.engine).into(),
             );
         }
         Ok(summary.to_string())
@@ -263,12 +287,36 @@ impl Simulation {
 /// The plant of a scenario driven from outside (`maglev_sim::OpenLoopPlant`): the vehicle, its
 /// magnets and stops, with coil voltages held between steps; no controller. The body of the
 /// Gymnasium environment.
-#[pyclass(module = "maglev._native", unsendable)]
+///
+/// One thread at a time, as `Simulation`.
+#[pyclass(module = "maglev._native", frozen)]
 pub struct Plant {
+    inner: Mutex<Stepped>,
+}
+
+/// What a `Plant` holds: the plant, its state and time.
+struct Stepped {
     plant: OpenLoopPlant,
     file: PathBuf,
     state: Vec<f64>,
     time: f64,
+}
+
+impl Stepped {
+    /// Back to the scenario's start state at t = 0, the start's voltages held.
+    fn reset(&mut self) {
+        self.state = self.plant.start_state().to_vec();
+        self.time = 0.0;
+        let voltages = self.plant.start_voltages().to_vec();
+        self.plant.set_voltages(&voltages);
+        self.plant.settle_contacts(&self.state);
+    }
+}
+
+impl Plant {
+    fn lock(&self) -> PyResult<std::sync::MutexGuard<'_, Stepped>> {
+        in_use(self.inner.try_lock(), "plant")
+    }
 }
 
 #[pymethods]
@@ -278,60 +326,64 @@ impl Plant {
     fn new(py: Python<'_>, scenario: &Scenario) -> PyResult<Plant> {
         let s = &scenario.scenario;
         let plant = OpenLoopPlant::new(s).map_err(|e| setup_error(py, s.file(), &e))?;
-        let mut plant =
-            Plant { state: plant.start_state().to_vec(), plant, file: s.file().into(), time: 0.0 };
-        plant.reset();
-        Ok(plant)
+        let mut stepped = Stepped {
+            state: plant.start_state().to_vec(),
+            plant,
+            file: s.file().into(),
+            time: 0.0,
+        };
+        stepped.reset();
+        Ok(Plant { inner: Mutex::new(stepped) })
     }
 
     /// Back to the scenario's start state at t = 0, the start's voltages held.
-    fn reset(&mut self) {
-        self.state = self.plant.start_state().to_vec();
-        self.time = 0.0;
-        let voltages = self.plant.start_voltages().to_vec();
-        self.plant.set_voltages(&voltages);
-        self.plant.settle_contacts(&self.state);
+    fn reset(&self) -> PyResult<()> {
+        self.lock()?.reset();
+        Ok(())
     }
 
     /// The heads' (support magnets') names, in the order of voltages and observations.
     #[getter]
-    fn head_names(&self) -> Vec<String> {
-        self.plant.head_names()
+    fn head_names(&self) -> PyResult<Vec<String>> {
+        Ok(self.lock()?.plant.head_names())
     }
 
     /// The names of the state's components (Y, Yd, the current linkages).
     #[getter]
-    fn state_names(&self) -> Vec<String> {
-        self.plant.state_names()
+    fn state_names(&self) -> PyResult<Vec<String>> {
+        Ok(self.lock()?.plant.state_names())
     }
 
     /// The state: Y \[m, rad\], Yd \[m/s, rad/s\], the current linkages \[A\].
     #[getter]
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        Ok(array(py, self.state.clone(), &[self.state.len()])?.into_any())
+        let this = self.lock()?;
+        Ok(array(py, this.state.clone(), &[this.state.len()])?.into_any())
     }
 
     /// The plant's time \[s\].
     #[getter]
-    fn time(&self) -> f64 {
-        self.time
+    fn time(&self) -> PyResult<f64> {
+        Ok(self.lock()?.time)
     }
 
     /// Turns N of a coil (current = current linkage / N).
     #[getter]
-    fn turns(&self) -> f64 {
-        self.plant.turns()
+    fn turns(&self) -> PyResult<f64> {
+        Ok(self.lock()?.plant.turns())
     }
 
     /// The voltages held at the start \[V\].
     #[getter]
-    fn start_voltages(&self) -> Vec<f64> {
-        self.plant.start_voltages().to_vec()
+    fn start_voltages(&self) -> PyResult<Vec<f64>> {
+        Ok(self.lock()?.plant.start_voltages().to_vec())
     }
 
     /// Holds `voltages` \[V\] on the coils, one per head.
-    fn set_voltages(&mut self, py: Python<'_>, voltages: &Bound<'_, PyAny>) -> PyResult<()> {
-        let heads = self.plant.head_names().len();
+    fn set_voltages(&self, py: Python<'_>, voltages: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut this = self.lock()?;
+        let this = &mut *this;
+        let heads = this.plant.head_names().len();
         let values = arrays::exactly(py, voltages, "voltages", &[heads], "a voltage per head")?;
         if let Some(i) = values.iter().position(|v| !v.is_finite()) {
             return Err(argument_error(
@@ -340,20 +392,22 @@ impl Plant {
                 &format!("element [{i}] is {}, not a finite voltage", values[i]),
             ));
         }
-        self.plant.set_voltages(&values);
+        this.plant.set_voltages(&values);
         Ok(())
     }
 
     /// Integrates the plant for `dt` \[s\] with the voltages held (the scenario's integration,
     /// every contact with a stop located).
-    fn advance(&mut self, py: Python<'_>, dt: f64) -> PyResult<()> {
+    fn advance(&self, py: Python<'_>, dt: f64) -> PyResult<()> {
+        let mut this = self.lock()?;
+        let this = &mut *this;
         if !(dt.is_finite() && dt > 0.0) {
             return Err(argument_error(py, "dt", &format!("{dt} is not a step (finite, > 0) [s]")));
         }
-        let (plant, state, t) = (&mut self.plant, &mut self.state, self.time);
+        let (plant, state, t) = (&mut this.plant, &mut this.state, this.time);
         py.detach(|| plant.advance(t, state, t + dt))
-            .map_err(|e| simulation_error(format!("{}: {e}", self.file.display())))?;
-        self.time = t + dt;
+            .map_err(|e| simulation_error(format!("{}: {e}", this.file.display())))?;
+        this.time = t + dt;
         Ok(())
     }
 
@@ -362,16 +416,18 @@ impl Plant {
     /// \[A\]; three arrays of one value per head.
     #[allow(clippy::type_complexity)]
     fn observe<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let mut this = self.lock()?;
+        let this = &mut *this;
         let fail =
-            |e: maglev_sim::SimError| simulation_error(format!("{}: {e}", self.file.display()));
-        let (t, x) = (self.time, &self.state);
-        let outputs = self.plant.outputs(t, x).map_err(fail)?;
+            |e: maglev_sim::SimError| simulation_error(format!("{}: {e}", this.file.display()));
+        let (t, x) = (this.time, &this.state);
+        let outputs = this.plant.outputs(t, x).map_err(fail)?;
         let mut rates = vec![0.0; x.len()];
-        self.plant.derivative(t, x, &mut rates).map_err(fail)?;
-        let jacobian = self.plant.jacobian(t, x).map_err(fail)?;
+        this.plant.derivative(t, x, &mut rates).map_err(fail)?;
+        let jacobian = this.plant.jacobian(t, x).map_err(fail)?;
         let gap_rates: Vec<f64> = (0..jacobian.c.nrows())
             .map(|i| (0..x.len()).map(|j| jacobian.c[(i, j)] * rates[j]).sum())
             .collect();
@@ -381,5 +437,20 @@ impl Plant {
             array(py, gap_rates, &[heads])?.into_any(),
             array(py, outputs.currents, &[heads])?.into_any(),
         ))
+    }
+}
+
+/// A lock of a run or plant, or the error of one that another thread is using.
+fn in_use<'a, T>(
+    lock: Result<std::sync::MutexGuard<'a, T>, TryLockError<std::sync::MutexGuard<'a, T>>>,
+    what: &str,
+) -> PyResult<std::sync::MutexGuard<'a, T>> {
+    match lock {
+        Ok(guard) => Ok(guard),
+        // A panic caught while it was held leaves the state as the panic found it.
+        Err(TryLockError::Poisoned(e)) => Ok(e.into_inner()),
+        Err(TryLockError::WouldBlock) => Err(pyo3::exceptions::PyRuntimeError::new_err(format!(
+            "this {what} is being used by another thread; use it from one thread at a time"
+        ))),
     }
 }

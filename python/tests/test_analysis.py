@@ -65,6 +65,8 @@ def test_a_study_from_python_equals_the_same_study_from_the_command_line(cli, tm
         assert f.read() == expected
     assert len(results) == 2
     assert list(results["/timeline/1/mass"]) == [0.0, 50.0]
+    assert results["within_limits"].dtype == bool and results["run"].dtype == np.int64
+    assert set(results["status"]) <= {"completed", "violations", "stopped", "invalid", "outside_limits"}
     assert results.outcome["runs"] == 2 and results.outcome["done"] == 2
     frame = results.to_pandas()
     assert list(frame.columns) == results.names

@@ -78,3 +78,51 @@ def test_bad_choices_are_refused():
         scenario["/duration"] = float("nan")
     with pytest.raises(maglev.InputError, match="piece"):
         maglev.run(scenario, piece=0)
+
+
+def test_numpy_values_and_nan_in_a_scenario_and_the_errors_parts():
+    scenario = maglev.Scenario.load(STRAIGHT)
+    scenario["/timeline/1/mass"] = np.float32(40.0)
+    scenario["/timeline/1/position"] = np.array([0.0, 0.0, 0.2])
+    assert scenario["/timeline/1/mass"] == 40.0 and scenario["/timeline/1/position"] == [0.0, 0.0, 0.2]
+    with pytest.raises(maglev.InputError) as bad:
+        scenario["/timeline/1/mass"] = float("nan")
+    assert bad.value.field == "/timeline/1/mass" and "NaN" in bad.value.reason
+    with pytest.raises(maglev.InputError) as bad:
+        maglev.run(scenario, piece=0)
+    assert bad.value.file == "piece"
+    with pytest.raises(maglev.InputError) as bad:
+        maglev.linearize(scenario, at=-1.0)
+    assert bad.value.field == "at" and "--at" not in str(bad.value)
+
+
+def test_a_run_too_large_to_keep_is_refused_before_it_is_computed():
+    import time
+
+    scenario = maglev.Scenario.load(STRAIGHT)
+    scenario["/duration"] = 520.0
+    scenario["/output_rate"] = 5000.0
+    scenario["/timeline"] = []
+    started = time.perf_counter()
+    with pytest.raises(maglev.InputError) as bad:
+        maglev.run(scenario, piece=1e9)
+    assert bad.value.field == "duration" and "iter_rows" in bad.value.reason
+    assert time.perf_counter() - started < 5.0
+
+
+def test_a_run_and_a_plant_are_used_from_one_thread_at_a_time():
+    import pickle
+    import threading
+
+    stream = maglev.iter_rows(STRAIGHT)
+    blocks = []
+    worker = threading.Thread(target=lambda: blocks.append(next(stream)))
+    worker.start()
+    worker.join()
+    assert len(blocks) == 1 and blocks[0].shape[1] == len(stream.names)
+    # A scenario pickles (multiprocessing, deepcopy) with its changes.
+    scenario = maglev.Scenario.load(STRAIGHT)
+    scenario["/timeline/1/mass"] = 30.0
+    copy = pickle.loads(pickle.dumps(scenario))
+    assert copy["/timeline/1/mass"] == 30.0 and copy.file == scenario.file
+

@@ -76,3 +76,21 @@ def test_actions_beyond_the_amplifier_are_clipped():
     env.reset(seed=0)
     second, *_ = env.step(np.full(4, limit))
     assert np.array_equal(first, second)
+
+
+def test_a_magnet_pinned_on_the_upper_stop_ends_the_episode_and_bad_actions_are_refused():
+    env = maglev.gym.LevitationEnv(STRAIGHT, episode_time=2.0)
+    env.reset(seed=0)
+    limit = env.voltage_limit
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([0.0, np.nan, 0.0, 0.0]))
+    for _ in range(int(2.0 / env.dt)):
+        _, reward, terminated, truncated, info = env.step(np.array([limit, limit, -limit, -limit]))
+        if terminated or truncated:
+            break
+    assert terminated and reward == -100.0 and "upper stop" in info["failure"]
+    assert info["time"] < 1.0
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(4))
