@@ -344,6 +344,22 @@ impl Dynamics {
         Ok(load.map_or(self.vehicle, |l| self.vehicle.with_load(l)))
     }
 
+    /// The states and M, k and g of a call with point forces, a load and gravity.
+    fn with_forces<'py>(
+        &self,
+        py: Python<'py>,
+        (q, qd): (&Bound<'py, PyAny>, Option<&Bound<'py, PyAny>>),
+        forces: Option<&Bound<'py, PyAny>>,
+        load: Option<&Bound<'py, PyAny>>,
+        g0: f64,
+    ) -> PyResult<(States<'py>, EquationBatch)> {
+        let states = self.states(py, q, qd)?;
+        let forces = self.forces(py, forces, &states)?;
+        let parameters = self.parameters(py, load)?;
+        let out = self.evaluate(py, &states, forces.as_deref(), &parameters, g0)?;
+        Ok((states, out))
+    }
+
     /// M, k and g of every state, with the lock released.
     fn evaluate(
         &self,
@@ -438,10 +454,7 @@ impl Dynamics {
         load: Option<&Bound<'py, PyAny>>,
         g0: f64,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let states = self.states(py, q, qd)?;
-        let forces = self.forces(py, forces, &states)?;
-        let parameters = self.parameters(py, load)?;
-        let out = self.evaluate(py, &states, forces.as_deref(), &parameters, g0)?;
+        let (states, out) = self.with_forces(py, (q, qd), forces, load, g0)?;
         let n = self.coordinates;
         Ok((
             array(py, out.mass_matrices, &states.shape(&[n, n]))?.into_any(),
@@ -493,10 +506,7 @@ impl Dynamics {
         load: Option<&Bound<'py, PyAny>>,
         g0: f64,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let states = self.states(py, q, qd)?;
-        let forces = self.forces(py, forces, &states)?;
-        let parameters = self.parameters(py, load)?;
-        let out = self.evaluate(py, &states, forces.as_deref(), &parameters, g0)?;
+        let (states, out) = self.with_forces(py, (q, qd), forces, load, g0)?;
         Ok(array(py, out.generalized_forces, &states.shape(&[self.coordinates]))?.into_any())
     }
 
