@@ -3,9 +3,13 @@
 Needs ``gymnasium`` (``pip install maglev[gym]``); the rest of the package does not.
 
 The environment is the scenario's open-loop plant (the vehicle, its magnets and stops, from
-the scenario's start; no controller, no drive, and no timeline, so no load comes on board):
-every step holds the action's voltages on the coils for one controller sample of the scenario
-(``controller.sample_frequency``) and integrates the plant over it.
+the scenario's start; no controller, no drive and no timeline): every step holds the action's
+voltages on the coils for one controller sample of the scenario
+(``controller.sample_frequency``) and integrates the plant over it. A load is carried from the
+start of every episode if one is given (``load=``, a dict as a state file's: ``mass`` [kg],
+``position`` [m] and ``inertia`` [kg m^2] about its own mass centre, body axes), or for one
+episode by ``reset(options={"load": ...})`` (``None``: the empty vehicle): a designed
+controller must take it up with its integrator, a learned one must too.
 
 - **Action**: one coil voltage per head [V], within the amplifier's limit
   (``controller.voltage_limit``): ``Box(-U, U, (heads,))``. Voltages beyond it are clipped.
@@ -47,6 +51,7 @@ class LevitationEnv(gymnasium.Env):
         scenario: Union[Scenario, str, Dict[str, Any]],
         *,
         episode_time: float = 2.0,
+        load: Optional[Dict[str, Any]] = None,
     ) -> None:
         super().__init__()
         self.scenario = _scenario(scenario)
@@ -62,6 +67,8 @@ class LevitationEnv(gymnasium.Env):
         self.current_noise: float = controller["current_noise_rms"]
         self.upper_gap: float = self.scenario.get("/stops/upper_gap", 0.0015)
         self._plant = _native.Plant(self.scenario._native)
+        self.load = load
+        self._plant.set_load(load)  # checked now, not at the first reset
         self.heads = list(self._plant.head_names)
         n = len(self.heads)
         self.action_space = spaces.Box(-self.voltage_limit, self.voltage_limit, (n,), np.float64)
@@ -92,6 +99,11 @@ class LevitationEnv(gymnasium.Env):
         self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None
     ) -> Tuple[np.ndarray, Dict[str, Any]]:
         super().reset(seed=seed)
+        options = options or {}
+        unknown = set(options) - {"load"}
+        if unknown:
+            raise ValueError(f"reset options: unknown {sorted(unknown)}; the option is 'load'")
+        self._plant.set_load(options.get("load", self.load))
         self._plant.reset()
         self._ended = False
         return self._observe(), {"time": 0.0}

@@ -328,20 +328,7 @@ impl Dynamics {
         load: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<InertialParameters> {
         let Some(load) = load else { return Ok(self.vehicle) };
-        let json = py.import("json")?;
-        let text: String = json
-            .call_method1("dumps", (load,))
-            .and_then(|t| t.extract())
-            .map_err(|e| argument_error(py, "load", &format!("not a JSON-like dict: {e}")))?;
-        let n = self.coordinates;
-        let state = format!(
-            "{{\"Y\": {zeros}, \"Yd\": {zeros}, \"load\": {text}}}",
-            zeros = serde_json::json!(vec![0.0; n])
-        );
-        let file = StateFile::parse_for("<load argument>".as_ref(), &state, &self.geometry)
-            .map_err(|e| input_error(py, &e))?;
-        let load: Option<&Load> = file.load.as_ref();
-        Ok(load.map_or(self.vehicle, |l| self.vehicle.with_load(l)))
+        Ok(self.vehicle.with_load(&load_of(py, load, &self.geometry)?))
     }
 
     /// The states and M, k and g of a call with point forces, a load and gravity.
@@ -405,6 +392,28 @@ fn reserve(numbers: usize, what: &str) -> PyResult<()> {
             numbers as f64 * 8e-9
         ))
     })
+}
+
+/// A load given as a dict (`mass` \[kg\], `position` \[m\], `inertia` \[kg m^2\] about its
+/// own mass centre; NumPy numbers and arrays taken), checked as a state file's load is.
+pub fn load_of(
+    py: Python<'_>,
+    load: &Bound<'_, PyAny>,
+    geometry: &maglev_geometry::Geometry,
+) -> PyResult<Load> {
+    let json = py.import("json")?;
+    let kwargs = pyo3::types::PyDict::new(py);
+    kwargs.set_item("default", py.import("maglev")?.getattr("_json_value")?)?;
+    kwargs.set_item("allow_nan", false)?;
+    let text: String = json
+        .call_method("dumps", (load,), Some(&kwargs))
+        .and_then(|t| t.extract())
+        .map_err(|e| argument_error(py, "load", &format!("not a dict of numbers: {e}")))?;
+    let zeros = serde_json::json!(vec![0.0; geometry.coordinate_count()]);
+    let state = format!("{{\"Y\": {zeros}, \"Yd\": {zeros}, \"load\": {text}}}");
+    let file = StateFile::parse_for("<load argument>".as_ref(), &state, geometry)
+        .map_err(|e| input_error(py, &e))?;
+    file.load.ok_or_else(|| argument_error(py, "load", "null is not a load"))
 }
 
 /// Forces must be finite.

@@ -297,6 +297,7 @@ pub struct Plant {
 /// What a `Plant` holds: the plant, its state and time.
 struct Stepped {
     plant: OpenLoopPlant,
+    geometry: maglev_geometry::Geometry,
     file: PathBuf,
     state: Vec<f64>,
     time: f64,
@@ -329,6 +330,7 @@ impl Plant {
         let mut stepped = Stepped {
             state: plant.start_state().to_vec(),
             plant,
+            geometry: s.geometry().clone(),
             file: s.file().into(),
             time: 0.0,
         };
@@ -377,6 +379,17 @@ impl Plant {
     #[getter]
     fn start_voltages(&self) -> PyResult<Vec<f64>> {
         Ok(self.lock()?.plant.start_voltages().to_vec())
+    }
+
+    /// Carries `load` on the vehicle body from now on (a dict: `mass` \[kg\], `position` \[m\]
+    /// and `inertia` \[kg m^2\] about its own mass centre, body axes), or none (`None`); a
+    /// reset keeps it.
+    #[pyo3(signature = (load = None))]
+    fn set_load(&self, py: Python<'_>, load: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+        let mut this = self.lock()?;
+        let load = load.map(|l| crate::dynamics::load_of(py, l, &this.geometry)).transpose()?;
+        this.plant.set_load(load.as_ref());
+        Ok(())
     }
 
     /// Holds `voltages` \[V\] on the coils, one per head.

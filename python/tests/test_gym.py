@@ -25,8 +25,9 @@ def test_the_environment_passes_gymnasiums_checker():
     assert env.action_space.high[0] == env.design.controller["voltage_limit"]
 
 
-def episode(env, seed, policy=None):
-    observation, _ = env.reset(seed=seed)
+def episode(env, seed, policy=None, **options):
+    reset_options = {"load": options["options_load"]} if "options_load" in options else None
+    observation, _ = env.reset(seed=seed, options=reset_options)
     policy = policy or maglev.gym.state_controller(env)
     observations, rewards = [observation], []
     while True:
@@ -94,3 +95,20 @@ def test_a_magnet_pinned_on_the_upper_stop_ends_the_episode_and_bad_actions_are_
     assert info["time"] < 1.0
     with pytest.raises(RuntimeError, match="reset"):
         env.step(np.zeros(4))
+
+
+LOAD = {"mass": 25.0, "position": [0.0, 0.0, 0.25], "inertia": [[0.552, 0, 0], [0, 1.151, 0], [0, 0, 1.443]]}
+
+
+def test_a_load_on_board_is_carried_and_taken_up_by_the_designed_controller():
+    env = maglev.gym.LevitationEnv(STRAIGHT, episode_time=2.0, load=LOAD)
+    loaded, _, terminated, info = episode(env, seed=0)
+    assert not terminated, info
+    assert np.abs(loaded[-int(0.5 / env.dt) :, :4] - 0.0025).max() < 20e-6
+    empty, _, _, _ = episode(env, seed=0, options_load=None)
+    # The same gap, by another current: the coils carry the load's 245 N.
+    assert not np.allclose(loaded[-1, 8:], empty[-1, 8:], atol=1e-3)
+    with pytest.raises(maglev.InputError, match="load.mass"):
+        maglev.gym.LevitationEnv(STRAIGHT, load={"mass": -1.0, "position": [0, 0, 0]})
+    with pytest.raises(ValueError, match="unknown"):
+        env.reset(options={"mass": 3})
