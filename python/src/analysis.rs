@@ -11,7 +11,7 @@ use pyo3::prelude::*;
 use serde_json::json;
 
 use crate::errors::{
-    argument_error, input_error, input_error_parts, setup_error, simulation_error,
+    argument_error, input_error, input_error_parts, scenario_error, setup_error, simulation_error,
 };
 use crate::simulation::Scenario;
 
@@ -52,13 +52,10 @@ pub fn linearize(py: Python<'_>, scenario: &Scenario, at: Option<f64>) -> PyResu
     }
     let lin = py.detach(|| maglev_sim::linearise_scenario(scenario, at.map(|t| t + 0.0))).map_err(
         |e| {
-            let file = scenario.file().display().to_string();
             // The command line's words for the time, `--at`, are the argument `at` here.
             let text = e.to_string().replace("`--at`", "`at`");
             let field = if text.contains("`at`") { "at" } else { "" };
-            let message =
-                if text.starts_with(&file) { text.clone() } else { format!("{file}: {text}") };
-            input_error_parts(py, &file, field, &text, &message)
+            scenario_error(py, scenario.file(), field, &text)
         },
     )?;
     Ok(maglev_report::linearisation_json(scenario.file(), &lin).to_string())

@@ -331,6 +331,16 @@ impl Dynamics {
         Ok(self.vehicle.with_load(&load_of(py, load, &self.geometry)?))
     }
 
+    /// The states and M and k of a call without point forces or gravity (g is then zero).
+    fn without_forces<'py>(
+        &self,
+        py: Python<'py>,
+        (q, qd): (&Bound<'py, PyAny>, Option<&Bound<'py, PyAny>>),
+        load: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<(States<'py>, EquationBatch)> {
+        self.with_forces(py, (q, qd), None, load, 0.0)
+    }
+
     /// The states and M, k and g of a call with point forces, a load and gravity.
     fn with_forces<'py>(
         &self,
@@ -480,9 +490,7 @@ impl Dynamics {
         q: &Bound<'py, PyAny>,
         load: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let states = self.states(py, q, None)?;
-        let parameters = self.parameters(py, load)?;
-        let out = self.evaluate(py, &states, None, &parameters, 0.0)?;
+        let (states, out) = self.without_forces(py, (q, None), load)?;
         let n = self.coordinates;
         Ok(array(py, out.mass_matrices, &states.shape(&[n, n]))?.into_any())
     }
@@ -497,9 +505,7 @@ impl Dynamics {
         qd: &Bound<'py, PyAny>,
         load: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let states = self.states(py, q, Some(qd))?;
-        let parameters = self.parameters(py, load)?;
-        let out = self.evaluate(py, &states, None, &parameters, 0.0)?;
+        let (states, out) = self.without_forces(py, (q, Some(qd)), load)?;
         Ok(array(py, out.gyroscopic, &states.shape(&[self.coordinates]))?.into_any())
     }
 

@@ -54,10 +54,21 @@ pub fn setup_error(
     scenario: &std::path::Path,
     e: &maglev_sim::SetupError,
 ) -> PyErr {
-    let text = e.to_string();
+    scenario_error(py, scenario, "", &e.to_string())
+}
+
+/// `maglev.InputError` of a scenario's `text` (an error of the simulation crates, which may
+/// or may not begin with the file's name): the message names the file once.
+pub fn scenario_error(
+    py: Python<'_>,
+    scenario: &std::path::Path,
+    field: &str,
+    text: &str,
+) -> PyErr {
     let file = scenario.display().to_string();
-    let message = if text.starts_with(&file) { text.clone() } else { format!("{file}: {text}") };
-    input_error_parts(py, &file, "", &text, &message)
+    let message =
+        if text.starts_with(&file) { text.to_string() } else { format!("{file}: {text}") };
+    input_error_parts(py, &file, field, text, &message)
 }
 
 /// `maglev.SimulationError` of a failed run or step.

@@ -106,6 +106,15 @@ struct Rows {
     values: Vec<f64>,
 }
 
+impl Rows {
+    /// Rows of these columns, `values` row after row, as an array (rows, columns).
+    fn table<'py>(&self, py: Python<'py>, values: Vec<f64>) -> PyResult<Bound<'py, PyAny>> {
+        let width = self.names.len().max(1);
+        let count = values.len() / width;
+        Ok(array(py, values, &[count, width])?.into_any())
+    }
+}
+
 impl RowSink for Rows {
     fn begin(&mut self, columns: &[Column], points: &[RecordedPoint]) -> std::io::Result<()> {
         self.names = columns.iter().map(|c| c.name(points)).collect();
@@ -152,8 +161,7 @@ impl Run {
     fn rows_array<'py>(&self, py: Python<'py>, first: usize) -> PyResult<Bound<'py, PyAny>> {
         let width = self.rows.names.len().max(1);
         let values = self.rows.values.get(first * width..).unwrap_or_default().to_vec();
-        let count = values.len() / width;
-        Ok(array(py, values, &[count, width])?.into_any())
+        self.rows.table(py, values)
     }
 
     /// Why the run stopped, as (`completed` / `paused` / `interrupted` / `failed`, time).
@@ -259,10 +267,8 @@ impl Simulation {
     fn take_rows<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let mut this = self.lock()?;
         let this = &mut *this;
-        let width = this.rows.names.len().max(1);
         let values = std::mem::take(&mut this.rows.values);
-        let count = values.len() / width;
-        Ok(array(py, values, &[count, width])?.into_any())
+        this.rows.table(py, values)
     }
 
     /// The run's summary (what `summary.json` holds), as JSON text: its status, violations,
