@@ -511,7 +511,7 @@ impl Default for Guideway {
 /// A guideway object as files write it (every field optional; defaults in
 /// [`GuidewayParams::default`]): lengths \[m\], the bend angle in radians (`bend_angle`) or in
 /// degrees (`bend_angle_deg`), not both.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Deserialize)]
 #[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct GuidewayFormat {
@@ -529,9 +529,20 @@ pub struct GuidewayFormat {
     pub outer_radius: Option<f64>,
     /// Height of the rails' undersides in the inertial frame \[m\] (default -0.0775 m).
     pub rail_height: Option<f64>,
+    /// The flexible spans that carry the rails (default none: rigid rails).
+    pub spans: Option<super::flexible::SpansFormat>,
 }
 
 impl GuidewayFormat {
+    /// The flexible spans under the rails, if the object has any; `at` is the guideway object
+    /// in its file.
+    pub fn check_spans(
+        &self,
+        at: &Field<'_>,
+    ) -> Result<Option<super::flexible::FlexibleRails>, InputError> {
+        self.spans.as_ref().map(|s| s.check(&at.child("spans"))).transpose()
+    }
+
     /// The guideway these fields describe; `at` is where they are in their file.
     pub fn check(&self, at: &Field<'_>) -> Result<Guideway, InputError> {
         let defaults = GuidewayParams::default();

@@ -4,6 +4,7 @@
 //! (section III.E, Fig. 8).
 
 mod encoder;
+mod flexible;
 mod guideway;
 mod irregularity;
 mod span;
@@ -13,6 +14,9 @@ pub use encoder::{
     BarrierReading, ChannelEstimate, ChannelKind, EdgeCounter, EdgeEvent, Encoder, InvalidEncoder,
     Level, LightBarrier, PieceLayout, QuadratureCounter, ReactionRail, ReactionRailParams,
     DEFAULT_PIECE_LENGTH, DEFAULT_PITCH, DEFAULT_START_OFFSET,
+};
+pub use flexible::{
+    FlexibleRails, SpanPoint, SpansFormat, DEFAULT_SPAN_DAMPING, DEFAULT_SPAN_MODES, MAX_SPANS,
 };
 pub use guideway::{
     Guideway, GuidewayFormat, GuidewayParams, InvalidGuideway, Line, LineLocation, LinePoint, Rail,

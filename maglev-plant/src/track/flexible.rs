@@ -1,0 +1,439 @@
+//! Rails carried by flexible spans: each rail of the guideway rests on a row of simply
+//! supported spans ([`Span`]) laid end to end along the rail's own arc length, and deflects
+//! under the heads that run on it.
+//!
+//! Each rail's deflection on a span of length L is w(xi, t) = sum_n q_n(t) sin(n pi xi / L)
+//! (downward positive, xi the distance from the span's start), each mode a damped oscillator
+//! driven by the forces of the heads on that span:
+//!
+//! ```text
+//! q_n'' + 2 zeta omega_n q_n' + omega_n^2 q_n = (1 / M) sum_heads F_h sin(n pi xi_h / L)
+//! ```
+//!
+//! with F_h the head's pull on the rail (its lift force plus its stop force, downward on the
+//! rail). A deflected rail is lower: the head's air gap is delta = z_rail - w(s_h) - p_z, and its
+//! rate has the span's motion under the moving head in it, w' = sum_n (q_n' phi_n + q_n phi_n'
+//! s_h'). A head before the first span, past the last or on the other rail's spans feels no
+//! deflection and loads no mode; at a pier both neighbouring spans' mode shapes are zero, so
+//! a head crosses from one span to the next without a jump in its gap or its force.
+//!
+//! The modal coordinates of every rail, span and mode are states of the vehicle's
+//! integration; [`FlexibleRails::accelerations`] gives their rates.
+
+use std::f64::consts::PI;
+
+use super::guideway::Rail;
+use super::span::Span;
+use maglev_geometry::{Field, InputError};
+
+/// The most spans a rail takes: at four modes each, both rails' spans add at most 32,000
+/// states, integrated with the vehicle's.
+pub const MAX_SPANS: usize = 4000;
+
+/// The spans under the rails as a guideway object writes them (`"spans"`; docs/formats.md).
+/// Either `length` and `count` (equal spans) or `lengths` (one per span, in order).
+#[derive(Debug, Clone, Default, PartialEq, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct SpansFormat {
+    /// Arc length along each rail where the first span begins \[m\] (default 0, the start of
+    /// the entry straight).
+    pub start: Option<f64>,
+    /// Length of every span \[m\], with `count`.
+    pub length: Option<f64>,
+    /// Number of equal spans per rail, with `length`.
+    pub count: Option<usize>,
+    /// The length of each span in order \[m\], instead of `length` and `count`.
+    pub lengths: Option<Vec<f64>>,
+    /// Mass per length of a rail with its girder \[kg/m\].
+    pub mass_per_length: f64,
+    /// Bending stiffness EI of a rail's girder in the vertical plane \[N m^2\].
+    pub bending_stiffness: f64,
+    /// Modal damping ratio, the same for every mode, in \[0, 1) (default 0.02).
+    pub damping_ratio: Option<f64>,
+    /// Modes per span (default 4).
+    pub modes: Option<usize>,
+    /// How a span rests on its piers: only `"simply_supported"` (the default) so far.
+    pub support: Option<String>,
+}
+
+/// Default modal damping ratio of a span: 2 %, a welded steel girder's order.
+pub const DEFAULT_SPAN_DAMPING: f64 = 0.02;
+/// Default number of modes per span.
+pub const DEFAULT_SPAN_MODES: usize = 4;
+
+impl SpansFormat {
+    /// The spans these fields describe; `at` is where they are in their file.
+    pub fn check(&self, at: &Field<'_>) -> Result<FlexibleRails, InputError> {
+        if let Some(support) = &self.support {
+            if support != "simply_supported" {
+                return Err(at.child("support").error(format!(
+                    "`{support}` is not a support this version models: only \
+                     \"simply_supported\" (spans continuous over their piers are not built yet)"
+                )));
+            }
+        }
+        let start = self.start.unwrap_or(0.0);
+        if !start.is_finite() {
+            return Err(at.child("start").error(format!("must be a finite number, found {start}")));
+        }
+        let lengths = match (&self.lengths, self.length, self.count) {
+            (Some(_), Some(_), _) | (Some(_), _, Some(_)) => {
+                return Err(at
+                    .child("lengths")
+                    .error("give either `lengths` or `length` with `count`, not both"))
+            }
+            (Some(lengths), None, None) => lengths.clone(),
+            (None, Some(length), Some(count)) => {
+                if count == 0 || count > MAX_SPANS {
+                    return Err(at
+                        .child("count")
+                        .error(format!("must be 1 to {MAX_SPANS} spans, found {count}")));
+                }
+                vec![length; count]
+            }
+            (None, Some(_), None) => {
+                return Err(at.child("count").error("is missing: how many spans of `length`"))
+            }
+            (None, None, Some(_)) => {
+                return Err(at.child("length").error("is missing: the length of each span [m]"))
+            }
+            (None, None, None) => {
+                return Err(at.error("needs the spans' lengths: `length` and `count`, or `lengths`"))
+            }
+        };
+        if lengths.is_empty() || lengths.len() > MAX_SPANS {
+            return Err(at
+                .child("lengths")
+                .error(format!("must list 1 to {MAX_SPANS} spans, found {}", lengths.len())));
+        }
+        let damping = self.damping_ratio.unwrap_or(DEFAULT_SPAN_DAMPING);
+        let modes = self.modes.unwrap_or(DEFAULT_SPAN_MODES);
+        let mut spans = Vec::with_capacity(lengths.len());
+        for (k, &length) in lengths.iter().enumerate() {
+            let span =
+                Span::new(length, self.mass_per_length, self.bending_stiffness, damping, modes)
+                    .map_err(|e| {
+                        let field = match e.field {
+                            "length" if self.lengths.is_some() => at.child("lengths").item(k),
+                            "length" => at.child("length"),
+                            other => at.child(other),
+                        };
+                        field.error(e.reason)
+                    })?;
+            spans.push(span);
+        }
+        let end = start + lengths.iter().sum::<f64>();
+        if !end.is_finite() {
+            return Err(at
+                .child("lengths")
+                .error("the spans end beyond the range of 64-bit floats"));
+        }
+        Ok(FlexibleRails::new(start, spans))
+    }
+}
+
+/// One mode's constants, computed once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Mode {
+    /// omega_n^2 \[1/s^2\].
+    stiffness: f64,
+    /// 2 zeta omega_n \[1/s\].
+    damping: f64,
+}
+
+/// A span's place on its rail and its modes' constants.
+#[derive(Debug, Clone, PartialEq)]
+struct PlacedSpan {
+    span: Span,
+    /// Arc length of its start \[m\].
+    start: f64,
+    /// pi / L \[1/m\].
+    wavenumber: f64,
+    /// 1 / M \[1/kg\].
+    inverse_modal_mass: f64,
+    modes: Vec<Mode>,
+}
+
+/// Where on the spans a point of a rail is: which span's modes, and the phase pi xi / L of the
+/// first mode there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpanPoint {
+    /// Index of the span's first modal coordinate among the rails' modal coordinates.
+    pub first_mode: usize,
+    /// Index of the span on its rail.
+    pub span: usize,
+    /// pi xi / L \[rad\], in \[0, pi\].
+    pub phase: f64,
+    /// pi / L \[1/m\].
+    pub wavenumber: f64,
+}
+
+/// Both rails' spans: the same row of spans under each rail, along each rail's own arc length
+/// (module documentation). The modal coordinates are ordered rail (inner, outer), span, mode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlexibleRails {
+    spans: Vec<PlacedSpan>,
+    /// The spans' end \[m\].
+    end: f64,
+    modes: usize,
+}
+
+impl FlexibleRails {
+    /// The rails on `spans` laid end to end from arc length `start` \[m\]. Every span has the
+    /// same number of modes ([`SpansFormat::check`] makes them so).
+    pub fn new(start: f64, spans: Vec<Span>) -> FlexibleRails {
+        let modes = spans.first().map_or(0, Span::modes);
+        let mut at = start;
+        let spans: Vec<PlacedSpan> = spans
+            .into_iter()
+            .map(|span| {
+                let placed = PlacedSpan {
+                    start: at,
+                    wavenumber: PI / span.length(),
+                    inverse_modal_mass: 1.0 / span.modal_mass(),
+                    modes: (1..=span.modes())
+                        .map(|n| {
+                            let w = span.natural_frequency(n);
+                            Mode { stiffness: w * w, damping: 2.0 * span.damping_ratio() * w }
+                        })
+                        .collect(),
+                    span,
+                };
+                at += placed.span.length();
+                placed
+            })
+            .collect();
+        FlexibleRails { spans, end: at, modes }
+    }
+
+    /// Spans per rail.
+    pub fn span_count(&self) -> usize {
+        self.spans.len()
+    }
+
+    /// Modes per span.
+    pub fn modes_per_span(&self) -> usize {
+        self.modes
+    }
+
+    /// Modal coordinates of both rails (2 x spans x modes); the state holds as many rates.
+    pub fn modal_coordinates(&self) -> usize {
+        2 * self.spans.len() * self.modes
+    }
+
+    /// The `k`-th span of either rail.
+    pub fn span(&self, k: usize) -> &Span {
+        &self.spans[k].span
+    }
+
+    /// Arc length where span `k` begins \[m\].
+    pub fn span_start(&self, k: usize) -> f64 {
+        self.spans[k].start
+    }
+
+    /// The arc length where the first span begins and the last ends \[m\].
+    pub fn extent(&self) -> (f64, f64) {
+        (self.spans.first().map_or(self.end, |s| s.start), self.end)
+    }
+
+    /// Where arc length `s` \[m\] of `rail` lies on the spans, if it does.
+    #[inline]
+    pub fn locate(&self, rail: Rail, s: f64) -> Option<SpanPoint> {
+        let (first, end) = self.extent();
+        if !(s >= first && s <= end) {
+            return None;
+        }
+        // The spans are ordered: the last one that starts at or before s.
+        let k = self.spans.partition_point(|p| p.start <= s).saturating_sub(1);
+        let p = &self.spans[k];
+        let rail_index = match rail {
+            Rail::Inner => 0,
+            Rail::Outer => 1,
+        };
+        let phase = ((s - p.start) * p.wavenumber).clamp(0.0, PI);
+        Some(SpanPoint {
+            first_mode: (rail_index * self.spans.len() + k) * self.modes,
+            span: k,
+            phase,
+            wavenumber: p.wavenumber,
+        })
+    }
+
+    /// The deflection w \[m, downward\] and its rate w' \[m/s\] at a point of the spans moving
+    /// along the rail at `arc_rate` \[m/s\], at modal coordinates `q` and rates `qd` (all
+    /// rails' and spans').
+    #[inline]
+    pub fn deflection(&self, at: &SpanPoint, arc_rate: f64, q: &[f64], qd: &[f64]) -> (f64, f64) {
+        let (q, qd) = (&q[at.first_mode..][..self.modes], &qd[at.first_mode..][..self.modes]);
+        let mut shapes = ModeShapes::new(at.phase);
+        let (mut w, mut rate) = (0.0, 0.0);
+        for n in 0..self.modes {
+            let (sin, cos) = shapes.next_pair();
+            let slope = (n + 1) as f64 * at.wavenumber * cos;
+            w += q[n] * sin;
+            rate += qd[n] * sin + q[n] * slope * arc_rate;
+        }
+        (w, rate)
+    }
+
+    /// Adds a force `force` \[N, downward on the rail\] at a point of the spans to the modal
+    /// forces `modal_forces` (one per modal coordinate) \[N\].
+    #[inline]
+    pub fn add_force(&self, at: &SpanPoint, force: f64, modal_forces: &mut [f64]) {
+        let out = &mut modal_forces[at.first_mode..][..self.modes];
+        let mut shapes = ModeShapes::new(at.phase);
+        for f in out {
+            *f += force * shapes.next_pair().0;
+        }
+    }
+
+    /// The modal accelerations: `qdd` = -2 zeta omega qd - omega^2 q + Q / M, for modal
+    /// coordinates `q`, rates `qd` and modal forces `modal_forces` \[N\].
+    pub fn accelerations(&self, q: &[f64], qd: &[f64], modal_forces: &[f64], qdd: &mut [f64]) {
+        let per_rail = self.spans.len() * self.modes;
+        for (i, out) in qdd.iter_mut().enumerate() {
+            let p = &self.spans[(i % per_rail) / self.modes];
+            let m = &p.modes[i % self.modes];
+            *out = -m.damping * qd[i] - m.stiffness * q[i] + p.inverse_modal_mass * modal_forces[i];
+        }
+    }
+
+    /// The modal coordinates of the static deflection under modal forces `modal_forces`:
+    /// q_n = Q_n / (M omega_n^2) \[m\], into `q`.
+    pub fn static_coordinates(&self, modal_forces: &[f64], q: &mut [f64]) {
+        let per_rail = self.spans.len() * self.modes;
+        for (i, out) in q.iter_mut().enumerate() {
+            let p = &self.spans[(i % per_rail) / self.modes];
+            *out = p.inverse_modal_mass * modal_forces[i] / p.modes[i % self.modes].stiffness;
+        }
+    }
+
+    /// The deflection \[m, downward\] of span `k` of `rail` at the fraction `fraction` of its
+    /// length, for modal coordinates `q` (a point fixed on the span: no arc rate).
+    pub fn deflection_at(&self, rail: Rail, k: usize, fraction: f64, q: &[f64]) -> f64 {
+        let rail_index = match rail {
+            Rail::Inner => 0,
+            Rail::Outer => 1,
+        };
+        let first = (rail_index * self.spans.len() + k) * self.modes;
+        let mut shapes = ModeShapes::new(fraction.clamp(0.0, 1.0) * PI);
+        q[first..first + self.modes].iter().map(|q| q * shapes.next_pair().0).sum()
+    }
+}
+
+/// sin(n phi) and cos(n phi) for n = 1, 2, ... by the angle-addition recurrence: one sin/cos
+/// for all modes of a point.
+struct ModeShapes {
+    step: (f64, f64),
+    current: (f64, f64),
+}
+
+impl ModeShapes {
+    fn new(phase: f64) -> ModeShapes {
+        ModeShapes { step: phase.sin_cos(), current: (0.0, 1.0) }
+    }
+
+    /// (sin n phi, cos n phi) of the next n.
+    #[inline]
+    fn next_pair(&mut self) -> (f64, f64) {
+        let ((s, c), (ds, dc)) = (self.current, self.step);
+        self.current = (s * dc + c * ds, c * dc - s * ds);
+        self.current
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rails() -> FlexibleRails {
+        let spans = (0..3).map(|k| Span::new(3.0 + k as f64, 40.0, 2e5, 0.02, 5).unwrap());
+        FlexibleRails::new(1.0, spans.collect())
+    }
+
+    #[test]
+    fn a_point_is_on_the_span_that_holds_it_and_the_shapes_are_the_span_s() {
+        let r = rails();
+        assert_eq!(r.modal_coordinates(), 2 * 3 * 5);
+        assert!(r.locate(Rail::Inner, 0.99).is_none());
+        assert!(r.locate(Rail::Inner, 13.01).is_none());
+        // 1 + 3 + 4 = 8: the third span, 0.5 m in, on the outer rail.
+        let at = r.locate(Rail::Outer, 8.5).unwrap();
+        assert_eq!((at.span, at.first_mode), (2, (3 + 2) * 5));
+        let mut q = vec![0.0; 30];
+        q[at.first_mode + 2] = 1e-3;
+        let (w, _) = r.deflection(&at, 0.0, &q, &vec![0.0; 30]);
+        let expected = 1e-3 * (3.0 * PI * 0.5 / 5.0).sin();
+        assert!((w - expected).abs() < 1e-15, "{w} {expected}");
+        // The same coordinates on the inner rail leave it straight.
+        assert_eq!(r.deflection(&r.locate(Rail::Inner, 8.5).unwrap(), 0.0, &q, &q).0, 0.0);
+        assert!((r.deflection_at(Rail::Outer, 2, 0.1, &q) - expected).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_rate_of_a_moving_point_is_the_time_derivative_of_its_deflection() {
+        let r = rails();
+        let q: Vec<f64> = (0..30).map(|i| 1e-4 * ((i * 7 % 11) as f64 - 5.0)).collect();
+        let qd: Vec<f64> = (0..30).map(|i| 1e-3 * ((i * 5 % 13) as f64 - 6.0)).collect();
+        let (s0, v) = (5.3, 2.5);
+        let w = |t: f64| {
+            let qt: Vec<f64> = q.iter().zip(&qd).map(|(q, qd)| q + qd * t).collect();
+            let at = r.locate(Rail::Inner, s0 + v * t).unwrap();
+            r.deflection(&at, 0.0, &qt, &qd).0
+        };
+        let h = 1e-6;
+        let numeric = (w(h) - w(-h)) / (2.0 * h);
+        let (_, rate) = r.deflection(&r.locate(Rail::Inner, s0).unwrap(), v, &q, &qd);
+        assert!((rate - numeric).abs() < 1e-8 * numeric.abs().max(1e-6), "{rate} {numeric}");
+    }
+
+    #[test]
+    fn a_force_at_rest_deflects_its_span_as_the_span_alone_says() {
+        let r = rails();
+        let at = r.locate(Rail::Inner, 2.2).unwrap();
+        let mut forces = vec![0.0; 30];
+        r.add_force(&at, 500.0, &mut forces);
+        let mut q = vec![0.0; 30];
+        r.static_coordinates(&forces, &mut q);
+        let span = r.span(0);
+        for x in [0.3, 1.2, 2.0] {
+            let here = r.deflection(&r.locate(Rail::Inner, 1.0 + x).unwrap(), 0.0, &q, &q).0;
+            let alone = span.static_deflection(500.0, 1.2, x);
+            assert!((here - alone).abs() < 1e-15, "{here} {alone}");
+        }
+        // At rest with those coordinates, nothing accelerates.
+        let mut qdd = vec![1.0; 30];
+        r.accelerations(&q, &vec![0.0; 30], &forces, &mut qdd);
+        assert!(qdd.iter().all(|a| a.abs() < 1e-9), "{qdd:?}");
+    }
+
+    #[test]
+    fn a_layout_that_is_not_physical_is_refused_with_its_field() {
+        let doc = maglev_geometry::Document::parse(std::path::Path::new("g.json"), "{}").unwrap();
+        let at = doc.top().child("spans");
+        let spans = |json: &str| -> SpansFormat { serde_json::from_str(json).unwrap() };
+        let base = r#""mass_per_length": 40, "bending_stiffness": 2e5"#;
+        let cases = [
+            (format!(r#"{{"length": 3, {base}}}"#), "spans.count"),
+            (format!(r#"{{"length": 3, "count": 0, {base}}}"#), "spans.count"),
+            (format!(r#"{{"lengths": [3, -1], {base}}}"#), "spans.lengths[1]"),
+            (format!(r#"{{"lengths": [3], "length": 3, {base}}}"#), "spans.lengths"),
+            (
+                format!(r#"{{"length": 3, "count": 2, "damping_ratio": 1.0, {base}}}"#),
+                "damping_ratio",
+            ),
+            (
+                r#"{"length": 3, "count": 2, "mass_per_length": 0, "bending_stiffness": 1}"#
+                    .to_string(),
+                "mass_per_length",
+            ),
+            (format!(r#"{{"length": 3, "count": 2, "support": "continuous", {base}}}"#), "support"),
+        ];
+        for (json, field) in cases {
+            let e = spans(&json).check(&at).unwrap_err().to_string();
+            assert!(e.contains("g.json") && e.contains(field), "{json}: {e}");
+        }
+        assert!(spans(&format!(r#"{{"length": 3, "count": 2, {base}}}"#)).check(&at).is_ok());
+    }
+}
