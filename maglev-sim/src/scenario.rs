@@ -301,6 +301,8 @@ pub struct Scenario {
     pub(crate) stops: Stops,
     /// Guideway.
     pub(crate) guideway: Guideway,
+    /// The flexible spans under its rails (`guideway.spans`), if any: rigid rails without.
+    pub(crate) spans: Option<maglev_plant::track::FlexibleRails>,
     /// Flux-concentrating pieces of the reaction rails, read by the light barriers.
     pub(crate) encoder: maglev_plant::track::ReactionRailParams,
     /// Initial state.
@@ -951,6 +953,11 @@ impl Scenario {
         &self.guideway
     }
 
+    /// The flexible spans under the guideway's rails (`guideway.spans`), if any.
+    pub fn spans(&self) -> Option<&maglev_plant::track::FlexibleRails> {
+        self.spans.as_ref()
+    }
+
     /// Flux-concentrating pieces of the reaction rails, read by the light barriers.
     pub fn encoder(&self) -> &maglev_plant::track::ReactionRailParams {
         &self.encoder
@@ -1068,7 +1075,9 @@ impl Scenario {
                 }
             }
         }
-        let guideway = format.guideway.unwrap_or_default().check(&top.child("guideway"))?;
+        let guideway_format = format.guideway.unwrap_or_default();
+        let guideway = guideway_format.check(&top.child("guideway"))?;
+        let spans = guideway_format.check_spans(&top.child("guideway"))?;
         let encoder = format.encoder.unwrap_or_default();
         encoder.check(&top.child("encoder"))?;
         // The pieces on the rails: a pitch far too small for the guideway's length is refused
@@ -1228,6 +1237,7 @@ impl Scenario {
             normal_force,
             stops,
             guideway,
+            spans,
             encoder,
             start,
             gravity,

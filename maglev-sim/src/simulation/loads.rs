@@ -1,14 +1,15 @@
 //! What acts on the vehicle at one state: the magnets through their voltage equations
-//! (eq. 3), the stops and the motors (eq. 4 and propulsion).
+//! (eq. 3), the stops and the motors (eq. 4 and propulsion); and on a flexible guideway what
+//! the heads do to the spans.
 
 use maglev_dynamics::{PointKinematics, Vector3};
 use maglev_plant::{
     drive::NormalForce, magnet::MagnetInput, magnet::MagnetModel, magnet::PlantMagnetOutput,
-    track::Contact, track::Guideway, track::Stops,
+    track::Contact, track::FlexibleRails, track::Guideway, track::SpanPoint, track::Stops,
 };
 
 use super::error::SimError;
-use super::plant::{beyond_bounds, Head, Motor, Observation};
+use super::plant::{beyond_bounds, rail_deflection, Head, Motor, Observation};
 use crate::scenario::DivergenceLimits;
 
 /// What acts on the body at one state, given the kinematics of the plant's stage points:
@@ -42,11 +43,23 @@ pub(super) struct Loads<'a> {
     pub(super) theta_rates: &'a mut [f64],
     /// Beyond these the state being evaluated has diverged.
     pub(super) divergence_limits: &'a DivergenceLimits,
+    /// The flexible spans under the rails, if any.
+    pub(super) spans: Option<&'a FlexibleRails>,
+    /// The spans' modal coordinates, then their rates (empty on rigid rails).
+    pub(super) span_state: &'a [f64],
+    /// Their rates, q' then q'' (out; empty on rigid rails).
+    pub(super) span_rates: &'a mut [f64],
+    /// The heads' modal forces \[N\] (a buffer).
+    pub(super) modal_forces: &'a mut [f64],
+    /// Where each head is on the spans, and the rail's deflection over it \[m\] (a buffer).
+    pub(super) head_spans: &'a mut [(Option<SpanPoint>, f64)],
 }
 
 impl Loads<'_> {
     /// Writes the force slots of heads and motors (every other slot zero), adds the forces
-    /// from outside, and writes theta'.
+    /// from outside, and writes theta'; on flexible spans also the spans' rates, the heads'
+    /// pull on the rails (lift and stop force, downward on the rail) spread over the modes of
+    /// the span each head is on.
     pub(super) fn apply(
         &mut self,
         kinematics: &[PointKinematics],
@@ -65,7 +78,20 @@ impl Loads<'_> {
             let head = &self.heads[i];
             let k = &kinematics[head.slot];
             let location = self.guideway.locate(head.rail, &k.position);
-            let gap = location.air_gap;
+            let (mut gap, mut gap_rate) = (location.air_gap, -k.velocity.z);
+            if let Some(spans) = self.spans {
+                let (at, w, w_rate) = rail_deflection(
+                    spans,
+                    self.guideway,
+                    &location,
+                    &k.position,
+                    &k.velocity,
+                    self.span_state,
+                );
+                self.head_spans[i] = (at, w);
+                gap -= w;
+                gap_rate -= w_rate;
+            }
             if !(gap > 0.0) {
                 return Err(self.first_failure(kinematics));
             }
@@ -74,7 +100,7 @@ impl Loads<'_> {
                 air_gap: gap,
                 lateral_offset: location.lateral_offset(),
             };
-            rates[i] = (-k.velocity.z, k.velocity.dot(&location.location.foot.normal));
+            rates[i] = (gap_rate, k.velocity.dot(&location.location.foot.normal));
         }
         if self.magnet.evaluate_for_plant(inputs, self.magnet_outputs).is_err() {
             return Err(self.first_failure(kinematics));
@@ -83,6 +109,7 @@ impl Loads<'_> {
         let outputs = &self.magnet_outputs[..n];
         let (voltages, contacts) = (&self.voltages[..n], &self.contacts[..n]);
         let theta_rates = &mut self.theta_rates[..n];
+        self.modal_forces.fill(0.0);
         for i in 0..n {
             let (head, input, m) = (&self.heads[i], &inputs[i], &outputs[i]);
             let (gap_rate, eps_rate) = rates[i];
@@ -100,12 +127,17 @@ impl Loads<'_> {
                 / m.dflux_dcurrent_linkage;
             let stop = self.stops.force(contacts[i], input.air_gap, gap_rate);
             forces[head.point] = Vector3::new(0.0, m.guidance_force, m.lift_force + stop);
+            if let (Some(spans), (Some(at), _)) = (self.spans, &self.head_spans[i]) {
+                spans.add_force(at, m.lift_force + stop, self.modal_forces);
+            }
             if let Some(o) = obs.as_deref_mut() {
                 o.air_gap[i] = input.air_gap;
                 o.lateral_offset[i] = input.lateral_offset;
                 o.lift_force[i] = m.lift_force;
                 o.guidance_force[i] = m.guidance_force;
                 o.stop_force[i] = stop;
+                o.rail_deflection[i] =
+                    if self.spans.is_some() { self.head_spans[i].1 } else { 0.0 };
             }
         }
         let share =
@@ -117,6 +149,13 @@ impl Loads<'_> {
         // Added to the slots written afresh above.
         for (point, force) in self.point_forces {
             forces[*point] += force;
+        }
+        if let Some(spans) = self.spans {
+            let m = spans.modal_coordinates();
+            let (q, q_rate) = self.span_state.split_at(m);
+            let (rates, accelerations) = self.span_rates.split_at_mut(m);
+            rates.copy_from_slice(q_rate);
+            spans.accelerations(q, q_rate, self.modal_forces, accelerations);
         }
         Ok(())
     }
@@ -137,7 +176,19 @@ impl Loads<'_> {
         for (i, head) in self.heads.iter().enumerate() {
             let k = &kinematics[head.slot];
             let location = self.guideway.locate(head.rail, &k.position);
-            let gap = location.air_gap;
+            let mut gap = location.air_gap;
+            if let Some(spans) = self.spans {
+                let state = self.span_state;
+                gap -= rail_deflection(
+                    spans,
+                    self.guideway,
+                    &location,
+                    &k.position,
+                    &k.velocity,
+                    state,
+                )
+                .1;
+            }
             if gap.is_nan() {
                 // Only a state (or an engine's kinematics) that is not a number gives one.
                 return SimError::diverged(

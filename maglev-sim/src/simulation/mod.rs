@@ -213,7 +213,7 @@ impl Simulation {
                 }
             }
             EventKind::SpeedControl(controller) => {
-                self.x[self.plant.dimension() - 1] = 0.0;
+                self.x[self.plant.speed_integral()] = 0.0;
                 self.plant.held.propulsion = Propulsion::SpeedControl(*controller);
             }
             EventKind::PropulsionOff => self.plant.held.propulsion = Propulsion::Off,

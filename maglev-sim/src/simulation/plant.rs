@@ -1,6 +1,8 @@
 //! The continuous plant of Fig. 9: everything between the controllers' voltages and x'. The
 //! state x = \[Y (6 + n), Yd (6 + n), theta_i (one per support magnet), speed-error
-//! integral\], n the joint coordinates of a multibody geometry (none for a single rigid body).
+//! integral, q (m), q' (m)\], n the joint coordinates of a multibody geometry (none for a
+//! single rigid body), q the modal coordinates of a flexible guideway's spans (none on rigid
+//! rails: m = 0, [`SpanStates`]).
 //! A single rigid body runs on a [`VehicleDynamics`] engine (with its `stage` fast path), a
 //! tree of bodies on a [`MultibodyDynamics`] engine with eq. 2 solved by the tree's
 //! [`TreeSolver`].
@@ -12,7 +14,8 @@ use maglev_dynamics::{
 use maglev_geometry::Num;
 use maglev_plant::{
     drive::NormalForce, drive::Propulsion, magnet::MagnetInput, magnet::MagnetModel,
-    magnet::PlantMagnetOutput, track::Contact, track::Guideway, track::Rail, track::Stops,
+    magnet::PlantMagnetOutput, track::Contact, track::FlexibleRails, track::Guideway, track::Rail,
+    track::Segment, track::SpanPoint, track::Stops,
 };
 
 use super::error::SimError;
@@ -58,6 +61,9 @@ pub struct Observation {
     pub guidance_force: Vec<f64>,
     /// Stop contact force per head \[N\].
     pub stop_force: Vec<f64>,
+    /// Deflection of the rail over each head \[m, downward\]: 0 on rigid rails and off the
+    /// spans.
+    pub rail_deflection: Vec<f64>,
     /// Forward speed along body axis 1 \[m/s\].
     pub speed: f64,
     /// Forward acceleration along body axis 1 \[m/s^2\].
@@ -144,6 +150,51 @@ pub(crate) struct PlantModel {
     pub(super) stage_points: Vec<usize>,
     /// Beyond these the state has diverged.
     pub(super) divergence_limits: DivergenceLimits,
+    /// The flexible spans under the rails, if any.
+    pub(super) spans: Option<SpanStates>,
+}
+
+/// The flexible spans under the rails and where their states are in x: the modal coordinates
+/// q of both rails (ordered rail, span, mode: [`FlexibleRails`]) from `first`, then their
+/// rates q', after the speed-error integral.
+pub(crate) struct SpanStates {
+    pub(crate) rails: FlexibleRails,
+    /// Index of the first modal coordinate in x.
+    pub(crate) first: usize,
+}
+
+impl SpanStates {
+    /// Number of modal coordinates m (x holds 2 m span states).
+    pub(crate) fn count(&self) -> usize {
+        self.rails.modal_coordinates()
+    }
+}
+
+/// Where a head is on the spans and the rail's deflection w \[m, downward\] and its rate w'
+/// \[m/s\] over it, for the head at `location` moving at `velocity` \[m/s\] and the span
+/// states `span_state` (q then q'). A point in the bend moves along the rail's centre line
+/// at R / rho of its own tangential speed (R the rail's radius, rho the point's distance from
+/// the bend's centre).
+#[inline]
+pub(super) fn rail_deflection(
+    rails: &FlexibleRails,
+    guideway: &Guideway,
+    location: &maglev_plant::track::RailLocation,
+    position: &Vector3<f64>,
+    velocity: &Vector3<f64>,
+    span_state: &[f64],
+) -> (Option<SpanPoint>, f64, f64) {
+    let foot = &location.location.foot;
+    let Some(at) = rails.locate(location.rail, foot.arc_length) else {
+        return (None, 0.0, 0.0);
+    };
+    let mut arc_rate = velocity.dot(&foot.tangent);
+    if foot.segment == Segment::Bend {
+        arc_rate *= guideway.rail_radius(location.rail) / position.xy().norm();
+    }
+    let m = rails.modal_coordinates();
+    let (w, rate) = rails.deflection(&at, arc_rate, &span_state[..m], &span_state[m..2 * m]);
+    (Some(at), w, rate)
 }
 
 /// The discrete state the integration holds constant between two events or samples: what a
@@ -190,6 +241,12 @@ pub(super) struct Workspace {
     pub(super) tree: TreeBuffers,
     /// The buffers of [`Plant::jacobian`], made by its first call.
     pub(super) jacobian: Option<Box<super::jacobian::JacobianWorkspace>>,
+    /// The heads' forces on the spans' modes at the state being evaluated \[N\] (one per
+    /// modal coordinate; empty on rigid rails).
+    pub(super) modal_forces: Vec<f64>,
+    /// Where each head is on the spans at the state being evaluated, and the rail's
+    /// deflection over it \[m\].
+    pub(super) head_spans: Vec<(Option<SpanPoint>, f64)>,
 }
 
 /// A tree's buffers: its state and equations, and the factors of M and the solution of eq. 2
@@ -263,7 +320,24 @@ impl Plant {
 
     /// Dimension of the continuous state.
     pub fn dimension(&self) -> usize {
-        self.theta() + self.model.heads.len() + 1
+        self.speed_integral() + 1 + 2 * self.span_count()
+    }
+
+    /// Index of the speed controller's error integral in the continuous state, after the
+    /// current linkages.
+    pub fn speed_integral(&self) -> usize {
+        self.theta() + self.model.heads.len()
+    }
+
+    /// Number of the spans' modal coordinates m (0 on rigid rails); the state holds them and
+    /// their rates after the speed integral.
+    pub fn span_count(&self) -> usize {
+        self.model.spans.as_ref().map_or(0, SpanStates::count)
+    }
+
+    /// The flexible spans under the rails, if any.
+    pub fn spans(&self) -> Option<&FlexibleRails> {
+        self.model.spans.as_ref().map(|s| &s.rails)
     }
 
     /// Index of the first current linkage in the continuous state: 2 (6 + n), after Y and Yd.
@@ -321,11 +395,14 @@ impl Plant {
                 &mut o.lift_force,
                 &mut o.guidance_force,
                 &mut o.stop_force,
+                &mut o.rail_deflection,
             ] {
                 v.resize(n, 0.0);
             }
         }
-        let (state_derivative, theta_rates) = dx.split_at_mut(theta);
+        let (state_derivative, rest) = dx.split_at_mut(theta);
+        let (theta_rates, rest) = rest.split_at_mut(n);
+        let span_rates = &mut rest[1..];
         let mut loads = Loads {
             t,
             x,
@@ -345,8 +422,13 @@ impl Plant {
             magnet_outputs: &mut self.work.magnet_outputs,
             head_rates: &mut self.work.head_rates,
             clamped_evaluations: &mut self.clamped_evaluations,
-            theta_rates: &mut theta_rates[..n],
+            theta_rates,
             divergence_limits: &self.model.divergence_limits,
+            spans: self.model.spans.as_ref().map(|s| &s.rails),
+            span_state: &x[theta + n + 1..],
+            span_rates,
+            modal_forces: &mut self.work.modal_forces,
+            head_spans: &mut self.work.head_spans,
         };
         let sampled = self.work.gaps_valid && same_bits(&self.work.gaps_state, &x[..theta]);
         let engine_error = |e: maglev_dynamics::DynamicsError| match e {
@@ -480,12 +562,10 @@ impl Plant {
         // A rate that is not a number would make the next state one (and a recorded row's
         // acceleration one): the state diverges here. The accelerations were checked by
         // `accelerations`, x' is the state's own rates and the integral's rate is finite with
-        // them: the current linkages' rates are left. Their sum is finite only if each is
+        // them: the current linkages' rates are left (and the spans' modes'). Their sum is finite only if each is
         // (short of an overflow of the sum, which the entry-wise look settles).
-        let theta_rates = &dx[theta..theta + n];
-        if !theta_rates.iter().sum::<f64>().is_finite()
-            && theta_rates.iter().any(|v| !v.is_finite())
-        {
+        let own_rates = &dx[theta..];
+        if !own_rates.iter().sum::<f64>().is_finite() && own_rates.iter().any(|v| !v.is_finite()) {
             return Err(self.rate_not_finite(t, dx));
         }
         if let Some(o) = obs {
@@ -512,6 +592,7 @@ impl Plant {
         match i {
             _ if i < nc => (format!("`{}`", coordinate(i)), None),
             _ if i < 2 * nc => (format!("`{}'`", coordinate(i - nc)), None),
+            _ if i >= self.speed_integral() + 1 => (format!("`{}`", self.state_name(i)), None),
             _ => match self.model.heads.get(i - 2 * nc) {
                 Some(h) => (format!("the current linkage of `{}`", h.name), Some(h.name.as_str())),
                 None => ("the speed controller's integral".to_string(), None),
@@ -529,6 +610,17 @@ impl Plant {
             _ if i < nc => format!("joint.{}", self.model.joint_names[i - 6]),
             _ if i < nc + 6 => format!("{}'", NAMES[i - nc]),
             _ if i < 2 * nc => format!("joint_rate.{}", self.model.joint_names[i - nc - 6]),
+            _ if i > self.speed_integral() => {
+                // span_mode.RAIL.SPAN.MODE and span_mode_rate.RAIL.SPAN.MODE, counted from 1.
+                let m = self.span_count();
+                let j = i - self.speed_integral() - 1;
+                let (name, j) = if j < m { ("span_mode", j) } else { ("span_mode_rate", j - m) };
+                let modes = self.spans().map_or(1, FlexibleRails::modes_per_span);
+                let per_rail = m / 2;
+                let rail = if j < per_rail { "inner" } else { "outer" };
+                let (span, mode) = ((j % per_rail) / modes + 1, j % modes + 1);
+                format!("{name}.{rail}.{span}.{mode}")
+            }
             _ => match self.model.heads.get(i - 2 * nc) {
                 Some(h) => format!("current_linkage.{}", h.name),
                 None => "speed_integral".to_string(),
@@ -598,21 +690,49 @@ impl Plant {
     /// Gap and gap rate of every head at a state, into `self.work.head_gaps`. The result is kept
     /// for the state it was computed at: the end-of-step event check and the next controller
     /// sample look at the same state.
+    ///
+    /// On flexible spans the kinematics are kept for the vehicle's state, and the gaps, which
+    /// the spans' motion changes too, are computed afresh from them at every call.
     pub(super) fn update_gaps(&mut self, x: &[f64]) {
         let theta = 2 * self.model.coordinates;
-        if self.work.gaps_valid && same_bits(&self.work.gaps_state, &x[..theta]) {
+        let cached = self.work.gaps_valid && same_bits(&self.work.gaps_state, &x[..theta]);
+        if cached && self.model.spans.is_none() {
             return;
         }
         let work = &mut self.work;
-        self.model.dynamics.point_kinematics(x, &mut work.tree.state, &mut work.sampled_kinematics);
-        self.work.head_gaps.clear();
-        for h in &self.model.heads {
-            let k = self.work.sampled_kinematics[h.point];
-            self.work.head_gaps.push((self.model.guideway.air_gap(&k.position), -k.velocity.z));
+        if !cached {
+            self.model.dynamics.point_kinematics(
+                x,
+                &mut work.tree.state,
+                &mut work.sampled_kinematics,
+            );
         }
-        self.work.gaps_state.clear();
-        self.work.gaps_state.extend_from_slice(&x[..theta]);
-        self.work.gaps_valid = true;
+        let guideway = &self.model.guideway;
+        work.head_gaps.clear();
+        for h in &self.model.heads {
+            let k = &work.sampled_kinematics[h.point];
+            let (mut gap, mut rate) = (guideway.air_gap(&k.position), -k.velocity.z);
+            if let Some(spans) = &self.model.spans {
+                let location = guideway.locate(h.rail, &k.position);
+                let span_state = &x[spans.first..];
+                let (_, w, w_rate) = rail_deflection(
+                    &spans.rails,
+                    guideway,
+                    &location,
+                    &k.position,
+                    &k.velocity,
+                    span_state,
+                );
+                gap -= w;
+                rate -= w_rate;
+            }
+            work.head_gaps.push((gap, rate));
+        }
+        if !cached {
+            work.gaps_state.clear();
+            work.gaps_state.extend_from_slice(&x[..theta]);
+            work.gaps_valid = true;
+        }
     }
 
     /// Gap and gap rate of every head at a state.

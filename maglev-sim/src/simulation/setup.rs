@@ -16,7 +16,8 @@ use maglev_plant::{
 use super::design::{design_for, total_mass};
 use super::error::SetupError;
 use super::plant::{
-    Dynamics, Head, HeldState, Motor, Observation, Plant, PlantModel, TreeBuffers, Workspace,
+    Dynamics, Head, HeldState, Motor, Observation, Plant, PlantModel, SpanStates, TreeBuffers,
+    Workspace,
 };
 use super::record::schema;
 use super::run::{samples_and_every, Progress};
@@ -140,6 +141,10 @@ impl Simulation {
             gravity: scenario.gravity,
             stage_points,
             divergence_limits: scenario.divergence,
+            spans: scenario
+                .spans
+                .clone()
+                .map(|rails| SpanStates { rails, first: 2 * coordinates + n + 1 }),
         };
         let held = HeldState {
             parameters,
@@ -168,6 +173,8 @@ impl Simulation {
                 solver: Box::new(TreeSolver::of_geometry(g)),
             },
             jacobian: None,
+            modal_forces: vec![0.0; model.spans.as_ref().map_or(0, SpanStates::count)],
+            head_spans: vec![(None, 0.0); n],
         };
         let mut plant = Plant { model, held, work, clamped_evaluations: 0 };
         let x = initial_state(scenario, &mut plant, &design, &mut controllers)?;

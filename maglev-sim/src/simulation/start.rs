@@ -74,12 +74,56 @@ pub(super) fn initial_state(
     } else {
         plant.held.contacts = vec![Contact::Lower; n];
     }
+    if plant.model.spans.is_some() {
+        spans_at_rest(scenario, plant, &mut x, gap);
+    }
     // A tree with bodies settles into its joints (a geometry without bodies starts where the
     // single-body path starts it, also on a tree engine).
     if scenario.geometry.is_multibody() && matches!(plant.model.dynamics, Dynamics::Tree { .. }) {
         settle_joints(scenario, plant, &mut x, gap)?;
     }
     Ok(x)
+}
+
+/// Puts flexible spans at their static deflection under the vehicle at the start, and the
+/// vehicle as much lower as the rails over its heads are on the mean: each head pulls its
+/// rail down with an equal share of the weight the motors' normal force does not carry (at
+/// the start's air gap `gap`), the spans' modes at q = Q / (M omega^2), at rest. A vehicle
+/// whose heads stand at different deflections starts with their gaps apart by as much; the
+/// controllers' integral settles it.
+fn spans_at_rest(scenario: &Scenario, plant: &mut Plant, x: &mut [f64], gap: f64) {
+    let n = plant.model.heads.len();
+    let weight = (plant.held.parameters.mass + plant.model.body_mass) * scenario.gravity;
+    let motors = plant.model.normal_force.force(gap) * plant.model.motors.len() as f64;
+    let per_head = (weight - motors) / n as f64;
+    plant.work.gaps_valid = false;
+    plant.update_gaps(x);
+    let Some(spans) = &plant.model.spans else { return };
+    let (rails, first, m) = (&spans.rails, spans.first, spans.count());
+    let guideway = &plant.model.guideway;
+    let positions: Vec<_> = plant
+        .model
+        .heads
+        .iter()
+        .map(|h| (h.rail, plant.work.sampled_kinematics[h.point].position))
+        .collect();
+    let on_spans: Vec<_> = positions
+        .iter()
+        .map(|(rail, p)| rails.locate(*rail, guideway.locate(*rail, p).arc_length()))
+        .collect();
+    let mut forces = vec![0.0; m];
+    for at in on_spans.iter().flatten() {
+        rails.add_force(at, per_head, &mut forces);
+    }
+    let (q, rest) = x[first..].split_at_mut(m);
+    rails.static_coordinates(&forces, q);
+    let at_rest = vec![0.0; m];
+    let mean: f64 =
+        on_spans.iter().flatten().map(|at| rails.deflection(at, 0.0, q, &at_rest).0).sum::<f64>()
+            / n as f64;
+    rest[..m].fill(0.0);
+    x[2] -= mean;
+    plant.work.gaps_valid = false;
 }
 
 /// The static equilibrium of a tree at the start: the height of O and the joint coordinates
