@@ -69,11 +69,14 @@ pub enum Quantity {
     JointCoordinate,
     /// Rate of a body's joint coordinate: \[m/s\] (prismatic) or \[rad/s\] (revolute).
     JointRate,
+    /// Downward deflection of the rail under a support magnet's working point, on a flexible
+    /// guideway (modal superposition of the span the head is over, 0 between spans) \[m\].
+    RailDeflection,
 }
 
 impl Quantity {
     /// Every quantity, in the order of the CSV columns.
-    pub const ALL: [Quantity; 29] = [
+    pub const ALL: [Quantity; 30] = [
         Quantity::Time,
         Quantity::X,
         Quantity::Y,
@@ -103,6 +106,7 @@ impl Quantity {
         Quantity::VerticalAcceleration,
         Quantity::JointCoordinate,
         Quantity::JointRate,
+        Quantity::RailDeflection,
     ];
 
     /// The name in the CSV header (before the `.POINT` of a per-point quantity).
@@ -153,6 +157,7 @@ impl Quantity {
             VerticalAcceleration => ("vertical_acceleration", "vertical acceleration", "m/s^2"),
             JointCoordinate => ("joint", "joint coordinate", "m"),
             JointRate => ("joint_rate", "joint rate", "m/s"),
+            RailDeflection => ("rail_deflection", "rail deflection", "m"),
         }
     }
 
@@ -184,12 +189,17 @@ pub enum ColumnsOf {
     Tree,
     /// Every body with a joint coordinate, in geometry order.
     Joints,
+    /// Every support magnet again, if the guideway is flexible.
+    HeadsOnSpans,
 }
 
 impl ColumnsOf {
     /// True for a group with one column per point.
     pub fn per_point(self) -> bool {
-        matches!(self, ColumnsOf::Heads | ColumnsOf::Barriers | ColumnsOf::Joints)
+        matches!(
+            self,
+            ColumnsOf::Heads | ColumnsOf::Barriers | ColumnsOf::Joints | ColumnsOf::HeadsOnSpans
+        )
     }
 }
 
@@ -205,10 +215,13 @@ pub struct RecordedCounts {
     /// True if the geometry has bodies besides the vehicle (the tree's columns are recorded
     /// even if every joint is fixed).
     pub multibody: bool,
+    /// True if the guideway's rails are flexible (the rail deflection under every head is
+    /// recorded).
+    pub flexible_rails: bool,
 }
 
 impl RecordedCounts {
-    /// The counts of `geometry`.
+    /// The counts of `geometry` on a rigid guideway.
     pub fn of(geometry: &maglev_geometry::Geometry) -> RecordedCounts {
         use maglev_geometry::PointKind;
         let count = |kind| geometry.points().iter().filter(|p| p.kind == kind).count();
@@ -217,7 +230,13 @@ impl RecordedCounts {
             barriers: count(PointKind::LightBarrier),
             joints: geometry.coordinate_count() - 6,
             multibody: geometry.is_multibody(),
+            flexible_rails: false,
         }
+    }
+
+    /// The same counts on a guideway whose rails are flexible if `flexible_rails`.
+    pub fn with_flexible_rails(self, flexible_rails: bool) -> RecordedCounts {
+        RecordedCounts { flexible_rails, ..self }
     }
 
     /// How many times a group of `of` is recorded.
@@ -229,11 +248,13 @@ impl RecordedCounts {
             ColumnsOf::Encoder => usize::from(self.barriers > 0),
             ColumnsOf::Tree => usize::from(self.multibody),
             ColumnsOf::Joints => self.joints,
+            ColumnsOf::HeadsOnSpans => usize::from(self.flexible_rails) * self.heads,
         }
     }
 
-    /// The index among the recorded points of the first point of a group of `of`: the heads,
-    /// then the light barriers, then the bodies with a joint coordinate.
+    /// The index among the recorded points of the first point of a group of `of`: the heads
+    /// (also those of the rail deflection), then the light barriers, then the bodies with a
+    /// joint coordinate.
     pub fn first_point(&self, of: ColumnsOf) -> usize {
         match of {
             ColumnsOf::Barriers => self.heads,
@@ -296,6 +317,7 @@ pub const LAYOUT: &[(ColumnsOf, &[Quantity])] = {
         (ColumnsOf::Tree, &[VerticalAcceleration]),
         (ColumnsOf::Joints, &[JointCoordinate]),
         (ColumnsOf::Joints, &[JointRate]),
+        (ColumnsOf::HeadsOnSpans, &[RailDeflection]),
     ]
 };
 

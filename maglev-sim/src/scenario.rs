@@ -154,7 +154,8 @@ fn dividing_rates(sample_rate: f64, asked: f64) -> String {
 
 /// The number of columns a run of `geometry` records ([`LAYOUT`](crate::LAYOUT),
 /// docs/formats.md): nine of the vehicle, eight per support magnet, five more, for light
-/// barriers three each and one, for a tree one and two per joint coordinate.
+/// barriers three each and one, for a tree one and two per joint coordinate, on a rigid
+/// guideway (a flexible one adds one per support magnet: [`Scenario::recorded_columns`]).
 pub fn recorded_columns(geometry: &Geometry) -> usize {
     crate::columns::RecordedCounts::of(geometry).width()
 }
@@ -956,6 +957,14 @@ impl Scenario {
     /// The flexible spans under the guideway's rails (`guideway.spans`), if any.
     pub fn spans(&self) -> Option<&maglev_plant::track::FlexibleRails> {
         self.spans.as_ref()
+    }
+
+    /// The number of columns a run of this scenario records: [`recorded_columns`] of its
+    /// geometry, and on flexible rails one more per support magnet (the rail deflection).
+    pub fn recorded_columns(&self) -> usize {
+        crate::columns::RecordedCounts::of(&self.geometry)
+            .with_flexible_rails(self.spans.is_some())
+            .width()
     }
 
     /// Flux-concentrating pieces of the reaction rails, read by the light barriers.

@@ -27,43 +27,53 @@ fn the_documented_columns_are_the_recorded_ones_in_their_order() {
     }
     // A short run of the sprung conveyor, which has heads and light barriers and bodies: its
     // columns with each point's name written as NAME, each pattern once, in order of first
-    // appearance. The rigid conveyor's are the same up to the multibody ones, which come last.
-    let mut recorded: Vec<String> = Vec::new();
-    for file in ["sprung-conveyor.json", "conveyor.json"] {
-        let geometry = format!("{}/../geometry/{file}", env!("CARGO_MANIFEST_DIR"));
-        let text = format!(
-            r#"{{ "geometry": "{geometry}", "magnet": {{ "model": "electromagnet" }},
-                 "start": {{ "position": [-5.0, 2.5], "levitating": true }}, "duration": 0.01 }}"#
-        );
-        let scenario =
-            Scenario::from_document(&Document::parse("doc.json".as_ref(), &text).unwrap())
-                .unwrap_or_else(|e| panic!("{e}"));
-        let record = maglev_sim::run(&scenario).unwrap().record;
-        // The width the scenario's memory limit counts with.
+    // appearance. The rigid conveyor's are the same up to the multibody ones; on flexible
+    // rails the rail deflection under each head comes last.
+    let sprung = column_patterns("sprung-conveyor.json", "");
+    let multibody = ["vertical_acceleration", "joint.NAME", "joint_rate.NAME"];
+    let rigid: Vec<String> =
+        sprung.iter().filter(|p| !multibody.contains(&p.as_str())).cloned().collect();
+    assert_eq!(column_patterns("conveyor.json", ""), rigid, "conveyor.json");
+    let spans = r#", "guideway": { "spans": { "start": -6.0, "length": 2.0, "count": 4,
+        "mass_per_length": 25.0, "bending_stiffness": 1.83e6, "damping_ratio": 0.02,
+        "modes": 2 } }"#;
+    let deflection = "rail_deflection.NAME".to_string();
+    let flexible: Vec<String> = rigid.iter().cloned().chain([deflection.clone()]).collect();
+    assert_eq!(column_patterns("conveyor.json", spans), flexible, "conveyor.json on spans");
+    let all: Vec<String> = sprung.into_iter().chain([deflection]).collect();
+    assert_eq!(documented, all);
+}
+
+/// The column patterns (each point's name written as NAME, each pattern once, in order of first
+/// appearance) of a short levitating run of a shipped geometry, with `extra` fields in the
+/// scenario.
+fn column_patterns(file: &str, extra: &str) -> Vec<String> {
+    let geometry = format!("{}/../geometry/{file}", env!("CARGO_MANIFEST_DIR"));
+    let text = format!(
+        r#"{{ "geometry": "{geometry}", "magnet": {{ "model": "electromagnet" }},
+             "start": {{ "position": [-5.0, 2.5], "levitating": true }}, "duration": 0.01
+             {extra} }}"#
+    );
+    let scenario = Scenario::from_document(&Document::parse("doc.json".as_ref(), &text).unwrap())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let record = maglev_sim::run(&scenario).unwrap().record;
+    // The width the scenario's memory limit counts with.
+    assert_eq!(record.width(), scenario.recorded_columns());
+    if scenario.spans().is_none() {
         assert_eq!(record.width(), maglev_sim::recorded_columns(scenario.geometry()));
-        let mut patterns: Vec<String> = Vec::new();
-        for column in record.columns() {
-            let pattern = match column {
-                Column::Vehicle(q) => q.name().to_string(),
-                Column::Point { quantity, .. } => format!("{}.NAME", quantity.name()),
-                Column::Other(text) => {
-                    panic!("a run recorded a column outside the schema: {text}")
-                }
-            };
-            if !patterns.contains(&pattern) {
-                patterns.push(pattern);
-            }
-        }
-        if recorded.is_empty() {
-            recorded = patterns;
-        } else {
-            let multibody = ["vertical_acceleration", "joint.NAME", "joint_rate.NAME"];
-            let rigid: Vec<String> =
-                recorded.iter().filter(|p| !multibody.contains(&p.as_str())).cloned().collect();
-            assert_eq!(patterns, rigid, "{file}");
+    }
+    let mut patterns: Vec<String> = Vec::new();
+    for column in record.columns() {
+        let pattern = match column {
+            Column::Vehicle(q) => q.name().to_string(),
+            Column::Point { quantity, .. } => format!("{}.NAME", quantity.name()),
+            Column::Other(text) => panic!("a run recorded a column outside the schema: {text}"),
+        };
+        if !patterns.contains(&pattern) {
+            patterns.push(pattern);
         }
     }
-    assert_eq!(documented, recorded);
+    patterns
 }
 
 #[test]

@@ -19,6 +19,7 @@ pub(super) fn schema(
     barriers: &[usize],
     geometry: &maglev_geometry::Geometry,
     point_positions: &[[f64; 3]],
+    flexible_rails: bool,
 ) -> (Vec<(Quantity, usize)>, Vec<Column>, Vec<RecordedPoint>) {
     let at = |point: usize, name: &str| RecordedPoint {
         name: name.to_string(),
@@ -33,7 +34,7 @@ pub(super) fn schema(
             .filter(|b| b.joint.kind.has_coordinate())
             .map(|b| RecordedPoint { name: b.name.clone(), body_position: b.joint.position }),
     );
-    let counts = RecordedCounts::of(geometry);
+    let counts = RecordedCounts::of(geometry).with_flexible_rails(flexible_rails);
     (counts.sources(), counts.columns(), points)
 }
 
@@ -104,6 +105,7 @@ impl Simulation {
             VerticalAcceleration => obs.vertical_acceleration,
             JointCoordinate => x[6 + k],
             JointRate => x[nc + 6 + k],
+            RailDeflection => obs.rail_deflection[k],
         }
     }
 

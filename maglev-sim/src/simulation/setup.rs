@@ -220,8 +220,13 @@ impl Simulation {
             }
         };
         let head_names: Vec<String> = plant.model.heads.iter().map(|h| h.name.clone()).collect();
-        let (row_sources, columns, points) =
-            schema(&plant.model.heads, &barrier_points, g, &point_positions);
+        let (row_sources, columns, points) = schema(
+            &plant.model.heads,
+            &barrier_points,
+            g,
+            &point_positions,
+            plant.spans().is_some(),
+        );
         let observer = RunObserver::new(scenario, &columns, &points, &head_names);
         let (samples, every) = samples_and_every(scenario, sample_period);
         Ok(Simulation {
