@@ -99,6 +99,22 @@ pub enum LinearisationError {
         /// The eigenvalues outside the unit circle, with |z| and ln z / T_s.
         eigenvalues: String,
     },
+    /// The loop of all heads is stable on rigid rails but not on the scenario's flexible spans
+    /// ([`check_whole_loop`]): the vehicle-guideway interaction destabilises it.
+    #[error(
+        "{file}: field `guideway.spans`: the closed loop of all heads, stable on rigid rails \
+         (largest |z| = {rigid_radius:.5}), is unstable on the flexible spans: {eigenvalues}; \
+         the spans' modes couple into the levitation loop (stiffer, heavier or better damped \
+         spans, or other `controller.poles`)"
+    )]
+    UnstableOnSpans {
+        /// The scenario file.
+        file: PathBuf,
+        /// The eigenvalues outside the unit circle, with |z| and ln z / T_s.
+        eigenvalues: String,
+        /// The largest |z| of the loop on rigid rails that is not neutral.
+        rigid_radius: f64,
+    },
     /// One of the above, for the scenario file named.
     #[error("{file}: {source}")]
     In {
@@ -181,8 +197,8 @@ fn linearise_scenario_with(
     by_differences: bool,
 ) -> Result<Linearisation, LinearisationError> {
     let mut sim = operating_simulation(scenario, at)?;
-    if by_differences {
-        sim.linearisation_by_differences().map_err(|e| e.in_file(scenario))
+    if by_differences || sim.plant.spans().is_some() {
+        linearise_by_differences(scenario, &mut sim)
     } else {
         linearise_exactly(scenario, &mut sim)
     }
@@ -231,6 +247,15 @@ pub(crate) fn exact_jacobian(
     sim: &mut Simulation,
 ) -> Result<(PlantJacobian, &'static str), LinearisationError> {
     let failed = |e: SimError| LinearisationError::failed(format!("the plant's Jacobian: {e}"));
+    if sim.plant.spans().is_some() {
+        return Err(LinearisationError::failed(format!(
+            "{}: field `guideway.spans`: the linear model of chosen inputs and outputs or loop \
+             (`maglev linearize --loop/--inputs/--outputs/--out`) is of a vehicle on rigid rails \
+             only so far; `maglev linearize` without them and `maglev design` take the spans' \
+             modes",
+            scenario.file.display()
+        )));
+    }
     if !sim.exact_mechanics() {
         if let Ok(tape) = maglev_dynamics::DynamicsEngine::tape(&scenario.geometry) {
             let t = sim.time;
@@ -254,12 +279,25 @@ fn linearise_exactly(
     scenario: &Scenario,
     sim: &mut Simulation,
 ) -> Result<Linearisation, LinearisationError> {
+    if sim.plant.spans().is_some() {
+        return linearise_by_differences(scenario, sim);
+    }
     if !sim.exact_mechanics() {
         if let Ok(tape) = maglev_dynamics::DynamicsEngine::tape(&scenario.geometry) {
             return sim.linearisation_with(&tape).map_err(|e| e.in_file(scenario));
         }
     }
     sim.linearisation().map_err(|e| e.in_file(scenario))
+}
+
+/// The linearisation of `sim` by central differences, naming the scenario in an error: the
+/// check of the exact one, and on flexible rails (whose modes the exact Jacobian does not
+/// differentiate yet) the linearisation itself.
+fn linearise_by_differences(
+    scenario: &Scenario,
+    sim: &mut Simulation,
+) -> Result<Linearisation, LinearisationError> {
+    sim.linearisation_by_differences().map_err(|e| e.in_file(scenario))
 }
 
 /// Relative step of the central differences (of each component's magnitude plus its typical
@@ -339,17 +377,20 @@ impl Simulation {
         let plant = &mut self.plant;
         let nc = plant.coordinate_count();
         let heads = plant.heads().len();
-        let n = 2 * nc + heads;
+        let kept = plant.linearised_states();
+        let n = kept.len();
         let x0: Vec<f64> = self.x.clone();
         let u0 = plant.held.voltages.clone();
         let t = self.time;
         // Step sizes: relative to each component, with a floor of its typical size (1 mm, 1 mrad,
-        // 1 mm/s, 1 rad/s... for Y and Yd; 1 A for a current linkage), but the position's
-        // absolute: the plant depends on it only through the guideway, on the scale of the air
-        // gap and the lateral offset, not of the distance from the origin.
+        // 1 mm/s, 1 rad/s... for Y and Yd and a span's modal coordinates and rates; 1 A for a
+        // current linkage), but the position's absolute: the plant depends on it only through
+        // the guideway, on the scale of the air gap and the lateral offset, not of the distance
+        // from the origin.
+        let current_linkages = 2 * nc..2 * nc + heads;
         let step = |i: usize, v: f64| match i {
             0..3 => STEP * 1e-3,
-            _ => STEP * (v.abs() + if i < 2 * nc { 1e-3 } else { 1.0 }),
+            _ => STEP * (v.abs() + if current_linkages.contains(&i) { 1.0 } else { 1e-3 }),
         };
         let mut dx = vec![0.0; x0.len()];
         // x' at (x, u).
@@ -360,7 +401,7 @@ impl Simulation {
                 plant
                     .derivative_at(t, x, &mut dx)
                     .map_err(|e| LinearisationError::failed(e.to_string()))?;
-                Ok(DVector::from_column_slice(&dx[..n]))
+                Ok(DVector::from_iterator(n, kept.iter().map(|&i| dx[i])))
             };
         let mut a = DMatrix::zeros(n, n);
         let mut c = DMatrix::zeros(heads, n);
@@ -370,11 +411,11 @@ impl Simulation {
             plant.forget_sampled_state();
             plant.observe(t, x).map_err(|e| LinearisationError::failed(e.to_string()))
         };
-        for j in 0..n {
-            let h = step(j, x0[j]);
+        for (j, &component) in kept.iter().enumerate() {
+            let h = step(component, x0[component]);
             let (mut plus, mut minus) = (x0.clone(), x0.clone());
-            plus[j] += h;
-            minus[j] -= h;
+            plus[component] += h;
+            minus[component] -= h;
             a.set_column(j, &((f(plant, &plus, &u0)? - f(plant, &minus, &u0)?) / (2.0 * h)));
             let (above, below) = (observe(plant, &plus)?, observe(plant, &minus)?);
             for i in 0..heads {
@@ -434,9 +475,8 @@ impl Simulation {
         method: &'static str,
     ) -> Result<Linearisation, LinearisationError> {
         let plant = &self.plant;
-        let nc = plant.coordinate_count();
-        let n = 2 * nc + plant.heads().len();
-        let states: Vec<String> = (0..n).map(|i| plant.state_name(i)).collect();
+        let kept = plant.linearised_states();
+        let states: Vec<String> = kept.iter().map(|&i| plant.state_name(i)).collect();
         let heads_named: Vec<String> = plant.heads().iter().map(|h| h.name.clone()).collect();
         let (x0, u0, t) = (self.x.clone(), plant.held.voltages.clone(), self.time);
         let mut eigenvalues = eigenvalues(&a).ok_or_else(|| {
@@ -448,7 +488,7 @@ impl Simulation {
             states,
             inputs: heads_named.iter().map(|h| format!("voltage.{h}")).collect(),
             outputs: heads_named.iter().map(|h| format!("air_gap.{h}")).collect(),
-            operating_point: x0[..n].to_vec(),
+            operating_point: kept.iter().map(|&i| x0[i]).collect(),
             operating_voltages: u0,
             a,
             b,
@@ -581,7 +621,8 @@ fn pair(z: Complex<f64>, digits: usize) -> String {
 
 /// Checks `design` on the whole vehicle of `scenario` ([`WholeLoopCheck`]): refused
 /// ([`LinearisationError::UnstableWholeLoop`]) if an eigenvalue of the closed loop that is not
-/// neutral lies on or outside the unit circle, or ([`LinearisationError::Setup`]) if the vehicle
+/// neutral lies on or outside the unit circle (on flexible rails whose loop is stable on rigid
+/// ones, [`LinearisationError::UnstableOnSpans`]), or ([`LinearisationError::Setup`]) if the vehicle
 /// cannot be set up levitating at rest, as `maglev run` refuses it; a warning if the loop could
 /// not be computed otherwise, or
 /// if it decays at less than half the design's slowest promised pole (for a two-mass design
@@ -609,6 +650,19 @@ pub fn check_whole_loop(
         .filter(|(z, _)| z.norm() >= 1.0 && !is_neutral(z) && z.im >= 0.0)
         .map(|(z, s)| format!("z = {} (|z| = {:.5}, s = {})", pair(*z, 5), z.norm(), pair(s, 1)))
         .collect();
+    if !unstable.is_empty() && scenario.spans.is_some() {
+        let mut rigid = scenario.clone();
+        rigid.spans = None;
+        if let Ok((_, on_rigid)) = design_closed_loop(&rigid, design) {
+            if on_rigid.radius_without_neutral() < 1.0 {
+                return Err(LinearisationError::UnstableOnSpans {
+                    file: scenario.file.clone(),
+                    eigenvalues: unstable.join(", "),
+                    rigid_radius: on_rigid.radius_without_neutral(),
+                });
+            }
+        }
+    }
     if !unstable.is_empty() {
         return Err(LinearisationError::UnstableWholeLoop {
             file: scenario.file.clone(),
@@ -695,7 +749,10 @@ pub fn closed_loop(
     let size = n + 4 * heads;
     let mut f = DMatrix::zeros(size, size);
     f.view_mut((0, 0), (n, n)).copy_from(&phi);
-    let theta_of = |h: usize| kept.iter().position(|&k| k == n_all - heads + h);
+    let theta_of = |h: usize| {
+        let name = format!("current_linkage.{}", lin.outputs[h].trim_start_matches("air_gap."));
+        kept.iter().position(|&k| lin.states[k] == name)
+    };
     let mut states: Vec<String> = kept.iter().map(|&i| lin.states[i].clone()).collect();
     for h in 0..heads {
         let head = lin.outputs[h].trim_start_matches("air_gap.");

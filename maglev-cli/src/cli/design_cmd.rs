@@ -63,10 +63,16 @@ fn sampled_lines(l: &maglev_plant::control::SampledLoop) -> String {
 
 /// The whole vehicle's loop's lines of the text output.
 fn whole_lines(l: &ClosedLoop, heads: usize, plant_states: usize) -> String {
+    let spans = if l.states.iter().any(|s| s.starts_with("span_mode")) {
+        ", the spans' modal coordinates and their rates"
+    } else {
+        ""
+    };
     let mut lines = vec![format!(
         "closed loop of all {heads} heads on the whole vehicle ({plant_states} vertical states: \
-         z, alpha, beta, joint coordinates, rates, current linkages; x, y, gamma left out, \
-         coupling {:.1e}), linearised levitating at rest at the set point (ln z / T_s [rad/s]):",
+         z, alpha, beta, joint coordinates, rates, current linkages{spans}; x, y, gamma left \
+         out, coupling {:.1e}), linearised levitating at rest at the set point (ln z / T_s \
+         [rad/s]):",
         l.coupling
     )];
     let mut shown = Vec::new();

@@ -128,7 +128,8 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
 /// the simulation's own, later.
 fn warn_of_an_unstable_whole_loop(scenario: &Scenario) {
     let Ok(design) = maglev_sim::controller_design(scenario) else { return };
-    if let Err(e @ maglev_sim::LinearisationError::UnstableWholeLoop { .. }) =
+    use maglev_sim::LinearisationError::{UnstableOnSpans, UnstableWholeLoop};
+    if let Err(e @ (UnstableWholeLoop { .. } | UnstableOnSpans { .. })) =
         maglev_sim::check_whole_loop(scenario, &design)
     {
         super::eprint_line(&format!(

@@ -137,6 +137,15 @@ pub enum SetupError {
     /// The light barriers' encoder cannot be set up on this guideway.
     #[error("encoder: {0}")]
     Encoder(#[source] InvalidEncoder),
+    /// The scenario has flexible rails (`guideway.spans`), which the part asked for does not
+    /// take yet.
+    #[error("{file}: field `guideway.spans`: {what} does not take flexible rails yet; run the scenario with `maglev run`, or remove `spans`")]
+    FlexibleRails {
+        /// The scenario file.
+        file: PathBuf,
+        /// The part: the open-loop plant of the FMU and the Python package.
+        what: &'static str,
+    },
     /// The start the scenario asks for does not exist (a vehicle that cannot rest on its
     /// stops, a tree without a static equilibrium near the set point).
     #[error("{reason}")]

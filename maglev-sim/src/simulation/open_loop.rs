@@ -50,8 +50,14 @@ pub struct PlantOutputs {
 
 impl OpenLoopPlant {
     /// The plant of `scenario` on the engine it asks for, at the scenario's start state with
-    /// the voltages held at the start and no drive force.
+    /// the voltages held at the start and no drive force. Refused for a scenario on flexible rails (its state would hold the spans' modes).
     pub fn new(scenario: &Scenario) -> Result<OpenLoopPlant, SetupError> {
+        if scenario.spans().is_some() {
+            return Err(SetupError::FlexibleRails {
+                file: scenario.file.clone(),
+                what: "the open-loop plant (of the FMU export and the Python package)",
+            });
+        }
         let mut sim = Simulation::new(scenario)?;
         sim.plant.held.propulsion = Propulsion::Off;
         let n = sim.plant.theta() + sim.plant.heads().len();

@@ -335,6 +335,13 @@ impl Plant {
         self.model.spans.as_ref().map_or(0, SpanStates::count)
     }
 
+    /// The components of the continuous state a linearisation keeps: Y, Yd, the current
+    /// linkages and, on flexible rails, the spans' modal coordinates and their rates (the speed
+    /// controller's integral left out: the linearisation holds the drive's force).
+    pub(crate) fn linearised_states(&self) -> Vec<usize> {
+        (0..self.speed_integral()).chain(self.speed_integral() + 1..self.dimension()).collect()
+    }
+
     /// The flexible spans under the rails, if any.
     pub fn spans(&self) -> Option<&FlexibleRails> {
         self.model.spans.as_ref().map(|s| &s.rails)
