@@ -143,8 +143,29 @@ impl Loads<'_> {
         let share =
             if self.motors.is_empty() { 0.0 } else { self.propulsion / self.motors.len() as f64 };
         for motor in self.motors {
-            let gap = self.guideway.air_gap(&kinematics[motor.slot].position);
-            forces[motor.point] = Vector3::new(share, 0.0, self.normal_force.force(gap));
+            let k = &kinematics[motor.slot];
+            let mut gap = self.guideway.air_gap(&k.position);
+            // The reaction rail is on the support rail's girder: it sags with it, and the
+            // motor's normal force pulls it down as a magnet's lift does.
+            let mut on_span = None;
+            if let Some(spans) = self.spans {
+                let location = self.guideway.locate(motor.rail, &k.position);
+                let (at, w, _) = rail_deflection(
+                    spans,
+                    self.guideway,
+                    &location,
+                    &k.position,
+                    &k.velocity,
+                    self.span_state,
+                );
+                gap -= w;
+                on_span = at;
+            }
+            let normal_force = self.normal_force.force(gap);
+            if let (Some(spans), Some(at)) = (self.spans, &on_span) {
+                spans.add_force(at, normal_force, self.modal_forces);
+            }
+            forces[motor.point] = Vector3::new(share, 0.0, normal_force);
         }
         // Added to the slots written afresh above.
         for (point, force) in self.point_forces {

@@ -43,6 +43,9 @@ pub struct Head {
 #[derive(Debug, Clone)]
 pub(super) struct Motor {
     pub(super) point: usize,
+    /// The rail whose reaction rail it runs under (on flexible spans its gap is the deflected
+    /// one, and its normal force loads the span).
+    pub(super) rail: Rail,
     /// Index of its kinematics among the plant's stage points (shared with a head at the same
     /// body position).
     pub(super) slot: usize,

@@ -77,7 +77,7 @@ impl Simulation {
             .iter()
             .enumerate()
             .filter(|(_, p)| p.kind == PointKind::Motor)
-            .map(|(i, _)| Motor { point: i, slot: 0 })
+            .map(|(i, _)| Motor { point: i, rail: rail_of(i), slot: 0 })
             .collect();
         // The stage points: every head, and every motor not at a head's body and body position
         // (the conveyor's motors sit at its magnets).

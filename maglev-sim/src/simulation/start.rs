@@ -86,9 +86,10 @@ pub(super) fn initial_state(
 }
 
 /// Puts flexible spans at their static deflection under the vehicle at the start, and the
-/// vehicle as much lower as the rails over its heads are on the mean: each head pulls its
-/// rail down with an equal share of the weight the motors' normal force does not carry (at
-/// the start's air gap `gap`), the spans' modes at q = Q / (M omega^2), at rest. A vehicle
+/// vehicle as much lower as the rails over its heads are on the mean: each motor pulls its
+/// reaction rail (on the support rail's girder) down with its normal force at the start's air
+/// gap `gap`, each head its rail with an equal share of the weight the motors do not carry, the
+/// spans' modes at q = Q / (M omega^2), at rest. A vehicle
 /// whose heads stand at different deflections starts with their gaps apart by as much; the
 /// controllers' integral settles it.
 fn spans_at_rest(scenario: &Scenario, plant: &mut Plant, x: &mut [f64], gap: f64) {
@@ -114,6 +115,14 @@ fn spans_at_rest(scenario: &Scenario, plant: &mut Plant, x: &mut [f64], gap: f64
     let mut forces = vec![0.0; m];
     for at in on_spans.iter().flatten() {
         rails.add_force(at, per_head, &mut forces);
+    }
+    // The motors' normal force pulls their reaction rails, on the same girders, down too.
+    let motor_force = plant.model.normal_force.force(gap);
+    for motor in &plant.model.motors {
+        let p = plant.work.sampled_kinematics[motor.point].position;
+        if let Some(at) = rails.locate(motor.rail, guideway.locate(motor.rail, &p).arc_length()) {
+            rails.add_force(&at, motor_force, &mut forces);
+        }
     }
     let (q, rest) = x[first..].split_at_mut(m);
     rails.static_coordinates(&forces, q);
