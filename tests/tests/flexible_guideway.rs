@@ -1,0 +1,217 @@
+//! The conveyor over flexible rails (`guideway.spans`): on very stiff spans it rides as on rigid
+//! rails; levitating at rest it sags as Euler-Bernoulli beams under point loads say (closed form,
+//! not the modal series); and where the spans' modes destabilise the levitation loop, the
+//! simulated disturbance grows at the rate and frequency of the linearisation with the span
+//! modes.
+
+use std::path::Path;
+
+use maglev_geometry::Document;
+use maglev_sim::{
+    check_whole_loop, controller_design, design_closed_loop, run, LinearisationError, Scenario,
+    TimeSeries,
+};
+use serde_json::{json, Value};
+
+const MAGNETS: [&str; 4] =
+    ["magnet_front_left", "magnet_front_right", "magnet_rear_left", "magnet_rear_right"];
+
+/// A shipped scenario with `edit` applied to its JSON (read as if from its own file, so that its
+/// relative paths hold).
+fn edited(name: &str, edit: impl FnOnce(&mut Value)) -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios").join(name);
+    let mut value: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    edit(&mut value);
+    let doc = Document::parse(&path, &value.to_string()).unwrap();
+    Scenario::from_document(&doc).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The vehicle levitating at rest with `spans`, no event and no sensor noise.
+fn at_rest(spans: Value, x: f64, duration: f64, steps_per_sample: u32) -> Scenario {
+    edited("flexible-guideway.json", |s| {
+        s["guideway"]["spans"] = spans;
+        s["start"] = json!({ "position": [x, 2.5], "levitating": true });
+        s["timeline"] = json!([]);
+        s["duration"] = json!(duration);
+        s["output_rate"] = json!(5000.0);
+        s["figures"] = json!("none");
+        s["integrator"] = json!({ "steps_per_sample": steps_per_sample });
+        s["controller"]["gap_noise_rms"] = json!(0.0);
+        s["controller"]["current_noise_rms"] = json!(0.0);
+    })
+}
+
+fn column(record: &TimeSeries, name: &str) -> Vec<f64> {
+    record.column(name).unwrap_or_else(|| panic!("no column {name}"))
+}
+
+fn largest_difference(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+}
+
+/// The paper's straight ride on spans a thousand times stiffer than a conveyor's (EI = 2.4e8 N
+/// m², first mode at 1.2 kHz, sag under a head 0.05 µm) gives the rigid rails' ride to 1 µm in
+/// the height and every air gap, with both integrated at four steps a sample (the spans' two
+/// modes need h below 2.8 / omega_2).
+#[test]
+fn on_very_stiff_spans_the_ride_is_the_rigid_ride() {
+    let stiff = edited("flexible-guideway.json", |s| {
+        let spans = &mut s["guideway"]["spans"];
+        spans["bending_stiffness"] = json!(2.4e8);
+        spans["modes"] = json!(2);
+        s["integrator"] = json!({ "steps_per_sample": 4 });
+    });
+    let rigid = edited("straight-ride.json", |s| {
+        s["integrator"] = json!({ "steps_per_sample": 4 });
+    });
+    let (stiff, rigid) = (run(&stiff).unwrap(), run(&rigid).unwrap());
+    for out in [&stiff, &rigid] {
+        assert!(out.output.error().is_none(), "{:?}", out.output.stop);
+        assert!(out.output.violations.is_empty(), "{:?}", out.output.violations);
+    }
+    let names: Vec<String> =
+        std::iter::once("z".to_string()).chain(MAGNETS.map(|m| format!("air_gap.{m}"))).collect();
+    for name in &names {
+        let d = largest_difference(&column(&stiff.record, name), &column(&rigid.record, name));
+        assert!(d < 1e-6, "{name}: {d} m apart");
+    }
+    // The spans did carry the vehicle: its heads pulled them down.
+    for m in MAGNETS {
+        let peak = column(&stiff.record, &format!("rail_deflection.{m}"))
+            .iter()
+            .fold(0.0f64, |a, w| a.max(*w));
+        assert!(peak > 1e-9 && peak < 1e-6, "{m}: peak deflection {peak} m");
+    }
+    assert!(rigid.record.column("rail_deflection.magnet_front_left").is_none());
+}
+
+/// Deflection at x of a simply supported beam of length `l` and stiffness `ei` under a unit
+/// force at a (both from the same support): b x (L² - b² - x²) / (6 L EI) for x <= a, b = L - a,
+/// and by symmetry beyond \[m/N\].
+fn beam_influence(x: f64, a: f64, l: f64, ei: f64) -> f64 {
+    if x > a {
+        return beam_influence(l - x, l - a, l, ei);
+    }
+    let b = l - a;
+    b * x * (l * l - b * b - x * x) / (6.0 * l * ei)
+}
+
+/// Levitating at rest the vehicle's weight hangs from the rails: by symmetry each of its four
+/// corners (a magnet and the motor at the same point) pulls its rail down with a quarter of it,
+/// and the rail under each head sags as a simply supported beam under those point loads says,
+/// to the truncation of 12 modes (2e-4 of the sag here, 5e-4 allowed). Once with the vehicle over a pier
+/// (every head alone on its span) and once over a midspan (two heads on each span). The gaps
+/// stay at the set point: the vehicle is as much lower than on rigid rails.
+#[test]
+fn levitating_at_rest_the_spans_sag_as_beams_under_the_corners_loads() {
+    let (l, ei, mass_per_length) = (2.0, 1.83e6, 25.0);
+    let spans = json!({ "start": 0.0, "length": l, "count": 6, "mass_per_length": mass_per_length,
+                        "bending_stiffness": ei, "damping_ratio": 0.05, "modes": 12 });
+    // omega_12 = 144 omega_1 = 9.6e4 rad/s: RK4 at ten steps a sample (h = 2e-5 s) is stable.
+    for x in [-6.0, -5.0] {
+        let flexible = at_rest(spans.clone(), x, 0.3, 10);
+        let rigid = edited("straight-ride.json", |s| {
+            s["start"] = json!({ "position": [x, 2.5], "levitating": true });
+            s["timeline"] = json!([]);
+            s["duration"] = json!(0.3);
+            s["controller"]["gap_noise_rms"] = json!(0.0);
+            s["controller"]["current_noise_rms"] = json!(0.0);
+        });
+        let weight = flexible.geometry().mass() * flexible.gravity();
+        let corner = weight / 4.0;
+        let out = run(&flexible).unwrap();
+        assert!(out.output.error().is_none(), "{:?}", out.output.stop);
+        let last = |name: &str| *column(&out.record, name).last().unwrap();
+        // Each head's position along its rail on the entry straight: the rails' arc lengths
+        // start at the straight's start, 10 m before the bend at x = 0.
+        let along: Vec<f64> =
+            MAGNETS.iter().map(|m| last(&format!("point_x.{m}")) + 10.0).collect();
+        for (i, m) in MAGNETS.iter().enumerate() {
+            let span = (along[i] / l).floor();
+            let xi = along[i] - span * l;
+            // The corners on the same rail (left or right: the same side of the name) and span.
+            let side = |name: &str| name.ends_with("left");
+            let expected: f64 = MAGNETS
+                .iter()
+                .enumerate()
+                .filter(|(j, other)| side(other) == side(m) && (along[*j] / l).floor() == span)
+                .map(|(j, _)| corner * beam_influence(xi, along[j] - span * l, l, ei))
+                .sum();
+            let w = last(&format!("rail_deflection.{m}"));
+            assert!(
+                (w - expected).abs() < 5e-4 * expected,
+                "x = {x}: {m} sags {w} m, the beam {expected} m"
+            );
+            let gap = last(&format!("air_gap.{m}"));
+            assert!((gap - 2.5e-3).abs() < 2e-8, "x = {x}: {m} gap {gap} m");
+        }
+        let rigid_out = run(&rigid).unwrap();
+        let lowered = *column(&rigid_out.record, "z").last().unwrap() - last("z");
+        let mean_sag: f64 =
+            MAGNETS.iter().map(|m| last(&format!("rail_deflection.{m}"))).sum::<f64>() / 4.0;
+        assert!(
+            (lowered - mean_sag).abs() < 0.01 * mean_sag,
+            "x = {x}: lowered {lowered} m on spans sagging {mean_sag} m"
+        );
+    }
+}
+
+/// Fits a damped oscillation y_k ~ C r^k cos(w k dt + phi) + const by linear prediction on its
+/// differences: d_k+2 = c1 d_k+1 + c2 d_k in least squares, r^2 = -c2, 2 r cos(w dt) = c1.
+/// Returns (growth rate, angular frequency) \[1/s, rad/s\].
+fn fit_mode(y: &[f64], dt: f64) -> (f64, f64) {
+    let d: Vec<f64> = y.windows(2).map(|w| w[1] - w[0]).collect();
+    let (mut s11, mut s12, mut s22, mut r1, mut r2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for k in 0..d.len() - 2 {
+        let (a, b, t) = (d[k + 1], d[k], d[k + 2]);
+        s11 += a * a;
+        s12 += a * b;
+        s22 += b * b;
+        r1 += a * t;
+        r2 += b * t;
+    }
+    let det = s11 * s22 - s12 * s12;
+    let c1 = (r1 * s22 - r2 * s12) / det;
+    let c2 = (s11 * r2 - s12 * r1) / det;
+    let r = (-c2).sqrt();
+    ((r.ln()) / dt, (c1 / (2.0 * r)).acos() / dt)
+}
+
+/// Rails on light 80 x 80 x 5 mm box girders (EI = 2.4e5 N m², 20 kg/m, 2 % damping, second mode
+/// 172 Hz): the controllers that hold the vehicle on rigid rails pump the spans' second modes,
+/// four modes of the closed loop near 180 Hz grow. `maglev design` says so, naming the spans;
+/// the vehicle levitating at rest, symmetric, rings in the loop's heave alone (every head's rail
+/// alike), and its sag grows at that mode's rate and frequency, to 1 % and 0.1 % (0.07 % and 0.002 % here).
+#[test]
+fn the_spans_modes_grow_in_the_levitation_loop_as_the_linearisation_predicts() {
+    let spans = json!({ "start": 0.0, "length": 2.0, "count": 6, "mass_per_length": 20.0,
+                        "bending_stiffness": 2.4e5, "damping_ratio": 0.02, "modes": 4 });
+    let s = at_rest(spans, -6.0, 1.0, 1);
+    let design = controller_design(&s).unwrap();
+    let err = check_whole_loop(&s, &design).unwrap_err();
+    assert!(matches!(err, LinearisationError::UnstableOnSpans { .. }), "{err}");
+    assert!(err.to_string().contains("guideway.spans"), "{err}");
+    let (lin, whole) = design_closed_loop(&s, &design).unwrap();
+    assert!(lin.states.iter().any(|n| n == "span_mode_rate.outer.3.2"), "{:?}", lin.states);
+    let growing: Vec<_> =
+        whole.s_plane().into_iter().filter(|p| p.re > 0.0 && p.im > 0.0).collect();
+    assert!(!growing.is_empty());
+    let out = run(&s).unwrap();
+    assert!(out.output.error().is_none(), "{:?}", out.output.stop);
+    let t = column(&out.record, "time");
+    let sag: Vec<Vec<f64>> =
+        MAGNETS.iter().map(|m| column(&out.record, &format!("rail_deflection.{m}"))).collect();
+    let heave: Vec<f64> = (0..t.len())
+        .filter(|&k| (0.3..0.9).contains(&t[k]))
+        .map(|k| sag.iter().map(|w| w[k]).sum())
+        .collect();
+    let (growth, frequency) = fit_mode(&heave, 1.0 / 5000.0);
+    let matched = growing.iter().find(|p| {
+        (growth - p.re).abs() < 0.01 * p.re && (frequency - p.im).abs() < 1e-3 * p.im
+    });
+    assert!(
+        matched.is_some(),
+        "simulated growth {growth} 1/s at {frequency} rad/s; predicted {growing:?}"
+    );
+}
