@@ -205,7 +205,45 @@ pub fn summary(scenario: &Scenario, out: &RunOutput) -> Value {
         "magnets": magnets,
         "clamped_evaluations": out.clamped_evaluations,
         "state_events": out.state_events,
+        "spans": spans_json(&out.spans),
         "warnings": warnings,
+    })
+}
+
+/// The spans' part of `summary.json` (`null` on rigid rails): the span with the largest
+/// midspan deflection, the largest dynamic amplification and midspan acceleration, and every
+/// span's peaks.
+fn spans_json(spans: &[maglev_sim::SpanPeaks]) -> Value {
+    let number = |v: f64| serde_json::Number::from_f64(v).map_or(Value::Null, Value::Number);
+    let largest = |key: &dyn Fn(&maglev_sim::SpanPeaks) -> f64| {
+        spans
+            .iter()
+            .filter(|s| key(s).is_finite())
+            .max_by(|a, b| key(a).total_cmp(&key(b)))
+            .map_or(Value::Null, |s| json!({ "span": s.name, "value": number(key(s)) }))
+    };
+    if spans.is_empty() {
+        return Value::Null;
+    }
+    let deepest = spans.iter().max_by(|a, b| a.deflection.total_cmp(&b.deflection));
+    json!({
+        "peak_deflection": deepest.map(|s| json!({
+            "span": s.name,
+            "value": number(s.deflection),
+            "time": number(s.time),
+            "static_deflection": number(s.static_deflection),
+            "dynamic_amplification": number(s.dynamic_amplification()),
+        })),
+        "dynamic_amplification": largest(&|s| s.dynamic_amplification()),
+        "peak_acceleration": largest(&|s| s.acceleration),
+        "per_span": spans.iter().map(|s| json!({
+            "span": s.name,
+            "peak_deflection": number(s.deflection),
+            "time": number(s.time),
+            "static_deflection": number(s.static_deflection),
+            "dynamic_amplification": number(s.dynamic_amplification()),
+            "peak_acceleration": number(s.acceleration),
+        })).collect::<Vec<_>>(),
     })
 }
 

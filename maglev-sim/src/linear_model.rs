@@ -273,6 +273,15 @@ pub fn linear_model(
             scenario.file.display()
         )));
     }
+    if scenario.spans().is_some() {
+        return Err(LinearisationError::failed(format!(
+            "{}: field `guideway.spans`: the linear model of chosen inputs and outputs or loop \
+             (`maglev linearize --loop/--inputs/--outputs/--out`) is of a vehicle on rigid rails \
+             only so far; `maglev linearize` without them and `maglev design` take the spans' \
+             modes",
+            scenario.file.display()
+        )));
+    }
     let mut sim = operating_simulation(scenario, at)?;
     let (jacobian, method) = exact_jacobian(scenario, &mut sim)?;
     let lin = sim

@@ -247,15 +247,6 @@ pub(crate) fn exact_jacobian(
     sim: &mut Simulation,
 ) -> Result<(PlantJacobian, &'static str), LinearisationError> {
     let failed = |e: SimError| LinearisationError::failed(format!("the plant's Jacobian: {e}"));
-    if sim.plant.spans().is_some() {
-        return Err(LinearisationError::failed(format!(
-            "{}: field `guideway.spans`: the linear model of chosen inputs and outputs or loop \
-             (`maglev linearize --loop/--inputs/--outputs/--out`) is of a vehicle on rigid rails \
-             only so far; `maglev linearize` without them and `maglev design` take the spans' \
-             modes",
-            scenario.file.display()
-        )));
-    }
     if !sim.exact_mechanics() {
         if let Ok(tape) = maglev_dynamics::DynamicsEngine::tape(&scenario.geometry) {
             let t = sim.time;

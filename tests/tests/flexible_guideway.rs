@@ -100,9 +100,10 @@ fn beam_influence(x: f64, a: f64, l: f64, ei: f64) -> f64 {
 /// Levitating at rest the vehicle's weight hangs from the rails: by symmetry each of its four
 /// corners (a magnet and the motor at the same point) pulls its rail down with a quarter of it,
 /// and the rail under each head sags as a simply supported beam under those point loads says,
-/// to the truncation of 12 modes (2e-4 of the sag here, 5e-4 allowed). Once with the vehicle over a pier
-/// (every head alone on its span) and once over a midspan (two heads on each span). The gaps
-/// stay at the set point: the vehicle is as much lower than on rigid rails.
+/// to the truncation of 12 modes (2e-4 of the sag here, 5e-4 allowed), and so does every span's
+/// midspan in the run's span peaks. Once with the vehicle over a pier (every head alone on its
+/// span) and once over a midspan (two heads on each span). The gaps stay at the set point: the
+/// vehicle is as much lower than on rigid rails.
 #[test]
 fn levitating_at_rest_the_spans_sag_as_beams_under_the_corners_loads() {
     let (l, ei, mass_per_length) = (2.0, 1.83e6, 25.0);
@@ -146,6 +147,30 @@ fn levitating_at_rest_the_spans_sag_as_beams_under_the_corners_loads() {
             let gap = last(&format!("air_gap.{m}"));
             assert!((gap - 2.5e-3).abs() < 2e-8, "x = {x}: {m} gap {gap} m");
         }
+        // Every span's midspan peaks: as the beam says under the corners over it (the ride at
+        // rest: no amplification, no acceleration worth the name).
+        for peaks in &out.output.spans {
+            let (rail, span) = peaks.name.split_once('.').unwrap();
+            let span = span.parse::<f64>().unwrap() - 1.0;
+            let side = if rail == "outer" { "left" } else { "right" };
+            let expected: f64 = MAGNETS
+                .iter()
+                .enumerate()
+                .filter(|(j, m)| m.ends_with(side) && (along[*j] / l).floor() == span)
+                .map(|(j, _)| corner * beam_influence(l / 2.0, along[j] - span * l, l, ei))
+                .sum();
+            let w = peaks.deflection;
+            assert!(
+                (w - expected).abs() <= 5e-4 * expected,
+                "x = {x}: span {} sags {w} m at midspan, the beam {expected} m",
+                peaks.name
+            );
+            if expected > 0.0 {
+                assert!((peaks.dynamic_amplification() - 1.0).abs() < 1e-3, "{peaks:?}");
+                assert!(peaks.acceleration < 1e-2, "{peaks:?}");
+            }
+        }
+        assert_eq!(out.output.spans.len(), 12);
         let rigid_out = run(&rigid).unwrap();
         let lowered = *column(&rigid_out.record, "z").last().unwrap() - last("z");
         let mean_sag: f64 =
@@ -207,11 +232,44 @@ fn the_spans_modes_grow_in_the_levitation_loop_as_the_linearisation_predicts() {
         .map(|k| sag.iter().map(|w| w[k]).sum())
         .collect();
     let (growth, frequency) = fit_mode(&heave, 1.0 / 5000.0);
-    let matched = growing.iter().find(|p| {
-        (growth - p.re).abs() < 0.01 * p.re && (frequency - p.im).abs() < 1e-3 * p.im
-    });
+    let matched = growing
+        .iter()
+        .find(|p| (growth - p.re).abs() < 0.01 * p.re && (frequency - p.im).abs() < 1e-3 * p.im);
     assert!(
         matched.is_some(),
         "simulated growth {growth} 1/s at {frequency} rad/s; predicted {growing:?}"
     );
+}
+
+/// A span that is not physical, or a layout the reader cannot take, is refused before the run
+/// with the scenario file, the field and the reason; the parts that do not take flexible rails
+/// yet (the open-loop plant of the FMU and Python, the linear model of chosen inputs) say so,
+/// naming `guideway.spans`.
+#[test]
+fn spans_that_cannot_be_run_are_refused_naming_file_and_field() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/flexible-guideway.json");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let cases: [(&str, Value, &str); 6] = [
+        ("bending_stiffness", json!(-2.4e5), "positive"),
+        ("mass_per_length", json!(0.0), "positive"),
+        ("damping_ratio", json!(1.0), "damping_ratio"),
+        ("modes", json!(0), "modes"),
+        ("support", json!("continuous"), "simply_supported"),
+        ("lengths", json!([2.0, 2.0]), "not both"),
+    ];
+    for (field, value, reason) in cases {
+        let mut s: Value = serde_json::from_str(&text).unwrap();
+        s["guideway"]["spans"][field] = value;
+        let doc = Document::parse(&path, &s.to_string()).unwrap();
+        let e = Scenario::from_document(&doc).unwrap_err().to_string();
+        assert!(e.contains("flexible-guideway.json"), "{field}: {e}");
+        assert!(e.contains(&format!("guideway.spans.{field}")), "{field}: {e}");
+        assert!(e.contains(reason), "{field}: {e}");
+    }
+    let scenario = Scenario::read(&path).unwrap();
+    let e = maglev_sim::OpenLoopPlant::new(&scenario).err().expect("refused").to_string();
+    assert!(e.contains("flexible-guideway.json") && e.contains("guideway.spans"), "{e}");
+    let request = maglev_sim::LinearModelRequest::default();
+    let e = maglev_sim::linear_model(&scenario, None, &request).unwrap_err().to_string();
+    assert!(e.contains("flexible-guideway.json") && e.contains("guideway.spans"), "{e}");
 }

@@ -111,6 +111,15 @@ impl Plant {
         x: &[f64],
         mechanics: Option<&DynamicsEngine>,
     ) -> Result<PlantJacobian, SimError> {
+        if self.model.spans.is_some() {
+            // Its A would leave out the spans' modes and their coupling into every gap.
+            return Err(SimError::new(
+                t,
+                "the exact Jacobian does not take flexible rails (`guideway.spans`) yet; \
+                 linearise by central differences (`Simulation::linearisation_by_differences`)"
+                    .to_string(),
+            ));
+        }
         let (nc, points) = (self.model.coordinates, self.work.forces.len());
         let mut work = match self.work.jacobian.take() {
             Some(w) if w.fits(nc, points, x.len()) => w,

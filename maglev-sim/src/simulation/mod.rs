@@ -25,6 +25,7 @@ mod plant;
 mod record;
 mod run;
 mod setup;
+mod span_peaks;
 mod start;
 
 pub use design::{controller_design, module_suspension};
@@ -37,6 +38,7 @@ pub use run::{
     run, Discard, HeadPeaks, RecordedRun, RunControl, RunOutput, RunStatus, StopReason,
     MAX_ROWS_IN_MEMORY,
 };
+pub use span_peaks::SpanPeaks;
 
 use maglev_dynamics::{DynamicsEngine, EngineKind, InertialParameters, Vector3};
 use maglev_plant::{
@@ -48,6 +50,7 @@ use crate::integrator::{dormand_prince, locate_crossing, rk4_step, AdaptiveError
 use crate::scenario::{Event, EventKind, Integration, Scenario};
 use crate::summary::RunObserver;
 use run::Progress;
+use span_peaks::SpanWatch;
 
 /// A scenario set up to run: the plant of its geometry on a dynamics engine, one controller
 /// per head designed for it, the initial state, and where the run has got to. Made by
@@ -100,6 +103,8 @@ pub struct Simulation {
     pub(crate) head_names: Vec<String>,
     /// The violations, metrics and air-gap summary, gathered row by row.
     pub(crate) observer: RunObserver,
+    /// On flexible rails, the spans' peaks, gathered row by row.
+    span_watch: Option<SpanWatch>,
     /// The scenario file, for messages.
     pub(crate) scenario_file: std::path::PathBuf,
 }

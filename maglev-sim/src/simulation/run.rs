@@ -169,6 +169,9 @@ pub struct RunOutput {
     pub air_gaps: AirGapSummary,
     /// The metrics a design study tabulates (and `summary.json` carries).
     pub metrics: RunMetrics,
+    /// On flexible rails, every span's peaks at midspan over the rows, inner rail's spans
+    /// first (empty on rigid rails).
+    pub spans: Vec<super::SpanPeaks>,
 }
 
 impl RunOutput {
@@ -395,6 +398,7 @@ impl Simulation {
             engine: self.engine_kind,
             air_gaps: self.observer.air_gaps(),
             metrics: RunMetrics::default(),
+            spans: self.span_watch.as_ref().map_or(Vec::new(), |w| w.peaks().to_vec()),
         };
         output.metrics = self.observer.metrics(&output);
         output
@@ -406,6 +410,14 @@ impl Simulation {
         // The statistics count the rows the sink took.
         sink.push(&self.row_buffer).map_err(Halt::Sink)?;
         self.observer.observe(&self.row_buffer);
+        if let (Some(watch), Some(spans)) = (&mut self.span_watch, &self.plant.model.spans) {
+            // The row's evaluation left the spans' rates and modal forces at this state.
+            let m = spans.count();
+            let work = &self.plant.work;
+            let qdd = &work.observe_dx[spans.first + m..spans.first + 2 * m];
+            let q = &self.x[spans.first..spans.first + m];
+            watch.observe(&spans.rails, self.time, q, qdd, &work.modal_forces);
+        }
         Ok(())
     }
 

@@ -21,6 +21,7 @@ use super::plant::{
 };
 use super::record::schema;
 use super::run::{samples_and_every, Progress};
+use super::span_peaks::SpanWatch;
 use super::start::initial_state;
 use super::Simulation;
 use crate::integrator::Rk4Workspace;
@@ -229,6 +230,7 @@ impl Simulation {
         );
         let observer = RunObserver::new(scenario, &columns, &points, &head_names);
         let (samples, every) = samples_and_every(scenario, sample_period);
+        let plant_spans = plant.spans().map(SpanWatch::new);
         Ok(Simulation {
             plant,
             controllers,
@@ -257,6 +259,7 @@ impl Simulation {
             points,
             head_names,
             observer,
+            span_watch: plant_spans,
             scenario_file: scenario.file.clone(),
         })
     }

@@ -1,0 +1,91 @@
+//! The spans' peaks over a run, what a guideway engineer sizes a span by: at every recorded row,
+//! each span's midspan deflection, the deflection the same forces would give at rest (the
+//! quasi-static one, whose peak the dynamic amplification divides by) and the midspan
+//! acceleration.
+
+use maglev_plant::track::{FlexibleRails, Rail};
+
+/// The peaks of one span's midspan over a run's rows (flexible rails only).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpanPeaks {
+    /// `RAIL.SPAN`: `inner.3` is the third span under the inner rail, counted from 1 along it.
+    pub name: String,
+    /// Largest downward deflection at midspan \[m\] (0 for a span nothing loaded).
+    pub deflection: f64,
+    /// When it was reached \[s\].
+    pub time: f64,
+    /// Largest quasi-static deflection at midspan \[m\]: the static deflection under the forces
+    /// of the same rows, q_n = Q_n / (M omega_n^2) mode by mode.
+    pub static_deflection: f64,
+    /// Largest magnitude of the midspan's acceleration \[m/s^2\] (a deck acceleration limit's
+    /// quantity: EN 1990 A2 allows 3.5 m/s^2 on ballasted railway bridges).
+    pub acceleration: f64,
+}
+
+impl SpanPeaks {
+    /// Dynamic amplification: the peak deflection over the peak quasi-static one \[-\] (NaN
+    /// for a span nothing loaded).
+    pub fn dynamic_amplification(&self) -> f64 {
+        if self.static_deflection > 0.0 {
+            self.deflection / self.static_deflection
+        } else {
+            f64::NAN
+        }
+    }
+}
+
+/// Gathers [`SpanPeaks`] row by row.
+#[derive(Debug, Clone)]
+pub(super) struct SpanWatch {
+    peaks: Vec<SpanPeaks>,
+    /// The static coordinates under the current row's forces (a buffer).
+    static_coordinates: Vec<f64>,
+}
+
+impl SpanWatch {
+    pub(super) fn new(rails: &FlexibleRails) -> SpanWatch {
+        let peaks = [("inner", Rail::Inner), ("outer", Rail::Outer)]
+            .iter()
+            .flat_map(|(name, _)| {
+                (1..=rails.span_count()).map(move |k| SpanPeaks {
+                    name: format!("{name}.{k}"),
+                    deflection: 0.0,
+                    time: f64::NAN,
+                    static_deflection: 0.0,
+                    acceleration: 0.0,
+                })
+            })
+            .collect();
+        SpanWatch { peaks, static_coordinates: vec![0.0; rails.modal_coordinates()] }
+    }
+
+    /// The row at time `t` \[s\]: modal coordinates `q` \[m\], their accelerations `qdd`
+    /// \[m/s^2\] and the modal forces `modal_forces` \[N\] there.
+    pub(super) fn observe(
+        &mut self,
+        rails: &FlexibleRails,
+        t: f64,
+        q: &[f64],
+        qdd: &[f64],
+        modal_forces: &[f64],
+    ) {
+        rails.static_coordinates(modal_forces, &mut self.static_coordinates);
+        let spans = rails.span_count();
+        for (i, peak) in self.peaks.iter_mut().enumerate() {
+            let rail = if i < spans { Rail::Inner } else { Rail::Outer };
+            let k = i % spans;
+            let w = rails.deflection_at(rail, k, 0.5, q);
+            if w > peak.deflection {
+                peak.deflection = w;
+                peak.time = t;
+            }
+            let quasi_static = rails.deflection_at(rail, k, 0.5, &self.static_coordinates);
+            peak.static_deflection = peak.static_deflection.max(quasi_static);
+            peak.acceleration = peak.acceleration.max(rails.deflection_at(rail, k, 0.5, qdd).abs());
+        }
+    }
+
+    pub(super) fn peaks(&self) -> &[SpanPeaks] {
+        &self.peaks
+    }
+}
