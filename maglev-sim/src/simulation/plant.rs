@@ -602,7 +602,7 @@ impl Plant {
         match i {
             _ if i < nc => (format!("`{}`", coordinate(i)), None),
             _ if i < 2 * nc => (format!("`{}'`", coordinate(i - nc)), None),
-            _ if i >= self.speed_integral() + 1 => (format!("`{}`", self.state_name(i)), None),
+            _ if i > self.speed_integral() => (format!("`{}`", self.state_name(i)), None),
             _ => match self.model.heads.get(i - 2 * nc) {
                 Some(h) => (format!("the current linkage of `{}`", h.name), Some(h.name.as_str())),
                 None => ("the speed controller's integral".to_string(), None),
