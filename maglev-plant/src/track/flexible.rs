@@ -345,6 +345,7 @@ impl ModeShapes {
 
 #[cfg(test)]
 mod tests {
+    use super::super::span::moving_load_modes;
     use super::*;
 
     fn rails() -> FlexibleRails {
@@ -406,6 +407,119 @@ mod tests {
         let mut qdd = vec![1.0; 30];
         r.accelerations(&q, &vec![0.0; 30], &forces, &mut qdd);
         assert!(qdd.iter().all(|a| a.abs() < 1e-9), "{qdd:?}");
+    }
+
+    /// One RK4 step of the rails' modal coordinates `q`, rates `qd` from `t` by `h` \[s\],
+    /// under a force `force(t)` \[N\] at arc length `at(t)` of the inner rail: the modal forces
+    /// and accelerations a run integrates.
+    fn rk4_step(
+        r: &FlexibleRails,
+        (q, qd): (&mut [f64], &mut [f64]),
+        t: f64,
+        h: f64,
+        load: &dyn Fn(f64) -> Option<(f64, f64)>,
+    ) {
+        let m = q.len();
+        let rates = |t: f64, q: &[f64], qd: &[f64]| -> (Vec<f64>, Vec<f64>) {
+            let mut forces = vec![0.0; m];
+            if let Some((s, f)) = load(t) {
+                if let Some(at) = r.locate(Rail::Inner, s) {
+                    r.add_force(&at, f, &mut forces);
+                }
+            }
+            let mut qdd = vec![0.0; m];
+            r.accelerations(q, qd, &forces, &mut qdd);
+            (qd.to_vec(), qdd)
+        };
+        let shifted = |base: &[f64], k: &[f64], by: f64| -> Vec<f64> {
+            base.iter().zip(k).map(|(b, k)| b + by * k).collect()
+        };
+        let (k1q, k1v) = rates(t, q, qd);
+        let (k2q, k2v) =
+            rates(t + h / 2.0, &shifted(q, &k1q, h / 2.0), &shifted(qd, &k1v, h / 2.0));
+        let (k3q, k3v) =
+            rates(t + h / 2.0, &shifted(q, &k2q, h / 2.0), &shifted(qd, &k2v, h / 2.0));
+        let (k4q, k4v) = rates(t + h, &shifted(q, &k3q, h), &shifted(qd, &k3v, h));
+        for i in 0..m {
+            q[i] += h / 6.0 * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i]);
+            qd[i] += h / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i]);
+        }
+    }
+
+    /// A constant force crossing a span at constant speed, through the rails' modal forces and
+    /// accelerations (what a run integrates), integrated by RK4: the modal coordinates follow
+    /// Frýba's closed-form series mode by mode to 1e-6 of their largest value, slow, at the
+    /// first mode's resonance (Omega_1 = omega_1) and fast, undamped and damped.
+    #[test]
+    fn a_force_crossing_a_span_follows_frybas_series() {
+        for zeta in [0.0, 0.03] {
+            let span = Span::new(20.0, 2000.0, 5e9, zeta, 3).unwrap();
+            let resonance = span.natural_frequency(1) * span.length() / PI;
+            for speed in [0.2 * resonance, resonance, 2.5 * resonance] {
+                let r = FlexibleRails::new(0.0, vec![span.clone()]);
+                let (mut q, mut qd) = (vec![0.0; 6], vec![0.0; 6]);
+                let crossing = span.length() / speed;
+                let steps = 4000;
+                let h = crossing / steps as f64;
+                let load = |t: f64| Some((speed * t, 1e5));
+                let mut worst: f64 = 0.0;
+                let mut largest: f64 = 0.0;
+                for k in 0..steps {
+                    rk4_step(&r, (&mut q, &mut qd), k as f64 * h, h, &load);
+                    let exact = moving_load_modes(&span, 1e5, speed, (k + 1) as f64 * h);
+                    for (n, e) in exact.iter().enumerate() {
+                        worst = worst.max((q[n] - e).abs());
+                        largest = largest.max(e.abs());
+                    }
+                }
+                assert!(
+                    worst < 1e-6 * largest,
+                    "zeta {zeta}, {speed} m/s: {worst:e} of {largest:e}"
+                );
+                // The other rail's span stays at rest.
+                assert!(q[3..].iter().all(|v| *v == 0.0));
+            }
+        }
+    }
+
+    /// Free vibration of a span through the rails' accelerations: undamped, its energy (kinetic
+    /// and strain, `Span::energy`) stays what it was to 1e-8 over fifty periods of its first
+    /// mode (RK4 itself loses (omega h)^6 / 72 of a mode's energy a step: 2e-9 here); damped, each mode decays as the damped oscillator's closed form,
+    /// q0 e^(-zeta omega t) (cos omega_d t + zeta / sqrt(1 - zeta^2) sin omega_d t).
+    #[test]
+    fn free_vibration_keeps_its_energy_undamped_and_decays_at_the_damping_ratio() {
+        let start = [1e-3, -5e-4, 2e-4];
+        for zeta in [0.0, 0.05] {
+            let span = Span::new(20.0, 2000.0, 5e9, zeta, 3).unwrap();
+            let r = FlexibleRails::new(0.0, vec![span.clone()]);
+            let (mut q, mut qd) = (vec![0.0; 6], vec![0.0; 6]);
+            q[..3].copy_from_slice(&start);
+            let energy = span.energy(&q[..3], &qd[..3]);
+            let period = 2.0 * PI / span.natural_frequency(1);
+            // omega_3 h = 0.01.
+            let h = 0.01 / span.natural_frequency(3);
+            let steps = (50.0 * period / h).round() as usize;
+            for k in 0..steps {
+                rk4_step(&r, (&mut q, &mut qd), k as f64 * h, h, &|_| None);
+            }
+            let t = steps as f64 * h;
+            if zeta == 0.0 {
+                let now = span.energy(&q[..3], &qd[..3]);
+                assert!((now - energy).abs() < 1e-8 * energy, "{now} against {energy}");
+            }
+            for n in 1..=3 {
+                let w = span.natural_frequency(n);
+                let wd = w * (1.0 - zeta * zeta).sqrt();
+                let exact = start[n - 1]
+                    * (-zeta * w * t).exp()
+                    * ((wd * t).cos() + zeta / (1.0 - zeta * zeta).sqrt() * (wd * t).sin());
+                assert!(
+                    (q[n - 1] - exact).abs() < 1e-6 * start[n - 1].abs(),
+                    "zeta {zeta}, mode {n}: {} against {exact}",
+                    q[n - 1]
+                );
+            }
+        }
     }
 
     #[test]
