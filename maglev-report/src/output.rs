@@ -205,8 +205,21 @@ pub fn summary(scenario: &Scenario, out: &RunOutput) -> Value {
         "magnets": magnets,
         "clamped_evaluations": out.clamped_evaluations,
         "state_events": out.state_events,
+        "comfort": comfort_json(&out.comfort),
         "spans": spans_json(&out.spans),
         "warnings": warnings,
+    })
+}
+
+/// The ride comfort's part of `summary.json` (`null` for a value a run had too few rows for).
+fn comfort_json(c: &maglev_sim::RideComfort) -> Value {
+    let number = |v: f64| serde_json::Number::from_f64(v).map_or(Value::Null, Value::Number);
+    json!({
+        "weighted_rms_vertical": number(c.vertical_weighted_rms),
+        "weighted_rms_lateral": number(c.lateral_weighted_rms),
+        "sperling_vertical": number(c.vertical_sperling),
+        "sperling_lateral": number(c.lateral_sperling),
+        "sperling_stretch": maglev_sim::SPERLING_STRETCH,
     })
 }
 

@@ -95,9 +95,9 @@ pub use scenario::{
 pub use simulation::{
     check_engine, controller_design, engine_for, engine_reason, module_suspension, run, Discard,
     Head, HeadPeaks, HeldState, Observation, OpenLoopPlant, Plant, PlantJacobian, PlantOutputs,
-    RecordedRun, RunControl, RunError, RunOutput, RunStatus, SetupError, SimError, Simulation,
-    SpanPeaks, StopReason, EVENT_INDICATORS_PER_HEAD, MAX_ROWS_IN_MEMORY,
-    MAX_SIMULATED_COORDINATES,
+    RecordedRun, RideComfort, RunControl, RunError, RunOutput, RunStatus, SetupError, SimError,
+    Simulation, SpanPeaks, StopReason, EVENT_INDICATORS_PER_HEAD, MAX_ROWS_IN_MEMORY,
+    MAX_SIMULATED_COORDINATES, SPERLING_STRETCH,
 };
 pub use summary::{AirGapSummary, HeadSummary, SETTLING_BAND};
 pub use timeseries::{RowSink, Tee, TimeSeries};

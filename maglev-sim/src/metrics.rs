@@ -3,7 +3,7 @@
 
 use crate::columns::{Column, Quantity, RecordedPoint};
 use crate::scenario::{EventKind, Scenario};
-use crate::simulation::RunOutput;
+use crate::simulation::{RideComfort, RunOutput};
 use crate::violations::{levitation_windows, LEVITATION_BAND};
 
 /// Per head, what is watched while it levitates.
@@ -230,6 +230,8 @@ impl Metrics {
             .copied()
             .filter(|m| !m.is_nan())
             .fold(f64::NAN, f64::min);
+        let c = &output.comfort;
+        values.extend(COMFORT_METRICS.map(|(_, of)| of(c)));
         values.push(min_margin);
         RunMetrics {
             names: RunMetrics::names(&self.heads(), &self.event_names),
@@ -246,7 +248,9 @@ impl RunMetrics {
     /// `max_current_linkage`, `max_voltage`, `amplifier_limit_time`, `max_lateral_offset`
     /// (each `.NAME`), per timeline event `peak_deviation.EVENT` and `settling_time.EVENT`
     /// named by the event (`settling_time.load_on`; the same event again `load_on_2`,
-    /// `load_on_3`), then `min_margin`. `events` are the timeline's events' names, in order.
+    /// `load_on_3`), the carriage's ride comfort (`weighted_rms_vertical`,
+    /// `weighted_rms_lateral`, `sperling_vertical`, `sperling_lateral`: [`RideComfort`]), then
+    /// `min_margin`. `events` are the timeline's events' names, in order.
     pub fn names(heads: &[String], events: &[&str]) -> Vec<String> {
         let mut names = Vec::new();
         for metric in HEAD_METRICS {
@@ -266,6 +270,7 @@ impl RunMetrics {
         for metric in ["peak_deviation", "settling_time"] {
             names.extend(columns.iter().map(|event| format!("{metric}.{event}")));
         }
+        names.extend(COMFORT_METRICS.map(|(name, _)| name.to_string()));
         names.push("min_margin".to_string());
         names
     }
@@ -286,6 +291,15 @@ impl RunMetrics {
         serde_json::Value::Object(map)
     }
 }
+
+/// The ride comfort's metrics, by name, in order.
+type ComfortMetric = (&'static str, fn(&RideComfort) -> f64);
+const COMFORT_METRICS: [ComfortMetric; 4] = [
+    ("weighted_rms_vertical", |c| c.vertical_weighted_rms),
+    ("weighted_rms_lateral", |c| c.lateral_weighted_rms),
+    ("sperling_vertical", |c| c.vertical_sperling),
+    ("sperling_lateral", |c| c.lateral_sperling),
+];
 
 const HEAD_METRICS: [&str; 8] = [
     "min_air_gap",

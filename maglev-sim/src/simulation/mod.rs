@@ -15,6 +15,7 @@
 //! to every timeline event in between) with RK4; contact changes and the end of a
 //! constant-force drive phase are located by bisection so that they fall between steps.
 
+mod comfort_watch;
 mod design;
 mod engine;
 mod error;
@@ -28,6 +29,7 @@ mod setup;
 mod span_peaks;
 mod start;
 
+pub use comfort_watch::{RideComfort, SPERLING_STRETCH};
 pub use design::{controller_design, module_suspension};
 pub use engine::{check_engine, engine_for, engine_reason, MAX_SIMULATED_COORDINATES};
 pub use error::{RunError, SetupError, SimError};
@@ -49,6 +51,7 @@ use crate::columns::{Column, RecordedPoint};
 use crate::integrator::{dormand_prince, locate_crossing, rk4_step, AdaptiveError, Rk4Workspace};
 use crate::scenario::{Event, EventKind, Integration, Scenario};
 use crate::summary::RunObserver;
+use comfort_watch::ComfortWatch;
 use run::Progress;
 use span_peaks::SpanWatch;
 
@@ -105,6 +108,8 @@ pub struct Simulation {
     pub(crate) observer: RunObserver,
     /// On flexible rails, the spans' peaks, gathered row by row.
     span_watch: Option<SpanWatch>,
+    /// The carriage's ride comfort, gathered row by row.
+    comfort_watch: ComfortWatch,
     /// The scenario file, for messages.
     pub(crate) scenario_file: std::path::PathBuf,
 }

@@ -4,7 +4,7 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use maglev_dynamics::EngineKind;
+use maglev_dynamics::{EngineKind, Vector3, Vector6};
 use maglev_plant::control::ControllerDesign;
 
 use super::error::{RunError, SimError};
@@ -172,6 +172,8 @@ pub struct RunOutput {
     /// On flexible rails, every span's peaks at midspan over the rows, inner rail's spans
     /// first (empty on rigid rails).
     pub spans: Vec<super::SpanPeaks>,
+    /// The carriage's ride comfort over the rows (ISO 2631-1, Sperling).
+    pub comfort: super::RideComfort,
 }
 
 impl RunOutput {
@@ -399,6 +401,7 @@ impl Simulation {
             air_gaps: self.observer.air_gaps(),
             metrics: RunMetrics::default(),
             spans: self.span_watch.as_ref().map_or(Vec::new(), |w| w.peaks().to_vec()),
+            comfort: self.comfort_watch.comfort(),
         };
         output.metrics = self.observer.metrics(&output);
         output
@@ -410,6 +413,10 @@ impl Simulation {
         // The statistics count the rows the sink took.
         sink.push(&self.row_buffer).map_err(Halt::Sink)?;
         self.observer.observe(&self.row_buffer);
+        // The row's evaluation left Yd' (O's inertial acceleration first) at this state.
+        let nc = self.plant.model.coordinates;
+        let acceleration = Vector3::from_column_slice(&self.plant.work.observe_dx[nc..nc + 3]);
+        self.comfort_watch.observe(&Vector6::from_column_slice(&self.x[..6]), &acceleration);
         if let (Some(watch), Some(spans)) = (&mut self.span_watch, &self.plant.model.spans) {
             // The row's evaluation left the spans' rates and modal forces at this state.
             let m = spans.count();

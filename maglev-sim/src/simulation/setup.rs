@@ -13,6 +13,7 @@ use maglev_plant::{
     track::LightBarrier, track::Line, track::Rail, track::ReactionRail,
 };
 
+use super::comfort_watch::ComfortWatch;
 use super::design::{design_for, total_mass};
 use super::error::SetupError;
 use super::plant::{
@@ -260,6 +261,7 @@ impl Simulation {
             head_names,
             observer,
             span_watch: plant_spans,
+            comfort_watch: ComfortWatch::new(1.0 / (every as f64 * sample_period)),
             scenario_file: scenario.file.clone(),
         })
     }
