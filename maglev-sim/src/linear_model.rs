@@ -273,12 +273,12 @@ pub fn linear_model(
             scenario.file.display()
         )));
     }
-    if scenario.spans().is_some() {
+    if let Some(field) = scenario.non_ideal_rails() {
         return Err(LinearisationError::failed(format!(
-            "{}: field `guideway.spans`: the linear model of chosen inputs and outputs or loop \
-             (`maglev linearize --loop/--inputs/--outputs/--out`) is of a vehicle on rigid rails \
-             only so far; `maglev linearize` without them and `maglev design` take the spans' \
-             modes",
+            "{}: field `{field}`: the linear model of chosen inputs and outputs or loop \
+             (`maglev linearize --loop/--inputs/--outputs/--out`) is of a vehicle on rigid, \
+             ideal rails only so far; `maglev linearize` without them and `maglev design` take \
+             flexible and irregular rails",
             scenario.file.display()
         )));
     }

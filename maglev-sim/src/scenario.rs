@@ -304,6 +304,8 @@ pub struct Scenario {
     pub(crate) guideway: Guideway,
     /// The flexible spans under its rails (`guideway.spans`), if any: rigid rails without.
     pub(crate) spans: Option<maglev_plant::track::FlexibleRails>,
+    /// The rails' vertical irregularity (`guideway.irregularity`), if any: ideal rails without.
+    pub(crate) irregularity: Option<maglev_plant::track::IrregularRails>,
     /// Flux-concentrating pieces of the reaction rails, read by the light barriers.
     pub(crate) encoder: maglev_plant::track::ReactionRailParams,
     /// Initial state.
@@ -959,6 +961,24 @@ impl Scenario {
         self.spans.as_ref()
     }
 
+    /// The rails' vertical irregularity (`guideway.irregularity`), if any.
+    pub fn irregularity(&self) -> Option<&maglev_plant::track::IrregularRails> {
+        self.irregularity.as_ref()
+    }
+
+    /// The field that makes the rails other than rigid and ideal (`guideway.spans` or
+    /// `guideway.irregularity`), if one does: what the parts that assume ideal rails name when
+    /// they refuse.
+    pub fn non_ideal_rails(&self) -> Option<&'static str> {
+        if self.spans.is_some() {
+            Some("guideway.spans")
+        } else if self.irregularity.is_some() {
+            Some("guideway.irregularity")
+        } else {
+            None
+        }
+    }
+
     /// The number of columns a run of this scenario records: [`recorded_columns`] of its
     /// geometry, and on flexible rails one more per support magnet (the rail deflection).
     pub fn recorded_columns(&self) -> usize {
@@ -1087,6 +1107,7 @@ impl Scenario {
         let guideway_format = format.guideway.unwrap_or_default();
         let guideway = guideway_format.check(&top.child("guideway"))?;
         let spans = guideway_format.check_spans(&top.child("guideway"))?;
+        let irregularity = guideway_format.check_irregularity(&top.child("guideway"), &guideway)?;
         let encoder = format.encoder.unwrap_or_default();
         encoder.check(&top.child("encoder"))?;
         // The pieces on the rails: a pitch far too small for the guideway's length is refused
@@ -1247,6 +1268,7 @@ impl Scenario {
             stops,
             guideway,
             spans,
+            irregularity,
             encoder,
             start,
             gravity,

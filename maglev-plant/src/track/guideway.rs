@@ -531,6 +531,8 @@ pub struct GuidewayFormat {
     pub rail_height: Option<f64>,
     /// The flexible spans that carry the rails (default none: rigid rails).
     pub spans: Option<super::flexible::SpansFormat>,
+    /// The rails' vertical irregularity (default none: ideal rails).
+    pub irregularity: Option<super::irregularity::IrregularityFormat>,
 }
 
 impl GuidewayFormat {
@@ -541,6 +543,17 @@ impl GuidewayFormat {
         at: &Field<'_>,
     ) -> Result<Option<super::flexible::FlexibleRails>, InputError> {
         self.spans.as_ref().map(|s| s.check(&at.child("spans"))).transpose()
+    }
+
+    /// The rails' irregularity, if the object has any, tabulated over the rails of `guideway`
+    /// (which these fields describe); `at` is the guideway object in its file.
+    pub fn check_irregularity(
+        &self,
+        at: &Field<'_>,
+        guideway: &Guideway,
+    ) -> Result<Option<super::irregularity::IrregularRails>, InputError> {
+        let lengths = [guideway.rail(Rail::Inner).length(), guideway.rail(Rail::Outer).length()];
+        self.irregularity.as_ref().map(|i| i.check(&at.child("irregularity"), lengths)).transpose()
     }
 
     /// The guideway these fields describe; `at` is where they are in their file.

@@ -16,6 +16,9 @@ use std::f64::consts::PI;
 use rand_xoshiro::rand_core::{RngCore, SeedableRng};
 use rand_xoshiro::Xoshiro256StarStar;
 
+use super::guideway::Rail;
+use maglev_geometry::{Field, InputError};
+
 /// A spectrum's or profile's numbers that are not physical.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("irregularity: field `{field}`: {reason}")]
@@ -134,6 +137,169 @@ impl RailProfile {
     }
 }
 
+/// Default shortest wavelength of a guideway's irregularity \[m\].
+pub const DEFAULT_SHORTEST_WAVELENGTH: f64 = 0.1;
+/// Default longest wavelength \[m\].
+pub const DEFAULT_LONGEST_WAVELENGTH: f64 = 20.0;
+/// Default number of cosines per rail.
+pub const DEFAULT_PROFILE_COMPONENTS: usize = 1000;
+/// The most heights a rail's table holds (16 bytes each, with the slopes).
+pub const MAX_TABLE_NODES: usize = 4_000_000;
+/// The most cosines the tables of both rails evaluate when they are built.
+const MAX_TABLE_WORK: f64 = 2e9;
+
+/// The vertical irregularity of a guideway's rails as a guideway object writes it
+/// (`"irregularity"`; docs/formats.md): the spectrum, the band of wavelengths, the cosines per
+/// rail and the seed (the inner rail drawn with `seed`, the outer with `seed + 1`).
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct IrregularityFormat {
+    /// Roughness A \[m rad\].
+    pub roughness: f64,
+    /// Corner frequency Omega_c \[rad/m\].
+    pub cutoff: f64,
+    /// Corner frequency Omega_r \[rad/m\].
+    pub roll_off: f64,
+    /// Shortest wavelength drawn \[m\] (default 0.1 m).
+    pub shortest_wavelength: Option<f64>,
+    /// Longest wavelength drawn \[m\] (default 20 m).
+    pub longest_wavelength: Option<f64>,
+    /// Cosines per rail (default 1000).
+    pub components: Option<usize>,
+    /// Seed of the phases (default 1).
+    pub seed: Option<u64>,
+}
+
+impl IrregularityFormat {
+    /// Both rails' profiles, tabulated over their lengths `rail_lengths` \[m\] (inner, outer);
+    /// `at` is the irregularity object in its file.
+    pub fn check(
+        &self,
+        at: &Field<'_>,
+        rail_lengths: [f64; 2],
+    ) -> Result<IrregularRails, InputError> {
+        let spectrum = IrregularitySpectrum {
+            roughness: self.roughness,
+            cutoff: self.cutoff,
+            roll_off: self.roll_off,
+        };
+        let shortest = self.shortest_wavelength.unwrap_or(DEFAULT_SHORTEST_WAVELENGTH);
+        let longest = self.longest_wavelength.unwrap_or(DEFAULT_LONGEST_WAVELENGTH);
+        let components = self.components.unwrap_or(DEFAULT_PROFILE_COMPONENTS);
+        let seed = self.seed.unwrap_or(1);
+        let field = |f: &str| match f {
+            "wavelengths" => at.child("shortest_wavelength"),
+            other => at.child(other),
+        };
+        let draw = |seed| {
+            RailProfile::draw(&spectrum, shortest, longest, components, seed)
+                .map_err(|e| field(e.field).error(e.reason))
+        };
+        // A cubic between table nodes a 32nd of the shortest wavelength apart: within 4e-6 of
+        // the sum of cosines at that wavelength, closer at the others.
+        let spacing = shortest / 32.0;
+        let nodes: Vec<usize> =
+            rail_lengths.iter().map(|l| (l / spacing).ceil() as usize + 2).collect();
+        let most = nodes.iter().copied().max().unwrap_or(0);
+        if most > MAX_TABLE_NODES {
+            return Err(at.child("shortest_wavelength").error(format!(
+                "{shortest} m on rails of {:.0} m is a table of {most} heights a rail, more than \
+                 {MAX_TABLE_NODES}: a longer shortest wavelength",
+                rail_lengths[0].max(rail_lengths[1])
+            )));
+        }
+        let work = nodes.iter().sum::<usize>() as f64 * 2.0 * components as f64;
+        if work > MAX_TABLE_WORK {
+            return Err(at.child("components").error(format!(
+                "{components} cosines at {} table heights is {work:.1e} evaluations to build the \
+                 rails, more than {MAX_TABLE_WORK:.0e}: fewer components or a longer shortest \
+                 wavelength",
+                nodes.iter().sum::<usize>()
+            )));
+        }
+        let inner = draw(seed)?;
+        let outer = draw(seed.wrapping_add(1))?;
+        let tables = [
+            SampledProfile::new(&inner, spacing, nodes[0]),
+            SampledProfile::new(&outer, spacing, nodes[1]),
+        ];
+        Ok(IrregularRails { profiles: [inner, outer], tables })
+    }
+}
+
+/// A profile's heights and slopes at evenly spaced arc lengths from 0, evaluated between them
+/// by the cubic Hermite interpolant of both (exact at the nodes, slope continuous).
+#[derive(Debug, Clone, PartialEq)]
+struct SampledProfile {
+    spacing: f64,
+    heights: Vec<f64>,
+    slopes: Vec<f64>,
+}
+
+impl SampledProfile {
+    fn new(profile: &RailProfile, spacing: f64, nodes: usize) -> SampledProfile {
+        let at = |k: usize| k as f64 * spacing;
+        SampledProfile {
+            spacing,
+            heights: (0..nodes).map(|k| profile.height(at(k))).collect(),
+            slopes: (0..nodes).map(|k| profile.slope(at(k))).collect(),
+        }
+    }
+
+    /// (z, dz/ds) at arc length `s` \[m\], held at the table's ends beyond them.
+    #[inline]
+    fn height_and_slope(&self, s: f64) -> (f64, f64) {
+        let last = self.heights.len() - 1;
+        let u = (s / self.spacing).clamp(0.0, last as f64);
+        let i = (u as usize).min(last - 1);
+        let t = u - i as f64;
+        let h = self.spacing;
+        let (z0, z1) = (self.heights[i], self.heights[i + 1]);
+        let (m0, m1) = (self.slopes[i] * h, self.slopes[i + 1] * h);
+        let (t2, t3) = (t * t, t * t * t);
+        let z = (2.0 * t3 - 3.0 * t2 + 1.0) * z0
+            + (t3 - 2.0 * t2 + t) * m0
+            + (-2.0 * t3 + 3.0 * t2) * z1
+            + (t3 - t2) * m1;
+        let dz = ((6.0 * t2 - 6.0 * t) * z0
+            + (3.0 * t2 - 4.0 * t + 1.0) * m0
+            + (-6.0 * t2 + 6.0 * t) * z1
+            + (3.0 * t2 - 2.0 * t) * m1)
+            / h;
+        (z, dz)
+    }
+}
+
+/// Both rails' vertical irregularity along their own arc lengths: the height z \[m, up\] by which
+/// a rail's underside lies above its ideal line, the same surface for the magnet and its gap
+/// sensor.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IrregularRails {
+    profiles: [RailProfile; 2],
+    tables: [SampledProfile; 2],
+}
+
+impl IrregularRails {
+    /// The height z \[m, up\] and slope dz/ds \[-\] of `rail` at its arc length `s` \[m\].
+    #[inline]
+    pub fn height_and_slope(&self, rail: Rail, s: f64) -> (f64, f64) {
+        self.tables[rail_index(rail)].height_and_slope(s)
+    }
+
+    /// The sum of cosines `rail` is tabulated from (its exact heights).
+    pub fn profile(&self, rail: Rail) -> &RailProfile {
+        &self.profiles[rail_index(rail)]
+    }
+}
+
+fn rail_index(rail: Rail) -> usize {
+    match rail {
+        Rail::Inner => 0,
+        Rail::Outer => 1,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -174,6 +340,41 @@ mod tests {
             "{} against {integral}",
             profile.variance()
         );
+    }
+
+    /// The rails' tables give the sum of cosines' heights and slopes between their nodes, and
+    /// the outer rail is another draw than the inner.
+    #[test]
+    fn the_tabulated_rails_are_the_profiles() {
+        let format = IrregularityFormat {
+            roughness: LOW_DISTURBANCE.roughness,
+            cutoff: LOW_DISTURBANCE.cutoff,
+            roll_off: LOW_DISTURBANCE.roll_off,
+            shortest_wavelength: Some(0.2),
+            longest_wavelength: Some(30.0),
+            components: Some(300),
+            seed: Some(5),
+        };
+        let doc = maglev_geometry::Document::parse(std::path::Path::new("g.json"), "{}").unwrap();
+        let rails = format.check(&doc.top().child("irregularity"), [12.0, 14.0]).unwrap();
+        for rail in [Rail::Inner, Rail::Outer] {
+            let p = rails.profile(rail);
+            let scale = p.variance().sqrt();
+            for k in 0..997 {
+                let s = k as f64 * 0.012_345;
+                let (z, dz) = rails.height_and_slope(rail, s);
+                assert!((z - p.height(s)).abs() < 1e-5 * scale, "{rail:?} at {s}: {z}");
+                let slope_scale = scale * 2.0 * PI / 0.2;
+                assert!((dz - p.slope(s)).abs() < 1e-4 * slope_scale, "{rail:?} at {s}: {dz}");
+            }
+        }
+        assert_ne!(rails.profile(Rail::Inner), rails.profile(Rail::Outer));
+        let bad = IrregularityFormat { shortest_wavelength: Some(50.0), ..format.clone() };
+        let e = bad.check(&doc.top().child("irregularity"), [12.0, 14.0]).unwrap_err();
+        assert!(e.to_string().contains("irregularity.shortest_wavelength"), "{e}");
+        let bad = IrregularityFormat { roll_off: -1.0, ..format };
+        let e = bad.check(&doc.top().child("irregularity"), [12.0, 14.0]).unwrap_err();
+        assert!(e.to_string().contains("irregularity.roll_off"), "{e}");
     }
 
     #[test]

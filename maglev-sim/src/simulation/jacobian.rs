@@ -111,12 +111,14 @@ impl Plant {
         x: &[f64],
         mechanics: Option<&DynamicsEngine>,
     ) -> Result<PlantJacobian, SimError> {
-        if self.model.spans.is_some() {
-            // Its A would leave out the spans' modes and their coupling into every gap.
+        if !self.rails_are_ideal() {
+            // Its A would leave out the spans' modes and their coupling into every gap, and the
+            // irregularity's slope under a moving head.
             return Err(SimError::new(
                 t,
-                "the exact Jacobian does not take flexible rails (`guideway.spans`) yet; \
-                 linearise by central differences (`Simulation::linearisation_by_differences`)"
+                "the exact Jacobian does not take flexible or irregular rails \
+                 (`guideway.spans`, `guideway.irregularity`) yet; linearise by central \
+                 differences (`Simulation::linearisation_by_differences`)"
                     .to_string(),
             ));
         }

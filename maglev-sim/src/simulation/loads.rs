@@ -5,11 +5,12 @@
 use maglev_dynamics::{PointKinematics, Vector3};
 use maglev_plant::{
     drive::NormalForce, magnet::MagnetInput, magnet::MagnetModel, magnet::PlantMagnetOutput,
-    track::Contact, track::FlexibleRails, track::Guideway, track::SpanPoint, track::Stops,
+    track::Contact, track::FlexibleRails, track::Guideway, track::IrregularRails, track::SpanPoint,
+    track::Stops,
 };
 
 use super::error::SimError;
-use super::plant::{beyond_bounds, rail_deflection, Head, Motor, Observation};
+use super::plant::{beyond_bounds, rail_offset, Head, Motor, Observation};
 use crate::scenario::DivergenceLimits;
 
 /// What acts on the body at one state, given the kinematics of the plant's stage points:
@@ -45,6 +46,8 @@ pub(super) struct Loads<'a> {
     pub(super) divergence_limits: &'a DivergenceLimits,
     /// The flexible spans under the rails, if any.
     pub(super) spans: Option<&'a FlexibleRails>,
+    /// The rails' vertical irregularity, if any.
+    pub(super) irregularity: Option<&'a IrregularRails>,
     /// The spans' modal coordinates, then their rates (empty on rigid rails).
     pub(super) span_state: &'a [f64],
     /// Their rates, q' then q'' (out; empty on rigid rails).
@@ -79,18 +82,19 @@ impl Loads<'_> {
             let k = &kinematics[head.slot];
             let location = self.guideway.locate(head.rail, &k.position);
             let (mut gap, mut gap_rate) = (location.air_gap, -k.velocity.z);
-            if let Some(spans) = self.spans {
-                let (at, w, w_rate) = rail_deflection(
-                    spans,
+            if self.spans.is_some() || self.irregularity.is_some() {
+                let offset = rail_offset(
+                    self.spans,
+                    self.irregularity,
                     self.guideway,
                     &location,
                     &k.position,
                     &k.velocity,
                     self.span_state,
                 );
-                self.head_spans[i] = (at, w);
-                gap -= w;
-                gap_rate -= w_rate;
+                self.head_spans[i] = (offset.at, offset.deflection);
+                gap -= offset.drop;
+                gap_rate -= offset.drop_rate;
             }
             if !(gap > 0.0) {
                 return Err(self.first_failure(kinematics));
@@ -148,18 +152,19 @@ impl Loads<'_> {
             // The reaction rail is on the support rail's girder: it sags with it, and the
             // motor's normal force pulls it down as a magnet's lift does.
             let mut on_span = None;
-            if let Some(spans) = self.spans {
+            if self.spans.is_some() || self.irregularity.is_some() {
                 let location = self.guideway.locate(motor.rail, &k.position);
-                let (at, w, _) = rail_deflection(
-                    spans,
+                let offset = rail_offset(
+                    self.spans,
+                    self.irregularity,
                     self.guideway,
                     &location,
                     &k.position,
                     &k.velocity,
                     self.span_state,
                 );
-                gap -= w;
-                on_span = at;
+                gap -= offset.drop;
+                on_span = offset.at;
             }
             let normal_force = self.normal_force.force(gap);
             if let (Some(spans), Some(at)) = (self.spans, &on_span) {
@@ -198,17 +203,17 @@ impl Loads<'_> {
             let k = &kinematics[head.slot];
             let location = self.guideway.locate(head.rail, &k.position);
             let mut gap = location.air_gap;
-            if let Some(spans) = self.spans {
-                let state = self.span_state;
-                gap -= rail_deflection(
-                    spans,
+            if self.spans.is_some() || self.irregularity.is_some() {
+                gap -= rail_offset(
+                    self.spans,
+                    self.irregularity,
                     self.guideway,
                     &location,
                     &k.position,
                     &k.velocity,
-                    state,
+                    self.span_state,
                 )
-                .1;
+                .drop;
             }
             if gap.is_nan() {
                 // Only a state (or an engine's kinematics) that is not a number gives one.

@@ -50,11 +50,13 @@ pub struct PlantOutputs {
 
 impl OpenLoopPlant {
     /// The plant of `scenario` on the engine it asks for, at the scenario's start state with
-    /// the voltages held at the start and no drive force. Refused for a scenario on flexible rails (its state would hold the spans' modes).
+    /// the voltages held at the start and no drive force. Refused for a scenario on flexible or irregular rails (its state would hold the spans'
+    /// modes; its exact Jacobian knows neither).
     pub fn new(scenario: &Scenario) -> Result<OpenLoopPlant, SetupError> {
-        if scenario.spans().is_some() {
-            return Err(SetupError::FlexibleRails {
+        if let Some(field) = scenario.non_ideal_rails() {
+            return Err(SetupError::NonIdealRails {
                 file: scenario.file.clone(),
+                field,
                 what: "the open-loop plant (of the FMU export and the Python package)",
             });
         }

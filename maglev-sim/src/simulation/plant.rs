@@ -14,8 +14,8 @@ use maglev_dynamics::{
 use maglev_geometry::Num;
 use maglev_plant::{
     drive::NormalForce, drive::Propulsion, magnet::MagnetInput, magnet::MagnetModel,
-    magnet::PlantMagnetOutput, track::Contact, track::FlexibleRails, track::Guideway, track::Rail,
-    track::Segment, track::SpanPoint, track::Stops,
+    magnet::PlantMagnetOutput, track::Contact, track::FlexibleRails, track::Guideway,
+    track::IrregularRails, track::Rail, track::Segment, track::SpanPoint, track::Stops,
 };
 
 use super::error::SimError;
@@ -155,6 +155,8 @@ pub(crate) struct PlantModel {
     pub(super) divergence_limits: DivergenceLimits,
     /// The flexible spans under the rails, if any.
     pub(super) spans: Option<SpanStates>,
+    /// The rails' vertical irregularity, if any.
+    pub(super) irregularity: Option<IrregularRails>,
 }
 
 /// The flexible spans under the rails and where their states are in x: the modal coordinates
@@ -173,31 +175,54 @@ impl SpanStates {
     }
 }
 
-/// Where a head is on the spans and the rail's deflection w \[m, downward\] and its rate w'
-/// \[m/s\] over it, for the head at `location` moving at `velocity` \[m/s\] and the span
-/// states `span_state` (q then q'). A point in the bend moves along the rail's centre line
-/// at R / rho of its own tangential speed (R the rail's radius, rho the point's distance from
-/// the bend's centre).
+/// How the rail's underside over a point departs from its ideal line: where the point is on
+/// the spans, the spans' deflection there, and the whole drop below the ideal line.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct RailOffset {
+    /// Where the point is on the spans, if it is.
+    pub(super) at: Option<SpanPoint>,
+    /// The spans' deflection w \[m, downward\] (0 off the spans or on rigid rails).
+    pub(super) deflection: f64,
+    /// w less the irregularity's height z \[m, downward\]: what the air gap loses.
+    pub(super) drop: f64,
+    /// Its rate \[m/s\].
+    pub(super) drop_rate: f64,
+}
+
+/// The [`RailOffset`] over a point at `location` moving at `velocity` \[m/s\], on the spans
+/// `spans` at states `span_state` (q then q') and the irregularity `irregularity`. A point in
+/// the bend moves along the rail's centre line at R / rho of its own tangential speed (R the
+/// rail's radius, rho the point's distance from the bend's centre).
 #[inline]
-pub(super) fn rail_deflection(
-    rails: &FlexibleRails,
+pub(super) fn rail_offset(
+    spans: Option<&FlexibleRails>,
+    irregularity: Option<&IrregularRails>,
     guideway: &Guideway,
     location: &maglev_plant::track::RailLocation,
     position: &Vector3<f64>,
     velocity: &Vector3<f64>,
     span_state: &[f64],
-) -> (Option<SpanPoint>, f64, f64) {
+) -> RailOffset {
     let foot = &location.location.foot;
-    let Some(at) = rails.locate(location.rail, foot.arc_length) else {
-        return (None, 0.0, 0.0);
-    };
     let mut arc_rate = velocity.dot(&foot.tangent);
     if foot.segment == Segment::Bend {
         arc_rate *= guideway.rail_radius(location.rail) / position.xy().norm();
     }
-    let m = rails.modal_coordinates();
-    let (w, rate) = rails.deflection(&at, arc_rate, &span_state[..m], &span_state[m..2 * m]);
-    (Some(at), w, rate)
+    let mut offset = RailOffset::default();
+    if let Some(rails) = spans {
+        if let Some(at) = rails.locate(location.rail, foot.arc_length) {
+            let m = rails.modal_coordinates();
+            let (w, rate) =
+                rails.deflection(&at, arc_rate, &span_state[..m], &span_state[m..2 * m]);
+            offset = RailOffset { at: Some(at), deflection: w, drop: w, drop_rate: rate };
+        }
+    }
+    if let Some(rails) = irregularity {
+        let (z, slope) = rails.height_and_slope(location.rail, foot.arc_length);
+        offset.drop -= z;
+        offset.drop_rate -= slope * arc_rate;
+    }
+    offset
 }
 
 /// The discrete state the integration holds constant between two events or samples: what a
@@ -345,6 +370,11 @@ impl Plant {
         (0..self.speed_integral()).chain(self.speed_integral() + 1..self.dimension()).collect()
     }
 
+    /// True on rigid rails without irregularity (the paper's guideway).
+    pub fn rails_are_ideal(&self) -> bool {
+        self.model.spans.is_none() && self.model.irregularity.is_none()
+    }
+
     /// The flexible spans under the rails, if any.
     pub fn spans(&self) -> Option<&FlexibleRails> {
         self.model.spans.as_ref().map(|s| &s.rails)
@@ -435,6 +465,7 @@ impl Plant {
             theta_rates,
             divergence_limits: &self.model.divergence_limits,
             spans: self.model.spans.as_ref().map(|s| &s.rails),
+            irregularity: self.model.irregularity.as_ref(),
             span_state: &x[theta + n + 1..],
             span_rates,
             modal_forces: &mut self.work.modal_forces,
@@ -706,7 +737,7 @@ impl Plant {
     pub(super) fn update_gaps(&mut self, x: &[f64]) {
         let theta = 2 * self.model.coordinates;
         let cached = self.work.gaps_valid && same_bits(&self.work.gaps_state, &x[..theta]);
-        if cached && self.model.spans.is_none() {
+        if cached && self.model.spans.is_none() && self.model.irregularity.is_none() {
             return;
         }
         let work = &mut self.work;
@@ -722,19 +753,21 @@ impl Plant {
         for h in &self.model.heads {
             let k = &work.sampled_kinematics[h.point];
             let (mut gap, mut rate) = (guideway.air_gap(&k.position), -k.velocity.z);
-            if let Some(spans) = &self.model.spans {
+            if self.model.spans.is_some() || self.model.irregularity.is_some() {
                 let location = guideway.locate(h.rail, &k.position);
-                let span_state = &x[spans.first..];
-                let (_, w, w_rate) = rail_deflection(
-                    &spans.rails,
+                let spans = self.model.spans.as_ref();
+                let span_state = spans.map_or(&[][..], |s| &x[s.first..]);
+                let offset = rail_offset(
+                    spans.map(|s| &s.rails),
+                    self.model.irregularity.as_ref(),
                     guideway,
                     &location,
                     &k.position,
                     &k.velocity,
                     span_state,
                 );
-                gap -= w;
-                rate -= w_rate;
+                gap -= offset.drop;
+                rate -= offset.drop_rate;
             }
             work.head_gaps.push((gap, rate));
         }

@@ -147,6 +147,7 @@ impl Simulation {
                 .spans
                 .clone()
                 .map(|rails| SpanStates { rails, first: 2 * coordinates + n + 1 }),
+            irregularity: scenario.irregularity.clone(),
         };
         let held = HeldState {
             parameters,

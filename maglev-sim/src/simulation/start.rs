@@ -8,7 +8,7 @@ use maglev_plant::{
 };
 
 use super::error::{SetupError, SimError};
-use super::plant::{Dynamics, Plant};
+use super::plant::{rail_offset, Dynamics, Plant};
 use crate::scenario::Scenario;
 
 /// point with the operating-point current (controllers switched on at t = 0).
@@ -74,8 +74,8 @@ pub(super) fn initial_state(
     } else {
         plant.held.contacts = vec![Contact::Lower; n];
     }
-    if plant.model.spans.is_some() {
-        spans_at_rest(scenario, plant, &mut x, gap);
+    if plant.model.spans.is_some() || plant.model.irregularity.is_some() {
+        rails_at_rest(scenario, plant, &mut x, gap);
     }
     // A tree with bodies settles into its joints (a geometry without bodies starts where the
     // single-body path starts it, also on a tree engine).
@@ -86,51 +86,53 @@ pub(super) fn initial_state(
 }
 
 /// Puts flexible spans at their static deflection under the vehicle at the start, and the
-/// vehicle as much lower as the rails over its heads are on the mean: each motor pulls its
+/// vehicle as much lower as the rails over its heads are on the mean (sagging, and where the
+/// rails are irregular, lower or higher than their ideal line). On spans each motor pulls its
 /// reaction rail (on the support rail's girder) down with its normal force at the start's air
 /// gap `gap`, each head its rail with an equal share of the weight the motors do not carry, the
-/// spans' modes at q = Q / (M omega^2), at rest. A vehicle
-/// whose heads stand at different deflections starts with their gaps apart by as much; the
-/// controllers' integral settles it.
-fn spans_at_rest(scenario: &Scenario, plant: &mut Plant, x: &mut [f64], gap: f64) {
+/// spans' modes at q = Q / (M omega^2), at rest. A vehicle whose heads stand at different
+/// heights starts with their gaps apart by as much; the controllers' integral settles it.
+fn rails_at_rest(scenario: &Scenario, plant: &mut Plant, x: &mut [f64], gap: f64) {
     let n = plant.model.heads.len();
-    let weight = (plant.held.parameters.mass + plant.model.body_mass) * scenario.gravity;
-    let motors = plant.model.normal_force.force(gap) * plant.model.motors.len() as f64;
-    let per_head = (weight - motors) / n as f64;
     plant.work.gaps_valid = false;
     plant.update_gaps(x);
-    let Some(spans) = &plant.model.spans else { return };
-    let (rails, first, m) = (&spans.rails, spans.first, spans.count());
     let guideway = &plant.model.guideway;
-    let positions: Vec<_> = plant
+    let position = |point: usize| plant.work.sampled_kinematics[point].position;
+    if let Some(spans) = &plant.model.spans {
+        let (rails, first, m) = (&spans.rails, spans.first, spans.count());
+        let weight = (plant.held.parameters.mass + plant.model.body_mass) * scenario.gravity;
+        let motor_force = plant.model.normal_force.force(gap);
+        let per_head = (weight - motor_force * plant.model.motors.len() as f64) / n as f64;
+        let mut forces = vec![0.0; m];
+        let heads = plant.model.heads.iter().map(|h| (h.rail, h.point, per_head));
+        // The motors' normal force pulls their reaction rails, on the same girders, down too.
+        let motors = plant.model.motors.iter().map(|m| (m.rail, m.point, motor_force));
+        for (rail, point, force) in heads.chain(motors) {
+            let s = guideway.locate(rail, &position(point)).arc_length();
+            if let Some(at) = rails.locate(rail, s) {
+                rails.add_force(&at, force, &mut forces);
+            }
+        }
+        let (q, rest) = x[first..].split_at_mut(m);
+        rails.static_coordinates(&forces, q);
+        rest[..m].fill(0.0);
+    }
+    let spans = plant.model.spans.as_ref();
+    let span_state = spans.map_or(&[][..], |s| &x[s.first..]);
+    let at_rest = maglev_dynamics::Vector3::zeros();
+    let mean: f64 = plant
         .model
         .heads
         .iter()
-        .map(|h| (h.rail, plant.work.sampled_kinematics[h.point].position))
-        .collect();
-    let on_spans: Vec<_> = positions
-        .iter()
-        .map(|(rail, p)| rails.locate(*rail, guideway.locate(*rail, p).arc_length()))
-        .collect();
-    let mut forces = vec![0.0; m];
-    for at in on_spans.iter().flatten() {
-        rails.add_force(at, per_head, &mut forces);
-    }
-    // The motors' normal force pulls their reaction rails, on the same girders, down too.
-    let motor_force = plant.model.normal_force.force(gap);
-    for motor in &plant.model.motors {
-        let p = plant.work.sampled_kinematics[motor.point].position;
-        if let Some(at) = rails.locate(motor.rail, guideway.locate(motor.rail, &p).arc_length()) {
-            rails.add_force(&at, motor_force, &mut forces);
-        }
-    }
-    let (q, rest) = x[first..].split_at_mut(m);
-    rails.static_coordinates(&forces, q);
-    let at_rest = vec![0.0; m];
-    let mean: f64 =
-        on_spans.iter().flatten().map(|at| rails.deflection(at, 0.0, q, &at_rest).0).sum::<f64>()
-            / n as f64;
-    rest[..m].fill(0.0);
+        .map(|h| {
+            let p = position(h.point);
+            let location = guideway.locate(h.rail, &p);
+            let rails = spans.map(|s| &s.rails);
+            let irregularity = plant.model.irregularity.as_ref();
+            rail_offset(rails, irregularity, guideway, &location, &p, &at_rest, span_state).drop
+        })
+        .sum::<f64>()
+        / n as f64;
     x[2] -= mean;
     plant.work.gaps_valid = false;
 }
