@@ -96,6 +96,14 @@ pub fn export(
     out: &Path,
 ) -> Result<Exported, FmuError> {
     let scenario = Scenario::read(scenario_file).map_err(|e| FmuError::error(e.to_string()))?;
+    if let (ModelKind::Plant, Some(field)) = (options.model, scenario.non_ideal_rails()) {
+        return Err(FmuError::error(format!(
+            "{}: field `{field}`: the plant FMU takes rigid, ideal rails only so far (its state \
+             and exact Jacobian are the vehicle's alone); export the closed loop (`--model \
+             closed-loop`), which runs them",
+            scenario_file.display()
+        )));
+    }
     let binary = std::fs::read(&options.binary).map_err(|e| {
         FmuError::error(format!(
             "{}: cannot read the FMU binary: {e} (build it with `cargo build --release -p \

@@ -1,8 +1,7 @@
 //! The paper's straight ride over irregular rails (`guideway.irregularity`): what the magnets and
 //! their gap sensors see is the one drawn surface (the recorded air gaps are the rails' heights
 //! from the spectrum's sum of cosines less the working points' heights, at every row of a moving
-//! ride), the vehicle starts at the rails' mean height over its heads, and the rough rails shake
-//! the carriage more than the ideal ones.
+//! ride), and the rails, drawn apart, roll the carriage more than the ideal ones.
 
 use std::path::Path;
 
@@ -65,9 +64,11 @@ fn the_magnets_and_sensors_see_the_drawn_rails() {
         }
         assert!(worst < 1e-4 * rms, "{m}: the recorded gap is {worst:e} m off the rail");
     }
-    // The rough rails shake the carriage more than the ideal ones.
+    // The rails, drawn apart, roll the carriage: its lateral acceleration (along body axis 2,
+    // which tilts with it) is several times the ideal rails' (the vertical one is the lift-off's
+    // and the load steps' here, on both).
     let (r, i) = (rough.output.comfort, ideal.output.comfort);
-    assert!(r.vertical_weighted_rms > i.vertical_weighted_rms, "{r:?} {i:?}");
+    assert!(r.lateral_weighted_rms > 3.0 * i.lateral_weighted_rms, "{r:?} {i:?}");
 }
 
 #[test]

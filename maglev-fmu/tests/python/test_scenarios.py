@@ -1,7 +1,9 @@
 """Every shipped scenario exports, in both versions and as both models, to an FMU that
 `fmpy.validate_fmu` finds nothing wrong with and that runs: the rigid conveyor on the straight
-ride and levitating in the bend, and the sprung conveyor, a tree of bodies (24 states)."""
+ride and levitating in the bend, and the sprung conveyor, a tree of bodies (24 states); on
+flexible rails the closed loop (the plant FMU refuses them, saying so)."""
 
+import json
 import os
 import pathlib
 import subprocess
@@ -24,6 +26,13 @@ def test_every_scenario_exports_a_valid_fmu_that_runs(scenario, fmi, model, tmp_
         [MAGLEV, "fmu", str(scenario), "--out", str(out), "--fmi", fmi, "--model", model],
         capture_output=True, text=True,
     )
+    guideway = json.loads(scenario.read_text()).get("guideway", {})
+    non_ideal = [f for f in ("spans", "irregularity") if f in guideway]
+    if model == "plant" and non_ideal:
+        # The plant FMU refuses flexible or irregular rails, naming the file and the field.
+        assert done.returncode != 0
+        assert scenario.name in done.stderr and f"guideway.{non_ideal[0]}" in done.stderr, done.stderr
+        return
     assert done.returncode == 0, done.stderr
     assert validate_fmu(str(out)) == []
     description = read_model_description(str(out))
