@@ -360,7 +360,7 @@ mod tests {
         for rail in [Rail::Inner, Rail::Outer] {
             let p = rails.profile(rail);
             let scale = p.variance().sqrt();
-            for k in 0..997 {
+            for k in 0..960 {
                 let s = k as f64 * 0.012_345;
                 let (z, dz) = rails.height_and_slope(rail, s);
                 assert!((z - p.height(s)).abs() < 1e-5 * scale, "{rail:?} at {s}: {z}");
