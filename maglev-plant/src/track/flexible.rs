@@ -165,6 +165,9 @@ pub struct SpanPoint {
     pub span: usize,
     /// pi xi / L \[rad\], in \[0, pi\].
     pub phase: f64,
+    /// Its sine and cosine, from which every mode's shape follows (computed once: a ride
+    /// evaluates each head's shapes twice a stage, for its gap and for its force).
+    pub phase_sin_cos: (f64, f64),
     /// pi / L \[1/m\].
     pub wavenumber: f64,
 }
@@ -256,6 +259,7 @@ impl FlexibleRails {
             first_mode: (rail_index * self.spans.len() + k) * self.modes,
             span: k,
             phase,
+            phase_sin_cos: phase.sin_cos(),
             wavenumber: p.wavenumber,
         })
     }
@@ -266,7 +270,7 @@ impl FlexibleRails {
     #[inline]
     pub fn deflection(&self, at: &SpanPoint, arc_rate: f64, q: &[f64], qd: &[f64]) -> (f64, f64) {
         let (q, qd) = (&q[at.first_mode..][..self.modes], &qd[at.first_mode..][..self.modes]);
-        let mut shapes = ModeShapes::new(at.phase);
+        let mut shapes = ModeShapes::from_sin_cos(at.phase_sin_cos);
         let (mut w, mut rate) = (0.0, 0.0);
         for n in 0..self.modes {
             let (sin, cos) = shapes.next_pair();
@@ -282,7 +286,7 @@ impl FlexibleRails {
     #[inline]
     pub fn add_force(&self, at: &SpanPoint, force: f64, modal_forces: &mut [f64]) {
         let out = &mut modal_forces[at.first_mode..][..self.modes];
-        let mut shapes = ModeShapes::new(at.phase);
+        let mut shapes = ModeShapes::from_sin_cos(at.phase_sin_cos);
         for f in out {
             *f += force * shapes.next_pair().0;
         }
@@ -291,21 +295,31 @@ impl FlexibleRails {
     /// The modal accelerations: `qdd` = -2 zeta omega qd - omega^2 q + Q / M, for modal
     /// coordinates `q`, rates `qd` and modal forces `modal_forces` \[N\].
     pub fn accelerations(&self, q: &[f64], qd: &[f64], modal_forces: &[f64], qdd: &mut [f64]) {
-        let per_rail = self.spans.len() * self.modes;
-        for (i, out) in qdd.iter_mut().enumerate() {
-            let p = &self.spans[(i % per_rail) / self.modes];
-            let m = &p.modes[i % self.modes];
-            *out = -m.damping * qd[i] - m.stiffness * q[i] + p.inverse_modal_mass * modal_forces[i];
+        // Span by span (both rails' rows of spans in turn): no division per coordinate, which
+        // cost a third of a ride's time.
+        let m = self.modes;
+        let spans = q.chunks_exact(m).zip(qd.chunks_exact(m)).zip(modal_forces.chunks_exact(m));
+        for (j, (((q, qd), forces), out)) in spans.zip(qdd.chunks_exact_mut(m)).enumerate() {
+            let p = &self.spans[j % self.spans.len()];
+            for ((((out, mode), q), qd), force) in
+                out.iter_mut().zip(&p.modes).zip(q).zip(qd).zip(forces)
+            {
+                *out = -mode.damping * qd - mode.stiffness * q + p.inverse_modal_mass * force;
+            }
         }
     }
 
     /// The modal coordinates of the static deflection under modal forces `modal_forces`:
     /// q_n = Q_n / (M omega_n^2) \[m\], into `q`.
     pub fn static_coordinates(&self, modal_forces: &[f64], q: &mut [f64]) {
-        let per_rail = self.spans.len() * self.modes;
-        for (i, out) in q.iter_mut().enumerate() {
-            let p = &self.spans[(i % per_rail) / self.modes];
-            *out = p.inverse_modal_mass * modal_forces[i] / p.modes[i % self.modes].stiffness;
+        let m = self.modes;
+        for (j, (forces, out)) in
+            modal_forces.chunks_exact(m).zip(q.chunks_exact_mut(m)).enumerate()
+        {
+            let p = &self.spans[j % self.spans.len()];
+            for ((out, mode), force) in out.iter_mut().zip(&p.modes).zip(forces) {
+                *out = p.inverse_modal_mass * force / mode.stiffness;
+            }
         }
     }
 
@@ -317,7 +331,7 @@ impl FlexibleRails {
             Rail::Outer => 1,
         };
         let first = (rail_index * self.spans.len() + k) * self.modes;
-        let mut shapes = ModeShapes::new(fraction.clamp(0.0, 1.0) * PI);
+        let mut shapes = ModeShapes::from_sin_cos((fraction.clamp(0.0, 1.0) * PI).sin_cos());
         q[first..first + self.modes].iter().map(|q| q * shapes.next_pair().0).sum()
     }
 }
@@ -330,8 +344,9 @@ struct ModeShapes {
 }
 
 impl ModeShapes {
-    fn new(phase: f64) -> ModeShapes {
-        ModeShapes { step: phase.sin_cos(), current: (0.0, 1.0) }
+    /// The shapes at a phase phi from (sin phi, cos phi).
+    fn from_sin_cos(step: (f64, f64)) -> ModeShapes {
+        ModeShapes { step, current: (0.0, 1.0) }
     }
 
     /// (sin n phi, cos n phi) of the next n.

@@ -5,12 +5,11 @@
 use maglev_dynamics::{PointKinematics, Vector3};
 use maglev_plant::{
     drive::NormalForce, magnet::MagnetInput, magnet::MagnetModel, magnet::PlantMagnetOutput,
-    track::Contact, track::FlexibleRails, track::Guideway, track::IrregularRails, track::SpanPoint,
-    track::Stops,
+    track::Contact, track::FlexibleRails, track::Guideway, track::IrregularRails, track::Stops,
 };
 
 use super::error::SimError;
-use super::plant::{beyond_bounds, rail_offset, Head, Motor, Observation};
+use super::plant::{beyond_bounds, rail_offset, Head, Motor, Observation, RailOffset};
 use crate::scenario::DivergenceLimits;
 
 /// What acts on the body at one state, given the kinematics of the plant's stage points:
@@ -55,7 +54,7 @@ pub(super) struct Loads<'a> {
     /// The heads' modal forces \[N\] (a buffer).
     pub(super) modal_forces: &'a mut [f64],
     /// Where each head is on the spans, and the rail's deflection over it \[m\] (a buffer).
-    pub(super) head_spans: &'a mut [(Option<SpanPoint>, f64)],
+    pub(super) head_offsets: &'a mut [RailOffset],
 }
 
 impl Loads<'_> {
@@ -92,7 +91,7 @@ impl Loads<'_> {
                     &k.velocity,
                     self.span_state,
                 );
-                self.head_spans[i] = (offset.at, offset.deflection);
+                self.head_offsets[i] = offset;
                 gap -= offset.drop;
                 gap_rate -= offset.drop_rate;
             }
@@ -131,7 +130,7 @@ impl Loads<'_> {
                 / m.dflux_dcurrent_linkage;
             let stop = self.stops.force(contacts[i], input.air_gap, gap_rate);
             forces[head.point] = Vector3::new(0.0, m.guidance_force, m.lift_force + stop);
-            if let (Some(spans), (Some(at), _)) = (self.spans, &self.head_spans[i]) {
+            if let (Some(spans), Some(at)) = (self.spans, &self.head_offsets[i].at) {
                 spans.add_force(at, m.lift_force + stop, self.modal_forces);
             }
             if let Some(o) = obs.as_deref_mut() {
@@ -141,7 +140,7 @@ impl Loads<'_> {
                 o.guidance_force[i] = m.guidance_force;
                 o.stop_force[i] = stop;
                 o.rail_deflection[i] =
-                    if self.spans.is_some() { self.head_spans[i].1 } else { 0.0 };
+                    if self.spans.is_some() { self.head_offsets[i].deflection } else { 0.0 };
             }
         }
         let share =
@@ -152,7 +151,14 @@ impl Loads<'_> {
             // The reaction rail is on the support rail's girder: it sags with it, and the
             // motor's normal force pulls it down as a magnet's lift does.
             let mut on_span = None;
-            if self.spans.is_some() || self.irregularity.is_some() {
+            // A motor at a head's point under its rail (the conveyor's) shares its offset.
+            let at_head =
+                self.heads.iter().position(|h| h.slot == motor.slot && h.rail == motor.rail);
+            if let Some(i) = at_head.filter(|_| self.spans.is_some() || self.irregularity.is_some())
+            {
+                gap -= self.head_offsets[i].drop;
+                on_span = self.head_offsets[i].at;
+            } else if self.spans.is_some() || self.irregularity.is_some() {
                 let location = self.guideway.locate(motor.rail, &k.position);
                 let offset = rail_offset(
                     self.spans,

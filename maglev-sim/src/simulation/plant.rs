@@ -272,9 +272,8 @@ pub(super) struct Workspace {
     /// The heads' forces on the spans' modes at the state being evaluated \[N\] (one per
     /// modal coordinate; empty on rigid rails).
     pub(super) modal_forces: Vec<f64>,
-    /// Where each head is on the spans at the state being evaluated, and the rail's
-    /// deflection over it \[m\].
-    pub(super) head_spans: Vec<(Option<SpanPoint>, f64)>,
+    /// How the rail over each head departs from its ideal line at the state being evaluated.
+    pub(super) head_offsets: Vec<RailOffset>,
 }
 
 /// A tree's buffers: its state and equations, and the factors of M and the solution of eq. 2
@@ -469,7 +468,7 @@ impl Plant {
             span_state: &x[theta + n + 1..],
             span_rates,
             modal_forces: &mut self.work.modal_forces,
-            head_spans: &mut self.work.head_spans,
+            head_offsets: &mut self.work.head_offsets,
         };
         let sampled = self.work.gaps_valid && same_bits(&self.work.gaps_state, &x[..theta]);
         let engine_error = |e: maglev_dynamics::DynamicsError| match e {

@@ -17,8 +17,8 @@ use super::comfort_watch::ComfortWatch;
 use super::design::{design_for, total_mass};
 use super::error::SetupError;
 use super::plant::{
-    Dynamics, Head, HeldState, Motor, Observation, Plant, PlantModel, SpanStates, TreeBuffers,
-    Workspace,
+    Dynamics, Head, HeldState, Motor, Observation, Plant, PlantModel, RailOffset, SpanStates,
+    TreeBuffers, Workspace,
 };
 use super::record::schema;
 use super::run::{samples_and_every, Progress};
@@ -177,7 +177,7 @@ impl Simulation {
             },
             jacobian: None,
             modal_forces: vec![0.0; model.spans.as_ref().map_or(0, SpanStates::count)],
-            head_spans: vec![(None, 0.0); n],
+            head_offsets: vec![RailOffset::default(); n],
         };
         let mut plant = Plant { model, held, work, clamped_evaluations: 0 };
         let x = initial_state(scenario, &mut plant, &design, &mut controllers)?;
