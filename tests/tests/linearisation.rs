@@ -10,6 +10,9 @@ use maglev_geometry::Document;
 use maglev_sim::{controller_design, design_closed_loop, linearise_scenario, run, Scenario};
 use nalgebra::Complex;
 
+mod common;
+use common::fit_mode;
+
 fn scenario(name: &str) -> Scenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios").join(name);
     Scenario::read(&path).unwrap_or_else(|e| panic!("{e}"))
@@ -116,29 +119,6 @@ fn the_sprung_vehicles_closed_loop_holds_each_heads_two_mass_loop() {
     assert!(whole.spectral_radius < 1.0);
 }
 
-/// Fits a damped oscillation y_k ~ C r^k cos(w k dt + phi) + const to the samples `y` by
-/// linear prediction on their differences (which removes the constant): d_k+2 = c1 d_k+1 + c2
-/// d_k in least squares, r^2 = -c2, 2 r cos(w dt) = c1. Returns (decay rate, angular
-/// frequency) \[1/s, rad/s\].
-fn fit_mode(y: &[f64], dt: f64) -> (f64, f64) {
-    let d: Vec<f64> = y.windows(2).map(|w| w[1] - w[0]).collect();
-    let (mut s11, mut s12, mut s22, mut r1, mut r2) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for k in 0..d.len() - 2 {
-        let (a, b, t) = (d[k + 1], d[k], d[k + 2]);
-        s11 += a * a;
-        s12 += a * b;
-        s22 += b * b;
-        r1 += a * t;
-        r2 += b * t;
-    }
-    let det = s11 * s22 - s12 * s12;
-    let c1 = (r1 * s22 - r2 * s12) / det;
-    let c2 = (s11 * r2 - s12 * r1) / det;
-    let r = (-c2).sqrt();
-    let w = (c1 / (2.0 * r)).acos() / dt;
-    (-r.ln() / dt, w)
-}
-
 /// A 1 kg load put on the sprung conveyor levitating at rest, without sensor noise: after the
 /// fast modes have died out, the carriage's heave rings down at the slowest symmetric mode of
 /// the whole closed loop, whose decay rate and frequency the linearisation predicts to 5 %.
@@ -175,7 +155,8 @@ fn the_sprung_vehicles_slowest_mode_is_that_of_the_simulated_step() {
     // for 0.3 s.
     let y: Vec<f64> =
         t.iter().zip(&z).filter(|(&t, _)| (0.35..0.65).contains(&t)).map(|(_, z)| *z).collect();
-    let (decay, frequency) = fit_mode(&y, 1.0 / 5000.0);
+    let (growth, frequency) = fit_mode(&y, 1.0 / 5000.0);
+    let decay = -growth;
     let (predicted_decay, predicted_frequency) = (-slowest.re, slowest.im);
     assert!(
         (decay - predicted_decay).abs() < 0.05 * predicted_decay,

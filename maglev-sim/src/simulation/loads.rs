@@ -9,7 +9,7 @@ use maglev_plant::{
 };
 
 use super::error::SimError;
-use super::plant::{beyond_bounds, rail_offset, Head, Motor, Observation, RailOffset};
+use super::plant::{beyond_bounds, Head, Motor, Observation, RailOffset, RailSurface};
 use crate::scenario::DivergenceLimits;
 
 /// What acts on the body at one state, given the kinematics of the plant's stage points:
@@ -73,6 +73,12 @@ impl Loads<'_> {
         forces.fill(Vector3::zeros());
         let n = self.heads.len();
         // Every per-head slice cut to n once, so that the loops index without bounds checks.
+        let surface = RailSurface {
+            spans: self.spans,
+            irregularity: self.irregularity,
+            guideway: self.guideway,
+            span_state: self.span_state,
+        };
         let (inputs, rates) = (&mut self.magnet_inputs[..n], &mut self.head_rates[..n]);
         let thetas = &self.x[self.theta..self.theta + n];
         // Gaps, offsets and their rates at every head, then all magnets in one call.
@@ -81,16 +87,7 @@ impl Loads<'_> {
             let k = &kinematics[head.slot];
             let location = self.guideway.locate(head.rail, &k.position);
             let (mut gap, mut gap_rate) = (location.air_gap, -k.velocity.z);
-            if self.spans.is_some() || self.irregularity.is_some() {
-                let offset = rail_offset(
-                    self.spans,
-                    self.irregularity,
-                    self.guideway,
-                    &location,
-                    &k.position,
-                    &k.velocity,
-                    self.span_state,
-                );
+            if let Some(offset) = surface.offset(&location, k) {
                 self.head_offsets[i] = offset;
                 gap -= offset.drop;
                 gap_rate -= offset.drop_rate;
@@ -154,21 +151,13 @@ impl Loads<'_> {
             // A motor at a head's point under its rail (the conveyor's) shares its offset.
             let at_head =
                 self.heads.iter().position(|h| h.slot == motor.slot && h.rail == motor.rail);
-            if let Some(i) = at_head.filter(|_| self.spans.is_some() || self.irregularity.is_some())
-            {
-                gap -= self.head_offsets[i].drop;
-                on_span = self.head_offsets[i].at;
-            } else if self.spans.is_some() || self.irregularity.is_some() {
-                let location = self.guideway.locate(motor.rail, &k.position);
-                let offset = rail_offset(
-                    self.spans,
-                    self.irregularity,
-                    self.guideway,
-                    &location,
-                    &k.position,
-                    &k.velocity,
-                    self.span_state,
-                );
+            let offset = match at_head {
+                Some(i) if self.spans.is_some() || self.irregularity.is_some() => {
+                    Some(self.head_offsets[i])
+                }
+                _ => surface.offset(&self.guideway.locate(motor.rail, &k.position), k),
+            };
+            if let Some(offset) = offset {
                 gap -= offset.drop;
                 on_span = offset.at;
             }
@@ -192,6 +181,16 @@ impl Loads<'_> {
         Ok(())
     }
 
+    /// The rails as this evaluation sees them ([`RailSurface`]).
+    fn surface(&self) -> RailSurface<'_> {
+        RailSurface {
+            spans: self.spans,
+            irregularity: self.irregularity,
+            guideway: self.guideway,
+            span_state: self.span_state,
+        }
+    }
+
     /// The error of an evaluation that failed, as a head-by-head evaluation finds it: for
     /// each head in order its air gap, its magnet, its dpsi/dtheta. (The fast path checks all
     /// gaps, then evaluates all magnets, then checks all dpsi/dtheta; when several heads fail
@@ -209,17 +208,8 @@ impl Loads<'_> {
             let k = &kinematics[head.slot];
             let location = self.guideway.locate(head.rail, &k.position);
             let mut gap = location.air_gap;
-            if self.spans.is_some() || self.irregularity.is_some() {
-                gap -= rail_offset(
-                    self.spans,
-                    self.irregularity,
-                    self.guideway,
-                    &location,
-                    &k.position,
-                    &k.velocity,
-                    self.span_state,
-                )
-                .drop;
+            if let Some(offset) = self.surface().offset(&location, k) {
+                gap -= offset.drop;
             }
             if gap.is_nan() {
                 // Only a state (or an engine's kinematics) that is not a number gives one.

@@ -189,6 +189,39 @@ pub(super) struct RailOffset {
     pub(super) drop_rate: f64,
 }
 
+/// The rails' departures from their ideal lines as one evaluation sees them: the spans at
+/// their states (q then q') and the irregularity.
+#[derive(Clone, Copy)]
+pub(super) struct RailSurface<'a> {
+    pub(super) spans: Option<&'a FlexibleRails>,
+    pub(super) irregularity: Option<&'a IrregularRails>,
+    pub(super) guideway: &'a Guideway,
+    pub(super) span_state: &'a [f64],
+}
+
+impl RailSurface<'_> {
+    /// The [`RailOffset`] over a point at `location` moving as `k` ([`rail_offset`]); `None`
+    /// on rigid, ideal rails.
+    #[inline]
+    pub(super) fn offset(
+        &self,
+        location: &maglev_plant::track::RailLocation,
+        k: &maglev_dynamics::PointKinematics,
+    ) -> Option<RailOffset> {
+        (self.spans.is_some() || self.irregularity.is_some()).then(|| {
+            rail_offset(
+                self.spans,
+                self.irregularity,
+                self.guideway,
+                location,
+                &k.position,
+                &k.velocity,
+                self.span_state,
+            )
+        })
+    }
+}
+
 /// The [`RailOffset`] over a point at `location` moving at `velocity` \[m/s\], on the spans
 /// `spans` at states `span_state` (q then q') and the irregularity `irregularity`. A point in
 /// the bend moves along the rail's centre line at R / rho of its own tangential speed (R the
