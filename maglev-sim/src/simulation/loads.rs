@@ -148,14 +148,15 @@ impl Loads<'_> {
             // The reaction rail is on the support rail's girder: it sags with it, and the
             // motor's normal force pulls it down as a magnet's lift does.
             let mut on_span = None;
-            // A motor at a head's point under its rail (the conveyor's) shares its offset.
-            let at_head =
-                self.heads.iter().position(|h| h.slot == motor.slot && h.rail == motor.rail);
-            let offset = match at_head {
-                Some(i) if self.spans.is_some() || self.irregularity.is_some() => {
-                    Some(self.head_offsets[i])
+            // A motor at a head's point under its rail (the conveyor's) shares its offset; on
+            // rigid, ideal rails there is none to look for.
+            let offset = if self.spans.is_none() && self.irregularity.is_none() {
+                None
+            } else {
+                match self.heads.iter().position(|h| h.slot == motor.slot && h.rail == motor.rail) {
+                    Some(i) => Some(self.head_offsets[i]),
+                    None => surface.offset(&self.guideway.locate(motor.rail, &k.position), k),
                 }
-                _ => surface.offset(&self.guideway.locate(motor.rail, &k.position), k),
             };
             if let Some(offset) = offset {
                 gap -= offset.drop;
