@@ -256,12 +256,15 @@ impl RunMetrics {
         for metric in HEAD_METRICS {
             names.extend(heads.iter().map(|h| format!("{metric}.{h}")));
         }
-        let mut seen: Vec<&str> = Vec::new();
+        // How often each event has come so far: counted, not searched for (a timeline of 1e5
+        // alike events took 25 s to name by searching).
+        let mut seen: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
         let columns: Vec<String> = events
             .iter()
             .map(|&event| {
-                seen.push(event);
-                match seen.iter().filter(|&&e| e == event).count() {
+                let n = seen.entry(event).or_insert(0);
+                *n += 1;
+                match *n {
                     1 => event.to_string(),
                     n => format!("{event}_{n}"),
                 }
