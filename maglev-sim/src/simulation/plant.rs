@@ -781,25 +781,23 @@ impl Plant {
             );
         }
         let guideway = &self.model.guideway;
+        let spans = self.model.spans.as_ref();
+        let surface = RailSurface {
+            spans: spans.map(|s| &s.rails),
+            irregularity: self.model.irregularity.as_ref(),
+            guideway,
+            span_state: spans.map_or(&[][..], |s| &x[s.first..]),
+        };
+        let ideal = spans.is_none() && self.model.irregularity.is_none();
         work.head_gaps.clear();
         for h in &self.model.heads {
             let k = &work.sampled_kinematics[h.point];
             let (mut gap, mut rate) = (guideway.air_gap(&k.position), -k.velocity.z);
-            if self.model.spans.is_some() || self.model.irregularity.is_some() {
-                let location = guideway.locate(h.rail, &k.position);
-                let spans = self.model.spans.as_ref();
-                let span_state = spans.map_or(&[][..], |s| &x[s.first..]);
-                let offset = rail_offset(
-                    spans.map(|s| &s.rails),
-                    self.model.irregularity.as_ref(),
-                    guideway,
-                    &location,
-                    &k.position,
-                    &k.velocity,
-                    span_state,
-                );
-                gap -= offset.drop;
-                rate -= offset.drop_rate;
+            if !ideal {
+                if let Some(offset) = surface.offset(&guideway.locate(h.rail, &k.position), k) {
+                    gap -= offset.drop;
+                    rate -= offset.drop_rate;
+                }
             }
             work.head_gaps.push((gap, rate));
         }
