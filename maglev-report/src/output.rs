@@ -256,6 +256,7 @@ fn spans_json(spans: &[maglev_sim::SpanPeaks]) -> Value {
             "static_deflection": number(s.static_deflection),
             "dynamic_amplification": number(s.dynamic_amplification()),
             "peak_acceleration": number(s.acceleration),
+            "critical_speed": number(s.critical_speed),
         })).collect::<Vec<_>>(),
     })
 }

@@ -9,6 +9,11 @@
 //! - Otherwise (a sampling design, a grid over three or more): `margin.svg`, the margin against
 //!   each parameter in a panel of its own, and for two parameters or more `draws.svg`, a scatter
 //!   of the first two parameters' draws.
+//! - For every metric the study file's `figures` name: `METRIC.svg`, the metric against the
+//!   first parameter, one line per combination of the other parameters' values (a grid; a
+//!   sampling design's runs are dots), the runs outside the limits ringed in black, and, where
+//!   the figure names a `marks` column, a dashed vertical at each line's value of it (a span's
+//!   critical speed, say).
 
 use std::io;
 use std::path::{Path, PathBuf};
@@ -24,6 +29,18 @@ pub struct StudyFigureSpec {
     pub grid: bool,
     /// The study's `limits.min_gap_margin` \[m\], if it has one.
     pub min_gap_margin: Option<f64>,
+    /// The metrics to draw against the first parameter (a study file's `figures`).
+    pub metrics: Vec<MetricFigure>,
+}
+
+/// A figure of one metric against a study's first parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MetricFigure {
+    /// The metric's column in the results, e.g. `span_amplification`.
+    pub metric: String,
+    /// A column whose values are marked on the x axis, a dashed vertical per line in its
+    /// colour, e.g. `span_critical_speed` against a speed.
+    pub marks: Option<String>,
 }
 
 /// The rows of `results.csv` the figures draw: the parameters' values, the margin \[m\] (NaN
@@ -32,6 +49,8 @@ struct Rows {
     parameters: Vec<Vec<f64>>,
     margin: Vec<f64>,
     within: Vec<bool>,
+    /// The columns the metric figures draw, by name.
+    metrics: std::collections::HashMap<String, Vec<f64>>,
 }
 
 fn read_rows(results: &Path, spec: &StudyFigureSpec) -> io::Result<Rows> {
@@ -49,11 +68,20 @@ fn read_rows(results: &Path, spec: &StudyFigureSpec) -> io::Result<Rows> {
     let columns: Vec<usize> =
         spec.parameters.iter().map(|p| index(p)).collect::<io::Result<_>>()?;
     let (margin_at, within_at) = (index("min_margin")?, index("within_limits")?);
+    let mut wanted: Vec<&str> = Vec::new();
+    for figure in &spec.metrics {
+        wanted.extend(std::iter::once(figure.metric.as_str()).chain(figure.marks.as_deref()));
+    }
+    wanted.sort_unstable();
+    wanted.dedup();
+    let metric_columns: Vec<(&str, usize)> =
+        wanted.iter().map(|&name| index(name).map(|j| (name, j))).collect::<io::Result<_>>()?;
     let number = |text: &str| if text.is_empty() { Ok(f64::NAN) } else { text.parse::<f64>() };
     let mut rows = Rows {
         parameters: vec![Vec::new(); columns.len()],
         margin: Vec::new(),
         within: Vec::new(),
+        metrics: metric_columns.iter().map(|(name, _)| (name.to_string(), Vec::new())).collect(),
     };
     for (row, record) in reader.records().enumerate() {
         let record = record.map_err(|e| bad(e.to_string()))?;
@@ -66,11 +94,20 @@ fn read_rows(results: &Path, spec: &StudyFigureSpec) -> io::Result<Rows> {
         }
         rows.margin.push(number(field(margin_at)).unwrap_or(f64::NAN));
         rows.within.push(field(within_at) == "true");
+        for &(name, j) in &metric_columns {
+            // An empty cell is a metric that does not apply to the run (NaN).
+            let value = number(field(j)).map_err(|_| {
+                bad(format!("line {}: column `{name}`: not a number: {:?}", row + 2, field(j)))
+            })?;
+            rows.metrics.get_mut(name).expect("each wanted column has a list").push(value);
+        }
     }
     Ok(rows)
 }
 
 const PASS: Color = Color::GREEN;
+/// The lines of a metric's figure: the palette without red, which would read as a failure.
+const LINES: [Color; 5] = [Color::BLUE, Color::GREEN, Color::ORANGE, Color::PURPLE, Color::BROWN];
 const FAIL: Color = Color::RED;
 
 /// Writes the figures of `results` (a study's `results.csv`) into `out_dir`; returns the files.
@@ -116,6 +153,10 @@ pub fn study_figures(
                 write("draws", figure.to_svg(), figure.to_png())?;
             }
         }
+    }
+    for wanted in &spec.metrics {
+        let figure = metric_against(&rows, spec, wanted).with_size(900.0, 520.0);
+        write(&wanted.metric, figure.to_svg(), figure.to_png())?;
     }
     Ok(written)
 }
@@ -168,6 +209,118 @@ fn margin_against(rows: &Rows, spec: &StudyFigureSpec, k: usize) -> Figure {
     }
     figure.legend = Legend::Auto;
     figure
+}
+
+/// A metric against the first parameter (module documentation).
+fn metric_against(rows: &Rows, spec: &StudyFigureSpec, wanted: &MetricFigure) -> Figure {
+    let x = &rows.parameters[0];
+    let y = &rows.metrics[&wanted.metric];
+    let marks = wanted.marks.as_ref().map(|m| &rows.metrics[m]);
+    // The lines: the runs alike in every parameter but the first, in order of first
+    // appearance (a sampling design's runs are alike in none: one set of dots).
+    let mut lines: Vec<(Vec<u64>, Vec<usize>)> = Vec::new();
+    for i in 0..x.len() {
+        let key: Vec<u64> = if spec.grid {
+            rows.parameters[1..].iter().map(|p| p[i].to_bits()).collect()
+        } else {
+            Vec::new()
+        };
+        match lines.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, runs)) => runs.push(i),
+            None => lines.push((key, vec![i])),
+        }
+    }
+    let finite = |v: &mut dyn Iterator<Item = f64>| {
+        v.filter(|v| v.is_finite()).fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v), b.max(v)))
+    };
+    let (x_lo, x_hi) = finite(&mut x.iter().copied());
+    let (y_lo, y_hi) = finite(&mut y.iter().copied());
+    let mut title = format!("{} against {}", wanted.metric, spec.parameters[0]);
+    let mut figure = Figure::new(String::new(), spec.parameters[0].clone(), wanted.metric.clone());
+    if x_lo > x_hi || y_lo > y_hi {
+        figure.title = format!("{title}: no run has a value");
+        return figure;
+    }
+    // A mark a little beyond the runs widens the axis to show it; one far beyond is named in
+    // the title instead (it would squeeze the runs into a corner).
+    let reach = 0.5 * (x_hi - x_lo).max(x_hi.abs() * 1e-9);
+    let (mut axis_lo, mut axis_hi) = (x_lo, x_hi);
+    let mut beyond: Vec<String> = Vec::new();
+    let pad = 0.05 * (y_hi - y_lo).max(y_hi.abs() * 1e-3).max(1e-300);
+    let (y_axis_lo, y_axis_hi) = (y_lo - pad, y_hi + pad);
+    for (line, (key, runs)) in lines.iter().enumerate() {
+        let color = LINES[line % LINES.len()];
+        let label = spec.parameters[1..]
+            .iter()
+            .zip(key)
+            .map(|(name, bits)| format!("{name} = {}", short(f64::from_bits(*bits))))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let mut points: Vec<(f64, f64)> = runs.iter().map(|&i| (x[i], y[i])).collect();
+        points.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let dots = Style { line: LineStyle::Markers, ..Style::solid(color).with_width(3.0) };
+        if spec.grid {
+            figure.push(Series::from_points(label.clone(), &points, Style::solid(color)));
+            figure.push(Series::from_points("", &points, dots));
+        } else {
+            figure.push(Series::from_points(label.clone(), &points, dots));
+        }
+        let Some(marks) = marks else { continue };
+        let mut at: Vec<f64> = runs.iter().map(|&i| marks[i]).filter(|v| v.is_finite()).collect();
+        at.sort_by(f64::total_cmp);
+        at.dedup();
+        for v in at {
+            let name = wanted.marks.as_deref().unwrap_or_default();
+            if v < x_lo - reach || v > x_hi + reach {
+                let of = if label.is_empty() { String::new() } else { format!(" ({label})") };
+                beyond.push(format!("{name} {}{of}", short(v)));
+                continue;
+            }
+            (axis_lo, axis_hi) = (axis_lo.min(v), axis_hi.max(v));
+            figure.push(
+                Series::new(
+                    format!("{name} {}", short(v)),
+                    vec![v, v],
+                    vec![y_axis_lo, y_axis_hi],
+                    Style::dashed(color),
+                )
+                .with_autoscale(false),
+            );
+        }
+    }
+    let (fx, fy): (Vec<f64>, Vec<f64>) =
+        (0..x.len()).filter(|&i| !rows.within[i]).map(|i| (x[i], y[i])).unzip();
+    if !fx.is_empty() {
+        // A larger black dot under the line's own: a black ring round the run.
+        let ring = Style { line: LineStyle::Markers, ..Style::solid(Color::BLACK).with_width(5.5) };
+        figure.series.insert(0, Series::new("outside the limits", fx, fy, ring));
+    }
+    if !beyond.is_empty() {
+        title = format!("{title} (beyond the axis: {})", beyond.join("; "));
+    }
+    figure.title = title;
+    let x_pad = 0.03 * (axis_hi - axis_lo).max(axis_hi.abs() * 1e-9).max(1e-300);
+    figure.with_x_range(axis_lo - x_pad, axis_hi + x_pad).with_y_range(y_axis_lo, y_axis_hi)
+}
+
+/// A number as a legend or title shows it: four significant digits, in exponent form when large
+/// or small, without trailing zeros (`4.6e5`, `141.4`, `0.0025`).
+fn short(v: f64) -> String {
+    let trim = |text: &str| -> String {
+        if text.contains('.') {
+            text.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            text.to_string()
+        }
+    };
+    if v != 0.0 && (v.abs() >= 1e5 || v.abs() < 1e-3) {
+        let text = format!("{v:.3e}");
+        let (mantissa, exponent) = text.split_once('e').unwrap_or((&text, "0"));
+        format!("{}e{exponent}", trim(mantissa))
+    } else {
+        let decimals = (3 - v.abs().max(1e-3).log10().floor() as i32).max(0) as usize;
+        trim(&format!("{v:.decimals$}"))
+    }
 }
 
 /// The first two parameters' draws, inside and outside the limits.

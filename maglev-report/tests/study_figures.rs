@@ -51,6 +51,7 @@ fn a_grid_over_one_parameter_draws_the_margin_against_it_inside_its_axes() {
         parameters: vec!["load_mass".into()],
         grid: true,
         min_gap_margin: Some(5e-4),
+        metrics: Vec::new(),
     };
     let written = study_figures(&csv, dir.path(), &spec).unwrap();
     assert_eq!(names(&written), ["margin.svg", "margin.png"]);
@@ -96,6 +97,7 @@ fn a_grid_over_two_parameters_is_a_heat_map_with_the_failures_outlined() {
         parameters: vec!["mass".into(), "x".into()],
         grid: true,
         min_gap_margin: Some(5e-4),
+        metrics: Vec::new(),
     };
     study_figures(&csv, dir.path(), &spec).unwrap();
     let svg = std::fs::read_to_string(dir.path().join("margin.svg")).unwrap();
@@ -143,6 +145,7 @@ fn a_sampling_design_draws_the_margin_per_parameter_and_the_draws() {
         parameters: vec!["load_mass".into(), "load_x".into()],
         grid: false,
         min_gap_margin: Some(5e-4),
+        metrics: Vec::new(),
     };
     let written = study_figures(&csv, dir.path(), &spec).unwrap();
     assert_eq!(names(&written), ["margin.svg", "margin.png", "draws.svg", "draws.png"]);
@@ -152,4 +155,100 @@ fn a_sampling_design_draws_the_margin_per_parameter_and_the_draws() {
     let (outside, inside) = pixels_outside(&png, &[figure.plot_area()], 4, red);
     assert!(outside.is_empty(), "{:?}", &outside[..outside.len().min(5)]);
     assert!(inside > 100, "{inside}");
+}
+
+/// Writes a results.csv with a metric column and a marks column beside the margin.
+fn results_with(dir: &Path, names: &[&str], extra: &[&str], rows: &[(Vec<f64>, Vec<f64>, bool)]) {
+    let mut text = String::from("run");
+    for n in names.iter().chain(extra) {
+        text.push_str(&format!(",{n}"));
+    }
+    text.push_str(",min_margin,violations,status,within_limits\n");
+    for (i, (values, metrics, within)) in rows.iter().enumerate() {
+        text.push_str(&i.to_string());
+        for v in values.iter().chain(metrics) {
+            text.push_str(&format!(",{v}"));
+        }
+        text.push_str(&format!(",0.001,0,completed,{within}\n"));
+    }
+    std::fs::write(dir.join("results.csv"), text).unwrap();
+}
+
+#[test]
+fn a_metric_is_drawn_against_the_first_parameter_a_line_per_value_of_the_second_with_its_marks() {
+    let dir = tempfile::tempdir().unwrap();
+    // Two girders: the soft one's critical speed (60) a little past the speeds run (0 to 50),
+    // the stiff one's (500) far past them.
+    let mut rows = Vec::new();
+    for i in 0..6 {
+        let speed = 10.0 * i as f64;
+        for (stiffness, critical) in [(1.0, 60.0), (2.0, 500.0)] {
+            let amplification = 1.0 + 0.5 * speed / critical;
+            rows.push((vec![speed, stiffness], vec![amplification, critical], speed < 45.0));
+        }
+    }
+    results_with(dir.path(), &["speed", "stiffness"], &["amplification", "critical"], &rows);
+    let spec = StudyFigureSpec {
+        parameters: vec!["speed".into(), "stiffness".into()],
+        grid: true,
+        min_gap_margin: None,
+        metrics: vec![maglev_report::MetricFigure {
+            metric: "amplification".into(),
+            marks: Some("critical".into()),
+        }],
+    };
+    let written = study_figures(&dir.path().join("results.csv"), dir.path(), &spec).unwrap();
+    assert_eq!(
+        names(&written),
+        ["margin.svg", "margin.png", "amplification.svg", "amplification.png"]
+    );
+    let svg = std::fs::read_to_string(dir.path().join("amplification.svg")).unwrap();
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    let texts: Vec<String> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .filter_map(|n| n.text())
+        .map(|t| t.trim().to_string())
+        .collect();
+    let all = texts.join(" | ");
+    // A legend entry per girder and for the mark on the axis; the one far off is in the title.
+    for label in ["stiffness = 1", "stiffness = 2", "critical 60", "outside the limits"] {
+        assert!(texts.iter().any(|t| t == label), "no `{label}` in {all}");
+    }
+    assert!(all.contains("beyond the axis: critical 500 (stiffness = 2)"), "{all}");
+    // The runs outside the limits ringed: a black dot each, and one in the legend.
+    let rings = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("circle") && n.attribute("fill") == Some("#000000"))
+        .count();
+    assert_eq!(rings, rows.iter().filter(|r| !r.2).count() + 1);
+    // In the PNG: both lines inside the axes, and the soft girder's mark a dashed vertical in
+    // its colour (blue) right of its runs, covering most of the plot's height.
+    let png = std::fs::read(dir.path().join("amplification.png")).unwrap();
+    let area = maglev_report::Figure::new("t", "speed", "amplification")
+        .with_size(900.0, 520.0)
+        .plot_area();
+    let near = |colour: maglev_report::Color| {
+        move |p: &[u8]| {
+            p[0].abs_diff(colour.r) < 10
+                && p[1].abs_diff(colour.g) < 10
+                && p[2].abs_diff(colour.b) < 10
+        }
+    };
+    for colour in [maglev_report::Color::BLUE, maglev_report::Color::GREEN] {
+        let (outside, inside) = pixels_outside(&png, &[area], 4, near(colour));
+        assert!(outside.is_empty(), "{colour:?}: {:?}", &outside[..outside.len().min(5)]);
+        assert!(inside > 100, "{colour:?}: {inside} pixels");
+    }
+    let (w, h, img) = common::decode_png(&png);
+    let blue = near(maglev_report::Color::BLUE);
+    let column_count =
+        |x: usize| (0..h).filter(|&y| blue(&img[(y * w + x) * 3..(y * w + x) * 3 + 3])).count();
+    let (left, _, width, height) = area;
+    let right_edge = (left + width) as usize;
+    let tallest = (left as usize..right_edge).max_by_key(|&x| column_count(x)).unwrap();
+    assert!(column_count(tallest) as f64 > 0.5 * height as f64, "{}", column_count(tallest));
+    // 60 on an axis from about 0 to 60: the last few per cent of the plot's width.
+    let at = (tallest - left as usize) as f64 / width as f64;
+    assert!(at > 0.9, "the mark at {at} of the width");
 }

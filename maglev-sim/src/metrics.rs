@@ -3,7 +3,7 @@
 
 use crate::columns::{Column, Quantity, RecordedPoint};
 use crate::scenario::{EventKind, Scenario};
-use crate::simulation::{RideComfort, RunOutput};
+use crate::simulation::{RideComfort, RunOutput, SpanPeaks};
 use crate::violations::{levitation_windows, LEVITATION_BAND};
 
 /// Per head, what is watched while it levitates.
@@ -179,7 +179,6 @@ impl Metrics {
         }
     }
 
-    /// The heads' names, in column order.
     /// Per head in column order, its smallest and largest air gap while levitating \[m\]
     /// (`None` for a head that did not levitate): the one definition of levitating, which
     /// the metrics, the violations and `summary.json` share.
@@ -232,6 +231,7 @@ impl Metrics {
             .fold(f64::NAN, f64::min);
         let c = &output.comfort;
         values.extend(COMFORT_METRICS.map(|(_, of)| of(c)));
+        values.extend(span_metrics(&output.spans));
         values.push(min_margin);
         RunMetrics {
             names: RunMetrics::names(&self.heads(), &self.event_names),
@@ -249,8 +249,9 @@ impl RunMetrics {
     /// (each `.NAME`), per timeline event `peak_deviation.EVENT` and `settling_time.EVENT`
     /// named by the event (`settling_time.load_on`; the same event again `load_on_2`,
     /// `load_on_3`), the carriage's ride comfort (`weighted_rms_vertical`,
-    /// `weighted_rms_lateral`, `sperling_vertical`, `sperling_lateral`: [`RideComfort`]), then
-    /// `min_margin`. `events` are the timeline's events' names, in order.
+    /// `weighted_rms_lateral`, `sperling_vertical`, `sperling_lateral`: [`RideComfort`]), the
+    /// spans' peaks (`max_span_deflection`, `span_amplification`, `max_span_acceleration`,
+    /// `span_critical_speed`, NaN on rigid rails: see [`SpanPeaks`]), then `min_margin`. `events` are the timeline's events' names, in order.
     pub fn names(heads: &[String], events: &[&str]) -> Vec<String> {
         let mut names = Vec::new();
         for metric in HEAD_METRICS {
@@ -274,6 +275,7 @@ impl RunMetrics {
             names.extend(columns.iter().map(|event| format!("{metric}.{event}")));
         }
         names.extend(COMFORT_METRICS.map(|(name, _)| name.to_string()));
+        names.extend(SPAN_METRICS.map(str::to_string));
         names.push("min_margin".to_string());
         names
     }
@@ -303,6 +305,29 @@ const COMFORT_METRICS: [ComfortMetric; 4] = [
     ("sperling_vertical", |c| c.vertical_sperling),
     ("sperling_lateral", |c| c.lateral_sperling),
 ];
+
+/// The spans' metrics, by name, in order ([`span_metrics`]).
+const SPAN_METRICS: [&str; 4] =
+    ["max_span_deflection", "span_amplification", "max_span_acceleration", "span_critical_speed"];
+
+/// The spans' metrics of a run, in the order of [`SPAN_METRICS`] (all NaN on rigid rails): the
+/// deepest midspan deflection over the spans \[m\]; the dynamic amplification of that deepest
+/// span (its peak over its quasi-static peak, the quantity a span is designed by: a lightly
+/// touched span's ratio of two small numbers says little); the largest midspan acceleration
+/// \[m/s^2\]; and the smallest critical speed 2 f_1 L of the spans \[m/s\], where a single
+/// moving load would drive a span's first mode at resonance.
+fn span_metrics(spans: &[SpanPeaks]) -> [f64; 4] {
+    let deepest = spans.iter().max_by(|a, b| a.deflection.total_cmp(&b.deflection));
+    let fold = |of: fn(&SpanPeaks) -> f64, pick: fn(f64, f64) -> f64| {
+        spans.iter().map(of).fold(f64::NAN, pick)
+    };
+    [
+        deepest.map_or(f64::NAN, |s| s.deflection),
+        deepest.map_or(f64::NAN, SpanPeaks::dynamic_amplification),
+        fold(|s| s.acceleration, f64::max),
+        fold(|s| s.critical_speed, f64::min),
+    ]
+}
 
 const HEAD_METRICS: [&str; 8] = [
     "min_air_gap",

@@ -298,6 +298,40 @@ pub fn schema(study: &Study) -> Result<Schema, StudyError> {
     })
 }
 
+/// Every column the study's `figures` name is one of the results' metrics or parameters.
+fn check_figures(study: &Study, schema: &Schema) -> Result<(), StudyError> {
+    let known =
+        |name: &str| schema.metrics.iter().chain(&schema.parameters).any(|column| column == name);
+    for (i, figure) in study.format.figures.iter().enumerate() {
+        let columns = [("metric", Some(&figure.metric)), ("marks", figure.marks.as_ref())];
+        for (field, name) in columns {
+            let Some(name) = name.filter(|name| !known(name)) else { continue };
+            let near: Vec<&str> = schema
+                .metrics
+                .iter()
+                .chain(&schema.parameters)
+                .filter(|column| {
+                    let stem = |c: &str| c.split('.').next().unwrap_or_default().to_string();
+                    stem(column).contains(&stem(name)) || stem(name).contains(&stem(column))
+                })
+                .map(String::as_str)
+                .take(6)
+                .collect();
+            let hint = if near.is_empty() {
+                String::new()
+            } else {
+                format!(" (near: {})", near.join(", "))
+            };
+            return Err(StudyError::Design(format!(
+                "{}: field `figures[{i}].{field}`: the results have no column `{name}`{hint}; \
+                 docs/studies.md lists the metrics",
+                study.file.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// The files the base scenario reads (its `geometry`, its magnet's `table`), by the field that
 /// names them, with the SHA-256 of their bytes (`null` for a file that cannot be read): what a
 /// resumed study checks has not changed since the study started.
@@ -405,6 +439,7 @@ pub fn run_study(
     let shard = options.shard;
     let total = shard.runs_of(design.len());
     let schema = schema(study)?;
+    check_figures(study, &schema)?;
     let out = &options.out;
     let io = |what: &Path, e: std::io::Error| {
         StudyError::Files(format!("cannot write {}: {e}", what.display()))

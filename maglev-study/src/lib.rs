@@ -32,8 +32,8 @@ pub use pointer::set_value as set_pointer;
 pub use results::{read_csv, write_csv, write_parquet, ResultRow, Schema};
 pub use series::SeriesWriter;
 pub use study::{
-    DesignFormat, Distribution, LimitsFormat, Parameter, ParameterFormat, Study, StudyFormat,
-    Values, MAX_RUNS,
+    DesignFormat, Distribution, FigureFormat, LimitsFormat, Parameter, ParameterFormat, Study,
+    StudyFormat, Values, MAX_RUNS,
 };
 
 /// JSON as the project writes it: two-space indentation, a final newline.

@@ -27,6 +27,21 @@ pub struct StudyFormat {
     /// Pass/fail limits of every run.
     #[serde(default)]
     pub limits: LimitsFormat,
+    /// Metrics to draw against the first parameter, beside the margin's figure.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub figures: Vec<FigureFormat>,
+}
+
+/// A figure of one metric against the study's first parameter (`METRIC.svg` and `.png`).
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct FigureFormat {
+    /// The metric's column in the results, e.g. `span_amplification`.
+    pub metric: String,
+    /// A column of the results (a metric or a parameter) whose values are marked on the x axis
+    /// by a dashed vertical per line, e.g. `span_critical_speed` against the speed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub marks: Option<String>,
 }
 
 /// One parameter: a number of the scenario, by JSON Pointer, and its values.

@@ -23,6 +23,11 @@ fn the_readme_gives_the_load_envelope_the_study_finds() {
     let schema = maglev_study::schema(&study).unwrap();
     let rows = maglev_study::read_csv(&out.join("results.csv"), &schema).unwrap();
     let margin = schema.metrics.iter().position(|m| m == "min_margin").unwrap();
+    // Rigid rails: the spans' metrics are there, and empty in every row.
+    for name in ["max_span_deflection", "span_amplification", "span_critical_speed"] {
+        let column = schema.metrics.iter().position(|m| m == name).unwrap();
+        assert!(rows.iter().all(|r| r.metrics[column].is_nan()), "{name} on rigid rails");
+    }
     // The README's table: offset, largest load, its margin in mm.
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let table: Vec<(f64, f64, f64)> = readme

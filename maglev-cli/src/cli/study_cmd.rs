@@ -83,6 +83,14 @@ fn draw_results(study: &maglev_study::StudyFormat, out: &Path) -> String {
             .collect(),
         grid: matches!(study.design, maglev_study::DesignFormat::Grid),
         min_gap_margin: study.limits.min_gap_margin,
+        metrics: study
+            .figures
+            .iter()
+            .map(|f| maglev_report::MetricFigure {
+                metric: f.metric.clone(),
+                marks: f.marks.clone(),
+            })
+            .collect(),
     };
     // The results are written already: a figure that cannot be drawn is a warning, not a
     // failed study.

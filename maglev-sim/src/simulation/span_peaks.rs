@@ -20,6 +20,10 @@ pub struct SpanPeaks {
     /// Largest magnitude of the midspan's acceleration \[m/s^2\] (a deck acceleration limit's
     /// quantity: EN 1990 A2 allows 3.5 m/s^2 on ballasted railway bridges).
     pub acceleration: f64,
+    /// The span's critical speed 2 f_1 L = omega_1 L / pi \[m/s\]: a single load crossing it
+    /// this fast drives its first mode at resonance (Fryba's speed parameter
+    /// alpha = v / (2 f_1 L) = 1).
+    pub critical_speed: f64,
 }
 
 impl SpanPeaks {
@@ -49,6 +53,10 @@ impl SpanWatch {
             .flat_map(|(name, _)| {
                 (1..=rails.span_count()).map(move |k| SpanPeaks {
                     name: format!("{name}.{k}"),
+                    critical_speed: {
+                        let span = rails.span(k - 1);
+                        span.natural_frequency(1) * span.length() / std::f64::consts::PI
+                    },
                     deflection: 0.0,
                     time: f64::NAN,
                     static_deflection: 0.0,
