@@ -342,6 +342,73 @@ mod tests {
         );
     }
 
+    /// Welch's estimate (Hann window, segments of 512 samples overlapping by half) of the
+    /// one-sided PSD \[m^2 / (rad/m)\] of `z` sampled every `dx` \[m\], at the spatial
+    /// frequencies 2 pi k / (512 dx), k = 0 to 256; and the number of segments averaged.
+    fn welch(z: &[f64], dx: f64) -> (Vec<(f64, f64)>, usize) {
+        const N: usize = 512;
+        let window: Vec<f64> =
+            (0..N).map(|i| 0.5 * (1.0 - (2.0 * PI * i as f64 / N as f64).cos())).collect();
+        let power: f64 = window.iter().map(|w| w * w).sum();
+        let mut sums = vec![0.0; N / 2 + 1];
+        let mut segments = 0;
+        let mut start = 0;
+        while start + N <= z.len() {
+            let segment = &z[start..start + N];
+            for (k, sum) in sums.iter_mut().enumerate() {
+                let (mut re, mut im) = (0.0, 0.0);
+                for (i, (&zi, &wi)) in segment.iter().zip(&window).enumerate() {
+                    let angle = -2.0 * PI * (k * i % N) as f64 / N as f64;
+                    re += wi * zi * angle.cos();
+                    im += wi * zi * angle.sin();
+                }
+                *sum += re * re + im * im;
+            }
+            segments += 1;
+            start += N / 2;
+        }
+        // One-sided in cycles per metre: 2 dx |Z_k|^2 / sum w^2; per rad/m: over 2 pi.
+        let estimate = sums
+            .iter()
+            .enumerate()
+            .map(|(k, sum)| {
+                let omega = 2.0 * PI * k as f64 / (N as f64 * dx);
+                (omega, 2.0 * dx * sum / (power * segments as f64) / (2.0 * PI))
+            })
+            .collect();
+        (estimate, segments)
+    }
+
+    /// The drawn profile's sample spectrum is its PSD: Welch's estimate over 2 km of rail,
+    /// where the spectrum is smooth on the scale of the window's main lobe (2 to 10 rad/m, so
+    /// that the window's smoothing biases it by well under 1 %), bin by bin within 20 % and on
+    /// average over the bins within 3 %; for two seeds. (77 segments of a random process would
+    /// scatter by 12 % a bin; cosines of fixed amplitude and random phase scatter less, by the
+    /// interference of the 40 a bin holds: 0.90 to 1.10 measured, means 1.013 and 1.006. A
+    /// profile of amplitudes sqrt(S dOmega), half the power, fails.)
+    #[test]
+    fn the_drawn_profiles_sample_spectrum_is_its_density() {
+        let dx = 0.1;
+        for seed in [1, 2] {
+            // Components 0.0031 rad/m apart: the profile repeats only after 2 km.
+            let profile = RailProfile::draw(&LOW_DISTURBANCE, 0.5, 200.0, 4000, seed).unwrap();
+            let z: Vec<f64> = (0..20_000).map(|j| profile.height(j as f64 * dx)).collect();
+            let (estimate, segments) = welch(&z, dx);
+            assert_eq!(segments, 77);
+            let ratios: Vec<f64> = estimate
+                .iter()
+                .filter(|(omega, _)| (2.0..=10.0).contains(omega))
+                .map(|&(omega, s)| s / LOW_DISTURBANCE.density(omega))
+                .collect();
+            assert!(ratios.len() > 60, "{} bins", ratios.len());
+            for (k, r) in ratios.iter().enumerate() {
+                assert!((0.8..1.2).contains(r), "seed {seed}, bin {k}: estimate over density {r}");
+            }
+            let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
+            assert!((mean - 1.0).abs() < 0.03, "seed {seed}: mean ratio {mean}");
+        }
+    }
+
     /// The rails' tables give the sum of cosines' heights and slopes between their nodes, and
     /// the outer rail is another draw than the inner.
     #[test]
