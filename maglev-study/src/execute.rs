@@ -332,17 +332,15 @@ fn check_figures(study: &Study, schema: &Schema) -> Result<(), StudyError> {
     Ok(())
 }
 
-/// The files the base scenario reads (its `geometry`, its magnet's `table`), by the field that
-/// names them, with the SHA-256 of their bytes (`null` for a file that cannot be read): what a
-/// resumed study checks has not changed since the study started.
+/// The files the base scenario reads (its `geometry`, its magnet's `table`, its rails' measured
+/// `profile`), by the field that names them, with the SHA-256 of their bytes (`null` for a
+/// file that cannot be read): what a resumed study checks has not changed since the study
+/// started.
 pub fn input_digests(study: &Study) -> Value {
     use sha2::Digest;
     let base = study.scenario_file.parent().unwrap_or(Path::new("."));
     let mut digests = serde_json::Map::new();
-    for (field, path) in [
-        ("geometry", &study.scenario["geometry"]),
-        ("magnet.table", &study.scenario["magnet"]["table"]),
-    ] {
+    for (field, path) in crate::study::files_read(&study.scenario) {
         let Some(path) = path.as_str() else { continue };
         let digest = std::fs::read(base.join(path)).ok().map(|bytes| {
             sha2::Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect::<String>()

@@ -314,7 +314,18 @@ impl Study {
     }
 }
 
-/// Refuses a base scenario whose geometry or magnet table is not a regular file: every run
+/// The files a scenario reads besides itself, by the field that names them (relative to the
+/// scenario file, unless absolute): its `geometry`, its magnet's `table` and its rails'
+/// measured profile.
+pub(crate) fn files_read(scenario: &serde_json::Value) -> [(&'static str, &serde_json::Value); 3] {
+    [
+        ("geometry", &scenario["geometry"]),
+        ("magnet.table", &scenario["magnet"]["table"]),
+        ("guideway.irregularity.profile", &scenario["guideway"]["irregularity"]["profile"]),
+    ]
+}
+
+/// Refuses a base scenario whose geometry, magnet table or rail profile is not a regular file: every run
 /// reads them again (and the study takes their digest), which a pipe (a FIFO, `<(...)`) does
 /// not allow, and a read blocked on one ignores Ctrl-C.
 fn refuse_files_read_once(
@@ -322,9 +333,7 @@ fn refuse_files_read_once(
     scenario: &serde_json::Value,
 ) -> Result<(), InputError> {
     let base = scenario_file.parent().unwrap_or(Path::new("."));
-    for (field, path) in
-        [("geometry", &scenario["geometry"]), ("magnet.table", &scenario["magnet"]["table"])]
-    {
+    for (field, path) in files_read(scenario) {
         let Some(path) = path.as_str() else { continue };
         if let Ok(metadata) = std::fs::metadata(base.join(path)) {
             if !metadata.is_file() {

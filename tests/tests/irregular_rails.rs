@@ -92,3 +92,119 @@ fn an_irregularity_that_is_not_physical_is_refused_naming_its_field() {
         assert!(e.contains(reason), "{field}: {e}");
     }
 }
+
+/// Writes a profile CSV of `rows` (arc length, inner, outer) with a comment line on top.
+fn profile_csv(dir: &Path, rows: impl Iterator<Item = (f64, f64, f64)>) -> std::path::PathBuf {
+    let mut text =
+        String::from("# measured 2026-12-24, heights in m, up\narc_length,inner,outer\n");
+    for (s, inner, outer) in rows {
+        text.push_str(&format!("{s},{inner},{outer}\n"));
+    }
+    let path = dir.join("rails.csv");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// A measured profile (rows every 2 cm of two waves of 0.1 mm, a different one a rail, and a
+/// 50 um step at a joint of the inner rail) is the surface the magnets ride on: the recorded gaps
+/// are the waves' heights (and the step, past the joint) less the working points' at every row,
+/// to 1 % of the waves, but for the 3 cm about the joint.
+#[test]
+fn a_measured_profile_is_the_surface_the_magnets_ride_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let amplitude = 1e-4;
+    // The arc length of the step on the inner rail: the front right magnet passes it at 0.5 m
+    // of the 1 m ride (from 4.5 to 5.5 m), the rear right one does not reach it.
+    let joint = 5.0;
+    let step = 5e-5;
+    let inner = |s: f64| {
+        amplitude * (2.0 * std::f64::consts::PI * s / 0.8).sin()
+            + if s > joint { step } else { 0.0 }
+    };
+    let outer = |s: f64| amplitude * (2.0 * std::f64::consts::PI * s / 1.3).cos();
+    // The step: two rows 0.1 mm apart about the joint.
+    let mut rows: Vec<(f64, f64, f64)> = (0..=1200)
+        .map(|k| k as f64 * 0.02)
+        .filter(|s| (s - joint).abs() > 1e-3)
+        .map(|s| (s, inner(s), outer(s)))
+        .collect();
+    rows.push((joint - 5e-5, inner(joint - 5e-5), outer(joint - 5e-5)));
+    rows.push((joint + 5e-5, inner(joint + 5e-5), outer(joint + 5e-5)));
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let csv = profile_csv(dir.path(), rows.into_iter());
+    let (scenario, run) = straight_ride(Some(json!({ "profile": csv.to_string_lossy() })));
+    let column = |name: &str| run.record.column(name).unwrap();
+    let pose: Vec<Vec<f64>> =
+        ["x", "y", "z", "alpha", "beta", "gamma"].iter().map(|c| column(c)).collect();
+    let rail_height = scenario.guideway().params().rail_height;
+    for m in MAGNETS {
+        let point = scenario.geometry().points().iter().find(|p| p.name == m).unwrap();
+        let body = Vector3::from(point.position);
+        let left = point.position[1] > 0.0;
+        let gaps = column(&format!("air_gap.{m}"));
+        let (mut worst, mut crossed): (f64, bool) = (0.0, false);
+        for (k, gap) in gaps.iter().enumerate() {
+            let y = Vector6::from_fn(|i, _| pose[i][k]);
+            let p = Vector3::new(y[0], y[1], y[2]) + maglev_dynamics::rotation(&y) * body;
+            let s = p.x + 10.0;
+            // The left magnets run under the outer rail; by the joint the cubic takes the step
+            // over the 0.1 mm between its rows.
+            if !left && (s - joint).abs() < 0.03 {
+                crossed = true;
+                continue;
+            }
+            let height = if left { outer(s) } else { inner(s) };
+            worst = worst.max((gap - (rail_height + height - p.z)).abs());
+        }
+        assert!(worst < 1e-2 * amplitude, "{m}: the recorded gap is {worst:e} m off the rail");
+        assert!(m != "magnet_front_right" || crossed, "{m} never crossed the joint");
+    }
+    // Outside the rows the rail is held at the last height: the profile file's own rows are
+    // read back through the scenario.
+    let rails = scenario.irregularity().unwrap();
+    let (z, slope) = rails.height_and_slope(maglev_plant::track::Rail::Outer, 100.0);
+    assert_eq!((z, slope), (outer(24.0), 0.0));
+}
+
+#[test]
+fn a_profile_file_that_is_not_a_rail_is_refused_naming_the_file_the_line_and_the_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/straight-ride.json");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let scenario_with = |irregularity: Value| {
+        let mut s: Value = serde_json::from_str(&text).unwrap();
+        s["guideway"]["irregularity"] = irregularity;
+        let doc = Document::parse(&path, &s.to_string()).unwrap();
+        Scenario::from_document(&doc).map(|_| ()).unwrap_err().to_string()
+    };
+    let file = dir.path().join("rails.csv");
+    let profile = json!({ "profile": file.to_string_lossy() });
+    for (csv, wanted) in [
+        ("arc_length,inner,outer\n0,0,0\n1,0,0\n0.5,0,0\n", "line 4, column arc_length"),
+        ("arc_length,inner,outer\n0,0,0\n0.5,0,0\n1,0,0\n", ""),
+        ("arc_length,inner,outer\n0,0,0\n1,0.2,0\n", "line 3, column inner"),
+        ("arc_length,inner\n0,0\n1,0\n", "line 1"),
+        ("arc_length,height\n0,0\n", "at least two rows"),
+        ("arc_length,height\n0,0\n1,x\n", "line 3, column height`: not a number"),
+        ("arc_length,height,grade\n0,0,0\n1,0,0\n", "unknown column `grade`"),
+    ] {
+        std::fs::write(&file, csv).unwrap();
+        if wanted.is_empty() {
+            let mut s: Value = serde_json::from_str(&text).unwrap();
+            s["guideway"]["irregularity"] = profile.clone();
+            let doc = Document::parse(&path, &s.to_string()).unwrap();
+            Scenario::from_document(&doc).unwrap_or_else(|e| panic!("{csv}: {e}"));
+            continue;
+        }
+        let e = scenario_with(profile.clone());
+        assert!(e.contains("rails.csv"), "{csv}: {e}");
+        assert!(e.contains(wanted), "{csv}: {e}");
+    }
+    // A spectrum and a profile at once; a spectrum without its numbers; a file not there.
+    let e = scenario_with(json!({ "profile": file.to_string_lossy(), "roughness": 1e-7 }));
+    assert!(e.contains("guideway.irregularity.roughness") && e.contains("not both"), "{e}");
+    let e = scenario_with(json!({ "cutoff": 0.8, "roll_off": 0.02 }));
+    assert!(e.contains("guideway.irregularity.roughness") && e.contains("needs"), "{e}");
+    let e = scenario_with(json!({ "profile": "no-such-rails.csv" }));
+    assert!(e.contains("guideway.irregularity.profile") && e.contains("no-such-rails.csv"), "{e}");
+}

@@ -16,6 +16,8 @@ use std::f64::consts::PI;
 use rand_xoshiro::rand_core::{RngCore, SeedableRng};
 use rand_xoshiro::Xoshiro256StarStar;
 
+use std::path::{Path, PathBuf};
+
 use super::guideway::Rail;
 use maglev_geometry::{Field, InputError};
 
@@ -149,18 +151,19 @@ pub const MAX_TABLE_NODES: usize = 4_000_000;
 const MAX_TABLE_WORK: f64 = 2e9;
 
 /// The vertical irregularity of a guideway's rails as a guideway object writes it
-/// (`"irregularity"`; docs/formats.md): the spectrum, the band of wavelengths, the cosines per
-/// rail and the seed (the inner rail drawn with `seed`, the outer with `seed + 1`).
-#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+/// (`"irregularity"`; docs/formats.md): either a spectrum, the band of wavelengths, the cosines
+/// per rail and the seed (the inner rail drawn with `seed`, the outer with `seed + 1`), or a
+/// measured `profile` read from a CSV file.
+#[derive(Debug, Clone, PartialEq, Default, serde::Deserialize)]
 #[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct IrregularityFormat {
-    /// Roughness A \[m rad\].
-    pub roughness: f64,
-    /// Corner frequency Omega_c \[rad/m\].
-    pub cutoff: f64,
-    /// Corner frequency Omega_r \[rad/m\].
-    pub roll_off: f64,
+    /// Roughness A \[m rad\] (a spectrum needs it).
+    pub roughness: Option<f64>,
+    /// Corner frequency Omega_c \[rad/m\] (a spectrum needs it).
+    pub cutoff: Option<f64>,
+    /// Corner frequency Omega_r \[rad/m\] (a spectrum needs it).
+    pub roll_off: Option<f64>,
     /// Shortest wavelength drawn \[m\] (default 0.1 m).
     pub shortest_wavelength: Option<f64>,
     /// Longest wavelength drawn \[m\] (default 20 m).
@@ -169,20 +172,57 @@ pub struct IrregularityFormat {
     pub components: Option<usize>,
     /// Seed of the phases (default 1).
     pub seed: Option<u64>,
+    /// A measured profile instead of a spectrum: a CSV file (relative to the scenario file) of
+    /// `arc_length` \[m\] and the heights \[m, up\] of both rails (`height`) or of each
+    /// (`inner`, `outer`), rows in increasing arc length ([`MeasuredProfile`]).
+    pub profile: Option<String>,
 }
 
 impl IrregularityFormat {
     /// Both rails' profiles, tabulated over their lengths `rail_lengths` \[m\] (inner, outer);
-    /// `at` is the irregularity object in its file.
+    /// `at` is the irregularity object in its file (a relative `profile` is read from beside
+    /// that file).
     pub fn check(
         &self,
         at: &Field<'_>,
         rail_lengths: [f64; 2],
     ) -> Result<IrregularRails, InputError> {
+        let spectrum_fields = [
+            ("roughness", self.roughness),
+            ("cutoff", self.cutoff),
+            ("roll_off", self.roll_off),
+            ("shortest_wavelength", self.shortest_wavelength),
+            ("longest_wavelength", self.longest_wavelength),
+        ];
+        if let Some(file) = &self.profile {
+            let given = spectrum_fields.iter().find(|(_, v)| v.is_some()).map(|(name, _)| *name);
+            let given = given.or(self.components.map(|_| "components"));
+            let given = given.or(self.seed.map(|_| "seed"));
+            if let Some(name) = given {
+                return Err(at.child(name).error(
+                    "a measured `profile` is the rails as they are: give it or a spectrum, not \
+                     both",
+                ));
+            }
+            let path = relative_to(at.document().file(), file);
+            let [inner, outer] =
+                at.child("profile").named_file(&path, MeasuredProfile::read(&path))?;
+            return Ok(IrregularRails {
+                profiles: None,
+                tables: [RailTable::Measured(inner), RailTable::Measured(outer)],
+            });
+        }
+        let needed = |name: &str, value: Option<f64>| {
+            value.ok_or_else(|| {
+                at.child(name).error(format!(
+                    "a spectrum needs `{name}` (or give the rails as a measured `profile`)"
+                ))
+            })
+        };
         let spectrum = IrregularitySpectrum {
-            roughness: self.roughness,
-            cutoff: self.cutoff,
-            roll_off: self.roll_off,
+            roughness: needed("roughness", self.roughness)?,
+            cutoff: needed("cutoff", self.cutoff)?,
+            roll_off: needed("roll_off", self.roll_off)?,
         };
         let shortest = self.shortest_wavelength.unwrap_or(DEFAULT_SHORTEST_WAVELENGTH);
         let longest = self.longest_wavelength.unwrap_or(DEFAULT_LONGEST_WAVELENGTH);
@@ -221,11 +261,241 @@ impl IrregularityFormat {
         let inner = draw(seed)?;
         let outer = draw(seed.wrapping_add(1))?;
         let tables = [
-            SampledProfile::new(&inner, spacing, nodes[0]),
-            SampledProfile::new(&outer, spacing, nodes[1]),
+            RailTable::Drawn(SampledProfile::new(&inner, spacing, nodes[0])),
+            RailTable::Drawn(SampledProfile::new(&outer, spacing, nodes[1])),
         ];
-        Ok(IrregularRails { profiles: [inner, outer], tables })
+        Ok(IrregularRails { profiles: Some([inner, outer]), tables })
     }
+}
+
+/// `file` as named in the file `base`: beside `base` unless absolute.
+fn relative_to(base: &Path, file: &str) -> PathBuf {
+    let path = Path::new(file);
+    if path.is_absolute() {
+        path.to_path_buf()
+    } else {
+        base.parent().unwrap_or(Path::new(".")).join(path)
+    }
+}
+
+/// The most rows a measured profile may have.
+pub const MAX_PROFILE_ROWS: usize = MAX_TABLE_NODES;
+/// The largest height a measured profile may give \[m\]: anything larger is no irregularity
+/// of a rail a magnet holds to within millimetres (a profile written in mm, most likely).
+pub const MAX_PROFILE_HEIGHT: f64 = 0.05;
+
+/// A rail's measured profile: heights at arc lengths in increasing order, read between them by
+/// the shape-preserving piecewise cubic (Fritsch and Carlson's slopes, as PCHIP: no overshoot
+/// at a step, so a step at a rail joint is two rows close together), held at the first and last
+/// height beyond the rows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeasuredProfile {
+    arc_lengths: Vec<f64>,
+    heights: Vec<f64>,
+    slopes: Vec<f64>,
+}
+
+impl MeasuredProfile {
+    /// A profile through `heights` \[m\] at `arc_lengths` \[m\] (at least two, strictly
+    /// increasing, all finite: the caller checks).
+    fn new(arc_lengths: Vec<f64>, heights: Vec<f64>) -> MeasuredProfile {
+        let n = heights.len();
+        let secant =
+            |i: usize| (heights[i + 1] - heights[i]) / (arc_lengths[i + 1] - arc_lengths[i]);
+        let mut slopes = vec![0.0; n];
+        slopes[0] = secant(0);
+        slopes[n - 1] = secant(n - 2);
+        for i in 1..n - 1 {
+            let (d0, d1) = (secant(i - 1), secant(i));
+            // Zero at a local extremum or a flat piece; else the weighted harmonic mean of the
+            // secants, which keeps the cubic within the neighbouring heights.
+            if d0 * d1 > 0.0 {
+                let (h0, h1) =
+                    (arc_lengths[i] - arc_lengths[i - 1], arc_lengths[i + 1] - arc_lengths[i]);
+                let (w0, w1) = (2.0 * h1 + h0, h1 + 2.0 * h0);
+                slopes[i] = (w0 + w1) / (w0 / d0 + w1 / d1);
+            }
+        }
+        MeasuredProfile { arc_lengths, heights, slopes }
+    }
+
+    /// Reads a profile CSV file (docs/formats.md): the inner and the outer rail's profiles.
+    pub fn read(path: &Path) -> Result<[MeasuredProfile; 2], InputError> {
+        let text = maglev_geometry::read_text(path)?;
+        MeasuredProfile::from_csv_str(path, &text)
+    }
+
+    /// Parses a profile CSV from text; `file` names it in errors.
+    pub fn from_csv_str(file: &Path, text: &str) -> Result<[MeasuredProfile; 2], InputError> {
+        let err = |field: String, reason: String| InputError::new(file, field, reason);
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        // Comment lines become empty lines: the others keep their line numbers.
+        let uncommented: String = text
+            .split_inclusive('\n')
+            .map(|l| if l.trim_start().starts_with('#') { "\n" } else { l })
+            .collect();
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .trim(csv::Trim::All)
+            .from_reader(uncommented.as_bytes());
+        let mut records = reader.records().filter_map(|r| match r {
+            Ok(rec) if rec.iter().all(str::is_empty) => None,
+            Ok(rec) => Some(Ok((rec.position().map_or(0, |p| p.line()), rec))),
+            Err(e) => Some(Err(e)),
+        });
+        let csv_error = |e: csv::Error| {
+            let line = e.position().map_or(String::new(), |p| format!("line {}", p.line()));
+            err(line, format!("not valid CSV: {e}"))
+        };
+        const EXPECTED: &str = "`arc_length,height` or `arc_length,inner,outer`";
+        let Some(first) = records.next() else {
+            return Err(err(String::new(), format!("empty file: expected a header {EXPECTED}")));
+        };
+        let (header_line, header) = first.map_err(csv_error)?;
+        let names: Vec<&str> = header.iter().collect();
+        let find = |name: &str| names.iter().position(|n| *n == name);
+        for (k, name) in names.iter().enumerate() {
+            if !["arc_length", "height", "inner", "outer"].contains(name) {
+                return Err(err(
+                    format!("line {header_line}"),
+                    format!("unknown column `{name}` in the header (expected {EXPECTED})"),
+                ));
+            }
+            if names[..k].contains(name) {
+                return Err(err(
+                    format!("line {header_line}"),
+                    format!("column `{name}` appears twice"),
+                ));
+            }
+        }
+        let columns: [usize; 3] =
+            match (find("arc_length"), find("height"), find("inner"), find("outer")) {
+                (Some(s), Some(h), None, None) => [s, h, h],
+                (Some(s), None, Some(i), Some(o)) => [s, i, o],
+                _ => {
+                    return Err(err(
+                        format!("line {header_line}"),
+                        format!("the header must be {EXPECTED} (heights of both rails or of each)"),
+                    ))
+                }
+            };
+        let mut arc_lengths = Vec::new();
+        let mut heights: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
+        for record in records {
+            let (line, fields) = record.map_err(csv_error)?;
+            if fields.len() != names.len() {
+                return Err(err(
+                    format!("line {line}"),
+                    format!("expected {} values, found {}", names.len(), fields.len()),
+                ));
+            }
+            if arc_lengths.len() == MAX_PROFILE_ROWS {
+                return Err(err(
+                    format!("line {line}"),
+                    format!("more than {MAX_PROFILE_ROWS} rows"),
+                ));
+            }
+            let mut row = [0.0; 3];
+            for (value, &c) in row.iter_mut().zip(&columns) {
+                let (name, s) = (names[c], &fields[c]);
+                *value = match s.parse::<f64>() {
+                    Ok(x) if x.is_finite() => x,
+                    Ok(_) => {
+                        return Err(err(
+                            format!("line {line}, column {name}"),
+                            "not a finite number".into(),
+                        ))
+                    }
+                    Err(_) => {
+                        return Err(err(
+                            format!("line {line}, column {name}"),
+                            format!("not a number: \"{s}\""),
+                        ))
+                    }
+                };
+            }
+            if let Some(&before) = arc_lengths.last() {
+                if row[0] <= before {
+                    return Err(err(
+                        format!("line {line}, column arc_length"),
+                        format!(
+                            "{} m is not beyond the row before ({} m): the rows go in increasing \
+                             arc length",
+                            row[0], before
+                        ),
+                    ));
+                }
+            }
+            for (k, &h) in row[1..].iter().enumerate() {
+                if h.abs() > MAX_PROFILE_HEIGHT {
+                    return Err(err(
+                        format!("line {line}, column {}", names[columns[k + 1]]),
+                        format!(
+                            "a height of {h} m is no rail irregularity (at most {MAX_PROFILE_HEIGHT} m \
+                             either way; heights are in m, not mm)"
+                        ),
+                    ));
+                }
+            }
+            arc_lengths.push(row[0]);
+            heights[0].push(row[1]);
+            heights[1].push(row[2]);
+        }
+        if arc_lengths.len() < 2 {
+            return Err(err(
+                String::new(),
+                format!("a profile needs at least two rows, found {}", arc_lengths.len()),
+            ));
+        }
+        let [inner, outer] = heights;
+        Ok([
+            MeasuredProfile::new(arc_lengths.clone(), inner),
+            MeasuredProfile::new(arc_lengths, outer),
+        ])
+    }
+
+    /// (z, dz/ds) at arc length `s` \[m\]: the cubic between the rows about `s`, the end's
+    /// height (and no slope) beyond the rows.
+    #[inline]
+    pub fn height_and_slope(&self, s: f64) -> (f64, f64) {
+        let last = self.heights.len() - 1;
+        if s <= self.arc_lengths[0] {
+            return (self.heights[0], 0.0);
+        }
+        if s >= self.arc_lengths[last] {
+            return (self.heights[last], 0.0);
+        }
+        let i = self.arc_lengths.partition_point(|&a| a <= s) - 1;
+        let h = self.arc_lengths[i + 1] - self.arc_lengths[i];
+        let t = (s - self.arc_lengths[i]) / h;
+        hermite(t, h, [self.heights[i], self.heights[i + 1]], [self.slopes[i], self.slopes[i + 1]])
+    }
+}
+
+/// The cubic Hermite interpolant on an interval of length `h` \[m\] with end heights `z` and
+/// slopes `m`, at the fraction `t` of it: (z, dz/ds).
+#[inline]
+fn hermite(t: f64, h: f64, z: [f64; 2], m: [f64; 2]) -> (f64, f64) {
+    let (m0, m1) = (m[0] * h, m[1] * h);
+    let (t2, t3) = (t * t, t * t * t);
+    let value = (2.0 * t3 - 3.0 * t2 + 1.0) * z[0]
+        + (t3 - 2.0 * t2 + t) * m0
+        + (-2.0 * t3 + 3.0 * t2) * z[1]
+        + (t3 - t2) * m1;
+    let rate = ((6.0 * t2 - 6.0 * t) * z[0]
+        + (3.0 * t2 - 4.0 * t + 1.0) * m0
+        + (-6.0 * t2 + 6.0 * t) * z[1]
+        + (3.0 * t2 - 2.0 * t) * m1)
+        / h;
+    (value, rate)
+}
+
+/// How a rail's heights are looked up: the table of a drawn profile, or a measured one.
+#[derive(Debug, Clone, PartialEq)]
+enum RailTable {
+    Drawn(SampledProfile),
+    Measured(MeasuredProfile),
 }
 
 /// A profile's heights and slopes at evenly spaced arc lengths from 0, evaluated between them
@@ -254,20 +524,12 @@ impl SampledProfile {
         let u = (s / self.spacing).clamp(0.0, last as f64);
         let i = (u as usize).min(last - 1);
         let t = u - i as f64;
-        let h = self.spacing;
-        let (z0, z1) = (self.heights[i], self.heights[i + 1]);
-        let (m0, m1) = (self.slopes[i] * h, self.slopes[i + 1] * h);
-        let (t2, t3) = (t * t, t * t * t);
-        let z = (2.0 * t3 - 3.0 * t2 + 1.0) * z0
-            + (t3 - 2.0 * t2 + t) * m0
-            + (-2.0 * t3 + 3.0 * t2) * z1
-            + (t3 - t2) * m1;
-        let dz = ((6.0 * t2 - 6.0 * t) * z0
-            + (3.0 * t2 - 4.0 * t + 1.0) * m0
-            + (-6.0 * t2 + 6.0 * t) * z1
-            + (3.0 * t2 - 2.0 * t) * m1)
-            / h;
-        (z, dz)
+        hermite(
+            t,
+            self.spacing,
+            [self.heights[i], self.heights[i + 1]],
+            [self.slopes[i], self.slopes[i + 1]],
+        )
     }
 }
 
@@ -276,20 +538,25 @@ impl SampledProfile {
 /// sensor.
 #[derive(Debug, Clone, PartialEq)]
 pub struct IrregularRails {
-    profiles: [RailProfile; 2],
-    tables: [SampledProfile; 2],
+    /// The sums of cosines the tables were made from (none for measured rails).
+    profiles: Option<[RailProfile; 2]>,
+    tables: [RailTable; 2],
 }
 
 impl IrregularRails {
     /// The height z \[m, up\] and slope dz/ds \[-\] of `rail` at its arc length `s` \[m\].
     #[inline]
     pub fn height_and_slope(&self, rail: Rail, s: f64) -> (f64, f64) {
-        self.tables[rail_index(rail)].height_and_slope(s)
+        match &self.tables[rail_index(rail)] {
+            RailTable::Drawn(table) => table.height_and_slope(s),
+            RailTable::Measured(profile) => profile.height_and_slope(s),
+        }
     }
 
-    /// The sum of cosines `rail` is tabulated from (its exact heights).
-    pub fn profile(&self, rail: Rail) -> &RailProfile {
-        &self.profiles[rail_index(rail)]
+    /// The sum of cosines `rail` is tabulated from (its exact heights), if it was drawn from a
+    /// spectrum (`None` for a measured profile).
+    pub fn profile(&self, rail: Rail) -> Option<&RailProfile> {
+        self.profiles.as_ref().map(|p| &p[rail_index(rail)])
     }
 }
 
@@ -414,18 +681,19 @@ mod tests {
     #[test]
     fn the_tabulated_rails_are_the_profiles() {
         let format = IrregularityFormat {
-            roughness: LOW_DISTURBANCE.roughness,
-            cutoff: LOW_DISTURBANCE.cutoff,
-            roll_off: LOW_DISTURBANCE.roll_off,
+            roughness: Some(LOW_DISTURBANCE.roughness),
+            cutoff: Some(LOW_DISTURBANCE.cutoff),
+            roll_off: Some(LOW_DISTURBANCE.roll_off),
             shortest_wavelength: Some(0.2),
             longest_wavelength: Some(30.0),
             components: Some(300),
             seed: Some(5),
+            profile: None,
         };
         let doc = maglev_geometry::Document::parse(std::path::Path::new("g.json"), "{}").unwrap();
         let rails = format.check(&doc.top().child("irregularity"), [12.0, 14.0]).unwrap();
         for rail in [Rail::Inner, Rail::Outer] {
-            let p = rails.profile(rail);
+            let p = rails.profile(rail).unwrap();
             let scale = p.variance().sqrt();
             for k in 0..960 {
                 let s = k as f64 * 0.012_345;
@@ -439,9 +707,38 @@ mod tests {
         let bad = IrregularityFormat { shortest_wavelength: Some(50.0), ..format.clone() };
         let e = bad.check(&doc.top().child("irregularity"), [12.0, 14.0]).unwrap_err();
         assert!(e.to_string().contains("irregularity.shortest_wavelength"), "{e}");
-        let bad = IrregularityFormat { roll_off: -1.0, ..format };
+        let bad = IrregularityFormat { roll_off: Some(-1.0), ..format };
         let e = bad.check(&doc.top().child("irregularity"), [12.0, 14.0]).unwrap_err();
         assert!(e.to_string().contains("irregularity.roll_off"), "{e}");
+    }
+
+    /// A measured profile passes through its rows, is exact on a straight line, and takes a
+    /// step (two rows close together) without overshooting it on either side.
+    #[test]
+    fn a_measured_profile_goes_through_its_rows_and_does_not_overshoot_a_step() {
+        let file = Path::new("rails.csv");
+        let text = "arc_length,height\n0,0\n1,0.001\n2,0.002\n2.0001,0.003\n3,0.003\n4,0.003\n";
+        let [inner, outer] = MeasuredProfile::from_csv_str(file, text).unwrap();
+        assert_eq!(inner, outer);
+        for (s, z) in [(0.0, 0.0), (1.0, 0.001), (2.0, 0.002), (2.0001, 0.003), (4.0, 0.003)] {
+            assert_eq!(inner.height_and_slope(s).0, z, "at {s} m");
+        }
+        // The rise of 1 mm per m is a line: between rows whose neighbours are on it too, the
+        // cubic keeps it (the next piece bends toward the step's slope, as PCHIP does).
+        for k in 1..=100 {
+            let s = 0.01 * k as f64;
+            let (z, slope) = inner.height_and_slope(s);
+            assert!((z - 0.001 * s).abs() < 1e-15 && (slope - 0.001).abs() < 1e-12, "at {s}: {z}");
+        }
+        for k in 0..=1000 {
+            let s = 2.0 + 1.0001e-7 * k as f64;
+            let z = inner.height_and_slope(s).0;
+            assert!((0.002..=0.003).contains(&z), "at {s}: {z}");
+        }
+        for k in 0..=100 {
+            let s = 2.0001 + 0.02 * k as f64;
+            assert!(inner.height_and_slope(s).0 <= 0.003 + 1e-18, "after the step, at {s}");
+        }
     }
 
     #[test]

@@ -24,9 +24,9 @@ pub use guideway::{
     DEFAULT_EXIT_LENGTH, DEFAULT_INNER_RADIUS, DEFAULT_OUTER_RADIUS, DEFAULT_RAIL_HEIGHT,
 };
 pub use irregularity::{
-    InvalidIrregularity, IrregularRails, IrregularityFormat, IrregularitySpectrum, RailProfile,
-    DEFAULT_LONGEST_WAVELENGTH, DEFAULT_PROFILE_COMPONENTS, DEFAULT_SHORTEST_WAVELENGTH,
-    MAX_PROFILE_COMPONENTS, MAX_TABLE_NODES,
+    InvalidIrregularity, IrregularRails, IrregularityFormat, IrregularitySpectrum, MeasuredProfile,
+    RailProfile, DEFAULT_LONGEST_WAVELENGTH, DEFAULT_PROFILE_COMPONENTS,
+    DEFAULT_SHORTEST_WAVELENGTH, MAX_PROFILE_COMPONENTS, MAX_TABLE_NODES,
 };
 pub use span::{dynamic_amplification, moving_load_modes, InvalidSpan, Span, MAX_SPAN_MODES};
 pub use stops::{Contact, Stops};
