@@ -1,7 +1,9 @@
 //! The paper's straight ride over irregular rails (`guideway.irregularity`): what the magnets and
 //! their gap sensors see is the one drawn surface (the recorded air gaps are the rails' heights
 //! from the spectrum's sum of cosines less the working points' heights, at every row of a moving
-//! ride), and the rails, drawn apart, roll the carriage more than the ideal ones.
+//! ride), and the rails, drawn apart, roll the carriage more than the ideal ones; the same for a
+//! measured profile read from CSV (a joint's step included) and for rails shifted sideways by a
+//! lateral spectrum (the recorded lateral offsets).
 
 use std::path::Path;
 
@@ -91,6 +93,12 @@ fn an_irregularity_that_is_not_physical_is_refused_naming_its_field() {
         assert!(e.contains(&format!("guideway.irregularity.{field}")), "{field}: {e}");
         assert!(e.contains(reason), "{field}: {e}");
     }
+    let mut s: Value = serde_json::from_str(&text).unwrap();
+    s["guideway"]["irregularity"] =
+        json!({ "lateral": { "roughness": 4e-7, "cutoff": -0.8, "roll_off": 0.02 } });
+    let doc = Document::parse(&path, &s.to_string()).unwrap();
+    let e = Scenario::from_document(&doc).unwrap_err().to_string();
+    assert!(e.contains("guideway.irregularity.lateral.cutoff") && e.contains("positive"), "{e}");
 }
 
 /// Writes a profile CSV of `rows` (arc length, inner, outer) with a comment line on top.
@@ -207,4 +215,45 @@ fn a_profile_file_that_is_not_a_rail_is_refused_naming_the_file_the_line_and_the
     assert!(e.contains("guideway.irregularity.roughness") && e.contains("needs"), "{e}");
     let e = scenario_with(json!({ "profile": "no-such-rails.csv" }));
     assert!(e.contains("guideway.irregularity.profile") && e.contains("no-such-rails.csv"), "{e}");
+}
+
+/// Rails shifted sideways by a lateral spectrum (and ideal vertically): the recorded lateral
+/// offsets are the working points' offsets from the ideal centre lines less the drawn shifts
+/// (summed cosine by cosine), at every row; the heights stay ideal; the carriage sways more.
+#[test]
+fn a_lateral_irregularity_shifts_the_rails_the_magnets_follow() {
+    let irregularity = json!({ "lateral": { "roughness": SPECTRUM.roughness,
+        "cutoff": SPECTRUM.cutoff, "roll_off": SPECTRUM.roll_off, "shortest_wavelength": 0.2,
+        "longest_wavelength": 10.0, "components": 400, "seed": 21 } });
+    let (scenario, shifted) = straight_ride(Some(irregularity));
+    let (_, ideal) = straight_ride(None);
+    let inner = RailProfile::draw(&SPECTRUM, 0.2, 10.0, 400, 21).unwrap();
+    let outer = RailProfile::draw(&SPECTRUM, 0.2, 10.0, 400, 22).unwrap();
+    let rms = inner.variance().sqrt();
+    let rails = scenario.irregularity().unwrap();
+    assert_eq!(rails.height_and_slope(maglev_plant::track::Rail::Inner, 4.3), (0.0, 0.0));
+    let column = |out: &RecordedRun, name: &str| out.record.column(name).unwrap();
+    let pose: Vec<Vec<f64>> =
+        ["x", "y", "z", "alpha", "beta", "gamma"].iter().map(|c| column(&shifted, c)).collect();
+    let guideway = scenario.guideway();
+    for m in MAGNETS {
+        let point = scenario.geometry().points().iter().find(|p| p.name == m).unwrap();
+        let body = Vector3::from(point.position);
+        let (rail, profile) = if point.position[1] > 0.0 {
+            (maglev_plant::track::Rail::Outer, &outer)
+        } else {
+            (maglev_plant::track::Rail::Inner, &inner)
+        };
+        let offsets = column(&shifted, &format!("lateral_offset.{m}"));
+        let mut worst: f64 = 0.0;
+        for (k, offset) in offsets.iter().enumerate() {
+            let y = Vector6::from_fn(|i, _| pose[i][k]);
+            let p = Vector3::new(y[0], y[1], y[2]) + maglev_dynamics::rotation(&y) * body;
+            let expected = guideway.lateral_offset(rail, &p) - profile.height(p.x + 10.0);
+            worst = worst.max((offset - expected).abs());
+        }
+        assert!(worst < 1e-4 * rms, "{m}: the recorded offset is {worst:e} m off the rail");
+    }
+    let (r, i) = (shifted.output.comfort, ideal.output.comfort);
+    assert!(r.lateral_weighted_rms > 3.0 * i.lateral_weighted_rms, "{r:?} {i:?}");
 }

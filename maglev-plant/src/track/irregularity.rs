@@ -150,10 +150,10 @@ pub const MAX_TABLE_NODES: usize = 4_000_000;
 /// The most cosines the tables of both rails evaluate when they are built.
 const MAX_TABLE_WORK: f64 = 2e9;
 
-/// The vertical irregularity of a guideway's rails as a guideway object writes it
-/// (`"irregularity"`; docs/formats.md): either a spectrum, the band of wavelengths, the cosines
-/// per rail and the seed (the inner rail drawn with `seed`, the outer with `seed + 1`), or a
-/// measured `profile` read from a CSV file.
+/// The irregularity of a guideway's rails as a guideway object writes it (`"irregularity"`;
+/// docs/formats.md): vertically either a spectrum, the band of wavelengths, the cosines per rail
+/// and the seed (the inner rail drawn with `seed`, the outer with `seed + 1`), or a measured
+/// `profile` read from a CSV file; and, if the object asks, a `lateral` spectrum.
 #[derive(Debug, Clone, PartialEq, Default, serde::Deserialize)]
 #[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
@@ -176,64 +176,53 @@ pub struct IrregularityFormat {
     /// `arc_length` \[m\] and the heights \[m, up\] of both rails (`height`) or of each
     /// (`inner`, `outer`), rows in increasing arc length ([`MeasuredProfile`]).
     pub profile: Option<String>,
+    /// The rails' lateral irregularity: each rail's centre line shifted sideways by a profile
+    /// drawn from this spectrum (without it the rails are straight sideways).
+    pub lateral: Option<LateralIrregularityFormat>,
 }
 
-impl IrregularityFormat {
-    /// Both rails' profiles, tabulated over their lengths `rail_lengths` \[m\] (inner, outer);
-    /// `at` is the irregularity object in its file (a relative `profile` is read from beside
-    /// that file).
-    pub fn check(
-        &self,
-        at: &Field<'_>,
-        rail_lengths: [f64; 2],
-    ) -> Result<IrregularRails, InputError> {
-        let spectrum_fields = [
-            ("roughness", self.roughness),
-            ("cutoff", self.cutoff),
-            ("roll_off", self.roll_off),
-            ("shortest_wavelength", self.shortest_wavelength),
-            ("longest_wavelength", self.longest_wavelength),
-        ];
-        if let Some(file) = &self.profile {
-            let given = spectrum_fields.iter().find(|(_, v)| v.is_some()).map(|(name, _)| *name);
-            let given = given.or(self.components.map(|_| "components"));
-            let given = given.or(self.seed.map(|_| "seed"));
-            if let Some(name) = given {
-                return Err(at.child(name).error(
-                    "a measured `profile` is the rails as they are: give it or a spectrum, not \
-                     both",
-                ));
-            }
-            let path = relative_to(at.document().file(), file);
-            let [inner, outer] =
-                at.child("profile").named_file(&path, MeasuredProfile::read(&path))?;
-            return Ok(IrregularRails {
-                profiles: None,
-                tables: [RailTable::Measured(inner), RailTable::Measured(outer)],
-            });
-        }
-        let needed = |name: &str, value: Option<f64>| {
-            value.ok_or_else(|| {
-                at.child(name).error(format!(
-                    "a spectrum needs `{name}` (or give the rails as a measured `profile`)"
-                ))
-            })
-        };
-        let spectrum = IrregularitySpectrum {
-            roughness: needed("roughness", self.roughness)?,
-            cutoff: needed("cutoff", self.cutoff)?,
-            roll_off: needed("roll_off", self.roll_off)?,
-        };
-        let shortest = self.shortest_wavelength.unwrap_or(DEFAULT_SHORTEST_WAVELENGTH);
-        let longest = self.longest_wavelength.unwrap_or(DEFAULT_LONGEST_WAVELENGTH);
-        let components = self.components.unwrap_or(DEFAULT_PROFILE_COMPONENTS);
-        let seed = self.seed.unwrap_or(1);
+/// The spectrum of the rails' lateral irregularity (`irregularity.lateral`): the fields of a
+/// vertical spectrum; its seed by default the vertical one's plus 2 (the inner rail drawn with
+/// `seed`, the outer with `seed + 1`), so that no rail's lateral profile repeats a vertical one.
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct LateralIrregularityFormat {
+    /// Roughness A \[m rad\].
+    pub roughness: f64,
+    /// Corner frequency Omega_c \[rad/m\].
+    pub cutoff: f64,
+    /// Corner frequency Omega_r \[rad/m\].
+    pub roll_off: f64,
+    /// Shortest wavelength drawn \[m\] (default 0.1 m).
+    pub shortest_wavelength: Option<f64>,
+    /// Longest wavelength drawn \[m\] (default 20 m).
+    pub longest_wavelength: Option<f64>,
+    /// Cosines per rail (default 1000).
+    pub components: Option<usize>,
+    /// Seed of the phases (default the vertical seed + 2).
+    pub seed: Option<u64>,
+}
+
+/// A spectrum with its band, cosines and seed: what one pair of rails is drawn from.
+struct Draw {
+    spectrum: IrregularitySpectrum,
+    shortest: f64,
+    longest: f64,
+    components: usize,
+    seed: u64,
+}
+
+impl Draw {
+    /// Both rails drawn and tabulated over `rail_lengths` \[m\]; `at` names the fields.
+    fn rails(&self, at: &Field<'_>, rail_lengths: [f64; 2]) -> Result<RailPair, InputError> {
+        let (shortest, components) = (self.shortest, self.components);
         let field = |f: &str| match f {
             "wavelengths" => at.child("shortest_wavelength"),
             other => at.child(other),
         };
         let draw = |seed| {
-            RailProfile::draw(&spectrum, shortest, longest, components, seed)
+            RailProfile::draw(&self.spectrum, shortest, self.longest, components, seed)
                 .map_err(|e| field(e.field).error(e.reason))
         };
         // A cubic between table nodes a 32nd of the shortest wavelength apart: within 4e-6 of
@@ -258,13 +247,92 @@ impl IrregularityFormat {
                 nodes.iter().sum::<usize>()
             )));
         }
-        let inner = draw(seed)?;
-        let outer = draw(seed.wrapping_add(1))?;
+        let inner = draw(self.seed)?;
+        let outer = draw(self.seed.wrapping_add(1))?;
         let tables = [
             RailTable::Drawn(SampledProfile::new(&inner, spacing, nodes[0])),
             RailTable::Drawn(SampledProfile::new(&outer, spacing, nodes[1])),
         ];
-        Ok(IrregularRails { profiles: Some([inner, outer]), tables })
+        Ok(RailPair { profiles: Some([inner, outer]), tables })
+    }
+}
+
+impl IrregularityFormat {
+    /// Both rails' profiles, tabulated over their lengths `rail_lengths` \[m\] (inner, outer);
+    /// `at` is the irregularity object in its file (a relative `profile` is read from beside
+    /// that file).
+    pub fn check(
+        &self,
+        at: &Field<'_>,
+        rail_lengths: [f64; 2],
+    ) -> Result<IrregularRails, InputError> {
+        let spectrum_fields = [
+            ("roughness", self.roughness),
+            ("cutoff", self.cutoff),
+            ("roll_off", self.roll_off),
+            ("shortest_wavelength", self.shortest_wavelength),
+            ("longest_wavelength", self.longest_wavelength),
+        ];
+        let given = spectrum_fields.iter().find(|(_, v)| v.is_some()).map(|(name, _)| *name);
+        let given = given.or(self.components.map(|_| "components"));
+        let given = given.or(self.seed.map(|_| "seed"));
+        let vertical =
+            match (&self.profile, given, &self.lateral) {
+                (Some(_), Some(name), _) => return Err(at.child(name).error(
+                    "a measured `profile` is the rails as they are: give it or a spectrum, not \
+                     both",
+                )),
+                (Some(file), None, _) => {
+                    let path = relative_to(at.document().file(), file);
+                    let [inner, outer] =
+                        at.child("profile").named_file(&path, MeasuredProfile::read(&path))?;
+                    Some(RailPair {
+                        profiles: None,
+                        tables: [RailTable::Measured(inner), RailTable::Measured(outer)],
+                    })
+                }
+                // Only a lateral spectrum: the rails are ideal vertically.
+                (None, None, Some(_)) => None,
+                (None, _, _) => {
+                    let needed = |name: &str, value: Option<f64>| {
+                        value.ok_or_else(|| {
+                            at.child(name).error(format!(
+                            "a spectrum needs `{name}` (or give the rails as a measured `profile`)"
+                        ))
+                        })
+                    };
+                    let draw = Draw {
+                        spectrum: IrregularitySpectrum {
+                            roughness: needed("roughness", self.roughness)?,
+                            cutoff: needed("cutoff", self.cutoff)?,
+                            roll_off: needed("roll_off", self.roll_off)?,
+                        },
+                        shortest: self.shortest_wavelength.unwrap_or(DEFAULT_SHORTEST_WAVELENGTH),
+                        longest: self.longest_wavelength.unwrap_or(DEFAULT_LONGEST_WAVELENGTH),
+                        components: self.components.unwrap_or(DEFAULT_PROFILE_COMPONENTS),
+                        seed: self.seed.unwrap_or(1),
+                    };
+                    Some(draw.rails(at, rail_lengths)?)
+                }
+            };
+        let lateral = match &self.lateral {
+            None => None,
+            Some(l) => {
+                let draw = Draw {
+                    spectrum: IrregularitySpectrum {
+                        roughness: l.roughness,
+                        cutoff: l.cutoff,
+                        roll_off: l.roll_off,
+                    },
+                    shortest: l.shortest_wavelength.unwrap_or(DEFAULT_SHORTEST_WAVELENGTH),
+                    longest: l.longest_wavelength.unwrap_or(DEFAULT_LONGEST_WAVELENGTH),
+                    components: l.components.unwrap_or(DEFAULT_PROFILE_COMPONENTS),
+                    seed: l.seed.unwrap_or(self.seed.unwrap_or(1).wrapping_add(2)),
+                };
+                Some(draw.rails(&at.child("lateral"), rail_lengths)?)
+            }
+        };
+        Ok(IrregularRails { vertical, lateral })
     }
 }
 
@@ -533,30 +601,62 @@ impl SampledProfile {
     }
 }
 
-/// Both rails' vertical irregularity along their own arc lengths: the height z \[m, up\] by which
-/// a rail's underside lies above its ideal line, the same surface for the magnet and its gap
-/// sensor.
+/// One kind of departure (vertical or lateral) of both rails: the tables it is read from and,
+/// for a drawn one, the sums of cosines they were made from.
 #[derive(Debug, Clone, PartialEq)]
-pub struct IrregularRails {
-    /// The sums of cosines the tables were made from (none for measured rails).
+struct RailPair {
     profiles: Option<[RailProfile; 2]>,
     tables: [RailTable; 2],
 }
 
-impl IrregularRails {
-    /// The height z \[m, up\] and slope dz/ds \[-\] of `rail` at its arc length `s` \[m\].
+impl RailPair {
     #[inline]
-    pub fn height_and_slope(&self, rail: Rail, s: f64) -> (f64, f64) {
+    fn value_and_slope(&self, rail: Rail, s: f64) -> (f64, f64) {
         match &self.tables[rail_index(rail)] {
             RailTable::Drawn(table) => table.height_and_slope(s),
             RailTable::Measured(profile) => profile.height_and_slope(s),
         }
     }
+}
 
-    /// The sum of cosines `rail` is tabulated from (its exact heights), if it was drawn from a
-    /// spectrum (`None` for a measured profile).
+/// Both rails' irregularity along their own arc lengths: the height z \[m, up\] by which a
+/// rail's underside lies above its ideal line, the same surface for the magnet and its gap
+/// sensor, and the shift y \[m\] of its centre line sideways, toward the vehicle's left (+n).
+#[derive(Debug, Clone, PartialEq)]
+pub struct IrregularRails {
+    vertical: Option<RailPair>,
+    lateral: Option<RailPair>,
+}
+
+impl IrregularRails {
+    /// The height z \[m, up\] and slope dz/ds \[-\] of `rail` at its arc length `s` \[m\]
+    /// (zero where the rails are ideal vertically).
+    #[inline]
+    pub fn height_and_slope(&self, rail: Rail, s: f64) -> (f64, f64) {
+        self.vertical.as_ref().map_or((0.0, 0.0), |v| v.value_and_slope(rail, s))
+    }
+
+    /// The sideways shift y \[m, toward the vehicle's left\] of `rail`'s centre line and its
+    /// slope dy/ds \[-\] at its arc length `s` \[m\] (zero without a lateral irregularity).
+    #[inline]
+    pub fn shift_and_slope(&self, rail: Rail, s: f64) -> (f64, f64) {
+        self.lateral.as_ref().map_or((0.0, 0.0), |l| l.value_and_slope(rail, s))
+    }
+
+    /// Whether the rails have a lateral irregularity.
+    pub fn has_lateral(&self) -> bool {
+        self.lateral.is_some()
+    }
+
+    /// The sum of cosines `rail`'s heights are tabulated from (its exact heights), if they were
+    /// drawn from a spectrum (`None` for a measured profile or ideal heights).
     pub fn profile(&self, rail: Rail) -> Option<&RailProfile> {
-        self.profiles.as_ref().map(|p| &p[rail_index(rail)])
+        self.vertical.as_ref()?.profiles.as_ref().map(|p| &p[rail_index(rail)])
+    }
+
+    /// The sum of cosines `rail`'s sideways shift is tabulated from, if it has one.
+    pub fn lateral_profile(&self, rail: Rail) -> Option<&RailProfile> {
+        self.lateral.as_ref()?.profiles.as_ref().map(|p| &p[rail_index(rail)])
     }
 }
 
@@ -689,6 +789,7 @@ mod tests {
             components: Some(300),
             seed: Some(5),
             profile: None,
+            lateral: None,
         };
         let doc = maglev_geometry::Document::parse(std::path::Path::new("g.json"), "{}").unwrap();
         let rails = format.check(&doc.top().child("irregularity"), [12.0, 14.0]).unwrap();

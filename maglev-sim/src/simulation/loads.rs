@@ -87,20 +87,20 @@ impl Loads<'_> {
             let k = &kinematics[head.slot];
             let location = self.guideway.locate(head.rail, &k.position);
             let (mut gap, mut gap_rate) = (location.air_gap, -k.velocity.z);
+            let mut lateral_offset = location.lateral_offset();
+            let mut lateral_rate = k.velocity.dot(&location.location.foot.normal);
             if let Some(offset) = surface.offset(&location, k) {
                 self.head_offsets[i] = offset;
                 gap -= offset.drop;
                 gap_rate -= offset.drop_rate;
+                lateral_offset -= offset.shift;
+                lateral_rate -= offset.shift_rate;
             }
             if !(gap > 0.0) {
                 return Err(self.first_failure(kinematics));
             }
-            inputs[i] = MagnetInput {
-                current_linkage: thetas[i],
-                air_gap: gap,
-                lateral_offset: location.lateral_offset(),
-            };
-            rates[i] = (gap_rate, k.velocity.dot(&location.location.foot.normal));
+            inputs[i] = MagnetInput { current_linkage: thetas[i], air_gap: gap, lateral_offset };
+            rates[i] = (gap_rate, lateral_rate);
         }
         if self.magnet.evaluate_for_plant(inputs, self.magnet_outputs).is_err() {
             return Err(self.first_failure(kinematics));
@@ -208,9 +208,10 @@ impl Loads<'_> {
         for (i, head) in self.heads.iter().enumerate() {
             let k = &kinematics[head.slot];
             let location = self.guideway.locate(head.rail, &k.position);
-            let mut gap = location.air_gap;
+            let (mut gap, mut lateral_offset) = (location.air_gap, location.lateral_offset());
             if let Some(offset) = self.surface().offset(&location, k) {
                 gap -= offset.drop;
+                lateral_offset -= offset.shift;
             }
             if gap.is_nan() {
                 // Only a state (or an engine's kinematics) that is not a number gives one.
@@ -231,7 +232,7 @@ impl Loads<'_> {
             let input = MagnetInput {
                 current_linkage: self.x[self.theta + i],
                 air_gap: gap,
-                lateral_offset: location.lateral_offset(),
+                lateral_offset,
             };
             let mut output = [PlantMagnetOutput::default()];
             if let Err((_, e)) = self.magnet.evaluate_for_plant(&[input], &mut output) {

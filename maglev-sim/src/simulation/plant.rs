@@ -187,6 +187,11 @@ pub(super) struct RailOffset {
     pub(super) drop: f64,
     /// Its rate \[m/s\].
     pub(super) drop_rate: f64,
+    /// The rail's centre line shifted sideways by the lateral irregularity, toward the
+    /// vehicle's left \[m\]: what the lateral offset loses.
+    pub(super) shift: f64,
+    /// Its rate \[m/s\].
+    pub(super) shift_rate: f64,
 }
 
 /// The rails' departures from their ideal lines as one evaluation sees them: the spans at
@@ -247,13 +252,18 @@ pub(super) fn rail_offset(
             let m = rails.modal_coordinates();
             let (w, rate) =
                 rails.deflection(&at, arc_rate, &span_state[..m], &span_state[m..2 * m]);
-            offset = RailOffset { at: Some(at), deflection: w, drop: w, drop_rate: rate };
+            offset = RailOffset { at: Some(at), deflection: w, drop: w, drop_rate: rate, ..offset };
         }
     }
     if let Some(rails) = irregularity {
         let (z, slope) = rails.height_and_slope(location.rail, foot.arc_length);
         offset.drop -= z;
         offset.drop_rate -= slope * arc_rate;
+        if rails.has_lateral() {
+            let (y, slope) = rails.shift_and_slope(location.rail, foot.arc_length);
+            offset.shift = y;
+            offset.shift_rate = slope * arc_rate;
+        }
     }
     offset
 }
