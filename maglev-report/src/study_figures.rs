@@ -236,7 +236,12 @@ fn metric_against(rows: &Rows, spec: &StudyFigureSpec, wanted: &MetricFigure) ->
     let (x_lo, x_hi) = finite(&mut x.iter().copied());
     let (y_lo, y_hi) = finite(&mut y.iter().copied());
     let mut title = format!("{} against {}", wanted.metric, spec.parameters[0]);
-    let mut figure = Figure::new(String::new(), spec.parameters[0].clone(), wanted.metric.clone());
+    // A metric's axis names its unit; a column that is not a metric (a parameter) has none.
+    let y_label = match maglev_sim::RunMetrics::unit(&wanted.metric) {
+        Some(unit) => format!("{} [{unit}]", wanted.metric),
+        None => wanted.metric.clone(),
+    };
+    let mut figure = Figure::new(String::new(), spec.parameters[0].clone(), y_label);
     if x_lo > x_hi || y_lo > y_hi {
         figure.title = format!("{title}: no run has a value");
         return figure;

@@ -280,6 +280,29 @@ impl RunMetrics {
         names
     }
 
+    /// The SI unit of the metric column `name` (`m`, `A`, `V`, `s`, `m/s`, `m/s^2`; `-` for a
+    /// ratio or an index), or `None` for a name that is not a metric's.
+    pub fn unit(name: &str) -> Option<&'static str> {
+        let stem = name.split('.').next().unwrap_or_default();
+        Some(match stem {
+            "min_air_gap"
+            | "max_air_gap"
+            | "upper_stop_margin"
+            | "lower_stop_margin"
+            | "max_lateral_offset"
+            | "peak_deviation"
+            | "max_span_deflection"
+            | "min_margin" => "m",
+            "max_current_linkage" => "A",
+            "max_voltage" => "V",
+            "amplifier_limit_time" | "settling_time" => "s",
+            "weighted_rms_vertical" | "weighted_rms_lateral" | "max_span_acceleration" => "m/s^2",
+            "span_critical_speed" => "m/s",
+            "sperling_vertical" | "sperling_lateral" | "span_amplification" => "-",
+            _ => return None,
+        })
+    }
+
     /// The metrics as a JSON object, name to value (`null` where a metric does not apply).
     pub fn to_json(&self) -> serde_json::Value {
         let map = self
@@ -339,3 +362,20 @@ const HEAD_METRICS: [&str; 8] = [
     "amplifier_limit_time",
     "max_lateral_offset",
 ];
+
+#[cfg(test)]
+mod tests {
+    use super::RunMetrics;
+
+    /// Every metric column has a unit (a metric added without one would draw unlabelled).
+    #[test]
+    fn every_metric_has_a_unit() {
+        let names = RunMetrics::names(&["front".into(), "rear".into()], &["load_on", "load_on"]);
+        for name in &names {
+            assert!(RunMetrics::unit(name).is_some(), "`{name}` has no unit");
+        }
+        assert_eq!(RunMetrics::unit("max_voltage.front"), Some("V"));
+        assert_eq!(RunMetrics::unit("settling_time.load_on_2"), Some("s"));
+        assert_eq!(RunMetrics::unit("speed"), None);
+    }
+}
