@@ -323,6 +323,16 @@ impl FlexibleRails {
         }
     }
 
+    /// Every span's deflection at midspan \[m, downward\] for modal coordinates `q`, into `out`
+    /// (one per span, both rails' rows in turn, as the coordinates): sum_n q_n sin(n pi / 2),
+    /// the shapes 1, 0, -1, 0, ... exactly (what a run's span peaks read at every row).
+    pub fn midspan_deflections(&self, q: &[f64], out: &mut [f64]) {
+        const SHAPES: [f64; 4] = [1.0, 0.0, -1.0, 0.0];
+        for (q, out) in q.chunks_exact(self.modes).zip(out.iter_mut()) {
+            *out = q.iter().zip(SHAPES.iter().cycle()).map(|(q, shape)| q * shape).sum();
+        }
+    }
+
     /// The deflection \[m, downward\] of span `k` of `rail` at the fraction `fraction` of its
     /// length, for modal coordinates `q` (a point fixed on the span: no arc rate).
     pub fn deflection_at(&self, rail: Rail, k: usize, fraction: f64, q: &[f64]) -> f64 {
@@ -366,6 +376,23 @@ mod tests {
     fn rails() -> FlexibleRails {
         let spans = (0..3).map(|k| Span::new(3.0 + k as f64, 40.0, 2e5, 0.02, 5).unwrap());
         FlexibleRails::new(1.0, spans.collect())
+    }
+
+    /// The midspans read at once are each span's deflection at half its length.
+    #[test]
+    fn the_midspan_deflections_are_the_deflections_at_half_length() {
+        let rails = rails();
+        let q: Vec<f64> =
+            (0..rails.modal_coordinates()).map(|i| 1e-3 * ((i * 7 % 11) as f64 - 5.0)).collect();
+        let mut midspans = vec![0.0; 2 * rails.span_count()];
+        rails.midspan_deflections(&q, &mut midspans);
+        for (i, rail) in [Rail::Inner, Rail::Outer].into_iter().enumerate() {
+            for k in 0..rails.span_count() {
+                let at_half = rails.deflection_at(rail, k, 0.5, &q);
+                let found = midspans[i * rails.span_count() + k];
+                assert!((found - at_half).abs() < 1e-15, "{rail:?} {k}: {found} {at_half}");
+            }
+        }
     }
 
     #[test]

@@ -44,6 +44,9 @@ pub(super) struct SpanWatch {
     peaks: Vec<SpanPeaks>,
     /// The static coordinates under the current row's forces (a buffer).
     static_coordinates: Vec<f64>,
+    /// The midspans' deflections, quasi-static deflections and accelerations of the current
+    /// row, span by span (buffers).
+    midspans: [Vec<f64>; 3],
 }
 
 impl SpanWatch {
@@ -64,7 +67,12 @@ impl SpanWatch {
                 })
             })
             .collect();
-        SpanWatch { peaks, static_coordinates: vec![0.0; rails.modal_coordinates()] }
+        let spans = 2 * rails.span_count();
+        SpanWatch {
+            peaks,
+            static_coordinates: vec![0.0; rails.modal_coordinates()],
+            midspans: [vec![0.0; spans], vec![0.0; spans], vec![0.0; spans]],
+        }
     }
 
     /// The row at time `t` \[s\]: modal coordinates `q` \[m\], their accelerations `qdd`
@@ -78,18 +86,18 @@ impl SpanWatch {
         modal_forces: &[f64],
     ) {
         rails.static_coordinates(modal_forces, &mut self.static_coordinates);
-        let spans = rails.span_count();
+        let [deflections, quasi_static, accelerations] = &mut self.midspans;
+        rails.midspan_deflections(q, deflections);
+        rails.midspan_deflections(&self.static_coordinates, quasi_static);
+        rails.midspan_deflections(qdd, accelerations);
         for (i, peak) in self.peaks.iter_mut().enumerate() {
-            let rail = if i < spans { Rail::Inner } else { Rail::Outer };
-            let k = i % spans;
-            let w = rails.deflection_at(rail, k, 0.5, q);
+            let w = deflections[i];
             if w > peak.deflection {
                 peak.deflection = w;
                 peak.time = t;
             }
-            let quasi_static = rails.deflection_at(rail, k, 0.5, &self.static_coordinates);
-            peak.static_deflection = peak.static_deflection.max(quasi_static);
-            peak.acceleration = peak.acceleration.max(rails.deflection_at(rail, k, 0.5, qdd).abs());
+            peak.static_deflection = peak.static_deflection.max(quasi_static[i]);
+            peak.acceleration = peak.acceleration.max(accelerations[i].abs());
         }
     }
 
