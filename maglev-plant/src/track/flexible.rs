@@ -180,6 +180,11 @@ pub struct FlexibleRails {
     /// The spans' end \[m\].
     end: f64,
     modes: usize,
+    /// Per modal coordinate (both rails, in the coordinates' order): 2 zeta omega, omega^2 and
+    /// 1 / M, flat so that the modal accelerations are one loop the compiler vectorises.
+    coordinate_damping: Vec<f64>,
+    coordinate_stiffness: Vec<f64>,
+    coordinate_inverse_mass: Vec<f64>,
 }
 
 impl FlexibleRails {
@@ -207,7 +212,18 @@ impl FlexibleRails {
                 placed
             })
             .collect();
-        FlexibleRails { spans, end: at, modes }
+        let per_coordinate = |of: &dyn Fn(&PlacedSpan, &Mode) -> f64| -> Vec<f64> {
+            let one_rail = spans.iter().flat_map(|p| p.modes.iter().map(move |m| of(p, m)));
+            one_rail.clone().chain(one_rail).collect()
+        };
+        FlexibleRails {
+            coordinate_damping: per_coordinate(&|_, m| m.damping),
+            coordinate_stiffness: per_coordinate(&|_, m| m.stiffness),
+            coordinate_inverse_mass: per_coordinate(&|p, _| p.inverse_modal_mass),
+            spans,
+            end: at,
+            modes,
+        }
     }
 
     /// Spans per rail.
@@ -295,17 +311,16 @@ impl FlexibleRails {
     /// The modal accelerations: `qdd` = -2 zeta omega qd - omega^2 q + Q / M, for modal
     /// coordinates `q`, rates `qd` and modal forces `modal_forces` \[N\].
     pub fn accelerations(&self, q: &[f64], qd: &[f64], modal_forces: &[f64], qdd: &mut [f64]) {
-        // Span by span (both rails' rows of spans in turn): no division per coordinate, which
-        // cost a third of a ride's time.
-        let m = self.modes;
-        let spans = q.chunks_exact(m).zip(qd.chunks_exact(m)).zip(modal_forces.chunks_exact(m));
-        for (j, (((q, qd), forces), out)) in spans.zip(qdd.chunks_exact_mut(m)).enumerate() {
-            let p = &self.spans[j % self.spans.len()];
-            for ((((out, mode), q), qd), force) in
-                out.iter_mut().zip(&p.modes).zip(q).zip(qd).zip(forces)
-            {
-                *out = -mode.damping * qd - mode.stiffness * q + p.inverse_modal_mass * force;
-            }
+        // One flat loop over the coordinates, every slice cut to its length first so that it
+        // runs without bounds checks and vectorises (span by span, with a division per
+        // coordinate, it cost a third of a ride's time; span by span without, 9 %).
+        let n = qdd.len();
+        let (q, qd, forces) = (&q[..n], &qd[..n], &modal_forces[..n]);
+        let damping = &self.coordinate_damping[..n];
+        let stiffness = &self.coordinate_stiffness[..n];
+        let inverse_mass = &self.coordinate_inverse_mass[..n];
+        for i in 0..n {
+            qdd[i] = -damping[i] * qd[i] - stiffness[i] * q[i] + inverse_mass[i] * forces[i];
         }
     }
 

@@ -301,6 +301,9 @@ pub(super) struct Workspace {
     /// The coordinates and rates (x\[..2 * coordinates\]) of `head_gaps`.
     pub(super) gaps_state: Vec<f64>,
     pub(super) gaps_valid: bool,
+    /// The spans' states (x from the first modal coordinate) of `head_gaps` (empty on rigid
+    /// rails).
+    pub(super) gaps_span_state: Vec<f64>,
     /// Point kinematics at the state of `head_gaps` (the last sampled state).
     pub(super) sampled_kinematics: Vec<PointKinematics>,
     pub(super) observation: Observation,
@@ -774,12 +777,16 @@ impl Plant {
     /// for the state it was computed at: the end-of-step event check and the next controller
     /// sample look at the same state.
     ///
-    /// On flexible spans the kinematics are kept for the vehicle's state, and the gaps, which
-    /// the spans' motion changes too, are computed afresh from them at every call.
+    /// On flexible spans the gaps depend on the spans' states too: they are kept for both, and
+    /// computed afresh (from the kept kinematics, if the vehicle has not moved) when the spans'
+    /// states differ.
     pub(super) fn update_gaps(&mut self, x: &[f64]) {
         let theta = 2 * self.model.coordinates;
         let cached = self.work.gaps_valid && same_bits(&self.work.gaps_state, &x[..theta]);
-        if cached && self.model.spans.is_none() && self.model.irregularity.is_none() {
+        let span_state = self.model.spans.as_ref().map_or(&[][..], |s| &x[s.first..]);
+        let spans_cached = self.work.gaps_span_state.len() == span_state.len()
+            && same_bits(&self.work.gaps_span_state, span_state);
+        if cached && spans_cached {
             return;
         }
         let work = &mut self.work;
@@ -811,6 +818,8 @@ impl Plant {
             }
             work.head_gaps.push((gap, rate));
         }
+        work.gaps_span_state.clear();
+        work.gaps_span_state.extend_from_slice(span_state);
         if !cached {
             work.gaps_state.clear();
             work.gaps_state.extend_from_slice(&x[..theta]);

@@ -167,6 +167,7 @@ impl Simulation {
             sampled_kinematics: vec![PointKinematics::default(); points],
             gaps_state: Vec::with_capacity(2 * coordinates),
             gaps_valid: false,
+            gaps_span_state: Vec::new(),
             observation: Observation::default(),
             observe_dx: Vec::new(),
             equations: Equations::default(),
