@@ -39,5 +39,5 @@ pub use plot::{
 };
 pub use plot::{suspension_figures, MeasureError, RideMeasures};
 pub use scope::{scope, Layout, ScopeError, ScopeFigure, ScopeRequest};
-pub use study_figures::{study_figures, MetricFigure, StudyFigureSpec};
+pub use study_figures::{figure_file_stem, study_figures, MetricFigure, StudyFigureSpec};
 pub use tables::TableFile;

@@ -156,7 +156,7 @@ pub fn study_figures(
     }
     for wanted in &spec.metrics {
         let figure = metric_against(&rows, spec, wanted).with_size(900.0, 520.0);
-        write(&wanted.metric, figure.to_svg(), figure.to_png())?;
+        write(&figure_file_stem(&wanted.metric), figure.to_svg(), figure.to_png())?;
     }
     Ok(written)
 }
@@ -211,6 +211,21 @@ fn margin_against(rows: &Rows, spec: &StudyFigureSpec, k: usize) -> Figure {
     figure
 }
 
+/// The file name (without extension) of a metric's figure: the column's name with anything but
+/// letters, digits, `_`, `-` and `.` made `_` (a parameter named by its path, `/start/speed`,
+/// is `_start_speed`), so that it stays in the results directory.
+pub fn figure_file_stem(column: &str) -> String {
+    let stem: String = column
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.') { c } else { '_' })
+        .collect();
+    if stem.starts_with('.') {
+        format!("_{stem}")
+    } else {
+        stem
+    }
+}
+
 /// A metric against the first parameter (module documentation).
 fn metric_against(rows: &Rows, spec: &StudyFigureSpec, wanted: &MetricFigure) -> Figure {
     let x = &rows.parameters[0];
@@ -248,10 +263,21 @@ fn metric_against(rows: &Rows, spec: &StudyFigureSpec, wanted: &MetricFigure) ->
     }
     // A mark a little beyond the runs widens the axis to show it; one far beyond is named in
     // the title instead (it would squeeze the runs into a corner).
-    let reach = 0.5 * (x_hi - x_lo).max(x_hi.abs() * 1e-9);
+    // The runs' spread in x, or for runs all at one x a tenth of it (at least 1), so that
+    // the axis and the marks' reach do not collapse to a point.
+    let spread = if x_hi > x_lo { x_hi - x_lo } else { (0.1 * x_hi.abs()).max(1.0) };
+    let reach = 0.5 * spread;
     let (mut axis_lo, mut axis_hi) = (x_lo, x_hi);
     let mut beyond: Vec<String> = Vec::new();
-    let pad = 0.05 * (y_hi - y_lo).max(y_hi.abs() * 1e-3).max(1e-300);
+    // A twentieth of the values' spread about them; for values all alike, of their size (or 1
+    // for zeros).
+    let pad = if y_hi > y_lo {
+        0.05 * (y_hi - y_lo)
+    } else if y_hi != 0.0 {
+        0.05 * y_hi.abs()
+    } else {
+        1.0
+    };
     let (y_axis_lo, y_axis_hi) = (y_lo - pad, y_hi + pad);
     for (line, (key, runs)) in lines.iter().enumerate() {
         let color = LINES[line % LINES.len()];
@@ -304,7 +330,7 @@ fn metric_against(rows: &Rows, spec: &StudyFigureSpec, wanted: &MetricFigure) ->
         title = format!("{title} (beyond the axis: {})", beyond.join("; "));
     }
     figure.title = title;
-    let x_pad = 0.03 * (axis_hi - axis_lo).max(axis_hi.abs() * 1e-9).max(1e-300);
+    let x_pad = 0.03 * (axis_hi - axis_lo).max(spread);
     figure.with_x_range(axis_lo - x_pad, axis_hi + x_pad).with_y_range(y_axis_lo, y_axis_hi)
 }
 

@@ -252,3 +252,27 @@ fn a_metric_is_drawn_against_the_first_parameter_a_line_per_value_of_the_second_
     let at = (tallest - left as usize) as f64 / width as f64;
     assert!(at > 0.9, "the mark at {at} of the width");
 }
+
+/// A figure of a column named by a path stays in the results directory, and runs all at one
+/// value of the parameter draw on an axis that has a width.
+#[test]
+fn a_metric_figure_of_a_path_named_column_or_of_one_value_is_drawn_in_the_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    let rows = vec![(vec![5.0], vec![0.0, 4.8], true), (vec![5.0], vec![0.0, 4.8], false)];
+    results_with(dir.path(), &["/start/speed"], &["/x", "critical"], &rows);
+    let spec = StudyFigureSpec {
+        parameters: vec!["/start/speed".into()],
+        grid: false,
+        min_gap_margin: None,
+        metrics: vec![maglev_report::MetricFigure {
+            metric: "/x".into(),
+            marks: Some("critical".into()),
+        }],
+    };
+    let written = study_figures(&dir.path().join("results.csv"), dir.path(), &spec).unwrap();
+    assert!(written.iter().all(|p| p.starts_with(dir.path())), "{written:?}");
+    assert!(dir.path().join("_x.svg").exists());
+    let svg = std::fs::read_to_string(dir.path().join("_x.svg")).unwrap();
+    // The mark at 4.8, 0.2 from the runs at 5: within half the width of 1 given to one value.
+    assert!(svg.contains("critical 4.8") && !svg.contains("beyond the axis"), "{svg:.300}");
+}

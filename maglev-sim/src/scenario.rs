@@ -304,7 +304,7 @@ pub struct Scenario {
     pub(crate) guideway: Guideway,
     /// The flexible spans under its rails (`guideway.spans`), if any: rigid rails without.
     pub(crate) spans: Option<maglev_plant::track::FlexibleRails>,
-    /// The rails' vertical irregularity (`guideway.irregularity`), if any: ideal rails without.
+    /// The rails' irregularity, vertical and lateral (`guideway.irregularity`), if any: ideal rails without.
     pub(crate) irregularity: Option<maglev_plant::track::IrregularRails>,
     /// Flux-concentrating pieces of the reaction rails, read by the light barriers.
     pub(crate) encoder: maglev_plant::track::ReactionRailParams,
@@ -961,7 +961,7 @@ impl Scenario {
         self.spans.as_ref()
     }
 
-    /// The rails' vertical irregularity (`guideway.irregularity`), if any.
+    /// The rails' irregularity, vertical and lateral (`guideway.irregularity`), if any.
     pub fn irregularity(&self) -> Option<&maglev_plant::track::IrregularRails> {
         self.irregularity.as_ref()
     }

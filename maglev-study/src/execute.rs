@@ -303,6 +303,13 @@ fn check_figures(study: &Study, schema: &Schema) -> Result<(), StudyError> {
     let known =
         |name: &str| schema.metrics.iter().chain(&schema.parameters).any(|column| column == name);
     for (i, figure) in study.format.figures.iter().enumerate() {
+        if study.format.figures[..i].iter().any(|f| f.metric == figure.metric) {
+            return Err(StudyError::Design(format!(
+                "{}: field `figures[{i}].metric`: `{}` is drawn already (one figure a metric)",
+                study.file.display(),
+                figure.metric
+            )));
+        }
         let columns = [("metric", Some(&figure.metric)), ("marks", figure.marks.as_ref())];
         for (field, name) in columns {
             let Some(name) = name.filter(|name| !known(name)) else { continue };

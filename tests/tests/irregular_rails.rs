@@ -81,6 +81,9 @@ fn an_irregularity_that_is_not_physical_is_refused_naming_its_field() {
         ("roughness", json!(-1.0), "at least 0"),
         ("cutoff", json!(0.0), "positive"),
         ("shortest_wavelength", json!(30.0), "shortest"),
+        // Refused before the table is sized (a table of infinite length overflowed).
+        ("shortest_wavelength", json!(0.0), "positive"),
+        ("shortest_wavelength", json!(1e-300), "table of more than"),
         ("components", json!(0), "components"),
     ] {
         let mut s: Value = serde_json::from_str(&text).unwrap();
@@ -99,6 +102,23 @@ fn an_irregularity_that_is_not_physical_is_refused_naming_its_field() {
     let doc = Document::parse(&path, &s.to_string()).unwrap();
     let e = Scenario::from_document(&doc).unwrap_err().to_string();
     assert!(e.contains("guideway.irregularity.lateral.cutoff") && e.contains("positive"), "{e}");
+    // A seed beside a lateral spectrum alone is the lateral one's default seed, not a vertical
+    // spectrum without its numbers.
+    s["guideway"]["irregularity"] =
+        json!({ "seed": 5, "lateral": { "roughness": 4e-7, "cutoff": 0.8, "roll_off": 0.02 } });
+    let doc = Document::parse(&path, &s.to_string()).unwrap();
+    let scenario = Scenario::from_document(&doc).unwrap_or_else(|e| panic!("{e}"));
+    let rails = scenario.irregularity().unwrap();
+    assert!(rails.profile(maglev_plant::track::Rail::Inner).is_none());
+    let drawn = RailProfile::draw(
+        &IrregularitySpectrum { roughness: 4e-7, cutoff: 0.8, roll_off: 0.02 },
+        0.1,
+        20.0,
+        1000,
+        7,
+    )
+    .unwrap();
+    assert_eq!(rails.lateral_profile(maglev_plant::track::Rail::Inner), Some(&drawn));
 }
 
 /// Writes a profile CSV of `rows` (arc length, inner, outer) with a comment line on top.

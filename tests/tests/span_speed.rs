@@ -138,4 +138,12 @@ fn a_figure_of_a_column_the_results_lack_is_refused_naming_the_field() {
     assert!(err.contains("field `figures[1].marks`"), "{err}");
     assert!(err.contains("no column `critical_speed`"), "{err}");
     assert!(err.contains("span_critical_speed"), "the near names: {err}");
+    // One figure a metric: a second one would write over the first.
+    format["figures"][1] = format["figures"][0].clone();
+    std::fs::write(&file, serde_json::to_string_pretty(&format).unwrap()).unwrap();
+    let study = Study::read(&file).unwrap();
+    let err = maglev_study::run_study(&study, &options, &AtomicBool::new(false), &|_, _| {})
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("field `figures[1].metric`") && err.contains("drawn already"), "{err}");
 }

@@ -225,9 +225,20 @@ impl Draw {
             RailProfile::draw(&self.spectrum, shortest, self.longest, components, seed)
                 .map_err(|e| field(e.field).error(e.reason))
         };
+        // Drawn first: the draw checks the spectrum and the band (a shortest wavelength of 0
+        // would make the table's size below infinite). Drawing is cheap; the table is not.
+        let inner = draw(self.seed)?;
+        let outer = draw(self.seed.wrapping_add(1))?;
         // A cubic between table nodes a 32nd of the shortest wavelength apart: within 4e-6 of
         // the sum of cosines at that wavelength, closer at the others.
         let spacing = shortest / 32.0;
+        if rail_lengths.iter().any(|l| !(l / spacing <= MAX_TABLE_NODES as f64)) {
+            return Err(at.child("shortest_wavelength").error(format!(
+                "{shortest} m on rails of {:.0} m is a table of more than {MAX_TABLE_NODES} \
+                 heights a rail: a longer shortest wavelength",
+                rail_lengths[0].max(rail_lengths[1])
+            )));
+        }
         let nodes: Vec<usize> =
             rail_lengths.iter().map(|l| (l / spacing).ceil() as usize + 2).collect();
         let most = nodes.iter().copied().max().unwrap_or(0);
@@ -247,8 +258,6 @@ impl Draw {
                 nodes.iter().sum::<usize>()
             )));
         }
-        let inner = draw(self.seed)?;
-        let outer = draw(self.seed.wrapping_add(1))?;
         let tables = [
             RailTable::Drawn(SampledProfile::new(&inner, spacing, nodes[0])),
             RailTable::Drawn(SampledProfile::new(&outer, spacing, nodes[1])),
@@ -275,7 +284,9 @@ impl IrregularityFormat {
         ];
         let given = spectrum_fields.iter().find(|(_, v)| v.is_some()).map(|(name, _)| *name);
         let given = given.or(self.components.map(|_| "components"));
-        let given = given.or(self.seed.map(|_| "seed"));
+        // A seed alone sets the lateral spectrum's default seed (vertical seed + 2) where there
+        // is one; without one it can only be meant for a vertical spectrum.
+        let given = given.or(self.seed.filter(|_| self.lateral.is_none()).map(|_| "seed"));
         let vertical =
             match (&self.profile, given, &self.lateral) {
                 (Some(_), Some(name), _) => return Err(at.child(name).error(
