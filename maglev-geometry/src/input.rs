@@ -120,6 +120,17 @@ impl fmt::Display for Seconds {
     }
 }
 
+/// `file` as an input file names it: relative to the directory of the file `base` that names
+/// it, unless absolute.
+pub fn relative_to(base: &Path, file: &str) -> PathBuf {
+    let path = Path::new(file);
+    if path.is_absolute() {
+        path.to_path_buf()
+    } else {
+        base.parent().unwrap_or(Path::new(".")).join(path)
+    }
+}
+
 /// The largest input file read \[bytes\] (256 MiB; the largest table `maglev magnet-table`
 /// writes, a million nodes, is about 55 MB as CSV).
 pub const MAX_INPUT_BYTES: u64 = 256 * 1024 * 1024;

@@ -39,7 +39,9 @@ pub use geometry::{
     GeometryFile, Joint, JointFile, JointKind, OptionsFile, Point, PointFile, PointKind,
     VehicleFile, MAX_BODIES, MAX_POINTS, VEHICLE_BODY,
 };
-pub use input::{read_text, Document, Field, InputError, Num, Seconds, MAX_INPUT_BYTES};
+pub use input::{
+    read_text, relative_to, Document, Field, InputError, Num, Seconds, MAX_INPUT_BYTES,
+};
 
 /// Standard gravity g0, the default wherever a file gives none \[m/s^2\]: gravity is
 /// (0, 0, -g0) in the inertial frame.

@@ -37,6 +37,7 @@
 #![forbid(unsafe_code)]
 
 pub mod control;
+mod csv_text;
 pub mod drive;
 pub mod magnet;
 pub mod track;

@@ -759,15 +759,6 @@ fn csv_table_info(
     })
 }
 
-fn relative(base: &Path, file: &str) -> PathBuf {
-    let p = Path::new(file);
-    if p.is_absolute() {
-        p.to_path_buf()
-    } else {
-        base.parent().unwrap_or(Path::new(".")).join(p)
-    }
-}
-
 impl MagnetFormat {
     /// The model errors the plant applies to the magnets (the design does not know them).
     fn errors(&self, at: &Field<'_>) -> Result<MagnetErrors, InputError> {
@@ -835,7 +826,7 @@ impl MagnetFormat {
                 return Err(at.child("table").error("must name a file, found an empty string"))
             }
             Some(name) => {
-                let path = relative(file, name);
+                let path = maglev_geometry::relative_to(file, name);
                 if is_csv {
                     let given = [*turns, *resistance, *pole_width];
                     let field = at.child("table");
@@ -1059,7 +1050,7 @@ impl Scenario {
         if format.geometry.is_empty() {
             return Err(top.child("geometry").error("must name a file, found an empty string"));
         }
-        let geometry_file = relative(&file, &format.geometry);
+        let geometry_file = maglev_geometry::relative_to(&file, &format.geometry);
         let geometry_given = geometry.is_some();
         let geometry = match geometry {
             Some(g) => g,

@@ -202,7 +202,7 @@ impl Study {
         refuse_arrays_for_objects(doc)?;
         let format: StudyFormat = doc.deserialize()?;
         let top = doc.top();
-        let scenario_file = relative(doc.file(), &format.scenario);
+        let scenario_file = maglev_geometry::relative_to(doc.file(), &format.scenario);
         let scenario = match scenario {
             Some(scenario) => scenario,
             None => {
@@ -479,14 +479,4 @@ pub(crate) fn truncated_mass(mean: f64, std: f64, min: f64, max: f64) -> f64 {
     use statrs::distribution::{ContinuousCDF, Normal};
     let normal = Normal::new(mean, std).expect("std checked positive");
     normal.cdf(max) - normal.cdf(min)
-}
-
-/// `file` relative to the directory of `base`, unless absolute.
-pub(crate) fn relative(base: &Path, file: &str) -> PathBuf {
-    let p = Path::new(file);
-    if p.is_absolute() {
-        p.to_path_buf()
-    } else {
-        base.parent().unwrap_or(Path::new(".")).join(p)
-    }
 }

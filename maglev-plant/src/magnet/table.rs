@@ -561,28 +561,11 @@ impl MagnetTable {
         let err = |field: String, reason: String| InputError::new(file, field, reason);
         check_info(&info).map_err(|(f, r)| err(f, r))?;
         const COLUMNS: [&str; 4] = ["theta", "delta", "F", "psi"];
-        // Comment lines become empty lines, which the CSV reader skips; the line numbers of
-        // the others stay those of the file.
-        // A spreadsheet's UTF-8 byte-order mark is not part of the header (nor of a comment).
-        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let uncommented: String = text
-            .split_inclusive('\n')
-            .map(|l| if l.trim_start().starts_with(['#', '%']) { "\n" } else { l })
-            .collect();
-        let mut reader = csv::ReaderBuilder::new()
-            .has_headers(false)
-            .flexible(true)
-            .trim(csv::Trim::All)
-            .from_reader(uncommented.as_bytes());
-        // records: (line, fields), without lines of blanks only.
-        let mut records = reader.records().filter_map(|r| match r {
-            Ok(rec) if rec.iter().all(str::is_empty) => None,
-            Ok(rec) => Some(Ok((rec.position().map_or(0, |p| p.line()), rec))),
-            Err(e) => Some(Err(e)),
-        });
+        let text = crate::csv_text::CsvText::new(text, &['#', '%']);
+        let mut records = text.records();
         let csv_error = |e: csv::Error| {
-            let line = e.position().map_or(String::new(), |p| format!("line {}", p.line()));
-            err(line, format!("not valid CSV: {e}"))
+            let (line, reason) = crate::csv_text::csv_error(&e);
+            err(line, reason)
         };
         let Some(first) = records.next() else {
             return Err(err(

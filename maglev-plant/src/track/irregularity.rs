@@ -16,7 +16,7 @@ use std::f64::consts::PI;
 use rand_xoshiro::rand_core::{RngCore, SeedableRng};
 use rand_xoshiro::Xoshiro256StarStar;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::guideway::Rail;
 use maglev_geometry::{Field, InputError};
@@ -294,7 +294,7 @@ impl IrregularityFormat {
                      both",
                 )),
                 (Some(file), None, _) => {
-                    let path = relative_to(at.document().file(), file);
+                    let path = maglev_geometry::relative_to(at.document().file(), file);
                     let [inner, outer] =
                         at.child("profile").named_file(&path, MeasuredProfile::read(&path))?;
                     Some(RailPair {
@@ -344,16 +344,6 @@ impl IrregularityFormat {
             }
         };
         Ok(IrregularRails { vertical, lateral })
-    }
-}
-
-/// `file` as named in the file `base`: beside `base` unless absolute.
-fn relative_to(base: &Path, file: &str) -> PathBuf {
-    let path = Path::new(file);
-    if path.is_absolute() {
-        path.to_path_buf()
-    } else {
-        base.parent().unwrap_or(Path::new(".")).join(path)
     }
 }
 
@@ -407,25 +397,11 @@ impl MeasuredProfile {
     /// Parses a profile CSV from text; `file` names it in errors.
     pub fn from_csv_str(file: &Path, text: &str) -> Result<[MeasuredProfile; 2], InputError> {
         let err = |field: String, reason: String| InputError::new(file, field, reason);
-        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        // Comment lines become empty lines: the others keep their line numbers.
-        let uncommented: String = text
-            .split_inclusive('\n')
-            .map(|l| if l.trim_start().starts_with('#') { "\n" } else { l })
-            .collect();
-        let mut reader = csv::ReaderBuilder::new()
-            .has_headers(false)
-            .flexible(true)
-            .trim(csv::Trim::All)
-            .from_reader(uncommented.as_bytes());
-        let mut records = reader.records().filter_map(|r| match r {
-            Ok(rec) if rec.iter().all(str::is_empty) => None,
-            Ok(rec) => Some(Ok((rec.position().map_or(0, |p| p.line()), rec))),
-            Err(e) => Some(Err(e)),
-        });
+        let text = crate::csv_text::CsvText::new(text, &['#']);
+        let mut records = text.records();
         let csv_error = |e: csv::Error| {
-            let line = e.position().map_or(String::new(), |p| format!("line {}", p.line()));
-            err(line, format!("not valid CSV: {e}"))
+            let (line, reason) = crate::csv_text::csv_error(&e);
+            err(line, reason)
         };
         const EXPECTED: &str = "`arc_length,height` or `arc_length,inner,outer`";
         let Some(first) = records.next() else {
