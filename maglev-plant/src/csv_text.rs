@@ -37,6 +37,18 @@ impl CsvText {
     }
 }
 
+/// The finite number in the field `text` of column `name` on line `line`, or the field (`line
+/// N, column NAME`) and reason of an input error.
+pub(crate) fn number(text: &str, line: u64, name: &str) -> Result<f64, (String, String)> {
+    let at = || format!("line {line}, column {name}");
+    match text.parse::<f64>() {
+        Ok(x) if x.is_finite() => Ok(x),
+        // Not echoed: the text is one of the spellings of infinity or NaN.
+        Ok(_) => Err((at(), "not a finite number".into())),
+        Err(_) => Err((at(), format!("not a number: \"{text}\""))),
+    }
+}
+
 /// A reader's error as the field (`line N`, where known) and the reason of an input error.
 pub(crate) fn csv_error(e: &csv::Error) -> (String, String) {
     let line = e.position().map_or(String::new(), |p| format!("line {}", p.line()));

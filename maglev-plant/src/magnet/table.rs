@@ -619,23 +619,8 @@ impl MagnetTable {
             }
             let mut row = [0.0; 4];
             for (c, name) in COLUMNS.iter().enumerate() {
-                let s = &fields[order[c]];
-                row[c] = match s.parse::<f64>() {
-                    Ok(x) if x.is_finite() => x,
-                    // Not echoed: the text is one of the spellings of infinity or NaN.
-                    Ok(_) => {
-                        return Err(err(
-                            format!("line {line}, column {name}"),
-                            "not a finite number".into(),
-                        ))
-                    }
-                    Err(_) => {
-                        return Err(err(
-                            format!("line {line}, column {name}"),
-                            format!("not a number: \"{s}\""),
-                        ))
-                    }
-                };
+                row[c] = crate::csv_text::number(&fields[order[c]], line, name)
+                    .map_err(|(field, reason)| err(field, reason))?;
             }
             rows.push((line, row));
         }

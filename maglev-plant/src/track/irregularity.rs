@@ -453,22 +453,8 @@ impl MeasuredProfile {
             }
             let mut row = [0.0; 3];
             for (value, &c) in row.iter_mut().zip(&columns) {
-                let (name, s) = (names[c], &fields[c]);
-                *value = match s.parse::<f64>() {
-                    Ok(x) if x.is_finite() => x,
-                    Ok(_) => {
-                        return Err(err(
-                            format!("line {line}, column {name}"),
-                            "not a finite number".into(),
-                        ))
-                    }
-                    Err(_) => {
-                        return Err(err(
-                            format!("line {line}, column {name}"),
-                            format!("not a number: \"{s}\""),
-                        ))
-                    }
-                };
+                *value = crate::csv_text::number(&fields[c], line, names[c])
+                    .map_err(|(field, reason)| err(field, reason))?;
             }
             if let Some(&before) = arc_lengths.last() {
                 if row[0] <= before {
