@@ -63,12 +63,7 @@ fn a_grid_over_one_parameter_draws_the_margin_against_it_inside_its_axes() {
     for (what, colour) in
         [("green", maglev_report::Color::GREEN), ("red", maglev_report::Color::RED)]
     {
-        let near = |p: &[u8]| {
-            p[0].abs_diff(colour.r) < 10
-                && p[1].abs_diff(colour.g) < 10
-                && p[2].abs_diff(colour.b) < 10
-        };
-        let (outside, inside) = pixels_outside(&png, &[area], 4, near);
+        let (outside, inside) = pixels_outside(&png, &[area], 4, common::is_colour(colour));
         assert!(outside.is_empty(), "{what}: {:?}", &outside[..outside.len().min(5)]);
         assert!(inside > 50, "{what}: {inside} pixels");
     }
@@ -228,13 +223,7 @@ fn a_metric_is_drawn_against_the_first_parameter_a_line_per_value_of_the_second_
     let area = maglev_report::Figure::new("t", "speed", "amplification")
         .with_size(900.0, 520.0)
         .plot_area();
-    let near = |colour: maglev_report::Color| {
-        move |p: &[u8]| {
-            p[0].abs_diff(colour.r) < 10
-                && p[1].abs_diff(colour.g) < 10
-                && p[2].abs_diff(colour.b) < 10
-        }
-    };
+    let near = common::is_colour;
     for colour in [maglev_report::Color::BLUE, maglev_report::Color::GREEN] {
         let (outside, inside) = pixels_outside(&png, &[area], 4, near(colour));
         assert!(outside.is_empty(), "{colour:?}: {:?}", &outside[..outside.len().min(5)]);

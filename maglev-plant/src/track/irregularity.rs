@@ -616,11 +616,6 @@ impl IrregularRails {
         self.lateral.as_ref().map_or((0.0, 0.0), |l| l.value_and_slope(rail, s))
     }
 
-    /// Whether the rails have a lateral irregularity.
-    pub fn has_lateral(&self) -> bool {
-        self.lateral.is_some()
-    }
-
     /// The sum of cosines `rail`'s heights are tabulated from (its exact heights), if they were
     /// drawn from a spectrum (`None` for a measured profile or ideal heights).
     pub fn profile(&self, rail: Rail) -> Option<&RailProfile> {

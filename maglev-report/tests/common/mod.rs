@@ -11,6 +11,13 @@ pub fn lcg(seed: u64) -> impl FnMut() -> f64 {
     }
 }
 
+/// Whether an RGB pixel is `colour`, within 10 a channel (anti-aliasing).
+pub fn is_colour(colour: maglev_report::Color) -> impl Fn(&[u8]) -> bool {
+    move |p: &[u8]| {
+        p[0].abs_diff(colour.r) < 10 && p[1].abs_diff(colour.g) < 10 && p[2].abs_diff(colour.b) < 10
+    }
+}
+
 /// A PNG's width, height and RGB pixels.
 pub fn decode_png(png: &[u8]) -> (usize, usize, Vec<u8>) {
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");

@@ -259,11 +259,9 @@ pub(super) fn rail_offset(
         let (z, slope) = rails.height_and_slope(location.rail, foot.arc_length);
         offset.drop -= z;
         offset.drop_rate -= slope * arc_rate;
-        if rails.has_lateral() {
-            let (y, slope) = rails.shift_and_slope(location.rail, foot.arc_length);
-            offset.shift = y;
-            offset.shift_rate = slope * arc_rate;
-        }
+        let (y, slope) = rails.shift_and_slope(location.rail, foot.arc_length);
+        offset.shift = y;
+        offset.shift_rate = slope * arc_rate;
     }
     offset
 }
@@ -803,7 +801,7 @@ impl Plant {
             spans: spans.map(|s| &s.rails),
             irregularity: self.model.irregularity.as_ref(),
             guideway,
-            span_state: spans.map_or(&[][..], |s| &x[s.first..]),
+            span_state,
         };
         let ideal = spans.is_none() && self.model.irregularity.is_none();
         work.head_gaps.clear();
