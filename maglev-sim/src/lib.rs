@@ -66,6 +66,7 @@ struct ReadmeDoctests;
 mod columns;
 pub mod comfort;
 mod integrator;
+mod line;
 mod linear_model;
 mod linearize;
 mod metrics;
@@ -77,6 +78,7 @@ mod violations;
 
 pub use columns::{Column, ColumnsOf, Quantity, RecordedCounts, RecordedPoint, LAYOUT};
 pub use integrator::{dormand_prince, rk4_step, AdaptiveError, Rk4Workspace, System, Tolerance};
+pub use line::{is_line, LineScenario, LineVehicle, VehicleFormat};
 pub use linear_model::{
     linear_model, name_matches, LinearModel, LinearModelRequest, LoopKind, Mode,
 };
@@ -94,9 +96,9 @@ pub use scenario::{
 };
 pub use simulation::{
     check_engine, controller_design, engine_for, engine_reason, module_suspension, run, Discard,
-    Head, HeadPeaks, HeldState, Observation, OpenLoopPlant, Plant, PlantJacobian, PlantOutputs,
-    RecordedRun, RideComfort, RunControl, RunError, RunOutput, RunStatus, SetupError, SimError,
-    Simulation, SpanPeaks, StopReason, EVENT_INDICATORS_PER_HEAD, MAX_ROWS_IN_MEMORY,
+    Head, HeadPeaks, HeldState, Line, LineOutput, Observation, OpenLoopPlant, Plant, PlantJacobian,
+    PlantOutputs, RecordedRun, RideComfort, RunControl, RunError, RunOutput, RunStatus, SetupError,
+    SimError, Simulation, SpanPeaks, StopReason, EVENT_INDICATORS_PER_HEAD, MAX_ROWS_IN_MEMORY,
     MAX_SIMULATED_COORDINATES, SPERLING_STRETCH,
 };
 pub use summary::{AirGapSummary, HeadSummary, SETTLING_BAND};

@@ -405,8 +405,9 @@ pub enum Integration {
 pub struct ScenarioFormat {
     /// Free text.
     pub description: Option<String>,
-    /// Path of the geometry file, relative to the scenario file.
-    pub geometry: String,
+    /// Path of the geometry file, relative to the scenario file (required, but in a line of
+    /// vehicles it may be every vehicle's own instead).
+    pub geometry: Option<String>,
     /// Dynamics engine (default: generated if built for the geometry, else tape).
     pub engine: Option<Engine>,
     /// Magnet model (default: the hybrid magnet of the default table).
@@ -440,6 +441,9 @@ pub struct ScenarioFormat {
     pub figures: Option<Figures>,
     /// Limits of the run's monitor.
     pub monitor: Option<MonitorFormat>,
+    /// A line of vehicles on this guideway ([`LineScenario`](crate::LineScenario)): each one's
+    /// name and the fields it has of its own; the others are the file's.
+    pub vehicles: Option<Vec<crate::line::VehicleFormat>>,
 }
 
 /// `magnet` of a scenario file, chosen by `model`.
@@ -1046,11 +1050,20 @@ impl Scenario {
         let format: ScenarioFormat = doc.deserialize()?;
         let top = doc.top();
         let file = doc.file().to_path_buf();
+        if format.vehicles.is_some() {
+            return Err(top.child("vehicles").error(
+                "this file is a line of vehicles: `maglev run` runs it (maglev_sim::Line); a \
+                 study, a linearisation, a design or an FMU takes a scenario of one vehicle",
+            ));
+        }
+        let Some(geometry_name) = &format.geometry else {
+            return Err(top.error("missing field `geometry`"));
+        };
         // An empty path would name the scenario's own directory.
-        if format.geometry.is_empty() {
+        if geometry_name.is_empty() {
             return Err(top.child("geometry").error("must name a file, found an empty string"));
         }
-        let geometry_file = maglev_geometry::relative_to(&file, &format.geometry);
+        let geometry_file = maglev_geometry::relative_to(&file, geometry_name);
         let geometry_given = geometry.is_some();
         let geometry = match geometry {
             Some(g) => g,

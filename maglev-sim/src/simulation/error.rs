@@ -148,6 +148,15 @@ pub enum SetupError {
         /// The part: the open-loop plant of the FMU and the Python package.
         what: &'static str,
     },
+    /// A vehicle of a line could not be set up.
+    #[error("vehicle `{name}`: {source}")]
+    Vehicle {
+        /// Its name in the line.
+        name: String,
+        /// Why.
+        #[source]
+        source: Box<SetupError>,
+    },
     /// The start the scenario asks for does not exist (a vehicle that cannot rest on its
     /// stops, a tree without a static equilibrium near the set point).
     #[error("{reason}")]

@@ -55,6 +55,9 @@ pub(super) struct Loads<'a> {
     pub(super) modal_forces: &'a mut [f64],
     /// Where each head is on the spans, and the rail's deflection over it \[m\] (a buffer).
     pub(super) head_offsets: &'a mut [RailOffset],
+    /// False for a vehicle of a line, whose spans' rates the line writes from every vehicle's
+    /// modal forces.
+    pub(super) span_accelerations: bool,
 }
 
 impl Loads<'_> {
@@ -172,7 +175,7 @@ impl Loads<'_> {
         for (point, force) in self.point_forces {
             forces[*point] += force;
         }
-        if let Some(spans) = self.spans {
+        if let Some(spans) = self.spans.filter(|_| self.span_accelerations) {
             let m = spans.modal_coordinates();
             let (q, q_rate) = self.span_state.split_at(m);
             let (rates, accelerations) = self.span_rates.split_at_mut(m);

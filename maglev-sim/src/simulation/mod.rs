@@ -20,6 +20,7 @@ mod design;
 mod engine;
 mod error;
 mod jacobian;
+mod line;
 mod loads;
 mod open_loop;
 mod plant;
@@ -34,6 +35,7 @@ pub use design::{controller_design, module_suspension};
 pub use engine::{check_engine, engine_for, engine_reason, MAX_SIMULATED_COORDINATES};
 pub use error::{RunError, SetupError, SimError};
 pub use jacobian::PlantJacobian;
+pub use line::{Line, LineOutput};
 pub use open_loop::{OpenLoopPlant, PlantOutputs, EVENT_INDICATORS_PER_HEAD};
 pub use plant::{Head, HeldState, Observation, Plant};
 pub use run::{
@@ -106,7 +108,8 @@ pub struct Simulation {
     pub(crate) head_names: Vec<String>,
     /// The violations, metrics and air-gap summary, gathered row by row.
     pub(crate) observer: RunObserver,
-    /// On flexible rails, the spans' peaks, gathered row by row.
+    /// On flexible rails, the spans' peaks, gathered row by row (a line's vehicle has none:
+    /// the line gathers them under all its vehicles).
     span_watch: Option<SpanWatch>,
     /// The carriage's ride comfort, gathered row by row.
     comfort_watch: ComfortWatch,
@@ -193,12 +196,6 @@ impl Simulation {
         self.sample_period
     }
 
-    /// The error that stops the run if the state `x` at `t` has diverged
-    /// ([`DivergenceLimits`]: the scenario's `monitor` bounds).
-    pub(crate) fn divergence(&self, t: f64, x: &[f64]) -> Option<SimError> {
-        self.plant.diverged(t, x)
-    }
-
     /// Applies a timeline event now.
     pub(crate) fn apply(&mut self, event: &EventKind) {
         self.workspace.forget_first_stage();
@@ -250,19 +247,77 @@ impl Simulation {
     }
 
     /// Integrates to `t_end` (no timeline event or sample may lie strictly inside), locating
-    /// state events: RK4 in steps of at most one sample period / steps_per_sample, or one
-    /// adaptive Dormand-Prince integration per interval.
+    /// state events ([`advance`]).
     pub(crate) fn advance(&mut self, t_end: f64) -> Result<(), SimError> {
+        let mut stepper = Stepper {
+            integration: self.integration,
+            sample_period: self.sample_period,
+            time: &mut self.time,
+            x: &mut self.x,
+            x0: &mut self.x0,
+            workspace: &mut self.workspace,
+            state_events: &mut self.state_events,
+        };
+        stepper.advance(&mut self.plant, t_end)
+    }
+}
+
+/// A continuous system whose discrete state state events switch, as [`Stepper::advance`]
+/// integrates it: one vehicle's [`Plant`], or a line of vehicles coupled through the spans.
+pub(crate) trait Switched: crate::integrator::System<Error = SimError> {
+    /// True if some discrete state is wrong for x (a stop contact begins or ends, a drive
+    /// phase reached its speed).
+    fn needs_switch(&mut self, x: &[f64]) -> bool;
+    /// Applies the discrete switches that x calls for.
+    fn switch(&mut self, x: &[f64]);
+    /// The error of a state x at t that has diverged, if it has.
+    fn diverged(&mut self, t: f64, x: &[f64]) -> Option<SimError>;
+}
+
+impl Switched for Plant {
+    fn needs_switch(&mut self, x: &[f64]) -> bool {
+        Plant::needs_switch(self, x)
+    }
+    fn switch(&mut self, x: &[f64]) {
+        Plant::switch(self, x)
+    }
+    fn diverged(&mut self, t: f64, x: &[f64]) -> Option<SimError> {
+        Plant::diverged(self, t, x)
+    }
+}
+
+/// What [`Stepper::advance`] steps: a run's integration settings, and its time, state and
+/// scratch, borrowed for one interval.
+pub(crate) struct Stepper<'a> {
+    pub(crate) integration: Integration,
+    pub(crate) sample_period: f64,
+    pub(crate) time: &'a mut f64,
+    pub(crate) x: &'a mut Vec<f64>,
+    pub(crate) x0: &'a mut Vec<f64>,
+    pub(crate) workspace: &'a mut Rk4Workspace,
+    /// Number of located state events (contact changes, drive-phase ends).
+    pub(crate) state_events: &'a mut usize,
+}
+
+impl Stepper<'_> {
+    /// Integrates `system` to `t_end` (no timeline event or sample may lie strictly inside),
+    /// locating state events: RK4 in steps of at most one sample period / steps_per_sample, or
+    /// one adaptive Dormand-Prince integration per interval.
+    pub(crate) fn advance<S: Switched>(
+        &mut self,
+        system: &mut S,
+        t_end: f64,
+    ) -> Result<(), SimError> {
         let integration = self.integration;
         let h_max = match integration {
             Integration::Rk4 { steps_per_sample } => self.sample_period / steps_per_sample as f64,
             Integration::DormandPrince(_) => f64::INFINITY,
         };
-        let step = |plant: &mut Plant, ws: &mut Rk4Workspace, t: f64, x: &mut [f64], h: f64| {
+        let step = |system: &mut S, ws: &mut Rk4Workspace, t: f64, x: &mut [f64], h: f64| {
             match integration {
-                Integration::Rk4 { .. } => rk4_step(plant, t, x, h, ws),
+                Integration::Rk4 { .. } => rk4_step(system, t, x, h, ws),
                 Integration::DormandPrince(tol) => {
-                    dormand_prince(plant, t, t + h, x, &tol).map(|_| ()).map_err(|e| match e {
+                    dormand_prince(system, t, t + h, x, &tol).map(|_| ()).map_err(|e| match e {
                         AdaptiveError::System(e) => e,
                         AdaptiveError::StepTooSmall(t) => {
                             SimError::new(t, "adaptive step size fell below its minimum")
@@ -271,36 +326,35 @@ impl Simulation {
                 }
             }
         };
-        while self.time < t_end - 1e-12 * t_end.max(1.0) {
-            let remaining = t_end - self.time;
+        while *self.time < t_end - 1e-12 * t_end.max(1.0) {
+            let remaining = t_end - *self.time;
             let steps = (remaining / h_max - 1e-9).ceil().max(1.0);
             let h = remaining / steps;
-            self.x0.clone_from(&self.x);
-            step(&mut self.plant, &mut self.workspace, self.time, &mut self.x, h)?;
-            if self.plant.needs_switch(&self.x) {
+            self.x0.clone_from(self.x);
+            step(system, self.workspace, *self.time, self.x, h)?;
+            if system.needs_switch(self.x) {
                 // Find the first moment the discrete state must change, step there, switch.
-                let t0 = self.time;
+                let t0 = *self.time;
                 let resolution = (1e-9 * h).max(1e-12);
-                let (plant, ws, x0, trial) =
-                    (&mut self.plant, &mut self.workspace, &self.x0, &mut self.x);
+                let (ws, x0, trial) = (&mut *self.workspace, &*self.x0, &mut *self.x);
                 let hit = locate_crossing(h, resolution, |dt| {
                     trial.copy_from_slice(x0);
-                    step(plant, ws, t0, trial, dt)?;
-                    Ok::<bool, SimError>(plant.needs_switch(trial))
+                    step(system, ws, t0, trial, dt)?;
+                    Ok::<bool, SimError>(system.needs_switch(trial))
                 })?;
-                self.x.copy_from_slice(&self.x0);
-                step(&mut self.plant, &mut self.workspace, t0, &mut self.x, hit)?;
-                self.plant.switch(&self.x);
-                self.state_events += 1;
-                self.time = t0 + hit;
+                self.x.copy_from_slice(self.x0);
+                step(system, self.workspace, t0, self.x, hit)?;
+                system.switch(self.x);
+                *self.state_events += 1;
+                *self.time = t0 + hit;
             } else {
-                self.time += h;
+                *self.time += h;
             }
-            if let Some(e) = self.divergence(self.time, &self.x) {
+            if let Some(e) = system.diverged(*self.time, self.x) {
                 return Err(e);
             }
         }
-        self.time = t_end;
+        *self.time = t_end;
         Ok(())
     }
 }

@@ -157,6 +157,9 @@ pub(crate) struct PlantModel {
     pub(super) spans: Option<SpanStates>,
     /// The rails' vertical irregularity, if any.
     pub(super) irregularity: Option<IrregularRails>,
+    /// True for a vehicle of a line ([`Line`](super::Line)): its evaluation leaves the spans'
+    /// accelerations to the line, which sums every vehicle's modal forces first.
+    pub(super) shares_spans: bool,
 }
 
 /// The flexible spans under the rails and where their states are in x: the modal coordinates
@@ -513,6 +516,7 @@ impl Plant {
             span_rates,
             modal_forces: &mut self.work.modal_forces,
             head_offsets: &mut self.work.head_offsets,
+            span_accelerations: !self.model.shares_spans,
         };
         let sampled = self.work.gaps_valid && same_bits(&self.work.gaps_state, &x[..theta]);
         let engine_error = |e: maglev_dynamics::DynamicsError| match e {

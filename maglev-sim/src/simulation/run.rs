@@ -39,9 +39,9 @@ pub struct HeadPeaks {
 /// ```
 #[derive(Clone, Copy, Default)]
 pub struct RunControl<'a> {
-    stop: Option<&'a AtomicBool>,
-    until: Option<f64>,
-    progress: Option<&'a dyn Fn(f64)>,
+    pub(super) stop: Option<&'a AtomicBool>,
+    pub(super) until: Option<f64>,
+    pub(super) progress: Option<&'a dyn Fn(f64)>,
 }
 
 impl<'a> RunControl<'a> {
@@ -255,9 +255,9 @@ pub(crate) struct Progress {
     /// The next controller sample to take (or, with `sampled`, the one taken last).
     sample: u64,
     /// True once the sample `sample` has been taken (its events, controllers and row).
-    sampled: bool,
+    pub(super) sampled: bool,
     /// The first timeline event not yet applied.
-    next_event: usize,
+    pub(super) next_event: usize,
     /// Peaks per head.
     peaks: Vec<HeadPeaks>,
     /// How the run ended, once it has (completed, interrupted or failed: it does not go on).
@@ -273,7 +273,7 @@ impl Progress {
 }
 
 /// Why the run loop ended early.
-enum Halt {
+pub(super) enum Halt {
     Sim(SimError),
     Sink(std::io::Error),
 }
@@ -382,7 +382,7 @@ impl Simulation {
     }
 
     /// The output of a run that returned for `stop`.
-    fn output(&self, stop: StopReason) -> RunOutput {
+    pub(super) fn output(&self, stop: StopReason) -> RunOutput {
         let mut violations = self.observer.violations();
         if let StopReason::Failed(e) = &stop {
             violations.extend(e.violation.clone());
@@ -408,7 +408,7 @@ impl Simulation {
     }
 
     /// A row of the current time and state, to the monitor and the sink.
-    fn record(&mut self, sink: &mut dyn RowSink) -> Result<(), Halt> {
+    pub(super) fn record(&mut self, sink: &mut dyn RowSink) -> Result<(), Halt> {
         self.record_row()?;
         // The statistics count the rows the sink took.
         sink.push(&self.row_buffer).map_err(Halt::Sink)?;

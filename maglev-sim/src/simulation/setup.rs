@@ -148,6 +148,7 @@ impl Simulation {
                 .clone()
                 .map(|rails| SpanStates { rails, first: 2 * coordinates + n + 1 }),
             irregularity: scenario.irregularity.clone(),
+            shares_spans: false,
         };
         let held = HeldState {
             parameters,

@@ -117,10 +117,22 @@ fn rails_at_rest(scenario: &Scenario, plant: &mut Plant, x: &mut [f64], gap: f64
         rails.static_coordinates(&forces, q);
         rest[..m].fill(0.0);
     }
+    let mean = mean_head_drop(plant, x);
+    x[2] -= mean;
+    plant.work.gaps_valid = false;
+}
+
+/// How far the rails over the heads are below their ideal lines at the state `x`, on the mean
+/// over the heads, the vehicle at rest \[m\] (the spans' deflection less the irregularity's
+/// height, [`RailOffset::drop`](super::plant::RailOffset)).
+pub(super) fn mean_head_drop(plant: &mut Plant, x: &[f64]) -> f64 {
+    plant.update_gaps(x);
+    let guideway = &plant.model.guideway;
+    let position = |point: usize| plant.work.sampled_kinematics[point].position;
     let spans = plant.model.spans.as_ref();
     let span_state = spans.map_or(&[][..], |s| &x[s.first..]);
     let at_rest = maglev_dynamics::Vector3::zeros();
-    let mean: f64 = plant
+    plant
         .model
         .heads
         .iter()
@@ -132,9 +144,7 @@ fn rails_at_rest(scenario: &Scenario, plant: &mut Plant, x: &mut [f64], gap: f64
             rail_offset(rails, irregularity, guideway, &location, &p, &at_rest, span_state).drop
         })
         .sum::<f64>()
-        / n as f64;
-    x[2] -= mean;
-    plant.work.gaps_valid = false;
+        / plant.model.heads.len() as f64
 }
 
 /// The static equilibrium of a tree at the start: the height of O and the joint coordinates
