@@ -29,7 +29,7 @@ pub use figure_record::{
 };
 pub use json::pretty_json;
 pub use linear::{bode_frequencies, linear_model_json, npz, write_linear_model};
-pub use output::{csv, summary, write_run, CsvWriter, RunWriter, SETTLING_BAND};
+pub use output::{csv, line_summary, summary, write_run, CsvWriter, RunWriter, SETTLING_BAND};
 pub use plot::{
     curve_ride_figures, curve_ride_figures_with, default_closeups, downsample_min_max, format_tick,
     guideway_polylines, magnet_figures, multibody_figures, nice_axis, nice_range, nice_ticks,

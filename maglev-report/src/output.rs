@@ -261,6 +261,50 @@ fn spans_json(spans: &[maglev_sim::SpanPeaks]) -> Value {
     })
 }
 
+/// The summary of a line of vehicles, its `summary.json`: how the line ended, each vehicle's
+/// status, directory (where its own results are: `summary`'s of its run, its rows and
+/// figures), ride comfort and broken limits, and the spans under all of them.
+pub fn line_summary(line: &maglev_sim::LineScenario, out: &maglev_sim::LineOutput) -> Value {
+    use maglev_sim::RunStatus;
+    let statuses: Vec<RunStatus> = out.vehicles.iter().map(|(_, o)| o.status()).collect();
+    // The line's status is its worst vehicle's.
+    let rank = |s: &RunStatus| match s {
+        RunStatus::Completed => 0,
+        RunStatus::Violations => 1,
+        RunStatus::Paused => 2,
+        RunStatus::Interrupted => 3,
+        RunStatus::Stopped => 4,
+    };
+    let status = statuses.iter().max_by_key(|s| rank(s)).copied().unwrap_or_default();
+    let vehicles: Vec<Value> = out
+        .vehicles
+        .iter()
+        .zip(line.vehicles())
+        .map(|((name, o), v)| {
+            json!({
+                "name": name,
+                "directory": name,
+                "geometry": v.scenario.geometry().name(),
+                "status": o.status().name(),
+                "violations": o.violations.iter().map(|v| v.to_string()).collect::<Vec<_>>(),
+                "end_time": o.air_gaps.end_time,
+                "comfort": comfort_json(&o.comfort),
+            })
+        })
+        .collect();
+    let stopped = match &out.stop {
+        maglev_sim::StopReason::Failed(e) => json!({ "time": e.time, "cause": e.cause }),
+        _ => Value::Null,
+    };
+    json!({
+        "scenario": line.file().display().to_string(),
+        "status": status.name(),
+        "stopped": stopped,
+        "vehicles": vehicles,
+        "spans": spans_json(&out.spans),
+    })
+}
+
 /// Writes `timeseries.csv`, `summary.json` and the scenario's figures (SVG and PNG) of a run
 /// kept in memory into `dir` (created if needed); returns the paths written. The same files as
 /// a [`RunWriter`] fed the run's rows as they were computed: the figures follow the scenario's

@@ -25,7 +25,12 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
     let interrupt = Interrupt::install(format!(
         "{scenario_path}: interrupted while reading the inputs; nothing was written"
     ));
-    let scenario = Scenario::read(scenario_file)?;
+    let document = maglev_geometry::Document::read(scenario_file)?;
+    if maglev_sim::is_line(&document) {
+        let line = maglev_sim::LineScenario::from_document(&document)?;
+        return run_line(&line, out, quiet, interrupt);
+    }
+    let scenario = Scenario::from_document(&document)?;
     refuse_figures_beyond_memory(&scenario)?;
     warn_of_an_unstable_whole_loop(&scenario);
     let out_dir = out.unwrap_or_else(|| {
@@ -35,31 +40,11 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
     interrupt.writing();
     let stop = interrupt.stop();
     let staging = Staging::begin(&out_dir)?;
-    let show = !quiet && std::io::stderr().is_terminal();
-    let last = std::cell::Cell::new(-1i64);
-    let progress = |f: f64| {
-        let pct = (f * 100.0) as i64;
-        if show && pct != last.get() {
-            last.set(pct);
-            let bar = "#".repeat((pct / 4) as usize);
-            let mut err = std::io::stderr().lock();
-            let _ = write!(err, "\r[{bar:<25}] {pct:3}%");
-            if pct >= 100 {
-                let _ = writeln!(err);
-            }
-        }
-    };
+    let progress = ProgressBar::new(quiet);
+    let progress = |f: f64| progress.show(f);
     let cannot_write = |e: std::io::Error| CliError(format!("cannot write the results: {e}"));
     let started = std::time::Instant::now();
-    // Some refusals name the scenario file themselves (the start of a tree, the engine).
-    let named = |e: &dyn std::fmt::Display| {
-        let text = e.to_string();
-        if text.starts_with(&scenario_path.to_string()) {
-            CliError(text)
-        } else {
-            CliError(format!("{scenario_path}: {text}"))
-        }
-    };
+    let named = |e: &dyn std::fmt::Display| named(&scenario_path.to_string(), e);
     let mut sim = Simulation::new(&scenario).map_err(|e| named(&e))?;
     let mut writer = RunWriter::new(staging.path(), &scenario).map_err(cannot_write)?;
     let control = RunControl::new().interrupt_on(stop).progress(&progress);
@@ -119,6 +104,141 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
             ));
             Ok(Finished::Violations)
         }
+    }
+}
+
+/// A bar on the terminal with the fraction of a run done (nothing when quiet or not on a
+/// terminal).
+struct ProgressBar {
+    show: bool,
+    last: std::cell::Cell<i64>,
+}
+
+impl ProgressBar {
+    fn new(quiet: bool) -> ProgressBar {
+        ProgressBar { show: !quiet && std::io::stderr().is_terminal(), last: (-1).into() }
+    }
+
+    fn show(&self, fraction: f64) {
+        let pct = (fraction * 100.0) as i64;
+        if self.show && pct != self.last.get() {
+            self.last.set(pct);
+            let bar = "#".repeat((pct / 4) as usize);
+            let mut err = std::io::stderr().lock();
+            let _ = write!(err, "\r[{bar:<25}] {pct:3}%");
+            if pct >= 100 {
+                let _ = writeln!(err);
+            }
+        }
+    }
+}
+
+/// `maglev run` of a line of vehicles: each vehicle's results (its rows, summary and figures,
+/// as a run of it alone writes them) in a directory of its name under DIR, and the line's
+/// `summary.json` (every vehicle's status, the spans) in DIR.
+fn run_line(
+    line: &maglev_sim::LineScenario,
+    out: Option<PathBuf>,
+    quiet: bool,
+    interrupt: Interrupt,
+) -> Result<Finished, CliError> {
+    let scenario_path = line.file().display().to_string();
+    for v in line.vehicles() {
+        refuse_figures_beyond_memory(&v.scenario)?;
+        warn_of_an_unstable_whole_loop(&v.scenario);
+    }
+    let out_dir = out.unwrap_or_else(|| {
+        let stem = line.file().file_stem().map_or("run".into(), |s| s.to_os_string());
+        PathBuf::from("out").join(stem)
+    });
+    interrupt.writing();
+    let stop = interrupt.stop();
+    let staging = Staging::begin(&out_dir)?;
+    let progress = ProgressBar::new(quiet);
+    let progress = |f: f64| progress.show(f);
+    let cannot_write = |e: std::io::Error| CliError(format!("cannot write the results: {e}"));
+    let started = std::time::Instant::now();
+    let mut run = maglev_sim::Line::new(line).map_err(|e| named(&scenario_path, &e))?;
+    let mut writers = Vec::with_capacity(line.vehicles().len());
+    for v in line.vehicles() {
+        let dir = staging.path().join(&v.name);
+        writers.push(RunWriter::new(&dir, &v.scenario).map_err(cannot_write)?);
+    }
+    let control = RunControl::new().interrupt_on(stop).progress(&progress);
+    let output = {
+        let mut sinks: Vec<&mut dyn maglev_sim::RowSink> =
+            writers.iter_mut().map(|w| w as _).collect();
+        run.run(&mut sinks, &control).map_err(|e| match e {
+            RunError::Sink(e) => cannot_write(e),
+            e => named(&scenario_path, &e),
+        })?
+    };
+    let elapsed = started.elapsed();
+    let rows: u64 = writers.iter().map(RunWriter::rows).sum();
+    let mut written = Vec::new();
+    for (writer, (_, o)) in writers.into_iter().zip(&output.vehicles) {
+        written.extend(writer.finish(o).map_err(cannot_write)?);
+    }
+    let summary_path = staging.path().join("summary.json");
+    let text = serde_json::to_string_pretty(&maglev_report::line_summary(line, &output))
+        .map_err(|e| CliError(format!("cannot write the line's summary: {e}")))?;
+    std::fs::write(&summary_path, text + "\n").map_err(cannot_write)?;
+    staging.commit()?;
+    let end_time = output.vehicles.first().and_then(|(_, o)| o.air_gaps.end_time);
+    let mut lines = vec![format!(
+        "{}: simulated a line of {} vehicles for {:.3} s in {:.3} s ({} rows)",
+        scenario_path,
+        output.vehicles.len(),
+        end_time.unwrap_or(0.0),
+        elapsed.as_secs_f64(),
+        rows,
+    )];
+    lines.push(format!("wrote {}", out_dir.join("summary.json").display()));
+    for (name, _) in &output.vehicles {
+        let files =
+            written.iter().filter(|p| p.parent().and_then(Path::file_name) == Some(name.as_ref()));
+        lines.push(format!("wrote {} files into {}", files.count(), out_dir.join(name).display()));
+    }
+    if !quiet {
+        super::print_stdout(&lines.join("\n"))?;
+    }
+    let mut broken = 0;
+    for (name, o) in &output.vehicles {
+        for v in o.violations.iter().filter(|_| o.error().is_none()) {
+            super::eprint_line(&format!("maglev: warning: {scenario_path}: vehicle `{name}`: {v}"));
+            broken += 1;
+        }
+    }
+    match &output.stop {
+        maglev_sim::StopReason::Interrupted { at } => Err(CliError(format!(
+            "{scenario_path}: interrupted at t = {} s; what was computed up to then is in {}",
+            maglev_geometry::Seconds(*at),
+            out_dir.display()
+        ))),
+        maglev_sim::StopReason::Failed(e) => Err(CliError(format!(
+            "{scenario_path}: {e} (what was computed up to then is in {})",
+            out_dir.display()
+        ))),
+        _ if broken == 0 => Ok(Finished::Fine),
+        _ => {
+            super::eprint_line(&format!(
+                "maglev: {scenario_path}: the run finished, but the vehicles broke {broken} \
+                 limit(s); see {}",
+                out_dir.join("summary.json").display()
+            ));
+            Ok(Finished::Violations)
+        }
+    }
+}
+
+/// An error of setting up or running `scenario_path`, named by it unless it names it itself
+/// (the start of a tree, the engine).
+fn named(scenario_path: &str, e: &dyn std::fmt::Display) -> CliError {
+    let text = e.to_string();
+    if text.starts_with(scenario_path) {
+        CliError(text)
+    } else {
+        CliError(format!("{scenario_path}: {text}"))
     }
 }
 
@@ -288,10 +408,31 @@ fn not_results(dir: &Path) -> Result<Option<OsString>, CliError> {
         names.push((entry.file_name(), is_file));
     }
     names.sort();
-    Ok(names
-        .into_iter()
-        .find(|(name, is_file)| !(*is_file && is_result_file(name)))
-        .map(|(n, _)| n))
+    for (name, is_file) in names {
+        let results = if is_file {
+            is_result_file(&name)
+        } else {
+            // A vehicle's directory of a line's results, of result files alone.
+            let inner = dir.join(&name);
+            inner.is_dir() && !inner.is_symlink() && all_results(&inner)?
+        };
+        if !results {
+            return Ok(Some(name));
+        }
+    }
+    Ok(None)
+}
+
+/// True if the directory `dir` holds result files alone.
+fn all_results(dir: &Path) -> Result<bool, CliError> {
+    let cannot = |e: std::io::Error| CliError(format!("--out {}: {e}", dir.display()));
+    for entry in std::fs::read_dir(dir).map_err(cannot)? {
+        let entry = entry.map_err(cannot)?;
+        if !(entry.file_type().map_err(cannot)?.is_file() && is_result_file(&entry.file_name())) {
+            return Ok(false);
+        }
+    }
+    Ok(true)
 }
 
 /// Whether a run writes files of this name.
@@ -319,8 +460,15 @@ mod tests {
         std::fs::write(dir.join("straight-ride.json"), "{}").unwrap();
         assert_eq!(not_results(&dir).unwrap(), Some("straight-ride.json".into()));
         std::fs::remove_file(dir.join("straight-ride.json")).unwrap();
-        // A directory named like a figure is not a figure.
+        // A vehicle's directory of results is a line's; one with anything else is not.
+        std::fs::create_dir(dir.join("first")).unwrap();
+        std::fs::write(dir.join("first/timeseries.csv"), "").unwrap();
+        assert_eq!(not_results(&dir).unwrap(), None);
+        std::fs::write(dir.join("first/notes.txt"), "").unwrap();
+        assert_eq!(not_results(&dir).unwrap(), Some("first".into()));
+        std::fs::remove_dir_all(dir.join("first")).unwrap();
         std::fs::create_dir(dir.join("more.svg")).unwrap();
+        std::fs::write(dir.join("more.svg/notes.txt"), "").unwrap();
         assert_eq!(not_results(&dir).unwrap(), Some("more.svg".into()));
         std::fs::remove_dir_all(&dir).unwrap();
     }
