@@ -147,7 +147,7 @@ fn bad_scenarios_name_file_field_and_reason() {
         (
             format!(r#"{{"geometry": "{g}", "duration": 1, "durration": 2}}"#),
             "`durration`",
-            "unknown field `durration` (expected one of: description, geometry, engine, magnet, controller, normal_force, stops, guideway, encoder, start, gravity, timeline, duration, output_rate, seed, integrator, figures, monitor); did you mean `duration`?",
+            "unknown field `durration` (expected one of: description, geometry, engine, magnet, controller, normal_force, stops, guideway, encoder, start, gravity, timeline, duration, output_rate, seed, integrator, figures, monitor, vehicles); did you mean `duration`?",
         ),
         (
             format!(

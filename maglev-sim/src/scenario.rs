@@ -1057,7 +1057,7 @@ impl Scenario {
             ));
         }
         let Some(geometry_name) = &format.geometry else {
-            return Err(top.error("missing field `geometry`"));
+            return Err(top.child("geometry").error("missing required field"));
         };
         // An empty path would name the scenario's own directory.
         if geometry_name.is_empty() {

@@ -143,6 +143,7 @@ fn every_shipped_file_passes_its_schema() {
         ("scenario.schema.json", "scenarios/sprung-straight-ride.json"),
         ("scenario.schema.json", "scenarios/flexible-guideway.json"),
         ("scenario.schema.json", "scenarios/span-crossing.json"),
+        ("scenario.schema.json", "scenarios/vehicle-line.json"),
         ("scenario.schema.json", "examples/custom-vehicle/scenario.json"),
         ("state.schema.json", "examples/custom-vehicle/state.json"),
     ];

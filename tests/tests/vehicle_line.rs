@@ -119,7 +119,16 @@ fn apart() -> serde_json::Value {
 
 #[test]
 fn vehicles_on_spans_of_their_own_are_each_their_own_run() {
-    let line = apart();
+    let mut rigid = apart();
+    rigid["guideway"].as_object_mut().unwrap().remove("spans");
+    for line in [apart(), rigid] {
+        each_is_its_own_run(&line);
+    }
+}
+
+fn each_is_its_own_run(line: &serde_json::Value) {
+    let line = line.clone();
+    let flexible = line["guideway"].get("spans").is_some();
     let (series, output, _) = line_run(&line);
     assert_eq!(output.stop, StopReason::Completed);
     let entries = line["vehicles"].as_array().unwrap().clone();
@@ -131,6 +140,10 @@ fn vehicles_on_spans_of_their_own_are_each_their_own_run() {
         }
         let (rows, _) = single_run(&alone);
         assert_same_rows(&rows, &series[k], &format!("vehicle {k} against its run alone"));
+    }
+    if !flexible {
+        assert!(output.spans.is_empty());
+        return;
     }
     // Each span's peak is the one of the vehicle over it.
     let peak = |name: &str| output.spans.iter().find(|s| s.name == name).unwrap().deflection;
@@ -282,4 +295,26 @@ fn a_vehicle_that_fails_stops_the_line_and_is_named() {
         let time = s.column("time").unwrap();
         assert!(*time.last().unwrap() < e.time && *time.last().unwrap() > e.time - 0.01);
     }
+}
+
+#[test]
+fn a_line_paused_and_run_on_has_the_rows_of_one_run() {
+    let value = apart();
+    let (whole, _, whole_end) = line_run(&value);
+    let line = LineScenario::from_document(&document(&value)).unwrap();
+    let mut run = maglev_sim::Line::new(&line).unwrap();
+    let mut series: Vec<TimeSeries> = run
+        .vehicles()
+        .iter()
+        .map(|v| TimeSeries::with_schema(v.columns().0.to_vec(), v.columns().1.to_vec(), 0))
+        .collect();
+    let mut sinks: Vec<&mut dyn RowSink> = series.iter_mut().map(|s| s as _).collect();
+    let paused = run.run(&mut sinks, &RunControl::new().until(0.45)).unwrap();
+    assert!(matches!(paused.stop, StopReason::Paused { at } if (at - 0.45).abs() < 1e-9));
+    let done = run.run(&mut sinks, &RunControl::new()).unwrap();
+    assert_eq!(done.stop, StopReason::Completed);
+    for (k, (a, b)) in whole.iter().zip(&series).enumerate() {
+        assert_same_rows(a, b, &format!("vehicle {k}, paused at 0.45 s and run on"));
+    }
+    assert_eq!(run.state(), &whole_end[..]);
 }

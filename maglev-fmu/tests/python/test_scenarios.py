@@ -1,7 +1,8 @@
 """Every shipped scenario exports, in both versions and as both models, to an FMU that
 `fmpy.validate_fmu` finds nothing wrong with and that runs: the rigid conveyor on the straight
 ride and levitating in the bend, and the sprung conveyor, a tree of bodies (24 states); on
-flexible rails the closed loop (the plant FMU refuses them, saying so)."""
+flexible rails the closed loop (the plant FMU refuses them, saying so); a line of vehicles is
+refused by both models."""
 
 import json
 import os
@@ -26,7 +27,13 @@ def test_every_scenario_exports_a_valid_fmu_that_runs(scenario, fmi, model, tmp_
         [MAGLEV, "fmu", str(scenario), "--out", str(out), "--fmi", fmi, "--model", model],
         capture_output=True, text=True,
     )
-    guideway = json.loads(scenario.read_text()).get("guideway", {})
+    content = json.loads(scenario.read_text())
+    if "vehicles" in content:
+        # A line of vehicles is not one vehicle's model: refused, naming the field.
+        assert done.returncode != 0
+        assert scenario.name in done.stderr and "field `vehicles`" in done.stderr, done.stderr
+        return
+    guideway = content.get("guideway", {})
     non_ideal = [f for f in ("spans", "irregularity") if f in guideway]
     if model == "plant" and non_ideal:
         # The plant FMU refuses flexible or irregular rails, naming the file and the field.
