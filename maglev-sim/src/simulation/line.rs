@@ -14,7 +14,9 @@ use std::sync::atomic::Ordering;
 use maglev_plant::track::FlexibleRails;
 
 use super::error::{RunError, SetupError, SimError};
-use super::plant::Plant;
+use maglev_geometry::Num;
+
+use super::plant::{beyond_bounds, Plant};
 use super::run::Halt;
 use super::span_peaks::{SpanPeaks, SpanWatch};
 use super::start::mean_head_drop;
@@ -140,6 +142,17 @@ impl System for Coupled {
             let (rates, accelerations) = dx[self.span_first..].split_at_mut(m);
             rates.copy_from_slice(q_rate);
             rails.accelerations(q, q_rate, &self.modal_forces, accelerations);
+            // The vehicles' plants checked their own rates; the spans' are the line's.
+            let span_rates = &dx[self.span_first..];
+            if !span_rates.iter().sum::<f64>().is_finite() {
+                if let Some(j) = span_rates.iter().position(|v| !v.is_finite()) {
+                    // Named as the first vehicle's state names the spans' modes after its own.
+                    let name = self.vehicles[0].plant.state_name(self.parts[0].1 + j);
+                    let what =
+                        format!("the rate of `{name}` is {} (not finite)", Num(span_rates[j]));
+                    return Err(SimError::diverged(t, what, None, span_rates[j], f64::MAX));
+                }
+            }
         }
         Ok(())
     }
@@ -161,6 +174,20 @@ impl Switched for Coupled {
     }
 
     fn diverged(&mut self, t: f64, x: &[f64]) -> Option<SimError> {
+        // The common case, after every step: every component finite, every vehicle within
+        // its bounds, read from its part in place.
+        if x.iter().sum::<f64>().is_finite() {
+            for (i, &(start, len)) in self.parts.iter().enumerate() {
+                let plant = &self.vehicles[i].plant;
+                let own = &x[start..start + len];
+                let (coordinates, limits) =
+                    (plant.model.coordinates, &plant.model.divergence_limits);
+                if let Some(e) = beyond_bounds(t, own, coordinates, limits) {
+                    return Some(self.named(i, e));
+                }
+            }
+            return None;
+        }
         for i in 0..self.vehicles.len() {
             self.load(i, x);
             if let Some(e) = Plant::diverged(&self.vehicles[i].plant, t, &self.states[i]) {

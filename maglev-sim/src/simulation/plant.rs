@@ -650,9 +650,11 @@ impl Plant {
         // A rate that is not a number would make the next state one (and a recorded row's
         // acceleration one): the state diverges here. The accelerations were checked by
         // `accelerations`, x' is the state's own rates and the integral's rate is finite with
-        // them: the current linkages' rates are left (and the spans' modes'). Their sum is finite only if each is
-        // (short of an overflow of the sum, which the entry-wise look settles).
-        let own_rates = &dx[theta..];
+        // them: the current linkages' rates are left (and the spans' modes', unless a line
+        // writes and checks those). Their sum is finite only if each is (short of an overflow of
+        // the sum, which the entry-wise look settles).
+        let checked = if self.model.shares_spans { theta + n + 1 } else { dx.len() };
+        let own_rates = &dx[theta..checked];
         if !own_rates.iter().sum::<f64>().is_finite() && own_rates.iter().any(|v| !v.is_finite()) {
             return Err(self.rate_not_finite(t, dx));
         }
