@@ -78,7 +78,7 @@ mod violations;
 
 pub use columns::{Column, ColumnsOf, Quantity, RecordedCounts, RecordedPoint, LAYOUT};
 pub use integrator::{dormand_prince, rk4_step, AdaptiveError, Rk4Workspace, System, Tolerance};
-pub use line::{is_line, LineScenario, LineVehicle, VehicleFormat};
+pub use line::{is_line, LineScenario, LineVehicle, VehicleFormat, MAX_LINE_VEHICLES};
 pub use linear_model::{
     linear_model, name_matches, LinearModel, LinearModelRequest, LoopKind, Mode,
 };

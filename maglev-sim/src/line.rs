@@ -54,6 +54,10 @@ const LINE_FIELDS: [&str; 8] = [
     "monitor",
 ];
 
+/// The most vehicles a line may have: each is set up (its controllers designed, its magnet's
+/// table held) before the run, and every step evaluates all of them.
+pub const MAX_LINE_VEHICLES: usize = 1024;
+
 /// One vehicle of a line: its name and its scenario (the file's fields with its own on top).
 #[derive(Debug, Clone)]
 pub struct LineVehicle {
@@ -98,6 +102,13 @@ impl LineScenario {
         };
         if entries.is_empty() {
             return Err(top.child("vehicles").error("a line has at least one vehicle"));
+        }
+        if entries.len() > MAX_LINE_VEHICLES {
+            return Err(top.child("vehicles").error(format!(
+                "{} vehicles: a line takes at most {MAX_LINE_VEHICLES} (each is a simulation of \
+                 its own, set up before the run)",
+                entries.len()
+            )));
         }
         for (i, entry) in entries.iter().enumerate() {
             let field = top.child("vehicles").item(i);

@@ -251,6 +251,17 @@ fn a_line_whose_vehicles_cannot_run_together_is_refused_by_field() {
         v["vehicles"][1]["controller"] = serde_json::json!({ "set_point": 0.0021 });
     });
     assert!(e.contains("vehicles[1].controller.set_point"), "{e}");
+    let e = with(&|v| {
+        v["vehicles"] = (0..=maglev_sim::MAX_LINE_VEHICLES)
+            .map(|k| serde_json::json!({ "name": format!("v{k}") }))
+            .collect::<Vec<_>>()
+            .into()
+    });
+    assert!(e.contains("field `vehicles`") && e.contains("at most 1024"), "{e}");
+    let e = with(&|v| v["vehicles"] = serde_json::json!([{ "name": "a" }, 3]));
+    assert!(e.contains("field `vehicles[1]`") && e.contains("expected an object"), "{e}");
+    let e = with(&|v| v["vehicles"] = serde_json::json!([{ "seed": 3 }]));
+    assert!(e.contains("vehicles[0]") && e.contains("name"), "{e}");
     let e = with(&|v| v["vehicles"] = serde_json::json!([]));
     assert!(e.contains("field `vehicles`") && e.contains("at least one"), "{e}");
     // A line is not a scenario of one vehicle.
