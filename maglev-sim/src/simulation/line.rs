@@ -291,7 +291,11 @@ impl Line {
     /// Runs the line from where it is to its end, or to what `control` asks, each vehicle's
     /// rows into its sink (`sinks[i]` for vehicle i, as [`Simulation::run`] hands them): the
     /// same columns and rows as a run of that vehicle alone would have, the spans under it
-    /// deflected by all. A vehicle that fails stops the whole line, named in the cause.
+    /// deflected by all. A vehicle that fails stops the whole line, named in the cause. As
+    /// with [`Simulation::run`], a line that paused goes on from there when run again (with the
+    /// same sinks), and one that ended returns the same output again.
+    ///
+    /// Panics if `sinks` has not one sink per vehicle.
     pub fn run(
         &mut self,
         sinks: &mut [&mut dyn RowSink],
