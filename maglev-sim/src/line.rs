@@ -121,6 +121,12 @@ impl LineScenario {
                      set it at the top of the file",
                 ));
             }
+            // A vehicle's field left out is the file's; a `null` would mean neither.
+            if let Some((key, _)) = entry.iter().find(|(_, v)| v.is_null()) {
+                return Err(field.child(key).error(
+                    "is null: leave the field out to take the file's, or give the vehicle's own",
+                ));
+            }
         }
         // Types, unknown fields, the entries' structure.
         let format: crate::ScenarioFormat = doc.deserialize()?;
@@ -148,6 +154,14 @@ impl LineScenario {
             let own = entry.as_object().expect("checked above");
             for (key, value) in own.iter().filter(|(k, _)| k.as_str() != "name") {
                 merged.insert(key.clone(), value.clone());
+            }
+            // Every vehicle its own sensor noise: the file's seed plus its place in the line,
+            // unless it has a seed of its own.
+            if !own.contains_key("seed") {
+                merged.insert(
+                    "seed".into(),
+                    (format.seed.unwrap_or(1).wrapping_add(i as u64)).into(),
+                );
             }
             let text = serde_json::to_string_pretty(&Value::Object(merged))
                 .map_err(|e| field.error(format!("cannot be written out: {e}")))?;
@@ -206,17 +220,25 @@ fn placed(
     }
 }
 
-/// Refuses vehicles whose extents along the guideway (their points' extent along body axis 1,
-/// about the start position's arc length on the centre line) overlap: they would start on top
-/// of each other.
+/// Refuses vehicles whose extents along the guideway at the start overlap (each its points'
+/// arc lengths on the centre line, the points placed by the start's position and yaw, and the
+/// origin O among them): they would start on top of each other. Only the start is checked; the
+/// run does not look for vehicles that run into each other later.
 fn refuse_overlapping_starts(doc: &Document, vehicles: &[LineVehicle]) -> Result<(), InputError> {
     let extent = |v: &LineVehicle| {
         let s = &v.scenario;
-        let at = maglev_dynamics::Vector3::new(s.start().position[0], s.start().position[1], 0.0);
-        let centre = s.guideway().centre_line_arc_length(&at);
-        let along = s.geometry().points().iter().map(|p| p.position[0]);
-        let (rear, front) = along.fold((0.0f64, 0.0f64), |(lo, hi), x| (lo.min(x), hi.max(x)));
-        (centre + rear, centre + front)
+        let ([x, y], yaw) = (s.start().position, s.start().yaw);
+        let (sin, cos) = yaw.sin_cos();
+        let along = |p: [f64; 3]| {
+            let at = maglev_dynamics::Vector3::new(
+                x + cos * p[0] - sin * p[1],
+                y + sin * p[0] + cos * p[1],
+                0.0,
+            );
+            s.guideway().centre_line_arc_length(&at)
+        };
+        let points = s.geometry().points().iter().map(|p| along(p.position));
+        points.fold((along([0.0; 3]), along([0.0; 3])), |(lo, hi), a| (lo.min(a), hi.max(a)))
     };
     let extents: Vec<(f64, f64)> = vehicles.iter().map(extent).collect();
     for (j, &(rear, front)) in extents.iter().enumerate() {

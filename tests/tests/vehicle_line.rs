@@ -74,6 +74,8 @@ fn flexible_ride() -> serde_json::Value {
         v["duration"] = 2.4.into();
         let events = v["timeline"].as_array_mut().unwrap();
         events.retain(|e| e["time"].as_f64().unwrap() < 2.4);
+        // The load between two controller samples: a step boundary of its own.
+        events[1]["time"] = 1.50025.into();
     })
 }
 
@@ -138,6 +140,8 @@ fn each_is_its_own_run(line: &serde_json::Value) {
         for (key, value) in entry.as_object().unwrap().iter().filter(|(k, _)| *k != "name") {
             alone[key] = value.clone();
         }
+        // The k-th vehicle's sensor noise is the file's seed plus k.
+        alone["seed"] = (line["seed"].as_u64().unwrap() + k as u64).into();
         let (rows, _) = single_run(&alone);
         assert_same_rows(&rows, &series[k], &format!("vehicle {k} against its run alone"));
     }
@@ -169,8 +173,18 @@ fn vehicles_on_one_span_load_it_as_the_sum_of_their_loads() {
             { "name": "front", "start": { "position": [-7.0, 2.5], "levitating": true } }
         ]);
     });
-    let (_, output, end) = line_run(&line);
+    let (series, output, end) = line_run(&line);
     assert_eq!(output.stop, StopReason::Completed, "{:?}", output.stop);
+    // At the start each vehicle sits as much lower as the other sags the rails under its
+    // heads: their mean air gap is the set point (the heads' apart by the span's shape).
+    for (k, s) in series.iter().enumerate() {
+        let gaps: Vec<f64> =
+            s.magnets().iter().map(|m| s.column(&format!("air_gap.{m}")).unwrap()[0]).collect();
+        let mean = gaps.iter().sum::<f64>() / gaps.len() as f64;
+        assert!((mean - 0.0025).abs() < 1e-12, "vehicle {k}: mean air gap {mean} at the start");
+        let spread = gaps.iter().fold(0.0f64, |a, g| a.max((g - mean).abs()));
+        assert!(spread > 1e-7, "vehicle {k}: the heads stand on a sagging span ({spread})");
+    }
     let mut sum: Vec<f64> = Vec::new();
     let mut own_lengths = Vec::new();
     for start in [[-9.2, 2.5], [-7.0, 2.5]] {
@@ -231,7 +245,13 @@ fn a_line_whose_vehicles_cannot_run_together_is_refused_by_field() {
     let e = with(&|v| v["vehicles"][0]["duration"] = 2.0.into());
     assert!(e.contains("vehicles[0].duration") && e.contains("whole line's"), "{e}");
     let e = with(&|v| v["vehicles"][0]["strat"] = serde_json::json!({}));
-    assert!(e.contains("vehicles[0]") && e.contains("start"), "{e}");
+    assert!(e.contains("vehicles[0].strat") && e.contains("did you mean `start`"), "{e}");
+    let e = with(&|v| v["vehicles"][0]["magnet"] = serde_json::Value::Null);
+    assert!(e.contains("vehicles[0].magnet") && e.contains("is null"), "{e}");
+    for not_a_list in [serde_json::json!({}), serde_json::Value::Null, serde_json::json!(1)] {
+        let e = with(&|v| v["vehicles"] = not_a_list.clone());
+        assert!(e.contains("field `vehicles`") && e.contains("a list of vehicles"), "{e}");
+    }
     let e = with(&|v| {
         v["vehicles"][1]["controller"] = serde_json::json!({ "sample_frequency": 4000.0 })
     });
@@ -328,4 +348,61 @@ fn a_line_paused_and_run_on_has_the_rows_of_one_run() {
         assert_same_rows(a, b, &format!("vehicle {k}, paused at 0.45 s and run on"));
     }
     assert_eq!(run.state(), &whole_end[..]);
+}
+
+#[test]
+fn a_line_interrupted_keeps_a_row_of_every_vehicle() {
+    let line = LineScenario::from_document(&document(&apart())).unwrap();
+    let mut run = maglev_sim::Line::new(&line).unwrap();
+    let mut series: Vec<TimeSeries> = run
+        .vehicles()
+        .iter()
+        .map(|v| TimeSeries::with_schema(v.columns().0.to_vec(), v.columns().1.to_vec(), 0))
+        .collect();
+    let mut sinks: Vec<&mut dyn RowSink> = series.iter_mut().map(|s| s as _).collect();
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let pause = run.run(&mut sinks, &RunControl::new().until(0.2)).unwrap();
+    assert!(matches!(pause.stop, StopReason::Paused { .. }));
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let out = run.run(&mut sinks, &RunControl::new().interrupt_on(&stop)).unwrap();
+    let StopReason::Interrupted { at } = out.stop else { panic!("{:?}", out.stop) };
+    assert!((at - 0.2002).abs() < 1e-9, "at the next sample: {at}");
+    for s in &series {
+        let time = s.column("time").unwrap();
+        // Rows at 1 kHz up to the pause, then the last one at the interrupted sample.
+        assert_eq!(time.len(), 202);
+        assert!((time[time.len() - 1] - at).abs() < 1e-12);
+    }
+    for (_, o) in &out.vehicles {
+        assert_eq!(o.status(), maglev_sim::RunStatus::Interrupted);
+    }
+}
+
+#[test]
+fn vehicles_with_events_between_samples_differ_from_their_runs_alone_by_the_steps_alone() {
+    // Each vehicle's load between two samples splits the other's steps too: not the same
+    // values as alone, but the same ride to the integration's accuracy.
+    let mut line = apart();
+    line["timeline"][0]["time"] = 0.30013.into();
+    line["vehicles"][1]["timeline"][0]["time"] = 0.60029.into();
+    let (series, output, _) = line_run(&line);
+    assert_eq!(output.stop, StopReason::Completed);
+    let entries = line["vehicles"].as_array().unwrap().clone();
+    for (k, entry) in entries.iter().enumerate() {
+        let mut alone = line.clone();
+        alone.as_object_mut().unwrap().remove("vehicles");
+        for (key, value) in entry.as_object().unwrap().iter().filter(|(k, _)| *k != "name") {
+            alone[key] = value.clone();
+        }
+        alone["seed"] = (line["seed"].as_u64().unwrap() + k as u64).into();
+        let (rows, _) = single_run(&alone);
+        let mut largest = 0.0f64;
+        for magnet in rows.magnets() {
+            let name = format!("air_gap.{magnet}");
+            let (a, b) = (rows.column(&name).unwrap(), series[k].column(&name).unwrap());
+            largest = a.iter().zip(&b).fold(largest, |m, (p, q)| m.max((p - q).abs()));
+        }
+        assert!(largest > 0.0, "vehicle {k}: the other's event splits its steps");
+        assert!(largest < 1e-9, "vehicle {k}: air gaps {largest:e} m apart");
+    }
 }

@@ -143,8 +143,18 @@ fn run_line(
     interrupt: Interrupt,
 ) -> Result<Finished, CliError> {
     let scenario_path = line.file().display().to_string();
+    // Every vehicle's figures keep their rows until the line ends: the bound is the sum.
+    let kept: f64 = line.vehicles().iter().map(|v| figure_memory(&v.scenario)).sum();
+    if kept > maglev_report::MAX_FIGURE_VALUES {
+        return Err(CliError(format!(
+            "{scenario_path}: field `figures`: the figures of the line's {} vehicles would keep \
+             up to {kept:.2e} numbers, more than {:.0e}: set \"figures\": \"none\" (the rows \
+             stream to each vehicle's timeseries.csv all the same), or lower `output_rate`",
+            line.vehicles().len(),
+            maglev_report::MAX_FIGURE_VALUES
+        )));
+    }
     for v in line.vehicles() {
-        refuse_figures_beyond_memory(&v.scenario)?;
         warn_of_an_unstable_whole_loop(&v.scenario);
     }
     let out_dir = out.unwrap_or_else(|| {
@@ -158,7 +168,15 @@ fn run_line(
     let progress = |f: f64| progress.show(f);
     let cannot_write = |e: std::io::Error| CliError(format!("cannot write the results: {e}"));
     let started = std::time::Instant::now();
-    let mut run = maglev_sim::Line::new(line).map_err(|e| named(&scenario_path, &e))?;
+    let mut run = maglev_sim::Line::new(line).map_err(|e| match e {
+        // `PATH: vehicle `NAME`: reason`, the path once.
+        maglev_sim::SetupError::Vehicle { name, source } => {
+            let CliError(text) = named(&scenario_path, &source);
+            let reason = text.strip_prefix(&format!("{scenario_path}: ")).unwrap_or(&text);
+            CliError(format!("{scenario_path}: vehicle `{name}`: {reason}"))
+        }
+        e => named(&scenario_path, &e),
+    })?;
     let mut writers = Vec::with_capacity(line.vehicles().len());
     for v in line.vehicles() {
         let dir = staging.path().join(&v.name);
@@ -261,28 +279,35 @@ fn warn_of_an_unstable_whole_loop(scenario: &Scenario) {
 /// The rows stream to `timeseries.csv`, but the figures keep some of them: bounded in the
 /// run's length, not in its columns ([`maglev_report::figure_memory_bound`]).
 fn refuse_figures_beyond_memory(scenario: &Scenario) -> Result<(), CliError> {
-    if scenario.figures() == maglev_sim::Figures::None {
-        return Ok(());
-    }
-    let rows = (scenario.duration() * scenario.output_rate()).floor() + 1.0;
-    let heads = scenario
-        .geometry()
-        .points()
-        .iter()
-        .filter(|p| p.kind == maglev_geometry::PointKind::SupportMagnet)
-        .count();
-    let joints = scenario.geometry().coordinate_count() - 6;
-    let kept = maglev_report::figure_memory_bound(scenario.figures(), rows, heads + joints);
+    let kept = figure_memory(scenario);
     if kept > maglev_report::MAX_FIGURE_VALUES {
+        let rows = (scenario.duration() * scenario.output_rate()).floor() + 1.0;
         return Err(CliError(format!(
-            "{}: field `figures`: the figures of {rows:.0} rows of {heads} support magnets would \
+            "{}: field `figures`: the figures of {rows:.0} rows of {} support magnets would \
              keep up to {kept:.2e} numbers, more than {:.0e}: set \"figures\": \"none\" (the \
              rows stream to timeseries.csv all the same), or lower `output_rate`",
             scenario.file().display(),
+            support_magnets(scenario),
             maglev_report::MAX_FIGURE_VALUES
         )));
     }
     Ok(())
+}
+
+/// The most numbers the figures of a run of `scenario` keep
+/// ([`maglev_report::figure_memory_bound`]; none without figures).
+fn figure_memory(scenario: &Scenario) -> f64 {
+    if scenario.figures() == maglev_sim::Figures::None {
+        return 0.0;
+    }
+    let rows = (scenario.duration() * scenario.output_rate()).floor() + 1.0;
+    let joints = scenario.geometry().coordinate_count() - 6;
+    maglev_report::figure_memory_bound(scenario.figures(), rows, support_magnets(scenario) + joints)
+}
+
+fn support_magnets(scenario: &Scenario) -> usize {
+    let points = scenario.geometry().points().iter();
+    points.filter(|p| p.kind == maglev_geometry::PointKind::SupportMagnet).count()
 }
 
 /// A results directory being written: a staging directory beside the target and a lock file
@@ -408,19 +433,34 @@ fn not_results(dir: &Path) -> Result<Option<OsString>, CliError> {
         names.push((entry.file_name(), is_file));
     }
     names.sort();
+    let vehicles = line_directories(dir);
     for (name, is_file) in names {
         let results = if is_file {
             is_result_file(&name)
         } else {
-            // A vehicle's directory of a line's results, of result files alone.
+            // A vehicle's directory of a line's results: named in the line's summary, and
+            // holding result files alone.
             let inner = dir.join(&name);
-            inner.is_dir() && !inner.is_symlink() && all_results(&inner)?
+            let named = name.to_str().is_some_and(|n| vehicles.iter().any(|v| v == n));
+            named && inner.is_dir() && !inner.is_symlink() && all_results(&inner)?
         };
         if !results {
             return Ok(Some(name));
         }
     }
     Ok(None)
+}
+
+/// The vehicles' directories that the line's `summary.json` in `dir` names, if there is one.
+fn line_directories(dir: &Path) -> Vec<String> {
+    let Ok(text) = std::fs::read_to_string(dir.join("summary.json")) else { return Vec::new() };
+    let Ok(summary) = serde_json::from_str::<serde_json::Value>(&text) else { return Vec::new() };
+    let vehicles = summary.get("vehicles").and_then(|v| v.as_array());
+    vehicles
+        .into_iter()
+        .flatten()
+        .filter_map(|v| v.get("directory").and_then(|d| d.as_str()).map(str::to_string))
+        .collect()
 }
 
 /// True if the directory `dir` holds result files alone.
@@ -460,9 +500,13 @@ mod tests {
         std::fs::write(dir.join("straight-ride.json"), "{}").unwrap();
         assert_eq!(not_results(&dir).unwrap(), Some("straight-ride.json".into()));
         std::fs::remove_file(dir.join("straight-ride.json")).unwrap();
-        // A vehicle's directory of results is a line's; one with anything else is not.
+        // A vehicle's directory of results is a line's, if the line's summary names it; one
+        // with anything else is not.
         std::fs::create_dir(dir.join("first")).unwrap();
         std::fs::write(dir.join("first/timeseries.csv"), "").unwrap();
+        assert_eq!(not_results(&dir).unwrap(), Some("first".into()));
+        let summary = r#"{ "vehicles": [ { "name": "first", "directory": "first" } ] }"#;
+        std::fs::write(dir.join("summary.json"), summary).unwrap();
         assert_eq!(not_results(&dir).unwrap(), None);
         std::fs::write(dir.join("first/notes.txt"), "").unwrap();
         assert_eq!(not_results(&dir).unwrap(), Some("first".into()));

@@ -150,6 +150,8 @@ impl System for Coupled {
                     let name = self.vehicles[0].plant.state_name(self.parts[0].1 + j);
                     let what =
                         format!("the rate of `{name}` is {} (not finite)", Num(span_rates[j]));
+                    // The spans', no vehicle's.
+                    self.failed = None;
                     return Err(SimError::diverged(t, what, None, span_rates[j], f64::MAX));
                 }
             }
@@ -174,27 +176,43 @@ impl Switched for Coupled {
     }
 
     fn diverged(&mut self, t: f64, x: &[f64]) -> Option<SimError> {
-        // The common case, after every step: every component finite, every vehicle within
-        // its bounds, read from its part in place.
-        if x.iter().sum::<f64>().is_finite() {
-            for (i, &(start, len)) in self.parts.iter().enumerate() {
-                let plant = &self.vehicles[i].plant;
-                let own = &x[start..start + len];
-                let (coordinates, limits) =
-                    (plant.model.coordinates, &plant.model.divergence_limits);
-                if let Some(e) = beyond_bounds(t, own, coordinates, limits) {
-                    return Some(self.named(i, e));
-                }
+        // After every step: one sum tells that every component is finite (the common case),
+        // then each vehicle's bounds, read from its part in place.
+        if !x.iter().sum::<f64>().is_finite() {
+            if let Some(e) = self.not_finite(t, x) {
+                return Some(e);
             }
-            return None;
         }
-        for i in 0..self.vehicles.len() {
-            self.load(i, x);
-            if let Some(e) = Plant::diverged(&self.vehicles[i].plant, t, &self.states[i]) {
+        for (i, &(start, len)) in self.parts.iter().enumerate() {
+            let plant = &self.vehicles[i].plant;
+            let own = &x[start..start + len];
+            let (coordinates, limits) = (plant.model.coordinates, &plant.model.divergence_limits);
+            if let Some(e) = beyond_bounds(t, own, coordinates, limits) {
                 return Some(self.named(i, e));
             }
         }
         None
+    }
+}
+
+impl Coupled {
+    /// The error of a line's state with a component that is not finite: a vehicle's own
+    /// (named), or the spans' (no vehicle's); none if every one is (a sum that overflowed).
+    #[cold]
+    fn not_finite(&mut self, t: f64, x: &[f64]) -> Option<SimError> {
+        for (i, &(start, len)) in self.parts.iter().enumerate() {
+            if x[start..start + len].iter().any(|v| !v.is_finite()) {
+                self.load(i, x);
+                let e = Plant::diverged(&self.vehicles[i].plant, t, &self.states[i])?;
+                return Some(self.named(i, e));
+            }
+        }
+        let spans = &x[self.span_first..];
+        let j = spans.iter().position(|v| !v.is_finite())?;
+        let name = self.vehicles[0].plant.state_name(self.parts[0].1 + j);
+        self.failed = None;
+        let what = format!("`{name}` is {} (not finite)", Num(spans[j]));
+        Some(SimError::diverged(t, what, None, spans[j], f64::MAX))
     }
 }
 
@@ -332,14 +350,16 @@ impl Line {
         let spans = self.span_watch.as_ref().map_or(Vec::new(), |w| w.peaks().to_vec());
         let mut vehicles = Vec::with_capacity(self.coupled.names.len());
         for (i, v) in self.coupled.vehicles.iter().enumerate() {
-            // The diverged state's violation is the failed vehicle's.
+            // The diverged state's violation is the failed vehicle's (every vehicle's if the
+            // spans diverged).
             let own_stop = match &stop {
-                StopReason::Failed(e) if self.coupled.failed != Some(i) => {
+                StopReason::Failed(e) if self.coupled.failed.is_some_and(|f| f != i) => {
                     StopReason::Failed(SimError { violation: None, ..e.clone() })
                 }
                 s => s.clone(),
             };
             let mut output = v.output(own_stop);
+            // The line's: every vehicle's contacts and drive ends split the steps of all.
             output.state_events = self.state_events;
             output.spans = spans.clone();
             output.metrics = v.observer.metrics(&output);
