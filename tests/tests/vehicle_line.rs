@@ -128,21 +128,26 @@ fn vehicles_on_spans_of_their_own_are_each_their_own_run() {
     }
 }
 
+/// The scenario of the `k`-th vehicle of `line` alone: the file's fields with its own on top,
+/// and its sensor noise (the file's seed plus k).
+fn alone(line: &serde_json::Value, k: usize) -> serde_json::Value {
+    let mut alone = line.clone();
+    alone.as_object_mut().unwrap().remove("vehicles");
+    let entry = &line["vehicles"][k];
+    for (key, value) in entry.as_object().unwrap().iter().filter(|(k, _)| *k != "name") {
+        alone[key] = value.clone();
+    }
+    alone["seed"] = (line["seed"].as_u64().unwrap() + k as u64).into();
+    alone
+}
+
 fn each_is_its_own_run(line: &serde_json::Value) {
     let line = line.clone();
     let flexible = line["guideway"].get("spans").is_some();
     let (series, output, _) = line_run(&line);
     assert_eq!(output.stop, StopReason::Completed);
-    let entries = line["vehicles"].as_array().unwrap().clone();
-    for (k, entry) in entries.iter().enumerate() {
-        let mut alone = line.clone();
-        alone.as_object_mut().unwrap().remove("vehicles");
-        for (key, value) in entry.as_object().unwrap().iter().filter(|(k, _)| *k != "name") {
-            alone[key] = value.clone();
-        }
-        // The k-th vehicle's sensor noise is the file's seed plus k.
-        alone["seed"] = (line["seed"].as_u64().unwrap() + k as u64).into();
-        let (rows, _) = single_run(&alone);
+    for k in 0..series.len() {
+        let (rows, _) = single_run(&alone(&line, k));
         assert_same_rows(&rows, &series[k], &format!("vehicle {k} against its run alone"));
     }
     if !flexible {
@@ -387,15 +392,8 @@ fn vehicles_with_events_between_samples_differ_from_their_runs_alone_by_the_step
     line["vehicles"][1]["timeline"][0]["time"] = 0.60029.into();
     let (series, output, _) = line_run(&line);
     assert_eq!(output.stop, StopReason::Completed);
-    let entries = line["vehicles"].as_array().unwrap().clone();
-    for (k, entry) in entries.iter().enumerate() {
-        let mut alone = line.clone();
-        alone.as_object_mut().unwrap().remove("vehicles");
-        for (key, value) in entry.as_object().unwrap().iter().filter(|(k, _)| *k != "name") {
-            alone[key] = value.clone();
-        }
-        alone["seed"] = (line["seed"].as_u64().unwrap() + k as u64).into();
-        let (rows, _) = single_run(&alone);
+    for k in 0..series.len() {
+        let (rows, _) = single_run(&alone(&line, k));
         let mut largest = 0.0f64;
         for magnet in rows.magnets() {
             let name = format!("air_gap.{magnet}");

@@ -33,10 +33,7 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
     let scenario = Scenario::from_document(&document)?;
     refuse_figures_beyond_memory(&scenario)?;
     warn_of_an_unstable_whole_loop(&scenario);
-    let out_dir = out.unwrap_or_else(|| {
-        let stem = scenario_file.file_stem().map_or("run".into(), |s| s.to_os_string());
-        PathBuf::from("out").join(stem)
-    });
+    let out_dir = out.unwrap_or_else(|| default_out(scenario_file));
     interrupt.writing();
     let stop = interrupt.stop();
     let staging = Staging::begin(&out_dir)?;
@@ -107,6 +104,12 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
     }
 }
 
+/// `out/STEM` for the scenario file `STEM.json`.
+fn default_out(scenario_file: &Path) -> PathBuf {
+    let stem = scenario_file.file_stem().map_or("run".into(), |s| s.to_os_string());
+    PathBuf::from("out").join(stem)
+}
+
 /// A bar on the terminal with the fraction of a run done (nothing when quiet or not on a
 /// terminal).
 struct ProgressBar {
@@ -157,10 +160,7 @@ fn run_line(
     for v in line.vehicles() {
         warn_of_an_unstable_whole_loop(&v.scenario);
     }
-    let out_dir = out.unwrap_or_else(|| {
-        let stem = line.file().file_stem().map_or("run".into(), |s| s.to_os_string());
-        PathBuf::from("out").join(stem)
-    });
+    let out_dir = out.unwrap_or_else(|| default_out(line.file()));
     interrupt.writing();
     let stop = interrupt.stop();
     let staging = Staging::begin(&out_dir)?;
