@@ -23,14 +23,15 @@ use super::start::mean_head_drop;
 use super::{RunControl, RunOutput, Simulation, Stepper, StopReason, Switched};
 use crate::integrator::{Rk4Workspace, System};
 use crate::line::LineScenario;
+use crate::scenario::Integration;
 use crate::timeseries::RowSink;
 
 /// A line of vehicles set up to run ([`Line::new`]), driven by [`Line::run`]: each vehicle's
 /// rows go to a sink of its own, in the columns of a run of that vehicle alone.
 pub struct Line {
     coupled: Coupled,
-    /// The spans' accelerations at a recorded row (a buffer).
-    span_accelerations: Vec<f64>,
+    /// The line's x' at a recorded row, the first stage of the next step (a buffer).
+    first_stage: Vec<f64>,
     /// The line's continuous state (module documentation).
     x: Vec<f64>,
     x0: Vec<f64>,
@@ -276,7 +277,7 @@ impl Line {
         coupled.hand_down(&x, 0.0);
         Ok(Line {
             coupled,
-            span_accelerations: Vec::new(),
+            first_stage: Vec::new(),
             x,
             x0: Vec::new(),
             workspace: Rk4Workspace::default(),
@@ -382,13 +383,28 @@ impl Line {
         if self.coupled.rails.is_some() {
             self.coupled.sum_modal_forces();
         }
-        if let (Some(watch), Some(rails)) = (&mut self.span_watch, &self.coupled.rails) {
+        let span_first = self.coupled.span_first;
+        let first = &mut self.first_stage;
+        first.resize(self.x.len(), 0.0);
+        if let Some(rails) = &self.coupled.rails {
             let m = rails.modal_coordinates();
-            let (q, q_rate) = self.x[self.coupled.span_first..].split_at(m);
-            let accelerations = &mut self.span_accelerations;
-            accelerations.resize(m, 0.0);
+            let (q, q_rate) = self.x[span_first..].split_at(m);
+            let (rates, accelerations) = first[span_first..].split_at_mut(m);
+            rates.copy_from_slice(q_rate);
             rails.accelerations(q, q_rate, &self.coupled.modal_forces, accelerations);
-            watch.observe(rails, self.time, q, accelerations, &self.coupled.modal_forces);
+            if let Some(watch) = &mut self.span_watch {
+                watch.observe(rails, self.time, q, accelerations, &self.coupled.modal_forces);
+            }
+        }
+        // Each row's evaluation of every plant at this state is the first stage of the next
+        // step, as a vehicle alone's is (the spans' rates checked here, as the line's
+        // evaluation checks them: else that evaluation finds what is wrong).
+        for (v, &(start, len)) in self.coupled.vehicles.iter().zip(&self.coupled.parts) {
+            first[start..start + len].copy_from_slice(&v.plant.work.observe_dx[..len]);
+        }
+        let rk4 = matches!(self.coupled.vehicles[0].integration, Integration::Rk4 { .. });
+        if rk4 && first[span_first..].iter().sum::<f64>().is_finite() {
+            self.workspace.provide_first_stage(first);
         }
         Ok(())
     }
@@ -472,7 +488,7 @@ impl Line {
     /// Integrates the line to `t_end` ([`Stepper::advance`]).
     fn advance(
         &mut self,
-        integration: crate::scenario::Integration,
+        integration: Integration,
         sample_period: f64,
         t_end: f64,
     ) -> Result<(), SimError> {
