@@ -36,18 +36,19 @@ fn single_run(value: &serde_json::Value) -> (TimeSeries, Vec<f64>) {
     (rows, sim.state().to_vec())
 }
 
+/// An empty table of each vehicle's columns, for the rows of a run of `line`.
+fn empty_series(line: &maglev_sim::Line) -> Vec<TimeSeries> {
+    let tables = line.vehicles().iter().map(|v| v.columns());
+    tables
+        .map(|(columns, points)| TimeSeries::with_schema(columns.to_vec(), points.to_vec(), 0))
+        .collect()
+}
+
 /// Runs a line's file: every vehicle's rows, the line's output, the line's end state.
 fn line_run(value: &serde_json::Value) -> (Vec<TimeSeries>, maglev_sim::LineOutput, Vec<f64>) {
     let line = LineScenario::from_document(&document(value)).unwrap();
     let mut run = maglev_sim::Line::new(&line).unwrap();
-    let mut series: Vec<TimeSeries> = run
-        .vehicles()
-        .iter()
-        .map(|v| {
-            let (columns, points) = v.columns();
-            TimeSeries::with_schema(columns.to_vec(), points.to_vec(), 0)
-        })
-        .collect();
+    let mut series = empty_series(&run);
     let mut sinks: Vec<&mut dyn RowSink> = series.iter_mut().map(|s| s as _).collect();
     let output = run.run(&mut sinks, &RunControl::new()).unwrap();
     let end = run.state().to_vec();
@@ -339,11 +340,7 @@ fn a_line_paused_and_run_on_has_the_rows_of_one_run() {
     let (whole, _, whole_end) = line_run(&value);
     let line = LineScenario::from_document(&document(&value)).unwrap();
     let mut run = maglev_sim::Line::new(&line).unwrap();
-    let mut series: Vec<TimeSeries> = run
-        .vehicles()
-        .iter()
-        .map(|v| TimeSeries::with_schema(v.columns().0.to_vec(), v.columns().1.to_vec(), 0))
-        .collect();
+    let mut series = empty_series(&run);
     let mut sinks: Vec<&mut dyn RowSink> = series.iter_mut().map(|s| s as _).collect();
     let paused = run.run(&mut sinks, &RunControl::new().until(0.45)).unwrap();
     assert!(matches!(paused.stop, StopReason::Paused { at } if (at - 0.45).abs() < 1e-9));
@@ -359,11 +356,7 @@ fn a_line_paused_and_run_on_has_the_rows_of_one_run() {
 fn a_line_interrupted_keeps_a_row_of_every_vehicle() {
     let line = LineScenario::from_document(&document(&apart())).unwrap();
     let mut run = maglev_sim::Line::new(&line).unwrap();
-    let mut series: Vec<TimeSeries> = run
-        .vehicles()
-        .iter()
-        .map(|v| TimeSeries::with_schema(v.columns().0.to_vec(), v.columns().1.to_vec(), 0))
-        .collect();
+    let mut series = empty_series(&run);
     let mut sinks: Vec<&mut dyn RowSink> = series.iter_mut().map(|s| s as _).collect();
     let stop = std::sync::atomic::AtomicBool::new(false);
     let pause = run.run(&mut sinks, &RunControl::new().until(0.2)).unwrap();
