@@ -34,12 +34,9 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
     refuse_figures_beyond_memory(&scenario)?;
     warn_of_an_unstable_whole_loop(&scenario);
     let out_dir = out.unwrap_or_else(|| default_out(scenario_file));
-    interrupt.writing();
-    let stop = interrupt.stop();
-    let staging = Staging::begin(&out_dir)?;
+    let (stop, staging) = begin_writing(&interrupt, &out_dir)?;
     let progress = ProgressBar::new(quiet);
     let progress = |f: f64| progress.show(f);
-    let cannot_write = |e: std::io::Error| CliError(format!("cannot write the results: {e}"));
     let started = std::time::Instant::now();
     let named = |e: &dyn std::fmt::Display| named(&scenario_path.to_string(), e);
     let mut sim = Simulation::new(&scenario).map_err(|e| named(&e))?;
@@ -104,6 +101,20 @@ pub fn run(scenario_file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<Fi
     }
 }
 
+/// From here a signal stops the simulation rather than the process: the results directory is
+/// staged under its lock, and the flag a signal sets is returned with it.
+fn begin_writing<'a>(
+    interrupt: &'a Interrupt,
+    out_dir: &Path,
+) -> Result<(&'a std::sync::atomic::AtomicBool, Staging), CliError> {
+    interrupt.writing();
+    Ok((interrupt.stop(), Staging::begin(out_dir)?))
+}
+
+fn cannot_write(e: std::io::Error) -> CliError {
+    CliError(format!("cannot write the results: {e}"))
+}
+
 /// `out/STEM` for the scenario file `STEM.json`.
 fn default_out(scenario_file: &Path) -> PathBuf {
     let stem = scenario_file.file_stem().map_or("run".into(), |s| s.to_os_string());
@@ -161,12 +172,9 @@ fn run_line(
         warn_of_an_unstable_whole_loop(&v.scenario);
     }
     let out_dir = out.unwrap_or_else(|| default_out(line.file()));
-    interrupt.writing();
-    let stop = interrupt.stop();
-    let staging = Staging::begin(&out_dir)?;
+    let (stop, staging) = begin_writing(&interrupt, &out_dir)?;
     let progress = ProgressBar::new(quiet);
     let progress = |f: f64| progress.show(f);
-    let cannot_write = |e: std::io::Error| CliError(format!("cannot write the results: {e}"));
     let started = std::time::Instant::now();
     let mut run = maglev_sim::Line::new(line).map_err(|e| match e {
         // `PATH: vehicle `NAME`: reason`, the path once.

@@ -112,14 +112,22 @@ impl Coupled {
         SimError { cause: format!("vehicle `{}`: {}", self.names[i], e.cause), ..e }
     }
 
-    /// Adds up the modal forces the vehicles' plants left at their last evaluation.
-    fn sum_modal_forces(&mut self) {
+    /// The spans' rates q' and q'' at the line's state `x` into `out` (the span part of x'),
+    /// from the modal forces the vehicles' plants left at their last evaluation, which it adds
+    /// up into `modal_forces`. Nothing on rigid rails.
+    fn span_rates(&mut self, x: &[f64], out: &mut [f64]) {
+        let Some(rails) = &self.rails else { return };
         self.modal_forces.fill(0.0);
         for v in &self.vehicles {
             for (total, f) in self.modal_forces.iter_mut().zip(&v.plant.work.modal_forces) {
                 *total += f;
             }
         }
+        let m = rails.modal_coordinates();
+        let (q, q_rate) = x[self.span_first..].split_at(m);
+        let (rates, accelerations) = out.split_at_mut(m);
+        rates.copy_from_slice(q_rate);
+        rails.accelerations(q, q_rate, &self.modal_forces, accelerations);
     }
 }
 
@@ -136,13 +144,7 @@ impl System for Coupled {
             dx[start..start + len].copy_from_slice(&rates[..len]);
         }
         if self.rails.is_some() {
-            self.sum_modal_forces();
-            let rails = self.rails.as_ref().expect("checked");
-            let m = rails.modal_coordinates();
-            let (q, q_rate) = x[self.span_first..].split_at(m);
-            let (rates, accelerations) = dx[self.span_first..].split_at_mut(m);
-            rates.copy_from_slice(q_rate);
-            rails.accelerations(q, q_rate, &self.modal_forces, accelerations);
+            self.span_rates(x, &mut dx[self.span_first..]);
             // The vehicles' plants checked their own rates; the spans' are the line's.
             let span_rates = &dx[self.span_first..];
             if !span_rates.iter().sum::<f64>().is_finite() {
@@ -380,21 +382,15 @@ impl Line {
                 other => other?,
             }
         }
-        if self.coupled.rails.is_some() {
-            self.coupled.sum_modal_forces();
-        }
         let span_first = self.coupled.span_first;
         let first = &mut self.first_stage;
         first.resize(self.x.len(), 0.0);
-        if let Some(rails) = &self.coupled.rails {
+        self.coupled.span_rates(&self.x, &mut first[span_first..]);
+        if let (Some(watch), Some(rails)) = (&mut self.span_watch, &self.coupled.rails) {
             let m = rails.modal_coordinates();
-            let (q, q_rate) = self.x[span_first..].split_at(m);
-            let (rates, accelerations) = first[span_first..].split_at_mut(m);
-            rates.copy_from_slice(q_rate);
-            rails.accelerations(q, q_rate, &self.coupled.modal_forces, accelerations);
-            if let Some(watch) = &mut self.span_watch {
-                watch.observe(rails, self.time, q, accelerations, &self.coupled.modal_forces);
-            }
+            let (q, accelerations) =
+                (&self.x[span_first..span_first + m], &first[span_first + m..]);
+            watch.observe(rails, self.time, q, accelerations, &self.coupled.modal_forces);
         }
         // Each row's evaluation of every plant at this state is the first stage of the next
         // step, as a vehicle alone's is (the spans' rates checked here, as the line's
