@@ -215,6 +215,13 @@ fn a_profile_file_that_is_not_a_rail_is_refused_naming_the_file_the_line_and_the
         ("arc_length,height\n0,0\n", "at least two rows"),
         ("arc_length,height\n0,0\n1,x\n", "line 3, column height`: not a number"),
         ("arc_length,height,grade\n0,0,0\n1,0,0\n", "unknown column `grade`"),
+        ("arc_length,lateral\n0,0\n1,0.001\n", ""),
+        ("arc_length,inner_lateral\n0,0\n1,0\n", "line 1"),
+        (
+            "arc_length,height,inner_lateral,outer_lateral\n0,0,0,0\n1,0,0.07,0\n",
+            "line 3, column inner_lateral",
+        ),
+        ("arc_length\n0\n1\n", "line 1"),
     ] {
         std::fs::write(&file, csv).unwrap();
         if wanted.is_empty() {
@@ -276,4 +283,60 @@ fn a_lateral_irregularity_shifts_the_rails_the_magnets_follow() {
     }
     let (r, i) = (shifted.output.comfort, ideal.output.comfort);
     assert!(r.lateral_weighted_rms > 3.0 * i.lateral_weighted_rms, "{r:?} {i:?}");
+}
+
+/// A measured profile with the rails' sideways shifts (`lateral`, both rails alike) beside
+/// their heights (`inner`, `outer`): the recorded lateral offsets are the working points'
+/// offsets from the ideal centre lines less the measured shift at every row, and the gaps still
+/// see the heights; a lateral spectrum beside the shifts is refused.
+#[test]
+fn a_measured_profile_shifts_the_rails_sideways_too() {
+    let dir = tempfile::tempdir().unwrap();
+    let height = |s: f64| 5e-5 * (2.0 * std::f64::consts::PI * s / 1.1).sin();
+    let shift = |s: f64| 1e-4 * (2.0 * std::f64::consts::PI * s / 0.9).cos();
+    let mut text = String::from("arc_length,lateral,inner,outer\n");
+    for k in 0..=1200 {
+        let s = k as f64 * 0.02;
+        text.push_str(&format!("{s},{},{},{}\n", shift(s), height(s), -height(s)));
+    }
+    let csv = dir.path().join("rails.csv");
+    std::fs::write(&csv, text).unwrap();
+    let (scenario, run) = straight_ride(Some(json!({ "profile": csv.to_string_lossy() })));
+    let column = |name: &str| run.record.column(name).unwrap();
+    let pose: Vec<Vec<f64>> =
+        ["x", "y", "z", "alpha", "beta", "gamma"].iter().map(|c| column(c)).collect();
+    let guideway = scenario.guideway();
+    let rail_height = guideway.params().rail_height;
+    for m in MAGNETS {
+        let point = scenario.geometry().points().iter().find(|p| p.name == m).unwrap();
+        let body = Vector3::from(point.position);
+        let (rail, sign) = if point.position[1] > 0.0 {
+            (maglev_plant::track::Rail::Outer, -1.0)
+        } else {
+            (maglev_plant::track::Rail::Inner, 1.0)
+        };
+        let offsets = column(&format!("lateral_offset.{m}"));
+        let gaps = column(&format!("air_gap.{m}"));
+        let (mut worst_offset, mut worst_gap): (f64, f64) = (0.0, 0.0);
+        for k in 0..offsets.len() {
+            let y = Vector6::from_fn(|i, _| pose[i][k]);
+            let p = Vector3::new(y[0], y[1], y[2]) + maglev_dynamics::rotation(&y) * body;
+            let s = p.x + 10.0;
+            let expected = guideway.lateral_offset(rail, &p) - shift(s);
+            worst_offset = worst_offset.max((offsets[k] - expected).abs());
+            worst_gap = worst_gap.max((gaps[k] - (rail_height + sign * height(s) - p.z)).abs());
+        }
+        // Rows 2 cm apart: the cubic through them is within about 1e-3 of a wave of 0.9 m.
+        assert!(worst_offset < 1e-2 * 1e-4, "{m}: the offset is {worst_offset:e} m off the rail");
+        assert!(worst_gap < 1e-2 * 5e-5, "{m}: the gap is {worst_gap:e} m off the rail");
+        assert!(offsets.iter().any(|o| o.abs() > 0.5e-4), "{m}: no shift was seen");
+    }
+    let both = json!({ "profile": csv.to_string_lossy(), "lateral": { "roughness": 1e-8,
+        "cutoff": 0.8, "roll_off": 0.02 } });
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/straight-ride.json");
+    let mut s: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    s["guideway"]["irregularity"] = both;
+    let doc = Document::parse(&path, &s.to_string()).unwrap();
+    let e = Scenario::from_document(&doc).map(|_| ()).unwrap_err().to_string();
+    assert!(e.contains("guideway.irregularity.lateral") && e.contains("not both"), "{e}");
 }

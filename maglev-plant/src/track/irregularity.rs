@@ -287,47 +287,52 @@ impl IrregularityFormat {
         // A seed alone sets the lateral spectrum's default seed (vertical seed + 2) where there
         // is one; without one it can only be meant for a vertical spectrum.
         let given = given.or(self.seed.filter(|_| self.lateral.is_none()).map(|_| "seed"));
-        let vertical =
-            match (&self.profile, given, &self.lateral) {
-                (Some(_), Some(name), _) => return Err(at.child(name).error(
+        let mut measured_lateral = None;
+        let vertical = match (&self.profile, given, &self.lateral) {
+            (Some(_), Some(name), _) => {
+                return Err(at.child(name).error(
                     "a measured `profile` is the rails as they are: give it or a spectrum, not \
                      both",
-                )),
-                (Some(file), None, _) => {
-                    let path = maglev_geometry::relative_to(at.document().file(), file);
-                    let [inner, outer] =
-                        at.child("profile").named_file(&path, MeasuredProfile::read(&path))?;
-                    Some(RailPair {
-                        profiles: None,
-                        tables: [RailTable::Measured(inner), RailTable::Measured(outer)],
-                    })
+                ))
+            }
+            (Some(file), None, _) => {
+                let path = maglev_geometry::relative_to(at.document().file(), file);
+                let rails = at.child("profile").named_file(&path, MeasuredProfile::read(&path))?;
+                if rails.lateral.is_some() && self.lateral.is_some() {
+                    return Err(at.child("lateral").error(format!(
+                        "the profile `{file}` gives the rails' sideways shifts already: give \
+                             them or a lateral spectrum, not both"
+                    )));
                 }
-                // Only a lateral spectrum: the rails are ideal vertically.
-                (None, None, Some(_)) => None,
-                (None, _, _) => {
-                    let needed = |name: &str, value: Option<f64>| {
-                        value.ok_or_else(|| {
-                            at.child(name).error(format!(
+                measured_lateral = rails.lateral.map(RailPair::measured);
+                rails.vertical.map(RailPair::measured)
+            }
+            // Only a lateral spectrum: the rails are ideal vertically.
+            (None, None, Some(_)) => None,
+            (None, _, _) => {
+                let needed = |name: &str, value: Option<f64>| {
+                    value.ok_or_else(|| {
+                        at.child(name).error(format!(
                             "a spectrum needs `{name}` (or give the rails as a measured `profile`)"
                         ))
-                        })
-                    };
-                    let draw = Draw {
-                        spectrum: IrregularitySpectrum {
-                            roughness: needed("roughness", self.roughness)?,
-                            cutoff: needed("cutoff", self.cutoff)?,
-                            roll_off: needed("roll_off", self.roll_off)?,
-                        },
-                        shortest: self.shortest_wavelength.unwrap_or(DEFAULT_SHORTEST_WAVELENGTH),
-                        longest: self.longest_wavelength.unwrap_or(DEFAULT_LONGEST_WAVELENGTH),
-                        components: self.components.unwrap_or(DEFAULT_PROFILE_COMPONENTS),
-                        seed: self.seed.unwrap_or(1),
-                    };
-                    Some(draw.rails(at, rail_lengths)?)
-                }
-            };
+                    })
+                };
+                let draw = Draw {
+                    spectrum: IrregularitySpectrum {
+                        roughness: needed("roughness", self.roughness)?,
+                        cutoff: needed("cutoff", self.cutoff)?,
+                        roll_off: needed("roll_off", self.roll_off)?,
+                    },
+                    shortest: self.shortest_wavelength.unwrap_or(DEFAULT_SHORTEST_WAVELENGTH),
+                    longest: self.longest_wavelength.unwrap_or(DEFAULT_LONGEST_WAVELENGTH),
+                    components: self.components.unwrap_or(DEFAULT_PROFILE_COMPONENTS),
+                    seed: self.seed.unwrap_or(1),
+                };
+                Some(draw.rails(at, rail_lengths)?)
+            }
+        };
         let lateral = match &self.lateral {
-            None => None,
+            None => measured_lateral,
             Some(l) => {
                 let draw = Draw {
                     spectrum: IrregularitySpectrum {
@@ -388,14 +393,15 @@ impl MeasuredProfile {
         MeasuredProfile { arc_lengths, heights, slopes }
     }
 
-    /// Reads a profile CSV file (docs/formats.md): the inner and the outer rail's profiles.
-    pub fn read(path: &Path) -> Result<[MeasuredProfile; 2], InputError> {
+    /// Reads a profile CSV file (docs/formats.md): the inner and the outer rail's heights,
+    /// sideways shifts, or both.
+    pub fn read(path: &Path) -> Result<MeasuredRails, InputError> {
         let text = maglev_geometry::read_text(path)?;
         MeasuredProfile::from_csv_str(path, &text)
     }
 
     /// Parses a profile CSV from text; `file` names it in errors.
-    pub fn from_csv_str(file: &Path, text: &str) -> Result<[MeasuredProfile; 2], InputError> {
+    pub fn from_csv_str(file: &Path, text: &str) -> Result<MeasuredRails, InputError> {
         let err = |field: String, reason: String| InputError::new(file, field, reason);
         let text = crate::csv_text::CsvText::new(text, &['#']);
         let mut records = text.records();
@@ -403,15 +409,19 @@ impl MeasuredProfile {
             let (line, reason) = crate::csv_text::csv_error(&e);
             err(line, reason)
         };
-        const EXPECTED: &str = "`arc_length,height` or `arc_length,inner,outer`";
+        const EXPECTED: &str =
+            "`arc_length`, then the heights (`height`, or `inner` and `outer`), \
+             the sideways shifts (`lateral`, or `inner_lateral` and `outer_lateral`) or both";
+        const KNOWN: [&str; 7] =
+            ["arc_length", "height", "inner", "outer", "lateral", "inner_lateral", "outer_lateral"];
         let Some(first) = records.next() else {
-            return Err(err(String::new(), format!("empty file: expected a header {EXPECTED}")));
+            return Err(err(String::new(), format!("empty file: expected a header of {EXPECTED}")));
         };
         let (header_line, header) = first.map_err(csv_error)?;
         let names: Vec<&str> = header.iter().collect();
         let find = |name: &str| names.iter().position(|n| *n == name);
         for (k, name) in names.iter().enumerate() {
-            if !["arc_length", "height", "inner", "outer"].contains(name) {
+            if !KNOWN.contains(name) {
                 return Err(err(
                     format!("line {header_line}"),
                     format!("unknown column `{name}` in the header (expected {EXPECTED})"),
@@ -424,19 +434,31 @@ impl MeasuredProfile {
                 ));
             }
         }
-        let columns: [usize; 3] =
-            match (find("arc_length"), find("height"), find("inner"), find("outer")) {
-                (Some(s), Some(h), None, None) => [s, h, h],
-                (Some(s), None, Some(i), Some(o)) => [s, i, o],
-                _ => {
-                    return Err(err(
-                        format!("line {header_line}"),
-                        format!("the header must be {EXPECTED} (heights of both rails or of each)"),
-                    ))
+        let bad_header =
+            || err(format!("line {header_line}"), format!("the header must be {EXPECTED}"));
+        // Each kind of departure is one column for both rails or one a rail (inner, outer).
+        let pair =
+            |both: &str, inner: &str, outer: &str| -> Result<Option<[usize; 2]>, InputError> {
+                match (find(both), find(inner), find(outer)) {
+                    (Some(b), None, None) => Ok(Some([b, b])),
+                    (None, Some(i), Some(o)) => Ok(Some([i, o])),
+                    (None, None, None) => Ok(None),
+                    _ => Err(bad_header()),
                 }
             };
-        let mut arc_lengths = Vec::new();
-        let mut heights: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
+        let arc_length = find("arc_length").ok_or_else(bad_header)?;
+        let vertical = pair("height", "inner", "outer")?;
+        let lateral = pair("lateral", "inner_lateral", "outer_lateral")?;
+        if vertical.is_none() && lateral.is_none() {
+            return Err(bad_header());
+        }
+        // The columns read, in the order of `values` below: the arc length, then each rail's
+        // height and shift where the file gives them.
+        let columns: Vec<usize> = std::iter::once(arc_length)
+            .chain(vertical.into_iter().flatten())
+            .chain(lateral.into_iter().flatten())
+            .collect();
+        let mut values: Vec<Vec<f64>> = vec![Vec::new(); columns.len()];
         for record in records {
             let (line, fields) = record.map_err(csv_error)?;
             if fields.len() != names.len() {
@@ -445,55 +467,56 @@ impl MeasuredProfile {
                     format!("expected {} values, found {}", names.len(), fields.len()),
                 ));
             }
-            if arc_lengths.len() == MAX_PROFILE_ROWS {
+            if values[0].len() == MAX_PROFILE_ROWS {
                 return Err(err(
                     format!("line {line}"),
                     format!("more than {MAX_PROFILE_ROWS} rows"),
                 ));
             }
-            let mut row = [0.0; 3];
-            for (value, &c) in row.iter_mut().zip(&columns) {
-                *value = crate::csv_text::number(&fields[c], line, names[c])
+            for (column, &c) in values.iter_mut().zip(&columns) {
+                let value = crate::csv_text::number(&fields[c], line, names[c])
                     .map_err(|(field, reason)| err(field, reason))?;
+                if c != arc_length && value.abs() > MAX_PROFILE_HEIGHT {
+                    return Err(err(
+                        format!("line {line}, column {}", names[c]),
+                        format!(
+                            "{value} m is no rail irregularity (at most {MAX_PROFILE_HEIGHT} m \
+                             either way; the file is in m, not mm)"
+                        ),
+                    ));
+                }
+                column.push(value);
             }
-            if let Some(&before) = arc_lengths.last() {
-                if row[0] <= before {
+            let arc_lengths = &values[0];
+            if let [.., before, now] = arc_lengths[..] {
+                if now <= before {
                     return Err(err(
                         format!("line {line}, column arc_length"),
                         format!(
-                            "{} m is not beyond the row before ({} m): the rows go in increasing \
-                             arc length",
-                            row[0], before
+                            "{now} m is not beyond the row before ({before} m): the rows go in \
+                             increasing arc length"
                         ),
                     ));
                 }
             }
-            for (k, &h) in row[1..].iter().enumerate() {
-                if h.abs() > MAX_PROFILE_HEIGHT {
-                    return Err(err(
-                        format!("line {line}, column {}", names[columns[k + 1]]),
-                        format!(
-                            "a height of {h} m is no rail irregularity (at most {MAX_PROFILE_HEIGHT} m \
-                             either way; heights are in m, not mm)"
-                        ),
-                    ));
-                }
-            }
-            arc_lengths.push(row[0]);
-            heights[0].push(row[1]);
-            heights[1].push(row[2]);
         }
-        if arc_lengths.len() < 2 {
+        if values[0].len() < 2 {
             return Err(err(
                 String::new(),
-                format!("a profile needs at least two rows, found {}", arc_lengths.len()),
+                format!("a profile needs at least two rows, found {}", values[0].len()),
             ));
         }
-        let [inner, outer] = heights;
-        Ok([
-            MeasuredProfile::new(arc_lengths.clone(), inner),
-            MeasuredProfile::new(arc_lengths, outer),
-        ])
+        let mut values = values.into_iter();
+        let arc_lengths = values.next().unwrap_or_default();
+        let mut rails = |given: bool| {
+            given.then(|| {
+                [values.next(), values.next()]
+                    .map(|z| MeasuredProfile::new(arc_lengths.clone(), z.unwrap_or_default()))
+            })
+        };
+        let vertical = rails(vertical.is_some());
+        let lateral = rails(lateral.is_some());
+        Ok(MeasuredRails { vertical, lateral })
     }
 
     /// (z, dz/ds) at arc length `s` \[m\]: the cubic between the rows about `s`, the end's
@@ -530,6 +553,16 @@ fn hermite(t: f64, h: f64, z: [f64; 2], m: [f64; 2]) -> (f64, f64) {
         + (3.0 * t2 - 2.0 * t) * m1)
         / h;
     (value, rate)
+}
+
+/// The rails as a profile file measured them: each rail's heights \[m, up\], its centre line's
+/// sideways shifts \[m, toward the vehicle's left\], or both (inner rail first).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeasuredRails {
+    /// The heights of the inner and the outer rail, if the file gives them.
+    pub vertical: Option<[MeasuredProfile; 2]>,
+    /// The sideways shifts of the inner and the outer rail, if the file gives them.
+    pub lateral: Option<[MeasuredProfile; 2]>,
 }
 
 /// How a rail's heights are looked up: the table of a drawn profile, or a measured one.
@@ -583,6 +616,13 @@ struct RailPair {
 }
 
 impl RailPair {
+    fn measured([inner, outer]: [MeasuredProfile; 2]) -> RailPair {
+        RailPair {
+            profiles: None,
+            tables: [RailTable::Measured(inner), RailTable::Measured(outer)],
+        }
+    }
+
     #[inline]
     fn value_and_slope(&self, rail: Rail, s: f64) -> (f64, f64) {
         match &self.tables[rail_index(rail)] {
@@ -787,7 +827,9 @@ mod tests {
     fn a_measured_profile_goes_through_its_rows_and_does_not_overshoot_a_step() {
         let file = Path::new("rails.csv");
         let text = "arc_length,height\n0,0\n1,0.001\n2,0.002\n2.0001,0.003\n3,0.003\n4,0.003\n";
-        let [inner, outer] = MeasuredProfile::from_csv_str(file, text).unwrap();
+        let rails = MeasuredProfile::from_csv_str(file, text).unwrap();
+        assert!(rails.lateral.is_none());
+        let [inner, outer] = rails.vertical.unwrap();
         assert_eq!(inner, outer);
         for (s, z) in [(0.0, 0.0), (1.0, 0.001), (2.0, 0.002), (2.0001, 0.003), (4.0, 0.003)] {
             assert_eq!(inner.height_and_slope(s).0, z, "at {s} m");

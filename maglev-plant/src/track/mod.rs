@@ -25,7 +25,7 @@ pub use guideway::{
 };
 pub use irregularity::{
     InvalidIrregularity, IrregularRails, IrregularityFormat, IrregularitySpectrum, MeasuredProfile,
-    RailProfile, DEFAULT_LONGEST_WAVELENGTH, DEFAULT_PROFILE_COMPONENTS,
+    MeasuredRails, RailProfile, DEFAULT_LONGEST_WAVELENGTH, DEFAULT_PROFILE_COMPONENTS,
     DEFAULT_SHORTEST_WAVELENGTH, MAX_PROFILE_COMPONENTS, MAX_TABLE_NODES,
 };
 pub use span::{dynamic_amplification, moving_load_modes, InvalidSpan, Span, MAX_SPAN_MODES};
