@@ -19,6 +19,7 @@ use rand_xoshiro::Xoshiro256StarStar;
 use std::path::Path;
 
 use super::guideway::Rail;
+use super::joints::{JointsFormat, RailJoints};
 use maglev_geometry::{Field, InputError};
 
 /// A spectrum's or profile's numbers that are not physical.
@@ -179,6 +180,9 @@ pub struct IrregularityFormat {
     /// The rails' lateral irregularity: each rail's centre line shifted sideways by a profile
     /// drawn from this spectrum (without it the rails are straight sideways).
     pub lateral: Option<LateralIrregularityFormat>,
+    /// The rails' joints: segments laid off their ideal lines, with gaps in the iron between
+    /// them ([`JointsFormat`]), on top of the rest.
+    pub joints: Option<JointsFormat>,
 }
 
 /// The spectrum of the rails' lateral irregularity (`irregularity.lateral`): the fields of a
@@ -287,6 +291,8 @@ impl IrregularityFormat {
         // A seed alone sets the lateral spectrum's default seed (vertical seed + 2) where there
         // is one; without one it can only be meant for a vertical spectrum.
         let given = given.or(self.seed.filter(|_| self.lateral.is_none()).map(|_| "seed"));
+        // Joints alone (or with a lateral spectrum) leave the rest of the rails ideal.
+        let only_joints = self.joints.is_some() && given.is_none();
         let mut measured_lateral = None;
         let vertical = match (&self.profile, given, &self.lateral) {
             (Some(_), Some(name), _) => {
@@ -307,8 +313,10 @@ impl IrregularityFormat {
                 measured_lateral = rails.lateral.map(RailPair::measured);
                 rails.vertical.map(RailPair::measured)
             }
-            // Only a lateral spectrum: the rails are ideal vertically.
+            // Only a lateral spectrum or joints: the rails are ideal vertically between the
+            // joints.
             (None, None, Some(_)) => None,
+            (None, None, None) if only_joints => None,
             (None, _, _) => {
                 let needed = |name: &str, value: Option<f64>| {
                     value.ok_or_else(|| {
@@ -348,7 +356,9 @@ impl IrregularityFormat {
                 Some(draw.rails(&at.child("lateral"), rail_lengths)?)
             }
         };
-        Ok(IrregularRails { vertical, lateral })
+        let joints =
+            self.joints.as_ref().map(|j| j.check(&at.child("joints"), rail_lengths)).transpose()?;
+        Ok(IrregularRails { vertical, lateral, joints })
     }
 }
 
@@ -639,6 +649,7 @@ impl RailPair {
 pub struct IrregularRails {
     vertical: Option<RailPair>,
     lateral: Option<RailPair>,
+    joints: Option<RailJoints>,
 }
 
 impl IrregularRails {
@@ -646,14 +657,41 @@ impl IrregularRails {
     /// (zero where the rails are ideal vertically).
     #[inline]
     pub fn height_and_slope(&self, rail: Rail, s: f64) -> (f64, f64) {
-        self.vertical.as_ref().map_or((0.0, 0.0), |v| v.value_and_slope(rail, s))
+        let (z, slope) = self.vertical.as_ref().map_or((0.0, 0.0), |v| v.value_and_slope(rail, s));
+        match &self.joints {
+            None => (z, slope),
+            Some(joints) => {
+                let (step, step_slope) = joints.height_and_slope(rail, s);
+                (z + step, slope + step_slope)
+            }
+        }
     }
 
     /// The sideways shift y \[m, toward the vehicle's left\] of `rail`'s centre line and its
     /// slope dy/ds \[-\] at its arc length `s` \[m\] (zero without a lateral irregularity).
     #[inline]
     pub fn shift_and_slope(&self, rail: Rail, s: f64) -> (f64, f64) {
-        self.lateral.as_ref().map_or((0.0, 0.0), |l| l.value_and_slope(rail, s))
+        let (y, slope) = self.lateral.as_ref().map_or((0.0, 0.0), |l| l.value_and_slope(rail, s));
+        match &self.joints {
+            None => (y, slope),
+            Some(joints) => {
+                let (step, step_slope) = joints.shift_and_slope(rail, s);
+                (y + step, slope + step_slope)
+            }
+        }
+    }
+
+    /// The fraction f \[-\] of a magnet's pole faces over a joint's gap when it is centred at
+    /// arc length `s` \[m\] (the same on both rails), and df/ds \[1/m\]
+    /// ([`RailJoints::gap_fraction`]); (0, 0) without gaps.
+    #[inline]
+    pub fn gap_fraction(&self, s: f64) -> (f64, f64) {
+        self.joints.as_ref().map_or((0.0, 0.0), |j| j.gap_fraction(s))
+    }
+
+    /// The rails' joints, if they have any.
+    pub fn joints(&self) -> Option<&RailJoints> {
+        self.joints.as_ref()
     }
 
     /// The sum of cosines `rail`'s heights are tabulated from (its exact heights), if they were
@@ -798,6 +836,7 @@ mod tests {
             seed: Some(5),
             profile: None,
             lateral: None,
+            joints: None,
         };
         let doc = maglev_geometry::Document::parse(std::path::Path::new("g.json"), "{}").unwrap();
         let rails = format.check(&doc.top().child("irregularity"), [12.0, 14.0]).unwrap();

@@ -7,6 +7,7 @@ mod encoder;
 mod flexible;
 mod guideway;
 mod irregularity;
+mod joints;
 mod span;
 mod stops;
 
@@ -27,6 +28,10 @@ pub use irregularity::{
     InvalidIrregularity, IrregularRails, IrregularityFormat, IrregularitySpectrum, MeasuredProfile,
     MeasuredRails, RailProfile, DEFAULT_LONGEST_WAVELENGTH, DEFAULT_PROFILE_COMPONENTS,
     DEFAULT_SHORTEST_WAVELENGTH, MAX_PROFILE_COMPONENTS, MAX_TABLE_NODES,
+};
+pub use joints::{
+    JointsFormat, RailJoints, DEFAULT_POLE_LENGTH, DEFAULT_RAMP_LENGTH, MAX_JOINTS,
+    MAX_JOINT_OFFSET_RMS,
 };
 pub use span::{dynamic_amplification, moving_load_modes, InvalidSpan, Span, MAX_SPAN_MODES};
 pub use stops::{Contact, Stops};

@@ -123,21 +123,42 @@ impl Loads<'_> {
                 return Err(self.first_failure(kinematics));
             }
             // Voltage equation (paper eq. 3) solved for theta'.
-            theta_rates[i] = (voltages[i]
-                - resistance * input.current_linkage / turns
-                - m.dflux_dair_gap * gap_rate
-                - m.dflux_dlateral_offset * eps_rate)
-                / m.dflux_dcurrent_linkage;
+            let (mut lift, mut guidance) = (m.lift_force, m.guidance_force);
+            let over_gap = self.irregularity.is_some()
+                && (self.head_offsets[i].off_iron != 0.0
+                    || self.head_offsets[i].off_iron_rate != 0.0);
+            if over_gap {
+                // A magnet over a joint's gap is the whole magnet with the part f of its poles
+                // missing: psi = (1 - f) psi_0, so d psi/dt = (1 - f) (d psi_0/dt) - psi_0 f'.
+                let RailOffset { off_iron, off_iron_rate, .. } = self.head_offsets[i];
+                let Ok(whole) = self.magnet.evaluate(*input) else {
+                    return Err(self.first_failure(kinematics));
+                };
+                let iron = 1.0 - off_iron;
+                let motion = m.dflux_dair_gap * gap_rate + m.dflux_dlateral_offset * eps_rate;
+                theta_rates[i] =
+                    (voltages[i] - resistance * input.current_linkage / turns - iron * motion
+                        + whole.flux_linkage * off_iron_rate)
+                        / (iron * m.dflux_dcurrent_linkage);
+                lift *= iron;
+                guidance *= iron;
+            } else {
+                theta_rates[i] = (voltages[i]
+                    - resistance * input.current_linkage / turns
+                    - m.dflux_dair_gap * gap_rate
+                    - m.dflux_dlateral_offset * eps_rate)
+                    / m.dflux_dcurrent_linkage;
+            }
             let stop = self.stops.force(contacts[i], input.air_gap, gap_rate);
-            forces[head.point] = Vector3::new(0.0, m.guidance_force, m.lift_force + stop);
+            forces[head.point] = Vector3::new(0.0, guidance, lift + stop);
             if let (Some(spans), Some(at)) = (self.spans, &self.head_offsets[i].at) {
-                spans.add_force(at, m.lift_force + stop, self.modal_forces);
+                spans.add_force(at, lift + stop, self.modal_forces);
             }
             if let Some(o) = obs.as_deref_mut() {
                 o.air_gap[i] = input.air_gap;
                 o.lateral_offset[i] = input.lateral_offset;
-                o.lift_force[i] = m.lift_force;
-                o.guidance_force[i] = m.guidance_force;
+                o.lift_force[i] = lift;
+                o.guidance_force[i] = guidance;
                 o.stop_force[i] = stop;
                 o.rail_deflection[i] =
                     if self.spans.is_some() { self.head_offsets[i].deflection } else { 0.0 };

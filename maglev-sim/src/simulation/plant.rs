@@ -195,6 +195,11 @@ pub(super) struct RailOffset {
     pub(super) shift: f64,
     /// Its rate \[m/s\].
     pub(super) shift_rate: f64,
+    /// The fraction f \[-\] of a magnet's pole faces at the point that lies over a rail joint's
+    /// gap: its flux linkage and forces are the whole magnet's times 1 - f.
+    pub(super) off_iron: f64,
+    /// Its rate \[1/s\].
+    pub(super) off_iron_rate: f64,
 }
 
 /// The rails' departures from their ideal lines as one evaluation sees them: the spans at
@@ -265,6 +270,9 @@ pub(super) fn rail_offset(
         let (y, slope) = rails.shift_and_slope(location.rail, foot.arc_length);
         offset.shift = y;
         offset.shift_rate = slope * arc_rate;
+        let (f, slope) = rails.gap_fraction(foot.arc_length);
+        offset.off_iron = f;
+        offset.off_iron_rate = slope * arc_rate;
     }
     offset
 }
