@@ -5,6 +5,7 @@
 
 mod encoder;
 mod flexible;
+mod girder;
 mod guideway;
 mod irregularity;
 mod joints;
@@ -19,6 +20,7 @@ pub use encoder::{
 pub use flexible::{
     FlexibleRails, SpanPoint, SpansFormat, DEFAULT_SPAN_DAMPING, DEFAULT_SPAN_MODES, MAX_SPANS,
 };
+pub use girder::{Girder, GirderPoint, MAX_GIRDER_DOFS};
 pub use guideway::{
     Guideway, GuidewayFormat, GuidewayParams, InvalidGuideway, Line, LineLocation, LinePoint, Rail,
     RailLocation, Segment, TrackLine, DEFAULT_BEND_ANGLE, DEFAULT_ENTRY_LENGTH,
