@@ -185,6 +185,90 @@ fn levitating_at_rest_the_spans_sag_as_beams_under_the_corners_loads() {
     }
 }
 
+/// Deflection at x of a girder over two spans of `l`, pinned at 0, l and 2 l, under a unit force
+/// at a \[m/N\]: by the force method, the beam over 2 l less the middle pier's reaction R times
+/// its influence, R the force that brings the middle back to zero.
+fn two_span_influence(x: f64, a: f64, l: f64, ei: f64) -> f64 {
+    let reaction = beam_influence(l, a, 2.0 * l, ei) / beam_influence(l, l, 2.0 * l, ei);
+    beam_influence(x, a, 2.0 * l, ei) - reaction * beam_influence(x, l, 2.0 * l, ei)
+}
+
+/// Levitating at rest on girders continuous over two spans each (`"support": "continuous"`):
+/// the rail under each head sags as the two-span beam under the corners' loads says (the force
+/// method on the closed form above, not the girder's own elements), to the truncation of 12
+/// modes a span; a head on one span lifts the next span of its girder and leaves the next
+/// girder straight. Once with the heads on two girders, once with them on one span.
+#[test]
+fn levitating_at_rest_continuous_girders_sag_as_two_span_beams() {
+    let (l, ei, mass_per_length) = (2.0, 1.83e6, 25.0);
+    let spans = json!({ "start": 0.0, "length": l, "count": 6, "mass_per_length": mass_per_length,
+                        "bending_stiffness": ei, "damping_ratio": 0.05, "modes": 12,
+                        "support": "continuous", "spans_per_girder": 2 });
+    for x in [-6.0, -5.0] {
+        let flexible = at_rest(spans.clone(), x, 0.3, 10);
+        let corner = flexible.geometry().mass() * flexible.gravity() / 4.0;
+        let out = run(&flexible).unwrap();
+        assert!(out.output.error().is_none(), "{:?}", out.output.stop);
+        let last = |name: &str| *column(&out.record, name).last().unwrap();
+        let along: Vec<f64> =
+            MAGNETS.iter().map(|m| last(&format!("point_x.{m}")) + 10.0).collect();
+        let girder = |s: f64| (s / (2.0 * l)).floor();
+        for (i, m) in MAGNETS.iter().enumerate() {
+            let g = girder(along[i]);
+            let side = |name: &str| name.ends_with("left");
+            let expected: f64 = MAGNETS
+                .iter()
+                .enumerate()
+                .filter(|(j, other)| side(other) == side(m) && girder(along[*j]) == g)
+                .map(|(j, _)| {
+                    corner
+                        * two_span_influence(along[i] - g * 2.0 * l, along[j] - g * 2.0 * l, l, ei)
+                })
+                .sum();
+            let w = last(&format!("rail_deflection.{m}"));
+            assert!(
+                (w - expected).abs() < 1e-3 * expected,
+                "x = {x}: {m} sags {w} m, the two-span beam {expected} m"
+            );
+            let gap = last(&format!("air_gap.{m}"));
+            assert!((gap - 2.5e-3).abs() < 2e-8, "x = {x}: {m} gap {gap} m");
+        }
+        // The midspans: the loaded spans sag, their girders' other spans lift, and the
+        // girders without a head stay straight.
+        for peaks in &out.output.spans {
+            let (rail, span) = peaks.name.split_once('.').unwrap();
+            let span = span.parse::<f64>().unwrap() - 1.0;
+            let side = if rail == "outer" { "left" } else { "right" };
+            let on =
+                |j: usize, m: &str| m.ends_with(side) && girder(along[j]) == (span / 2.0).floor();
+            let expected: f64 = MAGNETS
+                .iter()
+                .enumerate()
+                .filter(|(j, m)| on(*j, m))
+                .map(|(j, _)| {
+                    let g = (span / 2.0).floor() * 2.0 * l;
+                    corner * two_span_influence(span * l + l / 2.0 - g, along[j] - g, l, ei)
+                })
+                .sum();
+            // The peak is the largest downward deflection seen: a lifted span's is its start
+            // at 0 m, or the little it sagged while the spans settled.
+            if expected > 0.0 {
+                let w = peaks.deflection;
+                assert!(
+                    (w - expected).abs() <= 1e-3 * expected,
+                    "x = {x}: {} {w} {expected}",
+                    peaks.name
+                );
+            } else {
+                assert!(
+                    peaks.deflection < 1e-3 * corner * beam_influence(l, l, 2.0 * l, ei),
+                    "{peaks:?}"
+                );
+            }
+        }
+    }
+}
+
 /// Rails on light 80 x 80 x 5 mm box girders (EI = 2.4e5 N m², 20 kg/m, 2 % damping, second mode
 /// 172 Hz): the controllers that hold the vehicle on rigid rails pump the spans' second modes,
 /// four modes of the closed loop near 180 Hz grow. `maglev design` says so, naming the spans;

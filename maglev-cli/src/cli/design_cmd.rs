@@ -63,11 +63,12 @@ fn sampled_lines(l: &maglev_plant::control::SampledLoop) -> String {
 
 /// The whole vehicle's loop's lines of the text output.
 fn whole_lines(l: &ClosedLoop, heads: usize, plant_states: usize) -> String {
-    let spans = if l.states.iter().any(|s| s.starts_with("span_mode")) {
-        ", the spans' modal coordinates and their rates"
-    } else {
-        ""
-    };
+    let spans =
+        if l.states.iter().any(|s| s.starts_with("span_mode") || s.starts_with("girder_mode")) {
+            ", the spans' modal coordinates and their rates"
+        } else {
+            ""
+        };
     let mut lines = vec![format!(
         "closed loop of all {heads} heads on the whole vehicle ({plant_states} vertical states: \
          z, alpha, beta, joint coordinates, rates, current linkages{spans}; x, y, gamma left \

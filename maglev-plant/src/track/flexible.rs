@@ -17,11 +17,21 @@
 //! deflection and loads no mode; at a pier both neighbouring spans' mode shapes are zero, so
 //! a head crosses from one span to the next without a jump in its gap or its force.
 //!
-//! The modal coordinates of every rail, span and mode are states of the vehicle's
+//! Spans may instead be continuous over their piers: consecutive spans form girders
+//! ([`Girder`]), each one beam over several spans pinned at every pier, with the girder's modes
+//! (a finite-element model's, at unit modal mass) in place of each span's sines. A girder has
+//! as many modes as its spans have modes each; its modal coordinate j obeys
+//! q_j'' + 2 zeta omega_j q_j' + omega_j^2 q_j = sum_heads F_h phi_j(s_h), and the deflection
+//! under a head is sum_j q_j phi_j(s_h), its slope continuous over the piers within a girder.
+//!
+//! The modal coordinates of every rail, span (or girder) and mode are states of the vehicle's
 //! integration; [`FlexibleRails::accelerations`] gives their rates.
 
 use std::f64::consts::PI;
 
+use std::sync::Arc;
+
+use super::girder::{Girder, GirderPoint};
 use super::guideway::Rail;
 use super::span::Span;
 use maglev_geometry::{Field, InputError};
@@ -53,8 +63,12 @@ pub struct SpansFormat {
     pub damping_ratio: Option<f64>,
     /// Modes per span (default 4).
     pub modes: Option<usize>,
-    /// How a span rests on its piers: only `"simply_supported"` (the default) so far.
+    /// How the spans rest on their piers: `"simply_supported"` (the default: each span a beam
+    /// of its own) or `"continuous"` (girders over several spans, pinned at every pier).
     pub support: Option<String>,
+    /// With `"continuous"`: spans per girder (default: every span in one girder), the last
+    /// girder taking what is left.
+    pub spans_per_girder: Option<usize>,
 }
 
 /// Default modal damping ratio of a span: 2 %, a welded steel girder's order.
@@ -65,13 +79,19 @@ pub const DEFAULT_SPAN_MODES: usize = 4;
 impl SpansFormat {
     /// The spans these fields describe; `at` is where they are in their file.
     pub fn check(&self, at: &Field<'_>) -> Result<FlexibleRails, InputError> {
-        if let Some(support) = &self.support {
-            if support != "simply_supported" {
+        let continuous = match self.support.as_deref() {
+            None | Some("simply_supported") => false,
+            Some("continuous") => true,
+            Some(other) => {
                 return Err(at.child("support").error(format!(
-                    "`{support}` is not a support this version models: only \
-                     \"simply_supported\" (spans continuous over their piers are not built yet)"
-                )));
+                    "`{other}` is not a support: \"simply_supported\" or \"continuous\""
+                )))
             }
+        };
+        if self.spans_per_girder.is_some() && !continuous {
+            return Err(at.child("spans_per_girder").error(
+                "goes with `\"support\": \"continuous\"`: simply supported spans are each a girder",
+            ));
         }
         let start = self.start.unwrap_or(0.0);
         if !start.is_finite() {
@@ -129,7 +149,39 @@ impl SpansFormat {
                 .child("lengths")
                 .error("the spans end beyond the range of 64-bit floats"));
         }
-        Ok(FlexibleRails::new(start, spans))
+        if !continuous {
+            return Ok(FlexibleRails::new(start, spans));
+        }
+        let per_girder = self.spans_per_girder.unwrap_or(lengths.len());
+        if per_girder == 0 {
+            return Err(at.child("spans_per_girder").error("must be at least 1"));
+        }
+        // Girders of the same spans share their modes: a guideway of equal girders solves one
+        // eigenproblem.
+        let mut solved: Vec<(Vec<f64>, Arc<Girder>)> = Vec::new();
+        let mut girders = Vec::new();
+        for (g, group) in lengths.chunks(per_girder).enumerate() {
+            let girder = match solved.iter().find(|(l, _)| l == group) {
+                Some((_, girder)) => girder.clone(),
+                None => {
+                    let girder =
+                        Girder::new(group, self.mass_per_length, self.bending_stiffness, modes)
+                            .map_err(|reason| {
+                                let field = if self.spans_per_girder.is_some() {
+                                    at.child("spans_per_girder")
+                                } else {
+                                    at.child("support")
+                                };
+                                field.error(format!("girder {}: {reason}", g + 1))
+                            })?;
+                    let girder = Arc::new(girder);
+                    solved.push((group.to_vec(), girder.clone()));
+                    girder
+                }
+            };
+            girders.push(girder);
+        }
+        Ok(FlexibleRails::continuous(start, spans, girders, per_girder))
     }
 }
 
@@ -156,11 +208,14 @@ struct PlacedSpan {
 }
 
 /// Where on the spans a point of a rail is: which span's modes, and the phase pi xi / L of the
-/// first mode there.
+/// first mode there; on a continuous girder, the girder and where on its elements.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpanPoint {
-    /// Index of the span's first modal coordinate among the rails' modal coordinates.
+    /// Index of the span's (or its girder's) first modal coordinate among the rails' modal
+    /// coordinates.
     pub first_mode: usize,
+    /// On continuous spans: the girder's index on its rail and where on it the point is.
+    pub girder: Option<(usize, GirderPoint)>,
     /// Index of the span on its rail.
     pub span: usize,
     /// pi xi / L \[rad\], in \[0, pi\].
@@ -172,14 +227,35 @@ pub struct SpanPoint {
     pub wavenumber: f64,
 }
 
+/// A girder's place on its rail.
+#[derive(Debug, Clone, PartialEq)]
+struct PlacedGirder {
+    girder: Arc<Girder>,
+    /// Arc length of its start \[m\].
+    start: f64,
+    /// Index of its first modal coordinate on its rail.
+    first_coordinate: usize,
+}
+
 /// Both rails' spans: the same row of spans under each rail, along each rail's own arc length
-/// (module documentation). The modal coordinates are ordered rail (inner, outer), span, mode.
+/// (module documentation). The modal coordinates are ordered rail (inner, outer), span (or
+/// girder), mode.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlexibleRails {
     spans: Vec<PlacedSpan>,
     /// The spans' end \[m\].
     end: f64,
+    /// Modes per span (each span's sines, or what each span adds to its girder).
     modes: usize,
+    /// Continuous spans: the girders on a rail and how many spans each holds (the last may
+    /// hold fewer); empty for simply supported spans.
+    girders: Vec<PlacedGirder>,
+    spans_per_girder: usize,
+    /// Modal coordinates per rail.
+    per_rail: usize,
+    /// Per span, the weights of its girder's coordinates in its midspan deflection (empty for
+    /// simply supported spans, whose shapes at midspan are 1, 0, -1, 0, ...).
+    midspan_weights: Vec<Vec<f64>>,
     /// Per modal coordinate (both rails, in the coordinates' order): 2 zeta omega, omega^2 and
     /// 1 / M, flat so that the modal accelerations are one loop the compiler vectorises.
     coordinate_damping: Vec<f64>,
@@ -220,9 +296,84 @@ impl FlexibleRails {
             coordinate_damping: per_coordinate(&|_, m| m.damping),
             coordinate_stiffness: per_coordinate(&|_, m| m.stiffness),
             coordinate_inverse_mass: per_coordinate(&|p, _| p.inverse_modal_mass),
+            per_rail: spans.len() * modes,
             spans,
             end: at,
             modes,
+            girders: Vec::new(),
+            spans_per_girder: 1,
+            midspan_weights: Vec::new(),
+        }
+    }
+
+    /// The rails on `spans` laid end to end from arc length `start` \[m\], continuous over
+    /// their piers: `girders` in order, each over `spans_per_girder` of the spans (the last
+    /// over the rest), with modes at unit modal mass and the spans' damping ratio.
+    pub fn continuous(
+        start: f64,
+        spans: Vec<Span>,
+        girders: Vec<Arc<Girder>>,
+        spans_per_girder: usize,
+    ) -> FlexibleRails {
+        let mut rails = FlexibleRails::new(start, spans);
+        let damping = rails.spans.first().map_or(0.0, |p| p.span.damping_ratio());
+        let mut first_coordinate = 0;
+        rails.girders = girders
+            .into_iter()
+            .enumerate()
+            .map(|(g, girder)| {
+                let placed = PlacedGirder {
+                    start: rails.spans[g * spans_per_girder].start,
+                    first_coordinate,
+                    girder,
+                };
+                first_coordinate += placed.girder.modes();
+                placed
+            })
+            .collect();
+        rails.spans_per_girder = spans_per_girder;
+        rails.per_rail = first_coordinate;
+        let one_rail: Vec<f64> =
+            rails.girders.iter().flat_map(|g| g.girder.frequencies().to_vec()).collect();
+        let both = || one_rail.iter().chain(&one_rail);
+        rails.coordinate_damping = both().map(|w| 2.0 * damping * w).collect();
+        rails.coordinate_stiffness = both().map(|w| w * w).collect();
+        rails.coordinate_inverse_mass = vec![1.0; 2 * first_coordinate];
+        rails.midspan_weights = (0..rails.spans.len())
+            .map(|k| {
+                let girder = &rails.girders[k / spans_per_girder].girder;
+                let mut weights = vec![0.0; girder.modes()];
+                let at = girder.span_point(k % spans_per_girder, 0.5);
+                girder.for_each_shape(&at, |j, phi, _| weights[j] = phi);
+                weights
+            })
+            .collect();
+        rails
+    }
+
+    /// True if the spans are continuous over their piers (girders of several spans).
+    pub fn is_continuous(&self) -> bool {
+        !self.girders.is_empty()
+    }
+
+    /// The girders' modes on each rail, in order (empty for simply supported spans).
+    pub fn girders(&self) -> impl Iterator<Item = &Girder> {
+        self.girders.iter().map(|g| g.girder.as_ref())
+    }
+
+    /// The state's name of modal coordinate `j` of both rails (counted from 0), without its
+    /// kind: `RAIL.SPAN.MODE`, or `RAIL.GIRDER.MODE` on continuous spans (RAIL `inner` or
+    /// `outer`, the rest counted from 1); and the kind, `span_mode` or `girder_mode`.
+    pub fn coordinate_name(&self, j: usize) -> (&'static str, String) {
+        let rail = if j < self.per_rail { "inner" } else { "outer" };
+        let j = j % self.per_rail.max(1);
+        if self.girders.is_empty() {
+            let modes = self.modes.max(1);
+            ("span_mode", format!("{rail}.{}.{}", j / modes + 1, j % modes + 1))
+        } else {
+            let g = self.girders.partition_point(|g| g.first_coordinate <= j) - 1;
+            let mode = j - self.girders[g].first_coordinate;
+            ("girder_mode", format!("{rail}.{}.{}", g + 1, mode + 1))
         }
     }
 
@@ -238,7 +389,7 @@ impl FlexibleRails {
 
     /// Modal coordinates of both rails (2 x spans x modes); the state holds as many rates.
     pub fn modal_coordinates(&self) -> usize {
-        2 * self.spans.len() * self.modes
+        2 * self.per_rail
     }
 
     /// The `k`-th span of either rail.
@@ -271,8 +422,17 @@ impl FlexibleRails {
             Rail::Outer => 1,
         };
         let phase = ((s - p.start) * p.wavenumber).clamp(0.0, PI);
+        let (first_mode, girder) = if self.girders.is_empty() {
+            ((rail_index * self.spans.len() + k) * self.modes, None)
+        } else {
+            let g = k / self.spans_per_girder;
+            let placed = &self.girders[g];
+            let at = placed.girder.locate(s - placed.start);
+            (rail_index * self.per_rail + placed.first_coordinate, Some((g, at)))
+        };
         Some(SpanPoint {
-            first_mode: (rail_index * self.spans.len() + k) * self.modes,
+            first_mode,
+            girder,
             span: k,
             phase,
             phase_sin_cos: phase.sin_cos(),
@@ -285,6 +445,17 @@ impl FlexibleRails {
     /// rails' and spans').
     #[inline]
     pub fn deflection(&self, at: &SpanPoint, arc_rate: f64, q: &[f64], qd: &[f64]) -> (f64, f64) {
+        if let Some((g, point)) = &at.girder {
+            let girder = &self.girders[*g].girder;
+            let n = girder.modes();
+            let (q, qd) = (&q[at.first_mode..][..n], &qd[at.first_mode..][..n]);
+            let (mut w, mut rate) = (0.0, 0.0);
+            girder.for_each_shape(point, |j, phi, slope| {
+                w += q[j] * phi;
+                rate += qd[j] * phi + q[j] * slope * arc_rate;
+            });
+            return (w, rate);
+        }
         let (q, qd) = (&q[at.first_mode..][..self.modes], &qd[at.first_mode..][..self.modes]);
         let mut shapes = ModeShapes::from_sin_cos(at.phase_sin_cos);
         let (mut w, mut rate) = (0.0, 0.0);
@@ -301,6 +472,12 @@ impl FlexibleRails {
     /// forces `modal_forces` (one per modal coordinate) \[N\].
     #[inline]
     pub fn add_force(&self, at: &SpanPoint, force: f64, modal_forces: &mut [f64]) {
+        if let Some((g, point)) = &at.girder {
+            let girder = &self.girders[*g].girder;
+            let out = &mut modal_forces[at.first_mode..][..girder.modes()];
+            girder.for_each_shape(point, |j, phi, _| out[j] += force * phi);
+            return;
+        }
         let out = &mut modal_forces[at.first_mode..][..self.modes];
         let mut shapes = ModeShapes::from_sin_cos(at.phase_sin_cos);
         for f in out {
@@ -327,6 +504,12 @@ impl FlexibleRails {
     /// The modal coordinates of the static deflection under modal forces `modal_forces`:
     /// q_n = Q_n / (M omega_n^2) \[m\], into `q`.
     pub fn static_coordinates(&self, modal_forces: &[f64], q: &mut [f64]) {
+        if !self.girders.is_empty() {
+            for (i, (out, force)) in q.iter_mut().zip(modal_forces).enumerate() {
+                *out = self.coordinate_inverse_mass[i] * force / self.coordinate_stiffness[i];
+            }
+            return;
+        }
         let m = self.modes;
         for (j, (forces, out)) in
             modal_forces.chunks_exact(m).zip(q.chunks_exact_mut(m)).enumerate()
@@ -342,6 +525,17 @@ impl FlexibleRails {
     /// (one per span, both rails' rows in turn, as the coordinates): sum_n q_n sin(n pi / 2),
     /// the shapes 1, 0, -1, 0, ... exactly (what a run's span peaks read at every row).
     pub fn midspan_deflections(&self, q: &[f64], out: &mut [f64]) {
+        if !self.girders.is_empty() {
+            let spans = self.spans.len();
+            for (i, out) in out.iter_mut().enumerate() {
+                let (rail, k) = (i / spans, i % spans);
+                let first =
+                    rail * self.per_rail + self.girders[k / self.spans_per_girder].first_coordinate;
+                let weights = &self.midspan_weights[k];
+                *out = q[first..][..weights.len()].iter().zip(weights).map(|(q, w)| q * w).sum();
+            }
+            return;
+        }
         const SHAPES: [f64; 4] = [1.0, 0.0, -1.0, 0.0];
         for (q, out) in q.chunks_exact(self.modes).zip(out.iter_mut()) {
             *out = q.iter().zip(SHAPES.iter().cycle()).map(|(q, shape)| q * shape).sum();
@@ -355,6 +549,11 @@ impl FlexibleRails {
             Rail::Inner => 0,
             Rail::Outer => 1,
         };
+        if !self.girders.is_empty() {
+            let s = self.spans[k].start + fraction.clamp(0.0, 1.0) * self.spans[k].span.length();
+            let at = self.locate(rail, s.min(self.end)).expect("a point of a span is on the spans");
+            return self.deflection(&at, 0.0, q, q).0;
+        }
         let first = (rail_index * self.spans.len() + k) * self.modes;
         let mut shapes = ModeShapes::from_sin_cos((fraction.clamp(0.0, 1.0) * PI).sin_cos());
         q[first..first + self.modes].iter().map(|q| q * shapes.next_pair().0).sum()
@@ -599,12 +798,86 @@ mod tests {
                     .to_string(),
                 "mass_per_length",
             ),
-            (format!(r#"{{"length": 3, "count": 2, "support": "continuous", {base}}}"#), "support"),
+            (format!(r#"{{"length": 3, "count": 2, "support": "fixed", {base}}}"#), "support"),
+            (
+                format!(r#"{{"length": 3, "count": 2, "spans_per_girder": 2, {base}}}"#),
+                "spans_per_girder",
+            ),
+            (
+                format!(
+                    r#"{{"length": 3, "count": 2, "support": "continuous", "spans_per_girder": 0,
+                    {base}}}"#
+                ),
+                "spans_per_girder",
+            ),
+            (
+                format!(r#"{{"length": 3, "count": 40, "support": "continuous", {base}}}"#),
+                "spans.support",
+            ),
         ];
         for (json, field) in cases {
             let e = spans(&json).check(&at).unwrap_err().to_string();
             assert!(e.contains("g.json") && e.contains(field), "{json}: {e}");
         }
         assert!(spans(&format!(r#"{{"length": 3, "count": 2, {base}}}"#)).check(&at).is_ok());
+    }
+
+    /// Two equal spans continuous over their middle pier, a force at rest at the middle of the
+    /// first: the deflection under it is 23 F L^3 / (1536 EI) (a continuous beam's closed
+    /// form; 0.72 of the simply supported span's F L^3 / (48 EI)), the second span lifts, and
+    /// the midspans read at once are the deflections at half length.
+    #[test]
+    fn a_continuous_girder_deflects_as_the_continuous_beam_says() {
+        let (length, ei, force) = (2.5, 2e5, 800.0);
+        let spans: SpansFormat = serde_json::from_str(&format!(
+            r#"{{ "start": 1.0, "length": {length}, "count": 4, "mass_per_length": 40,
+            "bending_stiffness": {ei}, "modes": 16, "support": "continuous",
+            "spans_per_girder": 2 }}"#
+        ))
+        .unwrap();
+        let doc = maglev_geometry::Document::parse(std::path::Path::new("g.json"), "{}").unwrap();
+        let r = spans.check(&doc.top().child("spans")).unwrap();
+        assert!(r.is_continuous());
+        assert_eq!(r.modal_coordinates(), 2 * 2 * 32);
+        assert_eq!(r.coordinate_name(33), ("girder_mode", "inner.2.2".to_string()));
+        assert_eq!(r.coordinate_name(64), ("girder_mode", "outer.1.1".to_string()));
+        let n = r.modal_coordinates();
+        // The first span of the second girder, on the outer rail.
+        let at = r.locate(Rail::Outer, 1.0 + 2.0 * length + 0.5 * length).unwrap();
+        let mut forces = vec![0.0; n];
+        r.add_force(&at, force, &mut forces);
+        let mut q = vec![0.0; n];
+        r.static_coordinates(&forces, &mut q);
+        let under = r.deflection(&at, 0.0, &q, &q).0;
+        let exact = 23.0 * force * length.powi(3) / (1536.0 * ei);
+        // 32 modes of the two spans: the truncated modal sum is within 1e-4 of it.
+        assert!((under / exact - 1.0).abs() < 1e-4, "{under} {exact}");
+        let next = r.deflection_at(Rail::Outer, 3, 0.5, &q);
+        assert!(next < 0.0, "the loaded span's neighbour lifts: {next}");
+        // The other girder and the other rail stay straight.
+        assert_eq!(r.deflection_at(Rail::Outer, 1, 0.5, &q), 0.0);
+        assert_eq!(r.deflection_at(Rail::Inner, 2, 0.5, &q), 0.0);
+        let mut midspans = vec![0.0; 8];
+        r.midspan_deflections(&q, &mut midspans);
+        for (i, rail) in [Rail::Inner, Rail::Outer].into_iter().enumerate() {
+            for k in 0..4 {
+                let at_half = r.deflection_at(rail, k, 0.5, &q);
+                assert!((midspans[4 * i + k] - at_half).abs() < 1e-15, "{rail:?} {k}");
+            }
+        }
+        // At rest with those coordinates nothing accelerates, and the rate of a moving point is
+        // the time derivative of its deflection.
+        let mut qdd = vec![1.0; n];
+        r.accelerations(&q, &vec![0.0; n], &forces, &mut qdd);
+        assert!(qdd.iter().all(|a| a.abs() < 1e-9));
+        let qd: Vec<f64> = (0..n).map(|i| 1e-3 * ((i * 5 % 13) as f64 - 6.0)).collect();
+        let (s0, v) = (1.0 + 2.0 * length - 0.3, 2.0);
+        let w = |t: f64| {
+            let qt: Vec<f64> = q.iter().zip(&qd).map(|(q, qd)| q + qd * t).collect();
+            r.deflection(&r.locate(Rail::Outer, s0 + v * t).unwrap(), 0.0, &qt, &qd).0
+        };
+        let numeric = (w(1e-6) - w(-1e-6)) / 2e-6;
+        let (_, rate) = r.deflection(&r.locate(Rail::Outer, s0).unwrap(), v, &q, &qd);
+        assert!((rate - numeric).abs() < 1e-7 * numeric.abs(), "{rate} {numeric}");
     }
 }

@@ -709,15 +709,14 @@ impl Plant {
             _ if i < nc + 6 => format!("{}'", NAMES[i - nc]),
             _ if i < 2 * nc => format!("joint_rate.{}", self.model.joint_names[i - nc - 6]),
             _ if i > self.speed_integral() => {
-                // span_mode.RAIL.SPAN.MODE and span_mode_rate.RAIL.SPAN.MODE, counted from 1.
+                // span_mode.RAIL.SPAN.MODE (or girder_mode.RAIL.GIRDER.MODE), then their rates
+                // span_mode_rate.RAIL.SPAN.MODE, counted from 1.
                 let m = self.span_count();
                 let j = i - self.speed_integral() - 1;
-                let (name, j) = if j < m { ("span_mode", j) } else { ("span_mode_rate", j - m) };
-                let modes = self.spans().map_or(1, FlexibleRails::modes_per_span);
-                let per_rail = m / 2;
-                let rail = if j < per_rail { "inner" } else { "outer" };
-                let (span, mode) = ((j % per_rail) / modes + 1, j % modes + 1);
-                format!("{name}.{rail}.{span}.{mode}")
+                let (rate, j) = if j < m { ("", j) } else { ("_rate", j - m) };
+                let (kind, label) =
+                    self.spans().map_or(("span_mode", String::new()), |r| r.coordinate_name(j));
+                format!("{kind}{rate}.{label}")
             }
             _ => match self.model.heads.get(i - 2 * nc) {
                 Some(h) => format!("current_linkage.{}", h.name),
