@@ -315,13 +315,14 @@ fn the_spans_modes_grow_in_the_levitation_loop_as_the_linearisation_predicts() {
 fn spans_that_cannot_be_run_are_refused_naming_file_and_field() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/flexible-guideway.json");
     let text = std::fs::read_to_string(&path).unwrap();
-    let cases: [(&str, Value, &str); 6] = [
+    let cases: [(&str, Value, &str); 7] = [
         ("bending_stiffness", json!(-2.4e5), "positive"),
         ("mass_per_length", json!(0.0), "positive"),
         ("damping_ratio", json!(1.0), "damping_ratio"),
         ("modes", json!(0), "modes"),
-        ("support", json!("continuous"), "simply_supported"),
+        ("support", json!("clamped"), "simply_supported"),
         ("lengths", json!([2.0, 2.0]), "not both"),
+        ("spans_per_girder", json!(2), "continuous"),
     ];
     for (field, value, reason) in cases {
         let mut s: Value = serde_json::from_str(&text).unwrap();
