@@ -72,11 +72,14 @@ pub enum Quantity {
     /// Downward deflection of the rail under a support magnet's working point, on a flexible
     /// guideway (modal superposition of the span the head is over, 0 between spans) \[m\].
     RailDeflection,
+    /// Sideways deflection of the rail under a support magnet's working point, toward the
+    /// vehicle's left, on spans that bend sideways \[m\].
+    RailLateralDeflection,
 }
 
 impl Quantity {
     /// Every quantity, in the order of the CSV columns.
-    pub const ALL: [Quantity; 30] = [
+    pub const ALL: [Quantity; 31] = [
         Quantity::Time,
         Quantity::X,
         Quantity::Y,
@@ -107,6 +110,7 @@ impl Quantity {
         Quantity::JointCoordinate,
         Quantity::JointRate,
         Quantity::RailDeflection,
+        Quantity::RailLateralDeflection,
     ];
 
     /// The name in the CSV header (before the `.POINT` of a per-point quantity).
@@ -158,6 +162,7 @@ impl Quantity {
             JointCoordinate => ("joint", "joint coordinate", "m"),
             JointRate => ("joint_rate", "joint rate", "m/s"),
             RailDeflection => ("rail_deflection", "rail deflection", "m"),
+            RailLateralDeflection => ("rail_lateral_deflection", "rail lateral deflection", "m"),
         }
     }
 
@@ -191,6 +196,8 @@ pub enum ColumnsOf {
     Joints,
     /// Every support magnet again, if the guideway is flexible.
     HeadsOnSpans,
+    /// Every support magnet again, if the guideway's spans bend sideways.
+    HeadsOnLateralSpans,
 }
 
 impl ColumnsOf {
@@ -198,7 +205,11 @@ impl ColumnsOf {
     pub fn per_point(self) -> bool {
         matches!(
             self,
-            ColumnsOf::Heads | ColumnsOf::Barriers | ColumnsOf::Joints | ColumnsOf::HeadsOnSpans
+            ColumnsOf::Heads
+                | ColumnsOf::Barriers
+                | ColumnsOf::Joints
+                | ColumnsOf::HeadsOnSpans
+                | ColumnsOf::HeadsOnLateralSpans
         )
     }
 }
@@ -218,6 +229,9 @@ pub struct RecordedCounts {
     /// True if the guideway's rails are flexible (the rail deflection under every head is
     /// recorded).
     pub flexible_rails: bool,
+    /// True if the spans bend sideways too (the rail's sideways deflection under every head is
+    /// recorded).
+    pub lateral_rails: bool,
 }
 
 impl RecordedCounts {
@@ -231,12 +245,18 @@ impl RecordedCounts {
             joints: geometry.coordinate_count() - 6,
             multibody: geometry.is_multibody(),
             flexible_rails: false,
+            lateral_rails: false,
         }
     }
 
     /// The same counts on a guideway whose rails are flexible if `flexible_rails`.
     pub fn with_flexible_rails(self, flexible_rails: bool) -> RecordedCounts {
         RecordedCounts { flexible_rails, ..self }
+    }
+
+    /// The same counts on a guideway whose spans bend sideways if `lateral_rails`.
+    pub fn with_lateral_rails(self, lateral_rails: bool) -> RecordedCounts {
+        RecordedCounts { lateral_rails, ..self }
     }
 
     /// How many times a group of `of` is recorded.
@@ -249,6 +269,7 @@ impl RecordedCounts {
             ColumnsOf::Tree => usize::from(self.multibody),
             ColumnsOf::Joints => self.joints,
             ColumnsOf::HeadsOnSpans => usize::from(self.flexible_rails) * self.heads,
+            ColumnsOf::HeadsOnLateralSpans => usize::from(self.lateral_rails) * self.heads,
         }
     }
 
@@ -318,6 +339,7 @@ pub const LAYOUT: &[(ColumnsOf, &[Quantity])] = {
         (ColumnsOf::Joints, &[JointCoordinate]),
         (ColumnsOf::Joints, &[JointRate]),
         (ColumnsOf::HeadsOnSpans, &[RailDeflection]),
+        (ColumnsOf::HeadsOnLateralSpans, &[RailLateralDeflection]),
     ]
 };
 

@@ -979,6 +979,7 @@ impl Scenario {
     pub fn recorded_columns(&self) -> usize {
         crate::columns::RecordedCounts::of(&self.geometry)
             .with_flexible_rails(self.spans.is_some())
+            .with_lateral_rails(self.spans.as_ref().is_some_and(|r| r.bends_sideways()))
             .width()
     }
 

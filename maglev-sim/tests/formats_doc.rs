@@ -28,7 +28,8 @@ fn the_documented_columns_are_the_recorded_ones_in_their_order() {
     // A short run of the sprung conveyor, which has heads and light barriers and bodies: its
     // columns with each point's name written as NAME, each pattern once, in order of first
     // appearance. The rigid conveyor's are the same up to the multibody ones; on flexible
-    // rails the rail deflection under each head comes last.
+    // rails the rail deflection under each head comes last, and where they bend sideways the
+    // sideways deflection after it.
     let sprung = column_patterns("sprung-conveyor.json", "");
     let multibody = ["vertical_acceleration", "joint.NAME", "joint_rate.NAME"];
     let rigid: Vec<String> =
@@ -40,7 +41,12 @@ fn the_documented_columns_are_the_recorded_ones_in_their_order() {
     let deflection = "rail_deflection.NAME".to_string();
     let flexible: Vec<String> = rigid.iter().cloned().chain([deflection.clone()]).collect();
     assert_eq!(column_patterns("conveyor.json", spans), flexible, "conveyor.json on spans");
-    let all: Vec<String> = sprung.into_iter().chain([deflection]).collect();
+    let sideways =
+        spans.replace(r#""modes": 2"#, r#""modes": 2, "lateral_bending_stiffness": 1e6"#);
+    let lateral = "rail_lateral_deflection.NAME".to_string();
+    let bending: Vec<String> = flexible.iter().cloned().chain([lateral.clone()]).collect();
+    assert_eq!(column_patterns("conveyor.json", &sideways), bending, "on spans bending sideways");
+    let all: Vec<String> = sprung.into_iter().chain([deflection, lateral]).collect();
     assert_eq!(documented, all);
 }
 

@@ -269,6 +269,135 @@ fn levitating_at_rest_continuous_girders_sag_as_two_span_beams() {
     }
 }
 
+/// Rails that bend sideways (`lateral_bending_stiffness`, 2e4 N m², first lateral mode 11 Hz):
+/// the vehicle released levitating 1 mm to the left and turned by 2 mrad sways and yaws on its
+/// guidance forces, and the rails' sideways deflection under every head, at every row, is what
+/// the spans' lateral modes give when driven by the recorded guidance forces (the force on the
+/// rail the opposite of the vehicle's, at the heads' recorded positions): integrated here again,
+/// span by span with the closed-form modes of a simply supported beam of that stiffness, from
+/// straight rails at the start. The lateral offsets are the heads' offsets from the ideal centre
+/// lines less that deflection, and the vertical sag is the one without lateral bending.
+#[test]
+fn rails_that_bend_sideways_follow_the_guidance_forces() {
+    let (l, ei_lateral, mu, zeta, modes) = (2.0, 2e4, 25.0, 0.02, 4);
+    let spans = json!({ "start": 0.0, "length": l, "count": 6, "mass_per_length": mu,
+                        "bending_stiffness": 1.83e6, "lateral_bending_stiffness": ei_lateral,
+                        "damping_ratio": zeta, "modes": modes });
+    let start = |s: &mut Value| {
+        s["start"] = json!({ "position": [-5.0, 2.501], "yaw": 0.002, "levitating": true });
+    };
+    let bent = {
+        let mut scenario = at_rest(spans.clone(), -5.0, 0.6, 1).to_value().clone();
+        start(&mut scenario);
+        edited("flexible-guideway.json", |s| *s = scenario)
+    };
+    let out = run(&bent).unwrap();
+    assert!(out.output.error().is_none(), "{:?}", out.output.stop);
+    let time = column(&out.record, "time");
+    let span = maglev_plant::track::Span::new(l, mu, ei_lateral, zeta, modes).unwrap();
+    let guideway = bent.guideway();
+    let mut largest: f64 = 0.0;
+    for rail in [maglev_plant::track::Rail::Inner, maglev_plant::track::Rail::Outer] {
+        // The left magnets run under the outer rail.
+        let side = if rail == maglev_plant::track::Rail::Outer { "left" } else { "right" };
+        let heads: Vec<&str> = MAGNETS.iter().copied().filter(|m| m.ends_with(side)).collect();
+        let along: Vec<Vec<f64>> = heads
+            .iter()
+            .map(|m| {
+                column(&out.record, &format!("point_x.{m}")).iter().map(|x| x + 10.0).collect()
+            })
+            .collect();
+        let pulls: Vec<Vec<f64>> = heads
+            .iter()
+            .map(|m| {
+                column(&out.record, &format!("guidance_force.{m}")).iter().map(|f| -f).collect()
+            })
+            .collect();
+        // Every span's lateral modes, by RK4 at the rows' spacing with the forces and positions
+        // interpolated linearly between rows.
+        let mut q = vec![[0.0; 2]; 6 * modes];
+        let forcing = |k: usize, frac: f64, j: usize, n: usize| -> f64 {
+            (0..heads.len())
+                .map(|h| {
+                    let at = |r: usize| (along[h][r], pulls[h][r]);
+                    let ((s0, f0), (s1, f1)) = (at(k), at((k + 1).min(time.len() - 1)));
+                    let (s, f) = (s0 + frac * (s1 - s0), f0 + frac * (f1 - f0));
+                    f * span.mode_shape(n + 1, s - j as f64 * l)
+                })
+                .sum::<f64>()
+                / span.modal_mass()
+        };
+        let mut worst: f64 = 0.0;
+        for k in 0..time.len() {
+            for (h, m) in heads.iter().enumerate() {
+                let s = along[h][k];
+                let j = (s / l).floor() as usize;
+                let v: f64 = (0..modes)
+                    .map(|n| q[j * modes + n][0] * span.mode_shape(n + 1, s - j as f64 * l))
+                    .sum();
+                let recorded = column(&out.record, &format!("rail_lateral_deflection.{m}"))[k];
+                worst = worst.max((recorded - v).abs());
+                largest = largest.max(v.abs());
+            }
+            if k + 1 == time.len() {
+                break;
+            }
+            let dt = time[k + 1] - time[k];
+            for j in 0..6 {
+                for n in 0..modes {
+                    let w = span.natural_frequency(n + 1);
+                    let rate = |frac: f64, [x, v]: [f64; 2]| -> [f64; 2] {
+                        [v, forcing(k, frac, j, n) - 2.0 * zeta * w * v - w * w * x]
+                    };
+                    let x0 = q[j * modes + n];
+                    let add =
+                        |a: [f64; 2], b: [f64; 2], by: f64| [a[0] + by * b[0], a[1] + by * b[1]];
+                    let k1 = rate(0.0, x0);
+                    let k2 = rate(0.5, add(x0, k1, dt / 2.0));
+                    let k3 = rate(0.5, add(x0, k2, dt / 2.0));
+                    let k4 = rate(1.0, add(x0, k3, dt));
+                    q[j * modes + n] = [
+                        x0[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+                        x0[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+                    ];
+                }
+            }
+        }
+        assert!(worst < 1e-3 * largest, "{rail:?}: {worst:e} m off, of {largest:e} m");
+        // The lateral offsets lose the deflection.
+        for m in &heads {
+            let point = bent.geometry().points().iter().find(|p| p.name == *m).unwrap();
+            let body = nalgebra::Vector3::from(point.position);
+            let pose: Vec<Vec<f64>> = ["x", "y", "z", "alpha", "beta", "gamma"]
+                .iter()
+                .map(|c| column(&out.record, c))
+                .collect();
+            let offsets = column(&out.record, &format!("lateral_offset.{m}"));
+            let bend = column(&out.record, &format!("rail_lateral_deflection.{m}"));
+            for k in (0..time.len()).step_by(50) {
+                let y = nalgebra::Vector6::from_fn(|i, _| pose[i][k]);
+                let p =
+                    nalgebra::Vector3::new(y[0], y[1], y[2]) + maglev_dynamics::rotation(&y) * body;
+                let expected = guideway.lateral_offset(rail, &p) - bend[k];
+                assert!((offsets[k] - expected).abs() < 1e-12, "{m} at {}", time[k]);
+            }
+        }
+    }
+    assert!(largest > 1e-6, "the rails hardly bent: {largest:e} m");
+    // The vertical sag is that of the same spans without lateral bending, but for the little
+    // the sway, a little different, changes the vertical forces (0.2 % here).
+    let mut straight = bent.to_value().clone();
+    straight["guideway"]["spans"].as_object_mut().unwrap().remove("lateral_bending_stiffness");
+    let straight = edited("flexible-guideway.json", |s| *s = straight);
+    let plain = run(&straight).unwrap();
+    assert!(plain.record.column("rail_lateral_deflection.magnet_front_left").is_none());
+    for m in MAGNETS {
+        let name = format!("rail_deflection.{m}");
+        let d = largest_difference(&column(&out.record, &name), &column(&plain.record, &name));
+        assert!(d < 1e-2 * column(&plain.record, &name)[0], "{m}: {d:e}");
+    }
+}
+
 /// Rails on light 80 x 80 x 5 mm box girders (EI = 2.4e5 N m², 20 kg/m, 2 % damping, second mode
 /// 172 Hz): the controllers that hold the vehicle on rigid rails pump the spans' second modes,
 /// four modes of the closed loop near 180 Hz grow. `maglev design` says so, naming the spans;

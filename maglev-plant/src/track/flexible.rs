@@ -24,8 +24,14 @@
 //! q_j'' + 2 zeta omega_j q_j' + omega_j^2 q_j = sum_heads F_h phi_j(s_h), and the deflection
 //! under a head is sum_j q_j phi_j(s_h), its slope continuous over the piers within a girder.
 //!
+//! Where the file gives the girders' lateral bending stiffness, the rails also bend sideways:
+//! the same modes (a uniform beam's mode shapes do not depend on its stiffness) at the
+//! frequencies scaled by sqrt(EI_lateral / EI), driven by the heads' guidance forces on the
+//! rails, shifting each rail's centre line toward the vehicle's left by v = sum q_j phi_j(s_h).
+//!
 //! The modal coordinates of every rail, span (or girder) and mode are states of the vehicle's
-//! integration; [`FlexibleRails::accelerations`] gives their rates.
+//! integration, the vertical ones first, then the lateral ones; [`FlexibleRails::accelerations`]
+//! gives their rates.
 
 use std::f64::consts::PI;
 
@@ -69,6 +75,9 @@ pub struct SpansFormat {
     /// With `"continuous"`: spans per girder (default: every span in one girder), the last
     /// girder taking what is left.
     pub spans_per_girder: Option<usize>,
+    /// Bending stiffness EI of a rail's girder in the horizontal plane \[N m^2\]: given, the
+    /// rails bend sideways too (the same modes, driven by the guidance forces).
+    pub lateral_bending_stiffness: Option<f64>,
 }
 
 /// Default modal damping ratio of a span: 2 %, a welded steel girder's order.
@@ -149,8 +158,15 @@ impl SpansFormat {
                 .child("lengths")
                 .error("the spans end beyond the range of 64-bit floats"));
         }
+        let lateral = match self.lateral_bending_stiffness {
+            None => None,
+            Some(ei) => {
+                let ei = at.child("lateral_bending_stiffness").positive(ei)?;
+                Some((ei / self.bending_stiffness).sqrt())
+            }
+        };
         if !continuous {
-            return Ok(FlexibleRails::new(start, spans));
+            return Ok(FlexibleRails::new(start, spans).with_lateral(lateral));
         }
         let per_girder = self.spans_per_girder.unwrap_or(lengths.len());
         if per_girder == 0 {
@@ -181,7 +197,7 @@ impl SpansFormat {
             };
             girders.push(girder);
         }
-        Ok(FlexibleRails::continuous(start, spans, girders, per_girder))
+        Ok(FlexibleRails::continuous(start, spans, girders, per_girder).with_lateral(lateral))
     }
 }
 
@@ -251,8 +267,10 @@ pub struct FlexibleRails {
     /// hold fewer); empty for simply supported spans.
     girders: Vec<PlacedGirder>,
     spans_per_girder: usize,
-    /// Modal coordinates per rail.
+    /// Modal coordinates per rail and direction.
     per_rail: usize,
+    /// sqrt(EI_lateral / EI) if the rails bend sideways too.
+    lateral: Option<f64>,
     /// Per span, the weights of its girder's coordinates in its midspan deflection (empty for
     /// simply supported spans, whose shapes at midspan are 1, 0, -1, 0, ...).
     midspan_weights: Vec<Vec<f64>>,
@@ -297,6 +315,7 @@ impl FlexibleRails {
             coordinate_stiffness: per_coordinate(&|_, m| m.stiffness),
             coordinate_inverse_mass: per_coordinate(&|p, _| p.inverse_modal_mass),
             per_rail: spans.len() * modes,
+            lateral: None,
             spans,
             end: at,
             modes,
@@ -351,6 +370,31 @@ impl FlexibleRails {
         rails
     }
 
+    /// The same rails bending sideways too if `frequency_ratio` = sqrt(EI_lateral / EI) is
+    /// given: lateral coordinates after the vertical ones, with the vertical modes' shapes,
+    /// modal masses and damping ratio, at the frequencies times the ratio.
+    pub fn with_lateral(mut self, frequency_ratio: Option<f64>) -> FlexibleRails {
+        let Some(ratio) = frequency_ratio else { return self };
+        self.lateral = Some(ratio);
+        let n = self.coordinate_stiffness.len();
+        for i in 0..n {
+            self.coordinate_stiffness.push(self.coordinate_stiffness[i] * ratio * ratio);
+            self.coordinate_damping.push(self.coordinate_damping[i] * ratio);
+            self.coordinate_inverse_mass.push(self.coordinate_inverse_mass[i]);
+        }
+        self
+    }
+
+    /// True if the rails bend sideways too.
+    pub fn bends_sideways(&self) -> bool {
+        self.lateral.is_some()
+    }
+
+    /// The modal coordinates of both rails' vertical bending (the lateral ones follow them).
+    pub fn vertical_coordinates(&self) -> usize {
+        2 * self.per_rail
+    }
+
     /// True if the spans are continuous over their piers (girders of several spans).
     pub fn is_continuous(&self) -> bool {
         !self.girders.is_empty()
@@ -365,15 +409,19 @@ impl FlexibleRails {
     /// kind: `RAIL.SPAN.MODE`, or `RAIL.GIRDER.MODE` on continuous spans (RAIL `inner` or
     /// `outer`, the rest counted from 1); and the kind, `span_mode` or `girder_mode`.
     pub fn coordinate_name(&self, j: usize) -> (&'static str, String) {
+        let lateral = j >= self.vertical_coordinates();
+        let j = j % self.vertical_coordinates().max(1);
         let rail = if j < self.per_rail { "inner" } else { "outer" };
         let j = j % self.per_rail.max(1);
         if self.girders.is_empty() {
             let modes = self.modes.max(1);
-            ("span_mode", format!("{rail}.{}.{}", j / modes + 1, j % modes + 1))
+            let kind = if lateral { "lateral_span_mode" } else { "span_mode" };
+            (kind, format!("{rail}.{}.{}", j / modes + 1, j % modes + 1))
         } else {
             let g = self.girders.partition_point(|g| g.first_coordinate <= j) - 1;
             let mode = j - self.girders[g].first_coordinate;
-            ("girder_mode", format!("{rail}.{}.{}", g + 1, mode + 1))
+            let kind = if lateral { "lateral_girder_mode" } else { "girder_mode" };
+            (kind, format!("{rail}.{}.{}", g + 1, mode + 1))
         }
     }
 
@@ -387,9 +435,10 @@ impl FlexibleRails {
         self.modes
     }
 
-    /// Modal coordinates of both rails (2 x spans x modes); the state holds as many rates.
+    /// Modal coordinates of both rails (2 x spans x modes, twice if they bend sideways too);
+    /// the state holds as many rates.
     pub fn modal_coordinates(&self) -> usize {
-        2 * self.per_rail
+        2 * self.per_rail * (1 + usize::from(self.lateral.is_some()))
     }
 
     /// The `k`-th span of either rail.
@@ -468,6 +517,36 @@ impl FlexibleRails {
         (w, rate)
     }
 
+    /// The sideways shift v \[m, toward the vehicle's left\] of the rail's centre line and its
+    /// rate v' \[m/s\] at a point of the spans moving along the rail at `arc_rate` \[m/s\]
+    /// (0 if the rails do not bend sideways).
+    #[inline]
+    pub fn lateral_deflection(
+        &self,
+        at: &SpanPoint,
+        arc_rate: f64,
+        q: &[f64],
+        qd: &[f64],
+    ) -> (f64, f64) {
+        if self.lateral.is_none() {
+            return (0.0, 0.0);
+        }
+        let sideways = SpanPoint { first_mode: at.first_mode + self.vertical_coordinates(), ..*at };
+        self.deflection(&sideways, arc_rate, q, qd)
+    }
+
+    /// Adds a force `force` \[N, toward the vehicle's left on the rail\] at a point of the
+    /// spans to the lateral modal forces in `modal_forces` (nothing if the rails do not bend
+    /// sideways).
+    #[inline]
+    pub fn add_lateral_force(&self, at: &SpanPoint, force: f64, modal_forces: &mut [f64]) {
+        if self.lateral.is_some() {
+            let sideways =
+                SpanPoint { first_mode: at.first_mode + self.vertical_coordinates(), ..*at };
+            self.add_force(&sideways, force, modal_forces);
+        }
+    }
+
     /// Adds a force `force` \[N, downward on the rail\] at a point of the spans to the modal
     /// forces `modal_forces` (one per modal coordinate) \[N\].
     #[inline]
@@ -504,20 +583,8 @@ impl FlexibleRails {
     /// The modal coordinates of the static deflection under modal forces `modal_forces`:
     /// q_n = Q_n / (M omega_n^2) \[m\], into `q`.
     pub fn static_coordinates(&self, modal_forces: &[f64], q: &mut [f64]) {
-        if !self.girders.is_empty() {
-            for (i, (out, force)) in q.iter_mut().zip(modal_forces).enumerate() {
-                *out = self.coordinate_inverse_mass[i] * force / self.coordinate_stiffness[i];
-            }
-            return;
-        }
-        let m = self.modes;
-        for (j, (forces, out)) in
-            modal_forces.chunks_exact(m).zip(q.chunks_exact_mut(m)).enumerate()
-        {
-            let p = &self.spans[j % self.spans.len()];
-            for ((out, mode), force) in out.iter_mut().zip(&p.modes).zip(forces) {
-                *out = p.inverse_modal_mass * force / mode.stiffness;
-            }
+        for (i, (out, force)) in q.iter_mut().zip(modal_forces).enumerate() {
+            *out = self.coordinate_inverse_mass[i] * force / self.coordinate_stiffness[i];
         }
     }
 
@@ -879,5 +946,44 @@ mod tests {
         let numeric = (w(1e-6) - w(-1e-6)) / 2e-6;
         let (_, rate) = r.deflection(&r.locate(Rail::Outer, s0).unwrap(), v, &q, &qd);
         assert!((rate - numeric).abs() < 1e-7 * numeric.abs(), "{rate} {numeric}");
+    }
+
+    /// Rails that bend sideways have lateral coordinates after the vertical ones, at the
+    /// frequencies of the beam with the lateral stiffness; a force sideways bends them as that
+    /// beam says and leaves the vertical coordinates alone, and the reverse.
+    #[test]
+    fn rails_that_bend_sideways_are_the_same_spans_with_their_lateral_stiffness() {
+        let spans: SpansFormat = serde_json::from_str(
+            r#"{ "start": 1.0, "length": 3, "count": 2, "mass_per_length": 40,
+            "bending_stiffness": 2e5, "lateral_bending_stiffness": 5e4, "modes": 5 }"#,
+        )
+        .unwrap();
+        let doc = maglev_geometry::Document::parse(std::path::Path::new("g.json"), "{}").unwrap();
+        let r = spans.check(&doc.top().child("spans")).unwrap();
+        assert!(r.bends_sideways());
+        assert_eq!((r.vertical_coordinates(), r.modal_coordinates()), (20, 40));
+        assert_eq!(r.coordinate_name(23), ("lateral_span_mode", "inner.1.4".to_string()));
+        let n = r.modal_coordinates();
+        let at = r.locate(Rail::Outer, 4.0 + 1.1).unwrap();
+        let mut forces = vec![0.0; n];
+        r.add_lateral_force(&at, 300.0, &mut forces);
+        assert!(forces[..20].iter().all(|f| *f == 0.0));
+        let mut q = vec![0.0; n];
+        r.static_coordinates(&forces, &mut q);
+        let sideways = Span::new(3.0, 40.0, 5e4, 0.02, 5).unwrap();
+        for x in [0.4, 1.1, 2.5] {
+            let here = r.locate(Rail::Outer, 4.0 + x).unwrap();
+            let (v, _) = r.lateral_deflection(&here, 0.0, &q, &q);
+            let alone = sideways.static_deflection(300.0, 1.1, x);
+            assert!((v - alone).abs() < 1e-15, "{v} {alone}");
+            assert_eq!(r.deflection(&here, 0.0, &q, &q).0, 0.0);
+        }
+        // Free vibration of the first lateral mode: q'' = -omega^2 q at the lateral beam's omega.
+        let mut q = vec![0.0; n];
+        q[20 + 10] = 1e-3;
+        let mut qdd = vec![0.0; n];
+        r.accelerations(&q, &vec![0.0; n], &vec![0.0; n], &mut qdd);
+        let w = sideways.natural_frequency(1);
+        assert!((qdd[30] / (-w * w * 1e-3) - 1.0).abs() < 1e-12, "{}", qdd[30]);
     }
 }

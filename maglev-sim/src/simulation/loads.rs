@@ -153,6 +153,9 @@ impl Loads<'_> {
             forces[head.point] = Vector3::new(0.0, guidance, lift + stop);
             if let (Some(spans), Some(at)) = (self.spans, &self.head_offsets[i].at) {
                 spans.add_force(at, lift + stop, self.modal_forces);
+                // The guidance force pulls the vehicle toward the rail and the rail as much
+                // toward the vehicle (along body axis 2, the rail's normal at small yaw).
+                spans.add_lateral_force(at, -guidance, self.modal_forces);
             }
             if let Some(o) = obs.as_deref_mut() {
                 o.air_gap[i] = input.air_gap;
@@ -162,6 +165,11 @@ impl Loads<'_> {
                 o.stop_force[i] = stop;
                 o.rail_deflection[i] =
                     if self.spans.is_some() { self.head_offsets[i].deflection } else { 0.0 };
+                o.rail_lateral_deflection[i] = if self.spans.is_some() {
+                    self.head_offsets[i].lateral_deflection
+                } else {
+                    0.0
+                };
             }
         }
         let share =

@@ -67,6 +67,9 @@ pub struct Observation {
     /// Deflection of the rail over each head \[m, downward\]: 0 on rigid rails and off the
     /// spans.
     pub rail_deflection: Vec<f64>,
+    /// Sideways deflection of the rail over each head \[m, toward the vehicle's left\]: 0
+    /// unless the spans bend sideways.
+    pub rail_lateral_deflection: Vec<f64>,
     /// Forward speed along body axis 1 \[m/s\].
     pub speed: f64,
     /// Forward acceleration along body axis 1 \[m/s^2\].
@@ -186,12 +189,15 @@ pub(super) struct RailOffset {
     pub(super) at: Option<SpanPoint>,
     /// The spans' deflection w \[m, downward\] (0 off the spans or on rigid rails).
     pub(super) deflection: f64,
+    /// The spans' sideways deflection v \[m, toward the vehicle's left\] (0 off the spans or
+    /// on rails that do not bend sideways).
+    pub(super) lateral_deflection: f64,
     /// w less the irregularity's height z \[m, downward\]: what the air gap loses.
     pub(super) drop: f64,
     /// Its rate \[m/s\].
     pub(super) drop_rate: f64,
-    /// The rail's centre line shifted sideways by the lateral irregularity, toward the
-    /// vehicle's left \[m\]: what the lateral offset loses.
+    /// The rail's centre line shifted sideways by the spans' lateral deflection and the
+    /// lateral irregularity, toward the vehicle's left \[m\]: what the lateral offset loses.
     pub(super) shift: f64,
     /// Its rate \[m/s\].
     pub(super) shift_rate: f64,
@@ -258,9 +264,15 @@ pub(super) fn rail_offset(
     if let Some(rails) = spans {
         if let Some(at) = rails.locate(location.rail, foot.arc_length) {
             let m = rails.modal_coordinates();
-            let (w, rate) =
-                rails.deflection(&at, arc_rate, &span_state[..m], &span_state[m..2 * m]);
+            let (q, qd) = (&span_state[..m], &span_state[m..2 * m]);
+            let (w, rate) = rails.deflection(&at, arc_rate, q, qd);
             offset = RailOffset { at: Some(at), deflection: w, drop: w, drop_rate: rate, ..offset };
+            if rails.bends_sideways() {
+                let (v, rate) = rails.lateral_deflection(&at, arc_rate, q, qd);
+                offset.lateral_deflection = v;
+                offset.shift = v;
+                offset.shift_rate = rate;
+            }
         }
     }
     if let Some(rails) = irregularity {
@@ -268,8 +280,8 @@ pub(super) fn rail_offset(
         offset.drop -= z;
         offset.drop_rate -= slope * arc_rate;
         let (y, slope) = rails.shift_and_slope(location.rail, foot.arc_length);
-        offset.shift = y;
-        offset.shift_rate = slope * arc_rate;
+        offset.shift += y;
+        offset.shift_rate += slope * arc_rate;
         let (f, slope) = rails.gap_fraction(foot.arc_length);
         offset.off_iron = f;
         offset.off_iron_rate = slope * arc_rate;
@@ -490,6 +502,7 @@ impl Plant {
                 &mut o.guidance_force,
                 &mut o.stop_force,
                 &mut o.rail_deflection,
+                &mut o.rail_lateral_deflection,
             ] {
                 v.resize(n, 0.0);
             }

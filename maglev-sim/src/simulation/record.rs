@@ -20,6 +20,7 @@ pub(super) fn schema(
     geometry: &maglev_geometry::Geometry,
     point_positions: &[[f64; 3]],
     flexible_rails: bool,
+    lateral_rails: bool,
 ) -> (Vec<(Quantity, usize)>, Vec<Column>, Vec<RecordedPoint>) {
     let at = |point: usize, name: &str| RecordedPoint {
         name: name.to_string(),
@@ -34,7 +35,9 @@ pub(super) fn schema(
             .filter(|b| b.joint.kind.has_coordinate())
             .map(|b| RecordedPoint { name: b.name.clone(), body_position: b.joint.position }),
     );
-    let counts = RecordedCounts::of(geometry).with_flexible_rails(flexible_rails);
+    let counts = RecordedCounts::of(geometry)
+        .with_flexible_rails(flexible_rails)
+        .with_lateral_rails(lateral_rails);
     (counts.sources(), counts.columns(), points)
 }
 
@@ -106,6 +109,7 @@ impl Simulation {
             JointCoordinate => x[6 + k],
             JointRate => x[nc + 6 + k],
             RailDeflection => obs.rail_deflection[k],
+            RailLateralDeflection => obs.rail_lateral_deflection[k],
         }
     }
 

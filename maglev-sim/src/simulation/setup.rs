@@ -231,6 +231,7 @@ impl Simulation {
             g,
             &point_positions,
             plant.spans().is_some(),
+            plant.spans().is_some_and(|r| r.bends_sideways()),
         );
         let observer = RunObserver::new(scenario, &columns, &points, &head_names);
         let (samples, every) = samples_and_every(scenario, sample_period);
