@@ -701,9 +701,10 @@ pub fn closed_loop(
 ) -> Result<ClosedLoop, LinearisationError> {
     let heads = lin.inputs.len();
     let n_all = lin.states.len();
+    // The lateral states, with the spans' sideways modes where the rails bend sideways.
     let left_out = ["x", "y", "gamma", "x'", "y'", "gamma'"];
-    let kept: Vec<usize> =
-        (0..n_all).filter(|&i| !left_out.contains(&lin.states[i].as_str())).collect();
+    let lateral = |name: &str| left_out.contains(&name) || name.starts_with("lateral_");
+    let kept: Vec<usize> = (0..n_all).filter(|&i| !lateral(&lin.states[i])).collect();
     let dropped: Vec<usize> = (0..n_all).filter(|i| !kept.contains(i)).collect();
     let n = kept.len();
     let a = DMatrix::from_fn(n, n, |i, j| lin.a[(kept[i], kept[j])]);
