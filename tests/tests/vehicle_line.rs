@@ -397,3 +397,48 @@ fn vehicles_with_events_between_samples_differ_from_their_runs_alone_by_the_step
         assert!(largest < 1e-9, "vehicle {k}: air gaps {largest:e} m apart");
     }
 }
+
+/// A vehicle that drives into the one ahead at rest stops the line at the first controller
+/// sample where their extents along the guideway overlap: where the recorded positions put the
+/// rear one's foremost point past the front one's rearmost (both on the entry straight, yaw
+/// about 0), and no sooner. The one behind is named as the one that failed, and both keep their
+/// rows up to the stop.
+#[test]
+fn a_vehicle_that_runs_into_the_one_ahead_stops_the_line() {
+    let line = shipped("straight-ride.json", |v| {
+        v["duration"] = 3.0.into();
+        v["output_rate"] = 5000.0.into();
+        v["figures"] = "none".into();
+        v["start"] = serde_json::json!({ "position": [-6.0, 2.5], "levitating": true });
+        v["timeline"] = serde_json::json!([]);
+        v["vehicles"] = serde_json::json!([
+            { "name": "behind", "start": { "position": [-9.0, 2.5], "levitating": true },
+              "timeline": [
+                  { "time": 0.1, "event": "accelerate", "acceleration": 2.0, "until_speed": 2.0 }
+              ] },
+            { "name": "ahead" }
+        ]);
+    });
+    let (series, output, _) = line_run(&line);
+    let StopReason::Failed(e) = &output.stop else { panic!("{:?}", output.stop) };
+    assert!(e.cause.starts_with("vehicle `behind` ran into vehicle `ahead`"), "{e}");
+    let scenario = LineScenario::from_document(&document(&line)).unwrap();
+    let geometry = scenario.vehicles()[0].scenario.geometry();
+    let xs = geometry.points().iter().map(|p| p.position[0]);
+    let (rearmost, foremost) = xs.fold((0.0f64, 0.0f64), |(lo, hi), x| (lo.min(x), hi.max(x)));
+    let (behind, ahead) = (&series[0], &series[1]);
+    let (time, x_behind, x_ahead) =
+        (behind.column("time").unwrap(), behind.column("x").unwrap(), ahead.column("x").unwrap());
+    // Every row but the last: apart; the last, at the stop: overlapping.
+    let last = time.len() - 1;
+    assert_eq!(time[last], e.time);
+    let overlap = |k: usize| x_behind[k] + foremost - (x_ahead[k] + rearmost);
+    assert!(
+        overlap(last) > 0.0 && overlap(last - 1) < 0.0,
+        "{} {}",
+        overlap(last),
+        overlap(last - 1)
+    );
+    assert_eq!(output.vehicles[0].1.status(), maglev_sim::RunStatus::Stopped);
+    assert_eq!(ahead.len(), behind.len());
+}

@@ -11,6 +11,7 @@
 
 use std::sync::atomic::Ordering;
 
+use maglev_dynamics::Vector3;
 use maglev_plant::track::FlexibleRails;
 
 use super::error::{RunError, SetupError, SimError};
@@ -432,6 +433,11 @@ impl Line {
                     self.coupled.take_up(i, &mut self.x);
                 }
                 self.workspace.forget_first_stage();
+                if let Some(e) = self.collision(t_k) {
+                    // The row that shows them overlapping, then the stop.
+                    self.record(sinks)?;
+                    return Err(Halt::Sim(e));
+                }
                 if k.is_multiple_of(every) {
                     self.record(sinks)?;
                 }
@@ -466,6 +472,49 @@ impl Line {
         self.coupled.hand_down(&self.x, self.time);
         self.record(sinks)?;
         Ok(StopReason::Completed)
+    }
+
+    /// Two vehicles that have run into each other at the sample just taken at `t` \[s\]: their
+    /// extents along the guideway overlap (each its points' arc lengths on the centre line and
+    /// its origin O's, as the start's check takes them). The one behind is the one that failed.
+    fn collision(&mut self, t: f64) -> Option<SimError> {
+        let vehicles = &self.coupled.vehicles;
+        if vehicles.len() < 2 {
+            return None;
+        }
+        let extents: Vec<(f64, f64)> = vehicles
+            .iter()
+            .map(|v| {
+                let guideway = &v.plant.model.guideway;
+                let o = guideway.centre_line_arc_length(&Vector3::new(v.x[0], v.x[1], v.x[2]));
+                let points = v.plant.work.sampled_kinematics.iter();
+                points
+                    .map(|k| guideway.centre_line_arc_length(&k.position))
+                    .fold((o, o), |(rear, front), a| (rear.min(a), front.max(a)))
+            })
+            .collect();
+        for (j, &(rear, front)) in extents.iter().enumerate() {
+            for (i, &(other_rear, other_front)) in extents.iter().enumerate().take(j) {
+                if rear < other_front && other_rear < front {
+                    let (behind, ahead) = if rear < other_rear { (j, i) } else { (i, j) };
+                    let (names, ex) = (&self.coupled.names, &extents);
+                    let cause = format!(
+                        "vehicle `{}` ran into vehicle `{}`: along the guideway it takes {} m \
+                         to {} m, `{}` {} m to {} m",
+                        names[behind],
+                        names[ahead],
+                        Num(ex[behind].0),
+                        Num(ex[behind].1),
+                        names[ahead],
+                        Num(ex[ahead].0),
+                        Num(ex[ahead].1)
+                    );
+                    self.coupled.failed = Some(behind);
+                    return Some(SimError::new(t, cause));
+                }
+            }
+        }
+        None
     }
 
     /// The vehicle with the earliest event not yet applied before `limit`, and its time.
