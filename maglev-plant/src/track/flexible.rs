@@ -43,7 +43,7 @@ use super::span::Span;
 use maglev_geometry::{Field, InputError};
 
 /// The most spans a rail takes: at four modes each, both rails' spans add at most 32,000
-/// states, integrated with the vehicle's.
+/// states (64,000 where they bend sideways too), integrated with the vehicle's.
 pub const MAX_SPANS: usize = 4000;
 
 /// The spans under the rails as a guideway object writes them (`"spans"`; docs/formats.md).
@@ -79,6 +79,10 @@ pub struct SpansFormat {
     /// rails bend sideways too (the same modes, driven by the guidance forces).
     pub lateral_bending_stiffness: Option<f64>,
 }
+
+/// The most work the distinct girders' eigenproblems may take (the sum of their models' sizes
+/// cubed): 1 200 degrees of freedom cubed, fifty times over.
+const MAX_GIRDER_WORK: f64 = 50.0 * 1200.0 * 1200.0 * 1200.0;
 
 /// Default modal damping ratio of a span: 2 %, a welded steel girder's order.
 pub const DEFAULT_SPAN_DAMPING: f64 = 0.02;
@@ -176,6 +180,26 @@ impl SpansFormat {
         // eigenproblem.
         let mut solved: Vec<(Vec<f64>, Arc<Girder>)> = Vec::new();
         let mut girders = Vec::new();
+        // Each distinct girder is a dense eigenproblem of its model's size n, some n^3 / 2
+        // operations: held to about a minute's set-up in all.
+        let mut distinct: Vec<&[f64]> = Vec::new();
+        for group in lengths.chunks(per_girder) {
+            if !distinct.contains(&group) {
+                distinct.push(group);
+            }
+        }
+        let work: f64 = distinct
+            .iter()
+            .map(|g| (Girder::degrees_of_freedom(g.len(), modes) as f64).powi(3))
+            .sum();
+        if work > MAX_GIRDER_WORK {
+            return Err(at.child("lengths").error(format!(
+                "{} girders of different spans, each a model of its own ({work:.1e} operations \
+                 to solve, more than {MAX_GIRDER_WORK:.0e}): fewer distinct girders, fewer \
+                 spans per girder or fewer modes",
+                distinct.len()
+            )));
+        }
         for (g, group) in lengths.chunks(per_girder).enumerate() {
             let girder = match solved.iter().find(|(l, _)| l == group) {
                 Some((_, girder)) => girder.clone(),
@@ -407,7 +431,8 @@ impl FlexibleRails {
 
     /// The state's name of modal coordinate `j` of both rails (counted from 0), without its
     /// kind: `RAIL.SPAN.MODE`, or `RAIL.GIRDER.MODE` on continuous spans (RAIL `inner` or
-    /// `outer`, the rest counted from 1); and the kind, `span_mode` or `girder_mode`.
+    /// `outer`, the rest counted from 1); and the kind, `span_mode` or `girder_mode`, or for
+    /// the sideways coordinates `lateral_span_mode` or `lateral_girder_mode`.
     pub fn coordinate_name(&self, j: usize) -> (&'static str, String) {
         let lateral = j >= self.vertical_coordinates();
         let j = j % self.vertical_coordinates().max(1);
@@ -618,8 +643,9 @@ impl FlexibleRails {
         };
         if !self.girders.is_empty() {
             let s = self.spans[k].start + fraction.clamp(0.0, 1.0) * self.spans[k].span.length();
-            let at = self.locate(rail, s.min(self.end)).expect("a point of a span is on the spans");
-            return self.deflection(&at, 0.0, q, q).0;
+            // Only a fraction that is not a number puts the point off the spans.
+            let at = self.locate(rail, s.min(self.end));
+            return at.map_or(f64::NAN, |at| self.deflection(&at, 0.0, q, q).0);
         }
         let first = (rail_index * self.spans.len() + k) * self.modes;
         let mut shapes = ModeShapes::from_sin_cos((fraction.clamp(0.0, 1.0) * PI).sin_cos());
@@ -985,5 +1011,35 @@ mod tests {
         r.accelerations(&q, &vec![0.0; n], &vec![0.0; n], &mut qdd);
         let w = sideways.natural_frequency(1);
         assert!((qdd[30] / (-w * w * 1e-3) - 1.0).abs() < 1e-12, "{}", qdd[30]);
+    }
+
+    /// Continuous girders that bend sideways too: the lateral coordinates are named after the
+    /// girders, and a force sideways bends a rail as the same force downward does, times the
+    /// ratio of the stiffnesses (the same beam, the same modes).
+    #[test]
+    fn continuous_girders_bend_sideways_as_they_bend_down_at_their_stiffness() {
+        let spans: SpansFormat = serde_json::from_str(
+            r#"{ "length": 2, "count": 3, "mass_per_length": 25, "bending_stiffness": 1.8e6,
+            "lateral_bending_stiffness": 4.5e5, "modes": 3, "support": "continuous" }"#,
+        )
+        .unwrap();
+        let doc = maglev_geometry::Document::parse(std::path::Path::new("g.json"), "{}").unwrap();
+        let r = spans.check(&doc.top().child("spans")).unwrap();
+        assert_eq!((r.vertical_coordinates(), r.modal_coordinates()), (18, 36));
+        assert_eq!(r.coordinate_name(35), ("lateral_girder_mode", "outer.1.9".to_string()));
+        let n = r.modal_coordinates();
+        let at = r.locate(Rail::Inner, 2.7).unwrap();
+        let (mut down, mut sideways) = (vec![0.0; n], vec![0.0; n]);
+        r.add_force(&at, 100.0, &mut down);
+        r.add_lateral_force(&at, 100.0, &mut sideways);
+        let (mut q_down, mut q_sideways) = (vec![0.0; n], vec![0.0; n]);
+        r.static_coordinates(&down, &mut q_down);
+        r.static_coordinates(&sideways, &mut q_sideways);
+        for s in [0.5, 2.7, 5.1] {
+            let here = r.locate(Rail::Inner, s).unwrap();
+            let w = r.deflection(&here, 0.0, &q_down, &q_down).0;
+            let v = r.lateral_deflection(&here, 0.0, &q_sideways, &q_sideways).0;
+            assert!((v - 4.0 * w).abs() < 1e-12 * w.abs().max(1e-9), "at {s}: {v} {w}");
+        }
     }
 }

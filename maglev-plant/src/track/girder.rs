@@ -50,11 +50,10 @@ impl Girder {
         bending_stiffness: f64,
         modes_per_span: usize,
     ) -> Result<Girder, String> {
-        let per_span = (8 * modes_per_span).max(16);
+        let per_span = elements_per_span(modes_per_span);
         let elements = per_span * lengths.len();
         let nodes = elements + 1;
-        // Deflection and slope at every node, less the deflection at every pier.
-        let dofs = 2 * nodes - (lengths.len() + 1);
+        let dofs = Girder::degrees_of_freedom(lengths.len(), modes_per_span);
         if dofs > MAX_GIRDER_DOFS {
             return Err(format!(
                 "{} spans of {modes_per_span} modes each make a girder model of {dofs} degrees of \
@@ -117,14 +116,14 @@ impl Girder {
         for (j, &index) in order.iter().take(kept).enumerate() {
             let v = eigen.eigenvectors.column(index).into_owned();
             let mut phi = upper.solve_upper_triangular(&v).ok_or("singular mass")?;
-            // The largest deflection positive, so that the modes do not depend on the solver's
-            // choice of sign.
-            let largest = (0..2 * nodes)
-                .filter(|d| d % 2 == 0 && free[*d] != usize::MAX)
-                .map(|d| phi[free[d]])
-                .max_by(|a, b| a.abs().total_cmp(&b.abs()))
-                .unwrap_or(1.0);
-            if largest < 0.0 {
+            // The first of the largest deflections positive, so that the modes do not depend on
+            // the solver's choice of sign (an antisymmetric mode has two largest, equal but for
+            // rounding: the first node within 1e-6 of the largest decides).
+            let deflections = (0..2 * nodes).filter(|d| d % 2 == 0 && free[*d] != usize::MAX);
+            let largest = deflections.clone().map(|d| phi[free[d]].abs()).fold(0.0, f64::max);
+            let first =
+                deflections.map(|d| phi[free[d]]).find(|p| p.abs() >= (1.0 - 1e-6) * largest);
+            if first.is_some_and(|p| p < 0.0) {
                 phi.neg_mut();
             }
             frequencies.push(eigen.eigenvalues[index].max(0.0).sqrt());
@@ -135,6 +134,13 @@ impl Girder {
             }
         }
         Ok(Girder { element_starts, span_elements, frequencies, nodal })
+    }
+
+    /// The size of the element model of a girder over `spans` spans of `modes_per_span` modes
+    /// each: deflection and slope at every node, less the deflection at every pier.
+    pub fn degrees_of_freedom(spans: usize, modes_per_span: usize) -> usize {
+        let nodes = elements_per_span(modes_per_span) * spans + 1;
+        2 * nodes - (spans + 1)
     }
 
     /// The kept modes' circular frequencies omega \[rad/s\], increasing.
@@ -197,6 +203,11 @@ impl Girder {
             each(j, phi, dphi);
         }
     }
+}
+
+/// Elements per span: eight for every mode, at least sixteen.
+fn elements_per_span(modes_per_span: usize) -> usize {
+    (8 * modes_per_span).max(16)
 }
 
 /// The consistent mass and the stiffness matrix of a beam element of length `h` \[m\], dofs

@@ -19,7 +19,8 @@
 //! so the iron is taken to fade out over a gap's width there rather than end at an edge: the
 //! missing iron is a triangle of base `2 g` and height 1 about the joint (the gap's box
 //! smoothed by a box of its own width, the same area `g`). Then `f` rises smoothly (its slope
-//! continuous) from 0 to `g / l` and falls back as the poles pass, and an integration step
+//! continuous) from 0 to `g / l` (less for poles shorter than `2 g`) and falls back as the
+//! poles pass, and an integration step
 //! never straddles a jump in the rate of the flux it takes away.
 
 use rand_distr::{Distribution, StandardNormal};
@@ -121,8 +122,8 @@ impl JointsFormat {
             at.child("pole_length").positive(self.pole_length.unwrap_or(DEFAULT_POLE_LENGTH))?;
         if gap >= pole {
             return Err(at.child("gap").error(format!(
-                "a gap of {gap} m is as wide as the pole faces ({pole} m, `pole_length`): a magnet \
-                 over it would lose all its force"
+                "a gap of {gap} m is at least as wide as the pole faces ({pole} m, \
+                 `pole_length`): no joint this model takes"
             )));
         }
         // Each joint's ramp, and each magnet over a gap (the missing iron 2 g wide), sees one
