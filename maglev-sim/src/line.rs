@@ -223,7 +223,7 @@ fn placed(
 /// Refuses vehicles whose extents along the guideway at the start overlap (each its points'
 /// arc lengths on the centre line, the points placed by the start's position and yaw, and the
 /// origin O among them): they would start on top of each other. The run checks the same at
-/// every controller sample, and stops where two vehicles run into each other.
+/// every recorded row, and stops where two vehicles run into each other.
 fn refuse_overlapping_starts(doc: &Document, vehicles: &[LineVehicle]) -> Result<(), InputError> {
     let extent = |v: &LineVehicle| {
         let s = &v.scenario;

@@ -398,8 +398,8 @@ fn vehicles_with_events_between_samples_differ_from_their_runs_alone_by_the_step
     }
 }
 
-/// A vehicle that drives into the one ahead at rest stops the line at the first controller
-/// sample where their extents along the guideway overlap: where the recorded positions put the
+/// A vehicle that drives into the one ahead at rest stops the line at the first recorded row
+/// where their extents along the guideway overlap: where the recorded positions put the
 /// rear one's foremost point past the front one's rearmost (both on the entry straight, yaw
 /// about 0), and no sooner. The one behind is named as the one that failed, and both keep their
 /// rows up to the stop.

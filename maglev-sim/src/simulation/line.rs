@@ -46,10 +46,6 @@ pub struct Line {
     sampled: bool,
     ended: Option<StopReason>,
     begun: bool,
-    /// How far along the centre line each vehicle's points can reach from its O's arc length
-    /// \[m\], a bound taken at the first sample: vehicles whose O are further apart than their
-    /// reaches cannot overlap (the collision check's cheap test).
-    reach: Vec<f64>,
 }
 
 /// What a run of a line said: why it returned, each vehicle's [`RunOutput`] (the spans in each
@@ -295,7 +291,6 @@ impl Line {
             sampled: false,
             ended: None,
             begun: false,
-            reach: Vec::new(),
         })
     }
 
@@ -438,13 +433,14 @@ impl Line {
                     self.coupled.take_up(i, &mut self.x);
                 }
                 self.workspace.forget_first_stage();
-                if let Some(e) = self.collision(t_k) {
-                    // The row that shows them overlapping, then the stop.
-                    self.record(sinks)?;
-                    return Err(Halt::Sim(e));
-                }
                 if k.is_multiple_of(every) {
+                    // At every row: two vehicles that overlap have run into each other; the
+                    // row shows it, then the line stops.
+                    let collision = self.collision(t_k);
                     self.record(sinks)?;
+                    if let Some(e) = collision {
+                        return Err(Halt::Sim(e));
+                    }
                 }
                 self.sampled = true;
             }
@@ -479,7 +475,7 @@ impl Line {
         Ok(StopReason::Completed)
     }
 
-    /// Two vehicles that have run into each other at the sample just taken at `t` \[s\]: their
+    /// Two vehicles that have run into each other at the row just taken at `t` \[s\]: their
     /// extents along the guideway overlap (each its points' arc lengths on the centre line and
     /// its origin O's, as the start's check takes them). The one behind is the one that failed.
     fn collision(&mut self, t: f64) -> Option<SimError> {
@@ -487,54 +483,32 @@ impl Line {
         if vehicles.len() < 2 {
             return None;
         }
-        let origin = |v: &Simulation| Vector3::new(v.x[0], v.x[1], v.x[2]);
-        if self.reach.is_empty() {
-            // Twice the farthest point from O, and 5 cm: in the bend a point's arc length on
-            // the centre line moves up to R_centre / rho of its distance (rho its radius).
-            self.reach = vehicles
-                .iter()
-                .map(|v| {
-                    let o = origin(v);
-                    let points = v.plant.work.sampled_kinematics.iter();
-                    let farthest = points.map(|k| (k.position - o).norm()).fold(0.0, f64::max);
-                    2.0 * farthest + 0.05
-                })
-                .collect();
-        }
-        let centres: Vec<f64> = vehicles
+        let extents: Vec<(f64, f64)> = vehicles
             .iter()
-            .map(|v| v.plant.model.guideway.centre_line_arc_length(&origin(v)))
+            .map(|v| {
+                let guideway = &v.plant.model.guideway;
+                let o = guideway.centre_line_arc_length(&Vector3::new(v.x[0], v.x[1], v.x[2]));
+                let points = v.plant.work.sampled_kinematics.iter();
+                points
+                    .map(|k| guideway.centre_line_arc_length(&k.position))
+                    .fold((o, o), |(rear, front), a| (rear.min(a), front.max(a)))
+            })
             .collect();
-        let extent = |v: &Simulation| {
-            let guideway = &v.plant.model.guideway;
-            let o = guideway.centre_line_arc_length(&origin(v));
-            let points = v.plant.work.sampled_kinematics.iter();
-            points
-                .map(|k| guideway.centre_line_arc_length(&k.position))
-                .fold((o, o), |(rear, front), a| (rear.min(a), front.max(a)))
-        };
-        for j in 0..vehicles.len() {
-            for i in 0..j {
-                if (centres[i] - centres[j]).abs() >= self.reach[i] + self.reach[j] {
-                    continue;
-                }
-                let ((rear, front), (other_rear, other_front)) =
-                    (extent(&vehicles[j]), extent(&vehicles[i]));
+        for (j, &(rear, front)) in extents.iter().enumerate() {
+            for (i, &(other_rear, other_front)) in extents.iter().enumerate().take(j) {
                 if rear < other_front && other_rear < front {
                     let (behind, ahead) = if rear < other_rear { (j, i) } else { (i, j) };
-                    let ex =
-                        |k: usize| if k == j { (rear, front) } else { (other_rear, other_front) };
-                    let names = &self.coupled.names;
+                    let (names, ex) = (&self.coupled.names, &extents);
                     let cause = format!(
                         "vehicle `{}` ran into vehicle `{}`: along the guideway it takes {} m \
                          to {} m, `{}` {} m to {} m",
                         names[behind],
                         names[ahead],
-                        Num(ex(behind).0),
-                        Num(ex(behind).1),
+                        Num(ex[behind].0),
+                        Num(ex[behind].1),
                         names[ahead],
-                        Num(ex(ahead).0),
-                        Num(ex(ahead).1)
+                        Num(ex[ahead].0),
+                        Num(ex[ahead].1)
                     );
                     self.coupled.failed = Some(behind);
                     return Some(SimError::new(t, cause));
