@@ -258,10 +258,9 @@ pub struct SpanPoint {
     pub girder: Option<(usize, GirderPoint)>,
     /// Index of the span on its rail.
     pub span: usize,
-    /// pi xi / L \[rad\], in \[0, pi\].
-    pub phase: f64,
-    /// Its sine and cosine, from which every mode's shape follows (computed once: a ride
-    /// evaluates each head's shapes twice a stage, for its gap and for its force).
+    /// The sine and cosine of the phase pi xi / L (in \[0, pi\]), from which every mode's
+    /// shape follows (computed once: a ride evaluates each head's shapes twice a stage, for its
+    /// gap and for its force).
     pub phase_sin_cos: (f64, f64),
     /// pi / L \[1/m\].
     pub wavenumber: f64,
@@ -499,16 +498,12 @@ impl FlexibleRails {
         let (first_mode, girder) = if self.girders.is_empty() {
             ((rail_index * self.spans.len() + k) * self.modes, None)
         } else {
-            let g = k / self.spans_per_girder;
-            let placed = &self.girders[g];
-            let at = placed.girder.locate(s - placed.start);
-            (rail_index * self.per_rail + placed.first_coordinate, Some((g, at)))
+            self.girder_point(rail_index, k, s)
         };
         Some(SpanPoint {
             first_mode,
             girder,
             span: k,
-            phase,
             phase_sin_cos: phase.sin_cos(),
             wavenumber: p.wavenumber,
         })
@@ -519,16 +514,8 @@ impl FlexibleRails {
     /// rails' and spans').
     #[inline]
     pub fn deflection(&self, at: &SpanPoint, arc_rate: f64, q: &[f64], qd: &[f64]) -> (f64, f64) {
-        if let Some((g, point)) = &at.girder {
-            let girder = &self.girders[*g].girder;
-            let n = girder.modes();
-            let (q, qd) = (&q[at.first_mode..][..n], &qd[at.first_mode..][..n]);
-            let (mut w, mut rate) = (0.0, 0.0);
-            girder.for_each_shape(point, |j, phi, slope| {
-                w += q[j] * phi;
-                rate += qd[j] * phi + q[j] * slope * arc_rate;
-            });
-            return (w, rate);
+        if at.girder.is_some() {
+            return self.girder_deflection(at, arc_rate, q, qd);
         }
         let (q, qd) = (&q[at.first_mode..][..self.modes], &qd[at.first_mode..][..self.modes]);
         let mut shapes = ModeShapes::from_sin_cos(at.phase_sin_cos);
@@ -556,6 +543,19 @@ impl FlexibleRails {
         if self.lateral.is_none() {
             return (0.0, 0.0);
         }
+        self.sideways_deflection(at, arc_rate, q, qd)
+    }
+
+    /// [`Self::lateral_deflection`] of rails that bend sideways (out of line, so that the one
+    /// call of [`Self::deflection`] a vertical evaluation makes is inlined).
+    #[inline(never)]
+    fn sideways_deflection(
+        &self,
+        at: &SpanPoint,
+        arc_rate: f64,
+        q: &[f64],
+        qd: &[f64],
+    ) -> (f64, f64) {
         let sideways = SpanPoint { first_mode: at.first_mode + self.vertical_coordinates(), ..*at };
         self.deflection(&sideways, arc_rate, q, qd)
     }
@@ -566,27 +566,78 @@ impl FlexibleRails {
     #[inline]
     pub fn add_lateral_force(&self, at: &SpanPoint, force: f64, modal_forces: &mut [f64]) {
         if self.lateral.is_some() {
-            let sideways =
-                SpanPoint { first_mode: at.first_mode + self.vertical_coordinates(), ..*at };
-            self.add_force(&sideways, force, modal_forces);
+            self.add_sideways_force(at, force, modal_forces);
         }
+    }
+
+    /// [`Self::add_lateral_force`] on rails that bend sideways (out of line, as
+    /// [`Self::sideways_deflection`]).
+    #[inline(never)]
+    fn add_sideways_force(&self, at: &SpanPoint, force: f64, modal_forces: &mut [f64]) {
+        let sideways = SpanPoint { first_mode: at.first_mode + self.vertical_coordinates(), ..*at };
+        self.add_force(&sideways, force, modal_forces);
     }
 
     /// Adds a force `force` \[N, downward on the rail\] at a point of the spans to the modal
     /// forces `modal_forces` (one per modal coordinate) \[N\].
     #[inline]
     pub fn add_force(&self, at: &SpanPoint, force: f64, modal_forces: &mut [f64]) {
-        if let Some((g, point)) = &at.girder {
-            let girder = &self.girders[*g].girder;
-            let out = &mut modal_forces[at.first_mode..][..girder.modes()];
-            girder.for_each_shape(point, |j, phi, _| out[j] += force * phi);
-            return;
+        if at.girder.is_some() {
+            return self.girder_add_force(at, force, modal_forces);
         }
         let out = &mut modal_forces[at.first_mode..][..self.modes];
         let mut shapes = ModeShapes::from_sin_cos(at.phase_sin_cos);
         for f in out {
             *f += force * shapes.next_pair().0;
         }
+    }
+
+    // The girders' paths out of line: inlined, they made the simply supported spans' callers
+    // too large to inline these, which cost a four-vehicle line 8 % more instructions.
+
+    /// Where on its girder arc length `s` \[m\] of span `k` of the rail `rail_index` is: the
+    /// girder's first coordinate among all, the girder and the point.
+    #[inline(never)]
+    fn girder_point(
+        &self,
+        rail_index: usize,
+        k: usize,
+        s: f64,
+    ) -> (usize, Option<(usize, GirderPoint)>) {
+        let g = k / self.spans_per_girder;
+        let placed = &self.girders[g];
+        let at = placed.girder.locate(s - placed.start);
+        (rail_index * self.per_rail + placed.first_coordinate, Some((g, at)))
+    }
+
+    /// [`Self::deflection`] on a girder.
+    #[inline(never)]
+    fn girder_deflection(
+        &self,
+        at: &SpanPoint,
+        arc_rate: f64,
+        q: &[f64],
+        qd: &[f64],
+    ) -> (f64, f64) {
+        let Some((g, point)) = &at.girder else { return (0.0, 0.0) };
+        let girder = &self.girders[*g].girder;
+        let n = girder.modes();
+        let (q, qd) = (&q[at.first_mode..][..n], &qd[at.first_mode..][..n]);
+        let (mut w, mut rate) = (0.0, 0.0);
+        girder.for_each_shape(point, |j, phi, slope| {
+            w += q[j] * phi;
+            rate += qd[j] * phi + q[j] * slope * arc_rate;
+        });
+        (w, rate)
+    }
+
+    /// [`Self::add_force`] on a girder.
+    #[inline(never)]
+    fn girder_add_force(&self, at: &SpanPoint, force: f64, modal_forces: &mut [f64]) {
+        let Some((g, point)) = &at.girder else { return };
+        let girder = &self.girders[*g].girder;
+        let out = &mut modal_forces[at.first_mode..][..girder.modes()];
+        girder.for_each_shape(point, |j, phi, _| out[j] += force * phi);
     }
 
     /// The modal accelerations: `qdd` = -2 zeta omega qd - omega^2 q + Q / M, for modal
