@@ -490,10 +490,7 @@ impl FlexibleRails {
         // The spans are ordered: the last one that starts at or before s.
         let k = self.spans.partition_point(|p| p.start <= s).saturating_sub(1);
         let p = &self.spans[k];
-        let rail_index = match rail {
-            Rail::Inner => 0,
-            Rail::Outer => 1,
-        };
+        let rail_index = rail.index();
         let phase = ((s - p.start) * p.wavenumber).clamp(0.0, PI);
         let (first_mode, girder) = if self.girders.is_empty() {
             ((rail_index * self.spans.len() + k) * self.modes, None)
@@ -688,10 +685,7 @@ impl FlexibleRails {
     /// The deflection \[m, downward\] of span `k` of `rail` at the fraction `fraction` of its
     /// length, for modal coordinates `q` (a point fixed on the span: no arc rate).
     pub fn deflection_at(&self, rail: Rail, k: usize, fraction: f64, q: &[f64]) -> f64 {
-        let rail_index = match rail {
-            Rail::Inner => 0,
-            Rail::Outer => 1,
-        };
+        let rail_index = rail.index();
         if !self.girders.is_empty() {
             let s = self.spans[k].start + fraction.clamp(0.0, 1.0) * self.spans[k].span.length();
             // Only a fraction that is not a number puts the point off the spans.

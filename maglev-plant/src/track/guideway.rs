@@ -85,6 +85,15 @@ impl Rail {
     /// Both rails, inner first.
     pub const BOTH: [Rail; 2] = [Rail::Inner, Rail::Outer];
 
+    /// Its place in [`Rail::BOTH`]: 0 for the inner rail, 1 for the outer (how per-rail tables
+    /// are indexed).
+    pub fn index(self) -> usize {
+        match self {
+            Rail::Inner => 0,
+            Rail::Outer => 1,
+        }
+    }
+
     /// The rail under a head at body position `p_body`: left heads (body y > 0) run on the outer
     /// rail, right heads (body y < 0) on the inner rail. `None` for body y = 0.
     pub fn for_body_point(p_body: &Vector3<f64>) -> Option<Rail> {

@@ -635,7 +635,7 @@ impl RailPair {
 
     #[inline]
     fn value_and_slope(&self, rail: Rail, s: f64) -> (f64, f64) {
-        match &self.tables[rail_index(rail)] {
+        match &self.tables[rail.index()] {
             RailTable::Drawn(table) => table.height_and_slope(s),
             RailTable::Measured(profile) => profile.height_and_slope(s),
         }
@@ -697,19 +697,12 @@ impl IrregularRails {
     /// The sum of cosines `rail`'s heights are tabulated from (its exact heights), if they were
     /// drawn from a spectrum (`None` for a measured profile or ideal heights).
     pub fn profile(&self, rail: Rail) -> Option<&RailProfile> {
-        self.vertical.as_ref()?.profiles.as_ref().map(|p| &p[rail_index(rail)])
+        self.vertical.as_ref()?.profiles.as_ref().map(|p| &p[rail.index()])
     }
 
     /// The sum of cosines `rail`'s sideways shift is tabulated from, if it has one.
     pub fn lateral_profile(&self, rail: Rail) -> Option<&RailProfile> {
-        self.lateral.as_ref()?.profiles.as_ref().map(|p| &p[rail_index(rail)])
-    }
-}
-
-fn rail_index(rail: Rail) -> usize {
-    match rail {
-        Rail::Inner => 0,
-        Rail::Outer => 1,
+        self.lateral.as_ref()?.profiles.as_ref().map(|p| &p[rail.index()])
     }
 }
 

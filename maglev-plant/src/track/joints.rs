@@ -200,13 +200,13 @@ impl RailJoints {
 
     /// The height \[m, up\] of `rail`'s segment after each joint.
     pub fn segment_heights(&self, rail: Rail) -> &[f64] {
-        &self.heights[rail_index(rail)]
+        &self.heights[rail.index()]
     }
 
     /// The sideways offset \[m, toward the vehicle's left\] of `rail`'s segment after each
     /// joint.
     pub fn segment_shifts(&self, rail: Rail) -> &[f64] {
-        &self.shifts[rail_index(rail)]
+        &self.shifts[rail.index()]
     }
 
     /// The joint nearest arc length `s` \[m\] and the distance of `s` beyond it \[m\] (negative
@@ -246,14 +246,14 @@ impl RailJoints {
     /// length `s` \[m\].
     #[inline]
     pub fn height_and_slope(&self, rail: Rail, s: f64) -> (f64, f64) {
-        self.level_and_slope(&self.heights[rail_index(rail)], s)
+        self.level_and_slope(&self.heights[rail.index()], s)
     }
 
     /// The sideways shift \[m, toward the vehicle's left\] of `rail`'s centre line and its
     /// slope dy/ds \[-\] at its arc length `s` \[m\].
     #[inline]
     pub fn shift_and_slope(&self, rail: Rail, s: f64) -> (f64, f64) {
-        self.level_and_slope(&self.shifts[rail_index(rail)], s)
+        self.level_and_slope(&self.shifts[rail.index()], s)
     }
 
     /// The fraction f \[-\] of the pole faces of a magnet centred at arc length `s` \[m\] that
@@ -289,13 +289,6 @@ impl RailJoints {
     /// True if the rails have gaps at their joints.
     pub fn has_gaps(&self) -> bool {
         self.gap > 0.0
-    }
-}
-
-fn rail_index(rail: Rail) -> usize {
-    match rail {
-        Rail::Inner => 0,
-        Rail::Outer => 1,
     }
 }
 
