@@ -423,11 +423,6 @@ impl FlexibleRails {
         !self.girders.is_empty()
     }
 
-    /// The girders' modes on each rail, in order (empty for simply supported spans).
-    pub fn girders(&self) -> impl Iterator<Item = &Girder> {
-        self.girders.iter().map(|g| g.girder.as_ref())
-    }
-
     /// The state's name of modal coordinate `j` of both rails (counted from 0), without its
     /// kind: `RAIL.SPAN.MODE`, or `RAIL.GIRDER.MODE` on continuous spans (RAIL `inner` or
     /// `outer`, the rest counted from 1); and the kind, `span_mode` or `girder_mode`, or for
@@ -553,8 +548,7 @@ impl FlexibleRails {
         q: &[f64],
         qd: &[f64],
     ) -> (f64, f64) {
-        let sideways = SpanPoint { first_mode: at.first_mode + self.vertical_coordinates(), ..*at };
-        self.deflection(&sideways, arc_rate, q, qd)
+        self.deflection(&self.sideways(at), arc_rate, q, qd)
     }
 
     /// Adds a force `force` \[N, toward the vehicle's left on the rail\] at a point of the
@@ -567,12 +561,16 @@ impl FlexibleRails {
         }
     }
 
+    /// The same point's place among the sideways coordinates (the vertical ones' shapes).
+    fn sideways(&self, at: &SpanPoint) -> SpanPoint {
+        SpanPoint { first_mode: at.first_mode + self.vertical_coordinates(), ..*at }
+    }
+
     /// [`Self::add_lateral_force`] on rails that bend sideways (out of line, as
     /// [`Self::sideways_deflection`]).
     #[inline(never)]
     fn add_sideways_force(&self, at: &SpanPoint, force: f64, modal_forces: &mut [f64]) {
-        let sideways = SpanPoint { first_mode: at.first_mode + self.vertical_coordinates(), ..*at };
-        self.add_force(&sideways, force, modal_forces);
+        self.add_force(&self.sideways(at), force, modal_forces);
     }
 
     /// Adds a force `force` \[N, downward on the rail\] at a point of the spans to the modal

@@ -285,11 +285,6 @@ impl RailJoints {
         }
         ((area(front) - area(back)) / self.pole, (missing(front) - missing(back)) / self.pole)
     }
-
-    /// True if the rails have gaps at their joints.
-    pub fn has_gaps(&self) -> bool {
-        self.gap > 0.0
-    }
 }
 
 #[cfg(test)]
