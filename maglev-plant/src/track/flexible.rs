@@ -521,6 +521,17 @@ impl FlexibleRails {
         (w, rate)
     }
 
+    /// The modal coordinates whose values [`Self::deflection`] reads at `at`: its span's
+    /// modes, or its girder's (indices among all the rails' modal coordinates; the rates are
+    /// the same indices among the rates).
+    pub fn deflection_coordinates(&self, at: &SpanPoint) -> std::ops::Range<usize> {
+        let count = match &at.girder {
+            Some((g, _)) => self.girders[*g].girder.modes(),
+            None => self.modes,
+        };
+        at.first_mode..at.first_mode + count
+    }
+
     /// The sideways shift v \[m, toward the vehicle's left\] of the rail's centre line and its
     /// rate v' \[m/s\] at a point of the spans moving along the rail at `arc_rate` \[m/s\]
     /// (0 if the rails do not bend sideways).

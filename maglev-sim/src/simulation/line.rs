@@ -3,8 +3,8 @@
 //!
 //! The line's state is every vehicle's state without the spans' modes, in the file's order,
 //! then the spans' modes q and their rates q' once. An evaluation hands each vehicle its own
-//! part with the spans' modes after it (the layout of a single vehicle's state, so that a
-//! vehicle's plant evaluates as it does alone), sums the modal forces of every vehicle and
+//! part and the spans' modes as two slices of the line's state (`Plant::evaluate_parts`: what
+//! a vehicle alone evaluates, without copying the spans' states into a state of its own), sums the modal forces of every vehicle and
 //! gives the spans' accelerations from that sum. The controllers of every vehicle sample on the
 //! line's one clock; every vehicle's events and state events are step boundaries of the whole
 //! line. A line of one vehicle is that vehicle's run, value for value.
@@ -70,9 +70,9 @@ struct Coupled {
     parts: Vec<(usize, usize)>,
     /// Index of the first modal coordinate in the line's state.
     span_first: usize,
-    /// Each vehicle's state (its part, then the spans' modes) and its rates, as scratch.
+    /// Each vehicle's state (its part, then the spans' modes) as scratch, for what is not
+    /// evaluated from the two parts in place (set-up, the names of what diverged).
     states: Vec<Vec<f64>>,
-    rates: Vec<Vec<f64>>,
     /// The spans, and the sum of every vehicle's modal forces \[N\] (empty on rigid rails).
     rails: Option<FlexibleRails>,
     modal_forces: Vec<f64>,
@@ -135,14 +135,16 @@ impl Coupled {
 impl System for Coupled {
     type Error = SimError;
     fn derivative(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SimError> {
+        let spans = &x[self.span_first..];
         for i in 0..self.vehicles.len() {
-            self.load(i, x);
             let (start, len) = self.parts[i];
-            let (state, rates) = (&self.states[i], &mut self.rates[i]);
-            if let Err(e) = self.vehicles[i].plant.evaluate(t, state, rates, None) {
+            // The vehicle's own rates straight into the line's x' (its plant leaves the spans'
+            // to the line).
+            let plant = &mut self.vehicles[i].plant;
+            let own = &x[start..start + len];
+            if let Err(e) = plant.evaluate_parts(t, own, spans, &mut dx[start..start + len], None) {
                 return Err(self.named(i, e));
             }
-            dx[start..start + len].copy_from_slice(&rates[..len]);
         }
         if self.rails.is_some() {
             self.span_rates(x, &mut dx[self.span_first..]);
@@ -166,16 +168,17 @@ impl System for Coupled {
 
 impl Switched for Coupled {
     fn needs_switch(&mut self, x: &[f64]) -> bool {
-        (0..self.vehicles.len()).any(|i| {
-            self.load(i, x);
-            self.vehicles[i].plant.needs_switch(&self.states[i])
-        })
+        let spans = &x[self.span_first..];
+        self.vehicles
+            .iter_mut()
+            .zip(&self.parts)
+            .any(|(v, &(start, len))| v.plant.needs_switch_parts(&x[start..start + len], spans))
     }
 
     fn switch(&mut self, x: &[f64]) {
-        for i in 0..self.vehicles.len() {
-            self.load(i, x);
-            self.vehicles[i].plant.switch(&self.states[i]);
+        let spans = &x[self.span_first..];
+        for (v, &(start, len)) in self.vehicles.iter_mut().zip(&self.parts) {
+            v.plant.switch_parts(&x[start..start + len], spans);
         }
     }
 
@@ -252,7 +255,6 @@ impl Line {
         }
         x.extend_from_slice(&spans);
         let states: Vec<Vec<f64>> = vehicles.iter().map(|v| vec![0.0; v.x.len()]).collect();
-        let rates = states.clone();
         let span_watch = rails.as_ref().map(SpanWatch::new);
         let mut coupled = Coupled {
             vehicles,
@@ -260,7 +262,6 @@ impl Line {
             parts,
             span_first,
             states,
-            rates,
             rails,
             modal_forces: vec![0.0; m],
             failed: None,

@@ -5,7 +5,8 @@
 use maglev_dynamics::{PointKinematics, Vector3};
 use maglev_plant::{
     drive::NormalForce, magnet::MagnetInput, magnet::MagnetModel, magnet::PlantMagnetOutput,
-    track::Contact, track::FlexibleRails, track::Guideway, track::IrregularRails, track::Stops,
+    track::Contact, track::FlexibleRails, track::Guideway, track::IrregularRails,
+    track::RailLocation, track::Stops,
 };
 
 use super::error::SimError;
@@ -58,6 +59,9 @@ pub(super) struct Loads<'a> {
     /// False for a vehicle of a line, whose spans' rates the line writes from every vehicle's
     /// modal forces.
     pub(super) span_accelerations: bool,
+    /// Each head's place on its rail and the rail's offset there, if the plant found them at
+    /// this very state already (`Workspace::sampled_rails`).
+    pub(super) sampled_rails: Option<&'a [(RailLocation, RailOffset)]>,
 }
 
 impl Loads<'_> {
@@ -88,11 +92,18 @@ impl Loads<'_> {
         for i in 0..n {
             let head = &self.heads[i];
             let k = &kinematics[head.slot];
-            let location = self.guideway.locate(head.rail, &k.position);
+            let located;
+            let (location, offset) = match self.sampled_rails {
+                Some(found) => (&found[i].0, Some(found[i].1)),
+                None => {
+                    located = self.guideway.locate(head.rail, &k.position);
+                    (&located, surface.offset(&located, k))
+                }
+            };
             let (mut gap, mut gap_rate) = (location.air_gap, -k.velocity.z);
             let mut lateral_offset = location.lateral_offset();
             let mut lateral_rate = k.velocity.dot(&location.location.foot.normal);
-            if let Some(offset) = surface.offset(&location, k) {
+            if let Some(offset) = offset {
                 self.head_offsets[i] = offset;
                 gap -= offset.drop;
                 gap_rate -= offset.drop_rate;
@@ -185,7 +196,7 @@ impl Loads<'_> {
             let offset = if self.spans.is_none() && self.irregularity.is_none() {
                 None
             } else {
-                match self.heads.iter().position(|h| h.slot == motor.slot && h.rail == motor.rail) {
+                match motor.head {
                     Some(i) => Some(self.head_offsets[i]),
                     None => surface.offset(&self.guideway.locate(motor.rail, &k.position), k),
                 }

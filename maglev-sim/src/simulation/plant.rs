@@ -15,7 +15,8 @@ use maglev_geometry::Num;
 use maglev_plant::{
     drive::NormalForce, drive::Propulsion, magnet::MagnetInput, magnet::MagnetModel,
     magnet::PlantMagnetOutput, track::Contact, track::FlexibleRails, track::Guideway,
-    track::IrregularRails, track::Rail, track::Segment, track::SpanPoint, track::Stops,
+    track::IrregularRails, track::Rail, track::RailLocation, track::Segment, track::SpanPoint,
+    track::Stops,
 };
 
 use super::error::SimError;
@@ -49,6 +50,8 @@ pub(super) struct Motor {
     /// Index of its kinematics among the plant's stage points (shared with a head at the same
     /// body position).
     pub(super) slot: usize,
+    /// The head at its slot under the same rail, if one: the motor shares its rail offset.
+    pub(super) head: Option<usize>,
 }
 
 /// What the plant computes at one state besides x': the signals a run records.
@@ -322,9 +325,16 @@ pub(super) struct Workspace {
     /// The coordinates and rates (x\[..2 * coordinates\]) of `head_gaps`.
     pub(super) gaps_state: Vec<f64>,
     pub(super) gaps_valid: bool,
-    /// The spans' states (x from the first modal coordinate) of `head_gaps` (empty on rigid
-    /// rails).
+    /// The modal coordinates whose deflection `head_gaps` read (one range per head on the
+    /// spans), and their values then: q over each range, then q' over it, range by range
+    /// (empty on rigid rails). At the same vehicle state the heads are where they were, so
+    /// these values are all of the spans' states that the gaps depend on.
+    pub(super) gaps_span_coordinates: Vec<std::ops::Range<usize>>,
     pub(super) gaps_span_state: Vec<f64>,
+    /// Each head's place on its rail and the rail's offset there at the state of `head_gaps`
+    /// (empty on rigid, ideal rails): the first stage of the next step, at that state, reads
+    /// them rather than finding them again.
+    pub(super) sampled_rails: Vec<(RailLocation, RailOffset)>,
     /// Point kinematics at the state of `head_gaps` (the last sampled state).
     pub(super) sampled_kinematics: Vec<PointKinematics>,
     pub(super) observation: Observation,
@@ -341,6 +351,27 @@ pub(super) struct Workspace {
     pub(super) modal_forces: Vec<f64>,
     /// How the rail over each head departs from its ideal line at the state being evaluated.
     pub(super) head_offsets: Vec<RailOffset>,
+}
+
+impl Workspace {
+    /// True if the spans' states `span_state` (q then q') hold the values `head_gaps` read
+    /// at the modes it read ([`Workspace::gaps_span_coordinates`]).
+    fn span_values_unchanged(&self, span_state: &[f64]) -> bool {
+        let m = span_state.len() / 2;
+        let mut kept = self.gaps_span_state.as_slice();
+        for read in &self.gaps_span_coordinates {
+            let n = read.len();
+            let (q, rest) = kept.split_at(n);
+            let (q_rate, rest) = rest.split_at(n);
+            if !same_bits(q, &span_state[read.clone()])
+                || !same_bits(q_rate, &span_state[read.start + m..read.end + m])
+            {
+                return false;
+            }
+            kept = rest;
+        }
+        true
+    }
 }
 
 /// A tree's buffers: its state and equations, and the factors of M and the solution of eq. 2
@@ -478,6 +509,29 @@ impl Plant {
         t: f64,
         x: &[f64],
         dx: &mut [f64],
+        obs: Option<&mut Observation>,
+    ) -> Result<(), SimError> {
+        let (own, span_state) = x.split_at(self.own_states());
+        self.evaluate_parts(t, own, span_state, dx, obs)
+    }
+
+    /// Components of the state that are the vehicle's own: Y, Yd, the current linkages and
+    /// the speed integral (the spans' states follow them).
+    pub(super) fn own_states(&self) -> usize {
+        self.speed_integral() + 1
+    }
+
+    /// [`Plant::evaluate`] of a state given as its two parts: the vehicle's own (`own`,
+    /// [`Plant::own_states`] long) and the spans' (`span_state`, q then q'; empty on rigid
+    /// rails). A line hands every vehicle the one copy of the spans' states this way. `dx` is
+    /// the whole x', or only the vehicle's own rates if the spans are the line's
+    /// (`shares_spans`).
+    pub(super) fn evaluate_parts(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        span_state: &[f64],
+        dx: &mut [f64],
         mut obs: Option<&mut Observation>,
     ) -> Result<(), SimError> {
         let nc = self.model.coordinates;
@@ -510,6 +564,10 @@ impl Plant {
         let (state_derivative, rest) = dx.split_at_mut(theta);
         let (theta_rates, rest) = rest.split_at_mut(n);
         let span_rates = &mut rest[1..];
+        let sampled = self.work.gaps_valid && same_bits(&self.work.gaps_state, &x[..theta]);
+        let rails_found = sampled
+            && self.work.sampled_rails.len() == n
+            && self.work.span_values_unchanged(span_state);
         let mut loads = Loads {
             t,
             x,
@@ -533,13 +591,13 @@ impl Plant {
             divergence_limits: &self.model.divergence_limits,
             spans: self.model.spans.as_ref().map(|s| &s.rails),
             irregularity: self.model.irregularity.as_ref(),
-            span_state: &x[theta + n + 1..],
+            span_state,
             span_rates,
             modal_forces: &mut self.work.modal_forces,
             head_offsets: &mut self.work.head_offsets,
             span_accelerations: !self.model.shares_spans,
+            sampled_rails: rails_found.then_some(&self.work.sampled_rails),
         };
-        let sampled = self.work.gaps_valid && same_bits(&self.work.gaps_state, &x[..theta]);
         let engine_error = |e: maglev_dynamics::DynamicsError| match e {
             // The accelerations, and so the next state, are not numbers.
             maglev_dynamics::DynamicsError::NonFinite(_) => SimError::diverged(
@@ -805,12 +863,15 @@ impl Plant {
     /// computed afresh (from the kept kinematics, if the vehicle has not moved) when the spans'
     /// states differ.
     pub(super) fn update_gaps(&mut self, x: &[f64]) {
+        let (own, span_state) = x.split_at(self.own_states());
+        self.update_gaps_parts(own, span_state);
+    }
+
+    /// [`Plant::update_gaps`] of a state given as its two parts ([`Plant::evaluate_parts`]).
+    pub(super) fn update_gaps_parts(&mut self, x: &[f64], span_state: &[f64]) {
         let theta = 2 * self.model.coordinates;
         let cached = self.work.gaps_valid && same_bits(&self.work.gaps_state, &x[..theta]);
-        let span_state = self.model.spans.as_ref().map_or(&[][..], |s| &x[s.first..]);
-        let spans_cached = self.work.gaps_span_state.len() == span_state.len()
-            && same_bits(&self.work.gaps_span_state, span_state);
-        if cached && spans_cached {
+        if cached && self.work.span_values_unchanged(span_state) {
             return;
         }
         let work = &mut self.work;
@@ -831,19 +892,31 @@ impl Plant {
         };
         let ideal = spans.is_none() && self.model.irregularity.is_none();
         work.head_gaps.clear();
+        work.gaps_span_coordinates.clear();
+        work.gaps_span_state.clear();
+        work.sampled_rails.clear();
         for h in &self.model.heads {
             let k = &work.sampled_kinematics[h.point];
             let (mut gap, mut rate) = (guideway.air_gap(&k.position), -k.velocity.z);
             if !ideal {
-                if let Some(offset) = surface.offset(&guideway.locate(h.rail, &k.position), k) {
+                let location = guideway.locate(h.rail, &k.position);
+                if let Some(offset) = surface.offset(&location, k) {
+                    work.sampled_rails.push((location, offset));
                     gap -= offset.drop;
                     rate -= offset.drop_rate;
+                    if let (Some(at), Some(spans)) = (&offset.at, spans) {
+                        // The modes this gap read, and their values (q, then q').
+                        let read = spans.rails.deflection_coordinates(at);
+                        let m = span_state.len() / 2;
+                        work.gaps_span_state.extend_from_slice(&span_state[read.clone()]);
+                        work.gaps_span_state
+                            .extend_from_slice(&span_state[read.start + m..read.end + m]);
+                        work.gaps_span_coordinates.push(read);
+                    }
                 }
             }
             work.head_gaps.push((gap, rate));
         }
-        work.gaps_span_state.clear();
-        work.gaps_span_state.extend_from_slice(span_state);
         if !cached {
             work.gaps_state.clear();
             work.gaps_state.extend_from_slice(&x[..theta]);
@@ -867,7 +940,13 @@ impl Plant {
     /// True if some discrete state is wrong for x: a stop contact begins or ends, or a
     /// constant-force phase reached its speed.
     pub(super) fn needs_switch(&mut self, x: &[f64]) -> bool {
-        self.update_gaps(x);
+        let (own, span_state) = x.split_at(self.own_states());
+        self.needs_switch_parts(own, span_state)
+    }
+
+    /// [`Plant::needs_switch`] of a state given as its two parts ([`Plant::evaluate_parts`]).
+    pub(super) fn needs_switch_parts(&mut self, x: &[f64], span_state: &[f64]) -> bool {
+        self.update_gaps_parts(x, span_state);
         let contact_change = self
             .work
             .head_gaps
@@ -882,7 +961,13 @@ impl Plant {
 
     /// Applies the discrete switches that x calls for.
     pub(super) fn switch(&mut self, x: &[f64]) {
-        self.update_gaps(x);
+        let (own, span_state) = x.split_at(self.own_states());
+        self.switch_parts(own, span_state);
+    }
+
+    /// [`Plant::switch`] of a state given as its two parts ([`Plant::evaluate_parts`]).
+    pub(super) fn switch_parts(&mut self, x: &[f64], span_state: &[f64]) {
+        self.update_gaps_parts(x, span_state);
         for (c, &(g, r)) in self.held.contacts.iter_mut().zip(&self.work.head_gaps) {
             *c = self.model.stops.next_contact(*c, g, r);
         }

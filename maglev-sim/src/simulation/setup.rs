@@ -79,7 +79,7 @@ impl Simulation {
             .iter()
             .enumerate()
             .filter(|(_, p)| p.kind == PointKind::Motor)
-            .map(|(i, _)| Motor { point: i, rail: rail_of(i), slot: 0 })
+            .map(|(i, _)| Motor { point: i, rail: rail_of(i), slot: 0, head: None })
             .collect();
         // The stage points: every head, and every motor not at a head's body and body position
         // (the conveyor's motors sit at its magnets).
@@ -100,6 +100,7 @@ impl Simulation {
         }
         for m in &mut motors {
             m.slot = slot_of(m.point);
+            m.head = heads.iter().position(|h| h.slot == m.slot && h.rail == m.rail);
         }
         let coordinates = g.coordinate_count();
         let dynamics = match engine {
@@ -168,7 +169,9 @@ impl Simulation {
             sampled_kinematics: vec![PointKinematics::default(); points],
             gaps_state: Vec::with_capacity(2 * coordinates),
             gaps_valid: false,
+            gaps_span_coordinates: Vec::new(),
             gaps_span_state: Vec::new(),
+            sampled_rails: Vec::new(),
             observation: Observation::default(),
             observe_dx: Vec::new(),
             equations: Equations::default(),
