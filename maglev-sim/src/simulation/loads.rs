@@ -56,6 +56,9 @@ pub(super) struct Loads<'a> {
     pub(super) modal_forces: &'a mut [f64],
     /// Where each head is on the spans, and the rail's deflection over it \[m\] (a buffer).
     pub(super) head_offsets: &'a mut [RailOffset],
+    /// The normal forces of the motors at each head's point, downward on the rail there \[N\]
+    /// (a buffer, one per head).
+    pub(super) rail_loads: &'a mut [f64],
     /// False for a vehicle of a line, whose spans' rates the line writes from every vehicle's
     /// modal forces.
     pub(super) span_accelerations: bool,
@@ -119,11 +122,46 @@ impl Loads<'_> {
         if self.magnet.evaluate_for_plant(inputs, self.magnet_outputs).is_err() {
             return Err(self.first_failure(kinematics));
         }
+        // The motors before the magnets' forces: a motor at a head loads the span there with
+        // its normal force, which the head's pull on the rail then carries.
+        self.modal_forces.fill(0.0);
+        self.rail_loads.fill(0.0);
+        let share =
+            if self.motors.is_empty() { 0.0 } else { self.propulsion / self.motors.len() as f64 };
+        for motor in self.motors {
+            let k = &kinematics[motor.slot];
+            let mut gap = self.guideway.air_gap(&k.position);
+            // The reaction rail is on the support rail's girder: it sags with it, and the
+            // motor's normal force pulls it down as a magnet's lift does.
+            let mut on_span = None;
+            // A motor at a head's point under its rail (the conveyor's) shares its offset; on
+            // rigid, ideal rails there is none to look for.
+            let offset = if self.spans.is_none() && self.irregularity.is_none() {
+                None
+            } else {
+                match motor.head {
+                    Some(i) => Some(self.head_offsets[i]),
+                    None => surface.offset(&self.guideway.locate(motor.rail, &k.position), k),
+                }
+            };
+            if let Some(offset) = offset {
+                gap -= offset.drop;
+                on_span = offset.at;
+            }
+            let normal_force = self.normal_force.force(gap);
+            if let (Some(spans), Some(at)) = (self.spans, &on_span) {
+                match motor.head {
+                    // Spread over the modes with its head's pull, in one pass.
+                    Some(i) => self.rail_loads[i] += normal_force,
+                    None => spans.add_force(at, normal_force, self.modal_forces),
+                }
+            }
+            forces[motor.point] = Vector3::new(share, 0.0, normal_force);
+        }
         let (turns, resistance) = (self.magnet.turns(), self.magnet.resistance());
         let outputs = &self.magnet_outputs[..n];
         let (voltages, contacts) = (&self.voltages[..n], &self.contacts[..n]);
         let theta_rates = &mut self.theta_rates[..n];
-        self.modal_forces.fill(0.0);
         for i in 0..n {
             let (head, input, m) = (&self.heads[i], &inputs[i], &outputs[i]);
             let (gap_rate, eps_rate) = rates[i];
@@ -163,7 +201,7 @@ impl Loads<'_> {
             let stop = self.stops.force(contacts[i], input.air_gap, gap_rate);
             forces[head.point] = Vector3::new(0.0, guidance, lift + stop);
             if let (Some(spans), Some(at)) = (self.spans, &self.head_offsets[i].at) {
-                spans.add_force(at, lift + stop, self.modal_forces);
+                spans.add_force(at, lift + stop + self.rail_loads[i], self.modal_forces);
                 // The guidance force pulls the vehicle toward the rail and the rail as much
                 // toward the vehicle (along body axis 2, the rail's normal at small yaw).
                 spans.add_lateral_force(at, -guidance, self.modal_forces);
@@ -182,34 +220,6 @@ impl Loads<'_> {
                     0.0
                 };
             }
-        }
-        let share =
-            if self.motors.is_empty() { 0.0 } else { self.propulsion / self.motors.len() as f64 };
-        for motor in self.motors {
-            let k = &kinematics[motor.slot];
-            let mut gap = self.guideway.air_gap(&k.position);
-            // The reaction rail is on the support rail's girder: it sags with it, and the
-            // motor's normal force pulls it down as a magnet's lift does.
-            let mut on_span = None;
-            // A motor at a head's point under its rail (the conveyor's) shares its offset; on
-            // rigid, ideal rails there is none to look for.
-            let offset = if self.spans.is_none() && self.irregularity.is_none() {
-                None
-            } else {
-                match motor.head {
-                    Some(i) => Some(self.head_offsets[i]),
-                    None => surface.offset(&self.guideway.locate(motor.rail, &k.position), k),
-                }
-            };
-            if let Some(offset) = offset {
-                gap -= offset.drop;
-                on_span = offset.at;
-            }
-            let normal_force = self.normal_force.force(gap);
-            if let (Some(spans), Some(at)) = (self.spans, &on_span) {
-                spans.add_force(at, normal_force, self.modal_forces);
-            }
-            forces[motor.point] = Vector3::new(share, 0.0, normal_force);
         }
         // Added to the slots written afresh above.
         for (point, force) in self.point_forces {

@@ -325,8 +325,8 @@ pub(super) struct Workspace {
     /// The coordinates and rates (x\[..2 * coordinates\]) of `head_gaps`.
     pub(super) gaps_state: Vec<f64>,
     pub(super) gaps_valid: bool,
-    /// The modal coordinates whose deflection `head_gaps` read (one range per head on the
-    /// spans), and their values then: q over each range, then q' over it, range by range
+    /// The modal coordinates whose deflection `head_gaps` read (a span's or a girder's modes,
+    /// each range once), and their values then: q over each range, then q' over it, range by range
     /// (empty on rigid rails). At the same vehicle state the heads are where they were, so
     /// these values are all of the spans' states that the gaps depend on.
     pub(super) gaps_span_coordinates: Vec<std::ops::Range<usize>>,
@@ -351,6 +351,8 @@ pub(super) struct Workspace {
     pub(super) modal_forces: Vec<f64>,
     /// How the rail over each head departs from its ideal line at the state being evaluated.
     pub(super) head_offsets: Vec<RailOffset>,
+    /// The motors' normal forces on the rail at each head \[N\] ([`Loads::rail_loads`]).
+    pub(super) rail_loads: Vec<f64>,
 }
 
 impl Workspace {
@@ -358,19 +360,12 @@ impl Workspace {
     /// at the modes it read ([`Workspace::gaps_span_coordinates`]).
     fn span_values_unchanged(&self, span_state: &[f64]) -> bool {
         let m = span_state.len() / 2;
-        let mut kept = self.gaps_span_state.as_slice();
-        for read in &self.gaps_span_coordinates {
-            let n = read.len();
-            let (q, rest) = kept.split_at(n);
-            let (q_rate, rest) = rest.split_at(n);
-            if !same_bits(q, &span_state[read.clone()])
-                || !same_bits(q_rate, &span_state[read.start + m..read.end + m])
-            {
-                return false;
-            }
-            kept = rest;
-        }
-        true
+        let mut kept = self.gaps_span_state.iter();
+        self.gaps_span_coordinates.iter().all(|read| {
+            let (q, q_rate) =
+                (&span_state[read.clone()], &span_state[read.start + m..read.end + m]);
+            q.iter().chain(q_rate).all(|v| kept.next().is_some_and(|k| k.to_bits() == v.to_bits()))
+        })
     }
 }
 
@@ -595,6 +590,7 @@ impl Plant {
             span_rates,
             modal_forces: &mut self.work.modal_forces,
             head_offsets: &mut self.work.head_offsets,
+            rail_loads: &mut self.work.rail_loads,
             span_accelerations: !self.model.shares_spans,
             sampled_rails: rails_found.then_some(&self.work.sampled_rails),
         };
@@ -907,11 +903,13 @@ impl Plant {
                     if let (Some(at), Some(spans)) = (&offset.at, spans) {
                         // The modes this gap read, and their values (q, then q').
                         let read = spans.rails.deflection_coordinates(at);
-                        let m = span_state.len() / 2;
-                        work.gaps_span_state.extend_from_slice(&span_state[read.clone()]);
-                        work.gaps_span_state
-                            .extend_from_slice(&span_state[read.start + m..read.end + m]);
-                        work.gaps_span_coordinates.push(read);
+                        if !work.gaps_span_coordinates.contains(&read) {
+                            let m = span_state.len() / 2;
+                            work.gaps_span_state.extend_from_slice(&span_state[read.clone()]);
+                            work.gaps_span_state
+                                .extend_from_slice(&span_state[read.start + m..read.end + m]);
+                            work.gaps_span_coordinates.push(read);
+                        }
                     }
                 }
             }

@@ -183,6 +183,7 @@ impl Simulation {
             jacobian: None,
             modal_forces: vec![0.0; model.spans.as_ref().map_or(0, SpanStates::count)],
             head_offsets: vec![RailOffset::default(); n],
+            rail_loads: vec![0.0; n],
         };
         let mut plant = Plant { model, held, work, clamped_evaluations: 0 };
         let x = initial_state(scenario, &mut plant, &design, &mut controllers)?;
