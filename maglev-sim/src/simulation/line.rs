@@ -17,7 +17,7 @@ use maglev_plant::track::FlexibleRails;
 use super::error::{RunError, SetupError, SimError};
 use maglev_geometry::Num;
 
-use super::plant::{beyond_bounds, Plant};
+use super::plant::{all_finite, beyond_bounds, Plant};
 use super::run::Halt;
 use super::span_peaks::{SpanPeaks, SpanWatch};
 use super::start::mean_head_drop;
@@ -150,7 +150,7 @@ impl System for Coupled {
             self.span_rates(x, &mut dx[self.span_first..]);
             // The vehicles' plants checked their own rates; the spans' are the line's.
             let span_rates = &dx[self.span_first..];
-            if !span_rates.iter().sum::<f64>().is_finite() {
+            if !all_finite(span_rates) {
                 if let Some(j) = span_rates.iter().position(|v| !v.is_finite()) {
                     // Named as the first vehicle's state names the spans' modes after its own.
                     let name = self.vehicles[0].plant.state_name(self.parts[0].1 + j);
@@ -185,7 +185,7 @@ impl Switched for Coupled {
     fn diverged(&mut self, t: f64, x: &[f64]) -> Option<SimError> {
         // After every step: one sum tells that every component is finite (the common case),
         // then each vehicle's bounds, read from its part in place.
-        if !x.iter().sum::<f64>().is_finite() {
+        if !all_finite(x) {
             if let Some(e) = self.not_finite(t, x) {
                 return Some(e);
             }
@@ -401,7 +401,7 @@ impl Line {
             first[start..start + len].copy_from_slice(&v.plant.work.observe_dx[..len]);
         }
         let rk4 = matches!(self.coupled.vehicles[0].integration, Integration::Rk4 { .. });
-        if rk4 && first[span_first..].iter().sum::<f64>().is_finite() {
+        if rk4 && all_finite(&first[span_first..]) {
             self.workspace.provide_first_stage(first);
         }
         Ok(())

@@ -426,6 +426,22 @@ pub(super) fn same_bits(a: &[f64], b: &[f64]) -> bool {
     a.iter().zip(b).fold(0, |any, (p, q)| any | (p.to_bits() ^ q.to_bits())) == 0
 }
 
+/// True if every one of `values` is finite. A sum is finite only if every term is; summed in
+/// four lanes the loop has no early exit and vectorises (a search for the first value that
+/// is not took 4 % of a flexible ride's instructions over its 120 states); a sum that
+/// overflowed is settled value by value.
+pub(super) fn all_finite(values: &[f64]) -> bool {
+    let mut lanes = [0.0f64; 4];
+    let chunks = values.chunks_exact(4);
+    let rest: f64 = chunks.remainder().iter().sum();
+    for chunk in chunks {
+        for (lane, v) in lanes.iter_mut().zip(chunk) {
+            *lane += v;
+        }
+    }
+    (lanes.iter().sum::<f64>() + rest).is_finite() || values.iter().all(|v| v.is_finite())
+}
+
 impl Plant {
     /// The discrete state held now: the load's inertial parameters, the coils' voltages, the
     /// stops' contacts, the propulsion.
@@ -824,10 +840,12 @@ impl Plant {
     /// The first way in which the state `x` at `t` has diverged (see [`DivergenceLimits`] for
     /// the checks and their order), if it has.
     pub(super) fn diverged(&self, t: f64, x: &[f64]) -> Option<SimError> {
-        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-            let (what, point) = self.component(i);
-            let what = format!("{what} is {} (not finite)", Num(x[i]));
-            return Some(SimError::diverged(t, what, point, x[i], f64::MAX));
+        if !all_finite(x) {
+            if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+                let (what, point) = self.component(i);
+                let what = format!("{what} is {} (not finite)", Num(x[i]));
+                return Some(SimError::diverged(t, what, point, x[i], f64::MAX));
+            }
         }
         beyond_bounds(t, x, self.model.coordinates, &self.model.divergence_limits)
     }
