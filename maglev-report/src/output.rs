@@ -224,7 +224,8 @@ fn comfort_json(c: &maglev_sim::RideComfort) -> Value {
 }
 
 /// The spans' part of `summary.json` (`null` on rigid rails): the span with the largest
-/// midspan deflection, the largest dynamic amplification and midspan acceleration, and every
+/// midspan deflection, the largest dynamic amplification and midspan acceleration (and, on
+/// rails that bend sideways, the largest sideways deflection and acceleration), and every
 /// span's peaks.
 fn spans_json(spans: &[maglev_sim::SpanPeaks]) -> Value {
     let number = |v: f64| serde_json::Number::from_f64(v).map_or(Value::Null, Value::Number);
@@ -234,6 +235,15 @@ fn spans_json(spans: &[maglev_sim::SpanPeaks]) -> Value {
             .filter(|s| key(s).is_finite())
             .max_by(|a, b| key(a).total_cmp(&key(b)))
             .map_or(Value::Null, |s| json!({ "span": s.name, "value": number(key(s)) }))
+    };
+    // The same over the sideways peaks, null on rails that do not bend sideways.
+    let lateral = |key: &dyn Fn(&maglev_sim::LateralPeaks) -> f64| {
+        let sideways = |s: &maglev_sim::SpanPeaks| s.lateral.as_ref().map_or(f64::NAN, key);
+        if spans.iter().any(|s| s.lateral.is_some()) {
+            largest(&sideways)
+        } else {
+            Value::Null
+        }
     };
     if spans.is_empty() {
         return Value::Null;
@@ -249,6 +259,8 @@ fn spans_json(spans: &[maglev_sim::SpanPeaks]) -> Value {
         })),
         "dynamic_amplification": largest(&|s| s.dynamic_amplification()),
         "peak_acceleration": largest(&|s| s.acceleration),
+        "peak_lateral_deflection": lateral(&|l| l.deflection),
+        "peak_lateral_acceleration": lateral(&|l| l.acceleration),
         "per_span": spans.iter().map(|s| json!({
             "span": s.name,
             "peak_deflection": number(s.deflection),
@@ -257,6 +269,11 @@ fn spans_json(spans: &[maglev_sim::SpanPeaks]) -> Value {
             "dynamic_amplification": number(s.dynamic_amplification()),
             "peak_acceleration": number(s.acceleration),
             "critical_speed": number(s.critical_speed),
+            "lateral": s.lateral.map(|l| json!({
+                "peak_deflection": number(l.deflection),
+                "time": number(l.time),
+                "peak_acceleration": number(l.acceleration),
+            })),
         })).collect::<Vec<_>>(),
     })
 }

@@ -83,9 +83,9 @@ pub use linear_model::{
     linear_model, name_matches, LinearModel, LinearModelRequest, LoopKind, Mode,
 };
 pub use linearize::{
-    check_whole_loop, closed_loop, design_closed_loop, is_neutral, levitating_at_rest,
-    linearise_scenario, linearise_scenario_by_differences, ClosedLoop, Linearisation,
-    LinearisationError, WholeLoopCheck,
+    check_whole_loop, closed_loop, design_closed_loop, is_neutral, left_out_states,
+    levitating_at_rest, linearise_scenario, linearise_scenario_by_differences, ClosedLoop,
+    Linearisation, LinearisationError, WholeLoopCheck,
 };
 pub use metrics::RunMetrics;
 pub use scenario::{
@@ -96,10 +96,10 @@ pub use scenario::{
 };
 pub use simulation::{
     check_engine, controller_design, engine_for, engine_reason, module_suspension, run, Discard,
-    Head, HeadPeaks, HeldState, Line, LineOutput, Observation, OpenLoopPlant, Plant, PlantJacobian,
-    PlantOutputs, RecordedRun, RideComfort, RunControl, RunError, RunOutput, RunStatus, SetupError,
-    SimError, Simulation, SpanPeaks, StopReason, EVENT_INDICATORS_PER_HEAD, MAX_ROWS_IN_MEMORY,
-    MAX_SIMULATED_COORDINATES, SPERLING_STRETCH,
+    Head, HeadPeaks, HeldState, LateralPeaks, Line, LineOutput, Observation, OpenLoopPlant, Plant,
+    PlantJacobian, PlantOutputs, RecordedRun, RideComfort, RunControl, RunError, RunOutput,
+    RunStatus, SetupError, SimError, Simulation, SpanPeaks, StopReason, EVENT_INDICATORS_PER_HEAD,
+    MAX_ROWS_IN_MEMORY, MAX_SIMULATED_COORDINATES, SPERLING_STRETCH,
 };
 pub use summary::{AirGapSummary, HeadSummary, SETTLING_BAND};
 pub use timeseries::{RowSink, Tee, TimeSeries};

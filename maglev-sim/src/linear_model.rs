@@ -77,7 +77,7 @@ pub struct LinearModel {
     /// How the plant's Jacobian was computed ([`crate::Linearisation::method`]).
     pub method: &'static str,
     /// The sampled closed loop only: how strongly the states it leaves out (x, y, gamma and
-    /// their rates) couple into the ones it keeps ([`crate::ClosedLoop::coupling`]), or the
+    /// their rates, and the spans' sideways modes: [`crate::left_out_states`]) couple into the ones it keeps ([`crate::ClosedLoop::coupling`]), or the
     /// inputs and outputs chosen lean on them (their share, at most 1 %), whichever is larger.
     pub coupling: Option<f64>,
 }
@@ -422,7 +422,7 @@ fn closed_model(
         }
     }
     // An input or output that acts on the states the sampled loop leaves out (x, y, gamma and
-    // their rates) would be cut there: refused, naming the loops that have them.
+    // their rates, and the spans' sideways modes) would be cut there: refused, naming the loops that have them.
     let dropped: Vec<usize> = (0..lin.states.len()).filter(|i| !kept.contains(i)).collect();
     // How much of a column or row lies on them, relative to its largest entry: up to 1 % is
     // the approximation's, like the coupling of A it reports; more is refused.

@@ -25,6 +25,7 @@
 use maglev_dynamics::{DMatrix, DVector};
 use maglev_plant::{
     control::ControllerDesign, control::ControllerSettings, drive::Propulsion, track::Contact,
+    track::FlexibleRails,
 };
 use nalgebra::Complex;
 
@@ -690,6 +691,18 @@ pub(crate) fn eigenvalues(m: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
     let schur = nalgebra::Schur::try_new(m.clone(), 1e3 * f64::EPSILON, 200 * n)?;
     let e: Vec<Complex<f64>> = schur.complex_eigenvalues().iter().copied().collect();
     e.iter().all(|z| z.re.is_finite() && z.im.is_finite()).then_some(e)
+}
+
+/// What the whole vehicle's closed loop ([`closed_loop`]) and the sampled loop of a linear
+/// model leave out of the linearisation of a vehicle on the spans `spans` (none on rigid
+/// rails), in words: x, y and gamma (with their rates), and the spans' sideways modes where
+/// the rails bend sideways.
+pub fn left_out_states(spans: Option<&FlexibleRails>) -> &'static str {
+    if spans.is_some_and(FlexibleRails::bends_sideways) {
+        "x, y, gamma and the spans' sideways modes"
+    } else {
+        "x, y and gamma"
+    }
 }
 
 /// The closed loop of `design`'s controllers (run with `settings`: sample rate, T_d) on every

@@ -328,7 +328,21 @@ fn rails_that_bend_sideways_follow_the_guidance_forces() {
                 / span.modal_mass()
         };
         let mut worst: f64 = 0.0;
+        // Each span's largest sideways deflection and acceleration at midspan, where the
+        // shapes are 1, 0, -1, 0, ...
+        let mut midspan_peaks = [(0.0f64, 0.0f64); 6];
         for k in 0..time.len() {
+            for (j, peaks) in midspan_peaks.iter_mut().enumerate() {
+                let (mut v, mut a) = (0.0, 0.0);
+                for n in 0..modes {
+                    let shape = [1.0, 0.0, -1.0, 0.0][n % 4];
+                    let w = span.natural_frequency(n + 1);
+                    let [x, rate] = q[j * modes + n];
+                    v += shape * x;
+                    a += shape * (forcing(k, 0.0, j, n) - 2.0 * zeta * w * rate - w * w * x);
+                }
+                *peaks = (peaks.0.max(v.abs()), peaks.1.max(a.abs()));
+            }
             for (h, m) in heads.iter().enumerate() {
                 let s = along[h][k];
                 let j = (s / l).floor() as usize;
@@ -364,6 +378,21 @@ fn rails_that_bend_sideways_follow_the_guidance_forces() {
             }
         }
         assert!(worst < 1e-3 * largest, "{rail:?}: {worst:e} m off, of {largest:e} m");
+        // The summary's sideways peaks are those of the same modes.
+        let rail_name = if rail == maglev_plant::track::Rail::Outer { "outer" } else { "inner" };
+        let deepest = midspan_peaks.iter().fold(0.0f64, |m, p| m.max(p.0));
+        let hardest = midspan_peaks.iter().fold(0.0f64, |m, p| m.max(p.1));
+        for (j, (v, a)) in midspan_peaks.iter().enumerate() {
+            let name = format!("{rail_name}.{}", j + 1);
+            let peaks = out.output.spans.iter().find(|s| s.name == name).unwrap();
+            let lateral = peaks.lateral.expect("sideways peaks on rails that bend sideways");
+            assert!((lateral.deflection - v).abs() < 1e-3 * deepest, "{name}: {lateral:?}, {v:e}");
+            assert!(
+                (lateral.acceleration - a).abs() < 1e-2 * hardest,
+                "{name}: {lateral:?}, {a:e} m/s²"
+            );
+        }
+        assert!(deepest > 1e-7, "{rail:?}: the spans hardly bent at midspan ({deepest:e} m)");
         // The lateral offsets lose the deflection.
         for m in &heads {
             let point = bent.geometry().points().iter().find(|p| p.name == *m).unwrap();
@@ -391,6 +420,7 @@ fn rails_that_bend_sideways_follow_the_guidance_forces() {
     let straight = edited("flexible-guideway.json", |s| *s = straight);
     let plain = run(&straight).unwrap();
     assert!(plain.record.column("rail_lateral_deflection.magnet_front_left").is_none());
+    assert!(plain.output.spans.iter().all(|s| s.lateral.is_none()));
     for m in MAGNETS {
         let name = format!("rail_deflection.{m}");
         let d = largest_difference(&column(&out.record, &name), &column(&plain.record, &name));

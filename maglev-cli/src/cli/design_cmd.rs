@@ -62,7 +62,7 @@ fn sampled_lines(l: &maglev_plant::control::SampledLoop) -> String {
 }
 
 /// The whole vehicle's loop's lines of the text output.
-fn whole_lines(l: &ClosedLoop, heads: usize, plant_states: usize) -> String {
+fn whole_lines(l: &ClosedLoop, heads: usize, plant_states: usize, left_out: &str) -> String {
     let spans =
         if l.states.iter().any(|s| s.starts_with("span_mode") || s.starts_with("girder_mode")) {
             ", the spans' modal coordinates and their rates"
@@ -71,7 +71,7 @@ fn whole_lines(l: &ClosedLoop, heads: usize, plant_states: usize) -> String {
         };
     let mut lines = vec![format!(
         "closed loop of all {heads} heads on the whole vehicle ({plant_states} vertical states: \
-         z, alpha, beta, joint coordinates, rates, current linkages{spans}; x, y, gamma left \
+         z, alpha, beta, joint coordinates, rates, current linkages{spans}; {left_out} left \
          out, coupling {:.1e}), linearised levitating at rest at the set point (ln z / T_s \
          [rad/s]):",
         l.coupling
@@ -155,7 +155,8 @@ pub fn run(scenario_path: &Path, json: bool) -> Result<(), CliError> {
         d.sampled_loop.as_ref().map_or_else(String::new, sampled_lines),
         whole.as_ref().map_or_else(String::new, |(lin, l)| {
             let plant_states = l.states.len() - 4 * lin.inputs.len();
-            format!("\n{}", whole_lines(l, lin.inputs.len(), plant_states))
+            let left_out = maglev_sim::left_out_states(scenario.spans());
+            format!("\n{}", whole_lines(l, lin.inputs.len(), plant_states, left_out))
         }),
     );
     super::print_stdout(&text)

@@ -120,8 +120,9 @@ pub fn model(
     }
     if let Some(coupling) = model.coupling {
         lines.push(format!(
-            "x, y and gamma are left out of the sampled loop; their coupling into it: {coupling:.1e} \
-             of the largest entry (0: none)"
+            "{} are left out of the sampled loop; their coupling into it: {coupling:.1e} \
+             of the largest entry (0: none)",
+            maglev_sim::left_out_states(scenario.spans())
         ));
     }
     if let Some(dir) = out {

@@ -42,7 +42,7 @@ pub use run::{
     run, Discard, HeadPeaks, RecordedRun, RunControl, RunOutput, RunStatus, StopReason,
     MAX_ROWS_IN_MEMORY,
 };
-pub use span_peaks::SpanPeaks;
+pub use span_peaks::{LateralPeaks, SpanPeaks};
 
 use maglev_dynamics::{DynamicsEngine, EngineKind, InertialParameters, Vector3};
 use maglev_plant::{
