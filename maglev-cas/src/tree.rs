@@ -24,6 +24,16 @@
 //!                                  -stiffness (q - rest) - damping q' on each joint
 //! ```
 //!
+//! That is M and k in each body's own axes ([`MassForm::Carried`]): a force transform per
+//! joint and ancestor for M. Long chains are cheaper with every body's joint axis, inertia,
+//! velocity and bias in the vehicle's axes about its origin ([`MassForm::VehicleAxes`], as
+//! MuJoCo works in the world's): the poses Q_b, p_b relative to the vehicle once, then
+//! M_ab = S_a^0 . (I^c_b S_b^0), a dot product per pair, and k by v_b = v_p + S_b^0 q_b',
+//! c_b = c_p + v_b x S_b^0 q_b' with no transform between bodies. [`derive_tree`] derives
+//! both and keeps the one whose M, k and g take fewer operations after elimination (chains
+//! of skewed links: the vehicle's axes, 46 % fewer at 16 links; the sprung conveyor's
+//! vertical modules: their own axes).
+//!
 //! The vehicle is the root, a floating base in the project's coordinates: its velocity is
 //! v_0 = S_0 Yd_0 with S_0 = \[\[0, H\], \[R^T, 0\]\] (omega_B = H (alpha', beta', gamma'),
 //! u_0 = R^T (x', y', z')), so its rows are S_0^T f = \[R f; H^T n\]: the momentum equation in
@@ -355,8 +365,39 @@ pub(crate) struct TreeExtras {
     joints: Vec<(u8, Expr, Expr, Expr)>,
 }
 
-/// Derives M, k, g and the point kinematics of a tree (module docs) and checks them.
+/// How the joints' rows of M are formed (module docs): both give the same M; which has fewer
+/// operations after elimination depends on the tree.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum MassForm {
+    /// Each joint's force F = I^c_b S_b in its body's axes, carried up the tree joint by
+    /// joint (a force transform per ancestor): short trees, joints whose transforms fold to
+    /// little (the sprung conveyor's vertical prismatic modules).
+    Carried,
+    /// The joints' forces and axes in the vehicle's axes about its origin, as MuJoCo's
+    /// composite rigid bodies are in the world's: each body's pose relative to the vehicle
+    /// (Q_b, p_b) once, the joint axes S_b^0 = \[Q_b s_w; p_b x Q_b s_w + Q_b s_v\], each
+    /// F = I^c_b S_b carried to the vehicle in one transform, then M_ab = S_a^0 . F_b: a dot
+    /// product per pair instead of a transform per pair (long chains).
+    VehicleAxes,
+}
+
+/// Derives M, k, g and the point kinematics of a tree (module docs) and checks them: M in
+/// both [`MassForm`]s, keeping the derivation whose equations (M, k, g after elimination)
+/// take fewer operations.
 pub(crate) fn derive_tree(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
+    let carried = derive_tree_with(geometry, MassForm::Carried)?;
+    let vehicle_axes = derive_tree_with(geometry, MassForm::VehicleAxes)?;
+    let cost = |d: &Derivation| {
+        crate::vehicle::program(d, crate::vehicle::Selection::EQUATIONS).counts().operations()
+    };
+    Ok(if cost(&vehicle_axes) < cost(&carried) { vehicle_axes } else { carried })
+}
+
+/// [`derive_tree`] with M in the form `form`.
+pub(crate) fn derive_tree_with(
+    geometry: &Geometry,
+    form: MassForm,
+) -> Result<Derivation, CheckFailed> {
     let bodies = tree_bodies(geometry)?;
     let n = 6 + bodies.iter().filter(|b| b.coordinate.is_some()).count();
     let count = bodies.len() + 1;
@@ -412,13 +453,63 @@ pub(crate) fn derive_tree(geometry: &Geometry) -> Result<Derivation, CheckFailed
     };
     let inertia = |i: usize| if i == 0 { &vehicle_inertia } else { &bodies[i - 1].inertia };
 
-    // M by composite rigid bodies.
+    // M by composite rigid bodies, each body's composite inertia in its own axes (`Carried`)
+    // or in the vehicle's (`VehicleAxes`, with the joint axes there); the vehicle's own is
+    // the same either way.
     let mut composite: Vec<RigidInertia> = (0..count).map(|i| inertia(i).clone()).collect();
-    for i in (1..count).rev() {
-        let named = composite[i].define(&mut ctx, &format!("ic{i}"));
-        let carried = named.to_parent(&bodies[i - 1].transform);
-        composite[parent(i)] = composite[parent(i)].add(&carried);
-        composite[i] = named;
+    let mut vehicle_axes: Vec<Spatial> = Vec::new();
+    // `VehicleAxes`: each body's own inertia about the vehicle's origin in its axes.
+    let mut vehicle_inertias: Vec<RigidInertia> = Vec::new();
+    match form {
+        MassForm::Carried => {
+            for i in (1..count).rev() {
+                let named = composite[i].define(&mut ctx, &format!("ic{i}"));
+                let carried = named.to_parent(&bodies[i - 1].transform);
+                composite[parent(i)] = composite[parent(i)].add(&carried);
+                composite[i] = named;
+            }
+        }
+        MassForm::VehicleAxes => {
+            // Poses relative to the vehicle: Q_b (body components to the vehicle's) and p_b.
+            let mut poses: Vec<Transform> =
+                vec![Transform { rotation: identity(), origin: zero3() }];
+            for i in 1..count {
+                let (x, up) = (&bodies[i - 1].transform, &poses[parent(i)]);
+                let q = mat_mul(&up.rotation, &transpose(&x.rotation));
+                let q: Mat3 = std::array::from_fn(|a| {
+                    std::array::from_fn(|b| {
+                        name_rounded(&mut ctx, format!("qv{i}_{}{}", a + 1, b + 1), &q[a][b])
+                    })
+                });
+                let p = add3(&up.origin, &mat_vec(&up.rotation, &x.origin));
+                let p = define3(&mut ctx, &format!("pv{i}"), p);
+                poses.push(Transform { rotation: q, origin: p });
+            }
+            // Each body's inertia about the vehicle's origin in its axes (E = Q_b^T, r = p_b),
+            // summed over the subtrees.
+            vehicle_inertias.push(vehicle_inertia.clone());
+            for i in 1..count {
+                let pose = Transform {
+                    rotation: transpose(&poses[i].rotation),
+                    origin: poses[i].origin.clone(),
+                };
+                let own = inertia(i).to_parent(&pose).define(&mut ctx, &format!("iv{i}"));
+                composite[i] = own.clone();
+                vehicle_inertias.push(own);
+            }
+            for i in (1..count).rev() {
+                let named = composite[i].define(&mut ctx, &format!("icv{i}"));
+                composite[parent(i)] = composite[parent(i)].add(&named);
+                composite[i] = named;
+            }
+            vehicle_axes.push(std::array::from_fn(|_| Expr::zero()));
+            for (i, pose) in poses.iter().enumerate().skip(1) {
+                let s = &bodies[i - 1].subspace;
+                let w = mat_vec(&pose.rotation, &angular(s));
+                let u = add3(&cross(&pose.origin, &w), &mat_vec(&pose.rotation, &linear(s)));
+                vehicle_axes.push(define6(&mut ctx, &format!("sv{i}"), spatial(&w, &u)));
+            }
+        }
     }
     let composite0 = composite[0].define(&mut ctx, "ic0");
     let mut mass_matrix: Vec<Vec<Expr>> = vec![vec![Expr::zero(); n]; n];
@@ -446,7 +537,24 @@ pub(crate) fn derive_tree(geometry: &Geometry) -> Result<Derivation, CheckFailed
         });
         translational.into_iter().chain(rotational).collect()
     };
-    for i in 1..count {
+    for i in (1..count).filter(|_| form == MassForm::VehicleAxes) {
+        let Some(ci) = bodies[i - 1].coordinate.map(usize::from) else { continue };
+        let f = define6(&mut ctx, &format!("fv{i}"), composite[i].apply(&vehicle_axes[i]));
+        let mut j = i;
+        while j != 0 {
+            if let Some(cj) = bodies[j - 1].coordinate.map(usize::from) {
+                let entry = dot6(&vehicle_axes[j], &f);
+                mass_matrix[cj][ci] = entry.clone();
+                mass_matrix[ci][cj] = entry;
+            }
+            j = parent(j);
+        }
+        for (k, entry) in project_base(&f).into_iter().enumerate() {
+            mass_matrix[k][ci] = entry.clone();
+            mass_matrix[ci][k] = entry;
+        }
+    }
+    for i in (1..count).filter(|_| form == MassForm::Carried) {
         let body = &bodies[i - 1];
         let Some(ci) = body.coordinate.map(usize::from) else { continue };
         let mut f = define6(&mut ctx, &format!("fc{i}_{i}"), composite[i].apply(&body.subspace));
@@ -480,15 +588,41 @@ pub(crate) fn derive_tree(geometry: &Geometry) -> Result<Derivation, CheckFailed
         &vehicle_inertia.inertia,
         "vehicle_",
     );
-    let mut inertial_forces: Vec<Spatial> = (0..count)
-        .map(|i| {
-            if i == 0 {
-                return std::array::from_fn(|_| Expr::zero());
+    let mut inertial_forces: Vec<Spatial> = match form {
+        // In each body's axes about its origin.
+        MassForm::Carried => (0..count)
+            .map(|i| {
+                if i == 0 {
+                    return std::array::from_fn(|_| Expr::zero());
+                }
+                let v = &velocities[i];
+                let momentum = define6(&mut ctx, &format!("p{i}"), inertia(i).apply(v));
+                add6(&inertia(i).apply(&biases[i]), &cross_force(v, &momentum))
+            })
+            .collect(),
+        // In the vehicle's axes about its origin, with the velocities and bias accelerations
+        // there: v_b = v_p + S_b^0 q_b', c_b = c_p + v_b x S_b^0 q_b' (one basis for all
+        // bodies: no transform between them).
+        MassForm::VehicleAxes => {
+            let mut forces = vec![std::array::from_fn(|_| Expr::zero()); count];
+            let (mut v_all, mut c_all) = (vec![velocities[0].clone()], vec![biases[0].clone()]);
+            for i in 1..count {
+                let p = parent(i);
+                let joint_velocity: Spatial = match bodies[i - 1].coordinate {
+                    Some(q) => vehicle_axes[i].clone().map(|s| s.mul(&sym(Symbol::Rate(q)))),
+                    None => std::array::from_fn(|_| Expr::zero()),
+                };
+                let v = define6(&mut ctx, &format!("vv{i}"), add6(&v_all[p], &joint_velocity));
+                let c = add6(&c_all[p], &cross_motion(&v, &joint_velocity));
+                let c = define6(&mut ctx, &format!("cv{i}"), c);
+                let momentum = define6(&mut ctx, &format!("hv{i}"), vehicle_inertias[i].apply(&v));
+                forces[i] = add6(&vehicle_inertias[i].apply(&c), &cross_force(&v, &momentum));
+                v_all.push(v);
+                c_all.push(c);
             }
-            let momentum = define6(&mut ctx, &format!("p{i}"), inertia(i).apply(&velocities[i]));
-            add6(&inertia(i).apply(&biases[i]), &cross_force(&velocities[i], &momentum))
-        })
-        .collect();
+            forces
+        }
+    };
     // g: gravity at every mass centre and the point forces, body axes, about the origin.
     let gravity = sym(Symbol::Gravity);
     let mut applied: Vec<Spatial> = (0..count)
@@ -531,13 +665,20 @@ pub(crate) fn derive_tree(geometry: &Geometry) -> Result<Derivation, CheckFailed
         let body = &bodies[i - 1];
         if let Some(c) = body.coordinate {
             let (q, qd) = (sym(Symbol::Coordinate(c)), sym(Symbol::Rate(c)));
-            gyroscopic[c as usize] = dot6(&body.subspace, &k);
+            gyroscopic[c as usize] = match form {
+                MassForm::Carried => dot6(&body.subspace, &k),
+                MassForm::VehicleAxes => dot6(&vehicle_axes[i], &k),
+            };
             generalized_forces[c as usize] = dot6(&body.subspace, &g)
                 .sub(&body.stiffness.mul(&q.sub(&body.rest)))
                 .sub(&body.damping.mul(&qd));
         }
         let p = body.parent;
-        inertial_forces[p] = add6(&inertial_forces[p], &body.transform.force_to_parent(&k));
+        let k_in_parent = match form {
+            MassForm::Carried => body.transform.force_to_parent(&k),
+            MassForm::VehicleAxes => k,
+        };
+        inertial_forces[p] = add6(&inertial_forces[p], &k_in_parent);
         applied[p] = add6(&applied[p], &body.transform.force_to_parent(&g));
     }
 
@@ -819,4 +960,117 @@ pub(crate) fn check_tree(d: &Derivation, extras: &TreeExtras) -> Result<(), Chec
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A chain of `links` revolute links hung below the vehicle, each axis a different skewed
+    /// direction and each link's mass centre and inertia off its axes (no product of rotations
+    /// simplifies), with a support magnet on the last link.
+    fn skewed_chain(links: usize) -> Geometry {
+        let bodies: Vec<String> = (0..links)
+            .map(|i| {
+                let k = i as f64;
+                let axis = [0.3 * (k + 1.0).sin(), 0.4 * (k + 2.0).cos(), 1.0];
+                let length = axis.iter().map(|a| a * a).sum::<f64>().sqrt();
+                let [ax, ay, az] = axis.map(|a| a / length);
+                format!(
+                    r#"{{ "name": "link{i}", "parent": {parent}, "mass": {m},
+                         "center_of_mass": [0.05, {c}, -0.1],
+                         "inertia": [[0.02, 0.001, 0.0], [0.001, 0.03, 0.002], [0.0, 0.002, 0.025]],
+                         "joint": {{ "type": "revolute", "axis": [{ax}, {ay}, {az}],
+                                    "position": [0.1, 0.02, -0.2] }} }}"#,
+                    parent = if i == 0 {
+                        "\"vehicle\"".to_string()
+                    } else {
+                        format!("\"link{}\"", i - 1)
+                    },
+                    m = 1.0 + 0.1 * k,
+                    c = 0.01 * k,
+                )
+            })
+            .collect();
+        let text = format!(
+            r#"{{ "name": "chain", "vehicle": {{ "mass": 20.0,
+                   "inertia": [[1.0, 0, 0], [0, 2.0, 0], [0, 0, 2.5]] }},
+                 "bodies": [{}],
+                 "points": [ {{ "name": "tip", "kind": "support_magnet", "body": "link{}",
+                               "position": [0.0, 0.1, -0.1] }} ] }}"#,
+            bodies.join(","),
+            links - 1
+        );
+        Geometry::parse("chain.json".as_ref(), &text).unwrap()
+    }
+
+    /// M and, as a last row, k of `d` at a pseudo-random state (the same for the same seed).
+    fn equations_at(d: &Derivation, seed: u64) -> Vec<Vec<f64>> {
+        let mut random = Sequence(seed);
+        let q: Vec<f64> = (0..d.coordinate_count).map(|_| random.next()).collect();
+        let qd: Vec<f64> = (0..d.coordinate_count).map(|_| random.next()).collect();
+        let h: Vec<f64> = (0..3).map(|_| 0.2 * random.next()).collect();
+        let input = Box::new(move |s: Symbol| -> (f64, f64) {
+            let v = match s {
+                Symbol::Coordinate(i) => q[i as usize],
+                Symbol::Rate(i) => qd[i as usize],
+                Symbol::Sin(i) => q[i as usize].sin(),
+                Symbol::Cos(i) => q[i as usize].cos(),
+                Symbol::Mass => 40.0,
+                Symbol::FirstMoment(i) => h[i as usize],
+                Symbol::Inertia(k) => [9.0, 10.0, 12.0, 0.5, -0.3, 0.2][k as usize],
+                Symbol::Gravity => 9.81,
+                _ => 0.0,
+            };
+            (v, 0.0)
+        });
+        let values = Duals::new(&d.context, input);
+        let rows = d.mass_matrix.iter().chain(std::iter::once(&d.gyroscopic));
+        rows.map(|row| row.iter().map(|m| values.value(m)).collect()).collect()
+    }
+
+    fn largest_difference(a: &[Vec<f64>], b: &[Vec<f64>]) -> (f64, f64) {
+        let entries = a.iter().flatten().zip(b.iter().flatten());
+        entries.fold((0.0f64, 0.0f64), |(d, m), (x, y)| (d.max((x - y).abs()), m.max(x.abs())))
+    }
+
+    #[test]
+    fn both_forms_of_the_equations_agree_and_the_cheaper_is_kept() {
+        let sprung = Geometry::read(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../geometry/sprung-conveyor.json"),
+        )
+        .unwrap();
+        for (name, geometry) in [
+            ("chain of 1", skewed_chain(1)),
+            ("chain of 3", skewed_chain(3)),
+            ("chain of 8", skewed_chain(8)),
+            ("sprung conveyor", sprung),
+        ] {
+            let carried = derive_tree_with(&geometry, MassForm::Carried).unwrap();
+            let vehicle = derive_tree_with(&geometry, MassForm::VehicleAxes).unwrap();
+            for seed in [1, 2, 3] {
+                let (a, b) = (equations_at(&carried, seed), equations_at(&vehicle, seed));
+                let n = carried.coordinate_count;
+                let (difference, largest) = largest_difference(&a[..n], &b[..n]);
+                assert!(difference < 1e-12 * largest, "{name}: M {difference:e} of {largest:e}");
+                assert!(largest > 1.0, "{name}: M is {largest:e} at most");
+                let (difference, largest) = largest_difference(&a[n..], &b[n..]);
+                assert!(difference < 1e-12 * largest, "{name}: k {difference:e} of {largest:e}");
+                assert!(largest > 1e-2, "{name}: k is {largest:e} at most");
+            }
+            let cost = |d: &Derivation| {
+                crate::vehicle::program(d, crate::vehicle::Selection::EQUATIONS)
+                    .counts()
+                    .operations()
+            };
+            let (c, v) = (cost(&carried), cost(&vehicle));
+            let kept = cost(&derive_tree(&geometry).unwrap());
+            assert_eq!(kept, c.min(v), "{name}: carried {c}, vehicle axes {v}");
+            eprintln!("{name}: carried {c}, vehicle axes {v} operations");
+            if name == "chain of 8" {
+                assert!(v < c, "{name}: carried {c}, vehicle axes {v}");
+            }
+        }
+    }
 }
