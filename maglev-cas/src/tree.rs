@@ -31,7 +31,7 @@
 //! M_ab = S_a^0 . (I^c_b S_b^0), a dot product per pair, and k by v_b = v_p + S_b^0 q_b',
 //! c_b = c_p + v_b x S_b^0 q_b' with no transform between bodies. [`derive_tree`] derives
 //! both and keeps the one whose M, k and g take fewer operations after elimination (chains
-//! of skewed links: the vehicle's axes, 46 % fewer at 16 links; the sprung conveyor's
+//! of skewed links: the vehicle's axes, 48 % fewer at 16 links; the sprung conveyor's
 //! vertical modules: their own axes).
 //!
 //! The vehicle is the root, a floating base in the project's coordinates: its velocity is
@@ -365,7 +365,7 @@ pub(crate) struct TreeExtras {
     joints: Vec<(u8, Expr, Expr, Expr)>,
 }
 
-/// How the joints' rows of M are formed (module docs): both give the same M; which has fewer
+/// How M and k are formed (module docs): both give the same M and k; which has fewer
 /// operations after elimination depends on the tree.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum MassForm {
@@ -373,11 +373,13 @@ pub(crate) enum MassForm {
     /// joint (a force transform per ancestor): short trees, joints whose transforms fold to
     /// little (the sprung conveyor's vertical prismatic modules).
     Carried,
-    /// The joints' forces and axes in the vehicle's axes about its origin, as MuJoCo's
-    /// composite rigid bodies are in the world's: each body's pose relative to the vehicle
-    /// (Q_b, p_b) once, the joint axes S_b^0 = \[Q_b s_w; p_b x Q_b s_w + Q_b s_v\], each
-    /// F = I^c_b S_b carried to the vehicle in one transform, then M_ab = S_a^0 . F_b: a dot
-    /// product per pair instead of a transform per pair (long chains).
+    /// Every body's joint axis, inertia, velocity and bias in the vehicle's axes about its
+    /// origin, as MuJoCo's composite rigid bodies are in the world's: each body's pose
+    /// relative to the vehicle (Q_b, p_b) once, the joint axes
+    /// S_b^0 = \[Q_b s_w; p_b x Q_b s_w + Q_b s_v\], each body's inertia carried to the
+    /// vehicle once and summed over its subtree (I^c_b), then M_ab = S_a^0 . (I^c_b S_b^0), a
+    /// dot product per pair instead of a transform per pair, and k with no transform between
+    /// bodies (long chains).
     VehicleAxes,
 }
 
@@ -393,7 +395,7 @@ pub(crate) fn derive_tree(geometry: &Geometry) -> Result<Derivation, CheckFailed
     Ok(if cost(&vehicle_axes) < cost(&carried) { vehicle_axes } else { carried })
 }
 
-/// [`derive_tree`] with M in the form `form`.
+/// [`derive_tree`] with M and k in the form `form`.
 pub(crate) fn derive_tree_with(
     geometry: &Geometry,
     form: MassForm,
@@ -458,7 +460,7 @@ pub(crate) fn derive_tree_with(
     // the same either way.
     let mut composite: Vec<RigidInertia> = (0..count).map(|i| inertia(i).clone()).collect();
     let mut vehicle_axes: Vec<Spatial> = Vec::new();
-    // `VehicleAxes`: each body's own inertia about the vehicle's origin in its axes.
+    // `VehicleAxes`: each body's own inertia about the vehicle's origin, in the vehicle's axes.
     let mut vehicle_inertias: Vec<RigidInertia> = Vec::new();
     match form {
         MassForm::Carried => {
@@ -485,8 +487,8 @@ pub(crate) fn derive_tree_with(
                 let p = define3(&mut ctx, &format!("pv{i}"), p);
                 poses.push(Transform { rotation: q, origin: p });
             }
-            // Each body's inertia about the vehicle's origin in its axes (E = Q_b^T, r = p_b),
-            // summed over the subtrees.
+            // Each body's inertia about the vehicle's origin in the vehicle's axes (E = Q_b^T,
+            // r = p_b), summed over the subtrees.
             vehicle_inertias.push(vehicle_inertia.clone());
             for i in 1..count {
                 let pose = Transform {
@@ -1004,6 +1006,40 @@ mod tests {
         Geometry::parse("chain.json".as_ref(), &text).unwrap()
     }
 
+    /// A tree with a branch below the vehicle's first child, a prismatic joint along a skewed
+    /// axis under a turned and offset parent, a fixed body and a second branch on the vehicle.
+    fn branched_tree() -> Geometry {
+        let inertia =
+            r#""inertia": [[0.02, 0.001, 0.0], [0.001, 0.03, 0.002], [0.0, 0.002, 0.025]]"#;
+        let text = format!(
+            r#"{{ "name": "branched", "vehicle": {{ "mass": 20.0,
+                   "inertia": [[1.0, 0, 0], [0, 2.0, 0], [0, 0, 2.5]] }},
+                 "bodies": [
+                   {{ "name": "arm", "parent": "vehicle", "mass": 2.0,
+                      "center_of_mass": [0.1, 0.02, -0.05], {inertia},
+                      "joint": {{ "type": "revolute", "axis": [0.6, 0.0, 0.8],
+                                 "position": [0.2, 0.1, -0.1] }} }},
+                   {{ "name": "slide", "parent": "arm", "mass": 1.0,
+                      "center_of_mass": [0.0, 0.03, 0.01], {inertia},
+                      "joint": {{ "type": "prismatic", "axis": [0.0, 0.6, 0.8],
+                                 "position": [0.3, -0.05, 0.02] }} }},
+                   {{ "name": "bracket", "parent": "arm", "mass": 0.5,
+                      "center_of_mass": [0.02, 0.0, 0.0], {inertia},
+                      "joint": {{ "type": "fixed", "position": [-0.1, 0.0, 0.05] }} }},
+                   {{ "name": "wing", "parent": "bracket", "mass": 0.7,
+                      "center_of_mass": [0.0, 0.05, 0.0], {inertia},
+                      "joint": {{ "type": "revolute", "axis": [0.0, 0.8, 0.6],
+                                 "position": [0.0, 0.1, 0.0] }} }},
+                   {{ "name": "leg", "parent": "vehicle", "mass": 1.5,
+                      "center_of_mass": [0.0, 0.0, -0.1], {inertia},
+                      "joint": {{ "type": "revolute", "axis": [1.0, 0.0, 0.0],
+                                 "position": [-0.3, 0.0, -0.1] }} }} ],
+                 "points": [ {{ "name": "tip", "kind": "support_magnet", "body": "wing",
+                               "position": [0.0, 0.1, -0.1] }} ] }}"#
+        );
+        Geometry::parse("branched.json".as_ref(), &text).unwrap()
+    }
+
     /// M and, as a last row, k of `d` at a pseudo-random state (the same for the same seed).
     fn equations_at(d: &Derivation, seed: u64) -> Vec<Vec<f64>> {
         let mut random = Sequence(seed);
@@ -1045,6 +1081,7 @@ mod tests {
             ("chain of 1", skewed_chain(1)),
             ("chain of 3", skewed_chain(3)),
             ("chain of 8", skewed_chain(8)),
+            ("branched tree", branched_tree()),
             ("sprung conveyor", sprung),
         ] {
             let carried = derive_tree_with(&geometry, MassForm::Carried).unwrap();
@@ -1054,7 +1091,10 @@ mod tests {
                 let n = carried.coordinate_count;
                 let (difference, largest) = largest_difference(&a[..n], &b[..n]);
                 assert!(difference < 1e-12 * largest, "{name}: M {difference:e} of {largest:e}");
-                assert!(largest > 1.0, "{name}: M is {largest:e} at most");
+                // The joints' block too, not only the vehicle's mass.
+                let joints =
+                    a[6..n].iter().map(|row| row[6..].iter().fold(0.0f64, |m, x| m.max(x.abs())));
+                assert!(joints.fold(0.0, f64::max) > 1e-3, "{name}: the joints' M is zero");
                 let (difference, largest) = largest_difference(&a[n..], &b[n..]);
                 assert!(difference < 1e-12 * largest, "{name}: k {difference:e} of {largest:e}");
                 assert!(largest > 1e-2, "{name}: k is {largest:e} at most");
