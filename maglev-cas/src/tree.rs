@@ -383,8 +383,8 @@ pub(crate) enum MassForm {
     VehicleAxes,
 }
 
-/// Derives M, k, g and the point kinematics of a tree (module docs) and checks them: M in
-/// both [`MassForm`]s, keeping the derivation whose equations (M, k, g after elimination)
+/// Derives M, k, g and the point kinematics of a tree (module docs) and checks them: M and k
+/// in both [`MassForm`]s, keeping the derivation whose equations (M, k, g after elimination)
 /// take fewer operations.
 pub(crate) fn derive_tree(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
     let carried = derive_tree_with(geometry, MassForm::Carried)?;
@@ -539,42 +539,44 @@ pub(crate) fn derive_tree_with(
         });
         translational.into_iter().chain(rotational).collect()
     };
-    for i in (1..count).filter(|_| form == MassForm::VehicleAxes) {
-        let Some(ci) = bodies[i - 1].coordinate.map(usize::from) else { continue };
-        let f = define6(&mut ctx, &format!("fv{i}"), composite[i].apply(&vehicle_axes[i]));
-        let mut j = i;
-        while j != 0 {
-            if let Some(cj) = bodies[j - 1].coordinate.map(usize::from) {
-                let entry = dot6(&vehicle_axes[j], &f);
-                mass_matrix[cj][ci] = entry.clone();
-                mass_matrix[ci][cj] = entry;
-            }
-            j = parent(j);
-        }
-        for (k, entry) in project_base(&f).into_iter().enumerate() {
-            mass_matrix[k][ci] = entry.clone();
-            mass_matrix[ci][k] = entry;
-        }
-    }
-    for i in (1..count).filter(|_| form == MassForm::Carried) {
+    for i in 1..count {
         let body = &bodies[i - 1];
         let Some(ci) = body.coordinate.map(usize::from) else { continue };
-        let mut f = define6(&mut ctx, &format!("fc{i}_{i}"), composite[i].apply(&body.subspace));
-        mass_matrix[ci][ci] = dot6(&body.subspace, &f);
-        let mut j = i;
-        while j != 0 {
-            let carried = bodies[j - 1].transform.force_to_parent(&f);
-            j = parent(j);
-            f = define6(&mut ctx, &format!("fc{i}_{j}"), carried);
-            if j == 0 {
-                for (k, entry) in project_base(&f).into_iter().enumerate() {
-                    mass_matrix[k][ci] = entry.clone();
-                    mass_matrix[ci][k] = entry;
+        match form {
+            // F = I^c_b S_b^0 once, a dot product with each ancestor's axis.
+            MassForm::VehicleAxes => {
+                let f = composite[i].apply(&vehicle_axes[i]);
+                let f = define6(&mut ctx, &format!("fv{i}"), f);
+                let mut j = i;
+                while j != 0 {
+                    if let Some(cj) = bodies[j - 1].coordinate.map(usize::from) {
+                        set_symmetric(&mut mass_matrix, cj, ci, dot6(&vehicle_axes[j], &f));
+                    }
+                    j = parent(j);
                 }
-            } else if let Some(cj) = bodies[j - 1].coordinate.map(usize::from) {
-                let entry = dot6(&bodies[j - 1].subspace, &f);
-                mass_matrix[cj][ci] = entry.clone();
-                mass_matrix[ci][cj] = entry;
+                for (k, entry) in project_base(&f).into_iter().enumerate() {
+                    set_symmetric(&mut mass_matrix, k, ci, entry);
+                }
+            }
+            // F = I^c_b S_b in the body's axes, carried to each ancestor in turn.
+            MassForm::Carried => {
+                let f = composite[i].apply(&body.subspace);
+                let mut f = define6(&mut ctx, &format!("fc{i}_{i}"), f);
+                mass_matrix[ci][ci] = dot6(&body.subspace, &f);
+                let mut j = i;
+                while j != 0 {
+                    let carried = bodies[j - 1].transform.force_to_parent(&f);
+                    j = parent(j);
+                    f = define6(&mut ctx, &format!("fc{i}_{j}"), carried);
+                    if j == 0 {
+                        for (k, entry) in project_base(&f).into_iter().enumerate() {
+                            set_symmetric(&mut mass_matrix, k, ci, entry);
+                        }
+                    } else if let Some(cj) = bodies[j - 1].coordinate.map(usize::from) {
+                        let entry = dot6(&bodies[j - 1].subspace, &f);
+                        set_symmetric(&mut mass_matrix, cj, ci, entry);
+                    }
+                }
             }
         }
     }
@@ -737,6 +739,12 @@ pub(crate) fn derive_tree_with(
     crate::derive::check(&d)?;
     apply_small_angle(&mut d, geometry);
     Ok(d)
+}
+
+/// Sets M\[a\]\[b\] and M\[b\]\[a\] to `entry`.
+fn set_symmetric(mass_matrix: &mut [Vec<Expr>], a: usize, b: usize, entry: Expr) {
+    mass_matrix[a][b] = entry.clone();
+    mass_matrix[b][a] = entry;
 }
 
 fn dot6(a: &Spatial, b: &Spatial) -> Expr {

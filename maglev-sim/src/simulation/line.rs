@@ -4,8 +4,8 @@
 //! The line's state is every vehicle's state without the spans' modes, in the file's order,
 //! then the spans' modes q and their rates q' once. An evaluation hands each vehicle its own
 //! part and the spans' modes as two slices of the line's state (`Plant::evaluate_parts`: what
-//! a vehicle alone evaluates, without copying the spans' states into a state of its own), sums the modal forces of every vehicle and
-//! gives the spans' accelerations from that sum. The controllers of every vehicle sample on the
+//! a vehicle alone evaluates, without copying the spans' states into a state of its own),
+//! sums the modal forces of every vehicle and gives the spans' accelerations from that sum. The controllers of every vehicle sample on the
 //! line's one clock; every vehicle's events and state events are step boundaries of the whole
 //! line. A line of one vehicle is that vehicle's run, value for value.
 

@@ -326,8 +326,8 @@ pub(super) struct Workspace {
     pub(super) gaps_state: Vec<f64>,
     pub(super) gaps_valid: bool,
     /// The modal coordinates whose deflection `head_gaps` read (a span's or a girder's modes,
-    /// each range once), and their values then: q over each range, then q' over it, range by range
-    /// (empty on rigid rails). At the same vehicle state the heads are where they were, so
+    /// each range once), and their values then: q over each range, then q' over it, range by
+    /// range (empty on rigid rails). At the same vehicle state the heads are where they were, so
     /// these values are all of the spans' states that the gaps depend on.
     pub(super) gaps_span_coordinates: Vec<std::ops::Range<usize>>,
     pub(super) gaps_span_state: Vec<f64>,
@@ -428,7 +428,7 @@ pub(super) fn same_bits(a: &[f64], b: &[f64]) -> bool {
 
 /// True if every one of `values` is finite. A sum is finite only if every term is; summed in
 /// four lanes the loop has no early exit and vectorises (a search for the first value that
-/// is not took 4 % of a flexible ride's instructions over its 120 states); a sum that
+/// is not took 2 % of a flexible ride's instructions over its 120 states); a sum that
 /// overflowed is settled value by value.
 pub(super) fn all_finite(values: &[f64]) -> bool {
     let mut lanes = [0.0f64; 4];
