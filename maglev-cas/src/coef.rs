@@ -40,6 +40,11 @@ fn gcd_u128(mut a: u128, mut b: u128) -> u128 {
         return a;
     }
     let shift = (a | b).trailing_zeros();
+    // The coefficients of a geometry are binary fractions: when one side is a power of two,
+    // the gcd is the common power of two (the loop below would take one pass per bit).
+    if a.is_power_of_two() || b.is_power_of_two() {
+        return 1 << shift;
+    }
     a >>= a.trailing_zeros();
     loop {
         b >>= b.trailing_zeros();
@@ -278,6 +283,28 @@ mod tests {
 
     fn big(c: &Coef) -> BigRational {
         c.to_big()
+    }
+
+    #[test]
+    fn the_binary_gcd_is_euclids() {
+        use num_integer::Integer;
+        let values: [u128; 10] = [
+            0,
+            1,
+            2,
+            3,
+            12,
+            1 << 52,
+            3 << 40,
+            (1 << 53) - 1,
+            0x1234_5678_9abc_def0 << 20,
+            1 << 126,
+        ];
+        for a in values {
+            for b in values {
+                assert_eq!(gcd_u128(a, b), a.gcd(&b), "gcd({a}, {b})");
+            }
+        }
     }
 
     #[test]

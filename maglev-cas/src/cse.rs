@@ -13,53 +13,13 @@
 //! share their partial sums (`share_partial_sums`), which hash-consing alone would not
 //! find because each form is summed in its own order.
 
-use std::collections::HashMap as StdHashMap;
-use std::hash::{BuildHasherDefault, Hasher};
-
 use crate::coef::Coef;
 use crate::expr::{Context, Expr, Monomial, Symbol};
 use crate::program::{Instruction, Output, Program};
 
-/// The multiplicative hash of rustc (FxHash): the keys here are small, trusted and hashed
-/// very often, so SipHash's protection is not needed and its cost is.
-#[derive(Default, Clone, Copy)]
-pub(crate) struct FxHasher(u64);
-
-impl FxHasher {
-    fn add(&mut self, word: u64) {
-        self.0 = (self.0.rotate_left(5) ^ word).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-    }
-}
-
-impl Hasher for FxHasher {
-    fn write(&mut self, bytes: &[u8]) {
-        for chunk in bytes.chunks(8) {
-            let mut word = [0u8; 8];
-            word[..chunk.len()].copy_from_slice(chunk);
-            self.add(u64::from_le_bytes(word));
-        }
-    }
-    fn write_u8(&mut self, n: u8) {
-        self.add(n.into());
-    }
-    fn write_u16(&mut self, n: u16) {
-        self.add(n.into());
-    }
-    fn write_u32(&mut self, n: u32) {
-        self.add(n.into());
-    }
-    fn write_u64(&mut self, n: u64) {
-        self.add(n);
-    }
-    fn write_usize(&mut self, n: usize) {
-        self.add(n as u64);
-    }
-    fn finish(&self) -> u64 {
-        self.0
-    }
-}
-
-pub(crate) type HashMap<K, V> = StdHashMap<K, V, BuildHasherDefault<FxHasher>>;
+// rustc's hash: the keys here are small, trusted and hashed very often, so SipHash's
+// protection is not needed and its cost is.
+pub(crate) use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 #[derive(Clone, Copy, Debug)]
 struct Signed {
@@ -325,7 +285,7 @@ impl<'a> Builder<'a> {
         // hashing); found through a map, since a sum over thousands of force points has as
         // many distinct coefficients, and a linear search made its CSE quadratic.
         let mut groups: Vec<(Coef, Vec<(Monomial, Coef)>)> = Vec::new();
-        let mut group_of: std::collections::HashMap<Coef, usize> = Default::default();
+        let mut group_of: HashMap<Coef, usize> = HashMap::default();
         for (m, c) in e.terms() {
             let mag = c.abs();
             let sign = if c.is_negative() { Coef::int(-1) } else { Coef::one() };

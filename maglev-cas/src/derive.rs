@@ -25,6 +25,7 @@
 use std::fmt;
 
 use crate::coef::Coef;
+use crate::cse::{HashMap, HashSet};
 use crate::diff::{Partial, TimeDerivative};
 use crate::expr::{inertia_index, Context, Expander, Expr, Symbol};
 use crate::simplify::small_angle;
@@ -271,14 +272,18 @@ pub fn derive(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
     // Point kinematics: r + R p and r' + omega_I x (R p).
     let mut positions = Vec::with_capacity(n);
     let mut velocities = Vec::with_capacity(n);
-    let mut arms: Vec<([f64; 3], Vec3)> = Vec::new();
+    // Points at the same place share their arm, found by the position's bits (+ 0.0 makes
+    // -0 and 0 one place, as `==` does; a search through the arms made a geometry of 65 535
+    // points take minutes).
+    let mut arms: HashMap<[u64; 3], Vec3> = HashMap::default();
     for point in geometry.points() {
-        let arm = match arms.iter().find(|(p, _)| *p == point.position) {
-            Some((_, a)) => a.clone(),
+        let place = point.position.map(|x| (x + 0.0).to_bits());
+        let arm = match arms.get(&place) {
+            Some(a) => a.clone(),
             None => {
                 let a = mat_vec(&rotation_matrix, &constant_vector(point.position));
                 let a = define3(&mut ctx, &format!("arm_{}", point.name), a);
-                arms.push((point.position, a.clone()));
+                arms.insert(place, a.clone());
                 a
             }
         };
@@ -426,13 +431,12 @@ pub fn check(d: &Derivation) -> Result<(), CheckFailed> {
         }
     }
     let mut d_dt = TimeDerivative::new(ctx);
-    let mut checked: Vec<(&Vec3, &Vec3)> = Vec::new();
+    let mut checked: HashSet<(&Vec3, &Vec3)> = HashSet::default();
     for (p, (pos, vel)) in d.positions.iter().zip(&d.velocities).enumerate() {
         // Points at the same place have the same kinematics: check it once.
-        if checked.contains(&(pos, vel)) {
+        if !checked.insert((pos, vel)) {
             continue;
         }
-        checked.push((pos, vel));
         for k in 0..3 {
             let from_derivative = expander.expand(&d_dt.of(&pos[k]));
             if from_derivative != expander.expand(&vel[k]) {

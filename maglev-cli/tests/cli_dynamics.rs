@@ -343,7 +343,8 @@ fn conveyor_with_sensors(extra: usize) -> (Value, Vec<[f64; 3]>) {
 }
 
 /// The most points a geometry file may have, on the engine that takes any number: it answers
-/// (it took minutes, its CSE quadratic in the force points' distinct coefficients), and each
+/// (it took minutes, first from a CSE quadratic in the force points' distinct coefficients,
+/// then from searches through the points' arms and checked kinematics), and each
 /// point is where the body's pose puts it (upright, at O = (0, 2.5, 0.1): O + p).
 #[test]
 fn the_tape_engine_evaluates_a_geometry_of_the_most_points_a_file_may_have() {
