@@ -280,6 +280,77 @@ impl RunMetrics {
         names
     }
 
+    /// The metric columns of a line of vehicles, from each vehicle's name and the columns of
+    /// its run alone ([`RunMetrics::names`]): every vehicle's own columns with `.VEHICLE`
+    /// after them (`min_air_gap.front_left.lead`, `sperling_vertical.lead`,
+    /// `min_margin.lead`), vehicle by vehicle in the line's order; then the spans' peaks once
+    /// (the line's spans, under every vehicle); then `min_margin`, the smallest of the
+    /// vehicles'.
+    pub fn line_names(vehicles: &[(String, Vec<String>)]) -> Vec<String> {
+        let mut names: Vec<String> = vehicles
+            .iter()
+            .flat_map(|(vehicle, own)| {
+                own.iter()
+                    .filter(|name| !SPAN_METRICS.contains(&name.as_str()))
+                    .map(move |name| format!("{name}.{vehicle}"))
+            })
+            .collect();
+        names.extend(SPAN_METRICS.map(str::to_string));
+        names.push("min_margin".to_string());
+        names
+    }
+
+    /// The metrics of a line's run from its vehicles' (each vehicle's name and its
+    /// `RunOutput::metrics`), in the order of [`RunMetrics::line_names`]: the violations of
+    /// all, and the status of the vehicle that fared worst (stopped, interrupted, paused,
+    /// violations, completed).
+    pub fn of_line(vehicles: &[(String, RunMetrics)]) -> RunMetrics {
+        let own: Vec<(String, Vec<String>)> =
+            vehicles.iter().map(|(name, m)| (name.clone(), m.names.clone())).collect();
+        let mut values: Vec<f64> = vehicles
+            .iter()
+            .flat_map(|(_, m)| {
+                m.names
+                    .iter()
+                    .zip(&m.values)
+                    .filter(|(name, _)| !SPAN_METRICS.contains(&name.as_str()))
+                    .map(|(_, &value)| value)
+            })
+            .collect();
+        // The spans' peaks are the line's, the same in every vehicle's metrics.
+        let first = &vehicles.first().expect("a line has a vehicle").1;
+        values.extend(SPAN_METRICS.map(|span| {
+            first
+                .names
+                .iter()
+                .zip(&first.values)
+                .find(|(n, _)| *n == span)
+                .map_or(f64::NAN, |v| *v.1)
+        }));
+        let margin = |m: &RunMetrics| m.values.last().copied().unwrap_or(f64::NAN);
+        values.push(vehicles.iter().map(|(_, m)| margin(m)).fold(f64::NAN, f64::min));
+        let rank = |s: crate::RunStatus| {
+            use crate::RunStatus::*;
+            match s {
+                Completed => 0,
+                Violations => 1,
+                Paused => 2,
+                Interrupted => 3,
+                Stopped => 4,
+            }
+        };
+        RunMetrics {
+            names: RunMetrics::line_names(&own),
+            values,
+            violations: vehicles.iter().map(|(_, m)| m.violations).sum(),
+            status: vehicles
+                .iter()
+                .map(|(_, m)| m.status)
+                .max_by_key(|&s| rank(s))
+                .unwrap_or_default(),
+        }
+    }
+
     /// The SI unit of the metric column `name` (`m`, `A`, `V`, `s`, `m/s`, `m/s^2`; `-` for a
     /// ratio or an index), or `None` for a name that is not a metric's.
     pub fn unit(name: &str) -> Option<&'static str> {
@@ -371,9 +442,12 @@ mod tests {
     #[test]
     fn every_metric_has_a_unit() {
         let names = RunMetrics::names(&["front".into(), "rear".into()], &["load_on", "load_on"]);
-        for name in &names {
+        let line =
+            RunMetrics::line_names(&[("a".into(), names.clone()), ("b".into(), names.clone())]);
+        for name in names.iter().chain(&line) {
             assert!(RunMetrics::unit(name).is_some(), "`{name}` has no unit");
         }
+        assert_eq!(RunMetrics::unit("max_voltage.front.b"), Some("V"));
         assert_eq!(RunMetrics::unit("max_voltage.front"), Some("V"));
         assert_eq!(RunMetrics::unit("settling_time.load_on_2"), Some("s"));
         assert_eq!(RunMetrics::unit("speed"), None);

@@ -7,7 +7,10 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use maglev_geometry::{Document, PointKind};
-use maglev_sim::{Discard, RunControl, RunMetrics, RunStatus, Scenario, Simulation};
+use maglev_sim::{
+    is_line, Discard, Line, LineScenario, RowSink, RunControl, RunMetrics, RunStatus, Scenario,
+    Simulation,
+};
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
@@ -204,9 +207,55 @@ pub fn scenario_json(study: &Study, plan: &RunPlan) -> Result<Value, StudyError>
     Ok(scenario)
 }
 
+/// What one run of a study simulates: one vehicle, or a line of vehicles (a base scenario
+/// with `vehicles`).
+#[derive(Debug, Clone)]
+pub enum RunScenario {
+    /// A vehicle alone.
+    Vehicle(Box<Scenario>),
+    /// A line of vehicles on one guideway.
+    Line(LineScenario),
+}
+
+impl RunScenario {
+    /// The vehicle's scenario, or `None` for a line.
+    pub fn vehicle(&self) -> Option<&Scenario> {
+        match self {
+            RunScenario::Vehicle(s) => Some(s.as_ref()),
+            RunScenario::Line(_) => None,
+        }
+    }
+
+    /// The results' metric columns of a run of it: [`RunMetrics::names`] of the vehicle, or
+    /// [`RunMetrics::line_names`] of the line's vehicles.
+    pub fn metric_names(&self) -> Vec<String> {
+        fn of(scenario: &Scenario) -> Vec<String> {
+            let heads: Vec<String> = scenario
+                .geometry()
+                .points()
+                .iter()
+                .filter(|p| p.kind == PointKind::SupportMagnet)
+                .map(|p| p.name.clone())
+                .collect();
+            let events: Vec<&str> = scenario.timeline().iter().map(|e| e.kind.name()).collect();
+            RunMetrics::names(&heads, &events)
+        }
+        match self {
+            RunScenario::Vehicle(s) => of(s),
+            RunScenario::Line(line) => RunMetrics::line_names(
+                &line
+                    .vehicles()
+                    .iter()
+                    .map(|v| (v.name.clone(), of(&v.scenario)))
+                    .collect::<Vec<_>>(),
+            ),
+        }
+    }
+}
+
 /// The checked scenario of one run, read as if from the base scenario's file (its relative
 /// paths stay relative to it); errors name the run and, where one is to blame, the parameter.
-pub fn run_scenario(study: &Study, plan: &RunPlan) -> Result<Scenario, StudyError> {
+pub fn run_scenario(study: &Study, plan: &RunPlan) -> Result<RunScenario, StudyError> {
     checked_scenario(study, plan, &format!("run {}", plan.index), "")
 }
 
@@ -217,7 +266,7 @@ fn checked_scenario(
     plan: &RunPlan,
     what: &str,
     advice: &str,
-) -> Result<Scenario, StudyError> {
+) -> Result<RunScenario, StudyError> {
     let blame = |reason: String, field: Option<&str>| {
         let values: Vec<String> = study
             .parameters
@@ -233,7 +282,12 @@ fn checked_scenario(
     let json = scenario_json(study, plan).map_err(|e| blame(e.to_string(), None))?;
     let doc = Document::parse(&study.scenario_file, &json.to_string())
         .map_err(|e| blame(e.to_string(), None))?;
-    Scenario::from_document(&doc).map_err(|mut e| {
+    let checked = if is_line(&doc) {
+        LineScenario::from_document(&doc).map(RunScenario::Line)
+    } else {
+        Scenario::from_document(&doc).map(|s| RunScenario::Vehicle(Box::new(s)))
+    };
+    checked.map_err(|mut e| {
         // A place in the base scenario's file would be one in the run's edited copy of it, a
         // line of JSON that is nowhere on disk; the field names the spot.
         if e.file == study.scenario_file {
@@ -282,19 +336,9 @@ fn jq_to_pointer(path: &str) -> String {
 pub fn schema(study: &Study) -> Result<Schema, StudyError> {
     let design = Design::new(study)?;
     let base = run_scenario(study, &design.run(0))?;
-    let heads: Vec<String> = base
-        .geometry()
-        .points()
-        .iter()
-        .filter(|p| p.kind == PointKind::SupportMagnet)
-        .map(|p| p.name.clone())
-        .collect();
     Ok(Schema {
         parameters: study.parameters.iter().map(|p| p.column.clone()).collect(),
-        metrics: RunMetrics::names(
-            &heads,
-            &base.timeline().iter().map(|e| e.kind.name()).collect::<Vec<_>>(),
-        ),
+        metrics: base.metric_names(),
     })
 }
 
@@ -347,8 +391,10 @@ pub fn input_digests(study: &Study) -> Value {
     use sha2::Digest;
     let base = study.scenario_file.parent().unwrap_or(Path::new("."));
     let mut digests = serde_json::Map::new();
-    for (field, path) in crate::study::files_read(&study.scenario) {
-        let Some(path) = path.as_str() else { continue };
+    for (field, pointer) in crate::study::files_read(&study.scenario) {
+        let Some(path) = study.scenario.pointer(&pointer).and_then(|p| p.as_str()) else {
+            continue;
+        };
         let digest = std::fs::read(base.join(path)).ok().map(|bytes| {
             sha2::Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect::<String>()
         });
@@ -390,22 +436,57 @@ pub fn measure(
         run: plan.index,
         message: format!("{}: run {}: {e}", study.file.display(), plan.index),
     };
-    let mut sim = Simulation::new(&scenario).map_err(|e| StudyError::InvalidRun {
+    let invalid = |e: &dyn std::fmt::Display| StudyError::InvalidRun {
         run: plan.index,
         message: format!("{}: run {}: {e}", study.file.display(), plan.index),
-    })?;
+    };
     let control = RunControl::new();
-    let output = match series {
-        None => sim.run(&mut Discard, &control),
-        Some(dir) => {
-            let mut writer = SeriesWriter::new(dir, plan.index);
-            let output = sim.run(&mut writer, &control);
-            writer.finish().map_err(|e| failed(&e))?;
-            output
+    let m = match &scenario {
+        RunScenario::Vehicle(scenario) => {
+            let mut sim = Simulation::new(scenario).map_err(|e| invalid(&e))?;
+            let output = match series {
+                None => sim.run(&mut Discard, &control),
+                Some(dir) => {
+                    let mut writer = SeriesWriter::new(dir, plan.index);
+                    let output = sim.run(&mut writer, &control);
+                    writer.finish().map_err(|e| failed(&e))?;
+                    output
+                }
+            }
+            .map_err(|e| failed(&e))?;
+            output.metrics
         }
-    }
-    .map_err(|e| failed(&e))?;
-    let m = output.metrics;
+        RunScenario::Line(line) => {
+            let mut run = Line::new(line).map_err(|e| invalid(&e))?;
+            let count = line.vehicles().len();
+            let output = match series {
+                None => {
+                    let mut discards: Vec<Discard> = (0..count).map(|_| Discard).collect();
+                    let mut sinks: Vec<&mut dyn RowSink> =
+                        discards.iter_mut().map(|d| d as _).collect();
+                    run.run(&mut sinks, &control)
+                }
+                Some(dir) => {
+                    let mut writers: Vec<SeriesWriter> = line
+                        .vehicles()
+                        .iter()
+                        .map(|v| SeriesWriter::of_vehicle(dir, plan.index, &v.name))
+                        .collect();
+                    let mut sinks: Vec<&mut dyn RowSink> =
+                        writers.iter_mut().map(|w| w as _).collect();
+                    let output = run.run(&mut sinks, &control);
+                    for writer in writers {
+                        writer.finish().map_err(|e| failed(&e))?;
+                    }
+                    output
+                }
+            }
+            .map_err(|e| failed(&e))?;
+            let vehicles: Vec<(String, RunMetrics)> =
+                output.vehicles.into_iter().map(|(name, o)| (name, o.metrics)).collect();
+            RunMetrics::of_line(&vehicles)
+        }
+    };
     let min_margin = *m.values.last().expect("min_margin is last");
     let margin_kept = study.limits.min_gap_margin.is_none_or(|limit| min_margin >= limit);
     Ok(ResultRow {
@@ -832,9 +913,10 @@ pub fn show(dir: &Path, index: u64, file: &Path) -> Result<(), StudyError> {
                 Value::from(std::fs::canonicalize(&joined).unwrap_or(joined).display().to_string());
         }
     };
-    absolute(&mut scenario["geometry"]);
-    if let Some(table) = scenario.get_mut("magnet").and_then(|m| m.get_mut("table")) {
-        absolute(table);
+    for (_, pointer) in crate::study::files_read(&scenario) {
+        if let Some(field) = scenario.pointer_mut(&pointer) {
+            absolute(field);
+        }
     }
     std::fs::write(file, crate::pretty(&scenario))
         .map_err(|e| StudyError::Files(format!("cannot write {}: {e}", file.display())))

@@ -25,7 +25,7 @@ pub use design::{Design, Extreme, RunPlan, MAX_LATIN_HYPERCUBE_RUNS};
 pub use error::StudyError;
 pub use execute::{
     check_extremes, measure, merge, run_scenario, run_study, scenario_json, schema, show,
-    study_from_record, study_record, Options, Outcome, Shard, MAX_JOBS,
+    study_from_record, study_record, Options, Outcome, RunScenario, Shard, MAX_JOBS,
 };
 pub use maglev_sim::RunMetrics;
 pub use pointer::set_value as set_pointer;

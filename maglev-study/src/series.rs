@@ -41,6 +41,16 @@ impl SeriesWriter {
         }
     }
 
+    /// A writer of the rows of vehicle `name` of a line in run `run`, into
+    /// `run-NNNNNN.NAME.parquet` of the dataset directory `dir` (the vehicles of a line have
+    /// columns of their own).
+    pub fn of_vehicle(dir: &Path, run: u64, name: &str) -> SeriesWriter {
+        SeriesWriter {
+            path: dir.join(format!("run-{run:06}.{name}.parquet")),
+            ..SeriesWriter::new(dir, run)
+        }
+    }
+
     fn flush_group(&mut self) -> io::Result<()> {
         let rows = self.columns.first().map_or(0, Vec::len);
         let Some(writer) = self.writer.as_mut() else { return Ok(()) };

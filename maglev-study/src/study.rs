@@ -316,13 +316,23 @@ impl Study {
 
 /// The files a scenario reads besides itself, by the field that names them (relative to the
 /// scenario file, unless absolute): its `geometry`, its magnet's `table` and its rails'
-/// measured profile.
-pub(crate) fn files_read(scenario: &serde_json::Value) -> [(&'static str, &serde_json::Value); 3] {
-    [
-        ("geometry", &scenario["geometry"]),
-        ("magnet.table", &scenario["magnet"]["table"]),
-        ("guideway.irregularity.profile", &scenario["guideway"]["irregularity"]["profile"]),
+/// measured profile; a line's vehicles' own `geometry` and `magnet.table` too
+/// (`vehicles[1].geometry`). Each with its JSON Pointer, for editing.
+pub(crate) fn files_read(scenario: &serde_json::Value) -> Vec<(String, String)> {
+    let mut fields: Vec<(String, String)> = [
+        ("geometry", "/geometry"),
+        ("magnet.table", "/magnet/table"),
+        ("guideway.irregularity.profile", "/guideway/irregularity/profile"),
     ]
+    .map(|(name, pointer)| (name.to_string(), pointer.to_string()))
+    .into();
+    let vehicles = scenario.get("vehicles").and_then(serde_json::Value::as_array);
+    for i in 0..vehicles.map_or(0, Vec::len) {
+        fields.push((format!("vehicles[{i}].geometry"), format!("/vehicles/{i}/geometry")));
+        fields.push((format!("vehicles[{i}].magnet.table"), format!("/vehicles/{i}/magnet/table")));
+    }
+    fields.retain(|(_, pointer)| scenario.pointer(pointer).is_some());
+    fields
 }
 
 /// Refuses a base scenario whose geometry, magnet table or rail profile is not a regular file: every run
@@ -333,8 +343,8 @@ fn refuse_files_read_once(
     scenario: &serde_json::Value,
 ) -> Result<(), InputError> {
     let base = scenario_file.parent().unwrap_or(Path::new("."));
-    for (field, path) in files_read(scenario) {
-        let Some(path) = path.as_str() else { continue };
+    for (field, pointer) in files_read(scenario) {
+        let Some(path) = scenario.pointer(&pointer).and_then(|p| p.as_str()) else { continue };
         if let Ok(metadata) = std::fs::metadata(base.join(path)) {
             if !metadata.is_file() {
                 return Err(InputError::new(

@@ -374,7 +374,9 @@ fn a_default_the_base_scenario_leaves_out_can_be_varied() {
     let d = Design::new(&s).unwrap();
     maglev_study::check_extremes(&s, &d).unwrap();
     let gaps: Vec<f64> = (0..2)
-        .map(|i| maglev_study::run_scenario(&s, &d.run(i)).unwrap().stops().lower_gap)
+        .map(|i| {
+            maglev_study::run_scenario(&s, &d.run(i)).unwrap().vehicle().unwrap().stops().lower_gap
+        })
         .collect();
     assert_eq!(gaps, [0.0035, 0.0045]);
     let s = study(r#"[ { "path": "/stopz/lower_gap", "values": [0.0035] } ]"#, r#""grid""#);
@@ -452,7 +454,7 @@ fn integer_parameters_are_drawn_as_whole_numbers() {
     assert!(runs.iter().all(|v| v[1].fract() == 0.0 && (1.0..=4.0).contains(&v[1])));
     assert!(runs.iter().any(|v| v[2].fract() != 0.0), "others stay as drawn");
     let scenario = maglev_study::run_scenario(&s, &d.run(7)).unwrap();
-    assert_eq!(scenario.seed(), runs[7][0] as u64);
+    assert_eq!(scenario.vehicle().unwrap().seed(), runs[7][0] as u64);
     let e = study_error(
         r#"[ { "path": "/integrator/steps_per_sample", "values": [1, 2.5], "integer": true } ]"#,
         r#""grid""#,
