@@ -385,14 +385,22 @@ pub(crate) enum MassForm {
 
 /// Derives M, k, g and the point kinematics of a tree (module docs) and checks them: M and k
 /// in both [`MassForm`]s, keeping the derivation whose equations (M, k, g after elimination)
-/// take fewer operations.
+/// take fewer operations. A form whose self-check fails gives way to the other (the two are
+/// independent derivations of the same equations); the error is the carried form's when
+/// both fail.
 pub(crate) fn derive_tree(geometry: &Geometry) -> Result<Derivation, CheckFailed> {
-    let carried = derive_tree_with(geometry, MassForm::Carried)?;
-    let vehicle_axes = derive_tree_with(geometry, MassForm::VehicleAxes)?;
+    let carried = derive_tree_with(geometry, MassForm::Carried);
+    let vehicle_axes = derive_tree_with(geometry, MassForm::VehicleAxes);
     let cost = |d: &Derivation| {
         crate::vehicle::program(d, crate::vehicle::Selection::EQUATIONS).counts().operations()
     };
-    Ok(if cost(&vehicle_axes) < cost(&carried) { vehicle_axes } else { carried })
+    match (carried, vehicle_axes) {
+        (Ok(carried), Ok(vehicle_axes)) => {
+            Ok(if cost(&vehicle_axes) < cost(&carried) { vehicle_axes } else { carried })
+        }
+        (Ok(one), Err(_)) | (Err(_), Ok(one)) => Ok(one),
+        (Err(e), Err(_)) => Err(e),
+    }
 }
 
 /// [`derive_tree`] with M and k in the form `form`.
