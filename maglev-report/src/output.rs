@@ -285,14 +285,7 @@ pub fn line_summary(line: &maglev_sim::LineScenario, out: &maglev_sim::LineOutpu
     use maglev_sim::RunStatus;
     let statuses: Vec<RunStatus> = out.vehicles.iter().map(|(_, o)| o.status()).collect();
     // The line's status is its worst vehicle's.
-    let rank = |s: &RunStatus| match s {
-        RunStatus::Completed => 0,
-        RunStatus::Violations => 1,
-        RunStatus::Paused => 2,
-        RunStatus::Interrupted => 3,
-        RunStatus::Stopped => 4,
-    };
-    let status = statuses.iter().max_by_key(|s| rank(s)).copied().unwrap_or_default();
+    let status = statuses.iter().copied().max_by_key(|s| s.severity()).unwrap_or_default();
     let vehicles: Vec<Value> = out
         .vehicles
         .iter()

@@ -35,8 +35,9 @@ impl TableFile {
             let series = path.join("series");
             let hint = if series.is_dir() {
                 format!(
-                    "; a study's series are files of its own: {}",
-                    series.join("run-000000.parquet").display()
+                    "; a study's series are files of its own: {} (a line's vehicle's: {})",
+                    series.join("run-000000.parquet").display(),
+                    series.join("VEHICLE").join("run-000000.parquet").display()
                 )
             } else {
                 String::new()

@@ -55,7 +55,8 @@ pub(crate) struct Metrics {
     heads: Vec<HeadWatch>,
 }
 
-/// One run's metrics, in the order of [`RunMetrics::names`], as `RunOutput::metrics` carries them.
+/// One run's metrics, in the order of [`RunMetrics::names`], as `RunOutput::metrics` carries them
+/// (a line's, joined by [`RunMetrics::of_line`], in the order of [`RunMetrics::line_names`]).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct RunMetrics {
     /// The metrics' names.
@@ -302,8 +303,8 @@ impl RunMetrics {
 
     /// The metrics of a line's run from its vehicles' (each vehicle's name and its
     /// `RunOutput::metrics`), in the order of [`RunMetrics::line_names`]: the violations of
-    /// all, and the status of the vehicle that fared worst (stopped, interrupted, paused,
-    /// violations, completed).
+    /// all (a divergence of the spans, which is every vehicle's, counts once per vehicle), and
+    /// the status of the vehicle that fared worst ([`RunStatus::severity`](crate::RunStatus::severity)).
     pub fn of_line(vehicles: &[(String, RunMetrics)]) -> RunMetrics {
         let own: Vec<(String, Vec<String>)> =
             vehicles.iter().map(|(name, m)| (name.clone(), m.names.clone())).collect();
@@ -329,16 +330,6 @@ impl RunMetrics {
         }));
         let margin = |m: &RunMetrics| m.values.last().copied().unwrap_or(f64::NAN);
         values.push(vehicles.iter().map(|(_, m)| margin(m)).fold(f64::NAN, f64::min));
-        let rank = |s: crate::RunStatus| {
-            use crate::RunStatus::*;
-            match s {
-                Completed => 0,
-                Violations => 1,
-                Paused => 2,
-                Interrupted => 3,
-                Stopped => 4,
-            }
-        };
         RunMetrics {
             names: RunMetrics::line_names(&own),
             values,
@@ -346,7 +337,7 @@ impl RunMetrics {
             status: vehicles
                 .iter()
                 .map(|(_, m)| m.status)
-                .max_by_key(|&s| rank(s))
+                .max_by_key(|s| s.severity())
                 .unwrap_or_default(),
         }
     }
@@ -436,7 +427,7 @@ const HEAD_METRICS: [&str; 8] = [
 
 #[cfg(test)]
 mod tests {
-    use super::RunMetrics;
+    use super::{RunMetrics, SPAN_METRICS};
 
     /// Every metric column has a unit (a metric added without one would draw unlabelled).
     #[test]
@@ -448,6 +439,55 @@ mod tests {
             assert!(RunMetrics::unit(name).is_some(), "`{name}` has no unit");
         }
         assert_eq!(RunMetrics::unit("max_voltage.front.b"), Some("V"));
+    }
+
+    /// A line's columns and values: each vehicle's own under its name (vehicles of different
+    /// heads and timelines), the spans' once from the line, the smallest margin, the worst
+    /// status and the violations of all.
+    #[test]
+    fn a_lines_metrics_are_its_vehicles_by_name() {
+        use crate::RunStatus;
+        let metrics = |heads: &[&str], events: &[&str], status, violations| {
+            let heads: Vec<String> = heads.iter().map(|h| h.to_string()).collect();
+            let names = RunMetrics::names(&heads, events);
+            // Each value says whose it is: a hash of the vehicle's first head and the column.
+            let values = (0..names.len()).map(|k| (heads[0].len() * 1000 + k) as f64).collect();
+            RunMetrics { names, values, violations, status }
+        };
+        let mut a = metrics(&["front", "rear"], &["load_on"], RunStatus::Completed, 0);
+        let mut b = metrics(&["middle"], &["load_on", "load_off"], RunStatus::Violations, 2);
+        let spans = SPAN_METRICS;
+        for m in [&mut a, &mut b] {
+            for (n, span) in spans.iter().enumerate() {
+                let k = m.names.iter().position(|name| name == span).unwrap();
+                m.values[k] = 0.5 + n as f64; // the line's spans, the same in every vehicle's
+            }
+        }
+        let line = RunMetrics::of_line(&[("a".into(), a.clone()), ("b".into(), b.clone())]);
+        assert_eq!(line.names.len(), line.values.len());
+        assert_eq!(
+            line.names,
+            RunMetrics::line_names(&[("a".into(), a.names.clone()), ("b".into(), b.names.clone())])
+        );
+        let value = |name: &str| line.values[line.names.iter().position(|n| n == name).unwrap()];
+        for (vehicle, own) in [("a", &a), ("b", &b)] {
+            for (name, &v) in own.names.iter().zip(&own.values) {
+                if spans.contains(&name.as_str()) {
+                    assert!(!line.names.contains(&format!("{name}.{vehicle}")), "{name}");
+                    continue;
+                }
+                assert_eq!(value(&format!("{name}.{vehicle}")), v, "{name}.{vehicle}");
+            }
+        }
+        for (n, span) in spans.iter().enumerate() {
+            assert_eq!(value(span), 0.5 + n as f64);
+        }
+        let margins = [a.values.last().unwrap(), b.values.last().unwrap()];
+        assert_eq!(value("min_margin"), margins[0].min(*margins[1]));
+        assert_eq!(line.names.last().unwrap(), "min_margin");
+        assert_eq!((line.status, line.violations), (RunStatus::Violations, 2));
+        assert!(line.names.contains(&"settling_time.load_off.b".to_string()));
+        assert!(!line.names.contains(&"settling_time.load_off.a".to_string()));
         assert_eq!(RunMetrics::unit("max_voltage.front"), Some("V"));
         assert_eq!(RunMetrics::unit("settling_time.load_on_2"), Some("s"));
         assert_eq!(RunMetrics::unit("speed"), None);

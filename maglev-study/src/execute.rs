@@ -168,7 +168,8 @@ pub struct Options {
     pub shard: Shard,
     /// Continue a study killed before it finished (its journal in `out`).
     pub resume: bool,
-    /// Also write every run's time series, into `out/series/run-NNNNNN.parquet`.
+    /// Also write every run's time series, into `out/series/run-NNNNNN.parquet` (a line's
+    /// vehicles' into `out/series/VEHICLE/run-NNNNNN.parquet`).
     pub keep_series: bool,
 }
 

@@ -1,5 +1,5 @@
-//! `--keep-series`: every run's time series as one file of a Parquet dataset, rows streamed in
-//! row groups so that a long run does not sit in memory.
+//! `--keep-series`: every run's time series as one file of a Parquet dataset (a line's: one
+//! dataset per vehicle), rows streamed in row groups so that a long run does not sit in memory.
 
 use std::fs::File;
 use std::io;
@@ -16,7 +16,8 @@ use parquet::schema::types::Type;
 /// Rows per row group.
 const GROUP_ROWS: usize = 16_384;
 
-/// Writes one run's rows to `series/run-NNNNNN.parquet`: a column `run`, then the time series'
+/// Writes one run's rows to `series/run-NNNNNN.parquet` (a line's vehicle's to
+/// `series/VEHICLE/run-NNNNNN.parquet`): a column `run`, then the time series'
 /// columns under their CSV names (docs/formats.md), all DOUBLE but `run` (INT64).
 pub struct SeriesWriter {
     path: PathBuf,
@@ -42,13 +43,11 @@ impl SeriesWriter {
     }
 
     /// A writer of the rows of vehicle `name` of a line in run `run`, into
-    /// `run-NNNNNN.NAME.parquet` of the dataset directory `dir` (the vehicles of a line have
-    /// columns of their own).
+    /// `NAME/run-NNNNNN.parquet` of the dataset directory `dir`: each vehicle's files are a
+    /// dataset of their own, in its columns (the vehicles of a line need not have the same).
+    /// The vehicle's directory is made when its first rows begin.
     pub fn of_vehicle(dir: &Path, run: u64, name: &str) -> SeriesWriter {
-        SeriesWriter {
-            path: dir.join(format!("run-{run:06}.{name}.parquet")),
-            ..SeriesWriter::new(dir, run)
-        }
+        SeriesWriter::new(&dir.join(name), run)
     }
 
     fn flush_group(&mut self) -> io::Result<()> {
@@ -109,6 +108,9 @@ impl RowSink for SeriesWriter {
                 .set_created_by(format!("maglev {}", env!("CARGO_PKG_VERSION")))
                 .build(),
         );
+        if let Some(dir) = self.path.parent() {
+            std::fs::create_dir_all(dir)?;
+        }
         let file = File::create(&self.path)?;
         self.writer = Some(SerializedFileWriter::new(file, schema, properties).map_err(to_io)?);
         self.columns = vec![Vec::with_capacity(GROUP_ROWS); columns.len()];

@@ -151,7 +151,7 @@ pub struct Parameter {
     pub path: String,
     /// Its column in the results: the study file's `name`, else the path.
     pub column: String,
-    /// Whole numbers only (`integer`; `/seed` by default).
+    /// Whole numbers only (`integer`; by default for `/seed` and every path ending in `/seed`).
     pub integer: bool,
     /// Its values.
     pub values: Values,
@@ -259,7 +259,8 @@ impl Study {
                     .child("name")
                     .error(format!("the column `{column}` is named twice")));
             }
-            let integer = p.integer.unwrap_or(p.path == "/seed");
+            // A line's vehicle's own seed (`/vehicles/1/seed`) is a seed too.
+            let integer = p.integer.unwrap_or(p.path == "/seed" || p.path.ends_with("/seed"));
             if let (true, Values::List(list)) = (integer, &values) {
                 if let Some(x) = list.iter().find(|x| x.fract() != 0.0) {
                     return Err(at.error(format!(

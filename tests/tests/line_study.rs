@@ -124,7 +124,8 @@ fn a_line_studied_has_each_vehicles_metrics_which_on_rigid_rails_are_its_own_alo
                 "run {}: {name}.trail = {trail}, alone {expected}",
                 row.run
             );
-            trail_differs |= !same(trail, lead);
+            // The noise differs by more than the integration: a mix-up would show.
+            trail_differs |= !close(trail, lead);
         }
     }
     assert!(trail_differs, "the trail's metrics are the lead's");
@@ -139,7 +140,7 @@ fn a_line_studied_has_each_vehicles_metrics_which_on_rigid_rails_are_its_own_alo
     // --keep-series: each vehicle's rows in a file of its own.
     for run in 0..2 {
         for name in ["lead", "trail"] {
-            let file = dir.join(format!("line/out/series/run-{run:06}.{name}.parquet"));
+            let file = dir.join(format!("line/out/series/{name}/run-{run:06}.parquet"));
             assert!(std::fs::metadata(&file).is_ok_and(|m| m.len() > 0), "{}", file.display());
         }
     }

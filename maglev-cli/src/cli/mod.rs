@@ -289,7 +289,7 @@ struct StudyArgs {
     #[arg(long)]
     resume: bool,
     /// Also write every run's time series: DIR/series/run-NNNNNN.parquet, one Parquet dataset
-    /// with a `run` column.
+    /// with a `run` column (a line's: DIR/series/VEHICLE/run-NNNNNN.parquet, one per vehicle).
     #[arg(long)]
     keep_series: bool,
     /// No progress bar and no closing line.

@@ -130,6 +130,18 @@ impl RunStatus {
             RunStatus::Stopped => "stopped",
         }
     }
+
+    /// How badly a run fared, for the status of several (a line's is its worst vehicle's):
+    /// completed 0, violations 1, paused 2, interrupted 3, stopped 4.
+    pub fn severity(self) -> u8 {
+        match self {
+            RunStatus::Completed => 0,
+            RunStatus::Violations => 1,
+            RunStatus::Paused => 2,
+            RunStatus::Interrupted => 3,
+            RunStatus::Stopped => 4,
+        }
+    }
 }
 
 impl std::fmt::Display for RunStatus {
