@@ -110,20 +110,17 @@ fn a_line_studied_has_each_vehicles_metrics_which_on_rigid_rails_are_its_own_alo
             let close = |got: f64, alone: f64| {
                 same(got, alone) || (got - alone).abs() <= 1e-6 * alone.abs().max(1e-3)
             };
-            let lead = row.metrics[column(&format!("{name}.lead"))];
-            let expected = alone_row.metrics[k];
-            assert!(
-                close(lead, expected),
-                "run {}: {name}.lead = {lead}, alone {expected}",
-                row.run
-            );
-            let trail = row.metrics[column(&format!("{name}.trail"))];
-            let expected = trail_alone.metrics[k];
-            assert!(
-                close(trail, expected),
-                "run {}: {name}.trail = {trail}, alone {expected}",
-                row.run
-            );
+            let [lead, trail] =
+                [("lead", alone_row), ("trail", trail_alone)].map(|(vehicle, alone)| {
+                    let got = row.metrics[column(&format!("{name}.{vehicle}"))];
+                    let expected = alone.metrics[k];
+                    assert!(
+                        close(got, expected),
+                        "run {}: {name}.{vehicle} = {got}, alone {expected}",
+                        row.run
+                    );
+                    got
+                });
             // The noise differs by more than the integration: a mix-up would show.
             trail_differs |= !close(trail, lead);
         }
