@@ -433,14 +433,13 @@ pub fn measure(
     })?;
     // The run gathers its metrics as it goes; the rows go to the series file, if any, and are
     // not kept.
-    let failed = |e: &dyn std::fmt::Display| StudyError::Run {
-        run: plan.index,
-        message: format!("{}: run {}: {e}", study.file.display(), plan.index),
-    };
-    let invalid = |e: &dyn std::fmt::Display| StudyError::InvalidRun {
-        run: plan.index,
-        message: format!("{}: run {}: {e}", study.file.display(), plan.index),
-    };
+    let message =
+        |e: &dyn std::fmt::Display| format!("{}: run {}: {e}", study.file.display(), plan.index);
+    // A run that could not be set up is invalid; one that failed on the way is a failed run.
+    let invalid =
+        |e: &dyn std::fmt::Display| StudyError::InvalidRun { run: plan.index, message: message(e) };
+    let failed =
+        |e: &dyn std::fmt::Display| StudyError::Run { run: plan.index, message: message(e) };
     let control = RunControl::new();
     let m = match &scenario {
         RunScenario::Vehicle(scenario) => {

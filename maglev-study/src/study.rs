@@ -259,8 +259,8 @@ impl Study {
                     .child("name")
                     .error(format!("the column `{column}` is named twice")));
             }
-            // A line's vehicle's own seed (`/vehicles/1/seed`) is a seed too.
-            let integer = p.integer.unwrap_or(p.path == "/seed" || p.path.ends_with("/seed"));
+            // `/seed`, and a line's vehicle's own (`/vehicles/1/seed`).
+            let integer = p.integer.unwrap_or(p.path.ends_with("/seed"));
             if let (true, Values::List(list)) = (integer, &values) {
                 if let Some(x) = list.iter().find(|x| x.fract() != 0.0) {
                     return Err(at.error(format!(
