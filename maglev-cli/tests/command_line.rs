@@ -127,6 +127,7 @@ fn a_second_run_replaces_the_first_whole_and_never_mixes_with_a_running_one() {
         maglev(&["run", figures.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
     assert_eq!(code, 0, "{stderr}");
     assert!(out.join("air_gaps.svg").is_file());
+    assert!(!out.join("rail_deflection.svg").exists(), "rigid rails do not deflect");
     // The same DIR again, now without figures: the first run's figures are gone.
     let plain = short_scenario(&dir, "none");
     let (code, _, stderr) =

@@ -51,6 +51,7 @@ fn a_line_writes_a_directory_per_vehicle_and_its_summary() {
         .collect();
     assert_eq!(names, ["first", "second"]);
     assert!(summary["spans"]["peak_deflection"]["value"].as_f64().unwrap() > 1e-6);
+    assert!(!out.join("line.svg").exists(), "no figures asked for, none drawn");
     for name in names {
         // What a run of the vehicle alone writes: its columns, its summary.
         let csv = std::fs::read_to_string(out.join(name).join("timeseries.csv")).unwrap();
@@ -74,6 +75,32 @@ fn a_line_writes_a_directory_per_vehicle_and_its_summary() {
     let (code, _, stderr) = maglev(&args);
     assert_eq!(code, 1);
     assert!(stderr.contains("holds `first`") && stderr.contains("refusing"), "{stderr}");
+}
+
+/// With figures, the line's own figure beside the vehicles' directories, naming every vehicle,
+/// and in each vehicle's the rails' deflection under its magnets.
+#[test]
+fn a_line_with_figures_draws_the_line_and_the_rails_under_each_vehicle() {
+    let dir = temp_dir("line-figures");
+    let file = shortened(&dir, 1.6, 2);
+    let mut line: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    line["figures"] = "straight_ride".into();
+    std::fs::write(&file, serde_json::to_string_pretty(&line).unwrap()).unwrap();
+    let out = dir.join("out");
+    let (code, stdout, stderr) =
+        maglev(&["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains(&format!("wrote {}", out.join("line.png").display())), "{stdout}");
+    assert!(out.join("line.png").is_file());
+    let svg = std::fs::read_to_string(out.join("line.svg")).unwrap();
+    for text in ["track position [m]", "air gap [mm]", "rail deflection [µm]", "first", "second"] {
+        assert!(svg.contains(text), "line.svg lacks {text:?}");
+    }
+    for name in ["first", "second"] {
+        let svg = std::fs::read_to_string(out.join(name).join("rail_deflection.svg")).unwrap();
+        assert!(svg.contains("front left") && svg.contains("rear right"), "{name}");
+    }
 }
 
 #[test]

@@ -37,7 +37,7 @@ pub const MAX_FIGURE_VALUES: f64 = 2e7;
 /// [`EXACT_ROWS`]; beyond, per bucket (at most twice [`MIN_BUCKETS`], and as many again for the
 /// zoom window) the first and last row and two per drawn column, and an open bucket of
 /// 4 096 rows. It does not grow with the run's length: the straight ride's figures of the
-/// conveyor (at most 24 columns) keep at most 2.6 M numbers however long it runs. It grows with
+/// conveyor on rigid rails (25 columns) keep at most 2.8 M numbers however long it runs. It grows with
 /// the drawn columns squared: figures of thousands of heads are refused.
 pub fn figure_memory_bound(figures: Figures, rows: f64, points: usize) -> f64 {
     let (vehicle, per_point) = figure_quantities(figures);
@@ -57,12 +57,23 @@ pub fn figure_quantities(figures: Figures) -> (Vec<Quantity>, Vec<Quantity>) {
         Figures::None => (Vec::new(), Vec::new()),
         // A tree's joint coordinates and its carriage's vertical acceleration too, where the
         // run records them (`plot::multibody_figures`).
+        // With either set, on flexible spans, the rails' deflections
+        // (`plot::rail_deflection_figures`), and the track position a line's figure draws
+        // (`plot::line_figures`).
         Figures::StraightRide => (
-            vec![Time, Acceleration, Speed, VerticalAcceleration],
-            vec![AirGap, CurrentLinkage, Voltage, LiftForce, JointCoordinate],
+            vec![Time, Acceleration, Speed, VerticalAcceleration, TrackPosition],
+            vec![
+                AirGap,
+                CurrentLinkage,
+                Voltage,
+                LiftForce,
+                JointCoordinate,
+                RailDeflection,
+                RailLateralDeflection,
+            ],
         ),
         Figures::CurveRide => (
-            vec![Time, X, Y, Gamma, MassCentreX, MassCentreY, VerticalAcceleration],
+            vec![Time, X, Y, Gamma, MassCentreX, MassCentreY, VerticalAcceleration, TrackPosition],
             vec![
                 AirGap,
                 LateralOffset,
@@ -72,6 +83,8 @@ pub fn figure_quantities(figures: Figures) -> (Vec<Quantity>, Vec<Quantity>) {
                 PointX,
                 PointY,
                 JointCoordinate,
+                RailDeflection,
+                RailLateralDeflection,
             ],
         ),
     }
@@ -422,11 +435,13 @@ mod tests {
 
     #[test]
     fn the_memory_bound_holds_for_a_long_run_and_refuses_thousands_of_heads() {
-        // The conveyor's straight-ride figures draw at most 4 + 5 x 4 columns.
+        // The conveyor's straight-ride figures draw at most 5 + 7 x 4 columns (a bound: of
+        // the 7 per point, a magnet has no joint coordinate, nor rail deflections on rigid
+        // rails).
         let bound = figure_memory_bound(Figures::StraightRide, 3.6e6, 4);
-        assert_eq!(bound, (2048.0 * 50.0 + 4096.0) * 24.0);
+        assert_eq!(bound, (2048.0 * 68.0 + 4096.0) * 33.0);
         assert_eq!(bound, figure_memory_bound(Figures::StraightRide, 3.6e9, 4));
-        assert_eq!(figure_memory_bound(Figures::StraightRide, 1000.0, 4), 1000.0 * 24.0);
+        assert_eq!(figure_memory_bound(Figures::StraightRide, 1000.0, 4), 1000.0 * 33.0);
         assert_eq!(figure_memory_bound(Figures::None, 3.6e6, 4), 0.0);
         assert!(figure_memory_bound(Figures::StraightRide, 1001.0, 20_000) > MAX_FIGURE_VALUES);
     }

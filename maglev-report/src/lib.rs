@@ -32,10 +32,11 @@ pub use linear::{bode_frequencies, linear_model_json, npz, write_linear_model};
 pub use output::{csv, line_summary, summary, write_run, CsvWriter, RunWriter, SETTLING_BAND};
 pub use plot::{
     curve_ride_figures, curve_ride_figures_with, default_closeups, downsample_min_max, format_tick,
-    guideway_polylines, magnet_figures, multibody_figures, nice_axis, nice_range, nice_ticks,
-    straight_ride_figures, straight_ride_figures_with, tick_step, Axis, Cell, CloseUp, Color,
-    CurveRideOptions, Figure, FigureGrid, Focus, Legend, LineStyle, Polyline, RectMark, Series,
-    Step, StraightRideOptions, Style,
+    guideway_polylines, line_figure, line_figures, magnet_figures, multibody_figures, nice_axis,
+    nice_range, nice_ticks, rail_deflection_figures, straight_ride_figures,
+    straight_ride_figures_with, tick_step, Axis, Cell, CloseUp, Color, CurveRideOptions, Figure,
+    FigureGrid, Focus, Legend, LineStyle, Polyline, RectMark, Series, Step, StraightRideOptions,
+    Style,
 };
 pub use plot::{suspension_figures, MeasureError, RideMeasures};
 pub use scope::{scope, Layout, ScopeError, ScopeFigure, ScopeRequest};

@@ -379,8 +379,19 @@ impl<'a> RunWriter<'a> {
     /// ([`plot::straight_ride_figures_with`]); the curve ride gets Figs. 16-17, yaw, lateral
     /// offsets and air gaps ([`plot::curve_ride_figures_with`]) and the per-magnet figures
     /// ([`plot::magnet_figures`]), but none of the straight ride's zooms. A vehicle with joints
-    /// also gets its joint deflections and vertical acceleration ([`plot::multibody_figures`]).
-    pub fn finish(mut self, out: &RunOutput) -> io::Result<Vec<PathBuf>> {
+    /// also gets its joint deflections and vertical acceleration ([`plot::multibody_figures`]),
+    /// and a run on flexible spans the rails' deflection under its magnets
+    /// ([`plot::rail_deflection_figures`]).
+    pub fn finish(self, out: &RunOutput) -> io::Result<Vec<PathBuf>> {
+        Ok(self.finish_with_figure_rows(out)?.0)
+    }
+
+    /// [`RunWriter::finish`], and the rows the figures were drawn from (empty with `figures`
+    /// `none`): what a line's own figure ([`plot::line_figures`]) draws of this vehicle.
+    pub fn finish_with_figure_rows(
+        mut self,
+        out: &RunOutput,
+    ) -> io::Result<(Vec<PathBuf>, TimeSeries)> {
         if self.csv.is_none() {
             self.begin(&out.columns, &out.points)?;
         }
@@ -416,8 +427,9 @@ impl<'a> RunWriter<'a> {
         }
         if scenario.figures() != Figures::None {
             written.extend(plot::multibody_figures(&record, dir, true)?);
+            written.extend(plot::rail_deflection_figures(&record, dir, true)?);
         }
-        Ok(written)
+        Ok((written, record))
     }
 }
 

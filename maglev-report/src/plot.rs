@@ -53,9 +53,11 @@ use std::io;
 use std::path::Path;
 
 mod draw;
+mod guideway;
 mod paper;
 mod suspension;
 
+pub use guideway::{line_figure, line_figures, rail_deflection_figures};
 pub use paper::{
     curve_ride_figures, curve_ride_figures_with, default_closeups, guideway_polylines,
     magnet_figures, multibody_figures, straight_ride_figures, straight_ride_figures_with, CloseUp,

@@ -245,7 +245,7 @@ fn describe(name: &str) -> (String, Option<&'static str>) {
 }
 
 /// The SI prefix that shows values of magnitude up to `largest` as 1 .. 999: (factor, prefix).
-fn prefix(largest: f64, unit: Option<&str>) -> (f64, &'static str) {
+pub(crate) fn prefix(largest: f64, unit: Option<&str>) -> (f64, &'static str) {
     if matches!(unit, None | Some("-")) || !(largest.is_finite() && largest > 0.0) {
         return (1.0, "");
     }
@@ -256,7 +256,8 @@ fn prefix(largest: f64, unit: Option<&str>) -> (f64, &'static str) {
     PREFIXES.iter().copied().find(|(factor, _)| largest >= *factor).unwrap_or((1e-6, "µ"))
 }
 
-fn largest(values: impl Iterator<Item = f64>) -> f64 {
+/// The largest magnitude of the finite values (0 if none).
+pub(crate) fn largest(values: impl Iterator<Item = f64>) -> f64 {
     values.filter(|v| v.is_finite()).fold(0.0, |m, v| m.max(v.abs()))
 }
 

@@ -149,7 +149,8 @@ impl ProgressBar {
 
 /// `maglev run` of a line of vehicles: each vehicle's results (its rows, summary and figures,
 /// as a run of it alone writes them) in a directory of its name under DIR, and the line's
-/// `summary.json` (every vehicle's status, the spans) in DIR.
+/// `summary.json` (every vehicle's status, the spans) and figure (`line.svg`, `line.png`:
+/// every vehicle's track position, smallest air gap and rail deflection) in DIR.
 fn run_line(
     line: &maglev_sim::LineScenario,
     out: Option<PathBuf>,
@@ -202,9 +203,16 @@ fn run_line(
     let elapsed = started.elapsed();
     let rows: u64 = writers.iter().map(RunWriter::rows).sum();
     let mut written = Vec::new();
-    for (writer, (_, o)) in writers.into_iter().zip(&output.vehicles) {
-        written.extend(writer.finish(o).map_err(cannot_write)?);
+    let mut figure_rows = Vec::with_capacity(writers.len());
+    for (writer, (name, o)) in writers.into_iter().zip(&output.vehicles) {
+        let (files, rows) = writer.finish_with_figure_rows(o).map_err(cannot_write)?;
+        written.extend(files);
+        figure_rows.push((name.as_str(), rows));
     }
+    let vehicles: Vec<(&str, &maglev_sim::TimeSeries)> =
+        figure_rows.iter().map(|(name, rows)| (*name, rows)).collect();
+    let line_figures =
+        maglev_report::line_figures(&vehicles, staging.path(), true).map_err(cannot_write)?;
     let summary_path = staging.path().join("summary.json");
     let text = serde_json::to_string_pretty(&maglev_report::line_summary(line, &output))
         .map_err(|e| CliError(format!("cannot write the line's summary: {e}")))?;
@@ -220,6 +228,9 @@ fn run_line(
         rows,
     )];
     lines.push(format!("wrote {}", out_dir.join("summary.json").display()));
+    for file in line_figures.iter().filter_map(|p| p.file_name()) {
+        lines.push(format!("wrote {}", out_dir.join(file).display()));
+    }
     for (name, _) in &output.vehicles {
         let files =
             written.iter().filter(|p| p.parent().and_then(Path::file_name) == Some(name.as_ref()));

@@ -482,7 +482,7 @@ fn estimated_centre_radius(lines: &[Polyline]) -> f64 {
         .unwrap_or(2.5)
 }
 
-fn time_column(table: &TimeSeries) -> io::Result<Vec<f64>> {
+pub(super) fn time_column(table: &TimeSeries) -> io::Result<Vec<f64>> {
     table.series(Quantity::Time, None).ok_or_else(|| {
         io::Error::new(io::ErrorKind::InvalidData, "the table has no column \"time\"")
     })
@@ -514,7 +514,7 @@ fn corner_head(table: &TimeSeries, front: bool, left: bool) -> Option<String> {
 }
 
 /// A panel's label from a point name: `magnet_front_left` -> `front left`.
-fn pretty(name: &str) -> String {
+pub(super) fn pretty(name: &str) -> String {
     name.strip_prefix("magnet_").unwrap_or(name).replace('_', " ")
 }
 
@@ -523,10 +523,10 @@ fn named(path: &Path, e: io::Error) -> io::Error {
     io::Error::new(e.kind(), format!("{}: {e}", path.display()))
 }
 
-struct Out<'a> {
-    dir: &'a Path,
-    png: bool,
-    written: Vec<PathBuf>,
+pub(super) struct Out<'a> {
+    pub(super) dir: &'a Path,
+    pub(super) png: bool,
+    pub(super) written: Vec<PathBuf>,
 }
 
 impl Out<'_> {
@@ -542,7 +542,7 @@ impl Out<'_> {
         Ok(())
     }
 
-    fn grid(&mut self, stem: &str, grid: &FigureGrid) -> io::Result<()> {
+    pub(super) fn grid(&mut self, stem: &str, grid: &FigureGrid) -> io::Result<()> {
         let path = self.dir.join(format!("{stem}.svg"));
         grid.write_svg(&path).map_err(|e| named(&path, e))?;
         self.written.push(path);
