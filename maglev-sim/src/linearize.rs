@@ -198,7 +198,7 @@ fn linearise_scenario_with(
     by_differences: bool,
 ) -> Result<Linearisation, LinearisationError> {
     let mut sim = operating_simulation(scenario, at)?;
-    if by_differences || !sim.plant.rails_are_ideal() {
+    if by_differences || sim.plant.rails_are_irregular() {
         linearise_by_differences(scenario, &mut sim)
     } else {
         linearise_exactly(scenario, &mut sim)
@@ -271,7 +271,7 @@ fn linearise_exactly(
     scenario: &Scenario,
     sim: &mut Simulation,
 ) -> Result<Linearisation, LinearisationError> {
-    if !sim.plant.rails_are_ideal() {
+    if sim.plant.rails_are_irregular() {
         return linearise_by_differences(scenario, sim);
     }
     if !sim.exact_mechanics() {
@@ -283,8 +283,8 @@ fn linearise_exactly(
 }
 
 /// The linearisation of `sim` by central differences, naming the scenario in an error: the
-/// check of the exact one, and on flexible or irregular rails (which the exact Jacobian does
-/// not differentiate yet) the linearisation itself.
+/// check of the exact one, and on irregular rails (which the exact Jacobian does not
+/// differentiate yet) the linearisation itself.
 fn linearise_by_differences(
     scenario: &Scenario,
     sim: &mut Simulation,

@@ -457,6 +457,7 @@ fn the_spans_modes_grow_in_the_levitation_loop_as_the_linearisation_predicts() {
         .map(|k| sag.iter().map(|w| w[k]).sum())
         .collect();
     let (growth, frequency) = fit_mode(&heave, 1.0 / 5000.0);
+    println!("simulated growth {growth:.4} 1/s at {frequency:.2} rad/s; predicted {growing:?}");
     let matched = growing
         .iter()
         .find(|p| (growth - p.re).abs() < 0.01 * p.re && (frequency - p.im).abs() < 1e-3 * p.im);

@@ -439,3 +439,44 @@ fn the_thrust_lateral_offset_and_speed_derivatives_match_differences() {
         }
     }
 }
+
+/// The plant's exact Jacobian on flexible spans (the spans' modes in x, their deflection in
+/// every gap and lateral offset, the heads' and motors' pull as the spans' modal forces)
+/// against central differences of the plant: the flexible guideway's ride braking with the
+/// load on; the same spans as continuous girders that bend sideways too; and spans under the
+/// curve ride's bend, where the heads' arc length runs at R / rho of their speed.
+#[test]
+fn the_exact_plant_jacobian_on_flexible_spans_matches_central_differences() {
+    let spans = |json: &mut serde_json::Value, continuous: bool| {
+        let spans = &mut json["guideway"]["spans"];
+        if continuous {
+            spans["support"] = serde_json::json!("continuous");
+            spans["lateral_bending_stiffness"] = serde_json::json!(6.0e5);
+        }
+    };
+    let flexible = scenario("flexible-guideway.json");
+    let girders = flexible.edited(|json| spans(json, true)).unwrap();
+    let bend = scenario("curve-ride.json")
+        .edited(|json| {
+            json["guideway"]["spans"] = serde_json::json!({
+                "start": -1.0, "length": 1.5, "count": 10, "mass_per_length": 25.0,
+                "bending_stiffness": 1.83e6, "damping_ratio": 0.02, "modes": 3,
+                "lateral_bending_stiffness": 6.0e5
+            })
+        })
+        .unwrap();
+    for (name, s, at) in [
+        ("flexible-guideway.json", &flexible, 3.2),
+        ("continuous girders bending sideways", &girders, 2.5),
+        ("curve ride, spans in the bend", &bend, 12.0),
+    ] {
+        let exact = maglev_sim::linearise_scenario(s, Some(at)).unwrap();
+        assert_eq!(exact.method, "exact", "{name}");
+        let modal = exact.states.iter().filter(|s| s.contains("mode")).count();
+        assert!(modal >= 2 * 4, "{name}: the spans' modes are states: {:?}", exact.states);
+        let differences = maglev_sim::linearise_scenario_by_differences(s, Some(at)).unwrap();
+        assert_eq!(exact.operating_point, differences.operating_point, "{name}");
+        let largest = compare_with_differences(name, &exact, &differences);
+        println!("{name} at {at} s: largest relative difference {largest:.1e}");
+    }
+}

@@ -521,6 +521,43 @@ impl FlexibleRails {
         (w, rate)
     }
 
+    /// Calls `each(j, phi_j, dphi_j/ds, d2phi_j/ds2)` for every modal coordinate j (its index
+    /// among all the rails' coordinates) that [`Self::deflection`] reads at `at`: the shape
+    /// \[-\], slope \[1/m\] and curvature \[1/m^2\] there, so that w = sum_j q_j phi_j and
+    /// w' = sum_j (qd_j phi_j + q_j phi_j' s') (the plant's exact Jacobian). With `sideways`,
+    /// the lateral coordinates' (nothing if the rails do not bend sideways).
+    pub fn for_each_shape_derivative(
+        &self,
+        at: &SpanPoint,
+        sideways: bool,
+        mut each: impl FnMut(usize, f64, f64, f64),
+    ) {
+        let first = match (sideways, self.lateral) {
+            (false, _) => at.first_mode,
+            (true, Some(_)) => at.first_mode + self.vertical_coordinates(),
+            (true, None) => return,
+        };
+        if let Some((g, point)) = &at.girder {
+            let girder = &self.girders[*g].girder;
+            girder.for_each_shape_derivative(point, |j, phi, slope, curvature| {
+                each(first + j, phi, slope, curvature)
+            });
+            return;
+        }
+        let mut shapes = ModeShapes::from_sin_cos(at.phase_sin_cos);
+        for n in 0..self.modes {
+            let (sin, cos) = shapes.next_pair();
+            let k = (n + 1) as f64 * at.wavenumber;
+            each(first + n, sin, k * cos, -k * k * sin);
+        }
+    }
+
+    /// Modal coordinate `j`'s coefficients in q_j'' = -2 zeta omega q_j' - omega^2 q_j + Q_j / M
+    /// ([`Self::accelerations`]): (2 zeta omega \[1/s\], omega^2 \[1/s^2\], 1 / M \[1/kg\]).
+    pub fn coordinate_coefficients(&self, j: usize) -> (f64, f64, f64) {
+        (self.coordinate_damping[j], self.coordinate_stiffness[j], self.coordinate_inverse_mass[j])
+    }
+
     /// The modal coordinates whose values [`Self::deflection`] reads at `at`: its span's
     /// modes, or its girder's (indices among all the rails' modal coordinates; the rates are
     /// the same indices among the rates).
@@ -737,6 +774,60 @@ mod tests {
     fn rails() -> FlexibleRails {
         let spans = (0..3).map(|k| Span::new(3.0 + k as f64, 40.0, 2e5, 0.02, 5).unwrap());
         FlexibleRails::new(1.0, spans.collect())
+    }
+
+    /// The shapes' slopes and curvatures are the central differences of the shapes and the
+    /// slopes along the rail, on simply supported spans (sines) and continuous girders that
+    /// bend sideways too (Hermite elements, away from their nodes, where the curvature
+    /// jumps); and the shapes are those [`FlexibleRails::deflection`] sums.
+    #[test]
+    fn the_shapes_derivatives_are_their_differences_along_the_rail() {
+        let girders: SpansFormat = serde_json::from_str(
+            r#"{ "start": 1.0, "length": 2.5, "count": 4, "mass_per_length": 40,
+            "bending_stiffness": 2e5, "modes": 3, "support": "continuous",
+            "lateral_bending_stiffness": 1e5 }"#,
+        )
+        .unwrap();
+        let doc = maglev_geometry::Document::parse(std::path::Path::new("g.json"), "{}").unwrap();
+        let girders = girders.check(&doc.top().child("spans")).unwrap();
+        for (rails, points) in [(rails(), [1.3, 4.1, 7.77, 9.9]), (girders, [1.3, 3.61, 6.1, 9.9])]
+        {
+            let n = rails.modal_coordinates();
+            let q: Vec<f64> = (0..n).map(|i| 1e-3 * ((i * 7 % 11) as f64 - 5.0)).collect();
+            for s in points {
+                for sideways in [false, true] {
+                    let shapes = |s: f64| {
+                        let at = rails.locate(Rail::Outer, s).unwrap();
+                        let mut out = Vec::new();
+                        rails.for_each_shape_derivative(&at, sideways, |j, phi, slope, curv| {
+                            out.push((j, phi, slope, curv))
+                        });
+                        out
+                    };
+                    let (here, h) = (shapes(s), 1e-5);
+                    let (ahead, behind) = (shapes(s + h), shapes(s - h));
+                    // Rails that do not bend sideways have no sideways shapes.
+                    let expected = !sideways || rails.bends_sideways();
+                    assert_eq!(!here.is_empty(), expected, "s = {s}, sideways {sideways}");
+                    for ((&(j, phi, slope, curv), a), b) in here.iter().zip(&ahead).zip(&behind) {
+                        let (d_phi, d_slope) = ((a.1 - b.1) / (2.0 * h), (a.2 - b.2) / (2.0 * h));
+                        let scale = slope.abs().max(curv.abs()).max(1.0);
+                        assert!((slope - d_phi).abs() < 1e-6 * scale, "{s} {j}: {slope} {d_phi}");
+                        assert!((curv - d_slope).abs() < 1e-5 * scale, "{s} {j}: {curv} {d_slope}");
+                        assert!(phi.is_finite());
+                    }
+                    // The shapes are those the deflection sums.
+                    let at = rails.locate(Rail::Outer, s).unwrap();
+                    let summed: f64 = here.iter().map(|&(j, phi, ..)| q[j] * phi).sum();
+                    let (w, _) = if sideways {
+                        rails.lateral_deflection(&at, 0.0, &q, &q)
+                    } else {
+                        rails.deflection(&at, 0.0, &q, &q)
+                    };
+                    assert!((summed - w).abs() < 1e-15, "{s}: {summed} {w}");
+                }
+            }
+        }
     }
 
     /// The midspans read at once are each span's deflection at half its length.

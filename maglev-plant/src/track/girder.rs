@@ -203,6 +203,31 @@ impl Girder {
             each(j, phi, dphi);
         }
     }
+
+    /// Calls `each(j, phi_j, dphi_j/dx, d2phi_j/dx2)` for every kept mode j at `at`: the
+    /// shapes and slopes of [`Girder::for_each_shape`] and their curvature \[1/m^2\], linear
+    /// along each element (what the plant's exact Jacobian differentiates a moving point's
+    /// deflection rate with).
+    pub fn for_each_shape_derivative(
+        &self,
+        at: &GirderPoint,
+        mut each: impl FnMut(usize, f64, f64, f64),
+    ) {
+        let (t, h) = (at.fraction, at.length);
+        let curvature = [
+            (-6.0 + 12.0 * t) / (h * h),
+            (-4.0 + 6.0 * t) / h,
+            (6.0 - 12.0 * t) / (h * h),
+            (6.0 * t - 2.0) / h,
+        ];
+        let modes = self.modes();
+        let start = &self.nodal[at.element * modes * 2..][..modes * 2];
+        let end = &self.nodal[(at.element + 1) * modes * 2..][..modes * 2];
+        self.for_each_shape(at, |j, phi, dphi| {
+            let values = [start[2 * j], start[2 * j + 1], end[2 * j], end[2 * j + 1]];
+            each(j, phi, dphi, (0..4).map(|a| curvature[a] * values[a]).sum());
+        });
+    }
 }
 
 /// Elements per span: eight for every mode, at least sixteen.

@@ -1,8 +1,9 @@
 //! The plant's exact Jacobian: x' = f(x, u) of Fig. 9 differentiated by the chain rule through
 //! every block, with no step size.
 //!
-//! x = \[Y, Yd, theta\] (the speed controller's integral left out, as in the linearisation),
-//! u the coil voltages, y the heads' air gaps. The blocks and where their derivatives come
+//! x = \[Y, Yd, theta\] (the speed controller's integral left out, as in the linearisation;
+//! on flexible spans then the modal coordinates q and their rates qd), u the coil voltages,
+//! y the heads' air gaps. The blocks and where their derivatives come
 //! from:
 //!
 //! - the points' positions p(Y) and velocities v(Y, Yd): the engine's `point_jacobians` (the
@@ -17,6 +18,13 @@
 //! - the stops in their contact state (stiffness and damping), the motors' normal force
 //!   (`NormalForce::dforce_dair_gap`), the speed controller's force by the speed
 //!   (`Propulsion::dforce_dspeed`), the speed by the attitude and the rates;
+//! - on flexible spans, each gap and lateral offset less the rail's deflection
+//!   d = sum_j q_j phi_j(s) at the arc length s(p) of the point's foot, and each rate less
+//!   d' = sum_j (qd_j phi_j + q_j phi_j'(s) s'), s' = (ds/dp) . v: their rows by q, qd and,
+//!   through s and s', by Y and Yd (`SpanLoad::subtract`); the spans' rows
+//!   qd' = -2 zeta omega qd - omega^2 q + Q / M with the modal forces Q_j = sum F phi_j(s) of
+//!   the heads' pull (lift, stops, a motor at the head; guidance sideways) and of a motor away
+//!   from the heads, whose rows are phi_j dF/dx + F phi_j' ds/dx;
 //! - the accelerations Ydd(Y, Yd, F): the engine's `equation_partials` and
 //!   `forward_dynamics_derivatives`, dYdd/dx = [dYdd/dY dYdd/dYd 0] + dYdd/dF dF/dx.
 //!
@@ -29,6 +37,7 @@ use maglev_dynamics::{
     PointKinematics, Vector3,
 };
 use maglev_plant::magnet::MagnetInput;
+use maglev_plant::track::{FlexibleRails, Guideway, RailLocation, Segment, SpanPoint};
 
 use super::error::SimError;
 use super::plant::{load_tree_state, state_of, Dynamics, Plant};
@@ -98,6 +107,121 @@ fn add_scaled<'a>(out: impl Iterator<Item = &'a mut f64>, scale: f64, x: &Row) {
     }
 }
 
+/// A load on the flexible spans (a head's pull, or a motor's away from any head): where it
+/// acts, the rows over x of its arc length s and arc rate s', and the forces it puts on the
+/// rail with their rows.
+struct SpanLoad {
+    at: SpanPoint,
+    /// The head whose pull it is, if one.
+    head: Option<usize>,
+    /// ds/dp \[-\]: (R / rho) t in the bend (R the rail's radius, rho the point's horizontal
+    /// distance from the bend's centre, t the tangent), t on the straights.
+    arc_gradient: Vector3<f64>,
+    /// d(s')/dp = vᵀ d(ds/dp)/dp \[1/s\]: -(R / rho²) ((v . t) r + (v . r) t) in the bend (r the
+    /// horizontal unit vector from the centre to p, so that dt/dp = -r tᵀ / rho and
+    /// d(1 / rho)/dp = -rᵀ / rho²), zero on the straights.
+    arc_rate_by_position: Vector3<f64>,
+    /// s' = (ds/dp) . v \[m/s\].
+    arc_rate: f64,
+    /// ds/dx and ds'/dx.
+    d_arc: Row,
+    d_arc_rate: Row,
+    /// The force down on the rail \[N\] and its row.
+    down: f64,
+    d_down: Row,
+    /// The force on the rail toward the vehicle's left \[N\] and its row.
+    side: f64,
+    d_side: Row,
+}
+
+impl SpanLoad {
+    /// The load at a point at `location` moving as `k`, if the point is over the spans;
+    /// rows of length `n`, zero.
+    fn at(
+        rails: &FlexibleRails,
+        guideway: &Guideway,
+        location: &RailLocation,
+        k: &PointKinematics,
+        n: usize,
+    ) -> Option<SpanLoad> {
+        let at = rails.locate(location.rail, location.location.foot.arc_length)?;
+        let (arc_gradient, arc_rate_by_position) =
+            arc_gradients(guideway, location, &k.position, &k.velocity);
+        Some(SpanLoad {
+            at,
+            head: None,
+            arc_gradient,
+            arc_rate_by_position,
+            arc_rate: arc_gradient.dot(&k.velocity),
+            d_arc: Row::zeros(n),
+            d_arc_rate: Row::zeros(n),
+            down: 0.0,
+            d_down: Row::zeros(n),
+            side: 0.0,
+            d_side: Row::zeros(n),
+        })
+    }
+
+    /// The rail's deflection d = sum_j q_j phi_j(s) here (down, or with `sideways` toward
+    /// the vehicle's left) and its rate d' = sum_j (qd_j phi_j + q_j phi_j'(s) s'), for the
+    /// spans' states `states` (q then qd) whose columns in x begin at `column`: subtracts the
+    /// rows of d from `value_row` and of d' from `rate_row`, and returns (d, d', d's row).
+    /// d's row is phi_j at q_j and d/ds (d) ds/dx; d''s is phi_j at qd_j, phi_j' s' at q_j,
+    /// and (sum_j qd_j phi_j' + sum_j q_j phi_j'' s') ds/dx + (d/ds (d)) ds'/dx.
+    fn subtract(
+        &self,
+        rails: &FlexibleRails,
+        states: &[f64],
+        column: usize,
+        sideways: bool,
+        value_row: &mut Row,
+        rate_row: &mut Row,
+    ) -> (f64, f64, Row) {
+        let modal = states.len() / 2;
+        let (q, qd) = states.split_at(modal);
+        let s_rate = self.arc_rate;
+        let (mut d, mut d_rate) = (0.0, 0.0);
+        // d/ds (d), d2/ds2 (d) and d/ds of the rates' part.
+        let (mut slope, mut curvature, mut rate_slope) = (0.0, 0.0, 0.0);
+        let mut d_row = Row::zeros(value_row.len());
+        rails.for_each_shape_derivative(&self.at, sideways, |j, phi, phi_slope, phi_curvature| {
+            d += q[j] * phi;
+            d_rate += qd[j] * phi + q[j] * phi_slope * s_rate;
+            slope += q[j] * phi_slope;
+            curvature += q[j] * phi_curvature;
+            rate_slope += qd[j] * phi_slope;
+            d_row[column + j] += phi;
+            rate_row[column + j] -= phi_slope * s_rate;
+            rate_row[column + modal + j] -= phi;
+        });
+        add_scaled(d_row.iter_mut(), slope, &self.d_arc);
+        add_scaled(rate_row.iter_mut(), -(rate_slope + curvature * s_rate), &self.d_arc);
+        add_scaled(rate_row.iter_mut(), -slope, &self.d_arc_rate);
+        *value_row -= &d_row;
+        (d, d_rate, d_row)
+    }
+}
+
+/// The gradients of the arc length s of a point p's foot on its rail at `location`, and of
+/// its rate s' = (ds/dp) . v by p ([`SpanLoad::arc_gradient`],
+/// [`SpanLoad::arc_rate_by_position`]).
+fn arc_gradients(
+    guideway: &Guideway,
+    location: &RailLocation,
+    p: &Vector3<f64>,
+    v: &Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let foot = &location.location.foot;
+    let t = foot.tangent;
+    if foot.segment != Segment::Bend {
+        return (t, Vector3::zeros());
+    }
+    let rho = p.xy().norm();
+    let r = Vector3::new(p.x / rho, p.y / rho, 0.0);
+    let radius = guideway.rail_radius(location.rail);
+    (t * (radius / rho), (r * v.dot(&t) + t * v.dot(&r)) * (-radius / (rho * rho)))
+}
+
 impl Plant {
     /// The exact Jacobian of x' = f(t, x) with the voltages, contacts and propulsion held now
     /// (module documentation). `x` is the whole state (with the speed controller's integral,
@@ -111,14 +235,14 @@ impl Plant {
         x: &[f64],
         mechanics: Option<&DynamicsEngine>,
     ) -> Result<PlantJacobian, SimError> {
-        if !self.rails_are_ideal() {
-            // Its A would leave out the spans' modes and their coupling into every gap, and the
-            // irregularity's slope under a moving head.
+        if self.model.irregularity.is_some() {
+            // Its A would leave out the irregularity's slope under a moving head and the
+            // joints' gaps in the iron.
             return Err(SimError::new(
                 t,
-                "the exact Jacobian does not take flexible or irregular rails \
-                 (`guideway.spans`, `guideway.irregularity`) yet; linearise by central \
-                 differences (`Simulation::linearisation_by_differences`)"
+                "the exact Jacobian does not take irregular rails (`guideway.irregularity`) \
+                 yet; linearise by central differences \
+                 (`Simulation::linearisation_by_differences`)"
                     .to_string(),
             ));
         }
@@ -142,7 +266,11 @@ impl Plant {
     ) -> Result<PlantJacobian, SimError> {
         let nc = self.model.coordinates;
         let heads = self.model.heads.len();
-        let n = 2 * nc + heads;
+        // On flexible spans x ends in the modal coordinates q and their rates qd (after the
+        // speed controller's integral, which the Jacobian leaves out): columns from `span`.
+        let modal = self.model.spans.as_ref().map_or(0, |s| s.count());
+        let span = 2 * nc + heads;
+        let n = span + 2 * modal;
         let theta = 2 * nc;
         // x' and the point forces at x (and every check of an evaluation).
         let JacobianWorkspace { dx, kinematics, jacobians, partials, dynamics } = work;
@@ -210,6 +338,14 @@ impl Plant {
             weighted(&j.velocity_by_coordinates, weights, by_coordinates);
             weighted(&j.velocity_by_rates, weights, &mut by_rates[..nc]);
         };
+        // A load's rows of its arc length s (by Y) and arc rate s' (by Y and Yd).
+        let arc_rows = |j: &PointJacobian, load: &mut SpanLoad| {
+            position_row(j, &load.arc_gradient, &mut load.d_arc);
+            velocity_row(j, &load.arc_gradient, &mut load.d_arc_rate);
+            let mut turn = Row::zeros(load.d_arc.len());
+            position_row(j, &load.arc_rate_by_position, &mut turn);
+            load.d_arc_rate += &turn;
+        };
         let (mut d_gap, mut d_gap_rate, mut d_offset, mut d_offset_rate, mut turn, mut row) = (
             Row::zeros(n),
             Row::zeros(n),
@@ -220,13 +356,21 @@ impl Plant {
         );
         let down = Vector3::new(0.0, 0.0, -1.0);
         let model = &self.model;
+        // On flexible spans: the rails, and q then qd.
+        let spans =
+            model.spans.as_ref().map(|s| (&s.rails, &x[s.first..s.first + 2 * modal], span));
+        // (The third is the first span column of the Jacobian, `span`.)
         let (turns, resistance) = (model.magnet.turns(), model.magnet.resistance());
+        // Each head's drop w (the rail's deflection there) and its row; every load on the spans.
+        let mut drops: Vec<Option<(f64, Row)>> = vec![None; heads];
+        let mut loads: Vec<SpanLoad> = Vec::new();
         for (i, head) in model.heads.iter().enumerate() {
             let k = &kinematics[head.point];
             let jacobian = &jacobians[head.point];
             let location = model.guideway.locate(head.rail, &k.position);
             let normal = location.location.foot.normal;
-            let gap = location.air_gap;
+            let (mut gap, mut lateral_offset) = (location.air_gap, location.lateral_offset());
+            let (mut gap_rate, mut offset_rate) = (-k.velocity.z, k.velocity.dot(&normal));
             // delta = z_rail - p_z, its rate -v_z, eps with gradient n, its rate n . v with
             // gradient n dv/dx + vᵀ (dn/dp) dp/dx.
             position_row(jacobian, &down, &mut d_gap);
@@ -236,12 +380,31 @@ impl Plant {
             let normal_turn = location.location.normal_derivative(&k.position);
             position_row(jacobian, &(normal_turn.transpose() * k.velocity), &mut turn);
             d_offset_rate += &turn;
+            // On the spans, less the rail's deflection: down from the gap, sideways from the
+            // lateral offset.
+            let mut on_span = None;
+            if let Some((rails, states, first)) = spans {
+                if let Some(mut load) = SpanLoad::at(rails, &model.guideway, &location, k, n) {
+                    arc_rows(jacobian, &mut load);
+                    load.head = Some(i);
+                    let (w, w_rate, w_row) =
+                        load.subtract(rails, states, first, false, &mut d_gap, &mut d_gap_rate);
+                    let (v, v_rate, _) = load.subtract(
+                        rails,
+                        states,
+                        first,
+                        true,
+                        &mut d_offset,
+                        &mut d_offset_rate,
+                    );
+                    (gap, gap_rate) = (gap - w, gap_rate - w_rate);
+                    (lateral_offset, offset_rate) = (lateral_offset - v, offset_rate - v_rate);
+                    drops[i] = Some((w, w_row));
+                    on_span = Some(load);
+                }
+            }
             let th = theta + i;
-            let input = MagnetInput {
-                current_linkage: x[th],
-                air_gap: gap,
-                lateral_offset: location.lateral_offset(),
-            };
+            let input = MagnetInput { current_linkage: x[th], air_gap: gap, lateral_offset };
             let magnet_error = |e: maglev_plant::magnet::OutOfRange| {
                 SimError::new(
                     t,
@@ -251,21 +414,33 @@ impl Plant {
             let m = model.magnet.evaluate(input).map_err(magnet_error)?;
             let h = model.magnet.flux_second_derivatives(input).map_err(magnet_error)?;
             // Lift (with the stops) on axis 3 and guidance on axis 2 of the head's point.
-            let (stiffness, damping) = model.stops.force_derivatives(self.held.contacts[i]);
+            let contact = self.held.contacts[i];
+            let (stiffness, damping) = model.stops.force_derivatives(contact);
             row.copy_from(&d_gap);
             row *= m.dforce_dair_gap + stiffness;
             add_scaled(row.iter_mut(), m.dforce_dlateral_offset, &d_offset);
             add_scaled(row.iter_mut(), damping, &d_gap_rate);
             row[th] += m.dforce_dcurrent_linkage;
             add_force_row(3 * head.point + 2, &row);
+            if let Some(load) = &mut on_span {
+                // The head pulls the rail down as much as the rail lifts it.
+                load.down = m.lift_force + model.stops.force(contact, gap, gap_rate);
+                load.d_down.copy_from(&row);
+            }
             row.copy_from(&d_gap);
             row *= m.dguidance_dair_gap;
             add_scaled(row.iter_mut(), m.dguidance_dlateral_offset, &d_offset);
             row[th] += m.dguidance_dcurrent_linkage;
             add_force_row(3 * head.point + 1, &row);
+            if let Some(mut load) = on_span {
+                // ... and toward the vehicle as much as it pulls the vehicle toward the rail.
+                load.side = -m.guidance_force;
+                load.d_side.copy_from(&row);
+                load.d_side.neg_mut();
+                loads.push(load);
+            }
             // theta' = (u - R theta / N - psi_delta delta' - psi_eps eps') / psi_theta of eq. 3:
             // its derivative, term by term of d(psi_theta), d(psi_delta), d(psi_eps).
-            let (gap_rate, offset_rate) = (-k.velocity.z, k.velocity.dot(&normal));
             let theta_rate = dx[th];
             let by_gap =
                 -(gap_rate * h.gap_gap + offset_rate * h.gap_offset + theta_rate * h.theta_gap);
@@ -309,15 +484,80 @@ impl Plant {
             let slope = self.held.propulsion.dforce_dspeed(speed, x[theta + heads]) * share;
             let d_share = &d_speed * slope;
             for motor in &model.motors {
-                let gap = model.guideway.air_gap(&kinematics[motor.point].position);
+                let k = &kinematics[motor.point];
+                let mut gap = model.guideway.air_gap(&k.position);
                 position_row(&jacobians[motor.point], &down, &mut row);
+                // On the spans the reaction rail sags with its girder: at the head the motor
+                // shares a point with, or where the motor is.
+                let mut own = None;
+                match (motor.head, spans) {
+                    (Some(i), _) => {
+                        if let Some((w, w_row)) = &drops[i] {
+                            gap -= w;
+                            row -= w_row;
+                        }
+                    }
+                    (None, Some((rails, states, first))) => {
+                        let location = model.guideway.locate(motor.rail, &k.position);
+                        if let Some(mut load) =
+                            SpanLoad::at(rails, &model.guideway, &location, k, n)
+                        {
+                            arc_rows(&jacobians[motor.point], &mut load);
+                            let mut rate_row = Row::zeros(n);
+                            let (w, _, _) =
+                                load.subtract(rails, states, first, false, &mut row, &mut rate_row);
+                            gap -= w;
+                            own = Some(load);
+                        }
+                    }
+                    (None, None) => {}
+                }
+                let normal_force = model.normal_force.force(gap);
                 row *= model.normal_force.dforce_dair_gap(gap);
                 if slope != 0.0 {
                     add_force_row(3 * motor.point, &d_share);
                 }
                 add_force_row(3 * motor.point + 2, &row);
+                // Its normal force pulls the rail down where it sags.
+                match (motor.head, own) {
+                    (Some(i), _) => {
+                        if let Some(load) = loads.iter_mut().find(|l| l.head == Some(i)) {
+                            load.down += normal_force;
+                            load.d_down += &row;
+                        }
+                    }
+                    (None, Some(mut load)) => {
+                        load.down = normal_force;
+                        load.d_down.copy_from(&row);
+                        loads.push(load);
+                    }
+                    (None, None) => {}
+                }
                 let column = partials.generalized_forces_by_forces.column(3 * motor.point);
                 generalized_forces_by_thrust.axpy(share, &column, 1.0);
+            }
+        }
+        // The spans' rows: q' = qd; qd' = -2 zeta omega qd - omega^2 q + Q / M, with the modal
+        // forces Q_j = sum over the loads of F phi_j(s), whose rows are
+        // phi_j dF/dx + F phi_j'(s) ds/dx.
+        if let Some((rails, _, first)) = spans {
+            for j in 0..modal {
+                let (damping, stiffness, _) = rails.coordinate_coefficients(j);
+                a[(first + j, first + modal + j)] = 1.0;
+                a[(first + modal + j, first + modal + j)] = -damping;
+                a[(first + modal + j, first + j)] = -stiffness;
+            }
+            for load in &loads {
+                for (sideways, force, d_force) in
+                    [(false, load.down, &load.d_down), (true, load.side, &load.d_side)]
+                {
+                    rails.for_each_shape_derivative(&load.at, sideways, |j, phi, slope, _| {
+                        let (_, _, inverse_mass) = rails.coordinate_coefficients(j);
+                        let mut modal_row = a.row_mut(first + modal + j);
+                        add_scaled(modal_row.iter_mut(), inverse_mass * phi, d_force);
+                        add_scaled(modal_row.iter_mut(), inverse_mass * force * slope, &load.d_arc);
+                    });
+                }
             }
         }
         let mut thrust = DMatrix::zeros(n, 1);
@@ -336,5 +576,47 @@ impl Plant {
         let accelerations_by_point_forces =
             &dynamics.by_generalized_forces * &partials.generalized_forces_by_forces;
         Ok(PlantJacobian { a, b, c, thrust, lateral_offsets, speed, accelerations_by_point_forces })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use maglev_plant::track::Rail;
+
+    /// ds/dp and d(s')/dp against central differences of the guideway's own arc length, at
+    /// points beside both rails on the entry straight, in the bend and on the exit straight.
+    #[test]
+    fn the_arc_lengths_gradients_are_its_differences_on_the_straights_and_in_the_bend() {
+        let guideway = Guideway::default();
+        let v = Vector3::new(0.7, -0.4, 0.05);
+        let mut segments = Vec::new();
+        for rail in [Rail::Inner, Rail::Outer] {
+            for (_, foot) in guideway.rail(rail).sample(0.25) {
+                let p = foot + Vector3::new(0.011, -0.017, -0.08);
+                let location = guideway.locate(rail, &p);
+                segments.push(location.location.foot.segment);
+                let (gradient, rate_gradient) = arc_gradients(&guideway, &location, &p, &v);
+                let h = 1e-6;
+                for axis in 0..3 {
+                    let mut e = Vector3::zeros();
+                    e[axis] = h;
+                    let s = |p: Vector3<f64>| guideway.locate(rail, &p).location.foot.arc_length;
+                    let rate = |p: Vector3<f64>| {
+                        arc_gradients(&guideway, &guideway.locate(rail, &p), &p, &v).0.dot(&v)
+                    };
+                    let ds = (s(p + e) - s(p - e)) / (2.0 * h);
+                    let d_rate = (rate(p + e) - rate(p - e)) / (2.0 * h);
+                    assert!((gradient[axis] - ds).abs() < 1e-6, "{p:?} {axis}: {gradient:?} {ds}");
+                    assert!(
+                        (rate_gradient[axis] - d_rate).abs() < 1e-6,
+                        "{p:?} {axis}: {rate_gradient:?} {d_rate}"
+                    );
+                }
+            }
+        }
+        for segment in [Segment::Entry, Segment::Bend, Segment::Exit] {
+            assert!(segments.contains(&segment), "no point on {segment:?}");
+        }
     }
 }

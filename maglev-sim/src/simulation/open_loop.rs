@@ -51,7 +51,8 @@ pub struct PlantOutputs {
 impl OpenLoopPlant {
     /// The plant of `scenario` on the engine it asks for, at the scenario's start state with
     /// the voltages held at the start and no drive force. Refused for a scenario on flexible or irregular rails (its state would hold the spans'
-    /// modes; its exact Jacobian knows neither).
+    /// modes, which the FMU's and the package's states do not have yet; its exact Jacobian
+    /// does not know an irregularity).
     pub fn new(scenario: &Scenario) -> Result<OpenLoopPlant, SetupError> {
         if let Some(field) = scenario.non_ideal_rails() {
             return Err(SetupError::NonIdealRails {

@@ -478,9 +478,10 @@ impl Plant {
         (0..self.speed_integral()).chain(self.speed_integral() + 1..self.dimension()).collect()
     }
 
-    /// True on rigid rails without irregularity (the paper's guideway).
-    pub fn rails_are_ideal(&self) -> bool {
-        self.model.spans.is_none() && self.model.irregularity.is_none()
+    /// True if the rails have an irregularity (`guideway.irregularity`), which the exact
+    /// Jacobian does not differentiate.
+    pub fn rails_are_irregular(&self) -> bool {
+        self.model.irregularity.is_some()
     }
 
     /// The flexible spans under the rails, if any.
