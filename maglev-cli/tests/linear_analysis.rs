@@ -13,9 +13,18 @@ use serde_json::{json, Value};
 /// The conveyor levitating at rest from the start, without sensor noise, its set point raised
 /// by `step` at 0.5 s.
 fn at_rest_with_a_set_point_step(dir: &Path, step: f64) -> std::path::PathBuf {
+    at_rest_on(dir, step, None)
+}
+
+/// [`at_rest_with_a_set_point_step`], on `spans` (the guideway's `spans`) if given: the
+/// vehicle stands 4 m along the entry straight.
+fn at_rest_on(dir: &Path, step: f64, spans: Option<Value>) -> std::path::PathBuf {
     let mut scenario = straight_ride_json();
     scenario["controller"] =
         json!({ "set_point": 0.0025, "gap_noise_rms": 0.0, "current_noise_rms": 0.0 });
+    if let Some(spans) = spans {
+        scenario["guideway"]["spans"] = spans;
+    }
     scenario["start"] = json!({ "position": [-6.0, 2.5], "levitating": true });
     scenario["timeline"] = json!([{ "time": 0.5, "event": "set_point", "air_gap": 0.0025 + step }]);
     scenario["duration"] = json!(1.2);
@@ -89,9 +98,35 @@ fn a_set_point_step_of_the_linear_model_is_the_simulated_one_to_first_order() {
     let dir = temp_dir("linear-step");
     let step = 1e-5;
     let scenario = at_rest_with_a_set_point_step(&dir, step);
+    set_point_step_is_simulated(&dir, &scenario, step);
+}
+
+/// The same on flexible spans (2 m girders of a fifth of the flexible guideway's stiffness,
+/// EI = 4e5 N m², the heads over the second and third spans): the linear model holds the
+/// spans' modes, and its step is the simulated one with the rails sagging under the heads
+/// (leaving out the deflection's modal part of the gaps makes it differ by 1.6 times the
+/// tolerance).
+#[test]
+fn on_flexible_spans_the_linear_models_step_is_the_simulated_one_to_first_order() {
+    let dir = temp_dir("linear-step-spans");
+    let step = 1e-5;
+    let spans = json!({ "start": 0.0, "length": 2.0, "count": 6, "mass_per_length": 25.0,
+                        "bending_stiffness": 4.0e5, "damping_ratio": 0.02, "modes": 4 });
+    let scenario = at_rest_on(&dir, step, Some(spans));
+    let model = linearize_json(&scenario, &["--at", "0.45", "--loop", "closed", "--json"]);
+    let states: Vec<&str> =
+        model["states"].as_array().unwrap().iter().map(|s| s.as_str().unwrap()).collect();
+    assert!(states.contains(&"span_mode_rate.outer.3.1"), "{states:?}");
+    assert_eq!(model["method"], "exact");
+    set_point_step_is_simulated(&dir, &scenario, step);
+}
+
+/// The linear model's closed-loop step of the set point by `step` \[m\] at 0.5 s against
+/// `maglev run` of `scenario`: within 0.5 % of the step at every sample.
+fn set_point_step_is_simulated(dir: &Path, scenario: &Path, step: f64) {
     let out = dir.join("linear");
     let (code, stdout, stderr) = linearize(
-        &scenario,
+        scenario,
         &[
             "--at",
             "0.45",
@@ -132,6 +167,7 @@ fn a_set_point_step_of_the_linear_model_is_the_simulated_one_to_first_order() {
         assert!((row - 0.5 - tl).abs() < 1e-9, "row {row} s against the model's {tl} s");
         worst = worst.max((gap[start + k] - before - step * y).abs());
     }
+    println!("{}: the simulated step differs by {worst:.2e} m", scenario.display());
     assert!(worst < 0.005 * step, "the simulated step differs by {worst:e} m of {step:e} m");
     // The figures and tables are there.
     for file in [

@@ -273,12 +273,12 @@ pub fn linear_model(
             scenario.file.display()
         )));
     }
-    if let Some(field) = scenario.non_ideal_rails() {
+    if scenario.irregularity().is_some() {
         return Err(LinearisationError::failed(format!(
-            "{}: field `{field}`: the linear model of chosen inputs and outputs or loop \
-             (`maglev linearize --loop/--inputs/--outputs/--out`) is of a vehicle on rigid, \
-             ideal rails only so far; `maglev linearize` without them and `maglev design` take \
-             flexible and irregular rails",
+            "{}: field `guideway.irregularity`: the linear model of chosen inputs and outputs \
+             or loop (`maglev linearize --loop/--inputs/--outputs/--out`) is of a vehicle on \
+             regular rails only so far (its exact Jacobian has no derivatives of the profile); \
+             `maglev linearize` without them and `maglev design` take irregular rails",
             scenario.file.display()
         )));
     }

@@ -468,9 +468,9 @@ fn the_spans_modes_grow_in_the_levitation_loop_as_the_linearisation_predicts() {
 }
 
 /// A span that is not physical, or a layout the reader cannot take, is refused before the run
-/// with the scenario file, the field and the reason; the parts that do not take flexible rails
-/// yet (the open-loop plant of the FMU and Python, the linear model of chosen inputs) say so,
-/// naming `guideway.spans`.
+/// with the scenario file, the field and the reason; the part that does not take flexible rails
+/// yet (the open-loop plant of the FMU and Python) says so, naming `guideway.spans`; the linear
+/// model of chosen inputs, which does, refuses an irregularity.
 #[test]
 fn spans_that_cannot_be_run_are_refused_naming_file_and_field() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/flexible-guideway.json");
@@ -496,7 +496,17 @@ fn spans_that_cannot_be_run_are_refused_naming_file_and_field() {
     let scenario = Scenario::read(&path).unwrap();
     let e = maglev_sim::OpenLoopPlant::new(&scenario).err().expect("refused").to_string();
     assert!(e.contains("flexible-guideway.json") && e.contains("guideway.spans"), "{e}");
+    // The linear model of chosen inputs takes the spans (their modes are among its states),
+    // but not yet an irregularity.
     let request = maglev_sim::LinearModelRequest::default();
-    let e = maglev_sim::linear_model(&scenario, None, &request).unwrap_err().to_string();
-    assert!(e.contains("flexible-guideway.json") && e.contains("guideway.spans"), "{e}");
+    let model = maglev_sim::linear_model(&scenario, None, &request).unwrap();
+    assert!(model.states.iter().any(|s| s == "span_mode.inner.1.1"), "{:?}", model.states);
+    let irregular = scenario
+        .edited(|json| {
+            json["guideway"]["irregularity"] =
+                json!({ "roughness": 4e-7, "cutoff": 0.8, "roll_off": 0.02 })
+        })
+        .unwrap();
+    let e = maglev_sim::linear_model(&irregular, None, &request).unwrap_err().to_string();
+    assert!(e.contains("flexible-guideway.json") && e.contains("guideway.irregularity"), "{e}");
 }
