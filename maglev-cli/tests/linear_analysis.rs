@@ -256,6 +256,40 @@ fn the_continuous_closed_loop_has_the_designs_poles_and_the_modes_name_their_sta
     assert!(complex(&guidance["eigenvalue"]).1 > 1.0, "{guidance}");
 }
 
+/// On flexible spans the vehicle is not over (two girders ahead of it), the continuous closed
+/// loop is the rigid rails' loop beside the spans' free modes: the design's poles exactly, and
+/// each span's first mode at -zeta omega ± j omega sqrt(1 - zeta²), omega = (pi / L)² sqrt(EI /
+/// mu) (the controllers' feedback of each head's own current, among the spans' states, found).
+#[test]
+fn spans_away_from_the_vehicle_leave_its_continuous_closed_loop_and_ring_freely() {
+    let dir = temp_dir("linear-continuous-spans");
+    let (length, ei, mu, zeta): (f64, f64, f64, f64) = (2.0, 1.83e6, 25.0, 0.02);
+    let spans = json!({ "start": 6.0, "length": length, "count": 2, "mass_per_length": mu,
+                        "bending_stiffness": ei, "damping_ratio": zeta, "modes": 4 });
+    let scenario = at_rest_on(&dir, 0.0, Some(spans));
+    let model =
+        linearize_json(&scenario, &["--at", "0.45", "--loop", "closed-continuous", "--json"]);
+    let states = model["states"].as_array().unwrap();
+    assert!(states.iter().any(|s| s == "span_mode_rate.outer.2.1"), "{states:?}");
+    let eigenvalues: Vec<(f64, f64)> =
+        model["modes"].as_array().unwrap().iter().map(|m| complex(&m["eigenvalue"])).collect();
+    let closest = |to: (f64, f64)| {
+        eigenvalues
+            .iter()
+            .map(|s| ((s.0 - to.0).powi(2) + (s.1 - to.1).powi(2)).sqrt())
+            .fold(f64::MAX, f64::min)
+    };
+    let design = json_of(&["design".as_ref(), scenario.as_os_str(), "--json".as_ref()]);
+    for pole in design["closed_loop_poles"].as_array().unwrap().iter().map(complex) {
+        let pole = (pole.0, pole.1.abs());
+        let away = closest(pole);
+        assert!(away < 1e-6 * pole.0.abs(), "the design's pole {pole:?}: {away:e} away");
+    }
+    let omega = (std::f64::consts::PI / length).powi(2) * (ei / mu).sqrt();
+    let first = (-zeta * omega, omega * (1.0 - zeta * zeta).sqrt());
+    assert!(closest(first) < 1e-9 * omega, "no mode at {first:?}: {eigenvalues:?}");
+}
+
 /// An asymmetric input through the sampled loop: a small load put on over the front-left
 /// magnet is a force of -m g at that point in the linear model (its mass and inertia change the
 /// loop only to second order); every head's gap, roll and pitch included, as simulated.

@@ -96,11 +96,11 @@ pub fn export(
     out: &Path,
 ) -> Result<Exported, FmuError> {
     let scenario = Scenario::read(scenario_file).map_err(|e| FmuError::error(e.to_string()))?;
-    if let (ModelKind::Plant, Some(field)) = (options.model, scenario.non_ideal_rails()) {
+    if options.model == ModelKind::Plant && scenario.irregularity().is_some() {
         return Err(FmuError::error(format!(
-            "{}: field `{field}`: the plant FMU takes rigid, ideal rails only so far (its state \
-             and exact Jacobian are the vehicle's alone); export the closed loop (`--model \
-             closed-loop`), which runs them",
+            "{}: field `guideway.irregularity`: the plant FMU takes regular rails only so far \
+             (its exact Jacobian has no derivatives of the profile); export the closed loop \
+             (`--model closed-loop`), which runs them",
             scenario_file.display()
         )));
     }

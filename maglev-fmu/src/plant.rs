@@ -560,6 +560,9 @@ impl PlantFmu {
     /// depends on one coordinate (or rate) at those states taken to depend on all of them.
     pub fn dependencies(&mut self) -> Vec<(u32, Vec<u32>)> {
         let nc = self.plant.coordinate_count();
+        // On flexible spans: the spans' states after the vehicle's, q then qd.
+        let (n, vehicle) = (self.x.len(), self.plant.vehicle_states());
+        let modal = (n - vehicle) / 2;
         let start = self.x.clone();
         let mut pattern: Option<DMatrix<bool>> = None;
         for k in 0..4 {
@@ -586,24 +589,34 @@ impl PlantFmu {
         let mut result = Vec::new();
         for r in 0..self.variables.list.len() as u32 {
             let Some(row) = self.unknown_row(r) else { continue };
-            let depends: Vec<u32> = match self.variables.list[r as usize].role {
+            let role = self.variables.list[r as usize].role;
+            let depends: Vec<u32> = match role {
                 Role::Derivative(i) if i < nc => {
                     self.variables.reference_of(Role::State(nc + i)).into_iter().collect()
+                }
+                // q' = qd.
+                Role::Derivative(i) if (vehicle..vehicle + modal).contains(&i) => {
+                    self.variables.reference_of(Role::State(i + modal)).into_iter().collect()
                 }
                 _ => {
                     // Whether the row depends on column c at some sampled state; and on the
                     // coordinates, or the rates, as a group: the guideway's bend, another
                     // contact or pose can bring in a coordinate or rate that is idle at the
-                    // states sampled, so a row that has one has them all.
+                    // states sampled, so a row that has one has them all. On flexible spans
+                    // a head moves from span to span: a row that reads the coordinates reads
+                    // every span's states, and the spans' accelerations read every state.
                     let at = |c: usize| pattern.as_ref().is_none_or(|p| p[(row, c)]);
-                    let coordinates = (0..nc).any(at);
-                    let rates = (nc..2 * nc).any(at);
+                    let span_row = matches!(role, Role::Derivative(i) if i >= vehicle + modal);
+                    let coordinates = span_row || (0..nc).any(at);
+                    let rates = span_row || (nc..2 * nc).any(at);
                     knowns
                         .iter()
                         .copied()
                         .filter(|&k| match self.known_column(k).expect("a known") {
                             c if c < nc => coordinates,
                             c if c < 2 * nc => rates,
+                            c if c < vehicle => span_row || at(c),
+                            c if c < n => span_row || coordinates || at(c),
                             c => at(c),
                         })
                         .collect()
@@ -781,12 +794,20 @@ impl Model for PlantFmu {
     }
 
     /// The states' nominal sizes: 1 mm and 1 mrad for Y, 1 mm/s and 1 mrad/s for Yd (the
-    /// scale of the air gap), and 100 A for a current linkage.
+    /// scale of the air gap), 100 A for a current linkage, and on flexible spans 10 µm for a
+    /// modal coordinate and 1 mm/s for its rate (a conveyor's girder sags some tens of µm).
     fn nominals(&self, out: &mut [f64]) -> Result<(), FmuError> {
         self.check_length(out.len(), "continuous states")?;
         let theta = 2 * self.plant.coordinate_count();
+        let vehicle = self.plant.vehicle_states();
+        let modal = (out.len() - vehicle) / 2;
         for (i, o) in out.iter_mut().enumerate() {
-            *o = if i < theta { 1e-3 } else { 100.0 };
+            *o = match i {
+                _ if i < theta => 1e-3,
+                _ if i < vehicle => 100.0,
+                _ if i < vehicle + modal => 1e-5,
+                _ => 1e-3,
+            };
         }
         Ok(())
     }

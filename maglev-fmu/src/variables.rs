@@ -119,29 +119,52 @@ const POSE: [(&str, &str); 6] = [
     ("attitude.gamma", "rad"),
 ];
 
-/// The unit of state component `i` of a plant of `coordinates` coordinates: a joint is
-/// prismatic or revolute, so only the six of the vehicle are known here.
-fn state_unit(i: usize, coordinates: usize) -> &'static str {
-    match i {
-        _ if i < 3 => "m",
-        _ if i < 6 => "rad",
-        _ if i < coordinates => "",
-        _ if i < coordinates + 3 => "m/s",
-        _ if i < coordinates + 6 => "rad/s",
-        _ if i < 2 * coordinates => "",
-        _ => "A",
-    }
+/// The layout of a plant's state: `coordinates` coordinates (and as many rates), then the
+/// current linkages up to `vehicle`, then on flexible spans `modal` modal coordinates and
+/// their rates: deflections \[m\] per unit sine on simply supported spans; on continuous
+/// `girders`, whose modes are at unit modal mass, in m kg^(1/2), which the units here leave
+/// unnamed.
+#[derive(Debug, Clone, Copy)]
+struct Layout {
+    coordinates: usize,
+    vehicle: usize,
+    modal: usize,
+    girders: bool,
 }
 
-fn derivative_unit(i: usize, coordinates: usize) -> &'static str {
-    match i {
-        _ if i < 3 => "m/s",
-        _ if i < 6 => "rad/s",
-        _ if i < coordinates => "",
-        _ if i < coordinates + 3 => "m/s2",
-        _ if i < coordinates + 6 => "rad/s2",
-        _ if i < 2 * coordinates => "",
-        _ => "A/s",
+impl Layout {
+    /// The unit of state component `i`: a joint is prismatic or revolute, so only the six of
+    /// the vehicle are known here.
+    fn state_unit(self, i: usize) -> &'static str {
+        let c = self.coordinates;
+        match i {
+            _ if i < 3 => "m",
+            _ if i < 6 => "rad",
+            _ if i < c => "",
+            _ if i < c + 3 => "m/s",
+            _ if i < c + 6 => "rad/s",
+            _ if i < 2 * c => "",
+            _ if i < self.vehicle => "A",
+            _ if self.girders => "",
+            _ if i < self.vehicle + self.modal => "m",
+            _ => "m/s",
+        }
+    }
+
+    fn derivative_unit(self, i: usize) -> &'static str {
+        let c = self.coordinates;
+        match i {
+            _ if i < 3 => "m/s",
+            _ if i < 6 => "rad/s",
+            _ if i < c => "",
+            _ if i < c + 3 => "m/s2",
+            _ if i < c + 6 => "rad/s2",
+            _ if i < 2 * c => "",
+            _ if i < self.vehicle => "A/s",
+            _ if self.girders => "",
+            _ if i < self.vehicle + self.modal => "m/s",
+            _ => "m/s2",
+        }
     }
 }
 
@@ -150,7 +173,13 @@ impl Variables {
     pub fn of_plant(scenario: &Scenario, plant: &OpenLoopPlant) -> Variables {
         let names = plant.state_names();
         let heads = plant.head_names();
-        let nc = plant.coordinate_count();
+        let vehicle = plant.vehicle_states();
+        let layout = Layout {
+            coordinates: plant.coordinate_count(),
+            vehicle,
+            modal: (plant.state_dimension() - vehicle) / 2,
+            girders: plant.plant().spans().is_some_and(|s| s.is_continuous()),
+        };
         let mut list = Vec::new();
         let mut push = |name: String, role, causality, unit, start, description: String| {
             list.push(Variable {
@@ -168,7 +197,7 @@ impl Variables {
                 name.clone(),
                 Role::State(i),
                 Causality::Local,
-                state_unit(i, nc),
+                layout.state_unit(i),
                 Some(plant.start_state()[i]),
                 format!("state {name}"),
             );
@@ -178,7 +207,7 @@ impl Variables {
                 format!("der({name})"),
                 Role::Derivative(i),
                 Causality::Local,
-                derivative_unit(i, nc),
+                layout.derivative_unit(i),
                 None,
                 format!("time derivative of {name}"),
             );

@@ -20,7 +20,11 @@ fn straight_ride() -> Scenario {
 }
 
 fn started(interface: Interface) -> PlantFmu {
-    let mut instance = PlantFmu::new(straight_ride(), interface, FmiVersion::Two).unwrap();
+    started_on(straight_ride(), interface)
+}
+
+fn started_on(scenario: Scenario, interface: Interface) -> PlantFmu {
+    let mut instance = PlantFmu::new(scenario, interface, FmiVersion::Two).unwrap();
     instance.setup_experiment(0.0).unwrap();
     instance.enter_initialization().unwrap();
     instance.exit_initialization().unwrap();
@@ -53,50 +57,9 @@ fn directional_derivatives_are_the_differences_of_the_derivatives_and_outputs() 
     for v in &mut x0[12..] {
         *v += 40.0;
     }
-    let list = instance.variables().list.clone();
-    let unknowns: Vec<u32> = (0..list.len() as u32)
-        .filter(|&r| {
-            matches!(
-                list[r as usize].role,
-                Role::Derivative(_)
-                    | Role::AirGap(_)
-                    | Role::LateralOffset(_)
-                    | Role::Current(_)
-                    | Role::Speed
-                    | Role::Pose(_)
-            )
-        })
-        .collect();
-    instance.set_continuous_states(&x0).unwrap();
-    instance.new_discrete_states().unwrap_err(); // not in event mode: refused
-    let values = |instance: &mut PlantFmu, x: &[f64]| -> Vec<f64> {
-        instance.set_continuous_states(x).unwrap();
-        unknowns.iter().map(|&r| instance.get_real(r).unwrap()).collect()
-    };
-    let mut largest = 0.0f64;
-    for j in 0..n {
-        let known = list.iter().position(|v| v.role == Role::State(j)).unwrap() as u32;
-        instance.set_continuous_states(&x0).unwrap();
-        let mut exact = vec![0.0; unknowns.len()];
-        instance.directional_derivative(&unknowns, &[known], &[1.0], &mut exact).unwrap();
-        let h = if j < 3 { 1e-7 } else { 1e-6 * x0[j].abs().max(1.0) };
-        let (mut up, mut down) = (x0.clone(), x0.clone());
-        up[j] += h;
-        down[j] -= h;
-        let (above, below) = (values(&mut instance, &up), values(&mut instance, &down));
-        for (k, e) in exact.iter().enumerate() {
-            let difference = (above[k] - below[k]) / (2.0 * h);
-            let error = (e - difference).abs() / difference.abs().max(1.0);
-            largest = largest.max(error);
-            assert!(
-                error < 1e-5,
-                "d {} / d {}: {e} exact, {difference} by differences",
-                list[unknowns[k] as usize].name,
-                list[known as usize].name
-            );
-        }
-    }
+    let largest = directional_derivatives_match_differences(&mut instance, &x0);
     println!("largest relative difference {largest:.1e}");
+    let unknowns = unknowns(&instance);
     // By an input: x' is affine in the voltages and the thrust, so a difference of 1 V is
     // exact to rounding.
     instance.set_continuous_states(&x0).unwrap();
@@ -121,6 +84,119 @@ fn directional_derivatives_are_the_differences_of_the_derivatives_and_outputs() 
         }
         assert!(exact.iter().any(|v| *v != 0.0), "{name} moves nothing");
     }
+}
+
+/// On flexible spans (`scenarios/flexible-guideway.json`, a span on from its start, the spans
+/// sagging and ringing): the spans' modes are states named and measured as the
+/// linearisation's, every directional derivative, by the spans' states too, is the difference
+/// of the derivatives and outputs, and the model structure found at the start lists every
+/// dependency there.
+#[test]
+fn on_flexible_spans_the_modes_are_states_and_their_derivatives_exact() {
+    let scenario = Scenario::read(&root().join("scenarios/flexible-guideway.json")).unwrap();
+    let mut instance = started_on(scenario, Interface::ModelExchange);
+    instance.enter_continuous_time_mode().unwrap();
+    let n = instance.state_count();
+    assert_eq!(n, 16 + 2 * 48);
+    let list = instance.variables().list.clone();
+    let state = |i: usize| list.iter().find(|v| v.role == Role::State(i)).unwrap();
+    assert_eq!((state(16).name.as_str(), state(16).unit), ("span_mode.inner.1.1", "m"));
+    assert_eq!(
+        (state(n - 1).name.as_str(), state(n - 1).unit),
+        ("span_mode_rate.outer.6.4", "m/s")
+    );
+    // The model structure, as the export writes it: from states about the start.
+    let declared: std::collections::HashMap<u32, Vec<u32>> =
+        instance.dependencies().into_iter().collect();
+    let mut x0 = vec![0.0; n];
+    instance.continuous_states(&mut x0).unwrap();
+    // A span on (its heads over other spans than at the start), free of the stops, moving,
+    // with currents, the spans deflected and moving.
+    x0[0] += 2.0;
+    x0[2] += 2e-4;
+    x0[6] += 0.4;
+    for v in &mut x0[12..16] {
+        *v += 40.0;
+    }
+    for (j, v) in x0[16..].iter_mut().enumerate() {
+        *v += 1e-5 * (0.3 + j as f64).sin();
+    }
+    let largest = directional_derivatives_match_differences(&mut instance, &x0);
+    println!("flexible guideway: largest relative difference {largest:.1e}");
+    // The model structure lists every dependency the Jacobian has here, a span away from the
+    // start.
+    let unknowns = unknowns(&instance);
+    instance.set_continuous_states(&x0).unwrap();
+    for j in 0..n {
+        let known = list.iter().position(|v| v.role == Role::State(j)).unwrap() as u32;
+        let mut exact = vec![0.0; unknowns.len()];
+        instance.directional_derivative(&unknowns, &[known], &[1.0], &mut exact).unwrap();
+        for (k, e) in exact.iter().enumerate() {
+            let listed = declared.get(&unknowns[k]).is_some_and(|d| d.contains(&known));
+            assert!(
+                *e == 0.0 || listed,
+                "{} depends on {} ({e}) but the model structure does not say so",
+                list[unknowns[k] as usize].name,
+                list[known as usize].name
+            );
+        }
+    }
+}
+
+/// The value references of every derivative and output.
+fn unknowns(instance: &PlantFmu) -> Vec<u32> {
+    let list = &instance.variables().list;
+    (0..list.len() as u32)
+        .filter(|&r| {
+            matches!(
+                list[r as usize].role,
+                Role::Derivative(_)
+                    | Role::AirGap(_)
+                    | Role::LateralOffset(_)
+                    | Role::Current(_)
+                    | Role::Speed
+                    | Role::Pose(_)
+            )
+        })
+        .collect()
+}
+
+/// Every derivative's and output's directional derivative by every state at `x0` against
+/// central differences (within 1e-5 relative); the largest relative difference.
+fn directional_derivatives_match_differences(instance: &mut PlantFmu, x0: &[f64]) -> f64 {
+    let n = x0.len();
+    let list = instance.variables().list.clone();
+    let unknowns = unknowns(instance);
+    instance.set_continuous_states(x0).unwrap();
+    instance.new_discrete_states().unwrap_err(); // not in event mode: refused
+    let values = |instance: &mut PlantFmu, x: &[f64]| -> Vec<f64> {
+        instance.set_continuous_states(x).unwrap();
+        unknowns.iter().map(|&r| instance.get_real(r).unwrap()).collect()
+    };
+    let mut largest = 0.0f64;
+    for j in 0..n {
+        let known = list.iter().position(|v| v.role == Role::State(j)).unwrap() as u32;
+        instance.set_continuous_states(x0).unwrap();
+        let mut exact = vec![0.0; unknowns.len()];
+        instance.directional_derivative(&unknowns, &[known], &[1.0], &mut exact).unwrap();
+        let h = if j < 3 { 1e-7 } else { 1e-6 * x0[j].abs().max(1.0) };
+        let (mut up, mut down) = (x0.to_vec(), x0.to_vec());
+        up[j] += h;
+        down[j] -= h;
+        let (above, below) = (values(instance, &up), values(instance, &down));
+        for (k, e) in exact.iter().enumerate() {
+            let difference = (above[k] - below[k]) / (2.0 * h);
+            let error = (e - difference).abs() / difference.abs().max(1.0);
+            largest = largest.max(error);
+            assert!(
+                error < 1e-5,
+                "d {} / d {}: {e} exact, {difference} by differences",
+                list[unknowns[k] as usize].name,
+                list[known as usize].name
+            );
+        }
+    }
+    largest
 }
 
 #[test]

@@ -2,7 +2,8 @@
 //! outputs, open loop (continuous time) or closed with every head's sampled controller (the
 //! discrete-time loop the vehicle really has), its modes, frequency response and step response.
 //!
-//! Open loop, x' = A x + B u, y = C x + D u: x = \[Y, Yd, theta\] and A the plant's exact
+//! Open loop, x' = A x + B u, y = C x + D u: x = \[Y, Yd, theta\] (and on flexible spans
+//! their modal coordinates and rates) and A the plant's exact
 //! Jacobian ([`crate::Linearisation`]); the inputs are columns of the same Jacobian: a coil's
 //! voltage (`voltage.NAME`, V), a force at a point in its body's axes (`force.POINT.x`, `.y`,
 //! `.z`, N) or the drive's thrust (`propulsion_force`, N).
@@ -180,6 +181,10 @@ fn unit_of(name: &str) -> &'static str {
         "x'" | "y'" | "z'" | "speed" | "velocity_estimate" => "m/s",
         "alpha'" | "beta'" | "gamma'" => "rad/s",
         "current_linkage" => "A",
+        // A simply supported span's modal coordinates are deflections per unit sine, and their
+        // rates (a girder's modes are at unit modal mass: m kg^(1/2), left "-").
+        "span_mode" | "lateral_span_mode" => "m",
+        "span_mode_rate" | "lateral_span_mode_rate" => "m/s",
         "voltage" | "applied_voltage" => "V",
         "force" | "propulsion_force" => "N",
         "vertical_acceleration" => "m/s^2",
@@ -443,10 +448,11 @@ fn closed_model(
     };
     let refuse = |what: &str, name: &str, weight: f64| {
         LinearisationError::failed(format!(
-            "the {what} `{name}` acts on x, y or gamma ({:.0} % of its largest entry, more than \
-             the {:.0} % allowed), which the sampled closed loop leaves out (it is taken on the \
-             vertical subsystem: z, alpha, beta, the joints, the current linkages); use `--loop \
-             closed-continuous` or `open`",
+            "the {what} `{name}` acts on x, y, gamma or the spans' sideways modes ({:.0} % of \
+             its largest entry, more than the {:.0} % allowed), which the sampled closed loop \
+             leaves out (it is taken on the vertical subsystem: z, alpha, beta, the joints, the \
+             current linkages, the spans' vertical modes); use `--loop closed-continuous` or \
+             `open`",
             100.0 * weight,
             100.0 * MOST_LEFT_OUT
         ))
@@ -551,7 +557,10 @@ fn continuous_closed_model(
     let plant_inputs = input_names.len();
     let set_points = inputs.iter().any(|&i| i >= plant_inputs);
     let size = n + h_count + if set_points { h_count } else { 0 };
-    let theta = |h: usize| n - h_count + h;
+    // The current linkages follow Y and Yd (the spans' states, if any, come after them).
+    let first_theta = 2 * scenario.geometry().coordinate_count();
+    let theta = |h: usize| first_theta + h;
+    debug_assert!(lin.states[theta(0)].starts_with("current_linkage."), "{:?}", lin.states);
     // The voltage of head h as a row over the loop's state.
     // What the controller measures: the sensor's gain times the gap.
     let sensed = &lin.c * scenario.controller.gap_sensor_gain;

@@ -2,7 +2,8 @@
 //! operating point, and the closed loop of all heads' sampled controllers on it.
 //!
 //! The plant x' = f(x, u) is the simulation's own ([`Plant`]): x = \[Y, Yd, theta\] (the
-//! speed controller's integral left out), u the coil voltages, y the air gaps. A, B and C are
+//! speed controller's integral left out; on flexible spans their modal coordinates and rates
+//! after them), u the coil voltages, y the air gaps. A, B and C are
 //! the plant's exact Jacobian ([`PlantJacobian`](crate::PlantJacobian)): the chain rule through
 //! the point kinematics and the equations of motion differentiated by the CAS (the simulation's
 //! own engine: generated code where there is some, else the tape), the guideway's geometry, the
@@ -16,8 +17,8 @@
 //! [`SampledLoop`](maglev_plant::control::SampledLoop) written for every head at once: the whole
 //! plant's zero-order hold at the controllers' sample rate, and per head the previous measured
 //! gap, the DT1 velocity estimate, the integral and the voltage applied one sample late. It is
-//! taken on the vertical subsystem (z, alpha, beta, the joint coordinates, their rates and the
-//! current linkages): on a straight guideway at zero lateral offset the lift does not depend on
+//! taken on the vertical subsystem (z, alpha, beta, the joint coordinates, their rates, the
+//! current linkages and the spans' vertical modes): on a straight guideway at zero lateral offset the lift does not depend on
 //! x, y and gamma to first order, and the guidance modes they carry are undamped by design
 //! (the paper's Fig. 17), so they are left out and [`ClosedLoop::coupling`] says how large
 //! the neglected coupling is.

@@ -961,19 +961,6 @@ impl Scenario {
         self.irregularity.as_ref()
     }
 
-    /// The field that makes the rails other than rigid and ideal (`guideway.spans` or
-    /// `guideway.irregularity`), if one does: what the parts that assume ideal rails name when
-    /// they refuse.
-    pub fn non_ideal_rails(&self) -> Option<&'static str> {
-        if self.spans.is_some() {
-            Some("guideway.spans")
-        } else if self.irregularity.is_some() {
-            Some("guideway.irregularity")
-        } else {
-            None
-        }
-    }
-
     /// The number of columns a run of this scenario records: [`recorded_columns`] of its
     /// geometry, and on flexible rails one more per support magnet (the rail deflection).
     pub fn recorded_columns(&self) -> usize {

@@ -468,9 +468,9 @@ fn the_spans_modes_grow_in_the_levitation_loop_as_the_linearisation_predicts() {
 }
 
 /// A span that is not physical, or a layout the reader cannot take, is refused before the run
-/// with the scenario file, the field and the reason; the part that does not take flexible rails
-/// yet (the open-loop plant of the FMU and Python) says so, naming `guideway.spans`; the linear
-/// model of chosen inputs, which does, refuses an irregularity.
+/// with the scenario file, the field and the reason; the open-loop plant (of the FMU and
+/// Python) and the linear model of chosen inputs take the spans but refuse an irregularity,
+/// naming it.
 #[test]
 fn spans_that_cannot_be_run_are_refused_naming_file_and_field() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/flexible-guideway.json");
@@ -494,10 +494,12 @@ fn spans_that_cannot_be_run_are_refused_naming_file_and_field() {
         assert!(e.contains(reason), "{field}: {e}");
     }
     let scenario = Scenario::read(&path).unwrap();
-    let e = maglev_sim::OpenLoopPlant::new(&scenario).err().expect("refused").to_string();
-    assert!(e.contains("flexible-guideway.json") && e.contains("guideway.spans"), "{e}");
-    // The linear model of chosen inputs takes the spans (their modes are among its states),
-    // but not yet an irregularity.
+    // The open-loop plant (of the FMU and Python) and the linear model of chosen inputs take
+    // the spans (their modes are among their states), but not yet an irregularity.
+    let plant = maglev_sim::OpenLoopPlant::new(&scenario).unwrap();
+    let names = plant.state_names();
+    assert_eq!(names.len(), plant.vehicle_states() + 2 * 48, "{names:?}");
+    assert_eq!(names[plant.vehicle_states()], "span_mode.inner.1.1");
     let request = maglev_sim::LinearModelRequest::default();
     let model = maglev_sim::linear_model(&scenario, None, &request).unwrap();
     assert!(model.states.iter().any(|s| s == "span_mode.inner.1.1"), "{:?}", model.states);
@@ -508,5 +510,7 @@ fn spans_that_cannot_be_run_are_refused_naming_file_and_field() {
         })
         .unwrap();
     let e = maglev_sim::linear_model(&irregular, None, &request).unwrap_err().to_string();
+    assert!(e.contains("flexible-guideway.json") && e.contains("guideway.irregularity"), "{e}");
+    let e = maglev_sim::OpenLoopPlant::new(&irregular).err().expect("refused").to_string();
     assert!(e.contains("flexible-guideway.json") && e.contains("guideway.irregularity"), "{e}");
 }

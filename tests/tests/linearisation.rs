@@ -477,6 +477,34 @@ fn the_exact_plant_jacobian_on_flexible_spans_matches_central_differences() {
         let differences = maglev_sim::linearise_scenario_by_differences(s, Some(at)).unwrap();
         assert_eq!(exact.operating_point, differences.operating_point, "{name}");
         let largest = compare_with_differences(name, &exact, &differences);
-        println!("{name} at {at} s: largest relative difference {largest:.1e}");
+        // The coupling on its own scale: the vehicle's rows by the spans' states, the spans'
+        // rows by the vehicle's (each row's part against its own largest entry, not against
+        // the spans' omega² or the vehicle's own terms, which would hide it).
+        let vehicle = exact.states.iter().position(|s| s.contains("mode")).unwrap();
+        let n = exact.states.len();
+        let mut coupling = 0.0f64;
+        for (rows, columns) in [(0..vehicle, vehicle..n), (vehicle..n, 0..vehicle)] {
+            for i in rows {
+                let (ours, theirs) = (exact.a.row(i), differences.a.row(i));
+                let scale = columns.clone().map(|j| theirs[j].abs()).fold(0.0, f64::max);
+                for j in columns.clone().filter(|_| scale > 0.0) {
+                    let error = (ours[j] - theirs[j]).abs() / scale;
+                    coupling = coupling.max(error);
+                    assert!(
+                        error < 1e-5,
+                        "{name}: A[{}][{}]: {} exact, {} by differences ({error:.1e} of the \
+                         coupling's scale)",
+                        exact.states[i],
+                        exact.states[j],
+                        ours[j],
+                        theirs[j]
+                    );
+                }
+            }
+        }
+        println!(
+            "{name} at {at} s: largest relative difference {largest:.1e}, of the coupling's \
+             scale {coupling:.1e}"
+        );
     }
 }

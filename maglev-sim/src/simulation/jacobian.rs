@@ -45,7 +45,8 @@ use super::plant::{load_tree_state, state_of, Dynamics, Plant};
 /// A, B and C of the plant at one state
 /// ([`Simulation::plant_jacobian`](crate::Simulation::plant_jacobian)): x' ≈ f + A dx + B du,
 /// y ≈ y0 + C dx, for x = \[Y, Yd, theta\] (n = 2 (6 + joints) + heads; the speed
-/// controller's integral held), u the coil voltages, y the heads' air gaps; beside them the
+/// controller's integral held) and on flexible spans their m modal coordinates and rates after
+/// them (n + 2 m), u the coil voltages, y the heads' air gaps; beside them the
 /// derivatives by the drive's total force and of the other signals the heads and the drive see.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlantJacobian {

@@ -13,7 +13,9 @@ pub const EVENT_INDICATORS_PER_HEAD: usize = 2;
 
 /// The plant of Fig. 9 between the coils' voltages and x', for a scenario's vehicle, magnets,
 /// stops, drive and guideway, with the scenario's start state. The state x = \[Y, Yd, theta\]
-/// has n = 2 (6 + joints) + heads components (the names of [`OpenLoopPlant::state_names`]);
+/// has n = 2 (6 + joints) + heads components, and on flexible spans the spans' modal
+/// coordinates q and their rates qd after them, 2 m more (the names of
+/// [`OpenLoopPlant::state_names`]);
 /// the inputs are one voltage per coil \[V\] and the drive's total force along body axis 1
 /// \[N\], shared equally by the motors; the stops' contacts are its discrete state, which
 /// changes at state events ([`OpenLoopPlant::event_indicators`],
@@ -22,6 +24,9 @@ pub struct OpenLoopPlant {
     sim: Simulation,
     /// The start state, n components.
     start: Vec<f64>,
+    /// The vehicle's own components of x, 2 (6 + joints) + heads: the plant's own layout has
+    /// the speed controller's integral after them, then the spans' states.
+    own: usize,
     /// The voltages held at the start \[V\].
     start_voltages: Vec<f64>,
     /// The drive's total force \[N\].
@@ -50,21 +55,21 @@ pub struct PlantOutputs {
 
 impl OpenLoopPlant {
     /// The plant of `scenario` on the engine it asks for, at the scenario's start state with
-    /// the voltages held at the start and no drive force. Refused for a scenario on flexible or irregular rails (its state would hold the spans'
-    /// modes, which the FMU's and the package's states do not have yet; its exact Jacobian
-    /// does not know an irregularity).
+    /// the voltages held at the start and no drive force. Refused for a scenario on irregular
+    /// rails (its exact Jacobian has no derivatives of the profile yet).
     pub fn new(scenario: &Scenario) -> Result<OpenLoopPlant, SetupError> {
-        if let Some(field) = scenario.non_ideal_rails() {
+        if scenario.irregularity().is_some() {
             return Err(SetupError::NonIdealRails {
                 file: scenario.file.clone(),
-                field,
+                field: "guideway.irregularity",
                 what: "the open-loop plant (of the FMU export and the Python package)",
             });
         }
         let mut sim = Simulation::new(scenario)?;
         sim.plant.held.propulsion = Propulsion::Off;
-        let n = sim.plant.theta() + sim.plant.heads().len();
-        let start = sim.x[..n].to_vec();
+        let own = sim.plant.theta() + sim.plant.heads().len();
+        // x without the speed controller's integral (at `own`), which no input drives.
+        let start = sim.plant.linearised_states().iter().map(|&i| sim.x[i]).collect();
         let start_voltages = sim.plant.held.voltages.clone();
         let full = sim.x.clone();
         let full_rates = vec![0.0; full.len()];
@@ -81,6 +86,7 @@ impl OpenLoopPlant {
         Ok(OpenLoopPlant {
             sim,
             start,
+            own,
             start_voltages,
             thrust: 0.0,
             full,
@@ -89,7 +95,8 @@ impl OpenLoopPlant {
         })
     }
 
-    /// Number of components of x, 2 (6 + joints) + heads.
+    /// Number of components of x, 2 (6 + joints) + heads, and 2 m more on flexible spans of m
+    /// modal coordinates.
     pub fn state_dimension(&self) -> usize {
         self.start.len()
     }
@@ -100,9 +107,22 @@ impl OpenLoopPlant {
     }
 
     /// The names of x's components: `x`, ..., `gamma`, `joint.NAME`, `x'`, ..., `gamma'`,
-    /// `joint_rate.NAME`, `current_linkage.HEAD`.
+    /// `joint_rate.NAME`, `current_linkage.HEAD`, and on flexible spans
+    /// `span_mode.RAIL.SPAN.MODE`... then `span_mode_rate...` (`girder_mode`, `lateral_...` as
+    /// the spans have them).
     pub fn state_names(&self) -> Vec<String> {
-        (0..self.state_dimension()).map(|i| self.sim.plant.state_name(i)).collect()
+        self.sim
+            .plant
+            .linearised_states()
+            .into_iter()
+            .map(|i| self.sim.plant.state_name(i))
+            .collect()
+    }
+
+    /// The number of the vehicle's own components of x, 2 (6 + joints) + heads: the spans'
+    /// states, if any, follow them.
+    pub fn vehicle_states(&self) -> usize {
+        self.own
     }
 
     /// The heads' (support magnets') names, in the order of the voltages and outputs.
@@ -257,8 +277,16 @@ impl OpenLoopPlant {
     fn load_state(&mut self, x: &[f64]) {
         let n = self.state_dimension();
         assert_eq!(x.len(), n, "a state of {n} components");
-        self.full[..n].copy_from_slice(x);
+        let own = self.own;
+        self.full[..own].copy_from_slice(&x[..own]);
+        self.full[own + 1..].copy_from_slice(&x[own..]);
         self.sim.plant.forget_sampled_state();
+    }
+
+    /// x from the plant's own layout `full` (the speed controller's integral left out).
+    fn store_state(own: usize, full: &[f64], x: &mut [f64]) {
+        x[..own].copy_from_slice(&full[..own]);
+        x[own..].copy_from_slice(&full[own + 1..]);
     }
 
     /// x' = f(t, x) with the inputs and contacts held now (`dx` of x's length). Fails where
@@ -269,7 +297,7 @@ impl OpenLoopPlant {
         if self.full_rates.iter().any(|v| !v.is_finite()) {
             return Err(self.sim.plant.rate_not_finite(t, &self.full_rates));
         }
-        dx.copy_from_slice(&self.full_rates[..x.len()]);
+        Self::store_state(self.own, &self.full_rates, dx);
         Ok(())
     }
 
@@ -281,7 +309,7 @@ impl OpenLoopPlant {
         Ok(PlantOutputs {
             air_gaps: observation.air_gap,
             lateral_offsets: observation.lateral_offset,
-            currents: x[theta..].iter().map(|t| t / turns).collect(),
+            currents: x[theta..self.own].iter().map(|t| t / turns).collect(),
             speed: observation.speed,
         })
     }
@@ -346,7 +374,7 @@ impl OpenLoopPlant {
         self.sim.x.clone_from(&self.full);
         self.sim.time = t;
         let result = self.sim.advance(t_end);
-        x.copy_from_slice(&self.sim.x[..x.len()]);
+        Self::store_state(self.own, &self.sim.x, x);
         result
     }
 
