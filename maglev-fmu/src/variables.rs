@@ -151,19 +151,15 @@ impl Layout {
         }
     }
 
+    /// The unit of the time derivative of state component `i`.
     fn derivative_unit(self, i: usize) -> &'static str {
-        let c = self.coordinates;
-        match i {
-            _ if i < 3 => "m/s",
-            _ if i < 6 => "rad/s",
-            _ if i < c => "",
-            _ if i < c + 3 => "m/s2",
-            _ if i < c + 6 => "rad/s2",
-            _ if i < 2 * c => "",
-            _ if i < self.vehicle => "A/s",
-            _ if self.girders => "",
-            _ if i < self.vehicle + self.modal => "m/s",
-            _ => "m/s2",
+        match self.state_unit(i) {
+            "m" => "m/s",
+            "m/s" => "m/s2",
+            "rad" => "rad/s",
+            "rad/s" => "rad/s2",
+            "A" => "A/s",
+            _ => "",
         }
     }
 }
