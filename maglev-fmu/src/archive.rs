@@ -96,11 +96,13 @@ pub fn export(
     out: &Path,
 ) -> Result<Exported, FmuError> {
     let scenario = Scenario::read(scenario_file).map_err(|e| FmuError::error(e.to_string()))?;
-    if options.model == ModelKind::Plant && scenario.irregularity().is_some() {
+    if options.model == ModelKind::Plant
+        && scenario.irregularity().is_some_and(|r| r.joints().is_some())
+    {
         return Err(FmuError::error(format!(
-            "{}: field `guideway.irregularity`: the plant FMU takes regular rails only so far \
-             (its exact Jacobian has no derivatives of the profile); export the closed loop \
-             (`--model closed-loop`), which runs them",
+            "{}: field `guideway.irregularity.joints`: the plant FMU takes rails without joints \
+             only so far (its exact Jacobian has no derivatives of their steps and gaps); export \
+             the closed loop (`--model closed-loop`), which runs them",
             scenario_file.display()
         )));
     }

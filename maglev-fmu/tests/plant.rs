@@ -490,3 +490,37 @@ fn a_force_on_the_load_presses_the_stops_and_pitches_the_vehicle() {
     assert!(front.abs() > 1e-7 && front * rear < 0.0, "front {front}, rear {rear}");
     assert!((front + rear).abs() < 0.05 * (front - rear).abs(), "front {front}, rear {rear}");
 }
+
+/// The plant FMU takes an irregular profile and flexible spans, but refuses rail joints before
+/// it writes anything, naming the file and the field.
+#[test]
+fn the_plant_fmu_refuses_rail_joints_naming_the_field() {
+    let dir = std::env::temp_dir().join(format!("maglev-fmu-joints-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let binary = dir.join("libmaglev_fmu_abi.so");
+    std::fs::write(&binary, b"not a real binary: the archive only carries it").unwrap();
+    let options = ExportOptions { fmi: FmiVersion::Two, model: ModelKind::Plant, binary };
+    let text = std::fs::read_to_string(root().join("scenarios/flexible-guideway.json")).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    json["geometry"] = root().join("geometry/conveyor.json").to_string_lossy().into();
+    json["magnet"]["table"] = root().join("geometry/hybrid-magnet.json").to_string_lossy().into();
+    let mut export_with = |irregularity: serde_json::Value| {
+        json["guideway"]["irregularity"] = irregularity;
+        let file = dir.join("rails.json");
+        std::fs::write(&file, json.to_string()).unwrap();
+        let out = dir.join("plant.fmu");
+        let _ = std::fs::remove_file(&out);
+        (export(&file, &options, &out), out)
+    };
+    let profile = serde_json::json!({ "roughness": 1e-8, "cutoff": 0.8, "roll_off": 0.02 });
+    let (made, out) = export_with(profile);
+    assert_eq!(made.unwrap().states, 16 + 2 * 48);
+    assert!(out.is_file());
+    let joints = serde_json::json!({ "joints": { "spacing": 0.25, "height_rms": 1e-5 } });
+    let (refused, out) = export_with(joints);
+    let Err(e) = refused else { panic!("rail joints exported") };
+    let e = e.to_string();
+    assert!(e.contains("rails.json") && e.contains("guideway.irregularity.joints"), "{e}");
+    assert!(!out.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

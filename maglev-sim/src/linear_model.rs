@@ -278,12 +278,13 @@ pub fn linear_model(
             scenario.file.display()
         )));
     }
-    if scenario.irregularity().is_some() {
+    if scenario.irregularity().is_some_and(|r| r.joints().is_some()) {
         return Err(LinearisationError::failed(format!(
-            "{}: field `guideway.irregularity`: the linear model of chosen inputs and outputs \
-             or loop (`maglev linearize --loop/--inputs/--outputs/--out`) is of a vehicle on \
-             regular rails only so far (its exact Jacobian has no derivatives of the profile); \
-             `maglev linearize` without them and `maglev design` take irregular rails",
+            "{}: field `guideway.irregularity.joints`: the linear model of chosen inputs and \
+             outputs or loop (`maglev linearize --loop/--inputs/--outputs/--out`) is of a \
+             vehicle on rails without joints only so far (its exact Jacobian has no derivatives \
+             of their steps and gaps); `maglev linearize` without them and `maglev design` take \
+             them",
             scenario.file.display()
         )));
     }

@@ -199,7 +199,7 @@ fn linearise_scenario_with(
     by_differences: bool,
 ) -> Result<Linearisation, LinearisationError> {
     let mut sim = operating_simulation(scenario, at)?;
-    if by_differences || sim.plant.rails_are_irregular() {
+    if by_differences || sim.plant.rails_have_joints() {
         linearise_by_differences(scenario, &mut sim)
     } else {
         linearise_exactly(scenario, &mut sim)
@@ -272,7 +272,7 @@ fn linearise_exactly(
     scenario: &Scenario,
     sim: &mut Simulation,
 ) -> Result<Linearisation, LinearisationError> {
-    if sim.plant.rails_are_irregular() {
+    if sim.plant.rails_have_joints() {
         return linearise_by_differences(scenario, sim);
     }
     if !sim.exact_mechanics() {
@@ -284,7 +284,7 @@ fn linearise_exactly(
 }
 
 /// The linearisation of `sim` by central differences, naming the scenario in an error: the
-/// check of the exact one, and on irregular rails (which the exact Jacobian does not
+/// check of the exact one, and on rails with joints (which the exact Jacobian does not
 /// differentiate yet) the linearisation itself.
 fn linearise_by_differences(
     scenario: &Scenario,

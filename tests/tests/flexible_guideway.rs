@@ -469,7 +469,7 @@ fn the_spans_modes_grow_in_the_levitation_loop_as_the_linearisation_predicts() {
 
 /// A span that is not physical, or a layout the reader cannot take, is refused before the run
 /// with the scenario file, the field and the reason; the open-loop plant (of the FMU and
-/// Python) and the linear model of chosen inputs take the spans but refuse an irregularity,
+/// Python) and the linear model of chosen inputs take the spans but refuse rail joints,
 /// naming it.
 #[test]
 fn spans_that_cannot_be_run_are_refused_naming_file_and_field() {
@@ -495,7 +495,8 @@ fn spans_that_cannot_be_run_are_refused_naming_file_and_field() {
     }
     let scenario = Scenario::read(&path).unwrap();
     // The open-loop plant (of the FMU and Python) and the linear model of chosen inputs take
-    // the spans (their modes are among their states), but not yet an irregularity.
+    // the spans (their modes are among their states) and an irregular profile, but not yet
+    // rail joints.
     let plant = maglev_sim::OpenLoopPlant::new(&scenario).unwrap();
     let names = plant.state_names();
     assert_eq!(names.len(), plant.vehicle_states() + 2 * 48, "{names:?}");
@@ -506,11 +507,18 @@ fn spans_that_cannot_be_run_are_refused_naming_file_and_field() {
     let irregular = scenario
         .edited(|json| {
             json["guideway"]["irregularity"] =
-                json!({ "roughness": 4e-7, "cutoff": 0.8, "roll_off": 0.02 })
+                json!({ "roughness": 1e-8, "cutoff": 0.8, "roll_off": 0.02 })
         })
         .unwrap();
-    let e = maglev_sim::linear_model(&irregular, None, &request).unwrap_err().to_string();
-    assert!(e.contains("flexible-guideway.json") && e.contains("guideway.irregularity"), "{e}");
-    let e = maglev_sim::OpenLoopPlant::new(&irregular).err().expect("refused").to_string();
-    assert!(e.contains("flexible-guideway.json") && e.contains("guideway.irregularity"), "{e}");
+    maglev_sim::OpenLoopPlant::new(&irregular).unwrap();
+    let jointed = scenario
+        .edited(|json| {
+            json["guideway"]["irregularity"] =
+                json!({ "joints": { "spacing": 0.25, "start": 4.1, "height_rms": 1e-5 } })
+        })
+        .unwrap();
+    let e = maglev_sim::linear_model(&jointed, None, &request).unwrap_err().to_string();
+    assert!(e.contains("flexible-guideway.json") && e.contains("irregularity.joints"), "{e}");
+    let e = maglev_sim::OpenLoopPlant::new(&jointed).err().expect("refused").to_string();
+    assert!(e.contains("flexible-guideway.json") && e.contains("irregularity.joints"), "{e}");
 }

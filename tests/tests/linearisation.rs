@@ -508,3 +508,32 @@ fn the_exact_plant_jacobian_on_flexible_spans_matches_central_differences() {
         );
     }
 }
+
+/// The plant's exact Jacobian on irregular rails (a drawn vertical and lateral profile: each
+/// gap plus the height z(s) and each lateral offset less the shift y(s) under the moving head,
+/// their rates z' s' and y' s') against central differences: the straight ride accelerating,
+/// the curve ride (its electromagnets) coasting toward the bend, and the flexible guideway's
+/// spans under an irregular rail. (In the bend the arc length's gradient is the spans' test's;
+/// the curve ride does not reach the bend on these rails: its guidance, undamped by design,
+/// grows into the stops first.)
+#[test]
+fn the_exact_plant_jacobian_on_irregular_rails_matches_central_differences() {
+    let profile = serde_json::json!({
+        "roughness": 1e-8, "cutoff": 0.8, "roll_off": 0.02, "seed": 3,
+        "lateral": { "roughness": 1e-8, "cutoff": 0.8, "roll_off": 0.02 }
+    });
+    let irregular = |name: &str| {
+        scenario(name).edited(|json| json["guideway"]["irregularity"] = profile.clone()).unwrap()
+    };
+    for (name, at) in
+        [("straight-ride.json", 2.5), ("curve-ride.json", 4.0), ("flexible-guideway.json", 3.2)]
+    {
+        let s = irregular(name);
+        let exact = maglev_sim::linearise_scenario(&s, Some(at)).unwrap();
+        assert_eq!(exact.method, "exact", "{name}");
+        let differences = maglev_sim::linearise_scenario_by_differences(&s, Some(at)).unwrap();
+        assert_eq!(exact.operating_point, differences.operating_point, "{name}");
+        let largest = compare_with_differences(name, &exact, &differences);
+        println!("{name}, irregular, at {at} s: largest relative difference {largest:.1e}");
+    }
+}

@@ -1,8 +1,8 @@
 """Every shipped scenario exports, in both versions and as both models, to an FMU that
 `fmpy.validate_fmu` finds nothing wrong with and that runs: the rigid conveyor on the straight
 ride and levitating in the bend, and the sprung conveyor, a tree of bodies (24 states); on
-flexible rails both, the plant with the spans' modes among its states (it refuses irregular
-rails, saying so); a line of vehicles is refused by both models."""
+flexible rails both, the plant with the spans' modes among its states (it refuses rail
+joints, saying so); a line of vehicles is refused by both models."""
 
 import json
 import os
@@ -34,10 +34,10 @@ def test_every_scenario_exports_a_valid_fmu_that_runs(scenario, fmi, model, tmp_
         assert scenario.name in done.stderr and "field `vehicles`" in done.stderr, done.stderr
         return
     guideway = content.get("guideway", {})
-    if model == "plant" and "irregularity" in guideway:
-        # The plant FMU refuses irregular rails, naming the file and the field.
+    if model == "plant" and "joints" in guideway.get("irregularity", {}):
+        # The plant FMU refuses rail joints, naming the file and the field.
         assert done.returncode != 0
-        assert scenario.name in done.stderr and "guideway.irregularity" in done.stderr, done.stderr
+        assert scenario.name in done.stderr and "guideway.irregularity.joints" in done.stderr, done.stderr
         return
     assert done.returncode == 0, done.stderr
     assert validate_fmu(str(out)) == []

@@ -533,12 +533,20 @@ impl MeasuredProfile {
     /// height (and no slope) beyond the rows.
     #[inline]
     pub fn height_and_slope(&self, s: f64) -> (f64, f64) {
+        let (z, slope, _) = self.height_slope_curvature(s);
+        (z, slope)
+    }
+
+    /// [`MeasuredProfile::height_and_slope`] and the curvature d²z/ds² \[1/m\] of the cubic
+    /// there (zero beyond the rows).
+    #[inline]
+    pub fn height_slope_curvature(&self, s: f64) -> (f64, f64, f64) {
         let last = self.heights.len() - 1;
         if s <= self.arc_lengths[0] {
-            return (self.heights[0], 0.0);
+            return (self.heights[0], 0.0, 0.0);
         }
         if s >= self.arc_lengths[last] {
-            return (self.heights[last], 0.0);
+            return (self.heights[last], 0.0, 0.0);
         }
         let i = self.arc_lengths.partition_point(|&a| a <= s) - 1;
         let h = self.arc_lengths[i + 1] - self.arc_lengths[i];
@@ -548,9 +556,9 @@ impl MeasuredProfile {
 }
 
 /// The cubic Hermite interpolant on an interval of length `h` \[m\] with end heights `z` and
-/// slopes `m`, at the fraction `t` of it: (z, dz/ds).
+/// slopes `m`, at the fraction `t` of it: (z, dz/ds, d²z/ds²).
 #[inline]
-fn hermite(t: f64, h: f64, z: [f64; 2], m: [f64; 2]) -> (f64, f64) {
+fn hermite(t: f64, h: f64, z: [f64; 2], m: [f64; 2]) -> (f64, f64, f64) {
     let (m0, m1) = (m[0] * h, m[1] * h);
     let (t2, t3) = (t * t, t * t * t);
     let value = (2.0 * t3 - 3.0 * t2 + 1.0) * z[0]
@@ -562,7 +570,12 @@ fn hermite(t: f64, h: f64, z: [f64; 2], m: [f64; 2]) -> (f64, f64) {
         + (-6.0 * t2 + 6.0 * t) * z[1]
         + (3.0 * t2 - 2.0 * t) * m1)
         / h;
-    (value, rate)
+    let curvature = ((12.0 * t - 6.0) * z[0]
+        + (6.0 * t - 4.0) * m0
+        + (6.0 - 12.0 * t) * z[1]
+        + (6.0 * t - 2.0) * m1)
+        / (h * h);
+    (value, rate, curvature)
 }
 
 /// The rails as a profile file measured them: each rail's heights \[m, up\], its centre line's
@@ -601,9 +614,9 @@ impl SampledProfile {
         }
     }
 
-    /// (z, dz/ds) at arc length `s` \[m\], held at the table's ends beyond them.
+    /// (z, dz/ds, d²z/ds²) at arc length `s` \[m\], held at the table's ends beyond them.
     #[inline]
-    fn height_and_slope(&self, s: f64) -> (f64, f64) {
+    fn height_slope_curvature(&self, s: f64) -> (f64, f64, f64) {
         let last = self.heights.len() - 1;
         let u = (s / self.spacing).clamp(0.0, last as f64);
         let i = (u as usize).min(last - 1);
@@ -635,9 +648,15 @@ impl RailPair {
 
     #[inline]
     fn value_and_slope(&self, rail: Rail, s: f64) -> (f64, f64) {
+        let (value, slope, _) = self.value_slope_curvature(rail, s);
+        (value, slope)
+    }
+
+    #[inline]
+    fn value_slope_curvature(&self, rail: Rail, s: f64) -> (f64, f64, f64) {
         match &self.tables[rail.index()] {
-            RailTable::Drawn(table) => table.height_and_slope(s),
-            RailTable::Measured(profile) => profile.height_and_slope(s),
+            RailTable::Drawn(table) => table.height_slope_curvature(s),
+            RailTable::Measured(profile) => profile.height_slope_curvature(s),
         }
     }
 }
@@ -687,6 +706,19 @@ impl IrregularRails {
     #[inline]
     pub fn gap_fraction(&self, s: f64) -> (f64, f64) {
         self.joints.as_ref().map_or((0.0, 0.0), |j| j.gap_fraction(s))
+    }
+
+    /// The height z \[m, up\] of `rail` at arc length `s` \[m\], its slope \[-\] and curvature
+    /// \[1/m\], of the profile alone (a joint's step left out): what the plant's exact Jacobian
+    /// differentiates a moving head's gap with, on rails without joints.
+    pub fn profile_height(&self, rail: Rail, s: f64) -> (f64, f64, f64) {
+        self.vertical.as_ref().map_or((0.0, 0.0, 0.0), |v| v.value_slope_curvature(rail, s))
+    }
+
+    /// The sideways shift y \[m, toward the vehicle's left\] of `rail`'s centre line, its slope
+    /// and curvature, of the profile alone ([`IrregularRails::profile_height`]).
+    pub fn profile_shift(&self, rail: Rail, s: f64) -> (f64, f64, f64) {
+        self.lateral.as_ref().map_or((0.0, 0.0, 0.0), |l| l.value_slope_curvature(rail, s))
     }
 
     /// The rails' joints, if they have any.

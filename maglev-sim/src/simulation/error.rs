@@ -137,13 +137,13 @@ pub enum SetupError {
     /// The light barriers' encoder cannot be set up on this guideway.
     #[error("encoder: {0}")]
     Encoder(#[source] InvalidEncoder),
-    /// The scenario has flexible or irregular rails (`guideway.spans`, `guideway.irregularity`),
-    /// which the part asked for does not take yet.
-    #[error("{file}: field `{field}`: {what} takes rigid, ideal rails only so far; run the scenario with `maglev run`, or remove the field")]
+    /// The scenario's rails have what the part asked for does not take yet (joints,
+    /// `guideway.irregularity.joints`).
+    #[error("{file}: field `{field}`: {what} does not take it yet; run the scenario with `maglev run`, or remove the field")]
     NonIdealRails {
         /// The scenario file.
         file: PathBuf,
-        /// `guideway.spans` or `guideway.irregularity`.
+        /// The field: `guideway.irregularity.joints`.
         field: &'static str,
         /// The part: the open-loop plant of the FMU and the Python package.
         what: &'static str,

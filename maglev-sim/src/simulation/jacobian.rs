@@ -25,6 +25,10 @@
 //!   qd' = -2 zeta omega qd - omega^2 q + Q / M with the modal forces Q_j = sum F phi_j(s) of
 //!   the heads' pull (lift, stops, a motor at the head; guidance sideways) and of a motor away
 //!   from the heads, whose rows are phi_j dF/dx + F phi_j' ds/dx;
+//! - on an irregular profile, each gap plus the rail's height z(s) and each lateral offset less
+//!   its shift y(s), their rates plus z'(s) s' and less y'(s) s': their rows through s and s'
+//!   with the profile's slope and curvature (rails with joints are refused: their steps and
+//!   gaps in the iron are not differentiated);
 //! - the accelerations Ydd(Y, Yd, F): the engine's `equation_partials` and
 //!   `forward_dynamics_derivatives`, dYdd/dx = [dYdd/dY dYdd/dYd 0] + dYdd/dF dF/dx.
 //!
@@ -236,12 +240,12 @@ impl Plant {
         x: &[f64],
         mechanics: Option<&DynamicsEngine>,
     ) -> Result<PlantJacobian, SimError> {
-        if self.model.irregularity.is_some() {
-            // Its A would leave out the irregularity's slope under a moving head and the
-            // joints' gaps in the iron.
+        if self.model.irregularity.as_ref().is_some_and(|r| r.joints().is_some()) {
+            // Its A would leave out the joints' steps (a ramp of a few centimetres) and their
+            // gaps in the iron, which change the voltage equation.
             return Err(SimError::new(
                 t,
-                "the exact Jacobian does not take irregular rails (`guideway.irregularity`) \
+                "the exact Jacobian does not take rail joints (`guideway.irregularity.joints`) \
                  yet; linearise by central differences \
                  (`Simulation::linearisation_by_differences`)"
                     .to_string(),
@@ -361,6 +365,18 @@ impl Plant {
         let spans =
             model.spans.as_ref().map(|s| (&s.rails, &x[s.first..s.first + 2 * modal], span));
         // (The third is the first span column of the Jacobian, `span`.)
+        let irregular = model.irregularity.as_ref();
+        // The rows of a point's arc length s (by Y) and of its rate s' (by Y and Yd), and s'.
+        let arc_of = |j: &PointJacobian, location: &RailLocation, k: &PointKinematics| {
+            let (gradient, rate_by_position) =
+                arc_gradients(&model.guideway, location, &k.position, &k.velocity);
+            let (mut d_s, mut d_s_rate, mut turn) = (Row::zeros(n), Row::zeros(n), Row::zeros(n));
+            position_row(j, &gradient, &mut d_s);
+            velocity_row(j, &gradient, &mut d_s_rate);
+            position_row(j, &rate_by_position, &mut turn);
+            d_s_rate += &turn;
+            (d_s, d_s_rate, gradient.dot(&k.velocity))
+        };
         let (turns, resistance) = (model.magnet.turns(), model.magnet.resistance());
         // Each head's drop w (the rail's deflection there) and its row; every load on the spans.
         let mut drops: Vec<Option<(f64, Row)>> = vec![None; heads];
@@ -403,6 +419,27 @@ impl Plant {
                     drops[i] = Some((w, w_row));
                     on_span = Some(load);
                 }
+            }
+            // On irregular rails, plus the profile's height z(s) and less its shift y(s), with
+            // their rates z' s' and y' s' (z'' s' and y'' s' by s, z' and y' by s').
+            if let Some(irregular) = irregular {
+                let s = location.location.foot.arc_length;
+                let (d_s, d_s_rate, s_rate) = arc_of(jacobian, &location, k);
+                let (z, z_slope, z_curvature) = irregular.profile_height(head.rail, s);
+                let (y, y_slope, y_curvature) = irregular.profile_shift(head.rail, s);
+                (gap, gap_rate) = (gap + z, gap_rate + z_slope * s_rate);
+                add_scaled(d_gap.iter_mut(), z_slope, &d_s);
+                add_scaled(d_gap_rate.iter_mut(), z_curvature * s_rate, &d_s);
+                add_scaled(d_gap_rate.iter_mut(), z_slope, &d_s_rate);
+                (lateral_offset, offset_rate) =
+                    (lateral_offset - y, offset_rate - y_slope * s_rate);
+                add_scaled(d_offset.iter_mut(), -y_slope, &d_s);
+                add_scaled(d_offset_rate.iter_mut(), -y_curvature * s_rate, &d_s);
+                add_scaled(d_offset_rate.iter_mut(), -y_slope, &d_s_rate);
+                // The head's drop, which a motor at it shares, is w - z.
+                let (w, mut drop_row) = drops[i].take().unwrap_or((0.0, Row::zeros(n)));
+                add_scaled(drop_row.iter_mut(), -z_slope, &d_s);
+                drops[i] = Some((w - z, drop_row));
             }
             let th = theta + i;
             let input = MagnetInput { current_linkage: x[th], air_gap: gap, lateral_offset };
@@ -498,20 +535,34 @@ impl Plant {
                             row -= w_row;
                         }
                     }
-                    (None, Some((rails, states, first))) => {
+                    (None, _) => {
                         let location = model.guideway.locate(motor.rail, &k.position);
-                        if let Some(mut load) =
-                            SpanLoad::at(rails, &model.guideway, &location, k, n)
-                        {
-                            arc_rows(&jacobians[motor.point], &mut load);
-                            let mut rate_row = Row::zeros(n);
-                            let (w, _, _) =
-                                load.subtract(rails, states, first, false, &mut row, &mut rate_row);
-                            gap -= w;
-                            own = Some(load);
+                        if let Some((rails, states, first)) = spans {
+                            if let Some(mut load) =
+                                SpanLoad::at(rails, &model.guideway, &location, k, n)
+                            {
+                                arc_rows(&jacobians[motor.point], &mut load);
+                                let mut rate_row = Row::zeros(n);
+                                let (w, _, _) = load.subtract(
+                                    rails,
+                                    states,
+                                    first,
+                                    false,
+                                    &mut row,
+                                    &mut rate_row,
+                                );
+                                gap -= w;
+                                own = Some(load);
+                            }
+                        }
+                        if let Some(irregular) = irregular {
+                            let s = location.location.foot.arc_length;
+                            let (z, z_slope, _) = irregular.profile_height(motor.rail, s);
+                            let (d_s, _, _) = arc_of(&jacobians[motor.point], &location, k);
+                            gap += z;
+                            add_scaled(row.iter_mut(), z_slope, &d_s);
                         }
                     }
-                    (None, None) => {}
                 }
                 let normal_force = model.normal_force.force(gap);
                 row *= model.normal_force.dforce_dair_gap(gap);

@@ -55,13 +55,13 @@ pub struct PlantOutputs {
 
 impl OpenLoopPlant {
     /// The plant of `scenario` on the engine it asks for, at the scenario's start state with
-    /// the voltages held at the start and no drive force. Refused for a scenario on irregular
-    /// rails (its exact Jacobian has no derivatives of the profile yet).
+    /// the voltages held at the start and no drive force. Refused for a scenario whose rails
+    /// have joints (its exact Jacobian has no derivatives of their steps and gaps yet).
     pub fn new(scenario: &Scenario) -> Result<OpenLoopPlant, SetupError> {
-        if scenario.irregularity().is_some() {
+        if scenario.irregularity().is_some_and(|r| r.joints().is_some()) {
             return Err(SetupError::NonIdealRails {
                 file: scenario.file.clone(),
-                field: "guideway.irregularity",
+                field: "guideway.irregularity.joints",
                 what: "the open-loop plant (of the FMU export and the Python package)",
             });
         }

@@ -478,10 +478,10 @@ impl Plant {
         (0..self.speed_integral()).chain(self.speed_integral() + 1..self.dimension()).collect()
     }
 
-    /// True if the rails have an irregularity (`guideway.irregularity`), which the exact
-    /// Jacobian does not differentiate.
-    pub fn rails_are_irregular(&self) -> bool {
-        self.model.irregularity.is_some()
+    /// True if the rails have joints (`guideway.irregularity.joints`), whose steps and gaps in
+    /// the iron the exact Jacobian does not differentiate.
+    pub fn rails_have_joints(&self) -> bool {
+        self.model.irregularity.as_ref().is_some_and(|r| r.joints().is_some())
     }
 
     /// The flexible spans under the rails, if any.
