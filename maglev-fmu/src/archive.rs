@@ -113,7 +113,8 @@ pub fn export(
             options.binary.display()
         ))
     })?;
-    // The scenario in resources/, naming its geometry and table by their names there.
+    // The scenario in resources/, naming its geometry, table and measured rail profile by
+    // their names there.
     let mut json = scenario.to_value().clone();
     let mut files: Vec<(String, Vec<u8>)> = Vec::new();
     let geometry = scenario.geometry_file().to_path_buf();
@@ -129,10 +130,14 @@ pub fn export(
         Ok::<(), FmuError>(())
     };
     carry(&mut json, "/geometry", &geometry, "geometry")?;
-    if let Some(table) = json["magnet"]["table"].as_str() {
-        let base = scenario_file.parent().unwrap_or(Path::new("."));
-        let path = base.join(table);
-        carry(&mut json, "/magnet/table", &path, "magnet-table")?;
+    let base = scenario_file.parent().unwrap_or(Path::new("."));
+    for (pointer, stem) in
+        [("/magnet/table", "magnet-table"), ("/guideway/irregularity/profile", "rail-profile")]
+    {
+        if let Some(file) = json.pointer(pointer).and_then(|v| v.as_str()) {
+            let path = base.join(file);
+            carry(&mut json, pointer, &path, stem)?;
+        }
     }
     let scenario_text = serde_json::to_string_pretty(&json).expect("JSON serialises");
     // The model as the binary will see it: read from a folder like the archive's resources.

@@ -795,7 +795,8 @@ impl Model for PlantFmu {
 
     /// The states' nominal sizes: 1 mm and 1 mrad for Y, 1 mm/s and 1 mrad/s for Yd (the
     /// scale of the air gap), 100 A for a current linkage, and on flexible spans 10 µm for a
-    /// modal coordinate and 1 mm/s for its rate (a conveyor's girder sags some tens of µm).
+    /// modal coordinate and 1 mm/s for its rate (a conveyor's simply supported span sags some
+    /// tens of µm; a continuous girder's coordinates, at unit modal mass, run some times more).
     fn nominals(&self, out: &mut [f64]) -> Result<(), FmuError> {
         self.check_length(out.len(), "continuous states")?;
         let theta = 2 * self.plant.coordinate_count();

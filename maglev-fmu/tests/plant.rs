@@ -492,7 +492,8 @@ fn a_force_on_the_load_presses_the_stops_and_pitches_the_vehicle() {
 }
 
 /// The plant FMU takes an irregular profile and flexible spans, but refuses rail joints before
-/// it writes anything, naming the file and the field.
+/// it writes anything, naming the file and the field; a measured profile file goes into the
+/// archive's resources with the geometry, so the FMU needs nothing outside itself.
 #[test]
 fn the_plant_fmu_refuses_rail_joints_naming_the_field() {
     let dir = std::env::temp_dir().join(format!("maglev-fmu-joints-{}", std::process::id()));
@@ -516,6 +517,18 @@ fn the_plant_fmu_refuses_rail_joints_naming_the_field() {
     let (made, out) = export_with(profile);
     assert_eq!(made.unwrap().states, 16 + 2 * 48);
     assert!(out.is_file());
+    // A measured profile, named relative to the scenario, carried into resources/.
+    let csv = "arc_length,height\n0,0\n4,0.00001\n8,-0.00001\n20,0\n";
+    std::fs::write(dir.join("rails.csv"), csv).unwrap();
+    let (made, out) = export_with(serde_json::json!({ "profile": "rails.csv" }));
+    made.unwrap();
+    let mut archive = zip::ZipArchive::new(std::fs::File::open(&out).unwrap()).unwrap();
+    let mut carried = String::new();
+    archive.by_name("resources/rail-profile.csv").unwrap().read_to_string(&mut carried).unwrap();
+    assert_eq!(carried, csv);
+    let mut scenario = String::new();
+    archive.by_name("resources/scenario.json").unwrap().read_to_string(&mut scenario).unwrap();
+    assert!(scenario.contains("\"rail-profile.csv\""), "{scenario}");
     let joints = serde_json::json!({ "joints": { "spacing": 0.25, "height_rms": 1e-5 } });
     let (refused, out) = export_with(joints);
     let Err(e) = refused else { panic!("rail joints exported") };

@@ -301,6 +301,7 @@ pub fn linear_model(
     let parts = PlantParts {
         scenario,
         lin: &lin,
+        gap_rates: &jacobian.gap_rates,
         heads: &heads,
         input_names: &input_names,
         input_columns: &input_columns,
@@ -355,6 +356,8 @@ pub fn linear_model(
 struct PlantParts<'a> {
     scenario: &'a Scenario,
     lin: &'a crate::Linearisation,
+    /// ∂(air gaps' rates)/∂x ([`crate::PlantJacobian::gap_rates`]).
+    gap_rates: &'a DMatrix<f64>,
     heads: &'a [String],
     input_names: &'a [String],
     input_columns: &'a [DVector<f64>],
@@ -396,7 +399,7 @@ fn closed_model(
     parts: &PlantParts<'_>,
     request: &LinearModelRequest,
 ) -> Result<LinearModel, LinearisationError> {
-    let PlantParts { scenario, lin, heads, input_names, input_columns, rows } = *parts;
+    let PlantParts { scenario, lin, heads, input_names, input_columns, rows, .. } = *parts;
     let design = controller_design(scenario)?;
     let settings = &scenario.controller;
     let cl = closed_loop(lin, &design, settings).map_err(|e| e.in_file(scenario))?;
@@ -543,13 +546,14 @@ fn closed_model(
 
 /// The continuous approximation of the closed loop (module documentation): per head
 /// u = -k1 delta - k2 delta' - k3 theta + k_r x_I (+ k_w w_f), x_I' = (w_f - delta) / T_i and,
-/// for a set-point input, the filter w_f' = (w - w_f) / T_w; delta' = C A x exactly (the gaps
-/// depend on the coordinates alone, so C B = 0). Every state of the plant is kept.
+/// for a set-point input, the filter w_f' = (w - w_f) / T_w; delta' the gap rate's exact row
+/// ([`crate::PlantJacobian::gap_rates`]: C A at rest, but a moving head's rate also changes
+/// with its place). Every state of the plant is kept.
 fn continuous_closed_model(
     parts: &PlantParts<'_>,
     request: &LinearModelRequest,
 ) -> Result<LinearModel, LinearisationError> {
-    let PlantParts { scenario, lin, heads, input_names, input_columns, rows } = *parts;
+    let PlantParts { scenario, lin, heads, input_names, input_columns, rows, .. } = *parts;
     let design = controller_design(scenario)?;
     let gains = &design.gains;
     let [k1, k2, k3] = gains.k_s;
@@ -565,7 +569,7 @@ fn continuous_closed_model(
     // The voltage of head h as a row over the loop's state.
     // What the controller measures: the sensor's gain times the gap.
     let sensed = &lin.c * scenario.controller.gap_sensor_gain;
-    let gap_rate = &sensed * &lin.a;
+    let gap_rate = parts.gap_rates * scenario.controller.gap_sensor_gain;
     let voltage_row = |h: usize| {
         let mut r = DVector::zeros(size);
         for j in 0..n {

@@ -399,10 +399,15 @@ impl Simulation {
         let mut a = DMatrix::zeros(n, n);
         let mut c = DMatrix::zeros(heads, n);
         let mut lateral_offsets = DMatrix::zeros(heads, n);
+        let mut gap_rates = DMatrix::zeros(heads, n);
         let mut speed = DMatrix::zeros(1, n);
         let observe = |plant: &mut Plant, x: &[f64]| {
             plant.forget_sampled_state();
             plant.observe(t, x).map_err(|e| LinearisationError::failed(e.to_string()))
+        };
+        let rates = |plant: &mut Plant, x: &[f64]| -> Vec<f64> {
+            plant.forget_sampled_state();
+            plant.gaps(x).iter().map(|&(_, rate)| rate).collect()
         };
         for (j, &component) in kept.iter().enumerate() {
             let h = step(component, x0[component]);
@@ -411,10 +416,12 @@ impl Simulation {
             minus[component] -= h;
             a.set_column(j, &((f(plant, &plus, &u0)? - f(plant, &minus, &u0)?) / (2.0 * h)));
             let (above, below) = (observe(plant, &plus)?, observe(plant, &minus)?);
+            let (faster, slower) = (rates(plant, &plus), rates(plant, &minus));
             for i in 0..heads {
                 c[(i, j)] = (above.air_gap[i] - below.air_gap[i]) / (2.0 * h);
                 lateral_offsets[(i, j)] =
                     (above.lateral_offset[i] - below.lateral_offset[i]) / (2.0 * h);
+                gap_rates[(i, j)] = (faster[i] - slower[i]) / (2.0 * h);
             }
             speed[(0, j)] = (above.speed - below.speed) / (2.0 * h);
         }
@@ -457,7 +464,16 @@ impl Simulation {
             accelerations_by_point_forces.set_column(column, &difference.rows(nc, nc).into_owned());
         }
         plant.held.point_forces = extra;
-        Ok(PlantJacobian { a, b, c, thrust, lateral_offsets, speed, accelerations_by_point_forces })
+        Ok(PlantJacobian {
+            a,
+            b,
+            c,
+            thrust,
+            lateral_offsets,
+            gap_rates,
+            speed,
+            accelerations_by_point_forces,
+        })
     }
 
     /// The [`Linearisation`] of the plant at the current state with matrices A, B and C

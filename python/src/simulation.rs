@@ -356,13 +356,15 @@ impl Plant {
         Ok(self.lock()?.plant.head_names())
     }
 
-    /// The names of the state's components (Y, Yd, the current linkages).
+    /// The names of the state's components (Y, Yd, the current linkages; on flexible spans
+    /// then the spans' modal coordinates and their rates).
     #[getter]
     fn state_names(&self) -> PyResult<Vec<String>> {
         Ok(self.lock()?.plant.state_names())
     }
 
-    /// The state: Y \[m, rad\], Yd \[m/s, rad/s\], the current linkages \[A\].
+    /// The state: Y \[m, rad\], Yd \[m/s, rad/s\], the current linkages \[A\]; on flexible spans
+    /// then the spans' modal coordinates and their rates.
     #[getter]
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let this = self.lock()?;

@@ -404,21 +404,43 @@ fn a_run_on_the_hand_written_engine_is_linearised_with_the_tape_engines_derivati
 
 /// The plant's derivatives beside A, B and C (those an FMU's directional derivatives read): x'
 /// by the drive's total force, the accelerations by a force on any point, and the lateral
-/// offsets and the forward speed by x, against
+/// offsets, the gaps' rates and the forward speed by x, against
 /// central differences: in the curve ride's bend (the rails' normals turning, the offsets away
-/// from zero) and during the straight ride's acceleration (the motors pushing).
+/// from zero), during the straight ride's acceleration (the motors pushing), and moving over
+/// flexible spans and over an irregular profile (where a gap's rate changes with the head's
+/// place along the rail: not C A).
 #[test]
 fn the_thrust_lateral_offset_and_speed_derivatives_match_differences() {
-    for (name, at) in [("curve-ride.json", 12.0), ("straight-ride.json", 2.5)] {
-        let mut sim = maglev_sim::Simulation::new(&scenario(name)).unwrap();
+    let irregular = scenario("straight-ride.json")
+        .edited(|json| {
+            json["guideway"]["irregularity"] = serde_json::json!({
+                "roughness": 1e-8, "cutoff": 0.8, "roll_off": 0.02, "seed": 3,
+                "lateral": { "roughness": 1e-8, "cutoff": 0.8, "roll_off": 0.02 }
+            })
+        })
+        .unwrap();
+    for (name, s, at) in [
+        ("curve-ride.json", scenario("curve-ride.json"), 12.0),
+        ("straight-ride.json", scenario("straight-ride.json"), 2.5),
+        ("flexible-guideway.json", scenario("flexible-guideway.json"), 2.5),
+        ("straight ride, irregular", irregular, 2.5),
+    ] {
+        let mut sim = maglev_sim::Simulation::new(&s).unwrap();
         let control = maglev_sim::RunControl::new().until(at);
         let output = sim.run(&mut maglev_sim::Discard, &control).unwrap();
         assert!(matches!(output.stop, maglev_sim::StopReason::Paused { .. }), "{name}");
         let exact = sim.plant_jacobian().unwrap();
         let differences = sim.plant_jacobian_by_differences().unwrap();
+        // Moving over the spans, a gap's rate by a modal coordinate is -phi' s' (the head
+        // runs along the mode's shape), which C A (the rates' part alone) leaves out.
+        if name.starts_with("flexible") {
+            let moving = (&exact.gap_rates - &exact.c * &exact.a).amax();
+            assert!(moving > 0.1 * exact.gap_rates.amax(), "{name}: {moving:e}");
+        }
         for (ours, theirs, what) in [
             (&exact.thrust, &differences.thrust, "thrust"),
             (&exact.lateral_offsets, &differences.lateral_offsets, "lateral offsets"),
+            (&exact.gap_rates, &differences.gap_rates, "gap rates"),
             (&exact.speed, &differences.speed, "speed"),
             (
                 &exact.accelerations_by_point_forces,

@@ -614,11 +614,18 @@ impl SampledProfile {
         }
     }
 
-    /// (z, dz/ds, d²z/ds²) at arc length `s` \[m\], held at the table's ends beyond them.
+    /// (z, dz/ds, d²z/ds²) at arc length `s` \[m\]; beyond the table's ends the height is
+    /// held, flat (as a measured profile's beyond its rows).
     #[inline]
     fn height_slope_curvature(&self, s: f64) -> (f64, f64, f64) {
         let last = self.heights.len() - 1;
-        let u = (s / self.spacing).clamp(0.0, last as f64);
+        if s < 0.0 {
+            return (self.heights[0], 0.0, 0.0);
+        }
+        if s > last as f64 * self.spacing {
+            return (self.heights[last], 0.0, 0.0);
+        }
+        let u = s / self.spacing;
         let i = (u as usize).min(last - 1);
         let t = u - i as f64;
         hermite(
@@ -874,7 +881,23 @@ mod tests {
                 assert!((z - p.height(s)).abs() < 1e-5 * scale, "{rail:?} at {s}: {z}");
                 let slope_scale = scale * 2.0 * PI / 0.2;
                 assert!((dz - p.slope(s)).abs() < 1e-4 * slope_scale, "{rail:?} at {s}: {dz}");
+                // The cubic's curvature against the cosines' (their slope's differences), to
+                // the accuracy of a cubic a 32nd of the shortest wavelength long.
+                let (_, _, curvature) = rails.profile_height(rail, s);
+                let h = 1e-6;
+                let exact = (p.slope(s + h) - p.slope(s - h)) / (2.0 * h);
+                let curvature_scale = slope_scale * 2.0 * PI / 0.2;
+                assert!(
+                    (curvature - exact).abs() < 2e-2 * curvature_scale,
+                    "{rail:?} at {s}: {curvature} {exact}"
+                );
             }
+            // Beyond the table's ends the rail is held, flat.
+            for s in [-1.0, 1e4] {
+                let (z, slope, curvature) = rails.profile_height(rail, s);
+                assert!(z.is_finite() && slope == 0.0 && curvature == 0.0, "{s}: {slope}");
+            }
+            assert!(rails.profile_height(rail, f64::NAN).0.is_nan());
         }
         assert_ne!(rails.profile(Rail::Inner), rails.profile(Rail::Outer));
         let bad = IrregularityFormat { shortest_wavelength: Some(50.0), ..format.clone() };

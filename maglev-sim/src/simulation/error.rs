@@ -137,7 +137,7 @@ pub enum SetupError {
     /// The light barriers' encoder cannot be set up on this guideway.
     #[error("encoder: {0}")]
     Encoder(#[source] InvalidEncoder),
-    /// The scenario's rails have what the part asked for does not take yet (joints,
+    /// The scenario's rails have a feature that the part asked for does not take yet (joints,
     /// `guideway.irregularity.joints`).
     #[error("{file}: field `{field}`: {what} does not take it yet; run the scenario with `maglev run`, or remove the field")]
     NonIdealRails {

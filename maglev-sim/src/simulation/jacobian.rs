@@ -67,6 +67,10 @@ pub struct PlantJacobian {
     /// ∂(lateral offsets)/∂x, heads x n: each head's offset from its rail's centre along the
     /// rail's horizontal normal.
     pub lateral_offsets: DMatrix<f64>,
+    /// ∂(air gaps' rates)/∂x, heads x n: the rate of each gap as its sensor sees it, which a
+    /// moving head's rate changes with its place too (the turning normal, the spans' and the
+    /// profile's slopes under it), so that it is not C A away from rest.
+    pub gap_rates: DMatrix<f64>,
     /// ∂(forward speed)/∂x, 1 x n: the speed of O along body axis 1.
     pub speed: DMatrix<f64>,
     /// ∂Ydd/∂F, (6 + joints) x 3 points: the accelerations by a force on each point, in its
@@ -316,6 +320,7 @@ impl Plant {
         let mut b = DMatrix::zeros(n, heads);
         let mut c = DMatrix::zeros(heads, n);
         let mut lateral_offsets = DMatrix::zeros(heads, n);
+        let mut gap_rates = DMatrix::zeros(heads, n);
         // d(g)/dx = dg/dF dF/dx, accumulated force row by force row (a head's lift and
         // guidance, a motor's thrust and normal force; the other rows of dF/dx are zero).
         let mut generalized_forces_by_state = DMatrix::zeros(nc, n);
@@ -499,6 +504,7 @@ impl Plant {
             b[(th, i)] = inverse;
             c.row_mut(i).copy_from(&d_gap);
             lateral_offsets.row_mut(i).copy_from(&d_offset);
+            gap_rates.row_mut(i).copy_from(&d_gap_rate);
         }
         // The forward speed of O along body axis 1: forward . v, with
         // forward = R e1 = (cos b cos g, cos b sin g, -sin b).
@@ -535,7 +541,7 @@ impl Plant {
                             row -= w_row;
                         }
                     }
-                    (None, _) => {
+                    (None, _) if spans.is_some() || irregular.is_some() => {
                         let location = model.guideway.locate(motor.rail, &k.position);
                         if let Some((rails, states, first)) = spans {
                             if let Some(mut load) =
@@ -563,6 +569,7 @@ impl Plant {
                             add_scaled(row.iter_mut(), z_slope, &d_s);
                         }
                     }
+                    (None, _) => {}
                 }
                 let normal_force = model.normal_force.force(gap);
                 row *= model.normal_force.dforce_dair_gap(gap);
@@ -627,7 +634,16 @@ impl Plant {
         let speed = DMatrix::from_row_slice(1, n, d_speed.as_slice());
         let accelerations_by_point_forces =
             &dynamics.by_generalized_forces * &partials.generalized_forces_by_forces;
-        Ok(PlantJacobian { a, b, c, thrust, lateral_offsets, speed, accelerations_by_point_forces })
+        Ok(PlantJacobian {
+            a,
+            b,
+            c,
+            thrust,
+            lateral_offsets,
+            gap_rates,
+            speed,
+            accelerations_by_point_forces,
+        })
     }
 }
 

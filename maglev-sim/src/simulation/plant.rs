@@ -942,7 +942,7 @@ impl Plant {
     }
 
     /// Gap and gap rate of every head at a state.
-    pub(super) fn gaps(&mut self, x: &[f64]) -> &[(f64, f64)] {
+    pub(crate) fn gaps(&mut self, x: &[f64]) -> &[(f64, f64)] {
         self.update_gaps(x);
         &self.work.head_gaps
     }
