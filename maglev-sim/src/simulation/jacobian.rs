@@ -116,6 +116,15 @@ fn add_scaled<'a>(out: impl Iterator<Item = &'a mut f64>, scale: f64, x: &Row) {
     }
 }
 
+/// Where a point is along its rail as x moves it: its arc length s's row over x, its rate
+/// s''s row, and s' \[m/s\] ([`arc_gradients`] through the point's Jacobian).
+#[derive(Clone)]
+struct ArcRows {
+    d_s: Row,
+    d_s_rate: Row,
+    s_rate: f64,
+}
+
 /// A load on the flexible spans (a head's pull, or a motor's away from any head): where it
 /// acts, the rows over x of its arc length s and arc rate s', and the forces it puts on the
 /// rail with their rows.
@@ -123,18 +132,7 @@ struct SpanLoad {
     at: SpanPoint,
     /// The head whose pull it is, if one.
     head: Option<usize>,
-    /// ds/dp \[-\]: (R / rho) t in the bend (R the rail's radius, rho the point's horizontal
-    /// distance from the bend's centre, t the tangent), t on the straights.
-    arc_gradient: Vector3<f64>,
-    /// d(s')/dp = vᵀ d(ds/dp)/dp \[1/s\]: -(R / rho²) ((v . t) r + (v . r) t) in the bend (r the
-    /// horizontal unit vector from the centre to p, so that dt/dp = -r tᵀ / rho and
-    /// d(1 / rho)/dp = -rᵀ / rho²), zero on the straights.
-    arc_rate_by_position: Vector3<f64>,
-    /// s' = (ds/dp) . v \[m/s\].
-    arc_rate: f64,
-    /// ds/dx and ds'/dx.
-    d_arc: Row,
-    d_arc_rate: Row,
+    arc: ArcRows,
     /// The force down on the rail \[N\] and its row.
     down: f64,
     d_down: Row,
@@ -144,26 +142,15 @@ struct SpanLoad {
 }
 
 impl SpanLoad {
-    /// The load at a point at `location` moving as `k`, if the point is over the spans;
-    /// rows of length `n`, zero.
-    fn at(
-        rails: &FlexibleRails,
-        guideway: &Guideway,
-        location: &RailLocation,
-        k: &PointKinematics,
-        n: usize,
-    ) -> Option<SpanLoad> {
+    /// The load at a point at `location` moving along its rail as `arc` says, if the point is
+    /// over the spans; its forces zero.
+    fn at(rails: &FlexibleRails, location: &RailLocation, arc: &ArcRows) -> Option<SpanLoad> {
         let at = rails.locate(location.rail, location.location.foot.arc_length)?;
-        let (arc_gradient, arc_rate_by_position) =
-            arc_gradients(guideway, location, &k.position, &k.velocity);
+        let n = arc.d_s.len();
         Some(SpanLoad {
             at,
             head: None,
-            arc_gradient,
-            arc_rate_by_position,
-            arc_rate: arc_gradient.dot(&k.velocity),
-            d_arc: Row::zeros(n),
-            d_arc_rate: Row::zeros(n),
+            arc: arc.clone(),
             down: 0.0,
             d_down: Row::zeros(n),
             side: 0.0,
@@ -188,7 +175,7 @@ impl SpanLoad {
     ) -> (f64, f64, Row) {
         let modal = states.len() / 2;
         let (q, qd) = states.split_at(modal);
-        let s_rate = self.arc_rate;
+        let s_rate = self.arc.s_rate;
         let (mut d, mut d_rate) = (0.0, 0.0);
         // d/ds (d), d2/ds2 (d) and d/ds of the rates' part.
         let (mut slope, mut curvature, mut rate_slope) = (0.0, 0.0, 0.0);
@@ -203,17 +190,20 @@ impl SpanLoad {
             rate_row[column + j] -= phi_slope * s_rate;
             rate_row[column + modal + j] -= phi;
         });
-        add_scaled(d_row.iter_mut(), slope, &self.d_arc);
-        add_scaled(rate_row.iter_mut(), -(rate_slope + curvature * s_rate), &self.d_arc);
-        add_scaled(rate_row.iter_mut(), -slope, &self.d_arc_rate);
+        add_scaled(d_row.iter_mut(), slope, &self.arc.d_s);
+        add_scaled(rate_row.iter_mut(), -(rate_slope + curvature * s_rate), &self.arc.d_s);
+        add_scaled(rate_row.iter_mut(), -slope, &self.arc.d_s_rate);
         *value_row -= &d_row;
         (d, d_rate, d_row)
     }
 }
 
 /// The gradients of the arc length s of a point p's foot on its rail at `location`, and of
-/// its rate s' = (ds/dp) . v by p ([`SpanLoad::arc_gradient`],
-/// [`SpanLoad::arc_rate_by_position`]).
+/// its rate s' = (ds/dp) . v by p, for a point moving at v: ds/dp = (R / rho) t in the bend (R
+/// the rail's radius, rho the point's horizontal distance from the bend's centre, t the
+/// tangent), t on the straights; d(s')/dp = vᵀ d(ds/dp)/dp = -(R / rho²) ((v . t) r +
+/// (v . r) t) in the bend (r the horizontal unit vector from the centre to p, so that
+/// dt/dp = -r tᵀ / rho and d(1 / rho)/dp = -rᵀ / rho²), zero on the straights.
 fn arc_gradients(
     guideway: &Guideway,
     location: &RailLocation,
@@ -348,14 +338,6 @@ impl Plant {
             weighted(&j.velocity_by_coordinates, weights, by_coordinates);
             weighted(&j.velocity_by_rates, weights, &mut by_rates[..nc]);
         };
-        // A load's rows of its arc length s (by Y) and arc rate s' (by Y and Yd).
-        let arc_rows = |j: &PointJacobian, load: &mut SpanLoad| {
-            position_row(j, &load.arc_gradient, &mut load.d_arc);
-            velocity_row(j, &load.arc_gradient, &mut load.d_arc_rate);
-            let mut turn = Row::zeros(load.d_arc.len());
-            position_row(j, &load.arc_rate_by_position, &mut turn);
-            load.d_arc_rate += &turn;
-        };
         let (mut d_gap, mut d_gap_rate, mut d_offset, mut d_offset_rate, mut turn, mut row) = (
             Row::zeros(n),
             Row::zeros(n),
@@ -380,8 +362,9 @@ impl Plant {
             velocity_row(j, &gradient, &mut d_s_rate);
             position_row(j, &rate_by_position, &mut turn);
             d_s_rate += &turn;
-            (d_s, d_s_rate, gradient.dot(&k.velocity))
+            ArcRows { d_s, d_s_rate, s_rate: gradient.dot(&k.velocity) }
         };
+        let moving_rails = spans.is_some() || irregular.is_some();
         let (turns, resistance) = (model.magnet.turns(), model.magnet.resistance());
         // Each head's drop w (the rail's deflection there) and its row; every load on the spans.
         let mut drops: Vec<Option<(f64, Row)>> = vec![None; heads];
@@ -402,12 +385,13 @@ impl Plant {
             let normal_turn = location.location.normal_derivative(&k.position);
             position_row(jacobian, &(normal_turn.transpose() * k.velocity), &mut turn);
             d_offset_rate += &turn;
+            // Off rigid, ideal rails the rail's departure under the head moves with s.
+            let arc = moving_rails.then(|| arc_of(jacobian, &location, k));
             // On the spans, less the rail's deflection: down from the gap, sideways from the
             // lateral offset.
             let mut on_span = None;
-            if let Some((rails, states, first)) = spans {
-                if let Some(mut load) = SpanLoad::at(rails, &model.guideway, &location, k, n) {
-                    arc_rows(jacobian, &mut load);
+            if let (Some((rails, states, first)), Some(arc)) = (spans, &arc) {
+                if let Some(mut load) = SpanLoad::at(rails, &location, arc) {
                     load.head = Some(i);
                     let (w, w_rate, w_row) =
                         load.subtract(rails, states, first, false, &mut d_gap, &mut d_gap_rate);
@@ -427,23 +411,22 @@ impl Plant {
             }
             // On irregular rails, plus the profile's height z(s) and less its shift y(s), with
             // their rates z' s' and y' s' (z'' s' and y'' s' by s, z' and y' by s').
-            if let Some(irregular) = irregular {
-                let s = location.location.foot.arc_length;
-                let (d_s, d_s_rate, s_rate) = arc_of(jacobian, &location, k);
+            if let (Some(irregular), Some(ArcRows { d_s, d_s_rate, s_rate })) = (irregular, &arc) {
+                let (s, s_rate) = (location.location.foot.arc_length, *s_rate);
                 let (z, z_slope, z_curvature) = irregular.profile_height(head.rail, s);
                 let (y, y_slope, y_curvature) = irregular.profile_shift(head.rail, s);
                 (gap, gap_rate) = (gap + z, gap_rate + z_slope * s_rate);
-                add_scaled(d_gap.iter_mut(), z_slope, &d_s);
-                add_scaled(d_gap_rate.iter_mut(), z_curvature * s_rate, &d_s);
-                add_scaled(d_gap_rate.iter_mut(), z_slope, &d_s_rate);
+                add_scaled(d_gap.iter_mut(), z_slope, d_s);
+                add_scaled(d_gap_rate.iter_mut(), z_curvature * s_rate, d_s);
+                add_scaled(d_gap_rate.iter_mut(), z_slope, d_s_rate);
                 (lateral_offset, offset_rate) =
                     (lateral_offset - y, offset_rate - y_slope * s_rate);
-                add_scaled(d_offset.iter_mut(), -y_slope, &d_s);
-                add_scaled(d_offset_rate.iter_mut(), -y_curvature * s_rate, &d_s);
-                add_scaled(d_offset_rate.iter_mut(), -y_slope, &d_s_rate);
+                add_scaled(d_offset.iter_mut(), -y_slope, d_s);
+                add_scaled(d_offset_rate.iter_mut(), -y_curvature * s_rate, d_s);
+                add_scaled(d_offset_rate.iter_mut(), -y_slope, d_s_rate);
                 // The head's drop, which a motor at it shares, is w - z.
                 let (w, mut drop_row) = drops[i].take().unwrap_or((0.0, Row::zeros(n)));
-                add_scaled(drop_row.iter_mut(), -z_slope, &d_s);
+                add_scaled(drop_row.iter_mut(), -z_slope, d_s);
                 drops[i] = Some((w - z, drop_row));
             }
             let th = theta + i;
@@ -541,13 +524,11 @@ impl Plant {
                             row -= w_row;
                         }
                     }
-                    (None, _) if spans.is_some() || irregular.is_some() => {
+                    (None, _) if moving_rails => {
                         let location = model.guideway.locate(motor.rail, &k.position);
+                        let arc = arc_of(&jacobians[motor.point], &location, k);
                         if let Some((rails, states, first)) = spans {
-                            if let Some(mut load) =
-                                SpanLoad::at(rails, &model.guideway, &location, k, n)
-                            {
-                                arc_rows(&jacobians[motor.point], &mut load);
+                            if let Some(load) = SpanLoad::at(rails, &location, &arc) {
                                 let mut rate_row = Row::zeros(n);
                                 let (w, _, _) = load.subtract(
                                     rails,
@@ -564,9 +545,8 @@ impl Plant {
                         if let Some(irregular) = irregular {
                             let s = location.location.foot.arc_length;
                             let (z, z_slope, _) = irregular.profile_height(motor.rail, s);
-                            let (d_s, _, _) = arc_of(&jacobians[motor.point], &location, k);
                             gap += z;
-                            add_scaled(row.iter_mut(), z_slope, &d_s);
+                            add_scaled(row.iter_mut(), z_slope, &arc.d_s);
                         }
                     }
                     (None, _) => {}
@@ -614,7 +594,8 @@ impl Plant {
                         let (_, _, inverse_mass) = rails.coordinate_coefficients(j);
                         let mut modal_row = a.row_mut(first + modal + j);
                         add_scaled(modal_row.iter_mut(), inverse_mass * phi, d_force);
-                        add_scaled(modal_row.iter_mut(), inverse_mass * force * slope, &load.d_arc);
+                        let d_s = &load.arc.d_s;
+                        add_scaled(modal_row.iter_mut(), inverse_mass * force * slope, d_s);
                     });
                 }
             }
