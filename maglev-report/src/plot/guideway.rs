@@ -32,15 +32,18 @@ pub fn rail_deflection_figures(
     for (quantity, direction) in
         [(Quantity::RailDeflection, "downward"), (Quantity::RailLateralDeflection, "sideways")]
     {
-        let series: Vec<(String, Vec<f64>)> = table
+        let series: Vec<PanelSeries> = table
             .points_with(quantity)
             .iter()
-            .filter_map(|m| Some((pretty(m), table.series(quantity, Some(m))?)))
+            .enumerate()
+            .filter_map(|(i, m)| {
+                Some((i, pretty(m), time.clone(), table.series(quantity, Some(m))?))
+            })
             .collect();
         if series.is_empty() {
             continue;
         }
-        grid.push(panel(direction, quantity, &time, series));
+        grid.push(panel(direction, quantity, series));
     }
     std::fs::create_dir_all(out_dir)?;
     let mut out = Out { dir: out_dir, png, written: Vec::new() };
@@ -74,7 +77,6 @@ pub fn line_figure(vehicles: &[(&str, &TimeSeries)]) -> Option<FigureGrid> {
         (Quantity::RailDeflection, "largest rail deflection under the vehicle", Extreme::Largest),
     ];
     for (quantity, title, extreme) in panels {
-        let mut figure = Figure::new(title, "time [s]", "");
         let mut series = Vec::new();
         for (i, name, table, time) in &drawn {
             if let Some(values) = extreme.of(table, quantity) {
@@ -84,13 +86,7 @@ pub fn line_figure(vehicles: &[(&str, &TimeSeries)]) -> Option<FigureGrid> {
         if series.is_empty() {
             continue;
         }
-        let (k, si) = prefix(largest(series.iter().flat_map(|s| s.3.iter().copied())), Some("m"));
-        figure.y_label = format!("{} [{si}m]", quantity.label());
-        for (i, name, time, values) in series {
-            let values = values.iter().map(|v| v / k).collect();
-            figure.push(Series::new(name, time, values, vehicle_style(i)));
-        }
-        grid.push(figure);
+        grid.push(panel(title, quantity, series));
     }
     Some(grid)
 }
@@ -157,14 +153,17 @@ impl Extreme {
     }
 }
 
-/// A panel of one series per magnet of a length \[m\] against time, in the prefix that reads
-/// 1 to 999.
-fn panel(title: &str, quantity: Quantity, time: &[f64], series: Vec<(String, Vec<f64>)>) -> Figure {
-    let (k, si) = prefix(largest(series.iter().flat_map(|s| s.1.iter().copied())), Some("m"));
+/// One line of a panel: its place for its style ([`vehicle_style`]), its label, its times
+/// \[s\] and its values \[m\].
+type PanelSeries = (usize, String, Vec<f64>, Vec<f64>);
+
+/// A panel of lengths \[m\] of `quantity` against time, in the prefix that reads 1 to 999.
+fn panel(title: &str, quantity: Quantity, series: Vec<PanelSeries>) -> Figure {
+    let (k, si) = prefix(largest(series.iter().flat_map(|s| s.3.iter().copied())), Some("m"));
     let mut figure = Figure::new(title, "time [s]", format!("{} [{si}m]", quantity.label()));
-    for (i, (name, values)) in series.into_iter().enumerate() {
+    for (i, name, time, values) in series {
         let values = values.iter().map(|v| v / k).collect();
-        figure.push(Series::new(name, time.to_vec(), values, vehicle_style(i)));
+        figure.push(Series::new(name, time, values, vehicle_style(i)));
     }
     figure
 }
